@@ -1,0 +1,24 @@
+# Every dependency is a Debian package found on the system; nothing is vendored or
+# downloaded. tools/setup-deps.sh installs the packages named here.
+find_package(PkgConfig REQUIRED)
+find_package(glm REQUIRED)                    # libglm-dev
+find_package(nlohmann_json 3 REQUIRED)        # nlohmann-json3-dev
+find_package(zstd REQUIRED)                   # libzstd-dev
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)          # libstb-dev
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash) # libxxhash-dev
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)          # libegl-dev
+pkg_check_modules(GLESV2 REQUIRED IMPORTED_TARGET glesv2)    # libgles-dev
+find_package(Threads REQUIRED)
+
+if(TARGET zstd::libzstd_shared)
+  set(TRIAGE_ZSTD_TARGET zstd::libzstd_shared)
+else()
+  set(TRIAGE_ZSTD_TARGET zstd::libzstd_static)
+endif()
+
+if(TRIAGE_BUILD_TESTS)
+  find_package(GTest REQUIRED)                # libgtest-dev
+endif()
+if(TRIAGE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)            # libbenchmark-dev
+endif()

@@ -1,0 +1,38 @@
+// Built-in procedural textures: deterministic from (kind, size, seed), no files, no
+// downloads. They stand in for the paper's scene textures (tiles, marble, wood, ...), with
+// the same qualitative contrast structure: sharp high-contrast grout on tiles, soft veins
+// on marble, faint grain on plain wood (paper Figures 6 and 7).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "triage/image.h"
+
+namespace triage::content {
+
+enum class TextureKind : uint8_t {
+  Tiles,      // square tiles with grout
+  Marble,     // veined marble
+  WoodTiles,  // parquet: planks in a basket-weave
+  PlainWood,  // light wood, faint grain
+  Wallpaper,  // damask-like repeating motif
+  Carpet,     // fine fibres and a woven border pattern
+  Brick,      // running bond with mortar
+  Fabric,     // plain-weave threads
+  Painting,   // a detailed "painting": landscape, figures, frame
+};
+
+inline constexpr TextureKind kAllTextureKinds[] = {
+    TextureKind::Tiles,     TextureKind::Marble, TextureKind::WoodTiles,
+    TextureKind::PlainWood, TextureKind::Wallpaper, TextureKind::Carpet,
+    TextureKind::Brick,     TextureKind::Fabric, TextureKind::Painting};
+
+const char* texture_kind_name(TextureKind kind);  // "tiles", "marble", ...
+std::optional<TextureKind> texture_kind_from_name(std::string_view name);
+
+// A linear-light RGBA image, alpha 1. `seed` varies layout and palette within the kind.
+ImageF make_texture(TextureKind kind, uint32_t size, uint64_t seed);
+
+}  // namespace triage::content

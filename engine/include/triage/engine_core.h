@@ -1,0 +1,60 @@
+// The engine's memory and budgets, created once from an EngineDesc. init() makes the
+// only heap allocation (one block, split into the persistent and frame arenas); after it
+// the frame loop never touches the heap (tests/test_alloc.cpp proves it by counting).
+#pragma once
+
+#include <cstdint>
+
+#include "triage/arena.h"
+#include "triage/budget.h"
+#include "triage/clock.h"
+#include "triage/engine_desc.h"
+#include "triage/error.h"
+#include "triage/scheduler.h"
+
+namespace triage {
+
+class EngineCore {
+ public:
+  EngineCore() = default;
+  ~EngineCore();
+  EngineCore(const EngineCore&) = delete;
+  EngineCore& operator=(const EngineCore&) = delete;
+
+  // Resolves the description, allocates the arenas and sets every budget's limit.
+  [[nodiscard]] Error init(const EngineDesc& desc, Clock clock);
+  void shutdown();
+  bool initialized() const { return block_ != nullptr; }
+
+  // Start of a frame: the frame arena is reset and the per-frame upload budget restarts.
+  void begin_frame();
+  // End of a frame: the allocator's time-sliced tasks run within their slice.
+  void end_frame();
+
+  const EngineDesc& desc() const { return desc_; }
+  LinearArena& persistent_arena() { return persistent_; }
+  LinearArena& frame_arena() { return frame_; }
+  TimeSliceScheduler& scheduler() { return scheduler_; }
+  const Clock& clock() const { return clock_; }
+  uint64_t frame_index() const { return frame_index_; }
+
+  Budget& texture_pool() { return texture_pool_; }
+  Budget& upload() { return upload_; }
+  Budget& envmap_slots() { return envmap_slots_; }
+  Budget& elements() { return elements_; }
+
+ private:
+  EngineDesc desc_{};
+  Clock clock_{};
+  void* block_ = nullptr;
+  LinearArena persistent_;
+  LinearArena frame_;
+  TimeSliceScheduler scheduler_;
+  Budget texture_pool_;
+  Budget upload_;
+  Budget envmap_slots_;
+  Budget elements_;
+  uint64_t frame_index_ = 0;
+};
+
+}  // namespace triage

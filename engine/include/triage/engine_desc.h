@@ -1,0 +1,68 @@
+// One description sizes every pool and budget, once, at start-up (STYLE.md §2). A zero
+// field means "use the default"; resolve_desc() is the single place defaults are chosen.
+// Each field says what happens when it runs out. docs/budgets.md restates this table.
+#pragma once
+
+#include <cstdint>
+
+#include "triage/error.h"
+
+namespace triage {
+
+struct EngineDesc {
+  // Bytes of GPU texture storage for diffuse mip levels. Out: the allocator drops the
+  // levels that lose least quality per byte (never the coarsest tail). Default 64 MiB.
+  uint64_t texture_pool_bytes = 0;
+  // Bytes streamed from the pack into the texture pool per frame (read + decompress +
+  // upload). Out: remaining residency changes wait for the next frame. Default 4 MiB.
+  uint64_t upload_bytes_per_frame = 0;
+  // Environment-map cube slots, preallocated. Out: the lowest-quality maps fall back to a
+  // shared static map. Default 8.
+  uint32_t envmap_slots = 0;
+  // Polygons / radiosity elements loaded. Out: the radiosity mesh is loaded at the element
+  // count that fits (stored collapse order), never more. Default 262 144.
+  uint32_t max_elements = 0;
+  // Per-frame linear arena, reset each frame. Out: the frame's transient request fails
+  // with ArenaFull (never the heap). Default 4 MiB.
+  uint64_t frame_arena_bytes = 0;
+  // Arena for everything loaded once: pack directories, tables, meshes, pools.
+  // Out: loading fails with PackTooLarge. Default 32 MiB.
+  uint64_t persistent_arena_bytes = 0;
+  // Textures (and objects) the engine can track. Out: PackTooLarge. Default 4096.
+  uint32_t max_textures = 0;
+  uint32_t max_objects = 0;
+  // Time the allocator's tasks may take per frame, in microseconds. Out: the work resumes
+  // next frame. Default 2000 us (the paper: "a couple of ms per frame at most").
+  uint32_t allocator_slice_us = 0;
+};
+
+// Defaults, and the limits above which a value is refused as absurd.
+struct EngineLimits {
+  static constexpr uint64_t kDefaultTexturePoolBytes = 64ull << 20;
+  static constexpr uint64_t kDefaultUploadBytesPerFrame = 4ull << 20;
+  static constexpr uint32_t kDefaultEnvmapSlots = 8;
+  static constexpr uint32_t kDefaultMaxElements = 262144;
+  static constexpr uint64_t kDefaultFrameArenaBytes = 4ull << 20;
+  static constexpr uint64_t kDefaultPersistentArenaBytes = 32ull << 20;
+  static constexpr uint32_t kDefaultMaxTextures = 4096;
+  static constexpr uint32_t kDefaultMaxObjects = 4096;
+  static constexpr uint32_t kDefaultAllocatorSliceUs = 2000;
+
+  static constexpr uint64_t kMaxTexturePoolBytes = 64ull << 30;   // 64 GiB
+  static constexpr uint64_t kMaxUploadBytesPerFrame = 4ull << 30; // 4 GiB
+  static constexpr uint32_t kMaxEnvmapSlots = 256;
+  static constexpr uint32_t kMaxElements = 1u << 26;
+  static constexpr uint64_t kMaxArenaBytes = 16ull << 30;         // 16 GiB
+  static constexpr uint32_t kMaxTextures = 65535;                  // handle slot bits
+  static constexpr uint32_t kMaxObjects = 65535;
+  static constexpr uint32_t kMaxAllocatorSliceUs = 1000000;        // 1 s
+  // Smallest arenas that can still hold the engine's own bookkeeping.
+  static constexpr uint64_t kMinFrameArenaBytes = 64ull << 10;
+  static constexpr uint64_t kMinPersistentArenaBytes = 1ull << 20;
+};
+
+// Fills zero fields with defaults and checks every field against EngineLimits.
+// Returns InvalidDescription for a value that is absurd or too small to work.
+Result<EngineDesc> resolve_desc(const EngineDesc& desc);
+
+}  // namespace triage

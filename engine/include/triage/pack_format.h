@@ -1,0 +1,108 @@
+// The Triage pack, version 1: everything the content tool precomputes, in one checked
+// file. docs/pack-format.md is the normative description; this header is its code form.
+//
+//   [Header 64 B][Section table: section_count x 48 B][sections, each 64-B aligned]
+//
+// All integers little-endian, floats IEEE-754 binary32 little-endian. Every section has an
+// XXH3-64 checksum; the header and the table have their own. Padding between regions is
+// zero and checked. Mip levels are stored one zstd frame each so a single level can be
+// streamed from storage into the texture pool (read, decompress, upload).
+#pragma once
+
+#include <cstdint>
+
+namespace triage::pack {
+
+inline constexpr char kMagic[8] = {'T', 'R', 'I', 'A', 'G', 'E', 'P', 'K'};
+inline constexpr uint32_t kVersion = 1;
+inline constexpr uint32_t kHeaderBytes = 64;
+inline constexpr uint32_t kSectionEntryBytes = 48;
+inline constexpr uint32_t kSectionAlign = 64;
+inline constexpr uint32_t kLevelDataAlign = 16;
+inline constexpr uint32_t kMaxSections = 64;
+
+// Size limits a pack must respect; the cook refuses images beyond them (ImageTooLarge).
+inline constexpr uint32_t kMaxTextureDim = 16384;
+inline constexpr uint32_t kMaxLevels = 15;  // 16384 -> 1 is 15 levels
+inline constexpr uint32_t kNameBytes = 40;  // NUL-padded UTF-8, at least one NUL
+
+constexpr uint32_t fourcc(char a, char b, char c, char d) {
+  return uint32_t(uint8_t(a)) | uint32_t(uint8_t(b)) << 8 | uint32_t(uint8_t(c)) << 16 |
+         uint32_t(uint8_t(d)) << 24;
+}
+
+enum SectionKind : uint32_t {
+  kSectionTextures = fourcc('T', 'E', 'X', 'T'),  // TextureRecord[]
+  kSectionLevels = fourcc('L', 'E', 'V', 'L'),    // LevelRecord[]
+  kSectionMipData = fourcc('M', 'I', 'P', 'D'),   // zstd frames, one per level
+};
+
+enum TextureFormat : uint32_t {
+  kFormatRgba8Srgb = 1,  // 4 bytes per texel, colour sRGB-encoded, alpha linear
+};
+
+inline constexpr uint32_t kTextureRecordBytes = 64;
+inline constexpr uint32_t kLevelRecordBytes = 48;
+
+// Header field offsets (bytes).
+namespace header {
+inline constexpr uint32_t kMagicAt = 0;
+inline constexpr uint32_t kVersionAt = 8;
+inline constexpr uint32_t kHeaderBytesAt = 12;
+inline constexpr uint32_t kSectionCountAt = 16;
+inline constexpr uint32_t kFlagsAt = 20;
+inline constexpr uint32_t kFileBytesAt = 24;
+inline constexpr uint32_t kTableOffsetAt = 32;
+inline constexpr uint32_t kTableChecksumAt = 40;
+inline constexpr uint32_t kReservedAt = 48;
+inline constexpr uint32_t kHeaderChecksumAt = 56;  // XXH3-64 of bytes [0, 56)
+}  // namespace header
+
+struct SectionEntry {
+  uint32_t kind = 0;
+  uint32_t flags = 0;
+  uint64_t offset = 0;
+  uint64_t bytes = 0;
+  uint64_t checksum = 0;
+  uint32_t item_count = 0;
+  uint32_t item_bytes = 0;
+  uint64_t reserved = 0;
+};
+
+// Parsed forms of the records (the on-disk layout is in docs/pack-format.md).
+struct TextureRecord {
+  char name[kNameBytes] = {};
+  uint32_t width = 0;
+  uint32_t height = 0;
+  uint32_t level_count = 0;
+  uint32_t format = 0;
+  uint32_t first_level = 0;  // index into the level records
+  uint32_t flags = 0;        // bit 0: has non-opaque alpha
+};
+
+struct LevelRecord {
+  uint32_t width = 0;
+  uint32_t height = 0;
+  uint64_t data_offset = 0;   // from the start of the MIPD section
+  uint32_t stored_bytes = 0;  // zstd frame size
+  uint32_t raw_bytes = 0;     // width * height * 4
+  float mean_linear[4] = {};  // mean linear-light RGBA of the level
+  uint64_t checksum = 0;      // XXH3-64 of the stored bytes
+};
+
+// Mip chain convention (GL): next = max(1, floor(size / 2)) per axis, until 1x1.
+constexpr uint32_t mip_level_count(uint32_t w, uint32_t h) {
+  uint32_t n = 1;
+  while (w > 1 || h > 1) {
+    w = w > 1 ? w / 2 : 1;
+    h = h > 1 ? h / 2 : 1;
+    ++n;
+  }
+  return n;
+}
+constexpr uint32_t mip_dim(uint32_t size, uint32_t level) {
+  const uint32_t s = level >= 32 ? 0 : size >> level;
+  return s ? s : 1;
+}
+
+}  // namespace triage::pack

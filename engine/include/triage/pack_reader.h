@@ -1,0 +1,63 @@
+// Loads and validates a pack (docs/pack-format.md). open() checks everything before any
+// use: header, version, every checksum, every size and offset, zero padding, and that
+// the directory fits the arena and the engine description. Mip data stays in storage and
+// is streamed per level by read_level(), verified again against its own checksum.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "triage/arena.h"
+#include "triage/byte_source.h"
+#include "triage/engine_desc.h"
+#include "triage/error.h"
+#include "triage/pack_format.h"
+
+struct ZSTD_DCtx_s;
+
+namespace triage {
+
+class PackReader {
+ public:
+  // Validates the pack in `source` (kept by reference: it must outlive the reader) and
+  // places its directory and a decompression workspace in `arena`. Temporary read buffers
+  // are taken from `arena` and rewound before returning. On error nothing stays open.
+  [[nodiscard]] Error open(ByteSource& source, LinearArena& arena, const EngineDesc& desc);
+  void close();
+  bool is_open() const { return source_ != nullptr; }
+
+  uint32_t version() const { return version_; }
+  uint64_t file_bytes() const { return file_bytes_; }
+  uint32_t texture_count() const { return texture_count_; }
+  const pack::TextureRecord& texture(uint32_t index) const;
+  const pack::LevelRecord& level(uint32_t texture_index, uint32_t level) const;
+  // Index of the texture with this name, or -1.
+  int32_t find_texture(const char* name) const;
+  // Bytes of levels [first_level, last level] once decompressed: the cost of keeping that
+  // sub-pyramid resident (METHOD.md §2, c_i(j)).
+  uint64_t subpyramid_bytes(uint32_t texture_index, uint32_t first_level) const;
+
+  // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
+  // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
+  [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst,
+                                 size_t dst_bytes, LinearArena& scratch);
+
+ private:
+  Error validate_and_load(LinearArena& arena, const EngineDesc& desc);
+
+  ByteSource* source_ = nullptr;
+  ZSTD_DCtx_s* dctx_ = nullptr;
+  uint32_t version_ = 0;
+  uint64_t file_bytes_ = 0;
+  uint64_t mip_data_offset_ = 0;
+  uint64_t mip_data_bytes_ = 0;
+  pack::TextureRecord* textures_ = nullptr;
+  pack::LevelRecord* levels_ = nullptr;
+  uint32_t texture_count_ = 0;
+  uint32_t level_count_ = 0;
+};
+
+// XXH3-64 of a byte range: the pack's checksum function.
+uint64_t pack_checksum(const void* data, size_t bytes);
+
+}  // namespace triage

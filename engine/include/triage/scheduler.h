@@ -1,0 +1,74 @@
+// Time-slice scheduler: the per-frame work of the resource allocator (ID-map treatment,
+// metrics, allocation, uploads; paper §5.2.4, METHOD.md §2 "Amortise") is cut into
+// bounded steps that resume next frame. Each frame the scheduler gives its tasks at most
+// `slice_ns` between them and measures what they really took.
+#pragma once
+
+#include <cstdint>
+
+#include "triage/clock.h"
+#include "triage/error.h"
+
+namespace triage {
+
+// What a task sees during its step.
+class SliceContext {
+ public:
+  SliceContext(const Clock& clock, uint64_t deadline_ns) : clock_(clock), deadline_ns_(deadline_ns) {}
+  bool has_time() const { return clock_.now_ns() < deadline_ns_; }
+  uint64_t now_ns() const { return clock_.now_ns(); }
+  uint64_t deadline_ns() const { return deadline_ns_; }
+
+ private:
+  const Clock& clock_;
+  uint64_t deadline_ns_;
+};
+
+enum class TaskStatus : uint8_t { Continue, Done };
+
+// A task does bounded units of work while `ctx.has_time()` and returns Continue to be
+// resumed next frame, Done when finished. A task must do at least one unit per step so
+// that progress is guaranteed even when a single unit is longer than the slice.
+class TimeSliceTask {
+ public:
+  virtual ~TimeSliceTask() = default;
+  virtual TaskStatus step(const SliceContext& ctx) = 0;
+};
+
+struct SchedulerStats {
+  uint64_t last_frame_ns = 0;  // time the tasks took in the last frame
+  uint64_t max_frame_ns = 0;   // worst frame so far
+  uint64_t overrun_frames = 0; // frames whose tasks went past the slice (a unit too long)
+  uint64_t frames = 0;
+  uint32_t steps_last_frame = 0;
+};
+
+class TimeSliceScheduler {
+ public:
+  static constexpr uint32_t kMaxTasks = 16;
+
+  void init(Clock clock, uint64_t slice_ns) {
+    clock_ = clock;
+    slice_ns_ = slice_ns;
+  }
+
+  // Registers a task (owned by the caller) to run from the next frame on.
+  [[nodiscard]] Error add(TimeSliceTask* task);
+  // Runs the tasks for one frame, round robin from where the last frame stopped, until
+  // the slice is used or every task has stepped once. Finished tasks are dropped.
+  void run_frame();
+
+  uint32_t active_tasks() const { return count_; }
+  const SchedulerStats& stats() const { return stats_; }
+  uint64_t slice_ns() const { return slice_ns_; }
+
+ private:
+  Clock clock_{};
+  uint64_t slice_ns_ = 0;
+  TimeSliceTask* tasks_[kMaxTasks] = {};
+  uint32_t count_ = 0;
+  uint32_t next_ = 0;
+  SchedulerStats stats_{};
+};
+
+}  // namespace triage

@@ -1,0 +1,302 @@
+#include "triage/pack_reader.h"
+
+#include <cmath>
+#include <cstring>
+
+#define XXH_STATIC_LINKING_ONLY  // stack-allocated XXH3 state: no heap in the reader
+#include <xxhash.h>
+#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_initStaticDCtx: the workspace lives in our arena
+#include <zstd.h>
+
+#include "triage/assert.h"
+#include "triage/bytes.h"
+
+namespace triage {
+
+using bytes::load_f32;
+using bytes::load_u32;
+using bytes::load_u64;
+
+uint64_t pack_checksum(const void* data, size_t n) { return XXH3_64bits(data, n); }
+
+namespace {
+
+constexpr size_t kChunkBytes = 64 * 1024;
+
+struct Region {
+  uint64_t begin;
+  uint64_t end;
+};
+
+// Checksum of [offset, offset + n) read through `chunk`.
+Error checksum_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chunk,
+                     uint64_t* out) {
+  XXH3_state_t state;
+  XXH3_64bits_reset(&state);
+  while (n > 0) {
+    const size_t take = n < kChunkBytes ? size_t(n) : kChunkBytes;
+    if (Error e = src.read(offset, chunk, take); e != Error::Ok) return Error::PackTruncated;
+    XXH3_64bits_update(&state, chunk, take);
+    offset += take;
+    n -= take;
+  }
+  *out = XXH3_64bits_digest(&state);
+  return Error::Ok;
+}
+
+// Padding between regions must be zero, so that no byte of the file is unchecked.
+Error check_zero_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chunk) {
+  while (n > 0) {
+    const size_t take = n < kChunkBytes ? size_t(n) : kChunkBytes;
+    if (Error e = src.read(offset, chunk, take); e != Error::Ok) return Error::PackTruncated;
+    for (size_t i = 0; i < take; ++i)
+      if (chunk[i] != 0) return Error::PackCorrupt;
+    offset += take;
+    n -= take;
+  }
+  return Error::Ok;
+}
+
+pack::SectionEntry parse_entry(const uint8_t* p) {
+  pack::SectionEntry e;
+  e.kind = load_u32(p + 0);
+  e.flags = load_u32(p + 4);
+  e.offset = load_u64(p + 8);
+  e.bytes = load_u64(p + 16);
+  e.checksum = load_u64(p + 24);
+  e.item_count = load_u32(p + 32);
+  e.item_bytes = load_u32(p + 36);
+  e.reserved = load_u64(p + 40);
+  return e;
+}
+
+void parse_texture(const uint8_t* p, pack::TextureRecord* t) {
+  std::memcpy(t->name, p, pack::kNameBytes);
+  const uint8_t* q = p + pack::kNameBytes;
+  t->width = load_u32(q + 0);
+  t->height = load_u32(q + 4);
+  t->level_count = load_u32(q + 8);
+  t->format = load_u32(q + 12);
+  t->first_level = load_u32(q + 16);
+  t->flags = load_u32(q + 20);
+}
+
+void parse_level(const uint8_t* p, pack::LevelRecord* l) {
+  l->width = load_u32(p + 0);
+  l->height = load_u32(p + 4);
+  l->data_offset = load_u64(p + 8);
+  l->stored_bytes = load_u32(p + 16);
+  l->raw_bytes = load_u32(p + 20);
+  for (int c = 0; c < 4; ++c) l->mean_linear[c] = load_f32(p + 24 + 4 * c);
+  l->checksum = load_u64(p + 40);
+}
+
+bool name_ok(const char* name) {
+  if (name[0] == 0) return false;
+  for (uint32_t i = 0; i < pack::kNameBytes; ++i) {
+    if (name[i] == 0) {
+      for (uint32_t k = i; k < pack::kNameBytes; ++k)
+        if (name[k] != 0) return false;  // NUL-padded: nothing after the terminator
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+Error PackReader::open(ByteSource& source, LinearArena& arena, const EngineDesc& desc) {
+  close();
+  const size_t mark = arena.mark();
+  source_ = &source;
+  const Error e = validate_and_load(arena, desc);
+  if (e != Error::Ok) {
+    arena.rewind(mark);
+    *this = PackReader();
+  }
+  return e;
+}
+
+void PackReader::close() { *this = PackReader(); }
+
+Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) {
+  ByteSource& src = *source_;
+  const uint64_t size = src.size();
+  if (size < pack::kHeaderBytes) return Error::PackTruncated;
+
+  uint8_t hdr[pack::kHeaderBytes];
+  if (src.read(0, hdr, sizeof hdr) != Error::Ok) return Error::PackTruncated;
+  if (std::memcmp(hdr, pack::kMagic, sizeof pack::kMagic) != 0) return Error::PackBadMagic;
+  version_ = load_u32(hdr + pack::header::kVersionAt);
+  if (version_ != pack::kVersion) return Error::PackVersionUnsupported;
+  if (pack_checksum(hdr, pack::header::kHeaderChecksumAt) !=
+      load_u64(hdr + pack::header::kHeaderChecksumAt))
+    return Error::PackChecksumMismatch;
+  if (load_u32(hdr + pack::header::kHeaderBytesAt) != pack::kHeaderBytes ||
+      load_u32(hdr + pack::header::kFlagsAt) != 0 || load_u64(hdr + pack::header::kReservedAt) != 0)
+    return Error::PackCorrupt;
+
+  file_bytes_ = load_u64(hdr + pack::header::kFileBytesAt);
+  if (file_bytes_ > size) return Error::PackTruncated;
+  if (file_bytes_ < size) return Error::PackCorrupt;  // trailing bytes nobody vouches for
+
+  const uint32_t section_count = load_u32(hdr + pack::header::kSectionCountAt);
+  const uint64_t table_offset = load_u64(hdr + pack::header::kTableOffsetAt);
+  if (section_count == 0 || section_count > pack::kMaxSections) return Error::PackCorrupt;
+  if (table_offset != pack::kHeaderBytes) return Error::PackCorrupt;
+  const uint64_t table_bytes = uint64_t(section_count) * pack::kSectionEntryBytes;
+  if (table_offset + table_bytes > file_bytes_) return Error::PackCorrupt;
+
+  uint8_t table[pack::kMaxSections * pack::kSectionEntryBytes];
+  if (src.read(table_offset, table, size_t(table_bytes)) != Error::Ok) return Error::PackTruncated;
+  if (pack_checksum(table, size_t(table_bytes)) != load_u64(hdr + pack::header::kTableChecksumAt))
+    return Error::PackChecksumMismatch;
+
+  // Section layout: aligned, inside the file, ascending and non-overlapping.
+  pack::SectionEntry entries[pack::kMaxSections];
+  const pack::SectionEntry* tex_sec = nullptr;
+  const pack::SectionEntry* lvl_sec = nullptr;
+  const pack::SectionEntry* mip_sec = nullptr;
+  uint64_t cursor = table_offset + table_bytes;
+  for (uint32_t i = 0; i < section_count; ++i) {
+    pack::SectionEntry& s = entries[i];
+    s = parse_entry(table + i * pack::kSectionEntryBytes);
+    if (s.offset % pack::kSectionAlign != 0 || s.offset < cursor || s.bytes > file_bytes_ ||
+        s.offset > file_bytes_ - s.bytes || s.flags != 0 || s.reserved != 0)
+      return Error::PackCorrupt;
+    cursor = s.offset + s.bytes;
+    const pack::SectionEntry** slot = nullptr;
+    uint32_t want_item = 0;
+    switch (s.kind) {
+      case pack::kSectionTextures: slot = &tex_sec; want_item = pack::kTextureRecordBytes; break;
+      case pack::kSectionLevels: slot = &lvl_sec; want_item = pack::kLevelRecordBytes; break;
+      case pack::kSectionMipData: slot = &mip_sec; want_item = 1; break;
+      default: break;  // unknown kinds are checksummed and skipped
+    }
+    if (slot) {
+      if (*slot) return Error::PackCorrupt;  // a known section twice
+      if (s.item_bytes != want_item || uint64_t(s.item_count) * s.item_bytes != s.bytes)
+        return Error::PackCorrupt;
+      *slot = &s;
+    }
+  }
+  if (!tex_sec || !lvl_sec || !mip_sec) return Error::PackCorrupt;
+
+  // Every byte of the file is now checked once: padding zero, sections by checksum.
+  const size_t scope = arena.mark();
+  auto* chunk = static_cast<uint8_t*>(arena.allocate(kChunkBytes, 64));
+  if (!chunk) return Error::PackTooLarge;
+  uint64_t pos = table_offset + table_bytes;
+  for (uint32_t i = 0; i < section_count; ++i) {
+    const pack::SectionEntry& s = entries[i];
+    if (Error e = check_zero_range(src, pos, s.offset - pos, chunk); e != Error::Ok) return e;
+    uint64_t sum = 0;
+    if (Error e = checksum_range(src, s.offset, s.bytes, chunk, &sum); e != Error::Ok) return e;
+    if (sum != s.checksum) return Error::PackChecksumMismatch;
+    pos = s.offset + s.bytes;
+  }
+  if (Error e = check_zero_range(src, pos, file_bytes_ - pos, chunk); e != Error::Ok) return e;
+  arena.rewind(scope);
+
+  // Directory into the arena, bounded by the engine description.
+  texture_count_ = tex_sec->item_count;
+  level_count_ = lvl_sec->item_count;
+  if (texture_count_ == 0) return Error::PackCorrupt;
+  if (texture_count_ > desc.max_textures) return Error::PackTooLarge;
+  if (level_count_ > uint64_t(texture_count_) * pack::kMaxLevels) return Error::PackCorrupt;
+  textures_ = arena.allocate_array<pack::TextureRecord>(texture_count_);
+  levels_ = arena.allocate_array<pack::LevelRecord>(level_count_);
+  const size_t dctx_bytes = ZSTD_estimateDCtxSize();
+  void* dctx_mem = arena.allocate(dctx_bytes, 64);
+  if (!textures_ || !levels_ || !dctx_mem) return Error::PackTooLarge;
+  dctx_ = ZSTD_initStaticDCtx(dctx_mem, dctx_bytes);
+  if (!dctx_) return Error::PackTooLarge;
+
+  uint8_t rec[pack::kTextureRecordBytes];
+  uint32_t next_level = 0;
+  for (uint32_t i = 0; i < texture_count_; ++i) {
+    if (src.read(tex_sec->offset + uint64_t(i) * pack::kTextureRecordBytes, rec,
+                 pack::kTextureRecordBytes) != Error::Ok)
+      return Error::PackTruncated;
+    pack::TextureRecord& t = textures_[i];
+    parse_texture(rec, &t);
+    if (!name_ok(t.name) || t.width == 0 || t.height == 0 || t.width > pack::kMaxTextureDim ||
+        t.height > pack::kMaxTextureDim || t.format != pack::kFormatRgba8Srgb ||
+        (t.flags & ~1u) != 0 || t.level_count != pack::mip_level_count(t.width, t.height) ||
+        t.first_level != next_level || t.level_count > level_count_ - next_level)
+      return Error::PackCorrupt;
+    next_level += t.level_count;
+  }
+  if (next_level != level_count_) return Error::PackCorrupt;
+
+  mip_data_offset_ = mip_sec->offset;
+  mip_data_bytes_ = mip_sec->bytes;
+  uint64_t data_cursor = 0;
+  for (uint32_t i = 0; i < texture_count_; ++i) {
+    const pack::TextureRecord& t = textures_[i];
+    for (uint32_t l = 0; l < t.level_count; ++l) {
+      const uint32_t li = t.first_level + l;
+      if (src.read(lvl_sec->offset + uint64_t(li) * pack::kLevelRecordBytes, rec,
+                   pack::kLevelRecordBytes) != Error::Ok)
+        return Error::PackTruncated;
+      pack::LevelRecord& lv = levels_[li];
+      parse_level(rec, &lv);
+      bool ok = lv.width == pack::mip_dim(t.width, l) && lv.height == pack::mip_dim(t.height, l) &&
+                uint64_t(lv.raw_bytes) == uint64_t(lv.width) * lv.height * 4u &&
+                lv.stored_bytes > 0 && lv.stored_bytes <= ZSTD_compressBound(lv.raw_bytes) &&
+                lv.data_offset % pack::kLevelDataAlign == 0 && lv.data_offset >= data_cursor &&
+                lv.data_offset <= mip_data_bytes_ &&
+                lv.stored_bytes <= mip_data_bytes_ - lv.data_offset;
+      for (float m : lv.mean_linear) ok = ok && std::isfinite(m) && m >= 0.0f && m <= 1.0f;
+      if (!ok) return Error::PackCorrupt;
+      data_cursor = lv.data_offset + lv.stored_bytes;
+    }
+  }
+  return Error::Ok;
+}
+
+const pack::TextureRecord& PackReader::texture(uint32_t index) const {
+  TRIAGE_ASSERT(index < texture_count_, "texture index out of range");
+  return textures_[index];
+}
+
+const pack::LevelRecord& PackReader::level(uint32_t texture_index, uint32_t lvl) const {
+  const pack::TextureRecord& t = texture(texture_index);
+  TRIAGE_ASSERT(lvl < t.level_count, "level out of range");
+  return levels_[t.first_level + lvl];
+}
+
+int32_t PackReader::find_texture(const char* name) const {
+  for (uint32_t i = 0; i < texture_count_; ++i)
+    if (std::strncmp(textures_[i].name, name, pack::kNameBytes) == 0) return int32_t(i);
+  return -1;
+}
+
+uint64_t PackReader::subpyramid_bytes(uint32_t texture_index, uint32_t first_level) const {
+  const pack::TextureRecord& t = texture(texture_index);
+  uint64_t sum = 0;
+  for (uint32_t l = first_level; l < t.level_count; ++l) sum += levels_[t.first_level + l].raw_bytes;
+  return sum;
+}
+
+Error PackReader::read_level(uint32_t texture_index, uint32_t lvl, void* dst, size_t dst_bytes,
+                             LinearArena& scratch) {
+  if (!is_open()) return Error::PackNotOpen;
+  if (texture_index >= texture_count_ || lvl >= textures_[texture_index].level_count)
+    return Error::InvalidArgument;
+  const pack::LevelRecord& lv = level(texture_index, lvl);
+  if (dst == nullptr || dst_bytes < lv.raw_bytes) return Error::InvalidArgument;
+  ArenaScope scope(scratch);
+  void* buf = scratch.allocate(lv.stored_bytes, 16);
+  if (!buf) return Error::ArenaFull;
+  if (source_->read(mip_data_offset_ + lv.data_offset, buf, lv.stored_bytes) != Error::Ok)
+    return Error::FileReadFailed;
+  if (pack_checksum(buf, lv.stored_bytes) != lv.checksum) return Error::PackChecksumMismatch;
+  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) return Error::PackCorrupt;
+  const size_t got = ZSTD_decompressDCtx(dctx_, dst, lv.raw_bytes, buf, lv.stored_bytes);
+  if (ZSTD_isError(got)) return Error::DecompressFailed;
+  if (got != lv.raw_bytes) return Error::PackCorrupt;
+  return Error::Ok;
+}
+
+}  // namespace triage

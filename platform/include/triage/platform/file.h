@@ -1,0 +1,49 @@
+// Files: whole-file reads, a pread-backed ByteSource for streaming packs, and atomic
+// writes (temporary file in the same directory, fsync, rename, fsync of the directory) so
+// a crash or a full disk never leaves a half-written file at the destination.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "triage/byte_source.h"
+#include "triage/error.h"
+
+namespace triage::platform {
+
+// FileNotFound, FileReadFailed.
+Error read_file(const std::string& path, std::vector<uint8_t>& out);
+
+// Writes `bytes` to `path` atomically. On any failure the destination is untouched and the
+// temporary file removed. FileWriteFailed; `detail` (optional) gets strerror text.
+Error write_file_atomic(const std::string& path, const void* data, size_t bytes,
+                        std::string* detail = nullptr);
+
+// Test hook for the full-disk case: when set to N > 0, writes fail (ENOSPC) once N bytes
+// have been written in this process. 0 disables it. Read from TRIAGE_FAIL_WRITE_AFTER.
+void set_write_failure_after(uint64_t bytes);
+
+class FileSource final : public ByteSource {
+ public:
+  FileSource() = default;
+  ~FileSource() override;
+  FileSource(const FileSource&) = delete;
+  FileSource& operator=(const FileSource&) = delete;
+
+  Error open(const std::string& path);
+  void close();
+  uint64_t size() const override { return size_; }
+  Error read(uint64_t offset, void* dst, size_t bytes) override;
+
+ private:
+  int fd_ = -1;
+  uint64_t size_ = 0;
+};
+
+bool file_exists(const std::string& path);
+// Creates the directory and its parents; FileWriteFailed when it cannot.
+Error make_directories(const std::string& path);
+
+}  // namespace triage::platform

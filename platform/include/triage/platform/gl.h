@@ -1,0 +1,48 @@
+// Thin, checked GLES 3 helpers: shader programs, an offscreen render target (FBO) with
+// read-back, and texture storage for pack mip levels.
+#pragma once
+
+#include <GLES3/gl3.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "triage/error.h"
+#include "triage/platform/gl_check.h"
+
+namespace triage::platform {
+
+// Compiles and links; 0 with the driver's log in `log` on failure.
+GLuint build_program(const char* vertex_src, const char* fragment_src, std::string* log);
+
+// RGBA8 colour (sRGB-encoded when `srgb`) + 24-bit depth.
+class RenderTarget {
+ public:
+  ~RenderTarget() { destroy(); }
+  Error create(int width, int height, bool srgb = true);
+  void destroy();
+  void bind() const;
+  // Pixels as RGBA8, rows top-down (image order, as PNG wants).
+  Error read_rgba(std::vector<uint8_t>& out) const;
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  GLuint fbo_ = 0, color_ = 0, depth_ = 0;
+  int width_ = 0, height_ = 0;
+};
+
+}  // namespace triage::platform
+
+namespace triage::platform {
+
+// Immutable sRGB8_ALPHA8 storage for a resident sub-pyramid: `levels` levels whose finest
+// is width x height (METHOD.md §2: levels j..L of a texture). Trilinear, repeat. The GL
+// storage it allocates is exactly sum over levels of w*h*4 bytes.
+GLuint create_texture_storage(uint32_t width, uint32_t height, uint32_t levels);
+// Uploads one level (index within the storage, 0 = its finest) of RGBA8 texels.
+void upload_texture_level(GLuint texture, uint32_t level, uint32_t width, uint32_t height,
+                          const void* rgba);
+
+}  // namespace triage::platform

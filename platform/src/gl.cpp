@@ -1,0 +1,156 @@
+#include "triage/platform/gl.h"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace triage::platform {
+
+namespace {
+uint64_t g_gl_errors = 0;
+
+GLuint compile(GLenum type, const char* src, std::string* log) {
+  GLuint s = glCreateShader(type);
+  GL_CHECK(glShaderSource(s, 1, &src, nullptr));
+  GL_CHECK(glCompileShader(s));
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char buf[2048];
+    GLsizei n = 0;
+    glGetShaderInfoLog(s, sizeof buf, &n, buf);
+    if (log) *log = std::string(type == GL_VERTEX_SHADER ? "vertex: " : "fragment: ") + std::string(buf, size_t(n));
+    glDeleteShader(s);
+    return 0;
+  }
+  return s;
+}
+}  // namespace
+
+const char* gl_error_name(GLenum err) {
+  switch (err) {
+    case GL_NO_ERROR: return "GL_NO_ERROR";
+    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
+    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
+    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
+    default: return "GL_UNKNOWN_ERROR";
+  }
+}
+
+bool gl_check_error(const char* what, const char* file, int line) {
+  bool clean = true;
+  for (GLenum e; (e = glGetError()) != GL_NO_ERROR;) {
+    std::fprintf(stderr, "%s:%d: %s (0x%04x) after %s\n", file, line, gl_error_name(e), unsigned(e), what);
+    ++g_gl_errors;
+    clean = false;
+  }
+  return clean;
+}
+
+uint64_t gl_error_count() { return g_gl_errors; }
+
+GLuint build_program(const char* vertex_src, const char* fragment_src, std::string* log) {
+  GLuint vs = compile(GL_VERTEX_SHADER, vertex_src, log);
+  if (!vs) return 0;
+  GLuint fs = compile(GL_FRAGMENT_SHADER, fragment_src, log);
+  if (!fs) {
+    glDeleteShader(vs);
+    return 0;
+  }
+  GLuint p = glCreateProgram();
+  GL_CHECK(glAttachShader(p, vs));
+  GL_CHECK(glAttachShader(p, fs));
+  GL_CHECK(glLinkProgram(p));
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char buf[2048];
+    GLsizei n = 0;
+    glGetProgramInfoLog(p, sizeof buf, &n, buf);
+    if (log) *log = "link: " + std::string(buf, size_t(n));
+    glDeleteProgram(p);
+    return 0;
+  }
+  return p;
+}
+
+Error RenderTarget::create(int width, int height, bool srgb) {
+  destroy();
+  if (width <= 0 || height <= 0) return Error::InvalidArgument;
+  width_ = width;
+  height_ = height;
+  GL_CHECK(glGenFramebuffers(1, &fbo_));
+  GL_CHECK(glGenRenderbuffers(1, &color_));
+  GL_CHECK(glGenRenderbuffers(1, &depth_));
+  GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, color_));
+  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8, width, height));
+  GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, depth_));
+  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height));
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
+  GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color_));
+  GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_));
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  if (status != GL_FRAMEBUFFER_COMPLETE || !gl_check_error("RenderTarget::create", __FILE__, __LINE__)) {
+    destroy();
+    return Error::GlError;
+  }
+  GL_CHECK(glViewport(0, 0, width, height));
+  return Error::Ok;
+}
+
+void RenderTarget::destroy() {
+  if (fbo_) glDeleteFramebuffers(1, &fbo_);
+  if (color_) glDeleteRenderbuffers(1, &color_);
+  if (depth_) glDeleteRenderbuffers(1, &depth_);
+  fbo_ = color_ = depth_ = 0;
+  width_ = height_ = 0;
+}
+
+void RenderTarget::bind() const {
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
+  GL_CHECK(glViewport(0, 0, width_, height_));
+}
+
+Error RenderTarget::read_rgba(std::vector<uint8_t>& out) const {
+  if (!fbo_) return Error::InvalidArgument;
+  const size_t row = size_t(width_) * 4;
+  std::vector<uint8_t> raw(row * size_t(height_));
+  GL_CHECK(glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_));
+  GL_CHECK(glPixelStorei(GL_PACK_ALIGNMENT, 1));
+  GL_CHECK(glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, raw.data()));
+  if (!gl_check_error("glReadPixels", __FILE__, __LINE__)) return Error::GlError;
+  out.resize(raw.size());
+  for (int y = 0; y < height_; ++y)  // GL rows are bottom-up
+    std::copy_n(raw.data() + size_t(height_ - 1 - y) * row, row, out.data() + size_t(y) * row);
+  return Error::Ok;
+}
+
+}  // namespace triage::platform
+
+namespace triage::platform {
+
+GLuint create_texture_storage(uint32_t width, uint32_t height, uint32_t levels) {
+  GLuint tex = 0;
+  GL_CHECK(glGenTextures(1, &tex));
+  GL_CHECK(glBindTexture(GL_TEXTURE_2D, tex));
+  GL_CHECK(glTexStorage2D(GL_TEXTURE_2D, GLsizei(levels), GL_SRGB8_ALPHA8, GLsizei(width), GLsizei(height)));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, GLint(levels - 1)));
+  return tex;
+}
+
+void upload_texture_level(GLuint texture, uint32_t level, uint32_t width, uint32_t height,
+                          const void* rgba) {
+  GL_CHECK(glBindTexture(GL_TEXTURE_2D, texture));
+  GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
+  GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level), 0, 0, GLsizei(width), GLsizei(height), GL_RGBA,
+                           GL_UNSIGNED_BYTE, rgba));
+}
+
+}  // namespace triage::platform

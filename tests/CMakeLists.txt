@@ -1,0 +1,21 @@
+include(GoogleTest)
+
+add_library(triage_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(triage_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+function(triage_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE triage_cooklib triage_test_support GTest::gtest_main PkgConfig::STB)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  triage_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name})
+endfunction()
+
+triage_test(test_core test_core.cpp)
+triage_test(test_alloc test_alloc.cpp)
+triage_test(test_mip test_mip.cpp)
+triage_test(test_pack test_pack.cpp)
+triage_test(test_gl test_gl.cpp)
+triage_test(test_cli test_cli.cpp)
+target_compile_definitions(test_cli PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>")
+add_dependencies(test_cli triage-cook triage-run)

@@ -1,0 +1,128 @@
+// The tools as a user runs them: exit codes, messages, outputs on disk.
+#include <gtest/gtest.h>
+#include <stb_image_write.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+struct RunResult {
+  int status = -1;
+  std::string output;
+};
+
+// Runs build/bin/<args>, with `env` (VAR=value ...) set for it.
+RunResult run(const std::string& args, const std::string& env = "") {
+  const std::string cmd = (env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/triage-cli-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string operator/(const std::string& name) const { return (path / name).string(); }
+};
+}  // namespace
+
+TEST(CookCli, CooksImagesAndTheSameInputsGiveTheSameBytes) {
+  TempDir d;
+  const uint8_t rgb[] = {255, 0, 0, 0, 255, 0, 0, 0, 255, 9, 9, 9, 1, 2, 3, 200, 100, 50};
+  ASSERT_TRUE(stbi_write_png((d / "a.png").c_str(), 3, 2, 3, rgb, 9));
+  ASSERT_TRUE(stbi_write_bmp((d / "b.bmp").c_str(), 2, 3, 3, rgb));
+  RunResult r1 = run("triage-cook --texture " + (d / "a.png") + " --texture " + (d / "b.bmp") + " -o " + (d / "one.pack"));
+  ASSERT_EQ(r1.status, 0) << r1.output;
+  RunResult r2 = run("triage-cook --texture " + (d / "a.png") + " --texture " + (d / "b.bmp") + " -o " + (d / "two.pack"));
+  ASSERT_EQ(r2.status, 0) << r2.output;
+  EXPECT_EQ(slurp(d.path / "one.pack"), slurp(d.path / "two.pack"));
+  RunResult info = run("triage-cook --info " + (d / "one.pack"));
+  EXPECT_EQ(info.status, 0) << info.output;
+  EXPECT_NE(info.output.find("2 textures"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("3x2"), std::string::npos) << info.output;
+}
+
+TEST(CookCli, BadInputFailsWithItsErrorAndKeepsExistingOutput) {
+  TempDir d;
+  const uint8_t rgb[] = {1, 2, 3, 4, 5, 6};
+  ASSERT_TRUE(stbi_write_png((d / "ok.png").c_str(), 2, 1, 3, rgb, 6));
+  ASSERT_EQ(run("triage-cook --texture " + (d / "ok.png") + " -o " + (d / "out.pack")).status, 0);
+  const std::string good = slurp(d.path / "out.pack");
+
+  RunResult missing = run("triage-cook --texture " + (d / "nope.png") + " -o " + (d / "out.pack"));
+  EXPECT_EQ(missing.status, 1);
+  EXPECT_NE(missing.output.find("FileNotFound"), std::string::npos) << missing.output;
+
+  std::ofstream(d.path / "junk.png") << "this is not an image";
+  RunResult junk = run("triage-cook --texture " + (d / "junk.png") + " -o " + (d / "out.pack"));
+  EXPECT_EQ(junk.status, 1);
+  EXPECT_NE(junk.output.find("ImageDecodeFailed"), std::string::npos) << junk.output;
+  EXPECT_EQ(slurp(d.path / "out.pack"), good) << "a failed cook never touches the existing pack";
+
+  RunResult usage = run("triage-cook --size -3 builtin:textures -o " + (d / "x.pack"));
+  EXPECT_EQ(usage.status, 2) << usage.output;
+  RunResult nowhere = run("triage-cook --texture " + (d / "ok.png") + " -o /nonexistent-dir/x.pack");
+  EXPECT_EQ(nowhere.status, 1);
+  EXPECT_NE(nowhere.output.find("FileWriteFailed"), std::string::npos) << nowhere.output;
+}
+
+TEST(CookCli, FullDiskLeavesNoPartialPack) {
+  TempDir d;
+  const uint8_t rgb[] = {1, 2, 3, 4, 5, 6};
+  ASSERT_TRUE(stbi_write_png((d / "ok.png").c_str(), 2, 1, 3, rgb, 6));
+  ASSERT_EQ(run("triage-cook --texture " + (d / "ok.png") + " -o " + (d / "out.pack")).status, 0);
+  const std::string good = slurp(d.path / "out.pack");
+  RunResult full = run("triage-cook builtin:textures --size 16 -o " + (d / "out.pack"), "TRIAGE_FAIL_WRITE_AFTER=100");
+  EXPECT_EQ(full.status, 1) << full.output;
+  EXPECT_NE(full.output.find("No space left"), std::string::npos) << full.output;
+  EXPECT_EQ(slurp(d.path / "out.pack"), good);
+  for (const auto& e : fs::directory_iterator(d.path))
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << "temporary left behind: " << e.path();
+}
+
+TEST(RunCli, RendersHeadlessAndReportsTheRenderer) {
+  TempDir d;
+  ASSERT_EQ(run("triage-cook builtin:textures --size 64 -o " + (d / "t.pack")).status, 0);
+  RunResult r = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "out") + " --width 320 --height 240");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("GL_RENDERER:"), std::string::npos);
+  EXPECT_TRUE(fs::exists(d.path / "out" / "contact.png"));
+  const std::string summary = slurp(d.path / "out" / "summary.json");
+  EXPECT_NE(summary.find("\"renderer\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"textures\": 9"), std::string::npos) << summary;
+}
+
+TEST(RunCli, BadPackAndImpossibleBudgetAreNamed) {
+  TempDir d;
+  std::ofstream(d.path / "bad.pack") << std::string(200, 'x');
+  RunResult bad = run("triage-run --pack " + (d / "bad.pack") + " --out " + (d / "o"));
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.output.find("PackBadMagic"), std::string::npos) << bad.output;
+  ASSERT_EQ(run("triage-cook builtin:textures --size 256 -o " + (d / "t.pack")).status, 0);
+  RunResult small = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o") + " --texture-pool-mib 1");
+  EXPECT_EQ(small.status, 1);
+  EXPECT_NE(small.output.find("TexturePoolFull"), std::string::npos) << small.output;
+  RunResult neg = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o") + " --texture-pool-mib -4");
+  EXPECT_EQ(neg.status, 2);
+}

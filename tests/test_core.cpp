@@ -1,0 +1,389 @@
+// Foundation: arena, pools, budgets, containers, scheduler, engine description.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <unordered_map>
+#include <vector>
+
+#include "triage/arena.h"
+#include "triage/budget.h"
+#include "triage/containers.h"
+#include "triage/engine_core.h"
+#include "triage/engine_desc.h"
+#include "triage/pool.h"
+#include "triage/scheduler.h"
+
+using namespace triage;
+
+namespace {
+struct FakeClock {
+  uint64_t t = 0;
+  static uint64_t now(void* self) { return static_cast<FakeClock*>(self)->t; }
+  Clock clock() { return Clock{&FakeClock::now, this}; }
+};
+}  // namespace
+
+TEST(Arena, AlignsAndRefusesWhenFull) {
+  alignas(64) uint8_t mem[256];
+  LinearArena a(mem, sizeof mem);
+  void* p = a.allocate(1, 1);
+  ASSERT_NE(p, nullptr);
+  void* q = a.allocate(8, 64);
+  ASSERT_NE(q, nullptr);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(q) % 64, 0u);
+  EXPECT_EQ(a.used(), 72u);
+  const size_t before = a.used();
+  EXPECT_EQ(a.allocate(1000), nullptr) << "a full arena returns nullptr";
+  EXPECT_EQ(a.used(), before) << "a failed allocation changes nothing";
+  EXPECT_NE(a.allocate(a.remaining(), 1), nullptr) << "exactly the remaining bytes fit";
+  EXPECT_EQ(a.remaining(), 0u);
+  EXPECT_EQ(a.allocate(1, 1), nullptr);
+  a.reset();
+  EXPECT_EQ(a.used(), 0u);
+  EXPECT_EQ(a.peak(), 256u) << "the peak survives a reset";
+}
+
+TEST(Arena, ScopeRewinds) {
+  alignas(16) uint8_t mem[1024];
+  LinearArena a(mem, sizeof mem);
+  ASSERT_NE(a.allocate(100), nullptr);
+  const size_t outer = a.used();
+  {
+    ArenaScope s(a);
+    ASSERT_NE(a.allocate(500), nullptr);
+    EXPECT_GT(a.used(), outer);
+  }
+  EXPECT_EQ(a.used(), outer);
+}
+
+TEST(Arena, ArrayIsValueInitialisedAndOverflowSafe) {
+  alignas(16) uint8_t mem[1024];
+  std::fill(std::begin(mem), std::end(mem), uint8_t(0xAB));
+  LinearArena a(mem, sizeof mem);
+  int* v = a.allocate_array<int>(16);
+  ASSERT_NE(v, nullptr);
+  for (int i = 0; i < 16; ++i) EXPECT_EQ(v[i], 0);
+  EXPECT_EQ(a.allocate_array<uint64_t>(SIZE_MAX / 4), nullptr) << "size overflow is refused";
+}
+
+struct Thing {
+  int value = 0;
+};
+struct ThingTag {};
+
+TEST(Pool, PoolOfThreeRejectsTheFourth) {
+  alignas(16) uint8_t mem[4096];
+  LinearArena a(mem, sizeof mem);
+  Pool<Thing, ThingTag> pool;
+  ASSERT_EQ(pool.init(a, 3), Error::Ok);
+  Result<Handle<ThingTag>> h[4];
+  for (int i = 0; i < 3; ++i) {
+    h[i] = pool.acquire();
+    ASSERT_TRUE(h[i].ok());
+    EXPECT_TRUE(h[i].value.valid());
+  }
+  h[3] = pool.acquire();
+  EXPECT_EQ(h[3].error, Error::PoolFull);
+  EXPECT_FALSE(h[3].value.valid()) << "a full pool gives the invalid handle";
+  EXPECT_EQ(pool.live(), 3u);
+}
+
+TEST(Pool, ReuseBumpsGenerationAndStaleHandleIsRejected) {
+  alignas(16) uint8_t mem[4096];
+  LinearArena a(mem, sizeof mem);
+  Pool<Thing, ThingTag> pool;
+  ASSERT_EQ(pool.init(a, 1), Error::Ok);
+  const Handle<ThingTag> first = pool.acquire().value;
+  pool.get(first)->value = 7;
+  ASSERT_EQ(pool.release(first), Error::Ok);
+  const Handle<ThingTag> second = pool.acquire().value;
+  EXPECT_EQ(first.slot(), second.slot()) << "the freed slot is reused";
+  EXPECT_EQ(second.generation(), first.generation() + 1);
+  EXPECT_NE(first, second);
+  EXPECT_EQ(pool.get(first), nullptr) << "a stale handle is never dereferenced";
+  EXPECT_EQ(pool.release(first), Error::StaleHandle);
+  ASSERT_NE(pool.get(second), nullptr);
+  EXPECT_EQ(pool.get(second)->value, 0) << "a reused slot starts fresh";
+  EXPECT_EQ(pool.get(Handle<ThingTag>{}), nullptr) << "handle 0 is invalid";
+  EXPECT_EQ(pool.release(second), Error::Ok);
+  EXPECT_EQ(pool.release(second), Error::StaleHandle) << "double release is caught";
+}
+
+TEST(Pool, GenerationWrapsWithoutProducingHandleZero) {
+  alignas(16) uint8_t mem[4096];
+  LinearArena a(mem, sizeof mem);
+  Pool<Thing, ThingTag> pool;
+  ASSERT_EQ(pool.init(a, 1), Error::Ok);
+  for (int i = 0; i < 70000; ++i) {
+    Handle<ThingTag> h = pool.acquire().value;
+    ASSERT_TRUE(h.valid());
+    ASSERT_NE(h.generation(), 0u);
+    ASSERT_EQ(pool.release(h), Error::Ok);
+  }
+}
+
+TEST(Pool, InitRefusesImpossibleSizes) {
+  alignas(16) uint8_t mem[64];
+  LinearArena a(mem, sizeof mem);
+  Pool<Thing, ThingTag> pool;
+  EXPECT_EQ(pool.init(a, 0), Error::InvalidArgument);
+  EXPECT_EQ(pool.init(a, 70000), Error::InvalidArgument);
+  EXPECT_EQ(pool.init(a, 1000), Error::ArenaFull);
+}
+
+TEST(Budget, TakeOverLimitFailsAndLeavesStateUnchanged) {
+  Budget b("texture_pool_bytes", 100, Error::TexturePoolFull);
+  EXPECT_EQ(b.take(60), Error::Ok);
+  EXPECT_EQ(b.take(41), Error::TexturePoolFull);
+  EXPECT_EQ(b.used(), 60u);
+  EXPECT_EQ(b.peak(), 60u);
+  EXPECT_EQ(b.take(40), Error::Ok) << "exactly the limit fits";
+  EXPECT_EQ(b.used(), 100u);
+  EXPECT_EQ(b.take(1), Error::TexturePoolFull);
+  EXPECT_EQ(b.take(UINT64_MAX), Error::TexturePoolFull) << "no overflow on a huge take";
+  b.give(70);
+  EXPECT_EQ(b.used(), 30u);
+  EXPECT_EQ(b.peak(), 100u) << "the peak is kept";
+  EXPECT_STREQ(b.name(), "texture_pool_bytes");
+}
+
+TEST(Budget, PerFrameResetKeepsPeak) {
+  Budget up("upload_bytes_per_frame", 10, Error::UploadBudgetExceeded);
+  EXPECT_EQ(up.take(9), Error::Ok);
+  up.reset_use();
+  EXPECT_EQ(up.used(), 0u);
+  EXPECT_EQ(up.peak(), 9u);
+  EXPECT_EQ(up.take(11), Error::UploadBudgetExceeded);
+}
+
+TEST(FixedArray, RefusesPastCapacity) {
+  alignas(16) uint8_t mem[1024];
+  LinearArena a(mem, sizeof mem);
+  FixedArray<int> v;
+  ASSERT_EQ(v.init(a, 3), Error::Ok);
+  EXPECT_EQ(v.push_back(1), Error::Ok);
+  EXPECT_EQ(v.push_back(2), Error::Ok);
+  EXPECT_EQ(v.push_back(3), Error::Ok);
+  EXPECT_EQ(v.push_back(4), Error::ContainerFull);
+  EXPECT_EQ(v.size(), 3u);
+  v.swap_remove(0);
+  EXPECT_EQ(v.size(), 2u);
+  EXPECT_EQ(v[0], 3);
+}
+
+TEST(BinaryHeap, PopsInOrderAgainstSort) {
+  alignas(16) uint8_t mem[1 << 16];
+  LinearArena a(mem, sizeof mem);
+  BinaryHeap<int> h;
+  ASSERT_EQ(h.init(a, 1000), Error::Ok);
+  std::mt19937 rng(3);
+  std::vector<int> ref;
+  for (int i = 0; i < 1000; ++i) {
+    const int v = int(rng() % 500);
+    ASSERT_EQ(h.push(v), Error::Ok);
+    ref.push_back(v);
+  }
+  EXPECT_EQ(h.push(1), Error::ContainerFull);
+  std::sort(ref.begin(), ref.end(), std::greater<int>());
+  for (int v : ref) ASSERT_EQ(h.pop(), v);
+  EXPECT_TRUE(h.empty());
+}
+
+TEST(BinaryHeap, CustomOrderGivesMinHeap) {
+  alignas(16) uint8_t mem[4096];
+  LinearArena a(mem, sizeof mem);
+  BinaryHeap<float, std::greater<float>> h;
+  ASSERT_EQ(h.init(a, 8), Error::Ok);
+  for (float v : {3.f, 1.f, 2.f}) ASSERT_EQ(h.push(v), Error::Ok);
+  EXPECT_EQ(h.pop(), 1.f);
+  EXPECT_EQ(h.pop(), 2.f);
+}
+
+TEST(HashMap, MatchesStdUnorderedMapUnderChurn) {
+  std::vector<uint8_t> mem(1 << 20);
+  LinearArena a(mem.data(), mem.size());
+  HashMap<uint32_t, uint32_t> m;
+  ASSERT_EQ(m.init(a, 500), Error::Ok);
+  std::unordered_map<uint32_t, uint32_t> ref;
+  std::mt19937 rng(7);
+  for (int i = 0; i < 20000; ++i) {
+    const uint32_t k = rng() % 700;
+    if (rng() % 3 == 0) {
+      EXPECT_EQ(m.erase(k), ref.erase(k) == 1);
+    } else if (ref.size() < 500 || ref.count(k)) {
+      ASSERT_EQ(m.insert(k, uint32_t(i)), Error::Ok);
+      ref[k] = uint32_t(i);
+    }
+    ASSERT_EQ(m.size(), ref.size());
+  }
+  for (uint32_t k = 0; k < 700; ++k) {
+    const uint32_t* v = m.find(k);
+    auto it = ref.find(k);
+    ASSERT_EQ(v != nullptr, it != ref.end()) << "key " << k;
+    if (v) {
+      EXPECT_EQ(*v, it->second);
+    }
+  }
+}
+
+TEST(HashMap, RefusesInsertPastCapacity) {
+  std::vector<uint8_t> mem(1 << 16);
+  LinearArena a(mem.data(), mem.size());
+  HashMap<uint64_t, int> m;
+  ASSERT_EQ(m.init(a, 10), Error::Ok);
+  size_t inserted = 0;
+  Error last = Error::Ok;
+  for (uint64_t k = 0; k < 1000 && last == Error::Ok; ++k) {
+    last = m.insert(k, 1);
+    if (last == Error::Ok) ++inserted;
+  }
+  EXPECT_EQ(last, Error::ContainerFull);
+  EXPECT_GE(inserted, 10u);
+  EXPECT_EQ(inserted, m.max_items());
+  EXPECT_EQ(m.insert(0, 5), Error::Ok) << "overwriting an existing key still works when full";
+  EXPECT_EQ(*m.find(0), 5);
+}
+
+namespace {
+// Wants `units` units of work, each costing `unit_ns` of fake time.
+struct CountingTask : TimeSliceTask {
+  FakeClock* clock;
+  int units;
+  uint64_t unit_ns;
+  int steps = 0;
+  CountingTask(FakeClock* c, int u, uint64_t ns) : clock(c), units(u), unit_ns(ns) {}
+  TaskStatus step(const SliceContext& ctx) override {
+    ++steps;
+    do {
+      clock->t += unit_ns;
+      if (--units == 0) return TaskStatus::Done;
+    } while (ctx.has_time());
+    return TaskStatus::Continue;
+  }
+};
+}  // namespace
+
+TEST(Scheduler, TaskThatWantsTenSlicesGetsTenFrames) {
+  FakeClock fc;
+  TimeSliceScheduler s;
+  s.init(fc.clock(), 1000);
+  CountingTask t(&fc, 10, 1000);  // each unit is a whole slice
+  ASSERT_EQ(s.add(&t), Error::Ok);
+  int frames = 0;
+  while (s.active_tasks() > 0 && frames < 100) {
+    s.run_frame();
+    ++frames;
+  }
+  EXPECT_EQ(frames, 10);
+  EXPECT_EQ(t.steps, 10);
+  EXPECT_EQ(s.stats().overrun_frames, 0u);
+  EXPECT_EQ(s.stats().max_frame_ns, 1000u);
+}
+
+TEST(Scheduler, CheapUnitsShareOneSliceAndTimeIsCapped) {
+  FakeClock fc;
+  TimeSliceScheduler s;
+  s.init(fc.clock(), 1000);
+  CountingTask t(&fc, 35, 100);  // 10 units fit a slice
+  ASSERT_EQ(s.add(&t), Error::Ok);
+  int frames = 0;
+  while (s.active_tasks() > 0) {
+    s.run_frame();
+    ++frames;
+    EXPECT_LE(s.stats().last_frame_ns, 1000u);
+  }
+  EXPECT_EQ(frames, 4);  // 10 + 10 + 10 + 5
+}
+
+TEST(Scheduler, SecondTaskRunsNextFrameWhenFirstUsesTheSlice) {
+  FakeClock fc;
+  TimeSliceScheduler s;
+  s.init(fc.clock(), 1000);
+  CountingTask a(&fc, 100, 1000), b(&fc, 100, 1000);
+  ASSERT_EQ(s.add(&a), Error::Ok);
+  ASSERT_EQ(s.add(&b), Error::Ok);
+  for (int f = 0; f < 10; ++f) s.run_frame();
+  EXPECT_EQ(a.steps, 5) << "round robin: the tasks alternate";
+  EXPECT_EQ(b.steps, 5);
+  EXPECT_EQ(s.stats().overrun_frames, 0u);
+}
+
+TEST(Scheduler, UnitLongerThanSliceIsMeasuredAsOverrun) {
+  FakeClock fc;
+  TimeSliceScheduler s;
+  s.init(fc.clock(), 1000);
+  CountingTask t(&fc, 2, 5000);
+  ASSERT_EQ(s.add(&t), Error::Ok);
+  s.run_frame();
+  EXPECT_EQ(s.stats().overrun_frames, 1u);
+  EXPECT_EQ(s.stats().last_frame_ns, 5000u);
+}
+
+TEST(Scheduler, RefusesSeventeenthTask) {
+  FakeClock fc;
+  TimeSliceScheduler s;
+  s.init(fc.clock(), 1000);
+  std::vector<CountingTask> tasks(TimeSliceScheduler::kMaxTasks + 1, CountingTask(&fc, 1, 1));
+  for (uint32_t i = 0; i < TimeSliceScheduler::kMaxTasks; ++i) ASSERT_EQ(s.add(&tasks[i]), Error::Ok);
+  EXPECT_EQ(s.add(&tasks.back()), Error::SchedulerFull);
+  EXPECT_EQ(s.add(nullptr), Error::InvalidArgument);
+}
+
+TEST(EngineDesc, ZeroMeansDocumentedDefault) {
+  Result<EngineDesc> d = resolve_desc(EngineDesc{});
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d.value.texture_pool_bytes, EngineLimits::kDefaultTexturePoolBytes);
+  EXPECT_EQ(d.value.upload_bytes_per_frame, EngineLimits::kDefaultUploadBytesPerFrame);
+  EXPECT_EQ(d.value.envmap_slots, EngineLimits::kDefaultEnvmapSlots);
+  EXPECT_EQ(d.value.max_elements, EngineLimits::kDefaultMaxElements);
+  EXPECT_EQ(d.value.frame_arena_bytes, EngineLimits::kDefaultFrameArenaBytes);
+  EXPECT_EQ(d.value.allocator_slice_us, EngineLimits::kDefaultAllocatorSliceUs);
+}
+
+TEST(EngineDesc, AbsurdValuesAreRefused) {
+  EngineDesc d;
+  d.texture_pool_bytes = EngineLimits::kMaxTexturePoolBytes + 1;
+  EXPECT_EQ(resolve_desc(d).error, Error::InvalidDescription);
+  d = {};
+  d.envmap_slots = 100000;
+  EXPECT_EQ(resolve_desc(d).error, Error::InvalidDescription);
+  d = {};
+  d.frame_arena_bytes = 16;
+  EXPECT_EQ(resolve_desc(d).error, Error::InvalidDescription);
+  d = {};
+  d.max_textures = 70000;
+  EXPECT_EQ(resolve_desc(d).error, Error::InvalidDescription);
+}
+
+TEST(EngineCore, InitSizesArenasAndBudgets) {
+  FakeClock fc;
+  EngineDesc d;
+  d.texture_pool_bytes = 1 << 20;
+  d.frame_arena_bytes = 128 << 10;
+  d.persistent_arena_bytes = 2 << 20;
+  d.envmap_slots = 3;
+  EngineCore e;
+  ASSERT_EQ(e.init(d, fc.clock()), Error::Ok);
+  EXPECT_EQ(e.frame_arena().capacity(), 128u << 10);
+  EXPECT_EQ(e.persistent_arena().capacity(), 2u << 20);
+  EXPECT_EQ(e.texture_pool().limit(), 1u << 20);
+  EXPECT_EQ(e.envmap_slots().limit(), 3u);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(e.envmap_slots().take(1), Error::Ok);
+  EXPECT_EQ(e.envmap_slots().take(1), Error::EnvmapSlotsFull);
+  EXPECT_EQ(e.init(d, fc.clock()), Error::InvalidArgument) << "initialise once";
+  ASSERT_NE(e.frame_arena().allocate(1000), nullptr);
+  ASSERT_EQ(e.upload().take(10), Error::Ok);
+  e.begin_frame();
+  EXPECT_EQ(e.frame_arena().used(), 0u);
+  EXPECT_EQ(e.upload().used(), 0u);
+}
+
+TEST(Errors, EveryCodeHasNameAndMessage) {
+  EXPECT_STREQ(error_name(Error::PackTruncated), "PackTruncated");
+  EXPECT_STREQ(error_name(Error::TexturePoolFull), "TexturePoolFull");
+  for (int i = 0; i <= int(Error::GlError); ++i) {
+    EXPECT_STRNE(error_name(Error(i)), "UnknownError");
+    EXPECT_GT(std::string(error_message(Error(i))).size(), 5u);
+  }
+}

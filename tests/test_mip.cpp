@@ -1,0 +1,196 @@
+// Mip chains, sRGB conversion and image import.
+#include <gtest/gtest.h>
+#include <stb_image_write.h>
+
+#include <cmath>
+#include <cstring>
+#include <cstdio>
+#include <filesystem>
+
+#include "image_import.h"
+#include "support/test_images.h"
+#include "triage/color.h"
+#include "triage/mip.h"
+#include "triage/pack_format.h"
+
+using namespace triage;
+
+namespace {
+ImageF grey(uint32_t w, uint32_t h, std::initializer_list<float> values) {
+  ImageF img(w, h);
+  size_t i = 0;
+  for (float v : values) {
+    for (int c = 0; c < 3; ++c) img.texels[i * 4 + c] = v;
+    img.texels[i * 4 + 3] = 1.0f;
+    ++i;
+  }
+  return img;
+}
+}  // namespace
+
+TEST(Color, Srgb8RoundTripsExactly) {
+  const float* lut = srgb8_to_linear_table();
+  for (int i = 0; i < 256; ++i) EXPECT_EQ(linear_to_srgb8(lut[i]), i) << "code " << i;
+  EXPECT_NEAR(srgb_to_linear(0.5f), 0.214041f, 1e-5f);
+  EXPECT_NEAR(linear_to_srgb(0.214041f), 0.5f, 1e-5f);
+}
+
+TEST(Mip, HandComputedPowerOfTwo) {
+  // 4x2 -> 2x1 -> 1x1, box filter in linear light.
+  const ImageF l0 = grey(4, 2, {0.0f, 0.2f, 0.4f, 0.6f,  //
+                                0.2f, 0.2f, 1.0f, 0.2f});
+  const std::vector<ImageF> chain = build_mip_chain(l0);
+  ASSERT_EQ(chain.size(), 3u);
+  EXPECT_EQ(chain[1].width, 2u);
+  EXPECT_EQ(chain[1].height, 1u);
+  EXPECT_NEAR(chain[1].at(0, 0)[0], (0.0f + 0.2f + 0.2f + 0.2f) / 4, 1e-6f);
+  EXPECT_NEAR(chain[1].at(1, 0)[0], (0.4f + 0.6f + 1.0f + 0.2f) / 4, 1e-6f);
+  EXPECT_NEAR(chain[2].at(0, 0)[0], (0.15f + 0.55f) / 2, 1e-6f);
+  EXPECT_EQ(chain[2].width, 1u);
+}
+
+TEST(Mip, HandComputedOddSizeUsesAreaWeights) {
+  // 5 -> 2 on one axis: texel 0 covers source [0, 2.5): weights 0.4, 0.4, 0.2.
+  const ImageF l0 = grey(5, 1, {1.0f, 0.0f, 0.5f, 0.0f, 0.25f});
+  const ImageF l1 = downsample(l0);
+  ASSERT_EQ(l1.width, 2u);
+  ASSERT_EQ(l1.height, 1u);
+  EXPECT_NEAR(l1.at(0, 0)[0], 0.4f * 1.0f + 0.4f * 0.0f + 0.2f * 0.5f, 1e-6f);
+  EXPECT_NEAR(l1.at(1, 0)[0], 0.2f * 0.5f + 0.4f * 0.0f + 0.4f * 0.25f, 1e-6f);
+  // 3 -> 1: the three texels equally.
+  const ImageF l2 = downsample(grey(3, 1, {0.3f, 0.6f, 0.9f}));
+  EXPECT_NEAR(l2.at(0, 0)[0], 0.6f, 1e-6f);
+}
+
+TEST(Mip, NonPowerOfTwoChainSizesAndMeanPreserved) {
+  const ImageF l0 = test::random_image(155, 23, 5);
+  const std::vector<ImageF> chain = build_mip_chain(l0);
+  const uint32_t expect[][2] = {{155, 23}, {77, 11}, {38, 5}, {19, 2}, {9, 1}, {4, 1}, {2, 1}, {1, 1}};
+  ASSERT_EQ(chain.size(), std::size(expect));
+  ASSERT_EQ(chain.size(), pack::mip_level_count(155, 23));
+  float m0[4];
+  mean_rgba(l0, m0);
+  for (size_t l = 0; l < chain.size(); ++l) {
+    EXPECT_EQ(chain[l].width, expect[l][0]);
+    EXPECT_EQ(chain[l].height, expect[l][1]);
+    float m[4];
+    mean_rgba(chain[l], m);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(m[c], m0[c], 2e-4f) << "level " << l << " keeps the mean";
+  }
+  EXPECT_EQ(pack::mip_level_count(1024, 704), 11u);
+}
+
+TEST(Mip, TransparentTexelsDoNotBleedColour) {
+  ImageF img(2, 1);
+  float* a = img.at(0, 0);
+  a[0] = 1;
+  a[1] = 0;
+  a[2] = 0;
+  a[3] = 1;  // opaque red
+  float* b = img.at(1, 0);
+  b[0] = 0;
+  b[1] = 1;
+  b[2] = 0;
+  b[3] = 0;  // fully transparent green
+  const ImageF l1 = downsample(img);
+  EXPECT_NEAR(l1.at(0, 0)[0], 1.0f, 1e-6f);
+  EXPECT_NEAR(l1.at(0, 0)[1], 0.0f, 1e-6f);
+  EXPECT_NEAR(l1.at(0, 0)[3], 0.5f, 1e-6f);
+}
+
+namespace {
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/triage-test-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+}  // namespace
+
+TEST(ImageImport, EveryFormatAndChannelCount) {
+  TempDir dir;
+  // A 3x2 image: code values chosen so that 8-bit decode is exact.
+  const uint8_t rgba[] = {255, 0, 0, 255, 0, 255, 0, 128, 0, 0, 255, 0,
+                          10, 20, 30, 255, 128, 128, 128, 255, 255, 255, 255, 255};
+  uint8_t grey1[6], grey2[12], rgb[18];
+  for (int i = 0; i < 6; ++i) {
+    grey1[i] = rgba[i * 4 + 1];
+    grey2[i * 2] = rgba[i * 4 + 1];
+    grey2[i * 2 + 1] = rgba[i * 4 + 3];
+    for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = rgba[i * 4 + c];
+  }
+  ASSERT_TRUE(stbi_write_png(dir.file("g.png").c_str(), 3, 2, 1, grey1, 3));
+  ASSERT_TRUE(stbi_write_png(dir.file("ga.png").c_str(), 3, 2, 2, grey2, 6));
+  ASSERT_TRUE(stbi_write_png(dir.file("rgb.png").c_str(), 3, 2, 3, rgb, 9));
+  ASSERT_TRUE(stbi_write_png(dir.file("rgba.png").c_str(), 3, 2, 4, rgba, 12));
+  ASSERT_TRUE(stbi_write_bmp(dir.file("rgb.bmp").c_str(), 3, 2, 3, rgb));
+  ASSERT_TRUE(stbi_write_tga(dir.file("rgba.tga").c_str(), 3, 2, 4, rgba));
+  ASSERT_TRUE(stbi_write_jpg(dir.file("rgb.jpg").c_str(), 3, 2, 3, rgb, 95));
+  const float* lut = srgb8_to_linear_table();
+
+  auto load = [&](const char* name, int want_channels) {
+    ImageF img;
+    cook::ImportInfo info;
+    std::string detail;
+    EXPECT_EQ(cook::load_image(dir.file(name), img, &info, &detail), Error::Ok) << name << ": " << detail;
+    EXPECT_EQ(img.width, 3u);
+    EXPECT_EQ(img.height, 2u);
+    EXPECT_EQ(info.channels_in_file, want_channels) << name;
+    return img;
+  };
+  const ImageF g = load("g.png", 1);
+  const ImageF ga = load("ga.png", 2);
+  const ImageF c3 = load("rgb.png", 3);
+  const ImageF c4 = load("rgba.png", 4);
+  const ImageF bmp = load("rgb.bmp", 3);
+  const ImageF tga = load("rgba.tga", 4);
+  const ImageF jpg = load("rgb.jpg", 3);
+  for (int i = 0; i < 6; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_FLOAT_EQ(g.texels[i * 4 + c], lut[rgba[i * 4 + 1]]) << "grey replicated";
+      EXPECT_FLOAT_EQ(ga.texels[i * 4 + c], lut[rgba[i * 4 + 1]]);
+      EXPECT_FLOAT_EQ(c3.texels[i * 4 + c], lut[rgba[i * 4 + c]]) << "sRGB decoded to linear";
+      EXPECT_FLOAT_EQ(c4.texels[i * 4 + c], lut[rgba[i * 4 + c]]);
+      EXPECT_FLOAT_EQ(bmp.texels[i * 4 + c], lut[rgba[i * 4 + c]]);
+      EXPECT_FLOAT_EQ(tga.texels[i * 4 + c], lut[rgba[i * 4 + c]]);
+      EXPECT_NEAR(jpg.texels[i * 4 + c], lut[rgba[i * 4 + c]], 0.25f) << "lossy, but the right image";
+    }
+    EXPECT_FLOAT_EQ(g.texels[i * 4 + 3], 1.0f);
+    EXPECT_FLOAT_EQ(ga.texels[i * 4 + 3], float(rgba[i * 4 + 3]) / 255.0f) << "alpha stays linear";
+    EXPECT_FLOAT_EQ(c4.texels[i * 4 + 3], float(rgba[i * 4 + 3]) / 255.0f);
+    EXPECT_FLOAT_EQ(c3.texels[i * 4 + 3], 1.0f);
+  }
+}
+
+TEST(ImageImport, BadInputGetsSpecificErrors) {
+  TempDir dir;
+  ImageF img;
+  std::string detail;
+  EXPECT_EQ(cook::load_image(dir.file("missing.png"), img, nullptr, &detail), Error::FileNotFound);
+  const uint8_t junk[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+  EXPECT_EQ(cook::decode_image(junk, sizeof junk, img, nullptr, &detail), Error::ImageDecodeFailed);
+  EXPECT_FALSE(detail.empty());
+  EXPECT_EQ(cook::decode_image(junk, 0, img, nullptr, &detail), Error::ImageDecodeFailed);
+  // A BMP header claiming 20000 x 20000 is refused before decoding.
+  std::vector<uint8_t> bmp;
+  const uint8_t rgb[3] = {1, 2, 3};
+  stbi_write_bmp_to_func([](void* ctx, void* d, int n) {
+    auto* v = static_cast<std::vector<uint8_t>*>(ctx);
+    v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
+  }, &bmp, 1, 1, 3, rgb);
+  ASSERT_GT(bmp.size(), 26u);
+  const int32_t big = 20000;
+  std::memcpy(&bmp[18], &big, 4);
+  std::memcpy(&bmp[22], &big, 4);
+  EXPECT_EQ(cook::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
+  // A truncated PNG.
+  std::vector<uint8_t> png;
+  stbi_write_png_to_func([](void* ctx, void* d, int n) {
+    auto* v = static_cast<std::vector<uint8_t>*>(ctx);
+    v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
+  }, &png, 1, 1, 3, rgb, 3);
+  EXPECT_EQ(cook::decode_image(png.data(), png.size() / 2, img, nullptr, &detail), Error::ImageDecodeFailed);
+}

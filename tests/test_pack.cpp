@@ -1,0 +1,190 @@
+// The pack: round trip, truncation, corruption, versions, limits, determinism.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "support/test_images.h"
+#include "triage/bytes.h"
+#include "triage/mip.h"
+#include "triage/pack_reader.h"
+
+using namespace triage;
+
+namespace {
+struct Loaded {
+  std::vector<uint8_t> arena_mem = std::vector<uint8_t>(4 << 20);
+  LinearArena arena{arena_mem.data(), arena_mem.size()};
+  EngineDesc desc = resolve_desc(EngineDesc{}).value;
+  PackReader reader;
+};
+
+Error open_bytes(const std::vector<uint8_t>& bytes, Loaded& l) {
+  MemorySource src(bytes.data(), bytes.size());
+  const Error e = l.reader.open(src, l.arena, l.desc);
+  l.reader.close();
+  return e;
+}
+
+void fix_header_checksum(std::vector<uint8_t>& b) {
+  bytes::store_u64(b.data() + pack::header::kHeaderChecksumAt,
+                   pack_checksum(b.data(), pack::header::kHeaderChecksumAt));
+}
+}  // namespace
+
+TEST(Pack, RoundTripGivesBackEveryLevelExactly) {
+  const ImageF a = test::random_image(16, 8, 1), b = test::random_image(5, 3, 2);
+  cook::PackBuilder builder;
+  cook::CookedTexture ta, tb;
+  ASSERT_EQ(cook::cook_texture("alpha", a, ta), Error::Ok);
+  ASSERT_EQ(cook::cook_texture("beta", b, tb), Error::Ok);
+  ASSERT_EQ(builder.add_texture(std::move(ta)), Error::Ok);
+  ASSERT_EQ(builder.add_texture(std::move(tb)), Error::Ok);
+  const std::vector<uint8_t> bytes = builder.build();
+
+  Loaded l;
+  MemorySource src(bytes.data(), bytes.size());
+  ASSERT_EQ(l.reader.open(src, l.arena, l.desc), Error::Ok);
+  ASSERT_EQ(l.reader.texture_count(), 2u);
+  EXPECT_EQ(l.reader.find_texture("beta"), 1);
+  EXPECT_EQ(l.reader.find_texture("gamma"), -1);
+  const ImageF* images[] = {&a, &b};
+  for (uint32_t t = 0; t < 2; ++t) {
+    const std::vector<ImageF> chain = build_mip_chain(*images[t]);
+    ASSERT_EQ(l.reader.texture(t).level_count, chain.size());
+    uint64_t sub = 0;
+    for (uint32_t m = uint32_t(chain.size()); m-- > 0;) {
+      const std::vector<uint8_t> want = encode_srgb8(chain[m]);
+      const pack::LevelRecord& lv = l.reader.level(t, m);
+      EXPECT_EQ(lv.width, chain[m].width);
+      EXPECT_EQ(lv.height, chain[m].height);
+      std::vector<uint8_t> got(lv.raw_bytes);
+      ASSERT_EQ(l.reader.read_level(t, m, got.data(), got.size(), l.arena), Error::Ok);
+      EXPECT_EQ(got, want) << "texture " << t << " level " << m;
+      float mean[4];
+      mean_rgba(decode_srgb8(want.data(), lv.width, lv.height), mean);
+      for (int c = 0; c < 4; ++c) EXPECT_FLOAT_EQ(lv.mean_linear[c], mean[c]);
+      sub += lv.raw_bytes;
+      EXPECT_EQ(l.reader.subpyramid_bytes(t, m), sub) << "cost of levels m..L";
+    }
+  }
+  std::vector<uint8_t> small(3);
+  EXPECT_EQ(l.reader.read_level(0, 0, small.data(), small.size(), l.arena), Error::InvalidArgument);
+  EXPECT_EQ(l.reader.read_level(5, 0, small.data(), small.size(), l.arena), Error::InvalidArgument);
+}
+
+TEST(Pack, EveryTruncationIsRejectedCleanly) {
+  const std::vector<uint8_t> bytes = test::make_pack({{8, 8}, {3, 5}});
+  ASSERT_FALSE(bytes.empty());
+  Loaded l;
+  ASSERT_EQ(open_bytes(bytes, l), Error::Ok);
+  l.arena.reset();
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    // A copy of exactly n bytes, so that ASan sees any read past the end.
+    std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + long(n));
+    ASSERT_EQ(open_bytes(cut, l), Error::PackTruncated) << "length " << n;
+    ASSERT_EQ(l.arena.used(), 0u) << "a failed open leaves nothing in the arena";
+  }
+}
+
+TEST(Pack, EveryFlippedByteIsCaught) {
+  const std::vector<uint8_t> bytes = test::make_pack({{8, 8}, {3, 5}});
+  Loaded l;
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    for (uint8_t mask : {uint8_t(0x01), uint8_t(0x80)}) {
+      std::vector<uint8_t> bad = bytes;
+      bad[i] ^= mask;
+      const Error e = open_bytes(bad, l);
+      ASSERT_NE(e, Error::Ok) << "flip at byte " << i;
+      if (i >= pack::kHeaderBytes) {
+        EXPECT_TRUE(e == Error::PackChecksumMismatch || e == Error::PackCorrupt)
+            << "byte " << i << ": " << error_name(e);
+      }
+    }
+  }
+}
+
+TEST(Pack, OtherVersionIsRefusedWithItsOwnError) {
+  std::vector<uint8_t> bytes = test::make_pack({{4, 4}});
+  Loaded l;
+  for (uint32_t v : {0u, 2u, 99u}) {
+    std::vector<uint8_t> b = bytes;
+    bytes::store_u32(b.data() + pack::header::kVersionAt, v);
+    fix_header_checksum(b);
+    EXPECT_EQ(open_bytes(b, l), Error::PackVersionUnsupported) << "version " << v;
+  }
+}
+
+TEST(Pack, ForeignFileIsNotAPack) {
+  Loaded l;
+  std::vector<uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  png.resize(200, 0);
+  EXPECT_EQ(open_bytes(png, l), Error::PackBadMagic);
+}
+
+TEST(Pack, TrailingBytesAreCorruption) {
+  std::vector<uint8_t> bytes = test::make_pack({{4, 4}});
+  bytes.push_back(0);
+  Loaded l;
+  EXPECT_EQ(open_bytes(bytes, l), Error::PackCorrupt);
+}
+
+TEST(Pack, StructuralLiesAreCaughtEvenWithValidChecksums) {
+  // Rewrite a texture record's width and recompute every checksum: the reader must still
+  // refuse it because the level chain no longer matches.
+  const std::vector<uint8_t> bytes = test::make_pack({{8, 8}});
+  const uint8_t* table = bytes.data() + pack::kHeaderBytes;
+  const uint64_t tex_off = bytes::load_u64(table + 8);
+  std::vector<uint8_t> b = bytes;
+  bytes::store_u32(b.data() + tex_off + pack::kNameBytes, 9);  // width 8 -> 9
+  bytes::store_u64(b.data() + pack::kHeaderBytes + 24,
+                   pack_checksum(b.data() + tex_off, pack::kTextureRecordBytes));
+  const uint32_t count = bytes::load_u32(b.data() + pack::header::kSectionCountAt);
+  bytes::store_u64(b.data() + pack::header::kTableChecksumAt,
+                   pack_checksum(b.data() + pack::kHeaderBytes, count * pack::kSectionEntryBytes));
+  fix_header_checksum(b);
+  Loaded l;
+  EXPECT_EQ(open_bytes(b, l), Error::PackCorrupt);
+}
+
+TEST(Pack, PackBeyondTheDescriptionIsTooLarge) {
+  const std::vector<uint8_t> bytes = test::make_pack({{8, 8}, {8, 8}, {8, 8}});
+  Loaded l;
+  l.desc.max_textures = 2;
+  EXPECT_EQ(open_bytes(bytes, l), Error::PackTooLarge);
+  Loaded tiny;
+  tiny.arena = LinearArena(tiny.arena_mem.data(), 70 * 1024);  // chunk fits, DCtx does not
+  EXPECT_EQ(open_bytes(bytes, tiny), Error::PackTooLarge);
+  EXPECT_EQ(tiny.arena.used(), 0u);
+}
+
+TEST(Pack, ChecksumIsVerifiedAgainWhenStreaming) {
+  // Storage that changes under the reader after open (a bad sector, a swapped file).
+  std::vector<uint8_t> bytes = test::make_pack({{16, 16}});
+  Loaded l;
+  MemorySource src(bytes.data(), bytes.size());
+  ASSERT_EQ(l.reader.open(src, l.arena, l.desc), Error::Ok);
+  const pack::LevelRecord& lv = l.reader.level(0, 0);
+  const uint64_t mip_off = bytes::load_u64(bytes.data() + pack::kHeaderBytes + 2 * 48 + 8);
+  bytes[mip_off + lv.data_offset + 3] ^= 0xFF;
+  std::vector<uint8_t> dst(lv.raw_bytes);
+  EXPECT_EQ(l.reader.read_level(0, 0, dst.data(), dst.size(), l.arena), Error::PackChecksumMismatch);
+}
+
+TEST(Pack, SameInputsGiveByteIdenticalPacks) {
+  const std::vector<uint8_t> a = test::make_pack({{33, 17}, {64, 64}}, 9);
+  const std::vector<uint8_t> b = test::make_pack({{33, 17}, {64, 64}}, 9);
+  EXPECT_EQ(a, b);
+  const std::vector<uint8_t> c = test::make_pack({{33, 17}, {64, 64}}, 10);
+  EXPECT_NE(a, c);
+}
+
+TEST(Pack, WriterRefusesBadNames) {
+  cook::CookedTexture t;
+  EXPECT_EQ(cook::cook_texture("", test::random_image(2, 2, 1), t), Error::InvalidArgument);
+  EXPECT_EQ(cook::cook_texture(std::string(40, 'x'), test::random_image(2, 2, 1), t), Error::InvalidArgument);
+  ASSERT_EQ(cook::cook_texture(std::string(39, 'x'), test::random_image(2, 2, 1), t), Error::Ok);
+  cook::PackBuilder b;
+  cook::CookedTexture t2 = t;
+  EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
+  EXPECT_EQ(b.add_texture(std::move(t2)), Error::InvalidArgument) << "duplicate name";
+}

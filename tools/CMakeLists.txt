@@ -1,0 +1,16 @@
+# The command-line programs. triage_cooklib holds the content tool's logic so that tests
+# can drive it without a process.
+add_library(triage_cooklib STATIC cook/image_import.cpp cook/pack_writer.cpp)
+target_include_directories(triage_cooklib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cook)
+target_link_libraries(triage_cooklib
+  PUBLIC triage::engine triage::platform triage::content
+  PRIVATE PkgConfig::STB ${TRIAGE_ZSTD_TARGET})
+triage_warnings(triage_cooklib)
+
+add_executable(triage-cook cook/main.cpp)
+target_link_libraries(triage-cook PRIVATE triage_cooklib)
+triage_warnings(triage-cook)
+
+add_executable(triage-run run/main.cpp run/contact_sheet.cpp)
+target_link_libraries(triage-run PRIVATE triage::engine triage::platform nlohmann_json::nlohmann_json)
+triage_warnings(triage-run)

@@ -1,0 +1,152 @@
+#include "pack_writer.h"
+
+#include <zstd.h>
+
+#include <cstring>
+
+#include "triage/bytes.h"
+#include "triage/mip.h"
+#include "triage/pack_format.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/file.h"
+
+namespace triage::cook {
+
+using bytes::store_f32;
+using bytes::store_u32;
+using bytes::store_u64;
+
+Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out) {
+  if (name.empty() || name.size() >= pack::kNameBytes) return Error::InvalidArgument;
+  if (level0.width == 0 || level0.height == 0) return Error::InvalidArgument;
+  if (level0.width > pack::kMaxTextureDim || level0.height > pack::kMaxTextureDim)
+    return Error::ImageTooLarge;
+  CookedTexture t;
+  t.name = name;
+  t.width = level0.width;
+  t.height = level0.height;
+  ZSTD_CCtx* cctx = ZSTD_createCCtx();
+  if (!cctx) return Error::ArenaFull;
+  const std::vector<ImageF> chain = build_mip_chain(level0);
+  for (size_t l = 0; l < chain.size(); ++l) {
+    const ImageF& img = chain[l];
+    const std::vector<uint8_t> srgb = encode_srgb8(img);
+    if (l == 0)
+      for (size_t i = 3; i < srgb.size(); i += 4) t.has_alpha = t.has_alpha || srgb[i] != 255;
+    CookedLevel lv;
+    lv.width = img.width;
+    lv.height = img.height;
+    lv.raw_bytes = uint32_t(srgb.size());
+    mean_rgba(decode_srgb8(srgb.data(), img.width, img.height), lv.mean_linear);
+    lv.compressed.resize(ZSTD_compressBound(srgb.size()));
+    const size_t n = ZSTD_compressCCtx(cctx, lv.compressed.data(), lv.compressed.size(), srgb.data(),
+                                       srgb.size(), kZstdLevel);
+    if (ZSTD_isError(n)) {
+      ZSTD_freeCCtx(cctx);
+      return Error::InvalidArgument;
+    }
+    lv.compressed.resize(n);
+    t.levels.push_back(std::move(lv));
+  }
+  ZSTD_freeCCtx(cctx);
+  out = std::move(t);
+  return Error::Ok;
+}
+
+Error PackBuilder::add_texture(CookedTexture texture) {
+  if (texture.name.empty() || texture.name.size() >= pack::kNameBytes) return Error::InvalidArgument;
+  for (const CookedTexture& t : textures_)
+    if (t.name == texture.name) return Error::InvalidArgument;
+  textures_.push_back(std::move(texture));
+  return Error::Ok;
+}
+
+namespace {
+uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+
+struct SectionOut {
+  uint32_t kind;
+  uint32_t item_bytes;
+  uint32_t item_count;
+  std::vector<uint8_t> data;
+};
+}  // namespace
+
+std::vector<uint8_t> PackBuilder::build() const {
+  SectionOut tex{pack::kSectionTextures, pack::kTextureRecordBytes, 0, {}};
+  SectionOut lvl{pack::kSectionLevels, pack::kLevelRecordBytes, 0, {}};
+  SectionOut mip{pack::kSectionMipData, 1, 0, {}};
+
+  uint32_t first_level = 0;
+  for (const CookedTexture& t : textures_) {
+    uint8_t rec[pack::kTextureRecordBytes] = {};
+    std::memcpy(rec, t.name.data(), t.name.size());
+    uint8_t* q = rec + pack::kNameBytes;
+    store_u32(q + 0, t.width);
+    store_u32(q + 4, t.height);
+    store_u32(q + 8, uint32_t(t.levels.size()));
+    store_u32(q + 12, pack::kFormatRgba8Srgb);
+    store_u32(q + 16, first_level);
+    store_u32(q + 20, t.has_alpha ? 1u : 0u);
+    tex.data.insert(tex.data.end(), rec, rec + sizeof rec);
+    ++tex.item_count;
+    for (const CookedLevel& l : t.levels) {
+      mip.data.resize(align_up(mip.data.size(), pack::kLevelDataAlign), 0);
+      const uint64_t off = mip.data.size();
+      mip.data.insert(mip.data.end(), l.compressed.begin(), l.compressed.end());
+      uint8_t lr[pack::kLevelRecordBytes] = {};
+      store_u32(lr + 0, l.width);
+      store_u32(lr + 4, l.height);
+      store_u64(lr + 8, off);
+      store_u32(lr + 16, uint32_t(l.compressed.size()));
+      store_u32(lr + 20, l.raw_bytes);
+      for (int c = 0; c < 4; ++c) store_f32(lr + 24 + 4 * c, l.mean_linear[c]);
+      store_u64(lr + 40, pack_checksum(l.compressed.data(), l.compressed.size()));
+      lvl.data.insert(lvl.data.end(), lr, lr + sizeof lr);
+      ++lvl.item_count;
+    }
+    first_level += uint32_t(t.levels.size());
+  }
+  mip.item_count = uint32_t(mip.data.size());
+
+  const SectionOut* sections[] = {&tex, &lvl, &mip};
+  const uint32_t count = 3;
+  const uint64_t table_end = pack::kHeaderBytes + uint64_t(count) * pack::kSectionEntryBytes;
+  std::vector<uint8_t> out(table_end, 0);
+  std::vector<uint8_t> table(uint64_t(count) * pack::kSectionEntryBytes, 0);
+  for (uint32_t i = 0; i < count; ++i) {
+    const SectionOut& s = *sections[i];
+    out.resize(align_up(out.size(), pack::kSectionAlign), 0);
+    const uint64_t off = out.size();
+    out.insert(out.end(), s.data.begin(), s.data.end());
+    uint8_t* e = table.data() + i * pack::kSectionEntryBytes;
+    store_u32(e + 0, s.kind);
+    store_u32(e + 4, 0);
+    store_u64(e + 8, off);
+    store_u64(e + 16, s.data.size());
+    store_u64(e + 24, pack_checksum(s.data.data(), s.data.size()));
+    store_u32(e + 32, s.item_count);
+    store_u32(e + 36, s.item_bytes);
+    store_u64(e + 40, 0);
+  }
+  std::memcpy(out.data() + pack::kHeaderBytes, table.data(), table.size());
+  uint8_t* h = out.data();
+  std::memcpy(h + pack::header::kMagicAt, pack::kMagic, sizeof pack::kMagic);
+  store_u32(h + pack::header::kVersionAt, pack::kVersion);
+  store_u32(h + pack::header::kHeaderBytesAt, pack::kHeaderBytes);
+  store_u32(h + pack::header::kSectionCountAt, count);
+  store_u32(h + pack::header::kFlagsAt, 0);
+  store_u64(h + pack::header::kFileBytesAt, out.size());
+  store_u64(h + pack::header::kTableOffsetAt, pack::kHeaderBytes);
+  store_u64(h + pack::header::kTableChecksumAt, pack_checksum(table.data(), table.size()));
+  store_u64(h + pack::header::kReservedAt, 0);
+  store_u64(h + pack::header::kHeaderChecksumAt, pack_checksum(h, pack::header::kHeaderChecksumAt));
+  return out;
+}
+
+Error PackBuilder::write(const std::string& path, std::string* detail) const {
+  const std::vector<uint8_t> bytes = build();
+  return platform::write_file_atomic(path, bytes.data(), bytes.size(), detail);
+}
+
+}  // namespace triage::cook

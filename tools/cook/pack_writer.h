@@ -1,0 +1,50 @@
+// Builds a pack (docs/pack-format.md) in memory and writes it atomically. Output is a
+// pure function of the inputs and their order: no timestamps, fixed zstd level, so the
+// same inputs give a byte-identical pack.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "triage/error.h"
+#include "triage/image.h"
+
+namespace triage::cook {
+
+struct CookedLevel {
+  uint32_t width = 0, height = 0;
+  std::vector<uint8_t> compressed;  // one zstd frame of the sRGB8 RGBA texels
+  uint32_t raw_bytes = 0;
+  float mean_linear[4] = {};        // of the stored (quantised) texels
+};
+
+struct CookedTexture {
+  std::string name;
+  uint32_t width = 0, height = 0;
+  bool has_alpha = false;
+  std::vector<CookedLevel> levels;
+};
+
+// zstd level for mip data: a cook-time cost only; decompression speed barely depends on it.
+inline constexpr int kZstdLevel = 9;
+
+// Builds the mip chain of `level0` and compresses every level. InvalidArgument for a bad
+// name (empty, or longer than 39 bytes); ImageTooLarge beyond the pack's limits.
+Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out);
+
+class PackBuilder {
+ public:
+  // InvalidArgument when the name is already taken.
+  Error add_texture(CookedTexture texture);
+  size_t texture_count() const { return textures_.size(); }
+  // The whole pack's bytes.
+  std::vector<uint8_t> build() const;
+  // build() then an atomic write: the destination is never left half-written.
+  Error write(const std::string& path, std::string* detail = nullptr) const;
+
+ private:
+  std::vector<CookedTexture> textures_;
+};
+
+}  // namespace triage::cook

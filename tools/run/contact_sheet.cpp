@@ -1,0 +1,151 @@
+#include "contact_sheet.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "triage/platform/clock.h"
+#include "triage/platform/gl.h"
+
+namespace triage::run {
+
+namespace {
+
+const char* kVertex = R"(#version 300 es
+layout(location = 0) in vec2 a_pos;
+layout(location = 1) in vec2 a_uv;
+out vec2 v_uv;
+void main() { v_uv = a_uv; gl_Position = vec4(a_pos, 0.0, 1.0); }
+)";
+
+const char* kFragment = R"(#version 300 es
+precision highp float;
+uniform sampler2D u_tex;
+in vec2 v_uv;
+out vec4 o_color;
+void main() { o_color = vec4(texture(u_tex, v_uv).rgb, 1.0); }
+)";
+
+double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e6; }
+
+}  // namespace
+
+Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int height,
+                           ContactSheetResult& out, std::string* detail) {
+  const uint32_t n = pack.texture_count();
+  uint32_t max_raw = 0, max_stored = 0;
+  for (uint32_t i = 0; i < n; ++i)
+    for (uint32_t l = 0; l < pack.texture(i).level_count; ++l) {
+      max_raw = std::max(max_raw, pack.level(i, l).raw_bytes);
+      max_stored = std::max(max_stored, pack.level(i, l).stored_bytes);
+    }
+
+  LinearArena& persistent = engine.persistent_arena();
+  ArenaScope scope(persistent);
+  void* staging = persistent.allocate(max_raw, 64);
+  void* scratch_mem = persistent.allocate(size_t(max_stored) + 64, 64);
+  if (!staging || !scratch_mem) return Error::ArenaFull;
+  LinearArena scratch(scratch_mem, size_t(max_stored) + 64);
+
+  std::vector<GLuint> textures(n, 0);
+  auto release = [&] {
+    for (GLuint t : textures)
+      if (t) glDeleteTextures(1, &t);
+  };
+  const uint64_t t_stream = platform::monotonic_ns();
+  for (uint32_t i = 0; i < n; ++i) {
+    const pack::TextureRecord& t = pack.texture(i);
+    const uint64_t bytes = pack.subpyramid_bytes(i, 0);
+    if (Error e = engine.texture_pool().take(bytes); e != Error::Ok) {
+      if (detail)
+        *detail = std::string(t.name) + " needs " + std::to_string(bytes) + " B, " +
+                  std::to_string(engine.texture_pool().remaining()) + " B of the pool left";
+      release();
+      return e;
+    }
+    textures[i] = platform::create_texture_storage(t.width, t.height, t.level_count);
+    for (uint32_t l = 0; l < t.level_count; ++l) {
+      const pack::LevelRecord& lv = pack.level(i, l);
+      if (Error e = pack.read_level(i, l, staging, max_raw, scratch); e != Error::Ok) {
+        if (detail) *detail = std::string(t.name) + " level " + std::to_string(l);
+        release();
+        return e;
+      }
+      platform::upload_texture_level(textures[i], l, lv.width, lv.height, staging);
+      out.streamed_bytes += lv.stored_bytes;
+    }
+    out.resident_bytes += bytes;
+  }
+  glFinish();
+  out.stream_ms = ms_since(t_stream);
+
+  std::string log;
+  const GLuint prog = platform::build_program(kVertex, kFragment, &log);
+  if (!prog) {
+    if (detail) *detail = log;
+    release();
+    return Error::GlError;
+  }
+  platform::RenderTarget target;
+  if (Error e = target.create(width, height); e != Error::Ok) {
+    release();
+    glDeleteProgram(prog);
+    return e;
+  }
+
+  // Layout: a grid of cells; in each, one large quad and three smaller ones (1/2, 1/4,
+  // 1/8 of its side) so that coarser mip levels are sampled too.
+  const uint32_t cols = std::max(1u, uint32_t(std::ceil(std::sqrt(double(n)))));
+  const uint32_t rows = std::max(1u, (n + cols - 1) / cols);
+  const float cw = 2.0f / float(cols), ch = 2.0f / float(rows);
+  std::vector<float> verts;
+  auto quad = [&](float x0, float y0, float x1, float y1) {
+    const float v[] = {x0, y0, 0, 1, x1, y0, 1, 1, x1, y1, 1, 0, x0, y0, 0, 1, x1, y1, 1, 0, x0, y1, 0, 0};
+    verts.insert(verts.end(), std::begin(v), std::end(v));
+  };
+  for (uint32_t i = 0; i < n; ++i) {
+    const float x = -1.0f + cw * float(i % cols), ytop = 1.0f - ch * float(i / cols);
+    const float pad = 0.04f * std::min(cw, ch), side = std::min(cw * 0.62f, ch) - 2 * pad;
+    quad(x + pad, ytop - pad - side, x + pad + side, ytop - pad);
+    float s = side * 0.5f, yy = ytop - pad;
+    for (int k = 0; k < 3; ++k) {
+      quad(x + 2 * pad + side, yy - s, x + 2 * pad + side + s, yy);
+      yy -= s + pad * 0.5f;
+      s *= 0.5f;
+    }
+  }
+  GLuint vao = 0, vbo = 0;
+  GL_CHECK(glGenVertexArrays(1, &vao));
+  GL_CHECK(glBindVertexArray(vao));
+  GL_CHECK(glGenBuffers(1, &vbo));
+  GL_CHECK(glBindBuffer(GL_ARRAY_BUFFER, vbo));
+  GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(verts.size() * sizeof(float)), verts.data(), GL_STATIC_DRAW));
+  GL_CHECK(glEnableVertexAttribArray(0));
+  GL_CHECK(glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 16, nullptr));
+  GL_CHECK(glEnableVertexAttribArray(1));
+  GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, 16, reinterpret_cast<void*>(8)));
+
+  const uint64_t t_render = platform::monotonic_ns();
+  target.bind();
+  GL_CHECK(glClearColor(0.08f, 0.08f, 0.09f, 1.0f));
+  GL_CHECK(glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT));
+  GL_CHECK(glUseProgram(prog));
+  GL_CHECK(glUniform1i(glGetUniformLocation(prog, "u_tex"), 0));
+  GL_CHECK(glActiveTexture(GL_TEXTURE0));
+  for (uint32_t i = 0; i < n; ++i) {
+    GL_CHECK(glBindTexture(GL_TEXTURE_2D, textures[i]));
+    GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(i * 24), 24));
+  }
+  Error e = target.read_rgba(out.rgba);
+  out.render_ms = ms_since(t_render);
+  out.textures_drawn = n;
+
+  glDeleteBuffers(1, &vbo);
+  glDeleteVertexArrays(1, &vao);
+  glDeleteProgram(prog);
+  release();
+  engine.texture_pool().give(out.resident_bytes);
+  if (e == Error::Ok && !platform::gl_check_error("contact sheet", __FILE__, __LINE__)) e = Error::GlError;
+  return e;
+}
+
+}  // namespace triage::run
