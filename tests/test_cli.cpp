@@ -17,7 +17,8 @@ struct RunResult {
 
 // Runs build/bin/<args>, with `env` (VAR=value ...) set for it.
 RunResult run(const std::string& args, const std::string& env = "") {
-  const std::string cmd = (env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
+  const std::string cmd =
+      (env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
   RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -52,9 +53,11 @@ TEST(CookCli, CooksImagesAndTheSameInputsGiveTheSameBytes) {
   const uint8_t rgb[] = {255, 0, 0, 0, 255, 0, 0, 0, 255, 9, 9, 9, 1, 2, 3, 200, 100, 50};
   ASSERT_TRUE(stbi_write_png((d / "a.png").c_str(), 3, 2, 3, rgb, 9));
   ASSERT_TRUE(stbi_write_bmp((d / "b.bmp").c_str(), 2, 3, 3, rgb));
-  RunResult r1 = run("triage-cook --texture " + (d / "a.png") + " --texture " + (d / "b.bmp") + " -o " + (d / "one.pack"));
+  RunResult r1 = run("triage-cook --texture " + (d / "a.png") + " --texture " + (d / "b.bmp") + " -o " +
+                     (d / "one.pack"));
   ASSERT_EQ(r1.status, 0) << r1.output;
-  RunResult r2 = run("triage-cook --texture " + (d / "a.png") + " --texture " + (d / "b.bmp") + " -o " + (d / "two.pack"));
+  RunResult r2 = run("triage-cook --texture " + (d / "a.png") + " --texture " + (d / "b.bmp") + " -o " +
+                     (d / "two.pack"));
   ASSERT_EQ(r2.status, 0) << r2.output;
   EXPECT_EQ(slurp(d.path / "one.pack"), slurp(d.path / "two.pack"));
   RunResult info = run("triage-cook --info " + (d / "one.pack"));
@@ -93,7 +96,8 @@ TEST(CookCli, FullDiskLeavesNoPartialPack) {
   ASSERT_TRUE(stbi_write_png((d / "ok.png").c_str(), 2, 1, 3, rgb, 6));
   ASSERT_EQ(run("triage-cook --texture " + (d / "ok.png") + " -o " + (d / "out.pack")).status, 0);
   const std::string good = slurp(d.path / "out.pack");
-  RunResult full = run("triage-cook builtin:textures --size 16 -o " + (d / "out.pack"), "TRIAGE_FAIL_WRITE_AFTER=100");
+  RunResult full =
+      run("triage-cook builtin:textures --size 16 -o " + (d / "out.pack"), "TRIAGE_FAIL_WRITE_AFTER=100");
   EXPECT_EQ(full.status, 1) << full.output;
   EXPECT_NE(full.output.find("No space left"), std::string::npos) << full.output;
   EXPECT_EQ(slurp(d.path / "out.pack"), good);
@@ -104,7 +108,8 @@ TEST(CookCli, FullDiskLeavesNoPartialPack) {
 TEST(RunCli, RendersHeadlessAndReportsTheRenderer) {
   TempDir d;
   ASSERT_EQ(run("triage-cook builtin:textures --size 64 -o " + (d / "t.pack")).status, 0);
-  RunResult r = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "out") + " --width 320 --height 240");
+  RunResult r =
+      run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "out") + " --width 320 --height 240");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("GL_RENDERER:"), std::string::npos);
   EXPECT_TRUE(fs::exists(d.path / "out" / "contact.png"));
@@ -120,9 +125,11 @@ TEST(RunCli, BadPackAndImpossibleBudgetAreNamed) {
   EXPECT_EQ(bad.status, 1);
   EXPECT_NE(bad.output.find("PackBadMagic"), std::string::npos) << bad.output;
   ASSERT_EQ(run("triage-cook builtin:textures --size 256 -o " + (d / "t.pack")).status, 0);
-  RunResult small = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o") + " --texture-pool-mib 1");
+  RunResult small =
+      run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o") + " --texture-pool-mib 1");
   EXPECT_EQ(small.status, 1);
   EXPECT_NE(small.output.find("TexturePoolFull"), std::string::npos) << small.output;
-  RunResult neg = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o") + " --texture-pool-mib -4");
+  RunResult neg =
+      run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o") + " --texture-pool-mib -4");
   EXPECT_EQ(neg.status, 2);
 }

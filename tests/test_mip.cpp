@@ -3,8 +3,8 @@
 #include <stb_image_write.h>
 
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 #include "image_import.h"
@@ -37,8 +37,9 @@ TEST(Color, Srgb8RoundTripsExactly) {
 
 TEST(Mip, HandComputedPowerOfTwo) {
   // 4x2 -> 2x1 -> 1x1, box filter in linear light.
-  const ImageF l0 = grey(4, 2, {0.0f, 0.2f, 0.4f, 0.6f,  //
-                                0.2f, 0.2f, 1.0f, 0.2f});
+  const ImageF l0 = grey(4, 2,
+                         {0.0f, 0.2f, 0.4f, 0.6f,  //
+                          0.2f, 0.2f, 1.0f, 0.2f});
   const std::vector<ImageF> chain = build_mip_chain(l0);
   ASSERT_EQ(chain.size(), 3u);
   EXPECT_EQ(chain[1].width, 2u);
@@ -113,8 +114,8 @@ struct TempDir {
 TEST(ImageImport, EveryFormatAndChannelCount) {
   TempDir dir;
   // A 3x2 image: code values chosen so that 8-bit decode is exact.
-  const uint8_t rgba[] = {255, 0, 0, 255, 0, 255, 0, 128, 0, 0, 255, 0,
-                          10, 20, 30, 255, 128, 128, 128, 255, 255, 255, 255, 255};
+  const uint8_t rgba[] = {255, 0,  0,  255, 0,   255, 0,   128, 0,   0,   255, 0,
+                          10,  20, 30, 255, 128, 128, 128, 255, 255, 255, 255, 255};
   uint8_t grey1[6], grey2[12], rgb[18];
   for (int i = 0; i < 6; ++i) {
     grey1[i] = rgba[i * 4 + 1];
@@ -177,10 +178,12 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   // A BMP header claiming 20000 x 20000 is refused before decoding.
   std::vector<uint8_t> bmp;
   const uint8_t rgb[3] = {1, 2, 3};
-  stbi_write_bmp_to_func([](void* ctx, void* d, int n) {
-    auto* v = static_cast<std::vector<uint8_t>*>(ctx);
-    v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
-  }, &bmp, 1, 1, 3, rgb);
+  stbi_write_bmp_to_func(
+      [](void* ctx, void* d, int n) {
+        auto* v = static_cast<std::vector<uint8_t>*>(ctx);
+        v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
+      },
+      &bmp, 1, 1, 3, rgb);
   ASSERT_GT(bmp.size(), 26u);
   const int32_t big = 20000;
   std::memcpy(&bmp[18], &big, 4);
@@ -188,9 +191,11 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   EXPECT_EQ(cook::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
   // A truncated PNG.
   std::vector<uint8_t> png;
-  stbi_write_png_to_func([](void* ctx, void* d, int n) {
-    auto* v = static_cast<std::vector<uint8_t>*>(ctx);
-    v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
-  }, &png, 1, 1, 3, rgb, 3);
+  stbi_write_png_to_func(
+      [](void* ctx, void* d, int n) {
+        auto* v = static_cast<std::vector<uint8_t>*>(ctx);
+        v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
+      },
+      &png, 1, 1, 3, rgb, 3);
   EXPECT_EQ(cook::decode_image(png.data(), png.size() / 2, img, nullptr, &detail), Error::ImageDecodeFailed);
 }

@@ -11,8 +11,8 @@
 namespace triage::cli {
 
 inline int fail(const char* tool, const std::string& what, Error e, const std::string& detail = "") {
-  std::fprintf(stderr, "%s: error: %s: %s: %s%s%s%s\n", tool, what.c_str(), error_name(e),
-               error_message(e), detail.empty() ? "" : " (", detail.c_str(), detail.empty() ? "" : ")");
+  std::fprintf(stderr, "%s: error: %s: %s: %s%s%s%s\n", tool, what.c_str(), error_name(e), error_message(e),
+               detail.empty() ? "" : " (", detail.c_str(), detail.empty() ? "" : ")");
   return 1;
 }
 

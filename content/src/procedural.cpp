@@ -56,7 +56,9 @@ struct Rgb {
 };
 // Palette colours given as sRGB (as an artist picks them), converted to linear.
 Rgb srgb(float r, float g, float b) { return {srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)}; }
-Rgb lerp(Rgb a, Rgb b, float t) { return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t}; }
+Rgb lerp(Rgb a, Rgb b, float t) {
+  return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t};
+}
 Rgb scale(Rgb a, float s) { return {a.r * s, a.g * s, a.b * s}; }
 float clamp01(float v) { return std::min(1.0f, std::max(0.0f, v)); }
 float smoothstep(float e0, float e1, float x) {

@@ -22,8 +22,7 @@ Error EngineCore::init(const EngineDesc& desc, Clock clock) {
   frame_.reset_memory(bytes + desc_.persistent_arena_bytes, size_t(desc_.frame_arena_bytes));
 
   texture_pool_ = Budget("texture_pool_bytes", desc_.texture_pool_bytes, Error::TexturePoolFull);
-  upload_ = Budget("upload_bytes_per_frame", desc_.upload_bytes_per_frame,
-                   Error::UploadBudgetExceeded);
+  upload_ = Budget("upload_bytes_per_frame", desc_.upload_bytes_per_frame, Error::UploadBudgetExceeded);
   envmap_slots_ = Budget("envmap_slots", desc_.envmap_slots, Error::EnvmapSlotsFull);
   elements_ = Budget("max_elements", desc_.max_elements, Error::ElementBudgetExceeded);
   scheduler_.init(clock_, uint64_t(desc_.allocator_slice_us) * 1000u);

@@ -28,11 +28,9 @@ Result<EngineDesc> resolve_desc(const EngineDesc& in) {
   if (d.max_elements > L::kMaxElements) return Error::InvalidDescription;
   if (d.frame_arena_bytes > L::kMaxArenaBytes || d.frame_arena_bytes < L::kMinFrameArenaBytes)
     return Error::InvalidDescription;
-  if (d.persistent_arena_bytes > L::kMaxArenaBytes ||
-      d.persistent_arena_bytes < L::kMinPersistentArenaBytes)
+  if (d.persistent_arena_bytes > L::kMaxArenaBytes || d.persistent_arena_bytes < L::kMinPersistentArenaBytes)
     return Error::InvalidDescription;
-  if (d.max_textures > L::kMaxTextures || d.max_objects > L::kMaxObjects)
-    return Error::InvalidDescription;
+  if (d.max_textures > L::kMaxTextures || d.max_objects > L::kMaxObjects) return Error::InvalidDescription;
   if (d.allocator_slice_us > L::kMaxAllocatorSliceUs) return Error::InvalidDescription;
   return d;
 }

@@ -10,8 +10,7 @@ namespace triage {
 const char* error_name(Error e) {
   switch (e) {
 #define TRIAGE_ERROR_NAME(name, msg) \
-  case Error::name:                  \
-    return #name;
+  case Error::name: return #name;
     TRIAGE_ERRORS(TRIAGE_ERROR_NAME)
 #undef TRIAGE_ERROR_NAME
   }
@@ -21,8 +20,7 @@ const char* error_name(Error e) {
 const char* error_message(Error e) {
   switch (e) {
 #define TRIAGE_ERROR_MSG(name, msg) \
-  case Error::name:                 \
-    return msg;
+  case Error::name: return msg;
     TRIAGE_ERRORS(TRIAGE_ERROR_MSG)
 #undef TRIAGE_ERROR_MSG
   }

@@ -9,8 +9,8 @@ namespace triage {
 namespace {
 
 struct Tap {
-  uint32_t first;    // first source texel
-  uint32_t count;    // 1..3 texels
+  uint32_t first;  // first source texel
+  uint32_t count;  // 1..3 texels
   float weight[3];
 };
 

@@ -29,8 +29,7 @@ struct Region {
 };
 
 // Checksum of [offset, offset + n) read through `chunk`.
-Error checksum_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chunk,
-                     uint64_t* out) {
+Error checksum_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chunk, uint64_t* out) {
   XXH3_state_t state;
   XXH3_64bits_reset(&state);
   while (n > 0) {
@@ -129,8 +128,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   if (std::memcmp(hdr, pack::kMagic, sizeof pack::kMagic) != 0) return Error::PackBadMagic;
   version_ = load_u32(hdr + pack::header::kVersionAt);
   if (version_ != pack::kVersion) return Error::PackVersionUnsupported;
-  if (pack_checksum(hdr, pack::header::kHeaderChecksumAt) !=
-      load_u64(hdr + pack::header::kHeaderChecksumAt))
+  if (pack_checksum(hdr, pack::header::kHeaderChecksumAt) != load_u64(hdr + pack::header::kHeaderChecksumAt))
     return Error::PackChecksumMismatch;
   if (load_u32(hdr + pack::header::kHeaderBytesAt) != pack::kHeaderBytes ||
       load_u32(hdr + pack::header::kFlagsAt) != 0 || load_u64(hdr + pack::header::kReservedAt) != 0)
@@ -168,9 +166,18 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
     const pack::SectionEntry** slot = nullptr;
     uint32_t want_item = 0;
     switch (s.kind) {
-      case pack::kSectionTextures: slot = &tex_sec; want_item = pack::kTextureRecordBytes; break;
-      case pack::kSectionLevels: slot = &lvl_sec; want_item = pack::kLevelRecordBytes; break;
-      case pack::kSectionMipData: slot = &mip_sec; want_item = 1; break;
+      case pack::kSectionTextures:
+        slot = &tex_sec;
+        want_item = pack::kTextureRecordBytes;
+        break;
+      case pack::kSectionLevels:
+        slot = &lvl_sec;
+        want_item = pack::kLevelRecordBytes;
+        break;
+      case pack::kSectionMipData:
+        slot = &mip_sec;
+        want_item = 1;
+        break;
       default: break;  // unknown kinds are checksummed and skipped
     }
     if (slot) {
@@ -215,15 +222,15 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   uint8_t rec[pack::kTextureRecordBytes];
   uint32_t next_level = 0;
   for (uint32_t i = 0; i < texture_count_; ++i) {
-    if (src.read(tex_sec->offset + uint64_t(i) * pack::kTextureRecordBytes, rec,
-                 pack::kTextureRecordBytes) != Error::Ok)
+    if (src.read(tex_sec->offset + uint64_t(i) * pack::kTextureRecordBytes, rec, pack::kTextureRecordBytes) !=
+        Error::Ok)
       return Error::PackTruncated;
     pack::TextureRecord& t = textures_[i];
     parse_texture(rec, &t);
     if (!name_ok(t.name) || t.width == 0 || t.height == 0 || t.width > pack::kMaxTextureDim ||
-        t.height > pack::kMaxTextureDim || t.format != pack::kFormatRgba8Srgb ||
-        (t.flags & ~1u) != 0 || t.level_count != pack::mip_level_count(t.width, t.height) ||
-        t.first_level != next_level || t.level_count > level_count_ - next_level)
+        t.height > pack::kMaxTextureDim || t.format != pack::kFormatRgba8Srgb || (t.flags & ~1u) != 0 ||
+        t.level_count != pack::mip_level_count(t.width, t.height) || t.first_level != next_level ||
+        t.level_count > level_count_ - next_level)
       return Error::PackCorrupt;
     next_level += t.level_count;
   }
@@ -236,17 +243,16 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
     const pack::TextureRecord& t = textures_[i];
     for (uint32_t l = 0; l < t.level_count; ++l) {
       const uint32_t li = t.first_level + l;
-      if (src.read(lvl_sec->offset + uint64_t(li) * pack::kLevelRecordBytes, rec,
-                   pack::kLevelRecordBytes) != Error::Ok)
+      if (src.read(lvl_sec->offset + uint64_t(li) * pack::kLevelRecordBytes, rec, pack::kLevelRecordBytes) !=
+          Error::Ok)
         return Error::PackTruncated;
       pack::LevelRecord& lv = levels_[li];
       parse_level(rec, &lv);
       bool ok = lv.width == pack::mip_dim(t.width, l) && lv.height == pack::mip_dim(t.height, l) &&
-                uint64_t(lv.raw_bytes) == uint64_t(lv.width) * lv.height * 4u &&
-                lv.stored_bytes > 0 && lv.stored_bytes <= ZSTD_compressBound(lv.raw_bytes) &&
+                uint64_t(lv.raw_bytes) == uint64_t(lv.width) * lv.height * 4u && lv.stored_bytes > 0 &&
+                lv.stored_bytes <= ZSTD_compressBound(lv.raw_bytes) &&
                 lv.data_offset % pack::kLevelDataAlign == 0 && lv.data_offset >= data_cursor &&
-                lv.data_offset <= mip_data_bytes_ &&
-                lv.stored_bytes <= mip_data_bytes_ - lv.data_offset;
+                lv.data_offset <= mip_data_bytes_ && lv.stored_bytes <= mip_data_bytes_ - lv.data_offset;
       for (float m : lv.mean_linear) ok = ok && std::isfinite(m) && m >= 0.0f && m <= 1.0f;
       if (!ok) return Error::PackCorrupt;
       data_cursor = lv.data_offset + lv.stored_bytes;

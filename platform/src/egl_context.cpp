@@ -46,8 +46,8 @@ Error HeadlessGl::create(std::string* detail) {
   destroy();
   std::string log;
   const char* client_ext = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
-  auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
-      eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  auto get_platform_display =
+      reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
 
   // Candidate displays, in order; TRIAGE_EGL_PLATFORM=surfaceless|device|default forces one.
   const char* forced = std::getenv("TRIAGE_EGL_PLATFORM");
@@ -64,10 +64,8 @@ Error HeadlessGl::create(std::string* detail) {
     EGLDisplay d = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
     if (d != EGL_NO_DISPLAY) cands[ncand++] = {"surfaceless", d};
   }
-  if (want("device") && get_platform_display &&
-      has_extension(client_ext, "EGL_EXT_platform_device")) {
-    auto query_devices =
-        reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+  if (want("device") && get_platform_display && has_extension(client_ext, "EGL_EXT_platform_device")) {
+    auto query_devices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
     EGLDeviceEXT devices[4];
     EGLint ndev = 0;
     if (query_devices && query_devices(4, devices, &ndev)) {
@@ -98,9 +96,16 @@ Error HeadlessGl::create(std::string* detail) {
       eglTerminate(dpy);
       continue;
     }
-    const EGLint cfg_attr[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT,
-                               EGL_SURFACE_TYPE, surfaceless_ctx ? 0 : EGL_PBUFFER_BIT,
-                               EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8,
+    const EGLint cfg_attr[] = {EGL_RENDERABLE_TYPE,
+                               EGL_OPENGL_ES3_BIT,
+                               EGL_SURFACE_TYPE,
+                               surfaceless_ctx ? 0 : EGL_PBUFFER_BIT,
+                               EGL_RED_SIZE,
+                               8,
+                               EGL_GREEN_SIZE,
+                               8,
+                               EGL_BLUE_SIZE,
+                               8,
                                EGL_NONE};
     EGLConfig cfg = nullptr;
     EGLint ncfg = 0;
@@ -111,14 +116,13 @@ Error HeadlessGl::create(std::string* detail) {
     }
     EGLContext ctx = EGL_NO_CONTEXT;
     for (EGLint want_minor : {2, 1, 0}) {
-      const EGLint ctx_attr[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION,
-                                 want_minor, EGL_NONE};
+      const EGLint ctx_attr[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, want_minor,
+                                 EGL_NONE};
       ctx = eglCreateContext(dpy, cfg, EGL_NO_CONTEXT, ctx_attr);
       if (ctx != EGL_NO_CONTEXT) break;
     }
     if (ctx == EGL_NO_CONTEXT) {
-      log += std::string(cands[c].name) + ": eglCreateContext for GLES 3 failed (" +
-             egl_error_text() + "); ";
+      log += std::string(cands[c].name) + ": eglCreateContext for GLES 3 failed (" + egl_error_text() + "); ";
       eglTerminate(dpy);
       continue;
     }

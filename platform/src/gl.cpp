@@ -18,7 +18,8 @@ GLuint compile(GLenum type, const char* src, std::string* log) {
     char buf[2048];
     GLsizei n = 0;
     glGetShaderInfoLog(s, sizeof buf, &n, buf);
-    if (log) *log = std::string(type == GL_VERTEX_SHADER ? "vertex: " : "fragment: ") + std::string(buf, size_t(n));
+    if (log)
+      *log = std::string(type == GL_VERTEX_SHADER ? "vertex: " : "fragment: ") + std::string(buf, size_t(n));
     glDeleteShader(s);
     return 0;
   }
@@ -145,8 +146,7 @@ GLuint create_texture_storage(uint32_t width, uint32_t height, uint32_t levels) 
   return tex;
 }
 
-void upload_texture_level(GLuint texture, uint32_t level, uint32_t width, uint32_t height,
-                          const void* rgba) {
+void upload_texture_level(GLuint texture, uint32_t level, uint32_t width, uint32_t height, const void* rgba) {
   GL_CHECK(glBindTexture(GL_TEXTURE_2D, texture));
   GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
   GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level), 0, 0, GLsizei(width), GLsizei(height), GL_RGBA,

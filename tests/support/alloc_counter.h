@@ -9,7 +9,7 @@ namespace triage::test {
 
 struct AllocCounter {
   static void start();
-  static uint64_t stop();  // allocations counted since start()
+  static uint64_t stop();       // allocations counted since start()
   static bool counts_malloc();  // false under ASan (operator new is still counted)
 };
 

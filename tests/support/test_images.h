@@ -29,7 +29,8 @@ inline std::vector<uint8_t> make_pack(const std::vector<std::pair<uint32_t, uint
   cook::PackBuilder b;
   for (size_t i = 0; i < sizes.size(); ++i) {
     cook::CookedTexture t;
-    if (cook::cook_texture("tex" + std::to_string(i), random_image(sizes[i].first, sizes[i].second, seed + uint32_t(i)), t) != Error::Ok)
+    if (cook::cook_texture("tex" + std::to_string(i),
+                           random_image(sizes[i].first, sizes[i].second, seed + uint32_t(i)), t) != Error::Ok)
       return {};
     if (b.add_texture(std::move(t)) != Error::Ok) return {};
   }

@@ -60,8 +60,8 @@ int info(const std::string& path) {
     const pack::LevelRecord& l0 = reader.level(i, 0);
     std::printf("  %-32s %5ux%-5u %2u levels  %9llu B resident  %9llu B stored  mean %.3f %.3f %.3f\n",
                 t.name, t.width, t.height, t.level_count, static_cast<unsigned long long>(raw),
-                static_cast<unsigned long long>(stored), double(l0.mean_linear[0]),
-                double(l0.mean_linear[1]), double(l0.mean_linear[2]));
+                static_cast<unsigned long long>(stored), double(l0.mean_linear[0]), double(l0.mean_linear[1]),
+                double(l0.mean_linear[2]));
   }
   std::printf("total: %llu B resident with full chains, %llu B stored (%.2fx)\n",
               static_cast<unsigned long long>(raw_total), static_cast<unsigned long long>(stored_total),
@@ -95,7 +95,8 @@ int main(int argc, char** argv) {
       info_path = value("--info");
     } else if (a == "--size") {
       if (!cli::parse_u64(value("--size"), &size) || size < 1 || size > pack::kMaxTextureDim)
-        return cli::usage_error(kTool, "--size must be an integer in 1.." + std::to_string(pack::kMaxTextureDim));
+        return cli::usage_error(kTool,
+                                "--size must be an integer in 1.." + std::to_string(pack::kMaxTextureDim));
     } else if (a.rfind("builtin:", 0) == 0) {
       builtin = a.substr(8);
     } else {
@@ -114,7 +115,8 @@ int main(int argc, char** argv) {
   auto add = [&](const std::string& name, const ImageF& img, const std::string& what) -> int {
     cook::CookedTexture t;
     if (Error e = cook::cook_texture(name, img, t); e != Error::Ok)
-      return cli::fail(kTool, what, e, e == Error::InvalidArgument ? "texture name '" + name + "' must be 1..39 bytes" : "");
+      return cli::fail(kTool, what, e,
+                       e == Error::InvalidArgument ? "texture name '" + name + "' must be 1..39 bytes" : "");
     std::fprintf(stderr, "[%zu/%zu] %-24s %ux%u, %zu levels\n", ++done, total, name.c_str(), img.width,
                  img.height, t.levels.size());
     if (Error e = builder.add_texture(std::move(t)); e != Error::Ok)

@@ -2,6 +2,7 @@
 
 #include <zstd.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "triage/bytes.h"
@@ -80,7 +81,7 @@ std::vector<uint8_t> PackBuilder::build() const {
   uint32_t first_level = 0;
   for (const CookedTexture& t : textures_) {
     uint8_t rec[pack::kTextureRecordBytes] = {};
-    std::memcpy(rec, t.name.data(), t.name.size());
+    std::copy(t.name.begin(), t.name.end(), rec);  // NUL padding: rec is zeroed
     uint8_t* q = rec + pack::kNameBytes;
     store_u32(q + 0, t.width);
     store_u32(q + 4, t.height);

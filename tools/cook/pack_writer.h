@@ -16,7 +16,7 @@ struct CookedLevel {
   uint32_t width = 0, height = 0;
   std::vector<uint8_t> compressed;  // one zstd frame of the sRGB8 RGBA texels
   uint32_t raw_bytes = 0;
-  float mean_linear[4] = {};        // of the stored (quantised) texels
+  float mean_linear[4] = {};  // of the stored (quantised) texels
 };
 
 struct CookedTexture {

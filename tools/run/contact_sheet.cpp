@@ -94,22 +94,26 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
 
   // Layout: a grid of cells; in each, one large quad and three smaller ones (1/2, 1/4,
   // 1/8 of its side) so that coarser mip levels are sampled too.
-  const uint32_t cols = std::max(1u, uint32_t(std::ceil(std::sqrt(double(n)))));
+  // Laid out in pixels (square quads), converted to clip space.
+  const uint32_t cols = std::max(1u, uint32_t(std::ceil(std::sqrt(double(n) * width / height))));
   const uint32_t rows = std::max(1u, (n + cols - 1) / cols);
-  const float cw = 2.0f / float(cols), ch = 2.0f / float(rows);
+  const float cw = float(width) / float(cols), ch = float(height) / float(rows);
   std::vector<float> verts;
-  auto quad = [&](float x0, float y0, float x1, float y1) {
-    const float v[] = {x0, y0, 0, 1, x1, y0, 1, 1, x1, y1, 1, 0, x0, y0, 0, 1, x1, y1, 1, 0, x0, y1, 0, 0};
+  auto quad = [&](float x0, float y0, float side) {  // top-left corner in pixels
+    const float l = 2 * x0 / float(width) - 1, r = 2 * (x0 + side) / float(width) - 1;
+    const float t = 1 - 2 * y0 / float(height), b = 1 - 2 * (y0 + side) / float(height);
+    const float v[] = {l, b, 0, 1, r, b, 1, 1, r, t, 1, 0, l, b, 0, 1, r, t, 1, 0, l, t, 0, 0};
     verts.insert(verts.end(), std::begin(v), std::end(v));
   };
   for (uint32_t i = 0; i < n; ++i) {
-    const float x = -1.0f + cw * float(i % cols), ytop = 1.0f - ch * float(i / cols);
+    const uint32_t col = i % cols, row = i / cols;
     const float pad = 0.04f * std::min(cw, ch), side = std::min(cw * 0.62f, ch) - 2 * pad;
-    quad(x + pad, ytop - pad - side, x + pad + side, ytop - pad);
-    float s = side * 0.5f, yy = ytop - pad;
+    const float x = cw * float(col) + pad, y = ch * float(row) + pad;
+    quad(x, y, side);
+    float s = side * 0.5f, yy = y;
     for (int k = 0; k < 3; ++k) {
-      quad(x + 2 * pad + side, yy - s, x + 2 * pad + side + s, yy);
-      yy -= s + pad * 0.5f;
+      quad(x + side + pad, yy, s);
+      yy += s + pad * 0.5f;
       s *= 0.5f;
     }
   }
@@ -118,7 +122,8 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
   GL_CHECK(glBindVertexArray(vao));
   GL_CHECK(glGenBuffers(1, &vbo));
   GL_CHECK(glBindBuffer(GL_ARRAY_BUFFER, vbo));
-  GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(verts.size() * sizeof(float)), verts.data(), GL_STATIC_DRAW));
+  GL_CHECK(
+      glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(verts.size() * sizeof(float)), verts.data(), GL_STATIC_DRAW));
   GL_CHECK(glEnableVertexAttribArray(0));
   GL_CHECK(glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 16, nullptr));
   GL_CHECK(glEnableVertexAttribArray(1));

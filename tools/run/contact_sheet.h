@@ -19,7 +19,7 @@ struct ContactSheetResult {
   uint64_t streamed_bytes = 0;  // compressed bytes read from the pack
   double stream_ms = 0;         // read + decompress + upload, all textures
   double render_ms = 0;
-  std::vector<uint8_t> rgba;    // width x height, top-down
+  std::vector<uint8_t> rgba;  // width x height, top-down
 };
 
 // Needs a current GLES 3 context. TexturePoolFull when the pack does not fit the pool.

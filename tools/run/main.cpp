@@ -54,7 +54,8 @@ int main(int argc, char** argv) {
       if (!cli::parse_u64(value(), &height) || height < 16 || height > 8192)
         return cli::usage_error(kTool, "--height must be an integer in 16..8192");
     } else if (a == "--texture-pool-mib") {
-      if (!cli::parse_u64(value(), &pool_mib) || pool_mib < 1 || pool_mib > (EngineLimits::kMaxTexturePoolBytes >> 20))
+      if (!cli::parse_u64(value(), &pool_mib) || pool_mib < 1 ||
+          pool_mib > (EngineLimits::kMaxTexturePoolBytes >> 20))
         return cli::usage_error(kTool, "--texture-pool-mib must be an integer in 1.." +
                                            std::to_string(EngineLimits::kMaxTexturePoolBytes >> 20));
     } else {
@@ -89,11 +90,13 @@ int main(int argc, char** argv) {
               gl.info().egl_platform.c_str());
 
   run::ContactSheetResult sheet;
-  if (Error e = run::render_contact_sheet(engine, pack, int(width), int(height), sheet, &detail); e != Error::Ok)
+  if (Error e = run::render_contact_sheet(engine, pack, int(width), int(height), sheet, &detail);
+      e != Error::Ok)
     return cli::fail(kTool, pack_path, e, detail);
 
   const std::string png = out_dir + "/contact.png";
-  if (Error e = platform::write_png(png, int(width), int(height), 4, sheet.rgba.data(), &detail); e != Error::Ok)
+  if (Error e = platform::write_png(png, int(width), int(height), 4, sheet.rgba.data(), &detail);
+      e != Error::Ok)
     return cli::fail(kTool, png, e, detail);
 
   nlohmann::json summary = {

@@ -26,8 +26,7 @@ class LinearArena {
 
   // Returns nullptr when the request does not fit; the arena is then unchanged.
   void* allocate(size_t bytes, size_t alignment = alignof(std::max_align_t)) {
-    TRIAGE_ASSERT(alignment != 0 && (alignment & (alignment - 1)) == 0,
-                  "alignment must be a power of two");
+    TRIAGE_ASSERT(alignment != 0 && (alignment & (alignment - 1)) == 0, "alignment must be a power of two");
     const uintptr_t base = reinterpret_cast<uintptr_t>(base_);
     const uintptr_t cur = base + offset_;
     const uintptr_t aligned = (cur + (alignment - 1)) & ~(uintptr_t(alignment) - 1);

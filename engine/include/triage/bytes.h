@@ -10,9 +10,7 @@ namespace triage::bytes {
 inline uint32_t load_u32(const uint8_t* p) {
   return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
 }
-inline uint64_t load_u64(const uint8_t* p) {
-  return uint64_t(load_u32(p)) | uint64_t(load_u32(p + 4)) << 32;
-}
+inline uint64_t load_u64(const uint8_t* p) { return uint64_t(load_u32(p)) | uint64_t(load_u32(p + 4)) << 32; }
 inline float load_f32(const uint8_t* p) {
   const uint32_t u = load_u32(p);
   float f;

@@ -21,8 +21,6 @@ inline float linear_to_srgb(float v) {
 const float* srgb8_to_linear_table();
 
 // Linear light -> nearest 8-bit sRGB code (round to nearest).
-inline uint8_t linear_to_srgb8(float v) {
-  return uint8_t(std::lround(linear_to_srgb(v) * 255.0f));
-}
+inline uint8_t linear_to_srgb8(float v) { return uint8_t(std::lround(linear_to_srgb(v) * 255.0f)); }
 
 }  // namespace triage

@@ -48,14 +48,14 @@ struct EngineLimits {
   static constexpr uint32_t kDefaultMaxObjects = 4096;
   static constexpr uint32_t kDefaultAllocatorSliceUs = 2000;
 
-  static constexpr uint64_t kMaxTexturePoolBytes = 64ull << 30;   // 64 GiB
-  static constexpr uint64_t kMaxUploadBytesPerFrame = 4ull << 30; // 4 GiB
+  static constexpr uint64_t kMaxTexturePoolBytes = 64ull << 30;    // 64 GiB
+  static constexpr uint64_t kMaxUploadBytesPerFrame = 4ull << 30;  // 4 GiB
   static constexpr uint32_t kMaxEnvmapSlots = 256;
   static constexpr uint32_t kMaxElements = 1u << 26;
-  static constexpr uint64_t kMaxArenaBytes = 16ull << 30;         // 16 GiB
-  static constexpr uint32_t kMaxTextures = 65535;                  // handle slot bits
+  static constexpr uint64_t kMaxArenaBytes = 16ull << 30;  // 16 GiB
+  static constexpr uint32_t kMaxTextures = 65535;          // handle slot bits
   static constexpr uint32_t kMaxObjects = 65535;
-  static constexpr uint32_t kMaxAllocatorSliceUs = 1000000;        // 1 s
+  static constexpr uint32_t kMaxAllocatorSliceUs = 1000000;  // 1 s
   // Smallest arenas that can still hold the engine's own bookkeeping.
   static constexpr uint64_t kMinFrameArenaBytes = 64ull << 10;
   static constexpr uint64_t kMinPersistentArenaBytes = 1ull << 20;

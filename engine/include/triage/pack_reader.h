@@ -39,8 +39,8 @@ class PackReader {
 
   // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
   // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
-  [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst,
-                                 size_t dst_bytes, LinearArena& scratch);
+  [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst, size_t dst_bytes,
+                                 LinearArena& scratch);
 
  private:
   Error validate_and_load(LinearArena& arena, const EngineDesc& desc);

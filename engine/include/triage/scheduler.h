@@ -36,9 +36,9 @@ class TimeSliceTask {
 };
 
 struct SchedulerStats {
-  uint64_t last_frame_ns = 0;  // time the tasks took in the last frame
-  uint64_t max_frame_ns = 0;   // worst frame so far
-  uint64_t overrun_frames = 0; // frames whose tasks went past the slice (a unit too long)
+  uint64_t last_frame_ns = 0;   // time the tasks took in the last frame
+  uint64_t max_frame_ns = 0;    // worst frame so far
+  uint64_t overrun_frames = 0;  // frames whose tasks went past the slice (a unit too long)
   uint64_t frames = 0;
   uint32_t steps_last_frame = 0;
 };

@@ -25,9 +25,9 @@ enum class TextureKind : uint8_t {
 };
 
 inline constexpr TextureKind kAllTextureKinds[] = {
-    TextureKind::Tiles,     TextureKind::Marble, TextureKind::WoodTiles,
+    TextureKind::Tiles,     TextureKind::Marble,    TextureKind::WoodTiles,
     TextureKind::PlainWood, TextureKind::Wallpaper, TextureKind::Carpet,
-    TextureKind::Brick,     TextureKind::Fabric, TextureKind::Painting};
+    TextureKind::Brick,     TextureKind::Fabric,    TextureKind::Painting};
 
 const char* texture_kind_name(TextureKind kind);  // "tiles", "marble", ...
 std::optional<TextureKind> texture_kind_from_name(std::string_view name);

@@ -42,7 +42,6 @@ namespace triage::platform {
 // storage it allocates is exactly sum over levels of w*h*4 bytes.
 GLuint create_texture_storage(uint32_t width, uint32_t height, uint32_t levels);
 // Uploads one level (index within the storage, 0 = its finest) of RGBA8 texels.
-void upload_texture_level(GLuint texture, uint32_t level, uint32_t width, uint32_t height,
-                          const void* rgba);
+void upload_texture_level(GLuint texture, uint32_t level, uint32_t width, uint32_t height, const void* rgba);
 
 }  // namespace triage::platform

@@ -18,10 +18,10 @@ uint64_t gl_error_count();
 }  // namespace triage::platform
 
 #ifndef NDEBUG
-#define GL_CHECK(call)                                                  \
-  do {                                                                  \
-    call;                                                               \
-    ::triage::platform::gl_check_error(#call, __FILE__, __LINE__);      \
+#define GL_CHECK(call)                                             \
+  do {                                                             \
+    call;                                                          \
+    ::triage::platform::gl_check_error(#call, __FILE__, __LINE__); \
   } while (0)
 #else
 #define GL_CHECK(call) \

@@ -1,0 +1,44 @@
+# Triage: every target sets itself up on a fresh Debian 12 machine (tools/setup-deps.sh).
+#   make demo   cook the built-in content, render it headless, write the report (build/demo/)
+#   make test   build and run every test (ctest)
+#   make lint   clang-tidy over the sources; fails on findings
+#   make format clang-format every source in place
+#   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
+JOBS ?= $(shell nproc)
+
+.PHONY: deps build test demo lint format check-format test-debug test-asan clean
+
+deps:
+	@bash tools/setup-deps.sh
+
+build: deps
+	cmake --preset release
+	cmake --build --preset release -j $(JOBS)
+
+test: build
+	ctest --preset release
+
+demo: build
+	bash tools/demo.sh build
+
+lint: build
+	bash tools/lint.sh build
+
+format:
+	clang-format -i $$(git ls-files '*.cpp' '*.h')
+
+check-format:
+	clang-format --dry-run --Werror $$(git ls-files '*.cpp' '*.h')
+
+test-debug: deps
+	cmake --preset debug
+	cmake --build --preset debug -j $(JOBS)
+	ctest --preset debug
+
+test-asan: deps
+	cmake --preset asan
+	cmake --build --preset asan -j $(JOBS)
+	ctest --preset asan
+
+clean:
+	rm -rf build build-debug build-asan
