@@ -8,6 +8,8 @@ add_library(triage_engine STATIC
   src/color.cpp
   src/image.cpp
   src/mip.cpp
+  src/perception.cpp
+  src/elevation.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

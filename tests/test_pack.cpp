@@ -25,6 +25,16 @@ Error open_bytes(const std::vector<uint8_t>& bytes, Loaded& l) {
   return e;
 }
 
+// Offset of the section of this kind, from the table.
+uint64_t section_offset(const std::vector<uint8_t>& b, uint32_t kind) {
+  const uint32_t count = bytes::load_u32(b.data() + pack::header::kSectionCountAt);
+  for (uint32_t i = 0; i < count; ++i) {
+    const uint8_t* e = b.data() + pack::kHeaderBytes + i * pack::kSectionEntryBytes;
+    if (bytes::load_u32(e) == kind) return bytes::load_u64(e + 8);
+  }
+  return 0;
+}
+
 void fix_header_checksum(std::vector<uint8_t>& b) {
   bytes::store_u64(b.data() + pack::header::kHeaderChecksumAt,
                    pack_checksum(b.data(), pack::header::kHeaderChecksumAt));
@@ -164,7 +174,7 @@ TEST(Pack, ChecksumIsVerifiedAgainWhenStreaming) {
   MemorySource src(bytes.data(), bytes.size());
   ASSERT_EQ(l.reader.open(src, l.arena, l.desc), Error::Ok);
   const pack::LevelRecord& lv = l.reader.level(0, 0);
-  const uint64_t mip_off = bytes::load_u64(bytes.data() + pack::kHeaderBytes + 2 * 48 + 8);
+  const uint64_t mip_off = section_offset(bytes, pack::kSectionMipData);
   bytes[mip_off + lv.data_offset + 3] ^= 0xFF;
   std::vector<uint8_t> dst(lv.raw_bytes);
   EXPECT_EQ(l.reader.read_level(0, 0, dst.data(), dst.size(), l.arena), Error::PackChecksumMismatch);

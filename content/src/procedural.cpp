@@ -84,7 +84,7 @@ Rgb tiles(uint64_t seed, float u, float v, uint32_t) {
   const Rgb a = vary(srgb(0.93f, 0.90f, 0.82f), seed, 0.08f);
   const Rgb b = vary(srgb(0.62f, 0.25f, 0.16f), seed + 1, 0.1f);
   Rgb tile = ((tx + ty) & 1) ? a : b;
-  tile = scale(tile, 0.9f + 0.2f * hash01(seed, tx, ty) + 0.08f * (fbm(seed, u, v, 16, 3) - 0.5f));
+  tile = scale(tile, 0.95f + 0.1f * hash01(seed, tx, ty) + 0.015f * (fbm(seed, u, v, 16, 3) - 0.5f));
   const Rgb g = srgb(0.30f, 0.29f, 0.27f);
   return lerp(g, tile, smoothstep(grout * 0.5f, grout, edge));
 }
@@ -150,7 +150,7 @@ Rgb wallpaper(uint64_t seed, float u, float v, uint32_t) {
 
 Rgb carpet(uint64_t seed, float u, float v, uint32_t size) {
   const float fibre = hash01(seed, int64_t(u * float(size)), int64_t(v * float(size)));
-  const float pat = std::fabs(std::sin(u * 2 * kPi * 5) * std::sin(v * 2 * kPi * 5));
+  const float pat = std::fabs(std::sin(u * 2 * kPi * 4) * std::sin(v * 2 * kPi * 4));
   const Rgb a = vary(srgb(0.55f, 0.12f, 0.12f), seed, 0.15f);
   const Rgb b = vary(srgb(0.80f, 0.65f, 0.35f), seed + 1, 0.1f);
   Rgb c = lerp(a, b, smoothstep(0.45f, 0.55f, pat));

@@ -1,6 +1,9 @@
 #include "triage/pack_reader.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #define XXH_STATIC_LINKING_ONLY  // stack-allocated XXH3 state: no heap in the reader
@@ -23,6 +26,18 @@ namespace {
 
 constexpr size_t kChunkBytes = 64 * 1024;
 
+// Debug builds name the exact check that refused a pack (sokol-style validation) when
+// TRIAGE_PACK_TRACE is set; release builds only return the error code.
+Error refuse(Error e, int line) {
+#ifndef NDEBUG
+  if (std::getenv("TRIAGE_PACK_TRACE")) std::fprintf(stderr, "pack refused at pack_reader.cpp:%d (%s)\n", line, error_name(e));
+#else
+  (void)line;
+#endif
+  return e;
+}
+#define TRIAGE_REFUSE(e) return refuse(Error::e, __LINE__)
+
 struct Region {
   uint64_t begin;
   uint64_t end;
@@ -34,7 +49,7 @@ Error checksum_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chun
   XXH3_64bits_reset(&state);
   while (n > 0) {
     const size_t take = n < kChunkBytes ? size_t(n) : kChunkBytes;
-    if (Error e = src.read(offset, chunk, take); e != Error::Ok) return Error::PackTruncated;
+    if (Error e = src.read(offset, chunk, take); e != Error::Ok) TRIAGE_REFUSE(PackTruncated);
     XXH3_64bits_update(&state, chunk, take);
     offset += take;
     n -= take;
@@ -47,9 +62,9 @@ Error checksum_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chun
 Error check_zero_range(ByteSource& src, uint64_t offset, uint64_t n, uint8_t* chunk) {
   while (n > 0) {
     const size_t take = n < kChunkBytes ? size_t(n) : kChunkBytes;
-    if (Error e = src.read(offset, chunk, take); e != Error::Ok) return Error::PackTruncated;
+    if (Error e = src.read(offset, chunk, take); e != Error::Ok) TRIAGE_REFUSE(PackTruncated);
     for (size_t i = 0; i < take; ++i)
-      if (chunk[i] != 0) return Error::PackCorrupt;
+      if (chunk[i] != 0) TRIAGE_REFUSE(PackCorrupt);
     offset += take;
     n -= take;
   }
@@ -121,47 +136,49 @@ void PackReader::close() { *this = PackReader(); }
 Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) {
   ByteSource& src = *source_;
   const uint64_t size = src.size();
-  if (size < pack::kHeaderBytes) return Error::PackTruncated;
+  if (size < pack::kHeaderBytes) TRIAGE_REFUSE(PackTruncated);
 
   uint8_t hdr[pack::kHeaderBytes];
-  if (src.read(0, hdr, sizeof hdr) != Error::Ok) return Error::PackTruncated;
-  if (std::memcmp(hdr, pack::kMagic, sizeof pack::kMagic) != 0) return Error::PackBadMagic;
+  if (src.read(0, hdr, sizeof hdr) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+  if (std::memcmp(hdr, pack::kMagic, sizeof pack::kMagic) != 0) TRIAGE_REFUSE(PackBadMagic);
   version_ = load_u32(hdr + pack::header::kVersionAt);
-  if (version_ != pack::kVersion) return Error::PackVersionUnsupported;
+  if (version_ != pack::kVersion) TRIAGE_REFUSE(PackVersionUnsupported);
   if (pack_checksum(hdr, pack::header::kHeaderChecksumAt) != load_u64(hdr + pack::header::kHeaderChecksumAt))
-    return Error::PackChecksumMismatch;
+    TRIAGE_REFUSE(PackChecksumMismatch);
   if (load_u32(hdr + pack::header::kHeaderBytesAt) != pack::kHeaderBytes ||
       load_u32(hdr + pack::header::kFlagsAt) != 0 || load_u64(hdr + pack::header::kReservedAt) != 0)
-    return Error::PackCorrupt;
+    TRIAGE_REFUSE(PackCorrupt);
 
   file_bytes_ = load_u64(hdr + pack::header::kFileBytesAt);
-  if (file_bytes_ > size) return Error::PackTruncated;
-  if (file_bytes_ < size) return Error::PackCorrupt;  // trailing bytes nobody vouches for
+  if (file_bytes_ > size) TRIAGE_REFUSE(PackTruncated);
+  if (file_bytes_ < size) TRIAGE_REFUSE(PackCorrupt);  // trailing bytes nobody vouches for
 
   const uint32_t section_count = load_u32(hdr + pack::header::kSectionCountAt);
   const uint64_t table_offset = load_u64(hdr + pack::header::kTableOffsetAt);
-  if (section_count == 0 || section_count > pack::kMaxSections) return Error::PackCorrupt;
-  if (table_offset != pack::kHeaderBytes) return Error::PackCorrupt;
+  if (section_count == 0 || section_count > pack::kMaxSections) TRIAGE_REFUSE(PackCorrupt);
+  if (table_offset != pack::kHeaderBytes) TRIAGE_REFUSE(PackCorrupt);
   const uint64_t table_bytes = uint64_t(section_count) * pack::kSectionEntryBytes;
-  if (table_offset + table_bytes > file_bytes_) return Error::PackCorrupt;
+  if (table_offset + table_bytes > file_bytes_) TRIAGE_REFUSE(PackCorrupt);
 
   uint8_t table[pack::kMaxSections * pack::kSectionEntryBytes];
-  if (src.read(table_offset, table, size_t(table_bytes)) != Error::Ok) return Error::PackTruncated;
+  if (src.read(table_offset, table, size_t(table_bytes)) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
   if (pack_checksum(table, size_t(table_bytes)) != load_u64(hdr + pack::header::kTableChecksumAt))
-    return Error::PackChecksumMismatch;
+    TRIAGE_REFUSE(PackChecksumMismatch);
 
   // Section layout: aligned, inside the file, ascending and non-overlapping.
   pack::SectionEntry entries[pack::kMaxSections];
   const pack::SectionEntry* tex_sec = nullptr;
   const pack::SectionEntry* lvl_sec = nullptr;
   const pack::SectionEntry* mip_sec = nullptr;
+  const pack::SectionEntry* lper_sec = nullptr;
+  const pack::SectionEntry* spat_sec = nullptr;
   uint64_t cursor = table_offset + table_bytes;
   for (uint32_t i = 0; i < section_count; ++i) {
     pack::SectionEntry& s = entries[i];
     s = parse_entry(table + i * pack::kSectionEntryBytes);
     if (s.offset % pack::kSectionAlign != 0 || s.offset < cursor || s.bytes > file_bytes_ ||
         s.offset > file_bytes_ - s.bytes || s.flags != 0 || s.reserved != 0)
-      return Error::PackCorrupt;
+      TRIAGE_REFUSE(PackCorrupt);
     cursor = s.offset + s.bytes;
     const pack::SectionEntry** slot = nullptr;
     uint32_t want_item = 0;
@@ -178,28 +195,36 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
         slot = &mip_sec;
         want_item = 1;
         break;
+      case pack::kSectionLevelPerception:
+        slot = &lper_sec;
+        want_item = pack::kLevelPerceptionBytes;
+        break;
+      case pack::kSectionSpatial:
+        slot = &spat_sec;
+        want_item = 4;
+        break;
       default: break;  // unknown kinds are checksummed and skipped
     }
     if (slot) {
-      if (*slot) return Error::PackCorrupt;  // a known section twice
+      if (*slot) TRIAGE_REFUSE(PackCorrupt);  // a known section twice
       if (s.item_bytes != want_item || uint64_t(s.item_count) * s.item_bytes != s.bytes)
-        return Error::PackCorrupt;
+        TRIAGE_REFUSE(PackCorrupt);
       *slot = &s;
     }
   }
-  if (!tex_sec || !lvl_sec || !mip_sec) return Error::PackCorrupt;
+  if (!tex_sec || !lvl_sec || !mip_sec || !lper_sec || !spat_sec) TRIAGE_REFUSE(PackCorrupt);
 
   // Every byte of the file is now checked once: padding zero, sections by checksum.
   const size_t scope = arena.mark();
   auto* chunk = static_cast<uint8_t*>(arena.allocate(kChunkBytes, 64));
-  if (!chunk) return Error::PackTooLarge;
+  if (!chunk) TRIAGE_REFUSE(PackTooLarge);
   uint64_t pos = table_offset + table_bytes;
   for (uint32_t i = 0; i < section_count; ++i) {
     const pack::SectionEntry& s = entries[i];
     if (Error e = check_zero_range(src, pos, s.offset - pos, chunk); e != Error::Ok) return e;
     uint64_t sum = 0;
     if (Error e = checksum_range(src, s.offset, s.bytes, chunk, &sum); e != Error::Ok) return e;
-    if (sum != s.checksum) return Error::PackChecksumMismatch;
+    if (sum != s.checksum) TRIAGE_REFUSE(PackChecksumMismatch);
     pos = s.offset + s.bytes;
   }
   if (Error e = check_zero_range(src, pos, file_bytes_ - pos, chunk); e != Error::Ok) return e;
@@ -208,33 +233,57 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   // Directory into the arena, bounded by the engine description.
   texture_count_ = tex_sec->item_count;
   level_count_ = lvl_sec->item_count;
-  if (texture_count_ == 0) return Error::PackCorrupt;
-  if (texture_count_ > desc.max_textures) return Error::PackTooLarge;
-  if (level_count_ > uint64_t(texture_count_) * pack::kMaxLevels) return Error::PackCorrupt;
+  if (texture_count_ == 0) TRIAGE_REFUSE(PackCorrupt);
+  if (texture_count_ > desc.max_textures) TRIAGE_REFUSE(PackTooLarge);
+  if (level_count_ > uint64_t(texture_count_) * pack::kMaxLevels) TRIAGE_REFUSE(PackCorrupt);
   textures_ = arena.allocate_array<pack::TextureRecord>(texture_count_);
   levels_ = arena.allocate_array<pack::LevelRecord>(level_count_);
+  spatial_offset_ = arena.allocate_array<uint64_t>(texture_count_);
+  spatial_ = arena.allocate_array<float>(spat_sec->item_count);
   const size_t dctx_bytes = ZSTD_estimateDCtxSize();
   void* dctx_mem = arena.allocate(dctx_bytes, 64);
-  if (!textures_ || !levels_ || !dctx_mem) return Error::PackTooLarge;
+  if (!textures_ || !levels_ || !spatial_offset_ || (!spatial_ && spat_sec->item_count) || !dctx_mem)
+    TRIAGE_REFUSE(PackTooLarge);
+  if (lper_sec->item_count != level_count_) TRIAGE_REFUSE(PackCorrupt);
   dctx_ = ZSTD_initStaticDCtx(dctx_mem, dctx_bytes);
-  if (!dctx_) return Error::PackTooLarge;
+  if (!dctx_) TRIAGE_REFUSE(PackTooLarge);
 
   uint8_t rec[pack::kTextureRecordBytes];
   uint32_t next_level = 0;
   for (uint32_t i = 0; i < texture_count_; ++i) {
     if (src.read(tex_sec->offset + uint64_t(i) * pack::kTextureRecordBytes, rec, pack::kTextureRecordBytes) !=
         Error::Ok)
-      return Error::PackTruncated;
+      TRIAGE_REFUSE(PackTruncated);
     pack::TextureRecord& t = textures_[i];
     parse_texture(rec, &t);
     if (!name_ok(t.name) || t.width == 0 || t.height == 0 || t.width > pack::kMaxTextureDim ||
         t.height > pack::kMaxTextureDim || t.format != pack::kFormatRgba8Srgb || (t.flags & ~1u) != 0 ||
         t.level_count != pack::mip_level_count(t.width, t.height) || t.first_level != next_level ||
         t.level_count > level_count_ - next_level)
-      return Error::PackCorrupt;
+      TRIAGE_REFUSE(PackCorrupt);
     next_level += t.level_count;
   }
-  if (next_level != level_count_) return Error::PackCorrupt;
+  if (next_level != level_count_) TRIAGE_REFUSE(PackCorrupt);
+
+  // Spatial tables: one triangle of L (L - 1) / 2 values per texture, finite and >= 0.
+  uint64_t spatial_total = 0;
+  for (uint32_t i = 0; i < texture_count_; ++i) {
+    spatial_offset_[i] = spatial_total;
+    const uint64_t l = textures_[i].level_count;
+    spatial_total += l * (l - 1) / 2;
+  }
+  if (spatial_total != spat_sec->item_count) TRIAGE_REFUSE(PackCorrupt);
+  for (uint64_t done = 0; done < spatial_total;) {
+    uint8_t buf[256];
+    const size_t take = size_t(std::min<uint64_t>(64, spatial_total - done));
+    if (src.read(spat_sec->offset + done * 4, buf, take * 4) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    for (size_t k = 0; k < take; ++k) {
+      const float v = load_f32(buf + 4 * k);
+      if (!std::isfinite(v) || v < 0.0f) TRIAGE_REFUSE(PackCorrupt);
+      spatial_[done + k] = v;
+    }
+    done += take;
+  }
 
   mip_data_offset_ = mip_sec->offset;
   mip_data_bytes_ = mip_sec->bytes;
@@ -245,7 +294,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       const uint32_t li = t.first_level + l;
       if (src.read(lvl_sec->offset + uint64_t(li) * pack::kLevelRecordBytes, rec, pack::kLevelRecordBytes) !=
           Error::Ok)
-        return Error::PackTruncated;
+        TRIAGE_REFUSE(PackTruncated);
       pack::LevelRecord& lv = levels_[li];
       parse_level(rec, &lv);
       bool ok = lv.width == pack::mip_dim(t.width, l) && lv.height == pack::mip_dim(t.height, l) &&
@@ -254,7 +303,16 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
                 lv.data_offset % pack::kLevelDataAlign == 0 && lv.data_offset >= data_cursor &&
                 lv.data_offset <= mip_data_bytes_ && lv.stored_bytes <= mip_data_bytes_ - lv.data_offset;
       for (float m : lv.mean_linear) ok = ok && std::isfinite(m) && m >= 0.0f && m <= 1.0f;
-      if (!ok) return Error::PackCorrupt;
+      uint8_t per[pack::kLevelPerceptionBytes];
+      if (src.read(lper_sec->offset + uint64_t(li) * pack::kLevelPerceptionBytes, per, sizeof per) != Error::Ok)
+        TRIAGE_REFUSE(PackTruncated);
+      lv.elevation_mean = load_f32(per);
+      lv.luminance_mean = load_f32(per + 4);
+      ok = ok && std::isfinite(lv.elevation_mean) && lv.elevation_mean >= 1.0f &&
+           lv.elevation_mean <= pack::kMaxElevation && std::isfinite(lv.luminance_mean) &&
+           lv.luminance_mean >= 0.0f && lv.luminance_mean <= 1.0f && load_u32(per + 8) == 0 &&
+           load_u32(per + 12) == 0;
+      if (!ok) TRIAGE_REFUSE(PackCorrupt);
       data_cursor = lv.data_offset + lv.stored_bytes;
     }
   }
@@ -285,6 +343,15 @@ uint64_t PackReader::subpyramid_bytes(uint32_t texture_index, uint32_t first_lev
   return sum;
 }
 
+float PackReader::spatial(uint32_t texture_index, uint32_t m, uint32_t j) const {
+  const pack::TextureRecord& t = texture(texture_index);
+  TRIAGE_ASSERT(j < t.level_count, "level out of range");
+  if (m >= j) return 0.0f;
+  const uint64_t l = t.level_count;
+  const uint64_t idx = uint64_t(m) * (l - 1) - uint64_t(m) * (m ? m - 1 : 0) / 2 + (j - m - 1);
+  return spatial_[spatial_offset_[texture_index] + idx];
+}
+
 Error PackReader::read_level(uint32_t texture_index, uint32_t lvl, void* dst, size_t dst_bytes,
                              LinearArena& scratch) {
   if (!is_open()) return Error::PackNotOpen;
@@ -297,11 +364,11 @@ Error PackReader::read_level(uint32_t texture_index, uint32_t lvl, void* dst, si
   if (!buf) return Error::ArenaFull;
   if (source_->read(mip_data_offset_ + lv.data_offset, buf, lv.stored_bytes) != Error::Ok)
     return Error::FileReadFailed;
-  if (pack_checksum(buf, lv.stored_bytes) != lv.checksum) return Error::PackChecksumMismatch;
-  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) return Error::PackCorrupt;
+  if (pack_checksum(buf, lv.stored_bytes) != lv.checksum) TRIAGE_REFUSE(PackChecksumMismatch);
+  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) TRIAGE_REFUSE(PackCorrupt);
   const size_t got = ZSTD_decompressDCtx(dctx_, dst, lv.raw_bytes, buf, lv.stored_bytes);
   if (ZSTD_isError(got)) return Error::DecompressFailed;
-  if (got != lv.raw_bytes) return Error::PackCorrupt;
+  if (got != lv.raw_bytes) TRIAGE_REFUSE(PackCorrupt);
   return Error::Ok;
 }
 

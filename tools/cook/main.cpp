@@ -1,6 +1,8 @@
 // triage-cook: the content tool. Cooks images (or built-in procedural content) into a
 // checked pack; prints a pack's directory.
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -13,6 +15,7 @@
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/file.h"
+#include "triage/platform/png.h"
 
 using namespace triage;
 
@@ -28,7 +31,12 @@ void print_help() {
       "  triage-cook builtin:textures [--size N] -o OUT.pack\n"
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook --info PACK\n"
-      "      validate a pack and print its directory\n");
+      "      validate a pack and print its directory\n"
+      "options for cooking textures (with or without -o):\n"
+      "  --tables OUT.csv        write each texture's perception table as CSV:\n"
+      "                          texture,level_m,level_j,spatial,elevation_mean,luminance_mean\n"
+      "                          (per-level rows have level_j and spatial empty)\n"
+      "  --elevation-maps DIR    write DIR/<texture>_level<m>.png, bright = high elevation\n");
 }
 
 std::string stem(const std::string& path) {
@@ -73,7 +81,7 @@ int info(const std::string& path) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> textures;
-  std::string out, info_path, builtin;
+  std::string out, info_path, builtin, tables_path, elevation_dir;
   uint64_t size = 512;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -91,6 +99,10 @@ int main(int argc, char** argv) {
       textures.push_back(value("--texture"));
     } else if (a == "-o" || a == "--out") {
       out = value("-o");
+    } else if (a == "--tables") {
+      tables_path = value("--tables");
+    } else if (a == "--elevation-maps") {
+      elevation_dir = value("--elevation-maps");
     } else if (a == "--info") {
       info_path = value("--info");
     } else if (a == "--size") {
@@ -104,7 +116,12 @@ int main(int argc, char** argv) {
     }
   }
   if (!info_path.empty()) return info(info_path);
-  if (out.empty()) return cli::usage_error(kTool, "no output pack given (-o OUT.pack)");
+  if (out.empty() && tables_path.empty() && elevation_dir.empty())
+    return cli::usage_error(kTool, "no output given (-o OUT.pack, --tables OUT.csv or --elevation-maps DIR)");
+  if (!elevation_dir.empty()) {
+    if (Error e = platform::make_directories(elevation_dir); e != Error::Ok)
+      return cli::fail(kTool, elevation_dir, e, "cannot create the elevation-map directory");
+  }
   if (textures.empty() && builtin.empty()) return cli::usage_error(kTool, "nothing to cook");
   if (!builtin.empty() && builtin != "textures")
     return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures)");
@@ -112,13 +129,36 @@ int main(int argc, char** argv) {
   cook::PackBuilder builder;
   const size_t total = textures.size() + (builtin.empty() ? 0 : std::size(content::kAllTextureKinds));
   size_t done = 0;
+  std::string csv = "texture,level_m,level_j,spatial,elevation_mean,luminance_mean\n";
   auto add = [&](const std::string& name, const ImageF& img, const std::string& what) -> int {
     cook::CookedTexture t;
-    if (Error e = cook::cook_texture(name, img, t); e != Error::Ok)
+    std::vector<GreyImage> maps;
+    if (Error e = cook::cook_texture(name, img, t, {}, elevation_dir.empty() ? nullptr : &maps); e != Error::Ok)
       return cli::fail(kTool, what, e,
                        e == Error::InvalidArgument ? "texture name '" + name + "' must be 1..39 bytes" : "");
     std::fprintf(stderr, "[%zu/%zu] %-24s %ux%u, %zu levels\n", ++done, total, name.c_str(), img.width,
                  img.height, t.levels.size());
+    const SpatialTable& tab = t.table;
+    char line[256];
+    for (uint32_t m = 0; m < tab.levels; ++m) {
+      std::snprintf(line, sizeof line, "%s,%u,,,%.6g,%.6g\n", name.c_str(), m, double(tab.elevation_mean[m]),
+                    double(tab.luminance_mean[m]));
+      csv += line;
+      for (uint32_t j = m + 1; j < tab.levels; ++j) {
+        std::snprintf(line, sizeof line, "%s,%u,%u,%.6g,,\n", name.c_str(), m, j, double(tab.s(m, j)));
+        csv += line;
+      }
+    }
+    for (size_t m = 0; m < maps.size(); ++m) {
+      const GreyImage& e = maps[m];
+      std::vector<uint8_t> px(e.v.size());
+      for (size_t i = 0; i < px.size(); ++i)  // 1 -> black, the clamp (10) -> white
+        px[i] = uint8_t(std::lround(std::clamp((e.v[i] - 1.0f) / 9.0f, 0.0f, 1.0f) * 255.0f));
+      const std::string png = elevation_dir + "/" + name + "_level" + std::to_string(m) + ".png";
+      std::string why;
+      if (Error e2 = platform::write_png(png, int(e.width), int(e.height), 1, px.data(), &why); e2 != Error::Ok)
+        return cli::fail(kTool, png, e2, why);
+    }
     if (Error e = builder.add_texture(std::move(t)); e != Error::Ok)
       return cli::fail(kTool, what, e, "duplicate texture name '" + name + "'");
     return 0;
@@ -137,7 +177,15 @@ int main(int argc, char** argv) {
     }
   }
   std::string detail;
-  if (Error e = builder.write(out, &detail); e != Error::Ok) return cli::fail(kTool, out, e, detail);
-  std::fprintf(stderr, "wrote %s (%zu textures)\n", out.c_str(), builder.texture_count());
+  if (!tables_path.empty()) {
+    if (Error e = platform::write_file_atomic(tables_path, csv.data(), csv.size(), &detail); e != Error::Ok)
+      return cli::fail(kTool, tables_path, e, detail);
+    std::fprintf(stderr, "wrote %s\n", tables_path.c_str());
+  }
+  if (!elevation_dir.empty()) std::fprintf(stderr, "wrote elevation maps to %s\n", elevation_dir.c_str());
+  if (!out.empty()) {
+    if (Error e = builder.write(out, &detail); e != Error::Ok) return cli::fail(kTool, out, e, detail);
+    std::fprintf(stderr, "wrote %s (%zu textures)\n", out.c_str(), builder.texture_count());
+  }
   return 0;
 }

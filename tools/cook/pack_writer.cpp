@@ -17,7 +17,8 @@ using bytes::store_f32;
 using bytes::store_u32;
 using bytes::store_u64;
 
-Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out) {
+Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out,
+                   const ElevationParams& params, std::vector<GreyImage>* elevation_maps) {
   if (name.empty() || name.size() >= pack::kNameBytes) return Error::InvalidArgument;
   if (level0.width == 0 || level0.height == 0) return Error::InvalidArgument;
   if (level0.width > pack::kMaxTextureDim || level0.height > pack::kMaxTextureDim)
@@ -29,6 +30,7 @@ Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture&
   ZSTD_CCtx* cctx = ZSTD_createCCtx();
   if (!cctx) return Error::ArenaFull;
   const std::vector<ImageF> chain = build_mip_chain(level0);
+  std::vector<ImageF> stored;  // what the GPU will sample: the 8-bit levels, decoded
   for (size_t l = 0; l < chain.size(); ++l) {
     const ImageF& img = chain[l];
     const std::vector<uint8_t> srgb = encode_srgb8(img);
@@ -38,7 +40,8 @@ Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture&
     lv.width = img.width;
     lv.height = img.height;
     lv.raw_bytes = uint32_t(srgb.size());
-    mean_rgba(decode_srgb8(srgb.data(), img.width, img.height), lv.mean_linear);
+    stored.push_back(decode_srgb8(srgb.data(), img.width, img.height));
+    mean_rgba(stored.back(), lv.mean_linear);
     lv.compressed.resize(ZSTD_compressBound(srgb.size()));
     const size_t n = ZSTD_compressCCtx(cctx, lv.compressed.data(), lv.compressed.size(), srgb.data(),
                                        srgb.size(), kZstdLevel);
@@ -50,6 +53,7 @@ Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture&
     t.levels.push_back(std::move(lv));
   }
   ZSTD_freeCCtx(cctx);
+  t.table = compute_spatial_table(stored, params, elevation_maps);
   out = std::move(t);
   return Error::Ok;
 }
@@ -77,6 +81,8 @@ std::vector<uint8_t> PackBuilder::build() const {
   SectionOut tex{pack::kSectionTextures, pack::kTextureRecordBytes, 0, {}};
   SectionOut lvl{pack::kSectionLevels, pack::kLevelRecordBytes, 0, {}};
   SectionOut mip{pack::kSectionMipData, 1, 0, {}};
+  SectionOut lper{pack::kSectionLevelPerception, pack::kLevelPerceptionBytes, 0, {}};
+  SectionOut spat{pack::kSectionSpatial, 4, 0, {}};
 
   uint32_t first_level = 0;
   for (const CookedTexture& t : textures_) {
@@ -106,12 +112,25 @@ std::vector<uint8_t> PackBuilder::build() const {
       lvl.data.insert(lvl.data.end(), lr, lr + sizeof lr);
       ++lvl.item_count;
     }
+    for (size_t l = 0; l < t.levels.size(); ++l) {
+      uint8_t pr[pack::kLevelPerceptionBytes] = {};
+      store_f32(pr + 0, t.table.elevation_mean[l]);
+      store_f32(pr + 4, t.table.luminance_mean[l]);
+      lper.data.insert(lper.data.end(), pr, pr + sizeof pr);
+      ++lper.item_count;
+    }
+    for (float v : t.table.spatial) {
+      uint8_t f[4];
+      store_f32(f, v);
+      spat.data.insert(spat.data.end(), f, f + 4);
+      ++spat.item_count;
+    }
     first_level += uint32_t(t.levels.size());
   }
   mip.item_count = uint32_t(mip.data.size());
 
-  const SectionOut* sections[] = {&tex, &lvl, &mip};
-  const uint32_t count = 3;
+  const SectionOut* sections[] = {&tex, &lvl, &lper, &spat, &mip};
+  const uint32_t count = uint32_t(std::size(sections));
   const uint64_t table_end = pack::kHeaderBytes + uint64_t(count) * pack::kSectionEntryBytes;
   std::vector<uint8_t> out(table_end, 0);
   std::vector<uint8_t> table(uint64_t(count) * pack::kSectionEntryBytes, 0);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "triage/elevation.h"
 #include "triage/error.h"
 #include "triage/image.h"
 
@@ -24,14 +25,20 @@ struct CookedTexture {
   uint32_t width = 0, height = 0;
   bool has_alpha = false;
   std::vector<CookedLevel> levels;
+  // Perception precomputation over the stored levels (METHOD.md §2): per-level elevation and
+  // luminance means, S(m, j) for every m < j.
+  SpatialTable table;
 };
 
 // zstd level for mip data: a cook-time cost only; decompression speed barely depends on it.
 inline constexpr int kZstdLevel = 9;
 
-// Builds the mip chain of `level0` and compresses every level. InvalidArgument for a bad
-// name (empty, or longer than 39 bytes); ImageTooLarge beyond the pack's limits.
-Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out);
+// Builds the mip chain of `level0`, compresses every level and computes the perception
+// tables on the stored (8-bit) levels; `elevation_maps`, when given, receives each level's
+// elevation map. InvalidArgument for a bad name (empty, or longer than 39 bytes);
+// ImageTooLarge beyond the pack's limits.
+Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out,
+                   const ElevationParams& params = {}, std::vector<GreyImage>* elevation_maps = nullptr);
 
 class PackBuilder {
  public:

@@ -35,6 +35,8 @@ enum SectionKind : uint32_t {
   kSectionTextures = fourcc('T', 'E', 'X', 'T'),  // TextureRecord[]
   kSectionLevels = fourcc('L', 'E', 'V', 'L'),    // LevelRecord[]
   kSectionMipData = fourcc('M', 'I', 'P', 'D'),   // zstd frames, one per level
+  kSectionLevelPerception = fourcc('L', 'P', 'E', 'R'),  // LevelPerception[], one per level
+  kSectionSpatial = fourcc('S', 'P', 'A', 'T'),   // f32 S(m, j) tables, one triangle per texture
 };
 
 enum TextureFormat : uint32_t {
@@ -43,6 +45,9 @@ enum TextureFormat : uint32_t {
 
 inline constexpr uint32_t kTextureRecordBytes = 64;
 inline constexpr uint32_t kLevelRecordBytes = 48;
+inline constexpr uint32_t kLevelPerceptionBytes = 16;
+// Elevation is clamped by the content tool; anything beyond this is corruption.
+inline constexpr float kMaxElevation = 1000.0f;
 
 // Header field offsets (bytes).
 namespace header {
@@ -88,6 +93,10 @@ struct LevelRecord {
   uint32_t raw_bytes = 0;     // width * height * 4
   float mean_linear[4] = {};  // mean linear-light RGBA of the level
   uint64_t checksum = 0;      // XXH3-64 of the stored bytes
+  // From the LPER section (METHOD.md §2, §5): mean elevation of the level's elevation map
+  // and mean relative luminance Y of its stored texels.
+  float elevation_mean = 1.0f;
+  float luminance_mean = 0.0f;
 };
 
 // Mip chain convention (GL): next = max(1, floor(size / 2)) per axis, until 1x1.

@@ -37,6 +37,10 @@ class PackReader {
   // sub-pyramid resident (METHOD.md §2, c_i(j)).
   uint64_t subpyramid_bytes(uint32_t texture_index, uint32_t first_level) const;
 
+  // Spatial contribution S(m, j) of the texture's precomputed table (METHOD.md §2), m < j;
+  // 0 for m >= j (no approximation, no error).
+  float spatial(uint32_t texture_index, uint32_t m, uint32_t j) const;
+
   // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
   // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
   [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst, size_t dst_bytes,
@@ -53,6 +57,8 @@ class PackReader {
   uint64_t mip_data_bytes_ = 0;
   pack::TextureRecord* textures_ = nullptr;
   pack::LevelRecord* levels_ = nullptr;
+  float* spatial_ = nullptr;          // all textures' triangles, in texture order
+  uint64_t* spatial_offset_ = nullptr;  // per texture: index of its first S value
   uint32_t texture_count_ = 0;
   uint32_t level_count_ = 0;
 };

@@ -1,0 +1,218 @@
+// Perception: TVI, CSF, masking, display model, CIELAB, elevation maps, spatial tables.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "triage/color.h"
+#include "triage/content/procedural.h"
+#include "triage/elevation.h"
+#include "triage/mip.h"
+#include "triage/perception.h"
+
+using namespace triage;
+using namespace triage::perception;
+
+TEST(Tvi, ContinuousAtEveryJoin) {
+  const float eps = 1e-4f;
+  for (float join : {-2.6f, 1.9f}) EXPECT_NEAR(tvi_cones_log10(join - eps), tvi_cones_log10(join + eps), 0.02f) << join;
+  for (float join : {-3.94f, -1.44f}) EXPECT_NEAR(tvi_rods_log10(join - eps), tvi_rods_log10(join + eps), 0.02f) << join;
+  // The combined envelope is continuous too, everywhere on a fine sweep.
+  for (float x = -6.0f; x < 6.0f; x += 0.001f) ASSERT_NEAR(tvi_log10(x), tvi_log10(x + 0.001f), 0.02f) << x;
+}
+
+TEST(Tvi, MonotoneAndKnownValues) {
+  for (float x = -6.0f; x < 6.0f; x += 0.01f) {
+    ASSERT_LE(tvi_cones_log10(x), tvi_cones_log10(x + 0.01f) + 1e-6f) << x;
+    ASSERT_LE(tvi_rods_log10(x), tvi_rods_log10(x + 0.01f) + 1e-6f) << x;
+    ASSERT_LE(tvi_log10(x), tvi_log10(x + 0.01f) + 1e-6f) << x;
+  }
+  EXPECT_FLOAT_EQ(tvi_cones_log10(-3.0f), -0.72f) << "cones at L_a = 1e-3 cd/m²";
+  EXPECT_NEAR(tvi_cones_log10(2.5f), 2.5f - 1.255f, 1e-6f) << "Weber region above 10^1.9";
+  EXPECT_NEAR(tvi_cones_log10(3.0f), 3.0f - 1.255f, 1e-6f);
+  EXPECT_FLOAT_EQ(tvi_rods_log10(-5.0f), -2.86f);
+  // Photopic: the cones are the envelope; scotopic: the rods.
+  EXPECT_FLOAT_EQ(tvi_log10(2.0f), tvi_cones_log10(2.0f));
+  EXPECT_FLOAT_EQ(tvi_log10(-4.0f), tvi_rods_log10(-4.0f));
+  EXPECT_NEAR(tvi(100.0f), std::pow(10.0f, 2.0f - 1.255f), 1e-3f);
+}
+
+TEST(Csf, PeakNormalisedAndBandPass) {
+  float f_peak = 0;
+  const float peak = csf_peak(50.0f, &f_peak);
+  EXPECT_GT(f_peak, 1.0f);
+  EXPECT_LT(f_peak, 8.0f) << "human peak sensitivity lies at a few cycles per degree";
+  EXPECT_GT(peak, 100.0f);
+  EXPECT_LT(csf_barten(0.2f, 50.0f), peak * 0.7f) << "low-frequency fall-off";
+  EXPECT_LT(csf_barten(30.0f, 50.0f), peak * 0.1f) << "high-frequency fall-off";
+  EXPECT_GT(csf_peak(100.0f), csf_peak(1.0f)) << "sensitivity rises with luminance";
+  for (float f = 0.1f; f < 60.0f; f *= 1.1f) EXPECT_LE(csf_barten(f, 50.0f), peak * 1.0001f);
+}
+
+TEST(Masking, DalyFunction) {
+  EXPECT_NEAR(daly_masking(0.0f), 1.0f, 1e-6f);
+  EXPECT_NEAR(daly_masking(0.1f), 1.0f, 1e-3f) << "sub-threshold maskers do not mask";
+  // Above threshold it grows with the learning slope 0.7.
+  EXPECT_NEAR(std::log(daly_masking(1000.0f) / daly_masking(100.0f)) / std::log(10.0f), 0.7f, 0.01f);
+  for (float c = 0.01f; c < 1e4f; c *= 1.5f) EXPECT_LE(daly_masking(c), daly_masking(c * 1.5f));
+}
+
+TEST(Display, LuminanceIsWhatTheDisplayShows) {
+  DisplayModel d;  // sRGB, 100 cd/m², 8 bits
+  EXPECT_FLOAT_EQ(d.luminance_of_linear(1.0f), 100.0f);
+  EXPECT_FLOAT_EQ(d.luminance_of_linear(2.0f), 100.0f) << "clamped to the display's white";
+  EXPECT_FLOAT_EQ(d.luminance_of_linear(-1.0f), 0.0f);
+  // Quantisation: two linear values within one 8-bit code (128: linear 0.2140 .. 0.2177)
+  // show the same luminance, that of the code.
+  const float code128 = 100.0f * srgb_to_linear(128.0f / 255.0f);
+  EXPECT_FLOAT_EQ(d.luminance_of_linear(0.2150f), code128);
+  EXPECT_FLOAT_EQ(d.luminance_of_linear(0.2170f), code128);
+  EXPECT_LT(d.luminance_of_linear(0.2100f), code128);
+  DisplayModel g;
+  g.transfer = Transfer::Gamma22;
+  EXPECT_NEAR(g.luminance_of_display_value(0.5f), 100.0f * std::pow(0.5f, 2.2f), 1e-3f);
+}
+
+TEST(Lab, PublishedValues) {
+  auto near = [](Lab got, float l, float a, float b) {
+    EXPECT_NEAR(got.l, l, 0.05f);
+    EXPECT_NEAR(got.a, a, 0.05f);
+    EXPECT_NEAR(got.b, b, 0.05f);
+  };
+  near(lab_from_linear_srgb(1, 1, 1), 100.0f, 0.0f, 0.0f);
+  near(lab_from_linear_srgb(1, 0, 0), 53.24f, 80.09f, 67.20f);
+  near(lab_from_linear_srgb(0, 1, 0), 87.73f, -86.18f, 83.18f);
+  near(lab_from_linear_srgb(0, 0, 1), 32.30f, 79.19f, -107.86f);
+  EXPECT_NEAR(delta_e(lab_from_linear_srgb(1, 1, 1), lab_from_linear_srgb(0, 0, 0)), 100.0f, 0.01f);
+  EXPECT_NEAR(luminance(1, 1, 1), 1.0f, 1e-6f);
+}
+
+TEST(Viewing, PixelsPerDegree) {
+  ViewingConditions v;
+  EXPECT_FLOAT_EQ(v.pixels_per_degree(), 40.0f) << "the documented default";
+  v.display_width_px = 640;
+  v.display_width_deg = 32;
+  EXPECT_FLOAT_EQ(v.pixels_per_degree(), 20.0f);
+}
+
+namespace {
+GreyImage make_grey(uint32_t n, float (*f)(uint32_t, uint32_t, uint32_t)) {
+  GreyImage g(n, n);
+  for (uint32_t y = 0; y < n; ++y)
+    for (uint32_t x = 0; x < n; ++x) g.at(x, y) = f(x, y, n);
+  return g;
+}
+float mean_of(const GreyImage& g) {
+  double s = 0;
+  for (float v : g.v) s += v;
+  return float(s / double(g.v.size()));
+}
+}  // namespace
+
+TEST(Elevation, FlatIsUnmaskedAndBusyIsMasked) {
+  const GreyImage flat = make_grey(128, [](uint32_t, uint32_t, uint32_t) { return 0.4f; });
+  const GreyImage gradient = make_grey(128, [](uint32_t x, uint32_t, uint32_t n) { return 0.1f + 0.8f * float(x) / float(n); });
+  const GreyImage checker = make_grey(128, [](uint32_t x, uint32_t y, uint32_t) { return ((x + y) & 1) ? 0.7f : 0.2f; });
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(0.2f, 0.6f);
+  GreyImage noise(128, 128);
+  for (float& v : noise.v) v = u(rng);
+  const float e_flat = mean_of(elevation_map(flat)), e_grad = mean_of(elevation_map(gradient));
+  const float e_check = mean_of(elevation_map(checker)), e_noise = mean_of(elevation_map(noise));
+  EXPECT_LE(e_flat, 1.05f);
+  EXPECT_GE(e_flat, 1.0f);
+  EXPECT_LT(e_grad, 1.5f) << "a smooth gradient hardly masks";
+  EXPECT_GT(e_noise, 3.0f * e_grad);
+  EXPECT_GT(e_check, 3.0f * e_grad);
+  for (const GreyImage* g : std::initializer_list<const GreyImage*>{&flat, &gradient, &checker, &noise})
+    for (float v : elevation_map(*g).v) ASSERT_TRUE(v >= 1.0f && v <= 10.0f);
+}
+
+TEST(Elevation, ContrastNotLevelDrivesIt) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> u(0.05f, 0.25f);
+  GreyImage img(96, 96);
+  for (uint32_t y = 0; y < 96; ++y)
+    for (uint32_t x = 0; x < 96; ++x) img.at(x, y) = u(rng) * (0.5f + 0.5f * std::sin(float(x) * 0.2f));
+  GreyImage brighter = img;
+  for (float& v : brighter.v) v *= 2.0f;
+  const float a = mean_of(elevation_map(img)), b = mean_of(elevation_map(brighter));
+  EXPECT_LT(std::fabs(b - a) / a, 0.05f) << a << " vs " << b;
+}
+
+namespace {
+std::vector<ImageF> stored_chain(const ImageF& img) {
+  std::vector<ImageF> out;
+  for (const ImageF& l : build_mip_chain(img)) {
+    const std::vector<uint8_t> enc = encode_srgb8(l);
+    out.push_back(decode_srgb8(enc.data(), l.width, l.height));
+  }
+  return out;
+}
+}  // namespace
+
+TEST(SpatialTable, IndexCoversTheTriangleOnce) {
+  for (uint32_t levels : {1u, 2u, 5u, 11u}) {
+    std::vector<int> seen(SpatialTable::pair_count(levels), 0);
+    for (uint32_t m = 0; m < levels; ++m)
+      for (uint32_t j = m + 1; j < levels; ++j) ++seen[SpatialTable::index(levels, m, j)];
+    for (int s : seen) EXPECT_EQ(s, 1);
+  }
+}
+
+TEST(SpatialTable, FlatTextureHasNoSpatialError) {
+  ImageF img(64, 64);
+  for (size_t i = 0; i < img.texel_count(); ++i) {
+    img.texels[i * 4 + 0] = 0.3f;
+    img.texels[i * 4 + 1] = 0.5f;
+    img.texels[i * 4 + 2] = 0.2f;
+    img.texels[i * 4 + 3] = 1.0f;
+  }
+  const SpatialTable t = compute_spatial_table(stored_chain(img));
+  ASSERT_EQ(t.levels, 7u);
+  for (float s : t.spatial) EXPECT_NEAR(s, 0.0f, 1e-6f);
+  for (float e : t.elevation_mean) EXPECT_NEAR(e, 1.0f, 1e-6f);
+}
+
+// Built-in textures at 256² (the relations hold at 512² and 1024² too; this keeps the test
+// quick on two cores). One table per kind, shared by the tests below.
+class BuiltinTables : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    for (content::TextureKind k : content::kAllTextureKinds)
+      tables_.push_back(compute_spatial_table(stored_chain(content::make_texture(k, 256, 1))));
+  }
+  static const SpatialTable& table(content::TextureKind k) { return tables_[size_t(k)]; }
+  static std::vector<SpatialTable> tables_;
+};
+std::vector<SpatialTable> BuiltinTables::tables_;
+
+TEST_F(BuiltinTables, NonDecreasingInJ) {
+  // Tolerance: 5e-4, i.e. 0.05 % contrast per unit elevation — float noise on plateaus where
+  // the coarsest levels are already uniform, far below a just-noticeable difference.
+  for (content::TextureKind k : content::kAllTextureKinds) {
+    const SpatialTable& t = table(k);
+    for (uint32_t m = 0; m < t.levels; ++m)
+      for (uint32_t j = m + 2; j < t.levels; ++j)
+        EXPECT_GE(t.s(m, j), t.s(m, j - 1) - 5e-4f) << content::texture_kind_name(k) << " m=" << m << " j=" << j;
+  }
+}
+
+TEST_F(BuiltinTables, PaperFigure6OrderAndFigure7Elevation) {
+  using K = content::TextureKind;
+  EXPECT_GT(table(K::Tiles).s(0, 3), table(K::Marble).s(0, 3));
+  EXPECT_GT(table(K::Marble).s(0, 3), table(K::PlainWood).s(0, 3));
+  for (K k : content::kAllTextureKinds) {
+    if (k == K::PlainWood) continue;
+    EXPECT_LT(table(K::PlainWood).elevation_mean[0], table(k).elevation_mean[0])
+        << "plain wood has the lowest mean elevation; " << content::texture_kind_name(k) << " is lower";
+  }
+}
+
+TEST_F(BuiltinTables, CoarsestApproximationLosesMost) {
+  for (content::TextureKind k : content::kAllTextureKinds) {
+    const SpatialTable& t = table(k);
+    EXPECT_GT(t.s(0, t.levels - 1), t.s(0, 1)) << content::texture_kind_name(k);
+    EXPECT_GT(t.s(0, 1), 0.0f) << content::texture_kind_name(k);
+  }
+}
