@@ -1,12 +1,13 @@
 # Triage: every target sets itself up on a fresh Debian 12 machine (tools/setup-deps.sh).
 #   make demo   cook the built-in content, render it headless, write the report (build/demo/)
 #   make test   build and run every test (ctest)
+#   make bench  run the Google Benchmark programs, JSON in build/bench/
 #   make lint   clang-tidy over the sources; fails on findings
 #   make format clang-format every source in place
 #   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
 JOBS ?= $(shell nproc)
 
-.PHONY: deps build test demo lint format check-format test-debug test-asan clean
+.PHONY: deps build test demo bench lint format check-format test-debug test-asan clean
 
 deps:
 	@bash tools/setup-deps.sh
@@ -20,6 +21,9 @@ test: build
 
 demo: build
 	bash tools/demo.sh build
+
+bench: build
+	bash tools/bench.sh build
 
 lint: build
 	bash tools/lint.sh build

@@ -142,3 +142,41 @@ TEST(RunCli, NoEglDisplayIsAClearErrorNotACrash) {
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("GlNoDisplay"), std::string::npos) << r.output;
 }
+
+TEST(CookCli, TablesCsvAndElevationMapsFollowTheContract) {
+  TempDir d;
+  // A 64x64 checker of 4-texel squares: a busy texture with a known chain of 7 levels.
+  std::vector<uint8_t> px(64 * 64 * 3);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      for (int c = 0; c < 3; ++c) px[size_t(y * 64 + x) * 3 + c] = (((x / 4) + (y / 4)) & 1) ? 220 : 40;
+  ASSERT_TRUE(stbi_write_png((d / "checker.png").c_str(), 64, 64, 3, px.data(), 64 * 3));
+  RunResult r = run("triage-cook --texture " + (d / "checker.png") + " --tables " + (d / "t.csv") +
+                    " --elevation-maps " + (d / "elev"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::istringstream csv(slurp(d.path / "t.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "texture,level_m,level_j,spatial,elevation_mean,luminance_mean");
+  int level_rows = 0, pair_rows = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string cell; std::getline(ls, cell, ',');) f.push_back(cell);
+    while (f.size() < 6) f.push_back("");
+    EXPECT_EQ(f[0], "checker");
+    if (f[2].empty()) {
+      ++level_rows;
+      EXPECT_GE(std::stod(f[4]), 1.0);
+      EXPECT_GT(std::stod(f[5]), 0.0);
+    } else {
+      ++pair_rows;
+      EXPECT_LT(std::stoi(f[1]), std::stoi(f[2]));
+      EXPECT_GE(std::stod(f[3]), 0.0);
+    }
+  }
+  EXPECT_EQ(level_rows, 7);
+  EXPECT_EQ(pair_rows, 7 * 6 / 2);
+  for (int m = 0; m < 7; ++m)
+    EXPECT_TRUE(fs::exists(d.path / "elev" / ("checker_level" + std::to_string(m) + ".png"))) << m;
+}

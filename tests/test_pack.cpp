@@ -1,6 +1,7 @@
 // The pack: round trip, truncation, corruption, versions, limits, determinism.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "support/test_images.h"
@@ -197,4 +198,46 @@ TEST(Pack, WriterRefusesBadNames) {
   cook::CookedTexture t2 = t;
   EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
   EXPECT_EQ(b.add_texture(std::move(t2)), Error::InvalidArgument) << "duplicate name";
+}
+
+TEST(Pack, PerceptionTablesRoundTrip) {
+  const ImageF img = test::random_image(40, 24, 3);
+  cook::CookedTexture t;
+  ASSERT_EQ(cook::cook_texture("noise", img, t), Error::Ok);
+  const SpatialTable table = t.table;
+  cook::PackBuilder b;
+  ASSERT_EQ(b.add_texture(std::move(t)), Error::Ok);
+  const std::vector<uint8_t> bytes = b.build();
+  Loaded l;
+  MemorySource src(bytes.data(), bytes.size());
+  ASSERT_EQ(l.reader.open(src, l.arena, l.desc), Error::Ok);
+  ASSERT_EQ(l.reader.texture(0).level_count, table.levels);
+  for (uint32_t m = 0; m < table.levels; ++m) {
+    EXPECT_FLOAT_EQ(l.reader.level(0, m).elevation_mean, table.elevation_mean[m]);
+    EXPECT_FLOAT_EQ(l.reader.level(0, m).luminance_mean, table.luminance_mean[m]);
+    EXPECT_FLOAT_EQ(l.reader.spatial(0, m, m), 0.0f);
+    for (uint32_t j = m + 1; j < table.levels; ++j) EXPECT_FLOAT_EQ(l.reader.spatial(0, m, j), table.s(m, j));
+  }
+  EXPECT_GT(l.reader.spatial(0, 0, table.levels - 1), 0.0f);
+}
+
+TEST(Pack, NegativeOrNanSpatialValueIsCorruption) {
+  std::vector<uint8_t> bytes = test::make_pack({{8, 8}});
+  const uint64_t spat = section_offset(bytes, pack::kSectionSpatial);
+  ASSERT_NE(spat, 0u);
+  for (float bad : {-1.0f, std::nanf("")}) {
+    std::vector<uint8_t> b = bytes;
+    bytes::store_f32(b.data() + spat, bad);
+    // Re-seal every checksum so that only the value itself is wrong.
+    const uint32_t count = bytes::load_u32(b.data() + pack::header::kSectionCountAt);
+    for (uint32_t i = 0; i < count; ++i) {
+      uint8_t* e = b.data() + pack::kHeaderBytes + i * pack::kSectionEntryBytes;
+      bytes::store_u64(e + 24, pack_checksum(b.data() + bytes::load_u64(e + 8), bytes::load_u64(e + 16)));
+    }
+    bytes::store_u64(b.data() + pack::header::kTableChecksumAt,
+                     pack_checksum(b.data() + pack::kHeaderBytes, count * pack::kSectionEntryBytes));
+    fix_header_checksum(b);
+    Loaded l;
+    EXPECT_EQ(open_bytes(b, l), Error::PackCorrupt) << bad;
+  }
 }

@@ -1,0 +1,13 @@
+# Google Benchmark programs: targets measured in timed runs, never asserted in unit tests.
+# `make bench` runs them all and keeps JSON results in build/bench/.
+function(triage_bench name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE triage::engine triage::content benchmark::benchmark)
+  triage_warnings(${name})
+  # Smoke run in ctest (one short repetition) so a broken benchmark is caught; timings from
+  # `make bench` only.
+  add_test(NAME ${name}.smoke COMMAND ${name} --benchmark_min_time=0.001 --benchmark_repetitions=1)
+  set_tests_properties(${name}.smoke PROPERTIES LABELS bench TIMEOUT 300)
+endfunction()
+
+triage_bench(bench_perception bench_perception.cpp)
