@@ -138,7 +138,8 @@ TEST(RunCli, NoEglDisplayIsAClearErrorNotACrash) {
   TempDir d;
   ASSERT_EQ(run("triage-cook builtin:textures --size 8 -o " + (d / "t.pack")).status, 0);
   // Forcing a platform that does not exist leaves no display to open.
-  RunResult r = run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o"), "TRIAGE_EGL_PLATFORM=none");
+  RunResult r =
+      run("triage-run --pack " + (d / "t.pack") + " --out " + (d / "o"), "TRIAGE_EGL_PLATFORM=none");
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("GlNoDisplay"), std::string::npos) << r.output;
 }

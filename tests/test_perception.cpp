@@ -15,8 +15,10 @@ using namespace triage::perception;
 
 TEST(Tvi, ContinuousAtEveryJoin) {
   const float eps = 1e-4f;
-  for (float join : {-2.6f, 1.9f}) EXPECT_NEAR(tvi_cones_log10(join - eps), tvi_cones_log10(join + eps), 0.02f) << join;
-  for (float join : {-3.94f, -1.44f}) EXPECT_NEAR(tvi_rods_log10(join - eps), tvi_rods_log10(join + eps), 0.02f) << join;
+  for (float join : {-2.6f, 1.9f})
+    EXPECT_NEAR(tvi_cones_log10(join - eps), tvi_cones_log10(join + eps), 0.02f) << join;
+  for (float join : {-3.94f, -1.44f})
+    EXPECT_NEAR(tvi_rods_log10(join - eps), tvi_rods_log10(join + eps), 0.02f) << join;
   // The combined envelope is continuous too, everywhere on a fine sweep.
   for (float x = -6.0f; x < 6.0f; x += 0.001f) ASSERT_NEAR(tvi_log10(x), tvi_log10(x + 0.001f), 0.02f) << x;
 }
@@ -111,8 +113,10 @@ float mean_of(const GreyImage& g) {
 
 TEST(Elevation, FlatIsUnmaskedAndBusyIsMasked) {
   const GreyImage flat = make_grey(128, [](uint32_t, uint32_t, uint32_t) { return 0.4f; });
-  const GreyImage gradient = make_grey(128, [](uint32_t x, uint32_t, uint32_t n) { return 0.1f + 0.8f * float(x) / float(n); });
-  const GreyImage checker = make_grey(128, [](uint32_t x, uint32_t y, uint32_t) { return ((x + y) & 1) ? 0.7f : 0.2f; });
+  const GreyImage gradient =
+      make_grey(128, [](uint32_t x, uint32_t, uint32_t n) { return 0.1f + 0.8f * float(x) / float(n); });
+  const GreyImage checker =
+      make_grey(128, [](uint32_t x, uint32_t y, uint32_t) { return ((x + y) & 1) ? 0.7f : 0.2f; });
   std::mt19937 rng(4);
   std::uniform_real_distribution<float> u(0.2f, 0.6f);
   GreyImage noise(128, 128);
@@ -194,7 +198,8 @@ TEST_F(BuiltinTables, NonDecreasingInJ) {
     const SpatialTable& t = table(k);
     for (uint32_t m = 0; m < t.levels; ++m)
       for (uint32_t j = m + 2; j < t.levels; ++j)
-        EXPECT_GE(t.s(m, j), t.s(m, j - 1) - 5e-4f) << content::texture_kind_name(k) << " m=" << m << " j=" << j;
+        EXPECT_GE(t.s(m, j), t.s(m, j - 1) - 5e-4f)
+            << content::texture_kind_name(k) << " m=" << m << " j=" << j;
   }
 }
 

@@ -24,7 +24,8 @@ std::vector<fs::path> sponza_images() {
   if (!fs::is_directory(dir)) return out;
   for (const auto& e : fs::directory_iterator(dir)) {
     std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     if (ext == ".jpg" || ext == ".png") out.push_back(e.path());
   }
   std::sort(out.begin(), out.end());
@@ -47,7 +48,8 @@ TEST(RealContent, EverySponzaImageGetsATableThatGrowsWithJ) {
     ASSERT_GE(tab.levels, 2u);
     // Grows with j: never falls by more than float noise on the plateau of the last, uniform
     // levels (5e-4), and the coarsest approximation loses clearly more than the finest.
-    for (uint32_t j = 2; j < tab.levels; ++j) EXPECT_GE(tab.s(0, j), tab.s(0, j - 1) - 5e-4f) << p << " j=" << j;
+    for (uint32_t j = 2; j < tab.levels; ++j)
+      EXPECT_GE(tab.s(0, j), tab.s(0, j - 1) - 5e-4f) << p << " j=" << j;
     EXPECT_GT(tab.s(0, tab.levels - 1), 2.0f * tab.s(0, 1)) << p;
     EXPECT_GT(tab.s(0, 1), 0.0f) << p;
     for (float e : tab.elevation_mean) EXPECT_TRUE(e >= 1.0f && e <= 10.0f) << p;

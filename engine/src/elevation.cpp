@@ -10,7 +10,6 @@ namespace triage {
 
 namespace {
 
-
 // A view of a grey buffer.
 struct Plane {
   const float* v;

@@ -30,7 +30,8 @@ constexpr size_t kChunkBytes = 64 * 1024;
 // TRIAGE_PACK_TRACE is set; release builds only return the error code.
 Error refuse(Error e, int line) {
 #ifndef NDEBUG
-  if (std::getenv("TRIAGE_PACK_TRACE")) std::fprintf(stderr, "pack refused at pack_reader.cpp:%d (%s)\n", line, error_name(e));
+  if (std::getenv("TRIAGE_PACK_TRACE"))
+    std::fprintf(stderr, "pack refused at pack_reader.cpp:%d (%s)\n", line, error_name(e));
 #else
   (void)line;
 #endif
@@ -304,7 +305,8 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
                 lv.data_offset <= mip_data_bytes_ && lv.stored_bytes <= mip_data_bytes_ - lv.data_offset;
       for (float m : lv.mean_linear) ok = ok && std::isfinite(m) && m >= 0.0f && m <= 1.0f;
       uint8_t per[pack::kLevelPerceptionBytes];
-      if (src.read(lper_sec->offset + uint64_t(li) * pack::kLevelPerceptionBytes, per, sizeof per) != Error::Ok)
+      if (src.read(lper_sec->offset + uint64_t(li) * pack::kLevelPerceptionBytes, per, sizeof per) !=
+          Error::Ok)
         TRIAGE_REFUSE(PackTruncated);
       lv.elevation_mean = load_f32(per);
       lv.luminance_mean = load_f32(per + 4);

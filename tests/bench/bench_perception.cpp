@@ -28,7 +28,8 @@ void BM_SpatialTable(benchmark::State& state) {
     benchmark::DoNotOptimize(t.spatial.data());
   }
   state.SetLabel(std::string(content::texture_kind_name(kind)) + " " + std::to_string(size) + "^2");
-  state.counters["texels"] = benchmark::Counter(double(size) * size, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["texels"] =
+      benchmark::Counter(double(size) * size, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_ElevationMapLevel0(benchmark::State& state) {

@@ -133,7 +133,8 @@ int main(int argc, char** argv) {
   auto add = [&](const std::string& name, const ImageF& img, const std::string& what) -> int {
     cook::CookedTexture t;
     std::vector<GreyImage> maps;
-    if (Error e = cook::cook_texture(name, img, t, {}, elevation_dir.empty() ? nullptr : &maps); e != Error::Ok)
+    if (Error e = cook::cook_texture(name, img, t, {}, elevation_dir.empty() ? nullptr : &maps);
+        e != Error::Ok)
       return cli::fail(kTool, what, e,
                        e == Error::InvalidArgument ? "texture name '" + name + "' must be 1..39 bytes" : "");
     std::fprintf(stderr, "[%zu/%zu] %-24s %ux%u, %zu levels\n", ++done, total, name.c_str(), img.width,
@@ -156,7 +157,8 @@ int main(int argc, char** argv) {
         px[i] = uint8_t(std::lround(std::clamp((e.v[i] - 1.0f) / 9.0f, 0.0f, 1.0f) * 255.0f));
       const std::string png = elevation_dir + "/" + name + "_level" + std::to_string(m) + ".png";
       std::string why;
-      if (Error e2 = platform::write_png(png, int(e.width), int(e.height), 1, px.data(), &why); e2 != Error::Ok)
+      if (Error e2 = platform::write_png(png, int(e.width), int(e.height), 1, px.data(), &why);
+          e2 != Error::Ok)
         return cli::fail(kTool, png, e2, why);
     }
     if (Error e = builder.add_texture(std::move(t)); e != Error::Ok)

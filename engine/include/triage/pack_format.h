@@ -32,11 +32,11 @@ constexpr uint32_t fourcc(char a, char b, char c, char d) {
 }
 
 enum SectionKind : uint32_t {
-  kSectionTextures = fourcc('T', 'E', 'X', 'T'),  // TextureRecord[]
-  kSectionLevels = fourcc('L', 'E', 'V', 'L'),    // LevelRecord[]
-  kSectionMipData = fourcc('M', 'I', 'P', 'D'),   // zstd frames, one per level
+  kSectionTextures = fourcc('T', 'E', 'X', 'T'),         // TextureRecord[]
+  kSectionLevels = fourcc('L', 'E', 'V', 'L'),           // LevelRecord[]
+  kSectionMipData = fourcc('M', 'I', 'P', 'D'),          // zstd frames, one per level
   kSectionLevelPerception = fourcc('L', 'P', 'E', 'R'),  // LevelPerception[], one per level
-  kSectionSpatial = fourcc('S', 'P', 'A', 'T'),   // f32 S(m, j) tables, one triangle per texture
+  kSectionSpatial = fourcc('S', 'P', 'A', 'T'),          // f32 S(m, j) tables, one triangle per texture
 };
 
 enum TextureFormat : uint32_t {

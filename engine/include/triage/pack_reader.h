@@ -57,7 +57,7 @@ class PackReader {
   uint64_t mip_data_bytes_ = 0;
   pack::TextureRecord* textures_ = nullptr;
   pack::LevelRecord* levels_ = nullptr;
-  float* spatial_ = nullptr;          // all textures' triangles, in texture order
+  float* spatial_ = nullptr;            // all textures' triangles, in texture order
   uint64_t* spatial_offset_ = nullptr;  // per texture: index of its first S value
   uint32_t texture_count_ = 0;
   uint32_t level_count_ = 0;

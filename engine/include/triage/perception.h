@@ -12,14 +12,14 @@ namespace triage::perception {
 // a linear-light value is clamped to [0, 1], encoded with the display's transfer function,
 // quantised to the frame buffer's bits, decoded, and scaled to the display's white.
 enum class Transfer : uint8_t {
-  Srgb,      // IEC 61966-2-1 (the frame buffer is GL_SRGB8_ALPHA8)
-  Gamma22,   // a plain 2.2 power law, L = L_white * value^2.2
+  Srgb,     // IEC 61966-2-1 (the frame buffer is GL_SRGB8_ALPHA8)
+  Gamma22,  // a plain 2.2 power law, L = L_white * value^2.2
 };
 
 struct DisplayModel {
   float white_luminance = 100.0f;  // cd/m² of a full-white pixel
   Transfer transfer = Transfer::Srgb;
-  uint32_t bits = 8;               // frame-buffer bits per channel
+  uint32_t bits = 8;  // frame-buffer bits per channel
 
   // Display value (encoded, [0, 1]) -> cd/m².
   float luminance_of_display_value(float value) const;
