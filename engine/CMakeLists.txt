@@ -10,6 +10,7 @@ add_library(triage_engine STATIC
   src/mip.cpp
   src/perception.cpp
   src/elevation.cpp
+  src/radiosity.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

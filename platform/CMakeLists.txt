@@ -5,6 +5,7 @@ add_library(triage_platform STATIC
   src/egl_context.cpp
   src/gl.cpp
   src/png.cpp
+  src/threads.cpp
 )
 add_library(triage::platform ALIAS triage_platform)
 target_include_directories(triage_platform PUBLIC

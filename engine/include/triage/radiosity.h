@@ -1,0 +1,122 @@
+// Hierarchical radiosity (Hanrahan, Salzman & Aupperle 1991) for the content tool: the
+// paper's global-illumination process (§4.3, METHOD.md §5), computed offline. Each input
+// polygon (quad or triangle) carries a quadtree of elements; links between elements carry
+// form factors with visibility; gather, push-pull, iterate, refine. No GL and no OS calls:
+// parallelism comes through an injected ParallelFor (platform/threads.h supplies one).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "triage/parallel.h"
+
+namespace triage::radiosity {
+
+inline constexpr uint32_t kNone = 0xFFFFFFFFu;
+
+struct InputPolygon {
+  uint32_t vertex_count = 4;  // 3 or 4, counter-clockwise seen from the lit side
+  glm::vec3 p[4]{};
+  glm::vec2 uv[4]{};          // texture coordinates (for the perceptual criterion)
+  glm::vec3 reflectance{0.5f};  // diffuse, RGB: texture mean × material colour
+  glm::vec3 emission{0.0f};     // radiosity emitted, RGB
+  uint32_t object = 0;
+  uint32_t texture = kNone;     // index into the pack's textures, or kNone
+};
+
+struct Scene {
+  std::vector<InputPolygon> polygons;
+};
+
+// One node of a polygon's quadtree. Its corners are stored in the polygon's parametric
+// space (s, t): quads map bilinearly, P = (1-s)(1-t)p0 + s(1-t)p1 + st p2 + (1-s)t p3;
+// triangles affinely, P = p0 + s(p1-p0) + t(p2-p0). Children are 4 consecutive elements.
+struct Element {
+  uint32_t polygon = 0;
+  uint32_t parent = kNone;
+  uint32_t first_child = kNone;  // kNone for a leaf
+  uint32_t depth = 0;
+  glm::vec2 st[4]{};             // parametric corners (3 used for triangles)
+  glm::vec3 centre{0.0f};
+  float area = 0.0f;
+  glm::vec3 radiosity{0.0f};     // B, RGB
+  bool leaf() const { return first_child == kNone; }
+};
+
+// One interaction between two elements, both directions: a receives F_ab · vis · B_b and
+// b receives F_ba · vis · B_a. Both form factors are integrated from their own receiver's
+// samples, so that each receiver's links sum to its true solid-angle coverage (a closed box
+// then conserves energy); reciprocity A_a F_ab = A_b F_ba holds to the sampling accuracy.
+struct Interaction {
+  uint32_t a = 0, b = 0;
+  float f_ab = 0.0f;
+  float f_ba = 0.0f;
+  float visibility = 1.0f;
+  // Spread (max - min) of the point form factor over each receiver's samples: how far the
+  // link's "uniform over the receiver" assumption is off (the refinement oracle uses it).
+  float spread_ab = 0.0f;
+  float spread_ba = 0.0f;
+};
+
+struct Progress {
+  uint32_t pass = 0;       // refinement pass
+  uint32_t iteration = 0;  // solver iteration within the pass
+  size_t links = 0;        // interactions
+  size_t elements = 0;     // leaves
+  float residual = 0.0f;   // max change of B this iteration, relative to the largest B
+};
+
+struct Params {
+  // Refine a link while the error of treating it as uniform over its receiver,
+  //   A_r · Y(B_s) · (spread of F over the receiver's samples + 2 F min(vis, 1 - vis)),
+  // exceeds bf_epsilon × the scene's emitted power (a BF criterion on the link's error
+  // rather than its total: gradients and shadow boundaries refine, uniform transfers do
+  // not), and the receiver exceeds min_area × the scene's total area. Relative, so one
+  // setting serves any scene scale.
+  float bf_epsilon = 2e-5f;
+  float min_area = 2e-5f;
+  uint32_t refine_passes = 4;     // refinement passes, each followed by a solve
+  uint32_t max_iterations = 60;   // per solve
+  float tolerance = 1e-4f;        // solve converged when the relative residual is below it
+  uint32_t form_factor_samples = 2;  // per axis per element: 2 -> 2x2 points on each side
+  ParallelFor parallel{};
+  void (*progress)(const Progress&, void* user) = nullptr;
+  void* progress_user = nullptr;
+};
+
+struct Solution {
+  std::vector<Element> elements;  // elements[i] for i < polygon count are the roots
+  uint32_t root_count = 0;
+  size_t leaf_count = 0;
+  size_t link_count = 0;
+  uint32_t passes = 0;
+  uint32_t iterations = 0;        // total solver iterations
+  float residual = 0.0f;
+  std::vector<glm::vec3> irradiance;  // per element: H, so B = E + rho H (for energy checks)
+  std::vector<Interaction> links;     // the final link set
+};
+
+// World position of parametric point (s, t) on a polygon.
+glm::vec3 polygon_point(const InputPolygon& poly, glm::vec2 st);
+glm::vec3 polygon_normal(const InputPolygon& poly);
+float polygon_area(const InputPolygon& poly);
+
+// Form factor from element a to element b; `spread` (optional) receives max - min of the
+// point form factor over a's samples.
+// Form factor from element a to element b (fraction of the energy leaving a that arrives at
+// b), without visibility: the mean over samples × samples points of a of the exact
+// point-to-polygon form factor to b (Lambert's contour integral, b clipped to the sample's
+// hemisphere). The refinement oracle uses the cheaper disc approximation
+// cosθ_a cosθ_b A_b / (π r² + A_b) between centres (METHOD.md, "Form factor").
+float form_factor(const Scene& scene, const Element& a, const Element& b, uint32_t samples,
+                  float* spread = nullptr);
+
+Solution solve(const Scene& scene, const Params& params = {});
+
+// Leaf radiosity luminance helper (Rec. 709 Y).
+inline float luma(const glm::vec3& c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
+
+}  // namespace triage::radiosity

@@ -1,0 +1,617 @@
+#include "triage/radiosity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "triage/assert.h"
+
+namespace triage::radiosity {
+
+using glm::vec2;
+using glm::vec3;
+
+namespace {
+constexpr float kPi = 3.14159265358979f;
+}
+
+vec3 polygon_point(const InputPolygon& poly, vec2 st) {
+  if (poly.vertex_count == 3) return poly.p[0] + st.x * (poly.p[1] - poly.p[0]) + st.y * (poly.p[2] - poly.p[0]);
+  const float s = st.x, t = st.y;
+  return (1 - s) * (1 - t) * poly.p[0] + s * (1 - t) * poly.p[1] + s * t * poly.p[2] + (1 - s) * t * poly.p[3];
+}
+
+vec3 polygon_normal(const InputPolygon& poly) {
+  // Newell's method: robust for slightly non-planar quads (the real Cornell box has some).
+  vec3 n(0.0f);
+  for (uint32_t i = 0; i < poly.vertex_count; ++i) {
+    const vec3& a = poly.p[i];
+    const vec3& b = poly.p[(i + 1) % poly.vertex_count];
+    n.x += (a.y - b.y) * (a.z + b.z);
+    n.y += (a.z - b.z) * (a.x + b.x);
+    n.z += (a.x - b.x) * (a.y + b.y);
+  }
+  const float len = glm::length(n);
+  return len > 0 ? n / len : vec3(0, 0, 1);
+}
+
+namespace {
+
+float tri_area(const vec3& a, const vec3& b, const vec3& c) { return 0.5f * glm::length(glm::cross(b - a, c - a)); }
+
+float element_area(const InputPolygon& poly, const vec2* st) {
+  if (poly.vertex_count == 3) {
+    return tri_area(polygon_point(poly, st[0]), polygon_point(poly, st[1]), polygon_point(poly, st[2]));
+  }
+  const vec3 a = polygon_point(poly, st[0]), b = polygon_point(poly, st[1]);
+  const vec3 c = polygon_point(poly, st[2]), d = polygon_point(poly, st[3]);
+  return tri_area(a, b, c) + tri_area(a, c, d);
+}
+
+vec2 element_centre_st(const InputPolygon& poly, const Element& e) {
+  if (poly.vertex_count == 3) return (e.st[0] + e.st[1] + e.st[2]) / 3.0f;
+  return 0.25f * (e.st[0] + e.st[1] + e.st[2] + e.st[3]);
+}
+
+// Sample points of an element: n x n stratified in its parameter range (quads); for
+// triangles the 4 child centroids when n > 1, else the centroid.
+uint32_t sample_points(const InputPolygon& poly, const Element& e, uint32_t n, vec3* out) {
+  if (poly.vertex_count == 3) {
+    if (n <= 1) {
+      out[0] = polygon_point(poly, element_centre_st(poly, e));
+      return 1;
+    }
+    const vec2 a = e.st[0], b = e.st[1], c = e.st[2];
+    const vec2 ab = 0.5f * (a + b), bc = 0.5f * (b + c), ca = 0.5f * (c + a);
+    const vec2 tris[4][3] = {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}};
+    for (int i = 0; i < 4; ++i) out[i] = polygon_point(poly, (tris[i][0] + tris[i][1] + tris[i][2]) / 3.0f);
+    return 4;
+  }
+  uint32_t k = 0;
+  for (uint32_t j = 0; j < n; ++j)
+    for (uint32_t i = 0; i < n; ++i) {
+      const float u = (float(i) + 0.5f) / float(n), v = (float(j) + 0.5f) / float(n);
+      // Bilinear in the element's own parametric corners.
+      const vec2 st = (1 - u) * (1 - v) * e.st[0] + u * (1 - v) * e.st[1] + u * v * e.st[2] + (1 - u) * v * e.st[3];
+      out[k++] = polygon_point(poly, st);
+    }
+  return k;
+}
+
+// Point-to-disc form factor from a point with normal na to a disc of area ab at pb, normal nb.
+inline float point_disc(const vec3& pa, const vec3& na, const vec3& pb, const vec3& nb, float ab) {
+  const vec3 d = pb - pa;
+  const float r2 = glm::dot(d, d);
+  if (r2 <= 0) return 0;
+  const float inv_r = 1.0f / std::sqrt(r2);
+  const float ca = glm::dot(na, d) * inv_r, cb = -glm::dot(nb, d) * inv_r;
+  if (ca <= 0 || cb <= 0) return 0;
+  return ca * cb * ab / (kPi * r2 + ab);
+}
+
+// ---- BVH over the input polygons (quads as two triangles), for shadow rays -------------
+struct Tri {
+  vec3 a, e1, e2;
+  uint32_t polygon;
+};
+struct BvhNode {
+  vec3 lo, hi;
+  uint32_t left = 0, count = 0;  // count > 0: leaf over tris [left, left + count)
+  uint32_t right = 0;
+};
+
+class Bvh {
+ public:
+  void build(const Scene& scene) {
+    tris_.clear();
+    for (uint32_t i = 0; i < scene.polygons.size(); ++i) {
+      const InputPolygon& p = scene.polygons[i];
+      tris_.push_back({p.p[0], p.p[1] - p.p[0], p.p[2] - p.p[0], i});
+      if (p.vertex_count == 4) tris_.push_back({p.p[0], p.p[2] - p.p[0], p.p[3] - p.p[0], i});
+    }
+    nodes_.clear();
+    nodes_.reserve(tris_.size() * 2);
+    if (!tris_.empty()) build_node(0, uint32_t(tris_.size()));
+  }
+
+  // True when the open segment (from, to) hits a triangle not of polygons skip_a, skip_b.
+  bool occluded(const vec3& from, const vec3& to, uint32_t skip_a, uint32_t skip_b) const {
+    if (nodes_.empty()) return false;
+    const vec3 dir = to - from;
+    const vec3 inv(1.0f / (dir.x != 0 ? dir.x : 1e-30f), 1.0f / (dir.y != 0 ? dir.y : 1e-30f),
+                   1.0f / (dir.z != 0 ? dir.z : 1e-30f));
+    uint32_t stack[64];
+    uint32_t sp = 0;
+    stack[sp++] = 0;
+    while (sp) {
+      const BvhNode& n = nodes_[stack[--sp]];
+      if (!hit_box(n, from, inv)) continue;
+      if (n.count) {
+        for (uint32_t i = n.left; i < n.left + n.count; ++i) {
+          const Tri& t = tris_[i];
+          if (t.polygon == skip_a || t.polygon == skip_b) continue;
+          if (hit_tri(t, from, dir)) return true;
+        }
+      } else {
+        stack[sp++] = n.left;
+        stack[sp++] = n.right;
+      }
+    }
+    return false;
+  }
+
+ private:
+  static bool hit_box(const BvhNode& n, const vec3& o, const vec3& inv) {
+    float t0 = 0.0f, t1 = 1.0f;
+    for (int k = 0; k < 3; ++k) {
+      float a = (n.lo[k] - o[k]) * inv[k], b = (n.hi[k] - o[k]) * inv[k];
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+  // Möller–Trumbore on the segment parameter (1e-4, 1 - 1e-4).
+  static bool hit_tri(const Tri& t, const vec3& o, const vec3& d) {
+    const vec3 p = glm::cross(d, t.e2);
+    const float det = glm::dot(t.e1, p);
+    if (std::fabs(det) < 1e-12f) return false;
+    const float inv = 1.0f / det;
+    const vec3 s = o - t.a;
+    const float u = glm::dot(s, p) * inv;
+    if (u < 0 || u > 1) return false;
+    const vec3 q = glm::cross(s, t.e1);
+    const float v = glm::dot(d, q) * inv;
+    if (v < 0 || u + v > 1) return false;
+    const float tt = glm::dot(t.e2, q) * inv;
+    return tt > 1e-4f && tt < 1 - 1e-4f;
+  }
+  uint32_t build_node(uint32_t first, uint32_t count) {
+    const uint32_t idx = uint32_t(nodes_.size());
+    nodes_.push_back({});
+    vec3 lo(1e30f), hi(-1e30f), clo(1e30f), chi(-1e30f);
+    for (uint32_t i = first; i < first + count; ++i) {
+      const Tri& t = tris_[i];
+      for (const vec3& v : {t.a, t.a + t.e1, t.a + t.e2}) {
+        lo = glm::min(lo, v);
+        hi = glm::max(hi, v);
+      }
+      const vec3 c = t.a + (t.e1 + t.e2) / 3.0f;
+      clo = glm::min(clo, c);
+      chi = glm::max(chi, c);
+    }
+    nodes_[idx].lo = lo - vec3(1e-5f);
+    nodes_[idx].hi = hi + vec3(1e-5f);
+    if (count <= 4) {
+      nodes_[idx].left = first;
+      nodes_[idx].count = count;
+      return idx;
+    }
+    const vec3 ext = chi - clo;
+    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+    const uint32_t mid = first + count / 2;
+    std::nth_element(tris_.begin() + first, tris_.begin() + mid, tris_.begin() + first + count,
+                     [axis](const Tri& x, const Tri& y) {
+                       return (x.a[axis] + (x.e1[axis] + x.e2[axis]) / 3.0f) <
+                              (y.a[axis] + (y.e1[axis] + y.e2[axis]) / 3.0f);
+                     });
+    const uint32_t l = build_node(first, mid - first);
+    const uint32_t r = build_node(mid, first + count - mid);
+    nodes_[idx].left = l;
+    nodes_[idx].right = r;
+    return idx;
+  }
+  std::vector<Tri> tris_;
+  std::vector<BvhNode> nodes_;
+};
+
+// ---- The solver -------------------------------------------------------------------------
+class Solver {
+ public:
+  Solver(const Scene& scene, const Params& params) : scene_(scene), p_(params) {
+    normals_.reserve(scene.polygons.size());
+    float total_area = 0, power = 0;
+    for (const InputPolygon& poly : scene.polygons) {
+      normals_.push_back(polygon_normal(poly));
+      const float a = polygon_area(poly);
+      total_area += a;
+      power += luma(poly.emission) * a;
+    }
+    eps_ = p_.bf_epsilon * std::max(power, 1e-12f);
+    min_area_ = p_.min_area * total_area;
+    bvh_.build(scene);
+  }
+
+  Solution run() {
+    // Roots: one element per input polygon.
+    for (uint32_t i = 0; i < scene_.polygons.size(); ++i) {
+      const InputPolygon& poly = scene_.polygons[i];
+      Element e;
+      e.polygon = i;
+      if (poly.vertex_count == 3) {
+        e.st[0] = {0, 0};
+        e.st[1] = {1, 0};
+        e.st[2] = {0, 1};
+      } else {
+        e.st[0] = {0, 0};
+        e.st[1] = {1, 0};
+        e.st[2] = {1, 1};
+        e.st[3] = {0, 1};
+      }
+      finish_element(e);
+      e.radiosity = poly.emission;
+      elements_.push_back(e);
+    }
+    // Initial linking: every pair of polygons that face each other, refined.
+    std::vector<Candidate> work;
+    const uint32_t n = uint32_t(scene_.polygons.size());
+    for (uint32_t i = 0; i < n; ++i)
+      for (uint32_t j = i + 1; j < n; ++j)
+        if (facing(elements_[i], elements_[j])) work.push_back({i, j});
+    refine(std::move(work), links_);
+    Solution out;
+    for (uint32_t pass = 0; pass < std::max(1u, p_.refine_passes); ++pass) {
+      if (pass > 0) {
+        // With the new radiosities, links whose error is now too large are refined again.
+        std::vector<Interaction> next;
+        std::vector<Candidate> redo;
+        next.reserve(links_.size());
+        for (const Interaction& l : links_) {
+          if (split_choice(l) != kNone) {
+            redo.push_back({l.a, l.b});
+          } else {
+            next.push_back(l);
+          }
+        }
+        if (redo.empty()) break;  // nothing left to refine: the hierarchy has converged
+        refine(std::move(redo), next);
+        links_ = std::move(next);
+      }
+      solve(pass, out);
+      out.passes = pass + 1;
+    }
+    out.elements = elements_;
+    out.root_count = n;
+    out.link_count = links_.size();
+    out.leaf_count = size_t(std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
+    out.irradiance = h_total_;
+    out.links = links_;
+    return out;
+  }
+
+ private:
+  void finish_element(Element& e) const {
+    const InputPolygon& poly = scene_.polygons[e.polygon];
+    e.area = element_area(poly, e.st);
+    e.centre = polygon_point(poly, element_centre_st(poly, e));
+  }
+
+  // Any corner of each in front of the other's plane.
+  bool facing(const Element& a, const Element& b) const {
+    auto in_front = [&](const Element& x, const Element& of) {
+      const InputPolygon& px = scene_.polygons[x.polygon];
+      const vec3& n = normals_[of.polygon];
+      const vec3 o = of.centre;
+      for (uint32_t k = 0; k < px.vertex_count; ++k)
+        if (glm::dot(polygon_point(px, x.st[k]) - o, n) > 1e-6f) return true;
+      return false;
+    };
+    return a.polygon != b.polygon && in_front(b, a) && in_front(a, b);
+  }
+
+  // The element a link should split to reduce its error, or kNone when the link is good.
+  uint32_t split_choice(const Interaction& l) const {
+    const Element& a = elements_[l.a];
+    const Element& b = elements_[l.b];
+    const float partial = 2.0f * std::min(l.visibility, 1.0f - l.visibility);
+    const float err_a = a.area * luma(b.radiosity) * (l.spread_ab + l.f_ab * partial);
+    const float err_b = b.area * luma(a.radiosity) * (l.spread_ba + l.f_ba * partial);
+    // Of the sides whose error is too large, split the larger element (Hanrahan et al.):
+    // splitting only the side with the larger error would spread a receiver's error over
+    // ever more small links, each under the threshold, while their sum stays large.
+    const bool want_a = err_a > eps_ && a.area > min_area_;
+    const bool want_b = err_b > eps_ && b.area > min_area_;
+    if (!want_a && !want_b) return kNone;
+    if (want_a && want_b) return a.area >= b.area ? l.a : l.b;
+    return want_a ? l.a : l.b;
+  }
+  void split(uint32_t ie) {
+    if (!elements_[ie].leaf()) return;
+    const Element parent = elements_[ie];
+    const InputPolygon& poly = scene_.polygons[parent.polygon];
+    Element kids[4];
+    if (poly.vertex_count == 3) {
+      const vec2 a = parent.st[0], b = parent.st[1], c = parent.st[2];
+      const vec2 ab = 0.5f * (a + b), bc = 0.5f * (b + c), ca = 0.5f * (c + a);
+      const vec2 tris[4][3] = {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}};
+      for (int i = 0; i < 4; ++i)
+        for (int k = 0; k < 3; ++k) kids[i].st[k] = tris[i][k];
+    } else {
+      const vec2* c = parent.st;
+      const vec2 m01 = 0.5f * (c[0] + c[1]), m12 = 0.5f * (c[1] + c[2]);
+      const vec2 m23 = 0.5f * (c[2] + c[3]), m30 = 0.5f * (c[3] + c[0]);
+      const vec2 mid = 0.25f * (c[0] + c[1] + c[2] + c[3]);
+      const vec2 q[4][4] = {{c[0], m01, mid, m30}, {m01, c[1], m12, mid}, {mid, m12, c[2], m23}, {m30, mid, m23, c[3]}};
+      for (int i = 0; i < 4; ++i)
+        for (int k = 0; k < 4; ++k) kids[i].st[k] = q[i][k];
+    }
+    const uint32_t first = uint32_t(elements_.size());
+    for (Element& k : kids) {
+      k.polygon = parent.polygon;
+      k.parent = ie;
+      k.depth = parent.depth + 1;
+      k.radiosity = parent.radiosity;  // until the next solve
+      finish_element(k);
+      elements_.push_back(k);
+    }
+    elements_[ie].first_child = first;
+  }
+
+  struct Candidate {
+    uint32_t a, b;
+  };
+
+  // Level-synchronous refinement: every round evaluates its candidate pairs in parallel
+  // (form factors both ways, their spread, visibility: the expensive part, read-only), then
+  // decides serially, splitting elements and queueing the children's pairs for the next round.
+  void refine(std::vector<Candidate> work, std::vector<Interaction>& out) {
+    std::vector<Interaction> evals;
+    std::vector<Candidate> next;
+    while (!work.empty()) {
+      evals.resize(work.size());
+      struct Ctx {
+        Solver* s;
+        const std::vector<Candidate>* work;
+        std::vector<Interaction>* evals;
+      } ctx{this, &work, &evals};
+      p_.parallel(work.size(), [](void* c, size_t begin, size_t end) {
+        auto* x = static_cast<Ctx*>(c);
+        for (size_t i = begin; i < end; ++i) (*x->evals)[i] = x->s->evaluate((*x->work)[i].a, (*x->work)[i].b);
+      }, &ctx);
+      next.clear();
+      for (const Interaction& l : evals) {
+        const uint32_t big = split_choice(l);
+        if (big == kNone) {
+          out.push_back(l);
+          continue;
+        }
+        const uint32_t other = big == l.a ? l.b : l.a;
+        split(big);
+        const uint32_t first = elements_[big].first_child;
+        for (uint32_t c = first; c < first + 4; ++c)
+          if (facing(elements_[c], elements_[other])) next.push_back({c, other});
+      }
+      std::swap(work, next);
+    }
+  }
+
+  Interaction evaluate(uint32_t ia, uint32_t ib) const {
+    Interaction l;
+    l.a = ia;
+    l.b = ib;
+    const Element& a = elements_[ia];
+    const Element& b = elements_[ib];
+    l.f_ab = form_factor(scene_, a, b, p_.form_factor_samples, &l.spread_ab);
+    l.f_ba = form_factor(scene_, b, a, p_.form_factor_samples, &l.spread_ba);
+    l.visibility = visibility(a, b);
+    return l;
+  }
+
+  float visibility(const Element& a, const Element& b) const {
+    vec3 pa[4], pb[4];
+    const InputPolygon& qa = scene_.polygons[a.polygon];
+    const InputPolygon& qb = scene_.polygons[b.polygon];
+    const uint32_t na = sample_points(qa, a, 2, pa), nb = sample_points(qb, b, 2, pb);
+    const uint32_t n = std::min(na, nb);
+    uint32_t clear = 0;
+    for (uint32_t i = 0; i < n; ++i)
+      if (!bvh_.occluded(pa[i], pb[(i + 1) % nb], a.polygon, b.polygon)) ++clear;
+    return float(clear) / float(n);
+  }
+
+  void solve(uint32_t pass, Solution& out) {
+    const size_t ne = elements_.size();
+    // Directed links per receiver (CSR): a <- b with F_ab vis, b <- a with F_ba vis.
+    std::vector<uint32_t> count(ne + 1, 0);
+    for (const Interaction& l : links_) {
+      ++count[l.a + 1];
+      ++count[l.b + 1];
+    }
+    std::partial_sum(count.begin(), count.end(), count.begin());
+    src_.assign(count.back(), 0);
+    weight_.assign(count.back(), 0.0f);
+    vis_.assign(count.back(), 0.0f);
+    offset_ = count;
+    std::vector<uint32_t> fill(offset_.begin(), offset_.end() - 1);
+    for (const Interaction& l : links_) {
+      src_[fill[l.a]] = l.b;
+      vis_[fill[l.a]] = l.visibility;
+      weight_[fill[l.a]++] = l.f_ab * l.visibility;
+      src_[fill[l.b]] = l.a;
+      vis_[fill[l.b]] = l.visibility;
+      weight_[fill[l.b]++] = l.f_ba * l.visibility;
+    }
+    compute_closure();
+    h_link_.assign(ne, vec3(0.0f));
+    h_total_.assign(ne, vec3(0.0f));
+    b_new_.assign(ne, vec3(0.0f));
+    for (uint32_t it = 0; it < p_.max_iterations; ++it) {
+      // Gather (Jacobi: every receiver reads last iteration's B).
+      p_.parallel(ne, [](void* c, size_t begin, size_t end) {
+        auto* s = static_cast<Solver*>(c);
+        for (size_t e = begin; e < end; ++e) {
+          vec3 h(0.0f);
+          for (uint32_t k = s->offset_[e]; k < s->offset_[e + 1]; ++k) h += s->weight_[k] * s->elements_[s->src_[k]].radiosity;
+          s->h_link_[e] = h;
+        }
+      }, this);
+      // Push irradiance down, pull radiosity up, one polygon per task.
+      p_.parallel(scene_.polygons.size(), [](void* c, size_t begin, size_t end) {
+        auto* s = static_cast<Solver*>(c);
+        for (size_t r = begin; r < end; ++r) s->push_pull(uint32_t(r), vec3(0.0f));
+      }, this);
+      float max_b = 0, max_d = 0;
+      for (size_t e = 0; e < ne; ++e) {
+        max_b = std::max(max_b, luma(b_new_[e]));
+        max_d = std::max(max_d, std::fabs(luma(b_new_[e]) - luma(elements_[e].radiosity)));
+        elements_[e].radiosity = b_new_[e];
+      }
+      out.residual = max_b > 0 ? max_d / max_b : 0.0f;
+      ++out.iterations;
+      if (p_.progress) {
+        Progress pr;
+        pr.pass = pass;
+        pr.iteration = it;
+        pr.links = links_.size();
+        pr.elements = size_t(std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
+        pr.residual = out.residual;
+        p_.progress(pr, p_.progress_user);
+      }
+      if (out.residual < p_.tolerance) break;
+    }
+  }
+
+  // [ours] Closure correction. A link at an ancestor applies the ancestor's mean form factor
+  // to every leaf below it, so a leaf near an edge can receive from its links' sources a
+  // total form factor well off what it really sees (it is the mean over the ancestor that is
+  // right). Per leaf we measure both sums over the links on its path, the links' values and
+  // the leaf's own (same sampling, same visibility), and scale the leaf's gathered
+  // irradiance by their ratio. In a closed box every leaf then sees exactly its hemisphere,
+  // so the white furnace and the energy balance hold per element, not just on average.
+  void compute_closure() {
+    const size_t ne = elements_.size();
+    closure_.assign(ne, 1.0f);
+    p_.parallel(ne, [](void* c, size_t begin, size_t end) {
+      auto* s = static_cast<Solver*>(c);
+      for (size_t e = begin; e < end; ++e) {
+        const Element& leaf = s->elements_[e];
+        if (!leaf.leaf() || leaf.parent == kNone) continue;  // a root's own links are its own
+        double own = 0, linked = 0;
+        for (uint32_t x = uint32_t(e); x != kNone; x = s->elements_[x].parent) {
+          for (uint32_t k = s->offset_[x]; k < s->offset_[x + 1]; ++k) {
+            linked += s->weight_[k];
+            own += (x == e ? s->weight_[k]
+                           : form_factor(s->scene_, leaf, s->elements_[s->src_[k]], s->p_.form_factor_samples) *
+                                 s->vis_[k]);
+          }
+        }
+        s->closure_[e] = linked > 1e-12 ? float(own / linked) : 1.0f;
+      }
+    }, this);
+  }
+
+  vec3 push_pull(uint32_t e, vec3 h_down) {
+    const Element& el = elements_[e];
+    const vec3 h = h_down + h_link_[e];
+    h_total_[e] = h;
+    const InputPolygon& poly = scene_.polygons[el.polygon];
+    vec3 b;
+    if (el.leaf()) {
+      h_total_[e] = h * closure_[e];
+      b = poly.emission + poly.reflectance * h_total_[e];
+    } else {
+      b = vec3(0.0f);
+      for (uint32_t c = el.first_child; c < el.first_child + 4; ++c)
+        b += (elements_[c].area / std::max(el.area, 1e-30f)) * push_pull(c, h);
+    }
+    b_new_[e] = b;
+    return b;
+  }
+
+  const Scene& scene_;
+  Params p_;
+  std::vector<vec3> normals_;
+  float eps_ = 0, min_area_ = 0;
+  Bvh bvh_;
+  std::vector<Element> elements_;
+  std::vector<Interaction> links_;
+  std::vector<uint32_t> offset_, src_;
+  std::vector<float> weight_, vis_, closure_;
+  std::vector<vec3> h_link_, h_total_, b_new_;
+};
+
+}  // namespace
+
+float polygon_area(const InputPolygon& poly) {
+  if (poly.vertex_count == 3) return tri_area(poly.p[0], poly.p[1], poly.p[2]);
+  return tri_area(poly.p[0], poly.p[1], poly.p[2]) + tri_area(poly.p[0], poly.p[2], poly.p[3]);
+}
+
+namespace {
+// Exact form factor from a differential area (point x, unit normal n) to a polygon, without
+// occlusion (Lambert's contour integral): F = 1/(2π) Σ_edges θ_i · (n · unit(r_i × r_i+1)).
+// The polygon is first clipped to the half-space in front of x, so a source straddling the
+// receiver's horizon counts only its visible part. Summed over surfaces that close around x
+// it is exactly 1, which is what makes the white furnace come out right.
+float point_polygon(const vec3& x, const vec3& n, const vec3* q, uint32_t count) {
+  vec3 clipped[8];
+  uint32_t m = 0;
+  const float eps = 1e-7f;
+  for (uint32_t i = 0; i < count; ++i) {
+    const vec3& a = q[i];
+    const vec3& b = q[(i + 1) % count];
+    const float da = glm::dot(a - x, n), db = glm::dot(b - x, n);
+    if (da > eps) clipped[m++] = a;
+    if ((da > eps) != (db > eps)) {
+      const float t = (eps - da) / (db - da);
+      clipped[m++] = a + t * (b - a);
+    }
+  }
+  if (m < 3) return 0.0f;
+  float sum = 0.0f;
+  for (uint32_t i = 0; i < m; ++i) {
+    const vec3 r0 = clipped[i] - x, r1 = clipped[(i + 1) % m] - x;
+    const vec3 c = glm::cross(r0, r1);
+    const float cl = glm::length(c);
+    if (cl <= 0.0f) continue;
+    const float cosang = glm::dot(r0, r1) / (glm::length(r0) * glm::length(r1));
+    sum += std::acos(std::clamp(cosang, -1.0f, 1.0f)) * glm::dot(n, c) / cl;
+  }
+  return std::fabs(sum) / (2.0f * kPi);
+}
+
+uint32_t element_corners(const InputPolygon& poly, const Element& e, vec3* out) {
+  for (uint32_t k = 0; k < poly.vertex_count; ++k) out[k] = polygon_point(poly, e.st[k]);
+  return poly.vertex_count;
+}
+}  // namespace
+
+float form_factor(const Scene& scene, const Element& a, const Element& b, uint32_t samples, float* spread) {
+  const InputPolygon& pa = scene.polygons[a.polygon];
+  const InputPolygon& pb = scene.polygons[b.polygon];
+  const vec3 na = polygon_normal(pa), nb = polygon_normal(pb);
+  vec3 sa[16], corners[4];
+  samples = std::clamp(samples, 1u, 4u);
+  const uint32_t ka = sample_points(pa, a, samples, sa);
+  const uint32_t kc = element_corners(pb, b, corners);
+  float sum = 0, lo = 1e30f, hi = 0;
+  auto point_f = [&](const vec3& x) {
+    // Only the front of b emits: a point behind b's plane sees its back.
+    return glm::dot(x - b.centre, nb) <= 0.0f ? 0.0f : point_polygon(x, na, corners, kc);
+  };
+  for (uint32_t i = 0; i < ka; ++i) {
+    const float f = point_f(sa[i]);
+    sum += f;
+    lo = std::min(lo, f);
+    hi = std::max(hi, f);
+  }
+  if (spread) {
+    // The spread also looks at the centre and near the corners (10 % in from each), where
+    // a symmetric set of samples can agree while the form factor varies.
+    vec3 ca[4];
+    const uint32_t kca = element_corners(pa, a, ca);
+    const vec3 centre = polygon_point(pa, element_centre_st(pa, a));
+    for (uint32_t k = 0; k <= kca; ++k) {
+      const float f = point_f(k < kca ? centre + 0.9f * (ca[k] - centre) : centre);
+      lo = std::min(lo, f);
+      hi = std::max(hi, f);
+    }
+  }
+  if (spread) *spread = hi - lo;
+  return sum / float(ka);
+}
+
+Solution solve(const Scene& scene, const Params& params) { return Solver(scene, params).run(); }
+
+}  // namespace triage::radiosity

@@ -1,0 +1,41 @@
+#include "triage/platform/threads.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <thread>
+#include <vector>
+
+namespace triage::platform {
+
+unsigned worker_count() {
+  if (const char* v = std::getenv("TRIAGE_THREADS")) {
+    const long n = std::strtol(v, nullptr, 10);
+    if (n >= 1 && n <= 256) return unsigned(n);
+  }
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+namespace {
+void run(void*, size_t n, void (*fn)(void*, size_t, size_t), void* ctx) {
+  const unsigned workers = worker_count();
+  if (workers <= 1 || n < 64) {
+    fn(ctx, 0, n);
+    return;
+  }
+  // Interleaved chunks keep the threads balanced when the cost varies along the range.
+  const size_t chunks = size_t(workers) * 8;
+  const size_t chunk = (n + chunks - 1) / chunks;
+  std::vector<std::thread> threads;
+  threads.reserve(workers - 1);
+  auto work = [&](unsigned w) {
+    for (size_t c = w; c * chunk < n; c += workers) fn(ctx, c * chunk, std::min(n, (c + 1) * chunk));
+  };
+  for (unsigned w = 1; w < workers; ++w) threads.emplace_back(work, w);
+  work(0);
+  for (std::thread& t : threads) t.join();
+}
+}  // namespace
+
+ParallelFor parallel_for() { return ParallelFor{&run, nullptr}; }
+
+}  // namespace triage::platform
