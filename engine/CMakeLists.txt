@@ -11,6 +11,7 @@ add_library(triage_engine STATIC
   src/perception.cpp
   src/elevation.cpp
   src/radiosity.cpp
+  src/simplify.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

@@ -336,3 +336,55 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
 }
 
 }  // namespace triage
+
+namespace triage {
+
+PeriodicBoxMean::PeriodicBoxMean(const GreyImage& map) : w_(map.width), h_(map.height) {
+  sat_.assign(size_t(w_ + 1) * (h_ + 1), 0.0);
+  for (uint32_t y = 0; y < h_; ++y) {
+    double row = 0;
+    for (uint32_t x = 0; x < w_; ++x) {
+      row += map.at(x, y);
+      sat_[size_t(y + 1) * (w_ + 1) + x + 1] = sat_[size_t(y) * (w_ + 1) + x + 1] + row;
+    }
+  }
+}
+
+double PeriodicBoxMean::integral(double x, double y) const {
+  // Whole periods plus the remainder, along each axis (bilinear within a texel).
+  auto split = [](double v, uint32_t n, int64_t* whole, double* rest) {
+    const double q = std::floor(v / n);
+    *whole = int64_t(q);
+    *rest = v - q * n;
+  };
+  int64_t qx, qy;
+  double rx, ry;
+  split(x, w_, &qx, &rx);
+  split(y, h_, &qy, &ry);
+  auto sat_frac = [&](double fx, double fy) {  // sat at fractional texel coordinates
+    const uint32_t x0 = std::min(uint32_t(fx), w_), y0 = std::min(uint32_t(fy), h_);
+    const uint32_t x1 = std::min(x0 + 1, w_), y1 = std::min(y0 + 1, h_);
+    const double tx = fx - x0, ty = fy - y0;
+    const double a = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * tx;
+    const double b = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * tx;
+    return a + (b - a) * ty;
+  };
+  const double total = at(w_, h_);
+  return double(qx) * double(qy) * total + double(qx) * sat_frac(w_, ry) + double(qy) * sat_frac(rx, h_) +
+         sat_frac(rx, ry);
+}
+
+float PeriodicBoxMean::mean(float u0, float v0, float u1, float v1) const {
+  if (w_ == 0) return 1.0f;
+  const double x0 = double(u0) * w_, x1 = double(u1) * w_, y0 = double(v0) * h_, y1 = double(v1) * h_;
+  const double area = (x1 - x0) * (y1 - y0);
+  if (area <= 1e-9) {  // degenerate box: the value at the point
+    const uint32_t px = uint32_t(((int64_t(std::floor(x0)) % w_) + w_) % w_);
+    const uint32_t py = uint32_t(((int64_t(std::floor(y0)) % h_) + h_) % h_);
+    return float((at(px + 1, py + 1) - at(px, py + 1) - at(px + 1, py) + at(px, py)));
+  }
+  const double s = integral(x1, y1) - integral(x0, y1) - integral(x1, y0) + integral(x0, y0);
+  return float(s / area);
+}
+
+}  // namespace triage

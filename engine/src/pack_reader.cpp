@@ -173,6 +173,8 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* mip_sec = nullptr;
   const pack::SectionEntry* lper_sec = nullptr;
   const pack::SectionEntry* spat_sec = nullptr;
+  // Optional radiosity group, in the order RADH, RPOL, RELE, RORD, ROBJ.
+  const pack::SectionEntry* rad_sec[5] = {};
   uint64_t cursor = table_offset + table_bytes;
   for (uint32_t i = 0; i < section_count; ++i) {
     pack::SectionEntry& s = entries[i];
@@ -204,6 +206,26 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
         slot = &spat_sec;
         want_item = 4;
         break;
+      case pack::kSectionRadiosityHeader:
+        slot = &rad_sec[0];
+        want_item = pack::kRadiosityHeaderBytes;
+        break;
+      case pack::kSectionRadiosityPolygons:
+        slot = &rad_sec[1];
+        want_item = pack::kRadiosityPolygonBytes;
+        break;
+      case pack::kSectionRadiosityElements:
+        slot = &rad_sec[2];
+        want_item = pack::kRadiosityElementBytes;
+        break;
+      case pack::kSectionRadiosityOrder:
+        slot = &rad_sec[3];
+        want_item = pack::kRadiosityOrderBytes;
+        break;
+      case pack::kSectionRadiosityObjects:
+        slot = &rad_sec[4];
+        want_item = pack::kRadiosityObjectBytes;
+        break;
       default: break;  // unknown kinds are checksummed and skipped
     }
     if (slot) {
@@ -234,7 +256,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   // Directory into the arena, bounded by the engine description.
   texture_count_ = tex_sec->item_count;
   level_count_ = lvl_sec->item_count;
-  if (texture_count_ == 0) TRIAGE_REFUSE(PackCorrupt);
+  if (texture_count_ == 0 && !rad_sec[0]) TRIAGE_REFUSE(PackCorrupt);  // an empty pack
   if (texture_count_ > desc.max_textures) TRIAGE_REFUSE(PackTooLarge);
   if (level_count_ > uint64_t(texture_count_) * pack::kMaxLevels) TRIAGE_REFUSE(PackCorrupt);
   textures_ = arena.allocate_array<pack::TextureRecord>(texture_count_);
@@ -318,6 +340,146 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       data_cursor = lv.data_offset + lv.stored_bytes;
     }
   }
+  const int rad_present = int(std::count_if(std::begin(rad_sec), std::end(rad_sec), [](auto* x) { return x != nullptr; }));
+  if (rad_present != 0 && rad_present != 5) TRIAGE_REFUSE(PackCorrupt);  // all or none
+  if (rad_present == 5) return load_radiosity(arena, rad_sec);
+  return Error::Ok;
+}
+
+Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* const* sec) {
+  ByteSource& src = *source_;
+  uint8_t h[pack::kRadiosityHeaderBytes];
+  if (sec[0]->item_count != 1) TRIAGE_REFUSE(PackCorrupt);
+  if (src.read(sec[0]->offset, h, sizeof h) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+  pack::RadiosityHeader r;
+  r.polygon_count = load_u32(h);
+  r.element_count = load_u32(h + 4);
+  r.leaf_count = load_u32(h + 8);
+  r.default_elements = load_u32(h + 12);
+  r.criterion = load_u32(h + 16);
+  r.threshold = load_f32(h + 20);
+  r.exposure = load_f32(h + 24);
+  r.internal_count = load_u32(h + 28);
+  if (r.polygon_count == 0 || r.polygon_count != sec[1]->item_count || r.element_count != sec[2]->item_count ||
+      r.element_count < r.polygon_count || uint64_t(r.internal_count) * 2 != sec[3]->item_count ||
+      uint64_t(r.leaf_count) + r.internal_count != r.element_count ||
+      uint64_t(r.polygon_count) + 3ull * r.internal_count != r.leaf_count || r.criterion > 2 ||
+      !std::isfinite(r.threshold) || !std::isfinite(r.exposure) || r.exposure <= 0 ||
+      r.default_elements > r.leaf_count || r.default_elements == 0)
+    TRIAGE_REFUSE(PackCorrupt);
+  object_count_ = sec[4]->item_count;
+  rad_polygons_ = arena.allocate_array<radiosity::InputPolygon>(r.polygon_count);
+  rad_elements_ = arena.allocate_array<radiosity::Element>(r.element_count);
+  rad_order_ = arena.allocate_array<uint32_t>(size_t(r.internal_count) * 2);
+  rad_keys_ = arena.allocate_array<float>(size_t(r.internal_count) * 2);
+  rad_objects_ = arena.allocate_array<char>(size_t(object_count_) * pack::kNameBytes);
+  // Scratch: position of each node in the order being checked.
+  const size_t scope = arena.mark();
+  uint32_t* position = arena.allocate_array<uint32_t>(r.element_count);
+  if (!rad_polygons_ || !rad_elements_ || !rad_order_ || !rad_keys_ || (!rad_objects_ && object_count_) || !position)
+    TRIAGE_REFUSE(PackTooLarge);
+
+  auto finite = [](float v) { return std::isfinite(v); };
+  uint8_t rec[pack::kRadiosityPolygonBytes];
+  for (uint32_t i = 0; i < r.polygon_count; ++i) {
+    if (src.read(sec[1]->offset + uint64_t(i) * sizeof rec, rec, sizeof rec) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    radiosity::InputPolygon& p = rad_polygons_[i];
+    p.vertex_count = load_u32(rec);
+    p.object = load_u32(rec + 4);
+    p.texture = load_u32(rec + 8);
+    bool ok = (p.vertex_count == 3 || p.vertex_count == 4) && p.object < object_count_ &&
+              (p.texture == pack::kNoIndex || p.texture < texture_count_) && load_u32(rec + 12) == 0;
+    for (int k = 0; k < 4; ++k)
+      for (int c = 0; c < 3; ++c) ok = ok && finite(p.p[k][c] = load_f32(rec + 16 + 12 * k + 4 * c));
+    for (int k = 0; k < 4; ++k)
+      for (int c = 0; c < 2; ++c) ok = ok && finite(p.uv[k][c] = load_f32(rec + 64 + 8 * k + 4 * c));
+    for (int c = 0; c < 3; ++c) {
+      p.reflectance[c] = load_f32(rec + 96 + 4 * c);
+      p.emission[c] = load_f32(rec + 108 + 4 * c);
+      ok = ok && finite(p.reflectance[c]) && p.reflectance[c] >= 0 && p.reflectance[c] < 1 &&
+           finite(p.emission[c]) && p.emission[c] >= 0;
+    }
+    for (uint32_t b = 120; b < pack::kRadiosityPolygonBytes; ++b) ok = ok && rec[b] == 0;
+    if (!ok) TRIAGE_REFUSE(PackCorrupt);
+  }
+  // Elements: roots first (one per polygon), every child after its parent, children in
+  // consecutive fours that point back at their parent.
+  uint32_t leaves = 0;
+  for (uint32_t i = 0; i < r.element_count; ++i) {
+    uint8_t e[pack::kRadiosityElementBytes];
+    if (src.read(sec[2]->offset + uint64_t(i) * sizeof e, e, sizeof e) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    radiosity::Element& el = rad_elements_[i];
+    el.polygon = load_u32(e);
+    el.parent = load_u32(e + 4);
+    el.first_child = load_u32(e + 8);
+    el.depth = load_u32(e + 12);
+    bool ok = el.polygon < r.polygon_count && el.depth <= pack::kMaxElementDepth;
+    for (int k = 0; k < 4; ++k)
+      for (int c = 0; c < 2; ++c) ok = ok && finite(el.st[k][c] = load_f32(e + 16 + 8 * k + 4 * c));
+    for (int c = 0; c < 3; ++c) ok = ok && finite(el.radiosity[c] = load_f32(e + 48 + 4 * c)) && el.radiosity[c] >= 0;
+    el.area = load_f32(e + 60);
+    ok = ok && finite(el.area) && el.area > 0;
+    if (i < r.polygon_count) {
+      ok = ok && el.parent == pack::kNoIndex && el.polygon == i && el.depth == 0;
+    } else {
+      ok = ok && el.parent < i && !rad_elements_[el.parent].leaf() && i >= rad_elements_[el.parent].first_child &&
+           i < rad_elements_[el.parent].first_child + 4 && el.polygon == rad_elements_[el.parent].polygon &&
+           el.depth == rad_elements_[el.parent].depth + 1;
+    }
+    if (el.first_child != pack::kNoIndex) {
+      ok = ok && el.first_child > i && el.first_child <= r.element_count - 4;
+    } else {
+      ++leaves;
+    }
+    if (!ok) TRIAGE_REFUSE(PackCorrupt);
+  }
+  if (leaves != r.leaf_count) TRIAGE_REFUSE(PackCorrupt);
+  for (uint32_t i = 0; i < r.element_count; ++i) {
+    const radiosity::Element& el = rad_elements_[i];
+    if (el.leaf()) continue;
+    for (uint32_t c = el.first_child; c < el.first_child + 4; ++c)
+      if (rad_elements_[c].parent != i) TRIAGE_REFUSE(PackCorrupt);
+    // Corners in the polygon's parametric space, centre recomputed (not stored).
+  }
+  for (uint32_t i = 0; i < r.element_count; ++i) {
+    radiosity::Element& el = rad_elements_[i];
+    const radiosity::InputPolygon& p = rad_polygons_[el.polygon];
+    glm::vec2 c(0.0f);
+    for (uint32_t k = 0; k < p.vertex_count; ++k) c += el.st[k];
+    el.centre = radiosity::polygon_point(p, c / float(p.vertex_count));
+  }
+  // Orders: every internal node exactly once, keys non-decreasing, children before parents.
+  for (uint32_t o = 0; o < 2; ++o) {
+    for (uint32_t i = 0; i < r.element_count; ++i) position[i] = pack::kNoIndex;
+    float last = -1.0f;
+    for (uint32_t k = 0; k < r.internal_count; ++k) {
+      uint8_t e[pack::kRadiosityOrderBytes];
+      const uint64_t at = uint64_t(o) * r.internal_count + k;
+      if (src.read(sec[3]->offset + at * sizeof e, e, sizeof e) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+      const uint32_t node = load_u32(e);
+      const float key = load_f32(e + 4);
+      if (node >= r.element_count || rad_elements_[node].leaf() || position[node] != pack::kNoIndex ||
+          !(key >= last) || !finite(key))
+        TRIAGE_REFUSE(PackCorrupt);
+      last = key;
+      position[node] = k;
+      rad_order_[at] = node;
+      rad_keys_[at] = key;
+    }
+    for (uint32_t k = 0; k < r.internal_count; ++k) {
+      const radiosity::Element& n = rad_elements_[rad_order_[uint64_t(o) * r.internal_count + k]];
+      for (uint32_t c = n.first_child; c < n.first_child + 4; ++c)
+        if (!rad_elements_[c].leaf() && position[c] >= k) TRIAGE_REFUSE(PackCorrupt);
+    }
+  }
+  for (uint32_t i = 0; i < object_count_; ++i) {
+    if (src.read(sec[4]->offset + uint64_t(i) * pack::kNameBytes, rad_objects_ + size_t(i) * pack::kNameBytes,
+                 pack::kNameBytes) != Error::Ok)
+      TRIAGE_REFUSE(PackTruncated);
+    if (!name_ok(rad_objects_ + size_t(i) * pack::kNameBytes)) TRIAGE_REFUSE(PackCorrupt);
+  }
+  arena.rewind(scope);
+  radiosity_ = r;
   return Error::Ok;
 }
 

@@ -16,6 +16,10 @@
 #include "triage/pack_reader.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
+#include "triage/platform/clock.h"
+#include "triage/platform/threads.h"
+#include "scene_cook.h"
+#include "triage/simplify.h"
 
 using namespace triage;
 
@@ -30,6 +34,13 @@ void print_help() {
       "      cook images (PNG, JPEG, TGA, BMP; 8/16-bit; grey..RGBA; any size) into a pack\n"
       "  triage-cook builtin:textures [--size N] -o OUT.pack\n"
       "      cook every built-in procedural texture at N x N (default 512)\n"
+      "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
+      "              [--radiosity-eps E] [--content-dir DIR]\n"
+      "      SCENE is builtin:cornell or an .obj file: light it with hierarchical radiosity,\n"
+      "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
+      "      by default (any N can be chosen at load time)\n"
+      "  triage-cook --mesh-stats PACK\n"
+      "      element count per object and in total\n"
       "  triage-cook --info PACK\n"
       "      validate a pack and print its directory\n"
       "options for cooking textures (with or without -o):\n"
@@ -45,6 +56,99 @@ std::string stem(const std::string& path) {
   const size_t dot = name.find_last_of('.');
   if (dot != std::string::npos && dot > 0) name = name.substr(0, dot);
   return name;
+}
+
+// Where the shared third-party content lives: TRIAGE_CONTENT_DIR, else ../shared/content
+// beside the source tree (as laid out for this project), else the current directory's.
+std::string default_content_dir() {
+  if (const char* env = std::getenv("TRIAGE_CONTENT_DIR")) return env;
+  return TRIAGE_DEFAULT_CONTENT_DIR;
+}
+
+// The built-in Cornell box's refinement: about 40 000 leaf elements (the paper's Figure 18).
+constexpr float kCornellEpsilon = 3.8e-6f;
+
+struct ProgressState {
+  uint64_t t0;
+};
+
+int cook_scene(const std::string& obj_path, const std::string& content_dir, cook::RadiosityCook rad,
+               const std::string& out) {
+  cook::SceneSource src;
+  std::string detail;
+  const std::string what = obj_path.empty() ? "builtin:cornell" : obj_path;
+  Error e = obj_path.empty() ? cook::build_cornell(content_dir, src, &detail) : cook::build_obj(obj_path, src, &detail);
+  if (e != Error::Ok) return cli::fail(kTool, what, e, detail);
+  std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(), src.scene.polygons.size(),
+               src.objects.size(), src.textures.size());
+  cook::PackBuilder builder;
+  std::vector<GreyImage> elevation0;
+  for (size_t i = 0; i < src.textures.size(); ++i) {
+    cook::CookedTexture t;
+    std::vector<GreyImage> maps;
+    if (Error te = cook::cook_texture(src.textures[i].name, src.textures[i].image, t, {}, &maps); te != Error::Ok)
+      return cli::fail(kTool, what, te, "texture '" + src.textures[i].name + "'");
+    std::fprintf(stderr, "[texture %zu/%zu] %s %ux%u\n", i + 1, src.textures.size(), src.textures[i].name.c_str(),
+                 t.width, t.height);
+    elevation0.push_back(std::move(maps[0]));
+    if (Error te = builder.add_texture(std::move(t)); te != Error::Ok)
+      return cli::fail(kTool, what, te, "duplicate texture name '" + src.textures[i].name + "'");
+  }
+  rad.solver.parallel = platform::parallel_for();
+  ProgressState ps{platform::monotonic_ns()};
+  rad.solver.progress = [](const radiosity::Progress& p, void* user) {
+    const auto* s = static_cast<ProgressState*>(user);
+    std::fprintf(stderr, "\r[radiosity %6.1f s] pass %u iteration %2u: %8zu links, %7zu elements, residual %.1e   ",
+                 double(platform::monotonic_ns() - s->t0) / 1e9, p.pass + 1, p.iteration + 1, p.links, p.elements,
+                 double(p.residual));
+  };
+  rad.solver.progress_user = &ps;
+  cook::CookedRadiosity r;
+  if (Error re = cook::cook_radiosity(src, elevation0, rad, r, &detail); re != Error::Ok)
+    return cli::fail(kTool, what, re, detail);
+  std::fprintf(stderr, "\nradiosity: %zu elements (%zu leaves), %zu links, %u passes, %u iterations, residual %.1e, %.1f s\n",
+               r.elements.size(), r.leaf_count, r.stats.link_count, r.stats.passes, r.stats.iterations,
+               double(r.stats.residual), r.solve_seconds);
+  static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
+  std::fprintf(stderr, "simplification: %s order, %u elements by default (of %zu), %.3f s\n",
+               kCriterionName[uint32_t(r.criterion)], r.default_elements, r.leaf_count, r.simplify_seconds);
+  builder.set_radiosity(&r);
+  if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
+  std::fprintf(stderr, "wrote %s\n", out.c_str());
+  return 0;
+}
+
+int mesh_stats(const std::string& path) {
+  platform::FileSource src;
+  if (Error e = src.open(path); e != Error::Ok) return cli::fail(kTool, path, e);
+  Result<EngineDesc> desc = resolve_desc(EngineDesc{});
+  desc.value.persistent_arena_bytes = 1ull << 30;
+  std::vector<uint8_t> arena_mem(desc.value.persistent_arena_bytes);
+  LinearArena arena(arena_mem.data(), arena_mem.size());
+  PackReader reader;
+  if (Error e = reader.open(src, arena, desc.value); e != Error::Ok) return cli::fail(kTool, path, e);
+  if (!reader.has_radiosity()) {
+    std::printf("%s: no radiosity mesh\n", path.c_str());
+    return 0;
+  }
+  const pack::RadiosityHeader& h = reader.radiosity_header();
+  const std::vector<radiosity::Element> els(reader.radiosity_elements(), reader.radiosity_elements() + h.element_count);
+  const uint32_t crit = h.criterion == 1 ? 1 : 0;
+  const std::vector<uint32_t> order(reader.collapse_order(crit), reader.collapse_order(crit) + h.internal_count);
+  const size_t k = simplify::collapses_for(h.leaf_count, h.default_elements);
+  const std::vector<uint32_t> shown = simplify::displayed_elements(els, order, k);
+  std::vector<size_t> per_object(reader.object_count(), 0), full(reader.object_count(), 0);
+  for (uint32_t i : shown) ++per_object[reader.radiosity_polygons()[els[i].polygon].object];
+  for (const radiosity::Element& e : els)
+    if (e.leaf()) ++full[reader.radiosity_polygons()[e.polygon].object];
+  static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
+  std::printf("%s: %u polygons, %zu elements loaded by default (%s), %u leaves in the full solution\n", path.c_str(),
+              h.polygon_count, shown.size(), kCriterionName[h.criterion], h.leaf_count);
+  std::printf("  %-24s %10s %10s\n", "object", "elements", "full");
+  for (uint32_t o = 0; o < reader.object_count(); ++o)
+    std::printf("  %-24s %10zu %10zu\n", reader.object_name(o), per_object[o], full[o]);
+  std::printf("  %-24s %10zu %10u\n", "total", shown.size(), h.leaf_count);
+  return 0;
 }
 
 int info(const std::string& path) {
@@ -81,7 +185,10 @@ int info(const std::string& path) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> textures;
-  std::string out, info_path, builtin, tables_path, elevation_dir;
+  std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path;
+  std::string content_dir = default_content_dir();
+  cook::RadiosityCook rad;
+  bool eps_given = false;
   uint64_t size = 512;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -103,6 +210,39 @@ int main(int argc, char** argv) {
       tables_path = value("--tables");
     } else if (a == "--elevation-maps") {
       elevation_dir = value("--elevation-maps");
+    } else if (a == "--mesh-stats") {
+      mesh_stats_path = value("--mesh-stats");
+    } else if (a == "--content-dir") {
+      content_dir = value("--content-dir");
+    } else if (a == "--elements") {
+      uint64_t n = 0;
+      if (!cli::parse_u64(value("--elements"), &n) || n < 1 || n > EngineLimits::kMaxElements)
+        return cli::usage_error(kTool, "--elements must be an integer in 1.." + std::to_string(EngineLimits::kMaxElements));
+      rad.elements = uint32_t(n);
+    } else if (a == "--radiosity-eps") {
+      const char* v = value("--radiosity-eps");
+      char* end = nullptr;
+      const double e = std::strtod(v, &end);
+      if (!end || *end || !(e > 0) || e > 1) return cli::usage_error(kTool, "--radiosity-eps must be a number in (0, 1]");
+      rad.solver.bf_epsilon = float(e);
+      eps_given = true;
+    } else if (a == "--criterion") {
+      const std::string c = value("--criterion");
+      if (c == "perceptual") {
+        rad.criterion = cook::SimplifyCriterion::Perceptual;
+      } else if (c == "photometric") {
+        rad.criterion = cook::SimplifyCriterion::Photometric;
+      } else if (c.rfind("threshold:", 0) == 0) {
+        char* end = nullptr;
+        const double t = std::strtod(c.c_str() + 10, &end);
+        if (!end || *end || !(t >= 0)) return cli::usage_error(kTool, "threshold:T needs a number T >= 0");
+        rad.criterion = cook::SimplifyCriterion::Threshold;
+        rad.threshold = float(t);
+      } else {
+        return cli::usage_error(kTool, "--criterion must be perceptual, photometric or threshold:T");
+      }
+    } else if (a.size() > 4 && a.compare(a.size() - 4, 4, ".obj") == 0) {
+      obj_path = a;
     } else if (a == "--info") {
       info_path = value("--info");
     } else if (a == "--size") {
@@ -116,15 +256,21 @@ int main(int argc, char** argv) {
     }
   }
   if (!info_path.empty()) return info(info_path);
+  if (!mesh_stats_path.empty()) return mesh_stats(mesh_stats_path);
   if (out.empty() && tables_path.empty() && elevation_dir.empty())
     return cli::usage_error(kTool, "no output given (-o OUT.pack, --tables OUT.csv or --elevation-maps DIR)");
   if (!elevation_dir.empty()) {
     if (Error e = platform::make_directories(elevation_dir); e != Error::Ok)
       return cli::fail(kTool, elevation_dir, e, "cannot create the elevation-map directory");
   }
-  if (textures.empty() && builtin.empty()) return cli::usage_error(kTool, "nothing to cook");
-  if (!builtin.empty() && builtin != "textures")
-    return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures)");
+  if (textures.empty() && builtin.empty() && obj_path.empty()) return cli::usage_error(kTool, "nothing to cook");
+  if (!builtin.empty() && builtin != "textures" && builtin != "cornell")
+    return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures, cornell)");
+  if (builtin == "cornell" || !obj_path.empty()) {
+    if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
+    if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
+    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out);
+  }
 
   cook::PackBuilder builder;
   const size_t total = textures.size() + (builtin.empty() ? 0 : std::size(content::kAllTextureKinds));

@@ -9,6 +9,7 @@
 #include "triage/mip.h"
 #include "triage/pack_format.h"
 #include "triage/pack_reader.h"
+#include "scene_cook.h"
 #include "triage/platform/file.h"
 
 namespace triage::cook {
@@ -129,8 +130,75 @@ std::vector<uint8_t> PackBuilder::build() const {
   }
   mip.item_count = uint32_t(mip.data.size());
 
-  const SectionOut* sections[] = {&tex, &lvl, &lper, &spat, &mip};
-  const uint32_t count = uint32_t(std::size(sections));
+  std::vector<const SectionOut*> sections = {&tex, &lvl, &lper, &spat};
+  SectionOut radh{pack::kSectionRadiosityHeader, pack::kRadiosityHeaderBytes, 0, {}};
+  SectionOut rpol{pack::kSectionRadiosityPolygons, pack::kRadiosityPolygonBytes, 0, {}};
+  SectionOut rele{pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, 0, {}};
+  SectionOut rord{pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, 0, {}};
+  SectionOut robj{pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, 0, {}};
+  if (radiosity_) {
+    const CookedRadiosity& r = *radiosity_;
+    auto put_u32 = [](std::vector<uint8_t>& v, uint32_t x) {
+      uint8_t b[4];
+      store_u32(b, x);
+      v.insert(v.end(), b, b + 4);
+    };
+    auto put_f32 = [](std::vector<uint8_t>& v, float x) {
+      uint8_t b[4];
+      store_f32(b, x);
+      v.insert(v.end(), b, b + 4);
+    };
+    put_u32(radh.data, uint32_t(r.polygons.size()));
+    put_u32(radh.data, uint32_t(r.elements.size()));
+    put_u32(radh.data, uint32_t(r.leaf_count));
+    put_u32(radh.data, r.default_elements);
+    put_u32(radh.data, uint32_t(r.criterion));
+    put_f32(radh.data, r.threshold);
+    put_f32(radh.data, r.exposure);
+    put_u32(radh.data, uint32_t(r.order[0].size()));
+    radh.item_count = 1;
+    for (const radiosity::InputPolygon& p : r.polygons) {
+      const size_t start = rpol.data.size();
+      put_u32(rpol.data, p.vertex_count);
+      put_u32(rpol.data, p.object);
+      put_u32(rpol.data, p.texture);
+      put_u32(rpol.data, 0);
+      for (int k = 0; k < 4; ++k)
+        for (int c = 0; c < 3; ++c) put_f32(rpol.data, k < int(p.vertex_count) ? p.p[k][c] : 0.0f);
+      for (int k = 0; k < 4; ++k)
+        for (int c = 0; c < 2; ++c) put_f32(rpol.data, k < int(p.vertex_count) ? p.uv[k][c] : 0.0f);
+      for (int c = 0; c < 3; ++c) put_f32(rpol.data, p.reflectance[c]);
+      for (int c = 0; c < 3; ++c) put_f32(rpol.data, p.emission[c]);
+      rpol.data.resize(start + pack::kRadiosityPolygonBytes, 0);
+      ++rpol.item_count;
+    }
+    for (const radiosity::Element& e : r.elements) {
+      put_u32(rele.data, e.polygon);
+      put_u32(rele.data, e.parent);
+      put_u32(rele.data, e.first_child);
+      put_u32(rele.data, e.depth);
+      for (int k = 0; k < 4; ++k)
+        for (int c = 0; c < 2; ++c) put_f32(rele.data, k < int(r.polygons[e.polygon].vertex_count) ? e.st[k][c] : 0.0f);
+      for (int c = 0; c < 3; ++c) put_f32(rele.data, e.radiosity[c]);
+      put_f32(rele.data, e.area);
+      ++rele.item_count;
+    }
+    for (int o = 0; o < 2; ++o)
+      for (size_t k = 0; k < r.order[o].size(); ++k) {
+        put_u32(rord.data, r.order[o][k]);
+        put_f32(rord.data, r.keys[o][k]);
+        ++rord.item_count;
+      }
+    for (const std::string& name : r.objects) {
+      uint8_t rec[pack::kRadiosityObjectBytes] = {};
+      std::copy(name.begin(), name.begin() + long(std::min<size_t>(name.size(), pack::kNameBytes - 1)), rec);
+      robj.data.insert(robj.data.end(), rec, rec + sizeof rec);
+      ++robj.item_count;
+    }
+    for (const SectionOut* x : {&radh, &rpol, &rele, &rord, &robj}) sections.push_back(x);
+  }
+  sections.push_back(&mip);
+  const uint32_t count = uint32_t(sections.size());
   const uint64_t table_end = pack::kHeaderBytes + uint64_t(count) * pack::kSectionEntryBytes;
   std::vector<uint8_t> out(table_end, 0);
   std::vector<uint8_t> table(uint64_t(count) * pack::kSectionEntryBytes, 0);

@@ -40,8 +40,12 @@ inline constexpr int kZstdLevel = 9;
 Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out,
                    const ElevationParams& params = {}, std::vector<GreyImage>* elevation_maps = nullptr);
 
+struct CookedRadiosity;
+
 class PackBuilder {
  public:
+  // The radiosity mesh and its collapse orders (optional; at most one per pack).
+  void set_radiosity(const CookedRadiosity* radiosity) { radiosity_ = radiosity; }
   // InvalidArgument when the name is already taken.
   Error add_texture(CookedTexture texture);
   size_t texture_count() const { return textures_.size(); }
@@ -52,6 +56,7 @@ class PackBuilder {
 
  private:
   std::vector<CookedTexture> textures_;
+  const CookedRadiosity* radiosity_ = nullptr;
 };
 
 }  // namespace triage::cook

@@ -72,3 +72,25 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
                                    std::vector<GreyImage>* elevation_maps = nullptr);
 
 }  // namespace triage
+
+namespace triage {
+
+// Mean of a map over any axis-aligned box of texture coordinates, with REPEAT wrapping,
+// in O(1) from a summed-area table (the radiosity criterion's "mean elevation of the
+// polygon's texture at level 0 over the node's area", METHOD.md §5).
+class PeriodicBoxMean {
+ public:
+  PeriodicBoxMean() = default;
+  explicit PeriodicBoxMean(const GreyImage& map);
+  // Mean over [u0, u1] x [v0, v1] in texture coordinates (1 = one repeat); u0 <= u1, v0 <= v1.
+  float mean(float u0, float v0, float u1, float v1) const;
+  bool empty() const { return w_ == 0; }
+
+ private:
+  double integral(double x, double y) const;  // over [0, x] x [0, y] in texels, periodic
+  double at(uint32_t x, uint32_t y) const { return sat_[size_t(y) * (w_ + 1) + x]; }
+  uint32_t w_ = 0, h_ = 0;
+  std::vector<double> sat_;  // (w+1) x (h+1), sat(x, y) = sum over [0, x) x [0, y)
+};
+
+}  // namespace triage

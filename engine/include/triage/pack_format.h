@@ -37,6 +37,12 @@ enum SectionKind : uint32_t {
   kSectionMipData = fourcc('M', 'I', 'P', 'D'),          // zstd frames, one per level
   kSectionLevelPerception = fourcc('L', 'P', 'E', 'R'),  // LevelPerception[], one per level
   kSectionSpatial = fourcc('S', 'P', 'A', 'T'),          // f32 S(m, j) tables, one triangle per texture
+  // Optional, all or none: the radiosity mesh (paper §5.4).
+  kSectionRadiosityHeader = fourcc('R', 'A', 'D', 'H'),    // one RadiosityHeader
+  kSectionRadiosityPolygons = fourcc('R', 'P', 'O', 'L'),  // RadiosityPolygon records
+  kSectionRadiosityElements = fourcc('R', 'E', 'L', 'E'),  // element records, quadtrees
+  kSectionRadiosityOrder = fourcc('R', 'O', 'R', 'D'),     // collapse orders (node, key)
+  kSectionRadiosityObjects = fourcc('R', 'O', 'B', 'J'),   // object names
 };
 
 enum TextureFormat : uint32_t {
@@ -46,6 +52,24 @@ enum TextureFormat : uint32_t {
 inline constexpr uint32_t kTextureRecordBytes = 64;
 inline constexpr uint32_t kLevelRecordBytes = 48;
 inline constexpr uint32_t kLevelPerceptionBytes = 16;
+inline constexpr uint32_t kRadiosityHeaderBytes = 32;
+inline constexpr uint32_t kRadiosityPolygonBytes = 128;
+inline constexpr uint32_t kRadiosityElementBytes = 64;
+inline constexpr uint32_t kRadiosityOrderBytes = 8;
+inline constexpr uint32_t kRadiosityObjectBytes = kNameBytes;
+inline constexpr uint32_t kNoIndex = 0xFFFFFFFFu;
+inline constexpr uint32_t kMaxElementDepth = 24;  // parametric corners stay exact dyadics
+
+struct RadiosityHeader {
+  uint32_t polygon_count = 0;
+  uint32_t element_count = 0;
+  uint32_t leaf_count = 0;
+  uint32_t default_elements = 0;  // displayed elements at the cooked setting
+  uint32_t criterion = 0;         // 0 photometric, 1 perceptual, 2 threshold (photometric keys)
+  float threshold = 0.0f;
+  float exposure = 1.0f;          // radiosity -> display value
+  uint32_t internal_count = 0;    // nodes in each collapse order
+};
 // Elevation is clamped by the content tool; anything beyond this is corruption.
 inline constexpr float kMaxElevation = 1000.0f;
 

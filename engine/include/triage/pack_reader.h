@@ -12,6 +12,7 @@
 #include "triage/engine_desc.h"
 #include "triage/error.h"
 #include "triage/pack_format.h"
+#include "triage/radiosity.h"
 
 struct ZSTD_DCtx_s;
 
@@ -41,6 +42,17 @@ class PackReader {
   // 0 for m >= j (no approximation, no error).
   float spatial(uint32_t texture_index, uint32_t m, uint32_t j) const;
 
+  // The radiosity mesh (optional): polygons, their element quadtrees with radiosity, and the
+  // two collapse orders (0 photometric, 1 perceptual) with their keys.
+  bool has_radiosity() const { return radiosity_.element_count != 0; }
+  const pack::RadiosityHeader& radiosity_header() const { return radiosity_; }
+  const radiosity::InputPolygon* radiosity_polygons() const { return rad_polygons_; }
+  const radiosity::Element* radiosity_elements() const { return rad_elements_; }
+  const uint32_t* collapse_order(uint32_t criterion) const { return rad_order_ + size_t(criterion) * radiosity_.internal_count; }
+  const float* collapse_keys(uint32_t criterion) const { return rad_keys_ + size_t(criterion) * radiosity_.internal_count; }
+  uint32_t object_count() const { return object_count_; }
+  const char* object_name(uint32_t i) const { return rad_objects_ + size_t(i) * pack::kNameBytes; }
+
   // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
   // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
   [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst, size_t dst_bytes,
@@ -48,6 +60,7 @@ class PackReader {
 
  private:
   Error validate_and_load(LinearArena& arena, const EngineDesc& desc);
+  Error load_radiosity(LinearArena& arena, const pack::SectionEntry* const* sec);
 
   ByteSource* source_ = nullptr;
   ZSTD_DCtx_s* dctx_ = nullptr;
@@ -60,6 +73,13 @@ class PackReader {
   float* spatial_ = nullptr;            // all textures' triangles, in texture order
   uint64_t* spatial_offset_ = nullptr;  // per texture: index of its first S value
   uint32_t texture_count_ = 0;
+  pack::RadiosityHeader radiosity_{};
+  radiosity::InputPolygon* rad_polygons_ = nullptr;
+  radiosity::Element* rad_elements_ = nullptr;
+  uint32_t* rad_order_ = nullptr;
+  float* rad_keys_ = nullptr;
+  char* rad_objects_ = nullptr;
+  uint32_t object_count_ = 0;
   uint32_t level_count_ = 0;
 };
 

@@ -1,0 +1,185 @@
+#include "scene_cook.h"
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "image_import.h"
+#include "obj_import.h"
+#include "triage/content/procedural.h"
+
+namespace triage::cook {
+
+using glm::vec2;
+using glm::vec3;
+
+namespace {
+
+vec3 mean_rgb(const ImageF& img) {
+  float m[4];
+  mean_rgba(img, m);
+  return vec3(m[0], m[1], m[2]);
+}
+
+// Planar texture coordinates: the two world axes across the polygon's dominant normal,
+// one repeat per `repeat` world units.
+void planar_uv(radiosity::InputPolygon& p, float repeat) {
+  const vec3 n = glm::abs(radiosity::polygon_normal(p));
+  const int drop = n.x >= n.y && n.x >= n.z ? 0 : (n.y >= n.z ? 1 : 2);
+  const int ua = drop == 0 ? 2 : 0, va = drop == 1 ? 2 : 1;
+  for (uint32_t k = 0; k < p.vertex_count; ++k) p.uv[k] = vec2(p.p[k][ua], p.p[k][va]) / repeat;
+}
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return s;
+}
+
+// `name` beside `dir`, matched case-insensitively (MTL files written on Windows often
+// disagree with the files' case, as Sponza's do).
+std::string find_case_insensitive(const std::filesystem::path& dir, const std::string& name) {
+  const std::filesystem::path direct = dir / name;
+  if (std::filesystem::exists(direct)) return direct.string();
+  const std::string want = lower(std::filesystem::path(name).filename().string());
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (lower(e.path().filename().string()) == want) return e.path().string();
+  return "";
+}
+
+Error from_obj(const ObjScene& obj, SceneSource& out) {
+  out.scene.polygons = obj.polygons;
+  out.objects = obj.objects;
+  return Error::Ok;
+}
+
+}  // namespace
+
+Error build_cornell(const std::string& content_dir, SceneSource& out, std::string* detail) {
+  const std::string path = content_dir + "/cornellbox/CornellBox-Original.obj";
+  ObjScene obj;
+  if (Error e = load_obj(path, obj, detail); e != Error::Ok) return e;
+  out = SceneSource{};
+  from_obj(obj, out);
+  out.textures.push_back({"cornell_wallpaper", content::make_texture(content::TextureKind::Wallpaper, 512, 7)});
+  out.textures.push_back({"cornell_carpet", content::make_texture(content::TextureKind::Carpet, 512, 7)});
+  const vec3 wall_mean = mean_rgb(out.textures[0].image), carpet_mean = mean_rgb(out.textures[1].image);
+  for (size_t i = 0; i < out.scene.polygons.size(); ++i) {
+    radiosity::InputPolygon& p = out.scene.polygons[i];
+    const ObjMaterial& m = obj.materials[obj.polygon_material[i]];
+    if (m.diffuse == vec3(0.0f) && m.specular != vec3(0.0f)) p.reflectance = m.specular;
+    if (m.name == "backWall") {
+      p.texture = 0;
+      p.reflectance = wall_mean * m.diffuse / std::max(m.diffuse.g, 1e-6f);  // texture × material tint
+      planar_uv(p, 1.0f);
+    } else if (m.name == "floor") {
+      p.texture = 1;
+      p.reflectance = carpet_mean * m.diffuse / std::max(m.diffuse.g, 1e-6f);
+      planar_uv(p, 1.0f);
+    }
+  }
+  return Error::Ok;
+}
+
+Error build_obj(const std::string& path, SceneSource& out, std::string* detail) {
+  ObjScene obj;
+  if (Error e = load_obj(path, obj, detail); e != Error::Ok) return e;
+  out = SceneSource{};
+  from_obj(obj, out);
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  std::vector<int32_t> tex_of_material(obj.materials.size(), -1);
+  for (size_t m = 0; m < obj.materials.size(); ++m) {
+    const std::string& name = obj.materials[m].diffuse_texture;
+    if (name.empty()) continue;
+    const std::string file = find_case_insensitive(dir, name);
+    if (file.empty()) {
+      if (detail) *detail = path + ": material '" + obj.materials[m].name + "' names texture '" + name + "', not found";
+      return Error::FileNotFound;
+    }
+    SceneSource::Texture t;
+    t.name = std::filesystem::path(file).stem().string().substr(0, 39);
+    if (Error e = load_image(file, t.image, nullptr, detail); e != Error::Ok) return e;
+    tex_of_material[m] = int32_t(out.textures.size());
+    out.textures.push_back(std::move(t));
+  }
+  for (size_t i = 0; i < out.scene.polygons.size(); ++i) {
+    const int32_t t = tex_of_material[obj.polygon_material[i]];
+    if (t < 0) continue;
+    radiosity::InputPolygon& p = out.scene.polygons[i];
+    p.texture = uint32_t(t);
+    p.reflectance *= mean_rgb(out.textures[size_t(t)].image);
+    if (!obj.has_uv[i]) planar_uv(p, 1.0f);
+  }
+  return Error::Ok;
+}
+
+size_t collapses_for(const CookedRadiosity& r, uint32_t target) {
+  if (r.criterion == SimplifyCriterion::Threshold) return simplify::collapses_for_threshold(r.keys[0], r.threshold);
+  return simplify::collapses_for(r.leaf_count, target);
+}
+
+Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& elevation0, const RadiosityCook& params,
+                     CookedRadiosity& out, std::string* detail) {
+  if (src.scene.polygons.empty()) {
+    if (detail) *detail = "the scene has no polygons";
+    return Error::InvalidArgument;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  radiosity::Solution sol = radiosity::solve(src.scene, params.solver);
+  const auto t1 = std::chrono::steady_clock::now();
+  out = CookedRadiosity{};
+  out.polygons = src.scene.polygons;
+  out.objects = src.objects;
+  out.elements = std::move(sol.elements);
+  out.leaf_count = sol.leaf_count;
+  out.stats = std::move(sol);
+
+  // Exposure: the 99th percentile of the lit (non-emitting) leaves' luminance shows at 0.9.
+  std::vector<float> lum;
+  for (const radiosity::Element& e : out.elements)
+    if (e.leaf() && radiosity::luma(out.polygons[e.polygon].emission) == 0.0f) lum.push_back(radiosity::luma(e.radiosity));
+  if (!lum.empty()) {
+    const size_t k = std::min(lum.size() - 1, size_t(0.99 * double(lum.size())));
+    std::nth_element(lum.begin(), lum.begin() + long(k), lum.end());
+    out.exposure = lum[k] > 0 ? 0.9f / lum[k] : 1.0f;
+  }
+
+  std::vector<PeriodicBoxMean> boxes;
+  for (const GreyImage& g : elevation0) boxes.emplace_back(g);
+  simplify::PerceptualInputs in;
+  in.exposure = out.exposure;
+  const std::vector<radiosity::InputPolygon>& polys = out.polygons;
+  in.elevation = [&](uint32_t polygon, const radiosity::Element& node) -> float {
+    const radiosity::InputPolygon& p = polys[polygon];
+    if (p.texture == radiosity::kNone || p.texture >= boxes.size()) return 1.0f;
+    // The node's texture-space box: its corners' UVs, interpolated like its positions.
+    vec2 lo(1e30f), hi(-1e30f);
+    for (uint32_t k = 0; k < p.vertex_count; ++k) {
+      const vec2 st = node.st[k];
+      vec2 uv;
+      if (p.vertex_count == 3) {
+        uv = p.uv[0] + st.x * (p.uv[1] - p.uv[0]) + st.y * (p.uv[2] - p.uv[0]);
+      } else {
+        uv = (1 - st.x) * (1 - st.y) * p.uv[0] + st.x * (1 - st.y) * p.uv[1] + st.x * st.y * p.uv[2] +
+             (1 - st.x) * st.y * p.uv[3];
+      }
+      lo = glm::min(lo, uv);
+      hi = glm::max(hi, uv);
+    }
+    return boxes[p.texture].mean(lo.x, lo.y, hi.x, hi.y);
+  };
+  out.order[0] = simplify::collapse_order(out.elements, simplify::photometric_criterion(out.elements), &out.keys[0]);
+  out.order[1] = simplify::collapse_order(out.elements, simplify::perceptual_criterion(out.elements, in), &out.keys[1]);
+  out.criterion = params.criterion;
+  out.threshold = params.threshold;
+  const uint32_t target = params.elements ? params.elements : uint32_t(out.leaf_count);
+  out.default_elements = uint32_t(out.leaf_count - 3 * collapses_for(out, target));
+  const auto t2 = std::chrono::steady_clock::now();
+  out.solve_seconds = std::chrono::duration<double>(t1 - t0).count();
+  out.simplify_seconds = std::chrono::duration<double>(t2 - t1).count();
+  return Error::Ok;
+}
+
+}  // namespace triage::cook
