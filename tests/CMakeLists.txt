@@ -26,3 +26,5 @@ target_compile_definitions(test_real_content PRIVATE TRIAGE_SHARED_CONTENT_DIR="
 if(TRIAGE_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+triage_test(test_radiosity test_radiosity.cpp)
+target_compile_definitions(test_radiosity PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")

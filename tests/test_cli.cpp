@@ -181,3 +181,34 @@ TEST(CookCli, TablesCsvAndElevationMapsFollowTheContract) {
   for (int m = 0; m < 7; ++m)
     EXPECT_TRUE(fs::exists(d.path / "elev" / ("checker_level" + std::to_string(m) + ".png"))) << m;
 }
+
+TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
+  TempDir d;
+  // A closed box (faces pointing in) with an emissive patch on the ceiling.
+  std::ofstream(d.path / "box.mtl") << "newmtl wall\nKd 0.6 0.6 0.6\nnewmtl lamp\nKd 0.5 0.5 0.5\nKe 10 10 10\n";
+  std::ofstream(d.path / "box.obj")
+      << "mtllib box.mtl\n"
+         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+         "v 0.4 0.99 0.4\nv 0.6 0.99 0.4\nv 0.6 0.99 0.6\nv 0.4 0.99 0.6\n"
+         "o room\nusemtl wall\n"
+         "f 5 6 2 1\nf 3 7 8 4\nf 4 8 5 1\nf 6 7 3 2\nf 2 3 4 1\nf 8 7 6 5\n"
+         "o lamp\nusemtl lamp\nf 9 10 11 12\n";
+  RunResult r = run("triage-cook " + (d / "box.obj") + " -o " + (d / "box.pack") + " --elements 301 --criterion photometric --radiosity-eps 1e-3");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("radiosity:"), std::string::npos) << "progress and summary are shown";
+  RunResult stats = run("triage-cook --mesh-stats " + (d / "box.pack"));
+  ASSERT_EQ(stats.status, 0) << stats.output;
+  EXPECT_NE(stats.output.find("room"), std::string::npos) << stats.output;
+  EXPECT_NE(stats.output.find("lamp"), std::string::npos) << stats.output;
+  // 301 is reached exactly when (leaves - 301) is a multiple of 3, else from below.
+  const size_t at = stats.output.find("total");
+  ASSERT_NE(at, std::string::npos);
+  const int total = std::stoi(stats.output.substr(at + 5));
+  EXPECT_LE(total, 301);
+  EXPECT_GE(total, 299);
+  RunResult bad = run("triage-cook " + (d / "missing.obj") + " -o " + (d / "x.pack"));
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.output.find("FileNotFound"), std::string::npos) << bad.output;
+  RunResult crit = run("triage-cook " + (d / "box.obj") + " -o " + (d / "x.pack") + " --criterion fancy");
+  EXPECT_EQ(crit.status, 2) << crit.output;
+}

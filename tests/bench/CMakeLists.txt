@@ -2,7 +2,8 @@
 # `make bench` runs them all and keeps JSON results in build/bench/.
 function(triage_bench name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE triage::engine triage::content benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE triage_cooklib benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
   triage_warnings(${name})
   # Smoke run in ctest (one short repetition) so a broken benchmark is caught; timings from
   # `make bench` only.
@@ -11,3 +12,4 @@ function(triage_bench name)
 endfunction()
 
 triage_bench(bench_perception bench_perception.cpp)
+triage_bench(bench_radiosity bench_radiosity.cpp)

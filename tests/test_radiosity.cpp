@@ -1,0 +1,415 @@
+// Hierarchical radiosity and perceptual mesh simplification (METHOD.md §5).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <set>
+
+#include "pack_writer.h"
+#include "scene_cook.h"
+#include "triage/content/procedural.h"
+#include "triage/elevation.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/threads.h"
+#include "triage/radiosity.h"
+#include "triage/simplify.h"
+
+using namespace triage;
+using namespace triage::radiosity;
+using glm::vec3;
+
+namespace {
+// Corners counter-clockwise seen from the side the quad faces.
+InputPolygon quad(vec3 a, vec3 b, vec3 c, vec3 d, vec3 rho, vec3 e) {
+  InputPolygon p;
+  p.p[0] = a;
+  p.p[1] = b;
+  p.p[2] = c;
+  p.p[3] = d;
+  p.reflectance = rho;
+  p.emission = e;
+  return p;
+}
+
+// The inside of the unit cube, every face facing in.
+Scene closed_box(const vec3 rho[6], const vec3 e[6]) {
+  Scene s;
+  s.polygons.push_back(quad({0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, rho[0], e[0]));  // z = 0, +z
+  s.polygons.push_back(quad({0, 0, 1}, {0, 1, 1}, {1, 1, 1}, {1, 0, 1}, rho[1], e[1]));  // z = 1, -z
+  s.polygons.push_back(quad({0, 0, 0}, {0, 0, 1}, {1, 0, 1}, {1, 0, 0}, rho[2], e[2]));  // y = 0, +y
+  s.polygons.push_back(quad({0, 1, 0}, {1, 1, 0}, {1, 1, 1}, {0, 1, 1}, rho[3], e[3]));  // y = 1, -y
+  s.polygons.push_back(quad({0, 0, 0}, {0, 1, 0}, {0, 1, 1}, {0, 0, 1}, rho[4], e[4]));  // x = 0, +x
+  s.polygons.push_back(quad({1, 0, 0}, {1, 0, 1}, {1, 1, 1}, {1, 1, 0}, rho[5], e[5]));  // x = 1, -x
+  return s;
+}
+
+Params fine(float eps = 1e-4f) {
+  Params p;
+  p.bf_epsilon = eps;
+  p.min_area = 1e-4f;
+  p.parallel = platform::parallel_for();
+  return p;
+}
+
+double mean_leaf_luma(const Solution& s, uint32_t polygon) {
+  double sum = 0, area = 0;
+  for (const Element& e : s.elements)
+    if (e.leaf() && e.polygon == polygon) {
+      sum += luma(e.radiosity) * e.area;
+      area += e.area;
+    }
+  return sum / area;
+}
+}  // namespace
+
+TEST(Radiosity, InwardNormals) {
+  vec3 rho[6], e[6];
+  std::fill(rho, rho + 6, vec3(0.5f));
+  std::fill(e, e + 6, vec3(1.0f));
+  const Scene s = closed_box(rho, e);
+  const vec3 want[6] = {{0, 0, 1}, {0, 0, -1}, {0, 1, 0}, {0, -1, 0}, {1, 0, 0}, {-1, 0, 0}};
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(glm::distance(polygon_normal(s.polygons[i]), want[i]), 0.0f, 1e-6f) << i;
+}
+
+TEST(Radiosity, WhiteFurnaceEverywhere) {
+  vec3 rho[6], e[6];
+  std::fill(rho, rho + 6, vec3(0.6f, 0.5f, 0.3f));
+  std::fill(e, e + 6, vec3(1.0f, 2.0f, 0.5f));
+  const Solution s = solve(closed_box(rho, e), fine());
+  ASSERT_GT(s.leaf_count, 100u) << "the test should exercise a refined hierarchy";
+  const vec3 exact = vec3(1.0f, 2.0f, 0.5f) / (vec3(1.0f) - vec3(0.6f, 0.5f, 0.3f));
+  for (const Element& el : s.elements) {
+    if (!el.leaf()) continue;
+    for (int c = 0; c < 3; ++c) ASSERT_NEAR(el.radiosity[c], exact[c], 0.01f * exact[c]) << "channel " << c;
+  }
+}
+
+TEST(Radiosity, ParallelSquaresFormFactorAndReciprocity) {
+  // Emitter at z = 0 facing +z, a perfect reflector at z = 1 facing -z: the receiver's mean
+  // radiosity is the form factor between two coaxial unit squares a unit apart.
+  Scene s;
+  s.polygons.push_back(quad({0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, vec3(0.0f), vec3(1.0f)));
+  s.polygons.push_back(quad({0, 0, 1}, {0, 1, 1}, {1, 1, 1}, {1, 0, 1}, vec3(0.999f), vec3(0.0f)));
+  const Solution sol = solve(s, fine());
+  EXPECT_NEAR(mean_leaf_luma(sol, 1) / 0.999, 0.19982, 0.02 * 0.19982);
+  // Reciprocity on every link: A_p F_pq = A_q F_qp.
+  ASSERT_FALSE(sol.links.empty());
+  for (const Interaction& l : sol.links) {
+    const double ap = sol.elements[l.a].area * l.f_ab, aq = sol.elements[l.b].area * l.f_ba;
+    EXPECT_NEAR(ap, aq, 0.02 * std::max(ap, aq) + 1e-9) << l.a << " " << l.b;
+  }
+  // The form factor function on its own, root to root: 4x4 samples, still within 2 %.
+  Element a, b;
+  a.polygon = 0;
+  b.polygon = 1;
+  const glm::vec2 st[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  std::copy(st, st + 4, a.st);
+  std::copy(st, st + 4, b.st);
+  a.centre = {0.5f, 0.5f, 0.0f};
+  b.centre = {0.5f, 0.5f, 1.0f};
+  a.area = b.area = 1.0f;
+  EXPECT_NEAR(form_factor(s, a, b, 4), 0.19982f, 0.02f * 0.19982f);
+  EXPECT_NEAR(form_factor(s, a, b, 4), form_factor(s, b, a, 4), 1e-6f) << "equal areas: F_ab = F_ba";
+}
+
+TEST(Radiosity, EnergyBalanceInAClosedScene) {
+  vec3 rho[6] = {vec3(0.8f), vec3(0.2f), vec3(0.5f), vec3(0.7f, 0.3f, 0.3f), vec3(0.3f, 0.7f, 0.3f), vec3(0.6f)};
+  vec3 e[6] = {};
+  e[1] = vec3(5.0f);  // the ceiling emits
+  const Solution s = solve(closed_box(rho, e), fine());
+  const Scene scene = closed_box(rho, e);
+  for (int c = 0; c < 3; ++c) {
+    double emitted = 0, absorbed = 0;
+    for (size_t i = 0; i < s.elements.size(); ++i) {
+      const Element& el = s.elements[i];
+      if (!el.leaf()) continue;
+      const InputPolygon& p = scene.polygons[el.polygon];
+      emitted += double(p.emission[c]) * el.area;
+      absorbed += double(1.0f - p.reflectance[c]) * s.irradiance[i][c] * el.area;
+    }
+    EXPECT_NEAR(absorbed, emitted, 0.01 * emitted) << "channel " << c;
+  }
+}
+
+TEST(Radiosity, OccluderCastsAShadow) {
+  Scene s;
+  // Floor 4 x 4 at y = 0 facing up, a small emitter at y = 2 facing down, a blocker at y = 1.
+  s.polygons.push_back(quad({-2, 0, -2}, {-2, 0, 2}, {2, 0, 2}, {2, 0, -2}, vec3(0.5f), vec3(0.0f)));
+  s.polygons.push_back(quad({-0.25f, 2, -0.25f}, {0.25f, 2, -0.25f}, {0.25f, 2, 0.25f}, {-0.25f, 2, 0.25f}, vec3(0.0f),
+                            vec3(10.0f)));
+  // The blocker, both sides (one quad each way).
+  s.polygons.push_back(quad({-0.5f, 1, -0.5f}, {0.5f, 1, -0.5f}, {0.5f, 1, 0.5f}, {-0.5f, 1, 0.5f}, vec3(0.5f), vec3(0.0f)));
+  s.polygons.push_back(quad({-0.5f, 1, -0.5f}, {-0.5f, 1, 0.5f}, {0.5f, 1, 0.5f}, {0.5f, 1, -0.5f}, vec3(0.5f), vec3(0.0f)));
+  const Solution sol = solve(s, fine(1e-4f));
+  double under = 0, au = 0, outside = 0, ao = 0;
+  for (const Element& el : sol.elements) {
+    if (!el.leaf() || el.polygon != 0) continue;
+    const float r = std::max(std::fabs(el.centre.x), std::fabs(el.centre.z));
+    if (r < 0.2f) {
+      under += luma(el.radiosity) * el.area;
+      au += el.area;
+    } else if (r > 1.2f && r < 1.6f) {
+      outside += luma(el.radiosity) * el.area;
+      ao += el.area;
+    }
+  }
+  ASSERT_GT(au, 0);
+  ASSERT_GT(ao, 0);
+  EXPECT_LT(under / au, 0.2 * (outside / ao)) << "the blocker's umbra is dark";
+  // Visibility was partial on some links (the penumbra) and zero on others.
+  bool partial = false, blocked = false;
+  for (const Interaction& l : sol.links) {
+    partial = partial || (l.visibility > 0 && l.visibility < 1);
+    blocked = blocked || l.visibility == 0;
+  }
+  EXPECT_TRUE(partial);
+  EXPECT_TRUE(blocked);
+}
+
+namespace {
+// Two mirror-image floors under one light: identical lighting, different textures.
+struct TwinFloors {
+  Scene scene;
+  Solution sol;
+  TwinFloors() {
+    scene.polygons.push_back(quad({-2, 0, -1}, {-2, 0, 1}, {0, 0, 1}, {0, 0, -1}, vec3(0.5f), vec3(0.0f)));
+    scene.polygons.push_back(quad({0, 0, -1}, {0, 0, 1}, {2, 0, 1}, {2, 0, -1}, vec3(0.5f), vec3(0.0f)));
+    scene.polygons.push_back(quad({-0.2f, 1, -0.2f}, {0.2f, 1, -0.2f}, {0.2f, 1, 0.2f}, {-0.2f, 1, 0.2f}, vec3(0.0f),
+                                  vec3(20.0f)));
+    for (InputPolygon& p : scene.polygons)
+      for (uint32_t k = 0; k < 4; ++k) p.uv[k] = {p.p[k].x, p.p[k].z};
+    scene.polygons[0].texture = 0;
+    scene.polygons[1].texture = 1;
+    sol = solve(scene, fine(2e-4f));
+  }
+  size_t shown_on(const std::vector<uint32_t>& shown, uint32_t polygon) const {
+    return size_t(std::count_if(shown.begin(), shown.end(), [&](uint32_t i) { return sol.elements[i].polygon == polygon; }));
+  }
+};
+}  // namespace
+
+TEST(Simplify, ConstraintOrderExactCountsAndChildrenFirst) {
+  const TwinFloors t;
+  const std::vector<Element>& els = t.sol.elements;
+  const std::vector<uint32_t> order = simplify::collapse_order(els, simplify::photometric_criterion(els));
+  const size_t leaves = simplify::leaf_count(els);
+  ASSERT_GT(leaves, 300u);
+  // Every internal node once, after all its internal children.
+  std::vector<size_t> pos(els.size(), SIZE_MAX);
+  for (size_t k = 0; k < order.size(); ++k) pos[order[k]] = k;
+  size_t internal = 0;
+  for (uint32_t i = 0; i < els.size(); ++i) {
+    if (els[i].leaf()) continue;
+    ++internal;
+    ASSERT_NE(pos[i], SIZE_MAX);
+    for (uint32_t c = els[i].first_child; c < els[i].first_child + 4; ++c)
+      if (!els[c].leaf()) {
+        EXPECT_LT(pos[c], pos[i]) << "node " << i << " before its child " << c;
+      }
+  }
+  EXPECT_EQ(order.size(), internal);
+  // Exact counts: every N reachable by whole collapses is hit exactly, others from below.
+  for (size_t n : {leaves, leaves - 3, leaves - 300, size_t(100) + (leaves - 100) % 3, size_t(3)}) {
+    const size_t k = simplify::collapses_for(leaves, n);
+    const std::vector<uint32_t> shown = simplify::displayed_elements(els, order, k);
+    EXPECT_EQ(shown.size(), leaves - 3 * k);
+    if ((leaves - n) % 3 == 0) {
+      EXPECT_EQ(shown.size(), n);
+    }
+    EXPECT_LE(shown.size(), n);
+    EXPECT_GT(shown.size() + 3, n);
+  }
+  // Walking the order always collapses a p-node (all children displayed leaves at that point).
+  std::vector<uint8_t> is_leaf(els.size());
+  for (size_t i = 0; i < els.size(); ++i) is_leaf[i] = els[i].leaf();
+  for (uint32_t node : order) {
+    for (uint32_t c = els[node].first_child; c < els[node].first_child + 4; ++c) ASSERT_TRUE(is_leaf[c]);
+    is_leaf[node] = 1;
+  }
+}
+
+TEST(Simplify, PerceptualKeepsMoreOverFlatThanBusyPhotometricTheSame) {
+  const TwinFloors t;
+  const std::vector<Element>& els = t.sol.elements;
+  // Texture 0 flat (elevation 1), texture 1 busy (the built-in carpet's elevation map).
+  const GreyImage flat(64, 64, 1.0f);
+  const GreyImage busy = elevation_map(luminance_image(content::make_texture(content::TextureKind::Carpet, 128, 3)));
+  const PeriodicBoxMean boxes[2] = {PeriodicBoxMean(flat), PeriodicBoxMean(busy)};
+  simplify::PerceptualInputs in;
+  in.exposure = 2.0f;
+  in.elevation = [&](uint32_t polygon, const Element& n) {
+    const InputPolygon& p = t.scene.polygons[polygon];
+    if (p.texture == kNone) return 1.0f;
+    glm::vec2 lo(1e9f), hi(-1e9f);
+    for (int k = 0; k < 4; ++k) {
+      const glm::vec2 uv = (1 - n.st[k].x) * (1 - n.st[k].y) * p.uv[0] + n.st[k].x * (1 - n.st[k].y) * p.uv[1] +
+                           n.st[k].x * n.st[k].y * p.uv[2] + (1 - n.st[k].x) * n.st[k].y * p.uv[3];
+      lo = glm::min(lo, uv);
+      hi = glm::max(hi, uv);
+    }
+    return boxes[p.texture].mean(lo.x, lo.y, hi.x, hi.y);
+  };
+  const size_t leaves = simplify::leaf_count(els);
+  const size_t k = simplify::collapses_for(leaves, leaves / 3);
+  const auto photo = simplify::displayed_elements(els, simplify::collapse_order(els, simplify::photometric_criterion(els)), k);
+  const auto perc = simplify::displayed_elements(els, simplify::collapse_order(els, simplify::perceptual_criterion(els, in)), k);
+  const size_t pf = t.shown_on(photo, 0), pb = t.shown_on(photo, 1);
+  const size_t qf = t.shown_on(perc, 0), qb = t.shown_on(perc, 1);
+  EXPECT_NEAR(double(pf), double(pb), 0.05 * double(pf + pb)) << "photometric: same lighting, same mesh";
+  EXPECT_GT(qf, 2 * qb) << "perceptual: the busy texture masks the gradient";
+}
+
+TEST(Simplify, NoShadingCracksAtTVertices) {
+  const TwinFloors t;
+  const std::vector<Element>& els = t.sol.elements;
+  const std::vector<uint32_t> order = simplify::collapse_order(els, simplify::photometric_criterion(els));
+  const std::vector<uint32_t> shown = simplify::displayed_elements(els, order, order.size() / 2);
+  const simplify::DisplayedMesh mesh = simplify::vertex_radiosity(els, t.scene.polygons, shown);
+  // Every displayed corner that lies inside another displayed element's edge must equal the
+  // linear interpolation of that edge's end values.
+  struct Edge {
+    glm::vec2 p, q;
+    vec3 vp, vq;
+    uint32_t polygon;
+  };
+  std::vector<Edge> edges;
+  for (size_t n = 0; n < shown.size(); ++n) {
+    const Element& e = els[shown[n]];
+    for (int k = 0; k < 4; ++k)
+      edges.push_back({e.st[k], e.st[(k + 1) % 4], mesh.corner_radiosity[n * 4 + k], mesh.corner_radiosity[n * 4 + (k + 1) % 4],
+                       e.polygon});
+  }
+  size_t t_vertices = 0;
+  for (size_t n = 0; n < shown.size(); ++n) {
+    const Element& e = els[shown[n]];
+    for (int k = 0; k < 4; ++k) {
+      const glm::vec2 v = e.st[k];
+      for (const Edge& ed : edges) {
+        if (ed.polygon != e.polygon) continue;
+        const glm::vec2 d = ed.q - ed.p;
+        const float len2 = glm::dot(d, d);
+        const float s = glm::dot(v - ed.p, d) / len2;
+        if (s <= 1e-6f || s >= 1 - 1e-6f) continue;
+        const glm::vec2 r = v - (ed.p + s * d);
+        if (glm::dot(r, r) > 1e-12f) continue;
+        ++t_vertices;
+        const vec3 want = ed.vp + s * (ed.vq - ed.vp);
+        EXPECT_NEAR(glm::distance(mesh.corner_radiosity[n * 4 + k], want), 0.0f, 1e-4f * (1 + luma(want)));
+      }
+    }
+  }
+  EXPECT_GT(t_vertices, 0u) << "the simplified mesh should have T-vertices to check";
+}
+
+// The built-in cornell scene (the real Cornell box from ../shared/content with a textured
+// wall and a carpet): about 40 000 elements, simplified to 10 000 with each criterion.
+TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
+  cook::SceneSource src;
+  std::string detail;
+  const Error e = cook::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail);
+  if (e == Error::FileNotFound) GTEST_SKIP() << "no Cornell box at " << TRIAGE_SHARED_CONTENT_DIR << ": " << detail;
+  ASSERT_EQ(e, Error::Ok) << detail;
+  std::vector<GreyImage> elev;
+  for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
+  cook::RadiosityCook params;
+  params.solver.bf_epsilon = 3.8e-6f;  // the tool's setting for builtin:cornell
+  params.solver.parallel = platform::parallel_for();
+  params.elements = 10000;
+  cook::CookedRadiosity r;
+  ASSERT_EQ(cook::cook_radiosity(src, elev, params, r, &detail), Error::Ok) << detail;
+  EXPECT_GT(r.leaf_count, 35000u);
+  EXPECT_LT(r.leaf_count, 45000u);
+  for (int crit = 0; crit < 2; ++crit) {
+    const size_t k = simplify::collapses_for(r.leaf_count, 10000);
+    const std::vector<uint32_t> shown = simplify::displayed_elements(r.elements, r.order[crit], k);
+    EXPECT_LE(shown.size(), 10000u);
+    EXPECT_GT(shown.size(), 9997u);
+  }
+  // Threshold: a prefix of the photometric order.
+  const size_t kt = simplify::collapses_for_threshold(r.keys[0], 0.05f);
+  EXPECT_GT(kt, 0u);
+  EXPECT_LT(kt, r.order[0].size());
+  // Perceptual: the textured floor and wall give up more of their elements than the bare ceiling.
+  const std::vector<uint32_t> perc = simplify::displayed_elements(r.elements, r.order[1], simplify::collapses_for(r.leaf_count, 10000));
+  auto share = [&](const std::vector<uint32_t>& shown, const char* object) {
+    uint32_t obj = 0;
+    while (obj < r.objects.size() && r.objects[obj] != object) ++obj;
+    size_t kept = 0, full = 0;
+    for (uint32_t i : shown) kept += r.polygons[r.elements[i].polygon].object == obj;
+    for (const Element& el : r.elements) full += el.leaf() && r.polygons[el.polygon].object == obj;
+    return double(kept) / double(full);
+  };
+  EXPECT_LT(share(perc, "floor"), share(perc, "ceiling"));
+  EXPECT_LT(share(perc, "backWall"), share(perc, "ceiling"));
+}
+
+namespace {
+cook::CookedRadiosity cook_twin(uint32_t elements) {
+  TwinFloors t;
+  cook::SceneSource src;
+  src.scene = t.scene;
+  src.scene.polygons[0].texture = kNone;
+  src.scene.polygons[1].texture = kNone;
+  src.objects = {"floors"};
+  cook::RadiosityCook params;
+  params.solver = fine(2e-4f);
+  params.elements = elements;
+  cook::CookedRadiosity r;
+  std::string detail;
+  EXPECT_EQ(cook::cook_radiosity(src, {}, params, r, &detail), Error::Ok) << detail;
+  return r;
+}
+}  // namespace
+
+TEST(RadiosityPack, RoundTripAndValidation) {
+  const cook::CookedRadiosity r = cook_twin(200);
+  cook::PackBuilder b;
+  b.set_radiosity(&r);
+  const std::vector<uint8_t> bytes = b.build();
+  std::vector<uint8_t> mem(16 << 20);
+  LinearArena arena(mem.data(), mem.size());
+  const EngineDesc desc = resolve_desc(EngineDesc{}).value;
+  {
+    MemorySource src(bytes.data(), bytes.size());
+    PackReader reader;
+    ASSERT_EQ(reader.open(src, arena, desc), Error::Ok);
+    ASSERT_TRUE(reader.has_radiosity());
+    const pack::RadiosityHeader& h = reader.radiosity_header();
+    EXPECT_EQ(h.element_count, r.elements.size());
+    EXPECT_EQ(h.leaf_count, r.leaf_count);
+    EXPECT_EQ(h.default_elements, r.default_elements);
+    EXPECT_LE(h.default_elements, 200u);
+    EXPECT_FLOAT_EQ(h.exposure, r.exposure);
+    for (size_t i = 0; i < r.elements.size(); ++i) {
+      const Element& a = reader.radiosity_elements()[i];
+      EXPECT_EQ(a.parent, r.elements[i].parent);
+      EXPECT_EQ(a.first_child, r.elements[i].first_child);
+      EXPECT_EQ(a.radiosity, r.elements[i].radiosity);
+      EXPECT_NEAR(glm::distance(a.centre, r.elements[i].centre), 0.0f, 1e-5f);
+    }
+    for (uint32_t o = 0; o < 2; ++o)
+      for (size_t k = 0; k < r.order[o].size(); ++k) EXPECT_EQ(reader.collapse_order(o)[k], r.order[o][k]);
+    EXPECT_STREQ(reader.object_name(0), "floors");
+  }
+  arena.reset();
+  // An order that puts a parent before its child is refused even with valid checksums:
+  // rebuild the pack from a tampered cook.
+  cook::CookedRadiosity bad = r;
+  std::reverse(bad.order[0].begin(), bad.order[0].end());
+  std::sort(bad.keys[0].begin(), bad.keys[0].end());  // keys still ascending, order now wrong
+  cook::PackBuilder bb;
+  bb.set_radiosity(&bad);
+  const std::vector<uint8_t> bad_bytes = bb.build();
+  MemorySource bsrc(bad_bytes.data(), bad_bytes.size());
+  PackReader br;
+  EXPECT_EQ(br.open(bsrc, arena, desc), Error::PackCorrupt);
+  // A child pointing at the wrong parent, likewise.
+  cook::CookedRadiosity bad2 = r;
+  bad2.elements.back().parent = 0;
+  cook::PackBuilder b2;
+  b2.set_radiosity(&bad2);
+  const std::vector<uint8_t> bad2_bytes = b2.build();
+  MemorySource b2src(bad2_bytes.data(), bad2_bytes.size());
+  EXPECT_EQ(br.open(b2src, arena, desc), Error::PackCorrupt);
+}
