@@ -185,7 +185,8 @@ TEST(CookCli, TablesCsvAndElevationMapsFollowTheContract) {
 TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
   TempDir d;
   // A closed box (faces pointing in) with an emissive patch on the ceiling.
-  std::ofstream(d.path / "box.mtl") << "newmtl wall\nKd 0.6 0.6 0.6\nnewmtl lamp\nKd 0.5 0.5 0.5\nKe 10 10 10\n";
+  std::ofstream(d.path / "box.mtl")
+      << "newmtl wall\nKd 0.6 0.6 0.6\nnewmtl lamp\nKd 0.5 0.5 0.5\nKe 10 10 10\n";
   std::ofstream(d.path / "box.obj")
       << "mtllib box.mtl\n"
          "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
@@ -193,7 +194,8 @@ TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
          "o room\nusemtl wall\n"
          "f 5 6 2 1\nf 3 7 8 4\nf 4 8 5 1\nf 6 7 3 2\nf 2 3 4 1\nf 8 7 6 5\n"
          "o lamp\nusemtl lamp\nf 9 10 11 12\n";
-  RunResult r = run("triage-cook " + (d / "box.obj") + " -o " + (d / "box.pack") + " --elements 301 --criterion photometric --radiosity-eps 1e-3");
+  RunResult r = run("triage-cook " + (d / "box.obj") + " -o " + (d / "box.pack") +
+                    " --elements 301 --criterion photometric --radiosity-eps 1e-3");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("radiosity:"), std::string::npos) << "progress and summary are shown";
   RunResult stats = run("triage-cook --mesh-stats " + (d / "box.pack"));
@@ -206,6 +208,20 @@ TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
   const int total = std::stoi(stats.output.substr(at + 5));
   EXPECT_LE(total, 301);
   EXPECT_GE(total, 299);
+  // The renderer loads the mesh at the default count, and the element budget caps it.
+  RunResult view =
+      run("triage-run --pack " + (d / "box.pack") + " --out " + (d / "view") + " --width 160 --height 120");
+  ASSERT_EQ(view.status, 0) << view.output;
+  EXPECT_TRUE(fs::exists(d.path / "view" / "mesh.png"));
+  EXPECT_NE(slurp(d.path / "view" / "summary.json").find("\"elements_shown\": " + std::to_string(total)),
+            std::string::npos);
+  RunResult capped = run("triage-run --pack " + (d / "box.pack") + " --out " + (d / "view2") +
+                         " --width 160 --height 120 --elements 301 --max-elements 100");
+  ASSERT_EQ(capped.status, 0) << capped.output;
+  const std::string cs = slurp(d.path / "view2" / "summary.json");
+  const size_t es = cs.find("\"elements_shown\": ");
+  ASSERT_NE(es, std::string::npos) << cs;
+  EXPECT_LE(std::stoi(cs.substr(es + 18)), 100) << cs;
   RunResult bad = run("triage-cook " + (d / "missing.obj") + " -o " + (d / "x.pack"));
   EXPECT_EQ(bad.status, 1);
   EXPECT_NE(bad.output.find("FileNotFound"), std::string::npos) << bad.output;

@@ -69,7 +69,8 @@ TEST(Radiosity, InwardNormals) {
   std::fill(e, e + 6, vec3(1.0f));
   const Scene s = closed_box(rho, e);
   const vec3 want[6] = {{0, 0, 1}, {0, 0, -1}, {0, 1, 0}, {0, -1, 0}, {1, 0, 0}, {-1, 0, 0}};
-  for (int i = 0; i < 6; ++i) EXPECT_NEAR(glm::distance(polygon_normal(s.polygons[i]), want[i]), 0.0f, 1e-6f) << i;
+  for (int i = 0; i < 6; ++i)
+    EXPECT_NEAR(glm::distance(polygon_normal(s.polygons[i]), want[i]), 0.0f, 1e-6f) << i;
 }
 
 TEST(Radiosity, WhiteFurnaceEverywhere) {
@@ -114,7 +115,8 @@ TEST(Radiosity, ParallelSquaresFormFactorAndReciprocity) {
 }
 
 TEST(Radiosity, EnergyBalanceInAClosedScene) {
-  vec3 rho[6] = {vec3(0.8f), vec3(0.2f), vec3(0.5f), vec3(0.7f, 0.3f, 0.3f), vec3(0.3f, 0.7f, 0.3f), vec3(0.6f)};
+  vec3 rho[6] = {vec3(0.8f), vec3(0.2f), vec3(0.5f), vec3(0.7f, 0.3f, 0.3f), vec3(0.3f, 0.7f, 0.3f),
+                 vec3(0.6f)};
   vec3 e[6] = {};
   e[1] = vec3(5.0f);  // the ceiling emits
   const Solution s = solve(closed_box(rho, e), fine());
@@ -136,11 +138,13 @@ TEST(Radiosity, OccluderCastsAShadow) {
   Scene s;
   // Floor 4 x 4 at y = 0 facing up, a small emitter at y = 2 facing down, a blocker at y = 1.
   s.polygons.push_back(quad({-2, 0, -2}, {-2, 0, 2}, {2, 0, 2}, {2, 0, -2}, vec3(0.5f), vec3(0.0f)));
-  s.polygons.push_back(quad({-0.25f, 2, -0.25f}, {0.25f, 2, -0.25f}, {0.25f, 2, 0.25f}, {-0.25f, 2, 0.25f}, vec3(0.0f),
-                            vec3(10.0f)));
+  s.polygons.push_back(quad({-0.25f, 2, -0.25f}, {0.25f, 2, -0.25f}, {0.25f, 2, 0.25f}, {-0.25f, 2, 0.25f},
+                            vec3(0.0f), vec3(10.0f)));
   // The blocker, both sides (one quad each way).
-  s.polygons.push_back(quad({-0.5f, 1, -0.5f}, {0.5f, 1, -0.5f}, {0.5f, 1, 0.5f}, {-0.5f, 1, 0.5f}, vec3(0.5f), vec3(0.0f)));
-  s.polygons.push_back(quad({-0.5f, 1, -0.5f}, {-0.5f, 1, 0.5f}, {0.5f, 1, 0.5f}, {0.5f, 1, -0.5f}, vec3(0.5f), vec3(0.0f)));
+  s.polygons.push_back(
+      quad({-0.5f, 1, -0.5f}, {0.5f, 1, -0.5f}, {0.5f, 1, 0.5f}, {-0.5f, 1, 0.5f}, vec3(0.5f), vec3(0.0f)));
+  s.polygons.push_back(
+      quad({-0.5f, 1, -0.5f}, {-0.5f, 1, 0.5f}, {0.5f, 1, 0.5f}, {0.5f, 1, -0.5f}, vec3(0.5f), vec3(0.0f)));
   const Solution sol = solve(s, fine(1e-4f));
   double under = 0, au = 0, outside = 0, ao = 0;
   for (const Element& el : sol.elements) {
@@ -175,8 +179,8 @@ struct TwinFloors {
   TwinFloors() {
     scene.polygons.push_back(quad({-2, 0, -1}, {-2, 0, 1}, {0, 0, 1}, {0, 0, -1}, vec3(0.5f), vec3(0.0f)));
     scene.polygons.push_back(quad({0, 0, -1}, {0, 0, 1}, {2, 0, 1}, {2, 0, -1}, vec3(0.5f), vec3(0.0f)));
-    scene.polygons.push_back(quad({-0.2f, 1, -0.2f}, {0.2f, 1, -0.2f}, {0.2f, 1, 0.2f}, {-0.2f, 1, 0.2f}, vec3(0.0f),
-                                  vec3(20.0f)));
+    scene.polygons.push_back(quad({-0.2f, 1, -0.2f}, {0.2f, 1, -0.2f}, {0.2f, 1, 0.2f}, {-0.2f, 1, 0.2f},
+                                  vec3(0.0f), vec3(20.0f)));
     for (InputPolygon& p : scene.polygons)
       for (uint32_t k = 0; k < 4; ++k) p.uv[k] = {p.p[k].x, p.p[k].z};
     scene.polygons[0].texture = 0;
@@ -184,7 +188,8 @@ struct TwinFloors {
     sol = solve(scene, fine(2e-4f));
   }
   size_t shown_on(const std::vector<uint32_t>& shown, uint32_t polygon) const {
-    return size_t(std::count_if(shown.begin(), shown.end(), [&](uint32_t i) { return sol.elements[i].polygon == polygon; }));
+    return size_t(std::count_if(shown.begin(), shown.end(),
+                                [&](uint32_t i) { return sol.elements[i].polygon == polygon; }));
   }
 };
 }  // namespace
@@ -234,7 +239,8 @@ TEST(Simplify, PerceptualKeepsMoreOverFlatThanBusyPhotometricTheSame) {
   const std::vector<Element>& els = t.sol.elements;
   // Texture 0 flat (elevation 1), texture 1 busy (the built-in carpet's elevation map).
   const GreyImage flat(64, 64, 1.0f);
-  const GreyImage busy = elevation_map(luminance_image(content::make_texture(content::TextureKind::Carpet, 128, 3)));
+  const GreyImage busy =
+      elevation_map(luminance_image(content::make_texture(content::TextureKind::Carpet, 128, 3)));
   const PeriodicBoxMean boxes[2] = {PeriodicBoxMean(flat), PeriodicBoxMean(busy)};
   simplify::PerceptualInputs in;
   in.exposure = 2.0f;
@@ -243,8 +249,9 @@ TEST(Simplify, PerceptualKeepsMoreOverFlatThanBusyPhotometricTheSame) {
     if (p.texture == kNone) return 1.0f;
     glm::vec2 lo(1e9f), hi(-1e9f);
     for (int k = 0; k < 4; ++k) {
-      const glm::vec2 uv = (1 - n.st[k].x) * (1 - n.st[k].y) * p.uv[0] + n.st[k].x * (1 - n.st[k].y) * p.uv[1] +
-                           n.st[k].x * n.st[k].y * p.uv[2] + (1 - n.st[k].x) * n.st[k].y * p.uv[3];
+      const glm::vec2 uv = (1 - n.st[k].x) * (1 - n.st[k].y) * p.uv[0] +
+                           n.st[k].x * (1 - n.st[k].y) * p.uv[1] + n.st[k].x * n.st[k].y * p.uv[2] +
+                           (1 - n.st[k].x) * n.st[k].y * p.uv[3];
       lo = glm::min(lo, uv);
       hi = glm::max(hi, uv);
     }
@@ -252,8 +259,10 @@ TEST(Simplify, PerceptualKeepsMoreOverFlatThanBusyPhotometricTheSame) {
   };
   const size_t leaves = simplify::leaf_count(els);
   const size_t k = simplify::collapses_for(leaves, leaves / 3);
-  const auto photo = simplify::displayed_elements(els, simplify::collapse_order(els, simplify::photometric_criterion(els)), k);
-  const auto perc = simplify::displayed_elements(els, simplify::collapse_order(els, simplify::perceptual_criterion(els, in)), k);
+  const auto photo = simplify::displayed_elements(
+      els, simplify::collapse_order(els, simplify::photometric_criterion(els)), k);
+  const auto perc = simplify::displayed_elements(
+      els, simplify::collapse_order(els, simplify::perceptual_criterion(els, in)), k);
   const size_t pf = t.shown_on(photo, 0), pb = t.shown_on(photo, 1);
   const size_t qf = t.shown_on(perc, 0), qb = t.shown_on(perc, 1);
   EXPECT_NEAR(double(pf), double(pb), 0.05 * double(pf + pb)) << "photometric: same lighting, same mesh";
@@ -277,8 +286,8 @@ TEST(Simplify, NoShadingCracksAtTVertices) {
   for (size_t n = 0; n < shown.size(); ++n) {
     const Element& e = els[shown[n]];
     for (int k = 0; k < 4; ++k)
-      edges.push_back({e.st[k], e.st[(k + 1) % 4], mesh.corner_radiosity[n * 4 + k], mesh.corner_radiosity[n * 4 + (k + 1) % 4],
-                       e.polygon});
+      edges.push_back({e.st[k], e.st[(k + 1) % 4], mesh.corner_radiosity[n * 4 + k],
+                       mesh.corner_radiosity[n * 4 + (k + 1) % 4], e.polygon});
   }
   size_t t_vertices = 0;
   for (size_t n = 0; n < shown.size(); ++n) {
@@ -308,7 +317,8 @@ TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
   cook::SceneSource src;
   std::string detail;
   const Error e = cook::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail);
-  if (e == Error::FileNotFound) GTEST_SKIP() << "no Cornell box at " << TRIAGE_SHARED_CONTENT_DIR << ": " << detail;
+  if (e == Error::FileNotFound)
+    GTEST_SKIP() << "no Cornell box at " << TRIAGE_SHARED_CONTENT_DIR << ": " << detail;
   ASSERT_EQ(e, Error::Ok) << detail;
   std::vector<GreyImage> elev;
   for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
@@ -331,7 +341,8 @@ TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
   EXPECT_GT(kt, 0u);
   EXPECT_LT(kt, r.order[0].size());
   // Perceptual: the textured floor and wall give up more of their elements than the bare ceiling.
-  const std::vector<uint32_t> perc = simplify::displayed_elements(r.elements, r.order[1], simplify::collapses_for(r.leaf_count, 10000));
+  const std::vector<uint32_t> perc =
+      simplify::displayed_elements(r.elements, r.order[1], simplify::collapses_for(r.leaf_count, 10000));
   auto share = [&](const std::vector<uint32_t>& shown, const char* object) {
     uint32_t obj = 0;
     while (obj < r.objects.size() && r.objects[obj] != object) ++obj;

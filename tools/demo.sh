@@ -9,5 +9,10 @@ echo "== cooking the built-in textures (512 and 1024 texels) =="
 "$build/bin/triage-cook" builtin:textures --size 1024 -o "$out/textures-1024.pack"
 "$build/bin/triage-cook" --info "$out/textures-1024.pack"
 echo "== rendering headless =="
-"$build/bin/triage-run" --pack "$out/textures-1024.pack" --out "$out" --width 1280 --height 960
-echo "demo output: $out/contact.png, $out/summary.json"
+"$build/bin/triage-run" --pack "$out/textures-1024.pack" --out "$out" --width 1280 --height 960 --image contact.png
+echo "== cooking the built-in cornell scene (hierarchical radiosity, ~40 000 elements) =="
+"$build/bin/triage-cook" builtin:cornell -o "$out/cornell.pack" --elements 10000 --criterion perceptual
+"$build/bin/triage-cook" --mesh-stats "$out/cornell.pack"
+echo "== rendering the radiosity mesh headless =="
+"$build/bin/triage-run" --pack "$out/cornell.pack" --out "$out/cornell" --width 800 --height 600
+echo "demo output: $out/contact.png (textures), $out/cornell/mesh.png (radiosity), summary.json beside each"

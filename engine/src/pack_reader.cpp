@@ -340,7 +340,8 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       data_cursor = lv.data_offset + lv.stored_bytes;
     }
   }
-  const int rad_present = int(std::count_if(std::begin(rad_sec), std::end(rad_sec), [](auto* x) { return x != nullptr; }));
+  const int rad_present =
+      int(std::count_if(std::begin(rad_sec), std::end(rad_sec), [](auto* x) { return x != nullptr; }));
   if (rad_present != 0 && rad_present != 5) TRIAGE_REFUSE(PackCorrupt);  // all or none
   if (rad_present == 5) return load_radiosity(arena, rad_sec);
   return Error::Ok;
@@ -360,8 +361,9 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
   r.threshold = load_f32(h + 20);
   r.exposure = load_f32(h + 24);
   r.internal_count = load_u32(h + 28);
-  if (r.polygon_count == 0 || r.polygon_count != sec[1]->item_count || r.element_count != sec[2]->item_count ||
-      r.element_count < r.polygon_count || uint64_t(r.internal_count) * 2 != sec[3]->item_count ||
+  if (r.polygon_count == 0 || r.polygon_count != sec[1]->item_count ||
+      r.element_count != sec[2]->item_count || r.element_count < r.polygon_count ||
+      uint64_t(r.internal_count) * 2 != sec[3]->item_count ||
       uint64_t(r.leaf_count) + r.internal_count != r.element_count ||
       uint64_t(r.polygon_count) + 3ull * r.internal_count != r.leaf_count || r.criterion > 2 ||
       !std::isfinite(r.threshold) || !std::isfinite(r.exposure) || r.exposure <= 0 ||
@@ -376,13 +378,15 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
   // Scratch: position of each node in the order being checked.
   const size_t scope = arena.mark();
   uint32_t* position = arena.allocate_array<uint32_t>(r.element_count);
-  if (!rad_polygons_ || !rad_elements_ || !rad_order_ || !rad_keys_ || (!rad_objects_ && object_count_) || !position)
+  if (!rad_polygons_ || !rad_elements_ || !rad_order_ || !rad_keys_ || (!rad_objects_ && object_count_) ||
+      !position)
     TRIAGE_REFUSE(PackTooLarge);
 
   auto finite = [](float v) { return std::isfinite(v); };
   uint8_t rec[pack::kRadiosityPolygonBytes];
   for (uint32_t i = 0; i < r.polygon_count; ++i) {
-    if (src.read(sec[1]->offset + uint64_t(i) * sizeof rec, rec, sizeof rec) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    if (src.read(sec[1]->offset + uint64_t(i) * sizeof rec, rec, sizeof rec) != Error::Ok)
+      TRIAGE_REFUSE(PackTruncated);
     radiosity::InputPolygon& p = rad_polygons_[i];
     p.vertex_count = load_u32(rec);
     p.object = load_u32(rec + 4);
@@ -407,7 +411,8 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
   uint32_t leaves = 0;
   for (uint32_t i = 0; i < r.element_count; ++i) {
     uint8_t e[pack::kRadiosityElementBytes];
-    if (src.read(sec[2]->offset + uint64_t(i) * sizeof e, e, sizeof e) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    if (src.read(sec[2]->offset + uint64_t(i) * sizeof e, e, sizeof e) != Error::Ok)
+      TRIAGE_REFUSE(PackTruncated);
     radiosity::Element& el = rad_elements_[i];
     el.polygon = load_u32(e);
     el.parent = load_u32(e + 4);
@@ -416,15 +421,16 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
     bool ok = el.polygon < r.polygon_count && el.depth <= pack::kMaxElementDepth;
     for (int k = 0; k < 4; ++k)
       for (int c = 0; c < 2; ++c) ok = ok && finite(el.st[k][c] = load_f32(e + 16 + 8 * k + 4 * c));
-    for (int c = 0; c < 3; ++c) ok = ok && finite(el.radiosity[c] = load_f32(e + 48 + 4 * c)) && el.radiosity[c] >= 0;
+    for (int c = 0; c < 3; ++c)
+      ok = ok && finite(el.radiosity[c] = load_f32(e + 48 + 4 * c)) && el.radiosity[c] >= 0;
     el.area = load_f32(e + 60);
     ok = ok && finite(el.area) && el.area > 0;
     if (i < r.polygon_count) {
       ok = ok && el.parent == pack::kNoIndex && el.polygon == i && el.depth == 0;
     } else {
-      ok = ok && el.parent < i && !rad_elements_[el.parent].leaf() && i >= rad_elements_[el.parent].first_child &&
-           i < rad_elements_[el.parent].first_child + 4 && el.polygon == rad_elements_[el.parent].polygon &&
-           el.depth == rad_elements_[el.parent].depth + 1;
+      ok = ok && el.parent < i && !rad_elements_[el.parent].leaf() &&
+           i >= rad_elements_[el.parent].first_child && i < rad_elements_[el.parent].first_child + 4 &&
+           el.polygon == rad_elements_[el.parent].polygon && el.depth == rad_elements_[el.parent].depth + 1;
     }
     if (el.first_child != pack::kNoIndex) {
       ok = ok && el.first_child > i && el.first_child <= r.element_count - 4;

@@ -16,9 +16,11 @@ constexpr float kPi = 3.14159265358979f;
 }
 
 vec3 polygon_point(const InputPolygon& poly, vec2 st) {
-  if (poly.vertex_count == 3) return poly.p[0] + st.x * (poly.p[1] - poly.p[0]) + st.y * (poly.p[2] - poly.p[0]);
+  if (poly.vertex_count == 3)
+    return poly.p[0] + st.x * (poly.p[1] - poly.p[0]) + st.y * (poly.p[2] - poly.p[0]);
   const float s = st.x, t = st.y;
-  return (1 - s) * (1 - t) * poly.p[0] + s * (1 - t) * poly.p[1] + s * t * poly.p[2] + (1 - s) * t * poly.p[3];
+  return (1 - s) * (1 - t) * poly.p[0] + s * (1 - t) * poly.p[1] + s * t * poly.p[2] +
+         (1 - s) * t * poly.p[3];
 }
 
 vec3 polygon_normal(const InputPolygon& poly) {
@@ -37,7 +39,9 @@ vec3 polygon_normal(const InputPolygon& poly) {
 
 namespace {
 
-float tri_area(const vec3& a, const vec3& b, const vec3& c) { return 0.5f * glm::length(glm::cross(b - a, c - a)); }
+float tri_area(const vec3& a, const vec3& b, const vec3& c) {
+  return 0.5f * glm::length(glm::cross(b - a, c - a));
+}
 
 float element_area(const InputPolygon& poly, const vec2* st) {
   if (poly.vertex_count == 3) {
@@ -72,7 +76,8 @@ uint32_t sample_points(const InputPolygon& poly, const Element& e, uint32_t n, v
     for (uint32_t i = 0; i < n; ++i) {
       const float u = (float(i) + 0.5f) / float(n), v = (float(j) + 0.5f) / float(n);
       // Bilinear in the element's own parametric corners.
-      const vec2 st = (1 - u) * (1 - v) * e.st[0] + u * (1 - v) * e.st[1] + u * v * e.st[2] + (1 - u) * v * e.st[3];
+      const vec2 st =
+          (1 - u) * (1 - v) * e.st[0] + u * (1 - v) * e.st[1] + u * v * e.st[2] + (1 - u) * v * e.st[3];
       out[k++] = polygon_point(poly, st);
     }
   return k;
@@ -274,7 +279,8 @@ class Solver {
     out.elements = elements_;
     out.root_count = n;
     out.link_count = links_.size();
-    out.leaf_count = size_t(std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
+    out.leaf_count =
+        size_t(std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
     out.irradiance = h_total_;
     out.links = links_;
     return out;
@@ -332,7 +338,8 @@ class Solver {
       const vec2 m01 = 0.5f * (c[0] + c[1]), m12 = 0.5f * (c[1] + c[2]);
       const vec2 m23 = 0.5f * (c[2] + c[3]), m30 = 0.5f * (c[3] + c[0]);
       const vec2 mid = 0.25f * (c[0] + c[1] + c[2] + c[3]);
-      const vec2 q[4][4] = {{c[0], m01, mid, m30}, {m01, c[1], m12, mid}, {mid, m12, c[2], m23}, {m30, mid, m23, c[3]}};
+      const vec2 q[4][4] = {
+          {c[0], m01, mid, m30}, {m01, c[1], m12, mid}, {mid, m12, c[2], m23}, {m30, mid, m23, c[3]}};
       for (int i = 0; i < 4; ++i)
         for (int k = 0; k < 4; ++k) kids[i].st[k] = q[i][k];
     }
@@ -365,10 +372,14 @@ class Solver {
         const std::vector<Candidate>* work;
         std::vector<Interaction>* evals;
       } ctx{this, &work, &evals};
-      p_.parallel(work.size(), [](void* c, size_t begin, size_t end) {
-        auto* x = static_cast<Ctx*>(c);
-        for (size_t i = begin; i < end; ++i) (*x->evals)[i] = x->s->evaluate((*x->work)[i].a, (*x->work)[i].b);
-      }, &ctx);
+      p_.parallel(
+          work.size(),
+          [](void* c, size_t begin, size_t end) {
+            auto* x = static_cast<Ctx*>(c);
+            for (size_t i = begin; i < end; ++i)
+              (*x->evals)[i] = x->s->evaluate((*x->work)[i].a, (*x->work)[i].b);
+          },
+          &ctx);
       next.clear();
       for (const Interaction& l : evals) {
         const uint32_t big = split_choice(l);
@@ -438,19 +449,26 @@ class Solver {
     b_new_.assign(ne, vec3(0.0f));
     for (uint32_t it = 0; it < p_.max_iterations; ++it) {
       // Gather (Jacobi: every receiver reads last iteration's B).
-      p_.parallel(ne, [](void* c, size_t begin, size_t end) {
-        auto* s = static_cast<Solver*>(c);
-        for (size_t e = begin; e < end; ++e) {
-          vec3 h(0.0f);
-          for (uint32_t k = s->offset_[e]; k < s->offset_[e + 1]; ++k) h += s->weight_[k] * s->elements_[s->src_[k]].radiosity;
-          s->h_link_[e] = h;
-        }
-      }, this);
+      p_.parallel(
+          ne,
+          [](void* c, size_t begin, size_t end) {
+            auto* s = static_cast<Solver*>(c);
+            for (size_t e = begin; e < end; ++e) {
+              vec3 h(0.0f);
+              for (uint32_t k = s->offset_[e]; k < s->offset_[e + 1]; ++k)
+                h += s->weight_[k] * s->elements_[s->src_[k]].radiosity;
+              s->h_link_[e] = h;
+            }
+          },
+          this);
       // Push irradiance down, pull radiosity up, one polygon per task.
-      p_.parallel(scene_.polygons.size(), [](void* c, size_t begin, size_t end) {
-        auto* s = static_cast<Solver*>(c);
-        for (size_t r = begin; r < end; ++r) s->push_pull(uint32_t(r), vec3(0.0f));
-      }, this);
+      p_.parallel(
+          scene_.polygons.size(),
+          [](void* c, size_t begin, size_t end) {
+            auto* s = static_cast<Solver*>(c);
+            for (size_t r = begin; r < end; ++r) s->push_pull(uint32_t(r), vec3(0.0f));
+          },
+          this);
       float max_b = 0, max_d = 0;
       for (size_t e = 0; e < ne; ++e) {
         max_b = std::max(max_b, luma(b_new_[e]));
@@ -464,7 +482,8 @@ class Solver {
         pr.pass = pass;
         pr.iteration = it;
         pr.links = links_.size();
-        pr.elements = size_t(std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
+        pr.elements = size_t(
+            std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
         pr.residual = out.residual;
         p_.progress(pr, p_.progress_user);
       }
@@ -482,23 +501,27 @@ class Solver {
   void compute_closure() {
     const size_t ne = elements_.size();
     closure_.assign(ne, 1.0f);
-    p_.parallel(ne, [](void* c, size_t begin, size_t end) {
-      auto* s = static_cast<Solver*>(c);
-      for (size_t e = begin; e < end; ++e) {
-        const Element& leaf = s->elements_[e];
-        if (!leaf.leaf() || leaf.parent == kNone) continue;  // a root's own links are its own
-        double own = 0, linked = 0;
-        for (uint32_t x = uint32_t(e); x != kNone; x = s->elements_[x].parent) {
-          for (uint32_t k = s->offset_[x]; k < s->offset_[x + 1]; ++k) {
-            linked += s->weight_[k];
-            own += (x == e ? s->weight_[k]
-                           : form_factor(s->scene_, leaf, s->elements_[s->src_[k]], s->p_.form_factor_samples) *
-                                 s->vis_[k]);
+    p_.parallel(
+        ne,
+        [](void* c, size_t begin, size_t end) {
+          auto* s = static_cast<Solver*>(c);
+          for (size_t e = begin; e < end; ++e) {
+            const Element& leaf = s->elements_[e];
+            if (!leaf.leaf() || leaf.parent == kNone) continue;  // a root's own links are its own
+            double own = 0, linked = 0;
+            for (uint32_t x = uint32_t(e); x != kNone; x = s->elements_[x].parent) {
+              for (uint32_t k = s->offset_[x]; k < s->offset_[x + 1]; ++k) {
+                linked += s->weight_[k];
+                own += (x == e ? s->weight_[k]
+                               : form_factor(s->scene_, leaf, s->elements_[s->src_[k]],
+                                             s->p_.form_factor_samples) *
+                                     s->vis_[k]);
+              }
+            }
+            s->closure_[e] = linked > 1e-12 ? float(own / linked) : 1.0f;
           }
-        }
-        s->closure_[e] = linked > 1e-12 ? float(own / linked) : 1.0f;
-      }
-    }, this);
+        },
+        this);
   }
 
   vec3 push_pull(uint32_t e, vec3 h_down) {

@@ -14,7 +14,8 @@ namespace {
 float child_mad(const std::vector<Element>& els, const Element& n, float parent_value,
                 float (*value)(const Element&, const void*), const void* ctx) {
   float sum = 0;
-  for (uint32_t c = n.first_child; c < n.first_child + 4; ++c) sum += std::fabs(value(els[c], ctx) - parent_value);
+  for (uint32_t c = n.first_child; c < n.first_child + 4; ++c)
+    sum += std::fabs(value(els[c], ctx) - parent_value);
   return 0.25f * sum;
 }
 float y_of(const Element& e, const void*) { return luma(e.radiosity); }
@@ -117,7 +118,8 @@ struct Key {
 };
 struct KeyHash {
   size_t operator()(const Key& k) const {
-    uint64_t h = uint64_t(k.polygon) * 0x9E3779B97F4A7C15ull ^ (uint64_t(uint32_t(k.s)) << 32 | uint32_t(k.t));
+    uint64_t h =
+        uint64_t(k.polygon) * 0x9E3779B97F4A7C15ull ^ (uint64_t(uint32_t(k.s)) << 32 | uint32_t(k.t));
     h ^= h >> 29;
     h *= 0xBF58476D1CE4E5B9ull;
     return size_t(h ^ (h >> 32));
@@ -151,7 +153,8 @@ DisplayedMesh vertex_radiosity(const std::vector<Element>& els, const std::vecto
 
   // T-vertices, coarse to fine.
   std::vector<uint32_t> by_depth = displayed;
-  std::stable_sort(by_depth.begin(), by_depth.end(), [&](uint32_t a, uint32_t b) { return els[a].depth < els[b].depth; });
+  std::stable_sort(by_depth.begin(), by_depth.end(),
+                   [&](uint32_t a, uint32_t b) { return els[a].depth < els[b].depth; });
   uint32_t max_depth = 0;
   for (uint32_t i : displayed) max_depth = std::max(max_depth, els[i].depth);
   for (uint32_t i : by_depth) {

@@ -11,14 +11,14 @@
 #include "../cli.h"
 #include "image_import.h"
 #include "pack_writer.h"
+#include "scene_cook.h"
 #include "triage/content/procedural.h"
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
-#include "triage/platform/clock.h"
 #include "triage/platform/threads.h"
-#include "scene_cook.h"
 #include "triage/simplify.h"
 
 using namespace triage;
@@ -77,19 +77,21 @@ int cook_scene(const std::string& obj_path, const std::string& content_dir, cook
   cook::SceneSource src;
   std::string detail;
   const std::string what = obj_path.empty() ? "builtin:cornell" : obj_path;
-  Error e = obj_path.empty() ? cook::build_cornell(content_dir, src, &detail) : cook::build_obj(obj_path, src, &detail);
+  Error e = obj_path.empty() ? cook::build_cornell(content_dir, src, &detail)
+                             : cook::build_obj(obj_path, src, &detail);
   if (e != Error::Ok) return cli::fail(kTool, what, e, detail);
-  std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(), src.scene.polygons.size(),
-               src.objects.size(), src.textures.size());
+  std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(),
+               src.scene.polygons.size(), src.objects.size(), src.textures.size());
   cook::PackBuilder builder;
   std::vector<GreyImage> elevation0;
   for (size_t i = 0; i < src.textures.size(); ++i) {
     cook::CookedTexture t;
     std::vector<GreyImage> maps;
-    if (Error te = cook::cook_texture(src.textures[i].name, src.textures[i].image, t, {}, &maps); te != Error::Ok)
+    if (Error te = cook::cook_texture(src.textures[i].name, src.textures[i].image, t, {}, &maps);
+        te != Error::Ok)
       return cli::fail(kTool, what, te, "texture '" + src.textures[i].name + "'");
-    std::fprintf(stderr, "[texture %zu/%zu] %s %ux%u\n", i + 1, src.textures.size(), src.textures[i].name.c_str(),
-                 t.width, t.height);
+    std::fprintf(stderr, "[texture %zu/%zu] %s %ux%u\n", i + 1, src.textures.size(),
+                 src.textures[i].name.c_str(), t.width, t.height);
     elevation0.push_back(std::move(maps[0]));
     if (Error te = builder.add_texture(std::move(t)); te != Error::Ok)
       return cli::fail(kTool, what, te, "duplicate texture name '" + src.textures[i].name + "'");
@@ -98,17 +100,20 @@ int cook_scene(const std::string& obj_path, const std::string& content_dir, cook
   ProgressState ps{platform::monotonic_ns()};
   rad.solver.progress = [](const radiosity::Progress& p, void* user) {
     const auto* s = static_cast<ProgressState*>(user);
-    std::fprintf(stderr, "\r[radiosity %6.1f s] pass %u iteration %2u: %8zu links, %7zu elements, residual %.1e   ",
-                 double(platform::monotonic_ns() - s->t0) / 1e9, p.pass + 1, p.iteration + 1, p.links, p.elements,
-                 double(p.residual));
+    std::fprintf(stderr,
+                 "\r[radiosity %6.1f s] pass %u iteration %2u: %8zu links, %7zu elements, residual %.1e   ",
+                 double(platform::monotonic_ns() - s->t0) / 1e9, p.pass + 1, p.iteration + 1, p.links,
+                 p.elements, double(p.residual));
   };
   rad.solver.progress_user = &ps;
   cook::CookedRadiosity r;
   if (Error re = cook::cook_radiosity(src, elevation0, rad, r, &detail); re != Error::Ok)
     return cli::fail(kTool, what, re, detail);
-  std::fprintf(stderr, "\nradiosity: %zu elements (%zu leaves), %zu links, %u passes, %u iterations, residual %.1e, %.1f s\n",
-               r.elements.size(), r.leaf_count, r.stats.link_count, r.stats.passes, r.stats.iterations,
-               double(r.stats.residual), r.solve_seconds);
+  std::fprintf(
+      stderr,
+      "\nradiosity: %zu elements (%zu leaves), %zu links, %u passes, %u iterations, residual %.1e, %.1f s\n",
+      r.elements.size(), r.leaf_count, r.stats.link_count, r.stats.passes, r.stats.iterations,
+      double(r.stats.residual), r.solve_seconds);
   static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
   std::fprintf(stderr, "simplification: %s order, %u elements by default (of %zu), %.3f s\n",
                kCriterionName[uint32_t(r.criterion)], r.default_elements, r.leaf_count, r.simplify_seconds);
@@ -132,9 +137,11 @@ int mesh_stats(const std::string& path) {
     return 0;
   }
   const pack::RadiosityHeader& h = reader.radiosity_header();
-  const std::vector<radiosity::Element> els(reader.radiosity_elements(), reader.radiosity_elements() + h.element_count);
+  const std::vector<radiosity::Element> els(reader.radiosity_elements(),
+                                            reader.radiosity_elements() + h.element_count);
   const uint32_t crit = h.criterion == 1 ? 1 : 0;
-  const std::vector<uint32_t> order(reader.collapse_order(crit), reader.collapse_order(crit) + h.internal_count);
+  const std::vector<uint32_t> order(reader.collapse_order(crit),
+                                    reader.collapse_order(crit) + h.internal_count);
   const size_t k = simplify::collapses_for(h.leaf_count, h.default_elements);
   const std::vector<uint32_t> shown = simplify::displayed_elements(els, order, k);
   std::vector<size_t> per_object(reader.object_count(), 0), full(reader.object_count(), 0);
@@ -142,8 +149,8 @@ int mesh_stats(const std::string& path) {
   for (const radiosity::Element& e : els)
     if (e.leaf()) ++full[reader.radiosity_polygons()[e.polygon].object];
   static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
-  std::printf("%s: %u polygons, %zu elements loaded by default (%s), %u leaves in the full solution\n", path.c_str(),
-              h.polygon_count, shown.size(), kCriterionName[h.criterion], h.leaf_count);
+  std::printf("%s: %u polygons, %zu elements loaded by default (%s), %u leaves in the full solution\n",
+              path.c_str(), h.polygon_count, shown.size(), kCriterionName[h.criterion], h.leaf_count);
   std::printf("  %-24s %10s %10s\n", "object", "elements", "full");
   for (uint32_t o = 0; o < reader.object_count(); ++o)
     std::printf("  %-24s %10zu %10zu\n", reader.object_name(o), per_object[o], full[o]);
@@ -217,13 +224,15 @@ int main(int argc, char** argv) {
     } else if (a == "--elements") {
       uint64_t n = 0;
       if (!cli::parse_u64(value("--elements"), &n) || n < 1 || n > EngineLimits::kMaxElements)
-        return cli::usage_error(kTool, "--elements must be an integer in 1.." + std::to_string(EngineLimits::kMaxElements));
+        return cli::usage_error(
+            kTool, "--elements must be an integer in 1.." + std::to_string(EngineLimits::kMaxElements));
       rad.elements = uint32_t(n);
     } else if (a == "--radiosity-eps") {
       const char* v = value("--radiosity-eps");
       char* end = nullptr;
       const double e = std::strtod(v, &end);
-      if (!end || *end || !(e > 0) || e > 1) return cli::usage_error(kTool, "--radiosity-eps must be a number in (0, 1]");
+      if (!end || *end || !(e > 0) || e > 1)
+        return cli::usage_error(kTool, "--radiosity-eps must be a number in (0, 1]");
       rad.solver.bf_epsilon = float(e);
       eps_given = true;
     } else if (a == "--criterion") {
@@ -263,7 +272,8 @@ int main(int argc, char** argv) {
     if (Error e = platform::make_directories(elevation_dir); e != Error::Ok)
       return cli::fail(kTool, elevation_dir, e, "cannot create the elevation-map directory");
   }
-  if (textures.empty() && builtin.empty() && obj_path.empty()) return cli::usage_error(kTool, "nothing to cook");
+  if (textures.empty() && builtin.empty() && obj_path.empty())
+    return cli::usage_error(kTool, "nothing to cook");
   if (!builtin.empty() && builtin != "textures" && builtin != "cornell")
     return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures, cornell)");
   if (builtin == "cornell" || !obj_path.empty()) {

@@ -49,7 +49,8 @@ Error load_obj(const std::string& path, ObjScene& out, std::string* detail) {
     om.diffuse_texture = m.diffuse_texname;
     out.materials.push_back(om);
   }
-  if (out.materials.empty()) out.materials.push_back(ObjMaterial{"default", vec3(0.5f), vec3(0.0f), vec3(0.0f), ""});
+  if (out.materials.empty())
+    out.materials.push_back(ObjMaterial{"default", vec3(0.5f), vec3(0.0f), vec3(0.0f), ""});
   const size_t nv = at.vertices.size() / 3, nt = at.texcoords.size() / 2;
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     const uint32_t object = uint32_t(out.objects.size());
@@ -63,7 +64,9 @@ Error load_obj(const std::string& path, ObjScene& out, std::string* detail) {
       for (uint32_t k = 0; k < n; ++k) {
         const tinyobj::index_t idx = shape.mesh.indices[offset + k];
         if (idx.vertex_index < 0 || size_t(idx.vertex_index) >= nv) {
-          if (detail) *detail = path + ": face " + std::to_string(f) + " of '" + shape.name + "' has a bad vertex index";
+          if (detail)
+            *detail =
+                path + ": face " + std::to_string(f) + " of '" + shape.name + "' has a bad vertex index";
           return Error::InvalidArgument;
         }
         p[k] = vec3(at.vertices[3 * idx.vertex_index], at.vertices[3 * idx.vertex_index + 1],

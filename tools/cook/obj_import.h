@@ -13,9 +13,9 @@ namespace triage::cook {
 
 struct ObjMaterial {
   std::string name;
-  glm::vec3 diffuse{0.0f};   // Kd
-  glm::vec3 specular{0.0f};  // Ks
-  glm::vec3 emission{0.0f};  // Ke
+  glm::vec3 diffuse{0.0f};      // Kd
+  glm::vec3 specular{0.0f};     // Ks
+  glm::vec3 emission{0.0f};     // Ke
   std::string diffuse_texture;  // map_Kd, as written in the MTL
 };
 
@@ -24,7 +24,7 @@ struct ObjScene {
   std::vector<uint32_t> polygon_material;         // per polygon, index into materials
   std::vector<uint8_t> has_uv;                    // per polygon: the OBJ gave texture coordinates
   std::vector<ObjMaterial> materials;
-  std::vector<std::string> objects;               // InputPolygon::object indexes these
+  std::vector<std::string> objects;  // InputPolygon::object indexes these
   std::string warnings;
 };
 

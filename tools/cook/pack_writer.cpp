@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <cstring>
 
+#include "scene_cook.h"
 #include "triage/bytes.h"
 #include "triage/mip.h"
 #include "triage/pack_format.h"
 #include "triage/pack_reader.h"
-#include "scene_cook.h"
 #include "triage/platform/file.h"
 
 namespace triage::cook {
@@ -178,7 +178,8 @@ std::vector<uint8_t> PackBuilder::build() const {
       put_u32(rele.data, e.first_child);
       put_u32(rele.data, e.depth);
       for (int k = 0; k < 4; ++k)
-        for (int c = 0; c < 2; ++c) put_f32(rele.data, k < int(r.polygons[e.polygon].vertex_count) ? e.st[k][c] : 0.0f);
+        for (int c = 0; c < 2; ++c)
+          put_f32(rele.data, k < int(r.polygons[e.polygon].vertex_count) ? e.st[k][c] : 0.0f);
       for (int c = 0; c < 3; ++c) put_f32(rele.data, e.radiosity[c]);
       put_f32(rele.data, e.area);
       ++rele.item_count;

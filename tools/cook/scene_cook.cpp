@@ -63,7 +63,8 @@ Error build_cornell(const std::string& content_dir, SceneSource& out, std::strin
   if (Error e = load_obj(path, obj, detail); e != Error::Ok) return e;
   out = SceneSource{};
   from_obj(obj, out);
-  out.textures.push_back({"cornell_wallpaper", content::make_texture(content::TextureKind::Wallpaper, 512, 7)});
+  out.textures.push_back(
+      {"cornell_wallpaper", content::make_texture(content::TextureKind::Wallpaper, 512, 7)});
   out.textures.push_back({"cornell_carpet", content::make_texture(content::TextureKind::Carpet, 512, 7)});
   const vec3 wall_mean = mean_rgb(out.textures[0].image), carpet_mean = mean_rgb(out.textures[1].image);
   for (size_t i = 0; i < out.scene.polygons.size(); ++i) {
@@ -95,7 +96,8 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
     if (name.empty()) continue;
     const std::string file = find_case_insensitive(dir, name);
     if (file.empty()) {
-      if (detail) *detail = path + ": material '" + obj.materials[m].name + "' names texture '" + name + "', not found";
+      if (detail)
+        *detail = path + ": material '" + obj.materials[m].name + "' names texture '" + name + "', not found";
       return Error::FileNotFound;
     }
     SceneSource::Texture t;
@@ -116,12 +118,13 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
 }
 
 size_t collapses_for(const CookedRadiosity& r, uint32_t target) {
-  if (r.criterion == SimplifyCriterion::Threshold) return simplify::collapses_for_threshold(r.keys[0], r.threshold);
+  if (r.criterion == SimplifyCriterion::Threshold)
+    return simplify::collapses_for_threshold(r.keys[0], r.threshold);
   return simplify::collapses_for(r.leaf_count, target);
 }
 
-Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& elevation0, const RadiosityCook& params,
-                     CookedRadiosity& out, std::string* detail) {
+Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& elevation0,
+                     const RadiosityCook& params, CookedRadiosity& out, std::string* detail) {
   if (src.scene.polygons.empty()) {
     if (detail) *detail = "the scene has no polygons";
     return Error::InvalidArgument;
@@ -139,7 +142,8 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
   // Exposure: the 99th percentile of the lit (non-emitting) leaves' luminance shows at 0.9.
   std::vector<float> lum;
   for (const radiosity::Element& e : out.elements)
-    if (e.leaf() && radiosity::luma(out.polygons[e.polygon].emission) == 0.0f) lum.push_back(radiosity::luma(e.radiosity));
+    if (e.leaf() && radiosity::luma(out.polygons[e.polygon].emission) == 0.0f)
+      lum.push_back(radiosity::luma(e.radiosity));
   if (!lum.empty()) {
     const size_t k = std::min(lum.size() - 1, size_t(0.99 * double(lum.size())));
     std::nth_element(lum.begin(), lum.begin() + long(k), lum.end());
@@ -170,8 +174,10 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
     }
     return boxes[p.texture].mean(lo.x, lo.y, hi.x, hi.y);
   };
-  out.order[0] = simplify::collapse_order(out.elements, simplify::photometric_criterion(out.elements), &out.keys[0]);
-  out.order[1] = simplify::collapse_order(out.elements, simplify::perceptual_criterion(out.elements, in), &out.keys[1]);
+  out.order[0] =
+      simplify::collapse_order(out.elements, simplify::photometric_criterion(out.elements), &out.keys[0]);
+  out.order[1] =
+      simplify::collapse_order(out.elements, simplify::perceptual_criterion(out.elements, in), &out.keys[1]);
   out.criterion = params.criterion;
   out.threshold = params.threshold;
   const uint32_t target = params.elements ? params.elements : uint32_t(out.leaf_count);

@@ -49,17 +49,17 @@ struct CookedRadiosity {
   size_t leaf_count = 0;
   std::vector<uint32_t> order[2];  // collapse orders: [0] photometric, [1] perceptual
   std::vector<float> keys[2];
-  float exposure = 1.0f;           // radiosity -> display value
-  uint32_t default_elements = 0;   // the element count the pack loads by default
+  float exposure = 1.0f;          // radiosity -> display value
+  uint32_t default_elements = 0;  // the element count the pack loads by default
   SimplifyCriterion criterion = SimplifyCriterion::Perceptual;
   float threshold = 0.0f;
   double solve_seconds = 0, simplify_seconds = 0;
-  radiosity::Solution stats;       // counts and residual of the solve (elements moved out)
+  radiosity::Solution stats;  // counts and residual of the solve (elements moved out)
 };
 
 // `elevation0[t]` is the level-0 elevation map of texture t (for the perceptual criterion).
-Error cook_radiosity(const SceneSource& source, const std::vector<GreyImage>& elevation0, const RadiosityCook& params,
-                     CookedRadiosity& out, std::string* detail);
+Error cook_radiosity(const SceneSource& source, const std::vector<GreyImage>& elevation0,
+                     const RadiosityCook& params, CookedRadiosity& out, std::string* detail);
 
 // The element count the pack's default criterion gives at `target` (or the threshold).
 size_t collapses_for(const CookedRadiosity& r, uint32_t target);

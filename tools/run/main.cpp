@@ -1,6 +1,6 @@
 // triage-run: the headless runner. Opens a GLES 3 context with no window, loads a pack
-// into the engine's arenas and renders it. This first version draws the pack's textures
-// as a contact sheet; walkthroughs over scenes build on it.
+// into the engine's arenas and renders it: the radiosity mesh of a scene pack, or a contact
+// sheet of a texture pack. Walkthroughs over scenes build on it.
 #include <cstdio>
 #include <string>
 
@@ -8,6 +8,7 @@
 
 #include "../cli.h"
 #include "contact_sheet.h"
+#include "mesh_view.h"
 #include "triage/engine_core.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
@@ -23,14 +24,20 @@ constexpr const char* kTool = "triage-run";
 void print_help() {
   std::printf(
       "usage: triage-run --pack P --out DIR [--width W] [--height H] [--texture-pool-mib M]\n"
-      "  renders the pack headless (EGL, no window) into DIR/contact.png and writes\n"
-      "  DIR/summary.json; prints the GL renderer.\n");
+      "                  [--view contact|mesh] [--elements N] [--criterion photometric|perceptual]\n"
+      "                  [--max-elements N] [--edges] [--image NAME.png]\n"
+      "  renders the pack headless (EGL, no window) and writes DIR/<image> and DIR/summary.json;\n"
+      "  prints the GL renderer. --view mesh (the default for a pack with a radiosity mesh)\n"
+      "  draws the radiosity mesh at N elements (default: the pack's), capped by the element\n"
+      "  budget --max-elements; --view contact (the default otherwise) draws every texture.\n");
 }
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string pack_path, out_dir;
-  uint64_t width = 1024, height = 768, pool_mib = 0;
+  std::string pack_path, out_dir, view, image;
+  uint64_t width = 1024, height = 768, pool_mib = 0, elements = 0, max_elements = 0;
+  int criterion = -1;
+  bool edges = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -58,6 +65,26 @@ int main(int argc, char** argv) {
           pool_mib > (EngineLimits::kMaxTexturePoolBytes >> 20))
         return cli::usage_error(kTool, "--texture-pool-mib must be an integer in 1.." +
                                            std::to_string(EngineLimits::kMaxTexturePoolBytes >> 20));
+    } else if (a == "--view") {
+      view = value();
+      if (view != "contact" && view != "mesh")
+        return cli::usage_error(kTool, "--view must be contact or mesh");
+    } else if (a == "--elements" || a == "--max-elements") {
+      uint64_t* dst = a == "--elements" ? &elements : &max_elements;
+      if (!cli::parse_u64(value(), dst) || *dst < 1 || *dst > EngineLimits::kMaxElements)
+        return cli::usage_error(
+            kTool, a + " must be an integer in 1.." + std::to_string(EngineLimits::kMaxElements));
+    } else if (a == "--criterion") {
+      const std::string c = value();
+      if (c != "photometric" && c != "perceptual")
+        return cli::usage_error(kTool, "--criterion must be photometric or perceptual");
+      criterion = c == "perceptual" ? 1 : 0;
+    } else if (a == "--edges") {
+      edges = true;
+    } else if (a == "--image") {
+      image = value();
+      if (image.empty() || image.find('/') != std::string::npos)
+        return cli::usage_error(kTool, "--image takes a file name");
     } else {
       return cli::usage_error(kTool, "unknown argument '" + a + "'");
     }
@@ -66,9 +93,9 @@ int main(int argc, char** argv) {
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
   EngineDesc desc;
-  desc.texture_pool_bytes = pool_mib << 20;
-  // Contact sheets keep every texture fully resident at once: give the pool room by default.
-  if (!pool_mib) desc.texture_pool_bytes = 1ull << 30;
+  // These views keep every texture fully resident at once: give the pool room by default.
+  desc.texture_pool_bytes = pool_mib ? pool_mib << 20 : 1ull << 30;
+  desc.max_elements = uint32_t(max_elements);
   EngineCore engine;
   if (Error e = engine.init(desc, platform::monotonic_clock()); e != Error::Ok)
     return cli::fail(kTool, "engine description", e);
@@ -89,14 +116,29 @@ int main(int argc, char** argv) {
               gl.info().vendor.c_str(), gl.info().renderer.c_str(), gl.info().version.c_str(),
               gl.info().egl_platform.c_str());
 
+  if (view.empty()) view = pack.has_radiosity() ? "mesh" : "contact";
+  if (image.empty()) image = view + ".png";
   run::ContactSheetResult sheet;
-  if (Error e = run::render_contact_sheet(engine, pack, int(width), int(height), sheet, &detail);
-      e != Error::Ok)
-    return cli::fail(kTool, pack_path, e, detail);
-
-  const std::string png = out_dir + "/contact.png";
-  if (Error e = platform::write_png(png, int(width), int(height), 4, sheet.rgba.data(), &detail);
-      e != Error::Ok)
+  run::MeshViewResult meshr;
+  const std::vector<uint8_t>* rgba = nullptr;
+  if (view == "mesh") {
+    run::MeshViewOptions mo;
+    mo.width = int(width);
+    mo.height = int(height);
+    mo.elements = uint32_t(elements);
+    mo.criterion = criterion;
+    mo.edges = edges;
+    if (Error e = run::render_mesh_view(engine, pack, mo, meshr, &detail); e != Error::Ok)
+      return cli::fail(kTool, pack_path, e, detail);
+    rgba = &meshr.rgba;
+  } else {
+    if (Error e = run::render_contact_sheet(engine, pack, int(width), int(height), sheet, &detail);
+        e != Error::Ok)
+      return cli::fail(kTool, pack_path, e, detail);
+    rgba = &sheet.rgba;
+  }
+  const std::string png = out_dir + "/" + image;
+  if (Error e = platform::write_png(png, int(width), int(height), 4, rgba->data(), &detail); e != Error::Ok)
     return cli::fail(kTool, png, e, detail);
 
   nlohmann::json summary = {
@@ -107,21 +149,36 @@ int main(int argc, char** argv) {
       {"egl_platform", gl.info().egl_platform},
       {"width", width},
       {"height", height},
-      {"textures", sheet.textures_drawn},
+      {"view", view},
+      {"image", image},
+      {"textures", pack.texture_count()},
       {"texture_pool_bytes", engine.texture_pool().limit()},
       {"resident_peak_bytes", engine.texture_pool().peak()},
-      {"streamed_bytes", sheet.streamed_bytes},
-      {"stream_ms", sheet.stream_ms},
-      {"render_ms", sheet.render_ms},
-      {"image", "contact.png"},
   };
+  if (view == "mesh") {
+    summary["elements_shown"] = meshr.elements_shown;
+    summary["elements_full"] = meshr.elements_full;
+    summary["element_budget"] = engine.elements().limit();
+    summary["triangles"] = meshr.triangles;
+    summary["render_ms"] = meshr.render_ms;
+  } else {
+    summary["textures_drawn"] = sheet.textures_drawn;
+    summary["streamed_bytes"] = sheet.streamed_bytes;
+    summary["stream_ms"] = sheet.stream_ms;
+    summary["render_ms"] = sheet.render_ms;
+  }
   const std::string text = summary.dump(2) + "\n";
   const std::string json_path = out_dir + "/summary.json";
   if (Error e = platform::write_file_atomic(json_path, text.data(), text.size(), &detail); e != Error::Ok)
     return cli::fail(kTool, json_path, e, detail);
-  std::printf("%u textures streamed (%.1f MiB resident, %.1f MiB read) in %.1f ms; rendered in %.1f ms\n",
-              sheet.textures_drawn, double(sheet.resident_bytes) / 1048576.0,
-              double(sheet.streamed_bytes) / 1048576.0, sheet.stream_ms, sheet.render_ms);
+  if (view == "mesh") {
+    std::printf("radiosity mesh: %u of %u elements (%u triangles), rendered in %.1f ms\n",
+                meshr.elements_shown, meshr.elements_full, meshr.triangles, meshr.render_ms);
+  } else {
+    std::printf("%u textures streamed (%.1f MiB resident, %.1f MiB read) in %.1f ms; rendered in %.1f ms\n",
+                sheet.textures_drawn, double(sheet.resident_bytes) / 1048576.0,
+                double(sheet.streamed_bytes) / 1048576.0, sheet.stream_ms, sheet.render_ms);
+  }
   std::printf("wrote %s and %s\n", png.c_str(), json_path.c_str());
   return 0;
 }

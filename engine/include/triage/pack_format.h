@@ -67,8 +67,8 @@ struct RadiosityHeader {
   uint32_t default_elements = 0;  // displayed elements at the cooked setting
   uint32_t criterion = 0;         // 0 photometric, 1 perceptual, 2 threshold (photometric keys)
   float threshold = 0.0f;
-  float exposure = 1.0f;          // radiosity -> display value
-  uint32_t internal_count = 0;    // nodes in each collapse order
+  float exposure = 1.0f;        // radiosity -> display value
+  uint32_t internal_count = 0;  // nodes in each collapse order
 };
 // Elevation is clamped by the content tool; anything beyond this is corruption.
 inline constexpr float kMaxElevation = 1000.0f;

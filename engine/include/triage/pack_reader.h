@@ -48,8 +48,12 @@ class PackReader {
   const pack::RadiosityHeader& radiosity_header() const { return radiosity_; }
   const radiosity::InputPolygon* radiosity_polygons() const { return rad_polygons_; }
   const radiosity::Element* radiosity_elements() const { return rad_elements_; }
-  const uint32_t* collapse_order(uint32_t criterion) const { return rad_order_ + size_t(criterion) * radiosity_.internal_count; }
-  const float* collapse_keys(uint32_t criterion) const { return rad_keys_ + size_t(criterion) * radiosity_.internal_count; }
+  const uint32_t* collapse_order(uint32_t criterion) const {
+    return rad_order_ + size_t(criterion) * radiosity_.internal_count;
+  }
+  const float* collapse_keys(uint32_t criterion) const {
+    return rad_keys_ + size_t(criterion) * radiosity_.internal_count;
+  }
   uint32_t object_count() const { return object_count_; }
   const char* object_name(uint32_t i) const { return rad_objects_ + size_t(i) * pack::kNameBytes; }
 

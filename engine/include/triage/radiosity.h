@@ -20,11 +20,11 @@ inline constexpr uint32_t kNone = 0xFFFFFFFFu;
 struct InputPolygon {
   uint32_t vertex_count = 4;  // 3 or 4, counter-clockwise seen from the lit side
   glm::vec3 p[4]{};
-  glm::vec2 uv[4]{};          // texture coordinates (for the perceptual criterion)
+  glm::vec2 uv[4]{};            // texture coordinates (for the perceptual criterion)
   glm::vec3 reflectance{0.5f};  // diffuse, RGB: texture mean × material colour
   glm::vec3 emission{0.0f};     // radiosity emitted, RGB
   uint32_t object = 0;
-  uint32_t texture = kNone;     // index into the pack's textures, or kNone
+  uint32_t texture = kNone;  // index into the pack's textures, or kNone
 };
 
 struct Scene {
@@ -39,10 +39,10 @@ struct Element {
   uint32_t parent = kNone;
   uint32_t first_child = kNone;  // kNone for a leaf
   uint32_t depth = 0;
-  glm::vec2 st[4]{};             // parametric corners (3 used for triangles)
+  glm::vec2 st[4]{};  // parametric corners (3 used for triangles)
   glm::vec3 centre{0.0f};
   float area = 0.0f;
-  glm::vec3 radiosity{0.0f};     // B, RGB
+  glm::vec3 radiosity{0.0f};  // B, RGB
   bool leaf() const { return first_child == kNone; }
 };
 
@@ -78,9 +78,9 @@ struct Params {
   // setting serves any scene scale.
   float bf_epsilon = 2e-5f;
   float min_area = 2e-5f;
-  uint32_t refine_passes = 4;     // refinement passes, each followed by a solve
-  uint32_t max_iterations = 60;   // per solve
-  float tolerance = 1e-4f;        // solve converged when the relative residual is below it
+  uint32_t refine_passes = 4;        // refinement passes, each followed by a solve
+  uint32_t max_iterations = 60;      // per solve
+  float tolerance = 1e-4f;           // solve converged when the relative residual is below it
   uint32_t form_factor_samples = 2;  // per axis per element: 2 -> 2x2 points on each side
   ParallelFor parallel{};
   void (*progress)(const Progress&, void* user) = nullptr;
@@ -93,7 +93,7 @@ struct Solution {
   size_t leaf_count = 0;
   size_t link_count = 0;
   uint32_t passes = 0;
-  uint32_t iterations = 0;        // total solver iterations
+  uint32_t iterations = 0;  // total solver iterations
   float residual = 0.0f;
   std::vector<glm::vec3> irradiance;  // per element: H, so B = E + rho H (for energy checks)
   std::vector<Interaction> links;     // the final link set

@@ -40,7 +40,8 @@ std::vector<float> perceptual_criterion(const std::vector<Element>& elements, co
 // node's key is the max of its own criterion and its children's keys, so every node comes
 // after its children (ties: deeper first, then index). Walking it and collapsing each node
 // met is always a p-node collapse. `keys_out` (optional) receives the keys in order.
-std::vector<uint32_t> collapse_order(const std::vector<Element>& elements, const std::vector<float>& criterion,
+std::vector<uint32_t> collapse_order(const std::vector<Element>& elements,
+                                     const std::vector<float>& criterion,
                                      std::vector<float>* keys_out = nullptr);
 
 size_t leaf_count(const std::vector<Element>& elements);
@@ -54,8 +55,8 @@ size_t collapses_for_threshold(const std::vector<float>& keys_in_order, float th
 
 // The displayed elements after collapsing the first `collapses` nodes of `order`: a node is
 // shown when it is not collapsed away and none of its ancestors is collapsed. Sorted by index.
-std::vector<uint32_t> displayed_elements(const std::vector<Element>& elements, const std::vector<uint32_t>& order,
-                                         size_t collapses);
+std::vector<uint32_t> displayed_elements(const std::vector<Element>& elements,
+                                         const std::vector<uint32_t>& order, size_t collapses);
 
 // Per displayed element, the radiosity at each corner (3 or 4): the area-weighted mean of the
 // displayed elements sharing that corner, then at T-vertices (a corner lying inside a
@@ -66,7 +67,8 @@ struct DisplayedMesh {
   std::vector<uint32_t> elements;           // displayed element indices
   std::vector<glm::vec3> corner_radiosity;  // 4 per displayed element (the 4th unused for triangles)
 };
-DisplayedMesh vertex_radiosity(const std::vector<Element>& elements, const std::vector<InputPolygon>& polygons,
+DisplayedMesh vertex_radiosity(const std::vector<Element>& elements,
+                               const std::vector<InputPolygon>& polygons,
                                const std::vector<uint32_t>& displayed);
 
 }  // namespace triage::simplify
