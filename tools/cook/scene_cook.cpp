@@ -151,6 +151,7 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
   }
 
   std::vector<PeriodicBoxMean> boxes;
+  boxes.reserve(elevation0.size());
   for (const GreyImage& g : elevation0) boxes.emplace_back(g);
   simplify::PerceptualInputs in;
   in.exposure = out.exposure;
