@@ -175,6 +175,23 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* spat_sec = nullptr;
   // Optional radiosity group, in the order RADH, RPOL, RELE, RORD, ROBJ.
   const pack::SectionEntry* rad_sec[5] = {};
+  struct Known {
+    uint32_t kind;
+    uint32_t item_bytes;
+    const pack::SectionEntry** slot;
+  };
+  const Known known[] = {
+      {pack::kSectionTextures, pack::kTextureRecordBytes, &tex_sec},
+      {pack::kSectionLevels, pack::kLevelRecordBytes, &lvl_sec},
+      {pack::kSectionMipData, 1, &mip_sec},
+      {pack::kSectionLevelPerception, pack::kLevelPerceptionBytes, &lper_sec},
+      {pack::kSectionSpatial, 4, &spat_sec},
+      {pack::kSectionRadiosityHeader, pack::kRadiosityHeaderBytes, &rad_sec[0]},
+      {pack::kSectionRadiosityPolygons, pack::kRadiosityPolygonBytes, &rad_sec[1]},
+      {pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, &rad_sec[2]},
+      {pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, &rad_sec[3]},
+      {pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, &rad_sec[4]},
+  };
   uint64_t cursor = table_offset + table_bytes;
   for (uint32_t i = 0; i < section_count; ++i) {
     pack::SectionEntry& s = entries[i];
@@ -185,48 +202,11 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
     cursor = s.offset + s.bytes;
     const pack::SectionEntry** slot = nullptr;
     uint32_t want_item = 0;
-    switch (s.kind) {
-      case pack::kSectionTextures:
-        slot = &tex_sec;
-        want_item = pack::kTextureRecordBytes;
-        break;
-      case pack::kSectionLevels:
-        slot = &lvl_sec;
-        want_item = pack::kLevelRecordBytes;
-        break;
-      case pack::kSectionMipData:
-        slot = &mip_sec;
-        want_item = 1;
-        break;
-      case pack::kSectionLevelPerception:
-        slot = &lper_sec;
-        want_item = pack::kLevelPerceptionBytes;
-        break;
-      case pack::kSectionSpatial:
-        slot = &spat_sec;
-        want_item = 4;
-        break;
-      case pack::kSectionRadiosityHeader:
-        slot = &rad_sec[0];
-        want_item = pack::kRadiosityHeaderBytes;
-        break;
-      case pack::kSectionRadiosityPolygons:
-        slot = &rad_sec[1];
-        want_item = pack::kRadiosityPolygonBytes;
-        break;
-      case pack::kSectionRadiosityElements:
-        slot = &rad_sec[2];
-        want_item = pack::kRadiosityElementBytes;
-        break;
-      case pack::kSectionRadiosityOrder:
-        slot = &rad_sec[3];
-        want_item = pack::kRadiosityOrderBytes;
-        break;
-      case pack::kSectionRadiosityObjects:
-        slot = &rad_sec[4];
-        want_item = pack::kRadiosityObjectBytes;
-        break;
-      default: break;  // unknown kinds are checksummed and skipped
+    for (const Known& k : known) {  // unknown kinds are checksummed and skipped
+      if (k.kind == s.kind) {
+        slot = k.slot;
+        want_item = k.item_bytes;
+      }
     }
     if (slot) {
       if (*slot) TRIAGE_REFUSE(PackCorrupt);  // a known section twice

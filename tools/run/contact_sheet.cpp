@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stream.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/gl.h"
 
@@ -32,20 +33,7 @@ double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e
 Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int height,
                            ContactSheetResult& out, std::string* detail) {
   const uint32_t n = pack.texture_count();
-  uint32_t max_raw = 0, max_stored = 0;
-  for (uint32_t i = 0; i < n; ++i)
-    for (uint32_t l = 0; l < pack.texture(i).level_count; ++l) {
-      max_raw = std::max(max_raw, pack.level(i, l).raw_bytes);
-      max_stored = std::max(max_stored, pack.level(i, l).stored_bytes);
-    }
-
-  LinearArena& persistent = engine.persistent_arena();
-  ArenaScope scope(persistent);
-  void* staging = persistent.allocate(max_raw, 64);
-  void* scratch_mem = persistent.allocate(size_t(max_stored) + 64, 64);
-  if (!staging || !scratch_mem) return Error::ArenaFull;
-  LinearArena scratch(scratch_mem, size_t(max_stored) + 64);
-
+  LinearArena& scratch = engine.persistent_arena();
   std::vector<GLuint> textures(n, 0);
   auto release = [&] {
     for (GLuint t : textures)
@@ -62,16 +50,10 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
       release();
       return e;
     }
-    textures[i] = platform::create_texture_storage(t.width, t.height, t.level_count);
-    for (uint32_t l = 0; l < t.level_count; ++l) {
-      const pack::LevelRecord& lv = pack.level(i, l);
-      if (Error e = pack.read_level(i, l, staging, max_raw, scratch); e != Error::Ok) {
-        if (detail) *detail = std::string(t.name) + " level " + std::to_string(l);
-        release();
-        return e;
-      }
-      platform::upload_texture_level(textures[i], l, lv.width, lv.height, staging);
-      out.streamed_bytes += lv.stored_bytes;
+    if (Error e = stream_texture(pack, i, 0, scratch, &textures[i], &out.streamed_bytes); e != Error::Ok) {
+      if (detail) *detail = std::string(t.name);
+      release();
+      return e;
     }
     out.resident_bytes += bytes;
   }

@@ -6,6 +6,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "stream.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/gl.h"
 #include "triage/simplify.h"
@@ -52,7 +53,8 @@ struct Vertex {
 
 glm::vec2 uv_at(const radiosity::InputPolygon& p, glm::vec2 st) {
   if (p.vertex_count == 3) return p.uv[0] + st.x * (p.uv[1] - p.uv[0]) + st.y * (p.uv[2] - p.uv[0]);
-  return (1 - st.x) * (1 - st.y) * p.uv[0] + st.x * (1 - st.y) * p.uv[1] + st.x * st.y * p.uv[2] + (1 - st.x) * st.y * p.uv[3];
+  return (1 - st.x) * (1 - st.y) * p.uv[0] + st.x * (1 - st.y) * p.uv[1] + st.x * st.y * p.uv[2] +
+         (1 - st.x) * st.y * p.uv[3];
 }
 
 }  // namespace
@@ -64,8 +66,10 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
     return Error::InvalidArgument;
   }
   const pack::RadiosityHeader& h = pack.radiosity_header();
-  const std::vector<radiosity::Element> els(pack.radiosity_elements(), pack.radiosity_elements() + h.element_count);
-  const std::vector<radiosity::InputPolygon> polys(pack.radiosity_polygons(), pack.radiosity_polygons() + h.polygon_count);
+  const std::vector<radiosity::Element> els(pack.radiosity_elements(),
+                                            pack.radiosity_elements() + h.element_count);
+  const std::vector<radiosity::InputPolygon> polys(pack.radiosity_polygons(),
+                                                   pack.radiosity_polygons() + h.polygon_count);
   const uint32_t crit = opt.criterion >= 0 ? uint32_t(opt.criterion) : (h.criterion == 1 ? 1u : 0u);
   const std::vector<uint32_t> order(pack.collapse_order(crit), pack.collapse_order(crit) + h.internal_count);
   // The element budget is a hard cap on what is loaded.
@@ -114,8 +118,6 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
   std::vector<GLuint> textures(nt, 0);
   std::vector<glm::vec3> inv_mean(nt, glm::vec3(1.0f));
   uint64_t taken = 0;
-  LinearArena& persistent = engine.persistent_arena();
-  ArenaScope scope(persistent);
   auto cleanup = [&] {
     for (GLuint t : textures)
       if (t) glDeleteTextures(1, &t);
@@ -124,31 +126,19 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
   };
   for (uint32_t t = 0; t < nt; ++t) {
     if (groups[t].empty()) continue;
-    const pack::TextureRecord& tr = pack.texture(t);
     const uint64_t bytes = pack.subpyramid_bytes(t, 0);
     if (Error e = engine.texture_pool().take(bytes); e != Error::Ok) {
       cleanup();
       return e;
     }
     taken += bytes;
-    textures[t] = platform::create_texture_storage(tr.width, tr.height, tr.level_count);
-    const size_t mark = persistent.mark();
-    for (uint32_t l = 0; l < tr.level_count; ++l) {
-      const pack::LevelRecord& lv = pack.level(t, l);
-      void* dst = persistent.allocate(lv.raw_bytes, 16);
-      if (!dst) {
-        cleanup();
-        return Error::ArenaFull;
-      }
-      if (Error e = pack.read_level(t, l, dst, lv.raw_bytes, persistent); e != Error::Ok) {
-        cleanup();
-        return e;
-      }
-      platform::upload_texture_level(textures[t], l, lv.width, lv.height, dst);
-      persistent.rewind(mark);
+    if (Error e = stream_texture(pack, t, 0, engine.persistent_arena(), &textures[t]); e != Error::Ok) {
+      cleanup();
+      return e;
     }
     const float* m = pack.level(t, 0).mean_linear;
-    inv_mean[t] = glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
+    inv_mean[t] =
+        glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
   }
 
   std::string log;
@@ -170,7 +160,8 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
   const float fov = glm::radians(40.0f), aspect = float(opt.width) / float(opt.height);
   const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(fov * 0.5f) + 0.5f * ext.z;
   const glm::vec3 eye = centre + glm::vec3(0, 0, dist * 1.02f);
-  const glm::mat4 mvp = glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) * glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
+  const glm::mat4 mvp =
+      glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) * glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
 
   GLuint vao = 0, vbo = 0;
   GL_CHECK(glGenVertexArrays(1, &vao));
@@ -192,10 +183,14 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
     if (g.empty()) continue;
     GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(g.size() * sizeof(Vertex)), g.data(), GL_STREAM_DRAW));
     for (GLuint a = 0; a < 4; ++a) GL_CHECK(glEnableVertexAttribArray(a));
-    GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, pos))));
-    GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, uv))));
-    GL_CHECK(glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, light))));
-    GL_CHECK(glVertexAttribPointer(3, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, bary))));
+    GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                   reinterpret_cast<void*>(offsetof(Vertex, pos))));
+    GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                   reinterpret_cast<void*>(offsetof(Vertex, uv))));
+    GL_CHECK(glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                   reinterpret_cast<void*>(offsetof(Vertex, light))));
+    GL_CHECK(glVertexAttribPointer(3, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                   reinterpret_cast<void*>(offsetof(Vertex, bary))));
     const bool textured = gi < nt;
     GL_CHECK(glUniform1i(glGetUniformLocation(prog, "u_textured"), textured ? 1 : 0));
     if (textured) {

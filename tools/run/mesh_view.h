@@ -15,9 +15,9 @@ namespace triage::run {
 
 struct MeshViewOptions {
   int width = 640, height = 480;
-  uint32_t elements = 0;   // 0 = the pack's default count
-  int criterion = -1;      // -1 = the pack's, 0 photometric, 1 perceptual
-  bool edges = false;      // draw element outlines (to see the mesh)
+  uint32_t elements = 0;  // 0 = the pack's default count
+  int criterion = -1;     // -1 = the pack's, 0 photometric, 1 perceptual
+  bool edges = false;     // draw element outlines (to see the mesh)
 };
 
 struct MeshViewResult {
