@@ -83,16 +83,6 @@ uint32_t sample_points(const InputPolygon& poly, const Element& e, uint32_t n, v
   return k;
 }
 
-// Point-to-disc form factor from a point with normal na to a disc of area ab at pb, normal nb.
-inline float point_disc(const vec3& pa, const vec3& na, const vec3& pb, const vec3& nb, float ab) {
-  const vec3 d = pb - pa;
-  const float r2 = glm::dot(d, d);
-  if (r2 <= 0) return 0;
-  const float inv_r = 1.0f / std::sqrt(r2);
-  const float ca = glm::dot(na, d) * inv_r, cb = -glm::dot(nb, d) * inv_r;
-  if (ca <= 0 || cb <= 0) return 0;
-  return ca * cb * ab / (kPi * r2 + ab);
-}
 
 // ---- BVH over the input polygons (quads as two triangles), for shadow rays -------------
 struct Tri {

@@ -109,8 +109,8 @@ float polygon_area(const InputPolygon& poly);
 // Form factor from element a to element b (fraction of the energy leaving a that arrives at
 // b), without visibility: the mean over samples × samples points of a of the exact
 // point-to-polygon form factor to b (Lambert's contour integral, b clipped to the sample's
-// hemisphere). The refinement oracle uses the cheaper disc approximation
-// cosθ_a cosθ_b A_b / (π r² + A_b) between centres (METHOD.md, "Form factor").
+// hemisphere). [ours] It replaces METHOD.md's disc approximation
+// cosθ_a cosθ_b A_b / (π r² + A_b): exact per point, it sums to 1 over a closed scene.
 float form_factor(const Scene& scene, const Element& a, const Element& b, uint32_t samples,
                   float* spread = nullptr);
 
