@@ -402,6 +402,13 @@ TEST(RadiosityPack, RoundTripAndValidation) {
     for (uint32_t o = 0; o < 2; ++o)
       for (size_t k = 0; k < r.order[o].size(); ++k) EXPECT_EQ(reader.collapse_order(o)[k], r.order[o][k]);
     EXPECT_STREQ(reader.object_name(0), "floors");
+    // The default mesh and its vertex radiosities, as cooked.
+    ASSERT_EQ(r.default_mesh.elements.size(), h.default_elements);
+    for (size_t i = 0; i < h.default_elements; ++i) {
+      EXPECT_EQ(reader.default_mesh_elements()[i], r.default_mesh.elements[i]);
+      for (int k = 0; k < 4; ++k)
+        EXPECT_EQ(reader.default_mesh_corners()[i * 4 + k], r.default_mesh.corner_radiosity[i * 4 + k]);
+    }
   }
   arena.reset();
   // An order that puts a parent before its child is refused even with valid checksums:
@@ -415,6 +422,14 @@ TEST(RadiosityPack, RoundTripAndValidation) {
   MemorySource bsrc(bad_bytes.data(), bad_bytes.size());
   PackReader br;
   EXPECT_EQ(br.open(bsrc, arena, desc), Error::PackCorrupt);
+  // A default mesh naming an element that is not displayed, likewise.
+  cook::CookedRadiosity bad3 = r;
+  bad3.default_mesh.elements[0] = 0;  // a root, which has children
+  cook::PackBuilder b3;
+  b3.set_radiosity(&bad3);
+  const std::vector<uint8_t> bad3_bytes = b3.build();
+  MemorySource b3src(bad3_bytes.data(), bad3_bytes.size());
+  EXPECT_EQ(br.open(b3src, arena, desc), Error::PackCorrupt);
   // A child pointing at the wrong parent, likewise.
   cook::CookedRadiosity bad2 = r;
   bad2.elements.back().parent = 0;

@@ -174,7 +174,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* lper_sec = nullptr;
   const pack::SectionEntry* spat_sec = nullptr;
   // Optional radiosity group, in the order RADH, RPOL, RELE, RORD, ROBJ.
-  const pack::SectionEntry* rad_sec[5] = {};
+  const pack::SectionEntry* rad_sec[6] = {};
   struct Known {
     uint32_t kind;
     uint32_t item_bytes;
@@ -191,6 +191,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       {pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, &rad_sec[2]},
       {pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, &rad_sec[3]},
       {pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, &rad_sec[4]},
+      {pack::kSectionRadiosityVertices, pack::kRadiosityVertexBytes, &rad_sec[5]},
   };
   uint64_t cursor = table_offset + table_bytes;
   for (uint32_t i = 0; i < section_count; ++i) {
@@ -322,8 +323,8 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   }
   const int rad_present =
       int(std::count_if(std::begin(rad_sec), std::end(rad_sec), [](auto* x) { return x != nullptr; }));
-  if (rad_present != 0 && rad_present != 5) TRIAGE_REFUSE(PackCorrupt);  // all or none
-  if (rad_present == 5) return load_radiosity(arena, rad_sec);
+  if (rad_present != 0 && rad_present != 6) TRIAGE_REFUSE(PackCorrupt);  // all or none
+  if (rad_present == 6) return load_radiosity(arena, rad_sec);
   return Error::Ok;
 }
 
@@ -463,6 +464,44 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
                  pack::kNameBytes) != Error::Ok)
       TRIAGE_REFUSE(PackTruncated);
     if (!name_ok(rad_objects_ + size_t(i) * pack::kNameBytes)) TRIAGE_REFUSE(PackCorrupt);
+  }
+  // The default mesh: exactly the elements that the default criterion's first k collapses
+  // display (ascending), each with finite, non-negative corner radiosities. The scratch that
+  // held the order positions (4 bytes per element) now holds three flags per element.
+  if (sec[5]->item_count != r.default_elements) TRIAGE_REFUSE(PackCorrupt);
+  const uint64_t removed = r.leaf_count - r.default_elements;
+  if (removed % 3 != 0) TRIAGE_REFUSE(PackCorrupt);
+  uint8_t* collapsed = reinterpret_cast<uint8_t*>(position);
+  uint8_t* hidden = collapsed + r.element_count;
+  uint8_t* shown = hidden + r.element_count;
+  for (uint32_t i = 0; i < r.element_count; ++i) collapsed[i] = 0;
+  const uint32_t crit = r.criterion == 1 ? 1 : 0;
+  for (uint64_t c = 0; c < removed / 3; ++c) collapsed[rad_order_[uint64_t(crit) * r.internal_count + c]] = 1;
+  for (uint32_t i = 0; i < r.element_count; ++i) {
+    const radiosity::Element& e = rad_elements_[i];
+    hidden[i] = e.parent != pack::kNoIndex && (hidden[e.parent] || collapsed[e.parent]);
+    shown[i] = !hidden[i] && (e.leaf() || collapsed[i]);
+  }
+  rad_default_ = arena.allocate_array<uint32_t>(r.default_elements);
+  rad_corners_ = arena.allocate_array<glm::vec3>(size_t(r.default_elements) * 4);
+  if (!rad_default_ || !rad_corners_) TRIAGE_REFUSE(PackTooLarge);
+  uint32_t prev = 0;
+  for (uint32_t i = 0; i < r.default_elements; ++i) {
+    uint8_t v[pack::kRadiosityVertexBytes];
+    if (src.read(sec[5]->offset + uint64_t(i) * sizeof v, v, sizeof v) != Error::Ok)
+      TRIAGE_REFUSE(PackTruncated);
+    const uint32_t el = load_u32(v);
+    bool ok = el < r.element_count && shown[el] && (i == 0 || el > prev);
+    for (int k = 0; k < 4; ++k)
+      for (int c = 0; c < 3; ++c) {
+        const float f = load_f32(v + 4 + 12 * k + 4 * c);
+        ok = ok && finite(f) && f >= 0;
+        rad_corners_[size_t(i) * 4 + k][c] = f;
+      }
+    for (uint32_t b = 52; b < pack::kRadiosityVertexBytes; ++b) ok = ok && v[b] == 0;
+    if (!ok) TRIAGE_REFUSE(PackCorrupt);
+    rad_default_[i] = el;
+    prev = el;
   }
   arena.rewind(scope);
   radiosity_ = r;

@@ -83,7 +83,6 @@ uint32_t sample_points(const InputPolygon& poly, const Element& e, uint32_t n, v
   return k;
 }
 
-
 // ---- BVH over the input polygons (quads as two triangles), for shadow rays -------------
 struct Tri {
   vec3 a, e1, e2;

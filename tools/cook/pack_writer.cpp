@@ -136,6 +136,7 @@ std::vector<uint8_t> PackBuilder::build() const {
   SectionOut rele{pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, 0, {}};
   SectionOut rord{pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, 0, {}};
   SectionOut robj{pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, 0, {}};
+  SectionOut rvtx{pack::kSectionRadiosityVertices, pack::kRadiosityVertexBytes, 0, {}};
   if (radiosity_) {
     const CookedRadiosity& r = *radiosity_;
     auto put_u32 = [](std::vector<uint8_t>& v, uint32_t x) {
@@ -196,7 +197,16 @@ std::vector<uint8_t> PackBuilder::build() const {
       robj.data.insert(robj.data.end(), rec, rec + sizeof rec);
       ++robj.item_count;
     }
-    for (const SectionOut* x : {&radh, &rpol, &rele, &rord, &robj}) sections.push_back(x);
+    const simplify::DisplayedMesh& dm = r.default_mesh;
+    for (size_t i = 0; i < dm.elements.size(); ++i) {
+      const size_t start = rvtx.data.size();
+      put_u32(rvtx.data, dm.elements[i]);
+      for (int k = 0; k < 4; ++k)
+        for (int c = 0; c < 3; ++c) put_f32(rvtx.data, dm.corner_radiosity[i * 4 + k][c]);
+      rvtx.data.resize(start + pack::kRadiosityVertexBytes, 0);
+      ++rvtx.item_count;
+    }
+    for (const SectionOut* x : {&radh, &rpol, &rele, &rord, &robj, &rvtx}) sections.push_back(x);
   }
   sections.push_back(&mip);
   const uint32_t count = uint32_t(sections.size());

@@ -182,7 +182,11 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
   out.criterion = params.criterion;
   out.threshold = params.threshold;
   const uint32_t target = params.elements ? params.elements : uint32_t(out.leaf_count);
-  out.default_elements = uint32_t(out.leaf_count - 3 * collapses_for(out, target));
+  const size_t k = collapses_for(out, target);
+  out.default_elements = uint32_t(out.leaf_count - 3 * k);
+  const uint32_t crit = params.criterion == SimplifyCriterion::Perceptual ? 1 : 0;
+  out.default_mesh = simplify::vertex_radiosity(
+      out.elements, out.polygons, simplify::displayed_elements(out.elements, out.order[crit], k));
   const auto t2 = std::chrono::steady_clock::now();
   out.solve_seconds = std::chrono::duration<double>(t1 - t0).count();
   out.simplify_seconds = std::chrono::duration<double>(t2 - t1).count();

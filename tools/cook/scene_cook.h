@@ -49,8 +49,9 @@ struct CookedRadiosity {
   size_t leaf_count = 0;
   std::vector<uint32_t> order[2];  // collapse orders: [0] photometric, [1] perceptual
   std::vector<float> keys[2];
-  float exposure = 1.0f;          // radiosity -> display value
-  uint32_t default_elements = 0;  // the element count the pack loads by default
+  float exposure = 1.0f;                 // radiosity -> display value
+  uint32_t default_elements = 0;         // the element count the pack loads by default
+  simplify::DisplayedMesh default_mesh;  // those elements with their corner radiosities
   SimplifyCriterion criterion = SimplifyCriterion::Perceptual;
   float threshold = 0.0f;
   double solve_seconds = 0, simplify_seconds = 0;

@@ -75,10 +75,18 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
   // The element budget is a hard cap on what is loaded.
   uint32_t n = opt.elements ? std::min(opt.elements, h.leaf_count) : h.default_elements;
   n = uint32_t(std::min<uint64_t>(n, engine.elements().remaining()));
-  const size_t k = simplify::collapses_for(h.leaf_count, n);
-  const std::vector<uint32_t> shown = simplify::displayed_elements(els, order, k);
+  // The cooked default mesh comes with its vertex radiosities; any other N is simplified here.
+  const uint32_t default_crit = h.criterion == 1 ? 1u : 0u;
+  simplify::DisplayedMesh mesh;
+  if (n == h.default_elements && crit == default_crit) {
+    mesh.elements.assign(pack.default_mesh_elements(), pack.default_mesh_elements() + n);
+    mesh.corner_radiosity.assign(pack.default_mesh_corners(), pack.default_mesh_corners() + size_t(n) * 4);
+  } else {
+    const size_t k = simplify::collapses_for(h.leaf_count, n);
+    mesh = simplify::vertex_radiosity(els, polys, simplify::displayed_elements(els, order, k));
+  }
+  const std::vector<uint32_t>& shown = mesh.elements;
   if (Error e = engine.elements().take(shown.size()); e != Error::Ok) return e;
-  const simplify::DisplayedMesh mesh = simplify::vertex_radiosity(els, polys, shown);
   out.elements_shown = uint32_t(shown.size());
   out.elements_full = h.leaf_count;
 

@@ -43,6 +43,7 @@ enum SectionKind : uint32_t {
   kSectionRadiosityElements = fourcc('R', 'E', 'L', 'E'),  // element records, quadtrees
   kSectionRadiosityOrder = fourcc('R', 'O', 'R', 'D'),     // collapse orders (node, key)
   kSectionRadiosityObjects = fourcc('R', 'O', 'B', 'J'),   // object names
+  kSectionRadiosityVertices = fourcc('R', 'V', 'T', 'X'),  // default mesh: element + corner radiosity
 };
 
 enum TextureFormat : uint32_t {
@@ -57,6 +58,7 @@ inline constexpr uint32_t kRadiosityPolygonBytes = 128;
 inline constexpr uint32_t kRadiosityElementBytes = 64;
 inline constexpr uint32_t kRadiosityOrderBytes = 8;
 inline constexpr uint32_t kRadiosityObjectBytes = kNameBytes;
+inline constexpr uint32_t kRadiosityVertexBytes = 64;  // u32 element, f32 corner[4][3], pad
 inline constexpr uint32_t kNoIndex = 0xFFFFFFFFu;
 inline constexpr uint32_t kMaxElementDepth = 24;  // parametric corners stay exact dyadics
 

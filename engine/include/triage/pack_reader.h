@@ -56,6 +56,11 @@ class PackReader {
   }
   uint32_t object_count() const { return object_count_; }
   const char* object_name(uint32_t i) const { return rad_objects_ + size_t(i) * pack::kNameBytes; }
+  // The default mesh as cooked (default_elements displayed elements, ascending), with the
+  // vertex radiosities the display interpolates: 4 corners each (the 4th unused for
+  // triangles), T-vertices already on their coarse neighbours' edges.
+  const uint32_t* default_mesh_elements() const { return rad_default_; }
+  const glm::vec3* default_mesh_corners() const { return rad_corners_; }
 
   // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
   // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
@@ -83,6 +88,8 @@ class PackReader {
   uint32_t* rad_order_ = nullptr;
   float* rad_keys_ = nullptr;
   char* rad_objects_ = nullptr;
+  uint32_t* rad_default_ = nullptr;
+  glm::vec3* rad_corners_ = nullptr;
   uint32_t object_count_ = 0;
   uint32_t level_count_ = 0;
 };
