@@ -198,6 +198,11 @@ TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
                     " --elements 301 --criterion photometric --radiosity-eps 1e-3");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("radiosity:"), std::string::npos) << "progress and summary are shown";
+  // Deterministic with two threads: the same scene cooks to the same bytes.
+  RunResult again = run("triage-cook " + (d / "box.obj") + " -o " + (d / "box2.pack") +
+                        " --elements 301 --criterion photometric --radiosity-eps 1e-3");
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_EQ(slurp(d.path / "box.pack"), slurp(d.path / "box2.pack"));
   RunResult stats = run("triage-cook --mesh-stats " + (d / "box.pack"));
   ASSERT_EQ(stats.status, 0) << stats.output;
   EXPECT_NE(stats.output.find("room"), std::string::npos) << stats.output;
