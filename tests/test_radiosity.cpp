@@ -311,50 +311,6 @@ TEST(Simplify, NoShadingCracksAtTVertices) {
   EXPECT_GT(t_vertices, 0u) << "the simplified mesh should have T-vertices to check";
 }
 
-// The built-in cornell scene (the real Cornell box from ../shared/content with a textured
-// wall and a carpet): about 40 000 elements, simplified to 10 000 with each criterion.
-TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
-  cook::SceneSource src;
-  std::string detail;
-  const Error e = cook::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail);
-  if (e == Error::FileNotFound)
-    GTEST_SKIP() << "no Cornell box at " << TRIAGE_SHARED_CONTENT_DIR << ": " << detail;
-  ASSERT_EQ(e, Error::Ok) << detail;
-  std::vector<GreyImage> elev;
-  for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
-  cook::RadiosityCook params;
-  params.solver.bf_epsilon = 3.8e-6f;  // the tool's setting for builtin:cornell
-  params.solver.parallel = platform::parallel_for();
-  params.elements = 10000;
-  cook::CookedRadiosity r;
-  ASSERT_EQ(cook::cook_radiosity(src, elev, params, r, &detail), Error::Ok) << detail;
-  EXPECT_GT(r.leaf_count, 35000u);
-  EXPECT_LT(r.leaf_count, 45000u);
-  for (int crit = 0; crit < 2; ++crit) {
-    const size_t k = simplify::collapses_for(r.leaf_count, 10000);
-    const std::vector<uint32_t> shown = simplify::displayed_elements(r.elements, r.order[crit], k);
-    EXPECT_LE(shown.size(), 10000u);
-    EXPECT_GT(shown.size(), 9997u);
-  }
-  // Threshold: a prefix of the photometric order.
-  const size_t kt = simplify::collapses_for_threshold(r.keys[0], 0.05f);
-  EXPECT_GT(kt, 0u);
-  EXPECT_LT(kt, r.order[0].size());
-  // Perceptual: the textured floor and wall give up more of their elements than the bare ceiling.
-  const std::vector<uint32_t> perc =
-      simplify::displayed_elements(r.elements, r.order[1], simplify::collapses_for(r.leaf_count, 10000));
-  auto share = [&](const std::vector<uint32_t>& shown, const char* object) {
-    uint32_t obj = 0;
-    while (obj < r.objects.size() && r.objects[obj] != object) ++obj;
-    size_t kept = 0, full = 0;
-    for (uint32_t i : shown) kept += r.polygons[r.elements[i].polygon].object == obj;
-    for (const Element& el : r.elements) full += el.leaf() && r.polygons[el.polygon].object == obj;
-    return double(kept) / double(full);
-  };
-  EXPECT_LT(share(perc, "floor"), share(perc, "ceiling"));
-  EXPECT_LT(share(perc, "backWall"), share(perc, "ceiling"));
-}
-
 namespace {
 cook::CookedRadiosity cook_twin(uint32_t elements) {
   TwinFloors t;

@@ -8,7 +8,7 @@ function(triage_bench name)
   # Smoke run in ctest (one short repetition) so a broken benchmark is caught; timings from
   # `make bench` only.
   add_test(NAME ${name}.smoke COMMAND ${name} --benchmark_min_time=0.001 --benchmark_repetitions=1)
-  set_tests_properties(${name}.smoke PROPERTIES LABELS bench TIMEOUT 300)
+  set_tests_properties(${name}.smoke PROPERTIES LABELS "bench;slow" TIMEOUT 300)
 endfunction()
 
 triage_bench(bench_perception bench_perception.cpp)
