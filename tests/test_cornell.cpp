@@ -55,4 +55,3 @@ TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
   EXPECT_LT(share(perc, "floor"), share(perc, "ceiling"));
   EXPECT_LT(share(perc, "backWall"), share(perc, "ceiling"));
 }
-

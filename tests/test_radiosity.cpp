@@ -3,9 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <numeric>
 #include <set>
 
+#include "obj_import.h"
 #include "pack_writer.h"
 #include "scene_cook.h"
 #include "triage/content/procedural.h"
@@ -394,4 +397,82 @@ TEST(RadiosityPack, RoundTripAndValidation) {
   const std::vector<uint8_t> bad2_bytes = b2.build();
   MemorySource b2src(bad2_bytes.data(), bad2_bytes.size());
   EXPECT_EQ(br.open(b2src, arena, desc), Error::PackCorrupt);
+}
+
+TEST(RadiosityPack, EveryTruncationAndFlippedByteIsRejected) {
+  // A small lit box: a few dozen elements, every radiosity section present.
+  vec3 rho[6], e[6] = {};
+  std::fill(rho, rho + 6, vec3(0.5f));
+  e[1] = vec3(3.0f);
+  cook::SceneSource src;
+  src.scene = closed_box(rho, e);
+  src.objects = {"box"};
+  cook::RadiosityCook params;
+  params.solver.bf_epsilon = 2e-3f;
+  params.elements = 20;
+  cook::CookedRadiosity r;
+  std::string detail;
+  ASSERT_EQ(cook::cook_radiosity(src, {}, params, r, &detail), Error::Ok) << detail;
+  ASSERT_GT(r.elements.size(), 6u);
+  cook::PackBuilder b;
+  b.set_radiosity(&r);
+  const std::vector<uint8_t> bytes = b.build();
+  std::vector<uint8_t> mem(4 << 20);
+  LinearArena arena(mem.data(), mem.size());
+  const EngineDesc desc = resolve_desc(EngineDesc{}).value;
+  auto open = [&](const std::vector<uint8_t>& v) {
+    MemorySource s(v.data(), v.size());
+    PackReader reader;
+    const Error err = reader.open(s, arena, desc);
+    arena.reset();
+    return err;
+  };
+  ASSERT_EQ(open(bytes), Error::Ok);
+  for (size_t n = 0; n < bytes.size(); n += 7) {
+    std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + long(n));
+    ASSERT_EQ(open(cut), Error::PackTruncated) << "length " << n;
+  }
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    std::vector<uint8_t> bad = bytes;
+    bad[i] ^= 0x10;
+    ASSERT_NE(open(bad), Error::Ok) << "flip at " << i;
+  }
+}
+
+TEST(ObjImport, MalformedFilesGetSpecificErrors) {
+  char tmpl[] = "/tmp/triage-obj-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  auto write = [&](const char* name, const char* text) {
+    FILE* f = std::fopen((dir + "/" + name).c_str(), "w");
+    std::fputs(text, f);
+    std::fclose(f);
+    return dir + "/" + name;
+  };
+  cook::ObjScene scene;
+  std::string detail;
+  EXPECT_EQ(cook::load_obj(dir + "/none.obj", scene, &detail), Error::FileNotFound);
+  EXPECT_EQ(cook::load_obj(write("empty.obj", "# nothing\nv 0 0 0\n"), scene, &detail),
+            Error::InvalidArgument);
+  EXPECT_NE(detail.find("no faces"), std::string::npos) << detail;
+  EXPECT_EQ(cook::load_obj(write("badidx.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), scene, &detail),
+            Error::InvalidArgument);
+  EXPECT_NE(detail.find("vertex index"), std::string::npos) << detail;
+  // A non-planar quad becomes two triangles; a pentagon a fan of three.
+  ASSERT_EQ(
+      cook::load_obj(
+          write("shapes.obj",
+                "v 0 0 0\nv 1 0 0\nv 1 1 0.5\nv 0 1 0\nv 2 0 0\nv 3 0 0\nv 3.5 1 0\nv 2.5 2 0\nv 1.5 1 0\n"
+                "f 1 2 3 4\nf 5 6 7 8 9\n"),
+          scene, &detail),
+      Error::Ok)
+      << detail;
+  EXPECT_EQ(scene.polygons.size(), 5u);
+  for (const InputPolygon& p : scene.polygons) EXPECT_EQ(p.vertex_count, 3u);
+  // A planar convex quad stays a quad.
+  ASSERT_EQ(
+      cook::load_obj(write("quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"), scene, &detail),
+      Error::Ok);
+  ASSERT_EQ(scene.polygons.size(), 1u);
+  EXPECT_EQ(scene.polygons[0].vertex_count, 4u);
+  std::filesystem::remove_all(dir);
 }
