@@ -12,6 +12,7 @@ add_library(triage_engine STATIC
   src/elevation.cpp
   src/radiosity.cpp
   src/simplify.cpp
+  src/camera_path.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

@@ -382,7 +382,7 @@ TEST(EngineCore, InitSizesArenasAndBudgets) {
 TEST(Errors, EveryCodeHasNameAndMessage) {
   EXPECT_STREQ(error_name(Error::PackTruncated), "PackTruncated");
   EXPECT_STREQ(error_name(Error::TexturePoolFull), "TexturePoolFull");
-  for (int i = 0; i <= int(Error::GlError); ++i) {
+  for (int i = 0; i <= int(Error::SceneInvalid); ++i) {
     EXPECT_STRNE(error_name(Error(i)), "UnknownError");
     EXPECT_GT(std::string(error_message(Error(i))).size(), 5u);
   }

@@ -1,10 +1,10 @@
 # The command-line programs. triage_cooklib holds the content tool's logic so that tests
 # can drive it without a process.
-add_library(triage_cooklib STATIC cook/image_import.cpp cook/pack_writer.cpp cook/obj_import.cpp cook/scene_cook.cpp)
+add_library(triage_cooklib STATIC cook/image_import.cpp cook/pack_writer.cpp cook/obj_import.cpp cook/scene_cook.cpp cook/scene_json.cpp)
 target_include_directories(triage_cooklib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cook)
 target_link_libraries(triage_cooklib
   PUBLIC triage::engine triage::platform triage::content
-  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ ${TRIAGE_ZSTD_TARGET})
+  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET})
 triage_warnings(triage_cooklib)
 
 add_executable(triage-cook cook/main.cpp)

@@ -175,6 +175,8 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* spat_sec = nullptr;
   // Optional radiosity group, in the order RADH, RPOL, RELE, RORD, ROBJ.
   const pack::SectionEntry* rad_sec[6] = {};
+  const pack::SectionEntry* path_sec = nullptr;
+  const pack::SectionEntry* key_sec = nullptr;
   struct Known {
     uint32_t kind;
     uint32_t item_bytes;
@@ -192,6 +194,8 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       {pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, &rad_sec[3]},
       {pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, &rad_sec[4]},
       {pack::kSectionRadiosityVertices, pack::kRadiosityVertexBytes, &rad_sec[5]},
+      {pack::kSectionPaths, pack::kPathRecordBytes, &path_sec},
+      {pack::kSectionPathKeys, pack::kPathKeyBytes, &key_sec},
   };
   uint64_t cursor = table_offset + table_bytes;
   for (uint32_t i = 0; i < section_count; ++i) {
@@ -324,8 +328,63 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const int rad_present =
       int(std::count_if(std::begin(rad_sec), std::end(rad_sec), [](auto* x) { return x != nullptr; }));
   if (rad_present != 0 && rad_present != 6) TRIAGE_REFUSE(PackCorrupt);  // all or none
+  if ((path_sec == nullptr) != (key_sec == nullptr)) TRIAGE_REFUSE(PackCorrupt);
+  if (path_sec) {
+    if (Error e = load_paths(arena, path_sec, key_sec); e != Error::Ok) return e;
+  }
   if (rad_present == 6) return load_radiosity(arena, rad_sec);
   return Error::Ok;
+}
+
+Error PackReader::load_paths(LinearArena& arena, const pack::SectionEntry* ps, const pack::SectionEntry* ks) {
+  ByteSource& src = *source_;
+  path_count_ = ps->item_count;
+  const uint32_t nkeys = ks->item_count;
+  if (path_count_ == 0 || nkeys < path_count_) TRIAGE_REFUSE(PackCorrupt);
+  path_names_ = arena.allocate_array<char>(size_t(path_count_) * pack::kNameBytes);
+  path_first_ = arena.allocate_array<uint32_t>(path_count_);
+  path_count_keys_ = arena.allocate_array<uint32_t>(path_count_);
+  path_keys_ = arena.allocate_array<CameraKey>(nkeys);
+  if (!path_names_ || !path_first_ || !path_count_keys_ || !path_keys_) TRIAGE_REFUSE(PackTooLarge);
+  uint32_t next = 0;
+  for (uint32_t i = 0; i < path_count_; ++i) {
+    uint8_t r[pack::kPathRecordBytes];
+    if (src.read(ps->offset + uint64_t(i) * sizeof r, r, sizeof r) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    std::memcpy(path_names_ + size_t(i) * pack::kNameBytes, r, pack::kNameBytes);
+    path_first_[i] = load_u32(r + 40);
+    path_count_keys_[i] = load_u32(r + 44);
+    bool ok = name_ok(path_names_ + size_t(i) * pack::kNameBytes) && path_first_[i] == next &&
+              path_count_keys_[i] >= 1 && path_count_keys_[i] <= nkeys - next;
+    for (uint32_t b = 48; b < pack::kPathRecordBytes; ++b) ok = ok && r[b] == 0;
+    if (!ok) TRIAGE_REFUSE(PackCorrupt);
+    next += path_count_keys_[i];
+  }
+  if (next != nkeys) TRIAGE_REFUSE(PackCorrupt);
+  for (uint32_t i = 0; i < path_count_; ++i) {
+    for (uint32_t k = 0; k < path_count_keys_[i]; ++k) {
+      uint8_t r[pack::kPathKeyBytes];
+      const uint32_t at = path_first_[i] + k;
+      if (src.read(ks->offset + uint64_t(at) * sizeof r, r, sizeof r) != Error::Ok)
+        TRIAGE_REFUSE(PackTruncated);
+      CameraKey& key = path_keys_[at];
+      key.t = load_f32(r);
+      for (int c = 0; c < 3; ++c) {
+        key.position[c] = load_f32(r + 4 + 4 * c);
+        key.look_at[c] = load_f32(r + 16 + 4 * c);
+      }
+      bool ok = std::isfinite(key.t) && key.t >= 0 && load_u32(r + 28) == 0 &&
+                (k == 0 || key.t > path_keys_[at - 1].t);
+      for (int c = 0; c < 3; ++c) ok = ok && std::isfinite(key.position[c]) && std::isfinite(key.look_at[c]);
+      if (!ok) TRIAGE_REFUSE(PackCorrupt);
+    }
+  }
+  return Error::Ok;
+}
+
+int32_t PackReader::find_path(const char* name) const {
+  for (uint32_t i = 0; i < path_count_; ++i)
+    if (std::strncmp(path_name(i), name, pack::kNameBytes) == 0) return int32_t(i);
+  return -1;
 }
 
 Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* const* sec) {

@@ -12,6 +12,7 @@
 #include "image_import.h"
 #include "pack_writer.h"
 #include "scene_cook.h"
+#include "scene_json.h"
 #include "triage/content/procedural.h"
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
@@ -36,7 +37,8 @@ void print_help() {
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
       "              [--radiosity-eps E] [--content-dir DIR]\n"
-      "      SCENE is builtin:cornell or an .obj file: light it with hierarchical radiosity,\n"
+      "      SCENE is builtin:cornell, a scene .json (docs/scene-format.md) or an .obj file:\n"
+      "      light it with hierarchical radiosity,\n"
       "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
       "      by default (any N can be chosen at load time)\n"
       "  triage-cook --mesh-stats PACK\n"
@@ -72,13 +74,40 @@ struct ProgressState {
   uint64_t t0;
 };
 
-int cook_scene(const std::string& obj_path, const std::string& content_dir, cook::RadiosityCook rad,
-               const std::string& out) {
+bool ends_with(const std::string& s, const char* suffix) {
+  const size_t n = std::strlen(suffix);
+  return s.size() > n && s.compare(s.size() - n, n, suffix) == 0;
+}
+
+// What the command line set explicitly wins over the scene file's "radiosity" block.
+struct Overrides {
+  bool epsilon = false, elements = false, criterion = false;
+};
+
+int cook_scene(const std::string& scene_path, const std::string& content_dir, cook::RadiosityCook rad,
+               const std::string& out, Overrides given) {
   cook::SceneSource src;
+  std::vector<cook::CameraPathDesc> paths;
   std::string detail;
-  const std::string what = obj_path.empty() ? "builtin:cornell" : obj_path;
-  Error e = obj_path.empty() ? cook::build_cornell(content_dir, src, &detail)
-                             : cook::build_obj(obj_path, src, &detail);
+  const std::string what = scene_path.empty() ? "builtin:cornell" : scene_path;
+  Error e = Error::Ok;
+  if (scene_path.empty()) {
+    e = cook::build_cornell(content_dir, src, &detail);
+  } else if (ends_with(scene_path, ".json")) {
+    cook::SceneDoc doc;
+    std::vector<std::string> warnings;
+    e = cook::load_scene(scene_path, doc, &detail, &warnings);
+    for (const std::string& w : warnings) std::fprintf(stderr, "%s: warning: %s\n", kTool, w.c_str());
+    if (e == Error::Ok) {
+      src = std::move(doc.source);
+      paths = std::move(doc.paths);
+      if (!given.epsilon) rad.solver.bf_epsilon = doc.radiosity.solver.bf_epsilon;
+      if (!given.elements) rad.elements = doc.radiosity.elements;
+      if (!given.criterion) rad.criterion = doc.radiosity.criterion;
+    }
+  } else {
+    e = cook::build_obj(scene_path, src, &detail);
+  }
   if (e != Error::Ok) return cli::fail(kTool, what, e, detail);
   std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(),
                src.scene.polygons.size(), src.objects.size(), src.textures.size());
@@ -118,6 +147,13 @@ int cook_scene(const std::string& obj_path, const std::string& content_dir, cook
   std::fprintf(stderr, "simplification: %s order, %u elements by default (of %zu), %.3f s\n",
                kCriterionName[uint32_t(r.criterion)], r.default_elements, r.leaf_count, r.simplify_seconds);
   builder.set_radiosity(&r);
+  for (const cook::CameraPathDesc& p : paths) {
+    std::vector<CameraKey> keys;
+    for (const cook::PathKey& k : p.keys) keys.push_back(CameraKey{k.t, k.position, k.look_at});
+    if (Error pe = builder.add_path(p.name, keys); pe != Error::Ok)
+      return cli::fail(kTool, what, pe, "path '" + p.name + "'");
+  }
+  if (!paths.empty()) std::fprintf(stderr, "camera paths: %zu\n", paths.size());
   if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
   std::fprintf(stderr, "wrote %s\n", out.c_str());
   return 0;
@@ -196,6 +232,7 @@ int main(int argc, char** argv) {
   std::string content_dir = default_content_dir();
   cook::RadiosityCook rad;
   bool eps_given = false;
+  Overrides given;
   uint64_t size = 512;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -227,6 +264,7 @@ int main(int argc, char** argv) {
         return cli::usage_error(
             kTool, "--elements must be an integer in 1.." + std::to_string(EngineLimits::kMaxElements));
       rad.elements = uint32_t(n);
+      given.elements = true;
     } else if (a == "--radiosity-eps") {
       const char* v = value("--radiosity-eps");
       char* end = nullptr;
@@ -234,8 +272,9 @@ int main(int argc, char** argv) {
       if (!end || *end || !(e > 0) || e > 1)
         return cli::usage_error(kTool, "--radiosity-eps must be a number in (0, 1]");
       rad.solver.bf_epsilon = float(e);
-      eps_given = true;
+      eps_given = given.epsilon = true;
     } else if (a == "--criterion") {
+      given.criterion = true;
       const std::string c = value("--criterion");
       if (c == "perceptual") {
         rad.criterion = cook::SimplifyCriterion::Perceptual;
@@ -250,7 +289,7 @@ int main(int argc, char** argv) {
       } else {
         return cli::usage_error(kTool, "--criterion must be perceptual, photometric or threshold:T");
       }
-    } else if (a.size() > 4 && a.compare(a.size() - 4, 4, ".obj") == 0) {
+    } else if (ends_with(a, ".obj") || ends_with(a, ".json")) {
       obj_path = a;
     } else if (a == "--info") {
       info_path = value("--info");
@@ -279,7 +318,7 @@ int main(int argc, char** argv) {
   if (builtin == "cornell" || !obj_path.empty()) {
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
     if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
-    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out);
+    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given);
   }
 
   cook::PackBuilder builder;

@@ -67,6 +67,16 @@ Error PackBuilder::add_texture(CookedTexture texture) {
   return Error::Ok;
 }
 
+Error PackBuilder::add_path(const std::string& name, const std::vector<CameraKey>& keys) {
+  if (name.empty() || name.size() >= pack::kNameBytes || keys.empty()) return Error::InvalidArgument;
+  for (const auto& p : paths_)
+    if (p.first == name) return Error::InvalidArgument;
+  for (size_t k = 1; k < keys.size(); ++k)
+    if (!(keys[k].t > keys[k - 1].t)) return Error::InvalidArgument;
+  paths_.emplace_back(name, keys);
+  return Error::Ok;
+}
+
 namespace {
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
 
@@ -207,6 +217,32 @@ std::vector<uint8_t> PackBuilder::build() const {
       ++rvtx.item_count;
     }
     for (const SectionOut* x : {&radh, &rpol, &rele, &rord, &robj, &rvtx}) sections.push_back(x);
+  }
+  SectionOut path{pack::kSectionPaths, pack::kPathRecordBytes, 0, {}};
+  SectionOut pkey{pack::kSectionPathKeys, pack::kPathKeyBytes, 0, {}};
+  if (!paths_.empty()) {
+    uint32_t first = 0;
+    for (const auto& [name, keys] : paths_) {
+      uint8_t r[pack::kPathRecordBytes] = {};
+      std::copy(name.begin(), name.end(), r);
+      store_u32(r + 40, first);
+      store_u32(r + 44, uint32_t(keys.size()));
+      path.data.insert(path.data.end(), r, r + sizeof r);
+      ++path.item_count;
+      for (const CameraKey& k : keys) {
+        uint8_t kr[pack::kPathKeyBytes] = {};
+        store_f32(kr, k.t);
+        for (int c = 0; c < 3; ++c) {
+          store_f32(kr + 4 + 4 * c, k.position[c]);
+          store_f32(kr + 16 + 4 * c, k.look_at[c]);
+        }
+        pkey.data.insert(pkey.data.end(), kr, kr + sizeof kr);
+        ++pkey.item_count;
+      }
+      first += uint32_t(keys.size());
+    }
+    sections.push_back(&path);
+    sections.push_back(&pkey);
   }
   sections.push_back(&mip);
   const uint32_t count = uint32_t(sections.size());

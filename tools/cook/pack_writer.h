@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "triage/camera_path.h"
 #include "triage/elevation.h"
 #include "triage/error.h"
 #include "triage/image.h"
@@ -46,6 +47,9 @@ class PackBuilder {
  public:
   // The radiosity mesh and its collapse orders (optional; at most one per pack).
   void set_radiosity(const CookedRadiosity* radiosity) { radiosity_ = radiosity; }
+  // A named camera path; InvalidArgument for a bad or duplicate name, no keys, or times
+  // that do not increase.
+  Error add_path(const std::string& name, const std::vector<CameraKey>& keys);
   // InvalidArgument when the name is already taken.
   Error add_texture(CookedTexture texture);
   size_t texture_count() const { return textures_.size(); }
@@ -57,6 +61,7 @@ class PackBuilder {
  private:
   std::vector<CookedTexture> textures_;
   const CookedRadiosity* radiosity_ = nullptr;
+  std::vector<std::pair<std::string, std::vector<CameraKey>>> paths_;
 };
 
 }  // namespace triage::cook

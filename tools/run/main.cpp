@@ -25,16 +25,19 @@ void print_help() {
   std::printf(
       "usage: triage-run --pack P --out DIR [--width W] [--height H] [--texture-pool-mib M]\n"
       "                  [--view contact|mesh] [--elements N] [--criterion photometric|perceptual]\n"
-      "                  [--max-elements N] [--edges] [--image NAME.png]\n"
+      "                  [--max-elements N] [--edges] [--image NAME.png] [--path NAME] [--time T]\n"
       "  renders the pack headless (EGL, no window) and writes DIR/<image> and DIR/summary.json;\n"
       "  prints the GL renderer. --view mesh (the default for a pack with a radiosity mesh)\n"
       "  draws the radiosity mesh at N elements (default: the pack's), capped by the element\n"
-      "  budget --max-elements; --view contact (the default otherwise) draws every texture.\n");
+      "  budget --max-elements, from the pose of camera path NAME at time T (default: the pack's\n"
+      "  first path at 0 s; a pack without paths is framed from +z); --view contact (the default\n"
+      "  otherwise) draws every texture.\n");
 }
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string pack_path, out_dir, view, image;
+  std::string pack_path, out_dir, view, image, path_name;
+  float path_time = 0.0f;
   uint64_t width = 1024, height = 768, pool_mib = 0, elements = 0, max_elements = 0;
   int criterion = -1;
   bool edges = false;
@@ -79,6 +82,14 @@ int main(int argc, char** argv) {
       if (c != "photometric" && c != "perceptual")
         return cli::usage_error(kTool, "--criterion must be photometric or perceptual");
       criterion = c == "perceptual" ? 1 : 0;
+    } else if (a == "--path") {
+      path_name = value();
+    } else if (a == "--time") {
+      char* end = nullptr;
+      const char* v = value();
+      path_time = std::strtof(v, &end);
+      if (!end || *end || !(path_time >= 0) || path_time > 1e6f)
+        return cli::usage_error(kTool, "--time must be seconds >= 0");
     } else if (a == "--edges") {
       edges = true;
     } else if (a == "--image") {
@@ -128,6 +139,15 @@ int main(int argc, char** argv) {
     mo.elements = uint32_t(elements);
     mo.criterion = criterion;
     mo.edges = edges;
+    if (!path_name.empty() || pack.path_count() > 0) {
+      const int32_t p = path_name.empty() ? 0 : pack.find_path(path_name.c_str());
+      if (p < 0)
+        return cli::fail(kTool, pack_path, Error::InvalidArgument,
+                         "no camera path named '" + path_name + "'");
+      mo.use_camera = true;
+      mo.camera = evaluate_path(pack.path_keys(uint32_t(p)), pack.path_key_count(uint32_t(p)),
+                                pack.path_keys(uint32_t(p))[0].t + path_time);
+    }
     if (Error e = run::render_mesh_view(engine, pack, mo, meshr, &detail); e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     rgba = &meshr.rgba;

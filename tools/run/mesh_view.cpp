@@ -168,8 +168,12 @@ Error render_mesh_view(EngineCore& engine, PackReader& pack, const MeshViewOptio
   const float fov = glm::radians(40.0f), aspect = float(opt.width) / float(opt.height);
   const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(fov * 0.5f) + 0.5f * ext.z;
   const glm::vec3 eye = centre + glm::vec3(0, 0, dist * 1.02f);
-  const glm::mat4 mvp =
-      glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) * glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
+  const float scene_size = glm::length(ext);
+  const glm::mat4 mvp = opt.use_camera ? glm::perspective(glm::radians(opt.fov_y_deg), aspect,
+                                                          0.001f * scene_size, 2.0f * scene_size) *
+                                             opt.camera.view()
+                                       : glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) *
+                                             glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
 
   GLuint vao = 0, vbo = 0;
   GL_CHECK(glGenVertexArrays(1, &vao));

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "triage/camera_path.h"
 #include "triage/engine_core.h"
 #include "triage/error.h"
 #include "triage/pack_reader.h"
@@ -15,9 +16,12 @@ namespace triage::run {
 
 struct MeshViewOptions {
   int width = 640, height = 480;
-  uint32_t elements = 0;  // 0 = the pack's default count
-  int criterion = -1;     // -1 = the pack's, 0 photometric, 1 perceptual
-  bool edges = false;     // draw element outlines (to see the mesh)
+  uint32_t elements = 0;    // 0 = the pack's default count
+  int criterion = -1;       // -1 = the pack's, 0 photometric, 1 perceptual
+  bool edges = false;       // draw element outlines (to see the mesh)
+  bool use_camera = false;  // view from `camera` (a path pose) instead of framing the scene
+  CameraPose camera{};
+  float fov_y_deg = 60.0f;  // with use_camera
 };
 
 struct MeshViewResult {

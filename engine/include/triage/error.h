@@ -37,7 +37,8 @@ namespace triage {
   X(DecompressFailed, "compressed pack data could not be decompressed")                  \
   X(GlNoDisplay, "no EGL display could be opened")                                       \
   X(GlNoContext, "no OpenGL ES 3 context could be created")                              \
-  X(GlError, "an OpenGL ES call reported an error")
+  X(GlError, "an OpenGL ES call reported an error")                                      \
+  X(SceneInvalid, "the scene description is malformed")
 
 enum class Error : uint16_t {
 #define TRIAGE_ERROR_ENUM(name, msg) name,

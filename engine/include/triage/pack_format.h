@@ -44,6 +44,9 @@ enum SectionKind : uint32_t {
   kSectionRadiosityOrder = fourcc('R', 'O', 'R', 'D'),     // collapse orders (node, key)
   kSectionRadiosityObjects = fourcc('R', 'O', 'B', 'J'),   // object names
   kSectionRadiosityVertices = fourcc('R', 'V', 'T', 'X'),  // default mesh: element + corner radiosity
+  // Optional, both or none: named camera paths.
+  kSectionPaths = fourcc('P', 'A', 'T', 'H'),     // PathRecord[]
+  kSectionPathKeys = fourcc('P', 'K', 'E', 'Y'),  // keys of all paths, path by path
 };
 
 enum TextureFormat : uint32_t {
@@ -60,6 +63,8 @@ inline constexpr uint32_t kRadiosityOrderBytes = 8;
 inline constexpr uint32_t kRadiosityObjectBytes = kNameBytes;
 inline constexpr uint32_t kRadiosityVertexBytes = 64;  // u32 element, f32 corner[4][3], pad
 inline constexpr uint32_t kNoIndex = 0xFFFFFFFFu;
+inline constexpr uint32_t kPathRecordBytes = 64;  // name[40], u32 first_key, u32 key_count, 16 B zero
+inline constexpr uint32_t kPathKeyBytes = 32;     // f32 t, f32 position[3], f32 look_at[3], 4 B zero
 inline constexpr uint32_t kMaxElementDepth = 24;  // parametric corners stay exact dyadics
 
 struct RadiosityHeader {

@@ -9,6 +9,7 @@
 
 #include "triage/arena.h"
 #include "triage/byte_source.h"
+#include "triage/camera_path.h"
 #include "triage/engine_desc.h"
 #include "triage/error.h"
 #include "triage/pack_format.h"
@@ -62,6 +63,13 @@ class PackReader {
   const uint32_t* default_mesh_elements() const { return rad_default_; }
   const glm::vec3* default_mesh_corners() const { return rad_corners_; }
 
+  // Camera paths (optional): names and keys, validated (times strictly increasing).
+  uint32_t path_count() const { return path_count_; }
+  const char* path_name(uint32_t i) const { return path_names_ + size_t(i) * pack::kNameBytes; }
+  const CameraKey* path_keys(uint32_t i) const { return path_keys_ + path_first_[i]; }
+  uint32_t path_key_count(uint32_t i) const { return path_count_keys_[i]; }
+  int32_t find_path(const char* name) const;
+
   // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
   // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
   [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst, size_t dst_bytes,
@@ -70,6 +78,7 @@ class PackReader {
  private:
   Error validate_and_load(LinearArena& arena, const EngineDesc& desc);
   Error load_radiosity(LinearArena& arena, const pack::SectionEntry* const* sec);
+  Error load_paths(LinearArena& arena, const pack::SectionEntry* paths, const pack::SectionEntry* keys);
 
   ByteSource* source_ = nullptr;
   ZSTD_DCtx_s* dctx_ = nullptr;
@@ -89,6 +98,11 @@ class PackReader {
   float* rad_keys_ = nullptr;
   char* rad_objects_ = nullptr;
   uint32_t* rad_default_ = nullptr;
+  uint32_t path_count_ = 0;
+  char* path_names_ = nullptr;
+  uint32_t* path_first_ = nullptr;
+  uint32_t* path_count_keys_ = nullptr;
+  CameraKey* path_keys_ = nullptr;
   glm::vec3* rad_corners_ = nullptr;
   uint32_t object_count_ = 0;
   uint32_t level_count_ = 0;
