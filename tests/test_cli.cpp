@@ -233,3 +233,27 @@ TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
   RunResult crit = run("triage-cook " + (d / "box.obj") + " -o " + (d / "x.pack") + " --criterion fancy");
   EXPECT_EQ(crit.status, 2) << crit.output;
 }
+
+TEST(CookCli, JsonSceneCooksWithItsPathAndRendersFromIt) {
+  TempDir d;
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  RunResult r = run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3");
+  ASSERT_EQ(r.status, 0) << r.output;
+  RunResult info = run("triage-cook --info " + (d / "room.pack"));
+  EXPECT_NE(info.output.find("path walk"), std::string::npos) << info.output;
+  RunResult view = run("triage-run --pack " + (d / "room.pack") + " --out " + (d / "v") +
+                       " --width 96 --height 72 --path walk --time 4");
+  ASSERT_EQ(view.status, 0) << view.output;
+  EXPECT_TRUE(fs::exists(d.path / "v" / "mesh.png"));
+  RunResult nopath =
+      run("triage-run --pack " + (d / "room.pack") + " --out " + (d / "v") + " --path nowhere");
+  EXPECT_EQ(nopath.status, 1);
+  EXPECT_NE(nopath.output.find("no camera path named 'nowhere'"), std::string::npos) << nopath.output;
+  // A malformed scene: the error names the file and the field, exit 1.
+  std::ofstream(d.path / "bad.json") << R"({"materials": {"m": {"rd": 2}}, "objects": []})";
+  RunResult bad = run("triage-cook " + (d / "bad.json") + " -o " + (d / "bad.pack"));
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.output.find("SceneInvalid"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("materials.m.rd"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(d.path / "bad.pack"));
+}

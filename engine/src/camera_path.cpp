@@ -16,10 +16,11 @@ glm::vec3 tangent(const CameraKey* k, uint32_t n, uint32_t i, bool look) {
   return (c - a) / (k[i + 1].t - k[i - 1].t);
 }
 
-glm::vec3 hermite(const glm::vec3& p0, const glm::vec3& m0, const glm::vec3& p1, const glm::vec3& m1, float dt,
-                  float s) {
+glm::vec3 hermite(const glm::vec3& p0, const glm::vec3& m0, const glm::vec3& p1, const glm::vec3& m1,
+                  float dt, float s) {
   const float s2 = s * s, s3 = s2 * s;
-  return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * dt * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * dt * m1;
+  return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * dt * m0 + (-2 * s3 + 3 * s2) * p1 +
+         (s3 - s2) * dt * m1;
 }
 }  // namespace
 
@@ -39,8 +40,10 @@ CameraPose evaluate_path(const CameraKey* keys, uint32_t n, float t) {
     const CameraKey& b = keys[i + 1];
     const float dt = b.t - a.t;
     const float s = dt > 0 ? (t - a.t) / dt : 0.0f;
-    pose.position = hermite(a.position, tangent(keys, n, i, false), b.position, tangent(keys, n, i + 1, false), dt, s);
-    pose.look_at = hermite(a.look_at, tangent(keys, n, i, true), b.look_at, tangent(keys, n, i + 1, true), dt, s);
+    pose.position =
+        hermite(a.position, tangent(keys, n, i, false), b.position, tangent(keys, n, i + 1, false), dt, s);
+    pose.look_at =
+        hermite(a.look_at, tangent(keys, n, i, true), b.look_at, tangent(keys, n, i + 1, true), dt, s);
   }
   glm::vec3 dir = pose.look_at - pose.position;
   if (glm::length(dir) < 1e-6f) dir = glm::vec3(0, 0, -1);

@@ -221,6 +221,12 @@ int info(const std::string& path) {
   std::printf("total: %llu B resident with full chains, %llu B stored (%.2fx)\n",
               static_cast<unsigned long long>(raw_total), static_cast<unsigned long long>(stored_total),
               stored_total ? double(raw_total) / double(stored_total) : 0.0);
+  for (uint32_t p = 0; p < reader.path_count(); ++p)
+    std::printf("path %s: %u keys, %.2f s\n", reader.path_name(p), reader.path_key_count(p),
+                double(path_duration(reader.path_keys(p), reader.path_key_count(p))));
+  if (reader.has_radiosity())
+    std::printf("radiosity mesh: %u polygons, %u elements (see --mesh-stats)\n",
+                reader.radiosity_header().polygon_count, reader.radiosity_header().element_count);
   return 0;
 }
 

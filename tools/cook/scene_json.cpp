@@ -2,8 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "image_import.h"
@@ -51,17 +51,20 @@ bool number(const json& j, const std::string& field, float& out, Ctx& c) {
 
 template <int N>
 bool vec(const json& j, const std::string& field, glm::vec<N, float>& out, Ctx& c) {
-  if (!j.is_array() || j.size() != size_t(N)) return c.fail(field, "must be an array of " + std::to_string(N) + " numbers");
+  if (!j.is_array() || j.size() != size_t(N))
+    return c.fail(field, "must be an array of " + std::to_string(N) + " numbers");
   for (int i = 0; i < N; ++i)
     if (!number(j[size_t(i)], field + "[" + std::to_string(i) + "]", out[i], c)) return false;
   return true;
 }
 
-bool optional_number(const json& obj, const char* key, const std::string& where, float& out, float lo, float hi, Ctx& c) {
+bool optional_number(const json& obj, const char* key, const std::string& where, float& out, float lo,
+                     float hi, Ctx& c) {
   if (!obj.contains(key)) return true;
   const std::string field = where + "." + key;
   if (!number(obj[key], field, out, c)) return false;
-  if (out < lo || out > hi) return c.fail(field, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  if (out < lo || out > hi)
+    return c.fail(field, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   return true;
 }
 
@@ -69,7 +72,8 @@ bool unsigned_int(const json& j, const std::string& field, uint64_t lo, uint64_t
   if (!j.is_number_integer()) return c.fail(field, "must be an integer");
   if (j.get<int64_t>() < 0) return c.fail(field, "must not be negative");
   out = j.get<uint64_t>();
-  if (out < lo || out > hi) return c.fail(field, "must be in " + std::to_string(lo) + ".." + std::to_string(hi));
+  if (out < lo || out > hi)
+    return c.fail(field, "must be in " + std::to_string(lo) + ".." + std::to_string(hi));
   return true;
 }
 
@@ -91,13 +95,15 @@ struct Builder {
     const vec3 geo = radiosity::polygon_normal(poly);
     doc.source.scene.polygons.push_back(poly);
     doc.polygon_material.push_back(material);
-    for (uint32_t k = 0; k < 4; ++k) doc.vertex_normals.push_back(n && k < count ? glm::normalize(n[k]) : geo);
+    for (uint32_t k = 0; k < 4; ++k)
+      doc.vertex_normals.push_back(n && k < count ? glm::normalize(n[k]) : geo);
   }
   // A quad: kept as one polygon when planar and convex, else two triangles.
   void quad(const vec3* p, const vec2* uv, const vec3* n, uint32_t object, uint32_t material) {
     const vec3 nn = glm::cross(p[1] - p[0], p[2] - p[0]);
     const float len = glm::length(nn);
-    const bool planar = len > 0 && std::fabs(glm::dot(p[3] - p[0], nn / len)) < 1e-4f * glm::length(p[2] - p[0]);
+    const bool planar =
+        len > 0 && std::fabs(glm::dot(p[3] - p[0], nn / len)) < 1e-4f * glm::length(p[2] - p[0]);
     if (planar) {
       add(p, uv, n, 4, object, material);
       return;
@@ -125,7 +131,8 @@ bool parse_polygons(const json& j, const std::string& where, uint32_t object, ui
     if (!pj.contains("p")) return c.fail(at + ".p", "missing (3 or 4 corners)");
     const json& pp = pj["p"];
     if (!pp.is_array() || (pp.size() != 3 && pp.size() != 4))
-      return c.fail(at + ".p", "must list 3 or 4 corners, got " + (pp.is_array() ? std::to_string(pp.size()) : "no array"));
+      return c.fail(at + ".p", "must list 3 or 4 corners, got " +
+                                   (pp.is_array() ? std::to_string(pp.size()) : "no array"));
     const uint32_t n = uint32_t(pp.size());
     vec3 p[4];
     vec2 uv[4] = {};
@@ -133,16 +140,19 @@ bool parse_polygons(const json& j, const std::string& where, uint32_t object, ui
     for (uint32_t k = 0; k < n; ++k)
       if (!vec<3>(pp[k], at + ".p[" + std::to_string(k) + "]", p[k], c)) return false;
     if (pj.contains("uv")) {
-      if (!pj["uv"].is_array() || pj["uv"].size() != n) return c.fail(at + ".uv", "must have one [u, v] per corner");
+      if (!pj["uv"].is_array() || pj["uv"].size() != n)
+        return c.fail(at + ".uv", "must have one [u, v] per corner");
       for (uint32_t k = 0; k < n; ++k)
         if (!vec<2>(pj["uv"][k], at + ".uv[" + std::to_string(k) + "]", uv[k], c)) return false;
     }
     const bool has_n = pj.contains("n");
     if (has_n) {
-      if (!pj["n"].is_array() || pj["n"].size() != n) return c.fail(at + ".n", "must have one normal per corner");
+      if (!pj["n"].is_array() || pj["n"].size() != n)
+        return c.fail(at + ".n", "must have one normal per corner");
       for (uint32_t k = 0; k < n; ++k) {
         if (!vec<3>(pj["n"][k], at + ".n[" + std::to_string(k) + "]", nn[k], c)) return false;
-        if (glm::length(nn[k]) < 1e-6f) return c.fail(at + ".n[" + std::to_string(k) + "]", "must not be zero");
+        if (glm::length(nn[k]) < 1e-6f)
+          return c.fail(at + ".n[" + std::to_string(k) + "]", "must not be zero");
       }
     }
     if (n == 4) {
@@ -172,7 +182,8 @@ bool parse_box(const json& j, const std::string& where, uint32_t object, uint32_
   // Six faces, counter-clockwise seen from outside (reversed when the box is a room).
   const vec3 v[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z}, {lo.x, hi.y, lo.z},
                      {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z}, {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
-  const int faces[6][4] = {{4, 5, 6, 7}, {1, 0, 3, 2}, {5, 1, 2, 6}, {0, 4, 7, 3}, {7, 6, 2, 3}, {0, 1, 5, 4}};
+  const int faces[6][4] = {{4, 5, 6, 7}, {1, 0, 3, 2}, {5, 1, 2, 6},
+                           {0, 4, 7, 3}, {7, 6, 2, 3}, {0, 1, 5, 4}};
   for (const auto& f : faces) {
     vec3 p[4];
     vec2 uv[4];
@@ -185,7 +196,8 @@ bool parse_box(const json& j, const std::string& where, uint32_t object, uint32_
   return true;
 }
 
-bool parse_revolution(const json& j, const std::string& where, uint32_t object, uint32_t material, Builder& b) {
+bool parse_revolution(const json& j, const std::string& where, uint32_t object, uint32_t material,
+                      Builder& b) {
   Ctx& c = b.c;
   if (!j.is_object()) return c.fail(where, "must be an object with \"profile\" and \"segments\"");
   check_fields(j, {"profile", "segments", "base"}, where, c);
@@ -199,7 +211,8 @@ bool parse_revolution(const json& j, const std::string& where, uint32_t object, 
   std::vector<vec2> prof(j["profile"].size());
   for (size_t i = 0; i < prof.size(); ++i) {
     if (!vec<2>(j["profile"][i], where + ".profile[" + std::to_string(i) + "]", prof[i], c)) return false;
-    if (prof[i].x < 0) return c.fail(where + ".profile[" + std::to_string(i) + "]", "radius must not be negative");
+    if (prof[i].x < 0)
+      return c.fail(where + ".profile[" + std::to_string(i) + "]", "radius must not be negative");
   }
   // Smooth normals from the profile's tangent (interpolated across each ring).
   std::vector<vec2> pn(prof.size());
@@ -211,12 +224,18 @@ bool parse_revolution(const json& j, const std::string& where, uint32_t object, 
   for (uint64_t s = 0; s < segments; ++s) {
     const float a0 = kTwoPi * float(s) / float(segments), a1 = kTwoPi * float(s + 1) / float(segments);
     for (size_t i = 0; i + 1 < prof.size(); ++i) {
-      auto at = [&](size_t k, float a) { return base + vec3(prof[k].x * std::cos(a), prof[k].y, -prof[k].x * std::sin(a)); };
-      auto nat = [&](size_t k, float a) { return vec3(pn[k].x * std::cos(a), pn[k].y, -pn[k].x * std::sin(a)); };
+      auto at = [&](size_t k, float a) {
+        return base + vec3(prof[k].x * std::cos(a), prof[k].y, -prof[k].x * std::sin(a));
+      };
+      auto nat = [&](size_t k, float a) {
+        return vec3(pn[k].x * std::cos(a), pn[k].y, -pn[k].x * std::sin(a));
+      };
       const vec3 p[4] = {at(i, a0), at(i, a1), at(i + 1, a1), at(i + 1, a0)};
       const vec3 n[4] = {nat(i, a0), nat(i, a1), nat(i + 1, a1), nat(i + 1, a0)};
-      const vec2 uv[4] = {{float(s) / float(segments), prof[i].y}, {float(s + 1) / float(segments), prof[i].y},
-                          {float(s + 1) / float(segments), prof[i + 1].y}, {float(s) / float(segments), prof[i + 1].y}};
+      const vec2 uv[4] = {{float(s) / float(segments), prof[i].y},
+                          {float(s + 1) / float(segments), prof[i].y},
+                          {float(s + 1) / float(segments), prof[i + 1].y},
+                          {float(s) / float(segments), prof[i + 1].y}};
       if (prof[i + 1].x == 0) {  // apex: a triangle
         b.add(p, uv, n, 3, object, material);
       } else if (prof[i].x == 0) {
@@ -244,13 +263,15 @@ bool parse_mesh(const json& j, const std::string& where, uint32_t object, uint32
   for (size_t i = 0; i < nv; ++i)
     if (!vec<3>(j["positions"][i], where + ".positions[" + std::to_string(i) + "]", pos[i], c)) return false;
   if (j.contains("normals")) {
-    if (!j["normals"].is_array() || j["normals"].size() != nv) return c.fail(where + ".normals", "must have one normal per position");
+    if (!j["normals"].is_array() || j["normals"].size() != nv)
+      return c.fail(where + ".normals", "must have one normal per position");
     nor.resize(nv);
     for (size_t i = 0; i < nv; ++i)
       if (!vec<3>(j["normals"][i], where + ".normals[" + std::to_string(i) + "]", nor[i], c)) return false;
   }
   if (j.contains("uvs")) {
-    if (!j["uvs"].is_array() || j["uvs"].size() != nv) return c.fail(where + ".uvs", "must have one [u, v] per position");
+    if (!j["uvs"].is_array() || j["uvs"].size() != nv)
+      return c.fail(where + ".uvs", "must have one [u, v] per position");
     for (size_t i = 0; i < nv; ++i)
       if (!vec<2>(j["uvs"][i], where + ".uvs[" + std::to_string(i) + "]", uvs[i], c)) return false;
   }
@@ -295,7 +316,8 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     return bad();
   }
   out = SceneDoc{};
-  check_fields(root, {"scene", "textures", "materials", "objects", "paths", "budgets", "radiosity"}, "(top level)", c);
+  check_fields(root, {"scene", "textures", "materials", "objects", "paths", "budgets", "radiosity"},
+               "(top level)", c);
   if (root.contains("scene")) {
     if (!root["scene"].is_string()) {
       c.fail("scene", "must be a string");
@@ -337,13 +359,15 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
         }
         const auto kind = content::texture_kind_from_name(t["procedural"].get<std::string>());
         if (!kind) {
-          c.fail(at + ".procedural", "unknown kind '" + t["procedural"].get<std::string>() +
-                                         "' (tiles, marble, wood_tiles, plain_wood, wallpaper, carpet, brick, fabric, painting)");
+          c.fail(at + ".procedural",
+                 "unknown kind '" + t["procedural"].get<std::string>() +
+                     "' (tiles, marble, wood_tiles, plain_wood, wallpaper, carpet, brick, fabric, painting)");
           return bad();
         }
         uint64_t size = 512, seed = 1;
         if (t.contains("size") && !unsigned_int(t["size"], at + ".size", 1, 16384, size, c)) return bad();
-        if (t.contains("seed") && !unsigned_int(t["seed"], at + ".seed", 0, UINT32_MAX, seed, c)) return bad();
+        if (t.contains("seed") && !unsigned_int(t["seed"], at + ".seed", 0, UINT32_MAX, seed, c))
+          return bad();
         tex.image = content::make_texture(*kind, uint32_t(size), seed);
       } else {
         if (!t["file"].is_string()) {
@@ -385,7 +409,8 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     }
     if (m.contains("color")) {
       if (!vec<3>(m["color"], at + ".color", mat.color, c)) return bad();
-      if (glm::any(glm::lessThan(mat.color, vec3(0.0f))) || glm::any(glm::greaterThan(mat.color, vec3(1.0f)))) {
+      if (glm::any(glm::lessThan(mat.color, vec3(0.0f))) ||
+          glm::any(glm::greaterThan(mat.color, vec3(1.0f)))) {
         c.fail(at + ".color", "components must be in [0, 1]");
         return bad();
       }
@@ -426,7 +451,8 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     check_fields(o, {"name", "material", "polygons", "box", "revolution", "mesh"}, at, c);
     std::string name = "object" + std::to_string(i);
     if (o.contains("name")) {
-      if (!o["name"].is_string() || o["name"].get<std::string>().empty() || o["name"].get<std::string>().size() > 39) {
+      if (!o["name"].is_string() || o["name"].get<std::string>().empty() ||
+          o["name"].get<std::string>().size() > 39) {
         c.fail(at + ".name", "must be a string of 1..39 bytes");
         return bad();
       }
@@ -436,8 +462,10 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       c.fail(at + ".name", "'" + name + "' is already used by another object");
       return bad();
     }
-    if (!o.contains("material") || !o["material"].is_string() || !material_index.count(o["material"].get<std::string>())) {
-      c.fail(at + ".material", o.contains("material") ? "unknown material " + o["material"].dump() : "missing");
+    if (!o.contains("material") || !o["material"].is_string() ||
+        !material_index.count(o["material"].get<std::string>())) {
+      c.fail(at + ".material",
+             o.contains("material") ? "unknown material " + o["material"].dump() : "missing");
       return bad();
     }
     const uint32_t mat = uint32_t(material_index[o["material"].get<std::string>()]);
@@ -501,7 +529,8 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
         }
         check_fields(kj, {"t", "position", "look_at"}, kat, c);
         PathKey key;
-        if (!number(kj["t"], kat + ".t", key.t, c) || !vec<3>(kj["position"], kat + ".position", key.position, c) ||
+        if (!number(kj["t"], kat + ".t", key.t, c) ||
+            !vec<3>(kj["position"], kat + ".position", key.position, c) ||
             !vec<3>(kj["look_at"], kat + ".look_at", key.look_at, c))
           return bad();
         if (!path.keys.empty() && !(key.t > path.keys.back().t)) {
@@ -528,23 +557,29 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       c.fail("budgets", "must be an object");
       return bad();
     }
-    check_fields(bj, {"texture_pool_mib", "upload_mib_per_frame", "envmap_slots", "max_elements"}, "budgets", c);
+    check_fields(bj, {"texture_pool_mib", "upload_mib_per_frame", "envmap_slots", "max_elements"}, "budgets",
+                 c);
     uint64_t v = 0;
     if (bj.contains("texture_pool_mib")) {
-      if (!unsigned_int(bj["texture_pool_mib"], "budgets.texture_pool_mib", 1, EngineLimits::kMaxTexturePoolBytes >> 20, v, c)) return bad();
+      if (!unsigned_int(bj["texture_pool_mib"], "budgets.texture_pool_mib", 1,
+                        EngineLimits::kMaxTexturePoolBytes >> 20, v, c))
+        return bad();
       out.budgets.texture_pool_mib = v;
     }
     if (bj.contains("upload_mib_per_frame")) {
-      if (!unsigned_int(bj["upload_mib_per_frame"], "budgets.upload_mib_per_frame", 1, EngineLimits::kMaxUploadBytesPerFrame >> 20, v, c))
+      if (!unsigned_int(bj["upload_mib_per_frame"], "budgets.upload_mib_per_frame", 1,
+                        EngineLimits::kMaxUploadBytesPerFrame >> 20, v, c))
         return bad();
       out.budgets.upload_mib_per_frame = v;
     }
     if (bj.contains("envmap_slots")) {
-      if (!unsigned_int(bj["envmap_slots"], "budgets.envmap_slots", 0, EngineLimits::kMaxEnvmapSlots, v, c)) return bad();
+      if (!unsigned_int(bj["envmap_slots"], "budgets.envmap_slots", 0, EngineLimits::kMaxEnvmapSlots, v, c))
+        return bad();
       out.budgets.envmap_slots = uint32_t(v);
     }
     if (bj.contains("max_elements")) {
-      if (!unsigned_int(bj["max_elements"], "budgets.max_elements", 1, EngineLimits::kMaxElements, v, c)) return bad();
+      if (!unsigned_int(bj["max_elements"], "budgets.max_elements", 1, EngineLimits::kMaxElements, v, c))
+        return bad();
       out.budgets.max_elements = uint32_t(v);
     }
   }
@@ -556,10 +591,12 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       return bad();
     }
     check_fields(rj, {"epsilon", "elements", "criterion"}, "radiosity", c);
-    if (!optional_number(rj, "epsilon", "radiosity", out.radiosity.solver.bf_epsilon, 1e-9f, 1.0f, c)) return bad();
+    if (!optional_number(rj, "epsilon", "radiosity", out.radiosity.solver.bf_epsilon, 1e-9f, 1.0f, c))
+      return bad();
     uint64_t n = 0;
     if (rj.contains("elements")) {
-      if (!unsigned_int(rj["elements"], "radiosity.elements", 1, EngineLimits::kMaxElements, n, c)) return bad();
+      if (!unsigned_int(rj["elements"], "radiosity.elements", 1, EngineLimits::kMaxElements, n, c))
+        return bad();
       out.radiosity.elements = uint32_t(n);
     }
     if (rj.contains("criterion")) {
@@ -577,7 +614,8 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
   return Error::Ok;
 }
 
-Error load_scene(const std::string& path, SceneDoc& out, std::string* detail, std::vector<std::string>* warnings) {
+Error load_scene(const std::string& path, SceneDoc& out, std::string* detail,
+                 std::vector<std::string>* warnings) {
   std::vector<uint8_t> bytes;
   if (Error e = platform::read_file(path, bytes); e != Error::Ok) {
     if (detail) *detail = path;

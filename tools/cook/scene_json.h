@@ -54,6 +54,7 @@ struct SceneDoc {
 Error parse_scene(const std::string& text, const std::string& file, SceneDoc& out, std::string* detail,
                   std::vector<std::string>* warnings = nullptr);
 // Reads and parses a scene file: FileNotFound / FileReadFailed, then as parse_scene.
-Error load_scene(const std::string& path, SceneDoc& out, std::string* detail, std::vector<std::string>* warnings = nullptr);
+Error load_scene(const std::string& path, SceneDoc& out, std::string* detail,
+                 std::vector<std::string>* warnings = nullptr);
 
 }  // namespace triage::cook

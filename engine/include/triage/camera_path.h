@@ -12,7 +12,7 @@
 namespace triage {
 
 struct CameraKey {
-  float t = 0;                  // seconds of path time, strictly increasing
+  float t = 0;  // seconds of path time, strictly increasing
   glm::vec3 position{0.0f};
   glm::vec3 look_at{0.0f, 0.0f, -1.0f};
 };
@@ -21,11 +21,13 @@ struct CameraPose {
   glm::vec3 position{0.0f};
   glm::vec3 look_at{0.0f, 0.0f, -1.0f};
   glm::quat orientation{1.0f, 0.0f, 0.0f, 0.0f};  // camera to world; the camera looks down -Z
-  glm::mat4 view() const;                          // world to camera
+  glm::mat4 view() const;                         // world to camera
 };
 
 // Pose at time t (clamped to the path's span). count >= 1.
 CameraPose evaluate_path(const CameraKey* keys, uint32_t count, float t);
-inline float path_duration(const CameraKey* keys, uint32_t count) { return count ? keys[count - 1].t - keys[0].t : 0.0f; }
+inline float path_duration(const CameraKey* keys, uint32_t count) {
+  return count ? keys[count - 1].t - keys[0].t : 0.0f;
+}
 
 }  // namespace triage
