@@ -13,6 +13,7 @@ add_library(triage_engine STATIC
   src/radiosity.cpp
   src/simplify.cpp
   src/camera_path.cpp
+  src/culling.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

@@ -19,10 +19,12 @@ const std::string kExample = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/e
 
 // A minimal valid scene; tests break one thing at a time.
 std::string scene(const std::string& materials, const std::string& objects, const std::string& extra = "") {
-  return "{\"materials\": " + materials + ", \"objects\": " + objects + (extra.empty() ? "" : ", " + extra) + "}";
+  return "{\"materials\": " + materials + ", \"objects\": " + objects + (extra.empty() ? "" : ", " + extra) +
+         "}";
 }
 const std::string kMat = R"({"m": {"color": [0.5, 0.5, 0.5]}})";
-const std::string kQuad = R"([{"name": "q", "material": "m", "polygons": [{"p": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]}]}])";
+const std::string kQuad =
+    R"([{"name": "q", "material": "m", "polygons": [{"p": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]}]}])";
 }  // namespace
 
 TEST(SceneFormat, TheDocumentedExampleParses) {
@@ -55,7 +57,8 @@ TEST(SceneFormat, TheDocumentedExampleParses) {
   ASSERT_EQ(doc.vertex_normals.size(), doc.source.scene.polygons.size() * 4);
   // Materials: rd + rs, emission, reflectance = rd × colour × texture mean.
   // (Object members are kept in name order, so materials are looked up by name.)
-  const auto it = std::find_if(doc.materials.begin(), doc.materials.end(), [](const auto& m) { return m.name == "wood"; });
+  const auto it = std::find_if(doc.materials.begin(), doc.materials.end(),
+                               [](const auto& m) { return m.name == "wood"; });
   ASSERT_NE(it, doc.materials.end());
   const auto& wood = *it;
   EXPECT_FLOAT_EQ(wood.rd, 0.7f);
@@ -94,17 +97,22 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
       {scene(R"({"m": {"rd": 1.5}})", kQuad), "materials.m.rd: must be in"},
       {scene(R"({"m": {"rd": 0.8, "rs": 0.5}})", kQuad), "materials.m: rd + rs must not exceed 1"},
       {scene(kMat, kQuad, R"("textures": {"t": {"size": 64}})"), "textures.t: needs exactly one of"},
-      {scene(kMat, kQuad, R"("textures": {"t": {"procedural": "velvet"}})"), "textures.t.procedural: unknown kind 'velvet'"},
+      {scene(kMat, kQuad, R"("textures": {"t": {"procedural": "velvet"}})"),
+       "textures.t.procedural: unknown kind 'velvet'"},
       {scene(kMat, R"([{"material": "m", "polygons": [{"p": [[0,0,0],[1,0,0],[1,1,0],[0,1,0],[0,2,0]]}]}])"),
        "objects[0].polygons[0].p: must list 3 or 4 corners, got 5"},
       {scene(kMat, R"([{"material": "m", "polygons": [{"p": [[0,0,0],[1,0,"x"],[1,1,0]]}]}])"),
        "objects[0].polygons[0].p[1][2]: must be a number"},
       {scene(kMat, kQuad, R"("paths": {"walk": []})"), "paths.walk: must be a non-empty array"},
-      {scene(kMat, kQuad,
-             R"("paths": {"walk": [{"t": 1, "position": [0,0,1], "look_at": [0,0,0]}, {"t": 1, "position": [0,0,2], "look_at": [0,0,0]}]})"),
+      {scene(
+           kMat, kQuad,
+           R"("paths": {"walk": [{"t": 1, "position": [0,0,1], "look_at": [0,0,0]}, {"t": 1, "position": [0,0,2], "look_at": [0,0,0]}]})"),
        "paths.walk[1].t: times must increase"},
-      {scene(kMat, kQuad, R"("budgets": {"texture_pool_mib": -4})"), "budgets.texture_pool_mib: must not be negative"},
-      {scene(kMat, R"([{"material": "m", "mesh": {"positions": [[0,0,0],[1,0,0],[0,1,0]], "triangles": [[0,1,7]]}}])"),
+      {scene(kMat, kQuad, R"("budgets": {"texture_pool_mib": -4})"),
+       "budgets.texture_pool_mib: must not be negative"},
+      {scene(
+           kMat,
+           R"([{"material": "m", "mesh": {"positions": [[0,0,0],[1,0,0],[0,1,0]], "triangles": [[0,1,7]]}}])"),
        "objects[0].mesh.triangles[0][2]: must be in 0..2"},
       {scene(kMat, R"([{"material": "m", "revolution": {"profile": [[1,0],[0,1]], "segments": 2}}])"),
        "objects[0].revolution.segments: must be in 3..1024"},
@@ -121,7 +129,8 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
     std::string detail;
     EXPECT_EQ(cook::parse_scene(c.text, "bad.json", doc, &detail), Error::SceneInvalid) << c.text;
     EXPECT_EQ(detail.rfind("bad.json: ", 0), 0u) << "names the file: " << detail;
-    EXPECT_NE(detail.find(c.expect), std::string::npos) << "want '" << c.expect << "', got '" << detail << "'";
+    EXPECT_NE(detail.find(c.expect), std::string::npos)
+        << "want '" << c.expect << "', got '" << detail << "'";
     messages.insert(detail);
   }
   EXPECT_EQ(messages.size(), cases.size()) << "every case has its own message";
@@ -130,8 +139,8 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
 TEST(SceneFormat, MissingTextureFileNamesFileAndField) {
   cook::SceneDoc doc;
   std::string detail;
-  const Error e = cook::parse_scene(scene(kMat, kQuad, R"("textures": {"t": {"file": "no-such.png"}})"), "/tmp/s.json",
-                                    doc, &detail);
+  const Error e = cook::parse_scene(scene(kMat, kQuad, R"("textures": {"t": {"file": "no-such.png"}})"),
+                                    "/tmp/s.json", doc, &detail);
   EXPECT_EQ(e, Error::FileNotFound);
   EXPECT_NE(detail.find("/tmp/s.json: textures.t.file"), std::string::npos) << detail;
 }
@@ -140,7 +149,8 @@ TEST(SceneFormat, UnknownFieldsAreWarnedNotFatal) {
   cook::SceneDoc doc;
   std::string detail;
   std::vector<std::string> warnings;
-  const std::string text = R"({"materials": {"m": {"colour": [1,1,1]}}, "objects": )" + kQuad + R"(, "lights": 3})";
+  const std::string text =
+      R"({"materials": {"m": {"colour": [1,1,1]}}, "objects": )" + kQuad + R"(, "lights": 3})";
   ASSERT_EQ(cook::parse_scene(text, "w.json", doc, &detail, &warnings), Error::Ok) << detail;
   ASSERT_EQ(warnings.size(), 2u);
   const std::string all = warnings[0] + "\n" + warnings[1];
@@ -149,7 +159,9 @@ TEST(SceneFormat, UnknownFieldsAreWarnedNotFatal) {
 }
 
 namespace {
-const CameraKey kKeys[] = {{0.0f, {0, 1, 5}, {0, 1, 0}}, {2.0f, {3, 1, 3}, {0, 0.5f, 0}}, {5.0f, {3, 2, -1}, {1, 1, 0}},
+const CameraKey kKeys[] = {{0.0f, {0, 1, 5}, {0, 1, 0}},
+                           {2.0f, {3, 1, 3}, {0, 0.5f, 0}},
+                           {5.0f, {3, 2, -1}, {1, 1, 0}},
                            {6.0f, {0, 1.5f, -3}, {0, 1, 0}}};
 }
 
@@ -167,7 +179,9 @@ TEST(CameraPath, PassesThroughKeysAndClamps) {
 
 TEST(CameraPath, SmoothAcrossKeysAndEasesAtTheEnds) {
   const float h = 1e-3f;
-  auto vel = [&](float t) { return (evaluate_path(kKeys, 4, t + h).position - evaluate_path(kKeys, 4, t - h).position) / (2 * h); };
+  auto vel = [&](float t) {
+    return (evaluate_path(kKeys, 4, t + h).position - evaluate_path(kKeys, 4, t - h).position) / (2 * h);
+  };
   for (float t : {2.0f, 5.0f}) {
     // One-sided velocities just before and after the key agree (C1).
     const vec3 before = (evaluate_path(kKeys, 4, t).position - evaluate_path(kKeys, 4, t - h).position) / h;
@@ -178,7 +192,9 @@ TEST(CameraPath, SmoothAcrossKeysAndEasesAtTheEnds) {
   EXPECT_NEAR(glm::length(vel(6.0f - h)), 0.0f, 0.05f) << "stops at rest";
   // No jumps anywhere.
   for (float t = 0; t < 6.0f; t += 0.01f)
-    ASSERT_LT(glm::distance(evaluate_path(kKeys, 4, t).position, evaluate_path(kKeys, 4, t + 0.01f).position), 0.1f) << t;
+    ASSERT_LT(glm::distance(evaluate_path(kKeys, 4, t).position, evaluate_path(kKeys, 4, t + 0.01f).position),
+              0.1f)
+        << t;
 }
 
 TEST(CameraPath, OrientationLooksAtTheTarget) {

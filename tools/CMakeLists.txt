@@ -12,6 +12,6 @@ target_link_libraries(triage-cook PRIVATE triage_cooklib)
 target_compile_definitions(triage-cook PRIVATE TRIAGE_DEFAULT_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
 triage_warnings(triage-cook)
 
-add_executable(triage-run run/main.cpp run/contact_sheet.cpp run/mesh_view.cpp run/stream.cpp)
+add_executable(triage-run run/main.cpp run/contact_sheet.cpp run/scene_gpu.cpp run/stream.cpp)
 target_link_libraries(triage-run PRIVATE triage::engine triage::platform nlohmann_json::nlohmann_json)
 triage_warnings(triage-run)

@@ -1,0 +1,245 @@
+#include "scene_gpu.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "stream.h"
+#include "triage/platform/gl.h"
+#include "triage/simplify.h"
+
+namespace triage::run {
+
+namespace {
+
+const char* kVertex = R"(#version 300 es
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec2 a_uv;
+layout(location = 2) in vec3 a_light;   // exposure x radiosity, per vertex (Gouraud)
+layout(location = 3) in vec3 a_bary;
+uniform mat4 u_mvp;
+out vec2 v_uv;
+out vec3 v_light;
+out vec3 v_bary;
+void main() { v_uv = a_uv; v_light = a_light; v_bary = a_bary; gl_Position = u_mvp * vec4(a_pos, 1.0); }
+)";
+
+// The sRGB frame buffer encodes (and clamps) as the display model says.
+const char* kFragment = R"(#version 300 es
+precision highp float;
+uniform sampler2D u_tex;
+uniform vec3 u_inv_mean;
+uniform int u_textured;
+uniform int u_edges;
+in vec2 v_uv;
+in vec3 v_light;
+in vec3 v_bary;
+out vec4 o_color;
+void main() {
+  vec3 t = u_textured == 1 ? texture(u_tex, v_uv).rgb * u_inv_mean : vec3(1.0);
+  vec3 c = v_light * t;
+  if (u_edges == 1 && min(v_bary.x, v_bary.y) < 0.03) c = mix(c, vec3(0.0), 0.85);
+  o_color = vec4(c, 1.0);
+}
+)";
+
+struct Vertex {
+  float pos[3], uv[2], light[3], bary[3];
+};
+
+glm::vec2 uv_at(const radiosity::InputPolygon& p, glm::vec2 st) {
+  if (p.vertex_count == 3) return p.uv[0] + st.x * (p.uv[1] - p.uv[0]) + st.y * (p.uv[2] - p.uv[0]);
+  return (1 - st.x) * (1 - st.y) * p.uv[0] + st.x * (1 - st.y) * p.uv[1] + st.x * st.y * p.uv[2] +
+         (1 - st.x) * st.y * p.uv[3];
+}
+
+}  // namespace
+
+SceneGpu::~SceneGpu() { release(); }
+
+void SceneGpu::release() {
+  for (GLuint t : textures_)
+    if (t) glDeleteTextures(1, &t);
+  textures_.clear();
+  if (vbo_) glDeleteBuffers(1, &vbo_);
+  if (vao_) glDeleteVertexArrays(1, &vao_);
+  if (program_) glDeleteProgram(program_);
+  vbo_ = vao_ = program_ = 0;
+  if (engine_) {
+    engine_->texture_pool().give(pool_taken_);
+    engine_->elements().give(elements_taken_);
+  }
+  pool_taken_ = elements_taken_ = 0;
+  engine_ = nullptr;
+}
+
+Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail) {
+  release();
+  engine_ = &engine;
+  if (!pack.has_radiosity()) {
+    if (detail) *detail = "the pack has no radiosity mesh";
+    return Error::InvalidArgument;
+  }
+  const pack::RadiosityHeader& h = pack.radiosity_header();
+  const std::vector<radiosity::Element> els(pack.radiosity_elements(), pack.radiosity_elements() + h.element_count);
+  const std::vector<radiosity::InputPolygon> polys(pack.radiosity_polygons(),
+                                                   pack.radiosity_polygons() + h.polygon_count);
+  const uint32_t crit = criterion >= 0 ? uint32_t(criterion) : (h.criterion == 1 ? 1u : 0u);
+  // The element budget is a hard cap on what is loaded.
+  uint32_t n = elements ? std::min(elements, h.leaf_count) : h.default_elements;
+  n = uint32_t(std::min<uint64_t>(n, engine.elements().remaining()));
+  simplify::DisplayedMesh mesh;
+  const uint32_t default_crit = h.criterion == 1 ? 1u : 0u;
+  if (n == h.default_elements && crit == default_crit) {  // cooked with its vertex radiosities
+    mesh.elements.assign(pack.default_mesh_elements(), pack.default_mesh_elements() + n);
+    mesh.corner_radiosity.assign(pack.default_mesh_corners(), pack.default_mesh_corners() + size_t(n) * 4);
+  } else {
+    const std::vector<uint32_t> order(pack.collapse_order(crit), pack.collapse_order(crit) + h.internal_count);
+    mesh = simplify::vertex_radiosity(els, polys, simplify::displayed_elements(els, order, simplify::collapses_for(h.leaf_count, n)));
+  }
+  if (Error e = engine.elements().take(mesh.elements.size()); e != Error::Ok) return e;
+  elements_taken_ = mesh.elements.size();
+  elements_shown_ = uint32_t(mesh.elements.size());
+  elements_full_ = h.leaf_count;
+
+  // Vertices sorted by object, then texture: one range per (object, texture).
+  const uint32_t nobj = std::max(1u, pack.object_count());
+  const uint32_t nt = pack.texture_count();
+  std::vector<std::vector<std::vector<Vertex>>> buckets(nobj, std::vector<std::vector<Vertex>>(nt + 1));
+  object_boxes_.assign(nobj, Aabb{});
+  bounds_ = Aabb{};
+  for (size_t i = 0; i < mesh.elements.size(); ++i) {
+    const radiosity::Element& e = els[mesh.elements[i]];
+    const radiosity::InputPolygon& p = polys[e.polygon];
+    const uint32_t obj = std::min(p.object, nobj - 1);
+    std::vector<Vertex>& g = buckets[obj][p.texture == pack::kNoIndex ? nt : p.texture];
+    Vertex corner[4] = {};
+    for (uint32_t c = 0; c < p.vertex_count; ++c) {
+      const glm::vec3 pos = radiosity::polygon_point(p, e.st[c]);
+      const glm::vec2 uv = uv_at(p, e.st[c]);
+      const glm::vec3 light = h.exposure * mesh.corner_radiosity[i * 4 + c];
+      corner[c] = Vertex{{pos.x, pos.y, pos.z}, {uv.x, uv.y}, {light.x, light.y, light.z}, {0, 0, 0}};
+      object_boxes_[obj].add(pos);
+      bounds_.add(pos);
+    }
+    auto tri = [&](int a, int b, int c) {
+      Vertex v[3] = {corner[a], corner[b], corner[c]};
+      v[0].bary[0] = 1;  // outline only along the element's own edges, not a quad's diagonal
+      v[1].bary[1] = 1;
+      v[2].bary[2] = 1;
+      if (p.vertex_count == 4) v[0].bary[1] = v[2].bary[1] = 1;
+      g.insert(g.end(), v, v + 3);
+    };
+    tri(0, 1, 2);
+    if (p.vertex_count == 4) tri(0, 2, 3);
+  }
+  std::vector<Vertex> all;
+  object_ranges_.assign(nobj, {});
+  for (uint32_t o = 0; o < nobj; ++o)
+    for (uint32_t t = 0; t <= nt; ++t) {
+      const std::vector<Vertex>& g = buckets[o][t];
+      if (g.empty()) continue;
+      object_ranges_[o].push_back(Range{t == nt ? pack::kNoIndex : t, uint32_t(all.size()), uint32_t(g.size())});
+      all.insert(all.end(), g.begin(), g.end());
+    }
+  for (Aabb& b : object_boxes_)
+    if (b.empty()) b.add(glm::vec3(0.0f));
+  bvh_nodes_.resize(ObjectBvh::node_capacity(nobj));
+  bvh_order_.resize(nobj);
+  visible_.resize(nobj);
+  bvh_.build(object_boxes_.data(), nobj, bvh_nodes_.data(), bvh_order_.data());
+
+  // Textures used by the mesh, fully resident under the pool budget.
+  textures_.assign(nt, 0);
+  inv_mean_.assign(nt, glm::vec3(1.0f));
+  for (uint32_t t = 0; t < nt; ++t) {
+    bool used = false;
+    for (uint32_t o = 0; o < nobj && !used; ++o) used = !buckets[o][t].empty();
+    if (!used) continue;
+    const uint64_t bytes = pack.subpyramid_bytes(t, 0);
+    if (Error e = engine.texture_pool().take(bytes); e != Error::Ok) {
+      if (detail) *detail = std::string(pack.texture(t).name) + " needs " + std::to_string(bytes) + " B";
+      return e;
+    }
+    pool_taken_ += bytes;
+    if (Error e = stream_texture(pack, t, 0, engine.persistent_arena(), &textures_[t]); e != Error::Ok) return e;
+    const float* m = pack.level(t, 0).mean_linear;
+    inv_mean_[t] = glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
+  }
+
+  std::string log;
+  program_ = platform::build_program(kVertex, kFragment, &log);
+  if (!program_) {
+    if (detail) *detail = log;
+    return Error::GlError;
+  }
+  u_mvp_ = glGetUniformLocation(program_, "u_mvp");
+  u_tex_ = glGetUniformLocation(program_, "u_tex");
+  u_inv_mean_ = glGetUniformLocation(program_, "u_inv_mean");
+  u_textured_ = glGetUniformLocation(program_, "u_textured");
+  u_edges_ = glGetUniformLocation(program_, "u_edges");
+  GL_CHECK(glGenVertexArrays(1, &vao_));
+  GL_CHECK(glBindVertexArray(vao_));
+  GL_CHECK(glGenBuffers(1, &vbo_));
+  GL_CHECK(glBindBuffer(GL_ARRAY_BUFFER, vbo_));
+  GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(all.size() * sizeof(Vertex)), all.data(), GL_STATIC_DRAW));
+  for (GLuint a = 0; a < 4; ++a) GL_CHECK(glEnableVertexAttribArray(a));
+  GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, pos))));
+  GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, uv))));
+  GL_CHECK(glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, light))));
+  GL_CHECK(glVertexAttribPointer(3, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, bary))));
+  if (!platform::gl_check_error("SceneGpu::load", __FILE__, __LINE__)) return Error::GlError;
+  return Error::Ok;
+}
+
+SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges) {
+  SceneStats st;
+  GL_CHECK(glEnable(GL_DEPTH_TEST));
+  GL_CHECK(glClearColor(0, 0, 0, 1));
+  GL_CHECK(glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT));
+  GL_CHECK(glUseProgram(program_));
+  GL_CHECK(glBindVertexArray(vao_));
+  GL_CHECK(glUniformMatrix4fv(u_mvp_, 1, GL_FALSE, glm::value_ptr(vp)));
+  GL_CHECK(glUniform1i(u_tex_, 0));
+  GL_CHECK(glUniform1i(u_edges_, edges ? 1 : 0));
+  GL_CHECK(glActiveTexture(GL_TEXTURE0));
+  const uint32_t nobj = uint32_t(object_ranges_.size());
+  uint32_t count = nobj;
+  if (culling) {
+    count = bvh_.query(Frustum::from_matrix(vp), visible_.data());
+  } else {
+    for (uint32_t o = 0; o < nobj; ++o) visible_[o] = o;
+  }
+  for (uint32_t k = 0; k < count; ++k) {
+    for (const Range& r : object_ranges_[visible_[k]]) {
+      const bool textured = r.texture != pack::kNoIndex;
+      GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
+      if (textured) {
+        GL_CHECK(glBindTexture(GL_TEXTURE_2D, textures_[r.texture]));
+        GL_CHECK(glUniform3fv(u_inv_mean_, 1, glm::value_ptr(inv_mean_[r.texture])));
+      }
+      GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
+      st.triangles += r.count / 3;
+    }
+  }
+  st.objects_drawn = count;
+  st.objects_culled = nobj - count;
+  return st;
+}
+
+glm::mat4 framing_view_projection(const Aabb& b, float aspect) {
+  const glm::vec3 centre = 0.5f * (b.lo + b.hi), ext = b.hi - b.lo;
+  const float fov = glm::radians(40.0f);
+  const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(fov * 0.5f) + 0.5f * ext.z;
+  const glm::vec3 eye = centre + glm::vec3(0, 0, dist * 1.02f);
+  return glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) * glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
+}
+
+glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& b, float aspect) {
+  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
+  return glm::perspective(glm::radians(60.0f), aspect, 0.001f * size, 2.0f * size) * pose.view();
+}
+
+}  // namespace triage::run
