@@ -257,3 +257,39 @@ TEST(CookCli, JsonSceneCooksWithItsPathAndRendersFromIt) {
   EXPECT_NE(bad.output.find("materials.m.rd"), std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(d.path / "bad.pack"));
 }
+
+TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
+  TempDir d;
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  const std::string base =
+      "triage-run --pack " + (d / "room.pack") + " --path walk --fps 2 --frames --width 96 --height 72";
+  RunResult on = run(base + " --out " + (d / "on"));
+  ASSERT_EQ(on.status, 0) << on.output;
+  RunResult off = run(base + " --no-culling --out " + (d / "off"));
+  ASSERT_EQ(off.status, 0) << off.output;
+  // 8 s of path at 2 frames per second: frames 0..16.
+  std::istringstream csv(slurp(d.path / "on" / "frames.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled");
+  int rows = 0, culled_frames = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    culled_frames += line.substr(line.rfind(',') + 1) != "0";
+  }
+  EXPECT_EQ(rows, 17);
+  EXPECT_GT(culled_frames, 0) << "the walk looks away from some objects";
+  const std::string summary = slurp(d.path / "on" / "summary.json");
+  for (const char* key : {"\"pack\"", "\"path\": \"walk\"", "\"frames\": 17", "\"frame_ms_median\"",
+                          "\"frame_ms_p95\"", "\"renderer\""}) {
+    EXPECT_NE(summary.find(key), std::string::npos) << key << " in " << summary;
+  }
+  // Culling never changes the image: every frame is byte-identical with culling off.
+  for (int f = 0; f < 17; ++f) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%05d.png", f);
+    ASSERT_TRUE(fs::exists(d.path / "on" / "frames" / name)) << name;
+    EXPECT_EQ(slurp(d.path / "on" / "frames" / name), slurp(d.path / "off" / "frames" / name)) << name;
+  }
+}

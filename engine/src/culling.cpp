@@ -30,6 +30,7 @@ bool Frustum::intersects(const Aabb& b) const {
 }
 
 void ObjectBvh::build(const Aabb* boxes, uint32_t n, BvhNode* nodes, uint32_t* order) {
+  boxes_ = boxes;
   nodes_ = nodes;
   order_ = order;
   n_ = n;
@@ -77,7 +78,9 @@ uint32_t ObjectBvh::query(const Frustum& f, uint32_t* out, uint32_t* tested) con
     ++visits;
     if (!f.intersects(node.box)) continue;
     if (node.count) {
-      for (uint32_t i = node.first; i < node.first + node.count; ++i) out[visible++] = order_[i];
+      // A leaf holds one or two objects: each is tested on its own box.
+      for (uint32_t i = node.first; i < node.first + node.count; ++i)
+        if (node.count == 1 || f.intersects(boxes_[order_[i]])) out[visible++] = order_[i];
     } else {
       TRIAGE_ASSERT(sp + 2 <= 64, "BVH deeper than the query stack");
       stack[sp++] = node.first;

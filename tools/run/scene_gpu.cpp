@@ -75,7 +75,8 @@ void SceneGpu::release() {
   engine_ = nullptr;
 }
 
-Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail) {
+Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion,
+                     std::string* detail) {
   release();
   engine_ = &engine;
   if (!pack.has_radiosity()) {
@@ -83,7 +84,8 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
     return Error::InvalidArgument;
   }
   const pack::RadiosityHeader& h = pack.radiosity_header();
-  const std::vector<radiosity::Element> els(pack.radiosity_elements(), pack.radiosity_elements() + h.element_count);
+  const std::vector<radiosity::Element> els(pack.radiosity_elements(),
+                                            pack.radiosity_elements() + h.element_count);
   const std::vector<radiosity::InputPolygon> polys(pack.radiosity_polygons(),
                                                    pack.radiosity_polygons() + h.polygon_count);
   const uint32_t crit = criterion >= 0 ? uint32_t(criterion) : (h.criterion == 1 ? 1u : 0u);
@@ -96,8 +98,10 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
     mesh.elements.assign(pack.default_mesh_elements(), pack.default_mesh_elements() + n);
     mesh.corner_radiosity.assign(pack.default_mesh_corners(), pack.default_mesh_corners() + size_t(n) * 4);
   } else {
-    const std::vector<uint32_t> order(pack.collapse_order(crit), pack.collapse_order(crit) + h.internal_count);
-    mesh = simplify::vertex_radiosity(els, polys, simplify::displayed_elements(els, order, simplify::collapses_for(h.leaf_count, n)));
+    const std::vector<uint32_t> order(pack.collapse_order(crit),
+                                      pack.collapse_order(crit) + h.internal_count);
+    mesh = simplify::vertex_radiosity(
+        els, polys, simplify::displayed_elements(els, order, simplify::collapses_for(h.leaf_count, n)));
   }
   if (Error e = engine.elements().take(mesh.elements.size()); e != Error::Ok) return e;
   elements_taken_ = mesh.elements.size();
@@ -141,7 +145,8 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
     for (uint32_t t = 0; t <= nt; ++t) {
       const std::vector<Vertex>& g = buckets[o][t];
       if (g.empty()) continue;
-      object_ranges_[o].push_back(Range{t == nt ? pack::kNoIndex : t, uint32_t(all.size()), uint32_t(g.size())});
+      object_ranges_[o].push_back(
+          Range{t == nt ? pack::kNoIndex : t, uint32_t(all.size()), uint32_t(g.size())});
       all.insert(all.end(), g.begin(), g.end());
     }
   for (Aabb& b : object_boxes_)
@@ -164,9 +169,11 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
       return e;
     }
     pool_taken_ += bytes;
-    if (Error e = stream_texture(pack, t, 0, engine.persistent_arena(), &textures_[t]); e != Error::Ok) return e;
+    if (Error e = stream_texture(pack, t, 0, engine.persistent_arena(), &textures_[t]); e != Error::Ok)
+      return e;
     const float* m = pack.level(t, 0).mean_linear;
-    inv_mean_[t] = glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
+    inv_mean_[t] =
+        glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
   }
 
   std::string log;
@@ -184,12 +191,17 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   GL_CHECK(glBindVertexArray(vao_));
   GL_CHECK(glGenBuffers(1, &vbo_));
   GL_CHECK(glBindBuffer(GL_ARRAY_BUFFER, vbo_));
-  GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(all.size() * sizeof(Vertex)), all.data(), GL_STATIC_DRAW));
+  GL_CHECK(
+      glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(all.size() * sizeof(Vertex)), all.data(), GL_STATIC_DRAW));
   for (GLuint a = 0; a < 4; ++a) GL_CHECK(glEnableVertexAttribArray(a));
-  GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, pos))));
-  GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, uv))));
-  GL_CHECK(glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, light))));
-  GL_CHECK(glVertexAttribPointer(3, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<void*>(offsetof(Vertex, bary))));
+  GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                 reinterpret_cast<void*>(offsetof(Vertex, pos))));
+  GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                 reinterpret_cast<void*>(offsetof(Vertex, uv))));
+  GL_CHECK(glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                 reinterpret_cast<void*>(offsetof(Vertex, light))));
+  GL_CHECK(glVertexAttribPointer(3, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                 reinterpret_cast<void*>(offsetof(Vertex, bary))));
   if (!platform::gl_check_error("SceneGpu::load", __FILE__, __LINE__)) return Error::GlError;
   return Error::Ok;
 }
@@ -234,7 +246,8 @@ glm::mat4 framing_view_projection(const Aabb& b, float aspect) {
   const float fov = glm::radians(40.0f);
   const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(fov * 0.5f) + 0.5f * ext.z;
   const glm::vec3 eye = centre + glm::vec3(0, 0, dist * 1.02f);
-  return glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) * glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
+  return glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) *
+         glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
 }
 
 glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& b, float aspect) {

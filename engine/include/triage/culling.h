@@ -42,7 +42,8 @@ class ObjectBvh {
  public:
   // Nodes needed for `objects` boxes: at most 2 n - 1.
   static uint32_t node_capacity(uint32_t objects) { return objects ? 2 * objects - 1 : 1; }
-  // `nodes` holds node_capacity(n), `order` n entries; both owned by the caller.
+  // `nodes` holds node_capacity(n), `order` n entries; `boxes`, `nodes` and `order` are owned
+  // by the caller and must outlive the BVH.
   void build(const Aabb* boxes, uint32_t n, BvhNode* nodes, uint32_t* order);
   // Writes visible object indices to `out` (capacity n); returns how many. `tested` (optional)
   // receives the number of nodes visited.
@@ -51,6 +52,7 @@ class ObjectBvh {
 
  private:
   uint32_t build_node(const Aabb* boxes, uint32_t first, uint32_t count);
+  const Aabb* boxes_ = nullptr;
   BvhNode* nodes_ = nullptr;
   uint32_t* order_ = nullptr;
   uint32_t n_ = 0, used_ = 0;
