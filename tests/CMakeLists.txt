@@ -11,7 +11,7 @@ function(triage_test name)
   # One label per program; the full-size Cornell run is labelled `slow` (the sanitizer
   # preset excludes it). gtest_discover_tests cannot pass a list here.
   set(label ${name})
-  if(name STREQUAL "test_cornell")
+  if(name STREQUAL "test_cornell" OR name STREQUAL "test_builtin_scenes")
     set(label slow)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
@@ -39,3 +39,6 @@ target_compile_definitions(test_cornell PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PRO
 triage_test(test_scene test_scene.cpp)
 target_compile_definitions(test_scene PRIVATE TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 triage_test(test_culling test_culling.cpp)
+triage_test(test_builtin_scenes test_builtin_scenes.cpp)
+target_compile_definitions(test_builtin_scenes PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>")
+add_dependencies(test_builtin_scenes triage-cook triage-run)

@@ -1,6 +1,6 @@
 # The command-line programs. triage_cooklib holds the content tool's logic so that tests
 # can drive it without a process.
-add_library(triage_cooklib STATIC cook/image_import.cpp cook/pack_writer.cpp cook/obj_import.cpp cook/scene_cook.cpp cook/scene_json.cpp)
+add_library(triage_cooklib STATIC cook/image_import.cpp cook/pack_writer.cpp cook/obj_import.cpp cook/scene_cook.cpp cook/scene_json.cpp cook/builtin_scenes.cpp)
 target_include_directories(triage_cooklib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cook)
 target_link_libraries(triage_cooklib
   PUBLIC triage::engine triage::platform triage::content

@@ -18,7 +18,7 @@ unsigned worker_count() {
 namespace {
 void run(void*, size_t n, void (*fn)(void*, size_t, size_t), void* ctx) {
   const unsigned workers = worker_count();
-  if (workers <= 1 || n < 64) {
+  if (workers <= 1 || n < 2) {
     fn(ctx, 0, n);
     return;
   }

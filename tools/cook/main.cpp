@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "../cli.h"
+#include "builtin_scenes.h"
 #include "image_import.h"
 #include "pack_writer.h"
 #include "scene_cook.h"
@@ -37,7 +38,8 @@ void print_help() {
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
       "              [--radiosity-eps E] [--content-dir DIR]\n"
-      "      SCENE is builtin:cornell, a scene .json (docs/scene-format.md) or an .obj file:\n"
+      "      SCENE is builtin:cornell, builtin:gallery, a scene .json (docs/scene-format.md) or\n"
+      "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
       "      light it with hierarchical radiosity,\n"
       "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
       "      by default (any N can be chosen at load time)\n"
@@ -93,10 +95,12 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   Error e = Error::Ok;
   if (scene_path.empty()) {
     e = cook::build_cornell(content_dir, src, &detail);
-  } else if (ends_with(scene_path, ".json")) {
+  } else if (ends_with(scene_path, ".json") || scene_path == "builtin:gallery") {
     cook::SceneDoc doc;
     std::vector<std::string> warnings;
-    e = cook::load_scene(scene_path, doc, &detail, &warnings);
+    e = scene_path == "builtin:gallery"
+            ? cook::parse_scene(cook::gallery_scene_json(), scene_path, doc, &detail, &warnings)
+            : cook::load_scene(scene_path, doc, &detail, &warnings);
     for (const std::string& w : warnings) std::fprintf(stderr, "%s: warning: %s\n", kTool, w.c_str());
     if (e == Error::Ok) {
       src = std::move(doc.source);
@@ -113,18 +117,39 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
                src.scene.polygons.size(), src.objects.size(), src.textures.size());
   cook::PackBuilder builder;
   std::vector<GreyImage> elevation0;
-  for (size_t i = 0; i < src.textures.size(); ++i) {
-    cook::CookedTexture t;
+  // Textures cook in parallel (pyramid, zstd, perception tables); they enter the pack in
+  // scene order, so the pack stays byte-identical run after run.
+  struct TexJob {
+    cook::CookedTexture cooked;
     std::vector<GreyImage> maps;
-    if (Error te = cook::cook_texture(src.textures[i].name, src.textures[i].image, t, {}, &maps);
-        te != Error::Ok)
-      return cli::fail(kTool, what, te, "texture '" + src.textures[i].name + "'");
-    std::fprintf(stderr, "[texture %zu/%zu] %s %ux%u\n", i + 1, src.textures.size(),
-                 src.textures[i].name.c_str(), t.width, t.height);
-    elevation0.push_back(std::move(maps[0]));
-    if (Error te = builder.add_texture(std::move(t)); te != Error::Ok)
+    Error error = Error::Ok;
+  };
+  std::vector<TexJob> jobs(src.textures.size());
+  struct TexCtx {
+    const cook::SceneSource* src;
+    std::vector<TexJob>* jobs;
+  } tctx{&src, &jobs};
+  const uint64_t t_tex = platform::monotonic_ns();
+  platform::parallel_for()(
+      jobs.size(),
+      [](void* c, size_t begin, size_t end) {
+        auto* x = static_cast<TexCtx*>(c);
+        for (size_t i = begin; i < end; ++i) {
+          TexJob& j = (*x->jobs)[i];
+          j.error =
+              cook::cook_texture(x->src->textures[i].name, x->src->textures[i].image, j.cooked, {}, &j.maps);
+        }
+      },
+      &tctx);
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (jobs[i].error != Error::Ok)
+      return cli::fail(kTool, what, jobs[i].error, "texture '" + src.textures[i].name + "'");
+    elevation0.push_back(std::move(jobs[i].maps[0]));
+    if (Error te = builder.add_texture(std::move(jobs[i].cooked)); te != Error::Ok)
       return cli::fail(kTool, what, te, "duplicate texture name '" + src.textures[i].name + "'");
   }
+  std::fprintf(stderr, "textures: %zu cooked in %.1f s\n", jobs.size(),
+               double(platform::monotonic_ns() - t_tex) / 1e9);
   rad.solver.parallel = platform::parallel_for();
   ProgressState ps{platform::monotonic_ns()};
   rad.solver.progress = [](const radiosity::Progress& p, void* user) {
@@ -234,7 +259,7 @@ int info(const std::string& path) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> textures;
-  std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path;
+  std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path, write_scene;
   std::string content_dir = default_content_dir();
   cook::RadiosityCook rad;
   bool eps_given = false;
@@ -260,6 +285,8 @@ int main(int argc, char** argv) {
       tables_path = value("--tables");
     } else if (a == "--elevation-maps") {
       elevation_dir = value("--elevation-maps");
+    } else if (a == "--write-scene") {
+      write_scene = value("--write-scene");
     } else if (a == "--mesh-stats") {
       mesh_stats_path = value("--mesh-stats");
     } else if (a == "--content-dir") {
@@ -311,7 +338,7 @@ int main(int argc, char** argv) {
   }
   if (!info_path.empty()) return info(info_path);
   if (!mesh_stats_path.empty()) return mesh_stats(mesh_stats_path);
-  if (out.empty() && tables_path.empty() && elevation_dir.empty())
+  if (out.empty() && tables_path.empty() && elevation_dir.empty() && write_scene.empty())
     return cli::usage_error(kTool, "no output given (-o OUT.pack, --tables OUT.csv or --elevation-maps DIR)");
   if (!elevation_dir.empty()) {
     if (Error e = platform::make_directories(elevation_dir); e != Error::Ok)
@@ -319,9 +346,20 @@ int main(int argc, char** argv) {
   }
   if (textures.empty() && builtin.empty() && obj_path.empty())
     return cli::usage_error(kTool, "nothing to cook");
-  if (!builtin.empty() && builtin != "textures" && builtin != "cornell")
-    return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures, cornell)");
+  if (!builtin.empty() && builtin != "textures" && builtin != "cornell" && builtin != "gallery")
+    return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures, cornell, gallery)");
+  if (!write_scene.empty()) {
+    if (builtin != "gallery") return cli::usage_error(kTool, "--write-scene needs builtin:gallery");
+    const std::string text = cook::gallery_scene_json() + "\n";
+    std::string why;
+    if (Error e = platform::write_file_atomic(write_scene, text.data(), text.size(), &why); e != Error::Ok)
+      return cli::fail(kTool, write_scene, e, why);
+    std::fprintf(stderr, "wrote %s\n", write_scene.c_str());
+    if (out.empty()) return 0;
+  }
+  if (builtin == "gallery") obj_path = "builtin:gallery";
   if (builtin == "cornell" || !obj_path.empty()) {
+    if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
     if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
     return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given);

@@ -10,6 +10,7 @@
 #include "triage/content/procedural.h"
 #include "triage/engine_desc.h"
 #include "triage/platform/file.h"
+#include "triage/platform/threads.h"
 
 namespace triage::cook {
 
@@ -327,6 +328,13 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
   }
   const std::filesystem::path dir = std::filesystem::path(file).parent_path();
   std::map<std::string, int> texture_index, material_index;
+  struct Pending {
+    size_t index;
+    content::TextureKind kind;
+    uint32_t size;
+    uint64_t seed;
+  };
+  std::vector<Pending> pending;  // procedural textures, generated in parallel below
 
   if (root.contains("textures")) {
     const json& tj = root["textures"];
@@ -368,7 +376,7 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
         if (t.contains("size") && !unsigned_int(t["size"], at + ".size", 1, 16384, size, c)) return bad();
         if (t.contains("seed") && !unsigned_int(t["seed"], at + ".seed", 0, UINT32_MAX, seed, c))
           return bad();
-        tex.image = content::make_texture(*kind, uint32_t(size), seed);
+        pending.push_back({out.source.textures.size(), *kind, uint32_t(size), seed});
       } else {
         if (!t["file"].is_string()) {
           c.fail(at + ".file", "must be a string");
@@ -385,6 +393,22 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       out.source.textures.push_back(std::move(tex));
     }
   }
+
+  // Procedural textures are pure functions of (kind, size, seed): generate them on every core.
+  struct GenCtx {
+    std::vector<Pending>* pending;
+    std::vector<SceneSource::Texture>* textures;
+  } gen{&pending, &out.source.textures};
+  platform::parallel_for()(
+      pending.size(),
+      [](void* ctx, size_t begin, size_t end) {
+        auto* g = static_cast<GenCtx*>(ctx);
+        for (size_t i = begin; i < end; ++i) {
+          const Pending& p = (*g->pending)[i];
+          (*g->textures)[p.index].image = content::make_texture(p.kind, p.size, p.seed);
+        }
+      },
+      &gen);
 
   if (!root.contains("materials") || !root["materials"].is_object() || root["materials"].empty()) {
     c.fail("materials", "must be a non-empty object of name: material");

@@ -1,0 +1,161 @@
+#include "builtin_scenes.h"
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <vector>
+
+namespace triage::cook {
+
+using nlohmann::json;
+
+namespace {
+
+using V3 = std::array<float, 3>;
+
+json quad(V3 a, V3 b, V3 c, V3 d, float u_len, float v_len) {
+  // a, b along the bottom edge: texture row 0 (the image's top) goes to the top edge.
+  return json{{"p", {a, b, c, d}}, {"uv", {{0, v_len}, {u_len, v_len}, {u_len, 0}, {0, 0}}}};
+}
+
+struct Gallery {
+  json textures = json::object(), materials = json::object(), objects = json::array();
+  int serial = 0;
+
+  std::string texture(const char* kind, int size, int seed) {
+    const std::string name = std::string(kind) + "_" + std::to_string(seed);
+    textures[name] = {{"procedural", kind}, {"size", size}, {"seed", seed}};
+    return name;
+  }
+  std::string material(const std::string& tex, float rd = 0.85f) {
+    const std::string name = "m_" + tex;
+    materials[name] = {{"texture", tex}, {"rd", rd}};
+    return name;
+  }
+  void object(const std::string& name, const std::string& mat, json polys) {
+    objects.push_back({{"name", name}, {"material", mat}, {"polygons", std::move(polys)}});
+  }
+};
+
+}  // namespace
+
+std::string gallery_scene_json() {
+  Gallery g;
+  const float room = 8.0f, h = 3.5f, corridor_len = 4.0f, door = 1.0f, door_h = 2.8f;
+  const float pitch = room + corridor_len;
+  const char* floor_kinds[] = {"tiles", "marble", "wood_tiles", "carpet"};
+  const char* wall_kinds[] = {"wallpaper", "brick", "fabric", "marble"};
+  const char* panel_kinds[] = {"painting", "fabric", "wallpaper", "carpet"};
+  g.materials["ceiling"] = {{"color", {0.85, 0.84, 0.80}}};
+  g.materials["lamp"] = {{"color", {1, 1, 1}}, {"emission", {14, 13, 11}}};
+  int seed = 10;
+  for (int r = 0; r < 4; ++r) {
+    const float x0 = float(r) * pitch - room / 2, x1 = x0 + room, z0 = -room / 2, z1 = room / 2;
+    const std::string id = "room" + std::to_string(r);
+    g.object(id + "_floor", g.material(g.texture(floor_kinds[r], 1024, seed++), 0.8f),
+             {quad({x0, 0, z0}, {x0, 0, z1}, {x1, 0, z1}, {x1, 0, z0}, 4, 4)});
+    g.object(id + "_ceiling", "ceiling", {quad({x0, h, z0}, {x1, h, z0}, {x1, h, z1}, {x0, h, z1}, 1, 1)});
+    // Two lamps per room.
+    for (int l = 0; l < 2; ++l) {
+      const float cz = l == 0 ? -2.0f : 2.0f, cx = x0 + room / 2;
+      g.object(id + "_lamp" + std::to_string(l), "lamp",
+               {quad({cx - 0.5f, h - 0.01f, cz - 0.5f}, {cx + 0.5f, h - 0.01f, cz - 0.5f},
+                     {cx + 0.5f, h - 0.01f, cz + 0.5f}, {cx - 0.5f, h - 0.01f, cz + 0.5f}, 1, 1)});
+    }
+    // Walls at z = z0 (facing +z) and z = z1 (facing -z): whole, with two hung panels each.
+    for (int side = 0; side < 2; ++side) {
+      const float z = side == 0 ? z0 : z1;
+      const std::string mat = g.material(g.texture(wall_kinds[(r + side) % 4], 1024, seed++));
+      json wall = side == 0 ? json::array({quad({x0, 0, z}, {x1, 0, z}, {x1, h, z}, {x0, h, z}, 4, 1.75f)})
+                            : json::array({quad({x1, 0, z}, {x0, 0, z}, {x0, h, z}, {x1, h, z}, 4, 1.75f)});
+      g.object(id + "_wall" + std::to_string(side), mat, wall);
+      for (int p = 0; p < 2; ++p) {
+        const float pz = side == 0 ? z + 0.02f : z - 0.02f;
+        const float px0 = x0 + 1.2f + float(p) * 3.6f, px1 = px0 + 2.0f;
+        const std::string pm = g.material(g.texture(panel_kinds[(r + p + side) % 4], 1024, seed++), 0.8f);
+        g.object(id + "_panel" + std::to_string(side) + std::to_string(p), pm,
+                 {side == 0 ? quad({px0, 0.9f, pz}, {px1, 0.9f, pz}, {px1, 2.4f, pz}, {px0, 2.4f, pz}, 1, 1)
+                            : quad({px1, 0.9f, pz}, {px0, 0.9f, pz}, {px0, 2.4f, pz}, {px1, 2.4f, pz}, 1, 1)});
+      }
+    }
+    // End walls at x = x0 (facing +x) and x = x1 (facing -x), with a door where a corridor joins.
+    for (int end = 0; end < 2; ++end) {
+      const float x = end == 0 ? x0 : x1;
+      const bool has_door = (end == 0 && r > 0) || (end == 1 && r < 3);
+      const std::string mat = g.material(g.texture(wall_kinds[(r + 2 + end) % 4], 1024, seed++));
+      auto piece = [&](float za, float zb, float ya, float yb) {
+        return end == 0 ? quad({x, ya, zb}, {x, ya, za}, {x, yb, za}, {x, yb, zb}, (zb - za) / 2, (yb - ya) / 2)
+                        : quad({x, ya, za}, {x, ya, zb}, {x, yb, zb}, {x, yb, za}, (zb - za) / 2, (yb - ya) / 2);
+      };
+      json wall = json::array();
+      if (has_door) {
+        wall.push_back(piece(z0, -door, 0, h));
+        wall.push_back(piece(door, z1, 0, h));
+        wall.push_back(piece(-door, door, door_h, h));
+      } else {
+        wall.push_back(piece(z0, z1, 0, h));
+      }
+      g.object(id + "_end" + std::to_string(end), mat, wall);
+    }
+    // The painting: large and detailed, on the last room's far wall.
+    if (r == 3) {
+      g.textures["the_painting"] = {{"procedural", "painting"}, {"size", 2048}, {"seed", 1503}};
+      g.materials["m_the_painting"] = {{"texture", "the_painting"}, {"rd", 0.85}};
+      const float x = x1 - 0.02f;
+      g.object("painting", "m_the_painting", {quad({x, 0.8f, -1.5f}, {x, 0.8f, 1.5f}, {x, 2.8f, 1.5f}, {x, 2.8f, -1.5f}, 1, 1)});
+    }
+    // The corridor to the next room.
+    if (r < 3) {
+      const float cx0 = x1, cx1 = x1 + corridor_len;
+      const std::string cid = "corridor" + std::to_string(r);
+      g.object(cid + "_floor", g.material(g.texture("plain_wood", 512, seed++), 0.8f),
+               {quad({cx0, 0, -door}, {cx0, 0, door}, {cx1, 0, door}, {cx1, 0, -door}, 2, 1)});
+      g.object(cid + "_ceiling", "ceiling", {quad({cx0, door_h, -door}, {cx1, door_h, -door}, {cx1, door_h, door}, {cx0, door_h, door}, 1, 1)});
+      const std::string wm = g.material(g.texture("brick", 1024, seed++));
+      g.object(cid + "_walls", wm,
+               {quad({cx0, 0, -door}, {cx1, 0, -door}, {cx1, door_h, -door}, {cx0, door_h, -door}, 2, 1.4f),
+                quad({cx1, 0, door}, {cx0, 0, door}, {cx0, door_h, door}, {cx1, door_h, door}, 2, 1.4f)});
+      // A hung panel on each corridor wall.
+      for (int side = 0; side < 2; ++side) {
+        const float pz = side == 0 ? -door + 0.02f : door - 0.02f;
+        const float px0 = cx0 + 1.2f, px1 = px0 + 1.6f;
+        const std::string pm = g.material(g.texture(panel_kinds[(r + side + 1) % 4], 1024, seed++), 0.8f);
+        g.object(cid + "_panel" + std::to_string(side), pm,
+                 {side == 0 ? quad({px0, 0.9f, pz}, {px1, 0.9f, pz}, {px1, 2.1f, pz}, {px0, 2.1f, pz}, 1, 1)
+                            : quad({px1, 0.9f, pz}, {px0, 0.9f, pz}, {px0, 2.1f, pz}, {px1, 2.1f, pz}, 1, 1)});
+      }
+      g.object(cid + "_lamp", "lamp",
+               {quad({cx0 + 1.5f, door_h - 0.01f, -0.3f}, {cx0 + 2.5f, door_h - 0.01f, -0.3f},
+                     {cx0 + 2.5f, door_h - 0.01f, 0.3f}, {cx0 + 1.5f, door_h - 0.01f, 0.3f}, 1, 1)});
+    }
+  }
+  // The tour: through each room, along its panels, into the next, and up to the painting.
+  json keys = json::array();
+  float t = 0;
+  auto key = [&](V3 p, V3 look, float dt) {
+    t += dt;
+    keys.push_back({{"t", t}, {"position", p}, {"look_at", look}});
+  };
+  key({-3.0f, 1.6f, 0.0f}, {0.0f, 1.5f, -4.0f}, 0);
+  for (int r = 0; r < 4; ++r) {
+    const float cx = float(r) * pitch;
+    key({cx - 1.5f, 1.6f, 1.5f}, {cx, 1.6f, -4.0f}, r == 0 ? 3.0f : 4.0f);
+    key({cx + 1.5f, 1.6f, -1.5f}, {cx, 1.6f, 4.0f}, 3.0f);
+    if (r < 3) key({cx + 5.0f, 1.6f, 0.0f}, {cx + 9.0f, 1.6f, 0.0f}, 3.0f);
+  }
+  const float px = 3 * pitch + room / 2;
+  key({px - 3.0f, 1.7f, 0.0f}, {px, 1.8f, 0.0f}, 3.0f);
+  key({px - 0.6f, 1.8f, 0.0f}, {px, 1.8f, 0.0f}, 3.0f);  // close up to the painting
+  const json scene = {
+      {"scene", "gallery"},
+      {"textures", g.textures},
+      {"materials", g.materials},
+      {"objects", g.objects},
+      {"paths", {{"walk", keys}}},
+      {"budgets", {{"texture_pool_mib", 64}, {"upload_mib_per_frame", 4}}},
+      {"radiosity", {{"epsilon", 3e-5}, {"elements", 20000}, {"criterion", "perceptual"}}},
+  };
+  return scene.dump(1);
+}
+
+}  // namespace triage::cook

@@ -1,0 +1,15 @@
+// Built-in scenes, generated deterministically as scene-format JSON (docs/scene-format.md)
+// and read back through the same parser as any user scene.
+#pragma once
+
+#include <string>
+
+namespace triage::cook {
+
+// `gallery`: four rooms joined by corridors, about 40 distinct 1024² (and some 512²) textures
+// on floors, walls and hung panels, a large detailed painting at the end of the last room,
+// ceiling lights; path `walk` tours the rooms and walks up close to the painting. Its
+// textures' full chains take more than 4x the default texture pool.
+std::string gallery_scene_json();
+
+}  // namespace triage::cook
