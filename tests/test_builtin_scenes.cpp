@@ -6,9 +6,9 @@
 
 #include <cmath>
 #include <cstdio>
-#include <set>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "builtin_scenes.h"
@@ -48,7 +48,8 @@ TEST(Gallery, PromisesOfTheScene) {
   EXPECT_GE(g["textures"].size(), 35u) << "about 40 distinct textures";
   EXPECT_GT(n512, 0u);
   EXPECT_GT(n1024, 30u);
-  EXPECT_GE(bytes, 4 * EngineLimits::kDefaultTexturePoolBytes) << "textures take at least 4x the default pool";
+  EXPECT_GE(bytes, 4 * EngineLimits::kDefaultTexturePoolBytes)
+      << "textures take at least 4x the default pool";
   EXPECT_TRUE(g["textures"].contains("the_painting"));
   // The walk tours all four rooms and ends close up to the painting.
   const auto& walk = g["paths"]["walk"];
@@ -60,7 +61,8 @@ TEST(Gallery, PromisesOfTheScene) {
   for (const auto& o : g["objects"])
     if (o["name"] == "painting") painting_x = o["polygons"][0]["p"][0][0].get<float>();
   const auto& last = walk.back();
-  EXPECT_LT(std::fabs(last["position"][0].get<float>() - painting_x), 1.0f) << "the walk ends within a metre of the painting";
+  EXPECT_LT(std::fabs(last["position"][0].get<float>() - painting_x), 1.0f)
+      << "the walk ends within a metre of the painting";
   size_t lamps = 0;
   for (const auto& o : g["objects"]) lamps += o["material"] == "lamp";
   EXPECT_GE(lamps, 8u) << "ceiling lights as emitters";
@@ -79,13 +81,16 @@ TEST(BuiltinScenes, EachCooksAndRenders) {
     }
     ASSERT_EQ(rc, 0) << out;
     std::string view;
-    ASSERT_EQ(run("triage-run --pack " + pack + " --out " + (dir / name).string() + " --width 160 --height 120", &view), 0)
+    ASSERT_EQ(
+        run("triage-run --pack " + pack + " --out " + (dir / name).string() + " --width 160 --height 120",
+            &view),
+        0)
         << view;
     EXPECT_TRUE(fs::exists(dir / name / "mesh.png")) << name;
   }
   std::string walk;
-  ASSERT_EQ(run("triage-run --pack " + (dir / "gallery.pack").string() + " --path walk --fps 1 --gold --width 160 --height 120 --out " +
-                    (dir / "walk").string(),
+  ASSERT_EQ(run("triage-run --pack " + (dir / "gallery.pack").string() +
+                    " --path walk --fps 1 --gold --width 160 --height 120 --out " + (dir / "walk").string(),
                 &walk),
             0)
       << walk;

@@ -73,9 +73,10 @@ std::string gallery_scene_json() {
         const float pz = side == 0 ? z + 0.02f : z - 0.02f;
         const float px0 = x0 + 1.2f + float(p) * 3.6f, px1 = px0 + 2.0f;
         const std::string pm = g.material(g.texture(panel_kinds[(r + p + side) % 4], 1024, seed++), 0.8f);
-        g.object(id + "_panel" + std::to_string(side) + std::to_string(p), pm,
-                 {side == 0 ? quad({px0, 0.9f, pz}, {px1, 0.9f, pz}, {px1, 2.4f, pz}, {px0, 2.4f, pz}, 1, 1)
-                            : quad({px1, 0.9f, pz}, {px0, 0.9f, pz}, {px0, 2.4f, pz}, {px1, 2.4f, pz}, 1, 1)});
+        g.object(
+            id + "_panel" + std::to_string(side) + std::to_string(p), pm,
+            {side == 0 ? quad({px0, 0.9f, pz}, {px1, 0.9f, pz}, {px1, 2.4f, pz}, {px0, 2.4f, pz}, 1, 1)
+                       : quad({px1, 0.9f, pz}, {px0, 0.9f, pz}, {px0, 2.4f, pz}, {px1, 2.4f, pz}, 1, 1)});
       }
     }
     // End walls at x = x0 (facing +x) and x = x1 (facing -x), with a door where a corridor joins.
@@ -84,8 +85,9 @@ std::string gallery_scene_json() {
       const bool has_door = (end == 0 && r > 0) || (end == 1 && r < 3);
       const std::string mat = g.material(g.texture(wall_kinds[(r + 2 + end) % 4], 1024, seed++));
       auto piece = [&](float za, float zb, float ya, float yb) {
-        return end == 0 ? quad({x, ya, zb}, {x, ya, za}, {x, yb, za}, {x, yb, zb}, (zb - za) / 2, (yb - ya) / 2)
-                        : quad({x, ya, za}, {x, ya, zb}, {x, yb, zb}, {x, yb, za}, (zb - za) / 2, (yb - ya) / 2);
+        return end == 0
+                   ? quad({x, ya, zb}, {x, ya, za}, {x, yb, za}, {x, yb, zb}, (zb - za) / 2, (yb - ya) / 2)
+                   : quad({x, ya, za}, {x, ya, zb}, {x, yb, zb}, {x, yb, za}, (zb - za) / 2, (yb - ya) / 2);
       };
       json wall = json::array();
       if (has_door) {
@@ -102,7 +104,8 @@ std::string gallery_scene_json() {
       g.textures["the_painting"] = {{"procedural", "painting"}, {"size", 2048}, {"seed", 1503}};
       g.materials["m_the_painting"] = {{"texture", "the_painting"}, {"rd", 0.85}};
       const float x = x1 - 0.02f;
-      g.object("painting", "m_the_painting", {quad({x, 0.8f, -1.5f}, {x, 0.8f, 1.5f}, {x, 2.8f, 1.5f}, {x, 2.8f, -1.5f}, 1, 1)});
+      g.object("painting", "m_the_painting",
+               {quad({x, 0.8f, -1.5f}, {x, 0.8f, 1.5f}, {x, 2.8f, 1.5f}, {x, 2.8f, -1.5f}, 1, 1)});
     }
     // The corridor to the next room.
     if (r < 3) {
@@ -110,7 +113,9 @@ std::string gallery_scene_json() {
       const std::string cid = "corridor" + std::to_string(r);
       g.object(cid + "_floor", g.material(g.texture("plain_wood", 512, seed++), 0.8f),
                {quad({cx0, 0, -door}, {cx0, 0, door}, {cx1, 0, door}, {cx1, 0, -door}, 2, 1)});
-      g.object(cid + "_ceiling", "ceiling", {quad({cx0, door_h, -door}, {cx1, door_h, -door}, {cx1, door_h, door}, {cx0, door_h, door}, 1, 1)});
+      g.object(
+          cid + "_ceiling", "ceiling",
+          {quad({cx0, door_h, -door}, {cx1, door_h, -door}, {cx1, door_h, door}, {cx0, door_h, door}, 1, 1)});
       const std::string wm = g.material(g.texture("brick", 1024, seed++));
       g.object(cid + "_walls", wm,
                {quad({cx0, 0, -door}, {cx1, 0, -door}, {cx1, door_h, -door}, {cx0, door_h, -door}, 2, 1.4f),
@@ -120,9 +125,10 @@ std::string gallery_scene_json() {
         const float pz = side == 0 ? -door + 0.02f : door - 0.02f;
         const float px0 = cx0 + 1.2f, px1 = px0 + 1.6f;
         const std::string pm = g.material(g.texture(panel_kinds[(r + side + 1) % 4], 1024, seed++), 0.8f);
-        g.object(cid + "_panel" + std::to_string(side), pm,
-                 {side == 0 ? quad({px0, 0.9f, pz}, {px1, 0.9f, pz}, {px1, 2.1f, pz}, {px0, 2.1f, pz}, 1, 1)
-                            : quad({px1, 0.9f, pz}, {px0, 0.9f, pz}, {px0, 2.1f, pz}, {px1, 2.1f, pz}, 1, 1)});
+        g.object(
+            cid + "_panel" + std::to_string(side), pm,
+            {side == 0 ? quad({px0, 0.9f, pz}, {px1, 0.9f, pz}, {px1, 2.1f, pz}, {px0, 2.1f, pz}, 1, 1)
+                       : quad({px1, 0.9f, pz}, {px0, 0.9f, pz}, {px0, 2.1f, pz}, {px1, 2.1f, pz}, 1, 1)});
       }
       g.object(cid + "_lamp", "lamp",
                {quad({cx0 + 1.5f, door_h - 0.01f, -0.3f}, {cx0 + 2.5f, door_h - 0.01f, -0.3f},
