@@ -68,10 +68,34 @@ TEST(Gallery, PromisesOfTheScene) {
   EXPECT_GE(lamps, 8u) << "ceiling lights as emitters";
 }
 
+TEST(Chess, PromisesOfTheScene) {
+  const nlohmann::json c = nlohmann::json::parse(cook::chess_scene_json());
+  size_t pieces = 0;
+  std::set<std::string> piece_materials;
+  for (const auto& o : c["objects"])
+    if (o.contains("revolution")) {
+      ++pieces;
+      piece_materials.insert(o["material"].get<std::string>());
+    }
+  EXPECT_EQ(pieces, 32u) << "32 pieces as surfaces of revolution";
+  for (const char* m : {"chrome", "silver", "copper", "varnished_wood", "marble"})
+    EXPECT_TRUE(piece_materials.count(m)) << m;
+  EXPECT_EQ(c["materials"]["chrome"]["rd"].get<float>(), 0.0f) << "pure specular";
+  EXPECT_GT(c["materials"]["varnished_wood"]["rd"].get<float>(), 0.0f);
+  EXPECT_GT(c["materials"]["varnished_wood"]["rs"].get<float>(), 0.0f);
+  // The orbit closes in on the board.
+  const auto& orbit = c["paths"]["orbit"];
+  auto dist = [](const nlohmann::json& k) {
+    const float x = k["position"][0], z = k["position"][2];
+    return std::sqrt(x * x + z * z);
+  };
+  EXPECT_LT(dist(orbit.back()), 0.6f * dist(orbit.front()));
+}
+
 TEST(BuiltinScenes, EachCooksAndRenders) {
   char tmpl[] = "/tmp/triage-builtin-XXXXXX";
   const fs::path dir = mkdtemp(tmpl);
-  for (const char* name : {"gallery", "cornell"}) {
+  for (const char* name : {"gallery", "chess", "cornell"}) {
     const std::string pack = (dir / (std::string(name) + ".pack")).string();
     std::string out;
     const int rc = run(std::string("triage-cook builtin:") + name + " -o " + pack, &out);

@@ -49,15 +49,16 @@ void compare(const fs::path& got_path, const std::string& golden_name) {
     for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(got.px[i + c]) - int(want.px[i + c])));
     worst = std::max(worst, d);
     outliers += d > kTolerance;
-    for (int c = 0; c < 3; ++c) diff[i + c] = (unsigned char)std::min(255, 8 * std::abs(int(got.px[i + c]) - int(want.px[i + c])));
+    for (int c = 0; c < 3; ++c)
+      diff[i + c] = (unsigned char)std::min(255, 8 * std::abs(int(got.px[i + c]) - int(want.px[i + c])));
     diff[i + 3] = 255;
   }
   const double share = double(outliers) / double(got.w * got.h);
   if (share > kOutlierShare) {
     const fs::path d = got_path.parent_path() / (golden_name + ".diff.png");
     stbi_write_png(d.string().c_str(), got.w, got.h, 4, diff.data(), got.w * 4);
-    ADD_FAILURE() << golden_name << ": " << outliers << " pixels (" << 100 * share << " %) beyond " << kTolerance
-                  << ", worst " << worst << "; difference image: " << d;
+    ADD_FAILURE() << golden_name << ": " << outliers << " pixels (" << 100 * share << " %) beyond "
+                  << kTolerance << ", worst " << worst << "; difference image: " << d;
   }
 }
 }  // namespace
@@ -69,8 +70,8 @@ TEST(Golden, ExampleRoomAlongItsPath) {
   ASSERT_EQ(run("triage-cook " + scene + " -o " + (dir / "room.pack").string() + " --radiosity-eps 2e-3"), 0);
   for (int t : {0, 4, 8}) {
     const std::string name = "room-t" + std::to_string(t) + ".png";
-    ASSERT_EQ(run("triage-run --pack " + (dir / "room.pack").string() + " --path walk --time " + std::to_string(t) +
-                  " --width 160 --height 120 --out " + dir.string() + " --image " + name),
+    ASSERT_EQ(run("triage-run --pack " + (dir / "room.pack").string() + " --path walk --time " +
+                  std::to_string(t) + " --width 160 --height 120 --out " + dir.string() + " --image " + name),
               0);
     compare(dir / name, name);
   }
@@ -80,8 +81,8 @@ TEST(Golden, TextureContactSheet) {
   const fs::path dir = fs::path(TRIAGE_BINARY_DIR) / "golden-out";
   fs::create_directories(dir);
   ASSERT_EQ(run("triage-cook builtin:textures --size 64 -o " + (dir / "tex.pack").string()), 0);
-  ASSERT_EQ(run("triage-run --pack " + (dir / "tex.pack").string() + " --width 256 --height 192 --out " + dir.string() +
-                " --image contact-64.png"),
+  ASSERT_EQ(run("triage-run --pack " + (dir / "tex.pack").string() + " --width 256 --height 192 --out " +
+                dir.string() + " --image contact-64.png"),
             0);
   compare(dir / "contact-64.png", "contact-64.png");
 }

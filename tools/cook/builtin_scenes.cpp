@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <array>
+#include <cmath>
 #include <vector>
 
 namespace triage::cook {
@@ -160,6 +161,129 @@ std::string gallery_scene_json() {
       {"paths", {{"walk", keys}}},
       {"budgets", {{"texture_pool_mib", 64}, {"upload_mib_per_frame", 4}}},
       {"radiosity", {{"epsilon", 3e-5}, {"elements", 20000}, {"criterion", "perceptual"}}},
+  };
+  return scene.dump(1);
+}
+
+std::string chess_scene_json() {
+  json textures = {
+      {"table_wood", {{"procedural", "plain_wood"}, {"size", 1024}, {"seed", 21}}},
+      {"board_light", {{"procedural", "marble"}, {"size", 512}, {"seed", 22}}},
+      {"board_dark", {{"procedural", "marble"}, {"size", 512}, {"seed", 23}}},
+      {"piece_marble", {{"procedural", "marble"}, {"size", 512}, {"seed", 24}}},
+      {"walls", {{"procedural", "wallpaper"}, {"size", 512}, {"seed", 25}}},
+      {"floor", {{"procedural", "wood_tiles"}, {"size", 1024}, {"seed", 26}}},
+  };
+  json materials = {
+      {"walls", {{"texture", "walls"}, {"rd", 0.8}}},
+      {"floor", {{"texture", "floor"}, {"rd", 0.8}}},
+      {"ceiling", {{"color", {0.85, 0.85, 0.82}}}},
+      {"lamp", {{"color", {1, 1, 1}}, {"emission", {10, 9.5, 9}}}},
+      {"table", {{"texture", "table_wood"}, {"rd", 0.8}, {"rs", 0.2}, {"phong", 30}}},
+      {"square_light", {{"texture", "board_light"}, {"rd", 0.9}, {"rs", 0.1}, {"phong", 60}}},
+      {"square_dark",
+       {{"texture", "board_dark"}, {"color", {0.35, 0.3, 0.28}}, {"rd", 0.9}, {"rs", 0.1}, {"phong", 60}}},
+      // The pieces' materials, white and black sides.
+      {"chrome", {{"color", {0.95, 0.95, 0.95}}, {"rd", 0.0}, {"rs", 1.0}, {"phong", 5000}}},
+      {"silver", {{"color", {0.9, 0.9, 0.92}}, {"rd", 0.1}, {"rs", 0.9}, {"phong", 300}}},
+      {"copper", {{"color", {0.85, 0.5, 0.35}}, {"rd", 0.4}, {"rs", 0.6}, {"phong", 15}}},
+      {"varnished_wood", {{"texture", "table_wood"}, {"rd", 0.6}, {"rs", 0.4}, {"phong", 80}}},
+      {"marble", {{"texture", "piece_marble"}, {"rd", 0.85}, {"rs", 0.15}, {"phong", 100}}},
+      {"dark_wood",
+       {{"texture", "table_wood"}, {"color", {0.35, 0.25, 0.2}}, {"rd", 0.6}, {"rs", 0.4}, {"phong", 80}}},
+      {"dark_marble",
+       {{"texture", "piece_marble"},
+        {"color", {0.3, 0.3, 0.32}},
+        {"rd", 0.85},
+        {"rs", 0.15},
+        {"phong", 100}}},
+  };
+  json objects = json::array();
+  objects.push_back({{"name", "room"},
+                     {"material", "walls"},
+                     {"box", {{"min", {-3, 0, -3}}, {"max", {3, 2.6, 3}}, {"inward", true}}}});
+  objects.push_back({{"name", "floor"},
+                     {"material", "floor"},
+                     {"polygons",
+                      {quad({-2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, -2.99f},
+                            {-2.99f, 0.001f, -2.99f}, 6, 6)}}});
+  objects.push_back({{"name", "lamp"},
+                     {"material", "lamp"},
+                     {"polygons",
+                      {quad({-0.4f, 2.59f, 0.4f}, {-0.4f, 2.59f, -0.4f}, {0.4f, 2.59f, -0.4f},
+                            {0.4f, 2.59f, 0.4f}, 1, 1)}}});
+  objects.push_back({{"name", "table"},
+                     {"material", "table"},
+                     {"box", {{"min", {-0.6, 0.70, -0.6}}, {"max", {0.6, 0.75, 0.6}}}}});
+  // The board: 8 x 8 squares of 6 cm on the table.
+  const float sq = 0.06f, top = 0.751f, b0 = -4 * sq;
+  json light = json::array(), dark = json::array();
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) {
+      const float x0 = b0 + float(i) * sq, z0 = b0 + float(j) * sq;
+      json q =
+          quad({x0, top, z0 + sq}, {x0 + sq, top, z0 + sq}, {x0 + sq, top, z0}, {x0, top, z0}, 0.25f, 0.25f);
+      ((i + j) % 2 ? light : dark).push_back(q);
+    }
+  objects.push_back({{"name", "board_light"}, {"material", "square_light"}, {"polygons", light}});
+  objects.push_back({{"name", "board_dark"}, {"material", "square_dark"}, {"polygons", dark}});
+  // Profiles [radius, height] in metres; 8 segments around keep the cook quick.
+  const json pawn = {{0.018, 0},     {0.018, 0.006}, {0.009, 0.012}, {0.006, 0.028},
+                     {0.011, 0.034}, {0.009, 0.044}, {0, 0.047}};
+  const json rook = {{0.02, 0},      {0.02, 0.007},  {0.013, 0.014}, {0.012, 0.04},
+                     {0.016, 0.046}, {0.016, 0.055}, {0, 0.055}};
+  const json knight = {{0.02, 0},     {0.02, 0.007},  {0.012, 0.016}, {0.014, 0.035},
+                       {0.009, 0.05}, {0.005, 0.058}, {0, 0.06}};
+  const json bishop = {{0.02, 0},      {0.02, 0.007},  {0.01, 0.016}, {0.008, 0.04},
+                       {0.012, 0.052}, {0.006, 0.064}, {0, 0.068}};
+  const json queen = {{0.022, 0},     {0.022, 0.008}, {0.012, 0.018}, {0.009, 0.05},
+                      {0.016, 0.066}, {0.01, 0.072},  {0, 0.076}};
+  const json king = {{0.022, 0},    {0.022, 0.008}, {0.012, 0.018}, {0.009, 0.054},
+                     {0.014, 0.07}, {0.005, 0.078}, {0, 0.085}};
+  const json back_rank[8] = {rook, knight, bishop, queen, king, bishop, knight, rook};
+  const char* names[8] = {"rook", "knight", "bishop", "queen", "king", "bishop", "knight", "rook"};
+  // Materials by piece: queens chrome, kings and bishops silver, knights copper, rooks
+  // marble, pawns varnished wood; the black side darker where the material allows.
+  auto material = [](const std::string& piece, bool white) -> std::string {
+    if (piece == "queen") return "chrome";
+    if (piece == "king" || piece == "bishop") return "silver";
+    if (piece == "knight") return "copper";
+    if (piece == "rook") return white ? "marble" : "dark_marble";
+    return white ? "varnished_wood" : "dark_wood";
+  };
+  int serial = 0;
+  for (int side = 0; side < 2; ++side) {
+    const bool white = side == 0;
+    const float back = white ? b0 + 0.5f * sq : b0 + 7.5f * sq,
+                front = white ? b0 + 1.5f * sq : b0 + 6.5f * sq;
+    for (int f = 0; f < 8; ++f) {
+      const float x = b0 + (float(f) + 0.5f) * sq;
+      objects.push_back(
+          {{"name", std::string(white ? "white_" : "black_") + names[f] + "_" + std::to_string(serial++)},
+           {"material", material(names[f], white)},
+           {"revolution", {{"profile", back_rank[f]}, {"segments", 8}, {"base", {x, top, back}}}}});
+      objects.push_back(
+          {{"name", std::string(white ? "white_" : "black_") + "pawn_" + std::to_string(serial++)},
+           {"material", material("pawn", white)},
+           {"revolution", {{"profile", pawn}, {"segments", 8}, {"base", {x, top, front}}}}});
+    }
+  }
+  // The orbit: circling the board while closing in and coming down.
+  json keys = json::array();
+  for (int k = 0; k <= 8; ++k) {
+    const float a = 0.8f * float(k), r = 2.2f - 0.22f * float(k), y = 1.6f - 0.08f * float(k);
+    keys.push_back({{"t", 3.0f * float(k)},
+                    {"position", {r * std::sin(a), y, r * std::cos(a)}},
+                    {"look_at", {0, top, 0}}});
+  }
+  const json scene = {
+      {"scene", "chess"},
+      {"textures", textures},
+      {"materials", materials},
+      {"objects", objects},
+      {"paths", {{"orbit", keys}}},
+      {"budgets", {{"texture_pool_mib", 16}, {"envmap_slots", 8}}},
+      {"radiosity", {{"epsilon", 2e-4}, {"elements", 20000}, {"criterion", "perceptual"}}},
   };
   return scene.dump(1);
 }

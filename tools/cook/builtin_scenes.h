@@ -12,4 +12,9 @@ namespace triage::cook {
 // textures' full chains take more than 4x the default texture pool.
 std::string gallery_scene_json();
 
+// `chess`: a chessboard on a wooden table in a small room, 32 pieces as surfaces of
+// revolution in several materials (pure specular chrome, glossy silver, low-gloss copper,
+// varnished wood with rd and rs > 0, marble); path `orbit` circles in towards the board.
+std::string chess_scene_json();
+
 }  // namespace triage::cook

@@ -95,12 +95,17 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   Error e = Error::Ok;
   if (scene_path.empty()) {
     e = cook::build_cornell(content_dir, src, &detail);
-  } else if (ends_with(scene_path, ".json") || scene_path == "builtin:gallery") {
+  } else if (ends_with(scene_path, ".json") || scene_path == "builtin:gallery" ||
+             scene_path == "builtin:chess") {
     cook::SceneDoc doc;
     std::vector<std::string> warnings;
-    e = scene_path == "builtin:gallery"
-            ? cook::parse_scene(cook::gallery_scene_json(), scene_path, doc, &detail, &warnings)
-            : cook::load_scene(scene_path, doc, &detail, &warnings);
+    if (scene_path == "builtin:gallery") {
+      e = cook::parse_scene(cook::gallery_scene_json(), scene_path, doc, &detail, &warnings);
+    } else if (scene_path == "builtin:chess") {
+      e = cook::parse_scene(cook::chess_scene_json(), scene_path, doc, &detail, &warnings);
+    } else {
+      e = cook::load_scene(scene_path, doc, &detail, &warnings);
+    }
     for (const std::string& w : warnings) std::fprintf(stderr, "%s: warning: %s\n", kTool, w.c_str());
     if (e == Error::Ok) {
       src = std::move(doc.source);
@@ -346,18 +351,22 @@ int main(int argc, char** argv) {
   }
   if (textures.empty() && builtin.empty() && obj_path.empty())
     return cli::usage_error(kTool, "nothing to cook");
-  if (!builtin.empty() && builtin != "textures" && builtin != "cornell" && builtin != "gallery")
-    return cli::usage_error(kTool, "unknown built-in '" + builtin + "' (known: textures, cornell, gallery)");
+  if (!builtin.empty() && builtin != "textures" && builtin != "cornell" && builtin != "gallery" &&
+      builtin != "chess")
+    return cli::usage_error(kTool,
+                            "unknown built-in '" + builtin + "' (known: textures, cornell, gallery, chess)");
   if (!write_scene.empty()) {
-    if (builtin != "gallery") return cli::usage_error(kTool, "--write-scene needs builtin:gallery");
-    const std::string text = cook::gallery_scene_json() + "\n";
+    if (builtin != "gallery" && builtin != "chess")
+      return cli::usage_error(kTool, "--write-scene needs builtin:gallery or builtin:chess");
+    const std::string text =
+        (builtin == "gallery" ? cook::gallery_scene_json() : cook::chess_scene_json()) + "\n";
     std::string why;
     if (Error e = platform::write_file_atomic(write_scene, text.data(), text.size(), &why); e != Error::Ok)
       return cli::fail(kTool, write_scene, e, why);
     std::fprintf(stderr, "wrote %s\n", write_scene.c_str());
     if (out.empty()) return 0;
   }
-  if (builtin == "gallery") obj_path = "builtin:gallery";
+  if (builtin == "gallery" || builtin == "chess") obj_path = "builtin:" + builtin;
   if (builtin == "cornell" || !obj_path.empty()) {
     if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
