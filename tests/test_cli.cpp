@@ -293,3 +293,25 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
     EXPECT_EQ(slurp(d.path / "on" / "frames" / name), slurp(d.path / "off" / "frames" / name)) << name;
   }
 }
+
+TEST(RunCli, ResidentSubPyramidIsWhatThePoolPaysFor) {
+  TempDir d;
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  const std::string base =
+      "triage-run --pack " + (d / "room.pack") + " --path walk --time 4 --width 128 --height 96";
+  ASSERT_EQ(run(base + " --out " + (d / "gold") + " --gold").status, 0);
+  ASSERT_EQ(run(base + " --out " + (d / "drop") + " --drop-levels 3").status, 0);
+  auto peak = [&](const char* dir) {
+    const std::string s = slurp(d.path / dir / "summary.json");
+    const size_t at = s.find("\"resident_peak_bytes\": ");
+    return at == std::string::npos ? 0.0 : std::stod(s.substr(at + 23));
+  };
+  const double gold = peak("gold"), drop = peak("drop");
+  ASSERT_GT(gold, 0);
+  // Square power-of-two chains: without levels 0..2 a chain keeps 1/64 of its storage, and
+  // the pool is charged exactly what the GL storage holds.
+  EXPECT_NEAR(drop / gold, 1.0 / 64.0, 0.002) << drop << " of " << gold;
+  EXPECT_TRUE(slurp(d.path / "gold" / "mesh.png") != slurp(d.path / "drop" / "mesh.png"))
+      << "the coarser levels are what is sampled";
+}

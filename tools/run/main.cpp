@@ -35,6 +35,7 @@ void print_help() {
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
       "                       DIR/frames/NNNNN.png; --time T renders the one frame at T instead\n"
       "  --gold               every level of every texture resident, no budget (the reference)\n"
+      "  --drop-levels K      keep only levels K..L of every texture resident (a uniform bias)\n"
       "  --view mesh          the radiosity mesh at N elements (default: the pack's), capped by\n"
       "                       the element budget --max-elements (the default for scene packs)\n"
       "  --view contact       every texture of the pack (the default for texture packs)\n");
@@ -51,7 +52,7 @@ int main(int argc, char** argv) {
   std::string pack_path, out_dir, view, image, path_name;
   float path_time = -1.0f, fps = 30.0f;
   bool frames = false, gold = false, culling = true;
-  uint64_t width = 1024, height = 768, pool_mib = 0, elements = 0, max_elements = 0;
+  uint64_t width = 1024, height = 768, pool_mib = 0, elements = 0, max_elements = 0, drop_levels = 0;
   int criterion = -1;
   bool edges = false;
   for (int i = 1; i < argc; ++i) {
@@ -103,6 +104,9 @@ int main(int argc, char** argv) {
       path_time = std::strtof(v, &end);
       if (!end || *end || !(path_time >= 0) || path_time > 1e6f)
         return cli::usage_error(kTool, "--time must be seconds >= 0");
+    } else if (a == "--drop-levels") {
+      if (!cli::parse_u64(value(), &drop_levels) || drop_levels > 16)
+        return cli::usage_error(kTool, "--drop-levels must be an integer in 0..16");
     } else if (a == "--frames") {
       frames = true;
     } else if (a == "--gold") {
@@ -193,7 +197,9 @@ int main(int argc, char** argv) {
                 double(sheet.streamed_bytes) / 1048576.0, sheet.stream_ms, sheet.render_ms);
   } else {
     run::SceneGpu scene;
-    if (Error e = scene.load(engine, pack, uint32_t(elements), criterion, &detail); e != Error::Ok)
+    if (Error e = scene.load(engine, pack, uint32_t(elements), criterion, &detail,
+                             gold ? 0 : uint32_t(drop_levels));
+        e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     platform::RenderTarget target;
     if (Error e = target.create(int(width), int(height)); e != Error::Ok)
@@ -205,8 +211,9 @@ int main(int argc, char** argv) {
     summary["objects"] = scene.object_count();
     // Every level of every texture is resident (the gold standard's residency) until the
     // texture manager chooses sub-pyramids; --gold says so explicitly and lifts the pool.
-    summary["residency"] = "gold";
-    summary["gold_requested"] = gold;
+    summary["residency"] = drop_levels && !gold ? "uniform-drop" : "gold";
+    summary["dropped_levels"] = gold ? 0 : drop_levels;
+    summary["vertex_buffer_bytes"] = scene.vertex_buffer_bytes();
     int32_t path = -1;
     if (!path_name.empty() || pack.path_count() > 0) {
       path = path_name.empty() ? 0 : pack.find_path(path_name.c_str());

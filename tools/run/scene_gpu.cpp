@@ -75,8 +75,30 @@ void SceneGpu::release() {
   engine_ = nullptr;
 }
 
+Error SceneGpu::set_resident(PackReader& pack, uint32_t t, uint32_t first_level) {
+  const pack::TextureRecord& tr = pack.texture(t);
+  first_level = std::min(first_level, tr.level_count - 1);
+  if (textures_[t] && first_level == resident_first_[t]) return Error::Ok;
+  const uint64_t bytes = pack.subpyramid_bytes(t, first_level), old = resident_bytes_[t];
+  if (bytes > old) {
+    if (Error e = engine_->texture_pool().take(bytes - old); e != Error::Ok) return e;
+  }
+  GLuint fresh = 0;
+  if (Error e = stream_texture(pack, t, first_level, engine_->persistent_arena(), &fresh); e != Error::Ok) {
+    if (bytes > old) engine_->texture_pool().give(bytes - old);
+    return e;
+  }
+  if (bytes < old) engine_->texture_pool().give(old - bytes);
+  pool_taken_ = pool_taken_ - old + bytes;
+  if (textures_[t]) glDeleteTextures(1, &textures_[t]);
+  textures_[t] = fresh;
+  resident_first_[t] = first_level;
+  resident_bytes_[t] = bytes;
+  return Error::Ok;
+}
+
 Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion,
-                     std::string* detail) {
+                     std::string* detail, uint32_t drop_levels) {
   release();
   engine_ = &engine;
   if (!pack.has_radiosity()) {
@@ -156,21 +178,23 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   visible_.resize(nobj);
   bvh_.build(object_boxes_.data(), nobj, bvh_nodes_.data(), bvh_order_.data());
 
-  // Textures used by the mesh, fully resident under the pool budget.
+  // Textures used by the mesh, resident from drop_levels down, under the pool budget.
   textures_.assign(nt, 0);
+  resident_first_.assign(nt, 0);
+  resident_bytes_.assign(nt, 0);
   inv_mean_.assign(nt, glm::vec3(1.0f));
   for (uint32_t t = 0; t < nt; ++t) {
     bool used = false;
     for (uint32_t o = 0; o < nobj && !used; ++o) used = !buckets[o][t].empty();
     if (!used) continue;
-    const uint64_t bytes = pack.subpyramid_bytes(t, 0);
-    if (Error e = engine.texture_pool().take(bytes); e != Error::Ok) {
-      if (detail) *detail = std::string(pack.texture(t).name) + " needs " + std::to_string(bytes) + " B";
+    if (Error e = set_resident(pack, t, drop_levels); e != Error::Ok) {
+      if (detail)
+        *detail =
+            std::string(pack.texture(t).name) + " needs " +
+            std::to_string(pack.subpyramid_bytes(t, std::min(drop_levels, pack.texture(t).level_count - 1))) +
+            " B, " + std::to_string(engine.texture_pool().remaining()) + " B of the pool left";
       return e;
     }
-    pool_taken_ += bytes;
-    if (Error e = stream_texture(pack, t, 0, engine.persistent_arena(), &textures_[t]); e != Error::Ok)
-      return e;
     const float* m = pack.level(t, 0).mean_linear;
     inv_mean_[t] =
         glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
@@ -191,8 +215,13 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   GL_CHECK(glBindVertexArray(vao_));
   GL_CHECK(glGenBuffers(1, &vbo_));
   GL_CHECK(glBindBuffer(GL_ARRAY_BUFFER, vbo_));
-  GL_CHECK(
-      glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(all.size() * sizeof(Vertex)), all.data(), GL_STATIC_DRAW));
+  // The vertex buffer is sized from the engine description (2 triangles per element at the
+  // element budget), allocated once; the mesh is uploaded into it.
+  const uint64_t capacity = uint64_t(engine.elements().limit()) * 6;
+  if (all.size() > capacity) return Error::ElementBudgetExceeded;
+  GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(capacity * sizeof(Vertex)), nullptr, GL_STATIC_DRAW));
+  GL_CHECK(glBufferSubData(GL_ARRAY_BUFFER, 0, GLsizeiptr(all.size() * sizeof(Vertex)), all.data()));
+  vertex_buffer_bytes_ = capacity * sizeof(Vertex);
   for (GLuint a = 0; a < 4; ++a) GL_CHECK(glEnableVertexAttribArray(a));
   GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                                  reinterpret_cast<void*>(offsetof(Vertex, pos))));

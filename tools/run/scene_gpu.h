@@ -28,8 +28,16 @@ struct SceneStats {
 class SceneGpu {
  public:
   ~SceneGpu();
-  // elements 0 = the pack's default count; criterion -1 = the pack's.
-  Error load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail);
+  // elements 0 = the pack's default count; criterion -1 = the pack's. Every texture starts
+  // with levels drop_levels..L resident (0: the gold standard, every level).
+  Error load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail,
+             uint32_t drop_levels = 0);
+  // Makes levels first_level..L of texture t the resident sub-pyramid: new immutable storage
+  // of exactly those levels is allocated and streamed from the pack (read, decompress,
+  // upload), then the old storage is deleted; the texture pool is charged the new size and
+  // given back the old. TexturePoolFull leaves the old sub-pyramid in place.
+  Error set_resident(PackReader& pack, uint32_t t, uint32_t first_level);
+  uint32_t resident_first_level(uint32_t t) const { return resident_first_[t]; }
   void release();
 
   // Draws into the bound framebuffer (clears it). With culling, objects whose box is outside
@@ -41,6 +49,7 @@ class SceneGpu {
   uint32_t elements_shown() const { return elements_shown_; }
   uint32_t elements_full() const { return elements_full_; }
   uint32_t object_count() const { return uint32_t(object_ranges_.size()); }
+  uint64_t vertex_buffer_bytes() const { return vertex_buffer_bytes_; }
 
  private:
   struct Range {
@@ -50,6 +59,8 @@ class SceneGpu {
   EngineCore* engine_ = nullptr;
   GLuint program_ = 0, vao_ = 0, vbo_ = 0;
   std::vector<GLuint> textures_;
+  std::vector<uint32_t> resident_first_;
+  std::vector<uint64_t> resident_bytes_;
   std::vector<glm::vec3> inv_mean_;
   std::vector<std::vector<Range>> object_ranges_;  // per object
   std::vector<Aabb> object_boxes_;
@@ -57,7 +68,7 @@ class SceneGpu {
   std::vector<uint32_t> bvh_order_, visible_;
   ObjectBvh bvh_;
   Aabb bounds_;
-  uint64_t pool_taken_ = 0, elements_taken_ = 0;
+  uint64_t pool_taken_ = 0, elements_taken_ = 0, vertex_buffer_bytes_ = 0;
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
 };
