@@ -281,8 +281,8 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
   EXPECT_EQ(rows, 17);
   EXPECT_GT(culled_frames, 0) << "the walk looks away from some objects";
   const std::string summary = slurp(d.path / "on" / "summary.json");
-  for (const char* key : {"\"pack\"", "\"path\": \"walk\"", "\"frames\": 17", "\"frame_ms_median\"",
-                          "\"frame_ms_p95\"", "\"renderer\""}) {
+  for (const char* key : {"\"scene\": \"room\"", "\"pack\"", "\"path\": \"walk\"", "\"frames\": 17",
+                          "\"frame_ms_median\"", "\"frame_ms_p95\"", "\"renderer\""}) {
     EXPECT_NE(summary.find(key), std::string::npos) << key << " in " << summary;
   }
   // Culling never changes the image: every frame is byte-identical with culling off.

@@ -159,7 +159,11 @@ int main(int argc, char** argv) {
   if (view.empty()) view = pack.has_radiosity() ? "mesh" : "contact";
   if (!path_name.empty() && view != "mesh")
     return cli::usage_error(kTool, "--path needs a pack with a radiosity mesh");
+  std::string scene_name = pack_path.substr(pack_path.find_last_of('/') + 1);  // the pack's file stem
+  if (scene_name.size() > 5 && scene_name.compare(scene_name.size() - 5, 5, ".pack") == 0)
+    scene_name.resize(scene_name.size() - 5);
   nlohmann::json summary = {
+      {"scene", scene_name},
       {"pack", pack_path},
       {"renderer", gl.info().renderer},
       {"gl_vendor", gl.info().vendor},
