@@ -24,12 +24,12 @@ struct Gallery {
   int serial = 0;
 
   std::string texture(const char* kind, int size, int seed) {
-    const std::string name = std::string(kind) + "_" + std::to_string(seed);
+    std::string name = std::string(kind) + "_" + std::to_string(seed);
     textures[name] = {{"procedural", kind}, {"size", size}, {"seed", seed}};
     return name;
   }
   std::string material(const std::string& tex, float rd = 0.85f) {
-    const std::string name = "m_" + tex;
+    std::string name = "m_" + tex;
     materials[name] = {{"texture", tex}, {"rd", rd}};
     return name;
   }

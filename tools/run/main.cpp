@@ -2,6 +2,7 @@
 // into the engine's arenas and renders it: the radiosity mesh of a scene pack, or a contact
 // sheet of a texture pack. Walkthroughs over scenes build on it.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -44,7 +45,7 @@ void print_help() {
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, size_t(q * double(v.size() - 1) + 0.5))];
+  return v[std::min(v.size() - 1, size_t(std::lround(q * double(v.size() - 1))))];
 }
 }  // namespace
 
