@@ -19,6 +19,6 @@ echo "== cooking the built-in gallery (4 rooms, 49 textures, radiosity) =="
 "$build/bin/triage-cook" builtin:gallery -o "$out/gallery.pack"
 echo "== walking the gallery (gold standard: every texture level resident) =="
 "$build/bin/triage-run" --pack "$out/gallery.pack" --path walk --gold --width 640 --height 480 --out "$out/gallery"
-"$build/bin/triage-run" --pack "$out/gallery.pack" --path walk --time 20 --width 800 --height 600 --out "$out/gallery" --image view-20s.png
+"$build/bin/triage-run" --pack "$out/gallery.pack" --path walk --time 20 --width 800 --height 600 --out "$out/gallery-view" --image view-20s.png
 echo "demo output: $out/contact.png (textures), $out/cornell/mesh.png (radiosity),"
-echo "             $out/gallery/frames.csv + summary.json (walkthrough), $out/gallery/view-20s.png"
+echo "             $out/gallery/frames.csv + summary.json (walkthrough), $out/gallery-view/view-20s.png"
