@@ -250,14 +250,8 @@ TEST(Simplify, PerceptualKeepsMoreOverFlatThanBusyPhotometricTheSame) {
   in.elevation = [&](uint32_t polygon, const Element& n) {
     const InputPolygon& p = t.scene.polygons[polygon];
     if (p.texture == kNone) return 1.0f;
-    glm::vec2 lo(1e9f), hi(-1e9f);
-    for (int k = 0; k < 4; ++k) {
-      const glm::vec2 uv = (1 - n.st[k].x) * (1 - n.st[k].y) * p.uv[0] +
-                           n.st[k].x * (1 - n.st[k].y) * p.uv[1] + n.st[k].x * n.st[k].y * p.uv[2] +
-                           (1 - n.st[k].x) * n.st[k].y * p.uv[3];
-      lo = glm::min(lo, uv);
-      hi = glm::max(hi, uv);
-    }
+    glm::vec2 lo, hi;
+    element_uv_bounds(p, n, &lo, &hi);
     return boxes[p.texture].mean(lo.x, lo.y, hi.x, hi.y);
   };
   const size_t leaves = simplify::leaf_count(els);

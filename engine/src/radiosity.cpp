@@ -23,6 +23,24 @@ vec3 polygon_point(const InputPolygon& poly, vec2 st) {
          (1 - s) * t * poly.p[3];
 }
 
+vec2 polygon_uv(const InputPolygon& poly, vec2 st) {
+  if (poly.vertex_count == 3)
+    return poly.uv[0] + st.x * (poly.uv[1] - poly.uv[0]) + st.y * (poly.uv[2] - poly.uv[0]);
+  const float s = st.x, t = st.y;
+  return (1 - s) * (1 - t) * poly.uv[0] + s * (1 - t) * poly.uv[1] + s * t * poly.uv[2] +
+         (1 - s) * t * poly.uv[3];
+}
+
+void element_uv_bounds(const InputPolygon& poly, const Element& e, vec2* lo, vec2* hi) {
+  *lo = vec2(1e30f);
+  *hi = vec2(-1e30f);
+  for (uint32_t k = 0; k < poly.vertex_count; ++k) {
+    const vec2 uv = polygon_uv(poly, e.st[k]);
+    *lo = glm::min(*lo, uv);
+    *hi = glm::max(*hi, uv);
+  }
+}
+
 vec3 polygon_normal(const InputPolygon& poly) {
   // Newell's method: robust for slightly non-planar quads (the real Cornell box has some).
   vec3 n(0.0f);

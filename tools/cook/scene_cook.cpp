@@ -160,19 +160,8 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
     const radiosity::InputPolygon& p = polys[polygon];
     if (p.texture == radiosity::kNone || p.texture >= boxes.size()) return 1.0f;
     // The node's texture-space box: its corners' UVs, interpolated like its positions.
-    vec2 lo(1e30f), hi(-1e30f);
-    for (uint32_t k = 0; k < p.vertex_count; ++k) {
-      const vec2 st = node.st[k];
-      vec2 uv;
-      if (p.vertex_count == 3) {
-        uv = p.uv[0] + st.x * (p.uv[1] - p.uv[0]) + st.y * (p.uv[2] - p.uv[0]);
-      } else {
-        uv = (1 - st.x) * (1 - st.y) * p.uv[0] + st.x * (1 - st.y) * p.uv[1] + st.x * st.y * p.uv[2] +
-             (1 - st.x) * st.y * p.uv[3];
-      }
-      lo = glm::min(lo, uv);
-      hi = glm::max(hi, uv);
-    }
+    vec2 lo, hi;
+    radiosity::element_uv_bounds(p, node, &lo, &hi);
     return boxes[p.texture].mean(lo.x, lo.y, hi.x, hi.y);
   };
   out.order[0] =

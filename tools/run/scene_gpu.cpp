@@ -49,12 +49,6 @@ struct Vertex {
   float pos[3], uv[2], light[3], bary[3];
 };
 
-glm::vec2 uv_at(const radiosity::InputPolygon& p, glm::vec2 st) {
-  if (p.vertex_count == 3) return p.uv[0] + st.x * (p.uv[1] - p.uv[0]) + st.y * (p.uv[2] - p.uv[0]);
-  return (1 - st.x) * (1 - st.y) * p.uv[0] + st.x * (1 - st.y) * p.uv[1] + st.x * st.y * p.uv[2] +
-         (1 - st.x) * st.y * p.uv[3];
-}
-
 }  // namespace
 
 SceneGpu::~SceneGpu() { release(); }
@@ -144,7 +138,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
     Vertex corner[4] = {};
     for (uint32_t c = 0; c < p.vertex_count; ++c) {
       const glm::vec3 pos = radiosity::polygon_point(p, e.st[c]);
-      const glm::vec2 uv = uv_at(p, e.st[c]);
+      const glm::vec2 uv = radiosity::polygon_uv(p, e.st[c]);
       const glm::vec3 light = h.exposure * mesh.corner_radiosity[i * 4 + c];
       corner[c] = Vertex{{pos.x, pos.y, pos.z}, {uv.x, uv.y}, {light.x, light.y, light.z}, {0, 0, 0}};
       object_boxes_[obj].add(pos);

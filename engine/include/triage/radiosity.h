@@ -102,6 +102,10 @@ struct Solution {
 // World position of parametric point (s, t) on a polygon.
 glm::vec3 polygon_point(const InputPolygon& poly, glm::vec2 st);
 glm::vec3 polygon_normal(const InputPolygon& poly);
+// Texture coordinates at parametric point (s, t), interpolated like positions.
+glm::vec2 polygon_uv(const InputPolygon& poly, glm::vec2 st);
+// The texture-space bounding box of an element's corners.
+void element_uv_bounds(const InputPolygon& poly, const Element& e, glm::vec2* lo, glm::vec2* hi);
 float polygon_area(const InputPolygon& poly);
 
 // Form factor from element a to element b; `spread` (optional) receives max - min of the
