@@ -35,9 +35,13 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
   const uint32_t n = pack.texture_count();
   LinearArena& scratch = engine.persistent_arena();
   std::vector<GLuint> textures(n, 0);
+  // Every exit gives the textures and their pool bytes back.
+  uint64_t taken = 0;
   auto release = [&] {
     for (GLuint t : textures)
       if (t) glDeleteTextures(1, &t);
+    engine.texture_pool().give(taken);
+    taken = 0;
   };
   const uint64_t t_stream = platform::monotonic_ns();
   for (uint32_t i = 0; i < n; ++i) {
@@ -50,12 +54,13 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
       release();
       return e;
     }
+    taken += bytes;
+    out.resident_bytes += bytes;
     if (Error e = stream_texture(pack, i, 0, scratch, &textures[i], &out.streamed_bytes); e != Error::Ok) {
       if (detail) *detail = std::string(t.name);
       release();
       return e;
     }
-    out.resident_bytes += bytes;
   }
   glFinish();
   out.stream_ms = ms_since(t_stream);
@@ -130,7 +135,6 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
   glDeleteVertexArrays(1, &vao);
   glDeleteProgram(prog);
   release();
-  engine.texture_pool().give(out.resident_bytes);
   if (e == Error::Ok && !platform::gl_check_error("contact sheet", __FILE__, __LINE__)) e = Error::GlError;
   return e;
 }
