@@ -14,6 +14,7 @@ add_library(triage_engine STATIC
   src/simplify.cpp
   src/camera_path.cpp
   src/culling.cpp
+  src/allocator.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

@@ -39,6 +39,7 @@ target_compile_definitions(test_cornell PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PRO
 triage_test(test_scene test_scene.cpp)
 target_compile_definitions(test_scene PRIVATE TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 triage_test(test_culling test_culling.cpp)
+triage_test(test_allocator test_allocator.cpp)
 triage_test(test_builtin_scenes test_builtin_scenes.cpp)
 target_compile_definitions(test_builtin_scenes PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>")
 add_dependencies(test_builtin_scenes triage-cook triage-run)
