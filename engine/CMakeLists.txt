@@ -15,6 +15,7 @@ add_library(triage_engine STATIC
   src/camera_path.cpp
   src/culling.cpp
   src/allocator.cpp
+  src/texture_manager.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

@@ -12,6 +12,12 @@ target_link_libraries(triage-cook PRIVATE triage_cooklib)
 target_compile_definitions(triage-cook PRIVATE TRIAGE_DEFAULT_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
 triage_warnings(triage-cook)
 
-add_executable(triage-run run/main.cpp run/contact_sheet.cpp run/scene_gpu.cpp run/stream.cpp)
-target_link_libraries(triage-run PRIVATE triage::engine triage::platform nlohmann_json::nlohmann_json)
+# The renderer and the texture manager's GPU side, shared by triage-run and the GL tests.
+add_library(triage_runlib STATIC run/contact_sheet.cpp run/scene_gpu.cpp run/stream.cpp run/streamer.cpp
+  run/id_map.cpp run/residency.cpp)
+target_include_directories(triage_runlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/run)
+target_link_libraries(triage_runlib PUBLIC triage::engine triage::platform)
+triage_warnings(triage_runlib)
+add_executable(triage-run run/main.cpp)
+target_link_libraries(triage-run PRIVATE triage_runlib nlohmann_json::nlohmann_json)
 triage_warnings(triage-run)

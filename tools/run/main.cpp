@@ -11,6 +11,7 @@
 
 #include "../cli.h"
 #include "contact_sheet.h"
+#include "residency.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
 #include "triage/pack_reader.h"
@@ -31,11 +32,25 @@ void print_help() {
       "                  [--view contact|mesh] [--elements N] [--criterion photometric|perceptual]\n"
       "                  [--max-elements N] [--edges] [--image NAME.png]\n"
       "                  [--path NAME [--time T] [--frames] [--fps F] [--gold] [--no-culling]]\n"
+      "                  [--policy gold|perceptual|visible-lru|screen-size] [--mode frame-rate|steady]\n"
+      "                  [--upload-mib-per-frame U] [--id-map-scale K] [--predict-back D]\n"
+      "                  [--debug-view mip|ids]\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
       "                       DIR/frames/NNNNN.png; --time T renders the one frame at T instead\n"
       "  --gold               every level of every texture resident, no budget (the reference)\n"
+      "  --policy P           who decides texture residency within --texture-pool-mib (default\n"
+      "                       64): gold (= --gold), perceptual (the paper), visible-lru (load\n"
+      "                       what is visible, evict the least recently used), screen-size\n"
+      "                       (projected-size level, then one uniform bias until it fits)\n"
+      "  --mode M             frame-rate: the upload budget holds every frame (default);\n"
+      "                       steady: hysteresis, and each decision is applied at once\n"
+      "  --upload-mib-per-frame U  texel bytes streamed per frame (default 4)\n"
+      "  --id-map-scale K     the ID map is 1/K of the frame each way (default 4)\n"
+      "  --predict-back D     the ID map's camera stands D scene units behind the viewer (0.25)\n"
+      "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
+      "                       the budget; ids: one colour per (object, texture) of the ID map\n"
       "  --drop-levels K      keep only levels K..L of every texture resident (a uniform bias)\n"
       "  --view mesh          the radiosity mesh at N elements (default: the pack's), capped by\n"
       "                       the element budget --max-elements (the default for scene packs)\n"
@@ -56,6 +71,12 @@ int main(int argc, char** argv) {
   uint64_t width = 1024, height = 768, pool_mib = 0, elements = 0, max_elements = 0, drop_levels = 0;
   int criterion = -1;
   bool edges = false;
+  TexturePolicy policy = TexturePolicy::Gold;
+  bool policy_given = false;
+  ResidencyMode mode = ResidencyMode::FrameRate;
+  uint64_t upload_mib = 0, id_scale = 4;
+  float predict_back = 0.25f;
+  run::DebugView debug_view = run::DebugView::None;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -120,6 +141,30 @@ int main(int argc, char** argv) {
       fps = std::strtof(v, &end);
       if (!end || *end || !(fps >= 1 && fps <= 240))
         return cli::usage_error(kTool, "--fps must be in 1..240");
+    } else if (a == "--policy") {
+      if (!parse_policy(value(), &policy))
+        return cli::usage_error(kTool, "--policy must be gold, perceptual, visible-lru or screen-size");
+      policy_given = true;
+    } else if (a == "--mode") {
+      if (!parse_mode(value(), &mode)) return cli::usage_error(kTool, "--mode must be frame-rate or steady");
+    } else if (a == "--upload-mib-per-frame") {
+      if (!cli::parse_u64(value(), &upload_mib) || upload_mib < 1 ||
+          upload_mib > (EngineLimits::kMaxUploadBytesPerFrame >> 20))
+        return cli::usage_error(kTool, "--upload-mib-per-frame must be an integer in 1.." +
+                                           std::to_string(EngineLimits::kMaxUploadBytesPerFrame >> 20));
+    } else if (a == "--id-map-scale") {
+      if (!cli::parse_u64(value(), &id_scale) || id_scale < 1 || id_scale > 16)
+        return cli::usage_error(kTool, "--id-map-scale must be an integer in 1..16");
+    } else if (a == "--predict-back") {
+      char* end = nullptr;
+      const char* v = value();
+      predict_back = std::strtof(v, &end);
+      if (!end || *end || !(predict_back >= 0 && predict_back <= 1e4f))
+        return cli::usage_error(kTool, "--predict-back must be a distance >= 0");
+    } else if (a == "--debug-view") {
+      const std::string v = value();
+      if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
+      debug_view = v == "mip" ? run::DebugView::Mip : run::DebugView::Ids;
     } else if (a == "--edges") {
       edges = true;
     } else if (a == "--image") {
@@ -133,9 +178,23 @@ int main(int argc, char** argv) {
   if (pack_path.empty()) return cli::usage_error(kTool, "no pack given (--pack P)");
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
+  if (policy_given && policy == TexturePolicy::Gold) gold = true;
+  if (gold) {
+    if (policy_given && policy != TexturePolicy::Gold)
+      return cli::usage_error(kTool, "--gold contradicts --policy " + std::string(policy_name(policy)));
+    policy = TexturePolicy::Gold;
+  }
+  const bool managed = policy_given && policy != TexturePolicy::Gold;
+  if (managed && path_name.empty())
+    return cli::usage_error(kTool, "--policy needs a walkthrough (--path NAME)");
+  if (drop_levels && managed) return cli::usage_error(kTool, "--drop-levels is a residency of its own: no --policy");
+  // The pool the policies are held to. Gold and the fixed-residency views keep their
+  // textures resident at once: the engine's pool is lifted for them and the nominal pool
+  // is only measured against.
+  const uint64_t nominal_pool = (pool_mib ? pool_mib : (EngineLimits::kDefaultTexturePoolBytes >> 20)) << 20;
   EngineDesc desc;
-  // These views keep every texture fully resident at once: give the pool room by default.
-  desc.texture_pool_bytes = pool_mib && !gold ? pool_mib << 20 : 1ull << 30;
+  desc.texture_pool_bytes = managed ? nominal_pool : pool_mib && !gold ? pool_mib << 20 : 1ull << 30;
+  desc.upload_bytes_per_frame = upload_mib << 20;
   desc.max_elements = uint32_t(max_elements);
   EngineCore engine;
   if (Error e = engine.init(desc, platform::monotonic_clock()); e != Error::Ok)
@@ -202,8 +261,9 @@ int main(int argc, char** argv) {
                 double(sheet.streamed_bytes) / 1048576.0, sheet.stream_ms, sheet.render_ms);
   } else {
     run::SceneGpu scene;
+    // Managed policies start from the coarsest levels; the controller brings the tails in.
     if (Error e = scene.load(engine, pack, uint32_t(elements), criterion, &detail,
-                             gold ? 0 : uint32_t(drop_levels));
+                             managed ? 64u : gold ? 0 : uint32_t(drop_levels));
         e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     platform::RenderTarget target;
@@ -216,7 +276,8 @@ int main(int argc, char** argv) {
     summary["objects"] = scene.object_count();
     // Every level of every texture is resident (the gold standard's residency) until the
     // texture manager chooses sub-pyramids; --gold says so explicitly and lifts the pool.
-    summary["residency"] = drop_levels && !gold ? "uniform-drop" : "gold";
+    summary["residency"] = managed ? "managed" : drop_levels && !gold ? "uniform-drop" : "gold";
+    summary["policy"] = managed || gold || !drop_levels ? policy_name(policy) : "uniform-drop";
     summary["dropped_levels"] = gold ? 0 : drop_levels;
     summary["vertex_buffer_bytes"] = scene.vertex_buffer_bytes();
     int32_t path = -1;
@@ -233,10 +294,22 @@ int main(int argc, char** argv) {
                                               aspect)
                   : run::framing_view_projection(scene.bounds(), aspect);
     };
-    if (path_name.empty() || path_time >= 0) {
+    if (path_name.empty() || (path_time >= 0 && !managed)) {
       // One frame: the path's pose at --time (or its start), else the framing view.
       const uint64_t t0 = platform::monotonic_ns();
-      const run::SceneStats st = scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges);
+      run::ResidencyController lt;  // the debug views need the level textures
+      run::ResidencyOptions lo;
+      lo.frame_width = uint32_t(width);
+      lo.frame_height = uint32_t(height);
+      lo.policy = TexturePolicy::Gold;
+      lo.pool_bytes = nominal_pool;
+      if (debug_view != run::DebugView::None) {
+        if (Error e = lt.init(engine, pack, scene, lo, &detail); e != Error::Ok)
+          return cli::fail(kTool, pack_path, e, detail);
+        target.bind();
+      }
+      const run::SceneStats st = scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view,
+                                            debug_view != run::DebugView::None ? &lt.level_textures() : nullptr);
       glFinish();
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
       if (Error e = target.read_rgba(rgba); e != Error::Ok) return cli::fail(kTool, "read-back", e);
@@ -249,38 +322,107 @@ int main(int argc, char** argv) {
       std::printf("radiosity mesh: %u of %u elements (%u triangles), rendered in %.1f ms\n",
                   scene.elements_shown(), scene.elements_full(), st.triangles, ms);
     } else {
-      // The walkthrough: every frame timed, optionally written.
+      // The walkthrough: every frame timed, optionally written. With a policy and --time T,
+      // the walk runs up to T (the residency there depends on the way there) and writes
+      // that frame only.
       const float duration = path_duration(keys, nkeys);
-      const uint32_t nframes = uint32_t(std::floor(duration * fps)) + 1;
+      const bool one_frame = path_time >= 0;
+      const uint32_t nframes = one_frame ? uint32_t(std::floor(std::min(path_time, duration) * fps)) + 1
+                                         : uint32_t(std::floor(duration * fps)) + 1;
       if (frames) {
         if (Error e = platform::make_directories(out_dir + "/frames"); e != Error::Ok)
           return cli::fail(kTool, out_dir + "/frames", e);
       }
-      std::string csv = "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled\n";
-      std::vector<double> times;
+      run::ResidencyOptions ro;
+      ro.policy = policy;
+      ro.mode = mode;
+      ro.pool_bytes = nominal_pool;
+      ro.frame_width = uint32_t(width);
+      ro.frame_height = uint32_t(height);
+      ro.id_map_width = std::max<uint32_t>(1, uint32_t(width / id_scale));
+      ro.id_map_height = std::max<uint32_t>(1, uint32_t(height / id_scale));
+      ro.culling = culling;
+      run::ResidencyController residency;
+      if (Error e = residency.init(engine, pack, scene, ro, &detail); e != Error::Ok)
+        return cli::fail(kTool, pack_path, e, detail);
+      std::vector<uint32_t> shown;  // textures the scene shows: one level column each
+      for (uint32_t t = 0; t < pack.texture_count(); ++t)
+        if (scene.streamer().used(t)) shown.push_back(t);
+      std::string csv =
+          "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled,manager_ms,treat_ms,estimate_ms,"
+          "allocator_ms,stream_ms,id_pass_ms,decided,uploaded_bytes,read_bytes,resident_bytes,Q,gap_bound";
+      for (uint32_t t : shown) {
+        std::string name = pack.texture(t).name;
+        std::replace(name.begin(), name.end(), ',', '_');
+        csv += ",level:" + name;
+      }
+      csv += "\n";
+      std::vector<double> times, alloc_ms, manager_ms, treat_ms;
       times.reserve(nframes);
+      uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
+      uint32_t violations = 0, decisions = 0;
+      double gap_max = 0;
+      auto pose_at = [&](float t) { return evaluate_path(keys, nkeys, keys[0].t + t); };
       for (uint32_t f = 0; f < nframes; ++f) {
         const float t = float(f) / fps;
         const uint64_t t0 = platform::monotonic_ns();
         engine.begin_frame();
-        const run::SceneStats st = scene.draw(vp_at(t), culling, edges);
+        run::ResidencyFrame rf;
+        if (Error e = residency.update(&rf); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
+        target.bind();
+        const CameraPose pose = pose_at(t);
+        const run::SceneStats st =
+            scene.draw(run::path_view_projection(pose, scene.bounds(), aspect), culling, edges, debug_view,
+                       &residency.level_textures());
+        // The prediction camera: the same view from predict_back behind the viewer.
+        CameraPose behind = pose;
+        const glm::vec3 dir = pose.look_at - pose.position;
+        const float len = glm::length(dir);
+        if (len > 0) {
+          behind.position -= dir / len * predict_back;
+          behind.look_at -= dir / len * predict_back;
+        }
+        residency.render_id_map(run::path_view_projection(behind, scene.bounds(), aspect), &rf);
+        target.bind();
         engine.end_frame();
         glFinish();
         const double ms = double(platform::monotonic_ns() - t0) / 1e6;
         times.push_back(ms);
-        char line[160];
-        std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%u,%u,%u\n", f, double(t), ms, st.triangles,
-                      st.objects_drawn, st.objects_culled);
+        manager_ms.push_back(rf.manager_ms);
+        if (rf.decided) {
+          alloc_ms.push_back(rf.allocator_ms);
+          ++decisions;
+        }
+        if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
+        upload_total += rf.stream.uploaded_bytes;
+        read_total += rf.stream.read_bytes;
+        resident_peak = std::max(resident_peak, rf.resident_bytes);
+        violations += rf.over_pool ? 1 : 0;
+        gap_max = std::max(gap_max, rf.gap_bound);
+        char line[512];
+        std::snprintf(line, sizeof line,
+                      "%u,%.4f,%.3f,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%llu,%llu,%llu,%.6g,%.6g", f,
+                      double(t), ms, st.triangles, st.objects_drawn, st.objects_culled, rf.manager_ms, rf.treat_ms,
+                      rf.estimate_ms, rf.allocator_ms, rf.stream_ms, rf.id_pass_ms, rf.decided ? 1 : 0,
+                      static_cast<unsigned long long>(rf.stream.uploaded_bytes),
+                      static_cast<unsigned long long>(rf.stream.read_bytes),
+                      static_cast<unsigned long long>(rf.resident_bytes), rf.quality, rf.gap_bound);
         csv += line;
-        if (frames) {
+        for (uint32_t tex : shown) csv += "," + std::to_string(scene.streamer().resident_first(tex));
+        csv += "\n";
+        const bool write_this = frames || (one_frame && f + 1 == nframes);
+        if (write_this) {
           if (Error e = target.read_rgba(rgba); e != Error::Ok) return cli::fail(kTool, "read-back", e);
           char name[32];
           std::snprintf(name, sizeof name, "/frames/%05u.png", f);
-          if (int rc = write_image(out_dir + name)) return rc;
+          written = one_frame && !frames ? out_dir + "/" + (image.empty() ? std::string("mesh.png") : image)
+                                         : out_dir + name;
+          if (int rc = write_image(written)) return rc;
         }
         if (f % 30 == 0 || f + 1 == nframes)
-          std::fprintf(stderr, "\r[walk %s] frame %u/%u, %.1f ms   ", pack.path_name(uint32_t(path)), f + 1,
-                       nframes, ms);
+          std::fprintf(stderr, "\r[walk %s, %s] frame %u/%u, %.1f ms, %.1f MiB resident   ",
+                       pack.path_name(uint32_t(path)), policy_name(policy), f + 1, nframes, ms,
+                       double(rf.resident_bytes) / 1048576.0);
       }
       std::fprintf(stderr, "\n");
       const std::string csv_path = out_dir + "/frames.csv";
@@ -292,12 +434,30 @@ int main(int argc, char** argv) {
       summary["frame_ms_median"] = percentile(times, 0.5);
       summary["frame_ms_p95"] = percentile(times, 0.95);
       summary["culling"] = culling;
-      written = csv_path;
+      summary["policy"] = managed || gold || !drop_levels ? policy_name(policy) : "uniform-drop";
+      summary["mode"] = mode_name(mode);
+      summary["texture_pool_bytes"] = nominal_pool;
+      summary["upload_bytes_per_frame"] = engine.upload().limit();
+      summary["resident_peak_bytes"] = resident_peak;
+      summary["budget_violations"] = violations;
+      summary["upload_bytes_total"] = upload_total;
+      summary["read_bytes_total"] = read_total;
+      summary["decisions"] = decisions;
+      summary["allocator_ms_median"] = percentile(alloc_ms, 0.5);
+      summary["allocator_ms_max"] = alloc_ms.empty() ? 0.0 : *std::max_element(alloc_ms.begin(), alloc_ms.end());
+      summary["treat_ms_median"] = percentile(treat_ms, 0.5);
+      summary["manager_ms_median"] = percentile(manager_ms, 0.5);
+      summary["manager_ms_p95"] = percentile(manager_ms, 0.95);
+      summary["gap_bound_max"] = gap_max;
+      summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
+      summary["predict_back"] = predict_back;
+      summary["level_textures_bytes"] = residency.level_textures().bytes();
+      if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
                   pack.path_name(uint32_t(path)), nframes, percentile(times, 0.5), percentile(times, 0.95));
     }
   }
-  summary["resident_peak_bytes"] = engine.texture_pool().peak();
+  if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();
   const std::string text = summary.dump(2) + "\n";
   const std::string json_path = out_dir + "/summary.json";
   if (Error e = platform::write_file_atomic(json_path, text.data(), text.size(), &detail); e != Error::Ok)

@@ -6,7 +6,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
-#include "stream.h"
+#include "id_map.h"
 #include "triage/platform/gl.h"
 #include "triage/simplify.h"
 
@@ -33,13 +33,35 @@ uniform sampler2D u_tex;
 uniform vec3 u_inv_mean;
 uniform int u_textured;
 uniform int u_edges;
+uniform int u_debug;         // 0 shaded, 1 resident level vs wanted, 2 draw-pair ids
+uniform sampler2D u_levels;  // the level texture of this texture's size (level m holds m*16)
+uniform float u_resident;    // finest resident level
+uniform int u_pair;
 in vec2 v_uv;
 in vec3 v_light;
 in vec3 v_bary;
 out vec4 o_color;
+vec3 hash_colour(int i) {
+  uint h = uint(i) * 2654435761u;
+  return vec3(float((h >> 8) & 255u), float((h >> 16) & 255u), float((h >> 24) & 255u)) / 255.0 * 0.8 + 0.2;
+}
 void main() {
   vec3 t = u_textured == 1 ? texture(u_tex, v_uv).rgb * u_inv_mean : vec3(1.0);
   vec3 c = v_light * t;
+  if (u_debug == 1) {
+    float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
+    float shade = 0.35 + 0.65 * clamp(y, 0.0, 1.0);
+    if (u_textured == 1) {
+      float wanted = floor(texture(u_levels, v_uv).r * (255.0 / 16.0) + 1.0 / 64.0);
+      float cut = u_resident - wanted;
+      c = mix(vec3(0.1, 0.85, 0.1), vec3(0.95, 0.1, 0.1), clamp(cut / 3.0, 0.0, 1.0)) * shade;
+      if (cut > 0.0) c = max(c, vec3(0.35, 0.0, 0.0));
+    } else {
+      c = vec3(shade * 0.5);
+    }
+  } else if (u_debug == 2) {
+    c = u_textured == 1 ? hash_colour(u_pair + 1) : vec3(0.15);
+  }
   if (u_edges == 1 && min(v_bary.x, v_bary.y) < 0.03) c = mix(c, vec3(0.0), 0.85);
   o_color = vec4(c, 1.0);
 }
@@ -54,45 +76,18 @@ struct Vertex {
 SceneGpu::~SceneGpu() { release(); }
 
 void SceneGpu::release() {
-  for (GLuint t : textures_)
-    if (t) glDeleteTextures(1, &t);
-  textures_.clear();
+  streamer_.release();
   if (vbo_) glDeleteBuffers(1, &vbo_);
   if (vao_) glDeleteVertexArrays(1, &vao_);
   if (program_) glDeleteProgram(program_);
   vbo_ = vao_ = program_ = 0;
-  if (engine_) {
-    engine_->texture_pool().give(pool_taken_);
-    engine_->elements().give(elements_taken_);
-  }
-  pool_taken_ = elements_taken_ = 0;
+  if (engine_) engine_->elements().give(elements_taken_);
+  elements_taken_ = 0;
   engine_ = nullptr;
 }
 
-Error SceneGpu::set_resident(PackReader& pack, uint32_t t, uint32_t first_level) {
-  const pack::TextureRecord& tr = pack.texture(t);
-  first_level = std::min(first_level, tr.level_count - 1);
-  if (textures_[t] && first_level == resident_first_[t]) return Error::Ok;
-  const uint64_t bytes = pack.subpyramid_bytes(t, first_level), old = resident_bytes_[t];
-  if (bytes > old) {
-    if (Error e = engine_->texture_pool().take(bytes - old); e != Error::Ok) return e;
-  }
-  GLuint fresh = 0;
-  if (Error e = stream_texture(pack, t, first_level, engine_->persistent_arena(), &fresh); e != Error::Ok) {
-    if (bytes > old) engine_->texture_pool().give(bytes - old);
-    return e;
-  }
-  if (bytes < old) engine_->texture_pool().give(old - bytes);
-  pool_taken_ = pool_taken_ - old + bytes;
-  if (textures_[t]) glDeleteTextures(1, &textures_[t]);
-  textures_[t] = fresh;
-  resident_first_[t] = first_level;
-  resident_bytes_[t] = bytes;
-  return Error::Ok;
-}
-
 Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion,
-                     std::string* detail, uint32_t drop_levels) {
+                     std::string* detail, uint32_t drop_levels, const uint32_t* initial_first) {
   release();
   engine_ = &engine;
   if (!pack.has_radiosity()) {
@@ -157,12 +152,16 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   }
   std::vector<Vertex> all;
   object_ranges_.assign(nobj, {});
+  pairs_.clear();
   for (uint32_t o = 0; o < nobj; ++o)
     for (uint32_t t = 0; t <= nt; ++t) {
       const std::vector<Vertex>& g = buckets[o][t];
       if (g.empty()) continue;
-      object_ranges_[o].push_back(
-          Range{t == nt ? pack::kNoIndex : t, uint32_t(all.size()), uint32_t(g.size())});
+      const bool textured = t != nt;
+      object_ranges_[o].push_back(Range{textured ? t : pack::kNoIndex,
+                                        textured ? uint32_t(pairs_.size()) : pack::kNoIndex, uint32_t(all.size()),
+                                        uint32_t(g.size())});
+      if (textured) pairs_.push_back(DrawPair{t, o});
       all.insert(all.end(), g.begin(), g.end());
     }
   for (Aabb& b : object_boxes_)
@@ -172,26 +171,26 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   visible_.resize(nobj);
   bvh_.build(object_boxes_.data(), nobj, bvh_nodes_.data(), bvh_order_.data());
 
-  // Textures used by the mesh, resident from drop_levels down, under the pool budget.
-  textures_.assign(nt, 0);
-  resident_first_.assign(nt, 0);
-  resident_bytes_.assign(nt, 0);
+  // Textures used by the mesh, resident from their first level down, under the pool budget.
+  used_.assign(nt, 0);
   inv_mean_.assign(nt, glm::vec3(1.0f));
+  std::vector<uint32_t> first(nt, drop_levels);
   for (uint32_t t = 0; t < nt; ++t) {
-    bool used = false;
-    for (uint32_t o = 0; o < nobj && !used; ++o) used = !buckets[o][t].empty();
-    if (!used) continue;
-    if (Error e = set_resident(pack, t, drop_levels); e != Error::Ok) {
-      if (detail)
-        *detail =
-            std::string(pack.texture(t).name) + " needs " +
-            std::to_string(pack.subpyramid_bytes(t, std::min(drop_levels, pack.texture(t).level_count - 1))) +
-            " B, " + std::to_string(engine.texture_pool().remaining()) + " B of the pool left";
-      return e;
-    }
+    for (uint32_t o = 0; o < nobj && !used_[t]; ++o) used_[t] = !buckets[o][t].empty();
+    if (initial_first) first[t] = initial_first[t];
     const float* m = pack.level(t, 0).mean_linear;
     inv_mean_[t] =
         glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
+  }
+  if (Error e = streamer_.init(engine, pack, used_.data(), first.data()); e != Error::Ok) {
+    if (detail && e == Error::TexturePoolFull) {
+      uint64_t need = 0;
+      for (uint32_t t = 0; t < nt; ++t)
+        if (used_[t]) need += pack.subpyramid_bytes(t, std::min(first[t], pack.texture(t).level_count - 1));
+      *detail = "the textures need " + std::to_string(need) + " B at their first levels, the pool holds " +
+                std::to_string(engine.texture_pool().limit()) + " B";
+    }
+    return e;
   }
 
   std::string log;
@@ -205,6 +204,10 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   u_inv_mean_ = glGetUniformLocation(program_, "u_inv_mean");
   u_textured_ = glGetUniformLocation(program_, "u_textured");
   u_edges_ = glGetUniformLocation(program_, "u_edges");
+  u_debug_ = glGetUniformLocation(program_, "u_debug");
+  u_levels_ = glGetUniformLocation(program_, "u_levels");
+  u_resident_ = glGetUniformLocation(program_, "u_resident");
+  u_pair_ = glGetUniformLocation(program_, "u_pair");
   GL_CHECK(glGenVertexArrays(1, &vao_));
   GL_CHECK(glBindVertexArray(vao_));
   GL_CHECK(glGenBuffers(1, &vbo_));
@@ -229,38 +232,46 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   return Error::Ok;
 }
 
-SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges) {
+uint32_t SceneGpu::visible_objects(const glm::mat4& vp, bool culling) {
+  const uint32_t nobj = uint32_t(object_ranges_.size());
+  if (culling) return bvh_.query(Frustum::from_matrix(vp), visible_.data());
+  for (uint32_t o = 0; o < nobj; ++o) visible_[o] = o;
+  return nobj;
+}
+
+SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugView debug,
+                          const LevelTextures* levels) {
   SceneStats st;
   GL_CHECK(glEnable(GL_DEPTH_TEST));
   GL_CHECK(glClearColor(0, 0, 0, 1));
   GL_CHECK(glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT));
   GL_CHECK(glUseProgram(program_));
-  GL_CHECK(glBindVertexArray(vao_));
   GL_CHECK(glUniformMatrix4fv(u_mvp_, 1, GL_FALSE, glm::value_ptr(vp)));
   GL_CHECK(glUniform1i(u_tex_, 0));
+  GL_CHECK(glUniform1i(u_levels_, 1));
   GL_CHECK(glUniform1i(u_edges_, edges ? 1 : 0));
-  GL_CHECK(glActiveTexture(GL_TEXTURE0));
-  const uint32_t nobj = uint32_t(object_ranges_.size());
-  uint32_t count = nobj;
-  if (culling) {
-    count = bvh_.query(Frustum::from_matrix(vp), visible_.data());
-  } else {
-    for (uint32_t o = 0; o < nobj; ++o) visible_[o] = o;
-  }
-  for (uint32_t k = 0; k < count; ++k) {
-    for (const Range& r : object_ranges_[visible_[k]]) {
-      const bool textured = r.texture != pack::kNoIndex;
-      GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
-      if (textured) {
-        GL_CHECK(glBindTexture(GL_TEXTURE_2D, textures_[r.texture]));
-        GL_CHECK(glUniform3fv(u_inv_mean_, 1, glm::value_ptr(inv_mean_[r.texture])));
+  const bool mip = debug == DebugView::Mip && levels;
+  GL_CHECK(glUniform1i(u_debug_, mip ? 1 : debug == DebugView::Ids ? 2 : 0));
+  const uint32_t count = for_each_range(vp, culling, [&](uint32_t, const Range& r) {
+    const bool textured = r.texture != pack::kNoIndex;
+    GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
+    if (textured) {
+      GL_CHECK(glActiveTexture(GL_TEXTURE0));
+      GL_CHECK(glBindTexture(GL_TEXTURE_2D, streamer_.texture(r.texture)));
+      GL_CHECK(glUniform3fv(u_inv_mean_, 1, glm::value_ptr(inv_mean_[r.texture])));
+      GL_CHECK(glUniform1i(u_pair_, GLint(r.pair)));
+      if (mip) {
+        GL_CHECK(glActiveTexture(GL_TEXTURE1));
+        GL_CHECK(glBindTexture(GL_TEXTURE_2D, levels->for_texture(r.texture)));
+        GL_CHECK(glUniform1f(u_resident_, float(streamer_.resident_first(r.texture))));
       }
-      GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
-      st.triangles += r.count / 3;
     }
-  }
+    GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
+    st.triangles += r.count / 3;
+  });
+  GL_CHECK(glActiveTexture(GL_TEXTURE0));
   st.objects_drawn = count;
-  st.objects_culled = nobj - count;
+  st.objects_culled = uint32_t(object_ranges_.size()) - count;
   return st;
 }
 

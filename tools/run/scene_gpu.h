@@ -1,6 +1,6 @@
 // A pack's radiosity mesh on the GPU: the displayed elements at N (capped by the element
-// budget), one vertex buffer sorted by object then texture, every texture streamed fully
-// resident (the gold standard's residency; the texture manager will choose sub-pyramids),
+// budget), one vertex buffer sorted by object then texture, every texture resident at the
+// sub-pyramid the texture manager chooses (through a TextureStreamer),
 // and per-object bounding boxes in a BVH for frustum culling. C = exposure · B · T / mean(T):
 // the Gouraud-interpolated radiosity carries the texture's mean, the texture its detail.
 #pragma once
@@ -15,7 +15,9 @@
 #include "triage/culling.h"
 #include "triage/engine_core.h"
 #include "triage/error.h"
+#include "streamer.h"
 #include "triage/pack_reader.h"
+#include "triage/texture_manager.h"
 
 namespace triage::run {
 
@@ -25,24 +27,50 @@ struct SceneStats {
   uint32_t objects_culled = 0;
 };
 
+enum class DebugView : uint8_t {
+  None,
+  Mip,  // green: the resident level is the one the gold standard samples; red: cut by the budget
+  Ids,  // one colour per draw pair (object, texture), as the ID map records them
+};
+
+class LevelTextures;
+
 class SceneGpu {
  public:
+  struct Range {
+    uint32_t texture;  // pack index, or kNoIndex
+    uint32_t pair;     // draw-pair index (the ID map's), or kNoIndex when untextured
+    uint32_t first, count;
+  };
+
   ~SceneGpu();
   // elements 0 = the pack's default count; criterion -1 = the pack's. Every texture starts
-  // with levels drop_levels..L resident (0: the gold standard, every level).
+  // with levels first..L resident: first = initial_first[t] when given, else drop_levels
+  // (0: the gold standard, every level).
   Error load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail,
-             uint32_t drop_levels = 0);
-  // Makes levels first_level..L of texture t the resident sub-pyramid: new immutable storage
-  // of exactly those levels is allocated and streamed from the pack (read, decompress,
-  // upload), then the old storage is deleted; the texture pool is charged the new size and
-  // given back the old. TexturePoolFull leaves the old sub-pyramid in place.
-  Error set_resident(PackReader& pack, uint32_t t, uint32_t first_level);
-  uint32_t resident_first_level(uint32_t t) const { return resident_first_[t]; }
+             uint32_t drop_levels = 0, const uint32_t* initial_first = nullptr);
   void release();
 
   // Draws into the bound framebuffer (clears it). With culling, objects whose box is outside
   // the frustum are skipped (hierarchically).
-  SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges);
+  SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges, DebugView debug = DebugView::None,
+                  const LevelTextures* levels = nullptr);
+  // Calls f(object, range) for every range of every object in the frustum, with the
+  // scene's vertex array bound (the ID map pass draws with its own program).
+  template <class F>
+  uint32_t for_each_range(const glm::mat4& view_projection, bool culling, F&& f) {
+    const uint32_t count = visible_objects(view_projection, culling);
+    glBindVertexArray(vao_);
+    for (uint32_t k = 0; k < count; ++k)
+      for (const Range& r : object_ranges_[visible_[k]]) f(visible_[k], r);
+    return count;
+  }
+
+  TextureStreamer& streamer() { return streamer_; }
+  // The (object, texture) draw ranges, indexed by the ID map's pair ids.
+  const std::vector<DrawPair>& pairs() const { return pairs_; }
+  // used[t]: some element shows texture t.
+  const std::vector<uint8_t>& textures_used() const { return used_; }
 
   // Bounds of the whole scene, for framing and clip planes.
   const Aabb& bounds() const { return bounds_; }
@@ -52,15 +80,12 @@ class SceneGpu {
   uint64_t vertex_buffer_bytes() const { return vertex_buffer_bytes_; }
 
  private:
-  struct Range {
-    uint32_t texture;  // index, or kNoIndex
-    uint32_t first, count;
-  };
+  uint32_t visible_objects(const glm::mat4& vp, bool culling);
   EngineCore* engine_ = nullptr;
   GLuint program_ = 0, vao_ = 0, vbo_ = 0;
-  std::vector<GLuint> textures_;
-  std::vector<uint32_t> resident_first_;
-  std::vector<uint64_t> resident_bytes_;
+  TextureStreamer streamer_;
+  std::vector<DrawPair> pairs_;
+  std::vector<uint8_t> used_;
   std::vector<glm::vec3> inv_mean_;
   std::vector<std::vector<Range>> object_ranges_;  // per object
   std::vector<Aabb> object_boxes_;
@@ -68,9 +93,10 @@ class SceneGpu {
   std::vector<uint32_t> bvh_order_, visible_;
   ObjectBvh bvh_;
   Aabb bounds_;
-  uint64_t pool_taken_ = 0, elements_taken_ = 0, vertex_buffer_bytes_ = 0;
+  uint64_t elements_taken_ = 0, vertex_buffer_bytes_ = 0;
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
+  GLint u_debug_ = -1, u_levels_ = -1, u_resident_ = -1, u_pair_ = -1;
 };
 
 // A view that frames the scene from its open +z side (the Cornell box's own camera).

@@ -1,0 +1,195 @@
+// The texture manager's CPU half (METHOD.md §2, §4): treatment of an ID map, quality
+// estimates, the policies' decisions, and no heap allocation in its frame loop.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+#include "pack_writer.h"
+#include "support/alloc_counter.h"
+#include "triage/content/procedural.h"
+#include "triage/pack_reader.h"
+#include "triage/texture_manager.h"
+
+using namespace triage;
+
+namespace {
+
+// Three textures: busy tiles, a flat grey, and a larger busy brick.
+struct Pack {
+  std::vector<uint8_t> bytes;
+  MemorySource src{nullptr, 0};
+  std::vector<uint8_t> memory = std::vector<uint8_t>(8 << 20);
+  LinearArena arena;
+  PackReader reader;
+  Pack() {
+    cook::PackBuilder b;
+    cook::CookedTexture t;
+    EXPECT_EQ(cook::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t), Error::Ok);
+    EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
+    ImageF flat(64, 64);
+    for (size_t i = 0; i < flat.texels.size(); ++i) flat.texels[i] = i % 4 == 3 ? 1.0f : 0.4f;
+    EXPECT_EQ(cook::cook_texture("flat", flat, t), Error::Ok);
+    EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
+    EXPECT_EQ(cook::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t), Error::Ok);
+    EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
+    bytes = b.build();
+    src = MemorySource(bytes.data(), bytes.size());
+    arena.reset_memory(memory.data(), memory.size());
+    EngineDesc desc;
+    EXPECT_EQ(reader.open(src, arena, resolve_desc(desc).value), Error::Ok);
+  }
+};
+
+struct IdMap {
+  std::vector<uint32_t> px;
+  explicit IdMap(uint32_t n) : px(size_t(n) * 4, 0) {}
+  void set(uint32_t i, uint32_t object, uint32_t pair, float level, float light) {
+    px[i * 4 + 0] = object + 1;
+    px[i * 4 + 1] = pair == ~0u ? 0 : pair + 1;
+    std::memcpy(&px[i * 4 + 2], &level, 4);
+    std::memcpy(&px[i * 4 + 3], &light, 4);
+  }
+  uint32_t count() const { return uint32_t(px.size() / 4); }
+};
+
+// Pairs: 0 = tiles on object 0, 1 = flat on object 1, 2 = brick on object 2, 3 = tiles on object 3.
+const DrawPair kPairs[] = {{0, 0}, {1, 1}, {2, 2}, {0, 3}};
+
+TextureManager make_manager(Pack& p, TexturePolicy policy, uint64_t pool) {
+  TextureManager m;
+  TextureManagerOptions o;
+  o.policy = policy;
+  o.pool_bytes = pool;
+  EXPECT_EQ(m.init(p.arena, p.reader, kPairs, 4, 4, o), Error::Ok);
+  return m;
+}
+
+}  // namespace
+
+TEST(TextureManager, TreatmentCountsCoveragePerLevelAndFinestVisibleLevel) {
+  Pack p;
+  TextureManager m = make_manager(p, TexturePolicy::Perceptual, 1 << 20);
+  IdMap id(100);
+  for (uint32_t i = 0; i < 30; ++i) id.set(i, 0, 0, i < 10 ? 1.4f : 2.0f, 0.5f);  // tiles: 10 at 1, 20 at 2
+  for (uint32_t i = 30; i < 40; ++i) id.set(i, 3, 3, 3.7f, 0.2f);                  // tiles again, object 3
+  for (uint32_t i = 40; i < 60; ++i) id.set(i, 2, 2, 0.0f, 0.5f);                  // brick at 0
+  for (uint32_t i = 60; i < 70; ++i) id.set(i, 1, ~0u, 0.0f, 0.5f);                // untextured part of object 1
+  ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+  EXPECT_EQ(m.frame_pixels(), 100u);
+  EXPECT_EQ(m.view(0).pixels, 40u);
+  EXPECT_EQ(m.view(0).finest, 1u);
+  EXPECT_EQ(m.view(0).level_pixels[1], 10u);
+  EXPECT_EQ(m.view(0).level_pixels[2], 20u);
+  EXPECT_EQ(m.view(0).level_pixels[3], 10u);
+  EXPECT_EQ(m.view(1).pixels, 0u);  // not visible
+  EXPECT_EQ(m.view(2).pixels, 20u);
+  EXPECT_EQ(m.view(2).finest, 0u);
+  EXPECT_EQ(m.object_pixels(0), 30u);
+  EXPECT_EQ(m.object_pixels(1), 10u);
+  EXPECT_EQ(m.object_pixels(3), 10u);
+  // A pixel naming a pair or object the scene does not have is a caller error.
+  IdMap bad(1);
+  bad.set(0, 0, 9, 0.0f, 0.5f);
+  EXPECT_EQ(m.treat(bad.px.data(), 1), Error::InvalidArgument);
+}
+
+TEST(TextureManager, QualityFollowsCoverageLightAndContent) {
+  Pack p;
+  TextureManager m = make_manager(p, TexturePolicy::Perceptual, 1 << 20);
+  auto quality_of = [&](uint32_t pair, uint32_t pixels, float level, float light, uint32_t j) {
+    IdMap id(1000);
+    for (uint32_t i = 0; i < pixels; ++i) id.set(i, kPairs[pair].object, pair, level, light);
+    EXPECT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+    m.estimate_quality();
+    return m.quality(kPairs[pair].texture, j);
+  };
+  // Zero error at and finer than the finest visible level; coarser loses, monotonically.
+  EXPECT_EQ(quality_of(0, 100, 2.0f, 0.5f, 2), 0.0f);
+  EXPECT_EQ(m.quality(0, 0), 0.0f);
+  EXPECT_LT(m.quality(0, 3), 0.0f);
+  for (uint32_t j = 3; j < 7; ++j) EXPECT_LE(m.quality(0, j), m.quality(0, j - 1));
+  // Twice the coverage, twice the loss.
+  EXPECT_NEAR(quality_of(0, 200, 2.0f, 0.5f, 4), 2.0f * quality_of(0, 100, 2.0f, 0.5f, 4), 1e-6f);
+  // Under low light the same approximation is less visible (TVI).
+  EXPECT_GT(quality_of(0, 100, 2.0f, 0.005f, 4), quality_of(0, 100, 2.0f, 0.5f, 4));
+  // A flat texture loses (almost) nothing; a busy one loses.
+  EXPECT_GT(quality_of(1, 100, 0.0f, 0.5f, 4), 0.1f * quality_of(0, 100, 0.0f, 0.5f, 4));
+  // A texture on two objects keeps the larger error, not the sum.
+  IdMap id(1000);
+  for (uint32_t i = 0; i < 100; ++i) id.set(i, 0, 0, 0.0f, 0.5f);
+  for (uint32_t i = 100; i < 150; ++i) id.set(i, 3, 3, 0.0f, 0.5f);
+  ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+  m.estimate_quality();
+  EXPECT_NEAR(m.quality(0, 4), quality_of(0, 100, 0.0f, 0.5f, 4), 1e-7f);
+}
+
+TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
+  Pack p;
+  const uint64_t all = p.reader.subpyramid_bytes(0, 0) + p.reader.subpyramid_bytes(1, 0) + p.reader.subpyramid_bytes(2, 0);
+  // The pool holds brick at level 0 and tiles at level 1, but not everything.
+  // (and flat's coarsest tail, levels of at most 8 x 8: 3..6)
+  const uint64_t pool = p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + p.reader.subpyramid_bytes(1, 3);
+  ASSERT_LT(pool, all);
+  TextureManager m = make_manager(p, TexturePolicy::Perceptual, pool);
+  IdMap id(1000);
+  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);    // brick close: level 0
+  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);  // tiles further: level 1
+  ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+  m.estimate_quality();
+  const uint32_t current[3] = {0, 0, 0};
+  uint32_t target[3];
+  AllocationResult r;
+  ASSERT_EQ(m.decide(current, target, &r), Error::Ok);
+  EXPECT_LE(r.cost, pool);
+  EXPECT_EQ(target[2], 0u);  // the visible levels stay
+  EXPECT_EQ(target[0], 1u);  // tiles' invisible level 0 went
+  EXPECT_EQ(target[1], m.tail_level(1));  // flat is invisible: down to its tail
+  EXPECT_DOUBLE_EQ(r.quality, 0.0);
+  // Walking up to the tiles: they want level 0, the brick gives way.
+  IdMap close(1000);
+  for (uint32_t i = 0; i < 700; ++i) close.set(i, 0, 0, 0.0f, 0.5f);
+  for (uint32_t i = 700; i < 760; ++i) close.set(i, 2, 2, 0.0f, 0.5f);
+  ASSERT_EQ(m.treat(close.px.data(), close.count()), Error::Ok);
+  m.estimate_quality();
+  ASSERT_EQ(m.decide(target, target, &r), Error::Ok);
+  EXPECT_EQ(target[0], 0u);
+  EXPECT_GT(target[2], 0u);
+  EXPECT_LE(r.cost, pool);
+  EXPECT_LT(r.quality, 0.0);
+}
+
+TEST(TextureManager, ScreenSizeBiasesEveryTextureUniformly) {
+  Pack p;
+  const uint64_t pool = p.reader.subpyramid_bytes(2, 1) + p.reader.subpyramid_bytes(0, 2) + p.reader.subpyramid_bytes(1, 3);
+  TextureManager m = make_manager(p, TexturePolicy::ScreenSize, pool);
+  IdMap id(1000);
+  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);
+  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);
+  ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+  m.estimate_quality();
+  uint32_t target[3];
+  AllocationResult r;
+  ASSERT_EQ(m.decide(nullptr, target, &r), Error::Ok);
+  EXPECT_LE(r.cost, pool);
+  EXPECT_EQ(target[2], 1u);  // wanted 0, bias 1
+  EXPECT_EQ(target[0], 2u);  // wanted 1, bias 1
+  EXPECT_EQ(target[1], m.tail_level(1));
+}
+
+TEST(TextureManager, NoHeapAllocationInTheFrameLoop) {
+  Pack p;
+  TextureManager m = make_manager(p, TexturePolicy::Perceptual, 40000);
+  IdMap id(256 * 192);
+  uint32_t target[3] = {0, 0, 0};
+  AllocationResult r;
+  test::AllocCounter::start();
+  for (uint32_t f = 0; f < 200; ++f) {
+    for (uint32_t i = 0; i < id.count(); ++i)
+      id.set(i, (i + f) % 4, (i + f) % 4, float((i / 97 + f) % 6), 0.3f);
+    ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+    m.estimate_quality();
+    ASSERT_EQ(m.decide(target, target, &r), Error::Ok);
+  }
+  EXPECT_EQ(test::AllocCounter::stop(), 0u);
+}

@@ -1,0 +1,184 @@
+#include "residency.h"
+
+#include <algorithm>
+
+#include "triage/platform/clock.h"
+#include "triage/platform/gl.h"
+
+namespace triage::run {
+
+namespace {
+double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e6; }
+}  // namespace
+
+Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
+                                const ResidencyOptions& options, std::string* detail) {
+  engine_ = &engine;
+  pack_ = &pack;
+  scene_ = &scene;
+  options_ = options;
+  if (!options_.frame_width || !options_.frame_height) return Error::InvalidArgument;
+  if (!options_.id_map_width) options_.id_map_width = std::max(1u, options_.frame_width / 4);
+  if (!options_.id_map_height) options_.id_map_height = std::max(1u, options_.frame_height / 4);
+  const uint32_t nt = pack.texture_count();
+  const std::vector<uint8_t>& used = scene.textures_used();
+  TextureManagerOptions mo;
+  mo.policy = options_.policy;
+  mo.mode = options_.mode;
+  mo.pool_bytes = options_.pool_bytes;
+  if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(), uint32_t(scene.pairs().size()),
+                              scene.object_count(), mo, used.data());
+      e != Error::Ok)
+    return e;
+  if (Error e = levels_.init(pack, used.data()); e != Error::Ok) return e;
+  if (Error e = id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width); e != Error::Ok) {
+    if (detail) *detail = "the ID map pass could not be set up";
+    return e;
+  }
+  target_.assign(nt, 0);
+  current_.assign(nt, 0);
+  order_.assign(nt, 0);
+  priority_.assign(nt, 0.0f);
+  stamp_.assign(nt, 0);
+  TextureStreamer& st = scene.streamer();
+  if (options_.policy != TexturePolicy::Gold) {
+    // Nothing is ever unbound: every coarsest tail is resident from the start.
+    StreamStats ignored;
+    for (uint32_t t = 0; t < nt; ++t) {
+      if (!st.used(t)) continue;
+      if (st.resident_first(t) > manager_.tail_level(t)) {
+        if (Error e = st.load_now(t, manager_.tail_level(t), &ignored); e != Error::Ok) {
+          if (detail) *detail = "the pool cannot hold every texture's coarsest levels";
+          return e;
+        }
+      }
+    }
+  }
+  for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident_first(t) : 0;
+  stage_ = Stage::Idle;
+  return Error::Ok;
+}
+
+Error ResidencyController::visible_lru(ResidencyFrame* out) {
+  // Load what is visible at the sampled level, now; evict the least recently used to the
+  // coarsest tail when the pool is full, whether or not it is visible this frame.
+  TextureStreamer& st = scene_->streamer();
+  Budget& pool = engine_->texture_pool();
+  const uint32_t nt = manager_.texture_count();
+  for (uint32_t t = 0; t < nt; ++t) {
+    if (!st.used(t) || target_[t] == TextureManager::kNotVisible) continue;
+    stamp_[t] = ++lru_clock_;
+    const uint32_t have = st.resident_first(t), want = std::min(target_[t], manager_.tail_level(t));
+    if (have <= want) continue;
+    const uint64_t need = manager_.subpyramid_bytes(t, want) - manager_.subpyramid_bytes(t, have);
+    while (!pool.fits(need)) {
+      uint32_t victim = TextureManager::kNotVisible;
+      for (uint32_t v = 0; v < nt; ++v)
+        if (v != t && st.used(v) && st.resident_first(v) < manager_.tail_level(v) &&
+            (victim == TextureManager::kNotVisible || stamp_[v] < stamp_[victim]))
+          victim = v;
+      if (victim == TextureManager::kNotVisible) break;
+      st.evict_to(victim, manager_.tail_level(victim), &out->stream);
+    }
+    const Error e = st.load_now(t, want, &out->stream);
+    if (e != Error::Ok && e != Error::TexturePoolFull) return e;
+  }
+  return Error::Ok;
+}
+
+void ResidencyController::apply_decision(ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
+  const uint32_t nt = manager_.texture_count();
+  for (uint32_t t = 0; t < nt; ++t)
+    if (st.used(t) && target_[t] > st.resident_first(t)) st.evict_to(t, target_[t], &out->stream);
+}
+
+Error ResidencyController::update(ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
+  const uint32_t nt = manager_.texture_count();
+  const uint64_t start = platform::monotonic_ns();
+  if (options_.policy != TexturePolicy::Gold) {
+    const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+    if (stage_ == Stage::Idle) {
+      if (const uint32_t* px = id_map_.poll()) {
+        const uint64_t t0 = platform::monotonic_ns();
+        const Error e = manager_.treat(px, id_map_.width() * id_map_.height());
+        id_map_.release_pixels();
+        if (e != Error::Ok) return e;
+        out->treat_ms = ms_since(t0);
+        stage_ = Stage::Treated;
+        have_stats_ = true;
+      }
+    }
+    if (stage_ == Stage::Treated && ms_since(start) < slice_ms) {
+      const uint64_t t0 = platform::monotonic_ns();
+      manager_.estimate_quality();
+      out->estimate_ms = ms_since(t0);
+      stage_ = Stage::Estimated;
+    }
+    if (stage_ == Stage::Estimated && ms_since(start) < slice_ms) {
+      const uint64_t t0 = platform::monotonic_ns();
+      for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
+      AllocationResult r;
+      const Error e = manager_.decide(current_.data(), target_.data(), &r);
+      if (e != Error::Ok && e != Error::BudgetExceeded) return e;
+      out->allocator_ms = ms_since(t0);
+      gap_bound_ = r.gap_bound;
+      out->decided = true;
+      stage_ = Stage::Idle;
+      const uint64_t s0 = platform::monotonic_ns();
+      if (options_.policy == TexturePolicy::VisibleLru) {
+        if (Error le = visible_lru(out); le != Error::Ok) return le;
+      } else {
+        apply_decision(out);
+        if (options_.mode == ResidencyMode::Steady) {
+          // The whole change of state at once, most valuable first.
+          uint32_t n = 0;
+          for (uint32_t t = 0; t < nt; ++t)
+            if (st.used(t) && st.resident_first(t) > target_[t]) {
+              priority_[t] = manager_.upload_priority(t, st.resident_first(t));
+              order_[n++] = t;
+            }
+          std::sort(order_.begin(), order_.begin() + n,
+                    [&](uint32_t a, uint32_t b) { return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b; });
+          for (uint32_t k = 0; k < n; ++k) {
+            const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
+            if (le != Error::Ok && le != Error::TexturePoolFull) return le;
+          }
+        }
+      }
+      out->stream_ms += ms_since(s0);
+    }
+    if (options_.policy != TexturePolicy::VisibleLru && options_.mode == ResidencyMode::FrameRate) {
+      const uint64_t s0 = platform::monotonic_ns();
+      uint32_t n = 0;
+      for (uint32_t t = 0; t < nt; ++t)
+        if (st.used(t) && st.resident_first(t) > target_[t]) {
+          priority_[t] = manager_.upload_priority(t, st.resident_first(t));
+          order_[n++] = t;
+        }
+      if (n || st.in_flight()) {
+        std::sort(order_.begin(), order_.begin() + n,
+                  [&](uint32_t a, uint32_t b) { return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b; });
+        if (Error e = st.stream(target_.data(), order_.data(), n, &out->stream); e != Error::Ok) return e;
+      }
+      out->stream_ms += ms_since(s0);
+    }
+  }
+  out->manager_ms = ms_since(start);
+  out->resident_bytes = st.resident_bytes();
+  out->over_pool = out->resident_bytes > options_.pool_bytes;
+  out->quality = have_stats_ ? manager_.utility(st.resident_first_levels()) : 0.0;
+  out->gap_bound = gap_bound_;
+  return Error::Ok;
+}
+
+void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
+  if (options_.policy == TexturePolicy::Gold) return;
+  const uint64_t t0 = platform::monotonic_ns();
+  id_map_.render(*scene_, levels_, vp, options_.culling);
+  out->id_pass_ms = ms_since(t0);
+  out->manager_ms += out->id_pass_ms;
+}
+
+}  // namespace triage::run

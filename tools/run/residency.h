@@ -1,0 +1,85 @@
+// The texture manager's per-frame pipeline on the GPU (METHOD.md §2, §4): the ID map pass
+// from the prediction camera with its asynchronous read-back, then, in stages that stop
+// once the engine's allocator slice is spent (treatment; quality estimate; decision), the
+// policy's residency decision, applied by the TextureStreamer within the upload budget.
+// Every policy goes through this one class, so the comparison is fair: gold (no budget,
+// nothing to decide), visible-lru, screen-size and perceptual.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "id_map.h"
+#include "scene_gpu.h"
+#include "triage/engine_core.h"
+#include "triage/texture_manager.h"
+
+namespace triage::run {
+
+struct ResidencyOptions {
+  TexturePolicy policy = TexturePolicy::Perceptual;
+  ResidencyMode mode = ResidencyMode::FrameRate;
+  uint64_t pool_bytes = 0;     // the budget decisions fit in (gold: only measured against it)
+  uint32_t id_map_width = 0;   // the ID map (default: a quarter of the frame each way)
+  uint32_t id_map_height = 0;
+  uint32_t frame_width = 0;
+  uint32_t frame_height = 0;
+  bool culling = true;
+};
+
+// What one frame of the manager did and cost.
+struct ResidencyFrame {
+  double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0, id_pass_ms = 0;
+  double manager_ms = 0;  // everything above
+  bool decided = false;   // a new decision this frame
+  StreamStats stream;
+  uint64_t resident_bytes = 0;
+  double quality = 0;     // Q of the resident state under the latest treated ID map
+  double gap_bound = 0;   // of the latest decision
+  bool over_pool = false; // resident bytes above the pool (a budget violation)
+};
+
+class ResidencyController {
+ public:
+  // The scene must be loaded (SceneGpu::load) with any initial residency; the controller
+  // brings every used texture to at least its coarsest tail at once.
+  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene, const ResidencyOptions& options,
+                           std::string* detail);
+  // Start of a frame, before drawing: consume a finished ID map, decide, stream.
+  [[nodiscard]] Error update(ResidencyFrame* out);
+  // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID
+  // map's frame buffer bound.
+  void render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
+
+  const TextureManager& manager() const { return manager_; }
+  const LevelTextures& level_textures() const { return levels_; }
+  IdMapPass& id_map() { return id_map_; }
+  const uint32_t* target() const { return target_.data(); }
+  const ResidencyOptions& options() const { return options_; }
+
+ private:
+  enum class Stage : uint8_t { Idle, Treated, Estimated };
+  void apply_decision(ResidencyFrame* out);
+  Error visible_lru(ResidencyFrame* out);
+
+  EngineCore* engine_ = nullptr;
+  PackReader* pack_ = nullptr;
+  SceneGpu* scene_ = nullptr;
+  ResidencyOptions options_{};
+  TextureManager manager_;
+  LevelTextures levels_;
+  IdMapPass id_map_;
+  Stage stage_ = Stage::Idle;
+  bool have_stats_ = false;
+  double gap_bound_ = 0;
+  uint64_t lru_clock_ = 0;
+  // Sized once at init; the frame loop only indexes them.
+  std::vector<uint32_t> target_, current_, order_;
+  std::vector<float> priority_;
+  std::vector<uint64_t> stamp_;
+};
+
+}  // namespace triage::run
