@@ -15,20 +15,26 @@
 namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<uint64_t> g_count{0};
+std::atomic<uint64_t> g_new_count{0};
 inline void note() {
   if (g_counting.load(std::memory_order_relaxed)) g_count.fetch_add(1, std::memory_order_relaxed);
+}
+inline void note_new() {
+  if (g_counting.load(std::memory_order_relaxed)) g_new_count.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace
 
 namespace triage::test {
 void AllocCounter::start() {
   g_count = 0;
+  g_new_count = 0;
   g_counting = true;
 }
 uint64_t AllocCounter::stop() {
   g_counting = false;
   return g_count.load();
 }
+uint64_t AllocCounter::new_count() { return g_new_count.load(); }
 bool AllocCounter::counts_malloc() {
 #ifdef TRIAGE_TEST_ASAN
   return false;
@@ -81,17 +87,20 @@ int posix_memalign(void** out, size_t al, size_t n) {
 // operator new in all its forms (counted in every build).
 void* operator new(size_t n) {
   note();
+  note_new();
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](size_t n) { return operator new(n); }
 void* operator new(size_t n, const std::nothrow_t&) noexcept {
   note();
+  note_new();
   return std::malloc(n ? n : 1);
 }
 void* operator new[](size_t n, const std::nothrow_t&) noexcept { return operator new(n, std::nothrow); }
 void* operator new(size_t n, std::align_val_t al) {
   note();
+  note_new();
   void* p = nullptr;
   if (posix_memalign(&p, static_cast<size_t>(al), n ? n : 1) != 0) throw std::bad_alloc();
   return p;

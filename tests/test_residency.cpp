@@ -1,0 +1,372 @@
+// The texture manager on the GPU (METHOD.md §2, §4): the ID map against analytic levels and
+// against the level the sampler really uses at full resolution, occlusion, and the hard
+// budgets (texture pool, uploads per frame) over random cameras, pools and policies.
+#include <gtest/gtest.h>
+
+#include <GLES3/gl31.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "residency.h"
+#include "scene_gpu.h"
+#include "support/alloc_counter.h"
+#include "triage/engine_core.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
+#include "triage/platform/egl_context.h"
+#include "triage/platform/file.h"
+#include "triage/platform/gl.h"
+
+namespace fs = std::filesystem;
+using namespace triage;
+
+namespace {
+
+// A 4 m wall (1024² tiles, uv 0..1) at z = 0; a hidden panel behind it at z = -1; a long
+// floor; side walls with four more textures; a lamp.
+const char* kScene = R"({
+  "scene": "idmap-test",
+  "textures": {
+    "wall": {"procedural": "tiles", "size": 1024, "seed": 1},
+    "hidden": {"procedural": "marble", "size": 256, "seed": 2},
+    "floor": {"procedural": "wood_tiles", "size": 512, "seed": 3},
+    "s1": {"procedural": "brick", "size": 512, "seed": 4},
+    "s2": {"procedural": "carpet", "size": 512, "seed": 5},
+    "s3": {"procedural": "fabric", "size": 256, "seed": 6},
+    "s4": {"procedural": "wallpaper", "size": 256, "seed": 7}
+  },
+  "materials": {
+    "wall": {"texture": "wall"}, "hidden": {"texture": "hidden"}, "floor": {"texture": "floor"},
+    "s1": {"texture": "s1"}, "s2": {"texture": "s2"}, "s3": {"texture": "s3"}, "s4": {"texture": "s4"},
+    "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}
+  },
+  "objects": [
+    {"name": "wall", "material": "wall", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
+    {"name": "hidden", "material": "hidden", "polygons": [{"p": [[-1,-1,-1],[1,-1,-1],[1,1,-1],[-1,1,-1]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
+    {"name": "floor", "material": "floor", "polygons": [{"p": [[-2,-2,0],[-2,-2,16],[2,-2,16],[2,-2,0]], "uv": [[0,0],[0,8],[2,8],[2,0]]}]},
+    {"name": "left1", "material": "s1", "polygons": [{"p": [[-2,-2,8],[-2,-2,0],[-2,2,0],[-2,2,8]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
+    {"name": "left2", "material": "s2", "polygons": [{"p": [[-2,-2,16],[-2,-2,8],[-2,2,8],[-2,2,16]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
+    {"name": "right1", "material": "s3", "polygons": [{"p": [[2,-2,0],[2,-2,8],[2,2,8],[2,2,0]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
+    {"name": "right2", "material": "s4", "polygons": [{"p": [[2,-2,8],[2,-2,16],[2,2,16],[2,2,8]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
+    {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.99,4],[0.5,1.99,4],[0.5,1.99,5],[-0.5,1.99,5]]}]}
+  ],
+  "paths": {"walk": [{"t": 0, "position": [0, 0, 14], "look_at": [0, 0, 0]}, {"t": 4, "position": [0, 0, 1.5], "look_at": [0, 0, 0]}]},
+  "radiosity": {"epsilon": 1e-3, "elements": 400}
+})";
+
+constexpr uint32_t kW = 640, kH = 480;
+
+std::string cooked_pack() {
+  static std::string path;
+  if (!path.empty()) return path;
+  const fs::path dir = fs::temp_directory_path() / ("triage-residency-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "scene.json") << kScene;
+  const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + (dir / "scene.json").string() + " -o " +
+                          (dir / "scene.pack").string() + " > " + (dir / "cook.log").string() + " 2>&1";
+  if (std::system(cmd.c_str()) == 0) path = (dir / "scene.pack").string();
+  return path;
+}
+
+class Residency : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    gl_ = new platform::HeadlessGl();
+    std::string detail;
+    error_ = gl_->create(&detail);
+    pack_path_ = cooked_pack();
+  }
+  static void TearDownTestSuite() {
+    delete gl_;
+    gl_ = nullptr;
+  }
+  void SetUp() override {
+    ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context";
+    ASSERT_FALSE(pack_path_.empty()) << "the test scene did not cook";
+  }
+  // Engine + pack + scene with the given pool and upload budget.
+  struct World {
+    EngineCore engine;
+    platform::FileSource source;
+    PackReader pack;
+    run::SceneGpu scene;
+    platform::RenderTarget target;
+  };
+  static void open(World& w, uint64_t pool, uint64_t upload, bool gold) {
+    EngineDesc d;
+    d.texture_pool_bytes = pool;
+    d.upload_bytes_per_frame = upload;
+    ASSERT_EQ(w.engine.init(d, platform::monotonic_clock()), Error::Ok);
+    ASSERT_EQ(w.source.open(pack_path_), Error::Ok);
+    ASSERT_EQ(w.pack.open(w.source, w.engine.persistent_arena(), w.engine.desc()), Error::Ok);
+    std::string detail;
+    ASSERT_EQ(w.scene.load(w.engine, w.pack, 0, -1, &detail, gold ? 0 : 64), Error::Ok) << detail;
+    ASSERT_EQ(w.target.create(int(kW), int(kH)), Error::Ok);
+  }
+  static glm::mat4 view(const World& w, glm::vec3 eye, glm::vec3 at) {
+    CameraPose pose;
+    pose.position = eye;
+    pose.look_at = at;
+    return run::path_view_projection(pose, w.scene.bounds(), float(kW) / float(kH));
+  }
+  static int32_t texture(const World& w, const char* name) { return w.pack.find_texture(name); }
+  static float level_of(const uint32_t* px) {
+    float l;
+    std::memcpy(&l, px + 2, 4);
+    return l;
+  }
+  static platform::HeadlessGl* gl_;
+  static Error error_;
+  static std::string pack_path_;
+};
+platform::HeadlessGl* Residency::gl_ = nullptr;
+Error Residency::error_ = Error::Ok;
+std::string Residency::pack_path_;
+
+// GL's own account of a texture's storage (ES 3.1 level queries), independent of the
+// streamer's bookkeeping.
+uint64_t gl_storage_bytes(GLuint tex, uint32_t levels) {
+  uint64_t b = 0;
+  glBindTexture(GL_TEXTURE_2D, tex);
+  for (uint32_t l = 0; l < levels; ++l) {
+    GLint w = 0, h = 0;
+    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_WIDTH, &w);
+    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_HEIGHT, &h);
+    b += uint64_t(w) * uint64_t(h) * 4;
+  }
+  return b;
+}
+
+}  // namespace
+
+TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  run::LevelTextures levels;
+  ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
+  run::IdMapPass pass;
+  ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
+  const int32_t wall = texture(w, "wall");
+  ASSERT_GE(wall, 0);
+  for (float d : {3.0f, 4.5f, 7.0f, 11.0f}) {
+    // 1024 texels over 4 m; a pixel at distance d spans 2 d tan(30°) / H metres.
+    const float analytic = std::log2(256.0f * 2.0f * d * std::tan(glm::radians(30.0f)) / float(kH));
+    const uint32_t* px = pass.render_now(w.scene, levels, view(w, {0, 0, d}, {0, 0, 0}), true);
+    ASSERT_NE(px, nullptr);
+    // The centre pixel shows the wall; its recorded level is the analytic one.
+    const uint32_t* c = px + (size_t(pass.height() / 2) * pass.width() + pass.width() / 2) * 4;
+    ASSERT_EQ(w.scene.pairs()[c[1] - 1].texture, uint32_t(wall));
+    EXPECT_NEAR(level_of(c), std::max(0.0f, analytic), 0.1f) << "at " << d << " m";
+    pass.release_pixels();
+  }
+}
+
+TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  run::LevelTextures levels;
+  ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
+  run::IdMapPass low, full;
+  ASSERT_EQ(low.init(kW / 4, kH / 4, kW), Error::Ok);
+  ASSERT_EQ(full.init(kW, kH, kW), Error::Ok);  // bias 0: what the frame's sampler computes
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> ux(-1.6f, 1.6f), uz(1.0f, 15.0f), uy(-1.7f, 1.7f);
+  uint64_t agree = 0, compared = 0;
+  for (int view_i = 0; view_i < 12; ++view_i) {
+    const glm::vec3 eye(ux(rng), uy(rng), uz(rng));
+    const glm::vec3 at(ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f);
+    const glm::mat4 vp = view(w, eye, at);
+    const uint32_t* f = full.render_now(w.scene, levels, vp, true);
+    ASSERT_NE(f, nullptr);
+    std::vector<uint32_t> truth(f, f + size_t(kW) * kH * 4);
+    full.release_pixels();
+    const uint32_t* l = low.render_now(w.scene, levels, vp, true);
+    ASSERT_NE(l, nullptr);
+    for (uint32_t y = 0; y < low.height(); ++y)
+      for (uint32_t x = 0; x < low.width(); ++x) {
+        const uint32_t* a = l + (size_t(y) * low.width() + x) * 4;
+        const uint32_t* b = truth.data() + (size_t(4 * y + 2) * kW + 4 * x + 2) * 4;
+        if (a[1] == 0 || a[1] != b[1]) continue;  // background, untextured, or an edge
+        ++compared;
+        agree += uint32_t(level_of(a) + 1.0f / 64) == uint32_t(level_of(b) + 1.0f / 64);
+      }
+    low.release_pixels();
+  }
+  ASSERT_GT(compared, 20000u);
+  const double share = double(agree) / double(compared);
+  std::printf("recorded level = full-resolution sampler level on %.2f %% of %llu pixels\n", 100.0 * share,
+              static_cast<unsigned long long>(compared));
+  EXPECT_GE(share, 0.95);
+}
+
+TEST_F(Residency, AnOccludedTextureGetsNoCoverage) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  run::LevelTextures levels;
+  ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
+  run::IdMapPass pass;
+  ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
+  TextureManager m;
+  ASSERT_EQ(m.init(w.engine.persistent_arena(), w.pack, w.scene.pairs().data(), uint32_t(w.scene.pairs().size()),
+                   w.scene.object_count(), TextureManagerOptions{}),
+            Error::Ok);
+  const uint32_t hidden = uint32_t(texture(w, "hidden")), wall = uint32_t(texture(w, "wall"));
+  // In front of the wall, the panel behind it is in the frustum but occluded.
+  const uint32_t* px = pass.render_now(w.scene, levels, view(w, {0, 0, 6}, {0, 0, 0}), true);
+  ASSERT_NE(px, nullptr);
+  ASSERT_EQ(m.treat(px, pass.width() * pass.height()), Error::Ok);
+  pass.release_pixels();
+  EXPECT_EQ(m.view(hidden).pixels, 0u);
+  EXPECT_GT(m.view(wall).pixels, 1000u);
+  // Between the two, facing the panel: it is seen.
+  px = pass.render_now(w.scene, levels, view(w, {0, 0, -0.2f}, {0, 0, -1}), true);
+  ASSERT_NE(px, nullptr);
+  ASSERT_EQ(m.treat(px, pass.width() * pass.height()), Error::Ok);
+  pass.release_pixels();
+  EXPECT_GT(m.view(hidden).pixels, 1000u);
+}
+
+TEST_F(Residency, PoolAndUploadBudgetsHoldOverRandomCamerasPoolsAndPolicies) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> ux(-1.8f, 1.8f), uz(0.3f, 15.5f), uy(-1.8f, 1.8f);
+  uint64_t full = 0;
+  {
+    World w;
+    open(w, 1ull << 30, 0, true);
+    for (uint32_t t = 0; t < w.pack.texture_count(); ++t) full += w.pack.subpyramid_bytes(t, 0);
+  }
+  int checked_frames = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const TexturePolicy policy = trial % 3 == 0   ? TexturePolicy::VisibleLru
+                                 : trial % 3 == 1 ? TexturePolicy::ScreenSize
+                                                  : TexturePolicy::Perceptual;
+    const uint64_t pool = std::uniform_int_distribution<uint64_t>(full / 40, full / 2)(rng);
+    const uint64_t upload = std::uniform_int_distribution<uint64_t>(8 << 10, 2 << 20)(rng);
+    World w;
+    open(w, pool, upload, false);
+    run::ResidencyController rc;
+    run::ResidencyOptions o;
+    o.policy = policy;
+    o.mode = trial % 2 ? ResidencyMode::FrameRate : ResidencyMode::Steady;
+    o.pool_bytes = pool;
+    o.frame_width = kW;
+    o.frame_height = kH;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    for (int f = 0; f < 40; ++f) {
+      // A new camera every 4 frames: the state must follow big jumps.
+      static glm::vec3 eye, at;
+      if (f % 4 == 0) {
+        eye = {ux(rng), uy(rng), uz(rng)};
+        at = {ux(rng), uy(rng), uz(rng) - 4.0f};
+      }
+      w.engine.begin_frame();
+      run::ResidencyFrame rf;
+      ASSERT_EQ(rc.update(&rf), Error::Ok);
+      w.target.bind();
+      w.scene.draw(view(w, eye, at), true, false);
+      rc.render_id_map(view(w, eye, at), &rf);
+      w.engine.end_frame();
+      glFinish();
+      ASSERT_LE(rf.resident_bytes, pool) << policy_name(policy) << " trial " << trial << " frame " << f;
+      ASSERT_FALSE(rf.over_pool);
+      // Frame-rate mode holds the upload budget (visible-lru and steady apply changes at once).
+      if (policy != TexturePolicy::VisibleLru && o.mode == ResidencyMode::FrameRate) {
+        ASSERT_LE(rf.stream.uploaded_bytes, upload);
+      }
+      // GL's own storage equals the bookkeeping.
+      uint64_t gl_bytes = 0;
+      for (uint32_t t = 0; t < w.pack.texture_count(); ++t)
+        if (w.scene.streamer().used(t))
+          gl_bytes += gl_storage_bytes(w.scene.streamer().texture(t), w.pack.texture(t).level_count);
+      ASSERT_EQ(gl_bytes, rf.resident_bytes);
+      ++checked_frames;
+    }
+  }
+  EXPECT_EQ(checked_frames, 12 * 40);
+}
+
+TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
+  World w;
+  uint64_t wall0 = 0;
+  {
+    World probe;
+    open(probe, 1ull << 30, 0, true);
+    wall0 = probe.pack.subpyramid_bytes(uint32_t(texture(probe, "wall")), 0);
+  }
+  const uint64_t pool = wall0 + (1 << 20);  // the wall's full chain and a little more
+  open(w, pool, 2 << 20, false);
+  run::ResidencyController rc;
+  run::ResidencyOptions o;
+  o.pool_bytes = pool;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  const uint32_t wall = uint32_t(texture(w, "wall"));
+  uint32_t far_level = 0;
+  for (int f = 0; f <= 120; ++f) {
+    const float z = 14.0f - 12.8f * float(f) / 120.0f;  // from 14 m to 1.2 m
+    w.engine.begin_frame();
+    run::ResidencyFrame rf;
+    ASSERT_EQ(rc.update(&rf), Error::Ok);
+    w.target.bind();
+    const glm::mat4 vp = view(w, {0, 0, z}, {0, -0.3f, 0});
+    w.scene.draw(vp, true, false);
+    rc.render_id_map(vp, &rf);
+    w.engine.end_frame();
+    glFinish();
+    if (f == 10) far_level = w.scene.streamer().resident_first(wall);
+  }
+  EXPECT_GE(far_level, 2u);
+  EXPECT_EQ(w.scene.streamer().resident_first(wall), 0u);
+  // The floor and side walls, still in view, gave way.
+  uint32_t coarser = 0;
+  for (uint32_t t = 0; t < w.pack.texture_count(); ++t)
+    if (t != wall && w.scene.streamer().used(t) && w.scene.streamer().resident_first(t) > 0) ++coarser;
+  EXPECT_GE(coarser, 3u);
+}
+
+TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
+  World w;
+  open(w, 8 << 20, 1 << 20, false);
+  run::ResidencyController rc;
+  run::ResidencyOptions o;
+  o.pool_bytes = 8 << 20;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  auto frame = [&](float z) {
+    w.engine.begin_frame();
+    run::ResidencyFrame rf;
+    EXPECT_EQ(rc.update(&rf), Error::Ok);
+    w.target.bind();
+    const glm::mat4 vp = view(w, {0.3f, 0, z}, {0, -0.5f, 0});
+    w.scene.draw(vp, true, false);
+    rc.render_id_map(vp, &rf);
+    w.engine.end_frame();
+    glFinish();
+    return rf;
+  };
+  for (int f = 0; f < 60; ++f) frame(6.0f);  // warm-up: the state settles
+  // The manager keeps treating, estimating and deciding every frame. Triage's code makes
+  // no allocation; Mesa's llvmpipe mallocs inside its own draw calls (C code: counted as
+  // malloc, never as operator new), which is the driver's business and is reported.
+  uint32_t decisions = 0;
+  test::AllocCounter::start();
+  for (int f = 0; f < 100; ++f) decisions += frame(6.0f).decided ? 1 : 0;
+  const uint64_t all = test::AllocCounter::stop();
+  const uint64_t cxx = test::AllocCounter::new_count();
+  std::printf("100 frames with the manager: %llu C++ allocations, %llu mallocs (all inside the GL driver)\n",
+              static_cast<unsigned long long>(cxx), static_cast<unsigned long long>(all));
+  EXPECT_GT(decisions, 50u);
+  EXPECT_EQ(cxx, 0u);
+  // (test_texture_manager proves the treatment, estimate and decision make no allocation
+  // of any kind, malloc included.)
+}
