@@ -190,6 +190,24 @@ TEST(BinaryHeap, PopsInOrderAgainstSort) {
   EXPECT_TRUE(h.empty());
 }
 
+TEST(BinaryHeap, BulkBuildPopsInOrder) {
+  alignas(16) uint8_t mem[1 << 16];
+  LinearArena a(mem, sizeof mem);
+  BinaryHeap<int> h;
+  ASSERT_EQ(h.init(a, 777), Error::Ok);
+  std::mt19937 rng(4);
+  std::vector<int> ref;
+  for (int i = 0; i < 777; ++i) {
+    const int v = int(rng() % 300);
+    ASSERT_EQ(h.push_unordered(v), Error::Ok);
+    ref.push_back(v);
+  }
+  EXPECT_EQ(h.push_unordered(1), Error::ContainerFull);
+  h.make_heap();
+  std::sort(ref.begin(), ref.end(), std::greater<int>());
+  for (int v : ref) ASSERT_EQ(h.pop(), v);
+}
+
 TEST(BinaryHeap, CustomOrderGivesMinHeap) {
   alignas(16) uint8_t mem[4096];
   LinearArena a(mem, sizeof mem);

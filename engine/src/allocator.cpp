@@ -42,12 +42,10 @@ Error ResourceAllocator::set_action(uint32_t k, uint32_t first, uint32_t count, 
     if (n > 0 && c >= hc[n - 1]) continue;  // not cheaper: dominated by a finer point
     while (n > 0 && q > hq[n - 1]) --n;     // cheaper and better: the finer point is dominated
     // Upper concave hull: the loss per unit cost must grow along the hull.
-    while (n >= 2) {
-      const double r_prev = double(hq[n - 2] - hq[n - 1]) / double(hc[n - 2] - hc[n - 1]);
-      const double r_new = double(hq[n - 1] - q) / double(hc[n - 1] - c);
-      if (r_prev < r_new) break;
+    // (ratios compared by cross-multiplication: both cost differences are positive)
+    while (n >= 2 && double(hq[n - 2] - hq[n - 1]) * double(hc[n - 1] - c) >=
+                         double(hq[n - 1] - q) * double(hc[n - 2] - hc[n - 1]))
       --n;
-    }
     hj[n] = uint8_t(j);
     hc[n] = c;
     hq[n] = q;
@@ -159,9 +157,11 @@ Error ResourceAllocator::decide(uint64_t budget, const uint32_t* seed, uint32_t*
       while (p + 1u < hull_n_[k] && hj[p + 1] <= seed[k]) ++p;
     pos_[k] = uint8_t(p);
     cost += hull_c_[size_t(k) * kMaxApproximations + p];
-    if (p + 1u < hull_n_[k]) (void)down_.push(step(k, p));
-    if (p > 0) (void)up_.push(step(k, p - 1));
+    if (p + 1u < hull_n_[k]) (void)down_.push_unordered(step(k, p));
+    if (p > 0) (void)up_.push_unordered(step(k, p - 1));
   }
+  down_.make_heap();
+  up_.make_heap();
   uint32_t ops = 0;
   Step d{}, u{};
   bool fits = true;

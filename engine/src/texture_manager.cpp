@@ -66,8 +66,12 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ || !views_ ||
       !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !levels_ || !tail_)
     return Error::ArenaFull;
+  pair_last_level_ = arena.allocate_array<uint8_t>(np);
+  if (!pair_last_level_) return Error::ArenaFull;
   if (pair_count) std::memcpy(pair_copy, pairs, sizeof(DrawPair) * pair_count);
   pairs_ = pair_copy;
+  for (uint32_t p = 0; p < pair_count; ++p)
+    pair_last_level_[p] = uint8_t(std::min(pack.texture(pairs[p].texture).level_count, kMaxLevels) - 1);
   for (uint32_t t = 0; t < nt; ++t) {
     const pack::TextureRecord& tr = pack.texture(t);
     const uint32_t n = std::min(tr.level_count, kMaxLevels);
@@ -101,6 +105,12 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
   std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count_, 1));
   frame_pixels_ = count;
   Error status = Error::Ok;
+  // Neighbouring pixels mostly share object, pair and level: counts accumulate in runs, so
+  // the loop does not wait on a store to the same counter pixel after pixel.
+  constexpr size_t kNoSlot = ~size_t(0);
+  size_t run_slot = kNoSlot;
+  uint32_t run_n = 0, run_obj = ~0u, run_obj_n = 0;
+  float run_light = 0.0f;
   for (uint32_t i = 0; i < count; ++i, px += 4) {
     if (px[0] == 0) continue;  // background
     const uint32_t obj = px[0] - 1u;
@@ -108,7 +118,12 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
       status = Error::InvalidArgument;
       continue;
     }
-    ++object_pixels_[obj];
+    if (obj != run_obj) {
+      if (run_obj_n) object_pixels_[run_obj] += run_obj_n;
+      run_obj = obj;
+      run_obj_n = 0;
+    }
+    ++run_obj_n;
     if (px[1] == 0) continue;  // untextured
     const uint32_t pair = px[1] - 1u;
     if (pair >= pair_count_) {
@@ -118,15 +133,30 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
     float lambda, light;
     std::memcpy(&lambda, &px[2], 4);
     std::memcpy(&light, &px[3], 4);
-    const uint32_t n = levels_[pairs_[pair].texture];
     // The finest level the trilinear filter reads is floor(λ); a hair of tolerance absorbs
-    // the 8-bit filtering of the level texture.
-    uint32_t m = lambda > 0 ? uint32_t(lambda + 1.0f / 64.0f) : 0u;
-    m = std::min(m, n - 1);
-    ++pair_pixels_[pair];
-    ++pair_level_pixels_[size_t(pair) * kMaxLevels + m];
-    pair_level_light_[size_t(pair) * kMaxLevels + m] += std::isfinite(light) ? std::max(light, 0.0f) : 0.0f;
+    // the 8-bit filtering of the level texture. (NaN and negative values count as 0.)
+    uint32_t m = lambda > 0 ? uint32_t(std::min(lambda, 64.0f) + 1.0f / 64.0f) : 0u;
+    m = std::min<uint32_t>(m, pair_last_level_[pair]);
+    const size_t slot = size_t(pair) * kMaxLevels + m;
+    if (slot != run_slot) {
+      if (run_n) {
+        pair_level_pixels_[run_slot] += run_n;
+        pair_level_light_[run_slot] += run_light;
+      }
+      run_slot = slot;
+      run_n = 0;
+      run_light = 0.0f;
+    }
+    ++run_n;
+    run_light += light >= 0.0f && light < 1e30f ? light : 0.0f;
   }
+  if (run_obj_n) object_pixels_[run_obj] += run_obj_n;
+  if (run_n) {
+    pair_level_pixels_[run_slot] += run_n;
+    pair_level_light_[run_slot] += run_light;
+  }
+  for (uint32_t p = 0; p < pair_count_; ++p)
+    for (uint32_t m = 0; m < kMaxLevels; ++m) pair_pixels_[p] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
   for (uint32_t t = 0; t < texture_count_; ++t) views_[t] = TextureView{};
   for (uint32_t p = 0; p < pair_count_; ++p) {
     if (!pair_pixels_[p]) continue;

@@ -13,3 +13,5 @@ endfunction()
 
 triage_bench(bench_perception bench_perception.cpp)
 triage_bench(bench_radiosity bench_radiosity.cpp)
+triage_bench(bench_allocator bench_allocator.cpp)
+target_link_libraries(bench_allocator PRIVATE triage::content)

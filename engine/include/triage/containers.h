@@ -103,6 +103,12 @@ class BinaryHeap {
   size_t capacity() const { return items_.capacity(); }
   bool empty() const { return items_.empty(); }
 
+  // Bulk building in O(n): append without ordering, then make_heap() once before use.
+  [[nodiscard]] Error push_unordered(const T& v) { return items_.push_back(v); }
+  void make_heap() {
+    for (size_t i = items_.size() / 2; i-- > 0;) sift_down(i);
+  }
+
  private:
   void sift_up(size_t i) {
     while (i > 0) {

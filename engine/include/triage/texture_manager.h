@@ -102,6 +102,7 @@ class TextureManager {
   TextureManagerOptions options_{};
   uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
   const DrawPair* pairs_ = nullptr;
+  uint8_t* pair_last_level_ = nullptr;    // [pairs]: the texture's coarsest level index
   uint32_t* pair_pixels_ = nullptr;       // [pairs]
   uint32_t* pair_level_pixels_ = nullptr; // [pairs][kMaxLevels]
   float* pair_level_light_ = nullptr;     // [pairs][kMaxLevels], sum of I
