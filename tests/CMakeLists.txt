@@ -49,6 +49,7 @@ target_link_libraries(test_texture_manager PRIVATE triage::content)
 triage_test(test_builtin_scenes test_builtin_scenes.cpp)
 target_compile_definitions(test_builtin_scenes PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>")
 add_dependencies(test_builtin_scenes triage-cook triage-run)
+target_link_libraries(test_builtin_scenes PRIVATE triage_runlib)
 triage_test(test_golden test_golden.cpp)
 target_compile_definitions(test_golden PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
   TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRIAGE_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")

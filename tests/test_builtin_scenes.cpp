@@ -8,17 +8,20 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
 #include "builtin_scenes.h"
+#include "support/residency_world.h"
 #include "triage/engine_desc.h"
+#include "triage/platform/egl_context.h"
 
 namespace fs = std::filesystem;
 using namespace triage;
 
 namespace {
-int run(const std::string& args, std::string* output) {
+int run_tool(const std::string& args, std::string* output) {
   const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return -1;
@@ -92,35 +95,116 @@ TEST(Chess, PromisesOfTheScene) {
   EXPECT_LT(dist(orbit.back()), 0.6f * dist(orbit.front()));
 }
 
-TEST(BuiltinScenes, EachCooksAndRenders) {
-  char tmpl[] = "/tmp/triage-builtin-XXXXXX";
-  const fs::path dir = mkdtemp(tmpl);
-  for (const char* name : {"gallery", "chess", "cornell"}) {
-    const std::string pack = (dir / (std::string(name) + ".pack")).string();
-    std::string out;
-    const int rc = run(std::string("triage-cook builtin:") + name + " -o " + pack, &out);
-    if (rc != 0 && std::string(name) == "cornell" && out.find("FileNotFound") != std::string::npos) {
-      std::printf("skipping cornell: no ../shared/content (%s)\n", out.c_str());
-      continue;
+// The built-in scenes cooked once for this program (the gallery takes most of a minute).
+class Builtin : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    char tmpl[] = "/tmp/triage-builtin-XXXXXX";
+    dir_ = mkdtemp(tmpl);
+    gl_ = new platform::HeadlessGl();
+    std::string detail;
+    if (gl_->create(&detail) != Error::Ok) std::printf("no headless GL: %s\n", detail.c_str());
+    for (const char* name : {"gallery", "chess", "cornell"}) {
+      const std::string pack = (dir_ / (std::string(name) + ".pack")).string();
+      std::string out;
+      const int rc = run_tool(std::string("triage-cook builtin:") + name + " -o " + pack, &out);
+      if (rc != 0 && std::string(name) == "cornell" && out.find("FileNotFound") != std::string::npos) {
+        std::printf("skipping cornell: no ../shared/content (%s)\n", out.c_str());
+        continue;
+      }
+      cook_log_[name] = out;
+      if (rc == 0) packs_[name] = pack;
     }
-    ASSERT_EQ(rc, 0) << out;
+  }
+  static void TearDownTestSuite() {
+    delete gl_;
+    gl_ = nullptr;
+    fs::remove_all(dir_);
+  }
+  static std::string pack(const std::string& name) {
+    const auto it = packs_.find(name);
+    EXPECT_NE(it, packs_.end()) << name << " did not cook: " << cook_log_[name];
+    return it == packs_.end() ? std::string() : it->second;
+  }
+  static fs::path dir_;
+  static std::map<std::string, std::string> packs_, cook_log_;
+  static platform::HeadlessGl* gl_;
+};
+platform::HeadlessGl* Builtin::gl_ = nullptr;
+fs::path Builtin::dir_;
+std::map<std::string, std::string> Builtin::packs_, Builtin::cook_log_;
+
+TEST_F(Builtin, EachCooksAndRenders) {
+  for (const char* name : {"gallery", "chess", "cornell"}) {
+    if (std::string(name) == "cornell" && !packs_.count(name)) continue;  // no shared content
+    const std::string p = pack(name);
+    ASSERT_FALSE(p.empty());
     std::string view;
     ASSERT_EQ(
-        run("triage-run --pack " + pack + " --out " + (dir / name).string() + " --width 160 --height 120",
-            &view),
+        run_tool("triage-run --pack " + p + " --out " + (dir_ / name).string() + " --width 160 --height 120",
+                 &view),
         0)
         << view;
-    EXPECT_TRUE(fs::exists(dir / name / "mesh.png")) << name;
+    EXPECT_TRUE(fs::exists(dir_ / name / "mesh.png")) << name;
   }
   std::string walk;
-  ASSERT_EQ(run("triage-run --pack " + (dir / "gallery.pack").string() +
-                    " --path walk --fps 1 --gold --width 160 --height 120 --out " + (dir / "walk").string(),
-                &walk),
-            0)
+  ASSERT_EQ(
+      run_tool("triage-run --pack " + pack("gallery") +
+                   " --path walk --fps 1 --gold --width 160 --height 120 --out " + (dir_ / "walk").string(),
+               &walk),
+      0)
       << walk;
-  std::ifstream f(dir / "walk" / "summary.json");
+  std::ifstream f(dir_ / "walk" / "summary.json");
   std::stringstream s;
   s << f.rdbuf();
   EXPECT_NE(s.str().find("\"frames\": 43"), std::string::npos) << s.str();
-  fs::remove_all(dir);
+}
+
+// Every budgeted policy along the gallery walk at a quarter of its texture memory: the pool
+// holds on every frame, and in frame-rate mode so does the upload budget.
+TEST_F(Builtin, GalleryWalkKeepsEveryBudgetUnderEachPolicy) {
+  const std::string p = pack("gallery");
+  ASSERT_FALSE(p.empty());
+  for (const char* policy : {"perceptual", "screen-size", "visible-lru"}) {
+    const fs::path out = dir_ / (std::string("walk-") + policy);
+    std::string log;
+    ASSERT_EQ(run_tool("triage-run --pack " + p + " --path walk --fps 4 --policy " + policy +
+                           " --texture-pool-mib 64 --upload-mib-per-frame 2 --width 320 --height 240 --out " +
+                           out.string(),
+                       &log),
+              0)
+        << log;
+    std::ifstream f(out / "summary.json");
+    const nlohmann::json j = nlohmann::json::parse(f);
+    EXPECT_EQ(j["policy"], policy);
+    EXPECT_EQ(j["budget_violations"], 0) << policy;
+    EXPECT_LE(j["resident_peak_bytes"].get<uint64_t>(), 64ull << 20) << policy;
+    EXPECT_GE(j["decisions"].get<uint32_t>(), j["frames"].get<uint32_t>() / 2 - 1)
+        << policy;  // ID map every 2nd frame
+    std::ifstream csv(out / "frames.csv");
+    std::string header, line;
+    std::getline(csv, header);
+    size_t col = 0, c = 0;
+    for (size_t pos = 0, next; (next = header.find(',', pos)) != std::string::npos; pos = next + 1, ++c)
+      if (header.compare(pos, next - pos, "uploaded_bytes") == 0) col = c;
+    ASSERT_GT(col, 0u);
+    uint64_t max_upload = 0;
+    while (std::getline(csv, line)) {
+      size_t pos = 0;
+      for (size_t k = 0; k < col; ++k) pos = line.find(',', pos) + 1;
+      max_upload = std::max<uint64_t>(max_upload, std::stoull(line.substr(pos)));
+    }
+    if (std::string(policy) != "visible-lru") {
+      EXPECT_LE(max_upload, 2ull << 20) << policy;
+    }
+  }
+}
+
+TEST_F(Builtin, RandomCamerasKeepEveryBudgetInTheGalleryAndTheChessRoom) {
+  for (const char* name : {"gallery", "chess"}) {
+    const std::string p = pack(name);
+    ASSERT_FALSE(p.empty());
+    // Pools from 5 % to 40 % of the scene's texture memory.
+    EXPECT_EQ(test::check_budgets_over_random_cameras(p, 9, 24, 0.05, 0.4, 23), 9 * 24) << name;
+  }
 }

@@ -3,8 +3,6 @@
 // budgets (texture pool, uploads per frame) over random cameras, pools and policies.
 #include <gtest/gtest.h>
 
-#include <GLES3/gl31.h>
-
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -15,6 +13,7 @@
 #include "residency.h"
 #include "scene_gpu.h"
 #include "support/alloc_counter.h"
+#include "support/residency_world.h"
 #include "triage/engine_core.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
@@ -67,8 +66,9 @@ std::string cooked_pack() {
   const fs::path dir = fs::temp_directory_path() / ("triage-residency-" + std::to_string(getpid()));
   fs::create_directories(dir);
   std::ofstream(dir / "scene.json") << kScene;
-  const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + (dir / "scene.json").string() + " -o " +
-                          (dir / "scene.pack").string() + " > " + (dir / "cook.log").string() + " 2>&1";
+  const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + (dir / "scene.json").string() +
+                          " -o " + (dir / "scene.pack").string() + " > " + (dir / "cook.log").string() +
+                          " 2>&1";
   if (std::system(cmd.c_str()) == 0) path = (dir / "scene.pack").string();
   return path;
 }
@@ -89,31 +89,11 @@ class Residency : public ::testing::Test {
     ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context";
     ASSERT_FALSE(pack_path_.empty()) << "the test scene did not cook";
   }
-  // Engine + pack + scene with the given pool and upload budget.
-  struct World {
-    EngineCore engine;
-    platform::FileSource source;
-    PackReader pack;
-    run::SceneGpu scene;
-    platform::RenderTarget target;
-  };
+  using World = test::ResidencyWorld;
   static void open(World& w, uint64_t pool, uint64_t upload, bool gold) {
-    EngineDesc d;
-    d.texture_pool_bytes = pool;
-    d.upload_bytes_per_frame = upload;
-    ASSERT_EQ(w.engine.init(d, platform::monotonic_clock()), Error::Ok);
-    ASSERT_EQ(w.source.open(pack_path_), Error::Ok);
-    ASSERT_EQ(w.pack.open(w.source, w.engine.persistent_arena(), w.engine.desc()), Error::Ok);
-    std::string detail;
-    ASSERT_EQ(w.scene.load(w.engine, w.pack, 0, -1, &detail, gold ? 0 : 64), Error::Ok) << detail;
-    ASSERT_EQ(w.target.create(int(kW), int(kH)), Error::Ok);
+    w.open(pack_path_, pool, upload, gold, kW, kH);
   }
-  static glm::mat4 view(const World& w, glm::vec3 eye, glm::vec3 at) {
-    CameraPose pose;
-    pose.position = eye;
-    pose.look_at = at;
-    return run::path_view_projection(pose, w.scene.bounds(), float(kW) / float(kH));
-  }
+  static glm::mat4 view(const World& w, glm::vec3 eye, glm::vec3 at) { return w.view(eye, at); }
   static int32_t texture(const World& w, const char* name) { return w.pack.find_texture(name); }
   static float level_of(const uint32_t* px) {
     float l;
@@ -127,20 +107,6 @@ class Residency : public ::testing::Test {
 platform::HeadlessGl* Residency::gl_ = nullptr;
 Error Residency::error_ = Error::Ok;
 std::string Residency::pack_path_;
-
-// GL's own account of a texture's storage (ES 3.1 level queries), independent of the
-// streamer's bookkeeping.
-uint64_t gl_storage_bytes(GLuint tex, uint32_t levels) {
-  uint64_t b = 0;
-  glBindTexture(GL_TEXTURE_2D, tex);
-  for (uint32_t l = 0; l < levels; ++l) {
-    GLint w = 0, h = 0;
-    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_WIDTH, &w);
-    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_HEIGHT, &h);
-    b += uint64_t(w) * uint64_t(h) * 4;
-  }
-  return b;
-}
 
 }  // namespace
 
@@ -212,8 +178,8 @@ TEST_F(Residency, AnOccludedTextureGetsNoCoverage) {
   run::IdMapPass pass;
   ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
   TextureManager m;
-  ASSERT_EQ(m.init(w.engine.persistent_arena(), w.pack, w.scene.pairs().data(), uint32_t(w.scene.pairs().size()),
-                   w.scene.object_count(), TextureManagerOptions{}),
+  ASSERT_EQ(m.init(w.engine.persistent_arena(), w.pack, w.scene.pairs().data(),
+                   uint32_t(w.scene.pairs().size()), w.scene.object_count(), TextureManagerOptions{}),
             Error::Ok);
   const uint32_t hidden = uint32_t(texture(w, "hidden")), wall = uint32_t(texture(w, "wall"));
   // In front of the wall, the panel behind it is in the frustum but occluded.
@@ -232,63 +198,8 @@ TEST_F(Residency, AnOccludedTextureGetsNoCoverage) {
 }
 
 TEST_F(Residency, PoolAndUploadBudgetsHoldOverRandomCamerasPoolsAndPolicies) {
-  std::mt19937 rng(17);
-  std::uniform_real_distribution<float> ux(-1.8f, 1.8f), uz(0.3f, 15.5f), uy(-1.8f, 1.8f);
-  uint64_t full = 0;
-  {
-    World w;
-    open(w, 1ull << 30, 0, true);
-    for (uint32_t t = 0; t < w.pack.texture_count(); ++t) full += w.pack.subpyramid_bytes(t, 0);
-  }
-  int checked_frames = 0;
-  for (int trial = 0; trial < 12; ++trial) {
-    const TexturePolicy policy = trial % 3 == 0   ? TexturePolicy::VisibleLru
-                                 : trial % 3 == 1 ? TexturePolicy::ScreenSize
-                                                  : TexturePolicy::Perceptual;
-    const uint64_t pool = std::uniform_int_distribution<uint64_t>(full / 40, full / 2)(rng);
-    const uint64_t upload = std::uniform_int_distribution<uint64_t>(8 << 10, 2 << 20)(rng);
-    World w;
-    open(w, pool, upload, false);
-    run::ResidencyController rc;
-    run::ResidencyOptions o;
-    o.policy = policy;
-    o.mode = trial % 2 ? ResidencyMode::FrameRate : ResidencyMode::Steady;
-    o.pool_bytes = pool;
-    o.frame_width = kW;
-    o.frame_height = kH;
-    std::string detail;
-    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
-    for (int f = 0; f < 40; ++f) {
-      // A new camera every 4 frames: the state must follow big jumps.
-      static glm::vec3 eye, at;
-      if (f % 4 == 0) {
-        eye = {ux(rng), uy(rng), uz(rng)};
-        at = {ux(rng), uy(rng), uz(rng) - 4.0f};
-      }
-      w.engine.begin_frame();
-      run::ResidencyFrame rf;
-      ASSERT_EQ(rc.update(&rf), Error::Ok);
-      w.target.bind();
-      w.scene.draw(view(w, eye, at), true, false);
-      rc.render_id_map(view(w, eye, at), &rf);
-      w.engine.end_frame();
-      glFinish();
-      ASSERT_LE(rf.resident_bytes, pool) << policy_name(policy) << " trial " << trial << " frame " << f;
-      ASSERT_FALSE(rf.over_pool);
-      // Frame-rate mode holds the upload budget (visible-lru and steady apply changes at once).
-      if (policy != TexturePolicy::VisibleLru && o.mode == ResidencyMode::FrameRate) {
-        ASSERT_LE(rf.stream.uploaded_bytes, upload);
-      }
-      // GL's own storage equals the bookkeeping.
-      uint64_t gl_bytes = 0;
-      for (uint32_t t = 0; t < w.pack.texture_count(); ++t)
-        if (w.scene.streamer().used(t))
-          gl_bytes += gl_storage_bytes(w.scene.streamer().texture(t), w.pack.texture(t).level_count);
-      ASSERT_EQ(gl_bytes, rf.resident_bytes);
-      ++checked_frames;
-    }
-  }
-  EXPECT_EQ(checked_frames, 12 * 40);
+  // Pools from 2.5 % to 50 % of the scene's texture bytes, 12 trials of 40 frames.
+  EXPECT_EQ(test::check_budgets_over_random_cameras(pack_path_, 12, 40, 0.025, 0.5, 17, kW, kH), 12 * 40);
 }
 
 TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {

@@ -25,13 +25,15 @@ struct Pack {
   Pack() {
     cook::PackBuilder b;
     cook::CookedTexture t;
-    EXPECT_EQ(cook::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t), Error::Ok);
+    EXPECT_EQ(cook::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t),
+              Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     ImageF flat(64, 64);
     for (size_t i = 0; i < flat.texels.size(); ++i) flat.texels[i] = i % 4 == 3 ? 1.0f : 0.4f;
     EXPECT_EQ(cook::cook_texture("flat", flat, t), Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
-    EXPECT_EQ(cook::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t), Error::Ok);
+    EXPECT_EQ(cook::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t),
+              Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     bytes = b.build();
     src = MemorySource(bytes.data(), bytes.size());
@@ -72,9 +74,9 @@ TEST(TextureManager, TreatmentCountsCoveragePerLevelAndFinestVisibleLevel) {
   TextureManager m = make_manager(p, TexturePolicy::Perceptual, 1 << 20);
   IdMap id(100);
   for (uint32_t i = 0; i < 30; ++i) id.set(i, 0, 0, i < 10 ? 1.4f : 2.0f, 0.5f);  // tiles: 10 at 1, 20 at 2
-  for (uint32_t i = 30; i < 40; ++i) id.set(i, 3, 3, 3.7f, 0.2f);                  // tiles again, object 3
-  for (uint32_t i = 40; i < 60; ++i) id.set(i, 2, 2, 0.0f, 0.5f);                  // brick at 0
-  for (uint32_t i = 60; i < 70; ++i) id.set(i, 1, ~0u, 0.0f, 0.5f);                // untextured part of object 1
+  for (uint32_t i = 30; i < 40; ++i) id.set(i, 3, 3, 3.7f, 0.2f);                 // tiles again, object 3
+  for (uint32_t i = 40; i < 60; ++i) id.set(i, 2, 2, 0.0f, 0.5f);                 // brick at 0
+  for (uint32_t i = 60; i < 70; ++i) id.set(i, 1, ~0u, 0.0f, 0.5f);  // untextured part of object 1
   ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
   EXPECT_EQ(m.frame_pixels(), 100u);
   EXPECT_EQ(m.view(0).pixels, 40u);
@@ -126,10 +128,12 @@ TEST(TextureManager, QualityFollowsCoverageLightAndContent) {
 
 TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
   Pack p;
-  const uint64_t all = p.reader.subpyramid_bytes(0, 0) + p.reader.subpyramid_bytes(1, 0) + p.reader.subpyramid_bytes(2, 0);
+  const uint64_t all =
+      p.reader.subpyramid_bytes(0, 0) + p.reader.subpyramid_bytes(1, 0) + p.reader.subpyramid_bytes(2, 0);
   // The pool holds brick at level 0 and tiles at level 1, but not everything.
   // (and flat's coarsest tail, levels of at most 8 x 8: 3..6)
-  const uint64_t pool = p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + p.reader.subpyramid_bytes(1, 3);
+  const uint64_t pool =
+      p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + p.reader.subpyramid_bytes(1, 3);
   ASSERT_LT(pool, all);
   TextureManager m = make_manager(p, TexturePolicy::Perceptual, pool);
   IdMap id(1000);
@@ -142,8 +146,8 @@ TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
   AllocationResult r;
   ASSERT_EQ(m.decide(current, target, &r), Error::Ok);
   EXPECT_LE(r.cost, pool);
-  EXPECT_EQ(target[2], 0u);  // the visible levels stay
-  EXPECT_EQ(target[0], 1u);  // tiles' invisible level 0 went
+  EXPECT_EQ(target[2], 0u);               // the visible levels stay
+  EXPECT_EQ(target[0], 1u);               // tiles' invisible level 0 went
   EXPECT_EQ(target[1], m.tail_level(1));  // flat is invisible: down to its tail
   EXPECT_DOUBLE_EQ(r.quality, 0.0);
   // Walking up to the tiles: they want level 0, the brick gives way.
@@ -161,7 +165,8 @@ TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
 
 TEST(TextureManager, ScreenSizeBiasesEveryTextureUniformly) {
   Pack p;
-  const uint64_t pool = p.reader.subpyramid_bytes(2, 1) + p.reader.subpyramid_bytes(0, 2) + p.reader.subpyramid_bytes(1, 3);
+  const uint64_t pool =
+      p.reader.subpyramid_bytes(2, 1) + p.reader.subpyramid_bytes(0, 2) + p.reader.subpyramid_bytes(1, 3);
   TextureManager m = make_manager(p, TexturePolicy::ScreenSize, pool);
   IdMap id(1000);
   for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);

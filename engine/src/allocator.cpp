@@ -142,7 +142,8 @@ bool ResourceAllocator::top_up(Step* s) {
   return false;
 }
 
-Error ResourceAllocator::decide(uint64_t budget, const uint32_t* seed, uint32_t* choice, AllocationResult* result) {
+Error ResourceAllocator::decide(uint64_t budget, const uint32_t* seed, uint32_t* choice,
+                                AllocationResult* result) {
   if (!choice) return Error::InvalidArgument;
   for (uint32_t k = 0; k < count_; ++k)
     if (hull_n_[k] == 0) return Error::InvalidArgument;  // an action was not set

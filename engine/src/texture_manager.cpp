@@ -21,8 +21,8 @@ const char* policy_name(TexturePolicy p) {
 const char* mode_name(ResidencyMode m) { return m == ResidencyMode::Steady ? "steady" : "frame-rate"; }
 
 bool parse_policy(const char* s, TexturePolicy* out) {
-  for (TexturePolicy p : {TexturePolicy::Gold, TexturePolicy::VisibleLru, TexturePolicy::ScreenSize,
-                          TexturePolicy::Perceptual})
+  for (TexturePolicy p :
+       {TexturePolicy::Gold, TexturePolicy::VisibleLru, TexturePolicy::ScreenSize, TexturePolicy::Perceptual})
     if (std::strcmp(s, policy_name(p)) == 0) {
       *out = p;
       return true;
@@ -39,8 +39,9 @@ bool parse_mode(const char* s, ResidencyMode* out) {
   return false;
 }
 
-Error TextureManager::init(LinearArena& arena, const PackReader& pack, const DrawPair* pairs, uint32_t pair_count,
-                           uint32_t object_count, const TextureManagerOptions& options, const uint8_t* used) {
+Error TextureManager::init(LinearArena& arena, const PackReader& pack, const DrawPair* pairs,
+                           uint32_t pair_count, uint32_t object_count, const TextureManagerOptions& options,
+                           const uint8_t* used) {
   const uint32_t nt = pack.texture_count();
   if (nt == 0 || (pair_count && !pairs) || options.tail_max_size == 0) return Error::InvalidArgument;
   for (uint32_t p = 0; p < pair_count; ++p)
@@ -63,8 +64,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   scratch_q_ = arena.allocate_array<float>(kMaxLevels);
   levels_ = arena.allocate_array<uint8_t>(nt);
   tail_ = arena.allocate_array<uint8_t>(nt);
-  if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ || !views_ ||
-      !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !levels_ || !tail_)
+  if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ ||
+      !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !levels_ || !tail_)
     return Error::ArenaFull;
   pair_last_level_ = arena.allocate_array<uint8_t>(np);
   if (!pair_last_level_) return Error::ArenaFull;
@@ -156,13 +157,15 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
     pair_level_light_[run_slot] += run_light;
   }
   for (uint32_t p = 0; p < pair_count_; ++p)
-    for (uint32_t m = 0; m < kMaxLevels; ++m) pair_pixels_[p] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
+    for (uint32_t m = 0; m < kMaxLevels; ++m)
+      pair_pixels_[p] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
   for (uint32_t t = 0; t < texture_count_; ++t) views_[t] = TextureView{};
   for (uint32_t p = 0; p < pair_count_; ++p) {
     if (!pair_pixels_[p]) continue;
     TextureView& v = views_[pairs_[p].texture];
     v.pixels += pair_pixels_[p];
-    for (uint32_t m = 0; m < kMaxLevels; ++m) v.level_pixels[m] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
+    for (uint32_t m = 0; m < kMaxLevels; ++m)
+      v.level_pixels[m] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
   }
   for (uint32_t t = 0; t < texture_count_; ++t) {
     TextureView& v = views_[t];
@@ -185,7 +188,8 @@ void TextureManager::estimate_quality() {
       const uint32_t am = pair_level_pixels_[size_t(p) * kMaxLevels + m];
       if (!am) continue;
       const float light = pair_level_light_[size_t(p) * kMaxLevels + m] / float(am);
-      const float lum = options_.display.luminance_of_linear(light * rel_luminance_[size_t(t) * kMaxLevels + m]);
+      const float lum =
+          options_.display.luminance_of_linear(light * rel_luminance_[size_t(t) * kMaxLevels + m]);
       const float contribution = lum > 0 ? lum / perception::tvi(lum) : 0.0f;
       const float w = float(am) / total * contribution;
       for (uint32_t j = m + 1; j < n; ++j) loss[j] += w * pack_->spatial(t, m, j);
@@ -267,7 +271,8 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
 
 float TextureManager::upload_priority(uint32_t t, uint32_t resident) const {
   if (resident == 0 || resident >= kMaxLevels) return 0.0f;
-  const uint64_t bytes = cost_[size_t(t) * kMaxLevels + resident - 1] - cost_[size_t(t) * kMaxLevels + resident];
+  const uint64_t bytes =
+      cost_[size_t(t) * kMaxLevels + resident - 1] - cost_[size_t(t) * kMaxLevels + resident];
   const float coverage = float(views_[t].pixels) / float(std::max(frame_pixels_, 1u));
   if (options_.policy == TexturePolicy::Perceptual) {
     const float gain = quality(t, resident - 1) - quality(t, resident);

@@ -22,8 +22,8 @@ namespace {
 constexpr uint32_t kLevels = 11;  // 1024² down to 1²
 
 struct Instances {
-  std::vector<uint64_t> cost;              // [n][kLevels]
-  std::vector<std::vector<float>> quality; // variants, each [n][kLevels]
+  std::vector<uint64_t> cost;               // [n][kLevels]
+  std::vector<std::vector<float>> quality;  // variants, each [n][kLevels]
   uint64_t budget = 0;
 };
 
@@ -129,8 +129,7 @@ struct TreatFixture {
       cook::CookedTexture ct;
       char name[16];
       std::snprintf(name, sizeof name, "t%u", t);
-      (void)cook::cook_texture(name,
-                               content::make_texture(content::kAllTextureKinds[t % 9], 128, t), ct);
+      (void)cook::cook_texture(name, content::make_texture(content::kAllTextureKinds[t % 9], 128, t), ct);
       (void)b.add_texture(std::move(ct));
     }
     bytes = b.build();

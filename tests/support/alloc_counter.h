@@ -9,7 +9,7 @@ namespace triage::test {
 
 struct AllocCounter {
   static void start();
-  static uint64_t stop();       // allocations counted since start()
+  static uint64_t stop();  // allocations counted since start()
   // Of those, the C++ operator new calls (C libraries such as the GL driver never make
   // them: a count of 0 clears C++ code of allocating even where a driver mallocs).
   static uint64_t new_count();

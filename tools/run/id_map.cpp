@@ -79,8 +79,8 @@ Error LevelTextures::init(const PackReader& pack, const uint8_t* used) {
       uint32_t w = tr.width, h = tr.height;
       for (uint32_t m = 0; m < levels; ++m) {
         texels.assign(size_t(w) * h, uint8_t(m * 16));
-        GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(m), 0, 0, GLsizei(w), GLsizei(h), GL_RED, GL_UNSIGNED_BYTE,
-                                 texels.data()));
+        GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(m), 0, 0, GLsizei(w), GLsizei(h), GL_RED,
+                                 GL_UNSIGNED_BYTE, texels.data()));
         bytes_ += uint64_t(w) * h;
         w = std::max(1u, w / 2);
         h = std::max(1u, h / 2);
@@ -140,7 +140,8 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width) {
   GL_CHECK(glGenBuffers(2, pbo_));
   for (GLuint b : pbo_) {
     GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, b));
-    GL_CHECK(glBufferData(GL_PIXEL_PACK_BUFFER, GLsizeiptr(size_t(width) * height * 16), nullptr, GL_STREAM_READ));
+    GL_CHECK(
+        glBufferData(GL_PIXEL_PACK_BUFFER, GLsizeiptr(size_t(width) * height * 16), nullptr, GL_STREAM_READ));
   }
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   if (!platform::gl_check_error("IdMapPass::init", __FILE__, __LINE__)) return Error::GlError;
@@ -183,7 +184,8 @@ const uint32_t* IdMapPass::poll() {
   const GLenum status = glClientWaitSync(fence_[slot], 0, 0);
   if (status != GL_ALREADY_SIGNALED && status != GL_CONDITION_SATISFIED) return nullptr;
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[slot]));
-  const void* p = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, GLsizeiptr(size_t(width_) * height_ * 16), GL_MAP_READ_BIT);
+  const void* p =
+      glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, GLsizeiptr(size_t(width_) * height_ * 16), GL_MAP_READ_BIT);
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   if (!p) return nullptr;
   mapped_ = slot;

@@ -33,7 +33,8 @@ void print_help() {
       "                  [--max-elements N] [--edges] [--image NAME.png]\n"
       "                  [--path NAME [--time T] [--frames] [--fps F] [--gold] [--no-culling]]\n"
       "                  [--policy gold|perceptual|visible-lru|screen-size] [--mode frame-rate|steady]\n"
-      "                  [--upload-mib-per-frame U] [--id-map-scale K] [--predict-back D]\n"
+      "                  [--upload-mib-per-frame U] [--id-map-scale K] [--id-map-every N]\n"
+      "                  [--predict-back D]\n"
       "                  [--debug-view mip|ids]\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
@@ -48,6 +49,7 @@ void print_help() {
       "                       steady: hysteresis, and each decision is applied at once\n"
       "  --upload-mib-per-frame U  texel bytes streamed per frame (default 4)\n"
       "  --id-map-scale K     the ID map is 1/K of the frame each way (default 4)\n"
+      "  --id-map-every N     the ID pass runs every N frames (default 2)\n"
       "  --predict-back D     the ID map's camera stands D scene units behind the viewer (0.25)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
       "                       the budget; ids: one colour per (object, texture) of the ID map\n"
@@ -74,7 +76,7 @@ int main(int argc, char** argv) {
   TexturePolicy policy = TexturePolicy::Gold;
   bool policy_given = false;
   ResidencyMode mode = ResidencyMode::FrameRate;
-  uint64_t upload_mib = 0, id_scale = 4;
+  uint64_t upload_mib = 0, id_scale = 4, id_every = 2;
   float predict_back = 0.25f;
   run::DebugView debug_view = run::DebugView::None;
   for (int i = 1; i < argc; ++i) {
@@ -155,6 +157,9 @@ int main(int argc, char** argv) {
     } else if (a == "--id-map-scale") {
       if (!cli::parse_u64(value(), &id_scale) || id_scale < 1 || id_scale > 16)
         return cli::usage_error(kTool, "--id-map-scale must be an integer in 1..16");
+    } else if (a == "--id-map-every") {
+      if (!cli::parse_u64(value(), &id_every) || id_every < 1 || id_every > 60)
+        return cli::usage_error(kTool, "--id-map-every must be an integer in 1..60");
     } else if (a == "--predict-back") {
       char* end = nullptr;
       const char* v = value();
@@ -187,7 +192,8 @@ int main(int argc, char** argv) {
   const bool managed = policy_given && policy != TexturePolicy::Gold;
   if (managed && path_name.empty())
     return cli::usage_error(kTool, "--policy needs a walkthrough (--path NAME)");
-  if (drop_levels && managed) return cli::usage_error(kTool, "--drop-levels is a residency of its own: no --policy");
+  if (drop_levels && managed)
+    return cli::usage_error(kTool, "--drop-levels is a residency of its own: no --policy");
   // The pool the policies are held to. Gold and the fixed-residency views keep their
   // textures resident at once: the engine's pool is lifted for them and the nominal pool
   // is only measured against.
@@ -263,7 +269,9 @@ int main(int argc, char** argv) {
     run::SceneGpu scene;
     // Managed policies start from the coarsest levels; the controller brings the tails in.
     if (Error e = scene.load(engine, pack, uint32_t(elements), criterion, &detail,
-                             managed ? 64u : gold ? 0 : uint32_t(drop_levels));
+                             managed ? 64u
+                             : gold  ? 0
+                                     : uint32_t(drop_levels));
         e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     platform::RenderTarget target;
@@ -308,8 +316,9 @@ int main(int argc, char** argv) {
           return cli::fail(kTool, pack_path, e, detail);
         target.bind();
       }
-      const run::SceneStats st = scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view,
-                                            debug_view != run::DebugView::None ? &lt.level_textures() : nullptr);
+      const run::SceneStats st =
+          scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view,
+                     debug_view != run::DebugView::None ? &lt.level_textures() : nullptr);
       glFinish();
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
       if (Error e = target.read_rgba(rgba); e != Error::Ok) return cli::fail(kTool, "read-back", e);
@@ -342,6 +351,7 @@ int main(int argc, char** argv) {
       ro.id_map_width = std::max<uint32_t>(1, uint32_t(width / id_scale));
       ro.id_map_height = std::max<uint32_t>(1, uint32_t(height / id_scale));
       ro.culling = culling;
+      ro.id_map_interval = uint32_t(id_every);
       run::ResidencyController residency;
       if (Error e = residency.init(engine, pack, scene, ro, &detail); e != Error::Ok)
         return cli::fail(kTool, pack_path, e, detail);
@@ -371,9 +381,8 @@ int main(int argc, char** argv) {
         if (Error e = residency.update(&rf); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
         target.bind();
         const CameraPose pose = pose_at(t);
-        const run::SceneStats st =
-            scene.draw(run::path_view_projection(pose, scene.bounds(), aspect), culling, edges, debug_view,
-                       &residency.level_textures());
+        const run::SceneStats st = scene.draw(run::path_view_projection(pose, scene.bounds(), aspect),
+                                              culling, edges, debug_view, &residency.level_textures());
         // The prediction camera: the same view from predict_back behind the viewer.
         CameraPose behind = pose;
         const glm::vec3 dir = pose.look_at - pose.position;
@@ -402,9 +411,9 @@ int main(int argc, char** argv) {
         char line[512];
         std::snprintf(line, sizeof line,
                       "%u,%.4f,%.3f,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%llu,%llu,%llu,%.6g,%.6g", f,
-                      double(t), ms, st.triangles, st.objects_drawn, st.objects_culled, rf.manager_ms, rf.treat_ms,
-                      rf.estimate_ms, rf.allocator_ms, rf.stream_ms, rf.id_pass_ms, rf.decided ? 1 : 0,
-                      static_cast<unsigned long long>(rf.stream.uploaded_bytes),
+                      double(t), ms, st.triangles, st.objects_drawn, st.objects_culled, rf.manager_ms,
+                      rf.treat_ms, rf.estimate_ms, rf.allocator_ms, rf.stream_ms, rf.id_pass_ms,
+                      rf.decided ? 1 : 0, static_cast<unsigned long long>(rf.stream.uploaded_bytes),
                       static_cast<unsigned long long>(rf.stream.read_bytes),
                       static_cast<unsigned long long>(rf.resident_bytes), rf.quality, rf.gap_bound);
         csv += line;
@@ -444,13 +453,15 @@ int main(int argc, char** argv) {
       summary["read_bytes_total"] = read_total;
       summary["decisions"] = decisions;
       summary["allocator_ms_median"] = percentile(alloc_ms, 0.5);
-      summary["allocator_ms_max"] = alloc_ms.empty() ? 0.0 : *std::max_element(alloc_ms.begin(), alloc_ms.end());
+      summary["allocator_ms_max"] =
+          alloc_ms.empty() ? 0.0 : *std::max_element(alloc_ms.begin(), alloc_ms.end());
       summary["treat_ms_median"] = percentile(treat_ms, 0.5);
       summary["manager_ms_median"] = percentile(manager_ms, 0.5);
       summary["manager_ms_p95"] = percentile(manager_ms, 0.95);
       summary["gap_bound_max"] = gap_max;
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
       summary["predict_back"] = predict_back;
+      summary["id_map_every"] = id_every;
       summary["level_textures_bytes"] = residency.level_textures().bytes();
       if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",

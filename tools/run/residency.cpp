@@ -26,12 +26,13 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   mo.policy = options_.policy;
   mo.mode = options_.mode;
   mo.pool_bytes = options_.pool_bytes;
-  if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(), uint32_t(scene.pairs().size()),
-                              scene.object_count(), mo, used.data());
+  if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(),
+                              uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
       e != Error::Ok)
     return e;
   if (Error e = levels_.init(pack, used.data()); e != Error::Ok) return e;
-  if (Error e = id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width); e != Error::Ok) {
+  if (Error e = id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width);
+      e != Error::Ok) {
     if (detail) *detail = "the ID map pass could not be set up";
     return e;
   }
@@ -139,8 +140,9 @@ Error ResidencyController::update(ResidencyFrame* out) {
               priority_[t] = manager_.upload_priority(t, st.resident_first(t));
               order_[n++] = t;
             }
-          std::sort(order_.begin(), order_.begin() + n,
-                    [&](uint32_t a, uint32_t b) { return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b; });
+          std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
+            return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
+          });
           for (uint32_t k = 0; k < n; ++k) {
             const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
             if (le != Error::Ok && le != Error::TexturePoolFull) return le;
@@ -158,8 +160,9 @@ Error ResidencyController::update(ResidencyFrame* out) {
           order_[n++] = t;
         }
       if (n || st.in_flight()) {
-        std::sort(order_.begin(), order_.begin() + n,
-                  [&](uint32_t a, uint32_t b) { return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b; });
+        std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
+          return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
+        });
         if (Error e = st.stream(target_.data(), order_.data(), n, &out->stream); e != Error::Ok) return e;
       }
       out->stream_ms += ms_since(s0);
@@ -175,6 +178,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
 
 void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
   if (options_.policy == TexturePolicy::Gold) return;
+  if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;
   const uint64_t t0 = platform::monotonic_ns();
   id_map_.render(*scene_, levels_, vp, options_.culling);
   out->id_pass_ms = ms_since(t0);

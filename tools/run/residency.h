@@ -22,12 +22,13 @@ namespace triage::run {
 struct ResidencyOptions {
   TexturePolicy policy = TexturePolicy::Perceptual;
   ResidencyMode mode = ResidencyMode::FrameRate;
-  uint64_t pool_bytes = 0;     // the budget decisions fit in (gold: only measured against it)
-  uint32_t id_map_width = 0;   // the ID map (default: a quarter of the frame each way)
+  uint64_t pool_bytes = 0;    // the budget decisions fit in (gold: only measured against it)
+  uint32_t id_map_width = 0;  // the ID map (default: a quarter of the frame each way)
   uint32_t id_map_height = 0;
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;
   bool culling = true;
+  uint32_t id_map_interval = 1;  // the ID pass runs every this many frames (acquisition amortised)
 };
 
 // What one frame of the manager did and cost.
@@ -37,17 +38,17 @@ struct ResidencyFrame {
   bool decided = false;   // a new decision this frame
   StreamStats stream;
   uint64_t resident_bytes = 0;
-  double quality = 0;     // Q of the resident state under the latest treated ID map
-  double gap_bound = 0;   // of the latest decision
-  bool over_pool = false; // resident bytes above the pool (a budget violation)
+  double quality = 0;      // Q of the resident state under the latest treated ID map
+  double gap_bound = 0;    // of the latest decision
+  bool over_pool = false;  // resident bytes above the pool (a budget violation)
 };
 
 class ResidencyController {
  public:
   // The scene must be loaded (SceneGpu::load) with any initial residency; the controller
   // brings every used texture to at least its coarsest tail at once.
-  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene, const ResidencyOptions& options,
-                           std::string* detail);
+  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
+                           const ResidencyOptions& options, std::string* detail);
   // Start of a frame, before drawing: consume a finished ID map, decide, stream.
   [[nodiscard]] Error update(ResidencyFrame* out);
   // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID
@@ -76,6 +77,7 @@ class ResidencyController {
   bool have_stats_ = false;
   double gap_bound_ = 0;
   uint64_t lru_clock_ = 0;
+  uint64_t id_frames_ = 0;
   // Sized once at init; the frame loop only indexes them.
   std::vector<uint32_t> target_, current_, order_;
   std::vector<float> priority_;

@@ -159,8 +159,8 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
       if (g.empty()) continue;
       const bool textured = t != nt;
       object_ranges_[o].push_back(Range{textured ? t : pack::kNoIndex,
-                                        textured ? uint32_t(pairs_.size()) : pack::kNoIndex, uint32_t(all.size()),
-                                        uint32_t(g.size())});
+                                        textured ? uint32_t(pairs_.size()) : pack::kNoIndex,
+                                        uint32_t(all.size()), uint32_t(g.size())});
       if (textured) pairs_.push_back(DrawPair{t, o});
       all.insert(all.end(), g.begin(), g.end());
     }

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "streamer.h"
 #include "triage/camera_path.h"
 #include "triage/culling.h"
 #include "triage/engine_core.h"
 #include "triage/error.h"
-#include "streamer.h"
 #include "triage/pack_reader.h"
 #include "triage/texture_manager.h"
 
@@ -53,8 +53,8 @@ class SceneGpu {
 
   // Draws into the bound framebuffer (clears it). With culling, objects whose box is outside
   // the frustum are skipped (hierarchically).
-  SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges, DebugView debug = DebugView::None,
-                  const LevelTextures* levels = nullptr);
+  SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges,
+                  DebugView debug = DebugView::None, const LevelTextures* levels = nullptr);
   // Calls f(object, range) for every range of every object in the frustum, with the
   // scene's vertex array bound (the ID map pass draws with its own program).
   template <class F>

@@ -17,7 +17,8 @@ void TextureStreamer::release() {
   count_ = 0;
 }
 
-Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t* used, const uint32_t* first_level) {
+Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t* used,
+                            const uint32_t* first_level) {
   release();
   const uint32_t n = pack.texture_count();
   LinearArena& arena = engine.persistent_arena();
@@ -130,8 +131,8 @@ Error TextureStreamer::load_now(uint32_t t, uint32_t first, StreamStats* stats) 
     const uint32_t level = first_[t] - 1;
     if (Error e = begin_level(t, level, stats); e != Error::Ok) return e;
     const pack::LevelRecord& lv = pack_->level(t, level);
-    GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level), 0, 0, GLsizei(lv.width), GLsizei(lv.height), GL_RGBA,
-                             GL_UNSIGNED_BYTE, staging_));
+    GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level), 0, 0, GLsizei(lv.width), GLsizei(lv.height),
+                             GL_RGBA, GL_UNSIGNED_BYTE, staging_));
     stats->uploaded_bytes += lv.raw_bytes;
     finish_level(stats);
   }
@@ -151,7 +152,8 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     if (upload.take(uint64_t(rows) * row) != Error::Ok) return false;
     GL_CHECK(glBindTexture(GL_TEXTURE_2D, gl_[flight_texture_]));
     GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(flight_level_), 0, GLint(flight_rows_), GLsizei(lv.width),
-                             GLsizei(rows), GL_RGBA, GL_UNSIGNED_BYTE, staging_ + size_t(flight_rows_) * row));
+                             GLsizei(rows), GL_RGBA, GL_UNSIGNED_BYTE,
+                             staging_ + size_t(flight_rows_) * row));
     stats->uploaded_bytes += uint64_t(rows) * row;
     flight_rows_ += rows;
     if (flight_rows_ < lv.height) return false;

@@ -33,7 +33,8 @@ class TextureStreamer {
 
   // used[t]: the scene shows texture t. Each used texture starts with levels
   // first_level(t)..L resident (clamped to its chain), loaded now, charged to the pool.
-  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, const uint8_t* used, const uint32_t* first_level);
+  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, const uint8_t* used,
+                           const uint32_t* first_level);
   void release();
 
   GLuint texture(uint32_t t) const { return gl_[t]; }

@@ -22,11 +22,11 @@
 namespace triage {
 
 struct AllocationResult {
-  double quality = 0;      // Σ_k q_k(j_k) of the decision (<= 0)
-  uint64_t cost = 0;       // Σ_k c_k(j_k)
-  double gap_bound = 0;    // OPT - quality <= gap_bound (>= 0)
-  uint32_t heap_ops = 0;   // steps applied or undone: the decision's work
-  bool fits = true;        // false: even every action at its coarsest is over the budget
+  double quality = 0;     // Σ_k q_k(j_k) of the decision (<= 0)
+  uint64_t cost = 0;      // Σ_k c_k(j_k)
+  double gap_bound = 0;   // OPT - quality <= gap_bound (>= 0)
+  uint32_t heap_ops = 0;  // steps applied or undone: the decision's work
+  bool fits = true;       // false: even every action at its coarsest is over the budget
 };
 
 class ResourceAllocator {
@@ -49,7 +49,8 @@ class ResourceAllocator {
   // previous decision, any values; the result does not depend on it, only the work does.
   // Returns BudgetExceeded (choice: every action at its coarsest, result.fits = false) when
   // even that does not fit.
-  [[nodiscard]] Error decide(uint64_t budget, const uint32_t* seed, uint32_t* choice, AllocationResult* result);
+  [[nodiscard]] Error decide(uint64_t budget, const uint32_t* seed, uint32_t* choice,
+                             AllocationResult* result);
 
   // One hull step of an action: from hull point pos to pos + 1.
   struct Step {
@@ -81,11 +82,11 @@ class ResourceAllocator {
   bool top_up(Step* s);
 
   uint32_t capacity_ = 0, count_ = 0;
-  uint8_t* hull_j_ = nullptr;     // [capacity][kMax]: approximation index of hull point p
-  uint8_t* hull_n_ = nullptr;     // [capacity]: hull points
-  uint8_t* pos_ = nullptr;        // [capacity]: current hull point
-  uint64_t* hull_c_ = nullptr;    // [capacity][kMax]
-  float* hull_q_ = nullptr;       // [capacity][kMax]
+  uint8_t* hull_j_ = nullptr;        // [capacity][kMax]: approximation index of hull point p
+  uint8_t* hull_n_ = nullptr;        // [capacity]: hull points
+  uint8_t* pos_ = nullptr;           // [capacity]: current hull point
+  uint64_t* hull_c_ = nullptr;       // [capacity][kMax]
+  float* hull_q_ = nullptr;          // [capacity][kMax]
   BinaryHeap<Step, MinRatio> down_;  // each action's next step (lazy: stale entries skipped)
   BinaryHeap<Step, MaxRatio> up_;    // each action's last applied step
 };

@@ -43,9 +43,9 @@ struct DrawPair {
 struct TextureManagerOptions {
   TexturePolicy policy = TexturePolicy::Perceptual;
   ResidencyMode mode = ResidencyMode::FrameRate;
-  uint64_t pool_bytes = 0;          // the hard budget the decision fits in
-  uint32_t tail_max_size = 8;       // levels of at most this many texels a side stay resident
-  float steady_hysteresis = 0.5f;   // Steady: weight of the cost of leaving the current state
+  uint64_t pool_bytes = 0;         // the hard budget the decision fits in
+  uint32_t tail_max_size = 8;      // levels of at most this many texels a side stay resident
+  float steady_hysteresis = 0.5f;  // Steady: weight of the cost of leaving the current state
   perception::DisplayModel display{};
 };
 
@@ -63,8 +63,8 @@ class TextureManager {
 
   // `pairs`: the scene's (object, texture) draw ranges, indexed as the ID map's pair ids.
   // `used` (optional): used[t] = the scene shows texture t; the others cost nothing.
-  [[nodiscard]] Error init(LinearArena& arena, const PackReader& pack, const DrawPair* pairs, uint32_t pair_count,
-                           uint32_t object_count, const TextureManagerOptions& options,
+  [[nodiscard]] Error init(LinearArena& arena, const PackReader& pack, const DrawPair* pairs,
+                           uint32_t pair_count, uint32_t object_count, const TextureManagerOptions& options,
                            const uint8_t* used = nullptr);
   const TextureManagerOptions& options() const { return options_; }
   uint32_t texture_count() const { return texture_count_; }
@@ -95,25 +95,27 @@ class TextureManager {
 
   uint32_t tail_level(uint32_t t) const { return tail_[t]; }
   uint32_t level_count(uint32_t t) const { return levels_[t]; }
-  uint64_t subpyramid_bytes(uint32_t t, uint32_t first) const { return cost_[size_t(t) * kMaxLevels + first]; }
+  uint64_t subpyramid_bytes(uint32_t t, uint32_t first) const {
+    return cost_[size_t(t) * kMaxLevels + first];
+  }
 
  private:
   const PackReader* pack_ = nullptr;
   TextureManagerOptions options_{};
   uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
   const DrawPair* pairs_ = nullptr;
-  uint8_t* pair_last_level_ = nullptr;    // [pairs]: the texture's coarsest level index
-  uint32_t* pair_pixels_ = nullptr;       // [pairs]
-  uint32_t* pair_level_pixels_ = nullptr; // [pairs][kMaxLevels]
-  float* pair_level_light_ = nullptr;     // [pairs][kMaxLevels], sum of I
-  uint32_t* object_pixels_ = nullptr;     // [objects]
-  TextureView* views_ = nullptr;          // [textures]
-  float* quality_ = nullptr;              // [textures][kMaxLevels]
-  uint64_t* cost_ = nullptr;              // [textures][kMaxLevels], c_i(j)
-  float* rel_luminance_ = nullptr;        // [textures][kMaxLevels], T̄_m / T̄_0
-  float* scratch_q_ = nullptr;            // [kMaxLevels]
-  uint8_t* levels_ = nullptr;             // [textures]
-  uint8_t* tail_ = nullptr;               // [textures]
+  uint8_t* pair_last_level_ = nullptr;     // [pairs]: the texture's coarsest level index
+  uint32_t* pair_pixels_ = nullptr;        // [pairs]
+  uint32_t* pair_level_pixels_ = nullptr;  // [pairs][kMaxLevels]
+  float* pair_level_light_ = nullptr;      // [pairs][kMaxLevels], sum of I
+  uint32_t* object_pixels_ = nullptr;      // [objects]
+  TextureView* views_ = nullptr;           // [textures]
+  float* quality_ = nullptr;               // [textures][kMaxLevels]
+  uint64_t* cost_ = nullptr;               // [textures][kMaxLevels], c_i(j)
+  float* rel_luminance_ = nullptr;         // [textures][kMaxLevels], T̄_m / T̄_0
+  float* scratch_q_ = nullptr;             // [kMaxLevels]
+  uint8_t* levels_ = nullptr;              // [textures]
+  uint8_t* tail_ = nullptr;                // [textures]
   ResourceAllocator allocator_;
 };
 

@@ -1,0 +1,145 @@
+// A scene pack opened on the GPU with the texture manager's pieces, for the GL tests:
+// engine, pack, scene, render target, and a random-camera budget check over policies.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <GLES3/gl31.h>
+
+#include <random>
+#include <string>
+
+#include "residency.h"
+#include "scene_gpu.h"
+#include "triage/engine_core.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
+#include "triage/platform/file.h"
+#include "triage/platform/gl.h"
+
+namespace triage::test {
+
+struct ResidencyWorld {
+  EngineCore engine;
+  platform::FileSource source;
+  PackReader pack;
+  run::SceneGpu scene;
+  platform::RenderTarget target;
+  uint32_t width = 0, height = 0;
+
+  // gold: every level resident at load; else the coarsest levels (the controller adds tails).
+  void open(const std::string& path, uint64_t pool, uint64_t upload, bool gold, uint32_t w, uint32_t h) {
+    EngineDesc d;
+    d.texture_pool_bytes = pool;
+    d.upload_bytes_per_frame = upload;
+    ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+    ASSERT_EQ(source.open(path), Error::Ok);
+    ASSERT_EQ(pack.open(source, engine.persistent_arena(), engine.desc()), Error::Ok);
+    std::string detail;
+    ASSERT_EQ(scene.load(engine, pack, 0, -1, &detail, gold ? 0 : 64), Error::Ok) << detail;
+    ASSERT_EQ(target.create(int(w), int(h)), Error::Ok);
+    width = w;
+    height = h;
+  }
+  glm::mat4 view(glm::vec3 eye, glm::vec3 at) const {
+    CameraPose pose;
+    pose.position = eye;
+    pose.look_at = at;
+    return run::path_view_projection(pose, scene.bounds(), float(width) / float(height));
+  }
+  uint64_t full_texture_bytes() const {
+    uint64_t b = 0;
+    for (uint32_t t = 0; t < pack.texture_count(); ++t)
+      if (scene.textures_used()[t]) b += pack.subpyramid_bytes(t, 0);
+    return b;
+  }
+};
+
+// GL's own account of a texture's storage (ES 3.1 level queries), independent of the
+// streamer's bookkeeping.
+inline uint64_t gl_storage_bytes(GLuint tex, uint32_t levels) {
+  uint64_t b = 0;
+  glBindTexture(GL_TEXTURE_2D, tex);
+  for (uint32_t l = 0; l < levels; ++l) {
+    GLint w = 0, h = 0;
+    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_WIDTH, &w);
+    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_HEIGHT, &h);
+    b += uint64_t(w) * uint64_t(h) * 4;
+  }
+  return b;
+}
+
+// Random cameras inside the scene's bounds (a new one every 4 frames), random pools between
+// pool_lo and pool_hi and random upload budgets, cycling the three budgeted policies and both
+// modes: after every frame the resident bytes (and GL's own storage) stay within the pool,
+// and in frame-rate mode the uploads within the per-frame budget. Returns frames checked.
+inline int check_budgets_over_random_cameras(const std::string& pack_path, uint32_t trials, uint32_t frames,
+                                             double pool_lo, double pool_hi, uint32_t seed, uint32_t w = 320,
+                                             uint32_t h = 240) {
+  std::mt19937 rng(seed);
+  uint64_t full = 0;
+  Aabb box;
+  {
+    ResidencyWorld probe;
+    probe.open(pack_path, 1ull << 32, 0, false, 16, 16);
+    full = probe.full_texture_bytes();
+    box = probe.scene.bounds();
+  }
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  auto inside = [&] { return box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng)); };
+  int checked = 0;
+  for (uint32_t trial = 0; trial < trials; ++trial) {
+    const TexturePolicy policy = trial % 3 == 0   ? TexturePolicy::VisibleLru
+                                 : trial % 3 == 1 ? TexturePolicy::ScreenSize
+                                                  : TexturePolicy::Perceptual;
+    const uint64_t pool =
+        uint64_t((pool_lo + (pool_hi - pool_lo) * double(u(rng))) * double(full));
+    const uint64_t upload = std::uniform_int_distribution<uint64_t>(8 << 10, 4 << 20)(rng);
+    ResidencyWorld world;
+    world.open(pack_path, pool, upload, false, w, h);
+    run::ResidencyController rc;
+    run::ResidencyOptions o;
+    o.policy = policy;
+    o.mode = (trial / 3) % 2 ? ResidencyMode::Steady : ResidencyMode::FrameRate;
+    o.pool_bytes = pool;
+    o.frame_width = w;
+    o.frame_height = h;
+    std::string detail;
+    if (rc.init(world.engine, world.pack, world.scene, o, &detail) != Error::Ok) {
+      ADD_FAILURE() << detail;
+      return checked;
+    }
+    glm::vec3 eye{}, at{};
+    for (uint32_t f = 0; f < frames; ++f) {
+      if (f % 4 == 0) {
+        eye = inside();
+        at = inside();
+      }
+      world.engine.begin_frame();
+      run::ResidencyFrame rf;
+      EXPECT_EQ(rc.update(&rf), Error::Ok);
+      world.target.bind();
+      const glm::mat4 vp = world.view(eye, at);
+      world.scene.draw(vp, true, false);
+      rc.render_id_map(vp, &rf);
+      world.engine.end_frame();
+      glFinish();
+      const std::string where = std::string(policy_name(policy)) + "/" + mode_name(o.mode) + " trial " +
+                                std::to_string(trial) + " frame " + std::to_string(f);
+      EXPECT_LE(rf.resident_bytes, pool) << where;
+      EXPECT_FALSE(rf.over_pool) << where;
+      if (policy != TexturePolicy::VisibleLru && o.mode == ResidencyMode::FrameRate) {
+        EXPECT_LE(rf.stream.uploaded_bytes, upload) << where;
+      }
+      uint64_t gl_bytes = 0;
+      for (uint32_t t = 0; t < world.pack.texture_count(); ++t)
+        if (world.scene.streamer().used(t))
+          gl_bytes += gl_storage_bytes(world.scene.streamer().texture(t), world.pack.texture(t).level_count);
+      EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
+      ++checked;
+    }
+  }
+  return checked;
+}
+
+}  // namespace triage::test
