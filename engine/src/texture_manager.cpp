@@ -254,7 +254,12 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
             scratch_q_[j] = q[j] - options_.steady_hysteresis * std::fabs(q[j] - qc);
           qa = scratch_q_;
         }
-        if (Error e = allocator_.set_action(t, 0, tail_[t] + 1u, cost_ + size_t(t) * kMaxLevels, qa);
+        // The gold standard keeps what is visible (j = v_i; invisible: the tail). Levels finer
+        // than that are never loaded, but while resident they stay eligible: a free step,
+        // the first to go when room is needed.
+        const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
+        const uint32_t first = std::min<uint32_t>(current ? std::min(current[t], wanted) : wanted, tail_[t]);
+        if (Error e = allocator_.set_action(t, first, tail_[t] + 1u, cost_ + size_t(t) * kMaxLevels, qa);
             e != Error::Ok)
           return e;
       }

@@ -182,7 +182,6 @@ void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out
   const uint64_t t0 = platform::monotonic_ns();
   id_map_.render(*scene_, levels_, vp, options_.culling);
   out->id_pass_ms = ms_since(t0);
-  out->manager_ms += out->id_pass_ms;
 }
 
 }  // namespace triage::run

@@ -33,8 +33,12 @@ struct ResidencyOptions {
 
 // What one frame of the manager did and cost.
 struct ResidencyFrame {
-  double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0, id_pass_ms = 0;
-  double manager_ms = 0;  // everything above
+  double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
+  double manager_ms = 0;  // update(): the four above and the bookkeeping around them
+  // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
+  // first finishes the frame's rendering, so this includes the frame's own draw; the pass's
+  // real cost is the frame time against a run without it (gold).
+  double id_pass_ms = 0;
   bool decided = false;   // a new decision this frame
   StreamStats stream;
   uint64_t resident_bytes = 0;

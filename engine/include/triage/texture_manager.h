@@ -87,7 +87,9 @@ class TextureManager {
   // The policy's wanted residency: target[i] = first resident level of texture i. For
   // VisibleLru it is the sampled level of visible textures and kNotVisible for the others
   // (the streamer keeps or evicts those by recency). `current` is what is resident now
-  // (the incremental seed and the hysteresis' anchor).
+  // (the incremental seed and the hysteresis' anchor). Perceptual never asks for a level
+  // finer than both the finest visible one and what is resident: invisible levels are not
+  // loaded, and resident ones are the first to go.
   [[nodiscard]] Error decide(const uint32_t* current, uint32_t* target, AllocationResult* result);
 
   // Upload order: value of making texture t's next finer level resident, from `resident`.
