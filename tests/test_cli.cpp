@@ -1,11 +1,15 @@
 // The tools as a user runs them: exit codes, messages, outputs on disk.
 #include <gtest/gtest.h>
+#include <stb_image.h>
 #include <stb_image_write.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -272,11 +276,13 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
   std::istringstream csv(slurp(d.path / "on" / "frames.csv"));
   std::string line;
   std::getline(csv, line);
-  EXPECT_EQ(line, "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled");
+  EXPECT_EQ(line.rfind("frame,time_s,frame_ms,triangles,objects_drawn,objects_culled,", 0), 0u) << line;
   int rows = 0, culled_frames = 0;
   while (std::getline(csv, line)) {
     ++rows;
-    culled_frames += line.substr(line.rfind(',') + 1) != "0";
+    size_t at = 0;
+    for (int c = 0; c < 5; ++c) at = line.find(',', at) + 1;  // column 5: objects_culled
+    culled_frames += line.substr(at, line.find(',', at) - at) != "0";
   }
   EXPECT_EQ(rows, 17);
   EXPECT_GT(culled_frames, 0) << "the walk looks away from some objects";
@@ -314,4 +320,123 @@ TEST(RunCli, ResidentSubPyramidIsWhatThePoolPaysFor) {
   EXPECT_NEAR(drop / gold, 1.0 / 64.0, 0.002) << drop << " of " << gold;
   EXPECT_TRUE(slurp(d.path / "gold" / "mesh.png") != slurp(d.path / "drop" / "mesh.png"))
       << "the coarser levels are what is sampled";
+}
+
+namespace {
+// Column `name` of a CSV, as numbers.
+std::vector<double> csv_column(const std::string& text, const std::string& name) {
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  int col = -1, c = 0;
+  for (size_t pos = 0;; ++c) {
+    const size_t next = line.find(',', pos);
+    if (line.substr(pos, next - pos) == name) col = c;
+    if (next == std::string::npos) break;
+    pos = next + 1;
+  }
+  std::vector<double> out;
+  if (col < 0) return out;
+  while (std::getline(in, line)) {
+    size_t pos = 0;
+    for (int k = 0; k < col; ++k) pos = line.find(',', pos) + 1;
+    out.push_back(std::stod(line.substr(pos, line.find(',', pos) - pos)));
+  }
+  return out;
+}
+double json_number(const std::string& json, const std::string& key) {
+  const size_t at = json.find("\"" + key + "\": ");
+  return at == std::string::npos ? -1.0 : std::stod(json.substr(at + key.size() + 4));
+}
+}  // namespace
+
+TEST(RunCli, PolicyWalkReportsTheManagerAndKeepsItsBudgets) {
+  TempDir d;
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  const std::string base =
+      "triage-run --pack " + (d / "room.pack") +
+      " --path walk --fps 6 --width 320 --height 240 --texture-pool-mib 1 --upload-mib-per-frame 1";
+  for (const char* policy : {"perceptual", "screen-size", "visible-lru"}) {
+    const std::string out = d / policy;
+    RunResult r = run(base + " --policy " + policy + " --out " + out);
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string summary = slurp(fs::path(out) / "summary.json");
+    for (const char* key : {"\"policy\"", "\"mode\": \"frame-rate\"", "\"texture_pool_bytes\": 1048576",
+                            "\"resident_peak_bytes\"", "\"budget_violations\": 0", "\"upload_bytes_total\"",
+                            "\"allocator_ms_median\"", "\"gap_bound_max\""})
+      EXPECT_NE(summary.find(key), std::string::npos) << key << " in " << summary;
+    EXPECT_NE(summary.find(std::string("\"policy\": \"") + policy + "\""), std::string::npos) << summary;
+    EXPECT_LE(json_number(summary, "resident_peak_bytes"), 1048576.0);
+    const std::string csv = slurp(fs::path(out) / "frames.csv");
+    for (const char* col : {"allocator_ms", "uploaded_bytes", "resident_bytes", "Q", "gap_bound"})
+      EXPECT_FALSE(csv_column(csv, col).empty()) << col;
+    const std::vector<double> up = csv_column(csv, "uploaded_bytes"), res = csv_column(csv, "resident_bytes");
+    double up_total = 0;
+    for (size_t f = 0; f < up.size(); ++f) {
+      up_total += up[f];
+      if (std::string(policy) != "visible-lru") {
+        EXPECT_LE(up[f], 1048576.0) << policy << " frame " << f;
+      }
+      EXPECT_LE(res[f], 1048576.0) << policy << " frame " << f;
+    }
+    EXPECT_DOUBLE_EQ(up_total, json_number(summary, "upload_bytes_total"));
+    // One finest-resident-level column per texture the scene shows (Figure 13-B).
+    EXPECT_NE(csv.find(",level:"), std::string::npos);
+  }
+}
+
+TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
+  TempDir d;
+  // A 1024² wall (5.6 MB of levels) seen from 2 m, under a lamp.
+  std::ofstream(d.path / "wall.json") << R"({
+    "textures": {"t": {"procedural": "tiles", "size": 1024, "seed": 1}},
+    "materials": {"m": {"texture": "t"}, "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}},
+    "objects": [
+      {"name": "wall", "material": "m", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
+      {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.9,1],[0.5,1.9,1],[0.5,1.9,2],[-0.5,1.9,2]]}]}],
+    "paths": {"look": [{"t": 0, "position": [0, 0, 2], "look_at": [0, 0, 0]}, {"t": 2, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
+    "radiosity": {"epsilon": 1e-2, "elements": 100}})";
+  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
+  const std::string base =
+      "triage-run --pack " + (d / "wall.pack") + " --path look --time 1.5 --width 640 --height 480";
+  ASSERT_EQ(run(base + " --gold --debug-view mip --out " + (d / "gold")).status, 0);
+  ASSERT_EQ(
+      run(base + " --policy screen-size --texture-pool-mib 1 --debug-view mip --out " + (d / "cut")).status,
+      0);
+  ASSERT_EQ(run(base + " --gold --debug-view ids --out " + (d / "ids")).status, 0);
+  ASSERT_EQ(run(base + " --gold --out " + (d / "plain")).status, 0);
+  auto red_share = [&](const std::string& dir) {
+    int w = 0, h = 0, n = 0;
+    unsigned char* px = stbi_load((fs::path(dir) / "mesh.png").c_str(), &w, &h, &n, 3);
+    if (!px) return -1.0;
+    int red = 0;
+    for (int i = 0; i < w * h; ++i) red += px[i * 3] > 2 * px[i * 3 + 1] + 20;
+    stbi_image_free(px);
+    return double(red) / double(w * h);
+  };
+  EXPECT_EQ(red_share(d / "gold"), 0.0) << "gold: every level resident, nothing cut";
+  EXPECT_GT(red_share(d / "cut"), 0.05) << "a 1 MiB pool cuts levels the gold standard samples";
+  EXPECT_NE(slurp(d.path / "ids" / "mesh.png"), slurp(d.path / "plain" / "mesh.png"));
+}
+
+TEST(RunCli, PolicyMistakesAreNamed) {
+  TempDir d;
+  const std::string pack = d / "none.pack";
+  const std::string base = "triage-run --pack " + pack + " --out " + (d / "o");
+  const std::pair<std::string, std::string> cases[] = {
+      {" --policy lru --path walk", "--policy must be gold, perceptual, visible-lru or screen-size"},
+      {" --policy perceptual", "--policy needs a walkthrough"},
+      {" --gold --policy perceptual --path walk", "--gold contradicts --policy perceptual"},
+      {" --mode fast --path walk", "--mode must be frame-rate or steady"},
+      {" --upload-mib-per-frame 0 --path walk", "--upload-mib-per-frame must be an integer"},
+      {" --debug-view depth", "--debug-view must be mip or ids"},
+      {" --policy perceptual --drop-levels 2 --path walk", "--drop-levels is a residency of its own"},
+      {" --id-map-scale 0 --path walk", "--id-map-scale must be an integer in 1..16"},
+  };
+  for (const auto& [args, message] : cases) {
+    RunResult r = run(base + args);
+    EXPECT_EQ(r.status, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << args << ": " << r.output;
+  }
 }

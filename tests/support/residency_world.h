@@ -92,8 +92,7 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
     const TexturePolicy policy = trial % 3 == 0   ? TexturePolicy::VisibleLru
                                  : trial % 3 == 1 ? TexturePolicy::ScreenSize
                                                   : TexturePolicy::Perceptual;
-    const uint64_t pool =
-        uint64_t((pool_lo + (pool_hi - pool_lo) * double(u(rng))) * double(full));
+    const uint64_t pool = uint64_t((pool_lo + (pool_hi - pool_lo) * double(u(rng))) * double(full));
     const uint64_t upload = std::uniform_int_distribution<uint64_t>(8 << 10, 4 << 20)(rng);
     ResidencyWorld world;
     world.open(pack_path, pool, upload, false, w, h);

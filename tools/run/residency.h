@@ -39,7 +39,7 @@ struct ResidencyFrame {
   // first finishes the frame's rendering, so this includes the frame's own draw; the pass's
   // real cost is the frame time against a run without it (gold).
   double id_pass_ms = 0;
-  bool decided = false;   // a new decision this frame
+  bool decided = false;  // a new decision this frame
   StreamStats stream;
   uint64_t resident_bytes = 0;
   double quality = 0;      // Q of the resident state under the latest treated ID map

@@ -54,8 +54,9 @@ void main() {
     if (u_textured == 1) {
       float wanted = floor(texture(u_levels, v_uv).r * (255.0 / 16.0) + 1.0 / 64.0);
       float cut = u_resident - wanted;
-      c = mix(vec3(0.1, 0.85, 0.1), vec3(0.95, 0.1, 0.1), clamp(cut / 3.0, 0.0, 1.0)) * shade;
-      if (cut > 0.0) c = max(c, vec3(0.35, 0.0, 0.0));
+      // green: as wanted; red, brighter the more levels are cut (1, 2, 3+)
+      c = cut <= 0.0 ? vec3(0.1, 0.85, 0.1) * shade
+                     : vec3(0.45 + 0.55 * clamp((cut - 1.0) / 2.0, 0.0, 1.0), 0.04, 0.04) * (0.5 + 0.5 * shade);
     } else {
       c = vec3(shade * 0.5);
     }
