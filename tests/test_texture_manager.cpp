@@ -84,6 +84,9 @@ TEST(TextureManager, TreatmentCountsCoveragePerLevelAndFinestVisibleLevel) {
   EXPECT_EQ(m.view(0).level_pixels[1], 10u);
   EXPECT_EQ(m.view(0).level_pixels[2], 20u);
   EXPECT_EQ(m.view(0).level_pixels[3], 10u);
+  EXPECT_FLOAT_EQ(m.view(0).level_light[2], 0.5f);  // mean illumination per level
+  EXPECT_FLOAT_EQ(m.view(0).level_light[3], 0.2f);
+  EXPECT_TRUE(m.object_visible(3));
   EXPECT_EQ(m.view(1).pixels, 0u);  // not visible
   EXPECT_EQ(m.view(2).pixels, 20u);
   EXPECT_EQ(m.view(2).finest, 0u);

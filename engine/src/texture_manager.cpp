@@ -164,11 +164,15 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
     if (!pair_pixels_[p]) continue;
     TextureView& v = views_[pairs_[p].texture];
     v.pixels += pair_pixels_[p];
-    for (uint32_t m = 0; m < kMaxLevels; ++m)
+    for (uint32_t m = 0; m < kMaxLevels; ++m) {
       v.level_pixels[m] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
+      v.level_light[m] += pair_level_light_[size_t(p) * kMaxLevels + m];  // a sum until below
+    }
   }
   for (uint32_t t = 0; t < texture_count_; ++t) {
     TextureView& v = views_[t];
+    for (uint32_t m = 0; m < kMaxLevels; ++m)
+      v.level_light[m] = v.level_pixels[m] ? v.level_light[m] / float(v.level_pixels[m]) : 0.0f;
     v.finest = 0;
     while (v.pixels && v.finest + 1 < kMaxLevels && v.level_pixels[v.finest] == 0) ++v.finest;
   }

@@ -54,6 +54,7 @@ struct TextureView {
   uint32_t pixels = 0;             // A_i
   uint32_t finest = 0;             // v_i (meaningful when pixels > 0)
   uint32_t level_pixels[16] = {};  // A_i,m
+  float level_light[16] = {};      // Ī_i,m: mean illumination over those pixels (0 if none)
 };
 
 class TextureManager {
@@ -76,6 +77,7 @@ class TextureManager {
   uint32_t frame_pixels() const { return frame_pixels_; }
   const TextureView& view(uint32_t t) const { return views_[t]; }
   uint32_t object_pixels(uint32_t o) const { return object_pixels_[o]; }
+  bool object_visible(uint32_t o) const { return object_pixels_[o] != 0; }
 
   // Quality q_i(j) <= 0 of every sub-pyramid j of every texture under the last treatment
   // (METHOD.md §2), the maximum error over the objects that show the texture.
