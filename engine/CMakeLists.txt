@@ -16,6 +16,7 @@ add_library(triage_engine STATIC
   src/culling.cpp
   src/allocator.cpp
   src/texture_manager.cpp
+  src/image_metrics.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

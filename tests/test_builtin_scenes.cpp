@@ -95,7 +95,9 @@ TEST(Chess, PromisesOfTheScene) {
   EXPECT_LT(dist(orbit.back()), 0.6f * dist(orbit.front()));
 }
 
-// The built-in scenes cooked once for this program (the gallery takes most of a minute).
+// The built-in scenes, cooked on first use and kept beside the test binary for the cook
+// binary that made them (ctest runs each test in its own process; the gallery takes most
+// of a minute to cook). A pack is cooked to a temporary name and renamed into place.
 class Builtin : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -104,40 +106,45 @@ class Builtin : public ::testing::Test {
     gl_ = new platform::HeadlessGl();
     std::string detail;
     if (gl_->create(&detail) != Error::Ok) std::printf("no headless GL: %s\n", detail.c_str());
-    for (const char* name : {"gallery", "chess", "cornell"}) {
-      const std::string pack = (dir_ / (std::string(name) + ".pack")).string();
-      std::string out;
-      const int rc = run_tool(std::string("triage-cook builtin:") + name + " -o " + pack, &out);
-      if (rc != 0 && std::string(name) == "cornell" && out.find("FileNotFound") != std::string::npos) {
-        std::printf("skipping cornell: no ../shared/content (%s)\n", out.c_str());
-        continue;
-      }
-      cook_log_[name] = out;
-      if (rc == 0) packs_[name] = pack;
-    }
   }
   static void TearDownTestSuite() {
     delete gl_;
     gl_ = nullptr;
     fs::remove_all(dir_);
   }
-  static std::string pack(const std::string& name) {
-    const auto it = packs_.find(name);
-    EXPECT_NE(it, packs_.end()) << name << " did not cook: " << cook_log_[name];
-    return it == packs_.end() ? std::string() : it->second;
+  // "" when the scene cannot cook here (cornell without ../shared/content): skipped.
+  static std::string pack(const std::string& name, bool optional = false) {
+    const fs::path cook = fs::path(TRIAGE_BIN_DIR) / "triage-cook";
+    const auto stamp = fs::last_write_time(cook).time_since_epoch().count();
+    const fs::path cache = fs::path(TRIAGE_BIN_DIR) / "builtin-packs";
+    fs::create_directories(cache);
+    const fs::path p = cache / (name + "-" + std::to_string(stamp) + ".pack");
+    if (fs::exists(p)) return p.string();
+    const fs::path tmp = dir_ / (name + ".pack");
+    std::string out;
+    const int rc = run_tool("triage-cook builtin:" + name + " -o " + tmp.string(), &out);
+    if (rc != 0 && optional && out.find("FileNotFound") != std::string::npos) {
+      std::printf("skipping %s: no ../shared/content (%s)\n", name.c_str(), out.c_str());
+      return "";
+    }
+    EXPECT_EQ(rc, 0) << name << " did not cook: " << out;
+    if (rc != 0) return "";
+    for (const auto& e : fs::directory_iterator(cache))  // packs of earlier cook binaries
+      if (e.path().filename().string().rfind(name + "-", 0) == 0) fs::remove(e.path());
+    fs::rename(tmp, p);
+    return p.string();
   }
   static fs::path dir_;
-  static std::map<std::string, std::string> packs_, cook_log_;
   static platform::HeadlessGl* gl_;
 };
-platform::HeadlessGl* Builtin::gl_ = nullptr;
 fs::path Builtin::dir_;
-std::map<std::string, std::string> Builtin::packs_, Builtin::cook_log_;
+platform::HeadlessGl* Builtin::gl_ = nullptr;
 
 TEST_F(Builtin, EachCooksAndRenders) {
   for (const char* name : {"gallery", "chess", "cornell"}) {
-    if (std::string(name) == "cornell" && !packs_.count(name)) continue;  // no shared content
-    const std::string p = pack(name);
+    const bool optional = std::string(name) == "cornell";  // needs ../shared/content
+    const std::string p = pack(name, optional);
+    if (p.empty() && optional) continue;
     ASSERT_FALSE(p.empty());
     std::string view;
     ASSERT_EQ(

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../cli.h"
+#include "compare.h"
 #include "contact_sheet.h"
 #include "residency.h"
 #include "scene_gpu.h"
@@ -36,6 +37,8 @@ void print_help() {
       "                  [--upload-mib-per-frame U] [--id-map-scale K] [--id-map-every N]\n"
       "                  [--predict-back D]\n"
       "                  [--debug-view mip|ids]\n"
+      "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
+      "                  [--bus-gb-per-s B] (and --width/--height/--fps/--upload-mib-per-frame)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
@@ -51,6 +54,11 @@ void print_help() {
       "  --id-map-scale K     the ID map is 1/K of the frame each way (default 4)\n"
       "  --id-map-every N     the ID pass runs every N frames (default 2)\n"
       "  --predict-back D     the ID map's camera stands D scene units behind the viewer (0.25)\n"
+      "  --compare            gold, fits-all, perceptual, screen-size, visible-lru and perceptual in\n"
+      "                       steady mode along the same path, every frame against gold (CIELAB\n"
+      "                       ΔE, JND share, SSIM): DIR/summary.json, DIR/report.html, DIR/frames/;\n"
+      "                       the pool defaults to a quarter of the scene's texture memory\n"
+      "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
       "                       the budget; ids: one colour per (object, texture) of the ID map\n"
       "  --drop-levels K      keep only levels K..L of every texture resident (a uniform bias)\n"
@@ -78,6 +86,8 @@ int main(int argc, char** argv) {
   ResidencyMode mode = ResidencyMode::FrameRate;
   uint64_t upload_mib = 0, id_scale = 4, id_every = 2;
   float predict_back = 0.25f;
+  bool compare = false;
+  double bus_gbps = 1.0;
   run::DebugView debug_view = run::DebugView::None;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -170,6 +180,14 @@ int main(int argc, char** argv) {
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
       debug_view = v == "mip" ? run::DebugView::Mip : run::DebugView::Ids;
+    } else if (a == "--compare") {
+      compare = true;
+    } else if (a == "--bus-gb-per-s") {
+      char* end = nullptr;
+      const char* v = value();
+      bus_gbps = std::strtod(v, &end);
+      if (!end || *end || !(bus_gbps >= 0.001 && bus_gbps <= 10000))
+        return cli::usage_error(kTool, "--bus-gb-per-s must be in 0.001..10000");
     } else if (a == "--edges") {
       edges = true;
     } else if (a == "--image") {
@@ -183,6 +201,33 @@ int main(int argc, char** argv) {
   if (pack_path.empty()) return cli::usage_error(kTool, "no pack given (--pack P)");
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
+  if (compare) {
+    if (policy_given || gold || drop_levels || debug_view != run::DebugView::None || path_time >= 0)
+      return cli::usage_error(kTool,
+                              "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
+                              "--debug-view or --time");
+    platform::HeadlessGl cgl;
+    std::string cdetail;
+    if (Error e = cgl.create(&cdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, cdetail);
+    std::printf("GL_VENDOR:   %s\nGL_RENDERER: %s\nGL_VERSION:  %s\nEGL platform: %s\n",
+                cgl.info().vendor.c_str(), cgl.info().renderer.c_str(), cgl.info().version.c_str(),
+                cgl.info().egl_platform.c_str());
+    run::CompareOptions co;
+    co.pack_path = pack_path;
+    co.path_name = path_name;
+    co.out_dir = out_dir;
+    co.width = uint32_t(width);
+    co.height = uint32_t(height);
+    co.fps = fps;
+    co.pool_bytes = pool_mib << 20;
+    co.upload_bytes = upload_mib << 20;
+    co.all_frames = frames;
+    co.predict_back = predict_back;
+    co.id_scale = uint32_t(id_scale);
+    co.id_every = uint32_t(id_every);
+    co.bus_bytes_per_s = bus_gbps * 1e9;
+    return run::run_compare(co, cgl.info());
+  }
   if (policy_given && policy == TexturePolicy::Gold) gold = true;
   if (gold) {
     if (policy_given && policy != TexturePolicy::Gold)
@@ -373,6 +418,10 @@ int main(int argc, char** argv) {
       uint32_t violations = 0, decisions = 0;
       double gap_max = 0;
       auto pose_at = [&](float t) { return evaluate_path(keys, nkeys, keys[0].t + t); };
+      if (Error e = residency.prime(
+              run::prediction_view_projection(pose_at(0), predict_back, scene.bounds(), aspect));
+          e != Error::Ok)
+        return cli::fail(kTool, "texture manager", e);
       for (uint32_t f = 0; f < nframes; ++f) {
         const float t = float(f) / fps;
         const uint64_t t0 = platform::monotonic_ns();
@@ -383,15 +432,8 @@ int main(int argc, char** argv) {
         const CameraPose pose = pose_at(t);
         const run::SceneStats st = scene.draw(run::path_view_projection(pose, scene.bounds(), aspect),
                                               culling, edges, debug_view, &residency.level_textures());
-        // The prediction camera: the same view from predict_back behind the viewer.
-        CameraPose behind = pose;
-        const glm::vec3 dir = pose.look_at - pose.position;
-        const float len = glm::length(dir);
-        if (len > 0) {
-          behind.position -= dir / len * predict_back;
-          behind.look_at -= dir / len * predict_back;
-        }
-        residency.render_id_map(run::path_view_projection(behind, scene.bounds(), aspect), &rf);
+        residency.render_id_map(run::prediction_view_projection(pose, predict_back, scene.bounds(), aspect),
+                                &rf);
         target.bind();
         engine.end_frame();
         glFinish();

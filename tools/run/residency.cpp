@@ -176,6 +176,33 @@ Error ResidencyController::update(ResidencyFrame* out) {
   return Error::Ok;
 }
 
+Error ResidencyController::prime(const glm::mat4& vp) {
+  if (options_.policy == TexturePolicy::Gold) return Error::Ok;
+  const uint32_t* px = id_map_.render_now(*scene_, levels_, vp, options_.culling);
+  if (!px) return Error::GlError;
+  const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
+  id_map_.release_pixels();
+  if (te != Error::Ok) return te;
+  have_stats_ = true;
+  manager_.estimate_quality();
+  TextureStreamer& st = scene_->streamer();
+  const uint32_t nt = manager_.texture_count();
+  for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
+  AllocationResult r;
+  const Error e = manager_.decide(current_.data(), target_.data(), &r);
+  if (e != Error::Ok && e != Error::BudgetExceeded) return e;
+  gap_bound_ = r.gap_bound;
+  ResidencyFrame ignored;
+  if (options_.policy == TexturePolicy::VisibleLru) return visible_lru(&ignored);
+  apply_decision(&ignored);
+  for (uint32_t t = 0; t < nt; ++t)
+    if (st.used(t) && st.resident_first(t) > target_[t]) {
+      const Error le = st.load_now(t, target_[t], &ignored.stream);
+      if (le != Error::Ok && le != Error::TexturePoolFull) return le;
+    }
+  return Error::Ok;
+}
+
 void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
   if (options_.policy == TexturePolicy::Gold) return;
   if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;

@@ -53,6 +53,10 @@ class ResidencyController {
   // brings every used texture to at least its coarsest tail at once.
   [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
                            const ResidencyOptions& options, std::string* detail);
+  // Load time, before the first frame (a level's loading screen): one ID map from the first
+  // pose rendered and read back synchronously, decided, and applied at once, outside any
+  // upload budget. Without it the first frames show only the coarsest tails.
+  [[nodiscard]] Error prime(const glm::mat4& prediction_view_projection);
   // Start of a frame, before drawing: consume a finished ID map, decide, stream.
   [[nodiscard]] Error update(ResidencyFrame* out);
   // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID

@@ -290,4 +290,18 @@ glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& b, float aspe
   return glm::perspective(glm::radians(60.0f), aspect, 0.001f * size, 2.0f * size) * pose.view();
 }
 
+glm::mat4 prediction_view_projection(const CameraPose& pose, float back, const Aabb& b, float aspect) {
+  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
+  const glm::vec3 dir = pose.look_at - pose.position;
+  const float len = glm::length(dir);
+  if (!(back > 0) || len <= 0) return path_view_projection(pose, b, aspect);
+  CameraPose behind = pose;
+  behind.position -= dir / len * back;
+  behind.look_at -= dir / len * back;
+  // The near plane at the viewer: what lies behind the viewer (a wall the step back went
+  // through) is clipped, so the wider view only adds what is about to come in at the edges.
+  const float near = back + 0.001f * size;
+  return glm::perspective(glm::radians(60.0f), aspect, near, 2.0f * size + back) * behind.view();
+}
+
 }  // namespace triage::run

@@ -103,5 +103,8 @@ class SceneGpu {
 glm::mat4 framing_view_projection(const Aabb& bounds, float aspect);
 // The projection for a path pose: 60° vertical field of view, clip planes from the scene size.
 glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& bounds, float aspect);
+// The TextureIDMap's prediction camera: the same view from `back` behind the viewer along
+// the view direction, its near plane at the viewer.
+glm::mat4 prediction_view_projection(const CameraPose& pose, float back, const Aabb& bounds, float aspect);
 
 }  // namespace triage::run
