@@ -26,16 +26,17 @@ void to_lab(const uint8_t* rgba, uint32_t w, uint32_t h, LabFrame& out, const Pa
     LabFrame* out;
     const float* lut;
   } ctx{rgba, &out, lut.data()};
-  pf(size_t(w) * h,
-     [](void* c, size_t b, size_t e) {
-       const Ctx& x = *static_cast<Ctx*>(c);
-       for (size_t i = b; i < e; ++i) {
-         const uint8_t* p = x.rgba + i * 4;
-         x.out->lab[i] = perception::lab_from_linear_srgb(x.lut[p[0]], x.lut[p[1]], x.lut[p[2]]);
-         x.out->luma[i] = (0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2]) / 255.0f;
-       }
-     },
-     &ctx);
+  pf(
+      size_t(w) * h,
+      [](void* c, size_t b, size_t e) {
+        const Ctx& x = *static_cast<Ctx*>(c);
+        for (size_t i = b; i < e; ++i) {
+          const uint8_t* p = x.rgba + i * 4;
+          x.out->lab[i] = perception::lab_from_linear_srgb(x.lut[p[0]], x.lut[p[1]], x.lut[p[2]]);
+          x.out->luma[i] = (0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2]) / 255.0f;
+        }
+      },
+      &ctx);
 }
 
 double ssim(const float* a, const float* b, uint32_t w, uint32_t h) {
@@ -78,7 +79,8 @@ double ssim(const float* a, const float* b, uint32_t w, uint32_t h) {
   return total / (double(w - k + 1) * double(h - k + 1));
 }
 
-FrameDiff compare(const LabFrame& gold, const LabFrame& test, std::vector<float>* delta_e, const ParallelFor& pf) {
+FrameDiff compare(const LabFrame& gold, const LabFrame& test, std::vector<float>* delta_e,
+                  const ParallelFor& pf) {
   FrameDiff d;
   const size_t n = gold.lab.size();
   if (n == 0 || test.lab.size() != n) return d;
@@ -89,12 +91,13 @@ FrameDiff compare(const LabFrame& gold, const LabFrame& test, std::vector<float>
     const LabFrame *g, *t;
     float* de;
   } ctx{&gold, &test, de.data()};
-  pf(n,
-     [](void* c, size_t b, size_t e) {
-       const Ctx& x = *static_cast<Ctx*>(c);
-       for (size_t i = b; i < e; ++i) x.de[i] = perception::delta_e(x.g->lab[i], x.t->lab[i]);
-     },
-     &ctx);
+  pf(
+      n,
+      [](void* c, size_t b, size_t e) {
+        const Ctx& x = *static_cast<Ctx*>(c);
+        for (size_t i = b; i < e; ++i) x.de[i] = perception::delta_e(x.g->lab[i], x.t->lab[i]);
+      },
+      &ctx);
   // Mean, JND share, and the 95th percentile from a fine histogram (0.01 ΔE bins).
   constexpr double kBin = 0.01;
   constexpr size_t kBins = 30000;

@@ -98,7 +98,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     PackReader pack;
     if (Error e = pack.open(src, probe.persistent_arena(), probe.desc()); e != Error::Ok)
       return fail(o.pack_path, e);
-    if (!pack.has_radiosity()) return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
+    if (!pack.has_radiosity())
+      return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
     for (uint32_t t = 0; t < pack.texture_count(); ++t) full += pack.subpyramid_bytes(t, 0);
   }
   const uint64_t pool = o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(full / 4, 1ull << 20);
@@ -117,12 +118,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     vs.push_back(std::move(v));
   };
   add("gold", "gold standard", "#222222", TexturePolicy::Gold, ResidencyMode::FrameRate, pool);
-  add("fits-all", "fits-all (perceptual, pool holds everything)", "#7f7f7f", TexturePolicy::Perceptual,
-      ResidencyMode::FrameRate, fits_all);
+  add("fits-all", "fits-all", "#7f7f7f", TexturePolicy::Perceptual, ResidencyMode::FrameRate, fits_all);
   add("perceptual", "perceptual", "#1f77b4", TexturePolicy::Perceptual, ResidencyMode::FrameRate, pool);
   add("screen-size", "screen-size", "#ff7f0e", TexturePolicy::ScreenSize, ResidencyMode::FrameRate, pool);
   add("visible-lru", "visible-lru", "#d62728", TexturePolicy::VisibleLru, ResidencyMode::FrameRate, pool);
-  add("perceptual-steady", "perceptual, steady mode", "#2ca02c", TexturePolicy::Perceptual, ResidencyMode::Steady,
+  add("perceptual-steady", "perceptual, steady", "#2ca02c", TexturePolicy::Perceptual, ResidencyMode::Steady,
       pool);
 
   int32_t path = -1;
@@ -137,7 +137,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     const bool gold = v->policy == TexturePolicy::Gold;
     if (Error e = v->scene.load(v->engine, v->pack, 0, -1, &detail, gold ? 0 : 64); e != Error::Ok)
       return fail(o.pack_path + " (" + v->name + ")", e, detail);
-    if (Error e = v->target.create(int(o.width), int(o.height)); e != Error::Ok) return fail("render target", e);
+    if (Error e = v->target.create(int(o.width), int(o.height)); e != Error::Ok)
+      return fail("render target", e);
     ResidencyOptions ro;
     ro.policy = v->policy;
     ro.mode = v->mode;
@@ -153,8 +154,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       return fail(o.out_dir + "/frames/" + v->name, e);
     path = o.path_name.empty() ? (v->pack.path_count() ? 0 : -1) : v->pack.find_path(o.path_name.c_str());
     if (path < 0)
-      return fail(o.pack_path, Error::InvalidArgument,
-                  o.path_name.empty() ? "the pack has no camera path" : "no camera path named '" + o.path_name + "'");
+      return fail(
+          o.pack_path, Error::InvalidArgument,
+          o.path_name.empty() ? "the pack has no camera path" : "no camera path named '" + o.path_name + "'");
   }
   Variant& gold = *vs[0];
   const PackReader& pk = gold.pack;
@@ -195,8 +197,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
 
   // Load time: every manager primed from the first pose (outside the timed frames).
   for (auto& v : vs)
-    if (Error e = v->rc.prime(prediction_view_projection(evaluate_path(keys, nkeys, keys[0].t), o.predict_back,
-                                                         gold.scene.bounds(), aspect));
+    if (Error e = v->rc.prime(prediction_view_projection(evaluate_path(keys, nkeys, keys[0].t),
+                                                         o.predict_back, gold.scene.bounds(), aspect));
         e != Error::Ok)
       return fail(v->name + ": texture manager", e);
   std::vector<float> de;
@@ -291,15 +293,16 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     if (o.all_frames || bar_frame) {
       for (auto& vptr : vs) {
         std::snprintf(name, sizeof name, "/frames/%s/%05u.png", vptr->name.c_str(), f);
-        if (Error e = platform::write_png(o.out_dir + name, int(o.width), int(o.height), 4, vptr->rgba.data(), &detail);
+        if (Error e = platform::write_png(o.out_dir + name, int(o.width), int(o.height), 4, vptr->rgba.data(),
+                                          &detail);
             e != Error::Ok)
           return fail(o.out_dir + name, e, detail);
       }
     }
     if (f % 10 == 0 || f + 1 == nframes) {
       const double el = double(platform::monotonic_ns() - start) / 1e9;
-      std::fprintf(stderr, "\r[compare %s] frame %u/%u, %.0f s elapsed, about %.0f s left   ", rep.path.c_str(), f + 1,
-                   nframes, el, el / double(f + 1) * double(nframes - f - 1));
+      std::fprintf(stderr, "\r[compare %s] frame %u/%u, %.0f s elapsed, about %.0f s left   ",
+                   rep.path.c_str(), f + 1, nframes, el, el / double(f + 1) * double(nframes - f - 1));
     }
   }
   std::fprintf(stderr, "\n");
@@ -321,7 +324,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {
           {&s.gold_png, &kept.gold}, {&s.png, &kept.test}, {&s.heat_png, &kept.heat}};
       for (const auto& [file, px] : files)
-        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(), &detail);
+        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
+                                          &detail);
             e != Error::Ok)
           return fail(*file, e, detail);
       v.report.worst.push_back(s);
@@ -332,7 +336,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
 
   // Figure 13-B: the eight textures shown most over the walk.
   std::vector<uint32_t> by_cov = shown;
-  std::sort(by_cov.begin(), by_cov.end(), [&](uint32_t a, uint32_t b) { return coverage_total[a] > coverage_total[b]; });
+  std::sort(by_cov.begin(), by_cov.end(),
+            [&](uint32_t a, uint32_t b) { return coverage_total[a] > coverage_total[b]; });
   for (size_t i = 0; i < std::min<size_t>(8, by_cov.size()); ++i) {
     rep.level_names.push_back(pk.texture(by_cov[i]).name);
     rep.level_series.push_back(level_all[by_cov[i]]);
@@ -388,14 +393,16 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   for (auto& v : vs) rep.variants.push_back(v->report);
   // The per-frame data behind the plots, one CSV per variant.
   for (const VariantReport& r : rep.variants) {
-    std::string csv = "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,Q,deltaE_mean,deltaE_p95,"
-                      "jnd_pct,ssim\n";
+    std::string csv =
+        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,Q,deltaE_mean,deltaE_p95,"
+        "jnd_pct,ssim\n";
     for (uint32_t f = 0; f < nframes; ++f) {
       char line[256];
       const bool g = r.frame_de_mean.empty();
-      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f\n", f, rep.time[f],
-                    r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f], r.q[f], g ? 0.0 : r.frame_de_mean[f],
-                    g ? 0.0 : r.frame_de_p95[f], g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f]);
+      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f\n", f,
+                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f], r.q[f],
+                    g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f], g ? 0.0 : r.frame_jnd_pct[f],
+                    g ? 1.0 : r.frame_ssim[f]);
       csv += line;
     }
     const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
@@ -403,12 +410,18 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       return fail(file, e, detail);
   }
   const nlohmann::json summary = {
-      {"scene", rep.scene},          {"pack", rep.pack},
-      {"path", rep.path},            {"renderer", rep.renderer},
-      {"gl_version", rep.gl_version}, {"machine", rep.machine},
-      {"width", o.width},            {"height", o.height},
-      {"frames", nframes},           {"fps_of_path_time", o.fps},
-      {"texture_pool_bytes", pool},  {"full_texture_bytes", full},
+      {"scene", rep.scene},
+      {"pack", rep.pack},
+      {"path", rep.path},
+      {"renderer", rep.renderer},
+      {"gl_version", rep.gl_version},
+      {"machine", rep.machine},
+      {"width", o.width},
+      {"height", o.height},
+      {"frames", nframes},
+      {"fps_of_path_time", o.fps},
+      {"texture_pool_bytes", pool},
+      {"full_texture_bytes", full},
       {"upload_bytes_per_frame", rep.upload_per_frame},
       {"bus_bytes_per_s", o.bus_bytes_per_s},
       {"policies", policies},
@@ -417,11 +430,12 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   if (Error e = platform::write_file_atomic(o.out_dir + "/summary.json", text.data(), text.size(), &detail);
       e != Error::Ok)
     return fail(o.out_dir + "/summary.json", e, detail);
-  if (Error e = write_report(rep, o.out_dir, &detail); e != Error::Ok) return fail(o.out_dir + "/report.html", e, detail);
-  std::printf("compare %s: %u frames at %ux%u, pool %.1f MiB of %.1f MiB (%s)\n", rep.path.c_str(), nframes, o.width,
-              o.height, double(pool) / 1048576.0, double(full) / 1048576.0, gl.renderer.c_str());
-  std::printf("%-18s %10s %10s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "dE mean", "JND %", "SSIM",
-              "upload MiB", "viol.");
+  if (Error e = write_report(rep, o.out_dir, &detail); e != Error::Ok)
+    return fail(o.out_dir + "/report.html", e, detail);
+  std::printf("compare %s: %u frames at %ux%u, pool %.1f MiB of %.1f MiB (%s)\n", rep.path.c_str(), nframes,
+              o.width, o.height, double(pool) / 1048576.0, double(full) / 1048576.0, gl.renderer.c_str());
+  std::printf("%-18s %10s %10s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "dE mean", "JND %",
+              "SSIM", "upload MiB", "viol.");
   std::printf("%s", table.c_str());
   std::printf("report: %s/report.html\n", o.out_dir.c_str());
   return 0;

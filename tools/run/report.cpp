@@ -14,11 +14,16 @@ namespace {
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else if (c == '"')
+      o += "&quot;";
+    else
+      o += c;
   }
   return o;
 }
@@ -76,16 +81,22 @@ std::string line_plot(const std::string& title, const std::string& ylabel, const
   double ys = tick_step(hi - lo, 5);
   if (integer_ticks) ys = std::max(1.0, std::round(ys));
   for (double v = std::ceil(lo / ys) * ys; v <= hi; v += ys) {
+    if (std::abs(v) < ys * 1e-6) v = 0;  // no "-0.0"
     s << "<line x1=\"" << L << "\" x2=\"" << W - R << "\" y1=\"" << num(py(v)) << "\" y2=\"" << num(py(v))
       << "\" class=\"grid\"/><text x=\"" << L - 6 << "\" y=\"" << num(py(v) + 4) << "\" class=\"ytick\">"
-      << num(v, integer_ticks ? 0 : (ys < 0.01 ? 4 : ys < 1 ? 2 : 1)) << "</text>\n";
+      << num(v, integer_ticks ? 0
+                              : (ys < 0.01 ? 4
+                                 : ys < 1  ? 2
+                                           : 1))
+      << "</text>\n";
   }
   const double xs = tick_step(x1 - x0, 8);
   for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9; v += xs)
-    s << "<text x=\"" << num(px(v)) << "\" y=\"" << H - B + 16 << "\" class=\"xtick\">" << num(v, 0) << "</text>\n";
+    s << "<text x=\"" << num(px(v)) << "\" y=\"" << H - B + 16 << "\" class=\"xtick\">" << num(v, 0)
+      << "</text>\n";
   s << "<text x=\"" << (L + W - R) / 2 << "\" y=\"" << H - 6 << "\" class=\"xlabel\">path time (s)</text>\n";
-  s << "<text x=\"14\" y=\"" << (T + H - B) / 2 << "\" class=\"ylabel\" transform=\"rotate(-90 14 " << (T + H - B) / 2
-    << ")\">" << esc(ylabel) << "</text>\n";
+  s << "<text x=\"14\" y=\"" << (T + H - B) / 2 << "\" class=\"ylabel\" transform=\"rotate(-90 14 "
+    << (T + H - B) / 2 << ")\">" << esc(ylabel) << "</text>\n";
   int li = 0;
   for (const Line& l : lines) {
     const std::vector<double>& y = *l.y;
@@ -123,7 +134,8 @@ std::string bar_plot(const TextureBars& b) {
   std::ostringstream s;
   s << "<svg class=\"plot\" viewBox=\"0 0 " << W << ' ' << H << "\" role=\"img\"><text x=\"" << L
     << "\" y=\"18\" class=\"title\">frame " << b.frame << " (" << num(b.time, 1)
-    << " s): resident level per visible texture (bars, longer = finer), the level the gold standard samples (black tick)</text>\n";
+    << " s): resident level per visible texture (bars, longer = finer), the level the gold standard samples "
+       "(black tick)</text>\n";
   for (int v = 0; v <= top; ++v)
     s << "<line x1=\"" << L << "\" x2=\"" << W - 10 << "\" y1=\"" << num(py(v)) << "\" y2=\"" << num(py(v))
       << "\" class=\"grid\"/><text x=\"" << L - 6 << "\" y=\"" << num(py(v) + 4) << "\" class=\"ytick\">" << v
@@ -138,15 +150,17 @@ std::string bar_plot(const TextureBars& b) {
         << b.resident[k][i] << "</title></rect>\n";
     }
     s << "<line x1=\"" << num(xc - bw) << "\" x2=\"" << num(xc + bw) << "\" y1=\"" << num(py(b.wanted[i]))
-      << "\" y2=\"" << num(py(b.wanted[i])) << "\" stroke=\"#000\" stroke-width=\"2.5\"><title>gold samples level "
-      << b.wanted[i] << ", " << num(100 * b.coverage[i], 1) << " % of the view</title></line>\n";
-    s << "<text transform=\"translate(" << num(xc + 3) << ',' << H - B + 8 << ") rotate(60)\" class=\"legend\">"
-      << esc(b.names[i]) << "</text>\n";
+      << "\" y2=\"" << num(py(b.wanted[i]))
+      << "\" stroke=\"#000\" stroke-width=\"2.5\"><title>gold samples level " << b.wanted[i] << ", "
+      << num(100 * b.coverage[i], 1) << " % of the view</title></line>\n";
+    s << "<text transform=\"translate(" << num(xc + 3) << ',' << H - B + 8
+      << ") rotate(60)\" class=\"legend\">" << esc(b.names[i]) << "</text>\n";
   }
   for (size_t k = 0; k < b.variants.size() && k < 2; ++k)
-    s << "<rect x=\"" << W - 230 + 110 * double(k) << "\" y=\"" << H - 16 << "\" width=\"12\" height=\"10\" fill=\""
-      << colours[k] << "\"/><text x=\"" << W - 214 + 110 * double(k) << "\" y=\"" << H - 7 << "\" class=\"legend\">"
-      << esc(b.variants[k]) << "</text>\n";
+    s << "<rect x=\"" << W - 230 + 110 * double(k) << "\" y=\"" << H - 16
+      << "\" width=\"12\" height=\"10\" fill=\"" << colours[k] << "\"/><text x=\""
+      << W - 214 + 110 * double(k) << "\" y=\"" << H - 7 << "\" class=\"legend\">" << esc(b.variants[k])
+      << "</text>\n";
   s << "</svg>\n";
   return s.str();
 }
@@ -163,19 +177,33 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Triage comparison: "
     << esc(d.scene) << " / " << esc(d.path) << "</title>\n<style>\n"
-    << "body{font:14px/1.45 system-ui,sans-serif;margin:24px auto;max-width:1180px;color:#222;padding:0 12px}\n"
-    << "table{border-collapse:collapse;margin:8px 0 18px}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}"
+    << "body{font:14px/1.45 system-ui,sans-serif;margin:24px auto;max-width:1180px;color:#222;padding:0 "
+       "12px}\n"
+    << "table{border-collapse:collapse;margin:8px 0 18px}td,th{border:1px solid #ccc;padding:3px "
+       "8px;text-align:right}"
     << "th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}\n"
-    << ".plot{width:100%;max-width:1100px;display:block;margin:6px 0 18px}.title{font-size:13px;font-weight:600}"
+    << ".plot{width:100%;max-width:1100px;display:block;margin:6px 0 "
+       "18px}.title{font-size:13px;font-weight:600}"
     << ".frame{fill:none;stroke:#999}.grid{stroke:#e4e4e4}.ytick{font-size:11px;text-anchor:end}"
     << ".xtick{font-size:11px;text-anchor:middle}.xlabel,.ylabel{font-size:12px;text-anchor:middle}"
     << ".legend{font-size:11px}\n.shots{display:flex;gap:8px;flex-wrap:wrap}.shots figure{margin:0}"
     << ".shots img{width:360px;image-rendering:auto;border:1px solid #ccc}figcaption{font-size:12px}\n"
     << "</style></head>\n<body>\n";
   h << "<h1>Triage: " << esc(d.scene) << ", path <code>" << esc(d.path) << "</code></h1>\n";
-  h << "<p>Each policy walks the same path at the same resolution, in lock step with the gold standard; every "
-       "frame is timed on its own (the texture manager, the streaming work — read, decompress, upload — the draw and "
-       "the ID pass included) and compared with the gold frame in CIELAB.</p>\n";
+  h << "<p>Each policy walks the same path at the same resolution, in lock step with the gold standard; "
+       "every "
+       "frame is timed on its own (the texture manager, the streaming work — read, decompress, upload — the "
+       "draw and "
+       "the ID pass included) and compared with the gold frame in CIELAB. <b>gold</b>: every level resident, "
+       "no "
+       "budget. <b>fits-all</b>: the perceptual manager with a pool that holds everything (the frame-time "
+       "reference). <b>perceptual</b>: this paper's allocator. <b>screen-size</b>: the projected-size level, "
+       "then "
+       "one uniform bias until the pool fits. <b>visible-lru</b>: load what is visible at the sampled level "
+       "now, "
+       "evict the least recently used. <b>perceptual, steady</b>: with hysteresis, each decision applied at "
+       "once "
+       "(Figure 17).</p>\n";
   h << "<table><tr><th>setup</th><th></th></tr>"
     << "<tr><td>scene (pack)</td><td>" << esc(d.scene) << " (" << esc(d.pack) << ")</td></tr>"
     << "<tr><td>frames</td><td>" << d.frames << " at " << d.width << "×" << d.height << ", " << num(d.fps, 0)
@@ -191,31 +219,35 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     << "<tr><td>machine</td><td>" << esc(d.machine) << "</td></tr></table>\n";
 
   h << "<h2>Summary</h2>\n<table><tr><th>policy</th><th>frame ms median</th><th>frame ms p95</th>"
-       "<th>modelled transfer ms median / total</th><th>ΔE mean</th><th>ΔE p95</th><th>JND %</th><th>SSIM</th>"
+       "<th>modelled transfer ms median / total</th><th>ΔE mean</th><th>ΔE p95</th><th>JND "
+       "%</th><th>SSIM</th>"
        "<th>uploaded MiB</th><th>resident peak MiB</th><th>budget violations</th><th>allocator ms</th>"
        "<th>gap bound max</th></tr>\n";
   for (const VariantReport& v : d.variants) {
     const bool gold = v.name == "gold";
     h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
-      << num(v.frame_ms_median) << "</td><td>" << num(v.frame_ms_p95) << "</td><td>" << num(v.transfer_ms_median)
-      << " / " << num(v.transfer_ms_total, 0) << "</td><td>" << (gold ? "—" : num(v.de_mean, 3)) << "</td><td>"
-      << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>" << (gold ? "—" : num(v.jnd_pct, 2)) << "</td><td>"
-      << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>" << num(double(v.upload_total) / 1048576.0, 1)
-      << "</td><td>" << num(double(v.resident_peak) / 1048576.0, 1) << "</td><td>" << v.violations
+      << num(v.frame_ms_median) << "</td><td>" << num(v.frame_ms_p95) << "</td><td>"
+      << num(v.transfer_ms_median) << " / " << num(v.transfer_ms_total, 0) << "</td><td>"
+      << (gold ? "—" : num(v.de_mean, 3)) << "</td><td>" << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>"
+      << (gold ? "—" : num(v.jnd_pct, 2)) << "</td><td>" << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>"
+      << num(double(v.upload_total) / 1048576.0, 1) << "</td><td>"
+      << num(double(v.resident_peak) / 1048576.0, 1) << "</td><td>" << v.violations
       << (gold ? " (no budget)" : "") << "</td><td>" << num(v.allocator_ms_median, 4) << "</td><td>"
       << num(v.gap_bound_max, 6) << "</td></tr>\n";
   }
   h << "</table>\n";
 
-  auto lines_for = [&](std::initializer_list<const char*> names, const std::vector<double> VariantReport::*field) {
+  auto lines_for = [&](std::initializer_list<const char*> names,
+                       const std::vector<double> VariantReport::*field) {
     std::vector<Line> ls;
     for (const char* n : names)
       if (const VariantReport* v = find(d, n)) ls.push_back(Line{v->label, v->colour, &(v->*field)});
     return ls;
   };
   h << "<h2>Quality over the walk</h2>\n";
-  h << line_plot("Figure 13-A: utility Q of the resident state (0 = gold standard)", "Q", d.time,
-                 lines_for({"perceptual", "screen-size", "visible-lru", "perceptual-steady"}, &VariantReport::q));
+  h << line_plot(
+      "Figure 13-A: utility Q of the resident state (0 = gold standard)", "Q", d.time,
+      lines_for({"perceptual", "screen-size", "visible-lru", "perceptual-steady"}, &VariantReport::q));
   h << line_plot("Image error: mean ΔE*ab against the gold frame", "ΔE mean", d.time,
                  lines_for({"fits-all", "perceptual", "screen-size", "visible-lru", "perceptual-steady"},
                            &VariantReport::frame_de_mean));
@@ -227,12 +259,14 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     std::vector<Line> ls;
     for (size_t i = 0; i < d.level_names.size(); ++i)
       ls.push_back(Line{d.level_names[i], palette[i % 8], &d.level_series[i]});
-    h << line_plot("Figure 13-B: finest resident level per texture, perceptual (the eight most shown; up = finer)",
-                   "level", d.time, ls, true, true);
+    h << line_plot(
+        "Figure 13-B: finest resident level per texture, perceptual (the eight most shown; up = finer)",
+        "level", d.time, ls, true, true);
   }
   h << "<h2>Frame time</h2>\n";
-  h << line_plot("Figure 13-C: wall time per frame (manager, streaming, draw, ID pass)", "ms", d.time,
-                 lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"}, &VariantReport::frame_ms));
+  h << line_plot(
+      "Figure 13-C: wall time per frame (manager, streaming, draw, ID pass)", "ms", d.time,
+      lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"}, &VariantReport::frame_ms));
   h << line_plot("Modelled transfer time per frame (uploaded bytes / bus)", "ms", d.time,
                  lines_for({"perceptual", "screen-size", "visible-lru"}, &VariantReport::transfer_ms));
   h << line_plot("Figure 17: frame-rate mode against steady mode (perceptual)", "ms", d.time,
@@ -241,21 +275,26 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << "<h2>Figure 15: per-texture approximations</h2>\n";
   for (const TextureBars& b : d.bars) h << bar_plot(b);
 
-  h << "<h2>Frames of largest difference</h2>\n<p>Gold, the policy's frame, and its ΔE heat map (black: none; "
+  h << "<h2>Frames of largest difference</h2>\n<p>Gold, the policy's frame, and its ΔE heat map (black: "
+       "none; "
        "yellow: just under one JND; red to white: 2 to 4 JND and more).</p>\n";
   for (const VariantReport& v : d.variants)
     for (const VariantReport::Shot& s : v.worst)
       h << "<h3>" << esc(v.label) << ": frame " << s.frame << " (" << num(s.time, 1) << " s), mean ΔE "
         << num(s.de_mean, 3) << "</h3>\n<div class=\"shots\"><figure><img src=\"" << esc(s.gold_png)
-        << "\" alt=\"gold\"><figcaption>gold</figcaption></figure><figure><img src=\"" << esc(s.png) << "\" alt=\""
-        << esc(v.name) << "\"><figcaption>" << esc(v.label) << "</figcaption></figure><figure><img src=\""
-        << esc(s.heat_png) << "\" alt=\"ΔE\"><figcaption>ΔE</figcaption></figure></div>\n";
+        << "\" alt=\"gold\"><figcaption>gold</figcaption></figure><figure><img src=\"" << esc(s.png)
+        << "\" alt=\"" << esc(v.name) << "\"><figcaption>" << esc(v.label)
+        << "</figcaption></figure><figure><img src=\"" << esc(s.heat_png)
+        << "\" alt=\"ΔE\"><figcaption>ΔE</figcaption></figure></div>\n";
 
   // The page checks itself: every image decoded, no script error (tests read data-check).
-  h << "<script>\nvar errors=[];window.addEventListener('error',function(e){errors.push(String(e.message||e));},true);\n"
-       "window.addEventListener('load',function(){var bad=[];for(var i=0;i<document.images.length;i++){var im="
+  h << "<script>\nvar "
+       "errors=[];window.addEventListener('error',function(e){errors.push(String(e.message||e));},true);\n"
+       "window.addEventListener('load',function(){var bad=[];for(var i=0;i<document.images.length;i++){var "
+       "im="
        "document.images[i];if(!im.complete||im.naturalWidth===0)bad.push(im.getAttribute('src'));}\n"
-       "document.body.setAttribute('data-check',bad.length||errors.length?'fail: '+bad.concat(errors).join(' '):'ok');});\n"
+       "document.body.setAttribute('data-check',bad.length||errors.length?'fail: '+bad.concat(errors).join(' "
+       "'):'ok');});\n"
        "</script>\n</body></html>\n";
   const std::string text = h.str();
   return platform::write_file_atomic(dir + "/report.html", text.data(), text.size(), detail);

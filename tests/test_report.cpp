@@ -1,0 +1,134 @@
+// The comparison run and its report, as a user opens it: `triage-run --compare` on a small
+// scene, then report.html in headless Chromium, which must load every image with no script
+// error (the page writes its own check into <body data-check>).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+int run(const std::string& cmd, std::string* out) {
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return -1;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
+  const int st = pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+}
+std::string chromium() {
+  for (const char* c : {"chromium", "chromium-browser", "google-chrome"}) {
+    std::string out;
+    if (run(std::string("command -v ") + c, &out) == 0) return c;
+  }
+  return "";
+}
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/triage-report-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+}  // namespace
+
+class Report : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    const std::string bin = TRIAGE_BIN_DIR;
+    const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+    status_ = run(bin + "/triage-cook " + scene + " -o " + (dir_->path / "room.pack").string() +
+                      " --radiosity-eps 2e-3",
+                  &log_);
+    if (status_ == 0)
+      status_ = run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
+                        " --path walk --fps 4 --width 192 --height 144 --out " + (dir_->path / "cmp").string(),
+                    &log_);
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  void SetUp() override { ASSERT_EQ(status_, 0) << log_; }
+  static fs::path out() { return dir_->path / "cmp"; }
+  static TempDir* dir_;
+  static int status_;
+  static std::string log_;
+};
+TempDir* Report::dir_ = nullptr;
+int Report::status_ = -1;
+std::string Report::log_;
+
+TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
+  std::ifstream f(out() / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["policies"].size(), 6u);
+  std::set<std::string> names;
+  for (const auto& p : j["policies"]) {
+    names.insert(p["policy"].get<std::string>());
+    for (const char* k : {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct",
+                          "ssim_mean", "upload_bytes_total", "budget_violations", "transfer_ms_median"})
+      EXPECT_TRUE(p.contains(k)) << k;
+    if (p["policy"] != "gold") {
+      EXPECT_EQ(p["budget_violations"], 0) << p["policy"];
+    }
+    EXPECT_GE(p["ssim_mean"].get<double>(), 0.0);
+    EXPECT_LE(p["ssim_mean"].get<double>(), 1.0);
+  }
+  EXPECT_EQ(names, (std::set<std::string>{"gold", "fits-all", "perceptual", "screen-size", "visible-lru",
+                                          "perceptual-steady"}));
+  // The gold standard against itself, and fits-all (everything fits) nearly so.
+  EXPECT_EQ(j["policies"][0]["deltaE_mean"], 0.0);
+  EXPECT_LT(j["policies"][1]["deltaE_mean"].get<double>(), 0.05);
+  // The console prints the table and where the report is.
+  EXPECT_NE(log_.find("report: "), std::string::npos) << log_;
+  EXPECT_NE(log_.find("median ms"), std::string::npos) << log_;
+}
+
+TEST_F(Report, ReportOpensInHeadlessChromiumWithEveryImageAndNoScriptError) {
+  const std::string html = out() / "report.html";
+  ASSERT_TRUE(fs::exists(html));
+  std::ifstream f(html);
+  std::stringstream s;
+  s << f.rdbuf();
+  for (const char* fig : {"Figure 13-A", "Figure 13-B", "Figure 13-C", "Figure 15", "Figure 17", "<svg"})
+    EXPECT_NE(s.str().find(fig), std::string::npos) << fig;
+  const std::string browser = chromium();
+  if (browser.empty())
+    GTEST_SKIP() << "no Chromium here (Debian package chromium; tools/setup-deps.sh installs it as root)";
+  std::string dom;
+  const int rc = run(browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 --dump-dom file://" +
+                         html,
+                     &dom);
+  ASSERT_EQ(rc, 0) << dom;
+  EXPECT_NE(dom.find("data-check=\"ok\""), std::string::npos)
+      << "the page reported: " << dom.substr(dom.find("data-check"), 300);
+}
+
+TEST_F(Report, APageWithAMissingImageFailsTheCheck) {
+  // The check itself can fail: remove one image the report shows.
+  const std::string browser = chromium();
+  if (browser.empty()) GTEST_SKIP() << "no Chromium here";
+  const fs::path broken = dir_->path / "broken";
+  fs::copy(out(), broken, fs::copy_options::recursive);
+  std::ifstream f(broken / "report.html");
+  std::stringstream s;
+  s << f.rdbuf();
+  const size_t at = s.str().find("<img src=\"");
+  ASSERT_NE(at, std::string::npos);
+  const std::string src = s.str().substr(at + 10, s.str().find('"', at + 10) - at - 10);
+  ASSERT_TRUE(fs::remove(broken / src)) << src;
+  std::string dom;
+  ASSERT_EQ(run(browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 --dump-dom file://" +
+                    (broken / "report.html").string(),
+                &dom),
+            0);
+  EXPECT_NE(dom.find("data-check=\"fail"), std::string::npos);
+}
