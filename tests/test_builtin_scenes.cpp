@@ -71,6 +71,25 @@ TEST(Gallery, PromisesOfTheScene) {
   EXPECT_GE(lamps, 8u) << "ceiling lights as emitters";
 }
 
+TEST(Gallery, TheTimesTenVariantHasTenTimesTheTexturesInComparableMemory) {
+  const nlohmann::json g = nlohmann::json::parse(cook::gallery_scene_json());
+  const nlohmann::json x = nlohmann::json::parse(cook::gallery_scene_json(10));
+  auto bytes = [](const nlohmann::json& s) {
+    uint64_t b = 0;
+    for (const auto& [name, t] : s["textures"].items()) b += chain_bytes(t["size"].get<uint64_t>());
+    return b;
+  };
+  EXPECT_EQ(x["scene"], "gallery-x10");
+  EXPECT_GE(x["textures"].size(), 10 * g["textures"].size());
+  EXPECT_GE(x["textures"].size(), 400u);
+  // A quarter of the side each: the memory stays in the gallery's range.
+  EXPECT_LT(bytes(x), bytes(g));
+  EXPECT_GT(bytes(x), bytes(g) / 4);
+  // Same rooms, same walk.
+  EXPECT_EQ(x["paths"], g["paths"]);
+  for (const auto& o : x["objects"]) EXPECT_TRUE(o.contains("name"));
+}
+
 TEST(Chess, PromisesOfTheScene) {
   const nlohmann::json c = nlohmann::json::parse(cook::chess_scene_json());
   size_t pieces = 0;

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# make demo: cook the built-in content and render it headless. Output in build/demo/.
+# make demo: cook the built-in content, render it headless, and run the comparison of the
+# texture policies on the gallery with its report. Output in build/demo/.
 set -euo pipefail
 build=${1:-build}
 out="$build/demo"
 mkdir -p "$out"
+start=$(date +%s)
 echo "== cooking the built-in textures (512 and 1024 texels) =="
 "$build/bin/triage-cook" builtin:textures --size 512 -o "$out/textures-512.pack"
 "$build/bin/triage-cook" builtin:textures --size 1024 -o "$out/textures-1024.pack"
@@ -17,8 +19,10 @@ echo "== rendering the radiosity mesh headless =="
 "$build/bin/triage-run" --pack "$out/cornell.pack" --out "$out/cornell" --width 800 --height 600
 echo "== cooking the built-in gallery (4 rooms, 49 textures, radiosity) =="
 "$build/bin/triage-cook" builtin:gallery -o "$out/gallery.pack"
-echo "== walking the gallery (gold standard: every texture level resident) =="
-"$build/bin/triage-run" --pack "$out/gallery.pack" --path walk --gold --width 640 --height 480 --out "$out/gallery"
-"$build/bin/triage-run" --pack "$out/gallery.pack" --path walk --time 20 --width 800 --height 600 --out "$out/gallery-view" --image view-20s.png
+echo "== comparing the texture policies along the gallery walk (pool: a quarter of its texture memory) =="
+"$build/bin/triage-run" --compare --pack "$out/gallery.pack" --path walk \
+  --width "${TRIAGE_DEMO_WIDTH:-1024}" --height "${TRIAGE_DEMO_HEIGHT:-768}" --fps "${TRIAGE_DEMO_FPS:-10}" \
+  --out "$out/compare"
 echo "demo output: $out/contact.png (textures), $out/cornell/mesh.png (radiosity),"
-echo "             $out/gallery/frames.csv + summary.json (walkthrough), $out/gallery-view/view-20s.png"
+echo "             $out/compare/report.html (the comparison report), $out/compare/summary.json"
+echo "demo took $(( $(date +%s) - start )) s"

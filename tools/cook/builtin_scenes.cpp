@@ -21,7 +21,10 @@ json quad(V3 a, V3 b, V3 c, V3 d, float u_len, float v_len) {
 
 struct Gallery {
   json textures = json::object(), materials = json::object(), objects = json::array();
-  int serial = 0;
+  // texture_factor k > 1: every textured quad becomes k strips, each with a texture of its
+  // own (the same kind, a new seed, a quarter of the side): k times the textures.
+  int texture_factor = 1;
+  int serial = 100000;
 
   std::string texture(const char* kind, int size, int seed) {
     std::string name = std::string(kind) + "_" + std::to_string(seed);
@@ -34,14 +37,43 @@ struct Gallery {
     return name;
   }
   void object(const std::string& name, const std::string& mat, json polys) {
+    const auto m = materials.find(mat);
+    if (texture_factor > 1 && m != materials.end() && m->contains("texture")) {
+      const std::string tex_name = (*m)["texture"].get<std::string>();
+      const json tex = textures[tex_name];
+      const std::string kind = tex["procedural"].get<std::string>();
+      const int size = std::max(64, tex["size"].get<int>() / 4);
+      const float rd = (*m)["rd"].get<float>();
+      const int k = texture_factor;
+      int strip = 0;
+      for (const json& q : polys) {
+        const auto P = q["p"].get<std::vector<V3>>();
+        const auto UV = q["uv"].get<std::vector<std::array<float, 2>>>();
+        const float u_len = UV[1][0], v_len = UV[0][1];
+        for (int i = 0; i < k; ++i) {
+          auto lerp = [](V3 a, V3 b, float t) { return V3{a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t}; };
+          const float t0 = float(i) / float(k), t1 = float(i + 1) / float(k);
+          const std::string sm = material(texture(kind.c_str(), size, serial++), rd);
+          objects.push_back({{"name", name + "_" + std::to_string(strip++)}, {"material", sm},
+                             {"polygons", {quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1), lerp(P[3], P[2], t1),
+                                                lerp(P[3], P[2], t0), u_len / float(k), v_len)}}});
+        }
+      }
+      // The whole-quad material and texture were made for this object alone: the strips
+      // replace them.
+      materials.erase(mat);
+      textures.erase(tex_name);
+      return;
+    }
     objects.push_back({{"name", name}, {"material", mat}, {"polygons", std::move(polys)}});
   }
 };
 
 }  // namespace
 
-std::string gallery_scene_json() {
+std::string gallery_scene_json(int texture_factor) {
   Gallery g;
+  g.texture_factor = std::max(1, texture_factor);
   const float room = 8.0f, h = 3.5f, corridor_len = 4.0f, door = 1.0f, door_h = 2.8f;
   const float pitch = room + corridor_len;
   const char* floor_kinds[] = {"tiles", "marble", "wood_tiles", "carpet"};
@@ -154,7 +186,7 @@ std::string gallery_scene_json() {
   key({px - 3.0f, 1.7f, 0.0f}, {px, 1.8f, 0.0f}, 3.0f);
   key({px - 0.6f, 1.8f, 0.0f}, {px, 1.8f, 0.0f}, 3.0f);  // close up to the painting
   const json scene = {
-      {"scene", "gallery"},
+      {"scene", g.texture_factor > 1 ? "gallery-x" + std::to_string(g.texture_factor) : std::string("gallery")},
       {"textures", g.textures},
       {"materials", g.materials},
       {"objects", g.objects},

@@ -10,7 +10,9 @@ namespace triage::cook {
 // on floors, walls and hung panels, a large detailed painting at the end of the last room,
 // ceiling lights; path `walk` tours the rooms and walks up close to the painting. Its
 // textures' full chains take more than 4x the default texture pool.
-std::string gallery_scene_json();
+// texture_factor k > 1 (`gallery-x10`: k = 10): every textured quad is cut into k strips,
+// each with its own texture of the same kind at a quarter of the side, for scaling runs.
+std::string gallery_scene_json(int texture_factor = 1);
 
 // `chess`: a chessboard on a wooden table in a small room, 32 pieces as surfaces of
 // revolution in several materials (pure specular chrome, glossy silver, low-gloss copper,

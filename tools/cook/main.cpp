@@ -38,7 +38,7 @@ void print_help() {
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
       "              [--radiosity-eps E] [--content-dir DIR]\n"
-      "      SCENE is builtin:cornell, builtin:gallery, a scene .json (docs/scene-format.md) or\n"
+      "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json (docs/scene-format.md) or\n"
       "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
       "      light it with hierarchical radiosity,\n"
       "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
@@ -96,11 +96,12 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   if (scene_path.empty()) {
     e = cook::build_cornell(content_dir, src, &detail);
   } else if (ends_with(scene_path, ".json") || scene_path == "builtin:gallery" ||
-             scene_path == "builtin:chess") {
+             scene_path == "builtin:gallery-x10" || scene_path == "builtin:chess") {
     cook::SceneDoc doc;
     std::vector<std::string> warnings;
-    if (scene_path == "builtin:gallery") {
-      e = cook::parse_scene(cook::gallery_scene_json(), scene_path, doc, &detail, &warnings);
+    if (scene_path == "builtin:gallery" || scene_path == "builtin:gallery-x10") {
+      e = cook::parse_scene(cook::gallery_scene_json(scene_path == "builtin:gallery" ? 1 : 10), scene_path, doc,
+                            &detail, &warnings);
     } else if (scene_path == "builtin:chess") {
       e = cook::parse_scene(cook::chess_scene_json(), scene_path, doc, &detail, &warnings);
     } else {
@@ -352,9 +353,9 @@ int main(int argc, char** argv) {
   if (textures.empty() && builtin.empty() && obj_path.empty())
     return cli::usage_error(kTool, "nothing to cook");
   if (!builtin.empty() && builtin != "textures" && builtin != "cornell" && builtin != "gallery" &&
-      builtin != "chess")
-    return cli::usage_error(kTool,
-                            "unknown built-in '" + builtin + "' (known: textures, cornell, gallery, chess)");
+      builtin != "gallery-x10" && builtin != "chess")
+    return cli::usage_error(
+        kTool, "unknown built-in '" + builtin + "' (known: textures, cornell, gallery, gallery-x10, chess)");
   if (!write_scene.empty()) {
     if (builtin != "gallery" && builtin != "chess")
       return cli::usage_error(kTool, "--write-scene needs builtin:gallery or builtin:chess");
@@ -366,7 +367,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wrote %s\n", write_scene.c_str());
     if (out.empty()) return 0;
   }
-  if (builtin == "gallery" || builtin == "chess") obj_path = "builtin:" + builtin;
+  if (builtin == "gallery" || builtin == "gallery-x10" || builtin == "chess") obj_path = "builtin:" + builtin;
   if (builtin == "cornell" || !obj_path.empty()) {
     if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
