@@ -88,7 +88,8 @@ TEST(Metrics, SsimFallsWithNoiseAndBlur) {
   EXPECT_LT(s_noise, 0.99);
   EXPECT_GT(s_noise, 0.5);
   EXPECT_LT(s_blur, 0.95);
-  EXPECT_DOUBLE_EQ(metrics::ssim(a.data(), blurred.data(), w, h), metrics::ssim(blurred.data(), a.data(), w, h));
+  EXPECT_DOUBLE_EQ(metrics::ssim(a.data(), blurred.data(), w, h),
+                   metrics::ssim(blurred.data(), a.data(), w, h));
 }
 
 TEST(Metrics, HeatMapIsBlackWithoutErrorAndRedBeyondAJnd) {

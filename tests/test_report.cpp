@@ -51,9 +51,10 @@ class Report : public ::testing::Test {
                       " --radiosity-eps 2e-3",
                   &log_);
     if (status_ == 0)
-      status_ = run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
-                        " --path walk --fps 4 --width 192 --height 144 --out " + (dir_->path / "cmp").string(),
-                    &log_);
+      status_ =
+          run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
+                  " --path walk --fps 4 --width 192 --height 144 --out " + (dir_->path / "cmp").string(),
+              &log_);
   }
   static void TearDownTestSuite() { delete dir_; }
   void SetUp() override { ASSERT_EQ(status_, 0) << log_; }
@@ -104,9 +105,10 @@ TEST_F(Report, ReportOpensInHeadlessChromiumWithEveryImageAndNoScriptError) {
   if (browser.empty())
     GTEST_SKIP() << "no Chromium here (Debian package chromium; tools/setup-deps.sh installs it as root)";
   std::string dom;
-  const int rc = run(browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 --dump-dom file://" +
-                         html,
-                     &dom);
+  const int rc =
+      run(browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 --dump-dom file://" +
+              html,
+          &dom);
   ASSERT_EQ(rc, 0) << dom;
   EXPECT_NE(dom.find("data-check=\"ok\""), std::string::npos)
       << "the page reported: " << dom.substr(dom.find("data-check"), 300);
@@ -126,9 +128,10 @@ TEST_F(Report, APageWithAMissingImageFailsTheCheck) {
   const std::string src = s.str().substr(at + 10, s.str().find('"', at + 10) - at - 10);
   ASSERT_TRUE(fs::remove(broken / src)) << src;
   std::string dom;
-  ASSERT_EQ(run(browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 --dump-dom file://" +
-                    (broken / "report.html").string(),
-                &dom),
-            0);
+  ASSERT_EQ(
+      run(browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 --dump-dom file://" +
+              (broken / "report.html").string(),
+          &dom),
+      0);
   EXPECT_NE(dom.find("data-check=\"fail"), std::string::npos);
 }

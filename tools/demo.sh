@@ -19,10 +19,13 @@ echo "== rendering the radiosity mesh headless =="
 "$build/bin/triage-run" --pack "$out/cornell.pack" --out "$out/cornell" --width 800 --height 600
 echo "== cooking the built-in gallery (4 rooms, 49 textures, radiosity) =="
 "$build/bin/triage-cook" builtin:gallery -o "$out/gallery.pack"
-echo "== comparing the texture policies along the gallery walk (pool: a quarter of its texture memory) =="
-"$build/bin/triage-run" --compare --pack "$out/gallery.pack" --path walk \
-  --width "${TRIAGE_DEMO_WIDTH:-1024}" --height "${TRIAGE_DEMO_HEIGHT:-768}" --fps "${TRIAGE_DEMO_FPS:-10}" \
+w=${TRIAGE_DEMO_WIDTH:-640} h=${TRIAGE_DEMO_HEIGHT:-480} fps=${TRIAGE_DEMO_FPS:-10}
+echo "== comparing the texture policies along the gallery walk, pool: a quarter of its texture memory =="
+"$build/bin/triage-run" --compare --pack "$out/gallery.pack" --path walk --width "$w" --height "$h" --fps "$fps" \
   --out "$out/compare"
+echo "== the same with a 4 MiB pool, where the views' visible levels overflow it =="
+"$build/bin/triage-run" --compare --pack "$out/gallery.pack" --path walk --width "$w" --height "$h" --fps "$fps" \
+  --texture-pool-mib 4 --out "$out/compare-4mib"
 echo "demo output: $out/contact.png (textures), $out/cornell/mesh.png (radiosity),"
-echo "             $out/compare/report.html (the comparison report), $out/compare/summary.json"
+echo "             $out/compare/report.html and $out/compare-4mib/report.html (the comparison reports)"
 echo "demo took $(( $(date +%s) - start )) s"

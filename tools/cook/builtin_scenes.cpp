@@ -51,12 +51,16 @@ struct Gallery {
         const auto UV = q["uv"].get<std::vector<std::array<float, 2>>>();
         const float u_len = UV[1][0], v_len = UV[0][1];
         for (int i = 0; i < k; ++i) {
-          auto lerp = [](V3 a, V3 b, float t) { return V3{a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t}; };
+          auto lerp = [](V3 a, V3 b, float t) {
+            return V3{a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t};
+          };
           const float t0 = float(i) / float(k), t1 = float(i + 1) / float(k);
           const std::string sm = material(texture(kind.c_str(), size, serial++), rd);
-          objects.push_back({{"name", name + "_" + std::to_string(strip++)}, {"material", sm},
-                             {"polygons", {quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1), lerp(P[3], P[2], t1),
-                                                lerp(P[3], P[2], t0), u_len / float(k), v_len)}}});
+          objects.push_back({{"name", name + "_" + std::to_string(strip++)},
+                             {"material", sm},
+                             {"polygons",
+                              {quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1), lerp(P[3], P[2], t1),
+                                    lerp(P[3], P[2], t0), u_len / float(k), v_len)}}});
         }
       }
       // The whole-quad material and texture were made for this object alone: the strips
@@ -186,7 +190,8 @@ std::string gallery_scene_json(int texture_factor) {
   key({px - 3.0f, 1.7f, 0.0f}, {px, 1.8f, 0.0f}, 3.0f);
   key({px - 0.6f, 1.8f, 0.0f}, {px, 1.8f, 0.0f}, 3.0f);  // close up to the painting
   const json scene = {
-      {"scene", g.texture_factor > 1 ? "gallery-x" + std::to_string(g.texture_factor) : std::string("gallery")},
+      {"scene",
+       g.texture_factor > 1 ? "gallery-x" + std::to_string(g.texture_factor) : std::string("gallery")},
       {"textures", g.textures},
       {"materials", g.materials},
       {"objects", g.objects},

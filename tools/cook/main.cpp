@@ -38,7 +38,8 @@ void print_help() {
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
       "              [--radiosity-eps E] [--content-dir DIR]\n"
-      "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json (docs/scene-format.md) or\n"
+      "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json "
+      "(docs/scene-format.md) or\n"
       "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
       "      light it with hierarchical radiosity,\n"
       "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
@@ -100,8 +101,8 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
     cook::SceneDoc doc;
     std::vector<std::string> warnings;
     if (scene_path == "builtin:gallery" || scene_path == "builtin:gallery-x10") {
-      e = cook::parse_scene(cook::gallery_scene_json(scene_path == "builtin:gallery" ? 1 : 10), scene_path, doc,
-                            &detail, &warnings);
+      e = cook::parse_scene(cook::gallery_scene_json(scene_path == "builtin:gallery" ? 1 : 10), scene_path,
+                            doc, &detail, &warnings);
     } else if (scene_path == "builtin:chess") {
       e = cook::parse_scene(cook::chess_scene_json(), scene_path, doc, &detail, &warnings);
     } else {
