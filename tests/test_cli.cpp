@@ -433,6 +433,8 @@ TEST(RunCli, PolicyMistakesAreNamed) {
       {" --debug-view depth", "--debug-view must be mip or ids"},
       {" --policy perceptual --drop-levels 2 --path walk", "--drop-levels is a residency of its own"},
       {" --id-map-scale 0 --path walk", "--id-map-scale must be an integer in 1..16"},
+      {" --compare --policy perceptual --path walk", "--compare runs every policy itself"},
+      {" --compare --bus-gb-per-s 0 --path walk", "--bus-gb-per-s must be in 0.001..10000"},
   };
   for (const auto& [args, message] : cases) {
     RunResult r = run(base + args);
