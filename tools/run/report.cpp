@@ -132,10 +132,9 @@ std::string bar_plot(const TextureBars& b) {
   const char* colours[] = {"#1f77b4", "#ff7f0e"};
   auto py = [&](double v) { return T + v / double(top) * (H - T - B); };  // level 0 at the top: finest
   std::ostringstream s;
-  s << "<svg class=\"plot\" viewBox=\"0 0 " << W << ' ' << H << "\" role=\"img\"><text x=\"" << L
-    << "\" y=\"18\" class=\"title\">frame " << b.frame << " (" << num(b.time, 1)
-    << " s): resident level per visible texture (bars, longer = finer), the level the gold standard samples "
-       "(black tick)</text>\n";
+  s << "<svg class=\"plot\" style=\"max-width:" << W << "px\" viewBox=\"0 0 " << W << ' ' << H
+    << "\" role=\"img\"><text x=\"" << L << "\" y=\"18\" class=\"title\">frame " << b.frame << " ("
+    << num(b.time, 1) << " s)</text>\n";
   for (int v = 0; v <= top; ++v)
     s << "<line x1=\"" << L << "\" x2=\"" << W - 10 << "\" y1=\"" << num(py(v)) << "\" y2=\"" << num(py(v))
       << "\" class=\"grid\"/><text x=\"" << L - 6 << "\" y=\"" << num(py(v) + 4) << "\" class=\"ytick\">" << v
@@ -272,7 +271,10 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << line_plot("Figure 17: frame-rate mode against steady mode (perceptual)", "ms", d.time,
                  lines_for({"perceptual", "perceptual-steady"}, &VariantReport::frame_ms));
 
-  h << "<h2>Figure 15: per-texture approximations</h2>\n";
+  h << "<h2>Figure 15: per-texture approximations</h2>\n<p>Per texture visible at four frames of the walk: "
+       "the resident level of each budgeted policy (bars, longer = finer) and the level the gold standard "
+       "samples "
+       "(black tick). A bar short of its tick is a level cut by the budget.</p>\n";
   for (const TextureBars& b : d.bars) h << bar_plot(b);
 
   h << "<h2>Frames of largest difference</h2>\n<p>Gold, the policy's frame, and its ΔE heat map (black: "
