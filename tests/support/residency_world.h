@@ -135,6 +135,8 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
         if (world.scene.streamer().used(t))
           gl_bytes += gl_storage_bytes(world.scene.streamer().texture(t), world.pack.texture(t).level_count);
       EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
+      // No GL error anywhere in the frame (release builds do not check each call).
+      EXPECT_TRUE(platform::gl_check_error("frame", __FILE__, __LINE__)) << where;
       ++checked;
     }
   }
