@@ -223,15 +223,7 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   uint32_t far_level = 0;
   for (int f = 0; f <= 120; ++f) {
     const float z = 14.0f - 12.8f * float(f) / 120.0f;  // from 14 m to 1.2 m
-    w.engine.begin_frame();
-    run::ResidencyFrame rf;
-    ASSERT_EQ(rc.update(&rf), Error::Ok);
-    w.target.bind();
-    const glm::mat4 vp = view(w, {0, 0, z}, {0, -0.3f, 0});
-    w.scene.draw(vp, true, false);
-    rc.render_id_map(vp, &rf);
-    w.engine.end_frame();
-    glFinish();
+    w.frame(rc, view(w, {0, 0, z}, {0, -0.3f, 0}));
     if (f == 10) far_level = w.scene.streamer().resident_first(wall);
   }
   EXPECT_GE(far_level, 2u);
@@ -253,18 +245,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
   o.frame_height = kH;
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
-  auto frame = [&](float z) {
-    w.engine.begin_frame();
-    run::ResidencyFrame rf;
-    EXPECT_EQ(rc.update(&rf), Error::Ok);
-    w.target.bind();
-    const glm::mat4 vp = view(w, {0.3f, 0, z}, {0, -0.5f, 0});
-    w.scene.draw(vp, true, false);
-    rc.render_id_map(vp, &rf);
-    w.engine.end_frame();
-    glFinish();
-    return rf;
-  };
+  auto frame = [&](float z) { return w.frame(rc, view(w, {0.3f, 0, z}, {0, -0.5f, 0})); };
   for (int f = 0; f < 60; ++f) frame(6.0f);  // warm-up: the state settles
   // The manager keeps treating, estimating and deciding every frame. Triage's code makes
   // no allocation; Mesa's llvmpipe mallocs inside its own draw calls (C code: counted as

@@ -1,7 +1,5 @@
 #include "triage/allocator.h"
 
-#include "triage/assert.h"
-
 namespace triage {
 
 Error ResourceAllocator::init(LinearArena& arena, uint32_t max_actions) {
@@ -69,53 +67,37 @@ ResourceAllocator::Step ResourceAllocator::step(uint32_t k, uint32_t p) const {
   return Step{float(step_loss(k, p) / double(step_cost(k, p))), k, p};
 }
 
-namespace {
-template <class Heap>
-void push_or_rebuild(Heap& heap, const ResourceAllocator::Step& s, auto&& rebuild) {
-  if (heap.push(s) == Error::Ok) return;
-  rebuild();
-  const Error e = heap.push(s);
-  TRIAGE_ASSERT(e == Error::Ok, "a rebuilt heap holds one entry per action");
-  (void)e;
+// Lazy deletion leaves stale entries; a heap that fills is rebuilt with one entry per action.
+void ResourceAllocator::push_down(uint32_t k) {  // k's next step, if it has one
+  if (pos_[k] + 1u >= hull_n_[k]) return;
+  if (down_.push(step(k, pos_[k])) == Error::Ok) return;
+  down_.clear();
+  for (uint32_t a = 0; a < count_; ++a)
+    if (pos_[a] + 1u < hull_n_[a]) (void)down_.push(step(a, pos_[a]));
 }
-}  // namespace
+
+void ResourceAllocator::push_up(uint32_t k) {  // k's last applied step, if it has one
+  if (pos_[k] == 0) return;
+  if (up_.push(step(k, pos_[k] - 1u)) == Error::Ok) return;
+  up_.clear();
+  for (uint32_t a = 0; a < count_; ++a)
+    if (pos_[a] > 0) (void)up_.push(step(a, pos_[a] - 1u));
+}
 
 void ResourceAllocator::apply(uint32_t k, uint64_t* cost, uint32_t* ops) {
-  const uint32_t p = pos_[k];
-  *cost -= step_cost(k, p);
-  pos_[k] = uint8_t(p + 1);
+  *cost -= step_cost(k, pos_[k]);
+  ++pos_[k];
   ++*ops;
-  auto rebuild_down = [&] {
-    down_.clear();
-    for (uint32_t a = 0; a < count_; ++a)
-      if (pos_[a] + 1u < hull_n_[a] && a != k) (void)down_.push(step(a, pos_[a]));
-  };
-  auto rebuild_up = [&] {
-    up_.clear();
-    for (uint32_t a = 0; a < count_; ++a)
-      if (pos_[a] > 0 && a != k) (void)up_.push(step(a, pos_[a] - 1u));
-  };
-  if (p + 2u < hull_n_[k]) push_or_rebuild(down_, step(k, p + 1), rebuild_down);
-  push_or_rebuild(up_, step(k, p), rebuild_up);
+  push_down(k);
+  push_up(k);
 }
 
 void ResourceAllocator::undo(uint32_t k, uint64_t* cost, uint32_t* ops) {
-  const uint32_t p = pos_[k] - 1u;
-  *cost += step_cost(k, p);
-  pos_[k] = uint8_t(p);
+  --pos_[k];
+  *cost += step_cost(k, pos_[k]);
   ++*ops;
-  auto rebuild_down = [&] {
-    down_.clear();
-    for (uint32_t a = 0; a < count_; ++a)
-      if (pos_[a] + 1u < hull_n_[a] && a != k) (void)down_.push(step(a, pos_[a]));
-  };
-  auto rebuild_up = [&] {
-    up_.clear();
-    for (uint32_t a = 0; a < count_; ++a)
-      if (pos_[a] > 0 && a != k) (void)up_.push(step(a, pos_[a] - 1u));
-  };
-  push_or_rebuild(down_, step(k, p), rebuild_down);
-  if (p > 0) push_or_rebuild(up_, step(k, p - 1), rebuild_up);
+  push_down(k);
+  push_up(k);
 }
 
 bool ResourceAllocator::top_down(Step* s) {

@@ -47,6 +47,18 @@ struct ResidencyWorld {
     pose.look_at = at;
     return run::path_view_projection(pose, scene.bounds(), float(width) / float(height));
   }
+  // One frame as the engine runs it: manager, draw, ID pass (from the same camera), finish.
+  run::ResidencyFrame frame(run::ResidencyController& rc, const glm::mat4& vp) {
+    engine.begin_frame();
+    run::ResidencyFrame rf;
+    EXPECT_EQ(rc.update(&rf), Error::Ok);
+    target.bind();
+    scene.draw(vp, true, false);
+    rc.render_id_map(vp, &rf);
+    engine.end_frame();
+    glFinish();
+    return rf;
+  }
   uint64_t full_texture_bytes() const {
     uint64_t b = 0;
     for (uint32_t t = 0; t < pack.texture_count(); ++t)
@@ -114,15 +126,7 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
         eye = inside();
         at = inside();
       }
-      world.engine.begin_frame();
-      run::ResidencyFrame rf;
-      EXPECT_EQ(rc.update(&rf), Error::Ok);
-      world.target.bind();
-      const glm::mat4 vp = world.view(eye, at);
-      world.scene.draw(vp, true, false);
-      rc.render_id_map(vp, &rf);
-      world.engine.end_frame();
-      glFinish();
+      const run::ResidencyFrame rf = world.frame(rc, world.view(eye, at));
       const std::string where = std::string(policy_name(policy)) + "/" + mode_name(o.mode) + " trial " +
                                 std::to_string(trial) + " frame " + std::to_string(f);
       EXPECT_LE(rf.resident_bytes, pool) << where;

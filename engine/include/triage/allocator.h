@@ -76,6 +76,8 @@ class ResourceAllocator {
   Step step(uint32_t k, uint32_t pos) const;
   uint64_t step_cost(uint32_t k, uint32_t pos) const;
   double step_loss(uint32_t k, uint32_t pos) const;
+  void push_down(uint32_t k);
+  void push_up(uint32_t k);
   void apply(uint32_t k, uint64_t* cost, uint32_t* ops);
   void undo(uint32_t k, uint64_t* cost, uint32_t* ops);
   bool top_down(Step* s);
