@@ -274,15 +274,16 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       v.report.frame_de_p95.push_back(d.delta_e_p95);
       v.report.frame_jnd_pct.push_back(100.0 * d.jnd_share);
       v.report.frame_ssim.push_back(d.ssim);
-      // Keep the two frames of largest mean difference (at least 2 s apart).
-      Variant::Kept* slot = nullptr;
-      for (Variant::Kept& kept : v.worst)
-        if (kept.de >= 0 && std::abs(double(kept.frame) - double(f)) < 2.0 * o.fps) slot = &kept;
-      if (slot && d.delta_e_mean <= slot->de) slot = nullptr;
-      if (!slot && !(v.worst[0].de >= 0 && std::abs(double(v.worst[0].frame) - double(f)) < 2.0 * o.fps) &&
-          !(v.worst[1].de >= 0 && std::abs(double(v.worst[1].frame) - double(f)) < 2.0 * o.fps))
-        slot = v.worst[0].de <= v.worst[1].de ? &v.worst[0] : &v.worst[1];
-      if (slot && d.delta_e_mean > slot->de && d.delta_e_mean > 0) {
+      // Keep the two frames of largest mean difference, at least 2 s apart: a frame near a
+      // kept one can only replace it; otherwise it competes with the smaller of the two.
+      auto near = [&](const Variant::Kept& kept) {
+        return kept.de >= 0 && std::abs(double(kept.frame) - double(f)) < 2.0 * o.fps;
+      };
+      Variant::Kept* slot = near(v.worst[0])                 ? &v.worst[0]
+                            : near(v.worst[1])               ? &v.worst[1]
+                            : v.worst[0].de <= v.worst[1].de ? &v.worst[0]
+                                                             : &v.worst[1];
+      if (d.delta_e_mean > slot->de && d.delta_e_mean > 0) {
         slot->frame = f;
         slot->de = d.delta_e_mean;
         slot->gold = gold.rgba;
