@@ -17,6 +17,7 @@ add_library(triage_engine STATIC
   src/allocator.cpp
   src/texture_manager.cpp
   src/image_metrics.cpp
+  src/envmap.cpp
 )
 add_library(triage::engine ALIAS triage_engine)
 target_include_directories(triage_engine PUBLIC

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "triage/assert.h"
+#include "triage/envmap.h"
 
 namespace triage {
 
@@ -191,10 +192,10 @@ void TextureManager::estimate_quality() {
     for (uint32_t m = 0; m + 1 < n; ++m) {
       const uint32_t am = pair_level_pixels_[size_t(p) * kMaxLevels + m];
       if (!am) continue;
-      const float light = pair_level_light_[size_t(p) * kMaxLevels + m] / float(am);
-      const float lum =
-          options_.display.luminance_of_linear(light * rel_luminance_[size_t(t) * kMaxLevels + m]);
-      const float contribution = lum > 0 ? lum / perception::tvi(lum) : 0.0f;
+      envmap::Shading sh;  // a diffuse surface, rd = 1, rs = 0 (glossy materials: issue 8)
+      sh.light = pair_level_light_[size_t(p) * kMaxLevels + m] / float(am);
+      sh.texture_mean = rel_luminance_[size_t(t) * kMaxLevels + m];
+      const float contribution = envmap::diffuse_factor(options_.display, sh);
       const float w = float(am) / total * contribution;
       for (uint32_t j = m + 1; j < n; ++j) loss[j] += w * pack_->spatial(t, m, j);
     }

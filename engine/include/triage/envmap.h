@@ -1,0 +1,74 @@
+// Environment maps for glossy and specular materials (METHOD.md §3): cube-map geometry, the
+// normalised Phong lobe prefilter (Kautz et al. 2000) as the CPU reference the GPU
+// prefilter is tested against, the face size a lobe needs, and the quality terms of the
+// decision: the diffuse error's luminance factor with a specular lobe present (TVI of both
+// lobes), and the environment map's error ε_E. No GL. Reference/evaluation code: the cube
+// maps here live on the heap (the renderer's live in preallocated GL slots).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "triage/perception.h"
+
+namespace triage::envmap {
+
+// GL's cube-map faces in order: +X, -X, +Y, -Y, +Z, -Z. (u, v) in [0, 1] over a face, texel
+// centres at (x + 0.5) / size; the direction follows the GL specification's face table.
+glm::vec3 direction(uint32_t face, float u, float v);
+// Solid angle (sr) of texel (x, y) of a face `size` texels wide; the 6·size² texels sum to 4π.
+float texel_solid_angle(uint32_t x, uint32_t y, uint32_t size);
+
+// Linear RGB cube map, faces row-major, row 0 at v = 0.
+struct CubeMap {
+  uint32_t size = 0;
+  std::array<std::vector<glm::vec3>, 6> faces;
+  CubeMap() = default;
+  explicit CubeMap(uint32_t s, glm::vec3 fill = glm::vec3(0.0f));
+  glm::vec3& at(uint32_t f, uint32_t x, uint32_t y) { return faces[f][size_t(y) * size + x]; }
+  const glm::vec3& at(uint32_t f, uint32_t x, uint32_t y) const { return faces[f][size_t(y) * size + x]; }
+  // Nearest texel in direction d (not normalised is fine).
+  const glm::vec3& lookup(const glm::vec3& d) const;
+};
+
+// Integral of the normalised Phong lobe (n+1)/(2π)·cos^n α over the sphere, as the cube's
+// texels discretise it around direction r (1 for a fine enough cube).
+float lobe_integral(float n, const glm::vec3& r, uint32_t size);
+// F_e(R) = ∫ L(ω) (n+1)/(2π) max(0, R·ω)^n dω over every texel of `in`, at every texel of a
+// cube of `out_size`, normalised by the discrete lobe integral so that energy is kept
+// exactly (a uniform environment stays uniform). O(out texels × in texels).
+CubeMap prefilter_phong(const CubeMap& in, float n, uint32_t out_size);
+// The face size that resolves a lobe of exponent n with two texels across its half-width
+// (cos^n α = 1/2), rounded up to a power of two within [min_size, max_size]: wider lobes
+// need fewer texels.
+uint32_t face_size_for_lobe(float n, uint32_t min_size, uint32_t max_size);
+// 2×2 box mip of every face (size halves; size 1 stays 1).
+CubeMap downsample(const CubeMap& in);
+// Solid-angle-weighted mean relative luminance F̄_e.
+float mean_luminance(const CubeMap& m);
+// Spatial term of ε_E [ours: METHOD §3's "per-pixel difference between the finest and
+// coarsest mip levels"]: (1/4π) Σ_texels |Y_fine − Y_coarse(dir)| Δω / F̄_e, the coarse map
+// looked up in each fine texel's direction; a contrast, 0 for a uniform environment.
+float spatial_difference(const CubeMap& fine, const CubeMap& coarse);
+
+// What a surface shows: L = rd·T·I + rs·F_e(R) (linear, as the shader computes it).
+struct Shading {
+  float rd = 1.0f, rs = 0.0f;
+  float texture_mean = 1.0f;  // T̄ of the level in use, relative to the texture's mean (1: untextured)
+  float light = 0.0f;         // Ī: linear light of the diffuse term
+  float env_mean = 0.0f;      // F̄_e: mean linear luminance of the filtered environment map
+};
+// Display luminance of the diffuse and specular lobes (cd/m²), the display's nonlinearity
+// applied to their sum and shared in proportion.
+void lobe_luminances(const perception::DisplayModel& display, const Shading& s, float* l_d, float* l_s);
+// The diffuse texture error's luminance factor with a specular lobe present (METHOD §3):
+// L_d / TVI(L_d + L_s). 0 for a purely specular surface.
+float diffuse_factor(const perception::DisplayModel& display, const Shading& s);
+// The environment map's error ε_E = L_s / TVI(L_d + L_s) × spatial / Ē, with Ē the mean
+// elevation (≥ 1) of the diffuse texture level in use (masking by the texture; 1 untextured).
+float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial, float elevation_mean);
+
+}  // namespace triage::envmap

@@ -1,0 +1,175 @@
+#include "triage/envmap.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace triage::envmap {
+
+namespace {
+constexpr float kPi = 3.14159265358979f;
+float area_element(float a, float b) { return std::atan2(a * b, std::sqrt(a * a + b * b + 1.0f)); }
+float luminance(const glm::vec3& c) { return perception::luminance(c.r, c.g, c.b); }
+}  // namespace
+
+glm::vec3 direction(uint32_t face, float u, float v) {
+  const float sc = 2.0f * u - 1.0f, tc = 2.0f * v - 1.0f;
+  glm::vec3 d;
+  switch (face) {
+    case 0: d = {1.0f, -tc, -sc}; break;
+    case 1: d = {-1.0f, -tc, sc}; break;
+    case 2: d = {sc, 1.0f, tc}; break;
+    case 3: d = {sc, -1.0f, -tc}; break;
+    case 4: d = {sc, -tc, 1.0f}; break;
+    default: d = {-sc, -tc, -1.0f}; break;
+  }
+  return glm::normalize(d);
+}
+
+float texel_solid_angle(uint32_t x, uint32_t y, uint32_t size) {
+  const float inv = 2.0f / float(size);
+  const float a0 = float(x) * inv - 1.0f, a1 = a0 + inv, b0 = float(y) * inv - 1.0f, b1 = b0 + inv;
+  return area_element(a1, b1) - area_element(a0, b1) - area_element(a1, b0) + area_element(a0, b0);
+}
+
+CubeMap::CubeMap(uint32_t s, glm::vec3 fill) : size(s) {
+  for (auto& f : faces) f.assign(size_t(s) * s, fill);
+}
+
+const glm::vec3& CubeMap::lookup(const glm::vec3& d) const {
+  const glm::vec3 a = glm::abs(d);
+  uint32_t face;
+  float sc, tc, ma;
+  if (a.x >= a.y && a.x >= a.z) {
+    face = d.x >= 0 ? 0 : 1;
+    ma = a.x;
+    sc = d.x >= 0 ? -d.z : d.z;
+    tc = -d.y;
+  } else if (a.y >= a.z) {
+    face = d.y >= 0 ? 2 : 3;
+    ma = a.y;
+    sc = d.x;
+    tc = d.y >= 0 ? d.z : -d.z;
+  } else {
+    face = d.z >= 0 ? 4 : 5;
+    ma = a.z;
+    sc = d.z >= 0 ? d.x : -d.x;
+    tc = -d.y;
+  }
+  const float u = 0.5f * (sc / ma + 1.0f), v = 0.5f * (tc / ma + 1.0f);
+  const uint32_t x = std::min(size - 1, uint32_t(std::max(0.0f, u * float(size))));
+  const uint32_t y = std::min(size - 1, uint32_t(std::max(0.0f, v * float(size))));
+  return faces[face][size_t(y) * size + x];
+}
+
+float lobe_integral(float n, const glm::vec3& r, uint32_t size) {
+  const glm::vec3 rn = glm::normalize(r);
+  double sum = 0;
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < size; ++y)
+      for (uint32_t x = 0; x < size; ++x) {
+        const float c = glm::dot(rn, direction(f, (float(x) + 0.5f) / float(size), (float(y) + 0.5f) / float(size)));
+        if (c > 0) sum += (n + 1.0) / (2.0 * kPi) * std::pow(double(c), double(n)) * texel_solid_angle(x, y, size);
+      }
+  return float(sum);
+}
+
+CubeMap prefilter_phong(const CubeMap& in, float n, uint32_t out_size) {
+  // The input's directions and solid angles once.
+  std::vector<glm::vec3> dirs, radiance;
+  std::vector<float> dw;
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < in.size; ++y)
+      for (uint32_t x = 0; x < in.size; ++x) {
+        dirs.push_back(direction(f, (float(x) + 0.5f) / float(in.size), (float(y) + 0.5f) / float(in.size)));
+        dw.push_back(texel_solid_angle(x, y, in.size));
+        radiance.push_back(in.at(f, x, y));
+      }
+  CubeMap out(out_size);
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < out_size; ++y)
+      for (uint32_t x = 0; x < out_size; ++x) {
+        const glm::vec3 r = direction(f, (float(x) + 0.5f) / float(out_size), (float(y) + 0.5f) / float(out_size));
+        glm::dvec3 acc(0.0);
+        double wsum = 0;
+        for (size_t i = 0; i < dirs.size(); ++i) {
+          const float c = glm::dot(r, dirs[i]);
+          if (c <= 0) continue;
+          const double w = (n + 1.0) / (2.0 * kPi) * std::pow(double(c), double(n)) * dw[i];
+          acc += glm::dvec3(radiance[i]) * w;
+          wsum += w;
+        }
+        out.at(f, x, y) = wsum > 0 ? glm::vec3(acc / wsum) : glm::vec3(0.0f);
+      }
+  return out;
+}
+
+uint32_t face_size_for_lobe(float n, uint32_t min_size, uint32_t max_size) {
+  if (!(n > 0)) return min_size;
+  const float half = std::acos(std::pow(0.5f, 1.0f / n));  // cos^n α = 1/2
+  // A face spans π/2 over `size` texels: two texels across the half-width.
+  const float need = kPi / std::max(half, 1e-6f);
+  uint32_t s = 1;
+  while (float(s) < need && s < max_size) s *= 2;
+  return std::clamp(s, min_size, max_size);
+}
+
+CubeMap downsample(const CubeMap& in) {
+  if (in.size <= 1) return in;
+  CubeMap out(in.size / 2);
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < out.size; ++y)
+      for (uint32_t x = 0; x < out.size; ++x)
+        out.at(f, x, y) = 0.25f * (in.at(f, 2 * x, 2 * y) + in.at(f, 2 * x + 1, 2 * y) + in.at(f, 2 * x, 2 * y + 1) +
+                                   in.at(f, 2 * x + 1, 2 * y + 1));
+  return out;
+}
+
+float mean_luminance(const CubeMap& m) {
+  double sum = 0, w = 0;
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < m.size; ++y)
+      for (uint32_t x = 0; x < m.size; ++x) {
+        const double dw = texel_solid_angle(x, y, m.size);
+        sum += luminance(m.at(f, x, y)) * dw;
+        w += dw;
+      }
+  return w > 0 ? float(sum / w) : 0.0f;
+}
+
+float spatial_difference(const CubeMap& fine, const CubeMap& coarse) {
+  const float mean = mean_luminance(fine);
+  if (!(mean > 0)) return 0.0f;
+  double sum = 0, w = 0;
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < fine.size; ++y)
+      for (uint32_t x = 0; x < fine.size; ++x) {
+        const glm::vec3 d = direction(f, (float(x) + 0.5f) / float(fine.size), (float(y) + 0.5f) / float(fine.size));
+        const double dw = texel_solid_angle(x, y, fine.size);
+        sum += std::fabs(luminance(fine.at(f, x, y)) - luminance(coarse.lookup(d))) * dw;
+        w += dw;
+      }
+  return float(sum / w / mean);
+}
+
+void lobe_luminances(const perception::DisplayModel& display, const Shading& s, float* l_d, float* l_s) {
+  const float d = std::max(0.0f, s.rd * s.texture_mean * s.light), sp = std::max(0.0f, s.rs * s.env_mean);
+  const float total = d + sp;
+  const float l = total > 0 ? display.luminance_of_linear(total) : 0.0f;
+  *l_d = total > 0 ? l * d / total : 0.0f;
+  *l_s = total > 0 ? l * sp / total : 0.0f;
+}
+
+float diffuse_factor(const perception::DisplayModel& display, const Shading& s) {
+  float ld, ls;
+  lobe_luminances(display, s, &ld, &ls);
+  return ld > 0 ? ld / perception::tvi(ld + ls) : 0.0f;
+}
+
+float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial, float elevation_mean) {
+  float ld, ls;
+  lobe_luminances(display, s, &ld, &ls);
+  if (!(ls > 0)) return 0.0f;
+  return ls / perception::tvi(ld + ls) * spatial / std::max(1.0f, elevation_mean);
+}
+
+}  // namespace triage::envmap

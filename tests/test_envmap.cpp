@@ -1,0 +1,165 @@
+// Environment maps (METHOD.md §3) on the CPU: cube geometry, the normalised Phong prefilter,
+// the lobe's face size, and the trends of the paper's Figure 10 in the quality terms.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "triage/content/procedural.h"
+#include "triage/elevation.h"
+#include "triage/envmap.h"
+#include "triage/mip.h"
+
+using namespace triage;
+using envmap::CubeMap;
+
+namespace {
+constexpr float kPi = 3.14159265358979f;
+
+// A checkered environment: luminance 0.5 ± contrast/2 in 8 × 8 squares per face.
+CubeMap checker(uint32_t size, float contrast) {
+  CubeMap m(size);
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < size; ++y)
+      for (uint32_t x = 0; x < size; ++x) {
+        const bool on = ((x * 4 / size) + (y * 4 / size) + f) % 2 == 0;
+        m.at(f, x, y) = glm::vec3(0.5f + (on ? 0.5f : -0.5f) * contrast);
+      }
+  return m;
+}
+
+CubeMap coarsest(CubeMap m) {
+  while (m.size > 1) m = envmap::downsample(m);
+  return m;
+}
+
+// ε_E's spatial term of an environment filtered with exponent n at the lobe's face size.
+float env_spatial(const CubeMap& env, float n) {
+  const CubeMap filtered = envmap::prefilter_phong(env, n, envmap::face_size_for_lobe(n, 4, 16));
+  return envmap::spatial_difference(filtered, coarsest(filtered));
+}
+}  // namespace
+
+TEST(EnvMap, TexelSolidAnglesCoverTheSphere) {
+  for (uint32_t size : {1u, 3u, 16u}) {
+    double sum = 0;
+    for (uint32_t f = 0; f < 6; ++f)
+      for (uint32_t y = 0; y < size; ++y)
+        for (uint32_t x = 0; x < size; ++x) sum += envmap::texel_solid_angle(x, y, size);
+    EXPECT_NEAR(sum, 4.0 * kPi, 1e-4) << size;
+  }
+  // Corner texels subtend less than centre ones.
+  EXPECT_LT(envmap::texel_solid_angle(0, 0, 8), envmap::texel_solid_angle(3, 3, 8));
+}
+
+TEST(EnvMap, LookupFindsTheTexelOfEachDirection) {
+  CubeMap m(6);
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < 6; ++y)
+      for (uint32_t x = 0; x < 6; ++x) m.at(f, x, y) = glm::vec3(float(f), float(x), float(y));
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t y = 0; y < 6; ++y)
+      for (uint32_t x = 0; x < 6; ++x) {
+        const glm::vec3 d = envmap::direction(f, (float(x) + 0.5f) / 6.0f, (float(y) + 0.5f) / 6.0f);
+        EXPECT_EQ(m.lookup(d), glm::vec3(float(f), float(x), float(y)));
+      }
+  // GL's face order: +X, -X, +Y, -Y, +Z, -Z at the face centres.
+  EXPECT_NEAR(envmap::direction(0, 0.5f, 0.5f).x, 1.0f, 1e-6f);
+  EXPECT_NEAR(envmap::direction(3, 0.5f, 0.5f).y, -1.0f, 1e-6f);
+  EXPECT_NEAR(envmap::direction(5, 0.5f, 0.5f).z, -1.0f, 1e-6f);
+}
+
+TEST(EnvMap, NormalisedPhongLobeIntegratesToOne) {
+  for (float n : {1.0f, 10.0f, 100.0f}) EXPECT_NEAR(envmap::lobe_integral(n, {0.3f, 0.5f, -0.8f}, 64), 1.0f, 0.02f) << n;
+}
+
+TEST(EnvMap, PrefilterKeepsAUniformEnvironmentUniformAndConservesEnergy) {
+  const CubeMap flat(12, glm::vec3(0.3f, 0.6f, 0.9f));
+  for (float n : {2.0f, 40.0f}) {
+    const CubeMap f = envmap::prefilter_phong(flat, n, 6);
+    for (const auto& face : f.faces)
+      for (const glm::vec3& c : face) {
+        EXPECT_NEAR(c.r, 0.3f, 1e-5f);
+        EXPECT_NEAR(c.b, 0.9f, 1e-5f);
+      }
+  }
+  // One bright region: the filtered peak faces it, a wider lobe spreads it lower, and the
+  // sphere's total is kept.
+  CubeMap spot(12, glm::vec3(0.05f));
+  for (uint32_t y = 5; y < 7; ++y)
+    for (uint32_t x = 5; x < 7; ++x) spot.at(4, x, y) = glm::vec3(20.0f);
+  const CubeMap sharp = envmap::prefilter_phong(spot, 60.0f, 12), wide = envmap::prefilter_phong(spot, 4.0f, 12);
+  const glm::vec3 towards(0, 0, 1);
+  EXPECT_GT(sharp.lookup(towards).r, wide.lookup(towards).r);
+  EXPECT_GT(wide.lookup(towards).r, wide.lookup(-towards).r);
+  EXPECT_NEAR(envmap::mean_luminance(wide), envmap::mean_luminance(spot), 0.03f * envmap::mean_luminance(spot));
+}
+
+TEST(EnvMap, WiderLobesNeedFewerTexels) {
+  uint32_t last = 0;
+  for (float n : {1.0f, 4.0f, 16.0f, 64.0f, 256.0f, 1024.0f}) {
+    const uint32_t s = envmap::face_size_for_lobe(n, 4, 256);
+    EXPECT_GE(s, last) << n;
+    EXPECT_EQ(s & (s - 1), 0u) << "a power of two";
+    last = s;
+  }
+  EXPECT_LE(envmap::face_size_for_lobe(1.0f, 4, 256), 8u);
+  EXPECT_GE(envmap::face_size_for_lobe(1000.0f, 4, 256), 64u);
+  EXPECT_EQ(envmap::face_size_for_lobe(1e7f, 4, 256), 256u);  // a mirror: the largest
+}
+
+// The paper's Figure 10, diffuse side: Q_D = −α Σ (A_m/A) · L_d/TVI(L_d + L_s) · S(m, j).
+TEST(EnvMap, DiffuseQualityFollowsTheFigure10Trends) {
+  const perception::DisplayModel display;
+  auto factor = [&](float rs, float light) {
+    envmap::Shading s;
+    s.rd = 1.0f - rs;
+    s.rs = rs;
+    s.light = light;
+    s.env_mean = 0.5f;
+    return envmap::diffuse_factor(display, s);
+  };
+  // Falls as rs rises (0 → 0.3 → 0.7), lower under low light, zero for pure specular.
+  EXPECT_GT(factor(0.0f, 0.5f), factor(0.3f, 0.5f));
+  EXPECT_GT(factor(0.3f, 0.5f), factor(0.7f, 0.5f));
+  EXPECT_GT(factor(0.3f, 0.5f), factor(0.3f, 0.02f));
+  EXPECT_EQ(factor(1.0f, 0.5f), 0.0f);
+  // No texture (flat content): the spatial term, and so Q_D, is zero; a textured wood is not.
+  ImageF flat(64, 64);
+  for (size_t i = 0; i < flat.texels.size(); ++i) flat.texels[i] = i % 4 == 3 ? 1.0f : 0.4f;
+  const SpatialTable none = compute_spatial_table(build_mip_chain(flat));
+  const SpatialTable wood =
+      compute_spatial_table(build_mip_chain(content::make_texture(content::TextureKind::WoodTiles, 64, 3)));
+  EXPECT_NEAR(none.s(0, 3), 0.0f, 1e-6f);
+  EXPECT_GT(wood.s(0, 3) * factor(0.3f, 0.5f), 0.0f);
+}
+
+// The paper's Figure 10, specular side: Q_E = −α · L_s/TVI(L_d + L_s) · spatial / Ē.
+TEST(EnvMap, EnvironmentQualityFollowsTheFigure10Trends) {
+  const perception::DisplayModel display;
+  // Falls when the environment's contrast falls...
+  const float high = env_spatial(checker(16, 0.8f), 40.0f), mid = env_spatial(checker(16, 0.4f), 40.0f),
+              low = env_spatial(checker(16, 0.1f), 40.0f);
+  EXPECT_GT(high, mid);
+  EXPECT_GT(mid, low);
+  EXPECT_NEAR(env_spatial(CubeMap(8, glm::vec3(0.5f)), 40.0f), 0.0f, 1e-6f);
+  // ...and when the lobe widens.
+  const CubeMap env = checker(16, 0.8f);
+  const float sharp = env_spatial(env, 200.0f), glossy = env_spatial(env, 20.0f), wide = env_spatial(env, 2.0f);
+  EXPECT_GT(sharp, glossy);
+  EXPECT_GT(glossy, wide);
+  // It rises when the diffuse reflection is low, and texture masking lowers it.
+  auto error = [&](float rd, float elevation) {
+    envmap::Shading s;
+    s.rd = rd;
+    s.rs = 0.3f;
+    s.light = 0.6f;
+    s.env_mean = 0.5f;
+    return envmap::envmap_error(display, s, high, elevation);
+  };
+  EXPECT_GT(error(0.1f, 1.0f), error(0.7f, 1.0f));
+  EXPECT_GT(error(0.5f, 1.0f), error(0.5f, 3.0f));
+  envmap::Shading matte;
+  matte.rd = 1.0f;
+  matte.light = 0.5f;
+  EXPECT_EQ(envmap::envmap_error(display, matte, high, 1.0f), 0.0f);  // no specular lobe: no map needed
+}
