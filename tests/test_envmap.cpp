@@ -69,7 +69,8 @@ TEST(EnvMap, LookupFindsTheTexelOfEachDirection) {
 }
 
 TEST(EnvMap, NormalisedPhongLobeIntegratesToOne) {
-  for (float n : {1.0f, 10.0f, 100.0f}) EXPECT_NEAR(envmap::lobe_integral(n, {0.3f, 0.5f, -0.8f}, 64), 1.0f, 0.02f) << n;
+  for (float n : {1.0f, 10.0f, 100.0f})
+    EXPECT_NEAR(envmap::lobe_integral(n, {0.3f, 0.5f, -0.8f}, 64), 1.0f, 0.02f) << n;
 }
 
 TEST(EnvMap, PrefilterKeepsAUniformEnvironmentUniformAndConservesEnergy) {
@@ -87,11 +88,13 @@ TEST(EnvMap, PrefilterKeepsAUniformEnvironmentUniformAndConservesEnergy) {
   CubeMap spot(12, glm::vec3(0.05f));
   for (uint32_t y = 5; y < 7; ++y)
     for (uint32_t x = 5; x < 7; ++x) spot.at(4, x, y) = glm::vec3(20.0f);
-  const CubeMap sharp = envmap::prefilter_phong(spot, 60.0f, 12), wide = envmap::prefilter_phong(spot, 4.0f, 12);
+  const CubeMap sharp = envmap::prefilter_phong(spot, 60.0f, 12),
+                wide = envmap::prefilter_phong(spot, 4.0f, 12);
   const glm::vec3 towards(0, 0, 1);
   EXPECT_GT(sharp.lookup(towards).r, wide.lookup(towards).r);
   EXPECT_GT(wide.lookup(towards).r, wide.lookup(-towards).r);
-  EXPECT_NEAR(envmap::mean_luminance(wide), envmap::mean_luminance(spot), 0.03f * envmap::mean_luminance(spot));
+  EXPECT_NEAR(envmap::mean_luminance(wide), envmap::mean_luminance(spot),
+              0.03f * envmap::mean_luminance(spot));
 }
 
 TEST(EnvMap, WiderLobesNeedFewerTexels) {
@@ -144,7 +147,8 @@ TEST(EnvMap, EnvironmentQualityFollowsTheFigure10Trends) {
   EXPECT_NEAR(env_spatial(CubeMap(8, glm::vec3(0.5f)), 40.0f), 0.0f, 1e-6f);
   // ...and when the lobe widens.
   const CubeMap env = checker(16, 0.8f);
-  const float sharp = env_spatial(env, 200.0f), glossy = env_spatial(env, 20.0f), wide = env_spatial(env, 2.0f);
+  const float sharp = env_spatial(env, 200.0f), glossy = env_spatial(env, 20.0f),
+              wide = env_spatial(env, 2.0f);
   EXPECT_GT(sharp, glossy);
   EXPECT_GT(glossy, wide);
   // It rises when the diffuse reflection is low, and texture masking lowers it.

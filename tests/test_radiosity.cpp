@@ -355,6 +355,15 @@ TEST(RadiosityPack, RoundTripAndValidation) {
     for (uint32_t o = 0; o < 2; ++o)
       for (size_t k = 0; k < r.order[o].size(); ++k) EXPECT_EQ(reader.collapse_order(o)[k], r.order[o][k]);
     EXPECT_STREQ(reader.object_name(0), "floors");
+    // Without materials the cook stores diffuse, flat shading: rd 1, rs 0, the geometric normal.
+    ASSERT_NE(reader.polygon_shading(), nullptr);
+    for (uint32_t i = 0; i < h.polygon_count; ++i) {
+      const SurfaceShading& sh = reader.polygon_shading()[i];
+      EXPECT_EQ(sh.rd, 1.0f);
+      EXPECT_EQ(sh.rs, 0.0f);
+      for (const glm::vec3& n : sh.normal)
+        EXPECT_NEAR(glm::distance(n, radiosity::polygon_normal(r.polygons[i])), 0.0f, 1e-6f);
+    }
     // The default mesh and its vertex radiosities, as cooked.
     ASSERT_EQ(r.default_mesh.elements.size(), h.default_elements);
     for (size_t i = 0; i < h.default_elements; ++i) {
@@ -383,6 +392,19 @@ TEST(RadiosityPack, RoundTripAndValidation) {
   const std::vector<uint8_t> bad3_bytes = b3.build();
   MemorySource b3src(bad3_bytes.data(), bad3_bytes.size());
   EXPECT_EQ(br.open(b3src, arena, desc), Error::PackCorrupt);
+  // Shading that is not a material (rd + rs > 1, a zero normal, a count that does not match
+  // the polygons), likewise.
+  for (int lie = 0; lie < 3; ++lie) {
+    cook::CookedRadiosity bad4 = r;
+    if (lie == 0) bad4.shading[0].rs = 0.5f;  // with rd = 1
+    if (lie == 1) bad4.shading[1].normal[2] = glm::vec3(0.0f);
+    if (lie == 2) bad4.shading.pop_back();
+    cook::PackBuilder b4;
+    b4.set_radiosity(&bad4);
+    const std::vector<uint8_t> bad4_bytes = b4.build();
+    MemorySource b4src(bad4_bytes.data(), bad4_bytes.size());
+    EXPECT_EQ(br.open(b4src, arena, desc), Error::PackCorrupt) << "lie " << lie;
+  }
   // A child pointing at the wrong parent, likewise.
   cook::CookedRadiosity bad2 = r;
   bad2.elements.back().parent = 0;

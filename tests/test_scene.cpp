@@ -6,9 +6,13 @@
 #include <set>
 
 #include "pack_writer.h"
+#include "scene_cook.h"
 #include "scene_json.h"
+#include "triage/byte_source.h"
 #include "triage/bytes.h"
 #include "triage/camera_path.h"
+#include "triage/elevation.h"
+#include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
 
 using namespace triage;
@@ -239,4 +243,57 @@ TEST(CameraPath, PackRoundTripAndValidation) {
     EXPECT_EQ(r.path_keys(0)[k].position, kKeys[k].position);
     EXPECT_EQ(r.path_keys(0)[k].look_at, kKeys[k].look_at);
   }
+}
+
+// The example room's materials reach the pack: the varnished wood's rd 0.7, rs 0.3, n 40, the
+// chrome's pure specular, and the interpolated normals of the revolved vase.
+TEST(SceneFormat, MaterialsAndNormalsReachThePack) {
+  cook::SceneDoc doc;
+  std::string detail;
+  std::vector<std::string> warnings;
+  ASSERT_EQ(cook::load_scene(kExample, doc, &detail, &warnings), Error::Ok) << detail;
+  ASSERT_EQ(doc.source.shading.size(), doc.source.scene.polygons.size());
+  cook::RadiosityCook params;
+  params.solver.bf_epsilon = 5e-3f;
+  cook::CookedRadiosity r;
+  std::vector<GreyImage> elevation0;
+  for (const auto& t : doc.source.textures) elevation0.push_back(elevation_map(luminance_image(t.image)));
+  ASSERT_EQ(cook::cook_radiosity(doc.source, elevation0, params, r, &detail), Error::Ok) << detail;
+  cook::PackBuilder b;
+  for (const auto& t : doc.source.textures) {
+    cook::CookedTexture ct;
+    ASSERT_EQ(cook::cook_texture(t.name, t.image, ct), Error::Ok);
+    ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  }
+  b.set_radiosity(&r);
+  const std::vector<uint8_t> bytes = b.build();
+  MemorySource src(bytes.data(), bytes.size());
+  std::vector<uint8_t> mem(32 << 20);
+  LinearArena arena(mem.data(), mem.size());
+  PackReader reader;
+  ASSERT_EQ(reader.open(src, arena, resolve_desc(EngineDesc{}).value), Error::Ok);
+  ASSERT_NE(reader.polygon_shading(), nullptr);
+  size_t wood = 0, chrome = 0, curved = 0;
+  for (size_t i = 0; i < doc.source.scene.polygons.size(); ++i) {
+    const SurfaceShading& sh = reader.polygon_shading()[i];
+    const std::string& m = doc.materials[doc.polygon_material[i]].name;
+    if (m == "wood") {
+      ++wood;
+      EXPECT_FLOAT_EQ(sh.rd, 0.7f);
+      EXPECT_FLOAT_EQ(sh.rs, 0.3f);
+      EXPECT_FLOAT_EQ(sh.phong, 40.0f);
+    }
+    if (m == "chrome") {
+      ++chrome;
+      EXPECT_EQ(sh.rd, 0.0f);
+      EXPECT_FLOAT_EQ(sh.rs, 1.0f);
+    }
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_EQ(sh.normal[k], doc.vertex_normals[i * 4 + k]);
+      curved += k > 0 && glm::distance(sh.normal[k], sh.normal[0]) > 1e-3f;
+    }
+  }
+  EXPECT_GT(wood, 0u);
+  EXPECT_GT(chrome, 0u);
+  EXPECT_GT(curved, 0u) << "the vase's normals vary across its polygons";
 }

@@ -67,8 +67,10 @@ float lobe_integral(float n, const glm::vec3& r, uint32_t size) {
   for (uint32_t f = 0; f < 6; ++f)
     for (uint32_t y = 0; y < size; ++y)
       for (uint32_t x = 0; x < size; ++x) {
-        const float c = glm::dot(rn, direction(f, (float(x) + 0.5f) / float(size), (float(y) + 0.5f) / float(size)));
-        if (c > 0) sum += (n + 1.0) / (2.0 * kPi) * std::pow(double(c), double(n)) * texel_solid_angle(x, y, size);
+        const float c =
+            glm::dot(rn, direction(f, (float(x) + 0.5f) / float(size), (float(y) + 0.5f) / float(size)));
+        if (c > 0)
+          sum += (n + 1.0) / (2.0 * kPi) * std::pow(double(c), double(n)) * texel_solid_angle(x, y, size);
       }
   return float(sum);
 }
@@ -88,7 +90,8 @@ CubeMap prefilter_phong(const CubeMap& in, float n, uint32_t out_size) {
   for (uint32_t f = 0; f < 6; ++f)
     for (uint32_t y = 0; y < out_size; ++y)
       for (uint32_t x = 0; x < out_size; ++x) {
-        const glm::vec3 r = direction(f, (float(x) + 0.5f) / float(out_size), (float(y) + 0.5f) / float(out_size));
+        const glm::vec3 r =
+            direction(f, (float(x) + 0.5f) / float(out_size), (float(y) + 0.5f) / float(out_size));
         glm::dvec3 acc(0.0);
         double wsum = 0;
         for (size_t i = 0; i < dirs.size(); ++i) {
@@ -119,8 +122,8 @@ CubeMap downsample(const CubeMap& in) {
   for (uint32_t f = 0; f < 6; ++f)
     for (uint32_t y = 0; y < out.size; ++y)
       for (uint32_t x = 0; x < out.size; ++x)
-        out.at(f, x, y) = 0.25f * (in.at(f, 2 * x, 2 * y) + in.at(f, 2 * x + 1, 2 * y) + in.at(f, 2 * x, 2 * y + 1) +
-                                   in.at(f, 2 * x + 1, 2 * y + 1));
+        out.at(f, x, y) = 0.25f * (in.at(f, 2 * x, 2 * y) + in.at(f, 2 * x + 1, 2 * y) +
+                                   in.at(f, 2 * x, 2 * y + 1) + in.at(f, 2 * x + 1, 2 * y + 1));
   return out;
 }
 
@@ -143,7 +146,8 @@ float spatial_difference(const CubeMap& fine, const CubeMap& coarse) {
   for (uint32_t f = 0; f < 6; ++f)
     for (uint32_t y = 0; y < fine.size; ++y)
       for (uint32_t x = 0; x < fine.size; ++x) {
-        const glm::vec3 d = direction(f, (float(x) + 0.5f) / float(fine.size), (float(y) + 0.5f) / float(fine.size));
+        const glm::vec3 d =
+            direction(f, (float(x) + 0.5f) / float(fine.size), (float(y) + 0.5f) / float(fine.size));
         const double dw = texel_solid_angle(x, y, fine.size);
         sum += std::fabs(luminance(fine.at(f, x, y)) - luminance(coarse.lookup(d))) * dw;
         w += dw;
@@ -165,7 +169,8 @@ float diffuse_factor(const perception::DisplayModel& display, const Shading& s) 
   return ld > 0 ? ld / perception::tvi(ld + ls) : 0.0f;
 }
 
-float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial, float elevation_mean) {
+float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial,
+                   float elevation_mean) {
   float ld, ls;
   lobe_luminances(display, s, &ld, &ls);
   if (!(ls > 0)) return 0.0f;

@@ -177,6 +177,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* rad_sec[6] = {};
   const pack::SectionEntry* path_sec = nullptr;
   const pack::SectionEntry* key_sec = nullptr;
+  const pack::SectionEntry* shd_sec = nullptr;  // optional, with the radiosity group
   struct Known {
     uint32_t kind;
     uint32_t item_bytes;
@@ -194,6 +195,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       {pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, &rad_sec[3]},
       {pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, &rad_sec[4]},
       {pack::kSectionRadiosityVertices, pack::kRadiosityVertexBytes, &rad_sec[5]},
+      {pack::kSectionRadiosityShading, pack::kRadiosityShadingBytes, &shd_sec},
       {pack::kSectionPaths, pack::kPathRecordBytes, &path_sec},
       {pack::kSectionPathKeys, pack::kPathKeyBytes, &key_sec},
   };
@@ -332,7 +334,36 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   if (path_sec) {
     if (Error e = load_paths(arena, path_sec, key_sec); e != Error::Ok) return e;
   }
-  if (rad_present == 6) return load_radiosity(arena, rad_sec);
+  if (shd_sec && rad_present != 6) TRIAGE_REFUSE(PackCorrupt);  // shading of no polygons
+  if (rad_present == 6) {
+    if (Error e = load_radiosity(arena, rad_sec); e != Error::Ok) return e;
+    if (shd_sec) return load_shading(arena, shd_sec);
+  }
+  return Error::Ok;
+}
+
+Error PackReader::load_shading(LinearArena& arena, const pack::SectionEntry* s) {
+  ByteSource& src = *source_;
+  const uint32_t n = radiosity_.polygon_count;
+  if (s->item_count != n) TRIAGE_REFUSE(PackCorrupt);
+  rad_shading_ = arena.allocate_array<SurfaceShading>(n);
+  if (!rad_shading_) TRIAGE_REFUSE(PackTooLarge);
+  for (uint32_t i = 0; i < n; ++i) {
+    uint8_t r[pack::kRadiosityShadingBytes];
+    if (src.read(s->offset + uint64_t(i) * sizeof r, r, sizeof r) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    SurfaceShading& sh = rad_shading_[i];
+    sh.rd = load_f32(r);
+    sh.rs = load_f32(r + 4);
+    sh.phong = load_f32(r + 8);
+    bool ok = std::isfinite(sh.rd) && std::isfinite(sh.rs) && std::isfinite(sh.phong) && sh.rd >= 0 &&
+              sh.rs >= 0 && sh.rd + sh.rs <= 1.0f + 1e-5f && sh.phong > 0 && load_u32(r + 12) == 0;
+    for (int k = 0; k < 4; ++k) {
+      for (int c = 0; c < 3; ++c) sh.normal[k][c] = load_f32(r + 16 + 12 * k + 4 * c);
+      const float len = glm::length(sh.normal[k]);
+      ok = ok && std::isfinite(len) && std::fabs(len - 1.0f) < 1e-3f;
+    }
+    if (!ok) TRIAGE_REFUSE(PackCorrupt);
+  }
   return Error::Ok;
 }
 

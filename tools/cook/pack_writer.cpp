@@ -147,6 +147,7 @@ std::vector<uint8_t> PackBuilder::build() const {
   SectionOut rord{pack::kSectionRadiosityOrder, pack::kRadiosityOrderBytes, 0, {}};
   SectionOut robj{pack::kSectionRadiosityObjects, pack::kRadiosityObjectBytes, 0, {}};
   SectionOut rvtx{pack::kSectionRadiosityVertices, pack::kRadiosityVertexBytes, 0, {}};
+  SectionOut rshd{pack::kSectionRadiosityShading, pack::kRadiosityShadingBytes, 0, {}};
   if (radiosity_) {
     const CookedRadiosity& r = *radiosity_;
     auto put_u32 = [](std::vector<uint8_t>& v, uint32_t x) {
@@ -216,7 +217,17 @@ std::vector<uint8_t> PackBuilder::build() const {
       rvtx.data.resize(start + pack::kRadiosityVertexBytes, 0);
       ++rvtx.item_count;
     }
+    for (const SurfaceShading& sh : r.shading) {
+      put_f32(rshd.data, sh.rd);
+      put_f32(rshd.data, sh.rs);
+      put_f32(rshd.data, sh.phong);
+      put_u32(rshd.data, 0);
+      for (const glm::vec3& n : sh.normal)
+        for (int c = 0; c < 3; ++c) put_f32(rshd.data, n[c]);
+      ++rshd.item_count;
+    }
     for (const SectionOut* x : {&radh, &rpol, &rele, &rord, &robj, &rvtx}) sections.push_back(x);
+    if (rshd.item_count) sections.push_back(&rshd);
   }
   SectionOut path{pack::kSectionPaths, pack::kPathRecordBytes, 0, {}};
   SectionOut pkey{pack::kSectionPathKeys, pack::kPathKeyBytes, 0, {}};

@@ -134,6 +134,18 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
   const auto t1 = std::chrono::steady_clock::now();
   out = CookedRadiosity{};
   out.polygons = src.scene.polygons;
+  if (!src.shading.empty() && src.shading.size() != out.polygons.size()) {
+    if (detail)
+      *detail = "shading given for " + std::to_string(src.shading.size()) + " of " +
+                std::to_string(out.polygons.size()) + " polygons";
+    return Error::InvalidArgument;
+  }
+  out.shading = src.shading;
+  if (out.shading.empty()) {  // diffuse, flat
+    out.shading.resize(out.polygons.size());
+    for (size_t i = 0; i < out.polygons.size(); ++i)
+      for (glm::vec3& n : out.shading[i].normal) n = radiosity::polygon_normal(out.polygons[i]);
+  }
   out.objects = src.objects;
   out.elements = std::move(sol.elements);
   out.leaf_count = sol.leaf_count;

@@ -10,6 +10,7 @@
 #include "triage/error.h"
 #include "triage/image.h"
 #include "triage/radiosity.h"
+#include "triage/shading.h"
 #include "triage/simplify.h"
 
 namespace triage::cook {
@@ -23,6 +24,8 @@ struct SceneSource {
     ImageF image;  // linear, level 0
   };
   std::vector<Texture> textures;
+  // Per polygon (optional: empty means rd = 1, rs = 0, n = 1, the geometric normal).
+  std::vector<SurfaceShading> shading;
 };
 
 // The built-in `cornell` scene: the real Cornell box (CornellBox-Original from
@@ -44,6 +47,7 @@ struct RadiosityCook {
 
 struct CookedRadiosity {
   std::vector<radiosity::InputPolygon> polygons;
+  std::vector<SurfaceShading> shading;  // one per polygon
   std::vector<std::string> objects;
   std::vector<radiosity::Element> elements;
   size_t leaf_count = 0;

@@ -525,6 +525,16 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     }
     p.reflectance = glm::min(m.rd * m.color * mean, vec3(0.999f));
   }
+  // What the display needs besides: the lobes' shares, the Phong exponent, corner normals.
+  out.source.shading.resize(out.source.scene.polygons.size());
+  for (size_t i = 0; i < out.source.shading.size(); ++i) {
+    const SceneMaterial& m = out.materials[out.polygon_material[i]];
+    SurfaceShading& sh = out.source.shading[i];
+    sh.rd = m.rd;
+    sh.rs = m.rs;
+    sh.phong = m.phong;
+    for (size_t k = 0; k < 4; ++k) sh.normal[k] = out.vertex_normals[i * 4 + k];
+  }
 
   if (root.contains("paths")) {
     const json& pj = root["paths"];

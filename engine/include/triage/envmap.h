@@ -69,6 +69,7 @@ void lobe_luminances(const perception::DisplayModel& display, const Shading& s, 
 float diffuse_factor(const perception::DisplayModel& display, const Shading& s);
 // The environment map's error ε_E = L_s / TVI(L_d + L_s) × spatial / Ē, with Ē the mean
 // elevation (≥ 1) of the diffuse texture level in use (masking by the texture; 1 untextured).
-float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial, float elevation_mean);
+float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial,
+                   float elevation_mean);
 
 }  // namespace triage::envmap

@@ -44,6 +44,7 @@ enum SectionKind : uint32_t {
   kSectionRadiosityOrder = fourcc('R', 'O', 'R', 'D'),     // collapse orders (node, key)
   kSectionRadiosityObjects = fourcc('R', 'O', 'B', 'J'),   // object names
   kSectionRadiosityVertices = fourcc('R', 'V', 'T', 'X'),  // default mesh: element + corner radiosity
+  kSectionRadiosityShading = fourcc('R', 'S', 'H', 'D'),   // per polygon: rd, rs, Phong n, corner normals
   // Optional, both or none: named camera paths.
   kSectionPaths = fourcc('P', 'A', 'T', 'H'),     // PathRecord[]
   kSectionPathKeys = fourcc('P', 'K', 'E', 'Y'),  // keys of all paths, path by path
@@ -61,7 +62,8 @@ inline constexpr uint32_t kRadiosityPolygonBytes = 128;
 inline constexpr uint32_t kRadiosityElementBytes = 64;
 inline constexpr uint32_t kRadiosityOrderBytes = 8;
 inline constexpr uint32_t kRadiosityObjectBytes = kNameBytes;
-inline constexpr uint32_t kRadiosityVertexBytes = 64;  // u32 element, f32 corner[4][3], pad
+inline constexpr uint32_t kRadiosityVertexBytes = 64;   // u32 element, f32 corner[4][3], pad
+inline constexpr uint32_t kRadiosityShadingBytes = 64;  // f32 rd, rs, phong, 4 B zero, f32 normal[4][3]
 inline constexpr uint32_t kNoIndex = 0xFFFFFFFFu;
 inline constexpr uint32_t kPathRecordBytes = 64;  // name[40], u32 first_key, u32 key_count, 16 B zero
 inline constexpr uint32_t kPathKeyBytes = 32;     // f32 t, f32 position[3], f32 look_at[3], 4 B zero

@@ -14,6 +14,7 @@
 #include "triage/error.h"
 #include "triage/pack_format.h"
 #include "triage/radiosity.h"
+#include "triage/shading.h"
 
 struct ZSTD_DCtx_s;
 
@@ -62,6 +63,9 @@ class PackReader {
   // triangles), T-vertices already on their coarse neighbours' edges.
   const uint32_t* default_mesh_elements() const { return rad_default_; }
   const glm::vec3* default_mesh_corners() const { return rad_corners_; }
+  // Per polygon: rd, rs, Phong exponent and corner normals (section RSHD). nullptr for a
+  // pack cooked without it: every polygon is then diffuse (rd = 1, rs = 0).
+  const SurfaceShading* polygon_shading() const { return rad_shading_; }
 
   // Camera paths (optional): names and keys, validated (times strictly increasing).
   uint32_t path_count() const { return path_count_; }
@@ -79,6 +83,7 @@ class PackReader {
   Error validate_and_load(LinearArena& arena, const EngineDesc& desc);
   Error load_radiosity(LinearArena& arena, const pack::SectionEntry* const* sec);
   Error load_paths(LinearArena& arena, const pack::SectionEntry* paths, const pack::SectionEntry* keys);
+  Error load_shading(LinearArena& arena, const pack::SectionEntry* shading);
 
   ByteSource* source_ = nullptr;
   ZSTD_DCtx_s* dctx_ = nullptr;
@@ -104,6 +109,7 @@ class PackReader {
   uint32_t* path_count_keys_ = nullptr;
   CameraKey* path_keys_ = nullptr;
   glm::vec3* rad_corners_ = nullptr;
+  SurfaceShading* rad_shading_ = nullptr;
   uint32_t object_count_ = 0;
   uint32_t level_count_ = 0;
 };
