@@ -12,8 +12,8 @@ namespace triage {
 struct SurfaceShading {
   float rd = 1.0f;
   float rs = 0.0f;
-  float phong = 1.0f;      // > 0
-  glm::vec3 normal[4]{};   // unit, one per corner (the 4th unused for triangles)
+  float phong = 1.0f;     // > 0
+  glm::vec3 normal[4]{};  // unit, one per corner (the 4th unused for triangles)
 };
 
 }  // namespace triage

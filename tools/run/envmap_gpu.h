@@ -1,0 +1,42 @@
+// Environment maps on the GPU (METHOD.md §3): cube-map storage, the normalised Phong-lobe
+// prefilter as a render pass, and read-back for the quality estimate and for tests. The
+// prefilter sums every source texel weighted by (n+1)/(2π)·max(0, R·ω)^n·Δω and divides by
+// the summed weights, exactly as envmap::prefilter_phong (the CPU reference) does, so a
+// uniform environment stays uniform. Source maps are small (a face size chosen from the
+// lobe, envmap::face_size_for_lobe), which keeps the brute-force sum cheap.
+#pragma once
+
+#include <GLES3/gl3.h>
+
+#include <cstdint>
+
+#include "triage/envmap.h"
+#include "triage/error.h"
+
+namespace triage::run {
+
+// RGBA16F where the context can render to it (EXT_color_buffer_half_float or
+// EXT_color_buffer_float), else sRGB8 — the colour format of every cube map here.
+GLenum cube_format();
+// A cube map of `size` texels a side with one level, linear filtering, edges clamped.
+GLuint create_cube(uint32_t size);
+// Uploads a CPU cube map (linear RGB) into `cube` (created by create_cube).
+void upload_cube(GLuint cube, const envmap::CubeMap& map);
+// Reads every face of `cube` back (linear RGB).
+Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out);
+
+class CubePrefilter {
+ public:
+  ~CubePrefilter() { release(); }
+  [[nodiscard]] Error init();
+  void release();
+  // target (face size target_size) = source (face size source_size) filtered with exponent n.
+  // Binds framebuffer 0 when done.
+  [[nodiscard]] Error run(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size, float n);
+
+ private:
+  GLuint program_ = 0, fbo_ = 0, vao_ = 0;
+  GLint u_src_ = -1, u_face_ = -1, u_n_ = -1, u_src_size_ = -1, u_dst_size_ = -1;
+};
+
+}  // namespace triage::run
