@@ -5,11 +5,21 @@
 
 #include <GLES3/gl3.h>
 
+#include <unistd.h>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 
 #include "envmap_gpu.h"
+#include "scene_gpu.h"
+#include "triage/engine_core.h"
 #include "triage/envmap.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
+#include "triage/platform/file.h"
 #include "triage/platform/gl.h"
 
 using namespace triage;
@@ -54,7 +64,8 @@ TEST_F(EnvMapGl, GpuPrefilterMatchesTheCpuReference) {
   for (uint32_t f = 0; f < 6; ++f)
     for (uint32_t y = 0; y < 8; ++y)
       for (uint32_t x = 0; x < 8; ++x)
-        env.at(f, x, y) = glm::vec3(0.1f + 0.1f * float(f), ((x / 2 + y / 2) % 2) ? 0.9f : 0.2f, float(x) / 8.0f);
+        env.at(f, x, y) =
+            glm::vec3(0.1f + 0.1f * float(f), ((x / 2 + y / 2) % 2) ? 0.9f : 0.2f, float(x) / 8.0f);
   for (float n : {3.0f, 30.0f}) {
     const envmap::CubeMap cpu = envmap::prefilter_phong(env, n, 4), gpu = gpu_filter(env, n, 4);
     float worst = 0;
@@ -85,5 +96,71 @@ TEST_F(EnvMapGl, WiderLobeSpreadsABrightSpotLower) {
   const glm::vec3 towards(0, 0, 1);
   EXPECT_GT(sharp.lookup(towards).r, wide.lookup(towards).r);
   EXPECT_GT(wide.lookup(towards).r, wide.lookup(-towards).r);
-  EXPECT_NEAR(envmap::mean_luminance(wide), envmap::mean_luminance(spot), 0.05f * envmap::mean_luminance(spot));
+  EXPECT_NEAR(envmap::mean_luminance(wide), envmap::mean_luminance(spot),
+              0.05f * envmap::mean_luminance(spot));
+}
+
+namespace {
+// A 4 m room whose six walls have six colours (the ceiling glows), and a grey box at its centre.
+const char* kRoom = R"({
+  "materials": {
+    "red": {"color": [0.8, 0.1, 0.1]}, "green": {"color": [0.1, 0.8, 0.1]}, "blue": {"color": [0.1, 0.1, 0.8]},
+    "yellow": {"color": [0.8, 0.8, 0.1]}, "grey": {"color": [0.5, 0.5, 0.5]},
+    "glow": {"color": [1, 1, 1], "emission": [3, 3, 3]}
+  },
+  "objects": [
+    {"name": "px", "material": "red", "polygons": [{"p": [[2,-2,-2],[2,-2,2],[2,2,2],[2,2,-2]]}]},
+    {"name": "nx", "material": "green", "polygons": [{"p": [[-2,-2,2],[-2,-2,-2],[-2,2,-2],[-2,2,2]]}]},
+    {"name": "py", "material": "glow", "polygons": [{"p": [[-2,2,-2],[2,2,-2],[2,2,2],[-2,2,2]]}]},
+    {"name": "ny", "material": "grey", "polygons": [{"p": [[-2,-2,2],[2,-2,2],[2,-2,-2],[-2,-2,-2]]}]},
+    {"name": "pz", "material": "blue", "polygons": [{"p": [[2,-2,2],[-2,-2,2],[-2,2,2],[2,2,2]]}]},
+    {"name": "nz", "material": "yellow", "polygons": [{"p": [[-2,-2,-2],[2,-2,-2],[2,2,-2],[-2,2,-2]]}]},
+    {"name": "centre", "material": "grey", "box": {"min": [-0.3,-0.3,-0.3], "max": [0.3,0.3,0.3]}}
+  ],
+  "radiosity": {"epsilon": 1e-2, "elements": 200}
+})";
+}  // namespace
+
+TEST_F(EnvMapGl, CaptureSeesEachWallInItsFaceAndLeavesItsObjectOut) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("triage-envcap-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "room.json") << kRoom;
+  const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + (dir / "room.json").string() +
+                          " -o " + (dir / "room.pack").string() + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EngineCore engine;
+  ASSERT_EQ(engine.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
+  platform::FileSource src;
+  ASSERT_EQ(src.open((dir / "room.pack").string()), Error::Ok);
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  run::SceneGpu scene;
+  std::string detail;
+  ASSERT_EQ(scene.load(engine, pack, 0, -1, &detail), Error::Ok) << detail;
+  uint32_t centre = pack::kNoIndex;
+  for (uint32_t o = 0; o < pack.object_count(); ++o)
+    if (std::strcmp(pack.object_name(o), "centre") == 0) centre = o;
+  ASSERT_NE(centre, pack::kNoIndex);
+  run::CubeCapture cap;
+  ASSERT_EQ(cap.init(16), Error::Ok);
+  envmap::CubeMap seen, blocked;
+  ASSERT_EQ(cap.capture(scene, glm::vec3(0.0f), 0.05f, 20.0f, centre), Error::Ok);
+  ASSERT_EQ(run::read_cube(cap.cube(), 16, seen), Error::Ok);
+  ASSERT_EQ(cap.capture(scene, glm::vec3(0.0f), 0.05f, 20.0f, pack::kNoIndex), Error::Ok);
+  ASSERT_EQ(run::read_cube(cap.cube(), 16, blocked), Error::Ok);
+  auto dominant = [](const glm::vec3& c) { return c.r > c.g && c.r > c.b ? 'r' : c.g > c.b ? 'g' : 'b'; };
+  EXPECT_EQ(dominant(seen.lookup({1, 0, 0})), 'r');
+  EXPECT_EQ(dominant(seen.lookup({-1, 0, 0})), 'g');
+  EXPECT_EQ(dominant(seen.lookup({0, 0, 1})), 'b');
+  const glm::vec3 yellow = seen.lookup({0, 0, -1});
+  EXPECT_GT(yellow.r, 3.0f * yellow.b);
+  EXPECT_GT(yellow.g, 3.0f * yellow.b);
+  auto lum = [](const glm::vec3& c) { return perception::luminance(c.r, c.g, c.b); };
+  EXPECT_GT(lum(seen.lookup({0, 1, 0})), 2.0f * lum(seen.lookup({0, -1, 0}))) << "the glowing ceiling above";
+  // With its own box drawn, the centre sees the grey box (lit reddish by the red wall), not
+  // the red wall itself.
+  const glm::vec3 wall = seen.lookup({1, 0, 0}), box = blocked.lookup({1, 0, 0});
+  EXPECT_GT(wall.r / wall.b, 2.0f * box.r / box.b);
+  std::filesystem::remove_all(dir);
 }

@@ -1,6 +1,8 @@
 // Hierarchical radiosity and perceptual mesh simplification (METHOD.md §5).
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -364,7 +366,11 @@ TEST(RadiosityPack, RoundTripAndValidation) {
       for (const glm::vec3& n : sh.normal)
         EXPECT_NEAR(glm::distance(n, radiosity::polygon_normal(r.polygons[i])), 0.0f, 1e-6f);
     }
-    // The default mesh and its vertex radiosities, as cooked.
+    // The default mesh and its vertex radiosities, as cooked — and still so after the arena
+    // serves later allocations (what the reader keeps must not sit in its released scratch).
+    void* later = arena.allocate(1 << 20, 16);
+    ASSERT_NE(later, nullptr);
+    std::memset(later, 0xAB, 1 << 20);
     ASSERT_EQ(r.default_mesh.elements.size(), h.default_elements);
     for (size_t i = 0; i < h.default_elements; ++i) {
       EXPECT_EQ(reader.default_mesh_elements()[i], r.default_mesh.elements[i]);

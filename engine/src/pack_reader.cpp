@@ -446,6 +446,10 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
   rad_order_ = arena.allocate_array<uint32_t>(size_t(r.internal_count) * 2);
   rad_keys_ = arena.allocate_array<float>(size_t(r.internal_count) * 2);
   rad_objects_ = arena.allocate_array<char>(size_t(object_count_) * pack::kNameBytes);
+  // The default mesh is kept too: allocated before the scratch scope, not inside it.
+  rad_default_ = arena.allocate_array<uint32_t>(r.default_elements);
+  rad_corners_ = arena.allocate_array<glm::vec3>(size_t(r.default_elements) * 4);
+  if (!rad_default_ || !rad_corners_) TRIAGE_REFUSE(PackTooLarge);
   // Scratch: position of each node in the order being checked.
   const size_t scope = arena.mark();
   uint32_t* position = arena.allocate_array<uint32_t>(r.element_count);
@@ -572,9 +576,6 @@ Error PackReader::load_radiosity(LinearArena& arena, const pack::SectionEntry* c
     hidden[i] = e.parent != pack::kNoIndex && (hidden[e.parent] || collapsed[e.parent]);
     shown[i] = !hidden[i] && (e.leaf() || collapsed[i]);
   }
-  rad_default_ = arena.allocate_array<uint32_t>(r.default_elements);
-  rad_corners_ = arena.allocate_array<glm::vec3>(size_t(r.default_elements) * 4);
-  if (!rad_default_ || !rad_corners_) TRIAGE_REFUSE(PackTooLarge);
   uint32_t prev = 0;
   for (uint32_t i = 0; i < r.default_elements; ++i) {
     uint8_t v[pack::kRadiosityVertexBytes];

@@ -5,6 +5,9 @@
 #include <cstring>
 #include <vector>
 
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "scene_gpu.h"
 #include "triage/color.h"
 #include "triage/platform/gl.h"
 
@@ -71,10 +74,10 @@ bool has_gl_extension(const char* name) {
 }  // namespace
 
 GLenum cube_format() {
-  static const GLenum format = has_gl_extension("GL_EXT_color_buffer_half_float") ||
-                                       has_gl_extension("GL_EXT_color_buffer_float")
-                                   ? GL_RGBA16F
-                                   : GL_SRGB8_ALPHA8;
+  static const GLenum format =
+      has_gl_extension("GL_EXT_color_buffer_half_float") || has_gl_extension("GL_EXT_color_buffer_float")
+          ? GL_RGBA16F
+          : GL_SRGB8_ALPHA8;
   return format;
 }
 
@@ -101,7 +104,8 @@ void upload_cube(GLuint cube, const envmap::CubeMap& m) {
     if (half) {
       f32.clear();
       for (const glm::vec3& c : m.faces[f]) f32.insert(f32.end(), {c.r, c.g, c.b, 1.0f});
-      GL_CHECK(glTexSubImage2D(face, 0, 0, 0, GLsizei(m.size), GLsizei(m.size), GL_RGBA, GL_FLOAT, f32.data()));
+      GL_CHECK(
+          glTexSubImage2D(face, 0, 0, 0, GLsizei(m.size), GLsizei(m.size), GL_RGBA, GL_FLOAT, f32.data()));
     } else {
       u8.clear();
       for (const glm::vec3& c : m.faces[f]) {
@@ -109,7 +113,8 @@ void upload_cube(GLuint cube, const envmap::CubeMap& m) {
           u8.push_back(uint8_t(std::lround(linear_to_srgb(std::clamp(v, 0.0f, 1.0f)) * 255.0f)));
         u8.push_back(255);
       }
-      GL_CHECK(glTexSubImage2D(face, 0, 0, 0, GLsizei(m.size), GLsizei(m.size), GL_RGBA, GL_UNSIGNED_BYTE, u8.data()));
+      GL_CHECK(glTexSubImage2D(face, 0, 0, 0, GLsizei(m.size), GLsizei(m.size), GL_RGBA, GL_UNSIGNED_BYTE,
+                               u8.data()));
     }
   }
 }
@@ -124,24 +129,73 @@ Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out) {
   std::vector<uint8_t> u8(size_t(size) * size * 4);
   Error status = Error::Ok;
   for (uint32_t f = 0; f < 6 && status == Error::Ok; ++f) {
-    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f, cube, 0));
+    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
+                                    cube, 0));
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       status = Error::GlError;
       break;
     }
     if (half) {
       GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_FLOAT, f32.data()));
-      for (size_t i = 0; i < size_t(size) * size; ++i) out.faces[f][i] = glm::vec3(f32[i * 4], f32[i * 4 + 1], f32[i * 4 + 2]);
+      for (size_t i = 0; i < size_t(size) * size; ++i)
+        out.faces[f][i] = glm::vec3(f32[i * 4], f32[i * 4 + 1], f32[i * 4 + 2]);
     } else {
       GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_UNSIGNED_BYTE, u8.data()));
       for (size_t i = 0; i < size_t(size) * size; ++i)
-        out.faces[f][i] = glm::vec3(srgb_to_linear(u8[i * 4] / 255.0f), srgb_to_linear(u8[i * 4 + 1] / 255.0f),
-                                    srgb_to_linear(u8[i * 4 + 2] / 255.0f));
+        out.faces[f][i] =
+            glm::vec3(srgb_to_linear(u8[i * 4] / 255.0f), srgb_to_linear(u8[i * 4 + 1] / 255.0f),
+                      srgb_to_linear(u8[i * 4 + 2] / 255.0f));
     }
   }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));
   glDeleteFramebuffers(1, &fbo);
-  if (status == Error::Ok && !platform::gl_check_error("read_cube", __FILE__, __LINE__)) status = Error::GlError;
+  if (status == Error::Ok && !platform::gl_check_error("read_cube", __FILE__, __LINE__))
+    status = Error::GlError;
+  return status;
+}
+
+void CubeCapture::release() {
+  if (cube_) glDeleteTextures(1, &cube_);
+  if (fbo_) glDeleteFramebuffers(1, &fbo_);
+  if (depth_) glDeleteRenderbuffers(1, &depth_);
+  cube_ = fbo_ = depth_ = 0;
+  size_ = 0;
+}
+
+Error CubeCapture::init(uint32_t size) {
+  release();
+  if (size == 0) return Error::InvalidArgument;
+  size_ = size;
+  cube_ = create_cube(size);
+  GL_CHECK(glGenRenderbuffers(1, &depth_));
+  GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, depth_));
+  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, GLsizei(size), GLsizei(size)));
+  GL_CHECK(glGenFramebuffers(1, &fbo_));
+  return platform::gl_check_error("CubeCapture::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
+Error CubeCapture::capture(SceneGpu& scene, const glm::vec3& c, float near, float far, uint32_t skip_object) {
+  if (!cube_ || !(near > 0) || !(far > near)) return Error::InvalidArgument;
+  // GL's cube faces: the view down each axis with the up vector the face table implies.
+  static const glm::vec3 axis[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  static const glm::vec3 up[6] = {{0, -1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, -1, 0}};
+  const glm::mat4 proj = glm::perspective(glm::radians(90.0f), 1.0f, near, far);
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
+  GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_));
+  GL_CHECK(glViewport(0, 0, GLsizei(size_), GLsizei(size_)));
+  Error status = Error::Ok;
+  for (uint32_t f = 0; f < 6; ++f) {
+    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
+                                    cube_, 0));
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      status = Error::GlError;
+      break;
+    }
+    scene.draw(proj * glm::lookAt(c, c + axis[f], up[f]), true, false, DebugView::None, nullptr, skip_object);
+  }
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));
+  if (status == Error::Ok && !platform::gl_check_error("CubeCapture::capture", __FILE__, __LINE__))
+    status = Error::GlError;
   return status;
 }
 
@@ -182,7 +236,8 @@ Error CubePrefilter::run(GLuint source, uint32_t source_size, GLuint target, uin
   GL_CHECK(glUniform1i(u_dst_size_, GLint(target_size)));
   Error status = Error::Ok;
   for (uint32_t f = 0; f < 6; ++f) {
-    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f, target, 0));
+    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
+                                    target, 0));
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       status = Error::GlError;
       break;

@@ -10,6 +10,8 @@
 
 #include <cstdint>
 
+#include <glm/glm.hpp>
+
 #include "triage/envmap.h"
 #include "triage/error.h"
 
@@ -24,6 +26,26 @@ GLuint create_cube(uint32_t size);
 void upload_cube(GLuint cube, const envmap::CubeMap& map);
 // Reads every face of `cube` back (linear RGB).
 Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out);
+
+class SceneGpu;
+
+// Rendering the scene into a cube map from a point (the object's centre), the six faces with
+// 90° views in GL's face orientation, into one capture cube with its own depth buffer.
+class CubeCapture {
+ public:
+  ~CubeCapture() { release(); }
+  [[nodiscard]] Error init(uint32_t size);
+  void release();
+  uint32_t size() const { return size_; }
+  GLuint cube() const { return cube_; }
+  // near/far: clip distances from the centre. Binds framebuffer 0 when done.
+  [[nodiscard]] Error capture(SceneGpu& scene, const glm::vec3& centre, float near, float far,
+                              uint32_t skip_object);
+
+ private:
+  uint32_t size_ = 0;
+  GLuint cube_ = 0, fbo_ = 0, depth_ = 0;
+};
 
 class CubePrefilter {
  public:

@@ -241,7 +241,7 @@ uint32_t SceneGpu::visible_objects(const glm::mat4& vp, bool culling) {
 }
 
 SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugView debug,
-                          const LevelTextures* levels) {
+                          const LevelTextures* levels, uint32_t skip_object) {
   SceneStats st;
   GL_CHECK(glEnable(GL_DEPTH_TEST));
   GL_CHECK(glClearColor(0, 0, 0, 1));
@@ -253,7 +253,8 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
   GL_CHECK(glUniform1i(u_edges_, edges ? 1 : 0));
   const bool mip = debug == DebugView::Mip && levels;
   GL_CHECK(glUniform1i(u_debug_, mip ? 1 : debug == DebugView::Ids ? 2 : 0));
-  const uint32_t count = for_each_range(vp, culling, [&](uint32_t, const Range& r) {
+  const uint32_t count = for_each_range(vp, culling, [&](uint32_t object, const Range& r) {
+    if (object == skip_object) return;
     const bool textured = r.texture != pack::kNoIndex;
     GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
     if (textured) {

@@ -52,9 +52,13 @@ class SceneGpu {
   void release();
 
   // Draws into the bound framebuffer (clears it). With culling, objects whose box is outside
-  // the frustum are skipped (hierarchically).
+  // the frustum are skipped (hierarchically); `skip_object` is never drawn (an environment
+  // map's capture leaves out the object it is for).
   SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges,
-                  DebugView debug = DebugView::None, const LevelTextures* levels = nullptr);
+                  DebugView debug = DebugView::None, const LevelTextures* levels = nullptr,
+                  uint32_t skip_object = pack::kNoIndex);
+  // Bounds of object o (for an environment map's centre).
+  const Aabb& object_bounds(uint32_t o) const { return object_boxes_[o]; }
   // Calls f(object, range) for every range of every object in the frustum, with the
   // scene's vertex array bound (the ID map pass draws with its own program).
   template <class F>
