@@ -22,7 +22,8 @@ namespace triage::run {
 GLenum cube_format();
 // A cube map of `size` texels a side with one level, linear filtering, edges clamped.
 GLuint create_cube(uint32_t size);
-// Uploads a CPU cube map (linear RGB) into `cube` (created by create_cube).
+// Uploads a CPU cube map (linear RGB) into `cube` (created by create_cube). This and
+// read_cube stage through the heap: load time, quality estimates off the frame loop, tests.
 void upload_cube(GLuint cube, const envmap::CubeMap& map);
 // Reads every face of `cube` back (linear RGB).
 Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out);
