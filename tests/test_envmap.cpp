@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
+#include <vector>
 
 #include "triage/content/procedural.h"
 #include "triage/elevation.h"
@@ -166,4 +168,62 @@ TEST(EnvMap, EnvironmentQualityFollowsTheFigure10Trends) {
   matte.rd = 1.0f;
   matte.light = 0.5f;
   EXPECT_EQ(envmap::envmap_error(display, matte, high, 1.0f), 0.0f);  // no specular lobe: no map needed
+}
+
+// Environment-map slots go, by the shared allocator, to the objects whose map would be missed
+// most: coverage × ε_E (METHOD §3: maps with lower quality go first, tiny objects lose theirs).
+TEST(EnvMap, SlotsGoToTheMapsThatWouldBeMissedMost) {
+  const perception::DisplayModel display;
+  std::vector<uint8_t> memory(1 << 16);
+  LinearArena arena(memory.data(), memory.size());
+  ResourceAllocator alloc;
+  ASSERT_EQ(alloc.init(arena, 16), Error::Ok);
+  auto candidate = [](float coverage, float rs, float spatial) {
+    envmap::Candidate c;
+    c.coverage = coverage;
+    c.shading.rd = 1.0f - rs;
+    c.shading.rs = rs;
+    c.shading.light = 0.5f;
+    c.shading.env_mean = 0.5f;
+    c.spatial = spatial;
+    return c;
+  };
+  const envmap::Candidate c[5] = {
+      candidate(0.20f, 1.0f, 0.5f),    // a large chrome piece
+      candidate(0.0005f, 1.0f, 0.5f),  // chrome, under 0.1 % of the screen
+      candidate(0.10f, 0.3f, 0.5f),    // glossy wood
+      candidate(0.10f, 0.3f, 0.02f),   // glossy wood in a flat environment
+      candidate(0.30f, 0.0f, 0.5f),    // matte: no specular lobe
+  };
+  uint32_t choice[5];
+  AllocationResult r;
+  ASSERT_EQ(envmap::choose_maps(alloc, display, c, 5, 2, choice, &r), Error::Ok);
+  EXPECT_EQ(choice[0], 0u);
+  EXPECT_EQ(choice[2], 0u);
+  EXPECT_EQ(choice[1], 1u);
+  EXPECT_EQ(choice[3], 1u);
+  EXPECT_EQ(choice[4], 1u);
+  EXPECT_EQ(r.cost, 2u);
+  ASSERT_EQ(envmap::choose_maps(alloc, display, c, 5, 3, choice, &r), Error::Ok);
+  EXPECT_EQ(choice[3], 0u) << "the third slot goes to the flat-environment wood before the tiny chrome";
+  EXPECT_EQ(choice[1], 1u);
+  // Enough slots: every glossy object keeps its map, and the matte one asks for none.
+  ASSERT_EQ(envmap::choose_maps(alloc, display, c, 5, 8, choice, &r), Error::Ok);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(choice[i], 0u) << i;
+  // No slot: nobody has a map. The budget never holds more maps than slots.
+  ASSERT_EQ(envmap::choose_maps(alloc, display, c, 5, 0, choice, &r), Error::Ok);
+  for (uint32_t x : choice) EXPECT_EQ(x, 1u);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int trial = 0; trial < 200; ++trial) {
+    envmap::Candidate many[16];
+    for (auto& m : many) m = candidate(u(rng) * 0.2f, u(rng), u(rng));
+    const uint32_t slots = uint32_t(trial % 9);
+    uint32_t ch[16];
+    ASSERT_EQ(envmap::choose_maps(alloc, display, many, 16, slots, ch, &r), Error::Ok);
+    uint32_t maps = 0;
+    for (uint32_t x : ch) maps += x == 0;
+    EXPECT_LE(maps, slots);
+  }
+  EXPECT_EQ(envmap::choose_maps(alloc, display, c, 17, 2, choice, &r), Error::ContainerFull);
 }

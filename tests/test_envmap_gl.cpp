@@ -164,3 +164,41 @@ TEST_F(EnvMapGl, CaptureSeesEachWallInItsFaceAndLeavesItsObjectOut) {
   EXPECT_GT(wall.r / wall.b, 2.0f * box.r / box.b);
   std::filesystem::remove_all(dir);
 }
+
+TEST_F(EnvMapGl, SlotsArePreallocatedAndTheBudgetIsHard) {
+  EngineDesc d;
+  d.envmap_slots = 3;
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  run::EnvMapSlots slots;
+  ASSERT_EQ(slots.init(engine, 16), Error::Ok);
+  ASSERT_EQ(slots.capacity(), 3u);
+  for (uint32_t i = 0; i < 3; ++i) EXPECT_TRUE(glIsTexture(slots.cube(i)));
+  uint32_t a = 99, b = 99, c = 99, extra = 99;
+  ASSERT_EQ(slots.acquire(&a), Error::Ok);
+  ASSERT_EQ(slots.acquire(&b), Error::Ok);
+  ASSERT_EQ(slots.acquire(&c), Error::Ok);
+  EXPECT_NE(a, b);
+  EXPECT_NE(b, c);
+  EXPECT_EQ(slots.acquire(&extra), Error::EnvmapSlotsFull);
+  EXPECT_EQ(extra, 99u);
+  EXPECT_EQ(engine.envmap_slots().used(), 3u);
+  slots.give_back(b);
+  slots.give_back(b);  // twice is harmless
+  EXPECT_EQ(engine.envmap_slots().used(), 2u);
+  ASSERT_EQ(slots.acquire(&extra), Error::Ok);
+  EXPECT_EQ(extra, b);
+  // A captured, filtered map goes into a slot's own storage.
+  const envmap::CubeMap flat(8, glm::vec3(0.5f));
+  const GLuint src = run::create_cube(8);
+  run::upload_cube(src, flat);
+  run::CubePrefilter pf;
+  ASSERT_EQ(pf.init(), Error::Ok);
+  ASSERT_EQ(pf.run(src, 8, slots.cube(a), 16, 20.0f), Error::Ok);
+  envmap::CubeMap out;
+  ASSERT_EQ(run::read_cube(slots.cube(a), 16, out), Error::Ok);
+  EXPECT_NEAR(out.lookup({0, 0, 1}).g, 0.5f, 0.01f);
+  glDeleteTextures(1, &src);
+  slots.release();
+  EXPECT_EQ(engine.envmap_slots().used(), 0u);
+}

@@ -177,4 +177,17 @@ float envmap_error(const perception::DisplayModel& display, const Shading& s, fl
   return ls / perception::tvi(ld + ls) * spatial / std::max(1.0f, elevation_mean);
 }
 
+Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& display, const Candidate* c,
+                  uint32_t count, uint32_t slots, uint32_t* choice, AllocationResult* result) {
+  if (count && (!c || !choice)) return Error::InvalidArgument;
+  if (Error e = allocator.begin(count); e != Error::Ok) return e;
+  for (uint32_t i = 0; i < count; ++i) {
+    const uint64_t cost[2] = {1, 0};
+    const float q[2] = {
+        0.0f, -c[i].coverage * envmap_error(display, c[i].shading, c[i].spatial, c[i].elevation_mean)};
+    if (Error e = allocator.set_action(i, 0, 2, cost, q); e != Error::Ok) return e;
+  }
+  return allocator.decide(slots, nullptr, choice, result);
+}
+
 }  // namespace triage::envmap

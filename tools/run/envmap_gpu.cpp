@@ -199,6 +199,46 @@ Error CubeCapture::capture(SceneGpu& scene, const glm::vec3& c, float near, floa
   return status;
 }
 
+void EnvMapSlots::release() {
+  for (uint32_t i = 0; i < count_; ++i) {
+    if (cubes_[i]) glDeleteTextures(1, &cubes_[i]);
+    if (taken_[i] && engine_) engine_->envmap_slots().give(1);
+    cubes_[i] = 0;
+    taken_[i] = false;
+  }
+  count_ = 0;
+  engine_ = nullptr;
+}
+
+Error EnvMapSlots::init(EngineCore& engine, uint32_t face_size) {
+  release();
+  const uint64_t n = engine.envmap_slots().limit();
+  if (face_size == 0 || n > kMaxSlots) return Error::InvalidArgument;
+  engine_ = &engine;
+  size_ = face_size;
+  for (uint32_t i = 0; i < n; ++i) cubes_[i] = create_cube(face_size);
+  count_ = uint32_t(n);
+  return platform::gl_check_error("EnvMapSlots::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
+Error EnvMapSlots::acquire(uint32_t* slot) {
+  if (Error e = engine_->envmap_slots().take(1); e != Error::Ok) return e;
+  for (uint32_t i = 0; i < count_; ++i)
+    if (!taken_[i]) {
+      taken_[i] = true;
+      *slot = i;
+      return Error::Ok;
+    }
+  engine_->envmap_slots().give(1);  // the budget and the slots disagree: cannot happen
+  return Error::EnvmapSlotsFull;
+}
+
+void EnvMapSlots::give_back(uint32_t slot) {
+  if (slot >= count_ || !taken_[slot]) return;
+  taken_[slot] = false;
+  engine_->envmap_slots().give(1);
+}
+
 void CubePrefilter::release() {
   if (program_) glDeleteProgram(program_);
   if (fbo_) glDeleteFramebuffers(1, &fbo_);

@@ -12,6 +12,7 @@
 
 #include <glm/glm.hpp>
 
+#include "triage/engine_core.h"
 #include "triage/envmap.h"
 #include "triage/error.h"
 
@@ -46,6 +47,29 @@ class CubeCapture {
  private:
   uint32_t size_ = 0;
   GLuint cube_ = 0, fbo_ = 0, depth_ = 0;
+};
+
+// The environment-map slots: EngineDesc::envmap_slots cube maps created once at init (the
+// hard budget is the engine's envmap_slots Budget, checked on every take). No GL object is
+// created after init.
+class EnvMapSlots {
+ public:
+  static constexpr uint32_t kMaxSlots = EngineLimits::kMaxEnvmapSlots;
+  ~EnvMapSlots() { release(); }
+  [[nodiscard]] Error init(EngineCore& engine, uint32_t face_size);
+  void release();
+  // A free slot, or EnvmapSlotsFull when every slot is taken.
+  [[nodiscard]] Error acquire(uint32_t* slot);
+  void give_back(uint32_t slot);
+  GLuint cube(uint32_t slot) const { return cubes_[slot]; }
+  uint32_t capacity() const { return count_; }
+  uint32_t face_size() const { return size_; }
+
+ private:
+  EngineCore* engine_ = nullptr;
+  GLuint cubes_[kMaxSlots] = {};
+  bool taken_[kMaxSlots] = {};
+  uint32_t count_ = 0, size_ = 0;
 };
 
 class CubePrefilter {

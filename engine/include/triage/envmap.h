@@ -12,6 +12,7 @@
 
 #include <glm/glm.hpp>
 
+#include "triage/allocator.h"
 #include "triage/perception.h"
 
 namespace triage::envmap {
@@ -71,5 +72,20 @@ float diffuse_factor(const perception::DisplayModel& display, const Shading& s);
 // elevation (≥ 1) of the diffuse texture level in use (masking by the texture; 1 untextured).
 float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial,
                    float elevation_mean);
+
+// One glossy object competing for an environment-map slot.
+struct Candidate {
+  float coverage = 0;        // α: share of the frame's pixels
+  Shading shading;           // its lobes
+  float spatial = 0;         // spatial term of its filtered map (spatial_difference)
+  float elevation_mean = 1;  // Ē of its diffuse texture level in use (1 untextured)
+};
+// Which candidates get one of `slots` maps (METHOD §3), by the same ResourceAllocator as
+// the textures: two approximations per object, its map (cost 1 slot, q = 0) or none (cost 0,
+// q = −α·ε_E), so the maps whose absence would show least give way first. choice[i]: 0 = a
+// map, 1 = none. ContainerFull when `allocator` holds fewer actions than `count`.
+[[nodiscard]] Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& display,
+                                const Candidate* candidates, uint32_t count, uint32_t slots, uint32_t* choice,
+                                AllocationResult* result = nullptr);
 
 }  // namespace triage::envmap
