@@ -7,25 +7,17 @@
 
 namespace triage::metrics {
 
-namespace {
-float srgb_decode(uint8_t v) { return srgb_to_linear(float(v) / 255.0f); }
-}  // namespace
 
 void to_lab(const uint8_t* rgba, uint32_t w, uint32_t h, LabFrame& out, const ParallelFor& pf) {
   out.width = w;
   out.height = h;
   out.lab.resize(size_t(w) * h);
   out.luma.resize(size_t(w) * h);
-  static const auto lut = [] {
-    std::vector<float> t(256);
-    for (int i = 0; i < 256; ++i) t[size_t(i)] = srgb_decode(uint8_t(i));
-    return t;
-  }();
   struct Ctx {
     const uint8_t* rgba;
     LabFrame* out;
     const float* lut;
-  } ctx{rgba, &out, lut.data()};
+  } ctx{rgba, &out, srgb8_to_linear_table()};
   pf(
       size_t(w) * h,
       [](void* c, size_t b, size_t e) {

@@ -10,7 +10,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../cli.h"
 #include "report.h"
+#include "run_util.h"
 #include "residency.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
@@ -28,22 +30,7 @@ namespace {
 
 constexpr const char* kTool = "triage-run";
 
-int fail(const std::string& what, Error e, const std::string& detail = "") {
-  std::fprintf(stderr, "%s: error: %s: %s: %s%s\n", kTool, what.c_str(), error_name(e), error_message(e),
-               detail.empty() ? "" : (" (" + detail + ")").c_str());
-  return 1;
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, size_t(std::lround(q * double(v.size() - 1))))];
-}
-double mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0 : s / double(v.size());
-}
+int fail(const std::string& what, Error e, const std::string& detail = "") { return cli::fail(kTool, what, e, detail); }
 
 std::string machine_description() {
   std::ifstream f("/proc/cpuinfo");
@@ -167,10 +154,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   const ParallelFor pf = platform::parallel_for();
 
   ReportData rep;
-  std::string scene_name = o.pack_path.substr(o.pack_path.find_last_of('/') + 1);
-  if (scene_name.size() > 5 && scene_name.compare(scene_name.size() - 5, 5, ".pack") == 0)
-    scene_name.resize(scene_name.size() - 5);
-  rep.scene = scene_name;
+  rep.scene = pack_stem(o.pack_path);
   rep.pack = o.pack_path;
   rep.path = pk.path_name(uint32_t(path));
   rep.renderer = gl.renderer;

@@ -110,7 +110,7 @@ void upload_cube(GLuint cube, const envmap::CubeMap& m) {
       u8.clear();
       for (const glm::vec3& c : m.faces[f]) {
         for (float v : {c.r, c.g, c.b})
-          u8.push_back(uint8_t(std::lround(linear_to_srgb(std::clamp(v, 0.0f, 1.0f)) * 255.0f)));
+          u8.push_back(linear_to_srgb8(v));
         u8.push_back(255);
       }
       GL_CHECK(glTexSubImage2D(face, 0, 0, 0, GLsizei(m.size), GLsizei(m.size), GL_RGBA, GL_UNSIGNED_BYTE,
@@ -127,6 +127,7 @@ Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out) {
   const bool half = cube_format() == GL_RGBA16F;
   std::vector<float> f32(size_t(size) * size * 4);
   std::vector<uint8_t> u8(size_t(size) * size * 4);
+  const float* lut = srgb8_to_linear_table();
   Error status = Error::Ok;
   for (uint32_t f = 0; f < 6 && status == Error::Ok; ++f) {
     GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
@@ -143,8 +144,7 @@ Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out) {
       GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_UNSIGNED_BYTE, u8.data()));
       for (size_t i = 0; i < size_t(size) * size; ++i)
         out.faces[f][i] =
-            glm::vec3(srgb_to_linear(u8[i * 4] / 255.0f), srgb_to_linear(u8[i * 4 + 1] / 255.0f),
-                      srgb_to_linear(u8[i * 4 + 2] / 255.0f));
+            glm::vec3(lut[u8[i * 4]], lut[u8[i * 4 + 1]], lut[u8[i * 4 + 2]]);
     }
   }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));

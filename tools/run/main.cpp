@@ -13,6 +13,7 @@
 #include "compare.h"
 #include "contact_sheet.h"
 #include "residency.h"
+#include "run_util.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
 #include "triage/pack_reader.h"
@@ -67,11 +68,6 @@ void print_help() {
       "  --view contact       every texture of the pack (the default for texture packs)\n");
 }
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, size_t(std::lround(q * double(v.size() - 1))))];
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -209,9 +205,7 @@ int main(int argc, char** argv) {
     platform::HeadlessGl cgl;
     std::string cdetail;
     if (Error e = cgl.create(&cdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, cdetail);
-    std::printf("GL_VENDOR:   %s\nGL_RENDERER: %s\nGL_VERSION:  %s\nEGL platform: %s\n",
-                cgl.info().vendor.c_str(), cgl.info().renderer.c_str(), cgl.info().version.c_str(),
-                cgl.info().egl_platform.c_str());
+    run::print_gl_info(cgl.info());
     run::CompareOptions co;
     co.pack_path = pack_path;
     co.path_name = path_name;
@@ -263,18 +257,13 @@ int main(int argc, char** argv) {
   platform::HeadlessGl gl;
   std::string detail;
   if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
-  std::printf("GL_VENDOR:   %s\nGL_RENDERER: %s\nGL_VERSION:  %s\nEGL platform: %s\n",
-              gl.info().vendor.c_str(), gl.info().renderer.c_str(), gl.info().version.c_str(),
-              gl.info().egl_platform.c_str());
+  run::print_gl_info(gl.info());
 
   if (view.empty()) view = pack.has_radiosity() ? "mesh" : "contact";
   if (!path_name.empty() && view != "mesh")
     return cli::usage_error(kTool, "--path needs a pack with a radiosity mesh");
-  std::string scene_name = pack_path.substr(pack_path.find_last_of('/') + 1);  // the pack's file stem
-  if (scene_name.size() > 5 && scene_name.compare(scene_name.size() - 5, 5, ".pack") == 0)
-    scene_name.resize(scene_name.size() - 5);
   nlohmann::json summary = {
-      {"scene", scene_name},
+      {"scene", run::pack_stem(pack_path)},
       {"pack", pack_path},
       {"renderer", gl.info().renderer},
       {"gl_vendor", gl.info().vendor},
@@ -482,8 +471,8 @@ int main(int argc, char** argv) {
       summary["path"] = pack.path_name(uint32_t(path));
       summary["fps_of_path_time"] = fps;
       summary["frames"] = nframes;
-      summary["frame_ms_median"] = percentile(times, 0.5);
-      summary["frame_ms_p95"] = percentile(times, 0.95);
+      summary["frame_ms_median"] = run::percentile(times, 0.5);
+      summary["frame_ms_p95"] = run::percentile(times, 0.95);
       summary["culling"] = culling;
       summary["policy"] = managed || gold || !drop_levels ? policy_name(policy) : "uniform-drop";
       summary["mode"] = mode_name(mode);
@@ -494,12 +483,12 @@ int main(int argc, char** argv) {
       summary["upload_bytes_total"] = upload_total;
       summary["read_bytes_total"] = read_total;
       summary["decisions"] = decisions;
-      summary["allocator_ms_median"] = percentile(alloc_ms, 0.5);
+      summary["allocator_ms_median"] = run::percentile(alloc_ms, 0.5);
       summary["allocator_ms_max"] =
           alloc_ms.empty() ? 0.0 : *std::max_element(alloc_ms.begin(), alloc_ms.end());
-      summary["treat_ms_median"] = percentile(treat_ms, 0.5);
-      summary["manager_ms_median"] = percentile(manager_ms, 0.5);
-      summary["manager_ms_p95"] = percentile(manager_ms, 0.95);
+      summary["treat_ms_median"] = run::percentile(treat_ms, 0.5);
+      summary["manager_ms_median"] = run::percentile(manager_ms, 0.5);
+      summary["manager_ms_p95"] = run::percentile(manager_ms, 0.95);
       summary["gap_bound_max"] = gap_max;
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
       summary["predict_back"] = predict_back;
@@ -507,7 +496,7 @@ int main(int argc, char** argv) {
       summary["level_textures_bytes"] = residency.level_textures().bytes();
       if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
-                  pack.path_name(uint32_t(path)), nframes, percentile(times, 0.5), percentile(times, 0.95));
+                  pack.path_name(uint32_t(path)), nframes, run::percentile(times, 0.5), run::percentile(times, 0.95));
     }
   }
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();
