@@ -7,7 +7,6 @@
 
 namespace triage::metrics {
 
-
 void to_lab(const uint8_t* rgba, uint32_t w, uint32_t h, LabFrame& out, const ParallelFor& pf) {
   out.width = w;
   out.height = h;

@@ -49,14 +49,8 @@ struct ResidencyWorld {
   }
   // One frame as the engine runs it: manager, draw, ID pass (from the same camera), finish.
   run::ResidencyFrame frame(run::ResidencyController& rc, const glm::mat4& vp) {
-    engine.begin_frame();
     run::ResidencyFrame rf;
-    EXPECT_EQ(rc.update(&rf), Error::Ok);
-    target.bind();
-    scene.draw(vp, true, false);
-    rc.render_id_map(vp, &rf);
-    engine.end_frame();
-    glFinish();
+    EXPECT_EQ(rc.run_frame(target, vp, vp, run::ResidencyController::Draw{}, &rf), Error::Ok);
     return rf;
   }
   uint64_t full_texture_bytes() const {

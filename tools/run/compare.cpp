@@ -12,8 +12,8 @@
 
 #include "../cli.h"
 #include "report.h"
-#include "run_util.h"
 #include "residency.h"
+#include "run_util.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
 #include "triage/image_metrics.h"
@@ -30,7 +30,9 @@ namespace {
 
 constexpr const char* kTool = "triage-run";
 
-int fail(const std::string& what, Error e, const std::string& detail = "") { return cli::fail(kTool, what, e, detail); }
+int fail(const std::string& what, Error e, const std::string& detail = "") {
+  return cli::fail(kTool, what, e, detail);
+}
 
 std::string machine_description() {
   std::ifstream f("/proc/cpuinfo");
@@ -198,15 +200,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       Variant& v = *vptr;
       // The frame as the engine runs it: manager, streaming, draw, ID pass, all timed.
       const uint64_t t0 = platform::monotonic_ns();
-      v.engine.begin_frame();
       ResidencyFrame rf;
-      if (Error e = v.rc.update(&rf); e != Error::Ok) return fail(v.name + ": texture manager", e);
-      v.target.bind();
-      v.scene.draw(vp, true, false);
-      v.rc.render_id_map(pvp, &rf);
-      v.target.bind();
-      v.engine.end_frame();
-      glFinish();
+      if (Error e = v.rc.run_frame(v.target, vp, pvp, ResidencyController::Draw{}, &rf); e != Error::Ok)
+        return fail(v.name + ": texture manager", e);
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
       VariantReport& r = v.report;
       r.frame_ms.push_back(ms);

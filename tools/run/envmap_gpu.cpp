@@ -109,8 +109,7 @@ void upload_cube(GLuint cube, const envmap::CubeMap& m) {
     } else {
       u8.clear();
       for (const glm::vec3& c : m.faces[f]) {
-        for (float v : {c.r, c.g, c.b})
-          u8.push_back(linear_to_srgb8(v));
+        for (float v : {c.r, c.g, c.b}) u8.push_back(linear_to_srgb8(v));
         u8.push_back(255);
       }
       GL_CHECK(glTexSubImage2D(face, 0, 0, 0, GLsizei(m.size), GLsizei(m.size), GL_RGBA, GL_UNSIGNED_BYTE,
@@ -143,8 +142,7 @@ Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out) {
     } else {
       GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_UNSIGNED_BYTE, u8.data()));
       for (size_t i = 0; i < size_t(size) * size; ++i)
-        out.faces[f][i] =
-            glm::vec3(lut[u8[i * 4]], lut[u8[i * 4 + 1]], lut[u8[i * 4 + 2]]);
+        out.faces[f][i] = glm::vec3(lut[u8[i * 4]], lut[u8[i * 4 + 1]], lut[u8[i * 4 + 2]]);
     }
   }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));

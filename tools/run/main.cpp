@@ -338,21 +338,14 @@ int main(int argc, char** argv) {
     };
     if (path_name.empty() || (path_time >= 0 && !managed)) {
       // One frame: the path's pose at --time (or its start), else the framing view.
-      const uint64_t t0 = platform::monotonic_ns();
-      run::ResidencyController lt;  // the debug views need the level textures
-      run::ResidencyOptions lo;
-      lo.frame_width = uint32_t(width);
-      lo.frame_height = uint32_t(height);
-      lo.policy = TexturePolicy::Gold;
-      lo.pool_bytes = nominal_pool;
-      if (debug_view != run::DebugView::None) {
-        if (Error e = lt.init(engine, pack, scene, lo, &detail); e != Error::Ok)
-          return cli::fail(kTool, pack_path, e, detail);
-        target.bind();
+      run::LevelTextures levels;  // the mip debug view samples the level textures
+      if (debug_view == run::DebugView::Mip) {
+        if (Error e = levels.init(pack, scene.textures_used().data()); e != Error::Ok)
+          return cli::fail(kTool, pack_path, e, "level textures");
       }
+      const uint64_t t0 = platform::monotonic_ns();
       const run::SceneStats st =
-          scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view,
-                     debug_view != run::DebugView::None ? &lt.level_textures() : nullptr);
+          scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view, &levels);
       glFinish();
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
       if (Error e = target.read_rgba(rgba); e != Error::Ok) return cli::fail(kTool, "read-back", e);
@@ -414,18 +407,15 @@ int main(int argc, char** argv) {
       for (uint32_t f = 0; f < nframes; ++f) {
         const float t = float(f) / fps;
         const uint64_t t0 = platform::monotonic_ns();
-        engine.begin_frame();
         run::ResidencyFrame rf;
-        if (Error e = residency.update(&rf); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
-        target.bind();
+        run::SceneStats st;
         const CameraPose pose = pose_at(t);
-        const run::SceneStats st = scene.draw(run::path_view_projection(pose, scene.bounds(), aspect),
-                                              culling, edges, debug_view, &residency.level_textures());
-        residency.render_id_map(run::prediction_view_projection(pose, predict_back, scene.bounds(), aspect),
-                                &rf);
-        target.bind();
-        engine.end_frame();
-        glFinish();
+        if (Error e = residency.run_frame(
+                target, run::path_view_projection(pose, scene.bounds(), aspect),
+                run::prediction_view_projection(pose, predict_back, scene.bounds(), aspect),
+                run::ResidencyController::Draw{culling, edges, debug_view}, &rf, &st);
+            e != Error::Ok)
+          return cli::fail(kTool, "texture manager", e);
         const double ms = double(platform::monotonic_ns() - t0) / 1e6;
         times.push_back(ms);
         manager_ms.push_back(rf.manager_ms);
@@ -496,7 +486,8 @@ int main(int argc, char** argv) {
       summary["level_textures_bytes"] = residency.level_textures().bytes();
       if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
-                  pack.path_name(uint32_t(path)), nframes, run::percentile(times, 0.5), run::percentile(times, 0.95));
+                  pack.path_name(uint32_t(path)), nframes, run::percentile(times, 0.5),
+                  run::percentile(times, 0.95));
     }
   }
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();

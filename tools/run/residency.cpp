@@ -203,6 +203,22 @@ Error ResidencyController::prime(const glm::mat4& vp) {
   return Error::Ok;
 }
 
+Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::mat4& vp,
+                                     const glm::mat4& pvp, const Draw& draw, ResidencyFrame* out,
+                                     SceneStats* stats) {
+  engine_->begin_frame();
+  *out = ResidencyFrame{};
+  if (Error e = update(out); e != Error::Ok) return e;
+  target.bind();
+  const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug, &levels_);
+  if (stats) *stats = st;
+  render_id_map(pvp, out);
+  target.bind();
+  engine_->end_frame();
+  glFinish();
+  return Error::Ok;
+}
+
 void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
   if (options_.policy == TexturePolicy::Gold) return;
   if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;

@@ -15,6 +15,7 @@
 #include "id_map.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
+#include "triage/platform/gl.h"
 #include "triage/texture_manager.h"
 
 namespace triage::run {
@@ -62,6 +63,17 @@ class ResidencyController {
   // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID
   // map's frame buffer bound.
   void render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
+
+  // One whole frame as the engine runs it: begin_frame, update(), the scene drawn into
+  // `target` from `view_projection`, the ID pass from `prediction_view_projection`,
+  // end_frame, glFinish. The walkthrough, the comparison and the tests all run this.
+  struct Draw {
+    bool culling = true, edges = false;
+    DebugView debug = DebugView::None;
+  };
+  [[nodiscard]] Error run_frame(platform::RenderTarget& target, const glm::mat4& view_projection,
+                                const glm::mat4& prediction_view_projection, const Draw& draw,
+                                ResidencyFrame* out, SceneStats* stats = nullptr);
 
   const TextureManager& manager() const { return manager_; }
   const LevelTextures& level_textures() const { return levels_; }
