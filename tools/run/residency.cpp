@@ -87,16 +87,51 @@ Error ResidencyController::visible_lru(ResidencyFrame* out) {
   return Error::Ok;
 }
 
-void ResidencyController::apply_decision(ResidencyFrame* out) {
+uint32_t ResidencyController::order_uploads() {
+  TextureStreamer& st = scene_->streamer();
+  uint32_t n = 0;
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t)
+    if (st.used(t) && st.resident_first(t) > target_[t]) {
+      priority_[t] = manager_.upload_priority(t, st.resident_first(t));
+      order_[n++] = t;
+    }
+  std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
+    return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
+  });
+  return n;
+}
+
+Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint32_t nt = manager_.texture_count();
-  for (uint32_t t = 0; t < nt; ++t)
-    if (st.used(t) && target_[t] > st.resident_first(t)) st.evict_to(t, target_[t], &out->stream);
+  const uint64_t t0 = platform::monotonic_ns();
+  for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
+  AllocationResult r;
+  const Error e = manager_.decide(current_.data(), target_.data(), &r);
+  if (e != Error::Ok && e != Error::BudgetExceeded) return e;
+  out->allocator_ms = ms_since(t0);
+  gap_bound_ = r.gap_bound;
+  out->decided = true;
+  const uint64_t s0 = platform::monotonic_ns();
+  if (options_.policy == TexturePolicy::VisibleLru) {
+    if (Error le = visible_lru(out); le != Error::Ok) return le;
+  } else {
+    for (uint32_t t = 0; t < nt; ++t)  // coarser targets free their levels now
+      if (st.used(t) && target_[t] > st.resident_first(t)) st.evict_to(t, target_[t], &out->stream);
+    if (at_once) {  // the whole change of state, most valuable first
+      const uint32_t n = order_uploads();
+      for (uint32_t k = 0; k < n; ++k) {
+        const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
+        if (le != Error::Ok && le != Error::TexturePoolFull) return le;
+      }
+    }
+  }
+  out->stream_ms += ms_since(s0);
+  return Error::Ok;
 }
 
 Error ResidencyController::update(ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
-  const uint32_t nt = manager_.texture_count();
   const uint64_t start = platform::monotonic_ns();
   if (options_.policy != TexturePolicy::Gold) {
     const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
@@ -118,51 +153,13 @@ Error ResidencyController::update(ResidencyFrame* out) {
       stage_ = Stage::Estimated;
     }
     if (stage_ == Stage::Estimated && ms_since(start) < slice_ms) {
-      const uint64_t t0 = platform::monotonic_ns();
-      for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
-      AllocationResult r;
-      const Error e = manager_.decide(current_.data(), target_.data(), &r);
-      if (e != Error::Ok && e != Error::BudgetExceeded) return e;
-      out->allocator_ms = ms_since(t0);
-      gap_bound_ = r.gap_bound;
-      out->decided = true;
+      if (Error e = decide_and_apply(options_.mode == ResidencyMode::Steady, out); e != Error::Ok) return e;
       stage_ = Stage::Idle;
-      const uint64_t s0 = platform::monotonic_ns();
-      if (options_.policy == TexturePolicy::VisibleLru) {
-        if (Error le = visible_lru(out); le != Error::Ok) return le;
-      } else {
-        apply_decision(out);
-        if (options_.mode == ResidencyMode::Steady) {
-          // The whole change of state at once, most valuable first.
-          uint32_t n = 0;
-          for (uint32_t t = 0; t < nt; ++t)
-            if (st.used(t) && st.resident_first(t) > target_[t]) {
-              priority_[t] = manager_.upload_priority(t, st.resident_first(t));
-              order_[n++] = t;
-            }
-          std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
-            return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
-          });
-          for (uint32_t k = 0; k < n; ++k) {
-            const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
-            if (le != Error::Ok && le != Error::TexturePoolFull) return le;
-          }
-        }
-      }
-      out->stream_ms += ms_since(s0);
     }
     if (options_.policy != TexturePolicy::VisibleLru && options_.mode == ResidencyMode::FrameRate) {
       const uint64_t s0 = platform::monotonic_ns();
-      uint32_t n = 0;
-      for (uint32_t t = 0; t < nt; ++t)
-        if (st.used(t) && st.resident_first(t) > target_[t]) {
-          priority_[t] = manager_.upload_priority(t, st.resident_first(t));
-          order_[n++] = t;
-        }
+      const uint32_t n = order_uploads();
       if (n || st.in_flight()) {
-        std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
-          return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
-        });
         if (Error e = st.stream(target_.data(), order_.data(), n, &out->stream); e != Error::Ok) return e;
       }
       out->stream_ms += ms_since(s0);
@@ -185,22 +182,8 @@ Error ResidencyController::prime(const glm::mat4& vp) {
   if (te != Error::Ok) return te;
   have_stats_ = true;
   manager_.estimate_quality();
-  TextureStreamer& st = scene_->streamer();
-  const uint32_t nt = manager_.texture_count();
-  for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
-  AllocationResult r;
-  const Error e = manager_.decide(current_.data(), target_.data(), &r);
-  if (e != Error::Ok && e != Error::BudgetExceeded) return e;
-  gap_bound_ = r.gap_bound;
   ResidencyFrame ignored;
-  if (options_.policy == TexturePolicy::VisibleLru) return visible_lru(&ignored);
-  apply_decision(&ignored);
-  for (uint32_t t = 0; t < nt; ++t)
-    if (st.used(t) && st.resident_first(t) > target_[t]) {
-      const Error le = st.load_now(t, target_[t], &ignored.stream);
-      if (le != Error::Ok && le != Error::TexturePoolFull) return le;
-    }
-  return Error::Ok;
+  return decide_and_apply(true, &ignored);
 }
 
 Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::mat4& vp,

@@ -83,7 +83,11 @@ class ResidencyController {
 
  private:
   enum class Stage : uint8_t { Idle, Treated, Estimated };
-  void apply_decision(ResidencyFrame* out);
+  // The policy's decision from the treated ID map; coarser targets evicted at once, finer
+  // ones loaded at once when `at_once` (steady mode, priming), else left to streaming.
+  Error decide_and_apply(bool at_once, ResidencyFrame* out);
+  // Textures below their target into order_, most valuable first; returns how many.
+  uint32_t order_uploads();
   Error visible_lru(ResidencyFrame* out);
 
   EngineCore* engine_ = nullptr;
