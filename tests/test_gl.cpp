@@ -146,3 +146,13 @@ TEST_F(Gl, PackLevelsStreamIntoStorageTexelForTexel) {
   glDeleteVertexArrays(1, &vao);
   EXPECT_TRUE(platform::gl_check_error("stream test", __FILE__, __LINE__));
 }
+
+TEST_F(Gl, ExtensionQueryFindsListedExtensionsOnly) {
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  ASSERT_GT(n, 0);
+  const char* first = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, 0));
+  EXPECT_TRUE(platform::gl_has_extension(first));
+  EXPECT_FALSE(platform::gl_has_extension("GL_TRIAGE_no_such_extension"));
+  EXPECT_FALSE(platform::gl_has_extension(""));
+}

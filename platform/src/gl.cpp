@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 
 namespace triage::platform {
 
@@ -50,6 +51,16 @@ bool gl_check_error(const char* what, const char* file, int line) {
 }
 
 uint64_t gl_error_count() { return g_gl_errors; }
+
+bool gl_has_extension(const char* name) {
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  for (GLint i = 0; i < n; ++i) {
+    const char* e = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, GLuint(i)));
+    if (e && std::strcmp(e, name) == 0) return true;
+  }
+  return false;
+}
 
 GLuint build_program(const char* vertex_src, const char* fragment_src, std::string* log) {
   GLuint vs = compile(GL_VERTEX_SHADER, vertex_src, log);

@@ -61,23 +61,13 @@ void main() {
 }
 )";
 
-bool has_gl_extension(const char* name) {
-  GLint n = 0;
-  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
-  for (GLint i = 0; i < n; ++i) {
-    const char* e = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, GLuint(i)));
-    if (e && std::strcmp(e, name) == 0) return true;
-  }
-  return false;
-}
-
 }  // namespace
 
 GLenum cube_format() {
-  static const GLenum format =
-      has_gl_extension("GL_EXT_color_buffer_half_float") || has_gl_extension("GL_EXT_color_buffer_float")
-          ? GL_RGBA16F
-          : GL_SRGB8_ALPHA8;
+  static const GLenum format = platform::gl_has_extension("GL_EXT_color_buffer_half_float") ||
+                                       platform::gl_has_extension("GL_EXT_color_buffer_float")
+                                   ? GL_RGBA16F
+                                   : GL_SRGB8_ALPHA8;
   return format;
 }
 

@@ -15,6 +15,8 @@ namespace triage::platform {
 
 // Compiles and links; 0 with the driver's log in `log` on failure.
 GLuint build_program(const char* vertex_src, const char* fragment_src, std::string* log);
+// Whether the current context lists the GL extension `name` (glGetStringi).
+bool gl_has_extension(const char* name);
 
 // RGBA8 colour (sRGB-encoded when `srgb`) + 24-bit depth.
 class RenderTarget {
