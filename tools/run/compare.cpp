@@ -60,7 +60,7 @@ struct Variant {
   std::vector<uint8_t> rgba;
   metrics::LabFrame lab;
   VariantReport report;
-  std::vector<double> alloc_ms, treat_ms, manager_ms;
+  WalkStats stats;
   struct Kept {
     uint32_t frame = 0;
     double de = -1;
@@ -204,19 +204,12 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       if (Error e = v.rc.run_frame(v.target, vp, pvp, ResidencyController::Draw{}, &rf); e != Error::Ok)
         return fail(v.name + ": texture manager", e);
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
+      v.stats.add(rf, ms);
       VariantReport& r = v.report;
-      r.frame_ms.push_back(ms);
       r.uploaded.push_back(double(rf.stream.uploaded_bytes));
       r.transfer_ms.push_back(double(rf.stream.uploaded_bytes) / o.bus_bytes_per_s * 1e3);
       r.resident.push_back(double(rf.resident_bytes));
       r.q.push_back(rf.quality);
-      r.upload_total += rf.stream.uploaded_bytes;
-      r.resident_peak = std::max(r.resident_peak, rf.resident_bytes);
-      r.violations += rf.resident_bytes > v.pool ? 1 : 0;
-      r.gap_bound_max = std::max(r.gap_bound_max, rf.gap_bound);
-      v.manager_ms.push_back(rf.manager_ms);
-      if (rf.decided) v.alloc_ms.push_back(rf.allocator_ms);
-      if (rf.treat_ms > 0) v.treat_ms.push_back(rf.treat_ms);
       if (Error e = v.target.read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
     }
     // Coverage and residency of the perceptual run, for Figures 13-B and 15.
@@ -333,6 +326,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.label = v.label;
     r.colour = v.colour;
     r.pool = v.pool;
+    r.frame_ms = v.stats.frame_ms;
+    r.upload_total = v.stats.upload_total;
+    r.resident_peak = v.stats.resident_peak;
+    r.violations = v.stats.violations;
+    r.gap_bound_max = v.stats.gap_max;
     r.frame_ms_median = percentile(r.frame_ms, 0.5);
     r.frame_ms_p95 = percentile(r.frame_ms, 0.95);
     r.transfer_ms_median = percentile(r.transfer_ms, 0.5);
@@ -341,9 +339,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.de_p95 = mean(r.frame_de_p95);
     r.jnd_pct = mean(r.frame_jnd_pct);
     r.ssim_mean = r.frame_ssim.empty() ? 1.0 : mean(r.frame_ssim);
-    r.allocator_ms_median = percentile(v.alloc_ms, 0.5);
-    r.treat_ms_median = percentile(v.treat_ms, 0.5);
-    r.manager_ms_median = percentile(v.manager_ms, 0.5);
+    r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
+    r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
+    r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
     policies.push_back({
         {"policy", v.name},
         {"mode", mode_name(v.mode)},

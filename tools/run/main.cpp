@@ -394,11 +394,7 @@ int main(int argc, char** argv) {
         csv += ",level:" + name;
       }
       csv += "\n";
-      std::vector<double> times, alloc_ms, manager_ms, treat_ms;
-      times.reserve(nframes);
-      uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
-      uint32_t violations = 0, decisions = 0;
-      double gap_max = 0;
+      run::WalkStats ws;
       auto pose_at = [&](float t) { return evaluate_path(keys, nkeys, keys[0].t + t); };
       if (Error e = residency.prime(
               run::prediction_view_projection(pose_at(0), predict_back, scene.bounds(), aspect));
@@ -417,18 +413,7 @@ int main(int argc, char** argv) {
             e != Error::Ok)
           return cli::fail(kTool, "texture manager", e);
         const double ms = double(platform::monotonic_ns() - t0) / 1e6;
-        times.push_back(ms);
-        manager_ms.push_back(rf.manager_ms);
-        if (rf.decided) {
-          alloc_ms.push_back(rf.allocator_ms);
-          ++decisions;
-        }
-        if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
-        upload_total += rf.stream.uploaded_bytes;
-        read_total += rf.stream.read_bytes;
-        resident_peak = std::max(resident_peak, rf.resident_bytes);
-        violations += rf.over_pool ? 1 : 0;
-        gap_max = std::max(gap_max, rf.gap_bound);
+        ws.add(rf, ms);
         char line[512];
         std::snprintf(line, sizeof line,
                       "%u,%.4f,%.3f,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%llu,%llu,%llu,%.6g,%.6g", f,
@@ -461,33 +446,33 @@ int main(int argc, char** argv) {
       summary["path"] = pack.path_name(uint32_t(path));
       summary["fps_of_path_time"] = fps;
       summary["frames"] = nframes;
-      summary["frame_ms_median"] = run::percentile(times, 0.5);
-      summary["frame_ms_p95"] = run::percentile(times, 0.95);
+      summary["frame_ms_median"] = run::percentile(ws.frame_ms, 0.5);
+      summary["frame_ms_p95"] = run::percentile(ws.frame_ms, 0.95);
       summary["culling"] = culling;
       summary["policy"] = managed || gold || !drop_levels ? policy_name(policy) : "uniform-drop";
       summary["mode"] = mode_name(mode);
       summary["texture_pool_bytes"] = nominal_pool;
       summary["upload_bytes_per_frame"] = engine.upload().limit();
-      summary["resident_peak_bytes"] = resident_peak;
-      summary["budget_violations"] = violations;
-      summary["upload_bytes_total"] = upload_total;
-      summary["read_bytes_total"] = read_total;
-      summary["decisions"] = decisions;
-      summary["allocator_ms_median"] = run::percentile(alloc_ms, 0.5);
+      summary["resident_peak_bytes"] = ws.resident_peak;
+      summary["budget_violations"] = ws.violations;
+      summary["upload_bytes_total"] = ws.upload_total;
+      summary["read_bytes_total"] = ws.read_total;
+      summary["decisions"] = ws.decisions;
+      summary["allocator_ms_median"] = run::percentile(ws.allocator_ms, 0.5);
       summary["allocator_ms_max"] =
-          alloc_ms.empty() ? 0.0 : *std::max_element(alloc_ms.begin(), alloc_ms.end());
-      summary["treat_ms_median"] = run::percentile(treat_ms, 0.5);
-      summary["manager_ms_median"] = run::percentile(manager_ms, 0.5);
-      summary["manager_ms_p95"] = run::percentile(manager_ms, 0.95);
-      summary["gap_bound_max"] = gap_max;
+          ws.allocator_ms.empty() ? 0.0 : *std::max_element(ws.allocator_ms.begin(), ws.allocator_ms.end());
+      summary["treat_ms_median"] = run::percentile(ws.treat_ms, 0.5);
+      summary["manager_ms_median"] = run::percentile(ws.manager_ms, 0.5);
+      summary["manager_ms_p95"] = run::percentile(ws.manager_ms, 0.95);
+      summary["gap_bound_max"] = ws.gap_max;
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
       summary["predict_back"] = predict_back;
       summary["id_map_every"] = id_every;
       summary["level_textures_bytes"] = residency.level_textures().bytes();
       if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
-                  pack.path_name(uint32_t(path)), nframes, run::percentile(times, 0.5),
-                  run::percentile(times, 0.95));
+                  pack.path_name(uint32_t(path)), nframes, run::percentile(ws.frame_ms, 0.5),
+                  run::percentile(ws.frame_ms, 0.95));
     }
   }
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();

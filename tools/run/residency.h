@@ -6,6 +6,7 @@
 // nothing to decide), visible-lru, screen-size and perceptual.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -46,6 +47,29 @@ struct ResidencyFrame {
   double quality = 0;      // Q of the resident state under the latest treated ID map
   double gap_bound = 0;    // of the latest decision
   bool over_pool = false;  // resident bytes above the pool (a budget violation)
+};
+
+// A walk's frames summed up, the same way wherever a walk runs (triage-run's walkthrough and
+// each variant of the comparison).
+struct WalkStats {
+  std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
+  uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
+  uint32_t violations = 0, decisions = 0;
+  double gap_max = 0;
+  void add(const ResidencyFrame& rf, double ms) {
+    frame_ms.push_back(ms);
+    manager_ms.push_back(rf.manager_ms);
+    if (rf.decided) {
+      allocator_ms.push_back(rf.allocator_ms);
+      ++decisions;
+    }
+    if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
+    upload_total += rf.stream.uploaded_bytes;
+    read_total += rf.stream.read_bytes;
+    resident_peak = std::max(resident_peak, rf.resident_bytes);
+    violations += rf.over_pool ? 1 : 0;
+    gap_max = std::max(gap_max, rf.gap_bound);
+  }
 };
 
 class ResidencyController {
