@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "stream.h"
+#include "streamer.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/gl.h"
 
@@ -33,35 +33,27 @@ double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e
 Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int height,
                            ContactSheetResult& out, std::string* detail) {
   const uint32_t n = pack.texture_count();
-  LinearArena& scratch = engine.persistent_arena();
-  std::vector<GLuint> textures(n, 0);
-  // Every exit gives the textures and their pool bytes back.
-  uint64_t taken = 0;
-  auto release = [&] {
-    for (GLuint t : textures)
-      if (t) glDeleteTextures(1, &t);
-    engine.texture_pool().give(taken);
-    taken = 0;
-  };
+  // Every level of every texture, streamed and charged to the pool by the same streamer the
+  // scenes use; its arena room and its pool bytes go back on every exit.
+  ArenaScope scope(engine.persistent_arena());
+  TextureStreamer textures;
+  auto release = [&] { textures.release(); };
+  const std::vector<uint8_t> used(n, 1);
+  const std::vector<uint32_t> first(n, 0);
   const uint64_t t_stream = platform::monotonic_ns();
-  for (uint32_t i = 0; i < n; ++i) {
-    const pack::TextureRecord& t = pack.texture(i);
-    const uint64_t bytes = pack.subpyramid_bytes(i, 0);
-    if (Error e = engine.texture_pool().take(bytes); e != Error::Ok) {
-      if (detail)
-        *detail = std::string(t.name) + " needs " + std::to_string(bytes) + " B, " +
-                  std::to_string(engine.texture_pool().remaining()) + " B of the pool left";
-      release();
-      return e;
+  StreamStats streamed;
+  if (Error e = textures.init(engine, pack, used.data(), first.data(), &streamed); e != Error::Ok) {
+    if (detail && e == Error::TexturePoolFull) {
+      uint64_t need = 0;
+      for (uint32_t i = 0; i < n; ++i) need += pack.subpyramid_bytes(i, 0);
+      *detail = "the textures need " + std::to_string(need) + " B, the pool holds " +
+                std::to_string(engine.texture_pool().limit()) + " B";
     }
-    taken += bytes;
-    out.resident_bytes += bytes;
-    if (Error e = stream_texture(pack, i, 0, scratch, &textures[i], &out.streamed_bytes); e != Error::Ok) {
-      if (detail) *detail = std::string(t.name);
-      release();
-      return e;
-    }
+    release();
+    return e;
   }
+  out.resident_bytes = textures.resident_bytes();
+  out.streamed_bytes = streamed.read_bytes;
   glFinish();
   out.stream_ms = ms_since(t_stream);
 
@@ -124,7 +116,7 @@ Error render_contact_sheet(EngineCore& engine, PackReader& pack, int width, int 
   GL_CHECK(glUniform1i(glGetUniformLocation(prog, "u_tex"), 0));
   GL_CHECK(glActiveTexture(GL_TEXTURE0));
   for (uint32_t i = 0; i < n; ++i) {
-    GL_CHECK(glBindTexture(GL_TEXTURE_2D, textures[i]));
+    GL_CHECK(glBindTexture(GL_TEXTURE_2D, textures.texture(i)));
     GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(i * 24), 24));
   }
   Error e = target.read_rgba(out.rgba);

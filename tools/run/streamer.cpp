@@ -18,7 +18,7 @@ void TextureStreamer::release() {
 }
 
 Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t* used,
-                            const uint32_t* first_level) {
+                            const uint32_t* first_level, StreamStats* stats) {
   release();
   const uint32_t n = pack.texture_count();
   LinearArena& arena = engine.persistent_arena();
@@ -50,7 +50,8 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
     GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, GLint(levels - 1)));
     first_[t] = levels;  // nothing yet
     StreamStats ignored;
-    if (Error e = load_now(t, std::min(first_level[t], levels - 1), &ignored); e != Error::Ok) return e;
+    if (Error e = load_now(t, std::min(first_level[t], levels - 1), stats ? stats : &ignored); e != Error::Ok)
+      return e;
   }
   if (!platform::gl_check_error("TextureStreamer::init", __FILE__, __LINE__)) return Error::GlError;
   return Error::Ok;

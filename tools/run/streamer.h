@@ -33,8 +33,9 @@ class TextureStreamer {
 
   // used[t]: the scene shows texture t. Each used texture starts with levels
   // first_level(t)..L resident (clamped to its chain), loaded now, charged to the pool.
+  // `stats` (optional) receives what the initial loads read and uploaded.
   [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, const uint8_t* used,
-                           const uint32_t* first_level);
+                           const uint32_t* first_level, StreamStats* stats = nullptr);
   void release();
 
   GLuint texture(uint32_t t) const { return gl_[t]; }
