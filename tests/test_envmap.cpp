@@ -113,6 +113,21 @@ TEST(EnvMap, WiderLobesNeedFewerTexels) {
 }
 
 // The paper's Figure 10, diffuse side: Q_D = −α Σ (A_m/A) · L_d/TVI(L_d + L_s) · S(m, j).
+TEST(EnvMap, SpatialTermAgainstTheCoarsestLevelNeedsNoMipChain) {
+  // The renderer's allocation-free form equals the mip-chain form up to the box mip's lack of
+  // solid-angle weights; 0 for a uniform map, larger for more contrast.
+  for (float contrast : {0.2f, 0.8f}) {
+    const CubeMap filtered = envmap::prefilter_phong(checker(16, contrast), 20.0f, 16);
+    const float a = envmap::spatial_to_coarsest(filtered),
+                b = envmap::spatial_difference(filtered, coarsest(filtered));
+    EXPECT_GT(a, 0.0f);
+    EXPECT_NEAR(a, b, 0.05f * b) << "contrast " << contrast;
+  }
+  EXPECT_NEAR(envmap::spatial_to_coarsest(CubeMap(8, glm::vec3(0.4f))), 0.0f, 1e-6f);
+  EXPECT_GT(envmap::spatial_to_coarsest(envmap::prefilter_phong(checker(16, 0.8f), 20.0f, 16)),
+            2.0f * envmap::spatial_to_coarsest(envmap::prefilter_phong(checker(16, 0.2f), 20.0f, 16)));
+}
+
 TEST(EnvMap, DiffuseQualityFollowsTheFigure10Trends) {
   const perception::DisplayModel display;
   auto factor = [&](float rs, float light) {

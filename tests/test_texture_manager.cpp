@@ -93,6 +93,9 @@ TEST(TextureManager, TreatmentCountsCoveragePerLevelAndFinestVisibleLevel) {
   EXPECT_EQ(m.object_pixels(0), 30u);
   EXPECT_EQ(m.object_pixels(1), 10u);
   EXPECT_EQ(m.object_pixels(3), 10u);
+  EXPECT_NEAR(m.object_light(0), 0.5f, 1e-6f);  // over all of the object's pixels,
+  EXPECT_NEAR(m.object_light(1), 0.5f, 1e-6f);  // untextured ones included
+  EXPECT_NEAR(m.object_light(2), 0.5f, 1e-6f);
   // A pixel naming a pair or object the scene does not have is a caller error.
   IdMap bad(1);
   bad.set(0, 0, 9, 0.0f, 0.5f);
@@ -120,6 +123,17 @@ TEST(TextureManager, QualityFollowsCoverageLightAndContent) {
   EXPECT_GT(quality_of(0, 100, 2.0f, 0.005f, 4), quality_of(0, 100, 2.0f, 0.5f, 4));
   // A flat texture loses (almost) nothing; a busy one loses.
   EXPECT_GT(quality_of(1, 100, 0.0f, 0.5f, 4), 0.1f * quality_of(0, 100, 0.0f, 0.5f, 4));
+  // A specular lobe on the object hides the diffuse texture's approximation (TVI of both
+  // lobes, METHOD.md §3), the more the brighter the reflection.
+  const float plain = quality_of(0, 100, 2.0f, 0.5f, 4);
+  m.set_specular_light(kPairs[0].object, 0.5f);
+  const float glossy = quality_of(0, 100, 2.0f, 0.5f, 4);
+  m.set_specular_light(kPairs[0].object, 2.0f);
+  const float shiny = quality_of(0, 100, 2.0f, 0.5f, 4);
+  EXPECT_GT(glossy, plain);
+  EXPECT_GT(shiny, glossy);
+  m.set_specular_light(kPairs[0].object, 0.0f);
+  EXPECT_EQ(quality_of(0, 100, 2.0f, 0.5f, 4), plain);
   // A texture on two objects keeps the larger error, not the sum.
   IdMap id(1000);
   for (uint32_t i = 0; i < 100; ++i) id.set(i, 0, 0, 0.0f, 0.5f);

@@ -155,6 +155,29 @@ float spatial_difference(const CubeMap& fine, const CubeMap& coarse) {
   return float(sum / w / mean);
 }
 
+float spatial_to_coarsest(const CubeMap& fine) {
+  const float mean = mean_luminance(fine);
+  if (!(mean > 0) || fine.size == 0) return 0.0f;
+  double sum = 0, w = 0;
+  for (uint32_t f = 0; f < 6; ++f) {
+    double face_sum = 0, face_w = 0;
+    for (uint32_t y = 0; y < fine.size; ++y)
+      for (uint32_t x = 0; x < fine.size; ++x) {
+        const double dw = texel_solid_angle(x, y, fine.size);
+        face_sum += luminance(fine.at(f, x, y)) * dw;
+        face_w += dw;
+      }
+    const double face_mean = face_sum / face_w;
+    for (uint32_t y = 0; y < fine.size; ++y)
+      for (uint32_t x = 0; x < fine.size; ++x) {
+        const double dw = texel_solid_angle(x, y, fine.size);
+        sum += std::fabs(luminance(fine.at(f, x, y)) - face_mean) * dw;
+      }
+    w += face_w;
+  }
+  return float(sum / w / mean);
+}
+
 void lobe_luminances(const perception::DisplayModel& display, const Shading& s, float* l_d, float* l_s) {
   const float d = std::max(0.0f, s.rd * s.texture_mean * s.light), sp = std::max(0.0f, s.rs * s.env_mean);
   const float total = d + sp;

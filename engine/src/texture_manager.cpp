@@ -58,6 +58,10 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   pair_level_pixels_ = arena.allocate_array<uint32_t>(np * kMaxLevels);
   pair_level_light_ = arena.allocate_array<float>(np * kMaxLevels);
   object_pixels_ = arena.allocate_array<uint32_t>(std::max<size_t>(object_count, 1));
+  object_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
+  specular_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
+  if (!object_light_ || !specular_light_) return Error::ArenaFull;
+  for (uint32_t o = 0; o < std::max(object_count, 1u); ++o) specular_light_[o] = 0.0f;
   views_ = arena.allocate_array<TextureView>(nt);
   quality_ = arena.allocate_array<float>(ntl);
   cost_ = arena.allocate_array<uint64_t>(ntl);
@@ -105,6 +109,7 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
   std::memset(pair_level_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(pair_count_, 1) * kMaxLevels);
   std::memset(pair_level_light_, 0, sizeof(float) * std::max<size_t>(pair_count_, 1) * kMaxLevels);
   std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count_, 1));
+  std::memset(object_light_, 0, sizeof(float) * std::max<size_t>(object_count_, 1));
   frame_pixels_ = count;
   Error status = Error::Ok;
   // Neighbouring pixels mostly share object, pair and level: counts accumulate in runs, so
@@ -112,7 +117,7 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
   constexpr size_t kNoSlot = ~size_t(0);
   size_t run_slot = kNoSlot;
   uint32_t run_n = 0, run_obj = ~0u, run_obj_n = 0;
-  float run_light = 0.0f;
+  float run_light = 0.0f, run_obj_light = 0.0f;
   for (uint32_t i = 0; i < count; ++i, px += 4) {
     if (px[0] == 0) continue;  // background
     const uint32_t obj = px[0] - 1u;
@@ -121,20 +126,26 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
       continue;
     }
     if (obj != run_obj) {
-      if (run_obj_n) object_pixels_[run_obj] += run_obj_n;
+      if (run_obj_n) {
+        object_pixels_[run_obj] += run_obj_n;
+        object_light_[run_obj] += run_obj_light;
+      }
       run_obj = obj;
       run_obj_n = 0;
+      run_obj_light = 0.0f;
     }
+    float lambda, light;
+    std::memcpy(&light, &px[3], 4);
+    light = light >= 0.0f && light < 1e30f ? light : 0.0f;  // NaN and negative values count as 0
     ++run_obj_n;
+    run_obj_light += light;
     if (px[1] == 0) continue;  // untextured
     const uint32_t pair = px[1] - 1u;
     if (pair >= pair_count_) {
       status = Error::InvalidArgument;
       continue;
     }
-    float lambda, light;
     std::memcpy(&lambda, &px[2], 4);
-    std::memcpy(&light, &px[3], 4);
     // The finest level the trilinear filter reads is floor(λ); a hair of tolerance absorbs
     // the 8-bit filtering of the level texture. (NaN and negative values count as 0.)
     uint32_t m = lambda > 0 ? uint32_t(std::min(lambda, 64.0f) + 1.0f / 64.0f) : 0u;
@@ -150,9 +161,12 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
       run_light = 0.0f;
     }
     ++run_n;
-    run_light += light >= 0.0f && light < 1e30f ? light : 0.0f;
+    run_light += light;
   }
-  if (run_obj_n) object_pixels_[run_obj] += run_obj_n;
+  if (run_obj_n) {
+    object_pixels_[run_obj] += run_obj_n;
+    object_light_[run_obj] += run_obj_light;
+  }
   if (run_n) {
     pair_level_pixels_[run_slot] += run_n;
     pair_level_light_[run_slot] += run_light;
@@ -192,7 +206,11 @@ void TextureManager::estimate_quality() {
     for (uint32_t m = 0; m + 1 < n; ++m) {
       const uint32_t am = pair_level_pixels_[size_t(p) * kMaxLevels + m];
       if (!am) continue;
-      envmap::Shading sh;  // a diffuse surface, rd = 1, rs = 0 (glossy materials: issue 8)
+      // I already carries rd (the radiosity's reflectance), so rd = 1 here; the specular
+      // lobe comes in as its mean light rs·F̄_e (rs = 1, env_mean = that light).
+      envmap::Shading sh;
+      sh.rs = 1.0f;
+      sh.env_mean = specular_light_[pairs_[p].object];
       sh.light = pair_level_light_[size_t(p) * kMaxLevels + m] / float(am);
       sh.texture_mean = rel_luminance_[size_t(t) * kMaxLevels + m];
       const float contribution = envmap::diffuse_factor(options_.display, sh);

@@ -54,6 +54,10 @@ float mean_luminance(const CubeMap& m);
 // coarsest mip levels"]: (1/4π) Σ_texels |Y_fine − Y_coarse(dir)| Δω / F̄_e, the coarse map
 // looked up in each fine texel's direction; a contrast, 0 for a uniform environment.
 float spatial_difference(const CubeMap& fine, const CubeMap& coarse);
+// The same against the map's coarsest level, one texel a face (each face's solid-angle-
+// weighted mean), without building the mip chain: no allocation (the renderer calls it on
+// the read-back of each map it refreshes).
+float spatial_to_coarsest(const CubeMap& fine);
 
 // What a surface shows: L = rd·T·I + rs·F_e(R) (linear, as the shader computes it).
 struct Shading {

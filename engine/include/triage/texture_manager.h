@@ -78,6 +78,17 @@ class TextureManager {
   const TextureView& view(uint32_t t) const { return views_[t]; }
   uint32_t object_pixels(uint32_t o) const { return object_pixels_[o]; }
   bool object_visible(uint32_t o) const { return object_pixels_[o] != 0; }
+  // Mean illumination I (linear, exposure × radiosity) over object o's pixels (0 if none).
+  float object_light(uint32_t o) const {
+    return object_pixels_[o] ? object_light_[o] / float(object_pixels_[o]) : 0.0f;
+  }
+  // The specular lobe's mean linear light rs·F̄_e on object o (0: a diffuse surface; the
+  // environment maps set it, METHOD.md §3): the diffuse estimate's TVI then sees both lobes,
+  // f = L_d / TVI(L_d + L_s).
+  void set_specular_light(uint32_t o, float linear) {
+    if (o < object_count_) specular_light_[o] = linear >= 0.0f && linear < 1e30f ? linear : 0.0f;
+  }
+  float specular_light(uint32_t o) const { return specular_light_[o]; }
 
   // Quality q_i(j) <= 0 of every sub-pyramid j of every texture under the last treatment
   // (METHOD.md §2), the maximum error over the objects that show the texture.
@@ -113,6 +124,8 @@ class TextureManager {
   uint32_t* pair_level_pixels_ = nullptr;  // [pairs][kMaxLevels]
   float* pair_level_light_ = nullptr;      // [pairs][kMaxLevels], sum of I
   uint32_t* object_pixels_ = nullptr;      // [objects]
+  float* object_light_ = nullptr;          // [objects], sum of I
+  float* specular_light_ = nullptr;        // [objects], rs·F̄_e
   TextureView* views_ = nullptr;           // [textures]
   float* quality_ = nullptr;               // [textures][kMaxLevels]
   uint64_t* cost_ = nullptr;               // [textures][kMaxLevels], c_i(j)
