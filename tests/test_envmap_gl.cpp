@@ -1,6 +1,6 @@
 // The GPU Phong-lobe prefilter against the CPU reference (envmap::prefilter_phong): the same
-// filtered map within the cube format's precision, a uniform environment kept uniform, and
-// a wider lobe giving a lower peak.
+// filtered map within the importance sampling's error and the format's precision, a uniform
+// environment kept uniform, and a wider lobe giving a lower peak.
 #include <gtest/gtest.h>
 
 #include <GLES3/gl3.h>
@@ -48,8 +48,11 @@ Error EnvMapGl::error_ = Error::Ok;
 envmap::CubeMap gpu_filter(const envmap::CubeMap& in, float n, uint32_t out_size) {
   run::CubePrefilter pf;
   EXPECT_EQ(pf.init(), Error::Ok);
-  const GLuint src = run::create_cube(in.size), dst = run::create_cube(out_size);
+  // The source with its mip chain, as the renderer's capture has.
+  const GLuint src = run::create_cube(in.size, run::cube_level_count(in.size)),
+               dst = run::create_cube(out_size);
   run::upload_cube(src, in);
+  glGenerateMipmap(GL_TEXTURE_CUBE_MAP);
   EXPECT_EQ(pf.run(src, in.size, dst, out_size, n), Error::Ok);
   envmap::CubeMap out;
   EXPECT_EQ(run::read_cube(dst, out_size, out), Error::Ok);
@@ -60,21 +63,24 @@ envmap::CubeMap gpu_filter(const envmap::CubeMap& in, float n, uint32_t out_size
 }  // namespace
 
 TEST_F(EnvMapGl, GpuPrefilterMatchesTheCpuReference) {
-  envmap::CubeMap env(8);
+  // An environment resolved for the lobes (face_size_for_lobe(30) = 16): 4-texel squares.
+  envmap::CubeMap env(16);
   for (uint32_t f = 0; f < 6; ++f)
-    for (uint32_t y = 0; y < 8; ++y)
-      for (uint32_t x = 0; x < 8; ++x)
+    for (uint32_t y = 0; y < 16; ++y)
+      for (uint32_t x = 0; x < 16; ++x)
         env.at(f, x, y) =
-            glm::vec3(0.1f + 0.1f * float(f), ((x / 2 + y / 2) % 2) ? 0.9f : 0.2f, float(x) / 8.0f);
+            glm::vec3(0.1f + 0.1f * float(f), ((x / 4 + y / 4) % 2) ? 0.9f : 0.2f, float(x) / 16.0f);
   for (float n : {3.0f, 30.0f}) {
-    const envmap::CubeMap cpu = envmap::prefilter_phong(env, n, 4), gpu = gpu_filter(env, n, 4);
+    const envmap::CubeMap cpu = envmap::prefilter_phong(env, n, 8), gpu = gpu_filter(env, n, 8);
     float worst = 0;
     for (uint32_t f = 0; f < 6; ++f)
       for (size_t i = 0; i < cpu.faces[f].size(); ++i)
         for (int c = 0; c < 3; ++c)
           worst = std::max(worst, std::fabs(cpu.faces[f][i][c] - gpu.faces[f][i][c]) /
                                       std::max(0.05f, std::fabs(cpu.faces[f][i][c])));
-    EXPECT_LT(worst, tolerance()) << "n = " << n;
+    // 128 importance samples per texel against the brute-force sum over every texel: within
+    // 2.5 % (1.5 % measured) at the worst texel and channel, on top of the format's precision.
+    EXPECT_LT(worst, 0.025f + tolerance()) << "n = " << n;
   }
 }
 

@@ -20,7 +20,11 @@ const vec2 p[3] = vec2[3](vec2(-1.0, -1.0), vec2(3.0, -1.0), vec2(-1.0, 3.0));
 void main() { gl_Position = vec4(p[gl_VertexID], 0.0, 1.0); }
 )";
 
-// Same face table and texel solid angles as engine/src/envmap.cpp.
+// The normalised Phong lobe by filtered importance sampling: kRings × kSegments directions
+// drawn from the lobe's own distribution (cos θ = u^(1/(n+1)), stratified in u and in φ), each
+// read from the source's mip level whose texels match the solid angle the sample stands for,
+// so the cost does not grow with the source's size and a mirror lobe reads level 0 in the
+// reflection direction. Equal weights: a uniform environment stays exactly uniform.
 const char* kPrefilter = R"(#version 300 es
 precision highp float;
 precision highp int;
@@ -30,6 +34,9 @@ uniform float u_n;
 uniform int u_src_size;
 uniform int u_dst_size;
 out vec4 o;
+const int kRings = 8;
+const int kSegments = 16;
+const float kPi = 3.14159265358979;
 vec3 face_dir(int f, vec2 uv) {
   vec2 sc = 2.0 * uv - 1.0;
   if (f == 0) return vec3(1.0, -sc.y, -sc.x);
@@ -39,25 +46,29 @@ vec3 face_dir(int f, vec2 uv) {
   if (f == 4) return vec3(sc.x, -sc.y, 1.0);
   return vec3(-sc.x, -sc.y, -1.0);
 }
-float area(float a, float b) { return atan(a * b, sqrt(a * a + b * b + 1.0)); }
 void main() {
   vec3 r = normalize(face_dir(u_face, gl_FragCoord.xy / float(u_dst_size)));
-  float inv = 2.0 / float(u_src_size);
+  vec3 up = abs(r.y) < 0.999 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
+  vec3 t = normalize(cross(up, r));
+  vec3 b = cross(r, t);
+  float src = float(u_src_size);
+  float texel = 4.0 * kPi / (6.0 * src * src);  // mean solid angle of a level-0 texel
+  float max_lod = log2(src);
   vec3 acc = vec3(0.0);
-  float wsum = 0.0;
-  for (int f = 0; f < 6; ++f)
-    for (int y = 0; y < u_src_size; ++y)
-      for (int x = 0; x < u_src_size; ++x) {
-        vec3 d = normalize(face_dir(f, (vec2(float(x), float(y)) + 0.5) / float(u_src_size)));
-        float c = dot(r, d);
-        if (c <= 0.0) continue;
-        float a0 = float(x) * inv - 1.0, b0 = float(y) * inv - 1.0, a1 = a0 + inv, b1 = b0 + inv;
-        float dw = area(a1, b1) - area(a0, b1) - area(a1, b0) + area(a0, b0);
-        float w = pow(c, u_n) * dw;
-        acc += textureLod(u_src, d, 0.0).rgb * w;
-        wsum += w;
-      }
-  o = vec4(acc / max(wsum, 1e-30), 1.0);
+  for (int i = 0; i < kRings; ++i) {
+    float u = (float(i) + 0.5) / float(kRings);
+    float c = pow(u, 1.0 / (u_n + 1.0));
+    float s = sqrt(max(0.0, 1.0 - c * c));
+    float pdf = (u_n + 1.0) / (2.0 * kPi) * pow(c, u_n);
+    float omega = 1.0 / (float(kRings * kSegments) * pdf);
+    float lod = clamp(0.5 * log2(omega / texel) + 1.0, 0.0, max_lod);
+    for (int j = 0; j < kSegments; ++j) {
+      float phi = (float(j) + 0.5 * float(1 + (i & 1))) * (2.0 * kPi / float(kSegments));
+      vec3 d = c * r + s * (cos(phi) * t + sin(phi) * b);
+      acc += textureLod(u_src, d, lod).rgb;
+    }
+  }
+  o = vec4(acc / float(kRings * kSegments), 1.0);
 }
 )";
 
@@ -71,12 +82,23 @@ GLenum cube_format() {
   return format;
 }
 
-GLuint create_cube(uint32_t size) {
+uint32_t cube_level_count(uint32_t size) {
+  uint32_t n = 1;
+  while (size > 1) {
+    size /= 2;
+    ++n;
+  }
+  return n;
+}
+
+GLuint create_cube(uint32_t size, uint32_t levels) {
   GLuint t = 0;
+  levels = std::clamp(levels, 1u, cube_level_count(size));
   GL_CHECK(glGenTextures(1, &t));
   GL_CHECK(glBindTexture(GL_TEXTURE_CUBE_MAP, t));
-  GL_CHECK(glTexStorage2D(GL_TEXTURE_CUBE_MAP, 1, cube_format(), GLsizei(size), GLsizei(size)));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_LINEAR));
+  GL_CHECK(glTexStorage2D(GL_TEXTURE_CUBE_MAP, GLsizei(levels), cube_format(), GLsizei(size), GLsizei(size)));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER,
+                           levels > 1 ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR));
   GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
   for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
     GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, w, GL_CLAMP_TO_EDGE));
@@ -108,38 +130,62 @@ void upload_cube(GLuint cube, const envmap::CubeMap& m) {
   }
 }
 
-Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out) {
-  out = envmap::CubeMap(size);
-  GLuint fbo = 0;
-  GL_CHECK(glGenFramebuffers(1, &fbo));
-  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo));
+void CubeReader::release() {
+  if (fbo_) glDeleteFramebuffers(1, &fbo_);
+  fbo_ = 0;
+  capacity_ = 0;
+}
+
+Error CubeReader::init(uint32_t max_size) {
+  release();
+  if (max_size == 0) return Error::InvalidArgument;
+  capacity_ = max_size;
+  staging_.assign(size_t(max_size) * max_size * 4, 0.0f);
+  staging8_.assign(size_t(max_size) * max_size * 4, 0);
+  map_ = envmap::CubeMap(max_size);
+  GL_CHECK(glGenFramebuffers(1, &fbo_));
+  return platform::gl_check_error("CubeReader::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
+Error CubeReader::read(GLuint cube, uint32_t level, uint32_t size) {
+  if (!fbo_ || size == 0 || size > capacity_) return Error::InvalidArgument;
+  map_.size = size;
+  for (auto& face : map_.faces) face.resize(size_t(size) * size);  // within the capacity: no allocation
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   const bool half = cube_format() == GL_RGBA16F;
-  std::vector<float> f32(size_t(size) * size * 4);
-  std::vector<uint8_t> u8(size_t(size) * size * 4);
   const float* lut = srgb8_to_linear_table();
   Error status = Error::Ok;
   for (uint32_t f = 0; f < 6 && status == Error::Ok; ++f) {
     GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
-                                    cube, 0));
+                                    cube, GLint(level)));
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       status = Error::GlError;
       break;
     }
+    const size_t n = size_t(size) * size;
     if (half) {
-      GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_FLOAT, f32.data()));
-      for (size_t i = 0; i < size_t(size) * size; ++i)
-        out.faces[f][i] = glm::vec3(f32[i * 4], f32[i * 4 + 1], f32[i * 4 + 2]);
+      GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_FLOAT, staging_.data()));
+      for (size_t i = 0; i < n; ++i)
+        map_.faces[f][i] = glm::vec3(staging_[i * 4], staging_[i * 4 + 1], staging_[i * 4 + 2]);
     } else {
-      GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_UNSIGNED_BYTE, u8.data()));
-      for (size_t i = 0; i < size_t(size) * size; ++i)
-        out.faces[f][i] = glm::vec3(lut[u8[i * 4]], lut[u8[i * 4 + 1]], lut[u8[i * 4 + 2]]);
+      GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_UNSIGNED_BYTE, staging8_.data()));
+      for (size_t i = 0; i < n; ++i)
+        map_.faces[f][i] =
+            glm::vec3(lut[staging8_[i * 4]], lut[staging8_[i * 4 + 1]], lut[staging8_[i * 4 + 2]]);
     }
   }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));
-  glDeleteFramebuffers(1, &fbo);
-  if (status == Error::Ok && !platform::gl_check_error("read_cube", __FILE__, __LINE__))
+  if (status == Error::Ok && !platform::gl_check_error("CubeReader::read", __FILE__, __LINE__))
     status = Error::GlError;
   return status;
+}
+
+Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out, uint32_t level) {
+  CubeReader reader;
+  if (Error e = reader.init(size); e != Error::Ok) return e;
+  if (Error e = reader.read(cube, level, size); e != Error::Ok) return e;
+  out = reader.map();
+  return Error::Ok;
 }
 
 void CubeCapture::release() {
@@ -154,7 +200,7 @@ Error CubeCapture::init(uint32_t size) {
   release();
   if (size == 0) return Error::InvalidArgument;
   size_ = size;
-  cube_ = create_cube(size);
+  cube_ = create_cube(size, cube_level_count(size));  // mips for the prefilter's sampling
   GL_CHECK(glGenRenderbuffers(1, &depth_));
   GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, depth_));
   GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, GLsizei(size), GLsizei(size)));
@@ -162,8 +208,9 @@ Error CubeCapture::init(uint32_t size) {
   return platform::gl_check_error("CubeCapture::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
-Error CubeCapture::capture(SceneGpu& scene, const glm::vec3& c, float near, float far, uint32_t skip_object) {
-  if (!cube_ || !(near > 0) || !(far > near)) return Error::InvalidArgument;
+Error CubeCapture::capture_face(SceneGpu& scene, const glm::vec3& c, float near, float far,
+                                uint32_t skip_object, uint32_t f) {
+  if (!cube_ || !(near > 0) || !(far > near) || f >= 6) return Error::InvalidArgument;
   // GL's cube faces: the view down each axis with the up vector the face table implies.
   static const glm::vec3 axis[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
   static const glm::vec3 up[6] = {{0, -1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, -1, 0}};
@@ -171,20 +218,31 @@ Error CubeCapture::capture(SceneGpu& scene, const glm::vec3& c, float near, floa
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_));
   GL_CHECK(glViewport(0, 0, GLsizei(size_), GLsizei(size_)));
+  GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
+                                  cube_, 0));
   Error status = Error::Ok;
-  for (uint32_t f = 0; f < 6; ++f) {
-    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
-                                    cube_, 0));
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      status = Error::GlError;
-      break;
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    status = Error::GlError;
+  } else {
+    // The capture shows the diffuse solution only (one bounce of specular: reflections of
+    // reflections are left out, and no map depends on the order maps were made in).
+    scene.draw(proj * glm::lookAt(c, c + axis[f], up[f]), true, false, DebugView::None, nullptr, skip_object,
+               false);
+    if (f == 5) {
+      GL_CHECK(glBindTexture(GL_TEXTURE_CUBE_MAP, cube_));
+      GL_CHECK(glGenerateMipmap(GL_TEXTURE_CUBE_MAP));
     }
-    scene.draw(proj * glm::lookAt(c, c + axis[f], up[f]), true, false, DebugView::None, nullptr, skip_object);
   }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));
   if (status == Error::Ok && !platform::gl_check_error("CubeCapture::capture", __FILE__, __LINE__))
     status = Error::GlError;
   return status;
+}
+
+Error CubeCapture::capture(SceneGpu& scene, const glm::vec3& c, float near, float far, uint32_t skip_object) {
+  for (uint32_t f = 0; f < 6; ++f)
+    if (Error e = capture_face(scene, c, near, far, skip_object, f); e != Error::Ok) return e;
+  return Error::Ok;
 }
 
 void EnvMapSlots::release() {
@@ -204,7 +262,7 @@ Error EnvMapSlots::init(EngineCore& engine, uint32_t face_size) {
   if (face_size == 0 || n > kMaxSlots) return Error::InvalidArgument;
   engine_ = &engine;
   size_ = face_size;
-  for (uint32_t i = 0; i < n; ++i) cubes_[i] = create_cube(face_size);
+  for (uint32_t i = 0; i < n; ++i) cubes_[i] = create_cube(face_size, cube_level_count(face_size));
   count_ = uint32_t(n);
   return platform::gl_check_error("EnvMapSlots::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
@@ -249,8 +307,10 @@ Error CubePrefilter::init() {
   return platform::gl_check_error("CubePrefilter::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
-Error CubePrefilter::run(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size, float n) {
-  if (!program_ || !(n > 0) || source_size == 0 || target_size == 0) return Error::InvalidArgument;
+Error CubePrefilter::run_face(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size,
+                              uint32_t target_level, float n, uint32_t face) {
+  if (!program_ || !(n > 0) || source_size == 0 || target_size == 0 || face >= 6)
+    return Error::InvalidArgument;
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   GL_CHECK(glViewport(0, 0, GLsizei(target_size), GLsizei(target_size)));
   GL_CHECK(glDisable(GL_DEPTH_TEST));
@@ -263,14 +323,12 @@ Error CubePrefilter::run(GLuint source, uint32_t source_size, GLuint target, uin
   GL_CHECK(glUniform1i(u_src_size_, GLint(source_size)));
   GL_CHECK(glUniform1i(u_dst_size_, GLint(target_size)));
   Error status = Error::Ok;
-  for (uint32_t f = 0; f < 6; ++f) {
-    GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
-                                    target, 0));
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      status = Error::GlError;
-      break;
-    }
-    GL_CHECK(glUniform1i(u_face_, GLint(f)));
+  GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + face,
+                                  target, GLint(target_level)));
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    status = Error::GlError;
+  } else {
+    GL_CHECK(glUniform1i(u_face_, GLint(face)));
     GL_CHECK(glDrawArrays(GL_TRIANGLES, 0, 3));
   }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));
@@ -278,6 +336,14 @@ Error CubePrefilter::run(GLuint source, uint32_t source_size, GLuint target, uin
   if (status == Error::Ok && !platform::gl_check_error("CubePrefilter::run", __FILE__, __LINE__))
     status = Error::GlError;
   return status;
+}
+
+Error CubePrefilter::run(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size, float n,
+                         uint32_t target_level) {
+  for (uint32_t f = 0; f < 6; ++f)
+    if (Error e = run_face(source, source_size, target, target_size, target_level, n, f); e != Error::Ok)
+      return e;
+  return Error::Ok;
 }
 
 }  // namespace triage::run

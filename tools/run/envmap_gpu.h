@@ -1,14 +1,16 @@
 // Environment maps on the GPU (METHOD.md §3): cube-map storage, the normalised Phong-lobe
 // prefilter as a render pass, and read-back for the quality estimate and for tests. The
-// prefilter sums every source texel weighted by (n+1)/(2π)·max(0, R·ω)^n·Δω and divides by
-// the summed weights, exactly as envmap::prefilter_phong (the CPU reference) does, so a
-// uniform environment stays uniform. Source maps are small (a face size chosen from the
-// lobe, envmap::face_size_for_lobe), which keeps the brute-force sum cheap.
+// prefilter integrates (n+1)/(2π)·max(0, R·ω)^n by filtered importance sampling: a fixed
+// number of directions drawn from the lobe, each read from the source's mip level that
+// matches the solid angle it stands for — a constant cost per texel whatever the lobe, a
+// uniform environment kept exactly uniform, and within a few per cent of the brute-force sum
+// (envmap::prefilter_phong, the CPU reference; tests/test_envmap_gl.cpp).
 #pragma once
 
 #include <GLES3/gl3.h>
 
 #include <cstdint>
+#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -21,13 +23,34 @@ namespace triage::run {
 // RGBA16F where the context can render to it (EXT_color_buffer_half_float or
 // EXT_color_buffer_float), else sRGB8 — the colour format of every cube map here.
 GLenum cube_format();
-// A cube map of `size` texels a side with one level, linear filtering, edges clamped.
-GLuint create_cube(uint32_t size);
-// Uploads a CPU cube map (linear RGB) into `cube` (created by create_cube). This and
-// read_cube stage through the heap: load time, quality estimates off the frame loop, tests.
+// Levels of a full mip chain of a cube `size` texels a side (size, size/2, …, 1).
+uint32_t cube_level_count(uint32_t size);
+// A cube map of `size` texels a side with `levels` levels (trilinear when more than one),
+// edges clamped.
+GLuint create_cube(uint32_t size, uint32_t levels = 1);
+// Uploads a CPU cube map (linear RGB) into level 0 of `cube` (created by create_cube). This
+// and read_cube stage through the heap: load time, tests.
 void upload_cube(GLuint cube, const envmap::CubeMap& map);
-// Reads every face of `cube` back (linear RGB).
-Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out);
+// Reads every face of level `level` (`size` texels a side) of `cube` back (linear RGB).
+Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out, uint32_t level = 0);
+
+// Read-back of cube maps up to a size fixed at init, into storage allocated there: the frame
+// loop reads each refreshed map for its quality estimate without allocating.
+class CubeReader {
+ public:
+  ~CubeReader() { release(); }
+  [[nodiscard]] Error init(uint32_t max_size);
+  void release();
+  [[nodiscard]] Error read(GLuint cube, uint32_t level, uint32_t size);
+  const envmap::CubeMap& map() const { return map_; }
+
+ private:
+  GLuint fbo_ = 0;
+  uint32_t capacity_ = 0;
+  std::vector<float> staging_;
+  std::vector<uint8_t> staging8_;
+  envmap::CubeMap map_;
+};
 
 class SceneGpu;
 
@@ -40,18 +63,24 @@ class CubeCapture {
   void release();
   uint32_t size() const { return size_; }
   GLuint cube() const { return cube_; }
-  // near/far: clip distances from the centre. Binds framebuffer 0 when done.
+  // near/far: clip distances from the centre. Binds framebuffer 0 when done. The capture
+  // shows the scene's diffuse solution (no specular term); after the last face the cube's
+  // mip chain is rebuilt for the prefilter.
   [[nodiscard]] Error capture(SceneGpu& scene, const glm::vec3& centre, float near, float far,
                               uint32_t skip_object);
+  // One face of it: the renderer's time-sliced refresh does a face per step.
+  [[nodiscard]] Error capture_face(SceneGpu& scene, const glm::vec3& centre, float near, float far,
+                                   uint32_t skip_object, uint32_t face);
 
  private:
   uint32_t size_ = 0;
   GLuint cube_ = 0, fbo_ = 0, depth_ = 0;
 };
 
-// The environment-map slots: EngineDesc::envmap_slots cube maps created once at init (the
-// hard budget is the engine's envmap_slots Budget, checked on every take). No GL object is
-// created after init.
+// The environment-map slots: EngineDesc::envmap_slots cube maps created once at init, each
+// with a full mip chain (a map filtered for a wide lobe lives in the coarser level that lobe
+// needs, envmap::face_size_for_lobe). The hard budget is the engine's envmap_slots Budget,
+// checked on every take. No GL object is created after init.
 class EnvMapSlots {
  public:
   static constexpr uint32_t kMaxSlots = EngineLimits::kMaxEnvmapSlots;
@@ -77,9 +106,14 @@ class CubePrefilter {
   ~CubePrefilter() { release(); }
   [[nodiscard]] Error init();
   void release();
-  // target (face size target_size) = source (face size source_size) filtered with exponent n.
-  // Binds framebuffer 0 when done.
-  [[nodiscard]] Error run(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size, float n);
+  // Level target_level (face size target_size) of target = source (face size source_size at
+  // level 0, its mip chain read where the lobe is wide) filtered with exponent n. Binds
+  // framebuffer 0 when done.
+  [[nodiscard]] Error run(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size, float n,
+                          uint32_t target_level = 0);
+  // One face of it (the time-sliced refresh).
+  [[nodiscard]] Error run_face(GLuint source, uint32_t source_size, GLuint target, uint32_t target_size,
+                               uint32_t target_level, float n, uint32_t face);
 
  private:
   GLuint program_ = 0, fbo_ = 0, vao_ = 0;

@@ -7,7 +7,9 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include "id_map.h"
+#include "triage/envmap.h"
 #include "triage/platform/gl.h"
+#include "triage/shading.h"
 #include "triage/simplify.h"
 
 namespace triage::run {
@@ -19,17 +21,36 @@ layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec2 a_uv;
 layout(location = 2) in vec3 a_light;   // exposure x radiosity, per vertex (Gouraud)
 layout(location = 3) in vec3 a_bary;
+layout(location = 4) in vec3 a_normal;  // interpolated shading normal (the pack's RSHD)
+layout(location = 5) in float a_rs;     // specular share rs of the material
 uniform mat4 u_mvp;
 out vec2 v_uv;
 out vec3 v_light;
 out vec3 v_bary;
-void main() { v_uv = a_uv; v_light = a_light; v_bary = a_bary; gl_Position = u_mvp * vec4(a_pos, 1.0); }
+out vec3 v_pos;
+out vec3 v_normal;
+out float v_rs;
+void main() {
+  v_uv = a_uv;
+  v_light = a_light;
+  v_bary = a_bary;
+  v_pos = a_pos;
+  v_normal = a_normal;
+  v_rs = a_rs;
+  gl_Position = u_mvp * vec4(a_pos, 1.0);
+}
 )";
 
-// The sRGB frame buffer encodes (and clamps) as the display model says.
+// The sRGB frame buffer encodes (and clamps) as the display model says. L = rd·T·I + rs·F_e(R)
+// in one pass (METHOD.md §3): the radiosity already carries rd, the environment map (the
+// object's own, or the shared fallback) is read at the level filtered for the object's lobe.
 const char* kFragment = R"(#version 300 es
 precision highp float;
 uniform sampler2D u_tex;
+uniform samplerCube u_env;
+uniform float u_env_lod;
+uniform int u_specular;   // 1: add rs·F_e(R)
+uniform vec3 u_eye;
 uniform vec3 u_inv_mean;
 uniform int u_textured;
 uniform int u_edges;
@@ -40,6 +61,9 @@ uniform int u_pair;
 in vec2 v_uv;
 in vec3 v_light;
 in vec3 v_bary;
+in vec3 v_pos;
+in vec3 v_normal;
+in float v_rs;
 out vec4 o_color;
 vec3 hash_colour(int i) {
   uint h = uint(i) * 2654435761u;
@@ -48,6 +72,12 @@ vec3 hash_colour(int i) {
 void main() {
   vec3 t = u_textured == 1 ? texture(u_tex, v_uv).rgb * u_inv_mean : vec3(1.0);
   vec3 c = v_light * t;
+  if (u_specular == 1 && v_rs > 0.0) {
+    vec3 v = normalize(v_pos - u_eye);
+    vec3 n = normalize(v_normal);
+    if (dot(n, v) > 0.0) n = -n;  // the side facing the viewer
+    c += v_rs * textureLod(u_env, reflect(v, n), u_env_lod).rgb;
+  }
   if (u_debug == 1) {
     float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
     float shade = 0.35 + 0.65 * clamp(y, 0.0, 1.0);
@@ -69,8 +99,21 @@ void main() {
 )";
 
 struct Vertex {
-  float pos[3], uv[2], light[3], bary[3];
+  float pos[3], uv[2], light[3], bary[3], normal[3], rs;
 };
+
+glm::vec3 corner_normal(const radiosity::InputPolygon& p, const SurfaceShading& sh, glm::vec2 st) {
+  glm::vec3 n;
+  if (p.vertex_count == 3) {
+    n = sh.normal[0] + st.x * (sh.normal[1] - sh.normal[0]) + st.y * (sh.normal[2] - sh.normal[0]);
+  } else {
+    const float s = st.x, t = st.y;
+    n = (1 - s) * (1 - t) * sh.normal[0] + s * (1 - t) * sh.normal[1] + s * t * sh.normal[2] +
+        (1 - s) * t * sh.normal[3];
+  }
+  const float len = glm::length(n);
+  return len > 1e-6f ? n / len : radiosity::polygon_normal(p);
+}
 
 }  // namespace
 
@@ -126,17 +169,39 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   std::vector<std::vector<std::vector<Vertex>>> buckets(nobj, std::vector<std::vector<Vertex>>(nt + 1));
   object_boxes_.assign(nobj, Aabb{});
   bounds_ = Aabb{};
+  // Each object's material is the one most of its elements show (the scene formats give an
+  // object one material; an OBJ group may mix them).
+  const SurfaceShading* shading = pack.polygon_shading();
+  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> votes(nobj);  // (polygon, elements)
+  materials_.assign(nobj, ObjectMaterial{});
   for (size_t i = 0; i < mesh.elements.size(); ++i) {
     const radiosity::Element& e = els[mesh.elements[i]];
     const radiosity::InputPolygon& p = polys[e.polygon];
     const uint32_t obj = std::min(p.object, nobj - 1);
+    SurfaceShading sh;
+    if (shading) {
+      sh = shading[e.polygon];
+      auto& v = votes[obj];
+      auto it = std::find_if(v.begin(), v.end(), [&](const auto& pr) {
+        const SurfaceShading& o = shading[pr.first];
+        return o.rd == sh.rd && o.rs == sh.rs && o.phong == sh.phong && polys[pr.first].texture == p.texture;
+      });
+      if (it == v.end())
+        v.emplace_back(e.polygon, 1u);
+      else
+        ++it->second;
+    } else {
+      for (glm::vec3& corner_n : sh.normal) corner_n = radiosity::polygon_normal(p);
+    }
     std::vector<Vertex>& g = buckets[obj][p.texture == pack::kNoIndex ? nt : p.texture];
     Vertex corner[4] = {};
     for (uint32_t c = 0; c < p.vertex_count; ++c) {
       const glm::vec3 pos = radiosity::polygon_point(p, e.st[c]);
       const glm::vec2 uv = radiosity::polygon_uv(p, e.st[c]);
       const glm::vec3 light = h.exposure * mesh.corner_radiosity[i * 4 + c];
-      corner[c] = Vertex{{pos.x, pos.y, pos.z}, {uv.x, uv.y}, {light.x, light.y, light.z}, {0, 0, 0}};
+      const glm::vec3 nrm = corner_normal(p, sh, e.st[c]);
+      corner[c] = Vertex{{pos.x, pos.y, pos.z}, {uv.x, uv.y}, {light.x, light.y, light.z}, {0, 0, 0},
+                         {nrm.x, nrm.y, nrm.z}, sh.rs};
       object_boxes_[obj].add(pos);
       bounds_.add(pos);
     }
@@ -151,6 +216,16 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
     tri(0, 1, 2);
     if (p.vertex_count == 4) tri(0, 2, 3);
   }
+  for (uint32_t o = 0; o < nobj; ++o) {
+    const auto& v = votes[o];
+    auto best = std::max_element(v.begin(), v.end(),
+                                 [](const auto& a, const auto& b) { return a.second < b.second; });
+    if (best == v.end()) continue;
+    const SurfaceShading& sh = shading[best->first];
+    materials_[o] = ObjectMaterial{sh.rd, sh.rs, sh.phong, polys[best->first].texture};
+  }
+  env_cube_.assign(nobj, 0);
+  env_lod_.assign(nobj, 0.0f);
   std::vector<Vertex> all;
   object_ranges_.assign(nobj, {});
   pairs_.clear();
@@ -209,6 +284,10 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   u_levels_ = glGetUniformLocation(program_, "u_levels");
   u_resident_ = glGetUniformLocation(program_, "u_resident");
   u_pair_ = glGetUniformLocation(program_, "u_pair");
+  u_env_ = glGetUniformLocation(program_, "u_env");
+  u_env_lod_ = glGetUniformLocation(program_, "u_env_lod");
+  u_specular_ = glGetUniformLocation(program_, "u_specular");
+  u_eye_ = glGetUniformLocation(program_, "u_eye");
   GL_CHECK(glGenVertexArrays(1, &vao_));
   GL_CHECK(glBindVertexArray(vao_));
   GL_CHECK(glGenBuffers(1, &vbo_));
@@ -220,7 +299,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(capacity * sizeof(Vertex)), nullptr, GL_STATIC_DRAW));
   GL_CHECK(glBufferSubData(GL_ARRAY_BUFFER, 0, GLsizeiptr(all.size() * sizeof(Vertex)), all.data()));
   vertex_buffer_bytes_ = capacity * sizeof(Vertex);
-  for (GLuint a = 0; a < 4; ++a) GL_CHECK(glEnableVertexAttribArray(a));
+  for (GLuint a = 0; a < 6; ++a) GL_CHECK(glEnableVertexAttribArray(a));
   GL_CHECK(glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                                  reinterpret_cast<void*>(offsetof(Vertex, pos))));
   GL_CHECK(glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
@@ -229,6 +308,10 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
                                  reinterpret_cast<void*>(offsetof(Vertex, light))));
   GL_CHECK(glVertexAttribPointer(3, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                                  reinterpret_cast<void*>(offsetof(Vertex, bary))));
+  GL_CHECK(glVertexAttribPointer(4, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                 reinterpret_cast<void*>(offsetof(Vertex, normal))));
+  GL_CHECK(glVertexAttribPointer(5, 1, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                                 reinterpret_cast<void*>(offsetof(Vertex, rs))));
   if (!platform::gl_check_error("SceneGpu::load", __FILE__, __LINE__)) return Error::GlError;
   return Error::Ok;
 }
@@ -240,8 +323,19 @@ uint32_t SceneGpu::visible_objects(const glm::mat4& vp, bool culling) {
   return nobj;
 }
 
+void SceneGpu::set_fallback_envmap(GLuint cube, uint32_t face_size) {
+  fallback_cube_ = cube;
+  fallback_size_ = face_size;
+}
+
+void SceneGpu::set_object_envmap(uint32_t o, GLuint cube, float lod) {
+  if (o >= env_cube_.size()) return;
+  env_cube_[o] = cube;
+  env_lod_[o] = lod;
+}
+
 SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugView debug,
-                          const LevelTextures* levels, uint32_t skip_object) {
+                          const LevelTextures* levels, uint32_t skip_object, bool specular) {
   SceneStats st;
   GL_CHECK(glEnable(GL_DEPTH_TEST));
   GL_CHECK(glClearColor(0, 0, 0, 1));
@@ -253,8 +347,27 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
   GL_CHECK(glUniform1i(u_edges_, edges ? 1 : 0));
   const bool mip = debug == DebugView::Mip && levels;
   GL_CHECK(glUniform1i(u_debug_, mip ? 1 : debug == DebugView::Ids ? 2 : 0));
+  GL_CHECK(glUniform1i(u_env_, 2));
+  // The eye: the point the perspective maps to w = 0 at the centre, (VP)⁻¹·(0, 0, 1, 0).
+  const glm::vec4 eye = glm::inverse(vp) * glm::vec4(0, 0, 1, 0);
+  const glm::vec3 eye3 = std::fabs(eye.w) > 1e-12f ? glm::vec3(eye) / eye.w : glm::vec3(0.0f);
+  GL_CHECK(glUniform3fv(u_eye_, 1, glm::value_ptr(eye3)));
+  GL_CHECK(glActiveTexture(GL_TEXTURE2));
+  uint32_t last_object = pack::kNoIndex;
   const uint32_t count = for_each_range(vp, culling, [&](uint32_t object, const Range& r) {
     if (object == skip_object) return;
+    if (object != last_object) {
+      last_object = object;
+      const GLuint own = env_cube_[object];
+      const GLuint cube = own ? own : fallback_cube_;
+      const bool on = specular && cube && materials_[object].rs > 0.0f;
+      GL_CHECK(glUniform1i(u_specular_, on ? 1 : 0));
+      if (on) {
+        GL_CHECK(glActiveTexture(GL_TEXTURE2));
+        GL_CHECK(glBindTexture(GL_TEXTURE_CUBE_MAP, cube));
+        GL_CHECK(glUniform1f(u_env_lod_, own ? env_lod_[object] : fallback_lod(object)));
+      }
+    }
     const bool textured = r.texture != pack::kNoIndex;
     GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
     if (textured) {
@@ -275,6 +388,14 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
   st.objects_drawn = count;
   st.objects_culled = uint32_t(object_ranges_.size()) - count;
   return st;
+}
+
+float SceneGpu::fallback_lod(uint32_t o) const { return envmap_lod(materials_[o].phong, fallback_size_); }
+
+float envmap_lod(float phong, uint32_t face_size) {
+  if (face_size == 0) return 0.0f;
+  const uint32_t need = envmap::face_size_for_lobe(phong, 1, face_size);
+  return std::log2(float(face_size) / float(need));
 }
 
 glm::mat4 framing_view_projection(const Aabb& b, float aspect) {

@@ -35,6 +35,16 @@ enum class DebugView : uint8_t {
 
 class LevelTextures;
 
+// An object's material as the renderer shades it (the one most of its elements show).
+struct ObjectMaterial {
+  float rd = 1.0f, rs = 0.0f, phong = 1.0f;
+  uint32_t texture = pack::kNoIndex;  // its diffuse texture, or kNoIndex
+};
+
+// The level of a cube map `face_size` texels a side filtered for a lobe of exponent `phong`
+// (the level whose size envmap::face_size_for_lobe asks for).
+float envmap_lod(float phong, uint32_t face_size);
+
 class SceneGpu {
  public:
   struct Range {
@@ -53,10 +63,17 @@ class SceneGpu {
 
   // Draws into the bound framebuffer (clears it). With culling, objects whose box is outside
   // the frustum are skipped (hierarchically); `skip_object` is never drawn (an environment
-  // map's capture leaves out the object it is for).
+  // map's capture leaves out the object it is for). `specular`: glossy objects add rs·F_e(R)
+  // from their environment map (their own, else the fallback; none set: diffuse only).
   SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges,
                   DebugView debug = DebugView::None, const LevelTextures* levels = nullptr,
-                  uint32_t skip_object = pack::kNoIndex);
+                  uint32_t skip_object = pack::kNoIndex, bool specular = true);
+  // The environment maps the draw reads: a shared fallback (0: none) and each object's own
+  // (0: use the fallback), with the mip level filtered for its lobe.
+  void set_fallback_envmap(GLuint cube, uint32_t face_size);
+  void set_object_envmap(uint32_t object, GLuint cube, float lod);
+  GLuint object_envmap(uint32_t object) const { return env_cube_[object]; }
+  const ObjectMaterial& material(uint32_t object) const { return materials_[object]; }
   // Bounds of object o (for an environment map's centre).
   const Aabb& object_bounds(uint32_t o) const { return object_boxes_[o]; }
   // Calls f(object, range) for every range of every object in the frustum, with the
@@ -85,6 +102,7 @@ class SceneGpu {
 
  private:
   uint32_t visible_objects(const glm::mat4& vp, bool culling);
+  float fallback_lod(uint32_t object) const;
   EngineCore* engine_ = nullptr;
   GLuint program_ = 0, vao_ = 0, vbo_ = 0;
   TextureStreamer streamer_;
@@ -93,6 +111,11 @@ class SceneGpu {
   std::vector<glm::vec3> inv_mean_;
   std::vector<std::vector<Range>> object_ranges_;  // per object
   std::vector<Aabb> object_boxes_;
+  std::vector<ObjectMaterial> materials_;
+  std::vector<GLuint> env_cube_;
+  std::vector<float> env_lod_;
+  GLuint fallback_cube_ = 0;
+  uint32_t fallback_size_ = 0;
   std::vector<BvhNode> bvh_nodes_;
   std::vector<uint32_t> bvh_order_, visible_;
   ObjectBvh bvh_;
@@ -101,6 +124,7 @@ class SceneGpu {
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
   GLint u_debug_ = -1, u_levels_ = -1, u_resident_ = -1, u_pair_ = -1;
+  GLint u_env_ = -1, u_env_lod_ = -1, u_specular_ = -1, u_eye_ = -1;
 };
 
 // A view that frames the scene from its open +z side (the Cornell box's own camera).
