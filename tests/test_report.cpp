@@ -70,12 +70,16 @@ std::string Report::log_;
 TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   std::ifstream f(out() / "summary.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["policies"].size(), 6u);
+  // The example room has glossy surfaces (varnished wood, chrome): the environment-map
+  // baseline runs too.
+  ASSERT_EQ(j["glossy_objects"].get<int>(), 2) << "the varnished table and the chrome vase";
+  ASSERT_EQ(j["policies"].size(), 7u);
   std::set<std::string> names;
   for (const auto& p : j["policies"]) {
     names.insert(p["policy"].get<std::string>());
     for (const char* k : {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct",
-                          "ssim_mean", "upload_bytes_total", "budget_violations", "transfer_ms_median"})
+                          "ssim_mean", "upload_bytes_total", "budget_violations", "transfer_ms_median",
+                          "envmap_policy", "envmap_slots", "env_maps_shown_mean", "env_maps_completed"})
       EXPECT_TRUE(p.contains(k)) << k;
     if (p["policy"] != "gold") {
       EXPECT_EQ(p["budget_violations"], 0) << p["policy"];
@@ -84,7 +88,22 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_LE(p["ssim_mean"].get<double>(), 1.0);
   }
   EXPECT_EQ(names, (std::set<std::string>{"gold", "fits-all", "perceptual", "screen-size", "visible-lru",
-                                          "perceptual-steady"}));
+                                          "perceptual-steady", "env-largest"}));
+  // Every glossy object has its map in the references.
+  EXPECT_EQ(j["policies"][0]["envmap_policy"], "all");
+  EXPECT_EQ(j["policies"][0]["env_maps_shown_mean"].get<double>(), 2.0);
+  // estimates.jsonl: one line per glossy object per frame, with the contracted fields.
+  std::ifstream est(out() / "estimates.jsonl");
+  std::string line;
+  size_t lines = 0;
+  while (std::getline(est, line)) {
+    const nlohmann::json e = nlohmann::json::parse(line);
+    for (const char* k : {"frame", "object", "material", "coverage", "q_d", "q_e", "has_map"})
+      EXPECT_TRUE(e.contains(k)) << k;
+    EXPECT_LE(e["q_e"].get<double>(), 0.0);
+    ++lines;
+  }
+  EXPECT_EQ(lines, 2u * j["frames"].get<size_t>());
   // The gold standard against itself, and fits-all (everything fits) nearly so.
   EXPECT_EQ(j["policies"][0]["deltaE_mean"], 0.0);
   EXPECT_LT(j["policies"][1]["deltaE_mean"].get<double>(), 0.05);
@@ -99,7 +118,8 @@ TEST_F(Report, ReportOpensInHeadlessChromiumWithEveryImageAndNoScriptError) {
   std::ifstream f(html);
   std::stringstream s;
   s << f.rdbuf();
-  for (const char* fig : {"Figure 13-A", "Figure 13-B", "Figure 13-C", "Figure 15", "Figure 17", "<svg"})
+  for (const char* fig :
+       {"Figure 13-A", "Figure 13-B", "Figure 13-C", "Figure 15", "Figure 16", "Figure 17", "<svg"})
     EXPECT_NE(s.str().find(fig), std::string::npos) << fig;
   const std::string browser = chromium();
   if (browser.empty())

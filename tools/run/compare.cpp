@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../cli.h"
+#include "envmap_control.h"
 #include "report.h"
 #include "residency.h"
 #include "run_util.h"
@@ -50,6 +51,7 @@ struct Variant {
   std::string name, label, colour;
   TexturePolicy policy = TexturePolicy::Gold;
   ResidencyMode mode = ResidencyMode::FrameRate;
+  EnvMapPolicy envmaps = EnvMapPolicy::Perceptual;
   uint64_t pool = 0;  // what the policy is held to (gold: measured against)
   EngineCore engine;
   platform::FileSource source;
@@ -77,6 +79,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     return fail(o.out_dir + "/frames", e, "cannot create the output directory");
   // The scene's full texture memory sets the default pool and fits-all.
   uint64_t full = 0;
+  bool glossy = false;  // some surface reflects its environment: the env-map baseline runs too
   {
     EngineDesc d;
     d.texture_pool_bytes = 1ull << 20;
@@ -90,13 +93,15 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     if (!pack.has_radiosity())
       return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
     for (uint32_t t = 0; t < pack.texture_count(); ++t) full += pack.subpyramid_bytes(t, 0);
+    if (const SurfaceShading* sh = pack.polygon_shading())
+      for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
   }
   const uint64_t pool = o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(full / 4, 1ull << 20);
   const uint64_t fits_all = std::max<uint64_t>(full + (1ull << 20), pool);
 
   std::vector<std::unique_ptr<Variant>> vs;
   auto add = [&](const char* name, const char* label, const char* colour, TexturePolicy p, ResidencyMode m,
-                 uint64_t pool_bytes) {
+                 uint64_t pool_bytes, EnvMapPolicy env = EnvMapPolicy::Perceptual) {
     auto v = std::make_unique<Variant>();
     v->name = name;
     v->label = label;
@@ -104,21 +109,32 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     v->policy = p;
     v->mode = m;
     v->pool = pool_bytes;
+    v->envmaps = env;
     vs.push_back(std::move(v));
   };
-  add("gold", "gold standard", "#222222", TexturePolicy::Gold, ResidencyMode::FrameRate, pool);
-  add("fits-all", "fits-all", "#7f7f7f", TexturePolicy::Perceptual, ResidencyMode::FrameRate, fits_all);
+  add("gold", "gold standard", "#222222", TexturePolicy::Gold, ResidencyMode::FrameRate, pool,
+      EnvMapPolicy::All);
+  add("fits-all", "fits-all", "#7f7f7f", TexturePolicy::Perceptual, ResidencyMode::FrameRate, fits_all,
+      EnvMapPolicy::All);
   add("perceptual", "perceptual", "#1f77b4", TexturePolicy::Perceptual, ResidencyMode::FrameRate, pool);
-  add("screen-size", "screen-size", "#ff7f0e", TexturePolicy::ScreenSize, ResidencyMode::FrameRate, pool);
-  add("visible-lru", "visible-lru", "#d62728", TexturePolicy::VisibleLru, ResidencyMode::FrameRate, pool);
+  // The naive texture baselines pair with the naive environment-map baseline.
+  add("screen-size", "screen-size", "#ff7f0e", TexturePolicy::ScreenSize, ResidencyMode::FrameRate, pool,
+      EnvMapPolicy::LargestFirst);
+  add("visible-lru", "visible-lru", "#d62728", TexturePolicy::VisibleLru, ResidencyMode::FrameRate, pool,
+      EnvMapPolicy::LargestFirst);
   add("perceptual-steady", "perceptual, steady", "#2ca02c", TexturePolicy::Perceptual, ResidencyMode::Steady,
       pool);
+  if (glossy)
+    add("env-largest", "env largest-first", "#9467bd", TexturePolicy::Perceptual, ResidencyMode::FrameRate,
+        pool, EnvMapPolicy::LargestFirst);
 
   int32_t path = -1;
   for (auto& v : vs) {
     EngineDesc d;
     d.texture_pool_bytes = v->policy == TexturePolicy::Gold ? fits_all : v->pool;
     d.upload_bytes_per_frame = o.upload_bytes;
+    const bool all_maps = v->envmaps == EnvMapPolicy::All;
+    d.envmap_slots = all_maps ? EngineLimits::kMaxEnvmapSlots : o.envmap_slots;
     if (Error e = v->engine.init(d, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
     if (Error e = v->source.open(o.pack_path); e != Error::Ok) return fail(o.pack_path, e);
     if (Error e = v->pack.open(v->source, v->engine.persistent_arena(), v->engine.desc()); e != Error::Ok)
@@ -137,6 +153,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.id_map_width = std::max(1u, o.width / o.id_scale);
     ro.id_map_height = std::max(1u, o.height / o.id_scale);
     ro.id_map_interval = o.id_every;
+    ro.envmap.policy = v->envmaps;
+    ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
     if (Error e = v->rc.init(v->engine, v->pack, v->scene, ro, &detail); e != Error::Ok)
       return fail(v->name, e, detail);
     if (Error e = platform::make_directories(o.out_dir + "/frames/" + v->name); e != Error::Ok)
@@ -170,6 +188,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   rep.pool = pool;
   rep.full_texture_bytes = full;
   rep.upload_per_frame = gold.engine.upload().limit();
+  rep.glossy = gold.rc.envmaps().glossy_count();
+  rep.envmap_slots = uint32_t(vs[2]->engine.envmap_slots().limit());
+  rep.target_ms = o.target_ms;
+  std::string estimates;  // the perceptual variant's DIR/estimates.jsonl
 
   // Shown textures, and the frames whose per-texture approximations the report draws.
   std::vector<uint32_t> shown;
@@ -210,8 +232,12 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       r.transfer_ms.push_back(double(rf.stream.uploaded_bytes) / o.bus_bytes_per_s * 1e3);
       r.resident.push_back(double(rf.resident_bytes));
       r.q.push_back(rf.quality);
+      r.env_shown.push_back(double(rf.env.maps_shown));
+      r.env_steps.push_back(double(rf.env.steps));
       if (Error e = v.target.read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
     }
+    if (rep.glossy)
+      append_estimates(estimates, f, perceptual.pack, perceptual.scene, perceptual.rc.envmaps());
     // Coverage and residency of the perceptual run, for Figures 13-B and 15.
     const TextureManager& pm = perceptual.rc.manager();
     for (uint32_t tex : shown) {
@@ -234,6 +260,21 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         b.resident[1].push_back(int(screen.scene.streamer().resident_first(tex)));
       }
       rep.bars.push_back(std::move(b));
+      if (rep.glossy) {  // Figure 16
+        const EnvMapController& em = perceptual.rc.envmaps();
+        EnvBars eb;
+        eb.frame = f;
+        eb.time = double(t);
+        for (uint32_t k = 0; k < em.glossy_count(); ++k) {
+          const EnvMapEstimate& e = em.estimate(k);
+          if (!(e.coverage > 0)) continue;
+          eb.names.push_back(pk.object_name(e.object));
+          eb.loss.push_back(-double(e.q_e));
+          eb.coverage.push_back(double(e.coverage));
+          eb.has_map.push_back(e.has_map ? 1 : 0);
+        }
+        rep.env_bars.push_back(std::move(eb));
+      }
     }
     // Every image against the gold one.
     metrics::to_lab(gold.rgba.data(), o.width, o.height, gold.lab, pf);
@@ -342,6 +383,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
     r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
     r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
+    r.envmap_policy = envmap_policy_name(v.envmaps);
+    r.env_maps_completed = v.stats.env_maps_completed;
+    r.frames_over_target = o.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.target_ms)) : 0;
     policies.push_back({
         {"policy", v.name},
         {"mode", mode_name(v.mode)},
@@ -362,6 +406,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"treat_ms_median", r.treat_ms_median},
         {"manager_ms_median", r.manager_ms_median},
         {"gap_bound_max", r.gap_bound_max},
+        {"envmap_policy", r.envmap_policy},
+        {"envmap_slots", v.engine.envmap_slots().limit()},
+        {"env_maps_shown_mean", mean(r.env_shown)},
+        {"env_maps_completed", r.env_maps_completed},
+        {"frames_over_target", r.frames_over_target},
     });
     char line[256];
     std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
@@ -403,12 +452,21 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"full_texture_bytes", full},
       {"upload_bytes_per_frame", rep.upload_per_frame},
       {"bus_bytes_per_s", o.bus_bytes_per_s},
+      {"glossy_objects", rep.glossy},
+      {"envmap_slots", rep.envmap_slots},
+      {"target_ms", o.target_ms},
       {"policies", policies},
   };
   const std::string text = summary.dump(2) + "\n";
   if (Error e = platform::write_file_atomic(o.out_dir + "/summary.json", text.data(), text.size(), &detail);
       e != Error::Ok)
     return fail(o.out_dir + "/summary.json", e, detail);
+  if (rep.glossy) {
+    const std::string file = o.out_dir + "/estimates.jsonl";
+    if (Error e = platform::write_file_atomic(file, estimates.data(), estimates.size(), &detail);
+        e != Error::Ok)
+      return fail(file, e, detail);
+  }
   if (Error e = write_report(rep, o.out_dir, &detail); e != Error::Ok)
     return fail(o.out_dir + "/report.html", e, detail);
   std::printf("compare %s: %u frames at %ux%u, pool %.1f MiB of %.1f MiB (%s)\n", rep.path.c_str(), nframes,

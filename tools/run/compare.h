@@ -3,7 +3,9 @@
 // timed on its own), every frame measured against the gold image, and the report
 // (report.h) written from it. Variants: gold, fits-all (the perceptual manager with a pool
 // that holds everything: the frame-time reference), perceptual, screen-size, visible-lru,
-// and perceptual in steady mode (the paper's Figure 17).
+// and perceptual in steady mode (the paper's Figure 17); in a scene with glossy objects also
+// env-largest (perceptual textures, environment-map slots to the largest objects on screen:
+// the environment maps' baseline). Gold and fits-all give every glossy object its map.
 #pragma once
 
 #include <cstdint>
@@ -23,6 +25,8 @@ struct CompareOptions {
   float predict_back = 0.25f;
   uint32_t id_scale = 4, id_every = 2;
   double bus_bytes_per_s = 1e9;  // the modelled transfer's bus
+  uint32_t envmap_slots = 0;     // budgeted variants' environment-map slots; 0: the engine default
+  double target_ms = 0;          // frame-time target of the budgeted variants' map refresh (0: none)
 };
 
 // Exit status of the tool (0, or 1 with the error printed).

@@ -256,9 +256,9 @@ void EnvMapSlots::release() {
   engine_ = nullptr;
 }
 
-Error EnvMapSlots::init(EngineCore& engine, uint32_t face_size) {
+Error EnvMapSlots::init(EngineCore& engine, uint32_t face_size, uint32_t wanted) {
   release();
-  const uint64_t n = engine.envmap_slots().limit();
+  const uint64_t n = std::min<uint64_t>(engine.envmap_slots().limit(), wanted);
   if (face_size == 0 || n > kMaxSlots) return Error::InvalidArgument;
   engine_ = &engine;
   size_ = face_size;

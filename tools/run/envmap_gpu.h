@@ -85,7 +85,9 @@ class EnvMapSlots {
  public:
   static constexpr uint32_t kMaxSlots = EngineLimits::kMaxEnvmapSlots;
   ~EnvMapSlots() { release(); }
-  [[nodiscard]] Error init(EngineCore& engine, uint32_t face_size);
+  // min(the budget's limit, wanted) cubes: a scene with fewer glossy objects than slots
+  // creates only what it can use.
+  [[nodiscard]] Error init(EngineCore& engine, uint32_t face_size, uint32_t wanted = kMaxSlots);
   void release();
   // A free slot, or EnvmapSlotsFull when every slot is taken.
   [[nodiscard]] Error acquire(uint32_t* slot);

@@ -38,8 +38,11 @@ void print_help() {
       "                  [--upload-mib-per-frame U] [--id-map-scale K] [--id-map-every N]\n"
       "                  [--predict-back D]\n"
       "                  [--debug-view mip|ids]\n"
+      "                  [--envmap-slots K] [--envmap-policy perceptual|largest-first|all]\n"
+      "                  [--target-ms T] [--no-envmaps]\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
-      "                  [--bus-gb-per-s B] (and --width/--height/--fps/--upload-mib-per-frame)\n"
+      "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T]\n"
+      "                  (and --width/--height/--fps/--upload-mib-per-frame)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
@@ -60,6 +63,15 @@ void print_help() {
       "                       ΔE, JND share, SSIM): DIR/summary.json, DIR/report.html, DIR/frames/;\n"
       "                       the pool defaults to a quarter of the scene's texture memory\n"
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
+      "  --envmap-slots K     environment-map slots of the budgeted policies (default 8); glossy\n"
+      "                       objects without one show the shared static fallback map\n"
+      "  --envmap-policy P    who gets the slots: perceptual (with --policy), largest-first (the\n"
+      "                       objects largest on screen), all (the default without --policy)\n"
+      "  --target-ms T        the maps' refresh steps per frame adapt so that frames take T ms;\n"
+      "                       without it a whole map (13 steps) is refreshed every frame\n"
+      "  --no-envmaps         glossy objects shade diffuse only\n"
+      "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
+      "  object per frame: coverage, q_d, q_e, has_map)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
       "                       the budget; ids: one colour per (object, texture) of the ID map\n"
       "  --drop-levels K      keep only levels K..L of every texture resident (a uniform bias)\n"
@@ -85,6 +97,10 @@ int main(int argc, char** argv) {
   bool compare = false;
   double bus_gbps = 1.0;
   run::DebugView debug_view = run::DebugView::None;
+  uint64_t envmap_slots = 0;  // 0: the engine's default
+  bool envmaps = true, envmap_policy_given = false;
+  run::EnvMapPolicy envmap_policy = run::EnvMapPolicy::Perceptual;
+  double target_ms = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -184,6 +200,30 @@ int main(int argc, char** argv) {
       bus_gbps = std::strtod(v, &end);
       if (!end || *end || !(bus_gbps >= 0.001 && bus_gbps <= 10000))
         return cli::usage_error(kTool, "--bus-gb-per-s must be in 0.001..10000");
+    } else if (a == "--envmap-slots") {
+      if (!cli::parse_u64(value(), &envmap_slots) || envmap_slots < 1 ||
+          envmap_slots > EngineLimits::kMaxEnvmapSlots)
+        return cli::usage_error(kTool, "--envmap-slots must be an integer in 1.." +
+                                           std::to_string(EngineLimits::kMaxEnvmapSlots));
+    } else if (a == "--envmap-policy") {
+      const std::string v = value();
+      if (v == "perceptual")
+        envmap_policy = run::EnvMapPolicy::Perceptual;
+      else if (v == "largest-first")
+        envmap_policy = run::EnvMapPolicy::LargestFirst;
+      else if (v == "all")
+        envmap_policy = run::EnvMapPolicy::All;
+      else
+        return cli::usage_error(kTool, "--envmap-policy must be perceptual, largest-first or all");
+      envmap_policy_given = true;
+    } else if (a == "--no-envmaps") {
+      envmaps = false;
+    } else if (a == "--target-ms") {
+      char* end = nullptr;
+      const char* v = value();
+      target_ms = std::strtod(v, &end);
+      if (!end || *end || !(target_ms >= 1 && target_ms <= 10000))
+        return cli::usage_error(kTool, "--target-ms must be a frame time in 1..10000 ms");
     } else if (a == "--edges") {
       edges = true;
     } else if (a == "--image") {
@@ -198,10 +238,11 @@ int main(int argc, char** argv) {
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
   if (compare) {
-    if (policy_given || gold || drop_levels || debug_view != run::DebugView::None || path_time >= 0)
+    if (policy_given || gold || drop_levels || debug_view != run::DebugView::None || path_time >= 0 ||
+        envmap_policy_given || !envmaps)
       return cli::usage_error(kTool,
                               "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
-                              "--debug-view or --time");
+                              "--debug-view, --time, --envmap-policy or --no-envmaps");
     platform::HeadlessGl cgl;
     std::string cdetail;
     if (Error e = cgl.create(&cdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, cdetail);
@@ -220,6 +261,8 @@ int main(int argc, char** argv) {
     co.id_scale = uint32_t(id_scale);
     co.id_every = uint32_t(id_every);
     co.bus_bytes_per_s = bus_gbps * 1e9;
+    co.envmap_slots = uint32_t(envmap_slots);
+    co.target_ms = target_ms;
     return run::run_compare(co, cgl.info());
   }
   if (policy_given && policy == TexturePolicy::Gold) gold = true;
@@ -241,6 +284,15 @@ int main(int argc, char** argv) {
   desc.texture_pool_bytes = managed ? nominal_pool : pool_mib && !gold ? pool_mib << 20 : 1ull << 30;
   desc.upload_bytes_per_frame = upload_mib << 20;
   desc.max_elements = uint32_t(max_elements);
+  // Environment maps: the policies are held to --envmap-slots (default 8); the gold standard
+  // and the fixed-residency views give every glossy object its map unless slots are given.
+  desc.envmap_slots = envmap_slots ? uint32_t(envmap_slots) : managed ? 0u : EngineLimits::kMaxEnvmapSlots;
+  const run::EnvMapPolicy env_policy = envmap_policy_given ? envmap_policy
+                                       : managed           ? run::EnvMapPolicy::Perceptual
+                                                           : run::EnvMapPolicy::All;
+  run::EnvMapOptions env_options;
+  env_options.policy = env_policy;
+  env_options.target_ms = target_ms;
   EngineCore engine;
   if (Error e = engine.init(desc, platform::monotonic_clock()); e != Error::Ok)
     return cli::fail(kTool, "engine description", e);
@@ -343,6 +395,17 @@ int main(int argc, char** argv) {
         if (Error e = levels.init(pack, scene.textures_used().data()); e != Error::Ok)
           return cli::fail(kTool, pack_path, e, "level textures");
       }
+      run::EnvMapController env;  // glossy objects: the fallback and every map that has a slot
+      if (envmaps) {
+        run::EnvMapOptions eo = env_options;
+        if (!envmap_policy_given) eo.policy = run::EnvMapPolicy::All;
+        if (Error e = env.init(engine, pack, scene, eo, &detail); e != Error::Ok)
+          return cli::fail(kTool, "environment maps", e, detail);
+        if (Error e = env.prime(nullptr); e != Error::Ok) return cli::fail(kTool, "environment maps", e);
+        summary["glossy_objects"] = env.glossy_count();
+        summary["envmap_slots"] = engine.envmap_slots().limit();
+      }
+      target.bind();
       const uint64_t t0 = platform::monotonic_ns();
       const run::SceneStats st =
           scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view, &levels);
@@ -379,6 +442,8 @@ int main(int argc, char** argv) {
       ro.id_map_height = std::max<uint32_t>(1, uint32_t(height / id_scale));
       ro.culling = culling;
       ro.id_map_interval = uint32_t(id_every);
+      ro.envmaps = envmaps;
+      ro.envmap = env_options;
       run::ResidencyController residency;
       if (Error e = residency.init(engine, pack, scene, ro, &detail); e != Error::Ok)
         return cli::fail(kTool, pack_path, e, detail);
@@ -387,7 +452,8 @@ int main(int argc, char** argv) {
         if (scene.streamer().used(t)) shown.push_back(t);
       std::string csv =
           "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled,manager_ms,treat_ms,estimate_ms,"
-          "allocator_ms,stream_ms,id_pass_ms,decided,uploaded_bytes,read_bytes,resident_bytes,Q,gap_bound";
+          "allocator_ms,stream_ms,id_pass_ms,decided,uploaded_bytes,read_bytes,resident_bytes,Q,gap_bound,"
+          "env_steps,env_allowance,env_maps_completed,env_maps_shown,env_slots_used,env_ms";
       for (uint32_t t : shown) {
         std::string name = pack.texture(t).name;
         std::replace(name.begin(), name.end(), ',', '_');
@@ -395,6 +461,7 @@ int main(int argc, char** argv) {
       }
       csv += "\n";
       run::WalkStats ws;
+      std::string estimates;  // DIR/estimates.jsonl: one line per glossy object per frame
       auto pose_at = [&](float t) { return evaluate_path(keys, nkeys, keys[0].t + t); };
       if (Error e = residency.prime(
               run::prediction_view_projection(pose_at(0), predict_back, scene.bounds(), aspect));
@@ -414,6 +481,7 @@ int main(int argc, char** argv) {
           return cli::fail(kTool, "texture manager", e);
         const double ms = double(platform::monotonic_ns() - t0) / 1e6;
         ws.add(rf, ms);
+        if (managed) run::append_estimates(estimates, f, pack, scene, residency.envmaps());
         char line[512];
         std::snprintf(line, sizeof line,
                       "%u,%.4f,%.3f,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%llu,%llu,%llu,%.6g,%.6g", f,
@@ -422,6 +490,9 @@ int main(int argc, char** argv) {
                       rf.decided ? 1 : 0, static_cast<unsigned long long>(rf.stream.uploaded_bytes),
                       static_cast<unsigned long long>(rf.stream.read_bytes),
                       static_cast<unsigned long long>(rf.resident_bytes), rf.quality, rf.gap_bound);
+        csv += line;
+        std::snprintf(line, sizeof line, ",%u,%u,%u,%u,%u,%.4f", rf.env.steps, rf.env.allowance,
+                      rf.env.maps_completed, rf.env.maps_shown, rf.env.slots_used, rf.env.ms);
         csv += line;
         for (uint32_t tex : shown) csv += "," + std::to_string(scene.streamer().resident_first(tex));
         csv += "\n";
@@ -443,6 +514,20 @@ int main(int argc, char** argv) {
       const std::string csv_path = out_dir + "/frames.csv";
       if (Error e = platform::write_file_atomic(csv_path, csv.data(), csv.size(), &detail); e != Error::Ok)
         return cli::fail(kTool, csv_path, e, detail);
+      if (managed && residency.envmaps().glossy_count()) {
+        const std::string est_path = out_dir + "/estimates.jsonl";
+        if (Error e = platform::write_file_atomic(est_path, estimates.data(), estimates.size(), &detail);
+            e != Error::Ok)
+          return cli::fail(kTool, est_path, e, detail);
+      }
+      const run::EnvMapController& em = residency.envmaps();
+      summary["glossy_objects"] = em.glossy_count();
+      summary["envmap_policy"] = run::envmap_policy_name(em.options().policy);
+      summary["envmap_slots"] = engine.envmap_slots().limit();
+      summary["envmap_slots_peak"] = engine.envmap_slots().peak();
+      summary["target_ms"] = target_ms;
+      summary["env_maps_completed"] = ws.env_maps_completed;
+      summary["frames_over_target"] = target_ms > 0 ? run::count_over(ws.frame_ms, target_ms) : 0;
       summary["path"] = pack.path_name(uint32_t(path));
       summary["fps_of_path_time"] = fps;
       summary["frames"] = nframes;

@@ -164,6 +164,40 @@ std::string bar_plot(const TextureBars& b) {
   return s.str();
 }
 
+// Figure 16: glossy objects ranked by −q_E (what showing the fallback instead of their own map
+// would cost), a filled bar where the object has its map, an outline where it shows the
+// fallback; the fifteen highest.
+std::string env_rank_plot(const EnvBars& b) {
+  std::vector<size_t> order(b.names.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return b.loss[x] > b.loss[y]; });
+  order.resize(std::min<size_t>(order.size(), 15));
+  const double W = 560, row = 17, T = 30, L = 170, R = 70,
+               H = T + row * double(std::max<size_t>(order.size(), 1)) + 30;
+  double top = 0;
+  for (size_t i : order) top = std::max(top, b.loss[i]);
+  if (!(top > 0)) top = 1;
+  std::ostringstream s;
+  s << "<svg class=\"plot\" style=\"max-width:" << W << "px\" viewBox=\"0 0 " << W << ' ' << H
+    << "\" role=\"img\"><text x=\"4\" y=\"18\" class=\"title\">frame " << b.frame << " (" << num(b.time, 1)
+    << " s): " << b.names.size() << " glossy objects in view</text>\n";
+  for (size_t r = 0; r < order.size(); ++r) {
+    const size_t i = order[r];
+    const double y = T + row * double(r), w = (W - L - R) * b.loss[i] / top;
+    s << "<text x=\"" << L - 6 << "\" y=\"" << num(y + 12) << "\" class=\"ytick\">" << esc(b.names[i])
+      << "</text><rect x=\"" << L << "\" y=\"" << num(y + 2) << "\" width=\"" << num(std::max(w, 1.0))
+      << "\" height=\"" << row - 4 << "\" fill=\"" << (b.has_map[i] ? "#1f77b4" : "none")
+      << "\" stroke=\"#1f77b4\"><title>−q_E " << num(b.loss[i], 5) << ", " << num(100 * b.coverage[i], 2)
+      << " % of the view, " << (b.has_map[i] ? "own map" : "fallback map") << "</title></rect>\n";
+  }
+  s << "<rect x=\"" << L << "\" y=\"" << H - 16
+    << "\" width=\"12\" height=\"10\" fill=\"#1f77b4\"/><text x=\"" << L + 16 << "\" y=\"" << H - 7
+    << "\" class=\"legend\">own map</text><rect x=\"" << L + 90 << "\" y=\"" << H - 16
+    << "\" width=\"12\" height=\"10\" fill=\"none\" stroke=\"#1f77b4\"/><text x=\"" << L + 106 << "\" y=\""
+    << H - 7 << "\" class=\"legend\">fallback (longer bar: more missed)</text></svg>\n";
+  return s.str();
+}
+
 const VariantReport* find(const ReportData& d, const std::string& name) {
   for (const VariantReport& v : d.variants)
     if (v.name == name) return &v;
@@ -276,6 +310,40 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
        "samples "
        "(black tick). A bar short of its tick is a level cut by the budget.</p>\n";
   for (const TextureBars& b : d.bars) h << bar_plot(b);
+
+  if (d.glossy) {
+    h << "<h2>Figure 16: environment maps</h2>\n<p>" << d.glossy << " glossy objects compete for "
+      << d.envmap_slots
+      << " environment-map slots (gold and fits-all: one map each). The ranking of the perceptual "
+         "variant at four frames: each object's −q<sub>E</sub> = α·ε<sub>E</sub>, what showing the shared "
+         "static fallback map instead of its own would cost. <b>perceptual, env maps largest first</b> gives "
+         "the "
+         "slots to the objects largest on screen instead (screen-size and visible-lru do the same). "
+      << (d.target_ms > 0
+              ? "The maps' refresh steps per frame adapt to a target of " + num(d.target_ms, 1) + " ms."
+              : std::string("No frame-time target: every variant refreshes one map per frame."))
+      << "</p>\n<div class=\"shots\">";
+    for (const EnvBars& b : d.env_bars) h << "<div style=\"flex:1 1 540px\">" << env_rank_plot(b) << "</div>";
+    h << "</div>\n";
+    h << line_plot("Glossy objects drawn with their own map", "maps", d.time,
+                   lines_for({"perceptual", "env-largest", "perceptual-steady"}, &VariantReport::env_shown),
+                   false, true);
+    h << line_plot("Map refresh steps per frame (13 make one map)", "steps", d.time,
+                   lines_for({"fits-all", "perceptual", "env-largest"}, &VariantReport::env_steps), false,
+                   true);
+    h << "<table><tr><th>variant</th><th>slots go to</th><th>maps shown, mean</th><th>maps made</th>"
+      << (d.target_ms > 0 ? "<th>frames over target</th>" : "") << "</tr>\n";
+    for (const VariantReport& v : d.variants) {
+      double shown = 0;
+      for (double x : v.env_shown) shown += x;
+      h << "<tr><td>" << esc(v.label) << "</td><td>" << esc(v.envmap_policy) << "</td><td>"
+        << num(v.env_shown.empty() ? 0 : shown / double(v.env_shown.size()), 1) << "</td><td>"
+        << v.env_maps_completed << "</td>"
+        << (d.target_ms > 0 ? "<td>" + std::to_string(v.frames_over_target) + "</td>" : std::string())
+        << "</tr>\n";
+    }
+    h << "</table>\n";
+  }
 
   h << "<h2>Frames of largest difference</h2>\n<p>Gold, the policy's frame, and its ΔE heat map (black: "
        "none; "

@@ -23,6 +23,11 @@ struct VariantReport {
   double allocator_ms_median = 0, treat_ms_median = 0, manager_ms_median = 0, gap_bound_max = 0;
   uint64_t upload_total = 0, resident_peak = 0, pool = 0;
   uint32_t violations = 0;
+  // Environment maps (scenes with glossy objects).
+  std::string envmap_policy;
+  std::vector<double> env_shown, env_steps;  // per frame: maps shown, refresh steps run
+  uint32_t env_maps_completed = 0;
+  uint32_t frames_over_target = 0;
   struct Shot {
     uint32_t frame = 0;
     double time = 0, de_mean = 0;
@@ -43,6 +48,16 @@ struct TextureBars {
   std::vector<std::vector<int>> resident;  // [variant][texture]
 };
 
+// Figure 16: the glossy objects ranked by what losing their environment map would cost
+// (−q_E), and which have one, at one frame.
+struct EnvBars {
+  uint32_t frame = 0;
+  double time = 0;
+  std::vector<std::string> names;
+  std::vector<double> loss, coverage;  // −q_E; α
+  std::vector<uint8_t> has_map;
+};
+
 struct ReportData {
   std::string scene, pack, path, renderer, gl_version, machine;
   uint32_t width = 0, height = 0, frames = 0;
@@ -54,6 +69,10 @@ struct ReportData {
   std::vector<std::string> level_names;
   std::vector<std::vector<double>> level_series;
   std::vector<TextureBars> bars;
+  // Environment maps: glossy objects, slots of the budgeted variants, the frame-time target.
+  uint32_t glossy = 0, envmap_slots = 0;
+  double target_ms = 0;
+  std::vector<EnvBars> env_bars;  // the perceptual variant's ranking
 };
 
 // Writes dir/report.html atomically. `detail` names what failed.

@@ -57,6 +57,9 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   }
   for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident_first(t) : 0;
   stage_ = Stage::Idle;
+  if (options_.envmaps) {
+    if (Error e = envmaps_.init(engine, pack, scene, options_.envmap, detail); e != Error::Ok) return e;
+  }
   return Error::Ok;
 }
 
@@ -142,6 +145,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
         id_map_.release_pixels();
         if (e != Error::Ok) return e;
         out->treat_ms = ms_since(t0);
+        out->treated = true;
         stage_ = Stage::Treated;
         have_stats_ = true;
       }
@@ -174,13 +178,17 @@ Error ResidencyController::update(ResidencyFrame* out) {
 }
 
 Error ResidencyController::prime(const glm::mat4& vp) {
-  if (options_.policy == TexturePolicy::Gold) return Error::Ok;
+  const bool envmaps = options_.envmaps && envmaps_.glossy_count() > 0;
+  if (options_.policy == TexturePolicy::Gold) return envmaps ? envmaps_.prime(nullptr) : Error::Ok;
   const uint32_t* px = id_map_.render_now(*scene_, levels_, vp, options_.culling);
   if (!px) return Error::GlError;
   const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
   id_map_.release_pixels();
   if (te != Error::Ok) return te;
   have_stats_ = true;
+  if (envmaps) {  // ranked on this ID map; the glossy objects' specular light known before the estimate
+    if (Error e = envmaps_.prime(&manager_); e != Error::Ok) return e;
+  }
   manager_.estimate_quality();
   ResidencyFrame ignored;
   return decide_and_apply(true, &ignored);
@@ -189,9 +197,14 @@ Error ResidencyController::prime(const glm::mat4& vp) {
 Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::mat4& vp,
                                      const glm::mat4& pvp, const Draw& draw, ResidencyFrame* out,
                                      SceneStats* stats) {
+  const uint64_t start = platform::monotonic_ns();
   engine_->begin_frame();
   *out = ResidencyFrame{};
   if (Error e = update(out); e != Error::Ok) return e;
+  if (options_.envmaps) {
+    TextureManager* seen = options_.policy == TexturePolicy::Gold ? nullptr : &manager_;
+    if (Error e = envmaps_.update(seen, out->treated, last_frame_ms_, &out->env); e != Error::Ok) return e;
+  }
   target.bind();
   const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug, &levels_);
   if (stats) *stats = st;
@@ -199,6 +212,7 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   target.bind();
   engine_->end_frame();
   glFinish();
+  last_frame_ms_ = ms_since(start);
   return Error::Ok;
 }
 

@@ -13,6 +13,7 @@
 
 #include <glm/glm.hpp>
 
+#include "envmap_control.h"
 #include "id_map.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
@@ -31,6 +32,8 @@ struct ResidencyOptions {
   uint32_t frame_height = 0;
   bool culling = true;
   uint32_t id_map_interval = 1;  // the ID pass runs every this many frames (acquisition amortised)
+  bool envmaps = true;           // glossy objects' environment maps (METHOD.md §3), if any
+  EnvMapOptions envmap{};
 };
 
 // What one frame of the manager did and cost.
@@ -47,6 +50,8 @@ struct ResidencyFrame {
   double quality = 0;      // Q of the resident state under the latest treated ID map
   double gap_bound = 0;    // of the latest decision
   bool over_pool = false;  // resident bytes above the pool (a budget violation)
+  bool treated = false;    // a new ID map was treated this frame
+  EnvMapFrame env;         // the environment maps' share of the frame
 };
 
 // A walk's frames summed up, the same way wherever a walk runs (triage-run's walkthrough and
@@ -54,9 +59,10 @@ struct ResidencyFrame {
 struct WalkStats {
   std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
-  uint32_t violations = 0, decisions = 0;
+  uint32_t violations = 0, decisions = 0, env_maps_completed = 0;
   double gap_max = 0;
   void add(const ResidencyFrame& rf, double ms) {
+    env_maps_completed += rf.env.maps_completed;
     frame_ms.push_back(ms);
     manager_ms.push_back(rf.manager_ms);
     if (rf.decided) {
@@ -80,7 +86,8 @@ class ResidencyController {
                            const ResidencyOptions& options, std::string* detail);
   // Load time, before the first frame (a level's loading screen): one ID map from the first
   // pose rendered and read back synchronously, decided, and applied at once, outside any
-  // upload budget. Without it the first frames show only the coarsest tails.
+  // upload budget; then the environment maps' fallback and the chosen maps made. Without it
+  // the first frames show only the coarsest tails.
   [[nodiscard]] Error prime(const glm::mat4& prediction_view_projection);
   // Start of a frame, before drawing: consume a finished ID map, decide, stream.
   [[nodiscard]] Error update(ResidencyFrame* out);
@@ -88,9 +95,11 @@ class ResidencyController {
   // map's frame buffer bound.
   void render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
 
-  // One whole frame as the engine runs it: begin_frame, update(), the scene drawn into
-  // `target` from `view_projection`, the ID pass from `prediction_view_projection`,
-  // end_frame, glFinish. The walkthrough, the comparison and the tests all run this.
+  // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
+  // ranking and refresh steps (their allowance set from the previous run_frame's time), the
+  // scene drawn into `target` from `view_projection`, the ID pass from
+  // `prediction_view_projection`, end_frame, glFinish. The walkthrough, the comparison and
+  // the tests all run this.
   struct Draw {
     bool culling = true, edges = false;
     DebugView debug = DebugView::None;
@@ -100,6 +109,7 @@ class ResidencyController {
                                 ResidencyFrame* out, SceneStats* stats = nullptr);
 
   const TextureManager& manager() const { return manager_; }
+  const EnvMapController& envmaps() const { return envmaps_; }
   const LevelTextures& level_textures() const { return levels_; }
   IdMapPass& id_map() { return id_map_; }
   const uint32_t* target() const { return target_.data(); }
@@ -119,6 +129,8 @@ class ResidencyController {
   SceneGpu* scene_ = nullptr;
   ResidencyOptions options_{};
   TextureManager manager_;
+  EnvMapController envmaps_;
+  double last_frame_ms_ = 0;
   LevelTextures levels_;
   IdMapPass id_map_;
   Stage stage_ = Stage::Idle;

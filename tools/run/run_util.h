@@ -25,6 +25,11 @@ inline double mean(const std::vector<double>& v) {
   return v.empty() ? 0 : s / double(v.size());
 }
 
+// How many of v exceed limit.
+inline size_t count_over(const std::vector<double>& v, double limit) {
+  return size_t(std::count_if(v.begin(), v.end(), [&](double x) { return x > limit; }));
+}
+
 // "dir/gallery.pack" -> "gallery".
 inline std::string pack_stem(const std::string& path) {
   std::string name = path.substr(path.find_last_of('/') + 1);
