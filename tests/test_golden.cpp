@@ -77,6 +77,52 @@ TEST(Golden, ExampleRoomAlongItsPath) {
   }
 }
 
+// A chrome sphere (left) and a glossy one (right) in a room whose walls have six colours:
+// the reflections as the environment maps render them, and what physics says of them.
+TEST(Golden, ChromeAndGlossySpheresInAKnownEnvironment) {
+  const fs::path dir = fs::path(TRIAGE_BINARY_DIR) / "golden-out";
+  fs::create_directories(dir);
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/spheres.json";
+  ASSERT_EQ(run("triage-cook " + scene + " -o " + (dir / "spheres.pack").string()), 0);
+  ASSERT_EQ(
+      run("triage-run --pack " + (dir / "spheres.pack").string() +
+          " --path view --time 0 --width 160 --height 120 --out " + dir.string() + " --image spheres.png"),
+      0);
+  compare(dir / "spheres.png", "spheres.png");
+  Image img;
+  ASSERT_TRUE(img.load(dir / "spheres.png"));
+  // The camera at z = 1.8 looks down −z at spheres of radius 0.3 centred at x = ±0.5: their
+  // centres land at pixels (51, 60) and (109, 60), about 17 pixels in radius.
+  auto mean = [&](int cx, int cy, int r, int c) {
+    double s = 0;
+    int n = 0;
+    for (int y = cy - r; y <= cy + r; ++y)
+      for (int x = cx - r; x <= cx + r; ++x, ++n) s += img.px[(size_t(y) * img.w + x) * 4 + c];
+    return s / n;
+  };
+  // Facing the camera, a mirror shows what is behind the camera: the blue +z wall.
+  EXPECT_GT(mean(51, 60, 2, 2), 1.5 * mean(51, 60, 2, 0)) << "blue over red at the chrome sphere's centre";
+  EXPECT_GT(mean(51, 60, 2, 2), 1.5 * mean(51, 60, 2, 1)) << "blue over green at the chrome sphere's centre";
+  // Its rim towards −x mirrors the green −x wall, towards +x the red +x wall.
+  EXPECT_GT(mean(38, 60, 1, 1), mean(38, 60, 1, 0));
+  EXPECT_GT(mean(64, 60, 1, 0), mean(64, 60, 1, 1));
+  // The glossy lobe (n = 30) blurs the same reflection: its sharpest step between neighbouring
+  // pixels across the sphere's middle rows is well below the mirror's.
+  auto sharpest = [&](int cx) {
+    int best = 0;
+    for (int y = 58; y <= 62; ++y)
+      for (int x = cx - 14; x < cx + 14; ++x) {
+        int step = 0;
+        for (int c = 0; c < 3; ++c)
+          step += std::abs(int(img.px[(size_t(y) * img.w + x + 1) * 4 + c]) -
+                           int(img.px[(size_t(y) * img.w + x) * 4 + c]));
+        best = std::max(best, step);
+      }
+    return best;
+  };
+  EXPECT_LT(2 * sharpest(109), sharpest(51)) << "the glossy reflection is blurred, the mirror's is sharp";
+}
+
 TEST(Golden, TextureContactSheet) {
   const fs::path dir = fs::path(TRIAGE_BINARY_DIR) / "golden-out";
   fs::create_directories(dir);

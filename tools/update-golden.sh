@@ -11,6 +11,10 @@ for t in 0 4 8; do
     --out "$tmp" --image "room-t$t.png" >/dev/null
   cp "$tmp/room-t$t.png" "tests/golden/room-t$t.png"
 done
+"$build/bin/triage-cook" content/scenes/spheres.json -o "$tmp/spheres.pack" 2>/dev/null
+"$build/bin/triage-run" --pack "$tmp/spheres.pack" --path view --time 0 --width 160 --height 120 \
+  --out "$tmp" --image spheres.png >/dev/null
+cp "$tmp/spheres.png" tests/golden/spheres.png
 "$build/bin/triage-cook" builtin:textures --size 64 -o "$tmp/tex.pack" 2>/dev/null
 "$build/bin/triage-run" --pack "$tmp/tex.pack" --width 256 --height 192 --out "$tmp" --image contact-64.png >/dev/null
 cp "$tmp/contact-64.png" tests/golden/contact-64.png

@@ -35,8 +35,8 @@ void EnvMapController::release() {
   job_ = kNone;
 }
 
-Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& scene, const EnvMapOptions& options,
-                             std::string* detail) {
+Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
+                             const EnvMapOptions& options, std::string* detail) {
   release();
   engine_ = &engine;
   pack_ = &pack;
@@ -98,7 +98,8 @@ Error EnvMapController::prime(TextureManager* manager) {
     box.add(scene_->object_bounds(g.object).lo);
     box.add(scene_->object_bounds(g.object).hi);
   }
-  if (Error e = capture_.capture(*scene_, 0.5f * (box.lo + box.hi), near_, far_, pack::kNoIndex); e != Error::Ok)
+  if (Error e = capture_.capture(*scene_, 0.5f * (box.lo + box.hi), near_, far_, pack::kNoIndex);
+      e != Error::Ok)
     return e;
   const uint32_t s = options_.face_size;
   for (uint32_t level = 0, size = s; size >= 1; ++level, size /= 2) {
@@ -152,12 +153,14 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
     envmap::Candidate& c = candidates_[k];
     est.coverage = manager ? float(manager->object_pixels(g.object)) / total : 0.0f;
     // The ID map's I already carries rd (the radiosity's reflectance): rd = 1 here.
-    c.shading = envmap::Shading{1.0f, g.rs, 1.0f, manager ? manager->object_light(g.object) : 0.0f, est.env_mean};
+    c.shading =
+        envmap::Shading{1.0f, g.rs, 1.0f, manager ? manager->object_light(g.object) : 0.0f, est.env_mean};
     c.spatial = est.spatial;
     c.elevation_mean = 1.0f;
     est.q_d = 0.0f;
     if (g.texture != pack::kNoIndex && scene_->streamer().used(g.texture)) {
-      const uint32_t level = std::min(scene_->streamer().resident_first(g.texture), pack_->texture(g.texture).level_count - 1);
+      const uint32_t level =
+          std::min(scene_->streamer().resident_first(g.texture), pack_->texture(g.texture).level_count - 1);
       c.elevation_mean = std::max(1.0f, pack_->level(g.texture, level).elevation_mean);
       if (manager) est.q_d = manager->quality(g.texture, manager->tail_level(g.texture));
     }
@@ -188,8 +191,9 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
       // std::sort with the index as tie-break: deterministic, and no temporary buffer
       // (std::stable_sort may allocate one).
       std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
-        return candidates_[a].coverage != candidates_[b].coverage ? candidates_[a].coverage > candidates_[b].coverage
-                                                                  : a < b;
+        return candidates_[a].coverage != candidates_[b].coverage
+                   ? candidates_[a].coverage > candidates_[b].coverage
+                   : a < b;
       });
       for (uint32_t r = 0; r < n; ++r)
         choice_[order_[r]] = r < capacity && (!manager || glossy_[order_[r]].estimate.coverage > 0) ? 0 : 1;
@@ -239,7 +243,8 @@ bool EnvMapController::next_job() {
     }
     const Glossy& b = glossy_[best];
     const bool new_g = g.refreshed == 0, new_b = b.refreshed == 0;
-    if (new_g != new_b ? new_g : new_g ? g.estimate.q_e < b.estimate.q_e : g.refreshed < b.refreshed) best = k;
+    if (new_g != new_b ? new_g : new_g ? g.estimate.q_e < b.estimate.q_e : g.refreshed < b.refreshed)
+      best = k;
   }
   job_ = best;
   job_step_ = 0;
@@ -267,7 +272,8 @@ Error EnvMapController::step() {
   return Error::Ok;
 }
 
-Error EnvMapController::update(TextureManager* manager, bool treated, double last_frame_ms, EnvMapFrame* out) {
+Error EnvMapController::update(TextureManager* manager, bool treated, double last_frame_ms,
+                               EnvMapFrame* out) {
   const uint64_t t0 = platform::monotonic_ns();
   *out = EnvMapFrame{};
   ++frame_;

@@ -42,11 +42,11 @@ struct EnvMapOptions {
 // One glossy object's standing in the latest ranking (DIR/estimates.jsonl).
 struct EnvMapEstimate {
   uint32_t object = 0;
-  float coverage = 0;  // α: share of the ID map's pixels
-  float q_d = 0;       // its diffuse texture's quality at the texture's coarsest level (0 untextured)
-  float q_e = 0;       // −α·ε_E: what showing the fallback instead of its own map costs
-  float env_mean = 0;  // F̄_e of its map (or of the fallback before it had one)
-  float spatial = 0;   // ε_E's spatial term of that map
+  float coverage = 0;    // α: share of the ID map's pixels
+  float q_d = 0;         // its diffuse texture's quality at the texture's coarsest level (0 untextured)
+  float q_e = 0;         // −α·ε_E: what showing the fallback instead of its own map costs
+  float env_mean = 0;    // F̄_e of its map (or of the fallback before it had one)
+  float spatial = 0;     // ε_E's spatial term of that map
   bool has_map = false;  // its own map is complete and shown
   bool has_slot = false;
 };
@@ -67,8 +67,8 @@ class EnvMapController {
   ~EnvMapController() { release(); }
   // After the scene is loaded (its textures at their first residency). Creates the slots
   // (the engine's envmap_slots budget), the capture cube and the fallback; nothing after.
-  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene, const EnvMapOptions& options,
-                           std::string* detail);
+  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
+                           const EnvMapOptions& options, std::string* detail);
   void release();
   // Load time: the fallback captured from the glossy objects' centre and filtered; then,
   // ranked from `manager`'s treated ID map when given (else every object in slot order),
@@ -76,8 +76,7 @@ class EnvMapController {
   [[nodiscard]] Error prime(TextureManager* manager);
   // Every frame before drawing: a new ranking when `treated` (the manager has a new ID map),
   // then refresh steps within the allowance set from the previous frame's time.
-  [[nodiscard]] Error update(TextureManager* manager, bool treated, double last_frame_ms,
-                             EnvMapFrame* out);
+  [[nodiscard]] Error update(TextureManager* manager, bool treated, double last_frame_ms, EnvMapFrame* out);
 
   uint32_t glossy_count() const { return uint32_t(glossy_.size()); }
   const EnvMapEstimate& estimate(uint32_t k) const { return glossy_[k].estimate; }
