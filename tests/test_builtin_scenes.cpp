@@ -226,6 +226,65 @@ TEST_F(Builtin, GalleryWalkKeepsEveryBudgetUnderEachPolicy) {
   }
 }
 
+// The paper's Figure 16 on the chess orbit: 35 glossy objects for 4 environment-map slots,
+// the refresh adapting to a frame-time target. Never more than 4 slots taken; the ranking
+// changes as the camera circles in, and the pieces that lead it matter more when close.
+TEST_F(Builtin, ChessOrbitRanksTheEnvironmentMapsAsTheCameraMovesIn) {
+  const std::string p = pack("chess");
+  ASSERT_FALSE(p.empty());
+  const fs::path out = dir_ / "chess-orbit";
+  std::string log;
+  ASSERT_EQ(run_tool("triage-run --pack " + p +
+                         " --path orbit --fps 2 --policy perceptual --texture-pool-mib 8 --envmap-slots 4 "
+                         "--target-ms 40 --width 320 --height 240 --out " +
+                         out.string(),
+                     &log),
+            0)
+      << log;
+  std::ifstream sf(out / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(sf);
+  EXPECT_EQ(summary["glossy_objects"], 35);
+  EXPECT_EQ(summary["envmap_slots"], 4);
+  EXPECT_LE(summary["envmap_slots_peak"].get<int>(), 4);
+  EXPECT_GT(summary["env_maps_completed"].get<int>(), 4);
+  std::map<uint32_t, std::vector<nlohmann::json>> frames;
+  std::ifstream ef(out / "estimates.jsonl");
+  std::string line;
+  while (std::getline(ef, line)) {
+    nlohmann::json e = nlohmann::json::parse(line);
+    frames[e["frame"].get<uint32_t>()].push_back(std::move(e));
+  }
+  ASSERT_EQ(frames.size(), summary["frames"].get<size_t>());
+  for (const auto& [f, es] : frames) {
+    ASSERT_EQ(es.size(), 35u) << "frame " << f;
+    int slots = 0;
+    for (const auto& e : es) slots += e["has_slot"].get<bool>() ? 1 : 0;
+    EXPECT_LE(slots, 4) << "frame " << f;
+  }
+  // The four most missed maps at the start and at the end, pieces only (the table and the
+  // board are large at every distance).
+  auto leaders = [&](uint32_t f, double* loss) {
+    std::vector<std::pair<double, std::string>> v;
+    for (const auto& e : frames[f]) {
+      const std::string name = e["object"];
+      if (name.rfind("white_", 0) == 0 || name.rfind("black_", 0) == 0)
+        v.emplace_back(-e["q_e"].get<double>(), name);
+    }
+    std::sort(v.rbegin(), v.rend());
+    std::set<std::string> top;
+    *loss = 0;
+    for (size_t i = 0; i < 4; ++i) {
+      top.insert(v[i].second);
+      *loss += v[i].first;
+    }
+    return top;
+  };
+  double first_loss = 0, last_loss = 0;
+  const auto first = leaders(2, &first_loss), last = leaders(uint32_t(frames.size() - 1), &last_loss);
+  EXPECT_NE(first, last) << "the ranking changes along the orbit";
+  EXPECT_GT(last_loss, 2.0 * first_loss) << "close up, the leading reflections matter more";
+}
+
 TEST_F(Builtin, RandomCamerasKeepEveryBudgetInTheGalleryAndTheChessRoom) {
   for (const char* name : {"gallery", "chess"}) {
     const std::string p = pack(name);

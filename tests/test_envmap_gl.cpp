@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "envmap_control.h"
 #include "envmap_gpu.h"
 #include "scene_gpu.h"
 #include "triage/engine_core.h"
@@ -207,4 +208,124 @@ TEST_F(EnvMapGl, SlotsArePreallocatedAndTheBudgetIsHard) {
   glDeleteTextures(1, &src);
   slots.release();
   EXPECT_EQ(engine.envmap_slots().used(), 0u);
+}
+
+namespace {
+// The spheres scene (content/scenes/spheres.json) cooked once for the tests below, loaded
+// with every texture resident.
+struct Spheres {
+  std::filesystem::path dir;
+  EngineCore engine;
+  platform::FileSource src;
+  PackReader pack;
+  run::SceneGpu scene;
+  platform::RenderTarget target;
+  explicit Spheres(uint32_t slots) {
+    dir = std::filesystem::temp_directory_path() / ("triage-spheres-" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir);
+    const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + TRIAGE_SOURCE_DIR +
+                            "/content/scenes/spheres.json -o " + (dir / "s.pack").string() +
+                            " > /dev/null 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0);
+    EngineDesc d;
+    d.envmap_slots = slots;
+    EXPECT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+    EXPECT_EQ(src.open((dir / "s.pack").string()), Error::Ok);
+    EXPECT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+    std::string detail;
+    EXPECT_EQ(scene.load(engine, pack, 0, -1, &detail), Error::Ok) << detail;
+    EXPECT_EQ(target.create(160, 120), Error::Ok);
+  }
+  ~Spheres() { std::filesystem::remove_all(dir); }
+  std::vector<uint8_t> render(bool specular) {
+    CameraPose pose;
+    pose.position = glm::vec3(0, 0, 1.8f);
+    pose.look_at = glm::vec3(0.0f);
+    target.bind();
+    scene.draw(run::path_view_projection(pose, scene.bounds(), 160.0f / 120.0f), true, false,
+               run::DebugView::None, nullptr, pack::kNoIndex, specular);
+    std::vector<uint8_t> px;
+    EXPECT_EQ(target.read_rgba(px), Error::Ok);
+    return px;
+  }
+};
+}  // namespace
+
+TEST_F(EnvMapGl, AnObjectWithoutASlotShowsTheFallbackNotGarbage) {
+  Spheres w(8);
+  run::EnvMapController env;
+  run::EnvMapOptions o;
+  o.policy = run::EnvMapPolicy::All;
+  std::string detail;
+  ASSERT_EQ(env.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  ASSERT_EQ(env.glossy_count(), 2u);
+  ASSERT_EQ(env.prime(nullptr), Error::Ok);
+  for (uint32_t k = 0; k < 2; ++k) EXPECT_TRUE(env.estimate(k).has_map);
+  const std::vector<uint8_t> diffuse = w.render(false), own = w.render(true);
+  // Every glossy object on the fallback (what one without a slot shows).
+  for (uint32_t k = 0; k < 2; ++k) w.scene.set_object_envmap(env.estimate(k).object, 0, 0.0f);
+  const std::vector<uint8_t> fallback = w.render(true);
+  // Where the reflections show (the own maps change the pixel), the fallback shows a
+  // reflection of the same room: far from the diffuse-only image, near the own maps'.
+  double own_sum = 0, fb_sum = 0, diff_sum = 0, fb_err = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < own.size(); i += 4) {
+    int d = 0;
+    for (int c = 0; c < 3; ++c) d += std::abs(int(own[i + c]) - int(diffuse[i + c]));
+    if (d < 30) continue;
+    ++n;
+    for (int c = 0; c < 3; ++c) {
+      own_sum += own[i + c];
+      fb_sum += fallback[i + c];
+      diff_sum += diffuse[i + c];
+      fb_err += std::abs(int(fallback[i + c]) - int(own[i + c]));
+    }
+  }
+  ASSERT_GT(n, 400u) << "the two spheres cover that many pixels";
+  EXPECT_NEAR(fb_sum, own_sum, 0.2 * own_sum) << "the fallback keeps the reflections' brightness";
+  EXPECT_GT(std::fabs(fb_sum - diff_sum), 0.5 * std::fabs(own_sum - diff_sum));
+  EXPECT_LT(fb_err / double(3 * n), 50.0) << "mean channel error of the fallback against the own maps";
+}
+
+TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
+  Spheres w(8);
+  run::EnvMapController env;
+  run::EnvMapOptions o;
+  o.policy = run::EnvMapPolicy::All;
+  o.target_ms = 20.0;
+  std::string detail;
+  ASSERT_EQ(env.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  ASSERT_EQ(env.prime(nullptr), Error::Ok);
+  run::EnvMapFrame f;
+  // Frames under 90 % of the target: one more step each frame, up to a whole map (13).
+  uint32_t last = 0, completed = 0, steps = 0;
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
+    EXPECT_GE(f.allowance, last);
+    EXPECT_LE(f.allowance, 13u);
+    EXPECT_EQ(f.steps, f.allowance) << "the two maps always have a refresh to do";
+    last = f.allowance;
+    completed += f.maps_completed;
+    steps += f.steps;
+  }
+  EXPECT_EQ(last, 13u);
+  EXPECT_EQ(completed, steps / 13) << "13 steps make one map";
+  // Over the target: halved each frame, down to no refresh at all.
+  for (int i = 0; i < 6; ++i) {
+    ASSERT_EQ(env.update(nullptr, false, 35.0, &f), Error::Ok);
+    EXPECT_LE(f.allowance, last / 2 + 1);
+    last = f.allowance;
+  }
+  EXPECT_EQ(f.allowance, 0u);
+  EXPECT_EQ(f.steps, 0u);
+  // Between 90 % and 100 % of the target it holds.
+  ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
+  ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
+  const uint32_t held = f.allowance;
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_EQ(env.update(nullptr, false, 19.0, &f), Error::Ok);
+    EXPECT_EQ(f.allowance, held);
+  }
+  // The maps stay shown throughout (a refresh never unbinds a finished map).
+  EXPECT_EQ(f.maps_shown, 2u);
 }

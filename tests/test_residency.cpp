@@ -27,7 +27,8 @@ using namespace triage;
 namespace {
 
 // A 4 m wall (1024² tiles, uv 0..1) at z = 0; a hidden panel behind it at z = -1; a long
-// floor; side walls with four more textures; a lamp.
+// floor; side walls with four more textures; a lamp; two small glossy boxes by the side
+// walls (their environment maps run with the texture manager).
 const char* kScene = R"({
   "scene": "idmap-test",
   "textures": {
@@ -42,7 +43,9 @@ const char* kScene = R"({
   "materials": {
     "wall": {"texture": "wall"}, "hidden": {"texture": "hidden"}, "floor": {"texture": "floor"},
     "s1": {"texture": "s1"}, "s2": {"texture": "s2"}, "s3": {"texture": "s3"}, "s4": {"texture": "s4"},
-    "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}
+    "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]},
+    "chrome": {"color": [0.9, 0.9, 0.9], "rd": 0, "rs": 1, "phong": 1000},
+    "satin": {"color": [0.6, 0.5, 0.4], "rd": 0.5, "rs": 0.5, "phong": 20}
   },
   "objects": [
     {"name": "wall", "material": "wall", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
@@ -52,7 +55,9 @@ const char* kScene = R"({
     {"name": "left2", "material": "s2", "polygons": [{"p": [[-2,-2,16],[-2,-2,8],[-2,2,8],[-2,2,16]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
     {"name": "right1", "material": "s3", "polygons": [{"p": [[2,-2,0],[2,-2,8],[2,2,8],[2,2,0]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
     {"name": "right2", "material": "s4", "polygons": [{"p": [[2,-2,8],[2,-2,16],[2,2,16],[2,2,8]], "uv": [[0,0],[2,0],[2,1],[0,1]]}]},
-    {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.99,4],[0.5,1.99,4],[0.5,1.99,5],[-0.5,1.99,5]]}]}
+    {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.99,4],[0.5,1.99,4],[0.5,1.99,5],[-0.5,1.99,5]]}]},
+    {"name": "chrome_box", "material": "chrome", "box": {"min": [1.4, -2, 9], "max": [1.8, -1.6, 9.4]}},
+    {"name": "satin_box", "material": "satin", "box": {"min": [-1.8, -2, 11], "max": [-1.4, -1.6, 11.4]}}
   ],
   "paths": {"walk": [{"t": 0, "position": [0, 0, 14], "look_at": [0, 0, 0]}, {"t": 4, "position": [0, 0, 1.5], "look_at": [0, 0, 0]}]},
   "radiosity": {"epsilon": 1e-3, "elements": 400}
@@ -247,17 +252,24 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   auto frame = [&](float z) { return w.frame(rc, view(w, {0.3f, 0, z}, {0, -0.5f, 0})); };
   for (int f = 0; f < 60; ++f) frame(6.0f);  // warm-up: the state settles
+  ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
+  uint32_t env_steps = 0;
   // The manager keeps treating, estimating and deciding every frame. Triage's code makes
   // no allocation; Mesa's llvmpipe mallocs inside its own draw calls (C code: counted as
   // malloc, never as operator new), which is the driver's business and is reported.
   uint32_t decisions = 0;
   test::AllocCounter::start();
-  for (int f = 0; f < 100; ++f) decisions += frame(6.0f).decided ? 1 : 0;
+  for (int f = 0; f < 100; ++f) {
+    const run::ResidencyFrame rf = frame(6.0f);
+    decisions += rf.decided ? 1 : 0;
+    env_steps += rf.env.steps;  // environment maps ranked, captured, filtered, read back
+  }
   const uint64_t all = test::AllocCounter::stop();
   const uint64_t cxx = test::AllocCounter::new_count();
   std::printf("100 frames with the manager: %llu C++ allocations, %llu mallocs (all inside the GL driver)\n",
               static_cast<unsigned long long>(cxx), static_cast<unsigned long long>(all));
   EXPECT_GT(decisions, 50u);
+  EXPECT_EQ(env_steps, 1300u) << "a whole map refreshed every frame";
   EXPECT_EQ(cxx, 0u);
   // (test_texture_manager proves the treatment, estimate and decision make no allocation
   // of any kind, malloc included.)

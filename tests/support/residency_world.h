@@ -28,10 +28,12 @@ struct ResidencyWorld {
   uint32_t width = 0, height = 0;
 
   // gold: every level resident at load; else the coarsest levels (the controller adds tails).
-  void open(const std::string& path, uint64_t pool, uint64_t upload, bool gold, uint32_t w, uint32_t h) {
+  void open(const std::string& path, uint64_t pool, uint64_t upload, bool gold, uint32_t w, uint32_t h,
+            uint32_t envmap_slots = 0) {
     EngineDesc d;
     d.texture_pool_bytes = pool;
     d.upload_bytes_per_frame = upload;
+    d.envmap_slots = envmap_slots;
     ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
     ASSERT_EQ(source.open(path), Error::Ok);
     ASSERT_EQ(pack.open(source, engine.persistent_arena(), engine.desc()), Error::Ok);
@@ -78,7 +80,9 @@ inline uint64_t gl_storage_bytes(GLuint tex, uint32_t levels) {
 // Random cameras inside the scene's bounds (a new one every 4 frames), random pools between
 // pool_lo and pool_hi and random upload budgets, cycling the three budgeted policies and both
 // modes: after every frame the resident bytes (and GL's own storage) stay within the pool,
-// and in frame-rate mode the uploads within the per-frame budget. Returns frames checked.
+// and in frame-rate mode the uploads within the per-frame budget; random environment-map slot
+// budgets (1..4, perceptual or largest-first ranking): never more slots taken, nor maps shown,
+// than the budget. Returns frames checked.
 inline int check_budgets_over_random_cameras(const std::string& pack_path, uint32_t trials, uint32_t frames,
                                              double pool_lo, double pool_hi, uint32_t seed, uint32_t w = 320,
                                              uint32_t h = 240) {
@@ -100,8 +104,9 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
                                                   : TexturePolicy::Perceptual;
     const uint64_t pool = uint64_t((pool_lo + (pool_hi - pool_lo) * double(u(rng))) * double(full));
     const uint64_t upload = std::uniform_int_distribution<uint64_t>(8 << 10, 4 << 20)(rng);
+    const uint32_t slots = std::uniform_int_distribution<uint32_t>(1, 4)(rng);
     ResidencyWorld world;
-    world.open(pack_path, pool, upload, false, w, h);
+    world.open(pack_path, pool, upload, false, w, h, slots);
     run::ResidencyController rc;
     run::ResidencyOptions o;
     o.policy = policy;
@@ -109,6 +114,8 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
     o.pool_bytes = pool;
     o.frame_width = w;
     o.frame_height = h;
+    o.envmap.policy = trial % 2 ? run::EnvMapPolicy::LargestFirst : run::EnvMapPolicy::Perceptual;
+    o.envmap.max_steps_per_frame = 4;  // a map every few frames: ranking and refresh interleave
     std::string detail;
     if (rc.init(world.engine, world.pack, world.scene, o, &detail) != Error::Ok) {
       ADD_FAILURE() << detail;
@@ -133,10 +140,14 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
         if (world.scene.streamer().used(t))
           gl_bytes += gl_storage_bytes(world.scene.streamer().texture(t), world.pack.texture(t).level_count);
       EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
+      EXPECT_LE(world.engine.envmap_slots().used(), slots) << where;
+      EXPECT_LE(rf.env.slots_used, slots) << where;
+      EXPECT_LE(rf.env.maps_shown, rf.env.slots_used) << where;
       // No GL error anywhere in the frame (release builds do not check each call).
       EXPECT_TRUE(platform::gl_check_error("frame", __FILE__, __LINE__)) << where;
       ++checked;
     }
+    EXPECT_LE(world.engine.envmap_slots().peak(), slots);
   }
   return checked;
 }
