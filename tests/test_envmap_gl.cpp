@@ -297,7 +297,8 @@ TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
   ASSERT_EQ(env.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_EQ(env.prime(nullptr), Error::Ok);
   run::EnvMapFrame f;
-  // Frames under 90 % of the target: one more step each frame, up to a whole map (13).
+  // Frames under 80 % of the target (the worse of the last two): one more step each frame, up
+  // to a whole map (13).
   uint32_t last = 0, completed = 0, steps = 0;
   for (int i = 0; i < 20; ++i) {
     ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
@@ -318,7 +319,7 @@ TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
   }
   EXPECT_EQ(f.allowance, 0u);
   EXPECT_EQ(f.steps, 0u);
-  // Between 90 % and 100 % of the target it holds.
+  // Between 80 % and 100 % of the target it holds.
   ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
   ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
   const uint32_t held = f.allowance;
@@ -326,6 +327,11 @@ TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
     ASSERT_EQ(env.update(nullptr, false, 19.0, &f), Error::Ok);
     EXPECT_EQ(f.allowance, held);
   }
+  // One slow frame among fast ones still counts (the ID pass makes every other frame dearer).
+  ASSERT_EQ(env.update(nullptr, false, 25.0, &f), Error::Ok);
+  EXPECT_EQ(f.allowance, held / 2);
+  ASSERT_EQ(env.update(nullptr, false, 5.0, &f), Error::Ok);
+  EXPECT_EQ(f.allowance, held / 4) << "the 25 ms frame is still one of the last two";
   // The maps stay shown throughout (a refresh never unbinds a finished map).
   EXPECT_EQ(f.maps_shown, 2u);
 }

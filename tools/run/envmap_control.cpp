@@ -278,13 +278,17 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
   *out = EnvMapFrame{};
   ++frame_;
   if (glossy_.empty()) return Error::Ok;
-  // The frame-time target: one more step while the last frame was under 90 % of the target,
-  // half as many once it was over (additive increase, multiplicative decrease).
+  // The frame-time target: one more step while frames stay under 80 % of the target, half as
+  // many once one is over (additive increase, multiplicative decrease).
   const float cap = float(options_.max_steps_per_frame);
   if (options_.target_ms > 0 && last_frame_ms > 0) {
-    if (last_frame_ms > options_.target_ms)
+    // Frames alternate in cost (the ID pass runs every other frame): judge by the worse of
+    // the last two.
+    const double worst = std::max(last_frame_ms, previous_frame_ms_);
+    previous_frame_ms_ = last_frame_ms;
+    if (worst > options_.target_ms)
       allowance_ *= 0.5f;
-    else if (last_frame_ms < 0.9 * options_.target_ms)
+    else if (worst < 0.8 * options_.target_ms)
       allowance_ = std::min(cap, allowance_ + 1.0f);
   }
   if (treated && manager && options_.policy != EnvMapPolicy::All)

@@ -117,6 +117,7 @@ class EnvMapController {
   std::vector<uint32_t> choice_, order_;
   uint32_t job_ = kNone, job_step_ = 0;
   float allowance_ = 0;
+  double previous_frame_ms_ = 0;
   uint64_t frame_ = 0;
   float near_ = 0.01f, far_ = 100.0f;
 };
