@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# make demo: cook the built-in content, render it headless, and run the comparison of the
-# texture policies on the gallery with its report. Output in build/demo/.
+# make demo: cook the built-in content, render it headless, and run the comparisons of the
+# texture policies on the gallery and of the environment maps on the chess room, with their
+# reports. Output in build/demo/.
 set -euo pipefail
 build=${1:-build}
 out="$build/demo"
@@ -26,6 +27,12 @@ echo "== comparing the texture policies along the gallery walk, pool: a quarter 
 echo "== the same with a 4 MiB pool, where the views' visible levels overflow it =="
 "$build/bin/triage-run" --compare --pack "$out/gallery.pack" --path walk --width "$w" --height "$h" --fps "$fps" \
   --texture-pool-mib 4 --out "$out/compare-4mib"
+echo "== cooking the built-in chess room (35 glossy objects) =="
+"$build/bin/triage-cook" builtin:chess -o "$out/chess.pack"
+echo "== environment maps along the chess orbit: 8 slots for 35 glossy objects, refresh held to 40 ms a frame =="
+"$build/bin/triage-run" --compare --pack "$out/chess.pack" --path orbit --width "$w" --height "$h" --fps 5 \
+  --target-ms 40 --out "$out/compare-chess"
 echo "demo output: $out/contact.png (textures), $out/cornell/mesh.png (radiosity),"
-echo "             $out/compare/report.html and $out/compare-4mib/report.html (the comparison reports)"
+echo "             $out/compare/report.html and $out/compare-4mib/report.html (the texture comparisons),"
+echo "             $out/compare-chess/report.html (environment maps, Figure 16)"
 echo "demo took $(( $(date +%s) - start )) s"

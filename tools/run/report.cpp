@@ -316,7 +316,8 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       << d.envmap_slots
       << " environment-map slots (gold and fits-all: one map each). The ranking of the perceptual "
          "variant at four frames: each object's −q<sub>E</sub> = α·ε<sub>E</sub>, what showing the shared "
-         "static fallback map instead of its own would cost. <b>perceptual, env maps largest first</b> gives "
+         "static fallback map instead of its own would cost. <b>env largest-first</b> (perceptual textures) "
+         "gives "
          "the "
          "slots to the objects largest on screen instead (screen-size and visible-lru do the same). "
       << (d.target_ms > 0
