@@ -38,6 +38,33 @@ add_subdirectory(platform)
 add_subdirectory(content)
 add_subdirectory(tools)
 
+# The library a game links (docs/api.md): core, platform and renderer. Installed as
+# triage::engine with headers and a CMake package config (find_package(triage)).
+add_library(triage_sdk INTERFACE)
+target_link_libraries(triage_sdk INTERFACE triage_engine triage_platform triage_runlib)
+add_executable(triage-game-loop examples/game_loop/main.cpp)
+target_link_libraries(triage-game-loop PRIVATE triage_sdk)
+triage_warnings(triage-game-loop)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set_target_properties(triage_engine PROPERTIES EXPORT_NAME core)
+set_target_properties(triage_platform PROPERTIES EXPORT_NAME platform)
+set_target_properties(triage_runlib PROPERTIES EXPORT_NAME renderer)
+set_target_properties(triage_sdk PROPERTIES EXPORT_NAME engine)
+install(TARGETS triage_engine triage_platform triage_runlib triage_sdk EXPORT triageTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY engine/include/ platform/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT triageTargets NAMESPACE triage:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
+configure_package_config_file(cmake/triageConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/triageConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/triageConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/triageConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/triageConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
+install(TARGETS triage-cook triage-run triage-game-loop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
 if(TRIAGE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

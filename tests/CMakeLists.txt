@@ -65,3 +65,13 @@ triage_test(test_golden test_golden.cpp)
 target_compile_definitions(test_golden PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
   TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRIAGE_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(test_golden triage-cook triage-run)
+triage_test(test_api test_api.cpp)
+target_link_libraries(test_api PRIVATE triage_sdk)
+target_compile_definitions(test_api PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
+  TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_api triage-cook)
+# The installed package, consumed by a separate project (labelled slow: it configures and
+# builds a second CMake project, and the sanitizer builds cannot link an unsanitized one).
+add_test(NAME Install.ConsumerProjectBuildsAndRunsHeadless
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Install.ConsumerProjectBuildsAndRunsHeadless PROPERTIES LABELS slow TIMEOUT 600)

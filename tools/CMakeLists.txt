@@ -15,8 +15,9 @@ triage_warnings(triage-cook)
 # The renderer and the texture manager's GPU side, shared by triage-run and the GL tests.
 add_library(triage_runlib STATIC run/contact_sheet.cpp run/scene_gpu.cpp run/streamer.cpp
   run/id_map.cpp run/residency.cpp run/compare.cpp run/report.cpp run/envmap_gpu.cpp
-  run/envmap_control.cpp)
-target_include_directories(triage_runlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/run)
+  run/envmap_control.cpp run/renderer.cpp)
+# Its headers are internal (the public face is engine/include/triage/renderer.h).
+target_include_directories(triage_runlib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/run>)
 target_link_libraries(triage_runlib PUBLIC triage::engine triage::platform PRIVATE nlohmann_json::nlohmann_json)
 triage_warnings(triage_runlib)
 add_executable(triage-run run/main.cpp)

@@ -126,18 +126,22 @@ void RenderTarget::bind() const {
   GL_CHECK(glViewport(0, 0, width_, height_));
 }
 
-Error RenderTarget::read_rgba(std::vector<uint8_t>& out) const {
-  if (!fbo_) return Error::InvalidArgument;
+Error RenderTarget::read_rgba_into(uint8_t* out, size_t bytes) const {
   const size_t row = size_t(width_) * 4;
-  std::vector<uint8_t> raw(row * size_t(height_));
+  if (!fbo_ || !out || bytes < row * size_t(height_)) return Error::InvalidArgument;
   GL_CHECK(glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_));
   GL_CHECK(glPixelStorei(GL_PACK_ALIGNMENT, 1));
-  GL_CHECK(glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, raw.data()));
+  GL_CHECK(glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, out));
   if (!gl_check_error("glReadPixels", __FILE__, __LINE__)) return Error::GlError;
-  out.resize(raw.size());
-  for (int y = 0; y < height_; ++y)  // GL rows are bottom-up
-    std::copy_n(raw.data() + size_t(height_ - 1 - y) * row, row, out.data() + size_t(y) * row);
+  for (int y = 0; y < height_ / 2; ++y)  // GL rows are bottom-up: flip in place
+    std::swap_ranges(out + size_t(y) * row, out + size_t(y + 1) * row, out + size_t(height_ - 1 - y) * row);
   return Error::Ok;
+}
+
+Error RenderTarget::read_rgba(std::vector<uint8_t>& out) const {
+  if (!fbo_) return Error::InvalidArgument;
+  out.resize(size_t(width_) * 4 * size_t(height_));
+  return read_rgba_into(out.data(), out.size());
 }
 
 }  // namespace triage::platform

@@ -63,6 +63,24 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   return Error::Ok;
 }
 
+Error ResidencyController::set_policy(TexturePolicy policy) {
+  if (policy == TexturePolicy::Gold || options_.policy == TexturePolicy::Gold) return Error::InvalidArgument;
+  if (policy == options_.policy) return Error::Ok;
+  options_.policy = policy;
+  manager_.set_policy(policy);
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t)  // no stale targets of the old policy
+    target_[t] = scene_->streamer().used(t) ? scene_->streamer().resident_first(t) : 0;
+  stage_ = have_stats_ ? Stage::Treated : Stage::Idle;  // decide again from the last ID map
+  return Error::Ok;
+}
+
+Error ResidencyController::set_mode(ResidencyMode mode) {
+  if (mode != ResidencyMode::FrameRate && mode != ResidencyMode::Steady) return Error::InvalidArgument;
+  options_.mode = mode;
+  manager_.set_mode(mode);
+  return Error::Ok;
+}
+
 Error ResidencyController::visible_lru(ResidencyFrame* out) {
   // Load what is visible at the sampled level, now; evict the least recently used to the
   // coarsest tail when the pool is full, whether or not it is visible this frame.

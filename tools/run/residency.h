@@ -108,6 +108,10 @@ class ResidencyController {
                                 const glm::mat4& prediction_view_projection, const Draw& draw,
                                 ResidencyFrame* out, SceneStats* stats = nullptr);
 
+  // Between frames: the next decision follows the new policy or mode. Gold is chosen at init
+  // (it has no ID map and no decisions): InvalidArgument to switch to or from it.
+  [[nodiscard]] Error set_policy(TexturePolicy policy);
+  [[nodiscard]] Error set_mode(ResidencyMode mode);
   const TextureManager& manager() const { return manager_; }
   const EnvMapController& envmaps() const { return envmaps_; }
   const LevelTextures& level_textures() const { return levels_; }

@@ -12,6 +12,7 @@ namespace triage {
   X(Ok, "no error")                                                                      \
   X(InvalidArgument, "an argument is out of its documented range")                       \
   X(InvalidDescription, "the engine description holds an impossible value")              \
+  X(InvalidState, "the call is out of order: an earlier call it needs was not made")     \
   X(ArenaFull, "the arena has no room left for this allocation")                         \
   X(PoolFull, "every slot of the pool is in use")                                        \
   X(StaleHandle, "the handle is invalid or refers to a released slot")                   \

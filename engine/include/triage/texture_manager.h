@@ -68,6 +68,9 @@ class TextureManager {
                            uint32_t pair_count, uint32_t object_count, const TextureManagerOptions& options,
                            const uint8_t* used = nullptr);
   const TextureManagerOptions& options() const { return options_; }
+  // Between frames: the next decision follows the new policy / mode (nothing to reallocate).
+  void set_policy(TexturePolicy p) { options_.policy = p; }
+  void set_mode(ResidencyMode m) { options_.mode = m; }
   uint32_t texture_count() const { return texture_count_; }
 
   // Treatment (METHOD.md §4): coverage per pair, per level, mean illumination per level,

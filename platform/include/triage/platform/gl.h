@@ -27,6 +27,8 @@ class RenderTarget {
   void bind() const;
   // Pixels as RGBA8, rows top-down (image order, as PNG wants).
   Error read_rgba(std::vector<uint8_t>& out) const;
+  // The same into caller storage (`bytes` >= width·height·4): no allocation.
+  Error read_rgba_into(uint8_t* out, size_t bytes) const;
   int width() const { return width_; }
   int height() const { return height_; }
 

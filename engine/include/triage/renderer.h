@@ -1,0 +1,101 @@
+// Triage's public API for a fixed-budget game build (docs/api.md): create the renderer from an
+// engine description and a pack, then every frame set the camera and draw; read every
+// budget's limit, use and peak and the allocator's figures at any time; switch the texture
+// policy and mode between frames. No GL type appears here: the caller's platform layer makes a
+// GLES 3 context current before create() (platform::HeadlessGl headless, or the game's own
+// window), and the renderer draws into its own off-screen target, which read_pixels copies
+// out. Everything is allocated in create(); no call after it allocates. Caller mistakes come
+// back as named errors, never as a crash.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+
+#include "triage/camera_path.h"
+#include "triage/engine_desc.h"
+#include "triage/error.h"
+#include "triage/texture_manager.h"
+
+namespace triage {
+
+struct RendererDesc {
+  EngineDesc engine{};              // budgets and arenas (zero fields: the defaults, docs/budgets.md)
+  const char* pack_path = nullptr;  // a scene pack (triage-cook)
+  uint32_t width = 640, height = 480;
+  TexturePolicy policy = TexturePolicy::Perceptual;  // Gold: every level resident, no decisions
+  ResidencyMode mode = ResidencyMode::FrameRate;
+  double target_ms = 0;  // frame-time target of the environment maps' refresh (0: none)
+  bool envmaps = true;   // glossy objects' environment maps
+};
+
+// One budget: what it may hold, holds now, and held at most since create().
+struct BudgetStats {
+  const char* name = "";
+  uint64_t limit = 0, used = 0, peak = 0;
+};
+
+struct RendererStats {
+  uint64_t frames = 0;  // frames drawn
+  BudgetStats texture_pool, upload_per_frame, envmap_slots, elements;
+  // The last frame.
+  double frame_ms = 0;      // draw()'s wall time (manager, streaming, draw, ID pass, finish)
+  double manager_ms = 0;    // the texture manager's share
+  double allocator_ms = 0;  // the last decision's allocator time
+  double quality = 0;       // Q of the resident textures (0 = the gold standard's)
+  double gap_bound = 0;     // how far the last decision may be from the optimum (METHOD.md §1)
+  uint64_t uploaded_bytes = 0;
+  uint32_t envmaps_shown = 0;
+  // Since create().
+  double allocator_ms_max = 0;
+  uint32_t decisions = 0;
+  uint32_t budget_violations = 0;  // frames with the resident textures above the pool (0 expected)
+};
+
+class Renderer {
+ public:
+  // Needs a current GLES 3 context. InvalidArgument (no pack, a zero size), the engine's and
+  // the pack's own errors (InvalidDescription, FileNotFound, PackCorrupt, …), GlError. `detail`
+  // (optional, `detail_size` bytes) receives a sentence on what failed.
+  [[nodiscard]] static Error create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
+                                    char* detail = nullptr, size_t detail_size = 0);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // The camera of the next draw (InvalidArgument: not finite, or position = look_at).
+  [[nodiscard]] Error set_camera(const CameraPose& pose);
+  // One frame from the camera: texture manager, streaming, environment maps, draw, ID pass.
+  // InvalidState before set_camera.
+  [[nodiscard]] Error draw();
+  // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
+  [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;
+
+  // Between frames. Gold cannot be switched to or from (InvalidArgument): it is a residency
+  // of its own, chosen at create().
+  [[nodiscard]] Error set_policy(TexturePolicy policy);
+  [[nodiscard]] Error set_mode(ResidencyMode mode);
+  TexturePolicy policy() const;
+  ResidencyMode mode() const;
+
+  const RendererStats& stats() const;
+
+  // The pack's camera paths.
+  uint32_t path_count() const;
+  const char* path_name(uint32_t path) const;
+  int32_t find_path(const char* name) const;  // -1 when absent
+  float path_duration(uint32_t path) const;
+  // The pose at t seconds from the path's start (InvalidArgument: no such path).
+  [[nodiscard]] Error path_pose(uint32_t path, float t, CameraPose* out) const;
+
+  uint32_t width() const;
+  uint32_t height() const;
+
+  struct Impl;
+
+ private:
+  explicit Renderer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace triage

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs Triage into a temporary prefix and builds a separate consumer project against the
+# installed package (find_package(triage), triage::engine): examples/game_loop and the
+# complete program of docs/api.md. Both then run headless on a freshly cooked pack.
+#   tests/install_consumer.sh BUILD_DIR SOURCE_DIR
+set -euo pipefail
+build=$1
+src=$2
+tmp=$(mktemp -d /tmp/triage-install-XXXXXX)
+trap 'rm -rf "$tmp"' EXIT
+echo "== cmake --install $build --prefix $tmp/prefix"
+cmake --install "$build" --prefix "$tmp/prefix" > "$tmp/install.log"
+test -f "$tmp/prefix/lib/cmake/triage/triageConfig.cmake"
+test -f "$tmp/prefix/include/triage/renderer.h"
+mkdir -p "$tmp/consumer"
+cp "$src/examples/game_loop/CMakeLists.txt" "$src/examples/game_loop/main.cpp" "$tmp/consumer/"
+# The docs' example, exactly as printed: the first C++ block of docs/api.md.
+awk '/^```cpp$/ { on = 1; next } /^```$/ { if (on) exit } on' "$src/docs/api.md" > "$tmp/consumer/api_example.cpp"
+test -s "$tmp/consumer/api_example.cpp"
+cat >> "$tmp/consumer/CMakeLists.txt" <<'CMAKE'
+add_executable(api-example api_example.cpp)
+target_link_libraries(api-example PRIVATE triage::engine)
+CMAKE
+echo "== configuring and building the consumer against the installed package"
+cmake -S "$tmp/consumer" -B "$tmp/consumer/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$tmp/prefix" > "$tmp/configure.log" || { cat "$tmp/configure.log"; exit 1; }
+cmake --build "$tmp/consumer/build" > "$tmp/build.log" || { cat "$tmp/build.log"; exit 1; }
+echo "== cooking a pack with the installed triage-cook"
+"$tmp/prefix/bin/triage-cook" "$src/content/scenes/example-room.json" -o "$tmp/room.pack" --radiosity-eps 2e-3 \
+  > "$tmp/cook.log" 2>&1 || { cat "$tmp/cook.log"; exit 1; }
+echo "== running them headless"
+"$tmp/consumer/build/triage-game-loop" "$tmp/room.pack" walk --pool-mib 2 --envmap-slots 1 --frames 61 | tee "$tmp/loop.log"
+grep -q "done: 61 frames" "$tmp/loop.log"
+grep -q " 0 budget violations" "$tmp/loop.log"
+"$tmp/consumer/build/api-example" "$tmp/room.pack" | tee "$tmp/api.log"
+grep -q "^90 frames; texture pool" "$tmp/api.log"
+echo "consumer project OK"

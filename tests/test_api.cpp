@@ -1,0 +1,178 @@
+// The public API (engine/include/triage/renderer.h) as a game uses it: created from a
+// description and a pack, driven frame by frame, budgets readable at any time, policy and
+// mode switched between frames, misuse answered with named errors, and no allocation after
+// create().
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <vector>
+
+#include "support/alloc_counter.h"
+#include "triage/platform/egl_context.h"
+#include "triage/renderer.h"
+
+using namespace triage;
+namespace fs = std::filesystem;
+
+namespace {
+class Api : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    gl_ = new platform::HeadlessGl();
+    gl_error_ = gl_->create();
+    dir_ = fs::temp_directory_path() / ("triage-api-" + std::to_string(getpid()));
+    fs::create_directories(dir_);
+    const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + TRIAGE_SOURCE_DIR +
+                            "/content/scenes/example-room.json -o " + (dir_ / "room.pack").string() +
+                            " --radiosity-eps 2e-3 > /dev/null 2>&1";
+    cooked_ = std::system(cmd.c_str()) == 0;
+    pack_path_ = (dir_ / "room.pack").string();
+  }
+  static void TearDownTestSuite() {
+    delete gl_;
+    fs::remove_all(dir_);
+  }
+  void SetUp() override {
+    ASSERT_EQ(gl_error_, Error::Ok) << "no headless GLES 3 context";
+    ASSERT_TRUE(cooked_);
+  }
+  static RendererDesc desc() {
+    RendererDesc d;
+    d.pack_path = pack_path_.c_str();
+    d.width = 192;
+    d.height = 144;
+    d.engine.texture_pool_bytes = 2 << 20;  // less than the room's textures: decisions to make
+    d.engine.envmap_slots = 1;              // two glossy objects for one slot
+    return d;
+  }
+  static platform::HeadlessGl* gl_;
+  static Error gl_error_;
+  static fs::path dir_;
+  static bool cooked_;
+  static std::string pack_path_;
+};
+platform::HeadlessGl* Api::gl_ = nullptr;
+Error Api::gl_error_ = Error::Ok;
+fs::path Api::dir_;
+bool Api::cooked_ = false;
+std::string Api::pack_path_;
+
+Error walk(Renderer& r, uint32_t frames, float t0 = 0.0f) {
+  for (uint32_t f = 0; f < frames; ++f) {
+    CameraPose pose;
+    if (Error e = r.path_pose(0, t0 + float(f) / 30.0f, &pose); e != Error::Ok) return e;
+    if (Error e = r.set_camera(pose); e != Error::Ok) return e;
+    if (Error e = r.draw(); e != Error::Ok) return e;
+  }
+  return Error::Ok;
+}
+}  // namespace
+
+TEST_F(Api, MistakesAreNamedErrors) {
+  std::unique_ptr<Renderer> r;
+  RendererDesc d = desc();
+  d.pack_path = nullptr;
+  EXPECT_EQ(Renderer::create(d, &r), Error::InvalidArgument);
+  EXPECT_EQ(r, nullptr);
+  d = desc();
+  d.width = 0;
+  EXPECT_EQ(Renderer::create(d, &r), Error::InvalidArgument);
+  d = desc();
+  const std::string missing = (dir_ / "missing.pack").string();
+  d.pack_path = missing.c_str();
+  char detail[128] = "";
+  EXPECT_EQ(Renderer::create(d, &r, detail, sizeof detail), Error::FileNotFound);
+  EXPECT_NE(std::string(detail).find("missing.pack"), std::string::npos) << detail;
+  d = desc();
+  d.engine.envmap_slots = 100000;
+  EXPECT_EQ(Renderer::create(d, &r), Error::InvalidDescription);
+  EXPECT_EQ(Renderer::create(desc(), nullptr), Error::InvalidArgument);
+
+  ASSERT_EQ(Renderer::create(desc(), &r), Error::Ok);
+  EXPECT_EQ(r->draw(), Error::InvalidState) << "no camera yet";
+  CameraPose pose;
+  pose.position = pose.look_at = glm::vec3(1.0f);
+  EXPECT_EQ(r->set_camera(pose), Error::InvalidArgument) << "looking at itself";
+  pose.position.x = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(r->set_camera(pose), Error::InvalidArgument);
+  EXPECT_EQ(r->path_pose(7, 0.0f, &pose), Error::InvalidArgument) << "no such path";
+  EXPECT_EQ(r->find_path("nowhere"), -1);
+  EXPECT_EQ(r->set_policy(TexturePolicy::Gold), Error::InvalidArgument) << "gold is chosen at create()";
+  std::vector<uint8_t> small(16);
+  ASSERT_EQ(walk(*r, 1), Error::Ok);
+  EXPECT_EQ(r->read_pixels(small.data(), small.size()), Error::InvalidArgument);
+}
+
+TEST_F(Api, WalksAPathWithinEveryBudgetAndReportsThem) {
+  std::unique_ptr<Renderer> r;
+  ASSERT_EQ(Renderer::create(desc(), &r), Error::Ok);
+  ASSERT_GE(r->path_count(), 1u);
+  EXPECT_STREQ(r->path_name(0), "walk");
+  EXPECT_EQ(r->find_path("walk"), 0);
+  EXPECT_FLOAT_EQ(r->path_duration(0), 8.0f);
+  // Readable before the first frame.
+  EXPECT_EQ(r->stats().texture_pool.limit, 2u << 20);
+  EXPECT_EQ(r->stats().envmap_slots.limit, 1u);
+  ASSERT_EQ(walk(*r, 90), Error::Ok);
+  const RendererStats& s = r->stats();
+  EXPECT_EQ(s.frames, 90u);
+  for (const BudgetStats* b : {&s.texture_pool, &s.upload_per_frame, &s.envmap_slots, &s.elements}) {
+    EXPECT_LE(b->used, b->limit) << b->name;
+    EXPECT_LE(b->peak, b->limit) << b->name;
+    EXPECT_GE(b->peak, b->used) << b->name;
+  }
+  EXPECT_GT(s.texture_pool.used, 0u);
+  EXPECT_EQ(s.envmap_slots.used, 1u) << "the one slot is in use";
+  EXPECT_EQ(s.envmaps_shown, 1u);
+  EXPECT_EQ(s.budget_violations, 0u);
+  EXPECT_GE(s.decisions, 40u) << "an ID map every second frame";
+  EXPECT_GT(s.allocator_ms_max, 0.0);
+  EXPECT_GT(s.frame_ms, 0.0);
+  EXPECT_LE(s.quality, 0.0);
+  std::vector<uint8_t> px(size_t(r->width()) * r->height() * 4);
+  ASSERT_EQ(r->read_pixels(px.data(), px.size()), Error::Ok);
+  double sum = 0;
+  for (size_t i = 0; i < px.size(); i += 4) sum += px[i] + px[i + 1] + px[i + 2];
+  EXPECT_GT(sum / double(px.size() / 4), 60.0) << "a lit room, not a black frame";
+}
+
+TEST_F(Api, PolicyAndModeSwitchBetweenFramesAndNothingAllocatesAfterCreate) {
+  std::unique_ptr<Renderer> r;
+  ASSERT_EQ(Renderer::create(desc(), &r), Error::Ok);
+  std::vector<uint8_t> px(size_t(r->width()) * r->height() * 4);
+  ASSERT_EQ(walk(*r, 30), Error::Ok);  // warm-up
+  test::AllocCounter::start();
+  Error status = Error::Ok;
+  const TexturePolicy policies[] = {TexturePolicy::ScreenSize, TexturePolicy::VisibleLru, TexturePolicy::Perceptual};
+  for (int k = 0; k < 6 && status == Error::Ok; ++k) {
+    if ((status = r->set_policy(policies[k % 3])) != Error::Ok) break;
+    if ((status = r->set_mode(k % 2 ? ResidencyMode::Steady : ResidencyMode::FrameRate)) != Error::Ok) break;
+    if ((status = walk(*r, 20, 1.0f + float(k))) != Error::Ok) break;
+    status = r->read_pixels(px.data(), px.size());
+  }
+  test::AllocCounter::stop();
+  const uint64_t cxx = test::AllocCounter::new_count();
+  ASSERT_EQ(status, Error::Ok);
+  EXPECT_EQ(cxx, 0u) << "C++ allocations in 120 frames with policy and mode switches";
+  EXPECT_EQ(r->policy(), TexturePolicy::Perceptual);
+  EXPECT_EQ(r->mode(), ResidencyMode::Steady);
+  EXPECT_EQ(r->stats().budget_violations, 0u);
+  EXPECT_EQ(r->stats().frames, 150u);
+}
+
+TEST_F(Api, GoldKeepsEveryLevelAndGivesEveryGlossyObjectItsMap) {
+  RendererDesc d = desc();
+  d.policy = TexturePolicy::Gold;
+  d.engine.texture_pool_bytes = 64 << 20;
+  d.engine.envmap_slots = 4;
+  std::unique_ptr<Renderer> r;
+  ASSERT_EQ(Renderer::create(d, &r), Error::Ok);
+  ASSERT_EQ(walk(*r, 10), Error::Ok);
+  EXPECT_EQ(r->stats().envmaps_shown, 2u);
+  EXPECT_EQ(r->stats().decisions, 0u);
+  EXPECT_EQ(r->set_policy(TexturePolicy::Perceptual), Error::InvalidArgument);
+}
