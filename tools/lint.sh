@@ -2,7 +2,7 @@
 # make lint: clang-tidy (checks in .clang-tidy) over every source of the project.
 set -euo pipefail
 build=${1:-build}
-mapfile -t files < <(git ls-files 'engine/*.cpp' 'platform/*.cpp' 'content/*.cpp' 'tools/*.cpp')
+mapfile -t files < <(git ls-files 'engine/*.cpp' 'platform/*.cpp' 'content/*.cpp' 'tools/*.cpp' 'examples/*.cpp')
 echo "clang-tidy over ${#files[@]} files"
 status=0
 for f in "${files[@]}"; do
