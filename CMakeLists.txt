@@ -24,12 +24,18 @@ option(TRIAGE_WERROR "Treat warnings as errors on Triage's own code" ON)
 option(TRIAGE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TRIAGE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TRIAGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(TRIAGE_FUZZ "Build the libFuzzer targets (clang) instead of their replay drivers" OFF)
 
 include(cmake/TriageDependencies.cmake)
 include(cmake/TriageWarnings.cmake)
 
 if(TRIAGE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(TRIAGE_FUZZ)  # every library instrumented for coverage; the targets link libFuzzer's main
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -65,7 +71,11 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/triageConfig.cmake ${CMAKE_CURRENT_BIN
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
 install(TARGETS triage-cook triage-run triage-game-loop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-if(TRIAGE_BUILD_TESTS)
+if(TRIAGE_BUILD_TESTS OR TRIAGE_FUZZ)
   enable_testing()
+endif()
+if(TRIAGE_BUILD_TESTS)
   add_subdirectory(tests)
+elseif(TRIAGE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -7,7 +7,7 @@
 #   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
 JOBS ?= $(shell nproc)
 
-.PHONY: deps build test demo bench lint format check-format test-debug test-asan clean
+.PHONY: deps build test demo bench lint format check-format test-debug test-asan fuzz clean
 
 deps:
 	@bash tools/setup-deps.sh
@@ -38,6 +38,9 @@ test-debug: deps
 	cmake --preset debug
 	cmake --build --preset debug -j $(JOBS)
 	ctest --preset debug
+
+fuzz: deps
+	bash tools/fuzz.sh
 
 test-asan: deps
 	cmake --preset asan

@@ -75,3 +75,8 @@ add_dependencies(test_api triage-cook)
 add_test(NAME Install.ConsumerProjectBuildsAndRunsHeadless
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(Install.ConsumerProjectBuildsAndRunsHeadless PROPERTIES LABELS slow TIMEOUT 600)
+add_subdirectory(fuzz)
+triage_test(test_robustness test_robustness.cpp)
+target_compile_definitions(test_robustness PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
+  TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_robustness triage-cook triage-run)

@@ -147,7 +147,8 @@ TEST_F(Api, PolicyAndModeSwitchBetweenFramesAndNothingAllocatesAfterCreate) {
   ASSERT_EQ(walk(*r, 30), Error::Ok);  // warm-up
   test::AllocCounter::start();
   Error status = Error::Ok;
-  const TexturePolicy policies[] = {TexturePolicy::ScreenSize, TexturePolicy::VisibleLru, TexturePolicy::Perceptual};
+  const TexturePolicy policies[] = {TexturePolicy::ScreenSize, TexturePolicy::VisibleLru,
+                                    TexturePolicy::Perceptual};
   for (int k = 0; k < 6 && status == Error::Ok; ++k) {
     if ((status = r->set_policy(policies[k % 3])) != Error::Ok) break;
     if ((status = r->set_mode(k % 2 ? ResidencyMode::Steady : ResidencyMode::FrameRate)) != Error::Ok) break;

@@ -44,7 +44,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
                            uint32_t pair_count, uint32_t object_count, const TextureManagerOptions& options,
                            const uint8_t* used) {
   const uint32_t nt = pack.texture_count();
-  if (nt == 0 || (pair_count && !pairs) || options.tail_max_size == 0) return Error::InvalidArgument;
+  // A scene without textures has nothing to decide, but is managed all the same.
+  if ((pair_count && !pairs) || options.tail_max_size == 0) return Error::InvalidArgument;
   for (uint32_t p = 0; p < pair_count; ++p)
     if (pairs[p].texture >= nt || pairs[p].object >= object_count) return Error::InvalidArgument;
   pack_ = &pack;
@@ -52,7 +53,7 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   texture_count_ = nt;
   pair_count_ = pair_count;
   object_count_ = object_count;
-  const size_t np = std::max<size_t>(pair_count, 1), ntl = size_t(nt) * kMaxLevels;
+  const size_t np = std::max<size_t>(pair_count, 1), ntl = std::max<size_t>(nt, 1) * kMaxLevels;
   DrawPair* pair_copy = arena.allocate_array<DrawPair>(np);
   pair_pixels_ = arena.allocate_array<uint32_t>(np);
   pair_level_pixels_ = arena.allocate_array<uint32_t>(np * kMaxLevels);
@@ -62,13 +63,13 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   specular_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
   if (!object_light_ || !specular_light_) return Error::ArenaFull;
   for (uint32_t o = 0; o < std::max(object_count, 1u); ++o) specular_light_[o] = 0.0f;
-  views_ = arena.allocate_array<TextureView>(nt);
+  views_ = arena.allocate_array<TextureView>(std::max<size_t>(nt, 1));
   quality_ = arena.allocate_array<float>(ntl);
   cost_ = arena.allocate_array<uint64_t>(ntl);
   rel_luminance_ = arena.allocate_array<float>(ntl);
   scratch_q_ = arena.allocate_array<float>(kMaxLevels);
-  levels_ = arena.allocate_array<uint8_t>(nt);
-  tail_ = arena.allocate_array<uint8_t>(nt);
+  levels_ = arena.allocate_array<uint8_t>(std::max<size_t>(nt, 1));
+  tail_ = arena.allocate_array<uint8_t>(std::max<size_t>(nt, 1));
   if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ ||
       !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !levels_ || !tail_)
     return Error::ArenaFull;
@@ -98,7 +99,7 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
     }
     views_[t] = TextureView{};
   }
-  if (Error e = allocator_.init(arena, nt); e != Error::Ok) return e;
+  if (Error e = allocator_.init(arena, std::max(nt, 1u)); e != Error::Ok) return e;
   frame_pixels_ = 0;
   return Error::Ok;
 }
@@ -238,6 +239,10 @@ double TextureManager::utility(const uint32_t* first) const {
 Error TextureManager::decide(const uint32_t* current, uint32_t* target, AllocationResult* result) {
   AllocationResult r;
   const uint32_t nt = texture_count_;
+  if (nt == 0) {  // nothing to decide (a scene without textures)
+    if (result) *result = r;
+    return Error::Ok;
+  }
   switch (options_.policy) {
     case TexturePolicy::Gold:
       for (uint32_t t = 0; t < nt; ++t) target[t] = 0;

@@ -15,8 +15,8 @@
 namespace {
 
 void print_budget(const triage::BudgetStats& b, double unit, const char* unit_name) {
-  std::printf("  %-16s %9.1f of %9.1f %s (peak %.1f)\n", b.name, double(b.used) / unit, double(b.limit) / unit,
-              unit_name, double(b.peak) / unit);
+  std::printf("  %-16s %9.1f of %9.1f %s (peak %.1f)\n", b.name, double(b.used) / unit,
+              double(b.limit) / unit, unit_name, double(b.peak) / unit);
 }
 
 int fail(const char* what, triage::Error e, const char* detail = "") {
@@ -29,8 +29,9 @@ int fail(const char* what, triage::Error e, const char* detail = "") {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: triage-game-loop PACK [PATH] [--pool-mib M] [--envmap-slots K] "
-                         "[--policy perceptual|screen-size|visible-lru|gold] [--frames N]\n");
+    std::fprintf(stderr,
+                 "usage: triage-game-loop PACK [PATH] [--pool-mib M] [--envmap-slots K] "
+                 "[--policy perceptual|screen-size|visible-lru|gold] [--frames N]\n");
     return 2;
   }
   triage::RendererDesc desc;
@@ -45,7 +46,8 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--envmap-slots") && has_value) {
       desc.engine.envmap_slots = uint32_t(std::strtoul(argv[++i], nullptr, 10));
     } else if (!std::strcmp(argv[i], "--policy") && has_value) {
-      if (!triage::parse_policy(argv[++i], &desc.policy)) return fail("--policy", triage::Error::InvalidArgument);
+      if (!triage::parse_policy(argv[++i], &desc.policy))
+        return fail("--policy", triage::Error::InvalidArgument);
     } else if (!std::strcmp(argv[i], "--frames") && has_value) {
       max_frames = std::strtol(argv[++i], nullptr, 10);
     } else if (argv[i][0] != '-' && !path_name) {
@@ -64,11 +66,13 @@ int main(int argc, char** argv) {
   // Everything is allocated here; nothing in the loop below allocates.
   std::unique_ptr<triage::Renderer> renderer;
   char detail[256] = "";
-  if (triage::Error e = triage::Renderer::create(desc, &renderer, detail, sizeof detail); e != triage::Error::Ok)
+  if (triage::Error e = triage::Renderer::create(desc, &renderer, detail, sizeof detail);
+      e != triage::Error::Ok)
     return fail(desc.pack_path, e, detail);
   const int32_t path = path_name ? renderer->find_path(path_name) : 0;
   if (path < 0 || uint32_t(path) >= renderer->path_count())
-    return fail(path_name ? path_name : "the pack", triage::Error::InvalidArgument, "has no such camera path");
+    return fail(path_name ? path_name : "the pack", triage::Error::InvalidArgument,
+                "has no such camera path");
 
   const float fps = 30.0f, duration = renderer->path_duration(uint32_t(path));
   std::printf("walking '%s' (%.1f s) with policy %s\n", renderer->path_name(uint32_t(path)), double(duration),

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
 
@@ -88,9 +89,42 @@ Error read_file(const std::string& path, std::vector<uint8_t>& out) {
   return Error::Ok;
 }
 
+namespace {
+// The temporary being written, for the signal handler (async-signal-safe: a fixed buffer
+// and a flag, read by unlink() in the handler).
+char g_in_flight[4096];
+volatile sig_atomic_t g_have_in_flight = 0;
+
+void remove_in_flight_and_die(int sig) {
+  if (g_have_in_flight) ::unlink(g_in_flight);
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+
+struct InFlight {
+  explicit InFlight(const std::string& tmp) {
+    if (tmp.size() < sizeof g_in_flight) {
+      std::memcpy(g_in_flight, tmp.c_str(), tmp.size() + 1);
+      g_have_in_flight = 1;
+    }
+  }
+  ~InFlight() { g_have_in_flight = 0; }
+};
+}  // namespace
+
+void remove_temporaries_on_signal() {
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    struct sigaction sa {};
+    sa.sa_handler = remove_in_flight_and_die;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(sig, &sa, nullptr);
+  }
+}
+
 Error write_file_atomic(const std::string& path, const void* data, size_t n, std::string* detail) {
   // The temporary lives beside the destination so that rename() stays on one filesystem.
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const InFlight in_flight(tmp);
   auto fail = [&](int err, const char* what) {
     if (detail) *detail = std::string(what) + ": " + std::strerror(err);
     ::unlink(tmp.c_str());

@@ -265,6 +265,7 @@ int info(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  triage::platform::remove_temporaries_on_signal();  // an interrupted run leaves no temporary
   std::vector<std::string> textures;
   std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path, write_scene;
   std::string content_dir = default_content_dir();

@@ -22,6 +22,7 @@ bool planar_convex_quad(const vec3* p) {
   }
   return true;
 }
+Error convert(const tinyobj::ObjReader& reader, const std::string& path, ObjScene& out, std::string* detail);
 }  // namespace
 
 Error load_obj(const std::string& path, ObjScene& out, std::string* detail) {
@@ -37,6 +38,24 @@ Error load_obj(const std::string& path, ObjScene& out, std::string* detail) {
     if (detail) *detail = path + ": " + reader.Error();
     return Error::InvalidArgument;
   }
+  return convert(reader, path, out, detail);
+}
+
+Error parse_obj(const std::string& obj_text, const std::string& mtl_text, ObjScene& out,
+                std::string* detail) {
+  tinyobj::ObjReaderConfig cfg;
+  cfg.triangulate = false;
+  cfg.vertex_color = false;
+  tinyobj::ObjReader reader;
+  if (!reader.ParseFromString(obj_text, mtl_text, cfg)) {
+    if (detail) *detail = reader.Error();
+    return Error::InvalidArgument;
+  }
+  return convert(reader, "the OBJ text", out, detail);
+}
+
+namespace {
+Error convert(const tinyobj::ObjReader& reader, const std::string& path, ObjScene& out, std::string* detail) {
   out = ObjScene{};
   out.warnings = reader.Warning();
   const tinyobj::attrib_t& at = reader.GetAttrib();
@@ -112,5 +131,6 @@ Error load_obj(const std::string& path, ObjScene& out, std::string* detail) {
   }
   return Error::Ok;
 }
+}  // namespace
 
 }  // namespace triage::cook

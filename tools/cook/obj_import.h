@@ -30,5 +30,7 @@ struct ObjScene {
 
 // FileNotFound, or InvalidArgument with tinyobjloader's message for a malformed file.
 Error load_obj(const std::string& path, ObjScene& out, std::string* detail);
+// The same from the OBJ and MTL texts (no file access; the fuzz target's entry point).
+Error parse_obj(const std::string& obj_text, const std::string& mtl_text, ObjScene& out, std::string* detail);
 
 }  // namespace triage::cook

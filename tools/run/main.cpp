@@ -70,6 +70,8 @@ void print_help() {
       "  --target-ms T        the maps' refresh steps per frame adapt so that frames take T ms;\n"
       "                       without it a whole map (13 steps) is refreshed every frame\n"
       "  --no-envmaps         glossy objects shade diffuse only\n"
+      "  --deterministic      fixed work per frame, not the clock (the allocator slice and the\n"
+      "                       frame-time target): the same run gives the same decisions and images\n"
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
       "  object per frame: coverage, q_d, q_e, has_map)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
@@ -83,6 +85,7 @@ void print_help() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  triage::platform::remove_temporaries_on_signal();  // an interrupted run leaves no temporary
   std::string pack_path, out_dir, view, image, path_name;
   float path_time = -1.0f, fps = 30.0f;
   bool frames = false, gold = false, culling = true;
@@ -101,6 +104,7 @@ int main(int argc, char** argv) {
   bool envmaps = true, envmap_policy_given = false;
   run::EnvMapPolicy envmap_policy = run::EnvMapPolicy::Perceptual;
   double target_ms = 0;
+  bool deterministic = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -216,6 +220,8 @@ int main(int argc, char** argv) {
       else
         return cli::usage_error(kTool, "--envmap-policy must be perceptual, largest-first or all");
       envmap_policy_given = true;
+    } else if (a == "--deterministic") {
+      deterministic = true;
     } else if (a == "--no-envmaps") {
       envmaps = false;
     } else if (a == "--target-ms") {
@@ -443,6 +449,7 @@ int main(int argc, char** argv) {
       ro.culling = culling;
       ro.id_map_interval = uint32_t(id_every);
       ro.envmaps = envmaps;
+      ro.deterministic = deterministic;
       ro.envmap = env_options;
       run::ResidencyController residency;
       if (Error e = residency.init(engine, pack, scene, ro, &detail); e != Error::Ok)
@@ -526,6 +533,7 @@ int main(int argc, char** argv) {
       summary["envmap_slots"] = engine.envmap_slots().limit();
       summary["envmap_slots_peak"] = engine.envmap_slots().peak();
       summary["target_ms"] = target_ms;
+      summary["deterministic"] = deterministic;
       summary["env_maps_completed"] = ws.env_maps_completed;
       summary["frames_over_target"] = target_ms > 0 ? run::count_over(ws.frame_ms, target_ms) : 0;
       summary["path"] = pack.path_name(uint32_t(path));

@@ -105,7 +105,8 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   const float aspect = float(desc.width) / float(desc.height);
   glm::mat4 pvp = run::framing_view_projection(m.scene.bounds(), aspect);
   if (m.pack.path_count() > 0) {
-    const CameraPose first = evaluate_path(m.pack.path_keys(0), m.pack.path_key_count(0), m.pack.path_keys(0)[0].t);
+    const CameraPose first =
+        evaluate_path(m.pack.path_keys(0), m.pack.path_key_count(0), m.pack.path_keys(0)[0].t);
     pvp = run::prediction_view_projection(first, 0.25f, m.scene.bounds(), aspect);
   }
   if (Error e = m.rc.prime(pvp); e != Error::Ok) {
@@ -165,7 +166,8 @@ Error Renderer::read_pixels(uint8_t* rgba, size_t bytes) const {
 }
 
 Error Renderer::set_policy(TexturePolicy policy) {
-  if (policy == TexturePolicy::Gold || impl_->desc.policy == TexturePolicy::Gold) return Error::InvalidArgument;
+  if (policy == TexturePolicy::Gold || impl_->desc.policy == TexturePolicy::Gold)
+    return Error::InvalidArgument;
   return impl_->rc.set_policy(policy);
 }
 

@@ -58,7 +58,9 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident_first(t) : 0;
   stage_ = Stage::Idle;
   if (options_.envmaps) {
-    if (Error e = envmaps_.init(engine, pack, scene, options_.envmap, detail); e != Error::Ok) return e;
+    EnvMapOptions eo = options_.envmap;
+    if (options_.deterministic) eo.target_ms = 0;
+    if (Error e = envmaps_.init(engine, pack, scene, eo, detail); e != Error::Ok) return e;
   }
   return Error::Ok;
 }
@@ -155,7 +157,8 @@ Error ResidencyController::update(ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint64_t start = platform::monotonic_ns();
   if (options_.policy != TexturePolicy::Gold) {
-    const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+    const double slice_ms =
+        options_.deterministic ? 1e300 : double(engine_->desc().allocator_slice_us) / 1000.0;
     if (stage_ == Stage::Idle) {
       if (const uint32_t* px = id_map_.poll()) {
         const uint64_t t0 = platform::monotonic_ns();

@@ -32,7 +32,11 @@ struct ResidencyOptions {
   uint32_t frame_height = 0;
   bool culling = true;
   uint32_t id_map_interval = 1;  // the ID pass runs every this many frames (acquisition amortised)
-  bool envmaps = true;           // glossy objects' environment maps (METHOD.md §3), if any
+  // Fixed work per frame instead of the clock: the manager's stages never stop for the
+  // allocator slice and the environment maps ignore their frame-time target, so a run repeats
+  // bit for bit (decisions and images; docs/robustness.md). Frame times are still measured.
+  bool deterministic = false;
+  bool envmaps = true;  // glossy objects' environment maps (METHOD.md §3), if any
   EnvMapOptions envmap{};
 };
 

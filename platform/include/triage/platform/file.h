@@ -45,5 +45,10 @@ class FileSource final : public ByteSource {
 bool file_exists(const std::string& path);
 // Creates the directory and its parents; FileWriteFailed when it cannot.
 Error make_directories(const std::string& path);
+// Installs handlers for SIGINT, SIGTERM and SIGHUP that delete the temporary a
+// write_file_atomic is writing at that moment, then die of the signal as before: an
+// interrupted tool leaves neither a partial output nor a stray temporary. (SIGKILL cannot be
+// caught: the output path is still never partial, but a `<path>.tmp.<pid>` may stay.)
+void remove_temporaries_on_signal();
 
 }  // namespace triage::platform
