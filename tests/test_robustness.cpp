@@ -101,7 +101,8 @@ TEST(BadInput, TriageCookMatrix) {
   huge[16] = 0, huge[17] = 1, huge[18] = char(0x86), huge[19] = char(0xa0);  // width 100000
   spit(d.path / "huge.png", huge + png.substr(24));
   spit(d.path / "malformed.json", "{\"objects\": [ {\"name\": \"a\", }");
-  spit(d.path / "wrong-type.json", R"({"materials": {"m": {"color": [0.5, 0.5, 0.5]}}, "objects": "a list"})");
+  spit(d.path / "wrong-type.json",
+       R"({"materials": {"m": {"color": [0.5, 0.5, 0.5]}}, "objects": "a list"})");
   spit(d.path / "no-keys.json",
        R"({"materials": {"m": {"color": [0.5, 0.5, 0.5]}}, "objects": [{"name": "q", "material": "m",
            "polygons": [{"p": [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]}]}], "paths": {"empty": []}})");
@@ -168,7 +169,9 @@ TEST(BadInput, TriageRunMatrix) {
   std::string corrupt = good;
   corrupt[corrupt.size() / 2] ^= 0x5a;
   spit(d.path / "corrupt.pack", corrupt);
-  spit(d.path / "foreign.pack", std::string("\x7f" "ELF") + std::string(4000, '\0'));
+  spit(d.path / "foreign.pack", std::string("\x7f"
+                                            "ELF") +
+                                    std::string(4000, '\0'));
   std::string future = good;
   future[8] = char(99);  // the u32 format version after the 8-byte magic
   spit(d.path / "future.pack", future);
@@ -188,8 +191,10 @@ TEST(BadInput, TriageRunMatrix) {
       {"corrupt pack", "--pack " + (d / "corrupt.pack") + out, 1, "Pack"},
       {"foreign file", "--pack " + (d / "foreign.pack") + out, 1, "PackBadMagic"},
       {"future version", "--pack " + (d / "future.pack") + out, 1, "PackVersionUnsupported"},
-      {"pool too small for the coarsest levels", p + out + " --path view --policy perceptual --texture-pool-mib 1 "
-                                                           "--envmap-slots 1 --max-elements 10",
+      {"pool too small for the coarsest levels",
+       p + out +
+           " --path view --policy perceptual --texture-pool-mib 1 "
+           "--envmap-slots 1 --max-elements 10",
        1, "ElementBudgetExceeded"},
       {"zero budget", p + out + " --texture-pool-mib 0", 2, "--texture-pool-mib"},
       {"negative budget", p + out + " --upload-mib-per-frame -1", 2, "--upload-mib-per-frame"},
@@ -200,15 +205,16 @@ TEST(BadInput, TriageRunMatrix) {
       {"full disk", p + out + " --path view --policy perceptual", 1, "No space left"},
   };
   for (const Case& c : cases) {
-    const RunResult r = run("triage-run " + c.args,
-                            std::string(c.what) == "full disk" ? "TRIAGE_FAIL_WRITE_AFTER=64" : "");
+    const RunResult r =
+        run("triage-run " + c.args, std::string(c.what) == "full disk" ? "TRIAGE_FAIL_WRITE_AFTER=64" : "");
     EXPECT_EQ(r.status, c.status) << c.what << ": " << r.output;
     EXPECT_NE(r.output.find(c.says), std::string::npos) << c.what << ": " << r.output;
     EXPECT_EQ(slurp(d.path / "out" / "summary.json"), summary) << c.what << " touched the existing output";
   }
   EXPECT_EQ(slurp(d.path / "good.pack"), good);
   // A scene without textures walks under a policy (there is nothing to decide).
-  const RunResult plain = run("triage-run " + p + " --out " + (d / "plain") + " --path view --policy perceptual");
+  const RunResult plain =
+      run("triage-run " + p + " --out " + (d / "plain") + " --path view --policy perceptual");
   EXPECT_EQ(plain.status, 0) << plain.output;
 }
 
@@ -272,9 +278,10 @@ TEST(CrashSafety, KillingTheCookNeverLeavesAPartialPack) {
 // of frames.csv, every upload) and bit-identical images.
 TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
   TempDir d;
-  ASSERT_EQ(run("triage-cook " + scene("example-room.json") + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3")
-                .status,
-            0);
+  ASSERT_EQ(
+      run("triage-cook " + scene("example-room.json") + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3")
+          .status,
+      0);
   for (const char* out : {"a", "b"}) {
     const RunResult r = run("triage-run --pack " + (d / "room.pack") + " --out " + (d / out) +
                             " --path walk --fps 5 --frames --width 160 --height 120 --policy perceptual "

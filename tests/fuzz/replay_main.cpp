@@ -26,7 +26,8 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "cannot read %s\n", f.string().c_str());
         return 1;
       }
-      const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                       std::istreambuf_iterator<char>());
       LLVMFuzzerTestOneInput(bytes.data(), bytes.size());
       ++inputs;
     }

@@ -1,0 +1,93 @@
+// Soak (docs/robustness.md): 20 000 frames of random camera motion through the texture
+// manager's test scene at a tight texture budget, with its two glossy objects' environment
+// maps for one slot: no budget violation, no C++ heap allocation after warm-up, and memory
+// flat (peak RSS at frame 1 000 against frame 20 000, printed). Labelled `soak` (release
+// builds only: under the sanitizers it would take an hour).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "support/alloc_counter.h"
+#include "support/residency_world.h"
+#include "support/test_scene.h"
+#include "triage/platform/egl_context.h"
+
+using namespace triage;
+
+namespace {
+// Peak resident set (VmHWM) and current (VmRSS) of this process, KiB.
+void rss_kib(long* peak, long* now) {
+  std::ifstream f("/proc/self/status");
+  for (std::string line; std::getline(f, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) *peak = std::stol(line.substr(6));
+    if (line.rfind("VmRSS:", 0) == 0) *now = std::stol(line.substr(6));
+  }
+}
+}  // namespace
+
+TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
+  platform::HeadlessGl gl;
+  ASSERT_EQ(gl.create(), Error::Ok) << "no headless GLES 3 context";
+  const std::string pack = test::cooked_pack();
+  ASSERT_FALSE(pack.empty());
+  constexpr uint32_t kW = 160, kH = 120;
+  constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;  // the scene has ~7 MiB of textures
+  test::ResidencyWorld w;
+  w.open(pack, kPool, kUpload, false, kW, kH, 1);
+  run::ResidencyController rc;
+  run::ResidencyOptions o;
+  o.policy = TexturePolicy::Perceptual;
+  o.pool_bytes = kPool;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  o.envmap.max_steps_per_frame = 2;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
+  std::mt19937 rng(2026);
+  const Aabb box = w.scene.bounds();
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  auto inside = [&] { return box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng)); };
+  // Smooth random motion: the eye and the target glide towards new random points.
+  glm::vec3 eye = inside(), at = inside(), eye_to = inside(), at_to = inside();
+  uint32_t violations = 0, decisions = 0, maps = 0;
+  uint64_t cxx_after_warmup = 0;
+  long peak_1k = 0, rss_1k = 0, peak_20k = 0, rss_20k = 0;
+  constexpr uint32_t kFrames = 20000, kWarmup = 1000;
+  for (uint32_t f = 0; f < kFrames; ++f) {
+    if (f % 60 == 0) {
+      eye_to = inside();
+      at_to = inside();
+    }
+    eye += 0.05f * (eye_to - eye);
+    at += 0.05f * (at_to - at);
+    if (glm::length(at - eye) < 1e-3f) at = eye + glm::vec3(0, 0, -1);
+    if (f == kWarmup) {
+      rss_kib(&peak_1k, &rss_1k);
+      test::AllocCounter::start();
+    }
+    const run::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
+    violations += rf.over_pool ? 1 : 0;
+    violations += w.engine.envmap_slots().used() > 1 ? 1 : 0;
+    violations += rf.stream.uploaded_bytes > kUpload ? 1 : 0;
+    decisions += rf.decided ? 1 : 0;
+    maps += rf.env.maps_completed;
+    if (f % 2000 == 0) std::fprintf(stderr, "\r[soak] frame %u/%u   ", f, kFrames);
+  }
+  test::AllocCounter::stop();
+  cxx_after_warmup = test::AllocCounter::new_count();
+  rss_kib(&peak_20k, &rss_20k);
+  std::printf("\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu\n", kFrames,
+              decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup));
+  std::printf("peak RSS at frame %u: %ld KiB (RSS %ld KiB); at frame %u: %ld KiB (RSS %ld KiB)\n", kWarmup,
+              peak_1k, rss_1k, kFrames, peak_20k, rss_20k);
+  EXPECT_EQ(violations, 0u);
+  EXPECT_EQ(cxx_after_warmup, 0u);
+  EXPECT_GT(decisions, kFrames / 2) << "an ID map treated and decided nearly every frame";
+  EXPECT_GT(peak_1k, 0);
+  // Flat: the peak grows by less than 4 MiB over 19 000 frames (driver caches settle early).
+  EXPECT_LT(peak_20k - peak_1k, 4096) << "KiB";
+}
