@@ -1,10 +1,11 @@
 # Triage: every target sets itself up on a fresh Debian 12 machine (tools/setup-deps.sh).
 #   make demo   cook the built-in content, render it headless, write the report (build/demo/)
-#   make test   build and run every test (ctest)
+#   make test   build and run every test: release, ASan + UBSan, 60 s of each fuzzer
 #   make bench  run the Google Benchmark programs, JSON in build/bench/
 #   make lint   clang-tidy over the sources; fails on findings
 #   make format clang-format every source in place
 #   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
+#   make fuzz   the libFuzzer targets, FUZZ_SECONDS each (default 60)
 JOBS ?= $(shell nproc)
 
 .PHONY: deps build test demo bench lint format check-format test-debug test-asan fuzz clean
@@ -16,8 +17,11 @@ build: deps
 	cmake --preset release
 	cmake --build --preset release -j $(JOBS)
 
+# Every test: the release suite, the same suite in the ASan + UBSan build, each fuzzer 60 s.
 test: build
 	ctest --preset release
+	$(MAKE) --no-print-directory test-asan
+	FUZZ_SECONDS=60 $(MAKE) --no-print-directory fuzz
 
 demo: build
 	bash tools/demo.sh build

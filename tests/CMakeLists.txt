@@ -72,11 +72,11 @@ target_link_libraries(test_api PRIVATE triage_sdk)
 target_compile_definitions(test_api PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
   TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_api triage-cook)
-# The installed package, consumed by a separate project (labelled slow: it configures and
+# The installed package, consumed by a separate project (labelled install: it configures and
 # builds a second CMake project, and the sanitizer builds cannot link an unsanitized one).
 add_test(NAME Install.ConsumerProjectBuildsAndRunsHeadless
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(Install.ConsumerProjectBuildsAndRunsHeadless PROPERTIES LABELS slow TIMEOUT 600)
+set_tests_properties(Install.ConsumerProjectBuildsAndRunsHeadless PROPERTIES LABELS install TIMEOUT 600)
 add_subdirectory(fuzz)
 triage_test(test_robustness test_robustness.cpp)
 target_compile_definitions(test_robustness PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"

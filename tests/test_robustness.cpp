@@ -186,9 +186,9 @@ TEST(BadInput, TriageRunMatrix) {
   const std::string p = "--pack " + (d / "good.pack");
   const Case cases[] = {
       {"missing pack", "--pack " + (d / "nope.pack") + out, 1, "FileNotFound"},
-      {"empty pack", "--pack " + (d / "empty.pack") + out, 1, "Pack"},
+      {"empty pack", "--pack " + (d / "empty.pack") + out, 1, "PackTruncated"},
       {"truncated pack", "--pack " + (d / "truncated.pack") + out, 1, "PackTruncated"},
-      {"corrupt pack", "--pack " + (d / "corrupt.pack") + out, 1, "Pack"},
+      {"corrupt pack", "--pack " + (d / "corrupt.pack") + out, 1, "PackChecksumMismatch"},
       {"foreign file", "--pack " + (d / "foreign.pack") + out, 1, "PackBadMagic"},
       {"future version", "--pack " + (d / "future.pack") + out, 1, "PackVersionUnsupported"},
       {"pool too small for the coarsest levels",

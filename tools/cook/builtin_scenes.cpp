@@ -37,6 +37,9 @@ struct Gallery {
     return name;
   }
   void object(const std::string& name, const std::string& mat, json polys) {
+    // `{quad(...)}` with one quad is an array under g++ but a copy of the quad under clang
+    // (a one-element braced list initialising a json): make it the array in both.
+    if (polys.is_object()) polys = json::array({polys});
     const auto m = materials.find(mat);
     if (texture_factor > 1 && m != materials.end() && m->contains("texture")) {
       const std::string tex_name = (*m)["texture"].get<std::string>();
@@ -59,8 +62,8 @@ struct Gallery {
           objects.push_back({{"name", name + "_" + std::to_string(strip++)},
                              {"material", sm},
                              {"polygons",
-                              {quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1), lerp(P[3], P[2], t1),
-                                    lerp(P[3], P[2], t0), u_len / float(k), v_len)}}});
+                              json::array({quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1), lerp(P[3], P[2], t1),
+                                    lerp(P[3], P[2], t0), u_len / float(k), v_len)})}});
         }
       }
       // The whole-quad material and texture were made for this object alone: the strips
@@ -242,13 +245,13 @@ std::string chess_scene_json() {
   objects.push_back({{"name", "floor"},
                      {"material", "floor"},
                      {"polygons",
-                      {quad({-2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, -2.99f},
-                            {-2.99f, 0.001f, -2.99f}, 6, 6)}}});
+                      json::array({quad({-2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, -2.99f},
+                            {-2.99f, 0.001f, -2.99f}, 6, 6)})}});
   objects.push_back({{"name", "lamp"},
                      {"material", "lamp"},
                      {"polygons",
-                      {quad({-0.4f, 2.59f, 0.4f}, {-0.4f, 2.59f, -0.4f}, {0.4f, 2.59f, -0.4f},
-                            {0.4f, 2.59f, 0.4f}, 1, 1)}}});
+                      json::array({quad({-0.4f, 2.59f, 0.4f}, {-0.4f, 2.59f, -0.4f}, {0.4f, 2.59f, -0.4f},
+                            {0.4f, 2.59f, 0.4f}, 1, 1)})}});
   objects.push_back({{"name", "table"},
                      {"material", "table"},
                      {"box", {{"min", {-0.6, 0.70, -0.6}}, {"max", {0.6, 0.75, 0.6}}}}});
