@@ -11,46 +11,14 @@
 #include <utility>
 #include <vector>
 
+#include "support/tool_run.h"
+
 namespace fs = std::filesystem;
 
-namespace {
-struct RunResult {
-  int status = -1;
-  std::string output;
-};
-
-// Runs build/bin/<args>, with `env` (VAR=value ...) set for it.
-RunResult run(const std::string& args, const std::string& env = "") {
-  const std::string cmd =
-      (env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
-  RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-  return r;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/triage-cli-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string operator/(const std::string& name) const { return (path / name).string(); }
-};
-}  // namespace
+using triage::test::run;
+using triage::test::RunResult;
+using triage::test::slurp;
+using triage::test::TempDir;
 
 TEST(CookCli, CooksImagesAndTheSameInputsGiveTheSameBytes) {
   TempDir d;

@@ -80,8 +80,8 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   test::AllocCounter::stop();
   cxx_after_warmup = test::AllocCounter::new_count();
   rss_kib(&peak_20k, &rss_20k);
-  std::printf("\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu\n", kFrames,
-              decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup));
+  std::printf("\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu\n",
+              kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup));
   std::printf("peak RSS at frame %u: %ld KiB (RSS %ld KiB); at frame %u: %ld KiB (RSS %ld KiB)\n", kWarmup,
               peak_1k, rss_1k, kFrames, peak_20k, rss_20k);
   EXPECT_EQ(violations, 0u);

@@ -50,7 +50,8 @@ inline const char* kScene = R"({
 inline std::string cooked_pack() {
   static std::string path;
   if (!path.empty()) return path;
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("triage-residency-" + std::to_string(getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("triage-residency-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "scene.json") << kScene;
   const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + (dir / "scene.json").string() +
@@ -59,6 +60,5 @@ inline std::string cooked_pack() {
   if (std::system(cmd.c_str()) == 0) path = (dir / "scene.pack").string();
   return path;
 }
-
 
 }  // namespace triage::test

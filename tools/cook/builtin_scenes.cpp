@@ -61,9 +61,9 @@ struct Gallery {
           const std::string sm = material(texture(kind.c_str(), size, serial++), rd);
           objects.push_back({{"name", name + "_" + std::to_string(strip++)},
                              {"material", sm},
-                             {"polygons",
-                              json::array({quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1), lerp(P[3], P[2], t1),
-                                    lerp(P[3], P[2], t0), u_len / float(k), v_len)})}});
+                             {"polygons", json::array({quad(lerp(P[0], P[1], t0), lerp(P[0], P[1], t1),
+                                                            lerp(P[3], P[2], t1), lerp(P[3], P[2], t0),
+                                                            u_len / float(k), v_len)})}});
         }
       }
       // The whole-quad material and texture were made for this object alone: the strips
@@ -242,16 +242,15 @@ std::string chess_scene_json() {
   objects.push_back({{"name", "room"},
                      {"material", "walls"},
                      {"box", {{"min", {-3, 0, -3}}, {"max", {3, 2.6, 3}}, {"inward", true}}}});
-  objects.push_back({{"name", "floor"},
-                     {"material", "floor"},
-                     {"polygons",
-                      json::array({quad({-2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, -2.99f},
-                            {-2.99f, 0.001f, -2.99f}, 6, 6)})}});
+  objects.push_back(
+      {{"name", "floor"},
+       {"material", "floor"},
+       {"polygons", json::array({quad({-2.99f, 0.001f, 2.99f}, {2.99f, 0.001f, 2.99f},
+                                      {2.99f, 0.001f, -2.99f}, {-2.99f, 0.001f, -2.99f}, 6, 6)})}});
   objects.push_back({{"name", "lamp"},
                      {"material", "lamp"},
-                     {"polygons",
-                      json::array({quad({-0.4f, 2.59f, 0.4f}, {-0.4f, 2.59f, -0.4f}, {0.4f, 2.59f, -0.4f},
-                            {0.4f, 2.59f, 0.4f}, 1, 1)})}});
+                     {"polygons", json::array({quad({-0.4f, 2.59f, 0.4f}, {-0.4f, 2.59f, -0.4f},
+                                                    {0.4f, 2.59f, -0.4f}, {0.4f, 2.59f, 0.4f}, 1, 1)})}});
   objects.push_back({{"name", "table"},
                      {"material", "table"},
                      {"box", {{"min", {-0.6, 0.70, -0.6}}, {"max", {0.6, 0.75, 0.6}}}}});

@@ -1,0 +1,54 @@
+// Running the tools as a user does, for the CLI tests: the exit status and everything printed,
+// files read back whole, and a temporary directory removed at the end. The test program
+// defines TRIAGE_BIN_DIR (where triage-cook and triage-run are built).
+#pragma once
+
+#include <stdlib.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace triage::test {
+
+struct RunResult {
+  int status = -1;  // the exit status; 128 when killed by a signal
+  std::string output;
+};
+
+// Runs TRIAGE_BIN_DIR/<args> with `env` (VAR=value ...) set for it; stderr goes with stdout.
+inline RunResult run(const std::string& args, const std::string& env = "") {
+  const std::string cmd =
+      (env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  return r;
+}
+
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/triage-cli-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  std::string operator/(const std::string& name) const { return (path / name).string(); }
+};
+
+}  // namespace triage::test
