@@ -226,9 +226,11 @@ TEST_F(Builtin, GalleryWalkKeepsEveryBudgetUnderEachPolicy) {
   }
 }
 
-// The paper's Figure 16 on the chess orbit: 35 glossy objects for 4 environment-map slots,
-// the refresh adapting to a frame-time target. Never more than 4 slots taken; the ranking
-// changes as the camera circles in, and the pieces that lead it matter more when close.
+// The paper's Figure 16 on the chess orbit: 35 glossy objects for 4 environment-map slots.
+// Never more than 4 slots taken; the ranking changes as the camera circles in, and the pieces
+// that lead it matter more when close. --deterministic: what the test sees must not depend on
+// how fast this machine (or a sanitizer build) runs; the frame-time target's own behaviour is
+// EnvMapGl.RefreshStepsAdaptToTheFrameTimeTarget's.
 TEST_F(Builtin, ChessOrbitRanksTheEnvironmentMapsAsTheCameraMovesIn) {
   const std::string p = pack("chess");
   ASSERT_FALSE(p.empty());
@@ -236,7 +238,7 @@ TEST_F(Builtin, ChessOrbitRanksTheEnvironmentMapsAsTheCameraMovesIn) {
   std::string log;
   ASSERT_EQ(run_tool("triage-run --pack " + p +
                          " --path orbit --fps 2 --policy perceptual --texture-pool-mib 8 --envmap-slots 4 "
-                         "--target-ms 40 --width 320 --height 240 --out " +
+                         "--deterministic --width 320 --height 240 --out " +
                          out.string(),
                      &log),
             0)
