@@ -8,7 +8,7 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const char* text = reinterpret_cast<const char*>(data);
-  const void* nul = std::memchr(text, 0, size);
+  const void* nul = size ? std::memchr(text, 0, size) : nullptr;  // memchr must not see a null pointer
   const size_t obj_size = nul ? size_t(static_cast<const char*>(nul) - text) : size;
   const std::string obj(text, obj_size);
   const std::string mtl = nul ? std::string(text + obj_size + 1, size - obj_size - 1) : std::string();

@@ -28,7 +28,8 @@ int main(int argc, char** argv) {
       }
       const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                        std::istreambuf_iterator<char>());
-      LLVMFuzzerTestOneInput(bytes.data(), bytes.size());
+      static const uint8_t kNothing = 0;  // libFuzzer never passes a null pointer, even for no bytes
+      LLVMFuzzerTestOneInput(bytes.empty() ? &kNothing : bytes.data(), bytes.size());
       ++inputs;
     }
   }
