@@ -10,10 +10,7 @@
 using namespace triage;
 
 namespace {
-const char* kVs = R"(#version 300 es
-const vec2 p[3] = vec2[3](vec2(-1.0, -1.0), vec2(3.0, -1.0), vec2(-1.0, 3.0));
-void main() { gl_Position = vec4(p[gl_VertexID], 0.0, 1.0); }
-)";
+const char* const kVs = platform::kFullscreenTriangleVertexShader;
 
 // Colour from the pixel's integer coordinates: exactly representable in 8 bits.
 const char* kPatternFs = R"(#version 300 es

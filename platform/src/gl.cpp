@@ -6,6 +6,11 @@
 
 namespace triage::platform {
 
+const char* const kFullscreenTriangleVertexShader = R"(#version 300 es
+const vec2 p[3] = vec2[3](vec2(-1.0, -1.0), vec2(3.0, -1.0), vec2(-1.0, 3.0));
+void main() { gl_Position = vec4(p[gl_VertexID], 0.0, 1.0); }
+)";
+
 namespace {
 uint64_t g_gl_errors = 0;
 

@@ -15,10 +15,7 @@ namespace triage::run {
 
 namespace {
 
-const char* kVertex = R"(#version 300 es
-const vec2 p[3] = vec2[3](vec2(-1.0, -1.0), vec2(3.0, -1.0), vec2(-1.0, 3.0));
-void main() { gl_Position = vec4(p[gl_VertexID], 0.0, 1.0); }
-)";
+const char* const kVertex = platform::kFullscreenTriangleVertexShader;
 
 // The normalised Phong lobe by filtered importance sampling: kRings × kSegments directions
 // drawn from the lobe's own distribution (cos θ = u^(1/(n+1)), stratified in u and in φ), each

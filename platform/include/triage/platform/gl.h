@@ -15,6 +15,9 @@ namespace triage::platform {
 
 // Compiles and links; 0 with the driver's log in `log` on failure.
 GLuint build_program(const char* vertex_src, const char* fragment_src, std::string* log);
+// A vertex shader drawing one triangle that covers the viewport (glDrawArrays(GL_TRIANGLES,
+// 0, 3) with any vertex array bound): the full-screen passes' vertex stage.
+extern const char* const kFullscreenTriangleVertexShader;
 // Whether the current context lists the GL extension `name` (glGetStringi).
 bool gl_has_extension(const char* name);
 
