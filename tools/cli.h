@@ -32,4 +32,14 @@ inline bool parse_u64(const char* s, uint64_t* out) {
   return true;
 }
 
+// Parses a finite number in [lo, hi]; false for anything else (junk, NaN, out of range).
+inline bool parse_number(const char* s, double lo, double hi, double* out) {
+  if (!s || !*s) return false;
+  char* end = nullptr;
+  const double v = std::strtod(s, &end);
+  if (*end != '\0' || !(v >= lo && v <= hi)) return false;
+  *out = v;
+  return true;
+}
+
 }  // namespace triage::cli

@@ -149,11 +149,10 @@ int main(int argc, char** argv) {
     } else if (a == "--path") {
       path_name = value();
     } else if (a == "--time") {
-      char* end = nullptr;
-      const char* v = value();
-      path_time = std::strtof(v, &end);
-      if (!end || *end || !(path_time >= 0) || path_time > 1e6f)
+      double number = 0;
+      if (!cli::parse_number(value(), 0, 1e6, &number))
         return cli::usage_error(kTool, "--time must be seconds >= 0");
+      path_time = float(number);
     } else if (a == "--drop-levels") {
       if (!cli::parse_u64(value(), &drop_levels) || drop_levels > 16)
         return cli::usage_error(kTool, "--drop-levels must be an integer in 0..16");
@@ -164,11 +163,10 @@ int main(int argc, char** argv) {
     } else if (a == "--no-culling") {
       culling = false;
     } else if (a == "--fps") {
-      char* end = nullptr;
-      const char* v = value();
-      fps = std::strtof(v, &end);
-      if (!end || *end || !(fps >= 1 && fps <= 240))
+      double number = 0;
+      if (!cli::parse_number(value(), 1, 240, &number))
         return cli::usage_error(kTool, "--fps must be in 1..240");
+      fps = float(number);
     } else if (a == "--policy") {
       if (!parse_policy(value(), &policy))
         return cli::usage_error(kTool, "--policy must be gold, perceptual, visible-lru or screen-size");
@@ -187,11 +185,10 @@ int main(int argc, char** argv) {
       if (!cli::parse_u64(value(), &id_every) || id_every < 1 || id_every > 60)
         return cli::usage_error(kTool, "--id-map-every must be an integer in 1..60");
     } else if (a == "--predict-back") {
-      char* end = nullptr;
-      const char* v = value();
-      predict_back = std::strtof(v, &end);
-      if (!end || *end || !(predict_back >= 0 && predict_back <= 1e4f))
+      double number = 0;
+      if (!cli::parse_number(value(), 0, 1e4, &number))
         return cli::usage_error(kTool, "--predict-back must be a distance >= 0");
+      predict_back = float(number);
     } else if (a == "--debug-view") {
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
@@ -199,11 +196,10 @@ int main(int argc, char** argv) {
     } else if (a == "--compare") {
       compare = true;
     } else if (a == "--bus-gb-per-s") {
-      char* end = nullptr;
-      const char* v = value();
-      bus_gbps = std::strtod(v, &end);
-      if (!end || *end || !(bus_gbps >= 0.001 && bus_gbps <= 10000))
+      double number = 0;
+      if (!cli::parse_number(value(), 0.001, 10000, &number))
         return cli::usage_error(kTool, "--bus-gb-per-s must be in 0.001..10000");
+      bus_gbps = number;
     } else if (a == "--envmap-slots") {
       if (!cli::parse_u64(value(), &envmap_slots) || envmap_slots < 1 ||
           envmap_slots > EngineLimits::kMaxEnvmapSlots)
@@ -225,11 +221,10 @@ int main(int argc, char** argv) {
     } else if (a == "--no-envmaps") {
       envmaps = false;
     } else if (a == "--target-ms") {
-      char* end = nullptr;
-      const char* v = value();
-      target_ms = std::strtod(v, &end);
-      if (!end || *end || !(target_ms >= 1 && target_ms <= 10000))
+      double number = 0;
+      if (!cli::parse_number(value(), 1, 10000, &number))
         return cli::usage_error(kTool, "--target-ms must be a frame time in 1..10000 ms");
+      target_ms = number;
     } else if (a == "--edges") {
       edges = true;
     } else if (a == "--image") {
