@@ -16,19 +16,11 @@ constexpr float kPi = 3.14159265358979f;
 }
 
 vec3 polygon_point(const InputPolygon& poly, vec2 st) {
-  if (poly.vertex_count == 3)
-    return poly.p[0] + st.x * (poly.p[1] - poly.p[0]) + st.y * (poly.p[2] - poly.p[0]);
-  const float s = st.x, t = st.y;
-  return (1 - s) * (1 - t) * poly.p[0] + s * (1 - t) * poly.p[1] + s * t * poly.p[2] +
-         (1 - s) * t * poly.p[3];
+  return interpolate_corners(poly.vertex_count, poly.p, st);
 }
 
 vec2 polygon_uv(const InputPolygon& poly, vec2 st) {
-  if (poly.vertex_count == 3)
-    return poly.uv[0] + st.x * (poly.uv[1] - poly.uv[0]) + st.y * (poly.uv[2] - poly.uv[0]);
-  const float s = st.x, t = st.y;
-  return (1 - s) * (1 - t) * poly.uv[0] + s * (1 - t) * poly.uv[1] + s * t * poly.uv[2] +
-         (1 - s) * t * poly.uv[3];
+  return interpolate_corners(poly.vertex_count, poly.uv, st);
 }
 
 void element_uv_bounds(const InputPolygon& poly, const Element& e, vec2* lo, vec2* hi) {

@@ -103,18 +103,10 @@ struct Vertex {
 };
 
 glm::vec3 corner_normal(const radiosity::InputPolygon& p, const SurfaceShading& sh, glm::vec2 st) {
-  glm::vec3 n;
-  if (p.vertex_count == 3) {
-    n = sh.normal[0] + st.x * (sh.normal[1] - sh.normal[0]) + st.y * (sh.normal[2] - sh.normal[0]);
-  } else {
-    const float s = st.x, t = st.y;
-    n = (1 - s) * (1 - t) * sh.normal[0] + s * (1 - t) * sh.normal[1] + s * t * sh.normal[2] +
-        (1 - s) * t * sh.normal[3];
-  }
+  const glm::vec3 n = radiosity::interpolate_corners(p.vertex_count, sh.normal, st);
   const float len = glm::length(n);
   return len > 1e-6f ? n / len : radiosity::polygon_normal(p);
 }
-
 }  // namespace
 
 SceneGpu::~SceneGpu() { release(); }

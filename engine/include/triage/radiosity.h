@@ -99,6 +99,15 @@ struct Solution {
   std::vector<Interaction> links;     // the final link set
 };
 
+// A per-corner value at parametric point (s, t) of a polygon with `vertex_count` corners:
+// barycentric over corners 0, 1, 2 for a triangle, bilinear over 0..3 for a quad. Positions,
+// texture coordinates and shading normals are all interpolated this way.
+template <class T>
+T interpolate_corners(uint32_t vertex_count, const T* v, glm::vec2 st) {
+  if (vertex_count == 3) return v[0] + st.x * (v[1] - v[0]) + st.y * (v[2] - v[0]);
+  const float s = st.x, t = st.y;
+  return (1 - s) * (1 - t) * v[0] + s * (1 - t) * v[1] + s * t * v[2] + (1 - s) * t * v[3];
+}
 // World position of parametric point (s, t) on a polygon.
 glm::vec3 polygon_point(const InputPolygon& poly, glm::vec2 st);
 glm::vec3 polygon_normal(const InputPolygon& poly);
