@@ -110,6 +110,7 @@ class Bvh {
     tris_.clear();
     for (uint32_t i = 0; i < scene.polygons.size(); ++i) {
       const InputPolygon& p = scene.polygons[i];
+      if (!p.occludes) continue;
       tris_.push_back({p.p[0], p.p[1] - p.p[0], p.p[2] - p.p[0], i});
       if (p.vertex_count == 4) tris_.push_back({p.p[0], p.p[2] - p.p[0], p.p[3] - p.p[0], i});
     }
@@ -144,7 +145,66 @@ class Bvh {
     return false;
   }
 
+  // The nearest polygon other than `skip` hit by the ray o + t d (|d| = 1), t in (t_min,
+  // t_max), or kNone; `*front` tells whether the ray met the polygon's front (lit) side.
+  uint32_t nearest(const vec3& o, const vec3& d, float t_min, float t_max, uint32_t skip, bool* front) const {
+    if (nodes_.empty()) return kNone;
+    const vec3 inv(1.0f / (d.x != 0 ? d.x : 1e-30f), 1.0f / (d.y != 0 ? d.y : 1e-30f),
+                   1.0f / (d.z != 0 ? d.z : 1e-30f));
+    uint32_t best = kNone;
+    float best_t = t_max;
+    uint32_t stack[64];
+    uint32_t sp = 0;
+    stack[sp++] = 0;
+    while (sp) {
+      const BvhNode& n = nodes_[stack[--sp]];
+      if (!hit_box_range(n, o, inv, best_t)) continue;
+      if (n.count) {
+        for (uint32_t i = n.left; i < n.left + n.count; ++i) {
+          const Tri& t = tris_[i];
+          if (t.polygon == skip) continue;
+          float th = 0;
+          if (ray_tri(t, o, d, &th) && th > t_min && th < best_t) {
+            best_t = th;
+            best = t.polygon;
+            *front = glm::dot(glm::cross(t.e1, t.e2), d) < 0.0f;
+          }
+        }
+      } else {
+        stack[sp++] = n.left;
+        stack[sp++] = n.right;
+      }
+    }
+    return best;
+  }
+
  private:
+  static bool hit_box_range(const BvhNode& n, const vec3& o, const vec3& inv, float t_max) {
+    float t0 = 0.0f, t1 = t_max;
+    for (int k = 0; k < 3; ++k) {
+      float a = (n.lo[k] - o[k]) * inv[k], b = (n.hi[k] - o[k]) * inv[k];
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+  // Möller–Trumbore: the ray parameter of the hit, if any.
+  static bool ray_tri(const Tri& t, const vec3& o, const vec3& d, float* th) {
+    const vec3 p = glm::cross(d, t.e2);
+    const float det = glm::dot(t.e1, p);
+    if (std::fabs(det) < 1e-14f) return false;
+    const float inv = 1.0f / det;
+    const vec3 s = o - t.a;
+    const float u = glm::dot(s, p) * inv;
+    if (u < 0 || u > 1) return false;
+    const vec3 q = glm::cross(s, t.e1);
+    const float v = glm::dot(d, q) * inv;
+    if (v < 0 || u + v > 1) return false;
+    *th = glm::dot(t.e2, q) * inv;
+    return true;
+  }
   static bool hit_box(const BvhNode& n, const vec3& o, const vec3& inv) {
     float t0 = 0.0f, t1 = 1.0f;
     for (int k = 0; k < 3; ++k) {
@@ -210,6 +270,8 @@ class Bvh {
   std::vector<BvhNode> nodes_;
 };
 
+float point_polygon(const vec3& x, const vec3& n, const vec3* q, uint32_t count);
+
 // ---- The solver -------------------------------------------------------------------------
 class Solver {
  public:
@@ -222,9 +284,42 @@ class Solver {
       total_area += a;
       power += luma(poly.emission) * a;
     }
-    eps_ = p_.bf_epsilon * std::max(power, 1e-12f);
     min_area_ = p_.min_area * total_area;
     bvh_.build(scene);
+    vec3 lo(1e30f), hi(-1e30f), rlo(1e30f), rhi(-1e30f);
+    for (const InputPolygon& poly : scene.polygons) {
+      const bool emits = luma(poly.emission) > 0.0f;
+      emitter_.push_back(emits ? 1 : 0);
+      for (uint32_t k = 0; k < poly.vertex_count; ++k) {
+        lo = glm::min(lo, poly.p[k]);
+        hi = glm::max(hi, poly.p[k]);
+        if (poly.occludes) {
+          rlo = glm::min(rlo, poly.p[k]);
+          rhi = glm::max(rhi, poly.p[k]);
+        }
+      }
+    }
+    // Rays start 1e-5 of the solid scene's size off their polygon and reach past everything.
+    const float size = rlo.x <= rhi.x ? std::max(glm::length(rhi - rlo), 1e-6f) : 1.0f;
+    ray_eps_ = 1e-5f * size;
+    ray_max_ = 2.0f * std::max(size, lo.x <= hi.x ? glm::length(hi - lo) : 1.0f);
+    // [ours] The power that scales the refinement threshold counts, of each emitter, only the
+    // share that can reach the bounding sphere of the scene's solid polygons (all but the
+    // non-occluding sun and sky): (r/d)² for an emitter at distance d > r from its centre. A
+    // far sun sends nearly all its power past the scene; counted whole, it would make every
+    // threshold too coarse. Lamps are solid and inside the sphere: they count whole.
+    if (rlo.x <= rhi.x) {
+      const vec3 centre = 0.5f * (rlo + rhi);
+      const float r = std::max(0.5f * glm::length(rhi - rlo), 1e-6f);
+      power = 0;
+      for (const InputPolygon& poly : scene.polygons) {
+        vec3 c(0.0f);
+        for (uint32_t k = 0; k < poly.vertex_count; ++k) c += poly.p[k] / float(poly.vertex_count);
+        const float d = glm::length(c - centre);
+        power += luma(poly.emission) * polygon_area(poly) * (d > r ? (r / d) * (r / d) : 1.0f);
+      }
+    }
+    eps_ = p_.bf_epsilon * std::max(power, 1e-12f);
   }
 
   Solution run() {
@@ -247,14 +342,19 @@ class Solver {
       e.radiosity = poly.emission;
       elements_.push_back(e);
     }
-    // Initial linking: every pair of polygons that face each other, refined.
+    // Initial linking: every pair of polygons that face each other (or, for large scenes,
+    // the pairs the rays find), refined.
     std::vector<Candidate> work;
     const uint32_t n = uint32_t(scene_.polygons.size());
-    for (uint32_t i = 0; i < n; ++i)
-      for (uint32_t j = i + 1; j < n; ++j)
-        if (facing(elements_[i], elements_[j])) work.push_back({i, j});
-    refine(std::move(work), links_);
     Solution out;
+    if (p_.linking == Linking::Rays) {
+      out.link_rays_cast = ray_links(work, links_);
+    } else {
+      for (uint32_t i = 0; i < n; ++i)
+        for (uint32_t j = i + 1; j < n; ++j)
+          if (facing(elements_[i], elements_[j])) work.push_back({i, j});
+    }
+    refine(std::move(work), links_);
     for (uint32_t pass = 0; pass < std::max(1u, p_.refine_passes); ++pass) {
       if (pass > 0) {
         // With the new radiosities, links whose error is now too large are refined again.
@@ -278,6 +378,8 @@ class Solver {
     out.elements = elements_;
     out.root_count = n;
     out.link_count = links_.size();
+    out.sampled_links =
+        size_t(std::count_if(links_.begin(), links_.end(), [](const Interaction& l) { return l.sampled; }));
     out.leaf_count =
         size_t(std::count_if(elements_.begin(), elements_.end(), [](const Element& e) { return e.leaf(); }));
     out.irradiance = h_total_;
@@ -290,6 +392,143 @@ class Solver {
     const InputPolygon& poly = scene_.polygons[e.polygon];
     e.area = element_area(poly, e.st);
     e.centre = polygon_point(poly, element_centre_st(poly, e));
+  }
+
+  struct Candidate {
+    uint32_t a, b;
+  };
+
+  static uint64_t mix64(uint64_t x) {  // splitmix64's finaliser
+    x += 0x9E3779B97F4A7C15ull;
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+  }
+  static float radical_inverse(uint32_t i, uint32_t base) {
+    float inv = 1.0f / float(base), f = inv, r = 0.0f;
+    for (; i; i /= base, f *= inv) r += f * float(i % base);
+    return r;
+  }
+
+  // The polygons hit by `link_rays` cosine-distributed rays from polygon i (kNone for a miss,
+  // a back face or an emitter), into hits[0..R). A Hammersley/Halton set in four dimensions
+  // (position on the polygon, direction), rotated per polygon by the seed.
+  void cast_links(uint32_t i, uint32_t* hits) const {
+    const InputPolygon& poly = scene_.polygons[i];
+    const vec3 n = normals_[i];
+    const vec3 helper = std::fabs(n.x) < 0.9f ? vec3(1, 0, 0) : vec3(0, 1, 0);
+    const vec3 tu = glm::normalize(glm::cross(helper, n)), tv = glm::cross(n, tu);
+    const uint64_t h = mix64(uint64_t(p_.seed) * 0x100000001B3ull + i);
+    const float rot[4] = {float(h & 0xFFFF) / 65536.0f, float((h >> 16) & 0xFFFF) / 65536.0f,
+                          float((h >> 32) & 0xFFFF) / 65536.0f, float((h >> 48) & 0xFFFF) / 65536.0f};
+    const uint32_t R = p_.link_rays;
+    for (uint32_t r = 0; r < R; ++r) {
+      float u[4] = {(float(r) + 0.5f) / float(R), radical_inverse(r, 2), radical_inverse(r, 3),
+                    radical_inverse(r, 5)};
+      for (int k = 0; k < 4; ++k) u[k] = u[k] + rot[k] >= 1.0f ? u[k] + rot[k] - 1.0f : u[k] + rot[k];
+      vec2 st(u[0], u[1]);
+      if (poly.vertex_count == 3 && st.x + st.y > 1.0f) st = vec2(1.0f) - st;
+      const float radius = std::sqrt(u[2]), phi = 2.0f * kPi * u[3];
+      const vec3 d = glm::normalize(radius * std::cos(phi) * tu + radius * std::sin(phi) * tv +
+                                    std::sqrt(std::max(0.0f, 1.0f - u[2])) * n);
+      bool front = false;
+      const uint32_t j = bvh_.nearest(polygon_point(poly, st), d, ray_eps_, ray_max_, i, &front);
+      hits[r] = (j == kNone || !front || emitter_[j]) ? kNone : j;
+    }
+  }
+
+  // Linking::Rays: Monte Carlo links into `links`, the pairs to evaluate exactly into `work`.
+  // Returns the number of rays cast.
+  uint64_t ray_links(std::vector<Candidate>& work, std::vector<Interaction>& links) {
+    const uint32_t n = uint32_t(scene_.polygons.size());
+    const uint32_t R = std::max(1u, p_.link_rays);
+    p_.link_rays = R;
+    struct Count {
+      uint32_t lo, hi;      // polygons, lo < hi
+      uint32_t c_lo, c_hi;  // rays from lo that hit hi, from hi that hit lo
+    };
+    std::vector<Count> counts;
+    std::vector<uint32_t> hits;
+    const uint32_t batch = 1024;
+    for (uint32_t first = 0; first < n; first += batch) {
+      const uint32_t count = std::min(batch, n - first);
+      hits.assign(size_t(count) * R, kNone);
+      struct Ctx {
+        const Solver* s;
+        uint32_t first, rays;
+        uint32_t* hits;
+      } ctx{this, first, R, hits.data()};
+      p_.parallel(
+          count,
+          [](void* c, size_t begin, size_t end) {
+            auto* x = static_cast<Ctx*>(c);
+            for (size_t k = begin; k < end; ++k)
+              if (!x->s->emitter_[x->first + k])
+                x->s->cast_links(x->first + uint32_t(k), x->hits + k * x->rays);
+          },
+          &ctx);
+      for (uint32_t k = 0; k < count; ++k) {
+        uint32_t* h = hits.data() + size_t(k) * R;
+        std::sort(h, h + R);
+        const uint32_t i = first + k;
+        for (uint32_t r = 0; r < R && h[r] != kNone;) {
+          uint32_t e = r;
+          while (e < R && h[e] == h[r]) ++e;
+          const uint32_t j = h[r];
+          counts.push_back(i < j ? Count{i, j, e - r, 0} : Count{j, i, 0, e - r});
+          r = e;
+        }
+      }
+      if (p_.progress) {
+        Progress pr;
+        pr.stage = "linking";
+        pr.fraction = float(first + count) / float(n);
+        pr.links = counts.size();
+        pr.elements = n;
+        p_.progress(pr, p_.progress_user);
+      }
+    }
+    std::sort(counts.begin(), counts.end(),
+              [](const Count& a, const Count& b) { return a.lo != b.lo ? a.lo < b.lo : a.hi < b.hi; });
+    // Which found pairs are evaluated exactly is decided by their unoccluded form factor
+    // from the centres (the contour integral), not by their ray counts: a choice by count
+    // would keep the low draws as Monte Carlo links and replace the high ones by their true
+    // value, a bias towards too little light. A pair expected to take `exact_link_rays` of
+    // R rays is found all but surely (a miss has probability about e^-exact_link_rays).
+    const float exact = std::max(1.0f, p_.exact_link_rays) / float(R);
+    auto centre_ff = [&](uint32_t from, uint32_t to) {
+      const InputPolygon& q = scene_.polygons[to];
+      return point_polygon(elements_[from].centre, normals_[from], q.p, q.vertex_count);
+    };
+    for (size_t k = 0; k < counts.size();) {
+      Count c = counts[k];
+      size_t e = k + 1;
+      for (; e < counts.size() && counts[e].lo == c.lo && counts[e].hi == c.hi; ++e) {
+        c.c_lo += counts[e].c_lo;
+        c.c_hi += counts[e].c_hi;
+      }
+      k = e;
+      if (facing(elements_[c.lo], elements_[c.hi]) &&
+          std::max(centre_ff(c.lo, c.hi), centre_ff(c.hi, c.lo)) >= exact) {
+        work.push_back({c.lo, c.hi});
+        continue;
+      }
+      Interaction l;
+      l.a = c.lo;
+      l.b = c.hi;
+      l.f_ab = float(c.c_lo) / float(R);
+      l.f_ba = float(c.c_hi) / float(R);
+      l.visibility = 1.0f;
+      l.sampled = true;
+      links.push_back(l);
+    }
+    // Emitters: every polygon they face, evaluated exactly.
+    for (uint32_t i = 0; i < n; ++i) {
+      if (!emitter_[i]) continue;
+      for (uint32_t j = 0; j < n; ++j)
+        if (j != i && (!emitter_[j] || j > i) && facing(elements_[i], elements_[j])) work.push_back({i, j});
+    }
+    return uint64_t(std::count(emitter_.begin(), emitter_.end(), uint8_t(0))) * R;
   }
 
   // Any corner of each in front of the other's plane.
@@ -354,10 +593,6 @@ class Solver {
     elements_[ie].first_child = first;
   }
 
-  struct Candidate {
-    uint32_t a, b;
-  };
-
   // Level-synchronous refinement: every round evaluates its candidate pairs in parallel
   // (form factors both ways, their spread, visibility: the expensive part, read-only), then
   // decides serially, splitting elements and queueing the children's pairs for the next round.
@@ -393,6 +628,13 @@ class Solver {
           if (facing(elements_[c], elements_[other])) next.push_back({c, other});
       }
       std::swap(work, next);
+      if (p_.progress) {
+        Progress pr;
+        pr.stage = "refining";
+        pr.links = out.size() + work.size();
+        pr.elements = elements_.size();
+        p_.progress(pr, p_.progress_user);
+      }
     }
   }
 
@@ -435,11 +677,14 @@ class Solver {
     offset_ = count;
     std::vector<uint32_t> fill(offset_.begin(), offset_.end() - 1);
     for (const Interaction& l : links_) {
+      // A Monte Carlo link's visibility is inside its form factors: -1 marks it for the
+      // closure, which has no exact form factor to compare it with.
+      const float vis = l.sampled ? -1.0f : l.visibility;
       src_[fill[l.a]] = l.b;
-      vis_[fill[l.a]] = l.visibility;
+      vis_[fill[l.a]] = vis;
       weight_[fill[l.a]++] = l.f_ab * l.visibility;
       src_[fill[l.b]] = l.a;
-      vis_[fill[l.b]] = l.visibility;
+      vis_[fill[l.b]] = vis;
       weight_[fill[l.b]++] = l.f_ba * l.visibility;
     }
     compute_closure();
@@ -468,9 +713,11 @@ class Solver {
             for (size_t r = begin; r < end; ++r) s->push_pull(uint32_t(r), vec3(0.0f));
           },
           this);
+      // The residual is relative to the largest reflected radiosity (B - E): an emitter far
+      // brighter than anything it lights (the sun) must not make every change look small.
       float max_b = 0, max_d = 0;
       for (size_t e = 0; e < ne; ++e) {
-        max_b = std::max(max_b, luma(b_new_[e]));
+        max_b = std::max(max_b, luma(b_new_[e] - scene_.polygons[elements_[e].polygon].emission));
         max_d = std::max(max_d, std::fabs(luma(b_new_[e]) - luma(elements_[e].radiosity)));
         elements_[e].radiosity = b_new_[e];
       }
@@ -511,10 +758,10 @@ class Solver {
             for (uint32_t x = uint32_t(e); x != kNone; x = s->elements_[x].parent) {
               for (uint32_t k = s->offset_[x]; k < s->offset_[x + 1]; ++k) {
                 linked += s->weight_[k];
-                own += (x == e ? s->weight_[k]
-                               : form_factor(s->scene_, leaf, s->elements_[s->src_[k]],
-                                             s->p_.form_factor_samples) *
-                                     s->vis_[k]);
+                own += (x == e || s->vis_[k] < 0.0f ? s->weight_[k]
+                                                    : form_factor(s->scene_, leaf, s->elements_[s->src_[k]],
+                                                                  s->p_.form_factor_samples) *
+                                                          s->vis_[k]);
               }
             }
             s->closure_[e] = linked > 1e-12 ? float(own / linked) : 1.0f;
@@ -545,6 +792,8 @@ class Solver {
   Params p_;
   std::vector<vec3> normals_;
   float eps_ = 0, min_area_ = 0;
+  float ray_eps_ = 0, ray_max_ = 0;
+  std::vector<uint8_t> emitter_;
   Bvh bvh_;
   std::vector<Element> elements_;
   std::vector<Interaction> links_;

@@ -25,6 +25,9 @@ struct InputPolygon {
   glm::vec3 emission{0.0f};     // radiosity emitted, RGB
   uint32_t object = 0;
   uint32_t texture = kNone;  // index into the pack's textures, or kNone
+  // False for a polygon that casts no shadow: a sky stretched over an opening must let the
+  // sun's light through. (A solver input only; the pack does not store it.)
+  bool occludes = true;
 };
 
 struct Scene {
@@ -59,15 +62,34 @@ struct Interaction {
   // link's "uniform over the receiver" assumption is off (the refinement oracle uses it).
   float spread_ab = 0.0f;
   float spread_ba = 0.0f;
+  // [ours] A Monte Carlo link (Params::linking == Rays): f_ab and f_ba are the fractions of
+  // each side's cosine-distributed rays that hit the other (visibility included, so
+  // `visibility` is 1 and the spreads 0); it is never refined.
+  bool sampled = false;
 };
 
 struct Progress {
+  // "linking" (rays cast for the initial links), "refining" (the initial links' refinement,
+  // one call per level) or "solving" (one call per solver iteration).
+  const char* stage = "solving";
+  float fraction = 0.0f;   // of the stage (linking: polygons done; else 0)
   uint32_t pass = 0;       // refinement pass
   uint32_t iteration = 0;  // solver iteration within the pass
   size_t links = 0;        // interactions
   size_t elements = 0;     // leaves
   float residual = 0.0f;   // max change of B this iteration, relative to the largest B
 };
+
+// How the initial links are found. AllPairs evaluates every pair of root polygons that face
+// each other: exact, but O(n²) in the polygon count. Rays (for scenes of thousands of
+// polygons) casts `link_rays` cosine-distributed rays from each polygon: the pairs a ray
+// connects are the only candidates; a pair whose unoccluded form factor (from either
+// polygon's centre) would take at least `exact_link_rays` of the R rays is evaluated and
+// refined like any other (such a pair is found all but surely), the rest stay Monte Carlo
+// links at the root level (unbiased, visibility included, each receiver's form factors
+// summing to the fraction of its rays that hit something). Emitters are always linked to
+// every polygon they face, as in AllPairs: direct light gets exact form factors and shadows.
+enum class Linking : uint32_t { AllPairs = 0, Rays = 1 };
 
 struct Params {
   // Refine a link while the error of treating it as uniform over its receiver,
@@ -82,6 +104,10 @@ struct Params {
   uint32_t max_iterations = 60;      // per solve
   float tolerance = 1e-4f;           // solve converged when the relative residual is below it
   uint32_t form_factor_samples = 2;  // per axis per element: 2 -> 2x2 points on each side
+  Linking linking = Linking::AllPairs;
+  uint32_t link_rays = 256;       // per root polygon (Linking::Rays)
+  float exact_link_rays = 16.0f;  // (Linking::Rays) see Linking
+  uint32_t seed = 1;              // of the rays; the same seed gives the same solution
   ParallelFor parallel{};
   void (*progress)(const Progress&, void* user) = nullptr;
   void* progress_user = nullptr;
@@ -92,6 +118,8 @@ struct Solution {
   uint32_t root_count = 0;
   size_t leaf_count = 0;
   size_t link_count = 0;
+  size_t sampled_links = 0;  // of link_count, Monte Carlo links (Linking::Rays)
+  uint64_t link_rays_cast = 0;
   uint32_t passes = 0;
   uint32_t iterations = 0;  // total solver iterations
   float residual = 0.0f;
