@@ -37,7 +37,7 @@ void print_help() {
       "  triage-cook builtin:textures [--size N] -o OUT.pack\n"
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
-      "              [--radiosity-eps E] [--content-dir DIR]\n"
+      "              [--radiosity-eps E] [--linking rays|all-pairs] [--link-rays N] [--content-dir DIR]\n"
       "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json "
       "(docs/scene-format.md) or\n"
       "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
@@ -77,6 +77,9 @@ struct ProgressState {
   uint64_t t0;
 };
 
+// An OBJ cooked directly (no scene file to say) links by rays above this many polygons.
+constexpr size_t kRayLinkingAbove = 3000;
+
 bool ends_with(const std::string& s, const char* suffix) {
   const size_t n = std::strlen(suffix);
   return s.size() > n && s.compare(s.size() - n, n, suffix) == 0;
@@ -84,7 +87,7 @@ bool ends_with(const std::string& s, const char* suffix) {
 
 // What the command line set explicitly wins over the scene file's "radiosity" block.
 struct Overrides {
-  bool epsilon = false, elements = false, criterion = false;
+  bool epsilon = false, elements = false, criterion = false, linking = false;
 };
 
 int cook_scene(const std::string& scene_path, const std::string& content_dir, cook::RadiosityCook rad,
@@ -106,18 +109,27 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
     } else if (scene_path == "builtin:chess") {
       e = cook::parse_scene(cook::chess_scene_json(), scene_path, doc, &detail, &warnings);
     } else {
-      e = cook::load_scene(scene_path, doc, &detail, &warnings);
+      e = cook::load_scene(scene_path, doc, &detail, &warnings, content_dir);
     }
     for (const std::string& w : warnings) std::fprintf(stderr, "%s: warning: %s\n", kTool, w.c_str());
     if (e == Error::Ok) {
       src = std::move(doc.source);
       paths = std::move(doc.paths);
       if (!given.epsilon) rad.solver.bf_epsilon = doc.radiosity.solver.bf_epsilon;
+      rad.solver.min_area = doc.radiosity.solver.min_area;
+      rad.exposure_percentile = doc.radiosity.exposure_percentile;
+      if (!given.linking) {
+        rad.solver.linking = doc.radiosity.solver.linking;
+        rad.solver.link_rays = doc.radiosity.solver.link_rays;
+      }
       if (!given.elements) rad.elements = doc.radiosity.elements;
       if (!given.criterion) rad.criterion = doc.radiosity.criterion;
     }
   } else {
     e = cook::build_obj(scene_path, src, &detail);
+    // An OBJ of thousands of polygons: all-pairs linking would take hours (docs/radiosity.md).
+    if (e == Error::Ok && !given.linking && src.scene.polygons.size() > kRayLinkingAbove)
+      rad.solver.linking = radiosity::Linking::Rays;
   }
   if (e != Error::Ok) return cli::fail(kTool, what, e, detail);
   std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(),
@@ -161,10 +173,19 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   ProgressState ps{platform::monotonic_ns()};
   rad.solver.progress = [](const radiosity::Progress& p, void* user) {
     const auto* s = static_cast<ProgressState*>(user);
-    std::fprintf(stderr,
-                 "\r[radiosity %6.1f s] pass %u iteration %2u: %8zu links, %7zu elements, residual %.1e   ",
-                 double(platform::monotonic_ns() - s->t0) / 1e9, p.pass + 1, p.iteration + 1, p.links,
-                 p.elements, double(p.residual));
+    const double t = double(platform::monotonic_ns() - s->t0) / 1e9;
+    if (std::strcmp(p.stage, "linking") == 0) {
+      std::fprintf(stderr, "\r[radiosity %6.1f s] casting link rays: %3.0f %% of %zu polygons, %zu pairs   ",
+                   t, 100.0 * double(p.fraction), p.elements, p.links);
+    } else if (std::strcmp(p.stage, "refining") == 0) {
+      std::fprintf(stderr,
+                   "\r[radiosity %6.1f s] refining links: %8zu links, %7zu elements                  ", t,
+                   p.links, p.elements);
+    } else {
+      std::fprintf(stderr,
+                   "\r[radiosity %6.1f s] pass %u iteration %2u: %8zu links, %7zu elements, residual %.1e   ",
+                   t, p.pass + 1, p.iteration + 1, p.links, p.elements, double(p.residual));
+    }
   };
   rad.solver.progress_user = &ps;
   cook::CookedRadiosity r;
@@ -172,8 +193,10 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
     return cli::fail(kTool, what, re, detail);
   std::fprintf(
       stderr,
-      "\nradiosity: %zu elements (%zu leaves), %zu links, %u passes, %u iterations, residual %.1e, %.1f s\n",
-      r.elements.size(), r.leaf_count, r.stats.link_count, r.stats.passes, r.stats.iterations,
+      "\nradiosity: %zu elements (%zu leaves), %zu links (%zu Monte Carlo from %llu rays), %u passes, %u "
+      "iterations, residual %.1e, %.1f s\n",
+      r.elements.size(), r.leaf_count, r.stats.link_count, r.stats.sampled_links,
+      static_cast<unsigned long long>(r.stats.link_rays_cast), r.stats.passes, r.stats.iterations,
       double(r.stats.residual), r.solve_seconds);
   static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
   std::fprintf(stderr, "simplification: %s order, %u elements by default (of %zu), %.3f s\n",
@@ -314,6 +337,19 @@ int main(int argc, char** argv) {
         return cli::usage_error(kTool, "--radiosity-eps must be a number in (0, 1]");
       rad.solver.bf_epsilon = float(e);
       eps_given = given.epsilon = true;
+    } else if (a == "--linking") {
+      const std::string l = value("--linking");
+      if (l != "rays" && l != "all-pairs")
+        return cli::usage_error(kTool, "--linking must be rays or all-pairs");
+      rad.solver.linking = l == "rays" ? radiosity::Linking::Rays : radiosity::Linking::AllPairs;
+      given.linking = true;
+    } else if (a == "--link-rays") {
+      uint64_t n = 0;
+      if (!cli::parse_u64(value("--link-rays"), &n) || n < 16 || n > 65536)
+        return cli::usage_error(kTool, "--link-rays must be an integer in 16..65536");
+      rad.solver.link_rays = uint32_t(n);
+      rad.solver.linking = radiosity::Linking::Rays;
+      given.linking = true;
     } else if (a == "--criterion") {
       given.criterion = true;
       const std::string c = value("--criterion");

@@ -66,10 +66,11 @@ Error convert(const tinyobj::ObjReader& reader, const std::string& path, ObjScen
     om.specular = vec3(m.specular[0], m.specular[1], m.specular[2]);
     om.emission = vec3(m.emission[0], m.emission[1], m.emission[2]);
     om.diffuse_texture = m.diffuse_texname;
+    om.has_bump = !m.bump_texname.empty() || !m.normal_texname.empty() || !m.displacement_texname.empty();
     out.materials.push_back(om);
   }
   if (out.materials.empty())
-    out.materials.push_back(ObjMaterial{"default", vec3(0.5f), vec3(0.0f), vec3(0.0f), ""});
+    out.materials.push_back(ObjMaterial{"default", vec3(0.5f), vec3(0.0f), vec3(0.0f), "", false});
   const size_t nv = at.vertices.size() / 3, nt = at.texcoords.size() / 2;
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     const uint32_t object = uint32_t(out.objects.size());

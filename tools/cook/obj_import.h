@@ -17,6 +17,7 @@ struct ObjMaterial {
   glm::vec3 specular{0.0f};     // Ks
   glm::vec3 emission{0.0f};     // Ke
   std::string diffuse_texture;  // map_Kd, as written in the MTL
+  bool has_bump = false;        // names a bump or normal map (not used by Triage)
 };
 
 struct ObjScene {

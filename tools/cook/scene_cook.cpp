@@ -37,18 +37,6 @@ std::string lower(std::string s) {
   return s;
 }
 
-// `name` beside `dir`, matched case-insensitively (MTL files written on Windows often
-// disagree with the files' case, as Sponza's do).
-std::string find_case_insensitive(const std::filesystem::path& dir, const std::string& name) {
-  const std::filesystem::path direct = dir / name;
-  if (std::filesystem::exists(direct)) return direct.string();
-  const std::string want = lower(std::filesystem::path(name).filename().string());
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
-    if (lower(e.path().filename().string()) == want) return e.path().string();
-  return "";
-}
-
 Error from_obj(const ObjScene& obj, SceneSource& out) {
   out.scene.polygons = obj.polygons;
   out.objects = obj.objects;
@@ -56,6 +44,17 @@ Error from_obj(const ObjScene& obj, SceneSource& out) {
 }
 
 }  // namespace
+
+std::string find_file_case_insensitive(const std::string& dir_name, const std::string& name) {
+  const std::filesystem::path dir(dir_name);
+  const std::filesystem::path direct = dir / name;
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(direct, ec)) return direct.string();
+  const std::string want = lower(std::filesystem::path(name).filename().string());
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (lower(e.path().filename().string()) == want) return e.path().string();
+  return "";
+}
 
 Error build_cornell(const std::string& content_dir, SceneSource& out, std::string* detail) {
   const std::string path = content_dir + "/cornellbox/CornellBox-Original.obj";
@@ -91,15 +90,22 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
   from_obj(obj, out);
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
   std::vector<int32_t> tex_of_material(obj.materials.size(), -1);
+  std::vector<std::string> files;  // one texture per file, however many materials share it
   for (size_t m = 0; m < obj.materials.size(); ++m) {
     const std::string& name = obj.materials[m].diffuse_texture;
     if (name.empty()) continue;
-    const std::string file = find_case_insensitive(dir, name);
+    const std::string file = find_file_case_insensitive(dir.string(), name);
     if (file.empty()) {
       if (detail)
         *detail = path + ": material '" + obj.materials[m].name + "' names texture '" + name + "', not found";
       return Error::FileNotFound;
     }
+    const auto known = std::find(files.begin(), files.end(), file);
+    if (known != files.end()) {
+      tex_of_material[m] = int32_t(known - files.begin());
+      continue;
+    }
+    files.push_back(file);
     SceneSource::Texture t;
     t.name = std::filesystem::path(file).stem().string().substr(0, 39);
     if (Error e = load_image(file, t.image, nullptr, detail); e != Error::Ok) return e;
@@ -120,7 +126,8 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
 size_t collapses_for(const CookedRadiosity& r, uint32_t target) {
   if (r.criterion == SimplifyCriterion::Threshold)
     return simplify::collapses_for_threshold(r.keys[0], r.threshold);
-  return simplify::collapses_for(r.leaf_count, target);
+  // No fewer elements than the polygons' roots: every internal element can collapse once.
+  return std::min(simplify::collapses_for(r.leaf_count, target), r.order[0].size());
 }
 
 Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& elevation0,
@@ -151,13 +158,15 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
   out.leaf_count = sol.leaf_count;
   out.stats = std::move(sol);
 
-  // Exposure: the 99th percentile of the lit (non-emitting) leaves' luminance shows at 0.9.
+  // Exposure: the 99th (or params.exposure_percentile) percentile of the lit (non-emitting)
+  // leaves' luminance shows at 0.9.
   std::vector<float> lum;
   for (const radiosity::Element& e : out.elements)
     if (e.leaf() && radiosity::luma(out.polygons[e.polygon].emission) == 0.0f)
       lum.push_back(radiosity::luma(e.radiosity));
   if (!lum.empty()) {
-    const size_t k = std::min(lum.size() - 1, size_t(0.99 * double(lum.size())));
+    const size_t k =
+        std::min(lum.size() - 1, size_t(double(params.exposure_percentile) * double(lum.size())));
     std::nth_element(lum.begin(), lum.begin() + long(k), lum.end());
     out.exposure = lum[k] > 0 ? 0.9f / lum[k] : 1.0f;
   }

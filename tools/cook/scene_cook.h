@@ -36,6 +36,11 @@ Error build_cornell(const std::string& content_dir, SceneSource& out, std::strin
 // Any OBJ + MTL: map_Kd textures are looked up case-insensitively beside the OBJ.
 Error build_obj(const std::string& path, SceneSource& out, std::string* detail);
 
+// `name` (as an MTL or a scene writes it) in `dir`, matched case-insensitively where the
+// exact name is absent (MTL files written on Windows often disagree with the files' case,
+// as Sponza's do); "" when there is no such file.
+std::string find_file_case_insensitive(const std::string& dir, const std::string& name);
+
 enum class SimplifyCriterion : uint32_t { Photometric = 0, Perceptual = 1, Threshold = 2 };
 
 struct RadiosityCook {
@@ -43,6 +48,10 @@ struct RadiosityCook {
   uint32_t elements = 0;  // default element count stored in the pack; 0 = every leaf
   SimplifyCriterion criterion = SimplifyCriterion::Perceptual;
   float threshold = 0.0f;  // for Threshold
+  // The share of the lit leaves (by count) at or below the luminance shown at 0.9: 0.99 shows
+  // nearly everything unclipped; a scene seen from the shade (an atrium whose sunlit roof
+  // and outer walls the camera never sees) takes less, and its sunlit patches clip.
+  float exposure_percentile = 0.99f;
 };
 
 struct CookedRadiosity {
@@ -66,7 +75,8 @@ struct CookedRadiosity {
 Error cook_radiosity(const SceneSource& source, const std::vector<GreyImage>& elevation0,
                      const RadiosityCook& params, CookedRadiosity& out, std::string* detail);
 
-// The element count the pack's default criterion gives at `target` (or the threshold).
+// The collapses the pack's default criterion makes for `target` elements (or the
+// threshold); a target below the polygon count gives the roots alone.
 size_t collapses_for(const CookedRadiosity& r, uint32_t target);
 
 }  // namespace triage::cook

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "image_import.h"
+#include "obj_import.h"
 #include "triage/content/procedural.h"
 #include "triage/engine_desc.h"
 #include "triage/platform/file.h"
@@ -296,10 +297,185 @@ bool parse_mesh(const json& j, const std::string& where, uint32_t object, uint32
   return true;
 }
 
+// "import": {"obj": FILE, "prefix": P}: the OBJ's groups become objects named "P.GROUP" (P
+// defaults to the file's stem), its MTL materials materials (Kd the colour, map_Kd the
+// texture, looked up case-insensitively beside the OBJ and loaded once per file, Ke the
+// emission; rd 1, rs 0), its faces polygons with their texture coordinates. Bump and normal
+// maps are ignored, with a warning.
+template <class Resolve>
+Error import_obj(const json& j, const Resolve& resolve, std::map<std::string, int>& texture_index,
+                 std::set<std::string>& object_names, Builder& b) {
+  Ctx& c = b.c;
+  SceneDoc& out = b.doc;
+  if (!j.is_object() || !j.contains("obj") || !j["obj"].is_string()) {
+    c.fail("import", "must be an object with \"obj\": FILE");
+    return Error::SceneInvalid;
+  }
+  check_fields(j, {"obj", "prefix"}, "import", c);
+  const std::string path = resolve(j["obj"].get<std::string>());
+  std::string prefix = std::filesystem::path(path).stem().string();
+  if (j.contains("prefix")) {
+    if (!j["prefix"].is_string() || j["prefix"].get<std::string>().size() > 24) {
+      c.fail("import.prefix", "must be a string of at most 24 bytes");
+      return Error::SceneInvalid;
+    }
+    prefix = j["prefix"].get<std::string>();
+  }
+  ObjScene obj;
+  std::string why;
+  if (Error e = load_obj(path, obj, &why); e != Error::Ok) {
+    c.fail("import.obj", std::string(error_message(e)) + " (" + why + ")");
+    return e;
+  }
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  std::map<std::string, int> texture_of_file;
+  std::vector<uint32_t> material_of(obj.materials.size());
+  size_t bumps = 0;
+  for (size_t m = 0; m < obj.materials.size(); ++m) {
+    const ObjMaterial& om = obj.materials[m];
+    SceneMaterial mat;
+    mat.name = prefix + "." + om.name;
+    mat.color = glm::clamp(om.diffuse, vec3(0.0f), vec3(1.0f));
+    mat.emission = glm::max(om.emission, vec3(0.0f));
+    bumps += om.has_bump ? 1 : 0;
+    if (!om.diffuse_texture.empty()) {
+      const std::string file = find_file_case_insensitive(dir, om.diffuse_texture);
+      if (file.empty()) {
+        c.fail("import.obj", path + ": material '" + om.name + "' names texture '" + om.diffuse_texture +
+                                 "', not found (looked up case-insensitively in " + dir + ")");
+        return Error::FileNotFound;
+      }
+      auto known = texture_of_file.find(file);
+      if (known == texture_of_file.end()) {
+        SceneSource::Texture tex;
+        tex.name = std::filesystem::path(file).stem().string().substr(0, 39);
+        if (texture_index.count(tex.name)) {
+          c.fail("import.obj", "texture '" + tex.name + "' of " + file + " clashes with a scene texture");
+          return Error::SceneInvalid;
+        }
+        if (Error e = load_image(file, tex.image, nullptr, &why); e != Error::Ok) {
+          c.fail("import.obj", file + ": " + std::string(error_message(e)) + " (" + why + ")");
+          return e;
+        }
+        known = texture_of_file.emplace(file, int(out.source.textures.size())).first;
+        texture_index[tex.name] = int(out.source.textures.size());
+        out.source.textures.push_back(std::move(tex));
+      }
+      mat.texture = known->second;
+    }
+    material_of[m] = uint32_t(out.materials.size());
+    out.materials.push_back(mat);
+  }
+  if (bumps)
+    c.warn("import.obj", std::to_string(bumps) +
+                             " materials name bump or normal maps: ignored (surfaces are shaded by the "
+                             "radiosity solution and the colour map)");
+  if (!obj.warnings.empty()) c.warn("import.obj", obj.warnings);
+  const uint32_t first_object = uint32_t(out.source.objects.size());
+  for (const std::string& name : obj.objects) {
+    const std::string full = (prefix + "." + name).substr(0, 39);
+    if (!object_names.insert(full).second) {
+      c.fail("import", "object '" + full + "' is already used by another object");
+      return Error::SceneInvalid;
+    }
+    out.source.objects.push_back(full);
+  }
+  for (size_t i = 0; i < obj.polygons.size(); ++i) {
+    const radiosity::InputPolygon& p = obj.polygons[i];
+    b.add(p.p, p.uv, nullptr, p.vertex_count, first_object + p.object, material_of[obj.polygon_material[i]]);
+  }
+  return Error::Ok;
+}
+
+// An emitter that casts no shadow: the sky over the scene's top, the sun far along its
+// direction.
+void add_light(Builder& b, const std::string& name, const vec3* p, const vec3& emission,
+               std::set<std::string>& object_names) {
+  SceneDoc& out = b.doc;
+  SceneMaterial mat;
+  mat.name = name;
+  mat.color = vec3(0.0f);
+  mat.rd = 0.0f;
+  mat.emission = emission;
+  out.materials.push_back(mat);
+  object_names.insert(name);
+  out.source.objects.push_back(name);
+  const vec2 uv[4] = {};
+  b.add(p, uv, nullptr, 4, uint32_t(out.source.objects.size() - 1), uint32_t(out.materials.size() - 1));
+  out.source.scene.polygons.back().occludes = false;
+}
+
+// "sky": {"radiance": RGB}: a uniform sky, as a Lambertian emitter of radiosity π·L
+// stretched over the top of the scene's bounding box, facing down (whatever light enters
+// through an opening in the roof then has radiance L). "sun": {"direction", "irradiance",
+// "angular_diameter" (degrees, 0.53), "distance" (metres, 50 × the scene's diagonal)}: a
+// square emitter of the sun's solid angle, far along `direction`, bright enough that a
+// surface facing it receives `irradiance`.
+bool add_sky_and_sun(const json& root, std::set<std::string>& object_names, Builder& b) {
+  Ctx& c = b.c;
+  SceneDoc& out = b.doc;
+  if (!root.contains("sky") && !root.contains("sun")) return true;
+  if (out.source.scene.polygons.empty()) return c.fail("sky", "needs a scene to cover");
+  vec3 lo(1e30f), hi(-1e30f);
+  for (const radiosity::InputPolygon& p : out.source.scene.polygons)
+    for (uint32_t k = 0; k < p.vertex_count; ++k) {
+      lo = glm::min(lo, p.p[k]);
+      hi = glm::max(hi, p.p[k]);
+    }
+  const float diagonal = std::max(glm::length(hi - lo), 1e-3f);
+  for (const char* name : {"sky", "sun"})
+    if (root.contains(name) && object_names.count(name))
+      return c.fail(name, std::string("the object name '") + name + "' is already used");
+  if (root.contains("sky")) {
+    const json& j = root["sky"];
+    if (!j.is_object() || !j.contains("radiance"))
+      return c.fail("sky", "must be an object with \"radiance\": [r, g, b]");
+    check_fields(j, {"radiance"}, "sky", c);
+    vec3 radiance;
+    if (!vec<3>(j["radiance"], "sky.radiance", radiance, c)) return false;
+    if (glm::any(glm::lessThan(radiance, vec3(0.0f)))) return c.fail("sky.radiance", "must not be negative");
+    const float m = 1e-3f * diagonal, y = hi.y + m;
+    const vec3 p[4] = {vec3(lo.x - m, y, lo.z - m), vec3(hi.x + m, y, lo.z - m), vec3(hi.x + m, y, hi.z + m),
+                       vec3(lo.x - m, y, hi.z + m)};  // counter-clockwise seen from below
+    add_light(b, "sky", p, 3.14159265f * radiance, object_names);
+  }
+  if (root.contains("sun")) {
+    const json& j = root["sun"];
+    if (!j.is_object() || !j.contains("direction") || !j.contains("irradiance"))
+      return c.fail("sun", "must be an object with \"direction\" and \"irradiance\"");
+    check_fields(j, {"direction", "irradiance", "angular_diameter", "distance"}, "sun", c);
+    vec3 dir, irradiance;
+    // 50 diagonals away the sun's direction and distance vary by about 1 % over the scene.
+    float degrees = 0.53f, distance = 50.0f * diagonal;
+    if (!vec<3>(j["direction"], "sun.direction", dir, c) ||
+        !vec<3>(j["irradiance"], "sun.irradiance", irradiance, c) ||
+        !optional_number(j, "angular_diameter", "sun", degrees, 0.05f, 20.0f, c) ||
+        !optional_number(j, "distance", "sun", distance, 0.75f * diagonal, 1e6f, c))
+      return false;
+    if (glm::length(dir) < 1e-6f) return c.fail("sun.direction", "must not be zero");
+    if (glm::any(glm::lessThan(irradiance, vec3(0.0f))))
+      return c.fail("sun.irradiance", "must not be negative");
+    dir = glm::normalize(dir);
+    const vec3 centre = 0.5f * (lo + hi) + distance * dir;
+    const vec3 helper = std::fabs(dir.y) < 0.9f ? vec3(0, 1, 0) : vec3(1, 0, 0);
+    const vec3 u = glm::normalize(glm::cross(helper, dir)), v = glm::cross(dir, u);
+    // A square of the disc's area: side sqrt(π)·D·tan(θ/2).
+    const float h = 0.5f * std::sqrt(3.14159265f) * distance * std::tan(0.5f * glm::radians(degrees));
+    const float area = 4.0f * h * h;
+    vec3 p[4] = {centre - h * u - h * v, centre - h * u + h * v, centre + h * u + h * v,
+                 centre + h * u - h * v};
+    if (glm::dot(glm::cross(p[1] - p[0], p[2] - p[0]), dir) > 0) std::swap(p[1], p[3]);  // face the scene
+    // Form factor from a surface facing it: A / (π D² + A).
+    const vec3 emission = irradiance * (3.14159265f * distance * distance + area) / area;
+    add_light(b, "sun", p, emission, object_names);
+  }
+  return true;
+}
+
 }  // namespace
 
 Error parse_scene(const std::string& text, const std::string& file, SceneDoc& out, std::string* detail,
-                  std::vector<std::string>* warnings) {
+                  std::vector<std::string>* warnings, const std::string& content_dir) {
   Ctx c{file, warnings, {}};
   auto bad = [&]() {
     if (detail) *detail = c.error;
@@ -317,8 +493,10 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     return bad();
   }
   out = SceneDoc{};
-  check_fields(root, {"scene", "textures", "materials", "objects", "paths", "budgets", "radiosity"},
-               "(top level)", c);
+  check_fields(
+      root,
+      {"scene", "textures", "materials", "objects", "import", "sky", "sun", "paths", "budgets", "radiosity"},
+      "(top level)", c);
   if (root.contains("scene")) {
     if (!root["scene"].is_string()) {
       c.fail("scene", "must be a string");
@@ -327,6 +505,15 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     out.name = root["scene"].get<std::string>();
   }
   const std::filesystem::path dir = std::filesystem::path(file).parent_path();
+  // A file named in the scene: relative to the scene file, or "content:REL" in the shared
+  // content directory.
+  auto resolve = [&](const std::string& name) -> std::string {
+    if (name.rfind("content:", 0) != 0) return (dir / name).string();
+    std::string base = content_dir;
+    if (base.empty())
+      if (const char* env = std::getenv("TRIAGE_CONTENT_DIR")) base = env;
+    return (std::filesystem::path(base) / name.substr(8)).string();
+  };
   std::map<std::string, int> texture_index, material_index;
   struct Pending {
     size_t index;
@@ -382,7 +569,7 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
           c.fail(at + ".file", "must be a string");
           return bad();
         }
-        const std::filesystem::path p = dir / t["file"].get<std::string>();
+        const std::filesystem::path p = resolve(t["file"].get<std::string>());
         std::string why;
         if (Error e = load_image(p.string(), tex.image, nullptr, &why); e != Error::Ok) {
           if (detail) *detail = file + ": " + at + ".file: " + error_message(e) + " (" + why + ")";
@@ -410,11 +597,14 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       },
       &gen);
 
-  if (!root.contains("materials") || !root["materials"].is_object() || root["materials"].empty()) {
+  const bool imports = root.contains("import");
+  if (root.contains("materials") ? !root["materials"].is_object() || root["materials"].empty() : !imports) {
     c.fail("materials", "must be a non-empty object of name: material");
     return bad();
   }
-  for (auto it = root["materials"].begin(); it != root["materials"].end(); ++it) {
+  const json no_materials = json::object();
+  const json& materials = root.contains("materials") ? root["materials"] : no_materials;
+  for (auto it = materials.begin(); it != materials.end(); ++it) {
     const std::string at = "materials." + it.key();
     const json& m = it.value();
     if (!m.is_object()) {
@@ -459,15 +649,23 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
     out.materials.push_back(mat);
   }
 
-  if (!root.contains("objects") || !root["objects"].is_array() || root["objects"].empty()) {
+  if (root.contains("objects") ? !root["objects"].is_array() || root["objects"].empty() : !imports) {
     c.fail("objects", "must be a non-empty array of objects");
     return bad();
   }
   Builder b{out, c};
   std::set<std::string> object_names;
-  for (size_t i = 0; i < root["objects"].size(); ++i) {
+  if (imports) {
+    if (Error e = import_obj(root["import"], resolve, texture_index, object_names, b); e != Error::Ok) {
+      if (detail) *detail = c.error;
+      return e;
+    }
+  }
+  const json no_objects = json::array();
+  const json& objects = root.contains("objects") ? root["objects"] : no_objects;
+  for (size_t i = 0; i < objects.size(); ++i) {
     const std::string at = "objects[" + std::to_string(i) + "]";
-    const json& o = root["objects"][i];
+    const json& o = objects[i];
     if (!o.is_object()) {
       c.fail(at, "must be an object");
       return bad();
@@ -513,6 +711,7 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       return bad();
     }
   }
+  if (!add_sky_and_sun(root, object_names, b)) return bad();
   // Reflectance for the radiosity step: rd × colour × the texture's mean.
   for (size_t i = 0; i < out.source.scene.polygons.size(); ++i) {
     radiosity::InputPolygon& p = out.source.scene.polygons[i];
@@ -624,10 +823,30 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
       c.fail("radiosity", "must be an object");
       return bad();
     }
-    check_fields(rj, {"epsilon", "elements", "criterion"}, "radiosity", c);
-    if (!optional_number(rj, "epsilon", "radiosity", out.radiosity.solver.bf_epsilon, 1e-9f, 1.0f, c))
+    check_fields(
+        rj, {"epsilon", "min_area", "elements", "criterion", "linking", "link_rays", "exposure_percentile"},
+        "radiosity", c);
+    if (!optional_number(rj, "epsilon", "radiosity", out.radiosity.solver.bf_epsilon, 1e-9f, 1.0f, c) ||
+        !optional_number(rj, "min_area", "radiosity", out.radiosity.solver.min_area, 1e-9f, 1.0f, c) ||
+        !optional_number(rj, "exposure_percentile", "radiosity", out.radiosity.exposure_percentile, 0.01f,
+                         1.0f, c))
       return bad();
     uint64_t n = 0;
+    if (rj.contains("linking")) {
+      const std::string l = rj["linking"].is_string() ? rj["linking"].get<std::string>() : "";
+      if (l == "rays") {
+        out.radiosity.solver.linking = radiosity::Linking::Rays;
+      } else if (l == "all-pairs") {
+        out.radiosity.solver.linking = radiosity::Linking::AllPairs;
+      } else {
+        c.fail("radiosity.linking", "must be \"all-pairs\" or \"rays\"");
+        return bad();
+      }
+    }
+    if (rj.contains("link_rays")) {
+      if (!unsigned_int(rj["link_rays"], "radiosity.link_rays", 16, 65536, n, c)) return bad();
+      out.radiosity.solver.link_rays = uint32_t(n);
+    }
     if (rj.contains("elements")) {
       if (!unsigned_int(rj["elements"], "radiosity.elements", 1, EngineLimits::kMaxElements, n, c))
         return bad();
@@ -649,13 +868,13 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
 }
 
 Error load_scene(const std::string& path, SceneDoc& out, std::string* detail,
-                 std::vector<std::string>* warnings) {
+                 std::vector<std::string>* warnings, const std::string& content_dir) {
   std::vector<uint8_t> bytes;
   if (Error e = platform::read_file(path, bytes); e != Error::Ok) {
     if (detail) *detail = path;
     return e;
   }
-  return parse_scene(std::string(bytes.begin(), bytes.end()), path, out, detail, warnings);
+  return parse_scene(std::string(bytes.begin(), bytes.end()), path, out, detail, warnings, content_dir);
 }
 
 }  // namespace triage::cook

@@ -51,10 +51,12 @@ struct SceneDoc {
 // Parses `text` (read from `file`, which names the errors and anchors relative texture
 // paths). SceneInvalid with "file: field: what is wrong" in `detail`; warnings (unknown
 // fields) are appended to `warnings`.
+// A file name starting with "content:" (an imported OBJ, a texture) is looked up in
+// `content_dir` (the shared third-party content; empty: TRIAGE_CONTENT_DIR).
 Error parse_scene(const std::string& text, const std::string& file, SceneDoc& out, std::string* detail,
-                  std::vector<std::string>* warnings = nullptr);
+                  std::vector<std::string>* warnings = nullptr, const std::string& content_dir = "");
 // Reads and parses a scene file: FileNotFound / FileReadFailed, then as parse_scene.
 Error load_scene(const std::string& path, SceneDoc& out, std::string* detail,
-                 std::vector<std::string>* warnings = nullptr);
+                 std::vector<std::string>* warnings = nullptr, const std::string& content_dir = "");
 
 }  // namespace triage::cook
