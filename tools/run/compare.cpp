@@ -96,7 +96,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     if (const SurfaceShading* sh = pack.polygon_shading())
       for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
   }
-  const uint64_t pool = o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(full / 4, 1ull << 20);
+  const uint64_t pool =
+      o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(uint64_t(double(full) * o.pool_fraction), 1ull << 20);
   const uint64_t fits_all = std::max<uint64_t>(full + (1ull << 20), pool);
 
   std::vector<std::unique_ptr<Variant>> vs;
@@ -169,7 +170,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   const PackReader& pk = gold.pack;
   const CameraKey* keys = pk.path_keys(uint32_t(path));
   const uint32_t nkeys = pk.path_key_count(uint32_t(path));
-  const uint32_t nframes = uint32_t(std::floor(path_duration(keys, nkeys) * o.fps)) + 1;
+  const float walked =
+      o.duration > 0 ? std::min(o.duration, path_duration(keys, nkeys)) : path_duration(keys, nkeys);
+  const uint32_t nframes = uint32_t(std::floor(walked * o.fps)) + 1;
   const float aspect = float(o.width) / float(o.height);
   const ParallelFor pf = platform::parallel_for();
 

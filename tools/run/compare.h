@@ -19,7 +19,9 @@ struct CompareOptions {
   std::string pack_path, path_name, out_dir;
   uint32_t width = 640, height = 480;
   float fps = 30.0f;
-  uint64_t pool_bytes = 0;    // 0: a quarter of the scene's full texture memory
+  float duration = 0.0f;    // seconds of the path walked from its start; 0: all of it
+  uint64_t pool_bytes = 0;  // 0: pool_fraction of the scene's full texture memory
+  double pool_fraction = 0.25;
   uint64_t upload_bytes = 0;  // per frame; 0: the engine default
   bool all_frames = false;    // write every frame's PNG for every variant
   float predict_back = 0.25f;

@@ -62,6 +62,8 @@ void print_help() {
       "                       steady mode along the same path, every frame against gold (CIELAB\n"
       "                       ΔE, JND share, SSIM): DIR/summary.json, DIR/report.html, DIR/frames/;\n"
       "                       the pool defaults to a quarter of the scene's texture memory\n"
+      "  --pool-fraction F    (--compare) the pool as this share of the scene's texture memory\n"
+      "  --duration S         (--compare) walk only the path's first S seconds\n"
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
       "  --envmap-slots K     environment-map slots of the budgeted policies (default 8); glossy\n"
       "                       objects without one show the shared static fallback map\n"
@@ -98,6 +100,7 @@ int main(int argc, char** argv) {
   uint64_t upload_mib = 0, id_scale = 4, id_every = 2;
   float predict_back = 0.25f;
   bool compare = false;
+  double pool_fraction = 0.25, compare_seconds = 0;
   double bus_gbps = 1.0;
   run::DebugView debug_view = run::DebugView::None;
   uint64_t envmap_slots = 0;  // 0: the engine's default
@@ -193,6 +196,12 @@ int main(int argc, char** argv) {
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
       debug_view = v == "mip" ? run::DebugView::Mip : run::DebugView::Ids;
+    } else if (a == "--duration") {
+      if (!cli::parse_number(value(), 0.01, 1e6, &compare_seconds))
+        return cli::usage_error(kTool, "--duration must be a number of seconds in [0.01, 1e6]");
+    } else if (a == "--pool-fraction") {
+      if (!cli::parse_number(value(), 1e-3, 1.0, &pool_fraction))
+        return cli::usage_error(kTool, "--pool-fraction must be a number in [0.001, 1]");
     } else if (a == "--compare") {
       compare = true;
     } else if (a == "--bus-gb-per-s") {
@@ -256,6 +265,8 @@ int main(int argc, char** argv) {
     co.height = uint32_t(height);
     co.fps = fps;
     co.pool_bytes = pool_mib << 20;
+    co.pool_fraction = pool_fraction;
+    co.duration = float(compare_seconds);
     co.upload_bytes = upload_mib << 20;
     co.all_frames = frames;
     co.predict_back = predict_back;

@@ -195,7 +195,9 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
       corner[c] = Vertex{{pos.x, pos.y, pos.z}, {uv.x, uv.y}, {light.x, light.y, light.z}, {0, 0, 0},
                          {nrm.x, nrm.y, nrm.z}, sh.rs};
       object_boxes_[obj].add(pos);
-      bounds_.add(pos);
+      // A pure emitter (a sun, a sky: it reflects nothing) may lie far outside what the camera
+      // walks through; counted in, it would push the near plane through nearby walls.
+      if (p.reflectance != glm::vec3(0.0f) || p.emission == glm::vec3(0.0f)) bounds_.add(pos);
     }
     auto tri = [&](int a, int b, int c) {
       Vertex v[3] = {corner[a], corner[b], corner[c]};

@@ -93,7 +93,8 @@ class SceneGpu {
   // used[t]: some element shows texture t.
   const std::vector<uint8_t>& textures_used() const { return used_; }
 
-  // Bounds of the whole scene, for framing and clip planes.
+  // Bounds of the scene's reflecting surfaces (pure emitters such as a far sun left out),
+  // for framing and clip planes.
   const Aabb& bounds() const { return bounds_; }
   uint32_t elements_shown() const { return elements_shown_; }
   uint32_t elements_full() const { return elements_full_; }
