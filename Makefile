@@ -6,9 +6,10 @@
 #   make format clang-format every source in place
 #   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
 #   make fuzz   the libFuzzer targets, FUZZ_SECONDS each (default 60)
+#   make sponza cook the Dabrovic Sponza (../shared/content) and compare the policies on it
 JOBS ?= $(shell nproc)
 
-.PHONY: deps build test demo bench lint format check-format test-debug test-asan fuzz clean
+.PHONY: deps build test demo sponza bench lint format check-format test-debug test-asan fuzz clean
 
 deps:
 	@bash tools/setup-deps.sh
@@ -25,6 +26,9 @@ test: build
 
 demo: build
 	bash tools/demo.sh build
+
+sponza: build
+	bash tools/sponza.sh build
 
 bench: build
 	bash tools/bench.sh build

@@ -1,0 +1,112 @@
+// The Dabrovic Sponza atrium, real third-party content read from ../shared/content/ (never
+// copied into the repository): content/scenes/sponza.json cooks (a lighter radiosity than
+// `make sponza` so that the test stays short), its default path is `atrium`, and the
+// comparison over the path's first 14 seconds at an eighth of the texture memory keeps every
+// budget and stays close to the gold standard. Skips, saying so, where the content is absent.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "support/tool_run.h"
+
+namespace fs = std::filesystem;
+using triage::test::run;
+using triage::test::RunResult;
+using triage::test::slurp;
+using triage::test::TempDir;
+
+namespace {
+fs::path content_dir() {
+  if (const char* env = std::getenv("TRIAGE_CONTENT_DIR")) return env;
+  return TRIAGE_SHARED_CONTENT_DIR;
+}
+bool have_sponza() { return fs::exists(content_dir() / "dabrovic-sponza" / "sponza_lod.obj"); }
+}  // namespace
+
+class Sponza : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!have_sponza()) return;
+    dir_ = new TempDir();
+    const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/sponza.json";
+    cook_ = run("triage-cook " + scene + " -o " + (*dir_ / "sponza.pack") +
+                " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " + content_dir().string());
+    if (cook_.status != 0) return;
+    // No --path: the pack's default path.
+    compare_ = run("triage-run --compare --pack " + (*dir_ / "sponza.pack") +
+                   " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 --out " +
+                   (*dir_ / "cmp"));
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (!have_sponza()) GTEST_SKIP() << "no Sponza content at " << content_dir() / "dabrovic-sponza";
+    ASSERT_EQ(cook_.status, 0) << cook_.output;
+  }
+  static TempDir* dir_;
+  static RunResult cook_, compare_;
+};
+TempDir* Sponza::dir_ = nullptr;
+RunResult Sponza::cook_, Sponza::compare_;
+
+TEST_F(Sponza, CooksWithRaysSunAndSkyAndShowsItsProgress) {
+  const std::string& log = cook_.output;
+  EXPECT_NE(log.find("12854 polygons in 39 objects, 12 textures"), std::string::npos)
+      << "12 852 triangles in 38 groups, the sky and the sun; the MTL names 12 colour maps" << log;
+  EXPECT_NE(log.find("bump or normal maps: ignored"), std::string::npos) << log;
+  EXPECT_NE(log.find("casting link rays: 100 %"), std::string::npos) << "progress while the rays are cast";
+  EXPECT_NE(log.find("Monte Carlo"), std::string::npos) << log;
+  const RunResult info = run("triage-cook --info " + (*dir_ / "sponza.pack"));
+  ASSERT_EQ(info.status, 0) << info.output;
+  EXPECT_NE(info.output.find("path atrium: 8 keys, 24.00 s"), std::string::npos) << info.output;
+  // The textures that differ in case from the MTL's names were found.
+  for (const char* t : {"sp_luk", "01_STUB", "vrata_kr", "prozor1", "reljef"})
+    EXPECT_NE(info.output.find(t), std::string::npos) << t << "\n" << info.output;
+}
+
+TEST_F(Sponza, AtriumIsTheDefaultPath) {
+  // Without --path the view is the default path's first pose: the same image as atrium's.
+  const RunResult plain = run("triage-run --pack " + (*dir_ / "sponza.pack") + " --out " + (*dir_ / "plain") +
+                              " --width 128 --height 96");
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  const RunResult named = run("triage-run --pack " + (*dir_ / "sponza.pack") + " --out " + (*dir_ / "named") +
+                              " --path atrium --time 0 --width 128 --height 96");
+  ASSERT_EQ(named.status, 0) << named.output;
+  const std::string a = slurp(dir_->path / "plain" / "mesh.png"), b = slurp(dir_->path / "named" / "mesh.png");
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "the default view is not atrium's start";
+  ASSERT_EQ(compare_.status, 0) << compare_.output;
+  const nlohmann::json j = nlohmann::json::parse(slurp(dir_->path / "cmp" / "summary.json"));
+  EXPECT_EQ(j["path"], "atrium") << "--compare without --path walks the default path";
+}
+
+TEST_F(Sponza, ComparisonKeepsEveryBudgetAndStaysCloseToGold) {
+  ASSERT_EQ(compare_.status, 0) << compare_.output;
+  const nlohmann::json j = nlohmann::json::parse(slurp(dir_->path / "cmp" / "summary.json"));
+  EXPECT_EQ(j["frames"].get<int>(), 29) << "14 s (the arcade, up to the window's close-up) at 2 frames a second";
+  const uint64_t pool = j["texture_pool_bytes"].get<uint64_t>();
+  const uint64_t full = j["full_texture_bytes"].get<uint64_t>();
+  EXPECT_NEAR(double(pool), double(full) / 8, 1.0) << "an eighth of the texture memory";
+  for (const auto& p : j["policies"]) {
+    if (p["policy"] != "gold") {
+      EXPECT_EQ(p["budget_violations"], 0) << p["policy"];
+    }
+    if (p["policy"] == "fits-all") {
+      EXPECT_LT(p["deltaE_mean"].get<double>(), 0.15) << "everything fits: only the first frames stream in";
+    }
+    if (p["policy"] == "perceptual") {
+      // Close to the gold standard: a mean CIELAB ΔE a tenth of a just-noticeable difference
+      // (measured 0.10, p95 0.31, 0.5 % of pixels over one JND, SSIM 0.996 on llvmpipe;
+      // screen-size gave 0.15 and visible-lru 0.16 on the same stretch).
+      EXPECT_LT(p["deltaE_mean"].get<double>(), 0.25) << p.dump();
+      EXPECT_LT(p["deltaE_p95"].get<double>(), 0.75) << p.dump();
+      EXPECT_LT(p["jnd_pct"].get<double>(), 1.5) << p.dump();
+      EXPECT_GT(p["ssim_mean"].get<double>(), 0.99) << p.dump();
+    }
+  }
+  EXPECT_TRUE(fs::exists(dir_->path / "cmp" / "report.html"));
+}
