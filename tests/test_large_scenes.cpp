@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "scene_json.h"
+#include "support/radiosity_scenes.h"
 #include "support/tool_run.h"
 #include "triage/image.h"
 #include "triage/platform/png.h"
@@ -22,32 +23,7 @@ using triage::cook::SceneDoc;
 
 namespace {
 
-// The inside of the unit cube, every face cut into k x k quads facing in; the ceiling's
-// tiles emit.
-Scene tiled_box(uint32_t k, vec3 ceiling_emission) {
-  Scene s;
-  const vec3 rho[6] = {vec3(0.7f), vec3(0.3f), vec3(0.6f), vec3(0.5f), vec3(0.7f, 0.3f, 0.3f),
-                       vec3(0.3f, 0.7f, 0.3f)};
-  // Each face: origin, two edge vectors (counter-clockwise seen from inside).
-  const vec3 o[6] = {{0, 0, 0}, {0, 0, 1}, {0, 0, 0}, {0, 1, 0}, {0, 0, 0}, {1, 0, 0}};
-  const vec3 u[6] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-  const vec3 v[6] = {{0, 1, 0}, {1, 0, 0}, {1, 0, 0}, {0, 0, 1}, {0, 0, 1}, {0, 1, 0}};
-  for (int f = 0; f < 6; ++f)
-    for (uint32_t j = 0; j < k; ++j)
-      for (uint32_t i = 0; i < k; ++i) {
-        InputPolygon p;
-        const float a = float(i) / float(k), b = float(j) / float(k), d = 1.0f / float(k);
-        p.p[0] = o[f] + a * u[f] + b * v[f];
-        p.p[1] = o[f] + (a + d) * u[f] + b * v[f];
-        p.p[2] = o[f] + (a + d) * u[f] + (b + d) * v[f];
-        p.p[3] = o[f] + a * u[f] + (b + d) * v[f];
-        p.reflectance = rho[f];
-        p.emission = f == 3 ? ceiling_emission : vec3(0.0f);  // y = 1, facing down
-        p.object = uint32_t(f);
-        s.polygons.push_back(p);
-      }
-  return s;
-}
+using triage::test::tiled_box;
 
 Params params(Linking linking, uint32_t rays = 256, uint32_t seed = 1) {
   Params p;
@@ -227,7 +203,8 @@ TEST(SunAndSky, BadLightsGetSpecificErrors) {
   } cases[] = {
       {R"("sun": {"direction": [0, 0, 0], "irradiance": [1, 1, 1]})", "sun.direction: must not be zero"},
       {R"("sun": {"direction": [0, 1, 0]})", "sun: must be an object with \"direction\" and \"irradiance\""},
-      {R"("sun": {"direction": [0, 1, 0], "irradiance": [1, -1, 1]})", "sun.irradiance: must not be negative"},
+      {R"("sun": {"direction": [0, 1, 0], "irradiance": [1, -1, 1]})",
+       "sun.irradiance: must not be negative"},
       {R"("sun": {"direction": [0, 1, 0], "irradiance": [1, 1, 1], "angular_diameter": 90})",
        "sun.angular_diameter: must be in"},
       {R"("sky": {"radiance": [1, 1]})", "sky.radiance: must be an array of 3 numbers"},
@@ -271,7 +248,8 @@ TEST(ObjImportInAScene, MaterialsTexturesAndObjectsComeAcrossAndNamesMatchAnyCas
   // Reflectance: Kd × the texture's mean (linear), as for the scene's own materials.
   EXPECT_GT(doc.source.scene.polygons[0].reflectance.r, doc.source.scene.polygons[0].reflectance.b);
   bool bump_warned = false;
-  for (const std::string& w : warnings) bump_warned = bump_warned || w.find("bump or normal maps") != std::string::npos;
+  for (const std::string& w : warnings)
+    bump_warned = bump_warned || w.find("bump or normal maps") != std::string::npos;
   EXPECT_TRUE(bump_warned);
 
   // A missing OBJ and a missing texture: their own errors, naming the file.

@@ -31,13 +31,14 @@ class Sponza : public ::testing::Test {
     if (!have_sponza()) return;
     dir_ = new TempDir();
     const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/sponza.json";
-    cook_ = run("triage-cook " + scene + " -o " + (*dir_ / "sponza.pack") +
-                " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " + content_dir().string());
+    cook_ =
+        run("triage-cook " + scene + " -o " + (*dir_ / "sponza.pack") +
+            " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " + content_dir().string());
     if (cook_.status != 0) return;
     // No --path: the pack's default path.
-    compare_ = run("triage-run --compare --pack " + (*dir_ / "sponza.pack") +
-                   " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 --out " +
-                   (*dir_ / "cmp"));
+    compare_ =
+        run("triage-run --compare --pack " + (*dir_ / "sponza.pack") +
+            " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 --out " + (*dir_ / "cmp"));
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -76,7 +77,8 @@ TEST_F(Sponza, AtriumIsTheDefaultPath) {
   const RunResult named = run("triage-run --pack " + (*dir_ / "sponza.pack") + " --out " + (*dir_ / "named") +
                               " --path atrium --time 0 --width 128 --height 96");
   ASSERT_EQ(named.status, 0) << named.output;
-  const std::string a = slurp(dir_->path / "plain" / "mesh.png"), b = slurp(dir_->path / "named" / "mesh.png");
+  const std::string a = slurp(dir_->path / "plain" / "mesh.png"),
+                    b = slurp(dir_->path / "named" / "mesh.png");
   ASSERT_FALSE(a.empty());
   EXPECT_TRUE(a == b) << "the default view is not atrium's start";
   ASSERT_EQ(compare_.status, 0) << compare_.output;
@@ -87,7 +89,8 @@ TEST_F(Sponza, AtriumIsTheDefaultPath) {
 TEST_F(Sponza, ComparisonKeepsEveryBudgetAndStaysCloseToGold) {
   ASSERT_EQ(compare_.status, 0) << compare_.output;
   const nlohmann::json j = nlohmann::json::parse(slurp(dir_->path / "cmp" / "summary.json"));
-  EXPECT_EQ(j["frames"].get<int>(), 29) << "14 s (the arcade, up to the window's close-up) at 2 frames a second";
+  EXPECT_EQ(j["frames"].get<int>(), 29)
+      << "14 s (the arcade, up to the window's close-up) at 2 frames a second";
   const uint64_t pool = j["texture_pool_bytes"].get<uint64_t>();
   const uint64_t full = j["full_texture_bytes"].get<uint64_t>();
   EXPECT_NEAR(double(pool), double(full) / 8, 1.0) << "an eighth of the texture memory";

@@ -3,6 +3,7 @@
 function(triage_bench name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE triage_cooklib benchmark::benchmark)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
   triage_warnings(${name})
   # Smoke run in ctest (one short repetition) so a broken benchmark is caught; timings from

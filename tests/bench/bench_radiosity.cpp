@@ -1,11 +1,13 @@
 // Radiosity cook and mesh simplification on the built-in cornell scene (targets: cook the
 // ~40 000-element scene in under 60 s on this 2-core machine; simplify 40 000 elements to
-// any N in under 50 ms). Needs ../shared/content/cornellbox.
+// any N in under 50 ms). Needs ../shared/content/cornellbox. And initial linking, all pairs
+// against rays, as the polygon count grows (the tiled box): all pairs grows as n², rays as n.
 #include <benchmark/benchmark.h>
 
 #include <memory>
 
 #include "scene_cook.h"
+#include "support/radiosity_scenes.h"
 #include "triage/platform/threads.h"
 
 using namespace triage;
@@ -53,8 +55,31 @@ void BM_SimplifyTo(benchmark::State& state) {
   }
   state.counters["leaves"] = double(r->leaf_count);
 }
+// Initial linking and one solve, no refinement: range(0) = 0 all pairs, 1 rays (256 a
+// polygon); range(1) = tiles per box edge (6 k² polygons).
+void BM_InitialLinking(benchmark::State& state) {
+  const radiosity::Scene scene = test::tiled_box(uint32_t(state.range(1)), glm::vec3(4.0f));
+  radiosity::Params p;
+  p.bf_epsilon = 1.0f;
+  p.refine_passes = 1;
+  p.linking = state.range(0) ? radiosity::Linking::Rays : radiosity::Linking::AllPairs;
+  p.parallel = platform::parallel_for();
+  for (auto _ : state) {
+    const radiosity::Solution s = radiosity::solve(scene, p);
+    state.counters["polygons"] = double(scene.polygons.size());
+    state.counters["links"] = double(s.link_count);
+  }
+}
 }  // namespace
 
+BENCHMARK(BM_InitialLinking)
+    ->Args({0, 8})
+    ->Args({1, 8})
+    ->Args({0, 16})
+    ->Args({1, 16})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_CookCornell)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_SimplifyTo)->Arg(10000)->Arg(1000)->Arg(30000)->Unit(benchmark::kMillisecond);
 
