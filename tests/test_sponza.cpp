@@ -57,7 +57,7 @@ RunResult Sponza::cook_, Sponza::compare_;
 TEST_F(Sponza, CooksWithRaysSunAndSkyAndShowsItsProgress) {
   const std::string& log = cook_.output;
   EXPECT_NE(log.find("12854 polygons in 39 objects, 12 textures"), std::string::npos)
-      << "12 852 triangles in 38 groups, the sky and the sun; the MTL names 12 colour maps" << log;
+      << "12 852 triangles in 37 groups, the sky and the sun; the MTL names 12 colour maps" << log;
   EXPECT_NE(log.find("bump or normal maps: ignored"), std::string::npos) << log;
   EXPECT_NE(log.find("casting link rays: 100 %"), std::string::npos) << "progress while the rays are cast";
   EXPECT_NE(log.find("Monte Carlo"), std::string::npos) << log;

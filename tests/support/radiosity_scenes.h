@@ -13,8 +13,8 @@ namespace triage::test {
 inline radiosity::Scene tiled_box(uint32_t k, glm::vec3 ceiling_emission) {
   using glm::vec3;
   radiosity::Scene s;
-  const vec3 rho[6] = {vec3(0.7f), vec3(0.3f), vec3(0.6f), vec3(0.5f), vec3(0.7f, 0.3f, 0.3f),
-                       vec3(0.3f, 0.7f, 0.3f)};
+  const vec3 rho[6] = {
+      vec3(0.7f), vec3(0.3f), vec3(0.6f), vec3(0.5f), vec3(0.7f, 0.3f, 0.3f), vec3(0.3f, 0.7f, 0.3f)};
   // Each face: origin, two edge vectors (counter-clockwise seen from inside).
   const vec3 o[6] = {{0, 0, 0}, {0, 0, 1}, {0, 0, 0}, {0, 1, 0}, {0, 0, 0}, {1, 0, 0}};
   const vec3 u[6] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
