@@ -62,15 +62,8 @@ TEST(RayLinking, AgreesWithAllPairsAndKeepsTheEnergyBalance) {
   // Every receiver's Monte Carlo form factors sum to the share of its rays that hit, so in a
   // closed box what is absorbed is what is emitted, up to the estimate's noise.
   for (int c = 0; c < 3; ++c) {
-    double emitted = 0, absorbed = 0;
-    for (size_t i = 0; i < rays.elements.size(); ++i) {
-      const Element& el = rays.elements[i];
-      if (!el.leaf()) continue;
-      const InputPolygon& p = scene.polygons[el.polygon];
-      emitted += double(p.emission[c]) * el.area;
-      absorbed += double(1.0f - p.reflectance[c]) * rays.irradiance[i][c] * el.area;
-    }
-    EXPECT_NEAR(absorbed, emitted, 0.02 * emitted) << "channel " << c;
+    const triage::test::PowerBalance pb = triage::test::power_balance(scene, rays, c);
+    EXPECT_NEAR(pb.absorbed, pb.emitted, 0.02 * pb.emitted) << "channel " << c;
   }
   for (const Interaction& l : rays.links) {
     if (l.sampled) {

@@ -13,6 +13,7 @@
 #include "obj_import.h"
 #include "pack_writer.h"
 #include "scene_cook.h"
+#include "support/radiosity_scenes.h"
 #include "triage/content/procedural.h"
 #include "triage/elevation.h"
 #include "triage/pack_reader.h"
@@ -127,15 +128,8 @@ TEST(Radiosity, EnergyBalanceInAClosedScene) {
   const Solution s = solve(closed_box(rho, e), fine());
   const Scene scene = closed_box(rho, e);
   for (int c = 0; c < 3; ++c) {
-    double emitted = 0, absorbed = 0;
-    for (size_t i = 0; i < s.elements.size(); ++i) {
-      const Element& el = s.elements[i];
-      if (!el.leaf()) continue;
-      const InputPolygon& p = scene.polygons[el.polygon];
-      emitted += double(p.emission[c]) * el.area;
-      absorbed += double(1.0f - p.reflectance[c]) * s.irradiance[i][c] * el.area;
-    }
-    EXPECT_NEAR(absorbed, emitted, 0.01 * emitted) << "channel " << c;
+    const triage::test::PowerBalance b = triage::test::power_balance(scene, s, c);
+    EXPECT_NEAR(b.absorbed, b.emitted, 0.01 * b.emitted) << "channel " << c;
   }
 }
 

@@ -158,13 +158,13 @@ class Bvh {
     stack[sp++] = 0;
     while (sp) {
       const BvhNode& n = nodes_[stack[--sp]];
-      if (!hit_box_range(n, o, inv, best_t)) continue;
+      if (!hit_box(n, o, inv, best_t)) continue;
       if (n.count) {
         for (uint32_t i = n.left; i < n.left + n.count; ++i) {
           const Tri& t = tris_[i];
           if (t.polygon == skip) continue;
           float th = 0;
-          if (ray_tri(t, o, d, &th) && th > t_min && th < best_t) {
+          if (ray_tri(t, o, d, 1e-14f, &th) && th > t_min && th < best_t) {
             best_t = th;
             best = t.polygon;
             *front = glm::dot(glm::cross(t.e1, t.e2), d) < 0.0f;
@@ -179,7 +179,8 @@ class Bvh {
   }
 
  private:
-  static bool hit_box_range(const BvhNode& n, const vec3& o, const vec3& inv, float t_max) {
+  // The ray o + t·d enters the node's box for some t in [0, t_max].
+  static bool hit_box(const BvhNode& n, const vec3& o, const vec3& inv, float t_max = 1.0f) {
     float t0 = 0.0f, t1 = t_max;
     for (int k = 0; k < 3; ++k) {
       float a = (n.lo[k] - o[k]) * inv[k], b = (n.hi[k] - o[k]) * inv[k];
@@ -190,11 +191,11 @@ class Bvh {
     }
     return true;
   }
-  // Möller–Trumbore: the ray parameter of the hit, if any.
-  static bool ray_tri(const Tri& t, const vec3& o, const vec3& d, float* th) {
+  // Möller–Trumbore: the ray parameter of the hit, if any (|det| below min_det: parallel).
+  static bool ray_tri(const Tri& t, const vec3& o, const vec3& d, float min_det, float* th) {
     const vec3 p = glm::cross(d, t.e2);
     const float det = glm::dot(t.e1, p);
-    if (std::fabs(det) < 1e-14f) return false;
+    if (std::fabs(det) < min_det) return false;
     const float inv = 1.0f / det;
     const vec3 s = o - t.a;
     const float u = glm::dot(s, p) * inv;
@@ -205,31 +206,10 @@ class Bvh {
     *th = glm::dot(t.e2, q) * inv;
     return true;
   }
-  static bool hit_box(const BvhNode& n, const vec3& o, const vec3& inv) {
-    float t0 = 0.0f, t1 = 1.0f;
-    for (int k = 0; k < 3; ++k) {
-      float a = (n.lo[k] - o[k]) * inv[k], b = (n.hi[k] - o[k]) * inv[k];
-      if (a > b) std::swap(a, b);
-      t0 = std::max(t0, a);
-      t1 = std::min(t1, b);
-      if (t0 > t1) return false;
-    }
-    return true;
-  }
-  // Möller–Trumbore on the segment parameter (1e-4, 1 - 1e-4).
+  // On the segment parameter (1e-4, 1 - 1e-4).
   static bool hit_tri(const Tri& t, const vec3& o, const vec3& d) {
-    const vec3 p = glm::cross(d, t.e2);
-    const float det = glm::dot(t.e1, p);
-    if (std::fabs(det) < 1e-12f) return false;
-    const float inv = 1.0f / det;
-    const vec3 s = o - t.a;
-    const float u = glm::dot(s, p) * inv;
-    if (u < 0 || u > 1) return false;
-    const vec3 q = glm::cross(s, t.e1);
-    const float v = glm::dot(d, q) * inv;
-    if (v < 0 || u + v > 1) return false;
-    const float tt = glm::dot(t.e2, q) * inv;
-    return tt > 1e-4f && tt < 1 - 1e-4f;
+    float tt = 0;
+    return ray_tri(t, o, d, 1e-12f, &tt) && tt > 1e-4f && tt < 1 - 1e-4f;
   }
   uint32_t build_node(uint32_t first, uint32_t count) {
     const uint32_t idx = uint32_t(nodes_.size());

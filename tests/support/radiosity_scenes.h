@@ -36,4 +36,20 @@ inline radiosity::Scene tiled_box(uint32_t k, glm::vec3 ceiling_emission) {
   return s;
 }
 
+// Channel c's power emitted and absorbed over the solution's leaves: equal in a closed scene.
+struct PowerBalance {
+  double emitted = 0, absorbed = 0;
+};
+inline PowerBalance power_balance(const radiosity::Scene& scene, const radiosity::Solution& s, int c) {
+  PowerBalance b;
+  for (size_t i = 0; i < s.elements.size(); ++i) {
+    const radiosity::Element& el = s.elements[i];
+    if (!el.leaf()) continue;
+    const radiosity::InputPolygon& p = scene.polygons[el.polygon];
+    b.emitted += double(p.emission[c]) * el.area;
+    b.absorbed += double(1.0f - p.reflectance[c]) * s.irradiance[i][c] * el.area;
+  }
+  return b;
+}
+
 }  // namespace triage::test
