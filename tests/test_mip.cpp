@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "image_import.h"
+#include "support/alloc_counter.h"
 #include "support/test_images.h"
 #include "triage/color.h"
 #include "triage/mip.h"
@@ -198,4 +199,33 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
       },
       &png, 1, 1, 3, rgb, 3);
   EXPECT_EQ(cook::decode_image(png.data(), png.size() / 2, img, nullptr, &detail), Error::ImageDecodeFailed);
+  // fuzz_image's find: a 26-byte PNG (a header, no data) claiming 16136 x 12296 RGBA texels
+  // made the 3 GB float image before the data failed to decode. Now over the texel limit;
+  // and the same header claiming 600 x 600 fails to decode without any C++ allocation (the
+  // float image is made only once the data has decoded).
+  uint8_t header[] = {0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49,
+                      0x48, 0x44, 0x52, 0x00, 0x00, 0x3f, 0x08, 0x00, 0x00, 0x30, 0x08, 0x08, 0x06};
+  EXPECT_EQ(cook::decode_image(header, sizeof header, img, nullptr, &detail), Error::ImageTooLarge);
+  header[18] = header[22] = 0x02;  // 0x0258 = 600
+  header[19] = header[23] = 0x58;
+  triage::test::AllocCounter::start();
+  const Error e = cook::decode_image(header, sizeof header, img, nullptr, nullptr);
+  triage::test::AllocCounter::stop();
+  EXPECT_EQ(e, Error::ImageDecodeFailed);
+  EXPECT_EQ(triage::test::AllocCounter::new_count(), 0u) << "allocated before the data decoded";
+  // stb_image decodes BMP and TGA past their end as zeros (a 1 KB BMP claiming 16000 x 12000
+  // cost 3.7 GB and 13 s): 8000 x 4000 texels in 1 KB is refused from the header.
+  std::vector<uint8_t> trunc = bmp;
+  const int32_t w = 8000, h = 4000;
+  std::memcpy(&trunc[18], &w, 4);
+  std::memcpy(&trunc[22], &h, 4);
+  trunc.resize(1024, 0x10);
+  EXPECT_EQ(cook::decode_image(trunc.data(), trunc.size(), img, nullptr, &detail), Error::ImageDecodeFailed);
+  EXPECT_NE(detail.find("truncated or corrupt"), std::string::npos) << detail;
+  // More texels than the cook keeps (2^26), each side within 16384.
+  const int32_t wide = 16384, tall = 8192;
+  std::memcpy(&bmp[18], &wide, 4);
+  std::memcpy(&bmp[22], &tall, 4);
+  EXPECT_EQ(cook::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
+  EXPECT_NE(detail.find("limit of 67108864"), std::string::npos) << detail;
 }
