@@ -56,6 +56,41 @@ std::string find_file_case_insensitive(const std::string& dir_name, const std::s
   return "";
 }
 
+Error load_obj_textures(const ObjScene& obj, const std::string& obj_path,
+                        std::vector<SceneSource::Texture>& textures, std::vector<int32_t>& of_material,
+                        std::string* detail) {
+  const std::string dir = std::filesystem::path(obj_path).parent_path().string();
+  of_material.assign(obj.materials.size(), -1);
+  std::vector<std::string> files;  // one texture per file, however many materials share it
+  const size_t first = textures.size();
+  for (size_t m = 0; m < obj.materials.size(); ++m) {
+    const std::string& name = obj.materials[m].diffuse_texture;
+    if (name.empty()) continue;
+    const std::string file = find_file_case_insensitive(dir, name);
+    if (file.empty()) {
+      if (detail)
+        *detail = obj_path + ": material '" + obj.materials[m].name + "' names texture '" + name +
+                  "', not found (looked up case-insensitively in " + dir + ")";
+      return Error::FileNotFound;
+    }
+    const auto known = std::find(files.begin(), files.end(), file);
+    if (known != files.end()) {
+      of_material[m] = int32_t(first + size_t(known - files.begin()));
+      continue;
+    }
+    files.push_back(file);
+    SceneSource::Texture t;
+    t.name = std::filesystem::path(file).stem().string().substr(0, 39);
+    if (Error e = load_image(file, t.image, nullptr, detail); e != Error::Ok) {
+      if (detail) *detail = file + ": " + *detail;
+      return e;
+    }
+    of_material[m] = int32_t(textures.size());
+    textures.push_back(std::move(t));
+  }
+  return Error::Ok;
+}
+
 Error build_cornell(const std::string& content_dir, SceneSource& out, std::string* detail) {
   const std::string path = content_dir + "/cornellbox/CornellBox-Original.obj";
   ObjScene obj;
@@ -88,30 +123,8 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
   if (Error e = load_obj(path, obj, detail); e != Error::Ok) return e;
   out = SceneSource{};
   from_obj(obj, out);
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  std::vector<int32_t> tex_of_material(obj.materials.size(), -1);
-  std::vector<std::string> files;  // one texture per file, however many materials share it
-  for (size_t m = 0; m < obj.materials.size(); ++m) {
-    const std::string& name = obj.materials[m].diffuse_texture;
-    if (name.empty()) continue;
-    const std::string file = find_file_case_insensitive(dir.string(), name);
-    if (file.empty()) {
-      if (detail)
-        *detail = path + ": material '" + obj.materials[m].name + "' names texture '" + name + "', not found";
-      return Error::FileNotFound;
-    }
-    const auto known = std::find(files.begin(), files.end(), file);
-    if (known != files.end()) {
-      tex_of_material[m] = int32_t(known - files.begin());
-      continue;
-    }
-    files.push_back(file);
-    SceneSource::Texture t;
-    t.name = std::filesystem::path(file).stem().string().substr(0, 39);
-    if (Error e = load_image(file, t.image, nullptr, detail); e != Error::Ok) return e;
-    tex_of_material[m] = int32_t(out.textures.size());
-    out.textures.push_back(std::move(t));
-  }
+  std::vector<int32_t> tex_of_material;
+  if (Error e = load_obj_textures(obj, path, out.textures, tex_of_material, detail); e != Error::Ok) return e;
   for (size_t i = 0; i < out.scene.polygons.size(); ++i) {
     const int32_t t = tex_of_material[obj.polygon_material[i]];
     if (t < 0) continue;

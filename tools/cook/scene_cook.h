@@ -33,6 +33,14 @@ struct SceneSource {
 // The boxes' MTL gives them a specular colour only; this diffuse-only step takes it as their
 // diffuse reflectance.
 Error build_cornell(const std::string& content_dir, SceneSource& out, std::string* detail);
+struct ObjScene;
+// The OBJ's map_Kd textures appended to `textures`, one per file however many materials name
+// it (looked up case-insensitively beside `obj_path`); of_material[m] is material m's index
+// into `textures`, or -1. FileNotFound naming the material and the texture, or the image's
+// own error naming the file.
+Error load_obj_textures(const ObjScene& obj, const std::string& obj_path,
+                        std::vector<SceneSource::Texture>& textures, std::vector<int32_t>& of_material,
+                        std::string* detail);
 // Any OBJ + MTL: map_Kd textures are looked up case-insensitively beside the OBJ.
 Error build_obj(const std::string& path, SceneSource& out, std::string* detail);
 

@@ -327,8 +327,19 @@ Error import_obj(const json& j, const Resolve& resolve, std::map<std::string, in
     c.fail("import.obj", std::string(error_message(e)) + " (" + why + ")");
     return e;
   }
-  const std::string dir = std::filesystem::path(path).parent_path().string();
-  std::map<std::string, int> texture_of_file;
+  const size_t first_texture = out.source.textures.size();
+  std::vector<int32_t> texture_of;
+  if (Error e = load_obj_textures(obj, path, out.source.textures, texture_of, &why); e != Error::Ok) {
+    c.fail("import.obj", std::string(error_message(e)) + " (" + why + ")");
+    return e;
+  }
+  for (size_t t = first_texture; t < out.source.textures.size(); ++t) {
+    const std::string& name = out.source.textures[t].name;
+    if (!texture_index.emplace(name, int(t)).second) {
+      c.fail("import.obj", "texture '" + name + "' clashes with a scene texture");
+      return Error::SceneInvalid;
+    }
+  }
   std::vector<uint32_t> material_of(obj.materials.size());
   size_t bumps = 0;
   for (size_t m = 0; m < obj.materials.size(); ++m) {
@@ -337,32 +348,8 @@ Error import_obj(const json& j, const Resolve& resolve, std::map<std::string, in
     mat.name = prefix + "." + om.name;
     mat.color = glm::clamp(om.diffuse, vec3(0.0f), vec3(1.0f));
     mat.emission = glm::max(om.emission, vec3(0.0f));
+    mat.texture = texture_of[m];
     bumps += om.has_bump ? 1 : 0;
-    if (!om.diffuse_texture.empty()) {
-      const std::string file = find_file_case_insensitive(dir, om.diffuse_texture);
-      if (file.empty()) {
-        c.fail("import.obj", path + ": material '" + om.name + "' names texture '" + om.diffuse_texture +
-                                 "', not found (looked up case-insensitively in " + dir + ")");
-        return Error::FileNotFound;
-      }
-      auto known = texture_of_file.find(file);
-      if (known == texture_of_file.end()) {
-        SceneSource::Texture tex;
-        tex.name = std::filesystem::path(file).stem().string().substr(0, 39);
-        if (texture_index.count(tex.name)) {
-          c.fail("import.obj", "texture '" + tex.name + "' of " + file + " clashes with a scene texture");
-          return Error::SceneInvalid;
-        }
-        if (Error e = load_image(file, tex.image, nullptr, &why); e != Error::Ok) {
-          c.fail("import.obj", file + ": " + std::string(error_message(e)) + " (" + why + ")");
-          return e;
-        }
-        known = texture_of_file.emplace(file, int(out.source.textures.size())).first;
-        texture_index[tex.name] = int(out.source.textures.size());
-        out.source.textures.push_back(std::move(tex));
-      }
-      mat.texture = known->second;
-    }
     material_of[m] = uint32_t(out.materials.size());
     out.materials.push_back(mat);
   }
