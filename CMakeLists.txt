@@ -2,9 +2,12 @@ cmake_minimum_required(VERSION 3.25)
 project(triage VERSION 0.1.0 LANGUAGES C CXX)
 
 # Triage: perceptually-driven resource allocation for fixed-budget rendering.
-# Module dependency rules (docs/architecture.md):
-#   engine (core: no GL, no OS calls)  <-  platform (EGL/GLES, clock, files)  <-  tools
-#   content (built-in procedural sources) depends on engine only.
+# Modules and what each may use (docs/architecture.md; tools/check-layout.sh enforces it):
+#   engine/core (triage::core: no GL, no OS calls)
+#   platform    (triage::platform: clock, files, threads; triage::platform_gl: EGL + GLES 3)
+#   engine/gpu  (triage::gpu: the frame loop on the GPU, the Renderer)   -> core, platform_gl
+#   content     (triage::content: the cook pipeline)                     -> core, platform
+#   tools       (the programs and the evaluation harness)                -> everything
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -39,29 +42,43 @@ if(TRIAGE_FUZZ)  # every library instrumented for coverage; the targets link lib
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The layout's rules, checked on every build (and by make lint): the engine core includes no
+# GL or EGL header, engine/ nothing from content/ or tools/, content/ nothing of GL or tools/.
+add_custom_target(check_layout ALL
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check-layout.sh ${PROJECT_SOURCE_DIR}
+  COMMENT "Checking the module layout (tools/check-layout.sh)" VERBATIM)
+
 add_subdirectory(engine)
 add_subdirectory(platform)
 add_subdirectory(content)
 add_subdirectory(tools)
 
-# The library a game links (docs/api.md): core, platform and renderer. Installed as
+# The library a game links (docs/api.md): core, platform and the GPU side. Installed as
 # triage::engine with headers and a CMake package config (find_package(triage)).
-add_library(triage_sdk INTERFACE)
-target_link_libraries(triage_sdk INTERFACE triage_engine triage_platform triage_runlib)
+add_library(triage_engine INTERFACE)
+add_library(triage::engine ALIAS triage_engine)
+target_link_libraries(triage_engine INTERFACE triage::core triage::platform triage::platform_gl triage::gpu)
 add_executable(triage-game-loop examples/game_loop/main.cpp)
-target_link_libraries(triage-game-loop PRIVATE triage_sdk)
+target_link_libraries(triage-game-loop PRIVATE triage::engine)
 triage_warnings(triage-game-loop)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-set_target_properties(triage_engine PROPERTIES EXPORT_NAME core)
+# The installed package's components follow the folders: triage::core, triage::gpu,
+# triage::platform, triage::platform_gl, triage::engine (a game) and triage::content (a
+# studio's own pipeline).
+set_target_properties(triage_core PROPERTIES EXPORT_NAME core)
+set_target_properties(triage_gpu PROPERTIES EXPORT_NAME gpu)
 set_target_properties(triage_platform PROPERTIES EXPORT_NAME platform)
-set_target_properties(triage_runlib PROPERTIES EXPORT_NAME renderer)
-set_target_properties(triage_sdk PROPERTIES EXPORT_NAME engine)
-install(TARGETS triage_engine triage_platform triage_runlib triage_sdk EXPORT triageTargets
+set_target_properties(triage_platform_gl PROPERTIES EXPORT_NAME platform_gl)
+set_target_properties(triage_engine PROPERTIES EXPORT_NAME engine)
+set_target_properties(triage_content PROPERTIES EXPORT_NAME content)
+install(TARGETS triage_core triage_gpu triage_platform triage_platform_gl triage_engine triage_content
+        EXPORT triageTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY engine/include/ platform/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY engine/core/include/ engine/gpu/include/ platform/include/ content/include/
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT triageTargets NAMESPACE triage:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
 configure_package_config_file(cmake/triageConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/triageConfig.cmake
                               INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)

@@ -1,6 +1,27 @@
-# triage::content — built-in content sources (procedural textures, later scenes). No GL.
-add_library(triage_content STATIC src/procedural.cpp)
+# triage::content — the content pipeline a cook links: image, OBJ/MTL and scene import,
+# procedural and built-in content, mip chains, elevation maps and spatial tables,
+# hierarchical radiosity, simplification orders, image metrics, pack writing. Content-time
+# code: it may use the heap. No GL: it links the platform's files and threads only.
+add_library(triage_content STATIC
+  src/procedural.cpp
+  src/image.cpp
+  src/mip.cpp
+  src/elevation.cpp
+  src/radiosity.cpp
+  src/simplify.cpp
+  src/image_metrics.cpp
+  src/image_import.cpp
+  src/obj_import.cpp
+  src/scene_cook.cpp
+  src/scene_json.cpp
+  src/builtin_scenes.cpp
+  src/pack_writer.cpp
+)
 add_library(triage::content ALIAS triage_content)
-target_include_directories(triage_content PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(triage_content PUBLIC triage::engine)
+target_include_directories(triage_content PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(triage_content
+  PUBLIC triage::core triage::platform
+  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET})
 triage_warnings(triage_content)

@@ -1,29 +1,8 @@
-# triage::engine — the core: allocator, metrics, radiosity, pack loading. No GL, no OS calls.
-add_library(triage_engine STATIC
-  src/error.cpp
-  src/engine_desc.cpp
-  src/engine_core.cpp
-  src/scheduler.cpp
-  src/pack_reader.cpp
-  src/color.cpp
-  src/image.cpp
-  src/mip.cpp
-  src/perception.cpp
-  src/elevation.cpp
-  src/radiosity.cpp
-  src/simplify.cpp
-  src/camera_path.cpp
-  src/culling.cpp
-  src/allocator.cpp
-  src/texture_manager.cpp
-  src/image_metrics.cpp
-  src/envmap.cpp
-)
-add_library(triage::engine ALIAS triage_engine)
-target_include_directories(triage_engine PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>)
-target_link_libraries(triage_engine
-  PUBLIC glm::glm
-  PRIVATE ${TRIAGE_ZSTD_TARGET} PkgConfig::XXHASH)
-triage_warnings(triage_engine)
+# engine/: the run time a game links (docs/architecture.md).
+#   core/  triage::core  memory, budgets, errors, the pack reader, the perception the frame
+#                        needs, the allocator, texture-manager decisions, env-map ranking,
+#                        load-time element choice. No GL, no EGL, no OS calls.
+#   gpu/   triage::gpu   everything the frame loop runs on the GPU, and triage/renderer.h.
+# triage::engine (the top-level CMakeLists.txt) is both, with the platform layer.
+add_subdirectory(core)
+add_subdirectory(gpu)

@@ -10,6 +10,7 @@
 #include "triage/platform/clock.h"
 
 using namespace triage;
+using namespace triage::content;
 using triage::test::AllocCounter;
 
 namespace {

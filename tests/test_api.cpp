@@ -1,4 +1,4 @@
-// The public API (engine/include/triage/renderer.h) as a game uses it: created from a
+// The public API (engine/gpu/include/triage/renderer.h) as a game uses it: created from a
 // description and a pack, driven frame by frame, budgets readable at any time, policy and
 // mode switched between frames, misuse answered with named errors, and no allocation after
 // create().

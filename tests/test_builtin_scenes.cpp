@@ -12,13 +12,14 @@
 #include <set>
 #include <sstream>
 
-#include "builtin_scenes.h"
 #include "support/residency_world.h"
+#include "triage/content/builtin_scenes.h"
 #include "triage/engine_desc.h"
 #include "triage/platform/egl_context.h"
 
 namespace fs = std::filesystem;
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 int run_tool(const std::string& args, std::string* output) {
@@ -39,7 +40,7 @@ uint64_t chain_bytes(uint64_t size) {
 }  // namespace
 
 TEST(Gallery, PromisesOfTheScene) {
-  const nlohmann::json g = nlohmann::json::parse(cook::gallery_scene_json());
+  const nlohmann::json g = nlohmann::json::parse(content::gallery_scene_json());
   uint64_t bytes = 0;
   size_t n512 = 0, n1024 = 0;
   for (const auto& [name, t] : g["textures"].items()) {
@@ -72,8 +73,8 @@ TEST(Gallery, PromisesOfTheScene) {
 }
 
 TEST(Gallery, TheTimesTenVariantHasTenTimesTheTexturesInComparableMemory) {
-  const nlohmann::json g = nlohmann::json::parse(cook::gallery_scene_json());
-  const nlohmann::json x = nlohmann::json::parse(cook::gallery_scene_json(10));
+  const nlohmann::json g = nlohmann::json::parse(content::gallery_scene_json());
+  const nlohmann::json x = nlohmann::json::parse(content::gallery_scene_json(10));
   auto bytes = [](const nlohmann::json& s) {
     uint64_t b = 0;
     for (const auto& [name, t] : s["textures"].items()) b += chain_bytes(t["size"].get<uint64_t>());
@@ -91,7 +92,7 @@ TEST(Gallery, TheTimesTenVariantHasTenTimesTheTexturesInComparableMemory) {
 }
 
 TEST(Chess, PromisesOfTheScene) {
-  const nlohmann::json c = nlohmann::json::parse(cook::chess_scene_json());
+  const nlohmann::json c = nlohmann::json::parse(content::chess_scene_json());
   size_t pieces = 0;
   std::set<std::string> piece_materials;
   for (const auto& o : c["objects"])

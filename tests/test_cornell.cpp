@@ -4,31 +4,32 @@
 
 #include <string>
 
-#include "scene_cook.h"
-#include "triage/elevation.h"
+#include "triage/content/elevation.h"
+#include "triage/content/scene_cook.h"
+#include "triage/content/simplify.h"
 #include "triage/platform/threads.h"
-#include "triage/simplify.h"
 
 using namespace triage;
+using namespace triage::content;
 using radiosity::Element;
 
 // The built-in cornell scene (the real Cornell box from ../shared/content with a textured
 // wall and a carpet): about 40 000 elements, simplified to 10 000 with each criterion.
 TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
-  cook::SceneSource src;
+  content::SceneSource src;
   std::string detail;
-  const Error e = cook::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail);
+  const Error e = content::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail);
   if (e == Error::FileNotFound)
     GTEST_SKIP() << "no Cornell box at " << TRIAGE_SHARED_CONTENT_DIR << ": " << detail;
   ASSERT_EQ(e, Error::Ok) << detail;
   std::vector<GreyImage> elev;
   for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
-  cook::RadiosityCook params;
+  content::RadiosityCook params;
   params.solver.bf_epsilon = 3.8e-6f;  // the tool's setting for builtin:cornell
   params.solver.parallel = platform::parallel_for();
   params.elements = 10000;
-  cook::CookedRadiosity r;
-  ASSERT_EQ(cook::cook_radiosity(src, elev, params, r, &detail), Error::Ok) << detail;
+  content::CookedRadiosity r;
+  ASSERT_EQ(content::cook_radiosity(src, elev, params, r, &detail), Error::Ok) << detail;
   EXPECT_GT(r.leaf_count, 35000u);
   EXPECT_LT(r.leaf_count, 45000u);
   for (int crit = 0; crit < 2; ++crit) {

@@ -6,12 +6,13 @@
 #include <random>
 #include <vector>
 
+#include "triage/content/elevation.h"
+#include "triage/content/mip.h"
 #include "triage/content/procedural.h"
-#include "triage/elevation.h"
 #include "triage/envmap.h"
-#include "triage/mip.h"
 
 using namespace triage;
+using namespace triage::content;
 using envmap::CubeMap;
 
 namespace {

@@ -12,11 +12,11 @@
 #include <filesystem>
 #include <fstream>
 
-#include "envmap_control.h"
-#include "envmap_gpu.h"
-#include "scene_gpu.h"
 #include "triage/engine_core.h"
 #include "triage/envmap.h"
+#include "triage/gpu/envmap_control.h"
+#include "triage/gpu/envmap_gpu.h"
+#include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
@@ -39,7 +39,7 @@ class EnvMapGl : public ::testing::Test {
   }
   void SetUp() override { ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context"; }
   // Relative precision of the cube format (half floats, or 8-bit sRGB).
-  static float tolerance() { return run::cube_format() == GL_RGBA16F ? 4e-3f : 2.5e-2f; }
+  static float tolerance() { return gpu::cube_format() == GL_RGBA16F ? 4e-3f : 2.5e-2f; }
   static platform::HeadlessGl* gl_;
   static Error error_;
 };
@@ -47,16 +47,16 @@ platform::HeadlessGl* EnvMapGl::gl_ = nullptr;
 Error EnvMapGl::error_ = Error::Ok;
 
 envmap::CubeMap gpu_filter(const envmap::CubeMap& in, float n, uint32_t out_size) {
-  run::CubePrefilter pf;
+  gpu::CubePrefilter pf;
   EXPECT_EQ(pf.init(), Error::Ok);
   // The source with its mip chain, as the renderer's capture has.
-  const GLuint src = run::create_cube(in.size, run::cube_level_count(in.size)),
-               dst = run::create_cube(out_size);
-  run::upload_cube(src, in);
+  const GLuint src = gpu::create_cube(in.size, gpu::cube_level_count(in.size)),
+               dst = gpu::create_cube(out_size);
+  gpu::upload_cube(src, in);
   glGenerateMipmap(GL_TEXTURE_CUBE_MAP);
   EXPECT_EQ(pf.run(src, in.size, dst, out_size, n), Error::Ok);
   envmap::CubeMap out;
-  EXPECT_EQ(run::read_cube(dst, out_size, out), Error::Ok);
+  EXPECT_EQ(gpu::read_cube(dst, out_size, out), Error::Ok);
   glDeleteTextures(1, &src);
   glDeleteTextures(1, &dst);
   return out;
@@ -142,20 +142,20 @@ TEST_F(EnvMapGl, CaptureSeesEachWallInItsFaceAndLeavesItsObjectOut) {
   ASSERT_EQ(src.open((dir / "room.pack").string()), Error::Ok);
   PackReader pack;
   ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  run::SceneGpu scene;
+  gpu::SceneGpu scene;
   std::string detail;
   ASSERT_EQ(scene.load(engine, pack, 0, -1, &detail), Error::Ok) << detail;
   uint32_t centre = pack::kNoIndex;
   for (uint32_t o = 0; o < pack.object_count(); ++o)
     if (std::strcmp(pack.object_name(o), "centre") == 0) centre = o;
   ASSERT_NE(centre, pack::kNoIndex);
-  run::CubeCapture cap;
+  gpu::CubeCapture cap;
   ASSERT_EQ(cap.init(16), Error::Ok);
   envmap::CubeMap seen, blocked;
   ASSERT_EQ(cap.capture(scene, glm::vec3(0.0f), 0.05f, 20.0f, centre), Error::Ok);
-  ASSERT_EQ(run::read_cube(cap.cube(), 16, seen), Error::Ok);
+  ASSERT_EQ(gpu::read_cube(cap.cube(), 16, seen), Error::Ok);
   ASSERT_EQ(cap.capture(scene, glm::vec3(0.0f), 0.05f, 20.0f, pack::kNoIndex), Error::Ok);
-  ASSERT_EQ(run::read_cube(cap.cube(), 16, blocked), Error::Ok);
+  ASSERT_EQ(gpu::read_cube(cap.cube(), 16, blocked), Error::Ok);
   auto dominant = [](const glm::vec3& c) { return c.r > c.g && c.r > c.b ? 'r' : c.g > c.b ? 'g' : 'b'; };
   EXPECT_EQ(dominant(seen.lookup({1, 0, 0})), 'r');
   EXPECT_EQ(dominant(seen.lookup({-1, 0, 0})), 'g');
@@ -177,7 +177,7 @@ TEST_F(EnvMapGl, SlotsArePreallocatedAndTheBudgetIsHard) {
   d.envmap_slots = 3;
   EngineCore engine;
   ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  run::EnvMapSlots slots;
+  gpu::EnvMapSlots slots;
   ASSERT_EQ(slots.init(engine, 16), Error::Ok);
   ASSERT_EQ(slots.capacity(), 3u);
   for (uint32_t i = 0; i < 3; ++i) EXPECT_TRUE(glIsTexture(slots.cube(i)));
@@ -197,13 +197,13 @@ TEST_F(EnvMapGl, SlotsArePreallocatedAndTheBudgetIsHard) {
   EXPECT_EQ(extra, b);
   // A captured, filtered map goes into a slot's own storage.
   const envmap::CubeMap flat(8, glm::vec3(0.5f));
-  const GLuint src = run::create_cube(8);
-  run::upload_cube(src, flat);
-  run::CubePrefilter pf;
+  const GLuint src = gpu::create_cube(8);
+  gpu::upload_cube(src, flat);
+  gpu::CubePrefilter pf;
   ASSERT_EQ(pf.init(), Error::Ok);
   ASSERT_EQ(pf.run(src, 8, slots.cube(a), 16, 20.0f), Error::Ok);
   envmap::CubeMap out;
-  ASSERT_EQ(run::read_cube(slots.cube(a), 16, out), Error::Ok);
+  ASSERT_EQ(gpu::read_cube(slots.cube(a), 16, out), Error::Ok);
   EXPECT_NEAR(out.lookup({0, 0, 1}).g, 0.5f, 0.01f);
   glDeleteTextures(1, &src);
   slots.release();
@@ -218,7 +218,7 @@ struct Spheres {
   EngineCore engine;
   platform::FileSource src;
   PackReader pack;
-  run::SceneGpu scene;
+  gpu::SceneGpu scene;
   platform::RenderTarget target;
   explicit Spheres(uint32_t slots) {
     dir = std::filesystem::temp_directory_path() / ("triage-spheres-" + std::to_string(getpid()));
@@ -242,8 +242,8 @@ struct Spheres {
     pose.position = glm::vec3(0, 0, 1.8f);
     pose.look_at = glm::vec3(0.0f);
     target.bind();
-    scene.draw(run::path_view_projection(pose, scene.bounds(), 160.0f / 120.0f), true, false,
-               run::DebugView::None, nullptr, pack::kNoIndex, specular);
+    scene.draw(gpu::path_view_projection(pose, scene.bounds(), 160.0f / 120.0f), true, false,
+               gpu::DebugView::None, nullptr, pack::kNoIndex, specular);
     std::vector<uint8_t> px;
     EXPECT_EQ(target.read_rgba(px), Error::Ok);
     return px;
@@ -253,9 +253,9 @@ struct Spheres {
 
 TEST_F(EnvMapGl, AnObjectWithoutASlotShowsTheFallbackNotGarbage) {
   Spheres w(8);
-  run::EnvMapController env;
-  run::EnvMapOptions o;
-  o.policy = run::EnvMapPolicy::All;
+  gpu::EnvMapController env;
+  gpu::EnvMapOptions o;
+  o.policy = gpu::EnvMapPolicy::All;
   std::string detail;
   ASSERT_EQ(env.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_EQ(env.glossy_count(), 2u);
@@ -289,14 +289,14 @@ TEST_F(EnvMapGl, AnObjectWithoutASlotShowsTheFallbackNotGarbage) {
 
 TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
   Spheres w(8);
-  run::EnvMapController env;
-  run::EnvMapOptions o;
-  o.policy = run::EnvMapPolicy::All;
+  gpu::EnvMapController env;
+  gpu::EnvMapOptions o;
+  o.policy = gpu::EnvMapPolicy::All;
   o.target_ms = 20.0;
   std::string detail;
   ASSERT_EQ(env.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_EQ(env.prime(nullptr), Error::Ok);
-  run::EnvMapFrame f;
+  gpu::EnvMapFrame f;
   // Frames under 80 % of the target (the worse of the last two): one more step each frame, up
   // to a whole map (13).
   uint32_t last = 0, completed = 0, steps = 0;

@@ -8,6 +8,7 @@
 #include "triage/platform/gl.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 const char* const kVs = platform::kFullscreenTriangleVertexShader;

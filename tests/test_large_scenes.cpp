@@ -8,18 +8,19 @@
 #include <filesystem>
 #include <fstream>
 
-#include "scene_json.h"
 #include "support/radiosity_scenes.h"
 #include "support/tool_run.h"
-#include "triage/image.h"
+#include "triage/content/image.h"
+#include "triage/content/radiosity.h"
+#include "triage/content/scene_json.h"
 #include "triage/platform/png.h"
 #include "triage/platform/threads.h"
-#include "triage/radiosity.h"
 
 using namespace triage;
-using namespace triage::radiosity;
+using namespace triage::content;
+using namespace triage::content::radiosity;
 using glm::vec3;
-using triage::cook::SceneDoc;
+using triage::content::SceneDoc;
 
 namespace {
 
@@ -115,7 +116,7 @@ SceneDoc outdoor(const std::string& lights) {
     ])" + lights + "}";
   SceneDoc doc;
   std::string detail;
-  EXPECT_EQ(cook::parse_scene(text, "outdoor.json", doc, &detail), Error::Ok) << detail;
+  EXPECT_EQ(content::parse_scene(text, "outdoor.json", doc, &detail), Error::Ok) << detail;
   return doc;
 }
 Solution solve_outdoor(const SceneDoc& doc) {
@@ -158,11 +159,11 @@ TEST(SunAndSky, TheSkyLightsByItsRadianceAndLetsTheSunThrough) {
   // so B = ρ π L (within 2 %, away from the edges).
   SceneDoc flat;
   std::string detail;
-  ASSERT_EQ(cook::parse_scene(R"({"materials": {"stone": {"color": [0.5, 0.5, 0.5]}},
+  ASSERT_EQ(content::parse_scene(R"({"materials": {"stone": {"color": [0.5, 0.5, 0.5]}},
       "objects": [{"name": "ground", "material": "stone",
                    "polygons": [{"p": [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]}]}],
       "sky": {"radiance": [0.2, 0.2, 0.2]}})",
-                              "flat.json", flat, &detail),
+                                 "flat.json", flat, &detail),
             Error::Ok)
       << detail;
   const double expect = 0.5 * 3.14159265 * 0.2;
@@ -208,7 +209,7 @@ TEST(SunAndSky, BadLightsGetSpecificErrors) {
   for (const Case& c : cases) {
     SceneDoc doc;
     std::string detail;
-    EXPECT_EQ(cook::parse_scene(base + ", " + c.lights + "}", "l.json", doc, &detail), Error::SceneInvalid)
+    EXPECT_EQ(content::parse_scene(base + ", " + c.lights + "}", "l.json", doc, &detail), Error::SceneInvalid)
         << c.lights;
     EXPECT_NE(detail.find("l.json: " + c.message), std::string::npos) << detail;
   }
@@ -230,7 +231,7 @@ TEST(ObjImportInAScene, MaterialsTexturesAndObjectsComeAcrossAndNamesMatchAnyCas
   SceneDoc doc;
   std::string detail;
   std::vector<std::string> warnings;
-  ASSERT_EQ(cook::parse_scene(text, dir / "hall.json", doc, &detail, &warnings), Error::Ok) << detail;
+  ASSERT_EQ(content::parse_scene(text, dir / "hall.json", doc, &detail, &warnings), Error::Ok) << detail;
   ASSERT_EQ(doc.source.textures.size(), 1u) << "one texture per file";
   EXPECT_EQ(doc.source.textures[0].name, "brick");
   const std::vector<std::string> objects = {"h.wall", "h.floor", "sky"};
@@ -248,15 +249,15 @@ TEST(ObjImportInAScene, MaterialsTexturesAndObjectsComeAcrossAndNamesMatchAnyCas
   // A missing OBJ and a missing texture: their own errors, naming the file.
   std::ofstream(dir / "bad.mtl") << "newmtl m\nmap_Kd nothere.jpg\n";
   std::ofstream(dir / "bad.obj") << "mtllib bad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nusemtl m\nf 1 2 3\n";
-  EXPECT_EQ(cook::parse_scene(R"({"import": {"obj": "nope.obj"}})", dir / "a.json", doc, &detail),
+  EXPECT_EQ(content::parse_scene(R"({"import": {"obj": "nope.obj"}})", dir / "a.json", doc, &detail),
             Error::FileNotFound);
   EXPECT_NE(detail.find("nope.obj"), std::string::npos) << detail;
-  EXPECT_EQ(cook::parse_scene(R"({"import": {"obj": "bad.obj"}})", dir / "b.json", doc, &detail),
+  EXPECT_EQ(content::parse_scene(R"({"import": {"obj": "bad.obj"}})", dir / "b.json", doc, &detail),
             Error::FileNotFound);
   EXPECT_NE(detail.find("nothere.jpg"), std::string::npos) << detail;
   // "content:" names resolve in the content directory given.
-  EXPECT_EQ(cook::parse_scene(R"({"import": {"obj": "content:hall.obj"}})", "/elsewhere/c.json", doc, &detail,
-                              nullptr, dir.path.string()),
+  EXPECT_EQ(content::parse_scene(R"({"import": {"obj": "content:hall.obj"}})", "/elsewhere/c.json", doc,
+                                 &detail, nullptr, dir.path.string()),
             Error::Ok)
       << detail;
 }
@@ -265,13 +266,13 @@ TEST(CookRadiosity, AnElementTargetBelowThePolygonCountGivesTheRoots) {
   // Found on the Sponza (12 854 polygons) cooked with --elements 12000: the pack claimed
   // 12 000 default elements and showed 12 854, and the reader refused it as corrupt.
   const SceneDoc doc = outdoor(R"(, "sun": {"direction": [0, 2, 1], "irradiance": [4, 4, 4]})");
-  cook::RadiosityCook params;
+  content::RadiosityCook params;
   params.solver.bf_epsilon = 2e-4f;
   params.solver.parallel = platform::parallel_for();
   params.elements = 1;
-  cook::CookedRadiosity r;
+  content::CookedRadiosity r;
   std::string detail;
-  ASSERT_EQ(cook::cook_radiosity(doc.source, {}, params, r, &detail), Error::Ok) << detail;
+  ASSERT_EQ(content::cook_radiosity(doc.source, {}, params, r, &detail), Error::Ok) << detail;
   ASSERT_GT(r.leaf_count, doc.source.scene.polygons.size()) << "the sun's shadow refined the ground";
   EXPECT_EQ(r.default_elements, doc.source.scene.polygons.size());
   EXPECT_EQ(r.default_mesh.elements.size(), size_t(r.default_elements));

@@ -6,9 +6,10 @@
 #include <vector>
 
 #include "triage/color.h"
-#include "triage/image_metrics.h"
+#include "triage/content/image_metrics.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 std::vector<uint8_t> flat(uint32_t w, uint32_t h, uint8_t r, uint8_t g, uint8_t b) {

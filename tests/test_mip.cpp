@@ -7,14 +7,15 @@
 #include <cstring>
 #include <filesystem>
 
-#include "image_import.h"
 #include "support/alloc_counter.h"
 #include "support/test_images.h"
 #include "triage/color.h"
-#include "triage/mip.h"
+#include "triage/content/image_import.h"
+#include "triage/content/mip.h"
 #include "triage/pack_format.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 ImageF grey(uint32_t w, uint32_t h, std::initializer_list<float> values) {
@@ -135,9 +136,9 @@ TEST(ImageImport, EveryFormatAndChannelCount) {
 
   auto load = [&](const char* name, int want_channels) {
     ImageF img;
-    cook::ImportInfo info;
+    content::ImportInfo info;
     std::string detail;
-    EXPECT_EQ(cook::load_image(dir.file(name), img, &info, &detail), Error::Ok) << name << ": " << detail;
+    EXPECT_EQ(content::load_image(dir.file(name), img, &info, &detail), Error::Ok) << name << ": " << detail;
     EXPECT_EQ(img.width, 3u);
     EXPECT_EQ(img.height, 2u);
     EXPECT_EQ(info.channels_in_file, want_channels) << name;
@@ -171,11 +172,11 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   TempDir dir;
   ImageF img;
   std::string detail;
-  EXPECT_EQ(cook::load_image(dir.file("missing.png"), img, nullptr, &detail), Error::FileNotFound);
+  EXPECT_EQ(content::load_image(dir.file("missing.png"), img, nullptr, &detail), Error::FileNotFound);
   const uint8_t junk[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
-  EXPECT_EQ(cook::decode_image(junk, sizeof junk, img, nullptr, &detail), Error::ImageDecodeFailed);
+  EXPECT_EQ(content::decode_image(junk, sizeof junk, img, nullptr, &detail), Error::ImageDecodeFailed);
   EXPECT_FALSE(detail.empty());
-  EXPECT_EQ(cook::decode_image(junk, 0, img, nullptr, &detail), Error::ImageDecodeFailed);
+  EXPECT_EQ(content::decode_image(junk, 0, img, nullptr, &detail), Error::ImageDecodeFailed);
   // A BMP header claiming 20000 x 20000 is refused before decoding.
   std::vector<uint8_t> bmp;
   const uint8_t rgb[3] = {1, 2, 3};
@@ -189,7 +190,7 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   const int32_t big = 20000;
   std::memcpy(&bmp[18], &big, 4);
   std::memcpy(&bmp[22], &big, 4);
-  EXPECT_EQ(cook::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
+  EXPECT_EQ(content::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
   // A truncated PNG.
   std::vector<uint8_t> png;
   stbi_write_png_to_func(
@@ -198,18 +199,19 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
         v->insert(v->end(), static_cast<uint8_t*>(d), static_cast<uint8_t*>(d) + n);
       },
       &png, 1, 1, 3, rgb, 3);
-  EXPECT_EQ(cook::decode_image(png.data(), png.size() / 2, img, nullptr, &detail), Error::ImageDecodeFailed);
+  EXPECT_EQ(content::decode_image(png.data(), png.size() / 2, img, nullptr, &detail),
+            Error::ImageDecodeFailed);
   // fuzz_image's find: a 26-byte PNG (a header, no data) claiming 16136 x 12296 RGBA texels
   // made the 3 GB float image before the data failed to decode. Now over the texel limit;
   // and the same header claiming 600 x 600 fails to decode without any C++ allocation (the
   // float image is made only once the data has decoded).
   uint8_t header[] = {0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49,
                       0x48, 0x44, 0x52, 0x00, 0x00, 0x3f, 0x08, 0x00, 0x00, 0x30, 0x08, 0x08, 0x06};
-  EXPECT_EQ(cook::decode_image(header, sizeof header, img, nullptr, &detail), Error::ImageTooLarge);
+  EXPECT_EQ(content::decode_image(header, sizeof header, img, nullptr, &detail), Error::ImageTooLarge);
   header[18] = header[22] = 0x02;  // 0x0258 = 600
   header[19] = header[23] = 0x58;
   triage::test::AllocCounter::start();
-  const Error e = cook::decode_image(header, sizeof header, img, nullptr, nullptr);
+  const Error e = content::decode_image(header, sizeof header, img, nullptr, nullptr);
   triage::test::AllocCounter::stop();
   EXPECT_EQ(e, Error::ImageDecodeFailed);
   EXPECT_EQ(triage::test::AllocCounter::new_count(), 0u) << "allocated before the data decoded";
@@ -220,12 +222,13 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   std::memcpy(&trunc[18], &w, 4);
   std::memcpy(&trunc[22], &h, 4);
   trunc.resize(1024, 0x10);
-  EXPECT_EQ(cook::decode_image(trunc.data(), trunc.size(), img, nullptr, &detail), Error::ImageDecodeFailed);
+  EXPECT_EQ(content::decode_image(trunc.data(), trunc.size(), img, nullptr, &detail),
+            Error::ImageDecodeFailed);
   EXPECT_NE(detail.find("truncated or corrupt"), std::string::npos) << detail;
   // More texels than the cook keeps (2^26), each side within 16384.
   const int32_t wide = 16384, tall = 8192;
   std::memcpy(&bmp[18], &wide, 4);
   std::memcpy(&bmp[22], &tall, 4);
-  EXPECT_EQ(cook::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
+  EXPECT_EQ(content::decode_image(bmp.data(), bmp.size(), img, nullptr, &detail), Error::ImageTooLarge);
   EXPECT_NE(detail.find("limit of 67108864"), std::string::npos) << detail;
 }

@@ -6,10 +6,11 @@
 
 #include "support/test_images.h"
 #include "triage/bytes.h"
-#include "triage/mip.h"
+#include "triage/content/mip.h"
 #include "triage/pack_reader.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 struct Loaded {
@@ -44,10 +45,10 @@ void fix_header_checksum(std::vector<uint8_t>& b) {
 
 TEST(Pack, RoundTripGivesBackEveryLevelExactly) {
   const ImageF a = test::random_image(16, 8, 1), b = test::random_image(5, 3, 2);
-  cook::PackBuilder builder;
-  cook::CookedTexture ta, tb;
-  ASSERT_EQ(cook::cook_texture("alpha", a, ta), Error::Ok);
-  ASSERT_EQ(cook::cook_texture("beta", b, tb), Error::Ok);
+  content::PackBuilder builder;
+  content::CookedTexture ta, tb;
+  ASSERT_EQ(content::cook_texture("alpha", a, ta), Error::Ok);
+  ASSERT_EQ(content::cook_texture("beta", b, tb), Error::Ok);
   ASSERT_EQ(builder.add_texture(std::move(ta)), Error::Ok);
   ASSERT_EQ(builder.add_texture(std::move(tb)), Error::Ok);
   const std::vector<uint8_t> bytes = builder.build();
@@ -190,22 +191,23 @@ TEST(Pack, SameInputsGiveByteIdenticalPacks) {
 }
 
 TEST(Pack, WriterRefusesBadNames) {
-  cook::CookedTexture t;
-  EXPECT_EQ(cook::cook_texture("", test::random_image(2, 2, 1), t), Error::InvalidArgument);
-  EXPECT_EQ(cook::cook_texture(std::string(40, 'x'), test::random_image(2, 2, 1), t), Error::InvalidArgument);
-  ASSERT_EQ(cook::cook_texture(std::string(39, 'x'), test::random_image(2, 2, 1), t), Error::Ok);
-  cook::PackBuilder b;
-  cook::CookedTexture t2 = t;
+  content::CookedTexture t;
+  EXPECT_EQ(content::cook_texture("", test::random_image(2, 2, 1), t), Error::InvalidArgument);
+  EXPECT_EQ(content::cook_texture(std::string(40, 'x'), test::random_image(2, 2, 1), t),
+            Error::InvalidArgument);
+  ASSERT_EQ(content::cook_texture(std::string(39, 'x'), test::random_image(2, 2, 1), t), Error::Ok);
+  content::PackBuilder b;
+  content::CookedTexture t2 = t;
   EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
   EXPECT_EQ(b.add_texture(std::move(t2)), Error::InvalidArgument) << "duplicate name";
 }
 
 TEST(Pack, PerceptionTablesRoundTrip) {
   const ImageF img = test::random_image(40, 24, 3);
-  cook::CookedTexture t;
-  ASSERT_EQ(cook::cook_texture("noise", img, t), Error::Ok);
+  content::CookedTexture t;
+  ASSERT_EQ(content::cook_texture("noise", img, t), Error::Ok);
   const SpatialTable table = t.table;
-  cook::PackBuilder b;
+  content::PackBuilder b;
   ASSERT_EQ(b.add_texture(std::move(t)), Error::Ok);
   const std::vector<uint8_t> bytes = b.build();
   Loaded l;

@@ -5,12 +5,13 @@
 #include <random>
 
 #include "triage/color.h"
+#include "triage/content/elevation.h"
+#include "triage/content/mip.h"
 #include "triage/content/procedural.h"
-#include "triage/elevation.h"
-#include "triage/mip.h"
 #include "triage/perception.h"
 
 using namespace triage;
+using namespace triage::content;
 using namespace triage::perception;
 
 TEST(Tvi, ContinuousAtEveryJoin) {

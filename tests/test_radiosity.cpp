@@ -10,19 +10,20 @@
 #include <numeric>
 #include <set>
 
-#include "obj_import.h"
-#include "pack_writer.h"
-#include "scene_cook.h"
 #include "support/radiosity_scenes.h"
+#include "triage/content/elevation.h"
+#include "triage/content/obj_import.h"
+#include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
-#include "triage/elevation.h"
+#include "triage/content/radiosity.h"
+#include "triage/content/scene_cook.h"
+#include "triage/content/simplify.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/threads.h"
-#include "triage/radiosity.h"
-#include "triage/simplify.h"
 
 using namespace triage;
-using namespace triage::radiosity;
+using namespace triage::content;
+using namespace triage::content::radiosity;
 using glm::vec3;
 
 namespace {
@@ -305,26 +306,26 @@ TEST(Simplify, NoShadingCracksAtTVertices) {
 }
 
 namespace {
-cook::CookedRadiosity cook_twin(uint32_t elements) {
+content::CookedRadiosity cook_twin(uint32_t elements) {
   TwinFloors t;
-  cook::SceneSource src;
+  content::SceneSource src;
   src.scene = t.scene;
   src.scene.polygons[0].texture = kNone;
   src.scene.polygons[1].texture = kNone;
   src.objects = {"floors"};
-  cook::RadiosityCook params;
+  content::RadiosityCook params;
   params.solver = fine(2e-4f);
   params.elements = elements;
-  cook::CookedRadiosity r;
+  content::CookedRadiosity r;
   std::string detail;
-  EXPECT_EQ(cook::cook_radiosity(src, {}, params, r, &detail), Error::Ok) << detail;
+  EXPECT_EQ(content::cook_radiosity(src, {}, params, r, &detail), Error::Ok) << detail;
   return r;
 }
 }  // namespace
 
 TEST(RadiosityPack, RoundTripAndValidation) {
-  const cook::CookedRadiosity r = cook_twin(200);
-  cook::PackBuilder b;
+  const content::CookedRadiosity r = cook_twin(200);
+  content::PackBuilder b;
   b.set_radiosity(&r);
   const std::vector<uint8_t> bytes = b.build();
   std::vector<uint8_t> mem(16 << 20);
@@ -375,19 +376,19 @@ TEST(RadiosityPack, RoundTripAndValidation) {
   arena.reset();
   // An order that puts a parent before its child is refused even with valid checksums:
   // rebuild the pack from a tampered cook.
-  cook::CookedRadiosity bad = r;
+  content::CookedRadiosity bad = r;
   std::reverse(bad.order[0].begin(), bad.order[0].end());
   std::sort(bad.keys[0].begin(), bad.keys[0].end());  // keys still ascending, order now wrong
-  cook::PackBuilder bb;
+  content::PackBuilder bb;
   bb.set_radiosity(&bad);
   const std::vector<uint8_t> bad_bytes = bb.build();
   MemorySource bsrc(bad_bytes.data(), bad_bytes.size());
   PackReader br;
   EXPECT_EQ(br.open(bsrc, arena, desc), Error::PackCorrupt);
   // A default mesh naming an element that is not displayed, likewise.
-  cook::CookedRadiosity bad3 = r;
+  content::CookedRadiosity bad3 = r;
   bad3.default_mesh.elements[0] = 0;  // a root, which has children
-  cook::PackBuilder b3;
+  content::PackBuilder b3;
   b3.set_radiosity(&bad3);
   const std::vector<uint8_t> bad3_bytes = b3.build();
   MemorySource b3src(bad3_bytes.data(), bad3_bytes.size());
@@ -395,20 +396,20 @@ TEST(RadiosityPack, RoundTripAndValidation) {
   // Shading that is not a material (rd + rs > 1, a zero normal, a count that does not match
   // the polygons), likewise.
   for (int lie = 0; lie < 3; ++lie) {
-    cook::CookedRadiosity bad4 = r;
+    content::CookedRadiosity bad4 = r;
     if (lie == 0) bad4.shading[0].rs = 0.5f;  // with rd = 1
     if (lie == 1) bad4.shading[1].normal[2] = glm::vec3(0.0f);
     if (lie == 2) bad4.shading.pop_back();
-    cook::PackBuilder b4;
+    content::PackBuilder b4;
     b4.set_radiosity(&bad4);
     const std::vector<uint8_t> bad4_bytes = b4.build();
     MemorySource b4src(bad4_bytes.data(), bad4_bytes.size());
     EXPECT_EQ(br.open(b4src, arena, desc), Error::PackCorrupt) << "lie " << lie;
   }
   // A child pointing at the wrong parent, likewise.
-  cook::CookedRadiosity bad2 = r;
+  content::CookedRadiosity bad2 = r;
   bad2.elements.back().parent = 0;
-  cook::PackBuilder b2;
+  content::PackBuilder b2;
   b2.set_radiosity(&bad2);
   const std::vector<uint8_t> bad2_bytes = b2.build();
   MemorySource b2src(bad2_bytes.data(), bad2_bytes.size());
@@ -420,17 +421,17 @@ TEST(RadiosityPack, EveryTruncationAndFlippedByteIsRejected) {
   vec3 rho[6], e[6] = {};
   std::fill(rho, rho + 6, vec3(0.5f));
   e[1] = vec3(3.0f);
-  cook::SceneSource src;
+  content::SceneSource src;
   src.scene = closed_box(rho, e);
   src.objects = {"box"};
-  cook::RadiosityCook params;
+  content::RadiosityCook params;
   params.solver.bf_epsilon = 2e-3f;
   params.elements = 20;
-  cook::CookedRadiosity r;
+  content::CookedRadiosity r;
   std::string detail;
-  ASSERT_EQ(cook::cook_radiosity(src, {}, params, r, &detail), Error::Ok) << detail;
+  ASSERT_EQ(content::cook_radiosity(src, {}, params, r, &detail), Error::Ok) << detail;
   ASSERT_GT(r.elements.size(), 6u);
-  cook::PackBuilder b;
+  content::PackBuilder b;
   b.set_radiosity(&r);
   const std::vector<uint8_t> bytes = b.build();
   std::vector<uint8_t> mem(4 << 20);
@@ -464,18 +465,18 @@ TEST(ObjImport, MalformedFilesGetSpecificErrors) {
     std::fclose(f);
     return dir + "/" + name;
   };
-  cook::ObjScene scene;
+  content::ObjScene scene;
   std::string detail;
-  EXPECT_EQ(cook::load_obj(dir + "/none.obj", scene, &detail), Error::FileNotFound);
-  EXPECT_EQ(cook::load_obj(write("empty.obj", "# nothing\nv 0 0 0\n"), scene, &detail),
+  EXPECT_EQ(content::load_obj(dir + "/none.obj", scene, &detail), Error::FileNotFound);
+  EXPECT_EQ(content::load_obj(write("empty.obj", "# nothing\nv 0 0 0\n"), scene, &detail),
             Error::InvalidArgument);
   EXPECT_NE(detail.find("no faces"), std::string::npos) << detail;
-  EXPECT_EQ(cook::load_obj(write("badidx.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), scene, &detail),
+  EXPECT_EQ(content::load_obj(write("badidx.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), scene, &detail),
             Error::InvalidArgument);
   EXPECT_NE(detail.find("vertex index"), std::string::npos) << detail;
   // A non-planar quad becomes two triangles; a pentagon a fan of three.
   ASSERT_EQ(
-      cook::load_obj(
+      content::load_obj(
           write("shapes.obj",
                 "v 0 0 0\nv 1 0 0\nv 1 1 0.5\nv 0 1 0\nv 2 0 0\nv 3 0 0\nv 3.5 1 0\nv 2.5 2 0\nv 1.5 1 0\n"
                 "f 1 2 3 4\nf 5 6 7 8 9\n"),
@@ -486,7 +487,7 @@ TEST(ObjImport, MalformedFilesGetSpecificErrors) {
   for (const InputPolygon& p : scene.polygons) EXPECT_EQ(p.vertex_count, 3u);
   // A planar convex quad stays a quad.
   ASSERT_EQ(
-      cook::load_obj(write("quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"), scene, &detail),
+      content::load_obj(write("quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"), scene, &detail),
       Error::Ok);
   ASSERT_EQ(scene.polygons.size(), 1u);
   EXPECT_EQ(scene.polygons[0].vertex_count, 4u);

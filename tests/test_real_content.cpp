@@ -7,11 +7,12 @@
 #include <cctype>
 #include <filesystem>
 
-#include "image_import.h"
-#include "pack_writer.h"
+#include "triage/content/image_import.h"
+#include "triage/content/pack_writer.h"
 
 namespace fs = std::filesystem;
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 fs::path content_dir() {
@@ -40,9 +41,9 @@ TEST(RealContent, EverySponzaImageGetsATableThatGrowsWithJ) {
   for (const fs::path& p : images) {
     ImageF img;
     std::string detail;
-    ASSERT_EQ(cook::load_image(p.string(), img, nullptr, &detail), Error::Ok) << p << ": " << detail;
-    cook::CookedTexture t;
-    ASSERT_EQ(cook::cook_texture(p.stem().string(), img, t), Error::Ok) << p;
+    ASSERT_EQ(content::load_image(p.string(), img, nullptr, &detail), Error::Ok) << p << ": " << detail;
+    content::CookedTexture t;
+    ASSERT_EQ(content::cook_texture(p.stem().string(), img, t), Error::Ok) << p;
     const SpatialTable& tab = t.table;
     ASSERT_EQ(tab.levels, t.levels.size());
     ASSERT_GE(tab.levels, 2u);

@@ -10,12 +10,12 @@
 #include <fstream>
 #include <random>
 
-#include "residency.h"
-#include "scene_gpu.h"
 #include "support/alloc_counter.h"
 #include "support/residency_world.h"
 #include "support/test_scene.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/residency.h"
+#include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
@@ -69,9 +69,9 @@ std::string Residency::pack_path_;
 TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
   World w;
   open(w, 1ull << 30, 0, true);
-  run::LevelTextures levels;
+  gpu::LevelTextures levels;
   ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
-  run::IdMapPass pass;
+  gpu::IdMapPass pass;
   ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
   const int32_t wall = texture(w, "wall");
   ASSERT_GE(wall, 0);
@@ -91,9 +91,9 @@ TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
 TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
   World w;
   open(w, 1ull << 30, 0, true);
-  run::LevelTextures levels;
+  gpu::LevelTextures levels;
   ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
-  run::IdMapPass low, full;
+  gpu::IdMapPass low, full;
   ASSERT_EQ(low.init(kW / 4, kH / 4, kW), Error::Ok);
   ASSERT_EQ(full.init(kW, kH, kW), Error::Ok);  // bias 0: what the frame's sampler computes
   std::mt19937 rng(3);
@@ -129,9 +129,9 @@ TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
 TEST_F(Residency, AnOccludedTextureGetsNoCoverage) {
   World w;
   open(w, 1ull << 30, 0, true);
-  run::LevelTextures levels;
+  gpu::LevelTextures levels;
   ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
-  run::IdMapPass pass;
+  gpu::IdMapPass pass;
   ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
   TextureManager m;
   ASSERT_EQ(m.init(w.engine.persistent_arena(), w.pack, w.scene.pairs().data(),
@@ -168,8 +168,8 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   }
   const uint64_t pool = wall0 + (1 << 20);  // the wall's full chain and a little more
   open(w, pool, 2 << 20, false);
-  run::ResidencyController rc;
-  run::ResidencyOptions o;
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
   o.pool_bytes = pool;
   o.frame_width = kW;
   o.frame_height = kH;
@@ -194,8 +194,8 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
 TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
   World w;
   open(w, 8 << 20, 1 << 20, false);
-  run::ResidencyController rc;
-  run::ResidencyOptions o;
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
   o.pool_bytes = 8 << 20;
   o.frame_width = kW;
   o.frame_height = kH;
@@ -211,7 +211,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
   uint32_t decisions = 0;
   test::AllocCounter::start();
   for (int f = 0; f < 100; ++f) {
-    const run::ResidencyFrame rf = frame(6.0f);
+    const gpu::ResidencyFrame rf = frame(6.0f);
     decisions += rf.decided ? 1 : 0;
     env_steps += rf.env.steps;  // environment maps ranked, captured, filtered, read back
   }

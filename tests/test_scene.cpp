@@ -5,17 +5,18 @@
 #include <cmath>
 #include <set>
 
-#include "pack_writer.h"
-#include "scene_cook.h"
-#include "scene_json.h"
 #include "triage/byte_source.h"
 #include "triage/bytes.h"
 #include "triage/camera_path.h"
-#include "triage/elevation.h"
+#include "triage/content/elevation.h"
+#include "triage/content/pack_writer.h"
+#include "triage/content/scene_cook.h"
+#include "triage/content/scene_json.h"
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
 
 using namespace triage;
+using namespace triage::content;
 using glm::vec3;
 
 namespace {
@@ -32,10 +33,10 @@ const std::string kQuad =
 }  // namespace
 
 TEST(SceneFormat, TheDocumentedExampleParses) {
-  cook::SceneDoc doc;
+  content::SceneDoc doc;
   std::string detail;
   std::vector<std::string> warnings;
-  ASSERT_EQ(cook::load_scene(kExample, doc, &detail, &warnings), Error::Ok) << detail;
+  ASSERT_EQ(content::load_scene(kExample, doc, &detail, &warnings), Error::Ok) << detail;
   EXPECT_TRUE(warnings.empty()) << warnings.front();
   EXPECT_EQ(doc.name, "example-room");
   EXPECT_EQ(doc.source.textures.size(), 3u);
@@ -129,9 +130,9 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
   };
   std::set<std::string> messages;
   for (const Case& c : cases) {
-    cook::SceneDoc doc;
+    content::SceneDoc doc;
     std::string detail;
-    EXPECT_EQ(cook::parse_scene(c.text, "bad.json", doc, &detail), Error::SceneInvalid) << c.text;
+    EXPECT_EQ(content::parse_scene(c.text, "bad.json", doc, &detail), Error::SceneInvalid) << c.text;
     EXPECT_EQ(detail.rfind("bad.json: ", 0), 0u) << "names the file: " << detail;
     EXPECT_NE(detail.find(c.expect), std::string::npos)
         << "want '" << c.expect << "', got '" << detail << "'";
@@ -141,21 +142,21 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
 }
 
 TEST(SceneFormat, MissingTextureFileNamesFileAndField) {
-  cook::SceneDoc doc;
+  content::SceneDoc doc;
   std::string detail;
-  const Error e = cook::parse_scene(scene(kMat, kQuad, R"("textures": {"t": {"file": "no-such.png"}})"),
-                                    "/tmp/s.json", doc, &detail);
+  const Error e = content::parse_scene(scene(kMat, kQuad, R"("textures": {"t": {"file": "no-such.png"}})"),
+                                       "/tmp/s.json", doc, &detail);
   EXPECT_EQ(e, Error::FileNotFound);
   EXPECT_NE(detail.find("/tmp/s.json: textures.t.file"), std::string::npos) << detail;
 }
 
 TEST(SceneFormat, UnknownFieldsAreWarnedNotFatal) {
-  cook::SceneDoc doc;
+  content::SceneDoc doc;
   std::string detail;
   std::vector<std::string> warnings;
   const std::string text =
       R"({"materials": {"m": {"colour": [1,1,1]}}, "objects": )" + kQuad + R"(, "lights": 3})";
-  ASSERT_EQ(cook::parse_scene(text, "w.json", doc, &detail, &warnings), Error::Ok) << detail;
+  ASSERT_EQ(content::parse_scene(text, "w.json", doc, &detail, &warnings), Error::Ok) << detail;
   ASSERT_EQ(warnings.size(), 2u);
   const std::string all = warnings[0] + "\n" + warnings[1];
   EXPECT_NE(all.find("w.json: materials.m.colour: unknown field"), std::string::npos) << all;
@@ -216,11 +217,11 @@ TEST(CameraPath, OrientationLooksAtTheTarget) {
 }
 
 TEST(CameraPath, PackRoundTripAndValidation) {
-  cook::PackBuilder b;
-  cook::CookedTexture t;
+  content::PackBuilder b;
+  content::CookedTexture t;
   ImageF img(4, 4);
   for (float& v : img.texels) v = 0.5f;
-  ASSERT_EQ(cook::cook_texture("grey", img, t), Error::Ok);
+  ASSERT_EQ(content::cook_texture("grey", img, t), Error::Ok);
   ASSERT_EQ(b.add_texture(std::move(t)), Error::Ok);
   const std::vector<CameraKey> keys(std::begin(kKeys), std::end(kKeys));
   ASSERT_EQ(b.add_path("tour", keys), Error::Ok);
@@ -248,21 +249,21 @@ TEST(CameraPath, PackRoundTripAndValidation) {
 // The example room's materials reach the pack: the varnished wood's rd 0.7, rs 0.3, n 40, the
 // chrome's pure specular, and the interpolated normals of the revolved vase.
 TEST(SceneFormat, MaterialsAndNormalsReachThePack) {
-  cook::SceneDoc doc;
+  content::SceneDoc doc;
   std::string detail;
   std::vector<std::string> warnings;
-  ASSERT_EQ(cook::load_scene(kExample, doc, &detail, &warnings), Error::Ok) << detail;
+  ASSERT_EQ(content::load_scene(kExample, doc, &detail, &warnings), Error::Ok) << detail;
   ASSERT_EQ(doc.source.shading.size(), doc.source.scene.polygons.size());
-  cook::RadiosityCook params;
+  content::RadiosityCook params;
   params.solver.bf_epsilon = 5e-3f;
-  cook::CookedRadiosity r;
+  content::CookedRadiosity r;
   std::vector<GreyImage> elevation0;
   for (const auto& t : doc.source.textures) elevation0.push_back(elevation_map(luminance_image(t.image)));
-  ASSERT_EQ(cook::cook_radiosity(doc.source, elevation0, params, r, &detail), Error::Ok) << detail;
-  cook::PackBuilder b;
+  ASSERT_EQ(content::cook_radiosity(doc.source, elevation0, params, r, &detail), Error::Ok) << detail;
+  content::PackBuilder b;
   for (const auto& t : doc.source.textures) {
-    cook::CookedTexture ct;
-    ASSERT_EQ(cook::cook_texture(t.name, t.image, ct), Error::Ok);
+    content::CookedTexture ct;
+    ASSERT_EQ(content::cook_texture(t.name, t.image, ct), Error::Ok);
     ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
   }
   b.set_radiosity(&r);

@@ -37,8 +37,8 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;  // the scene has ~7 MiB of textures
   test::ResidencyWorld w;
   w.open(pack, kPool, kUpload, false, kW, kH, 1);
-  run::ResidencyController rc;
-  run::ResidencyOptions o;
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
   o.policy = TexturePolicy::Perceptual;
   o.pool_bytes = kPool;
   o.frame_width = kW;
@@ -69,7 +69,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       rss_kib(&peak_1k, &rss_1k);
       test::AllocCounter::start();
     }
-    const run::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
+    const gpu::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
     violations += rf.over_pool ? 1 : 0;
     violations += w.engine.envmap_slots().used() > 1 ? 1 : 0;
     violations += rf.stream.uploaded_bytes > kUpload ? 1 : 0;

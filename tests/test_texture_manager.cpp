@@ -5,13 +5,14 @@
 #include <cstring>
 #include <vector>
 
-#include "pack_writer.h"
 #include "support/alloc_counter.h"
+#include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
 #include "triage/pack_reader.h"
 #include "triage/texture_manager.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 
@@ -23,16 +24,16 @@ struct Pack {
   LinearArena arena;
   PackReader reader;
   Pack() {
-    cook::PackBuilder b;
-    cook::CookedTexture t;
-    EXPECT_EQ(cook::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t),
+    content::PackBuilder b;
+    content::CookedTexture t;
+    EXPECT_EQ(content::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t),
               Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     ImageF flat(64, 64);
     for (size_t i = 0; i < flat.texels.size(); ++i) flat.texels[i] = i % 4 == 3 ? 1.0f : 0.4f;
-    EXPECT_EQ(cook::cook_texture("flat", flat, t), Error::Ok);
+    EXPECT_EQ(content::cook_texture("flat", flat, t), Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
-    EXPECT_EQ(cook::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t),
+    EXPECT_EQ(content::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t),
               Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     bytes = b.build();

@@ -2,7 +2,7 @@
 # `make bench` runs them all and keeps JSON results in build/bench/.
 function(triage_bench name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE triage_cooklib benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE triage_content triage_platform_gl benchmark::benchmark)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
   triage_warnings(${name})

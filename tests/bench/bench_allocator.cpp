@@ -9,13 +9,14 @@
 #include <random>
 #include <vector>
 
-#include "pack_writer.h"
 #include "triage/allocator.h"
+#include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
 #include "triage/pack_reader.h"
 #include "triage/texture_manager.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 
@@ -124,12 +125,12 @@ struct TreatFixture {
   std::vector<DrawPair> pairs;
   std::vector<uint32_t> px;
   TreatFixture() {
-    cook::PackBuilder b;
+    content::PackBuilder b;
     for (uint32_t t = 0; t < 64; ++t) {
-      cook::CookedTexture ct;
+      content::CookedTexture ct;
       char name[16];
       std::snprintf(name, sizeof name, "t%u", t);
-      (void)cook::cook_texture(name, content::make_texture(content::kAllTextureKinds[t % 9], 128, t), ct);
+      (void)content::cook_texture(name, content::make_texture(content::kAllTextureKinds[t % 9], 128, t), ct);
       (void)b.add_texture(std::move(ct));
     }
     bytes = b.build();

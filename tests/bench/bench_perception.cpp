@@ -3,11 +3,12 @@
 // on one core). The texture is made once, outside the timed loop.
 #include <benchmark/benchmark.h>
 
+#include "triage/content/elevation.h"
+#include "triage/content/mip.h"
 #include "triage/content/procedural.h"
-#include "triage/elevation.h"
-#include "triage/mip.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 std::vector<ImageF> stored_chain(content::TextureKind kind, uint32_t size) {

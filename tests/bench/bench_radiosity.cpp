@@ -6,37 +6,38 @@
 
 #include <memory>
 
-#include "scene_cook.h"
 #include "support/radiosity_scenes.h"
+#include "triage/content/scene_cook.h"
 #include "triage/platform/threads.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
-std::unique_ptr<cook::CookedRadiosity> g_cornell;
+std::unique_ptr<content::CookedRadiosity> g_cornell;
 
-const cook::CookedRadiosity* cornell(benchmark::State& state) {
+const content::CookedRadiosity* cornell(benchmark::State& state) {
   if (g_cornell) return g_cornell.get();
-  cook::SceneSource src;
+  content::SceneSource src;
   std::string detail;
-  if (cook::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail) != Error::Ok) {
+  if (content::build_cornell(TRIAGE_SHARED_CONTENT_DIR, src, &detail) != Error::Ok) {
     state.SkipWithError(("no Cornell box: " + detail).c_str());
     return nullptr;
   }
   std::vector<GreyImage> elev;
   for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
-  cook::RadiosityCook params;
+  content::RadiosityCook params;
   params.solver.bf_epsilon = 3.8e-6f;
   params.solver.parallel = platform::parallel_for();
-  g_cornell = std::make_unique<cook::CookedRadiosity>();
-  cook::cook_radiosity(src, elev, params, *g_cornell, &detail);
+  g_cornell = std::make_unique<content::CookedRadiosity>();
+  content::cook_radiosity(src, elev, params, *g_cornell, &detail);
   return g_cornell.get();
 }
 
 void BM_CookCornell(benchmark::State& state) {
   for (auto _ : state) {
     g_cornell.reset();
-    const cook::CookedRadiosity* r = cornell(state);
+    const content::CookedRadiosity* r = cornell(state);
     if (!r) return;
     state.counters["leaves"] = double(r->leaf_count);
     state.counters["links"] = double(r->stats.link_count);
@@ -44,7 +45,7 @@ void BM_CookCornell(benchmark::State& state) {
 }
 
 void BM_SimplifyTo(benchmark::State& state) {
-  const cook::CookedRadiosity* r = cornell(state);
+  const content::CookedRadiosity* r = cornell(state);
   if (!r) return;
   const size_t n = size_t(state.range(0));
   for (auto _ : state) {

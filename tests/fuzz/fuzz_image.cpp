@@ -3,12 +3,12 @@
 #include <cstdint>
 #include <string>
 
-#include "image_import.h"
+#include "triage/content/image_import.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  triage::ImageF image;
-  triage::cook::ImportInfo info;
+  triage::content::ImageF image;
+  triage::content::ImportInfo info;
   std::string detail;
-  (void)triage::cook::decode_image(data, size, image, &info, &detail);
+  (void)triage::content::decode_image(data, size, image, &info, &detail);
   return 0;
 }

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <string>
 
-#include "obj_import.h"
+#include "triage/content/obj_import.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const char* text = reinterpret_cast<const char*>(data);
@@ -12,8 +12,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const size_t obj_size = nul ? size_t(static_cast<const char*>(nul) - text) : size;
   const std::string obj(text, obj_size);
   const std::string mtl = nul ? std::string(text + obj_size + 1, size - obj_size - 1) : std::string();
-  triage::cook::ObjScene scene;
+  triage::content::ObjScene scene;
   std::string detail;
-  (void)triage::cook::parse_obj(obj, mtl, scene, &detail);
+  (void)triage::content::parse_obj(obj, mtl, scene, &detail);
   return 0;
 }

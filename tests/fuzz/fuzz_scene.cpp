@@ -4,14 +4,14 @@
 #include <string>
 #include <vector>
 
-#include "scene_json.h"
+#include "triage/content/scene_json.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
-  triage::cook::SceneDoc doc;
+  triage::content::SceneDoc doc;
   std::string detail;
   std::vector<std::string> warnings;
   // Texture files are looked up relative to this name: none exist under /nonexistent.
-  (void)triage::cook::parse_scene(text, "/nonexistent/fuzz.json", doc, &detail, &warnings);
+  (void)triage::content::parse_scene(text, "/nonexistent/fuzz.json", doc, &detail, &warnings);
   return 0;
 }

@@ -3,9 +3,11 @@
 
 #include <cstdint>
 
-#include "triage/radiosity.h"
+#include "triage/content/radiosity.h"
 
 namespace triage::test {
+
+using namespace triage::content;
 
 // The inside of the unit cube, every face cut into k x k quads facing in (6 k² polygons,
 // `object` = the face: 0 z=0, 1 z=1, 2 y=0 the floor, 3 y=1 the ceiling, 4 x=0, 5 x=1); the

@@ -9,9 +9,9 @@
 #include <random>
 #include <string>
 
-#include "residency.h"
-#include "scene_gpu.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/residency.h"
+#include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/file.h"
@@ -23,7 +23,7 @@ struct ResidencyWorld {
   EngineCore engine;
   platform::FileSource source;
   PackReader pack;
-  run::SceneGpu scene;
+  gpu::SceneGpu scene;
   platform::RenderTarget target;
   uint32_t width = 0, height = 0;
 
@@ -47,12 +47,12 @@ struct ResidencyWorld {
     CameraPose pose;
     pose.position = eye;
     pose.look_at = at;
-    return run::path_view_projection(pose, scene.bounds(), float(width) / float(height));
+    return gpu::path_view_projection(pose, scene.bounds(), float(width) / float(height));
   }
   // One frame as the engine runs it: manager, draw, ID pass (from the same camera), finish.
-  run::ResidencyFrame frame(run::ResidencyController& rc, const glm::mat4& vp) {
-    run::ResidencyFrame rf;
-    EXPECT_EQ(rc.run_frame(target, vp, vp, run::ResidencyController::Draw{}, &rf), Error::Ok);
+  gpu::ResidencyFrame frame(gpu::ResidencyController& rc, const glm::mat4& vp) {
+    gpu::ResidencyFrame rf;
+    EXPECT_EQ(rc.run_frame(target, vp, vp, gpu::ResidencyController::Draw{}, &rf), Error::Ok);
     return rf;
   }
   uint64_t full_texture_bytes() const {
@@ -107,14 +107,14 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
     const uint32_t slots = std::uniform_int_distribution<uint32_t>(1, 4)(rng);
     ResidencyWorld world;
     world.open(pack_path, pool, upload, false, w, h, slots);
-    run::ResidencyController rc;
-    run::ResidencyOptions o;
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o;
     o.policy = policy;
     o.mode = (trial / 3) % 2 ? ResidencyMode::Steady : ResidencyMode::FrameRate;
     o.pool_bytes = pool;
     o.frame_width = w;
     o.frame_height = h;
-    o.envmap.policy = trial % 2 ? run::EnvMapPolicy::LargestFirst : run::EnvMapPolicy::Perceptual;
+    o.envmap.policy = trial % 2 ? gpu::EnvMapPolicy::LargestFirst : gpu::EnvMapPolicy::Perceptual;
     o.envmap.max_steps_per_frame = 4;  // a map every few frames: ranking and refresh interleave
     std::string detail;
     if (rc.init(world.engine, world.pack, world.scene, o, &detail) != Error::Ok) {
@@ -127,7 +127,7 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
         eye = inside();
         at = inside();
       }
-      const run::ResidencyFrame rf = world.frame(rc, world.view(eye, at));
+      const gpu::ResidencyFrame rf = world.frame(rc, world.view(eye, at));
       const std::string where = std::string(policy_name(policy)) + "/" + mode_name(o.mode) + " trial " +
                                 std::to_string(trial) + " frame " + std::to_string(f);
       EXPECT_LE(rf.resident_bytes, pool) << where;

@@ -6,10 +6,12 @@
 #include <string>
 #include <vector>
 
-#include "pack_writer.h"
-#include "triage/image.h"
+#include "triage/content/image.h"
+#include "triage/content/pack_writer.h"
 
 namespace triage::test {
+
+using namespace triage::content;
 
 // Random opaque linear image.
 inline ImageF random_image(uint32_t w, uint32_t h, uint32_t seed) {
@@ -26,11 +28,12 @@ inline ImageF random_image(uint32_t w, uint32_t h, uint32_t seed) {
 // A pack of textures with the given sizes (random content), built in memory.
 inline std::vector<uint8_t> make_pack(const std::vector<std::pair<uint32_t, uint32_t>>& sizes,
                                       uint32_t seed = 1) {
-  cook::PackBuilder b;
+  content::PackBuilder b;
   for (size_t i = 0; i < sizes.size(); ++i) {
-    cook::CookedTexture t;
-    if (cook::cook_texture("tex" + std::to_string(i),
-                           random_image(sizes[i].first, sizes[i].second, seed + uint32_t(i)), t) != Error::Ok)
+    content::CookedTexture t;
+    if (content::cook_texture("tex" + std::to_string(i),
+                              random_image(sizes[i].first, sizes[i].second, seed + uint32_t(i)),
+                              t) != Error::Ok)
       return {};
     if (b.add_texture(std::move(t)) != Error::Ok) return {};
   }

@@ -9,21 +9,22 @@
 #include <vector>
 
 #include "../cli.h"
-#include "builtin_scenes.h"
-#include "image_import.h"
-#include "pack_writer.h"
-#include "scene_cook.h"
-#include "scene_json.h"
+#include "triage/content/builtin_scenes.h"
+#include "triage/content/image_import.h"
+#include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
+#include "triage/content/scene_cook.h"
+#include "triage/content/scene_json.h"
+#include "triage/content/simplify.h"
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
 #include "triage/platform/threads.h"
-#include "triage/simplify.h"
 
 using namespace triage;
+using namespace triage::content;
 
 namespace {
 
@@ -90,26 +91,26 @@ struct Overrides {
   bool epsilon = false, elements = false, criterion = false, linking = false;
 };
 
-int cook_scene(const std::string& scene_path, const std::string& content_dir, cook::RadiosityCook rad,
+int cook_scene(const std::string& scene_path, const std::string& content_dir, content::RadiosityCook rad,
                const std::string& out, Overrides given) {
-  cook::SceneSource src;
-  std::vector<cook::CameraPathDesc> paths;
+  content::SceneSource src;
+  std::vector<content::CameraPathDesc> paths;
   std::string detail;
   const std::string what = scene_path.empty() ? "builtin:cornell" : scene_path;
   Error e = Error::Ok;
   if (scene_path.empty()) {
-    e = cook::build_cornell(content_dir, src, &detail);
+    e = content::build_cornell(content_dir, src, &detail);
   } else if (ends_with(scene_path, ".json") || scene_path == "builtin:gallery" ||
              scene_path == "builtin:gallery-x10" || scene_path == "builtin:chess") {
-    cook::SceneDoc doc;
+    content::SceneDoc doc;
     std::vector<std::string> warnings;
     if (scene_path == "builtin:gallery" || scene_path == "builtin:gallery-x10") {
-      e = cook::parse_scene(cook::gallery_scene_json(scene_path == "builtin:gallery" ? 1 : 10), scene_path,
-                            doc, &detail, &warnings);
+      e = content::parse_scene(content::gallery_scene_json(scene_path == "builtin:gallery" ? 1 : 10),
+                               scene_path, doc, &detail, &warnings);
     } else if (scene_path == "builtin:chess") {
-      e = cook::parse_scene(cook::chess_scene_json(), scene_path, doc, &detail, &warnings);
+      e = content::parse_scene(content::chess_scene_json(), scene_path, doc, &detail, &warnings);
     } else {
-      e = cook::load_scene(scene_path, doc, &detail, &warnings, content_dir);
+      e = content::load_scene(scene_path, doc, &detail, &warnings, content_dir);
     }
     for (const std::string& w : warnings) std::fprintf(stderr, "%s: warning: %s\n", kTool, w.c_str());
     if (e == Error::Ok) {
@@ -126,26 +127,26 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
       if (!given.criterion) rad.criterion = doc.radiosity.criterion;
     }
   } else {
-    e = cook::build_obj(scene_path, src, &detail);
+    e = content::build_obj(scene_path, src, &detail);
     // An OBJ of thousands of polygons: all-pairs linking would take hours (docs/radiosity.md).
     if (e == Error::Ok && !given.linking && src.scene.polygons.size() > kRayLinkingAbove)
-      rad.solver.linking = radiosity::Linking::Rays;
+      rad.solver.linking = content::radiosity::Linking::Rays;
   }
   if (e != Error::Ok) return cli::fail(kTool, what, e, detail);
   std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(),
                src.scene.polygons.size(), src.objects.size(), src.textures.size());
-  cook::PackBuilder builder;
+  content::PackBuilder builder;
   std::vector<GreyImage> elevation0;
   // Textures cook in parallel (pyramid, zstd, perception tables); they enter the pack in
   // scene order, so the pack stays byte-identical run after run.
   struct TexJob {
-    cook::CookedTexture cooked;
+    content::CookedTexture cooked;
     std::vector<GreyImage> maps;
     Error error = Error::Ok;
   };
   std::vector<TexJob> jobs(src.textures.size());
   struct TexCtx {
-    const cook::SceneSource* src;
+    const content::SceneSource* src;
     std::vector<TexJob>* jobs;
   } tctx{&src, &jobs};
   const uint64_t t_tex = platform::monotonic_ns();
@@ -155,8 +156,8 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
         auto* x = static_cast<TexCtx*>(c);
         for (size_t i = begin; i < end; ++i) {
           TexJob& j = (*x->jobs)[i];
-          j.error =
-              cook::cook_texture(x->src->textures[i].name, x->src->textures[i].image, j.cooked, {}, &j.maps);
+          j.error = content::cook_texture(x->src->textures[i].name, x->src->textures[i].image, j.cooked, {},
+                                          &j.maps);
         }
       },
       &tctx);
@@ -171,7 +172,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
                double(platform::monotonic_ns() - t_tex) / 1e9);
   rad.solver.parallel = platform::parallel_for();
   ProgressState ps{platform::monotonic_ns()};
-  rad.solver.progress = [](const radiosity::Progress& p, void* user) {
+  rad.solver.progress = [](const content::radiosity::Progress& p, void* user) {
     const auto* s = static_cast<ProgressState*>(user);
     const double t = double(platform::monotonic_ns() - s->t0) / 1e9;
     if (std::strcmp(p.stage, "linking") == 0) {
@@ -188,8 +189,8 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
     }
   };
   rad.solver.progress_user = &ps;
-  cook::CookedRadiosity r;
-  if (Error re = cook::cook_radiosity(src, elevation0, rad, r, &detail); re != Error::Ok)
+  content::CookedRadiosity r;
+  if (Error re = content::cook_radiosity(src, elevation0, rad, r, &detail); re != Error::Ok)
     return cli::fail(kTool, what, re, detail);
   std::fprintf(
       stderr,
@@ -202,9 +203,9 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   std::fprintf(stderr, "simplification: %s order, %u elements by default (of %zu), %.3f s\n",
                kCriterionName[uint32_t(r.criterion)], r.default_elements, r.leaf_count, r.simplify_seconds);
   builder.set_radiosity(&r);
-  for (const cook::CameraPathDesc& p : paths) {
+  for (const content::CameraPathDesc& p : paths) {
     std::vector<CameraKey> keys;
-    for (const cook::PathKey& k : p.keys) keys.push_back(CameraKey{k.t, k.position, k.look_at});
+    for (const content::PathKey& k : p.keys) keys.push_back(CameraKey{k.t, k.position, k.look_at});
     if (Error pe = builder.add_path(p.name, keys); pe != Error::Ok)
       return cli::fail(kTool, what, pe, "path '" + p.name + "'");
   }
@@ -228,16 +229,16 @@ int mesh_stats(const std::string& path) {
     return 0;
   }
   const pack::RadiosityHeader& h = reader.radiosity_header();
-  const std::vector<radiosity::Element> els(reader.radiosity_elements(),
-                                            reader.radiosity_elements() + h.element_count);
+  const std::vector<content::radiosity::Element> els(reader.radiosity_elements(),
+                                                     reader.radiosity_elements() + h.element_count);
   const uint32_t crit = h.criterion == 1 ? 1 : 0;
   const std::vector<uint32_t> order(reader.collapse_order(crit),
                                     reader.collapse_order(crit) + h.internal_count);
-  const size_t k = simplify::collapses_for(h.leaf_count, h.default_elements);
-  const std::vector<uint32_t> shown = simplify::displayed_elements(els, order, k);
+  const size_t k = content::simplify::collapses_for(h.leaf_count, h.default_elements);
+  const std::vector<uint32_t> shown = content::simplify::displayed_elements(els, order, k);
   std::vector<size_t> per_object(reader.object_count(), 0), full(reader.object_count(), 0);
   for (uint32_t i : shown) ++per_object[reader.radiosity_polygons()[els[i].polygon].object];
-  for (const radiosity::Element& e : els)
+  for (const content::radiosity::Element& e : els)
     if (e.leaf()) ++full[reader.radiosity_polygons()[e.polygon].object];
   static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
   std::printf("%s: %u polygons, %zu elements loaded by default (%s), %u leaves in the full solution\n",
@@ -292,7 +293,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> textures;
   std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path, write_scene;
   std::string content_dir = default_content_dir();
-  cook::RadiosityCook rad;
+  content::RadiosityCook rad;
   bool eps_given = false;
   Overrides given;
   uint64_t size = 512;
@@ -341,27 +342,28 @@ int main(int argc, char** argv) {
       const std::string l = value("--linking");
       if (l != "rays" && l != "all-pairs")
         return cli::usage_error(kTool, "--linking must be rays or all-pairs");
-      rad.solver.linking = l == "rays" ? radiosity::Linking::Rays : radiosity::Linking::AllPairs;
+      rad.solver.linking =
+          l == "rays" ? content::radiosity::Linking::Rays : content::radiosity::Linking::AllPairs;
       given.linking = true;
     } else if (a == "--link-rays") {
       uint64_t n = 0;
       if (!cli::parse_u64(value("--link-rays"), &n) || n < 16 || n > 65536)
         return cli::usage_error(kTool, "--link-rays must be an integer in 16..65536");
       rad.solver.link_rays = uint32_t(n);
-      rad.solver.linking = radiosity::Linking::Rays;
+      rad.solver.linking = content::radiosity::Linking::Rays;
       given.linking = true;
     } else if (a == "--criterion") {
       given.criterion = true;
       const std::string c = value("--criterion");
       if (c == "perceptual") {
-        rad.criterion = cook::SimplifyCriterion::Perceptual;
+        rad.criterion = content::SimplifyCriterion::Perceptual;
       } else if (c == "photometric") {
-        rad.criterion = cook::SimplifyCriterion::Photometric;
+        rad.criterion = content::SimplifyCriterion::Photometric;
       } else if (c.rfind("threshold:", 0) == 0) {
         char* end = nullptr;
         const double t = std::strtod(c.c_str() + 10, &end);
         if (!end || *end || !(t >= 0)) return cli::usage_error(kTool, "threshold:T needs a number T >= 0");
-        rad.criterion = cook::SimplifyCriterion::Threshold;
+        rad.criterion = content::SimplifyCriterion::Threshold;
         rad.threshold = float(t);
       } else {
         return cli::usage_error(kTool, "--criterion must be perceptual, photometric or threshold:T");
@@ -398,7 +400,7 @@ int main(int argc, char** argv) {
     if (builtin != "gallery" && builtin != "chess")
       return cli::usage_error(kTool, "--write-scene needs builtin:gallery or builtin:chess");
     const std::string text =
-        (builtin == "gallery" ? cook::gallery_scene_json() : cook::chess_scene_json()) + "\n";
+        (builtin == "gallery" ? content::gallery_scene_json() : content::chess_scene_json()) + "\n";
     std::string why;
     if (Error e = platform::write_file_atomic(write_scene, text.data(), text.size(), &why); e != Error::Ok)
       return cli::fail(kTool, write_scene, e, why);
@@ -413,14 +415,14 @@ int main(int argc, char** argv) {
     return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given);
   }
 
-  cook::PackBuilder builder;
+  content::PackBuilder builder;
   const size_t total = textures.size() + (builtin.empty() ? 0 : std::size(content::kAllTextureKinds));
   size_t done = 0;
   std::string csv = "texture,level_m,level_j,spatial,elevation_mean,luminance_mean\n";
   auto add = [&](const std::string& name, const ImageF& img, const std::string& what) -> int {
-    cook::CookedTexture t;
+    content::CookedTexture t;
     std::vector<GreyImage> maps;
-    if (Error e = cook::cook_texture(name, img, t, {}, elevation_dir.empty() ? nullptr : &maps);
+    if (Error e = content::cook_texture(name, img, t, {}, elevation_dir.empty() ? nullptr : &maps);
         e != Error::Ok)
       return cli::fail(kTool, what, e,
                        e == Error::InvalidArgument ? "texture name '" + name + "' must be 1..39 bytes" : "");
@@ -455,7 +457,7 @@ int main(int argc, char** argv) {
   for (const std::string& path : textures) {
     ImageF img;
     std::string detail;
-    if (Error e = cook::load_image(path, img, nullptr, &detail); e != Error::Ok)
+    if (Error e = content::load_image(path, img, nullptr, &detail); e != Error::Ok)
       return cli::fail(kTool, path, e, detail);
     if (int rc = add(stem(path), img, path)) return rc;
   }

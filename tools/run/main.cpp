@@ -10,12 +10,12 @@
 #include <nlohmann/json.hpp>
 
 #include "../cli.h"
-#include "compare.h"
-#include "contact_sheet.h"
-#include "residency.h"
-#include "run_util.h"
-#include "scene_gpu.h"
+#include "eval/compare.h"
+#include "eval/contact_sheet.h"
+#include "eval/run_util.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/residency.h"
+#include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
@@ -102,10 +102,10 @@ int main(int argc, char** argv) {
   bool compare = false;
   double pool_fraction = 0.25, compare_seconds = 0;
   double bus_gbps = 1.0;
-  run::DebugView debug_view = run::DebugView::None;
+  gpu::DebugView debug_view = gpu::DebugView::None;
   uint64_t envmap_slots = 0;  // 0: the engine's default
   bool envmaps = true, envmap_policy_given = false;
-  run::EnvMapPolicy envmap_policy = run::EnvMapPolicy::Perceptual;
+  gpu::EnvMapPolicy envmap_policy = gpu::EnvMapPolicy::Perceptual;
   double target_ms = 0;
   bool deterministic = false;
   for (int i = 1; i < argc; ++i) {
@@ -195,7 +195,7 @@ int main(int argc, char** argv) {
     } else if (a == "--debug-view") {
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
-      debug_view = v == "mip" ? run::DebugView::Mip : run::DebugView::Ids;
+      debug_view = v == "mip" ? gpu::DebugView::Mip : gpu::DebugView::Ids;
     } else if (a == "--duration") {
       if (!cli::parse_number(value(), 0.01, 1e6, &compare_seconds))
         return cli::usage_error(kTool, "--duration must be a number of seconds in [0.01, 1e6]");
@@ -217,11 +217,11 @@ int main(int argc, char** argv) {
     } else if (a == "--envmap-policy") {
       const std::string v = value();
       if (v == "perceptual")
-        envmap_policy = run::EnvMapPolicy::Perceptual;
+        envmap_policy = gpu::EnvMapPolicy::Perceptual;
       else if (v == "largest-first")
-        envmap_policy = run::EnvMapPolicy::LargestFirst;
+        envmap_policy = gpu::EnvMapPolicy::LargestFirst;
       else if (v == "all")
-        envmap_policy = run::EnvMapPolicy::All;
+        envmap_policy = gpu::EnvMapPolicy::All;
       else
         return cli::usage_error(kTool, "--envmap-policy must be perceptual, largest-first or all");
       envmap_policy_given = true;
@@ -248,7 +248,7 @@ int main(int argc, char** argv) {
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
   if (compare) {
-    if (policy_given || gold || drop_levels || debug_view != run::DebugView::None || path_time >= 0 ||
+    if (policy_given || gold || drop_levels || debug_view != gpu::DebugView::None || path_time >= 0 ||
         envmap_policy_given || !envmaps)
       return cli::usage_error(kTool,
                               "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
@@ -256,8 +256,8 @@ int main(int argc, char** argv) {
     platform::HeadlessGl cgl;
     std::string cdetail;
     if (Error e = cgl.create(&cdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, cdetail);
-    run::print_gl_info(cgl.info());
-    run::CompareOptions co;
+    eval::print_gl_info(cgl.info());
+    eval::CompareOptions co;
     co.pack_path = pack_path;
     co.path_name = path_name;
     co.out_dir = out_dir;
@@ -275,7 +275,7 @@ int main(int argc, char** argv) {
     co.bus_bytes_per_s = bus_gbps * 1e9;
     co.envmap_slots = uint32_t(envmap_slots);
     co.target_ms = target_ms;
-    return run::run_compare(co, cgl.info());
+    return eval::run_compare(co, cgl.info());
   }
   if (policy_given && policy == TexturePolicy::Gold) gold = true;
   if (gold) {
@@ -299,10 +299,10 @@ int main(int argc, char** argv) {
   // Environment maps: the policies are held to --envmap-slots (default 8); the gold standard
   // and the fixed-residency views give every glossy object its map unless slots are given.
   desc.envmap_slots = envmap_slots ? uint32_t(envmap_slots) : managed ? 0u : EngineLimits::kMaxEnvmapSlots;
-  const run::EnvMapPolicy env_policy = envmap_policy_given ? envmap_policy
-                                       : managed           ? run::EnvMapPolicy::Perceptual
-                                                           : run::EnvMapPolicy::All;
-  run::EnvMapOptions env_options;
+  const gpu::EnvMapPolicy env_policy = envmap_policy_given ? envmap_policy
+                                       : managed           ? gpu::EnvMapPolicy::Perceptual
+                                                           : gpu::EnvMapPolicy::All;
+  gpu::EnvMapOptions env_options;
   env_options.policy = env_policy;
   env_options.target_ms = target_ms;
   EngineCore engine;
@@ -321,13 +321,13 @@ int main(int argc, char** argv) {
   platform::HeadlessGl gl;
   std::string detail;
   if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
-  run::print_gl_info(gl.info());
+  eval::print_gl_info(gl.info());
 
   if (view.empty()) view = pack.has_radiosity() ? "mesh" : "contact";
   if (!path_name.empty() && view != "mesh")
     return cli::usage_error(kTool, "--path needs a pack with a radiosity mesh");
   nlohmann::json summary = {
-      {"scene", run::pack_stem(pack_path)},
+      {"scene", eval::pack_stem(pack_path)},
       {"pack", pack_path},
       {"renderer", gl.info().renderer},
       {"gl_vendor", gl.info().vendor},
@@ -348,8 +348,8 @@ int main(int argc, char** argv) {
     return 0;
   };
   if (view == "contact") {
-    run::ContactSheetResult sheet;
-    if (Error e = run::render_contact_sheet(engine, pack, int(width), int(height), sheet, &detail);
+    eval::ContactSheetResult sheet;
+    if (Error e = eval::render_contact_sheet(engine, pack, int(width), int(height), sheet, &detail);
         e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     rgba = std::move(sheet.rgba);
@@ -364,7 +364,7 @@ int main(int argc, char** argv) {
                 sheet.textures_drawn, double(sheet.resident_bytes) / 1048576.0,
                 double(sheet.streamed_bytes) / 1048576.0, sheet.stream_ms, sheet.render_ms);
   } else {
-    run::SceneGpu scene;
+    gpu::SceneGpu scene;
     // Managed policies start from the coarsest levels; the controller brings the tails in.
     if (Error e = scene.load(engine, pack, uint32_t(elements), criterion, &detail,
                              managed ? 64u
@@ -396,21 +396,21 @@ int main(int argc, char** argv) {
     const CameraKey* keys = path >= 0 ? pack.path_keys(uint32_t(path)) : nullptr;
     const uint32_t nkeys = path >= 0 ? pack.path_key_count(uint32_t(path)) : 0;
     auto vp_at = [&](float t) {
-      return keys ? run::path_view_projection(evaluate_path(keys, nkeys, keys[0].t + t), scene.bounds(),
+      return keys ? gpu::path_view_projection(evaluate_path(keys, nkeys, keys[0].t + t), scene.bounds(),
                                               aspect)
-                  : run::framing_view_projection(scene.bounds(), aspect);
+                  : gpu::framing_view_projection(scene.bounds(), aspect);
     };
     if (path_name.empty() || (path_time >= 0 && !managed)) {
       // One frame: the path's pose at --time (or its start), else the framing view.
-      run::LevelTextures levels;  // the mip debug view samples the level textures
-      if (debug_view == run::DebugView::Mip) {
+      gpu::LevelTextures levels;  // the mip debug view samples the level textures
+      if (debug_view == gpu::DebugView::Mip) {
         if (Error e = levels.init(pack, scene.textures_used().data()); e != Error::Ok)
           return cli::fail(kTool, pack_path, e, "level textures");
       }
-      run::EnvMapController env;  // glossy objects: the fallback and every map that has a slot
+      gpu::EnvMapController env;  // glossy objects: the fallback and every map that has a slot
       if (envmaps) {
-        run::EnvMapOptions eo = env_options;
-        if (!envmap_policy_given) eo.policy = run::EnvMapPolicy::All;
+        gpu::EnvMapOptions eo = env_options;
+        if (!envmap_policy_given) eo.policy = gpu::EnvMapPolicy::All;
         if (Error e = env.init(engine, pack, scene, eo, &detail); e != Error::Ok)
           return cli::fail(kTool, "environment maps", e, detail);
         if (Error e = env.prime(nullptr); e != Error::Ok) return cli::fail(kTool, "environment maps", e);
@@ -419,7 +419,7 @@ int main(int argc, char** argv) {
       }
       target.bind();
       const uint64_t t0 = platform::monotonic_ns();
-      const run::SceneStats st =
+      const gpu::SceneStats st =
           scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view, &levels);
       glFinish();
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
@@ -444,7 +444,7 @@ int main(int argc, char** argv) {
         if (Error e = platform::make_directories(out_dir + "/frames"); e != Error::Ok)
           return cli::fail(kTool, out_dir + "/frames", e);
       }
-      run::ResidencyOptions ro;
+      gpu::ResidencyOptions ro;
       ro.policy = policy;
       ro.mode = mode;
       ro.pool_bytes = nominal_pool;
@@ -457,7 +457,7 @@ int main(int argc, char** argv) {
       ro.envmaps = envmaps;
       ro.deterministic = deterministic;
       ro.envmap = env_options;
-      run::ResidencyController residency;
+      gpu::ResidencyController residency;
       if (Error e = residency.init(engine, pack, scene, ro, &detail); e != Error::Ok)
         return cli::fail(kTool, pack_path, e, detail);
       std::vector<uint32_t> shown;  // textures the scene shows: one level column each
@@ -473,28 +473,28 @@ int main(int argc, char** argv) {
         csv += ",level:" + name;
       }
       csv += "\n";
-      run::WalkStats ws;
+      gpu::WalkStats ws;
       std::string estimates;  // DIR/estimates.jsonl: one line per glossy object per frame
       auto pose_at = [&](float t) { return evaluate_path(keys, nkeys, keys[0].t + t); };
       if (Error e = residency.prime(
-              run::prediction_view_projection(pose_at(0), predict_back, scene.bounds(), aspect));
+              gpu::prediction_view_projection(pose_at(0), predict_back, scene.bounds(), aspect));
           e != Error::Ok)
         return cli::fail(kTool, "texture manager", e);
       for (uint32_t f = 0; f < nframes; ++f) {
         const float t = float(f) / fps;
         const uint64_t t0 = platform::monotonic_ns();
-        run::ResidencyFrame rf;
-        run::SceneStats st;
+        gpu::ResidencyFrame rf;
+        gpu::SceneStats st;
         const CameraPose pose = pose_at(t);
         if (Error e = residency.run_frame(
-                target, run::path_view_projection(pose, scene.bounds(), aspect),
-                run::prediction_view_projection(pose, predict_back, scene.bounds(), aspect),
-                run::ResidencyController::Draw{culling, edges, debug_view}, &rf, &st);
+                target, gpu::path_view_projection(pose, scene.bounds(), aspect),
+                gpu::prediction_view_projection(pose, predict_back, scene.bounds(), aspect),
+                gpu::ResidencyController::Draw{culling, edges, debug_view}, &rf, &st);
             e != Error::Ok)
           return cli::fail(kTool, "texture manager", e);
         const double ms = double(platform::monotonic_ns() - t0) / 1e6;
         ws.add(rf, ms);
-        if (managed) run::append_estimates(estimates, f, pack, scene, residency.envmaps());
+        if (managed) gpu::append_estimates(estimates, f, pack, scene, residency.envmaps());
         char line[512];
         std::snprintf(line, sizeof line,
                       "%u,%.4f,%.3f,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%llu,%llu,%llu,%.6g,%.6g", f,
@@ -533,20 +533,20 @@ int main(int argc, char** argv) {
             e != Error::Ok)
           return cli::fail(kTool, est_path, e, detail);
       }
-      const run::EnvMapController& em = residency.envmaps();
+      const gpu::EnvMapController& em = residency.envmaps();
       summary["glossy_objects"] = em.glossy_count();
-      summary["envmap_policy"] = run::envmap_policy_name(em.options().policy);
+      summary["envmap_policy"] = gpu::envmap_policy_name(em.options().policy);
       summary["envmap_slots"] = engine.envmap_slots().limit();
       summary["envmap_slots_peak"] = engine.envmap_slots().peak();
       summary["target_ms"] = target_ms;
       summary["deterministic"] = deterministic;
       summary["env_maps_completed"] = ws.env_maps_completed;
-      summary["frames_over_target"] = target_ms > 0 ? run::count_over(ws.frame_ms, target_ms) : 0;
+      summary["frames_over_target"] = target_ms > 0 ? eval::count_over(ws.frame_ms, target_ms) : 0;
       summary["path"] = pack.path_name(uint32_t(path));
       summary["fps_of_path_time"] = fps;
       summary["frames"] = nframes;
-      summary["frame_ms_median"] = run::percentile(ws.frame_ms, 0.5);
-      summary["frame_ms_p95"] = run::percentile(ws.frame_ms, 0.95);
+      summary["frame_ms_median"] = eval::percentile(ws.frame_ms, 0.5);
+      summary["frame_ms_p95"] = eval::percentile(ws.frame_ms, 0.95);
       summary["culling"] = culling;
       summary["policy"] = managed || gold || !drop_levels ? policy_name(policy) : "uniform-drop";
       summary["mode"] = mode_name(mode);
@@ -557,12 +557,12 @@ int main(int argc, char** argv) {
       summary["upload_bytes_total"] = ws.upload_total;
       summary["read_bytes_total"] = ws.read_total;
       summary["decisions"] = ws.decisions;
-      summary["allocator_ms_median"] = run::percentile(ws.allocator_ms, 0.5);
+      summary["allocator_ms_median"] = eval::percentile(ws.allocator_ms, 0.5);
       summary["allocator_ms_max"] =
           ws.allocator_ms.empty() ? 0.0 : *std::max_element(ws.allocator_ms.begin(), ws.allocator_ms.end());
-      summary["treat_ms_median"] = run::percentile(ws.treat_ms, 0.5);
-      summary["manager_ms_median"] = run::percentile(ws.manager_ms, 0.5);
-      summary["manager_ms_p95"] = run::percentile(ws.manager_ms, 0.95);
+      summary["treat_ms_median"] = eval::percentile(ws.treat_ms, 0.5);
+      summary["manager_ms_median"] = eval::percentile(ws.manager_ms, 0.5);
+      summary["manager_ms_p95"] = eval::percentile(ws.manager_ms, 0.95);
       summary["gap_bound_max"] = ws.gap_max;
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
       summary["predict_back"] = predict_back;
@@ -570,8 +570,8 @@ int main(int argc, char** argv) {
       summary["level_textures_bytes"] = residency.level_textures().bytes();
       if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
-                  pack.path_name(uint32_t(path)), nframes, run::percentile(ws.frame_ms, 0.5),
-                  run::percentile(ws.frame_ms, 0.95));
+                  pack.path_name(uint32_t(path)), nframes, eval::percentile(ws.frame_ms, 0.5),
+                  eval::percentile(ws.frame_ms, 0.95));
     }
   }
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();

@@ -8,7 +8,7 @@
 #include <optional>
 #include <string_view>
 
-#include "triage/image.h"
+#include "triage/content/image.h"
 
 namespace triage::content {
 

@@ -1,0 +1,96 @@
+// Elevation maps and the precomputed spatial tables of the factored VDP (METHOD.md §2,
+// Ramasubramanian et al. 1999): what the content tool computes per texture so that the
+// runtime's quality estimate is a table look-up times the TVI term. Content-time code:
+// it may use the heap; the frame loop only reads the resulting tables.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "triage/content/image.h"
+#include "triage/perception.h"
+
+namespace triage::content {
+
+struct GreyImage {
+  uint32_t width = 0;
+  uint32_t height = 0;
+  std::vector<float> v;
+  GreyImage() = default;
+  GreyImage(uint32_t w, uint32_t h, float fill = 0.0f) : width(w), height(h), v(size_t(w) * h, fill) {}
+  float& at(uint32_t x, uint32_t y) { return v[size_t(y) * width + x]; }
+  float at(uint32_t x, uint32_t y) const { return v[size_t(y) * width + x]; }
+};
+
+// Relative luminance Y of a linear image.
+GreyImage luminance_image(const ImageF& image);
+
+struct ElevationParams {
+  perception::ViewingConditions viewing{};
+  uint32_t max_bands = 4;       // pyramid bands analysed (4 octaves: 1.8 .. 14 cpd at 40 ppd)
+  float max_elevation = 10.0f;  // clamp [1, max]
+};
+
+// The elevation map of an image viewed at one texel per pixel: one threshold factor >= 1 per
+// texel. Contrast pyramid of the luminance (Peli 1990: band-pass over the local low-pass,
+// binomial 5-tap kernel, mirrored borders); band k sits at f_k = ppd / (2^(k+1) √2) cpd. In
+// band k a texel's contrast in threshold units is c_k = |C_k| · S(f_k, L_ref) (Barten), its
+// elevation e_k = F_mask(c_k) · S_peak / S(f_k) (Daly's masking times the CSF's loss of
+// sensitivity away from its peak). Combined per texel as the contrast-weighted mean
+//   E = (1 + Σ_k c_k e_k) / (1 + Σ_k c_k),
+// where the unit weight at elevation 1 stands for "no masker" (content below one threshold
+// unit neither masks nor hides anything), then clamped to [1, max_elevation].
+GreyImage elevation_map(const GreyImage& luminance, const ElevationParams& params = {});
+
+// Per texture: per level m its mean elevation and mean luminance, and for every m < j the
+// spatial contribution
+//   S(m, j) = (1/N_m) Σ_texels |Y_m − Y_j↑m| / (Ȳ_m · min(E_m, E_m+1↑m, ..., E_j↑m)),
+// with level j magnified to level m's size as the GPU sampler does (bilinear at texel
+// centres in normalised coordinates, repeat wrapping, on linear values). The denominator is
+// the paper's conservative min(E_m, E_j↑m) [ours: extended to every level between], so that a
+// coarser approximation is never credited with more masking than a finer one: without it the
+// few-texel levels, whose elevation maps rest on one or two bands, could make S(m, j) dip as
+// j grows.
+struct SpatialTable {
+  uint32_t levels = 0;
+  std::vector<float> elevation_mean;  // [levels]
+  std::vector<float> luminance_mean;  // [levels], relative Y of the stored texels
+  std::vector<float> spatial;         // [levels (levels - 1) / 2], see index()
+
+  static size_t pair_count(uint32_t levels) { return size_t(levels) * (levels ? levels - 1 : 0) / 2; }
+  // Row-major upper triangle: m ascending, then j ascending (m < j).
+  static size_t index(uint32_t levels, uint32_t m, uint32_t j) {
+    return size_t(m) * (levels - 1) - size_t(m) * (m ? m - 1 : 0) / 2 + (j - m - 1);
+  }
+  float s(uint32_t m, uint32_t j) const { return m < j ? spatial[index(levels, m, j)] : 0.0f; }
+};
+
+// `levels` is the mip chain as stored (decoded from the 8-bit texels the GPU will sample).
+// When `elevation_maps` is given it receives the elevation map of every level.
+SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const ElevationParams& params = {},
+                                   std::vector<GreyImage>* elevation_maps = nullptr);
+
+}  // namespace triage::content
+
+namespace triage::content {
+
+// Mean of a map over any axis-aligned box of texture coordinates, with REPEAT wrapping,
+// in O(1) from a summed-area table (the radiosity criterion's "mean elevation of the
+// polygon's texture at level 0 over the node's area", METHOD.md §5).
+class PeriodicBoxMean {
+ public:
+  PeriodicBoxMean() = default;
+  explicit PeriodicBoxMean(const GreyImage& map);
+  // Mean over [u0, u1] x [v0, v1] in texture coordinates (1 = one repeat); u0 <= u1, v0 <= v1.
+  float mean(float u0, float v0, float u1, float v1) const;
+  bool empty() const { return w_ == 0; }
+
+ private:
+  double integral(double x, double y) const;  // over [0, x] x [0, y] in texels, periodic
+  double at(uint32_t x, uint32_t y) const { return sat_[size_t(y) * (w_ + 1) + x]; }
+  uint32_t w_ = 0, h_ = 0;
+  std::vector<double> sat_;  // (w+1) x (h+1), sat(x, y) = sum over [0, x) x [0, y)
+};
+
+}  // namespace triage::content

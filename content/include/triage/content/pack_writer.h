@@ -1,0 +1,67 @@
+// Builds a pack (docs/pack-format.md) in memory and writes it atomically. Output is a
+// pure function of the inputs and their order: no timestamps, fixed zstd level, so the
+// same inputs give a byte-identical pack.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "triage/camera_path.h"
+#include "triage/content/elevation.h"
+#include "triage/content/image.h"
+#include "triage/error.h"
+
+namespace triage::content {
+
+struct CookedLevel {
+  uint32_t width = 0, height = 0;
+  std::vector<uint8_t> compressed;  // one zstd frame of the sRGB8 RGBA texels
+  uint32_t raw_bytes = 0;
+  float mean_linear[4] = {};  // of the stored (quantised) texels
+};
+
+struct CookedTexture {
+  std::string name;
+  uint32_t width = 0, height = 0;
+  bool has_alpha = false;
+  std::vector<CookedLevel> levels;
+  // Perception precomputation over the stored levels (METHOD.md §2): per-level elevation and
+  // luminance means, S(m, j) for every m < j.
+  SpatialTable table;
+};
+
+// zstd level for mip data: a cook-time cost only; decompression speed barely depends on it.
+inline constexpr int kZstdLevel = 9;
+
+// Builds the mip chain of `level0`, compresses every level and computes the perception
+// tables on the stored (8-bit) levels; `elevation_maps`, when given, receives each level's
+// elevation map. InvalidArgument for a bad name (empty, or longer than 39 bytes);
+// ImageTooLarge beyond the pack's limits.
+Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out,
+                   const ElevationParams& params = {}, std::vector<GreyImage>* elevation_maps = nullptr);
+
+struct CookedRadiosity;
+
+class PackBuilder {
+ public:
+  // The radiosity mesh and its collapse orders (optional; at most one per pack).
+  void set_radiosity(const CookedRadiosity* radiosity) { radiosity_ = radiosity; }
+  // A named camera path; InvalidArgument for a bad or duplicate name, no keys, or times
+  // that do not increase.
+  Error add_path(const std::string& name, const std::vector<CameraKey>& keys);
+  // InvalidArgument when the name is already taken.
+  Error add_texture(CookedTexture texture);
+  size_t texture_count() const { return textures_.size(); }
+  // The whole pack's bytes.
+  std::vector<uint8_t> build() const;
+  // build() then an atomic write: the destination is never left half-written.
+  Error write(const std::string& path, std::string* detail = nullptr) const;
+
+ private:
+  std::vector<CookedTexture> textures_;
+  const CookedRadiosity* radiosity_ = nullptr;
+  std::vector<std::pair<std::string, std::vector<CameraKey>>> paths_;
+};
+
+}  // namespace triage::content

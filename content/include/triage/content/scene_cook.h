@@ -1,0 +1,90 @@
+// The content tool's global-illumination step: a scene (the built-in Cornell box, or any
+// OBJ) is solved with hierarchical radiosity, its collapse orders are computed for both
+// constraint-based criteria, and the result goes into the pack (docs/pack-format.md).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "triage/content/elevation.h"
+#include "triage/content/image.h"
+#include "triage/content/radiosity.h"
+#include "triage/content/simplify.h"
+#include "triage/error.h"
+#include "triage/shading.h"
+
+namespace triage::content {
+
+// A scene ready for radiosity: polygons with texture indices into `textures`.
+struct SceneSource {
+  radiosity::Scene scene;
+  std::vector<std::string> objects;
+  struct Texture {
+    std::string name;
+    ImageF image;  // linear, level 0
+  };
+  std::vector<Texture> textures;
+  // Per polygon (optional: empty means rd = 1, rs = 0, n = 1, the geometric normal).
+  std::vector<SurfaceShading> shading;
+};
+
+// The built-in `cornell` scene: the real Cornell box (CornellBox-Original from
+// `content_dir`/cornellbox/) with a wallpaper on the back wall and a carpet on the floor.
+// The boxes' MTL gives them a specular colour only; this diffuse-only step takes it as their
+// diffuse reflectance.
+Error build_cornell(const std::string& content_dir, SceneSource& out, std::string* detail);
+struct ObjScene;
+// The OBJ's map_Kd textures appended to `textures`, one per file however many materials name
+// it (looked up case-insensitively beside `obj_path`); of_material[m] is material m's index
+// into `textures`, or -1. FileNotFound naming the material and the texture, or the image's
+// own error naming the file.
+Error load_obj_textures(const ObjScene& obj, const std::string& obj_path,
+                        std::vector<SceneSource::Texture>& textures, std::vector<int32_t>& of_material,
+                        std::string* detail);
+// Any OBJ + MTL: map_Kd textures are looked up case-insensitively beside the OBJ.
+Error build_obj(const std::string& path, SceneSource& out, std::string* detail);
+
+// `name` (as an MTL or a scene writes it) in `dir`, matched case-insensitively where the
+// exact name is absent (MTL files written on Windows often disagree with the files' case,
+// as Sponza's do); "" when there is no such file.
+std::string find_file_case_insensitive(const std::string& dir, const std::string& name);
+
+enum class SimplifyCriterion : uint32_t { Photometric = 0, Perceptual = 1, Threshold = 2 };
+
+struct RadiosityCook {
+  radiosity::Params solver{};
+  uint32_t elements = 0;  // default element count stored in the pack; 0 = every leaf
+  SimplifyCriterion criterion = SimplifyCriterion::Perceptual;
+  float threshold = 0.0f;  // for Threshold
+  // The share of the lit leaves (by count) at or below the luminance shown at 0.9: 0.99 shows
+  // nearly everything unclipped; a scene seen from the shade (an atrium whose sunlit roof
+  // and outer walls the camera never sees) takes less, and its sunlit patches clip.
+  float exposure_percentile = 0.99f;
+};
+
+struct CookedRadiosity {
+  std::vector<radiosity::InputPolygon> polygons;
+  std::vector<SurfaceShading> shading;  // one per polygon
+  std::vector<std::string> objects;
+  std::vector<radiosity::Element> elements;
+  size_t leaf_count = 0;
+  std::vector<uint32_t> order[2];  // collapse orders: [0] photometric, [1] perceptual
+  std::vector<float> keys[2];
+  float exposure = 1.0f;                 // radiosity -> display value
+  uint32_t default_elements = 0;         // the element count the pack loads by default
+  simplify::DisplayedMesh default_mesh;  // those elements with their corner radiosities
+  SimplifyCriterion criterion = SimplifyCriterion::Perceptual;
+  float threshold = 0.0f;
+  double solve_seconds = 0, simplify_seconds = 0;
+  radiosity::Solution stats;  // counts and residual of the solve (elements moved out)
+};
+
+// `elevation0[t]` is the level-0 elevation map of texture t (for the perceptual criterion).
+Error cook_radiosity(const SceneSource& source, const std::vector<GreyImage>& elevation0,
+                     const RadiosityCook& params, CookedRadiosity& out, std::string* detail);
+
+// The collapses the pack's default criterion makes for `target` elements (or the
+// threshold); a target below the polygon count gives the roots alone.
+size_t collapses_for(const CookedRadiosity& r, uint32_t target);
+
+}  // namespace triage::content

@@ -1,0 +1,57 @@
+// Radiosity mesh simplification to an exact element budget (paper §5.4, METHOD.md §5): the
+// criteria and the collapse orders the content tool cooks into the pack. Works on the element
+// hierarchy of a radiosity solution. Choosing the elements shown for a budget from an order,
+// and their vertex radiosities, is the engine's (triage/mesh.h) and is re-exported here.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "triage/mesh.h"
+#include "triage/perception.h"
+
+namespace triage::content::simplify {
+
+using mesh::collapses_for;
+using mesh::displayed_elements;
+using mesh::DisplayedMesh;
+using mesh::Element;
+using mesh::InputPolygon;
+using mesh::leaf_count;
+using mesh::vertex_radiosity;
+
+enum class Criterion : uint8_t { Photometric, Perceptual };
+
+// dB of an internal node: the mean absolute difference between its children's radiosity and
+// its own, ¼ Σ |Y(B_c) − Y(B_I)| — the error shown when the children are replaced by the
+// parent. [ours] METHOD.md's |B_I − ¼ Σ B_c| is identically 0 here, since the push-pull
+// solver makes a parent the area-weighted mean of its children.
+// Photometric criterion: dB / B (paper: the old threshold criterion).
+std::vector<float> photometric_criterion(const std::vector<Element>& elements);
+
+// Perceptual criterion: dL / (TVI(L) · Elevation₀), with L and dL the node's radiosity through
+// the display model (exposure × Y(B), clamped, quantised, to cd/m²) and Elevation₀ the mean
+// elevation of the polygon's texture at level 0 over the node's area (1 when untextured).
+struct PerceptualInputs {
+  perception::DisplayModel display{};
+  float exposure = 1.0f;  // scene radiosity -> display value
+  // Mean level-0 elevation of `polygon`'s texture over the node's corners (in the polygon's
+  // parametric space); return 1 for an untextured polygon.
+  std::function<float(uint32_t polygon, const Element& node)> elevation;
+};
+std::vector<float> perceptual_criterion(const std::vector<Element>& elements, const PerceptualInputs& in);
+
+// The constraint-based order: every internal node once, ascending by its key, where a
+// node's key is the max of its own criterion and its children's keys, so every node comes
+// after its children (ties: deeper first, then index). Walking it and collapsing each node
+// met is always a p-node collapse. `keys_out` (optional) receives the keys in order.
+std::vector<uint32_t> collapse_order(const std::vector<Element>& elements,
+                                     const std::vector<float>& criterion,
+                                     std::vector<float>* keys_out = nullptr);
+
+// The threshold criterion (the paper's old method) as a prefix of the photometric order:
+// a node collapses when it and every node below it are under the threshold.
+size_t collapses_for_threshold(const std::vector<float>& keys_in_order, float threshold);
+
+}  // namespace triage::content::simplify

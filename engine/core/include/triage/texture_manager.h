@@ -1,0 +1,142 @@
+// The diffuse texture manager (METHOD.md §2, §4): the treatment of the TextureIDMap, the
+// quality estimate of every sub-pyramid, and the residency decision of each policy. No GL:
+// the GPU pass that produces the ID map and the streaming that applies a decision live in
+// the engine's GPU side (engine/gpu); both meet here through plain arrays.
+//
+// ID map pixel (4 × uint32, as read back from the RGBA32UI target):
+//   [0] object index + 1 (0: background), [1] draw pair index + 1 (0: untextured),
+//   [2] float bits of the level λ the gold standard's sampler computes (fractional, >= 0),
+//   [3] float bits of the illumination I (linear luminance of exposure × radiosity).
+// A draw pair is one (object, texture) range of the scene; see TextureManager::init.
+#pragma once
+
+#include <cstdint>
+
+#include "triage/allocator.h"
+#include "triage/arena.h"
+#include "triage/error.h"
+#include "triage/pack_reader.h"
+#include "triage/perception.h"
+
+namespace triage {
+
+enum class TexturePolicy : uint8_t {
+  Gold,        // every level resident, no budget: the reference
+  VisibleLru,  // classical: load what is visible at the sampled level, evict least recently used
+  ScreenSize,  // current engines: the ID map's level, then one uniform bias until the pool fits
+  Perceptual,  // this paper: the allocator on perceived quality per byte
+};
+enum class ResidencyMode : uint8_t {
+  FrameRate,  // the upload budget holds every frame; the state may change a lot
+  Steady,     // hysteresis in the decision; a decision's uploads are applied at once
+};
+const char* policy_name(TexturePolicy p);
+const char* mode_name(ResidencyMode m);
+bool parse_policy(const char* s, TexturePolicy* out);
+bool parse_mode(const char* s, ResidencyMode* out);
+
+struct DrawPair {
+  uint32_t texture;  // pack texture index
+  uint32_t object;
+};
+
+struct TextureManagerOptions {
+  TexturePolicy policy = TexturePolicy::Perceptual;
+  ResidencyMode mode = ResidencyMode::FrameRate;
+  uint64_t pool_bytes = 0;         // the hard budget the decision fits in
+  uint32_t tail_max_size = 8;      // levels of at most this many texels a side stay resident
+  float steady_hysteresis = 0.5f;  // Steady: weight of the cost of leaving the current state
+  perception::DisplayModel display{};
+};
+
+// Per-texture results of one treated ID map.
+struct TextureView {
+  uint32_t pixels = 0;             // A_i
+  uint32_t finest = 0;             // v_i (meaningful when pixels > 0)
+  uint32_t level_pixels[16] = {};  // A_i,m
+  float level_light[16] = {};      // Ī_i,m: mean illumination over those pixels (0 if none)
+};
+
+class TextureManager {
+ public:
+  static constexpr uint32_t kMaxLevels = 16;
+  static constexpr uint32_t kNotVisible = 0xffffffffu;
+
+  // `pairs`: the scene's (object, texture) draw ranges, indexed as the ID map's pair ids.
+  // `used` (optional): used[t] = the scene shows texture t; the others cost nothing.
+  [[nodiscard]] Error init(LinearArena& arena, const PackReader& pack, const DrawPair* pairs,
+                           uint32_t pair_count, uint32_t object_count, const TextureManagerOptions& options,
+                           const uint8_t* used = nullptr);
+  const TextureManagerOptions& options() const { return options_; }
+  // Between frames: the next decision follows the new policy / mode (nothing to reallocate).
+  void set_policy(TexturePolicy p) { options_.policy = p; }
+  void set_mode(ResidencyMode m) { options_.mode = m; }
+  uint32_t texture_count() const { return texture_count_; }
+
+  // Treatment (METHOD.md §4): coverage per pair, per level, mean illumination per level,
+  // per object coverage, per texture A_i, A_i,m and v_i. `pixels` words = 4 × count.
+  // InvalidArgument: a pixel names a pair or object the scene does not have.
+  [[nodiscard]] Error treat(const uint32_t* pixels, uint32_t count);
+  uint32_t frame_pixels() const { return frame_pixels_; }
+  const TextureView& view(uint32_t t) const { return views_[t]; }
+  uint32_t object_pixels(uint32_t o) const { return object_pixels_[o]; }
+  bool object_visible(uint32_t o) const { return object_pixels_[o] != 0; }
+  // Mean illumination I (linear, exposure × radiosity) over object o's pixels (0 if none).
+  float object_light(uint32_t o) const {
+    return object_pixels_[o] ? object_light_[o] / float(object_pixels_[o]) : 0.0f;
+  }
+  // The specular lobe's mean linear light rs·F̄_e on object o (0: a diffuse surface; the
+  // environment maps set it, METHOD.md §3): the diffuse estimate's TVI then sees both lobes,
+  // f = L_d / TVI(L_d + L_s).
+  void set_specular_light(uint32_t o, float linear) {
+    if (o < object_count_) specular_light_[o] = linear >= 0.0f && linear < 1e30f ? linear : 0.0f;
+  }
+  float specular_light(uint32_t o) const { return specular_light_[o]; }
+
+  // Quality q_i(j) <= 0 of every sub-pyramid j of every texture under the last treatment
+  // (METHOD.md §2), the maximum error over the objects that show the texture.
+  void estimate_quality();
+  float quality(uint32_t t, uint32_t j) const { return quality_[size_t(t) * kMaxLevels + j]; }
+  // Σ_i q_i(first_level[i]): the utility of a residency state.
+  double utility(const uint32_t* first_level) const;
+
+  // The policy's wanted residency: target[i] = first resident level of texture i. For
+  // VisibleLru it is the sampled level of visible textures and kNotVisible for the others
+  // (the streamer keeps or evicts those by recency). `current` is what is resident now
+  // (the incremental seed and the hysteresis' anchor). Perceptual never asks for a level
+  // finer than both the finest visible one and what is resident: invisible levels are not
+  // loaded, and resident ones are the first to go.
+  [[nodiscard]] Error decide(const uint32_t* current, uint32_t* target, AllocationResult* result);
+
+  // Upload order: value of making texture t's next finer level resident, from `resident`.
+  float upload_priority(uint32_t t, uint32_t resident) const;
+
+  uint32_t tail_level(uint32_t t) const { return tail_[t]; }
+  uint32_t level_count(uint32_t t) const { return levels_[t]; }
+  uint64_t subpyramid_bytes(uint32_t t, uint32_t first) const {
+    return cost_[size_t(t) * kMaxLevels + first];
+  }
+
+ private:
+  const PackReader* pack_ = nullptr;
+  TextureManagerOptions options_{};
+  uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
+  const DrawPair* pairs_ = nullptr;
+  uint8_t* pair_last_level_ = nullptr;     // [pairs]: the texture's coarsest level index
+  uint32_t* pair_pixels_ = nullptr;        // [pairs]
+  uint32_t* pair_level_pixels_ = nullptr;  // [pairs][kMaxLevels]
+  float* pair_level_light_ = nullptr;      // [pairs][kMaxLevels], sum of I
+  uint32_t* object_pixels_ = nullptr;      // [objects]
+  float* object_light_ = nullptr;          // [objects], sum of I
+  float* specular_light_ = nullptr;        // [objects], rs·F̄_e
+  TextureView* views_ = nullptr;           // [textures]
+  float* quality_ = nullptr;               // [textures][kMaxLevels]
+  uint64_t* cost_ = nullptr;               // [textures][kMaxLevels], c_i(j)
+  float* rel_luminance_ = nullptr;         // [textures][kMaxLevels], T̄_m / T̄_0
+  float* scratch_q_ = nullptr;             // [kMaxLevels]
+  uint8_t* levels_ = nullptr;              // [textures]
+  uint8_t* tail_ = nullptr;                // [textures]
+  ResourceAllocator allocator_;
+};
+
+}  // namespace triage

@@ -1,0 +1,155 @@
+// The texture manager's per-frame pipeline on the GPU (METHOD.md §2, §4): the ID map pass
+// from the prediction camera with its asynchronous read-back, then, in stages that stop
+// once the engine's allocator slice is spent (treatment; quality estimate; decision), the
+// policy's residency decision, applied by the TextureStreamer within the upload budget.
+// Every policy goes through this one class, so the comparison is fair: gold (no budget,
+// nothing to decide), visible-lru, screen-size and perceptual.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "triage/engine_core.h"
+#include "triage/gpu/envmap_control.h"
+#include "triage/gpu/id_map.h"
+#include "triage/gpu/scene_gpu.h"
+#include "triage/platform/gl.h"
+#include "triage/texture_manager.h"
+
+namespace triage::gpu {
+
+struct ResidencyOptions {
+  TexturePolicy policy = TexturePolicy::Perceptual;
+  ResidencyMode mode = ResidencyMode::FrameRate;
+  uint64_t pool_bytes = 0;    // the budget decisions fit in (gold: only measured against it)
+  uint32_t id_map_width = 0;  // the ID map (default: a quarter of the frame each way)
+  uint32_t id_map_height = 0;
+  uint32_t frame_width = 0;
+  uint32_t frame_height = 0;
+  bool culling = true;
+  uint32_t id_map_interval = 1;  // the ID pass runs every this many frames (acquisition amortised)
+  // Fixed work per frame instead of the clock: the manager's stages never stop for the
+  // allocator slice and the environment maps ignore their frame-time target, so a run repeats
+  // bit for bit (decisions and images; docs/robustness.md). Frame times are still measured.
+  bool deterministic = false;
+  bool envmaps = true;  // glossy objects' environment maps (METHOD.md §3), if any
+  EnvMapOptions envmap{};
+};
+
+// What one frame of the manager did and cost.
+struct ResidencyFrame {
+  double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
+  double manager_ms = 0;  // update(): the four above and the bookkeeping around them
+  // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
+  // first finishes the frame's rendering, so this includes the frame's own draw; the pass's
+  // real cost is the frame time against a run without it (gold).
+  double id_pass_ms = 0;
+  bool decided = false;  // a new decision this frame
+  StreamStats stream;
+  uint64_t resident_bytes = 0;
+  double quality = 0;      // Q of the resident state under the latest treated ID map
+  double gap_bound = 0;    // of the latest decision
+  bool over_pool = false;  // resident bytes above the pool (a budget violation)
+  bool treated = false;    // a new ID map was treated this frame
+  EnvMapFrame env;         // the environment maps' share of the frame
+};
+
+// A walk's frames summed up, the same way wherever a walk runs (triage-run's walkthrough and
+// each variant of the comparison).
+struct WalkStats {
+  std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
+  uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
+  uint32_t violations = 0, decisions = 0, env_maps_completed = 0;
+  double gap_max = 0;
+  void add(const ResidencyFrame& rf, double ms) {
+    env_maps_completed += rf.env.maps_completed;
+    frame_ms.push_back(ms);
+    manager_ms.push_back(rf.manager_ms);
+    if (rf.decided) {
+      allocator_ms.push_back(rf.allocator_ms);
+      ++decisions;
+    }
+    if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
+    upload_total += rf.stream.uploaded_bytes;
+    read_total += rf.stream.read_bytes;
+    resident_peak = std::max(resident_peak, rf.resident_bytes);
+    violations += rf.over_pool ? 1 : 0;
+    gap_max = std::max(gap_max, rf.gap_bound);
+  }
+};
+
+class ResidencyController {
+ public:
+  // The scene must be loaded (SceneGpu::load) with any initial residency; the controller
+  // brings every used texture to at least its coarsest tail at once.
+  [[nodiscard]] Error init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
+                           const ResidencyOptions& options, std::string* detail);
+  // Load time, before the first frame (a level's loading screen): one ID map from the first
+  // pose rendered and read back synchronously, decided, and applied at once, outside any
+  // upload budget; then the environment maps' fallback and the chosen maps made. Without it
+  // the first frames show only the coarsest tails.
+  [[nodiscard]] Error prime(const glm::mat4& prediction_view_projection);
+  // Start of a frame, before drawing: consume a finished ID map, decide, stream.
+  [[nodiscard]] Error update(ResidencyFrame* out);
+  // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID
+  // map's frame buffer bound.
+  void render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
+
+  // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
+  // ranking and refresh steps (their allowance set from the previous run_frame's time), the
+  // scene drawn into `target` from `view_projection`, the ID pass from
+  // `prediction_view_projection`, end_frame, glFinish. The walkthrough, the comparison and
+  // the tests all run this.
+  struct Draw {
+    bool culling = true, edges = false;
+    DebugView debug = DebugView::None;
+  };
+  [[nodiscard]] Error run_frame(platform::RenderTarget& target, const glm::mat4& view_projection,
+                                const glm::mat4& prediction_view_projection, const Draw& draw,
+                                ResidencyFrame* out, SceneStats* stats = nullptr);
+
+  // Between frames: the next decision follows the new policy or mode. Gold is chosen at init
+  // (it has no ID map and no decisions): InvalidArgument to switch to or from it.
+  [[nodiscard]] Error set_policy(TexturePolicy policy);
+  [[nodiscard]] Error set_mode(ResidencyMode mode);
+  const TextureManager& manager() const { return manager_; }
+  const EnvMapController& envmaps() const { return envmaps_; }
+  const LevelTextures& level_textures() const { return levels_; }
+  IdMapPass& id_map() { return id_map_; }
+  const uint32_t* target() const { return target_.data(); }
+  const ResidencyOptions& options() const { return options_; }
+
+ private:
+  enum class Stage : uint8_t { Idle, Treated, Estimated };
+  // The policy's decision from the treated ID map; coarser targets evicted at once, finer
+  // ones loaded at once when `at_once` (steady mode, priming), else left to streaming.
+  Error decide_and_apply(bool at_once, ResidencyFrame* out);
+  // Textures below their target into order_, most valuable first; returns how many.
+  uint32_t order_uploads();
+  Error visible_lru(ResidencyFrame* out);
+
+  EngineCore* engine_ = nullptr;
+  PackReader* pack_ = nullptr;
+  SceneGpu* scene_ = nullptr;
+  ResidencyOptions options_{};
+  TextureManager manager_;
+  EnvMapController envmaps_;
+  double last_frame_ms_ = 0;
+  LevelTextures levels_;
+  IdMapPass id_map_;
+  Stage stage_ = Stage::Idle;
+  bool have_stats_ = false;
+  double gap_bound_ = 0;
+  uint64_t lru_clock_ = 0;
+  uint64_t id_frames_ = 0;
+  // Sized once at init; the frame loop only indexes them.
+  std::vector<uint32_t> target_, current_, order_;
+  std::vector<float> priority_;
+  std::vector<uint64_t> stamp_;
+};
+
+}  // namespace triage::gpu

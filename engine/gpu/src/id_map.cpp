@@ -1,0 +1,220 @@
+#include "triage/gpu/id_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include <glm/gtc/type_ptr.hpp>
+
+#include "triage/gpu/scene_gpu.h"
+#include "triage/platform/gl.h"
+
+namespace triage::gpu {
+
+namespace {
+
+const char* kVertex = R"(#version 300 es
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec2 a_uv;
+layout(location = 2) in vec3 a_light;
+uniform mat4 u_mvp;
+out vec2 v_uv;
+out vec3 v_light;
+void main() { v_uv = a_uv; v_light = a_light; gl_Position = u_mvp * vec4(a_pos, 1.0); }
+)";
+
+const char* kFragment = R"(#version 300 es
+precision highp float;
+precision highp int;
+uniform sampler2D u_levels;
+uniform float u_bias;
+uniform uint u_object;
+uniform uint u_pair;
+uniform int u_textured;
+in vec2 v_uv;
+in vec3 v_light;
+layout(location = 0) out uvec4 o_id;
+void main() {
+  float level = 0.0;
+  if (u_textured == 1) level = texture(u_levels, v_uv, u_bias).r * (255.0 / 16.0);
+  float light = dot(v_light, vec3(0.2126, 0.7152, 0.0722));
+  o_id = uvec4(u_object + 1u, u_textured == 1 ? u_pair + 1u : 0u, floatBitsToUint(level), floatBitsToUint(light));
+}
+)";
+
+}  // namespace
+
+void LevelTextures::release() {
+  for (GLuint t : textures_)
+    if (t) glDeleteTextures(1, &t);
+  textures_.clear();
+  per_texture_.clear();
+  bytes_ = 0;
+}
+
+Error LevelTextures::init(const PackReader& pack, const uint8_t* used) {
+  release();
+  std::map<std::pair<uint32_t, uint32_t>, GLuint> by_size;
+  per_texture_.assign(pack.texture_count(), 0);
+  std::vector<uint8_t> texels;
+  for (uint32_t t = 0; t < pack.texture_count(); ++t) {
+    if (!used[t]) continue;
+    const pack::TextureRecord& tr = pack.texture(t);
+    const auto key = std::make_pair(tr.width, tr.height);
+    auto it = by_size.find(key);
+    if (it == by_size.end()) {
+      const uint32_t levels = pack::mip_level_count(tr.width, tr.height);
+      if (levels > 16) return Error::InvalidArgument;  // m·16 must fit in 8 bits
+      GLuint tex = 0;
+      GL_CHECK(glGenTextures(1, &tex));
+      GL_CHECK(glBindTexture(GL_TEXTURE_2D, tex));
+      GL_CHECK(glTexStorage2D(GL_TEXTURE_2D, GLsizei(levels), GL_R8, GLsizei(tr.width), GLsizei(tr.height)));
+      // The gold standard's sampler state (TextureStreamer::init): trilinear, repeat.
+      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR));
+      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
+      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT));
+      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT));
+      GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
+      uint32_t w = tr.width, h = tr.height;
+      for (uint32_t m = 0; m < levels; ++m) {
+        texels.assign(size_t(w) * h, uint8_t(m * 16));
+        GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(m), 0, 0, GLsizei(w), GLsizei(h), GL_RED,
+                                 GL_UNSIGNED_BYTE, texels.data()));
+        bytes_ += uint64_t(w) * h;
+        w = std::max(1u, w / 2);
+        h = std::max(1u, h / 2);
+      }
+      textures_.push_back(tex);
+      it = by_size.emplace(key, tex).first;
+    }
+    per_texture_[t] = it->second;
+  }
+  if (!platform::gl_check_error("LevelTextures::init", __FILE__, __LINE__)) return Error::GlError;
+  return Error::Ok;
+}
+
+void IdMapPass::release() {
+  if (mapped_ < 2) release_pixels();
+  for (GLsync& f : fence_)
+    if (f) {
+      glDeleteSync(f);
+      f = nullptr;
+    }
+  if (pbo_[0]) glDeleteBuffers(2, pbo_);
+  if (fbo_) glDeleteFramebuffers(1, &fbo_);
+  if (color_) glDeleteRenderbuffers(1, &color_);
+  if (depth_) glDeleteRenderbuffers(1, &depth_);
+  if (program_) glDeleteProgram(program_);
+  pbo_[0] = pbo_[1] = fbo_ = color_ = depth_ = program_ = 0;
+  pending_ = next_ = 0;
+  mapped_ = 2;
+}
+
+Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width) {
+  release();
+  if (width == 0 || height == 0 || full_width < width) return Error::InvalidArgument;
+  width_ = width;
+  height_ = height;
+  bias_ = -std::log2(float(full_width) / float(width));
+  std::string log;
+  program_ = platform::build_program(kVertex, kFragment, &log);
+  if (!program_) return Error::GlError;
+  u_mvp_ = glGetUniformLocation(program_, "u_mvp");
+  u_levels_ = glGetUniformLocation(program_, "u_levels");
+  u_bias_ = glGetUniformLocation(program_, "u_bias");
+  u_object_ = glGetUniformLocation(program_, "u_object");
+  u_pair_ = glGetUniformLocation(program_, "u_pair");
+  u_textured_ = glGetUniformLocation(program_, "u_textured");
+  GL_CHECK(glGenRenderbuffers(1, &color_));
+  GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, color_));
+  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32UI, GLsizei(width), GLsizei(height)));
+  GL_CHECK(glGenRenderbuffers(1, &depth_));
+  GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, depth_));
+  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, GLsizei(width), GLsizei(height)));
+  GL_CHECK(glGenFramebuffers(1, &fbo_));
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
+  GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color_));
+  GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_));
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) return Error::GlError;
+  GL_CHECK(glGenBuffers(2, pbo_));
+  for (GLuint b : pbo_) {
+    GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, b));
+    GL_CHECK(
+        glBufferData(GL_PIXEL_PACK_BUFFER, GLsizeiptr(size_t(width) * height * 16), nullptr, GL_STREAM_READ));
+  }
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
+  if (!platform::gl_check_error("IdMapPass::init", __FILE__, __LINE__)) return Error::GlError;
+  return Error::Ok;
+}
+
+void IdMapPass::render(SceneGpu& scene, const LevelTextures& levels, const glm::mat4& vp, bool culling) {
+  if (pending_ == 2) return;  // both read-backs still unconsumed: skip, never stall
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
+  GL_CHECK(glViewport(0, 0, GLsizei(width_), GLsizei(height_)));
+  GL_CHECK(glEnable(GL_DEPTH_TEST));
+  const GLuint zero[4] = {0, 0, 0, 0};
+  GL_CHECK(glClearBufferuiv(GL_COLOR, 0, zero));
+  GL_CHECK(glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0));
+  GL_CHECK(glUseProgram(program_));
+  GL_CHECK(glUniformMatrix4fv(u_mvp_, 1, GL_FALSE, glm::value_ptr(vp)));
+  GL_CHECK(glUniform1i(u_levels_, 0));
+  GL_CHECK(glUniform1f(u_bias_, bias_));
+  GL_CHECK(glActiveTexture(GL_TEXTURE0));
+  scene.for_each_range(vp, culling, [&](uint32_t object, const SceneGpu::Range& r) {
+    const bool textured = r.texture != pack::kNoIndex;
+    GL_CHECK(glUniform1ui(u_object_, object));
+    GL_CHECK(glUniform1ui(u_pair_, textured ? r.pair : 0u));
+    GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
+    if (textured) GL_CHECK(glBindTexture(GL_TEXTURE_2D, levels.for_texture(r.texture)));
+    GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
+  });
+  const uint32_t slot = next_;
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[slot]));
+  GL_CHECK(glReadPixels(0, 0, GLsizei(width_), GLsizei(height_), GL_RGBA_INTEGER, GL_UNSIGNED_INT, nullptr));
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
+  fence_[slot] = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  next_ = 1 - next_;
+  ++pending_;
+}
+
+const uint32_t* IdMapPass::poll() {
+  if (pending_ == 0 || mapped_ < 2) return nullptr;
+  const uint32_t slot = (next_ + 2 - pending_) % 2;
+  const GLenum status = glClientWaitSync(fence_[slot], 0, 0);
+  if (status != GL_ALREADY_SIGNALED && status != GL_CONDITION_SATISFIED) return nullptr;
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[slot]));
+  const void* p =
+      glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, GLsizeiptr(size_t(width_) * height_ * 16), GL_MAP_READ_BIT);
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
+  if (!p) return nullptr;
+  mapped_ = slot;
+  return static_cast<const uint32_t*>(p);
+}
+
+void IdMapPass::release_pixels() {
+  if (mapped_ >= 2) return;
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[mapped_]));
+  GL_CHECK(glUnmapBuffer(GL_PIXEL_PACK_BUFFER));
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
+  glDeleteSync(fence_[mapped_]);
+  fence_[mapped_] = nullptr;
+  mapped_ = 2;
+  --pending_;
+}
+
+const uint32_t* IdMapPass::render_now(SceneGpu& scene, const LevelTextures& levels, const glm::mat4& vp,
+                                      bool culling) {
+  while (pending_ > 0) {  // drain what is in flight, oldest first
+    GL_CHECK(glFinish());
+    if (!poll()) return nullptr;
+    release_pixels();
+  }
+  render(scene, levels, vp, culling);
+  GL_CHECK(glFinish());
+  const GLsync f = fence_[(next_ + 1) % 2];
+  glClientWaitSync(f, GL_SYNC_FLUSH_COMMANDS_BIT, 1000000000ull);
+  return poll();
+}
+
+}  // namespace triage::gpu

@@ -1,0 +1,197 @@
+// triage::Renderer (engine/gpu/include/triage/renderer.h) on the GPU side: one engine, one pack,
+// one scene, the residency controller (texture manager and environment maps) and an
+// off-screen target, all made in create().
+#include "triage/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "triage/engine_core.h"
+#include "triage/gpu/residency.h"
+#include "triage/gpu/scene_gpu.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
+#include "triage/platform/file.h"
+#include "triage/platform/gl.h"
+
+namespace triage {
+
+struct Renderer::Impl {
+  EngineCore engine;
+  platform::FileSource source;
+  PackReader pack;
+  gpu::SceneGpu scene;
+  gpu::ResidencyController rc;
+  platform::RenderTarget target;
+  RendererDesc desc{};
+  CameraPose pose{};
+  bool have_camera = false;
+  RendererStats stats{};
+};
+
+namespace {
+
+BudgetStats budget_stats(const Budget& b) { return BudgetStats{b.name(), b.limit(), b.used(), b.peak()}; }
+
+void set_detail(char* detail, size_t size, const std::string& text) {
+  if (!detail || size == 0) return;
+  std::snprintf(detail, size, "%s", text.c_str());
+}
+
+bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+}  // namespace
+
+Renderer::Renderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Renderer::~Renderer() = default;
+
+Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out, char* detail,
+                       size_t detail_size) {
+  if (!out) return Error::InvalidArgument;
+  out->reset();
+  if (!desc.pack_path || !*desc.pack_path || desc.width == 0 || desc.height == 0 || desc.width > 8192 ||
+      desc.height > 8192 || !(desc.target_ms >= 0)) {
+    set_detail(detail, detail_size, "a pack path and a frame size in 1..8192 are needed");
+    return Error::InvalidArgument;
+  }
+  auto impl = std::make_unique<Impl>();
+  Impl& m = *impl;
+  m.desc = desc;
+  if (Error e = m.engine.init(desc.engine, platform::monotonic_clock()); e != Error::Ok) {
+    set_detail(detail, detail_size, "the engine description");
+    return e;
+  }
+  if (Error e = m.source.open(desc.pack_path); e != Error::Ok) {
+    set_detail(detail, detail_size, desc.pack_path);
+    return e;
+  }
+  if (Error e = m.pack.open(m.source, m.engine.persistent_arena(), m.engine.desc()); e != Error::Ok) {
+    set_detail(detail, detail_size, desc.pack_path);
+    return e;
+  }
+  const bool gold = desc.policy == TexturePolicy::Gold;
+  std::string text;
+  if (Error e = m.scene.load(m.engine, m.pack, 0, -1, &text, gold ? 0 : 64); e != Error::Ok) {
+    set_detail(detail, detail_size, text.empty() ? std::string(desc.pack_path) : text);
+    return e;
+  }
+  if (Error e = m.target.create(int(desc.width), int(desc.height)); e != Error::Ok) {
+    set_detail(detail, detail_size, "the render target");
+    return e;
+  }
+  gpu::ResidencyOptions ro;
+  ro.policy = desc.policy;
+  ro.mode = desc.mode;
+  ro.pool_bytes = m.engine.texture_pool().limit();
+  ro.frame_width = desc.width;
+  ro.frame_height = desc.height;
+  ro.id_map_interval = 2;
+  ro.envmaps = desc.envmaps;
+  ro.envmap.policy = gold ? gpu::EnvMapPolicy::All : gpu::EnvMapPolicy::Perceptual;
+  ro.envmap.target_ms = desc.target_ms;
+  if (Error e = m.rc.init(m.engine, m.pack, m.scene, ro, &text); e != Error::Ok) {
+    set_detail(detail, detail_size, text);
+    return e;
+  }
+  m.stats.texture_pool = budget_stats(m.engine.texture_pool());
+  m.stats.upload_per_frame = budget_stats(m.engine.upload());
+  m.stats.envmap_slots = budget_stats(m.engine.envmap_slots());
+  m.stats.elements = budget_stats(m.engine.elements());
+  // Load time: the first pose of the first path primes the texture manager and makes the
+  // environment maps (a level's loading screen); a pack without paths primes from its framing.
+  const float aspect = float(desc.width) / float(desc.height);
+  glm::mat4 pvp = gpu::framing_view_projection(m.scene.bounds(), aspect);
+  if (m.pack.path_count() > 0) {
+    const CameraPose first =
+        evaluate_path(m.pack.path_keys(0), m.pack.path_key_count(0), m.pack.path_keys(0)[0].t);
+    pvp = gpu::prediction_view_projection(first, 0.25f, m.scene.bounds(), aspect);
+  }
+  if (Error e = m.rc.prime(pvp); e != Error::Ok) {
+    set_detail(detail, detail_size, "priming the texture manager");
+    return e;
+  }
+  if (!platform::gl_check_error("Renderer::create", __FILE__, __LINE__)) return Error::GlError;
+  out->reset(new Renderer(std::move(impl)));
+  return Error::Ok;
+}
+
+Error Renderer::set_camera(const CameraPose& pose) {
+  if (!finite(pose.position) || !finite(pose.look_at) || glm::length(pose.look_at - pose.position) <= 0.0f)
+    return Error::InvalidArgument;
+  impl_->pose = pose;
+  impl_->have_camera = true;
+  return Error::Ok;
+}
+
+Error Renderer::draw() {
+  Impl& m = *impl_;
+  if (!m.have_camera) return Error::InvalidState;
+  const uint64_t t0 = platform::monotonic_ns();
+  const float aspect = float(m.desc.width) / float(m.desc.height);
+  gpu::ResidencyFrame rf;
+  if (Error e = m.rc.run_frame(m.target, gpu::path_view_projection(m.pose, m.scene.bounds(), aspect),
+                               gpu::prediction_view_projection(m.pose, 0.25f, m.scene.bounds(), aspect),
+                               gpu::ResidencyController::Draw{}, &rf);
+      e != Error::Ok)
+    return e;
+  RendererStats& s = m.stats;
+  ++s.frames;
+  s.frame_ms = double(platform::monotonic_ns() - t0) / 1e6;
+  s.manager_ms = rf.manager_ms;
+  s.quality = rf.quality;
+  s.gap_bound = rf.gap_bound;
+  s.uploaded_bytes = rf.stream.uploaded_bytes;
+  s.envmaps_shown = rf.env.maps_shown;
+  if (rf.decided) {
+    s.allocator_ms = rf.allocator_ms;
+    s.allocator_ms_max = std::max(s.allocator_ms_max, rf.allocator_ms);
+    ++s.decisions;
+  }
+  s.budget_violations += rf.over_pool ? 1 : 0;
+  s.texture_pool = budget_stats(m.engine.texture_pool());
+  s.upload_per_frame = budget_stats(m.engine.upload());
+  s.envmap_slots = budget_stats(m.engine.envmap_slots());
+  s.elements = budget_stats(m.engine.elements());
+  return platform::gl_check_error("Renderer::draw", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
+Error Renderer::read_pixels(uint8_t* rgba, size_t bytes) const {
+  const size_t need = size_t(impl_->desc.width) * impl_->desc.height * 4;
+  if (!rgba || bytes < need) return Error::InvalidArgument;
+  if (Error e = impl_->target.read_rgba_into(rgba, need); e != Error::Ok) return e;
+  return Error::Ok;
+}
+
+Error Renderer::set_policy(TexturePolicy policy) {
+  if (policy == TexturePolicy::Gold || impl_->desc.policy == TexturePolicy::Gold)
+    return Error::InvalidArgument;
+  return impl_->rc.set_policy(policy);
+}
+
+Error Renderer::set_mode(ResidencyMode mode) { return impl_->rc.set_mode(mode); }
+TexturePolicy Renderer::policy() const { return impl_->rc.options().policy; }
+ResidencyMode Renderer::mode() const { return impl_->rc.options().mode; }
+const RendererStats& Renderer::stats() const { return impl_->stats; }
+uint32_t Renderer::path_count() const { return impl_->pack.path_count(); }
+const char* Renderer::path_name(uint32_t p) const { return p < path_count() ? impl_->pack.path_name(p) : ""; }
+int32_t Renderer::find_path(const char* name) const { return name ? impl_->pack.find_path(name) : -1; }
+
+float Renderer::path_duration(uint32_t p) const {
+  if (p >= path_count()) return 0.0f;
+  return triage::path_duration(impl_->pack.path_keys(p), impl_->pack.path_key_count(p));
+}
+
+Error Renderer::path_pose(uint32_t p, float t, CameraPose* out) const {
+  if (p >= path_count() || !out || !std::isfinite(t)) return Error::InvalidArgument;
+  const CameraKey* keys = impl_->pack.path_keys(p);
+  *out = evaluate_path(keys, impl_->pack.path_key_count(p), keys[0].t + t);
+  return Error::Ok;
+}
+
+uint32_t Renderer::width() const { return impl_->desc.width; }
+uint32_t Renderer::height() const { return impl_->desc.height; }
+
+}  // namespace triage

@@ -1,0 +1,248 @@
+#include "triage/gpu/residency.h"
+
+#include <algorithm>
+
+#include "triage/platform/clock.h"
+#include "triage/platform/gl.h"
+
+namespace triage::gpu {
+
+namespace {
+double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e6; }
+}  // namespace
+
+Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
+                                const ResidencyOptions& options, std::string* detail) {
+  engine_ = &engine;
+  pack_ = &pack;
+  scene_ = &scene;
+  options_ = options;
+  if (!options_.frame_width || !options_.frame_height) return Error::InvalidArgument;
+  if (!options_.id_map_width) options_.id_map_width = std::max(1u, options_.frame_width / 4);
+  if (!options_.id_map_height) options_.id_map_height = std::max(1u, options_.frame_height / 4);
+  const uint32_t nt = pack.texture_count();
+  const std::vector<uint8_t>& used = scene.textures_used();
+  TextureManagerOptions mo;
+  mo.policy = options_.policy;
+  mo.mode = options_.mode;
+  mo.pool_bytes = options_.pool_bytes;
+  if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(),
+                              uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
+      e != Error::Ok)
+    return e;
+  if (Error e = levels_.init(pack, used.data()); e != Error::Ok) return e;
+  if (Error e = id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width);
+      e != Error::Ok) {
+    if (detail) *detail = "the ID map pass could not be set up";
+    return e;
+  }
+  target_.assign(nt, 0);
+  current_.assign(nt, 0);
+  order_.assign(nt, 0);
+  priority_.assign(nt, 0.0f);
+  stamp_.assign(nt, 0);
+  TextureStreamer& st = scene.streamer();
+  if (options_.policy != TexturePolicy::Gold) {
+    // Nothing is ever unbound: every coarsest tail is resident from the start.
+    StreamStats ignored;
+    for (uint32_t t = 0; t < nt; ++t) {
+      if (!st.used(t)) continue;
+      if (st.resident_first(t) > manager_.tail_level(t)) {
+        if (Error e = st.load_now(t, manager_.tail_level(t), &ignored); e != Error::Ok) {
+          if (detail) *detail = "the pool cannot hold every texture's coarsest levels";
+          return e;
+        }
+      }
+    }
+  }
+  for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident_first(t) : 0;
+  stage_ = Stage::Idle;
+  if (options_.envmaps) {
+    EnvMapOptions eo = options_.envmap;
+    if (options_.deterministic) eo.target_ms = 0;
+    if (Error e = envmaps_.init(engine, pack, scene, eo, detail); e != Error::Ok) return e;
+  }
+  return Error::Ok;
+}
+
+Error ResidencyController::set_policy(TexturePolicy policy) {
+  if (policy == TexturePolicy::Gold || options_.policy == TexturePolicy::Gold) return Error::InvalidArgument;
+  if (policy == options_.policy) return Error::Ok;
+  options_.policy = policy;
+  manager_.set_policy(policy);
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t)  // no stale targets of the old policy
+    target_[t] = scene_->streamer().used(t) ? scene_->streamer().resident_first(t) : 0;
+  stage_ = have_stats_ ? Stage::Treated : Stage::Idle;  // decide again from the last ID map
+  return Error::Ok;
+}
+
+Error ResidencyController::set_mode(ResidencyMode mode) {
+  if (mode != ResidencyMode::FrameRate && mode != ResidencyMode::Steady) return Error::InvalidArgument;
+  options_.mode = mode;
+  manager_.set_mode(mode);
+  return Error::Ok;
+}
+
+Error ResidencyController::visible_lru(ResidencyFrame* out) {
+  // Load what is visible at the sampled level, now; evict the least recently used to the
+  // coarsest tail when the pool is full, whether or not it is visible this frame.
+  TextureStreamer& st = scene_->streamer();
+  Budget& pool = engine_->texture_pool();
+  const uint32_t nt = manager_.texture_count();
+  for (uint32_t t = 0; t < nt; ++t) {
+    if (!st.used(t) || target_[t] == TextureManager::kNotVisible) continue;
+    stamp_[t] = ++lru_clock_;
+    const uint32_t have = st.resident_first(t), want = std::min(target_[t], manager_.tail_level(t));
+    if (have <= want) continue;
+    const uint64_t need = manager_.subpyramid_bytes(t, want) - manager_.subpyramid_bytes(t, have);
+    while (!pool.fits(need)) {
+      uint32_t victim = TextureManager::kNotVisible;
+      for (uint32_t v = 0; v < nt; ++v)
+        if (v != t && st.used(v) && st.resident_first(v) < manager_.tail_level(v) &&
+            (victim == TextureManager::kNotVisible || stamp_[v] < stamp_[victim]))
+          victim = v;
+      if (victim == TextureManager::kNotVisible) break;
+      st.evict_to(victim, manager_.tail_level(victim), &out->stream);
+    }
+    const Error e = st.load_now(t, want, &out->stream);
+    if (e != Error::Ok && e != Error::TexturePoolFull) return e;
+  }
+  return Error::Ok;
+}
+
+uint32_t ResidencyController::order_uploads() {
+  TextureStreamer& st = scene_->streamer();
+  uint32_t n = 0;
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t)
+    if (st.used(t) && st.resident_first(t) > target_[t]) {
+      priority_[t] = manager_.upload_priority(t, st.resident_first(t));
+      order_[n++] = t;
+    }
+  std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
+    return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
+  });
+  return n;
+}
+
+Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
+  const uint32_t nt = manager_.texture_count();
+  const uint64_t t0 = platform::monotonic_ns();
+  for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
+  AllocationResult r;
+  const Error e = manager_.decide(current_.data(), target_.data(), &r);
+  if (e != Error::Ok && e != Error::BudgetExceeded) return e;
+  out->allocator_ms = ms_since(t0);
+  gap_bound_ = r.gap_bound;
+  out->decided = true;
+  const uint64_t s0 = platform::monotonic_ns();
+  if (options_.policy == TexturePolicy::VisibleLru) {
+    if (Error le = visible_lru(out); le != Error::Ok) return le;
+  } else {
+    for (uint32_t t = 0; t < nt; ++t)  // coarser targets free their levels now
+      if (st.used(t) && target_[t] > st.resident_first(t)) st.evict_to(t, target_[t], &out->stream);
+    if (at_once) {  // the whole change of state, most valuable first
+      const uint32_t n = order_uploads();
+      for (uint32_t k = 0; k < n; ++k) {
+        const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
+        if (le != Error::Ok && le != Error::TexturePoolFull) return le;
+      }
+    }
+  }
+  out->stream_ms += ms_since(s0);
+  return Error::Ok;
+}
+
+Error ResidencyController::update(ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
+  const uint64_t start = platform::monotonic_ns();
+  if (options_.policy != TexturePolicy::Gold) {
+    const double slice_ms =
+        options_.deterministic ? 1e300 : double(engine_->desc().allocator_slice_us) / 1000.0;
+    if (stage_ == Stage::Idle) {
+      if (const uint32_t* px = id_map_.poll()) {
+        const uint64_t t0 = platform::monotonic_ns();
+        const Error e = manager_.treat(px, id_map_.width() * id_map_.height());
+        id_map_.release_pixels();
+        if (e != Error::Ok) return e;
+        out->treat_ms = ms_since(t0);
+        out->treated = true;
+        stage_ = Stage::Treated;
+        have_stats_ = true;
+      }
+    }
+    if (stage_ == Stage::Treated && ms_since(start) < slice_ms) {
+      const uint64_t t0 = platform::monotonic_ns();
+      manager_.estimate_quality();
+      out->estimate_ms = ms_since(t0);
+      stage_ = Stage::Estimated;
+    }
+    if (stage_ == Stage::Estimated && ms_since(start) < slice_ms) {
+      if (Error e = decide_and_apply(options_.mode == ResidencyMode::Steady, out); e != Error::Ok) return e;
+      stage_ = Stage::Idle;
+    }
+    if (options_.policy != TexturePolicy::VisibleLru && options_.mode == ResidencyMode::FrameRate) {
+      const uint64_t s0 = platform::monotonic_ns();
+      const uint32_t n = order_uploads();
+      if (n || st.in_flight()) {
+        if (Error e = st.stream(target_.data(), order_.data(), n, &out->stream); e != Error::Ok) return e;
+      }
+      out->stream_ms += ms_since(s0);
+    }
+  }
+  out->manager_ms = ms_since(start);
+  out->resident_bytes = st.resident_bytes();
+  out->over_pool = out->resident_bytes > options_.pool_bytes;
+  out->quality = have_stats_ ? manager_.utility(st.resident_first_levels()) : 0.0;
+  out->gap_bound = gap_bound_;
+  return Error::Ok;
+}
+
+Error ResidencyController::prime(const glm::mat4& vp) {
+  const bool envmaps = options_.envmaps && envmaps_.glossy_count() > 0;
+  if (options_.policy == TexturePolicy::Gold) return envmaps ? envmaps_.prime(nullptr) : Error::Ok;
+  const uint32_t* px = id_map_.render_now(*scene_, levels_, vp, options_.culling);
+  if (!px) return Error::GlError;
+  const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
+  id_map_.release_pixels();
+  if (te != Error::Ok) return te;
+  have_stats_ = true;
+  if (envmaps) {  // ranked on this ID map; the glossy objects' specular light known before the estimate
+    if (Error e = envmaps_.prime(&manager_); e != Error::Ok) return e;
+  }
+  manager_.estimate_quality();
+  ResidencyFrame ignored;
+  return decide_and_apply(true, &ignored);
+}
+
+Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::mat4& vp,
+                                     const glm::mat4& pvp, const Draw& draw, ResidencyFrame* out,
+                                     SceneStats* stats) {
+  const uint64_t start = platform::monotonic_ns();
+  engine_->begin_frame();
+  *out = ResidencyFrame{};
+  if (Error e = update(out); e != Error::Ok) return e;
+  if (options_.envmaps) {
+    TextureManager* seen = options_.policy == TexturePolicy::Gold ? nullptr : &manager_;
+    if (Error e = envmaps_.update(seen, out->treated, last_frame_ms_, &out->env); e != Error::Ok) return e;
+  }
+  target.bind();
+  const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug, &levels_);
+  if (stats) *stats = st;
+  render_id_map(pvp, out);
+  target.bind();
+  engine_->end_frame();
+  glFinish();
+  last_frame_ms_ = ms_since(start);
+  return Error::Ok;
+}
+
+void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
+  if (options_.policy == TexturePolicy::Gold) return;
+  if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;
+  const uint64_t t0 = platform::monotonic_ns();
+  id_map_.render(*scene_, levels_, vp, options_.culling);
+  out->id_pass_ms = ms_since(t0);
+}
+
+}  // namespace triage::gpu

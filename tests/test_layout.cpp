@@ -1,0 +1,79 @@
+// The module layout's include rules (docs/architecture.md), as tools/check-layout.sh enforces
+// them on every build: the real tree passes, and a planted violation of each rule fails with
+// the file, the line and the rule named.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "support/tool_run.h"
+
+namespace {
+
+using triage::test::run;
+using triage::test::RunResult;
+using triage::test::TempDir;
+
+// A source tree with the layout's folders and one file holding `text` at `rel`.
+RunResult check_tree(const TempDir& dir, const std::string& rel, const std::string& text) {
+  for (const char* d : {"engine/core/src", "engine/gpu/src", "content/src", "tools/eval"})
+    std::filesystem::create_directories(dir.path / d);
+  std::filesystem::create_directories((dir.path / rel).parent_path());
+  std::ofstream(dir.path / rel) << text;
+  return run("check-layout.sh " + dir.path.string());
+}
+
+TEST(Layout, TheSourceTreeFollowsItsRules) {
+  const RunResult r = run(std::string("check-layout.sh ") + TRIAGE_SOURCE_DIR);
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output, "");
+}
+
+TEST(Layout, AllowedIncludesPass) {
+  TempDir dir;
+  check_tree(dir, "engine/core/src/a.cpp", "#include <vector>\n#include \"triage/error.h\"\n");
+  check_tree(dir, "engine/gpu/src/b.cpp", "#include \"triage/platform/gl.h\"\n#include <GLES3/gl3.h>\n");
+  const RunResult r = check_tree(dir, "content/src/c.cpp",
+                                 "#include \"triage/platform/file.h\"\n#include \"triage/mesh.h\"\n");
+  EXPECT_EQ(r.status, 0) << r.output;
+}
+
+struct Violation {
+  const char* file;
+  const char* text;
+  int line;  // of the violating include
+  const char* rule;
+};
+
+TEST(Layout, EachRuleFailsOnAPlantedViolation) {
+  const Violation cases[] = {
+      {"engine/core/src/a.cpp", "#include <vector>\n#include <GLES3/gl3.h>\n", 2,
+       "the engine core includes no GL or EGL header"},
+      {"engine/core/include/x.h", "  #  include <EGL/egl.h>\n", 1,
+       "the engine core includes no GL or EGL header"},
+      {"engine/core/src/a.cpp", "#include \"triage/platform/file.h\"\n", 1,
+       "the engine core makes no OS or GL call"},
+      {"engine/core/src/a.cpp", "#include \"triage/gpu/scene_gpu.h\"\n", 1,
+       "does not depend on the engine's GPU side"},
+      {"engine/gpu/src/b.cpp", "#include \"triage/content/mip.h\"\n", 1,
+       "engine/ includes nothing from content/"},
+      {"engine/core/src/a.cpp", "#include \"triage/content/radiosity.h\"\n", 1,
+       "engine/ includes nothing from content/"},
+      {"engine/gpu/src/b.cpp", "#include \"eval/compare.h\"\n", 1, "engine/ includes nothing from tools/"},
+      {"content/src/c.cpp", "#include <GLES3/gl3.h>\n", 1, "content/ includes no GL or EGL header"},
+      {"content/src/c.cpp", "#include \"triage/platform/egl_context.h\"\n", 1,
+       "content/ does not depend on GL"},
+      {"content/src/c.cpp", "#include \"../../tools/cli.h\"\n", 1, "content/ includes nothing from tools/"},
+  };
+  for (const Violation& v : cases) {
+    TempDir dir;
+    const RunResult r = check_tree(dir, v.file, v.text);
+    EXPECT_EQ(r.status, 1) << v.file << ": " << v.text << r.output;
+    const std::string where = std::string(v.file) + ":" + std::to_string(v.line) + ":";
+    EXPECT_NE(r.output.find(where), std::string::npos) << where << "\n" << r.output;
+    EXPECT_NE(r.output.find(v.rule), std::string::npos) << r.output;
+  }
+}
+
+}  // namespace

@@ -1,0 +1,487 @@
+#include "eval/compare.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "../cli.h"
+#include "eval/report.h"
+#include "eval/run_util.h"
+#include "triage/content/image_metrics.h"
+#include "triage/engine_core.h"
+#include "triage/gpu/envmap_control.h"
+#include "triage/gpu/residency.h"
+#include "triage/gpu/scene_gpu.h"
+#include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
+#include "triage/platform/file.h"
+#include "triage/platform/gl.h"
+#include "triage/platform/png.h"
+#include "triage/platform/threads.h"
+
+namespace triage::eval {
+
+using namespace triage::gpu;  // the harness drives the engine's GPU side
+using namespace triage::content;
+
+namespace {
+
+constexpr const char* kTool = "triage-run";
+
+int fail(const std::string& what, Error e, const std::string& detail = "") {
+  return cli::fail(kTool, what, e, detail);
+}
+
+std::string machine_description() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line, model;
+  while (std::getline(f, line))
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  return (model.empty() ? std::string("unknown CPU") : model) + ", " +
+         std::to_string(std::thread::hardware_concurrency()) + " hardware threads";
+}
+
+struct Variant {
+  std::string name, label, colour;
+  TexturePolicy policy = TexturePolicy::Gold;
+  ResidencyMode mode = ResidencyMode::FrameRate;
+  EnvMapPolicy envmaps = EnvMapPolicy::Perceptual;
+  uint64_t pool = 0;  // what the policy is held to (gold: measured against)
+  EngineCore engine;
+  platform::FileSource source;
+  PackReader pack;
+  SceneGpu scene;
+  platform::RenderTarget target;
+  ResidencyController rc;
+  std::vector<uint8_t> rgba;
+  metrics::LabFrame lab;
+  VariantReport report;
+  WalkStats stats;
+  struct Kept {
+    uint32_t frame = 0;
+    double de = -1;
+    std::vector<uint8_t> gold, test, heat;
+  };
+  Kept worst[2];
+};
+
+}  // namespace
+
+int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
+  std::string detail;
+  if (Error e = platform::make_directories(o.out_dir + "/frames"); e != Error::Ok)
+    return fail(o.out_dir + "/frames", e, "cannot create the output directory");
+  // The scene's full texture memory sets the default pool and fits-all.
+  uint64_t full = 0;
+  bool glossy = false;  // some surface reflects its environment: the env-map baseline runs too
+  {
+    EngineDesc d;
+    d.texture_pool_bytes = 1ull << 20;
+    EngineCore probe;
+    if (Error e = probe.init(d, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
+    platform::FileSource src;
+    if (Error e = src.open(o.pack_path); e != Error::Ok) return fail(o.pack_path, e);
+    PackReader pack;
+    if (Error e = pack.open(src, probe.persistent_arena(), probe.desc()); e != Error::Ok)
+      return fail(o.pack_path, e);
+    if (!pack.has_radiosity())
+      return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
+    for (uint32_t t = 0; t < pack.texture_count(); ++t) full += pack.subpyramid_bytes(t, 0);
+    if (const SurfaceShading* sh = pack.polygon_shading())
+      for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
+  }
+  const uint64_t pool =
+      o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(uint64_t(double(full) * o.pool_fraction), 1ull << 20);
+  const uint64_t fits_all = std::max<uint64_t>(full + (1ull << 20), pool);
+
+  std::vector<std::unique_ptr<Variant>> vs;
+  auto add = [&](const char* name, const char* label, const char* colour, TexturePolicy p, ResidencyMode m,
+                 uint64_t pool_bytes, EnvMapPolicy env = EnvMapPolicy::Perceptual) {
+    auto v = std::make_unique<Variant>();
+    v->name = name;
+    v->label = label;
+    v->colour = colour;
+    v->policy = p;
+    v->mode = m;
+    v->pool = pool_bytes;
+    v->envmaps = env;
+    vs.push_back(std::move(v));
+  };
+  add("gold", "gold standard", "#222222", TexturePolicy::Gold, ResidencyMode::FrameRate, pool,
+      EnvMapPolicy::All);
+  add("fits-all", "fits-all", "#7f7f7f", TexturePolicy::Perceptual, ResidencyMode::FrameRate, fits_all,
+      EnvMapPolicy::All);
+  add("perceptual", "perceptual", "#1f77b4", TexturePolicy::Perceptual, ResidencyMode::FrameRate, pool);
+  // The naive texture baselines pair with the naive environment-map baseline.
+  add("screen-size", "screen-size", "#ff7f0e", TexturePolicy::ScreenSize, ResidencyMode::FrameRate, pool,
+      EnvMapPolicy::LargestFirst);
+  add("visible-lru", "visible-lru", "#d62728", TexturePolicy::VisibleLru, ResidencyMode::FrameRate, pool,
+      EnvMapPolicy::LargestFirst);
+  add("perceptual-steady", "perceptual, steady", "#2ca02c", TexturePolicy::Perceptual, ResidencyMode::Steady,
+      pool);
+  if (glossy)
+    add("env-largest", "env largest-first", "#9467bd", TexturePolicy::Perceptual, ResidencyMode::FrameRate,
+        pool, EnvMapPolicy::LargestFirst);
+
+  int32_t path = -1;
+  for (auto& v : vs) {
+    EngineDesc d;
+    d.texture_pool_bytes = v->policy == TexturePolicy::Gold ? fits_all : v->pool;
+    d.upload_bytes_per_frame = o.upload_bytes;
+    const bool all_maps = v->envmaps == EnvMapPolicy::All;
+    d.envmap_slots = all_maps ? EngineLimits::kMaxEnvmapSlots : o.envmap_slots;
+    if (Error e = v->engine.init(d, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
+    if (Error e = v->source.open(o.pack_path); e != Error::Ok) return fail(o.pack_path, e);
+    if (Error e = v->pack.open(v->source, v->engine.persistent_arena(), v->engine.desc()); e != Error::Ok)
+      return fail(o.pack_path, e);
+    const bool gold = v->policy == TexturePolicy::Gold;
+    if (Error e = v->scene.load(v->engine, v->pack, 0, -1, &detail, gold ? 0 : 64); e != Error::Ok)
+      return fail(o.pack_path + " (" + v->name + ")", e, detail);
+    if (Error e = v->target.create(int(o.width), int(o.height)); e != Error::Ok)
+      return fail("render target", e);
+    ResidencyOptions ro;
+    ro.policy = v->policy;
+    ro.mode = v->mode;
+    ro.pool_bytes = v->pool;
+    ro.frame_width = o.width;
+    ro.frame_height = o.height;
+    ro.id_map_width = std::max(1u, o.width / o.id_scale);
+    ro.id_map_height = std::max(1u, o.height / o.id_scale);
+    ro.id_map_interval = o.id_every;
+    ro.envmap.policy = v->envmaps;
+    ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
+    if (Error e = v->rc.init(v->engine, v->pack, v->scene, ro, &detail); e != Error::Ok)
+      return fail(v->name, e, detail);
+    if (Error e = platform::make_directories(o.out_dir + "/frames/" + v->name); e != Error::Ok)
+      return fail(o.out_dir + "/frames/" + v->name, e);
+    path = o.path_name.empty() ? (v->pack.path_count() ? 0 : -1) : v->pack.find_path(o.path_name.c_str());
+    if (path < 0)
+      return fail(
+          o.pack_path, Error::InvalidArgument,
+          o.path_name.empty() ? "the pack has no camera path" : "no camera path named '" + o.path_name + "'");
+  }
+  Variant& gold = *vs[0];
+  const PackReader& pk = gold.pack;
+  const CameraKey* keys = pk.path_keys(uint32_t(path));
+  const uint32_t nkeys = pk.path_key_count(uint32_t(path));
+  const float walked =
+      o.duration > 0 ? std::min(o.duration, path_duration(keys, nkeys)) : path_duration(keys, nkeys);
+  const uint32_t nframes = uint32_t(std::floor(walked * o.fps)) + 1;
+  const float aspect = float(o.width) / float(o.height);
+  const ParallelFor pf = platform::parallel_for();
+
+  ReportData rep;
+  rep.scene = pack_stem(o.pack_path);
+  rep.pack = o.pack_path;
+  rep.path = pk.path_name(uint32_t(path));
+  rep.renderer = gl.renderer;
+  rep.gl_version = gl.version;
+  rep.machine = machine_description();
+  rep.width = o.width;
+  rep.height = o.height;
+  rep.frames = nframes;
+  rep.fps = o.fps;
+  rep.bus_bytes_per_s = o.bus_bytes_per_s;
+  rep.pool = pool;
+  rep.full_texture_bytes = full;
+  rep.upload_per_frame = gold.engine.upload().limit();
+  rep.glossy = gold.rc.envmaps().glossy_count();
+  rep.envmap_slots = uint32_t(vs[2]->engine.envmap_slots().limit());
+  rep.target_ms = o.target_ms;
+  std::string estimates;  // the perceptual variant's DIR/estimates.jsonl
+
+  // Shown textures, and the frames whose per-texture approximations the report draws.
+  std::vector<uint32_t> shown;
+  for (uint32_t t = 0; t < pk.texture_count(); ++t)
+    if (gold.scene.streamer().used(t)) shown.push_back(t);
+  const uint32_t bar_frames[4] = {nframes / 5, nframes * 9 / 20, nframes * 7 / 10, nframes - 1};
+  Variant& perceptual = *vs[2];
+  Variant& screen = *vs[3];
+  std::vector<double> coverage_total(pk.texture_count(), 0.0);
+  std::vector<std::vector<double>> level_all(pk.texture_count());
+
+  // Load time: every manager primed from the first pose (outside the timed frames).
+  for (auto& v : vs)
+    if (Error e = v->rc.prime(prediction_view_projection(evaluate_path(keys, nkeys, keys[0].t),
+                                                         o.predict_back, gold.scene.bounds(), aspect));
+        e != Error::Ok)
+      return fail(v->name + ": texture manager", e);
+  std::vector<float> de;
+  std::vector<uint8_t> heat;
+  const uint64_t start = platform::monotonic_ns();
+  for (uint32_t f = 0; f < nframes; ++f) {
+    const float t = float(f) / o.fps;
+    rep.time.push_back(double(t));
+    const CameraPose pose = evaluate_path(keys, nkeys, keys[0].t + t);
+    const glm::mat4 vp = path_view_projection(pose, gold.scene.bounds(), aspect);
+    const glm::mat4 pvp = prediction_view_projection(pose, o.predict_back, gold.scene.bounds(), aspect);
+    for (auto& vptr : vs) {
+      Variant& v = *vptr;
+      // The frame as the engine runs it: manager, streaming, draw, ID pass, all timed.
+      const uint64_t t0 = platform::monotonic_ns();
+      ResidencyFrame rf;
+      if (Error e = v.rc.run_frame(v.target, vp, pvp, ResidencyController::Draw{}, &rf); e != Error::Ok)
+        return fail(v.name + ": texture manager", e);
+      const double ms = double(platform::monotonic_ns() - t0) / 1e6;
+      v.stats.add(rf, ms);
+      VariantReport& r = v.report;
+      r.uploaded.push_back(double(rf.stream.uploaded_bytes));
+      r.transfer_ms.push_back(double(rf.stream.uploaded_bytes) / o.bus_bytes_per_s * 1e3);
+      r.resident.push_back(double(rf.resident_bytes));
+      r.q.push_back(rf.quality);
+      r.env_shown.push_back(double(rf.env.maps_shown));
+      r.env_steps.push_back(double(rf.env.steps));
+      if (Error e = v.target.read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
+    }
+    if (rep.glossy)
+      append_estimates(estimates, f, perceptual.pack, perceptual.scene, perceptual.rc.envmaps());
+    // Coverage and residency of the perceptual run, for Figures 13-B and 15.
+    const TextureManager& pm = perceptual.rc.manager();
+    for (uint32_t tex : shown) {
+      coverage_total[tex] += double(pm.view(tex).pixels);
+      level_all[tex].push_back(double(perceptual.scene.streamer().resident_first(tex)));
+    }
+    for (uint32_t bf : bar_frames) {
+      if (bf != f || (!rep.bars.empty() && rep.bars.back().frame == f)) continue;
+      TextureBars b;
+      b.frame = f;
+      b.time = double(t);
+      b.variants = {"perceptual", "screen-size"};
+      b.resident.resize(2);
+      for (uint32_t tex : shown) {
+        if (!pm.view(tex).pixels) continue;
+        b.names.push_back(pk.texture(tex).name);
+        b.wanted.push_back(int(pm.view(tex).finest));
+        b.coverage.push_back(double(pm.view(tex).pixels) / double(std::max(1u, pm.frame_pixels())));
+        b.resident[0].push_back(int(perceptual.scene.streamer().resident_first(tex)));
+        b.resident[1].push_back(int(screen.scene.streamer().resident_first(tex)));
+      }
+      rep.bars.push_back(std::move(b));
+      if (rep.glossy) {  // Figure 16
+        const EnvMapController& em = perceptual.rc.envmaps();
+        EnvBars eb;
+        eb.frame = f;
+        eb.time = double(t);
+        for (uint32_t k = 0; k < em.glossy_count(); ++k) {
+          const EnvMapEstimate& e = em.estimate(k);
+          if (!(e.coverage > 0)) continue;
+          eb.names.push_back(pk.object_name(e.object));
+          eb.loss.push_back(-double(e.q_e));
+          eb.coverage.push_back(double(e.coverage));
+          eb.has_map.push_back(e.has_map ? 1 : 0);
+        }
+        rep.env_bars.push_back(std::move(eb));
+      }
+    }
+    // Every image against the gold one.
+    metrics::to_lab(gold.rgba.data(), o.width, o.height, gold.lab, pf);
+    char name[48];
+    const bool bar_frame = std::find(std::begin(bar_frames), std::end(bar_frames), f) != std::end(bar_frames);
+    for (size_t k = 1; k < vs.size(); ++k) {
+      Variant& v = *vs[k];
+      metrics::to_lab(v.rgba.data(), o.width, o.height, v.lab, pf);
+      const metrics::FrameDiff d = metrics::compare(gold.lab, v.lab, &de, pf);
+      v.report.frame_de_mean.push_back(d.delta_e_mean);
+      v.report.frame_de_p95.push_back(d.delta_e_p95);
+      v.report.frame_jnd_pct.push_back(100.0 * d.jnd_share);
+      v.report.frame_ssim.push_back(d.ssim);
+      // Keep the two frames of largest mean difference, at least 2 s apart: a frame near a
+      // kept one can only replace it; otherwise it competes with the smaller of the two.
+      auto near = [&](const Variant::Kept& kept) {
+        return kept.de >= 0 && std::abs(double(kept.frame) - double(f)) < 2.0 * o.fps;
+      };
+      Variant::Kept* slot = near(v.worst[0])                 ? &v.worst[0]
+                            : near(v.worst[1])               ? &v.worst[1]
+                            : v.worst[0].de <= v.worst[1].de ? &v.worst[0]
+                                                             : &v.worst[1];
+      if (d.delta_e_mean > slot->de && d.delta_e_mean > 0) {
+        slot->frame = f;
+        slot->de = d.delta_e_mean;
+        slot->gold = gold.rgba;
+        slot->test = v.rgba;
+        metrics::heat_map(de, slot->heat);
+      }
+    }
+    if (o.all_frames || bar_frame) {
+      for (auto& vptr : vs) {
+        std::snprintf(name, sizeof name, "/frames/%s/%05u.png", vptr->name.c_str(), f);
+        if (Error e = platform::write_png(o.out_dir + name, int(o.width), int(o.height), 4, vptr->rgba.data(),
+                                          &detail);
+            e != Error::Ok)
+          return fail(o.out_dir + name, e, detail);
+      }
+    }
+    if (f % 10 == 0 || f + 1 == nframes) {
+      const double el = double(platform::monotonic_ns() - start) / 1e9;
+      std::fprintf(stderr, "\r[compare %s] frame %u/%u, %.0f s elapsed, about %.0f s left   ",
+                   rep.path.c_str(), f + 1, nframes, el, el / double(f + 1) * double(nframes - f - 1));
+    }
+  }
+  std::fprintf(stderr, "\n");
+
+  // Frame images of largest difference, with the gold frame and a ΔE heat map.
+  for (size_t k = 1; k < vs.size(); ++k) {
+    Variant& v = *vs[k];
+    for (const Variant::Kept& kept : v.worst) {
+      if (kept.de < 0) continue;
+      VariantReport::Shot s;
+      s.frame = kept.frame;
+      s.time = rep.time[kept.frame];
+      s.de_mean = kept.de;
+      char base[64];
+      std::snprintf(base, sizeof base, "frames/%s/worst-%05u", v.name.c_str(), kept.frame);
+      s.gold_png = std::string(base) + "-gold.png";
+      s.png = std::string(base) + ".png";
+      s.heat_png = std::string(base) + "-deltaE.png";
+      const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {
+          {&s.gold_png, &kept.gold}, {&s.png, &kept.test}, {&s.heat_png, &kept.heat}};
+      for (const auto& [file, px] : files)
+        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
+                                          &detail);
+            e != Error::Ok)
+          return fail(*file, e, detail);
+      v.report.worst.push_back(s);
+    }
+    std::sort(v.report.worst.begin(), v.report.worst.end(),
+              [](const VariantReport::Shot& a, const VariantReport::Shot& b) { return a.frame < b.frame; });
+  }
+
+  // Figure 13-B: the eight textures shown most over the walk.
+  std::vector<uint32_t> by_cov = shown;
+  std::sort(by_cov.begin(), by_cov.end(),
+            [&](uint32_t a, uint32_t b) { return coverage_total[a] > coverage_total[b]; });
+  for (size_t i = 0; i < std::min<size_t>(8, by_cov.size()); ++i) {
+    rep.level_names.push_back(pk.texture(by_cov[i]).name);
+    rep.level_series.push_back(level_all[by_cov[i]]);
+  }
+
+  nlohmann::json policies = nlohmann::json::array();
+  std::string table;
+  for (auto& vptr : vs) {
+    Variant& v = *vptr;
+    VariantReport& r = v.report;
+    r.name = v.name;
+    r.label = v.label;
+    r.colour = v.colour;
+    r.pool = v.pool;
+    r.frame_ms = v.stats.frame_ms;
+    r.upload_total = v.stats.upload_total;
+    r.resident_peak = v.stats.resident_peak;
+    r.violations = v.stats.violations;
+    r.gap_bound_max = v.stats.gap_max;
+    r.frame_ms_median = percentile(r.frame_ms, 0.5);
+    r.frame_ms_p95 = percentile(r.frame_ms, 0.95);
+    r.transfer_ms_median = percentile(r.transfer_ms, 0.5);
+    for (double x : r.transfer_ms) r.transfer_ms_total += x;
+    r.de_mean = mean(r.frame_de_mean);
+    r.de_p95 = mean(r.frame_de_p95);
+    r.jnd_pct = mean(r.frame_jnd_pct);
+    r.ssim_mean = r.frame_ssim.empty() ? 1.0 : mean(r.frame_ssim);
+    r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
+    r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
+    r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
+    r.envmap_policy = envmap_policy_name(v.envmaps);
+    r.env_maps_completed = v.stats.env_maps_completed;
+    r.frames_over_target = o.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.target_ms)) : 0;
+    policies.push_back({
+        {"policy", v.name},
+        {"mode", mode_name(v.mode)},
+        {"texture_pool_bytes", v.pool},
+        {"frame_ms_median", r.frame_ms_median},
+        {"frame_ms_p95", r.frame_ms_p95},
+        {"deltaE_mean", r.de_mean},
+        {"deltaE_p95", r.de_p95},
+        {"jnd_pct", r.jnd_pct},
+        {"ssim_mean", r.ssim_mean},
+        {"upload_bytes_total", r.upload_total},
+        {"upload_bytes_per_frame_median", percentile(r.uploaded, 0.5)},
+        {"transfer_ms_median", r.transfer_ms_median},
+        {"transfer_ms_total", r.transfer_ms_total},
+        {"resident_peak_bytes", r.resident_peak},
+        {"budget_violations", r.violations},
+        {"allocator_ms_median", r.allocator_ms_median},
+        {"treat_ms_median", r.treat_ms_median},
+        {"manager_ms_median", r.manager_ms_median},
+        {"gap_bound_max", r.gap_bound_max},
+        {"envmap_policy", r.envmap_policy},
+        {"envmap_slots", v.engine.envmap_slots().limit()},
+        {"env_maps_shown_mean", mean(r.env_shown)},
+        {"env_maps_completed", r.env_maps_completed},
+        {"frames_over_target", r.frames_over_target},
+    });
+    char line[256];
+    std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
+                  r.frame_ms_median, r.frame_ms_p95, r.de_mean, r.jnd_pct, r.ssim_mean,
+                  double(r.upload_total) / 1048576.0, r.violations);
+    table += line;
+  }
+  for (auto& v : vs) rep.variants.push_back(v->report);
+  // The per-frame data behind the plots, one CSV per variant.
+  for (const VariantReport& r : rep.variants) {
+    std::string csv =
+        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,Q,deltaE_mean,deltaE_p95,"
+        "jnd_pct,ssim\n";
+    for (uint32_t f = 0; f < nframes; ++f) {
+      char line[256];
+      const bool g = r.frame_de_mean.empty();
+      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f\n", f,
+                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f], r.q[f],
+                    g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f], g ? 0.0 : r.frame_jnd_pct[f],
+                    g ? 1.0 : r.frame_ssim[f]);
+      csv += line;
+    }
+    const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
+    if (Error e = platform::write_file_atomic(file, csv.data(), csv.size(), &detail); e != Error::Ok)
+      return fail(file, e, detail);
+  }
+  const nlohmann::json summary = {
+      {"scene", rep.scene},
+      {"pack", rep.pack},
+      {"path", rep.path},
+      {"renderer", rep.renderer},
+      {"gl_version", rep.gl_version},
+      {"machine", rep.machine},
+      {"width", o.width},
+      {"height", o.height},
+      {"frames", nframes},
+      {"fps_of_path_time", o.fps},
+      {"texture_pool_bytes", pool},
+      {"full_texture_bytes", full},
+      {"upload_bytes_per_frame", rep.upload_per_frame},
+      {"bus_bytes_per_s", o.bus_bytes_per_s},
+      {"glossy_objects", rep.glossy},
+      {"envmap_slots", rep.envmap_slots},
+      {"target_ms", o.target_ms},
+      {"policies", policies},
+  };
+  const std::string text = summary.dump(2) + "\n";
+  if (Error e = platform::write_file_atomic(o.out_dir + "/summary.json", text.data(), text.size(), &detail);
+      e != Error::Ok)
+    return fail(o.out_dir + "/summary.json", e, detail);
+  if (rep.glossy) {
+    const std::string file = o.out_dir + "/estimates.jsonl";
+    if (Error e = platform::write_file_atomic(file, estimates.data(), estimates.size(), &detail);
+        e != Error::Ok)
+      return fail(file, e, detail);
+  }
+  if (Error e = write_report(rep, o.out_dir, &detail); e != Error::Ok)
+    return fail(o.out_dir + "/report.html", e, detail);
+  std::printf("compare %s: %u frames at %ux%u, pool %.1f MiB of %.1f MiB (%s)\n", rep.path.c_str(), nframes,
+              o.width, o.height, double(pool) / 1048576.0, double(full) / 1048576.0, gl.renderer.c_str());
+  std::printf("%-18s %10s %10s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "dE mean", "JND %",
+              "SSIM", "upload MiB", "viol.");
+  std::printf("%s", table.c_str());
+  std::printf("report: %s/report.html\n", o.out_dir.c_str());
+  return 0;
+}
+
+}  // namespace triage::eval

@@ -1,0 +1,37 @@
+// triage-run --compare: the gold standard and every policy walked along the same path at
+// the same resolution, in lock step (frame f of each variant, one after the other, each
+// timed on its own), every frame measured against the gold image, and the report
+// (report.h) written from it. Variants: gold, fits-all (the perceptual manager with a pool
+// that holds everything: the frame-time reference), perceptual, screen-size, visible-lru,
+// and perceptual in steady mode (the paper's Figure 17); in a scene with glossy objects also
+// env-largest (perceptual textures, environment-map slots to the largest objects on screen:
+// the environment maps' baseline). Gold and fits-all give every glossy object its map.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "triage/platform/egl_context.h"
+
+namespace triage::eval {
+
+struct CompareOptions {
+  std::string pack_path, path_name, out_dir;
+  uint32_t width = 640, height = 480;
+  float fps = 30.0f;
+  float duration = 0.0f;    // seconds of the path walked from its start; 0: all of it
+  uint64_t pool_bytes = 0;  // 0: pool_fraction of the scene's full texture memory
+  double pool_fraction = 0.25;
+  uint64_t upload_bytes = 0;  // per frame; 0: the engine default
+  bool all_frames = false;    // write every frame's PNG for every variant
+  float predict_back = 0.25f;
+  uint32_t id_scale = 4, id_every = 2;
+  double bus_bytes_per_s = 1e9;  // the modelled transfer's bus
+  uint32_t envmap_slots = 0;     // budgeted variants' environment-map slots; 0: the engine default
+  double target_ms = 0;          // frame-time target of the budgeted variants' map refresh (0: none)
+};
+
+// Exit status of the tool (0, or 1 with the error printed).
+int run_compare(const CompareOptions& options, const platform::GlInfo& gl);
+
+}  // namespace triage::eval

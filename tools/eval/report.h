@@ -1,0 +1,81 @@
+// The comparison report: one self-contained HTML page (inline SVG plots, inline CSS, a small
+// script that checks every image loaded), its images beside it in the output directory.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "triage/error.h"
+
+namespace triage::eval {
+
+struct VariantReport {
+  std::string name;    // directory name: gold, fits-all, perceptual, ...
+  std::string label;   // as shown
+  std::string colour;  // plot colour
+  // Per frame.
+  std::vector<double> frame_ms, transfer_ms, uploaded, resident, q, frame_de_mean, frame_de_p95,
+      frame_jnd_pct, frame_ssim;
+  // Summary.
+  double frame_ms_median = 0, frame_ms_p95 = 0, transfer_ms_median = 0, transfer_ms_total = 0;
+  double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim_mean = 1;
+  double allocator_ms_median = 0, treat_ms_median = 0, manager_ms_median = 0, gap_bound_max = 0;
+  uint64_t upload_total = 0, resident_peak = 0, pool = 0;
+  uint32_t violations = 0;
+  // Environment maps (scenes with glossy objects).
+  std::string envmap_policy;
+  std::vector<double> env_shown, env_steps;  // per frame: maps shown, refresh steps run
+  uint32_t env_maps_completed = 0;
+  uint32_t frames_over_target = 0;
+  struct Shot {
+    uint32_t frame = 0;
+    double time = 0, de_mean = 0;
+    std::string gold_png, png, heat_png;  // relative to the report
+  };
+  std::vector<Shot> worst;  // the frames of largest difference
+};
+
+// Figure 15: per texture at one frame, the level the gold standard samples and what each
+// budgeted policy keeps resident.
+struct TextureBars {
+  uint32_t frame = 0;
+  double time = 0;
+  std::vector<std::string> names;
+  std::vector<int> wanted;                 // v_i (finest level sampled)
+  std::vector<double> coverage;            // share of the ID map
+  std::vector<std::string> variants;       // which variants' residency follows
+  std::vector<std::vector<int>> resident;  // [variant][texture]
+};
+
+// Figure 16: the glossy objects ranked by what losing their environment map would cost
+// (−q_E), and which have one, at one frame.
+struct EnvBars {
+  uint32_t frame = 0;
+  double time = 0;
+  std::vector<std::string> names;
+  std::vector<double> loss, coverage;  // −q_E; α
+  std::vector<uint8_t> has_map;
+};
+
+struct ReportData {
+  std::string scene, pack, path, renderer, gl_version, machine;
+  uint32_t width = 0, height = 0, frames = 0;
+  double fps = 0, bus_bytes_per_s = 0;
+  uint64_t pool = 0, full_texture_bytes = 0, upload_per_frame = 0;
+  std::vector<double> time;  // path time of each frame
+  std::vector<VariantReport> variants;
+  // Figure 13-B: the perceptual policy's finest resident level of the most shown textures.
+  std::vector<std::string> level_names;
+  std::vector<std::vector<double>> level_series;
+  std::vector<TextureBars> bars;
+  // Environment maps: glossy objects, slots of the budgeted variants, the frame-time target.
+  uint32_t glossy = 0, envmap_slots = 0;
+  double target_ms = 0;
+  std::vector<EnvBars> env_bars;  // the perceptual variant's ranking
+};
+
+// Writes dir/report.html atomically. `detail` names what failed.
+Error write_report(const ReportData& data, const std::string& dir, std::string* detail);
+
+}  // namespace triage::eval

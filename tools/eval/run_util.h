@@ -1,0 +1,45 @@
+// Small helpers shared by triage-run's walkthrough and its comparison: order statistics of a
+// run's per-frame series, the scene name a pack's file gives, and the renderer banner.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "triage/platform/egl_context.h"
+
+namespace triage::eval {
+
+// The q-quantile (nearest rank) of v; 0 for an empty series.
+inline double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, size_t(std::lround(q * double(v.size() - 1))))];
+}
+
+inline double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / double(v.size());
+}
+
+// How many of v exceed limit.
+inline size_t count_over(const std::vector<double>& v, double limit) {
+  return size_t(std::count_if(v.begin(), v.end(), [&](double x) { return x > limit; }));
+}
+
+// "dir/gallery.pack" -> "gallery".
+inline std::string pack_stem(const std::string& path) {
+  std::string name = path.substr(path.find_last_of('/') + 1);
+  if (name.size() > 5 && name.compare(name.size() - 5, 5, ".pack") == 0) name.resize(name.size() - 5);
+  return name;
+}
+
+inline void print_gl_info(const platform::GlInfo& gl) {
+  std::printf("GL_VENDOR:   %s\nGL_RENDERER: %s\nGL_VERSION:  %s\nEGL platform: %s\n", gl.vendor.c_str(),
+              gl.renderer.c_str(), gl.version.c_str(), gl.egl_platform.c_str());
+}
+
+}  // namespace triage::eval
