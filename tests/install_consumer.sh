@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs Triage into a temporary prefix and builds a separate consumer project against the
-# installed package (find_package(triage), triage::engine): examples/game_loop and the
-# complete program of docs/api.md. Both then run headless on a freshly cooked pack.
+# installed package (find_package(triage)): examples/game_loop and the complete program of
+# docs/api.md on triage::engine, and a content-pipeline program on triage::content. The first
+# two then run headless on a freshly cooked pack.
 #   tests/install_consumer.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$1
@@ -17,9 +18,27 @@ cp "$src/examples/game_loop/CMakeLists.txt" "$src/examples/game_loop/main.cpp" "
 # The docs' example, exactly as printed: the first C++ block of docs/api.md.
 awk '/^```cpp$/ { on = 1; next } /^```$/ { if (on) exit } on' "$src/docs/api.md" > "$tmp/consumer/api_example.cpp"
 test -s "$tmp/consumer/api_example.cpp"
+# A studio's own pipeline links triage::content alone (no GL): a texture's mip chain and its
+# perception tables, from the installed headers.
+cat > "$tmp/consumer/content_example.cpp" <<'CPP'
+#include <cstdio>
+
+#include "triage/content/elevation.h"
+#include "triage/content/mip.h"
+
+int main() {
+  triage::content::ImageF image(64, 32);
+  for (size_t i = 0; i < image.texels.size(); ++i) image.texels[i] = float(i % 7) / 7.0f;
+  const auto chain = triage::content::build_mip_chain(image);
+  std::printf("content: %zu levels, coarsest %ux%u\n", chain.size(), chain.back().width, chain.back().height);
+  return chain.size() == 7 ? 0 : 1;
+}
+CPP
 cat >> "$tmp/consumer/CMakeLists.txt" <<'CMAKE'
 add_executable(api-example api_example.cpp)
 target_link_libraries(api-example PRIVATE triage::engine)
+add_executable(content-example content_example.cpp)
+target_link_libraries(content-example PRIVATE triage::content)
 CMAKE
 echo "== configuring and building the consumer against the installed package"
 cmake -S "$tmp/consumer" -B "$tmp/consumer/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
@@ -34,4 +53,6 @@ grep -q "done: 61 frames" "$tmp/loop.log"
 grep -q " 0 budget violations" "$tmp/loop.log"
 "$tmp/consumer/build/api-example" "$tmp/room.pack" | tee "$tmp/api.log"
 grep -q "^90 frames; texture pool" "$tmp/api.log"
+"$tmp/consumer/build/content-example" | tee "$tmp/content.log"
+grep -q "^content: 7 levels, coarsest 1x1" "$tmp/content.log"
 echo "consumer project OK"
