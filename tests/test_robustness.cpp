@@ -291,3 +291,43 @@ TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
   EXPECT_EQ(images, 41u);
   EXPECT_EQ(slurp(d.path / "a" / "estimates.jsonl"), slurp(d.path / "b" / "estimates.jsonl"));
 }
+
+// The comparison honours --deterministic too: fixed work per frame, so a frame-time target for
+// the maps' refresh (which otherwise follows the clock) is set aside. A run with a target far
+// below every frame's time (which would hold the refresh to its minimum) gives every figure
+// but the timings, and every image, of the run without one.
+TEST(Determinism, TheComparisonSetsTheClockAsideUnderDeterministic) {
+  TempDir d;
+  ASSERT_EQ(
+      run("triage-cook " + scene("example-room.json") + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3")
+          .status,
+      0);
+  for (const char* out : {"a", "b"}) {
+    const RunResult r = run("triage-run --compare --pack " + (d / "room.pack") + " --out " + (d / out) +
+                            " --path walk --fps 5 --duration 4 --width 160 --height 120 --texture-pool-mib 1"
+                            " --envmap-slots 1 --deterministic" +
+                            (out[0] == 'a' ? " --target-ms 1" : ""));
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  auto figures = [&](const char* out) {  // summary.json without its wall-clock lines
+    std::stringstream in(slurp(d.path / out / "summary.json"));
+    std::string all;
+    for (std::string line; std::getline(in, line);)
+      if (line.find("_ms") == std::string::npos && line.find("frames_over_target") == std::string::npos)
+        all += line + "\n";
+    return all;
+  };
+  const std::string a = figures("a");
+  EXPECT_NE(a.find("\"deterministic\": true"), std::string::npos) << a;
+  EXPECT_NE(a.find("\"deltaE_mean\""), std::string::npos) << a;
+  EXPECT_EQ(a, figures("b"));
+  size_t images = 0;
+  for (const auto& e : fs::recursive_directory_iterator(d.path / "a" / "frames")) {
+    if (e.path().extension() != ".png") continue;
+    const fs::path other = d.path / "b" / fs::relative(e.path(), d.path / "a");
+    ASSERT_TRUE(fs::exists(other)) << other;
+    EXPECT_EQ(slurp(e.path()), slurp(other)) << e.path() << " differs";
+    ++images;
+  }
+  EXPECT_GT(images, 3u);
+}

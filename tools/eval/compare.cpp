@@ -157,6 +157,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.id_map_width = std::max(1u, o.width / o.id_scale);
     ro.id_map_height = std::max(1u, o.height / o.id_scale);
     ro.id_map_interval = o.id_every;
+    ro.deterministic = o.deterministic;
     ro.envmap.policy = v->envmaps;
     ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
     if (Error e = v->rc.init(v->engine, v->pack, v->scene, ro, &detail); e != Error::Ok)
@@ -461,6 +462,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"glossy_objects", rep.glossy},
       {"envmap_slots", rep.envmap_slots},
       {"target_ms", o.target_ms},
+      {"deterministic", o.deterministic},
       {"policies", policies},
   };
   const std::string text = summary.dump(2) + "\n";

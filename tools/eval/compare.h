@@ -29,6 +29,7 @@ struct CompareOptions {
   double bus_bytes_per_s = 1e9;  // the modelled transfer's bus
   uint32_t envmap_slots = 0;     // budgeted variants' environment-map slots; 0: the engine default
   double target_ms = 0;          // frame-time target of the budgeted variants' map refresh (0: none)
+  bool deterministic = false;    // fixed work per frame, not the clock (ResidencyOptions)
 };
 
 // Exit status of the tool (0, or 1 with the error printed).

@@ -275,6 +275,7 @@ int main(int argc, char** argv) {
     co.bus_bytes_per_s = bus_gbps * 1e9;
     co.envmap_slots = uint32_t(envmap_slots);
     co.target_ms = target_ms;
+    co.deterministic = deterministic;
     return eval::run_compare(co, cgl.info());
   }
   if (policy_given && policy == TexturePolicy::Gold) gold = true;
