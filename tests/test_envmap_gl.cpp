@@ -243,7 +243,7 @@ struct Spheres {
     pose.look_at = glm::vec3(0.0f);
     target.bind();
     scene.draw(gpu::path_view_projection(pose, scene.bounds(), 160.0f / 120.0f), true, false,
-               gpu::DebugView::None, nullptr, pack::kNoIndex, specular);
+               gpu::DebugView::None, pack::kNoIndex, specular);
     std::vector<uint8_t> px;
     EXPECT_EQ(target.read_rgba(px), Error::Ok);
     return px;

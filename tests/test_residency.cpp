@@ -9,11 +9,14 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "support/alloc_counter.h"
 #include "support/residency_world.h"
 #include "support/test_scene.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/id_map.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
@@ -69,8 +72,6 @@ std::string Residency::pack_path_;
 TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
   World w;
   open(w, 1ull << 30, 0, true);
-  gpu::LevelTextures levels;
-  ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
   gpu::IdMapPass pass;
   ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
   const int32_t wall = texture(w, "wall");
@@ -78,7 +79,7 @@ TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
   for (float d : {3.0f, 4.5f, 7.0f, 11.0f}) {
     // 1024 texels over 4 m; a pixel at distance d spans 2 d tan(30°) / H metres.
     const float analytic = std::log2(256.0f * 2.0f * d * std::tan(glm::radians(30.0f)) / float(kH));
-    const uint32_t* px = pass.render_now(w.scene, levels, view(w, {0, 0, d}, {0, 0, 0}), true);
+    const uint32_t* px = pass.render_now(w.scene, view(w, {0, 0, d}, {0, 0, 0}), true);
     ASSERT_NE(px, nullptr);
     // The centre pixel shows the wall; its recorded level is the analytic one.
     const uint32_t* c = px + (size_t(pass.height() / 2) * pass.width() + pass.width() / 2) * 4;
@@ -91,8 +92,6 @@ TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
 TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
   World w;
   open(w, 1ull << 30, 0, true);
-  gpu::LevelTextures levels;
-  ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
   gpu::IdMapPass low, full;
   ASSERT_EQ(low.init(kW / 4, kH / 4, kW), Error::Ok);
   ASSERT_EQ(full.init(kW, kH, kW), Error::Ok);  // bias 0: what the frame's sampler computes
@@ -103,11 +102,11 @@ TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
     const glm::vec3 eye(ux(rng), uy(rng), uz(rng));
     const glm::vec3 at(ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f);
     const glm::mat4 vp = view(w, eye, at);
-    const uint32_t* f = full.render_now(w.scene, levels, vp, true);
+    const uint32_t* f = full.render_now(w.scene, vp, true);
     ASSERT_NE(f, nullptr);
     std::vector<uint32_t> truth(f, f + size_t(kW) * kH * 4);
     full.release_pixels();
-    const uint32_t* l = low.render_now(w.scene, levels, vp, true);
+    const uint32_t* l = low.render_now(w.scene, vp, true);
     ASSERT_NE(l, nullptr);
     for (uint32_t y = 0; y < low.height(); ++y)
       for (uint32_t x = 0; x < low.width(); ++x) {
@@ -126,11 +125,121 @@ TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
   EXPECT_GE(share, 0.95);
 }
 
+// The ID pass's level comes from kSamplerLevelGlsl, not from sampling a texture. Here the
+// paper's level texture (level m holds m·16, the gold standard's trilinear, repeat sampler
+// state) is sampled in the same fragment: both values are written side by side, full
+// resolution, over random views, and must name the same level almost everywhere.
+TEST_F(Residency, ShaderLevelIsTheLevelTheTrilinearSamplerUses) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  const char* vs = R"(#version 300 es
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec2 a_uv;
+uniform mat4 u_mvp;
+out vec2 v_uv;
+void main() { v_uv = a_uv; gl_Position = u_mvp * vec4(a_pos, 1.0); }
+)";
+  const std::string fs = std::string("#version 300 es\nprecision highp float;\nprecision highp int;\n") +
+                         gpu::kSamplerLevelGlsl + R"(
+uniform sampler2D u_levels;
+uniform vec2 u_size;
+uniform float u_max_level;
+in vec2 v_uv;
+layout(location = 0) out uvec4 o;
+void main() {
+  float sampled = texture(u_levels, v_uv).r * (255.0 / 16.0);
+  o = uvec4(1u, floatBitsToUint(sampled), floatBitsToUint(sampler_level(v_uv, u_size, 0.0, u_max_level)), 0u);
+}
+)";
+  std::string log;
+  const GLuint program = platform::build_program(vs, fs.c_str(), &log);
+  ASSERT_NE(program, 0u) << log;
+  // One level texture per used texture (test code: plain GL, freed at the end).
+  std::vector<GLuint> levels(w.pack.texture_count(), 0);
+  for (uint32_t t = 0; t < w.pack.texture_count(); ++t) {
+    if (!w.scene.textures_used()[t]) continue;
+    const glm::vec3 size = w.scene.texture_size(t);
+    uint32_t tw = uint32_t(size.x), th = uint32_t(size.y);
+    const uint32_t count = uint32_t(size.z) + 1;
+    glGenTextures(1, &levels[t]);
+    glBindTexture(GL_TEXTURE_2D, levels[t]);
+    glTexStorage2D(GL_TEXTURE_2D, GLsizei(count), GL_R8, GLsizei(tw), GLsizei(th));
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (uint32_t m = 0; m < count; ++m) {
+      const std::vector<uint8_t> texels(size_t(tw) * th, uint8_t(m * 16));
+      glTexSubImage2D(GL_TEXTURE_2D, GLint(m), 0, 0, GLsizei(tw), GLsizei(th), GL_RED, GL_UNSIGNED_BYTE,
+                      texels.data());
+      tw = std::max(1u, tw / 2);
+      th = std::max(1u, th / 2);
+    }
+  }
+  GLuint fbo = 0, rb[2] = {0, 0};
+  glGenRenderbuffers(2, rb);
+  glBindRenderbuffer(GL_RENDERBUFFER, rb[0]);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32UI, GLsizei(kW), GLsizei(kH));
+  glBindRenderbuffer(GL_RENDERBUFFER, rb[1]);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, GLsizei(kW), GLsizei(kH));
+  glGenFramebuffers(1, &fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb[0]);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb[1]);
+  ASSERT_EQ(glCheckFramebufferStatus(GL_FRAMEBUFFER), GLenum(GL_FRAMEBUFFER_COMPLETE));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> ux(-1.6f, 1.6f), uz(1.0f, 15.0f), uy(-1.7f, 1.7f);
+  std::vector<uint32_t> px(size_t(kW) * kH * 4);
+  uint64_t agree = 0, compared = 0;
+  double abs_diff = 0;
+  for (int view_i = 0; view_i < 8; ++view_i) {
+    const glm::mat4 vp = view(w, {ux(rng), uy(rng), uz(rng)}, {ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f});
+    glViewport(0, 0, GLsizei(kW), GLsizei(kH));
+    glEnable(GL_DEPTH_TEST);
+    const GLuint zero[4] = {0, 0, 0, 0};
+    glClearBufferuiv(GL_COLOR, 0, zero);
+    glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0);
+    glUseProgram(program);
+    glUniformMatrix4fv(glGetUniformLocation(program, "u_mvp"), 1, GL_FALSE, &vp[0][0]);
+    glUniform1i(glGetUniformLocation(program, "u_levels"), 0);
+    glActiveTexture(GL_TEXTURE0);
+    w.scene.for_each_range(vp, true, [&](uint32_t, const gpu::SceneGpu::Range& r) {
+      if (r.texture == pack::kNoIndex) return;
+      const glm::vec3 size = w.scene.texture_size(r.texture);
+      glUniform2f(glGetUniformLocation(program, "u_size"), size.x, size.y);
+      glUniform1f(glGetUniformLocation(program, "u_max_level"), size.z);
+      glBindTexture(GL_TEXTURE_2D, levels[r.texture]);
+      glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count));
+    });
+    glReadPixels(0, 0, GLsizei(kW), GLsizei(kH), GL_RGBA_INTEGER, GL_UNSIGNED_INT, px.data());
+    ASSERT_EQ(glGetError(), GLenum(GL_NO_ERROR));
+    for (size_t i = 0; i < size_t(kW) * kH; ++i) {
+      if (px[i * 4] == 0) continue;  // background
+      float sampled, shader;
+      std::memcpy(&sampled, &px[i * 4 + 1], 4);
+      std::memcpy(&shader, &px[i * 4 + 2], 4);
+      ++compared;
+      abs_diff += std::fabs(double(sampled) - double(shader));
+      agree += uint32_t(sampled + 1.0f / 64) == uint32_t(shader + 1.0f / 64);
+    }
+  }
+  glDeleteFramebuffers(1, &fbo);
+  glDeleteRenderbuffers(2, rb);
+  for (GLuint t : levels)
+    if (t) glDeleteTextures(1, &t);
+  glDeleteProgram(program);
+  ASSERT_GT(compared, 200000u);
+  const double share = double(agree) / double(compared), mean_diff = abs_diff / double(compared);
+  std::printf("shader level = sampled level on %.2f %% of %llu pixels, mean |difference| %.3f levels\n",
+              100.0 * share, static_cast<unsigned long long>(compared), mean_diff);
+  EXPECT_GE(share, 0.95);
+  EXPECT_LT(mean_diff, 0.1);
+}
+
 TEST_F(Residency, AnOccludedTextureGetsNoCoverage) {
   World w;
   open(w, 1ull << 30, 0, true);
-  gpu::LevelTextures levels;
-  ASSERT_EQ(levels.init(w.pack, w.scene.textures_used().data()), Error::Ok);
   gpu::IdMapPass pass;
   ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
   TextureManager m;
@@ -139,14 +248,14 @@ TEST_F(Residency, AnOccludedTextureGetsNoCoverage) {
             Error::Ok);
   const uint32_t hidden = uint32_t(texture(w, "hidden")), wall = uint32_t(texture(w, "wall"));
   // In front of the wall, the panel behind it is in the frustum but occluded.
-  const uint32_t* px = pass.render_now(w.scene, levels, view(w, {0, 0, 6}, {0, 0, 0}), true);
+  const uint32_t* px = pass.render_now(w.scene, view(w, {0, 0, 6}, {0, 0, 0}), true);
   ASSERT_NE(px, nullptr);
   ASSERT_EQ(m.treat(px, pass.width() * pass.height()), Error::Ok);
   pass.release_pixels();
   EXPECT_EQ(m.view(hidden).pixels, 0u);
   EXPECT_GT(m.view(wall).pixels, 1000u);
   // Between the two, facing the panel: it is seen.
-  px = pass.render_now(w.scene, levels, view(w, {0, 0, -0.2f}, {0, 0, -1}), true);
+  px = pass.render_now(w.scene, view(w, {0, 0, -0.2f}, {0, 0, -1}), true);
   ASSERT_NE(px, nullptr);
   ASSERT_EQ(m.treat(px, pass.width() * pass.height()), Error::Ok);
   pass.release_pixels();

@@ -403,11 +403,6 @@ int main(int argc, char** argv) {
     };
     if (path_name.empty() || (path_time >= 0 && !managed)) {
       // One frame: the path's pose at --time (or its start), else the framing view.
-      gpu::LevelTextures levels;  // the mip debug view samples the level textures
-      if (debug_view == gpu::DebugView::Mip) {
-        if (Error e = levels.init(pack, scene.textures_used().data()); e != Error::Ok)
-          return cli::fail(kTool, pack_path, e, "level textures");
-      }
       gpu::EnvMapController env;  // glossy objects: the fallback and every map that has a slot
       if (envmaps) {
         gpu::EnvMapOptions eo = env_options;
@@ -420,8 +415,7 @@ int main(int argc, char** argv) {
       }
       target.bind();
       const uint64_t t0 = platform::monotonic_ns();
-      const gpu::SceneStats st =
-          scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view, &levels);
+      const gpu::SceneStats st = scene.draw(vp_at(std::max(0.0f, path_time)), culling, edges, debug_view);
       glFinish();
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
       if (Error e = target.read_rgba(rgba); e != Error::Ok) return cli::fail(kTool, "read-back", e);
@@ -568,7 +562,6 @@ int main(int argc, char** argv) {
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
       summary["predict_back"] = predict_back;
       summary["id_map_every"] = id_every;
-      summary["level_textures_bytes"] = residency.level_textures().bytes();
       if (!one_frame) written = csv_path;
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
                   pack.path_name(uint32_t(path)), nframes, eval::percentile(ws.frame_ms, 0.5),

@@ -223,8 +223,7 @@ Error CubeCapture::capture_face(SceneGpu& scene, const glm::vec3& c, float near,
   } else {
     // The capture shows the diffuse solution only (one bounce of specular: reflections of
     // reflections are left out, and no map depends on the order maps were made in).
-    scene.draw(proj * glm::lookAt(c, c + axis[f], up[f]), true, false, DebugView::None, nullptr, skip_object,
-               false);
+    scene.draw(proj * glm::lookAt(c, c + axis[f], up[f]), true, false, DebugView::None, skip_object, false);
     if (f == 5) {
       GL_CHECK(glBindTexture(GL_TEXTURE_CUBE_MAP, cube_));
       GL_CHECK(glGenerateMipmap(GL_TEXTURE_CUBE_MAP));

@@ -2,8 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
-#include <utility>
+#include <string>
 
 #include <glm/gtc/type_ptr.hpp>
 
@@ -24,10 +23,14 @@ out vec3 v_light;
 void main() { v_uv = a_uv; v_light = a_light; gl_Position = u_mvp * vec4(a_pos, 1.0); }
 )";
 
-const char* kFragment = R"(#version 300 es
+const char* kFragmentHead = R"(#version 300 es
 precision highp float;
 precision highp int;
-uniform sampler2D u_levels;
+)";
+
+const char* kFragmentBody = R"(
+uniform vec2 u_size;
+uniform float u_max_level;
 uniform float u_bias;
 uniform uint u_object;
 uniform uint u_pair;
@@ -37,7 +40,7 @@ in vec3 v_light;
 layout(location = 0) out uvec4 o_id;
 void main() {
   float level = 0.0;
-  if (u_textured == 1) level = texture(u_levels, v_uv, u_bias).r * (255.0 / 16.0);
+  if (u_textured == 1) level = sampler_level(v_uv, u_size, u_bias, u_max_level);
   float light = dot(v_light, vec3(0.2126, 0.7152, 0.0722));
   o_id = uvec4(u_object + 1u, u_textured == 1 ? u_pair + 1u : 0u, floatBitsToUint(level), floatBitsToUint(light));
 }
@@ -45,54 +48,13 @@ void main() {
 
 }  // namespace
 
-void LevelTextures::release() {
-  for (GLuint t : textures_)
-    if (t) glDeleteTextures(1, &t);
-  textures_.clear();
-  per_texture_.clear();
-  bytes_ = 0;
+const char* const kSamplerLevelGlsl = R"(
+float sampler_level(vec2 uv, vec2 size, float bias, float max_level) {
+  vec2 dx = dFdx(uv * size), dy = dFdy(uv * size);
+  float rho2 = max(dot(dx, dx), dot(dy, dy));
+  return clamp(0.5 * log2(rho2) + bias, 0.0, max_level);
 }
-
-Error LevelTextures::init(const PackReader& pack, const uint8_t* used) {
-  release();
-  std::map<std::pair<uint32_t, uint32_t>, GLuint> by_size;
-  per_texture_.assign(pack.texture_count(), 0);
-  std::vector<uint8_t> texels;
-  for (uint32_t t = 0; t < pack.texture_count(); ++t) {
-    if (!used[t]) continue;
-    const pack::TextureRecord& tr = pack.texture(t);
-    const auto key = std::make_pair(tr.width, tr.height);
-    auto it = by_size.find(key);
-    if (it == by_size.end()) {
-      const uint32_t levels = pack::mip_level_count(tr.width, tr.height);
-      if (levels > 16) return Error::InvalidArgument;  // m·16 must fit in 8 bits
-      GLuint tex = 0;
-      GL_CHECK(glGenTextures(1, &tex));
-      GL_CHECK(glBindTexture(GL_TEXTURE_2D, tex));
-      GL_CHECK(glTexStorage2D(GL_TEXTURE_2D, GLsizei(levels), GL_R8, GLsizei(tr.width), GLsizei(tr.height)));
-      // The gold standard's sampler state (TextureStreamer::init): trilinear, repeat.
-      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR));
-      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
-      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT));
-      GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT));
-      GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
-      uint32_t w = tr.width, h = tr.height;
-      for (uint32_t m = 0; m < levels; ++m) {
-        texels.assign(size_t(w) * h, uint8_t(m * 16));
-        GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(m), 0, 0, GLsizei(w), GLsizei(h), GL_RED,
-                                 GL_UNSIGNED_BYTE, texels.data()));
-        bytes_ += uint64_t(w) * h;
-        w = std::max(1u, w / 2);
-        h = std::max(1u, h / 2);
-      }
-      textures_.push_back(tex);
-      it = by_size.emplace(key, tex).first;
-    }
-    per_texture_[t] = it->second;
-  }
-  if (!platform::gl_check_error("LevelTextures::init", __FILE__, __LINE__)) return Error::GlError;
-  return Error::Ok;
-}
+)";
 
 void IdMapPass::release() {
   if (mapped_ < 2) release_pixels();
@@ -118,10 +80,12 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width) {
   height_ = height;
   bias_ = -std::log2(float(full_width) / float(width));
   std::string log;
-  program_ = platform::build_program(kVertex, kFragment, &log);
+  const std::string fragment = std::string(kFragmentHead) + kSamplerLevelGlsl + kFragmentBody;
+  program_ = platform::build_program(kVertex, fragment.c_str(), &log);
   if (!program_) return Error::GlError;
   u_mvp_ = glGetUniformLocation(program_, "u_mvp");
-  u_levels_ = glGetUniformLocation(program_, "u_levels");
+  u_size_ = glGetUniformLocation(program_, "u_size");
+  u_max_level_ = glGetUniformLocation(program_, "u_max_level");
   u_bias_ = glGetUniformLocation(program_, "u_bias");
   u_object_ = glGetUniformLocation(program_, "u_object");
   u_pair_ = glGetUniformLocation(program_, "u_pair");
@@ -148,7 +112,7 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width) {
   return Error::Ok;
 }
 
-void IdMapPass::render(SceneGpu& scene, const LevelTextures& levels, const glm::mat4& vp, bool culling) {
+void IdMapPass::render(SceneGpu& scene, const glm::mat4& vp, bool culling) {
   if (pending_ == 2) return;  // both read-backs still unconsumed: skip, never stall
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   GL_CHECK(glViewport(0, 0, GLsizei(width_), GLsizei(height_)));
@@ -158,15 +122,17 @@ void IdMapPass::render(SceneGpu& scene, const LevelTextures& levels, const glm::
   GL_CHECK(glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0));
   GL_CHECK(glUseProgram(program_));
   GL_CHECK(glUniformMatrix4fv(u_mvp_, 1, GL_FALSE, glm::value_ptr(vp)));
-  GL_CHECK(glUniform1i(u_levels_, 0));
   GL_CHECK(glUniform1f(u_bias_, bias_));
-  GL_CHECK(glActiveTexture(GL_TEXTURE0));
   scene.for_each_range(vp, culling, [&](uint32_t object, const SceneGpu::Range& r) {
     const bool textured = r.texture != pack::kNoIndex;
     GL_CHECK(glUniform1ui(u_object_, object));
     GL_CHECK(glUniform1ui(u_pair_, textured ? r.pair : 0u));
     GL_CHECK(glUniform1i(u_textured_, textured ? 1 : 0));
-    if (textured) GL_CHECK(glBindTexture(GL_TEXTURE_2D, levels.for_texture(r.texture)));
+    if (textured) {
+      const glm::vec3 size = scene.texture_size(r.texture);
+      GL_CHECK(glUniform2f(u_size_, size.x, size.y));
+      GL_CHECK(glUniform1f(u_max_level_, size.z));
+    }
     GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
   });
   const uint32_t slot = next_;
@@ -203,14 +169,13 @@ void IdMapPass::release_pixels() {
   --pending_;
 }
 
-const uint32_t* IdMapPass::render_now(SceneGpu& scene, const LevelTextures& levels, const glm::mat4& vp,
-                                      bool culling) {
+const uint32_t* IdMapPass::render_now(SceneGpu& scene, const glm::mat4& vp, bool culling) {
   while (pending_ > 0) {  // drain what is in flight, oldest first
     GL_CHECK(glFinish());
     if (!poll()) return nullptr;
     release_pixels();
   }
-  render(scene, levels, vp, culling);
+  render(scene, vp, culling);
   GL_CHECK(glFinish());
   const GLsync f = fence_[(next_ + 1) % 2];
   glClientWaitSync(f, GL_SYNC_FLUSH_COMMANDS_BIT, 1000000000ull);

@@ -30,7 +30,6 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
                               uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
       e != Error::Ok)
     return e;
-  if (Error e = levels_.init(pack, used.data()); e != Error::Ok) return e;
   if (Error e = id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width);
       e != Error::Ok) {
     if (detail) *detail = "the ID map pass could not be set up";
@@ -201,7 +200,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
 Error ResidencyController::prime(const glm::mat4& vp) {
   const bool envmaps = options_.envmaps && envmaps_.glossy_count() > 0;
   if (options_.policy == TexturePolicy::Gold) return envmaps ? envmaps_.prime(nullptr) : Error::Ok;
-  const uint32_t* px = id_map_.render_now(*scene_, levels_, vp, options_.culling);
+  const uint32_t* px = id_map_.render_now(*scene_, vp, options_.culling);
   if (!px) return Error::GlError;
   const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
   id_map_.release_pixels();
@@ -227,7 +226,7 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
     if (Error e = envmaps_.update(seen, out->treated, last_frame_ms_, &out->env); e != Error::Ok) return e;
   }
   target.bind();
-  const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug, &levels_);
+  const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug);
   if (stats) *stats = st;
   render_id_map(pvp, out);
   target.bind();
@@ -241,7 +240,7 @@ void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out
   if (options_.policy == TexturePolicy::Gold) return;
   if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;
   const uint64_t t0 = platform::monotonic_ns();
-  id_map_.render(*scene_, levels_, vp, options_.culling);
+  id_map_.render(*scene_, vp, options_.culling);
   out->id_pass_ms = ms_since(t0);
 }
 

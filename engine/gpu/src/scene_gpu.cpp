@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -44,8 +45,11 @@ void main() {
 // The sRGB frame buffer encodes (and clamps) as the display model says. L = rd·T·I + rs·F_e(R)
 // in one pass (METHOD.md §3): the radiosity already carries rd, the environment map (the
 // object's own, or the shared fallback) is read at the level filtered for the object's lobe.
-const char* kFragment = R"(#version 300 es
+const char* kFragmentHead = R"(#version 300 es
 precision highp float;
+)";
+
+const char* kFragmentBody = R"(
 uniform sampler2D u_tex;
 uniform samplerCube u_env;
 uniform float u_env_lod;
@@ -55,7 +59,7 @@ uniform vec3 u_inv_mean;
 uniform int u_textured;
 uniform int u_edges;
 uniform int u_debug;         // 0 shaded, 1 resident level vs wanted, 2 draw-pair ids
-uniform sampler2D u_levels;  // the level texture of this texture's size (level m holds m*16)
+uniform vec3 u_size;         // the texture's width, height and last level (sampler_level)
 uniform float u_resident;    // finest resident level
 uniform int u_pair;
 in vec2 v_uv;
@@ -82,7 +86,7 @@ void main() {
     float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
     float shade = 0.35 + 0.65 * clamp(y, 0.0, 1.0);
     if (u_textured == 1) {
-      float wanted = floor(texture(u_levels, v_uv).r * (255.0 / 16.0) + 1.0 / 64.0);
+      float wanted = floor(sampler_level(v_uv, u_size.xy, 0.0, u_size.z) + 1.0 / 64.0);
       float cut = u_resident - wanted;
       // green: as wanted; red, brighter the more levels are cut (1, 2, 3+)
       c = cut <= 0.0 ? vec3(0.1, 0.85, 0.1) * shade
@@ -244,10 +248,14 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   // Textures used by the mesh, resident from their first level down, under the pool budget.
   used_.assign(nt, 0);
   inv_mean_.assign(nt, glm::vec3(1.0f));
+  tex_size_.assign(nt, glm::vec3(1.0f, 1.0f, 0.0f));
   std::vector<uint32_t> first(nt, drop_levels);
   for (uint32_t t = 0; t < nt; ++t) {
     for (uint32_t o = 0; o < nobj && !used_[t]; ++o) used_[t] = !buckets[o][t].empty();
     if (initial_first) first[t] = initial_first[t];
+    const pack::TextureRecord& tr = pack.texture(t);
+    tex_size_[t] =
+        glm::vec3(float(tr.width), float(tr.height), float(pack::mip_level_count(tr.width, tr.height) - 1));
     const float* m = pack.level(t, 0).mean_linear;
     inv_mean_[t] =
         glm::vec3(1.0f / std::max(m[0], 1e-3f), 1.0f / std::max(m[1], 1e-3f), 1.0f / std::max(m[2], 1e-3f));
@@ -264,7 +272,8 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   }
 
   std::string log;
-  program_ = platform::build_program(kVertex, kFragment, &log);
+  const std::string fragment = std::string(kFragmentHead) + kSamplerLevelGlsl + kFragmentBody;
+  program_ = platform::build_program(kVertex, fragment.c_str(), &log);
   if (!program_) {
     if (detail) *detail = log;
     return Error::GlError;
@@ -275,7 +284,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   u_textured_ = glGetUniformLocation(program_, "u_textured");
   u_edges_ = glGetUniformLocation(program_, "u_edges");
   u_debug_ = glGetUniformLocation(program_, "u_debug");
-  u_levels_ = glGetUniformLocation(program_, "u_levels");
+  u_size_ = glGetUniformLocation(program_, "u_size");
   u_resident_ = glGetUniformLocation(program_, "u_resident");
   u_pair_ = glGetUniformLocation(program_, "u_pair");
   u_env_ = glGetUniformLocation(program_, "u_env");
@@ -329,7 +338,7 @@ void SceneGpu::set_object_envmap(uint32_t o, GLuint cube, float lod) {
 }
 
 SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugView debug,
-                          const LevelTextures* levels, uint32_t skip_object, bool specular) {
+                          uint32_t skip_object, bool specular) {
   SceneStats st;
   GL_CHECK(glEnable(GL_DEPTH_TEST));
   GL_CHECK(glClearColor(0, 0, 0, 1));
@@ -337,9 +346,8 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
   GL_CHECK(glUseProgram(program_));
   GL_CHECK(glUniformMatrix4fv(u_mvp_, 1, GL_FALSE, glm::value_ptr(vp)));
   GL_CHECK(glUniform1i(u_tex_, 0));
-  GL_CHECK(glUniform1i(u_levels_, 1));
   GL_CHECK(glUniform1i(u_edges_, edges ? 1 : 0));
-  const bool mip = debug == DebugView::Mip && levels;
+  const bool mip = debug == DebugView::Mip;
   GL_CHECK(glUniform1i(u_debug_, mip ? 1 : debug == DebugView::Ids ? 2 : 0));
   GL_CHECK(glUniform1i(u_env_, 2));
   // The eye: the point the perspective maps to w = 0 at the centre, (VP)⁻¹·(0, 0, 1, 0).
@@ -370,8 +378,7 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
       GL_CHECK(glUniform3fv(u_inv_mean_, 1, glm::value_ptr(inv_mean_[r.texture])));
       GL_CHECK(glUniform1i(u_pair_, GLint(r.pair)));
       if (mip) {
-        GL_CHECK(glActiveTexture(GL_TEXTURE1));
-        GL_CHECK(glBindTexture(GL_TEXTURE_2D, levels->for_texture(r.texture)));
+        GL_CHECK(glUniform3fv(u_size_, 1, glm::value_ptr(tex_size_[r.texture])));
         GL_CHECK(glUniform1f(u_resident_, float(streamer_.resident_first(r.texture))));
       }
     }

@@ -1,11 +1,12 @@
 // The TextureIDMap pass (METHOD.md §4, paper §5.2.4.1): a low-resolution render of the scene
 // with depth test into an RGBA32UI target holding, per pixel, object id, draw-pair id, the
 // mip level λ the gold standard's sampler computes, and the illumination I (the pixel
-// layout is TextureManager's, triage/texture_manager.h). The level is recorded the paper's
-// way: a level texture of the same size as the scene texture, whose level m holds m, is
-// sampled trilinearly with the gold standard's sampler state, so the value is the sampler's
-// own level choice; a bias of -log2(scale) makes the low-resolution pass report the level
-// of the full-resolution frame. Read back asynchronously: glReadPixels into one of two
+// layout is TextureManager's, triage/texture_manager.h). The level is computed in the
+// shader from the texture's size and the screen derivatives of its coordinates, as the
+// GLES 3 specification defines the trilinear sampler's level (kSamplerLevelGlsl): the value
+// the paper's level texture (level m holds m, sampled with the gold standard's sampler)
+// returned, with no texture to hold; a bias of -log2(scale) makes the low-resolution pass
+// report the level of the full-resolution frame. Read back asynchronously: glReadPixels into one of two
 // pixel-buffer objects with a fence, mapped a frame later only once the fence has signalled,
 // so the pass never stalls a frame.
 #pragma once
@@ -13,7 +14,6 @@
 #include <GLES3/gl3.h>
 
 #include <cstdint>
-#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -24,21 +24,12 @@ namespace triage::gpu {
 
 class SceneGpu;
 
-// One R8 level texture per distinct texture size used by the scene: level m holds m·16.
-class LevelTextures {
- public:
-  ~LevelTextures() { release(); }
-  [[nodiscard]] Error init(const PackReader& pack, const uint8_t* used);
-  void release();
-  GLuint for_texture(uint32_t t) const { return t < per_texture_.size() ? per_texture_[t] : 0; }
-  uint64_t bytes() const { return bytes_; }
-  // The level a sampled value stands for (inverse of the m·16 encoding).
-  static constexpr float kLevelScale = 255.0f / 16.0f;
-
- private:
-  std::vector<GLuint> textures_, per_texture_;
-  uint64_t bytes_ = 0;
-};
+// GLSL (after the #version and precision lines): float sampler_level(vec2 uv, vec2 size,
+// float bias, float max_level), the level λ a trilinear, mip-mapped sampler uses at `uv` for
+// a texture of size.x × size.y texels and max_level + 1 levels (GLES 3.0 §3.8.10:
+// ρ = max(|∂(u,v)/∂x|, |∂(u,v)/∂y|) in texels, λ = log2 ρ + bias, clamped to [0, max_level]).
+// The ID pass records it; the mip debug view compares it with the resident level.
+extern const char* const kSamplerLevelGlsl;
 
 class IdMapPass {
  public:
@@ -52,13 +43,13 @@ class IdMapPass {
 
   // Renders the scene from `view_projection` and starts the asynchronous read-back. Leaves
   // the ID map's frame buffer bound; the caller rebinds its own.
-  void render(SceneGpu& scene, const LevelTextures& levels, const glm::mat4& view_projection, bool culling);
+  void render(SceneGpu& scene, const glm::mat4& view_projection, bool culling);
   // The oldest pending read-back if its fence has signalled (never waits): pixels, 4 words
   // each, valid until release_pixels(). nullptr when nothing is ready.
   const uint32_t* poll();
   void release_pixels();
   // Renders and reads back synchronously (tests, debug views).
-  const uint32_t* render_now(SceneGpu& scene, const LevelTextures& levels, const glm::mat4& vp, bool culling);
+  const uint32_t* render_now(SceneGpu& scene, const glm::mat4& vp, bool culling);
   uint32_t frames_behind() const { return pending_; }
   GLuint framebuffer() const { return fbo_; }
 
@@ -66,7 +57,8 @@ class IdMapPass {
   uint32_t width_ = 0, height_ = 0;
   float bias_ = 0;
   GLuint fbo_ = 0, color_ = 0, depth_ = 0, program_ = 0;
-  GLint u_mvp_ = -1, u_levels_ = -1, u_bias_ = -1, u_object_ = -1, u_pair_ = -1, u_textured_ = -1;
+  GLint u_mvp_ = -1, u_size_ = -1, u_max_level_ = -1, u_bias_ = -1, u_object_ = -1, u_pair_ = -1,
+        u_textured_ = -1;
   GLuint pbo_[2] = {0, 0};
   GLsync fence_[2] = {nullptr, nullptr};
   uint32_t next_ = 0, pending_ = 0, mapped_ = 2;

@@ -118,7 +118,6 @@ class ResidencyController {
   [[nodiscard]] Error set_mode(ResidencyMode mode);
   const TextureManager& manager() const { return manager_; }
   const EnvMapController& envmaps() const { return envmaps_; }
-  const LevelTextures& level_textures() const { return levels_; }
   IdMapPass& id_map() { return id_map_; }
   const uint32_t* target() const { return target_.data(); }
   const ResidencyOptions& options() const { return options_; }
@@ -139,7 +138,6 @@ class ResidencyController {
   TextureManager manager_;
   EnvMapController envmaps_;
   double last_frame_ms_ = 0;
-  LevelTextures levels_;
   IdMapPass id_map_;
   Stage stage_ = Stage::Idle;
   bool have_stats_ = false;

@@ -33,8 +33,6 @@ enum class DebugView : uint8_t {
   Ids,  // one colour per draw pair (object, texture), as the ID map records them
 };
 
-class LevelTextures;
-
 // An object's material as the renderer shades it (the one most of its elements show).
 struct ObjectMaterial {
   float rd = 1.0f, rs = 0.0f, phong = 1.0f;
@@ -66,8 +64,10 @@ class SceneGpu {
   // map's capture leaves out the object it is for). `specular`: glossy objects add rs·F_e(R)
   // from their environment map (their own, else the fallback; none set: diffuse only).
   SceneStats draw(const glm::mat4& view_projection, bool culling, bool edges,
-                  DebugView debug = DebugView::None, const LevelTextures* levels = nullptr,
-                  uint32_t skip_object = pack::kNoIndex, bool specular = true);
+                  DebugView debug = DebugView::None, uint32_t skip_object = pack::kNoIndex,
+                  bool specular = true);
+  // Texture t's width and height in texels and its last mip level (the ID pass's level).
+  glm::vec3 texture_size(uint32_t t) const { return tex_size_[t]; }
   // The environment maps the draw reads: a shared fallback (0: none) and each object's own
   // (0: use the fallback), with the mip level filtered for its lobe.
   void set_fallback_envmap(GLuint cube, uint32_t face_size);
@@ -110,6 +110,7 @@ class SceneGpu {
   std::vector<DrawPair> pairs_;
   std::vector<uint8_t> used_;
   std::vector<glm::vec3> inv_mean_;
+  std::vector<glm::vec3> tex_size_;                // width, height, last level
   std::vector<std::vector<Range>> object_ranges_;  // per object
   std::vector<Aabb> object_boxes_;
   std::vector<ObjectMaterial> materials_;
@@ -124,7 +125,7 @@ class SceneGpu {
   uint64_t elements_taken_ = 0, vertex_buffer_bytes_ = 0;
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
-  GLint u_debug_ = -1, u_levels_ = -1, u_resident_ = -1, u_pair_ = -1;
+  GLint u_debug_ = -1, u_size_ = -1, u_resident_ = -1, u_pair_ = -1;
   GLint u_env_ = -1, u_env_lod_ = -1, u_specular_ = -1, u_eye_ = -1;
 };
 
