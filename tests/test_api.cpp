@@ -120,12 +120,22 @@ TEST_F(Api, WalksAPathWithinEveryBudgetAndReportsThem) {
   ASSERT_EQ(walk(*r, 90), Error::Ok);
   const RendererStats& s = r->stats();
   EXPECT_EQ(s.frames, 90u);
-  for (const BudgetStats* b : {&s.texture_pool, &s.upload_per_frame, &s.envmap_slots, &s.elements}) {
+  for (const BudgetStats* b : {&s.texture_pool, &s.upload_per_frame, &s.envmap_slots, &s.elements,
+                               &s.envmap_bytes, &s.render_target_bytes, &s.buffer_bytes}) {
     EXPECT_LE(b->used, b->limit) << b->name;
     EXPECT_LE(b->peak, b->limit) << b->name;
     EXPECT_GE(b->peak, b->used) << b->name;
   }
   EXPECT_GT(s.texture_pool.used, 0u);
+  // Every GL object the renderer made, together: the texture pool, the map, the targets, the
+  // vertices; never above the budgets' sum.
+  EXPECT_EQ(s.gpu_bytes,
+            s.texture_pool.used + s.envmap_bytes.used + s.render_target_bytes.used + s.buffer_bytes.used);
+  EXPECT_GT(s.envmap_bytes.used, 0u);
+  EXPECT_GT(s.render_target_bytes.used, 0u);
+  EXPECT_GT(s.buffer_bytes.used, 0u);
+  EXPECT_GE(s.gpu_bytes_peak, s.gpu_bytes);
+  EXPECT_LE(s.gpu_bytes_peak, s.gpu_bytes_limit);
   EXPECT_EQ(s.envmap_slots.used, 1u) << "the one slot is in use";
   EXPECT_EQ(s.envmaps_shown, 1u);
   EXPECT_EQ(s.budget_violations, 0u);

@@ -330,12 +330,15 @@ TEST(RunCli, PolicyWalkReportsTheManagerAndKeepsItsBudgets) {
     RunResult r = run(base + " --policy " + policy + " --out " + out);
     ASSERT_EQ(r.status, 0) << r.output;
     const std::string summary = slurp(fs::path(out) / "summary.json");
-    for (const char* key : {"\"policy\"", "\"mode\": \"frame-rate\"", "\"texture_pool_bytes\": 1048576",
-                            "\"resident_peak_bytes\"", "\"budget_violations\": 0", "\"upload_bytes_total\"",
-                            "\"allocator_ms_median\"", "\"gap_bound_max\""})
+    for (const char* key :
+         {"\"policy\"", "\"mode\": \"frame-rate\"", "\"texture_pool_bytes\": 1048576",
+          "\"resident_peak_bytes\"", "\"budget_violations\": 0", "\"upload_bytes_total\"",
+          "\"allocator_ms_median\"", "\"gap_bound_max\"", "\"gpu_bytes_peak\"", "\"gpu_budgets\""})
       EXPECT_NE(summary.find(key), std::string::npos) << key << " in " << summary;
     EXPECT_NE(summary.find(std::string("\"policy\": \"") + policy + "\""), std::string::npos) << summary;
     EXPECT_LE(json_number(summary, "resident_peak_bytes"), 1048576.0);
+    EXPECT_GT(json_number(summary, "gpu_bytes_peak"), json_number(summary, "resident_peak_bytes"));
+    EXPECT_LE(json_number(summary, "gpu_bytes_peak"), json_number(summary, "gpu_bytes_limit"));
     const std::string csv = slurp(fs::path(out) / "frames.csv");
     for (const char* col : {"allocator_ms", "uploaded_bytes", "resident_bytes", "Q", "gap_bound"})
       EXPECT_FALSE(csv_column(csv, col).empty()) << col;

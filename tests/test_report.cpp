@@ -77,10 +77,25 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   std::set<std::string> names;
   for (const auto& p : j["policies"]) {
     names.insert(p["policy"].get<std::string>());
-    for (const char* k : {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct",
-                          "ssim_mean", "upload_bytes_total", "budget_violations", "transfer_ms_median",
-                          "envmap_policy", "envmap_slots", "env_maps_shown_mean", "env_maps_completed"})
+    for (const char* k :
+         {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct", "ssim_mean",
+          "upload_bytes_total", "budget_violations", "transfer_ms_median", "envmap_policy", "envmap_slots",
+          "env_maps_shown_mean", "env_maps_completed", "gpu_bytes_peak", "gpu_bytes_limit", "gpu_budgets"})
       EXPECT_TRUE(p.contains(k)) << k;
+    // Every GL object is in one budget: the peak of all never exceeds their sum, and holds
+    // more than the textures (targets, vertices, the ID map's buffers at least).
+    uint64_t limits = 0;
+    for (const char* b : {"textures", "envmaps", "render_targets", "buffers"}) {
+      ASSERT_TRUE(p["gpu_budgets"].contains(b)) << b;
+      EXPECT_LE(p["gpu_budgets"][b]["peak"].get<uint64_t>(), p["gpu_budgets"][b]["limit"].get<uint64_t>())
+          << b;
+      limits += p["gpu_budgets"][b]["limit"].get<uint64_t>();
+    }
+    EXPECT_EQ(p["gpu_bytes_limit"].get<uint64_t>(), limits) << p["policy"];
+    EXPECT_LE(p["gpu_bytes_peak"].get<uint64_t>(), limits) << p["policy"];
+    EXPECT_GT(p["gpu_bytes_peak"].get<uint64_t>(), p["resident_peak_bytes"].get<uint64_t>()) << p["policy"];
+    EXPECT_LE(p["gpu_bytes_peak"].get<uint64_t>(), j["gpu_bytes_peak"].get<uint64_t>())
+        << "the top level: the largest";
     if (p["policy"] != "gold") {
       EXPECT_EQ(p["budget_violations"], 0) << p["policy"];
     }

@@ -267,6 +267,56 @@ TEST_F(Residency, PoolAndUploadBudgetsHoldOverRandomCamerasPoolsAndPolicies) {
   EXPECT_EQ(test::check_budgets_over_random_cameras(pack_path_, 12, 40, 0.025, 0.5, 17, kW, kH), 12 * 40);
 }
 
+// Every policy and mode, with environment maps: after each of 24 frames of random motion GL's
+// own sizes of every live texture, renderbuffer and buffer add up to the engine's GPU account
+// (triage/gpu_memory.h), object by object, and the account's peak stays within its budgets.
+TEST_F(Residency, TheGpuAccountIsWhatGlHoldsUnderEveryPolicy) {
+  struct Case {
+    TexturePolicy policy;
+    ResidencyMode mode;
+    uint64_t pool_share_div;  // the pool: the scene's texture bytes / this (1: fits-all)
+  };
+  const Case cases[] = {{TexturePolicy::Gold, ResidencyMode::FrameRate, 1},
+                        {TexturePolicy::Perceptual, ResidencyMode::FrameRate, 1},
+                        {TexturePolicy::Perceptual, ResidencyMode::FrameRate, 4},
+                        {TexturePolicy::Perceptual, ResidencyMode::Steady, 4},
+                        {TexturePolicy::ScreenSize, ResidencyMode::FrameRate, 4},
+                        {TexturePolicy::VisibleLru, ResidencyMode::FrameRate, 4}};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> ux(-1.6f, 1.6f), uz(1.0f, 15.0f), uy(-1.7f, 1.7f);
+  for (const Case& c : cases) {
+    const bool gold = c.policy == TexturePolicy::Gold;
+    World w;
+    uint64_t pool = 1ull << 30;
+    if (!gold) {
+      World probe;
+      open(probe, 1ull << 30, 0, true);
+      pool = probe.full_texture_bytes() / c.pool_share_div;
+    }
+    w.open(pack_path_, pool, 1 << 20, gold, 320, 240, 2);
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o;
+    o.policy = c.policy;
+    o.mode = c.mode;
+    o.pool_bytes = pool;
+    o.frame_width = 320;
+    o.frame_height = 240;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    const std::string name = std::string(policy_name(c.policy)) + "/" + mode_name(c.mode) + " pool 1/" +
+                             std::to_string(c.pool_share_div);
+    test::expect_gpu_account_is_gl(w.engine.gpu(), name + " after init");
+    for (int f = 0; f < 24; ++f) {
+      w.frame(rc, view(w, {ux(rng), uy(rng), uz(rng)}, {ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f}));
+      test::expect_gpu_account_is_gl(w.engine.gpu(), name + " frame " + std::to_string(f));
+    }
+    EXPECT_GT(w.engine.gpu().pool(GpuBudget::RenderTargets).used(), 0u) << name;
+    EXPECT_GT(w.engine.gpu().pool(GpuBudget::Buffers).used(), 0u) << name;
+    EXPECT_GT(w.engine.gpu().pool(GpuBudget::Textures).used(), 0u) << name;
+    EXPECT_GT(w.engine.gpu().pool(GpuBudget::EnvMaps).used(), 0u) << name << ": the glossy boxes' maps";
+  }
+}
+
 TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   World w;
   uint64_t wall0 = 0;

@@ -73,6 +73,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
     violations += rf.over_pool ? 1 : 0;
     violations += w.engine.envmap_slots().used() > 1 ? 1 : 0;
     violations += rf.stream.uploaded_bytes > kUpload ? 1 : 0;
+    violations += w.engine.gpu().peak() > w.engine.gpu().limit() ? 1 : 0;
     decisions += rf.decided ? 1 : 0;
     maps += rf.env.maps_completed;
     if (f % 2000 == 0) std::fprintf(stderr, "\r[soak] frame %u/%u   ", f, kFrames);
@@ -80,6 +81,12 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   test::AllocCounter::stop();
   cxx_after_warmup = test::AllocCounter::new_count();
   rss_kib(&peak_20k, &rss_20k);
+  // After 20 000 frames every GL object is still in the GPU account at GL's own size.
+  const uint64_t gl_bytes = test::expect_gpu_account_is_gl(w.engine.gpu(), "after the soak");
+  std::printf("\nGPU bytes: %llu held (GL's count), peak %llu of %llu budgeted\n",
+              static_cast<unsigned long long>(gl_bytes),
+              static_cast<unsigned long long>(w.engine.gpu().peak()),
+              static_cast<unsigned long long>(w.engine.gpu().limit()));
   std::printf("\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu\n",
               kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup));
   std::printf("peak RSS at frame %u: %ld KiB (RSS %ld KiB); at frame %u: %ld KiB (RSS %ld KiB)\n", kWarmup,

@@ -98,6 +98,7 @@ TEST_F(Sponza, ComparisonKeepsEveryBudgetAndStaysCloseToGold) {
     if (p["policy"] != "gold") {
       EXPECT_EQ(p["budget_violations"], 0) << p["policy"];
     }
+    EXPECT_LE(p["gpu_bytes_peak"].get<uint64_t>(), p["gpu_bytes_limit"].get<uint64_t>()) << p["policy"];
     if (p["policy"] == "fits-all") {
       EXPECT_LT(p["deltaE_mean"].get<double>(), 0.15) << "everything fits: only the first frames stream in";
     }

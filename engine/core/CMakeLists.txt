@@ -11,6 +11,7 @@ add_library(triage_core STATIC
   src/mesh.cpp
   src/camera_path.cpp
   src/culling.cpp
+  src/gpu_memory.cpp
   src/allocator.cpp
   src/texture_manager.cpp
   src/envmap.cpp

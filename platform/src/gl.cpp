@@ -57,6 +57,24 @@ bool gl_check_error(const char* what, const char* file, int line) {
 
 uint64_t gl_error_count() { return g_gl_errors; }
 
+uint32_t gl_format_bytes(GLenum f) {
+  switch (f) {
+    case GL_R8: return 1;
+    case GL_RGBA8:
+    case GL_SRGB8_ALPHA8:
+    case GL_R32F:
+    case GL_R32UI:
+    case GL_DEPTH_COMPONENT24:  // stored as 32 bits (D24X8)
+    case GL_DEPTH24_STENCIL8:
+    case GL_DEPTH_COMPONENT32F: return 4;
+    case GL_RGBA16F:
+    case GL_RG32F: return 8;
+    case GL_RGBA32F:
+    case GL_RGBA32UI: return 16;
+    default: return 0;
+  }
+}
+
 bool gl_has_extension(const char* name) {
   GLint n = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &n);
@@ -94,18 +112,28 @@ GLuint build_program(const char* vertex_src, const char* fragment_src, std::stri
   return p;
 }
 
-Error RenderTarget::create(int width, int height, bool srgb) {
+Error RenderTarget::create(int width, int height, bool srgb, GpuMemory* gpu) {
   destroy();
   if (width <= 0 || height <= 0) return Error::InvalidArgument;
+  const uint64_t pixels = uint64_t(width) * uint64_t(height);
+  const GLenum color_format = srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8;
+  const uint64_t color_bytes = pixels * gl_format_bytes(color_format);
+  const uint64_t depth_bytes = pixels * gl_format_bytes(GL_DEPTH_COMPONENT24);
+  if (gpu && !gpu->fits(GpuBudget::RenderTargets, color_bytes + depth_bytes)) return Error::GpuMemoryFull;
   width_ = width;
   height_ = height;
   GL_CHECK(glGenFramebuffers(1, &fbo_));
   GL_CHECK(glGenRenderbuffers(1, &color_));
   GL_CHECK(glGenRenderbuffers(1, &depth_));
   GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, color_));
-  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8, width, height));
+  GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, color_format, width, height));
   GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, depth_));
   GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height));
+  if (gpu) {  // fits: checked above, so neither charge can fail
+    gpu_ = gpu;
+    (void)gpu->charge(GpuKind::Renderbuffer, color_, GpuBudget::RenderTargets, color_bytes);
+    (void)gpu->charge(GpuKind::Renderbuffer, depth_, GpuBudget::RenderTargets, depth_bytes);
+  }
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color_));
   GL_CHECK(glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_));
@@ -119,6 +147,11 @@ Error RenderTarget::create(int width, int height, bool srgb) {
 }
 
 void RenderTarget::destroy() {
+  if (gpu_) {
+    gpu_->release(GpuKind::Renderbuffer, color_);
+    gpu_->release(GpuKind::Renderbuffer, depth_);
+    gpu_ = nullptr;
+  }
   if (fbo_) glDeleteFramebuffers(1, &fbo_);
   if (color_) glDeleteRenderbuffers(1, &color_);
   if (depth_) glDeleteRenderbuffers(1, &depth_);

@@ -9,6 +9,7 @@
 #include <random>
 #include <string>
 
+#include "support/gl_memory.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
@@ -39,7 +40,7 @@ struct ResidencyWorld {
     ASSERT_EQ(pack.open(source, engine.persistent_arena(), engine.desc()), Error::Ok);
     std::string detail;
     ASSERT_EQ(scene.load(engine, pack, 0, -1, &detail, gold ? 0 : 64), Error::Ok) << detail;
-    ASSERT_EQ(target.create(int(w), int(h)), Error::Ok);
+    ASSERT_EQ(target.create(int(w), int(h), true, &engine.gpu()), Error::Ok);
     width = w;
     height = h;
   }
@@ -82,7 +83,8 @@ inline uint64_t gl_storage_bytes(GLuint tex, uint32_t levels) {
 // modes: after every frame the resident bytes (and GL's own storage) stay within the pool,
 // and in frame-rate mode the uploads within the per-frame budget; random environment-map slot
 // budgets (1..4, perceptual or largest-first ranking): never more slots taken, nor maps shown,
-// than the budget. Returns frames checked.
+// than the budget; every 4 frames GL's own sizes of every live texture, renderbuffer and buffer
+// add up to the engine's GPU account, object by object. Returns frames checked.
 inline int check_budgets_over_random_cameras(const std::string& pack_path, uint32_t trials, uint32_t frames,
                                              double pool_lo, double pool_hi, uint32_t seed, uint32_t w = 320,
                                              uint32_t h = 240) {
@@ -140,6 +142,8 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
         if (world.scene.streamer().used(t))
           gl_bytes += gl_storage_bytes(world.scene.streamer().texture(t), world.pack.texture(t).level_count);
       EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
+      // Every GL object the engine holds is in its GPU account, at GL's own size.
+      if (f % 4 == 3) expect_gpu_account_is_gl(world.engine.gpu(), where);
       EXPECT_LE(world.engine.envmap_slots().used(), slots) << where;
       EXPECT_LE(rf.env.slots_used, slots) << where;
       EXPECT_LE(rf.env.maps_shown, rf.env.slots_used) << where;

@@ -146,7 +146,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     const bool gold = v->policy == TexturePolicy::Gold;
     if (Error e = v->scene.load(v->engine, v->pack, 0, -1, &detail, gold ? 0 : 64); e != Error::Ok)
       return fail(o.pack_path + " (" + v->name + ")", e, detail);
-    if (Error e = v->target.create(int(o.width), int(o.height)); e != Error::Ok)
+    if (Error e = v->target.create(int(o.width), int(o.height), true, &v->engine.gpu()); e != Error::Ok)
       return fail("render target", e);
     ResidencyOptions ro;
     ro.policy = v->policy;
@@ -238,6 +238,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       r.uploaded.push_back(double(rf.stream.uploaded_bytes));
       r.transfer_ms.push_back(double(rf.stream.uploaded_bytes) / o.bus_bytes_per_s * 1e3);
       r.resident.push_back(double(rf.resident_bytes));
+      r.gpu_bytes.push_back(double(v.engine.gpu().used()));
       r.q.push_back(rf.quality);
       r.env_shown.push_back(double(rf.env.maps_shown));
       r.env_steps.push_back(double(rf.env.steps));
@@ -367,6 +368,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
 
   nlohmann::json policies = nlohmann::json::array();
   std::string table;
+  uint64_t gpu_peak_all = 0;  // the largest GPU account of any variant
   for (auto& vptr : vs) {
     Variant& v = *vptr;
     VariantReport& r = v.report;
@@ -377,6 +379,13 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.frame_ms = v.stats.frame_ms;
     r.upload_total = v.stats.upload_total;
     r.resident_peak = v.stats.resident_peak;
+    r.gpu_peak = v.engine.gpu().peak();
+    r.gpu_limit = v.engine.gpu().limit();
+    for (uint32_t b = 0; b < GpuMemory::kBudgets; ++b) {
+      r.gpu_budget_peak.push_back(v.engine.gpu().pool(GpuBudget(b)).peak());
+      r.gpu_budget_limit.push_back(v.engine.gpu().pool(GpuBudget(b)).limit());
+    }
+    gpu_peak_all = std::max(gpu_peak_all, r.gpu_peak);
     r.violations = v.stats.violations;
     r.gap_bound_max = v.stats.gap_max;
     r.frame_ms_median = percentile(r.frame_ms, 0.5);
@@ -408,6 +417,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"transfer_ms_median", r.transfer_ms_median},
         {"transfer_ms_total", r.transfer_ms_total},
         {"resident_peak_bytes", r.resident_peak},
+        {"gpu_bytes_peak", r.gpu_peak},
+        {"gpu_bytes_limit", r.gpu_limit},
+        {"gpu_budgets", gpu_budgets_json(v.engine.gpu())},
         {"budget_violations", r.violations},
         {"allocator_ms_median", r.allocator_ms_median},
         {"treat_ms_median", r.treat_ms_median},
@@ -429,15 +441,15 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   // The per-frame data behind the plots, one CSV per variant.
   for (const VariantReport& r : rep.variants) {
     std::string csv =
-        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,Q,deltaE_mean,deltaE_p95,"
-        "jnd_pct,ssim\n";
+        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,gpu_bytes,Q,deltaE_mean,"
+        "deltaE_p95,jnd_pct,ssim\n";
     for (uint32_t f = 0; f < nframes; ++f) {
       char line[256];
       const bool g = r.frame_de_mean.empty();
-      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f\n", f,
-                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f], r.q[f],
-                    g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f], g ? 0.0 : r.frame_jnd_pct[f],
-                    g ? 1.0 : r.frame_ssim[f]);
+      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f\n", f,
+                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f],
+                    r.gpu_bytes[f], r.q[f], g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f],
+                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f]);
       csv += line;
     }
     const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
@@ -462,6 +474,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"glossy_objects", rep.glossy},
       {"envmap_slots", rep.envmap_slots},
       {"target_ms", o.target_ms},
+      {"gpu_bytes_peak", gpu_peak_all},
       {"deterministic", o.deterministic},
       {"policies", policies},
   };

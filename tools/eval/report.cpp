@@ -254,8 +254,9 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << "<h2>Summary</h2>\n<table><tr><th>policy</th><th>frame ms median</th><th>frame ms p95</th>"
        "<th>modelled transfer ms median / total</th><th>ΔE mean</th><th>ΔE p95</th><th>JND "
        "%</th><th>SSIM</th>"
-       "<th>uploaded MiB</th><th>resident peak MiB</th><th>budget violations</th><th>allocator ms</th>"
-       "<th>gap bound max</th></tr>\n";
+       "<th>uploaded MiB</th><th>resident peak MiB</th><th>GPU peak / limit MiB</th><th>budget "
+       "violations</th>"
+       "<th>allocator ms</th><th>gap bound max</th></tr>\n";
   for (const VariantReport& v : d.variants) {
     const bool gold = v.name == "gold";
     h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
@@ -264,9 +265,23 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       << (gold ? "—" : num(v.de_mean, 3)) << "</td><td>" << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>"
       << (gold ? "—" : num(v.jnd_pct, 2)) << "</td><td>" << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>"
       << num(double(v.upload_total) / 1048576.0, 1) << "</td><td>"
-      << num(double(v.resident_peak) / 1048576.0, 1) << "</td><td>" << v.violations
+      << num(double(v.resident_peak) / 1048576.0, 1) << "</td><td>" << num(double(v.gpu_peak) / 1048576.0, 1)
+      << " / " << num(double(v.gpu_limit) / 1048576.0, 1) << "</td><td>" << v.violations
       << (gold ? " (no budget)" : "") << "</td><td>" << num(v.allocator_ms_median, 4) << "</td><td>"
       << num(v.gap_bound_max, 6) << "</td></tr>\n";
+  }
+  h << "</table>\n";
+  // Every GL object the engine made, by the budget it was charged to (docs/budgets.md).
+  h << "<h2>GPU memory</h2>\n<p>Peak bytes held per budget (MiB, of its limit); every texture, "
+       "renderbuffer and buffer the engine creates is charged to one.</p>\n<table><tr><th>policy</th>";
+  for (const char* b : {"textures", "envmaps", "render_targets", "buffers"}) h << "<th>" << b << "</th>";
+  h << "<th>all, peak</th></tr>\n";
+  for (const VariantReport& v : d.variants) {
+    h << "<tr><td>" << esc(v.label) << "</td>";
+    for (size_t b = 0; b < v.gpu_budget_peak.size(); ++b)
+      h << "<td>" << num(double(v.gpu_budget_peak[b]) / 1048576.0, 2) << " / "
+        << num(double(v.gpu_budget_limit[b]) / 1048576.0, 1) << "</td>";
+    h << "<td>" << num(double(v.gpu_peak) / 1048576.0, 2) << "</td></tr>\n";
   }
   h << "</table>\n";
 

@@ -15,13 +15,17 @@ struct VariantReport {
   std::string label;   // as shown
   std::string colour;  // plot colour
   // Per frame.
-  std::vector<double> frame_ms, transfer_ms, uploaded, resident, q, frame_de_mean, frame_de_p95,
+  std::vector<double> frame_ms, transfer_ms, uploaded, resident, gpu_bytes, q, frame_de_mean, frame_de_p95,
       frame_jnd_pct, frame_ssim;
   // Summary.
   double frame_ms_median = 0, frame_ms_p95 = 0, transfer_ms_median = 0, transfer_ms_total = 0;
   double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim_mean = 1;
   double allocator_ms_median = 0, treat_ms_median = 0, manager_ms_median = 0, gap_bound_max = 0;
   uint64_t upload_total = 0, resident_peak = 0, pool = 0;
+  // The GPU memory account (triage/gpu_memory.h): all budgets together, and each budget's peak
+  // in GpuBudget order (textures, envmaps, render_targets, buffers).
+  uint64_t gpu_peak = 0, gpu_limit = 0;
+  std::vector<uint64_t> gpu_budget_peak, gpu_budget_limit;
   uint32_t violations = 0;
   // Environment maps (scenes with glossy objects).
   std::string envmap_policy;

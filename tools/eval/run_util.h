@@ -8,6 +8,9 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "triage/gpu_memory.h"
 #include "triage/platform/egl_context.h"
 
 namespace triage::eval {
@@ -35,6 +38,17 @@ inline std::string pack_stem(const std::string& path) {
   std::string name = path.substr(path.find_last_of('/') + 1);
   if (name.size() > 5 && name.compare(name.size() - 5, 5, ".pack") == 0) name.resize(name.size() - 5);
   return name;
+}
+
+// The GPU memory account for summary.json: every budget's limit, use and peak, and the
+// peak of all of them together (docs/budgets.md).
+inline nlohmann::json gpu_budgets_json(const GpuMemory& gpu) {
+  nlohmann::json budgets = nlohmann::json::object();
+  for (uint32_t b = 0; b < GpuMemory::kBudgets; ++b) {
+    const Budget& p = gpu.pool(GpuBudget(b));
+    budgets[gpu_budget_name(GpuBudget(b))] = {{"limit", p.limit()}, {"used", p.used()}, {"peak", p.peak()}};
+  }
+  return budgets;
 }
 
 inline void print_gl_info(const platform::GlInfo& gl) {

@@ -374,7 +374,7 @@ int main(int argc, char** argv) {
         e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     platform::RenderTarget target;
-    if (Error e = target.create(int(width), int(height)); e != Error::Ok)
+    if (Error e = target.create(int(width), int(height), true, &engine.gpu()); e != Error::Ok)
       return cli::fail(kTool, "render target", e);
     target.bind();
     summary["elements_shown"] = scene.elements_shown();
@@ -569,6 +569,9 @@ int main(int argc, char** argv) {
     }
   }
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();
+  summary["gpu_bytes_peak"] = engine.gpu().peak();
+  summary["gpu_bytes_limit"] = engine.gpu().limit();
+  summary["gpu_budgets"] = eval::gpu_budgets_json(engine.gpu());
   const std::string text = summary.dump(2) + "\n";
   const std::string json_path = out_dir + "/summary.json";
   if (Error e = platform::write_file_atomic(json_path, text.data(), text.size(), &detail); e != Error::Ok)

@@ -25,6 +25,13 @@ Error EngineCore::init(const EngineDesc& desc, Clock clock) {
   upload_ = Budget("upload_bytes_per_frame", desc_.upload_bytes_per_frame, Error::UploadBudgetExceeded);
   envmap_slots_ = Budget("envmap_slots", desc_.envmap_slots, Error::EnvmapSlotsFull);
   elements_ = Budget("max_elements", desc_.max_elements, Error::ElementBudgetExceeded);
+  // Room for every texture and cube map the engine can track, and its targets and buffers.
+  if (Error e = gpu_.init(persistent_, desc_.max_textures + 2 * desc_.envmap_slots + 64, &texture_pool_,
+                          desc_.envmap_bytes, desc_.render_target_bytes, desc_.buffer_bytes);
+      e != Error::Ok) {
+    shutdown();
+    return e;
+  }
   scheduler_.init(clock_, uint64_t(desc_.allocator_slice_us) * 1000u);
   frame_index_ = 0;
   return Error::Ok;

@@ -21,6 +21,9 @@ Result<EngineDesc> resolve_desc(const EngineDesc& in) {
   default_if_zero(d.max_textures, L::kDefaultMaxTextures);
   default_if_zero(d.max_objects, L::kDefaultMaxObjects);
   default_if_zero(d.allocator_slice_us, L::kDefaultAllocatorSliceUs);
+  default_if_zero(d.envmap_bytes, L::kDefaultEnvmapBytes);
+  default_if_zero(d.render_target_bytes, L::kDefaultRenderTargetBytes);
+  default_if_zero(d.buffer_bytes, L::kDefaultBufferBytes);
 
   if (d.texture_pool_bytes > L::kMaxTexturePoolBytes) return Error::InvalidDescription;
   if (d.upload_bytes_per_frame > L::kMaxUploadBytesPerFrame) return Error::InvalidDescription;
@@ -32,6 +35,9 @@ Result<EngineDesc> resolve_desc(const EngineDesc& in) {
     return Error::InvalidDescription;
   if (d.max_textures > L::kMaxTextures || d.max_objects > L::kMaxObjects) return Error::InvalidDescription;
   if (d.allocator_slice_us > L::kMaxAllocatorSliceUs) return Error::InvalidDescription;
+  if (d.envmap_bytes > L::kMaxGpuBytes || d.render_target_bytes > L::kMaxGpuBytes ||
+      d.buffer_bytes > L::kMaxGpuBytes)
+    return Error::InvalidDescription;
   return d;
 }
 

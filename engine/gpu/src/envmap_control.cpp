@@ -28,8 +28,7 @@ void EnvMapController::release() {
   capture_.release();
   prefilter_.release();
   reader_.release();
-  if (fallback_) glDeleteTextures(1, &fallback_);
-  fallback_ = 0;
+  delete_cube(fallback_, engine_ ? &engine_->gpu() : nullptr);
   glossy_.clear();
   scene_ = nullptr;
   job_ = kNone;
@@ -69,10 +68,18 @@ Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& sce
     if (detail) *detail = "the environment-map slots could not be created";
     return e;
   }
-  if (Error e = capture_.init(s); e != Error::Ok) return e;
+  if (Error e = capture_.init(s, &engine.gpu()); e != Error::Ok) {
+    if (detail) *detail = "the environment maps' capture cube does not fit the GPU budgets";
+    return e;
+  }
   if (Error e = prefilter_.init(); e != Error::Ok) return e;
   if (Error e = reader_.init(s); e != Error::Ok) return e;
-  fallback_ = create_cube(s, cube_level_count(s));
+  Error fe = Error::Ok;
+  fallback_ = create_cube(s, cube_level_count(s), &engine.gpu(), &fe);
+  if (!fallback_) {
+    if (detail) *detail = "the fallback environment map does not fit the envmaps GPU budget";
+    return fe;
+  }
   const float size = std::max(glm::length(scene.bounds().hi - scene.bounds().lo), 1e-3f);
   near_ = 0.001f * size;
   far_ = 2.0f * size;

@@ -88,9 +88,30 @@ uint32_t cube_level_count(uint32_t size) {
   return n;
 }
 
-GLuint create_cube(uint32_t size, uint32_t levels) {
+uint64_t cube_bytes(uint32_t size, uint32_t levels) {
+  uint64_t texels = 0;
+  for (uint32_t l = 0; l < levels; ++l) {
+    const uint64_t s = std::max(1u, size >> l);
+    texels += s * s;
+  }
+  return 6 * texels * platform::gl_format_bytes(cube_format());
+}
+
+void delete_cube(GLuint& cube, GpuMemory* gpu) {
+  if (!cube) return;
+  if (gpu) gpu->release(GpuKind::Texture, cube);
+  glDeleteTextures(1, &cube);
+  cube = 0;
+}
+
+GLuint create_cube(uint32_t size, uint32_t levels, GpuMemory* gpu, Error* error) {
   GLuint t = 0;
   levels = std::clamp(levels, 1u, cube_level_count(size));
+  const uint64_t bytes = cube_bytes(size, levels);
+  if (gpu && !gpu->fits(GpuBudget::EnvMaps, bytes)) {
+    if (error) *error = Error::GpuMemoryFull;
+    return 0;
+  }
   GL_CHECK(glGenTextures(1, &t));
   GL_CHECK(glBindTexture(GL_TEXTURE_CUBE_MAP, t));
   GL_CHECK(glTexStorage2D(GL_TEXTURE_CUBE_MAP, GLsizei(levels), cube_format(), GLsizei(size), GLsizei(size)));
@@ -99,6 +120,7 @@ GLuint create_cube(uint32_t size, uint32_t levels) {
   GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
   for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
     GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, w, GL_CLAMP_TO_EDGE));
+  if (gpu) (void)gpu->charge(GpuKind::Texture, t, GpuBudget::EnvMaps, bytes);  // fits: checked above
   return t;
 }
 
@@ -186,21 +208,29 @@ Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out, uint32_t level
 }
 
 void CubeCapture::release() {
-  if (cube_) glDeleteTextures(1, &cube_);
+  delete_cube(cube_, gpu_);
   if (fbo_) glDeleteFramebuffers(1, &fbo_);
+  if (gpu_ && depth_) gpu_->release(GpuKind::Renderbuffer, depth_);
   if (depth_) glDeleteRenderbuffers(1, &depth_);
+  gpu_ = nullptr;
   cube_ = fbo_ = depth_ = 0;
   size_ = 0;
 }
 
-Error CubeCapture::init(uint32_t size) {
+Error CubeCapture::init(uint32_t size, GpuMemory* gpu) {
   release();
   if (size == 0) return Error::InvalidArgument;
+  const uint64_t depth_bytes = uint64_t(size) * size * platform::gl_format_bytes(GL_DEPTH_COMPONENT24);
+  if (gpu && !gpu->fits(GpuBudget::RenderTargets, depth_bytes)) return Error::GpuMemoryFull;
+  Error e = Error::Ok;
+  cube_ = create_cube(size, cube_level_count(size), gpu, &e);  // mips for the prefilter's sampling
+  if (!cube_) return e;
+  gpu_ = gpu;
   size_ = size;
-  cube_ = create_cube(size, cube_level_count(size));  // mips for the prefilter's sampling
   GL_CHECK(glGenRenderbuffers(1, &depth_));
   GL_CHECK(glBindRenderbuffer(GL_RENDERBUFFER, depth_));
   GL_CHECK(glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, GLsizei(size), GLsizei(size)));
+  if (gpu) (void)gpu->charge(GpuKind::Renderbuffer, depth_, GpuBudget::RenderTargets, depth_bytes);
   GL_CHECK(glGenFramebuffers(1, &fbo_));
   return platform::gl_check_error("CubeCapture::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
@@ -243,7 +273,7 @@ Error CubeCapture::capture(SceneGpu& scene, const glm::vec3& c, float near, floa
 
 void EnvMapSlots::release() {
   for (uint32_t i = 0; i < count_; ++i) {
-    if (cubes_[i]) glDeleteTextures(1, &cubes_[i]);
+    delete_cube(cubes_[i], engine_ ? &engine_->gpu() : nullptr);
     if (taken_[i] && engine_) engine_->envmap_slots().give(1);
     cubes_[i] = 0;
     taken_[i] = false;
@@ -258,7 +288,12 @@ Error EnvMapSlots::init(EngineCore& engine, uint32_t face_size, uint32_t wanted)
   if (face_size == 0 || n > kMaxSlots) return Error::InvalidArgument;
   engine_ = &engine;
   size_ = face_size;
-  for (uint32_t i = 0; i < n; ++i) cubes_[i] = create_cube(face_size, cube_level_count(face_size));
+  for (uint32_t i = 0; i < n; ++i) {
+    Error e = Error::Ok;
+    cubes_[i] = create_cube(face_size, cube_level_count(face_size), &engine.gpu(), &e);
+    count_ = i + 1;
+    if (!cubes_[i]) return e;
+  }
   count_ = uint32_t(n);
   return platform::gl_check_error("EnvMapSlots::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }

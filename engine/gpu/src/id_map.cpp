@@ -63,6 +63,12 @@ void IdMapPass::release() {
       glDeleteSync(f);
       f = nullptr;
     }
+  if (gpu_) {
+    gpu_->release(GpuKind::Renderbuffer, color_);
+    gpu_->release(GpuKind::Renderbuffer, depth_);
+    for (GLuint b : pbo_) gpu_->release(GpuKind::Buffer, b);
+    gpu_ = nullptr;
+  }
   if (pbo_[0]) glDeleteBuffers(2, pbo_);
   if (fbo_) glDeleteFramebuffers(1, &fbo_);
   if (color_) glDeleteRenderbuffers(1, &color_);
@@ -73,9 +79,16 @@ void IdMapPass::release() {
   mapped_ = 2;
 }
 
-Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width) {
+Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu) {
   release();
   if (width == 0 || height == 0 || full_width < width) return Error::InvalidArgument;
+  const uint64_t pixels = uint64_t(width) * height;
+  const uint64_t color_bytes = pixels * platform::gl_format_bytes(GL_RGBA32UI);
+  const uint64_t depth_bytes = pixels * platform::gl_format_bytes(GL_DEPTH_COMPONENT24);
+  const uint64_t pbo_bytes = pixels * 16;
+  if (gpu && (!gpu->fits(GpuBudget::RenderTargets, color_bytes + depth_bytes) ||
+              !gpu->fits(GpuBudget::Buffers, 2 * pbo_bytes)))
+    return Error::GpuMemoryFull;
   width_ = width;
   height_ = height;
   bias_ = -std::log2(float(full_width) / float(width));
@@ -104,8 +117,13 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width) {
   GL_CHECK(glGenBuffers(2, pbo_));
   for (GLuint b : pbo_) {
     GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, b));
-    GL_CHECK(
-        glBufferData(GL_PIXEL_PACK_BUFFER, GLsizeiptr(size_t(width) * height * 16), nullptr, GL_STREAM_READ));
+    GL_CHECK(glBufferData(GL_PIXEL_PACK_BUFFER, GLsizeiptr(pbo_bytes), nullptr, GL_STREAM_READ));
+  }
+  if (gpu) {  // fits: checked above
+    gpu_ = gpu;
+    (void)gpu->charge(GpuKind::Renderbuffer, color_, GpuBudget::RenderTargets, color_bytes);
+    (void)gpu->charge(GpuKind::Renderbuffer, depth_, GpuBudget::RenderTargets, depth_bytes);
+    for (GLuint b : pbo_) (void)gpu->charge(GpuKind::Buffer, b, GpuBudget::Buffers, pbo_bytes);
   }
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   if (!platform::gl_check_error("IdMapPass::init", __FILE__, __LINE__)) return Error::GlError;

@@ -36,6 +36,15 @@ namespace {
 
 BudgetStats budget_stats(const Budget& b) { return BudgetStats{b.name(), b.limit(), b.used(), b.peak()}; }
 
+void gpu_stats(const GpuMemory& g, RendererStats& s) {
+  s.envmap_bytes = budget_stats(g.pool(GpuBudget::EnvMaps));
+  s.render_target_bytes = budget_stats(g.pool(GpuBudget::RenderTargets));
+  s.buffer_bytes = budget_stats(g.pool(GpuBudget::Buffers));
+  s.gpu_bytes = g.used();
+  s.gpu_bytes_peak = g.peak();
+  s.gpu_bytes_limit = g.limit();
+}
+
 void set_detail(char* detail, size_t size, const std::string& text) {
   if (!detail || size == 0) return;
   std::snprintf(detail, size, "%s", text.c_str());
@@ -78,7 +87,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
     set_detail(detail, detail_size, text.empty() ? std::string(desc.pack_path) : text);
     return e;
   }
-  if (Error e = m.target.create(int(desc.width), int(desc.height)); e != Error::Ok) {
+  if (Error e = m.target.create(int(desc.width), int(desc.height), true, &m.engine.gpu()); e != Error::Ok) {
     set_detail(detail, detail_size, "the render target");
     return e;
   }
@@ -100,6 +109,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   m.stats.upload_per_frame = budget_stats(m.engine.upload());
   m.stats.envmap_slots = budget_stats(m.engine.envmap_slots());
   m.stats.elements = budget_stats(m.engine.elements());
+  gpu_stats(m.engine.gpu(), m.stats);
   // Load time: the first pose of the first path primes the texture manager and makes the
   // environment maps (a level's loading screen); a pack without paths primes from its framing.
   const float aspect = float(desc.width) / float(desc.height);
@@ -155,6 +165,7 @@ Error Renderer::draw() {
   s.upload_per_frame = budget_stats(m.engine.upload());
   s.envmap_slots = budget_stats(m.engine.envmap_slots());
   s.elements = budget_stats(m.engine.elements());
+  gpu_stats(m.engine.gpu(), s);
   return platform::gl_check_error("Renderer::draw", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 

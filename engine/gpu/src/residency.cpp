@@ -30,7 +30,8 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
                               uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
       e != Error::Ok)
     return e;
-  if (Error e = id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width);
+  if (Error e =
+          id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width, &engine.gpu());
       e != Error::Ok) {
     if (detail) *detail = "the ID map pass could not be set up";
     return e;

@@ -117,6 +117,7 @@ SceneGpu::~SceneGpu() { release(); }
 
 void SceneGpu::release() {
   streamer_.release();
+  if (vbo_ && engine_) engine_->gpu().release(GpuKind::Buffer, vbo_);
   if (vbo_) glDeleteBuffers(1, &vbo_);
   if (vao_) glDeleteVertexArrays(1, &vao_);
   if (program_) glDeleteProgram(program_);
@@ -299,6 +300,13 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   // element budget), allocated once; the mesh is uploaded into it.
   const uint64_t capacity = uint64_t(engine.elements().limit()) * 6;
   if (all.size() > capacity) return Error::ElementBudgetExceeded;
+  if (Error e = engine.gpu().charge(GpuKind::Buffer, vbo_, GpuBudget::Buffers, capacity * sizeof(Vertex));
+      e != Error::Ok) {
+    if (detail)
+      *detail = "the vertex buffer for " + std::to_string(engine.elements().limit()) +
+                " elements does not fit the buffers GPU budget";
+    return e;
+  }
   GL_CHECK(glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(capacity * sizeof(Vertex)), nullptr, GL_STATIC_DRAW));
   GL_CHECK(glBufferSubData(GL_ARRAY_BUFFER, 0, GLsizeiptr(all.size() * sizeof(Vertex)), all.data()));
   vertex_buffer_bytes_ = capacity * sizeof(Vertex);

@@ -10,8 +10,10 @@ void TextureStreamer::release() {
   if (!engine_) return;
   abandon_flight();
   for (uint32_t t = 0; t < count_; ++t)
-    if (gl_[t]) glDeleteTextures(1, &gl_[t]);
-  engine_->texture_pool().give(resident_bytes_);
+    if (gl_[t]) {
+      engine_->gpu().release(GpuKind::Texture, gl_[t]);  // its levels go back to the pool
+      glDeleteTextures(1, &gl_[t]);
+    }
   resident_bytes_ = 0;
   engine_ = nullptr;
   count_ = 0;
@@ -73,14 +75,16 @@ void TextureStreamer::abandon_flight() {
   if (flight_texture_ == kNone) return;
   define_level(flight_texture_, flight_level_, false);
   const uint64_t raw = pack_->level(flight_texture_, flight_level_).raw_bytes;
-  engine_->texture_pool().give(raw);
+  engine_->gpu().credit(GpuKind::Texture, gl_[flight_texture_], raw);
   resident_bytes_ -= raw;
   flight_texture_ = kNone;
 }
 
 Error TextureStreamer::begin_level(uint32_t t, uint32_t level, StreamStats* stats) {
   const pack::LevelRecord& lv = pack_->level(t, level);
-  if (Error e = engine_->texture_pool().take(lv.raw_bytes); e != Error::Ok) return e;
+  if (Error e = engine_->gpu().charge(GpuKind::Texture, gl_[t], GpuBudget::Textures, lv.raw_bytes);
+      e != Error::Ok)
+    return e;
   resident_bytes_ += lv.raw_bytes;
   Error e = Error::Ok;
   {
@@ -88,7 +92,7 @@ Error TextureStreamer::begin_level(uint32_t t, uint32_t level, StreamStats* stat
     e = pack_->read_level(t, level, staging_, staging_bytes_, engine_->persistent_arena());
   }
   if (e != Error::Ok) {
-    engine_->texture_pool().give(lv.raw_bytes);
+    engine_->gpu().credit(GpuKind::Texture, gl_[t], lv.raw_bytes);
     resident_bytes_ -= lv.raw_bytes;
     return e;
   }
@@ -116,7 +120,7 @@ void TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats) {
   for (uint32_t l = first_[t]; l < first; ++l) {
     define_level(t, l, false);
     const uint64_t raw = pack_->level(t, l).raw_bytes;
-    engine_->texture_pool().give(raw);
+    engine_->gpu().credit(GpuKind::Texture, gl_[t], raw);
     resident_bytes_ -= raw;
     ++stats->levels_freed;
   }
@@ -168,7 +172,8 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     while (first_[t] > target[t]) {
       const uint32_t level = first_[t] - 1;
       if (upload.remaining() < uint64_t(pack_->level(t, level).width) * 4) return Error::Ok;
-      if (!engine_->texture_pool().fits(pack_->level(t, level).raw_bytes)) break;  // wait for room
+      if (!engine_->gpu().fits(GpuBudget::Textures, pack_->level(t, level).raw_bytes))
+        break;  // wait for room
       if (Error e = begin_level(t, level, stats); e != Error::Ok) return e;
       if (!upload_rows()) return Error::Ok;
     }

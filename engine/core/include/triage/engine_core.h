@@ -10,6 +10,7 @@
 #include "triage/clock.h"
 #include "triage/engine_desc.h"
 #include "triage/error.h"
+#include "triage/gpu_memory.h"
 #include "triage/scheduler.h"
 
 namespace triage {
@@ -42,6 +43,9 @@ class EngineCore {
   Budget& upload() { return upload_; }
   Budget& envmap_slots() { return envmap_slots_; }
   Budget& elements() { return elements_; }
+  // Every GL object's bytes (the texture pool among them): triage/gpu_memory.h.
+  GpuMemory& gpu() { return gpu_; }
+  const GpuMemory& gpu() const { return gpu_; }
 
  private:
   EngineDesc desc_{};
@@ -54,6 +58,7 @@ class EngineCore {
   Budget upload_;
   Budget envmap_slots_;
   Budget elements_;
+  GpuMemory gpu_;
   uint64_t frame_index_ = 0;
 };
 

@@ -31,6 +31,15 @@ struct EngineDesc {
   // Textures (and objects) the engine can track. Out: PackTooLarge. Default 4096.
   uint32_t max_textures = 0;
   uint32_t max_objects = 0;
+  // GPU bytes, beside the texture pool, that the engine's GL objects may hold (docs/budgets.md):
+  // cube maps of the environment maps (slots, fallback, capture); render targets and
+  // renderbuffers (the frame, the ID map, the capture's depth); buffers (vertices, the ID
+  // map's read-back). Every object is charged when created and credited when deleted
+  // (triage/gpu_memory.h). Out: its creation fails with GpuMemoryFull. Defaults 128 MiB,
+  // 64 MiB, 160 MiB.
+  uint64_t envmap_bytes = 0;
+  uint64_t render_target_bytes = 0;
+  uint64_t buffer_bytes = 0;
   // Time the allocator's tasks may take per frame, in microseconds. Out: the work resumes
   // next frame. Default 2000 us (the paper: "a couple of ms per frame at most").
   uint32_t allocator_slice_us = 0;
@@ -47,6 +56,11 @@ struct EngineLimits {
   static constexpr uint32_t kDefaultMaxTextures = 4096;
   static constexpr uint32_t kDefaultMaxObjects = 4096;
   static constexpr uint32_t kDefaultAllocatorSliceUs = 2000;
+  static constexpr uint64_t kDefaultEnvmapBytes = 128ull << 20;
+  static constexpr uint64_t kDefaultRenderTargetBytes = 64ull << 20;
+  // The vertex buffer is sized to the element budget: 6 vertices of 60 bytes per element at
+  // the default 262 144 elements is 90 MiB.
+  static constexpr uint64_t kDefaultBufferBytes = 160ull << 20;
 
   static constexpr uint64_t kMaxTexturePoolBytes = 64ull << 30;    // 64 GiB
   static constexpr uint64_t kMaxUploadBytesPerFrame = 4ull << 30;  // 4 GiB
@@ -56,6 +70,7 @@ struct EngineLimits {
   static constexpr uint32_t kMaxTextures = 65535;          // handle slot bits
   static constexpr uint32_t kMaxObjects = 65535;
   static constexpr uint32_t kMaxAllocatorSliceUs = 1000000;  // 1 s
+  static constexpr uint64_t kMaxGpuBytes = 64ull << 30;      // each GPU budget: 64 GiB
   // Smallest arenas that can still hold the engine's own bookkeeping.
   static constexpr uint64_t kMinFrameArenaBytes = 64ull << 10;
   static constexpr uint64_t kMinPersistentArenaBytes = 1ull << 20;

@@ -22,6 +22,7 @@ namespace triage {
   X(UploadBudgetExceeded, "the per-frame upload budget cannot hold this take")           \
   X(EnvmapSlotsFull, "every environment-map slot is taken")                              \
   X(ElementBudgetExceeded, "the polygon/element budget cannot hold this take")           \
+  X(GpuMemoryFull, "the GPU memory budget of this kind of object cannot hold it")        \
   X(SchedulerFull, "the scheduler has no free task slot")                                \
   X(FileNotFound, "the file does not exist")                                             \
   X(FileReadFailed, "the file could not be read")                                        \

@@ -38,6 +38,10 @@ struct BudgetStats {
 struct RendererStats {
   uint64_t frames = 0;  // frames drawn
   BudgetStats texture_pool, upload_per_frame, envmap_slots, elements;
+  // The GPU memory account beside the texture pool (docs/budgets.md): cube maps, render
+  // targets and renderbuffers, buffers; and every GL object's bytes together.
+  BudgetStats envmap_bytes, render_target_bytes, buffer_bytes;
+  uint64_t gpu_bytes = 0, gpu_bytes_peak = 0, gpu_bytes_limit = 0;
   // The last frame.
   double frame_ms = 0;      // draw()'s wall time (manager, streaming, draw, ID pass, finish)
   double manager_ms = 0;    // the texture manager's share

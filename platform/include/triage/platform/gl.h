@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "triage/error.h"
+#include "triage/gpu_memory.h"
 #include "triage/platform/gl_check.h"
 
 namespace triage::platform {
@@ -20,12 +21,17 @@ GLuint build_program(const char* vertex_src, const char* fragment_src, std::stri
 extern const char* const kFullscreenTriangleVertexShader;
 // Whether the current context lists the GL extension `name` (glGetStringi).
 bool gl_has_extension(const char* name);
+// Bytes one texel or pixel of an uncompressed sized internal format holds (what the engine
+// charges its GPU memory account, triage/gpu_memory.h); 0 for a format it does not create.
+uint32_t gl_format_bytes(GLenum internal_format);
 
 // RGBA8 colour (sRGB-encoded when `srgb`) + 24-bit depth.
 class RenderTarget {
  public:
   ~RenderTarget() { destroy(); }
-  Error create(int width, int height, bool srgb = true);
+  // `gpu` (optional): the account charged with both renderbuffers (render_targets budget),
+  // credited by destroy(); GpuMemoryFull, creating nothing, when they do not fit.
+  Error create(int width, int height, bool srgb = true, GpuMemory* gpu = nullptr);
   void destroy();
   void bind() const;
   // Pixels as RGBA8, rows top-down (image order, as PNG wants).
@@ -38,6 +44,7 @@ class RenderTarget {
  private:
   GLuint fbo_ = 0, color_ = 0, depth_ = 0;
   int width_ = 0, height_ = 0;
+  GpuMemory* gpu_ = nullptr;
 };
 
 }  // namespace triage::platform

@@ -26,8 +26,13 @@ GLenum cube_format();
 // Levels of a full mip chain of a cube `size` texels a side (size, size/2, …, 1).
 uint32_t cube_level_count(uint32_t size);
 // A cube map of `size` texels a side with `levels` levels (trilinear when more than one),
-// edges clamped.
-GLuint create_cube(uint32_t size, uint32_t levels = 1);
+// edges clamped. `gpu` (optional): charged to its envmaps budget; 0 (and *error =
+// GpuMemoryFull) when it does not fit.
+GLuint create_cube(uint32_t size, uint32_t levels = 1, GpuMemory* gpu = nullptr, Error* error = nullptr);
+// Bytes of such a cube map: 6 faces of every level at cube_format().
+uint64_t cube_bytes(uint32_t size, uint32_t levels);
+// Deletes a cube map and credits what create_cube charged (gpu the same, or null); cube = 0.
+void delete_cube(GLuint& cube, GpuMemory* gpu);
 // Uploads a CPU cube map (linear RGB) into level 0 of `cube` (created by create_cube). This
 // and read_cube stage through the heap: load time, tests.
 void upload_cube(GLuint cube, const envmap::CubeMap& map);
@@ -59,7 +64,8 @@ class SceneGpu;
 class CubeCapture {
  public:
   ~CubeCapture() { release(); }
-  [[nodiscard]] Error init(uint32_t size);
+  // `gpu` (optional): the capture cube (envmaps) and its depth (render_targets) are charged.
+  [[nodiscard]] Error init(uint32_t size, GpuMemory* gpu = nullptr);
   void release();
   uint32_t size() const { return size_; }
   GLuint cube() const { return cube_; }
@@ -75,6 +81,7 @@ class CubeCapture {
  private:
   uint32_t size_ = 0;
   GLuint cube_ = 0, fbo_ = 0, depth_ = 0;
+  GpuMemory* gpu_ = nullptr;
 };
 
 // The environment-map slots: EngineDesc::envmap_slots cube maps created once at init, each

@@ -18,6 +18,7 @@
 #include <glm/glm.hpp>
 
 #include "triage/error.h"
+#include "triage/gpu_memory.h"
 #include "triage/pack_reader.h"
 
 namespace triage::gpu {
@@ -35,7 +36,9 @@ class IdMapPass {
  public:
   ~IdMapPass() { release(); }
   // width x height: the ID map; full_width: the frame it stands for (sets the level bias).
-  [[nodiscard]] Error init(uint32_t width, uint32_t height, uint32_t full_width);
+  // `gpu` (optional): the account charged with the target (render_targets) and the two
+  // read-back buffers (buffers); GpuMemoryFull when they do not fit.
+  [[nodiscard]] Error init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu = nullptr);
   void release();
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
@@ -60,6 +63,7 @@ class IdMapPass {
   GLint u_mvp_ = -1, u_size_ = -1, u_max_level_ = -1, u_bias_ = -1, u_object_ = -1, u_pair_ = -1,
         u_textured_ = -1;
   GLuint pbo_[2] = {0, 0};
+  GpuMemory* gpu_ = nullptr;
   GLsync fence_[2] = {nullptr, nullptr};
   uint32_t next_ = 0, pending_ = 0, mapped_ = 2;
 };
