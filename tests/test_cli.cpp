@@ -106,6 +106,23 @@ TEST(RunCli, BadPackAndImpossibleBudgetAreNamed) {
   EXPECT_EQ(neg.status, 2);
 }
 
+// A scene's share of its texture memory is rarely a whole MiB: the pool takes fractions,
+// rounded to the byte; what is not a number of MiB is a usage error.
+TEST(RunCli, TexturePoolTakesFractionsOfAMiB) {
+  TempDir d;
+  ASSERT_EQ(run("triage-cook builtin:textures --size 256 -o " + (d / "t.pack")).status, 0);
+  const std::string base = "triage-run --pack " + (d / "t.pack") + " --width 160 --height 120 --out ";
+  RunResult r = run(base + (d / "a") + " --texture-pool-mib 8.64");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string summary = slurp(d.path / "a" / "summary.json");
+  EXPECT_NE(summary.find("\"texture_pool_bytes\": 9059697"), std::string::npos) << "8.64 MiB: " << summary;
+  for (const char* bad : {"8.6x", "0", "0.0001", "nan", "-1.5"}) {
+    r = run(base + (d / "b") + " --texture-pool-mib " + bad);
+    EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find("--texture-pool-mib must be a number of MiB"), std::string::npos) << r.output;
+  }
+}
+
 TEST(RunCli, NoEglDisplayIsAClearErrorNotACrash) {
   TempDir d;
   ASSERT_EQ(run("triage-cook builtin:textures --size 8 -o " + (d / "t.pack")).status, 0);

@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
   std::string pack_path, out_dir, view, image, path_name;
   float path_time = -1.0f, fps = 30.0f;
   bool frames = false, gold = false, culling = true;
-  uint64_t width = 1024, height = 768, pool_mib = 0, elements = 0, max_elements = 0, drop_levels = 0;
+  uint64_t width = 1024, height = 768, pool_bytes_arg = 0, elements = 0, max_elements = 0, drop_levels = 0;
   int criterion = -1;
   bool edges = false;
   TexturePolicy policy = TexturePolicy::Gold;
@@ -131,10 +131,13 @@ int main(int argc, char** argv) {
       if (!cli::parse_u64(value(), &height) || height < 16 || height > 8192)
         return cli::usage_error(kTool, "--height must be an integer in 16..8192");
     } else if (a == "--texture-pool-mib") {
-      if (!cli::parse_u64(value(), &pool_mib) || pool_mib < 1 ||
-          pool_mib > (EngineLimits::kMaxTexturePoolBytes >> 20))
-        return cli::usage_error(kTool, "--texture-pool-mib must be an integer in 1.." +
+      // A real scene's share of its texture memory is rarely a whole MiB: fractions are
+      // accepted, down to 1 KiB, and rounded to the byte.
+      double mib = 0;
+      if (!cli::parse_number(value(), 1.0 / 1024.0, double(EngineLimits::kMaxTexturePoolBytes >> 20), &mib))
+        return cli::usage_error(kTool, "--texture-pool-mib must be a number of MiB in 0.001.." +
                                            std::to_string(EngineLimits::kMaxTexturePoolBytes >> 20));
+      pool_bytes_arg = uint64_t(std::llround(mib * 1048576.0));
     } else if (a == "--view") {
       view = value();
       if (view != "contact" && view != "mesh")
@@ -264,7 +267,7 @@ int main(int argc, char** argv) {
     co.width = uint32_t(width);
     co.height = uint32_t(height);
     co.fps = fps;
-    co.pool_bytes = pool_mib << 20;
+    co.pool_bytes = pool_bytes_arg;
     co.pool_fraction = pool_fraction;
     co.duration = float(compare_seconds);
     co.upload_bytes = upload_mib << 20;
@@ -292,9 +295,9 @@ int main(int argc, char** argv) {
   // The pool the policies are held to. Gold and the fixed-residency views keep their
   // textures resident at once: the engine's pool is lifted for them and the nominal pool
   // is only measured against.
-  const uint64_t nominal_pool = (pool_mib ? pool_mib : (EngineLimits::kDefaultTexturePoolBytes >> 20)) << 20;
+  const uint64_t nominal_pool = pool_bytes_arg ? pool_bytes_arg : EngineLimits::kDefaultTexturePoolBytes;
   EngineDesc desc;
-  desc.texture_pool_bytes = managed ? nominal_pool : pool_mib && !gold ? pool_mib << 20 : 1ull << 30;
+  desc.texture_pool_bytes = managed ? nominal_pool : pool_bytes_arg && !gold ? pool_bytes_arg : 1ull << 30;
   desc.upload_bytes_per_frame = upload_mib << 20;
   desc.max_elements = uint32_t(max_elements);
   // Environment maps: the policies are held to --envmap-slots (default 8); the gold standard

@@ -24,7 +24,8 @@ Error GpuMemory::init(LinearArena& arena, uint32_t capacity, Budget* textures, u
   count_ = 0;
   textures_ = textures;
   own_[uint32_t(GpuBudget::EnvMaps)] = Budget("envmap_bytes", envmap_bytes, Error::GpuMemoryFull);
-  own_[uint32_t(GpuBudget::RenderTargets)] = Budget("render_target_bytes", render_target_bytes, Error::GpuMemoryFull);
+  own_[uint32_t(GpuBudget::RenderTargets)] =
+      Budget("render_target_bytes", render_target_bytes, Error::GpuMemoryFull);
   own_[uint32_t(GpuBudget::Buffers)] = Budget("buffer_bytes", buffer_bytes, Error::GpuMemoryFull);
   used_ = peak_ = 0;
   return Error::Ok;

@@ -55,7 +55,7 @@ class GpuMemory {
   const Budget& pool(GpuBudget b) const { return b == GpuBudget::Textures ? *textures_ : own_[uint32_t(b)]; }
   uint64_t used() const { return used_; }  // all budgets together
   uint64_t peak() const { return peak_; }
-  uint64_t limit() const;                   // the sum of the budgets' limits
+  uint64_t limit() const;  // the sum of the budgets' limits
   uint64_t bytes_of(GpuKind kind, uint32_t name) const;
   uint32_t object_count() const { return count_; }
   const GpuObject& object(uint32_t i) const { return objects_[i]; }
