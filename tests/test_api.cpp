@@ -90,6 +90,19 @@ TEST_F(Api, MistakesAreNamedErrors) {
   d = desc();
   d.engine.envmap_slots = 100000;
   EXPECT_EQ(Renderer::create(d, &r), Error::InvalidDescription);
+  // GPU budgets too small for what the renderer must hold: its frame target, its vertices,
+  // its environment maps. A named error, nothing left behind.
+  d = desc();
+  d.engine.render_target_bytes = 1024;
+  EXPECT_EQ(Renderer::create(d, &r), Error::GpuMemoryFull);
+  d = desc();
+  d.engine.buffer_bytes = 1024;
+  EXPECT_EQ(Renderer::create(d, &r, detail, sizeof detail), Error::GpuMemoryFull);
+  EXPECT_NE(std::string(detail).find("buffers GPU budget"), std::string::npos) << detail;
+  d = desc();
+  d.engine.envmap_bytes = 1024;
+  EXPECT_EQ(Renderer::create(d, &r), Error::GpuMemoryFull);
+  EXPECT_EQ(r, nullptr);
   EXPECT_EQ(Renderer::create(desc(), nullptr), Error::InvalidArgument);
 
   ASSERT_EQ(Renderer::create(desc(), &r), Error::Ok);

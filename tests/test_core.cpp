@@ -357,6 +357,9 @@ TEST(EngineDesc, ZeroMeansDocumentedDefault) {
   EXPECT_EQ(d.value.max_elements, EngineLimits::kDefaultMaxElements);
   EXPECT_EQ(d.value.frame_arena_bytes, EngineLimits::kDefaultFrameArenaBytes);
   EXPECT_EQ(d.value.allocator_slice_us, EngineLimits::kDefaultAllocatorSliceUs);
+  EXPECT_EQ(d.value.envmap_bytes, EngineLimits::kDefaultEnvmapBytes);
+  EXPECT_EQ(d.value.render_target_bytes, EngineLimits::kDefaultRenderTargetBytes);
+  EXPECT_EQ(d.value.buffer_bytes, EngineLimits::kDefaultBufferBytes);
 }
 
 TEST(EngineDesc, AbsurdValuesAreRefused) {
@@ -372,6 +375,12 @@ TEST(EngineDesc, AbsurdValuesAreRefused) {
   d = {};
   d.max_textures = 70000;
   EXPECT_EQ(resolve_desc(d).error, Error::InvalidDescription);
+  for (uint64_t EngineDesc::*f :
+       {&EngineDesc::envmap_bytes, &EngineDesc::render_target_bytes, &EngineDesc::buffer_bytes}) {
+    d = {};
+    d.*f = EngineLimits::kMaxGpuBytes + 1;
+    EXPECT_EQ(resolve_desc(d).error, Error::InvalidDescription);
+  }
 }
 
 TEST(EngineCore, InitSizesArenasAndBudgets) {
@@ -395,6 +404,62 @@ TEST(EngineCore, InitSizesArenasAndBudgets) {
   e.begin_frame();
   EXPECT_EQ(e.frame_arena().used(), 0u);
   EXPECT_EQ(e.upload().used(), 0u);
+}
+
+// The GPU memory account: each object in one budget, every take checked against it, the
+// total and its peak across all four, never above their sum.
+TEST(GpuMemory, ChargesEachObjectToItsBudgetAndRefusesWhatDoesNotFit) {
+  FakeClock fc;
+  EngineDesc d;
+  d.texture_pool_bytes = 1000;
+  d.envmap_bytes = 600;
+  d.render_target_bytes = 300;
+  d.buffer_bytes = 200;
+  EngineCore e;
+  ASSERT_EQ(e.init(d, fc.clock()), Error::Ok);
+  GpuMemory& g = e.gpu();
+  EXPECT_EQ(g.limit(), 2100u);
+  EXPECT_EQ(g.charge(GpuKind::Texture, 7, GpuBudget::Textures, 400), Error::Ok);
+  EXPECT_EQ(e.texture_pool().used(), 400u) << "the textures are the engine's pool";
+  EXPECT_EQ(g.charge(GpuKind::Texture, 7, GpuBudget::Textures, 300), Error::Ok) << "a texture grows";
+  EXPECT_EQ(g.bytes_of(GpuKind::Texture, 7), 700u);
+  EXPECT_EQ(g.charge(GpuKind::Texture, 8, GpuBudget::Textures, 301), Error::TexturePoolFull);
+  EXPECT_EQ(g.bytes_of(GpuKind::Texture, 8), 0u) << "a refused take records nothing";
+  EXPECT_EQ(g.charge(GpuKind::Texture, 9, GpuBudget::EnvMaps, 600), Error::Ok);
+  EXPECT_EQ(g.charge(GpuKind::Renderbuffer, 7, GpuBudget::RenderTargets, 300), Error::Ok)
+      << "the same name of another kind is another object";
+  EXPECT_EQ(g.charge(GpuKind::Buffer, 1, GpuBudget::Buffers, 201), Error::GpuMemoryFull);
+  EXPECT_EQ(g.charge(GpuKind::Buffer, 1, GpuBudget::Buffers, 200), Error::Ok);
+  EXPECT_EQ(g.used(), 1800u);
+  EXPECT_EQ(g.peak(), 1800u);
+  EXPECT_FALSE(g.fits(GpuBudget::EnvMaps, 1));
+  g.credit(GpuKind::Texture, 7, 500);  // levels freed
+  EXPECT_EQ(g.bytes_of(GpuKind::Texture, 7), 200u);
+  EXPECT_EQ(e.texture_pool().used(), 200u);
+  g.release(GpuKind::Texture, 9);  // deleted: all its bytes back, its record gone
+  EXPECT_EQ(g.pool(GpuBudget::EnvMaps).used(), 0u);
+  EXPECT_EQ(g.object_count(), 3u);
+  EXPECT_EQ(g.used(), 700u);
+  EXPECT_EQ(g.peak(), 1800u);
+  EXPECT_LE(g.peak(), g.limit());
+  EXPECT_EQ(g.charge(GpuKind::Buffer, 0, GpuBudget::Buffers, 1), Error::InvalidArgument)
+      << "name 0 is no object";
+  EXPECT_STREQ(gpu_budget_name(GpuBudget::RenderTargets), "render_targets");
+}
+
+TEST(GpuMemory, TheTableIsFixedAtInit) {
+  LinearArena arena;
+  std::vector<uint8_t> mem(4096);
+  arena.reset_memory(mem.data(), mem.size());
+  Budget pool("texture_pool_bytes", 1 << 20, Error::TexturePoolFull);
+  GpuMemory g;
+  ASSERT_EQ(g.init(arena, 3, &pool, 100, 100, 100), Error::Ok);
+  for (uint32_t n = 1; n <= 3; ++n)
+    EXPECT_EQ(g.charge(GpuKind::Texture, n, GpuBudget::Textures, 10), Error::Ok);
+  EXPECT_EQ(g.charge(GpuKind::Texture, 4, GpuBudget::Textures, 10), Error::ContainerFull);
+  EXPECT_EQ(pool.used(), 30u) << "nothing taken for the refused object";
+  g.release(GpuKind::Texture, 2);
+  EXPECT_EQ(g.charge(GpuKind::Texture, 4, GpuBudget::Textures, 10), Error::Ok) << "its place is free again";
 }
 
 TEST(Errors, EveryCodeHasNameAndMessage) {

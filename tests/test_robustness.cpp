@@ -326,7 +326,7 @@ TEST(Determinism, TheComparisonSetsTheClockAsideUnderDeterministic) {
     if (e.path().extension() != ".png") continue;
     const fs::path other = d.path / "b" / fs::relative(e.path(), d.path / "a");
     ASSERT_TRUE(fs::exists(other)) << other;
-    EXPECT_EQ(slurp(e.path()), slurp(other)) << e.path() << " differs";
+    EXPECT_TRUE(slurp(e.path()) == slurp(other)) << e.path() << " differs";  // not the bytes: PNGs
     ++images;
   }
   EXPECT_GT(images, 3u);
