@@ -357,9 +357,18 @@ TEST(EngineDesc, ZeroMeansDocumentedDefault) {
   EXPECT_EQ(d.value.max_elements, EngineLimits::kDefaultMaxElements);
   EXPECT_EQ(d.value.frame_arena_bytes, EngineLimits::kDefaultFrameArenaBytes);
   EXPECT_EQ(d.value.allocator_slice_us, EngineLimits::kDefaultAllocatorSliceUs);
-  EXPECT_EQ(d.value.envmap_bytes, EngineLimits::kDefaultEnvmapBytes);
+  // The GPU budgets' defaults follow the slots and the element budget.
+  EXPECT_EQ(d.value.envmap_bytes, 10 * EngineLimits::kDefaultEnvmapBytesPerCube);
   EXPECT_EQ(d.value.render_target_bytes, EngineLimits::kDefaultRenderTargetBytes);
-  EXPECT_EQ(d.value.buffer_bytes, EngineLimits::kDefaultBufferBytes);
+  EXPECT_EQ(d.value.buffer_bytes, 262144ull * 360 + (64ull << 20));
+  EngineDesc big;
+  big.max_elements = 1u << 22;
+  big.envmap_slots = 64;
+  Result<EngineDesc> b = resolve_desc(big);
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b.value.buffer_bytes, (1ull << 22) * 360 + (64ull << 20))
+      << "room for the vertex buffer it sizes";
+  EXPECT_EQ(b.value.envmap_bytes, 66 * EngineLimits::kDefaultEnvmapBytesPerCube);
 }
 
 TEST(EngineDesc, AbsurdValuesAreRefused) {

@@ -6,7 +6,6 @@
 
 namespace triage::content::simplify {
 
-using mesh::kNone;
 using mesh::luma;
 
 namespace {

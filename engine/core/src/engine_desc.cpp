@@ -21,9 +21,11 @@ Result<EngineDesc> resolve_desc(const EngineDesc& in) {
   default_if_zero(d.max_textures, L::kDefaultMaxTextures);
   default_if_zero(d.max_objects, L::kDefaultMaxObjects);
   default_if_zero(d.allocator_slice_us, L::kDefaultAllocatorSliceUs);
-  default_if_zero(d.envmap_bytes, L::kDefaultEnvmapBytes);
+  // The GPU budgets' defaults follow what the fields above make the engine hold at most.
+  default_if_zero(d.envmap_bytes, (uint64_t(d.envmap_slots) + 2) * L::kDefaultEnvmapBytesPerCube);
   default_if_zero(d.render_target_bytes, L::kDefaultRenderTargetBytes);
-  default_if_zero(d.buffer_bytes, L::kDefaultBufferBytes);
+  default_if_zero(d.buffer_bytes,
+                  uint64_t(d.max_elements) * L::kVertexBytesPerElement + L::kDefaultReadbackBufferBytes);
 
   if (d.texture_pool_bytes > L::kMaxTexturePoolBytes) return Error::InvalidDescription;
   if (d.upload_bytes_per_frame > L::kMaxUploadBytesPerFrame) return Error::InvalidDescription;

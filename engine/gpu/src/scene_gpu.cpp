@@ -298,6 +298,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   GL_CHECK(glBindBuffer(GL_ARRAY_BUFFER, vbo_));
   // The vertex buffer is sized from the engine description (2 triangles per element at the
   // element budget), allocated once; the mesh is uploaded into it.
+  static_assert(6 * sizeof(Vertex) == EngineLimits::kVertexBytesPerElement, "the buffers budget's default");
   const uint64_t capacity = uint64_t(engine.elements().limit()) * 6;
   if (all.size() > capacity) return Error::ElementBudgetExceeded;
   if (Error e = engine.gpu().charge(GpuKind::Buffer, vbo_, GpuBudget::Buffers, capacity * sizeof(Vertex));

@@ -35,8 +35,11 @@ struct EngineDesc {
   // cube maps of the environment maps (slots, fallback, capture); render targets and
   // renderbuffers (the frame, the ID map, the capture's depth); buffers (vertices, the ID
   // map's read-back). Every object is charged when created and credited when deleted
-  // (triage/gpu_memory.h). Out: its creation fails with GpuMemoryFull. Defaults 128 MiB,
-  // 64 MiB, 160 MiB.
+  // (triage/gpu_memory.h). Out: its creation fails with GpuMemoryFull. Defaults: what the
+  // rest of the description needs at most: (envmap_slots + 2) cube maps of the largest face
+  // (256², RGBA16F, full chain: 4 MiB each); 1 GiB of targets (an 8192² frame and its
+  // quarter-resolution ID map); the vertex buffer at max_elements (6 vertices of 60 B per
+  // element) and 64 MiB of read-back buffers.
   uint64_t envmap_bytes = 0;
   uint64_t render_target_bytes = 0;
   uint64_t buffer_bytes = 0;
@@ -56,11 +59,14 @@ struct EngineLimits {
   static constexpr uint32_t kDefaultMaxTextures = 4096;
   static constexpr uint32_t kDefaultMaxObjects = 4096;
   static constexpr uint32_t kDefaultAllocatorSliceUs = 2000;
-  static constexpr uint64_t kDefaultEnvmapBytes = 128ull << 20;
-  static constexpr uint64_t kDefaultRenderTargetBytes = 64ull << 20;
-  // The vertex buffer is sized to the element budget: 6 vertices of 60 bytes per element at
-  // the default 262 144 elements is 90 MiB.
-  static constexpr uint64_t kDefaultBufferBytes = 160ull << 20;
+  // Defaults of the GPU budgets beside the pool (see EngineDesc): per env-map slot (and for
+  // the fallback and the capture cube), the render targets, and the buffers beside the vertex
+  // buffer, which is sized to the element budget at kVertexBytesPerElement (90 MiB at the
+  // default 262 144 elements).
+  static constexpr uint64_t kDefaultEnvmapBytesPerCube = 6ull * 87381 * 8;  // 256² + … + 1², RGBA16F
+  static constexpr uint64_t kDefaultRenderTargetBytes = 1ull << 30;
+  static constexpr uint64_t kVertexBytesPerElement = 6 * 60;
+  static constexpr uint64_t kDefaultReadbackBufferBytes = 64ull << 20;
 
   static constexpr uint64_t kMaxTexturePoolBytes = 64ull << 30;    // 64 GiB
   static constexpr uint64_t kMaxUploadBytesPerFrame = 4ull << 30;  // 4 GiB
