@@ -311,6 +311,10 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
         "Figure 13-B: finest resident level per texture, perceptual (the eight most shown; up = finer)",
         "level", d.time, ls, true, true);
   }
+  h << line_plot(
+      "GPU memory held, every GL object the engine made (MiB; the table above splits it by budget)", "MiB",
+      d.time,
+      lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"}, &VariantReport::gpu_mib));
   h << "<h2>Frame time</h2>\n";
   h << line_plot(
       "Figure 13-C: wall time per frame (manager, streaming, draw, ID pass)", "ms", d.time,
