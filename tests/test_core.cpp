@@ -468,7 +468,12 @@ TEST(GpuMemory, TheTableIsFixedAtInit) {
   EXPECT_EQ(g.charge(GpuKind::Texture, 4, GpuBudget::Textures, 10), Error::ContainerFull);
   EXPECT_EQ(pool.used(), 30u) << "nothing taken for the refused object";
   g.release(GpuKind::Texture, 2);
+  EXPECT_EQ(g.bytes_of(GpuKind::Texture, 3), 10u) << "the record moved into its place is still found";
+  EXPECT_EQ(g.bytes_of(GpuKind::Texture, 2), 0u);
   EXPECT_EQ(g.charge(GpuKind::Texture, 4, GpuBudget::Textures, 10), Error::Ok) << "its place is free again";
+  EXPECT_EQ(g.charge(GpuKind::Texture, 3, GpuBudget::Textures, 5), Error::Ok);
+  EXPECT_EQ(g.bytes_of(GpuKind::Texture, 3), 15u);
+  EXPECT_EQ(pool.used(), 35u) << "1, 3 (15) and 4";
 }
 
 TEST(Errors, EveryCodeHasNameAndMessage) {

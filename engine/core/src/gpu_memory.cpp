@@ -20,6 +20,7 @@ Error GpuMemory::init(LinearArena& arena, uint32_t capacity, Budget* textures, u
   if (!textures || capacity == 0) return Error::InvalidArgument;
   objects_ = arena.allocate_array<GpuObject>(capacity);
   if (!objects_) return Error::ArenaFull;
+  if (Error e = index_.init(arena, capacity); e != Error::Ok) return e;
   capacity_ = capacity;
   count_ = 0;
   textures_ = textures;
@@ -32,9 +33,8 @@ Error GpuMemory::init(LinearArena& arena, uint32_t capacity, Budget* textures, u
 }
 
 int32_t GpuMemory::find(GpuKind kind, uint32_t name) const {
-  for (uint32_t i = 0; i < count_; ++i)
-    if (objects_[i].name == name && objects_[i].kind == kind) return int32_t(i);
-  return -1;
+  const uint32_t* i = index_.find(key(kind, name));
+  return i ? int32_t(*i) : -1;
 }
 
 Error GpuMemory::charge(GpuKind kind, uint32_t name, GpuBudget budget, uint64_t bytes) {
@@ -43,9 +43,13 @@ Error GpuMemory::charge(GpuKind kind, uint32_t name, GpuBudget budget, uint64_t 
   if (i < 0 && count_ == capacity_) return Error::ContainerFull;
   const GpuBudget b = i >= 0 ? objects_[i].budget : budget;
   if (Error e = pool_mut(b).take(bytes); e != Error::Ok) return e;
-  GpuObject& o = i >= 0 ? objects_[i] : objects_[count_++];
-  if (i < 0) o = GpuObject{name, kind, b, 0};
-  o.bytes += bytes;
+  uint32_t at = uint32_t(i);
+  if (i < 0) {  // room checked above: count_ < capacity_ <= the map's items
+    at = count_++;
+    objects_[at] = GpuObject{name, kind, b, 0};
+    (void)index_.insert(key(kind, name), at);
+  }
+  objects_[at].bytes += bytes;
   used_ += bytes;
   if (used_ > peak_) peak_ = used_;
   return Error::Ok;
@@ -67,7 +71,9 @@ void GpuMemory::release(GpuKind kind, uint32_t name) {
   const int32_t i = find(kind, name);
   if (i < 0) return;  // never charged (creation failed before its storage)
   credit(kind, name, objects_[i].bytes);
-  objects_[i] = objects_[--count_];
+  index_.erase(key(kind, name));
+  objects_[i] = objects_[--count_];  // the last record takes its place
+  if (uint32_t(i) < count_) (void)index_.insert(key(objects_[i].kind, objects_[i].name), uint32_t(i));
 }
 
 uint64_t GpuMemory::limit() const {

@@ -7,14 +7,16 @@
 //   buffers        buffer objects: vertices, the ID map's read-back
 // Each take is checked against its budget; used() and peak() are all four together, so the
 // peak never exceeds the sum of the limits. Objects are recorded by (kind, GL name) in a
-// fixed-capacity table from the persistent arena (no heap), so a test can set GL's own sizes
-// of every live object against the account. No GL here: names and sizes are plain integers.
+// fixed-capacity table from the persistent arena, found through a HashMap (no heap, O(1): the
+// streamer charges every level it streams), so a test can set GL's own sizes of every live
+// object against the account. No GL here: names and sizes are plain integers.
 #pragma once
 
 #include <cstdint>
 
 #include "triage/arena.h"
 #include "triage/budget.h"
+#include "triage/containers.h"
 #include "triage/error.h"
 
 namespace triage {
@@ -62,11 +64,13 @@ class GpuMemory {
 
  private:
   Budget& pool_mut(GpuBudget b) { return b == GpuBudget::Textures ? *textures_ : own_[uint32_t(b)]; }
+  static uint64_t key(GpuKind kind, uint32_t name) { return uint64_t(kind) << 32 | name; }
   int32_t find(GpuKind kind, uint32_t name) const;
 
   Budget* textures_ = nullptr;
   Budget own_[kBudgets];  // [0] unused: the textures are the engine's pool
   GpuObject* objects_ = nullptr;
+  HashMap<uint64_t, uint32_t> index_;  // key(kind, name) -> its place in objects_
   uint32_t count_ = 0, capacity_ = 0;
   uint64_t used_ = 0, peak_ = 0;
 };
