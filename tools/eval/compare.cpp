@@ -239,7 +239,6 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       r.transfer_ms.push_back(double(rf.stream.uploaded_bytes) / o.bus_bytes_per_s * 1e3);
       r.resident.push_back(double(rf.resident_bytes));
       r.gpu_bytes.push_back(double(v.engine.gpu().used()));
-      r.gpu_mib.push_back(double(v.engine.gpu().used()) / 1048576.0);
       r.q.push_back(rf.quality);
       r.env_shown.push_back(double(rf.env.maps_shown));
       r.env_steps.push_back(double(rf.env.steps));

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "triage/gpu_memory.h"
 #include "triage/platform/file.h"
 
 namespace triage::eval {
@@ -274,7 +275,7 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   // Every GL object the engine made, by the budget it was charged to (docs/budgets.md).
   h << "<h2>GPU memory</h2>\n<p>Peak bytes held per budget (MiB, of its limit); every texture, "
        "renderbuffer and buffer the engine creates is charged to one.</p>\n<table><tr><th>policy</th>";
-  for (const char* b : {"textures", "envmaps", "render_targets", "buffers"}) h << "<th>" << b << "</th>";
+  for (uint32_t b = 0; b < GpuMemory::kBudgets; ++b) h << "<th>" << gpu_budget_name(GpuBudget(b)) << "</th>";
   h << "<th>all, peak</th></tr>\n";
   for (const VariantReport& v : d.variants) {
     h << "<tr><td>" << esc(v.label) << "</td>";
@@ -311,10 +312,18 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
         "Figure 13-B: finest resident level per texture, perceptual (the eight most shown; up = finer)",
         "level", d.time, ls, true, true);
   }
-  h << line_plot(
-      "GPU memory held, every GL object the engine made (MiB; the table above splits it by budget)", "MiB",
-      d.time,
-      lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"}, &VariantReport::gpu_mib));
+  {
+    std::vector<Line> ls = lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"},
+                                     &VariantReport::gpu_bytes);
+    std::vector<std::vector<double>> mib(ls.size());  // the plot in MiB
+    for (size_t k = 0; k < ls.size(); ++k) {
+      for (double b : *ls[k].y) mib[k].push_back(b / 1048576.0);
+      ls[k].y = &mib[k];
+    }
+    h << line_plot(
+        "GPU memory held, every GL object the engine made (MiB; the table above splits it by budget)", "MiB",
+        d.time, ls);
+  }
   h << "<h2>Frame time</h2>\n";
   h << line_plot(
       "Figure 13-C: wall time per frame (manager, streaming, draw, ID pass)", "ms", d.time,
