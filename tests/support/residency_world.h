@@ -64,20 +64,6 @@ struct ResidencyWorld {
   }
 };
 
-// GL's own account of a texture's storage (ES 3.1 level queries), independent of the
-// streamer's bookkeeping.
-inline uint64_t gl_storage_bytes(GLuint tex, uint32_t levels) {
-  uint64_t b = 0;
-  glBindTexture(GL_TEXTURE_2D, tex);
-  for (uint32_t l = 0; l < levels; ++l) {
-    GLint w = 0, h = 0;
-    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_WIDTH, &w);
-    glGetTexLevelParameteriv(GL_TEXTURE_2D, GLint(l), GL_TEXTURE_HEIGHT, &h);
-    b += uint64_t(w) * uint64_t(h) * 4;
-  }
-  return b;
-}
-
 // Random cameras inside the scene's bounds (a new one every 4 frames), random pools between
 // pool_lo and pool_hi and random upload budgets, cycling the three budgeted policies and both
 // modes: after every frame the resident bytes (and GL's own storage) stay within the pool,
@@ -139,8 +125,7 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
       }
       uint64_t gl_bytes = 0;
       for (uint32_t t = 0; t < world.pack.texture_count(); ++t)
-        if (world.scene.streamer().used(t))
-          gl_bytes += gl_storage_bytes(world.scene.streamer().texture(t), world.pack.texture(t).level_count);
+        if (world.scene.streamer().used(t)) gl_bytes += gl_texture_bytes(world.scene.streamer().texture(t));
       EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
       // Every GL object the engine holds is in its GPU account, at GL's own size.
       if (f % 4 == 3) expect_gpu_account_is_gl(world.engine.gpu(), where);
