@@ -246,14 +246,18 @@ TEST(CrashSafety, KillingTheCookNeverLeavesAPartialPack) {
   EXPECT_GT(kept, 0);
 }
 
+// The example room, cooked coarsely (fast) into d/room.pack.
+bool cook_room(const TempDir& d) {
+  return run("triage-cook " + scene("example-room.json") + " -o " + (d / "room.pack") +
+             " --radiosity-eps 2e-3")
+             .status == 0;
+}
+
 // The same pack, path, budget and policy, run twice: the same decisions (every level column
 // of frames.csv, every upload) and bit-identical images.
 TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
   TempDir d;
-  ASSERT_EQ(
-      run("triage-cook " + scene("example-room.json") + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3")
-          .status,
-      0);
+  ASSERT_TRUE(cook_room(d));
   for (const char* out : {"a", "b"}) {
     const RunResult r = run("triage-run --pack " + (d / "room.pack") + " --out " + (d / out) +
                             " --path walk --fps 5 --frames --width 160 --height 120 --policy perceptual "
@@ -298,10 +302,7 @@ TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
 // but the timings, and every image, of the run without one.
 TEST(Determinism, TheComparisonSetsTheClockAsideUnderDeterministic) {
   TempDir d;
-  ASSERT_EQ(
-      run("triage-cook " + scene("example-room.json") + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3")
-          .status,
-      0);
+  ASSERT_TRUE(cook_room(d));
   for (const char* out : {"a", "b"}) {
     const RunResult r = run("triage-run --compare --pack " + (d / "room.pack") + " --out " + (d / out) +
                             " --path walk --fps 5 --duration 4 --width 160 --height 120 --texture-pool-mib 1"
