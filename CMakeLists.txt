@@ -31,6 +31,7 @@ option(TRIAGE_FUZZ "Build the libFuzzer targets (clang) instead of their replay 
 
 include(cmake/TriageDependencies.cmake)
 include(cmake/TriageWarnings.cmake)
+include(cmake/TriageModule.cmake)
 
 if(TRIAGE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -2,7 +2,7 @@
 # procedural and built-in content, mip chains, elevation maps and spatial tables,
 # hierarchical radiosity, simplification orders, image metrics, pack writing. Content-time
 # code: it may use the heap. No GL: it links the platform's files and threads only.
-add_library(triage_content STATIC
+triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/procedural.cpp
   src/image.cpp
   src/mip.cpp
@@ -17,11 +17,6 @@ add_library(triage_content STATIC
   src/builtin_scenes.cpp
   src/pack_writer.cpp
 )
-add_library(triage::content ALIAS triage_content)
-target_include_directories(triage_content PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>)
 target_link_libraries(triage_content
   PUBLIC triage::core triage::platform
   PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET})
-triage_warnings(triage_content)

@@ -1,6 +1,6 @@
 # triage::core — the engine's run-time core. No GL, no EGL, no OS calls: time, bytes and
 # parallelism are injected (tools/check-layout.sh fails the build on a GL or EGL include).
-add_library(triage_core STATIC
+triage_module(NAME core DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/error.cpp
   src/engine_desc.cpp
   src/engine_core.cpp
@@ -16,11 +16,6 @@ add_library(triage_core STATIC
   src/texture_manager.cpp
   src/envmap.cpp
 )
-add_library(triage::core ALIAS triage_core)
-target_include_directories(triage_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>)
 target_link_libraries(triage_core
   PUBLIC glm::glm
   PRIVATE ${TRIAGE_ZSTD_TARGET} PkgConfig::XXHASH)
-triage_warnings(triage_core)
