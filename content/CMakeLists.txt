@@ -1,6 +1,6 @@
 # triage::content — the content pipeline a cook links: image, OBJ/MTL and scene import,
 # procedural and built-in content, mip chains, elevation maps and spatial tables,
-# hierarchical radiosity, simplification orders, image metrics, pack writing. Content-time
+# hierarchical radiosity, simplification orders, image metrics, ASTC encoding, pack writing. Content-time
 # code: it may use the heap. No GL: it links the platform's files and threads only.
 triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/procedural.cpp
@@ -16,7 +16,8 @@ triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/scene_json.cpp
   src/builtin_scenes.cpp
   src/pack_writer.cpp
+  src/astc.cpp
 )
 target_link_libraries(triage_content
   PUBLIC triage::core triage::platform
-  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET})
+  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc)

@@ -6,7 +6,10 @@
 
 #include "support/test_images.h"
 #include "triage/bytes.h"
+#include "triage/content/astc.h"
 #include "triage/content/mip.h"
+#include "triage/content/pack_writer.h"
+#include "triage/content/procedural.h"
 #include "triage/pack_reader.h"
 
 using namespace triage;
@@ -118,7 +121,7 @@ TEST(Pack, EveryFlippedByteIsCaught) {
 TEST(Pack, OtherVersionIsRefusedWithItsOwnError) {
   std::vector<uint8_t> bytes = test::make_pack({{4, 4}});
   Loaded l;
-  for (uint32_t v : {0u, 2u, 99u}) {
+  for (uint32_t v : {0u, 1u, 3u, 99u}) {  // 1: the RGBA8-only format before ASTC
     std::vector<uint8_t> b = bytes;
     bytes::store_u32(b.data() + pack::header::kVersionAt, v);
     fix_header_checksum(b);
@@ -242,4 +245,139 @@ TEST(Pack, NegativeOrNanSpatialValueIsCorruption) {
     Loaded l;
     EXPECT_EQ(open_bytes(b, l), Error::PackCorrupt) << bad;
   }
+}
+
+namespace {
+// Recomputes the checksum of the section of this kind, then the table's and the header's:
+// a deliberate change that only the structural checks can catch.
+void fix_section_checksum(std::vector<uint8_t>& b, uint32_t kind) {
+  const uint32_t count = bytes::load_u32(b.data() + pack::header::kSectionCountAt);
+  for (uint32_t i = 0; i < count; ++i) {
+    uint8_t* e = b.data() + pack::kHeaderBytes + i * pack::kSectionEntryBytes;
+    if (bytes::load_u32(e) != kind) continue;
+    const uint64_t off = bytes::load_u64(e + 8), n = bytes::load_u64(e + 16);
+    bytes::store_u64(e + 24, pack_checksum(b.data() + off, n));
+  }
+  bytes::store_u64(b.data() + pack::header::kTableChecksumAt,
+                   pack_checksum(b.data() + pack::kHeaderBytes, size_t(count) * pack::kSectionEntryBytes));
+  fix_header_checksum(b);
+}
+
+const std::vector<uint32_t> kAllFormats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb,
+                                           pack::kFormatAstc6x6Srgb, pack::kFormatAstc8x8Srgb};
+
+std::vector<uint8_t> astc_pack(uint32_t size) {
+  content::TextureCookOptions o;
+  o.formats = kAllFormats;
+  content::CookedTexture t;
+  EXPECT_EQ(
+      content::cook_texture("tiles", content::make_texture(content::TextureKind::WoodTiles, size, 1), t, o),
+      Error::Ok);
+  content::PackBuilder b;
+  EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
+  return b.build();
+}
+
+double psnr(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
+  double se = 0;
+  for (size_t i = 0; i < a.size(); ++i) se += (double(a[i]) - b[i]) * (double(a[i]) - b[i]);
+  return se == 0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 / (se / double(a.size())));
+}
+}  // namespace
+
+TEST(Pack, EveryFormatRoundTripsAndItsBlocksDecodeCloseToTheTexels) {
+  const std::vector<uint8_t> bytes = astc_pack(50);  // 50 x 50: partial blocks at every size
+  Loaded l;
+  MemorySource src(bytes.data(), bytes.size());
+  ASSERT_EQ(l.reader.open(src, l.arena, l.desc), Error::Ok);
+  const pack::TextureRecord& t = l.reader.texture(0);
+  ASSERT_EQ(t.format_count, 4u);
+  for (uint32_t f = 0; f < 4; ++f) EXPECT_EQ(t.formats[f], kAllFormats[f]);
+  EXPECT_EQ(l.reader.find_format(0, pack::kFormatAstc6x6Srgb), 2);
+  std::vector<uint8_t> rgba(size_t(50) * 50 * 4), blocks(size_t(50) * 50 * 4), decoded;
+  ASSERT_EQ(l.reader.read_level(0, 0, 0, rgba.data(), rgba.size(), l.arena), Error::Ok);
+  double last_psnr = 1e9;
+  uint64_t last_bytes = ~0ull;
+  float last_error = -1.0f;
+  for (uint32_t f = 1; f < 4; ++f) {
+    const pack::FormatInfo& fi = *pack::format_info(t.formats[f]);
+    const pack::LevelRecord& lv = l.reader.level(0, f, 0);
+    EXPECT_EQ(lv.raw_bytes, ((50 + fi.block_width - 1) / fi.block_width) *
+                                ((50 + fi.block_height - 1) / fi.block_height) * 16u)
+        << fi.name;
+    ASSERT_EQ(l.reader.read_level(0, f, 0, blocks.data(), blocks.size(), l.arena), Error::Ok);
+    ASSERT_EQ(content::astc_decode(blocks.data(), lv.raw_bytes, 50, 50, t.formats[f], &decoded), Error::Ok);
+    const double p = psnr(rgba, decoded);
+    EXPECT_GT(p, 24.0) << fi.name << ": the blocks decode to the texture, not to garbage";
+    EXPECT_LT(p, last_psnr) << fi.name << ": bigger blocks lose more";
+    last_psnr = p;
+    // Bytes fall with the block size; the format's own error rises, and RGBA8 has none.
+    const uint64_t bytes_f = l.reader.subpyramid_bytes(0, f, 0);
+    EXPECT_LT(bytes_f, last_bytes);
+    last_bytes = bytes_f;
+    const float own = l.reader.spatial(0, f, 0, 0);
+    EXPECT_GT(own, last_error) << fi.name;
+    last_error = own;
+    // Dropping a level costs at least what the format alone costs at that level.
+    EXPECT_GE(l.reader.spatial(0, f, 0, 1), 0.5f * own) << fi.name;
+  }
+  EXPECT_EQ(l.reader.spatial(0, 0, 0, 0), 0.0f);
+  EXPECT_LT(l.reader.subpyramid_bytes(0, 1, 0), l.reader.subpyramid_bytes(0, 0, 0) / 3);
+}
+
+TEST(Pack, UnknownFormatCodeIsItsOwnError) {
+  std::vector<uint8_t> bytes = astc_pack(16);
+  const uint64_t fmt = section_offset(bytes, pack::kSectionTextureFormats);
+  ASSERT_NE(fmt, 0u);
+  bytes::store_u32(bytes.data() + fmt + pack::kFormatRecordBytes * 3 + 4, 9);  // astc8x8 -> "9"
+  fix_section_checksum(bytes, pack::kSectionTextureFormats);
+  Loaded l;
+  EXPECT_EQ(open_bytes(bytes, l), Error::PackUnknownFormat);
+}
+
+TEST(Pack, LevelWhoseBytesDoNotMatchItsBlockCountIsRefused) {
+  const std::vector<uint8_t> good = astc_pack(16);
+  const uint64_t lvl = section_offset(good, pack::kSectionLevels);
+  ASSERT_NE(lvl, 0u);
+  Loaded l;
+  ASSERT_EQ(open_bytes(good, l), Error::Ok);
+  // The astc6x6 chain's level 0 (16 x 16: 3 x 3 blocks = 144 B): say one block more, or fewer.
+  const uint64_t rec = lvl + uint64_t(2 * pack::mip_level_count(16, 16)) * pack::kLevelRecordBytes;
+  ASSERT_EQ(bytes::load_u32(good.data() + rec + 20), 144u);
+  for (uint32_t raw : {160u, 128u, 576u}) {  // 576: RGBA8's size in an ASTC chain
+    std::vector<uint8_t> b = good;
+    bytes::store_u32(b.data() + rec + 20, raw);
+    fix_section_checksum(b, pack::kSectionLevels);
+    EXPECT_EQ(open_bytes(b, l), Error::PackLevelSizeMismatch) << raw;
+  }
+}
+
+TEST(Pack, TruncatedCompressedLevelIsANamedErrorNeverTexels) {
+  const std::vector<uint8_t> good = astc_pack(64);
+  const uint64_t lvl = section_offset(good, pack::kSectionLevels);
+  const uint64_t rec =
+      lvl + uint64_t(1 * pack::mip_level_count(64, 64)) * pack::kLevelRecordBytes;  // astc4x4 l0
+  const uint32_t stored = bytes::load_u32(good.data() + rec + 16);
+  ASSERT_GT(stored, 40u);
+  // The level's frame cut short, its record and checksum made to agree with the cut: the
+  // frame still announces 16 x 16 blocks, but the data ends early.
+  std::vector<uint8_t> b = good;
+  const uint64_t mipd = section_offset(b, pack::kSectionMipData);
+  const uint64_t data_at = mipd + bytes::load_u64(b.data() + rec + 8);
+  bytes::store_u32(b.data() + rec + 16, stored - 32);
+  bytes::store_u64(b.data() + rec + 40, pack_checksum(b.data() + data_at, stored - 32));
+  fix_section_checksum(b, pack::kSectionLevels);
+  Loaded l;
+  MemorySource src(b.data(), b.size());
+  const Error opened = l.reader.open(src, l.arena, l.desc);
+  if (opened == Error::Ok) {
+    std::vector<uint8_t> dst(64 * 64 * 4);
+    const Error e = l.reader.read_level(0, 1, 0, dst.data(), dst.size(), l.arena);
+    EXPECT_TRUE(e == Error::DecompressFailed || e == Error::PackLevelSizeMismatch) << error_name(e);
+  } else {
+    EXPECT_TRUE(opened == Error::PackCorrupt || opened == Error::PackLevelSizeMismatch) << error_name(opened);
+  }
+  // And the file cut inside the compressed data: refused at open.
+  std::vector<uint8_t> cut(good.begin(), good.begin() + long(data_at + 8));
+  EXPECT_EQ(open_bytes(cut, l), Error::PackTruncated);
 }

@@ -7,7 +7,10 @@
 #include <cctype>
 #include <filesystem>
 
+#include "triage/content/astc.h"
 #include "triage/content/image_import.h"
+#include "triage/content/image_metrics.h"
+#include "triage/content/mip.h"
 #include "triage/content/pack_writer.h"
 
 namespace fs = std::filesystem;
@@ -45,7 +48,7 @@ TEST(RealContent, EverySponzaImageGetsATableThatGrowsWithJ) {
     content::CookedTexture t;
     ASSERT_EQ(content::cook_texture(p.stem().string(), img, t), Error::Ok) << p;
     const SpatialTable& tab = t.table;
-    ASSERT_EQ(tab.levels, t.levels.size());
+    ASSERT_EQ(tab.levels, t.formats.at(0).levels.size());
     ASSERT_GE(tab.levels, 2u);
     // Grows with j: never falls by more than float noise on the plateau of the last, uniform
     // levels (5e-4), and the coarsest approximation loses clearly more than the finest.
@@ -54,5 +57,84 @@ TEST(RealContent, EverySponzaImageGetsATableThatGrowsWithJ) {
     EXPECT_GT(tab.s(0, tab.levels - 1), 2.0f * tab.s(0, 1)) << p;
     EXPECT_GT(tab.s(0, 1), 0.0f) << p;
     for (float e : tab.elevation_mean) EXPECT_TRUE(e >= 1.0f && e <= 10.0f) << p;
+  }
+}
+
+namespace {
+// Spearman's rank correlation of two equally long series.
+double spearman(const std::vector<double>& a, const std::vector<double>& b) {
+  auto ranks = [](const std::vector<double>& v) {
+    std::vector<size_t> idx(v.size());
+    for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(), [&](size_t x, size_t y) { return v[x] < v[y]; });
+    std::vector<double> r(v.size());
+    for (size_t i = 0; i < idx.size(); ++i) r[idx[i]] = double(i);
+    return r;
+  };
+  const std::vector<double> ra = ranks(a), rb = ranks(b);
+  const double n = double(a.size());
+  double d2 = 0;
+  for (size_t i = 0; i < ra.size(); ++i) d2 += (ra[i] - rb[i]) * (ra[i] - rb[i]);
+  return 1.0 - 6.0 * d2 / (n * (n * n - 1.0));
+}
+}  // namespace
+
+// The compressed formats' tables on real photographs: the perception model's error of each
+// ASTC block size rises with the block size on every image, and across images it orders the
+// textures as the measured CIELAB error of the decoded blocks does (an independent metric).
+TEST(RealContent, AstcErrorsOfTheTablesFollowTheMeasuredColourError) {
+  std::vector<fs::path> images;
+  for (const fs::path& p : sponza_images())
+    if (p.extension() == ".jpg" || p.extension() == ".JPG") images.push_back(p);
+  if (images.empty()) GTEST_SKIP() << "no Sponza content at " << content_dir() / "dabrovic-sponza";
+  ASSERT_GE(images.size(), 10u);
+  content::TextureCookOptions o;
+  o.formats = content::default_texture_formats();
+  std::vector<double> table_err[3], measured[3];
+  for (const fs::path& p : images) {
+    ImageF img;
+    ASSERT_EQ(content::load_image(p.string(), img), Error::Ok) << p;
+    content::CookedTexture t;
+    ASSERT_EQ(content::cook_texture(p.stem().string(), img, t, o), Error::Ok) << p;
+    ASSERT_EQ(t.formats.size(), 4u);
+    const std::vector<uint8_t> ref = encode_srgb8(img);
+    content::metrics::LabFrame ref_lab, dec_lab;
+    content::metrics::to_lab(ref.data(), img.width, img.height, ref_lab);
+    float last = 0.0f;
+    double last_de = 0.0;
+    for (uint32_t f = 1; f < 4; ++f) {
+      const content::CookedFormat& cf = t.formats[f];
+      const float own = cf.spatial[ApproximationTable::index(t.level_count(), 0, 0)];
+      // (>=: a near-uniform map, x01_st-bump, is lossless at 4x4 in both measures)
+      EXPECT_GE(own, last) << p << " " << pack::format_info(cf.format)->name;
+      last = own;
+      // Decode level 0 as the GPU will and measure it against the 8-bit original.
+      std::vector<uint8_t> blocks, back;
+      ASSERT_EQ(content::astc_encode(ref.data(), img.width, img.height, cf.format, o.effort, &blocks),
+                Error::Ok);
+      ASSERT_EQ(content::astc_decode(blocks.data(), blocks.size(), img.width, img.height, cf.format, &back),
+                Error::Ok);
+      content::metrics::to_lab(back.data(), img.width, img.height, dec_lab);
+      const double de = content::metrics::compare(ref_lab, dec_lab).delta_e_mean;
+      EXPECT_GE(de, last_de) << p;
+      last_de = de;
+      table_err[f - 1].push_back(double(own));
+      measured[f - 1].push_back(de);
+    }
+  }
+  for (int f = 1; f < 3; ++f) {  // and strictly over the set
+    double a = 0, b = 0;
+    for (size_t i = 0; i < images.size(); ++i) {
+      a += table_err[f][i] - table_err[f - 1][i];
+      b += measured[f][i] - measured[f - 1][i];
+    }
+    EXPECT_GT(a, 0.0);
+    EXPECT_GT(b, 0.0);
+  }
+  for (int f = 0; f < 3; ++f) {
+    const double rho = spearman(table_err[f], measured[f]);
+    std::printf("ASTC format %d: Spearman rho(table error, measured dE) over %zu images = %.3f\n", f + 1,
+                images.size(), rho);
+    EXPECT_GT(rho, 0.6) << "format index " << f + 1;
   }
 }

@@ -7,7 +7,7 @@ PACKAGES=(
   cmake ninja-build g++ clang libclang-rt-14-dev pkg-config make
   libglm-dev libstb-dev nlohmann-json3-dev libzstd-dev libxxhash-dev libtinyobjloader-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libastcenc-dev
   clang-tidy clang-format
 )
 # Wanted but not required: the report test opens report.html in headless Chromium and skips,

@@ -255,8 +255,64 @@ struct TableWorkspace {
 };
 }  // namespace
 
+namespace {
+// S(m, j) for every m < j (or m <= j with `diagonal`) of one approximation chain against the
+// reference: `ref[m]` holds the reference level m's (Y, E) interleaved, `src[j]` the shown
+// level j's (Y, E) (E always the reference's: masking is by the original content).
+void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& luminance_mean,
+                   const std::vector<std::vector<float>>& ref, const std::vector<std::vector<float>>& src,
+                   bool diagonal, TableWorkspace& tw, float* out) {
+  const uint32_t n = uint32_t(levels.size());
+  AxisTaps& tx = tw.elevation.tx;
+  AxisTaps& ty = tw.elevation.ty;
+  std::vector<float>& min_e = tw.min_e;  // per texel of level m: min(E_m, E_m+1↑m, ..., E_j↑m)
+  size_t k = 0;
+  for (uint32_t m = 0; m < n; ++m) {
+    const uint32_t wm = levels[m].width, hm = levels[m].height;
+    const uint32_t j0 = diagonal ? m : m + 1;
+    const float mean = luminance_mean[m];
+    if (mean < 1e-6f) {  // a black level shows no error: S stays 0
+      for (uint32_t j = j0; j < n; ++j) out[k++] = 0.0f;
+      continue;
+    }
+    const float* src_m = ref[m].data();
+    min_e.resize(size_t(wm) * hm);
+    for (size_t i = 0; i < min_e.size(); ++i) min_e[i] = src_m[2 * i + 1];
+    for (uint32_t j = j0; j < n; ++j) {
+      const uint32_t wj = levels[j].width, hj = levels[j].height;
+      axis_taps(wj, wm, true, tx);
+      axis_taps(hj, hm, true, ty);
+      const float* src_j = src[j].data();
+      double sum = 0;
+      for (uint32_t y = 0; y < hm; ++y) {
+        const float* r0 = src_j + size_t(ty.i0[y]) * wj * 2;
+        const float* r1 = src_j + size_t(ty.i1[y]) * wj * 2;
+        const float fy = ty.f[y];
+        const float* rm = src_m + size_t(y) * wm * 2;
+        float* me = &min_e[size_t(y) * wm];
+        float row = 0;
+        for (uint32_t x = 0; x < wm; ++x) {
+          const uint32_t a = tx.i0[x] * 2, b = tx.i1[x] * 2;
+          const float fx = tx.f[x];
+          const float y0 = r0[a] + (r0[b] - r0[a]) * fx, y1 = r1[a] + (r1[b] - r1[a]) * fx;
+          const float e0 = r0[a + 1] + (r0[b + 1] - r0[a + 1]) * fx;
+          const float e1 = r1[a + 1] + (r1[b + 1] - r1[a + 1]) * fx;
+          const float yj = y0 + (y1 - y0) * fy;
+          me[x] = std::min(me[x], e0 + (e1 - e0) * fy);
+          row += std::fabs(rm[2 * x] - yj) / me[x];
+        }
+        sum += row;
+      }
+      out[k++] = float(sum / (double(wm) * hm) / mean);
+    }
+  }
+}
+}  // namespace
+
 SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const ElevationParams& p,
-                                   std::vector<GreyImage>* elevation_maps) {
+                                   std::vector<GreyImage>* elevation_maps,
+                                   const std::vector<const std::vector<ImageF>*>& approximations,
+                                   std::vector<ApproximationTable>* approximation_tables) {
   thread_local TableWorkspace tw;
   SpatialTable t;
   t.levels = uint32_t(levels.size());
@@ -293,44 +349,34 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
       elevation_maps->push_back(std::move(e));
     }
   }
+  tw.ye.resize(t.levels);
+  spatial_pairs(levels, t.luminance_mean, tw.ye, tw.ye, false, tw, t.spatial.data());
 
-  AxisTaps& tx = tw.elevation.tx;
-  AxisTaps& ty = tw.elevation.ty;
-  std::vector<float>& min_e = tw.min_e;  // per texel of level m: min(E_m, E_m+1↑m, ..., E_j↑m)
-  for (uint32_t m = 0; m + 1 < t.levels; ++m) {
-    const uint32_t wm = levels[m].width, hm = levels[m].height;
-    const float mean = t.luminance_mean[m];
-    if (mean < 1e-6f) continue;  // a black level shows no error: S stays 0
-    const float* src_m = tw.ye[m].data();
-    min_e.resize(size_t(wm) * hm);
-    for (size_t i = 0; i < min_e.size(); ++i) min_e[i] = src_m[2 * i + 1];
-    for (uint32_t j = m + 1; j < t.levels; ++j) {
-      const uint32_t wj = levels[j].width, hj = levels[j].height;
-      axis_taps(wj, wm, true, tx);
-      axis_taps(hj, hm, true, ty);
-      const float* src_j = tw.ye[j].data();
-      double sum = 0;
-      for (uint32_t y = 0; y < hm; ++y) {
-        const float* r0 = src_j + size_t(ty.i0[y]) * wj * 2;
-        const float* r1 = src_j + size_t(ty.i1[y]) * wj * 2;
-        const float fy = ty.f[y];
-        const float* rm = src_m + size_t(y) * wm * 2;
-        float* me = &min_e[size_t(y) * wm];
-        float row = 0;
-        for (uint32_t x = 0; x < wm; ++x) {
-          const uint32_t a = tx.i0[x] * 2, b = tx.i1[x] * 2;
-          const float fx = tx.f[x];
-          const float y0 = r0[a] + (r0[b] - r0[a]) * fx, y1 = r1[a] + (r1[b] - r1[a]) * fx;
-          const float e0 = r0[a + 1] + (r0[b + 1] - r0[a + 1]) * fx;
-          const float e1 = r1[a + 1] + (r1[b + 1] - r1[a + 1]) * fx;
-          const float yj = y0 + (y1 - y0) * fy;
-          me[x] = std::min(me[x], e0 + (e1 - e0) * fy);
-          row += std::fabs(rm[2 * x] - yj) / me[x];
-        }
-        sum += row;
+  if (approximation_tables) approximation_tables->clear();
+  for (const std::vector<ImageF>* chain : approximations) {
+    TRIAGE_ASSERT(chain && chain->size() == levels.size(),
+                  "an approximation chain has the reference's levels");
+    ApproximationTable a;
+    a.levels = t.levels;
+    a.luminance_mean.resize(t.levels);
+    a.spatial.assign(ApproximationTable::value_count(t.levels), 0.0f);
+    std::vector<std::vector<float>> shown(t.levels);  // decoded Y with the reference's E
+    for (uint32_t m = 0; m < t.levels; ++m) {
+      const ImageF& img = (*chain)[m];
+      TRIAGE_ASSERT(img.width == levels[m].width && img.height == levels[m].height, "same level sizes");
+      const size_t n = img.texel_count();
+      shown[m].resize(n * 2);
+      double sy = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const float* c = &img.texels[i * 4];
+        shown[m][2 * i] = perception::luminance(c[0], c[1], c[2]);
+        shown[m][2 * i + 1] = tw.ye[m][2 * i + 1];
+        sy += shown[m][2 * i];
       }
-      t.spatial[SpatialTable::index(t.levels, m, j)] = float(sum / (double(wm) * hm) / mean);
+      a.luminance_mean[m] = float(sy / double(std::max<size_t>(n, 1)));
     }
+    spatial_pairs(levels, t.luminance_mean, tw.ye, shown, true, tw, a.spatial.data());
+    if (approximation_tables) approximation_tables->push_back(std::move(a));
   }
   return t;
 }

@@ -19,42 +19,88 @@ using bytes::store_u32;
 using bytes::store_u64;
 
 Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out,
-                   const ElevationParams& params, std::vector<GreyImage>* elevation_maps) {
+                   const TextureCookOptions& options, std::vector<GreyImage>* elevation_maps) {
   if (name.empty() || name.size() >= pack::kNameBytes) return Error::InvalidArgument;
   if (level0.width == 0 || level0.height == 0) return Error::InvalidArgument;
   if (level0.width > pack::kMaxTextureDim || level0.height > pack::kMaxTextureDim)
     return Error::ImageTooLarge;
+  if (options.formats.empty() || options.formats.size() > pack::kMaxFormats) return Error::InvalidArgument;
+  for (size_t f = 0; f < options.formats.size(); ++f)
+    if (!pack::format_info(options.formats[f]) || (f > 0 && options.formats[f] <= options.formats[f - 1]))
+      return Error::InvalidArgument;
   CookedTexture t;
   t.name = name;
   t.width = level0.width;
   t.height = level0.height;
   ZSTD_CCtx* cctx = ZSTD_createCCtx();
   if (!cctx) return Error::ArenaFull;
-  const std::vector<ImageF> chain = build_mip_chain(level0);
-  std::vector<ImageF> stored;  // what the GPU will sample: the 8-bit levels, decoded
-  for (size_t l = 0; l < chain.size(); ++l) {
-    const ImageF& img = chain[l];
-    const std::vector<uint8_t> srgb = encode_srgb8(img);
-    if (l == 0)
-      for (size_t i = 3; i < srgb.size(); i += 4) t.has_alpha = t.has_alpha || srgb[i] != 255;
-    CookedLevel lv;
-    lv.width = img.width;
-    lv.height = img.height;
-    lv.raw_bytes = uint32_t(srgb.size());
-    stored.push_back(decode_srgb8(srgb.data(), img.width, img.height));
-    mean_rgba(stored.back(), lv.mean_linear);
-    lv.compressed.resize(ZSTD_compressBound(srgb.size()));
-    const size_t n = ZSTD_compressCCtx(cctx, lv.compressed.data(), lv.compressed.size(), srgb.data(),
-                                       srgb.size(), kZstdLevel);
-    if (ZSTD_isError(n)) {
-      ZSTD_freeCCtx(cctx);
-      return Error::InvalidArgument;
-    }
+  auto zstd = [&](const std::vector<uint8_t>& raw, CookedLevel& lv) {
+    lv.raw_bytes = uint32_t(raw.size());
+    lv.compressed.resize(ZSTD_compressBound(raw.size()));
+    const size_t n = ZSTD_compressCCtx(cctx, lv.compressed.data(), lv.compressed.size(), raw.data(),
+                                       raw.size(), kZstdLevel);
+    if (ZSTD_isError(n)) return false;
     lv.compressed.resize(n);
-    t.levels.push_back(std::move(lv));
+    return true;
+  };
+  const std::vector<ImageF> chain = build_mip_chain(level0);
+  std::vector<std::vector<uint8_t>> srgb(chain.size());
+  std::vector<ImageF> stored;  // what the GPU samples of RGBA8: the 8-bit levels, decoded
+  for (size_t l = 0; l < chain.size(); ++l) {
+    srgb[l] = encode_srgb8(chain[l]);
+    if (l == 0)
+      for (size_t i = 3; i < srgb[l].size(); i += 4) t.has_alpha = t.has_alpha || srgb[l][i] != 255;
+    stored.push_back(decode_srgb8(srgb[l].data(), chain[l].width, chain[l].height));
+  }
+  std::vector<std::vector<ImageF>> decoded;  // per compressed format, its levels as decoded
+  Error status = Error::Ok;
+  for (uint32_t code : options.formats) {
+    CookedFormat cf;
+    cf.format = code;
+    std::vector<ImageF> shown;
+    for (size_t l = 0; l < chain.size() && status == Error::Ok; ++l) {
+      CookedLevel lv;
+      lv.width = chain[l].width;
+      lv.height = chain[l].height;
+      if (!pack::format_compressed(code)) {
+        mean_rgba(stored[l], lv.mean_linear);
+        if (!zstd(srgb[l], lv)) status = Error::InvalidArgument;
+      } else {
+        std::vector<uint8_t> blocks, back;
+        status = astc_encode(srgb[l].data(), lv.width, lv.height, code, options.effort, &blocks);
+        if (status == Error::Ok)
+          status = astc_decode(blocks.data(), blocks.size(), lv.width, lv.height, code, &back);
+        if (status != Error::Ok) break;
+        shown.push_back(decode_srgb8(back.data(), lv.width, lv.height));
+        mean_rgba(shown.back(), lv.mean_linear);
+        if (!zstd(blocks, lv)) status = Error::InvalidArgument;
+      }
+      cf.levels.push_back(std::move(lv));
+    }
+    if (status != Error::Ok) break;
+    if (pack::format_compressed(code)) decoded.push_back(std::move(shown));
+    t.formats.push_back(std::move(cf));
   }
   ZSTD_freeCCtx(cctx);
-  t.table = compute_spatial_table(stored, params, elevation_maps);
+  if (status != Error::Ok) return status;
+  std::vector<const std::vector<ImageF>*> approximations;
+  for (const std::vector<ImageF>& d : decoded) approximations.push_back(&d);
+  std::vector<ApproximationTable> tables;
+  t.table = compute_spatial_table(stored, options.params, elevation_maps, approximations, &tables);
+  size_t next = 0;
+  for (CookedFormat& cf : t.formats) {
+    if (!pack::format_compressed(cf.format)) {  // the reference itself: no error on the diagonal
+      cf.luminance_mean = t.table.luminance_mean;
+      cf.spatial.assign(ApproximationTable::value_count(t.table.levels), 0.0f);
+      for (uint32_t m = 0; m < t.table.levels; ++m)
+        for (uint32_t j = m + 1; j < t.table.levels; ++j)
+          cf.spatial[ApproximationTable::index(t.table.levels, m, j)] = t.table.s(m, j);
+    } else {
+      cf.luminance_mean = std::move(tables[next].luminance_mean);
+      cf.spatial = std::move(tables[next].spatial);
+      ++next;
+    }
+  }
   out = std::move(t);
   return Error::Ok;
 }
@@ -94,53 +140,61 @@ std::vector<uint8_t> PackBuilder::build() const {
   SectionOut mip{pack::kSectionMipData, 1, 0, {}};
   SectionOut lper{pack::kSectionLevelPerception, pack::kLevelPerceptionBytes, 0, {}};
   SectionOut spat{pack::kSectionSpatial, 4, 0, {}};
+  SectionOut tfmt{pack::kSectionTextureFormats, pack::kFormatRecordBytes, 0, {}};
 
   uint32_t first_level = 0;
-  for (const CookedTexture& t : textures_) {
+  for (uint32_t ti = 0; ti < uint32_t(textures_.size()); ++ti) {
+    const CookedTexture& t = textures_[ti];
     uint8_t rec[pack::kTextureRecordBytes] = {};
     std::copy(t.name.begin(), t.name.end(), rec);  // NUL padding: rec is zeroed
     uint8_t* q = rec + pack::kNameBytes;
     store_u32(q + 0, t.width);
     store_u32(q + 4, t.height);
-    store_u32(q + 8, uint32_t(t.levels.size()));
-    store_u32(q + 12, pack::kFormatRgba8Srgb);
+    store_u32(q + 8, t.level_count());
+    store_u32(q + 12, uint32_t(t.formats.size()));
     store_u32(q + 16, first_level);
     store_u32(q + 20, t.has_alpha ? 1u : 0u);
     tex.data.insert(tex.data.end(), rec, rec + sizeof rec);
     ++tex.item_count;
-    for (const CookedLevel& l : t.levels) {
-      mip.data.resize(align_up(mip.data.size(), pack::kLevelDataAlign), 0);
-      const uint64_t off = mip.data.size();
-      mip.data.insert(mip.data.end(), l.compressed.begin(), l.compressed.end());
-      uint8_t lr[pack::kLevelRecordBytes] = {};
-      store_u32(lr + 0, l.width);
-      store_u32(lr + 4, l.height);
-      store_u64(lr + 8, off);
-      store_u32(lr + 16, uint32_t(l.compressed.size()));
-      store_u32(lr + 20, l.raw_bytes);
-      for (int c = 0; c < 4; ++c) store_f32(lr + 24 + 4 * c, l.mean_linear[c]);
-      store_u64(lr + 40, pack_checksum(l.compressed.data(), l.compressed.size()));
-      lvl.data.insert(lvl.data.end(), lr, lr + sizeof lr);
-      ++lvl.item_count;
+    for (const CookedFormat& cf : t.formats) {
+      uint8_t fr[pack::kFormatRecordBytes];
+      store_u32(fr, ti);
+      store_u32(fr + 4, cf.format);
+      tfmt.data.insert(tfmt.data.end(), fr, fr + sizeof fr);
+      ++tfmt.item_count;
+      for (size_t li = 0; li < cf.levels.size(); ++li) {
+        const CookedLevel& l = cf.levels[li];
+        mip.data.resize(align_up(mip.data.size(), pack::kLevelDataAlign), 0);
+        const uint64_t off = mip.data.size();
+        mip.data.insert(mip.data.end(), l.compressed.begin(), l.compressed.end());
+        uint8_t lr[pack::kLevelRecordBytes] = {};
+        store_u32(lr + 0, l.width);
+        store_u32(lr + 4, l.height);
+        store_u64(lr + 8, off);
+        store_u32(lr + 16, uint32_t(l.compressed.size()));
+        store_u32(lr + 20, l.raw_bytes);
+        for (int c = 0; c < 4; ++c) store_f32(lr + 24 + 4 * c, l.mean_linear[c]);
+        store_u64(lr + 40, pack_checksum(l.compressed.data(), l.compressed.size()));
+        lvl.data.insert(lvl.data.end(), lr, lr + sizeof lr);
+        ++lvl.item_count;
+        uint8_t pr[pack::kLevelPerceptionBytes] = {};
+        store_f32(pr + 0, t.table.elevation_mean[li]);  // masking is the original content's
+        store_f32(pr + 4, cf.luminance_mean[li]);
+        lper.data.insert(lper.data.end(), pr, pr + sizeof pr);
+        ++lper.item_count;
+      }
+      for (float v : cf.spatial) {
+        uint8_t f[4];
+        store_f32(f, v);
+        spat.data.insert(spat.data.end(), f, f + 4);
+        ++spat.item_count;
+      }
+      first_level += uint32_t(cf.levels.size());
     }
-    for (size_t l = 0; l < t.levels.size(); ++l) {
-      uint8_t pr[pack::kLevelPerceptionBytes] = {};
-      store_f32(pr + 0, t.table.elevation_mean[l]);
-      store_f32(pr + 4, t.table.luminance_mean[l]);
-      lper.data.insert(lper.data.end(), pr, pr + sizeof pr);
-      ++lper.item_count;
-    }
-    for (float v : t.table.spatial) {
-      uint8_t f[4];
-      store_f32(f, v);
-      spat.data.insert(spat.data.end(), f, f + 4);
-      ++spat.item_count;
-    }
-    first_level += uint32_t(t.levels.size());
   }
   mip.item_count = uint32_t(mip.data.size());
 
-  std::vector<const SectionOut*> sections = {&tex, &lvl, &lper, &spat};
+  std::vector<const SectionOut*> sections = {&tex, &tfmt, &lvl, &lper, &spat};
   SectionOut radh{pack::kSectionRadiosityHeader, pack::kRadiosityHeaderBytes, 0, {}};
   SectionOut rpol{pack::kSectionRadiosityPolygons, pack::kRadiosityPolygonBytes, 0, {}};
   SectionOut rele{pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, 0, {}};

@@ -1,6 +1,7 @@
 // triage-cook: the content tool. Cooks images (or built-in procedural content) into a
 // checked pack; prints a pack's directory.
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "../cli.h"
+#include "triage/content/astc.h"
 #include "triage/content/builtin_scenes.h"
 #include "triage/content/image_import.h"
 #include "triage/content/pack_writer.h"
@@ -49,10 +51,15 @@ void print_help() {
       "      element count per object and in total\n"
       "  triage-cook --info PACK\n"
       "      validate a pack and print its directory\n"
-      "options for cooking textures (with or without -o):\n"
-      "  --tables OUT.csv        write each texture's perception table as CSV:\n"
-      "                          texture,level_m,level_j,spatial,elevation_mean,luminance_mean\n"
-      "                          (per-level rows have level_j and spatial empty)\n"
+      "options for cooking textures (with or without -o; scenes too):\n"
+      "  --texture-formats LIST  the formats each texture is stored in, comma-separated from\n"
+      "                          rgba8, astc4x4, astc6x6, astc8x8 (default: all four); the\n"
+      "                          run time chooses per texture between formats and levels\n"
+      "  --astc-effort E         the ASTC encoder's effort: fastest, fast (default), medium, thorough\n"
+      "  --tables OUT.csv        write each texture's perception tables as CSV:\n"
+      "                          texture,format,level_m,level_j,spatial,elevation_mean,luminance_mean\n"
+      "                          (per-level rows have level_j and spatial empty; compressed\n"
+      "                          formats have m = j rows, their own error)\n"
       "  --elevation-maps DIR    write DIR/<texture>_level<m>.png, bright = high elevation\n");
 }
 
@@ -92,7 +99,7 @@ struct Overrides {
 };
 
 int cook_scene(const std::string& scene_path, const std::string& content_dir, content::RadiosityCook rad,
-               const std::string& out, Overrides given) {
+               const std::string& out, Overrides given, const content::TextureCookOptions& tex_options) {
   content::SceneSource src;
   std::vector<content::CameraPathDesc> paths;
   std::string detail;
@@ -148,16 +155,26 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   struct TexCtx {
     const content::SceneSource* src;
     std::vector<TexJob>* jobs;
-  } tctx{&src, &jobs};
-  const uint64_t t_tex = platform::monotonic_ns();
+    const content::TextureCookOptions* options;
+    std::atomic<size_t> done{0};
+    uint64_t t0;
+  } tctx{&src, &jobs, &tex_options, {}, platform::monotonic_ns()};
+  const uint64_t t_tex = tctx.t0;
+  std::fprintf(stderr, "textures: %zu to cook as %s (ASTC effort %s)\n", jobs.size(),
+               content::texture_formats_text(tex_options.formats).c_str(),
+               content::astc_effort_name(tex_options.effort));
   platform::parallel_for()(
       jobs.size(),
       [](void* c, size_t begin, size_t end) {
         auto* x = static_cast<TexCtx*>(c);
         for (size_t i = begin; i < end; ++i) {
           TexJob& j = (*x->jobs)[i];
-          j.error = content::cook_texture(x->src->textures[i].name, x->src->textures[i].image, j.cooked, {},
-                                          &j.maps);
+          const content::SceneSource::Texture& st = x->src->textures[i];
+          j.error = content::cook_texture(st.name, st.image, j.cooked, *x->options, &j.maps);
+          const size_t k = ++x->done;
+          std::fprintf(stderr, "[textures %6.1f s] %zu/%zu %-28s %5ux%-5u\n",
+                       double(platform::monotonic_ns() - x->t0) / 1e9, k, x->jobs->size(), st.name.c_str(),
+                       st.image.width, st.image.height);
         }
       },
       &tctx);
@@ -263,18 +280,22 @@ int info(const std::string& path) {
   uint64_t raw_total = 0, stored_total = 0;
   for (uint32_t i = 0; i < reader.texture_count(); ++i) {
     const pack::TextureRecord& t = reader.texture(i);
-    uint64_t stored = 0;
-    for (uint32_t l = 0; l < t.level_count; ++l) stored += reader.level(i, l).stored_bytes;
-    const uint64_t raw = reader.subpyramid_bytes(i, 0);
-    raw_total += raw;
-    stored_total += stored;
     const pack::LevelRecord& l0 = reader.level(i, 0);
-    std::printf("  %-32s %5ux%-5u %2u levels  %9llu B resident  %9llu B stored  mean %.3f %.3f %.3f\n",
-                t.name, t.width, t.height, t.level_count, static_cast<unsigned long long>(raw),
-                static_cast<unsigned long long>(stored), double(l0.mean_linear[0]), double(l0.mean_linear[1]),
+    std::printf("  %-32s %5ux%-5u %2u levels  mean %.3f %.3f %.3f\n", t.name, t.width, t.height,
+                t.level_count, double(l0.mean_linear[0]), double(l0.mean_linear[1]),
                 double(l0.mean_linear[2]));
+    for (uint32_t f = 0; f < t.format_count; ++f) {
+      uint64_t stored = 0;
+      for (uint32_t l = 0; l < t.level_count; ++l) stored += reader.level(i, f, l).stored_bytes;
+      const uint64_t raw = reader.subpyramid_bytes(i, f, 0);
+      raw_total += raw;
+      stored_total += stored;
+      std::printf("    %-8s %10llu B resident  %10llu B stored  own error at level 0: %.4f\n",
+                  pack::format_info(t.formats[f])->name, static_cast<unsigned long long>(raw),
+                  static_cast<unsigned long long>(stored), double(reader.spatial(i, f, 0, 0)));
+    }
   }
-  std::printf("total: %llu B resident with full chains, %llu B stored (%.2fx)\n",
+  std::printf("total: %llu B resident with every format's full chain, %llu B stored (%.2fx)\n",
               static_cast<unsigned long long>(raw_total), static_cast<unsigned long long>(stored_total),
               stored_total ? double(raw_total) / double(stored_total) : 0.0);
   for (uint32_t p = 0; p < reader.path_count(); ++p)
@@ -297,6 +318,8 @@ int main(int argc, char** argv) {
   bool eps_given = false;
   Overrides given;
   uint64_t size = 512;
+  content::TextureCookOptions tex_options;
+  tex_options.formats = content::default_texture_formats();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> const char* {
@@ -313,6 +336,13 @@ int main(int argc, char** argv) {
       textures.push_back(value("--texture"));
     } else if (a == "-o" || a == "--out") {
       out = value("-o");
+    } else if (a == "--texture-formats") {
+      std::string why;
+      if (!content::parse_texture_formats(value("--texture-formats"), &tex_options.formats, &why))
+        return cli::usage_error(kTool, "--texture-formats: " + why);
+    } else if (a == "--astc-effort") {
+      if (!content::parse_astc_effort(value("--astc-effort"), &tex_options.effort))
+        return cli::usage_error(kTool, "--astc-effort must be fastest, fast, medium or thorough");
     } else if (a == "--tables") {
       tables_path = value("--tables");
     } else if (a == "--elevation-maps") {
@@ -412,31 +442,38 @@ int main(int argc, char** argv) {
     if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
     if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
-    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given);
+    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given, tex_options);
   }
 
   content::PackBuilder builder;
   const size_t total = textures.size() + (builtin.empty() ? 0 : std::size(content::kAllTextureKinds));
   size_t done = 0;
-  std::string csv = "texture,level_m,level_j,spatial,elevation_mean,luminance_mean\n";
+  std::string csv = "texture,format,level_m,level_j,spatial,elevation_mean,luminance_mean\n";
+  const uint64_t t_cook = platform::monotonic_ns();
   auto add = [&](const std::string& name, const ImageF& img, const std::string& what) -> int {
     content::CookedTexture t;
     std::vector<GreyImage> maps;
-    if (Error e = content::cook_texture(name, img, t, {}, elevation_dir.empty() ? nullptr : &maps);
+    if (Error e = content::cook_texture(name, img, t, tex_options, elevation_dir.empty() ? nullptr : &maps);
         e != Error::Ok)
       return cli::fail(kTool, what, e,
                        e == Error::InvalidArgument ? "texture name '" + name + "' must be 1..39 bytes" : "");
-    std::fprintf(stderr, "[%zu/%zu] %-24s %ux%u, %zu levels\n", ++done, total, name.c_str(), img.width,
-                 img.height, t.levels.size());
+    std::fprintf(stderr, "[%6.1f s] %zu/%zu %-24s %ux%u, %u levels, %s\n",
+                 double(platform::monotonic_ns() - t_cook) / 1e9, ++done, total, name.c_str(), img.width,
+                 img.height, t.level_count(), content::texture_formats_text(tex_options.formats).c_str());
     const SpatialTable& tab = t.table;
     char line[256];
-    for (uint32_t m = 0; m < tab.levels; ++m) {
-      std::snprintf(line, sizeof line, "%s,%u,,,%.6g,%.6g\n", name.c_str(), m, double(tab.elevation_mean[m]),
-                    double(tab.luminance_mean[m]));
-      csv += line;
-      for (uint32_t j = m + 1; j < tab.levels; ++j) {
-        std::snprintf(line, sizeof line, "%s,%u,%u,%.6g,,\n", name.c_str(), m, j, double(tab.s(m, j)));
+    for (const content::CookedFormat& cf : t.formats) {
+      const char* fname = pack::format_info(cf.format)->name;
+      const bool compressed = pack::format_compressed(cf.format);
+      for (uint32_t m = 0; m < tab.levels; ++m) {
+        std::snprintf(line, sizeof line, "%s,%s,%u,,,%.6g,%.6g\n", name.c_str(), fname, m,
+                      double(tab.elevation_mean[m]), double(cf.luminance_mean[m]));
         csv += line;
+        for (uint32_t j = compressed ? m : m + 1; j < tab.levels; ++j) {
+          std::snprintf(line, sizeof line, "%s,%s,%u,%u,%.6g,,\n", name.c_str(), fname, m, j,
+                        double(cf.spatial[ApproximationTable::index(tab.levels, m, j)]));
+          csv += line;
+        }
       }
     }
     for (size_t m = 0; m < maps.size(); ++m) {

@@ -91,7 +91,7 @@ void parse_texture(const uint8_t* p, pack::TextureRecord* t) {
   t->width = load_u32(q + 0);
   t->height = load_u32(q + 4);
   t->level_count = load_u32(q + 8);
-  t->format = load_u32(q + 12);
+  t->format_count = load_u32(q + 12);
   t->first_level = load_u32(q + 16);
   t->flags = load_u32(q + 20);
 }
@@ -173,6 +173,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* mip_sec = nullptr;
   const pack::SectionEntry* lper_sec = nullptr;
   const pack::SectionEntry* spat_sec = nullptr;
+  const pack::SectionEntry* fmt_sec = nullptr;
   // Optional radiosity group, in the order RADH, RPOL, RELE, RORD, ROBJ.
   const pack::SectionEntry* rad_sec[6] = {};
   const pack::SectionEntry* path_sec = nullptr;
@@ -189,6 +190,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       {pack::kSectionMipData, 1, &mip_sec},
       {pack::kSectionLevelPerception, pack::kLevelPerceptionBytes, &lper_sec},
       {pack::kSectionSpatial, 4, &spat_sec},
+      {pack::kSectionTextureFormats, pack::kFormatRecordBytes, &fmt_sec},
       {pack::kSectionRadiosityHeader, pack::kRadiosityHeaderBytes, &rad_sec[0]},
       {pack::kSectionRadiosityPolygons, pack::kRadiosityPolygonBytes, &rad_sec[1]},
       {pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, &rad_sec[2]},
@@ -222,7 +224,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       *slot = &s;
     }
   }
-  if (!tex_sec || !lvl_sec || !mip_sec || !lper_sec || !spat_sec) TRIAGE_REFUSE(PackCorrupt);
+  if (!tex_sec || !lvl_sec || !mip_sec || !lper_sec || !spat_sec || !fmt_sec) TRIAGE_REFUSE(PackCorrupt);
 
   // Every byte of the file is now checked once: padding zero, sections by checksum.
   const size_t scope = arena.mark();
@@ -245,10 +247,11 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   level_count_ = lvl_sec->item_count;
   if (texture_count_ == 0 && !rad_sec[0]) TRIAGE_REFUSE(PackCorrupt);  // an empty pack
   if (texture_count_ > desc.max_textures) TRIAGE_REFUSE(PackTooLarge);
-  if (level_count_ > uint64_t(texture_count_) * pack::kMaxLevels) TRIAGE_REFUSE(PackCorrupt);
+  if (level_count_ > uint64_t(texture_count_) * pack::kMaxLevels * pack::kMaxFormats)
+    TRIAGE_REFUSE(PackCorrupt);
   textures_ = arena.allocate_array<pack::TextureRecord>(texture_count_);
   levels_ = arena.allocate_array<pack::LevelRecord>(level_count_);
-  spatial_offset_ = arena.allocate_array<uint64_t>(texture_count_);
+  spatial_offset_ = arena.allocate_array<uint64_t>(size_t(texture_count_) * pack::kMaxFormats);
   spatial_ = arena.allocate_array<float>(spat_sec->item_count);
   const size_t dctx_bytes = ZSTD_estimateDCtxSize();
   void* dctx_mem = arena.allocate(dctx_bytes, 64);
@@ -259,7 +262,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   if (!dctx_) TRIAGE_REFUSE(PackTooLarge);
 
   uint8_t rec[pack::kTextureRecordBytes];
-  uint32_t next_level = 0;
+  uint32_t next_level = 0, next_format = 0;
   for (uint32_t i = 0; i < texture_count_; ++i) {
     if (src.read(tex_sec->offset + uint64_t(i) * pack::kTextureRecordBytes, rec, pack::kTextureRecordBytes) !=
         Error::Ok)
@@ -267,21 +270,37 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
     pack::TextureRecord& t = textures_[i];
     parse_texture(rec, &t);
     if (!name_ok(t.name) || t.width == 0 || t.height == 0 || t.width > pack::kMaxTextureDim ||
-        t.height > pack::kMaxTextureDim || t.format != pack::kFormatRgba8Srgb || (t.flags & ~1u) != 0 ||
-        t.level_count != pack::mip_level_count(t.width, t.height) || t.first_level != next_level ||
-        t.level_count > level_count_ - next_level)
+        t.height > pack::kMaxTextureDim || t.format_count == 0 || t.format_count > pack::kMaxFormats ||
+        (t.flags & ~1u) != 0 || t.level_count != pack::mip_level_count(t.width, t.height) ||
+        t.first_level != next_level || uint64_t(t.level_count) * t.format_count > level_count_ - next_level)
       TRIAGE_REFUSE(PackCorrupt);
-    next_level += t.level_count;
+    // Its formats: known codes, ascending (best first), one record each in texture order.
+    if (uint64_t(next_format) + t.format_count > fmt_sec->item_count) TRIAGE_REFUSE(PackCorrupt);
+    for (uint32_t f = 0; f < t.format_count; ++f) {
+      uint8_t fr[pack::kFormatRecordBytes];
+      if (src.read(fmt_sec->offset + uint64_t(next_format + f) * pack::kFormatRecordBytes, fr, sizeof fr) !=
+          Error::Ok)
+        TRIAGE_REFUSE(PackTruncated);
+      const uint32_t code = load_u32(fr + 4);
+      if (load_u32(fr) != i) TRIAGE_REFUSE(PackCorrupt);
+      if (!pack::format_info(code)) TRIAGE_REFUSE(PackUnknownFormat);
+      if (f > 0 && code <= t.formats[f - 1]) TRIAGE_REFUSE(PackCorrupt);
+      t.formats[f] = code;
+    }
+    next_format += t.format_count;
+    next_level += t.level_count * t.format_count;
   }
-  if (next_level != level_count_) TRIAGE_REFUSE(PackCorrupt);
+  if (next_level != level_count_ || next_format != fmt_sec->item_count) TRIAGE_REFUSE(PackCorrupt);
 
-  // Spatial tables: one triangle of L (L - 1) / 2 values per texture, finite and >= 0.
+  // Spatial tables: per texture and format one triangle of L (L + 1) / 2 values S_f(m, j),
+  // m <= j, finite and >= 0; RGBA8's diagonal is 0 (a level shown as stored has no error).
   uint64_t spatial_total = 0;
-  for (uint32_t i = 0; i < texture_count_; ++i) {
-    spatial_offset_[i] = spatial_total;
-    const uint64_t l = textures_[i].level_count;
-    spatial_total += l * (l - 1) / 2;
-  }
+  for (uint32_t i = 0; i < texture_count_; ++i)
+    for (uint32_t f = 0; f < textures_[i].format_count; ++f) {
+      spatial_offset_[size_t(i) * pack::kMaxFormats + f] = spatial_total;
+      const uint64_t l = textures_[i].level_count;
+      spatial_total += l * (l + 1) / 2;
+    }
   if (spatial_total != spat_sec->item_count) TRIAGE_REFUSE(PackCorrupt);
   for (uint64_t done = 0; done < spatial_total;) {
     uint8_t buf[256];
@@ -294,22 +313,27 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
     }
     done += take;
   }
+  for (uint32_t i = 0; i < texture_count_; ++i)
+    for (uint32_t f = 0; f < textures_[i].format_count; ++f)
+      if (textures_[i].formats[f] == pack::kFormatRgba8Srgb)
+        for (uint32_t m = 0; m < textures_[i].level_count; ++m)
+          if (spatial(i, f, m, m) != 0.0f) TRIAGE_REFUSE(PackCorrupt);
 
   mip_data_offset_ = mip_sec->offset;
   mip_data_bytes_ = mip_sec->bytes;
   uint64_t data_cursor = 0;
   for (uint32_t i = 0; i < texture_count_; ++i) {
     const pack::TextureRecord& t = textures_[i];
-    for (uint32_t l = 0; l < t.level_count; ++l) {
-      const uint32_t li = t.first_level + l;
+    for (uint32_t li = t.first_level; li < t.first_level + t.level_count * t.format_count; ++li) {
+      const uint32_t l = (li - t.first_level) % t.level_count;
+      const pack::FormatInfo& fmt = *pack::format_info(t.formats[(li - t.first_level) / t.level_count]);
       if (src.read(lvl_sec->offset + uint64_t(li) * pack::kLevelRecordBytes, rec, pack::kLevelRecordBytes) !=
           Error::Ok)
         TRIAGE_REFUSE(PackTruncated);
       pack::LevelRecord& lv = levels_[li];
       parse_level(rec, &lv);
       bool ok = lv.width == pack::mip_dim(t.width, l) && lv.height == pack::mip_dim(t.height, l) &&
-                uint64_t(lv.raw_bytes) == uint64_t(lv.width) * lv.height * 4u && lv.stored_bytes > 0 &&
-                lv.stored_bytes <= ZSTD_compressBound(lv.raw_bytes) &&
+                lv.stored_bytes > 0 && lv.stored_bytes <= ZSTD_compressBound(lv.raw_bytes) &&
                 lv.data_offset % pack::kLevelDataAlign == 0 && lv.data_offset >= data_cursor &&
                 lv.data_offset <= mip_data_bytes_ && lv.stored_bytes <= mip_data_bytes_ - lv.data_offset;
       for (float m : lv.mean_linear) ok = ok && std::isfinite(m) && m >= 0.0f && m <= 1.0f;
@@ -324,6 +348,13 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
            lv.luminance_mean >= 0.0f && lv.luminance_mean <= 1.0f && load_u32(per + 8) == 0 &&
            load_u32(per + 12) == 0;
       if (!ok) TRIAGE_REFUSE(PackCorrupt);
+      // The level's bytes must be whole blocks of its format, and its zstd frame must say so.
+      if (uint64_t(lv.raw_bytes) != pack::format_level_bytes(fmt, lv.width, lv.height))
+        TRIAGE_REFUSE(PackLevelSizeMismatch);
+      uint8_t frame[ZSTD_FRAMEHEADERSIZE_MAX];
+      const size_t head = std::min<size_t>(sizeof frame, lv.stored_bytes);
+      if (src.read(mip_data_offset_ + lv.data_offset, frame, head) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+      if (ZSTD_getFrameContentSize(frame, head) != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
       data_cursor = lv.data_offset + lv.stored_bytes;
     }
   }
@@ -604,10 +635,10 @@ const pack::TextureRecord& PackReader::texture(uint32_t index) const {
   return textures_[index];
 }
 
-const pack::LevelRecord& PackReader::level(uint32_t texture_index, uint32_t lvl) const {
+const pack::LevelRecord& PackReader::level(uint32_t texture_index, uint32_t format, uint32_t lvl) const {
   const pack::TextureRecord& t = texture(texture_index);
-  TRIAGE_ASSERT(lvl < t.level_count, "level out of range");
-  return levels_[t.first_level + lvl];
+  TRIAGE_ASSERT(lvl < t.level_count && format < t.format_count, "level or format out of range");
+  return levels_[t.first_level + format * t.level_count + lvl];
 }
 
 int32_t PackReader::find_texture(const char* name) const {
@@ -616,28 +647,36 @@ int32_t PackReader::find_texture(const char* name) const {
   return -1;
 }
 
-uint64_t PackReader::subpyramid_bytes(uint32_t texture_index, uint32_t first_level) const {
+int32_t PackReader::find_format(uint32_t texture_index, uint32_t code) const {
+  const pack::TextureRecord& t = texture(texture_index);
+  for (uint32_t f = 0; f < t.format_count; ++f)
+    if (t.formats[f] == code) return int32_t(f);
+  return -1;
+}
+
+uint64_t PackReader::subpyramid_bytes(uint32_t texture_index, uint32_t format, uint32_t first_level) const {
   const pack::TextureRecord& t = texture(texture_index);
   uint64_t sum = 0;
-  for (uint32_t l = first_level; l < t.level_count; ++l) sum += levels_[t.first_level + l].raw_bytes;
+  for (uint32_t l = first_level; l < t.level_count; ++l) sum += level(texture_index, format, l).raw_bytes;
   return sum;
 }
 
-float PackReader::spatial(uint32_t texture_index, uint32_t m, uint32_t j) const {
+float PackReader::spatial(uint32_t texture_index, uint32_t format, uint32_t m, uint32_t j) const {
   const pack::TextureRecord& t = texture(texture_index);
-  TRIAGE_ASSERT(j < t.level_count, "level out of range");
-  if (m >= j) return 0.0f;
+  TRIAGE_ASSERT(j < t.level_count && m < t.level_count && format < t.format_count, "level out of range");
+  if (m > j) j = m;  // the pixels' own level is resident: only the format's error
   const uint64_t l = t.level_count;
-  const uint64_t idx = uint64_t(m) * (l - 1) - uint64_t(m) * (m ? m - 1 : 0) / 2 + (j - m - 1);
-  return spatial_[spatial_offset_[texture_index] + idx];
+  const uint64_t idx = uint64_t(m) * l - uint64_t(m) * (m ? m - 1 : 0) / 2 + (j - m);
+  return spatial_[spatial_offset_[size_t(texture_index) * pack::kMaxFormats + format] + idx];
 }
 
-Error PackReader::read_level(uint32_t texture_index, uint32_t lvl, void* dst, size_t dst_bytes,
-                             LinearArena& scratch) {
+Error PackReader::read_level(uint32_t texture_index, uint32_t format, uint32_t lvl, void* dst,
+                             size_t dst_bytes, LinearArena& scratch) {
   if (!is_open()) return Error::PackNotOpen;
-  if (texture_index >= texture_count_ || lvl >= textures_[texture_index].level_count)
+  if (texture_index >= texture_count_ || lvl >= textures_[texture_index].level_count ||
+      format >= textures_[texture_index].format_count)
     return Error::InvalidArgument;
-  const pack::LevelRecord& lv = level(texture_index, lvl);
+  const pack::LevelRecord& lv = level(texture_index, format, lvl);
   if (dst == nullptr || dst_bytes < lv.raw_bytes) return Error::InvalidArgument;
   ArenaScope scope(scratch);
   void* buf = scratch.allocate(lv.stored_bytes, 16);
@@ -645,10 +684,10 @@ Error PackReader::read_level(uint32_t texture_index, uint32_t lvl, void* dst, si
   if (source_->read(mip_data_offset_ + lv.data_offset, buf, lv.stored_bytes) != Error::Ok)
     return Error::FileReadFailed;
   if (pack_checksum(buf, lv.stored_bytes) != lv.checksum) TRIAGE_REFUSE(PackChecksumMismatch);
-  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) TRIAGE_REFUSE(PackCorrupt);
+  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
   const size_t got = ZSTD_decompressDCtx(dctx_, dst, lv.raw_bytes, buf, lv.stored_bytes);
   if (ZSTD_isError(got)) return Error::DecompressFailed;
-  if (got != lv.raw_bytes) TRIAGE_REFUSE(PackCorrupt);
+  if (got != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
   return Error::Ok;
 }
 

@@ -66,10 +66,33 @@ struct SpatialTable {
   float s(uint32_t m, uint32_t j) const { return m < j ? spatial[index(levels, m, j)] : 0.0f; }
 };
 
+// The table of an approximation of the reference chain (a compressed format, METHOD.md §2):
+// for every m <= j the error of showing its level j (decoded) where the reference has level m,
+//   S_f(m, j) = (1/N_m) Σ_texels |Y_m − D_j↑m| / (Ȳ_m · min(E_m, ..., E_j↑m)),
+// with the reference's Y and elevation E (masking is by the original content) and D the
+// decoded approximation. The diagonal S_f(m, m) is the format's own error at level m.
+struct ApproximationTable {
+  uint32_t levels = 0;
+  std::vector<float> luminance_mean;  // [levels], relative Y of the decoded texels
+  std::vector<float> spatial;         // [levels (levels + 1) / 2], see index()
+
+  static size_t value_count(uint32_t levels) { return size_t(levels) * (levels + 1) / 2; }
+  // Row-major upper triangle with its diagonal: m ascending, then j ascending (m <= j).
+  static size_t index(uint32_t levels, uint32_t m, uint32_t j) {
+    return size_t(m) * levels - size_t(m) * (m ? m - 1 : 0) / 2 + (j - m);
+  }
+  // For m > j the pixels' own level is shown: S_f(m, m).
+  float s(uint32_t m, uint32_t j) const { return spatial[index(levels, m, m > j ? m : j)]; }
+};
+
 // `levels` is the mip chain as stored (decoded from the 8-bit texels the GPU will sample).
-// When `elevation_maps` is given it receives the elevation map of every level.
+// When `elevation_maps` is given it receives the elevation map of every level. Each chain in
+// `approximations` (same level sizes, decoded to linear RGBA) gets its ApproximationTable in
+// `approximation_tables`, computed with the same elevation maps.
 SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const ElevationParams& params = {},
-                                   std::vector<GreyImage>* elevation_maps = nullptr);
+                                   std::vector<GreyImage>* elevation_maps = nullptr,
+                                   const std::vector<const std::vector<ImageF>*>& approximations = {},
+                                   std::vector<ApproximationTable>* approximation_tables = nullptr);
 
 }  // namespace triage::content
 

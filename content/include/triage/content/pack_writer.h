@@ -8,38 +8,57 @@
 #include <vector>
 
 #include "triage/camera_path.h"
+#include "triage/content/astc.h"
 #include "triage/content/elevation.h"
 #include "triage/content/image.h"
 #include "triage/error.h"
+#include "triage/pack_format.h"
 
 namespace triage::content {
 
 struct CookedLevel {
   uint32_t width = 0, height = 0;
-  std::vector<uint8_t> compressed;  // one zstd frame of the sRGB8 RGBA texels
-  uint32_t raw_bytes = 0;
-  float mean_linear[4] = {};  // of the stored (quantised) texels
+  std::vector<uint8_t> compressed;  // one zstd frame of the level's bytes in its format
+  uint32_t raw_bytes = 0;           // pack::format_level_bytes
+  float mean_linear[4] = {};        // of the stored texels, as decoded
+};
+
+// One stored format of a texture: its whole chain of levels and its perception table.
+struct CookedFormat {
+  uint32_t format = pack::kFormatRgba8Srgb;
+  std::vector<CookedLevel> levels;
+  std::vector<float> luminance_mean;  // [levels], relative Y of the decoded texels
+  std::vector<float> spatial;         // S_f(m, j) for m <= j (ApproximationTable::index)
 };
 
 struct CookedTexture {
   std::string name;
   uint32_t width = 0, height = 0;
   bool has_alpha = false;
-  std::vector<CookedLevel> levels;
-  // Perception precomputation over the stored levels (METHOD.md §2): per-level elevation and
-  // luminance means, S(m, j) for every m < j.
+  // Perception precomputation over the reference (the 8-bit levels, METHOD.md §2): per-level
+  // elevation and luminance means, S(m, j) for every m < j.
   SpatialTable table;
+  std::vector<CookedFormat> formats;  // ascending codes
+  uint32_t level_count() const { return table.levels; }
 };
 
 // zstd level for mip data: a cook-time cost only; decompression speed barely depends on it.
 inline constexpr int kZstdLevel = 9;
 
-// Builds the mip chain of `level0`, compresses every level and computes the perception
-// tables on the stored (8-bit) levels; `elevation_maps`, when given, receives each level's
-// elevation map. InvalidArgument for a bad name (empty, or longer than 39 bytes);
-// ImageTooLarge beyond the pack's limits.
+struct TextureCookOptions {
+  std::vector<uint32_t> formats{pack::kFormatRgba8Srgb};  // codes, ascending (parse_texture_formats)
+  AstcEffort effort = AstcEffort::Fast;
+  ElevationParams params{};
+};
+
+// Builds the mip chain of `level0`, stores every level in each format (zstd frames; ASTC
+// encoded first), and computes the perception tables: the reference's on the 8-bit levels,
+// each compressed format's on its decoded levels against the reference. `elevation_maps`,
+// when given, receives each level's elevation map. InvalidArgument for a bad name (empty,
+// or longer than 39 bytes) or format list; ImageTooLarge beyond the pack's limits;
+// TextureEncodeFailed when the ASTC encoder refuses.
 Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture& out,
-                   const ElevationParams& params = {}, std::vector<GreyImage>* elevation_maps = nullptr);
+                   const TextureCookOptions& options = {}, std::vector<GreyImage>* elevation_maps = nullptr);
 
 struct CookedRadiosity;
 

@@ -8,38 +8,42 @@
 namespace triage {
 
 // X-macro so that the enum, its names and its messages can never drift apart.
-#define TRIAGE_ERRORS(X)                                                                 \
-  X(Ok, "no error")                                                                      \
-  X(InvalidArgument, "an argument is out of its documented range")                       \
-  X(InvalidDescription, "the engine description holds an impossible value")              \
-  X(InvalidState, "the call is out of order: an earlier call it needs was not made")     \
-  X(ArenaFull, "the arena has no room left for this allocation")                         \
-  X(PoolFull, "every slot of the pool is in use")                                        \
-  X(StaleHandle, "the handle is invalid or refers to a released slot")                   \
-  X(ContainerFull, "the fixed-capacity container is full")                               \
-  X(BudgetExceeded, "the take does not fit in the budget")                               \
-  X(TexturePoolFull, "the texture pool budget cannot hold this take")                    \
-  X(UploadBudgetExceeded, "the per-frame upload budget cannot hold this take")           \
-  X(EnvmapSlotsFull, "every environment-map slot is taken")                              \
-  X(ElementBudgetExceeded, "the polygon/element budget cannot hold this take")           \
-  X(GpuMemoryFull, "the GPU memory budget of this kind of object cannot hold it")        \
-  X(SchedulerFull, "the scheduler has no free task slot")                                \
-  X(FileNotFound, "the file does not exist")                                             \
-  X(FileReadFailed, "the file could not be read")                                        \
-  X(FileWriteFailed, "the file could not be written")                                    \
-  X(ImageDecodeFailed, "the image could not be decoded")                                 \
-  X(ImageTooLarge, "the image exceeds the pack's size limits")                           \
-  X(PackTruncated, "the pack is shorter than its header or section table says")          \
-  X(PackBadMagic, "the file is not a Triage pack")                                       \
-  X(PackVersionUnsupported, "the pack was written by another format version")            \
-  X(PackChecksumMismatch, "a pack checksum does not match its data")                     \
-  X(PackCorrupt, "the pack's structure is inconsistent")                                 \
-  X(PackTooLarge, "the pack does not fit in the arenas sized by the engine description") \
-  X(PackNotOpen, "the pack reader has no pack open")                                     \
-  X(DecompressFailed, "compressed pack data could not be decompressed")                  \
-  X(GlNoDisplay, "no EGL display could be opened")                                       \
-  X(GlNoContext, "no OpenGL ES 3 context could be created")                              \
-  X(GlError, "an OpenGL ES call reported an error")                                      \
+#define TRIAGE_ERRORS(X)                                                                  \
+  X(Ok, "no error")                                                                       \
+  X(InvalidArgument, "an argument is out of its documented range")                        \
+  X(InvalidDescription, "the engine description holds an impossible value")               \
+  X(InvalidState, "the call is out of order: an earlier call it needs was not made")      \
+  X(ArenaFull, "the arena has no room left for this allocation")                          \
+  X(PoolFull, "every slot of the pool is in use")                                         \
+  X(StaleHandle, "the handle is invalid or refers to a released slot")                    \
+  X(ContainerFull, "the fixed-capacity container is full")                                \
+  X(BudgetExceeded, "the take does not fit in the budget")                                \
+  X(TexturePoolFull, "the texture pool budget cannot hold this take")                     \
+  X(UploadBudgetExceeded, "the per-frame upload budget cannot hold this take")            \
+  X(EnvmapSlotsFull, "every environment-map slot is taken")                               \
+  X(ElementBudgetExceeded, "the polygon/element budget cannot hold this take")            \
+  X(GpuMemoryFull, "the GPU memory budget of this kind of object cannot hold it")         \
+  X(SchedulerFull, "the scheduler has no free task slot")                                 \
+  X(FileNotFound, "the file does not exist")                                              \
+  X(FileReadFailed, "the file could not be read")                                         \
+  X(FileWriteFailed, "the file could not be written")                                     \
+  X(ImageDecodeFailed, "the image could not be decoded")                                  \
+  X(ImageTooLarge, "the image exceeds the pack's size limits")                            \
+  X(TextureEncodeFailed, "the texture encoder (ASTC) refused the image")                  \
+  X(PackTruncated, "the pack is shorter than its header or section table says")           \
+  X(PackBadMagic, "the file is not a Triage pack")                                        \
+  X(PackVersionUnsupported, "the pack was written by another format version")             \
+  X(PackChecksumMismatch, "a pack checksum does not match its data")                      \
+  X(PackCorrupt, "the pack's structure is inconsistent")                                  \
+  X(PackTooLarge, "the pack does not fit in the arenas sized by the engine description")  \
+  X(PackNotOpen, "the pack reader has no pack open")                                      \
+  X(PackUnknownFormat, "the pack stores a texture in a format this engine does not know") \
+  X(PackLevelSizeMismatch, "a level's byte count does not match its size and format")     \
+  X(FormatUnsupported, "the GL context cannot sample any format the pack stores")         \
+  X(DecompressFailed, "compressed pack data could not be decompressed")                   \
+  X(GlNoDisplay, "no EGL display could be opened")                                        \
+  X(GlNoContext, "no OpenGL ES 3 context could be created")                               \
+  X(GlError, "an OpenGL ES call reported an error")                                       \
   X(SceneInvalid, "the scene description is malformed")
 
 enum class Error : uint16_t {

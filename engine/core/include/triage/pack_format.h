@@ -1,4 +1,4 @@
-// The Triage pack, version 1: everything the content tool precomputes, in one checked
+// The Triage pack, version 2: everything the content tool precomputes, in one checked
 // file. docs/pack-format.md is the normative description; this header is its code form.
 //
 //   [Header 64 B][Section table: section_count x 48 B][sections, each 64-B aligned]
@@ -6,7 +6,9 @@
 // All integers little-endian, floats IEEE-754 binary32 little-endian. Every section has an
 // XXH3-64 checksum; the header and the table have their own. Padding between regions is
 // zero and checked. Mip levels are stored one zstd frame each so a single level can be
-// streamed from storage into the texture pool (read, decompress, upload).
+// streamed from storage into the texture pool (read, decompress, upload). Version 2 stores
+// each texture in one or more formats (RGBA8, ASTC block sizes), each a whole chain of
+// levels with its own spatial table: the approximations are (format, first level) pairs.
 #pragma once
 
 #include <cstdint>
@@ -14,7 +16,7 @@
 namespace triage::pack {
 
 inline constexpr char kMagic[8] = {'T', 'R', 'I', 'A', 'G', 'E', 'P', 'K'};
-inline constexpr uint32_t kVersion = 1;
+inline constexpr uint32_t kVersion = 2;
 inline constexpr uint32_t kHeaderBytes = 64;
 inline constexpr uint32_t kSectionEntryBytes = 48;
 inline constexpr uint32_t kSectionAlign = 64;
@@ -36,7 +38,8 @@ enum SectionKind : uint32_t {
   kSectionLevels = fourcc('L', 'E', 'V', 'L'),           // LevelRecord[]
   kSectionMipData = fourcc('M', 'I', 'P', 'D'),          // zstd frames, one per level
   kSectionLevelPerception = fourcc('L', 'P', 'E', 'R'),  // LevelPerception[], one per level
-  kSectionSpatial = fourcc('S', 'P', 'A', 'T'),          // f32 S(m, j) tables, one triangle per texture
+  kSectionSpatial = fourcc('S', 'P', 'A', 'T'),          // f32 S_f(m, j) tables, one triangle per format
+  kSectionTextureFormats = fourcc('T', 'F', 'M', 'T'),   // FormatRecord[], one per (texture, format)
   // Optional, all or none: the radiosity mesh (paper §5.4).
   kSectionRadiosityHeader = fourcc('R', 'A', 'D', 'H'),    // one RadiosityHeader
   kSectionRadiosityPolygons = fourcc('R', 'P', 'O', 'L'),  // RadiosityPolygon records
@@ -50,13 +53,42 @@ enum SectionKind : uint32_t {
   kSectionPathKeys = fourcc('P', 'K', 'E', 'Y'),  // keys of all paths, path by path
 };
 
+// Texture formats (codes as stored). A texture's formats are stored in ascending code order,
+// which is also best quality first.
 enum TextureFormat : uint32_t {
-  kFormatRgba8Srgb = 1,  // 4 bytes per texel, colour sRGB-encoded, alpha linear
+  kFormatRgba8Srgb = 1,    // 4 bytes per texel, colour sRGB-encoded, alpha linear
+  kFormatAstc4x4Srgb = 2,  // ASTC LDR sRGB, 16-byte blocks of 4x4 texels: 8 bits per texel
+  kFormatAstc6x6Srgb = 3,  // 6x6 texels per block: 3.56 bits per texel
+  kFormatAstc8x8Srgb = 4,  // 8x8 texels per block: 2 bits per texel
 };
+inline constexpr uint32_t kMaxFormats = 4;  // formats per texture (one of each code at most)
+
+struct FormatInfo {
+  uint32_t code;
+  const char* name;                                 // as the tools spell it: rgba8, astc4x4, astc6x6, astc8x8
+  uint32_t block_width, block_height, block_bytes;  // RGBA8: a "block" is one texel
+};
+inline constexpr FormatInfo kFormats[kMaxFormats] = {
+    {kFormatRgba8Srgb, "rgba8", 1, 1, 4},
+    {kFormatAstc4x4Srgb, "astc4x4", 4, 4, 16},
+    {kFormatAstc6x6Srgb, "astc6x6", 6, 6, 16},
+    {kFormatAstc8x8Srgb, "astc8x8", 8, 8, 16},
+};
+// nullptr for a code this engine does not know.
+constexpr const FormatInfo* format_info(uint32_t code) {
+  return code >= 1 && code <= kMaxFormats ? &kFormats[code - 1] : nullptr;
+}
+constexpr bool format_compressed(uint32_t code) { return code != kFormatRgba8Srgb; }
+// Bytes of one w x h level in this format: whole blocks, partial ones padded.
+constexpr uint64_t format_level_bytes(const FormatInfo& f, uint32_t w, uint32_t h) {
+  return uint64_t((w + f.block_width - 1) / f.block_width) * ((h + f.block_height - 1) / f.block_height) *
+         f.block_bytes;
+}
 
 inline constexpr uint32_t kTextureRecordBytes = 64;
 inline constexpr uint32_t kLevelRecordBytes = 48;
 inline constexpr uint32_t kLevelPerceptionBytes = 16;
+inline constexpr uint32_t kFormatRecordBytes = 8;  // u32 texture index, u32 format code
 inline constexpr uint32_t kRadiosityHeaderBytes = 32;
 inline constexpr uint32_t kRadiosityPolygonBytes = 128;
 inline constexpr uint32_t kRadiosityElementBytes = 64;
@@ -112,10 +144,11 @@ struct TextureRecord {
   char name[kNameBytes] = {};
   uint32_t width = 0;
   uint32_t height = 0;
-  uint32_t level_count = 0;
-  uint32_t format = 0;
-  uint32_t first_level = 0;  // index into the level records
-  uint32_t flags = 0;        // bit 0: has non-opaque alpha
+  uint32_t level_count = 0;            // levels of each format's chain
+  uint32_t format_count = 0;           // formats stored (1..kMaxFormats), level_count records each
+  uint32_t first_level = 0;            // index into the level records: format 0's level 0
+  uint32_t flags = 0;                  // bit 0: has non-opaque alpha
+  uint32_t formats[kMaxFormats] = {};  // from the TFMT section: codes, ascending
 };
 
 struct LevelRecord {
@@ -123,8 +156,8 @@ struct LevelRecord {
   uint32_t height = 0;
   uint64_t data_offset = 0;   // from the start of the MIPD section
   uint32_t stored_bytes = 0;  // zstd frame size
-  uint32_t raw_bytes = 0;     // width * height * 4
-  float mean_linear[4] = {};  // mean linear-light RGBA of the level
+  uint32_t raw_bytes = 0;     // format_level_bytes(format, width, height)
+  float mean_linear[4] = {};  // mean linear-light RGBA of the level (as decoded)
   uint64_t checksum = 0;      // XXH3-64 of the stored bytes
   // From the LPER section (METHOD.md §2, §5): mean elevation of the level's elevation map
   // and mean relative luminance Y of its stored texels.

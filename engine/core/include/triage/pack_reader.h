@@ -33,16 +33,32 @@ class PackReader {
   uint64_t file_bytes() const { return file_bytes_; }
   uint32_t texture_count() const { return texture_count_; }
   const pack::TextureRecord& texture(uint32_t index) const;
-  const pack::LevelRecord& level(uint32_t texture_index, uint32_t level) const;
+  // A texture's formats are indexed 0..format_count-1 (texture(i).formats[f] is the code,
+  // ascending: format 0 is the best the pack holds). The overloads without a format index
+  // mean format 0.
+  const pack::LevelRecord& level(uint32_t texture_index, uint32_t format, uint32_t level) const;
+  const pack::LevelRecord& level(uint32_t texture_index, uint32_t level) const {
+    return this->level(texture_index, 0, level);
+  }
   // Index of the texture with this name, or -1.
   int32_t find_texture(const char* name) const;
-  // Bytes of levels [first_level, last level] once decompressed: the cost of keeping that
-  // sub-pyramid resident (METHOD.md §2, c_i(j)).
-  uint64_t subpyramid_bytes(uint32_t texture_index, uint32_t first_level) const;
+  // Index of the texture's format with this code (pack::TextureFormat), or -1.
+  int32_t find_format(uint32_t texture_index, uint32_t code) const;
+  // Bytes of levels [first_level, last level] as stored in the format (compressed blocks for
+  // ASTC): the cost of keeping that sub-pyramid resident (METHOD.md §2, c_i(f, j)).
+  uint64_t subpyramid_bytes(uint32_t texture_index, uint32_t format, uint32_t first_level) const;
+  uint64_t subpyramid_bytes(uint32_t texture_index, uint32_t first_level) const {
+    return subpyramid_bytes(texture_index, 0, first_level);
+  }
 
-  // Spatial contribution S(m, j) of the texture's precomputed table (METHOD.md §2), m < j;
-  // 0 for m >= j (no approximation, no error).
-  float spatial(uint32_t texture_index, uint32_t m, uint32_t j) const;
+  // Spatial contribution S_f(m, j) of the texture's precomputed table (METHOD.md §2): the
+  // error of pixels sampled at level m when level j of format f is the finest resident,
+  // against the original level m. For m >= j it is S_f(m, m), the format's own error at
+  // level m (0 for RGBA8, which shows a level as stored).
+  float spatial(uint32_t texture_index, uint32_t format, uint32_t m, uint32_t j) const;
+  float spatial(uint32_t texture_index, uint32_t m, uint32_t j) const {
+    return spatial(texture_index, 0, m, j);
+  }
 
   // The radiosity mesh (optional): polygons, their element quadtrees with radiosity, and the
   // two collapse orders (0 photometric, 1 perceptual) with their keys.
@@ -76,8 +92,12 @@ class PackReader {
 
   // Streams one level into `dst` (at least raw_bytes): reads its zstd frame into
   // `scratch` (rewound after), checks its checksum, decompresses. No heap allocation.
+  [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t format, uint32_t level, void* dst,
+                                 size_t dst_bytes, LinearArena& scratch);
   [[nodiscard]] Error read_level(uint32_t texture_index, uint32_t level, void* dst, size_t dst_bytes,
-                                 LinearArena& scratch);
+                                 LinearArena& scratch) {
+    return read_level(texture_index, 0, level, dst, dst_bytes, scratch);
+  }
 
  private:
   Error validate_and_load(LinearArena& arena, const EngineDesc& desc);
@@ -93,8 +113,8 @@ class PackReader {
   uint64_t mip_data_bytes_ = 0;
   pack::TextureRecord* textures_ = nullptr;
   pack::LevelRecord* levels_ = nullptr;
-  float* spatial_ = nullptr;            // all textures' triangles, in texture order
-  uint64_t* spatial_offset_ = nullptr;  // per texture: index of its first S value
+  float* spatial_ = nullptr;            // all textures' triangles, in texture then format order
+  uint64_t* spatial_offset_ = nullptr;  // per texture x kMaxFormats: index of its first S value
   uint32_t texture_count_ = 0;
   pack::RadiosityHeader radiosity_{};
   mesh::InputPolygon* rad_polygons_ = nullptr;
