@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -147,26 +148,37 @@ TEST(CookCli, TablesCsvAndElevationMapsFollowTheContract) {
   std::istringstream csv(slurp(d.path / "t.csv"));
   std::string line;
   std::getline(csv, line);
-  EXPECT_EQ(line, "texture,level_m,level_j,spatial,elevation_mean,luminance_mean");
-  int level_rows = 0, pair_rows = 0;
+  EXPECT_EQ(line, "texture,format,level_m,level_j,spatial,elevation_mean,luminance_mean");
+  std::map<std::string, int> level_rows, pair_rows;
+  std::map<std::string, double> own_error;  // S_f(0, 0): the format's own error at level 0
   while (std::getline(csv, line)) {
     std::vector<std::string> f;
     std::stringstream ls(line);
     for (std::string cell; std::getline(ls, cell, ',');) f.push_back(cell);
-    while (f.size() < 6) f.push_back("");
+    while (f.size() < 7) f.push_back("");
     EXPECT_EQ(f[0], "checker");
-    if (f[2].empty()) {
-      ++level_rows;
-      EXPECT_GE(std::stod(f[4]), 1.0);
-      EXPECT_GT(std::stod(f[5]), 0.0);
+    if (f[3].empty()) {
+      ++level_rows[f[1]];
+      EXPECT_GE(std::stod(f[5]), 1.0);
+      EXPECT_GT(std::stod(f[6]), 0.0);
     } else {
-      ++pair_rows;
-      EXPECT_LT(std::stoi(f[1]), std::stoi(f[2]));
-      EXPECT_GE(std::stod(f[3]), 0.0);
+      ++pair_rows[f[1]];
+      const int m = std::stoi(f[2]), j = std::stoi(f[3]);
+      EXPECT_LE(m, j);
+      if (f[1] == "rgba8") {
+        EXPECT_LT(m, j) << "RGBA8 shows a level as stored: no m = j rows";
+      }
+      EXPECT_GE(std::stod(f[4]), 0.0);
+      if (m == 0 && j == 0) own_error[f[1]] = std::stod(f[4]);
     }
   }
-  EXPECT_EQ(level_rows, 7);
-  EXPECT_EQ(pair_rows, 7 * 6 / 2);
+  // Every format by default, each with the chain's 7 levels.
+  for (const char* fmt : {"rgba8", "astc4x4", "astc6x6", "astc8x8"}) {
+    EXPECT_EQ(level_rows[fmt], 7) << fmt;
+    EXPECT_EQ(pair_rows[fmt], std::string(fmt) == "rgba8" ? 7 * 6 / 2 : 7 * 8 / 2) << fmt;
+  }
+  // (two flat colours per block: ASTC holds this checker exactly, so both may be 0)
+  EXPECT_GE(own_error["astc8x8"], own_error["astc4x4"]) << "bigger blocks never lose less";
   for (int m = 0; m < 7; ++m)
     EXPECT_TRUE(fs::exists(d.path / "elev" / ("checker_level" + std::to_string(m) + ".png"))) << m;
 }
@@ -390,8 +402,13 @@ TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
       "triage-run --pack " + (d / "wall.pack") + " --path look --time 1.5 --width 640 --height 480";
   ASSERT_EQ(run(base + " --gold --debug-view mip --out " + (d / "gold")).status, 0);
   ASSERT_EQ(
-      run(base + " --policy screen-size --texture-pool-mib 1 --debug-view mip --out " + (d / "cut")).status,
+      run(base + " --policy screen-size --texture-pool-mib 1 --texture-formats rgba8 --debug-view mip --out " +
+          (d / "cut"))
+          .status,
       0);
+  // With ASTC allowed the same pool keeps every level the gold standard samples, in blocks.
+  ASSERT_EQ(
+      run(base + " --policy screen-size --texture-pool-mib 1 --debug-view mip --out " + (d / "astc")).status, 0);
   ASSERT_EQ(run(base + " --gold --debug-view ids --out " + (d / "ids")).status, 0);
   ASSERT_EQ(run(base + " --gold --out " + (d / "plain")).status, 0);
   auto red_share = [&](const std::string& dir) {
@@ -405,6 +422,18 @@ TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
   };
   EXPECT_EQ(red_share(d / "gold"), 0.0) << "gold: every level resident, nothing cut";
   EXPECT_GT(red_share(d / "cut"), 0.05) << "a 1 MiB pool cuts levels the gold standard samples";
+  auto blue_share = [&](const std::string& dir) {
+    int w = 0, h = 0, n = 0;
+    unsigned char* px = stbi_load((fs::path(dir) / "mesh.png").c_str(), &w, &h, &n, 3);
+    if (!px) return -1.0;
+    int blue = 0;
+    for (int i = 0; i < w * h; ++i) blue += px[i * 3 + 2] > px[i * 3 + 1] && px[i * 3 + 2] > 2 * px[i * 3] + 20;
+    stbi_image_free(px);
+    return double(blue) / double(w * h);
+  };
+  EXPECT_EQ(blue_share(d / "gold"), 0.0) << "gold samples RGBA8";
+  EXPECT_LT(red_share(d / "astc"), red_share(d / "cut")) << "compression instead of cut levels";
+  EXPECT_GT(blue_share(d / "astc"), 0.05) << "the debug view shows the textures held as ASTC";
   EXPECT_NE(slurp(d.path / "ids" / "mesh.png"), slurp(d.path / "plain" / "mesh.png"));
 }
 

@@ -73,15 +73,19 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   // The example room has glossy surfaces (varnished wood, chrome): the environment-map
   // baseline runs too.
   ASSERT_EQ(j["glossy_objects"].get<int>(), 2) << "the varnished table and the chrome vase";
-  ASSERT_EQ(j["policies"].size(), 7u);
+  ASSERT_EQ(j["policies"].size(), 8u);
+  // The pack's formats, and what each policy could use: RGBA8 only for perceptual-rgba8.
+  EXPECT_EQ(j["texture_formats"], nlohmann::json({"rgba8", "astc4x4", "astc6x6", "astc8x8"}));
   std::set<std::string> names;
   for (const auto& p : j["policies"]) {
     names.insert(p["policy"].get<std::string>());
     for (const char* k :
          {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct", "ssim_mean",
           "upload_bytes_total", "budget_violations", "transfer_ms_median", "envmap_policy", "envmap_slots",
-          "env_maps_shown_mean", "env_maps_completed", "gpu_bytes_peak", "gpu_bytes_limit", "gpu_budgets"})
+          "env_maps_shown_mean", "env_maps_completed", "gpu_bytes_peak", "gpu_bytes_limit", "gpu_budgets",
+          "texture_formats"})
       EXPECT_TRUE(p.contains(k)) << k;
+    EXPECT_EQ(p["texture_formats"].size(), p["policy"] == "perceptual-rgba8" ? 1u : 4u) << p["policy"];
     // Every GL object is in one budget: the peak of all never exceeds their sum, and holds
     // more than the textures (targets, vertices, the ID map's buffers at least).
     uint64_t limits = 0;
@@ -102,8 +106,8 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_GE(p["ssim_mean"].get<double>(), 0.0);
     EXPECT_LE(p["ssim_mean"].get<double>(), 1.0);
   }
-  EXPECT_EQ(names, (std::set<std::string>{"gold", "fits-all", "perceptual", "screen-size", "visible-lru",
-                                          "perceptual-steady", "env-largest"}));
+  EXPECT_EQ(names, (std::set<std::string>{"gold", "fits-all", "perceptual", "perceptual-rgba8", "screen-size",
+                                          "visible-lru", "perceptual-steady", "env-largest"}));
   // Every glossy object has its map in the references.
   EXPECT_EQ(j["policies"][0]["envmap_policy"], "all");
   EXPECT_EQ(j["policies"][0]["env_maps_shown_mean"].get<double>(), 2.0);

@@ -70,6 +70,10 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       test::AllocCounter::start();
     }
     const gpu::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
+    EXPECT_FALSE(rf.over_pool) << "frame " << f;
+    EXPECT_LE(w.engine.envmap_slots().used(), 1u) << "frame " << f;
+    EXPECT_LE(rf.stream.uploaded_bytes, kUpload) << "frame " << f;
+    EXPECT_LE(w.engine.gpu().peak(), w.engine.gpu().limit()) << "frame " << f;
     violations += rf.over_pool ? 1 : 0;
     violations += w.engine.envmap_slots().used() > 1 ? 1 : 0;
     violations += rf.stream.uploaded_bytes > kUpload ? 1 : 0;

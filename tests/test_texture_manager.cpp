@@ -159,11 +159,11 @@ TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
   for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);  // tiles further: level 1
   ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
   m.estimate_quality();
-  const uint32_t current[3] = {0, 0, 0};
   uint32_t target[3];
   AllocationResult r;
-  ASSERT_EQ(m.decide(current, target, &r), Error::Ok);
+  ASSERT_EQ(m.decide(nullptr, target, &r), Error::Ok);  // a first decision: no change to plan for
   EXPECT_LE(r.cost, pool);
+  EXPECT_EQ(r.reserved, 0u);
   EXPECT_EQ(target[2], 0u);               // the visible levels stay
   EXPECT_EQ(target[0], 1u);               // tiles' invisible level 0 went
   EXPECT_EQ(target[1], m.tail_level(1));  // flat is invisible: down to its tail
@@ -174,11 +174,15 @@ TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
   for (uint32_t i = 700; i < 760; ++i) close.set(i, 2, 2, 0.0f, 0.5f);
   ASSERT_EQ(m.treat(close.px.data(), close.count()), Error::Ok);
   m.estimate_quality();
-  ASSERT_EQ(m.decide(target, target, &r), Error::Ok);
+  const uint32_t before[3] = {target[0], target[1], target[2]};
+  ASSERT_EQ(m.decide(before, target, &r), Error::Ok);
   EXPECT_EQ(target[0], 0u);
   EXPECT_GT(target[2], 0u);
-  EXPECT_LE(r.cost, pool);
   EXPECT_LT(r.quality, 0.0);
+  // Room for the change itself: the tiles' old storage is held while the new one is made,
+  // and the state and that moment fit the pool together.
+  EXPECT_GE(r.reserved, m.approx_bytes(0, before[0]));
+  EXPECT_LE(r.cost + r.reserved, pool);
 }
 
 TEST(TextureManager, ScreenSizeBiasesEveryTextureUniformly) {

@@ -1,8 +1,13 @@
 #include "triage/platform/gl.h"
 
+#include <GLES3/gl32.h>
+
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+
+#include "triage/pack_format.h"
 
 namespace triage::platform {
 
@@ -73,6 +78,32 @@ uint32_t gl_format_bytes(GLenum f) {
     case GL_RGBA32UI: return 16;
     default: return 0;
   }
+}
+
+GLenum gl_texture_internal_format(uint32_t code) {
+  switch (code) {
+    case pack::kFormatRgba8Srgb: return GL_SRGB8_ALPHA8;
+    case pack::kFormatAstc4x4Srgb: return GL_COMPRESSED_SRGB8_ALPHA8_ASTC_4x4;
+    case pack::kFormatAstc6x6Srgb: return GL_COMPRESSED_SRGB8_ALPHA8_ASTC_6x6;
+    case pack::kFormatAstc8x8Srgb: return GL_COMPRESSED_SRGB8_ALPHA8_ASTC_8x8;
+    default: return 0;
+  }
+}
+
+uint64_t gl_level_bytes(GLenum f, uint32_t w, uint32_t h) {
+  for (const pack::FormatInfo& info : pack::kFormats)
+    if (pack::format_compressed(info.code) && gl_texture_internal_format(info.code) == f)
+      return pack::format_level_bytes(info, w, h);
+  return uint64_t(w) * h * gl_format_bytes(f);
+}
+
+uint32_t gl_texture_format_mask() {
+  uint32_t mask = 1u << pack::kFormatRgba8Srgb;
+  const char* no_astc = std::getenv("TRIAGE_GL_NO_ASTC");
+  const bool refuse = no_astc && no_astc[0] && std::strcmp(no_astc, "0") != 0;
+  if (!refuse && gl_has_extension("GL_KHR_texture_compression_astc_ldr"))
+    mask |= 1u << pack::kFormatAstc4x4Srgb | 1u << pack::kFormatAstc6x6Srgb | 1u << pack::kFormatAstc8x8Srgb;
+  return mask;
 }
 
 bool gl_has_extension(const char* name) {

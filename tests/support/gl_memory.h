@@ -1,6 +1,6 @@
 // GL's own count of the GPU memory its live objects hold, independent of the engine's
 // bookkeeping: every texture, renderbuffer and buffer name that GL says is live (glIs*),
-// sized by GL's own queries (texture level sizes and formats, ES 3.1; renderbuffer sizes and
+// sized by GL's own queries (texture level sizes and formats, ES 3.1, whole blocks for ASTC; renderbuffer sizes and
 // formats; buffer sizes). Needs a current context.
 #pragma once
 
@@ -46,7 +46,7 @@ inline uint64_t gl_texture_bytes(GLuint tex) {
       glGetTexLevelParameteriv(face, GLint(l), GL_TEXTURE_WIDTH, &w);
       glGetTexLevelParameteriv(face, GLint(l), GL_TEXTURE_HEIGHT, &h);
       glGetTexLevelParameteriv(face, GLint(l), GL_TEXTURE_INTERNAL_FORMAT, &format);
-      if (w > 0 && h > 0) bytes += uint64_t(w) * uint64_t(h) * platform::gl_format_bytes(GLenum(format));
+      if (w > 0 && h > 0) bytes += platform::gl_level_bytes(GLenum(format), uint32_t(w), uint32_t(h));
     }
   }
   glBindTexture(target, 0);

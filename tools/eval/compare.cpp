@@ -56,6 +56,7 @@ struct Variant {
   ResidencyMode mode = ResidencyMode::FrameRate;
   EnvMapPolicy envmaps = EnvMapPolicy::Perceptual;
   uint64_t pool = 0;  // what the policy is held to (gold: measured against)
+  uint32_t format_mask = ~0u;  // the pack formats it may use
   EngineCore engine;
   platform::FileSource source;
   PackReader pack;
@@ -83,6 +84,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   // The scene's full texture memory sets the default pool and fits-all.
   uint64_t full = 0;
   bool glossy = false;  // some surface reflects its environment: the env-map baseline runs too
+  bool compressed = false;  // the pack has compressed formats the run allows: RGBA8-only runs too
   {
     EngineDesc d;
     d.texture_pool_bytes = 1ull << 20;
@@ -95,7 +97,15 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       return fail(o.pack_path, e);
     if (!pack.has_radiosity())
       return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
-    for (uint32_t t = 0; t < pack.texture_count(); ++t) full += pack.subpyramid_bytes(t, 0);
+    for (uint32_t t = 0; t < pack.texture_count(); ++t) {
+      full += pack.subpyramid_bytes(t, pack.find_format(t, pack::kFormatRgba8Srgb) >= 0
+                                           ? uint32_t(pack.find_format(t, pack::kFormatRgba8Srgb))
+                                           : 0u,
+                                    0);
+      for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
+        compressed = compressed || (pack::format_compressed(pack.texture(t).formats[f]) &&
+                                    ((o.format_mask >> pack.texture(t).formats[f]) & 1u));
+    }
     if (const SurfaceShading* sh = pack.polygon_shading())
       for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
   }
@@ -107,6 +117,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   auto add = [&](const char* name, const char* label, const char* colour, TexturePolicy p, ResidencyMode m,
                  uint64_t pool_bytes, EnvMapPolicy env = EnvMapPolicy::Perceptual) {
     auto v = std::make_unique<Variant>();
+    v->format_mask = o.format_mask;
     v->name = name;
     v->label = label;
     v->colour = colour;
@@ -121,6 +132,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   add("fits-all", "fits-all", "#7f7f7f", TexturePolicy::Perceptual, ResidencyMode::FrameRate, fits_all,
       EnvMapPolicy::All);
   add("perceptual", "perceptual", "#1f77b4", TexturePolicy::Perceptual, ResidencyMode::FrameRate, pool);
+  if (compressed) {  // the same decisions without the compressed formats: what ASTC buys
+    add("perceptual-rgba8", "perceptual, RGBA8 only", "#17becf", TexturePolicy::Perceptual,
+        ResidencyMode::FrameRate, pool);
+    vs.back()->format_mask = 1u << pack::kFormatRgba8Srgb;
+  }
   // The naive texture baselines pair with the naive environment-map baseline.
   add("screen-size", "screen-size", "#ff7f0e", TexturePolicy::ScreenSize, ResidencyMode::FrameRate, pool,
       EnvMapPolicy::LargestFirst);
@@ -144,7 +160,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     if (Error e = v->pack.open(v->source, v->engine.persistent_arena(), v->engine.desc()); e != Error::Ok)
       return fail(o.pack_path, e);
     const bool gold = v->policy == TexturePolicy::Gold;
-    if (Error e = v->scene.load(v->engine, v->pack, 0, -1, &detail, gold ? 0 : 64); e != Error::Ok)
+    if (Error e = v->scene.load(v->engine, v->pack, 0, -1, &detail, gold ? 0 : 64, nullptr,
+                                gold ? ~0u : v->format_mask);
+        e != Error::Ok)
       return fail(o.pack_path + " (" + v->name + ")", e, detail);
     if (Error e = v->target.create(int(o.width), int(o.height), true, &v->engine.gpu()); e != Error::Ok)
       return fail("render target", e);
@@ -152,6 +170,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.policy = v->policy;
     ro.mode = v->mode;
     ro.pool_bytes = v->pool;
+    ro.format_mask = gold ? ~0u : v->format_mask;
     ro.frame_width = o.width;
     ro.frame_height = o.height;
     ro.id_map_width = std::max(1u, o.width / o.id_scale);
@@ -406,6 +425,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"policy", v.name},
         {"mode", mode_name(v.mode)},
         {"texture_pool_bytes", v.pool},
+        {"texture_formats", texture_formats_json(v.pack, v.scene.format_mask())},
         {"frame_ms_median", r.frame_ms_median},
         {"frame_ms_p95", r.frame_ms_p95},
         {"deltaE_mean", r.de_mean},
@@ -469,6 +489,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"fps_of_path_time", o.fps},
       {"texture_pool_bytes", pool},
       {"full_texture_bytes", full},
+      {"texture_formats", texture_formats_json(vs[0]->pack)},
       {"upload_bytes_per_frame", rep.upload_per_frame},
       {"bus_bytes_per_s", o.bus_bytes_per_s},
       {"glossy_objects", rep.glossy},

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "triage/gpu_memory.h"
+#include "triage/pack_reader.h"
 #include "triage/platform/egl_context.h"
 
 namespace triage::eval {
@@ -49,6 +50,18 @@ inline nlohmann::json gpu_budgets_json(const GpuMemory& gpu) {
     budgets[gpu_budget_name(GpuBudget(b))] = {{"limit", p.limit()}, {"used", p.used()}, {"peak", p.peak()}};
   }
   return budgets;
+}
+
+// The formats a pack stores its textures in (any texture), by name, best first; and those of
+// them a format mask (bit c = code c) lets a run use.
+inline nlohmann::json texture_formats_json(const PackReader& pack, uint32_t mask = ~0u) {
+  uint32_t seen = 0;
+  for (uint32_t t = 0; t < pack.texture_count(); ++t)
+    for (uint32_t f = 0; f < pack.texture(t).format_count; ++f) seen |= 1u << pack.texture(t).formats[f];
+  nlohmann::json names = nlohmann::json::array();
+  for (const pack::FormatInfo& f : pack::kFormats)
+    if ((seen & mask) >> f.code & 1u) names.push_back(f.name);
+  return names;
 }
 
 inline void print_gl_info(const platform::GlInfo& gl) {

@@ -13,6 +13,7 @@
 #include "eval/compare.h"
 #include "eval/contact_sheet.h"
 #include "eval/run_util.h"
+#include "triage/content/astc.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
@@ -39,7 +40,7 @@ void print_help() {
       "                  [--predict-back D]\n"
       "                  [--debug-view mip|ids]\n"
       "                  [--envmap-slots K] [--envmap-policy perceptual|largest-first|all]\n"
-      "                  [--target-ms T] [--no-envmaps]\n"
+      "                  [--target-ms T] [--no-envmaps] [--texture-formats LIST]\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T]\n"
       "                  (and --width/--height/--fps/--upload-mib-per-frame)\n"
@@ -72,6 +73,9 @@ void print_help() {
       "  --target-ms T        the maps' refresh steps per frame adapt so that frames take T ms;\n"
       "                       without it a whole map (13 steps) is refreshed every frame\n"
       "  --no-envmaps         glossy objects shade diffuse only\n"
+      "  --texture-formats L  the pack formats textures may be resident in, of rgba8, astc4x4,\n"
+      "                       astc6x6, astc8x8 (default: all the pack stores that GL can sample);\n"
+      "                       --compare also runs perceptual limited to rgba8 beside them\n"
       "  --deterministic      fixed work per frame, not the clock (the allocator slice and the\n"
       "                       frame-time target): the same run gives the same decisions and images\n"
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
@@ -108,6 +112,7 @@ int main(int argc, char** argv) {
   gpu::EnvMapPolicy envmap_policy = gpu::EnvMapPolicy::Perceptual;
   double target_ms = 0;
   bool deterministic = false;
+  uint32_t format_mask = ~0u;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* {
@@ -138,6 +143,13 @@ int main(int argc, char** argv) {
         return cli::usage_error(kTool, "--texture-pool-mib must be a number of MiB in 0.001.." +
                                            std::to_string(EngineLimits::kMaxTexturePoolBytes >> 20));
       pool_bytes_arg = uint64_t(std::llround(mib * 1048576.0));
+    } else if (a == "--texture-formats") {
+      std::vector<uint32_t> codes;
+      std::string why;
+      if (!content::parse_texture_formats(value(), &codes, &why))
+        return cli::usage_error(kTool, "--texture-formats: " + why);
+      format_mask = 0;
+      for (uint32_t c : codes) format_mask |= 1u << c;
     } else if (a == "--view") {
       view = value();
       if (view != "contact" && view != "mesh")
@@ -279,6 +291,7 @@ int main(int argc, char** argv) {
     co.envmap_slots = uint32_t(envmap_slots);
     co.target_ms = target_ms;
     co.deterministic = deterministic;
+    co.format_mask = format_mask;
     return eval::run_compare(co, cgl.info());
   }
   if (policy_given && policy == TexturePolicy::Gold) gold = true;
@@ -373,7 +386,8 @@ int main(int argc, char** argv) {
     if (Error e = scene.load(engine, pack, uint32_t(elements), criterion, &detail,
                              managed ? 64u
                              : gold  ? 0
-                                     : uint32_t(drop_levels));
+                                     : uint32_t(drop_levels),
+                             nullptr, format_mask);
         e != Error::Ok)
       return cli::fail(kTool, pack_path, e, detail);
     platform::RenderTarget target;
@@ -446,6 +460,7 @@ int main(int argc, char** argv) {
       ro.policy = policy;
       ro.mode = mode;
       ro.pool_bytes = nominal_pool;
+      ro.format_mask = format_mask;
       ro.frame_width = uint32_t(width);
       ro.frame_height = uint32_t(height);
       ro.id_map_width = std::max<uint32_t>(1, uint32_t(width / id_scale));
@@ -573,6 +588,7 @@ int main(int argc, char** argv) {
   }
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();
   summary["gpu_bytes_peak"] = engine.gpu().peak();
+  summary["texture_formats"] = eval::texture_formats_json(pack);
   summary["gpu_bytes_limit"] = engine.gpu().limit();
   summary["gpu_budgets"] = eval::gpu_budgets_json(engine.gpu());
   const std::string text = summary.dump(2) + "\n";

@@ -2,9 +2,11 @@
 
 namespace triage {
 
-Error ResourceAllocator::init(LinearArena& arena, uint32_t max_actions) {
-  if (max_actions == 0) return Error::InvalidArgument;
-  const size_t points = size_t(max_actions) * kMaxApproximations;
+Error ResourceAllocator::init(LinearArena& arena, uint32_t max_actions, uint32_t max_approximations) {
+  if (max_actions == 0 || max_approximations == 0 || max_approximations > kMaxApproximations)
+    return Error::InvalidArgument;
+  stride_ = max_approximations;
+  const size_t points = size_t(max_actions) * stride_;
   hull_j_ = arena.allocate_array<uint8_t>(points);
   hull_n_ = arena.allocate_array<uint8_t>(max_actions);
   pos_ = arena.allocate_array<uint8_t>(max_actions);
@@ -28,11 +30,11 @@ Error ResourceAllocator::begin(uint32_t action_count) {
 
 Error ResourceAllocator::set_action(uint32_t k, uint32_t first, uint32_t count, const uint64_t* cost,
                                     const float* quality) {
-  if (k >= count_ || count == 0 || count > kMaxApproximations || first >= count || !cost || !quality)
+  if (k >= count_ || count == 0 || count > stride_ || first >= count || !cost || !quality)
     return Error::InvalidArgument;
-  uint8_t* hj = hull_j_ + size_t(k) * kMaxApproximations;
-  uint64_t* hc = hull_c_ + size_t(k) * kMaxApproximations;
-  float* hq = hull_q_ + size_t(k) * kMaxApproximations;
+  uint8_t* hj = hull_j_ + size_t(k) * stride_;
+  uint64_t* hc = hull_c_ + size_t(k) * stride_;
+  float* hq = hull_q_ + size_t(k) * stride_;
   uint32_t n = 0;
   for (uint32_t j = first; j < count; ++j) {
     const uint64_t c = cost[j];
@@ -54,12 +56,12 @@ Error ResourceAllocator::set_action(uint32_t k, uint32_t first, uint32_t count, 
 }
 
 uint64_t ResourceAllocator::step_cost(uint32_t k, uint32_t p) const {
-  const uint64_t* hc = hull_c_ + size_t(k) * kMaxApproximations;
+  const uint64_t* hc = hull_c_ + size_t(k) * stride_;
   return hc[p] - hc[p + 1];
 }
 
 double ResourceAllocator::step_loss(uint32_t k, uint32_t p) const {
-  const float* hq = hull_q_ + size_t(k) * kMaxApproximations;
+  const float* hq = hull_q_ + size_t(k) * stride_;
   return double(hq[p]) - double(hq[p + 1]);
 }
 
@@ -134,12 +136,12 @@ Error ResourceAllocator::decide(uint64_t budget, const uint32_t* seed, uint32_t*
   down_.clear();
   up_.clear();
   for (uint32_t k = 0; k < count_; ++k) {
-    const uint8_t* hj = hull_j_ + size_t(k) * kMaxApproximations;
+    const uint8_t* hj = hull_j_ + size_t(k) * stride_;
     uint32_t p = 0;
     if (seed)
       while (p + 1u < hull_n_[k] && hj[p + 1] <= seed[k]) ++p;
     pos_[k] = uint8_t(p);
-    cost += hull_c_[size_t(k) * kMaxApproximations + p];
+    cost += hull_c_[size_t(k) * stride_ + p];
     if (p + 1u < hull_n_[k]) (void)down_.push_unordered(step(k, p));
     if (p > 0) (void)up_.push_unordered(step(k, p - 1));
   }
@@ -168,8 +170,8 @@ Error ResourceAllocator::decide(uint64_t budget, const uint32_t* seed, uint32_t*
   }
   double q = 0;
   for (uint32_t k = 0; k < count_; ++k) {
-    choice[k] = hull_j_[size_t(k) * kMaxApproximations + pos_[k]];
-    q += double(hull_q_[size_t(k) * kMaxApproximations + pos_[k]]);
+    choice[k] = hull_j_[size_t(k) * stride_ + pos_[k]];
+    q += double(hull_q_[size_t(k) * stride_ + pos_[k]]);
   }
   AllocationResult r;
   r.quality = q;

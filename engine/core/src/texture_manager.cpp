@@ -53,7 +53,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   texture_count_ = nt;
   pair_count_ = pair_count;
   object_count_ = object_count;
-  const size_t np = std::max<size_t>(pair_count, 1), ntl = std::max<size_t>(nt, 1) * kMaxLevels;
+  const size_t np = std::max<size_t>(pair_count, 1), n1 = std::max<size_t>(nt, 1);
+  const size_t ntl = n1 * kMaxLevels, ntfl = n1 * kMaxFormats * kMaxLevels;
   DrawPair* pair_copy = arena.allocate_array<DrawPair>(np);
   pair_pixels_ = arena.allocate_array<uint32_t>(np);
   pair_level_pixels_ = arena.allocate_array<uint32_t>(np * kMaxLevels);
@@ -63,15 +64,25 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   specular_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
   if (!object_light_ || !specular_light_) return Error::ArenaFull;
   for (uint32_t o = 0; o < std::max(object_count, 1u); ++o) specular_light_[o] = 0.0f;
-  views_ = arena.allocate_array<TextureView>(std::max<size_t>(nt, 1));
-  quality_ = arena.allocate_array<float>(ntl);
-  cost_ = arena.allocate_array<uint64_t>(ntl);
+  views_ = arena.allocate_array<TextureView>(n1);
+  quality_ = arena.allocate_array<float>(ntfl);
+  cost_ = arena.allocate_array<uint64_t>(ntfl);
   rel_luminance_ = arena.allocate_array<float>(ntl);
-  scratch_q_ = arena.allocate_array<float>(kMaxLevels);
-  levels_ = arena.allocate_array<uint8_t>(std::max<size_t>(nt, 1));
-  tail_ = arena.allocate_array<uint8_t>(std::max<size_t>(nt, 1));
+  scratch_q_ = arena.allocate_array<float>(kMaxApprox);
+  by_cost_ = arena.allocate_array<uint32_t>(n1 * kMaxApprox);
+  by_cost_n_ = arena.allocate_array<uint8_t>(n1);
+  choices_ = arena.allocate_array<uint32_t>(n1 * kMaxApprox);
+  list_cost_ = arena.allocate_array<uint64_t>(kMaxApprox);
+  list_q_ = arena.allocate_array<float>(kMaxApprox);
+  pick_ = arena.allocate_array<uint32_t>(n1);
+  levels_ = arena.allocate_array<uint8_t>(n1);
+  tail_ = arena.allocate_array<uint8_t>(n1);
+  formats_ = arena.allocate_array<uint8_t>(n1);
+  allowed_ = arena.allocate_array<uint8_t>(n1);
+  best_ = arena.allocate_array<uint8_t>(n1);
   if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ ||
-      !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !levels_ || !tail_)
+      !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !by_cost_ || !by_cost_n_ ||
+      !choices_ || !list_cost_ || !list_q_ || !pick_ || !levels_ || !tail_ || !formats_ || !allowed_ || !best_)
     return Error::ArenaFull;
   pair_last_level_ = arena.allocate_array<uint8_t>(np);
   if (!pair_last_level_) return Error::ArenaFull;
@@ -82,7 +93,19 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   for (uint32_t t = 0; t < nt; ++t) {
     const pack::TextureRecord& tr = pack.texture(t);
     const uint32_t n = std::min(tr.level_count, kMaxLevels);
+    const uint32_t nf = std::min(tr.format_count, kMaxFormats);
     levels_[t] = uint8_t(n);
+    formats_[t] = uint8_t(nf);
+    allowed_[t] = 0;
+    for (uint32_t f = 0; f < nf; ++f)
+      if (tr.formats[f] < 32 && ((options.format_mask >> tr.formats[f]) & 1u)) allowed_[t] |= uint8_t(1u << f);
+    const bool shown = !used || used[t];
+    if (!allowed_[t]) {
+      if (shown) return Error::FormatUnsupported;
+      allowed_[t] = 1;  // never resident: any format will do for the bookkeeping
+    }
+    best_[t] = 0;
+    while (!((allowed_[t] >> best_[t]) & 1u)) ++best_[t];
     uint32_t tail = n - 1;  // the finest level with at most tail_max_size texels a side
     while (tail > 0) {
       const pack::LevelRecord& lv = pack.level(t, tail - 1);
@@ -91,15 +114,28 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
     }
     tail_[t] = uint8_t(tail);
     const float y0 = std::max(pack.level(t, 0).luminance_mean, 1e-6f);
-    for (uint32_t j = 0; j < kMaxLevels; ++j) {
-      const uint32_t jj = std::min(j, n - 1);
-      cost_[size_t(t) * kMaxLevels + j] = !used || used[t] ? pack.subpyramid_bytes(t, jj) : 0;
-      rel_luminance_[size_t(t) * kMaxLevels + j] = pack.level(t, jj).luminance_mean / y0;
-      quality_[size_t(t) * kMaxLevels + j] = 0.0f;
-    }
+    for (uint32_t j = 0; j < kMaxLevels; ++j)
+      rel_luminance_[size_t(t) * kMaxLevels + j] = pack.level(t, std::min(j, n - 1)).luminance_mean / y0;
+    for (uint32_t f = 0; f < kMaxFormats; ++f)
+      for (uint32_t j = 0; j < kMaxLevels; ++j) {
+        const uint32_t ff = std::min(f, nf - 1), jj = std::min(j, n - 1);
+        cost_[slot(t, f, j)] = shown ? pack.subpyramid_bytes(t, ff, jj) : 0;
+        quality_[slot(t, f, j)] = 0.0f;
+      }
+    // Every (allowed format, level up to the tail) by cost, descending: the allocator's order.
+    uint32_t k = 0;
+    for (uint32_t f = 0; f < nf; ++f)
+      if ((allowed_[t] >> f) & 1u)
+        for (uint32_t j = 0; j <= tail; ++j) by_cost_[size_t(t) * kMaxApprox + k++] = approx(f, j);
+    uint32_t* list = by_cost_ + size_t(t) * kMaxApprox;
+    std::sort(list, list + k, [&](uint32_t a, uint32_t b) {
+      const uint64_t ca = approx_bytes(t, a), cb = approx_bytes(t, b);
+      return ca != cb ? ca > cb : a < b;  // equal bytes: the better format, then the finer level
+    });
+    by_cost_n_[t] = uint8_t(k);
     views_[t] = TextureView{};
   }
-  if (Error e = allocator_.init(arena, std::max(nt, 1u)); e != Error::Ok) return e;
+  if (Error e = allocator_.init(arena, std::max(nt, 1u), kMaxApprox); e != Error::Ok) return e;
   frame_pixels_ = 0;
   return Error::Ok;
 }
@@ -197,14 +233,15 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
 
 void TextureManager::estimate_quality() {
   const float total = float(std::max(frame_pixels_, 1u));
-  for (size_t i = 0; i < size_t(texture_count_) * kMaxLevels; ++i) quality_[i] = 0.0f;
+  for (size_t i = 0; i < size_t(texture_count_) * kMaxFormats * kMaxLevels; ++i) quality_[i] = 0.0f;
   for (uint32_t p = 0; p < pair_count_; ++p) {
     if (!pair_pixels_[p]) continue;
-    const uint32_t t = pairs_[p].texture, n = levels_[t];
-    // loss_p(j) = α_p ε_p(j) = Σ_{m<j} (A_p,m / A) · L̄/TVI(L̄) · S(m, j)
+    const uint32_t t = pairs_[p].texture, n = levels_[t], nf = formats_[t];
+    // loss_p(f, j) = α_p ε_p(f, j) = Σ_m (A_p,m / A) · L̄/TVI(L̄) · S_f(m, j), where S_f(m, j)
+    // for m >= j is the format's own error at level m (0 for RGBA8).
     float* loss = scratch_q_;
-    for (uint32_t j = 0; j < kMaxLevels; ++j) loss[j] = 0.0f;
-    for (uint32_t m = 0; m + 1 < n; ++m) {
+    for (uint32_t i = 0; i < kMaxApprox; ++i) loss[i] = 0.0f;
+    for (uint32_t m = 0; m < n; ++m) {
       const uint32_t am = pair_level_pixels_[size_t(p) * kMaxLevels + m];
       if (!am) continue;
       // I already carries rd (the radiosity's reflectance), so rd = 1 here; the specular
@@ -216,27 +253,68 @@ void TextureManager::estimate_quality() {
       sh.texture_mean = rel_luminance_[size_t(t) * kMaxLevels + m];
       const float contribution = envmap::diffuse_factor(options_.display, sh);
       const float w = float(am) / total * contribution;
-      for (uint32_t j = m + 1; j < n; ++j) loss[j] += w * pack_->spatial(t, m, j);
+      for (uint32_t f = 0; f < nf; ++f) {
+        if (!((allowed_[t] >> f) & 1u)) continue;
+        const bool compressed = pack::format_compressed(pack_->texture(t).formats[f]);
+        for (uint32_t j = compressed ? 0 : m + 1; j < n; ++j) loss[f * kMaxLevels + j] += w * pack_->spatial(t, f, m, j);
+      }
     }
     // A texture on several objects: keep the largest error estimate.
-    float* q = quality_ + size_t(t) * kMaxLevels;
-    for (uint32_t j = 0; j < n; ++j) q[j] = std::min(q[j], -loss[j]);
+    for (uint32_t f = 0; f < nf; ++f) {
+      float* q = quality_ + slot(t, f, 0);
+      for (uint32_t j = 0; j < n; ++j) q[j] = std::min(q[j], -loss[f * kMaxLevels + j]);
+    }
   }
-  // Keep q non-increasing in j per texture: a coarser sub-pyramid never looks better.
-  for (uint32_t t = 0; t < texture_count_; ++t) {
-    float* q = quality_ + size_t(t) * kMaxLevels;
-    for (uint32_t j = 1; j < levels_[t]; ++j) q[j] = std::min(q[j], q[j - 1]);
-  }
+  // Keep q non-increasing in j per format: a coarser sub-pyramid never looks better.
+  for (uint32_t t = 0; t < texture_count_; ++t)
+    for (uint32_t f = 0; f < formats_[t]; ++f) {
+      float* q = quality_ + slot(t, f, 0);
+      for (uint32_t j = 1; j < levels_[t]; ++j) q[j] = std::min(q[j], q[j - 1]);
+    }
 }
 
-double TextureManager::utility(const uint32_t* first) const {
+double TextureManager::utility(const uint32_t* state) const {
   double u = 0;
-  for (uint32_t t = 0; t < texture_count_; ++t)
-    u += double(quality_[size_t(t) * kMaxLevels + std::min<uint32_t>(first[t], levels_[t] - 1u)]);
+  for (uint32_t t = 0; t < texture_count_; ++t) u += double(approx_quality(t, state[t]));
   return u;
 }
 
 Error TextureManager::decide(const uint32_t* current, uint32_t* target, AllocationResult* result) {
+  // A change of state holds the old and the new storage for a moment (the streamer makes new
+  // storage, copies, frees the old; another format fills while the old is sampled): the
+  // decision leaves room for the largest such moment, min(c_old, c_new) of any texture that
+  // changes, deciding again with a smaller budget when the state and that transient would not
+  // fit the pool together.
+  uint64_t budget = options_.pool_bytes, reserve = 0;
+  Error e = Error::Ok;
+  AllocationResult r;
+  for (int pass = 0; pass < 4; ++pass) {
+    e = decide_within(current, target, budget, &r);
+    if ((e != Error::Ok && e != Error::BudgetExceeded) || !current || options_.policy == TexturePolicy::Gold ||
+        options_.policy == TexturePolicy::VisibleLru)
+      break;
+    uint64_t h = 0;
+    for (uint32_t t = 0; t < texture_count_; ++t) {
+      if (current[t] == kNotVisible || target[t] == current[t]) continue;
+      // Finer in the same format: the old is held for the copy; coarser, or another format:
+      // the smaller of the two is the extra (without that room a shrink frees first and
+      // re-reads its levels, which costs uploads).
+      const uint64_t c_old = approx_bytes(t, current[t]), c_new = approx_bytes(t, target[t]);
+      const bool finer = approx_format(target[t]) == approx_format(current[t]) &&
+                         approx_level(target[t]) < approx_level(current[t]);
+      h = std::max(h, finer ? c_old : std::min(c_old, c_new));
+    }
+    reserve = h;
+    if (r.cost + h <= options_.pool_bytes || h >= options_.pool_bytes || budget <= options_.pool_bytes - h) break;
+    budget = options_.pool_bytes - h;
+  }
+  r.reserved = reserve;
+  if (result) *result = r;
+  return e;
+}
+
+Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, uint64_t budget,
+                                    AllocationResult* result) {
   AllocationResult r;
   const uint32_t nt = texture_count_;
   if (nt == 0) {  // nothing to decide (a scene without textures)
@@ -245,24 +323,36 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
   }
   switch (options_.policy) {
     case TexturePolicy::Gold:
-      for (uint32_t t = 0; t < nt; ++t) target[t] = 0;
+      for (uint32_t t = 0; t < nt; ++t) target[t] = approx(best_[t], 0);
       r.cost = 0;
-      for (uint32_t t = 0; t < nt; ++t) r.cost += cost_[size_t(t) * kMaxLevels];
+      for (uint32_t t = 0; t < nt; ++t) r.cost += approx_bytes(t, target[t]);
       break;
     case TexturePolicy::VisibleLru:
-      for (uint32_t t = 0; t < nt; ++t) target[t] = views_[t].pixels ? views_[t].finest : kNotVisible;
+      for (uint32_t t = 0; t < nt; ++t)
+        target[t] = views_[t].pixels ? approx(best_[t], views_[t].finest) : kNotVisible;
       break;
     case TexturePolicy::ScreenSize: {
+      // One bias and one format for every texture, as an engine that ships one format per
+      // platform and biases its mips to fit: the bias first (finest), then the next coarser
+      // format the texture has (ascending codes), until the pool holds the state.
       bool fits = false;
       for (uint32_t bias = 0; bias < kMaxLevels && !fits; ++bias) {
-        uint64_t c = 0;
-        for (uint32_t t = 0; t < nt; ++t) {
-          const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
-          target[t] = std::min<uint32_t>(wanted + bias, tail_[t]);
-          c += cost_[size_t(t) * kMaxLevels + target[t]];
+        for (uint32_t rank = 0; rank < kMaxFormats && !fits; ++rank) {
+          uint64_t c = 0;
+          for (uint32_t t = 0; t < nt; ++t) {
+            uint32_t f = best_[t];  // the rank-th allowed format, or the coarsest allowed one
+            for (uint32_t k = 0, seen = 0; k < formats_[t]; ++k)
+              if ((allowed_[t] >> k) & 1u) {
+                f = k;
+                if (seen++ == rank) break;
+              }
+            const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
+            target[t] = approx(f, std::min<uint32_t>(wanted + bias, tail_[t]));
+            c += approx_bytes(t, target[t]);
+          }
+          r.cost = c;
+          fits = c <= budget;
         }
-        r.cost = c;
-        fits = c <= options_.pool_bytes;
       }
       r.fits = fits;
       r.quality = utility(target);
@@ -273,25 +363,48 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
       if (Error e = allocator_.begin(nt); e != Error::Ok) return e;
       const bool steady = options_.mode == ResidencyMode::Steady;
       for (uint32_t t = 0; t < nt; ++t) {
-        const float* q = quality_ + size_t(t) * kMaxLevels;
-        const float* qa = q;
-        if (steady && current) {
-          // Hysteresis [ours]: leaving the resident state costs h × its quality change.
-          const float qc = q[std::min<uint32_t>(current[t], tail_[t])];
-          for (uint32_t j = 0; j <= tail_[t]; ++j)
-            scratch_q_[j] = q[j] - options_.steady_hysteresis * std::fabs(q[j] - qc);
-          qa = scratch_q_;
-        }
+        const uint32_t cur = current ? current[t] : kNotVisible;
+        const uint32_t cur_f = cur == kNotVisible ? kMaxFormats : approx_format(cur);
+        const uint32_t cur_j = cur == kNotVisible ? kMaxLevels : approx_level(cur);
+        const float qc = cur == kNotVisible ? 0.0f : approx_quality(t, cur);
         // The gold standard keeps what is visible (j = v_i; invisible: the tail). Levels finer
-        // than that are never loaded, but while resident they stay eligible: a free step,
-        // the first to go when room is needed.
+        // than that are never loaded, but while resident (in that format) they stay eligible:
+        // a free step, the first to go when room is needed.
         const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
-        const uint32_t first = std::min<uint32_t>(current ? std::min(current[t], wanted) : wanted, tail_[t]);
-        if (Error e = allocator_.set_action(t, first, tail_[t] + 1u, cost_ + size_t(t) * kMaxLevels, qa);
-            e != Error::Ok)
-          return e;
+        const uint32_t* all = by_cost_ + size_t(t) * kMaxApprox;
+        uint32_t* list = choices_ + size_t(t) * kMaxApprox;
+        uint32_t n = 0;
+        pick_[t] = 0;
+        for (uint32_t k = 0; k < by_cost_n_[t]; ++k) {
+          const uint32_t a = all[k], f = approx_format(a), j = approx_level(a);
+          if (j < wanted && !(f == cur_f && j >= std::min(cur_j, wanted))) continue;
+          float q = quality(t, f, j);
+          if (steady && current)  // hysteresis [ours]: leaving the resident state costs h × its change
+            q -= options_.steady_hysteresis * std::fabs(q - qc);
+          const uint64_t c = approx_bytes(t, a);
+          if (n > 0 && c == list_cost_[n - 1]) {  // same bytes: keep the better of the two
+            if (q > list_q_[n - 1]) {
+              list[n - 1] = a;
+              list_q_[n - 1] = q;
+            }
+          } else {
+            list[n] = a;
+            list_cost_[n] = c;
+            list_q_[n] = q;
+            ++n;
+          }
+          if (list[n - 1] == cur) pick_[t] = n - 1;  // the seed: where the current state sits
+        }
+        if (n == 0) {  // nothing allowed finer than the tail: the tail of the best format
+          list[0] = approx(best_[t], tail_[t]);
+          list_cost_[0] = approx_bytes(t, list[0]);
+          list_q_[0] = quality(t, best_[t], tail_[t]);
+          n = 1;
+        }
+        if (Error e = allocator_.set_action(t, 0, n, list_cost_, list_q_); e != Error::Ok) return e;
       }
-      const Error e = allocator_.decide(options_.pool_bytes, current, target, &r);
+      const Error e = allocator_.decide(budget, current ? pick_ : nullptr, pick_, &r);
+      for (uint32_t t = 0; t < nt; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
       r.quality = utility(target);  // the true utility, without the hysteresis term
       if (result) *result = r;
       return e;
@@ -302,13 +415,13 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
   return Error::Ok;
 }
 
-float TextureManager::upload_priority(uint32_t t, uint32_t resident) const {
-  if (resident == 0 || resident >= kMaxLevels) return 0.0f;
-  const uint64_t bytes =
-      cost_[size_t(t) * kMaxLevels + resident - 1] - cost_[size_t(t) * kMaxLevels + resident];
+float TextureManager::upload_priority(uint32_t t, uint32_t resident, uint32_t target) const {
+  if (target == kNotVisible || resident == target) return 0.0f;
+  const uint64_t have = approx_bytes(t, resident), want = approx_bytes(t, target);
+  const uint64_t bytes = want > have && approx_format(resident) == approx_format(target) ? want - have : want;
   const float coverage = float(views_[t].pixels) / float(std::max(frame_pixels_, 1u));
   if (options_.policy == TexturePolicy::Perceptual) {
-    const float gain = quality(t, resident - 1) - quality(t, resident);
+    const float gain = approx_quality(t, target) - approx_quality(t, resident);
     return (gain + 1e-9f * coverage) / float(std::max<uint64_t>(bytes, 1));
   }
   return coverage / float(std::max<uint64_t>(bytes, 1));

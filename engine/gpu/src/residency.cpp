@@ -26,10 +26,14 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   mo.policy = options_.policy;
   mo.mode = options_.mode;
   mo.pool_bytes = options_.pool_bytes;
+  mo.format_mask = options_.format_mask & scene.format_mask();
   if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(),
                               uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
-      e != Error::Ok)
+      e != Error::Ok) {
+    if (detail && e == Error::FormatUnsupported)
+      *detail = "no texture format both stored in the pack and allowed (by the context and --texture-formats)";
     return e;
+  }
   if (Error e =
           id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width, &engine.gpu());
       e != Error::Ok) {
@@ -47,15 +51,18 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
     StreamStats ignored;
     for (uint32_t t = 0; t < nt; ++t) {
       if (!st.used(t)) continue;
-      if (st.resident_first(t) > manager_.tail_level(t)) {
-        if (Error e = st.load_now(t, manager_.tail_level(t), &ignored); e != Error::Ok) {
+      if (st.resident_first(t) > manager_.tail_level(t) || !manager_.format_allowed(t, st.resident_format(t))) {
+        const uint32_t tail = approx(manager_.format_allowed(t, st.resident_format(t)) ? st.resident_format(t)
+                                                                                        : manager_.best_format(t),
+                                     manager_.tail_level(t));
+        if (Error e = st.load_now(t, tail, &ignored); e != Error::Ok) {
           if (detail) *detail = "the pool cannot hold every texture's coarsest levels";
           return e;
         }
       }
     }
   }
-  for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident_first(t) : 0;
+  for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident(t) : 0;
   stage_ = Stage::Idle;
   if (options_.envmaps) {
     EnvMapOptions eo = options_.envmap;
@@ -71,7 +78,7 @@ Error ResidencyController::set_policy(TexturePolicy policy) {
   options_.policy = policy;
   manager_.set_policy(policy);
   for (uint32_t t = 0; t < manager_.texture_count(); ++t)  // no stale targets of the old policy
-    target_[t] = scene_->streamer().used(t) ? scene_->streamer().resident_first(t) : 0;
+    target_[t] = scene_->streamer().used(t) ? scene_->streamer().resident(t) : 0;
   stage_ = have_stats_ ? Stage::Treated : Stage::Idle;  // decide again from the last ID map
   return Error::Ok;
 }
@@ -92,9 +99,11 @@ Error ResidencyController::visible_lru(ResidencyFrame* out) {
   for (uint32_t t = 0; t < nt; ++t) {
     if (!st.used(t) || target_[t] == TextureManager::kNotVisible) continue;
     stamp_[t] = ++lru_clock_;
-    const uint32_t have = st.resident_first(t), want = std::min(target_[t], manager_.tail_level(t));
-    if (have <= want) continue;
-    const uint64_t need = manager_.subpyramid_bytes(t, want) - manager_.subpyramid_bytes(t, have);
+    const uint32_t have = st.resident(t);
+    const uint32_t want = approx(approx_format(target_[t]), std::min(approx_level(target_[t]), manager_.tail_level(t)));
+    if (approx_format(have) == approx_format(want) && approx_level(have) <= approx_level(want)) continue;
+    // The new storage is made while the old is still held (streamer.h).
+    const uint64_t need = manager_.approx_bytes(t, want);
     while (!pool.fits(need)) {
       uint32_t victim = TextureManager::kNotVisible;
       for (uint32_t v = 0; v < nt; ++v)
@@ -102,7 +111,7 @@ Error ResidencyController::visible_lru(ResidencyFrame* out) {
             (victim == TextureManager::kNotVisible || stamp_[v] < stamp_[victim]))
           victim = v;
       if (victim == TextureManager::kNotVisible) break;
-      st.evict_to(victim, manager_.tail_level(victim), &out->stream);
+      (void)st.evict_to(victim, manager_.tail_level(victim), &out->stream);
     }
     const Error e = st.load_now(t, want, &out->stream);
     if (e != Error::Ok && e != Error::TexturePoolFull) return e;
@@ -113,11 +122,17 @@ Error ResidencyController::visible_lru(ResidencyFrame* out) {
 uint32_t ResidencyController::order_uploads() {
   TextureStreamer& st = scene_->streamer();
   uint32_t n = 0;
-  for (uint32_t t = 0; t < manager_.texture_count(); ++t)
-    if (st.used(t) && st.resident_first(t) > target_[t]) {
-      priority_[t] = manager_.upload_priority(t, st.resident_first(t));
-      order_[n++] = t;
-    }
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t) {
+    if (!st.used(t) || target_[t] == TextureManager::kNotVisible) continue;
+    const uint32_t have = st.resident(t), want = target_[t];
+    if (have == want) continue;
+    // A shrink that had to wait, or a change to a smaller format, frees room for the others:
+    // first. Then value per byte.
+    priority_[t] = manager_.approx_bytes(t, want) < manager_.approx_bytes(t, have)
+                       ? 1e30f
+                       : manager_.upload_priority(t, have, want);
+    order_[n++] = t;
+  }
   std::sort(order_.begin(), order_.begin() + n, [&](uint32_t a, uint32_t b) {
     return priority_[a] != priority_[b] ? priority_[a] > priority_[b] : a < b;
   });
@@ -128,7 +143,7 @@ Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint32_t nt = manager_.texture_count();
   const uint64_t t0 = platform::monotonic_ns();
-  for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident_first(t) : 0;
+  for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident(t) : 0;
   AllocationResult r;
   const Error e = manager_.decide(current_.data(), target_.data(), &r);
   if (e != Error::Ok && e != Error::BudgetExceeded) return e;
@@ -139,8 +154,10 @@ Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
   if (options_.policy == TexturePolicy::VisibleLru) {
     if (Error le = visible_lru(out); le != Error::Ok) return le;
   } else {
-    for (uint32_t t = 0; t < nt; ++t)  // coarser targets free their levels now
-      if (st.used(t) && target_[t] > st.resident_first(t)) st.evict_to(t, target_[t], &out->stream);
+    for (uint32_t t = 0; t < nt; ++t)  // coarser targets in the same format free their levels now
+      if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
+          approx_level(target_[t]) > st.resident_first(t))
+        (void)st.evict_to(t, approx_level(target_[t]), &out->stream, !at_once);  // may wait: stream() retries
     if (at_once) {  // the whole change of state, most valuable first
       const uint32_t n = order_uploads();
       for (uint32_t k = 0; k < n; ++k) {
@@ -193,7 +210,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   out->manager_ms = ms_since(start);
   out->resident_bytes = st.resident_bytes();
   out->over_pool = out->resident_bytes > options_.pool_bytes;
-  out->quality = have_stats_ ? manager_.utility(st.resident_first_levels()) : 0.0;
+  out->quality = have_stats_ ? manager_.utility(st.resident_states()) : 0.0;
   out->gap_bound = gap_bound_;
   return Error::Ok;
 }

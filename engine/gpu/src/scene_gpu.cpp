@@ -11,6 +11,7 @@
 #include "triage/gpu/id_map.h"
 #include "triage/mesh.h"
 #include "triage/platform/gl.h"
+#include "triage/texture_manager.h"
 #include "triage/shading.h"
 
 namespace triage::gpu {
@@ -61,6 +62,7 @@ uniform int u_edges;
 uniform int u_debug;         // 0 shaded, 1 resident level vs wanted, 2 draw-pair ids
 uniform vec3 u_size;         // the texture's width, height and last level (sampler_level)
 uniform float u_resident;    // finest resident level
+uniform float u_block;       // its format's block edge in texels (1: RGBA8, 4/6/8: ASTC)
 uniform int u_pair;
 in vec2 v_uv;
 in vec3 v_light;
@@ -88,8 +90,10 @@ void main() {
     if (u_textured == 1) {
       float wanted = floor(sampler_level(v_uv, u_size.xy, 0.0, u_size.z) + 1.0 / 64.0);
       float cut = u_resident - wanted;
-      // green: as wanted; red, brighter the more levels are cut (1, 2, 3+)
-      c = cut <= 0.0 ? vec3(0.1, 0.85, 0.1) * shade
+      // green: as wanted (RGBA8), blue-green to blue as the ASTC blocks grow (4, 6, 8 texels);
+      // red, brighter the more levels are cut (1, 2, 3+)
+      float b = clamp((u_block - 2.0) / 6.0, 0.0, 1.0);
+      c = cut <= 0.0 ? mix(vec3(0.1, 0.85, 0.1), vec3(0.1, 0.35, 0.95), b) * shade
                      : vec3(0.45 + 0.55 * clamp((cut - 1.0) / 2.0, 0.0, 1.0), 0.04, 0.04) * (0.5 + 0.5 * shade);
     } else {
       c = vec3(shade * 0.5);
@@ -128,9 +132,10 @@ void SceneGpu::release() {
 }
 
 Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion,
-                     std::string* detail, uint32_t drop_levels, const uint32_t* initial_first) {
+                     std::string* detail, uint32_t drop_levels, const uint32_t* initial_first, uint32_t format_mask) {
   release();
   engine_ = &engine;
+  pack_ = &pack;
   if (!pack.has_radiosity()) {
     if (detail) *detail = "the pack has no radiosity mesh";
     return Error::InvalidArgument;
@@ -251,9 +256,29 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   inv_mean_.assign(nt, glm::vec3(1.0f));
   tex_size_.assign(nt, glm::vec3(1.0f, 1.0f, 0.0f));
   std::vector<uint32_t> first(nt, drop_levels);
+  const uint32_t context_mask = platform::gl_texture_format_mask();
+  format_mask_ = format_mask & context_mask;
   for (uint32_t t = 0; t < nt; ++t) {
     for (uint32_t o = 0; o < nobj && !used_[t]; ++o) used_[t] = !buckets[o][t].empty();
     if (initial_first) first[t] = initial_first[t];
+    if (used_[t]) {  // the best format allowed: the first stored one the mask lets through
+      const pack::TextureRecord& tr = pack.texture(t);
+      uint32_t f = 0;
+      while (f < tr.format_count && !(tr.formats[f] < 32 && ((format_mask_ >> tr.formats[f]) & 1u))) ++f;
+      if (f == tr.format_count) {
+        if (detail) {
+          std::string have;
+          for (uint32_t k = 0; k < tr.format_count; ++k)
+            have += std::string(k ? ", " : "") + pack::format_info(tr.formats[k])->name;
+          *detail = std::string("texture '") + tr.name + "' is stored only as " + have +
+                    ((context_mask >> pack::kFormatAstc4x4Srgb) & 1u
+                         ? ", which this run does not allow (--texture-formats)"
+                         : ", and this context cannot sample ASTC (no GL_KHR_texture_compression_astc_ldr)");
+        }
+        return Error::FormatUnsupported;
+      }
+      first[t] = approx(f, std::min(first[t], 0xffffu));
+    }
     const pack::TextureRecord& tr = pack.texture(t);
     tex_size_[t] =
         glm::vec3(float(tr.width), float(tr.height), float(pack::mip_level_count(tr.width, tr.height) - 1));
@@ -265,7 +290,9 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
     if (detail && e == Error::TexturePoolFull) {
       uint64_t need = 0;
       for (uint32_t t = 0; t < nt; ++t)
-        if (used_[t]) need += pack.subpyramid_bytes(t, std::min(first[t], pack.texture(t).level_count - 1));
+        if (used_[t])
+          need += pack.subpyramid_bytes(t, approx_format(first[t]),
+                                        std::min(approx_level(first[t]), pack.texture(t).level_count - 1));
       *detail = "the textures need " + std::to_string(need) + " B at their first levels, the pool holds " +
                 std::to_string(engine.texture_pool().limit()) + " B";
     }
@@ -287,6 +314,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   u_debug_ = glGetUniformLocation(program_, "u_debug");
   u_size_ = glGetUniformLocation(program_, "u_size");
   u_resident_ = glGetUniformLocation(program_, "u_resident");
+  u_block_ = glGetUniformLocation(program_, "u_block");
   u_pair_ = glGetUniformLocation(program_, "u_pair");
   u_env_ = glGetUniformLocation(program_, "u_env");
   u_env_lod_ = glGetUniformLocation(program_, "u_env_lod");
@@ -389,6 +417,8 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
       if (mip) {
         GL_CHECK(glUniform3fv(u_size_, 1, glm::value_ptr(tex_size_[r.texture])));
         GL_CHECK(glUniform1f(u_resident_, float(streamer_.resident_first(r.texture))));
+        const uint32_t code = pack_->texture(r.texture).formats[streamer_.resident_format(r.texture)];
+        GL_CHECK(glUniform1f(u_block_, float(pack::format_info(code)->block_width)));
       }
     }
     GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));

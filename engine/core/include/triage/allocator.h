@@ -27,14 +27,16 @@ struct AllocationResult {
   double gap_bound = 0;   // OPT - quality <= gap_bound (>= 0)
   uint32_t heap_ops = 0;  // steps applied or undone: the decision's work
   bool fits = true;       // false: even every action at its coarsest is over the budget
+  uint64_t reserved = 0;  // held back from the budget by the caller (the texture manager's transient)
 };
 
 class ResourceAllocator {
  public:
-  static constexpr uint32_t kMaxApproximations = 16;
+  static constexpr uint32_t kMaxApproximations = 255;  // hull indices are bytes
 
-  // Room for `max_actions` actions of up to kMaxApproximations approximations each.
-  [[nodiscard]] Error init(LinearArena& arena, uint32_t max_actions);
+  // Room for `max_actions` actions of up to `max_approximations` approximations each.
+  [[nodiscard]] Error init(LinearArena& arena, uint32_t max_actions, uint32_t max_approximations = 16);
+  uint32_t max_approximations() const { return stride_; }
   uint32_t capacity() const { return capacity_; }
 
   // Starts describing a decision over `action_count` actions (all must then be set).
@@ -83,7 +85,7 @@ class ResourceAllocator {
   bool top_down(Step* s);
   bool top_up(Step* s);
 
-  uint32_t capacity_ = 0, count_ = 0;
+  uint32_t capacity_ = 0, count_ = 0, stride_ = 16;
   uint8_t* hull_j_ = nullptr;        // [capacity][kMax]: approximation index of hull point p
   uint8_t* hull_n_ = nullptr;        // [capacity]: hull points
   uint8_t* pos_ = nullptr;           // [capacity]: current hull point

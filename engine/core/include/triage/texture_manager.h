@@ -8,8 +8,14 @@
 //   [2] float bits of the level λ the gold standard's sampler computes (fractional, >= 0),
 //   [3] float bits of the illumination I (linear luminance of exposure × radiosity).
 // A draw pair is one (object, texture) range of the scene; see TextureManager::init.
+//
+// Approximations: a texture is resident as one of its pack formats (index f into
+// PackReader::texture(t).formats, 0 = the best stored) from one first level j: the pair
+// (f, j), one integer (approx()). Every state array of the manager and the streamer holds
+// these; with one format they are plain first levels.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 
 #include "triage/allocator.h"
@@ -35,6 +41,11 @@ const char* mode_name(ResidencyMode m);
 bool parse_policy(const char* s, TexturePolicy* out);
 bool parse_mode(const char* s, ResidencyMode* out);
 
+// (format index, first level) as one integer, and back.
+constexpr uint32_t approx(uint32_t format, uint32_t level) { return format << 16 | level; }
+constexpr uint32_t approx_level(uint32_t a) { return a & 0xffffu; }
+constexpr uint32_t approx_format(uint32_t a) { return a >> 16; }
+
 struct DrawPair {
   uint32_t texture;  // pack texture index
   uint32_t object;
@@ -46,6 +57,9 @@ struct TextureManagerOptions {
   uint64_t pool_bytes = 0;         // the hard budget the decision fits in
   uint32_t tail_max_size = 8;      // levels of at most this many texels a side stay resident
   float steady_hysteresis = 0.5f;  // Steady: weight of the cost of leaving the current state
+  // Formats the decisions may use: bit c set = format code c allowed (pack::TextureFormat),
+  // e.g. what the GL context can sample and what the run allows (--texture-formats).
+  uint32_t format_mask = ~0u;
   perception::DisplayModel display{};
 };
 
@@ -60,10 +74,13 @@ struct TextureView {
 class TextureManager {
  public:
   static constexpr uint32_t kMaxLevels = 16;
+  static constexpr uint32_t kMaxFormats = pack::kMaxFormats;
+  static constexpr uint32_t kMaxApprox = kMaxLevels * kMaxFormats;
   static constexpr uint32_t kNotVisible = 0xffffffffu;
 
   // `pairs`: the scene's (object, texture) draw ranges, indexed as the ID map's pair ids.
   // `used` (optional): used[t] = the scene shows texture t; the others cost nothing.
+  // FormatUnsupported when a used texture has no format that options.format_mask allows.
   [[nodiscard]] Error init(LinearArena& arena, const PackReader& pack, const DrawPair* pairs,
                            uint32_t pair_count, uint32_t object_count, const TextureManagerOptions& options,
                            const uint8_t* used = nullptr);
@@ -93,31 +110,48 @@ class TextureManager {
   }
   float specular_light(uint32_t o) const { return specular_light_[o]; }
 
-  // Quality q_i(j) <= 0 of every sub-pyramid j of every texture under the last treatment
+  // Quality q_i(f, j) <= 0 of every approximation of every texture under the last treatment
   // (METHOD.md §2), the maximum error over the objects that show the texture.
   void estimate_quality();
-  float quality(uint32_t t, uint32_t j) const { return quality_[size_t(t) * kMaxLevels + j]; }
-  // Σ_i q_i(first_level[i]): the utility of a residency state.
-  double utility(const uint32_t* first_level) const;
+  float quality(uint32_t t, uint32_t format, uint32_t j) const { return quality_[slot(t, format, j)]; }
+  float quality(uint32_t t, uint32_t j) const { return quality(t, 0, j); }
+  float approx_quality(uint32_t t, uint32_t a) const {
+    return quality(t, approx_format(a), std::min<uint32_t>(approx_level(a), levels_[t] - 1u));
+  }
+  // Σ_i q_i(state[i]): the utility of a residency state (approx() per texture).
+  double utility(const uint32_t* state) const;
 
-  // The policy's wanted residency: target[i] = first resident level of texture i. For
-  // VisibleLru it is the sampled level of visible textures and kNotVisible for the others
-  // (the streamer keeps or evicts those by recency). `current` is what is resident now
-  // (the incremental seed and the hysteresis' anchor). Perceptual never asks for a level
-  // finer than both the finest visible one and what is resident: invisible levels are not
-  // loaded, and resident ones are the first to go.
+  // The policy's wanted residency: target[i] = the approximation of texture i (approx()).
+  // Gold: the best allowed format, level 0. VisibleLru: the best allowed format at the
+  // sampled level of visible textures and kNotVisible for the others (the streamer keeps or
+  // evicts those by recency). ScreenSize: the ID map's level in one format for every texture,
+  // then one uniform bias and coarser format (bias first, then format) until the pool fits.
+  // Perceptual: the allocator over every allowed (format, level) pair. `current` is what is
+  // resident now (the incremental seed and the hysteresis' anchor). Perceptual never asks for
+  // a level finer than both the finest visible one and what is resident in that format:
+  // invisible levels are not loaded, and resident ones are the first to go.
+  // With `current`, ScreenSize and Perceptual leave room in the pool for the transient of
+  // the change (result->reserved, docs/budgets.md).
   [[nodiscard]] Error decide(const uint32_t* current, uint32_t* target, AllocationResult* result);
 
-  // Upload order: value of making texture t's next finer level resident, from `resident`.
-  float upload_priority(uint32_t t, uint32_t resident) const;
+  // Upload order: value per byte of bringing texture t from `resident` to `target`.
+  float upload_priority(uint32_t t, uint32_t resident, uint32_t target) const;
 
   uint32_t tail_level(uint32_t t) const { return tail_[t]; }
   uint32_t level_count(uint32_t t) const { return levels_[t]; }
-  uint64_t subpyramid_bytes(uint32_t t, uint32_t first) const {
-    return cost_[size_t(t) * kMaxLevels + first];
+  // The best format index the decisions may use for texture t.
+  uint32_t best_format(uint32_t t) const { return best_[t]; }
+  bool format_allowed(uint32_t t, uint32_t format) const { return (allowed_[t] >> format) & 1u; }
+  // Bytes of texture t resident as approximation a (0 for a texture the scene does not show).
+  uint64_t approx_bytes(uint32_t t, uint32_t a) const {
+    return cost_[slot(t, approx_format(a), std::min<uint32_t>(approx_level(a), levels_[t] - 1u))];
   }
+  uint64_t subpyramid_bytes(uint32_t t, uint32_t first) const { return approx_bytes(t, first); }
 
  private:
+  Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);
+  static size_t slot(uint32_t t, uint32_t f, uint32_t j) { return (size_t(t) * kMaxFormats + f) * kMaxLevels + j; }
+
   const PackReader* pack_ = nullptr;
   TextureManagerOptions options_{};
   uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
@@ -130,12 +164,21 @@ class TextureManager {
   float* object_light_ = nullptr;          // [objects], sum of I
   float* specular_light_ = nullptr;        // [objects], rs·F̄_e
   TextureView* views_ = nullptr;           // [textures]
-  float* quality_ = nullptr;               // [textures][kMaxLevels]
-  uint64_t* cost_ = nullptr;               // [textures][kMaxLevels], c_i(j)
+  float* quality_ = nullptr;               // [textures][kMaxFormats][kMaxLevels]
+  uint64_t* cost_ = nullptr;               // [textures][kMaxFormats][kMaxLevels], c_i(f, j)
   float* rel_luminance_ = nullptr;         // [textures][kMaxLevels], T̄_m / T̄_0
-  float* scratch_q_ = nullptr;             // [kMaxLevels]
+  float* scratch_q_ = nullptr;             // [kMaxFormats][kMaxLevels]
+  uint32_t* by_cost_ = nullptr;            // [textures][kMaxApprox]: approx() by cost, descending
+  uint8_t* by_cost_n_ = nullptr;           // [textures]
+  uint32_t* choices_ = nullptr;            // [textures][kMaxApprox]: the allocator's list
+  uint64_t* list_cost_ = nullptr;          // [kMaxApprox]
+  float* list_q_ = nullptr;                // [kMaxApprox]
+  uint32_t* pick_ = nullptr;               // [textures]: the allocator's choice / its seed
   uint8_t* levels_ = nullptr;              // [textures]
   uint8_t* tail_ = nullptr;                // [textures]
+  uint8_t* formats_ = nullptr;             // [textures]: formats in the pack
+  uint8_t* allowed_ = nullptr;             // [textures]: bit f = format index f allowed
+  uint8_t* best_ = nullptr;                // [textures]: the first allowed format index
   ResourceAllocator allocator_;
 };
 

@@ -54,9 +54,13 @@ class SceneGpu {
   ~SceneGpu();
   // elements 0 = the pack's default count; criterion -1 = the pack's. Every texture starts
   // with levels first..L resident: first = initial_first[t] when given, else drop_levels
-  // (0: the gold standard, every level).
+  // (0: the gold standard, every level), in the best format that both the pack stores and
+  // `format_mask` (bit c = pack format code c) and the context (gl_texture_format_mask)
+  // allow. FormatUnsupported, saying which texture, when a used texture has none.
   Error load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail,
-             uint32_t drop_levels = 0, const uint32_t* initial_first = nullptr);
+             uint32_t drop_levels = 0, const uint32_t* initial_first = nullptr, uint32_t format_mask = ~0u);
+  // The formats this scene's textures may use: load's mask and the context's.
+  uint32_t format_mask() const { return format_mask_; }
   void release();
 
   // Draws into the bound framebuffer (clears it). With culling, objects whose box is outside
@@ -109,6 +113,8 @@ class SceneGpu {
   TextureStreamer streamer_;
   std::vector<DrawPair> pairs_;
   std::vector<uint8_t> used_;
+  const PackReader* pack_ = nullptr;
+  uint32_t format_mask_ = ~0u;
   std::vector<glm::vec3> inv_mean_;
   std::vector<glm::vec3> tex_size_;                // width, height, last level
   std::vector<std::vector<Range>> object_ranges_;  // per object
@@ -125,7 +131,7 @@ class SceneGpu {
   uint64_t elements_taken_ = 0, vertex_buffer_bytes_ = 0;
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
-  GLint u_debug_ = -1, u_size_ = -1, u_resident_ = -1, u_pair_ = -1;
+  GLint u_debug_ = -1, u_size_ = -1, u_resident_ = -1, u_block_ = -1, u_pair_ = -1;
   GLint u_env_ = -1, u_env_lod_ = -1, u_specular_ = -1, u_eye_ = -1;
 };
 
