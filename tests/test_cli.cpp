@@ -459,3 +459,47 @@ TEST(RunCli, PolicyMistakesAreNamed) {
     EXPECT_NE(r.output.find(message), std::string::npos) << args << ": " << r.output;
   }
 }
+
+// A context without ASTC: a pack that also stores RGBA8 falls back to it (and says so in
+// summary.json); a pack stored only as ASTC is refused with a named error, never garbage.
+// (TRIAGE_GL_NO_ASTC=1 makes this context report no ASTC, platform/gl.h.)
+TEST(RunCli, WithoutAstcInTheContextRgba8ServesOrTheRunStopsWithANamedError) {
+  TempDir d;
+  std::ofstream(d.path / "wall.json") << R"({
+    "textures": {"t": {"procedural": "tiles", "size": 128, "seed": 1}},
+    "materials": {"m": {"texture": "t"}, "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}},
+    "objects": [
+      {"name": "wall", "material": "m", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
+      {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.9,1],[0.5,1.9,1],[0.5,1.9,2],[-0.5,1.9,2]]}]}],
+    "paths": {"look": [{"t": 0, "position": [0, 0, 2], "look_at": [0, 0, 0]}, {"t": 1, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
+    "radiosity": {"epsilon": 1e-2, "elements": 100}})";
+  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "all.pack")).status, 0);
+  ASSERT_EQ(
+      run("triage-cook " + (d / "wall.json") + " --texture-formats astc6x6 -o " + (d / "astc.pack")).status, 0);
+  const std::string walk = " --path look --width 160 --height 120 --policy perceptual --texture-pool-mib 0.05";
+  RunResult ok = run("triage-run --pack " + (d / "all.pack") + walk + " --out " + (d / "fallback"),
+                     "TRIAGE_GL_NO_ASTC=1");
+  ASSERT_EQ(ok.status, 0) << ok.output;
+  const std::string summary = slurp(d.path / "fallback" / "summary.json");
+  EXPECT_NE(summary.find("\"texture_formats\""), std::string::npos);
+  EXPECT_NE(summary.find("\"texture_formats_used\": [\n    \"rgba8\"\n  ]"), std::string::npos) << summary;
+  RunResult bad = run("triage-run --pack " + (d / "astc.pack") + walk + " --out " + (d / "refused"),
+                      "TRIAGE_GL_NO_ASTC=1");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.output.find("FormatUnsupported"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("cannot sample ASTC"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(d.path / "refused" / "summary.json"));
+  // With the context's ASTC the same pack runs, and the gold standard is its best format.
+  RunResult astc = run("triage-run --pack " + (d / "astc.pack") + walk + " --out " + (d / "astc"));
+  EXPECT_EQ(astc.status, 0) << astc.output;
+  // A run limited to a format the pack does not store is the same named error.
+  RunResult none = run("triage-run --pack " + (d / "astc.pack") + walk + " --texture-formats rgba8 --out " +
+                       (d / "none"));
+  EXPECT_NE(none.status, 0);
+  EXPECT_NE(none.output.find("FormatUnsupported"), std::string::npos) << none.output;
+  // And the option itself is checked.
+  RunResult typo = run("triage-run --pack " + (d / "all.pack") + walk + " --texture-formats astc5x5 --out " +
+                       (d / "typo"));
+  EXPECT_EQ(typo.status, 2);
+  EXPECT_NE(typo.output.find("unknown texture format 'astc5x5'"), std::string::npos) << typo.output;
+}

@@ -13,9 +13,14 @@
 #include <vector>
 
 #include "support/alloc_counter.h"
+#include "support/gl_memory.h"
 #include "support/residency_world.h"
 #include "support/test_scene.h"
+#include "triage/content/astc.h"
+#include "triage/content/pack_writer.h"
+#include "triage/content/procedural.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/streamer.h"
 #include "triage/gpu/id_map.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
@@ -383,4 +388,135 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
   EXPECT_EQ(cxx, 0u);
   // (test_texture_manager proves the treatment, estimate and decision make no allocation
   // of any kind, malloc included.)
+}
+
+namespace {
+const char* const kFetchFs = R"(#version 300 es
+precision highp float;
+uniform highp sampler2D u_tex;
+uniform int u_level;
+out vec4 o;
+void main() { o = texelFetch(u_tex, ivec2(gl_FragCoord.xy), u_level); }
+)";
+
+// Level `level` of the storage of `tex` fetched texel for texel (sRGB decoded, re-encoded by
+// the sRGB target), rows in texture order.
+std::vector<uint8_t> fetch_level(GLuint tex, GLint level, uint32_t w, uint32_t h) {
+  std::string log;
+  const GLuint prog = platform::build_program(platform::kFullscreenTriangleVertexShader, kFetchFs, &log);
+  EXPECT_NE(prog, 0u) << log;
+  GLuint vao = 0;
+  glGenVertexArrays(1, &vao);
+  glBindVertexArray(vao);
+  platform::RenderTarget rt;
+  EXPECT_EQ(rt.create(int(w), int(h), true), Error::Ok);
+  rt.bind();
+  glUseProgram(prog);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, tex);
+  glUniform1i(glGetUniformLocation(prog, "u_tex"), 0);
+  glUniform1i(glGetUniformLocation(prog, "u_level"), level);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  std::vector<uint8_t> px, out(size_t(w) * h * 4);
+  EXPECT_EQ(rt.read_rgba(px), Error::Ok);
+  for (uint32_t y = 0; y < h; ++y)  // read_rgba is top-down; texture row y is GL row y
+    std::memcpy(&out[size_t(y) * w * 4], &px[size_t(h - 1 - y) * w * 4], size_t(w) * 4);
+  glDeleteProgram(prog);
+  glDeleteVertexArrays(1, &vao);
+  return out;
+}
+
+int worst_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
+  int worst = 0;
+  for (size_t i = 0; i < a.size() && i < b.size(); ++i) worst = std::max(worst, std::abs(int(a[i]) - int(b[i])));
+  return a.size() == b.size() ? worst : 999;
+}
+}  // namespace
+
+// The streamer's storage as the driver holds it: immutable, one format, exactly the resident
+// sub-pyramid; ASTC blocks uploaded by rows of blocks decode on the GPU to what the cook's
+// decoder measured; a change of level keeps the kept levels through the GPU copy; a change of
+// format replaces the storage. GL's own sizes equal the account at every step.
+TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChange) {
+  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+    GTEST_SKIP() << "this context cannot sample ASTC";
+  content::TextureCookOptions co;
+  co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc8x8Srgb};
+  content::CookedTexture ct;
+  ASSERT_EQ(content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 100, 2), ct, co),
+            Error::Ok);
+  content::PackBuilder b;
+  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  const std::vector<uint8_t> bytes = b.build();
+  EngineDesc d;
+  d.texture_pool_bytes = 1 << 20;
+  d.upload_bytes_per_frame = 1000;  // a few block rows per frame
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  MemorySource src(bytes.data(), bytes.size());
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  const uint8_t used = 1;
+  const uint32_t start = approx(1, 0);  // astc4x4, every level
+  gpu::TextureStreamer st;
+  ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  auto check_storage = [&](const char* where) {
+    const uint32_t f = st.resident_format(0), first = st.resident_first(0);
+    GLint immutable = 0, levels = 0, format = 0;
+    glBindTexture(GL_TEXTURE_2D, st.texture(0));
+    glGetTexParameteriv(GL_TEXTURE_2D, GL_TEXTURE_IMMUTABLE_FORMAT, &immutable);
+    glGetTexParameteriv(GL_TEXTURE_2D, GL_TEXTURE_IMMUTABLE_LEVELS, &levels);
+    glGetTexLevelParameteriv(GL_TEXTURE_2D, 0, GL_TEXTURE_INTERNAL_FORMAT, &format);
+    EXPECT_EQ(immutable, GL_TRUE) << where;
+    EXPECT_EQ(uint32_t(levels), pack.texture(0).level_count - first) << where;
+    EXPECT_EQ(GLenum(format), platform::gl_texture_internal_format(pack.texture(0).formats[f])) << where;
+    EXPECT_EQ(test::gl_texture_bytes(st.texture(0)), pack.subpyramid_bytes(0, f, first)) << where;
+    EXPECT_EQ(st.resident_bytes(), pack.subpyramid_bytes(0, f, first)) << where;
+    test::expect_gpu_account_is_gl(engine.gpu(), where);
+  };
+  check_storage("astc4x4 from level 0");
+  // What the GPU samples is what the cook decoded from the same blocks.
+  std::vector<uint8_t> blocks(pack.level(0, 1, 0).raw_bytes), want;
+  for (uint32_t m : {0u, 1u, 3u}) {
+    const pack::LevelRecord& lv = pack.level(0, 1, m);
+    ASSERT_EQ(pack.read_level(0, 1, m, blocks.data(), blocks.size(), engine.persistent_arena()), Error::Ok);
+    ASSERT_EQ(content::astc_decode(blocks.data(), lv.raw_bytes, lv.width, lv.height, pack::kFormatAstc4x4Srgb, &want),
+              Error::Ok);
+    EXPECT_LE(worst_difference(fetch_level(st.texture(0), GLint(m), lv.width, lv.height), want), 1) << "level " << m;
+  }
+  const std::vector<uint8_t> level2 = fetch_level(st.texture(0), 2, pack.level(0, 1, 2).width, pack.level(0, 1, 2).height);
+  // Coarser: new storage from level 2, the kept levels copied, nothing uploaded.
+  gpu::StreamStats s;
+  ASSERT_TRUE(st.evict_to(0, 2, &s));
+  EXPECT_EQ(s.uploaded_bytes, 0u);
+  EXPECT_EQ(s.copied_bytes, pack.subpyramid_bytes(0, 1, 2));
+  EXPECT_EQ(st.resident(0), approx(1, 2));
+  check_storage("astc4x4 from level 2");
+  EXPECT_EQ(fetch_level(st.texture(0), 0, pack.level(0, 1, 2).width, pack.level(0, 1, 2).height), level2);
+  // Finer again under a small upload budget: a few block rows per frame until level 0 is in.
+  const uint32_t target = approx(1, 0), order = 0;
+  uint32_t frames = 0;
+  while (st.resident(0) != target && frames < 100) {
+    engine.begin_frame();
+    gpu::StreamStats fs;
+    ASSERT_EQ(st.stream(&target, &order, 1, &fs), Error::Ok);
+    EXPECT_LE(fs.uploaded_bytes, d.upload_bytes_per_frame);
+    engine.end_frame();
+    ++frames;
+  }
+  EXPECT_EQ(st.resident(0), target);
+  EXPECT_GT(frames, 3u) << "level 1 and 0 took several frames";
+  check_storage("astc4x4 from level 0 again");
+  // Another format: the storage is replaced; RGBA8 level 1 then holds the 8-bit texels.
+  ASSERT_EQ(st.load_now(0, approx(0, 1), &s), Error::Ok);
+  EXPECT_EQ(st.resident(0), approx(0, 1));
+  EXPECT_EQ(st.pending_storage(), 0u);
+  check_storage("rgba8 from level 1");
+  std::vector<uint8_t> rgba(pack.level(0, 0, 1).raw_bytes);
+  ASSERT_EQ(pack.read_level(0, 0, 1, rgba.data(), rgba.size(), engine.persistent_arena()), Error::Ok);
+  EXPECT_EQ(worst_difference(fetch_level(st.texture(0), 0, pack.level(0, 0, 1).width, pack.level(0, 0, 1).height), rgba), 0);
+  EXPECT_LE(engine.gpu().peak(), d.texture_pool_bytes + engine.gpu().limit() - engine.texture_pool().limit());
+  st.release();
+  EXPECT_EQ(engine.gpu().pool(GpuBudget::Textures).used(), 0u);
+  EXPECT_TRUE(platform::gl_check_error("streamer formats", __FILE__, __LINE__));
 }

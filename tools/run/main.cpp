@@ -339,6 +339,7 @@ int main(int argc, char** argv) {
   std::string detail;
   if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
   eval::print_gl_info(gl.info());
+  const uint32_t used_format_mask = format_mask & platform::gl_texture_format_mask();
 
   if (view.empty()) view = pack.has_radiosity() ? "mesh" : "contact";
   if (!path_name.empty() && view != "mesh")
@@ -589,6 +590,7 @@ int main(int argc, char** argv) {
   if (!summary.contains("resident_peak_bytes")) summary["resident_peak_bytes"] = engine.texture_pool().peak();
   summary["gpu_bytes_peak"] = engine.gpu().peak();
   summary["texture_formats"] = eval::texture_formats_json(pack);
+  summary["texture_formats_used"] = eval::texture_formats_json(pack, used_format_mask);
   summary["gpu_bytes_limit"] = engine.gpu().limit();
   summary["gpu_budgets"] = eval::gpu_budgets_json(engine.gpu());
   const std::string text = summary.dump(2) + "\n";
