@@ -401,14 +401,15 @@ TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
   const std::string base =
       "triage-run --pack " + (d / "wall.pack") + " --path look --time 1.5 --width 640 --height 480";
   ASSERT_EQ(run(base + " --gold --debug-view mip --out " + (d / "gold")).status, 0);
-  ASSERT_EQ(
-      run(base + " --policy screen-size --texture-pool-mib 1 --texture-formats rgba8 --debug-view mip --out " +
-          (d / "cut"))
-          .status,
-      0);
+  ASSERT_EQ(run(base +
+                " --policy screen-size --texture-pool-mib 1 --texture-formats rgba8 --debug-view mip --out " +
+                (d / "cut"))
+                .status,
+            0);
   // With ASTC allowed the same pool keeps every level the gold standard samples, in blocks.
   ASSERT_EQ(
-      run(base + " --policy screen-size --texture-pool-mib 1 --debug-view mip --out " + (d / "astc")).status, 0);
+      run(base + " --policy screen-size --texture-pool-mib 1 --debug-view mip --out " + (d / "astc")).status,
+      0);
   ASSERT_EQ(run(base + " --gold --debug-view ids --out " + (d / "ids")).status, 0);
   ASSERT_EQ(run(base + " --gold --out " + (d / "plain")).status, 0);
   auto red_share = [&](const std::string& dir) {
@@ -427,7 +428,8 @@ TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
     unsigned char* px = stbi_load((fs::path(dir) / "mesh.png").c_str(), &w, &h, &n, 3);
     if (!px) return -1.0;
     int blue = 0;
-    for (int i = 0; i < w * h; ++i) blue += px[i * 3 + 2] > px[i * 3 + 1] && px[i * 3 + 2] > 2 * px[i * 3] + 20;
+    for (int i = 0; i < w * h; ++i)
+      blue += px[i * 3 + 2] > px[i * 3 + 1] && px[i * 3 + 2] > 2 * px[i * 3] + 20;
     stbi_image_free(px);
     return double(blue) / double(w * h);
   };
@@ -475,8 +477,10 @@ TEST(RunCli, WithoutAstcInTheContextRgba8ServesOrTheRunStopsWithANamedError) {
     "radiosity": {"epsilon": 1e-2, "elements": 100}})";
   ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "all.pack")).status, 0);
   ASSERT_EQ(
-      run("triage-cook " + (d / "wall.json") + " --texture-formats astc6x6 -o " + (d / "astc.pack")).status, 0);
-  const std::string walk = " --path look --width 160 --height 120 --policy perceptual --texture-pool-mib 0.05";
+      run("triage-cook " + (d / "wall.json") + " --texture-formats astc6x6 -o " + (d / "astc.pack")).status,
+      0);
+  const std::string walk =
+      " --path look --width 160 --height 120 --policy perceptual --texture-pool-mib 0.05";
   RunResult ok = run("triage-run --pack " + (d / "all.pack") + walk + " --out " + (d / "fallback"),
                      "TRIAGE_GL_NO_ASTC=1");
   ASSERT_EQ(ok.status, 0) << ok.output;
@@ -493,8 +497,8 @@ TEST(RunCli, WithoutAstcInTheContextRgba8ServesOrTheRunStopsWithANamedError) {
   RunResult astc = run("triage-run --pack " + (d / "astc.pack") + walk + " --out " + (d / "astc"));
   EXPECT_EQ(astc.status, 0) << astc.output;
   // A run limited to a format the pack does not store is the same named error.
-  RunResult none = run("triage-run --pack " + (d / "astc.pack") + walk + " --texture-formats rgba8 --out " +
-                       (d / "none"));
+  RunResult none =
+      run("triage-run --pack " + (d / "astc.pack") + walk + " --texture-formats rgba8 --out " + (d / "none"));
   EXPECT_NE(none.status, 0);
   EXPECT_NE(none.output.find("FormatUnsupported"), std::string::npos) << none.output;
   // And the option itself is checked.

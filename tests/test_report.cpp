@@ -79,11 +79,10 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   std::set<std::string> names;
   for (const auto& p : j["policies"]) {
     names.insert(p["policy"].get<std::string>());
-    for (const char* k :
-         {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct", "ssim_mean",
-          "upload_bytes_total", "budget_violations", "transfer_ms_median", "envmap_policy", "envmap_slots",
-          "env_maps_shown_mean", "env_maps_completed", "gpu_bytes_peak", "gpu_bytes_limit", "gpu_budgets",
-          "texture_formats"})
+    for (const char* k : {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct",
+                          "ssim_mean", "upload_bytes_total", "budget_violations", "transfer_ms_median",
+                          "envmap_policy", "envmap_slots", "env_maps_shown_mean", "env_maps_completed",
+                          "gpu_bytes_peak", "gpu_bytes_limit", "gpu_budgets", "texture_formats"})
       EXPECT_TRUE(p.contains(k)) << k;
     EXPECT_EQ(p["texture_formats"].size(), p["policy"] == "perceptual-rgba8" ? 1u : 4u) << p["policy"];
     // Every GL object is in one budget: the peak of all never exceeds their sum, and holds

@@ -20,10 +20,10 @@
 #include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
 #include "triage/engine_core.h"
-#include "triage/gpu/streamer.h"
 #include "triage/gpu/id_map.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
+#include "triage/gpu/streamer.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
@@ -428,7 +428,8 @@ std::vector<uint8_t> fetch_level(GLuint tex, GLint level, uint32_t w, uint32_t h
 
 int worst_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
   int worst = 0;
-  for (size_t i = 0; i < a.size() && i < b.size(); ++i) worst = std::max(worst, std::abs(int(a[i]) - int(b[i])));
+  for (size_t i = 0; i < a.size() && i < b.size(); ++i)
+    worst = std::max(worst, std::abs(int(a[i]) - int(b[i])));
   return a.size() == b.size() ? worst : 999;
 }
 }  // namespace
@@ -443,8 +444,9 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   content::TextureCookOptions co;
   co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc8x8Srgb};
   content::CookedTexture ct;
-  ASSERT_EQ(content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 100, 2), ct, co),
-            Error::Ok);
+  ASSERT_EQ(
+      content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 100, 2), ct, co),
+      Error::Ok);
   content::PackBuilder b;
   ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
   const std::vector<uint8_t> bytes = b.build();
@@ -480,11 +482,14 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   for (uint32_t m : {0u, 1u, 3u}) {
     const pack::LevelRecord& lv = pack.level(0, 1, m);
     ASSERT_EQ(pack.read_level(0, 1, m, blocks.data(), blocks.size(), engine.persistent_arena()), Error::Ok);
-    ASSERT_EQ(content::astc_decode(blocks.data(), lv.raw_bytes, lv.width, lv.height, pack::kFormatAstc4x4Srgb, &want),
+    ASSERT_EQ(content::astc_decode(blocks.data(), lv.raw_bytes, lv.width, lv.height, pack::kFormatAstc4x4Srgb,
+                                   &want),
               Error::Ok);
-    EXPECT_LE(worst_difference(fetch_level(st.texture(0), GLint(m), lv.width, lv.height), want), 1) << "level " << m;
+    EXPECT_LE(worst_difference(fetch_level(st.texture(0), GLint(m), lv.width, lv.height), want), 1)
+        << "level " << m;
   }
-  const std::vector<uint8_t> level2 = fetch_level(st.texture(0), 2, pack.level(0, 1, 2).width, pack.level(0, 1, 2).height);
+  const std::vector<uint8_t> level2 =
+      fetch_level(st.texture(0), 2, pack.level(0, 1, 2).width, pack.level(0, 1, 2).height);
   // Coarser: new storage from level 2, the kept levels copied, nothing uploaded.
   gpu::StreamStats s;
   ASSERT_TRUE(st.evict_to(0, 2, &s));
@@ -514,7 +519,9 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   check_storage("rgba8 from level 1");
   std::vector<uint8_t> rgba(pack.level(0, 0, 1).raw_bytes);
   ASSERT_EQ(pack.read_level(0, 0, 1, rgba.data(), rgba.size(), engine.persistent_arena()), Error::Ok);
-  EXPECT_EQ(worst_difference(fetch_level(st.texture(0), 0, pack.level(0, 0, 1).width, pack.level(0, 0, 1).height), rgba), 0);
+  EXPECT_EQ(worst_difference(
+                fetch_level(st.texture(0), 0, pack.level(0, 0, 1).width, pack.level(0, 0, 1).height), rgba),
+            0);
   EXPECT_LE(engine.gpu().peak(), d.texture_pool_bytes + engine.gpu().limit() - engine.texture_pool().limit());
   st.release();
   EXPECT_EQ(engine.gpu().pool(GpuBudget::Textures).used(), 0u);

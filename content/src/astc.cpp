@@ -133,7 +133,8 @@ std::string texture_formats_text(const std::vector<uint32_t>& codes) {
 }
 
 std::vector<uint32_t> default_texture_formats() {
-  return {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc6x6Srgb, pack::kFormatAstc8x8Srgb};
+  return {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc6x6Srgb,
+          pack::kFormatAstc8x8Srgb};
 }
 
 }  // namespace triage::content

@@ -1,7 +1,7 @@
 // GL's own count of the GPU memory its live objects hold, independent of the engine's
 // bookkeeping: every texture, renderbuffer and buffer name that GL says is live (glIs*),
-// sized by GL's own queries (texture level sizes and formats, ES 3.1, whole blocks for ASTC; renderbuffer sizes and
-// formats; buffer sizes). Needs a current context.
+// sized by GL's own queries (texture level sizes and formats, ES 3.1, whole blocks for ASTC; renderbuffer
+// sizes and formats; buffer sizes). Needs a current context.
 #pragma once
 
 #include <gtest/gtest.h>

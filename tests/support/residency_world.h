@@ -126,7 +126,8 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
       uint64_t gl_bytes = 0;
       for (uint32_t t = 0; t < world.pack.texture_count(); ++t)
         if (world.scene.streamer().used(t)) gl_bytes += gl_texture_bytes(world.scene.streamer().texture(t));
-      if (const GLuint pending = world.scene.streamer().pending_storage()) gl_bytes += gl_texture_bytes(pending);
+      if (const GLuint pending = world.scene.streamer().pending_storage())
+        gl_bytes += gl_texture_bytes(pending);
       EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
       // Every GL object the engine holds is in its GPU account, at GL's own size.
       if (f % 4 == 3) expect_gpu_account_is_gl(world.engine.gpu(), where);

@@ -55,7 +55,7 @@ struct Variant {
   TexturePolicy policy = TexturePolicy::Gold;
   ResidencyMode mode = ResidencyMode::FrameRate;
   EnvMapPolicy envmaps = EnvMapPolicy::Perceptual;
-  uint64_t pool = 0;  // what the policy is held to (gold: measured against)
+  uint64_t pool = 0;           // what the policy is held to (gold: measured against)
   uint32_t format_mask = ~0u;  // the pack formats it may use
   EngineCore engine;
   platform::FileSource source;
@@ -83,7 +83,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     return fail(o.out_dir + "/frames", e, "cannot create the output directory");
   // The scene's full texture memory sets the default pool and fits-all.
   uint64_t full = 0;
-  bool glossy = false;  // some surface reflects its environment: the env-map baseline runs too
+  bool glossy = false;      // some surface reflects its environment: the env-map baseline runs too
   bool compressed = false;  // the pack has compressed formats the run allows: RGBA8-only runs too
   {
     EngineDesc d;
@@ -98,9 +98,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     if (!pack.has_radiosity())
       return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
     for (uint32_t t = 0; t < pack.texture_count(); ++t) {
-      full += pack.subpyramid_bytes(t, pack.find_format(t, pack::kFormatRgba8Srgb) >= 0
-                                           ? uint32_t(pack.find_format(t, pack::kFormatRgba8Srgb))
-                                           : 0u,
+      full += pack.subpyramid_bytes(t,
+                                    pack.find_format(t, pack::kFormatRgba8Srgb) >= 0
+                                        ? uint32_t(pack.find_format(t, pack::kFormatRgba8Srgb))
+                                        : 0u,
                                     0);
       for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
         compressed = compressed || (pack::format_compressed(pack.texture(t).formats[f]) &&

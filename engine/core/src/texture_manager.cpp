@@ -82,7 +82,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   best_ = arena.allocate_array<uint8_t>(n1);
   if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ ||
       !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !by_cost_ || !by_cost_n_ ||
-      !choices_ || !list_cost_ || !list_q_ || !pick_ || !levels_ || !tail_ || !formats_ || !allowed_ || !best_)
+      !choices_ || !list_cost_ || !list_q_ || !pick_ || !levels_ || !tail_ || !formats_ || !allowed_ ||
+      !best_)
     return Error::ArenaFull;
   pair_last_level_ = arena.allocate_array<uint8_t>(np);
   if (!pair_last_level_) return Error::ArenaFull;
@@ -98,7 +99,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
     formats_[t] = uint8_t(nf);
     allowed_[t] = 0;
     for (uint32_t f = 0; f < nf; ++f)
-      if (tr.formats[f] < 32 && ((options.format_mask >> tr.formats[f]) & 1u)) allowed_[t] |= uint8_t(1u << f);
+      if (tr.formats[f] < 32 && ((options.format_mask >> tr.formats[f]) & 1u))
+        allowed_[t] |= uint8_t(1u << f);
     const bool shown = !used || used[t];
     if (!allowed_[t]) {
       if (shown) return Error::FormatUnsupported;
@@ -256,7 +258,8 @@ void TextureManager::estimate_quality() {
       for (uint32_t f = 0; f < nf; ++f) {
         if (!((allowed_[t] >> f) & 1u)) continue;
         const bool compressed = pack::format_compressed(pack_->texture(t).formats[f]);
-        for (uint32_t j = compressed ? 0 : m + 1; j < n; ++j) loss[f * kMaxLevels + j] += w * pack_->spatial(t, f, m, j);
+        for (uint32_t j = compressed ? 0 : m + 1; j < n; ++j)
+          loss[f * kMaxLevels + j] += w * pack_->spatial(t, f, m, j);
       }
     }
     // A texture on several objects: keep the largest error estimate.
@@ -290,8 +293,8 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
   AllocationResult r;
   for (int pass = 0; pass < 4; ++pass) {
     e = decide_within(current, target, budget, &r);
-    if ((e != Error::Ok && e != Error::BudgetExceeded) || !current || options_.policy == TexturePolicy::Gold ||
-        options_.policy == TexturePolicy::VisibleLru)
+    if ((e != Error::Ok && e != Error::BudgetExceeded) || !current ||
+        options_.policy == TexturePolicy::Gold || options_.policy == TexturePolicy::VisibleLru)
       break;
     uint64_t h = 0;
     for (uint32_t t = 0; t < texture_count_; ++t) {
@@ -305,7 +308,8 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
       h = std::max(h, finer ? c_old : std::min(c_old, c_new));
     }
     reserve = h;
-    if (r.cost + h <= options_.pool_bytes || h >= options_.pool_bytes || budget <= options_.pool_bytes - h) break;
+    if (r.cost + h <= options_.pool_bytes || h >= options_.pool_bytes || budget <= options_.pool_bytes - h)
+      break;
     budget = options_.pool_bytes - h;
   }
   r.reserved = reserve;

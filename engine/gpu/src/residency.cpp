@@ -31,7 +31,8 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
                               uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
       e != Error::Ok) {
     if (detail && e == Error::FormatUnsupported)
-      *detail = "no texture format both stored in the pack and allowed (by the context and --texture-formats)";
+      *detail =
+          "no texture format both stored in the pack and allowed (by the context and --texture-formats)";
     return e;
   }
   if (Error e =
@@ -51,10 +52,12 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
     StreamStats ignored;
     for (uint32_t t = 0; t < nt; ++t) {
       if (!st.used(t)) continue;
-      if (st.resident_first(t) > manager_.tail_level(t) || !manager_.format_allowed(t, st.resident_format(t))) {
-        const uint32_t tail = approx(manager_.format_allowed(t, st.resident_format(t)) ? st.resident_format(t)
-                                                                                        : manager_.best_format(t),
-                                     manager_.tail_level(t));
+      if (st.resident_first(t) > manager_.tail_level(t) ||
+          !manager_.format_allowed(t, st.resident_format(t))) {
+        const uint32_t tail =
+            approx(manager_.format_allowed(t, st.resident_format(t)) ? st.resident_format(t)
+                                                                     : manager_.best_format(t),
+                   manager_.tail_level(t));
         if (Error e = st.load_now(t, tail, &ignored); e != Error::Ok) {
           if (detail) *detail = "the pool cannot hold every texture's coarsest levels";
           return e;
@@ -100,7 +103,8 @@ Error ResidencyController::visible_lru(ResidencyFrame* out) {
     if (!st.used(t) || target_[t] == TextureManager::kNotVisible) continue;
     stamp_[t] = ++lru_clock_;
     const uint32_t have = st.resident(t);
-    const uint32_t want = approx(approx_format(target_[t]), std::min(approx_level(target_[t]), manager_.tail_level(t)));
+    const uint32_t want =
+        approx(approx_format(target_[t]), std::min(approx_level(target_[t]), manager_.tail_level(t)));
     if (approx_format(have) == approx_format(want) && approx_level(have) <= approx_level(want)) continue;
     // The new storage is made while the old is still held (streamer.h).
     const uint64_t need = manager_.approx_bytes(t, want);

@@ -11,8 +11,8 @@
 #include "triage/gpu/id_map.h"
 #include "triage/mesh.h"
 #include "triage/platform/gl.h"
-#include "triage/texture_manager.h"
 #include "triage/shading.h"
+#include "triage/texture_manager.h"
 
 namespace triage::gpu {
 
@@ -132,7 +132,8 @@ void SceneGpu::release() {
 }
 
 Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion,
-                     std::string* detail, uint32_t drop_levels, const uint32_t* initial_first, uint32_t format_mask) {
+                     std::string* detail, uint32_t drop_levels, const uint32_t* initial_first,
+                     uint32_t format_mask) {
   release();
   engine_ = &engine;
   pack_ = &pack;

@@ -23,8 +23,8 @@ void TextureStreamer::release() {
   count_ = 0;
 }
 
-Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t* used, const uint32_t* initial,
-                            StreamStats* stats) {
+Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t* used,
+                            const uint32_t* initial, StreamStats* stats) {
   release();
   const uint32_t n = pack.texture_count();
   LinearArena& arena = engine.persistent_arena();
@@ -66,7 +66,8 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
     gl_[t] = cur_[t].gl;
     sync_state(t);
     bool waiting = false;
-    if (Error e = advance(t, approx(f, base), true, &waiting, stats ? stats : &ignored); e != Error::Ok) return e;
+    if (Error e = advance(t, approx(f, base), true, &waiting, stats ? stats : &ignored); e != Error::Ok)
+      return e;
   }
   if (!platform::gl_check_error("TextureStreamer::init", __FILE__, __LINE__)) return Error::GlError;
   return Error::Ok;
@@ -88,7 +89,8 @@ uint32_t TextureStreamer::block_rows(uint32_t t, uint32_t format, uint32_t level
 
 void TextureStreamer::sync_state(uint32_t t) { state_[t] = approx(cur_[t].format, cur_[t].first); }
 
-Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out, StreamStats* stats) {
+Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out,
+                                    StreamStats* stats) {
   const uint32_t last = last_level(*pack_, t);
   const uint64_t bytes = storage_bytes(t, format, base);
   if (!engine_->gpu().fits(GpuBudget::Textures, bytes)) return Error::TexturePoolFull;
@@ -158,12 +160,12 @@ Error TextureStreamer::upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, 
     GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
     GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
     if (pack::format_compressed(code)) {
-      GL_CHECK(glCompressedTexSubImage2D(GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width),
-                                         GLsizei(h), platform::gl_texture_internal_format(code),
-                                         GLsizei(uint64_t(rows) * row), src));
+      GL_CHECK(glCompressedTexSubImage2D(
+          GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width), GLsizei(h),
+          platform::gl_texture_internal_format(code), GLsizei(uint64_t(rows) * row), src));
     } else {
-      GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width), GLsizei(h),
-                               GL_RGBA, GL_UNSIGNED_BYTE, src));
+      GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width),
+                               GLsizei(h), GL_RGBA, GL_UNSIGNED_BYTE, src));
     }
     stats->uploaded_bytes += uint64_t(rows) * row;
     *rows_done += rows;
@@ -236,14 +238,15 @@ bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats, b
   Storage& c = cur_[t];
   first = std::min(first, last_level(*pack_, t));
   if (flight_texture_ == t && pending_.gl) abandon_pending();  // another format is no longer wanted
-  if (first <= c.base) return true;  // nothing held finer than that
+  if (first <= c.base) return true;                            // nothing held finer than that
   const uint32_t freed = first > c.first ? first - c.first : 0;
   if (restorage(t, first, budgeted, stats) != Error::Ok) return false;  // waits (or a pack error)
   stats->levels_freed += freed;
   return true;
 }
 
-Error TextureStreamer::advance(uint32_t t, uint32_t target, bool unlimited, bool* waiting, StreamStats* stats) {
+Error TextureStreamer::advance(uint32_t t, uint32_t target, bool unlimited, bool* waiting,
+                               StreamStats* stats) {
   *waiting = false;
   Storage& c = cur_[t];
   const uint32_t f = approx_format(target), j = std::min(approx_level(target), last_level(*pack_, t));
@@ -345,7 +348,8 @@ Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) 
   if (approx_format(state) != cur_[t].format && flight_texture_ != kNone && flight_texture_ != t) {
     // The one pending storage belongs to another texture: finish that change first.
     const uint32_t other = flight_texture_;
-    const uint32_t other_target = pending_.gl ? approx(pending_.format, pending_.base) : approx(cur_[other].format, cur_[other].base);
+    const uint32_t other_target =
+        pending_.gl ? approx(pending_.format, pending_.base) : approx(cur_[other].format, cur_[other].base);
     if (Error e = advance(other, other_target, true, &waiting, stats); e != Error::Ok) return e;
   }
   if (Error e = advance(t, state, true, &waiting, stats); e != Error::Ok) return e;
@@ -370,7 +374,8 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
       }
     } else {
       bool waiting = false;
-      if (Error e = advance(t, pending_wanted ? want : approx(cur_[t].format, cur_[t].base), false, &waiting, stats);
+      if (Error e = advance(t, pending_wanted ? want : approx(cur_[t].format, cur_[t].base), false, &waiting,
+                            stats);
           e != Error::Ok)
         return e;
       if (flight_texture_ != kNone) return Error::Ok;  // the budget is spent mid-level
@@ -379,7 +384,8 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   for (uint32_t k = 0; k < n; ++k) {
     const uint32_t t = order[k];
     if (!used(t) || target[t] == TextureManager::kNotVisible || target[t] == state_[t]) continue;
-    if (upload.remaining() < row_bytes(t, approx_format(target[t]), std::min(approx_level(target[t]), last_level(*pack_, t))))
+    if (upload.remaining() <
+        row_bytes(t, approx_format(target[t]), std::min(approx_level(target[t]), last_level(*pack_, t))))
       return Error::Ok;
     bool waiting = false;
     if (Error e = advance(t, target[t], false, &waiting, stats); e != Error::Ok) return e;

@@ -150,7 +150,9 @@ class TextureManager {
 
  private:
   Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);
-  static size_t slot(uint32_t t, uint32_t f, uint32_t j) { return (size_t(t) * kMaxFormats + f) * kMaxLevels + j; }
+  static size_t slot(uint32_t t, uint32_t f, uint32_t j) {
+    return (size_t(t) * kMaxFormats + f) * kMaxLevels + j;
+  }
 
   const PackReader* pack_ = nullptr;
   TextureManagerOptions options_{};

@@ -25,9 +25,9 @@ namespace triage::gpu {
 struct ResidencyOptions {
   TexturePolicy policy = TexturePolicy::Perceptual;
   ResidencyMode mode = ResidencyMode::FrameRate;
-  uint64_t pool_bytes = 0;    // the budget decisions fit in (gold: only measured against it)
+  uint64_t pool_bytes = 0;     // the budget decisions fit in (gold: only measured against it)
   uint32_t format_mask = ~0u;  // pack formats the run allows (bit c = code c; the context's too)
-  uint32_t id_map_width = 0;  // the ID map (default: a quarter of the frame each way)
+  uint32_t id_map_width = 0;   // the ID map (default: a quarter of the frame each way)
   uint32_t id_map_height = 0;
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;

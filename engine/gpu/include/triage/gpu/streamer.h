@@ -101,7 +101,8 @@ class TextureStreamer {
   Error stage_level(uint32_t t, const Storage& s, StreamStats* stats);
   // Uploads block rows *rows_done.. of the staged level s.first - 1, as many as `limit`
   // bytes allow (~0: all); when the level is complete it becomes sampled (s.first - 1).
-  Error upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, uint64_t limit, bool* done, StreamStats* stats);
+  Error upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, uint64_t limit, bool* done,
+                    StreamStats* stats);
   // Every missing level of s now (outside the upload budget).
   Error fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats);
   uint64_t row_bytes(uint32_t t, uint32_t format, uint32_t level) const;
@@ -114,7 +115,7 @@ class TextureStreamer {
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;
   uint32_t count_ = 0;
-  GLuint* gl_ = nullptr;      // [textures]: the sampled storage's name
+  GLuint* gl_ = nullptr;       // [textures]: the sampled storage's name
   uint32_t* state_ = nullptr;  // [textures]
   Storage* cur_ = nullptr;     // [textures]
   Storage pending_{};          // another format filling for flight_texture_ (gl = 0: none)
