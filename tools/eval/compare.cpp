@@ -214,6 +214,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   rep.bus_bytes_per_s = o.bus_bytes_per_s;
   rep.pool = pool;
   rep.full_texture_bytes = full;
+  for (const auto& f : texture_formats_json(vs[0]->pack))
+    rep.pack_formats += (rep.pack_formats.empty() ? "" : ",") + f.get<std::string>();
   rep.upload_per_frame = gold.engine.upload().limit();
   rep.glossy = gold.rc.envmaps().glossy_count();
   rep.envmap_slots = uint32_t(vs[2]->engine.envmap_slots().limit());
@@ -396,6 +398,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.label = v.label;
     r.colour = v.colour;
     r.pool = v.pool;
+    r.formats.clear();
+    for (const auto& f : texture_formats_json(v.pack, v.scene.format_mask()))
+      r.formats += (r.formats.empty() ? "" : ",") + f.get<std::string>();
     r.frame_ms = v.stats.frame_ms;
     r.upload_total = v.stats.upload_total;
     r.resident_peak = v.stats.resident_peak;

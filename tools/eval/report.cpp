@@ -231,9 +231,9 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
        "the ID pass included) and compared with the gold frame in CIELAB. <b>gold</b>: every level resident, "
        "no "
        "budget. <b>fits-all</b>: the perceptual manager with a pool that holds everything (the frame-time "
-       "reference). <b>perceptual</b>: this paper's allocator. <b>screen-size</b>: the projected-size level, "
-       "then "
-       "one uniform bias until the pool fits. <b>visible-lru</b>: load what is visible at the sampled level "
+       "reference). <b>perceptual</b>: this paper's allocator, over every (format, level) the pack offers; "
+       "<b>perceptual, RGBA8 only</b>: the same without the compressed formats. <b>screen-size</b>: the "
+       "projected-size level, then one uniform bias and one format for every texture until the pool fits. <b>visible-lru</b>: load what is visible at the sampled level "
        "now, "
        "evict the least recently used. <b>perceptual, steady</b>: with hysteresis, each decision applied at "
        "once "
@@ -245,6 +245,8 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     << "<tr><td>texture pool</td><td>" << num(double(d.pool) / 1048576.0, 1) << " MiB of "
     << num(double(d.full_texture_bytes) / 1048576.0, 1) << " MiB of textures ("
     << num(100.0 * double(d.pool) / double(std::max<uint64_t>(1, d.full_texture_bytes)), 0) << " %)</td></tr>"
+    << "<tr><td>texture formats</td><td>" << esc(d.pack_formats)
+    << " (the pool's share is of the RGBA8 bytes)</td></tr>"
     << "<tr><td>upload budget</td><td>" << num(double(d.upload_per_frame) / 1048576.0, 1)
     << " MiB per frame (frame-rate mode)</td></tr>"
     << "<tr><td>modelled bus</td><td>" << num(d.bus_bytes_per_s / 1e9, 2)
@@ -252,7 +254,7 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     << "<tr><td>renderer</td><td>" << esc(d.renderer) << ", " << esc(d.gl_version) << "</td></tr>"
     << "<tr><td>machine</td><td>" << esc(d.machine) << "</td></tr></table>\n";
 
-  h << "<h2>Summary</h2>\n<table><tr><th>policy</th><th>frame ms median</th><th>frame ms p95</th>"
+  h << "<h2>Summary</h2>\n<table><tr><th>policy</th><th>formats</th><th>frame ms median</th><th>frame ms p95</th>"
        "<th>modelled transfer ms median / total</th><th>ΔE mean</th><th>ΔE p95</th><th>JND "
        "%</th><th>SSIM</th>"
        "<th>uploaded MiB</th><th>resident peak MiB</th><th>GPU peak / limit MiB</th><th>budget "
@@ -261,7 +263,7 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   for (const VariantReport& v : d.variants) {
     const bool gold = v.name == "gold";
     h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
-      << num(v.frame_ms_median) << "</td><td>" << num(v.frame_ms_p95) << "</td><td>"
+      << esc(v.formats) << "</td><td>" << num(v.frame_ms_median) << "</td><td>" << num(v.frame_ms_p95) << "</td><td>"
       << num(v.transfer_ms_median) << " / " << num(v.transfer_ms_total, 0) << "</td><td>"
       << (gold ? "—" : num(v.de_mean, 3)) << "</td><td>" << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>"
       << (gold ? "—" : num(v.jnd_pct, 2)) << "</td><td>" << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>"

@@ -14,6 +14,7 @@ struct VariantReport {
   std::string name;    // directory name: gold, fits-all, perceptual, ...
   std::string label;   // as shown
   std::string colour;  // plot colour
+  std::string formats;  // the texture formats it could use ("rgba8,astc4x4,...")
   // Per frame.
   std::vector<double> frame_ms, transfer_ms, uploaded, resident, gpu_bytes, q, frame_de_mean, frame_de_p95,
       frame_jnd_pct, frame_ssim;
@@ -67,6 +68,7 @@ struct ReportData {
   uint32_t width = 0, height = 0, frames = 0;
   double fps = 0, bus_bytes_per_s = 0;
   uint64_t pool = 0, full_texture_bytes = 0, upload_per_frame = 0;
+  std::string pack_formats;  // the formats the pack stores
   std::vector<double> time;  // path time of each frame
   std::vector<VariantReport> variants;
   // Figure 13-B: the perceptual policy's finest resident level of the most shown textures.
