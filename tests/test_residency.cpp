@@ -527,3 +527,41 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   EXPECT_EQ(engine.gpu().pool(GpuBudget::Textures).used(), 0u);
   EXPECT_TRUE(platform::gl_check_error("streamer formats", __FILE__, __LINE__));
 }
+
+// Latency [ours, issue 19]: a texture that comes into view is counted from the frame whose ID
+// map first showed it until its wanted level is resident: at least the feedback's frame of
+// delay, then as many frames as the upload budget needs for its levels.
+TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
+  World w;
+  open(w, 64ull << 20, 1 << 20, false);  // room for everything; 1 MiB of uploads a frame
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
+  o.pool_bytes = 64ull << 20;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  o.deterministic = true;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  const uint32_t wall = uint32_t(texture(w, "wall"));
+  std::vector<uint32_t> samples;
+  double main_max = 0;
+  bool wall_seen_early = false;
+  for (int f = 0; f < 60; ++f) {
+    // Ten frames looking away from the wall, then turned to it from 3 m.
+    const bool away = f < 10;
+    const gpu::ResidencyFrame rf =
+        w.frame(rc, view(w, {0, 0, 3}, away ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
+    if (away && rc.manager().view(wall).pixels > 0) wall_seen_early = true;
+    for (uint32_t k = 0; k < rf.latency_count; ++k) samples.push_back(rf.latency_frames[k]);
+    EXPECT_EQ(rf.latency_more, 0u);
+    EXPECT_DOUBLE_EQ(rf.texture_main_ms, rf.manager_ms);
+    main_max = std::max(main_max, rf.texture_main_ms);
+  }
+  ASSERT_FALSE(wall_seen_early) << "the wall is behind the camera at first";
+  ASSERT_FALSE(samples.empty()) << "the wall came into view and reached its level";
+  const uint32_t wall_latency = *std::max_element(samples.begin(), samples.end());
+  EXPECT_GE(wall_latency, 2u) << "the ID map's read-back and the streaming take frames";
+  EXPECT_LE(wall_latency, 20u) << "1 MiB a frame brings the wall's levels in within 20 frames";
+  EXPECT_EQ(w.scene.streamer().resident_first(wall), approx_level(rc.target()[wall]));
+  EXPECT_GT(main_max, 0.0);
+}

@@ -457,6 +457,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"env_maps_completed", r.env_maps_completed},
         {"frames_over_target", r.frames_over_target},
     });
+    add_texture_timing(policies.back(), v.stats, double(v.engine.desc().allocator_slice_us) / 1000.0);
+    r.texture_main_ms = v.stats.texture_main_ms;
     char line[256];
     std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
                   r.frame_ms_median, r.frame_ms_p95, r.de_mean, r.jnd_pct, r.ssim_mean,

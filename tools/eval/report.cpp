@@ -233,7 +233,8 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
        "budget. <b>fits-all</b>: the perceptual manager with a pool that holds everything (the frame-time "
        "reference). <b>perceptual</b>: this paper's allocator, over every (format, level) the pack offers; "
        "<b>perceptual, RGBA8 only</b>: the same without the compressed formats. <b>screen-size</b>: the "
-       "projected-size level, then one uniform bias and one format for every texture until the pool fits. <b>visible-lru</b>: load what is visible at the sampled level "
+       "projected-size level, then one uniform bias and one format for every texture until the pool fits. "
+       "<b>visible-lru</b>: load what is visible at the sampled level "
        "now, "
        "evict the least recently used. <b>perceptual, steady</b>: with hysteresis, each decision applied at "
        "once "
@@ -254,7 +255,8 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     << "<tr><td>renderer</td><td>" << esc(d.renderer) << ", " << esc(d.gl_version) << "</td></tr>"
     << "<tr><td>machine</td><td>" << esc(d.machine) << "</td></tr></table>\n";
 
-  h << "<h2>Summary</h2>\n<table><tr><th>policy</th><th>formats</th><th>frame ms median</th><th>frame ms p95</th>"
+  h << "<h2>Summary</h2>\n<table><tr><th>policy</th><th>formats</th><th>frame ms median</th><th>frame ms "
+       "p95</th>"
        "<th>modelled transfer ms median / total</th><th>ΔE mean</th><th>ΔE p95</th><th>JND "
        "%</th><th>SSIM</th>"
        "<th>uploaded MiB</th><th>resident peak MiB</th><th>GPU peak / limit MiB</th><th>budget "
@@ -263,8 +265,8 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   for (const VariantReport& v : d.variants) {
     const bool gold = v.name == "gold";
     h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
-      << esc(v.formats) << "</td><td>" << num(v.frame_ms_median) << "</td><td>" << num(v.frame_ms_p95) << "</td><td>"
-      << num(v.transfer_ms_median) << " / " << num(v.transfer_ms_total, 0) << "</td><td>"
+      << esc(v.formats) << "</td><td>" << num(v.frame_ms_median) << "</td><td>" << num(v.frame_ms_p95)
+      << "</td><td>" << num(v.transfer_ms_median) << " / " << num(v.transfer_ms_total, 0) << "</td><td>"
       << (gold ? "—" : num(v.de_mean, 3)) << "</td><td>" << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>"
       << (gold ? "—" : num(v.jnd_pct, 2)) << "</td><td>" << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>"
       << num(double(v.upload_total) / 1048576.0, 1) << "</td><td>"
@@ -330,6 +332,12 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << line_plot(
       "Figure 13-C: wall time per frame (manager, streaming, draw, ID pass)", "ms", d.time,
       lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"}, &VariantReport::frame_ms));
+  h << line_plot(
+      "The frame thread's texture work per frame (manager and the streaming it issues, not the "
+      "draw; the allocator slice is 2 ms by default)",
+      "ms", d.time,
+      lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
+                &VariantReport::texture_main_ms));
   h << line_plot("Modelled transfer time per frame (uploaded bytes / bus)", "ms", d.time,
                  lines_for({"perceptual", "screen-size", "visible-lru"}, &VariantReport::transfer_ms));
   h << line_plot("Figure 17: frame-rate mode against steady mode (perceptual)", "ms", d.time,

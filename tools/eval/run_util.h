@@ -64,6 +64,21 @@ inline nlohmann::json texture_formats_json(const PackReader& pack, uint32_t mask
   return names;
 }
 
+// The frame thread's texture work and the latency of newly visible textures (issue 19), the
+// same fields in the walkthrough's and each comparison variant's summary.
+template <class Walk>
+inline void add_texture_timing(nlohmann::json& j, const Walk& ws, double slice_ms) {
+  j["texture_main_ms_p99"] = percentile(ws.texture_main_ms, 0.99);
+  j["texture_main_ms_max"] = ws.texture_main_ms.empty()
+                                 ? 0.0
+                                 : *std::max_element(ws.texture_main_ms.begin(), ws.texture_main_ms.end());
+  j["frames_over_slice"] = ws.frames_over_slice;
+  j["allocator_slice_ms"] = slice_ms;
+  j["latency_frames_p50"] = percentile(ws.latency_frames, 0.5);
+  j["latency_frames_p95"] = percentile(ws.latency_frames, 0.95);
+  j["latency_samples"] = ws.latency_frames.size() + ws.latency_more;
+}
+
 inline void print_gl_info(const platform::GlInfo& gl) {
   std::printf("GL_VENDOR:   %s\nGL_RENDERER: %s\nGL_VERSION:  %s\nEGL platform: %s\n", gl.vendor.c_str(),
               gl.renderer.c_str(), gl.version.c_str(), gl.egl_platform.c_str());

@@ -578,6 +578,7 @@ int main(int argc, char** argv) {
       summary["manager_ms_median"] = eval::percentile(ws.manager_ms, 0.5);
       summary["manager_ms_p95"] = eval::percentile(ws.manager_ms, 0.95);
       summary["gap_bound_max"] = ws.gap_max;
+      eval::add_texture_timing(summary, ws, double(engine.desc().allocator_slice_us) / 1000.0);
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
       summary["predict_back"] = predict_back;
       summary["id_map_every"] = id_every;

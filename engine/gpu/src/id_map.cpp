@@ -130,7 +130,7 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuM
   return Error::Ok;
 }
 
-void IdMapPass::render(SceneGpu& scene, const glm::mat4& vp, bool culling) {
+void IdMapPass::render(SceneGpu& scene, const glm::mat4& vp, bool culling, uint64_t stamp) {
   if (pending_ == 2) return;  // both read-backs still unconsumed: skip, never stall
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   GL_CHECK(glViewport(0, 0, GLsizei(width_), GLsizei(height_)));
@@ -158,6 +158,7 @@ void IdMapPass::render(SceneGpu& scene, const glm::mat4& vp, bool culling) {
   GL_CHECK(glReadPixels(0, 0, GLsizei(width_), GLsizei(height_), GL_RGBA_INTEGER, GL_UNSIGNED_INT, nullptr));
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   fence_[slot] = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  stamp_[slot] = stamp;
   next_ = 1 - next_;
   ++pending_;
 }

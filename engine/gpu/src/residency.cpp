@@ -46,6 +46,10 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   order_.assign(nt, 0);
   priority_.assign(nt, 0.0f);
   stamp_.assign(nt, 0);
+  visible_since_.assign(nt, ~0ull);
+  decided_since_.assign(nt, 0);
+  shown_.assign(nt, 0);
+  frame_ = 0;
   TextureStreamer& st = scene.streamer();
   if (options_.policy != TexturePolicy::Gold) {
     // Nothing is ever unbound: every coarsest tail is resident from the start.
@@ -151,6 +155,7 @@ Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
   AllocationResult r;
   const Error e = manager_.decide(current_.data(), target_.data(), &r);
   if (e != Error::Ok && e != Error::BudgetExceeded) return e;
+  for (uint32_t t = 0; t < nt; ++t) decided_since_[t] = 1;
   out->allocator_ms = ms_since(t0);
   gap_bound_ = r.gap_bound;
   out->decided = true;
@@ -183,8 +188,10 @@ Error ResidencyController::update(ResidencyFrame* out) {
     if (stage_ == Stage::Idle) {
       if (const uint32_t* px = id_map_.poll()) {
         const uint64_t t0 = platform::monotonic_ns();
+        const uint64_t map_frame = id_map_.mapped_stamp();
         const Error e = manager_.treat(px, id_map_.width() * id_map_.height());
         id_map_.release_pixels();
+        track_latency(map_frame, nullptr);
         if (e != Error::Ok) return e;
         out->treat_ms = ms_since(t0);
         out->treated = true;
@@ -211,7 +218,11 @@ Error ResidencyController::update(ResidencyFrame* out) {
       out->stream_ms += ms_since(s0);
     }
   }
+  track_latency(~0ull, out);
   out->manager_ms = ms_since(start);
+  out->texture_main_ms = out->manager_ms;
+  out->over_slice = out->texture_main_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
+  ++frame_;
   out->resident_bytes = st.resident_bytes();
   out->over_pool = out->resident_bytes > options_.pool_bytes;
   out->quality = have_stats_ ? manager_.utility(st.resident_states()) : 0.0;
@@ -227,6 +238,8 @@ Error ResidencyController::prime(const glm::mat4& vp) {
   const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
   id_map_.release_pixels();
   if (te != Error::Ok) return te;
+  track_latency(0, nullptr);  // what the first view shows is loaded now: not a latency sample
+  for (uint64_t& v : visible_since_) v = ~0ull;
   have_stats_ = true;
   if (envmaps) {  // ranked on this ID map; the glossy objects' specular light known before the estimate
     if (Error e = envmaps_.prime(&manager_); e != Error::Ok) return e;
@@ -258,11 +271,40 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   return Error::Ok;
 }
 
+void ResidencyController::track_latency(uint64_t map_frame, ResidencyFrame* out) {
+  const uint32_t nt = manager_.texture_count();
+  TextureStreamer& st = scene_->streamer();
+  if (!out) {  // a map was just treated: what it shows, from the frame it was rendered
+    for (uint32_t t = 0; t < nt; ++t) {
+      const bool shown = st.used(t) && manager_.view(t).pixels > 0;
+      if (shown && !shown_[t]) {
+        visible_since_[t] = map_frame;
+        decided_since_[t] = 0;
+      }
+      if (!shown) visible_since_[t] = ~0ull;  // gone before its level came: not a sample
+      shown_[t] = shown ? 1 : 0;
+    }
+    return;
+  }
+  for (uint32_t t = 0; t < nt; ++t) {
+    if (visible_since_[t] == ~0ull || !decided_since_[t]) continue;
+    const uint32_t want = options_.policy == TexturePolicy::Gold ? 0u : target_[t];
+    if (want == TextureManager::kNotVisible || st.resident_first(t) > approx_level(want)) continue;
+    const uint32_t frames = uint32_t(std::min<uint64_t>(frame_ - std::min(frame_, visible_since_[t]), ~0u));
+    if (out->latency_count < ResidencyFrame::kMaxLatencies) {
+      out->latency_frames[out->latency_count++] = frames;
+    } else {
+      ++out->latency_more;
+    }
+    visible_since_[t] = ~0ull;
+  }
+}
+
 void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
   if (options_.policy == TexturePolicy::Gold) return;
   if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;
   const uint64_t t0 = platform::monotonic_ns();
-  id_map_.render(*scene_, vp, options_.culling);
+  id_map_.render(*scene_, vp, options_.culling, frame_ > 0 ? frame_ - 1 : 0);
   out->id_pass_ms = ms_since(t0);
 }
 

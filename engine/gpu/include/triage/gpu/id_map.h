@@ -45,12 +45,15 @@ class IdMapPass {
   float level_bias() const { return bias_; }
 
   // Renders the scene from `view_projection` and starts the asynchronous read-back. Leaves
-  // the ID map's frame buffer bound; the caller rebinds its own.
-  void render(SceneGpu& scene, const glm::mat4& view_projection, bool culling);
+  // the ID map's frame buffer bound; the caller rebinds its own. `stamp` (the caller's frame
+  // number) comes back with the pixels: mapped_stamp().
+  void render(SceneGpu& scene, const glm::mat4& view_projection, bool culling, uint64_t stamp = 0);
   // The oldest pending read-back if its fence has signalled (never waits): pixels, 4 words
   // each, valid until release_pixels(). nullptr when nothing is ready.
   const uint32_t* poll();
   void release_pixels();
+  // The stamp the mapped pixels were rendered with (valid between poll() and release_pixels()).
+  uint64_t mapped_stamp() const { return mapped_ < 2 ? stamp_[mapped_] : 0; }
   // Renders and reads back synchronously (tests, debug views).
   const uint32_t* render_now(SceneGpu& scene, const glm::mat4& vp, bool culling);
   uint32_t frames_behind() const { return pending_; }
@@ -65,6 +68,7 @@ class IdMapPass {
   GLuint pbo_[2] = {0, 0};
   GpuMemory* gpu_ = nullptr;
   GLsync fence_[2] = {nullptr, nullptr};
+  uint64_t stamp_[2] = {0, 0};
   uint32_t next_ = 0, pending_ = 0, mapped_ = 2;
 };
 

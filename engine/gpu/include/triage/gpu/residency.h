@@ -57,12 +57,24 @@ struct ResidencyFrame {
   bool over_pool = false;  // resident bytes above the pool (a budget violation)
   bool treated = false;    // a new ID map was treated this frame
   EnvMapFrame env;         // the environment maps' share of the frame
+  // The frame thread's texture work: update() (treatment, estimate, decision, the streaming it
+  // issues), not the draw. Over the allocator slice counts as a frame over it.
+  double texture_main_ms = 0;
+  bool over_slice = false;
+  // Latency [ours]: textures whose wanted level became resident this frame, and for each the
+  // frames since the frame whose ID map first showed it (the feedback's delay, the decision's
+  // and the streaming's). At most kMaxLatencies a frame; the rest are counted in latency_more.
+  static constexpr uint32_t kMaxLatencies = 32;
+  uint32_t latency_count = 0, latency_more = 0;
+  uint32_t latency_frames[kMaxLatencies] = {};
 };
 
 // A walk's frames summed up, the same way wherever a walk runs (triage-run's walkthrough and
 // each variant of the comparison).
 struct WalkStats {
   std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
+  std::vector<double> texture_main_ms, latency_frames;  // latency: one per texture that became visible
+  uint32_t frames_over_slice = 0, latency_more = 0;
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
   uint32_t violations = 0, decisions = 0, env_maps_completed = 0;
   double gap_max = 0;
@@ -75,6 +87,10 @@ struct WalkStats {
       ++decisions;
     }
     if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
+    texture_main_ms.push_back(rf.texture_main_ms);
+    frames_over_slice += rf.over_slice ? 1 : 0;
+    for (uint32_t k = 0; k < rf.latency_count; ++k) latency_frames.push_back(double(rf.latency_frames[k]));
+    latency_more += rf.latency_more;
     upload_total += rf.stream.uploaded_bytes;
     read_total += rf.stream.read_bytes;
     resident_peak = std::max(resident_peak, rf.resident_bytes);
@@ -149,6 +165,12 @@ class ResidencyController {
   std::vector<uint32_t> target_, current_, order_;
   std::vector<float> priority_;
   std::vector<uint64_t> stamp_;
+  // Latency: per texture the frame whose ID map first showed it (kNotVisible: not waiting),
+  // whether a decision has seen it since, and whether the last treated map showed it.
+  std::vector<uint64_t> visible_since_;
+  std::vector<uint8_t> decided_since_, shown_;
+  uint64_t frame_ = 0;
+  void track_latency(uint64_t map_frame, ResidencyFrame* out);
 };
 
 }  // namespace triage::gpu
