@@ -1,5 +1,5 @@
 // libFuzzer target: the pack loader. Any bytes are opened as a pack; a pack that opens has
-// every level of every texture read, checked and decompressed, and its radiosity mesh and
+// every level of every texture in every format read, checked and decompressed, and its radiosity mesh and
 // paths walked. It must return an error or succeed — never crash, hang or read out of bounds.
 #include <cstdint>
 #include <vector>
@@ -23,11 +23,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   PackReader pack;
   if (pack.open(source, arena, resolved.value) != Error::Ok) return 0;
   for (uint32_t t = 0; t < pack.texture_count(); ++t)
-    for (uint32_t l = 0; l < pack.texture(t).level_count; ++l) {
-      const pack::LevelRecord& r = pack.level(t, l);
-      if (r.raw_bytes <= level.size()) (void)pack.read_level(t, l, level.data(), level.size(), arena);
-      (void)pack.spatial(t, 0, l);
-    }
+    for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
+      for (uint32_t l = 0; l < pack.texture(t).level_count; ++l) {
+        const pack::LevelRecord& r = pack.level(t, f, l);
+        if (r.raw_bytes <= level.size()) (void)pack.read_level(t, f, l, level.data(), level.size(), arena);
+        (void)pack.spatial(t, f, 0, l);
+        (void)pack.spatial(t, f, l, 0);
+        (void)pack.subpyramid_bytes(t, f, l);
+      }
   float sum = 0;
   if (pack.has_radiosity()) {
     const pack::RadiosityHeader& h = pack.radiosity_header();
