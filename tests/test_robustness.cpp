@@ -314,7 +314,8 @@ TEST(Determinism, TheComparisonSetsTheClockAsideUnderDeterministic) {
     std::stringstream in(slurp(d.path / out / "summary.json"));
     std::string all;
     for (std::string line; std::getline(in, line);)
-      if (line.find("_ms") == std::string::npos && line.find("frames_over_target") == std::string::npos)
+      if (line.find("_ms") == std::string::npos && line.find("frames_over_target") == std::string::npos &&
+          line.find("frames_over_slice") == std::string::npos)  // (the clock's: how long frames took)
         all += line + "\n";
     return all;
   };
