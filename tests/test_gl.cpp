@@ -2,6 +2,7 @@
 // exactly; pack levels streamed into GL storage and fetched back texel for texel.
 #include <gtest/gtest.h>
 
+#include "support/gl_fetch.h"
 #include "support/test_images.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/egl_context.h"
@@ -22,14 +23,6 @@ void main() {
   ivec2 c = ivec2(gl_FragCoord.xy);
   o = vec4(float(c.x & 255), float(c.y & 255), float((c.x ^ c.y) & 255), 255.0) / 255.0;
 }
-)";
-
-const char* kFetchFs = R"(#version 300 es
-precision highp float;
-uniform highp sampler2D u_tex;
-uniform int u_level;
-out vec4 o;
-void main() { o = texelFetch(u_tex, ivec2(gl_FragCoord.xy), u_level); }
 )";
 
 class Gl : public ::testing::Test {
@@ -111,7 +104,7 @@ TEST_F(Gl, PackLevelsStreamIntoStorageTexelForTexel) {
     platform::upload_texture_level(tex, m - first, lv.width, lv.height, levels.back().data());
   }
   std::string log;
-  const GLuint prog = platform::build_program(kVs, kFetchFs, &log);
+  const GLuint prog = platform::build_program(kVs, test::kFetchFs, &log);
   ASSERT_NE(prog, 0u) << log;
   GLuint vao = 0;
   glGenVertexArrays(1, &vao);

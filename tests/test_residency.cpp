@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "support/alloc_counter.h"
+#include "support/gl_fetch.h"
 #include "support/gl_memory.h"
 #include "support/residency_world.h"
 #include "support/test_scene.h"
@@ -391,19 +392,13 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
 }
 
 namespace {
-const char* const kFetchFs = R"(#version 300 es
-precision highp float;
-uniform highp sampler2D u_tex;
-uniform int u_level;
-out vec4 o;
-void main() { o = texelFetch(u_tex, ivec2(gl_FragCoord.xy), u_level); }
-)";
 
 // Level `level` of the storage of `tex` fetched texel for texel (sRGB decoded, re-encoded by
 // the sRGB target), rows in texture order.
 std::vector<uint8_t> fetch_level(GLuint tex, GLint level, uint32_t w, uint32_t h) {
   std::string log;
-  const GLuint prog = platform::build_program(platform::kFullscreenTriangleVertexShader, kFetchFs, &log);
+  const GLuint prog =
+      platform::build_program(platform::kFullscreenTriangleVertexShader, test::kFetchFs, &log);
   EXPECT_NE(prog, 0u) << log;
   GLuint vao = 0;
   glGenVertexArrays(1, &vao);
