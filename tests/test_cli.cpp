@@ -386,17 +386,27 @@ TEST(RunCli, PolicyWalkReportsTheManagerAndKeepsItsBudgets) {
   }
 }
 
-TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
-  TempDir d;
-  // A 1024² wall (5.6 MB of levels) seen from 2 m, under a lamp.
-  std::ofstream(d.path / "wall.json") << R"({
-    "textures": {"t": {"procedural": "tiles", "size": 1024, "seed": 1}},
+namespace {
+// A textured wall (a procedural tiles texture of `size`²) under a lamp, with a path `look` of
+// `seconds` seconds from 2 m in front of it.
+void write_wall_scene(const fs::path& file, int size, int seconds) {
+  std::ofstream(file) << R"({
+    "textures": {"t": {"procedural": "tiles", "size": )"
+                      << size << R"(, "seed": 1}},
     "materials": {"m": {"texture": "t"}, "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}},
     "objects": [
       {"name": "wall", "material": "m", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
       {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.9,1],[0.5,1.9,1],[0.5,1.9,2],[-0.5,1.9,2]]}]}],
-    "paths": {"look": [{"t": 0, "position": [0, 0, 2], "look_at": [0, 0, 0]}, {"t": 2, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
+    "paths": {"look": [{"t": 0, "position": [0, 0, 2], "look_at": [0, 0, 0]}, {"t": )"
+                      << seconds << R"(, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
     "radiosity": {"epsilon": 1e-2, "elements": 100}})";
+}
+}  // namespace
+
+TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
+  TempDir d;
+  // A 1024² wall (5.6 MB of levels) seen from 2 m, under a lamp.
+  write_wall_scene(d.path / "wall.json", 1024, 2);
   ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
   const std::string base =
       "triage-run --pack " + (d / "wall.pack") + " --path look --time 1.5 --width 640 --height 480";
@@ -467,14 +477,7 @@ TEST(RunCli, PolicyMistakesAreNamed) {
 // (TRIAGE_GL_NO_ASTC=1 makes this context report no ASTC, platform/gl.h.)
 TEST(RunCli, WithoutAstcInTheContextRgba8ServesOrTheRunStopsWithANamedError) {
   TempDir d;
-  std::ofstream(d.path / "wall.json") << R"({
-    "textures": {"t": {"procedural": "tiles", "size": 128, "seed": 1}},
-    "materials": {"m": {"texture": "t"}, "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}},
-    "objects": [
-      {"name": "wall", "material": "m", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
-      {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.9,1],[0.5,1.9,1],[0.5,1.9,2],[-0.5,1.9,2]]}]}],
-    "paths": {"look": [{"t": 0, "position": [0, 0, 2], "look_at": [0, 0, 0]}, {"t": 1, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
-    "radiosity": {"epsilon": 1e-2, "elements": 100}})";
+  write_wall_scene(d.path / "wall.json", 128, 1);
   ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "all.pack")).status, 0);
   ASSERT_EQ(
       run("triage-cook " + (d / "wall.json") + " --texture-formats astc6x6 -o " + (d / "astc.pack")).status,
