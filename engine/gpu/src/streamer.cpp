@@ -62,7 +62,7 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
     const uint32_t f = approx_format(initial[t]);
     if (f >= pack.texture(t).format_count) return Error::FormatUnsupported;
     const uint32_t base = std::min(approx_level(initial[t]), last_level(pack, t));
-    if (Error e = make_storage(t, f, base, &cur_[t], stats ? stats : &ignored); e != Error::Ok) return e;
+    if (Error e = make_storage(t, f, base, &cur_[t]); e != Error::Ok) return e;
     gl_[t] = cur_[t].gl;
     sync_state(t);
     bool waiting = false;
@@ -89,8 +89,7 @@ uint32_t TextureStreamer::block_rows(uint32_t t, uint32_t format, uint32_t level
 
 void TextureStreamer::sync_state(uint32_t t) { state_[t] = approx(cur_[t].format, cur_[t].first); }
 
-Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out,
-                                    StreamStats* stats) {
+Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out) {
   const uint32_t last = last_level(*pack_, t);
   const uint64_t bytes = storage_bytes(t, format, base);
   if (!engine_->gpu().fits(GpuBudget::Textures, bytes)) return Error::TexturePoolFull;
@@ -114,7 +113,6 @@ Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, 
     return e;
   }
   resident_bytes_ += bytes;
-  ++stats->storages_made;
   *out = s;
   return Error::Ok;
 }
@@ -209,7 +207,7 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, Strea
   }
   if (!room) free_storage(c);
   Storage n;
-  const Error e = make_storage(t, format, base, &n, stats);
+  const Error e = make_storage(t, format, base, &n);
   TRIAGE_ASSERT(e == Error::Ok || room, "a smaller storage fits where the larger one was");
   if (e != Error::Ok) return e;
   if (!reload) {
@@ -312,7 +310,7 @@ Error TextureStreamer::advance(uint32_t t, uint32_t target, bool unlimited, bool
       *waiting = true;
       return Error::Ok;
     }
-    if (Error e = make_storage(t, f, j, &pending_, stats); e != Error::Ok) return e;
+    if (Error e = make_storage(t, f, j, &pending_); e != Error::Ok) return e;
     flight_texture_ = t;
     flight_staged_ = false;
     flight_rows_ = 0;

@@ -146,7 +146,6 @@ class TextureManager {
   uint64_t approx_bytes(uint32_t t, uint32_t a) const {
     return cost_[slot(t, approx_format(a), std::min<uint32_t>(approx_level(a), levels_[t] - 1u))];
   }
-  uint64_t subpyramid_bytes(uint32_t t, uint32_t first) const { return approx_bytes(t, first); }
 
  private:
   Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);

@@ -35,7 +35,6 @@ struct StreamStats {
   uint64_t copied_bytes = 0;    // bytes copied GPU-side from old storage into new
   uint32_t levels_completed = 0;
   uint32_t levels_freed = 0;
-  uint32_t storages_made = 0;  // glTexStorage2D calls: every change of state makes one
 };
 
 class TextureStreamer {
@@ -66,8 +65,6 @@ class TextureStreamer {
   // The storage of another format filling for in_flight_texture() (0: none).
   GLuint pending_storage() const { return pending_.gl; }
   uint32_t in_flight_texture() const { return flight_texture_; }
-  // Whether glCopyImageSubData keeps levels across a change of storage (GLES 3.2).
-  bool copies_on_gpu() const { return copy_image_; }
 
   // Coarser in the current format, now (no upload when the GPU copies): new storage for
   // levels first..L, the old freed. Where the pool cannot hold both for the instant of the
@@ -93,7 +90,7 @@ class TextureStreamer {
   };
   uint64_t storage_bytes(uint32_t t, uint32_t format, uint32_t base) const;
   // New storage (format, levels base..L), charged; 0 storage on error.
-  Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out, StreamStats* stats);
+  Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out);
   void free_storage(Storage& s);
   // t's sampled storage replaced by one from `base` in the same format, kept levels copied.
   Error restorage(uint32_t t, uint32_t base, bool budgeted, StreamStats* stats);
