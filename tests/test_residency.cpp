@@ -406,6 +406,13 @@ std::vector<uint8_t> fetch_level(GLuint tex, GLint level, uint32_t w, uint32_t h
   platform::RenderTarget rt;
   EXPECT_EQ(rt.create(int(w), int(h), true), Error::Ok);
   rt.bind();
+  // Whatever an earlier test left enabled, one texel per pixel straight through.
+  glViewport(0, 0, GLsizei(w), GLsizei(h));
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_BLEND);
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_SCISSOR_TEST);
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   glUseProgram(prog);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, tex);
