@@ -28,10 +28,9 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   release();
   const uint32_t n = pack.texture_count();
   LinearArena& arena = engine.persistent_arena();
-  gl_ = arena.allocate_array<GLuint>(std::max(n, 1u));
   state_ = arena.allocate_array<uint32_t>(std::max(n, 1u));
   cur_ = arena.allocate_array<Storage>(std::max(n, 1u));
-  if (!gl_ || !state_ || !cur_) return Error::ArenaFull;
+  if (!state_ || !cur_) return Error::ArenaFull;
   uint64_t largest = 0;  // the staging buffer: the largest level of any format
   for (uint32_t t = 0; t < n; ++t)
     if (used[t])
@@ -52,7 +51,6 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   glGetIntegerv(GL_MINOR_VERSION, &minor);
   copy_image_ = major > 3 || (major == 3 && minor >= 2);
   for (uint32_t t = 0; t < n; ++t) {
-    gl_[t] = 0;
     state_[t] = kNone;
     cur_[t] = Storage{};
   }
@@ -63,7 +61,6 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
     if (f >= pack.texture(t).format_count) return Error::FormatUnsupported;
     const uint32_t base = std::min(approx_level(initial[t]), last_level(pack, t));
     if (Error e = make_storage(t, f, base, &cur_[t]); e != Error::Ok) return e;
-    gl_[t] = cur_[t].gl;
     sync_state(t);
     bool waiting = false;
     if (Error e = advance(t, approx(f, base), true, &waiting, stats ? stats : &ignored); e != Error::Ok)
@@ -223,7 +220,6 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, Strea
   }
   free_storage(c);  // (no-op when freed above)
   c = n;
-  gl_[t] = c.gl;
   const uint64_t before = stats->uploaded_bytes;
   if (Error fe = fill_now(t, c, keep, stats); fe != Error::Ok) return fe;  // the reload, if any
   if (budgeted && stats->uploaded_bytes > before) (void)upload.take(stats->uploaded_bytes - before);
@@ -332,7 +328,6 @@ Error TextureStreamer::advance(uint32_t t, uint32_t target, bool unlimited, bool
   free_storage(c);
   c = pending_;
   pending_ = Storage{};
-  gl_[t] = c.gl;
   flight_texture_ = kNone;
   flight_staged_ = false;
   stats->levels_freed += freed;

@@ -50,7 +50,7 @@ class TextureStreamer {
                            StreamStats* stats = nullptr);
   void release();
 
-  GLuint texture(uint32_t t) const { return gl_[t]; }
+  GLuint texture(uint32_t t) const { return cur_[t].gl; }
   // The sampled state: approx(format, finest complete level); kNone for an unused texture.
   uint32_t resident(uint32_t t) const { return state_[t]; }
   const uint32_t* resident_states() const { return state_; }
@@ -112,7 +112,6 @@ class TextureStreamer {
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;
   uint32_t count_ = 0;
-  GLuint* gl_ = nullptr;       // [textures]: the sampled storage's name
   uint32_t* state_ = nullptr;  // [textures]
   Storage* cur_ = nullptr;     // [textures]
   Storage pending_{};          // another format filling for flight_texture_ (gl = 0: none)
