@@ -556,8 +556,7 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
     if (away && rc.manager().view(wall).pixels > 0) wall_seen_early = true;
     for (uint32_t k = 0; k < rf.latency_count; ++k) samples.push_back(rf.latency_frames[k]);
     EXPECT_EQ(rf.latency_more, 0u);
-    EXPECT_DOUBLE_EQ(rf.texture_main_ms, rf.manager_ms);
-    main_max = std::max(main_max, rf.texture_main_ms);
+    main_max = std::max(main_max, rf.manager_ms);
   }
   ASSERT_FALSE(wall_seen_early) << "the wall is behind the camera at first";
   ASSERT_FALSE(samples.empty()) << "the wall came into view and reached its level";

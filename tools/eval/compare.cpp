@@ -458,7 +458,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"frames_over_target", r.frames_over_target},
     });
     add_texture_timing(policies.back(), v.stats, double(v.engine.desc().allocator_slice_us) / 1000.0);
-    r.texture_main_ms = v.stats.texture_main_ms;
+    r.texture_main_ms = v.stats.manager_ms;
     char line[256];
     std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
                   r.frame_ms_median, r.frame_ms_p95, r.de_mean, r.jnd_pct, r.ssim_mean,

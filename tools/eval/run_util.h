@@ -68,10 +68,9 @@ inline nlohmann::json texture_formats_json(const PackReader& pack, uint32_t mask
 // same fields in the walkthrough's and each comparison variant's summary.
 template <class Walk>
 inline void add_texture_timing(nlohmann::json& j, const Walk& ws, double slice_ms) {
-  j["texture_main_ms_p99"] = percentile(ws.texture_main_ms, 0.99);
-  j["texture_main_ms_max"] = ws.texture_main_ms.empty()
-                                 ? 0.0
-                                 : *std::max_element(ws.texture_main_ms.begin(), ws.texture_main_ms.end());
+  j["texture_main_ms_p99"] = percentile(ws.manager_ms, 0.99);  // update(): the frame thread's texture work
+  j["texture_main_ms_max"] =
+      ws.manager_ms.empty() ? 0.0 : *std::max_element(ws.manager_ms.begin(), ws.manager_ms.end());
   j["frames_over_slice"] = ws.frames_over_slice;
   j["allocator_slice_ms"] = slice_ms;
   j["latency_frames_p50"] = percentile(ws.latency_frames, 0.5);

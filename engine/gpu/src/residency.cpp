@@ -220,8 +220,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   }
   track_latency(~0ull, out);
   out->manager_ms = ms_since(start);
-  out->texture_main_ms = out->manager_ms;
-  out->over_slice = out->texture_main_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
   ++frame_;
   out->resident_bytes = st.resident_bytes();
   out->over_pool = out->resident_bytes > options_.pool_bytes;

@@ -57,9 +57,9 @@ struct ResidencyFrame {
   bool over_pool = false;  // resident bytes above the pool (a budget violation)
   bool treated = false;    // a new ID map was treated this frame
   EnvMapFrame env;         // the environment maps' share of the frame
-  // The frame thread's texture work: update() (treatment, estimate, decision, the streaming it
-  // issues), not the draw. Over the allocator slice counts as a frame over it.
-  double texture_main_ms = 0;
+  // manager_ms is the frame thread's texture work (summary.json's texture_main_ms: treatment,
+  // estimate, decision, the streaming it issues; not the draw). Over the allocator slice, the
+  // frame counts as one over it.
   bool over_slice = false;
   // Latency [ours]: textures whose wanted level became resident this frame, and for each the
   // frames since the frame whose ID map first showed it (the feedback's delay, the decision's
@@ -73,7 +73,7 @@ struct ResidencyFrame {
 // each variant of the comparison).
 struct WalkStats {
   std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
-  std::vector<double> texture_main_ms, latency_frames;  // latency: one per texture that became visible
+  std::vector<double> latency_frames;                                // one per texture that became visible
   uint32_t frames_over_slice = 0, latency_more = 0;
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
   uint32_t violations = 0, decisions = 0, env_maps_completed = 0;
@@ -87,7 +87,6 @@ struct WalkStats {
       ++decisions;
     }
     if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
-    texture_main_ms.push_back(rf.texture_main_ms);
     frames_over_slice += rf.over_slice ? 1 : 0;
     for (uint32_t k = 0; k < rf.latency_count; ++k) latency_frames.push_back(double(rf.latency_frames[k]));
     latency_more += rf.latency_more;
