@@ -183,7 +183,8 @@ Error FileSource::read(uint64_t offset, void* dst, size_t n) {
   while (n > 0) {
     const ssize_t r = ::pread(fd_, p, n, off_t(offset));
     if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return Error::FileReadFailed;
+    if (r == 0) return Error::FileTruncated;  // the file is shorter now than when it was opened
+    if (r < 0) return Error::FileReadFailed;
     p += r;
     n -= size_t(r);
     offset += uint64_t(r);

@@ -670,6 +670,53 @@ float PackReader::spatial(uint32_t texture_index, uint32_t format, uint32_t m, u
   return spatial_[spatial_offset_[size_t(texture_index) * pack::kMaxFormats + format] + idx];
 }
 
+size_t PackReader::decoder_workspace_bytes() { return ZSTD_estimateDCtxSize() + 64; }
+
+Error PackReader::make_decoder(LinearArena& arena, const uint8_t* used, LevelDecoder* out) const {
+  if (!is_open() || !out) return Error::InvalidArgument;
+  size_t largest = 1;
+  for (uint32_t t = 0; t < texture_count_; ++t)
+    if (!used || used[t])
+      for (uint32_t f = 0; f < textures_[t].format_count; ++f)
+        for (uint32_t l = 0; l < textures_[t].level_count; ++l)
+          largest = std::max<size_t>(largest, level(t, f, l).stored_bytes);
+  const size_t dctx_bytes = ZSTD_estimateDCtxSize();
+  void* mem = arena.allocate(dctx_bytes, 64);
+  auto* buf = static_cast<uint8_t*>(arena.allocate(largest, 16));
+  if (!mem || !buf) return Error::ArenaFull;
+  out->dctx = ZSTD_initStaticDCtx(mem, dctx_bytes);
+  if (!out->dctx) return Error::ArenaFull;
+  out->compressed = buf;
+  out->compressed_bytes = largest;
+  return Error::Ok;
+}
+
+namespace {
+Error decode_level(ByteSource& src, ZSTD_DCtx* dctx, uint64_t offset, const pack::LevelRecord& lv, void* buf,
+                   void* dst) {
+  if (Error e = src.read(offset, buf, lv.stored_bytes); e != Error::Ok)
+    return e == Error::FileTruncated ? Error::PackTruncated : Error::FileReadFailed;
+  if (pack_checksum(buf, lv.stored_bytes) != lv.checksum) TRIAGE_REFUSE(PackChecksumMismatch);
+  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
+  const size_t got = ZSTD_decompressDCtx(dctx, dst, lv.raw_bytes, buf, lv.stored_bytes);
+  if (ZSTD_isError(got)) return Error::DecompressFailed;
+  if (got != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
+  return Error::Ok;
+}
+}  // namespace
+
+Error PackReader::read_level_with(LevelDecoder& d, uint32_t texture_index, uint32_t format, uint32_t lvl,
+                                  void* dst, size_t dst_bytes) const {
+  if (!is_open()) return Error::PackNotOpen;
+  if (texture_index >= texture_count_ || lvl >= textures_[texture_index].level_count ||
+      format >= textures_[texture_index].format_count || !d.dctx)
+    return Error::InvalidArgument;
+  const pack::LevelRecord& lv = level(texture_index, format, lvl);
+  if (dst == nullptr || dst_bytes < lv.raw_bytes || d.compressed_bytes < lv.stored_bytes)
+    return Error::InvalidArgument;
+  return decode_level(*source_, d.dctx, mip_data_offset_ + lv.data_offset, lv, d.compressed, dst);
+}
+
 Error PackReader::read_level(uint32_t texture_index, uint32_t format, uint32_t lvl, void* dst,
                              size_t dst_bytes, LinearArena& scratch) {
   if (!is_open()) return Error::PackNotOpen;
@@ -681,14 +728,7 @@ Error PackReader::read_level(uint32_t texture_index, uint32_t format, uint32_t l
   ArenaScope scope(scratch);
   void* buf = scratch.allocate(lv.stored_bytes, 16);
   if (!buf) return Error::ArenaFull;
-  if (source_->read(mip_data_offset_ + lv.data_offset, buf, lv.stored_bytes) != Error::Ok)
-    return Error::FileReadFailed;
-  if (pack_checksum(buf, lv.stored_bytes) != lv.checksum) TRIAGE_REFUSE(PackChecksumMismatch);
-  if (ZSTD_getFrameContentSize(buf, lv.stored_bytes) != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
-  const size_t got = ZSTD_decompressDCtx(dctx_, dst, lv.raw_bytes, buf, lv.stored_bytes);
-  if (ZSTD_isError(got)) return Error::DecompressFailed;
-  if (got != lv.raw_bytes) TRIAGE_REFUSE(PackLevelSizeMismatch);
-  return Error::Ok;
+  return decode_level(*source_, dctx_, mip_data_offset_ + lv.data_offset, lv, buf, dst);
 }
 
 }  // namespace triage

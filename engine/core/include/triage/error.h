@@ -24,8 +24,10 @@ namespace triage {
   X(ElementBudgetExceeded, "the polygon/element budget cannot hold this take")            \
   X(GpuMemoryFull, "the GPU memory budget of this kind of object cannot hold it")         \
   X(SchedulerFull, "the scheduler has no free task slot")                                 \
+  X(StagingTooSmall, "the streaming staging ring cannot hold the pack's largest level")   \
   X(FileNotFound, "the file does not exist")                                              \
   X(FileReadFailed, "the file could not be read")                                         \
+  X(FileTruncated, "the file ended before the bytes asked for (cut short while in use)")  \
   X(FileWriteFailed, "the file could not be written")                                     \
   X(ImageDecodeFailed, "the image could not be decoded")                                  \
   X(ImageTooLarge, "the image exceeds the pack's size limits")                            \

@@ -99,6 +99,24 @@ class PackReader {
     return read_level(texture_index, 0, level, dst, dst_bytes, scratch);
   }
 
+  // A decompression context and a compressed-bytes buffer for one thread: read_level_with
+  // may run on several threads at once, one decoder each (the streaming's I/O workers; the
+  // source must allow concurrent reads, as FileSource's pread and MemorySource do).
+  struct LevelDecoder {
+    ZSTD_DCtx_s* dctx = nullptr;
+    uint8_t* compressed = nullptr;
+    size_t compressed_bytes = 0;
+  };
+  // Workspace from `arena`, the buffer sized to the largest stored level (of every texture
+  // when `used` is null, else of those with used[t]).
+  [[nodiscard]] Error make_decoder(LinearArena& arena, const uint8_t* used, LevelDecoder* out) const;
+  // The zstd workspace a decoder takes from its arena (beside the compressed buffer).
+  static size_t decoder_workspace_bytes();
+  // read_level through `d`: no shared state is written. PackTruncated when the file has been
+  // cut short since it was opened; FileReadFailed for another read error (EIO).
+  [[nodiscard]] Error read_level_with(LevelDecoder& d, uint32_t texture_index, uint32_t format,
+                                      uint32_t level, void* dst, size_t dst_bytes) const;
+
  private:
   Error validate_and_load(LinearArena& arena, const EngineDesc& desc);
   Error load_radiosity(LinearArena& arena, const pack::SectionEntry* const* sec);
