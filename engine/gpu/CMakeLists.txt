@@ -4,10 +4,11 @@
 triage_module(NAME gpu DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/scene_gpu.cpp
   src/streamer.cpp
+  src/stream_io.cpp
   src/id_map.cpp
   src/residency.cpp
   src/envmap_gpu.cpp
   src/envmap_control.cpp
   src/renderer.cpp
 )
-target_link_libraries(triage_gpu PUBLIC triage::core triage::platform_gl)
+target_link_libraries(triage_gpu PUBLIC triage::core triage::platform_gl PRIVATE Threads::Threads)

@@ -21,6 +21,7 @@ Result<EngineDesc> resolve_desc(const EngineDesc& in) {
   default_if_zero(d.max_textures, L::kDefaultMaxTextures);
   default_if_zero(d.max_objects, L::kDefaultMaxObjects);
   default_if_zero(d.allocator_slice_us, L::kDefaultAllocatorSliceUs);
+  default_if_zero(d.io_workers, L::kDefaultIoWorkers);
   // The GPU budgets' defaults follow what the fields above make the engine hold at most.
   default_if_zero(d.envmap_bytes, (uint64_t(d.envmap_slots) + 2) * L::kDefaultEnvmapBytesPerCube);
   default_if_zero(d.render_target_bytes, L::kDefaultRenderTargetBytes);
@@ -37,6 +38,8 @@ Result<EngineDesc> resolve_desc(const EngineDesc& in) {
     return Error::InvalidDescription;
   if (d.max_textures > L::kMaxTextures || d.max_objects > L::kMaxObjects) return Error::InvalidDescription;
   if (d.allocator_slice_us > L::kMaxAllocatorSliceUs) return Error::InvalidDescription;
+  if (d.io_workers > L::kMaxIoWorkers || d.staging_bytes > L::kMaxArenaBytes)
+    return Error::InvalidDescription;
   if (d.envmap_bytes > L::kMaxGpuBytes || d.render_target_bytes > L::kMaxGpuBytes ||
       d.buffer_bytes > L::kMaxGpuBytes)
     return Error::InvalidDescription;

@@ -297,6 +297,10 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
       *detail = "the textures need " + std::to_string(need) + " B at their first levels, the pool holds " +
                 std::to_string(engine.texture_pool().limit()) + " B";
     }
+    if (detail && e == Error::GpuMemoryFull)
+      *detail = "the texture streamer's pixel-unpack buffers do not fit the buffers GPU budget";
+    if (detail && e == Error::StagingTooSmall)
+      *detail = "the staging ring (staging_bytes) is smaller than the pack's largest level";
     return e;
   }
 

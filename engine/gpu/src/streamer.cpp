@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "triage/platform/clock.h"
 #include "triage/platform/gl.h"
 #include "triage/texture_manager.h"
 
@@ -15,12 +16,38 @@ uint32_t last_level(const PackReader& pack, uint32_t t) { return pack.texture(t)
 
 void TextureStreamer::release() {
   if (!engine_) return;
+  io_.shutdown();
   abandon_pending();
   for (uint32_t t = 0; t < count_; ++t)
     if (cur_[t].gl) free_storage(cur_[t]);
+  for (GLuint& b : pbo_)
+    if (b) {
+      engine_->gpu().release(GpuKind::Buffer, b);
+      glDeleteBuffers(1, &b);
+      b = 0;
+    }
+  if (frame_fence_) glDeleteSync(frame_fence_);
+  frame_fence_ = nullptr;
   resident_bytes_ = 0;
   engine_ = nullptr;
   count_ = 0;
+}
+
+bool TextureStreamer::gpu_idle() {
+  if (!frame_fence_) return true;
+  const GLenum status = glClientWaitSync(frame_fence_, 0, 0);
+  if (status != GL_ALREADY_SIGNALED && status != GL_CONDITION_SATISFIED) return false;
+  glDeleteSync(frame_fence_);
+  frame_fence_ = nullptr;
+  return true;
+}
+
+void TextureStreamer::end_frame() {
+  if (!engine_) return;
+  if (frame_fence_) glDeleteSync(frame_fence_);
+  frame_fence_ = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  glFlush();
+  ++frame_;
 }
 
 Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t* used,
@@ -30,22 +57,29 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   LinearArena& arena = engine.persistent_arena();
   state_ = arena.allocate_array<uint32_t>(std::max(n, 1u));
   cur_ = arena.allocate_array<Storage>(std::max(n, 1u));
-  if (!state_ || !cur_) return Error::ArenaFull;
-  uint64_t largest = 0;  // the staging buffer: the largest level of any format
+  io_failed_ = arena.allocate_array<uint8_t>(std::max(n, 1u));
+  if (!state_ || !cur_ || !io_failed_) return Error::ArenaFull;
+  uint64_t widest_row = 0;  // the unpack buffers hold a chunk of rows, at least the widest row
+  bool any = false;
   for (uint32_t t = 0; t < n; ++t)
-    if (used[t])
-      for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
-        largest = std::max<uint64_t>(largest, pack.level(t, f, 0).raw_bytes);
-  staging_ = largest ? static_cast<uint8_t*>(arena.allocate(largest, 16)) : nullptr;
-  if (largest && !staging_) return Error::ArenaFull;
-  staging_bytes_ = largest;
+    if (used[t]) {
+      any = true;
+      for (uint32_t f = 0; f < pack.texture(t).format_count; ++f) {
+        const pack::FormatInfo* fi = pack::format_info(pack.texture(t).formats[f]);
+        if (!fi) return Error::PackUnknownFormat;
+        widest_row =
+            std::max(widest_row, pack::format_level_bytes(*fi, pack.level(t, f, 0).width, fi->block_height));
+      }
+    }
   engine_ = &engine;
   pack_ = &pack;
   count_ = n;
   pending_ = Storage{};
-  flight_texture_ = kNone;
-  flight_staged_ = false;
+  pending_texture_ = kNone;
+  partial_ = Partial{};
+  plan_n_ = 0;
   resident_bytes_ = 0;
+  for (double& c : ns_per_byte_) c = 50.0;  // a cautious first guess; measured from the first upload on
   GLint major = 0, minor = 0;
   glGetIntegerv(GL_MAJOR_VERSION, &major);
   glGetIntegerv(GL_MINOR_VERSION, &minor);
@@ -53,6 +87,21 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   for (uint32_t t = 0; t < n; ++t) {
     state_[t] = kNone;
     cur_[t] = Storage{};
+    io_failed_[t] = 0;
+  }
+  if (any) {
+    if (Error e = io_.init(pack, used, engine.desc().io_workers, engine.desc().staging_bytes); e != Error::Ok)
+      return e;
+    pbo_bytes_ = std::max<uint64_t>(widest_row, 256 * 1024);
+    if (!engine.gpu().fits(GpuBudget::Buffers, kUnpackBuffers * pbo_bytes_)) return Error::GpuMemoryFull;
+    GL_CHECK(glGenBuffers(kUnpackBuffers, pbo_));
+    for (GLuint b : pbo_) {
+      GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, b));
+      GL_CHECK(glBufferData(GL_PIXEL_UNPACK_BUFFER, GLsizeiptr(pbo_bytes_), nullptr, GL_STREAM_DRAW));
+      if (Error e = engine.gpu().charge(GpuKind::Buffer, b, GpuBudget::Buffers, pbo_bytes_); e != Error::Ok)
+        return e;
+    }
+    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0));
   }
   StreamStats ignored;
   for (uint32_t t = 0; t < n; ++t) {
@@ -62,9 +111,8 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
     const uint32_t base = std::min(approx_level(initial[t]), last_level(pack, t));
     if (Error e = make_storage(t, f, base, &cur_[t]); e != Error::Ok) return e;
     sync_state(t);
-    bool waiting = false;
-    if (Error e = advance(t, approx(f, base), true, &waiting, stats ? stats : &ignored); e != Error::Ok)
-      return e;
+    if (Error e = fill_now(t, cur_[t], base, stats ? stats : &ignored); e != Error::Ok) return e;
+    sync_state(t);
   }
   if (!platform::gl_check_error("TextureStreamer::init", __FILE__, __LINE__)) return Error::GlError;
   return Error::Ok;
@@ -94,6 +142,7 @@ Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, 
   Storage s;
   s.format = format;
   s.base = base;
+  s.made = frame_;
   s.first = last + 1;  // nothing complete yet
   GL_CHECK(glGenTextures(1, &s.gl));
   GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
@@ -124,22 +173,23 @@ void TextureStreamer::free_storage(Storage& s) {
 
 void TextureStreamer::abandon_pending() {
   if (!pending_.gl) return;
+  forget_partial(pending_texture_);
   free_storage(pending_);
-  flight_texture_ = kNone;
-  flight_staged_ = false;
+  pending_texture_ = kNone;
 }
 
-Error TextureStreamer::stage_level(uint32_t t, const Storage& s, StreamStats* stats) {
-  const uint32_t level = s.first - 1;
-  ArenaScope scope(engine_->persistent_arena());  // compressed bytes, rewound here
-  if (Error e = pack_->read_level(t, s.format, level, staging_, staging_bytes_, engine_->persistent_arena());
-      e != Error::Ok)
-    return e;
-  stats->read_bytes += pack_->level(t, s.format, level).stored_bytes;
-  return Error::Ok;
+void TextureStreamer::record_io_error(uint32_t t, Error e, StreamStats* stats) {
+  if (stats->io_errors++ == 0) {
+    stats->first_io_error = e;
+    stats->first_io_error_texture = t;
+  }
+  io_failed_[t] = 1;
+  if (pending_texture_ == t) abandon_pending();
+  forget_partial(t);
 }
 
-Error TextureStreamer::upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, uint64_t limit, bool* done,
+Error TextureStreamer::upload_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows_done,
+                                   uint64_t limit, const SliceContext* slice, bool progress, bool* done,
                                    StreamStats* stats) {
   *done = false;
   const uint32_t level = s.first - 1, code = pack_->texture(t).formats[s.format];
@@ -147,23 +197,45 @@ Error TextureStreamer::upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, 
   const pack::LevelRecord& lv = pack_->level(t, s.format, level);
   const uint64_t row = row_bytes(t, s.format, level);
   const uint32_t total = block_rows(t, s.format, level);
-  const uint32_t rows = uint32_t(std::min<uint64_t>(total - *rows_done, limit / row));
-  if (rows > 0) {
+  GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
+  GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
+  while (*rows_done < total) {
+    // Rows this chunk: what the budget, the unpack buffer and (with a slice) the time left
+    // at the measured cost per byte allow; at least one row when the caller must progress.
+    uint64_t rows = std::min<uint64_t>({uint64_t(total - *rows_done), limit / row, pbo_bytes_ / row});
+    if (slice) {
+      const uint64_t now = slice->now_ns();
+      // 80 % of what is left: the measured cost is a mean, a chunk may cost more.
+      const double left = now < slice->deadline_ns() ? 0.8 * double(slice->deadline_ns() - now) : 0.0;
+      rows = std::min<uint64_t>(rows, uint64_t(left / (ns_per_byte_[code] * double(row))));
+    }
+    if (rows == 0 && progress && limit >= row) rows = 1;
+    if (rows == 0) break;
+    progress = false;
+    const uint64_t bytes = rows * row;
     const uint32_t y0 = *rows_done * fi.block_height;
-    const uint32_t h = std::min(lv.height, (*rows_done + rows) * fi.block_height) - y0;
-    const uint8_t* src = staging_ + size_t(*rows_done) * row;
-    GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
-    GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
+    const uint32_t h = std::min<uint32_t>(lv.height, uint32_t(*rows_done + rows) * fi.block_height) - y0;
+    const uint64_t t0 = platform::monotonic_ns();
+    const GLuint pbo = pbo_[pbo_next_];
+    pbo_next_ = (pbo_next_ + 1) % kUnpackBuffers;
+    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, pbo));
+    GL_CHECK(
+        glBufferData(GL_PIXEL_UNPACK_BUFFER, GLsizeiptr(pbo_bytes_), nullptr, GL_STREAM_DRAW));  // orphan
+    GL_CHECK(glBufferSubData(GL_PIXEL_UNPACK_BUFFER, 0, GLsizeiptr(bytes), data + size_t(*rows_done) * row));
     if (pack::format_compressed(code)) {
       GL_CHECK(glCompressedTexSubImage2D(
           GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width), GLsizei(h),
-          platform::gl_texture_internal_format(code), GLsizei(uint64_t(rows) * row), src));
+          platform::gl_texture_internal_format(code), GLsizei(bytes), nullptr));
     } else {
       GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width),
-                               GLsizei(h), GL_RGBA, GL_UNSIGNED_BYTE, src));
+                               GLsizei(h), GL_RGBA, GL_UNSIGNED_BYTE, nullptr));
     }
-    stats->uploaded_bytes += uint64_t(rows) * row;
-    *rows_done += rows;
+    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0));
+    const double ns = double(platform::monotonic_ns() - t0) / double(bytes);
+    ns_per_byte_[code] = 0.5 * ns_per_byte_[code] + 0.5 * std::max(ns, 0.01);
+    stats->uploaded_bytes += bytes;
+    limit -= bytes;
+    *rows_done += uint32_t(rows);
   }
   if (*rows_done < total) return Error::Ok;
   s.first = level;  // complete: sampled from now on (the sampled storage's base level)
@@ -175,12 +247,26 @@ Error TextureStreamer::upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, 
 }
 
 Error TextureStreamer::fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats) {
-  if (flight_texture_ != kNone) flight_staged_ = false;  // the staging buffer is reused here
+  if (s.first <= std::max(down_to, s.base)) return Error::Ok;
+  // The reads this needs go first: whatever was planned is dropped (stream() plans it again).
+  io_.cancel_from(0);
+  plan_n_ = 0;
+  forget_partial(t);
   while (s.first > std::max(down_to, s.base)) {
-    if (Error e = stage_level(t, s, stats); e != Error::Ok) return e;
+    if (Error e = io_.submit(IoRequest{t, s.format, s.first - 1}); e != Error::Ok) return e;
+    StreamIo::Head h;
+    if (!io_.head(&h, true)) return Error::InvalidState;
+    if (h.error != Error::Ok) {
+      io_.retire_head();
+      record_io_error(t, h.error, stats);
+      return h.error;
+    }
+    stats->read_bytes += pack_->level(t, s.format, s.first - 1).stored_bytes;
     uint32_t rows = 0;
     bool done = false;
-    if (Error e = upload_rows(t, s, &rows, ~0ull, &done, stats); e != Error::Ok) return e;
+    const Error e = upload_rows(t, s, h.data, &rows, ~0ull, nullptr, true, &done, stats);
+    io_.retire_head();
+    if (e != Error::Ok) return e;
   }
   return Error::Ok;
 }
@@ -192,16 +278,13 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, Strea
   const uint64_t new_bytes = storage_bytes(t, format, base);
   const bool room = engine_->gpu().fits(GpuBudget::Textures, new_bytes);
   // Without room for both (a shrink only: a growth waits for room), the old storage goes
-  // first and the kept levels come again from the pack: uploads, so within the frame's
-  // upload budget when the caller streams; otherwise the shrink waits.
+  // first and the kept levels are read again: uploads, so within the frame's upload budget
+  // when the caller streams; otherwise the shrink waits.
   const bool reload = !room || !copy_image_;
   if (!room && base <= c.base) return Error::TexturePoolFull;
   Budget& upload = engine_->upload();
   if (reload && budgeted && upload.remaining() < new_bytes) return Error::UploadBudgetExceeded;
-  if (flight_texture_ == t && !pending_.gl) {  // a level in flight does not carry over
-    flight_texture_ = kNone;
-    flight_rows_ = 0;
-  }
+  forget_partial(t);  // a level part-uploaded into the old storage does not carry over
   if (!room) free_storage(c);
   Storage n;
   const Error e = make_storage(t, format, base, &n);
@@ -221,168 +304,219 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, Strea
   free_storage(c);  // (no-op when freed above)
   c = n;
   const uint64_t before = stats->uploaded_bytes;
-  if (Error fe = fill_now(t, c, keep, stats); fe != Error::Ok) return fe;  // the reload, if any
+  const Error fe = fill_now(t, c, keep, stats);  // the reload, if any
   if (budgeted && stats->uploaded_bytes > before) (void)upload.take(stats->uploaded_bytes - before);
   sync_state(t);
-  return Error::Ok;
+  return fe;
 }
 
 bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted) {
   if (!used(t)) return true;
   Storage& c = cur_[t];
   first = std::min(first, last_level(*pack_, t));
-  if (flight_texture_ == t && pending_.gl) abandon_pending();  // another format is no longer wanted
-  if (first <= c.base) return true;                            // nothing held finer than that
+  if (pending_texture_ == t) abandon_pending();  // another format is no longer wanted
+  if (first <= c.base) return true;              // nothing held finer than that
   const uint32_t freed = first > c.first ? first - c.first : 0;
-  if (restorage(t, first, budgeted, stats) != Error::Ok) return false;  // waits (or a pack error)
+  if (restorage(t, first, budgeted, stats) != Error::Ok) return false;  // waits (or a read error)
   stats->levels_freed += freed;
   return true;
 }
 
-Error TextureStreamer::advance(uint32_t t, uint32_t target, bool unlimited, bool* waiting,
-                               StreamStats* stats) {
-  *waiting = false;
-  Storage& c = cur_[t];
-  const uint32_t f = approx_format(target), j = std::min(approx_level(target), last_level(*pack_, t));
+Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) {
+  if (!used(t)) return Error::InvalidArgument;
+  const uint32_t f = approx_format(state), j = std::min(approx_level(state), last_level(*pack_, t));
   if (f >= pack_->texture(t).format_count) return Error::FormatUnsupported;
-  Budget& upload = engine_->upload();
-  auto budget = [&]() { return unlimited ? ~0ull : upload.remaining(); };
-  auto take = [&](uint64_t before, const StreamStats& s) -> Error {
-    if (unlimited) return Error::Ok;
-    const uint64_t used_bytes = s.uploaded_bytes - before;
-    return used_bytes ? upload.take(used_bytes) : Error::Ok;
-  };
+  Storage& c = cur_[t];
   if (f == c.format) {
-    if (pending_.gl && flight_texture_ == t) abandon_pending();
-    if (j > c.base) {  // coarser than what the storage holds: shrink it now
-      *waiting = !evict_to(t, j, stats, !unlimited);
-      return Error::Ok;
+    if (pending_texture_ == t) abandon_pending();
+    if (j > c.base) return evict_to(t, j, stats) ? Error::Ok : Error::TexturePoolFull;
+    if (j < c.base) {
+      if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return Error::TexturePoolFull;
+      if (Error e = restorage(t, j, false, stats); e != Error::Ok) return e;
     }
-    if (j < c.base) {  // finer: new storage from j, the kept levels copied
-      if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) {
-        *waiting = true;
-        return Error::Ok;
-      }
-      if (Error e = restorage(t, j, !unlimited, stats); e != Error::Ok) return e;
-    }
-    if (unlimited) {
-      if (Error e = fill_now(t, c, j, stats); e != Error::Ok) return e;
-      sync_state(t);
-      return Error::Ok;
-    }
-    while (c.first > c.base) {  // stream the missing levels in, coarsest first
-      if (flight_texture_ != t || !flight_staged_) {
-        if (flight_texture_ != t) flight_rows_ = 0;
-        if (Error e = stage_level(t, c, stats); e != Error::Ok) return e;
-        flight_texture_ = t;
-        flight_staged_ = true;
-      }
-      const uint64_t before = stats->uploaded_bytes;
-      bool done = false;
-      if (Error e = upload_rows(t, c, &flight_rows_, budget(), &done, stats); e != Error::Ok) return e;
-      if (Error e = take(before, *stats); e != Error::Ok) return e;
-      sync_state(t);
-      if (!done) return Error::Ok;  // the budget is spent: the level continues next frame
-      flight_texture_ = kNone;
-      flight_staged_ = false;
-    }
-    return Error::Ok;
+    const Error e = fill_now(t, c, j, stats);
+    sync_state(t);
+    return e;
   }
-  // Another format: pending storage fills while the current one is still sampled.
-  if (pending_.gl && (flight_texture_ != t || pending_.format != f || pending_.base != j)) {
-    if (flight_texture_ != t) {  // another texture's change is under way: it goes first
-      *waiting = true;
-      return Error::Ok;
+  // Another format: the one pending storage is t's, made now if another texture's change
+  // is not using it (that change is finished first).
+  if (pending_texture_ != kNone && (pending_texture_ != t || pending_.format != f || pending_.base != j)) {
+    if (pending_texture_ == t) {
+      abandon_pending();
+    } else {
+      const uint32_t other = pending_texture_;
+      if (Error e = fill_now(other, pending_, pending_.base, stats); e != Error::Ok) return e;
+      free_storage(cur_[other]);
+      cur_[other] = pending_;
+      pending_ = Storage{};
+      pending_texture_ = kNone;
+      sync_state(other);
     }
-    abandon_pending();  // wanted elsewhere now
   }
   if (!pending_.gl) {
-    if (flight_texture_ != kNone && flight_texture_ != t) {
-      *waiting = true;
-      return Error::Ok;
-    }
-    if (flight_texture_ == t) flight_texture_ = kNone;  // its own level in flight, given up
-    if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) {
-      *waiting = true;
-      return Error::Ok;
-    }
+    if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return Error::TexturePoolFull;
     if (Error e = make_storage(t, f, j, &pending_); e != Error::Ok) return e;
-    flight_texture_ = t;
-    flight_staged_ = false;
-    flight_rows_ = 0;
+    pending_texture_ = t;
   }
-  while (pending_.first > pending_.base) {
-    if (!flight_staged_) {
-      if (Error e = stage_level(t, pending_, stats); e != Error::Ok) return e;
-      flight_staged_ = true;
-    }
-    const uint64_t before = stats->uploaded_bytes;
-    bool done = false;
-    if (Error e = upload_rows(t, pending_, &flight_rows_, budget(), &done, stats); e != Error::Ok) return e;
-    if (Error e = take(before, *stats); e != Error::Ok) return e;
-    if (!done) return Error::Ok;
-    flight_staged_ = false;
-  }
-  // Complete: the new format replaces the old.
+  if (Error e = fill_now(t, pending_, j, stats); e != Error::Ok) return e;
   const uint32_t freed = pending_.first > c.first ? pending_.first - c.first : 0;
   free_storage(c);
   c = pending_;
   pending_ = Storage{};
-  flight_texture_ = kNone;
-  flight_staged_ = false;
+  pending_texture_ = kNone;
   stats->levels_freed += freed;
   sync_state(t);
   return Error::Ok;
 }
 
-Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) {
-  if (!used(t)) return Error::InvalidArgument;
-  bool waiting = false;
-  if (approx_format(state) != cur_[t].format && flight_texture_ != kNone && flight_texture_ != t) {
-    // The one pending storage belongs to another texture: finish that change first.
-    const uint32_t other = flight_texture_;
-    const uint32_t other_target =
-        pending_.gl ? approx(pending_.format, pending_.base) : approx(cur_[other].format, cur_[other].base);
-    if (Error e = advance(other, other_target, true, &waiting, stats); e != Error::Ok) return e;
+void TextureStreamer::plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes) {
+  if (!used(t) || io_failed_[t] || want == TextureManager::kNotVisible || want == state_[t]) return;
+  const Storage& c = cur_[t];
+  const uint32_t f = approx_format(want), j = std::min(approx_level(want), last_level(*pack_, t));
+  if (f >= pack_->texture(t).format_count) return;
+  uint32_t from = 0;  // the coarsest missing level
+  if (pending_texture_ == t && pending_.format == f && pending_.base == j) {
+    from = pending_.first;
+  } else if (f == c.format && pending_texture_ != t) {
+    if (j >= c.first) return;  // resident already (or a shrink: no reads)
+    if (j < c.base && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return;  // waits
+    from = c.first;
+  } else if (f != c.format) {
+    if (pending_texture_ == kNone && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j)))
+      return;
+    from = last_level(*pack_, t) + 1;
+  } else {
+    return;  // t's pending change is abandoned in stream(): nothing to read for it now
   }
-  if (Error e = advance(t, state, true, &waiting, stats); e != Error::Ok) return e;
-  return waiting ? Error::TexturePoolFull : Error::Ok;
+  // Reads ahead of the uploads, as far as the ring holds: the ones beyond wait.
+  for (uint32_t l = from; l-- > j && plan_n_ < StreamIo::kMaxRequests;) {
+    const uint64_t b = pack_->level(t, f, l).raw_bytes;
+    if (*planned_bytes + b > io_.staging_bytes() && plan_n_ > 0) return;
+    *planned_bytes += b;
+    plan_[plan_n_++] = IoRequest{t, f, l};
+  }
 }
 
-Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats) {
-  Budget& upload = engine_->upload();
-  // The change under way continues first; if it is no longer wanted it gives its room back.
-  if (flight_texture_ != kNone) {
-    const uint32_t t = flight_texture_;
-    const uint32_t want = target[t];
-    const bool pending_wanted = pending_.gl && want != TextureManager::kNotVisible &&
-                                approx_format(want) == pending_.format && approx_level(want) == pending_.base;
-    const bool fill_wanted = !pending_.gl && want != TextureManager::kNotVisible &&
-                             approx_format(want) == cur_[t].format && approx_level(want) <= cur_[t].base;
-    if (!pending_wanted && !fill_wanted) {
-      if (pending_.gl) {
-        abandon_pending();
-      } else {
-        flight_texture_ = kNone;  // the storage's unfilled levels go with its next change
+Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice,
+                                 bool progress, Take* out, StreamStats* stats) {
+  *out = Take::Stale;
+  const uint32_t t = h.req.texture, f = h.req.format, l = h.req.level;
+  const uint32_t want = target[t];
+  if (!used(t) || want == TextureManager::kNotVisible || io_failed_[t]) return Error::Ok;
+  const uint32_t wf = approx_format(want), wj = std::min(approx_level(want), last_level(*pack_, t));
+  if (f != wf || l < wj) return Error::Ok;
+  Storage& c = cur_[t];
+  Storage* s = nullptr;
+  if (f == c.format && pending_texture_ != t) {
+    if (l + 1 != c.first) return Error::Ok;  // resident already, or out of order
+    if (l < c.base) {  // finer than the storage holds: new storage from wj, kept levels copied
+      if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) return Error::Ok;
+      if (c.made != frame_ && !gpu_idle()) {  // the copy reads what a submitted frame samples
+        *out = Take::Partial;
+        return Error::Ok;
       }
-    } else {
-      bool waiting = false;
-      if (Error e = advance(t, pending_wanted ? want : approx(cur_[t].format, cur_[t].base), false, &waiting,
-                            stats);
-          e != Error::Ok)
-        return e;
-      if (flight_texture_ != kNone) return Error::Ok;  // the budget is spent mid-level
+      if (Error e = restorage(t, wj, true, stats); e != Error::Ok)
+        return e == Error::TexturePoolFull || e == Error::UploadBudgetExceeded ? Error::Ok : e;
     }
-  }
-  for (uint32_t k = 0; k < n; ++k) {
-    const uint32_t t = order[k];
-    if (!used(t) || target[t] == TextureManager::kNotVisible || target[t] == state_[t]) continue;
-    if (upload.remaining() <
-        row_bytes(t, approx_format(target[t]), std::min(approx_level(target[t]), last_level(*pack_, t))))
+    s = &c;
+  } else if (f != c.format) {
+    if (pending_texture_ == kNone) {
+      if (l != last_level(*pack_, t) || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj)))
+        return Error::Ok;
+      if (Error e = make_storage(t, f, wj, &pending_); e != Error::Ok) return Error::Ok;  // no room: waits
+      pending_texture_ = t;
+    }
+    if (pending_texture_ != t || pending_.format != f || pending_.base != wj || l + 1 != pending_.first)
       return Error::Ok;
-    bool waiting = false;
-    if (Error e = advance(t, target[t], false, &waiting, stats); e != Error::Ok) return e;
-    if (flight_texture_ != kNone) return Error::Ok;  // the budget is spent mid-level
+    s = &pending_;
+  } else {
+    return Error::Ok;
+  }
+  if (s->made != frame_ && !gpu_idle()) {  // a submitted frame may still sample it: next frame
+    *out = Take::Partial;
+    return Error::Ok;
+  }
+  if (partial_.texture != t || partial_.format != f || partial_.level != l) partial_ = Partial{t, f, l, 0};
+  Budget& upload = engine_->upload();
+  const uint64_t before = stats->uploaded_bytes;
+  bool done = false;
+  const Error e =
+      upload_rows(t, *s, h.data, &partial_.rows, upload.remaining(), slice, progress, &done, stats);
+  if (stats->uploaded_bytes > before) {
+    if (Error te = upload.take(stats->uploaded_bytes - before); te != Error::Ok) return te;
+  }
+  if (e != Error::Ok) return e;
+  if (!done) {
+    *out = Take::Partial;
+    return Error::Ok;
+  }
+  partial_ = Partial{};
+  stats->read_bytes += pack_->level(t, f, l).stored_bytes;
+  *out = Take::Complete;
+  if (s == &pending_ && pending_.first == pending_.base) {  // complete: the new format replaces the old
+    const uint32_t freed = pending_.first > c.first ? pending_.first - c.first : 0;
+    free_storage(c);
+    c = pending_;
+    pending_ = Storage{};
+    pending_texture_ = kNone;
+    stats->levels_freed += freed;
+  }
+  sync_state(t);
+  return Error::Ok;
+}
+
+Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
+                              const SliceContext* slice, bool wait) {
+  if (!engine_ || !io_.running()) return Error::Ok;
+  // A pending change to another format that is no longer wanted gives its room back.
+  if (pending_texture_ != kNone) {
+    const uint32_t want = target[pending_texture_];
+    if (want == TextureManager::kNotVisible || approx_format(want) != pending_.format ||
+        std::min(approx_level(want), last_level(*pack_, pending_texture_)) != pending_.base)
+      abandon_pending();
+  }
+  // Coarser in the same format: shrink now (a GPU copy, no reads when there is room).
+  for (uint32_t k = 0; k < n; ++k) {
+    const uint32_t t = order[k], want = target[t];
+    if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
+    // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
+    if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base &&
+        (cur_[t].made == frame_ || gpu_idle()))
+      (void)evict_to(t, approx_level(want), stats, true);  // may wait for room or budget
+  }
+  // The plan: the change under way first, then each texture's missing levels in `order`.
+  plan_n_ = 0;
+  uint64_t planned = 0;
+  if (pending_texture_ != kNone) plan_texture(pending_texture_, target[pending_texture_], &planned);
+  if (partial_.texture != kNone && partial_.texture != pending_texture_)
+    plan_texture(partial_.texture, target[partial_.texture], &planned);
+  for (uint32_t k = 0; k < n && plan_n_ < StreamIo::kMaxRequests; ++k)
+    if (order[k] != pending_texture_ && order[k] != partial_.texture)
+      plan_texture(order[k], target[order[k]], &planned);
+  // The I/O queue follows the plan: the common prefix stays, the rest is cancelled.
+  uint32_t keep = 0;
+  while (keep < io_.count() && keep < plan_n_ && io_.at(keep) == plan_[keep]) ++keep;
+  stats->requests_cancelled += io_.count() - keep;
+  io_.cancel_from(keep);
+  for (uint32_t k = io_.count(); k < plan_n_; ++k)
+    if (io_.submit(plan_[k]) != Error::Ok) break;
+  // Uploads of what has arrived, in the plan's order.
+  bool progress = true;
+  for (;;) {
+    if (!progress && slice && !slice->has_time()) break;
+    if (engine_->upload().remaining() == 0) break;
+    StreamIo::Head h;
+    if (!io_.head(&h, wait)) break;
+    if (h.error != Error::Ok) {
+      record_io_error(h.req.texture, h.error, stats);
+      io_.retire_head();
+      continue;
+    }
+    Take took = Take::Stale;
+    if (Error e = take_head(h, target, slice, progress, &took, stats); e != Error::Ok) return e;
+    if (took == Take::Partial) break;  // the budget or the slice is spent mid-level
+    io_.retire_head();
+    if (took == Take::Complete) progress = false;
   }
   return Error::Ok;
 }

@@ -46,6 +46,15 @@ struct EngineDesc {
   // Time the allocator's tasks may take per frame, in microseconds. Out: the work resumes
   // next frame. Default 2000 us (the paper: "a couple of ms per frame at most").
   uint32_t allocator_slice_us = 0;
+  // I/O worker threads that read and decompress texture levels for the streamer, started
+  // once at init. Out (all busy): requests wait in the streamer's queue. Default 1.
+  uint32_t io_workers = 0;
+  // Bytes of the staging ring the workers decompress levels into, allocated once when the
+  // scene loads (with one compressed-frame buffer per worker). Out: reads wait until the frame
+  // thread has uploaded what is staged. 0: twice the largest level the scene uses (only the
+  // streamer knows the pack; it resolves this one). Smaller than that largest level:
+  // StagingTooSmall at load.
+  uint64_t staging_bytes = 0;
 };
 
 // Defaults, and the limits above which a value is refused as absurd.
@@ -59,6 +68,7 @@ struct EngineLimits {
   static constexpr uint32_t kDefaultMaxTextures = 4096;
   static constexpr uint32_t kDefaultMaxObjects = 4096;
   static constexpr uint32_t kDefaultAllocatorSliceUs = 2000;
+  static constexpr uint32_t kDefaultIoWorkers = 1;
   // Defaults of the GPU budgets beside the pool (see EngineDesc): per env-map slot (and for
   // the fallback and the capture cube), the render targets, and the buffers beside the vertex
   // buffer, which is sized to the element budget at kVertexBytesPerElement (90 MiB at the
@@ -76,7 +86,8 @@ struct EngineLimits {
   static constexpr uint32_t kMaxTextures = 65535;          // handle slot bits
   static constexpr uint32_t kMaxObjects = 65535;
   static constexpr uint32_t kMaxAllocatorSliceUs = 1000000;  // 1 s
-  static constexpr uint64_t kMaxGpuBytes = 64ull << 30;      // each GPU budget: 64 GiB
+  static constexpr uint32_t kMaxIoWorkers = 8;
+  static constexpr uint64_t kMaxGpuBytes = 64ull << 30;  // each GPU budget: 64 GiB
   // Smallest arenas that can still hold the engine's own bookkeeping.
   static constexpr uint64_t kMinFrameArenaBytes = 64ull << 10;
   static constexpr uint64_t kMinPersistentArenaBytes = 1ull << 20;

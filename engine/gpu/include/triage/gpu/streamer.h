@@ -13,10 +13,15 @@
 //   - another format: pending storage in the new format fills from the pack, coarsest level
 //     first, while the old one is still sampled; when complete it replaces the old. Both are
 //     charged meanwhile.
-// Uploads stream the way a console pays for them: read the zstd frame, check it, decompress
-// into a staging buffer, upload (glTexSubImage2D, or glCompressedTexSubImage2D by rows of
-// blocks) in chunks that fit the per-frame upload budget. Memory: one staging buffer (the
-// largest level) from the persistent arena; no heap use after init().
+// Uploads (docs/budgets.md "Streaming off the frame thread"): the I/O workers (stream_io.h)
+// read, check and decompress levels into the staging ring in the order the streamer plans
+// them (the manager's upload order); the frame thread takes finished levels and uploads them
+// through pixel-unpack buffers (glTexSubImage2D / glCompressedTexSubImage2D by rows of
+// blocks) in chunks that fit the frame's upload budget and, when the caller passes a slice,
+// the time left in it (the cost per byte of each format is measured as it goes). A level
+// arrives over as many frames as it needs; no frame waits for a read unless the caller asks
+// (deterministic runs, load_now). Read errors come back as named errors counted in
+// StreamStats; the texture keeps what is resident. No heap use after init().
 #pragma once
 
 #include <GLES3/gl3.h>
@@ -25,7 +30,9 @@
 
 #include "triage/engine_core.h"
 #include "triage/error.h"
+#include "triage/gpu/stream_io.h"
 #include "triage/pack_reader.h"
+#include "triage/scheduler.h"
 
 namespace triage::gpu {
 
@@ -35,6 +42,12 @@ struct StreamStats {
   uint64_t copied_bytes = 0;    // bytes copied GPU-side from old storage into new
   uint32_t levels_completed = 0;
   uint32_t levels_freed = 0;
+  // Reads that failed (EIO, the pack cut short while in use, a bad checksum): the texture
+  // keeps what is resident and is not asked for again. The first one is named here.
+  uint32_t io_errors = 0;
+  Error first_io_error = Error::Ok;
+  uint32_t first_io_error_texture = 0;
+  uint32_t requests_cancelled = 0;  // planned reads no longer wanted
 };
 
 class TextureStreamer {
@@ -61,24 +74,39 @@ class TextureStreamer {
   // a pending storage in another format.
   uint64_t resident_bytes() const { return resident_bytes_; }
   bool used(uint32_t t) const { return state_[t] != kNone; }
-  bool in_flight() const { return flight_texture_ != kNone; }
-  // The storage of another format filling for in_flight_texture() (0: none).
+  // Streaming work is under way: reads planned or staged, a level partly uploaded, a pending
+  // storage filling.
+  bool in_flight() const { return io_.count() > 0 || partial_.texture != kNone || pending_texture_ != kNone; }
+  // The storage of another format filling for pending_texture() (0: none).
   GLuint pending_storage() const { return pending_.gl; }
-  uint32_t in_flight_texture() const { return flight_texture_; }
+  uint32_t pending_texture() const { return pending_texture_; }
+  // A read failed for t: it is not streamed again (StreamStats::io_errors).
+  bool io_failed(uint32_t t) const { return io_failed_[t] != 0; }
+  const StreamIo& io() const { return io_; }
 
   // Coarser in the current format, now (no upload when the GPU copies): new storage for
   // levels first..L, the old freed. Where the pool cannot hold both for the instant of the
-  // copy, the old is freed first and the kept levels are re-read from the pack; `budgeted`:
-  // those uploads are taken from the frame's upload budget, and when it cannot hold them the
+  // copy, the old is freed first and the kept levels are read again; `budgeted`: those
+  // uploads are taken from the frame's upload budget, and when it cannot hold them the
   // shrink waits (false; stream() tries again).
   bool evict_to(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted = false);
   // Streams toward target[t] (approx() states wanted) for textures order[0..n) in that
-  // order, within the engine's per-frame upload budget (every chunk is a checked take);
-  // what does not fit waits for the next frame. New storage needs room in the pool; when
-  // there is none the texture waits. Returns Ok or a pack/GL error.
-  [[nodiscard]] Error stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats);
+  // order: plans the reads (the I/O workers' queue follows the plan; reads no longer wanted
+  // are cancelled), then uploads what has arrived within the per-frame upload budget (every
+  // chunk a checked take) and, with `slice`, while it has time (at least one row a call).
+  // New storage needs room in the pool; when there is none the texture waits. `wait`: block
+  // for each read the uploads need (a run that must repeat bit for bit). Returns Ok or a GL
+  // error; read errors are counted in stats and do not stop the frame.
+  [[nodiscard]] Error stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
+                             const SliceContext* slice = nullptr, bool wait = false);
+  // End of a frame whose draws sampled the textures: its fence is kept, and until it has
+  // signalled, uploads go only into storage no submitted frame samples (new storage, a
+  // pending format), so the frame thread never waits for the GPU to finish reading a texture
+  // it would write (llvmpipe waits in the upload call; other drivers copy or stall).
+  void end_frame();
   // Brings t to `state` now, ignoring the upload budget (the classical scheme, the steady
-  // mode's atomic change, priming). TexturePoolFull when the new storage does not fit.
+  // mode's atomic change, priming): waits for its reads. TexturePoolFull when the new
+  // storage does not fit; a read's error as it is.
   [[nodiscard]] Error load_now(uint32_t t, uint32_t state, StreamStats* stats);
 
  private:
@@ -87,40 +115,64 @@ class TextureStreamer {
     uint32_t format = 0;  // index into the texture's pack formats
     uint32_t base = 0;    // pack level held as storage level 0
     uint32_t first = 0;   // finest complete pack level (levels first..L hold data)
+    uint64_t made = 0;    // the frame it was made in (frame_: no submitted draw samples it yet)
   };
+  // A level partly uploaded into t's storage (cur_ or pending_): rows done so far.
+  struct Partial {
+    uint32_t texture = kNone, format = 0, level = 0, rows = 0;
+  };
+  enum class Take : uint8_t { Stale, Complete, Partial };
   uint64_t storage_bytes(uint32_t t, uint32_t format, uint32_t base) const;
   // New storage (format, levels base..L), charged; 0 storage on error.
   Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out);
   void free_storage(Storage& s);
   // t's sampled storage replaced by one from `base` in the same format, kept levels copied.
   Error restorage(uint32_t t, uint32_t base, bool budgeted, StreamStats* stats);
-  // Reads level s.first - 1 of t from the pack into the staging buffer.
-  Error stage_level(uint32_t t, const Storage& s, StreamStats* stats);
-  // Uploads block rows *rows_done.. of the staged level s.first - 1, as many as `limit`
-  // bytes allow (~0: all); when the level is complete it becomes sampled (s.first - 1).
-  Error upload_rows(uint32_t t, Storage& s, uint32_t* rows_done, uint64_t limit, bool* done,
-                    StreamStats* stats);
-  // Every missing level of s now (outside the upload budget).
+  // Uploads block rows *rows.. of level s.first - 1 from `data`, as many as `limit` bytes
+  // and the slice allow (at least one when `progress`); when complete it becomes sampled.
+  Error upload_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows, uint64_t limit,
+                    const SliceContext* slice, bool progress, bool* done, StreamStats* stats);
+  // Every missing level of s down to `down_to` now, outside the upload budget (waits for reads).
   Error fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats);
   uint64_t row_bytes(uint32_t t, uint32_t format, uint32_t level) const;
   uint32_t block_rows(uint32_t t, uint32_t format, uint32_t level) const;
   void sync_state(uint32_t t);
   void abandon_pending();
-  // One step toward target within the upload budget; false when t must wait.
-  Error advance(uint32_t t, uint32_t target, bool unlimited, bool* waiting, StreamStats* stats);
+  void forget_partial(uint32_t t) {
+    if (partial_.texture == t) partial_ = Partial{};
+  }
+  // Appends t's missing levels toward `want` to the plan (none when it must wait).
+  void plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes);
+  // The arrived head applied to t's storage.
+  Error take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice, bool progress,
+                  Take* out, StreamStats* stats);
+  void record_io_error(uint32_t t, Error e, StreamStats* stats);
 
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;
   uint32_t count_ = 0;
-  uint32_t* state_ = nullptr;  // [textures]
-  Storage* cur_ = nullptr;     // [textures]
-  Storage pending_{};          // another format filling for flight_texture_ (gl = 0: none)
-  uint8_t* staging_ = nullptr;
-  uint64_t staging_bytes_ = 0;
+  uint32_t* state_ = nullptr;     // [textures]
+  Storage* cur_ = nullptr;        // [textures]
+  uint8_t* io_failed_ = nullptr;  // [textures]
+  Storage pending_{};             // another format filling for pending_texture_ (gl = 0: none)
+  uint32_t pending_texture_ = kNone;
+  Partial partial_{};
   uint64_t resident_bytes_ = 0;
-  uint32_t flight_texture_ = kNone, flight_rows_ = 0;
-  bool flight_staged_ = false;  // the staging buffer holds the level in flight
   bool copy_image_ = false;
+  uint64_t frame_ = 1;
+  GLsync frame_fence_ = nullptr;  // the last submitted frame's, until it has signalled
+  // The GPU has finished every submitted frame (the fence polled, never waited on).
+  bool gpu_idle();
+  StreamIo io_;
+  IoRequest plan_[StreamIo::kMaxRequests];
+  uint32_t plan_n_ = 0;
+  // Pixel-unpack buffers the uploads go through, used in turn.
+  static constexpr uint32_t kUnpackBuffers = 3;
+  GLuint pbo_[kUnpackBuffers] = {};
+  uint64_t pbo_bytes_ = 0;
+  uint32_t pbo_next_ = 0;
+  // Measured upload cost, nanoseconds per byte, per format code (how many rows fit a slice).
+  double ns_per_byte_[pack::kMaxFormats + 1] = {};
 };
 
 }  // namespace triage::gpu
