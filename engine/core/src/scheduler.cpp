@@ -15,7 +15,7 @@ void TimeSliceScheduler::run_frame() {
   const SliceContext ctx(clock_, deadline);
   uint32_t steps = 0;
   const uint32_t n = count_;
-  if (next_ >= n) next_ = 0;
+  if (next_ >= n || ordered_) next_ = 0;
   // Each task steps at most once per frame; the first always does so that a frame
   // makes progress, the others only while the slice lasts.
   uint32_t visited = 0;

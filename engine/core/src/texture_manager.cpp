@@ -62,10 +62,17 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   object_pixels_ = arena.allocate_array<uint32_t>(std::max<size_t>(object_count, 1));
   object_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
   specular_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
-  if (!object_light_ || !specular_light_) return Error::ArenaFull;
+  object_pixels_work_ = arena.allocate_array<uint32_t>(std::max<size_t>(object_count, 1));
+  object_light_work_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
+  if (!object_light_ || !specular_light_ || !object_pixels_work_ || !object_light_work_)
+    return Error::ArenaFull;
+  std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count, 1));
+  std::memset(object_light_, 0, sizeof(float) * std::max<size_t>(object_count, 1));
   for (uint32_t o = 0; o < std::max(object_count, 1u); ++o) specular_light_[o] = 0.0f;
   views_ = arena.allocate_array<TextureView>(n1);
   quality_ = arena.allocate_array<float>(ntfl);
+  quality_work_ = arena.allocate_array<float>(ntfl);
+  if (!quality_work_) return Error::ArenaFull;
   cost_ = arena.allocate_array<uint64_t>(ntfl);
   rel_luminance_ = arena.allocate_array<float>(ntl);
   scratch_q_ = arena.allocate_array<float>(kMaxApprox);
@@ -143,45 +150,76 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
 }
 
 Error TextureManager::treat(const uint32_t* px, uint32_t count) {
+  if (Error e = treat_begin(px, count); e != Error::Ok) return e;
+  Error status = Error::Ok;
+  while (!treat_step(~0u, &status)) {
+  }
+  return status;
+}
+
+Error TextureManager::treat_begin(const uint32_t* px, uint32_t count) {
   if (!px && count) return Error::InvalidArgument;
   std::memset(pair_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(pair_count_, 1));
   std::memset(pair_level_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(pair_count_, 1) * kMaxLevels);
   std::memset(pair_level_light_, 0, sizeof(float) * std::max<size_t>(pair_count_, 1) * kMaxLevels);
-  std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count_, 1));
-  std::memset(object_light_, 0, sizeof(float) * std::max<size_t>(object_count_, 1));
-  frame_pixels_ = count;
-  Error status = Error::Ok;
+  std::memset(object_pixels_work_, 0, sizeof(uint32_t) * std::max<size_t>(object_count_, 1));
+  std::memset(object_light_work_, 0, sizeof(float) * std::max<size_t>(object_count_, 1));
+  treat_px_ = px;
+  treat_count_ = count;
+  treat_pos_ = 0;
+  treat_status_ = Error::Ok;
+  run_slot_ = ~size_t(0);
+  run_n_ = run_obj_n_ = 0;
+  run_obj_ = ~0u;
+  run_light_ = run_obj_light_ = 0.0f;
+  return Error::Ok;
+}
+
+void TextureManager::treat_flush_runs() {
+  if (run_obj_n_) {
+    object_pixels_work_[run_obj_] += run_obj_n_;
+    object_light_work_[run_obj_] += run_obj_light_;
+  }
+  if (run_n_) {
+    pair_level_pixels_[run_slot_] += run_n_;
+    pair_level_light_[run_slot_] += run_light_;
+  }
+  run_slot_ = ~size_t(0);
+  run_obj_ = ~0u;
+  run_n_ = run_obj_n_ = 0;
+  run_light_ = run_obj_light_ = 0.0f;
+}
+
+bool TextureManager::treat_step(uint32_t units, Error* status) {
   // Neighbouring pixels mostly share object, pair and level: counts accumulate in runs, so
   // the loop does not wait on a store to the same counter pixel after pixel.
-  constexpr size_t kNoSlot = ~size_t(0);
-  size_t run_slot = kNoSlot;
-  uint32_t run_n = 0, run_obj = ~0u, run_obj_n = 0;
-  float run_light = 0.0f, run_obj_light = 0.0f;
-  for (uint32_t i = 0; i < count; ++i, px += 4) {
+  const uint32_t end = treat_count_ - treat_pos_ > units ? treat_pos_ + units : treat_count_;
+  const uint32_t* px = treat_px_ + size_t(treat_pos_) * 4;
+  for (uint32_t i = treat_pos_; i < end; ++i, px += 4) {
     if (px[0] == 0) continue;  // background
     const uint32_t obj = px[0] - 1u;
     if (obj >= object_count_) {
-      status = Error::InvalidArgument;
+      treat_status_ = Error::InvalidArgument;
       continue;
     }
-    if (obj != run_obj) {
-      if (run_obj_n) {
-        object_pixels_[run_obj] += run_obj_n;
-        object_light_[run_obj] += run_obj_light;
+    if (obj != run_obj_) {
+      if (run_obj_n_) {
+        object_pixels_work_[run_obj_] += run_obj_n_;
+        object_light_work_[run_obj_] += run_obj_light_;
       }
-      run_obj = obj;
-      run_obj_n = 0;
-      run_obj_light = 0.0f;
+      run_obj_ = obj;
+      run_obj_n_ = 0;
+      run_obj_light_ = 0.0f;
     }
     float lambda, light;
     std::memcpy(&light, &px[3], 4);
     light = light >= 0.0f && light < 1e30f ? light : 0.0f;  // NaN and negative values count as 0
-    ++run_obj_n;
-    run_obj_light += light;
+    ++run_obj_n_;
+    run_obj_light_ += light;
     if (px[1] == 0) continue;  // untextured
     const uint32_t pair = px[1] - 1u;
     if (pair >= pair_count_) {
-      status = Error::InvalidArgument;
+      treat_status_ = Error::InvalidArgument;
       continue;
     }
     std::memcpy(&lambda, &px[2], 4);
@@ -190,26 +228,30 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
     uint32_t m = lambda > 0 ? uint32_t(std::min(lambda, 64.0f) + 1.0f / 64.0f) : 0u;
     m = std::min<uint32_t>(m, pair_last_level_[pair]);
     const size_t slot = size_t(pair) * kMaxLevels + m;
-    if (slot != run_slot) {
-      if (run_n) {
-        pair_level_pixels_[run_slot] += run_n;
-        pair_level_light_[run_slot] += run_light;
+    if (slot != run_slot_) {
+      if (run_n_) {
+        pair_level_pixels_[run_slot_] += run_n_;
+        pair_level_light_[run_slot_] += run_light_;
       }
-      run_slot = slot;
-      run_n = 0;
-      run_light = 0.0f;
+      run_slot_ = slot;
+      run_n_ = 0;
+      run_light_ = 0.0f;
     }
-    ++run_n;
-    run_light += light;
+    ++run_n_;
+    run_light_ += light;
   }
-  if (run_obj_n) {
-    object_pixels_[run_obj] += run_obj_n;
-    object_light_[run_obj] += run_obj_light;
-  }
-  if (run_n) {
-    pair_level_pixels_[run_slot] += run_n;
-    pair_level_light_[run_slot] += run_light;
-  }
+  treat_flush_runs();
+  treat_pos_ = end;
+  if (treat_pos_ < treat_count_) return false;
+  treat_finish();
+  if (status) *status = treat_status_;
+  return true;
+}
+
+void TextureManager::treat_finish() {
+  frame_pixels_ = treat_count_;
+  std::swap(object_pixels_, object_pixels_work_);
+  std::swap(object_light_, object_light_work_);
   for (uint32_t p = 0; p < pair_count_; ++p)
     for (uint32_t m = 0; m < kMaxLevels; ++m)
       pair_pixels_[p] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
@@ -230,13 +272,23 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
     v.finest = 0;
     while (v.pixels && v.finest + 1 < kMaxLevels && v.level_pixels[v.finest] == 0) ++v.finest;
   }
-  return status;
 }
 
 void TextureManager::estimate_quality() {
+  estimate_begin();
+  while (!estimate_step(~0u)) {
+  }
+}
+
+void TextureManager::estimate_begin() {
+  for (size_t i = 0; i < size_t(texture_count_) * kMaxFormats * kMaxLevels; ++i) quality_work_[i] = 0.0f;
+  estimate_pos_ = 0;
+}
+
+bool TextureManager::estimate_step(uint32_t units) {
   const float total = float(std::max(frame_pixels_, 1u));
-  for (size_t i = 0; i < size_t(texture_count_) * kMaxFormats * kMaxLevels; ++i) quality_[i] = 0.0f;
-  for (uint32_t p = 0; p < pair_count_; ++p) {
+  const uint32_t end = pair_count_ - estimate_pos_ > units ? estimate_pos_ + units : pair_count_;
+  for (uint32_t p = estimate_pos_; p < end; ++p) {
     if (!pair_pixels_[p]) continue;
     const uint32_t t = pairs_[p].texture, n = levels_[t], nf = formats_[t];
     // loss_p(f, j) = α_p ε_p(f, j) = Σ_m (A_p,m / A) · L̄/TVI(L̄) · S_f(m, j), where S_f(m, j)
@@ -264,16 +316,20 @@ void TextureManager::estimate_quality() {
     }
     // A texture on several objects: keep the largest error estimate.
     for (uint32_t f = 0; f < nf; ++f) {
-      float* q = quality_ + slot(t, f, 0);
+      float* q = quality_work_ + slot(t, f, 0);
       for (uint32_t j = 0; j < n; ++j) q[j] = std::min(q[j], -loss[f * kMaxLevels + j]);
     }
   }
+  estimate_pos_ = end;
+  if (estimate_pos_ < pair_count_) return false;
   // Keep q non-increasing in j per format: a coarser sub-pyramid never looks better.
   for (uint32_t t = 0; t < texture_count_; ++t)
     for (uint32_t f = 0; f < formats_[t]; ++f) {
-      float* q = quality_ + slot(t, f, 0);
+      float* q = quality_work_ + slot(t, f, 0);
       for (uint32_t j = 1; j < levels_[t]; ++j) q[j] = std::min(q[j], q[j - 1]);
     }
+  std::swap(quality_, quality_work_);
+  return true;
 }
 
 double TextureManager::utility(const uint32_t* state) const {
@@ -283,6 +339,51 @@ double TextureManager::utility(const uint32_t* state) const {
 }
 
 Error TextureManager::decide(const uint32_t* current, uint32_t* target, AllocationResult* result) {
+  decide_begin(current);
+  Error status = Error::Ok;
+  while (!decide_step(~0u, target, result, &status)) {
+  }
+  return status;
+}
+
+void TextureManager::decide_begin(const uint32_t* current) {
+  decide_current_ = current;
+  decide_pos_ = 0;
+}
+
+bool TextureManager::decide_step(uint32_t units, uint32_t* target, AllocationResult* result, Error* status) {
+  const uint32_t nt = texture_count_;
+  const uint32_t* current = decide_current_;
+  Error e = Error::Ok;
+  if (options_.policy == TexturePolicy::Perceptual && nt > 0) {
+    // The actions, a range of textures a step; the allocator's decision is the last step.
+    if (decide_pos_ == 0 && (e = allocator_.begin(nt)) != Error::Ok) {
+      if (status) *status = e;
+      return true;
+    }
+    const uint32_t end = nt - decide_pos_ > units ? decide_pos_ + units : nt;
+    for (uint32_t t = decide_pos_; t < end; ++t)
+      if ((e = set_perceptual_action(t, current)) != Error::Ok) {
+        if (status) *status = e;
+        return true;
+      }
+    decide_pos_ = end;
+    if (decide_pos_ < nt) return false;
+    e = decide_with_reserve(current, target, result, [&](uint64_t budget, AllocationResult* r) {
+      return perceptual_decide(current, target, budget, r);
+    });
+  } else {
+    e = decide_with_reserve(current, target, result, [&](uint64_t budget, AllocationResult* r) {
+      return decide_within(current, target, budget, r);
+    });
+  }
+  if (status) *status = e;
+  return true;
+}
+
+template <class DecideOnce>
+Error TextureManager::decide_with_reserve(const uint32_t* current, uint32_t* target, AllocationResult* result,
+                                          DecideOnce&& decide_once) {
   // A change of state holds the old and the new storage for a moment (the streamer makes new
   // storage, copies, frees the old; another format fills while the old is sampled): the
   // decision leaves room for the largest such moment, min(c_old, c_new) of any texture that
@@ -292,7 +393,7 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
   Error e = Error::Ok;
   AllocationResult r;
   for (int pass = 0; pass < 4; ++pass) {
-    e = decide_within(current, target, budget, &r);
+    e = decide_once(budget, &r);
     if ((e != Error::Ok && e != Error::BudgetExceeded) || !current ||
         options_.policy == TexturePolicy::Gold || options_.policy == TexturePolicy::VisibleLru)
       break;
@@ -313,6 +414,59 @@ Error TextureManager::decide(const uint32_t* current, uint32_t* target, Allocati
     budget = options_.pool_bytes - h;
   }
   r.reserved = reserve;
+  if (result) *result = r;
+  return e;
+}
+
+Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current) {
+  const bool steady = options_.mode == ResidencyMode::Steady;
+  const uint32_t cur = current ? current[t] : kNotVisible;
+  const uint32_t cur_f = cur == kNotVisible ? kMaxFormats : approx_format(cur);
+  const uint32_t cur_j = cur == kNotVisible ? kMaxLevels : approx_level(cur);
+  const float qc = cur == kNotVisible ? 0.0f : approx_quality(t, cur);
+  // The gold standard keeps what is visible (j = v_i; invisible: the tail). Levels finer
+  // than that are never loaded, but while resident (in that format) they stay eligible:
+  // a free step, the first to go when room is needed.
+  const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
+  const uint32_t* all = by_cost_ + size_t(t) * kMaxApprox;
+  uint32_t* list = choices_ + size_t(t) * kMaxApprox;
+  uint32_t n = 0;
+  pick_[t] = 0;
+  for (uint32_t k = 0; k < by_cost_n_[t]; ++k) {
+    const uint32_t a = all[k], f = approx_format(a), j = approx_level(a);
+    if (j < wanted && !(f == cur_f && j >= std::min(cur_j, wanted))) continue;
+    float q = quality(t, f, j);
+    if (steady && current)  // hysteresis [ours]: leaving the resident state costs h × its change
+      q -= options_.steady_hysteresis * std::fabs(q - qc);
+    const uint64_t c = approx_bytes(t, a);
+    if (n > 0 && c == list_cost_[n - 1]) {  // same bytes: keep the better of the two
+      if (q > list_q_[n - 1]) {
+        list[n - 1] = a;
+        list_q_[n - 1] = q;
+      }
+    } else {
+      list[n] = a;
+      list_cost_[n] = c;
+      list_q_[n] = q;
+      ++n;
+    }
+    if (list[n - 1] == cur) pick_[t] = n - 1;  // the seed: where the current state sits
+  }
+  if (n == 0) {  // nothing allowed finer than the tail: the tail of the best format
+    list[0] = approx(best_[t], tail_[t]);
+    list_cost_[0] = approx_bytes(t, list[0]);
+    list_q_[0] = quality(t, best_[t], tail_[t]);
+    n = 1;
+  }
+  return allocator_.set_action(t, 0, n, list_cost_, list_q_);
+}
+
+Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* target, uint64_t budget,
+                                        AllocationResult* result) {
+  AllocationResult r;
+  const Error e = allocator_.decide(budget, current ? pick_ : nullptr, pick_, &r);
+  for (uint32_t t = 0; t < texture_count_; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
+  r.quality = utility(target);  // the true utility, without the hysteresis term
   if (result) *result = r;
   return e;
 }
@@ -365,53 +519,9 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
     }
     case TexturePolicy::Perceptual: {
       if (Error e = allocator_.begin(nt); e != Error::Ok) return e;
-      const bool steady = options_.mode == ResidencyMode::Steady;
-      for (uint32_t t = 0; t < nt; ++t) {
-        const uint32_t cur = current ? current[t] : kNotVisible;
-        const uint32_t cur_f = cur == kNotVisible ? kMaxFormats : approx_format(cur);
-        const uint32_t cur_j = cur == kNotVisible ? kMaxLevels : approx_level(cur);
-        const float qc = cur == kNotVisible ? 0.0f : approx_quality(t, cur);
-        // The gold standard keeps what is visible (j = v_i; invisible: the tail). Levels finer
-        // than that are never loaded, but while resident (in that format) they stay eligible:
-        // a free step, the first to go when room is needed.
-        const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
-        const uint32_t* all = by_cost_ + size_t(t) * kMaxApprox;
-        uint32_t* list = choices_ + size_t(t) * kMaxApprox;
-        uint32_t n = 0;
-        pick_[t] = 0;
-        for (uint32_t k = 0; k < by_cost_n_[t]; ++k) {
-          const uint32_t a = all[k], f = approx_format(a), j = approx_level(a);
-          if (j < wanted && !(f == cur_f && j >= std::min(cur_j, wanted))) continue;
-          float q = quality(t, f, j);
-          if (steady && current)  // hysteresis [ours]: leaving the resident state costs h × its change
-            q -= options_.steady_hysteresis * std::fabs(q - qc);
-          const uint64_t c = approx_bytes(t, a);
-          if (n > 0 && c == list_cost_[n - 1]) {  // same bytes: keep the better of the two
-            if (q > list_q_[n - 1]) {
-              list[n - 1] = a;
-              list_q_[n - 1] = q;
-            }
-          } else {
-            list[n] = a;
-            list_cost_[n] = c;
-            list_q_[n] = q;
-            ++n;
-          }
-          if (list[n - 1] == cur) pick_[t] = n - 1;  // the seed: where the current state sits
-        }
-        if (n == 0) {  // nothing allowed finer than the tail: the tail of the best format
-          list[0] = approx(best_[t], tail_[t]);
-          list_cost_[0] = approx_bytes(t, list[0]);
-          list_q_[0] = quality(t, best_[t], tail_[t]);
-          n = 1;
-        }
-        if (Error e = allocator_.set_action(t, 0, n, list_cost_, list_q_); e != Error::Ok) return e;
-      }
-      const Error e = allocator_.decide(budget, current ? pick_ : nullptr, pick_, &r);
-      for (uint32_t t = 0; t < nt; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
-      r.quality = utility(target);  // the true utility, without the hysteresis term
-      if (result) *result = r;
-      return e;
+      for (uint32_t t = 0; t < nt; ++t)
+        if (Error e = set_perceptual_action(t, current); e != Error::Ok) return e;
+      return perceptual_decide(current, target, budget, result);
     }
   }
   r.quality = utility(target);

@@ -158,6 +158,7 @@ void IdMapPass::render(SceneGpu& scene, const glm::mat4& vp, bool culling, uint6
   GL_CHECK(glReadPixels(0, 0, GLsizei(width_), GLsizei(height_), GL_RGBA_INTEGER, GL_UNSIGNED_INT, nullptr));
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   fence_[slot] = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  GL_CHECK(glFlush());  // the fence reaches the GPU: poll() never waits on one that was not sent
   stamp_[slot] = stamp;
   next_ = 1 - next_;
   ++pending_;

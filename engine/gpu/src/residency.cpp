@@ -9,6 +9,11 @@ namespace triage::gpu {
 
 namespace {
 double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e6; }
+// A read that failed: counted in the frame's stream stats; the texture keeps what it has.
+bool is_read_error(Error e) {
+  return e == Error::FileReadFailed || e == Error::PackTruncated || e == Error::PackChecksumMismatch ||
+         e == Error::PackLevelSizeMismatch || e == Error::DecompressFailed;
+}
 }  // namespace
 
 Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& scene,
@@ -71,6 +76,23 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   }
   for (uint32_t t = 0; t < nt; ++t) target_[t] = st.used(t) ? st.resident(t) : 0;
   stage_ = Stage::Idle;
+  // The frame's time slice: the pipeline and the streaming share it (deterministic: no limit,
+  // each does its whole step every frame).
+  scheduler_ = TimeSliceScheduler{};
+  // The tasks get 90 % of the slice: the rest covers the bookkeeping after them and a last
+  // unit that runs a little long.
+  // Ordered: the pipeline first, so that a decision's reads are planned in the frame it is made.
+  scheduler_.init(engine.clock(),
+                  options_.deterministic ? ~0ull / 4 : uint64_t(engine.desc().allocator_slice_us) * 900,
+                  true);
+  pipeline_task_.c = this;
+  stream_task_.c = this;
+  if (options_.policy != TexturePolicy::Gold) {
+    if (Error e = scheduler_.add(&pipeline_task_); e != Error::Ok) return e;
+    if (options_.policy != TexturePolicy::VisibleLru)
+      if (Error e = scheduler_.add(&stream_task_); e != Error::Ok) return e;
+  }
+  io_busy_ns_ = scene.streamer().io().busy_ns();
   if (options_.envmaps) {
     EnvMapOptions eo = options_.envmap;
     if (options_.deterministic) eo.target_ms = 0;
@@ -86,7 +108,10 @@ Error ResidencyController::set_policy(TexturePolicy policy) {
   manager_.set_policy(policy);
   for (uint32_t t = 0; t < manager_.texture_count(); ++t)  // no stale targets of the old policy
     target_[t] = scene_->streamer().used(t) ? scene_->streamer().resident(t) : 0;
-  stage_ = have_stats_ ? Stage::Treated : Stage::Idle;  // decide again from the last ID map
+  if (stage_ != Stage::Treating && have_stats_) {  // decide again from the last ID map
+    manager_.estimate_begin();
+    stage_ = Stage::Estimating;
+  }
   return Error::Ok;
 }
 
@@ -122,7 +147,7 @@ Error ResidencyController::visible_lru(ResidencyFrame* out) {
       (void)st.evict_to(victim, manager_.tail_level(victim), &out->stream);
     }
     const Error e = st.load_now(t, want, &out->stream);
-    if (e != Error::Ok && e != Error::TexturePoolFull) return e;
+    if (e != Error::Ok && e != Error::TexturePoolFull && !is_read_error(e)) return e;
   }
   return Error::Ok;
 }
@@ -160,67 +185,168 @@ Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
   gap_bound_ = r.gap_bound;
   out->decided = true;
   const uint64_t s0 = platform::monotonic_ns();
-  if (options_.policy == TexturePolicy::VisibleLru) {
-    if (Error le = visible_lru(out); le != Error::Ok) return le;
-  } else {
-    for (uint32_t t = 0; t < nt; ++t)  // coarser targets in the same format free their levels now
-      if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
-          approx_level(target_[t]) > st.resident_first(t))
-        (void)st.evict_to(t, approx_level(target_[t]), &out->stream, !at_once);  // may wait: stream() retries
-    if (at_once) {  // the whole change of state, most valuable first
-      const uint32_t n = order_uploads();
-      for (uint32_t k = 0; k < n; ++k) {
-        const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
-        if (le != Error::Ok && le != Error::TexturePoolFull) return le;
-      }
-    }
-  }
+  if (Error ae = apply_decision(at_once, out); ae != Error::Ok) return ae;
   out->stream_ms += ms_since(s0);
   return Error::Ok;
+}
+
+Error ResidencyController::apply_decision(bool at_once, ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
+  const uint32_t nt = manager_.texture_count();
+  if (options_.policy == TexturePolicy::VisibleLru) return visible_lru(out);
+  for (uint32_t t = 0; t < nt; ++t)  // coarser targets in the same format free their levels now
+    if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
+        approx_level(target_[t]) > st.resident_first(t))
+      // Streaming (not at once): stream() shrinks them, once no submitted frame samples them.
+      if (at_once) (void)st.evict_to(t, approx_level(target_[t]), &out->stream, false);
+  if (at_once) {  // the whole change of state, most valuable first
+    const uint32_t n = order_uploads();
+    for (uint32_t k = 0; k < n; ++k) {
+      const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
+      if (le != Error::Ok && le != Error::TexturePoolFull && !is_read_error(le)) return le;
+    }
+  }
+  return Error::Ok;
+}
+
+// Units of a step: a few tenths of a millisecond each on a desktop core, so that a step
+// stops close to the slice's end.
+namespace {
+constexpr uint32_t kTreatPixels = 16384, kEstimatePairs = 256, kDecideTextures = 512;
+}  // namespace
+
+Error ResidencyController::pipeline_step(const SliceContext& slice) {
+  ResidencyFrame* out = frame_out_;
+  // With streaming under way the pipeline leaves it half of what is left.
+  const uint64_t now = slice.now_ns();
+  const uint64_t half = slice.deadline_ns() > now ? now + (slice.deadline_ns() - now) / 2 : now;
+  const SliceContext ctx(engine_->clock(), scene_->streamer().in_flight() && !options_.deterministic
+                                               ? half
+                                               : slice.deadline_ns());
+  do {
+    const uint64_t t0 = platform::monotonic_ns();
+    switch (stage_) {
+      case Stage::Idle: {
+        const uint32_t* px = id_map_.poll();
+        if (!px) return Error::Ok;
+        treating_stamp_ = id_map_.mapped_stamp();
+        if (Error e = manager_.treat_begin(px, id_map_.width() * id_map_.height()); e != Error::Ok) return e;
+        stage_ = Stage::Treating;
+        break;
+      }
+      case Stage::Treating: {  // the mapped ID map stays mapped until its treatment is done
+        Error status = Error::Ok;
+        const bool done = manager_.treat_step(kTreatPixels, &status);
+        out->treat_ms += ms_since(t0);
+        if (!done) break;
+        id_map_.release_pixels();
+        track_latency(treating_stamp_, nullptr);
+        if (status != Error::Ok) {
+          stage_ = Stage::Idle;
+          return status;
+        }
+        out->treated = true;
+        have_stats_ = true;
+        manager_.estimate_begin();
+        stage_ = Stage::Estimating;
+        break;
+      }
+      case Stage::Estimating: {
+        const bool done = manager_.estimate_step(kEstimatePairs);
+        out->estimate_ms += ms_since(t0);
+        if (!done) break;
+        TextureStreamer& st = scene_->streamer();
+        for (uint32_t t = 0; t < manager_.texture_count(); ++t) current_[t] = st.used(t) ? st.resident(t) : 0;
+        manager_.decide_begin(current_.data());
+        stage_ = Stage::Deciding;
+        break;
+      }
+      case Stage::Deciding: {
+        // The target changes only when the decision is complete: until then the streaming
+        // goes on toward the last one, so residency stays consistent with a whole decision.
+        AllocationResult r;
+        Error status = Error::Ok;
+        const bool done = manager_.decide_step(kDecideTextures, target_.data(), &r, &status);
+        out->allocator_ms += ms_since(t0);
+        if (!done) break;
+        stage_ = Stage::Idle;
+        if (status != Error::Ok && status != Error::BudgetExceeded) return status;
+        for (uint32_t t = 0; t < manager_.texture_count(); ++t) decided_since_[t] = 1;
+        gap_bound_ = r.gap_bound;
+        out->decided = true;
+        const uint64_t s0 = platform::monotonic_ns();
+        if (Error e = apply_decision(options_.mode == ResidencyMode::Steady, out); e != Error::Ok) return e;
+        out->stream_ms += ms_since(s0);
+        break;
+      }
+    }
+  } while (ctx.has_time());
+  return Error::Ok;
+}
+
+Error ResidencyController::pump(ResidencyFrame* out) {
+  // What the workers read during the draw, uploaded in what is left of the frame's slice.
+  // Not in deterministic runs: what has arrived by now depends on the clock.
+  if (options_.deterministic || options_.policy == TexturePolicy::Gold ||
+      options_.policy == TexturePolicy::VisibleLru || !scene_->streamer().in_flight())
+    return Error::Ok;
+  const uint64_t slice = uint64_t(engine_->desc().allocator_slice_us) * 900;
+  const uint64_t spent = uint64_t(out->manager_ms * 1e6);
+  if (spent >= slice) return Error::Ok;
+  const uint64_t t0 = platform::monotonic_ns();
+  const SliceContext ctx(engine_->clock(), engine_->clock().now_ns() + (slice - spent));
+  frame_out_ = out;
+  const Error e = stream_step(ctx);
+  frame_out_ = nullptr;
+  const double ms = ms_since(t0);
+  out->manager_ms += ms;
+  out->pump_ms = ms;
+  out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->resident_bytes = scene_->streamer().resident_bytes();
+  out->over_pool = out->resident_bytes > options_.pool_bytes;
+  return e;
+}
+
+Error ResidencyController::stream_step(const SliceContext& ctx) {
+  if (options_.mode != ResidencyMode::FrameRate) return Error::Ok;
+  ResidencyFrame* out = frame_out_;
+  TextureStreamer& st = scene_->streamer();
+  const uint64_t s0 = platform::monotonic_ns();
+  const uint32_t n = order_uploads();
+  Error e = Error::Ok;
+  if (n || st.in_flight())
+    e = st.stream(target_.data(), order_.data(), n, &out->stream, options_.deterministic ? nullptr : &ctx,
+                  options_.deterministic);
+  out->stream_ms += ms_since(s0);
+  return e;
+}
+
+TaskStatus ResidencyController::PipelineTask::step(const SliceContext& ctx) {
+  const Error e = c->pipeline_step(ctx);
+  if (e != Error::Ok && c->task_error_ == Error::Ok) c->task_error_ = e;
+  return TaskStatus::Continue;
+}
+
+TaskStatus ResidencyController::StreamTask::step(const SliceContext& ctx) {
+  const Error e = c->stream_step(ctx);
+  if (e != Error::Ok && c->task_error_ == Error::Ok) c->task_error_ = e;
+  return TaskStatus::Continue;
 }
 
 Error ResidencyController::update(ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint64_t start = platform::monotonic_ns();
-  if (options_.policy != TexturePolicy::Gold) {
-    const double slice_ms =
-        options_.deterministic ? 1e300 : double(engine_->desc().allocator_slice_us) / 1000.0;
-    if (stage_ == Stage::Idle) {
-      if (const uint32_t* px = id_map_.poll()) {
-        const uint64_t t0 = platform::monotonic_ns();
-        const uint64_t map_frame = id_map_.mapped_stamp();
-        const Error e = manager_.treat(px, id_map_.width() * id_map_.height());
-        id_map_.release_pixels();
-        track_latency(map_frame, nullptr);
-        if (e != Error::Ok) return e;
-        out->treat_ms = ms_since(t0);
-        out->treated = true;
-        stage_ = Stage::Treated;
-        have_stats_ = true;
-      }
-    }
-    if (stage_ == Stage::Treated && ms_since(start) < slice_ms) {
-      const uint64_t t0 = platform::monotonic_ns();
-      manager_.estimate_quality();
-      out->estimate_ms = ms_since(t0);
-      stage_ = Stage::Estimated;
-    }
-    if (stage_ == Stage::Estimated && ms_since(start) < slice_ms) {
-      if (Error e = decide_and_apply(options_.mode == ResidencyMode::Steady, out); e != Error::Ok) return e;
-      stage_ = Stage::Idle;
-    }
-    if (options_.policy != TexturePolicy::VisibleLru && options_.mode == ResidencyMode::FrameRate) {
-      const uint64_t s0 = platform::monotonic_ns();
-      const uint32_t n = order_uploads();
-      if (n || st.in_flight()) {
-        if (Error e = st.stream(target_.data(), order_.data(), n, &out->stream); e != Error::Ok) return e;
-      }
-      out->stream_ms += ms_since(s0);
-    }
-  }
+  frame_out_ = out;
+  task_error_ = Error::Ok;
+  scheduler_.run_frame();
+  frame_out_ = nullptr;
+  if (task_error_ != Error::Ok) return task_error_;
   track_latency(~0ull, out);
   out->manager_ms = ms_since(start);
   out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
+  const uint64_t busy = st.io().busy_ns();
+  out->io_busy_ms = double(busy - io_busy_ns_) / 1e6;
+  io_busy_ns_ = busy;
   ++frame_;
   out->resident_bytes = st.resident_bytes();
   out->over_pool = out->resident_bytes > options_.pool_bytes;
@@ -264,8 +390,11 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   if (stats) *stats = st;
   render_id_map(pvp, out);
   target.bind();
+  scene_->streamer().end_frame();
+  if (options_.finish_frames)
+    glFinish();  // (before the pump: its uploads then never share the CPU with llvmpipe)
+  if (Error e = pump(out); e != Error::Ok) return e;
   engine_->end_frame();
-  glFinish();
   last_frame_ms_ = ms_since(start);
   return Error::Ok;
 }

@@ -47,15 +47,19 @@ class TimeSliceScheduler {
  public:
   static constexpr uint32_t kMaxTasks = 16;
 
-  void init(Clock clock, uint64_t slice_ns) {
+  // `ordered`: every frame starts from the first task (a pipeline whose later tasks use what
+  // the earlier produce); otherwise round robin, each frame from where the last stopped.
+  void init(Clock clock, uint64_t slice_ns, bool ordered = false) {
     clock_ = clock;
     slice_ns_ = slice_ns;
+    ordered_ = ordered;
   }
 
   // Registers a task (owned by the caller) to run from the next frame on.
   [[nodiscard]] Error add(TimeSliceTask* task);
-  // Runs the tasks for one frame, round robin from where the last frame stopped, until
-  // the slice is used or every task has stepped once. Finished tasks are dropped.
+  // Runs the tasks for one frame, round robin from where the last frame stopped (ordered:
+  // from the first), until the slice is used or every task has stepped once. Finished
+  // tasks are dropped.
   void run_frame();
 
   uint32_t active_tasks() const { return count_; }
@@ -65,6 +69,7 @@ class TimeSliceScheduler {
  private:
   Clock clock_{};
   uint64_t slice_ns_ = 0;
+  bool ordered_ = false;
   TimeSliceTask* tasks_[kMaxTasks] = {};
   uint32_t count_ = 0;
   uint32_t next_ = 0;

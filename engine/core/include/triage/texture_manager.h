@@ -94,6 +94,21 @@ class TextureManager {
   // per object coverage, per texture A_i, A_i,m and v_i. `pixels` words = 4 × count.
   // InvalidArgument: a pixel names a pair or object the scene does not have.
   [[nodiscard]] Error treat(const uint32_t* pixels, uint32_t count);
+
+  // The same three stages in steps that resume (the controller's time-sliced pipeline,
+  // METHOD.md §2 "Amortise"): begin, then step(units) until it returns true, units being
+  // pixels (treatment), draw pairs (estimate) and textures (decision). What the rest of the
+  // manager reads (views, object coverage, quality; the caller's target) changes only when a
+  // stage completes, so a stage in progress leaves every published result as it was.
+  // `pixels` must stay valid until the treatment completes. *status: the treatment's error
+  // (InvalidArgument for a pixel naming a pair or object the scene does not have), the
+  // decision's as decide() returns it.
+  [[nodiscard]] Error treat_begin(const uint32_t* pixels, uint32_t count);
+  bool treat_step(uint32_t pixels, Error* status);
+  void estimate_begin();
+  bool estimate_step(uint32_t pairs);
+  void decide_begin(const uint32_t* current);
+  bool decide_step(uint32_t textures, uint32_t* target, AllocationResult* result, Error* status);
   uint32_t frame_pixels() const { return frame_pixels_; }
   const TextureView& view(uint32_t t) const { return views_[t]; }
   uint32_t object_pixels(uint32_t o) const { return object_pixels_[o]; }
@@ -149,6 +164,17 @@ class TextureManager {
 
  private:
   Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);
+  // Perceptual: action t's list of (format, level) approximations for the allocator.
+  Error set_perceptual_action(uint32_t t, const uint32_t* current);
+  // The allocator's decision over the actions set, within `budget` (Perceptual).
+  Error perceptual_decide(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* r);
+  // The transient reserve (decide()): decides again with less budget while state + transient
+  // would not fit. `decide_once` runs one decision within a budget.
+  template <class DecideOnce>
+  Error decide_with_reserve(const uint32_t* current, uint32_t* target, AllocationResult* result,
+                            DecideOnce&& decide_once);
+  void treat_flush_runs();
+  void treat_finish();
   static size_t slot(uint32_t t, uint32_t f, uint32_t j) {
     return (size_t(t) * kMaxFormats + f) * kMaxLevels + j;
   }
@@ -157,29 +183,40 @@ class TextureManager {
   TextureManagerOptions options_{};
   uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
   const DrawPair* pairs_ = nullptr;
-  uint8_t* pair_last_level_ = nullptr;     // [pairs]: the texture's coarsest level index
-  uint32_t* pair_pixels_ = nullptr;        // [pairs]
-  uint32_t* pair_level_pixels_ = nullptr;  // [pairs][kMaxLevels]
-  float* pair_level_light_ = nullptr;      // [pairs][kMaxLevels], sum of I
-  uint32_t* object_pixels_ = nullptr;      // [objects]
-  float* object_light_ = nullptr;          // [objects], sum of I
-  float* specular_light_ = nullptr;        // [objects], rs·F̄_e
-  TextureView* views_ = nullptr;           // [textures]
-  float* quality_ = nullptr;               // [textures][kMaxFormats][kMaxLevels]
-  uint64_t* cost_ = nullptr;               // [textures][kMaxFormats][kMaxLevels], c_i(f, j)
-  float* rel_luminance_ = nullptr;         // [textures][kMaxLevels], T̄_m / T̄_0
-  float* scratch_q_ = nullptr;             // [kMaxFormats][kMaxLevels]
-  uint32_t* by_cost_ = nullptr;            // [textures][kMaxApprox]: approx() by cost, descending
-  uint8_t* by_cost_n_ = nullptr;           // [textures]
-  uint32_t* choices_ = nullptr;            // [textures][kMaxApprox]: the allocator's list
-  uint64_t* list_cost_ = nullptr;          // [kMaxApprox]
-  float* list_q_ = nullptr;                // [kMaxApprox]
-  uint32_t* pick_ = nullptr;               // [textures]: the allocator's choice / its seed
-  uint8_t* levels_ = nullptr;              // [textures]
-  uint8_t* tail_ = nullptr;                // [textures]
-  uint8_t* formats_ = nullptr;             // [textures]: formats in the pack
-  uint8_t* allowed_ = nullptr;             // [textures]: bit f = format index f allowed
-  uint8_t* best_ = nullptr;                // [textures]: the first allowed format index
+  uint8_t* pair_last_level_ = nullptr;      // [pairs]: the texture's coarsest level index
+  uint32_t* pair_pixels_ = nullptr;         // [pairs]
+  uint32_t* pair_level_pixels_ = nullptr;   // [pairs][kMaxLevels]
+  float* pair_level_light_ = nullptr;       // [pairs][kMaxLevels], sum of I
+  uint32_t* object_pixels_ = nullptr;       // [objects] (published)
+  float* object_light_ = nullptr;           // [objects], sum of I (published)
+  uint32_t* object_pixels_work_ = nullptr;  // [objects]: the treatment in progress
+  float* object_light_work_ = nullptr;
+  float* quality_work_ = nullptr;  // [textures][kMaxFormats][kMaxLevels]: the estimate in progress
+  // Stage progress.
+  const uint32_t* treat_px_ = nullptr;
+  uint32_t treat_count_ = 0, treat_pos_ = 0, estimate_pos_ = 0, decide_pos_ = 0;
+  Error treat_status_ = Error::Ok;
+  const uint32_t* decide_current_ = nullptr;
+  size_t run_slot_ = ~size_t(0);
+  uint32_t run_n_ = 0, run_obj_ = ~0u, run_obj_n_ = 0;
+  float run_light_ = 0.0f, run_obj_light_ = 0.0f;
+  float* specular_light_ = nullptr;  // [objects], rs·F̄_e
+  TextureView* views_ = nullptr;     // [textures]
+  float* quality_ = nullptr;         // [textures][kMaxFormats][kMaxLevels]
+  uint64_t* cost_ = nullptr;         // [textures][kMaxFormats][kMaxLevels], c_i(f, j)
+  float* rel_luminance_ = nullptr;   // [textures][kMaxLevels], T̄_m / T̄_0
+  float* scratch_q_ = nullptr;       // [kMaxFormats][kMaxLevels]
+  uint32_t* by_cost_ = nullptr;      // [textures][kMaxApprox]: approx() by cost, descending
+  uint8_t* by_cost_n_ = nullptr;     // [textures]
+  uint32_t* choices_ = nullptr;      // [textures][kMaxApprox]: the allocator's list
+  uint64_t* list_cost_ = nullptr;    // [kMaxApprox]
+  float* list_q_ = nullptr;          // [kMaxApprox]
+  uint32_t* pick_ = nullptr;         // [textures]: the allocator's choice / its seed
+  uint8_t* levels_ = nullptr;        // [textures]
+  uint8_t* tail_ = nullptr;          // [textures]
+  uint8_t* formats_ = nullptr;       // [textures]: formats in the pack
+  uint8_t* allowed_ = nullptr;       // [textures]: bit f = format index f allowed
+  uint8_t* best_ = nullptr;          // [textures]: the first allowed format index
   ResourceAllocator allocator_;
 };
 

@@ -18,6 +18,7 @@
 #include "triage/gpu/id_map.h"
 #include "triage/gpu/scene_gpu.h"
 #include "triage/platform/gl.h"
+#include "triage/scheduler.h"
 #include "triage/texture_manager.h"
 
 namespace triage::gpu {
@@ -39,17 +40,24 @@ struct ResidencyOptions {
   bool deterministic = false;
   bool envmaps = true;  // glossy objects' environment maps (METHOD.md §3), if any
   EnvMapOptions envmap{};
+  // run_frame ends with glFinish, so that a frame's time includes the GPU's work on it (a
+  // measuring option: llvmpipe renders on the CPU threads only once asked to, and the frame
+  // time then shows it). Off, a frame only submits; the ID map's and the environment maps'
+  // fences say when their read-backs are ready (docs/robustness.md).
+  bool finish_frames = false;
 };
 
 // What one frame of the manager did and cost.
 struct ResidencyFrame {
   double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
   double manager_ms = 0;  // update(): the four above and the bookkeeping around them
+  double pump_ms = 0;     // of manager_ms: the uploads after the draw (run_frame's pump)
+  double io_busy_ms = 0;  // the I/O workers' reading and decompressing since the last frame (all of them)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
   // first finishes the frame's rendering, so this includes the frame's own draw; the pass's
   // real cost is the frame time against a run without it (gold).
   double id_pass_ms = 0;
-  bool decided = false;  // a new decision this frame
+  bool decided = false;  // a new decision this frame (the stages may have spanned frames)
   StreamStats stream;
   uint64_t resident_bytes = 0;
   double quality = 0;      // Q of the resident state under the latest treated ID map
@@ -73,8 +81,11 @@ struct ResidencyFrame {
 // each variant of the comparison).
 struct WalkStats {
   std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
-  std::vector<double> latency_frames;                                // one per texture that became visible
-  uint32_t frames_over_slice = 0, latency_more = 0;
+  std::vector<double> io_busy_ms;
+  std::vector<double> latency_frames;  // one per texture that became visible
+  uint32_t frames_over_slice = 0, latency_more = 0, io_errors = 0;
+  Error first_io_error = Error::Ok;
+  uint32_t first_io_error_texture = 0;
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
   uint32_t violations = 0, decisions = 0, env_maps_completed = 0;
   double gap_max = 0;
@@ -82,6 +93,12 @@ struct WalkStats {
     env_maps_completed += rf.env.maps_completed;
     frame_ms.push_back(ms);
     manager_ms.push_back(rf.manager_ms);
+    io_busy_ms.push_back(rf.io_busy_ms);
+    if (rf.stream.io_errors && !io_errors) {
+      first_io_error = rf.stream.first_io_error;
+      first_io_error_texture = rf.stream.first_io_error_texture;
+    }
+    io_errors += rf.stream.io_errors;
     if (rf.decided) {
       allocator_ms.push_back(rf.allocator_ms);
       ++decisions;
@@ -118,8 +135,8 @@ class ResidencyController {
   // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
   // ranking and refresh steps (their allowance set from the previous run_frame's time), the
   // scene drawn into `target` from `view_projection`, the ID pass from
-  // `prediction_view_projection`, end_frame, glFinish. The walkthrough, the comparison and
-  // the tests all run this.
+  // `prediction_view_projection`, end_frame (and glFinish with options.finish_frames). The
+  // walkthrough, the comparison and the tests all run this.
   struct Draw {
     bool culling = true, edges = false;
     DebugView debug = DebugView::None;
@@ -139,10 +156,36 @@ class ResidencyController {
   const ResidencyOptions& options() const { return options_; }
 
  private:
-  enum class Stage : uint8_t { Idle, Treated, Estimated };
+  // The manager's pipeline and the streaming, the two tasks of the frame's time slice
+  // (triage/scheduler.h): each steps in bounded units while the slice has time, and resumes
+  // next frame where it stopped.
+  enum class Stage : uint8_t { Idle, Treating, Estimating, Deciding };
+  struct PipelineTask final : TimeSliceTask {
+    ResidencyController* c = nullptr;
+    TaskStatus step(const SliceContext& ctx) override;
+  };
+  struct StreamTask final : TimeSliceTask {
+    ResidencyController* c = nullptr;
+    TaskStatus step(const SliceContext& ctx) override;
+  };
+  Error pipeline_step(const SliceContext& slice);
+  // After the frame's draws and the ID pass: uploads of what arrived meanwhile, in what is
+  // left of the slice (part of manager_ms).
+  Error pump(ResidencyFrame* out);
+  Error stream_step(const SliceContext& ctx);
+  // The treated map's stamp, between the start of a treatment and its end.
+  uint64_t treating_stamp_ = 0;
+  PipelineTask pipeline_task_;
+  StreamTask stream_task_;
+  TimeSliceScheduler scheduler_;
+  ResidencyFrame* frame_out_ = nullptr;  // the frame update() fills, for the tasks
+  Error task_error_ = Error::Ok;         // the first error a task met this frame
+  uint64_t io_busy_ns_ = 0;              // the workers' busy time at the last frame
   // The policy's decision from the treated ID map; coarser targets evicted at once, finer
   // ones loaded at once when `at_once` (steady mode, priming), else left to streaming.
   Error decide_and_apply(bool at_once, ResidencyFrame* out);
+  // A decision's target applied: evictions now; with `at_once` the loads too.
+  Error apply_decision(bool at_once, ResidencyFrame* out);
   // Textures below their target into order_, most valuable first; returns how many.
   uint32_t order_uploads();
   Error visible_lru(ResidencyFrame* out);
