@@ -73,7 +73,10 @@ Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& sce
     return e;
   }
   if (Error e = prefilter_.init(); e != Error::Ok) return e;
-  if (Error e = reader_.init(s); e != Error::Ok) return e;
+  if (Error e = reader_.init(s, &engine.gpu()); e != Error::Ok) {
+    if (detail) *detail = "the environment maps' read-back buffer does not fit the buffers GPU budget";
+    return e;
+  }
   Error fe = Error::Ok;
   fallback_ = create_cube(s, cube_level_count(s), &engine.gpu(), &fe);
   if (!fallback_) {
@@ -136,7 +139,8 @@ Error EnvMapController::prime(TextureManager* manager) {
       for (const Glossy& g : glossy_) pending = pending || (g.slot != kNone && g.refreshed == 0);
       if (!pending) break;
     }
-    if (Error e = step(); e != Error::Ok) return e;
+    bool waiting = false;
+    if (Error e = step(true, &waiting); e != Error::Ok) return e;
   }
   return Error::Ok;
 }
@@ -258,7 +262,8 @@ bool EnvMapController::next_job() {
   return best != kNone;
 }
 
-Error EnvMapController::step() {
+Error EnvMapController::step(bool wait, bool* waiting) {
+  *waiting = false;
   if (job_ == kNone && !next_job()) return Error::Ok;
   Glossy& g = glossy_[job_];
   const Aabb& b = scene_->object_bounds(g.object);
@@ -268,8 +273,15 @@ Error EnvMapController::step() {
     e = capture_.capture_face(*scene_, 0.5f * (b.lo + b.hi), near_, far_, g.object, job_step_);
   } else if (job_step_ < 12) {
     e = prefilter_.run_face(capture_.cube(), capture_.size(), cube, g.size, g.level, g.phong, job_step_ - 6);
+  } else if (job_step_ == 12) {
+    e = reader_.start(cube, g.level, g.size);
   } else {
-    e = measure(g, cube, g.level, g.size);
+    if (!reader_.poll(wait)) {  // the GPU has not finished the map: next frame
+      *waiting = true;
+      return Error::Ok;
+    }
+    g.estimate.env_mean = envmap::mean_luminance(reader_.map());
+    g.estimate.spatial = envmap::spatial_to_coarsest(reader_.map());
     g.refreshed = frame_;
     g.estimate.has_map = true;
     scene_->set_object_envmap(g.object, cube, float(g.level));
@@ -305,7 +317,9 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
     const bool had_job = job_ != kNone || next_job();
     if (!had_job) break;
     const bool last = job_step_ + 1 == kStepsPerMap;
-    if (Error e = step(); e != Error::Ok) return e;
+    bool waiting = false;
+    if (Error e = step(false, &waiting); e != Error::Ok) return e;
+    if (waiting) break;
     ++out->steps;
     if (last) ++out->maps_completed;
   }

@@ -150,53 +150,101 @@ void upload_cube(GLuint cube, const envmap::CubeMap& m) {
 }
 
 void CubeReader::release() {
+  if (fence_) glDeleteSync(fence_);
+  fence_ = nullptr;
+  if (pbo_) {
+    if (gpu_) gpu_->release(GpuKind::Buffer, pbo_);
+    glDeleteBuffers(1, &pbo_);
+  }
   if (fbo_) glDeleteFramebuffers(1, &fbo_);
-  fbo_ = 0;
+  pbo_ = fbo_ = 0;
+  gpu_ = nullptr;
   capacity_ = 0;
 }
 
-Error CubeReader::init(uint32_t max_size) {
+Error CubeReader::init(uint32_t max_size, GpuMemory* gpu) {
   release();
   if (max_size == 0) return Error::InvalidArgument;
+  half_ = cube_format() == GL_RGBA16F;
+  const uint64_t bytes = 6ull * max_size * max_size * (half_ ? 16 : 4);
+  if (gpu && !gpu->fits(GpuBudget::Buffers, bytes)) return Error::GpuMemoryFull;
   capacity_ = max_size;
-  staging_.assign(size_t(max_size) * max_size * 4, 0.0f);
-  staging8_.assign(size_t(max_size) * max_size * 4, 0);
   map_ = envmap::CubeMap(max_size);
   GL_CHECK(glGenFramebuffers(1, &fbo_));
+  GL_CHECK(glGenBuffers(1, &pbo_));
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_));
+  GL_CHECK(glBufferData(GL_PIXEL_PACK_BUFFER, GLsizeiptr(bytes), nullptr, GL_STREAM_READ));
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
+  if (gpu) {
+    if (Error e = gpu->charge(GpuKind::Buffer, pbo_, GpuBudget::Buffers, bytes); e != Error::Ok) return e;
+    gpu_ = gpu;
+  }
   return platform::gl_check_error("CubeReader::init", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
-Error CubeReader::read(GLuint cube, uint32_t level, uint32_t size) {
+Error CubeReader::start(GLuint cube, uint32_t level, uint32_t size) {
   if (!fbo_ || size == 0 || size > capacity_) return Error::InvalidArgument;
-  map_.size = size;
-  for (auto& face : map_.faces) face.resize(size_t(size) * size);  // within the capacity: no allocation
+  if (fence_) glDeleteSync(fence_);  // a read-back not consumed is replaced
+  fence_ = nullptr;
+  size_ = size;
+  const size_t face_bytes = size_t(size) * size * (half_ ? 16 : 4);
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
-  const bool half = cube_format() == GL_RGBA16F;
-  const float* lut = srgb8_to_linear_table();
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_));
   Error status = Error::Ok;
-  for (uint32_t f = 0; f < 6 && status == Error::Ok; ++f) {
+  for (uint32_t f = 0; f < 6; ++f) {
     GL_CHECK(glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_CUBE_MAP_POSITIVE_X + f,
                                     cube, GLint(level)));
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       status = Error::GlError;
       break;
     }
-    const size_t n = size_t(size) * size;
-    if (half) {
-      GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_FLOAT, staging_.data()));
-      for (size_t i = 0; i < n; ++i)
-        map_.faces[f][i] = glm::vec3(staging_[i * 4], staging_[i * 4 + 1], staging_[i * 4 + 2]);
-    } else {
-      GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, GL_UNSIGNED_BYTE, staging8_.data()));
-      for (size_t i = 0; i < n; ++i)
-        map_.faces[f][i] =
-            glm::vec3(lut[staging8_[i * 4]], lut[staging8_[i * 4 + 1]], lut[staging8_[i * 4 + 2]]);
-    }
+    GL_CHECK(glReadPixels(0, 0, GLsizei(size), GLsizei(size), GL_RGBA, half_ ? GL_FLOAT : GL_UNSIGNED_BYTE,
+                          reinterpret_cast<void*>(uintptr_t(f * face_bytes))));
   }
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, 0));
-  if (status == Error::Ok && !platform::gl_check_error("CubeReader::read", __FILE__, __LINE__))
-    status = Error::GlError;
-  return status;
+  if (status != Error::Ok) return status;
+  fence_ = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  GL_CHECK(glFlush());
+  return platform::gl_check_error("CubeReader::start", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
+bool CubeReader::poll(bool wait) {
+  if (!fence_) return false;
+  const GLenum r =
+      glClientWaitSync(fence_, wait ? GL_SYNC_FLUSH_COMMANDS_BIT : 0, wait ? 10'000'000'000ull : 0);
+  if (r != GL_ALREADY_SIGNALED && r != GL_CONDITION_SATISFIED) return false;
+  glDeleteSync(fence_);
+  fence_ = nullptr;
+  const size_t n = size_t(size_) * size_;
+  const size_t bytes = 6 * n * (half_ ? 16 : 4);
+  map_.size = size_;
+  for (auto& face : map_.faces) face.resize(n);  // within the capacity: no allocation
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_));
+  const void* p = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, GLsizeiptr(bytes), GL_MAP_READ_BIT);
+  if (p) {
+    const float* lut = srgb8_to_linear_table();
+    for (uint32_t f = 0; f < 6; ++f) {
+      if (half_) {
+        const float* src = static_cast<const float*>(p) + size_t(f) * n * 4;
+        for (size_t i = 0; i < n; ++i)
+          map_.faces[f][i] = glm::vec3(src[i * 4], src[i * 4 + 1], src[i * 4 + 2]);
+      } else {
+        const uint8_t* src = static_cast<const uint8_t*>(p) + size_t(f) * n * 4;
+        for (size_t i = 0; i < n; ++i)
+          map_.faces[f][i] = glm::vec3(lut[src[i * 4]], lut[src[i * 4 + 1]], lut[src[i * 4 + 2]]);
+      }
+    }
+    GL_CHECK(glUnmapBuffer(GL_PIXEL_PACK_BUFFER));
+  }
+  GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
+  return p != nullptr;
+}
+
+Error CubeReader::read(GLuint cube, uint32_t level, uint32_t size) {
+  if (Error e = start(cube, level, size); e != Error::Ok) return e;
+  if (!poll(true)) return Error::GlError;
+  return platform::gl_check_error("CubeReader::read", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
 Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out, uint32_t level) {

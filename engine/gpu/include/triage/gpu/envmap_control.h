@@ -33,8 +33,9 @@ struct EnvMapOptions {
   EnvMapPolicy policy = EnvMapPolicy::Perceptual;
   uint32_t face_size = 32;  // of the slots, the capture and the fallback (the finest lobe level)
   double target_ms = 0;     // frame-time target the refresh steps adapt to (0: no target)
-  // Steps per frame at most: a map is 13 steps (6 capture faces, 6 filtered faces, read-back).
-  uint32_t max_steps_per_frame = 13;
+  // Steps per frame at most: a map is 14 steps (6 capture faces, 6 filtered faces, the
+  // read-back started, the read-back consumed once its fence has signalled).
+  uint32_t max_steps_per_frame = 14;
   float keep_bonus = 0.5f;  // [ours] an object holding a map ranks as if (1 + this) × its coverage
   perception::DisplayModel display{};
 };
@@ -95,9 +96,11 @@ class EnvMapController {
     EnvMapEstimate estimate;
   };
   static constexpr uint32_t kNone = 0xffffffffu;
-  static constexpr uint32_t kStepsPerMap = 13;
+  static constexpr uint32_t kStepsPerMap = 14;
   Error rank(TextureManager* manager, EnvMapFrame* out);
-  Error step();  // one step of the current job, choosing the next job when idle
+  // One step of the current job, choosing the next job when idle. The read-back's second
+  // step waits for its fence: *waiting (the frame's steps stop) unless `wait` blocks for it.
+  Error step(bool wait, bool* waiting);
   bool next_job();
   void drop_slot(Glossy& g);
   Error measure(Glossy& g, GLuint cube, uint32_t level, uint32_t size);

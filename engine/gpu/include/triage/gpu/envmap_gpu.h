@@ -39,21 +39,31 @@ void upload_cube(GLuint cube, const envmap::CubeMap& map);
 // Reads every face of level `level` (`size` texels a side) of `cube` back (linear RGB).
 Error read_cube(GLuint cube, uint32_t size, envmap::CubeMap& out, uint32_t level = 0);
 
-// Read-back of cube maps up to a size fixed at init, into storage allocated there: the frame
-// loop reads each refreshed map for its quality estimate without allocating.
+// Read-back of cube maps up to a size fixed at init, through a pixel-pack buffer allocated
+// there: start() queues the six faces' glReadPixels into it with a fence, poll() maps it once
+// the fence has signalled (never waiting unless asked), so the frame loop reads each refreshed
+// map for its quality estimate without stalling and without allocating.
 class CubeReader {
  public:
   ~CubeReader() { release(); }
-  [[nodiscard]] Error init(uint32_t max_size);
+  // `gpu` (optional): the buffer is charged to its buffers budget (GpuMemoryFull).
+  [[nodiscard]] Error init(uint32_t max_size, GpuMemory* gpu = nullptr);
   void release();
+  [[nodiscard]] Error start(GLuint cube, uint32_t level, uint32_t size);
+  // True once the read-back started last has arrived (map() then holds it); `wait`: blocks
+  // until it has. False with nothing started.
+  bool poll(bool wait = false);
+  bool pending() const { return fence_ != nullptr; }
+  // start() and poll(true): load time, tests.
   [[nodiscard]] Error read(GLuint cube, uint32_t level, uint32_t size);
   const envmap::CubeMap& map() const { return map_; }
 
  private:
-  GLuint fbo_ = 0;
-  uint32_t capacity_ = 0;
-  std::vector<float> staging_;
-  std::vector<uint8_t> staging8_;
+  GLuint fbo_ = 0, pbo_ = 0;
+  GpuMemory* gpu_ = nullptr;
+  GLsync fence_ = nullptr;
+  uint32_t capacity_ = 0, size_ = 0;
+  bool half_ = false;
   envmap::CubeMap map_;
 };
 
