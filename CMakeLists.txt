@@ -25,6 +25,7 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 option(TRIAGE_WERROR "Treat warnings as errors on Triage's own code" ON)
 option(TRIAGE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TRIAGE_TSAN "Build with ThreadSanitizer" OFF)
 option(TRIAGE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TRIAGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(TRIAGE_FUZZ "Build the libFuzzer targets (clang) instead of their replay drivers" OFF)
@@ -36,6 +37,10 @@ include(cmake/TriageModule.cmake)
 if(TRIAGE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(TRIAGE_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 if(TRIAGE_FUZZ)  # every library instrumented for coverage; the targets link libFuzzer's main
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer

@@ -1,6 +1,7 @@
 # Triage: every target sets itself up on a fresh Debian 12 machine (tools/setup-deps.sh).
 #   make demo   cook the built-in content, render it headless, write the report (build/demo/)
-#   make test   build and run every test: release, ASan + UBSan, 60 s of each fuzzer
+#   make test   build and run every test: release, ASan + UBSan, ThreadSanitizer (streaming and
+#               residency), 60 s of each fuzzer
 #   make bench  run the Google Benchmark programs, JSON in build/bench/
 #   make lint   clang-tidy over the sources; fails on findings
 #   make format clang-format every source in place
@@ -9,7 +10,7 @@
 #   make sponza cook the Dabrovic Sponza (../shared/content) and compare the policies on it
 JOBS ?= $(shell nproc)
 
-.PHONY: deps build test demo sponza bench lint format check-format test-debug test-asan fuzz clean
+.PHONY: deps build test demo sponza bench lint format check-format test-debug test-asan test-tsan fuzz clean
 
 deps:
 	@bash tools/setup-deps.sh
@@ -18,10 +19,12 @@ build: deps
 	cmake --preset release
 	cmake --build --preset release -j $(JOBS)
 
-# Every test: the release suite, the same suite in the ASan + UBSan build, each fuzzer 60 s.
+# Every test: the release suite, the same suite in the ASan + UBSan build, the streaming and
+# residency tests under ThreadSanitizer, each fuzzer 60 s.
 test: build
 	ctest --preset release
 	$(MAKE) --no-print-directory test-asan
+	$(MAKE) --no-print-directory test-tsan
 	FUZZ_SECONDS=60 $(MAKE) --no-print-directory fuzz
 
 demo: build
@@ -55,5 +58,11 @@ test-asan: deps
 	cmake --build --preset asan -j $(JOBS)
 	ctest --preset asan
 
+# The streaming's worker threads and the residency pipeline under ThreadSanitizer.
+test-tsan: deps
+	cmake --preset tsan
+	cmake --build --preset tsan -j $(JOBS)
+	ctest --preset tsan
+
 clean:
-	rm -rf build build-debug build-asan
+	rm -rf build build-debug build-asan build-tsan

@@ -356,36 +356,51 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   EXPECT_GE(coarser, 3u);
 }
 
-TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerRunning) {
+TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunning) {
+  if (!test::AllocCounter::counts_new()) GTEST_SKIP() << "this build's sanitizer owns operator new";
   World w;
-  open(w, 8 << 20, 1 << 20, false);
+  open(w, 4 << 20, 256 << 10, false);
   gpu::ResidencyController rc;
   gpu::ResidencyOptions o;
-  o.pool_bytes = 8 << 20;
+  o.pool_bytes = 4 << 20;
   o.frame_width = kW;
   o.frame_height = kH;
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
-  auto frame = [&](float z) { return w.frame(rc, view(w, {0.3f, 0, z}, {0, -0.5f, 0})); };
-  for (int f = 0; f < 60; ++f) frame(6.0f);  // warm-up: the state settles
+  ASSERT_GE(w.scene.streamer().io().workers(), 1u);
+  // Near and far in turn: levels come and go, so the workers read and the frame uploads.
+  auto frame = [&](int f) {
+    return w.frame(rc, view(w, {0.3f, 0, (f / 20) % 2 ? 1.5f : 6.0f}, {0, -0.5f, 0}));
+  };
+  for (int f = 0; f < 80; ++f) frame(f);  // warm-up: every state met once
   ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
-  uint32_t env_steps = 0;
-  // The manager keeps treating, estimating and deciding every frame. Triage's code makes
-  // no allocation; Mesa's llvmpipe mallocs inside its own draw calls (C code: counted as
-  // malloc, never as operator new), which is the driver's business and is reported.
-  uint32_t decisions = 0;
+  uint32_t maps = 0, decisions = 0;
+  uint64_t uploaded = 0;
+  double io_ms = 0;
+  // The manager keeps treating, estimating and deciding, the streamer planning, the workers
+  // reading and the frame uploading. Triage's code makes no allocation; Mesa's llvmpipe
+  // mallocs inside its own calls and compiles shader variants with LLVM (C++) the first time it
+  // meets a state: the driver's business, counted apart and reported.
   test::AllocCounter::start();
-  for (int f = 0; f < 100; ++f) {
-    const gpu::ResidencyFrame rf = frame(6.0f);
+  for (int f = 80; f < 240; ++f) {
+    const gpu::ResidencyFrame rf = frame(f);
     decisions += rf.decided ? 1 : 0;
-    env_steps += rf.env.steps;  // environment maps ranked, captured, filtered, read back
+    maps += rf.env.maps_completed;  // environment maps ranked, captured, filtered, read back
+    uploaded += rf.stream.uploaded_bytes;
+    io_ms += rf.io_busy_ms;
   }
   const uint64_t all = test::AllocCounter::stop();
   const uint64_t cxx = test::AllocCounter::new_count();
-  std::printf("100 frames with the manager: %llu C++ allocations, %llu mallocs (all inside the GL driver)\n",
-              static_cast<unsigned long long>(cxx), static_cast<unsigned long long>(all));
-  EXPECT_GT(decisions, 50u);
-  EXPECT_EQ(env_steps, 1300u) << "a whole map refreshed every frame";
+  std::printf(
+      "160 frames with the manager and the I/O workers: %llu C++ allocations (the driver's own: %llu), "
+      "%llu mallocs; %llu B uploaded, workers busy %.1f ms\n",
+      static_cast<unsigned long long>(cxx),
+      static_cast<unsigned long long>(test::AllocCounter::driver_new_count()),
+      static_cast<unsigned long long>(all), static_cast<unsigned long long>(uploaded), io_ms);
+  EXPECT_GT(decisions, 60u);
+  EXPECT_GT(maps, 100u) << "a map refreshed nearly every frame";
+  EXPECT_GT(uploaded, 0u) << "the counted frames streamed";
+  EXPECT_GT(io_ms, 0.0) << "the workers read during the counted frames";
   EXPECT_EQ(cxx, 0u);
   // (test_texture_manager proves the treatment, estimate and decision make no allocation
   // of any kind, malloc included.)
@@ -506,8 +521,9 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   while (st.resident(0) != target && frames < 100) {
     engine.begin_frame();
     gpu::StreamStats fs;
-    ASSERT_EQ(st.stream(&target, &order, 1, &fs), Error::Ok);
+    ASSERT_EQ(st.stream(&target, &order, 1, &fs, nullptr, /*wait=*/true), Error::Ok);
     EXPECT_LE(fs.uploaded_bytes, d.upload_bytes_per_frame);
+    st.end_frame();
     engine.end_frame();
     ++frames;
   }

@@ -3,6 +3,7 @@
 // output untouched; triage-cook killed with real signals at random moments never leaves a
 // partial pack; the same run twice gives the same decisions and bit-identical images.
 #include <gtest/gtest.h>
+#include <stb_image.h>
 #include <stb_image_write.h>
 
 #include <fcntl.h>
@@ -11,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -258,12 +260,16 @@ bool cook_room(const TempDir& d) {
 TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
   TempDir d;
   ASSERT_TRUE(cook_room(d));
+  // One I/O worker, then three: a deterministic run waits for each read its uploads need, so
+  // how many threads read, and when they finish, changes nothing.
   for (const char* out : {"a", "b"}) {
     const RunResult r = run("triage-run --pack " + (d / "room.pack") + " --out " + (d / out) +
                             " --path walk --fps 5 --frames --width 160 --height 120 --policy perceptual "
-                            "--texture-pool-mib 1 --upload-mib-per-frame 1 --envmap-slots 1 --deterministic");
+                            "--texture-pool-mib 1 --upload-mib-per-frame 1 --envmap-slots 1 --deterministic" +
+                            (out[0] == 'b' ? " --io-workers 3" : " --io-workers 1"));
     ASSERT_EQ(r.status, 0) << r.output;
   }
+  EXPECT_NE(slurp(d.path / "b" / "summary.json").find("\"io_workers\": 3"), std::string::npos);
   // Columns that are not wall-clock times.
   auto decisions = [&](const char* out) {
     std::ifstream f(d.path / out / "frames.csv");
@@ -294,6 +300,65 @@ TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
   }
   EXPECT_EQ(images, 41u);
   EXPECT_EQ(slurp(d.path / "a" / "estimates.jsonl"), slurp(d.path / "b" / "estimates.jsonl"));
+}
+
+// The pack is cut short while a walk streams from it: the reads past the cut fail with a named
+// error, the walk renders every frame with what is resident, writes its frames, CSV and
+// summary (io_errors), and exits non-zero naming the error.
+TEST(Robustness, APackCutShortMidWalkIsNamedAndTheWalkFinishes) {
+  TempDir d;
+  // A 1024² wall approached from 12 m to 0.6 m: finer levels are wanted all along the path.
+  std::ofstream(d.path / "wall.json") << R"({
+    "textures": {"t": {"procedural": "tiles", "size": 1024, "seed": 3}},
+    "materials": {"m": {"texture": "t"}, "lamp": {"color": [1, 1, 1], "emission": [20, 20, 20]}},
+    "objects": [
+      {"name": "wall", "material": "m", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
+      {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.9,1],[0.5,1.9,1],[0.5,1.9,2],[-0.5,1.9,2]]}]}],
+    "paths": {"in": [{"t": 0, "position": [0, 0, 12], "look_at": [0, 0, 0]}, {"t": 3, "position": [0, 0.1, 0.6], "look_at": [0, 0, 0]}]},
+    "radiosity": {"epsilon": 1e-2, "elements": 100}})";
+  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack") + " --texture-formats rgba8")
+                .status,
+            0);
+  const uint64_t full = fs::file_size(d.path / "wall.pack");
+  const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-run --pack " + (d / "wall.pack") +
+                          " --out " + (d / "walk") +
+                          " --path in --fps 30 --frames --width 160 --height 120 --policy perceptual "
+                          "--texture-pool-mib 8 --upload-mib-per-frame 1 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string output;
+  bool cut = false;
+  for (int c; (c = std::fgetc(p)) != EOF;) {
+    output += char(c);
+    // The first frame is rendered (its progress line is out): cut the pack to its first KiB.
+    if (!cut && output.find("frame 1/") != std::string::npos) {
+      fs::resize_file(d.path / "wall.pack", 1024);
+      cut = true;
+    }
+  }
+  const int st = pclose(p);
+  ASSERT_TRUE(cut) << output;
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 1) << output;
+  EXPECT_NE(output.find("PackTruncated"), std::string::npos) << output;
+  EXPECT_NE(output.find("read(s) failed during the walk"), std::string::npos) << output;
+  EXPECT_LT(fs::file_size(d.path / "wall.pack"), full);
+  // Every frame rendered and written; the CSV and the summary say what failed.
+  size_t images = 0;
+  for (const auto& e : fs::directory_iterator(d.path / "walk" / "frames")) {
+    int w = 0, h = 0, n = 0;
+    unsigned char* px = stbi_load(e.path().c_str(), &w, &h, &n, 3);
+    EXPECT_NE(px, nullptr) << e.path();
+    EXPECT_EQ(w, 160);
+    stbi_image_free(px);
+    ++images;
+  }
+  EXPECT_EQ(images, 91u);
+  const std::string csv = slurp(d.path / "walk" / "frames.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 92) << "a header and every frame";
+  const std::string summary = slurp(d.path / "walk" / "summary.json");
+  EXPECT_NE(summary.find("\"io_error\": \"PackTruncated\""), std::string::npos) << summary;
+  EXPECT_EQ(summary.find("\"io_errors\": 0"), std::string::npos) << summary;
 }
 
 // The comparison honours --deterministic too: fixed work per frame, so a frame-time target for

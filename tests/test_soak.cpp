@@ -84,6 +84,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   }
   test::AllocCounter::stop();
   cxx_after_warmup = test::AllocCounter::new_count();
+  const uint64_t driver_after_warmup = test::AllocCounter::driver_new_count();
   rss_kib(&peak_20k, &rss_20k);
   // After 20 000 frames every GL object is still in the GPU account at GL's own size.
   const uint64_t gl_bytes = test::expect_gpu_account_is_gl(w.engine.gpu(), "after the soak");
@@ -91,8 +92,11 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
               static_cast<unsigned long long>(gl_bytes),
               static_cast<unsigned long long>(w.engine.gpu().peak()),
               static_cast<unsigned long long>(w.engine.gpu().limit()));
-  std::printf("\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu\n",
-              kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup));
+  std::printf(
+      "\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu (the GL driver's "
+      "own: %llu)\n",
+      kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup),
+      static_cast<unsigned long long>(driver_after_warmup));
   std::printf("peak RSS at frame %u: %ld KiB (RSS %ld KiB); at frame %u: %ld KiB (RSS %ld KiB)\n", kWarmup,
               peak_1k, rss_1k, kFrames, peak_20k, rss_20k);
   EXPECT_EQ(violations, 0u);

@@ -1,7 +1,11 @@
 #include "alloc_counter.h"
 
+#include <dlfcn.h>
+#include <execinfo.h>
+
 #include <atomic>
 #include <cstdlib>
+#include <cstring>
 #include <new>
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -9,6 +13,15 @@
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer)
 #define TRIAGE_TEST_ASAN 1
+#endif
+#endif
+// ThreadSanitizer's runtime defines operator new and malloc itself (strongly): nothing is
+// interposed or counted there (counts_new() says so; the tests that count skip).
+#if defined(__SANITIZE_THREAD__)
+#define TRIAGE_TEST_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define TRIAGE_TEST_TSAN 1
 #endif
 #endif
 
@@ -19,15 +32,38 @@ std::atomic<uint64_t> g_new_count{0};
 inline void note() {
   if (g_counting.load(std::memory_order_relaxed)) g_count.fetch_add(1, std::memory_order_relaxed);
 }
+std::atomic<uint64_t> g_driver_new_count{0};
+thread_local bool t_in_note = false;
+// The GL driver's own C++ (llvmpipe compiles shader variants with LLVM when it first meets a
+// state): an operator new with libLLVM or a DRI/gallium driver on its call stack is the
+// driver's, counted apart. The stack is read with backtrace() (warmed up in start(), so that
+// it allocates nothing itself) and each frame's library named by dladdr.
+bool from_driver() {
+  void* frames[48];
+  const int n = backtrace(frames, 48);
+  for (int i = 2; i < n; ++i) {
+    Dl_info info;
+    if (!dladdr(frames[i], &info) || !info.dli_fname) continue;
+    const char* f = info.dli_fname;
+    if (std::strstr(f, "libLLVM") || std::strstr(f, "_dri.so") || std::strstr(f, "libgallium")) return true;
+  }
+  return false;
+}
 inline void note_new() {
-  if (g_counting.load(std::memory_order_relaxed)) g_new_count.fetch_add(1, std::memory_order_relaxed);
+  if (!g_counting.load(std::memory_order_relaxed) || t_in_note) return;
+  t_in_note = true;
+  (from_driver() ? g_driver_new_count : g_new_count).fetch_add(1, std::memory_order_relaxed);
+  t_in_note = false;
 }
 }  // namespace
 
 namespace triage::test {
 void AllocCounter::start() {
+  void* warm[4];
+  (void)backtrace(warm, 4);  // the first call loads the unwinder: not during counting
   g_count = 0;
   g_new_count = 0;
+  g_driver_new_count = 0;
   g_counting = true;
 }
 uint64_t AllocCounter::stop() {
@@ -35,8 +71,16 @@ uint64_t AllocCounter::stop() {
   return g_count.load();
 }
 uint64_t AllocCounter::new_count() { return g_new_count.load(); }
+uint64_t AllocCounter::driver_new_count() { return g_driver_new_count.load(); }
 bool AllocCounter::counts_malloc() {
-#ifdef TRIAGE_TEST_ASAN
+#if defined(TRIAGE_TEST_ASAN) || defined(TRIAGE_TEST_TSAN)
+  return false;
+#else
+  return true;
+#endif
+}
+bool AllocCounter::counts_new() {
+#ifdef TRIAGE_TEST_TSAN
   return false;
 #else
   return true;
@@ -44,7 +88,7 @@ bool AllocCounter::counts_malloc() {
 }
 }  // namespace triage::test
 
-#ifndef TRIAGE_TEST_ASAN
+#if !defined(TRIAGE_TEST_ASAN) && !defined(TRIAGE_TEST_TSAN)
 // glibc's own entry points, so the interposed functions can forward to them.
 extern "C" {
 void* __libc_malloc(size_t);
@@ -84,7 +128,8 @@ int posix_memalign(void** out, size_t al, size_t n) {
 }
 #endif
 
-// operator new in all its forms (counted in every build).
+#ifndef TRIAGE_TEST_TSAN
+// operator new in all its forms (counted in every build but ThreadSanitizer's).
 void* operator new(size_t n) {
   note();
   note_new();
@@ -114,3 +159,4 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, size_t, std::align_val_t) noexcept { std::free(p); }
+#endif

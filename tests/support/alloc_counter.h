@@ -10,10 +10,14 @@ namespace triage::test {
 struct AllocCounter {
   static void start();
   static uint64_t stop();  // allocations counted since start()
-  // Of those, the C++ operator new calls (C libraries such as the GL driver never make
-  // them: a count of 0 clears C++ code of allocating even where a driver mallocs).
+  // Of those, the C++ operator new calls of everything but the GL driver (a count of 0
+  // clears the engine's C++ of allocating even where a driver mallocs).
   static uint64_t new_count();
-  static bool counts_malloc();  // false under ASan (operator new is still counted)
+  // operator new calls made by the GL driver's own C++ (libLLVM, the DRI driver on the call
+  // stack: llvmpipe compiling a shader variant it meets for the first time), not in new_count.
+  static uint64_t driver_new_count();
+  static bool counts_malloc();  // false under ASan (operator new is still counted) and TSan
+  static bool counts_new();     // false under TSan (its runtime owns operator new)
 };
 
 }  // namespace triage::test

@@ -178,6 +178,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.id_map_height = std::max(1u, o.height / o.id_scale);
     ro.id_map_interval = o.id_every;
     ro.deterministic = o.deterministic;
+    ro.finish_frames = o.finish_frames;
     ro.envmap.policy = v->envmaps;
     ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
     if (Error e = v->rc.init(v->engine, v->pack, v->scene, ro, &detail); e != Error::Ok)
@@ -459,6 +460,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     });
     add_texture_timing(policies.back(), v.stats, double(v.engine.desc().allocator_slice_us) / 1000.0);
     r.texture_main_ms = v.stats.manager_ms;
+    r.io_busy_ms = v.stats.io_busy_ms;
     char line[256];
     std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
                   r.frame_ms_median, r.frame_ms_p95, r.de_mean, r.jnd_pct, r.ssim_mean,
@@ -505,6 +507,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"target_ms", o.target_ms},
       {"gpu_bytes_peak", gpu_peak_all},
       {"deterministic", o.deterministic},
+      {"finish_frames", o.finish_frames},
       {"policies", policies},
   };
   const std::string text = summary.dump(2) + "\n";

@@ -30,6 +30,7 @@ struct CompareOptions {
   uint32_t envmap_slots = 0;     // budgeted variants' environment-map slots; 0: the engine default
   double target_ms = 0;          // frame-time target of the budgeted variants' map refresh (0: none)
   bool deterministic = false;    // fixed work per frame, not the clock (ResidencyOptions)
+  bool finish_frames = true;     // glFinish ends every frame (ResidencyOptions::finish_frames)
   // Pack formats the managed variants may use (bit c = code c; the context's too). Where the
   // pack has compressed formats that this allows, a perceptual variant limited to RGBA8 runs
   // beside them ("perceptual-rgba8").

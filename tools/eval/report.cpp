@@ -338,6 +338,12 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       "ms", d.time,
       lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
                 &VariantReport::texture_main_ms));
+  h << line_plot(
+      "The I/O workers' busy time per frame (reading, checking and decompressing levels, off the "
+      "frame thread)",
+      "ms", d.time,
+      lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
+                &VariantReport::io_busy_ms));
   h << line_plot("Modelled transfer time per frame (uploaded bytes / bus)", "ms", d.time,
                  lines_for({"perceptual", "screen-size", "visible-lru"}, &VariantReport::transfer_ms));
   h << line_plot("Figure 17: frame-rate mode against steady mode (perceptual)", "ms", d.time,
@@ -367,7 +373,7 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     h << line_plot("Glossy objects drawn with their own map", "maps", d.time,
                    lines_for({"perceptual", "env-largest", "perceptual-steady"}, &VariantReport::env_shown),
                    false, true);
-    h << line_plot("Map refresh steps per frame (13 make one map)", "steps", d.time,
+    h << line_plot("Map refresh steps per frame (14 make one map)", "steps", d.time,
                    lines_for({"fits-all", "perceptual", "env-largest"}, &VariantReport::env_steps), false,
                    true);
     h << "<table><tr><th>variant</th><th>slots go to</th><th>maps shown, mean</th><th>maps made</th>"

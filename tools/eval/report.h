@@ -17,7 +17,7 @@ struct VariantReport {
   std::string formats;  // the texture formats it could use ("rgba8,astc4x4,...")
   // Per frame.
   std::vector<double> frame_ms, transfer_ms, uploaded, resident, gpu_bytes, q, frame_de_mean, frame_de_p95,
-      frame_jnd_pct, frame_ssim, texture_main_ms;
+      frame_jnd_pct, frame_ssim, texture_main_ms, io_busy_ms;
   // Summary.
   double frame_ms_median = 0, frame_ms_p95 = 0, transfer_ms_median = 0, transfer_ms_total = 0;
   double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim_mean = 1;

@@ -76,6 +76,17 @@ inline void add_texture_timing(nlohmann::json& j, const Walk& ws, double slice_m
   j["latency_frames_p50"] = percentile(ws.latency_frames, 0.5);
   j["latency_frames_p95"] = percentile(ws.latency_frames, 0.95);
   j["latency_samples"] = ws.latency_frames.size() + ws.latency_more;
+  // The I/O workers: their busy time per frame (reading, checking, decompressing), and the
+  // reads that failed (the run goes on with what is resident; triage-run then exits non-zero).
+  j["io_busy_ms_p99"] = percentile(ws.io_busy_ms, 0.99);
+  double busy = 0;
+  for (double v : ws.io_busy_ms) busy += v;
+  j["io_busy_ms_total"] = busy;
+  j["io_errors"] = ws.io_errors;
+  if (ws.io_errors) {
+    j["io_error"] = error_name(ws.first_io_error);
+    j["io_error_texture"] = ws.first_io_error_texture;
+  }
 }
 
 inline void print_gl_info(const platform::GlInfo& gl) {

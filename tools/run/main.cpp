@@ -71,11 +71,15 @@ void print_help() {
       "  --envmap-policy P    who gets the slots: perceptual (with --policy), largest-first (the\n"
       "                       objects largest on screen), all (the default without --policy)\n"
       "  --target-ms T        the maps' refresh steps per frame adapt so that frames take T ms;\n"
-      "                       without it a whole map (13 steps) is refreshed every frame\n"
+      "                       without it a whole map (14 steps) is refreshed every frame\n"
       "  --no-envmaps         glossy objects shade diffuse only\n"
       "  --texture-formats L  the pack formats textures may be resident in, of rgba8, astc4x4,\n"
       "                       astc6x6, astc8x8 (default: all the pack stores that GL can sample);\n"
       "                       --compare also runs perceptual limited to rgba8 beside them\n"
+      "  --io-workers N       threads that read and decompress texture levels (default 1)\n"
+      "  --finish-frames      end every frame with glFinish, so frame times include the GPU's\n"
+      "                       work (a measuring option; the engine's frame loop does not wait;\n"
+      "                       --compare always does, to time each variant's frame on its own)\n"
       "  --deterministic      fixed work per frame, not the clock (the allocator slice and the\n"
       "                       frame-time target): the same run gives the same decisions and images\n"
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
@@ -112,6 +116,8 @@ int main(int argc, char** argv) {
   gpu::EnvMapPolicy envmap_policy = gpu::EnvMapPolicy::Perceptual;
   double target_ms = 0;
   bool deterministic = false;
+  bool finish_frames = false;
+  uint64_t io_workers = 0;  // 0: the engine's default
   uint32_t format_mask = ~0u;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -242,6 +248,12 @@ int main(int argc, char** argv) {
       envmap_policy_given = true;
     } else if (a == "--deterministic") {
       deterministic = true;
+    } else if (a == "--finish-frames") {
+      finish_frames = true;
+    } else if (a == "--io-workers") {
+      if (!cli::parse_u64(value(), &io_workers) || io_workers < 1 || io_workers > EngineLimits::kMaxIoWorkers)
+        return cli::usage_error(
+            kTool, "--io-workers must be an integer in 1.." + std::to_string(EngineLimits::kMaxIoWorkers));
     } else if (a == "--no-envmaps") {
       envmaps = false;
     } else if (a == "--target-ms") {
@@ -291,6 +303,7 @@ int main(int argc, char** argv) {
     co.envmap_slots = uint32_t(envmap_slots);
     co.target_ms = target_ms;
     co.deterministic = deterministic;
+    co.finish_frames = true;  // each variant's frame timed on its own, its GPU work in it
     co.format_mask = format_mask;
     return eval::run_compare(co, cgl.info());
   }
@@ -312,6 +325,7 @@ int main(int argc, char** argv) {
   EngineDesc desc;
   desc.texture_pool_bytes = managed ? nominal_pool : pool_bytes_arg && !gold ? pool_bytes_arg : 1ull << 30;
   desc.upload_bytes_per_frame = upload_mib << 20;
+  desc.io_workers = uint32_t(io_workers);
   desc.max_elements = uint32_t(max_elements);
   // Environment maps: the policies are held to --envmap-slots (default 8); the gold standard
   // and the fixed-residency views give every glossy object its map unless slots are given.
@@ -360,6 +374,9 @@ int main(int argc, char** argv) {
   const float aspect = float(width) / float(height);
   std::vector<uint8_t> rgba;
   std::string written;
+  uint32_t io_errors = 0;  // texture reads that failed during a walk: named at the end, exit non-zero
+  Error io_error = Error::Ok;
+  std::string io_error_texture;
   auto write_image = [&](const std::string& path) -> int {
     if (Error e = platform::write_png(path, int(width), int(height), 4, rgba.data(), &detail); e != Error::Ok)
       return cli::fail(kTool, path, e, detail);
@@ -470,6 +487,7 @@ int main(int argc, char** argv) {
       ro.id_map_interval = uint32_t(id_every);
       ro.envmaps = envmaps;
       ro.deterministic = deterministic;
+      ro.finish_frames = finish_frames;
       ro.envmap = env_options;
       gpu::ResidencyController residency;
       if (Error e = residency.init(engine, pack, scene, ro, &detail); e != Error::Ok)
@@ -480,7 +498,9 @@ int main(int argc, char** argv) {
       std::string csv =
           "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled,manager_ms,treat_ms,estimate_ms,"
           "allocator_ms,stream_ms,id_pass_ms,decided,uploaded_bytes,read_bytes,resident_bytes,Q,gap_bound,"
-          "env_steps,env_allowance,env_maps_completed,env_maps_shown,env_slots_used,env_ms";
+          "env_steps,env_allowance,env_maps_completed,env_maps_shown,env_slots_used,env_ms,pump_ms,io_busy_"
+          "ms,"
+          "io_errors";
       for (uint32_t t : shown) {
         std::string name = pack.texture(t).name;
         std::replace(name.begin(), name.end(), ',', '_');
@@ -518,8 +538,9 @@ int main(int argc, char** argv) {
                       static_cast<unsigned long long>(rf.stream.read_bytes),
                       static_cast<unsigned long long>(rf.resident_bytes), rf.quality, rf.gap_bound);
         csv += line;
-        std::snprintf(line, sizeof line, ",%u,%u,%u,%u,%u,%.4f", rf.env.steps, rf.env.allowance,
-                      rf.env.maps_completed, rf.env.maps_shown, rf.env.slots_used, rf.env.ms);
+        std::snprintf(line, sizeof line, ",%u,%u,%u,%u,%u,%.4f,%.4f,%.4f,%u", rf.env.steps, rf.env.allowance,
+                      rf.env.maps_completed, rf.env.maps_shown, rf.env.slots_used, rf.env.ms, rf.pump_ms,
+                      rf.io_busy_ms, rf.stream.io_errors);
         csv += line;
         for (uint32_t tex : shown) csv += "," + std::to_string(scene.streamer().resident_first(tex));
         csv += "\n";
@@ -554,6 +575,8 @@ int main(int argc, char** argv) {
       summary["envmap_slots_peak"] = engine.envmap_slots().peak();
       summary["target_ms"] = target_ms;
       summary["deterministic"] = deterministic;
+      summary["finish_frames"] = finish_frames;
+      summary["io_workers"] = engine.desc().io_workers;
       summary["env_maps_completed"] = ws.env_maps_completed;
       summary["frames_over_target"] = target_ms > 0 ? eval::count_over(ws.frame_ms, target_ms) : 0;
       summary["path"] = pack.path_name(uint32_t(path));
@@ -583,6 +606,11 @@ int main(int argc, char** argv) {
       summary["predict_back"] = predict_back;
       summary["id_map_every"] = id_every;
       if (!one_frame) written = csv_path;
+      if (ws.io_errors) {
+        io_errors = ws.io_errors;
+        io_error = ws.first_io_error;
+        io_error_texture = pack.texture(ws.first_io_error_texture).name;
+      }
       std::printf("walk %s: %u frames, median %.2f ms, p95 %.2f ms per frame\n",
                   pack.path_name(uint32_t(path)), nframes, eval::percentile(ws.frame_ms, 0.5),
                   eval::percentile(ws.frame_ms, 0.95));
@@ -600,5 +628,9 @@ int main(int argc, char** argv) {
     return cli::fail(kTool, json_path, e, detail);
   const std::string& png = written;
   std::printf("wrote %s and %s\n", png.c_str(), json_path.c_str());
+  if (io_errors)  // every frame was rendered and written; the reads that failed are named
+    return cli::fail(kTool, pack_path, io_error,
+                     std::to_string(io_errors) + " texture read(s) failed during the walk, the first for '" +
+                         io_error_texture + "'; the frames used what was resident (summary.json: io_errors)");
   return 0;
 }
