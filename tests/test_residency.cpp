@@ -338,6 +338,7 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   o.pool_bytes = pool;
   o.frame_width = kW;
   o.frame_height = kH;
+  o.deterministic = true;  // the decisions' outcome, not the clock's (a sanitizer build is 10× slower)
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   const uint32_t wall = uint32_t(texture(w, "wall"));
