@@ -298,19 +298,21 @@ TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
   ASSERT_EQ(env.prime(nullptr), Error::Ok);
   gpu::EnvMapFrame f;
   // Frames under 80 % of the target (the worse of the last two): one more step each frame, up
-  // to a whole map (13).
+  // to a whole map (14: the read-back is started in one step and consumed in the next once its
+  // fence has signalled; until then the frame's steps stop).
   uint32_t last = 0, completed = 0, steps = 0;
   for (int i = 0; i < 20; ++i) {
     ASSERT_EQ(env.update(nullptr, false, 10.0, &f), Error::Ok);
     EXPECT_GE(f.allowance, last);
-    EXPECT_LE(f.allowance, 13u);
-    EXPECT_EQ(f.steps, f.allowance) << "the two maps always have a refresh to do";
+    EXPECT_LE(f.allowance, 14u);
+    EXPECT_LE(f.steps, f.allowance);
+    EXPECT_GE(f.steps + 1, f.allowance) << "the two maps always have a refresh to do (one wait at most)";
     last = f.allowance;
     completed += f.maps_completed;
     steps += f.steps;
   }
-  EXPECT_EQ(last, 13u);
-  EXPECT_EQ(completed, steps / 13) << "13 steps make one map";
+  EXPECT_EQ(last, 14u);
+  EXPECT_EQ(completed, steps / 14) << "14 steps make one map";
   // Over the target: halved each frame, down to no refresh at all.
   for (int i = 0; i < 6; ++i) {
     ASSERT_EQ(env.update(nullptr, false, 35.0, &f), Error::Ok);
