@@ -5,8 +5,12 @@
 // builds only: under the sanitizers it would take an hour).
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cstdio>
-#include <fstream>
+#include <cstdlib>
+#include <cstring>
 #include <random>
 #include <string>
 
@@ -19,12 +23,18 @@ using namespace triage;
 
 namespace {
 // Peak resident set (VmHWM) and current (VmRSS) of this process, KiB.
+// From /proc/self/status with plain reads into a stack buffer: no C++ allocation, so that it
+// can run inside the counted frames.
 void rss_kib(long* peak, long* now) {
-  std::ifstream f("/proc/self/status");
-  for (std::string line; std::getline(f, line);) {
-    if (line.rfind("VmHWM:", 0) == 0) *peak = std::stol(line.substr(6));
-    if (line.rfind("VmRSS:", 0) == 0) *now = std::stol(line.substr(6));
-  }
+  char buf[8192];
+  const int fd = ::open("/proc/self/status", O_RDONLY);
+  if (fd < 0) return;
+  const ssize_t n = ::read(fd, buf, sizeof buf - 1);
+  ::close(fd);
+  if (n <= 0) return;
+  buf[n] = 0;
+  if (const char* p = std::strstr(buf, "VmHWM:")) *peak = std::strtol(p + 6, nullptr, 10);
+  if (const char* p = std::strstr(buf, "VmRSS:")) *now = std::strtol(p + 6, nullptr, 10);
 }
 }  // namespace
 
@@ -55,7 +65,9 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   glm::vec3 eye = inside(), at = inside(), eye_to = inside(), at_to = inside();
   uint32_t violations = 0, decisions = 0, maps = 0;
   uint64_t cxx_after_warmup = 0;
-  long peak_1k = 0, rss_1k = 0, peak_20k = 0, rss_20k = 0;
+  long peak_1k = 0, rss_1k = 0, peak_20k = 0, rss_20k = 0, peak_base = 0, rss_base = 0;
+  uint64_t driver_seen = 0;
+  uint32_t base_frame = 0;
   constexpr uint32_t kFrames = 20000, kWarmup = 1000;
   for (uint32_t f = 0; f < kFrames; ++f) {
     if (f % 60 == 0) {
@@ -67,9 +79,18 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
     if (glm::length(at - eye) < 1e-3f) at = eye + glm::vec3(0, 0, -1);
     if (f == kWarmup) {
       rss_kib(&peak_1k, &rss_1k);
+      peak_base = peak_1k;
+      base_frame = f;
       test::AllocCounter::start();
     }
     const gpu::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
+    // llvmpipe compiles a shader variant (LLVM, C++) when the random camera first meets a
+    // state: a one-time cost of the driver's; the flatness is measured from its last one.
+    if (f >= kWarmup && test::AllocCounter::driver_new_count() != driver_seen) {
+      driver_seen = test::AllocCounter::driver_new_count();
+      rss_kib(&peak_base, &rss_base);
+      base_frame = f;
+    }
     EXPECT_FALSE(rf.over_pool) << "frame " << f;
     EXPECT_LE(w.engine.envmap_slots().used(), 1u) << "frame " << f;
     EXPECT_LE(rf.stream.uploaded_bytes, kUpload) << "frame " << f;
@@ -97,12 +118,17 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       "own: %llu)\n",
       kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup),
       static_cast<unsigned long long>(driver_after_warmup));
-  std::printf("peak RSS at frame %u: %ld KiB (RSS %ld KiB); at frame %u: %ld KiB (RSS %ld KiB)\n", kWarmup,
-              peak_1k, rss_1k, kFrames, peak_20k, rss_20k);
+  std::printf(
+      "peak RSS at frame %u: %ld KiB (RSS %ld KiB); after the driver's last shader compile (frame %u): "
+      "%ld KiB; at frame %u: %ld KiB (RSS %ld KiB)\n",
+      kWarmup, peak_1k, rss_1k, base_frame, peak_base, kFrames, peak_20k, rss_20k);
   EXPECT_EQ(violations, 0u);
   EXPECT_EQ(cxx_after_warmup, 0u);
   EXPECT_GT(decisions, kFrames / 2) << "an ID map treated and decided nearly every frame";
   EXPECT_GT(peak_1k, 0);
-  // Flat: the peak grows by less than 4 MiB over 19 000 frames (driver caches settle early).
-  EXPECT_LT(peak_20k - peak_1k, 4096) << "KiB";
+  // Flat: from the driver's last shader compile on (frame 1000 if none), the peak grows by
+  // less than 4 MiB; the compiles themselves are the driver's (counted above, apart).
+  EXPECT_LT(peak_20k - peak_base, 4096) << "KiB";
+  EXPECT_LT(base_frame, kFrames - 2000)
+      << "the driver kept compiling to the end: too short a window to judge";
 }

@@ -1,6 +1,7 @@
 #include "triage/gpu/stream_io.h"
 
 #include <algorithm>
+#include <cstring>
 
 #include "triage/assert.h"
 #include "triage/platform/clock.h"
@@ -28,6 +29,7 @@ Error StreamIo::init(const PackReader& pack, const uint8_t* used, uint32_t worke
   memory_bytes_ = staging_bytes + 64 + workers * per_decoder;
   memory_.reset(new (std::nothrow) uint8_t[memory_bytes_]);
   if (!memory_) return Error::ArenaFull;
+  std::memset(memory_.get(), 0, memory_bytes_);  // committed now, not page by page as the ring first wraps
   LinearArena arena(memory_.get(), memory_bytes_);
   ring_ = static_cast<uint8_t*>(arena.allocate(staging_bytes, 16));
   if (!ring_) return Error::ArenaFull;
