@@ -114,6 +114,24 @@ TEST(Streaming, CancelledReadsNeverReachTheCaller) {
     gpu::StreamIo::Head none;
     EXPECT_FALSE(io.head(&none, false));
   }
+  // Single requests cancelled in the middle (the plan no longer wants them): the rest come
+  // back in order, the cancelled ones never.
+  for (int round = 0; round < 50; ++round) {
+    for (uint32_t l = 0; l < 8; ++l) ASSERT_EQ(io.submit(gpu::IoRequest{0, 0, l}), Error::Ok);
+    io.cancel(2);
+    io.cancel(5);
+    EXPECT_TRUE(io.cancelled(2));
+    EXPECT_FALSE(io.cancelled(3));
+    for (uint32_t l : {0u, 1u, 3u, 4u, 6u, 7u}) {
+      gpu::StreamIo::Head h;
+      ASSERT_TRUE(io.head(&h, true));
+      ASSERT_EQ(h.req.level, l) << "round " << round;
+      const std::vector<uint8_t> bytes = fx.expected(h.req);
+      ASSERT_EQ(std::memcmp(h.data, bytes.data(), bytes.size()), 0);
+      io.retire_head();
+    }
+    EXPECT_EQ(io.count(), 0u);
+  }
   // Everything cancelled: nothing comes back, and the queue takes requests again.
   for (uint32_t l = 0; l < 8; ++l) ASSERT_EQ(io.submit(gpu::IoRequest{0, 0, l}), Error::Ok);
   io.cancel_from(0);

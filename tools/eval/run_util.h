@@ -83,6 +83,8 @@ inline void add_texture_timing(nlohmann::json& j, const Walk& ws, double slice_m
   for (double v : ws.io_busy_ms) busy += v;
   j["io_busy_ms_total"] = busy;
   j["io_errors"] = ws.io_errors;
+  j["io_requests_cancelled"] = ws.requests_cancelled;  // planned reads the plan dropped
+  j["io_reads_discarded"] = ws.reads_discarded;        // reads stale on arrival
   if (ws.io_errors) {
     j["io_error"] = error_name(ws.first_io_error);
     j["io_error_texture"] = ws.first_io_error_texture;

@@ -76,9 +76,14 @@ void StreamIo::work(uint32_t w) {
     Entry* e = nullptr;
     work_cv_.wait(lk, [&] {
       if (stop_) return true;
+      // Requests cancelled while queued are passed over (no staging, nothing read).
+      while (next_queued_ < count_ &&
+             entries_[(head_ + next_queued_) % kMaxRequests].state == State::Cancelled)
+        ++next_queued_;
       if (next_queued_ >= count_) return false;
       Entry& q = entries_[(head_ + next_queued_) % kMaxRequests];
       if (!allocate(q.bytes, &q.offset, &q.ring_end)) return false;
+      q.staged = true;
       e = &q;
       return true;
     });
@@ -128,14 +133,31 @@ void StreamIo::cancel_from(uint32_t i) {
   count_ = std::max(i, next_queued_);  // queued ones have no staging yet: dropped
 }
 
+void StreamIo::cancel(uint32_t i) {
+  std::lock_guard<std::mutex> lk(mutex_);
+  if (i >= count_) return;
+  Entry& e = entries_[(head_ + i) % kMaxRequests];
+  if (e.state == State::Reading) {
+    e.cancel = true;
+  } else {
+    e.state = State::Cancelled;  // queued (the workers pass it over) or finished
+  }
+}
+
+bool StreamIo::cancelled(uint32_t i) const {
+  std::lock_guard<std::mutex> lk(mutex_);
+  const Entry& e = entries_[(head_ + i) % kMaxRequests];
+  return e.state == State::Cancelled || e.cancel;
+}
+
 void StreamIo::drop_cancelled_head() {
   while (count_ > 0) {
     Entry& e = entries_[head_];
     if (e.state != State::Cancelled) return;
-    ring_head_ = e.ring_end;
+    if (e.staged) ring_head_ = e.ring_end;
     head_ = (head_ + 1) % kMaxRequests;
     --count_;
-    --next_queued_;
+    if (next_queued_ > 0) --next_queued_;
   }
 }
 
@@ -164,10 +186,10 @@ void StreamIo::retire_head() {
     if (count_ == 0) return;
     Entry& e = entries_[head_];
     TRIAGE_ASSERT(e.state == State::Done || e.state == State::Cancelled, "only a finished head retires");
-    ring_head_ = e.ring_end;
+    if (e.staged) ring_head_ = e.ring_end;
     head_ = (head_ + 1) % kMaxRequests;
     --count_;
-    --next_queued_;
+    if (next_queued_ > 0) --next_queued_;
   }
   work_cv_.notify_all();
 }

@@ -493,13 +493,22 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   for (uint32_t k = 0; k < n && plan_n_ < StreamIo::kMaxRequests; ++k)
     if (order[k] != pending_texture_ && order[k] != partial_.texture)
       plan_texture(order[k], target[order[k]], &planned);
-  // The I/O queue follows the plan: the common prefix stays, the rest is cancelled.
-  uint32_t keep = 0;
-  while (keep < io_.count() && keep < plan_n_ && io_.at(keep) == plan_[keep]) ++keep;
-  stats->requests_cancelled += io_.count() - keep;
-  io_.cancel_from(keep);
-  for (uint32_t k = io_.count(); k < plan_n_; ++k)
-    if (io_.submit(plan_[k]) != Error::Ok) break;
+  // The I/O queue follows the plan: what it no longer lists is cancelled, what it lists anew
+  // is submitted (in its order). Reads still wanted stay where they are: a new order does not
+  // throw away a read already done or under way.
+  bool queued[StreamIo::kMaxRequests] = {};
+  for (uint32_t i = 0; i < io_.count(); ++i) {
+    if (io_.cancelled(i)) continue;
+    bool wanted = false;
+    for (uint32_t k = 0; k < plan_n_ && !wanted; ++k)
+      if (!queued[k] && io_.at(i) == plan_[k]) queued[k] = wanted = true;
+    if (!wanted) {
+      io_.cancel(i);
+      ++stats->requests_cancelled;
+    }
+  }
+  for (uint32_t k = 0; k < plan_n_; ++k)
+    if (!queued[k] && io_.submit(plan_[k]) != Error::Ok) break;
   // Uploads of what has arrived, in the plan's order.
   bool progress = true;
   for (;;) {
@@ -515,6 +524,7 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     Take took = Take::Stale;
     if (Error e = take_head(h, target, slice, progress, &took, stats); e != Error::Ok) return e;
     if (took == Take::Partial) break;  // the budget or the slice is spent mid-level
+    if (took == Take::Stale) ++stats->reads_discarded;
     io_.retire_head();
     if (took == Take::Complete) progress = false;
   }

@@ -84,6 +84,7 @@ struct WalkStats {
   std::vector<double> io_busy_ms;
   std::vector<double> latency_frames;  // one per texture that became visible
   uint32_t frames_over_slice = 0, latency_more = 0, io_errors = 0;
+  uint64_t requests_cancelled = 0, reads_discarded = 0;
   Error first_io_error = Error::Ok;
   uint32_t first_io_error_texture = 0;
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
@@ -99,6 +100,8 @@ struct WalkStats {
       first_io_error_texture = rf.stream.first_io_error_texture;
     }
     io_errors += rf.stream.io_errors;
+    requests_cancelled += rf.stream.requests_cancelled;
+    reads_discarded += rf.stream.reads_discarded;
     if (rf.decided) {
       allocator_ms.push_back(rf.allocator_ms);
       ++decisions;

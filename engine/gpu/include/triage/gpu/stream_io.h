@@ -10,9 +10,10 @@
 // request and its staging room in the same step, so requests are read, staged and finished
 // in submission order, and the frame thread consumes them in that order: the ring is freed
 // in the order it was filled and can never deadlock (every level fits the ring, checked at
-// init: StagingTooSmall). The caller submits in its priority order (the manager's), and
-// cancels a suffix of the FIFO when its plan changes: queued requests are dropped at once, a
-// request being read finishes and is discarded when it reaches the head.
+// init: StagingTooSmall). The caller submits in its priority order (the manager's) and cancels
+// what its plan no longer wants: a queued request is passed over by the workers (a suffix of
+// them is dropped at once), a request being read finishes and is discarded when it reaches
+// the head.
 #pragma once
 
 #include <atomic>
@@ -58,6 +59,11 @@ class StreamIo {
   IoRequest at(uint32_t i) const { return entries_[(head_ + i) % kMaxRequests].req; }
   // Requests i.. are no longer wanted.
   void cancel_from(uint32_t i);
+  // Request i alone is no longer wanted (a queued one is skipped by the workers, one being
+  // read is discarded when it finishes; either is retired when it reaches the head).
+  void cancel(uint32_t i);
+  // Request i is cancelled (it will never come back from head()).
+  bool cancelled(uint32_t i) const;
   // The head, once a worker has finished it (cancelled ones are retired on the way): its
   // request, its bytes (raw_bytes of the level) and its read's error. False when the FIFO is
   // empty or the head is not finished; with `wait`, blocks until it is (deterministic runs
@@ -82,6 +88,7 @@ class StreamIo {
     IoRequest req;
     State state = State::Queued;
     bool cancel = false;    // set while Reading: discard when finished
+    bool staged = false;    // holds ring room (offset, ring_end valid)
     uint64_t offset = 0;    // in the ring
     uint64_t bytes = 0;     // raw bytes
     uint64_t ring_end = 0;  // ring tail after this entry's allocation (freed up to it on retire)
@@ -108,7 +115,7 @@ class StreamIo {
   uint32_t head_ = 0, count_ = 0;
   uint32_t next_queued_ = 0;  // FIFO index (from head_) of the oldest queued entry
   bool stop_ = false;
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::condition_variable work_cv_, done_cv_;
   std::atomic<uint64_t> busy_ns_{0};
 };

@@ -48,6 +48,7 @@ struct StreamStats {
   Error first_io_error = Error::Ok;
   uint32_t first_io_error_texture = 0;
   uint32_t requests_cancelled = 0;  // planned reads no longer wanted
+  uint32_t reads_discarded = 0;     // levels read that were stale when they arrived
 };
 
 class TextureStreamer {
