@@ -35,7 +35,11 @@ void TextureStreamer::release() {
 
 bool TextureStreamer::gpu_idle() {
   if (!frame_fence_) return true;
-  const GLenum status = glClientWaitSync(frame_fence_, 0, 0);
+  // A run that must repeat waits for the GPU instead (what is uploaded must not depend on when
+  // the GPU finishes).
+  const GLenum status = wait_gpu_
+                            ? glClientWaitSync(frame_fence_, GL_SYNC_FLUSH_COMMANDS_BIT, 10'000'000'000ull)
+                            : glClientWaitSync(frame_fence_, 0, 0);
   if (status != GL_ALREADY_SIGNALED && status != GL_CONDITION_SATISFIED) return false;
   glDeleteSync(frame_fence_);
   frame_fence_ = nullptr;
@@ -468,6 +472,7 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
 Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
                               const SliceContext* slice, bool wait) {
   if (!engine_ || !io_.running()) return Error::Ok;
+  wait_gpu_ = wait;
   // A pending change to another format that is no longer wanted gives its room back.
   if (pending_texture_ != kNone) {
     const uint32_t want = target[pending_texture_];

@@ -162,8 +162,10 @@ class TextureStreamer {
   bool copy_image_ = false;
   uint64_t frame_ = 1;
   GLsync frame_fence_ = nullptr;  // the last submitted frame's, until it has signalled
-  // The GPU has finished every submitted frame (the fence polled, never waited on).
+  // The GPU has finished every submitted frame (the fence polled, never waited on, unless the
+  // stream() call waits: wait_gpu_).
   bool gpu_idle();
+  bool wait_gpu_ = false;
   StreamIo io_;
   IoRequest plan_[StreamIo::kMaxRequests];
   uint32_t plan_n_ = 0;
