@@ -79,11 +79,39 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   std::set<std::string> names;
   for (const auto& p : j["policies"]) {
     names.insert(p["policy"].get<std::string>());
-    for (const char* k : {"policy", "frame_ms_median", "frame_ms_p95", "deltaE_mean", "deltaE_p95", "jnd_pct",
-                          "ssim_mean", "upload_bytes_total", "budget_violations", "transfer_ms_median",
-                          "envmap_policy", "envmap_slots", "env_maps_shown_mean", "env_maps_completed",
-                          "gpu_bytes_peak", "gpu_bytes_limit", "gpu_budgets", "texture_formats"})
+    for (const char* k : {"policy",
+                          "frame_ms_median",
+                          "frame_ms_p95",
+                          "deltaE_mean",
+                          "deltaE_p95",
+                          "jnd_pct",
+                          "ssim_mean",
+                          "upload_bytes_total",
+                          "budget_violations",
+                          "transfer_ms_median",
+                          "envmap_policy",
+                          "envmap_slots",
+                          "env_maps_shown_mean",
+                          "env_maps_completed",
+                          "gpu_bytes_peak",
+                          "gpu_bytes_limit",
+                          "gpu_budgets",
+                          "texture_formats",
+                          "texture_main_ms_p99",
+                          "texture_main_ms_max",
+                          "frames_over_slice",
+                          "latency_frames_p50",
+                          "latency_frames_p95",
+                          "latency_samples",
+                          "io_errors",
+                          "io_busy_ms_total"})
       EXPECT_TRUE(p.contains(k)) << k;
+    // The frame thread's texture work, the new textures' latency and the I/O workers' reads.
+    EXPECT_EQ(p["io_errors"], 0) << p["policy"];
+    EXPECT_LE(p["texture_main_ms_p99"].get<double>(), p["texture_main_ms_max"].get<double>()) << p["policy"];
+    EXPECT_LE(p["latency_frames_p50"].get<double>(), p["latency_frames_p95"].get<double>()) << p["policy"];
+    EXPECT_LE(p["frames_over_slice"].get<uint32_t>(), j["frames"].get<uint32_t>()) << p["policy"];
+    EXPECT_EQ(p["latency_samples"], 0) << p["policy"] << ": the room's textures are all in the first view";
     EXPECT_EQ(p["texture_formats"].size(), p["policy"] == "perceptual-rgba8" ? 1u : 4u) << p["policy"];
     // Every GL object is in one budget: the peak of all never exceeds their sum, and holds
     // more than the textures (targets, vertices, the ID map's buffers at least).
@@ -136,8 +164,8 @@ TEST_F(Report, ReportOpensInHeadlessChromiumWithEveryImageAndNoScriptError) {
   std::ifstream f(html);
   std::stringstream s;
   s << f.rdbuf();
-  for (const char* fig :
-       {"Figure 13-A", "Figure 13-B", "Figure 13-C", "Figure 15", "Figure 16", "Figure 17", "<svg"})
+  for (const char* fig : {"Figure 13-A", "Figure 13-B", "Figure 13-C", "Figure 15", "Figure 16", "Figure 17",
+                          "<svg", "Bounded frames", "The I/O workers' busy time per frame"})
     EXPECT_NE(s.str().find(fig), std::string::npos) << fig;
   const std::string browser = chromium();
   if (browser.empty())

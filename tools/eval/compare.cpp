@@ -461,6 +461,15 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     add_texture_timing(policies.back(), v.stats, double(v.engine.desc().allocator_slice_us) / 1000.0);
     r.texture_main_ms = v.stats.manager_ms;
     r.io_busy_ms = v.stats.io_busy_ms;
+    const nlohmann::json& pj = policies.back();
+    r.texture_main_p99 = pj["texture_main_ms_p99"];
+    r.texture_main_max = pj["texture_main_ms_max"];
+    r.frames_over_slice = pj["frames_over_slice"];
+    r.latency_p50 = pj["latency_frames_p50"];
+    r.latency_p95 = pj["latency_frames_p95"];
+    r.latency_samples = pj["latency_samples"];
+    r.io_busy_total = pj["io_busy_ms_total"];
+    r.io_errors = pj["io_errors"];
     char line[256];
     std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
                   r.frame_ms_median, r.frame_ms_p95, r.de_mean, r.jnd_pct, r.ssim_mean,

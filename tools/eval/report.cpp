@@ -290,6 +290,22 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   }
   h << "</table>\n";
 
+  h << "<h2>Bounded frames</h2>\n<p>The frame thread's texture work (the manager's stages and the uploads "
+       "it issues, not the draw) against the allocator slice; for every texture that comes into view, the "
+       "frames until its wanted level is resident; the I/O workers' reading and decompressing, off the frame "
+       "thread.</p>\n<table><tr><th>policy</th><th>texture work ms p99 / max</th><th>frames over the "
+       "slice</th><th>latency frames p50 / p95 (textures)</th><th>I/O busy ms</th><th>read "
+       "errors</th></tr>\n";
+  for (const VariantReport& v : d.variants) {
+    if (v.name == "gold") continue;
+    h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
+      << num(v.texture_main_p99, 2) << " / " << num(v.texture_main_max, 2) << "</td><td>"
+      << v.frames_over_slice << "</td><td>" << num(v.latency_p50, 0) << " / " << num(v.latency_p95, 0) << " ("
+      << v.latency_samples << ")</td><td>" << num(v.io_busy_total, 1) << "</td><td>" << v.io_errors
+      << "</td></tr>\n";
+  }
+  h << "</table>\n";
+
   auto lines_for = [&](std::initializer_list<const char*> names,
                        const std::vector<double> VariantReport::*field) {
     std::vector<Line> ls;

@@ -28,6 +28,10 @@ struct VariantReport {
   uint64_t gpu_peak = 0, gpu_limit = 0;
   std::vector<uint64_t> gpu_budget_peak, gpu_budget_limit;
   uint32_t violations = 0;
+  // The frame thread's texture work against the allocator slice, the latency of textures coming
+  // into view (frames), the I/O workers (summary.json's fields of the same names).
+  double texture_main_p99 = 0, texture_main_max = 0, latency_p50 = 0, latency_p95 = 0, io_busy_total = 0;
+  uint32_t frames_over_slice = 0, latency_samples = 0, io_errors = 0;
   // Environment maps (scenes with glossy objects).
   std::string envmap_policy;
   std::vector<double> env_shown, env_steps;  // per frame: maps shown, refresh steps run
