@@ -220,3 +220,74 @@ TEST(TextureManager, NoHeapAllocationInTheFrameLoop) {
   }
   EXPECT_EQ(test::AllocCounter::stop(), 0u);
 }
+
+// The stages in small steps, as the controller runs them across frames under the allocator
+// slice: the same views, object coverage, quality and decision as the whole calls, and what the
+// rest of the manager reads does not change until a stage completes.
+TEST(TextureManager, StagesInStepsGiveTheWholeCallsResultsAndPublishOnlyWhenComplete) {
+  Pack pa, pb;
+  TextureManager whole = make_manager(pa, TexturePolicy::Perceptual, 40000);
+  TextureManager steps = make_manager(pb, TexturePolicy::Perceptual, 40000);
+  IdMap first(64), second(400);
+  for (uint32_t i = 0; i < 64; ++i) first.set(i, 1, 1, 0.0f, 0.3f);  // only the flat texture
+  for (uint32_t i = 0; i < 400; ++i) {
+    const uint32_t pair = i % 4;
+    second.set(i, kPairs[pair].object, pair, float(i % 5) * 0.7f, 0.1f + float(i % 7) * 0.1f);
+  }
+  // Both have treated and estimated the first map; the second is treated whole and in steps.
+  for (TextureManager* m : {&whole, &steps}) {
+    ASSERT_EQ(m->treat(first.px.data(), first.count()), Error::Ok);
+    m->estimate_quality();
+  }
+  ASSERT_EQ(whole.treat(second.px.data(), second.count()), Error::Ok);
+  ASSERT_EQ(steps.treat_begin(second.px.data(), second.count()), Error::Ok);
+  Error status = Error::Ok;
+  uint32_t calls = 0;
+  while (!steps.treat_step(7, &status)) {
+    ++calls;
+    // Mid-treatment, the published results are still the first map's.
+    EXPECT_EQ(steps.view(0).pixels, 0u);
+    EXPECT_EQ(steps.view(1).pixels, 64u);
+    EXPECT_EQ(steps.object_pixels(0), 0u);
+    EXPECT_EQ(steps.frame_pixels(), 64u);
+  }
+  EXPECT_EQ(status, Error::Ok);
+  EXPECT_GE(calls, 400u / 7);
+  for (uint32_t t = 0; t < 3; ++t) {
+    EXPECT_EQ(steps.view(t).pixels, whole.view(t).pixels) << t;
+    EXPECT_EQ(steps.view(t).finest, whole.view(t).finest) << t;
+    for (uint32_t m = 0; m < TextureManager::kMaxLevels; ++m) {
+      EXPECT_EQ(steps.view(t).level_pixels[m], whole.view(t).level_pixels[m]) << t << " " << m;
+      EXPECT_FLOAT_EQ(steps.view(t).level_light[m], whole.view(t).level_light[m]) << t << " " << m;
+    }
+  }
+  for (uint32_t o = 0; o < 4; ++o) EXPECT_FLOAT_EQ(steps.object_light(o), whole.object_light(o)) << o;
+  // The estimate: one pair a step; the first map's quality stands until the last.
+  whole.estimate_quality();
+  const float before = steps.quality(0, 0, 3);
+  steps.estimate_begin();
+  calls = 0;
+  while (!steps.estimate_step(1)) {
+    ++calls;
+    EXPECT_EQ(steps.quality(0, 0, 3), before) << "published only when complete";
+  }
+  EXPECT_EQ(calls, 3u) << "four pairs, one a step";
+  for (uint32_t t = 0; t < 3; ++t)
+    for (uint32_t j = 0; j < steps.level_count(t); ++j)
+      EXPECT_EQ(steps.quality(t, 0, j), whole.quality(t, 0, j)) << t << " " << j;
+  // The decision: one texture a step; the target is written only by the last.
+  uint32_t target_whole[3], target_steps[3] = {77, 77, 77};
+  AllocationResult rw, rs;
+  ASSERT_EQ(whole.decide(nullptr, target_whole, &rw), Error::Ok);
+  steps.decide_begin(nullptr);
+  calls = 0;
+  while (!steps.decide_step(1, target_steps, &rs, &status)) {
+    ++calls;
+    EXPECT_EQ(target_steps[0], 77u) << "no partial decision is visible";
+  }
+  EXPECT_EQ(status, Error::Ok);
+  EXPECT_EQ(calls, 2u) << "three textures, one a step; the last step also runs the allocator";
+  for (uint32_t t = 0; t < 3; ++t) EXPECT_EQ(target_steps[t], target_whole[t]) << t;
+  EXPECT_DOUBLE_EQ(rs.quality, rw.quality);
+  EXPECT_EQ(rs.cost, rw.cost);
+}
