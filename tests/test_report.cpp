@@ -51,10 +51,10 @@ class Report : public ::testing::Test {
                       " --radiosity-eps 2e-3",
                   &log_);
     if (status_ == 0)
-      status_ =
-          run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
-                  " --path walk --fps 4 --width 192 --height 144 --out " + (dir_->path / "cmp").string(),
-              &log_);
+      status_ = run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
+                        " --path walk --fps 4 --width 192 --height 144 --deterministic --out " +
+                        (dir_->path / "cmp").string(),
+                    &log_);
   }
   static void TearDownTestSuite() { delete dir_; }
   void SetUp() override { ASSERT_EQ(status_, 0) << log_; }

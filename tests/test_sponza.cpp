@@ -35,10 +35,13 @@ class Sponza : public ::testing::Test {
         run("triage-cook " + scene + " -o " + (*dir_ / "sponza.pack") +
             " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " + content_dir().string());
     if (cook_.status != 0) return;
-    // No --path: the pack's default path.
+    // No --path: the pack's default path. --deterministic: the quality asserted below is the
+    // budget's, not the machine's speed's (the streaming's uploads are bounded by the clock
+    // otherwise, and a sanitizer build is several times slower).
     compare_ =
         run("triage-run --compare --pack " + (*dir_ / "sponza.pack") +
-            " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 --out " + (*dir_ / "cmp"));
+            " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 --deterministic --out " +
+            (*dir_ / "cmp"));
   }
   static void TearDownTestSuite() {
     delete dir_;
