@@ -348,13 +348,8 @@ Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) 
     if (pending_texture_ == t) {
       abandon_pending();
     } else {
-      const uint32_t other = pending_texture_;
-      if (Error e = fill_now(other, pending_, pending_.base, stats); e != Error::Ok) return e;
-      free_storage(cur_[other]);
-      cur_[other] = pending_;
-      pending_ = Storage{};
-      pending_texture_ = kNone;
-      sync_state(other);
+      if (Error e = fill_now(pending_texture_, pending_, pending_.base, stats); e != Error::Ok) return e;
+      adopt_pending(stats);
     }
   }
   if (!pending_.gl) {
@@ -363,14 +358,19 @@ Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) 
     pending_texture_ = t;
   }
   if (Error e = fill_now(t, pending_, j, stats); e != Error::Ok) return e;
-  const uint32_t freed = pending_.first > c.first ? pending_.first - c.first : 0;
+  adopt_pending(stats);
+  return Error::Ok;
+}
+
+void TextureStreamer::adopt_pending(StreamStats* stats) {
+  const uint32_t t = pending_texture_;
+  Storage& c = cur_[t];
+  stats->levels_freed += pending_.first > c.first ? pending_.first - c.first : 0;
   free_storage(c);
   c = pending_;
   pending_ = Storage{};
   pending_texture_ = kNone;
-  stats->levels_freed += freed;
   sync_state(t);
-  return Error::Ok;
 }
 
 void TextureStreamer::plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes) {
@@ -458,14 +458,10 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   stats->read_bytes += pack_->level(t, f, l).stored_bytes;
   *out = Take::Complete;
   if (s == &pending_ && pending_.first == pending_.base) {  // complete: the new format replaces the old
-    const uint32_t freed = pending_.first > c.first ? pending_.first - c.first : 0;
-    free_storage(c);
-    c = pending_;
-    pending_ = Storage{};
-    pending_texture_ = kNone;
-    stats->levels_freed += freed;
+    adopt_pending(stats);
+  } else {
+    sync_state(t);
   }
-  sync_state(t);
   return Error::Ok;
 }
 

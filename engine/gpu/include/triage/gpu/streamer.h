@@ -139,6 +139,8 @@ class TextureStreamer {
   uint32_t block_rows(uint32_t t, uint32_t format, uint32_t level) const;
   void sync_state(uint32_t t);
   void abandon_pending();
+  // The complete pending storage replaces its texture's (the old one freed).
+  void adopt_pending(StreamStats* stats);
   void forget_partial(uint32_t t) {
     if (partial_.texture == t) partial_ = Partial{};
   }
