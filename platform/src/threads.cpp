@@ -1,11 +1,25 @@
 #include "triage/platform/threads.h"
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdlib>
 #include <thread>
 #include <vector>
 
 namespace triage::platform {
+
+bool make_background_thread() {
+  sched_param p{};
+  p.sched_priority = 0;
+  const bool batch = pthread_setschedparam(pthread_self(), SCHED_BATCH, &p) == 0;
+  const bool nice = setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10) == 0;
+  return batch && nice;
+}
 
 unsigned worker_count() {
   if (const char* v = std::getenv("TRIAGE_THREADS")) {

@@ -10,5 +10,9 @@ namespace triage::platform {
 unsigned worker_count();
 // A ParallelFor over worker_count() threads.
 ParallelFor parallel_for();
+// Called on a worker thread that serves the frame thread (the streamer's I/O and upload
+// threads): it yields the CPU to the frame thread rather than preempting it when it wakes
+// (Linux: SCHED_BATCH, nice 10). False when the system refuses (it then runs as it was).
+bool make_background_thread();
 
 }  // namespace triage::platform
