@@ -21,6 +21,7 @@
 #include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/gl_uploader.h"
 #include "triage/gpu/id_map.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
@@ -314,7 +315,11 @@ TEST_F(Residency, TheGpuAccountIsWhatGlHoldsUnderEveryPolicy) {
     test::expect_gpu_account_is_gl(w.engine.gpu(), name + " after init");
     for (int f = 0; f < 24; ++f) {
       w.frame(rc, view(w, {ux(rng), uy(rng), uz(rng)}, {ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f}));
-      test::expect_gpu_account_is_gl(w.engine.gpu(), name + " frame " + std::to_string(f));
+      const std::string where = name + " frame " + std::to_string(f);
+      test::expect_gpu_account_covers_gl(w.engine.gpu(), where + " (uploads under way)");
+      gpu::StreamStats settled;
+      w.scene.streamer().finish_uploads(&settled);
+      test::expect_gpu_account_is_gl(w.engine.gpu(), where);
     }
     EXPECT_GT(w.engine.gpu().pool(GpuBudget::RenderTargets).used(), 0u) << name;
     EXPECT_GT(w.engine.gpu().pool(GpuBudget::Buffers).used(), 0u) << name;
@@ -456,9 +461,8 @@ int worst_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& 
 // sub-pyramid; ASTC blocks uploaded by rows of blocks decode on the GPU to what the cook's
 // decoder measured; a change of level keeps the kept levels through the GPU copy; a change of
 // format replaces the storage. GL's own sizes equal the account at every step.
-TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChange) {
-  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
-    GTEST_SKIP() << "this context cannot sample ASTC";
+// Run with the GL work on the upload thread (the default) and inline on the frame thread.
+static void streamer_formats_case(bool on_frame_thread) {
   content::TextureCookOptions co;
   co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc8x8Srgb};
   content::CookedTexture ct;
@@ -471,6 +475,7 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 1000;  // a few block rows per frame
+  d.upload_on_frame_thread = on_frame_thread;
   EngineCore engine;
   ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
   MemorySource src(bytes.data(), bytes.size());
@@ -480,6 +485,7 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   const uint32_t start = approx(1, 0);  // astc4x4, every level
   gpu::TextureStreamer st;
   ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  ASSERT_EQ(st.uploader().threaded(), !on_frame_thread) << st.why_inline();
   auto check_storage = [&](const char* where) {
     const uint32_t f = st.resident_format(0), first = st.resident_first(0);
     GLint immutable = 0, levels = 0, format = 0;
@@ -534,7 +540,7 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
   // Another format: the storage is replaced; RGBA8 level 1 then holds the 8-bit texels.
   ASSERT_EQ(st.load_now(0, approx(0, 1), &s), Error::Ok);
   EXPECT_EQ(st.resident(0), approx(0, 1));
-  EXPECT_EQ(st.pending_storage(), 0u);
+  EXPECT_EQ(st.replacement(0), 0u);
   check_storage("rgba8 from level 1");
   std::vector<uint8_t> rgba(pack.level(0, 0, 1).raw_bytes);
   ASSERT_EQ(pack.read_level(0, 0, 1, rgba.data(), rgba.size(), engine.persistent_arena()), Error::Ok);
@@ -542,9 +548,101 @@ TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChang
                 fetch_level(st.texture(0), 0, pack.level(0, 0, 1).width, pack.level(0, 0, 1).height), rgba),
             0);
   EXPECT_LE(engine.gpu().peak(), d.texture_pool_bytes + engine.gpu().limit() - engine.texture_pool().limit());
+  // The GL work ran on the upload thread, or (inline) on this one.
+  if (on_frame_thread) {
+    EXPECT_EQ(st.uploader().busy_ns(), 0u);
+  } else {
+    EXPECT_GT(st.uploader().busy_ns(), 0u);
+  }
   st.release();
   EXPECT_EQ(engine.gpu().pool(GpuBudget::Textures).used(), 0u);
   EXPECT_TRUE(platform::gl_check_error("streamer formats", __FILE__, __LINE__));
+}
+
+TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChange) {
+  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+    GTEST_SKIP() << "this context cannot sample ASTC";
+  streamer_formats_case(false);
+}
+
+// The same with every storage creation, copy and upload inline on the frame thread.
+TEST_F(Residency, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
+  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+    GTEST_SKIP() << "this context cannot sample ASTC";
+  streamer_formats_case(true);
+}
+
+// The GL uploader [issue 19]: commands issued on the frame thread run in order (a storage, a
+// level uploaded a few rows a call, a GPU copy of it), on the upload thread's shared context
+// by default and inline when asked; either way this context then reads the copy texel for
+// texel, and only the upload thread's time is counted as its own.
+TEST_F(Residency, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
+  EngineCore engine;
+  ASSERT_EQ(engine.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
+  constexpr uint32_t kTw = 128, kTh = 96;  // 48 KiB: several of the thread's calls
+  std::vector<uint8_t> texels(size_t(kTw) * kTh * 4);
+  for (uint32_t y = 0; y < kTh; ++y)
+    for (uint32_t x = 0; x < kTw; ++x)
+      for (uint32_t c = 0; c < 4; ++c)
+        texels[(size_t(y) * kTw + x) * 4 + c] = uint8_t(x * 7 + y * 13 + c * 50);
+  for (const bool threaded : {true, false}) {
+    gpu::GlUploader up;
+    std::string why;
+    ASSERT_EQ(up.init(threaded, kTw * 4, engine.gpu(), &why), Error::Ok);
+    ASSERT_EQ(up.threaded(), threaded) << why;
+    GLuint tex[2] = {};
+    glGenTextures(2, tex);
+    const GLenum format = platform::gl_texture_internal_format(pack::kFormatRgba8Srgb);
+    for (GLuint t : tex) {
+      gpu::GlTransfer c;
+      c.op = gpu::GlTransfer::Op::Storage;
+      c.tex = t;
+      c.levels = 1;
+      c.internal_format = format;
+      c.width = kTw;
+      c.height = kTh;
+      ASSERT_EQ(up.issue(c), Error::Ok);
+    }
+    // Inline, one command goes through one unpack buffer: the level in chunks of rows that fit it.
+    const uint32_t rows = threaded ? kTh : 16;
+    for (uint32_t y = 0; y < kTh; y += rows) {
+      gpu::GlTransfer u;
+      u.op = gpu::GlTransfer::Op::Upload;
+      u.tex = tex[0];
+      u.internal_format = format;
+      u.y = y;
+      u.width = kTw;
+      u.height = rows;
+      u.row_bytes = kTw * 4;
+      u.bytes = uint64_t(rows) * kTw * 4;
+      u.data = texels.data() + size_t(y) * kTw * 4;
+      ASSERT_EQ(up.issue(u), Error::Ok);
+    }
+    gpu::GlTransfer cp;
+    cp.op = gpu::GlTransfer::Op::Copy;
+    cp.src = tex[0];
+    cp.tex = tex[1];
+    cp.width = kTw;
+    cp.height = kTh;
+    uint64_t last = 0;
+    ASSERT_EQ(up.issue(cp, &last), Error::Ok);
+    EXPECT_EQ(last, up.issued());
+    EXPECT_EQ(last, 3u + kTh / rows);
+    up.wait(last);
+    EXPECT_EQ(up.done(), last);
+    EXPECT_EQ(up.error(), Error::Ok);
+    EXPECT_EQ(worst_difference(fetch_level(tex[1], 0, kTw, kTh), texels), 0)
+        << (threaded ? "thread" : "inline");
+    if (threaded) {
+      EXPECT_GT(up.busy_ns(), 0u);
+    } else {
+      EXPECT_EQ(up.busy_ns(), 0u);
+    }
+    up.shutdown();
+    glDeleteTextures(2, tex);
+  }
+  EXPECT_EQ(engine.gpu().pool(GpuBudget::Buffers).used(), 0u) << "the inline unpack buffers are given back";
+  EXPECT_TRUE(platform::gl_check_error("uploader", __FILE__, __LINE__));
 }
 
 // Latency [ours, issue 19]: a texture that comes into view is counted from the frame whose ID

@@ -260,16 +260,21 @@ bool cook_room(const TempDir& d) {
 TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
   TempDir d;
   ASSERT_TRUE(cook_room(d));
-  // One I/O worker, then three: a deterministic run waits for each read its uploads need, so
-  // how many threads read, and when they finish, changes nothing.
-  for (const char* out : {"a", "b"}) {
+  // One I/O worker, then three, then the GL work on the frame thread: a deterministic run
+  // waits for each read its uploads need and for the upload thread at the end of each frame's
+  // streaming, so how many threads read, which thread uploads, and when they finish, change
+  // nothing.
+  for (const char* out : {"a", "b", "c"}) {
     const RunResult r = run("triage-run --pack " + (d / "room.pack") + " --out " + (d / out) +
                             " --path walk --fps 5 --frames --width 160 --height 120 --policy perceptual "
                             "--texture-pool-mib 1 --upload-mib-per-frame 1 --envmap-slots 1 --deterministic" +
-                            (out[0] == 'b' ? " --io-workers 3" : " --io-workers 1"));
+                            (out[0] == 'b' ? " --io-workers 3" : " --io-workers 1") +
+                            (out[0] == 'c' ? " --upload-on-frame-thread" : ""));
     ASSERT_EQ(r.status, 0) << r.output;
   }
   EXPECT_NE(slurp(d.path / "b" / "summary.json").find("\"io_workers\": 3"), std::string::npos);
+  EXPECT_NE(slurp(d.path / "a" / "summary.json").find("\"upload_thread\": true"), std::string::npos);
+  EXPECT_NE(slurp(d.path / "c" / "summary.json").find("\"upload_thread\": false"), std::string::npos);
   // Columns that are not wall-clock times.
   auto decisions = [&](const char* out) {
     std::ifstream f(d.path / out / "frames.csv");
@@ -288,18 +293,20 @@ TEST(Determinism, TheSameRunTwiceGivesTheSameDecisionsAndImages) {
     }
     return all;
   };
-  const std::string a = decisions("a"), b = decisions("b");
+  const std::string a = decisions("a");
   EXPECT_GT(a.size(), 100u);
-  EXPECT_EQ(a, b);
-  size_t images = 0;
-  for (const auto& e : fs::directory_iterator(d.path / "a" / "frames")) {
-    const fs::path other = d.path / "b" / "frames" / e.path().filename();
-    ASSERT_TRUE(fs::exists(other)) << other;
-    EXPECT_EQ(slurp(e.path()), slurp(other)) << e.path().filename() << " differs";
-    ++images;
+  for (const char* other_run : {"b", "c"}) {
+    EXPECT_EQ(a, decisions(other_run)) << other_run;
+    size_t images = 0;
+    for (const auto& e : fs::directory_iterator(d.path / "a" / "frames")) {
+      const fs::path other = d.path / other_run / "frames" / e.path().filename();
+      ASSERT_TRUE(fs::exists(other)) << other;
+      EXPECT_EQ(slurp(e.path()), slurp(other)) << other_run << ": " << e.path().filename() << " differs";
+      ++images;
+    }
+    EXPECT_EQ(images, 41u);
+    EXPECT_EQ(slurp(d.path / "a" / "estimates.jsonl"), slurp(d.path / other_run / "estimates.jsonl"));
   }
-  EXPECT_EQ(images, 41u);
-  EXPECT_EQ(slurp(d.path / "a" / "estimates.jsonl"), slurp(d.path / "b" / "estimates.jsonl"));
 }
 
 // The pack is cut short while a walk streams from it: the reads past the cut fail with a named

@@ -107,7 +107,10 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   cxx_after_warmup = test::AllocCounter::new_count();
   const uint64_t driver_after_warmup = test::AllocCounter::driver_new_count();
   rss_kib(&peak_20k, &rss_20k);
-  // After 20 000 frames every GL object is still in the GPU account at GL's own size.
+  // After 20 000 frames every GL object is still in the GPU account at GL's own size (once the
+  // upload thread has run what was issued).
+  gpu::StreamStats settled;
+  w.scene.streamer().finish_uploads(&settled);
   const uint64_t gl_bytes = test::expect_gpu_account_is_gl(w.engine.gpu(), "after the soak");
   std::printf("\nGPU bytes: %llu held (GL's count), peak %llu of %llu budgeted\n",
               static_cast<unsigned long long>(gl_bytes),

@@ -5,6 +5,7 @@ triage_module(NAME gpu DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/scene_gpu.cpp
   src/streamer.cpp
   src/stream_io.cpp
+  src/gl_uploader.cpp
   src/id_map.cpp
   src/residency.cpp
   src/envmap_gpu.cpp

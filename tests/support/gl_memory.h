@@ -82,6 +82,21 @@ inline std::vector<GlObject> gl_live_objects(uint32_t max_name) {
   return out;
 }
 
+// While the upload thread has commands to run, the account is charged for storage GL does not
+// hold yet: every live object is charged at least its GL size, and the account at least GL's sum.
+inline void expect_gpu_account_covers_gl(const GpuMemory& gpu, const std::string& where) {
+  uint32_t max_name = 4096;
+  for (uint32_t i = 0; i < gpu.object_count(); ++i) max_name = std::max(max_name, 2 * gpu.object(i).name);
+  uint64_t total = 0;
+  for (const GlObject& o : gl_live_objects(max_name)) {
+    total += o.bytes;
+    EXPECT_LE(o.bytes, gpu.bytes_of(o.kind, o.name))
+        << where << ": GL object " << o.name << " (kind " << int(o.kind) << ") holds " << o.bytes << " B";
+  }
+  EXPECT_LE(total, gpu.used()) << where;
+  EXPECT_LE(gpu.peak(), gpu.limit()) << where;
+}
+
 // GL's sum over every live object equals the account, object by object; the peak of the
 // account never exceeds the sum of its budgets. Returns GL's total.
 inline uint64_t expect_gpu_account_is_gl(const GpuMemory& gpu, const std::string& where) {

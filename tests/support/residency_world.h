@@ -123,12 +123,13 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
       if (policy != TexturePolicy::VisibleLru && o.mode == ResidencyMode::FrameRate) {
         EXPECT_LE(rf.stream.uploaded_bytes, upload) << where;
       }
+      // GL's own sizes of every storage held, once the upload thread has run what was issued.
+      gpu::StreamStats settled;
+      world.scene.streamer().finish_uploads(&settled);
       uint64_t gl_bytes = 0;
-      for (uint32_t t = 0; t < world.pack.texture_count(); ++t)
-        if (world.scene.streamer().used(t)) gl_bytes += gl_texture_bytes(world.scene.streamer().texture(t));
-      if (const GLuint pending = world.scene.streamer().pending_storage())
-        gl_bytes += gl_texture_bytes(pending);
-      EXPECT_EQ(gl_bytes, rf.resident_bytes) << where;
+      world.scene.streamer().for_each_storage([&](GLuint g) { gl_bytes += gl_texture_bytes(g); });
+      EXPECT_EQ(gl_bytes, world.scene.streamer().resident_bytes()) << where;
+      EXPECT_LE(world.scene.streamer().resident_bytes(), pool) << where;
       // Every GL object the engine holds is in its GPU account, at GL's own size.
       if (f % 4 == 3) expect_gpu_account_is_gl(world.engine.gpu(), where);
       EXPECT_LE(world.engine.envmap_slots().used(), slots) << where;

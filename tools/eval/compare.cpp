@@ -154,6 +154,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     EngineDesc d;
     d.texture_pool_bytes = v->policy == TexturePolicy::Gold ? fits_all : v->pool;
     d.upload_bytes_per_frame = o.upload_bytes;
+    d.upload_on_frame_thread = o.upload_on_frame_thread;
     const bool all_maps = v->envmaps == EnvMapPolicy::All;
     d.envmap_slots = all_maps ? EngineLimits::kMaxEnvmapSlots : o.envmap_slots;
     if (Error e = v->engine.init(d, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
@@ -517,6 +518,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"gpu_bytes_peak", gpu_peak_all},
       {"deterministic", o.deterministic},
       {"finish_frames", o.finish_frames},
+      {"upload_thread", !o.upload_on_frame_thread && vs[0]->scene.streamer().uploader().threaded()},
       {"policies", policies},
   };
   const std::string text = summary.dump(2) + "\n";

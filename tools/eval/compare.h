@@ -26,11 +26,12 @@ struct CompareOptions {
   bool all_frames = false;    // write every frame's PNG for every variant
   float predict_back = 0.25f;
   uint32_t id_scale = 4, id_every = 2;
-  double bus_bytes_per_s = 1e9;  // the modelled transfer's bus
-  uint32_t envmap_slots = 0;     // budgeted variants' environment-map slots; 0: the engine default
-  double target_ms = 0;          // frame-time target of the budgeted variants' map refresh (0: none)
-  bool deterministic = false;    // fixed work per frame, not the clock (ResidencyOptions)
-  bool finish_frames = true;     // glFinish ends every frame (ResidencyOptions::finish_frames)
+  double bus_bytes_per_s = 1e9;         // the modelled transfer's bus
+  uint32_t envmap_slots = 0;            // budgeted variants' environment-map slots; 0: the engine default
+  double target_ms = 0;                 // frame-time target of the budgeted variants' map refresh (0: none)
+  bool deterministic = false;           // fixed work per frame, not the clock (ResidencyOptions)
+  bool finish_frames = true;            // glFinish ends every frame (ResidencyOptions::finish_frames)
+  bool upload_on_frame_thread = false;  // EngineDesc::upload_on_frame_thread
   // Pack formats the managed variants may use (bit c = code c; the context's too). Where the
   // pack has compressed formats that this allows, a perceptual variant limited to RGBA8 runs
   // beside them ("perceptual-rgba8").

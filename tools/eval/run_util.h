@@ -82,6 +82,10 @@ inline void add_texture_timing(nlohmann::json& j, const Walk& ws, double slice_m
   double busy = 0;
   for (double v : ws.io_busy_ms) busy += v;
   j["io_busy_ms_total"] = busy;
+  double up = 0;
+  for (double v : ws.upload_busy_ms) up += v;
+  j["upload_busy_ms_p99"] = percentile(ws.upload_busy_ms, 0.99);
+  j["upload_busy_ms_total"] = up;
   j["io_errors"] = ws.io_errors;
   j["io_requests_cancelled"] = ws.requests_cancelled;  // planned reads the plan dropped
   j["io_reads_discarded"] = ws.reads_discarded;        // reads stale on arrival

@@ -80,6 +80,8 @@ void print_help() {
       "  --finish-frames      end every frame with glFinish, so frame times include the GPU's\n"
       "                       work (a measuring option; the engine's frame loop does not wait;\n"
       "                       --compare always does, to time each variant's frame on its own)\n"
+      "  --upload-on-frame-thread  the streamer's GL work (storage, copies, uploads) inside the\n"
+      "                       frame thread's slice, not on the upload thread (a measuring option)\n"
       "  --deterministic      fixed work per frame, not the clock (the allocator slice and the\n"
       "                       frame-time target): the same run gives the same decisions and images\n"
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
@@ -118,6 +120,7 @@ int main(int argc, char** argv) {
   bool deterministic = false;
   bool finish_frames = false;
   uint64_t io_workers = 0;  // 0: the engine's default
+  bool upload_on_frame_thread = false;
   uint32_t format_mask = ~0u;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -250,6 +253,8 @@ int main(int argc, char** argv) {
       deterministic = true;
     } else if (a == "--finish-frames") {
       finish_frames = true;
+    } else if (a == "--upload-on-frame-thread") {
+      upload_on_frame_thread = true;
     } else if (a == "--io-workers") {
       if (!cli::parse_u64(value(), &io_workers) || io_workers < 1 || io_workers > EngineLimits::kMaxIoWorkers)
         return cli::usage_error(
@@ -304,6 +309,7 @@ int main(int argc, char** argv) {
     co.target_ms = target_ms;
     co.deterministic = deterministic;
     co.finish_frames = true;  // each variant's frame timed on its own, its GPU work in it
+    co.upload_on_frame_thread = upload_on_frame_thread;
     co.format_mask = format_mask;
     return eval::run_compare(co, cgl.info());
   }
@@ -326,6 +332,7 @@ int main(int argc, char** argv) {
   desc.texture_pool_bytes = managed ? nominal_pool : pool_bytes_arg && !gold ? pool_bytes_arg : 1ull << 30;
   desc.upload_bytes_per_frame = upload_mib << 20;
   desc.io_workers = uint32_t(io_workers);
+  desc.upload_on_frame_thread = upload_on_frame_thread;
   desc.max_elements = uint32_t(max_elements);
   // Environment maps: the policies are held to --envmap-slots (default 8); the gold standard
   // and the fixed-residency views give every glossy object its map unless slots are given.
@@ -499,8 +506,7 @@ int main(int argc, char** argv) {
           "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled,manager_ms,treat_ms,estimate_ms,"
           "allocator_ms,stream_ms,id_pass_ms,decided,uploaded_bytes,read_bytes,resident_bytes,Q,gap_bound,"
           "env_steps,env_allowance,env_maps_completed,env_maps_shown,env_slots_used,env_ms,pump_ms,io_busy_"
-          "ms,"
-          "io_errors";
+          "ms,upload_busy_ms,io_errors";
       for (uint32_t t : shown) {
         std::string name = pack.texture(t).name;
         std::replace(name.begin(), name.end(), ',', '_');
@@ -538,9 +544,9 @@ int main(int argc, char** argv) {
                       static_cast<unsigned long long>(rf.stream.read_bytes),
                       static_cast<unsigned long long>(rf.resident_bytes), rf.quality, rf.gap_bound);
         csv += line;
-        std::snprintf(line, sizeof line, ",%u,%u,%u,%u,%u,%.4f,%.4f,%.4f,%u", rf.env.steps, rf.env.allowance,
-                      rf.env.maps_completed, rf.env.maps_shown, rf.env.slots_used, rf.env.ms, rf.pump_ms,
-                      rf.io_busy_ms, rf.stream.io_errors);
+        std::snprintf(line, sizeof line, ",%u,%u,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%u", rf.env.steps,
+                      rf.env.allowance, rf.env.maps_completed, rf.env.maps_shown, rf.env.slots_used,
+                      rf.env.ms, rf.pump_ms, rf.io_busy_ms, rf.upload_busy_ms, rf.stream.io_errors);
         csv += line;
         for (uint32_t tex : shown) csv += "," + std::to_string(scene.streamer().resident_first(tex));
         csv += "\n";
@@ -577,6 +583,9 @@ int main(int argc, char** argv) {
       summary["deterministic"] = deterministic;
       summary["finish_frames"] = finish_frames;
       summary["io_workers"] = engine.desc().io_workers;
+      summary["upload_thread"] = scene.streamer().uploader().threaded();
+      if (!scene.streamer().why_inline().empty())
+        summary["upload_inline_because"] = scene.streamer().why_inline();
       summary["env_maps_completed"] = ws.env_maps_completed;
       summary["frames_over_target"] = target_ms > 0 ? eval::count_over(ws.frame_ms, target_ms) : 0;
       summary["path"] = pack.path_name(uint32_t(path));

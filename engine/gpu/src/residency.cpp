@@ -93,6 +93,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
       if (Error e = scheduler_.add(&stream_task_); e != Error::Ok) return e;
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
+  upload_busy_ns_ = scene.streamer().uploader().busy_ns();
   if (options_.envmaps) {
     EnvMapOptions eo = options_.envmap;
     if (options_.deterministic) eo.target_ms = 0;
@@ -347,6 +348,9 @@ Error ResidencyController::update(ResidencyFrame* out) {
   const uint64_t busy = st.io().busy_ns();
   out->io_busy_ms = double(busy - io_busy_ns_) / 1e6;
   io_busy_ns_ = busy;
+  const uint64_t up = st.uploader().busy_ns();
+  out->upload_busy_ms = double(up - upload_busy_ns_) / 1e6;
+  upload_busy_ns_ = up;
   ++frame_;
   out->resident_bytes = st.resident_bytes();
   out->over_pool = out->resident_bytes > options_.pool_bytes;

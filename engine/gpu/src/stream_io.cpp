@@ -5,6 +5,7 @@
 
 #include "triage/assert.h"
 #include "triage/platform/clock.h"
+#include "triage/platform/threads.h"
 
 namespace triage::gpu {
 
@@ -38,7 +39,7 @@ Error StreamIo::init(const PackReader& pack, const uint8_t* used, uint32_t worke
   pack_ = &pack;
   ring_bytes_ = staging_bytes;
   ring_head_ = ring_tail_ = 0;
-  head_ = count_ = next_queued_ = 0;
+  head_ = count_ = next_queued_ = taken_ = 0;
   stop_ = false;
   busy_ns_.store(0, std::memory_order_relaxed);
   for (uint32_t w = 0; w < workers; ++w) threads_[w] = std::thread([this, w] { work(w); });
@@ -55,7 +56,7 @@ void StreamIo::shutdown() {
   work_cv_.notify_all();
   for (uint32_t w = 0; w < worker_count_; ++w) threads_[w].join();
   worker_count_ = 0;
-  count_ = 0;
+  count_ = taken_ = 0;
 }
 
 bool StreamIo::allocate(uint64_t bytes, uint64_t* offset, uint64_t* end) {
@@ -71,6 +72,7 @@ bool StreamIo::allocate(uint64_t bytes, uint64_t* offset, uint64_t* end) {
 }
 
 void StreamIo::work(uint32_t w) {
+  (void)platform::make_background_thread();  // it must not preempt the frame thread that wakes it
   std::unique_lock<std::mutex> lk(mutex_);
   for (;;) {
     Entry* e = nullptr;
@@ -124,6 +126,7 @@ Error StreamIo::submit(const IoRequest& r) {
 
 void StreamIo::cancel_from(uint32_t i) {
   std::lock_guard<std::mutex> lk(mutex_);
+  TRIAGE_ASSERT(i >= taken_, "a request taken is retired, not cancelled");
   if (i >= count_) return;
   for (uint32_t k = i; k < std::min(next_queued_, count_); ++k) {
     Entry& e = entries_[(head_ + k) % kMaxRequests];
@@ -135,6 +138,7 @@ void StreamIo::cancel_from(uint32_t i) {
 
 void StreamIo::cancel(uint32_t i) {
   std::lock_guard<std::mutex> lk(mutex_);
+  TRIAGE_ASSERT(i >= taken_, "a request taken is retired, not cancelled");
   if (i >= count_) return;
   Entry& e = entries_[(head_ + i) % kMaxRequests];
   if (e.state == State::Reading) {
@@ -158,6 +162,7 @@ void StreamIo::drop_cancelled_head() {
     head_ = (head_ + 1) % kMaxRequests;
     --count_;
     if (next_queued_ > 0) --next_queued_;
+    if (taken_ > 0) --taken_;
   }
 }
 
@@ -167,8 +172,11 @@ bool StreamIo::head(Head* out, bool wait) {
     const uint32_t before = count_;
     drop_cancelled_head();
     if (count_ != before) work_cv_.notify_all();  // staging freed
-    if (count_ == 0) return false;
-    const Entry& e = entries_[head_];
+    // Cancelled requests after the taken ones are passed over once no worker writes them;
+    // they are retired when they reach the front.
+    while (taken_ < count_ && entries_[(head_ + taken_) % kMaxRequests].state == State::Cancelled) ++taken_;
+    if (taken_ >= count_) return false;
+    const Entry& e = entries_[(head_ + taken_) % kMaxRequests];
     if (e.state == State::Done) {
       out->req = e.req;
       out->data = ring_ + e.offset % ring_bytes_;
@@ -178,6 +186,13 @@ bool StreamIo::head(Head* out, bool wait) {
     if (!wait) return false;
     done_cv_.wait(lk);
   }
+}
+
+void StreamIo::take_head() {
+  std::lock_guard<std::mutex> lk(mutex_);
+  TRIAGE_ASSERT(taken_ < count_ && entries_[(head_ + taken_) % kMaxRequests].state == State::Done,
+                "the head taken is the finished one head() gave");
+  ++taken_;
 }
 
 void StreamIo::retire_head() {
@@ -190,6 +205,8 @@ void StreamIo::retire_head() {
     head_ = (head_ + 1) % kMaxRequests;
     --count_;
     if (next_queued_ > 0) --next_queued_;
+    if (taken_ > 0) --taken_;
+    drop_cancelled_head();
   }
   work_cv_.notify_all();
 }

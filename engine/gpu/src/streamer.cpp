@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-#include "triage/platform/clock.h"
+#include "triage/assert.h"
 #include "triage/platform/gl.h"
 #include "triage/texture_manager.h"
 
@@ -17,15 +17,18 @@ uint32_t last_level(const PackReader& pack, uint32_t t) { return pack.texture(t)
 void TextureStreamer::release() {
   if (!engine_) return;
   io_.shutdown();
-  abandon_pending();
-  for (uint32_t t = 0; t < count_; ++t)
+  exec_.shutdown();  // (runs what was issued first)
+  for (; event_count_ > 0; --event_count_, event_head_ = (event_head_ + 1) % kMaxEvents) {
+    Event& ev = events_[event_head_];
+    if (ev.kind != Event::Free) continue;
+    Storage dead;
+    dead.gl = ev.gl;
+    free_storage(dead);
+  }
+  for (uint32_t t = 0; t < count_; ++t) {
     if (cur_[t].gl) free_storage(cur_[t]);
-  for (GLuint& b : pbo_)
-    if (b) {
-      engine_->gpu().release(GpuKind::Buffer, b);
-      glDeleteBuffers(1, &b);
-      b = 0;
-    }
+    if (next_[t].gl) free_storage(next_[t]);
+  }
   if (frame_fence_) glDeleteSync(frame_fence_);
   frame_fence_ = nullptr;
   resident_bytes_ = 0;
@@ -61,8 +64,9 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   LinearArena& arena = engine.persistent_arena();
   state_ = arena.allocate_array<uint32_t>(std::max(n, 1u));
   cur_ = arena.allocate_array<Storage>(std::max(n, 1u));
+  next_ = arena.allocate_array<Storage>(std::max(n, 1u));
   io_failed_ = arena.allocate_array<uint8_t>(std::max(n, 1u));
-  if (!state_ || !cur_ || !io_failed_) return Error::ArenaFull;
+  if (!state_ || !cur_ || !next_ || !io_failed_) return Error::ArenaFull;
   uint64_t widest_row = 0;  // the unpack buffers hold a chunk of rows, at least the widest row
   bool any = false;
   for (uint32_t t = 0; t < n; ++t)
@@ -78,34 +82,25 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   engine_ = &engine;
   pack_ = &pack;
   count_ = n;
-  pending_ = Storage{};
-  pending_texture_ = kNone;
   partial_ = Partial{};
   plan_n_ = 0;
   resident_bytes_ = 0;
-  for (double& c : ns_per_byte_) c = 50.0;  // a cautious first guess; measured from the first upload on
+  event_head_ = event_count_ = 0;
   GLint major = 0, minor = 0;
   glGetIntegerv(GL_MAJOR_VERSION, &major);
   glGetIntegerv(GL_MINOR_VERSION, &minor);
   copy_image_ = major > 3 || (major == 3 && minor >= 2);
   for (uint32_t t = 0; t < n; ++t) {
     state_[t] = kNone;
-    cur_[t] = Storage{};
+    cur_[t] = next_[t] = Storage{};
     io_failed_[t] = 0;
   }
   if (any) {
     if (Error e = io_.init(pack, used, engine.desc().io_workers, engine.desc().staging_bytes); e != Error::Ok)
       return e;
-    pbo_bytes_ = std::max<uint64_t>(widest_row, 256 * 1024);
-    if (!engine.gpu().fits(GpuBudget::Buffers, kUnpackBuffers * pbo_bytes_)) return Error::GpuMemoryFull;
-    GL_CHECK(glGenBuffers(kUnpackBuffers, pbo_));
-    for (GLuint b : pbo_) {
-      GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, b));
-      GL_CHECK(glBufferData(GL_PIXEL_UNPACK_BUFFER, GLsizeiptr(pbo_bytes_), nullptr, GL_STREAM_DRAW));
-      if (Error e = engine.gpu().charge(GpuKind::Buffer, b, GpuBudget::Buffers, pbo_bytes_); e != Error::Ok)
-        return e;
-    }
-    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0));
+    if (Error e = exec_.init(!engine.desc().upload_on_frame_thread, widest_row, engine.gpu(), &why_inline_);
+        e != Error::Ok)
+      return e;
   }
   StreamStats ignored;
   for (uint32_t t = 0; t < n; ++t) {
@@ -143,26 +138,31 @@ Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, 
   const uint64_t bytes = storage_bytes(t, format, base);
   if (!engine_->gpu().fits(GpuBudget::Textures, bytes)) return Error::TexturePoolFull;
   const pack::LevelRecord& lv = pack_->level(t, format, base);
+  if (exec_.free_slots() == 0) return Error::ContainerFull;
   Storage s;
   s.format = format;
   s.base = base;
   s.made = frame_;
-  s.first = last + 1;  // nothing complete yet
+  s.first = s.issued = last + 1;  // nothing complete yet
+  s.id = ++serial_;
   GL_CHECK(glGenTextures(1, &s.gl));
-  GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
-  GL_CHECK(glTexStorage2D(GL_TEXTURE_2D, GLsizei(last - base + 1),
-                          platform::gl_texture_internal_format(pack_->texture(t).formats[format]),
-                          GLsizei(lv.width), GLsizei(lv.height)));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(last - base)));
   if (Error e = engine_->gpu().charge(GpuKind::Texture, s.gl, GpuBudget::Textures, bytes); e != Error::Ok) {
     glDeleteTextures(1, &s.gl);
     return e;
   }
+  GlTransfer c;
+  c.op = GlTransfer::Op::Storage;
+  c.tex = s.gl;
+  c.levels = last - base + 1;
+  c.internal_format = platform::gl_texture_internal_format(pack_->texture(t).formats[format]);
+  c.width = lv.width;
+  c.height = lv.height;
+  c.level = last - base;  // the base level: nothing sampled until a level is complete
   resident_bytes_ += bytes;
+  if (Error e = exec_.issue(c, &s.last_seq); e != Error::Ok) {
+    free_storage(s);
+    return e;
+  }
   *out = s;
   return Error::Ok;
 }
@@ -175,11 +175,10 @@ void TextureStreamer::free_storage(Storage& s) {
   s = Storage{};
 }
 
-void TextureStreamer::abandon_pending() {
-  if (!pending_.gl) return;
-  forget_partial(pending_texture_);
-  free_storage(pending_);
-  pending_texture_ = kNone;
+void TextureStreamer::abandon_change(uint32_t t) {
+  if (!next_[t].gl || next_[t].format == cur_[t].format) return;
+  forget_partial(t);
+  retire_storage(next_[t]);
 }
 
 void TextureStreamer::record_io_error(uint32_t t, Error e, StreamStats* stats) {
@@ -188,64 +187,141 @@ void TextureStreamer::record_io_error(uint32_t t, Error e, StreamStats* stats) {
     stats->first_io_error_texture = t;
   }
   io_failed_[t] = 1;
-  if (pending_texture_ == t) abandon_pending();
+  abandon_change(t);
   forget_partial(t);
 }
 
-Error TextureStreamer::upload_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows_done,
-                                   uint64_t limit, const SliceContext* slice, bool progress, bool* done,
-                                   StreamStats* stats) {
+void TextureStreamer::retire_storage(Storage& s) {
+  if (!s.gl) return;
+  if (s.last_seq > exec_.done()) {  // the uploader still reads or writes it: deleted when done
+    Event ev;
+    ev.kind = Event::Free;
+    ev.gl = s.gl;
+    if (!push_event(ev)) {  // (no room for the event: wait here)
+      exec_.wait(s.last_seq);
+      free_storage(s);
+    }
+    s = Storage{};
+    return;
+  }
+  free_storage(s);
+}
+
+bool TextureStreamer::push_event(const Event& e) {
+  if (event_count_ == kMaxEvents) return false;
+  Event& slot = events_[(event_head_ + event_count_) % kMaxEvents];
+  slot = e;
+  slot.seq = exec_.issued();  // after everything issued so far: the events stay in order
+  ++event_count_;
+  return true;
+}
+
+TextureStreamer::Storage* TextureStreamer::storage_by_id(uint32_t t, uint32_t id) {
+  if (cur_[t].gl && cur_[t].id == id) return &cur_[t];
+  if (next_[t].gl && next_[t].id == id) return &next_[t];
+  return nullptr;
+}
+
+void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, StreamStats* stats) {
+  TRIAGE_ASSERT(level + 1 == s.first, "levels complete coarsest first");
+  s.first = level;
+  ++stats->levels_completed;
+  glBindTexture(GL_TEXTURE_2D, s.gl);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base));
+  if (&s == &next_[t]) {
+    if (s.format != cur_[t].format && s.first == s.base)
+      swap_in(t, stats);  // complete: the new format replaces the old
+  } else if (&s == &cur_[t]) {
+    sync_state(t);
+  }
+}
+
+void TextureStreamer::apply_done(StreamStats* stats) {
+  const uint64_t done = exec_.done();
+  while (event_count_ > 0 && events_[event_head_].seq <= done) {
+    const Event ev = events_[event_head_];
+    event_head_ = (event_head_ + 1) % kMaxEvents;
+    --event_count_;
+    const uint32_t t = ev.texture;
+    switch (ev.kind) {
+      case Event::Retire: break;
+      case Event::Level:
+        if (Storage* s = storage_by_id(t, ev.storage)) level_complete(t, *s, ev.level, stats);
+        break;
+      case Event::Swap:  // the copies are done: the new storage is sampled, the old freed
+        if (next_[t].gl && next_[t].id == ev.storage) {
+          glBindTexture(GL_TEXTURE_2D, next_[t].gl);
+          glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(next_[t].first - next_[t].base));
+          swap_in(t, nullptr);
+        }
+        break;
+      case Event::Free: {
+        Storage dead;
+        dead.gl = ev.gl;
+        free_storage(dead);
+        break;
+      }
+    }
+    if (ev.head) io_.retire_head();
+  }
+}
+
+void TextureStreamer::drain(StreamStats* stats) {
+  exec_.wait_all();
+  apply_done(stats);
+  TRIAGE_ASSERT(event_count_ == 0, "every event applies once its commands are done");
+}
+
+void TextureStreamer::finish_uploads(StreamStats* stats) {
+  if (engine_) drain(stats);
+}
+
+Error TextureStreamer::issue_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows_done,
+                                  uint64_t limit, const SliceContext* slice, bool progress, bool* done,
+                                  StreamStats* stats) {
   *done = false;
-  const uint32_t level = s.first - 1, code = pack_->texture(t).formats[s.format];
+  const uint32_t level = s.issued - 1, code = pack_->texture(t).formats[s.format];
   const pack::FormatInfo& fi = *pack::format_info(code);
   const pack::LevelRecord& lv = pack_->level(t, s.format, level);
   const uint64_t row = row_bytes(t, s.format, level);
   const uint32_t total = block_rows(t, s.format, level);
-  GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
-  GL_CHECK(glPixelStorei(GL_UNPACK_ALIGNMENT, 1));
-  while (*rows_done < total) {
-    // Rows this chunk: what the budget, the unpack buffer and (with a slice) the time left
-    // at the measured cost per byte allow; at least one row when the caller must progress.
-    uint64_t rows = std::min<uint64_t>({uint64_t(total - *rows_done), limit / row, pbo_bytes_ / row});
-    if (slice) {
+  while (*rows_done < total && exec_.free_slots() > 0) {
+    // Rows this chunk: what the budget and the uploader's command allow, and inline (the
+    // uploads then cost the frame thread) the time left at the measured cost per byte; at
+    // least one row when the caller must progress.
+    uint64_t rows =
+        std::min<uint64_t>({uint64_t(total - *rows_done), limit / row, exec_.max_upload_bytes() / row});
+    if (slice && !exec_.threaded()) {
       const uint64_t now = slice->now_ns();
       // 80 % of what is left: the measured cost is a mean, a chunk may cost more.
       const double left = now < slice->deadline_ns() ? 0.8 * double(slice->deadline_ns() - now) : 0.0;
-      rows = std::min<uint64_t>(rows, uint64_t(left / (ns_per_byte_[code] * double(row))));
+      rows = std::min<uint64_t>(rows, uint64_t(left / (exec_.ns_per_byte(code) * double(row))));
     }
     if (rows == 0 && progress && limit >= row) rows = 1;
     if (rows == 0) break;
     progress = false;
-    const uint64_t bytes = rows * row;
-    const uint32_t y0 = *rows_done * fi.block_height;
-    const uint32_t h = std::min<uint32_t>(lv.height, uint32_t(*rows_done + rows) * fi.block_height) - y0;
-    const uint64_t t0 = platform::monotonic_ns();
-    const GLuint pbo = pbo_[pbo_next_];
-    pbo_next_ = (pbo_next_ + 1) % kUnpackBuffers;
-    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, pbo));
-    GL_CHECK(
-        glBufferData(GL_PIXEL_UNPACK_BUFFER, GLsizeiptr(pbo_bytes_), nullptr, GL_STREAM_DRAW));  // orphan
-    GL_CHECK(glBufferSubData(GL_PIXEL_UNPACK_BUFFER, 0, GLsizeiptr(bytes), data + size_t(*rows_done) * row));
-    if (pack::format_compressed(code)) {
-      GL_CHECK(glCompressedTexSubImage2D(
-          GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width), GLsizei(h),
-          platform::gl_texture_internal_format(code), GLsizei(bytes), nullptr));
-    } else {
-      GL_CHECK(glTexSubImage2D(GL_TEXTURE_2D, GLint(level - s.base), 0, GLint(y0), GLsizei(lv.width),
-                               GLsizei(h), GL_RGBA, GL_UNSIGNED_BYTE, nullptr));
-    }
-    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0));
-    const double ns = double(platform::monotonic_ns() - t0) / double(bytes);
-    ns_per_byte_[code] = 0.5 * ns_per_byte_[code] + 0.5 * std::max(ns, 0.01);
-    stats->uploaded_bytes += bytes;
-    limit -= bytes;
+    GlTransfer c;
+    c.op = GlTransfer::Op::Upload;
+    c.compressed = pack::format_compressed(code);
+    c.code = uint8_t(code);
+    c.tex = s.gl;
+    c.internal_format = platform::gl_texture_internal_format(code);
+    c.level = level - s.base;
+    c.y = *rows_done * fi.block_height;
+    c.width = lv.width;
+    c.height = std::min<uint32_t>(lv.height, uint32_t(*rows_done + rows) * fi.block_height) - c.y;
+    c.block_height = fi.block_height;
+    c.row_bytes = row;
+    c.bytes = rows * row;
+    c.data = data + size_t(*rows_done) * row;
+    if (Error e = exec_.issue(c, &s.last_seq); e != Error::Ok) return e;
+    stats->uploaded_bytes += c.bytes;
+    limit -= c.bytes;
     *rows_done += uint32_t(rows);
   }
   if (*rows_done < total) return Error::Ok;
-  s.first = level;  // complete: sampled from now on (the sampled storage's base level)
+  s.issued = level;
   *rows_done = 0;
-  ++stats->levels_completed;
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base)));
   *done = true;
   return Error::Ok;
 }
@@ -253,6 +329,7 @@ Error TextureStreamer::upload_rows(uint32_t t, Storage& s, const uint8_t* data, 
 Error TextureStreamer::fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats) {
   if (s.first <= std::max(down_to, s.base)) return Error::Ok;
   // The reads this needs go first: whatever was planned is dropped (stream() plans it again).
+  drain(stats);
   io_.cancel_from(0);
   plan_n_ = 0;
   forget_partial(t);
@@ -268,17 +345,24 @@ Error TextureStreamer::fill_now(uint32_t t, Storage& s, uint32_t down_to, Stream
     stats->read_bytes += pack_->level(t, s.format, s.first - 1).stored_bytes;
     uint32_t rows = 0;
     bool done = false;
-    const Error e = upload_rows(t, s, h.data, &rows, ~0ull, nullptr, true, &done, stats);
+    Error e = Error::Ok;
+    while (!done && e == Error::Ok) {
+      e = issue_rows(t, s, h.data, &rows, ~0ull, nullptr, true, &done, stats);
+      exec_.wait_all();
+    }
     io_.retire_head();
     if (e != Error::Ok) return e;
+    if (exec_.error() != Error::Ok) return exec_.error();
+    level_complete(t, s, s.issued, stats);
   }
   return Error::Ok;
 }
 
-Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, StreamStats* stats) {
+Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, bool sync, StreamStats* stats) {
   Storage& c = cur_[t];
+  TRIAGE_ASSERT(!next_[t].gl, "one replacement at a time");
   const uint32_t last = last_level(*pack_, t), format = c.format;
-  const uint32_t keep = std::max(c.first, base);  // complete levels that carry over
+  const uint32_t keep = std::max(c.issued, base);  // levels that carry over (issued ones are done first)
   const uint64_t new_bytes = storage_bytes(t, format, base);
   const bool room = engine_->gpu().fits(GpuBudget::Textures, new_bytes);
   // Without room for both (a shrink only: a growth waits for room), the old storage goes
@@ -288,109 +372,140 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, Strea
   if (!room && base <= c.base) return Error::TexturePoolFull;
   Budget& upload = engine_->upload();
   if (reload && budgeted && upload.remaining() < new_bytes) return Error::UploadBudgetExceeded;
-  forget_partial(t);  // a level part-uploaded into the old storage does not carry over
-  if (!room) free_storage(c);
-  Storage n;
-  const Error e = make_storage(t, format, base, &n);
-  TRIAGE_ASSERT(e == Error::Ok || room, "a smaller storage fits where the larger one was");
-  if (e != Error::Ok) return e;
-  if (!reload) {
-    for (uint32_t l = keep; l <= last; ++l) {
-      const pack::LevelRecord& lv = pack_->level(t, format, l);
-      GL_CHECK(glCopyImageSubData(c.gl, GL_TEXTURE_2D, GLint(l - c.base), 0, 0, 0, n.gl, GL_TEXTURE_2D,
-                                  GLint(l - base), 0, 0, 0, GLsizei(lv.width), GLsizei(lv.height), 1));
-      stats->copied_bytes += lv.raw_bytes;
-    }
-    n.first = keep;
-    GL_CHECK(glBindTexture(GL_TEXTURE_2D, n.gl));
-    GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(n.first - n.base)));
+  // The reload waits for the uploader's queue (it runs in order): a streaming frame does it only
+  // when the queue is empty, so it never waits for the queue's other work.
+  if (reload && budgeted && exec_.done() != exec_.issued()) return Error::UploadBudgetExceeded;
+  if (!reload && (exec_.free_slots() < last - keep + 2 || events_full())) return Error::ContainerFull;
+  forget_partial(t);  // a level part-issued into the old storage does not carry over
+  if (reload) {       // at once: wait for what the old storage is part of, free it, read the levels again
+    drain(stats);
+    const uint32_t have = std::max(c.first, base);
+    if (!room) free_storage(c);
+    Storage n;
+    const Error e = make_storage(t, format, base, &n);
+    TRIAGE_ASSERT(e == Error::Ok || room, "a smaller storage fits where the larger one was");
+    if (e != Error::Ok) return e;
+    free_storage(c);  // (no-op when freed above)
+    c = n;
+    const uint64_t before = stats->uploaded_bytes;
+    const Error fe = fill_now(t, c, have, stats);
+    if (budgeted && stats->uploaded_bytes > before) (void)upload.take(stats->uploaded_bytes - before);
+    sync_state(t);
+    return fe;
   }
-  free_storage(c);  // (no-op when freed above)
-  c = n;
-  const uint64_t before = stats->uploaded_bytes;
-  const Error fe = fill_now(t, c, keep, stats);  // the reload, if any
-  if (budgeted && stats->uploaded_bytes > before) (void)upload.take(stats->uploaded_bytes - before);
-  sync_state(t);
-  return fe;
+  Storage n;
+  if (Error e = make_storage(t, format, base, &n); e != Error::Ok) return e;
+  for (uint32_t l = keep; l <= last; ++l) {
+    const pack::LevelRecord& lv = pack_->level(t, format, l);
+    GlTransfer cp;
+    cp.op = GlTransfer::Op::Copy;
+    cp.src = c.gl;
+    cp.src_level = l - c.base;
+    cp.tex = n.gl;
+    cp.level = l - base;
+    cp.width = lv.width;
+    cp.height = lv.height;
+    if (Error e = exec_.issue(cp, &n.last_seq); e != Error::Ok) {
+      retire_storage(n);
+      return e;
+    }
+    stats->copied_bytes += lv.raw_bytes;
+  }
+  c.last_seq = n.last_seq;
+  n.first = n.issued = keep;  // (sampled once the copies are done: the Swap event)
+  next_[t] = n;
+  Event ev;
+  ev.kind = Event::Swap;
+  ev.texture = t;
+  ev.storage = n.id;
+  (void)push_event(ev);  // (room checked above)
+  if (sync) drain(stats);
+  return Error::Ok;
+}
+
+bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted) {
+  if (!used(t)) return true;
+  abandon_change(t);              // another format is no longer wanted
+  if (next_[t].gl) return false;  // a replacement in this format under way: after it
+  Storage& c = cur_[t];
+  first = std::min(first, last_level(*pack_, t));
+  if (first <= c.base) return true;  // nothing held finer than that
+  const uint32_t freed = first > c.first ? first - c.first : 0;
+  if (restorage(t, first, budgeted, false, stats) != Error::Ok) return false;  // waits (or a read error)
+  stats->levels_freed += freed;
+  return true;
 }
 
 bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted) {
   if (!used(t)) return true;
-  Storage& c = cur_[t];
-  first = std::min(first, last_level(*pack_, t));
-  if (pending_texture_ == t) abandon_pending();  // another format is no longer wanted
-  if (first <= c.base) return true;              // nothing held finer than that
-  const uint32_t freed = first > c.first ? first - c.first : 0;
-  if (restorage(t, first, budgeted, stats) != Error::Ok) return false;  // waits (or a read error)
-  stats->levels_freed += freed;
-  return true;
+  drain(stats);
+  const bool ok = shrink(t, first, stats, budgeted);
+  drain(stats);
+  return ok;
 }
 
 Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) {
   if (!used(t)) return Error::InvalidArgument;
   const uint32_t f = approx_format(state), j = std::min(approx_level(state), last_level(*pack_, t));
   if (f >= pack_->texture(t).format_count) return Error::FormatUnsupported;
+  drain(stats);
   Storage& c = cur_[t];
   if (f == c.format) {
-    if (pending_texture_ == t) abandon_pending();
+    abandon_change(t);
     if (j > c.base) return evict_to(t, j, stats) ? Error::Ok : Error::TexturePoolFull;
     if (j < c.base) {
       if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return Error::TexturePoolFull;
-      if (Error e = restorage(t, j, false, stats); e != Error::Ok) return e;
+      if (Error e = restorage(t, j, false, true, stats); e != Error::Ok) return e;
     }
     const Error e = fill_now(t, c, j, stats);
     sync_state(t);
     return e;
   }
-  // Another format: the one pending storage is t's, made now if another texture's change
-  // is not using it (that change is finished first).
-  if (pending_texture_ != kNone && (pending_texture_ != t || pending_.format != f || pending_.base != j)) {
-    if (pending_texture_ == t) {
-      abandon_pending();
-    } else {
-      if (Error e = fill_now(pending_texture_, pending_, pending_.base, stats); e != Error::Ok) return e;
-      adopt_pending(stats);
-    }
-  }
-  if (!pending_.gl) {
+  // Another format: t's replacement storage in it, filled now (it replaces the sampled one
+  // when its last level completes).
+  Storage& n = next_[t];
+  if (n.gl && (n.format != f || n.base != j)) abandon_change(t);
+  if (!n.gl) {
     if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return Error::TexturePoolFull;
-    if (Error e = make_storage(t, f, j, &pending_); e != Error::Ok) return e;
-    pending_texture_ = t;
+    if (Error e = make_storage(t, f, j, &n); e != Error::Ok) return e;
   }
-  if (Error e = fill_now(t, pending_, j, stats); e != Error::Ok) return e;
-  adopt_pending(stats);
-  return Error::Ok;
+  return fill_now(t, n, j, stats);
 }
 
-void TextureStreamer::adopt_pending(StreamStats* stats) {
-  const uint32_t t = pending_texture_;
+void TextureStreamer::swap_in(uint32_t t, StreamStats* stats) {
   Storage& c = cur_[t];
-  stats->levels_freed += pending_.first > c.first ? pending_.first - c.first : 0;
-  free_storage(c);
-  c = pending_;
-  pending_ = Storage{};
-  pending_texture_ = kNone;
+  Storage& n = next_[t];
+  if (stats) stats->levels_freed += n.first > c.first ? n.first - c.first : 0;
+  retire_storage(c);
+  c = n;
+  n = Storage{};
   sync_state(t);
 }
 
 void TextureStreamer::plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes) {
   if (!used(t) || io_failed_[t] || want == TextureManager::kNotVisible || want == state_[t]) return;
   const Storage& c = cur_[t];
-  const uint32_t f = approx_format(want), j = std::min(approx_level(want), last_level(*pack_, t));
+  const Storage& n = next_[t];
+  const uint32_t f = approx_format(want);
+  uint32_t j = std::min(approx_level(want), last_level(*pack_, t));
   if (f >= pack_->texture(t).format_count) return;
-  uint32_t from = 0;  // the coarsest missing level
-  if (pending_texture_ == t && pending_.format == f && pending_.base == j) {
-    from = pending_.first;
-  } else if (f == c.format && pending_texture_ != t) {
-    if (j >= c.first) return;  // resident already (or a shrink: no reads)
+  uint32_t from = 0;            // the coarsest level not issued
+  if (n.gl) {                   // a replacement under way
+    if (n.format != f) return;  // (another format: abandoned in stream())
+    if (n.format == c.format) {
+      j = std::max(j, n.base);  // finer than it holds: after its swap
+    } else if (n.base != j) {
+      return;  // (abandoned in stream())
+    }
+    if (j >= n.issued) return;
+    from = n.issued;
+  } else if (f == c.format) {
+    if (j >= c.issued) return;  // issued already (or a shrink: no reads)
     if (j < c.base && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return;  // waits
-    from = c.first;
-  } else if (f != c.format) {
-    if (pending_texture_ == kNone && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j)))
-      return;
-    from = last_level(*pack_, t) + 1;
+    from = c.issued;
   } else {
-    return;  // t's pending change is abandoned in stream(): nothing to read for it now
+    if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return;  // waits
+    from = last_level(*pack_, t) + 1;
   }
   // Reads ahead of the uploads, as far as the ring holds: the ones beyond wait.
   for (uint32_t l = from; l-- > j && plan_n_ < StreamIo::kMaxRequests;) {
@@ -402,7 +517,7 @@ void TextureStreamer::plan_texture(uint32_t t, uint32_t want, uint64_t* planned_
 }
 
 Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice,
-                                 bool progress, Take* out, StreamStats* stats) {
+                                 bool progress, Take* out, Event* ev, StreamStats* stats) {
   *out = Take::Stale;
   const uint32_t t = h.req.texture, f = h.req.format, l = h.req.level;
   const uint32_t want = target[t];
@@ -410,31 +525,43 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   const uint32_t wf = approx_format(want), wj = std::min(approx_level(want), last_level(*pack_, t));
   if (f != wf || l < wj) return Error::Ok;
   Storage& c = cur_[t];
+  Storage& n = next_[t];
   Storage* s = nullptr;
-  if (f == c.format && pending_texture_ != t) {
-    if (l + 1 != c.first) return Error::Ok;  // resident already, or out of order
-    if (l < c.base) {  // finer than the storage holds: new storage from wj, kept levels copied
-      if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) return Error::Ok;
+  if (n.gl && n.format != c.format) {  // a change of format under way
+    if (f != n.format || n.base != wj || l + 1 != n.issued) return Error::Ok;
+    s = &n;
+  } else if (f == c.format) {
+    if (l + 1 != working(t).issued) return Error::Ok;  // issued already, or out of order
+    if (l < working(t).base) {  // finer than the storage holds: new storage from wj, kept levels copied
+      if (n.gl || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
+        // A replacement under way, or room that storages being replaced or freed will give
+        // back once the uploader is done: the read waits for it (not read again later).
+        if (event_count_ > 0) *out = Take::Partial;
+        return Error::Ok;
+      }
       if (c.made != frame_ && !gpu_idle()) {  // the copy reads what a submitted frame samples
         *out = Take::Partial;
         return Error::Ok;
       }
-      if (Error e = restorage(t, wj, true, stats); e != Error::Ok)
-        return e == Error::TexturePoolFull || e == Error::UploadBudgetExceeded ? Error::Ok : e;
+      if (Error e = restorage(t, wj, true, false, stats); e != Error::Ok) {
+        if (e == Error::ContainerFull) *out = Take::Partial;  // the uploader's queue is full: next frame
+        return e == Error::TexturePoolFull || e == Error::UploadBudgetExceeded || e == Error::ContainerFull
+                   ? Error::Ok
+                   : e;
+      }
     }
-    s = &c;
-  } else if (f != c.format) {
-    if (pending_texture_ == kNone) {
-      if (l != last_level(*pack_, t) || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj)))
-        return Error::Ok;
-      if (Error e = make_storage(t, f, wj, &pending_); e != Error::Ok) return Error::Ok;  // no room: waits
-      pending_texture_ = t;
-    }
-    if (pending_texture_ != t || pending_.format != f || pending_.base != wj || l + 1 != pending_.first)
+    s = &working(t);
+  } else {  // another format: its storage is made when its coarsest level arrives
+    if (l != last_level(*pack_, t)) return Error::Ok;
+    if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
+      if (event_count_ > 0) *out = Take::Partial;  // (room to come, as above)
       return Error::Ok;
-    s = &pending_;
-  } else {
-    return Error::Ok;
+    }
+    if (Error e = make_storage(t, f, wj, &n); e != Error::Ok) {
+      if (e == Error::ContainerFull) *out = Take::Partial;
+      return e == Error::GlError ? e : Error::Ok;  // no room: waits
+    }
+    s = &n;
   }
   if (s->made != frame_ && !gpu_idle()) {  // a submitted frame may still sample it: next frame
     *out = Take::Partial;
@@ -445,7 +572,7 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   const uint64_t before = stats->uploaded_bytes;
   bool done = false;
   const Error e =
-      upload_rows(t, *s, h.data, &partial_.rows, upload.remaining(), slice, progress, &done, stats);
+      issue_rows(t, *s, h.data, &partial_.rows, upload.remaining(), slice, progress, &done, stats);
   if (stats->uploaded_bytes > before) {
     if (Error te = upload.take(stats->uploaded_bytes - before); te != Error::Ok) return te;
   }
@@ -457,48 +584,48 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   partial_ = Partial{};
   stats->read_bytes += pack_->level(t, f, l).stored_bytes;
   *out = Take::Complete;
-  if (s == &pending_ && pending_.first == pending_.base) {  // complete: the new format replaces the old
-    adopt_pending(stats);
-  } else {
-    sync_state(t);
-  }
+  ev->kind = Event::Level;
+  ev->texture = t;
+  ev->storage = s->id;
+  ev->level = l;
   return Error::Ok;
 }
 
 Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
                               const SliceContext* slice, bool wait) {
   if (!engine_ || !io_.running()) return Error::Ok;
+  if (Error e = exec_.error(); e != Error::Ok) return e;
   wait_gpu_ = wait;
-  // A pending change to another format that is no longer wanted gives its room back.
-  if (pending_texture_ != kNone) {
-    const uint32_t want = target[pending_texture_];
-    if (want == TextureManager::kNotVisible || approx_format(want) != pending_.format ||
-        std::min(approx_level(want), last_level(*pack_, pending_texture_)) != pending_.base)
-      abandon_pending();
+  apply_done(stats);
+  // A change to another format that is no longer wanted gives its room back.
+  for (uint32_t t = 0; t < count_; ++t) {
+    const Storage& nx = next_[t];
+    if (!nx.gl || nx.format == cur_[t].format) continue;
+    const uint32_t want = target[t];
+    if (want == TextureManager::kNotVisible || approx_format(want) != nx.format ||
+        std::min(approx_level(want), last_level(*pack_, t)) != nx.base)
+      abandon_change(t);
   }
-  // Coarser in the same format: shrink now (a GPU copy, no reads when there is room).
+  // Coarser in the same format: a shrink (a GPU copy, no reads when there is room).
   for (uint32_t k = 0; k < n; ++k) {
     const uint32_t t = order[k], want = target[t];
     if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
     // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
-    if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base &&
+    if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base && !next_[t].gl &&
         (cur_[t].made == frame_ || gpu_idle()))
-      (void)evict_to(t, approx_level(want), stats, true);  // may wait for room or budget
+      (void)shrink(t, approx_level(want), stats, true);  // may wait for room or budget
   }
-  // The plan: the change under way first, then each texture's missing levels in `order`.
+  // The plan: the level part-uploaded first, then each texture's missing levels in `order`.
   plan_n_ = 0;
   uint64_t planned = 0;
-  if (pending_texture_ != kNone) plan_texture(pending_texture_, target[pending_texture_], &planned);
-  if (partial_.texture != kNone && partial_.texture != pending_texture_)
-    plan_texture(partial_.texture, target[partial_.texture], &planned);
+  if (partial_.texture != kNone) plan_texture(partial_.texture, target[partial_.texture], &planned);
   for (uint32_t k = 0; k < n && plan_n_ < StreamIo::kMaxRequests; ++k)
-    if (order[k] != pending_texture_ && order[k] != partial_.texture)
-      plan_texture(order[k], target[order[k]], &planned);
+    if (order[k] != partial_.texture) plan_texture(order[k], target[order[k]], &planned);
   // The I/O queue follows the plan: what it no longer lists is cancelled, what it lists anew
   // is submitted (in its order). Reads still wanted stay where they are: a new order does not
-  // throw away a read already done or under way.
+  // throw away a read already done or under way. Reads taken (their uploads issued) stay.
   bool queued[StreamIo::kMaxRequests] = {};
-  for (uint32_t i = 0; i < io_.count(); ++i) {
+  for (uint32_t i = io_.taken(); i < io_.count(); ++i) {
     if (io_.cancelled(i)) continue;
     bool wanted = false;
     for (uint32_t k = 0; k < plan_n_ && !wanted; ++k)
@@ -514,22 +641,31 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   bool progress = true;
   for (;;) {
     if (!progress && slice && !slice->has_time()) break;
-    if (engine_->upload().remaining() == 0) break;
+    if (engine_->upload().remaining() == 0 || events_full() || exec_.free_slots() == 0) break;
     StreamIo::Head h;
     if (!io_.head(&h, wait)) break;
+    Event ev;
+    ev.head = true;
     if (h.error != Error::Ok) {
       record_io_error(h.req.texture, h.error, stats);
-      io_.retire_head();
-      continue;
+    } else {
+      Take took = Take::Stale;
+      if (Error e = take_head(h, target, slice, progress, &took, &ev, stats); e != Error::Ok) return e;
+      if (took == Take::Partial) break;  // the budget, the slice or the uploader's queue is spent mid-level
+      if (took == Take::Stale) ++stats->reads_discarded;
+      if (took == Take::Complete) progress = false;
     }
-    Take took = Take::Stale;
-    if (Error e = take_head(h, target, slice, progress, &took, stats); e != Error::Ok) return e;
-    if (took == Take::Partial) break;  // the budget or the slice is spent mid-level
-    if (took == Take::Stale) ++stats->reads_discarded;
-    io_.retire_head();
-    if (took == Take::Complete) progress = false;
+    io_.take_head();  // (retired when its event applies: its staging is read until then)
+    (void)push_event(ev);
+    apply_done(stats);  // what the uploader has finished frees its staging for the workers now
   }
-  return Error::Ok;
+  exec_.kick();
+  if (wait) {
+    drain(stats);  // what is resident must not depend on how fast the uploader runs
+  } else {
+    apply_done(stats);
+  }
+  return exec_.error();
 }
 
 }  // namespace triage::gpu

@@ -55,6 +55,11 @@ struct EngineDesc {
   // streamer knows the pack; it resolves this one). Smaller than that largest level:
   // StagingTooSmall at load.
   uint64_t staging_bytes = 0;
+  // The streamer's GL work (storage creation, GPU copies, level uploads) runs on one upload
+  // thread with a context shared with the frame's (started at init; docs/budgets.md). True:
+  // on the frame thread instead, inside the allocator slice (also what happens where no
+  // shared context can be made).
+  bool upload_on_frame_thread = false;
 };
 
 // Defaults, and the limits above which a value is refused as absurd.

@@ -50,9 +50,10 @@ struct ResidencyOptions {
 // What one frame of the manager did and cost.
 struct ResidencyFrame {
   double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
-  double manager_ms = 0;  // update(): the four above and the bookkeeping around them
-  double pump_ms = 0;     // of manager_ms: the uploads after the draw (run_frame's pump)
-  double io_busy_ms = 0;  // the I/O workers' reading and decompressing since the last frame (all of them)
+  double manager_ms = 0;      // update(): the four above and the bookkeeping around them
+  double pump_ms = 0;         // of manager_ms: the uploads after the draw (run_frame's pump)
+  double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
+  double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
   // first finishes the frame's rendering, so this includes the frame's own draw; the pass's
   // real cost is the frame time against a run without it (gold).
@@ -81,7 +82,7 @@ struct ResidencyFrame {
 // each variant of the comparison).
 struct WalkStats {
   std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
-  std::vector<double> io_busy_ms;
+  std::vector<double> io_busy_ms, upload_busy_ms;
   std::vector<double> latency_frames;  // one per texture that became visible
   uint32_t frames_over_slice = 0, latency_more = 0, io_errors = 0;
   uint64_t requests_cancelled = 0, reads_discarded = 0;
@@ -95,6 +96,7 @@ struct WalkStats {
     frame_ms.push_back(ms);
     manager_ms.push_back(rf.manager_ms);
     io_busy_ms.push_back(rf.io_busy_ms);
+    upload_busy_ms.push_back(rf.upload_busy_ms);
     if (rf.stream.io_errors && !io_errors) {
       first_io_error = rf.stream.first_io_error;
       first_io_error_texture = rf.stream.first_io_error_texture;
@@ -184,6 +186,7 @@ class ResidencyController {
   ResidencyFrame* frame_out_ = nullptr;  // the frame update() fills, for the tasks
   Error task_error_ = Error::Ok;         // the first error a task met this frame
   uint64_t io_busy_ns_ = 0;              // the workers' busy time at the last frame
+  uint64_t upload_busy_ns_ = 0;          // the upload thread's, likewise
   // The policy's decision from the treated ID map; coarser targets evicted at once, finer
   // ones loaded at once when `at_once` (steady mode, priming), else left to streaming.
   Error decide_and_apply(bool at_once, ResidencyFrame* out);

@@ -38,7 +38,7 @@ struct IoRequest {
 
 class StreamIo {
  public:
-  static constexpr uint32_t kMaxRequests = 32;
+  static constexpr uint32_t kMaxRequests = 256;
   static constexpr uint32_t kMaxWorkers = 8;
 
   ~StreamIo() { shutdown(); }
@@ -57,24 +57,28 @@ class StreamIo {
   // Requests in the FIFO (queued, being read, finished, not yet retired), and the i-th.
   uint32_t count() const { return count_; }
   IoRequest at(uint32_t i) const { return entries_[(head_ + i) % kMaxRequests].req; }
-  // Requests i.. are no longer wanted.
+  // Requests i.. are no longer wanted (i >= taken()).
   void cancel_from(uint32_t i);
-  // Request i alone is no longer wanted (a queued one is skipped by the workers, one being
+  // Request i (>= taken()) alone is no longer wanted (a queued one is skipped by the workers, one being
   // read is discarded when it finishes; either is retired when it reaches the head).
   void cancel(uint32_t i);
   // Request i is cancelled (it will never come back from head()).
   bool cancelled(uint32_t i) const;
-  // The head, once a worker has finished it (cancelled ones are retired on the way): its
-  // request, its bytes (raw_bytes of the level) and its read's error. False when the FIFO is
-  // empty or the head is not finished; with `wait`, blocks until it is (deterministic runs
-  // and loads that ignore the frame budget).
+  // The head: the oldest request not taken yet, once a worker has finished it (cancelled ones
+  // are passed over): its request, its bytes (raw_bytes of the level) and its read's error.
+  // False when there is none or it is not finished; with `wait`, blocks until it is
+  // (deterministic runs and loads that ignore the frame budget).
   struct Head {
     IoRequest req;
     const uint8_t* data = nullptr;
     Error error = Error::Ok;
   };
   bool head(Head* out, bool wait);
-  // The head's bytes are no longer needed: its staging is freed.
+  // The caller keeps the head's bytes until it retires it (its uploads are still running):
+  // head() moves on to the next request. Requests taken: the first taken() of the FIFO.
+  void take_head();
+  uint32_t taken() const { return taken_; }
+  // The oldest request's bytes (taken, or the head) are no longer needed: its staging is freed.
   void retire_head();
 
   // Nanoseconds the workers spent reading and decompressing, since init (all of them).
@@ -114,6 +118,7 @@ class StreamIo {
   Entry entries_[kMaxRequests];
   uint32_t head_ = 0, count_ = 0;
   uint32_t next_queued_ = 0;  // FIFO index (from head_) of the oldest queued entry
+  uint32_t taken_ = 0;        // entries [0, taken_) are taken (or cancelled and passed over)
   bool stop_ = false;
   mutable std::mutex mutex_;
   std::condition_variable work_cv_, done_cv_;

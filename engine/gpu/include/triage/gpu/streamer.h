@@ -10,26 +10,31 @@
 //     it), the old storage deleted at once; new finer levels then stream in, coarsest first,
 //     each sampled once complete (GL_TEXTURE_BASE_LEVEL). For that instant both storages are
 //     held and charged: the transient the manager plans room for.
-//   - another format: pending storage in the new format fills from the pack, coarsest level
-//     first, while the old one is still sampled; when complete it replaces the old. Both are
-//     charged meanwhile.
+//   - another format: a replacement storage in the new format fills from the pack, coarsest
+//     level first, while the old one is still sampled; when complete it replaces the old. Both
+//     are charged meanwhile. Each texture has at most one replacement under way.
 // Uploads (docs/budgets.md "Streaming off the frame thread"): the I/O workers (stream_io.h)
 // read, check and decompress levels into the staging ring in the order the streamer plans
-// them (the manager's upload order); the frame thread takes finished levels and uploads them
-// through pixel-unpack buffers (glTexSubImage2D / glCompressedTexSubImage2D by rows of
-// blocks) in chunks that fit the frame's upload budget and, when the caller passes a slice,
-// the time left in it (the cost per byte of each format is measured as it goes). A level
-// arrives over as many frames as it needs; no frame waits for a read unless the caller asks
-// (deterministic runs, load_now). Read errors come back as named errors counted in
-// StreamStats; the texture keeps what is resident. No heap use after init().
+// them (the manager's upload order); the frame thread takes finished levels and issues their
+// uploads, in block-row chunks that fit the frame's upload budget, to the GL uploader
+// (gl_uploader.h): the storage creations, copies and uploads run on the upload thread's
+// shared context, and the frame thread applies each when it is done (a level becomes sampled,
+// a new storage replaces the old, a freed one is deleted) in the order it was issued. Without
+// an upload thread they run inline, bounded also by the time left in the caller's slice at the
+// measured cost per byte of each format. A level arrives over as many frames as it needs; no
+// frame waits for a read or an upload unless the caller asks (deterministic runs, load_now).
+// Read errors come back as named errors counted in StreamStats; the texture keeps what is
+// resident. No heap use after init().
 #pragma once
 
 #include <GLES3/gl3.h>
 
 #include <cstdint>
+#include <string>
 
 #include "triage/engine_core.h"
 #include "triage/error.h"
+#include "triage/gpu/gl_uploader.h"
 #include "triage/gpu/stream_io.h"
 #include "triage/pack_reader.h"
 #include "triage/scheduler.h"
@@ -72,20 +77,43 @@ class TextureStreamer {
   uint32_t resident_first(uint32_t t) const { return state_[t] == kNone ? kNone : state_[t] & 0xffffu; }
   uint32_t resident_format(uint32_t t) const { return state_[t] == kNone ? kNone : state_[t] >> 16; }
   // Every byte of texture storage held: sampled storages, levels still streaming into them,
-  // a pending storage in another format.
+  // replacements being built, storages freed but not deleted yet (the uploader uses them).
   uint64_t resident_bytes() const { return resident_bytes_; }
   bool used(uint32_t t) const { return state_[t] != kNone; }
-  // Streaming work is under way: reads planned or staged, a level partly uploaded, a pending
-  // storage filling.
-  bool in_flight() const { return io_.count() > 0 || partial_.texture != kNone || pending_texture_ != kNone; }
-  // The storage of another format filling for pending_texture() (0: none).
-  GLuint pending_storage() const { return pending_.gl; }
-  uint32_t pending_texture() const { return pending_texture_; }
+  // Streaming work is under way: reads planned or staged, a level partly uploaded, commands
+  // the uploader has not finished, a replacement storage being built.
+  bool in_flight() const {
+    if (io_.count() > 0 || partial_.texture != kNone || event_count_ > 0) return true;
+    for (uint32_t t = 0; t < count_; ++t)
+      if (next_[t].gl) return true;
+    return false;
+  }
+  // The storage being built to replace t's (its copies or, in another format, its levels
+  // under way; 0: none).
+  GLuint replacement(uint32_t t) const { return next_[t].gl; }
   // A read failed for t: it is not streamed again (StreamStats::io_errors).
   bool io_failed(uint32_t t) const { return io_failed_[t] != 0; }
   const StreamIo& io() const { return io_; }
+  const GlUploader& uploader() const { return exec_; }
+  // Why the GL work runs on the frame thread (empty: on the upload thread, or asked for).
+  const std::string& why_inline() const { return why_inline_; }
+  // Every GL texture the streamer holds (sampled, replacements being built, freed but not
+  // yet deleted), each once: what the pool is charged, at GL's own size once uploads are done.
+  template <class F>
+  void for_each_storage(F&& f) const {
+    for (uint32_t t = 0; t < count_; ++t) {
+      if (cur_[t].gl) f(cur_[t].gl);
+      if (next_[t].gl) f(next_[t].gl);
+    }
+    for (uint32_t i = 0; i < event_count_; ++i)
+      if (events_[(event_head_ + i) % kMaxEvents].kind == Event::Free)
+        f(events_[(event_head_ + i) % kMaxEvents].gl);
+  }
+  // Waits for every upload issued and applies them (tests that read GL's state, a loading
+  // screen). Read errors are counted in `stats`.
+  void finish_uploads(StreamStats* stats);
 
-  // Coarser in the current format, now (no upload when the GPU copies): new storage for
+  // Coarser in the current format, now (waits for the copy; no upload when the GPU copies): new storage for
   // levels first..L, the old freed. Where the pool cannot hold both for the instant of the
   // copy, the old is freed first and the kept levels are read again; `budgeted`: those
   // uploads are taken from the frame's upload budget, and when it cannot hold them the
@@ -102,7 +130,7 @@ class TextureStreamer {
                              const SliceContext* slice = nullptr, bool wait = false);
   // End of a frame whose draws sampled the textures: its fence is kept, and until it has
   // signalled, uploads go only into storage no submitted frame samples (new storage, a
-  // pending format), so the frame thread never waits for the GPU to finish reading a texture
+  // replacement in another format), so the frame thread never waits for the GPU to finish reading a texture
   // it would write (llvmpipe waits in the upload call; other drivers copy or stall).
   void end_frame();
   // Brings t to `state` now, ignoring the upload budget (the classical scheme, the steady
@@ -113,12 +141,25 @@ class TextureStreamer {
  private:
   struct Storage {
     GLuint gl = 0;
-    uint32_t format = 0;  // index into the texture's pack formats
-    uint32_t base = 0;    // pack level held as storage level 0
-    uint32_t first = 0;   // finest complete pack level (levels first..L hold data)
-    uint64_t made = 0;    // the frame it was made in (frame_: no submitted draw samples it yet)
+    uint32_t format = 0;    // index into the texture's pack formats
+    uint32_t base = 0;      // pack level held as storage level 0
+    uint32_t first = 0;     // finest complete pack level (levels first..L hold data)
+    uint32_t issued = 0;    // finest pack level whose uploads are issued (<= first)
+    uint32_t id = 0;        // serial: which storage an issued command's completion is for
+    uint64_t last_seq = 0;  // the uploader's last command that touches it
+    uint64_t made = 0;      // the frame it was made in (frame_: no submitted draw samples it yet)
   };
-  // A level partly uploaded into t's storage (cur_ or pending_): rows done so far.
+  // What the frame thread does when the uploader has run a command (FIFO, by seq).
+  struct Event {
+    enum Kind : uint8_t { Retire, Level, Swap, Free };
+    Kind kind = Retire;
+    bool head = false;  // the I/O head taken for it is retired
+    uint32_t texture = 0, storage = 0, level = 0;
+    GLuint gl = 0;  // Free: the texture to delete
+    uint64_t seq = 0;
+  };
+  static constexpr uint32_t kMaxEvents = 1024;
+  // A level partly uploaded into t's storage (cur_ or next_): rows done so far.
   struct Partial {
     uint32_t texture = kNone, format = 0, level = 0, rows = 0;
   };
@@ -127,20 +168,34 @@ class TextureStreamer {
   // New storage (format, levels base..L), charged; 0 storage on error.
   Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out);
   void free_storage(Storage& s);
-  // t's sampled storage replaced by one from `base` in the same format, kept levels copied.
-  Error restorage(uint32_t t, uint32_t base, bool budgeted, StreamStats* stats);
-  // Uploads block rows *rows.. of level s.first - 1 from `data`, as many as `limit` bytes
-  // and the slice allow (at least one when `progress`); when complete it becomes sampled.
-  Error upload_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows, uint64_t limit,
-                    const SliceContext* slice, bool progress, bool* done, StreamStats* stats);
+  // Frees s once the uploader is done with it (now, or by a Free event).
+  void retire_storage(Storage& s);
+  // t's sampled storage to be replaced by one from `base` in the same format (next_[t]), the
+  // kept levels copied; it is sampled from the Swap event on (at once with `sync`).
+  Error restorage(uint32_t t, uint32_t base, bool budgeted, bool sync, StreamStats* stats);
+  // Issues block rows *rows.. of level s.issued - 1 from `data`, as many as `limit` bytes, the
+  // uploader's queue and (inline) the slice allow (at least one when `progress`); *done once
+  // every row is issued (the level is complete when its Level event applies).
+  Error issue_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows, uint64_t limit,
+                   const SliceContext* slice, bool progress, bool* done, StreamStats* stats);
+  // Events the uploader has run, applied in order; drain(): all of them, waiting.
+  void apply_done(StreamStats* stats);
+  void drain(StreamStats* stats);
+  bool push_event(const Event& e);
+  bool events_full() const { return event_count_ + 2 > kMaxEvents; }
+  Storage* storage_by_id(uint32_t t, uint32_t id);
+  // Level `level` of s is complete: sampled from now on.
+  void level_complete(uint32_t t, Storage& s, uint32_t level, StreamStats* stats);
+  Storage& working(uint32_t t) { return next_[t].gl ? next_[t] : cur_[t]; }
   // Every missing level of s down to `down_to` now, outside the upload budget (waits for reads).
   Error fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats);
   uint64_t row_bytes(uint32_t t, uint32_t format, uint32_t level) const;
   uint32_t block_rows(uint32_t t, uint32_t format, uint32_t level) const;
   void sync_state(uint32_t t);
-  void abandon_pending();
-  // The complete pending storage replaces its texture's (the old one freed).
-  void adopt_pending(StreamStats* stats);
+  // t's replacement in another format is no longer wanted: freed (none in t's format).
+  void abandon_change(uint32_t t);
+  // t's complete replacement becomes its sampled storage, the old one freed.
+  void swap_in(uint32_t t, StreamStats* stats);
   void forget_partial(uint32_t t) {
     if (partial_.texture == t) partial_ = Partial{};
   }
@@ -148,19 +203,23 @@ class TextureStreamer {
   void plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes);
   // The arrived head applied to t's storage.
   Error take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice, bool progress,
-                  Take* out, StreamStats* stats);
+                  Take* out, Event* ev, StreamStats* stats);
+  // A shrink toward `first`, issued (its Swap applies later); false when it must wait.
+  bool shrink(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted);
   void record_io_error(uint32_t t, Error e, StreamStats* stats);
 
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;
   uint32_t count_ = 0;
   uint32_t* state_ = nullptr;     // [textures]
-  Storage* cur_ = nullptr;        // [textures]
+  Storage* cur_ = nullptr;        // [textures] sampled
+  Storage* next_ = nullptr;       // [textures] replacement being built (gl = 0: none)
   uint8_t* io_failed_ = nullptr;  // [textures]
-  Storage pending_{};             // another format filling for pending_texture_ (gl = 0: none)
-  uint32_t pending_texture_ = kNone;
   Partial partial_{};
   uint64_t resident_bytes_ = 0;
+  uint32_t serial_ = 0;
+  Event events_[kMaxEvents];
+  uint32_t event_head_ = 0, event_count_ = 0;
   bool copy_image_ = false;
   uint64_t frame_ = 1;
   GLsync frame_fence_ = nullptr;  // the last submitted frame's, until it has signalled
@@ -169,15 +228,10 @@ class TextureStreamer {
   bool gpu_idle();
   bool wait_gpu_ = false;
   StreamIo io_;
+  GlUploader exec_;
+  std::string why_inline_;
   IoRequest plan_[StreamIo::kMaxRequests];
   uint32_t plan_n_ = 0;
-  // Pixel-unpack buffers the uploads go through, used in turn.
-  static constexpr uint32_t kUnpackBuffers = 3;
-  GLuint pbo_[kUnpackBuffers] = {};
-  uint64_t pbo_bytes_ = 0;
-  uint32_t pbo_next_ = 0;
-  // Measured upload cost, nanoseconds per byte, per format code (how many rows fit a slice).
-  double ns_per_byte_[pack::kMaxFormats + 1] = {};
 };
 
 }  // namespace triage::gpu

@@ -1,0 +1,220 @@
+#include "triage/gpu/gl_uploader.h"
+
+#include <GLES3/gl32.h>
+
+#include <algorithm>
+
+#include "triage/platform/clock.h"
+#include "triage/platform/threads.h"
+#include "triage/platform/gl_check.h"
+
+namespace triage::gpu {
+
+namespace {
+// A batch the upload thread runs before its fence: enough to amortise the fence, small enough
+// that the frame thread sees levels done as they finish.
+constexpr uint32_t kBatchCommands = 16;
+constexpr uint64_t kBatchBytes = 512 * 1024;
+// The upload thread's calls each carry at most this many bytes (at least a row): Mesa holds the
+// share group's texture lock for the whole of a glTex(Sub)Image call (llvmpipe decodes ASTC
+// inside it), and the frame context's next draw and texture calls wait for that lock.
+constexpr uint64_t kCallBytes = 16 * 1024;
+}  // namespace
+
+Error GlUploader::init(bool threaded, uint64_t unpack_bytes, GpuMemory& gpu, std::string* why_inline) {
+  shutdown();
+  gpu_ = &gpu;
+  issued_ = woken_ = 0;
+  done_.store(0, std::memory_order_relaxed);
+  busy_ns_.store(0, std::memory_order_relaxed);
+  error_.store(0, std::memory_order_relaxed);
+  for (double& c : ns_per_byte_) c = 50.0;  // a cautious first guess; measured from the first upload on
+  if (threaded) {
+    std::string detail;
+    if (shared_.create_from_current(&detail) == Error::Ok) {
+      stop_ = started_ = start_failed_ = false;
+      thread_ = std::thread([this] { work(); });
+      std::unique_lock<std::mutex> lk(mutex_);
+      done_cv_.wait(lk, [&] { return started_; });
+      if (start_failed_) {
+        lk.unlock();
+        thread_.join();
+        shared_.destroy();
+        detail = "the shared context could not be made current on the upload thread";
+      } else {
+        running_ = true;
+      }
+    }
+    if (!running_ && why_inline) *why_inline = detail;
+  }
+  if (running_) return Error::Ok;
+  pbo_bytes_ = std::max<uint64_t>(unpack_bytes, 256 * 1024);
+  if (!gpu.fits(GpuBudget::Buffers, kUnpackBuffers * pbo_bytes_)) return Error::GpuMemoryFull;
+  GL_CHECK(glGenBuffers(kUnpackBuffers, pbo_));
+  for (GLuint b : pbo_) {
+    GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, b));
+    GL_CHECK(glBufferData(GL_PIXEL_UNPACK_BUFFER, GLsizeiptr(pbo_bytes_), nullptr, GL_STREAM_DRAW));
+    if (Error e = gpu.charge(GpuKind::Buffer, b, GpuBudget::Buffers, pbo_bytes_); e != Error::Ok) return e;
+  }
+  GL_CHECK(glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0));
+  return Error::Ok;
+}
+
+void GlUploader::shutdown() {
+  if (running_) {
+    {
+      std::lock_guard<std::mutex> lk(mutex_);
+      stop_ = true;
+    }
+    work_cv_.notify_all();
+    thread_.join();  // (it runs what was issued first)
+    running_ = false;
+    shared_.destroy();
+  }
+  for (GLuint& b : pbo_)
+    if (b) {
+      if (gpu_) gpu_->release(GpuKind::Buffer, b);
+      glDeleteBuffers(1, &b);
+      b = 0;
+    }
+  gpu_ = nullptr;
+}
+
+bool GlUploader::run(const GlTransfer& c) {
+  switch (c.op) {
+    case GlTransfer::Op::Storage:
+      glBindTexture(GL_TEXTURE_2D, c.tex);
+      glTexStorage2D(GL_TEXTURE_2D, GLsizei(c.levels), c.internal_format, GLsizei(c.width), GLsizei(c.height));
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(c.level));
+      break;
+    case GlTransfer::Op::Copy:
+      glCopyImageSubData(c.src, GL_TEXTURE_2D, GLint(c.src_level), 0, 0, 0, c.tex, GL_TEXTURE_2D, GLint(c.level),
+                         0, 0, 0, GLsizei(c.width), GLsizei(c.height), 1);
+      break;
+    case GlTransfer::Op::Upload: {
+      glBindTexture(GL_TEXTURE_2D, c.tex);
+      if (!running_) {  // inline: through the next unpack buffer (orphaned, then filled), one call
+        glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+        glBindBuffer(GL_PIXEL_UNPACK_BUFFER, pbo_[pbo_next_]);
+        pbo_next_ = (pbo_next_ + 1) % kUnpackBuffers;
+        glBufferData(GL_PIXEL_UNPACK_BUFFER, GLsizeiptr(pbo_bytes_), nullptr, GL_STREAM_DRAW);
+        glBufferSubData(GL_PIXEL_UNPACK_BUFFER, 0, GLsizeiptr(c.bytes), c.data);
+        upload(c, c.y, c.height, c.bytes, nullptr);
+        glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0);
+        break;
+      }
+      // From client memory, a few rows a call.
+      const uint64_t row = c.row_bytes ? c.row_bytes : c.bytes;
+      const uint64_t rows_per_call = std::max<uint64_t>(1, kCallBytes / std::max<uint64_t>(row, 1));
+      for (uint64_t done = 0; done < c.bytes;) {
+        const uint64_t bytes = std::min(c.bytes - done, rows_per_call * row);
+        const uint32_t y = c.y + uint32_t(done / row) * c.block_height;
+        const uint32_t h = std::min<uint32_t>(c.y + c.height, y + uint32_t(bytes / row) * c.block_height) - y;
+        upload(c, y, h, bytes, c.data + done);
+        done += bytes;
+      }
+      break;
+    }
+    case GlTransfer::Op::Delete:
+      glDeleteTextures(1, &c.tex);
+      break;
+  }
+  return glGetError() == GL_NO_ERROR;
+}
+
+void GlUploader::upload(const GlTransfer& c, uint32_t y, uint32_t height, uint64_t bytes, const uint8_t* src) {
+  if (c.compressed) {
+    glCompressedTexSubImage2D(GL_TEXTURE_2D, GLint(c.level), 0, GLint(y), GLsizei(c.width), GLsizei(height),
+                              c.internal_format, GLsizei(bytes), src);
+  } else {
+    glTexSubImage2D(GL_TEXTURE_2D, GLint(c.level), 0, GLint(y), GLsizei(c.width), GLsizei(height), GL_RGBA,
+                    GL_UNSIGNED_BYTE, src);
+  }
+}
+
+Error GlUploader::issue(const GlTransfer& c, uint64_t* seq) {
+  if (!gpu_) return Error::InvalidState;
+  if (!running_) {
+    if (c.op == GlTransfer::Op::Upload && c.bytes > pbo_bytes_) return Error::InvalidArgument;
+    const uint64_t t0 = platform::monotonic_ns();
+    const bool ok = run(c);
+    if (c.op == GlTransfer::Op::Upload && c.bytes) {
+      const double ns = double(platform::monotonic_ns() - t0) / double(c.bytes);
+      double& m = ns_per_byte_[c.code < kCodes ? c.code : 0];
+      m = 0.5 * m + 0.5 * std::max(ns, 0.01);
+    }
+    done_.store(++issued_, std::memory_order_release);
+    if (seq) *seq = issued_;
+    return ok ? Error::Ok : Error::GlError;
+  }
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    if (issued_ - done_.load(std::memory_order_relaxed) >= kMaxCommands) return Error::ContainerFull;
+    ring_[issued_ % kMaxCommands] = c;
+    ++issued_;
+  }
+  if (issued_ - woken_ >= kMaxCommands / 2) kick();  // (otherwise woken once by the caller's kick())
+  if (seq) *seq = issued_;
+  return Error::Ok;
+}
+
+void GlUploader::kick() {
+  if (!running_ || woken_ == issued_) return;
+  woken_ = issued_;
+  work_cv_.notify_one();
+}
+
+void GlUploader::wait(uint64_t seq) {
+  if (!running_ || done() >= seq) return;
+  kick();
+  std::unique_lock<std::mutex> lk(mutex_);
+  done_cv_.wait(lk, [&] { return done_.load(std::memory_order_relaxed) >= seq; });
+}
+
+void GlUploader::work() {
+  (void)platform::make_background_thread();  // it must not preempt the frame thread that wakes it
+  const bool ok = shared_.make_current();
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    started_ = true;
+    start_failed_ = !ok;
+  }
+  done_cv_.notify_all();
+  if (!ok) return;
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  std::unique_lock<std::mutex> lk(mutex_);
+  for (;;) {
+    work_cv_.wait(lk, [&] { return stop_ || issued_ > done_.load(std::memory_order_relaxed); });
+    const uint64_t done = done_.load(std::memory_order_relaxed);
+    if (issued_ == done) break;  // (stop_, and nothing left to run)
+    const uint64_t last = std::min(issued_, done + kBatchCommands);
+    lk.unlock();
+    const uint64_t t0 = platform::monotonic_ns();
+    uint64_t s = done + 1, bytes = 0;
+    for (; s <= last && bytes < kBatchBytes; ++s) {
+      const GlTransfer& c = ring_[(s - 1) % kMaxCommands];
+      if (!run(c)) error_.store(1, std::memory_order_release);
+      bytes += c.op == GlTransfer::Op::Upload ? c.bytes : 0;
+    }
+    // Complete for every context before it counts as done.
+    if (GLsync f = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0)) {
+      glClientWaitSync(f, GL_SYNC_FLUSH_COMMANDS_BIT, 60'000'000'000ull);
+      glDeleteSync(f);
+    } else {
+      glFinish();
+    }
+    glBindTexture(GL_TEXTURE_2D, 0);  // (a texture the frame thread deletes is not kept alive here)
+    busy_ns_.fetch_add(platform::monotonic_ns() - t0, std::memory_order_relaxed);
+    lk.lock();
+    done_.store(s - 1, std::memory_order_release);
+    done_cv_.notify_all();
+  }
+  lk.unlock();
+  shared_.release_current();
+}
+
+}  // namespace triage::gpu
