@@ -5,8 +5,8 @@
 #include <algorithm>
 
 #include "triage/platform/clock.h"
-#include "triage/platform/threads.h"
 #include "triage/platform/gl_check.h"
+#include "triage/platform/threads.h"
 
 namespace triage::gpu {
 
@@ -84,7 +84,8 @@ bool GlUploader::run(const GlTransfer& c) {
   switch (c.op) {
     case GlTransfer::Op::Storage:
       glBindTexture(GL_TEXTURE_2D, c.tex);
-      glTexStorage2D(GL_TEXTURE_2D, GLsizei(c.levels), c.internal_format, GLsizei(c.width), GLsizei(c.height));
+      glTexStorage2D(GL_TEXTURE_2D, GLsizei(c.levels), c.internal_format, GLsizei(c.width),
+                     GLsizei(c.height));
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
@@ -92,8 +93,8 @@ bool GlUploader::run(const GlTransfer& c) {
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(c.level));
       break;
     case GlTransfer::Op::Copy:
-      glCopyImageSubData(c.src, GL_TEXTURE_2D, GLint(c.src_level), 0, 0, 0, c.tex, GL_TEXTURE_2D, GLint(c.level),
-                         0, 0, 0, GLsizei(c.width), GLsizei(c.height), 1);
+      glCopyImageSubData(c.src, GL_TEXTURE_2D, GLint(c.src_level), 0, 0, 0, c.tex, GL_TEXTURE_2D,
+                         GLint(c.level), 0, 0, 0, GLsizei(c.width), GLsizei(c.height), 1);
       break;
     case GlTransfer::Op::Upload: {
       glBindTexture(GL_TEXTURE_2D, c.tex);
@@ -119,14 +120,12 @@ bool GlUploader::run(const GlTransfer& c) {
       }
       break;
     }
-    case GlTransfer::Op::Delete:
-      glDeleteTextures(1, &c.tex);
-      break;
   }
   return glGetError() == GL_NO_ERROR;
 }
 
-void GlUploader::upload(const GlTransfer& c, uint32_t y, uint32_t height, uint64_t bytes, const uint8_t* src) {
+void GlUploader::upload(const GlTransfer& c, uint32_t y, uint32_t height, uint64_t bytes,
+                        const uint8_t* src) {
   if (c.compressed) {
     glCompressedTexSubImage2D(GL_TEXTURE_2D, GLint(c.level), 0, GLint(y), GLsizei(c.width), GLsizei(height),
                               c.internal_format, GLsizei(bytes), src);

@@ -226,8 +226,8 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
   TRIAGE_ASSERT(level + 1 == s.first, "levels complete coarsest first");
   s.first = level;
   ++stats->levels_completed;
-  glBindTexture(GL_TEXTURE_2D, s.gl);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base));
+  GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base)));
   if (&s == &next_[t]) {
     if (s.format != cur_[t].format && s.first == s.base)
       swap_in(t, stats);  // complete: the new format replaces the old
@@ -250,8 +250,9 @@ void TextureStreamer::apply_done(StreamStats* stats) {
         break;
       case Event::Swap:  // the copies are done: the new storage is sampled, the old freed
         if (next_[t].gl && next_[t].id == ev.storage) {
-          glBindTexture(GL_TEXTURE_2D, next_[t].gl);
-          glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(next_[t].first - next_[t].base));
+          GL_CHECK(glBindTexture(GL_TEXTURE_2D, next_[t].gl));
+          GL_CHECK(
+              glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(next_[t].first - next_[t].base)));
           swap_in(t, nullptr);
         }
         break;

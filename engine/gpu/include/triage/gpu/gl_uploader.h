@@ -1,5 +1,5 @@
 // The GL side of texture streaming (docs/budgets.md "Streaming off the frame thread"): the
-// streamer's storage creations, GPU copies, level uploads and deletions, as commands run in
+// streamer's storage creations, GPU copies and level uploads, as commands run in
 // the order issued. By default they run on an upload thread, started at init, with its own
 // GLES context in the frame context's share group (platform/shared_gl.h): what the driver
 // does inside those calls (llvmpipe decodes ASTC blocks, commits storage, copies texels: all
@@ -34,7 +34,6 @@ struct GlTransfer {
     Copy,     // glCopyImageSubData: src level src_level -> tex level `level`, width x height
     Upload,   // tex level `level`, rows y..y+height of `width`: bytes of `data` (client memory
               // that stays valid until the command is done), compressed or RGBA8
-    Delete,   // glDeleteTextures(tex)
   };
   Op op = Op::Upload;
   bool compressed = false;
