@@ -1,11 +1,14 @@
 // The streaming's I/O workers (engine/gpu/stream_io.h) without a GL context: reads come back
 // whole and in submission order from several workers, cancelled reads never reach the
-// caller, a pack cut short while in use and a failing disk come back as named errors, and the
+// caller, a read taken for its uploads keeps its staging until retired, a pack cut short while
+// in use and a failing disk come back as named errors, and the
 // staging ring refuses a level it cannot hold. Also built with ThreadSanitizer (make test).
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstring>
+#include <thread>
 #include <vector>
 
 #include "support/test_images.h"
@@ -142,6 +145,60 @@ TEST(Streaming, CancelledReadsNeverReachTheCaller) {
     ASSERT_EQ(io.submit(gpu::IoRequest{2, 0, 0}), Error::Ok);
   EXPECT_EQ(io.submit(gpu::IoRequest{2, 0, 0}), Error::ContainerFull) << "the queue is bounded";
   EXPECT_EQ(io.submit(gpu::IoRequest{9, 0, 0}), Error::InvalidArgument);
+}
+
+// A read whose uploads are still running is taken, not retired [issue 19]: head() moves on to
+// the next ones (cancelled ones passed over), the taken one's bytes stay intact, and its staging
+// is freed only when it is retired, oldest first.
+TEST(Streaming, TakenReadsKeepTheirStagingUntilRetiredWhileLaterOnesComeBack) {
+  Fixture fx;
+  gpu::StreamIo io;
+  ASSERT_EQ(io.init(fx.pack, nullptr, 2, 0), Error::Ok);
+  for (uint32_t l = 0; l < 8; ++l) ASSERT_EQ(io.submit(gpu::IoRequest{0, 0, l}), Error::Ok);
+  const uint8_t* kept[3] = {};
+  for (uint32_t l = 0; l < 3; ++l) {
+    gpu::StreamIo::Head h;
+    ASSERT_TRUE(io.head(&h, true));
+    ASSERT_EQ(h.req.level, l);
+    kept[l] = h.data;
+    io.take_head();
+  }
+  EXPECT_EQ(io.taken(), 3u);
+  io.cancel(4);  // (index 4 of the FIFO: level 4)
+  for (uint32_t l : {3u, 5u, 6u, 7u}) {
+    gpu::StreamIo::Head h;
+    ASSERT_TRUE(io.head(&h, true));
+    ASSERT_EQ(h.req.level, l);
+    const std::vector<uint8_t> bytes = fx.expected(h.req);
+    ASSERT_EQ(std::memcmp(h.data, bytes.data(), bytes.size()), 0) << "level " << l;
+    io.take_head();
+  }
+  for (uint32_t l = 0; l < 3; ++l) {  // the first three, read before all of those, are intact
+    const std::vector<uint8_t> bytes = fx.expected(gpu::IoRequest{0, 0, l});
+    EXPECT_EQ(std::memcmp(kept[l], bytes.data(), bytes.size()), 0) << "level " << l;
+  }
+  for (uint32_t k = 0; k < 7; ++k) io.retire_head();  // (the cancelled one goes with its place)
+  EXPECT_EQ(io.count(), 0u);
+  EXPECT_EQ(io.taken(), 0u);
+
+  // A ring that holds one largest level: while level 0 is taken, level 1 cannot be read into it.
+  gpu::StreamIo tight;
+  const uint64_t largest = fx.pack.level(0, 0, 0).raw_bytes;
+  ASSERT_EQ(tight.init(fx.pack, nullptr, 1, largest), Error::Ok);
+  ASSERT_EQ(tight.submit(gpu::IoRequest{0, 0, 0}), Error::Ok);
+  ASSERT_EQ(tight.submit(gpu::IoRequest{0, 0, 0}), Error::Ok);
+  gpu::StreamIo::Head h;
+  ASSERT_TRUE(tight.head(&h, true));
+  tight.take_head();
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_FALSE(tight.head(&h, false)) << "the second read has no room while the first is taken";
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  tight.retire_head();
+  ASSERT_TRUE(tight.head(&h, true));
+  const std::vector<uint8_t> bytes = fx.expected(gpu::IoRequest{0, 0, 0});
+  EXPECT_EQ(std::memcmp(h.data, bytes.data(), bytes.size()), 0);
+  tight.retire_head();
 }
 
 TEST(Streaming, APackCutShortOrAFailingDiskComesBackAsANamedError) {
