@@ -15,9 +15,10 @@ namespace {
 // that the frame thread sees levels done as they finish.
 constexpr uint32_t kBatchCommands = 16;
 constexpr uint64_t kBatchBytes = 512 * 1024;
-// The upload thread's calls each carry at most this many bytes (at least a row): Mesa holds the
-// share group's texture lock for the whole of a glTex(Sub)Image call (llvmpipe decodes ASTC
-// inside it), and the frame context's next draw and texture calls wait for that lock.
+// The upload thread's calls each carry at most this many bytes (at least a row). Measured with
+// whole levels a call: the frame thread's own texture calls stalled up to 5 ms while this thread
+// was inside one (Mesa serialises texture work across a share group; llvmpipe decodes ASTC
+// inside the call).
 constexpr uint64_t kCallBytes = 16 * 1024;
 }  // namespace
 
