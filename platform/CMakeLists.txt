@@ -15,7 +15,6 @@ target_link_libraries(triage_platform
 
 triage_module(NAME platform_gl SOURCES
   src/egl_context.cpp
-  src/shared_gl.cpp
   src/gl.cpp
 )
 target_link_libraries(triage_platform_gl PUBLIC triage::platform PkgConfig::EGL PkgConfig::GLESV2)
