@@ -18,13 +18,8 @@ void TextureStreamer::release() {
   if (!engine_) return;
   io_.shutdown();
   exec_.shutdown();  // (runs what was issued first)
-  for (; event_count_ > 0; --event_count_, event_head_ = (event_head_ + 1) % kMaxEvents) {
-    Event& ev = events_[event_head_];
-    if (ev.kind != Event::Free) continue;
-    Storage dead;
-    dead.gl = ev.gl;
-    free_storage(dead);
-  }
+  for (; event_count_ > 0; --event_count_, event_head_ = (event_head_ + 1) % kMaxEvents)
+    if (events_[event_head_].kind == Event::Free) delete_texture(events_[event_head_].gl);
   for (uint32_t t = 0; t < count_; ++t) {
     if (cur_[t].gl) free_storage(cur_[t]);
     if (next_[t].gl) free_storage(next_[t]);
@@ -167,12 +162,20 @@ Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, 
   return Error::Ok;
 }
 
+void TextureStreamer::delete_texture(GLuint gl) {
+  resident_bytes_ -= engine_->gpu().bytes_of(GpuKind::Texture, gl);
+  engine_->gpu().release(GpuKind::Texture, gl);
+  glDeleteTextures(1, &gl);
+}
+
 void TextureStreamer::free_storage(Storage& s) {
-  if (!s.gl) return;
-  resident_bytes_ -= engine_->gpu().bytes_of(GpuKind::Texture, s.gl);
-  engine_->gpu().release(GpuKind::Texture, s.gl);
-  glDeleteTextures(1, &s.gl);
+  if (s.gl) delete_texture(s.gl);
   s = Storage{};
+}
+
+void TextureStreamer::sample_from_first(const Storage& s) {
+  GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
+  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base)));
 }
 
 void TextureStreamer::abandon_change(uint32_t t) {
@@ -226,8 +229,7 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
   TRIAGE_ASSERT(level + 1 == s.first, "levels complete coarsest first");
   s.first = level;
   ++stats->levels_completed;
-  GL_CHECK(glBindTexture(GL_TEXTURE_2D, s.gl));
-  GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base)));
+  sample_from_first(s);
   if (&s == &next_[t]) {
     if (s.format != cur_[t].format && s.first == s.base)
       swap_in(t, stats);  // complete: the new format replaces the old
@@ -250,18 +252,11 @@ void TextureStreamer::apply_done(StreamStats* stats) {
         break;
       case Event::Swap:  // the copies are done: the new storage is sampled, the old freed
         if (next_[t].gl && next_[t].id == ev.storage) {
-          GL_CHECK(glBindTexture(GL_TEXTURE_2D, next_[t].gl));
-          GL_CHECK(
-              glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(next_[t].first - next_[t].base)));
+          sample_from_first(next_[t]);
           swap_in(t, nullptr);
         }
         break;
-      case Event::Free: {
-        Storage dead;
-        dead.gl = ev.gl;
-        free_storage(dead);
-        break;
-      }
+      case Event::Free: delete_texture(ev.gl); break;
     }
     if (ev.head) io_.retire_head();
   }
@@ -303,7 +298,6 @@ Error TextureStreamer::issue_rows(uint32_t t, Storage& s, const uint8_t* data, u
     progress = false;
     GlTransfer c;
     c.op = GlTransfer::Op::Upload;
-    c.compressed = pack::format_compressed(code);
     c.code = uint8_t(code);
     c.tex = s.gl;
     c.internal_format = platform::gl_texture_internal_format(code);

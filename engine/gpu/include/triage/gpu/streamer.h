@@ -168,6 +168,9 @@ class TextureStreamer {
   // New storage (format, levels base..L), charged; 0 storage on error.
   Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out);
   void free_storage(Storage& s);
+  void delete_texture(GLuint gl);  // (charged storage: credited, then deleted)
+  // The sampler uses s's levels first..L (GL_TEXTURE_BASE_LEVEL within the storage).
+  void sample_from_first(const Storage& s);
   // Frees s once the uploader is done with it (now, or by a Free event).
   void retire_storage(Storage& s);
   // t's sampled storage to be replaced by one from `base` in the same format (next_[t]), the
