@@ -609,6 +609,7 @@ TEST_F(Residency, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
       gpu::GlTransfer u;
       u.op = gpu::GlTransfer::Op::Upload;
       u.tex = tex[0];
+      u.code = pack::kFormatRgba8Srgb;
       u.internal_format = format;
       u.y = y;
       u.width = kTw;

@@ -518,7 +518,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"gpu_bytes_peak", gpu_peak_all},
       {"deterministic", o.deterministic},
       {"finish_frames", o.finish_frames},
-      {"upload_thread", !o.upload_on_frame_thread && vs[0]->scene.streamer().uploader().threaded()},
+      {"upload_thread", vs[0]->scene.streamer().uploader().threaded()},
       {"policies", policies},
   };
   const std::string text = summary.dump(2) + "\n";

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "triage/pack_format.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/gl_check.h"
 #include "triage/platform/threads.h"
@@ -127,7 +128,7 @@ bool GlUploader::run(const GlTransfer& c) {
 
 void GlUploader::upload(const GlTransfer& c, uint32_t y, uint32_t height, uint64_t bytes,
                         const uint8_t* src) {
-  if (c.compressed) {
+  if (pack::format_compressed(c.code)) {
     glCompressedTexSubImage2D(GL_TEXTURE_2D, GLint(c.level), 0, GLint(y), GLsizei(c.width), GLsizei(height),
                               c.internal_format, GLsizei(bytes), src);
   } else {

@@ -36,8 +36,7 @@ struct GlTransfer {
               // that stays valid until the command is done), compressed or RGBA8
   };
   Op op = Op::Upload;
-  bool compressed = false;
-  uint8_t code = 0;  // Upload: the pack format code (the inline path measures cost per format)
+  uint8_t code = 0;  // Upload: the pack format code (compressed or not; the inline path's cost per format)
   GLuint tex = 0, src = 0;
   GLenum internal_format = 0;
   uint32_t levels = 0, level = 0, src_level = 0;
@@ -60,7 +59,6 @@ class GlUploader {
   // Waits for every command, stops the thread, frees the buffers and the shared context.
   void shutdown();
   bool threaded() const { return running_; }
-  bool ready() const { return gpu_ != nullptr; }
 
   // Issues a command; its sequence number (from 1) in *seq. Inline: runs it now (GlError when
   // GL reports one). Threaded: ContainerFull when kMaxCommands are not done yet.
