@@ -225,6 +225,17 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   EXPECT_EQ(content::decode_image(trunc.data(), trunc.size(), img, nullptr, &detail),
             Error::ImageDecodeFailed);
   EXPECT_NE(detail.find("truncated or corrupt"), std::string::npos) << detail;
+  // fuzz_image's find: a PNG chunk claiming more bytes than the file holds (stb_image grew its
+  // buffer to the claim, 2 GB, before reading). Refused from the chunk walk.
+  std::vector<uint8_t> claim = png;
+  const size_t idat = 33;  // signature 8 + IHDR 25: the first IDAT
+  ASSERT_EQ(std::memcmp(&claim[idat + 4], "IDAT", 4), 0);
+  claim[idat] = 0x5b;
+  EXPECT_EQ(content::decode_image(claim.data(), claim.size(), img, nullptr, &detail),
+            Error::ImageDecodeFailed);
+  EXPECT_NE(detail.find("PNG chunk at byte 33 claims"), std::string::npos) << detail;
+  // The intact PNG still decodes.
+  EXPECT_EQ(content::decode_image(png.data(), png.size(), img, nullptr, &detail), Error::Ok);
   // More texels than the cook keeps (2^26), each side within 16384.
   const int32_t wide = 16384, tall = 8192;
   std::memcpy(&bmp[18], &wide, 4);

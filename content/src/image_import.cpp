@@ -2,6 +2,7 @@
 
 #include <stb_image.h>
 
+#include <cstring>
 #include <limits>
 
 #include "triage/color.h"
@@ -9,6 +10,35 @@
 #include "triage/platform/file.h"
 
 namespace triage::content {
+
+namespace {
+
+// PNG: every chunk's length must fit in what is left of the file. stb_image grows its buffer
+// for the compressed data to a chunk's claimed length before it reads the chunk (found by
+// fuzz_image: a 164-byte PNG whose second IDAT claims 1.5 GB made it realloc 2 GB).
+bool png_chunks_fit(const uint8_t* data, size_t bytes, std::string* detail) {
+  static constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', 0x0d, 0x0a, 0x1a, 0x0a};
+  if (bytes < 8 || std::memcmp(data, kSignature, 8) != 0) return true;  // not a PNG
+  size_t at = 8;
+  while (at + 8 <= bytes) {
+    const uint32_t length = uint32_t(data[at]) << 24 | uint32_t(data[at + 1]) << 16 |
+                            uint32_t(data[at + 2]) << 8 | uint32_t(data[at + 3]);
+    const bool iend = std::memcmp(data + at + 4, "IEND", 4) == 0;
+    // Length, type, data, CRC.
+    if (uint64_t(length) + 12 > bytes - at) {
+      if (detail)
+        *detail = "PNG chunk at byte " + std::to_string(at) + " claims " + std::to_string(length) +
+                  " bytes, more than the " + std::to_string(bytes - at) +
+                  " left in the file: the file is truncated or corrupt";
+      return false;
+    }
+    if (iend) break;
+    at += size_t(length) + 12;
+  }
+  return true;
+}
+
+}  // namespace
 
 Error decode_image(const uint8_t* data, size_t bytes, ImageF& out, ImportInfo* info, std::string* detail) {
   if (bytes == 0 || bytes > size_t(std::numeric_limits<int>::max())) {
@@ -51,6 +81,7 @@ Error decode_image(const uint8_t* data, size_t bytes, ImageF& out, ImportInfo* i
                 std::to_string(bytes) + " bytes: the file is truncated or corrupt";
     return Error::ImageDecodeFailed;
   }
+  if (!png_chunks_fit(data, bytes, detail)) return Error::ImageDecodeFailed;
   const bool is16 = stbi_is_16_bit_from_memory(data, len) != 0;
   if (info) {
     info->channels_in_file = comp;
