@@ -132,6 +132,153 @@ TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
   EXPECT_GE(share, 0.95);
 }
 
+// The prediction camera's guard band (a wider field of view, the ID map larger by the same
+// factor) records, for every surface point the frame shows, the level the frame's own
+// sampler uses there: the wider angle is taken out of the bias exactly, so the guard band
+// coarsens nothing. Without that correction the levels would be log2(1.25) = 0.32 coarser.
+TEST_F(Residency, TheGuardBandRecordsTheFramesOwnLevels) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  constexpr float kGuard = 1.25f;
+  gpu::IdMapPass guard, full;
+  ASSERT_EQ(guard.init(uint32_t(kW / 4 * kGuard), uint32_t(kH / 4 * kGuard), kW, nullptr, kGuard), Error::Ok);
+  ASSERT_EQ(full.init(kW, kH, kW), Error::Ok);
+  EXPECT_NEAR(guard.level_bias(), -2.0f, 1e-5f);  // the same density as a quarter-size map
+  const float aspect = float(kW) / float(kH);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> ux(-1.6f, 1.6f), uz(1.0f, 15.0f), uy(-1.7f, 1.7f);
+  uint64_t agree = 0, compared = 0;
+  double bias_sum = 0;
+  for (int view_i = 0; view_i < 10; ++view_i) {
+    CameraPose pose;
+    pose.position = glm::vec3(ux(rng), uy(rng), uz(rng));
+    pose.look_at = glm::vec3(ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f);
+    const glm::mat4 vp = gpu::path_view_projection(pose, w.scene.bounds(), aspect);
+    const glm::mat4 wide = gpu::prediction_view_projection(pose, kGuard, w.scene.bounds(), aspect);
+    const uint32_t* f = full.render_now(w.scene, vp, true);
+    ASSERT_NE(f, nullptr);
+    std::vector<uint32_t> truth(f, f + size_t(kW) * kH * 4);
+    full.release_pixels();
+    const uint32_t* g = guard.render_now(w.scene, wide, true);
+    ASSERT_NE(g, nullptr);
+    // A guard-band pixel centre's NDC, scaled by kGuard, is where the frame shows that point.
+    for (uint32_t y = 0; y < guard.height(); ++y)
+      for (uint32_t x = 0; x < guard.width(); ++x) {
+        const float nx = (float(x) + 0.5f) / float(guard.width()) * 2 - 1;
+        const float ny = (float(y) + 0.5f) / float(guard.height()) * 2 - 1;
+        const float fx = nx * kGuard, fy = ny * kGuard;
+        if (std::fabs(fx) >= 1 || std::fabs(fy) >= 1) continue;  // the band itself: not in the frame
+        const uint32_t px = uint32_t((fx + 1) * 0.5f * kW), py = uint32_t((fy + 1) * 0.5f * kH);
+        const uint32_t* a = g + (size_t(y) * guard.width() + x) * 4;
+        const uint32_t* b = truth.data() + (size_t(py) * kW + px) * 4;
+        if (a[1] == 0 || a[1] != b[1]) continue;
+        const float la = level_of(a), lb = level_of(b);
+        if (lb <= 0.05f) continue;  // clamped at level 0: says nothing about the bias
+        ++compared;
+        bias_sum += double(la - lb);
+        agree += std::fabs(la - lb) < 0.25f;
+      }
+    guard.release_pixels();
+  }
+  ASSERT_GT(compared, 5000u);
+  const double share = double(agree) / double(compared), bias = bias_sum / double(compared);
+  std::printf("guard band: level within 0.25 of the frame's on %.2f %% of %llu pixels, mean bias %+.3f\n",
+              100.0 * share, static_cast<unsigned long long>(compared), bias);
+  EXPECT_GE(share, 0.95);
+  EXPECT_LT(std::fabs(bias), 0.05) << "the guard band biases the recorded level";
+}
+
+// The whole room seen from far outside it, through a 6 x 4 ID map whose pixel centres the
+// room (about 0.6 pixel across, centred on a pixel corner) falls between: one unjittered map
+// sees nothing of it; jittered maps over the coverage history see it, keep its coverage while
+// it is in the history and forget it after.
+TEST_F(Residency, JitteredIdMapsSeeASurfaceBetweenThePixelCentres) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  TextureManagerOptions one, four;
+  four.coverage_history = 4;
+  TextureManager truth, plain, jittered;
+  for (auto [m, o] : {std::pair{&truth, &one}, std::pair{&plain, &one}, std::pair{&jittered, &four}})
+    ASSERT_EQ(m->init(w.engine.persistent_arena(), w.pack, w.scene.pairs().data(),
+                      uint32_t(w.scene.pairs().size()), w.scene.object_count(), *o),
+              Error::Ok);
+  constexpr uint32_t kIw = 6, kIh = 4;
+  gpu::IdMapPass full, fixed, moving;
+  ASSERT_EQ(full.init(kW, kH, kW), Error::Ok);
+  ASSERT_EQ(fixed.init(kIw, kIh, kW), Error::Ok);
+  ASSERT_EQ(moving.init(kIw, kIh, kW), Error::Ok);
+  moving.set_jitter(true);
+  const glm::mat4 vp = view(w, {0, 0, 40}, {0, 0, 0});
+  const uint32_t* px = full.render_now(w.scene, vp, true);
+  ASSERT_NE(px, nullptr);
+  ASSERT_EQ(truth.treat(px, kW * kH), Error::Ok);
+  full.release_pixels();
+  px = fixed.render_now(w.scene, vp, true);
+  ASSERT_NE(px, nullptr);
+  ASSERT_EQ(plain.treat(px, kIw * kIh), Error::Ok);
+  fixed.release_pixels();
+  for (int k = 0; k < 4; ++k) {
+    px = moving.render_now(w.scene, vp, true);
+    ASSERT_NE(px, nullptr);
+    ASSERT_EQ(jittered.treat(px, kIw * kIh), Error::Ok);
+    moving.release_pixels();
+  }
+  uint32_t seen_truth = 0, seen_plain = 0, seen_jittered = 0;
+  for (uint32_t t = 0; t < w.pack.texture_count(); ++t) {
+    seen_truth += truth.view(t).pixels > 0;
+    seen_plain += plain.view(t).pixels > 0;
+    seen_jittered += jittered.view(t).pixels > 0;
+  }
+  std::printf("textures seen at full resolution %u, by one %ux%u map %u, by four jittered %u\n", seen_truth,
+              kIw, kIh, seen_plain, seen_jittered);
+  ASSERT_GE(seen_truth, 2u);
+  EXPECT_EQ(seen_plain, 0u) << "the room must fall between the unjittered map's pixel centres";
+  EXPECT_GE(seen_jittered, 1u);
+  // Kept while the map that saw it is in the history, gone once four maps have not seen it.
+  const glm::mat4 away = view(w, {0, 0, 40}, {0, 0, 60});
+  uint32_t before = seen_jittered;
+  for (int k = 0; k < 4; ++k) {
+    px = moving.render_now(w.scene, away, true);
+    ASSERT_NE(px, nullptr);
+    ASSERT_EQ(jittered.treat(px, kIw * kIh), Error::Ok);
+    moving.release_pixels();
+    uint32_t still = 0;
+    for (uint32_t t = 0; t < w.pack.texture_count(); ++t) still += jittered.view(t).pixels > 0;
+    EXPECT_LE(still, before) << "after " << k + 1 << " maps looking away";
+    before = still;
+    if (k == 3) {
+      EXPECT_EQ(still, 0u) << "the history forgets after four maps";
+    }
+  }
+}
+
+// The prediction camera extrapolates the viewer's motion and turn, and does not across a cut.
+TEST(PredictionCamera, ExtrapolatesMotionAndTurnsButNotCuts) {
+  Aabb box;
+  box.add(glm::vec3(-10.0f));
+  box.add(glm::vec3(10.0f));
+  gpu::PredictionCamera::Options o;
+  o.frames_ahead = 3;
+  gpu::PredictionCamera cam(o);
+  CameraPose a;
+  a.position = {0, 0, 0};
+  a.look_at = {0, 0, -1};
+  CameraPose first = cam.predict(a, box);
+  EXPECT_EQ(first.position, a.position) << "no history: where it is";
+  CameraPose b = a;
+  b.position = {0.1f, 0, 0};
+  const float turn = 0.02f;
+  b.look_at = b.position + glm::vec3(std::sin(turn), 0, -std::cos(turn));
+  const CameraPose p = cam.predict(b, box);
+  EXPECT_NEAR(p.position.x, 0.4f, 1e-5f);
+  const glm::vec3 d = glm::normalize(p.look_at - p.position);
+  EXPECT_NEAR(std::atan2(d.x, -d.z), 4 * turn, 1e-3f) << "turned on as it turned";
+  CameraPose cut = b;
+  cut.position = {5, 0, 0};  // 4.9 units in a frame: over 5 % of the 34.6 diagonal
+  cut.look_at = {5, 0, -1};
+  EXPECT_EQ(cam.predict(cut, box).position, cut.position);
+}
+
 // The ID pass's level comes from kSamplerLevelGlsl, not from sampling a texture. Here the
 // paper's level texture (level m holds m·16, the gold standard's trilinear, repeat sampler
 // state) is sampled in the same fragment: both values are written side by side, full

@@ -120,7 +120,7 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
                                 std::to_string(trial) + " frame " + std::to_string(f);
       EXPECT_LE(rf.resident_bytes, pool) << where;
       EXPECT_FALSE(rf.over_pool) << where;
-      if (policy != TexturePolicy::VisibleLru && o.mode == ResidencyMode::FrameRate) {
+      if (o.mode == ResidencyMode::FrameRate) {  // every policy streams (visible-lru too, since issue 20)
         EXPECT_LE(rf.stream.uploaded_bytes, upload) << where;
       }
       // GL's own sizes of every storage held, once the upload thread has run what was issued.

@@ -178,6 +178,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.id_map_width = std::max(1u, o.width / o.id_scale);
     ro.id_map_height = std::max(1u, o.height / o.id_scale);
     ro.id_map_interval = o.id_every;
+    ro.id_map_fov_scale = o.prediction.fov_scale;
+    ro.coverage_history = o.coverage_history;
     ro.deterministic = o.deterministic;
     ro.finish_frames = o.finish_frames;
     ro.envmap.policy = v->envmaps;
@@ -236,19 +238,20 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
 
   // Load time: every manager primed from the first pose (outside the timed frames).
   for (auto& v : vs)
-    if (Error e = v->rc.prime(prediction_view_projection(evaluate_path(keys, nkeys, keys[0].t),
-                                                         o.predict_back, gold.scene.bounds(), aspect));
+    if (Error e = v->rc.prime(prediction_view_projection(
+            evaluate_path(keys, nkeys, keys[0].t), o.prediction.fov_scale, gold.scene.bounds(), aspect));
         e != Error::Ok)
       return fail(v->name + ": texture manager", e);
   std::vector<float> de;
   std::vector<uint8_t> heat;
   const uint64_t start = platform::monotonic_ns();
+  PredictionCamera predictor(o.prediction);  // one for all: every variant sees the same poses
   for (uint32_t f = 0; f < nframes; ++f) {
     const float t = float(f) / o.fps;
     rep.time.push_back(double(t));
     const CameraPose pose = evaluate_path(keys, nkeys, keys[0].t + t);
     const glm::mat4 vp = path_view_projection(pose, gold.scene.bounds(), aspect);
-    const glm::mat4 pvp = prediction_view_projection(pose, o.predict_back, gold.scene.bounds(), aspect);
+    const glm::mat4 pvp = predictor.view_projection(pose, gold.scene.bounds(), aspect);
     for (auto& vptr : vs) {
       Variant& v = *vptr;
       // The frame as the engine runs it: manager, streaming, draw, ID pass, all timed.
@@ -517,6 +520,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"target_ms", o.target_ms},
       {"gpu_bytes_peak", gpu_peak_all},
       {"deterministic", o.deterministic},
+      {"predict_frames", o.prediction.frames_ahead},
+      {"guard_band", o.prediction.fov_scale},
+      {"coverage_history", o.coverage_history},
       {"finish_frames", o.finish_frames},
       {"upload_thread", vs[0]->scene.streamer().uploader().threaded()},
       {"policies", policies},

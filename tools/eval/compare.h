@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 
+#include "triage/gpu/scene_gpu.h"
 #include "triage/platform/egl_context.h"
 
 namespace triage::eval {
@@ -22,10 +23,11 @@ struct CompareOptions {
   float duration = 0.0f;    // seconds of the path walked from its start; 0: all of it
   uint64_t pool_bytes = 0;  // 0: pool_fraction of the scene's full texture memory
   double pool_fraction = 0.25;
-  uint64_t upload_bytes = 0;  // per frame; 0: the engine default
-  bool all_frames = false;    // write every frame's PNG for every variant
-  float predict_back = 0.25f;
+  uint64_t upload_bytes = 0;                    // per frame; 0: the engine default
+  bool all_frames = false;                      // write every frame's PNG for every variant
+  gpu::PredictionCamera::Options prediction{};  // the ID map's camera (frames ahead, guard band)
   uint32_t id_scale = 4, id_every = 2;
+  uint32_t coverage_history = 4;        // ResidencyOptions::coverage_history (1: no jitter, the latest map)
   double bus_bytes_per_s = 1e9;         // the modelled transfer's bus
   uint32_t envmap_slots = 0;            // budgeted variants' environment-map slots; 0: the engine default
   double target_ms = 0;                 // frame-time target of the budgeted variants' map refresh (0: none)

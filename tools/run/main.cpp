@@ -37,7 +37,7 @@ void print_help() {
       "                  [--path NAME [--time T] [--frames] [--fps F] [--gold] [--no-culling]]\n"
       "                  [--policy gold|perceptual|visible-lru|screen-size] [--mode frame-rate|steady]\n"
       "                  [--upload-mib-per-frame U] [--id-map-scale K] [--id-map-every N]\n"
-      "                  [--predict-back D]\n"
+      "                  [--predict-frames F] [--guard-band S] [--coverage-history K]\n"
       "                  [--debug-view mip|ids]\n"
       "                  [--envmap-slots K] [--envmap-policy perceptual|largest-first|all]\n"
       "                  [--target-ms T] [--no-envmaps] [--texture-formats LIST]\n"
@@ -58,7 +58,12 @@ void print_help() {
       "  --upload-mib-per-frame U  texel bytes streamed per frame (default 4)\n"
       "  --id-map-scale K     the ID map is 1/K of the frame each way (default 4)\n"
       "  --id-map-every N     the ID pass runs every N frames (default 2)\n"
-      "  --predict-back D     the ID map's camera stands D scene units behind the viewer (0.25)\n"
+      "  --predict-frames F   the ID map's camera is where the viewer will be F frames on, from\n"
+      "                       its last two poses (default 2; 0: where it is)\n"
+      "  --guard-band S       the ID map's field of view: tan(fov/2) S times the frame's, the map\n"
+      "                       S times larger each way, its levels biased by -log2 S (1.25)\n"
+      "  --coverage-history K the ID pass jittered by a quarter pixel, each texture's coverage the\n"
+      "                       most of the last K maps (default 4; 1: the latest map, no jitter)\n"
       "  --compare            gold, fits-all, perceptual, screen-size, visible-lru and perceptual in\n"
       "                       steady mode along the same path, every frame against gold (CIELAB\n"
       "                       ΔE, JND share, SSIM): DIR/summary.json, DIR/report.html, DIR/frames/;\n"
@@ -108,7 +113,8 @@ int main(int argc, char** argv) {
   bool policy_given = false;
   ResidencyMode mode = ResidencyMode::FrameRate;
   uint64_t upload_mib = 0, id_scale = 4, id_every = 2;
-  float predict_back = 0.25f;
+  gpu::PredictionCamera::Options prediction;
+  uint64_t coverage_history = 4;
   bool compare = false;
   double pool_fraction = 0.25, compare_seconds = 0;
   double bus_gbps = 1.0;
@@ -211,11 +217,21 @@ int main(int argc, char** argv) {
     } else if (a == "--id-map-every") {
       if (!cli::parse_u64(value(), &id_every) || id_every < 1 || id_every > 60)
         return cli::usage_error(kTool, "--id-map-every must be an integer in 1..60");
-    } else if (a == "--predict-back") {
+    } else if (a == "--predict-frames") {
       double number = 0;
-      if (!cli::parse_number(value(), 0, 1e4, &number))
-        return cli::usage_error(kTool, "--predict-back must be a distance >= 0");
-      predict_back = float(number);
+      if (!cli::parse_number(value(), 0, 30, &number))
+        return cli::usage_error(kTool, "--predict-frames must be a number of frames in [0, 30]");
+      prediction.frames_ahead = float(number);
+    } else if (a == "--coverage-history") {
+      if (!cli::parse_u64(value(), &coverage_history) || coverage_history < 1 ||
+          coverage_history > kMaxCoverageHistory)
+        return cli::usage_error(
+            kTool, "--coverage-history must be an integer in 1.." + std::to_string(kMaxCoverageHistory));
+    } else if (a == "--guard-band") {
+      double number = 0;
+      if (!cli::parse_number(value(), 1, 2, &number))
+        return cli::usage_error(kTool, "--guard-band must be a field-of-view scale in [1, 2]");
+      prediction.fov_scale = float(number);
     } else if (a == "--debug-view") {
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
@@ -301,7 +317,8 @@ int main(int argc, char** argv) {
     co.duration = float(compare_seconds);
     co.upload_bytes = upload_mib << 20;
     co.all_frames = frames;
-    co.predict_back = predict_back;
+    co.prediction = prediction;
+    co.coverage_history = uint32_t(coverage_history);
     co.id_scale = uint32_t(id_scale);
     co.id_every = uint32_t(id_every);
     co.bus_bytes_per_s = bus_gbps * 1e9;
@@ -492,6 +509,8 @@ int main(int argc, char** argv) {
       ro.id_map_height = std::max<uint32_t>(1, uint32_t(height / id_scale));
       ro.culling = culling;
       ro.id_map_interval = uint32_t(id_every);
+      ro.id_map_fov_scale = prediction.fov_scale;
+      ro.coverage_history = uint32_t(coverage_history);
       ro.envmaps = envmaps;
       ro.deterministic = deterministic;
       ro.finish_frames = finish_frames;
@@ -517,19 +536,20 @@ int main(int argc, char** argv) {
       std::string estimates;  // DIR/estimates.jsonl: one line per glossy object per frame
       auto pose_at = [&](float t) { return evaluate_path(keys, nkeys, keys[0].t + t); };
       if (Error e = residency.prime(
-              gpu::prediction_view_projection(pose_at(0), predict_back, scene.bounds(), aspect));
+              gpu::prediction_view_projection(pose_at(0), prediction.fov_scale, scene.bounds(), aspect));
           e != Error::Ok)
         return cli::fail(kTool, "texture manager", e);
+      gpu::PredictionCamera predictor(prediction);
       for (uint32_t f = 0; f < nframes; ++f) {
         const float t = float(f) / fps;
         const uint64_t t0 = platform::monotonic_ns();
         gpu::ResidencyFrame rf;
         gpu::SceneStats st;
         const CameraPose pose = pose_at(t);
-        if (Error e = residency.run_frame(
-                target, gpu::path_view_projection(pose, scene.bounds(), aspect),
-                gpu::prediction_view_projection(pose, predict_back, scene.bounds(), aspect),
-                gpu::ResidencyController::Draw{culling, edges, debug_view}, &rf, &st);
+        if (Error e =
+                residency.run_frame(target, gpu::path_view_projection(pose, scene.bounds(), aspect),
+                                    predictor.view_projection(pose, scene.bounds(), aspect),
+                                    gpu::ResidencyController::Draw{culling, edges, debug_view}, &rf, &st);
             e != Error::Ok)
           return cli::fail(kTool, "texture manager", e);
         const double ms = double(platform::monotonic_ns() - t0) / 1e6;
@@ -612,7 +632,9 @@ int main(int argc, char** argv) {
       summary["gap_bound_max"] = ws.gap_max;
       eval::add_texture_timing(summary, ws, double(engine.desc().allocator_slice_us) / 1000.0);
       summary["id_map"] = {residency.id_map().width(), residency.id_map().height()};
-      summary["predict_back"] = predict_back;
+      summary["predict_frames"] = prediction.frames_ahead;
+      summary["guard_band"] = prediction.fov_scale;
+      summary["coverage_history"] = coverage_history;
       summary["id_map_every"] = id_every;
       if (!one_frame) written = csv_path;
       if (ws.io_errors) {

@@ -45,7 +45,9 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
                            const uint8_t* used) {
   const uint32_t nt = pack.texture_count();
   // A scene without textures has nothing to decide, but is managed all the same.
-  if ((pair_count && !pairs) || options.tail_max_size == 0) return Error::InvalidArgument;
+  if ((pair_count && !pairs) || options.tail_max_size == 0 || options.coverage_history == 0 ||
+      options.coverage_history > kMaxCoverageHistory)
+    return Error::InvalidArgument;
   for (uint32_t p = 0; p < pair_count; ++p)
     if (pairs[p].texture >= nt || pairs[p].object >= object_count) return Error::InvalidArgument;
   pack_ = &pack;
@@ -62,9 +64,15 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   object_pixels_ = arena.allocate_array<uint32_t>(std::max<size_t>(object_count, 1));
   object_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
   specular_light_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
-  object_pixels_work_ = arena.allocate_array<uint32_t>(std::max<size_t>(object_count, 1));
-  object_light_work_ = arena.allocate_array<float>(std::max<size_t>(object_count, 1));
-  if (!object_light_ || !specular_light_ || !object_pixels_work_ || !object_light_work_)
+  history_ = options.coverage_history;
+  history_next_ = history_filled_ = 0;
+  const size_t no = std::max<size_t>(object_count, 1);
+  history_level_pixels_ = arena.allocate_array<uint32_t>(history_ * np * kMaxLevels);
+  history_level_light_ = arena.allocate_array<float>(history_ * np * kMaxLevels);
+  history_object_pixels_ = arena.allocate_array<uint32_t>(history_ * no);
+  history_object_light_ = arena.allocate_array<float>(history_ * no);
+  if (!object_light_ || !specular_light_ || !history_level_pixels_ || !history_level_light_ ||
+      !history_object_pixels_ || !history_object_light_)
     return Error::ArenaFull;
   std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count, 1));
   std::memset(object_light_, 0, sizeof(float) * std::max<size_t>(object_count, 1));
@@ -94,6 +102,10 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
     return Error::ArenaFull;
   pair_last_level_ = arena.allocate_array<uint8_t>(np);
   if (!pair_last_level_) return Error::ArenaFull;
+  std::memset(pair_level_pixels_, 0, sizeof(uint32_t) * np * kMaxLevels);
+  std::memset(pair_level_light_, 0, sizeof(float) * np * kMaxLevels);
+  std::memset(pair_pixels_, 0, sizeof(uint32_t) * np);
+
   if (pair_count) std::memcpy(pair_copy, pairs, sizeof(DrawPair) * pair_count);
   pairs_ = pair_copy;
   for (uint32_t p = 0; p < pair_count; ++p)
@@ -159,11 +171,15 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count) {
 
 Error TextureManager::treat_begin(const uint32_t* px, uint32_t count) {
   if (!px && count) return Error::InvalidArgument;
-  std::memset(pair_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(pair_count_, 1));
-  std::memset(pair_level_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(pair_count_, 1) * kMaxLevels);
-  std::memset(pair_level_light_, 0, sizeof(float) * std::max<size_t>(pair_count_, 1) * kMaxLevels);
-  std::memset(object_pixels_work_, 0, sizeof(uint32_t) * std::max<size_t>(object_count_, 1));
-  std::memset(object_light_work_, 0, sizeof(float) * std::max<size_t>(object_count_, 1));
+  const size_t np = std::max<size_t>(pair_count_, 1), no = std::max<size_t>(object_count_, 1);
+  work_level_pixels_ = history_level_pixels_ + size_t(history_next_) * np * kMaxLevels;
+  work_level_light_ = history_level_light_ + size_t(history_next_) * np * kMaxLevels;
+  object_pixels_work_ = history_object_pixels_ + size_t(history_next_) * no;
+  object_light_work_ = history_object_light_ + size_t(history_next_) * no;
+  std::memset(work_level_pixels_, 0, sizeof(uint32_t) * np * kMaxLevels);
+  std::memset(work_level_light_, 0, sizeof(float) * np * kMaxLevels);
+  std::memset(object_pixels_work_, 0, sizeof(uint32_t) * no);
+  std::memset(object_light_work_, 0, sizeof(float) * no);
   treat_px_ = px;
   treat_count_ = count;
   treat_pos_ = 0;
@@ -181,8 +197,8 @@ void TextureManager::treat_flush_runs() {
     object_light_work_[run_obj_] += run_obj_light_;
   }
   if (run_n_) {
-    pair_level_pixels_[run_slot_] += run_n_;
-    pair_level_light_[run_slot_] += run_light_;
+    work_level_pixels_[run_slot_] += run_n_;
+    work_level_light_[run_slot_] += run_light_;
   }
   run_slot_ = ~size_t(0);
   run_obj_ = ~0u;
@@ -230,8 +246,8 @@ bool TextureManager::treat_step(uint32_t units, Error* status) {
     const size_t slot = size_t(pair) * kMaxLevels + m;
     if (slot != run_slot_) {
       if (run_n_) {
-        pair_level_pixels_[run_slot_] += run_n_;
-        pair_level_light_[run_slot_] += run_light_;
+        work_level_pixels_[run_slot_] += run_n_;
+        work_level_light_[run_slot_] += run_light_;
       }
       run_slot_ = slot;
       run_n_ = 0;
@@ -250,11 +266,51 @@ bool TextureManager::treat_step(uint32_t units, Error* status) {
 
 void TextureManager::treat_finish() {
   frame_pixels_ = treat_count_;
-  std::swap(object_pixels_, object_pixels_work_);
-  std::swap(object_light_, object_light_work_);
-  for (uint32_t p = 0; p < pair_count_; ++p)
-    for (uint32_t m = 0; m < kMaxLevels; ++m)
-      pair_pixels_[p] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
+  history_filled_ = std::min(history_filled_ + 1, history_);
+  history_next_ = (history_next_ + 1) % history_;
+  // What the latest map saw, where it saw the pair (or object); where it did not, the
+  // largest count any map of the history saw, at the history's mean illumination.
+  const size_t np = std::max<size_t>(pair_count_, 1), no = std::max<size_t>(object_count_, 1);
+  const uint32_t latest = (history_next_ + history_ - 1) % history_;
+  auto merge = [&](const uint32_t* counts, const float* lights, size_t stride, size_t i, uint32_t* count_out,
+                   float* light_out) {
+    uint32_t most = 0, sum = 0;
+    float light = 0.0f;
+    for (uint32_t k = 0; k < history_filled_; ++k) {
+      const uint32_t c = counts[k * stride + i];
+      most = std::max(most, c);
+      sum += c;
+      light += lights[k * stride + i];
+    }
+    *count_out = most;
+    *light_out = sum ? light / float(sum) * float(most) : 0.0f;
+  };
+  const uint32_t* latest_objects = history_object_pixels_ + latest * no;
+  for (uint32_t o = 0; o < object_count_; ++o) {
+    if (latest_objects[o]) {
+      object_pixels_[o] = latest_objects[o];
+      object_light_[o] = history_object_light_[latest * no + o];
+    } else {
+      merge(history_object_pixels_, history_object_light_, no, o, &object_pixels_[o], &object_light_[o]);
+    }
+  }
+  for (uint32_t p = 0; p < pair_count_; ++p) {
+    const size_t row = size_t(p) * kMaxLevels, lrow = size_t(latest) * np * kMaxLevels + row;
+    uint32_t seen = 0;
+    for (uint32_t m = 0; m < kMaxLevels; ++m) seen += history_level_pixels_[lrow + m];
+    pair_pixels_[p] = 0;
+    for (uint32_t m = 0; m < kMaxLevels; ++m) {
+      const size_t i = row + m;
+      if (seen) {
+        pair_level_pixels_[i] = history_level_pixels_[lrow + m];
+        pair_level_light_[i] = history_level_light_[lrow + m];
+      } else {
+        merge(history_level_pixels_, history_level_light_, np * kMaxLevels, i, &pair_level_pixels_[i],
+              &pair_level_light_[i]);
+      }
+      pair_pixels_[p] += pair_level_pixels_[i];
+    }
+  }
   for (uint32_t t = 0; t < texture_count_; ++t) views_[t] = TextureView{};
   for (uint32_t p = 0; p < pair_count_; ++p) {
     if (!pair_pixels_[p]) continue;

@@ -75,13 +75,15 @@ void IdMapPass::release() {
   if (depth_) glDeleteRenderbuffers(1, &depth_);
   if (program_) glDeleteProgram(program_);
   pbo_[0] = pbo_[1] = fbo_ = color_ = depth_ = program_ = 0;
-  pending_ = next_ = 0;
+  pending_ = next_ = passes_ = 0;
   mapped_ = 2;
 }
 
-Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu) {
+Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu, float fov_scale) {
   release();
-  if (width == 0 || height == 0 || full_width < width) return Error::InvalidArgument;
+  if (width == 0 || height == 0 || !(fov_scale >= 1.0f && fov_scale <= 4.0f) ||
+      float(full_width) * fov_scale < float(width))
+    return Error::InvalidArgument;
   const uint64_t pixels = uint64_t(width) * height;
   const uint64_t color_bytes = pixels * platform::gl_format_bytes(GL_RGBA32UI);
   const uint64_t depth_bytes = pixels * platform::gl_format_bytes(GL_DEPTH_COMPONENT24);
@@ -91,7 +93,7 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuM
     return Error::GpuMemoryFull;
   width_ = width;
   height_ = height;
-  bias_ = -std::log2(float(full_width) / float(width));
+  bias_ = -std::log2(fov_scale * float(full_width) / float(width));
   std::string log;
   const std::string fragment = std::string(kFragmentHead) + kSamplerLevelGlsl + kFragmentBody;
   program_ = platform::build_program(kVertex, fragment.c_str(), &log);
@@ -130,8 +132,25 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuM
   return Error::Ok;
 }
 
-void IdMapPass::render(SceneGpu& scene, const glm::mat4& vp, bool culling, uint64_t stamp) {
+glm::vec2 IdMapPass::next_jitter() const {
+  // A 2 x 2 grid at half-pixel spacing: the four maps sample as one of twice the resolution
+  // (a rotated grid would leave a third of a pixel around each corner unsampled).
+  static constexpr float kOffsets[4][2] = {
+      {-0.25f, -0.25f}, {0.25f, 0.25f}, {0.25f, -0.25f}, {-0.25f, 0.25f}};
+  if (!jitter_) return glm::vec2(0.0f);
+  const float* o = kOffsets[passes_ % 4];
+  return glm::vec2(o[0], o[1]);
+}
+
+void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool culling, uint64_t stamp) {
   if (pending_ == 2) return;  // both read-backs still unconsumed: skip, never stall
+  // The jitter moves the image, in clip space (NDC offset 2 · pixels / size).
+  const glm::vec2 j = next_jitter();
+  glm::mat4 shift(1.0f);
+  shift[3][0] = 2.0f * j.x / float(width_);
+  shift[3][1] = 2.0f * j.y / float(height_);
+  const glm::mat4 vp = shift * view_projection;
+  ++passes_;
   GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, fbo_));
   GL_CHECK(glViewport(0, 0, GLsizei(width_), GLsizei(height_)));
   GL_CHECK(glEnable(GL_DEPTH_TEST));

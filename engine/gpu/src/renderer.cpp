@@ -28,6 +28,7 @@ struct Renderer::Impl {
   platform::RenderTarget target;
   RendererDesc desc{};
   CameraPose pose{};
+  gpu::PredictionCamera predictor;  // the ID map's camera: frames ahead, guard band
   bool have_camera = false;
   RendererStats stats{};
 };
@@ -98,6 +99,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   ro.frame_width = desc.width;
   ro.frame_height = desc.height;
   ro.id_map_interval = 2;
+  ro.id_map_fov_scale = m.predictor.options().fov_scale;
   ro.envmaps = desc.envmaps;
   ro.envmap.policy = gold ? gpu::EnvMapPolicy::All : gpu::EnvMapPolicy::Perceptual;
   ro.envmap.target_ms = desc.target_ms;
@@ -117,7 +119,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   if (m.pack.path_count() > 0) {
     const CameraPose first =
         evaluate_path(m.pack.path_keys(0), m.pack.path_key_count(0), m.pack.path_keys(0)[0].t);
-    pvp = gpu::prediction_view_projection(first, 0.25f, m.scene.bounds(), aspect);
+    pvp = gpu::prediction_view_projection(first, m.predictor.options().fov_scale, m.scene.bounds(), aspect);
   }
   if (Error e = m.rc.prime(pvp); e != Error::Ok) {
     set_detail(detail, detail_size, "priming the texture manager");
@@ -143,7 +145,7 @@ Error Renderer::draw() {
   const float aspect = float(m.desc.width) / float(m.desc.height);
   gpu::ResidencyFrame rf;
   if (Error e = m.rc.run_frame(m.target, gpu::path_view_projection(m.pose, m.scene.bounds(), aspect),
-                               gpu::prediction_view_projection(m.pose, 0.25f, m.scene.bounds(), aspect),
+                               m.predictor.view_projection(m.pose, m.scene.bounds(), aspect),
                                gpu::ResidencyController::Draw{}, &rf);
       e != Error::Ok)
     return e;

@@ -1,6 +1,7 @@
 #include "triage/gpu/residency.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "triage/platform/clock.h"
 #include "triage/platform/gl.h"
@@ -32,6 +33,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   mo.mode = options_.mode;
   mo.pool_bytes = options_.pool_bytes;
   mo.format_mask = options_.format_mask & scene.format_mask();
+  mo.coverage_history = options_.coverage_history;
   if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(),
                               uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
       e != Error::Ok) {
@@ -40,12 +42,15 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
           "no texture format both stored in the pack and allowed (by the context and --texture-formats)";
     return e;
   }
-  if (Error e =
-          id_map_.init(options_.id_map_width, options_.id_map_height, options_.frame_width, &engine.gpu());
-      e != Error::Ok) {
+  const float guard = options_.id_map_fov_scale;
+  if (!(guard >= 1.0f && guard <= 4.0f)) return Error::InvalidArgument;
+  const uint32_t idw = std::max(1u, uint32_t(std::lround(float(options_.id_map_width) * guard)));
+  const uint32_t idh = std::max(1u, uint32_t(std::lround(float(options_.id_map_height) * guard)));
+  if (Error e = id_map_.init(idw, idh, options_.frame_width, &engine.gpu(), guard); e != Error::Ok) {
     if (detail) *detail = "the ID map pass could not be set up";
     return e;
   }
+  id_map_.set_jitter(options_.coverage_history > 1);
   target_.assign(nt, 0);
   current_.assign(nt, 0);
   order_.assign(nt, 0);
@@ -89,8 +94,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   stream_task_.c = this;
   if (options_.policy != TexturePolicy::Gold) {
     if (Error e = scheduler_.add(&pipeline_task_); e != Error::Ok) return e;
-    if (options_.policy != TexturePolicy::VisibleLru)
-      if (Error e = scheduler_.add(&stream_task_); e != Error::Ok) return e;
+    if (Error e = scheduler_.add(&stream_task_); e != Error::Ok) return e;
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
   upload_busy_ns_ = scene.streamer().uploader().busy_ns();
@@ -123,34 +127,38 @@ Error ResidencyController::set_mode(ResidencyMode mode) {
   return Error::Ok;
 }
 
-Error ResidencyController::visible_lru(ResidencyFrame* out) {
-  // Load what is visible at the sampled level, now; evict the least recently used to the
-  // coarsest tail when the pool is full, whether or not it is visible this frame.
+void ResidencyController::visible_lru() {
+  // Load what is visible at the sampled level; when the pool cannot hold it, evict the least
+  // recently used to the coarsest tail, whether or not it is visible this frame. The result
+  // is a target like any other policy's, streamed by stream_step within the same upload
+  // budget and time slice (the classical streaming engine; until issue 20 it loaded at once,
+  // outside both, docs/results.md).
   TextureStreamer& st = scene_->streamer();
-  Budget& pool = engine_->texture_pool();
   const uint32_t nt = manager_.texture_count();
+  uint64_t total = 0;
   for (uint32_t t = 0; t < nt; ++t) {
-    if (!st.used(t) || target_[t] == TextureManager::kNotVisible) continue;
-    stamp_[t] = ++lru_clock_;
+    if (!st.used(t)) continue;
     const uint32_t have = st.resident(t);
-    const uint32_t want =
-        approx(approx_format(target_[t]), std::min(approx_level(target_[t]), manager_.tail_level(t)));
-    if (approx_format(have) == approx_format(want) && approx_level(have) <= approx_level(want)) continue;
-    // The new storage is made while the old is still held (streamer.h).
-    const uint64_t need = manager_.approx_bytes(t, want);
-    while (!pool.fits(need)) {
-      uint32_t victim = TextureManager::kNotVisible;
-      for (uint32_t v = 0; v < nt; ++v)
-        if (v != t && st.used(v) && st.resident_first(v) < manager_.tail_level(v) &&
-            (victim == TextureManager::kNotVisible || stamp_[v] < stamp_[victim]))
-          victim = v;
-      if (victim == TextureManager::kNotVisible) break;
-      (void)st.evict_to(victim, manager_.tail_level(victim), &out->stream);
+    uint32_t want = have;
+    if (target_[t] != TextureManager::kNotVisible) {
+      stamp_[t] = ++lru_clock_;
+      want = approx(approx_format(target_[t]), std::min(approx_level(target_[t]), manager_.tail_level(t)));
+      if (approx_format(have) == approx_format(want) && approx_level(have) <= approx_level(want)) want = have;
     }
-    const Error e = st.load_now(t, want, &out->stream);
-    if (e != Error::Ok && e != Error::TexturePoolFull && !is_read_error(e)) return e;
+    target_[t] = want;
+    total += manager_.approx_bytes(t, want);
   }
-  return Error::Ok;
+  while (total > options_.pool_bytes) {
+    uint32_t victim = TextureManager::kNotVisible;
+    for (uint32_t v = 0; v < nt; ++v)
+      if (st.used(v) && approx_level(target_[v]) < manager_.tail_level(v) &&
+          (victim == TextureManager::kNotVisible || stamp_[v] < stamp_[victim]))
+        victim = v;
+    if (victim == TextureManager::kNotVisible) break;
+    const uint32_t tail = approx(approx_format(target_[victim]), manager_.tail_level(victim));
+    total -= manager_.approx_bytes(victim, target_[victim]) - manager_.approx_bytes(victim, tail);
+    target_[victim] = tail;
+  }
 }
 
 uint32_t ResidencyController::order_uploads() {
@@ -194,7 +202,7 @@ Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
 Error ResidencyController::apply_decision(bool at_once, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint32_t nt = manager_.texture_count();
-  if (options_.policy == TexturePolicy::VisibleLru) return visible_lru(out);
+  if (options_.policy == TexturePolicy::VisibleLru) visible_lru();
   for (uint32_t t = 0; t < nt; ++t)  // coarser targets in the same format free their levels now
     if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
         approx_level(target_[t]) > st.resident_first(t))
@@ -288,8 +296,7 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
 Error ResidencyController::pump(ResidencyFrame* out) {
   // What the workers read during the draw, uploaded in what is left of the frame's slice.
   // Not in deterministic runs: what has arrived by now depends on the clock.
-  if (options_.deterministic || options_.policy == TexturePolicy::Gold ||
-      options_.policy == TexturePolicy::VisibleLru || !scene_->streamer().in_flight())
+  if (options_.deterministic || options_.policy == TexturePolicy::Gold || !scene_->streamer().in_flight())
     return Error::Ok;
   const uint64_t slice = uint64_t(engine_->desc().allocator_slice_us) * 900;
   const uint64_t spent = uint64_t(out->manager_ms * 1e6);
@@ -362,11 +369,16 @@ Error ResidencyController::update(ResidencyFrame* out) {
 Error ResidencyController::prime(const glm::mat4& vp) {
   const bool envmaps = options_.envmaps && envmaps_.glossy_count() > 0;
   if (options_.policy == TexturePolicy::Gold) return envmaps ? envmaps_.prime(nullptr) : Error::Ok;
-  const uint32_t* px = id_map_.render_now(*scene_, vp, options_.culling);
-  if (!px) return Error::GlError;
-  const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
-  id_map_.release_pixels();
-  if (te != Error::Ok) return te;
+  // With jitter, one map per jitter position: the first frame starts with the coverage a
+  // walk would have gathered.
+  const uint32_t maps = std::min(options_.coverage_history, 4u);
+  for (uint32_t k = 0; k < maps; ++k) {
+    const uint32_t* px = id_map_.render_now(*scene_, vp, options_.culling);
+    if (!px) return Error::GlError;
+    const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
+    id_map_.release_pixels();
+    if (te != Error::Ok) return te;
+  }
   track_latency(0, nullptr);  // what the first view shows is loaded now: not a latency sample
   for (uint64_t& v : visible_since_) v = ~0ull;
   have_stats_ = true;

@@ -452,23 +452,45 @@ glm::mat4 framing_view_projection(const Aabb& b, float aspect) {
          glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
 }
 
-glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& b, float aspect) {
-  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
-  return glm::perspective(glm::radians(60.0f), aspect, 0.001f * size, 2.0f * size) * pose.view();
+namespace {
+constexpr float kPathFovDeg = 60.0f;
 }
 
-glm::mat4 prediction_view_projection(const CameraPose& pose, float back, const Aabb& b, float aspect) {
+glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& b, float aspect) {
   const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
-  const glm::vec3 dir = pose.look_at - pose.position;
-  const float len = glm::length(dir);
-  if (!(back > 0) || len <= 0) return path_view_projection(pose, b, aspect);
-  CameraPose behind = pose;
-  behind.position -= dir / len * back;
-  behind.look_at -= dir / len * back;
-  // The near plane at the viewer: what lies behind the viewer (a wall the step back went
-  // through) is clipped, so the wider view only adds what is about to come in at the edges.
-  const float near = back + 0.001f * size;
-  return glm::perspective(glm::radians(60.0f), aspect, near, 2.0f * size + back) * behind.view();
+  return glm::perspective(glm::radians(kPathFovDeg), aspect, 0.001f * size, 2.0f * size) * pose.view();
+}
+
+glm::mat4 prediction_view_projection(const CameraPose& pose, float fov_scale, const Aabb& b, float aspect) {
+  if (!(fov_scale > 1.0f)) return path_view_projection(pose, b, aspect);
+  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
+  const float half = std::atan(fov_scale * std::tan(glm::radians(kPathFovDeg) * 0.5f));
+  return glm::perspective(2.0f * half, aspect, 0.001f * size, 2.0f * size) * pose.view();
+}
+
+CameraPose PredictionCamera::predict(const CameraPose& pose, const Aabb& b) {
+  CameraPose out = pose;
+  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
+  if (have_last_ && options_.frames_ahead > 0.0f) {
+    const glm::vec3 step = pose.position - last_.position;
+    const glm::vec3 d0 = last_.look_at - last_.position, d1 = pose.look_at - pose.position;
+    const float l0 = glm::length(d0), l1 = glm::length(d1);
+    if (glm::length(step) <= options_.max_step * size && l0 > 0 && l1 > 0) {
+      out.position = pose.position + step * options_.frames_ahead;
+      // The view direction turns on as it turned (small angles: the unit vectors' difference).
+      glm::vec3 dir = d1 / l1 + (d1 / l1 - d0 / l0) * options_.frames_ahead;
+      const float ld = glm::length(dir);
+      dir = ld > 1e-6f ? dir / ld : d1 / l1;
+      out.look_at = out.position + dir * l1;
+    }
+  }
+  last_ = pose;
+  have_last_ = true;
+  return out;
+}
+
+glm::mat4 PredictionCamera::view_projection(const CameraPose& pose, const Aabb& b, float aspect) {
+  return prediction_view_projection(predict(pose, b), options_.fov_scale, b, aspect);
 }
 
 }  // namespace triage::gpu

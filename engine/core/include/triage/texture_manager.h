@@ -60,8 +60,16 @@ struct TextureManagerOptions {
   // Formats the decisions may use: bit c set = format code c allowed (pack::TextureFormat),
   // e.g. what the GL context can sample and what the run allows (--texture-formats).
   uint32_t format_mask = ~0u;
+  // Coverage over the last this many treated ID maps [ours, docs/texture-manager.md]: a draw
+  // pair (or object) the latest map saw has the latest map's counts; one it did not see has,
+  // per level, the largest count any map of the history saw, at their mean illumination.
+  // With the ID pass jittered by a quarter pixel between maps (IdMapPass), a surface smaller
+  // than one ID-map pixel that any of them sampled keeps its coverage, and what the latest
+  // map sees is never stale. 1: the latest map alone. At most kMaxCoverageHistory.
+  uint32_t coverage_history = 1;
   perception::DisplayModel display{};
 };
+inline constexpr uint32_t kMaxCoverageHistory = 8;
 
 // Per-texture results of one treated ID map.
 struct TextureView {
@@ -183,13 +191,22 @@ class TextureManager {
   TextureManagerOptions options_{};
   uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
   const DrawPair* pairs_ = nullptr;
-  uint8_t* pair_last_level_ = nullptr;      // [pairs]: the texture's coarsest level index
-  uint32_t* pair_pixels_ = nullptr;         // [pairs]
-  uint32_t* pair_level_pixels_ = nullptr;   // [pairs][kMaxLevels]
-  float* pair_level_light_ = nullptr;       // [pairs][kMaxLevels], sum of I
-  uint32_t* object_pixels_ = nullptr;       // [objects] (published)
-  float* object_light_ = nullptr;           // [objects], sum of I (published)
-  uint32_t* object_pixels_work_ = nullptr;  // [objects]: the treatment in progress
+  uint8_t* pair_last_level_ = nullptr;     // [pairs]: the texture's coarsest level index
+  uint32_t* pair_pixels_ = nullptr;        // [pairs] (over the coverage history)
+  uint32_t* pair_level_pixels_ = nullptr;  // [pairs][kMaxLevels] (over the coverage history)
+  float* pair_level_light_ = nullptr;      // [pairs][kMaxLevels], sum of I (idem)
+  uint32_t* object_pixels_ = nullptr;      // [objects] (published)
+  float* object_light_ = nullptr;          // [objects], sum of I (published)
+  // One treated map per slot of the coverage history (a ring; the treatment in progress
+  // writes slot history_next_): [slot][pairs][kMaxLevels] and [slot][objects].
+  uint32_t* history_level_pixels_ = nullptr;
+  float* history_level_light_ = nullptr;
+  uint32_t* history_object_pixels_ = nullptr;
+  float* history_object_light_ = nullptr;
+  uint32_t history_ = 1, history_next_ = 0, history_filled_ = 0;
+  uint32_t* work_level_pixels_ = nullptr;  // the slot being treated
+  float* work_level_light_ = nullptr;
+  uint32_t* object_pixels_work_ = nullptr;
   float* object_light_work_ = nullptr;
   float* quality_work_ = nullptr;  // [textures][kMaxFormats][kMaxLevels]: the estimate in progress
   // Stage progress.

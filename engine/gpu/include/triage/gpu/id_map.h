@@ -35,15 +35,25 @@ extern const char* const kSamplerLevelGlsl;
 class IdMapPass {
  public:
   ~IdMapPass() { release(); }
-  // width x height: the ID map; full_width: the frame it stands for (sets the level bias).
-  // `gpu` (optional): the account charged with the target (render_targets) and the two
-  // read-back buffers (buffers); GpuMemoryFull when they do not fit.
-  [[nodiscard]] Error init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu = nullptr);
+  // width x height: the ID map; full_width: the frame it stands for; fov_scale: the ID map's
+  // tan(fov/2) over the frame's (the prediction camera's guard band, >= 1). Together they set
+  // the level bias, -log2(fov_scale · full_width / width): the level the frame's own sampler
+  // computes. `gpu` (optional): the account charged with the target (render_targets) and the
+  // two read-back buffers (buffers); GpuMemoryFull when they do not fit.
+  [[nodiscard]] Error init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu = nullptr,
+                           float fov_scale = 1.0f);
   void release();
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
   float level_bias() const { return bias_; }
 
+  // Jitter [ours]: each pass is offset by a quarter of an ID-map pixel each way, in a 2 x 2
+  // pattern (four passes sample as one map of twice the resolution), so that a surface
+  // smaller than one pixel is sampled by some pass; the texture manager keeps the
+  // coverage of the last passes (TextureManagerOptions::coverage_history). Off by default.
+  void set_jitter(bool on) { jitter_ = on; }
+  // The offset of the next pass in ID-map pixels (0, 0 without jitter).
+  glm::vec2 next_jitter() const;
   // Renders the scene from `view_projection` and starts the asynchronous read-back. Leaves
   // the ID map's frame buffer bound; the caller rebinds its own. `stamp` (the caller's frame
   // number) comes back with the pixels: mapped_stamp().
@@ -70,6 +80,8 @@ class IdMapPass {
   GLsync fence_[2] = {nullptr, nullptr};
   uint64_t stamp_[2] = {0, 0};
   uint32_t next_ = 0, pending_ = 0, mapped_ = 2;
+  bool jitter_ = false;
+  uint32_t passes_ = 0;
 };
 
 }  // namespace triage::gpu

@@ -28,8 +28,16 @@ struct ResidencyOptions {
   ResidencyMode mode = ResidencyMode::FrameRate;
   uint64_t pool_bytes = 0;     // the budget decisions fit in (gold: only measured against it)
   uint32_t format_mask = ~0u;  // pack formats the run allows (bit c = code c; the context's too)
-  uint32_t id_map_width = 0;   // the ID map (default: a quarter of the frame each way)
+  // The ID map's pixels over the frame's field of view (default: a quarter of the frame each
+  // way). With a prediction camera whose tan(fov/2) is id_map_fov_scale times the frame's
+  // (PredictionCamera), the map is that much larger each way, so the frame's part of it keeps
+  // this density, and its levels are biased by exactly -log2(id_map_fov_scale).
+  uint32_t id_map_width = 0;
   uint32_t id_map_height = 0;
+  float id_map_fov_scale = 1.0f;
+  // The ID pass jittered and its coverage kept over this many maps (TextureManagerOptions::
+  // coverage_history, IdMapPass::set_jitter): surfaces below one ID-map pixel are seen. 1: off.
+  uint32_t coverage_history = 4;
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;
   bool culling = true;
@@ -194,7 +202,9 @@ class ResidencyController {
   Error apply_decision(bool at_once, ResidencyFrame* out);
   // Textures below their target into order_, most valuable first; returns how many.
   uint32_t order_uploads();
-  Error visible_lru(ResidencyFrame* out);
+  // VisibleLru: the manager's target (visible at its level, kNotVisible) made a whole state
+  // within the pool by evicting the least recently used to their tails.
+  void visible_lru();
 
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;

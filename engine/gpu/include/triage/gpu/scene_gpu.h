@@ -139,8 +139,40 @@ class SceneGpu {
 glm::mat4 framing_view_projection(const Aabb& bounds, float aspect);
 // The projection for a path pose: 60° vertical field of view, clip planes from the scene size.
 glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& bounds, float aspect);
-// The TextureIDMap's prediction camera: the same view from `back` behind the viewer along
-// the view direction, its near plane at the viewer.
-glm::mat4 prediction_view_projection(const CameraPose& pose, float back, const Aabb& bounds, float aspect);
+// The TextureIDMap's prediction camera [ours, METHOD.md §4; docs/texture-manager.md]: where the
+// viewer will be `frames_ahead` frames from now, extrapolated from its last two poses (the
+// camera's velocity: the ID map's read-back, the decision and the streaming take about that
+// many frames), seen with the vertical field of view widened so that tan(fov/2) is
+// `fov_scale` times the viewer's (a guard band: what turns into view next is in the ID map).
+// The wider angle makes every ID-map pixel cover fov_scale times more of the scene each way;
+// the ID pass subtracts exactly log2(fov_scale) from the level it records
+// (IdMapPass::init), so the guard band does not coarsen any wanted level. A jump of more than
+// `max_step` of the scene's diagonal in one frame (a cut) is not extrapolated.
+class PredictionCamera {
+ public:
+  struct Options {
+    float frames_ahead = 2.0f;
+    float fov_scale = 1.25f;
+    float max_step = 0.05f;
+  };
+  PredictionCamera() = default;
+  explicit PredictionCamera(const Options& o) : options_(o) {}
+  const Options& options() const { return options_; }
+  // The predicted pose for this frame's `pose` (remembered for the next call).
+  CameraPose predict(const CameraPose& pose, const Aabb& bounds);
+  // predict(), projected with the widened field of view.
+  glm::mat4 view_projection(const CameraPose& pose, const Aabb& bounds, float aspect);
+  // No history: the next pose is not extrapolated (a teleport, a new path).
+  void reset() { have_last_ = false; }
+
+ private:
+  Options options_{};
+  CameraPose last_{};
+  bool have_last_ = false;
+};
+// The projection of the prediction camera at `pose` (no extrapolation): the path projection
+// with tan(fov/2) scaled by fov_scale.
+glm::mat4 prediction_view_projection(const CameraPose& pose, float fov_scale, const Aabb& bounds,
+                                     float aspect);
 
 }  // namespace triage::gpu
