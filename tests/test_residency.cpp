@@ -3,13 +3,18 @@
 // budgets (texture pool, uploads per frame) over random cameras, pools and policies.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "support/alloc_counter.h"
@@ -791,6 +796,68 @@ TEST_F(Residency, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
   }
   EXPECT_EQ(engine.gpu().pool(GpuBudget::Buffers).used(), 0u) << "the inline unpack buffers are given back";
   EXPECT_TRUE(platform::gl_check_error("uploader", __FILE__, __LINE__));
+}
+
+// Deterministic streaming waits for each read it plans. A read needs staging that the reads
+// taken before it hold until their uploads are done: the streamer must let the uploader
+// finish them rather than wait on the worker, which waits on it. Found on gallery-x10 at a
+// quarter, --fps 10 --deterministic (the walk stopped at frame 141; that walk is the
+// reproduction, docs/results.md); here the smallest ring and a plan that keeps changing
+// drive the same path, and a watchdog turns a hang into a failure in seconds.
+TEST_F(Residency, DeterministicStreamingThroughTheSmallestStagingRingNeverWaitsOnItself) {
+  World w;
+  uint64_t largest = 0;
+  {
+    World probe;
+    open(probe, 1ull << 30, 0, true);
+    for (uint32_t t = 0; t < probe.pack.texture_count(); ++t)
+      for (uint32_t f = 0; f < probe.pack.texture(t).format_count; ++f)
+        for (uint32_t j = 0; j < probe.pack.texture(t).level_count; ++j)
+          largest = std::max<uint64_t>(largest, probe.pack.level(t, f, j).raw_bytes);
+  }
+  w.staging_bytes = largest;
+  open(w, 64ull << 20, 256 << 10, false);  // levels arrive over several frames
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
+  o.pool_bytes = 64ull << 20;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  o.deterministic = true;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  std::mutex m;
+  std::condition_variable cv;
+  bool finished = false;
+  std::thread watchdog([&] {
+    std::unique_lock<std::mutex> lk(m);
+    if (!cv.wait_for(lk, std::chrono::seconds(120), [&] { return finished; })) {
+      std::fprintf(stderr, "deterministic streaming waited on itself: no frame finished in 120 s\n");
+      std::abort();
+    }
+  });
+  // Turning every few frames between the wall up close and the floor and side walls: the
+  // plan changes while reads are under way, so reads are cancelled behind the taken ones and
+  // keep their staging until they reach the front.
+  uint64_t uploaded = 0, cancelled = 0;
+  for (int f = 0; f < 80; ++f) {
+    const int phase = (f / 3) % 3;
+    const glm::mat4 vp = phase == 0   ? view(w, {0.3f, 0, 1.5f}, {0, -0.2f, 0})
+                         : phase == 1 ? view(w, {0, 0, 9}, {-2, -1.5f, 14})
+                                      : view(w, {0, 0, 9}, {2, -1.5f, 3});
+    const gpu::ResidencyFrame rf = w.frame(rc, vp);
+    uploaded += rf.stream.uploaded_bytes;
+    cancelled += rf.stream.requests_cancelled;
+  }
+  std::printf("uploaded %llu bytes through a %llu-byte ring, %llu reads cancelled\n",
+              static_cast<unsigned long long>(uploaded), static_cast<unsigned long long>(largest),
+              static_cast<unsigned long long>(cancelled));
+  {
+    std::lock_guard<std::mutex> lk(m);
+    finished = true;
+  }
+  cv.notify_all();
+  watchdog.join();
+  EXPECT_GT(uploaded, 2 * largest) << "more than the ring holds went through it";
 }
 
 // Latency [ours, issue 19]: a texture that comes into view is counted from the frame whose ID

@@ -638,7 +638,14 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     if (!progress && slice && !slice->has_time()) break;
     if (engine_->upload().remaining() == 0 || events_full() || exec_.free_slots() == 0) break;
     StreamIo::Head h;
-    if (!io_.head(&h, wait)) break;
+    // Waiting (deterministic): the next read may need the staging that the reads taken so far
+    // hold until their uploads are done, and the uploader runs only what it was woken for. Let
+    // it finish them first, or the frame waits on a worker that waits on the frame.
+    if (!io_.head(&h, false)) {
+      if (!wait) break;
+      if (io_.taken() > 0) drain(stats);
+      if (!io_.head(&h, true)) break;
+    }
     Event ev;
     ev.head = true;
     if (h.error != Error::Ok) {
