@@ -591,7 +591,10 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   if (!engine_ || !io_.running()) return Error::Ok;
   if (Error e = exec_.error(); e != Error::Ok) return e;
   wait_gpu_ = wait;
-  apply_done(stats);
+  if (wait)
+    drain(stats);
+  else
+    apply_done(stats);
   // A change to another format that is no longer wanted gives its room back.
   for (uint32_t t = 0; t < count_; ++t) {
     const Storage& nx = next_[t];
@@ -659,7 +662,12 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     }
     io_.take_head();  // (retired when its event applies: its staging is read until then)
     (void)push_event(ev);
-    apply_done(stats);  // what the uploader has finished frees its staging for the workers now
+    // What the uploader has finished frees its staging for the workers now. Waiting
+    // (deterministic), all of it: how far the upload thread got must not decide what applies.
+    if (wait)
+      drain(stats);
+    else
+      apply_done(stats);
   }
   exec_.kick();
   if (wait) {
