@@ -268,6 +268,13 @@ void TextureStreamer::drain(StreamStats* stats) {
   TRIAGE_ASSERT(event_count_ == 0, "every event applies once its commands are done");
 }
 
+void TextureStreamer::settle(bool wait, StreamStats* stats) {
+  if (wait)
+    drain(stats);
+  else
+    apply_done(stats);
+}
+
 void TextureStreamer::finish_uploads(StreamStats* stats) {
   if (engine_) drain(stats);
 }
@@ -591,10 +598,7 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   if (!engine_ || !io_.running()) return Error::Ok;
   if (Error e = exec_.error(); e != Error::Ok) return e;
   wait_gpu_ = wait;
-  if (wait)
-    drain(stats);
-  else
-    apply_done(stats);
+  settle(wait, stats);
   // A change to another format that is no longer wanted gives its room back.
   for (uint32_t t = 0; t < count_; ++t) {
     const Storage& nx = next_[t];
@@ -641,14 +645,7 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     if (!progress && slice && !slice->has_time()) break;
     if (engine_->upload().remaining() == 0 || events_full() || exec_.free_slots() == 0) break;
     StreamIo::Head h;
-    // Waiting (deterministic): the next read may need the staging that the reads taken so far
-    // hold until their uploads are done, and the uploader runs only what it was woken for. Let
-    // it finish them first, or the frame waits on a worker that waits on the frame.
-    if (!io_.head(&h, false)) {
-      if (!wait) break;
-      if (io_.taken() > 0) drain(stats);
-      if (!io_.head(&h, true)) break;
-    }
+    if (!io_.head(&h, wait)) break;  // (waiting: every read taken before has retired, settle())
     Event ev;
     ev.head = true;
     if (h.error != Error::Ok) {
@@ -662,19 +659,10 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     }
     io_.take_head();  // (retired when its event applies: its staging is read until then)
     (void)push_event(ev);
-    // What the uploader has finished frees its staging for the workers now. Waiting
-    // (deterministic), all of it: how far the upload thread got must not decide what applies.
-    if (wait)
-      drain(stats);
-    else
-      apply_done(stats);
+    settle(wait, stats);  // what the uploader has finished frees its staging for the workers now
   }
   exec_.kick();
-  if (wait) {
-    drain(stats);  // what is resident must not depend on how fast the uploader runs
-  } else {
-    apply_done(stats);
-  }
+  settle(wait, stats);
   return exec_.error();
 }
 

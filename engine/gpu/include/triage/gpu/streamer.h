@@ -184,6 +184,11 @@ class TextureStreamer {
   // Events the uploader has run, applied in order; drain(): all of them, waiting.
   void apply_done(StreamStats* stats);
   void drain(StreamStats* stats);
+  // What the uploader has done applies. `wait` (deterministic): drain() first, so that how far
+  // the upload thread got never decides what applies, and every read taken so far retires, so
+  // the next read never waits on staging they hold (the frame would wait on a worker waiting
+  // on the frame; found on gallery-x10 at a quarter, --fps 10 --deterministic).
+  void settle(bool wait, StreamStats* stats);
   bool push_event(const Event& e);
   bool events_full() const { return event_count_ + 2 > kMaxEvents; }
   Storage* storage_by_id(uint32_t t, uint32_t id);
