@@ -268,48 +268,40 @@ void TextureManager::treat_finish() {
   frame_pixels_ = treat_count_;
   history_filled_ = std::min(history_filled_ + 1, history_);
   history_next_ = (history_next_ + 1) % history_;
-  // What the latest map saw, where it saw the pair (or object); where it did not, the
-  // largest count any map of the history saw, at the history's mean illumination.
+  // Per row (a draw pair's levels, an object): what the latest map saw where it saw any of
+  // the row; where it saw none, per entry the largest count any map of the history saw, at
+  // the history's mean illumination.
   const size_t np = std::max<size_t>(pair_count_, 1), no = std::max<size_t>(object_count_, 1);
   const uint32_t latest = (history_next_ + history_ - 1) % history_;
-  auto merge = [&](const uint32_t* counts, const float* lights, size_t stride, size_t i, uint32_t* count_out,
-                   float* light_out) {
-    uint32_t most = 0, sum = 0;
-    float light = 0.0f;
-    for (uint32_t k = 0; k < history_filled_; ++k) {
-      const uint32_t c = counts[k * stride + i];
-      most = std::max(most, c);
-      sum += c;
-      light += lights[k * stride + i];
-    }
-    *count_out = most;
-    *light_out = sum ? light / float(sum) * float(most) : 0.0f;
-  };
-  const uint32_t* latest_objects = history_object_pixels_ + latest * no;
-  for (uint32_t o = 0; o < object_count_; ++o) {
-    if (latest_objects[o]) {
-      object_pixels_[o] = latest_objects[o];
-      object_light_[o] = history_object_light_[latest * no + o];
-    } else {
-      merge(history_object_pixels_, history_object_light_, no, o, &object_pixels_[o], &object_light_[o]);
-    }
-  }
-  for (uint32_t p = 0; p < pair_count_; ++p) {
-    const size_t row = size_t(p) * kMaxLevels, lrow = size_t(latest) * np * kMaxLevels + row;
-    uint32_t seen = 0;
-    for (uint32_t m = 0; m < kMaxLevels; ++m) seen += history_level_pixels_[lrow + m];
-    pair_pixels_[p] = 0;
-    for (uint32_t m = 0; m < kMaxLevels; ++m) {
-      const size_t i = row + m;
-      if (seen) {
-        pair_level_pixels_[i] = history_level_pixels_[lrow + m];
-        pair_level_light_[i] = history_level_light_[lrow + m];
-      } else {
-        merge(history_level_pixels_, history_level_light_, np * kMaxLevels, i, &pair_level_pixels_[i],
-              &pair_level_light_[i]);
+  auto publish = [&](const uint32_t* counts, const float* lights, size_t stride, size_t row, uint32_t n,
+                     uint32_t* count_out, float* light_out) {
+    const uint32_t* seen = counts + latest * stride + row;
+    const bool in_latest = std::any_of(seen, seen + n, [](uint32_t c) { return c != 0; });
+    for (size_t i = row; i < row + n; ++i) {
+      if (in_latest) {
+        count_out[i] = counts[latest * stride + i];
+        light_out[i] = lights[latest * stride + i];
+        continue;
       }
-      pair_pixels_[p] += pair_level_pixels_[i];
+      uint32_t most = 0, sum = 0;
+      float light = 0.0f;
+      for (uint32_t k = 0; k < history_filled_; ++k) {
+        most = std::max(most, counts[k * stride + i]);
+        sum += counts[k * stride + i];
+        light += lights[k * stride + i];
+      }
+      count_out[i] = most;
+      light_out[i] = sum ? light / float(sum) * float(most) : 0.0f;
     }
+  };
+  for (uint32_t o = 0; o < object_count_; ++o)
+    publish(history_object_pixels_, history_object_light_, no, o, 1, object_pixels_, object_light_);
+  for (uint32_t p = 0; p < pair_count_; ++p) {
+    const size_t row = size_t(p) * kMaxLevels;
+    publish(history_level_pixels_, history_level_light_, np * kMaxLevels, row, kMaxLevels, pair_level_pixels_,
+            pair_level_light_);
+    pair_pixels_[p] = 0;
+    for (uint32_t m = 0; m < kMaxLevels; ++m) pair_pixels_[p] += pair_level_pixels_[row + m];
   }
   for (uint32_t t = 0; t < texture_count_; ++t) views_[t] = TextureView{};
   for (uint32_t p = 0; p < pair_count_; ++p) {
