@@ -135,10 +135,10 @@ Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuM
 glm::vec2 IdMapPass::next_jitter() const {
   // A 2 x 2 grid at half-pixel spacing: the four maps sample as one of twice the resolution
   // (a rotated grid would leave a third of a pixel around each corner unsampled).
-  static constexpr float kOffsets[4][2] = {
+  static constexpr float kOffsets[kJitterPositions][2] = {
       {-0.25f, -0.25f}, {0.25f, 0.25f}, {0.25f, -0.25f}, {-0.25f, 0.25f}};
   if (!jitter_) return glm::vec2(0.0f);
-  const float* o = kOffsets[passes_ % 4];
+  const float* o = kOffsets[passes_ % kJitterPositions];
   return glm::vec2(o[0], o[1]);
 }
 

@@ -371,7 +371,7 @@ Error ResidencyController::prime(const glm::mat4& vp) {
   if (options_.policy == TexturePolicy::Gold) return envmaps ? envmaps_.prime(nullptr) : Error::Ok;
   // With jitter, one map per jitter position: the first frame starts with the coverage a
   // walk would have gathered.
-  const uint32_t maps = std::min(options_.coverage_history, 4u);
+  const uint32_t maps = std::min(options_.coverage_history, IdMapPass::kJitterPositions);
   for (uint32_t k = 0; k < maps; ++k) {
     const uint32_t* px = id_map_.render_now(*scene_, vp, options_.culling);
     if (!px) return Error::GlError;

@@ -454,18 +454,22 @@ glm::mat4 framing_view_projection(const Aabb& b, float aspect) {
 
 namespace {
 constexpr float kPathFovDeg = 60.0f;
+// A path pose's projection with vertical field of view `fovy` (radians), clip planes from the
+// scene size.
+glm::mat4 pose_projection(const CameraPose& pose, const Aabb& b, float aspect, float fovy) {
+  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
+  return glm::perspective(fovy, aspect, 0.001f * size, 2.0f * size) * pose.view();
 }
+}  // namespace
 
 glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& b, float aspect) {
-  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
-  return glm::perspective(glm::radians(kPathFovDeg), aspect, 0.001f * size, 2.0f * size) * pose.view();
+  return pose_projection(pose, b, aspect, glm::radians(kPathFovDeg));
 }
 
 glm::mat4 prediction_view_projection(const CameraPose& pose, float fov_scale, const Aabb& b, float aspect) {
   if (!(fov_scale > 1.0f)) return path_view_projection(pose, b, aspect);
-  const float size = std::max(glm::length(b.hi - b.lo), 1e-3f);
-  const float half = std::atan(fov_scale * std::tan(glm::radians(kPathFovDeg) * 0.5f));
-  return glm::perspective(2.0f * half, aspect, 0.001f * size, 2.0f * size) * pose.view();
+  return pose_projection(pose, b, aspect,
+                         2.0f * std::atan(fov_scale * std::tan(glm::radians(kPathFovDeg) * 0.5f)));
 }
 
 CameraPose PredictionCamera::predict(const CameraPose& pose, const Aabb& b) {

@@ -51,6 +51,7 @@ class IdMapPass {
   // pattern (four passes sample as one map of twice the resolution), so that a surface
   // smaller than one pixel is sampled by some pass; the texture manager keeps the
   // coverage of the last passes (TextureManagerOptions::coverage_history). Off by default.
+  static constexpr uint32_t kJitterPositions = 4;
   void set_jitter(bool on) { jitter_ = on; }
   // The offset of the next pass in ID-map pixels (0, 0 without jitter).
   glm::vec2 next_jitter() const;

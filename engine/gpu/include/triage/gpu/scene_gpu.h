@@ -162,8 +162,6 @@ class PredictionCamera {
   CameraPose predict(const CameraPose& pose, const Aabb& bounds);
   // predict(), projected with the widened field of view.
   glm::mat4 view_projection(const CameraPose& pose, const Aabb& bounds, float aspect);
-  // No history: the next pose is not extrapolated (a teleport, a new path).
-  void reset() { have_last_ = false; }
 
  private:
   Options options_{};
