@@ -66,6 +66,15 @@ class Residency : public ::testing::Test {
   }
   static glm::mat4 view(const World& w, glm::vec3 eye, glm::vec3 at) { return w.view(eye, at); }
   static int32_t texture(const World& w, const char* name) { return w.pack.find_texture(name); }
+  // The full-resolution ID map of `vp` (pass at kW x kH), copied out: the level the frame's
+  // own sampler uses at every pixel.
+  static std::vector<uint32_t> truth_of(World& w, gpu::IdMapPass& full, const glm::mat4& vp) {
+    const uint32_t* f = full.render_now(w.scene, vp, true);
+    std::vector<uint32_t> truth;
+    if (f) truth.assign(f, f + size_t(kW) * kH * 4);
+    full.release_pixels();
+    return truth;
+  }
   static float level_of(const uint32_t* px) {
     float l;
     std::memcpy(&l, px + 2, 4);
@@ -114,10 +123,8 @@ TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
     const glm::vec3 eye(ux(rng), uy(rng), uz(rng));
     const glm::vec3 at(ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f);
     const glm::mat4 vp = view(w, eye, at);
-    const uint32_t* f = full.render_now(w.scene, vp, true);
-    ASSERT_NE(f, nullptr);
-    std::vector<uint32_t> truth(f, f + size_t(kW) * kH * 4);
-    full.release_pixels();
+    const std::vector<uint32_t> truth = truth_of(w, full, vp);
+    ASSERT_FALSE(truth.empty());
     const uint32_t* l = low.render_now(w.scene, vp, true);
     ASSERT_NE(l, nullptr);
     for (uint32_t y = 0; y < low.height(); ++y)
@@ -160,10 +167,8 @@ TEST_F(Residency, TheGuardBandRecordsTheFramesOwnLevels) {
     pose.look_at = glm::vec3(ux(rng), uy(rng) - 1.0f, uz(rng) - 6.0f);
     const glm::mat4 vp = gpu::path_view_projection(pose, w.scene.bounds(), aspect);
     const glm::mat4 wide = gpu::prediction_view_projection(pose, kGuard, w.scene.bounds(), aspect);
-    const uint32_t* f = full.render_now(w.scene, vp, true);
-    ASSERT_NE(f, nullptr);
-    std::vector<uint32_t> truth(f, f + size_t(kW) * kH * 4);
-    full.release_pixels();
+    const std::vector<uint32_t> truth = truth_of(w, full, vp);
+    ASSERT_FALSE(truth.empty());
     const uint32_t* g = guard.render_now(w.scene, wide, true);
     ASSERT_NE(g, nullptr);
     // A guard-band pixel centre's NDC, scaled by kGuard, is where the frame shows that point.
