@@ -155,6 +155,37 @@ TEST(EnvMap, DiffuseQualityFollowsTheFigure10Trends) {
 }
 
 // The paper's Figure 10, specular side: Q_E = −α · L_s/TVI(L_d + L_s) · spatial / Ē.
+// The diffuse error's display factor taken through the texels' luminance quarters: equal to the
+// mean's where the display is linear over them; where the bright quarters clip, only the
+// quarters the display still shows count (the mean's factor gives a clipped surface the full
+// weight of white).
+TEST(EnvMap, DiffuseFactorThroughTheTexelsCountsWhatTheDisplayShows) {
+  const perception::DisplayModel display;
+  envmap::Shading s;
+  s.light = 0.3f;
+  const float flat[4] = {1, 1, 1, 1};
+  const float mean_only = envmap::diffuse_factor(display, s);
+  EXPECT_NEAR(envmap::diffuse_factor(display, s, flat) / mean_only, 1.0f, 0.01f);
+  const float none[4] = {0, 0, 0, 0};
+  EXPECT_EQ(envmap::diffuse_factor(display, s, none), mean_only) << "not recorded: the mean's";
+  // Bright quarters at 1.3 and 1.7 times a mean lit to 0.9: both clip, even 10 % darker.
+  s.light = 0.9f;
+  const float spread[4] = {0.3f, 0.7f, 1.3f, 1.7f};
+  const float clipped = envmap::diffuse_factor(display, s, spread),
+              at_mean = envmap::diffuse_factor(display, s);
+  EXPECT_GT(clipped, 0.0f);
+  EXPECT_LT(clipped, 0.75f * at_mean) << clipped << " vs " << at_mean;
+  float expect = 0.0f;  // what the two quarters the display shows give
+  for (float r : {0.3f, 0.7f}) {
+    const float one[4] = {r, r, r, r};
+    expect += 0.25f * envmap::diffuse_factor(display, s, one);
+  }
+  EXPECT_NEAR(clipped, expect, 0.05f * expect);
+  // A mean beyond white: the mean's factor is white's, the texels' is that of the dark quarter.
+  s.light = 1.5f;
+  EXPECT_LT(envmap::diffuse_factor(display, s, spread), 0.5f * envmap::diffuse_factor(display, s));
+}
+
 TEST(EnvMap, EnvironmentQualityFollowsTheFigure10Trends) {
   const perception::DisplayModel display;
   // Falls when the environment's contrast falls...

@@ -220,6 +220,17 @@ TEST(Pack, PerceptionTablesRoundTrip) {
   for (uint32_t m = 0; m < table.levels; ++m) {
     EXPECT_FLOAT_EQ(l.reader.level(0, m).elevation_mean, table.elevation_mean[m]);
     EXPECT_FLOAT_EQ(l.reader.level(0, m).luminance_mean, table.luminance_mean[m]);
+    float last = 0.0f;
+    for (uint32_t q = 0; q < 4; ++q) {  // u16 steps of 1/8192
+      const float r = l.reader.level(0, m).luminance_quartiles[q];
+      EXPECT_NEAR(r, table.luminance_quartiles[m * 4 + q], 0.6f / pack::kQuartileScale) << m << " " << q;
+      EXPECT_GE(r, last);
+      last = r;
+    }
+    if (m + 1 < table.levels) {  // (the 1×1 level's quarters are its one texel)
+      EXPECT_GT(l.reader.level(0, m).luminance_quartiles[3], 1.0f)
+          << "noise: the brightest quarter is above the mean";
+    }
     EXPECT_FLOAT_EQ(l.reader.spatial(0, m, m), 0.0f);
     for (uint32_t j = m + 1; j < table.levels; ++j) EXPECT_FLOAT_EQ(l.reader.spatial(0, m, j), table.s(m, j));
   }
@@ -284,6 +295,27 @@ double psnr(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
   return se == 0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 / (se / double(a.size())));
 }
 }  // namespace
+
+// LPER's luminance quarters are checked like every other value: out of order or above 4
+// (a quarter holds at least a quarter of the texels) is corruption, not a display weight.
+TEST(Pack, LuminanceQuartersOutOfOrderOrAboveFourAreCorruption) {
+  std::vector<uint8_t> bytes = test::make_pack({{8, 8}});
+  const uint64_t lper = section_offset(bytes, pack::kSectionLevelPerception);
+  ASSERT_NE(lper, 0u);
+  {
+    Loaded l;
+    ASSERT_EQ(open_bytes(bytes, l), Error::Ok);
+  }
+  const uint16_t descending[4] = {9000, 8000, 9000, 9000};
+  const uint16_t above_four[4] = {4000, 6000, 9000, 40000};
+  for (const uint16_t* bad : {descending, above_four}) {
+    std::vector<uint8_t> b = bytes;
+    for (uint32_t q = 0; q < 4; ++q) bytes::store_u16(b.data() + lper + 8 + 2 * q, bad[q]);
+    fix_section_checksum(b, pack::kSectionLevelPerception);
+    Loaded l;
+    EXPECT_EQ(open_bytes(b, l), Error::PackCorrupt) << bad[0] << " " << bad[3];
+  }
+}
 
 TEST(Pack, EveryFormatRoundTripsAndItsBlocksDecodeCloseToTheTexels) {
   const std::vector<uint8_t> bytes = astc_pack(50);  // 50 x 50: partial blocks at every size

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "triage/color.h"
@@ -221,4 +222,102 @@ TEST_F(BuiltinTables, CoarsestApproximationLosesMost) {
     EXPECT_GT(t.s(0, t.levels - 1), t.s(0, 1)) << content::texture_kind_name(k);
     EXPECT_GT(t.s(0, 1), 0.0f) << content::texture_kind_name(k);
   }
+}
+
+// Textures with known spectra: gratings of a chosen period (texels) and contrast about a mean,
+// periodic over the texture so that REPEAT sampling sees no seam.
+namespace {
+struct Grating {
+  float period_x = 0, period_y = 0;  // texels; 0 = constant along that axis
+  float contrast = 0;
+};
+ImageF grating_texture(uint32_t n, float mean, std::initializer_list<Grating> gratings) {
+  ImageF img(n, n);
+  const float two_pi = 6.28318531f;
+  for (uint32_t y = 0; y < n; ++y)
+    for (uint32_t x = 0; x < n; ++x) {
+      float v = 1.0f;
+      for (const Grating& g : gratings) {
+        const float ax = g.period_x > 0 ? two_pi * (float(x) + 0.5f) / g.period_x : 0.0f;
+        const float ay = g.period_y > 0 ? two_pi * (float(y) + 0.5f) / g.period_y : 0.0f;
+        v += g.contrast * std::sin(ax + ay);
+      }
+      float* t = &img.texels[(size_t(y) * n + x) * 4];
+      t[0] = t[1] = t[2] = mean * v;
+      t[3] = 1.0f;
+    }
+  return img;
+}
+// S_f(0, 0) of showing `shown` where `reference` is sampled (an approximation table's diagonal:
+// the error is exactly the difference of the two level-0 images). Float chains, not 8-bit: the
+// quantisation's own small mean shifts would be unmasked error beside the one under test.
+float error_of(const ImageF& reference, const ImageF& shown, ElevationParams p = {}) {
+  const std::vector<ImageF> ref = build_mip_chain(reference), app = build_mip_chain(shown);
+  std::vector<ApproximationTable> t;
+  compute_spatial_table(ref, p, nullptr, {&app}, &t);
+  return t.at(0).s(0, 0);
+}
+// The same with E = 1 everywhere (no bands analysed): the plain difference |ΔY| / Ȳ.
+float plain_error_of(const ImageF& reference, const ImageF& shown) {
+  ElevationParams none;
+  none.max_bands = 0;
+  return error_of(reference, shown, none);
+}
+}  // namespace
+
+// The CSF factor of METHOD.md's elevation: the same contrast lost at 10 cpd (a 4-texel period
+// at 40 px/°) is less visible than at 2.5 cpd (16 texels), Barten's sensitivity being about 2×
+// lower there; the plain difference cannot tell them apart. (The previous term, masking only,
+// ranked them the other way: the coarser grating masked itself more.)
+TEST(SpatialTerm, FineDetailIsLessVisibleThanMidFrequencyDetailOfTheSameContrast) {
+  const ImageF flat = grating_texture(256, 0.4f, {});
+  const ImageF fine = grating_texture(256, 0.4f, {{4, 0, 0.2f}}),
+               mid = grating_texture(256, 0.4f, {{16, 0, 0.2f}});
+  // (the 4-texel grating's samples sit at ±0.71 of its amplitude, the 16-texel one's average
+  // 0.64: the plain differences differ by that 11 %)
+  const float pf = plain_error_of(fine, flat), pm = plain_error_of(mid, flat);
+  ASSERT_NEAR(pf / pm, 1.11f, 0.03f) << pf << " " << pm;
+  const float sf = error_of(fine, flat), sm = error_of(mid, flat);
+  std::printf("grating lost: 4 texels S = %.4f, 16 texels S = %.4f (plain %.4f, %.4f)\n", sf, sm, pf, pm);
+  EXPECT_GT(sm / pm, 1.6f * sf / pf) << "fine " << sf << ", mid " << sm;
+  // and through the mip chain: dropping 5 levels removes either grating, the fine one costs less
+  ElevationParams none;
+  none.max_bands = 0;
+  const std::vector<ImageF> cf = build_mip_chain(fine), cm = build_mip_chain(mid);
+  const float tf = compute_spatial_table(cf).s(0, 5), tm = compute_spatial_table(cm).s(0, 5);
+  const float qf = compute_spatial_table(cf, none).s(0, 5), qm = compute_spatial_table(cm, none).s(0, 5);
+  EXPECT_GT(tm / qm, 1.6f * tf / qf) << "fine " << tf << " (plain " << qf << "), mid " << tm << " (plain "
+                                     << qm << ")";
+}
+
+// Masking is within an octave or so of the masker (Daly's channels): a strong 1.25 cpd grating
+// that the approximation keeps hides little of the loss of a faint 10 cpd grating. The term the
+// issue found over-discounting busy textures weighed the texture's strongest band as the
+// masker of every band and gave the busy texture 0.29 of the bare one's error here; the band
+// pyramid still lets part of a grating three octaves down into the error's bands (its band-pass
+// falls off only as the square of the frequency below the band), hence about a half, not 1.
+TEST(SpatialTerm, ContentTheApproximationKeepsDoesNotMaskDetailItLoses) {
+  const ImageF busy = grating_texture(256, 0.4f, {{0, 32, 0.4f}, {4, 0, 0.05f}});
+  const ImageF busy_without = grating_texture(256, 0.4f, {{0, 32, 0.4f}});
+  const ImageF bare = grating_texture(256, 0.4f, {{4, 0, 0.05f}}), flat = grating_texture(256, 0.4f, {});
+  const float pb = plain_error_of(busy, busy_without), pr = plain_error_of(bare, flat);
+  ASSERT_NEAR(pb / pr, 1.0f, 0.1f) << pb << " " << pr;
+  const float sb = error_of(busy, busy_without), sr = error_of(bare, flat);
+  std::printf("faint grating lost: beside a strong one S = %.4f, alone S = %.4f\n", sb, sr);
+  EXPECT_GT(sb / sr, 0.4f) << "busy " << sb << ", bare " << sr;
+}
+
+// ...while content that both images hold masks an error in its own band: the same faint
+// grating added as a format's error hides in a strong grating of its frequency and shows on a
+// flat texture.
+TEST(SpatialTerm, ContentBothImagesHoldMasksAnErrorInItsBand) {
+  const ImageF busy = grating_texture(256, 0.4f, {{4, 0, 0.4f}}), flat = grating_texture(256, 0.4f, {});
+  const ImageF busy_err = grating_texture(256, 0.4f, {{4, 0, 0.4f}, {0, 4, 0.03f}});
+  const ImageF flat_err = grating_texture(256, 0.4f, {{0, 4, 0.03f}});
+  const float pb = plain_error_of(busy, busy_err), pf = plain_error_of(flat, flat_err);
+  ASSERT_NEAR(pb / pf, 1.0f, 0.05f) << pb << " " << pf;
+  const float sb = error_of(busy, busy_err), sf = error_of(flat, flat_err);
+  std::printf("faint grating added: on a strong one of its frequency S = %.4f, on flat S = %.4f\n", sb, sf);
+  ASSERT_GT(sf, 0.0f);
+  EXPECT_LT(sb, 0.3f * sf) << "busy " << sb << ", flat " << sf;
 }

@@ -138,3 +138,103 @@ TEST(RealContent, AstcErrorsOfTheTablesFollowTheMeasuredColourError) {
     EXPECT_GT(rho, 0.6) << "format index " << f + 1;
   }
 }
+
+namespace {
+// Level `src` shown where level 0 is sampled: bilinear at texel centres in normalised
+// coordinates with REPEAT wrapping, on linear values (what the GPU's sampler does).
+ImageF magnify_like_the_sampler(const ImageF& src, uint32_t w, uint32_t h) {
+  ImageF out(w, h);
+  auto tap = [](uint32_t x, uint32_t n_dst, uint32_t n_src, uint32_t* a, uint32_t* b, float* f) {
+    const double s = (double(x) + 0.5) * double(n_src) / double(n_dst) - 0.5;
+    const double fl = std::floor(s);
+    const int64_t n = int64_t(n_src);
+    *a = uint32_t(((int64_t(fl) % n) + n) % n);
+    *b = uint32_t(((int64_t(fl) + 1) % n + n) % n);
+    *f = float(s - fl);
+  };
+  for (uint32_t y = 0; y < h; ++y) {
+    uint32_t y0, y1;
+    float fy;
+    tap(y, h, src.height, &y0, &y1, &fy);
+    for (uint32_t x = 0; x < w; ++x) {
+      uint32_t x0, x1;
+      float fx;
+      tap(x, w, src.width, &x0, &x1, &fx);
+      for (int c = 0; c < 4; ++c) {
+        auto at = [&](uint32_t xx, uint32_t yy) { return src.texels[(size_t(yy) * src.width + xx) * 4 + c]; };
+        const float a = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * fx;
+        const float b = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * fx;
+        out.texels[(size_t(y) * w + x) * 4 + c] = a + (b - a) * fy;
+      }
+    }
+  }
+  return out;
+}
+}  // namespace
+
+// The spatial term S(0, j) on real photographs (docs/perception.md, "How S orders real
+// textures"): across the Sponza colour maps, the loss of dropping j = 1, 2, 3 levels as the
+// table predicts it is ranked against two image metrics of the shown image (level j magnified by
+// the sampler against level 0, both as the display shows them): CIELAB ΔE mean, and 1 − SSIM
+// (which discounts busy content, as masking does). The table must rank the images as the
+// metrics do at every j, at least as well as the plain mean luma difference |ΔY| / Ȳ less a
+// small margin: a spatial term that over-discounts busy textures falls behind it, the coarser
+// the level the further (what the issue measured of the previous term: 0.93 / 0.85 / 0.71).
+TEST(RealContent, SpatialTermRanksLevelDropsAsTheImageMetricsDo) {
+  std::vector<fs::path> images;
+  for (const fs::path& p : sponza_images())
+    if ((p.extension() == ".jpg" || p.extension() == ".JPG") &&
+        p.stem().string().find("-bump") == std::string::npos)
+      images.push_back(p);
+  if (images.empty()) GTEST_SKIP() << "no Sponza content at " << content_dir() / "dabrovic-sponza";
+  ASSERT_GE(images.size(), 10u);
+  constexpr uint32_t kDrops = 3;
+  std::vector<double> s[kDrops], plain[kDrops], de[kDrops], ssim_loss[kDrops];
+  for (const fs::path& p : images) {
+    ImageF img;
+    ASSERT_EQ(content::load_image(p.string(), img), Error::Ok) << p;
+    std::vector<ImageF> chain = build_mip_chain(img);
+    for (ImageF& l : chain) {  // the stored 8-bit levels, as cook_texture keeps them
+      const std::vector<uint8_t> b = encode_srgb8(l);
+      l = decode_srgb8(b.data(), l.width, l.height);
+    }
+    ASSERT_GT(chain.size(), kDrops);
+    const SpatialTable tab = compute_spatial_table(chain);
+    const ImageF& l0 = chain[0];
+    const std::vector<uint8_t> ref8 = encode_srgb8(l0);
+    content::metrics::LabFrame ref_lab, shown_lab;
+    content::metrics::to_lab(ref8.data(), l0.width, l0.height, ref_lab);
+    for (uint32_t j = 1; j <= kDrops; ++j) {
+      const ImageF up = magnify_like_the_sampler(chain[j], l0.width, l0.height);
+      double d = 0, mean = 0;
+      for (size_t i = 0; i < l0.texel_count(); ++i) {
+        const float* a = &l0.texels[i * 4];
+        const float* b = &up.texels[i * 4];
+        const float ya = perception::luminance(a[0], a[1], a[2]);
+        d += std::fabs(ya - perception::luminance(b[0], b[1], b[2]));
+        mean += ya;
+      }
+      const std::vector<uint8_t> up8 = encode_srgb8(up);
+      content::metrics::to_lab(up8.data(), l0.width, l0.height, shown_lab);
+      const content::metrics::FrameDiff diff = content::metrics::compare(ref_lab, shown_lab);
+      s[j - 1].push_back(tab.s(0, j));
+      plain[j - 1].push_back(d / mean);
+      de[j - 1].push_back(diff.delta_e_mean);
+      ssim_loss[j - 1].push_back(1.0 - diff.ssim);
+      std::printf("%-12s j=%u S=%.4f plain=%.4f dE=%.3f 1-SSIM=%.4f\n", p.stem().string().c_str(), j,
+                  tab.s(0, j), d / mean, diff.delta_e_mean, 1.0 - diff.ssim);
+    }
+  }
+  for (uint32_t j = 0; j < kDrops; ++j) {
+    const double s_de = spearman(s[j], de[j]), p_de = spearman(plain[j], de[j]);
+    const double s_ss = spearman(s[j], ssim_loss[j]), p_ss = spearman(plain[j], ssim_loss[j]);
+    std::printf(
+        "j=%u over %zu images: rho(S, dE) = %.3f, rho(plain, dE) = %.3f; rho(S, 1-SSIM) = %.3f, "
+        "rho(plain, 1-SSIM) = %.3f\n",
+        j + 1, images.size(), s_de, p_de, s_ss, p_ss);
+    // (the previous term: 0.81 / 0.82 / 0.69 against ΔE, falling with j)
+    EXPECT_GE(s_de, 0.8) << "j=" << j + 1;
+    EXPECT_GE(s_ss, 0.75) << "j=" << j + 1;
+    EXPECT_GT(s_ss, p_ss) << "j=" << j + 1 << ": masking should rank busy textures as SSIM does";
+  }
+}

@@ -152,79 +152,169 @@ inline float masking_fast(float c, float k) {
   return std::sqrt(std::sqrt(1.0f + x));
 }
 
+// The contrast pyramid of one image (Peli 1990): per band k the signed band-pass G_k − ↑G_k+1 and
+// the local low-pass it is a contrast of (floored at 1 % of the image mean so that black areas do
+// not blow contrast up), plus the low-pass left below the last band.
+struct Bands {
+  static constexpr uint32_t kMaxBands = 16;
+  uint32_t count = 0;
+  uint32_t dims[kMaxBands + 1][2] = {};
+  std::vector<float> band[kMaxBands], low[kMaxBands];
+  // The band's magnitude with phase uncertainty: |band| blurred by [1 2 1]/4 each way, so that a
+  // masker counts over its whole cycle and not only at its crests (a grating's band-pass passes
+  // through zero twice a period; the masking it gives does not).
+  std::vector<float> magnitude[kMaxBands];
+  std::vector<float> residual;  // G_count, dims[count]
+};
+
+// [1 2 1]/4 each way with clamped borders.
+void blur121(const float* in, uint32_t w, uint32_t h, std::vector<float>& tmp, float* out) {
+  tmp.resize(size_t(w) * h);
+  for (uint32_t y = 0; y < h; ++y) {
+    const float* r = in + size_t(y) * w;
+    float* o = tmp.data() + size_t(y) * w;
+    for (uint32_t x = 0; x < w; ++x) {
+      const float l = r[x > 0 ? x - 1 : 0], c = r[x], rr = r[x + 1 < w ? x + 1 : x];
+      o[x] = 0.25f * (l + rr) + 0.5f * c;
+    }
+  }
+  for (uint32_t y = 0; y < h; ++y) {
+    const float* a = tmp.data() + size_t(y > 0 ? y - 1 : 0) * w;
+    const float* c = tmp.data() + size_t(y) * w;
+    const float* b = tmp.data() + size_t(y + 1 < h ? y + 1 : y) * w;
+    float* o = out + size_t(y) * w;
+    for (uint32_t x = 0; x < w; ++x) o[x] = 0.25f * (a[x] + b[x]) + 0.5f * c[x];
+  }
+}
+
 // Buffers reused across bands and levels: on this kind of machine fresh pages cost more than
 // the arithmetic, so nothing is reallocated once the largest level has been seen.
 struct ElevationWorkspace {
-  static constexpr uint32_t kMaxBands = 16;
-  std::vector<float> pyr[kMaxBands + 1];  // Gaussian pyramid, pyr[0] = luminance
-  std::vector<float> num[kMaxBands], den[kMaxBands];
-  std::vector<float> up, tmp, acc_n[2], acc_d[2];
-  std::vector<float> row;
+  std::vector<float> pyr[Bands::kMaxBands + 1];  // Gaussian pyramid, pyr[0] = luminance
+  std::vector<float> num[Bands::kMaxBands + 1], den[Bands::kMaxBands + 1];
+  std::vector<float> acc_n[2], acc_d[2];
+  std::vector<float> tmp, row;
+  Bands bands;  // elevation_into's own decomposition
   AxisTaps tx, ty;
+};
+
+float low_floor(const float* lum, size_t n) {
+  double mean = 0;
+  for (size_t i = 0; i < n; ++i) mean += lum[i];
+  mean /= double(std::max<size_t>(1, n));
+  return float(0.01 * mean) + 1e-5f;
+}
+
+void decompose(const float* lum, uint32_t width, uint32_t height, uint32_t max_bands, float floor_l,
+               ElevationWorkspace& ws, Bands& out) {
+  const size_t n0 = size_t(width) * height;
+  ws.pyr[0].assign(lum, lum + n0);
+  out.dims[0][0] = width;
+  out.dims[0][1] = height;
+  max_bands = std::min(max_bands, Bands::kMaxBands);
+  uint32_t k = 0;
+  for (; k < max_bands && (out.dims[k][0] > 1 || out.dims[k][1] > 1); ++k) {
+    const uint32_t w = out.dims[k][0], h = out.dims[k][1];
+    const uint32_t lw = std::max(1u, w / 2), lh = std::max(1u, h / 2);
+    out.dims[k + 1][0] = lw;
+    out.dims[k + 1][1] = lh;
+    ws.pyr[k + 1].resize(size_t(lw) * lh);
+    reduce(Plane{ws.pyr[k].data(), w, h}, ws.pyr[k + 1].data(), lw, lh, ws.tmp, ws.row);
+    std::vector<float>& lo = out.low[k];
+    std::vector<float>& bp = out.band[k];
+    lo.resize(size_t(w) * h);
+    bp.resize(size_t(w) * h);
+    expand_add(Plane{ws.pyr[k + 1].data(), lw, lh}, lo.data(), w, h, nullptr, ws.tx, ws.ty);
+    const float* gv = ws.pyr[k].data();
+    std::vector<float>& mag = out.magnitude[k];
+    mag.resize(size_t(w) * h);
+    for (size_t i = 0, n = size_t(w) * h; i < n; ++i) {
+      bp[i] = gv[i] - lo[i];
+      lo[i] = std::max(lo[i], floor_l);
+      mag[i] = std::fabs(bp[i]);
+    }
+    blur121(mag.data(), w, h, ws.tmp, mag.data());
+  }
+  out.count = k;
+  out.residual.assign(ws.pyr[k].begin(), ws.pyr[k].end());
+}
+
+// Bring per-band (num, den) sums from the coarsest band to band 0's resolution, adding each
+// band's own on the way (bilinear expansion), and write num / den clamped to [1, max] — or
+// `none` where num is below `eps` (no contrast there to weigh the bands by).
+void combine_bands(const Bands& b, uint32_t coarsest, ElevationWorkspace& ws, float eps, float none,
+                   float max_e, float* out) {
+  const float* an = ws.num[coarsest].data();
+  const float* ad = ws.den[coarsest].data();
+  for (uint32_t k = coarsest; k-- > 0;) {
+    const uint32_t w = b.dims[k][0], h = b.dims[k][1], cw = b.dims[k + 1][0], ch = b.dims[k + 1][1];
+    std::vector<float>& on = ws.acc_n[k & 1];
+    std::vector<float>& od = ws.acc_d[k & 1];
+    on.resize(size_t(w) * h);
+    od.resize(size_t(w) * h);
+    expand_add(Plane{an, cw, ch}, on.data(), w, h, ws.num[k].data(), ws.tx, ws.ty);
+    expand_add(Plane{ad, cw, ch}, od.data(), w, h, ws.den[k].data(), ws.tx, ws.ty);
+    an = on.data();
+    ad = od.data();
+  }
+  const size_t n0 = size_t(b.dims[0][0]) * b.dims[0][1];
+  for (size_t i = 0; i < n0; ++i)
+    out[i] = an[i] < eps ? none : std::clamp(an[i] / std::max(ad[i], 1e-30f), 1.0f, max_e);
+}
+
+// Per band of the viewing setup: the absolute CSF sensitivity at the band's centre frequency and
+// the CSF's threshold factor there, S_peak / S(f_k).
+struct BandConstants {
+  float s_abs[Bands::kMaxBands] = {};
+  float csf_factor[Bands::kMaxBands] = {};
+  float csf_max = 1;  // largest factor over the analysed bands
+  float kmask = 0;
+  explicit BandConstants(const ElevationParams& p) {
+    const float ppd = p.viewing.pixels_per_degree();
+    const float lref = p.viewing.reference_luminance;
+    const float s_peak = perception::csf_peak(lref);
+    for (uint32_t k = 0; k < Bands::kMaxBands; ++k) {
+      const float f = ppd / (float(1u << (k + 1)) * 1.41421356f);
+      s_abs[k] = perception::csf_barten(f, lref);
+      csf_factor[k] = std::max(1.0f, s_peak / std::max(s_abs[k], 1e-6f));
+      if (k < p.max_bands) csf_max = std::max(csf_max, csf_factor[k]);
+    }
+    kmask = std::pow(0.0153f, 4.0f) * std::pow(392.498f, 2.8f);
+  }
 };
 
 void elevation_into(const float* lum, uint32_t width, uint32_t height, const ElevationParams& p,
                     ElevationWorkspace& ws, float* out) {
   const size_t n0 = size_t(width) * height;
-  const float ppd = p.viewing.pixels_per_degree();
-  const float lref = p.viewing.reference_luminance;
-  const float s_peak = perception::csf_peak(lref);
-  const float kmask = std::pow(0.0153f, 4.0f) * std::pow(392.498f, 2.8f);
-  double mean = 0;
-  for (size_t i = 0; i < n0; ++i) mean += lum[i];
-  mean /= double(std::max<size_t>(1, n0));
-  const float floor_l = float(0.01 * mean) + 1e-5f;  // low-pass floor: no contrast blow-up in black
-
-  ws.pyr[0].assign(lum, lum + n0);
-  uint32_t dims[ElevationWorkspace::kMaxBands + 1][2];
-  dims[0][0] = width;
-  dims[0][1] = height;
-  const uint32_t max_bands = std::min(p.max_bands, ElevationWorkspace::kMaxBands);
-  uint32_t bands = 0;
-  for (uint32_t k = 0; k < max_bands && (dims[k][0] > 1 || dims[k][1] > 1); ++k) {
-    const uint32_t w = dims[k][0], h = dims[k][1];
-    const uint32_t lw = std::max(1u, w / 2), lh = std::max(1u, h / 2);
-    dims[k + 1][0] = lw;
-    dims[k + 1][1] = lh;
-    ws.pyr[k + 1].resize(size_t(lw) * lh);
-    reduce(Plane{ws.pyr[k].data(), w, h}, ws.pyr[k + 1].data(), lw, lh, ws.tmp, ws.row);
-    ws.up.resize(size_t(w) * h);
-    expand_add(Plane{ws.pyr[k + 1].data(), lw, lh}, ws.up.data(), w, h, nullptr, ws.tx, ws.ty);
-    const float f = ppd / (float(1u << (k + 1)) * 1.41421356f);
-    const float s_abs = perception::csf_barten(f, lref);
-    (void)s_peak;
-    ws.num[k].resize(size_t(w) * h);
-    ws.den[k].resize(size_t(w) * h);
-    float* nk = ws.num[k].data();
-    float* dk = ws.den[k].data();
-    const float* gv = ws.pyr[k].data();
-    const float* up = ws.up.data();
-    for (size_t i = 0, n = size_t(w) * h; i < n; ++i) {
-      const float c = std::fabs(gv[i] - up[i]) / std::max(up[i], floor_l) * s_abs;
-      dk[i] = c;
-      nk[i] = c * masking_fast(c, kmask);
-    }
-    bands = k + 1;
-  }
-  if (bands == 0) {
+  const BandConstants bc(p);
+  Bands& b = ws.bands;
+  decompose(lum, width, height, p.max_bands, low_floor(lum, n0), ws, b);
+  if (b.count == 0) {
     std::fill(out, out + n0, 1.0f);
     return;
   }
-  // Coarse to fine: bring the running sums up one band at a time and add the band's own.
-  const float* an = ws.num[bands - 1].data();
-  const float* ad = ws.den[bands - 1].data();
-  for (uint32_t b = bands - 1; b-- > 0;) {
-    const uint32_t w = dims[b][0], h = dims[b][1], cw = dims[b + 1][0], ch = dims[b + 1][1];
-    std::vector<float>& on = ws.acc_n[b & 1];
-    std::vector<float>& od = ws.acc_d[b & 1];
-    on.resize(size_t(w) * h);
-    od.resize(size_t(w) * h);
-    expand_add(Plane{an, cw, ch}, on.data(), w, h, ws.num[b].data(), ws.tx, ws.ty);
-    expand_add(Plane{ad, cw, ch}, od.data(), w, h, ws.den[b].data(), ws.tx, ws.ty);
-    an = on.data();
-    ad = od.data();
+  // The masker map: per band the texture's contrast in threshold units c_k weighs Daly's
+  // elevation F(c_k).
+  for (uint32_t k = 0; k < b.count; ++k) {
+    const size_t n = size_t(b.dims[k][0]) * b.dims[k][1];
+    ws.num[k].resize(n);
+    ws.den[k].resize(n);
+    float* nk = ws.num[k].data();
+    float* dk = ws.den[k].data();
+    const float* bp = b.band[k].data();
+    const float* lo = b.low[k].data();
+    for (size_t i = 0; i < n; ++i) {
+      const float c = std::fabs(bp[i]) / lo[i] * bc.s_abs[k];
+      dk[i] = c;
+      nk[i] = c * masking_fast(c, bc.kmask);
+    }
   }
-  for (size_t i = 0; i < n0; ++i) out[i] = std::clamp((1.0f + an[i]) / (1.0f + ad[i]), 1.0f, p.max_elevation);
+  // E = (1 + Σ c_k e_k) / (1 + Σ c_k): the unit weight at elevation 1 (the coarsest entry)
+  // stands for "no masker".
+  const size_t nc = size_t(b.dims[b.count][0]) * b.dims[b.count][1];
+  ws.num[b.count].assign(nc, 1.0f);
+  ws.den[b.count].assign(nc, 1.0f);
+  combine_bands(b, b.count, ws, 0.0f, 1.0f, p.max_elevation, out);
 }
 
 }  // namespace
@@ -250,61 +340,163 @@ namespace {
 // pipeline cooking thousands of textures pays for fresh pages once, not per texture.
 struct TableWorkspace {
   ElevationWorkspace elevation;
-  std::vector<float> lum, elev, min_e;
-  std::vector<std::vector<float>> ye;  // per level: (Y, E) interleaved for the pair loop
+  std::vector<float> lum, elev, min_e, shown, pair_e, residual;
+  std::vector<std::vector<float>> y;  // per level: the reference's luminance
+  std::vector<Bands> ref_bands;       // per level: the reference's contrast pyramid
+  std::vector<float> ref_floor;       // per level: its low-pass floor
+  Bands shown_bands;
 };
-}  // namespace
 
-namespace {
+// Bilinear magnification of `src` (sw x sh) to dw x dh with REPEAT wrapping, as the sampler
+// shows a coarser level in place of a finer one.
+void magnify_wrap(const float* src, uint32_t sw, uint32_t sh, uint32_t dw, uint32_t dh, AxisTaps& tx,
+                  AxisTaps& ty, float* out) {
+  axis_taps(sw, dw, true, tx);
+  axis_taps(sh, dh, true, ty);
+  for (uint32_t y = 0; y < dh; ++y) {
+    const float* r0 = src + size_t(ty.i0[y]) * sw;
+    const float* r1 = src + size_t(ty.i1[y]) * sw;
+    const float fy = ty.f[y];
+    float* o = out + size_t(y) * dw;
+    for (uint32_t x = 0; x < dw; ++x) {
+      const float a = r0[tx.i0[x]] + (r0[tx.i1[x]] - r0[tx.i0[x]]) * tx.f[x];
+      const float b = r1[tx.i0[x]] + (r1[tx.i1[x]] - r1[tx.i0[x]]) * tx.f[x];
+      o[x] = a + (b - a) * fy;
+    }
+  }
+}
+
+// The elevation an error sees where the reference R is shown as the approximation A (both at
+// R's level size): per band k of the error R_k − A_k, weight w_k = its contrast |R_k − A_k| / R's
+// local low-pass, elevation e_k = (S_peak / S(f_k)) · F(min(c^R_k, c^A_k)), with c the band's
+// masker contrast in threshold units and the minimum because a masker that only one of the
+// two images holds does not hide the difference between them (a blurred level holds none of the
+// detail it lost). Below the last band the error's low-pass gets elevation 1. Pooled per texel
+// as what passes the thresholds, E = Σ w_k / Σ (w_k / e_k): the least masked band of the error
+// dominates. `shown` null: A holds no content in any band (levels far coarser than R), and
+// `shown_residual` is its low-pass at R's coarsest band size.
+void pair_elevation(const Bands& r, const Bands* shown, const float* shown_residual, const BandConstants& bc,
+                    float floor_l, float max_e, ElevationWorkspace& ws, float* out) {
+  for (uint32_t k = 0; k < r.count; ++k) {
+    const size_t n = size_t(r.dims[k][0]) * r.dims[k][1];
+    ws.num[k].resize(n);
+    ws.den[k].resize(n);
+    float* nk = ws.num[k].data();
+    float* dk = ws.den[k].data();
+    const float* rb = r.band[k].data();
+    const float* lo = r.low[k].data();
+    const float s = bc.s_abs[k], csf = bc.csf_factor[k];
+    if (!shown) {
+      for (size_t i = 0; i < n; ++i) {
+        const float w = std::fabs(rb[i]) / lo[i];
+        nk[i] = w;
+        dk[i] = w / csf;
+      }
+      continue;
+    }
+    const float* ab = shown->band[k].data();
+    const float* rm = r.magnitude[k].data();
+    const float* am = shown->magnitude[k].data();
+    for (size_t i = 0; i < n; ++i) {
+      const float inv = 1.0f / lo[i];
+      const float w = std::fabs(rb[i] - ab[i]) * inv;
+      const float c = std::min(rm[i], am[i]) * inv * s;
+      nk[i] = w;
+      dk[i] = w / (csf * std::min(masking_fast(c, bc.kmask), max_e));
+    }
+  }
+  const uint32_t kc = r.count;
+  const size_t nc = size_t(r.dims[kc][0]) * r.dims[kc][1];
+  ws.num[kc].resize(nc);
+  ws.den[kc].resize(nc);
+  const float* rr = r.residual.data();
+  const float* ar = shown ? shown->residual.data() : shown_residual;
+  for (size_t i = 0; i < nc; ++i) {
+    const float w = std::fabs(rr[i] - ar[i]) / std::max(rr[i], floor_l);
+    ws.num[kc][i] = w;
+    ws.den[kc][i] = w;
+  }
+  combine_bands(r, kc, ws, 1e-7f, max_e * bc.csf_max, max_e * bc.csf_max, out);
+}
+
 // S(m, j) for every m < j (or m <= j with `diagonal`) of one approximation chain against the
-// reference: `ref[m]` holds the reference level m's (Y, E) interleaved, `src[j]` the shown
-// level j's (Y, E) (E always the reference's: masking is by the original content).
+// reference: `shown[j]` is the luminance of the chain's level j (the reference's own for the
+// plain table, the decoded format's for an approximation).
 void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& luminance_mean,
-                   const std::vector<std::vector<float>>& ref, const std::vector<std::vector<float>>& src,
-                   bool diagonal, TableWorkspace& tw, float* out) {
+                   const std::vector<std::vector<float>>& shown, bool diagonal, const ElevationParams& p,
+                   TableWorkspace& tw, float* out) {
   const uint32_t n = uint32_t(levels.size());
-  AxisTaps& tx = tw.elevation.tx;
-  AxisTaps& ty = tw.elevation.ty;
-  std::vector<float>& min_e = tw.min_e;  // per texel of level m: min(E_m, E_m+1↑m, ..., E_j↑m)
+  const BandConstants bc(p);
+  ElevationWorkspace& ws = tw.elevation;
+  std::vector<float>& min_e = tw.min_e;  // per texel of level m: min over the chain's E so far
   size_t k = 0;
   for (uint32_t m = 0; m < n; ++m) {
     const uint32_t wm = levels[m].width, hm = levels[m].height;
+    const size_t nm = size_t(wm) * hm;
     const uint32_t j0 = diagonal ? m : m + 1;
     const float mean = luminance_mean[m];
     if (mean < 1e-6f) {  // a black level shows no error: S stays 0
       for (uint32_t j = j0; j < n; ++j) out[k++] = 0.0f;
       continue;
     }
-    const float* src_m = ref[m].data();
-    min_e.resize(size_t(wm) * hm);
-    for (size_t i = 0; i < min_e.size(); ++i) min_e[i] = src_m[2 * i + 1];
+    const Bands& r = tw.ref_bands[m];
+    const float* ym = tw.y[m].data();
+    min_e.assign(nm, p.max_elevation * bc.csf_max);
+    tw.shown.resize(nm);
+    tw.pair_e.resize(nm);
     for (uint32_t j = j0; j < n; ++j) {
       const uint32_t wj = levels[j].width, hj = levels[j].height;
-      axis_taps(wj, wm, true, tx);
-      axis_taps(hj, hm, true, ty);
-      const float* src_j = src[j].data();
+      magnify_wrap(shown[j].data(), wj, hj, wm, hm, ws.tx, ws.ty, tw.shown.data());
+      // A level more than one octave past the analysed bands holds no content in them: its
+      // pyramid is not built, only its low-pass at the coarsest band's size (exactly the
+      // sampler's magnification of level j to that size).
+      if (j - m <= r.count + 1) {
+        decompose(tw.shown.data(), wm, hm, r.count, tw.ref_floor[m], ws, tw.shown_bands);
+        pair_elevation(r, &tw.shown_bands, nullptr, bc, tw.ref_floor[m], p.max_elevation, ws,
+                       tw.pair_e.data());
+      } else {
+        const uint32_t rw = r.dims[r.count][0], rh = r.dims[r.count][1];
+        tw.residual.resize(size_t(rw) * rh);
+        magnify_wrap(shown[j].data(), wj, hj, rw, rh, ws.tx, ws.ty, tw.residual.data());
+        pair_elevation(r, nullptr, tw.residual.data(), bc, tw.ref_floor[m], p.max_elevation, ws,
+                       tw.pair_e.data());
+      }
       double sum = 0;
       for (uint32_t y = 0; y < hm; ++y) {
-        const float* r0 = src_j + size_t(ty.i0[y]) * wj * 2;
-        const float* r1 = src_j + size_t(ty.i1[y]) * wj * 2;
-        const float fy = ty.f[y];
-        const float* rm = src_m + size_t(y) * wm * 2;
-        float* me = &min_e[size_t(y) * wm];
+        const size_t o = size_t(y) * wm;
         float row = 0;
         for (uint32_t x = 0; x < wm; ++x) {
-          const uint32_t a = tx.i0[x] * 2, b = tx.i1[x] * 2;
-          const float fx = tx.f[x];
-          const float y0 = r0[a] + (r0[b] - r0[a]) * fx, y1 = r1[a] + (r1[b] - r1[a]) * fx;
-          const float e0 = r0[a + 1] + (r0[b + 1] - r0[a + 1]) * fx;
-          const float e1 = r1[a + 1] + (r1[b + 1] - r1[a + 1]) * fx;
-          const float yj = y0 + (y1 - y0) * fy;
-          me[x] = std::min(me[x], e0 + (e1 - e0) * fy);
-          row += std::fabs(rm[2 * x] - yj) / me[x];
+          float& me = min_e[o + x];
+          me = std::min(me, tw.pair_e[o + x]);
+          row += std::fabs(ym[o + x] - tw.shown[o + x]) / me;
         }
         sum += row;
       }
-      out[k++] = float(sum / (double(wm) * hm) / mean);
+      // Non-decreasing in j: at the last few levels a coarser one can sit closer to the
+      // original than a finer one (a 1×1 mean against a 2×2 level's bilinear ramps), and the
+      // allocator takes every step down the chain as a loss.
+      const float sj = float(sum / double(nm) / mean);
+      out[k] = j > j0 ? std::max(sj, out[k - 1]) : sj;
+      ++k;
     }
+  }
+}
+}  // namespace
+
+namespace {
+// The mean of each quarter of `y` (sorted into `tmp`) over the whole mean, darkest first.
+void quartile_means(const std::vector<float>& y, std::vector<float>& tmp, float* out) {
+  tmp.assign(y.begin(), y.end());
+  std::sort(tmp.begin(), tmp.end());
+  double total = 0;
+  for (float v : tmp) total += v;
+  const size_t n = tmp.size();
+  for (size_t q = 0; q < 4; ++q) {
+    const size_t a = q * n / 4, b = std::max(a + 1, (q + 1) * n / 4);
+    double s = 0;
+    for (size_t i = a; i < b && i < n; ++i) s += tmp[i];
+    const double mean_q = s / double(b - a), mean = total / double(std::max<size_t>(n, 1));
+    out[q] = mean > 1e-9 ? float(mean_q / mean) : 0.0f;
   }
 }
 }  // namespace
@@ -318,39 +510,43 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
   t.levels = uint32_t(levels.size());
   t.elevation_mean.resize(t.levels);
   t.luminance_mean.resize(t.levels);
+  t.luminance_quartiles.resize(size_t(t.levels) * 4);
   t.spatial.assign(SpatialTable::pair_count(t.levels), 0.0f);
 
-  if (tw.ye.size() < t.levels) tw.ye.resize(t.levels);
+  if (tw.y.size() < t.levels) tw.y.resize(t.levels);
+  if (tw.ref_bands.size() < t.levels) tw.ref_bands.resize(t.levels);
+  tw.ref_floor.resize(t.levels);
   if (elevation_maps) elevation_maps->clear();
   for (uint32_t m = 0; m < t.levels; ++m) {
     const ImageF& img = levels[m];
     const size_t n = img.texel_count();
-    tw.lum.resize(n);
+    std::vector<float>& y = tw.y[m];
+    y.resize(n);
     tw.elev.resize(n);
     for (size_t i = 0; i < n; ++i) {
       const float* c = &img.texels[i * 4];
-      tw.lum[i] = perception::luminance(c[0], c[1], c[2]);
+      y[i] = perception::luminance(c[0], c[1], c[2]);
     }
-    elevation_into(tw.lum.data(), img.width, img.height, p, tw.elevation, tw.elev.data());
-    std::vector<float>& ye = tw.ye[m];
-    ye.resize(n * 2);
+    elevation_into(y.data(), img.width, img.height, p, tw.elevation, tw.elev.data());
+    tw.ref_floor[m] = low_floor(y.data(), n);
+    decompose(y.data(), img.width, img.height, p.max_bands, tw.ref_floor[m], tw.elevation, tw.ref_bands[m]);
     double sy = 0, se = 0;
     for (size_t i = 0; i < n; ++i) {
-      ye[2 * i] = tw.lum[i];
-      ye[2 * i + 1] = tw.elev[i];
-      sy += tw.lum[i];
+      sy += y[i];
       se += tw.elev[i];
     }
     t.luminance_mean[m] = float(sy / double(n));
     t.elevation_mean[m] = float(se / double(n));
+    quartile_means(y, tw.lum, &t.luminance_quartiles[size_t(m) * 4]);
     if (elevation_maps) {
       GreyImage e(img.width, img.height);
       e.v.assign(tw.elev.begin(), tw.elev.begin() + long(n));
       elevation_maps->push_back(std::move(e));
     }
   }
-  tw.ye.resize(t.levels);
-  spatial_pairs(levels, t.luminance_mean, tw.ye, tw.ye, false, tw, t.spatial.data());
+  tw.y.resize(t.levels);
+  tw.ref_bands.resize(t.levels);
+  spatial_pairs(levels, t.luminance_mean, tw.y, false, p, tw, t.spatial.data());
 
   if (approximation_tables) approximation_tables->clear();
   for (const std::vector<ImageF>* chain : approximations) {
@@ -359,23 +555,24 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
     ApproximationTable a;
     a.levels = t.levels;
     a.luminance_mean.resize(t.levels);
+    a.luminance_quartiles.resize(size_t(t.levels) * 4);
     a.spatial.assign(ApproximationTable::value_count(t.levels), 0.0f);
-    std::vector<std::vector<float>> shown(t.levels);  // decoded Y with the reference's E
+    std::vector<std::vector<float>> shown(t.levels);  // decoded Y
     for (uint32_t m = 0; m < t.levels; ++m) {
       const ImageF& img = (*chain)[m];
       TRIAGE_ASSERT(img.width == levels[m].width && img.height == levels[m].height, "same level sizes");
       const size_t n = img.texel_count();
-      shown[m].resize(n * 2);
+      shown[m].resize(n);
       double sy = 0;
       for (size_t i = 0; i < n; ++i) {
         const float* c = &img.texels[i * 4];
-        shown[m][2 * i] = perception::luminance(c[0], c[1], c[2]);
-        shown[m][2 * i + 1] = tw.ye[m][2 * i + 1];
-        sy += shown[m][2 * i];
+        shown[m][i] = perception::luminance(c[0], c[1], c[2]);
+        sy += shown[m][i];
       }
       a.luminance_mean[m] = float(sy / double(std::max<size_t>(n, 1)));
+      quartile_means(shown[m], tw.lum, &a.luminance_quartiles[size_t(m) * 4]);
     }
-    spatial_pairs(levels, t.luminance_mean, tw.ye, shown, true, tw, a.spatial.data());
+    spatial_pairs(levels, t.luminance_mean, shown, true, p, tw, a.spatial.data());
     if (approximation_tables) approximation_tables->push_back(std::move(a));
   }
   return t;

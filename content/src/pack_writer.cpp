@@ -15,6 +15,7 @@
 namespace triage::content {
 
 using bytes::store_f32;
+using bytes::store_u16;
 using bytes::store_u32;
 using bytes::store_u64;
 
@@ -91,12 +92,14 @@ Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture&
   for (CookedFormat& cf : t.formats) {
     if (!pack::format_compressed(cf.format)) {  // the reference itself: no error on the diagonal
       cf.luminance_mean = t.table.luminance_mean;
+      cf.luminance_quartiles = t.table.luminance_quartiles;
       cf.spatial.assign(ApproximationTable::value_count(t.table.levels), 0.0f);
       for (uint32_t m = 0; m < t.table.levels; ++m)
         for (uint32_t j = m + 1; j < t.table.levels; ++j)
           cf.spatial[ApproximationTable::index(t.table.levels, m, j)] = t.table.s(m, j);
     } else {
       cf.luminance_mean = std::move(tables[next].luminance_mean);
+      cf.luminance_quartiles = std::move(tables[next].luminance_quartiles);
       cf.spatial = std::move(tables[next].spatial);
       ++next;
     }
@@ -180,6 +183,8 @@ std::vector<uint8_t> PackBuilder::build() const {
         uint8_t pr[pack::kLevelPerceptionBytes] = {};
         store_f32(pr + 0, t.table.elevation_mean[li]);  // masking is the original content's
         store_f32(pr + 4, cf.luminance_mean[li]);
+        for (uint32_t k = 0; k < 4; ++k)
+          store_u16(pr + 8 + 2 * k, pack::encode_quartile(cf.luminance_quartiles[size_t(li) * 4 + k]));
         lper.data.insert(lper.data.end(), pr, pr + sizeof pr);
         ++lper.item_count;
       }

@@ -192,6 +192,28 @@ float diffuse_factor(const perception::DisplayModel& display, const Shading& s) 
   return ld > 0 ? ld / perception::tvi(ld + ls) : 0.0f;
 }
 
+float diffuse_factor(const perception::DisplayModel& display, const Shading& s, const float* quartiles) {
+  if (!quartiles || !(quartiles[3] > 0.0f)) return diffuse_factor(display, s);
+  const float d = std::max(0.0f, s.rd * s.texture_mean * s.light), sp = std::max(0.0f, s.rs * s.env_mean);
+  if (!(d > 0)) return 0.0f;
+  constexpr float kStep = 0.1f;  // the relative change judged: a texture detail's size
+  // The display's curve before quantisation is linear up to white (its transfer and the
+  // decoding cancel); quantisation only decides whether the change reaches the next code.
+  auto shown = [&](float v) { return display.white_luminance * std::min(1.0f, std::max(0.0f, v)); };
+  float sum = 0.0f;
+  for (uint32_t q = 0; q < 4; ++q) {
+    const float r = quartiles[q];
+    if (!(r > 1e-4f)) continue;  // black texels: no error shows
+    const float dq = r * d, base = dq + sp;
+    const float hi = base + kStep * dq, lo = base - kStep * dq;
+    if (!(display.luminance_of_linear(hi) > display.luminance_of_linear(lo))) continue;  // one code
+    const float l = shown(base);
+    if (!(l > 0.0f)) continue;
+    sum += (shown(hi) - shown(lo)) / (2.0f * kStep) / perception::tvi(l);
+  }
+  return 0.25f * sum;
+}
+
 float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial,
                    float elevation_mean) {
   float ld, ls;

@@ -345,8 +345,14 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       lv.luminance_mean = load_f32(per + 4);
       ok = ok && std::isfinite(lv.elevation_mean) && lv.elevation_mean >= 1.0f &&
            lv.elevation_mean <= pack::kMaxElevation && std::isfinite(lv.luminance_mean) &&
-           lv.luminance_mean >= 0.0f && lv.luminance_mean <= 1.0f && load_u32(per + 8) == 0 &&
-           load_u32(per + 12) == 0;
+           lv.luminance_mean >= 0.0f && lv.luminance_mean <= 1.0f;
+      // Quarter means over the whole mean, darkest first: ascending and at most 4 (a quarter
+      // holds at least a quarter of the texels).
+      for (uint32_t q = 0; q < 4; ++q) {
+        lv.luminance_quartiles[q] = pack::decode_quartile(bytes::load_u16(per + 8 + 2 * q));
+        ok = ok && lv.luminance_quartiles[q] <= 4.0f + 1.0f / pack::kQuartileScale &&
+             (q == 0 || lv.luminance_quartiles[q] >= lv.luminance_quartiles[q - 1]);
+      }
       if (!ok) TRIAGE_REFUSE(PackCorrupt);
       // The level's bytes must be whole blocks of its format, and its zstd frame must say so.
       if (uint64_t(lv.raw_bytes) != pack::format_level_bytes(fmt, lv.width, lv.height))

@@ -33,30 +33,42 @@ struct ElevationParams {
 };
 
 // The elevation map of an image viewed at one texel per pixel: one threshold factor >= 1 per
-// texel. Contrast pyramid of the luminance (Peli 1990: band-pass over the local low-pass,
-// binomial 5-tap kernel, mirrored borders); band k sits at f_k = ppd / (2^(k+1) √2) cpd. In
-// band k a texel's contrast in threshold units is c_k = |C_k| · S(f_k, L_ref) (Barten), its
-// elevation e_k = F_mask(c_k) · S_peak / S(f_k) (Daly's masking times the CSF's loss of
-// sensitivity away from its peak). Combined per texel as the contrast-weighted mean
+// texel, what the image's own content hides of an error of unknown frequency (the radiosity
+// criterion's Elevation_0, the env maps' masking by the diffuse texture, the PNGs). Contrast
+// pyramid of the luminance (Peli 1990: band-pass over the local low-pass, binomial kernel,
+// point-reflected borders); band k sits at f_k = ppd / (2^(k+1) √2) cpd. In band k a texel's
+// contrast in threshold units is c_k = |C_k| · S(f_k, L_ref) (Barten), its elevation
+// e_k = F_mask(c_k) (Daly). Combined per texel as the contrast-weighted mean
 //   E = (1 + Σ_k c_k e_k) / (1 + Σ_k c_k),
-// where the unit weight at elevation 1 stands for "no masker" (content below one threshold
-// unit neither masks nor hides anything), then clamped to [1, max_elevation].
+// where the unit weight at elevation 1 stands for "no masker", then clamped to
+// [1, max_elevation]. The CSF's threshold factor S_peak / S(f_k) is not in this map (the
+// error's frequency is not known here); the spatial tables below apply it per band of the
+// error, where it is.
 GreyImage elevation_map(const GreyImage& luminance, const ElevationParams& params = {});
 
-// Per texture: per level m its mean elevation and mean luminance, and for every m < j the
-// spatial contribution
-//   S(m, j) = (1/N_m) Σ_texels |Y_m − Y_j↑m| / (Ȳ_m · min(E_m, E_m+1↑m, ..., E_j↑m)),
-// with level j magnified to level m's size as the GPU sampler does (bilinear at texel
-// centres in normalised coordinates, repeat wrapping, on linear values). The denominator is
-// the paper's conservative min(E_m, E_j↑m) [ours: extended to every level between], so that a
-// coarser approximation is never credited with more masking than a finer one: without it the
-// few-texel levels, whose elevation maps rest on one or two bands, could make S(m, j) dip as
-// j grows.
+// Per texture: per level m its mean elevation, mean luminance and luminance quarters, and for
+// every m < j the spatial contribution (docs/perception.md, METHOD.md §2)
+//   S(m, j) = (1/N_m) Σ_texels |Y_m − Y_j↑m| / (Ȳ_m · min(E_{m,m+1}, ..., E_{m,j})),
+// with level j magnified to level m's size as the GPU sampler does (bilinear at texel centres
+// in normalised coordinates, repeat wrapping, on linear values), and E_{m,j} the elevation the
+// error of showing j for m sees, per texel: both images' contrast pyramids at level m's size,
+// per band k of the error R_k − A_k its contrast w_k and elevation
+//   e_k = (S_peak / S(f_k)) · min(F_mask(min(c^R_k, c^A_k)), max_elevation)
+// (the CSF's threshold factor times the masking that both images hold: a magnified level holds
+// none of the detail it lost, so that detail's loss is unmasked), pooled as what passes the
+// thresholds, E = Σ_k w_k / Σ_k (w_k / e_k), the error's low-pass below the last band at
+// elevation 1. The minimum over the chain keeps a coarser approximation from being credited
+// with more masking than a finer one, and S is made non-decreasing in j (the last few levels
+// can sit closer to the original than the one before).
 struct SpatialTable {
   uint32_t levels = 0;
   std::vector<float> elevation_mean;  // [levels]
   std::vector<float> luminance_mean;  // [levels], relative Y of the stored texels
-  std::vector<float> spatial;         // [levels (levels - 1) / 2], see index()
+  // [levels][4]: the mean Y of each quarter of the level's texels (darkest first) over the
+  // level's mean, so that the display model can see where the detail is (clipped highlights,
+  // dark texels quantised to black) and not only the mean. 0 for a black level.
+  std::vector<float> luminance_quartiles;
+  std::vector<float> spatial;  // [levels (levels - 1) / 2], see index()
 
   static size_t pair_count(uint32_t levels) { return size_t(levels) * (levels ? levels - 1 : 0) / 2; }
   // Row-major upper triangle: m ascending, then j ascending (m < j).
@@ -68,13 +80,14 @@ struct SpatialTable {
 
 // The table of an approximation of the reference chain (a compressed format, METHOD.md §2):
 // for every m <= j the error of showing its level j (decoded) where the reference has level m,
-//   S_f(m, j) = (1/N_m) Σ_texels |Y_m − D_j↑m| / (Ȳ_m · min(E_m, ..., E_j↑m)),
-// with the reference's Y and elevation E (masking is by the original content) and D the
-// decoded approximation. The diagonal S_f(m, m) is the format's own error at level m.
+//   S_f(m, j) = (1/N_m) Σ_texels |Y_m − D_j↑m| / (Ȳ_m · min(E_{m,m}, ..., E_{m,j})),
+// with D the decoded approximation and E_{m,j} as above between Y_m and D_j↑m (masking by what
+// both show). The diagonal S_f(m, m) is the format's own error at level m.
 struct ApproximationTable {
   uint32_t levels = 0;
-  std::vector<float> luminance_mean;  // [levels], relative Y of the decoded texels
-  std::vector<float> spatial;         // [levels (levels + 1) / 2], see index()
+  std::vector<float> luminance_mean;       // [levels], relative Y of the decoded texels
+  std::vector<float> luminance_quartiles;  // [levels][4], as SpatialTable's, of the decoded texels
+  std::vector<float> spatial;              // [levels (levels + 1) / 2], see index()
 
   static size_t value_count(uint32_t levels) { return size_t(levels) * (levels + 1) / 2; }
   // Row-major upper triangle with its diagonal: m ascending, then j ascending (m <= j).

@@ -27,8 +27,9 @@ struct CookedLevel {
 struct CookedFormat {
   uint32_t format = pack::kFormatRgba8Srgb;
   std::vector<CookedLevel> levels;
-  std::vector<float> luminance_mean;  // [levels], relative Y of the decoded texels
-  std::vector<float> spatial;         // S_f(m, j) for m <= j (ApproximationTable::index)
+  std::vector<float> luminance_mean;       // [levels], relative Y of the decoded texels
+  std::vector<float> luminance_quartiles;  // [levels][4], quarter means over the mean
+  std::vector<float> spatial;              // S_f(m, j) for m <= j (ApproximationTable::index)
 };
 
 struct CookedTexture {

@@ -10,6 +10,7 @@ namespace triage::bytes {
 inline uint32_t load_u32(const uint8_t* p) {
   return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
 }
+inline uint16_t load_u16(const uint8_t* p) { return uint16_t(p[0] | p[1] << 8); }
 inline uint64_t load_u64(const uint8_t* p) { return uint64_t(load_u32(p)) | uint64_t(load_u32(p + 4)) << 32; }
 inline float load_f32(const uint8_t* p) {
   const uint32_t u = load_u32(p);
@@ -22,6 +23,10 @@ inline void store_u32(uint8_t* p, uint32_t v) {
   p[1] = uint8_t(v >> 8);
   p[2] = uint8_t(v >> 16);
   p[3] = uint8_t(v >> 24);
+}
+inline void store_u16(uint8_t* p, uint16_t v) {
+  p[0] = uint8_t(v);
+  p[1] = uint8_t(v >> 8);
 }
 inline void store_u64(uint8_t* p, uint64_t v) {
   store_u32(p, uint32_t(v));

@@ -72,6 +72,17 @@ void lobe_luminances(const perception::DisplayModel& display, const Shading& s, 
 // The diffuse texture error's luminance factor with a specular lobe present (METHOD §3):
 // L_d / TVI(L_d + L_s). 0 for a purely specular surface.
 float diffuse_factor(const perception::DisplayModel& display, const Shading& s);
+// The same through the texels [ours, issue 20]: the level's texels in four quarters of
+// luminance (`quartiles[q]`: a quarter's mean over the level's mean, darkest first, as the pack
+// records them), each judged where the display shows it. The error is taken as a contrast (a
+// texture's detail scales with its texels' brightness: reflectance times light), so a quarter
+// at linear value v_q = r_q·rd·T̄·I (plus the specular light) counts the display's luminance
+// change for a ±10 % change of its diffuse value, over the TVI at its own luminance: a clipped
+// highlight shows nothing, a change that stays within one 8-bit code shows nothing, dark
+// quarters count at their own (lower) L/TVI. Equal to the mean's factor where the display is
+// linear over the texels (all quarters 1), to the 8-bit rounding of the mean's luminance.
+// Quarters all 0 (not recorded) or null: the mean's factor.
+float diffuse_factor(const perception::DisplayModel& display, const Shading& s, const float* quartiles);
 // The environment map's error ε_E = L_s / TVI(L_d + L_s) × spatial / Ē, with Ē the mean
 // elevation (≥ 1) of the diffuse texture level in use (masking by the texture; 1 untextured).
 float envmap_error(const perception::DisplayModel& display, const Shading& s, float spatial,

@@ -114,6 +114,16 @@ struct RadiosityHeader {
 // Elevation is clamped by the content tool; anything beyond this is corruption.
 inline constexpr float kMaxElevation = 1000.0f;
 
+// LPER's luminance quartiles: the mean Y of each quarter of a level's texels over the level's
+// mean, as u16 in steps of 1/8192 (a quarter's mean is at most 4 times the whole mean).
+// All four 0: not recorded (a black level, or a pack cooked before they were).
+inline constexpr float kQuartileScale = 8192.0f;
+inline uint16_t encode_quartile(float r) {
+  const float v = r * kQuartileScale + 0.5f;
+  return uint16_t(v <= 0.0f ? 0.0f : v >= 65535.0f ? 65535.0f : v);
+}
+inline float decode_quartile(uint16_t v) { return float(v) / kQuartileScale; }
+
 // Header field offsets (bytes).
 namespace header {
 inline constexpr uint32_t kMagicAt = 0;
@@ -159,10 +169,12 @@ struct LevelRecord {
   uint32_t raw_bytes = 0;     // format_level_bytes(format, width, height)
   float mean_linear[4] = {};  // mean linear-light RGBA of the level (as decoded)
   uint64_t checksum = 0;      // XXH3-64 of the stored bytes
-  // From the LPER section (METHOD.md §2, §5): mean elevation of the level's elevation map
-  // and mean relative luminance Y of its stored texels.
+  // From the LPER section (METHOD.md §2, §5): mean elevation of the level's elevation map,
+  // mean relative luminance Y of its stored texels, and the quarters' means over it (darkest
+  // first; all 0 when not recorded).
   float elevation_mean = 1.0f;
   float luminance_mean = 0.0f;
+  float luminance_quartiles[4] = {};
 };
 
 // Mip chain convention (GL): next = max(1, floor(size / 2)) per axis, until 1x1.
