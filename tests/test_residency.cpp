@@ -729,6 +729,58 @@ TEST_F(Residency, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
   streamer_formats_case(true);
 }
 
+// A fill to a finer level abandoned when the target moves back to the sampled state: the
+// storage made with room for the finer levels is given back (found on gallery-x10, where four
+// such textures held 1 MiB of the pool that no decision counted, and the painting waited at its
+// tail for the room for 40 frames).
+TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
+  content::CookedTexture ct;
+  ASSERT_EQ(content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 128, 2), ct),
+            Error::Ok);
+  content::PackBuilder b;
+  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  const std::vector<uint8_t> bytes = b.build();
+  EngineDesc d;
+  d.texture_pool_bytes = 1 << 20;
+  d.upload_bytes_per_frame = 2000;  // a few rows of level 1 per frame
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  MemorySource src(bytes.data(), bytes.size());
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  const uint8_t used = 1;
+  const uint32_t start = approx(0, 2), order = 0;
+  gpu::TextureStreamer st;
+  ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  // `order` lists what has something to upload: the residency controller leaves out a texture
+  // whose sampled state is its target.
+  auto frame = [&](uint32_t target) {
+    engine.begin_frame();
+    gpu::StreamStats fs;
+    const uint32_t n = target == st.resident(0) ? 0 : 1;
+    EXPECT_EQ(st.stream(&target, &order, n, &fs, nullptr, /*wait=*/true), Error::Ok);
+    st.end_frame();
+    engine.end_frame();
+  };
+  frame(approx(0, 0));  // level 0 wanted: storage from level 0, level 1 begins to stream
+  ASSERT_EQ(st.storage_base(0), 0u);
+  ASSERT_EQ(st.resident(0), approx(0, 2)) << "level 1 is not complete after one frame";
+  EXPECT_GT(st.resident_bytes(), pack.subpyramid_bytes(0, 0, 2));
+  uint32_t frames = 0;  // back to the sampled state: the room for levels 0 and 1 goes
+  while (st.resident_bytes() != pack.subpyramid_bytes(0, 0, 2) && frames < 10) {
+    frame(approx(0, 2));
+    ++frames;
+  }
+  gpu::StreamStats done;
+  st.finish_uploads(&done);
+  EXPECT_EQ(st.resident(0), approx(0, 2));
+  EXPECT_EQ(st.storage_base(0), 2u);
+  EXPECT_EQ(st.resident_bytes(), pack.subpyramid_bytes(0, 0, 2)) << "after " << frames << " frames";
+  EXPECT_EQ(test::gl_texture_bytes(st.texture(0)), pack.subpyramid_bytes(0, 0, 2));
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the shrink");
+  st.release();
+}
+
 // The GL uploader [issue 19]: commands issued on the frame thread run in order (a storage, a
 // level uploaded a few rows a call, a GPU copy of it), on the upload thread's shared context
 // by default and inline when asked; either way this context then reads the copy texel for

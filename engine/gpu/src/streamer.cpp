@@ -617,6 +617,16 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
         (cur_[t].made == frame_ || gpu_idle()))
       (void)shrink(t, approx_level(want), stats, true);  // may wait for room or budget
   }
+  // Storage with room for levels finer than a target already sampled (a fill to a finer level
+  // abandoned when the target moved back to the sampled one) is not in `order` (nothing to
+  // upload) but holds bytes no decision counts: shrink it too.
+  for (uint32_t t = 0; t < count_; ++t) {
+    const uint32_t want = target[t];
+    if (!used(t) || want != state_[t] || next_[t].gl) continue;
+    if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base &&
+        (cur_[t].made == frame_ || gpu_idle()))
+      (void)shrink(t, approx_level(want), stats, true);
+  }
   // The plan: the level part-uploaded first, then each texture's missing levels in `order`.
   plan_n_ = 0;
   uint64_t planned = 0;

@@ -70,6 +70,9 @@ class TextureStreamer {
   void release();
 
   GLuint texture(uint32_t t) const { return cur_[t].gl; }
+  // The finest level t's sampled storage has room for (its base): finer than the sampled
+  // state while levels stream into it, or where a fill was abandoned (kNone: unused texture).
+  uint32_t storage_base(uint32_t t) const { return state_[t] == kNone ? kNone : cur_[t].base; }
   // The sampled state: approx(format, finest complete level); kNone for an unused texture.
   uint32_t resident(uint32_t t) const { return state_[t]; }
   const uint32_t* resident_states() const { return state_; }
