@@ -13,6 +13,7 @@
 #include <fstream>
 #include <mutex>
 #include <random>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -778,6 +779,62 @@ TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
   EXPECT_EQ(st.resident_bytes(), pack.subpyramid_bytes(0, 0, 2)) << "after " << frames << " frames";
   EXPECT_EQ(test::gl_texture_bytes(st.texture(0)), pack.subpyramid_bytes(0, 0, 2));
   test::expect_gpu_account_is_gl(engine.gpu(), "after the shrink");
+  st.release();
+}
+
+// A change of format refines like a change of level: the replacement is sampled as soon as it
+// is as fine as the old storage, then its finer levels stream in one by one (it used to be
+// sampled only once its whole chain had arrived, the texture meanwhile at its old tail).
+TEST_F(Residency, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
+  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+    GTEST_SKIP() << "this context cannot sample ASTC";
+  content::TextureCookOptions co;
+  co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb};
+  content::CookedTexture ct;
+  ASSERT_EQ(
+      content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 256, 2), ct, co),
+      Error::Ok);
+  content::PackBuilder b;
+  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  const std::vector<uint8_t> bytes = b.build();
+  EngineDesc d;
+  d.texture_pool_bytes = 1 << 20;
+  d.upload_bytes_per_frame = 4096;  // level 0 in ASTC 4x4 (64 KiB) takes 16 frames
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  MemorySource src(bytes.data(), bytes.size());
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  const uint8_t used = 1;
+  const uint32_t start = approx(0, 5), target = approx(1, 0), order = 0;  // RGBA8 32x32 -> ASTC from 256
+  gpu::TextureStreamer st;
+  ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  std::vector<uint32_t> levels_seen;  // the ASTC level sampled, frame by frame
+  for (uint32_t frame = 0; frame < 100 && st.resident(0) != target; ++frame) {
+    engine.begin_frame();
+    gpu::StreamStats fs;
+    ASSERT_EQ(st.stream(&target, &order, 1, &fs, nullptr, /*wait=*/true), Error::Ok);
+    st.end_frame();
+    engine.end_frame();
+    if (st.resident_format(0) == 1) levels_seen.push_back(st.resident_first(0));
+    EXPECT_EQ(st.resident_bytes(), engine.gpu().pool(GpuBudget::Textures).used());
+  }
+  ASSERT_EQ(st.resident(0), target);
+  ASSERT_FALSE(levels_seen.empty());
+  EXPECT_LE(levels_seen.front(), 5u) << "never coarser than the RGBA8 level it replaced";
+  EXPECT_GE(levels_seen.front(), 1u) << "sampled before level 0 had arrived";
+  for (size_t i = 1; i < levels_seen.size(); ++i) EXPECT_LE(levels_seen[i], levels_seen[i - 1]);
+  std::set<uint32_t> distinct(levels_seen.begin(), levels_seen.end());
+  EXPECT_GE(distinct.size(), 3u) << "refined level by level";
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the change of format");
+  // Loaded at once (a loading screen, the steady mode), the change still ends with every level
+  // in: the replacement is swapped in when full, not when it first matches the old.
+  gpu::StreamStats ls;
+  ASSERT_EQ(st.load_now(0, approx(0, 5), &ls), Error::Ok);
+  ASSERT_EQ(st.resident(0), approx(0, 5));
+  ASSERT_EQ(st.load_now(0, approx(1, 0), &ls), Error::Ok);
+  EXPECT_EQ(st.resident(0), approx(1, 0));
+  EXPECT_EQ(st.resident_bytes(), pack.subpyramid_bytes(0, 1, 0));
   st.release();
 }
 

@@ -225,14 +225,19 @@ TextureStreamer::Storage* TextureStreamer::storage_by_id(uint32_t t, uint32_t id
   return nullptr;
 }
 
-void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, StreamStats* stats) {
+void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, StreamStats* stats,
+                                     bool early_swap) {
   TRIAGE_ASSERT(level + 1 == s.first, "levels complete coarsest first");
   s.first = level;
   ++stats->levels_completed;
   sample_from_first(s);
   if (&s == &next_[t]) {
-    if (s.format != cur_[t].format && s.first == s.base)
-      swap_in(t, stats);  // complete: the new format replaces the old
+    // Another format replaces the old as soon as it is as fine as what is sampled, and
+    // refines from there like any storage (waiting for it to complete kept a texture coming
+    // into view at its tail until its whole chain had arrived).
+    // (Not while fill_now() fills the replacement: it swaps once every level is in.)
+    if (s.format != cur_[t].format && (s.first == s.base || (early_swap && s.first <= cur_[t].first)))
+      swap_in(t, stats);
   } else if (&s == &cur_[t]) {
     sync_state(t);
   }
@@ -355,7 +360,7 @@ Error TextureStreamer::fill_now(uint32_t t, Storage& s, uint32_t down_to, Stream
     io_.retire_head();
     if (e != Error::Ok) return e;
     if (exec_.error() != Error::Ok) return exec_.error();
-    level_complete(t, s, s.issued, stats);
+    level_complete(t, s, s.issued, stats, /*early_swap=*/false);
   }
   return Error::Ok;
 }
@@ -464,7 +469,7 @@ Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) 
     return e;
   }
   // Another format: t's replacement storage in it, filled now (it replaces the sampled one
-  // when its last level completes).
+  // once it is as fine; here every level is filled at once).
   Storage& n = next_[t];
   if (n.gl && (n.format != f || n.base != j)) abandon_change(t);
   if (!n.gl) {

@@ -11,8 +11,9 @@
 //     each sampled once complete (GL_TEXTURE_BASE_LEVEL). For that instant both storages are
 //     held and charged: the transient the manager plans room for.
 //   - another format: a replacement storage in the new format fills from the pack, coarsest
-//     level first, while the old one is still sampled; when complete it replaces the old. Both
-//     are charged meanwhile. Each texture has at most one replacement under way.
+//     level first, while the old one is still sampled; once its finest complete level is as
+//     fine as the old one's it replaces the old and refines like any storage. Both are charged
+//     meanwhile. Each texture has at most one replacement under way.
 // Uploads (docs/budgets.md "Streaming off the frame thread"): the I/O workers (stream_io.h)
 // read, check and decompress levels into the staging ring in the order the streamer plans
 // them (the manager's upload order); the frame thread takes finished levels and issues their
@@ -196,7 +197,7 @@ class TextureStreamer {
   bool events_full() const { return event_count_ + 2 > kMaxEvents; }
   Storage* storage_by_id(uint32_t t, uint32_t id);
   // Level `level` of s is complete: sampled from now on.
-  void level_complete(uint32_t t, Storage& s, uint32_t level, StreamStats* stats);
+  void level_complete(uint32_t t, Storage& s, uint32_t level, StreamStats* stats, bool early_swap = true);
   Storage& working(uint32_t t) { return next_[t].gl ? next_[t] : cur_[t]; }
   // Every missing level of s down to `down_to` now, outside the upload budget (waits for reads).
   Error fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats);
