@@ -184,6 +184,15 @@ TEST(EnvMap, DiffuseFactorThroughTheTexelsCountsWhatTheDisplayShows) {
   // A mean beyond white: the mean's factor is white's, the texels' is that of the dark quarter.
   s.light = 1.5f;
   EXPECT_LT(envmap::diffuse_factor(display, s, spread), 0.5f * envmap::diffuse_factor(display, s));
+  // A specular lobe raises the adaptation (the TVI sees both lobes) but does not clip the
+  // diffuse texels: its mean light is not where its highlight is.
+  s.light = 0.3f;
+  envmap::Shading glossy = s;
+  glossy.rs = 1.0f;
+  glossy.env_mean = 0.8f;  // diffuse + specular mean 1.1: the mean would clip
+  const float with_lobe = envmap::diffuse_factor(display, glossy, flat);
+  EXPECT_GT(with_lobe, 0.0f);
+  EXPECT_LT(with_lobe, envmap::diffuse_factor(display, s, flat)) << "a brighter adaptation hides more";
 }
 
 TEST(EnvMap, EnvironmentQualityFollowsTheFigure10Trends) {

@@ -200,14 +200,18 @@ float diffuse_factor(const perception::DisplayModel& display, const Shading& s, 
   // The display's curve before quantisation is linear up to white (its transfer and the
   // decoding cancel); quantisation only decides whether the change reaches the next code.
   auto shown = [&](float v) { return display.white_luminance * std::min(1.0f, std::max(0.0f, v)); };
+  // The clip and the 8-bit codes are judged on the diffuse value alone: the specular lobe's
+  // light varies over the surface (its highlight is somewhere, not everywhere), and its mean
+  // added to every texel would clip texels that are shown unclipped away from the highlight.
+  // The TVI adapts to both lobes (METHOD §3).
   float sum = 0.0f;
   for (uint32_t q = 0; q < 4; ++q) {
     const float r = quartiles[q];
     if (!(r > 1e-4f)) continue;  // black texels: no error shows
-    const float dq = r * d, base = dq + sp;
-    const float hi = base + kStep * dq, lo = base - kStep * dq;
+    const float dq = r * d;
+    const float hi = dq * (1.0f + kStep), lo = dq * (1.0f - kStep);
     if (!(display.luminance_of_linear(hi) > display.luminance_of_linear(lo))) continue;  // one code
-    const float l = shown(base);
+    const float l = display.white_luminance * (dq + sp);
     if (!(l > 0.0f)) continue;
     sum += (shown(hi) - shown(lo)) / (2.0f * kStep) / perception::tvi(l);
   }

@@ -76,10 +76,11 @@ float diffuse_factor(const perception::DisplayModel& display, const Shading& s);
 // luminance (`quartiles[q]`: a quarter's mean over the level's mean, darkest first, as the pack
 // records them), each judged where the display shows it. The error is taken as a contrast (a
 // texture's detail scales with its texels' brightness: reflectance times light), so a quarter
-// at linear value v_q = r_q·rd·T̄·I (plus the specular light) counts the display's luminance
-// change for a ±10 % change of its diffuse value, over the TVI at its own luminance: a clipped
-// highlight shows nothing, a change that stays within one 8-bit code shows nothing, dark
-// quarters count at their own (lower) L/TVI. Equal to the mean's factor where the display is
+// at linear value v_q = r_q·rd·T̄·I counts the display's luminance change for a ±10 % change of
+// it, over the TVI at its own luminance with the specular light added: a clipped highlight
+// shows nothing, a change that stays within one 8-bit code shows nothing, dark quarters count
+// at their own (lower) L/TVI. The clip is judged on the diffuse value alone (the specular
+// light's mean is not where its highlight is). Equal to the mean's factor where the display is
 // linear over the texels (all quarters 1), to the 8-bit rounding of the mean's luminance.
 // Quarters all 0 (not recorded) or null: the mean's factor.
 float diffuse_factor(const perception::DisplayModel& display, const Shading& s, const float* quartiles);
