@@ -613,24 +613,17 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
         std::min(approx_level(want), last_level(*pack_, t)) != nx.base)
       abandon_change(t);
   }
-  // Coarser in the same format: a shrink (a GPU copy, no reads when there is room).
-  for (uint32_t k = 0; k < n; ++k) {
-    const uint32_t t = order[k], want = target[t];
+  // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
+  // there is room), for every texture, listed in `order` or not — storage made for a finer
+  // level whose fill was abandoned (the target moved back to the sampled state) has nothing to
+  // upload but holds bytes no decision counts.
+  for (uint32_t t = 0; t < count_; ++t) {
+    const uint32_t want = target[t];
     if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
     // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
     if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base && !next_[t].gl &&
         (cur_[t].made == frame_ || gpu_idle()))
       (void)shrink(t, approx_level(want), stats, true);  // may wait for room or budget
-  }
-  // Storage with room for levels finer than a target already sampled (a fill to a finer level
-  // abandoned when the target moved back to the sampled one) is not in `order` (nothing to
-  // upload) but holds bytes no decision counts: shrink it too.
-  for (uint32_t t = 0; t < count_; ++t) {
-    const uint32_t want = target[t];
-    if (!used(t) || want != state_[t] || next_[t].gl) continue;
-    if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base &&
-        (cur_[t].made == frame_ || gpu_idle()))
-      (void)shrink(t, approx_level(want), stats, true);
   }
   // The plan: the level part-uploaded first, then each texture's missing levels in `order`.
   plan_n_ = 0;

@@ -127,7 +127,9 @@ class TextureStreamer {
   // order: plans the reads (the I/O workers' queue follows the plan; reads no longer wanted
   // are cancelled), then uploads what has arrived within the per-frame upload budget (every
   // chunk a checked take) and, with `slice`, while it has time (at least one row a call).
-  // New storage needs room in the pool; when there is none the texture waits. `wait`: block
+  // Shrinks (a target in the storage's format coarser than the storage holds) apply to every
+  // texture, in `order` or not. New storage needs room in the pool; when there is none the
+  // texture waits. `wait`: block
   // for each read the uploads need (a run that must repeat bit for bit). Returns Ok or a GL
   // error; read errors are counted in stats and do not stop the frame.
   [[nodiscard]] Error stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
