@@ -83,7 +83,6 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   if (!quality_work_) return Error::ArenaFull;
   cost_ = arena.allocate_array<uint64_t>(ntfl);
   rel_luminance_ = arena.allocate_array<float>(ntl);
-  quartiles_ = arena.allocate_array<float>(ntl * 4);
   scratch_q_ = arena.allocate_array<float>(kMaxApprox);
   by_cost_ = arena.allocate_array<uint32_t>(n1 * kMaxApprox);
   by_cost_n_ = arena.allocate_array<uint8_t>(n1);
@@ -97,9 +96,9 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   allowed_ = arena.allocate_array<uint8_t>(n1);
   best_ = arena.allocate_array<uint8_t>(n1);
   if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ ||
-      !views_ || !quality_ || !cost_ || !rel_luminance_ || !quartiles_ || !scratch_q_ || !by_cost_ ||
-      !by_cost_n_ || !choices_ || !list_cost_ || !list_q_ || !pick_ || !levels_ || !tail_ || !formats_ ||
-      !allowed_ || !best_)
+      !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !by_cost_ || !by_cost_n_ ||
+      !choices_ || !list_cost_ || !list_q_ || !pick_ || !levels_ || !tail_ || !formats_ || !allowed_ ||
+      !best_)
     return Error::ArenaFull;
   pair_last_level_ = arena.allocate_array<uint8_t>(np);
   if (!pair_last_level_) return Error::ArenaFull;
@@ -136,12 +135,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
     }
     tail_[t] = uint8_t(tail);
     const float y0 = std::max(pack.level(t, 0).luminance_mean, 1e-6f);
-    for (uint32_t j = 0; j < kMaxLevels; ++j) {
-      const pack::LevelRecord& lv = pack.level(t, std::min(j, n - 1));
-      rel_luminance_[size_t(t) * kMaxLevels + j] = lv.luminance_mean / y0;
-      for (uint32_t q = 0; q < 4; ++q)
-        quartiles_[(size_t(t) * kMaxLevels + j) * 4 + q] = lv.luminance_quartiles[q];
-    }
+    for (uint32_t j = 0; j < kMaxLevels; ++j)
+      rel_luminance_[size_t(t) * kMaxLevels + j] = pack.level(t, std::min(j, n - 1)).luminance_mean / y0;
     for (uint32_t f = 0; f < kMaxFormats; ++f)
       for (uint32_t j = 0; j < kMaxLevels; ++j) {
         const uint32_t ff = std::min(f, nf - 1), jj = std::min(j, n - 1);
@@ -360,7 +355,7 @@ bool TextureManager::estimate_step(uint32_t units) {
       sh.light = pair_level_light_[size_t(p) * kMaxLevels + m] / float(am);
       sh.texture_mean = rel_luminance_[size_t(t) * kMaxLevels + m];
       const float contribution =
-          envmap::diffuse_factor(options_.display, sh, quartiles_ + (size_t(t) * kMaxLevels + m) * 4);
+          envmap::diffuse_factor(options_.display, sh, pack_->level(t, m).luminance_quartiles);
       const float w = float(am) / total * contribution;
       for (uint32_t f = 0; f < nf; ++f) {
         if (!((allowed_[t] >> f) & 1u)) continue;

@@ -222,7 +222,6 @@ class TextureManager {
   float* quality_ = nullptr;         // [textures][kMaxFormats][kMaxLevels]
   uint64_t* cost_ = nullptr;         // [textures][kMaxFormats][kMaxLevels], c_i(f, j)
   float* rel_luminance_ = nullptr;   // [textures][kMaxLevels], T̄_m / T̄_0
-  float* quartiles_ = nullptr;       // [textures][kMaxLevels][4], LPER's luminance quarters
   float* scratch_q_ = nullptr;       // [kMaxFormats][kMaxLevels]
   uint32_t* by_cost_ = nullptr;      // [textures][kMaxApprox]: approx() by cost, descending
   uint8_t* by_cost_n_ = nullptr;     // [textures]
