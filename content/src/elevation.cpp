@@ -100,11 +100,13 @@ void axis_taps(uint32_t n_src, uint32_t n_dst, bool wrap, AxisTaps& t) {
   }
 }
 
-// Bilinear magnification of `g` into `out` (w x h), plus `add` if given.
+// Bilinear magnification of `g` into `out` (w x h), plus `add` if given. `wrap`: REPEAT, as the
+// sampler shows a coarser level in place of a finer one; otherwise the pyramid's linear
+// continuation past the outer texels.
 void expand_add(const Plane& g, float* out, uint32_t w, uint32_t h, const float* add, AxisTaps& tx,
-                AxisTaps& ty) {
-  axis_taps(g.w, w, false, tx);
-  axis_taps(g.h, h, false, ty);
+                AxisTaps& ty, bool wrap = false) {
+  axis_taps(g.w, w, wrap, tx);
+  axis_taps(g.h, h, wrap, ty);
   for (uint32_t y = 0; y < h; ++y) {
     const float* r0 = g.v + size_t(ty.i0[y]) * g.w;
     const float* r1 = g.v + size_t(ty.i1[y]) * g.w;
@@ -262,6 +264,17 @@ void combine_bands(const Bands& b, uint32_t coarsest, ElevationWorkspace& ws, fl
     out[i] = an[i] < eps ? none : std::clamp(an[i] / std::max(ad[i], 1e-30f), 1.0f, max_e);
 }
 
+// Band k's entries of the pooled sums: f(i, &num, &den) for each of its texels.
+template <class F>
+void band_terms(const Bands& b, uint32_t k, ElevationWorkspace& ws, F&& f) {
+  const size_t n = size_t(b.dims[k][0]) * b.dims[k][1];
+  ws.num[k].resize(n);
+  ws.den[k].resize(n);
+  float* nk = ws.num[k].data();
+  float* dk = ws.den[k].data();
+  for (size_t i = 0; i < n; ++i) f(i, nk + i, dk + i);
+}
+
 // Per band of the viewing setup: the absolute CSF sensitivity at the band's centre frequency and
 // the CSF's threshold factor there, S_peak / S(f_k).
 struct BandConstants {
@@ -283,38 +296,35 @@ struct BandConstants {
   }
 };
 
-void elevation_into(const float* lum, uint32_t width, uint32_t height, const ElevationParams& p,
-                    ElevationWorkspace& ws, float* out) {
-  const size_t n0 = size_t(width) * height;
-  const BandConstants bc(p);
-  Bands& b = ws.bands;
-  decompose(lum, width, height, p.max_bands, low_floor(lum, n0), ws, b);
+// The masker map of an image from its contrast pyramid: per band the texture's contrast in
+// threshold units c_k weighs Daly's elevation F(c_k), E = (1 + Σ c_k e_k) / (1 + Σ c_k), the
+// unit weight at elevation 1 (the coarsest entry) standing for "no masker".
+void elevation_from_bands(const Bands& b, const BandConstants& bc, float max_e, ElevationWorkspace& ws,
+                          float* out) {
   if (b.count == 0) {
-    std::fill(out, out + n0, 1.0f);
+    std::fill(out, out + size_t(b.dims[0][0]) * b.dims[0][1], 1.0f);
     return;
   }
-  // The masker map: per band the texture's contrast in threshold units c_k weighs Daly's
-  // elevation F(c_k).
   for (uint32_t k = 0; k < b.count; ++k) {
-    const size_t n = size_t(b.dims[k][0]) * b.dims[k][1];
-    ws.num[k].resize(n);
-    ws.den[k].resize(n);
-    float* nk = ws.num[k].data();
-    float* dk = ws.den[k].data();
     const float* bp = b.band[k].data();
     const float* lo = b.low[k].data();
-    for (size_t i = 0; i < n; ++i) {
-      const float c = std::fabs(bp[i]) / lo[i] * bc.s_abs[k];
-      dk[i] = c;
-      nk[i] = c * masking_fast(c, bc.kmask);
-    }
+    const float s = bc.s_abs[k];
+    band_terms(b, k, ws, [&](size_t i, float* num, float* den) {
+      const float c = std::fabs(bp[i]) / lo[i] * s;
+      *den = c;
+      *num = c * masking_fast(c, bc.kmask);
+    });
   }
-  // E = (1 + Σ c_k e_k) / (1 + Σ c_k): the unit weight at elevation 1 (the coarsest entry)
-  // stands for "no masker".
   const size_t nc = size_t(b.dims[b.count][0]) * b.dims[b.count][1];
   ws.num[b.count].assign(nc, 1.0f);
   ws.den[b.count].assign(nc, 1.0f);
-  combine_bands(b, b.count, ws, 0.0f, 1.0f, p.max_elevation, out);
+  combine_bands(b, b.count, ws, 0.0f, 1.0f, max_e, out);
+}
+
+void elevation_into(const float* lum, uint32_t width, uint32_t height, const ElevationParams& p,
+                    ElevationWorkspace& ws, float* out) {
+  decompose(lum, width, height, p.max_bands, low_floor(lum, size_t(width) * height), ws, ws.bands);
+  elevation_from_bands(ws.bands, BandConstants(p), p.max_elevation, ws, out);
 }
 
 }  // namespace
@@ -347,25 +357,6 @@ struct TableWorkspace {
   Bands shown_bands;
 };
 
-// Bilinear magnification of `src` (sw x sh) to dw x dh with REPEAT wrapping, as the sampler
-// shows a coarser level in place of a finer one.
-void magnify_wrap(const float* src, uint32_t sw, uint32_t sh, uint32_t dw, uint32_t dh, AxisTaps& tx,
-                  AxisTaps& ty, float* out) {
-  axis_taps(sw, dw, true, tx);
-  axis_taps(sh, dh, true, ty);
-  for (uint32_t y = 0; y < dh; ++y) {
-    const float* r0 = src + size_t(ty.i0[y]) * sw;
-    const float* r1 = src + size_t(ty.i1[y]) * sw;
-    const float fy = ty.f[y];
-    float* o = out + size_t(y) * dw;
-    for (uint32_t x = 0; x < dw; ++x) {
-      const float a = r0[tx.i0[x]] + (r0[tx.i1[x]] - r0[tx.i0[x]]) * tx.f[x];
-      const float b = r1[tx.i0[x]] + (r1[tx.i1[x]] - r1[tx.i0[x]]) * tx.f[x];
-      o[x] = a + (b - a) * fy;
-    }
-  }
-}
-
 // The elevation an error sees where the reference R is shown as the approximation A (both at
 // R's level size): per band k of the error R_k − A_k, weight w_k = its contrast |R_k − A_k| / R's
 // local low-pass, elevation e_k = (S_peak / S(f_k)) · F(min(c^R_k, c^A_k)), with c the band's
@@ -378,32 +369,25 @@ void magnify_wrap(const float* src, uint32_t sw, uint32_t sh, uint32_t dw, uint3
 void pair_elevation(const Bands& r, const Bands* shown, const float* shown_residual, const BandConstants& bc,
                     float floor_l, float max_e, ElevationWorkspace& ws, float* out) {
   for (uint32_t k = 0; k < r.count; ++k) {
-    const size_t n = size_t(r.dims[k][0]) * r.dims[k][1];
-    ws.num[k].resize(n);
-    ws.den[k].resize(n);
-    float* nk = ws.num[k].data();
-    float* dk = ws.den[k].data();
     const float* rb = r.band[k].data();
     const float* lo = r.low[k].data();
     const float s = bc.s_abs[k], csf = bc.csf_factor[k];
     if (!shown) {
-      for (size_t i = 0; i < n; ++i) {
-        const float w = std::fabs(rb[i]) / lo[i];
-        nk[i] = w;
-        dk[i] = w / csf;
-      }
+      band_terms(r, k, ws, [&](size_t i, float* num, float* den) {
+        *num = std::fabs(rb[i]) / lo[i];
+        *den = *num / csf;
+      });
       continue;
     }
     const float* ab = shown->band[k].data();
     const float* rm = r.magnitude[k].data();
     const float* am = shown->magnitude[k].data();
-    for (size_t i = 0; i < n; ++i) {
+    band_terms(r, k, ws, [&](size_t i, float* num, float* den) {
       const float inv = 1.0f / lo[i];
-      const float w = std::fabs(rb[i] - ab[i]) * inv;
       const float c = std::min(rm[i], am[i]) * inv * s;
-      nk[i] = w;
-      dk[i] = w / (csf * std::min(masking_fast(c, bc.kmask), max_e));
-    }
+      *num = std::fabs(rb[i] - ab[i]) * inv;
+      *den = *num / (csf * std::min(masking_fast(c, bc.kmask), max_e));
+    });
   }
   const uint32_t kc = r.count;
   const size_t nc = size_t(r.dims[kc][0]) * r.dims[kc][1];
@@ -424,9 +408,8 @@ void pair_elevation(const Bands& r, const Bands* shown, const float* shown_resid
 // plain table, the decoded format's for an approximation).
 void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& luminance_mean,
                    const std::vector<std::vector<float>>& shown, bool diagonal, const ElevationParams& p,
-                   TableWorkspace& tw, float* out) {
+                   const BandConstants& bc, TableWorkspace& tw, float* out) {
   const uint32_t n = uint32_t(levels.size());
-  const BandConstants bc(p);
   ElevationWorkspace& ws = tw.elevation;
   std::vector<float>& min_e = tw.min_e;  // per texel of level m: min over the chain's E so far
   size_t k = 0;
@@ -446,7 +429,7 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
     tw.pair_e.resize(nm);
     for (uint32_t j = j0; j < n; ++j) {
       const uint32_t wj = levels[j].width, hj = levels[j].height;
-      magnify_wrap(shown[j].data(), wj, hj, wm, hm, ws.tx, ws.ty, tw.shown.data());
+      expand_add(Plane{shown[j].data(), wj, hj}, tw.shown.data(), wm, hm, nullptr, ws.tx, ws.ty, true);
       // A level more than one octave past the analysed bands holds no content in them: its
       // pyramid is not built, only its low-pass at the coarsest band's size (exactly the
       // sampler's magnification of level j to that size).
@@ -457,7 +440,7 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
       } else {
         const uint32_t rw = r.dims[r.count][0], rh = r.dims[r.count][1];
         tw.residual.resize(size_t(rw) * rh);
-        magnify_wrap(shown[j].data(), wj, hj, rw, rh, ws.tx, ws.ty, tw.residual.data());
+        expand_add(Plane{shown[j].data(), wj, hj}, tw.residual.data(), rw, rh, nullptr, ws.tx, ws.ty, true);
         pair_elevation(r, nullptr, tw.residual.data(), bc, tw.ref_floor[m], p.max_elevation, ws,
                        tw.pair_e.data());
       }
@@ -484,6 +467,7 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
 }  // namespace
 
 namespace {
+// The mean of each quarter of `y` over the whole mean, darkest first (`tmp` is partitioned at
 // The mean of each quarter of `y` (sorted into `tmp`) over the whole mean, darkest first.
 void quartile_means(const std::vector<float>& y, std::vector<float>& tmp, float* out) {
   tmp.assign(y.begin(), y.end());
@@ -513,6 +497,7 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
   t.luminance_quartiles.resize(size_t(t.levels) * 4);
   t.spatial.assign(SpatialTable::pair_count(t.levels), 0.0f);
 
+  const BandConstants bc(p);
   if (tw.y.size() < t.levels) tw.y.resize(t.levels);
   if (tw.ref_bands.size() < t.levels) tw.ref_bands.resize(t.levels);
   tw.ref_floor.resize(t.levels);
@@ -527,9 +512,9 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
       const float* c = &img.texels[i * 4];
       y[i] = perception::luminance(c[0], c[1], c[2]);
     }
-    elevation_into(y.data(), img.width, img.height, p, tw.elevation, tw.elev.data());
     tw.ref_floor[m] = low_floor(y.data(), n);
     decompose(y.data(), img.width, img.height, p.max_bands, tw.ref_floor[m], tw.elevation, tw.ref_bands[m]);
+    elevation_from_bands(tw.ref_bands[m], bc, p.max_elevation, tw.elevation, tw.elev.data());
     double sy = 0, se = 0;
     for (size_t i = 0; i < n; ++i) {
       sy += y[i];
@@ -546,7 +531,7 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
   }
   tw.y.resize(t.levels);
   tw.ref_bands.resize(t.levels);
-  spatial_pairs(levels, t.luminance_mean, tw.y, false, p, tw, t.spatial.data());
+  spatial_pairs(levels, t.luminance_mean, tw.y, false, p, bc, tw, t.spatial.data());
 
   if (approximation_tables) approximation_tables->clear();
   for (const std::vector<ImageF>* chain : approximations) {
@@ -572,7 +557,7 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
       a.luminance_mean[m] = float(sy / double(std::max<size_t>(n, 1)));
       quartile_means(shown[m], tw.lum, &a.luminance_quartiles[size_t(m) * 4]);
     }
-    spatial_pairs(levels, t.luminance_mean, shown, true, p, tw, a.spatial.data());
+    spatial_pairs(levels, t.luminance_mean, shown, true, p, bc, tw, a.spatial.data());
     if (approximation_tables) approximation_tables->push_back(std::move(a));
   }
   return t;
