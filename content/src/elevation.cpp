@@ -468,19 +468,24 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
 
 namespace {
 // The mean of each quarter of `y` over the whole mean, darkest first (`tmp` is partitioned at
-// The mean of each quarter of `y` (sorted into `tmp`) over the whole mean, darkest first.
+// the quarter boundaries, not sorted).
 void quartile_means(const std::vector<float>& y, std::vector<float>& tmp, float* out) {
   tmp.assign(y.begin(), y.end());
-  std::sort(tmp.begin(), tmp.end());
+  const size_t n = tmp.size();
+  size_t bound[5];
+  for (size_t q = 0; q <= 4; ++q) bound[q] = q * n / 4;
+  for (size_t q = 1; q < 4; ++q)  // each boundary within the part the previous one left above it
+    if (bound[q] > bound[q - 1] && bound[q] < n)
+      std::nth_element(tmp.begin() + long(bound[q - 1]), tmp.begin() + long(bound[q]), tmp.end());
   double total = 0;
   for (float v : tmp) total += v;
-  const size_t n = tmp.size();
+  const double mean = total / double(std::max<size_t>(n, 1));
   for (size_t q = 0; q < 4; ++q) {
-    const size_t a = q * n / 4, b = std::max(a + 1, (q + 1) * n / 4);
-    double s = 0;
-    for (size_t i = a; i < b && i < n; ++i) s += tmp[i];
-    const double mean_q = s / double(b - a), mean = total / double(std::max<size_t>(n, 1));
-    out[q] = mean > 1e-9 ? float(mean_q / mean) : 0.0f;
+    // (fewer than 4 texels: a quarter is the one texel at its boundary)
+    const size_t a = std::min(bound[q], n - 1), b = std::max(a + 1, bound[q + 1]);
+    double sum = 0;
+    for (size_t i = a; i < b; ++i) sum += tmp[i];
+    out[q] = mean > 1e-9 ? float(sum / double(b - a) / mean) : 0.0f;
   }
 }
 }  // namespace
