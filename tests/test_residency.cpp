@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -615,34 +616,53 @@ int worst_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& 
 }
 }  // namespace
 
+namespace {
+// One wood-tile texture (size², in `formats`) cooked into a pack in memory, an engine over
+// `desc`, and a streamer holding the texture resident as `start`: the streamer tests' set-up.
+// Members in destruction order: the streamer goes before the pack and the engine it uses.
+struct OneTextureStreamer {
+  std::vector<uint8_t> bytes;
+  EngineCore engine;
+  std::optional<MemorySource> src;
+  PackReader pack;
+  gpu::TextureStreamer st;
+};
+void open_one_texture(OneTextureStreamer& r, uint32_t size, const std::vector<uint32_t>& formats,
+                      const EngineDesc& desc, uint32_t start) {
+  content::TextureCookOptions co;
+  co.formats = formats;
+  content::CookedTexture ct;
+  ASSERT_EQ(
+      content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, size, 2), ct, co),
+      Error::Ok);
+  content::PackBuilder b;
+  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  r.bytes = b.build();
+  ASSERT_EQ(r.engine.init(desc, platform::monotonic_clock()), Error::Ok);
+  r.src.emplace(r.bytes.data(), r.bytes.size());
+  ASSERT_EQ(r.pack.open(*r.src, r.engine.persistent_arena(), r.engine.desc()), Error::Ok);
+  const uint8_t used = 1;
+  ASSERT_EQ(r.st.init(r.engine, r.pack, &used, &start), Error::Ok);
+}
+}  // namespace
+
 // The streamer's storage as the driver holds it: immutable, one format, exactly the resident
 // sub-pyramid; ASTC blocks uploaded by rows of blocks decode on the GPU to what the cook's
 // decoder measured; a change of level keeps the kept levels through the GPU copy; a change of
 // format replaces the storage. GL's own sizes equal the account at every step.
 // Run with the GL work on the upload thread (the default) and inline on the frame thread.
 static void streamer_formats_case(bool on_frame_thread) {
-  content::TextureCookOptions co;
-  co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc8x8Srgb};
-  content::CookedTexture ct;
-  ASSERT_EQ(
-      content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 100, 2), ct, co),
-      Error::Ok);
-  content::PackBuilder b;
-  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
-  const std::vector<uint8_t> bytes = b.build();
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 1000;  // a few block rows per frame
   d.upload_on_frame_thread = on_frame_thread;
-  EngineCore engine;
-  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  MemorySource src(bytes.data(), bytes.size());
-  PackReader pack;
-  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  const uint8_t used = 1;
-  const uint32_t start = approx(1, 0);  // astc4x4, every level
-  gpu::TextureStreamer st;
-  ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  OneTextureStreamer r;  // astc4x4, every level
+  open_one_texture(r, 100, {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc8x8Srgb}, d,
+                   approx(1, 0));
+  if (::testing::Test::HasFatalFailure()) return;
+  EngineCore& engine = r.engine;
+  PackReader& pack = r.pack;
+  gpu::TextureStreamer& st = r.st;
   ASSERT_EQ(st.uploader().threaded(), !on_frame_thread) << st.why_inline();
   auto check_storage = [&](const char* where) {
     const uint32_t f = st.resident_format(0), first = st.resident_first(0);
@@ -735,24 +755,16 @@ TEST_F(Residency, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
 // such textures held 1 MiB of the pool that no decision counted, and the painting waited at its
 // tail for the room for 40 frames).
 TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
-  content::CookedTexture ct;
-  ASSERT_EQ(content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 128, 2), ct),
-            Error::Ok);
-  content::PackBuilder b;
-  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
-  const std::vector<uint8_t> bytes = b.build();
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 2000;  // a few rows of level 1 per frame
-  EngineCore engine;
-  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  MemorySource src(bytes.data(), bytes.size());
-  PackReader pack;
-  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  const uint8_t used = 1;
-  const uint32_t start = approx(0, 2), order = 0;
-  gpu::TextureStreamer st;
-  ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  OneTextureStreamer r;
+  open_one_texture(r, 128, {pack::kFormatRgba8Srgb}, d, approx(0, 2));
+  ASSERT_FALSE(HasFatalFailure());
+  EngineCore& engine = r.engine;
+  PackReader& pack = r.pack;
+  gpu::TextureStreamer& st = r.st;
+  const uint32_t order = 0;
   // `order` lists what has something to upload: the residency controller leaves out a texture
   // whose sampled state is its target.
   auto frame = [&](uint32_t target) {
@@ -788,27 +800,16 @@ TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
 TEST_F(Residency, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
   if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
-  content::TextureCookOptions co;
-  co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb};
-  content::CookedTexture ct;
-  ASSERT_EQ(
-      content::cook_texture("wood", content::make_texture(content::TextureKind::WoodTiles, 256, 2), ct, co),
-      Error::Ok);
-  content::PackBuilder b;
-  ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
-  const std::vector<uint8_t> bytes = b.build();
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 4096;  // level 0 in ASTC 4x4 (64 KiB) takes 16 frames
-  EngineCore engine;
-  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  MemorySource src(bytes.data(), bytes.size());
-  PackReader pack;
-  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  const uint8_t used = 1;
-  const uint32_t start = approx(0, 5), target = approx(1, 0), order = 0;  // RGBA8 32x32 -> ASTC from 256
-  gpu::TextureStreamer st;
-  ASSERT_EQ(st.init(engine, pack, &used, &start), Error::Ok);
+  OneTextureStreamer r;             // RGBA8 32x32 -> ASTC from 256
+  open_one_texture(r, 256, {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb}, d, approx(0, 5));
+  ASSERT_FALSE(HasFatalFailure());
+  EngineCore& engine = r.engine;
+  PackReader& pack = r.pack;
+  gpu::TextureStreamer& st = r.st;
+  const uint32_t target = approx(1, 0), order = 0;
   std::vector<uint32_t> levels_seen;  // the ASTC level sampled, frame by frame
   for (uint32_t frame = 0; frame < 100 && st.resident(0) != target; ++frame) {
     engine.begin_frame();
