@@ -1,13 +1,17 @@
 // Soak (docs/robustness.md): 20 000 frames of random camera motion through the texture
 // manager's test scene at a tight texture budget, with its two glossy objects' environment
 // maps for one slot: no budget violation, no C++ heap allocation after warm-up, and memory
-// flat (peak RSS at frame 1 000 against frame 20 000, printed). Labelled `soak` (release
-// builds only: under the sanitizers it would take an hour).
+// flat: the heap in use and the RSS with the GL work finished, at frame 1 000 against frame
+// 20 000, and the peak RSS within the GL driver's transient (printed). Labelled `soak`
+// (release builds only: under the sanitizers it would take an hour).
 #include <gtest/gtest.h>
 
+#include <GLES3/gl3.h>
 #include <fcntl.h>
+#include <malloc.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -35,6 +39,26 @@ void rss_kib(long* peak, long* now) {
   buf[n] = 0;
   if (const char* p = std::strstr(buf, "VmHWM:")) *peak = std::strtol(p + 6, nullptr, 10);
   if (const char* p = std::strstr(buf, "VmRSS:")) *now = std::strtol(p + 6, nullptr, 10);
+}
+// The C heap in use (every arena, mmapped chunks included), KiB.
+long heap_kib() {
+  const struct mallinfo2 m = mallinfo2();
+  return static_cast<long>((m.uordblks + m.hblkhd) >> 10);
+}
+// Memory once the frame's GL work is done: llvmpipe bins each frame's triangles into 64 KiB
+// blocks it mallocs and frees per scene (about 23 a frame here, more when one scene holds more
+// geometry or its rasteriser threads fall behind), so between frames the heap holds a
+// transient the driver sizes. After glFinish it holds what is kept.
+struct Settled {
+  long rss = 0, heap = 0;
+};
+Settled settled() {
+  glFinish();
+  Settled s;
+  long peak = 0;
+  rss_kib(&peak, &s.rss);
+  s.heap = heap_kib();
+  return s;
 }
 }  // namespace
 
@@ -66,6 +90,8 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   uint32_t violations = 0, decisions = 0, maps = 0;
   uint64_t cxx_after_warmup = 0;
   long peak_1k = 0, rss_1k = 0, peak_20k = 0, rss_20k = 0, peak_base = 0, rss_base = 0;
+  long heap_max = 0;  // the heap in use after any frame, its GL work not waited for
+  Settled base, end;
   uint64_t driver_seen = 0;
   uint32_t base_frame = 0;
   constexpr uint32_t kFrames = 20000, kWarmup = 1000;
@@ -81,15 +107,18 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       rss_kib(&peak_1k, &rss_1k);
       peak_base = peak_1k;
       base_frame = f;
+      base = settled();
       test::AllocCounter::start();
     }
     const gpu::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
+    if (f >= kWarmup) heap_max = std::max(heap_max, heap_kib());
     // llvmpipe compiles a shader variant (LLVM, C++) when the random camera first meets a
     // state: a one-time cost of the driver's; the flatness is measured from its last one.
     if (f >= kWarmup && test::AllocCounter::driver_new_count() != driver_seen) {
       driver_seen = test::AllocCounter::driver_new_count();
       rss_kib(&peak_base, &rss_base);
       base_frame = f;
+      base = settled();
     }
     EXPECT_FALSE(rf.over_pool) << "frame " << f;
     EXPECT_LE(w.engine.envmap_slots().used(), 1u) << "frame " << f;
@@ -107,6 +136,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   cxx_after_warmup = test::AllocCounter::new_count();
   const uint64_t driver_after_warmup = test::AllocCounter::driver_new_count();
   rss_kib(&peak_20k, &rss_20k);
+  end = settled();
   // After 20 000 frames every GL object is still in the GPU account at GL's own size (once the
   // upload thread has run what was issued).
   gpu::StreamStats settled;
@@ -125,13 +155,23 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       "peak RSS at frame %u: %ld KiB (RSS %ld KiB); after the driver's last shader compile (frame %u): "
       "%ld KiB; at frame %u: %ld KiB (RSS %ld KiB)\n",
       kWarmup, peak_1k, rss_1k, base_frame, peak_base, kFrames, peak_20k, rss_20k);
+  std::printf(
+      "with the GL work finished, at frame %u and at frame %u: heap in use %ld and %ld KiB, RSS %ld and %ld "
+      "KiB; "
+      "the heap in use after a frame, not waited for, at most %ld KiB\n",
+      base_frame, kFrames, base.heap, end.heap, base.rss, end.rss, heap_max);
   EXPECT_EQ(violations, 0u);
   EXPECT_EQ(cxx_after_warmup, 0u);
   EXPECT_GT(decisions, kFrames / 2) << "an ID map treated and decided nearly every frame";
   EXPECT_GT(peak_1k, 0);
-  // Flat: from the driver's last shader compile on (frame 1000 if none), the peak grows by
-  // less than 4 MiB; the compiles themselves are the driver's (counted above, apart).
-  EXPECT_LT(peak_20k - peak_base, 4096) << "KiB";
+  // Flat, from the driver's last shader compile on (frame 1000 if none; the compiles are the
+  // driver's, counted above, apart): with the GL work finished the heap in use grows by less
+  // than 1 MiB (a leak of 64 bytes a frame would be 1.2 MiB) and the RSS by less than 4 MiB.
+  // The peak may rise while the driver's largest transient so far is outdone (its bins for
+  // the frames that bin the most); it stays within that transient over the settled heap.
+  EXPECT_LT(end.heap - base.heap, 1024) << "KiB";
+  EXPECT_LT(end.rss - base.rss, 4096) << "KiB";
+  EXPECT_LT(peak_20k - peak_base, std::max(4096L, heap_max - base.heap)) << "KiB";
   EXPECT_LT(base_frame, kFrames - 2000)
       << "the driver kept compiling to the end: too short a window to judge";
 }
