@@ -2,6 +2,7 @@
 // estimates, the policies' decisions, and no heap allocation in its frame loop.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <vector>
 
@@ -290,4 +291,122 @@ TEST(TextureManager, StagesInStepsGiveTheWholeCallsResultsAndPublishOnlyWhenComp
   for (uint32_t t = 0; t < 3; ++t) EXPECT_EQ(target_steps[t], target_whole[t]) << t;
   EXPECT_DOUBLE_EQ(rs.quality, rw.quality);
   EXPECT_EQ(rs.cost, rw.cost);
+}
+
+// Issue 20's joint decision: another resource's actions (the environment maps) in the same
+// pool, ranked with the textures by quality lost per byte, within the gap bound of the optimum.
+TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
+  Pack p;
+  // The brick at level 0 and the tiles at level 1 visible; the pool holds them with 64 KiB
+  // to spare only if the brick gives up its level 0 (the textures alone: as in the test above).
+  const uint64_t tex =
+      p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + p.reader.subpyramid_bytes(1, 3);
+  constexpr uint64_t kMap = 16 << 10;
+  TextureManager m;
+  TextureManagerOptions o;
+  o.policy = TexturePolicy::Perceptual;
+  o.pool_bytes = tex;
+  o.extra_actions = 2;
+  ASSERT_EQ(m.init(p.arena, p.reader, kPairs, 4, 4, o), Error::Ok);
+  IdMap id(1000);
+  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);
+  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);
+  ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+  m.estimate_quality();
+  uint32_t target[3];
+  AllocationResult alone;
+  ASSERT_EQ(m.decide(nullptr, target, &alone), Error::Ok);  // never set: 0 bytes, q = 0
+  EXPECT_EQ(m.extra_choice(0), 0u);
+  EXPECT_EQ(target[2], 0u);
+  // The brick's level 0 against a map: what dropping it loses per byte.
+  const float brick_loss = m.quality(2, 0) - m.quality(2, 1);
+  const double per_byte = double(brick_loss) / double(m.approx_bytes(2, 0) - m.approx_bytes(2, 1));
+  // Map 0 loses 100 times that per byte when absent; map 1 a hundredth of it.
+  const uint64_t cost[2] = {kMap, 0};
+  const float q0[2] = {0.0f, float(-100.0 * per_byte * double(kMap))};
+  const float q1[2] = {0.0f, float(-0.01 * per_byte * double(kMap))};
+  EXPECT_EQ(m.set_extra_action(0, 2, cost, q0, 1), Error::Ok);
+  EXPECT_EQ(m.set_extra_action(1, 2, cost, q1, 1), Error::Ok);
+  AllocationResult r;  // (no current state: no transient reserve, the whole pool is the budget)
+  ASSERT_EQ(m.decide(nullptr, target, &r), Error::Ok);
+  EXPECT_EQ(r.reserved, 0u);
+  EXPECT_EQ(m.extra_choice(0), 0u) << "the map worth more per byte than the brick's level 0 is made";
+  EXPECT_EQ(m.extra_choice(1), 1u) << "the map worth less per byte than any texture level is not";
+  EXPECT_GT(target[2], 0u) << "the brick gave way to the map";
+  uint64_t texture_bytes = 0;
+  for (uint32_t t = 0; t < 3; ++t) texture_bytes += m.approx_bytes(t, target[t]);
+  EXPECT_LE(texture_bytes + kMap + r.reserved, tex) << "one pool: the textures, the map and the transient";
+  EXPECT_EQ(r.cost, texture_bytes + kMap);
+  EXPECT_NEAR(r.quality, m.utility(target) + double(q1[1]), 1e-9);
+  // The optimum by exhaustion over every texture level and both maps is within the gap bound.
+  double best = -1e30;
+  const uint32_t first[3] = {1, m.tail_level(1), 0};  // the finest each may hold (visible; flat unseen)
+  for (uint32_t a = first[0]; a <= m.tail_level(0); ++a)
+    for (uint32_t b = first[1]; b <= m.tail_level(1); ++b)
+      for (uint32_t c = first[2]; c <= m.tail_level(2); ++c)
+        for (uint32_t e = 0; e < 4; ++e) {
+          const uint64_t bytes = m.approx_bytes(0, a) + m.approx_bytes(1, b) + m.approx_bytes(2, c) +
+                                 ((e & 1) ? 0 : kMap) + ((e & 2) ? 0 : kMap);
+          if (bytes > tex) continue;
+          const double q = double(m.quality(0, a)) + m.quality(1, b) + m.quality(2, c) + double(q0[e & 1]) +
+                           double(q1[(e >> 1) & 1]);
+          best = std::max(best, q);
+        }
+  EXPECT_LE(r.quality, best + 1e-9);
+  EXPECT_LE(best, r.quality + r.gap_bound + 1e-9);
+  // A cap of one held, in a pool for every texture and one map: both maps worth more than their
+  // bytes (held together without the cap, the brick at level 1), the cheaper loss gives way,
+  // its bytes go back to the brick's level 0, and the optimum under the cap is within the gap
+  // bound.
+  const float q1b[2] = {0.0f, float(-90.0 * per_byte * double(kMap))};
+  auto decide_with_cap = [&](uint32_t cap, TextureManager& mc, Pack& pk, uint32_t* tc, AllocationResult* rc) {
+    TextureManagerOptions oc = o;
+    oc.extra_cap = cap;
+    oc.pool_bytes = tex + kMap;  // the textures and one map
+    ASSERT_EQ(mc.init(pk.arena, pk.reader, kPairs, 4, 4, oc), Error::Ok);
+    ASSERT_EQ(mc.treat(id.px.data(), id.count()), Error::Ok);
+    mc.estimate_quality();
+    EXPECT_EQ(mc.set_extra_action(0, 2, cost, q0, 1), Error::Ok);
+    EXPECT_EQ(mc.set_extra_action(1, 2, cost, q1b, 1), Error::Ok);
+    ASSERT_EQ(mc.decide(nullptr, tc, rc), Error::Ok);
+  };
+  Pack p2, p3;
+  TextureManager uncapped, capped;
+  uint32_t tu[3], tc[3];
+  AllocationResult ru, rc;
+  decide_with_cap(~0u, uncapped, p2, tu, &ru);
+  decide_with_cap(1, capped, p3, tc, &rc);
+  ASSERT_EQ(uncapped.extra_choice(0), 0u);
+  ASSERT_EQ(uncapped.extra_choice(1), 0u) << "without the cap both maps are held";
+  EXPECT_EQ(uncapped.extra_cap_loss(), 0.0);
+  EXPECT_EQ(capped.extra_choice(0), 0u) << "the map whose absence shows most is kept";
+  EXPECT_EQ(capped.extra_choice(1), 1u) << "the cap took the other";
+  EXPECT_NEAR(capped.extra_cap_loss(), -double(q1b[1]), 1e-6);
+  uint64_t bu = 0, bc = 0;
+  for (uint32_t t = 0; t < 3; ++t) {
+    bu += uncapped.approx_bytes(t, tu[t]);
+    bc += capped.approx_bytes(t, tc[t]);
+  }
+  EXPECT_GT(tu[2], 0u);
+  EXPECT_EQ(tc[2], 0u) << "the capped map's bytes went to the brick";
+  EXPECT_GT(bc, bu);
+  EXPECT_EQ(rc.cost, bc + kMap);
+  double best_capped = -1e30;
+  for (uint32_t a = first[0]; a <= capped.tail_level(0); ++a)
+    for (uint32_t b = first[1]; b <= capped.tail_level(1); ++b)
+      for (uint32_t c = first[2]; c <= capped.tail_level(2); ++c)
+        for (uint32_t e = 1; e < 4; ++e) {  // at most one map held (e = 0: both)
+          const uint64_t bytes = capped.approx_bytes(0, a) + capped.approx_bytes(1, b) +
+                                 capped.approx_bytes(2, c) + ((e & 1) ? 0 : kMap) + ((e & 2) ? 0 : kMap);
+          if (bytes > tex + kMap) continue;
+          best_capped =
+              std::max(best_capped, double(capped.quality(0, a)) + capped.quality(1, b) +
+                                        capped.quality(2, c) + double(q0[e & 1]) + double(q1b[(e >> 1) & 1]));
+        }
+  EXPECT_LE(rc.quality, best_capped + 1e-9);
+  EXPECT_LE(best_capped, rc.quality + rc.gap_bound + 1e-9);
+  // Caller mistakes are named.
+  EXPECT_EQ(m.set_extra_action(2, 2, cost, q0, 0), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(0, 0, cost, q0, 0), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(0, 2, cost, q0, 2), Error::InvalidArgument);
 }

@@ -89,7 +89,22 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   choices_ = arena.allocate_array<uint32_t>(n1 * kMaxApprox);
   list_cost_ = arena.allocate_array<uint64_t>(kMaxApprox);
   list_q_ = arena.allocate_array<float>(kMaxApprox);
-  pick_ = arena.allocate_array<uint32_t>(n1);
+  extra_count_ = options.extra_actions;
+  pick_ = arena.allocate_array<uint32_t>(n1 + extra_count_);
+  const size_t ne = std::max<size_t>(extra_count_, 1);
+  extra_cost_ = arena.allocate_array<uint64_t>(ne * kMaxExtraApprox);
+  extra_q_ = arena.allocate_array<float>(ne * kMaxExtraApprox);
+  extra_n_ = arena.allocate_array<uint8_t>(ne);
+  extra_current_ = arena.allocate_array<uint8_t>(ne);
+  extra_choice_ = arena.allocate_array<uint8_t>(ne);
+  if (!extra_cost_ || !extra_q_ || !extra_n_ || !extra_current_ || !extra_choice_) return Error::ArenaFull;
+  for (size_t k = 0; k < ne; ++k) {
+    extra_cost_[k * kMaxExtraApprox] = 0;
+    extra_q_[k * kMaxExtraApprox] = 0.0f;
+    extra_n_[k] = 1;
+    extra_current_[k] = extra_choice_[k] = 0;
+  }
+  decisions_ = 0;
   levels_ = arena.allocate_array<uint8_t>(n1);
   tail_ = arena.allocate_array<uint8_t>(n1);
   formats_ = arena.allocate_array<uint8_t>(n1);
@@ -156,7 +171,7 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
     by_cost_n_[t] = uint8_t(k);
     views_[t] = TextureView{};
   }
-  if (Error e = allocator_.init(arena, std::max(nt, 1u), kMaxApprox); e != Error::Ok) return e;
+  if (Error e = allocator_.init(arena, std::max(nt + extra_count_, 1u), kMaxApprox); e != Error::Ok) return e;
   frame_pixels_ = 0;
   return Error::Ok;
 }
@@ -405,9 +420,9 @@ bool TextureManager::decide_step(uint32_t units, uint32_t* target, AllocationRes
   const uint32_t nt = texture_count_;
   const uint32_t* current = decide_current_;
   Error e = Error::Ok;
-  if (options_.policy == TexturePolicy::Perceptual && nt > 0) {
+  if (options_.policy == TexturePolicy::Perceptual && nt + extra_count_ > 0) {
     // The actions, a range of textures a step; the allocator's decision is the last step.
-    if (decide_pos_ == 0 && (e = allocator_.begin(nt)) != Error::Ok) {
+    if (decide_pos_ == 0 && (e = allocator_.begin(nt + extra_count_)) != Error::Ok) {
       if (status) *status = e;
       return true;
     }
@@ -428,7 +443,32 @@ bool TextureManager::decide_step(uint32_t units, uint32_t* target, AllocationRes
     });
   }
   if (status) *status = e;
+  ++decisions_;
   return true;
+}
+
+Error TextureManager::set_extra_action(uint32_t k, uint32_t count, const uint64_t* cost, const float* quality,
+                                       uint32_t current) {
+  if (k >= extra_count_ || count == 0 || count > kMaxExtraApprox || current >= count || !cost || !quality)
+    return Error::InvalidArgument;
+  for (uint32_t a = 0; a < count; ++a) {
+    extra_cost_[k * kMaxExtraApprox + a] = cost[a];
+    extra_q_[k * kMaxExtraApprox + a] = std::min(quality[a], 0.0f);
+  }
+  extra_n_[k] = uint8_t(count);
+  extra_current_[k] = uint8_t(current);
+  return Error::Ok;
+}
+
+Error TextureManager::set_extra_actions() {
+  for (uint32_t k = 0; k < extra_count_; ++k) {
+    pick_[texture_count_ + k] = extra_current_[k];
+    if (Error e = allocator_.set_action(texture_count_ + k, 0, extra_n_[k], extra_cost_ + k * kMaxExtraApprox,
+                                        extra_q_ + k * kMaxExtraApprox);
+        e != Error::Ok)
+      return e;
+  }
+  return Error::Ok;
 }
 
 template <class DecideOnce>
@@ -440,6 +480,13 @@ Error TextureManager::decide_with_reserve(const uint32_t* current, uint32_t* tar
   // changes, deciding again with a smaller budget when the state and that transient would not
   // fit the pool together.
   uint64_t budget = options_.pool_bytes, reserve = 0;
+  if (options_.policy !=
+      TexturePolicy::Perceptual) {  // the policies that leave the extras out keep their room
+    uint64_t held = 0;
+    for (uint32_t k = 0; k < extra_count_; ++k) held += extra_cost_[k * kMaxExtraApprox + extra_current_[k]];
+    budget = held < budget ? budget - held : 0;
+  }
+  const uint64_t pool = budget;
   Error e = Error::Ok;
   AllocationResult r;
   for (int pass = 0; pass < 4; ++pass) {
@@ -458,10 +505,14 @@ Error TextureManager::decide_with_reserve(const uint32_t* current, uint32_t* tar
                          approx_level(target[t]) < approx_level(current[t]);
       h = std::max(h, finer ? c_old : std::min(c_old, c_new));
     }
+    // An extra action's old storage is held until its replacement is ready.
+    if (options_.policy == TexturePolicy::Perceptual)
+      for (uint32_t k = 0; k < extra_count_; ++k)
+        if (extra_choice_[k] != extra_current_[k] && extra_cost_[k * kMaxExtraApprox + extra_choice_[k]] > 0)
+          h = std::max(h, extra_cost_[k * kMaxExtraApprox + extra_current_[k]]);
     reserve = h;
-    if (r.cost + h <= options_.pool_bytes || h >= options_.pool_bytes || budget <= options_.pool_bytes - h)
-      break;
-    budget = options_.pool_bytes - h;
+    if (r.cost + h <= pool || h >= pool || budget <= pool - h) break;
+    budget = pool - h;
   }
   r.reserved = reserve;
   if (result) *result = r;
@@ -514,9 +565,56 @@ Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current)
 Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* target, uint64_t budget,
                                         AllocationResult* result) {
   AllocationResult r;
-  const Error e = allocator_.decide(budget, current ? pick_ : nullptr, pick_, &r);
-  for (uint32_t t = 0; t < texture_count_; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
+  if (extra_count_)  // every extra action whole again (a cap below may have narrowed some)
+    if (Error se = set_extra_actions(); se != Error::Ok) return se;
+  Error e = allocator_.decide(budget, current ? pick_ : nullptr, pick_, &r);
+  // The cap on the extra actions held (not at their last, free approximation): while more
+  // are, the held ones whose release costs least are narrowed to their last approximation and
+  // the decision is made again, so that the bytes they would have held go to the others. The
+  // optimum under the cap is at most the uncapped one, at most r.quality + r.gap_bound of the
+  // first decision: the gap bound is taken against that.
+  extra_cap_loss_ = 0;
+  const uint32_t nt = texture_count_;
+  auto held = [&](uint32_t k) { return pick_[nt + k] + 1u < extra_n_[k]; };
+  uint32_t count = 0;
+  for (uint32_t k = 0; k < extra_count_; ++k) count += held(k) ? 1 : 0;
+  if (count > options_.extra_cap && (e == Error::Ok || e == Error::BudgetExceeded)) {
+    const double bound = r.quality + r.gap_bound;
+    for (uint32_t round = 0; round < extra_count_ && count > options_.extra_cap; ++round) {
+      while (count > options_.extra_cap) {
+        uint32_t drop = ~0u;
+        float least = 0;
+        for (uint32_t k = 0; k < extra_count_; ++k) {
+          if (!held(k)) continue;
+          const float* q = extra_q_ + k * kMaxExtraApprox;
+          const float loss = q[pick_[nt + k]] - q[extra_n_[k] - 1u];
+          if (drop == ~0u || loss < least) {
+            drop = k;
+            least = loss;
+          }
+        }
+        extra_cap_loss_ += double(std::max(least, 0.0f));
+        const uint32_t last = extra_n_[drop] - 1u;
+        if (Error se =
+                allocator_.set_action(nt + drop, last, extra_n_[drop], extra_cost_ + drop * kMaxExtraApprox,
+                                      extra_q_ + drop * kMaxExtraApprox);
+            se != Error::Ok)
+          return se;
+        pick_[nt + drop] = last;
+        --count;
+      }
+      e = allocator_.decide(budget, pick_, pick_, &r);  // the freed bytes spent again
+      count = 0;
+      for (uint32_t k = 0; k < extra_count_; ++k) count += held(k) ? 1 : 0;
+    }
+    r.gap_bound = std::max(0.0, bound - r.quality);
+  }
+  for (uint32_t t = 0; t < nt; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
   r.quality = utility(target);  // the true utility, without the hysteresis term
+  for (uint32_t k = 0; k < extra_count_; ++k) {
+    extra_choice_[k] = uint8_t(pick_[nt + k]);
+    r.quality += double(extra_q_[k * kMaxExtraApprox + extra_choice_[k]]);
+  }
   if (result) *result = r;
   return e;
 }
@@ -568,7 +666,7 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
       return fits ? Error::Ok : Error::BudgetExceeded;
     }
     case TexturePolicy::Perceptual: {
-      if (Error e = allocator_.begin(nt); e != Error::Ok) return e;
+      if (Error e = allocator_.begin(nt + extra_count_); e != Error::Ok) return e;
       for (uint32_t t = 0; t < nt; ++t)
         if (Error e = set_perceptual_action(t, current); e != Error::Ok) return e;
       return perceptual_decide(current, target, budget, result);

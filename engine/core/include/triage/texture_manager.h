@@ -67,6 +67,14 @@ struct TextureManagerOptions {
   // than one ID-map pixel that any of them sampled keeps its coverage, and what the latest
   // map sees is never stale. 1: the latest map alone. At most kMaxCoverageHistory.
   uint32_t coverage_history = 1;
+  // Actions of other resources held in the same pool [ours, issue 20]: room for this many
+  // (the environment maps of the glossy objects), ranked with the textures by the Perceptual
+  // decision (set_extra_action); the other policies leave them out.
+  uint32_t extra_actions = 0;
+  // At most this many extra actions held at a costly approximation (the environment-map slot
+  // count): the decision narrows the cheapest losses to their last approximation and decides
+  // again while more are (the gap bound against the uncapped optimum).
+  uint32_t extra_cap = ~0u;
   perception::DisplayModel display{};
 };
 inline constexpr uint32_t kMaxCoverageHistory = 8;
@@ -157,6 +165,24 @@ class TextureManager {
   // the change (result->reserved, docs/budgets.md).
   [[nodiscard]] Error decide(const uint32_t* current, uint32_t* target, AllocationResult* result);
 
+  // Another resource's action in the pool (k < options().extra_actions), for the next
+  // Perceptual decision: `count` approximations (0 = the best, count − 1 = the cheapest;
+  // at most kMaxExtraApprox), each with its bytes and quality q <= 0, and `current` the one
+  // held now (the seed, and the transient reserve's old storage). An action never set is
+  // one approximation of 0 bytes and q = 0. InvalidArgument: k, count or current out of range.
+  static constexpr uint32_t kMaxExtraApprox = 8;
+  [[nodiscard]] Error set_extra_action(uint32_t k, uint32_t count, const uint64_t* cost, const float* quality,
+                                       uint32_t current);
+  // The approximation the latest completed decision chose for extra action k.
+  uint32_t extra_choice(uint32_t k) const { return extra_choice_[k]; }
+  float extra_quality(uint32_t k, uint32_t a) const { return extra_q_[k * kMaxExtraApprox + a]; }
+  uint64_t extra_bytes(uint32_t k, uint32_t a) const { return extra_cost_[k * kMaxExtraApprox + a]; }
+  // What the cap took in the latest decision: Σ over the actions it narrowed of their quality
+  // at the approximation the uncapped decision gave them less at their last one (≥ 0).
+  double extra_cap_loss() const { return extra_cap_loss_; }
+  // Completed decisions so far (a consumer of extra_choice() sees a new one by this).
+  uint64_t decisions() const { return decisions_; }
+
   // Upload order: value per byte of bringing texture t from `resident` to `target`.
   float upload_priority(uint32_t t, uint32_t resident, uint32_t target) const;
 
@@ -174,6 +200,8 @@ class TextureManager {
   Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);
   // Perceptual: action t's list of (format, level) approximations for the allocator.
   Error set_perceptual_action(uint32_t t, const uint32_t* current);
+  // The extra actions into the allocator after the textures' (Perceptual).
+  Error set_extra_actions();
   // The allocator's decision over the actions set, within `budget` (Perceptual).
   Error perceptual_decide(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* r);
   // The transient reserve (decide()): decides again with less budget while state + transient
@@ -234,6 +262,16 @@ class TextureManager {
   uint8_t* formats_ = nullptr;       // [textures]: formats in the pack
   uint8_t* allowed_ = nullptr;       // [textures]: bit f = format index f allowed
   uint8_t* best_ = nullptr;          // [textures]: the first allowed format index
+  // Extra actions [options_.extra_actions][kMaxExtraApprox]: bytes, quality; their counts,
+  // the state held, and the latest decision's choice.
+  uint64_t* extra_cost_ = nullptr;
+  float* extra_q_ = nullptr;
+  uint8_t* extra_n_ = nullptr;
+  uint8_t* extra_current_ = nullptr;
+  uint8_t* extra_choice_ = nullptr;
+  uint32_t extra_count_ = 0;
+  uint64_t decisions_ = 0;
+  double extra_cap_loss_ = 0;
   ResourceAllocator allocator_;
 };
 
