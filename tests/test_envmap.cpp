@@ -129,6 +129,31 @@ TEST(EnvMap, SpatialTermAgainstTheCoarsestLevelNeedsNoMipChain) {
             2.0f * envmap::spatial_to_coarsest(envmap::prefilter_phong(checker(16, 0.2f), 20.0f, 16)));
 }
 
+// The joint decision's smaller maps (issue 20): the loss of a map made at a smaller face size is
+// the spatial term against its box-filtered blocks; it matches the mip chain's form, grows with
+// every octave dropped, and is 0 where the detail is coarser than the blocks.
+TEST(EnvMap, SpatialTermOfASmallerMapGrowsWithEachOctaveDropped) {
+  const CubeMap fine = envmap::prefilter_phong(checker(16, 0.8f), 200.0f, 16);
+  EXPECT_EQ(envmap::spatial_to_coarser(fine, 1), 0.0f);
+  EXPECT_FLOAT_EQ(envmap::spatial_to_coarser(fine, 16), envmap::spatial_to_coarsest(fine));
+  float last = 0.0f;
+  CubeMap down = fine;
+  for (uint32_t factor = 2; factor <= 16; factor *= 2) {
+    const float d = envmap::spatial_to_coarser(fine, factor);
+    EXPECT_GT(d, last) << "factor " << factor;
+    down = envmap::downsample(down);
+    const float b = envmap::spatial_difference(fine, down);
+    EXPECT_NEAR(d, b, 0.1f * b + 1e-4f) << "factor " << factor;
+    last = d;
+  }
+  // The checker's squares are 4 texels wide: blocks of 2 and 4 hold one square each, so
+  // before the prefilter blurs them a smaller map down to a quarter loses nothing.
+  const CubeMap squares = checker(16, 0.8f);
+  EXPECT_NEAR(envmap::spatial_to_coarser(squares, 2), 0.0f, 1e-6f);
+  EXPECT_NEAR(envmap::spatial_to_coarser(squares, 4), 0.0f, 1e-6f);
+  EXPECT_GT(envmap::spatial_to_coarser(squares, 8), 0.1f);
+}
+
 TEST(EnvMap, DiffuseQualityFollowsTheFigure10Trends) {
   const perception::DisplayModel display;
   auto factor = [&](float rs, float light) {

@@ -155,26 +155,31 @@ float spatial_difference(const CubeMap& fine, const CubeMap& coarse) {
   return float(sum / w / mean);
 }
 
-float spatial_to_coarsest(const CubeMap& fine) {
+float spatial_to_coarsest(const CubeMap& fine) { return spatial_to_coarser(fine, fine.size); }
+
+float spatial_to_coarser(const CubeMap& fine, uint32_t factor) {
   const float mean = mean_luminance(fine);
-  if (!(mean > 0) || fine.size == 0) return 0.0f;
+  if (!(mean > 0) || fine.size == 0 || factor <= 1) return 0.0f;
+  factor = std::min(factor, fine.size);
+  const uint32_t n = fine.size;
   double sum = 0, w = 0;
-  for (uint32_t f = 0; f < 6; ++f) {
-    double face_sum = 0, face_w = 0;
-    for (uint32_t y = 0; y < fine.size; ++y)
-      for (uint32_t x = 0; x < fine.size; ++x) {
-        const double dw = texel_solid_angle(x, y, fine.size);
-        face_sum += luminance(fine.at(f, x, y)) * dw;
-        face_w += dw;
+  for (uint32_t f = 0; f < 6; ++f)
+    for (uint32_t by = 0; by < n; by += factor)
+      for (uint32_t bx = 0; bx < n; bx += factor) {
+        const uint32_t ey = std::min(by + factor, n), ex = std::min(bx + factor, n);
+        double block_sum = 0, block_w = 0;
+        for (uint32_t y = by; y < ey; ++y)
+          for (uint32_t x = bx; x < ex; ++x) {
+            const double dw = texel_solid_angle(x, y, n);
+            block_sum += luminance(fine.at(f, x, y)) * dw;
+            block_w += dw;
+          }
+        const double block_mean = block_sum / block_w;
+        for (uint32_t y = by; y < ey; ++y)
+          for (uint32_t x = bx; x < ex; ++x)
+            sum += std::fabs(luminance(fine.at(f, x, y)) - block_mean) * texel_solid_angle(x, y, n);
+        w += block_w;
       }
-    const double face_mean = face_sum / face_w;
-    for (uint32_t y = 0; y < fine.size; ++y)
-      for (uint32_t x = 0; x < fine.size; ++x) {
-        const double dw = texel_solid_angle(x, y, fine.size);
-        sum += std::fabs(luminance(fine.at(f, x, y)) - face_mean) * dw;
-      }
-    w += face_w;
-  }
   return float(sum / w / mean);
 }
 

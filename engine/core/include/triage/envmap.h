@@ -58,6 +58,10 @@ float spatial_difference(const CubeMap& fine, const CubeMap& coarse);
 // weighted mean), without building the mip chain: no allocation (the renderer calls it on
 // the read-back of each map it refreshes).
 float spatial_to_coarsest(const CubeMap& fine);
+// The same against the map `factor` times coarser (a power of two; each block of factor²
+// texels its solid-angle-weighted mean), without allocation: the loss of making the map at a
+// smaller face size [ours, issue 20]. 0 for factor 1; spatial_to_coarsest at factor = size.
+float spatial_to_coarser(const CubeMap& fine, uint32_t factor);
 
 // What a surface shows: L = rd·T·I + rs·F_e(R) (linear, as the shader computes it).
 struct Shading {
