@@ -28,6 +28,7 @@
 #include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/envmap_gpu.h"
 #include "triage/gpu/gl_uploader.h"
 #include "triage/gpu/id_map.h"
 #include "triage/gpu/residency.h"
@@ -533,13 +534,17 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_GE(w.scene.streamer().io().workers(), 1u);
-  // Near and far in turn: levels come and go, so the workers read and the frame uploads.
+  // Near, far, and towards the glossy boxes in turn: levels come and go, so the workers read
+  // and the frame uploads, and the boxes' maps are made when they come into view and given back
+  // when they leave it.
   auto frame = [&](int f) {
-    return w.frame(rc, view(w, {0.3f, 0, (f / 20) % 2 ? 1.5f : 6.0f}, {0, -0.5f, 0}));
+    const int v = (f / 20) % 3;
+    if (v == 2) return w.frame(rc, view(w, {0, -0.5f, 15.0f}, {0, -1.8f, 9.0f}));
+    return w.frame(rc, view(w, {0.3f, 0, v ? 1.5f : 6.0f}, {0, -0.5f, 0}));
   };
   for (int f = 0; f < 80; ++f) frame(f);  // warm-up: every state met once
   ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
-  uint32_t maps = 0, decisions = 0;
+  uint32_t maps = 0, decisions = 0, shown_changes = 0, shown_before = 0;
   uint64_t uploaded = 0;
   double io_ms = 0;
   // The manager keeps treating, estimating and deciding, the streamer planning, the workers
@@ -551,6 +556,8 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
     const gpu::ResidencyFrame rf = frame(f);
     decisions += rf.decided ? 1 : 0;
     maps += rf.env.maps_completed;  // environment maps ranked, captured, filtered, read back
+    shown_changes += rf.env.maps_shown != shown_before ? 1 : 0;
+    shown_before = rf.env.maps_shown;
     uploaded += rf.stream.uploaded_bytes;
     io_ms += rf.io_busy_ms;
   }
@@ -563,7 +570,10 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
       static_cast<unsigned long long>(test::AllocCounter::driver_new_count()),
       static_cast<unsigned long long>(all), static_cast<unsigned long long>(uploaded), io_ms);
   EXPECT_GT(decisions, 60u);
-  EXPECT_GT(maps, 100u) << "a map refreshed nearly every frame";
+  // The maps are actions of the texture decision (joint): made while the boxes are in view and
+  // refreshed every frame, given back once they are out of it and the textures want the room.
+  EXPECT_GT(maps, 30u) << "a map refreshed nearly every frame it was wanted";
+  EXPECT_GE(shown_changes, 2u) << "cubes made and given back on demand within the counted frames";
   EXPECT_GT(uploaded, 0u) << "the counted frames streamed";
   EXPECT_GT(io_ms, 0.0) << "the workers read during the counted frames";
   EXPECT_EQ(cxx, 0u);
@@ -1010,4 +1020,70 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
   EXPECT_LE(wall_latency, 20u) << "1 MiB a frame brings the wall's levels in within 20 frames";
   EXPECT_EQ(w.scene.streamer().resident_first(wall), approx_level(rc.target()[wall]));
   EXPECT_GT(main_max, 0.0);
+}
+
+// Issue 20's joint decision: the glossy boxes' maps are actions of the texture decision, their
+// cubes made on demand in the texture pool (not preallocated in the envmaps budget), at most as
+// many as there are slots, the cap's loss in the gap bound; the split mode for comparison.
+TEST_F(Residency, JointEnvMapsAreCubesInThePoolCappedByTheSlots) {
+  struct Case {
+    bool joint;
+    uint32_t slots;
+  };
+  for (const Case c : {Case{false, 1}, Case{true, 1}, Case{true, 2}}) {
+    World w;
+    constexpr uint64_t kPool = 64 << 20;  // every texture and both maps fit: both maps chosen
+    w.open(pack_path_, kPool, 256 << 10, false, kW, kH, c.slots);
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o;
+    o.pool_bytes = kPool;
+    o.frame_width = kW;
+    o.frame_height = kH;
+    o.joint_envmaps = c.joint;
+    o.deterministic = true;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
+    EXPECT_EQ(rc.envmaps().joint(), c.joint);
+    const std::string name =
+        std::string(c.joint ? "joint" : "split") + ", " + std::to_string(c.slots) + " slots";
+    // The fallback and the capture cube, with their chains, in the envmaps budget; split: the
+    // slot too; joint: no map there.
+    const uint64_t cube = gpu::cube_bytes(32, gpu::cube_level_count(32));
+    EXPECT_EQ(w.engine.gpu().pool(GpuBudget::EnvMaps).used(), (c.joint ? 2 : 2 + c.slots) * cube) << name;
+    const glm::mat4 vp = view(w, {0, -0.5f, 15.0f}, {0, -1.8f, 9.0f});  // both boxes in view
+    ASSERT_EQ(rc.prime(vp), Error::Ok);  // the fallback, each object's first estimate, the first maps
+    uint32_t both = 0, one = 0, capped = 0;
+    for (int f = 0; f < 30; ++f) {
+      const gpu::ResidencyFrame rf = w.frame(rc, vp);
+      const std::string where = name + " frame " + std::to_string(f);
+      EXPECT_FALSE(rf.over_pool) << where;
+      EXPECT_LE(w.engine.envmap_slots().used(), c.slots) << where;
+      EXPECT_LE(rf.env.maps_shown, c.slots) << where;
+      if (c.joint) {  // one account: the textures and the maps' cubes
+        EXPECT_EQ(w.engine.gpu().pool(GpuBudget::Textures).used(), rf.resident_bytes + rf.env.bytes) << where;
+        EXPECT_GE(rf.gap_bound, rc.envmaps().cap_loss()) << where;
+      } else {
+        EXPECT_EQ(rf.env.bytes, 0u) << where;
+      }
+      both += rf.env.maps_shown == 2 ? 1 : 0;
+      one += rf.env.maps_shown == 1 ? 1 : 0;
+      capped += rc.envmaps().cap_loss() > 0 ? 1 : 0;
+    }
+    gpu::StreamStats settled;
+    w.scene.streamer().finish_uploads(&settled);
+    test::expect_gpu_account_is_gl(w.engine.gpu(), name);
+    if (c.slots == 2) {
+      EXPECT_GE(both, 28u) << name << ": both maps chosen and made";
+      EXPECT_EQ(capped, 0u) << name << ": nothing to cap";
+    } else {
+      EXPECT_GE(one, 28u) << name << ": the cap held one map";
+      if (c.joint) {
+        EXPECT_GE(capped, 28u) << name << ": both chosen, the cap took one, its loss in the gap bound";
+      }
+    }
+    if (c.joint) {
+      EXPECT_EQ(w.engine.gpu().pool(GpuBudget::EnvMaps).used(), 2 * cube) << name;
+    }
+  }
 }

@@ -23,6 +23,7 @@ const char* envmap_policy_name(EnvMapPolicy p) {
 void EnvMapController::release() {
   if (scene_)
     for (const Glossy& g : glossy_) scene_->set_object_envmap(g.object, 0, 0.0f);
+  for (Glossy& g : glossy_) release_joint(g);
   if (scene_) scene_->set_fallback_envmap(0, 0);
   slots_.release();
   capture_.release();
@@ -56,6 +57,10 @@ Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& sce
     g.texture = m.texture;
     g.size = envmap::face_size_for_lobe(m.phong, 1, s);
     g.level = uint32_t(std::lround(std::log2(float(s) / float(g.size))));
+    for (uint32_t z = g.size; z >= std::max(1u, g.size / 4) && g.size_count < 3; z /= 2) {
+      g.sizes[g.size_count++] = z;
+      if (z == 1) break;
+    }
     g.estimate.object = o;
     glossy_.push_back(g);
   }
@@ -63,8 +68,12 @@ Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& sce
   candidates_.assign(n, envmap::Candidate{});
   choice_.assign(n, 1);
   order_.assign(n, 0);
+  want_.assign(n, 0);
+  seen_decisions_ = ~0ull;
+  cap_loss_ = 0;
+  pool_bytes_ = 0;
   if (Error e = allocator_.init(engine.persistent_arena(), std::max(n, 1u)); e != Error::Ok) return e;
-  if (Error e = slots_.init(engine, s, n); e != Error::Ok) {
+  if (Error e = options_.joint ? Error::Ok : slots_.init(engine, s, n); e != Error::Ok) {
     if (detail) *detail = "the environment-map slots could not be created";
     return e;
   }
@@ -96,6 +105,111 @@ Error EnvMapController::measure(Glossy& g, GLuint cube, uint32_t level, uint32_t
   if (Error e = reader_.read(cube, level, size); e != Error::Ok) return e;
   g.estimate.env_mean = envmap::mean_luminance(reader_.map());
   g.estimate.spatial = envmap::spatial_to_coarsest(reader_.map());
+  measure_sizes(g, reader_.map());
+  return Error::Ok;
+}
+
+void EnvMapController::measure_sizes(Glossy& g, const envmap::CubeMap& map) {
+  // The loss of making the map at size z instead of the finest s0, from a read-back at size m:
+  // against its own box-filtered blocks where z < m; each octave between m and s0 that the
+  // read-back cannot show is taken to lose as much as its finest octave does [ours].
+  const uint32_t m = std::max(map.size, 1u), s0 = g.sizes[0];
+  const float per_octave = envmap::spatial_to_coarser(map, 2);
+  const float missing = m < s0 ? std::log2(float(s0) / float(m)) : 0.0f;
+  for (uint32_t i = 0; i < g.size_count; ++i) {
+    const uint32_t z = g.sizes[i];
+    g.size_spatial[i] = z >= m ? std::log2(float(s0) / float(z)) * per_octave
+                               : envmap::spatial_to_coarser(map, m / z) + missing * per_octave;
+  }
+  g.size_spatial[0] = 0.0f;
+}
+
+uint32_t EnvMapController::approx_held(const Glossy& g) const {
+  for (uint32_t i = 0; i < g.size_count; ++i)
+    if (g.cube && g.cube_size == g.sizes[i]) return i;
+  return g.size_count;  // none
+}
+
+void EnvMapController::release_joint(Glossy& g) {
+  GpuMemory* gpu = engine_ ? &engine_->gpu() : nullptr;
+  if (g.cube || g.next) {
+    if (scene_) scene_->set_object_envmap(g.object, 0, 0.0f);
+    delete_cube(g.cube, gpu);
+    delete_cube(g.next, gpu);
+    g.cube_size = g.next_size = 0;
+  }
+  if (g.slot_held && engine_) engine_->envmap_slots().give(1);
+  g.slot_held = false;
+  g.estimate.has_map = g.estimate.has_slot = false;
+  g.refreshed = 0;
+}
+
+void EnvMapController::apply_joint(TextureManager& manager) {
+  const uint32_t n = glossy_count();
+  for (uint32_t k = 0; k < n; ++k)
+    want_[k] = glossy_[k].none_only ? glossy_[k].size_count
+                                    : std::min(manager.extra_choice(k), glossy_[k].size_count);
+  // The slot count is the decision's cap (TextureManagerOptions::extra_cap): what it took is
+  // in the decision's gap bound; here it is only reported.
+  cap_loss_ = manager.extra_cap_loss();
+  for (uint32_t k = 0; k < n; ++k) {
+    Glossy& g = glossy_[k];
+    g.want = want_[k] < g.size_count ? g.sizes[want_[k]] : 0;
+    if (g.want == 0) {
+      if (job_ == k) job_ = kNone;
+      release_joint(g);
+    }
+  }
+}
+
+void EnvMapController::make_cubes() {
+  GpuMemory& gpu = engine_->gpu();
+  for (uint32_t k = 0; k < glossy_count(); ++k) {
+    Glossy& g = glossy_[k];
+    if (g.want == 0) continue;
+    if (g.cube && g.cube_size == g.want) {  // what is shown is wanted: no replacement
+      if (g.next) {
+        if (job_ == k) job_ = kNone;
+        delete_cube(g.next, &gpu);
+        g.next_size = 0;
+      }
+      continue;
+    }
+    if (g.next && g.next_size == g.want) continue;  // being made
+    if (g.next) {
+      if (job_ == k) job_ = kNone;
+      delete_cube(g.next, &gpu);
+      g.next_size = 0;
+    }
+    if (!g.slot_held) {
+      if (engine_->envmap_slots().take(1) != Error::Ok) continue;  // the cap: wait for a slot
+      g.slot_held = true;
+      g.estimate.has_slot = true;
+    }
+    Error e = Error::Ok;
+    g.next = create_cube(g.want, 1, &gpu, &e, GpuBudget::Textures);
+    g.next_size = g.next ? g.want : 0;  // not in the pool yet: tried again next frame
+  }
+  pool_bytes_ = 0;
+  for (const Glossy& g : glossy_)
+    pool_bytes_ += gpu.bytes_of(GpuKind::Texture, g.cube) * (g.cube ? 1 : 0) +
+                   gpu.bytes_of(GpuKind::Texture, g.next) * (g.next ? 1 : 0);
+}
+
+Error EnvMapController::settle(TextureManager* manager) {
+  if (!options_.joint || !manager || glossy_.empty()) return Error::Ok;
+  seen_decisions_ = manager->decisions();
+  apply_joint(*manager);
+  make_cubes();
+  for (uint32_t guard = 0; guard < kStepsPerMap * (glossy_.size() + 1); ++guard) {
+    if (job_ == kNone && !next_job()) break;
+    bool pending = false;
+    for (const Glossy& g : glossy_) pending = pending || g.next != 0;
+    if (!pending) break;
+    bool waiting = false;
+    if (Error e = step(true, &waiting); e != Error::Ok) return e;
+  }
+  make_cubes();
   return Error::Ok;
 }
 
@@ -132,6 +246,7 @@ Error EnvMapController::prime(TextureManager* manager) {
     if (Error e = measure(g, fallback_, g.level, g.size); e != Error::Ok) return e;
   EnvMapFrame ignored;
   if (Error e = rank(manager, &ignored); e != Error::Ok) return e;
+  if (options_.joint && manager) return Error::Ok;  // made by settle() once the manager has decided
   // The chosen maps made at once (a loading screen's work).
   for (uint32_t guard = 0; guard < kStepsPerMap * (glossy_.size() + 1); ++guard) {
     if (job_ == kNone) {
@@ -179,6 +294,37 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
     est.q_e = -est.coverage * envmap::envmap_error(options_.display, c.shading, c.spatial, c.elevation_mean);
     if (g.slot != kNone) c.coverage *= 1.0f + options_.keep_bonus;
     if (manager) manager->set_specular_light(g.object, g.rs * est.env_mean);
+    if (options_.joint && manager) {
+      // Its approximations for the texture manager's decision: the sizes, then none.
+      uint64_t cost[4];
+      float q[4];
+      const float held = g.cube ? 1.0f + options_.keep_bonus : 1.0f;  // the same keep bonus
+      for (uint32_t i = 0; i < g.size_count; ++i) {
+        cost[i] = cube_bytes(g.sizes[i], 1);
+        q[i] = -held * est.coverage *
+               envmap::envmap_error(options_.display, c.shading, g.size_spatial[i], c.elevation_mean);
+      }
+      // An object out of view has its map made for nothing: only none, unless it holds one
+      // (kept while the pool has room, the first to go; as a texture's resident levels).
+      g.none_only = !(est.coverage > 0) && !g.cube && !g.next;
+      if (g.none_only) {
+        const uint64_t none_cost = 0;
+        const float none_q = 0.0f;
+        if (Error e = manager->set_extra_action(k, 1, &none_cost, &none_q, 0); e != Error::Ok) return e;
+        continue;
+      }
+      cost[g.size_count] = 0;
+      q[g.size_count] =
+          std::min(-held * est.coverage *
+                       envmap::envmap_error(options_.display, c.shading, c.spatial, c.elevation_mean),
+                   g.size_count ? q[g.size_count - 1] : 0.0f);
+      if (Error e = manager->set_extra_action(k, g.size_count + 1, cost, q, approx_held(g)); e != Error::Ok)
+        return e;
+    }
+  }
+  if (options_.joint && manager) {
+    out->ranked = true;
+    return Error::Ok;
   }
   const uint32_t capacity = slots_.capacity();
   switch (options_.policy) {
@@ -243,22 +389,25 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
 }
 
 bool EnvMapController::next_job() {
-  // A new map first (the most missed), else the least recently refreshed one.
+  // A new map first (the most missed), else the least recently refreshed one. Joint: a map
+  // being made (into next) is new.
   uint32_t best = kNone;
+  const bool joint = options_.joint;
   for (uint32_t k = 0; k < glossy_count(); ++k) {
     const Glossy& g = glossy_[k];
-    if (g.slot == kNone) continue;
+    if (joint ? !g.cube && !g.next : g.slot == kNone) continue;
     if (best == kNone) {
       best = k;
       continue;
     }
     const Glossy& b = glossy_[best];
-    const bool new_g = g.refreshed == 0, new_b = b.refreshed == 0;
+    const bool new_g = joint ? g.next != 0 : g.refreshed == 0, new_b = joint ? b.next != 0 : b.refreshed == 0;
     if (new_g != new_b ? new_g : new_g ? g.estimate.q_e < b.estimate.q_e : g.refreshed < b.refreshed)
       best = k;
   }
   job_ = best;
   job_step_ = 0;
+  job_target_ = 0;
   return best != kNone;
 }
 
@@ -267,14 +416,20 @@ Error EnvMapController::step(bool wait, bool* waiting) {
   if (job_ == kNone && !next_job()) return Error::Ok;
   Glossy& g = glossy_[job_];
   const Aabb& b = scene_->object_bounds(g.object);
-  const GLuint cube = slots_.cube(g.slot);
+  const bool joint = options_.joint;
+  const GLuint cube = joint ? (g.next ? g.next : g.cube) : slots_.cube(g.slot);
+  const uint32_t level = joint ? 0 : g.level, size = joint ? (g.next ? g.next_size : g.cube_size) : g.size;
+  if (joint && cube != job_target_) {  // a new job, or its target was replaced: from the start
+    job_target_ = cube;
+    job_step_ = 0;
+  }
   Error e = Error::Ok;
   if (job_step_ < 6) {
     e = capture_.capture_face(*scene_, 0.5f * (b.lo + b.hi), near_, far_, g.object, job_step_);
   } else if (job_step_ < 12) {
-    e = prefilter_.run_face(capture_.cube(), capture_.size(), cube, g.size, g.level, g.phong, job_step_ - 6);
+    e = prefilter_.run_face(capture_.cube(), capture_.size(), cube, size, level, g.phong, job_step_ - 6);
   } else if (job_step_ == 12) {
-    e = reader_.start(cube, g.level, g.size);
+    e = reader_.start(cube, level, size);
   } else {
     if (!reader_.poll(wait)) {  // the GPU has not finished the map: next frame
       *waiting = true;
@@ -282,9 +437,17 @@ Error EnvMapController::step(bool wait, bool* waiting) {
     }
     g.estimate.env_mean = envmap::mean_luminance(reader_.map());
     g.estimate.spatial = envmap::spatial_to_coarsest(reader_.map());
+    if (joint) measure_sizes(g, reader_.map());
     g.refreshed = frame_;
     g.estimate.has_map = true;
-    scene_->set_object_envmap(g.object, cube, float(g.level));
+    if (joint && g.next) {  // the replacement is ready: shown, and the old map goes
+      delete_cube(g.cube, &engine_->gpu());
+      g.cube = g.next;
+      g.cube_size = g.next_size;
+      g.next = 0;
+      g.next_size = 0;
+    }
+    scene_->set_object_envmap(g.object, cube, float(level));
   }
   if (e != Error::Ok) return e;
   if (++job_step_ == kStepsPerMap) job_ = kNone;
@@ -312,6 +475,14 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
   }
   if (treated && manager && options_.policy != EnvMapPolicy::All)
     if (Error e = rank(manager, out); e != Error::Ok) return e;
+  if (options_.joint && manager) {
+    if (manager->decisions() != seen_decisions_) {
+      seen_decisions_ = manager->decisions();
+      apply_joint(*manager);
+      out->gap_bound = cap_loss_;
+    }
+    make_cubes();
+  }
   out->allowance = uint32_t(allowance_);
   for (uint32_t s = 0; s < out->allowance; ++s) {
     const bool had_job = job_ != kNone || next_job();
@@ -323,10 +494,14 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
     ++out->steps;
     if (last) ++out->maps_completed;
   }
+  if (options_.joint) make_cubes();  // what a completed map gave back
   for (const Glossy& g : glossy_) {
-    out->maps_shown += g.estimate.has_map ? 1 : 0;
-    out->slots_used += g.slot != kNone ? 1 : 0;
+    const bool shown = options_.joint ? g.cube != 0 : g.estimate.has_map;
+    out->maps_shown += shown ? 1 : 0;
+    out->slots_used += (options_.joint ? g.slot_held : g.slot != kNone) ? 1 : 0;
+    out->face_texels += shown ? (options_.joint ? g.cube_size : g.size) : 0;
   }
+  out->bytes = pool_bytes_;
   out->ms = double(platform::monotonic_ns() - t0) / 1e6;
   return Error::Ok;
 }

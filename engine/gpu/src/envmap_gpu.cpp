@@ -104,12 +104,12 @@ void delete_cube(GLuint& cube, GpuMemory* gpu) {
   cube = 0;
 }
 
-GLuint create_cube(uint32_t size, uint32_t levels, GpuMemory* gpu, Error* error) {
+GLuint create_cube(uint32_t size, uint32_t levels, GpuMemory* gpu, Error* error, GpuBudget budget) {
   GLuint t = 0;
   levels = std::clamp(levels, 1u, cube_level_count(size));
   const uint64_t bytes = cube_bytes(size, levels);
-  if (gpu && !gpu->fits(GpuBudget::EnvMaps, bytes)) {
-    if (error) *error = Error::GpuMemoryFull;
+  if (gpu && !gpu->fits(budget, bytes)) {
+    if (error) *error = budget == GpuBudget::Textures ? Error::TexturePoolFull : Error::GpuMemoryFull;
     return 0;
   }
   GL_CHECK(glGenTextures(1, &t));
@@ -120,7 +120,7 @@ GLuint create_cube(uint32_t size, uint32_t levels, GpuMemory* gpu, Error* error)
   GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_LINEAR));
   for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
     GL_CHECK(glTexParameteri(GL_TEXTURE_CUBE_MAP, w, GL_CLAMP_TO_EDGE));
-  if (gpu) (void)gpu->charge(GpuKind::Texture, t, GpuBudget::EnvMaps, bytes);  // fits: checked above
+  if (gpu) (void)gpu->charge(GpuKind::Texture, t, budget, bytes);  // fits: checked above
   return t;
 }
 

@@ -34,6 +34,13 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   mo.pool_bytes = options_.pool_bytes;
   mo.format_mask = options_.format_mask & scene.format_mask();
   mo.coverage_history = options_.coverage_history;
+  joint_ = options_.envmaps && options_.joint_envmaps && options_.policy == TexturePolicy::Perceptual &&
+           options_.envmap.policy == EnvMapPolicy::Perceptual;
+  if (joint_) {
+    for (uint32_t o = 0; o < scene.object_count(); ++o)
+      mo.extra_actions += scene.material(o).rs > 0.0f ? 1 : 0;
+    mo.extra_cap = uint32_t(engine.envmap_slots().limit());
+  }
   if (Error e = manager_.init(engine.persistent_arena(), pack, scene.pairs().data(),
                               uint32_t(scene.pairs().size()), scene.object_count(), mo, used.data());
       e != Error::Ok) {
@@ -101,6 +108,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   if (options_.envmaps) {
     EnvMapOptions eo = options_.envmap;
     if (options_.deterministic) eo.target_ms = 0;
+    eo.joint = joint_;
     if (Error e = envmaps_.init(engine, pack, scene, eo, detail); e != Error::Ok) return e;
   }
   return Error::Ok;
@@ -311,7 +319,7 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   out->pump_ms = ms;
   out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
   out->resident_bytes = scene_->streamer().resident_bytes();
-  out->over_pool = out->resident_bytes > options_.pool_bytes;
+  out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > options_.pool_bytes;
   return e;
 }
 
@@ -360,7 +368,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   upload_busy_ns_ = up;
   ++frame_;
   out->resident_bytes = st.resident_bytes();
-  out->over_pool = out->resident_bytes > options_.pool_bytes;
+  out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > options_.pool_bytes;
   out->quality = have_stats_ ? manager_.utility(st.resident_states()) : 0.0;
   out->gap_bound = gap_bound_;
   return Error::Ok;
@@ -387,7 +395,8 @@ Error ResidencyController::prime(const glm::mat4& vp) {
   }
   manager_.estimate_quality();
   ResidencyFrame ignored;
-  return decide_and_apply(true, &ignored);
+  if (Error e = decide_and_apply(true, &ignored); e != Error::Ok) return e;
+  return envmaps ? envmaps_.settle(&manager_) : Error::Ok;
 }
 
 Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::mat4& vp,

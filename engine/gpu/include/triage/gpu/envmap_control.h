@@ -37,6 +37,16 @@ struct EnvMapOptions {
   // read-back started, the read-back consumed once its fence has signalled).
   uint32_t max_steps_per_frame = 14;
   float keep_bonus = 0.5f;  // [ours] an object holding a map ranks as if (1 + this) × its coverage
+  // One decision with the textures [ours, issue 20]: each glossy object is an action of the
+  // texture manager's allocator (TextureManager::set_extra_action; the manager needs room for
+  // glossy_count() of them), its approximations a map of the face size its lobe needs, half
+  // and a quarter of it, or none (the fallback), costing the cube's bytes in the texture pool
+  // and ranked with the textures by quality lost per byte. The engine's slot count stays as a
+  // cap on the maps held, inside the decision (TextureManagerOptions::extra_cap: the maps it
+  // removes give their bytes back to the textures; the gap bound covers it). The cubes are made at the chosen
+  // size when they fit the pool (a replacement is made while the old map is shown), not preallocated. Needs a
+  // manager: Perceptual only.
+  bool joint = false;
   perception::DisplayModel display{};
 };
 
@@ -61,6 +71,8 @@ struct EnvMapFrame {
   bool ranked = false;  // a new ranking from a treated ID map
   double ms = 0;        // CPU time of update() (submission; llvmpipe renders at glFinish)
   double gap_bound = 0;
+  uint64_t bytes = 0;        // joint: the maps' cubes in the texture pool (shown and being made)
+  uint32_t face_texels = 0;  // Σ face size of the maps shown (their sharpness, beside their number)
 };
 
 class EnvMapController {
@@ -78,6 +90,14 @@ class EnvMapController {
   // Every frame before drawing: a new ranking when `treated` (the manager has a new ID map),
   // then refresh steps within the allowance set from the previous frame's time.
   [[nodiscard]] Error update(TextureManager* manager, bool treated, double last_frame_ms, EnvMapFrame* out);
+  // Joint: after the manager's first decision at load time, the maps it chose made at once.
+  [[nodiscard]] Error settle(TextureManager* manager);
+  // Joint: the quality the slot cap took from the latest decision (≥ 0; the manager's gap
+  // bound covers it).
+  double cap_loss() const { return cap_loss_; }
+  bool joint() const { return options_.joint; }
+  // Joint: the cubes' bytes held in the texture pool now.
+  uint64_t pool_bytes() const { return pool_bytes_; }
 
   uint32_t glossy_count() const { return uint32_t(glossy_.size()); }
   const EnvMapEstimate& estimate(uint32_t k) const { return glossy_[k].estimate; }
@@ -94,6 +114,15 @@ class EnvMapController {
     uint32_t slot = kNone;
     uint64_t refreshed = 0;  // frame of the last completed map (0: never)
     EnvMapEstimate estimate;
+    // Joint: the approximations' face sizes (finest first; "none" follows them), each one's
+    // spatial term against the finest (from the latest read-back), the map shown (cube, at
+    // cube_size) and the one being made (next), the size the decision wants (0: none).
+    uint32_t sizes[3] = {}, size_count = 0;
+    float size_spatial[3] = {};
+    GLuint cube = 0, next = 0;
+    uint32_t cube_size = 0, next_size = 0, want = 0;
+    bool slot_held = false;
+    bool none_only = false;  // offered to the decision as none alone (out of view, holding nothing)
   };
   static constexpr uint32_t kNone = 0xffffffffu;
   static constexpr uint32_t kStepsPerMap = 14;
@@ -104,6 +133,12 @@ class EnvMapController {
   bool next_job();
   void drop_slot(Glossy& g);
   Error measure(Glossy& g, GLuint cube, uint32_t level, uint32_t size);
+  void measure_sizes(Glossy& g, const envmap::CubeMap& map);
+  // Joint: the manager's latest choices (capped by the slots there); the cubes they need.
+  void apply_joint(TextureManager& manager);
+  void make_cubes();
+  void release_joint(Glossy& g);
+  uint32_t approx_held(const Glossy& g) const;
 
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;
@@ -119,6 +154,11 @@ class EnvMapController {
   std::vector<envmap::Candidate> candidates_;
   std::vector<uint32_t> choice_, order_;
   uint32_t job_ = kNone, job_step_ = 0;
+  GLuint job_target_ = 0;  // the cube the job fills (a job whose target changed starts again)
+  uint64_t seen_decisions_ = ~0ull;
+  double cap_loss_ = 0;
+  uint64_t pool_bytes_ = 0;
+  std::vector<uint32_t> want_;  // joint: the decision's approximation per glossy object
   float allowance_ = 0;
   double previous_frame_ms_ = 0;
   uint64_t frame_ = 0;

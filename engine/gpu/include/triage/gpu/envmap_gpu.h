@@ -28,7 +28,10 @@ uint32_t cube_level_count(uint32_t size);
 // A cube map of `size` texels a side with `levels` levels (trilinear when more than one),
 // edges clamped. `gpu` (optional): charged to its envmaps budget; 0 (and *error =
 // GpuMemoryFull) when it does not fit.
-GLuint create_cube(uint32_t size, uint32_t levels = 1, GpuMemory* gpu = nullptr, Error* error = nullptr);
+// `budget`: which of gpu's budgets pays (the joint decision's maps are the texture pool's; the
+// error is then that budget's, TexturePoolFull).
+GLuint create_cube(uint32_t size, uint32_t levels = 1, GpuMemory* gpu = nullptr, Error* error = nullptr,
+                   GpuBudget budget = GpuBudget::EnvMaps);
 // Bytes of such a cube map: 6 faces of every level at cube_format().
 uint64_t cube_bytes(uint32_t size, uint32_t levels);
 // Deletes a cube map and credits what create_cube charged (gpu the same, or null); cube = 0.

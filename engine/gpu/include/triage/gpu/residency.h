@@ -48,6 +48,10 @@ struct ResidencyOptions {
   bool deterministic = false;
   bool envmaps = true;  // glossy objects' environment maps (METHOD.md §3), if any
   EnvMapOptions envmap{};
+  // The environment maps as actions of the texture decision, their cubes in the texture pool
+  // (EnvMapOptions::joint), where both policies are Perceptual; else each map takes one of the
+  // slots created at init in the envmaps budget.
+  bool joint_envmaps = true;
   // run_frame ends with glFinish, so that a frame's time includes the GPU's work on it (a
   // measuring option: llvmpipe renders on the CPU threads only once asked to, and the frame
   // time then shows it). Off, a frame only submits; the ID map's and the environment maps'
@@ -68,12 +72,12 @@ struct ResidencyFrame {
   double id_pass_ms = 0;
   bool decided = false;  // a new decision this frame (the stages may have spanned frames)
   StreamStats stream;
-  uint64_t resident_bytes = 0;
-  double quality = 0;      // Q of the resident state under the latest treated ID map
-  double gap_bound = 0;    // of the latest decision
-  bool over_pool = false;  // resident bytes above the pool (a budget violation)
-  bool treated = false;    // a new ID map was treated this frame
-  EnvMapFrame env;         // the environment maps' share of the frame
+  uint64_t resident_bytes = 0;  // the textures' (joint environment maps: env.bytes beside them)
+  double quality = 0;           // Q of the resident state under the latest treated ID map
+  double gap_bound = 0;         // of the latest decision
+  bool over_pool = false;       // resident bytes above the pool (a budget violation)
+  bool treated = false;         // a new ID map was treated this frame
+  EnvMapFrame env;              // the environment maps' share of the frame
   // manager_ms is the frame thread's texture work (summary.json's texture_main_ms: treatment,
   // estimate, decision, the streaming it issues; not the draw). Over the allocator slice, the
   // frame counts as one over it.
@@ -212,6 +216,7 @@ class ResidencyController {
   ResidencyOptions options_{};
   TextureManager manager_;
   EnvMapController envmaps_;
+  bool joint_ = false;  // the environment maps in the texture decision (ResidencyOptions::joint_envmaps)
   double last_frame_ms_ = 0;
   IdMapPass id_map_;
   Stage stage_ = Stage::Idle;
