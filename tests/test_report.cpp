@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -73,7 +74,7 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   // The example room has glossy surfaces (varnished wood, chrome): the environment-map
   // baseline runs too.
   ASSERT_EQ(j["glossy_objects"].get<int>(), 2) << "the varnished table and the chrome vase";
-  ASSERT_EQ(j["policies"].size(), 8u);
+  ASSERT_EQ(j["policies"].size(), 9u);
   // The pack's formats, and what each policy could use: RGBA8 only for perceptual-rgba8.
   EXPECT_EQ(j["texture_formats"], nlohmann::json({"rgba8", "astc4x4", "astc6x6", "astc8x8"}));
   std::set<std::string> names;
@@ -92,6 +93,7 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
                           "envmap_policy",
                           "envmap_slots",
                           "env_maps_shown_mean",
+                          "env_face_texels_mean",
                           "env_maps_completed",
                           "gpu_bytes_peak",
                           "gpu_bytes_limit",
@@ -133,8 +135,20 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_GE(p["ssim_mean"].get<double>(), 0.0);
     EXPECT_LE(p["ssim_mean"].get<double>(), 1.0);
   }
-  EXPECT_EQ(names, (std::set<std::string>{"gold", "fits-all", "perceptual", "perceptual-rgba8", "screen-size",
-                                          "visible-lru", "perceptual-steady", "env-largest"}));
+  EXPECT_EQ(names,
+            (std::set<std::string>{"gold", "fits-all", "perceptual", "perceptual-rgba8", "screen-size",
+                                   "visible-lru", "perceptual-steady", "env-largest", "perceptual-split"}));
+  // Equal total memory: the joint decision's pool holds what the split variant's two slots
+  // hold beside its pool (a cube with its chain each, in its envmaps budget), and no slot cube
+  // is in the joint variant's envmaps budget.
+  std::map<std::string, nlohmann::json> by;
+  for (const auto& p : j["policies"]) by[p["policy"].get<std::string>()] = p;
+  const uint64_t extra = by["perceptual"]["texture_pool_bytes"].get<uint64_t>() -
+                         by["perceptual-split"]["texture_pool_bytes"].get<uint64_t>();
+  EXPECT_GT(extra, 0u);
+  EXPECT_EQ(by["perceptual-split"]["gpu_budgets"]["envmaps"]["peak"].get<uint64_t>(),
+            by["perceptual"]["gpu_budgets"]["envmaps"]["peak"].get<uint64_t>() + extra);
+  EXPECT_NE(by["perceptual"]["envmap_policy"].get<std::string>().find("one pool"), std::string::npos);
   // Every glossy object has its map in the references.
   EXPECT_EQ(j["policies"][0]["envmap_policy"], "all");
   EXPECT_EQ(j["policies"][0]["env_maps_shown_mean"].get<double>(), 2.0);

@@ -16,6 +16,7 @@
 #include "triage/content/image_metrics.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/envmap_control.h"
+#include "triage/gpu/envmap_gpu.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
@@ -55,6 +56,7 @@ struct Variant {
   TexturePolicy policy = TexturePolicy::Gold;
   ResidencyMode mode = ResidencyMode::FrameRate;
   EnvMapPolicy envmaps = EnvMapPolicy::Perceptual;
+  bool joint = true;           // Perceptual with Perceptual maps: one decision, the maps in the pool
   uint64_t pool = 0;           // what the policy is held to (gold: measured against)
   uint32_t format_mask = ~0u;  // the pack formats it may use
   EngineCore engine;
@@ -145,12 +147,29 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       EnvMapPolicy::LargestFirst);
   add("perceptual-steady", "perceptual, steady", "#2ca02c", TexturePolicy::Perceptual, ResidencyMode::Steady,
       pool);
-  if (glossy)
+  if (glossy) {
     add("env-largest", "env largest-first", "#9467bd", TexturePolicy::Perceptual, ResidencyMode::FrameRate,
         pool, EnvMapPolicy::LargestFirst);
+    // The environment maps in their own slots beside the pool (two budgets), against the joint
+    // decision of the perceptual variants, which hold the same bytes in one pool (below).
+    add("perceptual-split", "perceptual, maps in slots", "#8c564b", TexturePolicy::Perceptual,
+        ResidencyMode::FrameRate, pool);
+    vs.back()->joint = false;
+  }
 
   int32_t path = -1;
   for (auto& v : vs) {
+    // Equal total memory: a joint variant's pool also holds what the split ones' slots hold
+    // (a map of the largest face with its chain per slot a glossy object can use).
+    const bool joint =
+        v->joint && v->policy == TexturePolicy::Perceptual && v->envmaps == EnvMapPolicy::Perceptual;
+    if (joint && v.get() != vs[0].get()) {
+      const uint64_t slots =
+          std::min<uint64_t>(vs[0]->rc.envmaps().glossy_count(),
+                             o.envmap_slots ? o.envmap_slots : EngineLimits::kDefaultEnvmapSlots);
+      const uint32_t face = EnvMapOptions{}.face_size;
+      v->pool += slots * cube_bytes(face, cube_level_count(face));
+    }
     EngineDesc d;
     d.texture_pool_bytes = v->policy == TexturePolicy::Gold ? fits_all : v->pool;
     d.upload_bytes_per_frame = o.upload_bytes;
@@ -183,6 +202,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.deterministic = o.deterministic;
     ro.finish_frames = o.finish_frames;
     ro.envmap.policy = v->envmaps;
+    ro.joint_envmaps = v->joint;
     ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
     if (Error e = v->rc.init(v->engine, v->pack, v->scene, ro, &detail); e != Error::Ok)
       return fail(v->name, e, detail);
@@ -269,6 +289,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       r.q.push_back(rf.quality);
       r.env_shown.push_back(double(rf.env.maps_shown));
       r.env_steps.push_back(double(rf.env.steps));
+      r.env_texels.push_back(double(rf.env.face_texels));
       if (Error e = v.target.read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
     }
     if (rep.glossy)
@@ -429,7 +450,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
     r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
     r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
-    r.envmap_policy = envmap_policy_name(v.envmaps);
+    r.envmap_policy = std::string(envmap_policy_name(v.envmaps)) +
+                      (v.rc.envmaps().joint() ? " (one pool with the textures)" : "");
     r.env_maps_completed = v.stats.env_maps_completed;
     r.frames_over_target = o.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.target_ms)) : 0;
     policies.push_back({
@@ -459,6 +481,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"envmap_policy", r.envmap_policy},
         {"envmap_slots", v.engine.envmap_slots().limit()},
         {"env_maps_shown_mean", mean(r.env_shown)},
+        {"env_face_texels_mean", mean(r.env_texels)},
         {"env_maps_completed", r.env_maps_completed},
         {"frames_over_target", r.frames_over_target},
     });

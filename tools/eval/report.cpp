@@ -387,18 +387,26 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     for (const EnvBars& b : d.env_bars) h << "<div style=\"flex:1 1 540px\">" << env_rank_plot(b) << "</div>";
     h << "</div>\n";
     h << line_plot("Glossy objects drawn with their own map", "maps", d.time,
-                   lines_for({"perceptual", "env-largest", "perceptual-steady"}, &VariantReport::env_shown),
+                   lines_for({"perceptual", "perceptual-split", "env-largest", "perceptual-steady"},
+                             &VariantReport::env_shown),
+                   false, true);
+    h << line_plot("Σ face size of the maps shown (texels; their sharpness beside their number)", "texels",
+                   d.time,
+                   lines_for({"perceptual", "perceptual-split", "env-largest"}, &VariantReport::env_texels),
                    false, true);
     h << line_plot("Map refresh steps per frame (14 make one map)", "steps", d.time,
                    lines_for({"fits-all", "perceptual", "env-largest"}, &VariantReport::env_steps), false,
                    true);
-    h << "<table><tr><th>variant</th><th>slots go to</th><th>maps shown, mean</th><th>maps made</th>"
+    h << "<table><tr><th>variant</th><th>slots go to</th><th>maps shown, mean</th><th>Σ face size, mean</th>"
+         "<th>maps made</th>"
       << (d.target_ms > 0 ? "<th>frames over target</th>" : "") << "</tr>\n";
     for (const VariantReport& v : d.variants) {
-      double shown = 0;
+      double shown = 0, texels = 0;
       for (double x : v.env_shown) shown += x;
+      for (double x : v.env_texels) texels += x;
       h << "<tr><td>" << esc(v.label) << "</td><td>" << esc(v.envmap_policy) << "</td><td>"
         << num(v.env_shown.empty() ? 0 : shown / double(v.env_shown.size()), 1) << "</td><td>"
+        << num(v.env_texels.empty() ? 0 : texels / double(v.env_texels.size()), 0) << "</td><td>"
         << v.env_maps_completed << "</td>"
         << (d.target_ms > 0 ? "<td>" + std::to_string(v.frames_over_target) + "</td>" : std::string())
         << "</tr>\n";

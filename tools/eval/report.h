@@ -35,6 +35,7 @@ struct VariantReport {
   // Environment maps (scenes with glossy objects).
   std::string envmap_policy;
   std::vector<double> env_shown, env_steps;  // per frame: maps shown, refresh steps run
+  std::vector<double> env_texels;            // per frame: Σ face size of the maps shown
   uint32_t env_maps_completed = 0;
   uint32_t frames_over_target = 0;
   struct Shot {
