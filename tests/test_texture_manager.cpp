@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <vector>
 
@@ -405,6 +406,10 @@ TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
         }
   EXPECT_LE(rc.quality, best_capped + 1e-9);
   EXPECT_LE(best_capped, rc.quality + rc.gap_bound + 1e-9);
+  // The slot's Lagrangian bound is tighter than the bound against the uncapped optimum.
+  std::printf("capped: Q %.4f, optimum %.4f, gap bound %.4f (against the uncapped optimum: %.4f)\n",
+              rc.quality, best_capped, rc.gap_bound, ru.quality + ru.gap_bound - rc.quality);
+  EXPECT_LT(rc.gap_bound, ru.quality + ru.gap_bound - rc.quality);
   // Caller mistakes are named.
   EXPECT_EQ(m.set_extra_action(2, 2, cost, q0, 0), Error::InvalidArgument);
   EXPECT_EQ(m.set_extra_action(0, 0, cost, q0, 0), Error::InvalidArgument);

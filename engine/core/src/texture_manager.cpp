@@ -91,6 +91,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   list_q_ = arena.allocate_array<float>(kMaxApprox);
   extra_count_ = options.extra_actions;
   pick_ = arena.allocate_array<uint32_t>(n1 + extra_count_);
+  lagrange_pick_ = arena.allocate_array<uint32_t>(n1 + extra_count_);
+  if (!lagrange_pick_) return Error::ArenaFull;
   const size_t ne = std::max<size_t>(extra_count_, 1);
   extra_cost_ = arena.allocate_array<uint64_t>(ne * kMaxExtraApprox);
   extra_q_ = arena.allocate_array<float>(ne * kMaxExtraApprox);
@@ -607,7 +609,38 @@ Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* targe
       count = 0;
       for (uint32_t k = 0; k < extra_count_; ++k) count += held(k) ? 1 : 0;
     }
-    r.gap_bound = std::max(0.0, bound - r.quality);
+    // A tighter bound from the slot constraint's Lagrangian: for any price λ ≥ 0 of holding
+    // one, OPT ≤ λ·cap + OPT_bytes(q − λ·[held]) ≤ λ·cap + Q_λ + gap_λ (the greedy on the
+    // penalised qualities). Tried at the least loss kept and the largest loss the cap took.
+    float lambda[2] = {0, 0};
+    bool have[2] = {false, false};
+    for (uint32_t k = 0; k < extra_count_; ++k) {
+      const float* q = extra_q_ + k * kMaxExtraApprox;
+      const float full = q[0] - q[extra_n_[k] - 1u];  // what holding its best saves
+      const uint32_t i = held(k) ? 0 : 1;
+      if (i == 1 && !(full > 0)) continue;
+      if (!have[i] || (i == 0 ? full < lambda[0] : full > lambda[1])) {
+        lambda[i] = full;
+        have[i] = true;
+      }
+    }
+    double best = bound;
+    for (uint32_t i = 0; i < 2; ++i) {
+      if (!have[i]) continue;
+      for (uint32_t k = 0; k < extra_count_; ++k) {
+        const uint32_t n = extra_n_[k];
+        for (uint32_t a = 0; a < n; ++a)
+          lagrange_q_[a] = extra_q_[k * kMaxExtraApprox + a] - (a + 1u < n ? lambda[i] : 0.0f);
+        if (Error se = allocator_.set_action(nt + k, 0, n, extra_cost_ + k * kMaxExtraApprox, lagrange_q_);
+            se != Error::Ok)
+          return se;
+      }
+      AllocationResult rl;
+      const Error le = allocator_.decide(budget, pick_, lagrange_pick_, &rl);
+      if (le == Error::Ok || le == Error::BudgetExceeded)
+        best = std::min(best, double(lambda[i]) * double(options_.extra_cap) + rl.quality + rl.gap_bound);
+    }
+    r.gap_bound = std::max(0.0, best - r.quality);
   }
   for (uint32_t t = 0; t < nt; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
   r.quality = utility(target);  // the true utility, without the hysteresis term

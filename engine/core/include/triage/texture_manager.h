@@ -272,6 +272,8 @@ class TextureManager {
   uint32_t extra_count_ = 0;
   uint64_t decisions_ = 0;
   double extra_cap_loss_ = 0;
+  uint32_t* lagrange_pick_ = nullptr;       // [textures + extras]: the penalised decision's choice
+  float lagrange_q_[kMaxExtraApprox] = {};  // one extra action's penalised qualities
   ResourceAllocator allocator_;
 };
 
