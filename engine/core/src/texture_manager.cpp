@@ -482,8 +482,8 @@ Error TextureManager::decide_with_reserve(const uint32_t* current, uint32_t* tar
   // changes, deciding again with a smaller budget when the state and that transient would not
   // fit the pool together.
   uint64_t budget = options_.pool_bytes, reserve = 0;
-  if (options_.policy !=
-      TexturePolicy::Perceptual) {  // the policies that leave the extras out keep their room
+  // The policies that leave the extra actions out decide within what those do not hold.
+  if (options_.policy != TexturePolicy::Perceptual) {
     uint64_t held = 0;
     for (uint32_t k = 0; k < extra_count_; ++k) held += extra_cost_[k * kMaxExtraApprox + extra_current_[k]];
     budget = held < budget ? budget - held : 0;

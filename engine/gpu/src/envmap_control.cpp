@@ -478,8 +478,7 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
   if (options_.joint && manager) {
     if (manager->decisions() != seen_decisions_) {
       seen_decisions_ = manager->decisions();
-      apply_joint(*manager);
-      out->gap_bound = cap_loss_;
+      apply_joint(*manager);  // (its gap bound is the decision's: ResidencyFrame::gap_bound)
     }
     make_cubes();
   }

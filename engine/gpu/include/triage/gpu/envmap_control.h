@@ -68,9 +68,9 @@ struct EnvMapFrame {
   uint32_t maps_completed = 0;  // maps whose last step ran this frame
   uint32_t maps_shown = 0;      // glossy objects drawn with their own map
   uint32_t slots_used = 0;
-  bool ranked = false;  // a new ranking from a treated ID map
-  double ms = 0;        // CPU time of update() (submission; llvmpipe renders at glFinish)
-  double gap_bound = 0;
+  bool ranked = false;       // a new ranking from a treated ID map
+  double ms = 0;             // CPU time of update() (submission; llvmpipe renders at glFinish)
+  double gap_bound = 0;      // split mode: the slots ranking's (joint: 0, the texture decision's covers both)
   uint64_t bytes = 0;        // joint: the maps' cubes in the texture pool (shown and being made)
   uint32_t face_texels = 0;  // Σ face size of the maps shown (their sharpness, beside their number)
 };
