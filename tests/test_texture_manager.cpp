@@ -61,6 +61,14 @@ struct IdMap {
 // Pairs: 0 = tiles on object 0, 1 = flat on object 1, 2 = brick on object 2, 3 = tiles on object 3.
 const DrawPair kPairs[] = {{0, 0}, {1, 1}, {2, 2}, {0, 3}};
 
+// The brick close (level 0, 400 pixels), the tiles further (level 1, 100), flat unseen.
+IdMap brick_close_tiles_further() {
+  IdMap id(1000);
+  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);
+  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);
+  return id;
+}
+
 TextureManager make_manager(Pack& p, TexturePolicy policy, uint64_t pool) {
   TextureManager m;
   TextureManagerOptions o;
@@ -156,9 +164,7 @@ TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
       p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + p.reader.subpyramid_bytes(1, 3);
   ASSERT_LT(pool, all);
   TextureManager m = make_manager(p, TexturePolicy::Perceptual, pool);
-  IdMap id(1000);
-  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);    // brick close: level 0
-  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);  // tiles further: level 1
+  const IdMap id = brick_close_tiles_further();
   ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
   m.estimate_quality();
   uint32_t target[3];
@@ -192,9 +198,7 @@ TEST(TextureManager, ScreenSizeBiasesEveryTextureUniformly) {
   const uint64_t pool =
       p.reader.subpyramid_bytes(2, 1) + p.reader.subpyramid_bytes(0, 2) + p.reader.subpyramid_bytes(1, 3);
   TextureManager m = make_manager(p, TexturePolicy::ScreenSize, pool);
-  IdMap id(1000);
-  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);
-  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);
+  const IdMap id = brick_close_tiles_further();
   ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
   m.estimate_quality();
   uint32_t target[3];
@@ -298,8 +302,8 @@ TEST(TextureManager, StagesInStepsGiveTheWholeCallsResultsAndPublishOnlyWhenComp
 // pool, ranked with the textures by quality lost per byte, within the gap bound of the optimum.
 TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
   Pack p;
-  // The brick at level 0 and the tiles at level 1 visible; the pool holds them with 64 KiB
-  // to spare only if the brick gives up its level 0 (the textures alone: as in the test above).
+  // The brick at level 0 and the tiles at level 1 visible; the pool holds exactly them (and
+  // flat's tail): a map's bytes come from a texture's levels.
   const uint64_t tex =
       p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + p.reader.subpyramid_bytes(1, 3);
   constexpr uint64_t kMap = 16 << 10;
@@ -309,9 +313,7 @@ TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
   o.pool_bytes = tex;
   o.extra_actions = 2;
   ASSERT_EQ(m.init(p.arena, p.reader, kPairs, 4, 4, o), Error::Ok);
-  IdMap id(1000);
-  for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);
-  for (uint32_t i = 400; i < 500; ++i) id.set(i, 0, 0, 1.0f, 0.5f);
+  const IdMap id = brick_close_tiles_further();
   ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
   m.estimate_quality();
   uint32_t target[3];
@@ -326,8 +328,8 @@ TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
   const uint64_t cost[2] = {kMap, 0};
   const float q0[2] = {0.0f, float(-100.0 * per_byte * double(kMap))};
   const float q1[2] = {0.0f, float(-0.01 * per_byte * double(kMap))};
-  EXPECT_EQ(m.set_extra_action(0, 2, cost, q0, 1), Error::Ok);
-  EXPECT_EQ(m.set_extra_action(1, 2, cost, q1, 1), Error::Ok);
+  EXPECT_EQ(m.set_extra_action(0, 0, 2, cost, q0, 1), Error::Ok);
+  EXPECT_EQ(m.set_extra_action(1, 0, 2, cost, q1, 1), Error::Ok);
   AllocationResult r;  // (no current state: no transient reserve, the whole pool is the budget)
   ASSERT_EQ(m.decide(nullptr, target, &r), Error::Ok);
   EXPECT_EQ(r.reserved, 0u);
@@ -367,8 +369,8 @@ TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
     ASSERT_EQ(mc.init(pk.arena, pk.reader, kPairs, 4, 4, oc), Error::Ok);
     ASSERT_EQ(mc.treat(id.px.data(), id.count()), Error::Ok);
     mc.estimate_quality();
-    EXPECT_EQ(mc.set_extra_action(0, 2, cost, q0, 1), Error::Ok);
-    EXPECT_EQ(mc.set_extra_action(1, 2, cost, q1b, 1), Error::Ok);
+    EXPECT_EQ(mc.set_extra_action(0, 0, 2, cost, q0, 1), Error::Ok);
+    EXPECT_EQ(mc.set_extra_action(1, 0, 2, cost, q1b, 1), Error::Ok);
     ASSERT_EQ(mc.decide(nullptr, tc, rc), Error::Ok);
   };
   Pack p2, p3;
@@ -410,8 +412,14 @@ TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
   std::printf("capped: Q %.4f, optimum %.4f, gap bound %.4f (against the uncapped optimum: %.4f)\n",
               rc.quality, best_capped, rc.gap_bound, ru.quality + ru.gap_bound - rc.quality);
   EXPECT_LT(rc.gap_bound, ru.quality + ru.gap_bound - rc.quality);
+  // Only the last approximation allowed (first = 1): the map worth most is not made.
+  EXPECT_EQ(m.set_extra_action(0, 1, 2, cost, q0, 1), Error::Ok);
+  ASSERT_EQ(m.decide(nullptr, target, &r), Error::Ok);
+  EXPECT_EQ(m.extra_choice(0), 1u);
   // Caller mistakes are named.
-  EXPECT_EQ(m.set_extra_action(2, 2, cost, q0, 0), Error::InvalidArgument);
-  EXPECT_EQ(m.set_extra_action(0, 0, cost, q0, 0), Error::InvalidArgument);
-  EXPECT_EQ(m.set_extra_action(0, 2, cost, q0, 2), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(2, 0, 2, cost, q0, 0), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(0, 0, 0, cost, q0, 0), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(0, 0, 2, cost, q0, 2), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(0, 2, 2, cost, q0, 1), Error::InvalidArgument);
+  EXPECT_EQ(m.set_extra_action(0, 1, 2, cost, q0, 0), Error::InvalidArgument) << "held below what is allowed";
 }

@@ -97,13 +97,16 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   extra_cost_ = arena.allocate_array<uint64_t>(ne * kMaxExtraApprox);
   extra_q_ = arena.allocate_array<float>(ne * kMaxExtraApprox);
   extra_n_ = arena.allocate_array<uint8_t>(ne);
+  extra_first_ = arena.allocate_array<uint8_t>(ne);
   extra_current_ = arena.allocate_array<uint8_t>(ne);
   extra_choice_ = arena.allocate_array<uint8_t>(ne);
-  if (!extra_cost_ || !extra_q_ || !extra_n_ || !extra_current_ || !extra_choice_) return Error::ArenaFull;
+  if (!extra_cost_ || !extra_q_ || !extra_n_ || !extra_first_ || !extra_current_ || !extra_choice_)
+    return Error::ArenaFull;
   for (size_t k = 0; k < ne; ++k) {
     extra_cost_[k * kMaxExtraApprox] = 0;
     extra_q_[k * kMaxExtraApprox] = 0.0f;
     extra_n_[k] = 1;
+    extra_first_[k] = 0;
     extra_current_[k] = extra_choice_[k] = 0;
   }
   decisions_ = 0;
@@ -449,15 +452,17 @@ bool TextureManager::decide_step(uint32_t units, uint32_t* target, AllocationRes
   return true;
 }
 
-Error TextureManager::set_extra_action(uint32_t k, uint32_t count, const uint64_t* cost, const float* quality,
-                                       uint32_t current) {
-  if (k >= extra_count_ || count == 0 || count > kMaxExtraApprox || current >= count || !cost || !quality)
+Error TextureManager::set_extra_action(uint32_t k, uint32_t first, uint32_t count, const uint64_t* cost,
+                                       const float* quality, uint32_t current) {
+  if (k >= extra_count_ || count == 0 || count > kMaxExtraApprox || first >= count || current >= count ||
+      current < first || !cost || !quality)
     return Error::InvalidArgument;
   for (uint32_t a = 0; a < count; ++a) {
     extra_cost_[k * kMaxExtraApprox + a] = cost[a];
     extra_q_[k * kMaxExtraApprox + a] = std::min(quality[a], 0.0f);
   }
   extra_n_[k] = uint8_t(count);
+  extra_first_[k] = uint8_t(first);
   extra_current_[k] = uint8_t(current);
   return Error::Ok;
 }
@@ -465,12 +470,41 @@ Error TextureManager::set_extra_action(uint32_t k, uint32_t count, const uint64_
 Error TextureManager::set_extra_actions() {
   for (uint32_t k = 0; k < extra_count_; ++k) {
     pick_[texture_count_ + k] = extra_current_[k];
-    if (Error e = allocator_.set_action(texture_count_ + k, 0, extra_n_[k], extra_cost_ + k * kMaxExtraApprox,
-                                        extra_q_ + k * kMaxExtraApprox);
+    if (Error e = allocator_.set_action(texture_count_ + k, extra_first_[k], extra_n_[k],
+                                        extra_cost_ + k * kMaxExtraApprox, extra_q_ + k * kMaxExtraApprox);
         e != Error::Ok)
       return e;
   }
   return Error::Ok;
+}
+
+uint32_t TextureManager::extras_held() const {
+  uint32_t count = 0;
+  for (uint32_t k = 0; k < extra_count_; ++k) count += pick_[texture_count_ + k] + 1u < extra_n_[k] ? 1 : 0;
+  return count;
+}
+
+float TextureManager::narrow_least_held() {
+  const uint32_t nt = texture_count_;
+  uint32_t drop = ~0u;
+  float least = 0;
+  for (uint32_t k = 0; k < extra_count_; ++k) {
+    const uint32_t last = extra_n_[k] - 1u;
+    if (pick_[nt + k] >= last) continue;  // not held
+    const float* q = extra_q_ + k * kMaxExtraApprox;
+    const float loss = q[pick_[nt + k]] - q[last];
+    if (drop == ~0u || loss < least) {
+      drop = k;
+      least = loss;
+    }
+  }
+  TRIAGE_ASSERT(drop != ~0u, "narrowed with no extra action held");
+  const uint32_t last = extra_n_[drop] - 1u;
+  // (cannot fail: the same action's arrays, a narrower range)
+  (void)allocator_.set_action(nt + drop, last, extra_n_[drop], extra_cost_ + drop * kMaxExtraApprox,
+                              extra_q_ + drop * kMaxExtraApprox);
+  pick_[nt + drop] = last;
+  return std::max(least, 0.0f);
 }
 
 template <class DecideOnce>
@@ -578,36 +612,13 @@ Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* targe
   extra_cap_loss_ = 0;
   const uint32_t nt = texture_count_;
   auto held = [&](uint32_t k) { return pick_[nt + k] + 1u < extra_n_[k]; };
-  uint32_t count = 0;
-  for (uint32_t k = 0; k < extra_count_; ++k) count += held(k) ? 1 : 0;
+  uint32_t count = extras_held();
   if (count > options_.extra_cap && (e == Error::Ok || e == Error::BudgetExceeded)) {
     const double bound = r.quality + r.gap_bound;
     for (uint32_t round = 0; round < extra_count_ && count > options_.extra_cap; ++round) {
-      while (count > options_.extra_cap) {
-        uint32_t drop = ~0u;
-        float least = 0;
-        for (uint32_t k = 0; k < extra_count_; ++k) {
-          if (!held(k)) continue;
-          const float* q = extra_q_ + k * kMaxExtraApprox;
-          const float loss = q[pick_[nt + k]] - q[extra_n_[k] - 1u];
-          if (drop == ~0u || loss < least) {
-            drop = k;
-            least = loss;
-          }
-        }
-        extra_cap_loss_ += double(std::max(least, 0.0f));
-        const uint32_t last = extra_n_[drop] - 1u;
-        if (Error se =
-                allocator_.set_action(nt + drop, last, extra_n_[drop], extra_cost_ + drop * kMaxExtraApprox,
-                                      extra_q_ + drop * kMaxExtraApprox);
-            se != Error::Ok)
-          return se;
-        pick_[nt + drop] = last;
-        --count;
-      }
+      for (; count > options_.extra_cap; --count) extra_cap_loss_ += double(narrow_least_held());
       e = allocator_.decide(budget, pick_, pick_, &r);  // the freed bytes spent again
-      count = 0;
-      for (uint32_t k = 0; k < extra_count_; ++k) count += held(k) ? 1 : 0;
+      count = extras_held();
     }
     // A tighter bound from the slot constraint's Lagrangian: for any price λ ≥ 0 of holding
     // one, OPT ≤ λ·cap + OPT_bytes(q − λ·[held]) ≤ λ·cap + Q_λ + gap_λ (the greedy on the
@@ -616,7 +627,7 @@ Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* targe
     bool have[2] = {false, false};
     for (uint32_t k = 0; k < extra_count_; ++k) {
       const float* q = extra_q_ + k * kMaxExtraApprox;
-      const float full = q[0] - q[extra_n_[k] - 1u];  // what holding its best saves
+      const float full = q[extra_first_[k]] - q[extra_n_[k] - 1u];  // what holding its best saves
       const uint32_t i = held(k) ? 0 : 1;
       if (i == 1 && !(full > 0)) continue;
       if (!have[i] || (i == 0 ? full < lambda[0] : full > lambda[1])) {
@@ -631,7 +642,8 @@ Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* targe
         const uint32_t n = extra_n_[k];
         for (uint32_t a = 0; a < n; ++a)
           lagrange_q_[a] = extra_q_[k * kMaxExtraApprox + a] - (a + 1u < n ? lambda[i] : 0.0f);
-        if (Error se = allocator_.set_action(nt + k, 0, n, extra_cost_ + k * kMaxExtraApprox, lagrange_q_);
+        if (Error se = allocator_.set_action(nt + k, extra_first_[k], n, extra_cost_ + k * kMaxExtraApprox,
+                                             lagrange_q_);
             se != Error::Ok)
           return se;
       }

@@ -68,7 +68,6 @@ Error EnvMapController::init(EngineCore& engine, PackReader& pack, SceneGpu& sce
   candidates_.assign(n, envmap::Candidate{});
   choice_.assign(n, 1);
   order_.assign(n, 0);
-  want_.assign(n, 0);
   seen_decisions_ = ~0ull;
   cap_loss_ = 0;
   pool_bytes_ = 0;
@@ -145,16 +144,13 @@ void EnvMapController::release_joint(Glossy& g) {
 }
 
 void EnvMapController::apply_joint(TextureManager& manager) {
-  const uint32_t n = glossy_count();
-  for (uint32_t k = 0; k < n; ++k)
-    want_[k] = glossy_[k].none_only ? glossy_[k].size_count
-                                    : std::min(manager.extra_choice(k), glossy_[k].size_count);
   // The slot count is the decision's cap (TextureManagerOptions::extra_cap): what it took is
   // in the decision's gap bound; here it is only reported.
   cap_loss_ = manager.extra_cap_loss();
-  for (uint32_t k = 0; k < n; ++k) {
+  for (uint32_t k = 0; k < glossy_count(); ++k) {
     Glossy& g = glossy_[k];
-    g.want = want_[k] < g.size_count ? g.sizes[want_[k]] : 0;
+    const uint32_t a = manager.extra_choice(k);  // a size, or size_count: none
+    g.want = a < g.size_count ? g.sizes[a] : 0;
     if (g.want == 0) {
       if (job_ == k) job_ = kNone;
       release_joint(g);
@@ -190,10 +186,15 @@ void EnvMapController::make_cubes() {
     g.next = create_cube(g.want, 1, &gpu, &e, GpuBudget::Textures);
     g.next_size = g.next ? g.want : 0;  // not in the pool yet: tried again next frame
   }
+  count_pool_bytes();
+}
+
+void EnvMapController::count_pool_bytes() {
+  const GpuMemory& gpu = engine_->gpu();
   pool_bytes_ = 0;
   for (const Glossy& g : glossy_)
-    pool_bytes_ += gpu.bytes_of(GpuKind::Texture, g.cube) * (g.cube ? 1 : 0) +
-                   gpu.bytes_of(GpuKind::Texture, g.next) * (g.next ? 1 : 0);
+    pool_bytes_ += (g.cube ? gpu.bytes_of(GpuKind::Texture, g.cube) : 0) +
+                   (g.next ? gpu.bytes_of(GpuKind::Texture, g.next) : 0);
 }
 
 Error EnvMapController::settle(TextureManager* manager) {
@@ -209,7 +210,7 @@ Error EnvMapController::settle(TextureManager* manager) {
     bool waiting = false;
     if (Error e = step(true, &waiting); e != Error::Ok) return e;
   }
-  make_cubes();
+  count_pool_bytes();  // the old maps the new ones replaced are gone
   return Error::Ok;
 }
 
@@ -304,21 +305,13 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
         q[i] = -held * est.coverage *
                envmap::envmap_error(options_.display, c.shading, g.size_spatial[i], c.elevation_mean);
       }
-      // An object out of view has its map made for nothing: only none, unless it holds one
-      // (kept while the pool has room, the first to go; as a texture's resident levels).
-      g.none_only = !(est.coverage > 0) && !g.cube && !g.next;
-      if (g.none_only) {
-        const uint64_t none_cost = 0;
-        const float none_q = 0.0f;
-        if (Error e = manager->set_extra_action(k, 1, &none_cost, &none_q, 0); e != Error::Ok) return e;
-        continue;
-      }
-      cost[g.size_count] = 0;
-      q[g.size_count] =
-          std::min(-held * est.coverage *
-                       envmap::envmap_error(options_.display, c.shading, c.spatial, c.elevation_mean),
-                   g.size_count ? q[g.size_count - 1] : 0.0f);
-      if (Error e = manager->set_extra_action(k, g.size_count + 1, cost, q, approx_held(g)); e != Error::Ok)
+      cost[g.size_count] = 0;  // none: the fallback, what split mode's q_E measures
+      q[g.size_count] = std::min(held * est.q_e, g.size_count ? q[g.size_count - 1] : 0.0f);
+      // An object out of view has its map made for nothing: none alone is allowed, unless it
+      // holds one (kept while the pool has room, the first to go; as a texture's resident levels).
+      const uint32_t first = !(est.coverage > 0) && !g.cube && !g.next ? g.size_count : 0;
+      if (Error e = manager->set_extra_action(k, first, g.size_count + 1, cost, q, approx_held(g));
+          e != Error::Ok)
         return e;
     }
   }
@@ -493,7 +486,7 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
     ++out->steps;
     if (last) ++out->maps_completed;
   }
-  if (options_.joint) make_cubes();  // what a completed map gave back
+  if (options_.joint) count_pool_bytes();  // the old maps completed replacements gave back
   for (const Glossy& g : glossy_) {
     const bool shown = options_.joint ? g.cube != 0 : g.estimate.has_map;
     out->maps_shown += shown ? 1 : 0;

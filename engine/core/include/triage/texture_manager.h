@@ -167,12 +167,14 @@ class TextureManager {
 
   // Another resource's action in the pool (k < options().extra_actions), for the next
   // Perceptual decision: `count` approximations (0 = the best, count − 1 = the cheapest;
-  // at most kMaxExtraApprox), each with its bytes and quality q <= 0, and `current` the one
-  // held now (the seed, and the transient reserve's old storage). An action never set is
-  // one approximation of 0 bytes and q = 0. InvalidArgument: k, count or current out of range.
+  // at most kMaxExtraApprox), each with its bytes and quality q <= 0, of which first..count−1
+  // are allowed (as ResourceAllocator::set_action: e.g. only the last, free one for something
+  // not worth making now), and `current` the one held now (the seed, and the transient
+  // reserve's old storage). An action never set is one approximation of 0 bytes and q = 0.
+  // InvalidArgument: k, count, first or current out of range (current < first included).
   static constexpr uint32_t kMaxExtraApprox = 8;
-  [[nodiscard]] Error set_extra_action(uint32_t k, uint32_t count, const uint64_t* cost, const float* quality,
-                                       uint32_t current);
+  [[nodiscard]] Error set_extra_action(uint32_t k, uint32_t first, uint32_t count, const uint64_t* cost,
+                                       const float* quality, uint32_t current);
   // The approximation the latest completed decision chose for extra action k.
   uint32_t extra_choice(uint32_t k) const { return extra_choice_[k]; }
   float extra_quality(uint32_t k, uint32_t a) const { return extra_q_[k * kMaxExtraApprox + a]; }
@@ -202,6 +204,10 @@ class TextureManager {
   Error set_perceptual_action(uint32_t t, const uint32_t* current);
   // The extra actions into the allocator after the textures' (Perceptual).
   Error set_extra_actions();
+  // Perceptual with extra_cap: the held extra action whose release costs least narrowed to
+  // its last approximation; returns that loss.
+  float narrow_least_held();
+  uint32_t extras_held() const;
   // The allocator's decision over the actions set, within `budget` (Perceptual).
   Error perceptual_decide(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* r);
   // The transient reserve (decide()): decides again with less budget while state + transient
@@ -267,6 +273,7 @@ class TextureManager {
   uint64_t* extra_cost_ = nullptr;
   float* extra_q_ = nullptr;
   uint8_t* extra_n_ = nullptr;
+  uint8_t* extra_first_ = nullptr;
   uint8_t* extra_current_ = nullptr;
   uint8_t* extra_choice_ = nullptr;
   uint32_t extra_count_ = 0;

@@ -122,7 +122,6 @@ class EnvMapController {
     GLuint cube = 0, next = 0;
     uint32_t cube_size = 0, next_size = 0, want = 0;
     bool slot_held = false;
-    bool none_only = false;  // offered to the decision as none alone (out of view, holding nothing)
   };
   static constexpr uint32_t kNone = 0xffffffffu;
   static constexpr uint32_t kStepsPerMap = 14;
@@ -137,6 +136,7 @@ class EnvMapController {
   // Joint: the manager's latest choices (capped by the slots there); the cubes they need.
   void apply_joint(TextureManager& manager);
   void make_cubes();
+  void count_pool_bytes();
   void release_joint(Glossy& g);
   uint32_t approx_held(const Glossy& g) const;
 
@@ -158,7 +158,7 @@ class EnvMapController {
   uint64_t seen_decisions_ = ~0ull;
   double cap_loss_ = 0;
   uint64_t pool_bytes_ = 0;
-  std::vector<uint32_t> want_;  // joint: the decision's approximation per glossy object
+
   float allowance_ = 0;
   double previous_frame_ms_ = 0;
   uint64_t frame_ = 0;
