@@ -804,6 +804,62 @@ TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
   st.release();
 }
 
+// The room a shrink gives back is taken in the same frame [issue 20]: the texture coming into
+// view streams its levels while the one leaving is copied down, not a frame later (on
+// gallery-x10's turns, frames with growths waiting for that room uploaded nothing).
+static void growth_beside_shrink_case(bool on_frame_thread) {
+  content::PackBuilder b;
+  for (const char* name : {"leaving", "coming"}) {
+    content::CookedTexture ct;
+    ASSERT_EQ(content::cook_texture(name, content::make_texture(content::TextureKind::WoodTiles, 128, 2), ct),
+              Error::Ok);
+    ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  }
+  const std::vector<uint8_t> bytes = b.build();
+  MemorySource src(bytes.data(), bytes.size());
+  EngineCore probe;
+  ASSERT_EQ(probe.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
+  PackReader sizes;
+  ASSERT_EQ(sizes.open(src, probe.persistent_arena(), probe.desc()), Error::Ok);
+  const uint64_t whole = sizes.subpyramid_bytes(0, 0), from2 = sizes.subpyramid_bytes(0, 2);
+  EngineDesc d;
+  // One whole chain and two from level 2, and a little: "coming" whole fits only once
+  // "leaving" has given its levels 0 and 1 back.
+  d.texture_pool_bytes = whole + 2 * from2 + 1024;
+  d.upload_bytes_per_frame = 1 << 20;
+  d.upload_on_frame_thread = on_frame_thread;
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  gpu::TextureStreamer st;
+  const uint8_t used[2] = {1, 1};
+  const uint32_t start[2] = {approx(0, 0), approx(0, 2)};
+  ASSERT_EQ(st.init(engine, pack, used, start), Error::Ok);
+  ASSERT_EQ(st.resident_bytes(), whole + from2);
+  const uint32_t target[2] = {approx(0, 2), approx(0, 0)}, order[2] = {0, 1};
+  engine.begin_frame();
+  gpu::StreamStats fs;
+  ASSERT_EQ(st.stream(target, order, 2, &fs, nullptr, /*wait=*/true), Error::Ok);
+  st.end_frame();
+  engine.end_frame();
+  gpu::StreamStats done;
+  st.finish_uploads(&done);
+  EXPECT_EQ(st.resident(0), approx(0, 2)) << "the texture leaving view was copied down";
+  EXPECT_EQ(st.resident(1), approx(0, 0)) << "the one coming into view is whole after the same frame";
+  EXPECT_EQ(fs.uploaded_bytes, whole - from2) << "its levels 0 and 1 uploaded in that frame";
+  EXPECT_EQ(fs.reads_discarded, 0u);
+  EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).peak(), d.texture_pool_bytes);
+  EXPECT_EQ(st.resident_bytes(), whole + from2);
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the shrink and the growth");
+  st.release();
+}
+
+TEST_F(Residency, AGrowthStreamsInTheFrameAShrinkMakesItsRoom) { growth_beside_shrink_case(false); }
+TEST_F(Residency, AGrowthStreamsInTheFrameAShrinkMakesItsRoomOnTheFrameThread) {
+  growth_beside_shrink_case(true);
+}
+
 // A change of format refines like a change of level: the replacement is sampled as soon as it
 // is as fine as the old storage, then its finer levels stream in one by one (it used to be
 // sampled only once its whole chain had arrived, the texture meanwhile at its old tail).

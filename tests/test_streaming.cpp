@@ -235,6 +235,22 @@ TEST(Streaming, TheStagingRingMustHoldTheLargestLevel) {
   const uint64_t largest = fx.pack.level(0, 0, 0).raw_bytes;  // 256² RGBA8
   EXPECT_EQ(io.init(fx.pack, nullptr, 1, largest - 1), Error::StagingTooSmall);
   EXPECT_EQ(io.init(fx.pack, nullptr, 0, 0), Error::InvalidArgument);
+  // The default: twice the largest level, and a frame's uploads more than it, so that the
+  // reads ahead of the uploads never leave a frame's upload budget unspent [issue 20: a ring
+  // of two levels fed half of a 4 MiB budget].
+  ASSERT_EQ(io.init(fx.pack, nullptr, 1, 0), Error::Ok);
+  EXPECT_EQ(io.staging_bytes(), 2 * largest);
+  ASSERT_EQ(io.init(fx.pack, nullptr, 1, 0, 8 * largest), Error::Ok);
+  EXPECT_EQ(io.staging_bytes(), 9 * largest);
+  for (uint32_t k = 0; k < 8; ++k) ASSERT_EQ(io.submit(gpu::IoRequest{0, 0, 0}), Error::Ok);
+  for (uint32_t k = 0; k < 8; ++k) {  // a frame's worth read ahead, none retired yet
+    gpu::StreamIo::Head h;
+    ASSERT_TRUE(io.head(&h, true)) << k;
+    io.take_head();
+  }
+  for (uint32_t k = 0; k < 8; ++k) io.retire_head();
+  ASSERT_EQ(io.init(fx.pack, nullptr, 1, 3 * largest, 8 * largest), Error::Ok);
+  EXPECT_EQ(io.staging_bytes(), 3 * largest) << "a size given is kept";
   // Exactly the largest level: every read waits for the one before to be retired, and all arrive.
   ASSERT_EQ(io.init(fx.pack, nullptr, 2, largest), Error::Ok);
   for (uint32_t k = 0; k < 6; ++k) ASSERT_EQ(io.submit(gpu::IoRequest{k % 3, 0, 0}), Error::Ok);

@@ -423,3 +423,121 @@ TEST(TextureManager, ExtraActionsShareThePoolRankedByQualityPerByte) {
   EXPECT_EQ(m.set_extra_action(0, 2, 2, cost, q0, 1), Error::InvalidArgument);
   EXPECT_EQ(m.set_extra_action(0, 1, 2, cost, q0, 0), Error::InvalidArgument) << "held below what is allowed";
 }
+
+// Issue 20 at scale: the levels of textures no map sees go least recently seen first, and
+// before any texture on screen gives up quality (an LRU order among what the paper's q
+// leaves at no loss, where its order was the index's).
+TEST(TextureManager, HiddenTexturesAreReleasedLeastRecentlySeenFirst) {
+  // The tiles and flat (64², the same bytes) each seen close in turn, then only the brick: the
+  // pool holds the brick, one of the two whole and little more.
+  auto walk = [](bool tiles_last, bool recency, uint32_t* target, AllocationResult* r, uint32_t* unseen) {
+    Pack p;
+    TextureManager m;
+    TextureManagerOptions o;
+    o.policy = TexturePolicy::Perceptual;
+    o.hidden_recency = recency;
+    auto tail_of = [&](uint32_t t) {  // the first level of at most tail_max_size a side
+      uint32_t j = 0;
+      while (std::max(p.reader.level(t, 0, j).width, p.reader.level(t, 0, j).height) > o.tail_max_size) ++j;
+      return j;
+    };
+    const uint64_t tail = p.reader.subpyramid_bytes(1, tail_of(1));
+    o.pool_bytes = p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 0) + 2 * tail +
+                   p.reader.subpyramid_bytes(2, tail_of(2));
+    const uint64_t pool = o.pool_bytes;
+    ASSERT_LT(pool, p.reader.subpyramid_bytes(2, 0) + 2 * p.reader.subpyramid_bytes(0, 0));
+    ASSERT_EQ(m.init(p.arena, p.reader, kPairs, 4, 4, o), Error::Ok);
+    ASSERT_EQ(m.tail_level(1), tail_of(1));
+    EXPECT_EQ(m.maps_unseen(0), TextureManager::kNeverSeen);
+    uint32_t held[3] = {approx(0, m.tail_level(0)), approx(0, m.tail_level(1)), approx(0, m.tail_level(2))};
+    const uint32_t order[2] = {tiles_last ? 1u : 0u, tiles_last ? 0u : 1u};  // pairs 0 (tiles), 1 (flat)
+    for (uint32_t step = 0; step < 3; ++step) {
+      IdMap id(1000);
+      if (step < 2)
+        for (uint32_t i = 0; i < 300; ++i) id.set(i, order[step], order[step], 0.0f, 0.5f);
+      else
+        for (uint32_t i = 0; i < 400; ++i) id.set(i, 2, 2, 0.0f, 0.5f);
+      ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+      m.estimate_quality();
+      ASSERT_EQ(m.decide(held, target, r), Error::Ok) << step;
+      EXPECT_LE(r->cost + r->reserved, pool);
+      std::copy(target, target + 3, held);  // loaded at once
+    }
+    for (uint32_t t = 0; t < 3; ++t) unseen[t] = m.maps_unseen(t);
+  };
+  uint32_t a[3], b[3], ua[3], ub[3];
+  AllocationResult ra, rb;
+  walk(/*tiles_last=*/true, true, a, &ra, ua);
+  walk(/*tiles_last=*/false, true, b, &rb, ub);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  EXPECT_EQ(ua[0], 1u);  // tiles: seen by the second map of three
+  EXPECT_EQ(ua[1], 2u);  // flat: by the first
+  EXPECT_EQ(ua[2], 0u);
+  EXPECT_EQ(a[2], 0u) << "the brick on screen keeps its level 0";
+  EXPECT_EQ(b[2], 0u);
+  EXPECT_DOUBLE_EQ(ra.quality, 0.0) << "nothing on screen lost quality";
+  EXPECT_EQ(a[0], 0u) << "tiles, seen last, are kept whole";
+  EXPECT_GT(approx_level(a[1]), 1u) << "flat, seen longer ago, gave its levels";
+  EXPECT_EQ(b[1], 0u) << "the other way round: flat kept";
+  EXPECT_GT(approx_level(b[0]), 1u) << "and the tiles gave way";
+  // The paper's order (no recency): the same texture gives way whichever was seen last.
+  uint32_t c[3], d[3], uc[3];
+  AllocationResult rc, rd;
+  walk(true, false, c, &rc, uc);
+  walk(false, false, d, &rd, uc);
+  EXPECT_EQ(c[0], d[0]);
+  EXPECT_EQ(c[1], d[1]);
+}
+
+// A texture no map sees is not moved to another format: its levels would be read and
+// uploaded again for nothing on screen (at scale, hundreds of such requests held the visible
+// textures' reads back), to save a few bytes of its tail.
+TEST(TextureManager, AHiddenTextureKeepsTheFormatItIsResidentIn) {
+  content::PackBuilder b;
+  content::CookedTexture t;
+  content::TextureCookOptions two;
+  two.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb};
+  ASSERT_EQ(content::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t, two),
+            Error::Ok);
+  ASSERT_EQ(b.add_texture(std::move(t)), Error::Ok);
+  ASSERT_EQ(content::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t),
+            Error::Ok);
+  ASSERT_EQ(b.add_texture(std::move(t)), Error::Ok);
+  const std::vector<uint8_t> bytes = b.build();
+  MemorySource src(bytes.data(), bytes.size());
+  std::vector<uint8_t> memory(8 << 20);
+  LinearArena arena;
+  arena.reset_memory(memory.data(), memory.size());
+  EngineDesc desc;
+  PackReader reader;
+  ASSERT_EQ(reader.open(src, arena, resolve_desc(desc).value), Error::Ok);
+  const DrawPair pairs[] = {{0, 0}, {1, 1}};
+  for (const bool recency : {true, false}) {
+    TextureManager m;
+    TextureManagerOptions o;
+    o.policy = TexturePolicy::Perceptual;
+    o.hidden_recency = recency;
+    // The brick whole and the tiles' RGBA8 levels 1.. (with room for a transient).
+    o.pool_bytes = reader.subpyramid_bytes(1, 0) + reader.subpyramid_bytes(0, 0, 1) + (4 << 10);
+    ASSERT_EQ(m.init(arena, reader, pairs, 2, 2, o), Error::Ok);
+    uint32_t held[2] = {approx(0, m.tail_level(0)), approx(0, m.tail_level(1))}, target[2];
+    AllocationResult r;
+    IdMap tiles(1000), brick(1000);
+    for (uint32_t i = 0; i < 300; ++i) tiles.set(i, 0, 0, 0.0f, 0.5f);
+    for (uint32_t i = 0; i < 400; ++i) brick.set(i, 1, 1, 0.0f, 0.5f);
+    ASSERT_EQ(m.treat(tiles.px.data(), tiles.count()), Error::Ok);
+    m.estimate_quality();
+    ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
+    ASSERT_EQ(target[0], approx(0, 0)) << "the tiles close: RGBA8, level 0";
+    std::copy(target, target + 2, held);
+    ASSERT_EQ(m.treat(brick.px.data(), brick.count()), Error::Ok);
+    m.estimate_quality();
+    ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
+    EXPECT_EQ(target[1], approx(0, 0)) << "the brick on screen whole";
+    EXPECT_EQ(approx_format(target[0]), 0u) << "the hidden tiles stay in RGBA8 (recency " << recency << ")";
+    EXPECT_GT(approx_level(target[0]), 0u) << "and give their levels";
+    EXPECT_LE(r.cost + r.reserved, o.pool_bytes);
+    arena.reset_memory(memory.data(), memory.size());
+    ASSERT_EQ(reader.open(src, arena, resolve_desc(desc).value), Error::Ok);
+  }
+}

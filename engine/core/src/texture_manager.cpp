@@ -80,7 +80,9 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   views_ = arena.allocate_array<TextureView>(n1);
   quality_ = arena.allocate_array<float>(ntfl);
   quality_work_ = arena.allocate_array<float>(ntfl);
-  if (!quality_work_) return Error::ArenaFull;
+  unseen_ = arena.allocate_array<uint32_t>(n1);
+  if (!quality_work_ || !unseen_) return Error::ArenaFull;
+  for (size_t t = 0; t < n1; ++t) unseen_[t] = kNeverSeen;
   cost_ = arena.allocate_array<uint64_t>(ntfl);
   rel_luminance_ = arena.allocate_array<float>(ntl);
   scratch_q_ = arena.allocate_array<float>(kMaxApprox);
@@ -339,6 +341,10 @@ void TextureManager::treat_finish() {
       v.level_light[m] = v.level_pixels[m] ? v.level_light[m] / float(v.level_pixels[m]) : 0.0f;
     v.finest = 0;
     while (v.pixels && v.finest + 1 < kMaxLevels && v.level_pixels[v.finest] == 0) ++v.finest;
+    if (v.pixels)
+      unseen_[t] = 0;
+    else if (unseen_[t] != kNeverSeen)
+      ++unseen_[t];
   }
 }
 
@@ -400,6 +406,14 @@ bool TextureManager::estimate_step(uint32_t units) {
     }
   std::swap(quality_, quality_work_);
   return true;
+}
+
+float TextureManager::decision_quality(uint32_t t, uint32_t format, uint32_t j) const {
+  const uint32_t maps = unseen_[t];
+  if (views_[t].pixels || !options_.hidden_recency || maps == kNeverSeen) return quality(t, format, j);
+  j = std::min<uint32_t>(j, levels_[t] - 1u);
+  const float dropped = float(cost_[slot(t, format, 0)] - cost_[slot(t, format, j)]);
+  return -kRecencyPerByte * dropped / (1.0f + float(maps));
 }
 
 double TextureManager::utility(const uint32_t* state) const {
@@ -560,11 +574,17 @@ Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current)
   const uint32_t cur = current ? current[t] : kNotVisible;
   const uint32_t cur_f = cur == kNotVisible ? kMaxFormats : approx_format(cur);
   const uint32_t cur_j = cur == kNotVisible ? kMaxLevels : approx_level(cur);
-  const float qc = cur == kNotVisible ? 0.0f : approx_quality(t, cur);
+  const float qc =
+      cur == kNotVisible ? 0.0f : decision_quality(t, cur_f, std::min<uint32_t>(cur_j, levels_[t] - 1u));
   // The gold standard keeps what is visible (j = v_i; invisible: the tail). Levels finer
   // than that are never loaded, but while resident (in that format) they stay eligible:
   // a free step, the first to go when room is needed.
   const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
+  // A hidden texture stays in the format it is resident in [ours]: another format's levels
+  // would be read and uploaded again for no pixel on screen (each one a request that the
+  // textures on screen wait behind), to save a few bytes of its tail.
+  const bool keep_format =
+      !views_[t].pixels && cur != kNotVisible && cur_f < formats_[t] && ((allowed_[t] >> cur_f) & 1u);
   const uint32_t* all = by_cost_ + size_t(t) * kMaxApprox;
   uint32_t* list = choices_ + size_t(t) * kMaxApprox;
   uint32_t n = 0;
@@ -572,7 +592,8 @@ Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current)
   for (uint32_t k = 0; k < by_cost_n_[t]; ++k) {
     const uint32_t a = all[k], f = approx_format(a), j = approx_level(a);
     if (j < wanted && !(f == cur_f && j >= std::min(cur_j, wanted))) continue;
-    float q = quality(t, f, j);
+    if (keep_format && f != cur_f) continue;
+    float q = decision_quality(t, f, j);
     if (steady && current)  // hysteresis [ours]: leaving the resident state costs h × its change
       q -= options_.steady_hysteresis * std::fabs(q - qc);
     const uint64_t c = approx_bytes(t, a);
@@ -592,7 +613,7 @@ Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current)
   if (n == 0) {  // nothing allowed finer than the tail: the tail of the best format
     list[0] = approx(best_[t], tail_[t]);
     list_cost_[0] = approx_bytes(t, list[0]);
-    list_q_[0] = quality(t, best_[t], tail_[t]);
+    list_q_[0] = decision_quality(t, best_[t], tail_[t]);
     n = 1;
   }
   return allocator_.set_action(t, 0, n, list_cost_, list_q_);

@@ -34,6 +34,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   mo.pool_bytes = options_.pool_bytes;
   mo.format_mask = options_.format_mask & scene.format_mask();
   mo.coverage_history = options_.coverage_history;
+  mo.hidden_recency = options_.hidden_recency;
   joint_ = options_.envmaps && options_.joint_envmaps && options_.policy == TexturePolicy::Perceptual &&
            options_.envmap.policy == EnvMapPolicy::Perceptual;
   if (joint_) {
@@ -330,11 +331,24 @@ Error ResidencyController::stream_step(const SliceContext& ctx) {
   const uint64_t s0 = platform::monotonic_ns();
   const uint32_t n = order_uploads();
   Error e = Error::Ok;
+  // The perceptual policy reads the level worth most per byte first; the others one level of
+  // each texture a round, in their order.
+  level_gain_.m = &manager_;
+  level_gain_.pack = pack_;
+  st.set_level_value(options_.policy == TexturePolicy::Perceptual ? &level_gain_ : nullptr);
   if (n || st.in_flight())
     e = st.stream(target_.data(), order_.data(), n, &out->stream, options_.deterministic ? nullptr : &ctx,
                   options_.deterministic);
+  st.set_level_value(nullptr);
   out->stream_ms += ms_since(s0);
   return e;
+}
+
+float ResidencyController::LevelGain::per_byte(uint32_t t, uint32_t f, uint32_t l) const {
+  // Level l sampled instead of l + 1 (levels beyond the manager's chain: its coarsest).
+  const uint32_t last = m->level_count(t) - 1u;
+  const float gain = m->quality(t, f, std::min(l, last)) - m->quality(t, f, std::min(l + 1u, last));
+  return std::max(gain, 0.0f) / float(std::max<uint64_t>(pack->level(t, f, l).raw_bytes, 1));
 }
 
 TaskStatus ResidencyController::PipelineTask::step(const SliceContext& ctx) {

@@ -9,7 +9,8 @@
 
 namespace triage::gpu {
 
-Error StreamIo::init(const PackReader& pack, const uint8_t* used, uint32_t workers, uint64_t staging_bytes) {
+Error StreamIo::init(const PackReader& pack, const uint8_t* used, uint32_t workers, uint64_t staging_bytes,
+                     uint64_t per_frame_bytes) {
   shutdown();
   if (workers == 0 || workers > kMaxWorkers) return Error::InvalidArgument;
   uint64_t largest = 0;
@@ -17,7 +18,9 @@ Error StreamIo::init(const PackReader& pack, const uint8_t* used, uint32_t worke
     if (!used || used[t])
       for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
         largest = std::max<uint64_t>(largest, pack.level(t, f, 0).raw_bytes);
-  if (staging_bytes == 0) staging_bytes = std::max<uint64_t>(2 * largest, 64);
+  // The default holds a frame's uploads and the largest level beyond them, so that the reads
+  // ahead never leave a frame's upload budget unspent.
+  if (staging_bytes == 0) staging_bytes = std::max<uint64_t>({2 * largest, per_frame_bytes + largest, 64});
   if (staging_bytes < largest) return Error::StagingTooSmall;
   // One block: the ring, then each worker's decoder (zstd workspace, compressed-frame buffer).
   uint64_t stored = 1;

@@ -61,7 +61,8 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   cur_ = arena.allocate_array<Storage>(std::max(n, 1u));
   next_ = arena.allocate_array<Storage>(std::max(n, 1u));
   io_failed_ = arena.allocate_array<uint8_t>(std::max(n, 1u));
-  if (!state_ || !cur_ || !next_ || !io_failed_) return Error::ArenaFull;
+  spans_ = arena.allocate_array<Span>(std::max(n, 1u));
+  if (!state_ || !cur_ || !next_ || !io_failed_ || !spans_) return Error::ArenaFull;
   uint64_t widest_row = 0;  // the unpack buffers hold a chunk of rows, at least the widest row
   bool any = false;
   for (uint32_t t = 0; t < n; ++t)
@@ -91,7 +92,9 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
     io_failed_[t] = 0;
   }
   if (any) {
-    if (Error e = io_.init(pack, used, engine.desc().io_workers, engine.desc().staging_bytes); e != Error::Ok)
+    if (Error e = io_.init(pack, used, engine.desc().io_workers, engine.desc().staging_bytes,
+                           engine.desc().upload_bytes_per_frame);
+        e != Error::Ok)
       return e;
     if (Error e = exec_.init(!engine.desc().upload_on_frame_thread, widest_row, engine.gpu(), &why_inline_);
         e != Error::Ok)
@@ -489,37 +492,94 @@ void TextureStreamer::swap_in(uint32_t t, StreamStats* stats) {
   sync_state(t);
 }
 
-void TextureStreamer::plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes) {
-  if (!used(t) || io_failed_[t] || want == TextureManager::kNotVisible || want == state_[t]) return;
+bool TextureStreamer::plan_span(uint32_t t, uint32_t want, Span* out) {
+  if (!used(t) || io_failed_[t] || want == TextureManager::kNotVisible || want == state_[t]) return false;
   const Storage& c = cur_[t];
   const Storage& n = next_[t];
   const uint32_t f = approx_format(want);
   uint32_t j = std::min(approx_level(want), last_level(*pack_, t));
-  if (f >= pack_->texture(t).format_count) return;
-  uint32_t from = 0;            // the coarsest level not issued
-  if (n.gl) {                   // a replacement under way
-    if (n.format != f) return;  // (another format: abandoned in stream())
+  if (f >= pack_->texture(t).format_count) return false;
+  uint32_t from = 0;                  // the coarsest level not issued
+  uint64_t room = 0;                  // new storage its reads will need
+  if (n.gl) {                         // a replacement under way
+    if (n.format != f) return false;  // (another format: abandoned in stream())
     if (n.format == c.format) {
       j = std::max(j, n.base);  // finer than it holds: after its swap
     } else if (n.base != j) {
-      return;  // (abandoned in stream())
+      return false;  // (abandoned in stream())
     }
-    if (j >= n.issued) return;
+    if (j >= n.issued) return false;
     from = n.issued;
   } else if (f == c.format) {
-    if (j >= c.issued) return;  // issued already (or a shrink: no reads)
-    if (j < c.base && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return;  // waits
+    if (j >= c.issued) return false;  // issued already (or a shrink: no reads)
+    if (j < c.base) {                 // new storage from j: room for it beside what the plan's others take
+      room = storage_bytes(t, f, j);
+      if (!fits_soon(plan_room_ + room)) return false;  // waits
+    }
     from = c.issued;
   } else {
-    if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return;  // waits
+    room = storage_bytes(t, f, j);
+    if (!fits_soon(plan_room_ + room)) return false;  // waits
     from = last_level(*pack_, t) + 1;
   }
-  // Reads ahead of the uploads, as far as the ring holds: the ones beyond wait.
-  for (uint32_t l = from; l-- > j && plan_n_ < StreamIo::kMaxRequests;) {
-    const uint64_t b = pack_->level(t, f, l).raw_bytes;
-    if (*planned_bytes + b > io_.staging_bytes() && plan_n_ > 0) return;
-    *planned_bytes += b;
-    plan_[plan_n_++] = IoRequest{t, f, l};
+  if (from <= j) return false;
+  plan_room_ += room;
+  *out = Span{t, f, from, j};
+  return true;
+}
+
+void TextureStreamer::plan_reads(const uint32_t* target, const uint32_t* order, uint32_t n) {
+  plan_n_ = 0;
+  plan_room_ = 0;
+  uint32_t spans = 0;
+  if (partial_.texture != kNone && plan_span(partial_.texture, target[partial_.texture], &spans_[spans]))
+    ++spans;
+  for (uint32_t k = 0; k < n; ++k)
+    if (order[k] != partial_.texture && plan_span(order[k], target[order[k]], &spans_[spans])) ++spans;
+  // Reads ahead of the uploads, as far as the ring holds: the part-uploaded level first, then
+  // the most valuable next level of any texture (level_value_), or one level of each texture
+  // a round in `order`: coarse levels, which show the most for their bytes, before finest
+  // ones [issue 20; they went texture by texture, and the last of a view's new textures stayed
+  // at their tails for frames]. A level the ring cannot take ends its texture's reads this
+  // frame; smaller ones of others go on.
+  uint64_t planned = 0;
+  auto take = [&](Span& sp) {
+    const uint32_t l = sp.next - 1;
+    const uint64_t b = pack_->level(sp.texture, sp.format, l).raw_bytes;
+    if (planned + b > io_.staging_bytes() && plan_n_ > 0) {
+      sp.next = sp.last;  // its finer levels wait too (they come after this one)
+      return;
+    }
+    planned += b;
+    plan_[plan_n_++] = IoRequest{sp.texture, sp.format, l};
+    sp.next = l;
+  };
+  if (spans > 0 && spans_[0].texture == partial_.texture) take(spans_[0]);
+  if (level_value_) {
+    while (plan_n_ < StreamIo::kMaxRequests) {
+      uint32_t best = spans;
+      float best_v = 0.0f;
+      for (uint32_t s = 0; s < spans; ++s) {
+        const Span& sp = spans_[s];
+        if (sp.next <= sp.last) continue;
+        const float v = level_value_->per_byte(sp.texture, sp.format, sp.next - 1);
+        if (best == spans || v > best_v) {
+          best = s;
+          best_v = v;
+        }
+      }
+      if (best == spans) break;
+      take(spans_[best]);
+    }
+    return;
+  }
+  for (bool more = true; more && plan_n_ < StreamIo::kMaxRequests;) {
+    more = false;
+    for (uint32_t s = 0; s < spans && plan_n_ < StreamIo::kMaxRequests; ++s) {
+      if (spans_[s].next <= spans_[s].last) continue;
+      take(spans_[s]);
+      more = true;
+    }
   }
 }
 
@@ -543,7 +603,10 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
       if (n.gl || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
         // A replacement under way, or room that storages being replaced or freed will give
         // back once the uploader is done: the read waits for it (not read again later).
-        if (event_count_ > 0) *out = Take::Partial;
+        if (event_count_ > 0) {
+          *out = Take::Partial;
+          waiting_room_ = !n.gl;
+        }
         return Error::Ok;
       }
       if (c.made != frame_ && !gpu_idle()) {  // the copy reads what a submitted frame samples
@@ -561,7 +624,10 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   } else {  // another format: its storage is made when its coarsest level arrives
     if (l != last_level(*pack_, t)) return Error::Ok;
     if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
-      if (event_count_ > 0) *out = Take::Partial;  // (room to come, as above)
+      if (event_count_ > 0) {  // (room to come, as above)
+        *out = Take::Partial;
+        waiting_room_ = true;
+      }
       return Error::Ok;
     }
     if (Error e = make_storage(t, f, wj, &n); e != Error::Ok) {
@@ -625,12 +691,20 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
         (cur_[t].made == frame_ || gpu_idle()))
       (void)shrink(t, approx_level(want), stats, true);  // may wait for room or budget
   }
-  // The plan: the level part-uploaded first, then each texture's missing levels in `order`.
-  plan_n_ = 0;
-  uint64_t planned = 0;
-  if (partial_.texture != kNone) plan_texture(partial_.texture, target[partial_.texture], &planned);
-  for (uint32_t k = 0; k < n && plan_n_ < StreamIo::kMaxRequests; ++k)
-    if (order[k] != partial_.texture) plan_texture(order[k], target[order[k]], &planned);
+  // What the shrinks just issued (and earlier replacements) give back once the uploader has
+  // done their copies: growths that fit in it are planned now, their reads under way while
+  // the copies run (they waited a frame for the room before).
+  exec_.kick();
+  settle(wait, stats);
+  pending_free_ = 0;
+  for (uint32_t i = 0; i < event_count_; ++i) {
+    const Event& ev = events_[(event_head_ + i) % kMaxEvents];
+    if (ev.kind == Event::Free) pending_free_ += engine_->gpu().bytes_of(GpuKind::Texture, ev.gl);
+    if (ev.kind == Event::Swap && cur_[ev.texture].gl)
+      pending_free_ += engine_->gpu().bytes_of(GpuKind::Texture, cur_[ev.texture].gl);
+  }
+  // The plan: the level part-uploaded first, then the missing levels of the textures in `order`.
+  plan_reads(target, order, n);
   // The I/O queue follows the plan: what it no longer lists is cancelled, what it lists anew
   // is submitted (in its order). Reads still wanted stay where they are: a new order does not
   // throw away a read already done or under way. Reads taken (their uploads issued) stay.
@@ -661,6 +735,14 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
     } else {
       Take took = Take::Stale;
       if (Error e = take_head(h, target, slice, progress, &took, &ev, stats); e != Error::Ok) return e;
+      if (took == Take::Partial && waiting_room_) {
+        // Room the uploader's finished copies give back: taken now, and the head tried again.
+        waiting_room_ = false;
+        const uint32_t before = event_count_;
+        exec_.kick();
+        settle(wait, stats);
+        if (event_count_ < before) continue;
+      }
       if (took == Take::Partial) break;  // the budget, the slice or the uploader's queue is spent mid-level
       if (took == Take::Stale) ++stats->reads_discarded;
       if (took == Take::Complete) progress = false;

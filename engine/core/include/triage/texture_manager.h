@@ -75,6 +75,13 @@ struct TextureManagerOptions {
   // count): the decision narrows the cheapest losses to their last approximation and decides
   // again while more are (the gap bound against the uncapped optimum).
   uint32_t extra_cap = ~0u;
+  // Hidden textures released least recently seen first [ours, docs/texture-manager.md]: the
+  // resident levels of a texture that no map of the coverage history sees lose nothing on
+  // screen (q = 0, the paper: they go first, among themselves in no useful order); with this,
+  // the Perceptual decision gives them a loss of kRecencyPerByte per byte over (1 + maps since
+  // it was last seen), far below what any visible texture loses: they still go before any
+  // texture on screen gives up quality, the one seen longest ago first, as an LRU cache would.
+  bool hidden_recency = false;
   perception::DisplayModel display{};
 };
 inline constexpr uint32_t kMaxCoverageHistory = 8;
@@ -149,6 +156,13 @@ class TextureManager {
   float approx_quality(uint32_t t, uint32_t a) const {
     return quality(t, approx_format(a), std::min<uint32_t>(approx_level(a), levels_[t] - 1u));
   }
+  // What the Perceptual decision weighs: q_i(f, j) where the maps see texture t; for a hidden
+  // one with hidden_recency, −kRecencyPerByte · (c(f, 0) − c(f, j)) / (1 + maps_unseen(t)).
+  static constexpr float kRecencyPerByte = 1e-12f;
+  float decision_quality(uint32_t t, uint32_t format, uint32_t j) const;
+  // Treated maps since one last saw texture t (kNeverSeen: none has).
+  static constexpr uint32_t kNeverSeen = 0xffffffffu;
+  uint32_t maps_unseen(uint32_t t) const { return unseen_[t]; }
   // Σ_i q_i(state[i]): the utility of a residency state (approx() per texture).
   double utility(const uint32_t* state) const;
 
@@ -254,6 +268,7 @@ class TextureManager {
   float* specular_light_ = nullptr;  // [objects], rs·F̄_e
   TextureView* views_ = nullptr;     // [textures]
   float* quality_ = nullptr;         // [textures][kMaxFormats][kMaxLevels]
+  uint32_t* unseen_ = nullptr;       // [textures]: treated maps since last seen
   uint64_t* cost_ = nullptr;         // [textures][kMaxFormats][kMaxLevels], c_i(f, j)
   float* rel_luminance_ = nullptr;   // [textures][kMaxLevels], T̄_m / T̄_0
   float* scratch_q_ = nullptr;       // [kMaxFormats][kMaxLevels]

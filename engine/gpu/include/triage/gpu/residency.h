@@ -38,6 +38,9 @@ struct ResidencyOptions {
   // The ID pass jittered and its coverage kept over this many maps (TextureManagerOptions::
   // coverage_history, IdMapPass::set_jitter): surfaces below one ID-map pixel are seen. 1: off.
   uint32_t coverage_history = 4;
+  // Hidden textures' levels released least recently seen first, before any texture on screen
+  // loses quality (TextureManagerOptions::hidden_recency). false: in no useful order (the paper).
+  bool hidden_recency = true;
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;
   bool culling = true;
@@ -185,6 +188,13 @@ class ResidencyController {
     ResidencyController* c = nullptr;
     TaskStatus step(const SliceContext& ctx) override;
   };
+  // The Perceptual policy's order of the reads: a level's gain in quality per byte.
+  struct LevelGain final : LevelValue {
+    const TextureManager* m = nullptr;
+    const PackReader* pack = nullptr;
+    float per_byte(uint32_t texture, uint32_t format, uint32_t level) const override;
+  };
+  LevelGain level_gain_;
   Error pipeline_step(const SliceContext& slice);
   // After the frame's draws and the ID pass: uploads of what arrived meanwhile, in what is
   // left of the slice (part of manager_ms).

@@ -43,9 +43,10 @@ class StreamIo {
 
   ~StreamIo() { shutdown(); }
   // `workers` threads (1..kMaxWorkers); the ring holds `staging_bytes` (0: twice the largest
-  // level of the used textures). StagingTooSmall when a used level does not fit the ring.
+  // level of the used textures, and at least `per_frame_bytes`, a frame's uploads, more than
+  // that level). StagingTooSmall when a used level does not fit the ring.
   [[nodiscard]] Error init(const PackReader& pack, const uint8_t* used, uint32_t workers,
-                           uint64_t staging_bytes);
+                           uint64_t staging_bytes, uint64_t per_frame_bytes = 0);
   // Bytes of the block init() allocated (ring and decoders).
   uint64_t memory_bytes() const { return memory_bytes_; }
   // Stops and joins the workers (what they were reading is dropped).

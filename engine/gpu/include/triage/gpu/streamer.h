@@ -42,6 +42,16 @@
 
 namespace triage::gpu {
 
+// What reading a texture's level is worth per byte to whoever decides residency: stream()
+// plans the most valuable next level of any texture first [issue 20].
+class LevelValue {
+ public:
+  virtual float per_byte(uint32_t texture, uint32_t format, uint32_t level) const = 0;
+
+ protected:
+  ~LevelValue() = default;
+};
+
 struct StreamStats {
   uint64_t uploaded_bytes = 0;  // texel or block bytes sent to GL
   uint64_t read_bytes = 0;      // compressed bytes read from the pack
@@ -134,6 +144,11 @@ class TextureStreamer {
   // error; read errors are counted in stats and do not stop the frame.
   [[nodiscard]] Error stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
                              const SliceContext* slice = nullptr, bool wait = false);
+  // The reads' order across textures: without a value (the default), one level of each
+  // texture a round in `order`, every texture's coarse levels before any one's finest; with
+  // one, the next level worth most per byte first (ties in `order`). Each texture's levels
+  // are read coarsest first either way. `value` must outlive the streaming.
+  void set_level_value(const LevelValue* value) { level_value_ = value; }
   // End of a frame whose draws sampled the textures: its fence is kept, and until it has
   // signalled, uploads go only into storage no submitted frame samples (new storage, a
   // replacement in another format), so the frame thread never waits for the GPU to finish reading a texture
@@ -214,7 +229,17 @@ class TextureStreamer {
     if (partial_.texture == t) partial_ = Partial{};
   }
   // Appends t's missing levels toward `want` to the plan (none when it must wait).
-  void plan_texture(uint32_t t, uint32_t want, uint64_t* planned_bytes);
+  // The levels [last, next) of one texture the plan reads, coarsest first.
+  struct Span {
+    uint32_t texture = 0, format = 0, next = 0, last = 0;
+  };
+  // t's levels to read toward `want` (false: none, or it waits for room); its new storage
+  // is counted in plan_room_.
+  bool plan_span(uint32_t t, uint32_t want, Span* out);
+  // plan_[0, plan_n_): the reads of this frame (stream()).
+  void plan_reads(const uint32_t* target, const uint32_t* order, uint32_t n);
+  Span* spans_ = nullptr;  // [textures]
+  const LevelValue* level_value_ = nullptr;
   // The arrived head applied to t's storage.
   Error take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice, bool progress,
                   Take* out, Event* ev, StreamStats* stats);
@@ -240,6 +265,14 @@ class TextureStreamer {
   // The GPU has finished every submitted frame (the fence polled, never waited on, unless the
   // stream() call waits: wait_gpu_).
   bool gpu_idle();
+  // Room in the pool now, or once the frees that pending events make are done.
+  bool fits_soon(uint64_t bytes) const {
+    const Budget& pool = engine_->gpu().pool(GpuBudget::Textures);
+    return bytes <= pool.remaining() + pending_free_;
+  }
+  uint64_t pending_free_ = 0;  // bytes the queued Swap and Free events give back (stream())
+  uint64_t plan_room_ = 0;     // new storage the growths planned so far will make
+  bool waiting_room_ = false;  // take_head's Partial: waiting for room those events give back
   bool wait_gpu_ = false;
   StreamIo io_;
   GlUploader exec_;
