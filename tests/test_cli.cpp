@@ -472,6 +472,29 @@ TEST(RunCli, PolicyMistakesAreNamed) {
   }
 }
 
+// --variants: a comparison of only the variants named (beside gold, the reference), for
+// quick A/B runs; a name the run has not is refused before any frame.
+TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
+  TempDir d;
+  write_wall_scene(d.path / "wall.json", 128, 1);
+  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
+  const std::string base = "triage-run --compare --pack " + (d / "wall.pack") +
+                           " --path look --width 80 --height 60 --fps 10 --duration 0.5 --deterministic";
+  RunResult two = run(base + " --variants visible-lru,perceptual-steady --no-recency --out " + (d / "two"));
+  ASSERT_EQ(two.status, 0) << two.output;
+  const std::string summary = slurp(d.path / "two" / "summary.json");
+  EXPECT_NE(summary.find("\"policy\": \"gold\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"policy\": \"visible-lru\""), std::string::npos);
+  EXPECT_NE(summary.find("\"policy\": \"perceptual-steady\""), std::string::npos);
+  EXPECT_EQ(summary.find("\"policy\": \"fits-all\""), std::string::npos) << "not named: not run";
+  EXPECT_EQ(summary.find("\"policy\": \"perceptual\""), std::string::npos);
+  EXPECT_NE(summary.find("\"hidden_recency\": false"), std::string::npos);
+  RunResult bad = run(base + " --variants visible-lru,nope --out " + (d / "bad"));
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("--variants: no variant 'nope'"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(d.path / "bad" / "summary.json"));
+}
+
 // A context without ASTC: a pack that also stores RGBA8 falls back to it (and says so in
 // summary.json); a pack stored only as ASTC is refused with a named error, never garbage.
 // (TRIAGE_GL_NO_ASTC=1 makes this context report no ASTC, platform/gl.h.)

@@ -157,6 +157,24 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     vs.back()->joint = false;
   }
 
+  if (!o.variants.empty()) {  // only those named (gold is the reference: always)
+    std::vector<std::string> names;
+    for (size_t b = 0; b <= o.variants.size();) {
+      const size_t e = std::min(o.variants.find(',', b), o.variants.size());
+      names.push_back(o.variants.substr(b, e - b));
+      b = e + 1;
+    }
+    for (const std::string& n : names)
+      if (std::none_of(vs.begin(), vs.end(), [&](const auto& v) { return n == v->name; })) {
+        std::fprintf(stderr, "triage-run: --variants: no variant '%s' for this pack and path\n", n.c_str());
+        return 1;
+      }
+    vs.erase(std::remove_if(vs.begin() + 1, vs.end(),
+                            [&](const auto& v) {
+                              return std::find(names.begin(), names.end(), v->name) == names.end();
+                            }),
+             vs.end());
+  }
   int32_t path = -1;
   for (auto& v : vs) {
     // Equal total memory: a joint variant's pool also holds what the split ones' slots hold
@@ -199,6 +217,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.id_map_interval = o.id_every;
     ro.id_map_fov_scale = o.prediction.fov_scale;
     ro.coverage_history = o.coverage_history;
+    ro.hidden_recency = o.hidden_recency;
     ro.deterministic = o.deterministic;
     ro.finish_frames = o.finish_frames;
     ro.envmap.policy = v->envmaps;
@@ -242,7 +261,15 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     rep.pack_formats += (rep.pack_formats.empty() ? "" : ",") + f.get<std::string>();
   rep.upload_per_frame = gold.engine.upload().limit();
   rep.glossy = gold.rc.envmaps().glossy_count();
-  rep.envmap_slots = uint32_t(vs[2]->engine.envmap_slots().limit());
+  // (--variants may leave either out: their figures are then left out too)
+  auto named = [&](const char* name) -> Variant* {
+    for (auto& v : vs)
+      if (v->name == name) return v.get();
+    return nullptr;
+  };
+  Variant* const perceptual = named("perceptual");
+  Variant* const screen = named("screen-size");
+  rep.envmap_slots = uint32_t((perceptual ? perceptual : vs.back().get())->engine.envmap_slots().limit());
   rep.target_ms = o.target_ms;
   std::string estimates;  // the perceptual variant's DIR/estimates.jsonl
 
@@ -251,8 +278,6 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   for (uint32_t t = 0; t < pk.texture_count(); ++t)
     if (gold.scene.streamer().used(t)) shown.push_back(t);
   const uint32_t bar_frames[4] = {nframes / 5, nframes * 9 / 20, nframes * 7 / 10, nframes - 1};
-  Variant& perceptual = *vs[2];
-  Variant& screen = *vs[3];
   std::vector<double> coverage_total(pk.texture_count(), 0.0);
   std::vector<std::vector<double>> level_all(pk.texture_count());
 
@@ -292,44 +317,47 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       r.env_texels.push_back(double(rf.env.face_texels));
       if (Error e = v.target.read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
     }
-    if (rep.glossy)
-      append_estimates(estimates, f, perceptual.pack, perceptual.scene, perceptual.rc.envmaps());
-    // Coverage and residency of the perceptual run, for Figures 13-B and 15.
-    const TextureManager& pm = perceptual.rc.manager();
-    for (uint32_t tex : shown) {
-      coverage_total[tex] += double(pm.view(tex).pixels);
-      level_all[tex].push_back(double(perceptual.scene.streamer().resident_first(tex)));
-    }
-    for (uint32_t bf : bar_frames) {
-      if (bf != f || (!rep.bars.empty() && rep.bars.back().frame == f)) continue;
-      TextureBars b;
-      b.frame = f;
-      b.time = double(t);
-      b.variants = {"perceptual", "screen-size"};
-      b.resident.resize(2);
+    if (perceptual) {  // (its figures; the metrics below are every variant's)
+      if (rep.glossy)
+        append_estimates(estimates, f, perceptual->pack, perceptual->scene, perceptual->rc.envmaps());
+      // Coverage and residency of the perceptual run, for Figures 13-B and 15.
+      const TextureManager& pm = perceptual->rc.manager();
       for (uint32_t tex : shown) {
-        if (!pm.view(tex).pixels) continue;
-        b.names.push_back(pk.texture(tex).name);
-        b.wanted.push_back(int(pm.view(tex).finest));
-        b.coverage.push_back(double(pm.view(tex).pixels) / double(std::max(1u, pm.frame_pixels())));
-        b.resident[0].push_back(int(perceptual.scene.streamer().resident_first(tex)));
-        b.resident[1].push_back(int(screen.scene.streamer().resident_first(tex)));
+        coverage_total[tex] += double(pm.view(tex).pixels);
+        level_all[tex].push_back(double(perceptual->scene.streamer().resident_first(tex)));
       }
-      rep.bars.push_back(std::move(b));
-      if (rep.glossy) {  // Figure 16
-        const EnvMapController& em = perceptual.rc.envmaps();
-        EnvBars eb;
-        eb.frame = f;
-        eb.time = double(t);
-        for (uint32_t k = 0; k < em.glossy_count(); ++k) {
-          const EnvMapEstimate& e = em.estimate(k);
-          if (!(e.coverage > 0)) continue;
-          eb.names.push_back(pk.object_name(e.object));
-          eb.loss.push_back(-double(e.q_e));
-          eb.coverage.push_back(double(e.coverage));
-          eb.has_map.push_back(e.has_map ? 1 : 0);
+      for (uint32_t bf : bar_frames) {
+        if (!screen) break;
+        if (bf != f || (!rep.bars.empty() && rep.bars.back().frame == f)) continue;
+        TextureBars b;
+        b.frame = f;
+        b.time = double(t);
+        b.variants = {"perceptual", "screen-size"};
+        b.resident.resize(2);
+        for (uint32_t tex : shown) {
+          if (!pm.view(tex).pixels) continue;
+          b.names.push_back(pk.texture(tex).name);
+          b.wanted.push_back(int(pm.view(tex).finest));
+          b.coverage.push_back(double(pm.view(tex).pixels) / double(std::max(1u, pm.frame_pixels())));
+          b.resident[0].push_back(int(perceptual->scene.streamer().resident_first(tex)));
+          b.resident[1].push_back(int(screen->scene.streamer().resident_first(tex)));
         }
-        rep.env_bars.push_back(std::move(eb));
+        rep.bars.push_back(std::move(b));
+        if (rep.glossy) {  // Figure 16
+          const EnvMapController& em = perceptual->rc.envmaps();
+          EnvBars eb;
+          eb.frame = f;
+          eb.time = double(t);
+          for (uint32_t k = 0; k < em.glossy_count(); ++k) {
+            const EnvMapEstimate& e = em.estimate(k);
+            if (!(e.coverage > 0)) continue;
+            eb.names.push_back(pk.object_name(e.object));
+            eb.loss.push_back(-double(e.q_e));
+            eb.coverage.push_back(double(e.coverage));
+            eb.has_map.push_back(e.has_map ? 1 : 0);
+          }
+          rep.env_bars.push_back(std::move(eb));
+        }
       }
     }
     // Every image against the gold one.
@@ -546,6 +574,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"predict_frames", o.prediction.frames_ahead},
       {"guard_band", o.prediction.fov_scale},
       {"coverage_history", o.coverage_history},
+      {"hidden_recency", o.hidden_recency},
       {"finish_frames", o.finish_frames},
       {"upload_thread", vs[0]->scene.streamer().uploader().threaded()},
       {"policies", policies},

@@ -27,6 +27,7 @@ struct CompareOptions {
   bool all_frames = false;                      // write every frame's PNG for every variant
   gpu::PredictionCamera::Options prediction{};  // the ID map's camera (frames ahead, guard band)
   uint32_t id_scale = 4, id_every = 2;
+  bool hidden_recency = true;           // ResidencyOptions::hidden_recency
   uint32_t coverage_history = 4;        // ResidencyOptions::coverage_history (1: no jitter, the latest map)
   double bus_bytes_per_s = 1e9;         // the modelled transfer's bus
   uint32_t envmap_slots = 0;            // budgeted variants' environment-map slots; 0: the engine default
@@ -38,6 +39,8 @@ struct CompareOptions {
   // pack has compressed formats that this allows, a perceptual variant limited to RGBA8 runs
   // beside them ("perceptual-rgba8").
   uint32_t format_mask = ~0u;
+  // Variants walked besides gold (their names, comma-separated); empty: every one.
+  std::string variants;
 };
 
 // Exit status of the tool (0, or 1 with the error printed).

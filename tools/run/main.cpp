@@ -38,11 +38,11 @@ void print_help() {
       "                  [--policy gold|perceptual|visible-lru|screen-size] [--mode frame-rate|steady]\n"
       "                  [--upload-mib-per-frame U] [--id-map-scale K] [--id-map-every N]\n"
       "                  [--predict-frames F] [--guard-band S] [--coverage-history K]\n"
-      "                  [--debug-view mip|ids]\n"
+      "                  [--no-recency] [--debug-view mip|ids]\n"
       "                  [--envmap-slots K] [--envmap-policy perceptual|largest-first|all]\n"
       "                  [--target-ms T] [--no-envmaps] [--texture-formats LIST]\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
-      "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T]\n"
+      "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
       "                  (and --width/--height/--fps/--upload-mib-per-frame)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
@@ -64,12 +64,16 @@ void print_help() {
       "                       S times larger each way, its levels biased by -log2 S (1.25)\n"
       "  --coverage-history K the ID pass jittered by a quarter pixel, each texture's coverage the\n"
       "                       most of the last K maps (default 4; 1: the latest map, no jitter)\n"
+      "  --no-recency         the perceptual decision releases hidden textures' levels in no\n"
+      "                       useful order (the paper), not least recently seen first\n"
       "  --compare            gold, fits-all, perceptual, screen-size, visible-lru and perceptual in\n"
       "                       steady mode along the same path, every frame against gold (CIELAB\n"
       "                       ΔE, JND share, SSIM): DIR/summary.json, DIR/report.html, DIR/frames/;\n"
       "                       the pool defaults to a quarter of the scene's texture memory\n"
       "  --pool-fraction F    (--compare) the pool as this share of the scene's texture memory\n"
       "  --duration S         (--compare) walk only the path's first S seconds\n"
+      "  --variants LIST      (--compare) only these variants beside gold, e.g.\n"
+      "                       perceptual,visible-lru (names as in summary.json)\n"
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
       "  --envmap-slots K     environment-map slots of the budgeted policies (default 8); glossy\n"
       "                       objects without one show the shared static fallback map\n"
@@ -115,8 +119,10 @@ int main(int argc, char** argv) {
   uint64_t upload_mib = 0, id_scale = 4, id_every = 2;
   gpu::PredictionCamera::Options prediction;
   uint64_t coverage_history = 4;
+  bool hidden_recency = true;
   bool compare = false;
   double pool_fraction = 0.25, compare_seconds = 0;
+  std::string compare_variants;
   double bus_gbps = 1.0;
   gpu::DebugView debug_view = gpu::DebugView::None;
   uint64_t envmap_slots = 0;  // 0: the engine's default
@@ -227,6 +233,8 @@ int main(int argc, char** argv) {
           coverage_history > kMaxCoverageHistory)
         return cli::usage_error(
             kTool, "--coverage-history must be an integer in 1.." + std::to_string(kMaxCoverageHistory));
+    } else if (a == "--no-recency") {
+      hidden_recency = false;
     } else if (a == "--guard-band") {
       double number = 0;
       if (!cli::parse_number(value(), 1, 2, &number))
@@ -244,6 +252,10 @@ int main(int argc, char** argv) {
         return cli::usage_error(kTool, "--pool-fraction must be a number in [0.001, 1]");
     } else if (a == "--compare") {
       compare = true;
+    } else if (a == "--variants") {
+      compare_variants = value();
+      if (compare_variants.empty())
+        return cli::usage_error(kTool, "--variants needs a list of variant names");
     } else if (a == "--bus-gb-per-s") {
       double number = 0;
       if (!cli::parse_number(value(), 0.001, 10000, &number))
@@ -319,6 +331,8 @@ int main(int argc, char** argv) {
     co.all_frames = frames;
     co.prediction = prediction;
     co.coverage_history = uint32_t(coverage_history);
+    co.hidden_recency = hidden_recency;
+    co.variants = compare_variants;
     co.id_scale = uint32_t(id_scale);
     co.id_every = uint32_t(id_every);
     co.bus_bytes_per_s = bus_gbps * 1e9;
@@ -511,6 +525,7 @@ int main(int argc, char** argv) {
       ro.id_map_interval = uint32_t(id_every);
       ro.id_map_fov_scale = prediction.fov_scale;
       ro.coverage_history = uint32_t(coverage_history);
+      ro.hidden_recency = hidden_recency;
       ro.envmaps = envmaps;
       ro.deterministic = deterministic;
       ro.finish_frames = finish_frames;
@@ -635,6 +650,7 @@ int main(int argc, char** argv) {
       summary["predict_frames"] = prediction.frames_ahead;
       summary["guard_band"] = prediction.fov_scale;
       summary["coverage_history"] = coverage_history;
+      summary["hidden_recency"] = hidden_recency;
       summary["id_map_every"] = id_every;
       if (!one_frame) written = csv_path;
       if (ws.io_errors) {
