@@ -158,7 +158,7 @@ class TextureManager {
   }
   // What the Perceptual decision weighs: q_i(f, j) where the maps see texture t; for a hidden
   // one with hidden_recency, −kRecencyPerByte · (c(f, 0) − c(f, j)) / (1 + maps_unseen(t)).
-  static constexpr float kRecencyPerByte = 1e-12f;
+  static constexpr float kRecencyPerByte = 1e-15f;
   float decision_quality(uint32_t t, uint32_t format, uint32_t j) const;
   // Treated maps since one last saw texture t (kNeverSeen: none has).
   static constexpr uint32_t kNeverSeen = 0xffffffffu;
