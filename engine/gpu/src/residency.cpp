@@ -100,6 +100,8 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
                   true);
   pipeline_task_.c = this;
   stream_task_.c = this;
+  level_gain_.m = &manager_;
+  level_gain_.pack = &pack;
   if (options_.policy != TexturePolicy::Gold) {
     if (Error e = scheduler_.add(&pipeline_task_); e != Error::Ok) return e;
     if (Error e = scheduler_.add(&stream_task_); e != Error::Ok) return e;
@@ -333,8 +335,6 @@ Error ResidencyController::stream_step(const SliceContext& ctx) {
   Error e = Error::Ok;
   // The perceptual policy reads the level worth most per byte first; the others one level of
   // each texture a round, in their order.
-  level_gain_.m = &manager_;
-  level_gain_.pack = pack_;
   st.set_level_value(options_.policy == TexturePolicy::Perceptual ? &level_gain_ : nullptr);
   if (n || st.in_flight())
     e = st.stream(target_.data(), order_.data(), n, &out->stream, options_.deterministic ? nullptr : &ctx,

@@ -553,21 +553,20 @@ void TextureStreamer::plan_reads(const uint32_t* target, const uint32_t* order, 
     planned += b;
     plan_[plan_n_++] = IoRequest{sp.texture, sp.format, l};
     sp.next = l;
+    // (the value of its next level, asked once per level planned)
+    if (level_value_ && sp.next > sp.last)
+      sp.value = level_value_->per_byte(sp.texture, sp.format, sp.next - 1);
   };
+  if (level_value_)
+    for (uint32_t s = 0; s < spans; ++s)
+      spans_[s].value = level_value_->per_byte(spans_[s].texture, spans_[s].format, spans_[s].next - 1);
   if (spans > 0 && spans_[0].texture == partial_.texture) take(spans_[0]);
   if (level_value_) {
     while (plan_n_ < StreamIo::kMaxRequests) {
       uint32_t best = spans;
-      float best_v = 0.0f;
-      for (uint32_t s = 0; s < spans; ++s) {
-        const Span& sp = spans_[s];
-        if (sp.next <= sp.last) continue;
-        const float v = level_value_->per_byte(sp.texture, sp.format, sp.next - 1);
-        if (best == spans || v > best_v) {
+      for (uint32_t s = 0; s < spans; ++s)
+        if (spans_[s].next > spans_[s].last && (best == spans || spans_[s].value > spans_[best].value))
           best = s;
-          best_v = v;
-        }
-      }
       if (best == spans) break;
       take(spans_[best]);
     }

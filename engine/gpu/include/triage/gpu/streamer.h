@@ -229,9 +229,11 @@ class TextureStreamer {
     if (partial_.texture == t) partial_ = Partial{};
   }
   // Appends t's missing levels toward `want` to the plan (none when it must wait).
-  // The levels [last, next) of one texture the plan reads, coarsest first.
+  // The levels [last, next) of one texture the plan reads, coarsest first; with a
+  // LevelValue, what its next level is worth per byte.
   struct Span {
     uint32_t texture = 0, format = 0, next = 0, last = 0;
+    float value = 0.0f;
   };
   // t's levels to read toward `want` (false: none, or it waits for room); its new storage
   // is counted in plan_room_.
