@@ -489,6 +489,12 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
   EXPECT_EQ(summary.find("\"policy\": \"fits-all\""), std::string::npos) << "not named: not run";
   EXPECT_EQ(summary.find("\"policy\": \"perceptual\""), std::string::npos);
   EXPECT_NE(summary.find("\"hidden_recency\": false"), std::string::npos);
+  // Without screen-size the texture bars are drawn for perceptual alone.
+  RunResult alone = run(base + " --variants perceptual --out " + (d / "alone"));
+  ASSERT_EQ(alone.status, 0) << alone.output;
+  const std::string report = slurp(d.path / "alone" / "report.html");
+  EXPECT_NE(report.find("perceptual: level"), std::string::npos);
+  EXPECT_EQ(report.find("screen-size: level"), std::string::npos);
   RunResult bad = run(base + " --variants visible-lru,nope --out " + (d / "bad"));
   EXPECT_EQ(bad.status, 1) << bad.output;
   EXPECT_NE(bad.output.find("--variants: no variant 'nope'"), std::string::npos) << bad.output;

@@ -261,7 +261,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     rep.pack_formats += (rep.pack_formats.empty() ? "" : ",") + f.get<std::string>();
   rep.upload_per_frame = gold.engine.upload().limit();
   rep.glossy = gold.rc.envmaps().glossy_count();
-  // (--variants may leave either out: their figures are then left out too)
+  // (--variants may leave either out: the perceptual figures are then left out, the texture
+  // bars drawn for perceptual alone)
   auto named = [&](const char* name) -> Variant* {
     for (auto& v : vs)
       if (v->name == name) return v.get();
@@ -327,20 +328,20 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         level_all[tex].push_back(double(perceptual->scene.streamer().resident_first(tex)));
       }
       for (uint32_t bf : bar_frames) {
-        if (!screen) break;
         if (bf != f || (!rep.bars.empty() && rep.bars.back().frame == f)) continue;
         TextureBars b;
         b.frame = f;
         b.time = double(t);
-        b.variants = {"perceptual", "screen-size"};
-        b.resident.resize(2);
+        b.variants = {"perceptual"};
+        if (screen) b.variants.push_back("screen-size");
+        b.resident.resize(b.variants.size());
         for (uint32_t tex : shown) {
           if (!pm.view(tex).pixels) continue;
           b.names.push_back(pk.texture(tex).name);
           b.wanted.push_back(int(pm.view(tex).finest));
           b.coverage.push_back(double(pm.view(tex).pixels) / double(std::max(1u, pm.frame_pixels())));
           b.resident[0].push_back(int(perceptual->scene.streamer().resident_first(tex)));
-          b.resident[1].push_back(int(screen->scene.streamer().resident_first(tex)));
+          if (screen) b.resident[1].push_back(int(screen->scene.streamer().resident_first(tex)));
         }
         rep.bars.push_back(std::move(b));
         if (rep.glossy) {  // Figure 16
