@@ -88,15 +88,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   bool glossy = false;      // some surface reflects its environment: the env-map baseline runs too
   bool compressed = false;  // the pack has compressed formats the run allows: RGBA8-only runs too
   {
-    EngineDesc d;
-    d.texture_pool_bytes = 1ull << 20;
-    EngineCore probe;
-    if (Error e = probe.init(d, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
-    platform::FileSource src;
-    if (Error e = src.open(o.pack_path); e != Error::Ok) return fail(o.pack_path, e);
-    PackReader pack;
-    if (Error e = pack.open(src, probe.persistent_arena(), probe.desc()); e != Error::Ok)
-      return fail(o.pack_path, e);
+    PackProbe probe;
+    std::string what;
+    if (Error e = probe.open(o.pack_path, &what); e != Error::Ok) return fail(what, e);
+    const PackReader& pack = probe.pack;
     if (!pack.has_radiosity())
       return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
     for (uint32_t t = 0; t < pack.texture_count(); ++t) {

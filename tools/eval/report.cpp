@@ -51,7 +51,8 @@ double tick_step(double span, int n) {
 
 // An inline SVG line plot over path time.
 std::string line_plot(const std::string& title, const std::string& ylabel, const std::vector<double>& x,
-                      const std::vector<Line>& lines, bool invert = false, bool integer_ticks = false) {
+                      const std::vector<Line>& lines, bool invert = false, bool integer_ticks = false,
+                      const std::string& xlabel = "path time (s)") {
   constexpr double W = 860, H = 280, L = 64, R = 190, T = 28, B = 40;
   double lo = 1e300, hi = -1e300;
   for (const Line& l : lines)
@@ -95,7 +96,8 @@ std::string line_plot(const std::string& title, const std::string& ylabel, const
   for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9; v += xs)
     s << "<text x=\"" << num(px(v)) << "\" y=\"" << H - B + 16 << "\" class=\"xtick\">" << num(v, 0)
       << "</text>\n";
-  s << "<text x=\"" << (L + W - R) / 2 << "\" y=\"" << H - 6 << "\" class=\"xlabel\">path time (s)</text>\n";
+  s << "<text x=\"" << (L + W - R) / 2 << "\" y=\"" << H - 6 << "\" class=\"xlabel\">" << esc(xlabel)
+    << "</text>\n";
   s << "<text x=\"14\" y=\"" << (T + H - B) / 2 << "\" class=\"ylabel\" transform=\"rotate(-90 14 "
     << (T + H - B) / 2 << ")\">" << esc(ylabel) << "</text>\n";
   int li = 0;
@@ -205,12 +207,11 @@ const VariantReport* find(const ReportData& d, const std::string& name) {
   return nullptr;
 }
 
-}  // namespace
-
-Error write_report(const ReportData& d, const std::string& dir, std::string* detail) {
+// The page's head: its title and the style every report shares.
+std::string page_head(const std::string& title) {
   std::ostringstream h;
-  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Triage comparison: "
-    << esc(d.scene) << " / " << esc(d.path) << "</title>\n<style>\n"
+  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << esc(title)
+    << "</title>\n<style>\n"
     << "body{font:14px/1.45 system-ui,sans-serif;margin:24px auto;max-width:1180px;color:#222;padding:0 "
        "12px}\n"
     << "table{border-collapse:collapse;margin:8px 0 18px}td,th{border:1px solid #ccc;padding:3px "
@@ -223,6 +224,27 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     << ".legend{font-size:11px}\n.shots{display:flex;gap:8px;flex-wrap:wrap}.shots figure{margin:0}"
     << ".shots img{width:360px;image-rendering:auto;border:1px solid #ccc}figcaption{font-size:12px}\n"
     << "</style></head>\n<body>\n";
+  return h.str();
+}
+
+// The page checks itself: every image decoded, no script error (tests read data-check).
+const char* page_tail() {
+  return "<script>\nvar "
+         "errors=[];window.addEventListener('error',function(e){errors.push(String(e.message||e));},true);\n"
+         "window.addEventListener('load',function(){var bad=[];for(var i=0;i<document.images.length;i++){var "
+         "im="
+         "document.images[i];if(!im.complete||im.naturalWidth===0)bad.push(im.getAttribute('src'));}\n"
+         "document.body.setAttribute('data-check',bad.length||errors.length?'fail: "
+         "'+bad.concat(errors).join(' "
+         "'):'ok');});\n"
+         "</script>\n</body></html>\n";
+}
+
+}  // namespace
+
+Error write_report(const ReportData& d, const std::string& dir, std::string* detail) {
+  std::ostringstream h;
+  h << page_head("Triage comparison: " + d.scene + " / " + d.path);
   h << "<h1>Triage: " << esc(d.scene) << ", path <code>" << esc(d.path) << "</code></h1>\n";
   h << "<p>Each policy walks the same path at the same resolution, in lock step with the gold standard; "
        "every "
@@ -426,15 +448,62 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
         << "</figcaption></figure><figure><img src=\"" << esc(s.heat_png)
         << "\" alt=\"ΔE\"><figcaption>ΔE</figcaption></figure></div>\n";
 
-  // The page checks itself: every image decoded, no script error (tests read data-check).
-  h << "<script>\nvar "
-       "errors=[];window.addEventListener('error',function(e){errors.push(String(e.message||e));},true);\n"
-       "window.addEventListener('load',function(){var bad=[];for(var i=0;i<document.images.length;i++){var "
-       "im="
-       "document.images[i];if(!im.complete||im.naturalWidth===0)bad.push(im.getAttribute('src'));}\n"
-       "document.body.setAttribute('data-check',bad.length||errors.length?'fail: '+bad.concat(errors).join(' "
-       "'):'ok');});\n"
-       "</script>\n</body></html>\n";
+  h << page_tail();
+  const std::string text = h.str();
+  return platform::write_file_atomic(dir + "/report.html", text.data(), text.size(), detail);
+}
+
+Error write_mesh_report(const MeshReportData& d, const std::string& dir, std::string* detail) {
+  std::ostringstream h;
+  h << page_head("Triage mesh comparison: " + d.scene);
+  h << "<h1>Triage: the radiosity mesh of " << esc(d.scene) << " by criterion</h1>\n";
+  h << "<p>The mesh at each element count under each collapse order, rendered from the same "
+    << (d.path.empty() ? std::string("framing view")
+                       : std::to_string(d.views) + " poses of the path <code>" + esc(d.path) + "</code>")
+    << " at " << d.width << "×" << d.height << " and compared in CIELAB with the full solution ("
+    << d.full_elements << " elements); the numbers are means over the views. Renderer: " << esc(d.renderer)
+    << ".</p>\n";
+  std::vector<std::string> crits;
+  for (const MeshReportData::Row& r : d.rows)
+    if (std::find(crits.begin(), crits.end(), r.criterion) == crits.end()) crits.push_back(r.criterion);
+  h << "<table><tr><th>criterion</th><th>elements</th><th>ΔE mean</th><th>ΔE p95</th><th>JND %</th>"
+       "<th>SSIM</th></tr>\n";
+  for (const MeshReportData::Row& r : d.rows)
+    h << "<tr><td>" << esc(r.criterion) << "</td><td>" << r.elements << "</td><td>" << num(r.de_mean, 3)
+      << "</td><td>" << num(r.de_p95, 2) << "</td><td>" << num(r.jnd_pct, 2) << "</td><td>" << num(r.ssim, 4)
+      << "</td></tr>\n";
+  h << "</table>\n";
+  // One line per criterion over the counts.
+  const char* colours[] = {"#ff7f0e", "#1f77b4", "#2ca02c", "#d62728"};
+  std::vector<double> x;
+  std::vector<std::vector<double>> de(crits.size()), jnd(crits.size());
+  for (const MeshReportData::Row& r : d.rows) {
+    const size_t c = size_t(std::find(crits.begin(), crits.end(), r.criterion) - crits.begin());
+    if (c == 0) x.push_back(double(r.requested));
+    de[c].push_back(r.de_mean);
+    jnd[c].push_back(r.jnd_pct);
+  }
+  std::vector<Line> de_lines, jnd_lines;
+  for (size_t c = 0; c < crits.size(); ++c) {
+    de_lines.push_back({crits[c], colours[c % 4], &de[c]});
+    jnd_lines.push_back({crits[c], colours[c % 4], &jnd[c]});
+  }
+  h << line_plot("ΔE mean against the full solution", "ΔE*ab", x, de_lines, false, false, "elements");
+  h << line_plot("pixels above one JND", "JND %", x, jnd_lines, false, false, "elements");
+  const std::string v0 = d.views > 1 ? "-v0" : "";
+  h << "<h2>Images" << (d.views > 1 ? " (first view)" : "")
+    << "</h2>\n<div class=\"shots\"><figure><img src=\"full" << v0
+    << ".png\" alt=\"full\"><figcaption>full solution, " << d.full_elements
+    << " elements</figcaption></figure></div>\n";
+  for (const MeshReportData::Row& r : d.rows) {
+    const std::string stem = r.criterion + "-" + std::to_string(r.requested) + v0;
+    h << "<h3>" << esc(r.criterion) << ", " << r.elements << " elements: ΔE mean " << num(r.de_mean, 3)
+      << ", JND " << num(r.jnd_pct, 2) << " %</h3>\n<div class=\"shots\"><figure><img src=\"" << esc(stem)
+      << ".png\" alt=\"" << esc(stem) << "\"><figcaption>mesh</figcaption></figure><figure><img src=\""
+      << esc(stem) << "-de.png\" alt=\"ΔE\"><figcaption>ΔE (black 0, yellow one JND, white 4)</figcaption>"
+      << "</figure></div>\n";
+  }
+  h << page_tail();
   const std::string text = h.str();
   return platform::write_file_atomic(dir + "/report.html", text.data(), text.size(), detail);
 }

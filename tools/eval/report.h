@@ -89,4 +89,19 @@ struct ReportData {
 // Writes dir/report.html atomically. `detail` names what failed.
 Error write_report(const ReportData& data, const std::string& dir, std::string* detail);
 
+// triage-run --mesh-compare's page (mesh_compare.h): each criterion's error against the full
+// solution by element count, and the images of the first view.
+struct MeshReportData {
+  std::string scene, pack, renderer, path;  // path: the camera path the views are on ("" = framing view)
+  uint32_t width = 0, height = 0, full_elements = 0, views = 1;
+  std::vector<double> times;  // the views' path times
+  struct Row {
+    std::string criterion;
+    uint32_t requested = 0, elements = 0;
+    double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim = 1;
+  };
+  std::vector<Row> rows;  // per criterion, per count (the counts in the same order for each)
+};
+Error write_mesh_report(const MeshReportData& data, const std::string& dir, std::string* detail);
+
 }  // namespace triage::eval

@@ -10,11 +10,32 @@
 
 #include <nlohmann/json.hpp>
 
+#include "triage/engine_core.h"
 #include "triage/gpu_memory.h"
 #include "triage/pack_reader.h"
+#include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
+#include "triage/platform/file.h"
 
 namespace triage::eval {
+
+// A pack opened with a small engine of its own: what a run must size its own engine by (the
+// scene's texture memory, its leaf count) before it makes that engine.
+struct PackProbe {
+  EngineCore engine;
+  platform::FileSource source;
+  PackReader pack;
+  // Error::Ok, or the error with `what` naming what failed ("engine" or the pack's path).
+  Error open(const std::string& path, std::string* what) {
+    EngineDesc d;
+    d.texture_pool_bytes = 1ull << 20;
+    *what = "engine";
+    if (Error e = engine.init(d, platform::monotonic_clock()); e != Error::Ok) return e;
+    *what = path;
+    if (Error e = source.open(path); e != Error::Ok) return e;
+    return pack.open(source, engine.persistent_arena(), engine.desc());
+  }
+};
 
 // The q-quantile (nearest rank) of v; 0 for an empty series.
 inline double percentile(std::vector<double> v, double q) {

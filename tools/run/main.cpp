@@ -12,6 +12,7 @@
 #include "../cli.h"
 #include "eval/compare.h"
 #include "eval/contact_sheet.h"
+#include "eval/mesh_compare.h"
 #include "eval/run_util.h"
 #include "triage/content/astc.h"
 #include "triage/engine_core.h"
@@ -44,6 +45,8 @@ void print_help() {
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
       "                  (and --width/--height/--fps/--upload-mib-per-frame)\n"
+      "       triage-run --mesh-compare N1,N2,... --pack P --out DIR [--path NAME] [--views K]\n"
+      "                  (and --width/--height)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
@@ -98,6 +101,9 @@ void print_help() {
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
       "                       the budget; ids: one colour per (object, texture) of the ID map\n"
       "  --drop-levels K      keep only levels K..L of every texture resident (a uniform bias)\n"
+      "  --mesh-compare LIST  the radiosity mesh at each count under each criterion against the\n"
+      "                       full solution (ΔE, JND %%, SSIM), from K poses along the path (--views,\n"
+      "                       default 4) or the framing view; DIR/report.html, summary.json, CSV\n"
       "  --view mesh          the radiosity mesh at N elements (default: the pack's), capped by\n"
       "                       the element budget --max-elements (the default for scene packs)\n"
       "  --view contact       every texture of the pack (the default for texture packs)\n");
@@ -121,6 +127,8 @@ int main(int argc, char** argv) {
   uint64_t coverage_history = 4;
   bool hidden_recency = true;
   bool compare = false;
+  std::vector<uint32_t> mesh_compare;  // --mesh-compare's element counts
+  uint32_t mesh_views = 4;
   double pool_fraction = 0.25, compare_seconds = 0;
   std::string compare_variants;
   double bus_gbps = 1.0;
@@ -252,6 +260,24 @@ int main(int argc, char** argv) {
         return cli::usage_error(kTool, "--pool-fraction must be a number in [0.001, 1]");
     } else if (a == "--compare") {
       compare = true;
+    } else if (a == "--mesh-compare") {
+      const std::string list = value();
+      mesh_compare.clear();
+      size_t at = 0;
+      while (at <= list.size()) {
+        const size_t comma = std::min(list.find(',', at), list.size());
+        uint64_t n = 0;
+        if (!cli::parse_u64(list.substr(at, comma - at).c_str(), &n) || n == 0 || n > 0xffffffffull)
+          return cli::usage_error(kTool,
+                                  "--mesh-compare takes element counts separated by commas, e.g. 2000,5000");
+        mesh_compare.push_back(uint32_t(n));
+        at = comma + 1;
+      }
+    } else if (a == "--views") {
+      uint64_t n = 0;
+      if (!cli::parse_u64(value(), &n) || n == 0 || n > 64)
+        return cli::usage_error(kTool, "--views must be a number of poses in 1..64");
+      mesh_views = uint32_t(n);
     } else if (a == "--variants") {
       compare_variants = value();
       if (compare_variants.empty())
@@ -307,6 +333,25 @@ int main(int argc, char** argv) {
   if (pack_path.empty()) return cli::usage_error(kTool, "no pack given (--pack P)");
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
+  if (!mesh_compare.empty()) {
+    if (compare || policy_given || gold || drop_levels || path_time >= 0 || elements || criterion >= 0)
+      return cli::usage_error(kTool,
+                              "--mesh-compare renders each criterion at each count itself: no --compare, "
+                              "--policy, --gold, --drop-levels, --time, --elements or --criterion");
+    platform::HeadlessGl mgl;
+    std::string mdetail;
+    if (Error e = mgl.create(&mdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, mdetail);
+    eval::print_gl_info(mgl.info());
+    eval::MeshCompareOptions mo;
+    mo.pack_path = pack_path;
+    mo.path_name = path_name;
+    mo.out_dir = out_dir;
+    mo.width = uint32_t(width);
+    mo.height = uint32_t(height);
+    mo.counts = mesh_compare;
+    mo.views = mesh_views;
+    return eval::run_mesh_compare(mo, mgl.info());
+  }
   if (compare) {
     if (policy_given || gold || drop_levels || debug_view != gpu::DebugView::None || path_time >= 0 ||
         envmap_policy_given || !envmaps)
