@@ -11,7 +11,8 @@ function(triage_test name)
   # One label per program; the full-size Cornell run is labelled `slow` (the sanitizer
   # preset excludes it). gtest_discover_tests cannot pass a list here.
   set(label ${name})
-  if(name STREQUAL "test_cornell" OR name STREQUAL "test_builtin_scenes" OR name STREQUAL "test_sponza")
+  if(name STREQUAL "test_cornell" OR name STREQUAL "test_builtin_scenes" OR name STREQUAL "test_sponza"
+     OR name STREQUAL "test_mesh_criterion")
     set(label slow)
   elseif(name STREQUAL "test_soak")
     set(label soak)
@@ -44,6 +45,10 @@ triage_test(test_sponza test_sponza.cpp)
 target_compile_definitions(test_sponza PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
   TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
 add_dependencies(test_sponza triage-cook triage-run)
+triage_test(test_mesh_criterion test_mesh_criterion.cpp)
+target_compile_definitions(test_mesh_criterion PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
+  TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
+add_dependencies(test_mesh_criterion triage-cook triage-run)
 triage_test(test_scene test_scene.cpp)
 target_compile_definitions(test_scene PRIVATE TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 triage_test(test_culling test_culling.cpp)

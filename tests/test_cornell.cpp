@@ -22,8 +22,8 @@ TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
   if (e == Error::FileNotFound)
     GTEST_SKIP() << "no Cornell box at " << TRIAGE_SHARED_CONTENT_DIR << ": " << detail;
   ASSERT_EQ(e, Error::Ok) << detail;
-  std::vector<GreyImage> elev;
-  for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
+  std::vector<std::vector<GreyImage>> elev;  // level 0 only: the band masking stops there
+  for (const auto& t : src.textures) elev.push_back({elevation_map(luminance_image(t.image))});
   content::RadiosityCook params;
   params.solver.bf_epsilon = 3.8e-6f;  // the tool's setting for builtin:cornell
   params.solver.parallel = platform::parallel_for();
@@ -42,7 +42,8 @@ TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
   const size_t kt = simplify::collapses_for_threshold(r.keys[0], 0.05f);
   EXPECT_GT(kt, 0u);
   EXPECT_LT(kt, r.order[0].size());
-  // Perceptual: the textured floor and wall give up more of their elements than the bare ceiling.
+  // Perceptual: the bare ceiling, whose lamp gradient nothing hides, keeps a larger share of its
+  // elements than the textured floor and wall (measured: 1 111 of 1 252 against about 30 %).
   const std::vector<uint32_t> perc =
       simplify::displayed_elements(r.elements, r.order[1], simplify::collapses_for(r.leaf_count, 10000));
   auto share = [&](const std::vector<uint32_t>& shown, const char* object) {

@@ -257,8 +257,8 @@ TEST(SceneFormat, MaterialsAndNormalsReachThePack) {
   content::RadiosityCook params;
   params.solver.bf_epsilon = 5e-3f;
   content::CookedRadiosity r;
-  std::vector<GreyImage> elevation0;
-  for (const auto& t : doc.source.textures) elevation0.push_back(elevation_map(luminance_image(t.image)));
+  std::vector<std::vector<GreyImage>> elevation0;  // level 0 only
+  for (const auto& t : doc.source.textures) elevation0.push_back({elevation_map(luminance_image(t.image))});
   ASSERT_EQ(content::cook_radiosity(doc.source, elevation0, params, r, &detail), Error::Ok) << detail;
   content::PackBuilder b;
   for (const auto& t : doc.source.textures) {

@@ -12,16 +12,13 @@
 #include "support/tool_run.h"
 
 namespace fs = std::filesystem;
+using triage::test::content_dir;
 using triage::test::run;
 using triage::test::RunResult;
 using triage::test::slurp;
 using triage::test::TempDir;
 
 namespace {
-fs::path content_dir() {
-  if (const char* env = std::getenv("TRIAGE_CONTENT_DIR")) return env;
-  return TRIAGE_SHARED_CONTENT_DIR;
-}
 bool have_sponza() { return fs::exists(content_dir() / "dabrovic-sponza" / "sponza_lod.obj"); }
 }  // namespace
 

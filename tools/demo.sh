@@ -18,6 +18,9 @@ echo "== cooking the built-in cornell scene (hierarchical radiosity, ~40 000 ele
 "$build/bin/triage-cook" --mesh-stats "$out/cornell.pack"
 echo "== rendering the radiosity mesh headless =="
 "$build/bin/triage-run" --pack "$out/cornell.pack" --out "$out/cornell" --width 800 --height 600
+echo "== the perceptual and photometric meshes at 2 000, 5 000 and 10 000 elements against the full solution =="
+"$build/bin/triage-run" --pack "$out/cornell.pack" --mesh-compare 2000,5000,10000 --width 512 --height 384 \
+  --out "$out/cornell-criteria"
 echo "== cooking the built-in gallery (4 rooms, 49 textures, radiosity) =="
 "$build/bin/triage-cook" builtin:gallery -o "$out/gallery.pack"
 w=${TRIAGE_DEMO_WIDTH:-640} h=${TRIAGE_DEMO_HEIGHT:-480} fps=${TRIAGE_DEMO_FPS:-10}
@@ -33,6 +36,7 @@ echo "== environment maps along the chess orbit: 8 slots for 35 glossy objects, 
 "$build/bin/triage-run" --compare --pack "$out/chess.pack" --path orbit --width "$w" --height "$h" --fps 5 \
   --target-ms 40 --out "$out/compare-chess"
 echo "demo output: $out/contact.png (textures), $out/cornell/mesh.png (radiosity),"
+echo "             $out/cornell-criteria/report.html (the mesh's two collapse orders measured),"
 echo "             $out/compare/report.html and $out/compare-4mib/report.html (the texture comparisons),"
 echo "             $out/compare-chess/report.html (environment maps, Figure 16)"
 echo "demo took $(( $(date +%s) - start )) s"

@@ -136,6 +136,15 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
   return Error::Ok;
 }
 
+void set_default_criterion(CookedRadiosity& r, SimplifyCriterion criterion, uint32_t target) {
+  r.criterion = criterion;
+  const size_t k = collapses_for(r, target);
+  r.default_elements = uint32_t(r.leaf_count - 3 * k);
+  const uint32_t crit = criterion == SimplifyCriterion::Perceptual ? 1 : 0;
+  r.default_mesh = simplify::vertex_radiosity(r.elements, r.polygons,
+                                              simplify::displayed_elements(r.elements, r.order[crit], k));
+}
+
 size_t collapses_for(const CookedRadiosity& r, uint32_t target) {
   if (r.criterion == SimplifyCriterion::Threshold)
     return simplify::collapses_for_threshold(r.keys[0], r.threshold);
@@ -143,7 +152,7 @@ size_t collapses_for(const CookedRadiosity& r, uint32_t target) {
   return std::min(simplify::collapses_for(r.leaf_count, target), r.order[0].size());
 }
 
-Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& elevation0,
+Error cook_radiosity(const SceneSource& src, const std::vector<std::vector<GreyImage>>& elevation,
                      const RadiosityCook& params, CookedRadiosity& out, std::string* detail) {
   if (src.scene.polygons.empty()) {
     if (detail) *detail = "the scene has no polygons";
@@ -184,32 +193,41 @@ Error cook_radiosity(const SceneSource& src, const std::vector<GreyImage>& eleva
     out.exposure = lum[k] > 0 ? 0.9f / lum[k] : 1.0f;
   }
 
-  std::vector<PeriodicBoxMean> boxes;
-  boxes.reserve(elevation0.size());
-  for (const GreyImage& g : elevation0) boxes.emplace_back(g);
+  // Per texture, per level: the elevation map's box means.
+  std::vector<std::vector<PeriodicBoxMean>> boxes(elevation.size());
+  for (size_t t = 0; t < elevation.size(); ++t)
+    for (const GreyImage& g : elevation[t]) boxes[t].emplace_back(g);
   simplify::PerceptualInputs in;
   in.exposure = out.exposure;
+  in.area_weighted = params.area_weighted;
+  in.leaf_error = params.leaf_error;
+  in.pooling_beta = params.pooling_beta;
   const std::vector<radiosity::InputPolygon>& polys = out.polygons;
+  const CriterionMasking masking = params.masking;
   in.elevation = [&](uint32_t polygon, const radiosity::Element& node) -> float {
     const radiosity::InputPolygon& p = polys[polygon];
-    if (p.texture == radiosity::kNone || p.texture >= boxes.size()) return 1.0f;
+    if (masking == CriterionMasking::None || p.texture == radiosity::kNone || p.texture >= boxes.size() ||
+        boxes[p.texture].empty())
+      return 1.0f;
     // The node's texture-space box: its corners' UVs, interpolated like its positions.
     vec2 lo, hi;
     radiosity::element_uv_bounds(p, node, &lo, &hi);
-    return boxes[p.texture].mean(lo.x, lo.y, hi.x, hi.y);
+    const std::vector<PeriodicBoxMean>& levels = boxes[p.texture];
+    size_t j = 0;
+    if (masking == CriterionMasking::Band) {
+      const GreyImage& g0 = elevation[p.texture][0];
+      const float s = std::max((hi.x - lo.x) * float(g0.width), (hi.y - lo.y) * float(g0.height));
+      const float band = std::floor(std::log2(std::max(s, 1.0f) / (2.0f * std::sqrt(2.0f))));
+      j = size_t(std::clamp(band, 0.0f, float(levels.size() - 1)));
+    }
+    return levels[j].mean(lo.x, lo.y, hi.x, hi.y);
   };
   out.order[0] =
       simplify::collapse_order(out.elements, simplify::photometric_criterion(out.elements), &out.keys[0]);
   out.order[1] =
       simplify::collapse_order(out.elements, simplify::perceptual_criterion(out.elements, in), &out.keys[1]);
-  out.criterion = params.criterion;
   out.threshold = params.threshold;
-  const uint32_t target = params.elements ? params.elements : uint32_t(out.leaf_count);
-  const size_t k = collapses_for(out, target);
-  out.default_elements = uint32_t(out.leaf_count - 3 * k);
-  const uint32_t crit = params.criterion == SimplifyCriterion::Perceptual ? 1 : 0;
-  out.default_mesh = simplify::vertex_radiosity(
-      out.elements, out.polygons, simplify::displayed_elements(out.elements, out.order[crit], k));
+  set_default_criterion(out, params.criterion, params.elements ? params.elements : uint32_t(out.leaf_count));
   const auto t2 = std::chrono::steady_clock::now();
   out.solve_seconds = std::chrono::duration<double>(t1 - t0).count();
   out.simplify_seconds = std::chrono::duration<double>(t2 - t1).count();

@@ -36,14 +36,38 @@ std::vector<float> photometric_criterion(const std::vector<Element>& els) {
 }
 
 std::vector<float> perceptual_criterion(const std::vector<Element>& els, const PerceptualInputs& in) {
+  std::vector<float> lum(els.size());
+  for (size_t i = 0; i < els.size(); ++i) lum[i] = l_of(els[i], &in);
   std::vector<float> c(els.size(), 0.0f);
+  std::vector<uint32_t> stack;
   for (size_t i = 0; i < els.size(); ++i) {
     const Element& n = els[i];
     if (n.leaf()) continue;
-    const float l = l_of(n, &in);
-    const float dl = child_mad(els, n, l, &l_of, &in);
+    const float l = lum[i];
+    float d = 0;
+    if (in.leaf_error) {
+      // Σ A_l |L_l − L_I| / Σ A_l over the leaves below (each leaf is visited once per
+      // ancestor: depth × leaves in all).
+      double sum = 0, area = 0;
+      stack.assign(1, uint32_t(i));
+      while (!stack.empty()) {
+        const uint32_t k = stack.back();
+        stack.pop_back();
+        if (els[k].leaf()) {
+          sum += double(els[k].area) * std::fabs(lum[k] - l);
+          area += double(els[k].area);
+        } else {
+          for (uint32_t q = els[k].first_child; q < els[k].first_child + 4; ++q) stack.push_back(q);
+        }
+      }
+      d = area > 0 ? float(sum / area) : 0.0f;
+    } else {
+      d = child_mad(els, n, l, &l_of, &in);
+    }
     const float elev = in.elevation ? std::max(1.0f, in.elevation(n.polygon, n)) : 1.0f;
-    c[i] = dl / (perception::tvi(l) * elev);
+    float v = d / (perception::tvi(l) * elev);
+    if (in.pooling_beta != 1.0f) v = std::pow(v, in.pooling_beta);
+    c[i] = v * (in.area_weighted ? n.area : 1.0f);
   }
   return c;
 }

@@ -24,8 +24,8 @@ const content::CookedRadiosity* cornell(benchmark::State& state) {
     state.SkipWithError(("no Cornell box: " + detail).c_str());
     return nullptr;
   }
-  std::vector<GreyImage> elev;
-  for (const auto& t : src.textures) elev.push_back(elevation_map(luminance_image(t.image)));
+  std::vector<std::vector<GreyImage>> elev;  // level 0 only: the band masking stops there
+  for (const auto& t : src.textures) elev.push_back({elevation_map(luminance_image(t.image))});
   content::RadiosityCook params;
   params.solver.bf_epsilon = 3.8e-6f;
   params.solver.parallel = platform::parallel_for();

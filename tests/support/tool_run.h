@@ -34,6 +34,14 @@ inline RunResult run(const std::string& args, const std::string& env = "") {
   return r;
 }
 
+#ifdef TRIAGE_SHARED_CONTENT_DIR
+// The real third-party content the tests read: TRIAGE_CONTENT_DIR, else ../shared/content.
+inline std::filesystem::path content_dir() {
+  if (const char* env = std::getenv("TRIAGE_CONTENT_DIR")) return env;
+  return TRIAGE_SHARED_CONTENT_DIR;
+}
+#endif
+
 inline std::string slurp(const std::filesystem::path& p) {
   std::ifstream f(p, std::ios::binary);
   std::stringstream s;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "../cli.h"
+#include "eval/mesh_compare.h"
 #include "triage/content/astc.h"
 #include "triage/content/builtin_scenes.h"
 #include "triage/content/image_import.h"
@@ -21,6 +22,7 @@
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
+#include "triage/platform/egl_context.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
 #include "triage/platform/threads.h"
@@ -39,16 +41,21 @@ void print_help() {
       "      cook images (PNG, JPEG, TGA, BMP; 8/16-bit; grey..RGBA; any size) into a pack\n"
       "  triage-cook builtin:textures [--size N] -o OUT.pack\n"
       "      cook every built-in procedural texture at N x N (default 512)\n"
-      "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|threshold:T]\n"
+      "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|auto|threshold:T]\n"
       "              [--radiosity-eps E] [--linking rays|all-pairs] [--link-rays N] [--content-dir DIR]\n"
+      "              [--perceptual-terms LIST]\n"
       "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json "
       "(docs/scene-format.md) or\n"
       "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
       "      light it with hierarchical radiosity,\n"
       "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
       "      by default (any N can be chosen at load time)\n"
-      "  triage-cook --mesh-stats PACK\n"
-      "      element count per object and in total\n"
+      "  --perceptual-terms LIST  the perceptual criterion's terms (docs/radiosity.md), comma-separated:\n"
+      "      band-masking | level0-masking | no-masking, area | no-area, leaves | children,\n"
+      "      pooled | linear; default no-masking,area,leaves,pooled;\n"
+      "      paper = level0-masking,no-area,children,linear\n"
+      "  triage-cook --mesh-stats PACK [--elements N] [--criterion perceptual|photometric]\n"
+      "      element count per object and in total (default: the pack's count and order)\n"
       "  triage-cook --info PACK\n"
       "      validate a pack and print its directory\n"
       "options for cooking textures (with or without -o; scenes too):\n"
@@ -96,6 +103,7 @@ bool ends_with(const std::string& s, const char* suffix) {
 // What the command line set explicitly wins over the scene file's "radiosity" block.
 struct Overrides {
   bool epsilon = false, elements = false, criterion = false, linking = false;
+  bool auto_criterion = false;  // --criterion auto: measured after the cook (needs EGL)
 };
 
 int cook_scene(const std::string& scene_path, const std::string& content_dir, content::RadiosityCook rad,
@@ -143,7 +151,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   std::fprintf(stderr, "%s: %zu polygons in %zu objects, %zu textures\n", what.c_str(),
                src.scene.polygons.size(), src.objects.size(), src.textures.size());
   content::PackBuilder builder;
-  std::vector<GreyImage> elevation0;
+  std::vector<std::vector<GreyImage>> elevation;  // per texture, every level
   // Textures cook in parallel (pyramid, zstd, perception tables); they enter the pack in
   // scene order, so the pack stays byte-identical run after run.
   struct TexJob {
@@ -181,7 +189,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (jobs[i].error != Error::Ok)
       return cli::fail(kTool, what, jobs[i].error, "texture '" + src.textures[i].name + "'");
-    elevation0.push_back(std::move(jobs[i].maps[0]));
+    elevation.push_back(std::move(jobs[i].maps));
     if (Error te = builder.add_texture(std::move(jobs[i].cooked)); te != Error::Ok)
       return cli::fail(kTool, what, te, "duplicate texture name '" + src.textures[i].name + "'");
   }
@@ -207,7 +215,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   };
   rad.solver.progress_user = &ps;
   content::CookedRadiosity r;
-  if (Error re = content::cook_radiosity(src, elevation0, rad, r, &detail); re != Error::Ok)
+  if (Error re = content::cook_radiosity(src, elevation, rad, r, &detail); re != Error::Ok)
     return cli::fail(kTool, what, re, detail);
   std::fprintf(
       stderr,
@@ -229,10 +237,40 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   if (!paths.empty()) std::fprintf(stderr, "camera paths: %zu\n", paths.size());
   if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
   std::fprintf(stderr, "wrote %s\n", out.c_str());
+  if (given.auto_criterion && r.default_elements < r.leaf_count) {
+    // --criterion auto: both orders at the default count against the full solution, rendered
+    // headless from the pack's views (triage-run --mesh-compare's measurement); the one with the
+    // lower mean ΔE becomes the default (the pack keeps both orders either way).
+    const uint32_t target = rad.elements ? rad.elements : uint32_t(r.leaf_count);
+    platform::HeadlessGl gl;
+    if (Error ge = gl.create(&detail); ge != Error::Ok)
+      return cli::fail(kTool, "--criterion auto (it renders the mesh headless)", ge, detail);
+    eval::MeshCompareOptions mo;
+    mo.pack_path = out;
+    mo.out_dir = (ends_with(out, ".pack") ? out.substr(0, out.size() - 5) : out) + "-criterion";
+    mo.counts = {target};
+    std::vector<eval::MeshCompareRow> rows;
+    if (int rc = eval::run_mesh_compare(mo, gl.info(), &rows); rc != 0) return rc;
+    const eval::MeshCompareRow& photo = rows[0];
+    const eval::MeshCompareRow& perc = rows[1];
+    const bool photometric = photo.de_mean < perc.de_mean;
+    std::fprintf(
+        stderr,
+        "criterion auto: at %u elements photometric dE %.3f (JND %.2f %%), perceptual dE %.3f (JND %.2f "
+        "%%): %s is the default (%s/report.html)\n",
+        r.default_elements, photo.de_mean, photo.jnd_pct, perc.de_mean, perc.jnd_pct,
+        photometric ? "photometric" : "perceptual", mo.out_dir.c_str());
+    if (photometric) {
+      content::set_default_criterion(r, content::SimplifyCriterion::Photometric, target);
+      if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
+      std::fprintf(stderr, "wrote %s\n", out.c_str());
+    }
+  }
   return 0;
 }
 
-int mesh_stats(const std::string& path) {
+// `elements` 0: the pack's default count; `criterion` -1: the pack's default order.
+int mesh_stats(const std::string& path, uint32_t elements, int criterion) {
   platform::FileSource src;
   if (Error e = src.open(path); e != Error::Ok) return cli::fail(kTool, path, e);
   Result<EngineDesc> desc = resolve_desc(EngineDesc{});
@@ -248,22 +286,31 @@ int mesh_stats(const std::string& path) {
   const pack::RadiosityHeader& h = reader.radiosity_header();
   const std::vector<content::radiosity::Element> els(reader.radiosity_elements(),
                                                      reader.radiosity_elements() + h.element_count);
-  const uint32_t crit = h.criterion == 1 ? 1 : 0;
+  const uint32_t crit = criterion >= 0 ? uint32_t(criterion) : h.criterion == 1 ? 1 : 0;
   const std::vector<uint32_t> order(reader.collapse_order(crit),
                                     reader.collapse_order(crit) + h.internal_count);
-  const size_t k = content::simplify::collapses_for(h.leaf_count, h.default_elements);
+  const size_t k = std::min<size_t>(
+      content::simplify::collapses_for(h.leaf_count, elements ? elements : h.default_elements),
+      h.internal_count);
   const std::vector<uint32_t> shown = content::simplify::displayed_elements(els, order, k);
   std::vector<size_t> per_object(reader.object_count(), 0), full(reader.object_count(), 0);
   for (uint32_t i : shown) ++per_object[reader.radiosity_polygons()[els[i].polygon].object];
   for (const content::radiosity::Element& e : els)
     if (e.leaf()) ++full[reader.radiosity_polygons()[e.polygon].object];
   static const char* kCriterionName[] = {"photometric", "perceptual", "threshold"};
-  std::printf("%s: %u polygons, %zu elements loaded by default (%s), %u leaves in the full solution\n",
-              path.c_str(), h.polygon_count, shown.size(), kCriterionName[h.criterion], h.leaf_count);
+  std::printf("%s: %u polygons, %zu elements %s (%s), %u leaves in the full solution\n", path.c_str(),
+              h.polygon_count, shown.size(), elements ? "shown" : "loaded by default",
+              kCriterionName[criterion >= 0 ? crit : h.criterion], h.leaf_count);
   std::printf("  %-24s %10s %10s\n", "object", "elements", "full");
   for (uint32_t o = 0; o < reader.object_count(); ++o)
     std::printf("  %-24s %10zu %10zu\n", reader.object_name(o), per_object[o], full[o]);
   std::printf("  %-24s %10zu %10u\n", "total", shown.size(), h.leaf_count);
+  // Collapses whose key is 0 change nothing the order's error sees (for the perceptual order:
+  // nothing on the display, every leaf below at the same quantised or clipped value).
+  const float* keys = reader.collapse_keys(crit);
+  const size_t free_collapses = size_t(std::lower_bound(keys, keys + h.internal_count, 1e-30f) - keys);
+  std::printf("  %zu collapses of key 0 first: down to %zu elements at no error the %s order sees\n",
+              free_collapses, size_t(h.leaf_count) - 3 * free_collapses, kCriterionName[crit]);
   return 0;
 }
 
@@ -385,8 +432,9 @@ int main(int argc, char** argv) {
     } else if (a == "--criterion") {
       given.criterion = true;
       const std::string c = value("--criterion");
-      if (c == "perceptual") {
+      if (c == "perceptual" || c == "auto") {
         rad.criterion = content::SimplifyCriterion::Perceptual;
+        given.auto_criterion = c == "auto";
       } else if (c == "photometric") {
         rad.criterion = content::SimplifyCriterion::Photometric;
       } else if (c.rfind("threshold:", 0) == 0) {
@@ -396,7 +444,34 @@ int main(int argc, char** argv) {
         rad.criterion = content::SimplifyCriterion::Threshold;
         rad.threshold = float(t);
       } else {
-        return cli::usage_error(kTool, "--criterion must be perceptual, photometric or threshold:T");
+        return cli::usage_error(kTool, "--criterion must be perceptual, photometric, auto or threshold:T");
+      }
+    } else if (a == "--perceptual-terms") {
+      std::string list = value("--perceptual-terms");
+      if (list == "paper") list = "level0-masking,no-area,children,linear";
+      size_t at = 0;
+      while (at <= list.size()) {
+        const size_t comma = std::min(list.find(',', at), list.size());
+        const std::string t = list.substr(at, comma - at);
+        if (t == "band-masking") {
+          rad.masking = content::CriterionMasking::Band;
+        } else if (t == "level0-masking") {
+          rad.masking = content::CriterionMasking::Level0;
+        } else if (t == "no-masking") {
+          rad.masking = content::CriterionMasking::None;
+        } else if (t == "area" || t == "no-area") {
+          rad.area_weighted = t == "area";
+        } else if (t == "leaves" || t == "children") {
+          rad.leaf_error = t == "leaves";
+        } else if (t == "pooled" || t == "linear") {
+          rad.pooling_beta = t == "pooled" ? content::simplify::PerceptualInputs::kPoolingBeta : 1.0f;
+        } else {
+          return cli::usage_error(kTool,
+                                  "--perceptual-terms: unknown term '" + t +
+                                      "' (band-masking, level0-masking, no-masking, area, no-area, leaves, "
+                                      "children, pooled, linear, or paper)");
+        }
+        at = comma + 1;
       }
     } else if (ends_with(a, ".obj") || ends_with(a, ".json")) {
       obj_path = a;
@@ -413,7 +488,11 @@ int main(int argc, char** argv) {
     }
   }
   if (!info_path.empty()) return info(info_path);
-  if (!mesh_stats_path.empty()) return mesh_stats(mesh_stats_path);
+  if (!mesh_stats_path.empty())
+    return mesh_stats(mesh_stats_path, rad.elements,
+                      !given.criterion                                          ? -1
+                      : rad.criterion == content::SimplifyCriterion::Perceptual ? 1
+                                                                                : 0);
   if (out.empty() && tables_path.empty() && elevation_dir.empty() && write_scene.empty())
     return cli::usage_error(kTool, "no output given (-o OUT.pack, --tables OUT.csv or --elevation-maps DIR)");
   if (!elevation_dir.empty()) {

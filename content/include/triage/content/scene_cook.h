@@ -51,6 +51,15 @@ std::string find_file_case_insensitive(const std::string& dir, const std::string
 
 enum class SimplifyCriterion : uint32_t { Photometric = 0, Perceptual = 1, Threshold = 2 };
 
+// The texture masking the perceptual criterion gives a node's error (simplify.h, M_I).
+// Band [ours, issue 21]: the texture's elevation in the band of the error, the mean over the
+// node of the elevation map of level j = clamp(⌊log2(s / 2√2)⌋, 0, last), s the node's size in
+// level-0 texels: the error of a collapse changes over the node's extent (about one cycle over
+// s texels), and level j's finest band sits at 1/(2√2) cycles per level-j texel; detail finer
+// than the error masks it little. Level0: the paper's, the mean level-0 elevation (every band of
+// the texture's detail, whatever the error's size). None: no masking.
+enum class CriterionMasking : uint32_t { Band = 0, Level0 = 1, None = 2 };
+
 struct RadiosityCook {
   radiosity::Params solver{};
   uint32_t elements = 0;  // default element count stored in the pack; 0 = every leaf
@@ -60,6 +69,12 @@ struct RadiosityCook {
   // nearly everything unclipped; a scene seen from the shade (an atrium whose sunlit roof
   // and outer walls the camera never sees) takes less, and its sunlit patches clip.
   float exposure_percentile = 0.99f;
+  // The perceptual criterion's terms (simplify::PerceptualInputs; the paper's form is
+  // Level0, false, false, 1). docs/radiosity.md measures each.
+  CriterionMasking masking = CriterionMasking::None;
+  bool area_weighted = true;
+  bool leaf_error = true;
+  float pooling_beta = simplify::PerceptualInputs::kPoolingBeta;
 };
 
 struct CookedRadiosity {
@@ -79,9 +94,14 @@ struct CookedRadiosity {
   radiosity::Solution stats;  // counts and residual of the solve (elements moved out)
 };
 
-// `elevation0[t]` is the level-0 elevation map of texture t (for the perceptual criterion).
-Error cook_radiosity(const SceneSource& source, const std::vector<GreyImage>& elevation0,
+// `elevation[t]` holds texture t's elevation maps, level 0 first (for the perceptual
+// criterion; fewer levels than the texture has: the band masking stops at the last given).
+Error cook_radiosity(const SceneSource& source, const std::vector<std::vector<GreyImage>>& elevation,
                      const RadiosityCook& params, CookedRadiosity& out, std::string* detail);
+
+// Makes `criterion` (Photometric or Perceptual) the pack's default and rebuilds the default
+// mesh for it at the same target count (triage-cook --criterion auto, after measuring both).
+void set_default_criterion(CookedRadiosity& r, SimplifyCriterion criterion, uint32_t target);
 
 // The collapses the pack's default criterion makes for `target` elements (or the
 // threshold); a target below the polygon count gives the roots alone.

@@ -30,15 +30,31 @@ enum class Criterion : uint8_t { Photometric, Perceptual };
 // Photometric criterion: dB / B (paper: the old threshold criterion).
 std::vector<float> photometric_criterion(const std::vector<Element>& elements);
 
-// Perceptual criterion: dL / (TVI(L) · Elevation₀), with L and dL the node's radiosity through
-// the display model (exposure × Y(B), clamped, quantised, to cd/m²) and Elevation₀ the mean
-// elevation of the polygon's texture at level 0 over the node's area (1 when untextured).
+// Perceptual criterion: how visible the error of collapsing node I is, over its extent,
+//   A_I · d_I^β,  d_I = D_I / (TVI(L_I) · M_I),
+// with L the radiosity through the display model (exposure × Y(B), clamped, quantised, to
+// cd/m²), d the error in threshold units and M_I >= 1 the masking by the polygon's texture (the
+// `elevation` callback; 1 when untextured). The paper's form (METHOD.md §5) is d alone, with
+// D_I = dL_I over the children and M the mean level-0 elevation. [ours, issue 21;
+// docs/radiosity.md measures each term]
+//  - A_I, the node's area: the error is seen over the whole node, and every collapse saves the
+//    same 3 elements, so the least visible loss per element saved is the least pooled error.
+//  - β = 2, Minkowski pooling of the threshold-scaled error over the node's area (the VDP's
+//    summation over space; with β = 1 a wide gradient far below threshold outweighs a small
+//    element across a shadow's edge seen at once).
+//  - D_I over the leaves below, the area-weighted mean of |L_leaf − L_I|: the error against the
+//    full solution, which a collapse of nodes that were collapsed before shows, not only its
+//    step from the children.
 struct PerceptualInputs {
   perception::DisplayModel display{};
   float exposure = 1.0f;  // scene radiosity -> display value
-  // Mean level-0 elevation of `polygon`'s texture over the node's corners (in the polygon's
-  // parametric space); return 1 for an untextured polygon.
+  // The threshold elevation `polygon`'s texture gives the error of collapsing `node` (>= 1);
+  // return 1 for an untextured polygon. The cook's: scene_cook.h, RadiosityCook::masking.
   std::function<float(uint32_t polygon, const Element& node)> elevation;
+  bool area_weighted = true;          // × A_I (false: the paper's)
+  bool leaf_error = true;             // D over the leaves below (false: dL over the children, the paper's)
+  float pooling_beta = kPoolingBeta;  // β; 1: d itself (the paper's)
+  static constexpr float kPoolingBeta = 2.0f;
 };
 std::vector<float> perceptual_criterion(const std::vector<Element>& elements, const PerceptualInputs& in);
 
