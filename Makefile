@@ -8,9 +8,10 @@
 #   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
 #   make fuzz   the libFuzzer targets, FUZZ_SECONDS each (default 60)
 #   make sponza cook the Dabrovic Sponza (../shared/content) and compare the policies on it
+#   make view   after make demo: the gallery in a window (triage-view, docs/viewer.md)
 JOBS ?= $(shell nproc)
 
-.PHONY: deps build test demo sponza bench lint format check-format test-debug test-asan test-tsan fuzz clean
+.PHONY: deps build test demo sponza view bench lint format check-format test-debug test-asan test-tsan fuzz clean
 
 deps:
 	@bash tools/setup-deps.sh
@@ -32,6 +33,10 @@ demo: build
 
 sponza: build
 	bash tools/sponza.sh build
+
+view: build
+	@test -f build/demo/gallery.pack || { echo "no build/demo/gallery.pack: run make demo first" >&2; exit 1; }
+	build/bin/triage-view build/demo/gallery.pack --path walk --play
 
 bench: build
 	bash tools/bench.sh build

@@ -10,6 +10,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash) # libxxhash-dev
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)          # libegl-dev
 pkg_check_modules(GLESV2 REQUIRED IMPORTED_TARGET glesv2)    # libgles-dev
 pkg_check_modules(TINYOBJ REQUIRED IMPORTED_TARGET tinyobjloader)  # libtinyobjloader-dev
+pkg_check_modules(SDL2 REQUIRED IMPORTED_TARGET sdl2)        # libsdl2-dev: triage-view's window
 find_package(Threads REQUIRED)
 
 if(TARGET zstd::libzstd_shared)

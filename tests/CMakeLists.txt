@@ -8,12 +8,15 @@ function(triage_test name)
   target_link_libraries(${name} PRIVATE triage_content triage_platform_gl triage_test_support GTest::gtest_main PkgConfig::STB)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   triage_warnings(${name})
-  # One label per program; the full-size Cornell run is labelled `slow` (the sanitizer
+  # One label per program; the full-size Cornell run is labelled `slow` (the debug
   # preset excludes it). gtest_discover_tests cannot pass a list here.
   set(label ${name})
-  if(name STREQUAL "test_cornell" OR name STREQUAL "test_builtin_scenes" OR name STREQUAL "test_sponza"
-     OR name STREQUAL "test_mesh_criterion")
+  if(name STREQUAL "test_cornell" OR name STREQUAL "test_builtin_scenes" OR name STREQUAL "test_sponza")
     set(label slow)
+  elseif(name STREQUAL "test_mesh_criterion")
+    # Image-quality measurements of full-size cooks (the Sponza's 57 779 leaves): the release
+    # suite only; the same code runs under the sanitizers in RunCli.MeshCompare*.
+    set(label measure)
   elseif(name STREQUAL "test_soak")
     set(label soak)
   endif()
@@ -49,6 +52,10 @@ triage_test(test_mesh_criterion test_mesh_criterion.cpp)
 target_compile_definitions(test_mesh_criterion PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
   TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
 add_dependencies(test_mesh_criterion triage-cook triage-run)
+triage_test(test_viewer test_viewer.cpp)
+target_compile_definitions(test_viewer PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
+  TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_viewer triage-cook triage-run triage-view)
 triage_test(test_scene test_scene.cpp)
 target_compile_definitions(test_scene PRIVATE TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 triage_test(test_culling test_culling.cpp)

@@ -3,6 +3,7 @@
 #include <stb_image.h>
 #include <stb_image_write.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -257,6 +258,36 @@ TEST(CookCli, JsonSceneCooksWithItsPathAndRendersFromIt) {
   EXPECT_NE(bad.output.find("SceneInvalid"), std::string::npos) << bad.output;
   EXPECT_NE(bad.output.find("materials.m.rd"), std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(d.path / "bad.pack"));
+}
+
+// The mesh comparison and the cook's pick on a small room (tests/test_mesh_criterion.cpp
+// measures the real scenes; this one runs in every build, the sanitizers' included).
+TEST(RunCli, MeshCompareWritesEveryViewAndTheCookPicksByIt) {
+  TempDir d;
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  RunResult cook = run("triage-cook " + scene + " -o " + (d / "room.pack") +
+                       " --radiosity-eps 2e-3 --elements 600 --criterion auto");
+  ASSERT_EQ(cook.status, 0) << cook.output;
+  EXPECT_NE(cook.output.find("criterion auto: at "), std::string::npos) << cook.output;
+  EXPECT_TRUE(fs::exists(d.path / "room-criterion" / "report.html"));
+  RunResult cmp = run("triage-run --pack " + (d / "room.pack") +
+                      " --mesh-compare 300,600 --views 2 --width 96 --height 72 --out " + (d / "mc"));
+  ASSERT_EQ(cmp.status, 0) << cmp.output;
+  EXPECT_NE(cmp.output.find("[4/4] perceptual"), std::string::npos) << "progress per criterion and count";
+  for (const char* f : {"report.html", "summary.json", "mesh-compare.csv", "full-v0.png", "full-v1.png",
+                        "photometric-300-v1.png", "perceptual-600-v0-de.png"})
+    EXPECT_TRUE(fs::exists(d.path / "mc" / f)) << f;
+  const std::string csv = slurp(d.path / "mc" / "mesh-compare.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 2 * 2 * 2) << "a row per criterion, count and view";
+  // Bad counts: a named usage error, or the pack's range, and nothing written.
+  RunResult junk = run("triage-run --pack " + (d / "room.pack") + " --mesh-compare 300,x --out " + (d / "m"));
+  EXPECT_EQ(junk.status, 2) << junk.output;
+  EXPECT_NE(junk.output.find("--mesh-compare takes element counts"), std::string::npos) << junk.output;
+  RunResult big =
+      run("triage-run --pack " + (d / "room.pack") + " --mesh-compare 300,90000000 --out " + (d / "m"));
+  EXPECT_EQ(big.status, 1) << big.output;
+  EXPECT_NE(big.output.find("must be in 1.."), std::string::npos) << big.output;
+  EXPECT_FALSE(fs::exists(d.path / "m")) << "nothing measured, nothing written";
 }
 
 TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {

@@ -117,23 +117,6 @@ TEST(MeshCriterion, TheCookPicksPhotometricWhereItMeasuresBetter) {
   EXPECT_LT(rows.at({"photometric", 10000}).de, rows.at({"perceptual", 10000}).de);
 }
 
-TEST(MeshCriterion, BadCountsAreRefused) {
-  if (!have("cornellbox/CornellBox-Original.obj")) GTEST_SKIP() << "no Cornell box in " << content_dir();
-  TempDir dir;
-  const RunResult cook = run("triage-cook builtin:cornell --elements 5000 -o " + (dir / "c.pack") +
-                             " --content-dir " + content_dir().string());
-  ASSERT_EQ(cook.status, 0) << cook.output;
-  const RunResult junk =
-      run("triage-run --pack " + (dir / "c.pack") + " --mesh-compare 2000,x --out " + (dir / "m"));
-  EXPECT_EQ(junk.status, 2) << junk.output;
-  EXPECT_NE(junk.output.find("--mesh-compare takes element counts"), std::string::npos) << junk.output;
-  const RunResult big =
-      run("triage-run --pack " + (dir / "c.pack") + " --mesh-compare 2000,90000000 --out " + (dir / "m"));
-  EXPECT_EQ(big.status, 1) << big.output;
-  EXPECT_NE(big.output.find("must be in 1.."), std::string::npos) << big.output;
-  EXPECT_FALSE(fs::exists(dir.path / "m" / "summary.json")) << "nothing measured, nothing written";
-}
-
 TEST(MeshCriterion, AtriumPerceptualBeatsPhotometricAtThreeCounts) {
   if (!have("dabrovic-sponza/sponza_lod.obj")) GTEST_SKIP() << "no Sponza in " << content_dir();
   TempDir dir;

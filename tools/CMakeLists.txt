@@ -17,3 +17,8 @@ triage_warnings(triage-cook)
 add_executable(triage-run run/main.cpp)
 target_link_libraries(triage-run PRIVATE triage_eval nlohmann_json::nlohmann_json)
 triage_warnings(triage-run)
+
+# view/  triage-view  the windowed viewer (SDL2), on triage::engine (docs/viewer.md)
+add_executable(triage-view view/main.cpp)
+target_link_libraries(triage-view PRIVATE triage::gpu PkgConfig::SDL2 nlohmann_json::nlohmann_json)
+triage_warnings(triage-view)

@@ -11,5 +11,6 @@ triage_module(NAME gpu DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/envmap_gpu.cpp
   src/envmap_control.cpp
   src/renderer.cpp
+  src/hud.cpp
 )
-target_link_libraries(triage_gpu PUBLIC triage::core triage::platform_gl PRIVATE Threads::Threads)
+target_link_libraries(triage_gpu PUBLIC triage::core triage::platform_gl PRIVATE Threads::Threads PkgConfig::STB)

@@ -207,6 +207,18 @@ Error RenderTarget::read_rgba_into(uint8_t* out, size_t bytes) const {
   return Error::Ok;
 }
 
+Error RenderTarget::blit_to(GLuint framebuffer, int width, int height) const {
+  if (!fbo_ || width <= 0 || height <= 0) return Error::InvalidArgument;
+  GL_CHECK(glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_));
+  GL_CHECK(glBindFramebuffer(GL_DRAW_FRAMEBUFFER, framebuffer));
+  const bool same = width == width_ && height == height_;
+  GL_CHECK(glBlitFramebuffer(0, 0, width_, height_, 0, 0, width, height, GL_COLOR_BUFFER_BIT,
+                             same ? GL_NEAREST : GL_LINEAR));
+  GL_CHECK(glBindFramebuffer(GL_FRAMEBUFFER, framebuffer));
+  GL_CHECK(glViewport(0, 0, width, height));
+  return gl_check_error("glBlitFramebuffer", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
 Error RenderTarget::read_rgba(std::vector<uint8_t>& out) const {
   if (!fbo_) return Error::InvalidArgument;
   out.resize(size_t(width_) * 4 * size_t(height_));

@@ -19,12 +19,10 @@ struct RunResult {
   std::string output;
 };
 
-// Runs TRIAGE_BIN_DIR/<args> with `env` (VAR=value ...) set for it; stderr goes with stdout.
-inline RunResult run(const std::string& args, const std::string& env = "") {
-  const std::string cmd =
-      (env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args + " 2>&1";
+// Runs a shell command line; stderr goes with stdout.
+inline RunResult run_command(const std::string& cmd) {
   RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
   if (!p) return r;
   char buf[4096];
   size_t n;
@@ -32,6 +30,11 @@ inline RunResult run(const std::string& args, const std::string& env = "") {
   const int st = pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
   return r;
+}
+
+// Runs TRIAGE_BIN_DIR/<args> with `env` (VAR=value ..., or env's own -u VAR) set for it.
+inline RunResult run(const std::string& args, const std::string& env = "") {
+  return run_command((env.empty() ? "" : "env " + env + " ") + std::string(TRIAGE_BIN_DIR) + "/" + args);
 }
 
 #ifdef TRIAGE_SHARED_CONTENT_DIR

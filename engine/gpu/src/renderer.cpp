@@ -30,6 +30,7 @@ struct Renderer::Impl {
   CameraPose pose{};
   gpu::PredictionCamera predictor;  // the ID map's camera: frames ahead, guard band
   bool have_camera = false;
+  RendererView view = RendererView::Shaded;
   RendererStats stats{};
 };
 
@@ -144,9 +145,12 @@ Error Renderer::draw() {
   const uint64_t t0 = platform::monotonic_ns();
   const float aspect = float(m.desc.width) / float(m.desc.height);
   gpu::ResidencyFrame rf;
+  gpu::ResidencyController::Draw draw;
+  draw.debug = m.view == RendererView::Accuracy ? gpu::DebugView::Accuracy
+               : m.view == RendererView::Ids    ? gpu::DebugView::Ids
+                                                : gpu::DebugView::None;
   if (Error e = m.rc.run_frame(m.target, gpu::path_view_projection(m.pose, m.scene.bounds(), aspect),
-                               m.predictor.view_projection(m.pose, m.scene.bounds(), aspect),
-                               gpu::ResidencyController::Draw{}, &rf);
+                               m.predictor.view_projection(m.pose, m.scene.bounds(), aspect), draw, &rf);
       e != Error::Ok)
     return e;
   RendererStats& s = m.stats;
@@ -178,6 +182,14 @@ Error Renderer::read_pixels(uint8_t* rgba, size_t bytes) const {
   return Error::Ok;
 }
 
+Error Renderer::present(uint32_t framebuffer, uint32_t width, uint32_t height) const {
+  if (width == 0 || height == 0) return Error::InvalidArgument;
+  return impl_->target.blit_to(GLuint(framebuffer), int(width), int(height));
+}
+
+void Renderer::set_view(RendererView view) { impl_->view = view; }
+RendererView Renderer::view() const { return impl_->view; }
+
 Error Renderer::set_policy(TexturePolicy policy) {
   if (policy == TexturePolicy::Gold || impl_->desc.policy == TexturePolicy::Gold)
     return Error::InvalidArgument;
@@ -202,6 +214,23 @@ Error Renderer::path_pose(uint32_t p, float t, CameraPose* out) const {
   const CameraKey* keys = impl_->pack.path_keys(p);
   *out = evaluate_path(keys, impl_->pack.path_key_count(p), keys[0].t + t);
   return Error::Ok;
+}
+
+CameraPose Renderer::framing_pose() const {
+  // framing_view_projection's eye, at the path projection's 60° field of view.
+  const Aabb& b = impl_->scene.bounds();
+  const glm::vec3 centre = 0.5f * (b.lo + b.hi), ext = b.hi - b.lo;
+  const float aspect = float(impl_->desc.width) / float(impl_->desc.height);
+  const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(glm::radians(30.0f)) + 0.5f * ext.z;
+  CameraPose p;
+  p.position = centre + glm::vec3(0, 0, dist * 1.02f);
+  p.look_at = centre;
+  return p;
+}
+
+float Renderer::scene_size() const {
+  const Aabb& b = impl_->scene.bounds();
+  return glm::length(b.hi - b.lo);
 }
 
 uint32_t Renderer::width() const { return impl_->desc.width; }

@@ -11,6 +11,7 @@
 #include "triage/gpu/id_map.h"
 #include "triage/mesh.h"
 #include "triage/platform/gl.h"
+#include "triage/renderer.h"
 #include "triage/shading.h"
 #include "triage/texture_manager.h"
 
@@ -59,7 +60,8 @@ uniform vec3 u_eye;
 uniform vec3 u_inv_mean;
 uniform int u_textured;
 uniform int u_edges;
-uniform int u_debug;         // 0 shaded, 1 resident level vs wanted, 2 draw-pair ids
+uniform int u_debug;         // 0 shaded, 1 resident level vs wanted, 2 draw-pair ids, 3 accuracy
+uniform vec3 u_accuracy[5];  // the accuracy view's colours, short to extra
 uniform vec3 u_size;         // the texture's width, height and last level (sampler_level)
 uniform float u_resident;    // finest resident level
 uniform float u_block;       // its format's block edge in texels (1: RGBA8, 4/6/8: ASTC)
@@ -100,6 +102,17 @@ void main() {
     }
   } else if (u_debug == 2) {
     c = u_textured == 1 ? hash_colour(u_pair + 1) : vec3(0.15);
+  } else if (u_debug == 3) {
+    float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
+    float shade = 0.45 + 0.55 * clamp(y, 0.0, 1.0);
+    if (u_textured == 1) {
+      float wanted = floor(sampler_level(v_uv, u_size.xy, 0.0, u_size.z) + 1.0 / 64.0);
+      float cut = u_resident - wanted;  // > 0: levels short of what gold samples; < 0: extra
+      int k = cut >= 2.0 ? 0 : cut >= 1.0 ? 1 : cut > -1.0 ? 2 : cut > -2.0 ? 3 : 4;
+      c = u_accuracy[k] * shade;
+    } else {
+      c = vec3(shade * 0.4);
+    }
   }
   if (u_edges == 1 && min(v_bary.x, v_bary.y) < 0.03) c = mix(c, vec3(0.0), 0.85);
   o_color = vec4(c, 1.0);
@@ -317,6 +330,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   u_textured_ = glGetUniformLocation(program_, "u_textured");
   u_edges_ = glGetUniformLocation(program_, "u_edges");
   u_debug_ = glGetUniformLocation(program_, "u_debug");
+  u_accuracy_ = glGetUniformLocation(program_, "u_accuracy");
   u_size_ = glGetUniformLocation(program_, "u_size");
   u_resident_ = glGetUniformLocation(program_, "u_resident");
   u_block_ = glGetUniformLocation(program_, "u_block");
@@ -390,7 +404,11 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
   GL_CHECK(glUniform1i(u_tex_, 0));
   GL_CHECK(glUniform1i(u_edges_, edges ? 1 : 0));
   const bool mip = debug == DebugView::Mip;
-  GL_CHECK(glUniform1i(u_debug_, mip ? 1 : debug == DebugView::Ids ? 2 : 0));
+  GL_CHECK(glUniform1i(u_debug_, mip                            ? 1
+                                 : debug == DebugView::Ids      ? 2
+                                 : debug == DebugView::Accuracy ? 3
+                                                                : 0));
+  if (debug == DebugView::Accuracy) GL_CHECK(glUniform3fv(u_accuracy_, 5, &kAccuracyViewColours[0][0]));
   GL_CHECK(glUniform1i(u_env_, 2));
   // The eye: the point the perspective maps to w = 0 at the centre, (VP)⁻¹·(0, 0, 1, 0).
   const glm::vec4 eye = glm::inverse(vp) * glm::vec4(0, 0, 1, 0);
@@ -419,7 +437,7 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
       GL_CHECK(glBindTexture(GL_TEXTURE_2D, streamer_.texture(r.texture)));
       GL_CHECK(glUniform3fv(u_inv_mean_, 1, glm::value_ptr(inv_mean_[r.texture])));
       GL_CHECK(glUniform1i(u_pair_, GLint(r.pair)));
-      if (mip) {
+      if (mip || debug == DebugView::Accuracy) {
         GL_CHECK(glUniform3fv(u_size_, 1, glm::value_ptr(tex_size_[r.texture])));
         GL_CHECK(glUniform1f(u_resident_, float(streamer_.resident_first(r.texture))));
         const uint32_t code = pack_->texture(r.texture).formats[streamer_.resident_format(r.texture)];

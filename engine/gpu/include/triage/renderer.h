@@ -4,8 +4,9 @@
 // policy and mode between frames. No GL type appears here: the caller's platform layer makes a
 // GLES 3 context current before create() (platform::HeadlessGl headless, or the game's own
 // window), and the renderer draws into its own off-screen target, which read_pixels copies
-// out. Everything is allocated in create(); no call after it allocates. Caller mistakes come
-// back as named errors, never as a crash.
+// out and present() puts into the caller's framebuffer (a window's). Everything is allocated
+// in create(); no call after it allocates. Caller mistakes come back as named errors, never
+// as a crash.
 #pragma once
 
 #include <cstddef>
@@ -18,6 +19,22 @@
 #include "triage/texture_manager.h"
 
 namespace triage {
+
+// What draw() shows (docs/viewer.md): the shaded scene, or a debug view of it.
+enum class RendererView : uint8_t {
+  Shaded,
+  // Per pixel, the resident finest level of its texture against the level the gold standard
+  // samples there: two or more levels short, one short, exact, one extra, two or more extra
+  // (kAccuracyViewColours); untextured surfaces grey.
+  Accuracy,
+  Ids,  // one colour per draw pair (object, texture), as the TextureIDMap records them
+};
+// The accuracy view's colours (linear RGB, times the surface's shade), short to extra.
+inline constexpr float kAccuracyViewColours[5][3] = {{0.90f, 0.08f, 0.08f},
+                                                     {1.00f, 0.55f, 0.05f},
+                                                     {0.10f, 0.80f, 0.20f},
+                                                     {0.10f, 0.65f, 0.95f},
+                                                     {0.35f, 0.20f, 0.95f}};
 
 struct RendererDesc {
   EngineDesc engine{};              // budgets and arenas (zero fields: the defaults, docs/budgets.md)
@@ -74,6 +91,14 @@ class Renderer {
   [[nodiscard]] Error draw();
   // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
   [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;
+  // The last frame into the caller's framebuffer (GL name; 0: the window's default one),
+  // scaled to its `width` × `height` (a blit; an sRGB-capable framebuffer shows the same
+  // colours as read_pixels). Leaves that framebuffer bound, for the caller's overlays.
+  // InvalidArgument: a zero size.
+  [[nodiscard]] Error present(uint32_t framebuffer, uint32_t width, uint32_t height) const;
+  // What the next draws show (Shaded at create()).
+  void set_view(RendererView view);
+  RendererView view() const;
 
   // Between frames. Gold cannot be switched to or from (InvalidArgument): it is a residency
   // of its own, chosen at create().
@@ -89,6 +114,11 @@ class Renderer {
   const char* path_name(uint32_t path) const;
   int32_t find_path(const char* name) const;  // -1 when absent
   float path_duration(uint32_t path) const;
+  // A pose that frames the scene from its open +z side (a pack without paths: the Cornell box's
+  // own camera), looking at its centre.
+  CameraPose framing_pose() const;
+  // The scene's size (the diagonal of its reflecting surfaces' bounds), for a camera's speed.
+  float scene_size() const;
   // The pose at t seconds from the path's start (InvalidArgument: no such path).
   [[nodiscard]] Error path_pose(uint32_t path, float t, CameraPose* out) const;
 

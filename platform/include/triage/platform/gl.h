@@ -48,6 +48,10 @@ class RenderTarget {
   Error read_rgba(std::vector<uint8_t>& out) const;
   // The same into caller storage (`bytes` >= width·height·4): no allocation.
   Error read_rgba_into(uint8_t* out, size_t bytes) const;
+  // Copies the colour into `framebuffer` (0: the default one) scaled to width × height, and
+  // leaves that framebuffer bound with its viewport set. sRGB: the blit decodes this target's
+  // sRGB values and encodes them again only into an sRGB-capable framebuffer.
+  Error blit_to(GLuint framebuffer, int width, int height) const;
   int width() const { return width_; }
   int height() const { return height_; }
 

@@ -31,6 +31,10 @@ enum class DebugView : uint8_t {
   None,
   Mip,  // green: the resident level is the one the gold standard samples; red: cut by the budget
   Ids,  // one colour per draw pair (object, texture), as the ID map records them
+  // The resident finest level against the level the gold standard samples, in the colours of
+  // kAccuracyViewColours (triage/renderer.h): two or more levels short, one short, exact, one
+  // extra, two or more extra.
+  Accuracy,
 };
 
 // An object's material as the renderer shades it (the one most of its elements show).
@@ -131,7 +135,7 @@ class SceneGpu {
   uint64_t elements_taken_ = 0, vertex_buffer_bytes_ = 0;
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
-  GLint u_debug_ = -1, u_size_ = -1, u_resident_ = -1, u_block_ = -1, u_pair_ = -1;
+  GLint u_debug_ = -1, u_accuracy_ = -1, u_size_ = -1, u_resident_ = -1, u_block_ = -1, u_pair_ = -1;
   GLint u_env_ = -1, u_env_lod_ = -1, u_specular_ = -1, u_eye_ = -1;
 };
 

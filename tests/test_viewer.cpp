@@ -1,0 +1,188 @@
+// triage-view in a real window under Xvfb (Debian's xvfb), as a user runs it (docs/viewer.md):
+// a scripted run's screenshot of a pose against the headless render of that pose, the HUD's
+// bars against the run's own budget figures, the accuracy view's colours where the manager cut
+// levels, scripted input, and the errors. Skips, saying so, where xvfb-run is absent.
+#include <gtest/gtest.h>
+#include <stb_image.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "support/tool_run.h"
+
+namespace fs = std::filesystem;
+using triage::test::run;
+using triage::test::RunResult;
+using triage::test::slurp;
+using triage::test::TempDir;
+
+namespace {
+
+bool have_xvfb() { return std::system("command -v xvfb-run > /dev/null 2>&1") == 0; }
+
+struct Image {
+  int w = 0, h = 0;
+  std::vector<uint8_t> rgb;
+  const uint8_t* at(int x, int y) const { return &rgb[(size_t(y) * size_t(w) + size_t(x)) * 3]; }
+};
+Image load(const fs::path& p) {
+  Image im;
+  int n = 0;
+  unsigned char* d = stbi_load(p.string().c_str(), &im.w, &im.h, &n, 3);
+  if (d) im.rgb.assign(d, d + size_t(im.w) * size_t(im.h) * 3);
+  stbi_image_free(d);
+  return im;
+}
+
+class Viewer : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!have_xvfb()) return;
+    dir_ = new TempDir();
+    const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+    cook_ = run("triage-cook " + scene + " -o " + (*dir_ / "room.pack") + " --radiosity-eps 2e-3");
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (!have_xvfb()) GTEST_SKIP() << "no xvfb-run (Debian's xvfb): the windowed viewer is not tested here";
+    ASSERT_EQ(cook_.status, 0) << cook_.output;
+  }
+  // triage-view PACK ARGS in a window of a fresh Xvfb server.
+  static RunResult viewer(const std::string& args, const std::string& pack = "room.pack") {
+    return triage::test::run_command("xvfb-run -a -s '-screen 0 1024x768x24' " + std::string(TRIAGE_BIN_DIR) +
+                                     "/triage-view " + (*dir_ / pack) + " " + args);
+  }
+  static TempDir* dir_;
+  static RunResult cook_;
+};
+TempDir* Viewer::dir_ = nullptr;
+RunResult Viewer::cook_;
+
+}  // namespace
+
+TEST_F(Viewer, AScreenshotOfAPoseIsTheHeadlessRenderOfIt) {
+  // Gold residency (every level, no streaming): the same pose gives the same image.
+  const RunResult v = viewer(
+      "--policy gold --path walk --time 4 --frames 3 --no-hud --width 320 --height 240 "
+      "--screenshot " +
+      (*dir_ / "window.png"));
+  ASSERT_EQ(v.status, 0) << v.output;
+  const RunResult h = run("triage-run --pack " + (*dir_ / "room.pack") +
+                          " --path walk --time 4 --width 320 "
+                          "--height 240 --out " +
+                          (*dir_ / "headless"));
+  ASSERT_EQ(h.status, 0) << h.output;
+  const Image a = load(dir_->path / "window.png"), b = load(dir_->path / "headless" / "mesh.png");
+  ASSERT_EQ(a.w, 320);
+  ASSERT_EQ(a.h, 240);
+  ASSERT_EQ(b.w, a.w);
+  ASSERT_EQ(b.h, a.h);
+  // Tolerance: the window's framebuffer gets the frame by a blit; at most 1 code of difference
+  // on average and under 0.5 % of the pixels more than 8 codes apart.
+  double sum = 0;
+  size_t far = 0;
+  for (size_t i = 0; i < a.rgb.size(); ++i) {
+    const int d = std::abs(int(a.rgb[i]) - int(b.rgb[i]));
+    sum += d;
+    far += d > 8;
+  }
+  EXPECT_LT(sum / double(a.rgb.size()), 1.0) << "mean difference, codes";
+  EXPECT_LT(double(far) / double(a.rgb.size()), 0.005) << "share of values more than 8 codes apart";
+}
+
+TEST_F(Viewer, TheHudsBarsShowTheRunsBudgets) {
+  const RunResult v = viewer(
+      "--path walk --time 4 --frames 20 --texture-pool-mib 1 --width 640 --height 480 "
+      "--screenshot " +
+      (*dir_ / "hud.png") + " --stats " + (*dir_ / "hud.json"));
+  ASSERT_EQ(v.status, 0) << v.output;
+  const nlohmann::json j = nlohmann::json::parse(slurp(dir_->path / "hud.json"));
+  const double used = j["texture_pool"]["used"].get<double>(),
+               limit = j["texture_pool"]["limit"].get<double>();
+  ASSERT_EQ(limit, 1048576.0);
+  ASSERT_GT(used, 0.0);
+  EXPECT_LE(used, limit) << "the pool is never exceeded";
+  EXPECT_EQ(j["budget_violations"], 0);
+  // The texture pool's bar (docs/viewer.md: the first row, x 106..286, y 10..20): its filled
+  // part, counted along the bar's middle row, is used / limit of its inner width.
+  const Image im = load(dir_->path / "hud.png");
+  ASSERT_EQ(im.w, 640);
+  int filled = 0;
+  for (int x = 107; x < 285; ++x) {
+    const uint8_t* p = im.at(x, 15);
+    filled += p[2] > p[0] + 60 && p[2] > 120;  // the pool's blue
+  }
+  EXPECT_NEAR(filled, 178.0 * used / limit, 3.0) << "filled pixels against " << used << " / " << limit;
+}
+
+TEST_F(Viewer, TheAccuracyViewShowsTheShortColoursWhereLevelsWereCut) {
+  auto short_share = [](const Image& im) {
+    size_t n = 0;
+    for (int y = 0; y < im.h; ++y)
+      for (int x = 0; x < im.w; ++x) {
+        const uint8_t* p = im.at(x, y);
+        n += p[0] > 50 && p[0] > 1.2 * p[1] && p[0] > 2 * p[2];  // red (2+ short) or orange (1 short)
+      }
+    return double(n) / double(im.w * im.h);
+  };
+  // A pool far below what the view wants (64 KiB; the view holds 0.6 MiB at its wanted levels):
+  // the manager cuts levels, and they show short.
+  const RunResult cut = viewer(
+      "--path walk --time 4 --frames 10 --texture-pool-mib 0.0625 --view accuracy "
+      "--no-hud --width 320 --height 240 --screenshot " +
+      (*dir_ / "cut.png"));
+  ASSERT_EQ(cut.status, 0) << cut.output;
+  // The gold standard: every level resident, nothing short.
+  const RunResult gold = viewer(
+      "--policy gold --path walk --time 4 --frames 3 --view accuracy --no-hud "
+      "--width 320 --height 240 --screenshot " +
+      (*dir_ / "gold.png"));
+  ASSERT_EQ(gold.status, 0) << gold.output;
+  const double s_cut = short_share(load(dir_->path / "cut.png")),
+               s_gold = short_share(load(dir_->path / "gold.png"));
+  EXPECT_GT(s_cut, 0.05) << "short colours with a 64 KiB pool (measured 11.5 % of the frame)";
+  EXPECT_LT(s_gold, 0.005) << "short colours with every level resident";
+}
+
+TEST_F(Viewer, ScriptedKeysFlyTheCameraAndSwitchTheView) {
+  const RunResult still = viewer(
+      "--path walk --time 4 --frames 16 --no-hud --width 160 --height 120 --stats " + (*dir_ / "still.json"));
+  ASSERT_EQ(still.status, 0) << still.output;
+  const RunResult moved = viewer(
+      "--path walk --time 4 --frames 16 --no-hud --width 160 --height 120 "
+      "--keys 2:+W,12:-W,14:V,15:M --stats " +
+      (*dir_ / "moved.json"));
+  ASSERT_EQ(moved.status, 0) << moved.output;
+  const nlohmann::json a = nlohmann::json::parse(slurp(dir_->path / "still.json"));
+  const nlohmann::json b = nlohmann::json::parse(slurp(dir_->path / "moved.json"));
+  EXPECT_TRUE(a["on_path"].get<bool>());
+  EXPECT_FALSE(b["on_path"].get<bool>()) << "W takes the camera off the path";
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) d2 += std::pow(b["camera"][k].get<double>() - a["camera"][k].get<double>(), 2);
+  EXPECT_GT(std::sqrt(d2), 0.1) << "10 frames of W at 1/30 s each fly the camera forward";
+  EXPECT_EQ(b["view"], "accuracy") << "V switches to the accuracy view";
+  EXPECT_EQ(a["view"], "shaded");
+}
+
+TEST_F(Viewer, BadPackAndNoDisplayAreNamedErrors) {
+  std::ofstream(dir_->path / "junk.pack") << "not a pack";
+  const RunResult bad = viewer("--frames 1", "junk.pack");
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("triage-view: error: "), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("PackTruncated"), std::string::npos) << bad.output;
+  // No display: no X server, no Wayland, and SDL held to the X11 driver.
+  const RunResult nodisplay = run("triage-view " + (*dir_ / "room.pack") + " --frames 1",
+                                  "-u DISPLAY -u WAYLAND_DISPLAY SDL_VIDEODRIVER=x11");
+  EXPECT_EQ(nodisplay.status, 1) << nodisplay.output;
+  EXPECT_NE(nodisplay.output.find("triage-view: error: no display"), std::string::npos) << nodisplay.output;
+  const RunResult usage = run("triage-view " + (*dir_ / "room.pack") + " --keys 3:NoSuchKey");
+  EXPECT_EQ(usage.status, 2) << usage.output;
+}
