@@ -55,7 +55,7 @@ add_dependencies(test_mesh_criterion triage-cook triage-run)
 triage_test(test_viewer test_viewer.cpp)
 target_compile_definitions(test_viewer PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
   TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(test_viewer triage-cook triage-run triage-view)
+add_dependencies(test_viewer triage-cook triage-run triage-view triage-game-loop)
 triage_test(test_scene test_scene.cpp)
 target_compile_definitions(test_scene PRIVATE TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 triage_test(test_culling test_culling.cpp)

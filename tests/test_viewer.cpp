@@ -178,11 +178,56 @@ TEST_F(Viewer, BadPackAndNoDisplayAreNamedErrors) {
   EXPECT_EQ(bad.status, 1) << bad.output;
   EXPECT_NE(bad.output.find("triage-view: error: "), std::string::npos) << bad.output;
   EXPECT_NE(bad.output.find("PackTruncated"), std::string::npos) << bad.output;
-  // No display: no X server, no Wayland, and SDL held to the X11 driver.
+  // No display: no X server, no Wayland (SDL's offscreen fallback is not taken for one).
   const RunResult nodisplay = run("triage-view " + (*dir_ / "room.pack") + " --frames 1",
-                                  "-u DISPLAY -u WAYLAND_DISPLAY SDL_VIDEODRIVER=x11");
+                                  "-u DISPLAY -u WAYLAND_DISPLAY -u SDL_VIDEODRIVER");
   EXPECT_EQ(nodisplay.status, 1) << nodisplay.output;
   EXPECT_NE(nodisplay.output.find("triage-view: error: no display"), std::string::npos) << nodisplay.output;
   const RunResult usage = run("triage-view " + (*dir_ / "room.pack") + " --keys 3:NoSuchKey");
   EXPECT_EQ(usage.status, 2) << usage.output;
+}
+
+TEST_F(Viewer, TheGameLoopOpensAWindowWhereThereIsADisplayAndStaysHeadlessElsewhere) {
+  const RunResult windowed =
+      triage::test::run_command("xvfb-run -a " + std::string(TRIAGE_BIN_DIR) + "/triage-game-loop " +
+                                (*dir_ / "room.pack") + " walk --frames 31");
+  ASSERT_EQ(windowed.status, 0) << windowed.output;
+  EXPECT_NE(windowed.output.find("window: 640x480, SDL video driver x11"), std::string::npos)
+      << windowed.output;
+  EXPECT_NE(windowed.output.find("done: 31 frames"), std::string::npos) << windowed.output;
+  const RunResult headless =
+      run("triage-game-loop " + (*dir_ / "room.pack") + " walk --frames 31", "-u DISPLAY -u WAYLAND_DISPLAY");
+  ASSERT_EQ(headless.status, 0) << headless.output;
+  EXPECT_NE(headless.output.find("(headless)"), std::string::npos) << headless.output;
+  EXPECT_NE(headless.output.find("done: 31 frames"), std::string::npos) << headless.output;
+}
+
+TEST_F(Viewer, PoolKeysMoveTheDecisionsAndPauseStopsTheStreaming) {
+  // 1 MiB holds the view's wanted levels (0.6 MiB); three PageDowns bring the decisions' pool to
+  // 0.8³ of it, and the textures follow within the frames left.
+  const RunResult shrunk = viewer(
+      "--path walk --time 4 --frames 40 --no-hud --width 320 --height 240 "
+      "--texture-pool-mib 1 --keys 2:PageDown,3:PageDown,4:PageDown --stats " +
+      (*dir_ / "shrunk.json"));
+  ASSERT_EQ(shrunk.status, 0) << shrunk.output;
+  const nlohmann::json s = nlohmann::json::parse(slurp(dir_->path / "shrunk.json"));
+  EXPECT_EQ(s["texture_pool_target"].get<uint64_t>(), 536870u) << "1 MiB × 0.8 × 0.8 × 0.8";
+  EXPECT_EQ(s["texture_pool"]["limit"].get<uint64_t>(), 1048576u) << "the hard budget stays";
+  EXPECT_LE(s["texture_pool"]["used"].get<uint64_t>(), 536870u) << "resident within the new pool";
+  EXPECT_EQ(s["budget_violations"], 0);
+  // P at the first frame: nothing streams, the textures stay at the tails they were loaded with.
+  const RunResult paused = viewer(
+      "--path walk --time 4 --frames 20 --no-hud --width 160 --height 120 --keys 0:P "
+      "--stats " +
+      (*dir_ / "paused.json"));
+  ASSERT_EQ(paused.status, 0) << paused.output;
+  const RunResult live = viewer(
+      "--path walk --time 4 --frames 20 --no-hud --width 160 --height 120 --stats " + (*dir_ / "live.json"));
+  ASSERT_EQ(live.status, 0) << live.output;
+  const nlohmann::json p = nlohmann::json::parse(slurp(dir_->path / "paused.json"));
+  const nlohmann::json l = nlohmann::json::parse(slurp(dir_->path / "live.json"));
+  EXPECT_TRUE(p["streaming_paused"].get<bool>());
+  EXPECT_FALSE(l["streaming_paused"].get<bool>());
+  EXPECT_LT(p["texture_pool"]["peak"].get<uint64_t>(), l["texture_pool"]["peak"].get<uint64_t>())
+      << "paused: the wanted levels never came in";
 }

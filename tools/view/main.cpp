@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -56,6 +57,8 @@ void print_help() {
       "  N                next path (from its start)          Left Right  the path time -/+ 1 s\n"
       "  1 2 3            policy perceptual, screen-size, visible-lru\n"
       "  M                mode frame-rate / steady            V  view shaded / accuracy / ids\n"
+      "  PageDown PageUp  the pool the decisions fit in /1.25, x1.25 (up to --texture-pool-mib)\n"
+      "  P                pause / resume streaming\n"
       "  H                HUD on / off                         F12  screenshot (triage-view-NNN.png)\n"
       "  Esc              quit\n");
 }
@@ -101,7 +104,7 @@ void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const st
       {"buffers", &s.buffer_bytes, grey, true},
   };
   const float n = float(sizeof rows / sizeof rows[0]);
-  hud.rect(L::kX - 6, L::kY - 6, L::kLabelW + L::kBarW + 200, (n + 5) * L::kRow + 8, panel);
+  hud.rect(L::kX - 6, L::kY - 6, L::kLabelW + L::kBarW + 200, (n + 6) * L::kRow + 8, panel);
   float y = L::kY;
   char line[256];
   for (const Row& row : rows) {
@@ -130,6 +133,10 @@ void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const st
   std::snprintf(line, sizeof line, "policy %s  mode %s  view %s  Q %.4f  violations %u",
                 policy_name(r.policy()), r.mode() == ResidencyMode::Steady ? "steady" : "frame-rate",
                 view_name(r.view()), s.quality, s.budget_violations);
+  hud.text(L::kX, y, line, white);
+  y += L::kRow;
+  std::snprintf(line, sizeof line, "decisions fit %.1f MiB of the pool%s", mib(r.texture_pool_target()),
+                r.streaming_paused() ? "  STREAMING PAUSED" : "");
   hud.text(L::kX, y, line, white);
   y += L::kRow;
   std::snprintf(line, sizeof line, "%s%s", where.c_str(), paused ? "  (paused)" : "");
@@ -290,6 +297,18 @@ int main(int argc, char** argv) {
   // A GLES 3 context through EGL, in the display the environment names.
   SDL_SetHint(SDL_HINT_VIDEO_X11_FORCE_EGL, "1");
   if (SDL_Init(SDL_INIT_VIDEO) != 0) return sdl_fail("no display (SDL video)");
+  // SDL falls back to drivers that show nothing; unless asked for by name, that is no display.
+  const char* driver = SDL_GetCurrentVideoDriver();
+  if (!std::getenv("SDL_VIDEODRIVER") && driver &&
+      (!std::strcmp(driver, "offscreen") || !std::strcmp(driver, "dummy"))) {
+    std::fprintf(
+        stderr,
+        "%s: error: no display (SDL video): only SDL's '%s' driver, which shows nothing; set DISPLAY or "
+        "WAYLAND_DISPLAY, or run on a KMSDRM console (SDL_VIDEODRIVER=%s to render there anyway)\n",
+        kTool, driver, driver);
+    SDL_Quit();
+    return 1;
+  }
   SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_ES);
   SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
   SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 0);
@@ -412,6 +431,14 @@ int main(int argc, char** argv) {
                         : r->view() == RendererView::Accuracy ? RendererView::Ids
                                                               : RendererView::Shaded);
           if (k == SDLK_h) show_hud = !show_hud;
+          if (k == SDLK_PAGEDOWN || k == SDLK_PAGEUP) {
+            const double f = k == SDLK_PAGEUP ? 1.25 : 0.8;
+            const uint64_t limit = r->stats().texture_pool.limit;
+            const uint64_t next =
+                std::clamp<uint64_t>(uint64_t(double(r->texture_pool_target()) * f), limit / 256, limit);
+            (void)r->set_texture_pool_target(std::max<uint64_t>(next, 1));
+          }
+          if (k == SDLK_p) r->set_streaming_paused(!r->streaming_paused());
           if (k == SDLK_F12) screenshot = true;
         }
         // The fly camera (held keys).
@@ -504,6 +531,9 @@ int main(int argc, char** argv) {
             {"camera", {pose.position.x, pose.position.y, pose.position.z}},
             {"on_path", on_path},
             {"path_time", t},
+            {"texture_pool_target", r->texture_pool_target()},
+            {"streaming_paused", r->streaming_paused()},
+            {"uploaded_bytes", s.uploaded_bytes},
             {"frame_ms", s.frame_ms},
             {"gap_bound", s.gap_bound},
             {"budget_violations", s.budget_violations}};

@@ -187,6 +187,11 @@ Error Renderer::present(uint32_t framebuffer, uint32_t width, uint32_t height) c
   return impl_->target.blit_to(GLuint(framebuffer), int(width), int(height));
 }
 
+Error Renderer::set_texture_pool_target(uint64_t bytes) { return impl_->rc.set_pool_bytes(bytes); }
+uint64_t Renderer::texture_pool_target() const { return impl_->rc.options().pool_bytes; }
+void Renderer::set_streaming_paused(bool paused) { impl_->rc.set_streaming_paused(paused); }
+bool Renderer::streaming_paused() const { return impl_->rc.streaming_paused(); }
+
 void Renderer::set_view(RendererView view) { impl_->view = view; }
 RendererView Renderer::view() const { return impl_->view; }
 

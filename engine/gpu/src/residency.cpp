@@ -23,6 +23,8 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   pack_ = &pack;
   scene_ = &scene;
   options_ = options;
+  init_pool_bytes_ = options.pool_bytes;
+  streaming_paused_ = false;
   if (!options_.frame_width || !options_.frame_height) return Error::InvalidArgument;
   if (!options_.id_map_width) options_.id_map_width = std::max(1u, options_.frame_width / 4);
   if (!options_.id_map_height) options_.id_map_height = std::max(1u, options_.frame_height / 4);
@@ -138,6 +140,13 @@ Error ResidencyController::set_mode(ResidencyMode mode) {
   return Error::Ok;
 }
 
+Error ResidencyController::set_pool_bytes(uint64_t bytes) {
+  if (bytes == 0 || bytes > init_pool_bytes_) return Error::InvalidArgument;
+  options_.pool_bytes = bytes;
+  manager_.set_pool_bytes(bytes);
+  return Error::Ok;
+}
+
 void ResidencyController::visible_lru() {
   // Load what is visible at the sampled level; when the pool cannot hold it, evict the least
   // recently used to the coarsest tail, whether or not it is visible this frame. The result
@@ -219,7 +228,7 @@ Error ResidencyController::apply_decision(bool at_once, ResidencyFrame* out) {
         approx_level(target_[t]) > st.resident_first(t))
       // Streaming (not at once): stream() shrinks them, once no submitted frame samples them.
       if (at_once) (void)st.evict_to(t, approx_level(target_[t]), &out->stream, false);
-  if (at_once) {  // the whole change of state, most valuable first
+  if (at_once && !streaming_paused_) {  // the whole change of state, most valuable first
     const uint32_t n = order_uploads();
     for (uint32_t k = 0; k < n; ++k) {
       const Error le = st.load_now(order_[k], target_[order_[k]], &out->stream);
@@ -322,12 +331,12 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   out->pump_ms = ms;
   out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
   out->resident_bytes = scene_->streamer().resident_bytes();
-  out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > options_.pool_bytes;
+  out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
   return e;
 }
 
 Error ResidencyController::stream_step(const SliceContext& ctx) {
-  if (options_.mode != ResidencyMode::FrameRate) return Error::Ok;
+  if (options_.mode != ResidencyMode::FrameRate || streaming_paused_) return Error::Ok;
   ResidencyFrame* out = frame_out_;
   TextureStreamer& st = scene_->streamer();
   const uint64_t s0 = platform::monotonic_ns();
@@ -382,7 +391,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   upload_busy_ns_ = up;
   ++frame_;
   out->resident_bytes = st.resident_bytes();
-  out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > options_.pool_bytes;
+  out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
   out->quality = have_stats_ ? manager_.utility(st.resident_states()) : 0.0;
   out->gap_bound = gap_bound_;
   return Error::Ok;

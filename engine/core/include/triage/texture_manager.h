@@ -111,6 +111,8 @@ class TextureManager {
   // Between frames: the next decision follows the new policy / mode (nothing to reallocate).
   void set_policy(TexturePolicy p) { options_.policy = p; }
   void set_mode(ResidencyMode m) { options_.mode = m; }
+  // The pool the next decisions fit in (a target within the engine's hard texture budget).
+  void set_pool_bytes(uint64_t bytes) { options_.pool_bytes = bytes; }
   uint32_t texture_count() const { return texture_count_; }
 
   // Treatment (METHOD.md §4): coverage per pair, per level, mean illumination per level,

@@ -96,6 +96,14 @@ class Renderer {
   // colours as read_pixels). Leaves that framebuffer bound, for the caller's overlays.
   // InvalidArgument: a zero size.
   [[nodiscard]] Error present(uint32_t framebuffer, uint32_t width, uint32_t height) const;
+  // The pool the texture decisions fit in, at most the texture pool of create() (the hard
+  // budget, RendererStats::texture_pool): a budget's effect seen live, the textures moving to
+  // it at the streaming's pace. InvalidArgument: 0 or above the hard budget.
+  [[nodiscard]] Error set_texture_pool_target(uint64_t bytes);
+  uint64_t texture_pool_target() const;
+  // Streaming paused: the decisions go on, nothing more is read or uploaded until resumed.
+  void set_streaming_paused(bool paused);
+  bool streaming_paused() const;
   // What the next draws show (Shaded at create()).
   void set_view(RendererView view);
   RendererView view() const;

@@ -169,11 +169,19 @@ class ResidencyController {
   // (it has no ID map and no decisions): InvalidArgument to switch to or from it.
   [[nodiscard]] Error set_policy(TexturePolicy policy);
   [[nodiscard]] Error set_mode(ResidencyMode mode);
+  // Between frames: the pool the decisions fit in, at most the pool given to init (the hard
+  // budget); the textures move to it at the streaming's pace. InvalidArgument: 0 or above it.
+  // A frame counts as over the pool (ResidencyFrame::over_pool) against the init pool only.
+  [[nodiscard]] Error set_pool_bytes(uint64_t bytes);
+  // Streaming paused: decisions go on, nothing more is read or uploaded until it resumes.
+  void set_streaming_paused(bool paused) { streaming_paused_ = paused; }
+  bool streaming_paused() const { return streaming_paused_; }
   const TextureManager& manager() const { return manager_; }
   const EnvMapController& envmaps() const { return envmaps_; }
   IdMapPass& id_map() { return id_map_; }
   const uint32_t* target() const { return target_.data(); }
   const ResidencyOptions& options() const { return options_; }
+  uint64_t init_pool_bytes() const { return init_pool_bytes_; }
 
  private:
   // The manager's pipeline and the streaming, the two tasks of the frame's time slice
@@ -224,6 +232,8 @@ class ResidencyController {
   PackReader* pack_ = nullptr;
   SceneGpu* scene_ = nullptr;
   ResidencyOptions options_{};
+  uint64_t init_pool_bytes_ = 0;  // the pool at init: over_pool is measured against it
+  bool streaming_paused_ = false;
   TextureManager manager_;
   EnvMapController envmaps_;
   bool joint_ = false;  // the environment maps in the texture decision (ResidencyOptions::joint_envmaps)
