@@ -231,3 +231,34 @@ TEST_F(Viewer, PoolKeysMoveTheDecisionsAndPauseStopsTheStreaming) {
   EXPECT_LT(p["texture_pool"]["peak"].get<uint64_t>(), l["texture_pool"]["peak"].get<uint64_t>())
       << "paused: the wanted levels never came in";
 }
+
+TEST_F(Viewer, TheEnvMapViewShowsWhichGlossyObjectsHaveTheirOwnMap) {
+  // The room's two glossy objects (a wooden table, a chrome vase): with 8 slots both get their
+  // own map; with 1, the one ranked lower reflects the shared fallback.
+  auto shares = [](const Image& im, double* own, double* fallback) {
+    size_t g = 0, o = 0;
+    for (int y = 0; y < im.h; ++y)
+      for (int x = 0; x < im.w; ++x) {
+        const uint8_t* p = im.at(x, y);
+        g += p[1] > 80 && p[1] > p[0] + 50 && p[1] > p[2] + 30;                  // green: own map
+        o += p[0] > 100 && p[0] > p[2] + 80 && p[1] > p[2] + 40 && p[0] > p[1];  // orange: fallback
+      }
+    *own = double(g) / double(im.w * im.h);
+    *fallback = double(o) / double(im.w * im.h);
+  };
+  for (int slots : {8, 1}) {
+    const std::string png = "env" + std::to_string(slots) + ".png";
+    const RunResult v = viewer(
+        "--path walk --time 4 --frames 10 --no-hud --width 320 --height 240 --view envmaps "
+        "--envmap-slots " +
+        std::to_string(slots) + " --screenshot " + (*dir_ / png));
+    ASSERT_EQ(v.status, 0) << v.output;
+    double own = 0, fallback = 0;
+    shares(load(dir_->path / png), &own, &fallback);
+    EXPECT_GT(own, 0.01) << slots << " slots: an object with its own map";
+    if (slots == 8)
+      EXPECT_LT(fallback, 0.001) << "8 slots: no object on the fallback";
+    else
+      EXPECT_GT(fallback, 0.01) << "1 slot: the other glossy object on the fallback";
+  }
+}

@@ -44,7 +44,8 @@ void print_help() {
       "                   every level, no budget, cannot be switched live)\n"
       "  --texture-pool-mib M  the texture pool (default: the engine's, 64)\n"
       "  --view V         shaded (default), accuracy (resident level against the level gold samples),\n"
-      "                   ids (the TextureIDMap's draw pairs)\n"
+      "                   ids (the TextureIDMap's draw pairs), envmaps (glossy objects by their map)\n"
+      "  --envmap-slots K the environment maps' slots (default: the engine's, 8)\n"
       "  --frames N       draw N frames, write the last to --screenshot PATH (PNG, with the HUD), exit\n"
       "  --stats PATH     at exit, the last frame's budgets and timings as JSON (what the HUD shows)\n"
       "  --keys LIST      scripted input, injected as SDL key events: F:KEY presses KEY at frame F,\n"
@@ -56,7 +57,7 @@ void print_help() {
       "  + -              camera speed x2, /2                 Space  play / pause the path\n"
       "  N                next path (from its start)          Left Right  the path time -/+ 1 s\n"
       "  1 2 3            policy perceptual, screen-size, visible-lru\n"
-      "  M                mode frame-rate / steady            V  view shaded / accuracy / ids\n"
+      "  M                mode frame-rate / steady            V  view shaded / accuracy / ids / envmaps\n"
       "  PageDown PageUp  the pool the decisions fit in /1.25, x1.25 (up to --texture-pool-mib)\n"
       "  P                pause / resume streaming\n"
       "  H                HUD on / off                         F12  screenshot (triage-view-NNN.png)\n"
@@ -69,7 +70,10 @@ int sdl_fail(const std::string& what) {
 }
 
 const char* view_name(RendererView v) {
-  return v == RendererView::Accuracy ? "accuracy" : v == RendererView::Ids ? "ids" : "shaded";
+  return v == RendererView::Accuracy  ? "accuracy"
+         : v == RendererView::Ids     ? "ids"
+         : v == RendererView::EnvMaps ? "envmaps"
+                                      : "shaded";
 }
 
 double mib(uint64_t b) { return double(b) / 1048576.0; }
@@ -141,6 +145,18 @@ void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const st
   y += L::kRow;
   std::snprintf(line, sizeof line, "%s%s", where.c_str(), paused ? "  (paused)" : "");
   hud.text(L::kX, y, line, grey);
+  if (r.view() == RendererView::EnvMaps) {
+    const char* names[3] = {"own map", "fallback", "no map"};
+    float x = L::kX;
+    const float ly = float(h) - 24;
+    hud.rect(x - 6, ly - 6, 3 * 92 + 8, 24, panel);
+    for (int k = 0; k < 3; ++k) {
+      const float c[4] = {kEnvMapViewColours[k][0], kEnvMapViewColours[k][1], kEnvMapViewColours[k][2], 1};
+      hud.rect(x, ly, 12, 12, c);
+      hud.text(x + 16, ly + 1, names[k], white);
+      x += 92;
+    }
+  }
   if (r.view() == RendererView::Accuracy) {
     const char* names[5] = {"2+ short", "1 short", "exact", "1 extra", "2+ extra"};
     float x = L::kX;
@@ -170,7 +186,7 @@ struct ScriptedKey {
 struct Args {
   std::string pack, path_name, screenshot, stats;
   std::vector<ScriptedKey> keys;
-  uint32_t width = 1024, height = 768, frames = 0;
+  uint32_t width = 1024, height = 768, frames = 0, envmap_slots = 0;
   double time = -1, pool_mib = 0;
   bool play = false, hud = true;
   TexturePolicy policy = TexturePolicy::Perceptual;
@@ -227,8 +243,14 @@ int parse(int argc, char** argv, Args& a) {
         a.view = RendererView::Accuracy;
       else if (v == "ids")
         a.view = RendererView::Ids;
+      else if (v == "envmaps")
+        a.view = RendererView::EnvMaps;
       else
-        return cli::usage_error(kTool, "--view must be shaded, accuracy or ids");
+        return cli::usage_error(kTool, "--view must be shaded, accuracy, ids or envmaps");
+    } else if (s == "--envmap-slots") {
+      if (!cli::parse_u64(value(), &n) || n > 64)
+        return cli::usage_error(kTool, "--envmap-slots must be in 0..64");
+      a.envmap_slots = uint32_t(n);
     } else if (s == "--no-hud") {
       a.hud = false;
     } else if (s == "--frames") {
@@ -337,6 +359,7 @@ int main(int argc, char** argv) {
     desc.policy = a.policy;
     desc.mode = a.mode;
     if (a.pool_mib > 0) desc.engine.texture_pool_bytes = uint64_t(a.pool_mib * 1048576.0);
+    desc.engine.envmap_slots = a.envmap_slots;
     std::unique_ptr<Renderer> r;
     char detail[512] = {0};
     gpu::Hud hud;
@@ -429,6 +452,7 @@ int main(int argc, char** argv) {
           if (k == SDLK_v)
             r->set_view(r->view() == RendererView::Shaded     ? RendererView::Accuracy
                         : r->view() == RendererView::Accuracy ? RendererView::Ids
+                        : r->view() == RendererView::Ids      ? RendererView::EnvMaps
                                                               : RendererView::Shaded);
           if (k == SDLK_h) show_hud = !show_hud;
           if (k == SDLK_PAGEDOWN || k == SDLK_PAGEUP) {

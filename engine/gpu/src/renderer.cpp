@@ -148,6 +148,7 @@ Error Renderer::draw() {
   gpu::ResidencyController::Draw draw;
   draw.debug = m.view == RendererView::Accuracy ? gpu::DebugView::Accuracy
                : m.view == RendererView::Ids    ? gpu::DebugView::Ids
+               : m.view == RendererView::EnvMaps ? gpu::DebugView::EnvMaps
                                                 : gpu::DebugView::None;
   if (Error e = m.rc.run_frame(m.target, gpu::path_view_projection(m.pose, m.scene.bounds(), aspect),
                                m.predictor.view_projection(m.pose, m.scene.bounds(), aspect), draw, &rf);

@@ -62,6 +62,8 @@ uniform int u_textured;
 uniform int u_edges;
 uniform int u_debug;         // 0 shaded, 1 resident level vs wanted, 2 draw-pair ids, 3 accuracy
 uniform vec3 u_accuracy[5];  // the accuracy view's colours, short to extra
+uniform int u_env_state;     // the env-map view: 0 diffuse, 1 own map, 2 the fallback, 3 none
+uniform vec3 u_env_colours[3];
 uniform vec3 u_size;         // the texture's width, height and last level (sampler_level)
 uniform float u_resident;    // finest resident level
 uniform float u_block;       // its format's block edge in texels (1: RGBA8, 4/6/8: ASTC)
@@ -102,6 +104,10 @@ void main() {
     }
   } else if (u_debug == 2) {
     c = u_textured == 1 ? hash_colour(u_pair + 1) : vec3(0.15);
+  } else if (u_debug == 4) {
+    float y = dot(v_light, vec3(0.2126, 0.7152, 0.0722));
+    float shade = 0.45 + 0.55 * clamp(y, 0.0, 1.0);
+    c = u_env_state == 0 ? vec3(shade * 0.4) : u_env_colours[u_env_state - 1] * shade;
   } else if (u_debug == 3) {
     float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
     float shade = 0.45 + 0.55 * clamp(y, 0.0, 1.0);
@@ -331,6 +337,8 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   u_edges_ = glGetUniformLocation(program_, "u_edges");
   u_debug_ = glGetUniformLocation(program_, "u_debug");
   u_accuracy_ = glGetUniformLocation(program_, "u_accuracy");
+  u_env_state_ = glGetUniformLocation(program_, "u_env_state");
+  u_env_colours_ = glGetUniformLocation(program_, "u_env_colours");
   u_size_ = glGetUniformLocation(program_, "u_size");
   u_resident_ = glGetUniformLocation(program_, "u_resident");
   u_block_ = glGetUniformLocation(program_, "u_block");
@@ -407,7 +415,9 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
   GL_CHECK(glUniform1i(u_debug_, mip                            ? 1
                                  : debug == DebugView::Ids      ? 2
                                  : debug == DebugView::Accuracy ? 3
+                                 : debug == DebugView::EnvMaps  ? 4
                                                                 : 0));
+  if (debug == DebugView::EnvMaps) GL_CHECK(glUniform3fv(u_env_colours_, 3, &kEnvMapViewColours[0][0]));
   if (debug == DebugView::Accuracy) GL_CHECK(glUniform3fv(u_accuracy_, 5, &kAccuracyViewColours[0][0]));
   GL_CHECK(glUniform1i(u_env_, 2));
   // The eye: the point the perspective maps to w = 0 at the centre, (VP)⁻¹·(0, 0, 1, 0).
@@ -424,6 +434,11 @@ SceneStats SceneGpu::draw(const glm::mat4& vp, bool culling, bool edges, DebugVi
       const GLuint cube = own ? own : fallback_cube_;
       const bool on = specular && cube && materials_[object].rs > 0.0f;
       GL_CHECK(glUniform1i(u_specular_, on ? 1 : 0));
+      if (debug == DebugView::EnvMaps)
+        GL_CHECK(glUniform1i(u_env_state_, materials_[object].rs <= 0.0f ? 0
+                                           : own                         ? 1
+                                           : fallback_cube_              ? 2
+                                                                         : 3));
       if (on) {
         GL_CHECK(glActiveTexture(GL_TEXTURE2));
         GL_CHECK(glBindTexture(GL_TEXTURE_CUBE_MAP, cube));

@@ -28,7 +28,13 @@ enum class RendererView : uint8_t {
   // (kAccuracyViewColours); untextured surfaces grey.
   Accuracy,
   Ids,  // one colour per draw pair (object, texture), as the TextureIDMap records them
+  // Glossy objects by the environment map they reflect: their own, the shared fallback, none
+  // (kEnvMapViewColours); diffuse surfaces grey.
+  EnvMaps,
 };
+// The env-map view's colours (linear RGB, times the surface's shade): own map, fallback, none.
+inline constexpr float kEnvMapViewColours[3][3] = {
+    {0.15f, 0.85f, 0.30f}, {1.00f, 0.60f, 0.10f}, {0.90f, 0.10f, 0.10f}};
 // The accuracy view's colours (linear RGB, times the surface's shade), short to extra.
 inline constexpr float kAccuracyViewColours[5][3] = {{0.90f, 0.08f, 0.08f},
                                                      {1.00f, 0.55f, 0.05f},

@@ -35,6 +35,9 @@ enum class DebugView : uint8_t {
   // kAccuracyViewColours (triage/renderer.h): two or more levels short, one short, exact, one
   // extra, two or more extra.
   Accuracy,
+  // Glossy objects by the environment map they reflect (kEnvMapViewColours): their own, the
+  // shared fallback, none; diffuse surfaces grey.
+  EnvMaps,
 };
 
 // An object's material as the renderer shades it (the one most of its elements show).
@@ -136,7 +139,7 @@ class SceneGpu {
   uint32_t elements_shown_ = 0, elements_full_ = 0;
   GLint u_mvp_ = -1, u_tex_ = -1, u_inv_mean_ = -1, u_textured_ = -1, u_edges_ = -1;
   GLint u_debug_ = -1, u_accuracy_ = -1, u_size_ = -1, u_resident_ = -1, u_block_ = -1, u_pair_ = -1;
-  GLint u_env_ = -1, u_env_lod_ = -1, u_specular_ = -1, u_eye_ = -1;
+  GLint u_env_ = -1, u_env_lod_ = -1, u_specular_ = -1, u_eye_ = -1, u_env_state_ = -1, u_env_colours_ = -1;
 };
 
 // A view that frames the scene from its open +z side (the Cornell box's own camera).
