@@ -146,10 +146,10 @@ Error Renderer::draw() {
   const float aspect = float(m.desc.width) / float(m.desc.height);
   gpu::ResidencyFrame rf;
   gpu::ResidencyController::Draw draw;
-  draw.debug = m.view == RendererView::Accuracy ? gpu::DebugView::Accuracy
-               : m.view == RendererView::Ids    ? gpu::DebugView::Ids
+  draw.debug = m.view == RendererView::Accuracy  ? gpu::DebugView::Accuracy
+               : m.view == RendererView::Ids     ? gpu::DebugView::Ids
                : m.view == RendererView::EnvMaps ? gpu::DebugView::EnvMaps
-                                                : gpu::DebugView::None;
+                                                 : gpu::DebugView::None;
   if (Error e = m.rc.run_frame(m.target, gpu::path_view_projection(m.pose, m.scene.bounds(), aspect),
                                m.predictor.view_projection(m.pose, m.scene.bounds(), aspect), draw, &rf);
       e != Error::Ok)
