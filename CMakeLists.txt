@@ -88,12 +88,14 @@ install(DIRECTORY engine/core/include/ engine/gpu/include/ platform/include/ con
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT triageTargets NAMESPACE triage:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
 configure_package_config_file(cmake/triageConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/triageConfig.cmake
-                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage
+                              PATH_VARS CMAKE_INSTALL_BINDIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/triageConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/triageConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/triageConfigVersion.cmake
+              cmake/triageCook.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/triage)
-install(TARGETS triage-cook triage-run triage-game-loop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS triage-cook triage-run triage-view triage-game-loop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(TRIAGE_BUILD_TESTS OR TRIAGE_FUZZ)
   enable_testing()

@@ -2,7 +2,8 @@
 # Installs Triage into a temporary prefix and builds a separate consumer project against the
 # installed package (find_package(triage)): examples/game_loop and the complete program of
 # docs/api.md on triage::engine, and a content-pipeline program on triage::content. The first
-# two then run headless on a freshly cooked pack.
+# two then run headless on a freshly cooked pack. The consumer also cooks a pack of its own through
+# triage_add_pack (the installed CMake function), and a rebuild re-cooks it only when an input changes.
 #   tests/install_consumer.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$1
@@ -40,10 +41,28 @@ target_link_libraries(api-example PRIVATE triage::engine)
 add_executable(content-example content_example.cpp)
 target_link_libraries(content-example PRIVATE triage::content)
 CMAKE
+# The consumer cooks its own pack as a build step: a scene with an image file of its own.
+cp "$src/tests/golden/contact-64.png" "$tmp/consumer/wall.png"
+sed 's|"wall_paper": {"procedural": "wallpaper", "size": 256, "seed": 2}|"wall_paper": {"file": "wall.png"}|' \
+  "$src/content/scenes/example-room.json" > "$tmp/consumer/room.json"
+grep -q '"file": "wall.png"' "$tmp/consumer/room.json"
+cat >> "$tmp/consumer/CMakeLists.txt" <<'CMAKE'
+triage_add_pack(NAME room_pack SCENE room.json OUTPUT cooked/room.pack OPTIONS --radiosity-eps 2e-3 ALL)
+CMAKE
 echo "== configuring and building the consumer against the installed package"
 cmake -S "$tmp/consumer" -B "$tmp/consumer/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$tmp/prefix" > "$tmp/configure.log" || { cat "$tmp/configure.log"; exit 1; }
 cmake --build "$tmp/consumer/build" > "$tmp/build.log" || { cat "$tmp/build.log"; exit 1; }
+echo "== the pack cooked by triage_add_pack, and re-cooked only when an input changes"
+test -s "$tmp/consumer/build/cooked/room.pack"
+grep -q "Cooking room_pack" "$tmp/build.log"
+grep -q "wall.png" "$tmp/consumer/build/cooked/room.pack.d"
+cmake --build "$tmp/consumer/build" > "$tmp/build2.log"
+if grep -q "Cooking room_pack" "$tmp/build2.log"; then echo "re-cooked with nothing changed" >&2; exit 1; fi
+touch "$tmp/consumer/wall.png"
+cmake --build "$tmp/consumer/build" > "$tmp/build3.log"
+grep -q "Cooking room_pack" "$tmp/build3.log" || { echo "not re-cooked after wall.png changed" >&2; cat "$tmp/build3.log"; exit 1; }
+"$tmp/prefix/bin/triage-cook" --info "$tmp/consumer/build/cooked/room.pack" | grep -q "wall_paper"
 echo "== cooking a pack with the installed triage-cook"
 "$tmp/prefix/bin/triage-cook" "$src/content/scenes/example-room.json" -o "$tmp/room.pack" --radiosity-eps 2e-3 \
   > "$tmp/cook.log" 2>&1 || { cat "$tmp/cook.log"; exit 1; }

@@ -236,6 +236,45 @@ TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
   EXPECT_EQ(crit.status, 2) << crit.output;
 }
 
+// --depfile: the pack and every file the scene was read from, for a build (triage_add_pack).
+TEST(CookCli, DepfileNamesEveryInputTheSceneReads) {
+  TempDir d;
+  fs::create_directories(d.path / "my models");  // a space, escaped as make and Ninja read it
+  std::ofstream(d.path / "my models" / "box.mtl") << "newmtl wall\nKd 0.6 0.6 0.6\nmap_Kd wall.png\n"
+                                                  << "newmtl lamp\nKd 0.5 0.5 0.5\nKe 10 10 10\n";
+  std::vector<unsigned char> px(8 * 8 * 3, 128);
+  ASSERT_NE(stbi_write_png((d.path / "my models" / "wall.png").c_str(), 8, 8, 3, px.data(), 8 * 3), 0);
+  std::ofstream(d.path / "my models" / "box.obj")
+      << "mtllib box.mtl\n"
+         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+         "v 0.4 0.99 0.4\nv 0.6 0.99 0.4\nv 0.6 0.99 0.6\nv 0.4 0.99 0.6\n"
+         "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+         "o room\nusemtl wall\n"
+         "f 5/1 6/2 2/3 1/4\nf 3/1 7/2 8/3 4/4\nf 4/1 8/2 5/3 1/4\nf 6/1 7/2 3/3 2/4\nf 2/1 3/2 4/3 1/4\nf "
+         "8/1 7/2 6/3 5/4\n"
+         "o lamp\nusemtl lamp\nf 9 10 11 12\n";
+  const std::string obj = (d.path / "my models" / "box.obj").string();
+  RunResult r = run("triage-cook '" + obj + "' -o " + (d / "box.pack") + " --radiosity-eps 1e-2 --depfile " +
+                    (d / "box.pack.d"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string dep = slurp(d.path / "box.pack.d");
+  EXPECT_EQ(dep.rfind(d / "box.pack" + ":", 0), 0u) << dep;
+  const std::string dir = (d.path / "my\\ models").string();
+  for (const char* f : {"/box.obj", "/box.mtl", "/wall.png"})
+    EXPECT_NE(dep.find(dir + f), std::string::npos) << f << "\n" << dep;
+  // A scene file names itself; its procedural textures are no files.
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  RunResult room = run("triage-cook " + scene + " -o " + (d / "room.pack") +
+                       " --radiosity-eps 5e-3 --depfile " + (d / "room.d"));
+  ASSERT_EQ(room.status, 0) << room.output;
+  EXPECT_EQ(slurp(d.path / "room.d"), d / "room.pack" + ": \\\n  " + scene + "\n");
+  // Not for texture packs.
+  RunResult tex =
+      run("triage-cook builtin:textures --size 16 -o " + (d / "t.pack") + " --depfile " + (d / "t.d"));
+  EXPECT_EQ(tex.status, 2) << tex.output;
+  EXPECT_FALSE(fs::exists(d.path / "t.d"));
+}
+
 TEST(CookCli, JsonSceneCooksWithItsPathAndRendersFromIt) {
   TempDir d;
   const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";

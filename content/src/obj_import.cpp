@@ -1,5 +1,10 @@
 #include "triage/content/obj_import.h"
 
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
 #include <tiny_obj_loader.h>
 
 #include <cmath>
@@ -38,7 +43,23 @@ Error load_obj(const std::string& path, ObjScene& out, std::string* detail) {
     if (detail) *detail = path + ": " + reader.Error();
     return Error::InvalidArgument;
   }
-  return convert(reader, path, out, detail);
+  if (Error e = convert(reader, path, out, detail); e != Error::Ok) return e;
+  // The files read, for a build's depfile: the OBJ, and each `mtllib` beside it that exists
+  // (tinyobjloader looks them up in the OBJ's directory).
+  out.files.assign(1, path);
+  std::ifstream f(path);
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  for (std::string line; std::getline(f, line);) {
+    size_t at = line.find_first_not_of(" \t");
+    if (at == std::string::npos || line.compare(at, 7, "mtllib ") != 0) continue;
+    std::istringstream names(line.substr(at + 7));
+    for (std::string name; names >> name;) {
+      const std::string mtl = (dir / name).string();
+      if (platform::file_exists(mtl) && std::find(out.files.begin(), out.files.end(), mtl) == out.files.end())
+        out.files.push_back(mtl);
+    }
+  }
+  return Error::Ok;
 }
 
 Error parse_obj(const std::string& obj_text, const std::string& mtl_text, ObjScene& out,

@@ -81,6 +81,7 @@ Error load_obj_textures(const ObjScene& obj, const std::string& obj_path,
     files.push_back(file);
     SceneSource::Texture t;
     t.name = std::filesystem::path(file).stem().string().substr(0, 39);
+    t.file = file;
     if (Error e = load_image(file, t.image, nullptr, detail); e != Error::Ok) {
       if (detail) *detail = file + ": " + *detail;
       return e;
@@ -97,9 +98,10 @@ Error build_cornell(const std::string& content_dir, SceneSource& out, std::strin
   if (Error e = load_obj(path, obj, detail); e != Error::Ok) return e;
   out = SceneSource{};
   from_obj(obj, out);
+  out.inputs = obj.files;
   out.textures.push_back(
-      {"cornell_wallpaper", content::make_texture(content::TextureKind::Wallpaper, 512, 7)});
-  out.textures.push_back({"cornell_carpet", content::make_texture(content::TextureKind::Carpet, 512, 7)});
+      {"cornell_wallpaper", content::make_texture(content::TextureKind::Wallpaper, 512, 7), ""});
+  out.textures.push_back({"cornell_carpet", content::make_texture(content::TextureKind::Carpet, 512, 7), ""});
   const vec3 wall_mean = mean_rgb(out.textures[0].image), carpet_mean = mean_rgb(out.textures[1].image);
   for (size_t i = 0; i < out.scene.polygons.size(); ++i) {
     radiosity::InputPolygon& p = out.scene.polygons[i];
@@ -123,6 +125,7 @@ Error build_obj(const std::string& path, SceneSource& out, std::string* detail) 
   if (Error e = load_obj(path, obj, detail); e != Error::Ok) return e;
   out = SceneSource{};
   from_obj(obj, out);
+  out.inputs = obj.files;
   std::vector<int32_t> tex_of_material;
   if (Error e = load_obj_textures(obj, path, out.textures, tex_of_material, detail); e != Error::Ok) return e;
   for (size_t i = 0; i < out.scene.polygons.size(); ++i) {

@@ -327,6 +327,7 @@ Error import_obj(const json& j, const Resolve& resolve, std::map<std::string, in
     c.fail("import.obj", std::string(error_message(e)) + " (" + why + ")");
     return e;
   }
+  out.source.inputs.insert(out.source.inputs.end(), obj.files.begin(), obj.files.end());
   const size_t first_texture = out.source.textures.size();
   std::vector<int32_t> texture_of;
   if (Error e = load_obj_textures(obj, path, out.source.textures, texture_of, &why); e != Error::Ok) {
@@ -557,6 +558,7 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
           return bad();
         }
         const std::filesystem::path p = resolve(t["file"].get<std::string>());
+        tex.file = p.string();
         std::string why;
         if (Error e = load_image(p.string(), tex.image, nullptr, &why); e != Error::Ok) {
           if (detail) *detail = file + ": " + at + ".file: " + error_message(e) + " (" + why + ")";
@@ -861,7 +863,10 @@ Error load_scene(const std::string& path, SceneDoc& out, std::string* detail,
     if (detail) *detail = path;
     return e;
   }
-  return parse_scene(std::string(bytes.begin(), bytes.end()), path, out, detail, warnings, content_dir);
+  const Error e =
+      parse_scene(std::string(bytes.begin(), bytes.end()), path, out, detail, warnings, content_dir);
+  if (e == Error::Ok) out.source.inputs.insert(out.source.inputs.begin(), path);
+  return e;
 }
 
 }  // namespace triage::content

@@ -43,13 +43,15 @@ void print_help() {
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|auto|threshold:T]\n"
       "              [--radiosity-eps E] [--linking rays|all-pairs] [--link-rays N] [--content-dir DIR]\n"
-      "              [--perceptual-terms LIST]\n"
+      "              [--perceptual-terms LIST] [--depfile FILE]\n"
       "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json "
       "(docs/scene-format.md) or\n"
       "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
       "      light it with hierarchical radiosity,\n"
       "      store the element quadtrees and both collapse orders; the pack loads N elements\n"
       "      by default (any N can be chosen at load time)\n"
+      "  --depfile FILE  (scenes) also write a Makefile-style depfile: the pack and every file the\n"
+      "      scene was read from (scene, OBJ, MTL, images), for a build (docs/cooking.md)\n"
       "  --perceptual-terms LIST  the perceptual criterion's terms (docs/radiosity.md), comma-separated:\n"
       "      band-masking | level0-masking | no-masking, area | no-area, leaves | children,\n"
       "      pooled | linear; default no-masking,area,leaves,pooled;\n"
@@ -106,8 +108,36 @@ struct Overrides {
   bool auto_criterion = false;  // --criterion auto: measured after the cook (needs EGL)
 };
 
+// A Makefile-style depfile line's path: spaces, '#' and '$' escaped as make and Ninja read them.
+std::string depfile_path(const std::string& p) {
+  std::string o;
+  for (char c : p) {
+    if (c == ' ' || c == '#') o += '\\';
+    if (c == '$') o += '$';
+    o += c;
+  }
+  return o;
+}
+
+// OUT: every file the scene was read from, for a build system (triage_add_pack, docs/cooking.md).
+int write_depfile(const std::string& depfile, const std::string& out, const content::SceneSource& src) {
+  std::vector<std::string> files = src.inputs;
+  for (const content::SceneSource::Texture& t : src.textures)
+    if (!t.file.empty() && std::find(files.begin(), files.end(), t.file) == files.end())
+      files.push_back(t.file);
+  std::string text = depfile_path(out) + ":";
+  for (const std::string& f : files) text += " \\\n  " + depfile_path(f);
+  text += "\n";
+  std::string detail;
+  if (Error e = platform::write_file_atomic(depfile, text.data(), text.size(), &detail); e != Error::Ok)
+    return cli::fail(kTool, depfile, e, detail);
+  std::fprintf(stderr, "wrote %s (%zu inputs)\n", depfile.c_str(), files.size());
+  return 0;
+}
+
 int cook_scene(const std::string& scene_path, const std::string& content_dir, content::RadiosityCook rad,
-               const std::string& out, Overrides given, const content::TextureCookOptions& tex_options) {
+               const std::string& out, Overrides given, const content::TextureCookOptions& tex_options,
+               const std::string& depfile) {
   content::SceneSource src;
   std::vector<content::CameraPathDesc> paths;
   std::string detail;
@@ -266,6 +296,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
       std::fprintf(stderr, "wrote %s\n", out.c_str());
     }
   }
+  if (!depfile.empty()) return write_depfile(depfile, out, src);
   return 0;
 }
 
@@ -359,7 +390,8 @@ int info(const std::string& path) {
 int main(int argc, char** argv) {
   triage::platform::remove_temporaries_on_signal();  // an interrupted run leaves no temporary
   std::vector<std::string> textures;
-  std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path, write_scene;
+  std::string out, info_path, builtin, tables_path, elevation_dir, mesh_stats_path, obj_path, write_scene,
+      depfile;
   std::string content_dir = default_content_dir();
   content::RadiosityCook rad;
   bool eps_given = false;
@@ -396,6 +428,8 @@ int main(int argc, char** argv) {
       elevation_dir = value("--elevation-maps");
     } else if (a == "--write-scene") {
       write_scene = value("--write-scene");
+    } else if (a == "--depfile") {
+      depfile = value("--depfile");
     } else if (a == "--mesh-stats") {
       mesh_stats_path = value("--mesh-stats");
     } else if (a == "--content-dir") {
@@ -521,8 +555,11 @@ int main(int argc, char** argv) {
     if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
     if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
-    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given, tex_options);
+    return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given, tex_options,
+                      depfile);
   }
+  if (!depfile.empty())
+    return cli::usage_error(kTool, "--depfile is for scene cooks (a scene .json, .obj or builtin scene)");
 
   content::PackBuilder builder;
   const size_t total = textures.size() + (builtin.empty() ? 0 : std::size(content::kAllTextureKinds));

@@ -27,6 +27,7 @@ struct ObjScene {
   std::vector<ObjMaterial> materials;
   std::vector<std::string> objects;  // InputPolygon::object indexes these
   std::string warnings;
+  std::vector<std::string> files;  // load_obj: the OBJ and the MTL files it names that exist
 };
 
 // FileNotFound, or InvalidArgument with tinyobjloader's message for a malformed file.

@@ -21,9 +21,13 @@ struct SceneSource {
   std::vector<std::string> objects;
   struct Texture {
     std::string name;
-    ImageF image;  // linear, level 0
+    ImageF image;      // linear, level 0
+    std::string file;  // the image file it was read from ("" for a procedural texture)
   };
   std::vector<Texture> textures;
+  // Every other file the scene was read from (the scene file, OBJs, MTLs), for a build's
+  // depfile (triage-cook --depfile); the textures' files are in `textures`.
+  std::vector<std::string> inputs;
   // Per polygon (optional: empty means rd = 1, rs = 0, n = 1, the geometric normal).
   std::vector<SurfaceShading> shading;
 };
