@@ -223,15 +223,9 @@ Error Renderer::path_pose(uint32_t p, float t, CameraPose* out) const {
 }
 
 CameraPose Renderer::framing_pose() const {
-  // framing_view_projection's eye, at the path projection's 60° field of view.
-  const Aabb& b = impl_->scene.bounds();
-  const glm::vec3 centre = 0.5f * (b.lo + b.hi), ext = b.hi - b.lo;
-  const float aspect = float(impl_->desc.width) / float(impl_->desc.height);
-  const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(glm::radians(30.0f)) + 0.5f * ext.z;
-  CameraPose p;
-  p.position = centre + glm::vec3(0, 0, dist * 1.02f);
-  p.look_at = centre;
-  return p;
+  // framing_view_projection's pose, at the path projection's 60° field of view.
+  return gpu::framing_pose(impl_->scene.bounds(), float(impl_->desc.width) / float(impl_->desc.height),
+                           glm::radians(60.0f));
 }
 
 float Renderer::scene_size() const {

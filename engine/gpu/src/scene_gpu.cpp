@@ -476,13 +476,20 @@ float envmap_lod(float phong, uint32_t face_size) {
   return std::log2(float(face_size) / float(need));
 }
 
-glm::mat4 framing_view_projection(const Aabb& b, float aspect) {
+CameraPose framing_pose(const Aabb& b, float aspect, float fovy) {
   const glm::vec3 centre = 0.5f * (b.lo + b.hi), ext = b.hi - b.lo;
+  const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(fovy * 0.5f) + 0.5f * ext.z;
+  CameraPose p;
+  p.position = centre + glm::vec3(0, 0, dist * 1.02f);
+  p.look_at = centre;
+  return p;
+}
+
+glm::mat4 framing_view_projection(const Aabb& b, float aspect) {
   const float fov = glm::radians(40.0f);
-  const float dist = 0.5f * std::max(ext.y, ext.x / aspect) / std::tan(fov * 0.5f) + 0.5f * ext.z;
-  const glm::vec3 eye = centre + glm::vec3(0, 0, dist * 1.02f);
-  return glm::perspective(fov, aspect, 0.05f * dist, 4.0f * dist) *
-         glm::lookAt(eye, centre, glm::vec3(0, 1, 0));
+  const CameraPose p = framing_pose(b, aspect, fov);
+  const float dist = glm::length(p.position - p.look_at);
+  return glm::perspective(fov, aspect, 0.05f * dist / 1.02f, 4.0f * dist / 1.02f) * p.view();
 }
 
 namespace {

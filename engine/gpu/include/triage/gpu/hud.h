@@ -19,7 +19,6 @@ namespace triage::gpu {
 class Hud {
  public:
   static constexpr uint32_t kMaxQuads = 16384;
-  static constexpr float kGlyphHeight = 12.0f;  // stb_easy_font's line height at scale 1, pixels
 
   ~Hud();
   // Needs a current GLES 3 context. `gpu` (optional): the account the buffers are charged to.

@@ -144,6 +144,8 @@ class SceneGpu {
 
 // A view that frames the scene from its open +z side (the Cornell box's own camera).
 glm::mat4 framing_view_projection(const Aabb& bounds, float aspect);
+// That view's pose for a vertical field of view `fovy` (radians), looking at the centre.
+CameraPose framing_pose(const Aabb& bounds, float aspect, float fovy);
 // The projection for a path pose: 60° vertical field of view, clip planes from the scene size.
 glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& bounds, float aspect);
 // The TextureIDMap's prediction camera [ours, METHOD.md §4; docs/texture-manager.md]: where the
