@@ -84,6 +84,21 @@ struct HudLayout {
   static constexpr float kX = 10, kY = 10, kBarW = 180, kBarH = 10, kRow = 16, kLabelW = 96;
 };
 
+// A debug view's legend along the bottom of a framebuffer `h` pixels high: a swatch and a name
+// for each of its `n` colours.
+void draw_legend(gpu::Hud& hud, float h, const char* const* names, const float (*colours)[3], int n) {
+  const float white[4] = {1, 1, 1, 1}, panel[4] = {0, 0, 0, 0.45f};
+  float x = HudLayout::kX;
+  const float y = h - 24;
+  hud.rect(x - 6, y - 6, float(n) * 92 + 8, 24, panel);
+  for (int k = 0; k < n; ++k) {
+    const float c[4] = {colours[k][0], colours[k][1], colours[k][2], 1};
+    hud.rect(x, y, 12, 12, c);
+    hud.text(x + 16, y + 1, names[k], white);
+    x += 92;
+  }
+}
+
 void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const std::string& where,
               bool paused) {
   const RendererStats& s = r.stats();
@@ -147,28 +162,11 @@ void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const st
   hud.text(L::kX, y, line, grey);
   if (r.view() == RendererView::EnvMaps) {
     const char* names[3] = {"own map", "fallback", "no map"};
-    float x = L::kX;
-    const float ly = float(h) - 24;
-    hud.rect(x - 6, ly - 6, 3 * 92 + 8, 24, panel);
-    for (int k = 0; k < 3; ++k) {
-      const float c[4] = {kEnvMapViewColours[k][0], kEnvMapViewColours[k][1], kEnvMapViewColours[k][2], 1};
-      hud.rect(x, ly, 12, 12, c);
-      hud.text(x + 16, ly + 1, names[k], white);
-      x += 92;
-    }
+    draw_legend(hud, float(h), names, kEnvMapViewColours, 3);
   }
   if (r.view() == RendererView::Accuracy) {
     const char* names[5] = {"2+ short", "1 short", "exact", "1 extra", "2+ extra"};
-    float x = L::kX;
-    const float ly = float(h) - 24;
-    hud.rect(x - 6, ly - 6, 5 * 92 + 8, 24, panel);
-    for (int k = 0; k < 5; ++k) {
-      const float c[4] = {kAccuracyViewColours[k][0], kAccuracyViewColours[k][1], kAccuracyViewColours[k][2],
-                          1};
-      hud.rect(x, ly, 12, 12, c);
-      hud.text(x + 16, ly + 1, names[k], white);
-      x += 92;
-    }
+    draw_legend(hud, float(h), names, kAccuracyViewColours, 5);
   }
 }
 
