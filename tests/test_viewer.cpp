@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <stb_image.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -30,6 +31,15 @@ struct Image {
   std::vector<uint8_t> rgb;
   const uint8_t* at(int x, int y) const { return &rgb[(size_t(y) * size_t(w) + size_t(x)) * 3]; }
 };
+// The share of an image's pixels (RGB) for which `is` holds.
+template <class Is>
+double share(const Image& im, Is&& is) {
+  size_t n = 0;
+  for (int y = 0; y < im.h; ++y)
+    for (int x = 0; x < im.w; ++x) n += is(im.at(x, y)) ? 1 : 0;
+  return double(n) / double(std::max(1, im.w * im.h));
+}
+
 Image load(const fs::path& p) {
   Image im;
   int n = 0;
@@ -124,14 +134,8 @@ TEST_F(Viewer, TheHudsBarsShowTheRunsBudgets) {
 }
 
 TEST_F(Viewer, TheAccuracyViewShowsTheShortColoursWhereLevelsWereCut) {
-  auto short_share = [](const Image& im) {
-    size_t n = 0;
-    for (int y = 0; y < im.h; ++y)
-      for (int x = 0; x < im.w; ++x) {
-        const uint8_t* p = im.at(x, y);
-        n += p[0] > 50 && p[0] > 1.2 * p[1] && p[0] > 2 * p[2];  // red (2+ short) or orange (1 short)
-      }
-    return double(n) / double(im.w * im.h);
+  auto short_share = [](const Image& im) {  // red (2+ short) or orange (1 short)
+    return share(im, [](const uint8_t* p) { return p[0] > 50 && p[0] > 1.2 * p[1] && p[0] > 2 * p[2]; });
   };
   // A pool far below what the view wants (64 KiB; the view holds 0.6 MiB at its wanted levels):
   // the manager cuts levels, and they show short.
@@ -236,15 +240,10 @@ TEST_F(Viewer, TheEnvMapViewShowsWhichGlossyObjectsHaveTheirOwnMap) {
   // The room's two glossy objects (a wooden table, a chrome vase): with 8 slots both get their
   // own map; with 1, the one ranked lower reflects the shared fallback.
   auto shares = [](const Image& im, double* own, double* fallback) {
-    size_t g = 0, o = 0;
-    for (int y = 0; y < im.h; ++y)
-      for (int x = 0; x < im.w; ++x) {
-        const uint8_t* p = im.at(x, y);
-        g += p[1] > 80 && p[1] > p[0] + 50 && p[1] > p[2] + 30;                  // green: own map
-        o += p[0] > 100 && p[0] > p[2] + 80 && p[1] > p[2] + 40 && p[0] > p[1];  // orange: fallback
-      }
-    *own = double(g) / double(im.w * im.h);
-    *fallback = double(o) / double(im.w * im.h);
+    *own = share(im, [](const uint8_t* p) { return p[1] > 80 && p[1] > p[0] + 50 && p[1] > p[2] + 30; });
+    *fallback = share(im, [](const uint8_t* p) {
+      return p[0] > 100 && p[0] > p[2] + 80 && p[1] > p[2] + 40 && p[0] > p[1];
+    });
   };
   for (int slots : {8, 1}) {
     const std::string png = "env" + std::to_string(slots) + ".png";
