@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <thread>
 #include <vector>
@@ -36,13 +37,16 @@ void run(void*, size_t n, void (*fn)(void*, size_t, size_t), void* ctx) {
     fn(ctx, 0, n);
     return;
   }
-  // Interleaved chunks keep the threads balanced when the cost varies along the range.
-  const size_t chunks = size_t(workers) * 8;
+  // Small chunks taken in turn from a shared counter keep the threads balanced when the cost
+  // varies along the range (a block of expensive items lands on whichever thread is free).
+  const size_t chunks = std::min(n, size_t(workers) * 64);
   const size_t chunk = (n + chunks - 1) / chunks;
+  std::atomic<size_t> next{0};
   std::vector<std::thread> threads;
   threads.reserve(workers - 1);
-  auto work = [&](unsigned w) {
-    for (size_t c = w; c * chunk < n; c += workers) fn(ctx, c * chunk, std::min(n, (c + 1) * chunk));
+  auto work = [&](unsigned) {
+    for (size_t c; (c = next.fetch_add(1, std::memory_order_relaxed)) * chunk < n;)
+      fn(ctx, c * chunk, std::min(n, (c + 1) * chunk));
   };
   for (unsigned w = 1; w < workers; ++w) threads.emplace_back(work, w);
   work(0);
