@@ -5,6 +5,7 @@ find_package(glm REQUIRED)                    # libglm-dev
 find_package(nlohmann_json 3 REQUIRED)        # nlohmann-json3-dev
 find_package(zstd REQUIRED)                   # libzstd-dev
 find_package(astcenc REQUIRED)                # libastcenc-dev: ARM's ASTC encoder (the cook)
+find_package(embree 3 REQUIRED)               # libembree-dev: Intel Embree, the cook's ray casting
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)          # libstb-dev
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash) # libxxhash-dev
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)          # libegl-dev

@@ -8,6 +8,7 @@ triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/mip.cpp
   src/elevation.cpp
   src/radiosity.cpp
+  src/ray_scene.cpp
   src/simplify.cpp
   src/image_metrics.cpp
   src/image_import.cpp
@@ -20,4 +21,5 @@ triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
 )
 target_link_libraries(triage_content
   PUBLIC triage::core triage::platform
-  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc)
+  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc ${EMBREE_LIBRARIES})
+target_include_directories(triage_content SYSTEM PRIVATE ${EMBREE_INCLUDE_DIRS})

@@ -102,6 +102,38 @@ TEST(RayLinking, TheSameSeedGivesTheSameSolution) {
   EXPECT_TRUE(differs) << "another seed draws other rays";
 }
 
+TEST(RayLinking, TheSolutionDoesNotDependOnTheThreadCount) {
+  const Scene scene = tiled_box(4, vec3(4.0f));
+  Params serial = params(Linking::Rays, 128, 7);
+  serial.parallel = {};
+  const Solution a = solve(scene, serial);
+  const Solution b = solve(scene, params(Linking::Rays, 128, 7));
+  ASSERT_EQ(a.elements.size(), b.elements.size());
+  ASSERT_EQ(a.link_count, b.link_count);
+  for (size_t i = 0; i < a.elements.size(); ++i)
+    ASSERT_EQ(a.elements[i].radiosity, b.elements[i].radiosity) << i;
+}
+
+// The closure after the first pass is updated by the links that changed; computed again in
+// full at every pass it gives the same radiosities (to the rounding of a reordered sum).
+TEST(RayLinking, TheClosureUpdatedAcrossPassesEqualsTheClosureComputedAgain) {
+  const Scene scene = tiled_box(6, vec3(4.0f));
+  Params p = params(Linking::Rays, 128, 3);
+  p.bf_epsilon = 2e-4f;
+  p.min_area = 2e-4f;
+  const Solution updated = solve(scene, p);
+  p.closure_from_scratch = true;
+  const Solution again = solve(scene, p);
+  ASSERT_GE(updated.passes, 3u) << "the scene must refine over several passes to test the update";
+  ASSERT_EQ(updated.elements.size(), again.elements.size());
+  double worst = 0;
+  for (size_t i = 0; i < updated.elements.size(); ++i) {
+    const double x = luma(updated.elements[i].radiosity), y = luma(again.elements[i].radiosity);
+    worst = std::max(worst, std::fabs(x - y) / std::max(y, 1e-6));
+  }
+  EXPECT_LT(worst, 1e-5);
+}
+
 namespace {
 // A ground square (8 x 8, reflectance 0.5) with a 2 x 2 roof 1.5 above its centre, and
 // whatever `lights` adds.

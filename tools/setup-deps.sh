@@ -7,7 +7,7 @@ PACKAGES=(
   cmake ninja-build g++ clang libclang-rt-14-dev pkg-config make
   libglm-dev libstb-dev nlohmann-json3-dev libzstd-dev libxxhash-dev libtinyobjloader-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
-  libgtest-dev libgmock-dev libbenchmark-dev libastcenc-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libastcenc-dev libembree-dev
   libsdl2-dev xvfb xauth xdotool
   clang-tidy clang-format
 )

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "ray_scene.h"
 #include "triage/assert.h"
 
 namespace triage::content::radiosity {
@@ -61,169 +62,18 @@ uint32_t sample_points(const InputPolygon& poly, const Element& e, uint32_t n, v
   return k;
 }
 
-// ---- BVH over the input polygons (quads as two triangles), for shadow rays -------------
-struct Tri {
-  vec3 a, e1, e2;
-  uint32_t polygon;
-};
-struct BvhNode {
-  vec3 lo, hi;
-  uint32_t left = 0, count = 0;  // count > 0: leaf over tris [left, left + count)
-  uint32_t right = 0;
-};
-
-class Bvh {
- public:
-  void build(const Scene& scene) {
-    tris_.clear();
-    for (uint32_t i = 0; i < scene.polygons.size(); ++i) {
-      const InputPolygon& p = scene.polygons[i];
-      if (!p.occludes) continue;
-      tris_.push_back({p.p[0], p.p[1] - p.p[0], p.p[2] - p.p[0], i});
-      if (p.vertex_count == 4) tris_.push_back({p.p[0], p.p[2] - p.p[0], p.p[3] - p.p[0], i});
-    }
-    nodes_.clear();
-    nodes_.reserve(tris_.size() * 2);
-    if (!tris_.empty()) build_node(0, uint32_t(tris_.size()));
-  }
-
-  // True when the open segment (from, to) hits a triangle not of polygons skip_a, skip_b.
-  bool occluded(const vec3& from, const vec3& to, uint32_t skip_a, uint32_t skip_b) const {
-    if (nodes_.empty()) return false;
-    const vec3 dir = to - from;
-    const vec3 inv(1.0f / (dir.x != 0 ? dir.x : 1e-30f), 1.0f / (dir.y != 0 ? dir.y : 1e-30f),
-                   1.0f / (dir.z != 0 ? dir.z : 1e-30f));
-    uint32_t stack[64];
-    uint32_t sp = 0;
-    stack[sp++] = 0;
-    while (sp) {
-      const BvhNode& n = nodes_[stack[--sp]];
-      if (!hit_box(n, from, inv)) continue;
-      if (n.count) {
-        for (uint32_t i = n.left; i < n.left + n.count; ++i) {
-          const Tri& t = tris_[i];
-          if (t.polygon == skip_a || t.polygon == skip_b) continue;
-          if (hit_tri(t, from, dir)) return true;
-        }
-      } else {
-        stack[sp++] = n.left;
-        stack[sp++] = n.right;
-      }
-    }
-    return false;
-  }
-
-  // The nearest polygon other than `skip` hit by the ray o + t d (|d| = 1), t in (t_min,
-  // t_max), or kNone; `*front` tells whether the ray met the polygon's front (lit) side.
-  uint32_t nearest(const vec3& o, const vec3& d, float t_min, float t_max, uint32_t skip, bool* front) const {
-    if (nodes_.empty()) return kNone;
-    const vec3 inv(1.0f / (d.x != 0 ? d.x : 1e-30f), 1.0f / (d.y != 0 ? d.y : 1e-30f),
-                   1.0f / (d.z != 0 ? d.z : 1e-30f));
-    uint32_t best = kNone;
-    float best_t = t_max;
-    uint32_t stack[64];
-    uint32_t sp = 0;
-    stack[sp++] = 0;
-    while (sp) {
-      const BvhNode& n = nodes_[stack[--sp]];
-      if (!hit_box(n, o, inv, best_t)) continue;
-      if (n.count) {
-        for (uint32_t i = n.left; i < n.left + n.count; ++i) {
-          const Tri& t = tris_[i];
-          if (t.polygon == skip) continue;
-          float th = 0;
-          if (ray_tri(t, o, d, 1e-14f, &th) && th > t_min && th < best_t) {
-            best_t = th;
-            best = t.polygon;
-            *front = glm::dot(glm::cross(t.e1, t.e2), d) < 0.0f;
-          }
-        }
-      } else {
-        stack[sp++] = n.left;
-        stack[sp++] = n.right;
-      }
-    }
-    return best;
-  }
-
- private:
-  // The ray o + t·d enters the node's box for some t in [0, t_max].
-  static bool hit_box(const BvhNode& n, const vec3& o, const vec3& inv, float t_max = 1.0f) {
-    float t0 = 0.0f, t1 = t_max;
-    for (int k = 0; k < 3; ++k) {
-      float a = (n.lo[k] - o[k]) * inv[k], b = (n.hi[k] - o[k]) * inv[k];
-      if (a > b) std::swap(a, b);
-      t0 = std::max(t0, a);
-      t1 = std::min(t1, b);
-      if (t0 > t1) return false;
-    }
-    return true;
-  }
-  // Möller–Trumbore: the ray parameter of the hit, if any (|det| below min_det: parallel).
-  static bool ray_tri(const Tri& t, const vec3& o, const vec3& d, float min_det, float* th) {
-    const vec3 p = glm::cross(d, t.e2);
-    const float det = glm::dot(t.e1, p);
-    if (std::fabs(det) < min_det) return false;
-    const float inv = 1.0f / det;
-    const vec3 s = o - t.a;
-    const float u = glm::dot(s, p) * inv;
-    if (u < 0 || u > 1) return false;
-    const vec3 q = glm::cross(s, t.e1);
-    const float v = glm::dot(d, q) * inv;
-    if (v < 0 || u + v > 1) return false;
-    *th = glm::dot(t.e2, q) * inv;
-    return true;
-  }
-  // On the segment parameter (1e-4, 1 - 1e-4).
-  static bool hit_tri(const Tri& t, const vec3& o, const vec3& d) {
-    float tt = 0;
-    return ray_tri(t, o, d, 1e-12f, &tt) && tt > 1e-4f && tt < 1 - 1e-4f;
-  }
-  uint32_t build_node(uint32_t first, uint32_t count) {
-    const uint32_t idx = uint32_t(nodes_.size());
-    nodes_.push_back({});
-    vec3 lo(1e30f), hi(-1e30f), clo(1e30f), chi(-1e30f);
-    for (uint32_t i = first; i < first + count; ++i) {
-      const Tri& t = tris_[i];
-      for (const vec3& v : {t.a, t.a + t.e1, t.a + t.e2}) {
-        lo = glm::min(lo, v);
-        hi = glm::max(hi, v);
-      }
-      const vec3 c = t.a + (t.e1 + t.e2) / 3.0f;
-      clo = glm::min(clo, c);
-      chi = glm::max(chi, c);
-    }
-    nodes_[idx].lo = lo - vec3(1e-5f);
-    nodes_[idx].hi = hi + vec3(1e-5f);
-    if (count <= 4) {
-      nodes_[idx].left = first;
-      nodes_[idx].count = count;
-      return idx;
-    }
-    const vec3 ext = chi - clo;
-    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
-    const uint32_t mid = first + count / 2;
-    std::nth_element(tris_.begin() + first, tris_.begin() + mid, tris_.begin() + first + count,
-                     [axis](const Tri& x, const Tri& y) {
-                       return (x.a[axis] + (x.e1[axis] + x.e2[axis]) / 3.0f) <
-                              (y.a[axis] + (y.e1[axis] + y.e2[axis]) / 3.0f);
-                     });
-    const uint32_t l = build_node(first, mid - first);
-    const uint32_t r = build_node(mid, first + count - mid);
-    nodes_[idx].left = l;
-    nodes_[idx].right = r;
-    return idx;
-  }
-  std::vector<Tri> tris_;
-  std::vector<BvhNode> nodes_;
-};
-
 float point_polygon(const vec3& x, const vec3& n, const vec3* q, uint32_t count);
+float mean_point_ff(const vec3* sa, uint32_t ka, const vec3& na, const vec3* cb, uint32_t kb, const vec3& nb,
+                    const vec3& cb_centre, float* lo, float* hi);
+uint32_t element_corners(const InputPolygon& poly, const Element& e, vec3* out);
+// form_factor() with the two polygons' unit normals given (the solver keeps them).
+float form_factor_n(const Scene& scene, const Element& a, const Element& b, const vec3& na, const vec3& nb,
+                    uint32_t samples, float* spread);
 
 // ---- The solver -------------------------------------------------------------------------
 class Solver {
  public:
-  Solver(const Scene& scene, const Params& params) : scene_(scene), p_(params) {
+  Solver(const Scene& scene, const Params& params) : scene_(scene), p_(params), rays_(scene) {
     normals_.reserve(scene.polygons.size());
     float total_area = 0, power = 0;
     for (const InputPolygon& poly : scene.polygons) {
@@ -233,7 +83,6 @@ class Solver {
       power += luma(poly.emission) * a;
     }
     min_area_ = p_.min_area * total_area;
-    bvh_.build(scene);
     vec3 lo(1e30f), hi(-1e30f), rlo(1e30f), rhi(-1e30f);
     for (const InputPolygon& poly : scene.polygons) {
       const bool emits = luma(poly.emission) > 0.0f;
@@ -271,6 +120,11 @@ class Solver {
   }
 
   Solution run() {
+    if (!rays_.error().empty()) {
+      Solution failed;
+      failed.error = rays_.error();
+      return failed;
+    }
     // Roots: one element per input polygon.
     for (uint32_t i = 0; i < scene_.polygons.size(); ++i) {
       const InputPolygon& poly = scene_.polygons[i];
@@ -380,7 +234,7 @@ class Solver {
       const vec3 d = glm::normalize(radius * std::cos(phi) * tu + radius * std::sin(phi) * tv +
                                     std::sqrt(std::max(0.0f, 1.0f - u[2])) * n);
       bool front = false;
-      const uint32_t j = bvh_.nearest(polygon_point(poly, st), d, ray_eps_, ray_max_, i, &front);
+      const uint32_t j = rays_.nearest(polygon_point(poly, st), d, ray_eps_, ray_max_, i, &front);
       hits[r] = (j == kNone || !front || emitter_[j]) ? kNone : j;
     }
   }
@@ -592,8 +446,9 @@ class Solver {
     l.b = ib;
     const Element& a = elements_[ia];
     const Element& b = elements_[ib];
-    l.f_ab = form_factor(scene_, a, b, p_.form_factor_samples, &l.spread_ab);
-    l.f_ba = form_factor(scene_, b, a, p_.form_factor_samples, &l.spread_ba);
+    const vec3 &na = normals_[a.polygon], &nb = normals_[b.polygon];
+    l.f_ab = form_factor_n(scene_, a, b, na, nb, p_.form_factor_samples, &l.spread_ab);
+    l.f_ba = form_factor_n(scene_, b, a, nb, na, p_.form_factor_samples, &l.spread_ba);
     l.visibility = visibility(a, b);
     return l;
   }
@@ -606,7 +461,7 @@ class Solver {
     const uint32_t n = std::min(na, nb);
     uint32_t clear = 0;
     for (uint32_t i = 0; i < n; ++i)
-      if (!bvh_.occluded(pa[i], pb[(i + 1) % nb], a.polygon, b.polygon)) ++clear;
+      if (!rays_.occluded(pa[i], pb[(i + 1) % nb], a.polygon, b.polygon)) ++clear;
     return float(clear) / float(n);
   }
 
@@ -692,30 +547,119 @@ class Solver {
   // the leaf's own (same sampling, same visibility), and scale the leaf's gathered
   // irradiance by their ratio. In a closed box every leaf then sees exactly its hemisphere,
   // so the white furnace and the energy balance hold per element, not just on average.
+  //
+  // Per leaf, own = Σ over the path of the links' weights where the leaf's value is the link's
+  // (its own links, Monte Carlo links) + E, the leaf's own form factors times visibility to
+  // the sources of its ancestors' exact links. E is what costs (a large root's leaves each
+  // see its thousands of links), and a later pass changes few links: each leaf keeps E from
+  // the previous pass and adds or takes away the terms of the exact links its ancestors
+  // gained or lost since (the lists' differences, found once per element). A leaf made in
+  // this pass computes E in full.
+  struct Exact {
+    uint32_t src;
+    float vis;
+    bool operator<(const Exact& o) const { return src != o.src ? src < o.src : vis < o.vis; }
+    bool operator==(const Exact& o) const { return src == o.src && vis == o.vis; }
+  };
   void compute_closure() {
     const size_t ne = elements_.size();
-    closure_.assign(ne, 1.0f);
+    // Each element's exact links (sorted), its links' weight sum and the Monte Carlo part.
+    std::vector<uint32_t> ex_offset(ne + 1, 0);
+    std::vector<Exact> ex;
+    all_w_.assign(ne, 0.0);
+    mc_w_.assign(ne, 0.0);
+    for (size_t x = 0; x < ne; ++x) {
+      for (uint32_t k = offset_[x]; k < offset_[x + 1]; ++k) {
+        all_w_[x] += weight_[k];
+        if (vis_[k] < 0.0f)
+          mc_w_[x] += weight_[k];
+        else
+          ex.push_back({src_[k], vis_[k]});
+      }
+      ex_offset[x + 1] = uint32_t(ex.size());
+      std::sort(ex.begin() + ex_offset[x], ex.end());
+    }
+    // What each element of the previous pass gained (+) and lost (−).
+    const size_t prev_ne = prev_ex_offset_.empty() ? 0 : prev_ex_offset_.size() - 1;
+    std::vector<uint32_t> d_offset(ne + 1, 0);
+    std::vector<Exact> d;
+    std::vector<int8_t> d_sign;
+    for (size_t x = 0; x < ne; ++x) {
+      if (x < prev_ne) {
+        const Exact *o = prev_ex_.data() + prev_ex_offset_[x], *oe = prev_ex_.data() + prev_ex_offset_[x + 1];
+        const Exact *n = ex.data() + ex_offset[x], *nn = ex.data() + ex_offset[x + 1];
+        while (o != oe || n != nn) {
+          if (n == nn || (o != oe && *o < *n)) {
+            d.push_back(*o++);
+            d_sign.push_back(-1);
+          } else if (o == oe || *n < *o) {
+            d.push_back(*n++);
+            d_sign.push_back(1);
+          } else {
+            ++o;
+            ++n;
+          }
+        }
+      }
+      d_offset[x + 1] = uint32_t(d.size());
+    }
+    // The corners of the elements made since the last pass (an element never moves).
+    const size_t had = corners_.size() / 4;
+    corners_.resize(4 * ne);
+    for (size_t x = had; x < ne; ++x)
+      element_corners(scene_.polygons[elements_[x].polygon], elements_[x], &corners_[4 * x]);
+    closure_.resize(ne, 1.0f);
+    own_ff_.resize(ne, 0.0);
+    fresh_.assign(ne, 0);
+    for (size_t e = p_.closure_from_scratch ? 0 : prev_ne; e < ne; ++e) fresh_[e] = 1;
+    struct Ctx {
+      Solver* s;
+      const uint32_t *ex_offset, *d_offset;
+      const Exact *ex, *d;
+      const int8_t* d_sign;
+    } ctx{this, ex_offset.data(), d_offset.data(), ex.data(), d.data(), d_sign.data()};
     p_.parallel(
         ne,
         [](void* c, size_t begin, size_t end) {
-          auto* s = static_cast<Solver*>(c);
+          const auto* x = static_cast<const Ctx*>(c);
+          Solver* s = x->s;
           for (size_t e = begin; e < end; ++e) {
             const Element& leaf = s->elements_[e];
             if (!leaf.leaf() || leaf.parent == kNone) continue;  // a root's own links are its own
-            double own = 0, linked = 0;
-            for (uint32_t x = uint32_t(e); x != kNone; x = s->elements_[x].parent) {
-              for (uint32_t k = s->offset_[x]; k < s->offset_[x + 1]; ++k) {
-                linked += s->weight_[k];
-                own += (x == e || s->vis_[k] < 0.0f ? s->weight_[k]
-                                                    : form_factor(s->scene_, leaf, s->elements_[s->src_[k]],
-                                                                  s->p_.form_factor_samples) *
-                                                          s->vis_[k]);
+            // form_factor(leaf, src) on the leaf's sample points and the sources' corners,
+            // each computed once.
+            vec3 sa[16];
+            const uint32_t ka = sample_points(s->scene_.polygons[leaf.polygon], leaf,
+                                              std::clamp(s->p_.form_factor_samples, 1u, 4u), sa);
+            const vec3& na = s->normals_[leaf.polygon];
+            const auto ff = [&](uint32_t src) {
+              const Element& b = s->elements_[src];
+              float lo = 1e30f, hi = 0;
+              return double(mean_point_ff(sa, ka, na, &s->corners_[4 * size_t(src)],
+                                          s->scene_.polygons[b.polygon].vertex_count, s->normals_[b.polygon],
+                                          b.centre, &lo, &hi));
+            };
+            double e_ff = s->fresh_[e] ? 0.0 : s->own_ff_[e];
+            double own = s->all_w_[e], linked = s->all_w_[e];
+            for (uint32_t a = leaf.parent; a != kNone; a = s->elements_[a].parent) {
+              own += s->mc_w_[a];
+              linked += s->all_w_[a];
+              if (s->fresh_[e]) {
+                for (uint32_t k = x->ex_offset[a]; k < x->ex_offset[a + 1]; ++k)
+                  e_ff += ff(x->ex[k].src) * x->ex[k].vis;
+              } else {
+                for (uint32_t k = x->d_offset[a]; k < x->d_offset[a + 1]; ++k)
+                  e_ff += double(x->d_sign[k]) * ff(x->d[k].src) * x->d[k].vis;
               }
             }
+            s->own_ff_[e] = e_ff;
+            own += e_ff;
             s->closure_[e] = linked > 1e-12 ? float(own / linked) : 1.0f;
           }
         },
-        this);
+        &ctx);
+    prev_ex_offset_ = std::move(ex_offset);
+    prev_ex_ = std::move(ex);
   }
 
   vec3 push_pull(uint32_t e, vec3 h_down) {
@@ -742,11 +686,17 @@ class Solver {
   float eps_ = 0, min_area_ = 0;
   float ray_eps_ = 0, ray_max_ = 0;
   std::vector<uint8_t> emitter_;
-  Bvh bvh_;
+  RayScene rays_;  // Embree over the occluding polygons (ray_scene.h)
   std::vector<Element> elements_;
   std::vector<Interaction> links_;
   std::vector<uint32_t> offset_, src_;
   std::vector<float> weight_, vis_, closure_;
+  // compute_closure: per element, the weight sums and (leaves) E; the last pass's exact links.
+  std::vector<double> all_w_, mc_w_, own_ff_;
+  std::vector<vec3> corners_;  // [element][4]
+  std::vector<uint8_t> fresh_;
+  std::vector<uint32_t> prev_ex_offset_;
+  std::vector<Exact> prev_ex_;
   std::vector<vec3> h_link_, h_total_, b_new_;
 };
 
@@ -789,41 +739,50 @@ uint32_t element_corners(const InputPolygon& poly, const Element& e, vec3* out) 
   for (uint32_t k = 0; k < poly.vertex_count; ++k) out[k] = polygon_point(poly, e.st[k]);
   return poly.vertex_count;
 }
-}  // namespace
 
-float form_factor(const Scene& scene, const Element& a, const Element& b, uint32_t samples, float* spread) {
+// The mean over a's sample points sa[0..ka) of the point form factor to b (corners
+// cb[0..kb), unit normal nb, centre cb_centre); lo and hi widened by each point's value.
+float mean_point_ff(const vec3* sa, uint32_t ka, const vec3& na, const vec3* cb, uint32_t kb, const vec3& nb,
+                    const vec3& cb_centre, float* lo, float* hi) {
+  float sum = 0;
+  for (uint32_t i = 0; i < ka; ++i) {
+    // Only the front of b emits: a point behind b's plane sees its back.
+    const float f = glm::dot(sa[i] - cb_centre, nb) <= 0.0f ? 0.0f : point_polygon(sa[i], na, cb, kb);
+    sum += f;
+    *lo = std::min(*lo, f);
+    *hi = std::max(*hi, f);
+  }
+  return sum / float(ka);
+}
+
+float form_factor_n(const Scene& scene, const Element& a, const Element& b, const vec3& na, const vec3& nb,
+                    uint32_t samples, float* spread) {
   const InputPolygon& pa = scene.polygons[a.polygon];
   const InputPolygon& pb = scene.polygons[b.polygon];
-  const vec3 na = polygon_normal(pa), nb = polygon_normal(pb);
   vec3 sa[16], corners[4];
   samples = std::clamp(samples, 1u, 4u);
   const uint32_t ka = sample_points(pa, a, samples, sa);
   const uint32_t kc = element_corners(pb, b, corners);
-  float sum = 0, lo = 1e30f, hi = 0;
-  auto point_f = [&](const vec3& x) {
-    // Only the front of b emits: a point behind b's plane sees its back.
-    return glm::dot(x - b.centre, nb) <= 0.0f ? 0.0f : point_polygon(x, na, corners, kc);
-  };
-  for (uint32_t i = 0; i < ka; ++i) {
-    const float f = point_f(sa[i]);
-    sum += f;
-    lo = std::min(lo, f);
-    hi = std::max(hi, f);
-  }
+  float lo = 1e30f, hi = 0;
+  const float mean = mean_point_ff(sa, ka, na, corners, kc, nb, b.centre, &lo, &hi);
   if (spread) {
     // The spread also looks at the centre and near the corners (10 % in from each), where
     // a symmetric set of samples can agree while the form factor varies.
-    vec3 ca[4];
+    vec3 ca[4], more[5];
     const uint32_t kca = element_corners(pa, a, ca);
     const vec3 centre = polygon_point(pa, element_centre_st(pa, a));
-    for (uint32_t k = 0; k <= kca; ++k) {
-      const float f = point_f(k < kca ? centre + 0.9f * (ca[k] - centre) : centre);
-      lo = std::min(lo, f);
-      hi = std::max(hi, f);
-    }
+    for (uint32_t k = 0; k <= kca; ++k) more[k] = k < kca ? centre + 0.9f * (ca[k] - centre) : centre;
+    (void)mean_point_ff(more, kca + 1, na, corners, kc, nb, b.centre, &lo, &hi);
+    *spread = hi - lo;
   }
-  if (spread) *spread = hi - lo;
-  return sum / float(ka);
+  return mean;
+}
+
+}  // namespace
+
+float form_factor(const Scene& scene, const Element& a, const Element& b, uint32_t samples, float* spread) {
+  return form_factor_n(scene, a, b, polygon_normal(scene.polygons[a.polygon]),
+                       polygon_normal(scene.polygons[b.polygon]), samples, spread);
 }
 
 Solution solve(const Scene& scene, const Params& params) { return Solver(scene, params).run(); }

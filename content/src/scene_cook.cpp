@@ -164,6 +164,10 @@ Error cook_radiosity(const SceneSource& src, const std::vector<std::vector<GreyI
   const auto t0 = std::chrono::steady_clock::now();
   radiosity::Solution sol = radiosity::solve(src.scene, params.solver);
   const auto t1 = std::chrono::steady_clock::now();
+  if (!sol.error.empty()) {
+    if (detail) *detail = sol.error;
+    return Error::RayTracerFailed;
+  }
   out = CookedRadiosity{};
   out.polygons = src.scene.polygons;
   if (!src.shading.empty() && src.shading.size() != out.polygons.size()) {

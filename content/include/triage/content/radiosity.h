@@ -2,12 +2,14 @@
 // paper's global-illumination process (§4.3, METHOD.md §5), computed offline. Each input
 // polygon (quad or triangle) carries a quadtree of elements; links between elements carry
 // form factors with visibility; gather, push-pull, iterate, refine. No GL and no OS calls:
-// parallelism comes through an injected ParallelFor (platform/threads.h supplies one).
+// parallelism comes through an injected ParallelFor (platform/threads.h supplies one). Rays
+// (links, visibility) go through Intel Embree 3 (content/src/ray_scene.h).
 // The mesh it produces (polygons, the element quadtree) is the engine's: triage/mesh.h.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -91,6 +93,9 @@ struct Params {
   uint32_t link_rays = 256;       // per root polygon (Linking::Rays)
   float exact_link_rays = 16.0f;  // (Linking::Rays) see Linking
   uint32_t seed = 1;              // of the rays; the same seed gives the same solution
+  // Each pass after the first updates a leaf's closure by the links its ancestors gained and
+  // lost; true recomputes every leaf in full (slower: the reference the update is tested by).
+  bool closure_from_scratch = false;
   ParallelFor parallel{};
   void (*progress)(const Progress&, void* user) = nullptr;
   void* progress_user = nullptr;
@@ -108,6 +113,7 @@ struct Solution {
   float residual = 0.0f;
   std::vector<glm::vec3> irradiance;  // per element: H, so B = E + rho H (for energy checks)
   std::vector<Interaction> links;     // the final link set
+  std::string error;                  // not empty: the solve could not run (the ray tracer did not start)
 };
 
 // Form factor from element a to element b; `spread` (optional) receives max - min of the

@@ -32,6 +32,7 @@ namespace triage {
   X(ImageDecodeFailed, "the image could not be decoded")                                  \
   X(ImageTooLarge, "the image exceeds the pack's size limits")                            \
   X(TextureEncodeFailed, "the texture encoder (ASTC) refused the image")                  \
+  X(RayTracerFailed, "the ray tracer (Embree) could not start or build the scene")        \
   X(PackTruncated, "the pack is shorter than its header or section table says")           \
   X(PackBadMagic, "the file is not a Triage pack")                                        \
   X(PackVersionUnsupported, "the pack was written by another format version")             \
