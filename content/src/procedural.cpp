@@ -30,11 +30,20 @@ float value_noise(uint64_t seed, float x, float y, int period) {
   float tx = x - fx, ty = y - fy;
   tx = tx * tx * (3 - 2 * tx);
   ty = ty * ty * (3 - 2 * ty);
-  auto h = [&](int64_t a, int64_t b) {
-    const int64_t p = period;
-    return hash01(seed, ((a % p) + p) % p, ((b % p) + p) % p);
+  // The lattice wraps with the period: a coordinate within a period of [0, p) without a
+  // division (the texture's own u, v are), else by the remainder (the same value either way).
+  const int64_t p = period;
+  auto wrap = [p](int64_t a) {
+    return a >= 0 && a < p ? a : a >= p && a < 2 * p ? a - p : ((a % p) + p) % p;
   };
-  const float a = h(ix, iy), b = h(ix + 1, iy), c = h(ix, iy + 1), d = h(ix + 1, iy + 1);
+  // hash01(seed, x, y) with y's mix shared by the two corners of a row.
+  auto h = [seed](int64_t lx, uint64_t my) {
+    const uint64_t v = mix(seed ^ mix(uint64_t(lx) * 0x632be59bd9b4e019ull ^ my));
+    return float(v >> 40) / float(1ull << 24);
+  };
+  const int64_t x0 = wrap(ix), x1 = wrap(ix + 1);
+  const uint64_t m0 = mix(uint64_t(wrap(iy))), m1 = mix(uint64_t(wrap(iy + 1)));
+  const float a = h(x0, m0), b = h(x1, m0), c = h(x0, m1), d = h(x1, m1);
   return (a + (b - a) * tx) + ((c + (d - c) * tx) - (a + (b - a) * tx)) * ty;
 }
 
