@@ -18,8 +18,9 @@ triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/builtin_scenes.cpp
   src/pack_writer.cpp
   src/astc.cpp
+  src/cook_cache.cpp
 )
 target_link_libraries(triage_content
   PUBLIC triage::core triage::platform
-  PRIVATE PkgConfig::STB PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc ${EMBREE_LIBRARIES})
+  PRIVATE PkgConfig::STB PkgConfig::XXHASH PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc ${EMBREE_LIBRARIES})
 target_include_directories(triage_content SYSTEM PRIVATE ${EMBREE_INCLUDE_DIRS})

@@ -47,7 +47,8 @@ sed 's|"wall_paper": {"procedural": "wallpaper", "size": 256, "seed": 2}|"wall_p
   "$src/content/scenes/example-room.json" > "$tmp/consumer/room.json"
 grep -q '"file": "wall.png"' "$tmp/consumer/room.json"
 cat >> "$tmp/consumer/CMakeLists.txt" <<'CMAKE'
-triage_add_pack(NAME room_pack SCENE room.json OUTPUT cooked/room.pack OPTIONS --radiosity-eps 2e-3 ALL)
+triage_add_pack(NAME room_pack SCENE room.json OUTPUT cooked/room.pack CACHE ${CMAKE_BINARY_DIR}/cook-cache
+                OPTIONS --radiosity-eps 2e-3 ALL)
 CMAKE
 echo "== configuring and building the consumer against the installed package"
 cmake -S "$tmp/consumer" -B "$tmp/consumer/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
@@ -59,9 +60,14 @@ grep -q "Cooking room_pack" "$tmp/build.log"
 grep -q "wall.png" "$tmp/consumer/build/cooked/room.pack.d"
 cmake --build "$tmp/consumer/build" > "$tmp/build2.log"
 if grep -q "Cooking room_pack" "$tmp/build2.log"; then echo "re-cooked with nothing changed" >&2; exit 1; fi
+cp "$tmp/consumer/build/cooked/room.pack" "$tmp/first.pack"
 touch "$tmp/consumer/wall.png"
 cmake --build "$tmp/consumer/build" > "$tmp/build3.log"
 grep -q "Cooking room_pack" "$tmp/build3.log" || { echo "not re-cooked after wall.png changed" >&2; cat "$tmp/build3.log"; exit 1; }
+# wall.png's bytes did not change: the re-cook read every step back from its cache, same pack.
+grep -q "textures: 0 cooked, 3 from the cache" "$tmp/build3.log" || { echo "the re-cook did not use its cache" >&2; cat "$tmp/build3.log"; exit 1; }
+grep -q "\[radiosity\] from the cache" "$tmp/build3.log"
+cmp "$tmp/first.pack" "$tmp/consumer/build/cooked/room.pack"
 "$tmp/prefix/bin/triage-cook" --info "$tmp/consumer/build/cooked/room.pack" | grep -q "wall_paper"
 echo "== cooking a pack with the installed triage-cook"
 "$tmp/prefix/bin/triage-cook" "$src/content/scenes/example-room.json" -o "$tmp/room.pack" --radiosity-eps 2e-3 \

@@ -275,6 +275,95 @@ TEST(CookCli, DepfileNamesEveryInputTheSceneReads) {
   EXPECT_FALSE(fs::exists(d.path / "t.d"));
 }
 
+namespace {
+// A box of two textured materials (wall.png, floor.png) and a lamp, in `dir`.
+void write_two_texture_box(const fs::path& dir, uint8_t floor_grey) {
+  std::ofstream(dir / "box.mtl") << "newmtl wall\nKd 0.6 0.6 0.6\nmap_Kd wall.png\n"
+                                 << "newmtl floor\nKd 0.6 0.6 0.6\nmap_Kd floor.png\n"
+                                 << "newmtl lamp\nKd 0.5 0.5 0.5\nKe 10 10 10\n";
+  std::vector<unsigned char> px(16 * 16 * 3);
+  for (size_t i = 0; i < px.size(); ++i) px[i] = uint8_t(64 + (i * 37) % 128);
+  ASSERT_NE(stbi_write_png((dir / "wall.png").c_str(), 16, 16, 3, px.data(), 16 * 3), 0);
+  for (size_t i = 0; i < px.size(); ++i) px[i] = uint8_t(floor_grey + (i * 11) % 32);
+  ASSERT_NE(stbi_write_png((dir / "floor.png").c_str(), 16, 16, 3, px.data(), 16 * 3), 0);
+  std::ofstream(dir / "box.obj")
+      << "mtllib box.mtl\n"
+         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+         "v 0.4 0.99 0.4\nv 0.6 0.99 0.4\nv 0.6 0.99 0.6\nv 0.4 0.99 0.6\n"
+         "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+         "o room\nusemtl wall\n"
+         "f 3/1 7/2 8/3 4/4\nf 4/1 8/2 5/3 1/4\nf 6/1 7/2 3/3 2/4\nf 2/1 3/2 4/3 1/4\n"
+         "f 8/1 7/2 6/3 5/4\n"
+         "o floor\nusemtl floor\nf 5/1 6/2 2/3 1/4\n"
+         "o lamp\nusemtl lamp\nf 9 10 11 12\n";
+}
+}  // namespace
+
+// docs/cooking.md: the cache's contract, as a user of --cache and TRIAGE_COOK_CACHE sees it.
+TEST(CookCli, TheCacheGivesTheSamePackAndRebuildsOnlyWhatChanged) {
+  TempDir d;
+  write_two_texture_box(d.path, 100);
+  const std::string cook = "triage-cook " + (d / "box.obj") + " --radiosity-eps 1e-2 ";
+  ASSERT_EQ(run(cook + "-o " + (d / "scratch.pack")).status, 0);
+  // A cold cache: everything cooked, the same pack as without one.
+  RunResult cold = run(cook + "-o " + (d / "cold.pack") + " --cache " + (d / "cache"));
+  ASSERT_EQ(cold.status, 0) << cold.output;
+  EXPECT_NE(cold.output.find("textures: 2 cooked, 0 from the cache"), std::string::npos) << cold.output;
+  EXPECT_EQ(slurp(d.path / "cold.pack"), slurp(d.path / "scratch.pack"));
+  // Warm, through the environment variable: no texture or radiosity work, the same bytes.
+  RunResult warm = run(cook + "-o " + (d / "warm.pack"), "TRIAGE_COOK_CACHE=" + (d / "cache"));
+  ASSERT_EQ(warm.status, 0) << warm.output;
+  EXPECT_NE(warm.output.find("textures: 0 cooked, 2 from the cache"), std::string::npos) << warm.output;
+  EXPECT_NE(warm.output.find("[radiosity] from the cache"), std::string::npos) << warm.output;
+  EXPECT_EQ(warm.output.find("refining links"), std::string::npos) << warm.output;
+  EXPECT_EQ(slurp(d.path / "warm.pack"), slurp(d.path / "scratch.pack"));
+  // --no-cache sets the variable aside.
+  RunResult none =
+      run(cook + "-o " + (d / "none.pack") + " --no-cache", "TRIAGE_COOK_CACHE=" + (d / "cache"));
+  ASSERT_EQ(none.status, 0) << none.output;
+  EXPECT_EQ(none.output.find("from the cache"), std::string::npos) << none.output;
+
+  // One texture changed: it alone is cooked again; its mean moved the floor's reflectance, so
+  // the radiosity is solved again too. The pack is the changed scene's from scratch.
+  write_two_texture_box(d.path, 140);
+  ASSERT_EQ(run(cook + "-o " + (d / "scratch2.pack")).status, 0);
+  RunResult changed = run(cook + "-o " + (d / "changed.pack") + " --cache " + (d / "cache"));
+  ASSERT_EQ(changed.status, 0) << changed.output;
+  EXPECT_NE(changed.output.find("textures: 1 cooked, 1 from the cache"), std::string::npos) << changed.output;
+  EXPECT_NE(changed.output.find("floor"), std::string::npos);
+  EXPECT_EQ(changed.output.find("[radiosity] from the cache"), std::string::npos) << changed.output;
+  EXPECT_EQ(slurp(d.path / "changed.pack"), slurp(d.path / "scratch2.pack"));
+  EXPECT_NE(slurp(d.path / "changed.pack"), slurp(d.path / "scratch.pack"));
+
+  // Damaged entries: found, named, removed and rebuilt; the pack is still the same.
+  size_t damaged = 0;
+  for (const auto& f : fs::recursive_directory_iterator(d.path / "cache")) {
+    if (!f.is_regular_file()) continue;
+    if (damaged++ % 2 == 0) {
+      fs::resize_file(f.path(), fs::file_size(f.path()) / 2);
+    } else {
+      std::fstream io(f.path(), std::ios::in | std::ios::out | std::ios::binary);
+      io.seekp(std::streamoff(fs::file_size(f.path()) - 3));
+      io.put('\x5a');
+    }
+  }
+  ASSERT_GE(damaged, 3u);  // textures of both floors, the wall, and the radiosity entries
+  RunResult repair = run(cook + "-o " + (d / "repaired.pack") + " --cache " + (d / "cache"));
+  ASSERT_EQ(repair.status, 0) << repair.output;
+  EXPECT_NE(repair.output.find("corrupt cache entry"), std::string::npos) << repair.output;
+  EXPECT_NE(repair.output.find("rebuilding it"), std::string::npos) << repair.output;
+  EXPECT_EQ(slurp(d.path / "repaired.pack"), slurp(d.path / "scratch2.pack"));
+  RunResult again = run(cook + "-o " + (d / "again.pack") + " --cache " + (d / "cache"));
+  EXPECT_NE(again.output.find("textures: 0 cooked, 2 from the cache"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("0 corrupt entries"), std::string::npos) << again.output;
+
+  // A cache directory that cannot be made: a named error, nothing written.
+  RunResult bad = run(cook + "-o " + (d / "bad.pack") + " --cache /proc/no-such-dir/cache");
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("FileWriteFailed"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(d.path / "bad.pack"));
+}
+
 TEST(CookCli, JsonSceneCooksWithItsPathAndRendersFromIt) {
   TempDir d;
   const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";

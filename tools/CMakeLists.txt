@@ -11,7 +11,8 @@ triage_warnings(triage_eval)
 
 add_executable(triage-cook cook/main.cpp)
 target_link_libraries(triage-cook PRIVATE triage::content triage_eval)
-target_compile_definitions(triage-cook PRIVATE TRIAGE_DEFAULT_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
+target_compile_definitions(triage-cook PRIVATE TRIAGE_DEFAULT_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content"
+                                           TRIAGE_VERSION="${PROJECT_VERSION}")
 triage_warnings(triage-cook)
 
 add_executable(triage-run run/main.cpp)

@@ -168,6 +168,20 @@ Error cook_radiosity(const SceneSource& src, const std::vector<std::vector<GreyI
     if (detail) *detail = sol.error;
     return Error::RayTracerFailed;
   }
+  return finish_radiosity(src, elevation, params, std::move(sol),
+                          std::chrono::duration<double>(t1 - t0).count(), out, detail);
+}
+
+Error finish_radiosity(const SceneSource& src, const std::vector<std::vector<GreyImage>>& elevation,
+                       const RadiosityCook& params, radiosity::Solution&& sol, double solve_seconds,
+                       CookedRadiosity& out, std::string* detail) {
+  if (sol.root_count != src.scene.polygons.size() || sol.elements.size() < sol.root_count) {
+    if (detail)
+      *detail = "the solution is not of this scene (" + std::to_string(sol.root_count) + " roots, " +
+                std::to_string(src.scene.polygons.size()) + " polygons)";
+    return Error::InvalidArgument;
+  }
+  const auto t1 = std::chrono::steady_clock::now();
   out = CookedRadiosity{};
   out.polygons = src.scene.polygons;
   if (!src.shading.empty() && src.shading.size() != out.polygons.size()) {
@@ -236,7 +250,7 @@ Error cook_radiosity(const SceneSource& src, const std::vector<std::vector<GreyI
   out.threshold = params.threshold;
   set_default_criterion(out, params.criterion, params.elements ? params.elements : uint32_t(out.leaf_count));
   const auto t2 = std::chrono::steady_clock::now();
-  out.solve_seconds = std::chrono::duration<double>(t1 - t0).count();
+  out.solve_seconds = solve_seconds;
   out.simplify_seconds = std::chrono::duration<double>(t2 - t1).count();
   return Error::Ok;
 }

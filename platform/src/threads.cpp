@@ -22,7 +22,14 @@ bool make_background_thread() {
   return batch && nice;
 }
 
+namespace {
+std::atomic<unsigned> g_worker_override{0};
+}  // namespace
+
+void set_worker_count(unsigned n) { g_worker_override.store(n, std::memory_order_relaxed); }
+
 unsigned worker_count() {
+  if (const unsigned n = g_worker_override.load(std::memory_order_relaxed)) return n;
   if (const char* v = std::getenv("TRIAGE_THREADS")) {
     const long n = std::strtol(v, nullptr, 10);
     if (n >= 1 && n <= 256) return unsigned(n);

@@ -13,6 +13,7 @@
 #include "eval/mesh_compare.h"
 #include "triage/content/astc.h"
 #include "triage/content/builtin_scenes.h"
+#include "triage/content/cook_cache.h"
 #include "triage/content/image_import.h"
 #include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
@@ -43,7 +44,7 @@ void print_help() {
       "      cook every built-in procedural texture at N x N (default 512)\n"
       "  triage-cook SCENE -o OUT.pack [--elements N] [--criterion perceptual|photometric|auto|threshold:T]\n"
       "              [--radiosity-eps E] [--linking rays|all-pairs] [--link-rays N] [--content-dir DIR]\n"
-      "              [--perceptual-terms LIST] [--depfile FILE]\n"
+      "              [--perceptual-terms LIST] [--depfile FILE] [--cache DIR | --no-cache] [--jobs N]\n"
       "      SCENE is builtin:cornell, builtin:gallery[-x10], builtin:chess, a scene .json "
       "(docs/scene-format.md) or\n"
       "      an .obj file (--write-scene FILE writes builtin:gallery's JSON):\n"
@@ -52,6 +53,11 @@ void print_help() {
       "      by default (any N can be chosen at load time)\n"
       "  --depfile FILE  (scenes) also write a Makefile-style depfile: the pack and every file the\n"
       "      scene was read from (scene, OBJ, MTL, images), for a build (docs/cooking.md)\n"
+      "  --cache DIR  (scenes) keep each texture's cooking and the radiosity solve in DIR, keyed by\n"
+      "      a hash of their inputs, options and this tool; unchanged steps are read back (the pack\n"
+      "      is byte-identical); corrupt entries are found, removed and rebuilt. Default: the\n"
+      "      TRIAGE_COOK_CACHE environment variable; --no-cache ignores it\n"
+      "  --jobs N  threads for the textures and the radiosity (default: every core, or TRIAGE_THREADS)\n"
       "  --perceptual-terms LIST  the perceptual criterion's terms (docs/radiosity.md), comma-separated:\n"
       "      band-masking | level0-masking | no-masking, area | no-area, leaves | children,\n"
       "      pooled | linear; default no-masking,area,leaves,pooled;\n"
@@ -135,9 +141,15 @@ int write_depfile(const std::string& depfile, const std::string& out, const cont
   return 0;
 }
 
+// The cook's cache (--cache DIR or TRIAGE_COOK_CACHE) and the tool's identity in its keys.
+struct CacheUse {
+  content::CookCache cache;
+  content::CacheKey tool;
+};
+
 int cook_scene(const std::string& scene_path, const std::string& content_dir, content::RadiosityCook rad,
                const std::string& out, Overrides given, const content::TextureCookOptions& tex_options,
-               const std::string& depfile) {
+               const std::string& depfile, CacheUse& cache) {
   content::SceneSource src;
   std::vector<content::CameraPathDesc> paths;
   std::string detail;
@@ -184,19 +196,24 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   std::vector<std::vector<GreyImage>> elevation;  // per texture, every level
   // Textures cook in parallel (pyramid, zstd, perception tables); they enter the pack in
   // scene order, so the pack stays byte-identical run after run.
+  // With a cache, a texture whose key (its name, texels and options, the tool) is there is
+  // read back instead of cooked, and one cooked is stored.
   struct TexJob {
     content::CookedTexture cooked;
     std::vector<GreyImage> maps;
     Error error = Error::Ok;
+    bool cached = false;
+    std::string note, detail;
   };
   std::vector<TexJob> jobs(src.textures.size());
   struct TexCtx {
     const content::SceneSource* src;
     std::vector<TexJob>* jobs;
     const content::TextureCookOptions* options;
+    CacheUse* cache;
     std::atomic<size_t> done{0};
     uint64_t t0;
-  } tctx{&src, &jobs, &tex_options, {}, platform::monotonic_ns()};
+  } tctx{&src, &jobs, &tex_options, &cache, {}, platform::monotonic_ns()};
   const uint64_t t_tex = tctx.t0;
   std::fprintf(stderr, "textures: %zu to cook as %s (ASTC effort %s)\n", jobs.size(),
                content::texture_formats_text(tex_options.formats).c_str(),
@@ -208,23 +225,54 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
         for (size_t i = begin; i < end; ++i) {
           TexJob& j = (*x->jobs)[i];
           const content::SceneSource::Texture& st = x->src->textures[i];
-          j.error = content::cook_texture(st.name, st.image, j.cooked, *x->options, &j.maps);
+          content::CookCache& cc = x->cache->cache;
+          const content::CacheKey key =
+              cc.enabled() ? content::texture_step_key(x->cache->tool, st.name, st.image, *x->options)
+                           : content::CacheKey{};
+          std::vector<uint8_t> entry;
+          if (cc.get(content::kTextureStep, key, &entry, &j.note)) {
+            j.cached = content::decode_texture_step(entry, &j.cooked, &j.maps) && j.cooked.name == st.name;
+            if (!j.cached) {
+              cc.discard(content::kTextureStep, key);
+              j.note = "corrupt cache entry " + cc.entry_path(content::kTextureStep, key) +
+                       " (it does not decode): removed, rebuilding it";
+            }
+          }
+          if (!j.cached) {
+            j.error = content::cook_texture(st.name, st.image, j.cooked, *x->options, &j.maps);
+            if (j.error == Error::Ok && cc.enabled()) {
+              std::string why;
+              if (cc.put(content::kTextureStep, key, content::encode_texture_step(j.cooked, j.maps), &why) !=
+                  Error::Ok)
+                j.detail = "could not store it in the cache: " + why;
+            }
+          }
           const size_t k = ++x->done;
-          std::fprintf(stderr, "[textures %6.1f s] %zu/%zu %-28s %5ux%-5u\n",
+          std::fprintf(stderr, "[textures %6.1f s] %zu/%zu %-28s %5ux%-5u%s\n",
                        double(platform::monotonic_ns() - x->t0) / 1e9, k, x->jobs->size(), st.name.c_str(),
-                       st.image.width, st.image.height);
+                       st.image.width, st.image.height, j.cached ? " (cache)" : "");
         }
       },
       &tctx);
+  size_t from_cache = 0;
   for (size_t i = 0; i < jobs.size(); ++i) {
+    if (!jobs[i].note.empty()) std::fprintf(stderr, "%s: warning: %s\n", kTool, jobs[i].note.c_str());
+    if (!jobs[i].detail.empty())
+      std::fprintf(stderr, "%s: warning: texture '%s': %s\n", kTool, src.textures[i].name.c_str(),
+                   jobs[i].detail.c_str());
+    from_cache += jobs[i].cached ? 1 : 0;
     if (jobs[i].error != Error::Ok)
       return cli::fail(kTool, what, jobs[i].error, "texture '" + src.textures[i].name + "'");
     elevation.push_back(std::move(jobs[i].maps));
     if (Error te = builder.add_texture(std::move(jobs[i].cooked)); te != Error::Ok)
       return cli::fail(kTool, what, te, "duplicate texture name '" + src.textures[i].name + "'");
   }
-  std::fprintf(stderr, "textures: %zu cooked in %.1f s\n", jobs.size(),
-               double(platform::monotonic_ns() - t_tex) / 1e9);
+  if (cache.cache.enabled())
+    std::fprintf(stderr, "textures: %zu cooked, %zu from the cache, in %.1f s\n", jobs.size() - from_cache,
+                 from_cache, double(platform::monotonic_ns() - t_tex) / 1e9);
+  else
+    std::fprintf(stderr, "textures: %zu cooked in %.1f s\n", jobs.size(),
+                 double(platform::monotonic_ns() - t_tex) / 1e9);
   rad.solver.parallel = platform::parallel_for();
   ProgressState ps{platform::monotonic_ns()};
   rad.solver.progress = [](const content::radiosity::Progress& p, void* user) {
@@ -245,8 +293,42 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   };
   rad.solver.progress_user = &ps;
   content::CookedRadiosity r;
-  if (Error re = content::cook_radiosity(src, elevation, rad, r, &detail); re != Error::Ok)
-    return cli::fail(kTool, what, re, detail);
+  if (!cache.cache.enabled()) {
+    if (Error re = content::cook_radiosity(src, elevation, rad, r, &detail); re != Error::Ok)
+      return cli::fail(kTool, what, re, detail);
+  } else {
+    // The solve is the step the cache keeps (its key: every polygon and the solver's
+    // parameters); what follows it (exposure, orders, default mesh) runs every time.
+    const content::CacheKey key = content::radiosity_step_key(cache.tool, src.scene, rad.solver);
+    content::radiosity::Solution sol;
+    std::vector<uint8_t> entry;
+    std::string note;
+    bool cached = cache.cache.get(content::kRadiosityStep, key, &entry, &note);
+    if (cached && !(cached = content::decode_radiosity_step(entry, &sol) &&
+                             sol.root_count == src.scene.polygons.size())) {
+      cache.cache.discard(content::kRadiosityStep, key);
+      note = "corrupt cache entry " + cache.cache.entry_path(content::kRadiosityStep, key) +
+             " (it does not decode for this scene): removed, rebuilding it";
+    }
+    if (!note.empty()) std::fprintf(stderr, "%s: warning: %s\n", kTool, note.c_str());
+    const uint64_t t_solve = platform::monotonic_ns();
+    if (cached) {
+      std::fprintf(stderr, "[radiosity] from the cache (%s)",
+                   cache.cache.entry_path(content::kRadiosityStep, key).c_str());
+    } else {
+      sol = content::radiosity::solve(src.scene, rad.solver);
+      if (!sol.error.empty()) return cli::fail(kTool, what, Error::RayTracerFailed, sol.error);
+      std::string why;
+      if (cache.cache.put(content::kRadiosityStep, key, content::encode_radiosity_step(sol), &why) !=
+          Error::Ok)
+        std::fprintf(stderr, "\n%s: warning: the radiosity could not be stored in the cache: %s", kTool,
+                     why.c_str());
+    }
+    if (Error re = content::finish_radiosity(src, elevation, rad, std::move(sol),
+                                             double(platform::monotonic_ns() - t_solve) / 1e9, r, &detail);
+        re != Error::Ok)
+      return cli::fail(kTool, what, re, detail);
+  }
   std::fprintf(
       stderr,
       "\nradiosity: %zu elements (%zu leaves), %zu links (%zu Monte Carlo from %llu rays), %u passes, %u "
@@ -296,8 +378,25 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
       std::fprintf(stderr, "wrote %s\n", out.c_str());
     }
   }
+  if (cache.cache.enabled())
+    std::fprintf(stderr, "cache: %u hits, %u misses, %u corrupt entries rebuilt (%s)\n", cache.cache.hits(),
+                 cache.cache.misses(), cache.cache.corrupt(), cache.cache.dir().c_str());
   if (!depfile.empty()) return write_depfile(depfile, out, src);
   return 0;
+}
+
+// The tool's identity in every cache key: its version and the bytes of its own executable,
+// so that a rebuilt cook (any change to how it cooks) never reads another build's entries.
+Error tool_identity(content::CacheKey* key, std::string* detail) {
+  std::vector<uint8_t> exe;
+  if (Error e = platform::read_file("/proc/self/exe", exe); e != Error::Ok) {
+    if (detail) *detail = "cannot read its own executable (/proc/self/exe) for the cache's keys";
+    return e;
+  }
+  content::Blob b;
+  b.str(std::string(kTool) + " " + TRIAGE_VERSION).byte_vector(exe);
+  *key = b.key();
+  return Error::Ok;
 }
 
 // `elements` 0: the pack's default count; `criterion` -1: the pack's default order.
@@ -399,6 +498,9 @@ int main(int argc, char** argv) {
   uint64_t size = 512;
   content::TextureCookOptions tex_options;
   tex_options.formats = content::default_texture_formats();
+  const char* cache_env = std::getenv("TRIAGE_COOK_CACHE");
+  std::string cache_dir = cache_env ? cache_env : "";
+  bool no_cache = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> const char* {
@@ -430,6 +532,17 @@ int main(int argc, char** argv) {
       write_scene = value("--write-scene");
     } else if (a == "--depfile") {
       depfile = value("--depfile");
+    } else if (a == "--cache") {
+      cache_dir = value("--cache");
+      if (cache_dir.empty()) return cli::usage_error(kTool, "--cache needs a directory");
+    } else if (a == "--no-cache") {
+      cache_dir.clear();
+      no_cache = true;
+    } else if (a == "--jobs") {
+      uint64_t n = 0;
+      if (!cli::parse_u64(value("--jobs"), &n) || n < 1 || n > 256)
+        return cli::usage_error(kTool, "--jobs must be an integer in 1..256");
+      platform::set_worker_count(unsigned(n));
     } else if (a == "--mesh-stats") {
       mesh_stats_path = value("--mesh-stats");
     } else if (a == "--content-dir") {
@@ -521,6 +634,7 @@ int main(int argc, char** argv) {
       return cli::usage_error(kTool, "unknown argument '" + a + "'");
     }
   }
+  if (no_cache) cache_dir.clear();
   if (!info_path.empty()) return info(info_path);
   if (!mesh_stats_path.empty())
     return mesh_stats(mesh_stats_path, rad.elements,
@@ -555,8 +669,16 @@ int main(int argc, char** argv) {
     if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
     if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
+    CacheUse cache;
+    if (!cache_dir.empty()) {
+      std::string why;
+      if (Error e = cache.cache.open(cache_dir, &why); e != Error::Ok)
+        return cli::fail(kTool, cache_dir, e, why);
+      if (Error e = tool_identity(&cache.tool, &why); e != Error::Ok)
+        return cli::fail(kTool, "--cache", e, why);
+    }
     return cook_scene(builtin == "cornell" ? "" : obj_path, content_dir, rad, out, given, tex_options,
-                      depfile);
+                      depfile, cache);
   }
   if (!depfile.empty())
     return cli::usage_error(kTool, "--depfile is for scene cooks (a scene .json, .obj or builtin scene)");

@@ -103,6 +103,14 @@ struct CookedRadiosity {
 Error cook_radiosity(const SceneSource& source, const std::vector<std::vector<GreyImage>>& elevation,
                      const RadiosityCook& params, CookedRadiosity& out, std::string* detail);
 
+// cook_radiosity's second step: everything after the solve (exposure, collapse orders, the
+// default mesh) from a solution computed or read back from the cook's cache (cook_cache.h),
+// which took `solve_seconds`. InvalidArgument when the solution's roots are not the scene's
+// polygons. cook_radiosity = radiosity::solve, then this.
+Error finish_radiosity(const SceneSource& source, const std::vector<std::vector<GreyImage>>& elevation,
+                       const RadiosityCook& params, radiosity::Solution&& solution, double solve_seconds,
+                       CookedRadiosity& out, std::string* detail);
+
 // Makes `criterion` (Photometric or Perceptual) the pack's default and rebuilds the default
 // mesh for it at the same target count (triage-cook --criterion auto, after measuring both).
 void set_default_criterion(CookedRadiosity& r, SimplifyCriterion criterion, uint32_t target);

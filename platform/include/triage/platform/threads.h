@@ -6,8 +6,11 @@
 
 namespace triage::platform {
 
-// Number of hardware threads (at least 1); TRIAGE_THREADS overrides it.
+// Number of hardware threads (at least 1); TRIAGE_THREADS overrides it, and
+// set_worker_count() (a tool's --jobs) overrides both.
 unsigned worker_count();
+// 0 goes back to the default. Call before any parallel work starts.
+void set_worker_count(unsigned n);
 // A ParallelFor over worker_count() threads.
 ParallelFor parallel_for();
 // Called on a worker thread that serves the frame thread (the streamer's I/O and upload
