@@ -11,6 +11,7 @@
 #include "support/radiosity_scenes.h"
 #include "triage/content/cook_cache.h"
 #include "triage/content/procedural.h"
+#include "triage/content/scene_cook.h"
 #include "triage/platform/file.h"
 
 using namespace triage;
@@ -118,6 +119,25 @@ TEST(CookCache, ARadiositySolutionReadsBackAndItsKeyFollowsTheScene) {
   radiosity::Solution broken = s;
   broken.elements[0].first_child = uint32_t(s.elements.size());
   EXPECT_FALSE(decode_radiosity_step(encode_radiosity_step(broken), &back));
+
+  // A solution read back is checked against the scene it is for before anything uses it.
+  SceneSource src;
+  src.scene = scene;
+  src.objects.assign(6, "face");
+  RadiosityCook cook;
+  cook.solver = p;
+  CookedRadiosity cooked;
+  std::string why;
+  radiosity::Solution same = s;
+  EXPECT_EQ(finish_radiosity(src, {}, cook, std::move(same), 0.0, cooked, &why), Error::Ok) << why;
+  EXPECT_EQ(cooked.leaf_count, s.leaf_count);
+  radiosity::Solution other = radiosity::solve(test::tiled_box(3, glm::vec3(4.0f)), p);
+  EXPECT_EQ(finish_radiosity(src, {}, cook, std::move(other), 0.0, cooked, &why), Error::InvalidArgument);
+  EXPECT_NE(why.find("not of this scene"), std::string::npos) << why;
+  radiosity::Solution stray = s;
+  stray.elements.back().polygon = uint32_t(scene.polygons.size());
+  EXPECT_EQ(finish_radiosity(src, {}, cook, std::move(stray), 0.0, cooked, &why), Error::InvalidArgument);
+  EXPECT_NE(why.find("names polygon"), std::string::npos) << why;
 
   const CacheKey tool{7, 8};
   const CacheKey k = radiosity_step_key(tool, scene, p);

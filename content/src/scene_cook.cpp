@@ -181,6 +181,13 @@ Error finish_radiosity(const SceneSource& src, const std::vector<std::vector<Gre
                 std::to_string(src.scene.polygons.size()) + " polygons)";
     return Error::InvalidArgument;
   }
+  for (const radiosity::Element& e : sol.elements)
+    if (e.polygon >= src.scene.polygons.size()) {
+      if (detail)
+        *detail = "the solution names polygon " + std::to_string(e.polygon) + " of " +
+                  std::to_string(src.scene.polygons.size());
+      return Error::InvalidArgument;
+    }
   const auto t1 = std::chrono::steady_clock::now();
   out = CookedRadiosity{};
   out.polygons = src.scene.polygons;
