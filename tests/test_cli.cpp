@@ -304,9 +304,11 @@ TEST(CookCli, TheCacheGivesTheSamePackAndRebuildsOnlyWhatChanged) {
   TempDir d;
   write_two_texture_box(d.path, 100);
   const std::string cook = "triage-cook " + (d / "box.obj") + " --radiosity-eps 1e-2 ";
-  ASSERT_EQ(run(cook + "-o " + (d / "scratch.pack")).status, 0);
+  // One thread or two (--jobs): the same bytes.
+  ASSERT_EQ(run(cook + "-o " + (d / "scratch.pack") + " --jobs 1").status, 0);
+  EXPECT_EQ(run(cook + "-o " + (d / "j0.pack") + " --jobs 0").status, 2);
   // A cold cache: everything cooked, the same pack as without one.
-  RunResult cold = run(cook + "-o " + (d / "cold.pack") + " --cache " + (d / "cache"));
+  RunResult cold = run(cook + "-o " + (d / "cold.pack") + " --jobs 2 --cache " + (d / "cache"));
   ASSERT_EQ(cold.status, 0) << cold.output;
   EXPECT_NE(cold.output.find("textures: 2 cooked, 0 from the cache"), std::string::npos) << cold.output;
   EXPECT_EQ(slurp(d.path / "cold.pack"), slurp(d.path / "scratch.pack"));

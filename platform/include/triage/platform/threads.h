@@ -1,5 +1,6 @@
-// Threads for the core's ParallelFor: a fixed set of std::threads started per call over
-// contiguous chunks. Used by content-time work (radiosity); the frame loop never calls it.
+// Threads for the core's ParallelFor: a fixed set of std::threads started per call, taking
+// small contiguous chunks of the range in turn. Used by content-time work (the cook's
+// textures and radiosity); the frame loop never calls it.
 #pragma once
 
 #include "triage/parallel.h"
