@@ -109,24 +109,35 @@ RayScene::~RayScene() {
   if (device_) rtcReleaseDevice(static_cast<RTCDevice>(device_));
 }
 
-bool RayScene::occluded(const glm::vec3& from, const glm::vec3& to, uint32_t skip_a, uint32_t skip_b) const {
-  if (!scene_) return false;
-  SkipContext ctx;
-  rtcInitIntersectContext(&ctx.base);
-  ctx.polygon = polygon_.data();
-  ctx.skip_a = skip_a;
-  ctx.skip_b = skip_b;
-  const glm::vec3 d = to - from;
+namespace {
+// A query's ray from o along d over [t_near, t_far], all masks.
+RTCRay make_ray(const glm::vec3& o, const glm::vec3& d, float t_near, float t_far) {
   RTCRay r{};
-  r.org_x = from.x;
-  r.org_y = from.y;
-  r.org_z = from.z;
+  r.org_x = o.x;
+  r.org_y = o.y;
+  r.org_z = o.z;
   r.dir_x = d.x;
   r.dir_y = d.y;
   r.dir_z = d.z;
-  r.tnear = 1e-4f;
-  r.tfar = 1.0f - 1e-4f;
+  r.tnear = t_near;
+  r.tfar = t_far;
   r.mask = ~0u;
+  return r;
+}
+SkipContext skip_context(const uint32_t* polygon, uint32_t skip_a, uint32_t skip_b) {
+  SkipContext ctx;
+  rtcInitIntersectContext(&ctx.base);
+  ctx.polygon = polygon;
+  ctx.skip_a = skip_a;
+  ctx.skip_b = skip_b;
+  return ctx;
+}
+}  // namespace
+
+bool RayScene::occluded(const glm::vec3& from, const glm::vec3& to, uint32_t skip_a, uint32_t skip_b) const {
+  if (!scene_) return false;
+  SkipContext ctx = skip_context(polygon_.data(), skip_a, skip_b);
+  RTCRay r = make_ray(from, to - from, 1e-4f, 1.0f - 1e-4f);
   rtcOccluded1(scene_of(scene_), &ctx.base, &r);
   return r.tfar == -std::numeric_limits<float>::infinity();
 }
@@ -134,21 +145,9 @@ bool RayScene::occluded(const glm::vec3& from, const glm::vec3& to, uint32_t ski
 uint32_t RayScene::nearest(const glm::vec3& o, const glm::vec3& d, float t_min, float t_max, uint32_t skip,
                            bool* front) const {
   if (!scene_) return kNone;
-  SkipContext ctx;
-  rtcInitIntersectContext(&ctx.base);
-  ctx.polygon = polygon_.data();
-  ctx.skip_a = skip;
-  ctx.skip_b = skip;
+  SkipContext ctx = skip_context(polygon_.data(), skip, skip);
   RTCRayHit rh{};
-  rh.ray.org_x = o.x;
-  rh.ray.org_y = o.y;
-  rh.ray.org_z = o.z;
-  rh.ray.dir_x = d.x;
-  rh.ray.dir_y = d.y;
-  rh.ray.dir_z = d.z;
-  rh.ray.tnear = t_min;
-  rh.ray.tfar = t_max;
-  rh.ray.mask = ~0u;
+  rh.ray = make_ray(o, d, t_min, t_max);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(scene_of(scene_), &ctx.base, &rh);
