@@ -56,11 +56,6 @@ Blob& Blob::f32(float v) {
   std::memcpy(&u, &v, 4);
   return u32(u);
 }
-Blob& Blob::f64(double v) {
-  uint64_t u = 0;
-  std::memcpy(&u, &v, 8);
-  return u64(u);
-}
 Blob& Blob::str(const std::string& s) {
   u64(s.size());
   return bytes(s.data(), s.size());
@@ -74,6 +69,10 @@ Blob& Blob::floats(const std::vector<float>& v) {
 Blob& Blob::byte_vector(const std::vector<uint8_t>& v) {
   u64(v.size());
   return bytes(v.data(), v.size());
+}
+Blob& Blob::digest(const void* p, size_t n) {
+  const XXH128_hash_t h = XXH3_128bits(p, n);
+  return u64(h.low64).u64(h.high64);
 }
 CacheKey Blob::key() const {
   const XXH128_hash_t h = XXH3_128bits(data_.data(), data_.size());
@@ -110,12 +109,6 @@ float BlobReader::f32() {
   const uint32_t u = u32();
   float v = 0;
   std::memcpy(&v, &u, 4);
-  return v;
-}
-double BlobReader::f64() {
-  const uint64_t u = u64();
-  double v = 0;
-  std::memcpy(&v, &u, 8);
   return v;
 }
 std::string BlobReader::str() {
@@ -204,13 +197,15 @@ bool CookCache::get(const char* step, const CacheKey& key, std::vector<uint8_t>*
   return true;
 }
 
-void CookCache::discard(const char* step, const CacheKey& key) {
+void CookCache::discard(const char* step, const CacheKey& key, std::string* note) {
   if (!enabled()) return;
   ++corrupt_;
   // It was counted a hit when read.
   --hits_;
   ++misses_;
-  std::remove(entry_path(step, key).c_str());
+  const std::string path = entry_path(step, key);
+  std::remove(path.c_str());
+  if (note) *note = "corrupt cache entry " + path + " (it does not decode): removed, rebuilding it";
 }
 
 Error CookCache::put(const char* step, const CacheKey& key, const std::vector<uint8_t>& payload,
@@ -236,13 +231,8 @@ Error CookCache::put(const char* step, const CacheKey& key, const std::vector<ui
 CacheKey texture_step_key(const CacheKey& tool, const std::string& name, const ImageF& image,
                           const TextureCookOptions& options) {
   Blob b;
-  b.str("texture")
-      .u64(tool.lo)
-      .u64(tool.hi)
-      .str(name)
-      .u32(image.width)
-      .u32(image.height)
-      .floats(image.texels);
+  b.str("texture").u64(tool.lo).u64(tool.hi).str(name).u32(image.width).u32(image.height);
+  b.digest(image.texels.data(), image.texels.size() * sizeof(float));
   b.u64(options.formats.size());
   for (uint32_t f : options.formats) b.u32(f);
   b.u32(uint32_t(options.effort));

@@ -232,11 +232,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
           std::vector<uint8_t> entry;
           if (cc.get(content::kTextureStep, key, &entry, &j.note)) {
             j.cached = content::decode_texture_step(entry, &j.cooked, &j.maps) && j.cooked.name == st.name;
-            if (!j.cached) {
-              cc.discard(content::kTextureStep, key);
-              j.note = "corrupt cache entry " + cc.entry_path(content::kTextureStep, key) +
-                       " (it does not decode): removed, rebuilding it";
-            }
+            if (!j.cached) cc.discard(content::kTextureStep, key, &j.note);
           }
           if (!j.cached) {
             j.error = content::cook_texture(st.name, st.image, j.cooked, *x->options, &j.maps);
@@ -293,34 +289,30 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   };
   rad.solver.progress_user = &ps;
   content::CookedRadiosity r;
-  if (!cache.cache.enabled()) {
-    if (Error re = content::cook_radiosity(src, elevation, rad, r, &detail); re != Error::Ok)
-      return cli::fail(kTool, what, re, detail);
-  } else {
+  {
     // The solve is the step the cache keeps (its key: every polygon and the solver's
-    // parameters); what follows it (exposure, orders, default mesh) runs every time.
-    const content::CacheKey key = content::radiosity_step_key(cache.tool, src.scene, rad.solver);
+    // parameters); what follows it (exposure, orders, default mesh) runs every time. Without
+    // a cache, get() misses and put() does nothing.
+    content::CookCache& cc = cache.cache;
+    const content::CacheKey key =
+        cc.enabled() ? content::radiosity_step_key(cache.tool, src.scene, rad.solver) : content::CacheKey{};
     content::radiosity::Solution sol;
     std::vector<uint8_t> entry;
     std::string note;
-    bool cached = cache.cache.get(content::kRadiosityStep, key, &entry, &note);
+    bool cached = cc.get(content::kRadiosityStep, key, &entry, &note);
     if (cached && !(cached = content::decode_radiosity_step(entry, &sol) &&
-                             sol.root_count == src.scene.polygons.size())) {
-      cache.cache.discard(content::kRadiosityStep, key);
-      note = "corrupt cache entry " + cache.cache.entry_path(content::kRadiosityStep, key) +
-             " (it does not decode for this scene): removed, rebuilding it";
-    }
+                             sol.root_count == src.scene.polygons.size()))
+      cc.discard(content::kRadiosityStep, key, &note);
     if (!note.empty()) std::fprintf(stderr, "%s: warning: %s\n", kTool, note.c_str());
     const uint64_t t_solve = platform::monotonic_ns();
     if (cached) {
       std::fprintf(stderr, "[radiosity] from the cache (%s)",
-                   cache.cache.entry_path(content::kRadiosityStep, key).c_str());
+                   cc.entry_path(content::kRadiosityStep, key).c_str());
     } else {
       sol = content::radiosity::solve(src.scene, rad.solver);
       if (!sol.error.empty()) return cli::fail(kTool, what, Error::RayTracerFailed, sol.error);
       std::string why;
-      if (cache.cache.put(content::kRadiosityStep, key, content::encode_radiosity_step(sol), &why) !=
-          Error::Ok)
+      if (cc.put(content::kRadiosityStep, key, content::encode_radiosity_step(sol), &why) != Error::Ok)
         std::fprintf(stderr, "\n%s: warning: the radiosity could not be stored in the cache: %s", kTool,
                      why.c_str());
     }
@@ -394,7 +386,7 @@ Error tool_identity(content::CacheKey* key, std::string* detail) {
     return e;
   }
   content::Blob b;
-  b.str(std::string(kTool) + " " + TRIAGE_VERSION).byte_vector(exe);
+  b.str(std::string(kTool) + " " + TRIAGE_VERSION).digest(exe.data(), exe.size());
   *key = b.key();
   return Error::Ok;
 }

@@ -37,11 +37,13 @@ class Blob {
   Blob& u32(uint32_t v);
   Blob& u64(uint64_t v);
   Blob& f32(float v);
-  Blob& f64(double v);
   Blob& str(const std::string& s);
   Blob& floats(const std::vector<float>& v);
   Blob& bytes(const void* p, size_t n);
   Blob& byte_vector(const std::vector<uint8_t>& v);
+  // The XXH3-128 of n bytes in place of the bytes (for a key over a large input: the texels,
+  // the tool's executable), so that the input is hashed where it lies, not copied first.
+  Blob& digest(const void* p, size_t n);
   const std::vector<uint8_t>& data() const { return data_; }
   CacheKey key() const;  // XXH3-128 of the bytes
 
@@ -57,7 +59,6 @@ class BlobReader {
   uint32_t u32();
   uint64_t u64();
   float f32();
-  double f64();
   std::string str();
   std::vector<float> floats();
   std::vector<uint8_t> byte_vector();
@@ -89,8 +90,9 @@ class CookCache {
   bool get(const char* step, const CacheKey& key, std::vector<uint8_t>* payload, std::string* note);
   // Stores an entry atomically (temporary file, then rename).
   Error put(const char* step, const CacheKey& key, const std::vector<uint8_t>& payload, std::string* detail);
-  // An entry that read back whole but did not decode: removed and counted as corrupt.
-  void discard(const char* step, const CacheKey& key);
+  // An entry that read back whole but did not decode: removed and counted as corrupt;
+  // `*note` (optional) says so, as get() does.
+  void discard(const char* step, const CacheKey& key, std::string* note);
   std::string entry_path(const char* step, const CacheKey& key) const;
 
   // Counts over this cook (get and put may be called from several threads at once).
