@@ -6,9 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include <stdlib.h>
-
 #include "support/radiosity_scenes.h"
+#include "support/temp_dir.h"
 #include "triage/content/cook_cache.h"
 #include "triage/content/procedural.h"
 #include "triage/content/scene_cook.h"
@@ -17,18 +16,9 @@
 using namespace triage;
 using namespace triage::content;
 namespace fs = std::filesystem;
+using triage::test::TempDir;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/triage-cache-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string operator/(const std::string& name) const { return (path / name).string(); }
-};
 
 ImageF small_texture(uint32_t seed) {
   ImageF img(16, 16);
@@ -155,7 +145,7 @@ TEST(CookCache, ARadiositySolutionReadsBackAndItsKeyFollowsTheScene) {
 }
 
 TEST(CookCache, AnEntryThatIsNotWholeAndRightIsRemovedNeverUsed) {
-  TempDir d;
+  TempDir d("triage-cache");
   CookCache cache;
   std::string why;
   ASSERT_EQ(cache.open(d / "cache", &why), Error::Ok) << why;

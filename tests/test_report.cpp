@@ -13,6 +13,8 @@
 #include <set>
 #include <sstream>
 
+#include "support/temp_dir.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -32,20 +34,12 @@ std::string chromium() {
   }
   return "";
 }
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/triage-report-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 }  // namespace
 
 class Report : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new TempDir();
+    dir_ = new triage::test::TempDir("triage-report");
     const std::string bin = TRIAGE_BIN_DIR;
     const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
     status_ = run(bin + "/triage-cook " + scene + " -o " + (dir_->path / "room.pack").string() +
@@ -60,11 +54,11 @@ class Report : public ::testing::Test {
   static void TearDownTestSuite() { delete dir_; }
   void SetUp() override { ASSERT_EQ(status_, 0) << log_; }
   static fs::path out() { return dir_->path / "cmp"; }
-  static TempDir* dir_;
+  static triage::test::TempDir* dir_;
   static int status_;
   static std::string log_;
 };
-TempDir* Report::dir_ = nullptr;
+triage::test::TempDir* Report::dir_ = nullptr;
 int Report::status_ = -1;
 std::string Report::log_;
 

@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "support/temp_dir.h"
+
 namespace triage::test {
 
 struct RunResult {
@@ -51,15 +53,5 @@ inline std::string slurp(const std::filesystem::path& p) {
   s << f.rdbuf();
   return s.str();
 }
-
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/triage-cli-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() { std::filesystem::remove_all(path); }
-  std::string operator/(const std::string& name) const { return (path / name).string(); }
-};
 
 }  // namespace triage::test
