@@ -559,7 +559,6 @@ class Solver {
     uint32_t src;
     float vis;
     bool operator<(const Exact& o) const { return src != o.src ? src < o.src : vis < o.vis; }
-    bool operator==(const Exact& o) const { return src == o.src && vis == o.vis; }
   };
   void compute_closure() {
     const size_t ne = elements_.size();
@@ -610,14 +609,15 @@ class Solver {
       element_corners(scene_.polygons[elements_[x].polygon], elements_[x], &corners_[4 * x]);
     closure_.resize(ne, 1.0f);
     own_ff_.resize(ne, 0.0);
-    fresh_.assign(ne, 0);
-    for (size_t e = p_.closure_from_scratch ? 0 : prev_ne; e < ne; ++e) fresh_[e] = 1;
+    // Leaves from here on compute their sum in full (made since the last pass).
+    const size_t fresh_from = p_.closure_from_scratch ? 0 : prev_ne;
     struct Ctx {
       Solver* s;
+      size_t fresh_from;
       const uint32_t *ex_offset, *d_offset;
       const Exact *ex, *d;
       const int8_t* d_sign;
-    } ctx{this, ex_offset.data(), d_offset.data(), ex.data(), d.data(), d_sign.data()};
+    } ctx{this, fresh_from, ex_offset.data(), d_offset.data(), ex.data(), d.data(), d_sign.data()};
     p_.parallel(
         ne,
         [](void* c, size_t begin, size_t end) {
@@ -639,12 +639,13 @@ class Solver {
                                           s->scene_.polygons[b.polygon].vertex_count, s->normals_[b.polygon],
                                           b.centre, &lo, &hi));
             };
-            double e_ff = s->fresh_[e] ? 0.0 : s->own_ff_[e];
+            const bool fresh = e >= x->fresh_from;
+            double e_ff = fresh ? 0.0 : s->own_ff_[e];
             double own = s->all_w_[e], linked = s->all_w_[e];
             for (uint32_t a = leaf.parent; a != kNone; a = s->elements_[a].parent) {
               own += s->mc_w_[a];
               linked += s->all_w_[a];
-              if (s->fresh_[e]) {
+              if (fresh) {
                 for (uint32_t k = x->ex_offset[a]; k < x->ex_offset[a + 1]; ++k)
                   e_ff += ff(x->ex[k].src) * x->ex[k].vis;
               } else {
@@ -694,7 +695,6 @@ class Solver {
   // compute_closure: per element, the weight sums and (leaves) E; the last pass's exact links.
   std::vector<double> all_w_, mc_w_, own_ff_;
   std::vector<vec3> corners_;  // [element][4]
-  std::vector<uint8_t> fresh_;
   std::vector<uint32_t> prev_ex_offset_;
   std::vector<Exact> prev_ex_;
   std::vector<vec3> h_link_, h_total_, b_new_;
