@@ -102,6 +102,9 @@ RayScene::RayScene(const Scene& scene) {
     return;
   }
   scene_ = s;
+  // Queries run on many threads at once: none may write error_ (a query cannot fail on a
+  // committed scene with finite rays).
+  rtcSetDeviceErrorFunction(device, nullptr, nullptr);
 }
 
 RayScene::~RayScene() {
