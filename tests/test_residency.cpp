@@ -860,6 +860,65 @@ TEST_F(Residency, AGrowthStreamsInTheFrameAShrinkMakesItsRoomOnTheFrameThread) {
   growth_beside_shrink_case(true);
 }
 
+// A full pool's shrinks all happen in the frame their target asks for them [issue 20]: each
+// shrink's smaller storage is made beside the old one, so the first takes the room the next
+// ones need; the room comes back when its copy is done, and the pass runs again on it. (They
+// went one, or a few, a frame: on gallery-x10 a new view's growths then waited for room.)
+static void shrinks_in_a_full_pool_case(bool on_frame_thread) {
+  constexpr uint32_t kTextures = 4;
+  content::PackBuilder b;
+  for (uint32_t i = 0; i < kTextures; ++i) {
+    content::CookedTexture ct;
+    ASSERT_EQ(content::cook_texture("wood" + std::to_string(i),
+                                    content::make_texture(content::TextureKind::WoodTiles, 128, i + 1), ct),
+              Error::Ok);
+    ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  }
+  const std::vector<uint8_t> bytes = b.build();
+  MemorySource src(bytes.data(), bytes.size());
+  EngineCore probe;
+  ASSERT_EQ(probe.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
+  PackReader sizes;
+  ASSERT_EQ(sizes.open(src, probe.persistent_arena(), probe.desc()), Error::Ok);
+  const uint64_t whole = sizes.subpyramid_bytes(0, 0), from2 = sizes.subpyramid_bytes(0, 2);
+  EngineDesc d;
+  // Every chain whole, and room for one chain from level 2 beside them (not for two).
+  d.texture_pool_bytes = kTextures * whole + from2 + from2 / 2;
+  d.upload_bytes_per_frame = 1 << 20;
+  d.upload_on_frame_thread = on_frame_thread;
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  gpu::TextureStreamer st;
+  uint8_t used[kTextures];
+  uint32_t start[kTextures], target[kTextures];
+  for (uint32_t t = 0; t < kTextures; ++t) {
+    used[t] = 1;
+    start[t] = approx(0, 0);
+    target[t] = approx(0, 2);
+  }
+  ASSERT_EQ(st.init(engine, pack, used, start), Error::Ok);
+  ASSERT_EQ(st.resident_bytes(), kTextures * whole);
+  engine.begin_frame();
+  gpu::StreamStats fs;
+  ASSERT_EQ(st.stream(target, nullptr, 0, &fs, nullptr, /*wait=*/true), Error::Ok);
+  st.end_frame();
+  engine.end_frame();
+  for (uint32_t t = 0; t < kTextures; ++t)
+    EXPECT_EQ(st.storage_base(t), 2u) << "texture " << t << " shrunk in the frame it was asked to";
+  EXPECT_EQ(fs.uploaded_bytes, 0u) << "by GPU copies: no level read again";
+  EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).peak(), d.texture_pool_bytes);
+  gpu::StreamStats done;
+  st.finish_uploads(&done);
+  EXPECT_EQ(st.resident_bytes(), kTextures * from2);
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the shrinks");
+  st.release();
+}
+
+TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrame) { shrinks_in_a_full_pool_case(false); }
+TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrinks_in_a_full_pool_case(true); }
+
 // A change of format refines like a change of level: the replacement is sampled as soon as it
 // is as fine as the old storage, then its finer levels stream in one by one (it used to be
 // sampled only once its whole chain had arrived, the texture meanwhile at its old tail).

@@ -440,6 +440,10 @@ bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, boo
   Storage& c = cur_[t];
   first = std::min(first, last_level(*pack_, t));
   if (first <= c.base) return true;  // nothing held finer than that
+  // Room that the uploader's finished copies give back is taken first: without it the old
+  // storage would be dropped and its kept levels read again.
+  if (event_count_ > 0 && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, c.format, first)))
+    apply_done(stats);
   const uint32_t freed = first > c.first ? first - c.first : 0;
   if (restorage(t, first, budgeted, false, stats) != Error::Ok) return false;  // waits (or a read error)
   stats->levels_freed += freed;
@@ -681,14 +685,29 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer
   // level whose fill was abandoned (the target moved back to the sampled state) has nothing to
-  // upload but holds bytes no decision counts.
-  for (uint32_t t = 0; t < count_; ++t) {
-    const uint32_t want = target[t];
-    if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
-    // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
-    if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base && !next_[t].gl &&
-        (cur_[t].made == frame_ || gpu_idle()))
-      (void)shrink(t, approx_level(want), stats, true);  // may wait for room or budget
+  // upload but holds bytes no decision counts. A shrink's smaller storage is made beside the
+  // old one: in a full pool the first shrinks take the room the others need, which comes back
+  // when their copies are done. So the pass runs again on what the uploader has finished, while
+  // a pass both shrank something and left a shrink waiting [issue 20: on gallery-x10 at a
+  // quarter, a new view's shrinks to a partial pyramid went nine a frame, and its growths
+  // waited for that room].
+  for (uint32_t round = 0; round < kShrinkRounds; ++round) {
+    uint32_t shrunk = 0, waiting = 0;
+    for (uint32_t t = 0; t < count_; ++t) {
+      const uint32_t want = target[t];
+      if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
+      // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
+      if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base && !next_[t].gl &&
+          (cur_[t].made == frame_ || gpu_idle())) {
+        if (shrink(t, approx_level(want), stats, true))  // may wait for room or budget
+          ++shrunk;
+        else
+          ++waiting;
+      }
+    }
+    if (!shrunk || !waiting) break;
+    exec_.kick();
+    settle(wait, stats);
   }
   // What the shrinks just issued (and earlier replacements) give back once the uploader has
   // done their copies: growths that fit in it are planned now, their reads under way while

@@ -180,6 +180,8 @@ class TextureStreamer {
     uint64_t seq = 0;
   };
   static constexpr uint32_t kMaxEvents = 1024;
+  // Passes of a frame's shrinks, each on the room the previous one's finished copies gave back.
+  static constexpr uint32_t kShrinkRounds = 8;
   // A level partly uploaded into t's storage (cur_ or next_): rows done so far.
   struct Partial {
     uint32_t texture = kNone, format = 0, level = 0, rows = 0;
