@@ -489,6 +489,51 @@ TEST(TextureManager, HiddenTexturesAreReleasedLeastRecentlySeenFirst) {
   EXPECT_EQ(c[1], d[1]);
 }
 
+// The levels of a visible texture finer than any map samples now are released in the same
+// least-recently-sampled order as a hidden texture's (per level, not per texture): a texture
+// seen close a map ago and far now keeps its fine levels before a texture hidden longer gives
+// up its own. In the paper's order they are free steps and went first, and the camera that
+// walks back toward it found them gone (gallery-x10, issue 20).
+TEST(TextureManager, UnsampledLevelsOfAVisibleTextureGoAfterLevelsSampledLongerAgo) {
+  for (const bool recency : {true, false}) {
+    Pack p;
+    TextureManager m;
+    TextureManagerOptions o;
+    o.policy = TexturePolicy::Perceptual;
+    o.hidden_recency = recency;
+    // The brick whole, one of the 64² textures whole, the other from level 2, with room for
+    // the transient of a change to level 2.
+    o.pool_bytes = p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 0) +
+                   2 * p.reader.subpyramid_bytes(1, 2);
+    ASSERT_LT(o.pool_bytes, p.reader.subpyramid_bytes(2, 0) + 2 * p.reader.subpyramid_bytes(0, 0));
+    ASSERT_EQ(m.init(p.arena, p.reader, kPairs, 4, 4, o), Error::Ok);
+    uint32_t held[3] = {approx(0, 0), approx(0, 0), approx(0, m.tail_level(2))}, target[3];
+    AllocationResult r;
+    IdMap flat_close(1000), tiles_close(1000), now(1000);
+    for (uint32_t i = 0; i < 300; ++i) flat_close.set(i, 1, 1, 0.0f, 0.5f);
+    for (uint32_t i = 0; i < 300; ++i) tiles_close.set(i, 0, 0, 0.0f, 0.5f);
+    for (uint32_t i = 0; i < 400; ++i) now.set(i, 2, 2, 0.0f, 0.5f);  // the brick close,
+    for (uint32_t i = 400; i < 420; ++i) now.set(i, 0, 0, 2.0f, 0.5f);  // the tiles far, flat hidden
+    for (const IdMap* id : {&flat_close, &tiles_close, &now}) ASSERT_EQ(m.treat(id->px.data(), id->count()), Error::Ok);
+    EXPECT_EQ(m.maps_unseen(0, 0), 1u) << "the tiles' level 0: sampled by the second map of three";
+    EXPECT_EQ(m.maps_unseen(0, 2), 0u) << "their level 2: by the last";
+    EXPECT_EQ(m.maps_unseen(0), 0u);
+    EXPECT_EQ(m.maps_unseen(1, 0), 2u) << "flat: by the first";
+    EXPECT_EQ(m.maps_unseen(2, 0), 0u);
+    m.estimate_quality();
+    ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
+    EXPECT_LE(r.cost + r.reserved, o.pool_bytes);
+    EXPECT_EQ(target[2], approx(0, 0)) << "the brick on screen whole";
+    EXPECT_LE(approx_level(target[0]), 2u) << "the tiles keep what the map samples";
+    if (recency) {
+      EXPECT_EQ(target[0], approx(0, 0)) << "the tiles, close a map ago, keep their fine levels";
+      EXPECT_GE(approx_level(target[1]), 2u) << "flat, sampled longer ago, gives its levels";
+    } else {
+      EXPECT_EQ(approx_level(target[0]), 2u) << "the paper: levels no map samples are free, the tiles' go";
+    }
+  }
+}
+
 // A texture no map sees is not moved to another format: its levels would be read and
 // uploaded again for nothing on screen (at scale, hundreds of such requests held the visible
 // textures' reads back), to save a few bytes of its tail.

@@ -80,9 +80,9 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   views_ = arena.allocate_array<TextureView>(n1);
   quality_ = arena.allocate_array<float>(ntfl);
   quality_work_ = arena.allocate_array<float>(ntfl);
-  unseen_ = arena.allocate_array<uint32_t>(n1);
+  unseen_ = arena.allocate_array<uint32_t>(ntl);
   if (!quality_work_ || !unseen_) return Error::ArenaFull;
-  for (size_t t = 0; t < n1; ++t) unseen_[t] = kNeverSeen;
+  for (size_t i = 0; i < ntl; ++i) unseen_[i] = kNeverSeen;
   cost_ = arena.allocate_array<uint64_t>(ntfl);
   rel_luminance_ = arena.allocate_array<float>(ntl);
   scratch_q_ = arena.allocate_array<float>(kMaxApprox);
@@ -341,10 +341,15 @@ void TextureManager::treat_finish() {
       v.level_light[m] = v.level_pixels[m] ? v.level_light[m] / float(v.level_pixels[m]) : 0.0f;
     v.finest = 0;
     while (v.pixels && v.finest + 1 < kMaxLevels && v.level_pixels[v.finest] == 0) ++v.finest;
-    if (v.pixels)
-      unseen_[t] = 0;
-    else if (unseen_[t] != kNeverSeen)
-      ++unseen_[t];
+    // A level is sampled where the map's level is it or finer (the filter reads the levels
+    // from floor(λ) down): levels v_i.. were seen by this map, finer ones one map longer ago.
+    uint32_t* unseen = unseen_ + size_t(t) * kMaxLevels;
+    for (uint32_t m = 0; m < kMaxLevels; ++m) {
+      if (v.pixels && m >= v.finest)
+        unseen[m] = 0;
+      else if (unseen[m] != kNeverSeen)
+        ++unseen[m];
+    }
   }
 }
 
@@ -409,11 +414,17 @@ bool TextureManager::estimate_step(uint32_t units) {
 }
 
 float TextureManager::decision_quality(uint32_t t, uint32_t format, uint32_t j) const {
-  const uint32_t maps = unseen_[t];
-  if (views_[t].pixels || !options_.hidden_recency || maps == kNeverSeen) return quality(t, format, j);
   j = std::min<uint32_t>(j, levels_[t] - 1u);
-  const float dropped = float(cost_[slot(t, format, 0)] - cost_[slot(t, format, j)]);
-  return -kRecencyPerByte * dropped / (1.0f + float(maps));
+  const float q = quality(t, format, j);
+  if (!options_.hidden_recency) return q;
+  // Each level m < j dropped: its bytes at kRecencyPerByte over 1 + maps since one sampled it
+  // (levels no map has sampled: nothing).
+  const uint32_t* unseen = unseen_ + size_t(t) * kMaxLevels;
+  float recency = 0.0f;
+  for (uint32_t m = 0; m < j; ++m)
+    if (unseen[m] != kNeverSeen)
+      recency += float(cost_[slot(t, format, m)] - cost_[slot(t, format, m + 1)]) / (1.0f + float(unseen[m]));
+  return q - kRecencyPerByte * recency;
 }
 
 double TextureManager::utility(const uint32_t* state) const {

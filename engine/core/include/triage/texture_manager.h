@@ -75,12 +75,13 @@ struct TextureManagerOptions {
   // count): the decision narrows the cheapest losses to their last approximation and decides
   // again while more are (the gap bound against the uncapped optimum).
   uint32_t extra_cap = ~0u;
-  // Hidden textures released least recently seen first [ours, docs/texture-manager.md]: the
-  // resident levels of a texture that no map of the coverage history sees lose nothing on
-  // screen (q = 0, the paper: they go first, among themselves in no useful order); with this,
-  // the Perceptual decision gives them a loss of kRecencyPerByte per byte over (1 + maps since
-  // it was last seen), far below what any visible texture loses: they still go before any
-  // texture on screen gives up quality, the one seen longest ago first, as an LRU cache would.
+  // Unseen levels released least recently sampled first [ours, docs/texture-manager.md]: the
+  // resident levels no map of the coverage history samples (every level of a hidden texture,
+  // the levels finer than v_i of a visible one) lose nothing on screen (q = 0, the paper: they
+  // go first, among themselves in no useful order); with this, the Perceptual decision gives
+  // each level a loss of kRecencyPerByte per byte over (1 + maps since one sampled it), far
+  // below what any level on screen loses: they still go before any texture on screen gives up
+  // quality, the level sampled longest ago first, as an LRU cache of levels would.
   bool hidden_recency = false;
   perception::DisplayModel display{};
 };
@@ -158,13 +159,18 @@ class TextureManager {
   float approx_quality(uint32_t t, uint32_t a) const {
     return quality(t, approx_format(a), std::min<uint32_t>(approx_level(a), levels_[t] - 1u));
   }
-  // What the Perceptual decision weighs: q_i(f, j) where the maps see texture t; for a hidden
-  // one with hidden_recency, −kRecencyPerByte · (c(f, 0) − c(f, j)) / (1 + maps_unseen(t)).
+  // What the Perceptual decision weighs: q_i(f, j), and with hidden_recency less
+  // kRecencyPerByte · Σ_{m < j} b_f(m) / (1 + maps_unseen(t, m)), b_f(m) the bytes of level m
+  // (levels never sampled: no term).
   static constexpr float kRecencyPerByte = 1e-15f;
   float decision_quality(uint32_t t, uint32_t format, uint32_t j) const;
-  // Treated maps since one last saw texture t (kNeverSeen: none has).
+  // Treated maps since one last sampled level m of texture t, that is saw t with v_i <= m
+  // (kNeverSeen: none has); without m, since one last saw t at all.
   static constexpr uint32_t kNeverSeen = 0xffffffffu;
-  uint32_t maps_unseen(uint32_t t) const { return unseen_[t]; }
+  uint32_t maps_unseen(uint32_t t, uint32_t m) const {
+    return unseen_[size_t(t) * kMaxLevels + std::min<uint32_t>(m, kMaxLevels - 1u)];
+  }
+  uint32_t maps_unseen(uint32_t t) const { return maps_unseen(t, levels_[t] - 1u); }
   // Σ_i q_i(state[i]): the utility of a residency state (approx() per texture).
   double utility(const uint32_t* state) const;
 
@@ -270,7 +276,7 @@ class TextureManager {
   float* specular_light_ = nullptr;  // [objects], rs·F̄_e
   TextureView* views_ = nullptr;     // [textures]
   float* quality_ = nullptr;         // [textures][kMaxFormats][kMaxLevels]
-  uint32_t* unseen_ = nullptr;       // [textures]: treated maps since last seen
+  uint32_t* unseen_ = nullptr;       // [textures][kMaxLevels]: treated maps since level last sampled
   uint64_t* cost_ = nullptr;         // [textures][kMaxFormats][kMaxLevels], c_i(f, j)
   float* rel_luminance_ = nullptr;   // [textures][kMaxLevels], T̄_m / T̄_0
   float* scratch_q_ = nullptr;       // [kMaxFormats][kMaxLevels]
