@@ -512,9 +512,10 @@ TEST(TextureManager, UnsampledLevelsOfAVisibleTextureGoAfterLevelsSampledLongerA
     IdMap flat_close(1000), tiles_close(1000), now(1000);
     for (uint32_t i = 0; i < 300; ++i) flat_close.set(i, 1, 1, 0.0f, 0.5f);
     for (uint32_t i = 0; i < 300; ++i) tiles_close.set(i, 0, 0, 0.0f, 0.5f);
-    for (uint32_t i = 0; i < 400; ++i) now.set(i, 2, 2, 0.0f, 0.5f);  // the brick close,
+    for (uint32_t i = 0; i < 400; ++i) now.set(i, 2, 2, 0.0f, 0.5f);    // the brick close,
     for (uint32_t i = 400; i < 420; ++i) now.set(i, 0, 0, 2.0f, 0.5f);  // the tiles far, flat hidden
-    for (const IdMap* id : {&flat_close, &tiles_close, &now}) ASSERT_EQ(m.treat(id->px.data(), id->count()), Error::Ok);
+    for (const IdMap* id : {&flat_close, &tiles_close, &now})
+      ASSERT_EQ(m.treat(id->px.data(), id->count()), Error::Ok);
     EXPECT_EQ(m.maps_unseen(0, 0), 1u) << "the tiles' level 0: sampled by the second map of three";
     EXPECT_EQ(m.maps_unseen(0, 2), 0u) << "their level 2: by the last";
     EXPECT_EQ(m.maps_unseen(0), 0u);

@@ -589,7 +589,7 @@ Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current)
       cur == kNotVisible ? 0.0f : decision_quality(t, cur_f, std::min<uint32_t>(cur_j, levels_[t] - 1u));
   // The gold standard keeps what is visible (j = v_i; invisible: the tail). Levels finer
   // than that are never loaded, but while resident (in that format) they stay eligible:
-  // a free step, the first to go when room is needed.
+  // the first to go when room is needed (with hidden_recency, the least recently sampled first).
   const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
   // A hidden texture stays in the format it is resident in [ours]: another format's levels
   // would be read and uploaded again for no pixel on screen (each one a request that the

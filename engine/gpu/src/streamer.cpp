@@ -689,8 +689,8 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   // old one: in a full pool the first shrinks take the room the others need, which comes back
   // when their copies are done. So the pass runs again on what the uploader has finished, while
   // a pass both shrank something and left a shrink waiting [issue 20: on gallery-x10 at a
-  // quarter, a new view's shrinks to a partial pyramid went nine a frame, and its growths
-  // waited for that room].
+  // quarter, 19 of a new view's 52 shrinks to partial pyramids ran in the frame that asked for
+  // them, and its growths waited for the room of the others].
   for (uint32_t round = 0; round < kShrinkRounds; ++round) {
     uint32_t shrunk = 0, waiting = 0;
     for (uint32_t t = 0; t < count_; ++t) {

@@ -38,8 +38,9 @@ struct ResidencyOptions {
   // The ID pass jittered and its coverage kept over this many maps (TextureManagerOptions::
   // coverage_history, IdMapPass::set_jitter): surfaces below one ID-map pixel are seen. 1: off.
   uint32_t coverage_history = 4;
-  // Hidden textures' levels released least recently seen first, before any texture on screen
-  // loses quality (TextureManagerOptions::hidden_recency). false: in no useful order (the paper).
+  // Unsampled levels (hidden textures', visible ones' finer than the map samples) released
+  // least recently sampled first, before any texture on screen loses quality
+  // (TextureManagerOptions::hidden_recency). false: in no useful order (the paper).
   bool hidden_recency = true;
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;
