@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "support/alloc_counter.h"
+#include "support/temp_dir.h"
 #include "support/test_images.h"
 #include "triage/color.h"
 #include "triage/content/image_import.h"
@@ -101,17 +102,7 @@ TEST(Mip, TransparentTexelsDoNotBleedColour) {
   EXPECT_NEAR(l1.at(0, 0)[3], 0.5f, 1e-6f);
 }
 
-namespace {
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/triage-test-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() { std::filesystem::remove_all(path); }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
-}  // namespace
+using triage::test::TempDir;
 
 TEST(ImageImport, EveryFormatAndChannelCount) {
   TempDir dir;
@@ -125,20 +116,20 @@ TEST(ImageImport, EveryFormatAndChannelCount) {
     grey2[i * 2 + 1] = rgba[i * 4 + 3];
     for (int c = 0; c < 3; ++c) rgb[i * 3 + c] = rgba[i * 4 + c];
   }
-  ASSERT_TRUE(stbi_write_png(dir.file("g.png").c_str(), 3, 2, 1, grey1, 3));
-  ASSERT_TRUE(stbi_write_png(dir.file("ga.png").c_str(), 3, 2, 2, grey2, 6));
-  ASSERT_TRUE(stbi_write_png(dir.file("rgb.png").c_str(), 3, 2, 3, rgb, 9));
-  ASSERT_TRUE(stbi_write_png(dir.file("rgba.png").c_str(), 3, 2, 4, rgba, 12));
-  ASSERT_TRUE(stbi_write_bmp(dir.file("rgb.bmp").c_str(), 3, 2, 3, rgb));
-  ASSERT_TRUE(stbi_write_tga(dir.file("rgba.tga").c_str(), 3, 2, 4, rgba));
-  ASSERT_TRUE(stbi_write_jpg(dir.file("rgb.jpg").c_str(), 3, 2, 3, rgb, 95));
+  ASSERT_TRUE(stbi_write_png((dir / "g.png").c_str(), 3, 2, 1, grey1, 3));
+  ASSERT_TRUE(stbi_write_png((dir / "ga.png").c_str(), 3, 2, 2, grey2, 6));
+  ASSERT_TRUE(stbi_write_png((dir / "rgb.png").c_str(), 3, 2, 3, rgb, 9));
+  ASSERT_TRUE(stbi_write_png((dir / "rgba.png").c_str(), 3, 2, 4, rgba, 12));
+  ASSERT_TRUE(stbi_write_bmp((dir / "rgb.bmp").c_str(), 3, 2, 3, rgb));
+  ASSERT_TRUE(stbi_write_tga((dir / "rgba.tga").c_str(), 3, 2, 4, rgba));
+  ASSERT_TRUE(stbi_write_jpg((dir / "rgb.jpg").c_str(), 3, 2, 3, rgb, 95));
   const float* lut = srgb8_to_linear_table();
 
   auto load = [&](const char* name, int want_channels) {
     ImageF img;
     content::ImportInfo info;
     std::string detail;
-    EXPECT_EQ(content::load_image(dir.file(name), img, &info, &detail), Error::Ok) << name << ": " << detail;
+    EXPECT_EQ(content::load_image(dir / name, img, &info, &detail), Error::Ok) << name << ": " << detail;
     EXPECT_EQ(img.width, 3u);
     EXPECT_EQ(img.height, 2u);
     EXPECT_EQ(info.channels_in_file, want_channels) << name;
@@ -172,7 +163,7 @@ TEST(ImageImport, BadInputGetsSpecificErrors) {
   TempDir dir;
   ImageF img;
   std::string detail;
-  EXPECT_EQ(content::load_image(dir.file("missing.png"), img, nullptr, &detail), Error::FileNotFound);
+  EXPECT_EQ(content::load_image(dir / "missing.png", img, nullptr, &detail), Error::FileNotFound);
   const uint8_t junk[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
   EXPECT_EQ(content::decode_image(junk, sizeof junk, img, nullptr, &detail), Error::ImageDecodeFailed);
   EXPECT_FALSE(detail.empty());

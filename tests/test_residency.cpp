@@ -807,21 +807,40 @@ TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
 // The room a shrink gives back is taken in the same frame [issue 20]: the texture coming into
 // view streams its levels while the one leaving is copied down, not a frame later (on
 // gallery-x10's turns, frames with growths waiting for that room uploaded nothing).
-static void growth_beside_shrink_case(bool on_frame_thread) {
+namespace {
+// 128² wood-tile textures in RGBA8, one per seed, cooked into a pack in memory; the bytes of a
+// whole chain and of one from level 2 (the same for each).
+struct WoodPack {
+  std::vector<uint8_t> bytes;
+  uint64_t whole = 0, from2 = 0;
+};
+void make_wood_pack(const std::vector<uint32_t>& seeds, WoodPack* out) {
   content::PackBuilder b;
-  for (const char* name : {"leaving", "coming"}) {
+  for (size_t i = 0; i < seeds.size(); ++i) {
     content::CookedTexture ct;
-    ASSERT_EQ(content::cook_texture(name, content::make_texture(content::TextureKind::WoodTiles, 128, 2), ct),
-              Error::Ok);
+    ASSERT_EQ(
+        content::cook_texture("wood" + std::to_string(i),
+                              content::make_texture(content::TextureKind::WoodTiles, 128, seeds[i]), ct),
+        Error::Ok);
     ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
   }
-  const std::vector<uint8_t> bytes = b.build();
-  MemorySource src(bytes.data(), bytes.size());
+  out->bytes = b.build();
+  MemorySource src(out->bytes.data(), out->bytes.size());
   EngineCore probe;
   ASSERT_EQ(probe.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
   PackReader sizes;
   ASSERT_EQ(sizes.open(src, probe.persistent_arena(), probe.desc()), Error::Ok);
-  const uint64_t whole = sizes.subpyramid_bytes(0, 0), from2 = sizes.subpyramid_bytes(0, 2);
+  out->whole = sizes.subpyramid_bytes(0, 0);
+  out->from2 = sizes.subpyramid_bytes(0, 2);
+}
+}  // namespace
+
+static void growth_beside_shrink_case(bool on_frame_thread) {
+  WoodPack wood;  // "leaving" (0) and "coming" (1)
+  make_wood_pack({2, 2}, &wood);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  MemorySource src(wood.bytes.data(), wood.bytes.size());
+  const uint64_t whole = wood.whole, from2 = wood.from2;
   EngineDesc d;
   // One whole chain and two from level 2, and a little: "coming" whole fits only once
   // "leaving" has given its levels 0 and 1 back.
@@ -866,21 +885,11 @@ TEST_F(Residency, AGrowthStreamsInTheFrameAShrinkMakesItsRoomOnTheFrameThread) {
 // went one, or a few, a frame: on gallery-x10 a new view's growths then waited for room.)
 static void shrinks_in_a_full_pool_case(bool on_frame_thread) {
   constexpr uint32_t kTextures = 4;
-  content::PackBuilder b;
-  for (uint32_t i = 0; i < kTextures; ++i) {
-    content::CookedTexture ct;
-    ASSERT_EQ(content::cook_texture("wood" + std::to_string(i),
-                                    content::make_texture(content::TextureKind::WoodTiles, 128, i + 1), ct),
-              Error::Ok);
-    ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
-  }
-  const std::vector<uint8_t> bytes = b.build();
-  MemorySource src(bytes.data(), bytes.size());
-  EngineCore probe;
-  ASSERT_EQ(probe.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
-  PackReader sizes;
-  ASSERT_EQ(sizes.open(src, probe.persistent_arena(), probe.desc()), Error::Ok);
-  const uint64_t whole = sizes.subpyramid_bytes(0, 0), from2 = sizes.subpyramid_bytes(0, 2);
+  WoodPack wood;
+  make_wood_pack({1, 2, 3, 4}, &wood);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  MemorySource src(wood.bytes.data(), wood.bytes.size());
+  const uint64_t whole = wood.whole, from2 = wood.from2;
   EngineDesc d;
   // Every chain whole, and room for one chain from level 2 beside them (not for two).
   d.texture_pool_bytes = kTextures * whole + from2 + from2 / 2;
