@@ -8,7 +8,7 @@ PACKAGES=(
   libglm-dev libstb-dev nlohmann-json3-dev libzstd-dev libxxhash-dev libtinyobjloader-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   libgtest-dev libgmock-dev libbenchmark-dev libastcenc-dev libembree-dev
-  libsdl2-dev xvfb xauth xdotool
+  libsdl2-dev xvfb xauth xdotool libjxl-dev
   clang-tidy clang-format
 )
 # Wanted but not required: the report test opens report.html in headless Chromium and skips,
