@@ -12,6 +12,8 @@ pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)          # libegl-dev
 pkg_check_modules(GLESV2 REQUIRED IMPORTED_TARGET glesv2)    # libgles-dev
 pkg_check_modules(TINYOBJ REQUIRED IMPORTED_TARGET tinyobjloader)  # libtinyobjloader-dev
 pkg_check_modules(SDL2 REQUIRED IMPORTED_TARGET sdl2)        # libsdl2-dev: triage-view's window
+# libjxl-dev 0.7: Butteraugli's C API (jxl/butteraugli.h) and its thread runner, the evaluation's judge
+pkg_check_modules(JXL REQUIRED IMPORTED_TARGET libjxl libjxl_threads)
 find_package(Threads REQUIRED)
 
 if(TARGET zstd::libzstd_shared)

@@ -1,6 +1,7 @@
 # triage::content — the content pipeline a cook links: image, OBJ/MTL and scene import,
 # procedural and built-in content, mip chains, elevation maps and spatial tables,
-# hierarchical radiosity, simplification orders, image metrics, ASTC encoding, pack writing. Content-time
+# hierarchical radiosity, simplification orders, image metrics (ΔE, SSIM, Butteraugli through libjxl),
+# the judge of the perception tables, ASTC encoding, pack writing. Content-time
 # code: it may use the heap. No GL: it links the platform's files and threads only.
 triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/procedural.cpp
@@ -11,6 +12,8 @@ triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/ray_scene.cpp
   src/simplify.cpp
   src/image_metrics.cpp
+  src/butteraugli.cpp
+  src/judge.cpp
   src/image_import.cpp
   src/obj_import.cpp
   src/scene_cook.cpp
@@ -22,5 +25,6 @@ triage_module(NAME content DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
 )
 target_link_libraries(triage_content
   PUBLIC triage::core triage::platform
-  PRIVATE PkgConfig::STB PkgConfig::XXHASH PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc ${EMBREE_LIBRARIES})
+  PRIVATE PkgConfig::STB PkgConfig::XXHASH PkgConfig::TINYOBJ nlohmann_json::nlohmann_json ${TRIAGE_ZSTD_TARGET} astcenc::astcenc ${EMBREE_LIBRARIES}
+          PkgConfig::JXL)
 target_include_directories(triage_content SYSTEM PRIVATE ${EMBREE_INCLUDE_DIRS})

@@ -33,6 +33,7 @@ target_compile_definitions(test_cli PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:tr
 add_dependencies(test_cli triage-cook triage-run)
 triage_test(test_cook_cache test_cook_cache.cpp)
 triage_test(test_perception test_perception.cpp)
+triage_test(test_judge test_judge.cpp)
 triage_test(test_real_content test_real_content.cpp)
 target_compile_definitions(test_real_content PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
 

@@ -103,3 +103,98 @@ TEST(Metrics, HeatMapIsBlackWithoutErrorAndRedBeyondAJnd) {
   EXPECT_LT(rgba[10], 50);
   EXPECT_EQ(rgba[12] + rgba[13] + rgba[14], 3 * 255);  // 4 JND and beyond: white
 }
+
+// Butteraugli through libjxl: the judge's distance is 0 for the same frame, grows with the
+// error, sees a blur that ΔE barely sees, and reports bad input by name.
+#include "triage/content/butteraugli.h"
+
+namespace {
+// A grey image of 8-bit noise texels (a "busy" texture) and the same blurred by a 3×3 box.
+std::vector<uint8_t> noise(uint32_t w, uint32_t h, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> u(40, 215);
+  std::vector<uint8_t> px(size_t(w) * h * 4, 255);
+  for (size_t i = 0; i < size_t(w) * h; ++i) px[i * 4] = px[i * 4 + 1] = px[i * 4 + 2] = uint8_t(u(rng));
+  return px;
+}
+}  // namespace
+
+TEST(Butteraugli, TheSameFrameIsAtDistanceZeroAndTheDistanceGrowsWithTheError) {
+  const metrics::Butteraugli judge(2);
+  ASSERT_TRUE(judge.ok());
+  EXPECT_EQ(judge.intensity_target(), perception::DisplayModel{}.white_luminance);
+  const uint32_t w = 64, h = 48;
+  const std::vector<uint8_t> a = flat(w, h, 120, 110, 100);
+  metrics::ButteraugliScore s;
+  std::vector<float> map;
+  ASSERT_EQ(judge.score(a.data(), a.data(), w, h, &s, &map), Error::Ok);
+  EXPECT_EQ(s.max, 0.0);
+  EXPECT_EQ(s.norm3, 0.0);
+  ASSERT_EQ(map.size(), size_t(w) * h);
+  // One step of 4 codes, then of 16: farther.
+  const std::vector<uint8_t> b = flat(w, h, 124, 110, 100), c = flat(w, h, 136, 110, 100);
+  metrics::ButteraugliScore sb, sc;
+  ASSERT_EQ(judge.score(a.data(), b.data(), w, h, &sb), Error::Ok);
+  ASSERT_EQ(judge.score(a.data(), c.data(), w, h, &sc), Error::Ok);
+  EXPECT_GT(sb.norm3, 0.0);
+  EXPECT_GT(sc.norm3, sb.norm3);
+  EXPECT_GE(sc.max, sc.norm3) << "the max distance bounds the 3-norm";
+  // Alpha is not what the display shows: it changes nothing.
+  std::vector<uint8_t> c_alpha = c;
+  for (size_t i = 3; i < c_alpha.size(); i += 4) c_alpha[i] = 7;
+  metrics::ButteraugliScore sa;
+  ASSERT_EQ(judge.score(a.data(), c_alpha.data(), w, h, &sa), Error::Ok);
+  EXPECT_EQ(sa.norm3, sc.norm3);
+}
+
+TEST(Butteraugli, MapsWhereTheErrorIsAndRefusesImagesItCannotScore) {
+  const metrics::Butteraugli judge(1);
+  const uint32_t w = 96, h = 64;
+  const std::vector<uint8_t> a = flat(w, h, 90, 90, 90);
+  std::vector<uint8_t> b = a;
+  for (uint32_t y = 20; y < 40; ++y)  // a bright square on the right half only
+    for (uint32_t x = 60; x < 80; ++x)
+      for (int c = 0; c < 3; ++c) b[(size_t(y) * w + x) * 4 + c] = 160;
+  metrics::ButteraugliScore s;
+  std::vector<float> map;
+  ASSERT_EQ(judge.score(a.data(), b.data(), w, h, &s, &map), Error::Ok);
+  double left = 0, right = 0;
+  for (uint32_t y = 0; y < h; ++y)
+    for (uint32_t x = 0; x < w; ++x) (x < 40 ? left : right) = std::max(x < 40 ? left : right, double(map[y * w + x]));
+  EXPECT_GT(right, 1.0) << "a visible square";
+  EXPECT_LT(left, 0.25 * right) << "far from it the map stays low";
+  EXPECT_NEAR(right, s.max, 1e-4);
+  std::vector<uint8_t> heat;
+  metrics::butteraugli_heat_map(map, heat);
+  ASSERT_EQ(heat.size(), map.size() * 4);
+  EXPECT_EQ(heat[0], 0) << "no difference: black";
+  std::string why;
+  EXPECT_EQ(judge.score(a.data(), b.data(), 7, 7, &s, nullptr, &why), Error::InvalidArgument);
+  EXPECT_NE(why.find("8 x 8"), std::string::npos) << why;
+  EXPECT_EQ(judge.score(nullptr, b.data(), w, h, &s), Error::InvalidArgument);
+}
+
+// What ΔE cannot tell: masking. The same small error pattern added to a flat frame and to a
+// busy one has about the same ΔE, but Butteraugli sees it far less on the busy one.
+TEST(Butteraugli, TheSameErrorOnABusyFrameIsSeenLessThanOnAFlatOne) {
+  const metrics::Butteraugli judge;
+  const uint32_t w = 128, h = 128;
+  const std::vector<uint8_t> busy = noise(w, h, 3), plain = flat(w, h, 128, 128, 128);
+  std::mt19937 rng(11);
+  std::bernoulli_distribution sign(0.5);
+  std::vector<uint8_t> busy_err = busy, plain_err = plain;
+  for (size_t i = 0; i < size_t(w) * h; ++i) {
+    const int e = sign(rng) ? 6 : -6;
+    for (int c = 0; c < 3; ++c) {
+      busy_err[i * 4 + c] = uint8_t(busy[i * 4 + c] + e);
+      plain_err[i * 4 + c] = uint8_t(plain[i * 4 + c] + e);
+    }
+  }
+  const double de_busy = metrics::compare(lab(busy, w, h), lab(busy_err, w, h)).delta_e_mean;
+  const double de_plain = metrics::compare(lab(plain, w, h), lab(plain_err, w, h)).delta_e_mean;
+  EXPECT_NEAR(de_busy / de_plain, 1.0, 0.35) << "ΔE calls the two errors alike";
+  metrics::ButteraugliScore sb, sp;
+  ASSERT_EQ(judge.score(busy.data(), busy_err.data(), w, h, &sb), Error::Ok);
+  ASSERT_EQ(judge.score(plain.data(), plain_err.data(), w, h, &sp), Error::Ok);
+  EXPECT_LT(sb.norm3, 0.5 * sp.norm3) << "busy " << sb.norm3 << ", flat " << sp.norm3;
+}

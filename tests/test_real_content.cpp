@@ -139,38 +139,6 @@ TEST(RealContent, AstcErrorsOfTheTablesFollowTheMeasuredColourError) {
   }
 }
 
-namespace {
-// Level `src` shown where level 0 is sampled: bilinear at texel centres in normalised
-// coordinates with REPEAT wrapping, on linear values (what the GPU's sampler does).
-ImageF magnify_like_the_sampler(const ImageF& src, uint32_t w, uint32_t h) {
-  ImageF out(w, h);
-  auto tap = [](uint32_t x, uint32_t n_dst, uint32_t n_src, uint32_t* a, uint32_t* b, float* f) {
-    const double s = (double(x) + 0.5) * double(n_src) / double(n_dst) - 0.5;
-    const double fl = std::floor(s);
-    const int64_t n = int64_t(n_src);
-    *a = uint32_t(((int64_t(fl) % n) + n) % n);
-    *b = uint32_t(((int64_t(fl) + 1) % n + n) % n);
-    *f = float(s - fl);
-  };
-  for (uint32_t y = 0; y < h; ++y) {
-    uint32_t y0, y1;
-    float fy;
-    tap(y, h, src.height, &y0, &y1, &fy);
-    for (uint32_t x = 0; x < w; ++x) {
-      uint32_t x0, x1;
-      float fx;
-      tap(x, w, src.width, &x0, &x1, &fx);
-      for (int c = 0; c < 4; ++c) {
-        auto at = [&](uint32_t xx, uint32_t yy) { return src.texels[(size_t(yy) * src.width + xx) * 4 + c]; };
-        const float a = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * fx;
-        const float b = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * fx;
-        out.texels[(size_t(y) * w + x) * 4 + c] = a + (b - a) * fy;
-      }
-    }
-  }
-  return out;
-}
-}  // namespace
 
 // The spatial term S(0, j) on real photographs (docs/perception.md, "How S orders real
 // textures"): across the Sponza colour maps, the loss of dropping j = 1, 2, 3 levels as the
@@ -205,7 +173,7 @@ TEST(RealContent, SpatialTermRanksLevelDropsAsTheImageMetricsDo) {
     content::metrics::LabFrame ref_lab, shown_lab;
     content::metrics::to_lab(ref8.data(), l0.width, l0.height, ref_lab);
     for (uint32_t j = 1; j <= kDrops; ++j) {
-      const ImageF up = magnify_like_the_sampler(chain[j], l0.width, l0.height);
+      const ImageF up = magnify_like_sampler(chain[j], l0.width, l0.height);
       double d = 0, mean = 0;
       for (size_t i = 0; i < l0.texel_count(); ++i) {
         const float* a = &l0.texels[i * 4];

@@ -47,7 +47,7 @@ class Report : public ::testing::Test {
                   &log_);
     if (status_ == 0)
       status_ = run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
-                        " --path walk --fps 4 --width 192 --height 144 --deterministic --out " +
+                        " --path walk --fps 4 --width 192 --height 144 --deterministic --judge-every 3 --out " +
                         (dir_->path / "cmp").string(),
                     &log_);
   }
@@ -164,6 +164,64 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   // The console prints the table and where the report is.
   EXPECT_NE(log_.find("report: "), std::string::npos) << log_;
   EXPECT_NE(log_.find("median ms"), std::string::npos) << log_;
+  EXPECT_NE(log_.find("BA 3-norm"), std::string::npos) << log_;
+}
+
+// Butteraugli, the headline: frames 0, 3, 6, ... of every variant scored against gold
+// (--judge-every 3), in summary.json, frames.csv and the worst frames' distance maps.
+TEST_F(Report, ButteraugliScoresEveryKthFrameOfEveryPolicy) {
+  std::ifstream f(out() / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  const uint32_t frames = j["frames"].get<uint32_t>();
+  const uint32_t judged = (frames + 2) / 3;
+  EXPECT_EQ(j["butteraugli_every"], 3);
+  EXPECT_EQ(j["butteraugli_frames"].get<uint32_t>(), judged);
+  EXPECT_EQ(j["butteraugli_intensity_target"].get<double>(), 100.0) << "the display model's white";
+  EXPECT_GT(j["butteraugli_seconds"].get<double>(), 0.0);
+  EXPECT_LT(j["butteraugli_seconds"].get<double>(), j["compare_seconds"].get<double>());
+  bool some_error = false;
+  for (const auto& p : j["policies"]) {
+    const std::string name = p["policy"];
+    for (const char* k : {"butteraugli_3norm_mean", "butteraugli_3norm_p95", "butteraugli_3norm_max",
+                          "butteraugli_max_mean", "butteraugli_frames"})
+      ASSERT_TRUE(p.contains(k)) << name << " " << k;
+    if (name == "gold") {
+      EXPECT_EQ(p["butteraugli_frames"], 0) << "gold is the reference";
+      continue;
+    }
+    EXPECT_EQ(p["butteraugli_frames"].get<uint32_t>(), judged) << name;
+    const double mean = p["butteraugli_3norm_mean"], p95 = p["butteraugli_3norm_p95"], mx = p["butteraugli_3norm_max"];
+    EXPECT_GE(mean, 0.0) << name;
+    EXPECT_LE(p95, mx) << name;
+    EXPECT_LE(mean, mx) << name;
+    EXPECT_GE(p["butteraugli_max_mean"].get<double>(), mean) << name << ": a frame's max bounds its 3-norm";
+    some_error = some_error || mx > 0;
+  }
+  EXPECT_TRUE(some_error) << "the budgeted policies differ from gold somewhere";
+  // frames.csv: the two columns filled on the judged frames and empty on the others.
+  std::ifstream csv(out() / "frames" / "perceptual.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_NE(header.find(",butteraugli_3norm,butteraugli_max"), std::string::npos) << header;
+  uint32_t f_no = 0, filled = 0;
+  while (std::getline(csv, line)) {
+    const bool empty = line.size() >= 2 && line.compare(line.size() - 2, 2, ",,") == 0;
+    EXPECT_EQ(!empty, f_no % 3 == 0) << "frame " << f_no << ": " << line;
+    filled += !empty;
+    ++f_no;
+  }
+  EXPECT_EQ(f_no, frames);
+  EXPECT_EQ(filled, judged);
+  // The worst frames have a Butteraugli map beside the ΔE one, and the page shows both.
+  size_t maps = 0;
+  for (const auto& e : fs::recursive_directory_iterator(out() / "frames"))
+    maps += e.path().string().find("-butteraugli.png") != std::string::npos;
+  EXPECT_GT(maps, 0u);
+  std::ifstream page(out() / "report.html");
+  std::stringstream html;
+  html << page.rdbuf();
+  EXPECT_NE(html.str().find("Butteraugli 3-norm mean"), std::string::npos);
+  EXPECT_NE(html.str().find("-butteraugli.png"), std::string::npos);
 }
 
 TEST_F(Report, ReportOpensInHeadlessChromiumWithEveryImageAndNoScriptError) {

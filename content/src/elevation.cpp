@@ -148,9 +148,9 @@ inline float fast_exp2(float x) {
 
 // Daly's masking (1 + (0.0153 (392.498 c)^0.7)^4)^(1/4); since 0.0153 · 392.498^0.7 = 1.0006
 // it is (1 + k c^2.8)^(1/4) with k = 0.0153^4 · 392.498^2.8: one fast power per texel.
-inline float masking_fast(float c, float k) {
+inline float masking_fast(float c, float k, float power = 2.8f) {
   if (c <= 1e-6f) return 1.0f;
-  const float x = k * fast_exp2(2.8f * fast_log2(c));
+  const float x = k * fast_exp2(power * fast_log2(c));
   return std::sqrt(std::sqrt(1.0f + x));
 }
 
@@ -282,6 +282,9 @@ struct BandConstants {
   float csf_factor[Bands::kMaxBands] = {};
   float csf_max = 1;  // largest factor over the analysed bands
   float kmask = 0;
+  // The tables' error elevation: Daly's F with the table's slope (k, 4 · slope), the CSF factor
+  // raised to the table's exponent, its largest value.
+  float table_k = 0, table_power = 2.8f, table_csf[Bands::kMaxBands] = {}, table_csf_max = 1;
   explicit BandConstants(const ElevationParams& p) {
     const float ppd = p.viewing.pixels_per_degree();
     const float lref = p.viewing.reference_luminance;
@@ -293,6 +296,12 @@ struct BandConstants {
       if (k < p.max_bands) csf_max = std::max(csf_max, csf_factor[k]);
     }
     kmask = std::pow(0.0153f, 4.0f) * std::pow(392.498f, 2.8f);
+    table_power = 4.0f * p.table.masking_slope;
+    table_k = std::pow(0.0153f, 4.0f) * std::pow(392.498f, table_power);
+    for (uint32_t k = 0; k < Bands::kMaxBands; ++k) {
+      table_csf[k] = std::pow(csf_factor[k], p.table.csf_exponent);
+      if (k < p.max_bands) table_csf_max = std::max(table_csf_max, table_csf[k]);
+    }
   }
 };
 
@@ -350,7 +359,8 @@ namespace {
 // pipeline cooking thousands of textures pays for fresh pages once, not per texture.
 struct TableWorkspace {
   ElevationWorkspace elevation;
-  std::vector<float> lum, elev, min_e, shown, pair_e, residual;
+  std::vector<float> lum, elev, min_e, shown, pair_e, residual, shown_o1, shown_o2;
+  std::vector<std::vector<float>> ref_opp;  // per level: the reference's opponent channels, o1 then o2
   std::vector<std::vector<float>> y;  // per level: the reference's luminance
   std::vector<Bands> ref_bands;       // per level: the reference's contrast pyramid
   std::vector<float> ref_floor;       // per level: its low-pass floor
@@ -371,7 +381,7 @@ void pair_elevation(const Bands& r, const Bands* shown, const float* shown_resid
   for (uint32_t k = 0; k < r.count; ++k) {
     const float* rb = r.band[k].data();
     const float* lo = r.low[k].data();
-    const float s = bc.s_abs[k], csf = bc.csf_factor[k];
+    const float s = bc.s_abs[k], csf = bc.table_csf[k];
     if (!shown) {
       band_terms(r, k, ws, [&](size_t i, float* num, float* den) {
         *num = std::fabs(rb[i]) / lo[i];
@@ -386,7 +396,7 @@ void pair_elevation(const Bands& r, const Bands* shown, const float* shown_resid
       const float inv = 1.0f / lo[i];
       const float c = std::min(rm[i], am[i]) * inv * s;
       *num = std::fabs(rb[i] - ab[i]) * inv;
-      *den = *num / (csf * std::min(masking_fast(c, bc.kmask), max_e));
+      *den = *num / (csf * std::min(masking_fast(c, bc.table_k, bc.table_power), max_e));
     });
   }
   const uint32_t kc = r.count;
@@ -400,15 +410,17 @@ void pair_elevation(const Bands& r, const Bands* shown, const float* shown_resid
     ws.num[kc][i] = w;
     ws.den[kc][i] = w;
   }
-  combine_bands(r, kc, ws, 1e-7f, max_e * bc.csf_max, max_e * bc.csf_max, out);
+  combine_bands(r, kc, ws, 1e-7f, max_e * bc.table_csf_max, max_e * bc.table_csf_max, out);
 }
 
 // S(m, j) for every m < j (or m <= j with `diagonal`) of one approximation chain against the
 // reference: `shown[j]` is the luminance of the chain's level j (the reference's own for the
 // plain table, the decoded format's for an approximation).
 void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& luminance_mean,
-                   const std::vector<std::vector<float>>& shown, bool diagonal, const ElevationParams& p,
-                   const BandConstants& bc, TableWorkspace& tw, float* out) {
+                   const std::vector<std::vector<float>>& shown, const std::vector<std::vector<float>>* shown_opp,
+                   bool diagonal, const ElevationParams& p, const BandConstants& bc, TableWorkspace& tw,
+                   float* out) {
+  const float chroma = shown_opp ? p.table.chroma_weight : 0.0f;
   const uint32_t n = uint32_t(levels.size());
   ElevationWorkspace& ws = tw.elevation;
   std::vector<float>& min_e = tw.min_e;  // per texel of level m: min over the chain's E so far
@@ -424,34 +436,48 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
     }
     const Bands& r = tw.ref_bands[m];
     const float* ym = tw.y[m].data();
-    min_e.assign(nm, p.max_elevation * bc.csf_max);
+    min_e.assign(nm, p.table.max_masking * bc.table_csf_max);
     tw.shown.resize(nm);
     tw.pair_e.resize(nm);
     for (uint32_t j = j0; j < n; ++j) {
       const uint32_t wj = levels[j].width, hj = levels[j].height;
       expand_add(Plane{shown[j].data(), wj, hj}, tw.shown.data(), wm, hm, nullptr, ws.tx, ws.ty, true);
+      if (chroma > 0) {  // the opponent channels, magnified as the sampler does (linear values)
+        tw.shown_o1.resize(nm);
+        tw.shown_o2.resize(nm);
+        expand_add(Plane{(*shown_opp)[j].data(), wj, hj}, tw.shown_o1.data(), wm, hm, nullptr, ws.tx, ws.ty, true);
+        expand_add(Plane{(*shown_opp)[j].data() + size_t(wj) * hj, wj, hj}, tw.shown_o2.data(), wm, hm, nullptr,
+                   ws.tx, ws.ty, true);
+      }
       // A level more than one octave past the analysed bands holds no content in them: its
       // pyramid is not built, only its low-pass at the coarsest band's size (exactly the
       // sampler's magnification of level j to that size).
       if (j - m <= r.count + 1) {
         decompose(tw.shown.data(), wm, hm, r.count, tw.ref_floor[m], ws, tw.shown_bands);
-        pair_elevation(r, &tw.shown_bands, nullptr, bc, tw.ref_floor[m], p.max_elevation, ws,
+        pair_elevation(r, &tw.shown_bands, nullptr, bc, tw.ref_floor[m], p.table.max_masking, ws,
                        tw.pair_e.data());
       } else {
         const uint32_t rw = r.dims[r.count][0], rh = r.dims[r.count][1];
         tw.residual.resize(size_t(rw) * rh);
         expand_add(Plane{shown[j].data(), wj, hj}, tw.residual.data(), rw, rh, nullptr, ws.tx, ws.ty, true);
-        pair_elevation(r, nullptr, tw.residual.data(), bc, tw.ref_floor[m], p.max_elevation, ws,
+        pair_elevation(r, nullptr, tw.residual.data(), bc, tw.ref_floor[m], p.table.max_masking, ws,
                        tw.pair_e.data());
       }
       double sum = 0;
+      const bool chain = p.table.chain_minimum;
+      const float* ro = chroma > 0 ? tw.ref_opp[m].data() : nullptr;
       for (uint32_t y = 0; y < hm; ++y) {
         const size_t o = size_t(y) * wm;
         float row = 0;
         for (uint32_t x = 0; x < wm; ++x) {
           float& me = min_e[o + x];
-          me = std::min(me, tw.pair_e[o + x]);
-          row += std::fabs(ym[o + x] - tw.shown[o + x]) / me;
+          me = chain ? std::min(me, tw.pair_e[o + x]) : tw.pair_e[o + x];
+          float err = std::fabs(ym[o + x] - tw.shown[o + x]);
+          if (ro) {
+            const float d1 = ro[o + x] - tw.shown_o1[o + x], d2 = ro[nm + o + x] - tw.shown_o2[o + x];
+            err += chroma * std::sqrt(d1 * d1 + d2 * d2);
+          }
+          row += err / me;
         }
         sum += row;
       }
@@ -467,6 +493,18 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
 }  // namespace
 
 namespace {
+// The opponent channels of a linear image, red–green O1 = R − G then blue–yellow
+// O2 = B − (R + G) / 2, one plane after the other.
+void opponent_channels(const ImageF& img, std::vector<float>& out) {
+  const size_t n = img.texel_count();
+  out.resize(2 * n);
+  for (size_t i = 0; i < n; ++i) {
+    const float* c = &img.texels[i * 4];
+    out[i] = c[0] - c[1];
+    out[n + i] = c[2] - 0.5f * (c[0] + c[1]);
+  }
+}
+
 // The mean of each quarter of `y` over the whole mean, darkest first (`tmp` is partitioned at
 // the quarter boundaries, not sorted).
 void quartile_means(const std::vector<float>& y, std::vector<float>& tmp, float* out) {
@@ -536,7 +574,13 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
   }
   tw.y.resize(t.levels);
   tw.ref_bands.resize(t.levels);
-  spatial_pairs(levels, t.luminance_mean, tw.y, false, p, bc, tw, t.spatial.data());
+  const bool chroma = p.table.chroma_weight > 0;
+  if (chroma) {
+    tw.ref_opp.resize(t.levels);
+    for (uint32_t m = 0; m < t.levels; ++m) opponent_channels(levels[m], tw.ref_opp[m]);
+  }
+  spatial_pairs(levels, t.luminance_mean, tw.y, chroma ? &tw.ref_opp : nullptr, false, p, bc, tw,
+                t.spatial.data());
 
   if (approximation_tables) approximation_tables->clear();
   for (const std::vector<ImageF>* chain : approximations) {
@@ -547,7 +591,7 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
     a.luminance_mean.resize(t.levels);
     a.luminance_quartiles.resize(size_t(t.levels) * 4);
     a.spatial.assign(ApproximationTable::value_count(t.levels), 0.0f);
-    std::vector<std::vector<float>> shown(t.levels);  // decoded Y
+    std::vector<std::vector<float>> shown(t.levels), shown_opp(chroma ? t.levels : 0);  // decoded Y, O1 O2
     for (uint32_t m = 0; m < t.levels; ++m) {
       const ImageF& img = (*chain)[m];
       TRIAGE_ASSERT(img.width == levels[m].width && img.height == levels[m].height, "same level sizes");
@@ -560,9 +604,11 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
         sy += shown[m][i];
       }
       a.luminance_mean[m] = float(sy / double(std::max<size_t>(n, 1)));
+      if (chroma) opponent_channels(img, shown_opp[m]);
       quartile_means(shown[m], tw.lum, &a.luminance_quartiles[size_t(m) * 4]);
     }
-    spatial_pairs(levels, t.luminance_mean, shown, true, p, bc, tw, a.spatial.data());
+    spatial_pairs(levels, t.luminance_mean, shown, chroma ? &shown_opp : nullptr, true, p, bc, tw,
+                  a.spatial.data());
     if (approximation_tables) approximation_tables->push_back(std::move(a));
   }
   return t;

@@ -116,10 +116,10 @@ FrameDiff compare(const LabFrame& gold, const LabFrame& test, std::vector<float>
   return d;
 }
 
-void heat_map(const std::vector<float>& de, std::vector<uint8_t>& rgba) {
+void heat_map(const std::vector<float>& de, std::vector<uint8_t>& rgba, float unit) {
   rgba.resize(de.size() * 4);
   for (size_t i = 0; i < de.size(); ++i) {
-    const float u = de[i] / kJnd;  // in JNDs
+    const float u = de[i] / unit;  // in JNDs
     float r, g, b;
     if (u <= 1.0f) {  // black -> blue -> yellow: below one JND
       r = 0.9f * u * u;

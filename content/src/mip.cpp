@@ -1,6 +1,7 @@
 #include "triage/content/mip.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "triage/assert.h"
 
@@ -95,6 +96,39 @@ std::vector<ImageF> build_mip_chain(const ImageF& level0) {
   chain.push_back(level0);
   while (chain.back().width > 1 || chain.back().height > 1) chain.push_back(downsample(chain.back()));
   return chain;
+}
+
+ImageF magnify_like_sampler(const ImageF& src, uint32_t w, uint32_t h) {
+  ImageF out(w, h);
+  auto tap = [](uint32_t x, uint32_t n_dst, uint32_t n_src, uint32_t* a, uint32_t* b, float* f) {
+    const double s = (double(x) + 0.5) * double(n_src) / double(n_dst) - 0.5;
+    const double fl = std::floor(s);
+    const int64_t n = int64_t(n_src);
+    *a = uint32_t(((int64_t(fl) % n) + n) % n);
+    *b = uint32_t(((int64_t(fl) + 1) % n + n) % n);
+    *f = float(s - fl);
+  };
+  for (uint32_t y = 0; y < h; ++y) {
+    uint32_t y0, y1;
+    float fy;
+    tap(y, h, src.height, &y0, &y1, &fy);
+    for (uint32_t x = 0; x < w; ++x) {
+      uint32_t x0, x1;
+      float fx;
+      tap(x, w, src.width, &x0, &x1, &fx);
+      const float* p00 = &src.texels[(size_t(y0) * src.width + x0) * 4];
+      const float* p10 = &src.texels[(size_t(y0) * src.width + x1) * 4];
+      const float* p01 = &src.texels[(size_t(y1) * src.width + x0) * 4];
+      const float* p11 = &src.texels[(size_t(y1) * src.width + x1) * 4];
+      float* o = &out.texels[(size_t(y) * w + x) * 4];
+      for (int c = 0; c < 4; ++c) {
+        const float a = p00[c] + (p10[c] - p00[c]) * fx;
+        const float b = p01[c] + (p11[c] - p01[c]) * fx;
+        o[c] = a + (b - a) * fy;
+      }
+    }
+  }
+  return out;
 }
 
 }  // namespace triage::content

@@ -284,4 +284,76 @@ ImageF make_texture(TextureKind kind, uint32_t size, uint64_t seed) {
   return img;
 }
 
+namespace {
+uint64_t splitmix(uint64_t& state) {
+  uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+double uniform01(uint64_t& state) { return double(splitmix(state) >> 11) * (1.0 / 9007199254740992.0); }
+
+// A zero-mean field of sinusoids with a 1 / f^beta power spectrum, unit standard deviation.
+std::vector<float> spectrum_field(uint32_t size, float beta, uint64_t seed) {
+  struct Wave {
+    int fx, fy;
+    float amplitude, phase;
+  };
+  std::vector<Wave> waves;
+  uint64_t rng = seed * 0x2545F4914F6CDD1Dull + 1;
+  constexpr int kPerOctave = 24;
+  double power = 0;
+  for (uint32_t f0 = 1; f0 < size / 2; f0 *= 2) {
+    // The octave [f0, 2 f0) holds ∝ f^-beta · f df of the power, ∝ f0^(2 - beta); split evenly.
+    const double octave_power = std::pow(double(f0), 2.0 - double(beta));
+    for (int k = 0; k < kPerOctave; ++k) {
+      const double r = double(f0) * (1.0 + uniform01(rng)), a = 2.0 * 3.14159265358979 * uniform01(rng);
+      Wave w;
+      w.fx = int(std::lround(r * std::cos(a)));
+      w.fy = int(std::lround(r * std::sin(a)));
+      if (w.fx == 0 && w.fy == 0) w.fx = 1;
+      w.amplitude = float(std::sqrt(2.0 * octave_power / kPerOctave));
+      w.phase = float(2.0 * 3.14159265358979 * uniform01(rng));
+      power += 0.5 * double(w.amplitude) * w.amplitude;
+      waves.push_back(w);
+    }
+  }
+  const float norm = float(1.0 / std::sqrt(std::max(power, 1e-30)));
+  std::vector<float> field(size_t(size) * size, 0.0f);
+  std::vector<float> row(size);
+  const float step = float(2.0 * 3.14159265358979 / double(size));
+  for (const Wave& w : waves) {
+    const float a = w.amplitude * norm;
+    for (uint32_t y = 0; y < size; ++y) {
+      const float py = step * float(int64_t(w.fy) * y % int64_t(size)) + w.phase;
+      float* out = &field[size_t(y) * size];
+      for (uint32_t x = 0; x < size; ++x)
+        out[x] += a * std::sin(py + step * float(int64_t(w.fx) * x % int64_t(size)));
+    }
+  }
+  return field;
+}
+}  // namespace
+
+ImageF make_spectrum_texture(uint32_t size, float beta, float contrast, float mean, float chroma, uint64_t seed) {
+  ImageF img(size, size);
+  const std::vector<float> lum = spectrum_field(size, beta, seed);
+  const std::vector<float> rg = chroma > 0 ? spectrum_field(size, beta, seed + 101) : std::vector<float>();
+  const std::vector<float> by = chroma > 0 ? spectrum_field(size, beta, seed + 202) : std::vector<float>();
+  const float* lut = srgb8_to_linear_table();
+  auto linear = [&](float encoded) { return lut[std::lround(clamp01(encoded) * 255.0f)]; };
+  for (size_t i = 0; i < lum.size(); ++i) {
+    const float v = mean + contrast * lum[i];
+    const float c1 = chroma > 0 ? chroma * contrast * rg[i] : 0.0f;
+    const float c2 = chroma > 0 ? chroma * contrast * by[i] : 0.0f;
+    float* t = &img.texels[i * 4];
+    // Opponent axes on the encoded values: red-green, then blue against red and green.
+    t[0] = linear(v + c1 + 0.5f * c2);
+    t[1] = linear(v - c1 + 0.5f * c2);
+    t[2] = linear(v - c2);
+    t[3] = 1.0f;
+  }
+  return img;
+}
+
 }  // namespace triage::content

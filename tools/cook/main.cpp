@@ -2,12 +2,16 @@
 // checked pack; prints a pack's directory.
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "../cli.h"
 #include "eval/mesh_compare.h"
@@ -15,6 +19,7 @@
 #include "triage/content/builtin_scenes.h"
 #include "triage/content/cook_cache.h"
 #include "triage/content/image_import.h"
+#include "triage/content/judge.h"
 #include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
 #include "triage/content/scene_cook.h"
@@ -66,6 +71,13 @@ void print_help() {
       "      element count per object and in total (default: the pack's count and order)\n"
       "  triage-cook --info PACK\n"
       "      validate a pack and print its directory\n"
+      "  triage-cook --judge-tables IMAGE|DIR|builtin:textures|builtin:spectra ... [--judge-out DIR]\n"
+      "      judge the perception tables (docs/perception.md): every format x first level of each\n"
+      "      texture, shown at levels 0-2 against the original, scored by Butteraugli, luma MAD and\n"
+      "      CIELAB dE; prints how the table's S_f ranks them as Butteraugli does; --judge-out DIR\n"
+      "      writes DIR/judge.csv (every approximation) and DIR/judge.json (the summary);\n"
+      "      --judge-sweep NAME=V1,V2,... (repeatable) computes the tables again for every\n"
+      "      combination of those terms and prints each one's agreement (the calibration)\n"
       "options for cooking textures (with or without -o; scenes too):\n"
       "  --texture-formats LIST  the formats each texture is stored in, comma-separated from\n"
       "                          rgba8, astc4x4, astc6x6, astc8x8 (default: all four); the\n"
@@ -75,7 +87,9 @@ void print_help() {
       "                          texture,format,level_m,level_j,spatial,elevation_mean,luminance_mean\n"
       "                          (per-level rows have level_j and spatial empty; compressed\n"
       "                          formats have m = j rows, their own error)\n"
-      "  --elevation-maps DIR    write DIR/<texture>_level<m>.png, bright = high elevation\n");
+      "  --elevation-maps DIR    write DIR/<texture>_level<m>.png, bright = high elevation\n"
+      "  --table-term NAME=V     one of the spatial tables' terms (docs/perception.md): chain-minimum\n"
+      "                          0|1, masking-slope, max-masking, csf-exponent, chroma-weight\n");
 }
 
 std::string stem(const std::string& path) {
@@ -476,6 +490,168 @@ int info(const std::string& path) {
   return 0;
 }
 
+
+// --judge-tables: every approximation of each texture scored by Butteraugli beside the naive
+// measures and the table's estimate (content/judge.h, docs/perception.md). Inputs: image
+// files, directories (their .png/.jpg images, sorted), builtin:textures (the procedural
+// kinds at --size) and builtin:spectra (the textures of known spectra).
+int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const TextureCookOptions& cook,
+                 const std::string& out_dir, const std::vector<std::pair<std::string, std::vector<double>>>& sweeps) {
+  struct Input {
+    std::string name, path;  // path empty: `image` is generated
+    ImageF image;
+  };
+  std::vector<Input> todo;
+  for (const std::string& in : inputs) {
+    if (in == "builtin:textures") {
+      for (content::TextureKind k : content::kAllTextureKinds)
+        todo.push_back({content::texture_kind_name(k), "", content::make_texture(k, size, 1)});
+    } else if (in == "builtin:spectra") {
+      // beta 1 .. 3 (rough to smooth), grey and coloured, a dark and a mid mean.
+      const float betas[] = {1.0f, 1.5f, 2.0f, 2.5f, 3.0f};
+      uint64_t seed = 1;
+      for (float beta : betas)
+        for (int variant = 0; variant < 2; ++variant) {
+          char name[40];
+          std::snprintf(name, sizeof name, "spectrum-b%.1f-%s", double(beta), variant ? "colour" : "grey");
+          todo.push_back({name, "",
+                          content::make_spectrum_texture(size, beta, variant ? 0.12f : 0.08f,
+                                                         variant ? 0.55f : 0.35f, variant ? 0.6f : 0.0f, seed++)});
+        }
+    } else if (std::filesystem::is_directory(in)) {
+      std::vector<std::string> files;
+      std::error_code ec;
+      for (const auto& e : std::filesystem::recursive_directory_iterator(in, ec)) {
+        std::string ext = e.path().extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+        if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg")) files.push_back(e.path().string());
+      }
+      if (ec) return cli::fail(kTool, in, Error::FileReadFailed, "cannot list the directory: " + ec.message());
+      std::sort(files.begin(), files.end());
+      for (const std::string& f : files) todo.push_back({stem(f), f, {}});
+    } else if (in.rfind("builtin:", 0) == 0) {
+      return cli::usage_error(kTool, "--judge-tables: unknown input '" + in + "' (builtin:textures, builtin:spectra)");
+    } else {
+      todo.push_back({stem(in), in, {}});
+    }
+  }
+  if (todo.empty()) return cli::usage_error(kTool, "--judge-tables: no images");
+  if (!out_dir.empty())
+    if (Error e = platform::make_directories(out_dir); e != Error::Ok)
+      return cli::fail(kTool, out_dir, e, "cannot create the output directory");
+  const metrics::Butteraugli butteraugli;
+  if (!butteraugli.ok()) return cli::fail(kTool, "Butteraugli", Error::MetricFailed);
+  judge::Options o;
+  o.cook = cook;
+  std::vector<judge::Prepared> prepared(todo.size());
+  std::vector<judge::Row> rows;
+  const uint64_t t0 = platform::monotonic_ns();
+  for (size_t i = 0; i < todo.size(); ++i) {
+    Input& in = todo[i];
+    std::string detail;
+    if (!in.path.empty())
+      if (Error e = content::load_image(in.path, in.image, nullptr, &detail); e != Error::Ok)
+        return cli::fail(kTool, in.path, e, detail);
+    if (Error e = judge::prepare(in.name, in.image, o, butteraugli, &prepared[i], &detail); e != Error::Ok)
+      return cli::fail(kTool, in.path.empty() ? in.name : in.path, e, detail);
+    rows.insert(rows.end(), prepared[i].rows.begin(), prepared[i].rows.end());
+    std::fprintf(stderr, "[%6.1f s] %zu/%zu %-24s %ux%u, %zu approximations judged\n",
+                 double(platform::monotonic_ns() - t0) / 1e9, i + 1, todo.size(), in.name.c_str(), in.image.width,
+                 in.image.height, prepared[i].rows.size());
+    in.image = ImageF();
+  }
+  // The calibration: the tables' estimate again for every combination of the swept terms.
+  if (!sweeps.empty()) {
+    std::vector<size_t> at(sweeps.size(), 0);
+    std::printf("%-60s %s\n", "table terms", "mean rho(S_f, Butteraugli) at d = 0 1 2 | pairs ordered as it");
+    for (;;) {
+      ElevationParams p = cook.params;
+      std::string label;
+      for (size_t k = 0; k < sweeps.size(); ++k) {
+        std::string why;
+        if (!judge::set_table_param(p, sweeps[k].first, sweeps[k].second[at[k]], &why))
+          return cli::usage_error(kTool, "--judge-sweep: " + why);
+        char part[64];
+        std::snprintf(part, sizeof part, "%s%s=%g", label.empty() ? "" : " ", sweeps[k].first.c_str(),
+                      sweeps[k].second[at[k]]);
+        label += part;
+      }
+      struct Ctx {
+        std::vector<judge::Prepared>* t;
+        const ElevationParams* p;
+      } ctx{&prepared, &p};
+      platform::parallel_for()(
+          prepared.size(),
+          [](void* c, size_t b, size_t e) {
+            const Ctx& x = *static_cast<const Ctx*>(c);
+            for (size_t i = b; i < e; ++i) judge::estimate((*x.t)[i], *x.p);
+          },
+          &ctx);
+      std::vector<judge::Row> again;
+      for (const judge::Prepared& t : prepared) again.insert(again.end(), t.rows.begin(), t.rows.end());
+      const judge::Summary ss = judge::summarize(again);
+      std::printf("%-60s", label.c_str());
+      for (double r : ss.mean_rho_spatial) std::printf(" %6.3f", r);
+      std::printf(" |");
+      for (const judge::Summary::Within& w : ss.within) std::printf(" %6.3f", w.spatial);
+      std::printf("\n");
+      std::fflush(stdout);
+      size_t k = 0;
+      while (k < sweeps.size() && ++at[k] == sweeps[k].second.size()) at[k++] = 0;
+      if (k == sweeps.size()) break;
+    }
+  }
+  const judge::Summary sum = judge::summarize(rows);
+  std::string csv = "texture,format,display_level,first_level,width,height,spatial,butteraugli_3norm,"
+                    "butteraugli_max,luma_mad,deltaE_mean\n";
+  for (const judge::Row& r : rows) {
+    char line[256];
+    std::snprintf(line, sizeof line, "%s,%s,%u,%u,%u,%u,%.6g,%.5f,%.5f,%.6g,%.5f\n", r.texture.c_str(),
+                  pack::format_info(r.format)->name, r.display, r.first, r.width, r.height, r.spatial,
+                  r.butteraugli, r.butteraugli_max, r.luma_mad, r.delta_e);
+    csv += line;
+  }
+  nlohmann::json groups = nlohmann::json::array(), within = nlohmann::json::array();
+  std::printf("rank correlation with Butteraugli (3-norm) across %zu textures, Spearman rho:\n", todo.size());
+  std::printf("%-8s %-9s %5s %9s %9s %9s %9s\n", "display", "format", "j-d", "textures", "S_f", "luma MAD",
+              "dE mean");
+  for (const judge::Summary::Group& g : sum.groups) {
+    const char* fname = pack::format_info(g.format)->name;
+    std::printf("%-8u %-9s %5u %9zu %9.3f %9.3f %9.3f\n", g.display, fname, g.drop, g.textures, g.rho_spatial,
+                g.rho_luma, g.rho_delta_e);
+    groups.push_back({{"display_level", g.display}, {"format", fname}, {"drop", g.drop}, {"textures", g.textures},
+                      {"rho_spatial", g.rho_spatial}, {"rho_luma_mad", g.rho_luma}, {"rho_deltaE", g.rho_delta_e}});
+  }
+  std::printf("per displayed level: mean rho over its groups; within a texture, the share of pairs of\n"
+              "approximations (both Butteraugli <= 3) ordered as Butteraugli orders them:\n");
+  std::printf("%-8s %9s %9s %9s | %7s %9s %9s %9s\n", "display", "rho S_f", "rho MAD", "rho dE", "pairs",
+              "S_f", "luma MAD", "dE mean");
+  for (size_t d = 0; d < sum.within.size(); ++d) {
+    const judge::Summary::Within& w = sum.within[d];
+    std::printf("%-8u %9.3f %9.3f %9.3f | %7zu %9.3f %9.3f %9.3f\n", w.display, sum.mean_rho_spatial[d],
+                sum.mean_rho_luma[d], sum.mean_rho_delta_e[d], w.pairs, w.spatial, w.luma, w.delta_e);
+    within.push_back({{"display_level", w.display}, {"mean_rho_spatial", sum.mean_rho_spatial[d]},
+                      {"mean_rho_luma_mad", sum.mean_rho_luma[d]}, {"mean_rho_deltaE", sum.mean_rho_delta_e[d]},
+                      {"pairs", w.pairs}, {"agree_spatial", w.spatial}, {"agree_luma_mad", w.luma},
+                      {"agree_deltaE", w.delta_e}});
+  }
+  if (!out_dir.empty()) {
+    const nlohmann::json j = {{"textures", todo.size()},       {"approximations", rows.size()},
+                              {"judge", "butteraugli 3-norm"}, {"intensity_target", butteraugli.intensity_target()},
+                              {"max_distance", 3.0},           {"texture_formats", content::texture_formats_text(cook.formats)},
+                              {"groups", groups},              {"displayed_levels", within}};
+    const std::string text = j.dump(2) + "\n";
+    std::string detail;
+    const std::pair<std::string, const std::string*> files[] = {{out_dir + "/judge.csv", &csv},
+                                                                 {out_dir + "/judge.json", &text}};
+    for (const auto& [file, data] : files)
+      if (Error e = platform::write_file_atomic(file, data->data(), data->size(), &detail); e != Error::Ok)
+        return cli::fail(kTool, file, e, detail);
+    std::fprintf(stderr, "wrote %s/judge.csv and %s/judge.json\n", out_dir.c_str(), out_dir.c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -493,6 +669,10 @@ int main(int argc, char** argv) {
   const char* cache_env = std::getenv("TRIAGE_COOK_CACHE");
   std::string cache_dir = cache_env ? cache_env : "";
   bool no_cache = false;
+  bool judging = false;
+  std::vector<std::string> judge_inputs;
+  std::string judge_out;
+  std::vector<std::pair<std::string, std::vector<double>>> sweeps;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> const char* {
@@ -518,6 +698,33 @@ int main(int argc, char** argv) {
         return cli::usage_error(kTool, "--astc-effort must be fastest, fast, medium or thorough");
     } else if (a == "--tables") {
       tables_path = value("--tables");
+    } else if (a == "--judge-tables") {
+      judging = true;
+      while (i + 1 < argc && argv[i + 1][0] != '-') judge_inputs.push_back(argv[++i]);
+    } else if (a == "--judge-out") {
+      judge_out = value("--judge-out");
+    } else if (a == "--table-term") {
+      std::string why;
+      if (!judge::parse_table_param(tex_options.params, value("--table-term"), &why))
+        return cli::usage_error(kTool, "--table-term: " + why);
+    } else if (a == "--judge-sweep") {
+      const std::string v = value("--judge-sweep");
+      const size_t eq = v.find('=');
+      std::vector<double> values;
+      for (size_t b = eq == std::string::npos ? v.size() : eq + 1; b < v.size();) {
+        const size_t e = std::min(v.find(',', b), v.size());
+        double x = 0;
+        if (!cli::parse_number(v.substr(b, e - b).c_str(), 0, 100, &x))
+          return cli::usage_error(kTool, "--judge-sweep takes NAME=V1,V2,... with numbers in [0, 100]");
+        values.push_back(x);
+        b = e + 1;
+      }
+      if (values.empty()) return cli::usage_error(kTool, "--judge-sweep takes NAME=V1,V2,...");
+      std::string why;
+      ElevationParams probe;
+      if (!judge::set_table_param(probe, v.substr(0, eq), values[0], &why))
+        return cli::usage_error(kTool, "--judge-sweep: " + why);
+      sweeps.emplace_back(v.substr(0, eq), values);
     } else if (a == "--elevation-maps") {
       elevation_dir = value("--elevation-maps");
     } else if (a == "--write-scene") {
@@ -627,6 +834,14 @@ int main(int argc, char** argv) {
     }
   }
   if (no_cache) cache_dir.clear();
+  if ((!judge_out.empty() || !sweeps.empty()) && !judging)
+    return cli::usage_error(kTool, "--judge-out and --judge-sweep go with --judge-tables");
+  if (judging) {
+    if (!out.empty() || !textures.empty() || !builtin.empty() || !obj_path.empty() || !tables_path.empty() ||
+        !elevation_dir.empty() || !info_path.empty() || !mesh_stats_path.empty())
+      return cli::usage_error(kTool, "--judge-tables takes its images itself and writes no pack");
+    return judge_tables(judge_inputs, uint32_t(size), tex_options, judge_out, sweeps);
+  }
   if (!info_path.empty()) return info(info_path);
   if (!mesh_stats_path.empty())
     return mesh_stats(mesh_stats_path, rad.elements,

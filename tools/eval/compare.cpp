@@ -13,6 +13,7 @@
 #include "../cli.h"
 #include "eval/report.h"
 #include "eval/run_util.h"
+#include "triage/content/butteraugli.h"
 #include "triage/content/image_metrics.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/envmap_control.h"
@@ -71,8 +72,8 @@ struct Variant {
   WalkStats stats;
   struct Kept {
     uint32_t frame = 0;
-    double de = -1;
-    std::vector<uint8_t> gold, test, heat;
+    double ba = -1, de = 0;  // Butteraugli 3-norm (what ranks them), ΔE mean
+    std::vector<uint8_t> gold, test, heat, heat_ba;
   };
   Kept worst[2];
 };
@@ -283,8 +284,12 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
             evaluate_path(keys, nkeys, keys[0].t), o.prediction.fov_scale, gold.scene.bounds(), aspect));
         e != Error::Ok)
       return fail(v->name + ": texture manager", e);
-  std::vector<float> de;
-  std::vector<uint8_t> heat;
+  std::vector<float> de, distance;
+  const uint32_t judge_every = o.judge_every ? o.judge_every : kJudgeEvery;
+  rep.judge_every = judge_every;
+  const metrics::Butteraugli butteraugli(0, perception::DisplayModel{});
+  if (!butteraugli.ok()) return fail("Butteraugli", Error::MetricFailed);
+  uint64_t judge_ns = 0;
   const uint64_t start = platform::monotonic_ns();
   PredictionCamera predictor(o.prediction);  // one for all: every variant sees the same poses
   for (uint32_t f = 0; f < nframes; ++f) {
@@ -360,6 +365,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     metrics::to_lab(gold.rgba.data(), o.width, o.height, gold.lab, pf);
     char name[48];
     const bool bar_frame = std::find(std::begin(bar_frames), std::end(bar_frames), f) != std::end(bar_frames);
+    const bool judged = f % judge_every == 0;
+    if (judged) {
+      rep.judged.push_back(f);
+      rep.judged_time.push_back(double(t));
+    }
     for (size_t k = 1; k < vs.size(); ++k) {
       Variant& v = *vs[k];
       metrics::to_lab(v.rgba.data(), o.width, o.height, v.lab, pf);
@@ -368,21 +378,33 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       v.report.frame_de_p95.push_back(d.delta_e_p95);
       v.report.frame_jnd_pct.push_back(100.0 * d.jnd_share);
       v.report.frame_ssim.push_back(d.ssim);
-      // Keep the two frames of largest mean difference, at least 2 s apart: a frame near a
-      // kept one can only replace it; otherwise it competes with the smaller of the two.
+      if (!judged) continue;
+      // Butteraugli, the judge (every judge_every-th frame).
+      const uint64_t j0 = platform::monotonic_ns();
+      metrics::ButteraugliScore b;
+      if (Error e = butteraugli.score(gold.rgba.data(), v.rgba.data(), o.width, o.height, &b, &distance, &detail);
+          e != Error::Ok)
+        return fail(v.name + ": Butteraugli", e, detail);
+      judge_ns += platform::monotonic_ns() - j0;
+      v.report.frame_ba.push_back(b.norm3);
+      v.report.frame_ba_max.push_back(b.max);
+      // Keep the two judged frames of largest Butteraugli distance, at least 2 s apart: a frame
+      // near a kept one can only replace it; otherwise it competes with the smaller of the two.
       auto near = [&](const Variant::Kept& kept) {
-        return kept.de >= 0 && std::abs(double(kept.frame) - double(f)) < 2.0 * o.fps;
+        return kept.ba >= 0 && std::abs(double(kept.frame) - double(f)) < 2.0 * o.fps;
       };
       Variant::Kept* slot = near(v.worst[0])                 ? &v.worst[0]
                             : near(v.worst[1])               ? &v.worst[1]
-                            : v.worst[0].de <= v.worst[1].de ? &v.worst[0]
+                            : v.worst[0].ba <= v.worst[1].ba ? &v.worst[0]
                                                              : &v.worst[1];
-      if (d.delta_e_mean > slot->de && d.delta_e_mean > 0) {
+      if (b.norm3 > slot->ba && b.norm3 > 0) {
         slot->frame = f;
+        slot->ba = b.norm3;
         slot->de = d.delta_e_mean;
         slot->gold = gold.rgba;
         slot->test = v.rgba;
         metrics::heat_map(de, slot->heat);
+        metrics::butteraugli_heat_map(distance, slot->heat_ba);
       }
     }
     if (o.all_frames || bar_frame) {
@@ -401,23 +423,27 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     }
   }
   std::fprintf(stderr, "\n");
+  rep.compare_seconds = double(platform::monotonic_ns() - start) / 1e9;
+  rep.judge_seconds = double(judge_ns) / 1e9;
 
-  // Frame images of largest difference, with the gold frame and a ΔE heat map.
+  // Judged frames of largest difference, with the gold frame, the ΔE and Butteraugli heat maps.
   for (size_t k = 1; k < vs.size(); ++k) {
     Variant& v = *vs[k];
     for (const Variant::Kept& kept : v.worst) {
-      if (kept.de < 0) continue;
+      if (kept.ba < 0) continue;
       VariantReport::Shot s;
       s.frame = kept.frame;
       s.time = rep.time[kept.frame];
       s.de_mean = kept.de;
+      s.ba = kept.ba;
       char base[64];
       std::snprintf(base, sizeof base, "frames/%s/worst-%05u", v.name.c_str(), kept.frame);
       s.gold_png = std::string(base) + "-gold.png";
       s.png = std::string(base) + ".png";
       s.heat_png = std::string(base) + "-deltaE.png";
+      s.ba_png = std::string(base) + "-butteraugli.png";
       const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {
-          {&s.gold_png, &kept.gold}, {&s.png, &kept.test}, {&s.heat_png, &kept.heat}};
+          {&s.gold_png, &kept.gold}, {&s.png, &kept.test}, {&s.heat_png, &kept.heat}, {&s.ba_png, &kept.heat_ba}};
       for (const auto& [file, px] : files)
         if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
                                           &detail);
@@ -471,6 +497,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.de_p95 = mean(r.frame_de_p95);
     r.jnd_pct = mean(r.frame_jnd_pct);
     r.ssim_mean = r.frame_ssim.empty() ? 1.0 : mean(r.frame_ssim);
+    r.ba_mean = mean(r.frame_ba);
+    r.ba_p95 = percentile(r.frame_ba, 0.95);
+    r.ba_max = r.frame_ba.empty() ? 0.0 : *std::max_element(r.frame_ba.begin(), r.frame_ba.end());
+    r.ba_max_mean = mean(r.frame_ba_max);
     r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
     r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
     r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
@@ -489,6 +519,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         {"deltaE_p95", r.de_p95},
         {"jnd_pct", r.jnd_pct},
         {"ssim_mean", r.ssim_mean},
+        {"butteraugli_3norm_mean", r.ba_mean},
+        {"butteraugli_3norm_p95", r.ba_p95},
+        {"butteraugli_3norm_max", r.ba_max},
+        {"butteraugli_max_mean", r.ba_max_mean},
+        {"butteraugli_frames", r.frame_ba.size()},
         {"upload_bytes_total", r.upload_total},
         {"upload_bytes_per_frame_median", percentile(r.uploaded, 0.5)},
         {"transfer_ms_median", r.transfer_ms_median},
@@ -522,9 +557,9 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     r.io_busy_total = pj["io_busy_ms_total"];
     r.io_errors = pj["io_errors"];
     char line[256];
-    std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %8.2f %8.4f %10.1f %6u\n", v.name.c_str(),
-                  r.frame_ms_median, r.frame_ms_p95, r.de_mean, r.jnd_pct, r.ssim_mean,
-                  double(r.upload_total) / 1048576.0, r.violations);
+    std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %9.3f %9.3f %8.2f %8.4f %10.1f %6u\n",
+                  v.name.c_str(), r.frame_ms_median, r.frame_ms_p95, r.ba_mean, r.ba_max_mean, r.de_mean,
+                  r.jnd_pct, r.ssim_mean, double(r.upload_total) / 1048576.0, r.violations);
     table += line;
   }
   for (auto& v : vs) rep.variants.push_back(v->report);
@@ -532,14 +567,24 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   for (const VariantReport& r : rep.variants) {
     std::string csv =
         "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,gpu_bytes,Q,deltaE_mean,"
-        "deltaE_p95,jnd_pct,ssim\n";
+        "deltaE_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
+    size_t judged = 0;  // Butteraugli's columns: empty on the frames it does not score
     for (uint32_t f = 0; f < nframes; ++f) {
-      char line[256];
+      char line[320];
       const bool g = r.frame_de_mean.empty();
-      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f\n", f,
+      const bool scored = judged < rep.judged.size() && rep.judged[judged] == f;
+      char ba[64] = ",";
+      if (scored) {
+        if (g)
+          std::snprintf(ba, sizeof ba, "0,0");
+        else
+          std::snprintf(ba, sizeof ba, "%.5f,%.5f", r.frame_ba[judged], r.frame_ba_max[judged]);
+        ++judged;
+      }
+      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
                     rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f],
                     r.gpu_bytes[f], r.q[f], g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f],
-                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f]);
+                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f], ba);
       csv += line;
     }
     const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
@@ -573,6 +618,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"hidden_recency", o.hidden_recency},
       {"finish_frames", o.finish_frames},
       {"upload_thread", vs[0]->scene.streamer().uploader().threaded()},
+      {"butteraugli_every", judge_every},
+      {"butteraugli_frames", rep.judged.size()},
+      {"butteraugli_intensity_target", butteraugli.intensity_target()},
+      {"butteraugli_seconds", rep.judge_seconds},
+      {"compare_seconds", rep.compare_seconds},
       {"policies", policies},
   };
   const std::string text = summary.dump(2) + "\n";
@@ -589,9 +639,13 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     return fail(o.out_dir + "/report.html", e, detail);
   std::printf("compare %s: %u frames at %ux%u, pool %.1f MiB of %.1f MiB (%s)\n", rep.path.c_str(), nframes,
               o.width, o.height, double(pool) / 1048576.0, double(full) / 1048576.0, gl.renderer.c_str());
-  std::printf("%-18s %10s %10s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "dE mean", "JND %",
-              "SSIM", "upload MiB", "viol.");
+  std::printf("%-18s %10s %10s %9s %9s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "BA 3-norm",
+              "BA max", "dE mean", "JND %", "SSIM", "upload MiB", "viol.");
   std::printf("%s", table.c_str());
+  std::printf("Butteraugli (BA: 3-norm and max distance, means) on every %u%s frame: %zu frames, %.0f s of the "
+              "comparison's %.0f s\n",
+              judge_every, judge_every == 1 ? "st" : judge_every == 2 ? "nd" : judge_every == 3 ? "rd" : "th",
+              rep.judged.size(), rep.judge_seconds, rep.compare_seconds);
   std::printf("report: %s/report.html\n", o.out_dir.c_str());
   return 0;
 }

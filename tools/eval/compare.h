@@ -41,7 +41,14 @@ struct CompareOptions {
   uint32_t format_mask = ~0u;
   // Variants walked besides gold (their names, comma-separated); empty: every one.
   std::string variants;
+  // Butteraugli scores every k-th frame of every variant against gold (frames 0, k, 2k, ...);
+  // 0: kJudgeEvery.
+  uint32_t judge_every = 0;
 };
+
+// The default k: the smallest that keeps Butteraugli's time within a third of the rest of a
+// comparison's (measured on the demo's gallery walk, docs/evaluation.md).
+inline constexpr uint32_t kJudgeEvery = 16;
 
 // Exit status of the tool (0, or 1 with the error printed).
 int run_compare(const CompareOptions& options, const platform::GlInfo& gl);

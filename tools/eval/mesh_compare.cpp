@@ -10,6 +10,7 @@
 #include "eval/report.h"
 #include "eval/run_util.h"
 #include "triage/camera_path.h"
+#include "triage/content/butteraugli.h"
 #include "triage/content/image_metrics.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/scene_gpu.h"
@@ -110,9 +111,11 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
     return fail(o.pack_path, e, detail);
   const uint32_t full = scene.elements_shown();
   std::vector<metrics::LabFrame> gold(views);
+  std::vector<std::vector<uint8_t>> gold_rgba(views);
   for (uint32_t v = 0; v < views; ++v) {
     if (Error e = render(v); e != Error::Ok) return fail("read-back", e);
     metrics::to_lab(rgba.data(), o.width, o.height, gold[v]);
+    gold_rgba[v] = rgba;
     if (Error e = write("full" + view_name(v) + ".png", rgba); e != Error::Ok)
       return fail("full" + view_name(v) + ".png", e, detail);
   }
@@ -120,7 +123,10 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
               pack_stem(o.pack_path).c_str(), full, views, views > 1 ? "s" : "", o.width, o.height);
 
   std::ostringstream csv;
-  csv << "criterion,requested,elements,view,time,de_mean,de_p95,jnd_pct,ssim\n";
+  csv << "criterion,requested,elements,view,time,de_mean,de_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
+  const metrics::Butteraugli butteraugli(0, perception::DisplayModel{});
+  std::vector<float> distance;
+  if (!butteraugli.ok()) return fail("Butteraugli", Error::MetricFailed);
   MeshReportData report;
   report.scene = pack_stem(o.pack_path);
   report.pack = o.pack_path;
@@ -147,20 +153,32 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
         metrics::to_lab(rgba.data(), o.width, o.height, lab);
         const metrics::FrameDiff d = metrics::compare(gold[v], lab, &de);
         metrics::heat_map(de, heat);
+        metrics::ButteraugliScore b;
+        if (Error e = butteraugli.score(gold_rgba[v].data(), rgba.data(), o.width, o.height, &b, &distance, &detail);
+            e != Error::Ok)
+          return fail("Butteraugli", e, detail);
         const std::string stem = std::string(kCriterion[c]) + "-" + std::to_string(n) + view_name(v);
         if (Error e = write(stem + ".png", rgba); e != Error::Ok) return fail(stem + ".png", e, detail);
         if (Error e = write(stem + "-de.png", heat); e != Error::Ok) return fail(stem + "-de.png", e, detail);
+        metrics::butteraugli_heat_map(distance, heat);
+        if (Error e = write(stem + "-butteraugli.png", heat); e != Error::Ok)
+          return fail(stem + "-butteraugli.png", e, detail);
         csv << kCriterion[c] << ',' << n << ',' << row.elements << ',' << v << ',' << times[v] << ','
-            << d.delta_e_mean << ',' << d.delta_e_p95 << ',' << 100.0 * d.jnd_share << ',' << d.ssim << '\n';
+            << d.delta_e_mean << ',' << d.delta_e_p95 << ',' << 100.0 * d.jnd_share << ',' << d.ssim << ','
+            << b.norm3 << ',' << b.max << '\n';
+        row.ba += b.norm3 / views;
+        row.ba_max += b.max / views;
         row.de_mean += d.delta_e_mean / views;
         row.de_p95 += d.delta_e_p95 / views;
         row.jnd_pct += 100.0 * d.jnd_share / views;
         row.ssim += (d.ssim - 1.0) / views;
       }
       rows.push_back(row);
-      std::printf("[%zu/%zu] %-11s %6u elements: dE mean %.3f  p95 %.2f  JND %5.2f %%  SSIM %.4f\n",
-                  rows.size(), total, row.criterion.c_str(), row.elements, row.de_mean, row.de_p95,
-                  row.jnd_pct, row.ssim);
+      std::printf(
+          "[%zu/%zu] %-11s %6u elements: Butteraugli 3-norm %.3f  max %.2f  dE mean %.3f  p95 %.2f  JND %5.2f %%  "
+          "SSIM %.4f\n",
+          rows.size(), total, row.criterion.c_str(), row.elements, row.ba, row.ba_max, row.de_mean, row.de_p95,
+          row.jnd_pct, row.ssim);
       std::fflush(stdout);
     }
   }
@@ -178,8 +196,11 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
                                {"de_mean", r.de_mean},
                                {"de_p95", r.de_p95},
                                {"jnd_pct", r.jnd_pct},
-                               {"ssim", r.ssim}});
-    report.rows.push_back({r.criterion, r.requested, r.elements, r.de_mean, r.de_p95, r.jnd_pct, r.ssim});
+                               {"ssim", r.ssim},
+                               {"butteraugli_3norm", r.ba},
+                               {"butteraugli_max", r.ba_max}});
+    report.rows.push_back(
+        {r.criterion, r.requested, r.elements, r.de_mean, r.de_p95, r.jnd_pct, r.ssim, r.ba, r.ba_max});
   }
   const std::string text = summary.dump(2) + "\n", table = csv.str();
   if (Error e =

@@ -28,6 +28,7 @@ struct MeshCompareRow {
   std::string criterion;  // "photometric" or "perceptual"
   uint32_t requested = 0, elements = 0;
   double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim = 1;  // means over the views
+  double ba = 0, ba_max = 0;  // Butteraugli 3-norm and max distance, means over the views
 };
 
 // Exit status of the tool (0, or 1 with the error printed). `rows` (optional) receives the

@@ -18,9 +18,13 @@ struct VariantReport {
   // Per frame.
   std::vector<double> frame_ms, transfer_ms, uploaded, resident, gpu_bytes, q, frame_de_mean, frame_de_p95,
       frame_jnd_pct, frame_ssim, texture_main_ms, io_busy_ms;
+  // Per judged frame (ReportData::judged): Butteraugli's 3-norm and max distance against gold.
+  std::vector<double> frame_ba, frame_ba_max;
   // Summary.
   double frame_ms_median = 0, frame_ms_p95 = 0, transfer_ms_median = 0, transfer_ms_total = 0;
   double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim_mean = 1;
+  double ba_mean = 0, ba_p95 = 0, ba_max = 0;  // over the judged frames' 3-norms (the headline)
+  double ba_max_mean = 0;                       // the judged frames' max distance, mean
   double allocator_ms_median = 0, treat_ms_median = 0, manager_ms_median = 0, gap_bound_max = 0;
   uint64_t upload_total = 0, resident_peak = 0, pool = 0;
   // The GPU memory account (triage/gpu_memory.h): all budgets together, and each budget's peak
@@ -40,10 +44,10 @@ struct VariantReport {
   uint32_t frames_over_target = 0;
   struct Shot {
     uint32_t frame = 0;
-    double time = 0, de_mean = 0;
-    std::string gold_png, png, heat_png;  // relative to the report
+    double time = 0, de_mean = 0, ba = 0;  // ba: Butteraugli 3-norm
+    std::string gold_png, png, heat_png, ba_png;  // relative to the report (ba_png: its distance map)
   };
-  std::vector<Shot> worst;  // the frames of largest difference
+  std::vector<Shot> worst;  // the judged frames of largest Butteraugli distance
 };
 
 // Figure 15: per texture at one frame, the level the gold standard samples and what each
@@ -75,6 +79,11 @@ struct ReportData {
   uint64_t pool = 0, full_texture_bytes = 0, upload_per_frame = 0;
   std::string pack_formats;  // the formats the pack stores
   std::vector<double> time;  // path time of each frame
+  // Butteraugli's frames: every `judge_every`-th, their path times.
+  uint32_t judge_every = 1;
+  std::vector<uint32_t> judged;
+  std::vector<double> judged_time;
+  double judge_seconds = 0, compare_seconds = 0;  // Butteraugli's wall time, the whole loop's
   std::vector<VariantReport> variants;
   // Figure 13-B: the perceptual policy's finest resident level of the most shown textures.
   std::vector<std::string> level_names;
@@ -99,6 +108,7 @@ struct MeshReportData {
     std::string criterion;
     uint32_t requested = 0, elements = 0;
     double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim = 1;
+    double ba = 0, ba_max = 0;  // Butteraugli 3-norm and max distance, means over the views
   };
   std::vector<Row> rows;  // per criterion, per count (the counts in the same order for each)
 };

@@ -44,7 +44,7 @@ void print_help() {
       "                  [--target-ms T] [--no-envmaps] [--texture-formats LIST]\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
-      "                  (and --width/--height/--fps/--upload-mib-per-frame)\n"
+      "                  [--judge-every K] (and --width/--height/--fps/--upload-mib-per-frame)\n"
       "       triage-run --mesh-compare N1,N2,... --pack P --out DIR [--path NAME] [--views K]\n"
       "                  (and --width/--height)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
@@ -77,6 +77,8 @@ void print_help() {
       "  --duration S         (--compare) walk only the path's first S seconds\n"
       "  --variants LIST      (--compare) only these variants beside gold, e.g.\n"
       "                       perceptual,visible-lru (names as in summary.json)\n"
+      "  --judge-every K      (--compare) Butteraugli scores frames 0, K, 2K, ... of every variant\n"
+      "                       against gold (default 16; 1: every frame); ΔE scores every frame\n"
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
       "  --envmap-slots K     environment-map slots of the budgeted policies (default 8); glossy\n"
       "                       objects without one show the shared static fallback map\n"
@@ -131,6 +133,7 @@ int main(int argc, char** argv) {
   uint32_t mesh_views = 4;
   double pool_fraction = 0.25, compare_seconds = 0;
   std::string compare_variants;
+  uint32_t judge_every = 0;  // --compare: Butteraugli's frame step (0: eval::kJudgeEvery)
   double bus_gbps = 1.0;
   gpu::DebugView debug_view = gpu::DebugView::None;
   uint64_t envmap_slots = 0;  // 0: the engine's default
@@ -278,6 +281,11 @@ int main(int argc, char** argv) {
       if (!cli::parse_u64(value(), &n) || n == 0 || n > 64)
         return cli::usage_error(kTool, "--views must be a number of poses in 1..64");
       mesh_views = uint32_t(n);
+    } else if (a == "--judge-every") {
+      uint64_t n = 0;
+      if (!cli::parse_u64(value(), &n) || n == 0 || n > 100000)
+        return cli::usage_error(kTool, "--judge-every must be a number of frames in 1..100000");
+      judge_every = uint32_t(n);
     } else if (a == "--variants") {
       compare_variants = value();
       if (compare_variants.empty())
@@ -352,6 +360,7 @@ int main(int argc, char** argv) {
     mo.views = mesh_views;
     return eval::run_mesh_compare(mo, mgl.info());
   }
+  if (judge_every && !compare) return cli::usage_error(kTool, "--judge-every goes with --compare");
   if (compare) {
     if (policy_given || gold || drop_levels || debug_view != gpu::DebugView::None || path_time >= 0 ||
         envmap_policy_given || !envmaps)
@@ -378,6 +387,7 @@ int main(int argc, char** argv) {
     co.coverage_history = uint32_t(coverage_history);
     co.hidden_recency = hidden_recency;
     co.variants = compare_variants;
+    co.judge_every = judge_every;
     co.id_scale = uint32_t(id_scale);
     co.id_every = uint32_t(id_every);
     co.bus_bytes_per_s = bus_gbps * 1e9;

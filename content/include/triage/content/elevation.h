@@ -30,6 +30,17 @@ struct ElevationParams {
   perception::ViewingConditions viewing{};
   uint32_t max_bands = 4;       // pyramid bands analysed (4 octaves: 1.8 .. 14 cpd at 40 ppd)
   float max_elevation = 10.0f;  // clamp [1, max]
+  // The spatial tables' terms, calibrated against Butteraugli on the shared textures
+  // (docs/perception.md, "Calibrated against a judge"; the elevation maps above do not use them).
+  struct Table {
+    // Divide the pair (m, j)'s error by the minimum elevation over the chain m..j (METHOD.md's
+    // min(E_m, ..., E_j)), or by the pair's own elevation alone.
+    bool chain_minimum = true;
+    float masking_slope = 0.7f;    // Daly's slope above threshold in the error's elevation
+    float max_masking = 10.0f;     // the largest masking credited (the clamp on F)
+    float csf_exponent = 1.0f;     // (S_peak / S(f_k))^γ: the CSF factor's weight (0: none)
+    float chroma_weight = 0.0f;    // opponent-colour error beside the luminance error (0: none)
+  } table;
 };
 
 // The elevation map of an image viewed at one texel per pixel: one threshold factor >= 1 per

@@ -36,8 +36,9 @@ FrameDiff compare(const LabFrame& gold, const LabFrame& test, std::vector<float>
 // tables: exact and O(pixels).
 double ssim(const float* a, const float* b, uint32_t width, uint32_t height);
 
-// A ΔE map as RGBA for a heat-map image: black at 0, blue → yellow up to one JND, then
-// orange → red → white up to 4 JND and beyond.
-void heat_map(const std::vector<float>& delta_e, std::vector<uint8_t>& rgba);
+// A ΔE map as RGBA for a heat-map image: black at 0, blue → yellow up to one JND (`unit`),
+// then orange → red → white up to 4 JND and beyond. Butteraugli's maps use it with their own
+// unit (butteraugli.h).
+void heat_map(const std::vector<float>& delta_e, std::vector<uint8_t>& rgba, float unit = kJnd);
 
 }  // namespace triage::content::metrics

@@ -20,5 +20,9 @@ namespace triage::content {
 ImageF downsample(const ImageF& src);
 // Level 0 (the input) through the 1x1 level.
 std::vector<ImageF> build_mip_chain(const ImageF& level0);
+// `src` shown at width × height as the GPU's sampler magnifies a coarser level: bilinear at
+// texel centres in normalised coordinates, REPEAT wrapping, on linear values (sRGB textures
+// are decoded before filtering).
+ImageF magnify_like_sampler(const ImageF& src, uint32_t width, uint32_t height);
 
 }  // namespace triage::content
