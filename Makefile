@@ -3,6 +3,9 @@
 #   make test   build and run every test: release, ASan + UBSan, ThreadSanitizer (streaming and
 #               residency), 60 s of each fuzzer
 #   make bench  run the Google Benchmark programs, JSON in build/bench/
+#   make measure the measurements that take minutes (ctest label measure: the perception
+#               tables judged by Butteraugli on ../shared/content, the full-size mesh
+#               comparisons), their tables in the log and build/measure/
 #   make lint   clang-tidy over the sources; fails on findings
 #   make format clang-format every source in place
 #   make test-debug / make test-asan   the same tests in the debug / ASan+UBSan builds
@@ -11,7 +14,7 @@
 #   make view   after make demo: the gallery in a window (triage-view, docs/viewer.md)
 JOBS ?= $(shell nproc)
 
-.PHONY: deps build test demo sponza view bench lint format check-format test-debug test-asan test-tsan fuzz clean
+.PHONY: deps build test demo sponza view bench measure lint format check-format test-debug test-asan test-tsan fuzz clean
 
 deps:
 	@bash tools/setup-deps.sh
@@ -40,6 +43,9 @@ view: build
 
 bench: build
 	bash tools/bench.sh build
+
+measure: build
+	ctest --preset measure
 
 lint: build
 	bash tools/lint.sh build

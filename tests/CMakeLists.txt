@@ -13,9 +13,11 @@ function(triage_test name)
   set(label ${name})
   if(name STREQUAL "test_cornell" OR name STREQUAL "test_builtin_scenes" OR name STREQUAL "test_sponza")
     set(label slow)
-  elseif(name STREQUAL "test_mesh_criterion")
-    # Image-quality measurements of full-size cooks (the Sponza's 57 779 leaves): the release
-    # suite only; the same code runs under the sanitizers in RunCli.MeshCompare*.
+  elseif(name STREQUAL "test_mesh_criterion" OR name STREQUAL "test_judge_real")
+    # Measurements that take minutes: image quality of full-size cooks (the Sponza's 57 779
+    # leaves; the same code runs under the sanitizers in RunCli.MeshCompare*) and the tables
+    # judged by Butteraugli on the shared textures. `make measure` runs them (ctest --preset
+    # measure); `make test` leaves them out.
     set(label measure)
   elseif(name STREQUAL "test_soak")
     set(label soak)
@@ -34,6 +36,11 @@ add_dependencies(test_cli triage-cook triage-run)
 triage_test(test_cook_cache test_cook_cache.cpp)
 triage_test(test_perception test_perception.cpp)
 triage_test(test_judge test_judge.cpp)
+triage_test(test_judge_real test_judge_real.cpp)
+target_compile_definitions(test_judge_real PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
+                           TRIAGE_BUILD_DIR="${CMAKE_BINARY_DIR}" TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
+add_dependencies(test_judge_real triage-cook)
+target_link_libraries(test_judge_real PRIVATE nlohmann_json::nlohmann_json)
 triage_test(test_real_content test_real_content.cpp)
 target_compile_definitions(test_real_content PRIVATE TRIAGE_SHARED_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content")
 

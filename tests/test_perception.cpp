@@ -6,7 +6,9 @@
 #include <random>
 
 #include "triage/color.h"
+#include "triage/content/butteraugli.h"
 #include "triage/content/elevation.h"
+#include "triage/content/image.h"
 #include "triage/content/mip.h"
 #include "triage/content/procedural.h"
 #include "triage/perception.h"
@@ -257,18 +259,27 @@ float error_of(const ImageF& reference, const ImageF& shown, ElevationParams p =
   compute_spatial_table(ref, p, nullptr, {&app}, &t);
   return t.at(0).s(0, 0);
 }
-// The same with E = 1 everywhere (no bands analysed): the plain difference |ΔY| / Ȳ.
+// The same with E = 1 everywhere (no bands analysed) and the texels pooled by their mean: the
+// plain difference |ΔY| / Ȳ.
 float plain_error_of(const ImageF& reference, const ImageF& shown) {
   ElevationParams none;
   none.max_bands = 0;
+  none.table.pooling = 1.0f;
   return error_of(reference, shown, none);
+}
+// The judge's view of the same two images as the display shows them: Butteraugli's 3-norm.
+double judged(const ImageF& reference, const ImageF& shown) {
+  static const metrics::Butteraugli judge;
+  const std::vector<uint8_t> a = encode_srgb8(reference), b = encode_srgb8(shown);
+  metrics::ButteraugliScore s;
+  EXPECT_EQ(judge.score(a.data(), b.data(), reference.width, reference.height, &s), Error::Ok);
+  return s.norm3;
 }
 }  // namespace
 
 // The CSF factor of METHOD.md's elevation: the same contrast lost at 10 cpd (a 4-texel period
 // at 40 px/°) is less visible than at 2.5 cpd (16 texels), Barten's sensitivity being about 2×
-// lower there; the plain difference cannot tell them apart. (The previous term, masking only,
-// ranked them the other way: the coarser grating masked itself more.)
+// lower there; the plain difference cannot tell them apart. Butteraugli, the judge, agrees.
 TEST(SpatialTerm, FineDetailIsLessVisibleThanMidFrequencyDetailOfTheSameContrast) {
   const ImageF flat = grating_texture(256, 0.4f, {});
   const ImageF fine = grating_texture(256, 0.4f, {{4, 0, 0.2f}}),
@@ -278,7 +289,10 @@ TEST(SpatialTerm, FineDetailIsLessVisibleThanMidFrequencyDetailOfTheSameContrast
   const float pf = plain_error_of(fine, flat), pm = plain_error_of(mid, flat);
   ASSERT_NEAR(pf / pm, 1.11f, 0.03f) << pf << " " << pm;
   const float sf = error_of(fine, flat), sm = error_of(mid, flat);
-  std::printf("grating lost: 4 texels S = %.4f, 16 texels S = %.4f (plain %.4f, %.4f)\n", sf, sm, pf, pm);
+  const double bf = judged(fine, flat), bm = judged(mid, flat);
+  std::printf("grating lost: 4 texels S = %.4f, 16 texels S = %.4f (plain %.4f, %.4f; Butteraugli %.3f, %.3f)\n",
+              sf, sm, pf, pm, bf, bm);
+  ASSERT_GT(bm, 1.3 * bf) << "the judge: the mid-frequency loss is the more visible";
   EXPECT_GT(sm / pm, 1.6f * sf / pf) << "fine " << sf << ", mid " << sm;
   // and through the mip chain: dropping 5 levels removes either grating, the fine one costs less
   ElevationParams none;
@@ -291,11 +305,9 @@ TEST(SpatialTerm, FineDetailIsLessVisibleThanMidFrequencyDetailOfTheSameContrast
 }
 
 // Masking is within an octave or so of the masker (Daly's channels): a strong 1.25 cpd grating
-// that the approximation keeps hides little of the loss of a faint 10 cpd grating. The term the
-// issue found over-discounting busy textures weighed the texture's strongest band as the
-// masker of every band and gave the busy texture 0.29 of the bare one's error here; the band
-// pyramid still lets part of a grating three octaves down into the error's bands (its band-pass
-// falls off only as the square of the frequency below the band), hence about a half, not 1.
+// that the approximation keeps hides little of the loss of a faint 10 cpd grating: S must not
+// call that loss much cheaper than the same loss alone (the term issue 20 replaced gave it 0.29
+// of it), and Butteraugli agrees.
 TEST(SpatialTerm, ContentTheApproximationKeepsDoesNotMaskDetailItLoses) {
   const ImageF busy = grating_texture(256, 0.4f, {{0, 32, 0.4f}, {4, 0, 0.05f}});
   const ImageF busy_without = grating_texture(256, 0.4f, {{0, 32, 0.4f}});
@@ -303,21 +315,27 @@ TEST(SpatialTerm, ContentTheApproximationKeepsDoesNotMaskDetailItLoses) {
   const float pb = plain_error_of(busy, busy_without), pr = plain_error_of(bare, flat);
   ASSERT_NEAR(pb / pr, 1.0f, 0.1f) << pb << " " << pr;
   const float sb = error_of(busy, busy_without), sr = error_of(bare, flat);
-  std::printf("faint grating lost: beside a strong one S = %.4f, alone S = %.4f\n", sb, sr);
+  const double jb = judged(busy, busy_without), jr = judged(bare, flat);
+  std::printf("faint grating lost: beside a strong one S = %.4f, alone S = %.4f (Butteraugli %.3f, %.3f)\n", sb,
+              sr, jb, jr);
+  ASSERT_GT(jb / jr, 0.4) << "the judge";
   EXPECT_GT(sb / sr, 0.4f) << "busy " << sb << ", bare " << sr;
 }
 
-// ...while content that both images hold masks an error in its own band: the same faint
-// grating added as a format's error hides in a strong grating of its frequency and shows on a
-// flat texture.
-TEST(SpatialTerm, ContentBothImagesHoldMasksAnErrorInItsBand) {
+// Content that both images hold and an error in its own band: the same faint grating added (a
+// format's error) on a strong grating of its frequency and on a flat texture. S must rank the
+// two as Butteraugli does.
+TEST(SpatialTerm, AnErrorOnContentOfItsBandIsRankedAsTheJudgeRanksIt) {
   const ImageF busy = grating_texture(256, 0.4f, {{4, 0, 0.4f}}), flat = grating_texture(256, 0.4f, {});
   const ImageF busy_err = grating_texture(256, 0.4f, {{4, 0, 0.4f}, {0, 4, 0.03f}});
   const ImageF flat_err = grating_texture(256, 0.4f, {{0, 4, 0.03f}});
   const float pb = plain_error_of(busy, busy_err), pf = plain_error_of(flat, flat_err);
   ASSERT_NEAR(pb / pf, 1.0f, 0.05f) << pb << " " << pf;
   const float sb = error_of(busy, busy_err), sf = error_of(flat, flat_err);
-  std::printf("faint grating added: on a strong one of its frequency S = %.4f, on flat S = %.4f\n", sb, sf);
+  const double jb = judged(busy, busy_err), jf = judged(flat, flat_err);
+  std::printf("faint grating added: on a strong one of its frequency S = %.4f, on flat S = %.4f "
+              "(Butteraugli %.3f, %.3f)\n",
+              sb, sf, jb, jf);
   ASSERT_GT(sf, 0.0f);
-  EXPECT_LT(sb, 0.3f * sf) << "busy " << sb << ", flat " << sf;
+  EXPECT_EQ(sb < sf, jb < jf) << "busy " << sb << ", flat " << sf;
 }

@@ -9,8 +9,7 @@
 
 #include "triage/content/astc.h"
 #include "triage/content/image_import.h"
-#include "triage/content/image_metrics.h"
-#include "triage/content/mip.h"
+#include "triage/content/judge.h"
 #include "triage/content/pack_writer.h"
 
 namespace fs = std::filesystem;
@@ -60,149 +59,56 @@ TEST(RealContent, EverySponzaImageGetsATableThatGrowsWithJ) {
   }
 }
 
-namespace {
-// Spearman's rank correlation of two equally long series.
-double spearman(const std::vector<double>& a, const std::vector<double>& b) {
-  auto ranks = [](const std::vector<double>& v) {
-    std::vector<size_t> idx(v.size());
-    for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
-    std::sort(idx.begin(), idx.end(), [&](size_t x, size_t y) { return v[x] < v[y]; });
-    std::vector<double> r(v.size());
-    for (size_t i = 0; i < idx.size(); ++i) r[idx[i]] = double(i);
-    return r;
-  };
-  const std::vector<double> ra = ranks(a), rb = ranks(b);
-  const double n = double(a.size());
-  double d2 = 0;
-  for (size_t i = 0; i < ra.size(); ++i) d2 += (ra[i] - rb[i]) * (ra[i] - rb[i]);
-  return 1.0 - 6.0 * d2 / (n * (n * n - 1.0));
-}
-}  // namespace
-
-// The compressed formats' tables on real photographs: the perception model's error of each
-// ASTC block size rises with the block size on every image, and across images it orders the
-// textures as the measured CIELAB error of the decoded blocks does (an independent metric).
-TEST(RealContent, AstcErrorsOfTheTablesFollowTheMeasuredColourError) {
-  std::vector<fs::path> images;
-  for (const fs::path& p : sponza_images())
-    if (p.extension() == ".jpg" || p.extension() == ".JPG") images.push_back(p);
+// The perception tables judged on real photographs (docs/perception.md, "Calibrated against a
+// judge"): every image of the Sponza, each approximation the allocator can choose (format ×
+// first level) shown where the screen samples level 1 (half size: a quarter of the judge's
+// cost of level 0; `make measure` judges levels 0 to 2 of every shared image). Across images at
+// equal (format, levels dropped) the tables' S_f must rank the approximations as Butteraugli
+// does better than the naive measures, the mean luma difference and CIELAB ΔE (the mean of
+// Spearman's ρ over the groups), and within an image order its pairs of approximations as
+// Butteraugli does at least as often as either. Before the calibration S ranked them worse
+// than the luma difference: ρ 0.687 against 0.745 at this level.
+TEST(RealContent, TheTablesRankApproximationsAsButteraugliDoes) {
+  const std::vector<fs::path> images = sponza_images();
   if (images.empty()) GTEST_SKIP() << "no Sponza content at " << content_dir() / "dabrovic-sponza";
-  ASSERT_GE(images.size(), 10u);
-  content::TextureCookOptions o;
-  o.formats = content::default_texture_formats();
-  std::vector<double> table_err[3], measured[3];
+  const metrics::Butteraugli butteraugli;
+  judge::Options o;
+  o.first_display = 1;
+  o.display_levels = 2;
+  std::vector<judge::Row> rows;
   for (const fs::path& p : images) {
     ImageF img;
     ASSERT_EQ(content::load_image(p.string(), img), Error::Ok) << p;
-    content::CookedTexture t;
-    ASSERT_EQ(content::cook_texture(p.stem().string(), img, t, o), Error::Ok) << p;
-    ASSERT_EQ(t.formats.size(), 4u);
-    const std::vector<uint8_t> ref = encode_srgb8(img);
-    content::metrics::LabFrame ref_lab, dec_lab;
-    content::metrics::to_lab(ref.data(), img.width, img.height, ref_lab);
-    float last = 0.0f;
-    double last_de = 0.0;
-    for (uint32_t f = 1; f < 4; ++f) {
-      const content::CookedFormat& cf = t.formats[f];
-      const float own = cf.spatial[ApproximationTable::index(t.level_count(), 0, 0)];
-      // (>=: a near-uniform map, x01_st-bump, is lossless at 4x4 in both measures)
-      EXPECT_GE(own, last) << p << " " << pack::format_info(cf.format)->name;
-      last = own;
-      // Decode level 0 as the GPU will and measure it against the 8-bit original.
-      std::vector<uint8_t> blocks, back;
-      ASSERT_EQ(content::astc_encode(ref.data(), img.width, img.height, cf.format, o.effort, &blocks),
-                Error::Ok);
-      ASSERT_EQ(content::astc_decode(blocks.data(), blocks.size(), img.width, img.height, cf.format, &back),
-                Error::Ok);
-      content::metrics::to_lab(back.data(), img.width, img.height, dec_lab);
-      const double de = content::metrics::compare(ref_lab, dec_lab).delta_e_mean;
-      EXPECT_GE(de, last_de) << p;
-      last_de = de;
-      table_err[f - 1].push_back(double(own));
-      measured[f - 1].push_back(de);
+    judge::Prepared t;
+    std::string why;
+    ASSERT_EQ(judge::prepare(p.stem().string(), img, o, butteraugli, &t, &why), Error::Ok) << p << ": " << why;
+    rows.insert(rows.end(), t.rows.begin(), t.rows.end());
+  }
+  const judge::Summary s = judge::summarize(rows);
+  ASSERT_EQ(s.within.size(), 1u);
+  ASSERT_EQ(s.groups.size(), 15u) << "RGBA8 j-d = 1..3, three ASTC block sizes j-d = 0..3";
+  for (const judge::Summary::Group& g : s.groups) {
+    std::printf("format %u j-d=%u over %zu images: rho(S, B) = %.3f, rho(luma, B) = %.3f, rho(dE, B) = %.3f\n",
+                g.format, g.drop, g.textures, g.rho_spatial, g.rho_luma, g.rho_delta_e);
+    EXPECT_GT(g.rho_spatial, 0.5) << "format " << g.format << " j-d=" << g.drop;
+    // A level dropped: S ranks it better than the luma difference at every format and drop.
+    if (g.drop > 0) {
+      EXPECT_GT(g.rho_spatial, g.rho_luma) << "format " << g.format << " j-d=" << g.drop;
     }
   }
-  for (int f = 1; f < 3; ++f) {  // and strictly over the set
-    double a = 0, b = 0;
-    for (size_t i = 0; i < images.size(); ++i) {
-      a += table_err[f][i] - table_err[f - 1][i];
-      b += measured[f][i] - measured[f - 1][i];
-    }
-    EXPECT_GT(a, 0.0);
-    EXPECT_GT(b, 0.0);
-  }
-  for (int f = 0; f < 3; ++f) {
-    const double rho = spearman(table_err[f], measured[f]);
-    std::printf("ASTC format %d: Spearman rho(table error, measured dE) over %zu images = %.3f\n", f + 1,
-                images.size(), rho);
-    EXPECT_GT(rho, 0.6) << "format index " << f + 1;
-  }
-}
-
-
-// The spatial term S(0, j) on real photographs (docs/perception.md, "How S orders real
-// textures"): across the Sponza colour maps, the loss of dropping j = 1, 2, 3 levels as the
-// table predicts it is ranked against two image metrics of the shown image (level j magnified by
-// the sampler against level 0, both as the display shows them): CIELAB ΔE mean, and 1 − SSIM
-// (which discounts busy content, as masking does). The table must rank the images as the
-// metrics do at every j, at least as well as the plain mean luma difference |ΔY| / Ȳ less a
-// small margin: a spatial term that over-discounts busy textures falls behind it, the coarser
-// the level the further (what the issue measured of the previous term: 0.93 / 0.85 / 0.71).
-TEST(RealContent, SpatialTermRanksLevelDropsAsTheImageMetricsDo) {
-  std::vector<fs::path> images;
-  for (const fs::path& p : sponza_images())
-    if ((p.extension() == ".jpg" || p.extension() == ".JPG") &&
-        p.stem().string().find("-bump") == std::string::npos)
-      images.push_back(p);
-  if (images.empty()) GTEST_SKIP() << "no Sponza content at " << content_dir() / "dabrovic-sponza";
-  ASSERT_GE(images.size(), 10u);
-  constexpr uint32_t kDrops = 3;
-  std::vector<double> s[kDrops], plain[kDrops], de[kDrops], ssim_loss[kDrops];
-  for (const fs::path& p : images) {
-    ImageF img;
-    ASSERT_EQ(content::load_image(p.string(), img), Error::Ok) << p;
-    std::vector<ImageF> chain = build_mip_chain(img);
-    for (ImageF& l : chain) {  // the stored 8-bit levels, as cook_texture keeps them
-      const std::vector<uint8_t> b = encode_srgb8(l);
-      l = decode_srgb8(b.data(), l.width, l.height);
-    }
-    ASSERT_GT(chain.size(), kDrops);
-    const SpatialTable tab = compute_spatial_table(chain);
-    const ImageF& l0 = chain[0];
-    const std::vector<uint8_t> ref8 = encode_srgb8(l0);
-    content::metrics::LabFrame ref_lab, shown_lab;
-    content::metrics::to_lab(ref8.data(), l0.width, l0.height, ref_lab);
-    for (uint32_t j = 1; j <= kDrops; ++j) {
-      const ImageF up = magnify_like_sampler(chain[j], l0.width, l0.height);
-      double d = 0, mean = 0;
-      for (size_t i = 0; i < l0.texel_count(); ++i) {
-        const float* a = &l0.texels[i * 4];
-        const float* b = &up.texels[i * 4];
-        const float ya = perception::luminance(a[0], a[1], a[2]);
-        d += std::fabs(ya - perception::luminance(b[0], b[1], b[2]));
-        mean += ya;
+  const judge::Summary::Within& w = s.within[0];
+  std::printf("mean rho: S %.3f, luma %.3f, dE %.3f; pairs ordered as Butteraugli (%zu): S %.3f, luma %.3f, dE %.3f\n",
+              s.mean_rho_spatial[0], s.mean_rho_luma[0], s.mean_rho_delta_e[0], w.pairs, w.spatial, w.luma,
+              w.delta_e);
+  EXPECT_GT(s.mean_rho_spatial[0], s.mean_rho_luma[0]);
+  EXPECT_GT(s.mean_rho_spatial[0], s.mean_rho_delta_e[0]);
+  EXPECT_GE(w.spatial, w.luma);
+  EXPECT_GE(w.spatial, w.delta_e);
+  // The ASTC block sizes in order: S_f(d, d) never falls from 4×4 to 6×6 to 8×8 on any image.
+  for (const judge::Row& a : rows)
+    for (const judge::Row& b : rows)
+      if (a.texture == b.texture && a.first == a.display && b.first == b.display && b.format == a.format + 1 &&
+          pack::format_compressed(a.format)) {
+        EXPECT_GE(b.spatial, a.spatial) << a.texture << " format " << a.format;
       }
-      const std::vector<uint8_t> up8 = encode_srgb8(up);
-      content::metrics::to_lab(up8.data(), l0.width, l0.height, shown_lab);
-      const content::metrics::FrameDiff diff = content::metrics::compare(ref_lab, shown_lab);
-      s[j - 1].push_back(tab.s(0, j));
-      plain[j - 1].push_back(d / mean);
-      de[j - 1].push_back(diff.delta_e_mean);
-      ssim_loss[j - 1].push_back(1.0 - diff.ssim);
-      std::printf("%-12s j=%u S=%.4f plain=%.4f dE=%.3f 1-SSIM=%.4f\n", p.stem().string().c_str(), j,
-                  tab.s(0, j), d / mean, diff.delta_e_mean, 1.0 - diff.ssim);
-    }
-  }
-  for (uint32_t j = 0; j < kDrops; ++j) {
-    const double s_de = spearman(s[j], de[j]), p_de = spearman(plain[j], de[j]);
-    const double s_ss = spearman(s[j], ssim_loss[j]), p_ss = spearman(plain[j], ssim_loss[j]);
-    std::printf(
-        "j=%u over %zu images: rho(S, dE) = %.3f, rho(plain, dE) = %.3f; rho(S, 1-SSIM) = %.3f, "
-        "rho(plain, 1-SSIM) = %.3f\n",
-        j + 1, images.size(), s_de, p_de, s_ss, p_ss);
-    // (the previous term: 0.81 / 0.82 / 0.69 against ΔE, falling with j)
-    EXPECT_GE(s_de, 0.8) << "j=" << j + 1;
-    EXPECT_GE(s_ss, 0.75) << "j=" << j + 1;
-    EXPECT_GT(s_ss, p_ss) << "j=" << j + 1 << ": masking should rank busy textures as SSIM does";
-  }
 }

@@ -222,6 +222,7 @@ TEST_F(Report, ButteraugliScoresEveryKthFrameOfEveryPolicy) {
   html << page.rdbuf();
   EXPECT_NE(html.str().find("Butteraugli 3-norm mean"), std::string::npos);
   EXPECT_NE(html.str().find("-butteraugli.png"), std::string::npos);
+  EXPECT_NE(html.str().find("(k = 3)"), std::string::npos) << "the report says which frames were judged";
 }
 
 TEST_F(Report, ReportOpensInHeadlessChromiumWithEveryImageAndNoScriptError) {

@@ -240,7 +240,7 @@ CacheKey texture_step_key(const CacheKey& tool, const std::string& name, const I
   b.f32(e.viewing.display_width_px).f32(e.viewing.display_width_deg).f32(e.viewing.reference_luminance);
   b.u32(e.max_bands).f32(e.max_elevation);
   b.u8(e.table.chain_minimum ? 1 : 0).f32(e.table.masking_slope).f32(e.table.max_masking);
-  b.f32(e.table.csf_exponent).f32(e.table.chroma_weight);
+  b.f32(e.table.csf_exponent).f32(e.table.chroma_weight).f32(e.table.pooling);
   return b.key();
 }
 

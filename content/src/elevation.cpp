@@ -296,8 +296,10 @@ struct BandConstants {
       if (k < p.max_bands) csf_max = std::max(csf_max, csf_factor[k]);
     }
     kmask = std::pow(0.0153f, 4.0f) * std::pow(392.498f, 2.8f);
+    // (1 + c^(4 s))^(1/4): no elevation below one threshold unit, slope s above (Daly's
+    // constants put the onset at c = 1.0006 for his slope 0.7; kept at 1 for any slope).
     table_power = 4.0f * p.table.masking_slope;
-    table_k = std::pow(0.0153f, 4.0f) * std::pow(392.498f, table_power);
+    table_k = 1.0f;
     for (uint32_t k = 0; k < Bands::kMaxBands; ++k) {
       table_csf[k] = std::pow(csf_factor[k], p.table.csf_exponent);
       if (k < p.max_bands) table_csf_max = std::max(table_csf_max, table_csf[k]);
@@ -465,6 +467,7 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
       }
       double sum = 0;
       const bool chain = p.table.chain_minimum;
+      const float pool = p.table.pooling;
       const float* ro = chroma > 0 ? tw.ref_opp[m].data() : nullptr;
       for (uint32_t y = 0; y < hm; ++y) {
         const size_t o = size_t(y) * wm;
@@ -477,14 +480,15 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
             const float d1 = ro[o + x] - tw.shown_o1[o + x], d2 = ro[nm + o + x] - tw.shown_o2[o + x];
             err += chroma * std::sqrt(d1 * d1 + d2 * d2);
           }
-          row += err / me;
+          const float v = err / me;
+          row += pool == 1.0f ? v : (v > 0 ? fast_exp2(pool * fast_log2(v)) : 0.0f);
         }
         sum += row;
       }
       // Non-decreasing in j: at the last few levels a coarser one can sit closer to the
       // original than a finer one (a 1×1 mean against a 2×2 level's bilinear ramps), and the
       // allocator takes every step down the chain as a loss.
-      const float sj = float(sum / double(nm) / mean);
+      const float sj = float((pool == 1.0f ? sum / double(nm) : std::pow(sum / double(nm), 1.0 / pool)) / mean);
       out[k] = j > j0 ? std::max(sj, out[k - 1]) : sj;
       ++k;
     }

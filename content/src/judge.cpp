@@ -79,7 +79,7 @@ Error prepare(const std::string& name, const ImageF& level0, const Options& o, c
       out->decoded_formats.push_back(t.formats[f].format);
     }
   metrics::LabFrame ref_lab, test_lab;
-  for (uint32_t d = 0; d < std::min(o.display_levels, levels); ++d) {
+  for (uint32_t d = o.first_display; d < std::min(o.display_levels, levels); ++d) {
     const uint32_t w = t.formats[0].levels[d].width, h = t.formats[0].levels[d].height;
     if (w < 8 || h < 8) break;
     const ImageF ref = decode_srgb8(reference[d].data(), w, h);
@@ -172,9 +172,12 @@ double spearman(const std::vector<double>& a, const std::vector<double>& b) {
 
 Summary summarize(const std::vector<Row>& rows, double max_distance, double tie) {
   Summary s;
-  uint32_t displays = 0;
-  for (const Row& r : rows) displays = std::max(displays, r.display + 1);
-  for (uint32_t d = 0; d < displays; ++d) {
+  uint32_t first = ~0u, displays = 0;
+  for (const Row& r : rows) {
+    displays = std::max(displays, r.display + 1);
+    first = std::min(first, r.display);
+  }
+  for (uint32_t d = first; d < displays; ++d) {
     // Across textures, per (format, drop).
     std::vector<std::pair<uint32_t, uint32_t>> keys;
     for (const Row& r : rows)
@@ -260,11 +263,14 @@ bool set_table_param(ElevationParams& p, const std::string& name, double v, std:
   } else if (name == "csf-exponent") {
     if (!range(0, 4)) return false;
     t.csf_exponent = float(v);
+  } else if (name == "pooling") {
+    if (!range(1, 8)) return false;
+    t.pooling = float(v);
   } else if (name == "chroma-weight") {
     if (!range(0, 100)) return false;
     t.chroma_weight = float(v);
   } else {
-    if (why) *why = "unknown table term '" + name + "' (chain-minimum, masking-slope, max-masking, csf-exponent, chroma-weight)";
+    if (why) *why = "unknown table term '" + name + "' (chain-minimum, masking-slope, max-masking, csf-exponent, chroma-weight, pooling)";
     return false;
   }
   return true;

@@ -89,7 +89,7 @@ void print_help() {
       "                          formats have m = j rows, their own error)\n"
       "  --elevation-maps DIR    write DIR/<texture>_level<m>.png, bright = high elevation\n"
       "  --table-term NAME=V     one of the spatial tables' terms (docs/perception.md): chain-minimum\n"
-      "                          0|1, masking-slope, max-masking, csf-exponent, chroma-weight\n");
+      "                          0|1, masking-slope, max-masking, csf-exponent, chroma-weight, pooling\n");
 }
 
 std::string stem(const std::string& path) {

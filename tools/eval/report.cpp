@@ -272,6 +272,9 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
     << " (the pool's share is of the RGBA8 bytes)</td></tr>"
     << "<tr><td>upload budget</td><td>" << num(double(d.upload_per_frame) / 1048576.0, 1)
     << " MiB per frame (frame-rate mode)</td></tr>"
+    << "<tr><td>Butteraugli</td><td>every " << d.judge_every << (d.judge_every == 1 ? "st" : "th")
+    << " frame (k = " << d.judge_every << "): " << d.judged.size() << " frames judged per policy, "
+    << num(d.judge_seconds, 0) << " s of the comparison's " << num(d.compare_seconds, 0) << " s</td></tr>"
     << "<tr><td>modelled bus</td><td>" << num(d.bus_bytes_per_s / 1e9, 2)
     << " GB/s: transfer ms = uploaded bytes / bus bandwidth</td></tr>"
     << "<tr><td>renderer</td><td>" << esc(d.renderer) << ", " << esc(d.gl_version) << "</td></tr>"

@@ -30,16 +30,20 @@ struct ElevationParams {
   perception::ViewingConditions viewing{};
   uint32_t max_bands = 4;       // pyramid bands analysed (4 octaves: 1.8 .. 14 cpd at 40 ppd)
   float max_elevation = 10.0f;  // clamp [1, max]
-  // The spatial tables' terms, calibrated against Butteraugli on the shared textures
-  // (docs/perception.md, "Calibrated against a judge"; the elevation maps above do not use them).
+  // The spatial tables' terms [ours], calibrated against Butteraugli on the shared textures
+  // (docs/perception.md, "Calibrated against a judge"; the elevation maps above do not use
+  // them). The values before the calibration, METHOD.md's: chain minimum, masking up to 10,
+  // CSF exponent 1, pooling 1 (the mean).
   struct Table {
     // Divide the pair (m, j)'s error by the minimum elevation over the chain m..j (METHOD.md's
     // min(E_m, ..., E_j)), or by the pair's own elevation alone.
-    bool chain_minimum = true;
+    bool chain_minimum = false;
     float masking_slope = 0.7f;    // Daly's slope above threshold in the error's elevation
-    float max_masking = 10.0f;     // the largest masking credited (the clamp on F)
-    float csf_exponent = 1.0f;     // (S_peak / S(f_k))^γ: the CSF factor's weight (0: none)
+    float max_masking = 1.25f;     // the largest masking credited (the clamp on F; before: 10)
+    float csf_exponent = 2.0f;     // (S_peak / S(f_k))^γ: the CSF factor's weight (0: none)
     float chroma_weight = 0.0f;    // opponent-colour error beside the luminance error (0: none)
+    // The texels' masked errors pooled as a p-norm, (mean (err / E)^p)^(1/p) (1: the mean).
+    float pooling = 3.0f;
   } table;
 };
 

@@ -22,7 +22,8 @@ namespace triage::content::judge {
 
 struct Options {
   TextureCookOptions cook{default_texture_formats()};  // the formats judged, as the cook stores them
-  uint32_t display_levels = 3;  // d = 0 .. display_levels − 1
+  uint32_t first_display = 0;   // d = first_display .. display_levels − 1
+  uint32_t display_levels = 3;
   uint32_t max_drop = 3;        // j − d = 0 (compressed formats) or 1 .. max_drop
 };
 
@@ -85,7 +86,7 @@ struct Summary {
 Summary summarize(const std::vector<Row>& rows, double max_distance = 3.0, double tie = 0.02);
 
 // Sets one of the tables' terms (ElevationParams::Table) by name: chain-minimum (0 or 1),
-// masking-slope, max-masking, csf-exponent, chroma-weight. False with the reason for an unknown
+// masking-slope, max-masking, csf-exponent, chroma-weight, pooling. False with the reason for an unknown
 // name or a value out of its range.
 bool set_table_param(ElevationParams& params, const std::string& name, double value, std::string* why);
 // "masking-slope=0.5" -> set_table_param.
