@@ -61,8 +61,9 @@ TEST(Judge, EveryFormatAndFirstLevelIsScoredAtEachDisplayedLevel) {
   for (size_t i = 0; i < p.rows.size(); ++i) EXPECT_FLOAT_EQ(float(p.rows[i].spatial), float(cooked[i])) << i;
   // A displayed level below Butteraugli's 8 × 8 is left out: 16² has displayed levels 0 and 1.
   judge::Prepared small;
-  ASSERT_EQ(judge::prepare("small", make_spectrum_texture(16, 2.0f, 0.1f, 0.45f, 0.0f, 8), o, butteraugli, &small),
-            Error::Ok);
+  ASSERT_EQ(
+      judge::prepare("small", make_spectrum_texture(16, 2.0f, 0.1f, 0.45f, 0.0f, 8), o, butteraugli, &small),
+      Error::Ok);
   uint32_t top = 0;
   for (const judge::Row& r : small.rows) top = std::max(top, r.display);
   EXPECT_EQ(top, 1u);

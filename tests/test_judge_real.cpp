@@ -13,33 +13,18 @@
 #include <filesystem>
 #include <fstream>
 
-namespace fs = std::filesystem;
+#include "support/tool_run.h"
 
-namespace {
-int run(const std::string& cmd, std::string* out) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return -1;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
-  const int st = pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-}
-fs::path content_dir() {
-  if (const char* env = std::getenv("TRIAGE_CONTENT_DIR")) return env;
-  return TRIAGE_SHARED_CONTENT_DIR;
-}
-}  // namespace
+namespace fs = std::filesystem;
+using triage::test::content_dir;
 
 TEST(JudgeRealContent, TheTablesRankApproximationsAsButteraugliDoesBetterThanTheNaiveMeasures) {
   if (!fs::is_directory(content_dir() / "dabrovic-sponza")) GTEST_SKIP() << "no content at " << content_dir();
   const fs::path out = fs::path(TRIAGE_BUILD_DIR) / "measure" / "judge-shared";
-  std::string log;
-  ASSERT_EQ(run(std::string(TRIAGE_BIN_DIR) + "/triage-cook --judge-tables " + content_dir().string() +
-                    " --judge-out " + out.string(),
-                &log),
-            0)
-      << log;
+  const triage::test::RunResult r = triage::test::run("triage-cook --judge-tables " + content_dir().string() +
+                                                      " --judge-out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string& log = r.output;
   std::printf("%s", log.substr(log.find("rank correlation")).c_str());
   std::ifstream f(out / "judge.json");
   const nlohmann::json j = nlohmann::json::parse(f);

@@ -160,7 +160,8 @@ TEST(Butteraugli, MapsWhereTheErrorIsAndRefusesImagesItCannotScore) {
   ASSERT_EQ(judge.score(a.data(), b.data(), w, h, &s, &map), Error::Ok);
   double left = 0, right = 0;
   for (uint32_t y = 0; y < h; ++y)
-    for (uint32_t x = 0; x < w; ++x) (x < 40 ? left : right) = std::max(x < 40 ? left : right, double(map[y * w + x]));
+    for (uint32_t x = 0; x < w; ++x)
+      (x < 40 ? left : right) = std::max(x < 40 ? left : right, double(map[y * w + x]));
   EXPECT_GT(right, 1.0) << "a visible square";
   EXPECT_LT(left, 0.25 * right) << "far from it the map stays low";
   EXPECT_NEAR(right, s.max, 1e-4);

@@ -290,8 +290,9 @@ TEST(SpatialTerm, FineDetailIsLessVisibleThanMidFrequencyDetailOfTheSameContrast
   ASSERT_NEAR(pf / pm, 1.11f, 0.03f) << pf << " " << pm;
   const float sf = error_of(fine, flat), sm = error_of(mid, flat);
   const double bf = judged(fine, flat), bm = judged(mid, flat);
-  std::printf("grating lost: 4 texels S = %.4f, 16 texels S = %.4f (plain %.4f, %.4f; Butteraugli %.3f, %.3f)\n",
-              sf, sm, pf, pm, bf, bm);
+  std::printf(
+      "grating lost: 4 texels S = %.4f, 16 texels S = %.4f (plain %.4f, %.4f; Butteraugli %.3f, %.3f)\n", sf,
+      sm, pf, pm, bf, bm);
   ASSERT_GT(bm, 1.3 * bf) << "the judge: the mid-frequency loss is the more visible";
   EXPECT_GT(sm / pm, 1.6f * sf / pf) << "fine " << sf << ", mid " << sm;
   // and through the mip chain: dropping 5 levels removes either grating, the fine one costs less
@@ -316,8 +317,8 @@ TEST(SpatialTerm, ContentTheApproximationKeepsDoesNotMaskDetailItLoses) {
   ASSERT_NEAR(pb / pr, 1.0f, 0.1f) << pb << " " << pr;
   const float sb = error_of(busy, busy_without), sr = error_of(bare, flat);
   const double jb = judged(busy, busy_without), jr = judged(bare, flat);
-  std::printf("faint grating lost: beside a strong one S = %.4f, alone S = %.4f (Butteraugli %.3f, %.3f)\n", sb,
-              sr, jb, jr);
+  std::printf("faint grating lost: beside a strong one S = %.4f, alone S = %.4f (Butteraugli %.3f, %.3f)\n",
+              sb, sr, jb, jr);
   ASSERT_GT(jb / jr, 0.4) << "the judge";
   EXPECT_GT(sb / sr, 0.4f) << "busy " << sb << ", bare " << sr;
 }
@@ -333,9 +334,10 @@ TEST(SpatialTerm, AnErrorOnContentOfItsBandIsRankedAsTheJudgeRanksIt) {
   ASSERT_NEAR(pb / pf, 1.0f, 0.05f) << pb << " " << pf;
   const float sb = error_of(busy, busy_err), sf = error_of(flat, flat_err);
   const double jb = judged(busy, busy_err), jf = judged(flat, flat_err);
-  std::printf("faint grating added: on a strong one of its frequency S = %.4f, on flat S = %.4f "
-              "(Butteraugli %.3f, %.3f)\n",
-              sb, sf, jb, jf);
+  std::printf(
+      "faint grating added: on a strong one of its frequency S = %.4f, on flat S = %.4f "
+      "(Butteraugli %.3f, %.3f)\n",
+      sb, sf, jb, jf);
   ASSERT_GT(sf, 0.0f);
   EXPECT_EQ(sb < sf, jb < jf) << "busy " << sb << ", flat " << sf;
 }

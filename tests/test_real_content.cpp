@@ -81,15 +81,17 @@ TEST(RealContent, TheTablesRankApproximationsAsButteraugliDoes) {
     ASSERT_EQ(content::load_image(p.string(), img), Error::Ok) << p;
     judge::Prepared t;
     std::string why;
-    ASSERT_EQ(judge::prepare(p.stem().string(), img, o, butteraugli, &t, &why), Error::Ok) << p << ": " << why;
+    ASSERT_EQ(judge::prepare(p.stem().string(), img, o, butteraugli, &t, &why), Error::Ok)
+        << p << ": " << why;
     rows.insert(rows.end(), t.rows.begin(), t.rows.end());
   }
   const judge::Summary s = judge::summarize(rows);
   ASSERT_EQ(s.within.size(), 1u);
   ASSERT_EQ(s.groups.size(), 15u) << "RGBA8 j-d = 1..3, three ASTC block sizes j-d = 0..3";
   for (const judge::Summary::Group& g : s.groups) {
-    std::printf("format %u j-d=%u over %zu images: rho(S, B) = %.3f, rho(luma, B) = %.3f, rho(dE, B) = %.3f\n",
-                g.format, g.drop, g.textures, g.rho_spatial, g.rho_luma, g.rho_delta_e);
+    std::printf(
+        "format %u j-d=%u over %zu images: rho(S, B) = %.3f, rho(luma, B) = %.3f, rho(dE, B) = %.3f\n",
+        g.format, g.drop, g.textures, g.rho_spatial, g.rho_luma, g.rho_delta_e);
     EXPECT_GT(g.rho_spatial, 0.5) << "format " << g.format << " j-d=" << g.drop;
     // A level dropped: S ranks it better than the luma difference at every format and drop.
     if (g.drop > 0) {
@@ -97,9 +99,11 @@ TEST(RealContent, TheTablesRankApproximationsAsButteraugliDoes) {
     }
   }
   const judge::Summary::Within& w = s.within[0];
-  std::printf("mean rho: S %.3f, luma %.3f, dE %.3f; pairs ordered as Butteraugli (%zu): S %.3f, luma %.3f, dE %.3f\n",
-              s.mean_rho_spatial[0], s.mean_rho_luma[0], s.mean_rho_delta_e[0], w.pairs, w.spatial, w.luma,
-              w.delta_e);
+  std::printf(
+      "mean rho: S %.3f, luma %.3f, dE %.3f; pairs ordered as Butteraugli (%zu): S %.3f, luma %.3f, dE "
+      "%.3f\n",
+      s.mean_rho_spatial[0], s.mean_rho_luma[0], s.mean_rho_delta_e[0], w.pairs, w.spatial, w.luma,
+      w.delta_e);
   EXPECT_GT(s.mean_rho_spatial[0], s.mean_rho_luma[0]);
   EXPECT_GT(s.mean_rho_spatial[0], s.mean_rho_delta_e[0]);
   EXPECT_GE(w.spatial, w.luma);
@@ -107,8 +111,8 @@ TEST(RealContent, TheTablesRankApproximationsAsButteraugliDoes) {
   // The ASTC block sizes in order: S_f(d, d) never falls from 4×4 to 6×6 to 8×8 on any image.
   for (const judge::Row& a : rows)
     for (const judge::Row& b : rows)
-      if (a.texture == b.texture && a.first == a.display && b.first == b.display && b.format == a.format + 1 &&
-          pack::format_compressed(a.format)) {
+      if (a.texture == b.texture && a.first == a.display && b.first == b.display &&
+          b.format == a.format + 1 && pack::format_compressed(a.format)) {
         EXPECT_GE(b.spatial, a.spatial) << a.texture << " format " << a.format;
       }
 }

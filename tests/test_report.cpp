@@ -46,10 +46,11 @@ class Report : public ::testing::Test {
                       " --radiosity-eps 2e-3",
                   &log_);
     if (status_ == 0)
-      status_ = run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
-                        " --path walk --fps 4 --width 192 --height 144 --deterministic --judge-every 3 --out " +
-                        (dir_->path / "cmp").string(),
-                    &log_);
+      status_ =
+          run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
+                  " --path walk --fps 4 --width 192 --height 144 --deterministic --judge-every 3 --out " +
+                  (dir_->path / "cmp").string(),
+              &log_);
   }
   static void TearDownTestSuite() { delete dir_; }
   void SetUp() override { ASSERT_EQ(status_, 0) << log_; }
@@ -190,7 +191,8 @@ TEST_F(Report, ButteraugliScoresEveryKthFrameOfEveryPolicy) {
       continue;
     }
     EXPECT_EQ(p["butteraugli_frames"].get<uint32_t>(), judged) << name;
-    const double mean = p["butteraugli_3norm_mean"], p95 = p["butteraugli_3norm_p95"], mx = p["butteraugli_3norm_max"];
+    const double mean = p["butteraugli_3norm_mean"], p95 = p["butteraugli_3norm_p95"],
+                 mx = p["butteraugli_3norm_max"];
     EXPECT_GE(mean, 0.0) << name;
     EXPECT_LE(p95, mx) << name;
     EXPECT_LE(mean, mx) << name;

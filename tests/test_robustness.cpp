@@ -387,13 +387,15 @@ TEST(Determinism, TheComparisonSetsTheClockAsideUnderDeterministic) {
     std::string all;
     for (std::string line; std::getline(in, line);)
       if (line.find("_ms") == std::string::npos && line.find("frames_over_target") == std::string::npos &&
-          line.find("frames_over_slice") == std::string::npos)  // (the clock's: how long frames took)
+          line.find("frames_over_slice") == std::string::npos &&  // (the clock's: how long frames took)
+          line.find("_seconds") == std::string::npos)             // (how long Butteraugli and the loop took)
         all += line + "\n";
     return all;
   };
   const std::string a = figures("a");
   EXPECT_NE(a.find("\"deterministic\": true"), std::string::npos) << a;
   EXPECT_NE(a.find("\"deltaE_mean\""), std::string::npos) << a;
+  EXPECT_NE(a.find("\"butteraugli_3norm_mean\""), std::string::npos) << a;
   EXPECT_EQ(a, figures("b"));
   size_t images = 0;
   for (const auto& e : fs::recursive_directory_iterator(d.path / "a" / "frames")) {

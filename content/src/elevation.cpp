@@ -363,9 +363,9 @@ struct TableWorkspace {
   ElevationWorkspace elevation;
   std::vector<float> lum, elev, min_e, shown, pair_e, residual, shown_o1, shown_o2;
   std::vector<std::vector<float>> ref_opp;  // per level: the reference's opponent channels, o1 then o2
-  std::vector<std::vector<float>> y;  // per level: the reference's luminance
-  std::vector<Bands> ref_bands;       // per level: the reference's contrast pyramid
-  std::vector<float> ref_floor;       // per level: its low-pass floor
+  std::vector<std::vector<float>> y;        // per level: the reference's luminance
+  std::vector<Bands> ref_bands;             // per level: the reference's contrast pyramid
+  std::vector<float> ref_floor;             // per level: its low-pass floor
   Bands shown_bands;
 };
 
@@ -419,9 +419,9 @@ void pair_elevation(const Bands& r, const Bands* shown, const float* shown_resid
 // reference: `shown[j]` is the luminance of the chain's level j (the reference's own for the
 // plain table, the decoded format's for an approximation).
 void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& luminance_mean,
-                   const std::vector<std::vector<float>>& shown, const std::vector<std::vector<float>>* shown_opp,
-                   bool diagonal, const ElevationParams& p, const BandConstants& bc, TableWorkspace& tw,
-                   float* out) {
+                   const std::vector<std::vector<float>>& shown,
+                   const std::vector<std::vector<float>>* shown_opp, bool diagonal, const ElevationParams& p,
+                   const BandConstants& bc, TableWorkspace& tw, float* out) {
   const float chroma = shown_opp ? p.table.chroma_weight : 0.0f;
   const uint32_t n = uint32_t(levels.size());
   ElevationWorkspace& ws = tw.elevation;
@@ -447,9 +447,10 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
       if (chroma > 0) {  // the opponent channels, magnified as the sampler does (linear values)
         tw.shown_o1.resize(nm);
         tw.shown_o2.resize(nm);
-        expand_add(Plane{(*shown_opp)[j].data(), wj, hj}, tw.shown_o1.data(), wm, hm, nullptr, ws.tx, ws.ty, true);
-        expand_add(Plane{(*shown_opp)[j].data() + size_t(wj) * hj, wj, hj}, tw.shown_o2.data(), wm, hm, nullptr,
-                   ws.tx, ws.ty, true);
+        expand_add(Plane{(*shown_opp)[j].data(), wj, hj}, tw.shown_o1.data(), wm, hm, nullptr, ws.tx, ws.ty,
+                   true);
+        expand_add(Plane{(*shown_opp)[j].data() + size_t(wj) * hj, wj, hj}, tw.shown_o2.data(), wm, hm,
+                   nullptr, ws.tx, ws.ty, true);
       }
       // A level more than one octave past the analysed bands holds no content in them: its
       // pyramid is not built, only its low-pass at the coarsest band's size (exactly the
@@ -488,7 +489,8 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
       // Non-decreasing in j: at the last few levels a coarser one can sit closer to the
       // original than a finer one (a 1×1 mean against a 2×2 level's bilinear ramps), and the
       // allocator takes every step down the chain as a loss.
-      const float sj = float((pool == 1.0f ? sum / double(nm) : std::pow(sum / double(nm), 1.0 / pool)) / mean);
+      const float sj =
+          float((pool == 1.0f ? sum / double(nm) : std::pow(sum / double(nm), 1.0 / pool)) / mean);
       out[k] = j > j0 ? std::max(sj, out[k - 1]) : sj;
       ++k;
     }

@@ -15,7 +15,8 @@ namespace triage::content::judge {
 namespace {
 
 // A stored level back as the GPU samples it: its sRGB8 texels (RGBA8 as stored, ASTC decoded).
-Error decode_level(const CookedFormat& f, const CookedLevel& lv, std::vector<uint8_t>* srgb, std::string* detail) {
+Error decode_level(const CookedFormat& f, const CookedLevel& lv, std::vector<uint8_t>* srgb,
+                   std::string* detail) {
   std::vector<uint8_t> raw(lv.raw_bytes);
   const size_t n = ZSTD_decompress(raw.data(), raw.size(), lv.compressed.data(), lv.compressed.size());
   if (ZSTD_isError(n) || n != raw.size()) {
@@ -40,8 +41,8 @@ double mean_luminance(const ImageF& img) {
 
 }  // namespace
 
-Error prepare(const std::string& name, const ImageF& level0, const Options& o, const metrics::Butteraugli& judge,
-              Prepared* out, std::string* detail) {
+Error prepare(const std::string& name, const ImageF& level0, const Options& o,
+              const metrics::Butteraugli& judge, Prepared* out, std::string* detail) {
   out->name = name;
   out->rows.clear();
   out->decoded.clear();
@@ -71,8 +72,8 @@ Error prepare(const std::string& name, const ImageF& level0, const Options& o, c
   }
   out->stored.clear();
   for (uint32_t l = 0; l < levels; ++l)
-    out->stored.push_back(decode_srgb8(reference[l].data(), t.formats[0].levels[l].width,
-                                       t.formats[0].levels[l].height));
+    out->stored.push_back(
+        decode_srgb8(reference[l].data(), t.formats[0].levels[l].width, t.formats[0].levels[l].height));
   for (size_t f = 0; f < t.formats.size(); ++f)
     if (pack::format_compressed(t.formats[f].format)) {
       out->decoded.push_back(shown[f]);
@@ -181,7 +182,8 @@ Summary summarize(const std::vector<Row>& rows, double max_distance, double tie)
     // Across textures, per (format, drop).
     std::vector<std::pair<uint32_t, uint32_t>> keys;
     for (const Row& r : rows)
-      if (r.display == d && std::find(keys.begin(), keys.end(), std::make_pair(r.format, r.drop())) == keys.end())
+      if (r.display == d &&
+          std::find(keys.begin(), keys.end(), std::make_pair(r.format, r.drop())) == keys.end())
         keys.emplace_back(r.format, r.drop());
     std::sort(keys.begin(), keys.end());
     double sum_s = 0, sum_l = 0, sum_e = 0;
@@ -270,7 +272,9 @@ bool set_table_param(ElevationParams& p, const std::string& name, double v, std:
     if (!range(0, 100)) return false;
     t.chroma_weight = float(v);
   } else {
-    if (why) *why = "unknown table term '" + name + "' (chain-minimum, masking-slope, max-masking, csf-exponent, chroma-weight, pooling)";
+    if (why)
+      *why = "unknown table term '" + name +
+             "' (chain-minimum, masking-slope, max-masking, csf-exponent, chroma-weight, pooling)";
     return false;
   }
   return true;

@@ -335,7 +335,8 @@ std::vector<float> spectrum_field(uint32_t size, float beta, uint64_t seed) {
 }
 }  // namespace
 
-ImageF make_spectrum_texture(uint32_t size, float beta, float contrast, float mean, float chroma, uint64_t seed) {
+ImageF make_spectrum_texture(uint32_t size, float beta, float contrast, float mean, float chroma,
+                             uint64_t seed) {
   ImageF img(size, size);
   const std::vector<float> lum = spectrum_field(size, beta, seed);
   const std::vector<float> rg = chroma > 0 ? spectrum_field(size, beta, seed + 101) : std::vector<float>();

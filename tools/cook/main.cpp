@@ -490,13 +490,13 @@ int info(const std::string& path) {
   return 0;
 }
 
-
 // --judge-tables: every approximation of each texture scored by Butteraugli beside the naive
 // measures and the table's estimate (content/judge.h, docs/perception.md). Inputs: image
 // files, directories (their .png/.jpg images, sorted), builtin:textures (the procedural
 // kinds at --size) and builtin:spectra (the textures of known spectra).
 int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const TextureCookOptions& cook,
-                 const std::string& out_dir, const std::vector<std::pair<std::string, std::vector<double>>>& sweeps) {
+                 const std::string& out_dir,
+                 const std::vector<std::pair<std::string, std::vector<double>>>& sweeps) {
   struct Input {
     std::string name, path;  // path empty: `image` is generated
     ImageF image;
@@ -514,23 +514,28 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
         for (int variant = 0; variant < 2; ++variant) {
           char name[40];
           std::snprintf(name, sizeof name, "spectrum-b%.1f-%s", double(beta), variant ? "colour" : "grey");
-          todo.push_back({name, "",
-                          content::make_spectrum_texture(size, beta, variant ? 0.12f : 0.08f,
-                                                         variant ? 0.55f : 0.35f, variant ? 0.6f : 0.0f, seed++)});
+          todo.push_back(
+              {name, "",
+               content::make_spectrum_texture(size, beta, variant ? 0.12f : 0.08f, variant ? 0.55f : 0.35f,
+                                              variant ? 0.6f : 0.0f, seed++)});
         }
     } else if (std::filesystem::is_directory(in)) {
       std::vector<std::string> files;
       std::error_code ec;
       for (const auto& e : std::filesystem::recursive_directory_iterator(in, ec)) {
         std::string ext = e.path().extension().string();
-        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-        if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg")) files.push_back(e.path().string());
+        std::transform(ext.begin(), ext.end(), ext.begin(),
+                       [](unsigned char c) { return char(std::tolower(c)); });
+        if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg"))
+          files.push_back(e.path().string());
       }
-      if (ec) return cli::fail(kTool, in, Error::FileReadFailed, "cannot list the directory: " + ec.message());
+      if (ec)
+        return cli::fail(kTool, in, Error::FileReadFailed, "cannot list the directory: " + ec.message());
       std::sort(files.begin(), files.end());
       for (const std::string& f : files) todo.push_back({stem(f), f, {}});
     } else if (in.rfind("builtin:", 0) == 0) {
-      return cli::usage_error(kTool, "--judge-tables: unknown input '" + in + "' (builtin:textures, builtin:spectra)");
+      return cli::usage_error(
+          kTool, "--judge-tables: unknown input '" + in + "' (builtin:textures, builtin:spectra)");
     } else {
       todo.push_back({stem(in), in, {}});
     }
@@ -556,8 +561,8 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
       return cli::fail(kTool, in.path.empty() ? in.name : in.path, e, detail);
     rows.insert(rows.end(), prepared[i].rows.begin(), prepared[i].rows.end());
     std::fprintf(stderr, "[%6.1f s] %zu/%zu %-24s %ux%u, %zu approximations judged\n",
-                 double(platform::monotonic_ns() - t0) / 1e9, i + 1, todo.size(), in.name.c_str(), in.image.width,
-                 in.image.height, prepared[i].rows.size());
+                 double(platform::monotonic_ns() - t0) / 1e9, i + 1, todo.size(), in.name.c_str(),
+                 in.image.width, in.image.height, prepared[i].rows.size());
     in.image = ImageF();
   }
   // The calibration: the tables' estimate again for every combination of the swept terms.
@@ -602,8 +607,9 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
     }
   }
   const judge::Summary sum = judge::summarize(rows);
-  std::string csv = "texture,format,display_level,first_level,width,height,spatial,butteraugli_3norm,"
-                    "butteraugli_max,luma_mad,deltaE_mean\n";
+  std::string csv =
+      "texture,format,display_level,first_level,width,height,spatial,butteraugli_3norm,"
+      "butteraugli_max,luma_mad,deltaE_mean\n";
   for (const judge::Row& r : rows) {
     char line[256];
     std::snprintf(line, sizeof line, "%s,%s,%u,%u,%u,%u,%.6g,%.5f,%.5f,%.6g,%.5f\n", r.texture.c_str(),
@@ -619,31 +625,45 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
     const char* fname = pack::format_info(g.format)->name;
     std::printf("%-8u %-9s %5u %9zu %9.3f %9.3f %9.3f\n", g.display, fname, g.drop, g.textures, g.rho_spatial,
                 g.rho_luma, g.rho_delta_e);
-    groups.push_back({{"display_level", g.display}, {"format", fname}, {"drop", g.drop}, {"textures", g.textures},
-                      {"rho_spatial", g.rho_spatial}, {"rho_luma_mad", g.rho_luma}, {"rho_deltaE", g.rho_delta_e}});
+    groups.push_back({{"display_level", g.display},
+                      {"format", fname},
+                      {"drop", g.drop},
+                      {"textures", g.textures},
+                      {"rho_spatial", g.rho_spatial},
+                      {"rho_luma_mad", g.rho_luma},
+                      {"rho_deltaE", g.rho_delta_e}});
   }
-  std::printf("per displayed level: mean rho over its groups; within a texture, the share of pairs of\n"
-              "approximations (both Butteraugli <= 3) ordered as Butteraugli orders them:\n");
+  std::printf(
+      "per displayed level: mean rho over its groups; within a texture, the share of pairs of\n"
+      "approximations (both Butteraugli <= 3) ordered as Butteraugli orders them:\n");
   std::printf("%-8s %9s %9s %9s | %7s %9s %9s %9s\n", "display", "rho S_f", "rho MAD", "rho dE", "pairs",
               "S_f", "luma MAD", "dE mean");
   for (size_t d = 0; d < sum.within.size(); ++d) {
     const judge::Summary::Within& w = sum.within[d];
     std::printf("%-8u %9.3f %9.3f %9.3f | %7zu %9.3f %9.3f %9.3f\n", w.display, sum.mean_rho_spatial[d],
                 sum.mean_rho_luma[d], sum.mean_rho_delta_e[d], w.pairs, w.spatial, w.luma, w.delta_e);
-    within.push_back({{"display_level", w.display}, {"mean_rho_spatial", sum.mean_rho_spatial[d]},
-                      {"mean_rho_luma_mad", sum.mean_rho_luma[d]}, {"mean_rho_deltaE", sum.mean_rho_delta_e[d]},
-                      {"pairs", w.pairs}, {"agree_spatial", w.spatial}, {"agree_luma_mad", w.luma},
+    within.push_back({{"display_level", w.display},
+                      {"mean_rho_spatial", sum.mean_rho_spatial[d]},
+                      {"mean_rho_luma_mad", sum.mean_rho_luma[d]},
+                      {"mean_rho_deltaE", sum.mean_rho_delta_e[d]},
+                      {"pairs", w.pairs},
+                      {"agree_spatial", w.spatial},
+                      {"agree_luma_mad", w.luma},
                       {"agree_deltaE", w.delta_e}});
   }
   if (!out_dir.empty()) {
-    const nlohmann::json j = {{"textures", todo.size()},       {"approximations", rows.size()},
-                              {"judge", "butteraugli 3-norm"}, {"intensity_target", butteraugli.intensity_target()},
-                              {"max_distance", 3.0},           {"texture_formats", content::texture_formats_text(cook.formats)},
-                              {"groups", groups},              {"displayed_levels", within}};
+    const nlohmann::json j = {{"textures", todo.size()},
+                              {"approximations", rows.size()},
+                              {"judge", "butteraugli 3-norm"},
+                              {"intensity_target", butteraugli.intensity_target()},
+                              {"max_distance", 3.0},
+                              {"texture_formats", content::texture_formats_text(cook.formats)},
+                              {"groups", groups},
+                              {"displayed_levels", within}};
     const std::string text = j.dump(2) + "\n";
     std::string detail;
     const std::pair<std::string, const std::string*> files[] = {{out_dir + "/judge.csv", &csv},
-                                                                 {out_dir + "/judge.json", &text}};
+                                                                {out_dir + "/judge.json", &text}};
     for (const auto& [file, data] : files)
       if (Error e = platform::write_file_atomic(file, data->data(), data->size(), &detail); e != Error::Ok)
         return cli::fail(kTool, file, e, detail);

@@ -382,7 +382,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       // Butteraugli, the judge (every judge_every-th frame).
       const uint64_t j0 = platform::monotonic_ns();
       metrics::ButteraugliScore b;
-      if (Error e = butteraugli.score(gold.rgba.data(), v.rgba.data(), o.width, o.height, &b, &distance, &detail);
+      if (Error e =
+              butteraugli.score(gold.rgba.data(), v.rgba.data(), o.width, o.height, &b, &distance, &detail);
           e != Error::Ok)
         return fail(v.name + ": Butteraugli", e, detail);
       judge_ns += platform::monotonic_ns() - j0;
@@ -442,8 +443,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       s.png = std::string(base) + ".png";
       s.heat_png = std::string(base) + "-deltaE.png";
       s.ba_png = std::string(base) + "-butteraugli.png";
-      const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {
-          {&s.gold_png, &kept.gold}, {&s.png, &kept.test}, {&s.heat_png, &kept.heat}, {&s.ba_png, &kept.heat_ba}};
+      const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {{&s.gold_png, &kept.gold},
+                                                                                  {&s.png, &kept.test},
+                                                                                  {&s.heat_png, &kept.heat},
+                                                                                  {&s.ba_png, &kept.heat_ba}};
       for (const auto& [file, px] : files)
         if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
                                           &detail);
@@ -642,10 +645,15 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   std::printf("%-18s %10s %10s %9s %9s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "BA 3-norm",
               "BA max", "dE mean", "JND %", "SSIM", "upload MiB", "viol.");
   std::printf("%s", table.c_str());
-  std::printf("Butteraugli (BA: 3-norm and max distance, means) on every %u%s frame: %zu frames, %.0f s of the "
-              "comparison's %.0f s\n",
-              judge_every, judge_every == 1 ? "st" : judge_every == 2 ? "nd" : judge_every == 3 ? "rd" : "th",
-              rep.judged.size(), rep.judge_seconds, rep.compare_seconds);
+  std::printf(
+      "Butteraugli (BA: 3-norm and max distance, means) on every %u%s frame: %zu frames, %.0f s of the "
+      "comparison's %.0f s\n",
+      judge_every,
+      judge_every == 1   ? "st"
+      : judge_every == 2 ? "nd"
+      : judge_every == 3 ? "rd"
+                         : "th",
+      rep.judged.size(), rep.judge_seconds, rep.compare_seconds);
   std::printf("report: %s/report.html\n", o.out_dir.c_str());
   return 0;
 }

@@ -123,7 +123,8 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
               pack_stem(o.pack_path).c_str(), full, views, views > 1 ? "s" : "", o.width, o.height);
 
   std::ostringstream csv;
-  csv << "criterion,requested,elements,view,time,de_mean,de_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
+  csv << "criterion,requested,elements,view,time,de_mean,de_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_"
+         "max\n";
   const metrics::Butteraugli butteraugli(0, perception::DisplayModel{});
   std::vector<float> distance;
   if (!butteraugli.ok()) return fail("Butteraugli", Error::MetricFailed);
@@ -154,7 +155,8 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
         const metrics::FrameDiff d = metrics::compare(gold[v], lab, &de);
         metrics::heat_map(de, heat);
         metrics::ButteraugliScore b;
-        if (Error e = butteraugli.score(gold_rgba[v].data(), rgba.data(), o.width, o.height, &b, &distance, &detail);
+        if (Error e = butteraugli.score(gold_rgba[v].data(), rgba.data(), o.width, o.height, &b, &distance,
+                                        &detail);
             e != Error::Ok)
           return fail("Butteraugli", e, detail);
         const std::string stem = std::string(kCriterion[c]) + "-" + std::to_string(n) + view_name(v);
@@ -175,10 +177,11 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
       }
       rows.push_back(row);
       std::printf(
-          "[%zu/%zu] %-11s %6u elements: Butteraugli 3-norm %.3f  max %.2f  dE mean %.3f  p95 %.2f  JND %5.2f %%  "
+          "[%zu/%zu] %-11s %6u elements: Butteraugli 3-norm %.3f  max %.2f  dE mean %.3f  p95 %.2f  JND "
+          "%5.2f %%  "
           "SSIM %.4f\n",
-          rows.size(), total, row.criterion.c_str(), row.elements, row.ba, row.ba_max, row.de_mean, row.de_p95,
-          row.jnd_pct, row.ssim);
+          rows.size(), total, row.criterion.c_str(), row.elements, row.ba, row.ba_max, row.de_mean,
+          row.de_p95, row.jnd_pct, row.ssim);
       std::fflush(stdout);
     }
   }

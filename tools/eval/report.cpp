@@ -295,8 +295,9 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       << "</td><td>" << num(v.transfer_ms_median) << " / " << num(v.transfer_ms_total, 0) << "</td><td>"
       << (gold ? "—" : "<b>" + num(v.ba_mean, 3) + "</b>") << "</td><td>"
       << (gold ? "—" : num(v.ba_p95, 3) + " / " + num(v.ba_max, 3)) << "</td><td>"
-      << (gold ? "—" : num(v.ba_max_mean, 2)) << "</td><td>" << (gold ? "—" : num(v.de_mean, 3)) << "</td><td>" << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>"
-      << (gold ? "—" : num(v.jnd_pct, 2)) << "</td><td>" << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>"
+      << (gold ? "—" : num(v.ba_max_mean, 2)) << "</td><td>" << (gold ? "—" : num(v.de_mean, 3))
+      << "</td><td>" << (gold ? "—" : num(v.de_p95, 2)) << "</td><td>" << (gold ? "—" : num(v.jnd_pct, 2))
+      << "</td><td>" << (gold ? "—" : num(v.ssim_mean, 4)) << "</td><td>"
       << num(double(v.upload_total) / 1048576.0, 1) << "</td><td>"
       << num(double(v.resident_peak) / 1048576.0, 1) << "</td><td>" << num(double(v.gpu_peak) / 1048576.0, 1)
       << " / " << num(double(v.gpu_limit) / 1048576.0, 1) << "</td><td>" << v.violations
@@ -345,12 +346,13 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << line_plot(
       "Figure 13-A: utility Q of the resident state (0 = gold standard)", "Q", d.time,
       lines_for({"perceptual", "screen-size", "visible-lru", "perceptual-steady"}, &VariantReport::q));
-  h << line_plot("Perceived error: Butteraugli 3-norm against the gold frame (every " +
-                     std::to_string(d.judge_every) + (d.judge_every == 1 ? "st" : "th") + " frame; 1 ≈ just visible)",
-                 "Butteraugli", d.judged_time,
-                 lines_for({"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru",
-                            "perceptual-steady"},
-                           &VariantReport::frame_ba));
+  h << line_plot(
+      "Perceived error: Butteraugli 3-norm against the gold frame (every " + std::to_string(d.judge_every) +
+          (d.judge_every == 1 ? "st" : "th") + " frame; 1 ≈ just visible)",
+      "Butteraugli", d.judged_time,
+      lines_for(
+          {"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
+          &VariantReport::frame_ba));
   h << line_plot("Image error: mean ΔE*ab against the gold frame", "ΔE mean", d.time,
                  lines_for({"fits-all", "perceptual", "screen-size", "visible-lru", "perceptual-steady"},
                            &VariantReport::frame_de_mean));
@@ -450,14 +452,16 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
 
   h << "<h2>Frames of largest difference</h2>\n<p>The two judged frames of largest Butteraugli 3-norm of "
        "each policy, at least 2 s apart: gold, the policy's frame, its Butteraugli distance map and its ΔE "
-       "map (both black: none; yellow: just under the threshold, 1 Butteraugli unit or one JND; red to white: "
+       "map (both black: none; yellow: just under the threshold, 1 Butteraugli unit or one JND; red to "
+       "white: "
        "2 to 4 thresholds and more).</p>\n";
   for (const VariantReport& v : d.variants)
     for (const VariantReport::Shot& s : v.worst)
       h << "<h3>" << esc(v.label) << ": frame " << s.frame << " (" << num(s.time, 1) << " s), Butteraugli "
-        << num(s.ba, 3) << ", mean ΔE " << num(s.de_mean, 3) << "</h3>\n<div class=\"shots\"><figure><img src=\""
-        << esc(s.gold_png) << "\" alt=\"gold\"><figcaption>gold</figcaption></figure><figure><img src=\""
-        << esc(s.png) << "\" alt=\"" << esc(v.name) << "\"><figcaption>" << esc(v.label)
+        << num(s.ba, 3) << ", mean ΔE " << num(s.de_mean, 3)
+        << "</h3>\n<div class=\"shots\"><figure><img src=\"" << esc(s.gold_png)
+        << "\" alt=\"gold\"><figcaption>gold</figcaption></figure><figure><img src=\"" << esc(s.png)
+        << "\" alt=\"" << esc(v.name) << "\"><figcaption>" << esc(v.label)
         << "</figcaption></figure><figure><img src=\"" << esc(s.ba_png)
         << "\" alt=\"Butteraugli\"><figcaption>Butteraugli</figcaption></figure><figure><img src=\""
         << esc(s.heat_png) << "\" alt=\"ΔE\"><figcaption>ΔE</figcaption></figure></div>\n";
@@ -474,9 +478,9 @@ Error write_mesh_report(const MeshReportData& d, const std::string& dir, std::st
   h << "<p>The mesh at each element count under each collapse order, rendered from the same "
     << (d.path.empty() ? std::string("framing view")
                        : std::to_string(d.views) + " poses of the path <code>" + esc(d.path) + "</code>")
-    << " at " << d.width << "×" << d.height << " and compared with the full solution by Butteraugli and in CIELAB ("
-    << d.full_elements << " elements); the numbers are means over the views. Renderer: " << esc(d.renderer)
-    << ".</p>\n";
+    << " at " << d.width << "×" << d.height
+    << " and compared with the full solution by Butteraugli and in CIELAB (" << d.full_elements
+    << " elements); the numbers are means over the views. Renderer: " << esc(d.renderer) << ".</p>\n";
   std::vector<std::string> crits;
   for (const MeshReportData::Row& r : d.rows)
     if (std::find(crits.begin(), crits.end(), r.criterion) == crits.end()) crits.push_back(r.criterion);
@@ -484,8 +488,8 @@ Error write_mesh_report(const MeshReportData& d, const std::string& dir, std::st
        "<th>ΔE mean</th><th>ΔE p95</th><th>JND %</th><th>SSIM</th></tr>\n";
   for (const MeshReportData::Row& r : d.rows)
     h << "<tr><td>" << esc(r.criterion) << "</td><td>" << r.elements << "</td><td><b>" << num(r.ba, 3)
-      << "</b></td><td>" << num(r.ba_max, 2) << "</td><td>" << num(r.de_mean, 3)
-      << "</td><td>" << num(r.de_p95, 2) << "</td><td>" << num(r.jnd_pct, 2) << "</td><td>" << num(r.ssim, 4)
+      << "</b></td><td>" << num(r.ba_max, 2) << "</td><td>" << num(r.de_mean, 3) << "</td><td>"
+      << num(r.de_p95, 2) << "</td><td>" << num(r.jnd_pct, 2) << "</td><td>" << num(r.ssim, 4)
       << "</td></tr>\n";
   h << "</table>\n";
   // One line per criterion over the counts.
@@ -517,10 +521,10 @@ Error write_mesh_report(const MeshReportData& d, const std::string& dir, std::st
   for (const MeshReportData::Row& r : d.rows) {
     const std::string stem = r.criterion + "-" + std::to_string(r.requested) + v0;
     h << "<h3>" << esc(r.criterion) << ", " << r.elements << " elements: Butteraugli " << num(r.ba, 3)
-      << ", ΔE mean " << num(r.de_mean, 3)
-      << ", JND " << num(r.jnd_pct, 2) << " %</h3>\n<div class=\"shots\"><figure><img src=\"" << esc(stem)
-      << ".png\" alt=\"" << esc(stem) << "\"><figcaption>mesh</figcaption></figure><figure><img src=\""
-      << esc(stem) << "-butteraugli.png\" alt=\"Butteraugli\"><figcaption>Butteraugli (black 0, yellow 1, white "
+      << ", ΔE mean " << num(r.de_mean, 3) << ", JND " << num(r.jnd_pct, 2)
+      << " %</h3>\n<div class=\"shots\"><figure><img src=\"" << esc(stem) << ".png\" alt=\"" << esc(stem)
+      << "\"><figcaption>mesh</figcaption></figure><figure><img src=\"" << esc(stem)
+      << "-butteraugli.png\" alt=\"Butteraugli\"><figcaption>Butteraugli (black 0, yellow 1, white "
       << "4)</figcaption></figure><figure><img src=\"" << esc(stem)
       << "-de.png\" alt=\"ΔE\"><figcaption>ΔE (black 0, yellow one JND, white 4)</figcaption>"
       << "</figure></div>\n";

@@ -24,7 +24,7 @@ struct VariantReport {
   double frame_ms_median = 0, frame_ms_p95 = 0, transfer_ms_median = 0, transfer_ms_total = 0;
   double de_mean = 0, de_p95 = 0, jnd_pct = 0, ssim_mean = 1;
   double ba_mean = 0, ba_p95 = 0, ba_max = 0;  // over the judged frames' 3-norms (the headline)
-  double ba_max_mean = 0;                       // the judged frames' max distance, mean
+  double ba_max_mean = 0;                      // the judged frames' max distance, mean
   double allocator_ms_median = 0, treat_ms_median = 0, manager_ms_median = 0, gap_bound_max = 0;
   uint64_t upload_total = 0, resident_peak = 0, pool = 0;
   // The GPU memory account (triage/gpu_memory.h): all budgets together, and each budget's peak
@@ -44,7 +44,7 @@ struct VariantReport {
   uint32_t frames_over_target = 0;
   struct Shot {
     uint32_t frame = 0;
-    double time = 0, de_mean = 0, ba = 0;  // ba: Butteraugli 3-norm
+    double time = 0, de_mean = 0, ba = 0;         // ba: Butteraugli 3-norm
     std::string gold_png, png, heat_png, ba_png;  // relative to the report (ba_png: its distance map)
   };
   std::vector<Shot> worst;  // the judged frames of largest Butteraugli distance

@@ -38,10 +38,10 @@ struct ElevationParams {
     // Divide the pair (m, j)'s error by the minimum elevation over the chain m..j (METHOD.md's
     // min(E_m, ..., E_j)), or by the pair's own elevation alone.
     bool chain_minimum = false;
-    float masking_slope = 0.7f;    // Daly's slope above threshold in the error's elevation
-    float max_masking = 1.25f;     // the largest masking credited (the clamp on F; before: 10)
-    float csf_exponent = 2.0f;     // (S_peak / S(f_k))^γ: the CSF factor's weight (0: none)
-    float chroma_weight = 0.0f;    // opponent-colour error beside the luminance error (0: none)
+    float masking_slope = 0.7f;  // Daly's slope above threshold in the error's elevation
+    float max_masking = 1.25f;   // the largest masking credited (the clamp on F; before: 10)
+    float csf_exponent = 2.0f;   // (S_peak / S(f_k))^γ: the CSF factor's weight (0: none)
+    float chroma_weight = 0.0f;  // opponent-colour error beside the luminance error (0: none)
     // The texels' masked errors pooled as a p-norm, (mean (err / E)^p)^(1/p) (1: the mean).
     float pooling = 3.0f;
   } table;
@@ -62,19 +62,21 @@ struct ElevationParams {
 GreyImage elevation_map(const GreyImage& luminance, const ElevationParams& params = {});
 
 // Per texture: per level m its mean elevation, mean luminance and luminance quarters, and for
-// every m < j the spatial contribution (docs/perception.md, METHOD.md §2)
-//   S(m, j) = (1/N_m) Σ_texels |Y_m − Y_j↑m| / (Ȳ_m · min(E_{m,m+1}, ..., E_{m,j})),
+// every m < j the spatial contribution (docs/perception.md, METHOD.md §2, with the terms of
+// ElevationParams::Table)
+//   S(m, j) = ((1/N_m) Σ_texels (|Y_m − Y_j↑m| / E_{m,j})^p)^(1/p) / Ȳ_m      (p: table.pooling)
 // with level j magnified to level m's size as the GPU sampler does (bilinear at texel centres
 // in normalised coordinates, repeat wrapping, on linear values), and E_{m,j} the elevation the
 // error of showing j for m sees, per texel: both images' contrast pyramids at level m's size,
 // per band k of the error R_k − A_k its contrast w_k and elevation
-//   e_k = (S_peak / S(f_k)) · min(F_mask(min(c^R_k, c^A_k)), max_elevation)
+//   e_k = (S_peak / S(f_k))^table.csf_exponent · min(F_mask(min(c^R_k, c^A_k)), table.max_masking)
 // (the CSF's threshold factor times the masking that both images hold: a magnified level holds
 // none of the detail it lost, so that detail's loss is unmasked), pooled as what passes the
 // thresholds, E = Σ_k w_k / Σ_k (w_k / e_k), the error's low-pass below the last band at
-// elevation 1. The minimum over the chain keeps a coarser approximation from being credited
-// with more masking than a finer one, and S is made non-decreasing in j (the last few levels
-// can sit closer to the original than the one before).
+// elevation 1. With table.chain_minimum the texel's E is the minimum over the chain m..j
+// (METHOD.md's form). S is made non-decreasing in j (the last few levels can sit closer to the
+// original than the one before). With table.chroma_weight > 0 the opponent channels' error
+// (R − G, B − (R + G)/2 of the linear texels) is added to |ΔY| at that weight.
 struct SpatialTable {
   uint32_t levels = 0;
   std::vector<float> elevation_mean;  // [levels]
@@ -95,7 +97,7 @@ struct SpatialTable {
 
 // The table of an approximation of the reference chain (a compressed format, METHOD.md §2):
 // for every m <= j the error of showing its level j (decoded) where the reference has level m,
-//   S_f(m, j) = (1/N_m) Σ_texels |Y_m − D_j↑m| / (Ȳ_m · min(E_{m,m}, ..., E_{m,j})),
+//   S_f(m, j) = ((1/N_m) Σ_texels (|Y_m − D_j↑m| / E_{m,j})^p)^(1/p) / Ȳ_m,
 // with D the decoded approximation and E_{m,j} as above between Y_m and D_j↑m (masking by what
 // both show). The diagonal S_f(m, m) is the format's own error at level m.
 struct ApproximationTable {

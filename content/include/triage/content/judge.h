@@ -22,21 +22,21 @@ namespace triage::content::judge {
 
 struct Options {
   TextureCookOptions cook{default_texture_formats()};  // the formats judged, as the cook stores them
-  uint32_t first_display = 0;   // d = first_display .. display_levels − 1
+  uint32_t first_display = 0;                          // d = first_display .. display_levels − 1
   uint32_t display_levels = 3;
-  uint32_t max_drop = 3;        // j − d = 0 (compressed formats) or 1 .. max_drop
+  uint32_t max_drop = 3;  // j − d = 0 (compressed formats) or 1 .. max_drop
 };
 
 struct Row {
   std::string texture;
-  uint32_t format = 0;   // pack::TextureFormat code
-  uint32_t display = 0;  // d: the level the screen samples
-  uint32_t first = 0;    // j: the finest level the approximation holds (j >= d)
+  uint32_t format = 0;             // pack::TextureFormat code
+  uint32_t display = 0;            // d: the level the screen samples
+  uint32_t first = 0;              // j: the finest level the approximation holds (j >= d)
   uint32_t width = 0, height = 0;  // level d's size
-  double spatial = 0;    // S_f(d, j), the table's estimate (what the allocator divides by TVI)
+  double spatial = 0;              // S_f(d, j), the table's estimate (what the allocator divides by TVI)
   double butteraugli = 0, butteraugli_max = 0;  // the judge: 3-norm, max
-  double luma_mad = 0;   // mean |Y_ref − Y_shown| / mean Y_ref, linear luminance
-  double delta_e = 0;    // CIELAB ΔE*ab mean of the displayed images
+  double luma_mad = 0;                          // mean |Y_ref − Y_shown| / mean Y_ref, linear luminance
+  double delta_e = 0;                           // CIELAB ΔE*ab mean of the displayed images
   uint32_t drop() const { return first - display; }
 };
 

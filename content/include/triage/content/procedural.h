@@ -43,6 +43,7 @@ ImageF make_texture(TextureKind kind, uint32_t size, uint64_t seed);
 // standard deviation of the encoded value; `chroma` scales a second, independent field of the
 // same spectrum along a red–green / blue–yellow axis (0: grey). Deterministic from its
 // arguments; values are clamped to [0, 1].
-ImageF make_spectrum_texture(uint32_t size, float beta, float contrast, float mean, float chroma, uint64_t seed);
+ImageF make_spectrum_texture(uint32_t size, float beta, float contrast, float mean, float chroma,
+                             uint64_t seed);
 
 }  // namespace triage::content

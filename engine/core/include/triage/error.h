@@ -47,7 +47,7 @@ namespace triage {
   X(GlNoDisplay, "no EGL display could be opened")                                        \
   X(GlNoContext, "no OpenGL ES 3 context could be created")                               \
   X(GlError, "an OpenGL ES call reported an error")                                       \
-  X(SceneInvalid, "the scene description is malformed")                                  \
+  X(SceneInvalid, "the scene description is malformed")                                   \
   X(MetricFailed, "the image metric (Butteraugli, libjxl) could not score the images")
 
 enum class Error : uint16_t {
