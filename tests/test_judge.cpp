@@ -101,8 +101,15 @@ TEST(Judge, TheSummaryCountsGroupsAcrossTexturesAndPairsWithinEach) {
   EXPECT_EQ(s.within[0].pairs, 3u);
   EXPECT_NEAR(s.within[0].spatial, 2.0 / 3.0, 1e-12) << "c's pair is misordered by S";
   EXPECT_NEAR(s.within[0].luma, 1.0 / 3.0, 1e-12);
-  // Pairs above the judge's calibrated range are left out.
-  EXPECT_EQ(judge::summarize(rows, 1.5).within[0].pairs, 1u);
+  // Every approximation at once: S's order against the judge's over all six.
+  ASSERT_EQ(s.pooled_rho_spatial.size(), 1u);
+  EXPECT_NEAR(s.pooled_rho_spatial[0], judge::spearman({0.1, 0.05, 0.2, 0.1, 0.3, 0.4}, {1.0, 0.5, 2.0, 1.0, 2.5, 2.0}),
+              1e-12);
+  EXPECT_GT(s.pooled_rho_spatial[0], s.pooled_rho_luma[0]);
+  // Pairs and pooled values above the judge's calibrated range are left out.
+  const judge::Summary near = judge::summarize(rows, 1.5);
+  EXPECT_EQ(near.within[0].pairs, 1u);
+  EXPECT_NEAR(near.pooled_rho_spatial[0], judge::spearman({0.1, 0.05, 0.1}, {1.0, 0.5, 1.0}), 1e-12);
 }
 
 TEST(Judge, TableTermsAreSetByNameWithinTheirRanges) {

@@ -216,6 +216,20 @@ Summary summarize(const std::vector<Row>& rows, double max_distance, double tie)
     s.mean_rho_spatial.push_back(sum_s / ng);
     s.mean_rho_luma.push_back(sum_l / ng);
     s.mean_rho_delta_e.push_back(sum_e / ng);
+    // Across every approximation at this displayed level.
+    {
+      std::vector<double> judge, sp, luma, de;
+      for (const Row& r : rows)
+        if (r.display == d && r.butteraugli > 0 && r.butteraugli <= max_distance && r.spatial > 0) {
+          judge.push_back(r.butteraugli);
+          sp.push_back(r.spatial);
+          luma.push_back(r.luma_mad);
+          de.push_back(r.delta_e);
+        }
+      s.pooled_rho_spatial.push_back(spearman(sp, judge));
+      s.pooled_rho_luma.push_back(spearman(luma, judge));
+      s.pooled_rho_delta_e.push_back(spearman(de, judge));
+    }
     // Within each texture: pairs of its approximations at this displayed level.
     Summary::Within w;
     w.display = d;

@@ -568,7 +568,8 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
   // The calibration: the tables' estimate again for every combination of the swept terms.
   if (!sweeps.empty()) {
     std::vector<size_t> at(sweeps.size(), 0);
-    std::printf("%-60s %s\n", "table terms", "mean rho(S_f, Butteraugli) at d = 0 1 2 | pairs ordered as it");
+    std::printf("%-60s %s\n", "table terms",
+                "mean rho(S_f, Butteraugli) at d = 0 1 2 | pairs ordered as it | rho over all approximations");
     for (;;) {
       ElevationParams p = cook.params;
       std::string label;
@@ -599,6 +600,8 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
       for (double r : ss.mean_rho_spatial) std::printf(" %6.3f", r);
       std::printf(" |");
       for (const judge::Summary::Within& w : ss.within) std::printf(" %6.3f", w.spatial);
+      std::printf(" |");
+      for (double r : ss.pooled_rho_spatial) std::printf(" %6.3f", r);
       std::printf("\n");
       std::fflush(stdout);
       size_t k = 0;
@@ -636,12 +639,13 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
   std::printf(
       "per displayed level: mean rho over its groups; within a texture, the share of pairs of\n"
       "approximations (both Butteraugli <= 3) ordered as Butteraugli orders them:\n");
-  std::printf("%-8s %9s %9s %9s | %7s %9s %9s %9s\n", "display", "rho S_f", "rho MAD", "rho dE", "pairs",
-              "S_f", "luma MAD", "dE mean");
+  std::printf("%-8s %9s %9s %9s | %7s %9s %9s %9s | %9s %9s %9s\n", "display", "rho S_f", "rho MAD", "rho dE",
+              "pairs", "S_f", "luma MAD", "dE mean", "all: S_f", "luma MAD", "dE mean");
   for (size_t d = 0; d < sum.within.size(); ++d) {
     const judge::Summary::Within& w = sum.within[d];
-    std::printf("%-8u %9.3f %9.3f %9.3f | %7zu %9.3f %9.3f %9.3f\n", w.display, sum.mean_rho_spatial[d],
-                sum.mean_rho_luma[d], sum.mean_rho_delta_e[d], w.pairs, w.spatial, w.luma, w.delta_e);
+    std::printf("%-8u %9.3f %9.3f %9.3f | %7zu %9.3f %9.3f %9.3f | %9.3f %9.3f %9.3f\n", w.display,
+                sum.mean_rho_spatial[d], sum.mean_rho_luma[d], sum.mean_rho_delta_e[d], w.pairs, w.spatial, w.luma,
+                w.delta_e, sum.pooled_rho_spatial[d], sum.pooled_rho_luma[d], sum.pooled_rho_delta_e[d]);
     within.push_back({{"display_level", w.display},
                       {"mean_rho_spatial", sum.mean_rho_spatial[d]},
                       {"mean_rho_luma_mad", sum.mean_rho_luma[d]},
@@ -649,7 +653,8 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
                       {"pairs", w.pairs},
                       {"agree_spatial", w.spatial},
                       {"agree_luma_mad", w.luma},
-                      {"agree_deltaE", w.delta_e}});
+                      {"agree_deltaE", w.delta_e}, {"pooled_rho_spatial", sum.pooled_rho_spatial[d]},
+                      {"pooled_rho_luma_mad", sum.pooled_rho_luma[d]}, {"pooled_rho_deltaE", sum.pooled_rho_delta_e[d]}});
   }
   if (!out_dir.empty()) {
     const nlohmann::json j = {{"textures", todo.size()},

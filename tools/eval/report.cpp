@@ -250,7 +250,7 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
        "every "
        "frame is timed on its own (the texture manager, the streaming work — read, decompress, upload — the "
        "draw and "
-       "the ID pass included) and compared with the gold frame in CIELAB. <b>gold</b>: every level resident, "
+       "the ID pass included) and compared with the gold frame by Butteraugli (every k-th frame) and in CIELAB (every frame). <b>gold</b>: every level resident, "
        "no "
        "budget. <b>fits-all</b>: the perceptual manager with a pool that holds everything (the frame-time "
        "reference). <b>perceptual</b>: this paper's allocator, over every (format, level) the pack offers; "

@@ -82,6 +82,10 @@ struct Summary {
   std::vector<Within> within;
   // Means of the groups' ρ per displayed level (the headline), same order as `within`.
   std::vector<double> mean_rho_spatial, mean_rho_luma, mean_rho_delta_e;
+  // Across every approximation of every texture at one displayed level (both scores > 0, the
+  // judge's at most `max_distance`): ρ with the judge. What the allocator compares, losses of
+  // different textures and formats on one scale, same order as `within`.
+  std::vector<double> pooled_rho_spatial, pooled_rho_luma, pooled_rho_delta_e;
 };
 Summary summarize(const std::vector<Row>& rows, double max_distance = 3.0, double tie = 0.02);
 
