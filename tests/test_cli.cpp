@@ -3,6 +3,8 @@
 #include <stb_image.h>
 #include <stb_image_write.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -182,6 +184,61 @@ TEST(CookCli, TablesCsvAndElevationMapsFollowTheContract) {
   EXPECT_GE(own_error["astc8x8"], own_error["astc4x4"]) << "bigger blocks never lose less";
   for (int m = 0; m < 7; ++m)
     EXPECT_TRUE(fs::exists(d.path / "elev" / ("checker_level" + std::to_string(m) + ".png"))) << m;
+}
+
+// --judge-tables (docs/perception.md): a directory of images and the generated textures scored,
+// the CSV and JSON written, the summary printed; its mistakes are usage errors that write
+// nothing; --table-term changes what a cook's tables hold.
+TEST(CookCli, JudgeTablesScoresEveryApproximationAndNamesItsMistakes) {
+  TempDir d;
+  std::vector<uint8_t> px(48 * 40 * 3);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x)
+      for (int c = 0; c < 3; ++c) px[size_t(y * 48 + x) * 3 + c] = uint8_t((x * 37 + y * 91 + c * 50) % 200 + 20);
+  fs::create_directories(d.path / "images");
+  ASSERT_TRUE(stbi_write_png((d / "images/noise.png").c_str(), 48, 40, 3, px.data(), 48 * 3));
+  const RunResult r = run("triage-cook --judge-tables " + (d / "images") +
+                          " builtin:spectra --size 32 --texture-formats rgba8,astc6x6 --judge-out " + (d / "j"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("rank correlation with Butteraugli"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("11/11 spectrum-b3.0-colour"), std::string::npos) << "progress per texture";
+  std::istringstream csv(slurp(d.path / "j/judge.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line,
+            "texture,format,display_level,first_level,width,height,spatial,butteraugli_3norm,butteraugli_max,"
+            "luma_mad,deltaE_mean");
+  std::map<std::string, int> per_texture;
+  while (std::getline(csv, line)) {
+    ++per_texture[line.substr(0, line.find(','))];
+    EXPECT_TRUE(line.find(",rgba8,") != std::string::npos || line.find(",astc6x6,") != std::string::npos) << line;
+  }
+  EXPECT_EQ(per_texture.size(), 11u) << "the image and the ten spectra";
+  // 32²: displayed levels 0..2 (32, 16, 8 texels): RGBA8 3 drops, ASTC 6×6 4 first levels each.
+  EXPECT_EQ(per_texture["spectrum-b1.0-grey"], 3 * 7);
+  const nlohmann::json j = nlohmann::json::parse(slurp(d.path / "j/judge.json"));
+  EXPECT_EQ(j["textures"], 11);
+  EXPECT_EQ(j["displayed_levels"].size(), 3u);
+  for (const char* k : {"mean_rho_spatial", "agree_spatial", "pooled_rho_spatial", "pairs"})
+    EXPECT_TRUE(j["displayed_levels"][0].contains(k)) << k;
+  // Mistakes: exit 2, nothing written.
+  for (const std::string& bad :
+       {std::string("triage-cook --judge-tables builtin:nothing --judge-out ") + (d / "b1"),
+        std::string("triage-cook --judge-tables builtin:spectra -o ") + (d / "b2.pack"),
+        std::string("triage-cook --judge-out ") + (d / "b3") + " builtin:textures -o " + (d / "b3.pack"),
+        std::string("triage-cook --judge-tables builtin:spectra --judge-sweep pooling=0.5 --judge-out ") + (d / "b4"),
+        std::string("triage-cook builtin:textures --size 16 --table-term sharpness=2 -o ") + (d / "b5.pack")}) {
+    const RunResult b = run(bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
+  }
+  for (const char* f : {"b1", "b2.pack", "b3", "b3.pack", "b4", "b5.pack"}) EXPECT_FALSE(fs::exists(d.path / f)) << f;
+  // --table-term: the same textures with METHOD.md's terms give other tables.
+  ASSERT_EQ(run("triage-cook builtin:textures --size 32 --tables " + (d / "now.csv")).status, 0);
+  ASSERT_EQ(run("triage-cook builtin:textures --size 32 --table-term chain-minimum=1 --table-term pooling=1 --tables " +
+                (d / "before.csv"))
+                .status,
+            0);
+  EXPECT_NE(slurp(d.path / "now.csv"), slurp(d.path / "before.csv"));
 }
 
 TEST(CookCli, ObjSceneCooksToTheRequestedElementCount) {
