@@ -48,7 +48,7 @@ struct CompareOptions {
 
 // The default k: the smallest that keeps Butteraugli's time within a third of the rest of a
 // comparison's (measured on the demo's gallery walk, docs/evaluation.md).
-inline constexpr uint32_t kJudgeEvery = 16;
+inline constexpr uint32_t kJudgeEvery = 25;
 
 // Exit status of the tool (0, or 1 with the error printed).
 int run_compare(const CompareOptions& options, const platform::GlInfo& gl);

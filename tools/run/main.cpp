@@ -78,7 +78,7 @@ void print_help() {
       "  --variants LIST      (--compare) only these variants beside gold, e.g.\n"
       "                       perceptual,visible-lru (names as in summary.json)\n"
       "  --judge-every K      (--compare) Butteraugli scores frames 0, K, 2K, ... of every variant\n"
-      "                       against gold (default 16; 1: every frame); ΔE scores every frame\n"
+      "                       against gold (default 25; 1: every frame); ΔE scores every frame\n"
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
       "  --envmap-slots K     environment-map slots of the budgeted policies (default 8); glossy\n"
       "                       objects without one show the shared static fallback map\n"
