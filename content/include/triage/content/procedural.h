@@ -36,7 +36,7 @@ std::optional<TextureKind> texture_kind_from_name(std::string_view name);
 ImageF make_texture(TextureKind kind, uint32_t size, uint64_t seed);
 
 // A texture of known spectrum (the judge's test set, docs/perception.md): a size × size tile
-// (size a power of two) whose sRGB-encoded value is `mean` plus a sum of sinusoids at every
+// whose sRGB-encoded value is `mean` plus a sum of sinusoids at every
 // octave from 1 cycle per tile to the Nyquist limit, 24 per octave at random integer
 // frequency vectors (so the tile repeats) and phases, amplitude ∝ f^(−beta / 2) per octave:
 // an isotropic power spectrum ∝ 1 / f^beta (beta 2: natural images). `contrast` is the
