@@ -501,11 +501,11 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
     std::string name, path;  // path empty: `image` is generated
     ImageF image;
   };
-  std::vector<Input> todo;
+  std::vector<Input> textures;
   for (const std::string& in : inputs) {
     if (in == "builtin:textures") {
       for (content::TextureKind k : content::kAllTextureKinds)
-        todo.push_back({content::texture_kind_name(k), "", content::make_texture(k, size, 1)});
+        textures.push_back({content::texture_kind_name(k), "", content::make_texture(k, size, 1)});
     } else if (in == "builtin:spectra") {
       // beta 1 .. 3 (rough to smooth), grey and coloured, a dark and a mid mean.
       const float betas[] = {1.0f, 1.5f, 2.0f, 2.5f, 3.0f};
@@ -514,7 +514,7 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
         for (int variant = 0; variant < 2; ++variant) {
           char name[40];
           std::snprintf(name, sizeof name, "spectrum-b%.1f-%s", double(beta), variant ? "colour" : "grey");
-          todo.push_back(
+          textures.push_back(
               {name, "",
                content::make_spectrum_texture(size, beta, variant ? 0.12f : 0.08f, variant ? 0.55f : 0.35f,
                                               variant ? 0.6f : 0.0f, seed++)});
@@ -532,15 +532,15 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
       if (ec)
         return cli::fail(kTool, in, Error::FileReadFailed, "cannot list the directory: " + ec.message());
       std::sort(files.begin(), files.end());
-      for (const std::string& f : files) todo.push_back({stem(f), f, {}});
+      for (const std::string& f : files) textures.push_back({stem(f), f, {}});
     } else if (in.rfind("builtin:", 0) == 0) {
       return cli::usage_error(
           kTool, "--judge-tables: unknown input '" + in + "' (builtin:textures, builtin:spectra)");
     } else {
-      todo.push_back({stem(in), in, {}});
+      textures.push_back({stem(in), in, {}});
     }
   }
-  if (todo.empty()) return cli::usage_error(kTool, "--judge-tables: no images");
+  if (textures.empty()) return cli::usage_error(kTool, "--judge-tables: no images");
   if (!out_dir.empty())
     if (Error e = platform::make_directories(out_dir); e != Error::Ok)
       return cli::fail(kTool, out_dir, e, "cannot create the output directory");
@@ -548,11 +548,11 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
   if (!butteraugli.ok()) return cli::fail(kTool, "Butteraugli", Error::MetricFailed);
   judge::Options o;
   o.cook = cook;
-  std::vector<judge::Prepared> prepared(todo.size());
+  std::vector<judge::Prepared> prepared(textures.size());
   std::vector<judge::Row> rows;
   const uint64_t t0 = platform::monotonic_ns();
-  for (size_t i = 0; i < todo.size(); ++i) {
-    Input& in = todo[i];
+  for (size_t i = 0; i < textures.size(); ++i) {
+    Input& in = textures[i];
     std::string detail;
     if (!in.path.empty())
       if (Error e = content::load_image(in.path, in.image, nullptr, &detail); e != Error::Ok)
@@ -561,7 +561,7 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
       return cli::fail(kTool, in.path.empty() ? in.name : in.path, e, detail);
     rows.insert(rows.end(), prepared[i].rows.begin(), prepared[i].rows.end());
     std::fprintf(stderr, "[%6.1f s] %zu/%zu %-24s %ux%u, %zu approximations judged\n",
-                 double(platform::monotonic_ns() - t0) / 1e9, i + 1, todo.size(), in.name.c_str(),
+                 double(platform::monotonic_ns() - t0) / 1e9, i + 1, textures.size(), in.name.c_str(),
                  in.image.width, in.image.height, prepared[i].rows.size());
     in.image = ImageF();
   }
@@ -621,7 +621,7 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
     csv += line;
   }
   nlohmann::json groups = nlohmann::json::array(), within = nlohmann::json::array();
-  std::printf("rank correlation with Butteraugli (3-norm) across %zu textures, Spearman rho:\n", todo.size());
+  std::printf("rank correlation with Butteraugli (3-norm) across %zu textures, Spearman rho:\n", textures.size());
   std::printf("%-8s %-9s %5s %9s %9s %9s %9s\n", "display", "format", "j-d", "textures", "S_f", "luma MAD",
               "dE mean");
   for (const judge::Summary::Group& g : sum.groups) {
@@ -657,7 +657,7 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
                       {"pooled_rho_luma_mad", sum.pooled_rho_luma[d]}, {"pooled_rho_deltaE", sum.pooled_rho_delta_e[d]}});
   }
   if (!out_dir.empty()) {
-    const nlohmann::json j = {{"textures", todo.size()},
+    const nlohmann::json j = {{"textures", textures.size()},
                               {"approximations", rows.size()},
                               {"judge", "butteraugli 3-norm"},
                               {"intensity_target", butteraugli.intensity_target()},
