@@ -308,3 +308,35 @@ TEST(EnvMap, SlotsGoToTheMapsThatWouldBeMissedMost) {
   }
   EXPECT_EQ(envmap::choose_maps(alloc, display, c, 17, 2, choice, &r), Error::ContainerFull);
 }
+
+// With the frame pooled as a p-norm (the pack's p, TextureManager::error_pooling), a large
+// object's clearly seen loss outweighs a tiny object's larger one that the plain sum of
+// coverage × ε_E would let win; an error above the judge's range counts at the ceiling.
+TEST(EnvMap, PooledSlotsWeighALargeObjectsLossAboveATinyOnesOutlier) {
+  const perception::DisplayModel display;
+  std::vector<uint8_t> memory(1 << 16);
+  LinearArena arena(memory.data(), memory.size());
+  ResourceAllocator alloc;
+  ASSERT_EQ(alloc.init(arena, 4), Error::Ok);
+  envmap::Candidate c[2];
+  for (auto& x : c) {
+    x.shading.rd = 0.8f;
+    x.shading.rs = 0.2f;
+    x.shading.light = 0.5f;
+    x.shading.env_mean = 0.5f;
+    x.spatial = 1.0f;
+  }
+  const float unit = envmap::envmap_error(display, c[0].shading, 1.0f, 1.0f);
+  ASSERT_GT(unit, 0.0f);
+  c[0].spatial = 2.0f / unit;   // the table: ε_E = 2, clearly seen
+  c[1].spatial = 20.0f / unit;  // a dark piece's highlight: ε_E = 20, beyond the judge's range
+  c[0].coverage = 0.1f;
+  c[1].coverage = 2.0f * c[0].coverage * 2.0f / 20.0f;  // twice the table's α·ε_E
+  uint32_t choice[2];
+  ASSERT_EQ(envmap::choose_maps(alloc, display, c, 2, 1, choice, nullptr, 1.0f), Error::Ok);
+  EXPECT_EQ(choice[1], 0u) << "summed, the tiny piece's map is missed most";
+  ASSERT_EQ(envmap::choose_maps(alloc, display, c, 2, 1, choice, nullptr, 3.0f), Error::Ok);
+  EXPECT_EQ(choice[0], 0u) << "0.1·2³ = 0.8 against 0.02·3³ = 0.54";
+  EXPECT_EQ(choice[1], 1u);
+  EXPECT_EQ(envmap::choose_maps(alloc, display, c, 2, 1, choice, nullptr, 0.5f), Error::InvalidArgument);
+}

@@ -413,3 +413,63 @@ TEST(Pack, TruncatedCompressedLevelIsANamedErrorNeverTexels) {
   std::vector<uint8_t> cut(good.begin(), good.begin() + long(data_at + 8));
   EXPECT_EQ(open_bytes(cut, l), Error::PackTruncated);
 }
+
+TEST(Pack, TheTablesPoolingTravelsWithThePackAndALieIsCorruption) {
+  // The pack records the p its tables pooled texels with, so that the runtime pools the frame
+  // with the same p: the cook's default, another one asked for, and 1 for a pack without it.
+  auto cooked = [](const char* name, float pooling) {
+    content::TextureCookOptions o;
+    o.params.table.pooling = pooling;
+    content::CookedTexture t;
+    EXPECT_EQ(content::cook_texture(name, test::random_image(16, 16, 7), t, o), Error::Ok);
+    return t;
+  };
+  for (float p : {ElevationParams{}.table.pooling, 1.0f, 2.0f}) {
+    content::PackBuilder b;
+    ASSERT_EQ(b.add_texture(cooked("a", p)), Error::Ok);
+    ASSERT_EQ(b.add_texture(cooked("b", p)), Error::Ok);
+    const std::vector<uint8_t> bytes = b.build();
+    Loaded l;
+    MemorySource src(bytes.data(), bytes.size());
+    ASSERT_EQ(l.reader.open(src, l.arena, l.desc), Error::Ok);
+    EXPECT_EQ(l.reader.spatial_pooling(), p);
+  }
+  EXPECT_EQ(ElevationParams{}.table.pooling, 3.0f) << "docs/perception.md and docs/pack-format.md say 3";
+  {
+    content::PackBuilder b;
+    ASSERT_EQ(b.add_texture(cooked("a", 3.0f)), Error::Ok);
+    EXPECT_EQ(b.add_texture(cooked("b", 1.0f)), Error::InvalidArgument) << "two poolings in one pack";
+    EXPECT_EQ(b.add_texture(cooked("c", 0.5f)), Error::InvalidArgument);
+    EXPECT_EQ(b.texture_count(), 1u);
+  }
+  content::PackBuilder b;
+  ASSERT_EQ(b.add_texture(cooked("a", 3.0f)), Error::Ok);
+  const std::vector<uint8_t> bytes = b.build();
+  const uint64_t at = section_offset(bytes, pack::kSectionSpatialPooling);
+  ASSERT_NE(at, 0u);
+  for (float bad : {0.5f, 17.0f, std::nanf("")}) {
+    std::vector<uint8_t> x = bytes;
+    bytes::store_f32(x.data() + at, bad);
+    fix_section_checksum(x, pack::kSectionSpatialPooling);
+    Loaded l;
+    EXPECT_EQ(open_bytes(x, l), Error::PackCorrupt) << bad;
+  }
+  std::vector<uint8_t> x = bytes;
+  x[at + 9] = 1;  // the reserved bytes
+  fix_section_checksum(x, pack::kSectionSpatialPooling);
+  Loaded l;
+  EXPECT_EQ(open_bytes(x, l), Error::PackCorrupt);
+  // The section renamed to a kind the reader does not know: skipped, and the tables read as
+  // means (p = 1), as a pack cooked before the section existed.
+  x = bytes;
+  const uint32_t count = bytes::load_u32(x.data() + pack::header::kSectionCountAt);
+  for (uint32_t i = 0; i < count; ++i) {
+    uint8_t* e = x.data() + pack::kHeaderBytes + i * pack::kSectionEntryBytes;
+    if (bytes::load_u32(e) == pack::kSectionSpatialPooling) bytes::store_u32(e, pack::fourcc('X', 'P', 'O', 'L'));
+  }
+  fix_section_checksum(x, pack::kSectionSpatialPooling);
+  Loaded old;
+  MemorySource src(x.data(), x.size());
+  ASSERT_EQ(old.reader.open(src, old.arena, old.desc), Error::Ok);
+  EXPECT_EQ(old.reader.spatial_pooling(), 1.0f);
+}

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <vector>
@@ -25,18 +26,23 @@ struct Pack {
   std::vector<uint8_t> memory = std::vector<uint8_t>(8 << 20);
   LinearArena arena;
   PackReader reader;
-  Pack() {
+  // `pooling`: the tables' p (ElevationParams::Table::pooling), which the pack records.
+  explicit Pack(float pooling = ElevationParams{}.table.pooling) {
     content::PackBuilder b;
     content::CookedTexture t;
-    EXPECT_EQ(content::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t),
-              Error::Ok);
+    content::TextureCookOptions o;
+    o.params.table.pooling = pooling;
+    EXPECT_EQ(
+        content::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t, o),
+        Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     ImageF flat(64, 64);
     for (size_t i = 0; i < flat.texels.size(); ++i) flat.texels[i] = i % 4 == 3 ? 1.0f : 0.4f;
-    EXPECT_EQ(content::cook_texture("flat", flat, t), Error::Ok);
+    EXPECT_EQ(content::cook_texture("flat", flat, t, o), Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
-    EXPECT_EQ(content::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t),
-              Error::Ok);
+    EXPECT_EQ(
+        content::cook_texture("brick", content::make_texture(content::TextureKind::Brick, 128, 2), t, o),
+        Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     bytes = b.build();
     src = MemorySource(bytes.data(), bytes.size());
@@ -152,6 +158,37 @@ TEST(TextureManager, QualityFollowsCoverageLightAndContent) {
   ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
   m.estimate_quality();
   EXPECT_NEAR(m.quality(0, 4), quality_of(0, 100, 0.0f, 0.5f, 4), 1e-7f);
+}
+
+TEST(TextureManager, PixelsPoolOverTheFrameWithTheTablesExponent) {
+  // q(f, j) = −Σ_m (A_m/A)·(L̄/TVI · S_f(m, j))^p with the pack's p: where one level m is
+  // seen, the ratio of two approximations' losses is the ratio of their S to the power p,
+  // and the loss stays linear in coverage (the frame's p-norm to the p-th is a sum over pixels).
+  for (float pooling : {1.0f, 3.0f}) {
+    Pack p(pooling);
+    ASSERT_EQ(p.reader.spatial_pooling(), pooling);
+    TextureManager m = make_manager(p, TexturePolicy::Perceptual, 1 << 20);
+    EXPECT_EQ(m.error_pooling(), pooling);
+    auto quality_at = [&](uint32_t pixels, uint32_t j) {
+      IdMap id(1000);
+      for (uint32_t i = 0; i < pixels; ++i) id.set(i, 2, 2, 1.0f, 0.5f);  // brick, level 1
+      EXPECT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+      m.estimate_quality();
+      return m.quality(2, j);
+    };
+    const float q2 = quality_at(100, 2), q4 = quality_at(100, 4);
+    ASSERT_LT(q2, 0.0f);
+    const float s2 = p.reader.spatial(2, 1, 2), s4 = p.reader.spatial(2, 1, 4);
+    ASSERT_GT(s4, s2);
+    EXPECT_NEAR(q4 / q2, std::pow(s4 / s2, pooling), 1e-3f * std::pow(s4 / s2, pooling)) << pooling;
+    EXPECT_NEAR(quality_at(300, 4), 3.0f * q4, 1e-4f * std::fabs(q4)) << pooling;
+    // Another resource's error on the same scale: share · error^p, an uncalibrated error above
+    // the judge's range counted at its ceiling.
+    EXPECT_FLOAT_EQ(m.pooled_quality(0.25f, 2.0f), -0.25f * std::pow(2.0f, pooling));
+    EXPECT_FLOAT_EQ(m.pooled_quality(0.25f, 28.0f),
+                    pooling == 1.0f ? -0.25f * 28.0f
+                                    : -0.25f * std::pow(perception::kUncalibratedErrorCeiling, pooling));
+  }
 }
 
 TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {

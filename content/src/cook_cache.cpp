@@ -247,7 +247,7 @@ CacheKey texture_step_key(const CacheKey& tool, const std::string& name, const I
 std::vector<uint8_t> encode_texture_step(const CookedTexture& t, const std::vector<GreyImage>& elevation) {
   Blob b;
   b.str(t.name).u32(t.width).u32(t.height).u8(t.has_alpha ? 1 : 0);
-  b.u32(t.table.levels).floats(t.table.elevation_mean).floats(t.table.luminance_mean);
+  b.u32(t.table.levels).f32(t.table.pooling).floats(t.table.elevation_mean).floats(t.table.luminance_mean);
   b.floats(t.table.luminance_quartiles).floats(t.table.spatial);
   b.u64(t.formats.size());
   for (const CookedFormat& f : t.formats) {
@@ -272,6 +272,7 @@ bool decode_texture_step(const std::vector<uint8_t>& payload, CookedTexture* t,
   o.height = r.u32();
   o.has_alpha = r.u8() != 0;
   o.table.levels = r.u32();
+  o.table.pooling = r.f32();
   o.table.elevation_mean = r.floats();
   o.table.luminance_mean = r.floats();
   o.table.luminance_quartiles = r.floats();

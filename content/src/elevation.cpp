@@ -541,6 +541,7 @@ SpatialTable compute_spatial_table(const std::vector<ImageF>& levels, const Elev
   thread_local TableWorkspace tw;
   SpatialTable t;
   t.levels = uint32_t(levels.size());
+  t.pooling = p.table.pooling;
   t.elevation_mean.resize(t.levels);
   t.luminance_mean.resize(t.levels);
   t.luminance_quartiles.resize(size_t(t.levels) * 4);

@@ -112,6 +112,10 @@ Error PackBuilder::add_texture(CookedTexture texture) {
   if (texture.name.empty() || texture.name.size() >= pack::kNameBytes) return Error::InvalidArgument;
   for (const CookedTexture& t : textures_)
     if (t.name == texture.name) return Error::InvalidArgument;
+  // One pooling per pack: the runtime pools the frame with the tables' exponent.
+  if (!(texture.table.pooling >= 1.0f && texture.table.pooling <= 16.0f)) return Error::InvalidArgument;
+  if (!textures_.empty() && textures_.front().table.pooling != texture.table.pooling)
+    return Error::InvalidArgument;
   textures_.push_back(std::move(texture));
   return Error::Ok;
 }
@@ -200,6 +204,13 @@ std::vector<uint8_t> PackBuilder::build() const {
   mip.item_count = uint32_t(mip.data.size());
 
   std::vector<const SectionOut*> sections = {&tex, &tfmt, &lvl, &lper, &spat};
+  SectionOut spol{pack::kSectionSpatialPooling, pack::kSpatialPoolingBytes, 0, {}};
+  if (!textures_.empty()) {
+    spol.data.assign(pack::kSpatialPoolingBytes, 0);
+    store_f32(spol.data.data(), textures_.front().table.pooling);
+    spol.item_count = 1;
+    sections.push_back(&spol);
+  }
   SectionOut radh{pack::kSectionRadiosityHeader, pack::kRadiosityHeaderBytes, 0, {}};
   SectionOut rpol{pack::kSectionRadiosityPolygons, pack::kRadiosityPolygonBytes, 0, {}};
   SectionOut rele{pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, 0, {}};

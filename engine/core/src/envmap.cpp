@@ -232,13 +232,14 @@ float envmap_error(const perception::DisplayModel& display, const Shading& s, fl
 }
 
 Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& display, const Candidate* c,
-                  uint32_t count, uint32_t slots, uint32_t* choice, AllocationResult* result) {
+                  uint32_t count, uint32_t slots, uint32_t* choice, AllocationResult* result, float pooling) {
   if (count && (!c || !choice)) return Error::InvalidArgument;
+  if (!(pooling >= 1.0f && pooling <= 16.0f)) return Error::InvalidArgument;
   if (Error e = allocator.begin(count); e != Error::Ok) return e;
   for (uint32_t i = 0; i < count; ++i) {
     const uint64_t cost[2] = {1, 0};
-    const float q[2] = {
-        0.0f, -c[i].coverage * envmap_error(display, c[i].shading, c[i].spatial, c[i].elevation_mean)};
+    const float err = envmap_error(display, c[i].shading, c[i].spatial, c[i].elevation_mean);
+    const float q[2] = {0.0f, -c[i].coverage * perception::pooled_error(err, pooling, perception::kUncalibratedErrorCeiling)};
     if (Error e = allocator.set_action(i, 0, 2, cost, q); e != Error::Ok) return e;
   }
   return allocator.decide(slots, nullptr, choice, result);

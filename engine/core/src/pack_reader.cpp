@@ -174,6 +174,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
   const pack::SectionEntry* lper_sec = nullptr;
   const pack::SectionEntry* spat_sec = nullptr;
   const pack::SectionEntry* fmt_sec = nullptr;
+  const pack::SectionEntry* pool_sec = nullptr;  // optional
   // Optional radiosity group, in the order RADH, RPOL, RELE, RORD, ROBJ.
   const pack::SectionEntry* rad_sec[6] = {};
   const pack::SectionEntry* path_sec = nullptr;
@@ -191,6 +192,7 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       {pack::kSectionLevelPerception, pack::kLevelPerceptionBytes, &lper_sec},
       {pack::kSectionSpatial, 4, &spat_sec},
       {pack::kSectionTextureFormats, pack::kFormatRecordBytes, &fmt_sec},
+      {pack::kSectionSpatialPooling, pack::kSpatialPoolingBytes, &pool_sec},
       {pack::kSectionRadiosityHeader, pack::kRadiosityHeaderBytes, &rad_sec[0]},
       {pack::kSectionRadiosityPolygons, pack::kRadiosityPolygonBytes, &rad_sec[1]},
       {pack::kSectionRadiosityElements, pack::kRadiosityElementBytes, &rad_sec[2]},
@@ -318,6 +320,19 @@ Error PackReader::validate_and_load(LinearArena& arena, const EngineDesc& desc) 
       if (textures_[i].formats[f] == pack::kFormatRgba8Srgb)
         for (uint32_t m = 0; m < textures_[i].level_count; ++m)
           if (spatial(i, f, m, m) != 0.0f) TRIAGE_REFUSE(PackCorrupt);
+  // How the tables pool texels: one record, p in [1, 16] and zero after it (absent: p = 1,
+  // the mean, as packs cooked before issue 34 pooled).
+  spatial_pooling_ = 1.0f;
+  if (pool_sec) {
+    uint8_t pr[pack::kSpatialPoolingBytes];
+    if (pool_sec->item_count != 1) TRIAGE_REFUSE(PackCorrupt);
+    if (src.read(pool_sec->offset, pr, sizeof pr) != Error::Ok) TRIAGE_REFUSE(PackTruncated);
+    const float p = load_f32(pr);
+    if (!(p >= 1.0f && p <= 16.0f)) TRIAGE_REFUSE(PackCorrupt);
+    for (size_t k = 4; k < sizeof pr; ++k)
+      if (pr[k] != 0) TRIAGE_REFUSE(PackCorrupt);
+    spatial_pooling_ = p;
+  }
 
   mip_data_offset_ = mip_sec->offset;
   mip_data_bytes_ = mip_sec->bytes;

@@ -51,6 +51,7 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   for (uint32_t p = 0; p < pair_count; ++p)
     if (pairs[p].texture >= nt || pairs[p].object >= object_count) return Error::InvalidArgument;
   pack_ = &pack;
+  pooling_ = pack.spatial_pooling();
   options_ = options;
   texture_count_ = nt;
   pair_count_ = pair_count;
@@ -353,6 +354,10 @@ void TextureManager::treat_finish() {
   }
 }
 
+float TextureManager::pooled_quality(float share, float error) const {
+  return -share * perception::pooled_error(error, pooling_, perception::kUncalibratedErrorCeiling);
+}
+
 void TextureManager::estimate_quality() {
   estimate_begin();
   while (!estimate_step(~0u)) {
@@ -370,9 +375,10 @@ bool TextureManager::estimate_step(uint32_t units) {
   for (uint32_t p = estimate_pos_; p < end; ++p) {
     if (!pair_pixels_[p]) continue;
     const uint32_t t = pairs_[p].texture, n = levels_[t], nf = formats_[t];
-    // loss_p(f, j) = α_p ε_p(f, j) = Σ_m (A_p,m / A) · L̄/TVI(L̄) · S_f(m, j), where S_f(m, j)
-    // for m >= j is the format's own error at level m (0 for RGBA8), and L̄/TVI(L̄) is taken
-    // through the level's luminance quarters (envmap::diffuse_factor).
+    // loss_p(f, j) = Σ_m (A_p,m / A) · (L̄/TVI(L̄) · S_f(m, j))^p, where S_f(m, j) for m >= j
+    // is the format's own error at level m (0 for RGBA8), L̄/TVI(L̄) is taken through the
+    // level's luminance quarters (envmap::diffuse_factor), and p is the tables' pooling
+    // (p = 1: METHOD.md's α_p ε_p(f, j)).
     float* loss = scratch_q_;
     for (uint32_t i = 0; i < kMaxApprox; ++i) loss[i] = 0.0f;
     for (uint32_t m = 0; m < n; ++m) {
@@ -387,12 +393,12 @@ bool TextureManager::estimate_step(uint32_t units) {
       sh.texture_mean = rel_luminance_[size_t(t) * kMaxLevels + m];
       const float contribution =
           envmap::diffuse_factor(options_.display, sh, pack_->level(t, m).luminance_quartiles);
-      const float w = float(am) / total * contribution;
+      const float share = float(am) / total;
       for (uint32_t f = 0; f < nf; ++f) {
         if (!((allowed_[t] >> f) & 1u)) continue;
         const bool compressed = pack::format_compressed(pack_->texture(t).formats[f]);
         for (uint32_t j = compressed ? 0 : m + 1; j < n; ++j)
-          loss[f * kMaxLevels + j] += w * pack_->spatial(t, f, m, j);
+          loss[f * kMaxLevels + j] += share * perception::pooled_error(contribution * pack_->spatial(t, f, m, j), pooling_);
       }
     }
     // A texture on several objects: keep the largest error estimate.

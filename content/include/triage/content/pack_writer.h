@@ -70,7 +70,8 @@ class PackBuilder {
   // A named camera path; InvalidArgument for a bad or duplicate name, no keys, or times
   // that do not increase.
   Error add_path(const std::string& name, const std::vector<CameraKey>& keys);
-  // InvalidArgument when the name is already taken.
+  // InvalidArgument when the name is already taken, or its table's pooling is outside [1, 16]
+  // or differs from the textures' already added (one exponent per pack, the SPOL section).
   Error add_texture(CookedTexture texture);
   size_t texture_count() const { return textures_.size(); }
   // The whole pack's bytes.

@@ -40,6 +40,8 @@ enum SectionKind : uint32_t {
   kSectionLevelPerception = fourcc('L', 'P', 'E', 'R'),  // LevelPerception[], one per level
   kSectionSpatial = fourcc('S', 'P', 'A', 'T'),          // f32 S_f(m, j) tables, one triangle per format
   kSectionTextureFormats = fourcc('T', 'F', 'M', 'T'),   // FormatRecord[], one per (texture, format)
+  // Optional: how SPAT's values pool texels (one SpatialPooling record; absent: the mean).
+  kSectionSpatialPooling = fourcc('S', 'P', 'O', 'L'),
   // Optional, all or none: the radiosity mesh (paper §5.4).
   kSectionRadiosityHeader = fourcc('R', 'A', 'D', 'H'),    // one RadiosityHeader
   kSectionRadiosityPolygons = fourcc('R', 'P', 'O', 'L'),  // RadiosityPolygon records
@@ -89,6 +91,7 @@ inline constexpr uint32_t kTextureRecordBytes = 64;
 inline constexpr uint32_t kLevelRecordBytes = 48;
 inline constexpr uint32_t kLevelPerceptionBytes = 16;
 inline constexpr uint32_t kFormatRecordBytes = 8;  // u32 texture index, u32 format code
+inline constexpr uint32_t kSpatialPoolingBytes = 16;  // f32 exponent p in [1, 16], 12 B zero
 inline constexpr uint32_t kRadiosityHeaderBytes = 32;
 inline constexpr uint32_t kRadiosityPolygonBytes = 128;
 inline constexpr uint32_t kRadiosityElementBytes = 64;

@@ -59,6 +59,9 @@ class PackReader {
   float spatial(uint32_t texture_index, uint32_t m, uint32_t j) const {
     return spatial(texture_index, 0, m, j);
   }
+  // The exponent p the tables pool texels with, S = (mean e^p)^(1/p) (the SPOL section; 1,
+  // the mean, for a pack without one): the decision pools pixels over the frame with it.
+  float spatial_pooling() const { return spatial_pooling_; }
 
   // The radiosity mesh (optional): polygons, their element quadtrees with radiosity, and the
   // two collapse orders (0 photometric, 1 perceptual) with their keys.
@@ -131,6 +134,7 @@ class PackReader {
   uint64_t mip_data_bytes_ = 0;
   pack::TextureRecord* textures_ = nullptr;
   pack::LevelRecord* levels_ = nullptr;
+  float spatial_pooling_ = 1.0f;
   float* spatial_ = nullptr;            // all textures' triangles, in texture then format order
   uint64_t* spatial_offset_ = nullptr;  // per texture x kMaxFormats: index of its first S value
   uint32_t texture_count_ = 0;

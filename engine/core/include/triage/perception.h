@@ -3,6 +3,7 @@
 // quality estimates divide by. No GL, no heap: these run in the frame loop.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace triage::perception {
@@ -72,5 +73,21 @@ Lab lab_from_linear_srgb(float r, float g, float b);
 float delta_e(const Lab& x, const Lab& y);
 // Relative luminance Y of linear sRGB (Rec. 709 primaries).
 inline float luminance(float r, float g, float b) { return 0.2126f * r + 0.7152f * g + 0.0722f * b; }
+
+// ---------------------------------------------------------------------------------------
+// Pooling over the frame [ours, issue 34]: one region's error e in threshold units (about the
+// judge's distance: 1 = just seen) as the decision sums it, e^p for the p the tables pool
+// texels with. `ceiling` bounds e first where p > 1, for an estimate not calibrated against
+// the judge (the environment maps': kUncalibratedErrorCeiling). p = 1: e itself, METHOD.md's
+// sum, which a single outlier cannot blow up.
+inline float pooled_error(float e, float p, float ceiling = 3.4e38f) {
+  if (p == 1.0f) return e;
+  const float x = e < ceiling ? e : ceiling;
+  return p == 3.0f ? x * x * x : std::pow(x, p);
+}
+// Butteraugli, the judge the p-norm follows, is calibrated up to a distance of about 3; an
+// uncalibrated estimate above it is counted there (a dark glossy piece's missing reflection,
+// estimated at 28, would otherwise outweigh every near-threshold loss on screen cubed).
+inline constexpr float kUncalibratedErrorCeiling = 3.0f;
 
 }  // namespace triage::perception

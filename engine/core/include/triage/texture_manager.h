@@ -136,6 +136,13 @@ class TextureManager {
   void decide_begin(const uint32_t* current);
   bool decide_step(uint32_t textures, uint32_t* target, AllocationResult* result, Error* status);
   uint32_t frame_pixels() const { return frame_pixels_; }
+  // The exponent the decision pools pixels with (the pack's; 1 before init), and a quality on
+  // that scale for another resource's error: −share · min(error, 3)^p (share of the frame's
+  // pixels, error in threshold units as envmap::envmap_error gives it, not calibrated against
+  // the judge: perception::kUncalibratedErrorCeiling), so that it competes with the textures'
+  // on one scale.
+  float error_pooling() const { return pooling_; }
+  float pooled_quality(float share, float error) const;
   const TextureView& view(uint32_t t) const { return views_[t]; }
   uint32_t object_pixels(uint32_t o) const { return object_pixels_[o]; }
   bool object_visible(uint32_t o) const { return object_pixels_[o] != 0; }
@@ -152,7 +159,10 @@ class TextureManager {
   float specular_light(uint32_t o) const { return specular_light_[o]; }
 
   // Quality q_i(f, j) <= 0 of every approximation of every texture under the last treatment
-  // (METHOD.md §2), the maximum error over the objects that show the texture.
+  // (METHOD.md §2), the maximum error over the objects that show the texture. Each level's
+  // pixels count their threshold-scaled error to the power p of the pack's tables
+  // (PackReader::spatial_pooling) [ours]: −Σ_m (A_m/A)·(L̄/TVI · S_f(m, j))^p, the frame's
+  // p-norm of per-pixel error to the p-th (p = 1: METHOD.md's sum).
   void estimate_quality();
   float quality(uint32_t t, uint32_t format, uint32_t j) const { return quality_[slot(t, format, j)]; }
   float quality(uint32_t t, uint32_t j) const { return quality(t, 0, j); }
@@ -244,6 +254,7 @@ class TextureManager {
   }
 
   const PackReader* pack_ = nullptr;
+  float pooling_ = 1.0f;
   TextureManagerOptions options_{};
   uint32_t texture_count_ = 0, pair_count_ = 0, object_count_ = 0, frame_pixels_ = 0;
   const DrawPair* pairs_ = nullptr;
