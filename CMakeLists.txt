@@ -27,6 +27,12 @@ option(TRIAGE_WERROR "Treat warnings as errors on Triage's own code" ON)
 option(TRIAGE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TRIAGE_TSAN "Build with ThreadSanitizer" OFF)
 option(TRIAGE_BUILD_TESTS "Build the GoogleTest suites" ON)
+# The environment hooks the tests simulate faults with (TRIAGE_FAIL_WRITE_AFTER: a full disk;
+# TRIAGE_GL_NO_ASTC: a context without ASTC): compiled in only where the tests are built.
+option(TRIAGE_TEST_HOOKS "Honour the tests' fault-simulating environment variables" ${TRIAGE_BUILD_TESTS})
+if(TRIAGE_BUILD_TESTS AND NOT TRIAGE_TEST_HOOKS)
+  message(FATAL_ERROR "TRIAGE_BUILD_TESTS needs TRIAGE_TEST_HOOKS: the tests simulate faults through them")
+endif()
 option(TRIAGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(TRIAGE_FUZZ "Build the libFuzzer targets (clang) instead of their replay drivers" OFF)
 

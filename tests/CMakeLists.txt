@@ -107,6 +107,9 @@ add_dependencies(test_api triage-cook)
 add_test(NAME Install.ConsumerProjectBuildsAndRunsHeadless
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(Install.ConsumerProjectBuildsAndRunsHeadless PROPERTIES LABELS install TIMEOUT 600)
+add_test(NAME Install.ABuildWithoutTheTestsHasNoFaultHooks
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/no_test_hooks.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Install.ABuildWithoutTheTestsHasNoFaultHooks PROPERTIES LABELS install TIMEOUT 600)
 add_subdirectory(fuzz)
 triage_test(test_robustness test_robustness.cpp)
 target_compile_definitions(test_robustness PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>"
@@ -116,7 +119,9 @@ triage_test(test_soak test_soak.cpp)
 target_link_libraries(test_soak PRIVATE triage_gpu)
 target_compile_definitions(test_soak PRIVATE TRIAGE_BIN_DIR="$<TARGET_FILE_DIR:triage-cook>")
 add_dependencies(test_soak triage-cook)
-# The layout's include rules: tools/check-layout.sh run as the tools are (TRIAGE_BIN_DIR).
+# The layout's include rules: tools/check-layout.sh run as the tools are (TRIAGE_BIN_DIR); and
+# the built programs' libraries (TRIAGE_PROGRAM_DIR: the cook links no GL).
 triage_test(test_layout test_layout.cpp)
 target_compile_definitions(test_layout PRIVATE TRIAGE_BIN_DIR="${PROJECT_SOURCE_DIR}/tools"
-  TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  TRIAGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRIAGE_PROGRAM_DIR="$<TARGET_FILE_DIR:triage-cook>")
+add_dependencies(test_layout triage-cook triage-run)

@@ -457,6 +457,24 @@ TEST(RunCli, MeshCompareWritesEveryViewAndTheCookPicksByIt) {
   ASSERT_EQ(cook.status, 0) << cook.output;
   EXPECT_NE(cook.output.find("criterion auto: at "), std::string::npos) << cook.output;
   EXPECT_TRUE(fs::exists(d.path / "room-criterion" / "report.html"));
+  // The pick is triage-run's (the cook links no GL): its criterion.json names the order, and
+  // the pack's default is that order (triage-cook --mesh-stats reads it back).
+  const std::string pick = slurp(d.path / "room-criterion" / "criterion.json");
+  const bool photometric = pick.find("\"criterion\": \"photometric\"") != std::string::npos;
+  EXPECT_TRUE(photometric || pick.find("\"criterion\": \"perceptual\"") != std::string::npos) << pick;
+  EXPECT_FALSE(fs::exists(d.path / "room-criterion" / "measured.pack")) << "the measured copy is removed";
+  RunResult stats = run("triage-cook --mesh-stats " + (d / "room.pack"));
+  ASSERT_EQ(stats.status, 0) << stats.output;
+  EXPECT_NE(stats.output.find(std::string("loaded by default (") + (photometric ? "photometric)" : "perceptual)")),
+            std::string::npos)
+      << stats.output;
+  // Without a triage-run to start: a named error, exit 1, and no pack written.
+  RunResult norun = run("triage-cook " + scene + " -o " + (d / "room2.pack") +
+                            " --radiosity-eps 2e-3 --elements 600 --criterion auto",
+                        "TRIAGE_RUN=" + (d / "no-such-program"));
+  EXPECT_EQ(norun.status, 1) << norun.output;
+  EXPECT_NE(norun.output.find("cannot start"), std::string::npos) << norun.output;
+  EXPECT_FALSE(fs::exists(d.path / "room2.pack"));
   RunResult cmp = run("triage-run --pack " + (d / "room.pack") +
                       " --mesh-compare 300,600 --views 2 --width 96 --height 72 --out " + (d / "mc"));
   ASSERT_EQ(cmp.status, 0) << cmp.output;

@@ -25,7 +25,8 @@ TEST(CornellScene, FortyThousandElementsSimplifyToTenThousand) {
   std::vector<std::vector<GreyImage>> elev;  // level 0 only: the band masking stops there
   for (const auto& t : src.textures) elev.push_back({elevation_map(luminance_image(t.image))});
   content::RadiosityCook params;
-  params.solver.bf_epsilon = 3.8e-6f;  // the tool's setting for builtin:cornell
+  EXPECT_EQ(src.bf_epsilon, content::kCornellEpsilon) << "the scene carries its own refinement";
+  params.solver.bf_epsilon = src.bf_epsilon;  // as triage-cook builtin:cornell takes it
   params.solver.parallel = platform::parallel_for();
   params.elements = 10000;
   content::CookedRadiosity r;

@@ -65,6 +65,12 @@ TEST(Layout, EachRuleFailsOnAPlantedViolation) {
       {"content/src/c.cpp", "#include \"triage/platform/egl_context.h\"\n", 1,
        "content/ does not depend on GL"},
       {"content/src/c.cpp", "#include \"../../tools/cli.h\"\n", 1, "content/ includes nothing from tools/"},
+      {"tools/cook/main.cpp", "#include \"../cli.h\"\n#include <EGL/egl.h>\n", 2,
+       "triage-cook includes no GL or EGL header"},
+      {"tools/cook/main.cpp", "#include \"eval/mesh_compare.h\"\n", 1,
+       "triage-cook does not depend on GL, the evaluation"},
+      {"tools/cook/main.cpp", "#include \"triage/platform/egl_context.h\"\n", 1,
+       "triage-cook does not depend on GL"},
   };
   for (const Violation& v : cases) {
     TempDir dir;
@@ -74,6 +80,21 @@ TEST(Layout, EachRuleFailsOnAPlantedViolation) {
     EXPECT_NE(r.output.find(where), std::string::npos) << where << "\n" << r.output;
     EXPECT_NE(r.output.find(v.rule), std::string::npos) << r.output;
   }
+}
+
+// What docs/cooking.md promises of the cook's steps (hermetic, for remote execution): the
+// built triage-cook loads no EGL or GLES library, and the CLI's --criterion auto renders in
+// triage-run, another process (RunCli.MeshCompareWritesEveryViewAndTheCookPicksByIt).
+TEST(Layout, TheCookLinksNoGlLibrary) {
+  const triage::test::RunResult r = triage::test::run_command("ldd " + std::string(TRIAGE_PROGRAM_DIR) + "/triage-cook");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("libzstd"), std::string::npos) << "ldd lists the cook's libraries\n" << r.output;
+  for (const char* lib : {"libEGL", "libGLES", "libGL.", "libgbm", "libSDL2"})
+    EXPECT_EQ(r.output.find(lib), std::string::npos) << lib << "\n" << r.output;
+  // triage-run, which renders, does load them: the check sees a GL library where there is one.
+  const triage::test::RunResult run = triage::test::run_command("ldd " + std::string(TRIAGE_PROGRAM_DIR) + "/triage-run");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("libEGL"), std::string::npos) << run.output;
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 # tools/: the programs only, and the evaluation harness they share with the tests.
 #   eval/  triage_eval  comparison of the policies against the gold standard, the HTML
 #                       report, the contact sheet (not installed: not part of a game)
-#   cook/  triage-cook  the content tool, on triage::content (and eval/ for --criterion auto,
-#                       which renders the mesh it cooked)
+#   cook/  triage-cook  the content tool, on triage::content alone: no GL (--criterion auto
+#                       runs triage-run --pick-criterion, another process, to render the mesh)
 #   run/   triage-run   the headless runner, on triage::engine and eval/
 add_library(triage_eval STATIC eval/contact_sheet.cpp eval/compare.cpp eval/mesh_compare.cpp eval/report.cpp)
 target_include_directories(triage_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -10,7 +10,7 @@ target_link_libraries(triage_eval PUBLIC triage::gpu triage::content PRIVATE nlo
 triage_warnings(triage_eval)
 
 add_executable(triage-cook cook/main.cpp)
-target_link_libraries(triage-cook PRIVATE triage::content triage_eval)
+target_link_libraries(triage-cook PRIVATE triage::content nlohmann_json::nlohmann_json)
 target_compile_definitions(triage-cook PRIVATE TRIAGE_DEFAULT_CONTENT_DIR="${PROJECT_SOURCE_DIR}/../shared/content"
                                            TRIAGE_VERSION="${PROJECT_VERSION}")
 triage_warnings(triage-cook)

@@ -99,6 +99,7 @@ Error build_cornell(const std::string& content_dir, SceneSource& out, std::strin
   out = SceneSource{};
   from_obj(obj, out);
   out.inputs = obj.files;
+  out.bf_epsilon = kCornellEpsilon;
   out.textures.push_back(
       {"cornell_wallpaper", content::make_texture(content::TextureKind::Wallpaper, 512, 7), ""});
   out.textures.push_back({"cornell_carpet", content::make_texture(content::TextureKind::Carpet, 512, 7), ""});

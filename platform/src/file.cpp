@@ -14,15 +14,23 @@ namespace triage::platform {
 
 namespace {
 
-std::atomic<uint64_t> g_fail_after{0};
 std::atomic<uint64_t> g_written{0};
+#if TRIAGE_TEST_HOOKS
+std::atomic<uint64_t> g_fail_after{0};
 std::atomic<bool> g_env_read{false};
+#endif
 
+// The full-disk test hook (TRIAGE_TEST_HOOKS builds only): writes fail (ENOSPC) once
+// TRIAGE_FAIL_WRITE_AFTER bytes have been written in this process; 0 or unset: never.
 uint64_t fail_after() {
+#if TRIAGE_TEST_HOOKS
   if (!g_env_read.exchange(true)) {
     if (const char* v = std::getenv("TRIAGE_FAIL_WRITE_AFTER")) g_fail_after = std::strtoull(v, nullptr, 10);
   }
   return g_fail_after.load();
+#else
+  return 0;
+#endif
 }
 
 // write() of everything, honouring the simulated full disk.
@@ -59,12 +67,6 @@ std::string parent_dir(const std::string& path) {
 }
 
 }  // namespace
-
-void set_write_failure_after(uint64_t bytes) {
-  g_env_read = true;
-  g_fail_after = bytes;
-  g_written = 0;
-}
 
 Error read_file(const std::string& path, std::vector<uint8_t>& out) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);

@@ -99,8 +99,12 @@ uint64_t gl_level_bytes(GLenum f, uint32_t w, uint32_t h) {
 
 uint32_t gl_texture_format_mask() {
   uint32_t mask = 1u << pack::kFormatRgba8Srgb;
+#if TRIAGE_TEST_HOOKS
   const char* no_astc = std::getenv("TRIAGE_GL_NO_ASTC");
   const bool refuse = no_astc && no_astc[0] && std::strcmp(no_astc, "0") != 0;
+#else
+  const bool refuse = false;
+#endif
   if (!refuse && gl_has_extension("GL_KHR_texture_compression_astc_ldr"))
     mask |= 1u << pack::kFormatAstc4x4Srgb | 1u << pack::kFormatAstc6x6Srgb | 1u << pack::kFormatAstc8x8Srgb;
   return mask;

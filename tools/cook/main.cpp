@@ -11,10 +11,12 @@
 #include <string>
 #include <vector>
 
+#include <spawn.h>
+#include <sys/wait.h>
+
 #include <nlohmann/json.hpp>
 
 #include "../cli.h"
-#include "eval/mesh_compare.h"
 #include "triage/content/astc.h"
 #include "triage/content/builtin_scenes.h"
 #include "triage/content/cook_cache.h"
@@ -28,7 +30,6 @@
 #include "triage/engine_desc.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
-#include "triage/platform/egl_context.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
 #include "triage/platform/threads.h"
@@ -107,9 +108,6 @@ std::string default_content_dir() {
   return TRIAGE_DEFAULT_CONTENT_DIR;
 }
 
-// The built-in Cornell box's refinement: about 40 000 leaf elements (the paper's Figure 18).
-constexpr float kCornellEpsilon = 3.8e-6f;
-
 struct ProgressState {
   uint64_t t0;
 };
@@ -140,6 +138,56 @@ std::string depfile_path(const std::string& p) {
 }
 
 // OUT: every file the scene was read from, for a build system (triage_add_pack, docs/cooking.md).
+// --criterion auto's measurement, by triage-run in a process of its own (the cook links no GL):
+// the triage-run beside this executable, or $TRIAGE_RUN, runs `--mesh-compare N
+// --pick-criterion --pack PACK --out DIR`, and its DIR/criterion.json names the order.
+struct CriterionPick {
+  std::string criterion;
+  double photometric_de = 0, perceptual_de = 0;
+};
+
+int pick_criterion(const std::string& pack, uint32_t count, const std::string& dir, CriterionPick* out) {
+  std::string run;
+  if (const char* env = std::getenv("TRIAGE_RUN"); env && *env) {
+    run = env;
+  } else {
+    std::error_code ec;
+    const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    run = (self.parent_path() / "triage-run").string();
+  }
+  const std::string n = std::to_string(count);
+  const char* argv[] = {run.c_str(), "--mesh-compare", n.c_str(), "--pick-criterion", "--pack", pack.c_str(),
+                        "--out",     dir.c_str(),      nullptr};
+  std::fprintf(stderr, "criterion auto: %s --mesh-compare %s --pick-criterion --pack %s --out %s\n", run.c_str(),
+               n.c_str(), pack.c_str(), dir.c_str());
+  std::fflush(stdout);
+  std::fflush(stderr);
+  pid_t pid = 0;
+  if (const int err = posix_spawn(&pid, run.c_str(), nullptr, nullptr, const_cast<char* const*>(argv), environ);
+      err != 0)
+    return cli::fail(kTool, "--criterion auto", Error::FileNotFound,
+                     "cannot start " + run + " (" + std::strerror(err) +
+                         "): it renders the mesh; set TRIAGE_RUN or use --criterion perceptual|photometric");
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    return cli::fail(kTool, "--criterion auto", Error::InvalidState,
+                     run + " --mesh-compare --pick-criterion failed (exit " +
+                         std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+  std::vector<uint8_t> bytes;
+  const std::string file = dir + "/criterion.json";
+  if (Error e = platform::read_file(file, bytes); e != Error::Ok) return cli::fail(kTool, file, e);
+  const nlohmann::json j = nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+  if (j.is_discarded() || !j.contains("criterion") || !j["criterion"].is_string() ||
+      (j["criterion"] != "photometric" && j["criterion"] != "perceptual"))
+    return cli::fail(kTool, file, Error::InvalidArgument, "no criterion named photometric or perceptual");
+  out->criterion = j["criterion"].get<std::string>();
+  out->photometric_de = j.value("photometric_de_mean", 0.0);
+  out->perceptual_de = j.value("perceptual_de_mean", 0.0);
+  return 0;
+}
+
 int write_depfile(const std::string& depfile, const std::string& out, const content::SceneSource& src) {
   std::vector<std::string> files = src.inputs;
   for (const content::SceneSource::Texture& t : src.textures)
@@ -171,6 +219,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
   Error e = Error::Ok;
   if (scene_path.empty()) {
     e = content::build_cornell(content_dir, src, &detail);
+    if (e == Error::Ok && !given.epsilon) rad.solver.bf_epsilon = src.bf_epsilon;
   } else if (ends_with(scene_path, ".json") || scene_path == "builtin:gallery" ||
              scene_path == "builtin:gallery-x10" || scene_path == "builtin:chess") {
     content::SceneDoc doc;
@@ -353,37 +402,31 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
       return cli::fail(kTool, what, pe, "path '" + p.name + "'");
   }
   if (!paths.empty()) std::fprintf(stderr, "camera paths: %zu\n", paths.size());
-  if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
-  std::fprintf(stderr, "wrote %s\n", out.c_str());
   if (given.auto_criterion && r.default_elements < r.leaf_count) {
     // --criterion auto: both orders at the default count against the full solution, rendered
-    // headless from the pack's views (triage-run --mesh-compare's measurement); the one with the
-    // lower mean ΔE becomes the default (the pack keeps both orders either way).
+    // headless from the pack's views by triage-run (--mesh-compare N --pick-criterion, another
+    // process: the cook links no GL); the one with the lower mean ΔE becomes the default (the
+    // pack keeps both orders either way). The pack it measures is DIR/measured.pack: OUT is
+    // written once, after the pick, and left as it was if the pick fails.
     const uint32_t target = rad.elements ? rad.elements : uint32_t(r.leaf_count);
-    platform::HeadlessGl gl;
-    if (Error ge = gl.create(&detail); ge != Error::Ok)
-      return cli::fail(kTool, "--criterion auto (it renders the mesh headless)", ge, detail);
-    eval::MeshCompareOptions mo;
-    mo.pack_path = out;
-    mo.out_dir = (ends_with(out, ".pack") ? out.substr(0, out.size() - 5) : out) + "-criterion";
-    mo.counts = {target};
-    std::vector<eval::MeshCompareRow> rows;
-    if (int rc = eval::run_mesh_compare(mo, gl.info(), &rows); rc != 0) return rc;
-    const eval::MeshCompareRow& photo = rows[0];
-    const eval::MeshCompareRow& perc = rows[1];
-    const bool photometric = photo.de_mean < perc.de_mean;
-    std::fprintf(
-        stderr,
-        "criterion auto: at %u elements photometric dE %.3f (JND %.2f %%), perceptual dE %.3f (JND %.2f "
-        "%%): %s is the default (%s/report.html)\n",
-        r.default_elements, photo.de_mean, photo.jnd_pct, perc.de_mean, perc.jnd_pct,
-        photometric ? "photometric" : "perceptual", mo.out_dir.c_str());
-    if (photometric) {
+    const std::string dir = (ends_with(out, ".pack") ? out.substr(0, out.size() - 5) : out) + "-criterion";
+    const std::string measured = dir + "/measured.pack";
+    if (Error de = platform::make_directories(dir); de != Error::Ok) return cli::fail(kTool, dir, de);
+    if (Error we = builder.write(measured, &detail); we != Error::Ok)
+      return cli::fail(kTool, measured, we, detail);
+    CriterionPick pick;
+    if (int rc = pick_criterion(measured, target, dir, &pick); rc != 0) return rc;
+    std::fprintf(stderr,
+                 "criterion auto: at %u elements photometric dE %.3f, perceptual dE %.3f: %s is the default "
+                 "(%s/report.html)\n",
+                 r.default_elements, pick.photometric_de, pick.perceptual_de, pick.criterion.c_str(), dir.c_str());
+    if (pick.criterion == "photometric")
       content::set_default_criterion(r, content::SimplifyCriterion::Photometric, target);
-      if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
-      std::fprintf(stderr, "wrote %s\n", out.c_str());
-    }
+    std::error_code ec;
+    std::filesystem::remove(measured, ec);
   }
+  if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
+  std::fprintf(stderr, "wrote %s\n", out.c_str());
   if (cache.cache.enabled())
     std::fprintf(stderr, "cache: %u hits, %u misses, %u corrupt entries rebuilt (%s)\n", cache.cache.hits(),
                  cache.cache.misses(), cache.cache.corrupt(), cache.cache.dir().c_str());
@@ -686,7 +729,6 @@ int main(int argc, char** argv) {
       depfile;
   std::string content_dir = default_content_dir();
   content::RadiosityCook rad;
-  bool eps_given = false;
   Overrides given;
   uint64_t size = 512;
   content::TextureCookOptions tex_options;
@@ -785,7 +827,7 @@ int main(int argc, char** argv) {
       if (!end || *end || !(e > 0) || e > 1)
         return cli::usage_error(kTool, "--radiosity-eps must be a number in (0, 1]");
       rad.solver.bf_epsilon = float(e);
-      eps_given = given.epsilon = true;
+      given.epsilon = true;
     } else if (a == "--linking") {
       const std::string l = value("--linking");
       if (l != "rays" && l != "all-pairs")
@@ -900,7 +942,6 @@ int main(int argc, char** argv) {
   if (builtin == "cornell" || !obj_path.empty()) {
     if (builtin == "cornell") obj_path.clear();
     if (out.empty()) return cli::usage_error(kTool, "a scene needs an output pack (-o OUT.pack)");
-    if (builtin == "cornell" && !eps_given) rad.solver.bf_epsilon = kCornellEpsilon;
     CacheUse cache;
     if (!cache_dir.empty()) {
       std::string why;

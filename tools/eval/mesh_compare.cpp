@@ -220,4 +220,29 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   return 0;
 }
 
+int write_criterion_pick(const std::vector<MeshCompareRow>& rows, const std::string& out_dir) {
+  const MeshCompareRow* photo = nullptr;
+  const MeshCompareRow* perc = nullptr;
+  for (const MeshCompareRow& r : rows) (r.criterion == "photometric" ? photo : perc) = &r;
+  if (rows.size() != 2 || !photo || !perc) {
+    return cli::usage_error(kTool, "--pick-criterion needs both orders at one count");
+  }
+  const bool photometric = photo->de_mean < perc->de_mean;
+  const char* pick = photometric ? "photometric" : "perceptual";
+  const nlohmann::json j = {{"criterion", pick},
+                            {"elements", photo->elements},
+                            {"photometric_de_mean", photo->de_mean},
+                            {"perceptual_de_mean", perc->de_mean},
+                            {"photometric_butteraugli", photo->ba},
+                            {"perceptual_butteraugli", perc->ba}};
+  const std::string text = j.dump(2) + "\n";
+  std::string detail;
+  if (Error e = platform::write_file_atomic(out_dir + "/criterion.json", text.data(), text.size(), &detail);
+      e != Error::Ok)
+    return fail(out_dir + "/criterion.json", e, detail);
+  std::printf("criterion: %s at %u elements (dE mean photometric %.3f, perceptual %.3f): %s/criterion.json\n",
+              pick, photo->elements, photo->de_mean, perc->de_mean, out_dir.c_str());
+  return 0;
+}
+
 }  // namespace triage::eval

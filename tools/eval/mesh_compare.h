@@ -36,4 +36,12 @@ struct MeshCompareRow {
 int run_mesh_compare(const MeshCompareOptions& options, const platform::GlInfo& gl,
                      std::vector<MeshCompareRow>* rows = nullptr);
 
+// triage-run --mesh-compare N --pick-criterion: of the two orders at one count, the one with
+// the lower mean ΔE over the views (perceptual, the cook's default, on a tie),
+// written to DIR/criterion.json ({"criterion", "elements", "photometric_de_mean",
+// "perceptual_de_mean", "photometric_butteraugli", "perceptual_butteraugli"}) for the cook
+// to read (triage-cook --criterion auto, docs/cooking.md). `rows` as run_mesh_compare gives
+// them for one count. Exit status as run_mesh_compare's.
+int write_criterion_pick(const std::vector<MeshCompareRow>& rows, const std::string& out_dir);
+
 }  // namespace triage::eval

@@ -46,7 +46,7 @@ void print_help() {
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
       "                  [--judge-every K] (and --width/--height/--fps/--upload-mib-per-frame)\n"
       "       triage-run --mesh-compare N1,N2,... --pack P --out DIR [--path NAME] [--views K]\n"
-      "                  (and --width/--height)\n"
+      "                  [--pick-criterion] (and --width/--height)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
@@ -106,6 +106,9 @@ void print_help() {
       "  --mesh-compare LIST  the radiosity mesh at each count under each criterion against the\n"
       "                       full solution (ΔE, JND %%, SSIM), from K poses along the path (--views,\n"
       "                       default 4) or the framing view; DIR/report.html, summary.json, CSV\n"
+      "  --pick-criterion     (--mesh-compare N, one count) the order with the lower mean ΔE:\n"
+      "                       printed and written to DIR/criterion.json (triage-cook --criterion\n"
+      "                       auto reads it)\n"
       "  --view mesh          the radiosity mesh at N elements (default: the pack's), capped by\n"
       "                       the element budget --max-elements (the default for scene packs)\n"
       "  --view contact       every texture of the pack (the default for texture packs)\n");
@@ -130,6 +133,7 @@ int main(int argc, char** argv) {
   bool hidden_recency = true;
   bool compare = false;
   std::vector<uint32_t> mesh_compare;  // --mesh-compare's element counts
+  bool pick_criterion = false;         // --pick-criterion: the better order at the one count
   uint32_t mesh_views = 4;
   double pool_fraction = 0.25, compare_seconds = 0;
   std::string compare_variants;
@@ -263,6 +267,8 @@ int main(int argc, char** argv) {
         return cli::usage_error(kTool, "--pool-fraction must be a number in [0.001, 1]");
     } else if (a == "--compare") {
       compare = true;
+    } else if (a == "--pick-criterion") {
+      pick_criterion = true;
     } else if (a == "--mesh-compare") {
       const std::string list = value();
       mesh_compare.clear();
@@ -342,6 +348,8 @@ int main(int argc, char** argv) {
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
 
   if (!mesh_compare.empty()) {
+    if (pick_criterion && mesh_compare.size() != 1)
+      return cli::usage_error(kTool, "--pick-criterion measures one count: --mesh-compare N");
     if (compare || policy_given || gold || drop_levels || path_time >= 0 || elements || criterion >= 0)
       return cli::usage_error(kTool,
                               "--mesh-compare renders each criterion at each count itself: no --compare, "
@@ -358,8 +366,12 @@ int main(int argc, char** argv) {
     mo.height = uint32_t(height);
     mo.counts = mesh_compare;
     mo.views = mesh_views;
-    return eval::run_mesh_compare(mo, mgl.info());
+    if (!pick_criterion) return eval::run_mesh_compare(mo, mgl.info());
+    std::vector<eval::MeshCompareRow> rows;
+    if (int rc = eval::run_mesh_compare(mo, mgl.info(), &rows); rc != 0) return rc;
+    return eval::write_criterion_pick(rows, out_dir);
   }
+  if (pick_criterion) return cli::usage_error(kTool, "--pick-criterion goes with --mesh-compare N (one count)");
   if (judge_every && !compare) return cli::usage_error(kTool, "--judge-every goes with --compare");
   if (compare) {
     if (policy_given || gold || drop_levels || debug_view != gpu::DebugView::None || path_time >= 0 ||

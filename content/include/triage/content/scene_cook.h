@@ -30,12 +30,17 @@ struct SceneSource {
   std::vector<std::string> inputs;
   // Per polygon (optional: empty means rd = 1, rs = 0, n = 1, the geometric normal).
   std::vector<SurfaceShading> shading;
+  // The scene's own radiosity refinement threshold, where it has one (0: the cook's default;
+  // --radiosity-eps overrides it). A scene JSON's is in its radiosity block (SceneDoc).
+  float bf_epsilon = 0.0f;
 };
 
 // The built-in `cornell` scene: the real Cornell box (CornellBox-Original from
 // `content_dir`/cornellbox/) with a wallpaper on the back wall and a carpet on the floor.
 // The boxes' MTL gives them a specular colour only; this diffuse-only step takes it as their
-// diffuse reflectance.
+// diffuse reflectance. Its refinement: bf_epsilon = kCornellEpsilon, about 40 000 leaf
+// elements (the paper's Figure 18).
+inline constexpr float kCornellEpsilon = 3.8e-6f;
 Error build_cornell(const std::string& content_dir, SceneSource& out, std::string* detail);
 struct ObjScene;
 // The OBJ's map_Kd textures appended to `textures`, one per file however many materials name

@@ -21,9 +21,9 @@ Error read_file(const std::string& path, std::vector<uint8_t>& out);
 Error write_file_atomic(const std::string& path, const void* data, size_t bytes,
                         std::string* detail = nullptr);
 
-// Test hook for the full-disk case: when set to N > 0, writes fail (ENOSPC) once N bytes
-// have been written in this process. 0 disables it. Read from TRIAGE_FAIL_WRITE_AFTER.
-void set_write_failure_after(uint64_t bytes);
+// (A build with the tests, TRIAGE_TEST_HOOKS, simulates a full disk: with
+// TRIAGE_FAIL_WRITE_AFTER=N in the environment, writes fail with ENOSPC once N bytes have been
+// written in the process.)
 
 class FileSource final : public ByteSource {
  public:

@@ -31,8 +31,9 @@ GLenum gl_texture_internal_format(uint32_t code);
 // formats, texels x gl_format_bytes otherwise.
 uint64_t gl_level_bytes(GLenum internal_format, uint32_t width, uint32_t height);
 // The pack formats the current context can sample, as a mask (bit c = code c): RGBA8 always,
-// the ASTC block sizes with GL_KHR_texture_compression_astc_ldr. TRIAGE_GL_NO_ASTC=1 in the
-// environment leaves ASTC out, as on a context without it (the fallback's test).
+// the ASTC block sizes with GL_KHR_texture_compression_astc_ldr. In a build with the tests
+// (TRIAGE_TEST_HOOKS), TRIAGE_GL_NO_ASTC=1 in the environment leaves ASTC out, as on a
+// context without it (the fallback's test).
 uint32_t gl_texture_format_mask();
 
 // RGBA8 colour (sRGB-encoded when `srgb`) + 24-bit depth.
