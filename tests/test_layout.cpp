@@ -65,6 +65,8 @@ TEST(Layout, EachRuleFailsOnAPlantedViolation) {
       {"content/src/c.cpp", "#include \"triage/platform/egl_context.h\"\n", 1,
        "content/ does not depend on GL"},
       {"content/src/c.cpp", "#include \"../../tools/cli.h\"\n", 1, "content/ includes nothing from tools/"},
+      {"platform/src/gl.cpp", "#include \"triage/pack_format.h\"\n", 1,
+       "the platform layer knows GL and the OS, not the pack format"},
       {"tools/cook/main.cpp", "#include \"../cli.h\"\n#include <EGL/egl.h>\n", 2,
        "triage-cook includes no GL or EGL header"},
       {"tools/cook/main.cpp", "#include \"eval/mesh_compare.h\"\n", 1,

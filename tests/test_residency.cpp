@@ -38,6 +38,7 @@
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
 #include "triage/platform/file.h"
+#include "triage/gpu/gl_formats.h"
 #include "triage/platform/gl.h"
 
 namespace fs = std::filesystem;
@@ -683,7 +684,7 @@ static void streamer_formats_case(bool on_frame_thread) {
     glGetTexLevelParameteriv(GL_TEXTURE_2D, 0, GL_TEXTURE_INTERNAL_FORMAT, &format);
     EXPECT_EQ(immutable, GL_TRUE) << where;
     EXPECT_EQ(uint32_t(levels), pack.texture(0).level_count - first) << where;
-    EXPECT_EQ(GLenum(format), platform::gl_texture_internal_format(pack.texture(0).formats[f])) << where;
+    EXPECT_EQ(GLenum(format), gpu::texture_internal_format(pack.texture(0).formats[f])) << where;
     EXPECT_EQ(test::gl_texture_bytes(st.texture(0)), pack.subpyramid_bytes(0, f, first)) << where;
     EXPECT_EQ(st.resident_bytes(), pack.subpyramid_bytes(0, f, first)) << where;
     test::expect_gpu_account_is_gl(engine.gpu(), where);
@@ -748,14 +749,14 @@ static void streamer_formats_case(bool on_frame_thread) {
 }
 
 TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChange) {
-  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+  if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   streamer_formats_case(false);
 }
 
 // The same with every storage creation, copy and upload inline on the frame thread.
 TEST_F(Residency, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
-  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+  if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   streamer_formats_case(true);
 }
@@ -932,7 +933,7 @@ TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrink
 // is as fine as the old storage, then its finer levels stream in one by one (it used to be
 // sampled only once its whole chain had arrived, the texture meanwhile at its old tail).
 TEST_F(Residency, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
-  if (!(platform::gl_texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+  if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
@@ -993,7 +994,7 @@ TEST_F(Residency, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
     ASSERT_EQ(up.threaded(), threaded) << why;
     GLuint tex[2] = {};
     glGenTextures(2, tex);
-    const GLenum format = platform::gl_texture_internal_format(pack::kFormatRgba8Srgb);
+    const GLenum format = gpu::texture_internal_format(pack::kFormatRgba8Srgb);
     for (GLuint t : tex) {
       gpu::GlTransfer c;
       c.op = gpu::GlTransfer::Op::Storage;

@@ -5,6 +5,7 @@
 #   engine/      nothing from content/ or tools/
 #   content/     no GL, EGL or KHR header, nothing of the GL platform or the engine's GPU side,
 #                nothing from tools/
+#   platform/    nothing of the pack format (the pack's formats on GL are engine/gpu's)
 #   tools/cook   (triage-cook) the same: no GL, nothing of the evaluation (tools/eval) or the
 #                GPU side; it links triage::content alone (docs/cooking.md)
 # Prints each violation as FILE:LINE: the include and the rule, and exits 1 if there is one.
@@ -40,6 +41,7 @@ check content "$gl" "content/ includes no GL or EGL header"
 check content 'triage/platform/(gl|gl_check|egl_context)\.h|triage/gpu/|triage/renderer\.h' \
   "content/ does not depend on GL or on the engine's GPU side"
 check content "$tools" "content/ includes nothing from tools/"
+check platform 'triage/pack_(format|reader)\.h' "the platform layer knows GL and the OS, not the pack format"
 check tools/cook "$gl" "triage-cook includes no GL or EGL header"
 check tools/cook 'eval/|triage/platform/(gl|gl_check|egl_context|shared_gl)\.h|triage/gpu/|triage/renderer\.h' \
   "triage-cook does not depend on GL, the evaluation or the engine's GPU side"

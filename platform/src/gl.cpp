@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "triage/pack_format.h"
 
 namespace triage::platform {
 
@@ -80,34 +79,25 @@ uint32_t gl_format_bytes(GLenum f) {
   }
 }
 
-GLenum gl_texture_internal_format(uint32_t code) {
-  switch (code) {
-    case pack::kFormatRgba8Srgb: return GL_SRGB8_ALPHA8;
-    case pack::kFormatAstc4x4Srgb: return GL_COMPRESSED_SRGB8_ALPHA8_ASTC_4x4;
-    case pack::kFormatAstc6x6Srgb: return GL_COMPRESSED_SRGB8_ALPHA8_ASTC_6x6;
-    case pack::kFormatAstc8x8Srgb: return GL_COMPRESSED_SRGB8_ALPHA8_ASTC_8x8;
-    default: return 0;
-  }
-}
-
 uint64_t gl_level_bytes(GLenum f, uint32_t w, uint32_t h) {
-  for (const pack::FormatInfo& info : pack::kFormats)
-    if (pack::format_compressed(info.code) && gl_texture_internal_format(info.code) == f)
-      return pack::format_level_bytes(info, w, h);
-  return uint64_t(w) * h * gl_format_bytes(f);
+  uint32_t bw = 0, bh = 0;  // the KHR ASTC sRGB formats' blocks, 16 bytes each
+  switch (f) {
+    case GL_COMPRESSED_SRGB8_ALPHA8_ASTC_4x4: bw = bh = 4; break;
+    case GL_COMPRESSED_SRGB8_ALPHA8_ASTC_6x6: bw = bh = 6; break;
+    case GL_COMPRESSED_SRGB8_ALPHA8_ASTC_8x8: bw = bh = 8; break;
+    default: return uint64_t(w) * h * gl_format_bytes(f);
+  }
+  return uint64_t((w + bw - 1) / bw) * ((h + bh - 1) / bh) * 16;
 }
 
-uint32_t gl_texture_format_mask() {
-  uint32_t mask = 1u << pack::kFormatRgba8Srgb;
+bool gl_has_astc_ldr() {
 #if TRIAGE_TEST_HOOKS
   const char* no_astc = std::getenv("TRIAGE_GL_NO_ASTC");
   const bool refuse = no_astc && no_astc[0] && std::strcmp(no_astc, "0") != 0;
 #else
   const bool refuse = false;
 #endif
-  if (!refuse && gl_has_extension("GL_KHR_texture_compression_astc_ldr"))
-    mask |= 1u << pack::kFormatAstc4x4Srgb | 1u << pack::kFormatAstc6x6Srgb | 1u << pack::kFormatAstc8x8Srgb;
-  return mask;
+  return !refuse && gl_has_extension("GL_KHR_texture_compression_astc_ldr");
 }
 
 bool gl_has_extension(const char* name) {

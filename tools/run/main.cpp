@@ -16,6 +16,7 @@
 #include "eval/run_util.h"
 #include "triage/content/astc.h"
 #include "triage/engine_core.h"
+#include "triage/gpu/gl_formats.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
@@ -458,7 +459,7 @@ int main(int argc, char** argv) {
   std::string detail;
   if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
   eval::print_gl_info(gl.info());
-  const uint32_t used_format_mask = format_mask & platform::gl_texture_format_mask();
+  const uint32_t used_format_mask = format_mask & gpu::texture_format_mask();
 
   if (view.empty()) view = pack.has_radiosity() ? "mesh" : "contact";
   if (!path_name.empty() && view != "mesh")

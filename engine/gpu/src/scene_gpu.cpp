@@ -10,6 +10,7 @@
 #include "triage/envmap.h"
 #include "triage/gpu/id_map.h"
 #include "triage/mesh.h"
+#include "triage/gpu/gl_formats.h"
 #include "triage/platform/gl.h"
 #include "triage/renderer.h"
 #include "triage/shading.h"
@@ -276,7 +277,7 @@ Error SceneGpu::load(EngineCore& engine, PackReader& pack, uint32_t elements, in
   inv_mean_.assign(nt, glm::vec3(1.0f));
   tex_size_.assign(nt, glm::vec3(1.0f, 1.0f, 0.0f));
   std::vector<uint32_t> first(nt, drop_levels);
-  const uint32_t context_mask = platform::gl_texture_format_mask();
+  const uint32_t context_mask = texture_format_mask();
   format_mask_ = format_mask & context_mask;
   for (uint32_t t = 0; t < nt; ++t) {
     for (uint32_t o = 0; o < nobj && !used_[t]; ++o) used_[t] = !buckets[o][t].empty();

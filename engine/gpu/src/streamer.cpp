@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "triage/assert.h"
+#include "triage/gpu/gl_formats.h"
 #include "triage/platform/gl.h"
 #include "triage/texture_manager.h"
 
@@ -152,7 +153,7 @@ Error TextureStreamer::make_storage(uint32_t t, uint32_t format, uint32_t base, 
   c.op = GlTransfer::Op::Storage;
   c.tex = s.gl;
   c.levels = last - base + 1;
-  c.internal_format = platform::gl_texture_internal_format(pack_->texture(t).formats[format]);
+  c.internal_format = texture_internal_format(pack_->texture(t).formats[format]);
   c.width = lv.width;
   c.height = lv.height;
   c.level = last - base;  // the base level: nothing sampled until a level is complete
@@ -315,7 +316,7 @@ Error TextureStreamer::issue_rows(uint32_t t, Storage& s, const uint8_t* data, u
     c.op = GlTransfer::Op::Upload;
     c.code = uint8_t(code);
     c.tex = s.gl;
-    c.internal_format = platform::gl_texture_internal_format(code);
+    c.internal_format = texture_internal_format(code);
     c.level = level - s.base;
     c.y = *rows_done * fi.block_height;
     c.width = lv.width;

@@ -24,17 +24,14 @@ bool gl_has_extension(const char* name);
 // Bytes one texel or pixel of an uncompressed sized internal format holds (what the engine
 // charges its GPU memory account, triage/gpu_memory.h); 0 for a format it does not create.
 uint32_t gl_format_bytes(GLenum internal_format);
-// The sized internal format of a pack texture format (pack::TextureFormat code): sRGB8_ALPHA8
-// or the KHR ASTC sRGB block formats; 0 for an unknown code.
-GLenum gl_texture_internal_format(uint32_t code);
-// Bytes a w x h level of a sized internal format holds: whole 16-byte blocks for the ASTC
-// formats, texels x gl_format_bytes otherwise.
+// Bytes a w x h level of a sized internal format holds: whole 16-byte blocks for the KHR ASTC
+// sRGB formats (4x4, 6x6, 8x8), texels x gl_format_bytes otherwise.
 uint64_t gl_level_bytes(GLenum internal_format, uint32_t width, uint32_t height);
-// The pack formats the current context can sample, as a mask (bit c = code c): RGBA8 always,
-// the ASTC block sizes with GL_KHR_texture_compression_astc_ldr. In a build with the tests
-// (TRIAGE_TEST_HOOKS), TRIAGE_GL_NO_ASTC=1 in the environment leaves ASTC out, as on a
-// context without it (the fallback's test).
-uint32_t gl_texture_format_mask();
+// Whether the current context samples ASTC LDR (GL_KHR_texture_compression_astc_ldr). In a
+// build with the tests (TRIAGE_TEST_HOOKS), TRIAGE_GL_NO_ASTC=1 in the environment says no,
+// as a context without it would (the fallback's test). The pack's formats on GL are the
+// engine's (triage/gpu/gl_formats.h).
+bool gl_has_astc_ldr();
 
 // RGBA8 colour (sRGB-encoded when `srgb`) + 24-bit depth.
 class RenderTarget {

@@ -62,7 +62,7 @@ class SceneGpu {
   // elements 0 = the pack's default count; criterion -1 = the pack's. Every texture starts
   // with levels first..L resident: first = initial_first[t] when given, else drop_levels
   // (0: the gold standard, every level), in the best format that both the pack stores and
-  // `format_mask` (bit c = pack format code c) and the context (gl_texture_format_mask)
+  // `format_mask` (bit c = pack format code c) and the context (texture_format_mask, gl_formats.h)
   // allow. FormatUnsupported, saying which texture, when a used texture has none.
   Error load(EngineCore& engine, PackReader& pack, uint32_t elements, int criterion, std::string* detail,
              uint32_t drop_levels = 0, const uint32_t* initial_first = nullptr, uint32_t format_mask = ~0u);
