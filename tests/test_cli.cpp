@@ -357,6 +357,45 @@ void write_two_texture_box(const fs::path& dir, uint8_t floor_grey) {
 }  // namespace
 
 // docs/cooking.md: the cache's contract, as a user of --cache and TRIAGE_COOK_CACHE sees it.
+// Every output is checked before any work: a scene's cook (minutes) or a walk stops at once,
+// naming the flag and why, and writes nothing.
+TEST(CookCli, AnUnwritableOutputStopsTheCommandBeforeAnyWork) {
+  TempDir d;
+  std::ofstream(d.path / "afile") << "x";  // a file where a folder should be (true for root too)
+  const std::string bad = (d / "afile") + "/sub";
+  struct Case {
+    std::string cmd, flag;
+  } cases[] = {
+      {"triage-cook builtin:gallery -o " + (d / "g.pack") + " --depfile " + bad + "/d.d", "--depfile"},
+      {"triage-cook builtin:gallery -o " + bad + "/g.pack", "-o"},
+      {"triage-cook builtin:gallery -o " + (d / "g.pack") + " --cache " + bad, "--cache"},
+      {"triage-cook builtin:textures --size 16 --tables " + bad + ".csv/t.csv", "--tables"},
+      {"triage-cook builtin:textures --size 16 -o " + (d / "t.pack") + " --elevation-maps " + bad,
+       "--elevation-maps"},
+      {"triage-run --pack " + (d / "t.pack") + " --out " + bad, "--out"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = run(c.cmd);
+    EXPECT_EQ(r.status, 1) << c.cmd << "\n" << r.output;
+    EXPECT_NE(r.output.find("FileWriteFailed"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(c.flag + ": "), std::string::npos) << r.output;
+    // Nothing done first: no scene read, no texture cooked, no GL context made.
+    for (const char* work : {"polygons in", "1/", "GL_RENDERER", "wrote"})
+      EXPECT_EQ(r.output.find(work), std::string::npos) << work << ": " << r.output;
+  }
+  EXPECT_FALSE(fs::exists(d.path / "g.pack"));
+  EXPECT_FALSE(fs::exists(d.path / "t.pack"));
+  // A folder that does not exist yet is fine for an output folder (made on demand), not for a
+  // file's: the cook makes --elevation-maps, and a pack's folder must be there.
+  const RunResult ok = run("triage-cook builtin:textures --size 16 -o " + (d / "t.pack") + " --elevation-maps " +
+                           (d / "new/maps"));
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  EXPECT_TRUE(fs::is_directory(d.path / "new" / "maps"));
+  const RunResult nofolder = run("triage-cook builtin:textures --size 16 -o " + (d / "none/t.pack"));
+  EXPECT_EQ(nofolder.status, 1) << nofolder.output;
+  EXPECT_NE(nofolder.output.find("does not exist"), std::string::npos) << nofolder.output;
+}
+
 TEST(CookCli, TheCacheGivesTheSamePackAndRebuildsOnlyWhatChanged) {
   TempDir d;
   write_two_texture_box(d.path, 100);

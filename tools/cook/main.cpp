@@ -901,6 +901,23 @@ int main(int argc, char** argv) {
     }
   }
   if (no_cache) cache_dir.clear();
+  // Every output checked writable before any work starts (a scene cooks for minutes).
+  const struct {
+    const std::string& path;
+    bool directory;
+    const char* flag;
+  } outputs[] = {{out, false, "-o"},
+                 {depfile, false, "--depfile"},
+                 {tables_path, false, "--tables"},
+                 {write_scene, false, "--write-scene"},
+                 {elevation_dir, true, "--elevation-maps"},
+                 {cache_dir, true, "--cache"},
+                 {judge_out, true, "--judge-out"}};
+  for (const auto& o : outputs) {
+    std::string why;
+    if (!o.path.empty() && !cli::writable(o.path, o.directory, &why))
+      return cli::fail(kTool, o.path, Error::FileWriteFailed, std::string(o.flag) + ": " + why);
+  }
   if ((!judge_out.empty() || !sweeps.empty()) && !judging)
     return cli::usage_error(kTool, "--judge-out and --judge-sweep go with --judge-tables");
   if (judging) {

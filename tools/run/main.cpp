@@ -347,6 +347,8 @@ int main(int argc, char** argv) {
   }
   if (pack_path.empty()) return cli::usage_error(kTool, "no pack given (--pack P)");
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
+  if (std::string why; !cli::writable(out_dir, true, &why))  // before a minute of rendering
+    return cli::fail(kTool, out_dir, Error::FileWriteFailed, "--out: " + why);
 
   if (!mesh_compare.empty()) {
     if (pick_criterion && mesh_compare.size() != 1)

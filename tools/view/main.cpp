@@ -291,6 +291,11 @@ int parse(int argc, char** argv, Args& a) {
   }
   if (a.pack.empty()) return cli::usage_error(kTool, "no pack given");
   if (!a.screenshot.empty() && a.frames == 0) return cli::usage_error(kTool, "--screenshot needs --frames N");
+  // The outputs checked before the window opens and the frames run.
+  for (const std::string* o : {&a.screenshot, &a.stats}) {
+    std::string why;
+    if (!o->empty() && !cli::writable(*o, false, &why)) return cli::fail(kTool, *o, Error::FileWriteFailed, why);
+  }
   return 0;
 }
 
