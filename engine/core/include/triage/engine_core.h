@@ -1,6 +1,8 @@
-// The engine's memory and budgets, created once from an EngineDesc. init() makes the
-// only heap allocation (one block, split into the persistent and frame arenas); after it
-// the frame loop never touches the heap (tests/test_alloc.cpp proves it by counting).
+// The engine's memory and budgets, created once from an EngineDesc. init() allocates the
+// arenas (one block, split into the persistent and frame arenas); the other parts allocate
+// what they hold at load (the scene, the residency controller and its threads, the renderer),
+// and a steady frame allocates nothing (counted in the real loop: test_residency's
+// SteadyFramesAllocateNothing…; test_alloc counts a synthetic loop of the core's parts).
 #pragma once
 
 #include <cstdint>
