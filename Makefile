@@ -39,7 +39,7 @@ sponza: build
 
 view: build
 	@test -f build/demo/gallery.pack || { echo "no build/demo/gallery.pack: run make demo first" >&2; exit 1; }
-	build/bin/triage-view build/demo/gallery.pack --path walk --play
+	build/bin/triage-view --pack build/demo/gallery.pack --path walk --play
 
 bench: build
 	bash tools/bench.sh build

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "support/tool_run.h"
+#include "triage/options.h"
 
 namespace fs = std::filesystem;
 
@@ -396,6 +397,70 @@ TEST(CookCli, AnUnwritableOutputStopsTheCommandBeforeAnyWork) {
   EXPECT_NE(nofolder.output.find("does not exist"), std::string::npos) << nofolder.output;
 }
 
+// One vocabulary (triage/options.h): the options every program that runs the engine takes are
+// parsed by one parser, so triage-run, triage-view and the game loop accept the same values and
+// refuse the same ones with the same words (exit 2). An accepted value goes on to the missing
+// pack (exit 1: nothing about the option).
+TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
+  TempDir d;
+  const std::string pack = (d / "missing.pack");
+  const std::string programs[] = {"triage-run --path walk --out " + (d / "out") + " --pack " + pack,
+                                  "triage-view --pack " + pack, "triage-game-loop --headless --pack " + pack};
+  struct Case {
+    const char* flag;
+    const char* good;
+    const char* bad;
+    const char* error;
+  } cases[] = {
+      {"--width", "16", "15", "--width must be an integer in 16..8192"},
+      {"--height", "8192", "8193", "--height must be an integer in 16..8192"},
+      {"--texture-pool-mib", "0.001", "0.0005", "--texture-pool-mib must be a number of MiB in 0.001..65536"},
+      {"--upload-mib-per-frame", "0.5", "5000", "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
+      {"--envmap-slots", "256", "0", "--envmap-slots must be an integer in 1..256"},
+      {"--io-workers", "8", "9", "--io-workers must be an integer in 1..8"},
+      {"--policy", "screen-size", "best", "--policy must be gold, perceptual, visible-lru or screen-size"},
+      {"--mode", "steady", "fast", "--mode must be frame-rate or steady"},
+      {"--texture-formats", "astc4x4,rgba8", "rgba8,rgba8", "--texture-formats must be pack formats"},
+      {"--target-ms", "1", "0.5", "--target-ms must be a frame time in 1..10000 ms"},
+  };
+  for (const std::string& prog : programs) {
+    for (const Case& c : cases) {
+      const RunResult bad = run(prog + " " + c.flag + " " + c.bad, "-u DISPLAY -u WAYLAND_DISPLAY");
+      EXPECT_EQ(bad.status, 2) << prog << " " << c.flag << " " << c.bad << "\n" << bad.output;
+      EXPECT_NE(bad.output.find(c.error), std::string::npos) << prog << "\n" << bad.output;
+      const RunResult good = run(prog + " " + c.flag + " " + c.good, "-u DISPLAY -u WAYLAND_DISPLAY");
+      EXPECT_EQ(good.status, 1) << prog << " " << c.flag << " " << c.good << "\n" << good.output;
+      EXPECT_EQ(good.output.find(" must be "), std::string::npos) << good.output;
+    }
+    const RunResult missing = run(prog + " --envmap-slots", "-u DISPLAY");
+    EXPECT_EQ(missing.status, 2) << missing.output;
+    EXPECT_NE(missing.output.find("--envmap-slots needs a value"), std::string::npos) << missing.output;
+  }
+  // Each --help lists every shared option; the old spellings still work, with a note.
+  for (const char* prog : {"triage-run", "triage-view", "triage-game-loop"}) {
+    const RunResult help = run(std::string(prog) + " --help");
+    EXPECT_EQ(help.status, 0) << prog;
+    for (uint32_t b = 1; b <= triage::kOptTargetMs; b <<= 1)
+      EXPECT_NE(help.output.find(triage::runtime_option_flag(b)), std::string::npos)
+          << prog << " " << triage::runtime_option_flag(b);
+  }
+  const RunResult old_view = run("triage-view " + pack, "-u DISPLAY -u WAYLAND_DISPLAY");
+  EXPECT_NE(old_view.output.find("a positional PACK is deprecated: use --pack"), std::string::npos) << old_view.output;
+  const RunResult old_loop = run("triage-game-loop --headless " + pack + " walk --pool-mib 2");
+  EXPECT_NE(old_loop.output.find("--pool-mib is deprecated: use --texture-pool-mib"), std::string::npos)
+      << old_loop.output;
+  EXPECT_NE(old_loop.output.find("a positional PATH is deprecated"), std::string::npos) << old_loop.output;
+  // A flag the chosen mode would ignore is an error, named.
+  const RunResult cmp = run(programs[0] + " --compare --mode steady");
+  EXPECT_EQ(cmp.status, 2) << cmp.output;
+  EXPECT_NE(cmp.output.find("--mode has no effect with --compare"), std::string::npos) << cmp.output;
+  const RunResult cull = run(programs[0] + " --compare --no-culling");
+  EXPECT_EQ(cull.status, 2) << cull.output;
+  const RunResult mc = run(programs[0] + " --mesh-compare 100 --texture-pool-mib 4");
+  EXPECT_EQ(mc.status, 2) << mc.output;
+  EXPECT_NE(mc.output.find("--texture-pool-mib has no effect with --mesh-compare"), std::string::npos) << mc.output;
+}
+
 TEST(CookCli, TheCacheGivesTheSamePackAndRebuildsOnlyWhatChanged) {
   TempDir d;
   write_two_texture_box(d.path, 100);
@@ -733,7 +798,7 @@ TEST(RunCli, PolicyMistakesAreNamed) {
       {" --policy perceptual", "--policy needs a walkthrough"},
       {" --gold --policy perceptual --path walk", "--gold contradicts --policy perceptual"},
       {" --mode fast --path walk", "--mode must be frame-rate or steady"},
-      {" --upload-mib-per-frame 0 --path walk", "--upload-mib-per-frame must be an integer"},
+      {" --upload-mib-per-frame 0 --path walk", "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
       {" --debug-view depth", "--debug-view must be mip or ids"},
       {" --policy perceptual --drop-levels 2 --path walk", "--drop-levels is a residency of its own"},
       {" --id-map-scale 0 --path walk", "--id-map-scale must be an integer in 1..16"},

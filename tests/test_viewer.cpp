@@ -193,14 +193,16 @@ TEST_F(Viewer, BadPackAndNoDisplayAreNamedErrors) {
 
 TEST_F(Viewer, TheGameLoopOpensAWindowWhereThereIsADisplayAndStaysHeadlessElsewhere) {
   const RunResult windowed =
-      triage::test::run_command("xvfb-run -a " + std::string(TRIAGE_BIN_DIR) + "/triage-game-loop " +
-                                (*dir_ / "room.pack") + " walk --frames 31");
+      triage::test::run_command("xvfb-run -a " + std::string(TRIAGE_BIN_DIR) + "/triage-game-loop --pack " +
+                                (*dir_ / "room.pack") + " --path walk --frames 31");
   ASSERT_EQ(windowed.status, 0) << windowed.output;
-  EXPECT_NE(windowed.output.find("window: 640x480, SDL video driver x11"), std::string::npos)
+  // The shared options' frame (triage/options.h): 1024 x 768 in every program.
+  EXPECT_NE(windowed.output.find("window: 1024x768, SDL video driver x11"), std::string::npos)
       << windowed.output;
   EXPECT_NE(windowed.output.find("done: 31 frames"), std::string::npos) << windowed.output;
   const RunResult headless =
-      run("triage-game-loop " + (*dir_ / "room.pack") + " walk --frames 31", "-u DISPLAY -u WAYLAND_DISPLAY");
+      run("triage-game-loop --pack " + (*dir_ / "room.pack") + " --path walk --frames 31 --width 640 --height 480",
+          "-u DISPLAY -u WAYLAND_DISPLAY");
   ASSERT_EQ(headless.status, 0) << headless.output;
   EXPECT_NE(headless.output.find("(headless)"), std::string::npos) << headless.output;
   EXPECT_NE(headless.output.find("done: 31 frames"), std::string::npos) << headless.output;

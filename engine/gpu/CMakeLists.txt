@@ -13,5 +13,6 @@ triage_module(NAME gpu DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/renderer.cpp
   src/hud.cpp
   src/gl_formats.cpp
+  src/options.cpp
 )
 target_link_libraries(triage_gpu PUBLIC triage::core triage::platform_gl PRIVATE Threads::Threads PkgConfig::STB)

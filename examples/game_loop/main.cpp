@@ -5,7 +5,8 @@
 // presented into the window's framebuffer; headless otherwise (platform::HeadlessGl), or with
 // --headless.
 //
-//   triage-game-loop PACK [PATH] [--pool-mib M] [--envmap-slots K] [--policy P] [--frames N] [--headless]
+//   triage-game-loop --pack P [--path NAME] [the shared options: triage/options.h] [--frames N] [--headless]
+// (PACK [PATH] as the first words and --pool-mib are the old spellings, kept one release.)
 #if TRIAGE_GAME_LOOP_WINDOW
 #include <SDL.h>
 #endif
@@ -14,7 +15,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <string>
 
+#include "triage/options.h"
 #include "triage/platform/egl_context.h"
 #include "triage/renderer.h"
 
@@ -34,38 +37,52 @@ int fail(const char* what, triage::Error e, const char* detail = "") {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fprintf(stderr,
-                 "usage: triage-game-loop PACK [PATH] [--pool-mib M] [--envmap-slots K] "
-                 "[--policy perceptual|screen-size|visible-lru|gold] [--frames N]\n");
-    return 2;
-  }
-  triage::RendererDesc desc;
-  desc.pack_path = argv[1];
-  desc.engine.texture_pool_bytes = 16ull << 20;  // the console's texture memory
-  const char* path_name = nullptr;
+  // The options every program that runs the engine shares: one spelling, range and default.
+  triage::RuntimeOptions options;
   long max_frames = -1;
   bool headless = false;
-  for (int i = 2; i < argc; ++i) {
-    const bool has_value = i + 1 < argc;
-    if (!std::strcmp(argv[i], "--pool-mib") && has_value) {
-      desc.engine.texture_pool_bytes = std::strtoull(argv[++i], nullptr, 10) << 20;
-    } else if (!std::strcmp(argv[i], "--envmap-slots") && has_value) {
-      desc.engine.envmap_slots = uint32_t(std::strtoul(argv[++i], nullptr, 10));
-    } else if (!std::strcmp(argv[i], "--policy") && has_value) {
-      if (!triage::parse_policy(argv[++i], &desc.policy))
-        return fail("--policy", triage::Error::InvalidArgument);
-    } else if (!std::strcmp(argv[i], "--frames") && has_value) {
-      max_frames = std::strtol(argv[++i], nullptr, 10);
+  int positional = 0;  // PACK [PATH] as the first words: the old spelling
+  for (int i = 1; i < argc; ++i) {
+    std::string why, note;
+    const triage::OptionParse op = triage::parse_runtime_option(argc, argv, &i, &options, &why, &note);
+    if (!note.empty()) std::fprintf(stderr, "triage-game-loop: note: %s\n", note.c_str());
+    if (op == triage::OptionParse::Taken) continue;
+    if (op == triage::OptionParse::Error) {
+      std::fprintf(stderr, "triage-game-loop: error: %s (see triage-game-loop --help)\n", why.c_str());
+      return 2;
+    }
+    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+      std::printf("usage: triage-game-loop --pack P [--path NAME] [--frames N] [--headless]\n"
+                  "  walks the path (default: the pack's first) and prints every budget each second\n"
+                  "  --frames N   stop after N frames (default: the whole path)\n"
+                  "  --headless   no window, even where there is a display\n%s",
+                  triage::kRuntimeOptionsHelp);
+      return 0;
+    } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
+      char* end = nullptr;
+      max_frames = std::strtol(argv[++i], &end, 10);
+      if (*end || max_frames < 1 || max_frames > 100000000) {
+        std::fprintf(stderr, "triage-game-loop: error: --frames must be an integer in 1..100000000\n");
+        return 2;
+      }
     } else if (!std::strcmp(argv[i], "--headless")) {
       headless = true;
-    } else if (argv[i][0] != '-' && !path_name) {
-      path_name = argv[i];
+    } else if (argv[i][0] != '-' && positional < 2 && (positional ? options.path : options.pack).empty()) {
+      (positional++ ? options.path : options.pack) = argv[i];
+      std::fprintf(stderr, "triage-game-loop: note: a positional %s is deprecated: use %s %s\n",
+                   positional == 1 ? "PACK" : "PATH", positional == 1 ? "--pack" : "--path", argv[i]);
     } else {
-      std::fprintf(stderr, "triage-game-loop: unknown argument '%s'\n", argv[i]);
+      std::fprintf(stderr, "triage-game-loop: error: unknown argument '%s' (see triage-game-loop --help)\n",
+                   argv[i]);
       return 2;
     }
   }
+  if (options.pack.empty()) {
+    std::fprintf(stderr, "triage-game-loop: error: no pack given (--pack P)\n");
+    return 2;
+  }
+  const triage::RendererDesc& desc = options.renderer_desc();
+  const char* path_name = options.path.empty() ? nullptr : options.path.c_str();
 
   // The platform layer supplies the context; the renderer never sees a GL type. A window's
   // where there is a display, else a headless one.

@@ -17,6 +17,7 @@
 #include "triage/content/astc.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/gl_formats.h"
+#include "triage/options.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
 #include "triage/pack_reader.h"
@@ -53,13 +54,13 @@ void print_help() {
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
       "                       DIR/frames/NNNNN.png; --time T renders the one frame at T instead\n"
       "  --gold               every level of every texture resident, no budget (the reference)\n"
-      "  --policy P           who decides texture residency within --texture-pool-mib (default\n"
-      "                       64): gold (= --gold), perceptual (the paper), visible-lru (load\n"
-      "                       what is visible, evict the least recently used), screen-size\n"
-      "                       (projected-size level, then one uniform bias until it fits)\n"
+      "  --policy P           who decides texture residency within --texture-pool-mib: gold\n"
+      "                       (= --gold), perceptual (the paper; a walk's default), visible-lru\n"
+      "                       (load what is visible, evict the least recently used), screen-size\n"
+      "                       (projected-size level, then one uniform bias until it fits); a still\n"
+      "                       image (--time, --view) is the gold standard's unless --policy says\n"
       "  --mode M             frame-rate: the upload budget holds every frame (default);\n"
       "                       steady: hysteresis, and each decision is applied at once\n"
-      "  --upload-mib-per-frame U  texel bytes streamed per frame (default 4)\n"
       "  --id-map-scale K     the ID map is 1/K of the frame each way (default 4)\n"
       "  --id-map-every N     the ID pass runs every N frames (default 2)\n"
       "  --predict-frames F   the ID map's camera is where the viewer will be F frames on, from\n"
@@ -81,24 +82,18 @@ void print_help() {
       "  --judge-every K      (--compare) Butteraugli scores frames 0, K, 2K, ... of every variant\n"
       "                       against gold (default 25; 1: every frame); ΔE scores every frame\n"
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
-      "  --envmap-slots K     environment-map slots of the budgeted policies (default 8); glossy\n"
-      "                       objects without one show the shared static fallback map\n"
+      "  --envmap-slots K     environment-map slots of the budgeted policies; glossy objects\n"
+      "                       without one show the shared static fallback map\n"
       "  --envmap-policy P    who gets the slots: perceptual (with --policy), largest-first (the\n"
       "                       objects largest on screen), all (the default without --policy)\n"
-      "  --target-ms T        the maps' refresh steps per frame adapt so that frames take T ms;\n"
-      "                       without it a whole map (14 steps) is refreshed every frame\n"
-      "  --no-envmaps         glossy objects shade diffuse only\n"
-      "  --texture-formats L  the pack formats textures may be resident in, of rgba8, astc4x4,\n"
-      "                       astc6x6, astc8x8 (default: all the pack stores that GL can sample);\n"
-      "                       --compare also runs perceptual limited to rgba8 beside them\n"
-      "  --io-workers N       threads that read and decompress texture levels (default 1)\n"
+      "  --target-ms T        without it a whole map (14 steps) is refreshed every frame\n"
+      "  --texture-formats L  --compare also runs perceptual limited to rgba8 beside them\n"
       "  --finish-frames      end every frame with glFinish, so frame times include the GPU's\n"
       "                       work (a measuring option; the engine's frame loop does not wait;\n"
       "                       --compare always does, to time each variant's frame on its own)\n"
       "  --upload-on-frame-thread  the streamer's GL work (storage, copies, uploads) inside the\n"
       "                       frame thread's slice, not on the upload thread (a measuring option)\n"
-      "  --deterministic      fixed work per frame, not the clock (the allocator slice and the\n"
-      "                       frame-time target): the same run gives the same decisions and images\n"
+
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
       "  object per frame: coverage, q_d, q_e, has_map)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
@@ -112,13 +107,18 @@ void print_help() {
       "                       auto reads it)\n"
       "  --view mesh          the radiosity mesh at N elements (default: the pack's), capped by\n"
       "                       the element budget --max-elements (the default for scene packs)\n"
-      "  --view contact       every texture of the pack (the default for texture packs)\n");
+      "  --view contact       every texture of the pack (the default for texture packs)\n"
+      "  a flag the chosen mode would ignore is an error (--mode with --compare, --policy with\n"
+      "  --mesh-compare, ...)\n"
+      "%s",
+      kRuntimeOptionsHelp);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   triage::platform::remove_temporaries_on_signal();  // an interrupted run leaves no temporary
+  RuntimeOptions rt;  // the options every program that runs the engine shares (triage/options.h)
   std::string pack_path, out_dir, view, image, path_name;
   float path_time = -1.0f, fps = 30.0f;
   bool frames = false, gold = false, culling = true;
@@ -128,7 +128,7 @@ int main(int argc, char** argv) {
   TexturePolicy policy = TexturePolicy::Gold;
   bool policy_given = false;
   ResidencyMode mode = ResidencyMode::FrameRate;
-  uint64_t upload_mib = 0, id_scale = 4, id_every = 2;
+  uint64_t upload_bytes = 0, id_scale = 4, id_every = 2;
   gpu::PredictionCamera::Options prediction;
   uint64_t coverage_history = 4;
   bool hidden_recency = true;
@@ -159,34 +159,17 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
+    std::string why;
+    if (const OptionParse op = parse_runtime_option(argc, argv, &i, &rt, &why); op == OptionParse::Taken) {
+      continue;
+    } else if (op == OptionParse::Error) {
+      return cli::usage_error(kTool, why);
+    }
     if (a == "--help" || a == "-h") {
       print_help();
       return 0;
-    } else if (a == "--pack") {
-      pack_path = value();
     } else if (a == "--out") {
       out_dir = value();
-    } else if (a == "--width") {
-      if (!cli::parse_u64(value(), &width) || width < 16 || width > 8192)
-        return cli::usage_error(kTool, "--width must be an integer in 16..8192");
-    } else if (a == "--height") {
-      if (!cli::parse_u64(value(), &height) || height < 16 || height > 8192)
-        return cli::usage_error(kTool, "--height must be an integer in 16..8192");
-    } else if (a == "--texture-pool-mib") {
-      // A real scene's share of its texture memory is rarely a whole MiB: fractions are
-      // accepted, down to 1 KiB, and rounded to the byte.
-      double mib = 0;
-      if (!cli::parse_number(value(), 1.0 / 1024.0, double(EngineLimits::kMaxTexturePoolBytes >> 20), &mib))
-        return cli::usage_error(kTool, "--texture-pool-mib must be a number of MiB in 0.001.." +
-                                           std::to_string(EngineLimits::kMaxTexturePoolBytes >> 20));
-      pool_bytes_arg = uint64_t(std::llround(mib * 1048576.0));
-    } else if (a == "--texture-formats") {
-      std::vector<uint32_t> codes;
-      std::string why;
-      if (!content::parse_texture_formats(value(), &codes, &why))
-        return cli::usage_error(kTool, "--texture-formats: " + why);
-      format_mask = 0;
-      for (uint32_t c : codes) format_mask |= 1u << c;
     } else if (a == "--view") {
       view = value();
       if (view != "contact" && view != "mesh")
@@ -201,8 +184,6 @@ int main(int argc, char** argv) {
       if (c != "photometric" && c != "perceptual")
         return cli::usage_error(kTool, "--criterion must be photometric or perceptual");
       criterion = c == "perceptual" ? 1 : 0;
-    } else if (a == "--path") {
-      path_name = value();
     } else if (a == "--time") {
       double number = 0;
       if (!cli::parse_number(value(), 0, 1e6, &number))
@@ -222,17 +203,6 @@ int main(int argc, char** argv) {
       if (!cli::parse_number(value(), 1, 240, &number))
         return cli::usage_error(kTool, "--fps must be in 1..240");
       fps = float(number);
-    } else if (a == "--policy") {
-      if (!parse_policy(value(), &policy))
-        return cli::usage_error(kTool, "--policy must be gold, perceptual, visible-lru or screen-size");
-      policy_given = true;
-    } else if (a == "--mode") {
-      if (!parse_mode(value(), &mode)) return cli::usage_error(kTool, "--mode must be frame-rate or steady");
-    } else if (a == "--upload-mib-per-frame") {
-      if (!cli::parse_u64(value(), &upload_mib) || upload_mib < 1 ||
-          upload_mib > (EngineLimits::kMaxUploadBytesPerFrame >> 20))
-        return cli::usage_error(kTool, "--upload-mib-per-frame must be an integer in 1.." +
-                                           std::to_string(EngineLimits::kMaxUploadBytesPerFrame >> 20));
     } else if (a == "--id-map-scale") {
       if (!cli::parse_u64(value(), &id_scale) || id_scale < 1 || id_scale > 16)
         return cli::usage_error(kTool, "--id-map-scale must be an integer in 1..16");
@@ -302,11 +272,6 @@ int main(int argc, char** argv) {
       if (!cli::parse_number(value(), 0.001, 10000, &number))
         return cli::usage_error(kTool, "--bus-gb-per-s must be in 0.001..10000");
       bus_gbps = number;
-    } else if (a == "--envmap-slots") {
-      if (!cli::parse_u64(value(), &envmap_slots) || envmap_slots < 1 ||
-          envmap_slots > EngineLimits::kMaxEnvmapSlots)
-        return cli::usage_error(kTool, "--envmap-slots must be an integer in 1.." +
-                                           std::to_string(EngineLimits::kMaxEnvmapSlots));
     } else if (a == "--envmap-policy") {
       const std::string v = value();
       if (v == "perceptual")
@@ -318,23 +283,10 @@ int main(int argc, char** argv) {
       else
         return cli::usage_error(kTool, "--envmap-policy must be perceptual, largest-first or all");
       envmap_policy_given = true;
-    } else if (a == "--deterministic") {
-      deterministic = true;
     } else if (a == "--finish-frames") {
       finish_frames = true;
     } else if (a == "--upload-on-frame-thread") {
       upload_on_frame_thread = true;
-    } else if (a == "--io-workers") {
-      if (!cli::parse_u64(value(), &io_workers) || io_workers < 1 || io_workers > EngineLimits::kMaxIoWorkers)
-        return cli::usage_error(
-            kTool, "--io-workers must be an integer in 1.." + std::to_string(EngineLimits::kMaxIoWorkers));
-    } else if (a == "--no-envmaps") {
-      envmaps = false;
-    } else if (a == "--target-ms") {
-      double number = 0;
-      if (!cli::parse_number(value(), 1, 10000, &number))
-        return cli::usage_error(kTool, "--target-ms must be a frame time in 1..10000 ms");
-      target_ms = number;
     } else if (a == "--edges") {
       edges = true;
     } else if (a == "--image") {
@@ -345,12 +297,39 @@ int main(int argc, char** argv) {
       return cli::usage_error(kTool, "unknown argument '" + a + "'");
     }
   }
+  // The shared options, into the run's own names.
+  pack_path = rt.pack;
+  path_name = rt.path;
+  width = rt.desc.width;
+  height = rt.desc.height;
+  pool_bytes_arg = rt.given & kOptTexturePool ? rt.desc.engine.texture_pool_bytes : 0;
+  upload_bytes = rt.desc.engine.upload_bytes_per_frame;
+  envmap_slots = rt.desc.engine.envmap_slots;
+  io_workers = rt.desc.engine.io_workers;
+  policy = rt.desc.policy;
+  policy_given = rt.given & kOptPolicy;
+  mode = rt.desc.mode;
+  format_mask = rt.desc.format_mask;
+  deterministic = rt.desc.deterministic;
+  envmaps = rt.desc.envmaps;
+  target_ms = rt.desc.target_ms;
   if (pack_path.empty()) return cli::usage_error(kTool, "no pack given (--pack P)");
   if (out_dir.empty()) return cli::usage_error(kTool, "no output directory given (--out DIR)");
   if (std::string why; !cli::writable(out_dir, true, &why))  // before a minute of rendering
     return cli::fail(kTool, out_dir, Error::FileWriteFailed, "--out: " + why);
 
+  // A shared option the chosen mode would ignore is an error, named.
+  auto ignored = [&](uint32_t bits, const char* mode_name) -> int {
+    for (uint32_t b = 1; b <= kOptTargetMs; b <<= 1)
+      if (rt.given & bits & b)
+        return cli::usage_error(kTool, std::string(runtime_option_flag(b)) + " has no effect with " + mode_name);
+    return 0;
+  };
   if (!mesh_compare.empty()) {
+    if (int rc = ignored(kOptTexturePool | kOptUpload | kOptEnvmapSlots | kOptIoWorkers | kOptMode |
+                             kOptFormats | kOptDeterministic | kOptNoEnvmaps | kOptTargetMs,
+                         "--mesh-compare (the mesh, not the textures)"))
+      return rc;
     if (pick_criterion && mesh_compare.size() != 1)
       return cli::usage_error(kTool, "--pick-criterion measures one count: --mesh-compare N");
     if (compare || policy_given || gold || drop_levels || path_time >= 0 || elements || criterion >= 0)
@@ -382,6 +361,11 @@ int main(int argc, char** argv) {
       return cli::usage_error(kTool,
                               "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
                               "--debug-view, --time, --envmap-policy or --no-envmaps");
+    // Each variant's mode and the engine's readers are the comparison's own.
+    if (int rc = ignored(kOptMode | kOptIoWorkers, "--compare (it runs each variant's mode itself)")) return rc;
+    if (elements || max_elements || !culling)
+      return cli::usage_error(kTool, "--compare walks the pack's default mesh, culled: no --elements, "
+                                     "--max-elements or --no-culling");
     platform::HeadlessGl cgl;
     std::string cdetail;
     if (Error e = cgl.create(&cdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, cdetail);
@@ -396,7 +380,7 @@ int main(int argc, char** argv) {
     co.pool_bytes = pool_bytes_arg;
     co.pool_fraction = pool_fraction;
     co.duration = float(compare_seconds);
-    co.upload_bytes = upload_mib << 20;
+    co.upload_bytes = upload_bytes;
     co.all_frames = frames;
     co.prediction = prediction;
     co.coverage_history = uint32_t(coverage_history);
@@ -414,6 +398,11 @@ int main(int argc, char** argv) {
     co.format_mask = format_mask;
     return eval::run_compare(co, cgl.info());
   }
+  // A walk without --policy, --gold or --drop-levels is managed by the shared default
+  // (perceptual, as triage-view and the game loop have it): `--path walk --texture-pool-mib 4`
+  // walks within 4 MiB. A still image (--time, --view) stays the gold standard's.
+  if (!policy_given && !gold && !drop_levels && !path_name.empty() && path_time < 0 && view.empty())
+    policy_given = true;
   if (policy_given && policy == TexturePolicy::Gold) gold = true;
   if (gold) {
     if (policy_given && policy != TexturePolicy::Gold)
@@ -431,7 +420,7 @@ int main(int argc, char** argv) {
   const uint64_t nominal_pool = pool_bytes_arg ? pool_bytes_arg : EngineLimits::kDefaultTexturePoolBytes;
   EngineDesc desc;
   desc.texture_pool_bytes = managed ? nominal_pool : pool_bytes_arg && !gold ? pool_bytes_arg : 1ull << 30;
-  desc.upload_bytes_per_frame = upload_mib << 20;
+  desc.upload_bytes_per_frame = upload_bytes;
   desc.io_workers = uint32_t(io_workers);
   desc.upload_on_frame_thread = upload_on_frame_thread;
   desc.max_elements = uint32_t(max_elements);

@@ -23,6 +23,7 @@
 #include "triage/platform/clock.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
+#include "triage/options.h"
 #include "triage/renderer.h"
 
 using namespace triage;
@@ -33,19 +34,17 @@ constexpr const char* kTool = "triage-view";
 
 void print_help() {
   std::printf(
-      "usage: triage-view PACK [--width W] [--height H] [--path NAME] [--time T] [--play]\n"
-      "                   [--policy perceptual|screen-size|visible-lru|gold] [--mode frame-rate|steady]\n"
-      "                   [--texture-pool-mib M] [--view shaded|accuracy|ids] [--no-hud]\n"
+      "usage: triage-view --pack P [the shared options below] [--time T] [--play]\n"
+      "                   [--view shaded|accuracy|ids|envmaps] [--no-hud]\n"
       "                   [--frames N --screenshot PATH] [--stats PATH] [--keys LIST]\n"
-      "  opens PACK in a window (SDL2: X11, Wayland, or KMSDRM on a board without a desktop)\n"
-      "  --path NAME      start on this camera path (default: the pack's first; none: the framing view)\n"
-      "  --time T         at T seconds of it; --play plays it from there\n"
-      "  --policy P       who decides texture residency within the pool (default perceptual; gold:\n"
-      "                   every level, no budget, cannot be switched live)\n"
-      "  --texture-pool-mib M  the texture pool (default: the engine's, 64)\n"
+      "  opens the pack in a window (SDL2: X11, Wayland, or KMSDRM on a board without a desktop);\n"
+      "  any run of triage-run can be watched with the same shared options\n"
+      "%s"
+      "  (--path: the path to start on, default the pack's first, none: the framing view;\n"
+      "   --policy gold cannot be switched live)\n"
+      "  --time T         at T seconds of the path; --play plays it from there\n"
       "  --view V         shaded (default), accuracy (resident level against the level gold samples),\n"
       "                   ids (the TextureIDMap's draw pairs), envmaps (glossy objects by their map)\n"
-      "  --envmap-slots K the environment maps' slots (default: the engine's, 8)\n"
       "  --frames N       draw N frames, write the last to --screenshot PATH (PNG, with the HUD), exit\n"
       "  --stats PATH     at exit, the last frame's budgets and timings as JSON (what the HUD shows)\n"
       "  --keys LIST      scripted input, injected as SDL key events: F:KEY presses KEY at frame F,\n"
@@ -61,7 +60,8 @@ void print_help() {
       "  PageDown PageUp  the pool the decisions fit in /1.25, x1.25 (up to --texture-pool-mib)\n"
       "  P                pause / resume streaming\n"
       "  H                HUD on / off                         F12  screenshot (triage-view-NNN.png)\n"
-      "  Esc              quit\n");
+      "  Esc              quit\n",
+      kRuntimeOptionsHelp);
 }
 
 int sdl_fail(const std::string& what) {
@@ -182,13 +182,12 @@ struct ScriptedKey {
 };
 
 struct Args {
+  RuntimeOptions rt;  // the options every program that runs the engine shares (triage/options.h)
   std::string pack, path_name, screenshot, stats;
   std::vector<ScriptedKey> keys;
-  uint32_t width = 1024, height = 768, frames = 0, envmap_slots = 0;
-  double time = -1, pool_mib = 0;
+  uint32_t width = 1024, height = 768, frames = 0;
+  double time = -1;
   bool play = false, hud = true;
-  TexturePolicy policy = TexturePolicy::Perceptual;
-  ResidencyMode mode = ResidencyMode::FrameRate;
   RendererView view = RendererView::Shaded;
 };
 
@@ -197,42 +196,20 @@ int parse(int argc, char** argv, Args& a) {
     const std::string s = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
     uint64_t n = 0;
-    double d = 0;
+    std::string why;
+    if (const OptionParse op = parse_runtime_option(argc, argv, &i, &a.rt, &why); op == OptionParse::Taken) {
+      continue;
+    } else if (op == OptionParse::Error) {
+      return cli::usage_error(kTool, why);
+    }
     if (s == "--help" || s == "-h") {
       print_help();
       return -1;
-    } else if (s == "--width" || s == "--height") {
-      if (!cli::parse_u64(value(), &n) || n < 16 || n > 8192)
-        return cli::usage_error(kTool, s + " must be in 16..8192");
-      (s == "--width" ? a.width : a.height) = uint32_t(n);
-    } else if (s == "--path") {
-      a.path_name = value();
     } else if (s == "--time") {
       if (!cli::parse_number(value(), 0, 1e6, &a.time))
         return cli::usage_error(kTool, "--time must be seconds >= 0");
     } else if (s == "--play") {
       a.play = true;
-    } else if (s == "--policy") {
-      const std::string p = value();
-      if (p == "perceptual")
-        a.policy = TexturePolicy::Perceptual;
-      else if (p == "screen-size")
-        a.policy = TexturePolicy::ScreenSize;
-      else if (p == "visible-lru")
-        a.policy = TexturePolicy::VisibleLru;
-      else if (p == "gold")
-        a.policy = TexturePolicy::Gold;
-      else
-        return cli::usage_error(kTool, "--policy must be perceptual, screen-size, visible-lru or gold");
-    } else if (s == "--mode") {
-      const std::string m = value();
-      if (m != "frame-rate" && m != "steady")
-        return cli::usage_error(kTool, "--mode must be frame-rate or steady");
-      a.mode = m == "steady" ? ResidencyMode::Steady : ResidencyMode::FrameRate;
-    } else if (s == "--texture-pool-mib") {
-      if (!cli::parse_number(value(), 0.0625, 65536, &d))
-        return cli::usage_error(kTool, "--texture-pool-mib must be in 0.0625..65536");
-      a.pool_mib = d;
     } else if (s == "--view") {
       const std::string v = value();
       if (v == "shaded")
@@ -245,10 +222,6 @@ int parse(int argc, char** argv, Args& a) {
         a.view = RendererView::EnvMaps;
       else
         return cli::usage_error(kTool, "--view must be shaded, accuracy, ids or envmaps");
-    } else if (s == "--envmap-slots") {
-      if (!cli::parse_u64(value(), &n) || n > 64)
-        return cli::usage_error(kTool, "--envmap-slots must be in 0..64");
-      a.envmap_slots = uint32_t(n);
     } else if (s == "--no-hud") {
       a.hud = false;
     } else if (s == "--frames") {
@@ -283,13 +256,19 @@ int parse(int argc, char** argv, Args& a) {
         a.keys.push_back(k);
         at = comma + 1;
       }
-    } else if (!s.empty() && s[0] != '-' && a.pack.empty()) {
-      a.pack = s;
+    } else if (!s.empty() && s[0] != '-' && a.rt.pack.empty()) {
+      // The old spelling, kept one release.
+      std::fprintf(stderr, "%s: note: a positional PACK is deprecated: use --pack %s\n", kTool, s.c_str());
+      a.rt.pack = s;
     } else {
       return cli::usage_error(kTool, "unknown argument '" + s + "'");
     }
   }
-  if (a.pack.empty()) return cli::usage_error(kTool, "no pack given");
+  if (a.rt.pack.empty()) return cli::usage_error(kTool, "no pack given (--pack P)");
+  a.pack = a.rt.pack;
+  a.path_name = a.rt.path;
+  a.width = a.rt.desc.width;
+  a.height = a.rt.desc.height;
   if (!a.screenshot.empty() && a.frames == 0) return cli::usage_error(kTool, "--screenshot needs --frames N");
   // The outputs checked before the window opens and the frames run.
   for (const std::string* o : {&a.screenshot, &a.stats}) {
@@ -355,14 +334,7 @@ int main(int argc, char** argv) {
   SDL_GL_SetSwapInterval(a.frames ? 0 : 1);
   int code = 0;
   {
-    RendererDesc desc;
-    desc.pack_path = a.pack.c_str();
-    desc.width = a.width;
-    desc.height = a.height;
-    desc.policy = a.policy;
-    desc.mode = a.mode;
-    if (a.pool_mib > 0) desc.engine.texture_pool_bytes = uint64_t(a.pool_mib * 1048576.0);
-    desc.engine.envmap_slots = a.envmap_slots;
+    const RendererDesc& desc = a.rt.renderer_desc();
     std::unique_ptr<Renderer> r;
     char detail[512] = {0};
     gpu::Hud hud;

@@ -85,7 +85,8 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   }
   const bool gold = desc.policy == TexturePolicy::Gold;
   std::string text;
-  if (Error e = m.scene.load(m.engine, m.pack, 0, -1, &text, gold ? 0 : 64); e != Error::Ok) {
+  if (Error e = m.scene.load(m.engine, m.pack, 0, -1, &text, gold ? 0 : 64, nullptr, desc.format_mask);
+      e != Error::Ok) {
     set_detail(detail, detail_size, text.empty() ? std::string(desc.pack_path) : text);
     return e;
   }
@@ -102,6 +103,8 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   ro.id_map_interval = 2;
   ro.id_map_fov_scale = m.predictor.options().fov_scale;
   ro.envmaps = desc.envmaps;
+  ro.format_mask = desc.format_mask;
+  ro.deterministic = desc.deterministic;
   ro.envmap.policy = gold ? gpu::EnvMapPolicy::All : gpu::EnvMapPolicy::Perceptual;
   ro.envmap.target_ms = desc.target_ms;
   if (Error e = m.rc.init(m.engine, m.pack, m.scene, ro, &text); e != Error::Ok) {

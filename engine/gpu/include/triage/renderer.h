@@ -50,6 +50,12 @@ struct RendererDesc {
   ResidencyMode mode = ResidencyMode::FrameRate;
   double target_ms = 0;  // frame-time target of the environment maps' refresh (0: none)
   bool envmaps = true;   // glossy objects' environment maps
+  // Pack formats textures may be resident in (bit c = pack::TextureFormat code c; the
+  // context's own limit applies too).
+  uint32_t format_mask = ~0u;
+  // Fixed work per frame, not the clock: a run repeats decision for decision (the allocator
+  // slice and the frame-time target set aside; gpu::ResidencyOptions::deterministic).
+  bool deterministic = false;
 };
 
 // One budget: what it may hold, holds now, and held at most since create().
