@@ -195,11 +195,13 @@ TEST(CookCli, JudgeTablesScoresEveryApproximationAndNamesItsMistakes) {
   std::vector<uint8_t> px(48 * 40 * 3);
   for (int y = 0; y < 40; ++y)
     for (int x = 0; x < 48; ++x)
-      for (int c = 0; c < 3; ++c) px[size_t(y * 48 + x) * 3 + c] = uint8_t((x * 37 + y * 91 + c * 50) % 200 + 20);
+      for (int c = 0; c < 3; ++c)
+        px[size_t(y * 48 + x) * 3 + c] = uint8_t((x * 37 + y * 91 + c * 50) % 200 + 20);
   fs::create_directories(d.path / "images");
   ASSERT_TRUE(stbi_write_png((d / "images/noise.png").c_str(), 48, 40, 3, px.data(), 48 * 3));
-  const RunResult r = run("triage-cook --judge-tables " + (d / "images") +
-                          " builtin:spectra --size 32 --texture-formats rgba8,astc6x6 --judge-out " + (d / "j"));
+  const RunResult r =
+      run("triage-cook --judge-tables " + (d / "images") +
+          " builtin:spectra --size 32 --texture-formats rgba8,astc6x6 --judge-out " + (d / "j"));
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("rank correlation with Butteraugli"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("11/11 spectrum-b3.0-colour"), std::string::npos) << "progress per texture";
@@ -212,7 +214,8 @@ TEST(CookCli, JudgeTablesScoresEveryApproximationAndNamesItsMistakes) {
   std::map<std::string, int> per_texture;
   while (std::getline(csv, line)) {
     ++per_texture[line.substr(0, line.find(','))];
-    EXPECT_TRUE(line.find(",rgba8,") != std::string::npos || line.find(",astc6x6,") != std::string::npos) << line;
+    EXPECT_TRUE(line.find(",rgba8,") != std::string::npos || line.find(",astc6x6,") != std::string::npos)
+        << line;
   }
   EXPECT_EQ(per_texture.size(), 11u) << "the image and the ten spectra";
   // 32²: displayed levels 0..2 (32, 16, 8 texels): RGBA8 3 drops, ASTC 6×6 4 first levels each.
@@ -227,15 +230,19 @@ TEST(CookCli, JudgeTablesScoresEveryApproximationAndNamesItsMistakes) {
        {std::string("triage-cook --judge-tables builtin:nothing --judge-out ") + (d / "b1"),
         std::string("triage-cook --judge-tables builtin:spectra -o ") + (d / "b2.pack"),
         std::string("triage-cook --judge-out ") + (d / "b3") + " builtin:textures -o " + (d / "b3.pack"),
-        std::string("triage-cook --judge-tables builtin:spectra --judge-sweep pooling=0.5 --judge-out ") + (d / "b4"),
-        std::string("triage-cook builtin:textures --size 16 --table-term sharpness=2 -o ") + (d / "b5.pack")}) {
+        std::string("triage-cook --judge-tables builtin:spectra --judge-sweep pooling=0.5 --judge-out ") +
+            (d / "b4"),
+        std::string("triage-cook builtin:textures --size 16 --table-term sharpness=2 -o ") +
+            (d / "b5.pack")}) {
     const RunResult b = run(bad);
     EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
   }
-  for (const char* f : {"b1", "b2.pack", "b3", "b3.pack", "b4", "b5.pack"}) EXPECT_FALSE(fs::exists(d.path / f)) << f;
+  for (const char* f : {"b1", "b2.pack", "b3", "b3.pack", "b4", "b5.pack"})
+    EXPECT_FALSE(fs::exists(d.path / f)) << f;
   // --table-term: the same textures with METHOD.md's terms give other tables.
   ASSERT_EQ(run("triage-cook builtin:textures --size 32 --tables " + (d / "now.csv")).status, 0);
-  ASSERT_EQ(run("triage-cook builtin:textures --size 32 --table-term chain-minimum=1 --table-term pooling=1 --tables " +
+  ASSERT_EQ(run("triage-cook builtin:textures --size 32 --table-term chain-minimum=1 --table-term pooling=1 "
+                "--tables " +
                 (d / "before.csv"))
                 .status,
             0);
@@ -388,8 +395,8 @@ TEST(CookCli, AnUnwritableOutputStopsTheCommandBeforeAnyWork) {
   EXPECT_FALSE(fs::exists(d.path / "t.pack"));
   // A folder that does not exist yet is fine for an output folder (made on demand), not for a
   // file's: the cook makes --elevation-maps, and a pack's folder must be there.
-  const RunResult ok = run("triage-cook builtin:textures --size 16 -o " + (d / "t.pack") + " --elevation-maps " +
-                           (d / "new/maps"));
+  const RunResult ok = run("triage-cook builtin:textures --size 16 -o " + (d / "t.pack") +
+                           " --elevation-maps " + (d / "new/maps"));
   EXPECT_EQ(ok.status, 0) << ok.output;
   EXPECT_TRUE(fs::is_directory(d.path / "new" / "maps"));
   const RunResult nofolder = run("triage-cook builtin:textures --size 16 -o " + (d / "none/t.pack"));
@@ -415,7 +422,8 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
       {"--width", "16", "15", "--width must be an integer in 16..8192"},
       {"--height", "8192", "8193", "--height must be an integer in 16..8192"},
       {"--texture-pool-mib", "0.001", "0.0005", "--texture-pool-mib must be a number of MiB in 0.001..65536"},
-      {"--upload-mib-per-frame", "0.5", "5000", "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
+      {"--upload-mib-per-frame", "0.5", "5000",
+       "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
       {"--envmap-slots", "256", "0", "--envmap-slots must be an integer in 1..256"},
       {"--io-workers", "8", "9", "--io-workers must be an integer in 1..8"},
       {"--policy", "screen-size", "best", "--policy must be gold, perceptual, visible-lru or screen-size"},
@@ -445,7 +453,8 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
           << prog << " " << triage::runtime_option_flag(b);
   }
   const RunResult old_view = run("triage-view " + pack, "-u DISPLAY -u WAYLAND_DISPLAY");
-  EXPECT_NE(old_view.output.find("a positional PACK is deprecated: use --pack"), std::string::npos) << old_view.output;
+  EXPECT_NE(old_view.output.find("a positional PACK is deprecated: use --pack"), std::string::npos)
+      << old_view.output;
   const RunResult old_loop = run("triage-game-loop --headless " + pack + " walk --pool-mib 2");
   EXPECT_NE(old_loop.output.find("--pool-mib is deprecated: use --texture-pool-mib"), std::string::npos)
       << old_loop.output;
@@ -458,7 +467,8 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
   EXPECT_EQ(cull.status, 2) << cull.output;
   const RunResult mc = run(programs[0] + " --mesh-compare 100 --texture-pool-mib 4");
   EXPECT_EQ(mc.status, 2) << mc.output;
-  EXPECT_NE(mc.output.find("--texture-pool-mib has no effect with --mesh-compare"), std::string::npos) << mc.output;
+  EXPECT_NE(mc.output.find("--texture-pool-mib has no effect with --mesh-compare"), std::string::npos)
+      << mc.output;
 }
 
 TEST(CookCli, TheCacheGivesTheSamePackAndRebuildsOnlyWhatChanged) {
@@ -569,8 +579,9 @@ TEST(RunCli, MeshCompareWritesEveryViewAndTheCookPicksByIt) {
   EXPECT_FALSE(fs::exists(d.path / "room-criterion" / "measured.pack")) << "the measured copy is removed";
   RunResult stats = run("triage-cook --mesh-stats " + (d / "room.pack"));
   ASSERT_EQ(stats.status, 0) << stats.output;
-  EXPECT_NE(stats.output.find(std::string("loaded by default (") + (photometric ? "photometric)" : "perceptual)")),
-            std::string::npos)
+  EXPECT_NE(
+      stats.output.find(std::string("loaded by default (") + (photometric ? "photometric)" : "perceptual)")),
+      std::string::npos)
       << stats.output;
   // Without a triage-run to start: a named error, exit 1, and no pack written.
   RunResult norun = run("triage-cook " + scene + " -o " + (d / "room2.pack") +
@@ -798,7 +809,8 @@ TEST(RunCli, PolicyMistakesAreNamed) {
       {" --policy perceptual", "--policy needs a walkthrough"},
       {" --gold --policy perceptual --path walk", "--gold contradicts --policy perceptual"},
       {" --mode fast --path walk", "--mode must be frame-rate or steady"},
-      {" --upload-mib-per-frame 0 --path walk", "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
+      {" --upload-mib-per-frame 0 --path walk",
+       "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
       {" --debug-view depth", "--debug-view must be mip or ids"},
       {" --policy perceptual --drop-levels 2 --path walk", "--drop-levels is a residency of its own"},
       {" --id-map-scale 0 --path walk", "--id-map-scale must be an integer in 1..16"},

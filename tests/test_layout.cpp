@@ -88,13 +88,15 @@ TEST(Layout, EachRuleFailsOnAPlantedViolation) {
 // built triage-cook loads no EGL or GLES library, and the CLI's --criterion auto renders in
 // triage-run, another process (RunCli.MeshCompareWritesEveryViewAndTheCookPicksByIt).
 TEST(Layout, TheCookLinksNoGlLibrary) {
-  const triage::test::RunResult r = triage::test::run_command("ldd " + std::string(TRIAGE_PROGRAM_DIR) + "/triage-cook");
+  const triage::test::RunResult r =
+      triage::test::run_command("ldd " + std::string(TRIAGE_PROGRAM_DIR) + "/triage-cook");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("libzstd"), std::string::npos) << "ldd lists the cook's libraries\n" << r.output;
   for (const char* lib : {"libEGL", "libGLES", "libGL.", "libgbm", "libSDL2"})
     EXPECT_EQ(r.output.find(lib), std::string::npos) << lib << "\n" << r.output;
   // triage-run, which renders, does load them: the check sees a GL library where there is one.
-  const triage::test::RunResult run = triage::test::run_command("ldd " + std::string(TRIAGE_PROGRAM_DIR) + "/triage-run");
+  const triage::test::RunResult run =
+      triage::test::run_command("ldd " + std::string(TRIAGE_PROGRAM_DIR) + "/triage-run");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("libEGL"), std::string::npos) << run.output;
 }

@@ -465,7 +465,8 @@ TEST(Pack, TheTablesPoolingTravelsWithThePackAndALieIsCorruption) {
   const uint32_t count = bytes::load_u32(x.data() + pack::header::kSectionCountAt);
   for (uint32_t i = 0; i < count; ++i) {
     uint8_t* e = x.data() + pack::kHeaderBytes + i * pack::kSectionEntryBytes;
-    if (bytes::load_u32(e) == pack::kSectionSpatialPooling) bytes::store_u32(e, pack::fourcc('X', 'P', 'O', 'L'));
+    if (bytes::load_u32(e) == pack::kSectionSpatialPooling)
+      bytes::store_u32(e, pack::fourcc('X', 'P', 'O', 'L'));
   }
   fix_section_checksum(x, pack::kSectionSpatialPooling);
   Loaded old;

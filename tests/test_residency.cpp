@@ -29,6 +29,7 @@
 #include "triage/content/procedural.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/envmap_gpu.h"
+#include "triage/gpu/gl_formats.h"
 #include "triage/gpu/gl_uploader.h"
 #include "triage/gpu/id_map.h"
 #include "triage/gpu/residency.h"
@@ -38,7 +39,6 @@
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
 #include "triage/platform/file.h"
-#include "triage/gpu/gl_formats.h"
 #include "triage/platform/gl.h"
 
 namespace fs = std::filesystem;

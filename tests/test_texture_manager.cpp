@@ -32,9 +32,8 @@ struct Pack {
     content::CookedTexture t;
     content::TextureCookOptions o;
     o.params.table.pooling = pooling;
-    EXPECT_EQ(
-        content::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t, o),
-        Error::Ok);
+    EXPECT_EQ(content::cook_texture("tiles", content::make_texture(content::TextureKind::Tiles, 64, 1), t, o),
+              Error::Ok);
     EXPECT_EQ(b.add_texture(std::move(t)), Error::Ok);
     ImageF flat(64, 64);
     for (size_t i = 0; i < flat.texels.size(); ++i) flat.texels[i] = i % 4 == 3 ? 1.0f : 0.4f;
@@ -185,9 +184,9 @@ TEST(TextureManager, PixelsPoolOverTheFrameWithTheTablesExponent) {
     // Another resource's error on the same scale: share · error^p, an uncalibrated error above
     // the judge's range counted at its ceiling.
     EXPECT_FLOAT_EQ(m.pooled_quality(0.25f, 2.0f), -0.25f * std::pow(2.0f, pooling));
-    EXPECT_FLOAT_EQ(m.pooled_quality(0.25f, 28.0f),
-                    pooling == 1.0f ? -0.25f * 28.0f
-                                    : -0.25f * std::pow(perception::kUncalibratedErrorCeiling, pooling));
+    EXPECT_FLOAT_EQ(
+        m.pooled_quality(0.25f, 28.0f),
+        pooling == 1.0f ? -0.25f * 28.0f : -0.25f * std::pow(perception::kUncalibratedErrorCeiling, pooling));
   }
 }
 

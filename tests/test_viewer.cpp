@@ -200,9 +200,9 @@ TEST_F(Viewer, TheGameLoopOpensAWindowWhereThereIsADisplayAndStaysHeadlessElsewh
   EXPECT_NE(windowed.output.find("window: 1024x768, SDL video driver x11"), std::string::npos)
       << windowed.output;
   EXPECT_NE(windowed.output.find("done: 31 frames"), std::string::npos) << windowed.output;
-  const RunResult headless =
-      run("triage-game-loop --pack " + (*dir_ / "room.pack") + " --path walk --frames 31 --width 640 --height 480",
-          "-u DISPLAY -u WAYLAND_DISPLAY");
+  const RunResult headless = run("triage-game-loop --pack " + (*dir_ / "room.pack") +
+                                     " --path walk --frames 31 --width 640 --height 480",
+                                 "-u DISPLAY -u WAYLAND_DISPLAY");
   ASSERT_EQ(headless.status, 0) << headless.output;
   EXPECT_NE(headless.output.find("(headless)"), std::string::npos) << headless.output;
   EXPECT_NE(headless.output.find("done: 31 frames"), std::string::npos) << headless.output;

@@ -52,11 +52,12 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::printf("usage: triage-game-loop --pack P [--path NAME] [--frames N] [--headless]\n"
-                  "  walks the path (default: the pack's first) and prints every budget each second\n"
-                  "  --frames N   stop after N frames (default: the whole path)\n"
-                  "  --headless   no window, even where there is a display\n%s",
-                  triage::kRuntimeOptionsHelp);
+      std::printf(
+          "usage: triage-game-loop --pack P [--path NAME] [--frames N] [--headless]\n"
+          "  walks the path (default: the pack's first) and prints every budget each second\n"
+          "  --frames N   stop after N frames (default: the whole path)\n"
+          "  --headless   no window, even where there is a display\n%s",
+          triage::kRuntimeOptionsHelp);
       return 0;
     } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
       char* end = nullptr;

@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <cstring>
 
-
 namespace triage::platform {
 
 const char* const kFullscreenTriangleVertexShader = R"(#version 300 es

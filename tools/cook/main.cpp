@@ -158,12 +158,13 @@ int pick_criterion(const std::string& pack, uint32_t count, const std::string& d
   const std::string n = std::to_string(count);
   const char* argv[] = {run.c_str(), "--mesh-compare", n.c_str(), "--pick-criterion", "--pack", pack.c_str(),
                         "--out",     dir.c_str(),      nullptr};
-  std::fprintf(stderr, "criterion auto: %s --mesh-compare %s --pick-criterion --pack %s --out %s\n", run.c_str(),
-               n.c_str(), pack.c_str(), dir.c_str());
+  std::fprintf(stderr, "criterion auto: %s --mesh-compare %s --pick-criterion --pack %s --out %s\n",
+               run.c_str(), n.c_str(), pack.c_str(), dir.c_str());
   std::fflush(stdout);
   std::fflush(stderr);
   pid_t pid = 0;
-  if (const int err = posix_spawn(&pid, run.c_str(), nullptr, nullptr, const_cast<char* const*>(argv), environ);
+  if (const int err =
+          posix_spawn(&pid, run.c_str(), nullptr, nullptr, const_cast<char* const*>(argv), environ);
       err != 0)
     return cli::fail(kTool, "--criterion auto", Error::FileNotFound,
                      "cannot start " + run + " (" + std::strerror(err) +
@@ -419,7 +420,8 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
     std::fprintf(stderr,
                  "criterion auto: at %u elements photometric dE %.3f, perceptual dE %.3f: %s is the default "
                  "(%s/report.html)\n",
-                 r.default_elements, pick.photometric_de, pick.perceptual_de, pick.criterion.c_str(), dir.c_str());
+                 r.default_elements, pick.photometric_de, pick.perceptual_de, pick.criterion.c_str(),
+                 dir.c_str());
     if (pick.criterion == "photometric")
       content::set_default_criterion(r, content::SimplifyCriterion::Photometric, target);
     std::error_code ec;
@@ -611,8 +613,9 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
   // The calibration: the tables' estimate again for every combination of the swept terms.
   if (!sweeps.empty()) {
     std::vector<size_t> at(sweeps.size(), 0);
-    std::printf("%-60s %s\n", "table terms",
-                "mean rho(S_f, Butteraugli) at d = 0 1 2 | pairs ordered as it | rho over all approximations");
+    std::printf(
+        "%-60s %s\n", "table terms",
+        "mean rho(S_f, Butteraugli) at d = 0 1 2 | pairs ordered as it | rho over all approximations");
     for (;;) {
       ElevationParams p = cook.params;
       std::string label;
@@ -664,7 +667,8 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
     csv += line;
   }
   nlohmann::json groups = nlohmann::json::array(), within = nlohmann::json::array();
-  std::printf("rank correlation with Butteraugli (3-norm) across %zu textures, Spearman rho:\n", textures.size());
+  std::printf("rank correlation with Butteraugli (3-norm) across %zu textures, Spearman rho:\n",
+              textures.size());
   std::printf("%-8s %-9s %5s %9s %9s %9s %9s\n", "display", "format", "j-d", "textures", "S_f", "luma MAD",
               "dE mean");
   for (const judge::Summary::Group& g : sum.groups) {
@@ -687,8 +691,9 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
   for (size_t d = 0; d < sum.within.size(); ++d) {
     const judge::Summary::Within& w = sum.within[d];
     std::printf("%-8u %9.3f %9.3f %9.3f | %7zu %9.3f %9.3f %9.3f | %9.3f %9.3f %9.3f\n", w.display,
-                sum.mean_rho_spatial[d], sum.mean_rho_luma[d], sum.mean_rho_delta_e[d], w.pairs, w.spatial, w.luma,
-                w.delta_e, sum.pooled_rho_spatial[d], sum.pooled_rho_luma[d], sum.pooled_rho_delta_e[d]);
+                sum.mean_rho_spatial[d], sum.mean_rho_luma[d], sum.mean_rho_delta_e[d], w.pairs, w.spatial,
+                w.luma, w.delta_e, sum.pooled_rho_spatial[d], sum.pooled_rho_luma[d],
+                sum.pooled_rho_delta_e[d]);
     within.push_back({{"display_level", w.display},
                       {"mean_rho_spatial", sum.mean_rho_spatial[d]},
                       {"mean_rho_luma_mad", sum.mean_rho_luma[d]},
@@ -696,8 +701,10 @@ int judge_tables(const std::vector<std::string>& inputs, uint32_t size, const Te
                       {"pairs", w.pairs},
                       {"agree_spatial", w.spatial},
                       {"agree_luma_mad", w.luma},
-                      {"agree_deltaE", w.delta_e}, {"pooled_rho_spatial", sum.pooled_rho_spatial[d]},
-                      {"pooled_rho_luma_mad", sum.pooled_rho_luma[d]}, {"pooled_rho_deltaE", sum.pooled_rho_delta_e[d]}});
+                      {"agree_deltaE", w.delta_e},
+                      {"pooled_rho_spatial", sum.pooled_rho_spatial[d]},
+                      {"pooled_rho_luma_mad", sum.pooled_rho_luma[d]},
+                      {"pooled_rho_deltaE", sum.pooled_rho_delta_e[d]}});
   }
   if (!out_dir.empty()) {
     const nlohmann::json j = {{"textures", textures.size()},

@@ -17,9 +17,9 @@
 #include "triage/content/astc.h"
 #include "triage/engine_core.h"
 #include "triage/gpu/gl_formats.h"
-#include "triage/options.h"
 #include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
+#include "triage/options.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
@@ -322,7 +322,8 @@ int main(int argc, char** argv) {
   auto ignored = [&](uint32_t bits, const char* mode_name) -> int {
     for (uint32_t b = 1; b <= kOptTargetMs; b <<= 1)
       if (rt.given & bits & b)
-        return cli::usage_error(kTool, std::string(runtime_option_flag(b)) + " has no effect with " + mode_name);
+        return cli::usage_error(kTool,
+                                std::string(runtime_option_flag(b)) + " has no effect with " + mode_name);
     return 0;
   };
   if (!mesh_compare.empty()) {
@@ -353,7 +354,8 @@ int main(int argc, char** argv) {
     if (int rc = eval::run_mesh_compare(mo, mgl.info(), &rows); rc != 0) return rc;
     return eval::write_criterion_pick(rows, out_dir);
   }
-  if (pick_criterion) return cli::usage_error(kTool, "--pick-criterion goes with --mesh-compare N (one count)");
+  if (pick_criterion)
+    return cli::usage_error(kTool, "--pick-criterion goes with --mesh-compare N (one count)");
   if (judge_every && !compare) return cli::usage_error(kTool, "--judge-every goes with --compare");
   if (compare) {
     if (policy_given || gold || drop_levels || debug_view != gpu::DebugView::None || path_time >= 0 ||
@@ -362,10 +364,12 @@ int main(int argc, char** argv) {
                               "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
                               "--debug-view, --time, --envmap-policy or --no-envmaps");
     // Each variant's mode and the engine's readers are the comparison's own.
-    if (int rc = ignored(kOptMode | kOptIoWorkers, "--compare (it runs each variant's mode itself)")) return rc;
+    if (int rc = ignored(kOptMode | kOptIoWorkers, "--compare (it runs each variant's mode itself)"))
+      return rc;
     if (elements || max_elements || !culling)
-      return cli::usage_error(kTool, "--compare walks the pack's default mesh, culled: no --elements, "
-                                     "--max-elements or --no-culling");
+      return cli::usage_error(kTool,
+                              "--compare walks the pack's default mesh, culled: no --elements, "
+                              "--max-elements or --no-culling");
     platform::HeadlessGl cgl;
     std::string cdetail;
     if (Error e = cgl.create(&cdetail); e != Error::Ok) return cli::fail(kTool, "EGL", e, cdetail);

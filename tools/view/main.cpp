@@ -20,10 +20,10 @@
 
 #include "../cli.h"
 #include "triage/gpu/hud.h"
+#include "triage/options.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/file.h"
 #include "triage/platform/png.h"
-#include "triage/options.h"
 #include "triage/renderer.h"
 
 using namespace triage;
@@ -273,7 +273,8 @@ int parse(int argc, char** argv, Args& a) {
   // The outputs checked before the window opens and the frames run.
   for (const std::string* o : {&a.screenshot, &a.stats}) {
     std::string why;
-    if (!o->empty() && !cli::writable(*o, false, &why)) return cli::fail(kTool, *o, Error::FileWriteFailed, why);
+    if (!o->empty() && !cli::writable(*o, false, &why))
+      return cli::fail(kTool, *o, Error::FileWriteFailed, why);
   }
   return 0;
 }

@@ -398,7 +398,8 @@ bool TextureManager::estimate_step(uint32_t units) {
         if (!((allowed_[t] >> f) & 1u)) continue;
         const bool compressed = pack::format_compressed(pack_->texture(t).formats[f]);
         for (uint32_t j = compressed ? 0 : m + 1; j < n; ++j)
-          loss[f * kMaxLevels + j] += share * perception::pooled_error(contribution * pack_->spatial(t, f, m, j), pooling_);
+          loss[f * kMaxLevels + j] +=
+              share * perception::pooled_error(contribution * pack_->spatial(t, f, m, j), pooling_);
       }
     }
     // A texture on several objects: keep the largest error estimate.

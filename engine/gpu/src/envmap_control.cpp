@@ -304,8 +304,9 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
       const float held = g.cube ? 1.0f + options_.keep_bonus : 1.0f;  // the same keep bonus
       for (uint32_t i = 0; i < g.size_count; ++i) {
         cost[i] = cube_bytes(g.sizes[i], 1);
-        q[i] = held * manager->pooled_quality(est.coverage, envmap::envmap_error(options_.display, c.shading,
-                                                                                 g.size_spatial[i], c.elevation_mean));
+        q[i] = held * manager->pooled_quality(
+                          est.coverage, envmap::envmap_error(options_.display, c.shading, g.size_spatial[i],
+                                                             c.elevation_mean));
       }
       cost[g.size_count] = 0;  // none: the fallback, what split mode's q_E measures
       q[g.size_count] = std::min(held * est.q_e, g.size_count ? q[g.size_count - 1] : 0.0f);

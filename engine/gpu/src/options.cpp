@@ -147,7 +147,8 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
       d.engine.envmap_slots = uint32_t(n);
       break;
     case kOptIoWorkers:
-      if (!parse_integer(v, 1, L::kMaxIoWorkers, &n)) return bad("an integer in 1.." + std::to_string(L::kMaxIoWorkers));
+      if (!parse_integer(v, 1, L::kMaxIoWorkers, &n))
+        return bad("an integer in 1.." + std::to_string(L::kMaxIoWorkers));
       d.engine.io_workers = uint32_t(n);
       break;
     case kOptPolicy:

@@ -8,9 +8,9 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include "triage/envmap.h"
+#include "triage/gpu/gl_formats.h"
 #include "triage/gpu/id_map.h"
 #include "triage/mesh.h"
-#include "triage/gpu/gl_formats.h"
 #include "triage/platform/gl.h"
 #include "triage/renderer.h"
 #include "triage/shading.h"

@@ -79,7 +79,7 @@ GreyImage elevation_map(const GreyImage& luminance, const ElevationParams& param
 // (R − G, B − (R + G)/2 of the linear texels) is added to |ΔY| at that weight.
 struct SpatialTable {
   uint32_t levels = 0;
-  float pooling = 1.0f;  // the p its texels were pooled with (ElevationParams::Table::pooling)
+  float pooling = 1.0f;               // the p its texels were pooled with (ElevationParams::Table::pooling)
   std::vector<float> elevation_mean;  // [levels]
   std::vector<float> luminance_mean;  // [levels], relative Y of the stored texels
   // [levels][4]: the mean Y of each quarter of the level's texels (darkest first) over the

@@ -102,11 +102,10 @@ struct Candidate {
 };
 // Which candidates get one of `slots` maps (METHOD §3), by the same ResourceAllocator as
 // the textures: two approximations per object, its map (cost 1 slot, q = 0) or none (cost 0,
-// q = −α·min(ε_E, 3)^p, perception::pooled_error with the pixels' p, TextureManager::error_pooling,
-// and the uncalibrated estimate's ceiling),
-// so the maps whose absence would show least give way first. choice[i]: 0 = a map, 1 = none.
-// ContainerFull when `allocator` holds fewer actions than `count`; InvalidArgument for p
-// outside [1, 16].
+// q = −α·min(ε_E, 3)^p: perception::pooled_error with the pixels' p, TextureManager::
+// error_pooling, and the uncalibrated estimate's ceiling), so the maps whose absence would show
+// least give way first. choice[i]: 0 = a map, 1 = none. ContainerFull when `allocator` holds
+// fewer actions than `count`; InvalidArgument for p outside [1, 16].
 [[nodiscard]] Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& display,
                                 const Candidate* candidates, uint32_t count, uint32_t slots, uint32_t* choice,
                                 AllocationResult* result = nullptr, float pooling = 1.0f);

@@ -90,7 +90,7 @@ constexpr uint64_t format_level_bytes(const FormatInfo& f, uint32_t w, uint32_t 
 inline constexpr uint32_t kTextureRecordBytes = 64;
 inline constexpr uint32_t kLevelRecordBytes = 48;
 inline constexpr uint32_t kLevelPerceptionBytes = 16;
-inline constexpr uint32_t kFormatRecordBytes = 8;  // u32 texture index, u32 format code
+inline constexpr uint32_t kFormatRecordBytes = 8;     // u32 texture index, u32 format code
 inline constexpr uint32_t kSpatialPoolingBytes = 16;  // f32 exponent p in [1, 16], 12 B zero
 inline constexpr uint32_t kRadiosityHeaderBytes = 32;
 inline constexpr uint32_t kRadiosityPolygonBytes = 128;

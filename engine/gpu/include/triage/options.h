@@ -14,20 +14,20 @@ namespace triage {
 // The shared options, as bits of RuntimeOptions::given (a program refuses the ones its chosen
 // mode would ignore).
 enum RuntimeOption : uint32_t {
-  kOptPack = 1u << 0,           // --pack P
-  kOptPath = 1u << 1,           // --path NAME
-  kOptWidth = 1u << 2,          // --width W
-  kOptHeight = 1u << 3,         // --height H
-  kOptTexturePool = 1u << 4,    // --texture-pool-mib M
-  kOptUpload = 1u << 5,         // --upload-mib-per-frame U
-  kOptEnvmapSlots = 1u << 6,    // --envmap-slots K
-  kOptIoWorkers = 1u << 7,      // --io-workers N
-  kOptPolicy = 1u << 8,         // --policy P
-  kOptMode = 1u << 9,           // --mode M
-  kOptFormats = 1u << 10,       // --texture-formats LIST
-  kOptDeterministic = 1u << 11, // --deterministic
-  kOptNoEnvmaps = 1u << 12,     // --no-envmaps
-  kOptTargetMs = 1u << 13,      // --target-ms T
+  kOptPack = 1u << 0,            // --pack P
+  kOptPath = 1u << 1,            // --path NAME
+  kOptWidth = 1u << 2,           // --width W
+  kOptHeight = 1u << 3,          // --height H
+  kOptTexturePool = 1u << 4,     // --texture-pool-mib M
+  kOptUpload = 1u << 5,          // --upload-mib-per-frame U
+  kOptEnvmapSlots = 1u << 6,     // --envmap-slots K
+  kOptIoWorkers = 1u << 7,       // --io-workers N
+  kOptPolicy = 1u << 8,          // --policy P
+  kOptMode = 1u << 9,            // --mode M
+  kOptFormats = 1u << 10,        // --texture-formats LIST
+  kOptDeterministic = 1u << 11,  // --deterministic
+  kOptNoEnvmaps = 1u << 12,      // --no-envmaps
+  kOptTargetMs = 1u << 13,       // --target-ms T
 };
 // The flag of one RuntimeOption bit ("--pack", …; "" for anything else).
 const char* runtime_option_flag(uint32_t bit);
