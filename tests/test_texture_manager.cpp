@@ -190,6 +190,56 @@ TEST(TextureManager, PixelsPoolOverTheFrameWithTheTablesExponent) {
   }
 }
 
+// Visible-lru, the classical streaming engine, is the manager's alone (the residency controller
+// streams its target like any other policy's): the visible at their sampled level, the rest as
+// resident, and while the pool cannot hold that, the least recently visible to its tail.
+TEST(TextureManager, VisibleLruEvictsTheLeastRecentlyVisibleToItsTail) {
+  Pack p;
+  const uint32_t tiles = 0, flat = 1, brick = 2;
+  auto tail = [&](TextureManager& m, uint32_t t) { return approx(0, m.tail_level(t)); };
+  auto bytes = [&](TextureManager& m, uint32_t t, uint32_t a) { return m.approx_bytes(t, a); };
+  TextureManager probe = make_manager(p, TexturePolicy::VisibleLru, 1 << 20);
+  // Room for the brick and one 64² texture at level 0 and the other at its tail, not for all
+  // three at 0 (the tiles and the flat grey are the same size). The least recent is the brick,
+  // the last by index: an eviction in index order would take the tiles.
+  const uint64_t pool = bytes(probe, brick, approx(0, 0)) + bytes(probe, tiles, approx(0, 0)) +
+                        bytes(probe, flat, tail(probe, flat));
+  ASSERT_EQ(bytes(probe, tiles, approx(0, 0)), bytes(probe, flat, approx(0, 0)));
+  ASSERT_LT(pool, bytes(probe, tiles, approx(0, 0)) + bytes(probe, flat, approx(0, 0)) +
+                      bytes(probe, brick, approx(0, 0)));
+  TextureManager m = make_manager(p, TexturePolicy::VisibleLru, pool);
+  uint32_t current[3], target[3];
+  for (uint32_t t = 0; t < 3; ++t) current[t] = tail(m, t);
+  auto show = [&](uint32_t pair) {
+    IdMap id(1000);
+    for (uint32_t i = 0; i < 200; ++i) id.set(i, kPairs[pair].object, pair, 0.0f, 0.5f);
+    ASSERT_EQ(m.treat(id.px.data(), id.count()), Error::Ok);
+    AllocationResult r;
+    const Error e = m.decide(current, target, &r);
+    ASSERT_TRUE(e == Error::Ok || e == Error::BudgetExceeded) << error_name(e);
+    uint64_t held = 0;
+    for (uint32_t t = 0; t < 3; ++t) {
+      held += bytes(m, t, target[t]);
+      current[t] = target[t];  // streamed at once
+    }
+    EXPECT_LE(held, pool);
+  };
+  show(2);  // the brick, then the tiles, then the flat grey: the brick is the least recent
+  EXPECT_EQ(target[brick], approx(0, 0));
+  show(0);
+  EXPECT_EQ(target[tiles], approx(0, 0));
+  EXPECT_EQ(target[brick], approx(0, 0)) << "hidden, but room for it: kept as resident";
+  show(1);
+  EXPECT_EQ(target[flat], approx(0, 0));
+  EXPECT_EQ(target[tiles], approx(0, 0)) << "seen more recently than the brick";
+  EXPECT_EQ(target[brick], tail(m, brick)) << "the least recently visible goes to its tail";
+  // Without the resident state: the visible one, nothing asked of the others.
+  AllocationResult r;
+  ASSERT_EQ(m.decide(nullptr, target, &r), Error::Ok);
+  EXPECT_EQ(target[flat], approx(0, 0));
+  EXPECT_EQ(target[tiles], TextureManager::kNotVisible);
+}
+
 TEST(TextureManager, PerceptualFitsThePoolAndDropsInvisibleLevelsFirst) {
   Pack p;
   const uint64_t all =

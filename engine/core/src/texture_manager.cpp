@@ -118,10 +118,13 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   formats_ = arena.allocate_array<uint8_t>(n1);
   allowed_ = arena.allocate_array<uint8_t>(n1);
   best_ = arena.allocate_array<uint8_t>(n1);
+  shown_ = arena.allocate_array<uint8_t>(n1);
+  lru_stamp_ = arena.allocate_array<uint64_t>(n1);
+  lru_clock_ = 0;
   if (!pair_copy || !pair_pixels_ || !pair_level_pixels_ || !pair_level_light_ || !object_pixels_ ||
       !views_ || !quality_ || !cost_ || !rel_luminance_ || !scratch_q_ || !by_cost_ || !by_cost_n_ ||
       !choices_ || !list_cost_ || !list_q_ || !pick_ || !levels_ || !tail_ || !formats_ || !allowed_ ||
-      !best_)
+      !best_ || !shown_ || !lru_stamp_)
     return Error::ArenaFull;
   pair_last_level_ = arena.allocate_array<uint8_t>(np);
   if (!pair_last_level_) return Error::ArenaFull;
@@ -144,6 +147,8 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
       if (tr.formats[f] < 32 && ((options.format_mask >> tr.formats[f]) & 1u))
         allowed_[t] |= uint8_t(1u << f);
     const bool shown = !used || used[t];
+    shown_[t] = shown ? 1 : 0;
+    lru_stamp_[t] = 0;
     if (!allowed_[t]) {
       if (shown) return Error::FormatUnsupported;
       allowed_[t] = 1;  // never resident: any format will do for the bookkeeping
@@ -718,8 +723,10 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
       for (uint32_t t = 0; t < nt; ++t) r.cost += approx_bytes(t, target[t]);
       break;
     case TexturePolicy::VisibleLru:
+      visible_lru(current, target, budget);
+      r.cost = 0;
       for (uint32_t t = 0; t < nt; ++t)
-        target[t] = views_[t].pixels ? approx(best_[t], views_[t].finest) : kNotVisible;
+        if (target[t] != kNotVisible) r.cost += approx_bytes(t, target[t]);
       break;
     case TexturePolicy::ScreenSize: {
       // One bias and one format for every texture, as an engine that ships one format per
@@ -759,6 +766,43 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
   r.quality = utility(target);
   if (result) *result = r;
   return Error::Ok;
+}
+
+void TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget) {
+  // The classical streaming engine: what is visible at its sampled level, in the best allowed
+  // format (kept where a finer level is resident in it); the rest as resident; then, while the
+  // pool cannot hold that, the least recently visible texture to its coarsest tail, visible or
+  // not. Without `current`: the visible ones, kNotVisible for the others.
+  const uint32_t nt = texture_count_;
+  uint64_t total = 0;
+  for (uint32_t t = 0; t < nt; ++t) {
+    const bool seen = views_[t].pixels != 0;
+    if (!shown_[t] || (!current && !seen)) {
+      target[t] = kNotVisible;
+      continue;
+    }
+    uint32_t want = current ? current[t] : kNotVisible;
+    if (seen) {
+      lru_stamp_[t] = ++lru_clock_;
+      const uint32_t visible = approx(best_[t], std::min<uint32_t>(views_[t].finest, tail_[t]));
+      if (want == kNotVisible || approx_format(want) != best_[t] || approx_level(want) > approx_level(visible))
+        want = visible;
+    }
+    target[t] = want;
+    total += approx_bytes(t, want);
+  }
+  if (!current) return;
+  while (total > budget) {
+    uint32_t victim = kNotVisible;
+    for (uint32_t v = 0; v < nt; ++v)
+      if (target[v] != kNotVisible && approx_level(target[v]) < tail_[v] &&
+          (victim == kNotVisible || lru_stamp_[v] < lru_stamp_[victim]))
+        victim = v;
+    if (victim == kNotVisible) break;
+    const uint32_t tail = approx(approx_format(target[victim]), tail_[victim]);
+    total -= approx_bytes(victim, target[victim]) - approx_bytes(victim, tail);
+    target[victim] = tail;
+  }
 }
 
 float TextureManager::upload_priority(uint32_t t, uint32_t resident, uint32_t target) const {

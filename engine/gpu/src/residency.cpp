@@ -65,7 +65,6 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   current_.assign(nt, 0);
   order_.assign(nt, 0);
   priority_.assign(nt, 0.0f);
-  stamp_.assign(nt, 0);
   visible_since_.assign(nt, ~0ull);
   decided_since_.assign(nt, 0);
   shown_.assign(nt, 0);
@@ -147,40 +146,6 @@ Error ResidencyController::set_pool_bytes(uint64_t bytes) {
   return Error::Ok;
 }
 
-void ResidencyController::visible_lru() {
-  // Load what is visible at the sampled level; when the pool cannot hold it, evict the least
-  // recently used to the coarsest tail, whether or not it is visible this frame. The result
-  // is a target like any other policy's, streamed by stream_step within the same upload
-  // budget and time slice (the classical streaming engine; until issue 20 it loaded at once,
-  // outside both, docs/results.md).
-  TextureStreamer& st = scene_->streamer();
-  const uint32_t nt = manager_.texture_count();
-  uint64_t total = 0;
-  for (uint32_t t = 0; t < nt; ++t) {
-    if (!st.used(t)) continue;
-    const uint32_t have = st.resident(t);
-    uint32_t want = have;
-    if (target_[t] != TextureManager::kNotVisible) {
-      stamp_[t] = ++lru_clock_;
-      want = approx(approx_format(target_[t]), std::min(approx_level(target_[t]), manager_.tail_level(t)));
-      if (approx_format(have) == approx_format(want) && approx_level(have) <= approx_level(want)) want = have;
-    }
-    target_[t] = want;
-    total += manager_.approx_bytes(t, want);
-  }
-  while (total > options_.pool_bytes) {
-    uint32_t victim = TextureManager::kNotVisible;
-    for (uint32_t v = 0; v < nt; ++v)
-      if (st.used(v) && approx_level(target_[v]) < manager_.tail_level(v) &&
-          (victim == TextureManager::kNotVisible || stamp_[v] < stamp_[victim]))
-        victim = v;
-    if (victim == TextureManager::kNotVisible) break;
-    const uint32_t tail = approx(approx_format(target_[victim]), manager_.tail_level(victim));
-    total -= manager_.approx_bytes(victim, target_[victim]) - manager_.approx_bytes(victim, tail);
-    target_[victim] = tail;
-  }
-}
-
 uint32_t ResidencyController::order_uploads() {
   TextureStreamer& st = scene_->streamer();
   uint32_t n = 0;
@@ -222,7 +187,6 @@ Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
 Error ResidencyController::apply_decision(bool at_once, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint32_t nt = manager_.texture_count();
-  if (options_.policy == TexturePolicy::VisibleLru) visible_lru();
   for (uint32_t t = 0; t < nt; ++t)  // coarser targets in the same format free their levels now
     if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
         approx_level(target_[t]) > st.resident_first(t))

@@ -185,9 +185,11 @@ class TextureManager {
   double utility(const uint32_t* state) const;
 
   // The policy's wanted residency: target[i] = the approximation of texture i (approx()).
-  // Gold: the best allowed format, level 0. VisibleLru: the best allowed format at the
-  // sampled level of visible textures and kNotVisible for the others (the streamer keeps or
-  // evicts those by recency). ScreenSize: the ID map's level in one format for every texture,
+  // Gold: the best allowed format, level 0. VisibleLru (the classical streaming engine, all
+  // of it here): the visible textures at their sampled level in the best allowed format (a
+  // finer resident one kept), the others as `current` holds them; then, while the pool cannot
+  // hold that, the least recently visible texture goes to its coarsest tail, visible or not
+  // (without `current`: the visible ones, kNotVisible for the others). ScreenSize: the ID map's level in one format for every texture,
   // then one uniform bias and coarser format (bias first, then format) until the pool fits.
   // Perceptual: the allocator over every allowed (format, level) pair. `current` is what is
   // resident now (the incremental seed and the hysteresis' anchor). Perceptual never asks for
@@ -232,6 +234,9 @@ class TextureManager {
 
  private:
   Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);
+  // VisibleLru's target: the visible at their level, the rest as resident, then the least
+  // recently visible to their tails until `budget` holds it (decide()'s comment).
+  void visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget);
   // Perceptual: action t's list of (format, level) approximations for the allocator.
   Error set_perceptual_action(uint32_t t, const uint32_t* current);
   // The extra actions into the allocator after the textures' (Perceptual).
@@ -299,6 +304,9 @@ class TextureManager {
   uint32_t* pick_ = nullptr;         // [textures]: the allocator's choice / its seed
   uint8_t* levels_ = nullptr;        // [textures]
   uint8_t* tail_ = nullptr;          // [textures]
+  uint8_t* shown_ = nullptr;         // [textures]: the scene shows it (init's `used`)
+  uint64_t* lru_stamp_ = nullptr;    // [textures]: VisibleLru, the decision that last saw it
+  uint64_t lru_clock_ = 0;
   uint8_t* formats_ = nullptr;       // [textures]: formats in the pack
   uint8_t* allowed_ = nullptr;       // [textures]: bit f = format index f allowed
   uint8_t* best_ = nullptr;          // [textures]: the first allowed format index

@@ -227,7 +227,6 @@ class ResidencyController {
   uint32_t order_uploads();
   // VisibleLru: the manager's target (visible at its level, kNotVisible) made a whole state
   // within the pool by evicting the least recently used to their tails.
-  void visible_lru();
 
   EngineCore* engine_ = nullptr;
   PackReader* pack_ = nullptr;
@@ -243,12 +242,10 @@ class ResidencyController {
   Stage stage_ = Stage::Idle;
   bool have_stats_ = false;
   double gap_bound_ = 0;
-  uint64_t lru_clock_ = 0;
   uint64_t id_frames_ = 0;
   // Sized once at init; the frame loop only indexes them.
   std::vector<uint32_t> target_, current_, order_;
   std::vector<float> priority_;
-  std::vector<uint64_t> stamp_;
   // Latency: per texture the frame whose ID map first showed it (kNotVisible: not waiting),
   // whether a decision has seen it since, and whether the last treated map showed it.
   std::vector<uint64_t> visible_since_;
