@@ -614,8 +614,10 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
   TempDir d;
   const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
   ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
-  const std::string base =
-      "triage-run --pack " + (d / "room.pack") + " --path walk --fps 2 --frames --width 96 --height 72";
+  // --gold: every level resident, so the frames depend on culling alone (a walk's default,
+  // perceptual, streams at the clock's pace).
+  const std::string base = "triage-run --pack " + (d / "room.pack") +
+                           " --path walk --gold --fps 2 --frames --width 96 --height 72";
   RunResult on = run(base + " --out " + (d / "on"));
   ASSERT_EQ(on.status, 0) << on.output;
   RunResult off = run(base + " --no-culling --out " + (d / "off"));

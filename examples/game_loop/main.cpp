@@ -41,7 +41,6 @@ int main(int argc, char** argv) {
   triage::RuntimeOptions options;
   long max_frames = -1;
   bool headless = false;
-  int positional = 0;  // PACK [PATH] as the first words: the old spelling
   for (int i = 1; i < argc; ++i) {
     std::string why, note;
     const triage::OptionParse op = triage::parse_runtime_option(argc, argv, &i, &options, &why, &note);
@@ -68,10 +67,11 @@ int main(int argc, char** argv) {
       }
     } else if (!std::strcmp(argv[i], "--headless")) {
       headless = true;
-    } else if (argv[i][0] != '-' && positional < 2 && (positional ? options.path : options.pack).empty()) {
-      (positional++ ? options.path : options.pack) = argv[i];
+    } else if (argv[i][0] != '-' && (options.pack.empty() || options.path.empty())) {
+      const bool pack = options.pack.empty();  // the first free of PACK, PATH
+      (pack ? options.pack : options.path) = argv[i];
       std::fprintf(stderr, "triage-game-loop: note: a positional %s is deprecated: use %s %s\n",
-                   positional == 1 ? "PACK" : "PATH", positional == 1 ? "--pack" : "--path", argv[i]);
+                   pack ? "PACK" : "PATH", pack ? "--pack" : "--path", argv[i]);
     } else {
       std::fprintf(stderr, "triage-game-loop: error: unknown argument '%s' (see triage-game-loop --help)\n",
                    argv[i]);

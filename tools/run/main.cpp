@@ -93,7 +93,6 @@ void print_help() {
       "                       --compare always does, to time each variant's frame on its own)\n"
       "  --upload-on-frame-thread  the streamer's GL work (storage, copies, uploads) inside the\n"
       "                       frame thread's slice, not on the upload thread (a measuring option)\n"
-
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
       "  object per frame: coverage, q_d, q_e, has_map)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"

@@ -785,7 +785,8 @@ void TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint
     if (seen) {
       lru_stamp_[t] = ++lru_clock_;
       const uint32_t visible = approx(best_[t], std::min<uint32_t>(views_[t].finest, tail_[t]));
-      if (want == kNotVisible || approx_format(want) != best_[t] || approx_level(want) > approx_level(visible))
+      if (want == kNotVisible || approx_format(want) != best_[t] ||
+          approx_level(want) > approx_level(visible))
         want = visible;
     }
     target[t] = want;

@@ -189,9 +189,9 @@ class TextureManager {
   // of it here): the visible textures at their sampled level in the best allowed format (a
   // finer resident one kept), the others as `current` holds them; then, while the pool cannot
   // hold that, the least recently visible texture goes to its coarsest tail, visible or not
-  // (without `current`: the visible ones, kNotVisible for the others). ScreenSize: the ID map's level in one format for every texture,
-  // then one uniform bias and coarser format (bias first, then format) until the pool fits.
-  // Perceptual: the allocator over every allowed (format, level) pair. `current` is what is
+  // (without `current`: the visible ones, kNotVisible for the others). ScreenSize: the ID map's level in one
+  // format for every texture, then one uniform bias and coarser format (bias first, then format) until the
+  // pool fits. Perceptual: the allocator over every allowed (format, level) pair. `current` is what is
   // resident now (the incremental seed and the hysteresis' anchor). Perceptual never asks for
   // a level finer than both the finest visible one and what is resident in that format:
   // invisible levels are not loaded, and resident ones are the first to go.
@@ -307,9 +307,9 @@ class TextureManager {
   uint8_t* shown_ = nullptr;         // [textures]: the scene shows it (init's `used`)
   uint64_t* lru_stamp_ = nullptr;    // [textures]: VisibleLru, the decision that last saw it
   uint64_t lru_clock_ = 0;
-  uint8_t* formats_ = nullptr;       // [textures]: formats in the pack
-  uint8_t* allowed_ = nullptr;       // [textures]: bit f = format index f allowed
-  uint8_t* best_ = nullptr;          // [textures]: the first allowed format index
+  uint8_t* formats_ = nullptr;  // [textures]: formats in the pack
+  uint8_t* allowed_ = nullptr;  // [textures]: bit f = format index f allowed
+  uint8_t* best_ = nullptr;     // [textures]: the first allowed format index
   // Extra actions [options_.extra_actions][kMaxExtraApprox]: bytes, quality; their counts,
   // the state held, and the latest decision's choice.
   uint64_t* extra_cost_ = nullptr;
