@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 
+#include "triage/gpu/residency.h"
 #include "triage/gpu/scene_gpu.h"
 #include "triage/platform/egl_context.h"
 
@@ -26,7 +27,7 @@ struct CompareOptions {
   uint64_t upload_bytes = 0;                    // per frame; 0: the engine default
   bool all_frames = false;                      // write every frame's PNG for every variant
   gpu::PredictionCamera::Options prediction{};  // the ID map's camera (frames ahead, guard band)
-  uint32_t id_scale = 4, id_every = 2;
+  uint32_t id_scale = 4, id_every = gpu::ResidencyOptions{}.id_map_interval;
   bool hidden_recency = true;           // ResidencyOptions::hidden_recency
   uint32_t coverage_history = 4;        // ResidencyOptions::coverage_history (1: no jitter, the latest map)
   double bus_bytes_per_s = 1e9;         // the modelled transfer's bus

@@ -127,7 +127,7 @@ int main(int argc, char** argv) {
   TexturePolicy policy = TexturePolicy::Gold;
   bool policy_given = false;
   ResidencyMode mode = ResidencyMode::FrameRate;
-  uint64_t upload_bytes = 0, id_scale = 4, id_every = 2;
+  uint64_t upload_bytes = 0, id_scale = 4, id_every = gpu::ResidencyOptions{}.id_map_interval;
   gpu::PredictionCamera::Options prediction;
   uint64_t coverage_history = 4;
   bool hidden_recency = true;

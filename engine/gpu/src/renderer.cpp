@@ -100,7 +100,6 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   ro.pool_bytes = m.engine.texture_pool().limit();
   ro.frame_width = desc.width;
   ro.frame_height = desc.height;
-  ro.id_map_interval = 2;
   ro.id_map_fov_scale = m.predictor.options().fov_scale;
   ro.envmaps = desc.envmaps;
   ro.format_mask = desc.format_mask;

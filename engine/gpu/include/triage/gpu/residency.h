@@ -45,7 +45,9 @@ struct ResidencyOptions {
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;
   bool culling = true;
-  uint32_t id_map_interval = 1;  // the ID pass runs every this many frames (acquisition amortised)
+  // The ID pass runs every this many frames (acquisition amortised): the engine's one default,
+  // which the Renderer, triage-run (--id-map-every) and the comparison take from here.
+  uint32_t id_map_interval = 2;
   // Fixed work per frame instead of the clock: the manager's stages never stop for the
   // allocator slice and the environment maps ignore their frame-time target, so a run repeats
   // bit for bit (decisions and images; docs/robustness.md). Frame times are still measured.
