@@ -474,3 +474,22 @@ TEST(Pack, TheTablesPoolingTravelsWithThePackAndALieIsCorruption) {
   ASSERT_EQ(old.reader.open(src, old.arena, old.desc), Error::Ok);
   EXPECT_EQ(old.reader.spatial_pooling(), 1.0f);
 }
+
+TEST(Pack, FormatNamesParseToOneMaskForEveryProgram) {
+  // The one parser of --texture-formats (triage-cook through content::parse_texture_formats,
+  // the runtime's options through it directly).
+  uint32_t mask = 0;
+  std::string why;
+  ASSERT_TRUE(pack::parse_format_names("astc6x6,rgba8", &mask, &why)) << why;
+  EXPECT_EQ(mask, 1u << pack::kFormatRgba8Srgb | 1u << pack::kFormatAstc6x6Srgb);
+  EXPECT_FALSE(pack::parse_format_names("astc5x5", &mask, &why));
+  EXPECT_EQ(why, "unknown texture format 'astc5x5' (known: rgba8, astc4x4, astc6x6, astc8x8)");
+  EXPECT_FALSE(pack::parse_format_names("rgba8,rgba8", &mask, &why));
+  EXPECT_EQ(why, "texture format 'rgba8' is listed twice");
+  EXPECT_FALSE(pack::parse_format_names("", &mask, &why));
+  std::vector<uint32_t> codes;
+  ASSERT_TRUE(content::parse_texture_formats("astc8x8,rgba8,astc4x4", &codes, &why));
+  EXPECT_EQ(codes, (std::vector<uint32_t>{pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb,
+                                          pack::kFormatAstc8x8Srgb}))
+      << "ascending";
+}

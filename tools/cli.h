@@ -12,6 +12,7 @@
 #include <string>
 
 #include "triage/error.h"
+#include "triage/text_parse.h"
 
 namespace triage::cli {
 
@@ -67,25 +68,8 @@ inline bool writable(const std::string& path, bool directory, std::string* why) 
   return true;
 }
 
-// Parses a non-negative integer; false for anything else (sign, junk, overflow).
-inline bool parse_u64(const char* s, uint64_t* out) {
-  if (!s || !*s || *s == '-' || *s == '+') return false;
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long v = std::strtoull(s, &end, 10);
-  if (errno != 0 || *end != '\0') return false;
-  *out = v;
-  return true;
-}
-
-// Parses a finite number in [lo, hi]; false for anything else (junk, NaN, out of range).
-inline bool parse_number(const char* s, double lo, double hi, double* out) {
-  if (!s || !*s) return false;
-  char* end = nullptr;
-  const double v = std::strtod(s, &end);
-  if (*end != '\0' || !(v >= lo && v <= hi)) return false;
-  *out = v;
-  return true;
-}
+// Numbers from argument text, strictly (triage/text_parse.h).
+using text::parse_number;
+using text::parse_u64;
 
 }  // namespace triage::cli

@@ -100,25 +100,10 @@ Error astc_decode(const uint8_t* blocks, size_t bytes, uint32_t width, uint32_t 
 
 bool parse_texture_formats(const std::string& list, std::vector<uint32_t>* codes, std::string* why) {
   codes->clear();
-  size_t at = 0;
-  while (at <= list.size()) {
-    const size_t comma = std::min(list.find(',', at), list.size());
-    const std::string name = list.substr(at, comma - at);
-    uint32_t code = 0;
-    for (const pack::FormatInfo& f : pack::kFormats)
-      if (name == f.name) code = f.code;
-    if (code == 0) {
-      if (why) *why = "unknown texture format '" + name + "' (known: rgba8, astc4x4, astc6x6, astc8x8)";
-      return false;
-    }
-    if (std::find(codes->begin(), codes->end(), code) != codes->end()) {
-      if (why) *why = "texture format '" + name + "' is listed twice";
-      return false;
-    }
-    codes->push_back(code);
-    at = comma + 1;
-  }
-  std::sort(codes->begin(), codes->end());
+  uint32_t mask = 0;
+  if (!pack::parse_format_names(list, &mask, why)) return false;
+  for (uint32_t c = 0; c < 32; ++c)
+    if (mask >> c & 1u) codes->push_back(c);  // ascending
   return true;
 }
 

@@ -6,6 +6,7 @@ triage_module(NAME core DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/engine_core.cpp
   src/scheduler.cpp
   src/pack_reader.cpp
+  src/pack_format.cpp
   src/color.cpp
   src/perception.cpp
   src/mesh.cpp

@@ -1,65 +1,21 @@
 // The shared command-line options (triage/options.h): one spelling, range and default each.
 #include "triage/options.h"
 
-#include <cerrno>
 #include <cmath>
-#include <cstdlib>
-#include <cstring>
 
 #include "triage/engine_desc.h"
 #include "triage/pack_format.h"
+#include "triage/text_parse.h"
 
 namespace triage {
 
 namespace {
 
-// A finite number in [lo, hi], nothing after it.
-bool parse_number(const char* s, double lo, double hi, double* out) {
-  if (!s || !*s) return false;
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(s, &end);
-  if (errno || *end || !std::isfinite(v) || v < lo || v > hi) return false;
-  *out = v;
-  return true;
-}
+using text::parse_number;
 
-// An integer in [lo, hi] (no sign, nothing after it).
+// An integer in [lo, hi].
 bool parse_integer(const char* s, uint64_t lo, uint64_t hi, uint64_t* out) {
-  if (!s || *s < '0' || *s > '9') return false;
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long v = std::strtoull(s, &end, 10);
-  if (errno || *end || v < lo || v > hi) return false;
-  *out = v;
-  return true;
-}
-
-// Names of pack formats (rgba8, astc4x4, …) separated by commas, each once: a mask of codes;
-// false with the name at fault in `why`.
-bool parse_formats(const char* s, uint32_t* mask, std::string* why) {
-  uint32_t m = 0;
-  const std::string list = s ? s : "";
-  size_t at = 0;
-  while (at <= list.size()) {
-    const size_t comma = std::min(list.find(',', at), list.size());
-    const std::string name = list.substr(at, comma - at);
-    const pack::FormatInfo* f = nullptr;
-    for (const pack::FormatInfo& info : pack::kFormats)
-      if (name == info.name) f = &info;
-    if (!f) {
-      *why = "unknown texture format '" + name + "'";
-      return false;
-    }
-    if (m >> f->code & 1u) {
-      *why = "'" + name + "' given twice";
-      return false;
-    }
-    m |= 1u << f->code;
-    at = comma + 1;
-  }
-  *mask = m;
-  return m != 0;
+  return text::parse_u64(s, out) && *out >= lo && *out <= hi;
 }
 
 std::string mib_range(uint64_t max_bytes) { return "0.001.." + std::to_string(max_bytes >> 20); }
@@ -158,7 +114,7 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
       if (!parse_mode(v, &d.mode)) return bad("frame-rate or steady");
       break;
     case kOptFormats:
-      if (std::string why; !parse_formats(v, &d.format_mask, &why))
+      if (std::string why; !pack::parse_format_names(v, &d.format_mask, &why))
         return bad("pack formats rgba8, astc4x4, astc6x6, astc8x8, each once: " + why);
       break;
     case kOptDeterministic: d.deterministic = true; break;
