@@ -251,6 +251,20 @@ TEST(EnvMap, EnvironmentQualityFollowsTheFigure10Trends) {
   EXPECT_EQ(envmap::envmap_error(display, matte, high, 1.0f), 0.0f);  // no specular lobe: no map needed
 }
 
+namespace {
+// A glossy object of reflectance rd = 1 − rs under light 0.5 in an environment of mean 0.5.
+envmap::Candidate candidate(float coverage, float rs, float spatial) {
+  envmap::Candidate c;
+  c.coverage = coverage;
+  c.shading.rd = 1.0f - rs;
+  c.shading.rs = rs;
+  c.shading.light = 0.5f;
+  c.shading.env_mean = 0.5f;
+  c.spatial = spatial;
+  return c;
+}
+}  // namespace
+
 // Environment-map slots go, by the shared allocator, to the objects whose map would be missed
 // most: coverage × ε_E (METHOD §3: maps with lower quality go first, tiny objects lose theirs).
 TEST(EnvMap, SlotsGoToTheMapsThatWouldBeMissedMost) {
@@ -259,16 +273,6 @@ TEST(EnvMap, SlotsGoToTheMapsThatWouldBeMissedMost) {
   LinearArena arena(memory.data(), memory.size());
   ResourceAllocator alloc;
   ASSERT_EQ(alloc.init(arena, 16), Error::Ok);
-  auto candidate = [](float coverage, float rs, float spatial) {
-    envmap::Candidate c;
-    c.coverage = coverage;
-    c.shading.rd = 1.0f - rs;
-    c.shading.rs = rs;
-    c.shading.light = 0.5f;
-    c.shading.env_mean = 0.5f;
-    c.spatial = spatial;
-    return c;
-  };
   const envmap::Candidate c[5] = {
       candidate(0.20f, 1.0f, 0.5f),    // a large chrome piece
       candidate(0.0005f, 1.0f, 0.5f),  // chrome, under 0.1 % of the screen
@@ -318,14 +322,7 @@ TEST(EnvMap, PooledSlotsWeighALargeObjectsLossAboveATinyOnesOutlier) {
   LinearArena arena(memory.data(), memory.size());
   ResourceAllocator alloc;
   ASSERT_EQ(alloc.init(arena, 4), Error::Ok);
-  envmap::Candidate c[2];
-  for (auto& x : c) {
-    x.shading.rd = 0.8f;
-    x.shading.rs = 0.2f;
-    x.shading.light = 0.5f;
-    x.shading.env_mean = 0.5f;
-    x.spatial = 1.0f;
-  }
+  envmap::Candidate c[2] = {candidate(0.0f, 0.2f, 1.0f), candidate(0.0f, 0.2f, 1.0f)};
   const float unit = envmap::envmap_error(display, c[0].shading, 1.0f, 1.0f);
   ASSERT_GT(unit, 0.0f);
   c[0].spatial = 2.0f / unit;   // the table: ε_E = 2, clearly seen

@@ -11,6 +11,7 @@
 #include "support/alloc_counter.h"
 #include "triage/content/pack_writer.h"
 #include "triage/content/procedural.h"
+#include "triage/envmap.h"
 #include "triage/pack_reader.h"
 #include "triage/texture_manager.h"
 
@@ -181,11 +182,11 @@ TEST(TextureManager, PixelsPoolOverTheFrameWithTheTablesExponent) {
     ASSERT_GT(s4, s2);
     EXPECT_NEAR(q4 / q2, std::pow(s4 / s2, pooling), 1e-3f * std::pow(s4 / s2, pooling)) << pooling;
     EXPECT_NEAR(quality_at(300, 4), 3.0f * q4, 1e-4f * std::fabs(q4)) << pooling;
-    // Another resource's error on the same scale: share · error^p, an uncalibrated error above
-    // the judge's range counted at its ceiling.
-    EXPECT_FLOAT_EQ(m.pooled_quality(0.25f, 2.0f), -0.25f * std::pow(2.0f, pooling));
+    // An environment map's loss on the same scale: share · error^p, an uncalibrated error
+    // above the judge's range counted at its ceiling (p > 1).
+    EXPECT_FLOAT_EQ(envmap::map_quality(0.25f, 2.0f, m.error_pooling()), -0.25f * std::pow(2.0f, pooling));
     EXPECT_FLOAT_EQ(
-        m.pooled_quality(0.25f, 28.0f),
+        envmap::map_quality(0.25f, 28.0f, m.error_pooling()),
         pooling == 1.0f ? -0.25f * 28.0f : -0.25f * std::pow(perception::kUncalibratedErrorCeiling, pooling));
   }
 }

@@ -239,8 +239,7 @@ Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& 
   for (uint32_t i = 0; i < count; ++i) {
     const uint64_t cost[2] = {1, 0};
     const float err = envmap_error(display, c[i].shading, c[i].spatial, c[i].elevation_mean);
-    const float q[2] = {
-        0.0f, -c[i].coverage * perception::pooled_error(err, pooling, perception::kUncalibratedErrorCeiling)};
+    const float q[2] = {0.0f, map_quality(c[i].coverage, err, pooling)};
     if (Error e = allocator.set_action(i, 0, 2, cost, q); e != Error::Ok) return e;
   }
   return allocator.decide(slots, nullptr, choice, result);

@@ -359,10 +359,6 @@ void TextureManager::treat_finish() {
   }
 }
 
-float TextureManager::pooled_quality(float share, float error) const {
-  return -share * perception::pooled_error(error, pooling_, perception::kUncalibratedErrorCeiling);
-}
-
 void TextureManager::estimate_quality() {
   estimate_begin();
   while (!estimate_step(~0u)) {

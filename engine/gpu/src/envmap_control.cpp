@@ -292,9 +292,11 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
       if (manager) est.q_d = manager->quality(g.texture, manager->tail_level(g.texture));
     }
     c.coverage = est.coverage;
-    // On the textures' scale: the error pooled as the manager pools pixels (its p).
-    const float e_none = envmap::envmap_error(options_.display, c.shading, c.spatial, c.elevation_mean);
-    est.q_e = manager ? manager->pooled_quality(est.coverage, e_none) : -est.coverage * e_none;
+    // On the textures' scale: pooled as the manager pools pixels (its p).
+    const float pooling = manager ? manager->error_pooling() : 1.0f;
+    est.q_e = envmap::map_quality(
+        est.coverage, envmap::envmap_error(options_.display, c.shading, c.spatial, c.elevation_mean),
+        pooling);
     if (g.slot != kNone) c.coverage *= 1.0f + options_.keep_bonus;
     if (manager) manager->set_specular_light(g.object, g.rs * est.env_mean);
     if (options_.joint && manager) {
@@ -304,9 +306,10 @@ Error EnvMapController::rank(TextureManager* manager, EnvMapFrame* out) {
       const float held = g.cube ? 1.0f + options_.keep_bonus : 1.0f;  // the same keep bonus
       for (uint32_t i = 0; i < g.size_count; ++i) {
         cost[i] = cube_bytes(g.sizes[i], 1);
-        q[i] = held * manager->pooled_quality(
-                          est.coverage, envmap::envmap_error(options_.display, c.shading, g.size_spatial[i],
-                                                             c.elevation_mean));
+        q[i] = held * envmap::map_quality(est.coverage,
+                                          envmap::envmap_error(options_.display, c.shading, g.size_spatial[i],
+                                                               c.elevation_mean),
+                                          pooling);
       }
       cost[g.size_count] = 0;  // none: the fallback, what split mode's q_E measures
       q[g.size_count] = std::min(held * est.q_e, g.size_count ? q[g.size_count - 1] : 0.0f);

@@ -100,12 +100,19 @@ struct Candidate {
   float spatial = 0;         // spatial term of its filtered map (spatial_difference)
   float elevation_mean = 1;  // Ē of its diffuse texture level in use (1 untextured)
 };
+// q_E = −α·min(ε_E, 3)^p: an object's loss without its map (or with a smaller one) on the
+// textures' scale, pooled with the frame's p (TextureManager::error_pooling; p = 1: −α·ε_E,
+// METHOD §3) and ε_E counted at most perception::kUncalibratedErrorCeiling (not calibrated
+// against the judge, docs/perception.md#one-scale-for-the-frame).
+inline float map_quality(float coverage, float error, float pooling) {
+  return -coverage * perception::pooled_error(error, pooling, perception::kUncalibratedErrorCeiling);
+}
+
 // Which candidates get one of `slots` maps (METHOD §3), by the same ResourceAllocator as
 // the textures: two approximations per object, its map (cost 1 slot, q = 0) or none (cost 0,
-// q = −α·min(ε_E, 3)^p: perception::pooled_error with the pixels' p, TextureManager::
-// error_pooling, and the uncalibrated estimate's ceiling), so the maps whose absence would show
-// least give way first. choice[i]: 0 = a map, 1 = none. ContainerFull when `allocator` holds
-// fewer actions than `count`; InvalidArgument for p outside [1, 16].
+// q = map_quality(α, ε_E, pooling)), so the maps whose absence would show least give way first. choice[i]: 0
+// = a map, 1 = none. ContainerFull when `allocator` holds fewer actions than `count`; InvalidArgument for p
+// outside [1, 16].
 [[nodiscard]] Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& display,
                                 const Candidate* candidates, uint32_t count, uint32_t slots, uint32_t* choice,
                                 AllocationResult* result = nullptr, float pooling = 1.0f);

@@ -136,13 +136,9 @@ class TextureManager {
   void decide_begin(const uint32_t* current);
   bool decide_step(uint32_t textures, uint32_t* target, AllocationResult* result, Error* status);
   uint32_t frame_pixels() const { return frame_pixels_; }
-  // The exponent the decision pools pixels with (the pack's; 1 before init), and a quality on
-  // that scale for another resource's error: −share · min(error, 3)^p (share of the frame's
-  // pixels, error in threshold units as envmap::envmap_error gives it, not calibrated against
-  // the judge: perception::kUncalibratedErrorCeiling), so that it competes with the textures'
-  // on one scale.
+  // The exponent the decision pools pixels with (the pack's; 1 before init): another
+  // resource's loss competes with the textures' on this scale (envmap::map_quality).
   float error_pooling() const { return pooling_; }
-  float pooled_quality(float share, float error) const;
   const TextureView& view(uint32_t t) const { return views_[t]; }
   uint32_t object_pixels(uint32_t o) const { return object_pixels_[o]; }
   bool object_visible(uint32_t o) const { return object_pixels_[o] != 0; }
