@@ -35,36 +35,18 @@ inline int usage_error(const char* tool, const std::string& msg) {
 inline bool writable(const std::string& path, bool directory, std::string* why) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  fs::path p = fs::absolute(fs::path(path), ec);
-  if (ec || path.empty()) {
-    *why = "not a path";
-    return false;
-  }
-  if (directory && fs::exists(p, ec)) {
-    if (!fs::is_directory(p, ec)) {
-      *why = "exists and is not a directory";
-      return false;
-    }
-  } else if (!directory && fs::is_directory(p, ec)) {
-    *why = "is a directory";
-    return false;
-  }
-  fs::path dir = p.parent_path();
-  if (directory)
-    while (!dir.empty() && !fs::exists(dir, ec) && dir != dir.root_path()) dir = dir.parent_path();
-  if (directory && fs::exists(p, ec)) dir = p;
-  if (!fs::exists(dir, ec)) {
-    *why = "its folder " + dir.string() + " does not exist";
-    return false;
-  }
-  if (!fs::is_directory(dir, ec)) {
-    *why = dir.string() + " is not a directory";
-    return false;
-  }
-  if (::access(dir.c_str(), W_OK | X_OK) != 0) {
-    *why = dir.string() + ": " + std::strerror(errno);
-    return false;
-  }
+  const fs::path p = fs::absolute(fs::path(path), ec);
+  if (ec || path.empty()) return *why = "not a path", false;
+  const bool exists = fs::exists(p, ec);
+  if (exists && fs::is_directory(p, ec) != directory)
+    return *why = directory ? "exists and is not a directory" : "is a directory", false;
+  // Where the output is made: a file's folder; a folder itself, or its nearest existing ancestor.
+  fs::path dir = directory && exists ? p : p.parent_path();
+  while (directory && !fs::exists(dir, ec) && dir != dir.root_path()) dir = dir.parent_path();
+  if (!fs::exists(dir, ec)) return *why = "its folder " + dir.string() + " does not exist", false;
+  if (!fs::is_directory(dir, ec)) return *why = dir.string() + " is not a directory", false;
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    return *why = dir.string() + ": " + std::strerror(errno), false;
   return true;
 }
 

@@ -403,6 +403,7 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
       return cli::fail(kTool, what, pe, "path '" + p.name + "'");
   }
   if (!paths.empty()) std::fprintf(stderr, "camera paths: %zu\n", paths.size());
+  bool out_written = false;
   if (given.auto_criterion && r.default_elements < r.leaf_count) {
     // --criterion auto: both orders at the default count against the full solution, rendered
     // headless from the pack's views by triage-run (--mesh-compare N --pick-criterion, another
@@ -422,12 +423,17 @@ int cook_scene(const std::string& scene_path, const std::string& content_dir, co
                  "(%s/report.html)\n",
                  r.default_elements, pick.photometric_de, pick.perceptual_de, pick.criterion.c_str(),
                  dir.c_str());
-    if (pick.criterion == "photometric")
-      content::set_default_criterion(r, content::SimplifyCriterion::Photometric, target);
     std::error_code ec;
+    if (pick.criterion == "perceptual") {  // the measured pack is the one to keep: moved, not written again
+      std::filesystem::rename(measured, out, ec);
+      if (!ec) out_written = true;
+    } else {
+      content::set_default_criterion(r, content::SimplifyCriterion::Photometric, target);
+    }
     std::filesystem::remove(measured, ec);
   }
-  if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
+  if (!out_written)
+    if (Error we = builder.write(out, &detail); we != Error::Ok) return cli::fail(kTool, out, we, detail);
   std::fprintf(stderr, "wrote %s\n", out.c_str());
   if (cache.cache.enabled())
     std::fprintf(stderr, "cache: %u hits, %u misses, %u corrupt entries rebuilt (%s)\n", cache.cache.hits(),

@@ -765,10 +765,6 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
 }
 
 void TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget) {
-  // The classical streaming engine: what is visible at its sampled level, in the best allowed
-  // format (kept where a finer level is resident in it); the rest as resident; then, while the
-  // pool cannot hold that, the least recently visible texture to its coarsest tail, visible or
-  // not. Without `current`: the visible ones, kNotVisible for the others.
   const uint32_t nt = texture_count_;
   uint64_t total = 0;
   for (uint32_t t = 0; t < nt; ++t) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 namespace triage::perception {
 
@@ -80,7 +81,7 @@ inline float luminance(float r, float g, float b) { return 0.2126f * r + 0.7152f
 // texels with. `ceiling` bounds e first where p > 1, for an estimate not calibrated against
 // the judge (the environment maps': kUncalibratedErrorCeiling). p = 1: e itself, METHOD.md's
 // sum, which a single outlier cannot blow up.
-inline float pooled_error(float e, float p, float ceiling = 3.4e38f) {
+inline float pooled_error(float e, float p, float ceiling = std::numeric_limits<float>::infinity()) {
   if (p == 1.0f) return e;
   const float x = e < ceiling ? e : ceiling;
   return p == 3.0f ? x * x * x : std::pow(x, p);
