@@ -38,7 +38,7 @@ void print_help() {
       "                   [--view shaded|accuracy|ids|envmaps] [--no-hud]\n"
       "                   [--frames N --screenshot PATH] [--stats PATH] [--keys LIST]\n"
       "  opens the pack in a window (SDL2: X11, Wayland, or KMSDRM on a board without a desktop);\n"
-      "  any run of triage-run can be watched with the same shared options\n"
+      "  a triage-run walk can be watched with the same shared options\n"
       "%s"
       "  (--path: the path to start on, default the pack's first, none: the framing view;\n"
       "   --policy gold cannot be switched live)\n"

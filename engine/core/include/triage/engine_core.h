@@ -1,8 +1,8 @@
 // The engine's memory and budgets, created once from an EngineDesc. init() allocates the
 // arenas (one block, split into the persistent and frame arenas); the other parts allocate
 // what they hold at load (the scene, the residency controller and its threads, the renderer),
-// and a steady frame allocates nothing (counted in the real loop: test_residency's
-// SteadyFramesAllocateNothing…; test_alloc counts a synthetic loop of the core's parts).
+// and a steady frame makes no C++ allocation (counted in the real loop: test_residency's
+// SteadyFramesAllocateNothing…, mallocs printed; test_alloc counts a synthetic loop).
 #pragma once
 
 #include <cstdint>
