@@ -11,6 +11,7 @@ triage_module(NAME gpu DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/envmap_gpu.cpp
   src/envmap_control.cpp
   src/renderer.cpp
+  src/runtime.cpp
   src/hud.cpp
   src/gl_formats.cpp
   src/options.cpp

@@ -18,8 +18,7 @@
 #include "triage/engine_core.h"
 #include "triage/gpu/envmap_control.h"
 #include "triage/gpu/envmap_gpu.h"
-#include "triage/gpu/residency.h"
-#include "triage/gpu/scene_gpu.h"
+#include "triage/gpu/runtime.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
 #include "triage/platform/file.h"
@@ -60,12 +59,7 @@ struct Variant {
   bool joint = true;           // Perceptual with Perceptual maps: one decision, the maps in the pool
   uint64_t pool = 0;           // what the policy is held to (gold: measured against)
   uint32_t format_mask = ~0u;  // the pack formats it may use
-  EngineCore engine;
-  platform::FileSource source;
-  PackReader pack;
-  SceneGpu scene;
-  platform::RenderTarget target;
-  ResidencyController rc;
+  Runtime rt;                  // engine, pack, scene, residency controller, target, prediction camera
   std::vector<uint8_t> rgba;
   metrics::LabFrame lab;
   VariantReport report;
@@ -78,41 +72,10 @@ struct Variant {
   Kept worst[2];
 };
 
-}  // namespace
-
-int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
-  std::string detail;
-  if (Error e = platform::make_directories(o.out_dir + "/frames"); e != Error::Ok)
-    return fail(o.out_dir + "/frames", e, "cannot create the output directory");
-  // The scene's full texture memory sets the default pool and fits-all.
-  uint64_t full = 0;
-  bool glossy = false;      // some surface reflects its environment: the env-map baseline runs too
-  bool compressed = false;  // the pack has compressed formats the run allows: RGBA8-only runs too
-  {
-    PackProbe probe;
-    std::string what;
-    if (Error e = probe.open(o.pack_path, &what); e != Error::Ok) return fail(what, e);
-    const PackReader& pack = probe.pack;
-    if (!pack.has_radiosity())
-      return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
-    for (uint32_t t = 0; t < pack.texture_count(); ++t) {
-      full += pack.subpyramid_bytes(t,
-                                    pack.find_format(t, pack::kFormatRgba8Srgb) >= 0
-                                        ? uint32_t(pack.find_format(t, pack::kFormatRgba8Srgb))
-                                        : 0u,
-                                    0);
-      for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
-        compressed = compressed || (pack::format_compressed(pack.texture(t).formats[f]) &&
-                                    ((o.format_mask >> pack.texture(t).formats[f]) & 1u));
-    }
-    if (const SurfaceShading* sh = pack.polygon_shading())
-      for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
-  }
-  const uint64_t pool =
-      o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(uint64_t(double(full) * o.pool_fraction), 1ull << 20);
-  const uint64_t fits_all = std::max<uint64_t>(full + (1ull << 20), pool);
-
-  std::vector<std::unique_ptr<Variant>> vs;
+// The variants walked: gold first, then those the pack calls for, less those --variants
+// leaves out. 0, or the exit status.
+int make_variants(const CompareOptions& o, uint64_t pool, uint64_t fits_all, bool compressed, bool glossy,
+                  std::vector<std::unique_ptr<Variant>>& vs) {
   auto add = [&](const char* name, const char* label, const char* colour, TexturePolicy p, ResidencyMode m,
                  uint64_t pool_bytes, EnvMapPolicy env = EnvMapPolicy::Perceptual) {
     auto v = std::make_unique<Variant>();
@@ -171,7 +134,13 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
                             }),
              vs.end());
   }
-  int32_t path = -1;
+  return 0;
+}
+
+// Each variant's runtime opened; *path: the walked camera path. 0, or the exit status.
+int open_variants(const CompareOptions& o, uint64_t fits_all, std::vector<std::unique_ptr<Variant>>& vs,
+                  int32_t* path) {
+  std::string detail;
   for (auto& v : vs) {
     // Equal total memory: a joint variant's pool also holds what the split ones' slots hold
     // (a map of the largest face with its chain per slot a glossy object can use).
@@ -179,39 +148,29 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
         v->joint && v->policy == TexturePolicy::Perceptual && v->envmaps == EnvMapPolicy::Perceptual;
     if (joint && v.get() != vs[0].get()) {
       const uint64_t slots =
-          std::min<uint64_t>(vs[0]->rc.envmaps().glossy_count(),
+          std::min<uint64_t>(vs[0]->rt.residency().envmaps().glossy_count(),
                              o.envmap_slots ? o.envmap_slots : EngineLimits::kDefaultEnvmapSlots);
       const uint32_t face = EnvMapOptions{}.face_size;
       v->pool += slots * cube_bytes(face, cube_level_count(face));
     }
-    EngineDesc d;
-    d.texture_pool_bytes = v->policy == TexturePolicy::Gold ? fits_all : v->pool;
-    d.upload_bytes_per_frame = o.upload_bytes;
-    d.upload_on_frame_thread = o.upload_on_frame_thread;
-    const bool all_maps = v->envmaps == EnvMapPolicy::All;
-    d.envmap_slots = all_maps ? EngineLimits::kMaxEnvmapSlots : o.envmap_slots;
-    if (Error e = v->engine.init(d, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
-    if (Error e = v->source.open(o.pack_path); e != Error::Ok) return fail(o.pack_path, e);
-    if (Error e = v->pack.open(v->source, v->engine.persistent_arena(), v->engine.desc()); e != Error::Ok)
-      return fail(o.pack_path, e);
     const bool gold = v->policy == TexturePolicy::Gold;
-    if (Error e = v->scene.load(v->engine, v->pack, 0, -1, &detail, gold ? 0 : 64, nullptr,
-                                gold ? ~0u : v->format_mask);
-        e != Error::Ok)
-      return fail(o.pack_path + " (" + v->name + ")", e, detail);
-    if (Error e = v->target.create(int(o.width), int(o.height), true, &v->engine.gpu()); e != Error::Ok)
-      return fail("render target", e);
-    ResidencyOptions ro;
+    const bool all_maps = v->envmaps == EnvMapPolicy::All;
+    RuntimeDesc rd;
+    rd.engine.texture_pool_bytes = gold ? fits_all : v->pool;
+    rd.engine.upload_bytes_per_frame = o.upload_bytes;
+    rd.engine.upload_on_frame_thread = o.upload_on_frame_thread;
+    rd.engine.envmap_slots = all_maps ? EngineLimits::kMaxEnvmapSlots : o.envmap_slots;
+    rd.pack_path = o.pack_path;
+    rd.width = o.width;
+    rd.height = o.height;
+    rd.id_map_scale = o.id_scale;
+    rd.prediction = o.prediction;
+    ResidencyOptions& ro = rd.residency;
     ro.policy = v->policy;
     ro.mode = v->mode;
     ro.pool_bytes = v->pool;
     ro.format_mask = gold ? ~0u : v->format_mask;
-    ro.frame_width = o.width;
-    ro.frame_height = o.height;
-    ro.id_map_width = std::max(1u, o.width / o.id_scale);
-    ro.id_map_height = std::max(1u, o.height / o.id_scale);
     ro.id_map_interval = o.id_every;
-    ro.id_map_fov_scale = o.prediction.fov_scale;
     ro.coverage_history = o.coverage_history;
     ro.hidden_recency = o.hidden_recency;
     ro.deterministic = o.deterministic;
@@ -219,24 +178,296 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     ro.envmap.policy = v->envmaps;
     ro.joint_envmaps = v->joint;
     ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
-    if (Error e = v->rc.init(v->engine, v->pack, v->scene, ro, &detail); e != Error::Ok)
-      return fail(v->name, e, detail);
+    if (Error e = v->rt.open(rd, &detail); e != Error::Ok)
+      return fail(o.pack_path + " (" + v->name + ")", e, detail);
     if (Error e = platform::make_directories(o.out_dir + "/frames/" + v->name); e != Error::Ok)
       return fail(o.out_dir + "/frames/" + v->name, e);
-    path = o.path_name.empty() ? (v->pack.path_count() ? 0 : -1) : v->pack.find_path(o.path_name.c_str());
-    if (path < 0)
+    *path = o.path_name.empty() ? (v->rt.pack().path_count() ? 0 : -1)
+                                : v->rt.pack().find_path(o.path_name.c_str());
+    if (*path < 0)
       return fail(
           o.pack_path, Error::InvalidArgument,
           o.path_name.empty() ? "the pack has no camera path" : "no camera path named '" + o.path_name + "'");
   }
+  return 0;
+}
+
+// The perceptual variant's figures of frame f: its estimates, coverage and residency (Figures
+// 13-B and 15), and at the bar frames its textures against screen-size's (and Figure 16).
+struct PerceptualFigures {
+  std::string estimates;  // DIR/estimates.jsonl
+  std::vector<double> coverage_total;
+  std::vector<std::vector<double>> level_all;
+};
+void record_perceptual(Variant& p, Variant* screen, uint32_t f, float t, const std::vector<uint32_t>& shown,
+                       const uint32_t (&bar_frames)[4], ReportData& rep, PerceptualFigures& fig) {
+  Variant* const perceptual = &p;
+  const PackReader& pk = perceptual->rt.pack();
+  std::string& estimates = fig.estimates;
+  std::vector<double>& coverage_total = fig.coverage_total;
+  std::vector<std::vector<double>>& level_all = fig.level_all;
+  if (rep.glossy)
+    append_estimates(estimates, f, perceptual->rt.pack(), perceptual->rt.scene(),
+                     perceptual->rt.residency().envmaps());
+  // Coverage and residency of the perceptual run, for Figures 13-B and 15.
+  const TextureManager& pm = perceptual->rt.residency().manager();
+  for (uint32_t tex : shown) {
+    coverage_total[tex] += double(pm.view(tex).pixels);
+    level_all[tex].push_back(double(perceptual->rt.scene().streamer().resident_first(tex)));
+  }
+  for (uint32_t bf : bar_frames) {
+    if (bf != f || (!rep.bars.empty() && rep.bars.back().frame == f)) continue;
+    TextureBars b;
+    b.frame = f;
+    b.time = double(t);
+    b.variants = {"perceptual"};
+    if (screen) b.variants.push_back("screen-size");
+    b.resident.resize(b.variants.size());
+    for (uint32_t tex : shown) {
+      if (!pm.view(tex).pixels) continue;
+      b.names.push_back(pk.texture(tex).name);
+      b.wanted.push_back(int(pm.view(tex).finest));
+      b.coverage.push_back(double(pm.view(tex).pixels) / double(std::max(1u, pm.frame_pixels())));
+      b.resident[0].push_back(int(perceptual->rt.scene().streamer().resident_first(tex)));
+      if (screen) b.resident[1].push_back(int(screen->rt.scene().streamer().resident_first(tex)));
+    }
+    rep.bars.push_back(std::move(b));
+    if (rep.glossy) {  // Figure 16
+      const EnvMapController& em = perceptual->rt.residency().envmaps();
+      EnvBars eb;
+      eb.frame = f;
+      eb.time = double(t);
+      for (uint32_t k = 0; k < em.glossy_count(); ++k) {
+        const EnvMapEstimate& e = em.estimate(k);
+        if (!(e.coverage > 0)) continue;
+        eb.names.push_back(pk.object_name(e.object));
+        eb.loss.push_back(-double(e.q_e));
+        eb.coverage.push_back(double(e.coverage));
+        eb.has_map.push_back(e.has_map ? 1 : 0);
+      }
+      rep.env_bars.push_back(std::move(eb));
+    }
+  }
+}
+
+// Each variant's two worst judged frames, with the gold frame and the heat maps. 0, or the
+// exit status.
+int write_worst(const CompareOptions& o, const ReportData& rep, std::vector<std::unique_ptr<Variant>>& vs) {
+  std::string detail;
+  for (size_t k = 1; k < vs.size(); ++k) {
+    Variant& v = *vs[k];
+    for (const Variant::Kept& kept : v.worst) {
+      if (kept.ba < 0) continue;
+      VariantReport::Shot s;
+      s.frame = kept.frame;
+      s.time = rep.time[kept.frame];
+      s.de_mean = kept.de;
+      s.ba = kept.ba;
+      char base[64];
+      std::snprintf(base, sizeof base, "frames/%s/worst-%05u", v.name.c_str(), kept.frame);
+      s.gold_png = std::string(base) + "-gold.png";
+      s.png = std::string(base) + ".png";
+      s.heat_png = std::string(base) + "-deltaE.png";
+      s.ba_png = std::string(base) + "-butteraugli.png";
+      const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {{&s.gold_png, &kept.gold},
+                                                                                  {&s.png, &kept.test},
+                                                                                  {&s.heat_png, &kept.heat},
+                                                                                  {&s.ba_png, &kept.heat_ba}};
+      for (const auto& [file, px] : files)
+        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
+                                          &detail);
+            e != Error::Ok)
+          return fail(*file, e, detail);
+      v.report.worst.push_back(s);
+    }
+    std::sort(v.report.worst.begin(), v.report.worst.end(),
+              [](const VariantReport::Shot& a, const VariantReport::Shot& b) { return a.frame < b.frame; });
+  }
+  return 0;
+}
+
+// Each variant's summary.json entry, its report's figures, and its line of the printed table.
+nlohmann::json summarise_variants(const CompareOptions& o, std::vector<std::unique_ptr<Variant>>& vs,
+                                  std::string& table, uint64_t& gpu_peak_all) {
+  nlohmann::json policies = nlohmann::json::array();
+  for (auto& vptr : vs) {
+    Variant& v = *vptr;
+    VariantReport& r = v.report;
+    r.name = v.name;
+    r.label = v.label;
+    r.colour = v.colour;
+    r.pool = v.pool;
+    r.formats.clear();
+    for (const auto& f : texture_formats_json(v.rt.pack(), v.rt.scene().format_mask())) {
+      if (!r.formats.empty()) r.formats += ',';
+      r.formats += f.get<std::string>();
+    }
+    r.frame_ms = v.stats.frame_ms;
+    r.upload_total = v.stats.upload_total;
+    r.resident_peak = v.stats.resident_peak;
+    r.gpu_peak = v.rt.engine().gpu().peak();
+    r.gpu_limit = v.rt.engine().gpu().limit();
+    for (uint32_t b = 0; b < GpuMemory::kBudgets; ++b) {
+      r.gpu_budget_peak.push_back(v.rt.engine().gpu().pool(GpuBudget(b)).peak());
+      r.gpu_budget_limit.push_back(v.rt.engine().gpu().pool(GpuBudget(b)).limit());
+    }
+    gpu_peak_all = std::max(gpu_peak_all, r.gpu_peak);
+    r.violations = v.stats.violations;
+    r.gap_bound_max = v.stats.gap_max;
+    r.frame_ms_median = percentile(r.frame_ms, 0.5);
+    r.frame_ms_p95 = percentile(r.frame_ms, 0.95);
+    r.transfer_ms_median = percentile(r.transfer_ms, 0.5);
+    for (double x : r.transfer_ms) r.transfer_ms_total += x;
+    r.de_mean = mean(r.frame_de_mean);
+    r.de_p95 = mean(r.frame_de_p95);
+    r.jnd_pct = mean(r.frame_jnd_pct);
+    r.ssim_mean = r.frame_ssim.empty() ? 1.0 : mean(r.frame_ssim);
+    r.ba_mean = mean(r.frame_ba);
+    r.ba_p95 = percentile(r.frame_ba, 0.95);
+    r.ba_max = r.frame_ba.empty() ? 0.0 : *std::max_element(r.frame_ba.begin(), r.frame_ba.end());
+    r.ba_max_mean = mean(r.frame_ba_max);
+    r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
+    r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
+    r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
+    r.envmap_policy = std::string(envmap_policy_name(v.envmaps)) +
+                      (v.rt.residency().envmaps().joint() ? " (one pool with the textures)" : "");
+    r.env_maps_completed = v.stats.env_maps_completed;
+    r.frames_over_target = o.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.target_ms)) : 0;
+    policies.push_back({
+        {"policy", v.name},
+        {"mode", mode_name(v.mode)},
+        {"texture_pool_bytes", v.pool},
+        {"texture_formats", texture_formats_json(v.rt.pack(), v.rt.scene().format_mask())},
+        {"frame_ms_median", r.frame_ms_median},
+        {"frame_ms_p95", r.frame_ms_p95},
+        {"deltaE_mean", r.de_mean},
+        {"deltaE_p95", r.de_p95},
+        {"jnd_pct", r.jnd_pct},
+        {"ssim_mean", r.ssim_mean},
+        {"butteraugli_3norm_mean", r.ba_mean},
+        {"butteraugli_3norm_p95", r.ba_p95},
+        {"butteraugli_3norm_max", r.ba_max},
+        {"butteraugli_max_mean", r.ba_max_mean},
+        {"butteraugli_frames", r.frame_ba.size()},
+        {"upload_bytes_total", r.upload_total},
+        {"upload_bytes_per_frame_median", percentile(r.uploaded, 0.5)},
+        {"transfer_ms_median", r.transfer_ms_median},
+        {"transfer_ms_total", r.transfer_ms_total},
+        {"resident_peak_bytes", r.resident_peak},
+        {"gpu_bytes_peak", r.gpu_peak},
+        {"gpu_bytes_limit", r.gpu_limit},
+        {"gpu_budgets", gpu_budgets_json(v.rt.engine().gpu())},
+        {"budget_violations", r.violations},
+        {"allocator_ms_median", r.allocator_ms_median},
+        {"treat_ms_median", r.treat_ms_median},
+        {"manager_ms_median", r.manager_ms_median},
+        {"gap_bound_max", r.gap_bound_max},
+        {"envmap_policy", r.envmap_policy},
+        {"envmap_slots", v.rt.engine().envmap_slots().limit()},
+        {"env_maps_shown_mean", mean(r.env_shown)},
+        {"env_face_texels_mean", mean(r.env_texels)},
+        {"env_maps_completed", r.env_maps_completed},
+        {"frames_over_target", r.frames_over_target},
+    });
+    add_texture_timing(policies.back(), v.stats, double(v.rt.engine().desc().allocator_slice_us) / 1000.0);
+    r.texture_main_ms = v.stats.manager_ms;
+    r.io_busy_ms = v.stats.io_busy_ms;
+    const nlohmann::json& pj = policies.back();
+    r.texture_main_p99 = pj["texture_main_ms_p99"];
+    r.texture_main_max = pj["texture_main_ms_max"];
+    r.frames_over_slice = pj["frames_over_slice"];
+    r.latency_p50 = pj["latency_frames_p50"];
+    r.latency_p95 = pj["latency_frames_p95"];
+    r.latency_samples = pj["latency_samples"];
+    r.io_busy_total = pj["io_busy_ms_total"];
+    r.io_errors = pj["io_errors"];
+    char line[256];
+    std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %9.3f %9.3f %8.2f %8.4f %10.1f %6u\n",
+                  v.name.c_str(), r.frame_ms_median, r.frame_ms_p95, r.ba_mean, r.ba_max_mean, r.de_mean,
+                  r.jnd_pct, r.ssim_mean, double(r.upload_total) / 1048576.0, r.violations);
+    table += line;
+  }
+  return policies;
+}
+
+// The per-frame data behind the plots, one CSV per variant. 0, or the exit status.
+int write_frame_csvs(const CompareOptions& o, const ReportData& rep, uint32_t nframes) {
+  std::string detail;
+  for (const VariantReport& r : rep.variants) {
+    std::string csv =
+        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,gpu_bytes,Q,deltaE_mean,"
+        "deltaE_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
+    size_t judged = 0;  // Butteraugli's columns: empty on the frames it does not score
+    for (uint32_t f = 0; f < nframes; ++f) {
+      char line[320];
+      const bool g = r.frame_de_mean.empty();
+      const bool scored = judged < rep.judged.size() && rep.judged[judged] == f;
+      char ba[64] = ",";
+      if (scored) {
+        if (g)
+          std::snprintf(ba, sizeof ba, "0,0");
+        else
+          std::snprintf(ba, sizeof ba, "%.5f,%.5f", r.frame_ba[judged], r.frame_ba_max[judged]);
+        ++judged;
+      }
+      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
+                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f],
+                    r.gpu_bytes[f], r.q[f], g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f],
+                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f], ba);
+      csv += line;
+    }
+    const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
+    if (Error e = platform::write_file_atomic(file, csv.data(), csv.size(), &detail); e != Error::Ok)
+      return fail(file, e, detail);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
+  std::string detail;
+  if (Error e = platform::make_directories(o.out_dir + "/frames"); e != Error::Ok)
+    return fail(o.out_dir + "/frames", e, "cannot create the output directory");
+  // The scene's full texture memory sets the default pool and fits-all.
+  uint64_t full = 0;
+  bool glossy = false;      // some surface reflects its environment: the env-map baseline runs too
+  bool compressed = false;  // the pack has compressed formats the run allows: RGBA8-only runs too
+  {
+    PackProbe probe;
+    std::string what;
+    if (Error e = probe.open(o.pack_path, &what); e != Error::Ok) return fail(what, e);
+    const PackReader& pack = probe.pack;
+    if (!pack.has_radiosity())
+      return fail(o.pack_path, Error::InvalidArgument, "the pack has no scene to walk");
+    for (uint32_t t = 0; t < pack.texture_count(); ++t) {
+      full += pack.subpyramid_bytes(t,
+                                    pack.find_format(t, pack::kFormatRgba8Srgb) >= 0
+                                        ? uint32_t(pack.find_format(t, pack::kFormatRgba8Srgb))
+                                        : 0u,
+                                    0);
+      for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
+        compressed = compressed || (pack::format_compressed(pack.texture(t).formats[f]) &&
+                                    ((o.format_mask >> pack.texture(t).formats[f]) & 1u));
+    }
+    if (const SurfaceShading* sh = pack.polygon_shading())
+      for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
+  }
+  const uint64_t pool =
+      o.pool_bytes ? o.pool_bytes : std::max<uint64_t>(uint64_t(double(full) * o.pool_fraction), 1ull << 20);
+  const uint64_t fits_all = std::max<uint64_t>(full + (1ull << 20), pool);
+
+  std::vector<std::unique_ptr<Variant>> vs;
+  if (int rc = make_variants(o, pool, fits_all, compressed, glossy, vs)) return rc;
+  int32_t path = -1;
+  if (int rc = open_variants(o, fits_all, vs, &path)) return rc;
   Variant& gold = *vs[0];
-  const PackReader& pk = gold.pack;
+  const PackReader& pk = gold.rt.pack();
   const CameraKey* keys = pk.path_keys(uint32_t(path));
   const uint32_t nkeys = pk.path_key_count(uint32_t(path));
   const float walked =
       o.duration > 0 ? std::min(o.duration, path_duration(keys, nkeys)) : path_duration(keys, nkeys);
   const uint32_t nframes = uint32_t(std::floor(walked * o.fps)) + 1;
-  const float aspect = float(o.width) / float(o.height);
   const ParallelFor pf = platform::parallel_for();
 
   ReportData rep;
@@ -253,10 +484,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   rep.bus_bytes_per_s = o.bus_bytes_per_s;
   rep.pool = pool;
   rep.full_texture_bytes = full;
-  for (const auto& f : texture_formats_json(vs[0]->pack))
+  for (const auto& f : texture_formats_json(vs[0]->rt.pack()))
     rep.pack_formats += (rep.pack_formats.empty() ? "" : ",") + f.get<std::string>();
-  rep.upload_per_frame = gold.engine.upload().limit();
-  rep.glossy = gold.rc.envmaps().glossy_count();
+  rep.upload_per_frame = gold.rt.engine().upload().limit();
+  rep.glossy = gold.rt.residency().envmaps().glossy_count();
   // (--variants may leave either out: the perceptual figures are then left out, the texture
   // bars drawn for perceptual alone)
   auto named = [&](const char* name) -> Variant* {
@@ -266,24 +497,26 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   };
   Variant* const perceptual = named("perceptual");
   Variant* const screen = named("screen-size");
-  rep.envmap_slots = uint32_t((perceptual ? perceptual : vs.back().get())->engine.envmap_slots().limit());
+  rep.envmap_slots =
+      uint32_t((perceptual ? perceptual : vs.back().get())->rt.engine().envmap_slots().limit());
   rep.target_ms = o.target_ms;
-  std::string estimates;  // the perceptual variant's DIR/estimates.jsonl
 
   // Shown textures, and the frames whose per-texture approximations the report draws.
   std::vector<uint32_t> shown;
   for (uint32_t t = 0; t < pk.texture_count(); ++t)
-    if (gold.scene.streamer().used(t)) shown.push_back(t);
+    if (gold.rt.scene().streamer().used(t)) shown.push_back(t);
   const uint32_t bar_frames[4] = {nframes / 5, nframes * 9 / 20, nframes * 7 / 10, nframes - 1};
-  std::vector<double> coverage_total(pk.texture_count(), 0.0);
-  std::vector<std::vector<double>> level_all(pk.texture_count());
+  PerceptualFigures figures;
+  figures.coverage_total.assign(pk.texture_count(), 0.0);
+  figures.level_all.resize(pk.texture_count());
+  const std::vector<double>& coverage_total = figures.coverage_total;
+  const std::vector<std::vector<double>>& level_all = figures.level_all;
+  const std::string& estimates = figures.estimates;
 
   // Load time: every manager primed from the first pose (outside the timed frames).
+  const CameraPose first = gold.rt.path_pose(uint32_t(path), 0.0f);
   for (auto& v : vs)
-    if (Error e = v->rc.prime(prediction_view_projection(
-            evaluate_path(keys, nkeys, keys[0].t), o.prediction.fov_scale, gold.scene.bounds(), aspect));
-        e != Error::Ok)
-      return fail(v->name + ": texture manager", e);
+    if (Error e = v->rt.prime(&first); e != Error::Ok) return fail(v->name + ": texture manager", e);
   std::vector<float> de, distance;
   const uint32_t judge_every = o.judge_every ? o.judge_every : kJudgeEvery;
   rep.judge_every = judge_every;
@@ -291,19 +524,16 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   if (!butteraugli.ok()) return fail("Butteraugli", Error::MetricFailed);
   uint64_t judge_ns = 0;
   const uint64_t start = platform::monotonic_ns();
-  PredictionCamera predictor(o.prediction);  // one for all: every variant sees the same poses
   for (uint32_t f = 0; f < nframes; ++f) {
     const float t = float(f) / o.fps;
     rep.time.push_back(double(t));
     const CameraPose pose = evaluate_path(keys, nkeys, keys[0].t + t);
-    const glm::mat4 vp = path_view_projection(pose, gold.scene.bounds(), aspect);
-    const glm::mat4 pvp = predictor.view_projection(pose, gold.scene.bounds(), aspect);
     for (auto& vptr : vs) {
       Variant& v = *vptr;
       // The frame as the engine runs it: manager, streaming, draw, ID pass, all timed.
       const uint64_t t0 = platform::monotonic_ns();
       ResidencyFrame rf;
-      if (Error e = v.rc.run_frame(v.target, vp, pvp, ResidencyController::Draw{}, &rf); e != Error::Ok)
+      if (Error e = v.rt.frame(&pose, ResidencyController::Draw{}, &rf); e != Error::Ok)
         return fail(v.name + ": texture manager", e);
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
       v.stats.add(rf, ms);
@@ -311,56 +541,16 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       r.uploaded.push_back(double(rf.stream.uploaded_bytes));
       r.transfer_ms.push_back(double(rf.stream.uploaded_bytes) / o.bus_bytes_per_s * 1e3);
       r.resident.push_back(double(rf.resident_bytes));
-      r.gpu_bytes.push_back(double(v.engine.gpu().used()));
+      r.gpu_bytes.push_back(double(v.rt.engine().gpu().used()));
       r.q.push_back(rf.quality);
       r.env_shown.push_back(double(rf.env.maps_shown));
       r.env_steps.push_back(double(rf.env.steps));
       r.env_texels.push_back(double(rf.env.face_texels));
-      if (Error e = v.target.read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
+      if (Error e = v.rt.target().read_rgba(v.rgba); e != Error::Ok) return fail("read-back", e);
     }
-    if (perceptual) {  // (its figures; the metrics below are every variant's)
-      if (rep.glossy)
-        append_estimates(estimates, f, perceptual->pack, perceptual->scene, perceptual->rc.envmaps());
-      // Coverage and residency of the perceptual run, for Figures 13-B and 15.
-      const TextureManager& pm = perceptual->rc.manager();
-      for (uint32_t tex : shown) {
-        coverage_total[tex] += double(pm.view(tex).pixels);
-        level_all[tex].push_back(double(perceptual->scene.streamer().resident_first(tex)));
-      }
-      for (uint32_t bf : bar_frames) {
-        if (bf != f || (!rep.bars.empty() && rep.bars.back().frame == f)) continue;
-        TextureBars b;
-        b.frame = f;
-        b.time = double(t);
-        b.variants = {"perceptual"};
-        if (screen) b.variants.push_back("screen-size");
-        b.resident.resize(b.variants.size());
-        for (uint32_t tex : shown) {
-          if (!pm.view(tex).pixels) continue;
-          b.names.push_back(pk.texture(tex).name);
-          b.wanted.push_back(int(pm.view(tex).finest));
-          b.coverage.push_back(double(pm.view(tex).pixels) / double(std::max(1u, pm.frame_pixels())));
-          b.resident[0].push_back(int(perceptual->scene.streamer().resident_first(tex)));
-          if (screen) b.resident[1].push_back(int(screen->scene.streamer().resident_first(tex)));
-        }
-        rep.bars.push_back(std::move(b));
-        if (rep.glossy) {  // Figure 16
-          const EnvMapController& em = perceptual->rc.envmaps();
-          EnvBars eb;
-          eb.frame = f;
-          eb.time = double(t);
-          for (uint32_t k = 0; k < em.glossy_count(); ++k) {
-            const EnvMapEstimate& e = em.estimate(k);
-            if (!(e.coverage > 0)) continue;
-            eb.names.push_back(pk.object_name(e.object));
-            eb.loss.push_back(-double(e.q_e));
-            eb.coverage.push_back(double(e.coverage));
-            eb.has_map.push_back(e.has_map ? 1 : 0);
-          }
-          rep.env_bars.push_back(std::move(eb));
-        }
-      }
-    }
+    if (perceptual)
+      record_perceptual(*perceptual, screen, f, t, shown, bar_frames, rep,
+                        figures);  // (its figures; the metrics below are every variant's)
     // Every image against the gold one.
     metrics::to_lab(gold.rgba.data(), o.width, o.height, gold.lab, pf);
     char name[48];
@@ -427,36 +617,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   rep.compare_seconds = double(platform::monotonic_ns() - start) / 1e9;
   rep.judge_seconds = double(judge_ns) / 1e9;
 
-  // Judged frames of largest difference, with the gold frame, the ΔE and Butteraugli heat maps.
-  for (size_t k = 1; k < vs.size(); ++k) {
-    Variant& v = *vs[k];
-    for (const Variant::Kept& kept : v.worst) {
-      if (kept.ba < 0) continue;
-      VariantReport::Shot s;
-      s.frame = kept.frame;
-      s.time = rep.time[kept.frame];
-      s.de_mean = kept.de;
-      s.ba = kept.ba;
-      char base[64];
-      std::snprintf(base, sizeof base, "frames/%s/worst-%05u", v.name.c_str(), kept.frame);
-      s.gold_png = std::string(base) + "-gold.png";
-      s.png = std::string(base) + ".png";
-      s.heat_png = std::string(base) + "-deltaE.png";
-      s.ba_png = std::string(base) + "-butteraugli.png";
-      const std::pair<const std::string*, const std::vector<uint8_t>*> files[] = {{&s.gold_png, &kept.gold},
-                                                                                  {&s.png, &kept.test},
-                                                                                  {&s.heat_png, &kept.heat},
-                                                                                  {&s.ba_png, &kept.heat_ba}};
-      for (const auto& [file, px] : files)
-        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
-                                          &detail);
-            e != Error::Ok)
-          return fail(*file, e, detail);
-      v.report.worst.push_back(s);
-    }
-    std::sort(v.report.worst.begin(), v.report.worst.end(),
-              [](const VariantReport::Shot& a, const VariantReport::Shot& b) { return a.frame < b.frame; });
-  }
+  if (int rc = write_worst(o, rep, vs)) return rc;
 
   // Figure 13-B: the eight textures shown most over the walk.
   std::vector<uint32_t> by_cov = shown;
@@ -467,133 +628,11 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     rep.level_series.push_back(level_all[by_cov[i]]);
   }
 
-  nlohmann::json policies = nlohmann::json::array();
   std::string table;
   uint64_t gpu_peak_all = 0;  // the largest GPU account of any variant
-  for (auto& vptr : vs) {
-    Variant& v = *vptr;
-    VariantReport& r = v.report;
-    r.name = v.name;
-    r.label = v.label;
-    r.colour = v.colour;
-    r.pool = v.pool;
-    r.formats.clear();
-    for (const auto& f : texture_formats_json(v.pack, v.scene.format_mask()))
-      r.formats += (r.formats.empty() ? "" : ",") + f.get<std::string>();
-    r.frame_ms = v.stats.frame_ms;
-    r.upload_total = v.stats.upload_total;
-    r.resident_peak = v.stats.resident_peak;
-    r.gpu_peak = v.engine.gpu().peak();
-    r.gpu_limit = v.engine.gpu().limit();
-    for (uint32_t b = 0; b < GpuMemory::kBudgets; ++b) {
-      r.gpu_budget_peak.push_back(v.engine.gpu().pool(GpuBudget(b)).peak());
-      r.gpu_budget_limit.push_back(v.engine.gpu().pool(GpuBudget(b)).limit());
-    }
-    gpu_peak_all = std::max(gpu_peak_all, r.gpu_peak);
-    r.violations = v.stats.violations;
-    r.gap_bound_max = v.stats.gap_max;
-    r.frame_ms_median = percentile(r.frame_ms, 0.5);
-    r.frame_ms_p95 = percentile(r.frame_ms, 0.95);
-    r.transfer_ms_median = percentile(r.transfer_ms, 0.5);
-    for (double x : r.transfer_ms) r.transfer_ms_total += x;
-    r.de_mean = mean(r.frame_de_mean);
-    r.de_p95 = mean(r.frame_de_p95);
-    r.jnd_pct = mean(r.frame_jnd_pct);
-    r.ssim_mean = r.frame_ssim.empty() ? 1.0 : mean(r.frame_ssim);
-    r.ba_mean = mean(r.frame_ba);
-    r.ba_p95 = percentile(r.frame_ba, 0.95);
-    r.ba_max = r.frame_ba.empty() ? 0.0 : *std::max_element(r.frame_ba.begin(), r.frame_ba.end());
-    r.ba_max_mean = mean(r.frame_ba_max);
-    r.allocator_ms_median = percentile(v.stats.allocator_ms, 0.5);
-    r.treat_ms_median = percentile(v.stats.treat_ms, 0.5);
-    r.manager_ms_median = percentile(v.stats.manager_ms, 0.5);
-    r.envmap_policy = std::string(envmap_policy_name(v.envmaps)) +
-                      (v.rc.envmaps().joint() ? " (one pool with the textures)" : "");
-    r.env_maps_completed = v.stats.env_maps_completed;
-    r.frames_over_target = o.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.target_ms)) : 0;
-    policies.push_back({
-        {"policy", v.name},
-        {"mode", mode_name(v.mode)},
-        {"texture_pool_bytes", v.pool},
-        {"texture_formats", texture_formats_json(v.pack, v.scene.format_mask())},
-        {"frame_ms_median", r.frame_ms_median},
-        {"frame_ms_p95", r.frame_ms_p95},
-        {"deltaE_mean", r.de_mean},
-        {"deltaE_p95", r.de_p95},
-        {"jnd_pct", r.jnd_pct},
-        {"ssim_mean", r.ssim_mean},
-        {"butteraugli_3norm_mean", r.ba_mean},
-        {"butteraugli_3norm_p95", r.ba_p95},
-        {"butteraugli_3norm_max", r.ba_max},
-        {"butteraugli_max_mean", r.ba_max_mean},
-        {"butteraugli_frames", r.frame_ba.size()},
-        {"upload_bytes_total", r.upload_total},
-        {"upload_bytes_per_frame_median", percentile(r.uploaded, 0.5)},
-        {"transfer_ms_median", r.transfer_ms_median},
-        {"transfer_ms_total", r.transfer_ms_total},
-        {"resident_peak_bytes", r.resident_peak},
-        {"gpu_bytes_peak", r.gpu_peak},
-        {"gpu_bytes_limit", r.gpu_limit},
-        {"gpu_budgets", gpu_budgets_json(v.engine.gpu())},
-        {"budget_violations", r.violations},
-        {"allocator_ms_median", r.allocator_ms_median},
-        {"treat_ms_median", r.treat_ms_median},
-        {"manager_ms_median", r.manager_ms_median},
-        {"gap_bound_max", r.gap_bound_max},
-        {"envmap_policy", r.envmap_policy},
-        {"envmap_slots", v.engine.envmap_slots().limit()},
-        {"env_maps_shown_mean", mean(r.env_shown)},
-        {"env_face_texels_mean", mean(r.env_texels)},
-        {"env_maps_completed", r.env_maps_completed},
-        {"frames_over_target", r.frames_over_target},
-    });
-    add_texture_timing(policies.back(), v.stats, double(v.engine.desc().allocator_slice_us) / 1000.0);
-    r.texture_main_ms = v.stats.manager_ms;
-    r.io_busy_ms = v.stats.io_busy_ms;
-    const nlohmann::json& pj = policies.back();
-    r.texture_main_p99 = pj["texture_main_ms_p99"];
-    r.texture_main_max = pj["texture_main_ms_max"];
-    r.frames_over_slice = pj["frames_over_slice"];
-    r.latency_p50 = pj["latency_frames_p50"];
-    r.latency_p95 = pj["latency_frames_p95"];
-    r.latency_samples = pj["latency_samples"];
-    r.io_busy_total = pj["io_busy_ms_total"];
-    r.io_errors = pj["io_errors"];
-    char line[256];
-    std::snprintf(line, sizeof line, "%-18s %10.2f %10.2f %9.3f %9.3f %9.3f %8.2f %8.4f %10.1f %6u\n",
-                  v.name.c_str(), r.frame_ms_median, r.frame_ms_p95, r.ba_mean, r.ba_max_mean, r.de_mean,
-                  r.jnd_pct, r.ssim_mean, double(r.upload_total) / 1048576.0, r.violations);
-    table += line;
-  }
+  const nlohmann::json policies = summarise_variants(o, vs, table, gpu_peak_all);
   for (auto& v : vs) rep.variants.push_back(v->report);
-  // The per-frame data behind the plots, one CSV per variant.
-  for (const VariantReport& r : rep.variants) {
-    std::string csv =
-        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,gpu_bytes,Q,deltaE_mean,"
-        "deltaE_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
-    size_t judged = 0;  // Butteraugli's columns: empty on the frames it does not score
-    for (uint32_t f = 0; f < nframes; ++f) {
-      char line[320];
-      const bool g = r.frame_de_mean.empty();
-      const bool scored = judged < rep.judged.size() && rep.judged[judged] == f;
-      char ba[64] = ",";
-      if (scored) {
-        if (g)
-          std::snprintf(ba, sizeof ba, "0,0");
-        else
-          std::snprintf(ba, sizeof ba, "%.5f,%.5f", r.frame_ba[judged], r.frame_ba_max[judged]);
-        ++judged;
-      }
-      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
-                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f],
-                    r.gpu_bytes[f], r.q[f], g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f],
-                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f], ba);
-      csv += line;
-    }
-    const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
-    if (Error e = platform::write_file_atomic(file, csv.data(), csv.size(), &detail); e != Error::Ok)
-      return fail(file, e, detail);
-  }
+  if (int rc = write_frame_csvs(o, rep, nframes)) return rc;
   const nlohmann::json summary = {
       {"scene", rep.scene},
       {"pack", rep.pack},
@@ -607,7 +646,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"fps_of_path_time", o.fps},
       {"texture_pool_bytes", pool},
       {"full_texture_bytes", full},
-      {"texture_formats", texture_formats_json(vs[0]->pack)},
+      {"texture_formats", texture_formats_json(vs[0]->rt.pack())},
       {"upload_bytes_per_frame", rep.upload_per_frame},
       {"bus_bytes_per_s", o.bus_bytes_per_s},
       {"glossy_objects", rep.glossy},
@@ -620,7 +659,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"coverage_history", o.coverage_history},
       {"hidden_recency", o.hidden_recency},
       {"finish_frames", o.finish_frames},
-      {"upload_thread", vs[0]->scene.streamer().uploader().threaded()},
+      {"upload_thread", vs[0]->rt.scene().streamer().uploader().threaded()},
       {"butteraugli_every", judge_every},
       {"butteraugli_frames", rep.judged.size()},
       {"butteraugli_intensity_target", butteraugli.intensity_target()},

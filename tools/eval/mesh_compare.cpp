@@ -12,10 +12,7 @@
 #include "triage/camera_path.h"
 #include "triage/content/butteraugli.h"
 #include "triage/content/image_metrics.h"
-#include "triage/engine_core.h"
-#include "triage/gpu/scene_gpu.h"
-#include "triage/pack_reader.h"
-#include "triage/platform/clock.h"
+#include "triage/gpu/runtime.h"
 #include "triage/platform/file.h"
 #include "triage/platform/gl.h"
 #include "triage/platform/png.h"
@@ -57,21 +54,22 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   if (Error e = platform::make_directories(o.out_dir); e != Error::Ok)
     return fail(o.out_dir, e, "cannot create the output directory");
 
-  EngineDesc desc;
-  desc.texture_pool_bytes = 1ull << 30;  // every level of every texture resident, as in the gold standard
-  desc.max_elements = std::max(leaves, EngineLimits::kDefaultMaxElements);
-  desc.envmap_slots = 1;
-  EngineCore engine;
-  if (Error e = engine.init(desc, platform::monotonic_clock()); e != Error::Ok) return fail("engine", e);
-  platform::FileSource source;
-  if (Error e = source.open(o.pack_path); e != Error::Ok) return fail(o.pack_path, e);
-  PackReader pack;
-  if (Error e = pack.open(source, engine.persistent_arena(), engine.desc()); e != Error::Ok)
-    return fail(o.pack_path, e);
-  gpu::SceneGpu scene;
-  platform::RenderTarget target;
-  if (Error e = target.create(int(o.width), int(o.height), true, &engine.gpu()); e != Error::Ok)
-    return fail("render target", e);
+  // The full solution first: every level of every texture resident (the gold standard's), the
+  // scene only (no residency controller), reloaded at each count below.
+  gpu::RuntimeDesc desc;
+  desc.engine.texture_pool_bytes = 1ull << 30;
+  desc.engine.max_elements = std::max(leaves, EngineLimits::kDefaultMaxElements);
+  desc.engine.envmap_slots = 1;
+  desc.pack_path = o.pack_path;
+  desc.width = o.width;
+  desc.height = o.height;
+  desc.elements = leaves;
+  desc.criterion = 0;
+  desc.controller = false;
+  gpu::Runtime rt;
+  if (Error e = rt.open(desc, &detail); e != Error::Ok) return fail(o.pack_path, e, detail);
+  const PackReader& pack = rt.pack();
+  const gpu::SceneGpu& scene = rt.scene();
 
   // The views: poses along the camera path, or the framing view.
   int32_t path = -1;
@@ -89,17 +87,15 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   if (keys)
     for (uint32_t v = 0; v < views; ++v)
       times[v] = path_duration(keys, nkeys) * (float(v) + 0.5f) / float(views);
-  const float aspect = float(o.width) / float(o.height);
 
   std::vector<uint8_t> rgba, heat;
   std::vector<float> de;
   auto render = [&](uint32_t v) -> Error {
-    const glm::mat4 vp = keys ? gpu::path_view_projection(evaluate_path(keys, nkeys, keys[0].t + times[v]),
-                                                          scene.bounds(), aspect)
-                              : gpu::framing_view_projection(scene.bounds(), aspect);
-    target.bind();
-    scene.draw(vp, false, false);
-    return target.read_rgba(rgba);
+    const CameraPose pose = keys ? evaluate_path(keys, nkeys, keys[0].t + times[v]) : CameraPose{};
+    if (Error e = rt.frame(keys ? &pose : nullptr, gpu::ResidencyController::Draw{false, false}, nullptr);
+        e != Error::Ok)
+      return e;
+    return rt.target().read_rgba(rgba);
   };
   auto write = [&](const std::string& name, const std::vector<uint8_t>& px) -> Error {
     return platform::write_png(o.out_dir + "/" + name, int(o.width), int(o.height), 4, px.data(), &detail);
@@ -107,8 +103,6 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   auto view_name = [&](uint32_t v) { return views > 1 ? "-v" + std::to_string(v) : std::string(); };
 
   // The full solution from every view (the reference).
-  if (Error e = scene.load(engine, pack, leaves, 0, &detail); e != Error::Ok)
-    return fail(o.pack_path, e, detail);
   const uint32_t full = scene.elements_shown();
   std::vector<metrics::LabFrame> gold(views);
   std::vector<std::vector<uint8_t>> gold_rgba(views);
@@ -143,7 +137,7 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   const size_t total = size_t(2) * o.counts.size();
   for (uint32_t c = 0; c < 2; ++c) {
     for (uint32_t n : o.counts) {
-      if (Error e = scene.load(engine, pack, n, int(c), &detail); e != Error::Ok)
+      if (Error e = rt.reload_mesh(n, int(c), &detail); e != Error::Ok)
         return fail(o.pack_path, e, detail);
       MeshCompareRow row;
       row.criterion = kCriterion[c];
@@ -185,7 +179,6 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
       std::fflush(stdout);
     }
   }
-  scene.release();
 
   nlohmann::json summary = {{"scene", report.scene},   {"pack", o.pack_path},
                             {"renderer", gl.renderer}, {"width", o.width},

@@ -1,6 +1,6 @@
-// triage::Renderer (engine/gpu/include/triage/renderer.h) on the GPU side: one engine, one pack,
-// one scene, the residency controller (texture manager and environment maps) and an
-// off-screen target, all made in create().
+// triage::Renderer (engine/gpu/include/triage/renderer.h) on the GPU side: the public face of
+// one gpu::Runtime (engine, pack, scene, residency controller, off-screen target, prediction
+// camera), made in create().
 #include "triage/renderer.h"
 
 #include <algorithm>
@@ -9,26 +9,16 @@
 #include <cstring>
 #include <string>
 
-#include "triage/engine_core.h"
-#include "triage/gpu/residency.h"
-#include "triage/gpu/scene_gpu.h"
-#include "triage/pack_reader.h"
+#include "triage/gpu/runtime.h"
 #include "triage/platform/clock.h"
-#include "triage/platform/file.h"
 #include "triage/platform/gl.h"
 
 namespace triage {
 
 struct Renderer::Impl {
-  EngineCore engine;
-  platform::FileSource source;
-  PackReader pack;
-  gpu::SceneGpu scene;
-  gpu::ResidencyController rc;
-  platform::RenderTarget target;
+  gpu::Runtime rt;  // engine, pack, scene, residency controller, target, prediction camera
   RendererDesc desc{};
   CameraPose pose{};
-  gpu::PredictionCamera predictor;  // the ID map's camera: frames ahead, guard band
   bool have_camera = false;
   RendererView view = RendererView::Shaded;
   RendererStats stats{};
@@ -71,60 +61,34 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.desc = desc;
-  if (Error e = m.engine.init(desc.engine, platform::monotonic_clock()); e != Error::Ok) {
-    set_detail(detail, detail_size, "the engine description");
-    return e;
-  }
-  if (Error e = m.source.open(desc.pack_path); e != Error::Ok) {
-    set_detail(detail, detail_size, desc.pack_path);
-    return e;
-  }
-  if (Error e = m.pack.open(m.source, m.engine.persistent_arena(), m.engine.desc()); e != Error::Ok) {
-    set_detail(detail, detail_size, desc.pack_path);
-    return e;
-  }
-  const bool gold = desc.policy == TexturePolicy::Gold;
-  std::string text;
-  if (Error e = m.scene.load(m.engine, m.pack, 0, -1, &text, gold ? 0 : 64, nullptr, desc.format_mask);
-      e != Error::Ok) {
-    set_detail(detail, detail_size, text.empty() ? std::string(desc.pack_path) : text);
-    return e;
-  }
-  if (Error e = m.target.create(int(desc.width), int(desc.height), true, &m.engine.gpu()); e != Error::Ok) {
-    set_detail(detail, detail_size, "the render target");
-    return e;
-  }
-  gpu::ResidencyOptions ro;
+  gpu::RuntimeDesc rd;
+  rd.engine = desc.engine;
+  rd.pack_path = desc.pack_path;
+  rd.width = desc.width;
+  rd.height = desc.height;
+  rd.id_map_scale = 4;
+  gpu::ResidencyOptions& ro = rd.residency;
   ro.policy = desc.policy;
   ro.mode = desc.mode;
-  ro.pool_bytes = m.engine.texture_pool().limit();
-  ro.frame_width = desc.width;
-  ro.frame_height = desc.height;
-  ro.id_map_fov_scale = m.predictor.options().fov_scale;
   ro.envmaps = desc.envmaps;
   ro.format_mask = desc.format_mask;
   ro.deterministic = desc.deterministic;
-  ro.envmap.policy = gold ? gpu::EnvMapPolicy::All : gpu::EnvMapPolicy::Perceptual;
+  ro.envmap.policy = desc.policy == TexturePolicy::Gold ? gpu::EnvMapPolicy::All : gpu::EnvMapPolicy::Perceptual;
   ro.envmap.target_ms = desc.target_ms;
-  if (Error e = m.rc.init(m.engine, m.pack, m.scene, ro, &text); e != Error::Ok) {
+  std::string text;
+  if (Error e = m.rt.open(rd, &text); e != Error::Ok) {
     set_detail(detail, detail_size, text);
     return e;
   }
-  m.stats.texture_pool = budget_stats(m.engine.texture_pool());
-  m.stats.upload_per_frame = budget_stats(m.engine.upload());
-  m.stats.envmap_slots = budget_stats(m.engine.envmap_slots());
-  m.stats.elements = budget_stats(m.engine.elements());
-  gpu_stats(m.engine.gpu(), m.stats);
+  EngineCore& engine = m.rt.engine();
+  m.stats.texture_pool = budget_stats(engine.texture_pool());
+  m.stats.upload_per_frame = budget_stats(engine.upload());
+  m.stats.envmap_slots = budget_stats(engine.envmap_slots());
+  m.stats.elements = budget_stats(engine.elements());
+  gpu_stats(engine.gpu(), m.stats);
   // Load time: the first pose of the first path primes the texture manager and makes the
   // environment maps (a level's loading screen); a pack without paths primes from its framing.
-  const float aspect = float(desc.width) / float(desc.height);
-  glm::mat4 pvp = gpu::framing_view_projection(m.scene.bounds(), aspect);
-  if (m.pack.path_count() > 0) {
-    const CameraPose first =
-        evaluate_path(m.pack.path_keys(0), m.pack.path_key_count(0), m.pack.path_keys(0)[0].t);
-    pvp = gpu::prediction_view_projection(first, m.predictor.options().fov_scale, m.scene.bounds(), aspect);
-  }
-  if (Error e = m.rc.prime(pvp); e != Error::Ok) {
+  if (Error e = m.rt.prime(); e != Error::Ok) {
     set_detail(detail, detail_size, "priming the texture manager");
     return e;
   }
@@ -145,16 +109,13 @@ Error Renderer::draw() {
   Impl& m = *impl_;
   if (!m.have_camera) return Error::InvalidState;
   const uint64_t t0 = platform::monotonic_ns();
-  const float aspect = float(m.desc.width) / float(m.desc.height);
   gpu::ResidencyFrame rf;
   gpu::ResidencyController::Draw draw;
   draw.debug = m.view == RendererView::Accuracy  ? gpu::DebugView::Accuracy
                : m.view == RendererView::Ids     ? gpu::DebugView::Ids
                : m.view == RendererView::EnvMaps ? gpu::DebugView::EnvMaps
                                                  : gpu::DebugView::None;
-  if (Error e = m.rc.run_frame(m.target, gpu::path_view_projection(m.pose, m.scene.bounds(), aspect),
-                               m.predictor.view_projection(m.pose, m.scene.bounds(), aspect), draw, &rf);
-      e != Error::Ok)
+  if (Error e = m.rt.frame(&m.pose, draw, &rf); e != Error::Ok)
     return e;
   RendererStats& s = m.stats;
   ++s.frames;
@@ -170,30 +131,31 @@ Error Renderer::draw() {
     ++s.decisions;
   }
   s.budget_violations += rf.over_pool ? 1 : 0;
-  s.texture_pool = budget_stats(m.engine.texture_pool());
-  s.upload_per_frame = budget_stats(m.engine.upload());
-  s.envmap_slots = budget_stats(m.engine.envmap_slots());
-  s.elements = budget_stats(m.engine.elements());
-  gpu_stats(m.engine.gpu(), s);
+  EngineCore& engine = m.rt.engine();
+  s.texture_pool = budget_stats(engine.texture_pool());
+  s.upload_per_frame = budget_stats(engine.upload());
+  s.envmap_slots = budget_stats(engine.envmap_slots());
+  s.elements = budget_stats(engine.elements());
+  gpu_stats(engine.gpu(), s);
   return platform::gl_check_error("Renderer::draw", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
 Error Renderer::read_pixels(uint8_t* rgba, size_t bytes) const {
   const size_t need = size_t(impl_->desc.width) * impl_->desc.height * 4;
   if (!rgba || bytes < need) return Error::InvalidArgument;
-  if (Error e = impl_->target.read_rgba_into(rgba, need); e != Error::Ok) return e;
+  if (Error e = impl_->rt.target().read_rgba_into(rgba, need); e != Error::Ok) return e;
   return Error::Ok;
 }
 
 Error Renderer::present(uint32_t framebuffer, uint32_t width, uint32_t height) const {
   if (width == 0 || height == 0) return Error::InvalidArgument;
-  return impl_->target.blit_to(GLuint(framebuffer), int(width), int(height));
+  return impl_->rt.target().blit_to(GLuint(framebuffer), int(width), int(height));
 }
 
-Error Renderer::set_texture_pool_target(uint64_t bytes) { return impl_->rc.set_pool_bytes(bytes); }
-uint64_t Renderer::texture_pool_target() const { return impl_->rc.options().pool_bytes; }
-void Renderer::set_streaming_paused(bool paused) { impl_->rc.set_streaming_paused(paused); }
-bool Renderer::streaming_paused() const { return impl_->rc.streaming_paused(); }
+Error Renderer::set_texture_pool_target(uint64_t bytes) { return impl_->rt.residency().set_pool_bytes(bytes); }
+uint64_t Renderer::texture_pool_target() const { return impl_->rt.residency().options().pool_bytes; }
+void Renderer::set_streaming_paused(bool paused) { impl_->rt.residency().set_streaming_paused(paused); }
+bool Renderer::streaming_paused() const { return impl_->rt.residency().streaming_paused(); }
 
 void Renderer::set_view(RendererView view) { impl_->view = view; }
 RendererView Renderer::view() const { return impl_->view; }
@@ -201,37 +163,37 @@ RendererView Renderer::view() const { return impl_->view; }
 Error Renderer::set_policy(TexturePolicy policy) {
   if (policy == TexturePolicy::Gold || impl_->desc.policy == TexturePolicy::Gold)
     return Error::InvalidArgument;
-  return impl_->rc.set_policy(policy);
+  return impl_->rt.residency().set_policy(policy);
 }
 
-Error Renderer::set_mode(ResidencyMode mode) { return impl_->rc.set_mode(mode); }
-TexturePolicy Renderer::policy() const { return impl_->rc.options().policy; }
-ResidencyMode Renderer::mode() const { return impl_->rc.options().mode; }
+Error Renderer::set_mode(ResidencyMode mode) { return impl_->rt.residency().set_mode(mode); }
+TexturePolicy Renderer::policy() const { return impl_->rt.residency().options().policy; }
+ResidencyMode Renderer::mode() const { return impl_->rt.residency().options().mode; }
 const RendererStats& Renderer::stats() const { return impl_->stats; }
-uint32_t Renderer::path_count() const { return impl_->pack.path_count(); }
-const char* Renderer::path_name(uint32_t p) const { return p < path_count() ? impl_->pack.path_name(p) : ""; }
-int32_t Renderer::find_path(const char* name) const { return name ? impl_->pack.find_path(name) : -1; }
+uint32_t Renderer::path_count() const { return impl_->rt.pack().path_count(); }
+const char* Renderer::path_name(uint32_t p) const { return p < path_count() ? impl_->rt.pack().path_name(p) : ""; }
+int32_t Renderer::find_path(const char* name) const { return name ? impl_->rt.pack().find_path(name) : -1; }
 
 float Renderer::path_duration(uint32_t p) const {
   if (p >= path_count()) return 0.0f;
-  return triage::path_duration(impl_->pack.path_keys(p), impl_->pack.path_key_count(p));
+  return triage::path_duration(impl_->rt.pack().path_keys(p), impl_->rt.pack().path_key_count(p));
 }
 
 Error Renderer::path_pose(uint32_t p, float t, CameraPose* out) const {
   if (p >= path_count() || !out || !std::isfinite(t)) return Error::InvalidArgument;
-  const CameraKey* keys = impl_->pack.path_keys(p);
-  *out = evaluate_path(keys, impl_->pack.path_key_count(p), keys[0].t + t);
+  const CameraKey* keys = impl_->rt.pack().path_keys(p);
+  *out = evaluate_path(keys, impl_->rt.pack().path_key_count(p), keys[0].t + t);
   return Error::Ok;
 }
 
 CameraPose Renderer::framing_pose() const {
   // framing_view_projection's pose, at the path projection's 60° field of view.
-  return gpu::framing_pose(impl_->scene.bounds(), float(impl_->desc.width) / float(impl_->desc.height),
+  return gpu::framing_pose(impl_->rt.scene().bounds(), float(impl_->desc.width) / float(impl_->desc.height),
                            glm::radians(60.0f));
 }
 
 float Renderer::scene_size() const {
-  const Aabb& b = impl_->scene.bounds();
+  const Aabb& b = impl_->rt.scene().bounds();
   return glm::length(b.hi - b.lo);
 }
 
