@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "support/alloc_counter.h"
+#include "triage/gpu/runtime.h"
 #include "triage/platform/egl_context.h"
 #include "triage/renderer.h"
 
@@ -199,4 +200,122 @@ TEST_F(Api, GoldKeepsEveryLevelAndGivesEveryGlossyObjectItsMap) {
   EXPECT_EQ(r->stats().envmaps_shown, 2u);
   EXPECT_EQ(r->stats().decisions, 0u);
   EXPECT_EQ(r->set_policy(TexturePolicy::Perceptual), Error::InvalidArgument);
+}
+
+// The Renderer is the runtime's public face (gpu::Runtime, issue 35): the same description
+// through either gives the same frames, pixel for pixel, and the same decisions.
+TEST_F(Api, TheRendererRunsTheRuntimesFrame) {
+  RendererDesc d = desc();
+  d.deterministic = true;  // (decisions by work done, not by the clock)
+  std::unique_ptr<Renderer> r;
+  ASSERT_EQ(Renderer::create(d, &r), Error::Ok);
+  gpu::RuntimeDesc rd;
+  rd.engine = d.engine;
+  rd.pack_path = d.pack_path;
+  rd.width = d.width;
+  rd.height = d.height;
+  rd.residency.deterministic = true;
+  rd.residency.envmap.policy = gpu::EnvMapPolicy::Perceptual;
+  gpu::Runtime rt;
+  std::string detail;
+  ASSERT_EQ(rt.open(rd, &detail), Error::Ok) << detail;
+  ASSERT_EQ(rt.prime(), Error::Ok);
+  std::vector<uint8_t> a(size_t(d.width) * d.height * 4), b;
+  for (uint32_t f = 0; f < 8; ++f) {
+    const CameraPose pose = rt.path_pose(0, float(f) / 10.0f);
+    ASSERT_EQ(r->set_camera(pose), Error::Ok);
+    ASSERT_EQ(r->draw(), Error::Ok);
+    gpu::ResidencyFrame rf;
+    ASSERT_EQ(rt.frame(&pose, {}, &rf), Error::Ok);
+    ASSERT_EQ(r->read_pixels(a.data(), a.size()), Error::Ok);
+    ASSERT_EQ(rt.target().read_rgba(b), Error::Ok);
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_TRUE(a == b) << "frame " << f;
+    EXPECT_EQ(r->stats().quality, rf.quality) << "frame " << f;
+  }
+  EXPECT_GT(r->stats().decisions, 0u);
+}
+
+// Every default the runtime takes from elsewhere is filled in one place: the frame's size, the
+// ID map's (a quarter each way by default), the guard band's scale, the engine's pool.
+TEST_F(Api, TheRuntimeResolvesItsDefaultsOnce) {
+  gpu::RuntimeDesc d;
+  d.width = 400;
+  d.height = 300;
+  d.prediction.fov_scale = 1.5f;
+  const gpu::RuntimeDesc r = gpu::resolve_runtime_desc(d);
+  EXPECT_EQ(r.residency.frame_width, 400u);
+  EXPECT_EQ(r.residency.frame_height, 300u);
+  EXPECT_EQ(r.residency.id_map_width, 100u);
+  EXPECT_EQ(r.residency.id_map_height, 75u);
+  EXPECT_EQ(r.residency.id_map_fov_scale, 1.5f);
+  d.id_map_scale = 8;
+  d.residency.id_map_width = 33;  // given: kept
+  const gpu::RuntimeDesc g = gpu::resolve_runtime_desc(d);
+  EXPECT_EQ(g.residency.id_map_width, 33u);
+  EXPECT_EQ(g.residency.id_map_height, 37u);
+  // The pool: the engine's texture pool unless the residency is given one.
+  gpu::RuntimeDesc p;
+  p.pack_path = pack_path_;
+  p.width = 64;
+  p.height = 48;
+  p.engine = desc().engine;
+  gpu::Runtime rt;
+  std::string detail;
+  ASSERT_EQ(rt.open(p, &detail), Error::Ok) << detail;
+  EXPECT_EQ(rt.desc().residency.pool_bytes, rt.engine().texture_pool().limit());
+  EXPECT_EQ(rt.residency().options().id_map_width, 16u);
+}
+
+TEST_F(Api, TheRuntimeNamesBadInput) {
+  gpu::RuntimeDesc d;
+  std::string detail;
+  {
+    gpu::Runtime rt;
+    EXPECT_EQ(rt.open(d, &detail), Error::InvalidArgument);  // no pack
+    EXPECT_FALSE(detail.empty());
+  }
+  d.pack_path = (dir_ / "missing.pack").string();
+  {
+    gpu::Runtime rt;
+    detail.clear();
+    EXPECT_EQ(rt.open(d, &detail), Error::FileNotFound);
+    EXPECT_NE(detail.find("missing.pack"), std::string::npos) << detail;
+  }
+  d.pack_path = pack_path_;
+  d.id_map_scale = 0;
+  {
+    gpu::Runtime rt;
+    EXPECT_EQ(rt.open(d, &detail), Error::InvalidArgument);
+  }
+  d.id_map_scale = 4;
+  d.width = 64;
+  d.height = 48;
+  gpu::Runtime rt;
+  ASSERT_EQ(rt.open(d, &detail), Error::Ok) << detail;
+  EXPECT_EQ(rt.reload_mesh(100, 0, &detail), Error::InvalidState)
+      << "a controller holds the scene's textures";
+}
+
+// The mesh comparison's runtime: the scene alone, its mesh reloaded at another count; a frame
+// draws it from the framing view.
+TEST_F(Api, ARuntimeWithoutAControllerReloadsTheMesh) {
+  gpu::RuntimeDesc d;
+  d.pack_path = pack_path_;
+  d.width = 64;
+  d.height = 48;
+  d.engine.texture_pool_bytes = 64ull << 20;
+  d.controller = false;
+  gpu::Runtime rt;
+  std::string detail;
+  ASSERT_EQ(rt.open(d, &detail), Error::Ok) << detail;
+  const uint32_t full = rt.scene().elements_shown();
+  ASSERT_GT(full, 8u);
+  gpu::SceneStats st;
+  ASSERT_EQ(rt.frame(nullptr, {}, nullptr, &st), Error::Ok);
+  const uint32_t triangles = st.triangles;
+  ASSERT_EQ(rt.reload_mesh(full / 4, 1, &detail), Error::Ok) << detail;
+  EXPECT_LT(rt.scene().elements_shown(), full);
+  ASSERT_EQ(rt.frame(nullptr, {}, nullptr, &st), Error::Ok);
+  EXPECT_LT(st.triangles, triangles);
 }

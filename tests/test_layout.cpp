@@ -73,6 +73,17 @@ TEST(Layout, EachRuleFailsOnAPlantedViolation) {
        "triage-cook does not depend on GL, the evaluation"},
       {"tools/cook/main.cpp", "#include \"triage/platform/egl_context.h\"\n", 1,
        "triage-cook does not depend on GL"},
+      {"tools/eval/x.cpp", "#include \"triage/gpu/residency.h\"\n", 1,
+       "a program builds the frame through gpu::Runtime"},
+      {"examples/game/main.cpp", "#include <vector>\n#include \"triage/gpu/scene_gpu.h\"\n", 2,
+       "a program builds the frame through gpu::Runtime"},
+      {"tools/run/main.cpp",
+       "#include \"triage/gpu/runtime.h\"\nint f() {\n  triage::gpu::ResidencyController rc;\n}\n", 3,
+       "the frame's parts are the runtime's"},
+      {"engine/gpu/src/renderer.cpp", "struct Impl {\n  gpu::SceneGpu scene;\n};\n", 2,
+       "the frame's parts are the runtime's"},
+      {"examples/game/main.cpp", "  PredictionCamera predictor(o);\n", 1,
+       "the frame's parts are the runtime's"},
   };
   for (const Violation& v : cases) {
     TempDir dir;

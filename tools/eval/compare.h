@@ -11,8 +11,7 @@
 #include <cstdint>
 #include <string>
 
-#include "triage/gpu/residency.h"
-#include "triage/gpu/scene_gpu.h"
+#include "triage/gpu/runtime.h"
 #include "triage/platform/egl_context.h"
 
 namespace triage::eval {
