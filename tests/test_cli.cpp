@@ -430,6 +430,16 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
       {"--mode", "steady", "fast", "--mode must be frame-rate or steady"},
       {"--texture-formats", "astc4x4,rgba8", "rgba8,rgba8", "--texture-formats must be pack formats"},
       {"--target-ms", "1", "0.5", "--target-ms must be a frame time in 1..10000 ms"},
+      {"--envmap-policy", "largest-first", "some",
+       "--envmap-policy must be perceptual, largest-first or all"},
+      {"--id-map-scale", "16", "17", "--id-map-scale must be an integer in 1..16"},
+      {"--id-map-every", "60", "0", "--id-map-every must be an integer in 1..60"},
+      {"--predict-frames", "0", "31", "--predict-frames must be a number of frames in [0, 30]"},
+      {"--guard-band", "2", "0.9", "--guard-band must be a field-of-view scale in [1, 2]"},
+      {"--coverage-history", "8", "9", "--coverage-history must be an integer in 1..8"},
+      {"--elements", "100", "0", "--elements must be an integer in 1..67108864"},
+      {"--max-elements", "67108864", "67108865", "--max-elements must be an integer in 1..67108864"},
+      {"--criterion", "perceptual", "best", "--criterion must be photometric or perceptual"},
   };
   for (const std::string& prog : programs) {
     for (const Case& c : cases) {
@@ -448,7 +458,7 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
   for (const char* prog : {"triage-run", "triage-view", "triage-game-loop"}) {
     const RunResult help = run(std::string(prog) + " --help");
     EXPECT_EQ(help.status, 0) << prog;
-    for (uint32_t b = 1; b <= triage::kOptTargetMs; b <<= 1)
+    for (uint32_t b = 1; b <= triage::kOptLast; b <<= 1)
       EXPECT_NE(help.output.find(triage::runtime_option_flag(b)), std::string::npos)
           << prog << " " << triage::runtime_option_flag(b);
   }

@@ -26,9 +26,9 @@ struct CompareOptions {
   uint64_t upload_bytes = 0;                    // per frame; 0: the engine default
   bool all_frames = false;                      // write every frame's PNG for every variant
   gpu::PredictionCamera::Options prediction{};  // the ID map's camera (frames ahead, guard band)
-  uint32_t id_scale = 4, id_every = gpu::ResidencyOptions{}.id_map_interval;
+  uint32_t id_scale = FrameLoopDefaults::kIdMapScale, id_every = FrameLoopDefaults::kIdMapEvery;
   bool hidden_recency = true;           // ResidencyOptions::hidden_recency
-  uint32_t coverage_history = 4;        // ResidencyOptions::coverage_history (1: no jitter, the latest map)
+  uint32_t coverage_history = FrameLoopDefaults::kCoverageHistory;  // ResidencyOptions::coverage_history (1: no jitter, the latest map)
   double bus_bytes_per_s = 1e9;         // the modelled transfer's bus
   uint32_t envmap_slots = 0;            // budgeted variants' environment-map slots; 0: the engine default
   double target_ms = 0;                 // frame-time target of the budgeted variants' map refresh (0: none)

@@ -33,16 +33,9 @@ constexpr const char* kTool = "triage-run";
 
 void print_help() {
   std::printf(
-      "usage: triage-run --pack P --out DIR [--width W] [--height H] [--texture-pool-mib M]\n"
-      "                  [--view contact|mesh] [--elements N] [--criterion photometric|perceptual]\n"
-      "                  [--max-elements N] [--edges] [--image NAME.png]\n"
-      "                  [--path NAME [--time T] [--frames] [--fps F] [--gold] [--no-culling]]\n"
-      "                  [--policy gold|perceptual|visible-lru|screen-size] [--mode frame-rate|steady]\n"
-      "                  [--upload-mib-per-frame U] [--id-map-scale K] [--id-map-every N]\n"
-      "                  [--predict-frames F] [--guard-band S] [--coverage-history K]\n"
-      "                  [--no-recency] [--debug-view mip|ids]\n"
-      "                  [--envmap-slots K] [--envmap-policy perceptual|largest-first|all]\n"
-      "                  [--target-ms T] [--no-envmaps] [--texture-formats LIST]\n"
+      "usage: triage-run --pack P --out DIR [--view contact|mesh] [--edges] [--image NAME.png]\n"
+      "                  [--path NAME [--time T] [--frames] [--fps F] [--gold]]\n"
+      "                  [--debug-view mip|ids] [--drop-levels K] (and the shared options below)\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
       "                  [--judge-every K] (and --width/--height/--fps/--upload-mib-per-frame)\n"
@@ -60,16 +53,6 @@ void print_help() {
       "                       image (--time, --view) is the gold standard's unless --policy says\n"
       "  --mode M             frame-rate: the upload budget holds every frame (default);\n"
       "                       steady: hysteresis, and each decision is applied at once\n"
-      "  --id-map-scale K     the ID map is 1/K of the frame each way (default 4)\n"
-      "  --id-map-every N     the ID pass runs every N frames (default 2)\n"
-      "  --predict-frames F   the ID map's camera is where the viewer will be F frames on, from\n"
-      "                       its last two poses (default 2; 0: where it is)\n"
-      "  --guard-band S       the ID map's field of view: tan(fov/2) S times the frame's, the map\n"
-      "                       S times larger each way, its levels biased by -log2 S (1.25)\n"
-      "  --coverage-history K the ID pass jittered by a quarter pixel, each texture's coverage the\n"
-      "                       most of the last K maps (default 4; 1: the latest map, no jitter)\n"
-      "  --no-recency         the perceptual decision releases the levels no map samples in no\n"
-      "                       useful order (the paper), not least recently sampled first\n"
       "  --compare            gold, fits-all, perceptual, screen-size, visible-lru and perceptual in\n"
       "                       steady mode along the same path, every frame against gold (CIELAB\n"
       "                       ΔE, JND share, SSIM): DIR/summary.json, DIR/report.html, DIR/frames/;\n"
@@ -83,15 +66,8 @@ void print_help() {
       "  --bus-gb-per-s B     bus of the modelled transfer time (default 1 GB/s)\n"
       "  --envmap-slots K     environment-map slots of the budgeted policies; glossy objects\n"
       "                       without one show the shared static fallback map\n"
-      "  --envmap-policy P    who gets the slots: perceptual (with --policy), largest-first (the\n"
-      "                       objects largest on screen), all (the default without --policy)\n"
       "  --target-ms T        without it a whole map (14 steps) is refreshed every frame\n"
       "  --texture-formats L  --compare also runs perceptual limited to rgba8 beside them\n"
-      "  --finish-frames      end every frame with glFinish, so frame times include the GPU's\n"
-      "                       work (a measuring option; the engine's frame loop does not wait;\n"
-      "                       --compare always does, to time each variant's frame on its own)\n"
-      "  --upload-on-frame-thread  the streamer's GL work (storage, copies, uploads) inside the\n"
-      "                       frame thread's slice, not on the upload thread (a measuring option)\n"
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
       "  object per frame: coverage, q_d, q_e, has_map)\n"
       "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
@@ -176,15 +152,6 @@ int parse_args(int argc, char** argv, Args& a) {
       a.view = value();
       if (a.view != "contact" && a.view != "mesh")
         return cli::usage_error(kTool, "--view must be contact or mesh");
-    } else if (arg == "--elements" || arg == "--max-elements") {
-      if (!integer(1, EngineLimits::kMaxElements, arg == "--elements" ? &a.elements : &a.max_elements))
-        return cli::usage_error(
-            kTool, arg + " must be an integer in 1.." + std::to_string(EngineLimits::kMaxElements));
-    } else if (arg == "--criterion") {
-      const std::string c = value();
-      if (c != "photometric" && c != "perceptual")
-        return cli::usage_error(kTool, "--criterion must be photometric or perceptual");
-      a.criterion = c == "perceptual" ? 1 : 0;
     } else if (arg == "--time") {
       if (!number(0, 1e6, &x)) return cli::usage_error(kTool, "--time must be seconds >= 0");
       a.path_time = float(x);
@@ -195,31 +162,9 @@ int parse_args(int argc, char** argv, Args& a) {
       a.frames = true;
     } else if (arg == "--gold") {
       a.gold = true;
-    } else if (arg == "--no-culling") {
-      a.culling = false;
     } else if (arg == "--fps") {
       if (!number(1, 240, &x)) return cli::usage_error(kTool, "--fps must be in 1..240");
       a.fps = float(x);
-    } else if (arg == "--id-map-scale") {
-      if (!integer(1, 16, &a.id_scale))
-        return cli::usage_error(kTool, "--id-map-scale must be an integer in 1..16");
-    } else if (arg == "--id-map-every") {
-      if (!integer(1, 60, &a.id_every))
-        return cli::usage_error(kTool, "--id-map-every must be an integer in 1..60");
-    } else if (arg == "--predict-frames") {
-      if (!number(0, 30, &x))
-        return cli::usage_error(kTool, "--predict-frames must be a number of frames in [0, 30]");
-      a.prediction.frames_ahead = float(x);
-    } else if (arg == "--coverage-history") {
-      if (!integer(1, kMaxCoverageHistory, &a.coverage_history))
-        return cli::usage_error(
-            kTool, "--coverage-history must be an integer in 1.." + std::to_string(kMaxCoverageHistory));
-    } else if (arg == "--no-recency") {
-      a.hidden_recency = false;
-    } else if (arg == "--guard-band") {
-      if (!number(1, 2, &x))
-        return cli::usage_error(kTool, "--guard-band must be a field-of-view scale in [1, 2]");
-      a.prediction.fov_scale = float(x);
     } else if (arg == "--debug-view") {
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
@@ -259,21 +204,6 @@ int parse_args(int argc, char** argv, Args& a) {
     } else if (arg == "--bus-gb-per-s") {
       if (!number(0.001, 10000, &a.bus_gbps))
         return cli::usage_error(kTool, "--bus-gb-per-s must be in 0.001..10000");
-    } else if (arg == "--envmap-policy") {
-      const std::string v = value();
-      if (v == "perceptual")
-        a.envmap_policy = gpu::EnvMapPolicy::Perceptual;
-      else if (v == "largest-first")
-        a.envmap_policy = gpu::EnvMapPolicy::LargestFirst;
-      else if (v == "all")
-        a.envmap_policy = gpu::EnvMapPolicy::All;
-      else
-        return cli::usage_error(kTool, "--envmap-policy must be perceptual, largest-first or all");
-      a.envmap_policy_given = true;
-    } else if (arg == "--finish-frames") {
-      a.finish_frames = true;
-    } else if (arg == "--upload-on-frame-thread") {
-      a.upload_on_frame_thread = true;
     } else if (arg == "--edges") {
       a.edges = true;
     } else if (arg == "--image") {
@@ -284,13 +214,29 @@ int parse_args(int argc, char** argv, Args& a) {
       return cli::usage_error(kTool, "unknown argument '" + arg + "'");
     }
   }
+  // The shared options, into the run's own names.
+  const RendererDesc& d = a.rt.desc;
   a.policy_given = a.rt.given & kOptPolicy;
+  a.elements = d.elements;
+  a.max_elements = d.engine.max_elements;
+  a.criterion = d.criterion;
+  a.culling = d.culling;
+  a.id_scale = d.id_map_scale;
+  a.id_every = d.id_map_every;
+  a.prediction.frames_ahead = d.predict_frames;
+  a.prediction.fov_scale = d.guard_band;
+  a.coverage_history = d.coverage_history;
+  a.hidden_recency = d.hidden_recency;
+  a.envmap_policy_given = a.rt.given & kOptEnvmapPolicy;
+  a.envmap_policy = gpu::envmap_policy(d.envmap_choice, TexturePolicy::Perceptual);
+  a.finish_frames = d.finish_frames;
+  a.upload_on_frame_thread = d.engine.upload_on_frame_thread;
   return -1;
 }
 
 // A shared option the chosen mode would ignore is an error, named (0: none given).
 int ignored(const Args& a, uint32_t bits, const char* mode_name) {
-  for (uint32_t b = 1; b <= kOptTargetMs; b <<= 1)
+  for (uint32_t b = 1; b <= kOptLast; b <<= 1)
     if (a.rt.given & bits & b)
       return cli::usage_error(kTool,
                               std::string(runtime_option_flag(b)) + " has no effect with " + mode_name);
@@ -298,10 +244,7 @@ int ignored(const Args& a, uint32_t bits, const char* mode_name) {
 }
 
 int mesh_compare_mode(const Args& a) {
-  if (int rc = ignored(a,
-                       kOptTexturePool | kOptUpload | kOptEnvmapSlots | kOptIoWorkers | kOptMode |
-                           kOptFormats | kOptDeterministic | kOptNoEnvmaps | kOptTargetMs,
-                       "--mesh-compare (the mesh, not the textures)"))
+  if (int rc = ignored(a, kOptTextureOptions | kOptNoCulling, "--mesh-compare (the mesh, not the textures)"))
     return rc;
   if (a.pick_criterion && a.mesh_compare.size() != 1)
     return cli::usage_error(kTool, "--pick-criterion measures one count: --mesh-compare N");

@@ -38,6 +38,19 @@ const char* runtime_option_flag(uint32_t bit) {
     case kOptDeterministic: return "--deterministic";
     case kOptNoEnvmaps: return "--no-envmaps";
     case kOptTargetMs: return "--target-ms";
+    case kOptIdMapScale: return "--id-map-scale";
+    case kOptIdMapEvery: return "--id-map-every";
+    case kOptPredictFrames: return "--predict-frames";
+    case kOptGuardBand: return "--guard-band";
+    case kOptCoverageHistory: return "--coverage-history";
+    case kOptNoRecency: return "--no-recency";
+    case kOptEnvmapPolicy: return "--envmap-policy";
+    case kOptUploadOnFrameThread: return "--upload-on-frame-thread";
+    case kOptFinishFrames: return "--finish-frames";
+    case kOptElements: return "--elements";
+    case kOptCriterion: return "--criterion";
+    case kOptMaxElements: return "--max-elements";
+    case kOptNoCulling: return "--no-culling";
     default: return "";
   }
 }
@@ -51,10 +64,11 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
     a = "--texture-pool-mib";
   }
   uint32_t bit = 0;
-  for (uint32_t b = 1; b <= kOptTargetMs; b <<= 1)
+  for (uint32_t b = 1; b <= kOptLast; b <<= 1)
     if (a == runtime_option_flag(b)) bit = b;
   if (!bit) return OptionParse::NotShared;
-  const bool flag_only = bit == kOptDeterministic || bit == kOptNoEnvmaps;
+  const bool flag_only = bit == kOptDeterministic || bit == kOptNoEnvmaps || bit == kOptNoRecency ||
+                         bit == kOptUploadOnFrameThread || bit == kOptFinishFrames || bit == kOptNoCulling;
   const char* v = nullptr;
   if (!flag_only) {
     if (*i + 1 >= argc) {
@@ -123,10 +137,68 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
       if (!parse_number(v, 1, 10000, &x)) return bad("a frame time in 1..10000 ms");
       d.target_ms = x;
       break;
+    case kOptIdMapScale:
+      if (!parse_integer(v, 1, 16, &n)) return bad("an integer in 1..16");
+      d.id_map_scale = uint32_t(n);
+      break;
+    case kOptIdMapEvery:
+      if (!parse_integer(v, 1, 60, &n)) return bad("an integer in 1..60");
+      d.id_map_every = uint32_t(n);
+      break;
+    case kOptPredictFrames:
+      if (!parse_number(v, 0, 30, &x)) return bad("a number of frames in [0, 30]");
+      d.predict_frames = float(x);
+      break;
+    case kOptGuardBand:
+      if (!parse_number(v, 1, 2, &x)) return bad("a field-of-view scale in [1, 2]");
+      d.guard_band = float(x);
+      break;
+    case kOptCoverageHistory:
+      if (!parse_integer(v, 1, kMaxCoverageHistory, &n))
+        return bad("an integer in 1.." + std::to_string(kMaxCoverageHistory));
+      d.coverage_history = uint32_t(n);
+      break;
+    case kOptNoRecency: d.hidden_recency = false; break;
+    case kOptEnvmapPolicy: {
+      const std::string p = v;
+      if (p == "perceptual")
+        d.envmap_choice = EnvMapChoice::Perceptual;
+      else if (p == "largest-first")
+        d.envmap_choice = EnvMapChoice::LargestFirst;
+      else if (p == "all")
+        d.envmap_choice = EnvMapChoice::All;
+      else
+        return bad("perceptual, largest-first or all");
+      break;
+    }
+    case kOptUploadOnFrameThread: d.engine.upload_on_frame_thread = true; break;
+    case kOptFinishFrames: d.finish_frames = true; break;
+    case kOptElements:
+    case kOptMaxElements:
+      if (!parse_integer(v, 1, L::kMaxElements, &n))
+        return bad("an integer in 1.." + std::to_string(L::kMaxElements));
+      if (bit == kOptElements)
+        d.elements = uint32_t(n);
+      else
+        d.engine.max_elements = uint32_t(n);
+      break;
+    case kOptCriterion: {
+      const std::string c = v;
+      if (c != "photometric" && c != "perceptual") return bad("photometric or perceptual");
+      d.criterion = c == "perceptual" ? 1 : 0;
+      break;
+    }
+    case kOptNoCulling: d.culling = false; break;
     default: break;
   }
   return OptionParse::Taken;
 }
+
+// The help's figures are these (a change to one is a change to the help).
+static_assert(EngineLimits::kMaxElements == 67108864 && EngineLimits::kDefaultMaxElements == 262144);
+static_assert(kMaxCoverageHistory == 8 && FrameLoopDefaults::kCoverageHistory == 4);
+static_assert(FrameLoopDefaults::kIdMapScale == 4 && FrameLoopDefaults::kIdMapEvery == 2);
+static_assert(FrameLoopDefaults::kPredictFrames == 2.0f && FrameLoopDefaults::kGuardBand == 1.25f);
 
 const char* const kRuntimeOptionsHelp =
     "  shared with triage-run, triage-view and triage-game-loop (docs/api.md):\n"
@@ -143,6 +215,28 @@ const char* const kRuntimeOptionsHelp =
     "                           astc6x6, astc8x8 (default: all the pack and GL have)\n"
     "  --deterministic          fixed work per frame, not the clock: a run repeats exactly\n"
     "  --no-envmaps             glossy objects shade diffuse only\n"
-    "  --target-ms T            the env maps' refresh adapts so frames take T ms, 1..10000\n";
+    "  --target-ms T            the env maps' refresh adapts so frames take T ms, 1..10000\n"
+    "  --envmap-policy P        who gets the env-map slots: perceptual, largest-first (the\n"
+    "                           objects largest on screen) or all (default: all under gold,\n"
+    "                           perceptual under the other policies)\n"
+    "  --id-map-scale K         the ID map is 1/K of the frame each way, 1..16 (default 4)\n"
+    "  --id-map-every N         the ID pass runs every N frames, 1..60 (default 2)\n"
+    "  --predict-frames F       the ID map's camera is where the viewer will be F frames on,\n"
+    "                           from its last two poses, 0..30 (default 2; 0: where it is)\n"
+    "  --guard-band S           the ID map's field of view: tan(fov/2) S times the frame's,\n"
+    "                           the map S times larger each way, levels biased by -log2 S,\n"
+    "                           1..2 (default 1.25)\n"
+    "  --coverage-history K     the ID pass jittered by a quarter pixel, each texture's\n"
+    "                           coverage the most of the last K maps, 1..8 (default 4)\n"
+    "  --no-recency             unsampled levels released in no useful order (the paper), not\n"
+    "                           least recently sampled first\n"
+    "  --upload-on-frame-thread the streamer's GL work inside the frame thread's slice, not on\n"
+    "                           the upload thread (a measuring option)\n"
+    "  --finish-frames          end every frame with glFinish, so frame times include the\n"
+    "                           GPU's work (a measuring option; a game's loop does not wait)\n"
+    "  --elements N             the radiosity mesh at N elements (default: the pack's)\n"
+    "  --criterion C            its order: photometric or perceptual (default: the pack's)\n"
+    "  --max-elements N         the element budget, 1..67108864 (default 262144)\n"
+    "  --no-culling             objects outside the view frustum drawn too\n";
 
 }  // namespace triage

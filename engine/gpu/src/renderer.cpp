@@ -54,8 +54,13 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   if (!out) return Error::InvalidArgument;
   out->reset();
   if (!desc.pack_path || !*desc.pack_path || desc.width == 0 || desc.height == 0 || desc.width > 8192 ||
-      desc.height > 8192 || !(desc.target_ms >= 0)) {
-    set_detail(detail, detail_size, "a pack path and a frame size in 1..8192 are needed");
+      desc.height > 8192 || !(desc.target_ms >= 0) || desc.id_map_scale == 0 || desc.id_map_every == 0 ||
+      !(desc.predict_frames >= 0 && desc.predict_frames <= 30) ||
+      !(desc.guard_band >= 1 && desc.guard_band <= 2) || desc.coverage_history == 0 ||
+      desc.coverage_history > kMaxCoverageHistory || desc.criterion < -1 || desc.criterion > 1) {
+    set_detail(
+        detail, detail_size,
+        "a pack path, a frame size in 1..8192 and the frame loop's options in their ranges are needed");
     return Error::InvalidArgument;
   }
   auto impl = std::make_unique<Impl>();
@@ -66,14 +71,23 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   rd.pack_path = desc.pack_path;
   rd.width = desc.width;
   rd.height = desc.height;
-  rd.id_map_scale = 4;
+  rd.elements = desc.elements;
+  rd.criterion = desc.criterion;
+  rd.id_map_scale = desc.id_map_scale;
+  rd.prediction.frames_ahead = desc.predict_frames;
+  rd.prediction.fov_scale = desc.guard_band;
   gpu::ResidencyOptions& ro = rd.residency;
   ro.policy = desc.policy;
   ro.mode = desc.mode;
   ro.envmaps = desc.envmaps;
   ro.format_mask = desc.format_mask;
   ro.deterministic = desc.deterministic;
-  ro.envmap.policy = desc.policy == TexturePolicy::Gold ? gpu::EnvMapPolicy::All : gpu::EnvMapPolicy::Perceptual;
+  ro.id_map_interval = desc.id_map_every;
+  ro.coverage_history = desc.coverage_history;
+  ro.hidden_recency = desc.hidden_recency;
+  ro.culling = desc.culling;
+  ro.finish_frames = desc.finish_frames;
+  ro.envmap.policy = gpu::envmap_policy(desc.envmap_choice, desc.policy);
   ro.envmap.target_ms = desc.target_ms;
   std::string text;
   if (Error e = m.rt.open(rd, &text); e != Error::Ok) {
@@ -111,12 +125,12 @@ Error Renderer::draw() {
   const uint64_t t0 = platform::monotonic_ns();
   gpu::ResidencyFrame rf;
   gpu::ResidencyController::Draw draw;
+  draw.culling = m.desc.culling;
   draw.debug = m.view == RendererView::Accuracy  ? gpu::DebugView::Accuracy
                : m.view == RendererView::Ids     ? gpu::DebugView::Ids
                : m.view == RendererView::EnvMaps ? gpu::DebugView::EnvMaps
                                                  : gpu::DebugView::None;
-  if (Error e = m.rt.frame(&m.pose, draw, &rf); e != Error::Ok)
-    return e;
+  if (Error e = m.rt.frame(&m.pose, draw, &rf); e != Error::Ok) return e;
   RendererStats& s = m.stats;
   ++s.frames;
   s.frame_ms = double(platform::monotonic_ns() - t0) / 1e6;
@@ -152,7 +166,9 @@ Error Renderer::present(uint32_t framebuffer, uint32_t width, uint32_t height) c
   return impl_->rt.target().blit_to(GLuint(framebuffer), int(width), int(height));
 }
 
-Error Renderer::set_texture_pool_target(uint64_t bytes) { return impl_->rt.residency().set_pool_bytes(bytes); }
+Error Renderer::set_texture_pool_target(uint64_t bytes) {
+  return impl_->rt.residency().set_pool_bytes(bytes);
+}
 uint64_t Renderer::texture_pool_target() const { return impl_->rt.residency().options().pool_bytes; }
 void Renderer::set_streaming_paused(bool paused) { impl_->rt.residency().set_streaming_paused(paused); }
 bool Renderer::streaming_paused() const { return impl_->rt.residency().streaming_paused(); }
@@ -171,7 +187,9 @@ TexturePolicy Renderer::policy() const { return impl_->rt.residency().options().
 ResidencyMode Renderer::mode() const { return impl_->rt.residency().options().mode; }
 const RendererStats& Renderer::stats() const { return impl_->stats; }
 uint32_t Renderer::path_count() const { return impl_->rt.pack().path_count(); }
-const char* Renderer::path_name(uint32_t p) const { return p < path_count() ? impl_->rt.pack().path_name(p) : ""; }
+const char* Renderer::path_name(uint32_t p) const {
+  return p < path_count() ? impl_->rt.pack().path_name(p) : "";
+}
 int32_t Renderer::find_path(const char* name) const { return name ? impl_->rt.pack().find_path(name) : -1; }
 
 float Renderer::path_duration(uint32_t p) const {

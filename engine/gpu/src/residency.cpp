@@ -26,8 +26,10 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   init_pool_bytes_ = options.pool_bytes;
   streaming_paused_ = false;
   if (!options_.frame_width || !options_.frame_height) return Error::InvalidArgument;
-  if (!options_.id_map_width) options_.id_map_width = std::max(1u, options_.frame_width / 4);
-  if (!options_.id_map_height) options_.id_map_height = std::max(1u, options_.frame_height / 4);
+  if (!options_.id_map_width)
+    options_.id_map_width = std::max(1u, options_.frame_width / FrameLoopDefaults::kIdMapScale);
+  if (!options_.id_map_height)
+    options_.id_map_height = std::max(1u, options_.frame_height / FrameLoopDefaults::kIdMapScale);
   const uint32_t nt = pack.texture_count();
   const std::vector<uint8_t>& used = scene.textures_used();
   TextureManagerOptions mo;

@@ -6,6 +6,16 @@
 
 namespace triage::gpu {
 
+EnvMapPolicy envmap_policy(EnvMapChoice choice, TexturePolicy textures) {
+  switch (choice) {
+    case EnvMapChoice::Perceptual: return EnvMapPolicy::Perceptual;
+    case EnvMapChoice::LargestFirst: return EnvMapPolicy::LargestFirst;
+    case EnvMapChoice::All: return EnvMapPolicy::All;
+    case EnvMapChoice::Auto: break;
+  }
+  return textures == TexturePolicy::Gold ? EnvMapPolicy::All : EnvMapPolicy::Perceptual;
+}
+
 RuntimeDesc resolve_runtime_desc(const RuntimeDesc& in) {
   RuntimeDesc d = in;
   ResidencyOptions& r = d.residency;

@@ -62,6 +62,17 @@ struct EngineDesc {
   bool upload_on_frame_thread = false;
 };
 
+// The frame loop's defaults, stated once (docs/api.md#command-line-options): the residency
+// controller's, the prediction camera's, the runtime's and every program's options take them
+// from here.
+struct FrameLoopDefaults {
+  static constexpr uint32_t kIdMapScale = 4;       // the ID map: 1/4 of the frame each way
+  static constexpr uint32_t kIdMapEvery = 2;       // the ID pass every 2nd frame
+  static constexpr float kPredictFrames = 2.0f;    // the ID map's camera 2 frames ahead
+  static constexpr float kGuardBand = 1.25f;       // its field of view 1.25 x the frame's
+  static constexpr uint32_t kCoverageHistory = 4;  // coverage kept over the last 4 maps
+};
+
 // Defaults, and the limits above which a value is refused as absurd.
 struct EngineLimits {
   static constexpr uint64_t kDefaultTexturePoolBytes = 64ull << 20;

@@ -28,6 +28,26 @@ enum RuntimeOption : uint32_t {
   kOptDeterministic = 1u << 11,  // --deterministic
   kOptNoEnvmaps = 1u << 12,      // --no-envmaps
   kOptTargetMs = 1u << 13,       // --target-ms T
+  // The frame loop's measuring and prediction options, and the mesh's.
+  kOptIdMapScale = 1u << 14,           // --id-map-scale K
+  kOptIdMapEvery = 1u << 15,           // --id-map-every N
+  kOptPredictFrames = 1u << 16,        // --predict-frames F
+  kOptGuardBand = 1u << 17,            // --guard-band S
+  kOptCoverageHistory = 1u << 18,      // --coverage-history K
+  kOptNoRecency = 1u << 19,            // --no-recency
+  kOptEnvmapPolicy = 1u << 20,         // --envmap-policy P
+  kOptUploadOnFrameThread = 1u << 21,  // --upload-on-frame-thread
+  kOptFinishFrames = 1u << 22,         // --finish-frames
+  kOptElements = 1u << 23,             // --elements N
+  kOptCriterion = 1u << 24,            // --criterion C
+  kOptMaxElements = 1u << 25,          // --max-elements N
+  kOptNoCulling = 1u << 26,            // --no-culling
+  kOptLast = kOptNoCulling,
+  // The options that shape the textures' residency and the environment maps (not the mesh).
+  kOptTextureOptions = kOptTexturePool | kOptUpload | kOptEnvmapSlots | kOptIoWorkers | kOptMode |
+                       kOptFormats | kOptDeterministic | kOptNoEnvmaps | kOptTargetMs | kOptIdMapScale |
+                       kOptIdMapEvery | kOptPredictFrames | kOptGuardBand | kOptCoverageHistory |
+                       kOptNoRecency | kOptEnvmapPolicy | kOptUploadOnFrameThread | kOptFinishFrames,
 };
 // The flag of one RuntimeOption bit ("--pack", …; "" for anything else).
 const char* runtime_option_flag(uint32_t bit);

@@ -42,6 +42,10 @@ inline constexpr float kAccuracyViewColours[5][3] = {{0.90f, 0.08f, 0.08f},
                                                      {0.10f, 0.65f, 0.95f},
                                                      {0.35f, 0.20f, 0.95f}};
 
+// Who gets the environment-map slots (docs/envmaps.md): Auto is every glossy object under
+// the gold standard and the perceptual decision under the other policies.
+enum class EnvMapChoice : uint8_t { Auto, Perceptual, LargestFirst, All };
+
 struct RendererDesc {
   EngineDesc engine{};              // budgets and arenas (zero fields: the defaults, docs/budgets.md)
   const char* pack_path = nullptr;  // a scene pack (triage-cook)
@@ -56,6 +60,22 @@ struct RendererDesc {
   // Fixed work per frame, not the clock: a run repeats decision for decision (the allocator
   // slice and the frame-time target set aside; gpu::ResidencyOptions::deterministic).
   bool deterministic = false;
+  EnvMapChoice envmap_choice = EnvMapChoice::Auto;
+  // The radiosity mesh: `elements` (0: the pack's count, capped by engine.max_elements) in
+  // `criterion`'s order (-1: the pack's; 0 photometric, 1 perceptual).
+  uint32_t elements = 0;
+  int criterion = -1;
+  // The frame loop's measuring and prediction options (docs/api.md#command-line-options; the
+  // defaults are FrameLoopDefaults', the same in every program).
+  uint32_t id_map_scale = FrameLoopDefaults::kIdMapScale;    // the ID map is 1/K of the frame each way
+  uint32_t id_map_every = FrameLoopDefaults::kIdMapEvery;    // the ID pass every N frames
+  float predict_frames = FrameLoopDefaults::kPredictFrames;  // the ID map's camera F frames ahead
+  float guard_band = FrameLoopDefaults::kGuardBand;          // the ID map's field of view over the frame's
+  // Each texture's coverage the most of the last K ID maps, the pass jittered (1: the latest).
+  uint32_t coverage_history = FrameLoopDefaults::kCoverageHistory;
+  bool hidden_recency = true;  // unsampled levels released least recently sampled first
+  bool culling = true;         // objects outside the view frustum skipped
+  bool finish_frames = false;  // glFinish ends each draw(), its time then includes the GPU's work
 };
 
 // One budget: what it may hold, holds now, and held at most since create().

@@ -37,7 +37,7 @@ struct ResidencyOptions {
   float id_map_fov_scale = 1.0f;
   // The ID pass jittered and its coverage kept over this many maps (TextureManagerOptions::
   // coverage_history, IdMapPass::set_jitter): surfaces below one ID-map pixel are seen. 1: off.
-  uint32_t coverage_history = 4;
+  uint32_t coverage_history = FrameLoopDefaults::kCoverageHistory;
   // Unsampled levels (hidden textures', visible ones' finer than the map samples) released
   // least recently sampled first, before any texture on screen loses quality
   // (TextureManagerOptions::hidden_recency). false: in no useful order (the paper).
@@ -47,7 +47,7 @@ struct ResidencyOptions {
   bool culling = true;
   // The ID pass runs every this many frames (acquisition amortised): the engine's one default,
   // which the Renderer, triage-run (--id-map-every) and the comparison take from here.
-  uint32_t id_map_interval = 2;
+  uint32_t id_map_interval = FrameLoopDefaults::kIdMapEvery;
   // Fixed work per frame instead of the clock: the manager's stages never stop for the
   // allocator slice and the environment maps ignore their frame-time target, so a run repeats
   // bit for bit (decisions and images; docs/robustness.md). Frame times are still measured.

@@ -19,6 +19,7 @@
 #include "triage/pack_reader.h"
 #include "triage/platform/file.h"
 #include "triage/platform/gl.h"
+#include "triage/renderer.h"
 
 namespace triage::gpu {
 
@@ -39,13 +40,17 @@ struct RuntimeDesc {
   bool controller = true;
   // The ID map is 1/id_map_scale of the frame each way (ResidencyOptions::id_map_width and
   // height, when those are 0).
-  uint32_t id_map_scale = 4;
+  uint32_t id_map_scale = FrameLoopDefaults::kIdMapScale;
   // The texture manager's and environment maps' options. Left 0, resolve_runtime_desc fills:
   // frame_width/height (the frame), id_map_width/height (the frame over id_map_scale),
   // pool_bytes (the engine's texture pool); id_map_fov_scale is always the prediction's.
   ResidencyOptions residency{};
   PredictionCamera::Options prediction{};  // the ID map's camera: frames ahead, guard band
 };
+
+// The environment maps' policy of a choice under a texture policy (Auto: every glossy object
+// its map under the gold standard, the perceptual decision under the others).
+EnvMapPolicy envmap_policy(EnvMapChoice choice, TexturePolicy textures);
 
 // The desc with every default the runtime takes from elsewhere filled in (the one place they
 // are resolved): see RuntimeDesc.

@@ -160,8 +160,8 @@ glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& bounds, float
 class PredictionCamera {
  public:
   struct Options {
-    float frames_ahead = 2.0f;
-    float fov_scale = 1.25f;
+    float frames_ahead = FrameLoopDefaults::kPredictFrames;
+    float fov_scale = FrameLoopDefaults::kGuardBand;
     float max_step = 0.05f;
   };
   PredictionCamera() = default;
