@@ -440,6 +440,7 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
       {"--elements", "100", "0", "--elements must be an integer in 1..67108864"},
       {"--max-elements", "67108864", "67108865", "--max-elements must be an integer in 1..67108864"},
       {"--criterion", "perceptual", "best", "--criterion must be photometric or perceptual"},
+      {"--view", "mip", "depth", "--view must be shaded, accuracy, ids, envmaps or mip"},
   };
   for (const std::string& prog : programs) {
     for (const Case& c : cases) {
@@ -469,6 +470,13 @@ TEST(RuntimeCli, TheSharedOptionsHaveOneRangeAndOneErrorInEveryProgram) {
   EXPECT_NE(old_loop.output.find("--pool-mib is deprecated: use --texture-pool-mib"), std::string::npos)
       << old_loop.output;
   EXPECT_NE(old_loop.output.find("a positional PATH is deprecated"), std::string::npos) << old_loop.output;
+  // triage-run's --view contact|mesh and --debug-view: --contact-sheet, the default, --view mip|ids.
+  const RunResult old_contact = run(programs[0] + " --view contact");
+  EXPECT_NE(old_contact.output.find("--view contact is deprecated: use --contact-sheet"), std::string::npos)
+      << old_contact.output;
+  const RunResult old_debug = run(programs[0] + " --debug-view mip");
+  EXPECT_NE(old_debug.output.find("--debug-view is deprecated: use --view mip"), std::string::npos)
+      << old_debug.output;
   // A flag the chosen mode would ignore is an error, named.
   const RunResult cmp = run(programs[0] + " --compare --mode steady");
   EXPECT_EQ(cmp.status, 2) << cmp.output;
@@ -773,17 +781,16 @@ TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
   ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
   const std::string base =
       "triage-run --pack " + (d / "wall.pack") + " --path look --time 1.5 --width 640 --height 480";
-  ASSERT_EQ(run(base + " --gold --debug-view mip --out " + (d / "gold")).status, 0);
-  ASSERT_EQ(run(base +
-                " --policy screen-size --texture-pool-mib 1 --texture-formats rgba8 --debug-view mip --out " +
-                (d / "cut"))
-                .status,
-            0);
-  // With ASTC allowed the same pool keeps every level the gold standard samples, in blocks.
+  ASSERT_EQ(run(base + " --gold --view mip --out " + (d / "gold")).status, 0);
   ASSERT_EQ(
-      run(base + " --policy screen-size --texture-pool-mib 1 --debug-view mip --out " + (d / "astc")).status,
+      run(base + " --policy screen-size --texture-pool-mib 1 --texture-formats rgba8 --view mip --out " +
+          (d / "cut"))
+          .status,
       0);
-  ASSERT_EQ(run(base + " --gold --debug-view ids --out " + (d / "ids")).status, 0);
+  // With ASTC allowed the same pool keeps every level the gold standard samples, in blocks.
+  ASSERT_EQ(run(base + " --policy screen-size --texture-pool-mib 1 --view mip --out " + (d / "astc")).status,
+            0);
+  ASSERT_EQ(run(base + " --gold --view ids --out " + (d / "ids")).status, 0);
   ASSERT_EQ(run(base + " --gold --out " + (d / "plain")).status, 0);
   auto red_share = [&](const std::string& dir) {
     int w = 0, h = 0, n = 0;
@@ -823,6 +830,7 @@ TEST(RunCli, PolicyMistakesAreNamed) {
       {" --mode fast --path walk", "--mode must be frame-rate or steady"},
       {" --upload-mib-per-frame 0 --path walk",
        "--upload-mib-per-frame must be a number of MiB in 0.001..4096"},
+      {" --view depth", "--view must be shaded, accuracy, ids, envmaps or mip"},
       {" --debug-view depth", "--debug-view must be mip or ids"},
       {" --policy perceptual --drop-levels 2 --path walk", "--drop-levels is a residency of its own"},
       {" --id-map-scale 0 --path walk", "--id-map-scale must be an integer in 1..16"},

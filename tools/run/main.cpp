@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -33,9 +34,9 @@ constexpr const char* kTool = "triage-run";
 
 void print_help() {
   std::printf(
-      "usage: triage-run --pack P --out DIR [--view contact|mesh] [--edges] [--image NAME.png]\n"
+      "usage: triage-run --pack P --out DIR [--contact-sheet] [--edges] [--image NAME.png]\n"
       "                  [--path NAME [--time T] [--frames] [--fps F] [--gold]]\n"
-      "                  [--debug-view mip|ids] [--drop-levels K] (and the shared options below)\n"
+      "                  [--drop-levels K] (and the shared options below)\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
       "                  [--judge-every K] (and --width/--height/--fps/--upload-mib-per-frame)\n"
@@ -50,7 +51,7 @@ void print_help() {
       "                       (= --gold), perceptual (the paper; a walk's default), visible-lru\n"
       "                       (load what is visible, evict the least recently used), screen-size\n"
       "                       (projected-size level, then one uniform bias until it fits); a still\n"
-      "                       image (--time, --view) is the gold standard's unless --policy says\n"
+      "                       image (--time, --contact-sheet) is the gold standard's unless --policy says\n"
       "  --mode M             frame-rate: the upload budget holds every frame (default);\n"
       "                       steady: hysteresis, and each decision is applied at once\n"
       "  --compare            gold, fits-all, perceptual, screen-size, visible-lru and perceptual in\n"
@@ -70,8 +71,6 @@ void print_help() {
       "  --texture-formats L  --compare also runs perceptual limited to rgba8 beside them\n"
       "  a managed walk with glossy objects also writes DIR/estimates.jsonl (one line per glossy\n"
       "  object per frame: coverage, q_d, q_e, has_map)\n"
-      "  --debug-view V       mip: green = resident as the gold standard samples, red = cut by\n"
-      "                       the budget; ids: one colour per (object, texture) of the ID map\n"
       "  --drop-levels K      keep only levels K..L of every texture resident (a uniform bias)\n"
       "  --mesh-compare LIST  the radiosity mesh at each count under each criterion against the\n"
       "                       full solution (ΔE, JND %%, SSIM), from K poses along the path (--views,\n"
@@ -79,9 +78,11 @@ void print_help() {
       "  --pick-criterion     (--mesh-compare N, one count) the order with the lower mean ΔE:\n"
       "                       printed and written to DIR/criterion.json (triage-cook --criterion\n"
       "                       auto reads it)\n"
-      "  --view mesh          the radiosity mesh at N elements (default: the pack's), capped by\n"
-      "                       the element budget --max-elements (the default for scene packs)\n"
-      "  --view contact       every texture of the pack (the default for texture packs)\n"
+      "  --contact-sheet      every texture of the pack (the default for texture packs; a scene\n"
+      "                       pack's image is its radiosity mesh at --elements, capped by the\n"
+      "                       element budget --max-elements)\n"
+      "  deprecated, one release: --view contact (--contact-sheet), --view mesh (the default),\n"
+      "  --debug-view mip|ids (--view mip|ids)\n"
       "  a flag the chosen mode would ignore is an error (--mode with --compare, --policy with\n"
       "  --mesh-compare, ...)\n"
       "%s",
@@ -135,6 +136,17 @@ int parse_args(int argc, char** argv, Args& a) {
     auto integer = [&](uint64_t lo, uint64_t hi, uint64_t* out) {
       return cli::parse_u64(value(), out) && *out >= lo && *out <= hi;
     };
+    // Deprecated (one release): --view contact|mesh, the image of a texture or a scene pack; now
+    // --contact-sheet, and a scene pack's mesh by default (--view names what frames show).
+    if (arg == "--view" && i + 1 < argc &&
+        (std::strcmp(argv[i + 1], "contact") == 0 || std::strcmp(argv[i + 1], "mesh") == 0)) {
+      a.view = argv[++i];
+      std::fprintf(stderr, "%s: note: --view %s is deprecated: %s\n", kTool, a.view.c_str(),
+                   a.view == "contact"
+                       ? "use --contact-sheet"
+                       : "a scene pack's mesh is the default image (--time T: a still of a path)");
+      continue;
+    }
     std::string why;
     if (const OptionParse op = parse_runtime_option(argc, argv, &i, &a.rt, &why); op == OptionParse::Taken) {
       continue;
@@ -148,10 +160,8 @@ int parse_args(int argc, char** argv, Args& a) {
       return 0;
     } else if (arg == "--out") {
       a.out_dir = value();
-    } else if (arg == "--view") {
-      a.view = value();
-      if (a.view != "contact" && a.view != "mesh")
-        return cli::usage_error(kTool, "--view must be contact or mesh");
+    } else if (arg == "--contact-sheet") {
+      a.view = "contact";
     } else if (arg == "--time") {
       if (!number(0, 1e6, &x)) return cli::usage_error(kTool, "--time must be seconds >= 0");
       a.path_time = float(x);
@@ -165,10 +175,12 @@ int parse_args(int argc, char** argv, Args& a) {
     } else if (arg == "--fps") {
       if (!number(1, 240, &x)) return cli::usage_error(kTool, "--fps must be in 1..240");
       a.fps = float(x);
-    } else if (arg == "--debug-view") {
+    } else if (arg == "--debug-view") {  // (deprecated: --view mip|ids, one release)
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
-      a.debug_view = v == "mip" ? gpu::DebugView::Mip : gpu::DebugView::Ids;
+      std::fprintf(stderr, "%s: note: --debug-view is deprecated: use --view %s\n", kTool, v.c_str());
+      a.rt.desc.view = v == "mip" ? RendererView::Mip : RendererView::Ids;
+      a.rt.given |= kOptView;
     } else if (arg == "--duration") {
       if (!number(0.01, 1e6, &a.compare_seconds))
         return cli::usage_error(kTool, "--duration must be a number of seconds in [0.01, 1e6]");
@@ -231,6 +243,7 @@ int parse_args(int argc, char** argv, Args& a) {
   a.envmap_policy = gpu::envmap_policy(d.envmap_choice, TexturePolicy::Perceptual);
   a.finish_frames = d.finish_frames;
   a.upload_on_frame_thread = d.engine.upload_on_frame_thread;
+  a.debug_view = gpu::debug_view(d.view);
   return -1;
 }
 
@@ -244,7 +257,8 @@ int ignored(const Args& a, uint32_t bits, const char* mode_name) {
 }
 
 int mesh_compare_mode(const Args& a) {
-  if (int rc = ignored(a, kOptTextureOptions | kOptNoCulling, "--mesh-compare (the mesh, not the textures)"))
+  if (int rc = ignored(a, kOptTextureOptions | kOptNoCulling | kOptView,
+                       "--mesh-compare (the mesh, not the textures)"))
     return rc;
   if (a.pick_criterion && a.mesh_compare.size() != 1)
     return cli::usage_error(kTool, "--pick-criterion measures one count: --mesh-compare N");
@@ -272,11 +286,11 @@ int mesh_compare_mode(const Args& a) {
 }
 
 int compare_mode(const Args& a) {
-  if (a.policy_given || a.gold || a.drop_levels || a.debug_view != gpu::DebugView::None || a.path_time >= 0 ||
+  if (a.policy_given || a.gold || a.drop_levels || (a.rt.given & kOptView) || a.path_time >= 0 ||
       a.envmap_policy_given || !a.rt.desc.envmaps)
     return cli::usage_error(kTool,
                             "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
-                            "--debug-view, --time, --envmap-policy or --no-envmaps");
+                            "--view, --time, --envmap-policy or --no-envmaps");
   // Each variant's mode and the engine's readers are the comparison's own.
   if (int rc = ignored(a, kOptMode | kOptIoWorkers, "--compare (it runs each variant's mode itself)"))
     return rc;
@@ -512,7 +526,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
 int scene_mode(Args a) {
   // A walk without --policy, --gold or --drop-levels is managed by the shared default
   // (perceptual, as triage-view and the game loop have it): `--path walk --texture-pool-mib 4`
-  // walks within 4 MiB. A still image (--time, --view) stays the gold standard's.
+  // walks within 4 MiB. A still image (--time, --contact-sheet) stays the gold standard's.
   const std::string& path_name = a.rt.path;
   if (!a.policy_given && !a.gold && !a.drop_levels && !path_name.empty() && a.path_time < 0 && a.view.empty())
     a.policy_given = true;

@@ -35,7 +35,7 @@ constexpr const char* kTool = "triage-view";
 void print_help() {
   std::printf(
       "usage: triage-view --pack P [the shared options below] [--time T] [--play]\n"
-      "                   [--view shaded|accuracy|ids|envmaps] [--no-hud]\n"
+      "                   [--no-hud]\n"
       "                   [--frames N --screenshot PATH] [--stats PATH] [--keys LIST]\n"
       "  opens the pack in a window (SDL2: X11, Wayland, or KMSDRM on a board without a desktop);\n"
       "  a triage-run walk can be watched with the same shared options\n"
@@ -43,8 +43,6 @@ void print_help() {
       "  (--path: the path to start on, default the pack's first, none: the framing view;\n"
       "   --policy gold cannot be switched live)\n"
       "  --time T         at T seconds of the path; --play plays it from there\n"
-      "  --view V         shaded (default), accuracy (resident level against the level gold samples),\n"
-      "                   ids (the TextureIDMap's draw pairs), envmaps (glossy objects by their map)\n"
       "  --frames N       draw N frames, write the last to --screenshot PATH (PNG, with the HUD), exit\n"
       "  --stats PATH     at exit, the last frame's budgets and timings as JSON (what the HUD shows)\n"
       "  --keys LIST      scripted input, injected as SDL key events: F:KEY presses KEY at frame F,\n"
@@ -73,6 +71,7 @@ const char* view_name(RendererView v) {
   return v == RendererView::Accuracy  ? "accuracy"
          : v == RendererView::Ids     ? "ids"
          : v == RendererView::EnvMaps ? "envmaps"
+         : v == RendererView::Mip     ? "mip"
                                       : "shaded";
 }
 
@@ -188,7 +187,6 @@ struct Args {
   uint32_t width = 1024, height = 768, frames = 0;
   double time = -1;
   bool play = false, hud = true;
-  RendererView view = RendererView::Shaded;
 };
 
 int parse(int argc, char** argv, Args& a) {
@@ -210,18 +208,6 @@ int parse(int argc, char** argv, Args& a) {
         return cli::usage_error(kTool, "--time must be seconds >= 0");
     } else if (s == "--play") {
       a.play = true;
-    } else if (s == "--view") {
-      const std::string v = value();
-      if (v == "shaded")
-        a.view = RendererView::Shaded;
-      else if (v == "accuracy")
-        a.view = RendererView::Accuracy;
-      else if (v == "ids")
-        a.view = RendererView::Ids;
-      else if (v == "envmaps")
-        a.view = RendererView::EnvMaps;
-      else
-        return cli::usage_error(kTool, "--view must be shaded, accuracy, ids or envmaps");
     } else if (s == "--no-hud") {
       a.hud = false;
     } else if (s == "--frames") {
@@ -344,7 +330,6 @@ int main(int argc, char** argv) {
     } else if (Error he = hud.init(); he != Error::Ok) {
       code = cli::fail(kTool, "HUD", he);
     } else {
-      r->set_view(a.view);
       // The camera: a path (its pose at the path time), or the framing view; the fly camera
       // takes over from wherever it is when a movement key or the mouse moves it.
       int32_t path = -1;

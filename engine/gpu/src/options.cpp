@@ -51,6 +51,7 @@ const char* runtime_option_flag(uint32_t bit) {
     case kOptCriterion: return "--criterion";
     case kOptMaxElements: return "--max-elements";
     case kOptNoCulling: return "--no-culling";
+    case kOptView: return "--view";
     default: return "";
   }
 }
@@ -189,6 +190,22 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
       break;
     }
     case kOptNoCulling: d.culling = false; break;
+    case kOptView: {
+      const std::string w = v;
+      if (w == "shaded")
+        d.view = RendererView::Shaded;
+      else if (w == "accuracy")
+        d.view = RendererView::Accuracy;
+      else if (w == "ids")
+        d.view = RendererView::Ids;
+      else if (w == "envmaps")
+        d.view = RendererView::EnvMaps;
+      else if (w == "mip")
+        d.view = RendererView::Mip;
+      else
+        return bad("shaded, accuracy, ids, envmaps or mip");
+      break;
+    }
     default: break;
   }
   return OptionParse::Taken;
@@ -237,6 +254,10 @@ const char* const kRuntimeOptionsHelp =
     "  --elements N             the radiosity mesh at N elements (default: the pack's)\n"
     "  --criterion C            its order: photometric or perceptual (default: the pack's)\n"
     "  --max-elements N         the element budget, 1..67108864 (default 262144)\n"
-    "  --no-culling             objects outside the view frustum drawn too\n";
+    "  --no-culling             objects outside the view frustum drawn too\n"
+    "  --view V                 what frames show: shaded, accuracy (resident level against the\n"
+    "                           gold standard's, five colours), ids (the ID map's pairs),\n"
+    "                           envmaps (glossy objects by their map) or mip (green: resident\n"
+    "                           as gold samples, red: cut by the budget); default shaded\n";
 
 }  // namespace triage

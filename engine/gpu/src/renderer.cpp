@@ -66,6 +66,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.desc = desc;
+  m.view = desc.view;
   gpu::RuntimeDesc rd;
   rd.engine = desc.engine;
   rd.pack_path = desc.pack_path;
@@ -126,10 +127,7 @@ Error Renderer::draw() {
   gpu::ResidencyFrame rf;
   gpu::ResidencyController::Draw draw;
   draw.culling = m.desc.culling;
-  draw.debug = m.view == RendererView::Accuracy  ? gpu::DebugView::Accuracy
-               : m.view == RendererView::Ids     ? gpu::DebugView::Ids
-               : m.view == RendererView::EnvMaps ? gpu::DebugView::EnvMaps
-                                                 : gpu::DebugView::None;
+  draw.debug = gpu::debug_view(m.view);
   if (Error e = m.rt.frame(&m.pose, draw, &rf); e != Error::Ok) return e;
   RendererStats& s = m.stats;
   ++s.frames;

@@ -16,6 +16,17 @@ EnvMapPolicy envmap_policy(EnvMapChoice choice, TexturePolicy textures) {
   return textures == TexturePolicy::Gold ? EnvMapPolicy::All : EnvMapPolicy::Perceptual;
 }
 
+DebugView debug_view(RendererView view) {
+  switch (view) {
+    case RendererView::Accuracy: return DebugView::Accuracy;
+    case RendererView::Ids: return DebugView::Ids;
+    case RendererView::EnvMaps: return DebugView::EnvMaps;
+    case RendererView::Mip: return DebugView::Mip;
+    case RendererView::Shaded: break;
+  }
+  return DebugView::None;
+}
+
 RuntimeDesc resolve_runtime_desc(const RuntimeDesc& in) {
   RuntimeDesc d = in;
   ResidencyOptions& r = d.residency;

@@ -42,7 +42,8 @@ enum RuntimeOption : uint32_t {
   kOptCriterion = 1u << 24,            // --criterion C
   kOptMaxElements = 1u << 25,          // --max-elements N
   kOptNoCulling = 1u << 26,            // --no-culling
-  kOptLast = kOptNoCulling,
+  kOptView = 1u << 27,                 // --view V
+  kOptLast = kOptView,
   // The options that shape the textures' residency and the environment maps (not the mesh).
   kOptTextureOptions = kOptTexturePool | kOptUpload | kOptEnvmapSlots | kOptIoWorkers | kOptMode |
                        kOptFormats | kOptDeterministic | kOptNoEnvmaps | kOptTargetMs | kOptIdMapScale |

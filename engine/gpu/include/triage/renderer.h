@@ -31,6 +31,9 @@ enum class RendererView : uint8_t {
   // Glossy objects by the environment map they reflect: their own, the shared fallback, none
   // (kEnvMapViewColours); diffuse surfaces grey.
   EnvMaps,
+  // Green where the resident level is the one the gold standard samples, red where the budget
+  // cut it (docs/texture-manager.md).
+  Mip,
 };
 // The env-map view's colours (linear RGB, times the surface's shade): own map, fallback, none.
 inline constexpr float kEnvMapViewColours[3][3] = {
@@ -61,6 +64,7 @@ struct RendererDesc {
   // slice and the frame-time target set aside; gpu::ResidencyOptions::deterministic).
   bool deterministic = false;
   EnvMapChoice envmap_choice = EnvMapChoice::Auto;
+  RendererView view = RendererView::Shaded;  // what draw() shows until set_view
   // The radiosity mesh: `elements` (0: the pack's count, capped by engine.max_elements) in
   // `criterion`'s order (-1: the pack's; 0 photometric, 1 perceptual).
   uint32_t elements = 0;

@@ -52,6 +52,9 @@ struct RuntimeDesc {
 // its map under the gold standard, the perceptual decision under the others).
 EnvMapPolicy envmap_policy(EnvMapChoice choice, TexturePolicy textures);
 
+// The scene's debug view that draws a RendererView.
+DebugView debug_view(RendererView view);
+
 // The desc with every default the runtime takes from elsewhere filled in (the one place they
 // are resolved): see RuntimeDesc.
 RuntimeDesc resolve_runtime_desc(const RuntimeDesc& desc);
