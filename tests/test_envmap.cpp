@@ -337,3 +337,61 @@ TEST(EnvMap, PooledSlotsWeighALargeObjectsLossAboveATinyOnesOutlier) {
   EXPECT_EQ(choice[1], 1u);
   EXPECT_EQ(envmap::choose_maps(alloc, display, c, 2, 1, choice, nullptr, 0.5f), Error::InvalidArgument);
 }
+
+// The slot cap beside the maps' code (issue 35): four maps each worth a different loss, room
+// in the pool for all, two slots. The two whose absence costs most keep their maps, the cap's
+// loss is the other two's, and the gap bound covers the true optimum under the cap (found by
+// trying every pair).
+TEST(EnvMap, TheSlotCapKeepsTheMapsWorthMostAndBoundsTheGap) {
+  std::vector<uint8_t> memory(1 << 16);
+  LinearArena arena(memory.data(), memory.size());
+  ResourceAllocator alloc;
+  ASSERT_EQ(alloc.init(arena, 4, 8), Error::Ok);
+  ASSERT_EQ(alloc.begin(4), Error::Ok);
+  constexpr uint32_t kStride = 8;
+  const float loss[4] = {0.30f, 0.05f, 0.20f, 0.10f};  // q without the map
+  const uint64_t bytes[4] = {100, 300, 200, 50};
+  float q[4 * kStride] = {};
+  uint64_t cost[4 * kStride] = {};
+  uint8_t first[4] = {0, 0, 0, 0}, n[4] = {2, 2, 2, 2};
+  for (uint32_t k = 0; k < 4; ++k) {
+    q[k * kStride + 0] = 0.0f;  // the map
+    cost[k * kStride + 0] = bytes[k];
+    q[k * kStride + 1] = -loss[k];  // none: the fallback, free
+    cost[k * kStride + 1] = 0;
+    ASSERT_EQ(alloc.set_action(k, first[k], n[k], cost + k * kStride, q + k * kStride), Error::Ok);
+  }
+  uint32_t pick[4] = {}, scratch[4] = {};
+  AllocationResult r;
+  Error status = alloc.decide(1000, nullptr, pick, &r);
+  ASSERT_EQ(status, Error::Ok);
+  for (uint32_t k = 0; k < 4; ++k) EXPECT_EQ(pick[k], 0u) << "room for every map before the cap";
+  const envmap::SlotActions maps{0, 4, kStride, q, cost, first, n};
+  float scratch_q[kStride];
+  double cap_loss = -1;
+  ASSERT_EQ(envmap::cap_slots(alloc, 1000, maps, 2, pick, scratch, scratch_q, &r, &status, &cap_loss),
+            Error::Ok);
+  EXPECT_EQ(status, Error::Ok);
+  EXPECT_EQ(pick[0], 0u);
+  EXPECT_EQ(pick[2], 0u);
+  EXPECT_EQ(pick[1], 1u);
+  EXPECT_EQ(pick[3], 1u);
+  EXPECT_NEAR(cap_loss, 0.05 + 0.10, 1e-6);
+  EXPECT_NEAR(r.quality, -(0.05 + 0.10), 1e-6);
+  double opt = -1e9;  // the best pair of maps
+  for (uint32_t a = 0; a < 4; ++a)
+    for (uint32_t b = a + 1; b < 4; ++b) {
+      double qq = 0;
+      for (uint32_t k = 0; k < 4; ++k) qq -= (k == a || k == b) ? 0.0 : double(loss[k]);
+      opt = std::max(opt, qq);
+    }
+  EXPECT_GE(r.quality + r.gap_bound + 1e-9, opt);
+  EXPECT_GE(r.gap_bound, 0.0);
+  // Under the cap already: nothing changes.
+  double none = -1;
+  AllocationResult r2 = r;
+  ASSERT_EQ(envmap::cap_slots(alloc, 1000, maps, 4, pick, scratch, scratch_q, &r2, &status, &none),
+            Error::Ok);
+  EXPECT_EQ(none, 0.0);
+  EXPECT_EQ(r2.quality, r.quality);
+}

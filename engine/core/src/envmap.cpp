@@ -1,5 +1,7 @@
 #include "triage/envmap.h"
 
+#include "triage/assert.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -243,6 +245,79 @@ Error choose_maps(ResourceAllocator& allocator, const perception::DisplayModel& 
     if (Error e = allocator.set_action(i, 0, 2, cost, q); e != Error::Ok) return e;
   }
   return allocator.decide(slots, nullptr, choice, result);
+}
+
+Error cap_slots(ResourceAllocator& allocator, uint64_t budget, const SlotActions& m, uint32_t cap,
+                uint32_t* pick, uint32_t* scratch_pick, float* scratch_q, AllocationResult* result,
+                Error* status, double* cap_loss) {
+  *cap_loss = 0;
+  const uint32_t a0 = m.first_action;
+  auto held = [&](uint32_t k) { return pick[a0 + k] + 1u < m.n[k]; };
+  auto held_count = [&] {
+    uint32_t c = 0;
+    for (uint32_t k = 0; k < m.count; ++k) c += held(k) ? 1 : 0;
+    return c;
+  };
+  // The held map whose release costs least, narrowed to its last approximation; its loss.
+  auto narrow_least_held = [&]() -> float {
+    uint32_t drop = ~0u;
+    float least = 0;
+    for (uint32_t k = 0; k < m.count; ++k) {
+      if (!held(k)) continue;
+      const float* q = m.q + size_t(k) * m.stride;
+      const float loss = q[pick[a0 + k]] - q[m.n[k] - 1u];
+      if (drop == ~0u || loss < least) {
+        drop = k;
+        least = loss;
+      }
+    }
+    TRIAGE_ASSERT(drop != ~0u, "narrowed with no map held");
+    const uint32_t last = m.n[drop] - 1u;
+    // (cannot fail: the same action's arrays, a narrower range)
+    (void)allocator.set_action(a0 + drop, last, m.n[drop], m.cost + size_t(drop) * m.stride,
+                               m.q + size_t(drop) * m.stride);
+    pick[a0 + drop] = last;
+    return std::max(least, 0.0f);
+  };
+  uint32_t count = held_count();
+  if (count <= cap || (*status != Error::Ok && *status != Error::BudgetExceeded)) return Error::Ok;
+  AllocationResult& r = *result;
+  const double bound = r.quality + r.gap_bound;
+  for (uint32_t round = 0; round < m.count && count > cap; ++round) {
+    for (; count > cap; --count) *cap_loss += double(narrow_least_held());
+    *status = allocator.decide(budget, pick, pick, &r);  // the freed bytes spent again
+    count = held_count();
+  }
+  float lambda[2] = {0, 0};
+  bool have[2] = {false, false};
+  for (uint32_t k = 0; k < m.count; ++k) {
+    const float* q = m.q + size_t(k) * m.stride;
+    const float full = q[m.first[k]] - q[m.n[k] - 1u];  // what holding its best saves
+    const uint32_t i = held(k) ? 0 : 1;
+    if (i == 1 && !(full > 0)) continue;
+    if (!have[i] || (i == 0 ? full < lambda[0] : full > lambda[1])) {
+      lambda[i] = full;
+      have[i] = true;
+    }
+  }
+  double best = bound;
+  for (uint32_t i = 0; i < 2; ++i) {
+    if (!have[i]) continue;
+    for (uint32_t k = 0; k < m.count; ++k) {
+      const uint32_t n = m.n[k];
+      for (uint32_t a = 0; a < n; ++a)
+        scratch_q[a] = m.q[size_t(k) * m.stride + a] - (a + 1u < n ? lambda[i] : 0.0f);
+      if (Error se = allocator.set_action(a0 + k, m.first[k], n, m.cost + size_t(k) * m.stride, scratch_q);
+          se != Error::Ok)
+        return se;
+    }
+    AllocationResult rl;
+    const Error le = allocator.decide(budget, pick, scratch_pick, &rl);
+    if (le == Error::Ok || le == Error::BudgetExceeded)
+      best = std::min(best, double(lambda[i]) * double(cap) + rl.quality + rl.gap_bound);
+  }
+  r.gap_bound = std::max(0.0, best - r.quality);
+  return Error::Ok;
 }
 
 }  // namespace triage::envmap

@@ -511,35 +511,6 @@ Error TextureManager::set_extra_actions() {
   return Error::Ok;
 }
 
-uint32_t TextureManager::extras_held() const {
-  uint32_t count = 0;
-  for (uint32_t k = 0; k < extra_count_; ++k) count += pick_[texture_count_ + k] + 1u < extra_n_[k] ? 1 : 0;
-  return count;
-}
-
-float TextureManager::narrow_least_held() {
-  const uint32_t nt = texture_count_;
-  uint32_t drop = ~0u;
-  float least = 0;
-  for (uint32_t k = 0; k < extra_count_; ++k) {
-    const uint32_t last = extra_n_[k] - 1u;
-    if (pick_[nt + k] >= last) continue;  // not held
-    const float* q = extra_q_ + k * kMaxExtraApprox;
-    const float loss = q[pick_[nt + k]] - q[last];
-    if (drop == ~0u || loss < least) {
-      drop = k;
-      least = loss;
-    }
-  }
-  TRIAGE_ASSERT(drop != ~0u, "narrowed with no extra action held");
-  const uint32_t last = extra_n_[drop] - 1u;
-  // (cannot fail: the same action's arrays, a narrower range)
-  (void)allocator_.set_action(nt + drop, last, extra_n_[drop], extra_cost_ + drop * kMaxExtraApprox,
-                              extra_q_ + drop * kMaxExtraApprox);
-  pick_[nt + drop] = last;
-  return std::max(least, 0.0f);
-}
-
 template <class DecideOnce>
 Error TextureManager::decide_with_reserve(const uint32_t* current, uint32_t* target, AllocationResult* result,
                                           DecideOnce&& decide_once) {
@@ -644,55 +615,17 @@ Error TextureManager::perceptual_decide(const uint32_t* current, uint32_t* targe
   if (extra_count_)  // every extra action whole again (a cap below may have narrowed some)
     if (Error se = set_extra_actions(); se != Error::Ok) return se;
   Error e = allocator_.decide(budget, current ? pick_ : nullptr, pick_, &r);
-  // The cap on the extra actions held (not at their last, free approximation): while more
-  // are, the held ones whose release costs least are narrowed to their last approximation and
-  // the decision is made again, so that the bytes they would have held go to the others. The
-  // optimum under the cap is at most the uncapped one, at most r.quality + r.gap_bound of the
-  // first decision: the gap bound is taken against that.
-  extra_cap_loss_ = 0;
+  // The environment maps' slot cap (envmap::cap_slots, beside the maps' code): while more are
+  // held than there are slots, the cheapest losses give way and the decision is made again.
   const uint32_t nt = texture_count_;
-  auto held = [&](uint32_t k) { return pick_[nt + k] + 1u < extra_n_[k]; };
-  uint32_t count = extras_held();
-  if (count > options_.extra_cap && (e == Error::Ok || e == Error::BudgetExceeded)) {
-    const double bound = r.quality + r.gap_bound;
-    for (uint32_t round = 0; round < extra_count_ && count > options_.extra_cap; ++round) {
-      for (; count > options_.extra_cap; --count) extra_cap_loss_ += double(narrow_least_held());
-      e = allocator_.decide(budget, pick_, pick_, &r);  // the freed bytes spent again
-      count = extras_held();
-    }
-    // A tighter bound from the slot constraint's Lagrangian: for any price λ ≥ 0 of holding
-    // one, OPT ≤ λ·cap + OPT_bytes(q − λ·[held]) ≤ λ·cap + Q_λ + gap_λ (the greedy on the
-    // penalised qualities). Tried at the least loss kept and the largest loss the cap took.
-    float lambda[2] = {0, 0};
-    bool have[2] = {false, false};
-    for (uint32_t k = 0; k < extra_count_; ++k) {
-      const float* q = extra_q_ + k * kMaxExtraApprox;
-      const float full = q[extra_first_[k]] - q[extra_n_[k] - 1u];  // what holding its best saves
-      const uint32_t i = held(k) ? 0 : 1;
-      if (i == 1 && !(full > 0)) continue;
-      if (!have[i] || (i == 0 ? full < lambda[0] : full > lambda[1])) {
-        lambda[i] = full;
-        have[i] = true;
-      }
-    }
-    double best = bound;
-    for (uint32_t i = 0; i < 2; ++i) {
-      if (!have[i]) continue;
-      for (uint32_t k = 0; k < extra_count_; ++k) {
-        const uint32_t n = extra_n_[k];
-        for (uint32_t a = 0; a < n; ++a)
-          lagrange_q_[a] = extra_q_[k * kMaxExtraApprox + a] - (a + 1u < n ? lambda[i] : 0.0f);
-        if (Error se = allocator_.set_action(nt + k, extra_first_[k], n, extra_cost_ + k * kMaxExtraApprox,
-                                             lagrange_q_);
-            se != Error::Ok)
-          return se;
-      }
-      AllocationResult rl;
-      const Error le = allocator_.decide(budget, pick_, lagrange_pick_, &rl);
-      if (le == Error::Ok || le == Error::BudgetExceeded)
-        best = std::min(best, double(lambda[i]) * double(options_.extra_cap) + rl.quality + rl.gap_bound);
-    }
-    r.gap_bound = std::max(0.0, best - r.quality);
+  extra_cap_loss_ = 0;
+  if (extra_count_) {
+    const envmap::SlotActions maps{nt,          extra_count_, kMaxExtraApprox, extra_q_,
+                                   extra_cost_, extra_first_, extra_n_};
+    if (Error ce = envmap::cap_slots(allocator_, budget, maps, options_.extra_cap, pick_, lagrange_pick_,
+                                     lagrange_q_, &r, &e, &extra_cap_loss_);
+        ce != Error::Ok)
+      return ce;
   }
   for (uint32_t t = 0; t < nt; ++t) target[t] = choices_[size_t(t) * kMaxApprox + pick_[t]];
   r.quality = utility(target);  // the true utility, without the hysteresis term

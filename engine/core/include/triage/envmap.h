@@ -117,4 +117,29 @@ inline float map_quality(float coverage, float error, float pooling) {
                                 const Candidate* candidates, uint32_t count, uint32_t slots, uint32_t* choice,
                                 AllocationResult* result = nullptr, float pooling = 1.0f);
 
+// The environment maps as actions of a pool decision (the texture manager's joint decision,
+// docs/envmaps.md): `count` actions from the allocator's action `first_action` on, action k's
+// `n[k]` approximations (the last: no map, free) at q[k·stride + a] and cost[k·stride + a], of
+// which first[k].. are allowed.
+struct SlotActions {
+  uint32_t first_action = 0, count = 0, stride = 0;
+  const float* q = nullptr;
+  const uint64_t* cost = nullptr;
+  const uint8_t* first = nullptr;
+  const uint8_t* n = nullptr;
+};
+// The slot cap on a decision the allocator has just made (`pick`, `*result`, `*status`):
+// while more than `cap` maps are held (not at their last approximation), the held one whose
+// release costs least is narrowed to its last approximation and the decision made again, so
+// the bytes it would have held go to the others. The optimum under the cap is at most the
+// uncapped one; the gap bound is tightened by the slot constraint's Lagrangian: for any price
+// λ >= 0 of holding a map, OPT <= λ·cap + Q_λ + gap_λ (the greedy on the penalised qualities),
+// tried at the least loss kept and the largest loss the cap took. The maps' actions in the
+// allocator are left changed (narrowed, penalised): set them again before another decision. `scratch_pick`
+// holds as many entries as `pick`, `scratch_q` `stride`. *cap_loss: what the cap took (the narrowed maps'
+// quality less their last's, >= 0).
+[[nodiscard]] Error cap_slots(ResourceAllocator& allocator, uint64_t budget, const SlotActions& maps,
+                              uint32_t cap, uint32_t* pick, uint32_t* scratch_pick, float* scratch_q,
+                              AllocationResult* result, Error* status, double* cap_loss);
+
 }  // namespace triage::envmap

@@ -237,10 +237,6 @@ class TextureManager {
   Error set_perceptual_action(uint32_t t, const uint32_t* current);
   // The extra actions into the allocator after the textures' (Perceptual).
   Error set_extra_actions();
-  // Perceptual with extra_cap: the held extra action whose release costs least narrowed to
-  // its last approximation; returns that loss.
-  float narrow_least_held();
-  uint32_t extras_held() const;
   // The allocator's decision over the actions set, within `budget` (Perceptual).
   Error perceptual_decide(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* r);
   // The transient reserve (decide()): decides again with less budget while state + transient
