@@ -1,6 +1,6 @@
 # triage::gpu — the engine's GPU side: scene drawing, the TextureIDMap pass, the texture
 # streamer, the residency controller, env-map capture, prefilter and control, and the public
-# Renderer (triage/renderer.h) on them. Its headers are triage/gpu/*.h.
+# Renderer (triage/renderer.h) on one gpu::Runtime (triage/gpu/runtime.h). Its headers are triage/gpu/*.h.
 triage_module(NAME gpu DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/scene_gpu.cpp
   src/streamer.cpp

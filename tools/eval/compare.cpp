@@ -79,7 +79,7 @@ int make_variants(const CompareOptions& o, uint64_t pool, uint64_t fits_all, boo
   auto add = [&](const char* name, const char* label, const char* colour, TexturePolicy p, ResidencyMode m,
                  uint64_t pool_bytes, EnvMapPolicy env = EnvMapPolicy::Perceptual) {
     auto v = std::make_unique<Variant>();
-    v->format_mask = o.format_mask;
+    v->format_mask = o.frame.format_mask;
     v->name = name;
     v->label = label;
     v->colour = colour;
@@ -147,37 +147,26 @@ int open_variants(const CompareOptions& o, uint64_t fits_all, std::vector<std::u
     const bool joint =
         v->joint && v->policy == TexturePolicy::Perceptual && v->envmaps == EnvMapPolicy::Perceptual;
     if (joint && v.get() != vs[0].get()) {
-      const uint64_t slots =
-          std::min<uint64_t>(vs[0]->rt.residency().envmaps().glossy_count(),
-                             o.envmap_slots ? o.envmap_slots : EngineLimits::kDefaultEnvmapSlots);
+      const uint64_t slots = std::min<uint64_t>(
+          vs[0]->rt.residency().envmaps().glossy_count(),
+          o.frame.engine.envmap_slots ? o.frame.engine.envmap_slots : EngineLimits::kDefaultEnvmapSlots);
       const uint32_t face = EnvMapOptions{}.face_size;
       v->pool += slots * cube_bytes(face, cube_level_count(face));
     }
     const bool gold = v->policy == TexturePolicy::Gold;
     const bool all_maps = v->envmaps == EnvMapPolicy::All;
-    RuntimeDesc rd;
-    rd.engine.texture_pool_bytes = gold ? fits_all : v->pool;
-    rd.engine.upload_bytes_per_frame = o.upload_bytes;
-    rd.engine.upload_on_frame_thread = o.upload_on_frame_thread;
-    rd.engine.envmap_slots = all_maps ? EngineLimits::kMaxEnvmapSlots : o.envmap_slots;
+    RuntimeDesc rd = runtime_desc(o.frame);  // the run's shared options, then the variant's own
     rd.pack_path = o.pack_path;
-    rd.width = o.width;
-    rd.height = o.height;
-    rd.id_map_scale = o.id_scale;
-    rd.prediction = o.prediction;
+    rd.engine.texture_pool_bytes = gold ? fits_all : v->pool;
+    if (all_maps) rd.engine.envmap_slots = EngineLimits::kMaxEnvmapSlots;
     ResidencyOptions& ro = rd.residency;
     ro.policy = v->policy;
     ro.mode = v->mode;
     ro.pool_bytes = v->pool;
     ro.format_mask = gold ? ~0u : v->format_mask;
-    ro.id_map_interval = o.id_every;
-    ro.coverage_history = o.coverage_history;
-    ro.hidden_recency = o.hidden_recency;
-    ro.deterministic = o.deterministic;
-    ro.finish_frames = o.finish_frames;
     ro.envmap.policy = v->envmaps;
     ro.joint_envmaps = v->joint;
-    ro.envmap.target_ms = all_maps ? 0.0 : o.target_ms;  // the references refresh a map every frame
+    ro.envmap.target_ms = all_maps ? 0.0 : o.frame.target_ms;  // the references refresh a map every frame
     if (Error e = v->rt.open(rd, &detail); e != Error::Ok)
       return fail(o.pack_path + " (" + v->name + ")", e, detail);
     if (Error e = platform::make_directories(o.out_dir + "/frames/" + v->name); e != Error::Ok)
@@ -274,8 +263,8 @@ int write_worst(const CompareOptions& o, const ReportData& rep, std::vector<std:
                                                                                   {&s.heat_png, &kept.heat},
                                                                                   {&s.ba_png, &kept.heat_ba}};
       for (const auto& [file, px] : files)
-        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.width), int(o.height), 4, px->data(),
-                                          &detail);
+        if (Error e = platform::write_png(o.out_dir + "/" + *file, int(o.frame.width), int(o.frame.height), 4,
+                                          px->data(), &detail);
             e != Error::Ok)
           return fail(*file, e, detail);
       v.report.worst.push_back(s);
@@ -332,7 +321,7 @@ nlohmann::json summarise_variants(const CompareOptions& o, std::vector<std::uniq
     r.envmap_policy = std::string(envmap_policy_name(v.envmaps)) +
                       (v.rt.residency().envmaps().joint() ? " (one pool with the textures)" : "");
     r.env_maps_completed = v.stats.env_maps_completed;
-    r.frames_over_target = o.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.target_ms)) : 0;
+    r.frames_over_target = o.frame.target_ms > 0 ? uint32_t(count_over(r.frame_ms, o.frame.target_ms)) : 0;
     policies.push_back({
         {"policy", v.name},
         {"mode", mode_name(v.mode)},
@@ -448,7 +437,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
                                     0);
       for (uint32_t f = 0; f < pack.texture(t).format_count; ++f)
         compressed = compressed || (pack::format_compressed(pack.texture(t).formats[f]) &&
-                                    ((o.format_mask >> pack.texture(t).formats[f]) & 1u));
+                                    ((o.frame.format_mask >> pack.texture(t).formats[f]) & 1u));
     }
     if (const SurfaceShading* sh = pack.polygon_shading())
       for (uint32_t p = 0; p < pack.radiosity_header().polygon_count && !glossy; ++p) glossy = sh[p].rs > 0;
@@ -477,8 +466,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   rep.renderer = gl.renderer;
   rep.gl_version = gl.version;
   rep.machine = machine_description();
-  rep.width = o.width;
-  rep.height = o.height;
+  rep.width = o.frame.width;
+  rep.height = o.frame.height;
   rep.frames = nframes;
   rep.fps = o.fps;
   rep.bus_bytes_per_s = o.bus_bytes_per_s;
@@ -499,7 +488,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   Variant* const screen = named("screen-size");
   rep.envmap_slots =
       uint32_t((perceptual ? perceptual : vs.back().get())->rt.engine().envmap_slots().limit());
-  rep.target_ms = o.target_ms;
+  rep.target_ms = o.frame.target_ms;
 
   // Shown textures, and the frames whose per-texture approximations the report draws.
   std::vector<uint32_t> shown;
@@ -552,7 +541,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       record_perceptual(*perceptual, screen, f, t, shown, bar_frames, rep,
                         figures);  // (its figures; the metrics below are every variant's)
     // Every image against the gold one.
-    metrics::to_lab(gold.rgba.data(), o.width, o.height, gold.lab, pf);
+    metrics::to_lab(gold.rgba.data(), o.frame.width, o.frame.height, gold.lab, pf);
     char name[48];
     const bool bar_frame = std::find(std::begin(bar_frames), std::end(bar_frames), f) != std::end(bar_frames);
     const bool judged = f % judge_every == 0;
@@ -562,7 +551,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     }
     for (size_t k = 1; k < vs.size(); ++k) {
       Variant& v = *vs[k];
-      metrics::to_lab(v.rgba.data(), o.width, o.height, v.lab, pf);
+      metrics::to_lab(v.rgba.data(), o.frame.width, o.frame.height, v.lab, pf);
       const metrics::FrameDiff d = metrics::compare(gold.lab, v.lab, &de, pf);
       v.report.frame_de_mean.push_back(d.delta_e_mean);
       v.report.frame_de_p95.push_back(d.delta_e_p95);
@@ -572,8 +561,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       // Butteraugli, the judge (every judge_every-th frame).
       const uint64_t j0 = platform::monotonic_ns();
       metrics::ButteraugliScore b;
-      if (Error e =
-              butteraugli.score(gold.rgba.data(), v.rgba.data(), o.width, o.height, &b, &distance, &detail);
+      if (Error e = butteraugli.score(gold.rgba.data(), v.rgba.data(), o.frame.width, o.frame.height, &b,
+                                      &distance, &detail);
           e != Error::Ok)
         return fail(v.name + ": Butteraugli", e, detail);
       judge_ns += platform::monotonic_ns() - j0;
@@ -601,8 +590,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
     if (o.all_frames || bar_frame) {
       for (auto& vptr : vs) {
         std::snprintf(name, sizeof name, "/frames/%s/%05u.png", vptr->name.c_str(), f);
-        if (Error e = platform::write_png(o.out_dir + name, int(o.width), int(o.height), 4, vptr->rgba.data(),
-                                          &detail);
+        if (Error e = platform::write_png(o.out_dir + name, int(o.frame.width), int(o.frame.height), 4,
+                                          vptr->rgba.data(), &detail);
             e != Error::Ok)
           return fail(o.out_dir + name, e, detail);
       }
@@ -640,8 +629,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"renderer", rep.renderer},
       {"gl_version", rep.gl_version},
       {"machine", rep.machine},
-      {"width", o.width},
-      {"height", o.height},
+      {"width", o.frame.width},
+      {"height", o.frame.height},
       {"frames", nframes},
       {"fps_of_path_time", o.fps},
       {"texture_pool_bytes", pool},
@@ -651,14 +640,14 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"bus_bytes_per_s", o.bus_bytes_per_s},
       {"glossy_objects", rep.glossy},
       {"envmap_slots", rep.envmap_slots},
-      {"target_ms", o.target_ms},
+      {"target_ms", o.frame.target_ms},
       {"gpu_bytes_peak", gpu_peak_all},
-      {"deterministic", o.deterministic},
-      {"predict_frames", o.prediction.frames_ahead},
-      {"guard_band", o.prediction.fov_scale},
-      {"coverage_history", o.coverage_history},
-      {"hidden_recency", o.hidden_recency},
-      {"finish_frames", o.finish_frames},
+      {"deterministic", o.frame.deterministic},
+      {"predict_frames", o.frame.predict_frames},
+      {"guard_band", o.frame.guard_band},
+      {"coverage_history", o.frame.coverage_history},
+      {"hidden_recency", o.frame.hidden_recency},
+      {"finish_frames", o.frame.finish_frames},
       {"upload_thread", vs[0]->rt.scene().streamer().uploader().threaded()},
       {"butteraugli_every", judge_every},
       {"butteraugli_frames", rep.judged.size()},
@@ -680,7 +669,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   if (Error e = write_report(rep, o.out_dir, &detail); e != Error::Ok)
     return fail(o.out_dir + "/report.html", e, detail);
   std::printf("compare %s: %u frames at %ux%u, pool %.1f MiB of %.1f MiB (%s)\n", rep.path.c_str(), nframes,
-              o.width, o.height, double(pool) / 1048576.0, double(full) / 1048576.0, gl.renderer.c_str());
+              o.frame.width, o.frame.height, double(pool) / 1048576.0, double(full) / 1048576.0,
+              gl.renderer.c_str());
   std::printf("%-18s %10s %10s %9s %9s %9s %8s %8s %10s %6s\n", "policy", "median ms", "p95 ms", "BA 3-norm",
               "BA max", "dE mean", "JND %", "SSIM", "upload MiB", "viol.");
   std::printf("%s", table.c_str());

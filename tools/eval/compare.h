@@ -13,32 +13,30 @@
 
 #include "triage/gpu/runtime.h"
 #include "triage/platform/egl_context.h"
+#include "triage/renderer.h"
 
 namespace triage::eval {
 
 struct CompareOptions {
   std::string pack_path, path_name, out_dir;
-  uint32_t width = 640, height = 480;
+  // The run's shared options (triage/options.h): the frame's size, the engine's upload budget,
+  // env-map slots and upload thread, the ID map, the prediction, the coverage history, the
+  // formats the managed variants may use (bit c = code c; the context's too: where the pack
+  // has compressed formats that this allows, a perceptual variant limited to RGBA8 runs beside
+  // them, "perceptual-rgba8"), determinism, the maps' frame-time target; each variant's
+  // policy, mode, pool and env-map policy are its own. finish_frames: a comparison ends every
+  // frame with glFinish (each variant's frame timed with its GPU work).
+  RendererDesc frame = [] {
+    RendererDesc d;
+    d.finish_frames = true;
+    return d;
+  }();
   float fps = 30.0f;
   float duration = 0.0f;    // seconds of the path walked from its start; 0: all of it
   uint64_t pool_bytes = 0;  // 0: pool_fraction of the scene's full texture memory
   double pool_fraction = 0.25;
-  uint64_t upload_bytes = 0;                    // per frame; 0: the engine default
-  bool all_frames = false;                      // write every frame's PNG for every variant
-  gpu::PredictionCamera::Options prediction{};  // the ID map's camera (frames ahead, guard band)
-  uint32_t id_scale = FrameLoopDefaults::kIdMapScale, id_every = FrameLoopDefaults::kIdMapEvery;
-  bool hidden_recency = true;           // ResidencyOptions::hidden_recency
-  uint32_t coverage_history = FrameLoopDefaults::kCoverageHistory;  // ResidencyOptions::coverage_history (1: no jitter, the latest map)
-  double bus_bytes_per_s = 1e9;         // the modelled transfer's bus
-  uint32_t envmap_slots = 0;            // budgeted variants' environment-map slots; 0: the engine default
-  double target_ms = 0;                 // frame-time target of the budgeted variants' map refresh (0: none)
-  bool deterministic = false;           // fixed work per frame, not the clock (ResidencyOptions)
-  bool finish_frames = true;            // glFinish ends every frame (ResidencyOptions::finish_frames)
-  bool upload_on_frame_thread = false;  // EngineDesc::upload_on_frame_thread
-  // Pack formats the managed variants may use (bit c = code c; the context's too). Where the
-  // pack has compressed formats that this allows, a perceptual variant limited to RGBA8 runs
-  // beside them ("perceptual-rgba8").
-  uint32_t format_mask = ~0u;
+  bool all_frames = false;       // write every frame's PNG for every variant
+  double bus_bytes_per_s = 1e9;  // the modelled transfer's bus
   // Variants walked besides gold (their names, comma-separated); empty: every one.
   std::string variants;
   // Butteraugli scores every k-th frame of every variant against gold (frames 0, k, 2k, ...);

@@ -94,14 +94,9 @@ struct Args {
   RuntimeOptions rt;  // the options every program that runs the engine shares (triage/options.h)
   std::string out_dir, view, image;
   float path_time = -1.0f, fps = 30.0f;
-  bool frames = false, gold = false, culling = true, edges = false;
-  uint64_t elements = 0, max_elements = 0, drop_levels = 0;
-  int criterion = -1;
+  bool frames = false, gold = false, edges = false;
+  uint64_t drop_levels = 0;
   bool policy_given = false;
-  uint64_t id_scale = 4, id_every = gpu::ResidencyOptions{}.id_map_interval;
-  gpu::PredictionCamera::Options prediction;
-  uint64_t coverage_history = 4;
-  bool hidden_recency = true;
   bool compare = false;
   std::vector<uint32_t> mesh_compare;  // --mesh-compare's element counts
   bool pick_criterion = false;         // --pick-criterion: the better order at the one count
@@ -110,11 +105,6 @@ struct Args {
   std::string compare_variants;
   uint32_t judge_every = 0;  // --compare: Butteraugli's frame step (0: eval::kJudgeEvery)
   double bus_gbps = 1.0;
-  gpu::DebugView debug_view = gpu::DebugView::None;
-  bool envmap_policy_given = false;
-  gpu::EnvMapPolicy envmap_policy = gpu::EnvMapPolicy::Perceptual;
-  bool finish_frames = false;
-  bool upload_on_frame_thread = false;
   // The shared options a run reads often, by their own names.
   const std::string& pack() const { return rt.pack; }
   uint64_t pool_arg() const { return rt.given & kOptTexturePool ? rt.desc.engine.texture_pool_bytes : 0; }
@@ -226,24 +216,7 @@ int parse_args(int argc, char** argv, Args& a) {
       return cli::usage_error(kTool, "unknown argument '" + arg + "'");
     }
   }
-  // The shared options, into the run's own names.
-  const RendererDesc& d = a.rt.desc;
   a.policy_given = a.rt.given & kOptPolicy;
-  a.elements = d.elements;
-  a.max_elements = d.engine.max_elements;
-  a.criterion = d.criterion;
-  a.culling = d.culling;
-  a.id_scale = d.id_map_scale;
-  a.id_every = d.id_map_every;
-  a.prediction.frames_ahead = d.predict_frames;
-  a.prediction.fov_scale = d.guard_band;
-  a.coverage_history = d.coverage_history;
-  a.hidden_recency = d.hidden_recency;
-  a.envmap_policy_given = a.rt.given & kOptEnvmapPolicy;
-  a.envmap_policy = gpu::envmap_policy(d.envmap_choice, TexturePolicy::Perceptual);
-  a.finish_frames = d.finish_frames;
-  a.upload_on_frame_thread = d.engine.upload_on_frame_thread;
-  a.debug_view = gpu::debug_view(d.view);
   return -1;
 }
 
@@ -262,8 +235,8 @@ int mesh_compare_mode(const Args& a) {
     return rc;
   if (a.pick_criterion && a.mesh_compare.size() != 1)
     return cli::usage_error(kTool, "--pick-criterion measures one count: --mesh-compare N");
-  if (a.compare || a.policy_given || a.gold || a.drop_levels || a.path_time >= 0 || a.elements ||
-      a.criterion >= 0)
+  if (a.compare || a.policy_given || a.gold || a.drop_levels || a.path_time >= 0 ||
+      (a.rt.given & (kOptElements | kOptCriterion | kOptMaxElements)))
     return cli::usage_error(kTool,
                             "--mesh-compare renders each criterion at each count itself: no --compare, "
                             "--policy, --gold, --drop-levels, --time, --elements or --criterion");
@@ -287,14 +260,14 @@ int mesh_compare_mode(const Args& a) {
 
 int compare_mode(const Args& a) {
   if (a.policy_given || a.gold || a.drop_levels || (a.rt.given & kOptView) || a.path_time >= 0 ||
-      a.envmap_policy_given || !a.rt.desc.envmaps)
+      (a.rt.given & kOptEnvmapPolicy) || !a.rt.desc.envmaps)
     return cli::usage_error(kTool,
                             "--compare runs every policy itself: no --policy, --gold, --drop-levels, "
                             "--view, --time, --envmap-policy or --no-envmaps");
   // Each variant's mode and the engine's readers are the comparison's own.
   if (int rc = ignored(a, kOptMode | kOptIoWorkers, "--compare (it runs each variant's mode itself)"))
     return rc;
-  if (a.elements || a.max_elements || !a.culling)
+  if (a.rt.given & (kOptElements | kOptCriterion | kOptMaxElements | kOptNoCulling))
     return cli::usage_error(kTool,
                             "--compare walks the pack's default mesh, culled: no --elements, "
                             "--max-elements or --no-culling");
@@ -306,28 +279,16 @@ int compare_mode(const Args& a) {
   co.pack_path = a.pack();
   co.path_name = a.rt.path;
   co.out_dir = a.out_dir;
-  co.width = a.rt.desc.width;
-  co.height = a.rt.desc.height;
+  co.frame = a.rt.desc;
+  co.frame.finish_frames = true;  // each variant's frame timed on its own, its GPU work in it
   co.fps = a.fps;
   co.pool_bytes = a.pool_arg();
   co.pool_fraction = a.pool_fraction;
   co.duration = float(a.compare_seconds);
-  co.upload_bytes = a.rt.desc.engine.upload_bytes_per_frame;
   co.all_frames = a.frames;
-  co.prediction = a.prediction;
-  co.coverage_history = uint32_t(a.coverage_history);
-  co.hidden_recency = a.hidden_recency;
   co.variants = a.compare_variants;
   co.judge_every = a.judge_every;
-  co.id_scale = uint32_t(a.id_scale);
-  co.id_every = uint32_t(a.id_every);
   co.bus_bytes_per_s = a.bus_gbps * 1e9;
-  co.envmap_slots = a.rt.desc.engine.envmap_slots;
-  co.target_ms = a.rt.desc.target_ms;
-  co.deterministic = a.rt.desc.deterministic;
-  co.finish_frames = true;  // each variant's frame timed on its own, its GPU work in it
-  co.upload_on_frame_thread = a.upload_on_frame_thread;
-  co.format_mask = a.rt.desc.format_mask;
   return eval::run_compare(co, gl.info());
 }
 
@@ -350,6 +311,11 @@ int write_image(const Args& a, const Output& out, const std::string& path) {
   return 0;
 }
 
+// What a frame draws: culled or not, edges, the debug view (--view).
+gpu::ResidencyController::Draw draw_of(const Args& a) {
+  return {a.rt.desc.culling, a.edges, gpu::debug_view(a.rt.desc.view)};
+}
+
 // One frame of a fixed residency (the gold standard's, or a uniform bias): the path's pose at
 // --time (or its start), else the framing view.
 int still_image(const Args& a, gpu::Runtime& rt, int32_t path, Output& out) {
@@ -365,8 +331,7 @@ int still_image(const Args& a, gpu::Runtime& rt, int32_t path, Output& out) {
   const uint64_t t0 = platform::monotonic_ns();
   gpu::ResidencyFrame rf;
   gpu::SceneStats st;
-  if (Error e = rt.frame(path >= 0 ? &pose : nullptr, {a.culling, a.edges, a.debug_view}, &rf, &st);
-      e != Error::Ok)
+  if (Error e = rt.frame(path >= 0 ? &pose : nullptr, draw_of(a), &rf, &st); e != Error::Ok)
     return cli::fail(kTool, "the frame", e);
   const double ms = double(platform::monotonic_ns() - t0) / 1e6;
   if (Error e = rt.target().read_rgba(out.rgba); e != Error::Ok) return cli::fail(kTool, "read-back", e);
@@ -422,7 +387,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
     gpu::ResidencyFrame rf;
     gpu::SceneStats st;
     const CameraPose pose = rt.path_pose(uint32_t(path), t);
-    if (Error e = rt.frame(&pose, {a.culling, a.edges, a.debug_view}, &rf, &st); e != Error::Ok)
+    if (Error e = rt.frame(&pose, draw_of(a), &rf, &st); e != Error::Ok)
       return cli::fail(kTool, "texture manager", e);
     const double ms = double(platform::monotonic_ns() - t0) / 1e6;
     ws.add(rf, ms);
@@ -477,7 +442,8 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["envmap_slots_peak"] = engine.envmap_slots().peak();
   s["target_ms"] = a.rt.desc.target_ms;
   s["deterministic"] = a.rt.desc.deterministic;
-  s["finish_frames"] = a.finish_frames;
+  const gpu::RuntimeDesc& ran = rt.desc();  // what the walk ran with, its defaults resolved
+  s["finish_frames"] = ran.residency.finish_frames;
   s["io_workers"] = engine.desc().io_workers;
   s["upload_thread"] = scene.streamer().uploader().threaded();
   if (!scene.streamer().why_inline().empty()) s["upload_inline_because"] = scene.streamer().why_inline();
@@ -488,7 +454,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["frames"] = nframes;
   s["frame_ms_median"] = eval::percentile(ws.frame_ms, 0.5);
   s["frame_ms_p95"] = eval::percentile(ws.frame_ms, 0.95);
-  s["culling"] = a.culling;
+  s["culling"] = ran.residency.culling;
   s["mode"] = mode_name(a.rt.desc.mode);
   s["texture_pool_bytes"] = residency.init_pool_bytes();
   s["upload_bytes_per_frame"] = engine.upload().limit();
@@ -506,11 +472,11 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["gap_bound_max"] = ws.gap_max;
   eval::add_texture_timing(s, ws, double(engine.desc().allocator_slice_us) / 1000.0);
   s["id_map"] = {residency.id_map().width(), residency.id_map().height()};
-  s["predict_frames"] = a.prediction.frames_ahead;
-  s["guard_band"] = a.prediction.fov_scale;
-  s["coverage_history"] = a.coverage_history;
-  s["hidden_recency"] = a.hidden_recency;
-  s["id_map_every"] = a.id_every;
+  s["predict_frames"] = ran.prediction.frames_ahead;
+  s["guard_band"] = ran.prediction.fov_scale;
+  s["coverage_history"] = ran.residency.coverage_history;
+  s["hidden_recency"] = ran.residency.hidden_recency;
+  s["id_map_every"] = ran.residency.id_map_interval;
   if (!one_frame) out.written = csv_path;
   if (ws.io_errors) {
     out.io_errors = ws.io_errors;
@@ -553,8 +519,8 @@ int scene_mode(Args a) {
   desc.texture_pool_bytes = managed ? nominal_pool : pool_arg && !a.gold ? pool_arg : 1ull << 30;
   desc.upload_bytes_per_frame = a.rt.desc.engine.upload_bytes_per_frame;
   desc.io_workers = a.rt.desc.engine.io_workers;
-  desc.upload_on_frame_thread = a.upload_on_frame_thread;
-  desc.max_elements = uint32_t(a.max_elements);
+  desc.upload_on_frame_thread = a.rt.desc.engine.upload_on_frame_thread;
+  desc.max_elements = a.rt.desc.engine.max_elements;
   // Environment maps: the policies are held to --envmap-slots (default 8); the gold standard
   // and the fixed-residency views give every glossy object its map unless slots are given.
   const uint32_t slots = a.rt.desc.engine.envmap_slots;
@@ -618,33 +584,12 @@ int scene_mode(Args a) {
     gpu = &engine.gpu();
     pk = &pack;
   } else {
-    gpu::RuntimeDesc rd;
-    rd.engine = desc;
-    rd.pack_path = pack_path;
-    rd.width = a.rt.desc.width;
-    rd.height = a.rt.desc.height;
-    rd.elements = uint32_t(a.elements);
-    rd.criterion = a.criterion;
+    gpu::RuntimeDesc rd = gpu::runtime_desc(a.rt.renderer_desc());  // (the policy resolved above)
+    rd.engine = desc;  // the pool lifted for a fixed residency, the slots for every map
     rd.drop_levels = a.gold ? 0 : uint32_t(a.drop_levels);
-    rd.id_map_scale = uint32_t(a.id_scale);
-    rd.prediction = a.prediction;
-    gpu::ResidencyOptions& ro = rd.residency;
-    ro.policy = policy;
-    ro.mode = a.rt.desc.mode;
-    ro.pool_bytes = nominal_pool;
-    ro.format_mask = format_mask;
-    ro.culling = a.culling;
-    ro.id_map_interval = uint32_t(a.id_every);
-    ro.coverage_history = uint32_t(a.coverage_history);
-    ro.hidden_recency = a.hidden_recency;
-    ro.envmaps = a.rt.desc.envmaps;
-    ro.deterministic = a.rt.desc.deterministic;
+    rd.residency.pool_bytes = nominal_pool;
     const bool walking = !path_name.empty() && !(a.path_time >= 0 && !managed);
-    ro.finish_frames = walking ? a.finish_frames : true;  // a still image is timed with its GPU work
-    ro.envmap.policy = a.envmap_policy_given ? a.envmap_policy
-                       : managed             ? gpu::EnvMapPolicy::Perceptual
-                                             : gpu::EnvMapPolicy::All;
-    ro.envmap.target_ms = a.rt.desc.target_ms;
+    if (!walking) rd.residency.finish_frames = true;  // a still image is timed with its GPU work
     if (Error e = rt.open(rd, &detail); e != Error::Ok) return cli::fail(kTool, pack_path, e, detail);
     gpu::SceneGpu& scene = rt.scene();
     summary["textures"] = rt.pack().texture_count();

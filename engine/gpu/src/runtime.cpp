@@ -16,6 +16,33 @@ EnvMapPolicy envmap_policy(EnvMapChoice choice, TexturePolicy textures) {
   return textures == TexturePolicy::Gold ? EnvMapPolicy::All : EnvMapPolicy::Perceptual;
 }
 
+RuntimeDesc runtime_desc(const RendererDesc& desc) {
+  RuntimeDesc rd;
+  rd.engine = desc.engine;
+  rd.pack_path = desc.pack_path ? desc.pack_path : "";
+  rd.width = desc.width;
+  rd.height = desc.height;
+  rd.elements = desc.elements;
+  rd.criterion = desc.criterion;
+  rd.id_map_scale = desc.id_map_scale;
+  rd.prediction.frames_ahead = desc.predict_frames;
+  rd.prediction.fov_scale = desc.guard_band;
+  ResidencyOptions& ro = rd.residency;
+  ro.policy = desc.policy;
+  ro.mode = desc.mode;
+  ro.envmaps = desc.envmaps;
+  ro.format_mask = desc.format_mask;
+  ro.deterministic = desc.deterministic;
+  ro.id_map_interval = desc.id_map_every;
+  ro.coverage_history = desc.coverage_history;
+  ro.hidden_recency = desc.hidden_recency;
+  ro.culling = desc.culling;
+  ro.finish_frames = desc.finish_frames;
+  ro.envmap.policy = envmap_policy(desc.envmap_choice, desc.policy);
+  ro.envmap.target_ms = desc.target_ms;
+  return rd;
+}
+
 DebugView debug_view(RendererView view) {
   switch (view) {
     case RendererView::Accuracy: return DebugView::Accuracy;

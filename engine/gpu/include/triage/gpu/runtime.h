@@ -52,6 +52,10 @@ struct RuntimeDesc {
 // its map under the gold standard, the perceptual decision under the others).
 EnvMapPolicy envmap_policy(EnvMapChoice choice, TexturePolicy textures);
 
+// The runtime a RendererDesc describes: the Renderer's, and that of any program that parsed
+// the shared options (triage/options.h) into one.
+RuntimeDesc runtime_desc(const RendererDesc& desc);
+
 // The scene's debug view that draws a RendererView.
 DebugView debug_view(RendererView view);
 
