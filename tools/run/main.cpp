@@ -239,7 +239,7 @@ int mesh_compare_mode(const Args& a) {
       (a.rt.given & (kOptElements | kOptCriterion | kOptMaxElements)))
     return cli::usage_error(kTool,
                             "--mesh-compare renders each criterion at each count itself: no --compare, "
-                            "--policy, --gold, --drop-levels, --time, --elements or --criterion");
+                            "--policy, --gold, --drop-levels, --time, --elements, --criterion or --max-elements");
   platform::HeadlessGl gl;
   std::string detail;
   if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
