@@ -99,7 +99,15 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
                           "frames_over_slice",
                           "latency_frames_p50",
                           "latency_frames_p95",
+                          "latency_frames_p99",
+                          "latency_frames_max",
                           "latency_samples",
+                          "texture_main_cpu_ms_p99",
+                          "texture_main_cpu_ms_max",
+                          "frames_over_slice_cpu",
+                          "visible_texture_frames",
+                          "pop_texture_frames",
+                          "pop_share",
                           "io_errors",
                           "io_busy_ms_total"})
       EXPECT_TRUE(p.contains(k)) << k;
@@ -108,6 +116,20 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_LE(p["texture_main_ms_p99"].get<double>(), p["texture_main_ms_max"].get<double>()) << p["policy"];
     EXPECT_LE(p["latency_frames_p50"].get<double>(), p["latency_frames_p95"].get<double>()) << p["policy"];
     EXPECT_LE(p["frames_over_slice"].get<uint32_t>(), j["frames"].get<uint32_t>()) << p["policy"];
+    EXPECT_LE(p["frames_over_slice_cpu"].get<uint32_t>(), j["frames"].get<uint32_t>()) << p["policy"];
+    EXPECT_LE(p["latency_frames_p95"].get<double>(), p["latency_frames_p99"].get<double>()) << p["policy"];
+    EXPECT_LE(p["latency_frames_p99"].get<double>(), p["latency_frames_max"].get<double>()) << p["policy"];
+    // The thread's CPU time over the texture work is within its wall time (one thread).
+    EXPECT_LE(p["texture_main_cpu_ms_max"].get<double>(), p["texture_main_ms_max"].get<double>() + 0.05)
+        << p["policy"];
+    EXPECT_LE(p["pop_texture_frames"].get<uint64_t>(), p["visible_texture_frames"].get<uint64_t>())
+        << p["policy"];
+    EXPECT_GE(p["pop_share"].get<double>(), 0.0);
+    EXPECT_LE(p["pop_share"].get<double>(), 1.0);
+    // The managed policies see the room through their ID maps; gold has none (nothing to pop).
+    if (p["policy"] != "gold") {
+      EXPECT_GT(p["visible_texture_frames"].get<uint64_t>(), 0u) << p["policy"];
+    }
     EXPECT_EQ(p["latency_samples"], 0) << p["policy"] << ": the room's textures are all in the first view";
     EXPECT_EQ(p["texture_formats"].size(), p["policy"] == "perceptual-rgba8" ? 1u : 4u) << p["policy"];
     // Every GL object is in one budget: the peak of all never exceeds their sum, and holds

@@ -1130,22 +1130,41 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   const uint32_t wall = uint32_t(texture(w, "wall"));
-  std::vector<uint32_t> samples;
-  double main_max = 0;
+  uint64_t samples = 0, popped = 0;
+  uint32_t wall_latency = 0;
+  double main_max = 0, cpu_max = 0;
   bool wall_seen_early = false;
+  gpu::ResidencyFrame rf;
   for (int f = 0; f < 60; ++f) {
     // Ten frames looking away from the wall, then turned to it from 3 m.
     const bool away = f < 10;
-    const gpu::ResidencyFrame rf =
-        w.frame(rc, view(w, {0, 0, 3}, away ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
+    rf = w.frame(rc, view(w, {0, 0, 3}, away ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
     if (away && rc.manager().view(wall).pixels > 0) wall_seen_early = true;
-    for (uint32_t k = 0; k < rf.latency_count; ++k) samples.push_back(rf.latency_frames[k]);
-    EXPECT_EQ(rf.latency_more, 0u);
+    samples += rf.latency_samples;
+    wall_latency = std::max(wall_latency, rf.latency_max);
+    popped += rf.below_wanted;
+    EXPECT_LE(rf.below_wanted, rf.visible_textures);
     main_max = std::max(main_max, rf.manager_ms);
+    cpu_max = std::max(cpu_max, rf.manager_cpu_ms);
+    // The frame thread's CPU time over its texture work is part of that work's wall time.
+    EXPECT_LE(rf.manager_cpu_ms, rf.manager_ms + 0.05) << "frame " << f;
   }
   ASSERT_FALSE(wall_seen_early) << "the wall is behind the camera at first";
-  ASSERT_FALSE(samples.empty()) << "the wall came into view and reached its level";
-  const uint32_t wall_latency = *std::max_element(samples.begin(), samples.end());
+  ASSERT_GT(samples, 0u) << "the wall came into view and reached its level";
+  // Every sample is in the controller's histogram, and its largest is the frames' largest.
+  uint64_t counted = 0;
+  uint32_t largest = 0;
+  for (uint32_t k = 0; k < gpu::ResidencyController::kLatencyBins; ++k) {
+    counted += rc.latency_histogram()[k];
+    if (rc.latency_histogram()[k]) largest = k;
+  }
+  EXPECT_EQ(counted, samples);
+  EXPECT_EQ(largest, wall_latency);
+  // While its levels streamed in the wall was shown below them (pop); at the end it is not.
+  EXPECT_GT(popped, 0u);
+  EXPECT_EQ(rf.below_wanted, 0u);
+  EXPECT_GT(rf.visible_textures, 0u);
+  EXPECT_GT(cpu_max, 0.0);
   EXPECT_GE(wall_latency, 2u) << "the ID map's read-back and the streaming take frames";
   EXPECT_LE(wall_latency, 20u) << "1 MiB a frame brings the wall's levels in within 20 frames";
   EXPECT_EQ(w.scene.streamer().resident_first(wall), approx_level(rc.target()[wall]));

@@ -160,9 +160,12 @@ int main(int argc, char** argv) {
 #endif
     if (frame % long(fps) == 0) {  // once a second of path time
       const triage::RendererStats& s = renderer->stats();
-      std::printf("t = %4.1f s, frame %llu: %.2f ms (allocator %.3f ms, max %.3f), Q %.4g, gap bound %.3g\n",
-                  double(t), static_cast<unsigned long long>(s.frames), s.frame_ms, s.allocator_ms,
-                  s.allocator_ms_max, s.quality, s.gap_bound);
+      std::printf(
+          "t = %4.1f s, frame %llu: %.2f ms (texture work %.3f ms, CPU %.3f; allocator %.3f ms, max %.3f), Q "
+          "%.4g, "
+          "gap bound %.3g\n",
+          double(t), static_cast<unsigned long long>(s.frames), s.frame_ms, s.manager_ms, s.manager_cpu_ms,
+          s.allocator_ms, s.allocator_ms_max, s.quality, s.gap_bound);
       print_budget(s.texture_pool, 1048576.0, "MiB");
       print_budget(s.upload_per_frame, 1048576.0, "MiB");
       print_budget(s.envmap_slots, 1.0, "slots");
@@ -172,6 +175,17 @@ int main(int argc, char** argv) {
   const triage::RendererStats& s = renderer->stats();
   std::printf("done: %llu frames, %u decisions, %u budget violations\n",
               static_cast<unsigned long long>(s.frames), s.decisions, s.budget_violations);
+  std::printf(
+      "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures came "
+      "into "
+      "view (the slowest %u frames); %.2f %% of on-screen texture-frames below their wanted level\n",
+      double(desc.engine.allocator_slice_us ? desc.engine.allocator_slice_us
+                                            : triage::EngineLimits::kDefaultAllocatorSliceUs) /
+          1000.0,
+      s.frames_over_slice_cpu, s.frames_over_slice, static_cast<unsigned long long>(s.latency_samples),
+      s.latency_max,
+      s.visible_texture_frames ? 100.0 * double(s.pop_texture_frames) / double(s.visible_texture_frames)
+                               : 0.0);
   const int code = s.budget_violations == 0 ? 0 : 1;
 #if TRIAGE_GAME_LOOP_WINDOW
   if (window) {

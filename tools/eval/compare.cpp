@@ -358,16 +358,25 @@ nlohmann::json summarise_variants(const CompareOptions& o, std::vector<std::uniq
         {"env_maps_completed", r.env_maps_completed},
         {"frames_over_target", r.frames_over_target},
     });
-    add_texture_timing(policies.back(), v.stats, double(v.rt.engine().desc().allocator_slice_us) / 1000.0);
+    add_texture_timing(policies.back(), v.stats, double(v.rt.engine().desc().allocator_slice_us) / 1000.0,
+                       v.rt.residency().latency_histogram());
     r.texture_main_ms = v.stats.manager_ms;
+    r.texture_main_cpu_ms = v.stats.manager_cpu_ms;
     r.io_busy_ms = v.stats.io_busy_ms;
+    r.pop_share = v.stats.pop_share;
     const nlohmann::json& pj = policies.back();
     r.texture_main_p99 = pj["texture_main_ms_p99"];
     r.texture_main_max = pj["texture_main_ms_max"];
+    r.texture_main_cpu_p99 = pj["texture_main_cpu_ms_p99"];
+    r.texture_main_cpu_max = pj["texture_main_cpu_ms_max"];
     r.frames_over_slice = pj["frames_over_slice"];
+    r.frames_over_slice_cpu = pj["frames_over_slice_cpu"];
     r.latency_p50 = pj["latency_frames_p50"];
     r.latency_p95 = pj["latency_frames_p95"];
+    r.latency_p99 = pj["latency_frames_p99"];
+    r.latency_max = pj["latency_frames_max"];
     r.latency_samples = pj["latency_samples"];
+    r.pop_share_total = pj["pop_share"];
     r.io_busy_total = pj["io_busy_ms_total"];
     r.io_errors = pj["io_errors"];
     char line[256];
@@ -384,7 +393,8 @@ int write_frame_csvs(const CompareOptions& o, const ReportData& rep, uint32_t nf
   std::string detail;
   for (const VariantReport& r : rep.variants) {
     std::string csv =
-        "frame,time_s,frame_ms,uploaded_bytes,transfer_ms_model,resident_bytes,gpu_bytes,Q,deltaE_mean,"
+        "frame,time_s,frame_ms,texture_ms,texture_cpu_ms,pop_share,uploaded_bytes,transfer_ms_model,"
+        "resident_bytes,gpu_bytes,Q,deltaE_mean,"
         "deltaE_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
     size_t judged = 0;  // Butteraugli's columns: empty on the frames it does not score
     for (uint32_t f = 0; f < nframes; ++f) {
@@ -399,10 +409,12 @@ int write_frame_csvs(const CompareOptions& o, const ReportData& rep, uint32_t nf
           std::snprintf(ba, sizeof ba, "%.5f,%.5f", r.frame_ba[judged], r.frame_ba_max[judged]);
         ++judged;
       }
-      std::snprintf(line, sizeof line, "%u,%.4f,%.3f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
-                    rep.time[f], r.frame_ms[f], r.uploaded[f], r.transfer_ms[f], r.resident[f],
-                    r.gpu_bytes[f], r.q[f], g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f],
-                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f], ba);
+      std::snprintf(line, sizeof line,
+                    "%u,%.4f,%.3f,%.4f,%.4f,%.5f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
+                    rep.time[f], r.frame_ms[f], r.texture_main_ms[f], r.texture_main_cpu_ms[f],
+                    r.pop_share[f], r.uploaded[f], r.transfer_ms[f], r.resident[f], r.gpu_bytes[f], r.q[f],
+                    g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f], g ? 0.0 : r.frame_jnd_pct[f],
+                    g ? 1.0 : r.frame_ssim[f], ba);
       csv += line;
     }
     const std::string file = o.out_dir + "/frames/" + r.name + ".csv";
@@ -503,6 +515,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   const std::string& estimates = figures.estimates;
 
   // Load time: every manager primed from the first pose (outside the timed frames).
+  for (auto& v : vs) v->stats.reserve(nframes);  // (the walk grows none of its series)
   const CameraPose first = gold.rt.path_pose(uint32_t(path), 0.0f);
   for (auto& v : vs)
     if (Error e = v->rt.prime(&first); e != Error::Ok) return fail(v->name + ": texture manager", e);

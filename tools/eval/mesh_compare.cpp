@@ -137,8 +137,7 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   const size_t total = size_t(2) * o.counts.size();
   for (uint32_t c = 0; c < 2; ++c) {
     for (uint32_t n : o.counts) {
-      if (Error e = rt.reload_mesh(n, int(c), &detail); e != Error::Ok)
-        return fail(o.pack_path, e, detail);
+      if (Error e = rt.reload_mesh(n, int(c), &detail); e != Error::Ok) return fail(o.pack_path, e, detail);
       MeshCompareRow row;
       row.criterion = kCriterion[c];
       row.requested = n;

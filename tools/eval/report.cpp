@@ -250,7 +250,8 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
        "every "
        "frame is timed on its own (the texture manager, the streaming work — read, decompress, upload — the "
        "draw and "
-       "the ID pass included) and compared with the gold frame by Butteraugli (every k-th frame) and in CIELAB (every frame). <b>gold</b>: every level resident, "
+       "the ID pass included) and compared with the gold frame by Butteraugli (every k-th frame) and in "
+       "CIELAB (every frame). <b>gold</b>: every level resident, "
        "no "
        "budget. <b>fits-all</b>: the perceptual manager with a pool that holds everything (the frame-time "
        "reference). <b>perceptual</b>: this paper's allocator, over every (format, level) the pack offers; "
@@ -320,18 +321,22 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << "</table>\n";
 
   h << "<h2>Bounded frames</h2>\n<p>The frame thread's texture work (the manager's stages and the uploads "
-       "it issues, not the draw) against the allocator slice; for every texture that comes into view, the "
-       "frames until its wanted level is resident; the I/O workers' reading and decompressing, off the frame "
-       "thread.</p>\n<table><tr><th>policy</th><th>texture work ms p99 / max</th><th>frames over the "
-       "slice</th><th>latency frames p50 / p95 (textures)</th><th>I/O busy ms</th><th>read "
-       "errors</th></tr>\n";
+       "it issues, not the draw) against the allocator slice, by the thread's own CPU time and by wall time "
+       "(which also counts other threads, a driver's rasterizer among them, taking the core); for every "
+       "texture that comes into view, the frames until its wanted level is resident (every one counted); "
+       "the share of on-screen texture-frames shown below their wanted level (pop); the I/O workers' reading "
+       "and decompressing, off the frame thread.</p>\n<table><tr><th>policy</th><th>texture work ms p99 / "
+       "max, CPU</th><th>wall</th><th>frames over the slice, CPU / wall</th><th>latency frames p50 / p95 / "
+       "p99 / max (textures)</th><th>pop %</th><th>I/O busy ms</th><th>read errors</th></tr>\n";
   for (const VariantReport& v : d.variants) {
     if (v.name == "gold") continue;
     h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
+      << num(v.texture_main_cpu_p99, 2) << " / " << num(v.texture_main_cpu_max, 2) << "</td><td>"
       << num(v.texture_main_p99, 2) << " / " << num(v.texture_main_max, 2) << "</td><td>"
-      << v.frames_over_slice << "</td><td>" << num(v.latency_p50, 0) << " / " << num(v.latency_p95, 0) << " ("
-      << v.latency_samples << ")</td><td>" << num(v.io_busy_total, 1) << "</td><td>" << v.io_errors
-      << "</td></tr>\n";
+      << v.frames_over_slice_cpu << " / " << v.frames_over_slice << "</td><td>" << num(v.latency_p50, 0)
+      << " / " << num(v.latency_p95, 0) << " / " << num(v.latency_p99, 0) << " / " << num(v.latency_max, 0)
+      << " (" << v.latency_samples << ")</td><td>" << num(100.0 * v.pop_share_total, 2) << "</td><td>"
+      << num(v.io_busy_total, 1) << "</td><td>" << v.io_errors << "</td></tr>\n";
   }
   h << "</table>\n";
 
@@ -390,6 +395,19 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       "ms", d.time,
       lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
                 &VariantReport::texture_main_ms));
+  h << line_plot(
+      "The same work by the frame thread's own CPU time (CLOCK_THREAD_CPUTIME_ID: without what other "
+      "threads took the core for)",
+      "ms", d.time,
+      lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
+                &VariantReport::texture_main_cpu_ms));
+  h << line_plot(
+      "Pop: the share of the textures on screen shown below their wanted level, per frame (streaming "
+      "behind the decision)",
+      "share", d.time,
+      lines_for(
+          {"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
+          &VariantReport::pop_share));
   h << line_plot(
       "The I/O workers' busy time per frame (reading, checking and decompressing levels, off the "
       "frame thread)",

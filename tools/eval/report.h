@@ -17,7 +17,7 @@ struct VariantReport {
   std::string formats;  // the texture formats it could use ("rgba8,astc4x4,...")
   // Per frame.
   std::vector<double> frame_ms, transfer_ms, uploaded, resident, gpu_bytes, q, frame_de_mean, frame_de_p95,
-      frame_jnd_pct, frame_ssim, texture_main_ms, io_busy_ms;
+      frame_jnd_pct, frame_ssim, texture_main_ms, texture_main_cpu_ms, io_busy_ms, pop_share;
   // Per judged frame (ReportData::judged): Butteraugli's 3-norm and max distance against gold.
   std::vector<double> frame_ba, frame_ba_max;
   // Summary.
@@ -32,10 +32,14 @@ struct VariantReport {
   uint64_t gpu_peak = 0, gpu_limit = 0;
   std::vector<uint64_t> gpu_budget_peak, gpu_budget_limit;
   uint32_t violations = 0;
-  // The frame thread's texture work against the allocator slice, the latency of textures coming
-  // into view (frames), the I/O workers (summary.json's fields of the same names).
-  double texture_main_p99 = 0, texture_main_max = 0, latency_p50 = 0, latency_p95 = 0, io_busy_total = 0;
-  uint32_t frames_over_slice = 0, latency_samples = 0, io_errors = 0;
+  // The frame thread's texture work against the allocator slice (wall and the thread's CPU
+  // time), the latency of textures coming into view (frames, every one), the share of on-screen
+  // texture-frames below their wanted level (pop), the I/O workers (summary.json's fields).
+  double texture_main_p99 = 0, texture_main_max = 0, texture_main_cpu_p99 = 0, texture_main_cpu_max = 0;
+  double latency_p50 = 0, latency_p95 = 0, latency_p99 = 0, latency_max = 0, pop_share_total = 0,
+         io_busy_total = 0;
+  uint32_t frames_over_slice = 0, frames_over_slice_cpu = 0, io_errors = 0;
+  uint64_t latency_samples = 0;
   // Environment maps (scenes with glossy objects).
   std::string envmap_policy;
   std::vector<double> env_shown, env_steps;  // per frame: maps shown, refresh steps run

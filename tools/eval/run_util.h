@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/walk_stats.h"
 #include "triage/engine_core.h"
 #include "triage/gpu_memory.h"
 #include "triage/pack_reader.h"
@@ -85,18 +86,49 @@ inline nlohmann::json texture_formats_json(const PackReader& pack, uint32_t mask
   return names;
 }
 
-// The frame thread's texture work and the latency of newly visible textures (issue 19), the
-// same fields in the walkthrough's and each comparison variant's summary.
-template <class Walk>
-inline void add_texture_timing(nlohmann::json& j, const Walk& ws, double slice_ms) {
+// The q-quantile (nearest rank, as percentile()) of the samples a histogram counts: hist[k]
+// samples of value k, k < bins.
+inline double histogram_percentile(const uint32_t* hist, uint32_t bins, double q) {
+  uint64_t n = 0;
+  for (uint32_t k = 0; k < bins; ++k) n += hist[k];
+  if (n == 0) return 0;
+  const uint64_t rank = uint64_t(std::llround(q * double(n - 1)));
+  uint64_t seen = 0;
+  for (uint32_t k = 0; k < bins; ++k) {
+    seen += hist[k];
+    if (seen > rank) return double(k);
+  }
+  return double(bins - 1);
+}
+
+// The frame thread's texture work, by wall time and by its own CPU time, and the latency of
+// newly visible textures (issue 19, every sample counted: the controller's histogram) and the
+// share shown below their wanted level (issue 36), the same fields in the walkthrough's and
+// each comparison variant's summary.
+inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double slice_ms,
+                               const uint32_t* latency_hist) {
+  auto max_of = [](const std::vector<double>& v) {
+    return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+  };
   j["texture_main_ms_p99"] = percentile(ws.manager_ms, 0.99);  // update(): the frame thread's texture work
-  j["texture_main_ms_max"] =
-      ws.manager_ms.empty() ? 0.0 : *std::max_element(ws.manager_ms.begin(), ws.manager_ms.end());
+  j["texture_main_ms_max"] = max_of(ws.manager_ms);
+  j["texture_main_cpu_ms_p99"] = percentile(ws.manager_cpu_ms, 0.99);  // the same, the thread's CPU time
+  j["texture_main_cpu_ms_max"] = max_of(ws.manager_cpu_ms);
   j["frames_over_slice"] = ws.frames_over_slice;
+  j["frames_over_slice_cpu"] = ws.frames_over_slice_cpu;
   j["allocator_slice_ms"] = slice_ms;
-  j["latency_frames_p50"] = percentile(ws.latency_frames, 0.5);
-  j["latency_frames_p95"] = percentile(ws.latency_frames, 0.95);
-  j["latency_samples"] = ws.latency_frames.size() + ws.latency_more;
+  constexpr uint32_t bins = gpu::ResidencyController::kLatencyBins;
+  j["latency_frames_p50"] = histogram_percentile(latency_hist, bins, 0.5);
+  j["latency_frames_p95"] = histogram_percentile(latency_hist, bins, 0.95);
+  j["latency_frames_p99"] = histogram_percentile(latency_hist, bins, 0.99);
+  j["latency_frames_max"] = ws.latency_max;
+  j["latency_samples"] = ws.latency_samples;
+  // Pop: texture-frames on screen below their wanted level, of all texture-frames on screen.
+  j["visible_texture_frames"] = ws.visible_texture_frames;
+  j["pop_texture_frames"] = ws.below_wanted_texture_frames;
+  j["pop_share"] = ws.visible_texture_frames
+                       ? double(ws.below_wanted_texture_frames) / double(ws.visible_texture_frames)
+                       : 0.0;
   // The I/O workers: their busy time per frame (reading, checking, decompressing), and the
   // reads that failed (the run goes on with what is resident; triage-run then exits non-zero).
   j["io_busy_ms_p99"] = percentile(ws.io_busy_ms, 0.99);

@@ -237,9 +237,10 @@ int mesh_compare_mode(const Args& a) {
     return cli::usage_error(kTool, "--pick-criterion measures one count: --mesh-compare N");
   if (a.compare || a.policy_given || a.gold || a.drop_levels || a.path_time >= 0 ||
       (a.rt.given & (kOptElements | kOptCriterion | kOptMaxElements)))
-    return cli::usage_error(kTool,
-                            "--mesh-compare renders each criterion at each count itself: no --compare, "
-                            "--policy, --gold, --drop-levels, --time, --elements, --criterion or --max-elements");
+    return cli::usage_error(
+        kTool,
+        "--mesh-compare renders each criterion at each count itself: no --compare, "
+        "--policy, --gold, --drop-levels, --time, --elements, --criterion or --max-elements");
   platform::HeadlessGl gl;
   std::string detail;
   if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
@@ -369,14 +370,17 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
       "frame,time_s,frame_ms,triangles,objects_drawn,objects_culled,manager_ms,treat_ms,estimate_ms,"
       "allocator_ms,stream_ms,id_pass_ms,decided,uploaded_bytes,read_bytes,resident_bytes,Q,gap_bound,"
       "env_steps,env_allowance,env_maps_completed,env_maps_shown,env_slots_used,env_ms,pump_ms,io_busy_"
-      "ms,upload_busy_ms,io_errors";
+      "ms,upload_busy_ms,io_errors,manager_cpu_ms,treat_cpu_ms,estimate_cpu_ms,allocator_cpu_ms,stream_cpu_"
+      "ms,"
+      "pump_cpu_ms,latency_samples,visible_textures,below_wanted";
   for (uint32_t t : shown) {
     std::string name = pack.texture(t).name;
     std::replace(name.begin(), name.end(), ',', '_');
     csv += ",level:" + name;
   }
   csv += "\n";
-  gpu::WalkStats ws;
+  eval::WalkStats ws;
+  ws.reserve(nframes);
   std::string estimates;  // DIR/estimates.jsonl: one line per glossy object per frame
   std::string detail;
   const CameraPose first = rt.path_pose(uint32_t(path), 0.0f);
@@ -404,6 +408,10 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
     std::snprintf(line, sizeof line, ",%u,%u,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%u", rf.env.steps, rf.env.allowance,
                   rf.env.maps_completed, rf.env.maps_shown, rf.env.slots_used, rf.env.ms, rf.pump_ms,
                   rf.io_busy_ms, rf.upload_busy_ms, rf.stream.io_errors);
+    csv += line;
+    std::snprintf(line, sizeof line, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%u,%u,%u", rf.manager_cpu_ms,
+                  rf.treat_cpu_ms, rf.estimate_cpu_ms, rf.allocator_cpu_ms, rf.stream_cpu_ms, rf.pump_cpu_ms,
+                  rf.latency_samples, rf.visible_textures, rf.below_wanted);
     csv += line;
     for (uint32_t tex : shown) {
       csv += ',';
@@ -470,7 +478,8 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["manager_ms_median"] = eval::percentile(ws.manager_ms, 0.5);
   s["manager_ms_p95"] = eval::percentile(ws.manager_ms, 0.95);
   s["gap_bound_max"] = ws.gap_max;
-  eval::add_texture_timing(s, ws, double(engine.desc().allocator_slice_us) / 1000.0);
+  eval::add_texture_timing(s, ws, double(engine.desc().allocator_slice_us) / 1000.0,
+                           residency.latency_histogram());
   s["id_map"] = {residency.id_map().width(), residency.id_map().height()};
   s["predict_frames"] = ran.prediction.frames_ahead;
   s["guard_band"] = ran.prediction.fov_scale;

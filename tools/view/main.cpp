@@ -144,8 +144,9 @@ void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const st
                 mib(s.gpu_bytes_peak));
   hud.text(L::kX + L::kLabelW + L::kBarW + 8, y, line, grey);
   y += L::kRow;
-  std::snprintf(line, sizeof line, "frame %.1f ms  manager %.2f ms  allocator %.3f ms  gap bound %.4f",
-                s.frame_ms, s.manager_ms, s.allocator_ms, s.gap_bound);
+  std::snprintf(line, sizeof line,
+                "frame %.1f ms  manager %.2f ms (CPU %.2f)  allocator %.3f ms  gap bound %.4f", s.frame_ms,
+                s.manager_ms, s.manager_cpu_ms, s.allocator_ms, s.gap_bound);
   hud.text(L::kX, y, line, white);
   y += L::kRow;
   std::snprintf(line, sizeof line, "policy %s  mode %s  view %s  Q %.4f  violations %u",
@@ -520,6 +521,14 @@ int main(int argc, char** argv) {
             {"streaming_paused", r->streaming_paused()},
             {"uploaded_bytes", s.uploaded_bytes},
             {"frame_ms", s.frame_ms},
+            {"manager_ms", s.manager_ms},
+            {"manager_cpu_ms", s.manager_cpu_ms},
+            {"frames_over_slice", s.frames_over_slice},
+            {"frames_over_slice_cpu", s.frames_over_slice_cpu},
+            {"latency_samples", s.latency_samples},
+            {"latency_frames_max", s.latency_max},
+            {"visible_texture_frames", s.visible_texture_frames},
+            {"pop_texture_frames", s.pop_texture_frames},
             {"gap_bound", s.gap_bound},
             {"budget_violations", s.budget_violations}};
         const std::string text = j.dump(2) + "\n";

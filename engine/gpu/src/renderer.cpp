@@ -111,6 +111,13 @@ Error Renderer::draw() {
   ++s.frames;
   s.frame_ms = double(platform::monotonic_ns() - t0) / 1e6;
   s.manager_ms = rf.manager_ms;
+  s.manager_cpu_ms = rf.manager_cpu_ms;
+  s.frames_over_slice += rf.over_slice ? 1 : 0;
+  s.frames_over_slice_cpu += rf.over_slice_cpu ? 1 : 0;
+  s.latency_samples += rf.latency_samples;
+  s.latency_max = std::max(s.latency_max, rf.latency_max);
+  s.visible_texture_frames += rf.visible_textures;
+  s.pop_texture_frames += rf.below_wanted;
   s.quality = rf.quality;
   s.gap_bound = rf.gap_bound;
   s.uploaded_bytes = rf.stream.uploaded_bytes;

@@ -10,6 +10,12 @@ namespace triage::gpu {
 
 namespace {
 double ms_since(uint64_t t0) { return double(platform::monotonic_ns() - t0) / 1e6; }
+// A stage's wall time and the frame thread's own CPU time over it.
+struct Stopwatch {
+  uint64_t wall = platform::monotonic_ns(), cpu = platform::thread_cpu_ns();
+  double ms() const { return double(platform::monotonic_ns() - wall) / 1e6; }
+  double cpu_ms() const { return double(platform::thread_cpu_ns() - cpu) / 1e6; }
+};
 // A read that failed: counted in the frame's stream stats; the texture keeps what it has.
 bool is_read_error(Error e) {
   return e == Error::FileReadFailed || e == Error::PackTruncated || e == Error::PackChecksumMismatch ||
@@ -70,6 +76,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   visible_since_.assign(nt, ~0ull);
   decided_since_.assign(nt, 0);
   shown_.assign(nt, 0);
+  latency_hist_.assign(kLatencyBins, 0);
   frame_ = 0;
   TextureStreamer& st = scene.streamer();
   if (options_.policy != TexturePolicy::Gold) {
@@ -171,18 +178,20 @@ uint32_t ResidencyController::order_uploads() {
 Error ResidencyController::decide_and_apply(bool at_once, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const uint32_t nt = manager_.texture_count();
-  const uint64_t t0 = platform::monotonic_ns();
+  const Stopwatch t0;
   for (uint32_t t = 0; t < nt; ++t) current_[t] = st.used(t) ? st.resident(t) : 0;
   AllocationResult r;
   const Error e = manager_.decide(current_.data(), target_.data(), &r);
   if (e != Error::Ok && e != Error::BudgetExceeded) return e;
   for (uint32_t t = 0; t < nt; ++t) decided_since_[t] = 1;
-  out->allocator_ms = ms_since(t0);
+  out->allocator_ms = t0.ms();
+  out->allocator_cpu_ms = t0.cpu_ms();
   gap_bound_ = r.gap_bound;
   out->decided = true;
-  const uint64_t s0 = platform::monotonic_ns();
+  const Stopwatch s0;
   if (Error ae = apply_decision(at_once, out); ae != Error::Ok) return ae;
-  out->stream_ms += ms_since(s0);
+  out->stream_ms += s0.ms();
+  out->stream_cpu_ms += s0.cpu_ms();
   return Error::Ok;
 }
 
@@ -219,7 +228,7 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
                                                ? half
                                                : slice.deadline_ns());
   do {
-    const uint64_t t0 = platform::monotonic_ns();
+    const Stopwatch t0;
     switch (stage_) {
       case Stage::Idle: {
         const uint32_t* px = id_map_.poll();
@@ -232,7 +241,8 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
       case Stage::Treating: {  // the mapped ID map stays mapped until its treatment is done
         Error status = Error::Ok;
         const bool done = manager_.treat_step(kTreatPixels, &status);
-        out->treat_ms += ms_since(t0);
+        out->treat_ms += t0.ms();
+        out->treat_cpu_ms += t0.cpu_ms();
         if (!done) break;
         id_map_.release_pixels();
         track_latency(treating_stamp_, nullptr);
@@ -248,7 +258,8 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
       }
       case Stage::Estimating: {
         const bool done = manager_.estimate_step(kEstimatePairs);
-        out->estimate_ms += ms_since(t0);
+        out->estimate_ms += t0.ms();
+        out->estimate_cpu_ms += t0.cpu_ms();
         if (!done) break;
         TextureStreamer& st = scene_->streamer();
         for (uint32_t t = 0; t < manager_.texture_count(); ++t) current_[t] = st.used(t) ? st.resident(t) : 0;
@@ -262,16 +273,18 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
         AllocationResult r;
         Error status = Error::Ok;
         const bool done = manager_.decide_step(kDecideTextures, target_.data(), &r, &status);
-        out->allocator_ms += ms_since(t0);
+        out->allocator_ms += t0.ms();
+        out->allocator_cpu_ms += t0.cpu_ms();
         if (!done) break;
         stage_ = Stage::Idle;
         if (status != Error::Ok && status != Error::BudgetExceeded) return status;
         for (uint32_t t = 0; t < manager_.texture_count(); ++t) decided_since_[t] = 1;
         gap_bound_ = r.gap_bound;
         out->decided = true;
-        const uint64_t s0 = platform::monotonic_ns();
+        const Stopwatch s0;
         if (Error e = apply_decision(options_.mode == ResidencyMode::Steady, out); e != Error::Ok) return e;
-        out->stream_ms += ms_since(s0);
+        out->stream_ms += s0.ms();
+        out->stream_cpu_ms += s0.cpu_ms();
         break;
       }
     }
@@ -287,15 +300,18 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   const uint64_t slice = uint64_t(engine_->desc().allocator_slice_us) * 900;
   const uint64_t spent = uint64_t(out->manager_ms * 1e6);
   if (spent >= slice) return Error::Ok;
-  const uint64_t t0 = platform::monotonic_ns();
+  const Stopwatch t0;
   const SliceContext ctx(engine_->clock(), engine_->clock().now_ns() + (slice - spent));
   frame_out_ = out;
   const Error e = stream_step(ctx);
   frame_out_ = nullptr;
-  const double ms = ms_since(t0);
-  out->manager_ms += ms;
-  out->pump_ms = ms;
-  out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->pump_ms = t0.ms();
+  out->pump_cpu_ms = t0.cpu_ms();
+  out->manager_ms += out->pump_ms;
+  out->manager_cpu_ms += out->pump_cpu_ms;
+  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->over_slice = out->manager_ms > slice_ms;
+  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
   out->resident_bytes = scene_->streamer().resident_bytes();
   out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
   return e;
@@ -305,7 +321,7 @@ Error ResidencyController::stream_step(const SliceContext& ctx) {
   if (options_.mode != ResidencyMode::FrameRate || streaming_paused_) return Error::Ok;
   ResidencyFrame* out = frame_out_;
   TextureStreamer& st = scene_->streamer();
-  const uint64_t s0 = platform::monotonic_ns();
+  const Stopwatch s0;
   const uint32_t n = order_uploads();
   Error e = Error::Ok;
   // The perceptual policy reads the level worth most per byte first; the others one level of
@@ -315,7 +331,8 @@ Error ResidencyController::stream_step(const SliceContext& ctx) {
     e = st.stream(target_.data(), order_.data(), n, &out->stream, options_.deterministic ? nullptr : &ctx,
                   options_.deterministic);
   st.set_level_value(nullptr);
-  out->stream_ms += ms_since(s0);
+  out->stream_ms += s0.ms();
+  out->stream_cpu_ms += s0.cpu_ms();
   return e;
 }
 
@@ -340,15 +357,18 @@ TaskStatus ResidencyController::StreamTask::step(const SliceContext& ctx) {
 
 Error ResidencyController::update(ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
-  const uint64_t start = platform::monotonic_ns();
+  const Stopwatch start;
   frame_out_ = out;
   task_error_ = Error::Ok;
   scheduler_.run_frame();
   frame_out_ = nullptr;
   if (task_error_ != Error::Ok) return task_error_;
   track_latency(~0ull, out);
-  out->manager_ms = ms_since(start);
-  out->over_slice = out->manager_ms > double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->manager_ms = start.ms();
+  out->manager_cpu_ms = start.cpu_ms();
+  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->over_slice = out->manager_ms > slice_ms;
+  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
   const uint64_t busy = st.io().busy_ns();
   out->io_busy_ms = double(busy - io_busy_ns_) / 1e6;
   io_busy_ns_ = busy;
@@ -428,16 +448,19 @@ void ResidencyController::track_latency(uint64_t map_frame, ResidencyFrame* out)
     }
     return;
   }
+  const bool gold = options_.policy == TexturePolicy::Gold;
   for (uint32_t t = 0; t < nt; ++t) {
+    const uint32_t want = gold ? 0u : target_[t];
+    if (shown_[t] && want != TextureManager::kNotVisible) {  // on screen: shown below its level?
+      ++out->visible_textures;
+      out->below_wanted += st.resident_first(t) > approx_level(want) ? 1 : 0;
+    }
     if (visible_since_[t] == ~0ull || !decided_since_[t]) continue;
-    const uint32_t want = options_.policy == TexturePolicy::Gold ? 0u : target_[t];
     if (want == TextureManager::kNotVisible || st.resident_first(t) > approx_level(want)) continue;
     const uint32_t frames = uint32_t(std::min<uint64_t>(frame_ - std::min(frame_, visible_since_[t]), ~0u));
-    if (out->latency_count < ResidencyFrame::kMaxLatencies) {
-      out->latency_frames[out->latency_count++] = frames;
-    } else {
-      ++out->latency_more;
-    }
+    ++latency_hist_[std::min(frames, kLatencyBins - 1u)];
+    ++out->latency_samples;
+    out->latency_max = std::max(out->latency_max, frames);
     visible_since_[t] = ~0ull;
   }
 }

@@ -96,17 +96,25 @@ struct RendererStats {
   BudgetStats envmap_bytes, render_target_bytes, buffer_bytes;
   uint64_t gpu_bytes = 0, gpu_bytes_peak = 0, gpu_bytes_limit = 0;
   // The last frame.
-  double frame_ms = 0;      // draw()'s wall time (manager, streaming, draw, ID pass, finish)
-  double manager_ms = 0;    // the texture manager's share
-  double allocator_ms = 0;  // the last decision's allocator time
-  double quality = 0;       // Q of the resident textures (0 = the gold standard's)
-  double gap_bound = 0;     // how far the last decision may be from the optimum (METHOD.md §1)
+  double frame_ms = 0;        // draw()'s wall time (manager, streaming, draw, ID pass, finish)
+  double manager_ms = 0;      // the texture manager's share (wall time)
+  double manager_cpu_ms = 0;  // the same, the frame thread's own CPU time (CLOCK_THREAD_CPUTIME_ID)
+  double allocator_ms = 0;    // the last decision's allocator time
+  double quality = 0;         // Q of the resident textures (0 = the gold standard's)
+  double gap_bound = 0;       // how far the last decision may be from the optimum (METHOD.md §1)
   uint64_t uploaded_bytes = 0;
   uint32_t envmaps_shown = 0;
   // Since create().
   double allocator_ms_max = 0;
   uint32_t decisions = 0;
   uint32_t budget_violations = 0;  // frames with the resident textures above the pool (0 expected)
+  // Frames whose texture work exceeded the allocator slice, by wall and by thread CPU time.
+  uint32_t frames_over_slice = 0, frames_over_slice_cpu = 0;
+  // Textures that came into view and reached their wanted level (each a latency sample), the
+  // most frames one took; texture-frames on screen, and of them shown below the wanted level.
+  uint64_t latency_samples = 0;
+  uint32_t latency_max = 0;
+  uint64_t visible_texture_frames = 0, pop_texture_frames = 0;
 };
 
 class Renderer {

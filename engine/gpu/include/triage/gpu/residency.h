@@ -65,11 +65,14 @@ struct ResidencyOptions {
   bool finish_frames = false;
 };
 
-// What one frame of the manager did and cost.
+// What one frame of the manager did and cost. Every time is given twice: wall (_ms) and the
+// frame thread's own CPU time (_cpu_ms, CLOCK_THREAD_CPUTIME_ID), which leaves out what other
+// threads (llvmpipe's rasterizer, the upload thread) took the core for meanwhile.
 struct ResidencyFrame {
   double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
-  double manager_ms = 0;      // update(): the four above and the bookkeeping around them
-  double pump_ms = 0;         // of manager_ms: the uploads after the draw (run_frame's pump)
+  double treat_cpu_ms = 0, estimate_cpu_ms = 0, allocator_cpu_ms = 0, stream_cpu_ms = 0;
+  double manager_ms = 0, manager_cpu_ms = 0;  // update(): the four above and the bookkeeping around them
+  double pump_ms = 0, pump_cpu_ms = 0;        // of manager_ms: the uploads after the draw (run_frame's pump)
   double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
   double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
@@ -86,56 +89,16 @@ struct ResidencyFrame {
   EnvMapFrame env;              // the environment maps' share of the frame
   // manager_ms is the frame thread's texture work (summary.json's texture_main_ms: treatment,
   // estimate, decision, the streaming it issues; not the draw). Over the allocator slice, the
-  // frame counts as one over it.
-  bool over_slice = false;
-  // Latency [ours]: textures whose wanted level became resident this frame, and for each the
-  // frames since the frame whose ID map first showed it (the feedback's delay, the decision's
-  // and the streaming's). At most kMaxLatencies a frame; the rest are counted in latency_more.
-  static constexpr uint32_t kMaxLatencies = 32;
-  uint32_t latency_count = 0, latency_more = 0;
-  uint32_t latency_frames[kMaxLatencies] = {};
-};
-
-// A walk's frames summed up, the same way wherever a walk runs (triage-run's walkthrough and
-// each variant of the comparison).
-struct WalkStats {
-  std::vector<double> frame_ms, manager_ms, allocator_ms, treat_ms;  // allocator: decided frames only
-  std::vector<double> io_busy_ms, upload_busy_ms;
-  std::vector<double> latency_frames;  // one per texture that became visible
-  uint32_t frames_over_slice = 0, latency_more = 0, io_errors = 0;
-  uint64_t requests_cancelled = 0, reads_discarded = 0;
-  Error first_io_error = Error::Ok;
-  uint32_t first_io_error_texture = 0;
-  uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
-  uint32_t violations = 0, decisions = 0, env_maps_completed = 0;
-  double gap_max = 0;
-  void add(const ResidencyFrame& rf, double ms) {
-    env_maps_completed += rf.env.maps_completed;
-    frame_ms.push_back(ms);
-    manager_ms.push_back(rf.manager_ms);
-    io_busy_ms.push_back(rf.io_busy_ms);
-    upload_busy_ms.push_back(rf.upload_busy_ms);
-    if (rf.stream.io_errors && !io_errors) {
-      first_io_error = rf.stream.first_io_error;
-      first_io_error_texture = rf.stream.first_io_error_texture;
-    }
-    io_errors += rf.stream.io_errors;
-    requests_cancelled += rf.stream.requests_cancelled;
-    reads_discarded += rf.stream.reads_discarded;
-    if (rf.decided) {
-      allocator_ms.push_back(rf.allocator_ms);
-      ++decisions;
-    }
-    if (rf.treat_ms > 0) treat_ms.push_back(rf.treat_ms);
-    frames_over_slice += rf.over_slice ? 1 : 0;
-    for (uint32_t k = 0; k < rf.latency_count; ++k) latency_frames.push_back(double(rf.latency_frames[k]));
-    latency_more += rf.latency_more;
-    upload_total += rf.stream.uploaded_bytes;
-    read_total += rf.stream.read_bytes;
-    resident_peak = std::max(resident_peak, rf.resident_bytes);
-    violations += rf.over_pool ? 1 : 0;
-    gap_max = std::max(gap_max, rf.gap_bound);
-  }
+  // frame counts as one over it, by wall time and by the thread's CPU time.
+  bool over_slice = false, over_slice_cpu = false;
+  // Latency [ours]: textures whose wanted level became resident this frame, each a sample of
+  // the frames since the frame whose ID map first showed it (the feedback's delay, the
+  // decision's and the streaming's); every one is counted in the controller's histogram
+  // (ResidencyController::latency_histogram), none dropped. The frame's count and largest.
+  uint32_t latency_samples = 0, latency_max = 0;
+  // Pop [ours]: the textures the latest ID map shows, and those of them resident coarser than
+  // the level the policy wants (shown below it this frame: what a player sees sharpen later).
+  uint32_t visible_textures = 0, below_wanted = 0;
 };
 
 class ResidencyController {
@@ -185,6 +148,10 @@ class ResidencyController {
   const uint32_t* target() const { return target_.data(); }
   const ResidencyOptions& options() const { return options_; }
   uint64_t init_pool_bytes() const { return init_pool_bytes_; }
+  // Every latency sample since init (ResidencyFrame::latency_samples) by its frames: bin k
+  // counts the samples of k frames, the last bin those of kLatencyBins - 1 frames or more.
+  static constexpr uint32_t kLatencyBins = 1024;
+  const uint32_t* latency_histogram() const { return latency_hist_.data(); }
 
  private:
   // The manager's pipeline and the streaming, the two tasks of the frame's time slice
@@ -252,6 +219,7 @@ class ResidencyController {
   // whether a decision has seen it since, and whether the last treated map showed it.
   std::vector<uint64_t> visible_since_;
   std::vector<uint8_t> decided_since_, shown_;
+  std::vector<uint32_t> latency_hist_;  // [kLatencyBins]
   uint64_t frame_ = 0;
   void track_latency(uint64_t map_frame, ResidencyFrame* out);
 };
