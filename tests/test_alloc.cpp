@@ -8,6 +8,7 @@
 #include "triage/engine_core.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/clock.h"
+#include "triage/scheduler.h"
 
 using namespace triage;
 using namespace triage::content;
@@ -62,7 +63,9 @@ TEST(FrameLoop, SteadyStateMakesNoHeapAllocation) {
   PackReader pack;
   ASSERT_EQ(pack.open(source, engine.persistent_arena(), engine.desc()), Error::Ok);
   BusyTask task;
-  ASSERT_EQ(engine.scheduler().add(&task), Error::Ok);
+  TimeSliceScheduler scheduler;  // the frame's time-sliced work, as the residency controller runs it
+  scheduler.init(engine.clock(), uint64_t(engine.desc().allocator_slice_us) * 1000u);
+  ASSERT_EQ(scheduler.add(&task), Error::Ok);
 
   // Warm-up frame (anything lazily initialised happens here), then the counted frames.
   uint64_t checksum = 0;
@@ -92,6 +95,7 @@ TEST(FrameLoop, SteadyStateMakesNoHeapAllocation) {
     ASSERT_EQ(pack.read_level(tex, level, dst, lv.raw_bytes, fa), Error::Ok);
     checksum += static_cast<uint8_t*>(dst)[0];
     engine.texture_pool().give(lv.raw_bytes);
+    scheduler.run_frame();
     engine.end_frame();
   };
   frame(0);

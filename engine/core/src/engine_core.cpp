@@ -32,7 +32,6 @@ Error EngineCore::init(const EngineDesc& desc, Clock clock) {
     shutdown();
     return e;
   }
-  scheduler_.init(clock_, uint64_t(desc_.allocator_slice_us) * 1000u);
   frame_index_ = 0;
   return Error::Ok;
 }
@@ -49,9 +48,6 @@ void EngineCore::begin_frame() {
   upload_.reset_use();
 }
 
-void EngineCore::end_frame() {
-  scheduler_.run_frame();
-  ++frame_index_;
-}
+void EngineCore::end_frame() { ++frame_index_; }
 
 }  // namespace triage

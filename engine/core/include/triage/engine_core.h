@@ -13,7 +13,6 @@
 #include "triage/engine_desc.h"
 #include "triage/error.h"
 #include "triage/gpu_memory.h"
-#include "triage/scheduler.h"
 
 namespace triage {
 
@@ -31,13 +30,13 @@ class EngineCore {
 
   // Start of a frame: the frame arena is reset and the per-frame upload budget restarts.
   void begin_frame();
-  // End of a frame: the allocator's time-sliced tasks run within their slice.
+  // End of a frame: the frame index advances. (The frame's time-sliced work is the residency
+  // controller's, on its one TimeSliceScheduler: docs/architecture.md#time-slicing.)
   void end_frame();
 
   const EngineDesc& desc() const { return desc_; }
   LinearArena& persistent_arena() { return persistent_; }
   LinearArena& frame_arena() { return frame_; }
-  TimeSliceScheduler& scheduler() { return scheduler_; }
   const Clock& clock() const { return clock_; }
   uint64_t frame_index() const { return frame_index_; }
 
@@ -55,7 +54,6 @@ class EngineCore {
   void* block_ = nullptr;
   LinearArena persistent_;
   LinearArena frame_;
-  TimeSliceScheduler scheduler_;
   Budget texture_pool_;
   Budget upload_;
   Budget envmap_slots_;
