@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A build without the tests (TRIAGE_BUILD_TESTS=OFF: a game's) has none of their fault hooks:
 # configures one beside BUILD_DIR, builds the platform libraries, and checks that they hold
-# no TRIAGE_FAIL_WRITE_AFTER or TRIAGE_GL_NO_ASTC, while BUILD_DIR's (with the tests) do.
+# no TRIAGE_FAIL_WRITE_AFTER, TRIAGE_GL_NO_ASTC or TRIAGE_GL_NO_COPY_IMAGE, while BUILD_DIR's
+# (with the tests) do.
 #   tests/no_test_hooks.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$1
@@ -13,7 +14,7 @@ cmake -S "$src" -B "$tmp" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTRIAGE_BUILD_TES
   -DTRIAGE_BUILD_BENCHMARKS=OFF > "$tmp/configure.log"
 cmake --build "$tmp" --target triage_platform triage_platform_gl > "$tmp/build.log"
 status=0
-for lib in libtriage_platform.a:TRIAGE_FAIL_WRITE_AFTER libtriage_platform_gl.a:TRIAGE_GL_NO_ASTC; do
+for lib in libtriage_platform.a:TRIAGE_FAIL_WRITE_AFTER libtriage_platform_gl.a:TRIAGE_GL_NO_ASTC libtriage_platform_gl.a:TRIAGE_GL_NO_COPY_IMAGE; do
   file=${lib%%:*} hook=${lib#*:}
   with=$(find "$build" -name "$file" -not -path "$tmp/*" | head -1)
   without=$(find "$tmp" -name "$file" | head -1)

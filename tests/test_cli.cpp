@@ -873,6 +873,33 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
   EXPECT_FALSE(fs::exists(d.path / "bad" / "summary.json"));
 }
 
+// A context without copy-image (GLES 3.0 and 3.1, the embedded devices this engine is for):
+// TRIAGE_GL_NO_COPY_IMAGE=1 makes this one say so (platform/gl.h), summary.json says it, the
+// budgets hold, and every shrink that had to reload its kept levels inside a frame is counted
+// (sync_reloads, frames_with_sync_reload). Today each one without copy-image is such a reload;
+// issue 36's bounded path is to bring the count to 0.
+TEST(RunCli, WithoutCopyImageTheSynchronousReloadsAreCounted) {
+  TempDir d;
+  ASSERT_EQ(run("triage-cook " + std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json -o " +
+                (d / "room.pack") + " --radiosity-eps 2e-3")
+                .status,
+            0);
+  const std::string walk = "triage-run --pack " + (d / "room.pack") +
+                           " --path walk --policy perceptual --texture-pool-mib 2 --width 192 --height 144 "
+                           "--deterministic --out ";
+  ASSERT_EQ(run(walk + (d / "with")).status, 0);
+  RunResult off = run(walk + (d / "without"), "TRIAGE_GL_NO_COPY_IMAGE=1");
+  ASSERT_EQ(off.status, 0) << off.output;
+  const auto with = nlohmann::json::parse(slurp(d.path / "with" / "summary.json"));
+  const auto without = nlohmann::json::parse(slurp(d.path / "without" / "summary.json"));
+  EXPECT_TRUE(with["copy_image"].get<bool>());
+  EXPECT_FALSE(without["copy_image"].get<bool>());
+  EXPECT_EQ(without["budget_violations"], 0);
+  EXPECT_GT(without["sync_reloads"].get<uint64_t>(), 0u) << "the room's shrinks reload without copy-image";
+  EXPECT_LE(without["frames_with_sync_reload"].get<uint64_t>(), without["sync_reloads"].get<uint64_t>());
+  EXPECT_LE(with["sync_reloads"].get<uint64_t>(), without["sync_reloads"].get<uint64_t>());
+}
+
 // A context without ASTC: a pack that also stores RGBA8 falls back to it (and says so in
 // summary.json); a pack stored only as ASTC is refused with a named error, never garbage.
 // (TRIAGE_GL_NO_ASTC=1 makes this context report no ASTC, platform/gl.h.)

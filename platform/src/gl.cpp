@@ -99,6 +99,17 @@ bool gl_has_astc_ldr() {
   return !refuse && gl_has_extension("GL_KHR_texture_compression_astc_ldr");
 }
 
+bool gl_has_copy_image() {
+#if TRIAGE_TEST_HOOKS
+  const char* no_copy = std::getenv("TRIAGE_GL_NO_COPY_IMAGE");
+  if (no_copy && no_copy[0] && std::strcmp(no_copy, "0") != 0) return false;
+#endif
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  return major > 3 || (major == 3 && minor >= 2);
+}
+
 bool gl_has_extension(const char* name) {
   GLint n = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &n);

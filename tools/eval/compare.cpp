@@ -662,6 +662,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"hidden_recency", o.frame.hidden_recency},
       {"finish_frames", o.frame.finish_frames},
       {"upload_thread", vs[0]->rt.scene().streamer().uploader().threaded()},
+      {"copy_image", vs[0]->rt.scene().streamer().copy_image()},
       {"butteraugli_every", judge_every},
       {"butteraugli_frames", rep.judged.size()},
       {"butteraugli_intensity_target", butteraugli.intensity_target()},

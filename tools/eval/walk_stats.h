@@ -23,6 +23,8 @@ struct WalkStats {
   uint32_t latency_max = 0;
   uint64_t visible_texture_frames = 0, below_wanted_texture_frames = 0;
   uint64_t requests_cancelled = 0, reads_discarded = 0;
+  uint64_t sync_reloads = 0;             // StreamStats::sync_reloads, summed
+  uint32_t frames_with_sync_reload = 0;  // frames with one or more
   Error first_io_error = Error::Ok;
   uint32_t first_io_error_texture = 0;
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
@@ -49,6 +51,8 @@ struct WalkStats {
     io_errors += rf.stream.io_errors;
     requests_cancelled += rf.stream.requests_cancelled;
     reads_discarded += rf.stream.reads_discarded;
+    sync_reloads += rf.stream.sync_reloads;
+    frames_with_sync_reload += rf.stream.sync_reloads ? 1 : 0;
     if (rf.decided) {
       allocator_ms.push_back(rf.allocator_ms);
       ++decisions;

@@ -454,6 +454,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["finish_frames"] = ran.residency.finish_frames;
   s["io_workers"] = engine.desc().io_workers;
   s["upload_thread"] = scene.streamer().uploader().threaded();
+  s["copy_image"] = scene.streamer().copy_image();
   if (!scene.streamer().why_inline().empty()) s["upload_inline_because"] = scene.streamer().why_inline();
   s["env_maps_completed"] = ws.env_maps_completed;
   s["frames_over_target"] = a.rt.desc.target_ms > 0 ? eval::count_over(ws.frame_ms, a.rt.desc.target_ms) : 0;

@@ -83,10 +83,7 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   plan_n_ = 0;
   resident_bytes_ = 0;
   event_head_ = event_count_ = 0;
-  GLint major = 0, minor = 0;
-  glGetIntegerv(GL_MAJOR_VERSION, &major);
-  glGetIntegerv(GL_MINOR_VERSION, &minor);
-  copy_image_ = major > 3 || (major == 3 && minor >= 2);
+  copy_image_ = platform::gl_has_copy_image();
   for (uint32_t t = 0; t < n; ++t) {
     state_[t] = kNone;
     cur_[t] = next_[t] = Storage{};
@@ -389,6 +386,7 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, bool 
   if (!reload && (exec_.free_slots() < last - keep + 2 || events_full())) return Error::ContainerFull;
   forget_partial(t);  // a level part-issued into the old storage does not carry over
   if (reload) {       // at once: wait for what the old storage is part of, free it, read the levels again
+    if (budgeted) ++stats->sync_reloads;  // (inside a streaming frame: issue 36's synchronous path)
     drain(stats);
     const uint32_t have = std::max(c.first, base);
     if (!room) free_storage(c);

@@ -32,6 +32,9 @@ uint64_t gl_level_bytes(GLenum internal_format, uint32_t width, uint32_t height)
 // as a context without it would (the fallback's test). The pack's formats on GL are the
 // engine's (triage/gpu/gl_formats.h).
 bool gl_has_astc_ldr();
+// Whether the current context copies between textures (glCopyImageSubData: GLES 3.2). In a
+// build with the tests, TRIAGE_GL_NO_COPY_IMAGE=1 says no, as a GLES 3.0 or 3.1 context would.
+bool gl_has_copy_image();
 
 // RGBA8 colour (sRGB-encoded when `srgb`) + 24-bit depth.
 class RenderTarget {

@@ -65,6 +65,9 @@ struct StreamStats {
   uint32_t first_io_error_texture = 0;
   uint32_t requests_cancelled = 0;  // planned reads no longer wanted
   uint32_t reads_discarded = 0;     // levels read that were stale when they arrived
+  // Shrinks a streaming frame did by a synchronous reload (no room for both storages, or a
+  // context without copy-image): the uploader drained, the kept levels read and uploaded at once.
+  uint32_t sync_reloads = 0;
 };
 
 class TextureStreamer {
@@ -111,6 +114,8 @@ class TextureStreamer {
   const GlUploader& uploader() const { return exec_; }
   // Why the GL work runs on the frame thread (empty: on the upload thread, or asked for).
   const std::string& why_inline() const { return why_inline_; }
+  // Whether shrinks and changes copy the levels they keep on the GPU (platform::gl_has_copy_image).
+  bool copy_image() const { return copy_image_; }
   // Every GL texture the streamer holds (sampled, replacements being built, freed but not
   // yet deleted), each once: what the pool is charged, at GL's own size once uploads are done.
   template <class F>
