@@ -886,7 +886,7 @@ TEST(RunCli, WithoutCopyImageTheSynchronousReloadsAreCounted) {
             0);
   const std::string walk = "triage-run --pack " + (d / "room.pack") +
                            " --path walk --policy perceptual --texture-pool-mib 2 --width 192 --height 144 "
-                           "--deterministic --out ";
+                           "--fps 5 --deterministic --out ";
   ASSERT_EQ(run(walk + (d / "with")).status, 0);
   RunResult off = run(walk + (d / "without"), "TRIAGE_GL_NO_COPY_IMAGE=1");
   ASSERT_EQ(off.status, 0) << off.output;
