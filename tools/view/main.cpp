@@ -54,7 +54,7 @@ void print_help() {
       "  + -              camera speed x2, /2                 Space  play / pause the path\n"
       "  N                next path (from its start)          Left Right  the path time -/+ 1 s\n"
       "  1 2 3            policy perceptual, screen-size, visible-lru\n"
-      "  M                mode frame-rate / steady            V  view shaded / accuracy / ids / envmaps\n"
+      "  M                mode frame-rate / steady            V  the next view (--view's five in turn)\n"
       "  PageDown PageUp  the pool the decisions fit in /1.25, x1.25 (up to --texture-pool-mib)\n"
       "  P                pause / resume streaming\n"
       "  H                HUD on / off                         F12  screenshot (triage-view-NNN.png)\n"
@@ -415,6 +415,7 @@ int main(int argc, char** argv) {
             r->set_view(r->view() == RendererView::Shaded     ? RendererView::Accuracy
                         : r->view() == RendererView::Accuracy ? RendererView::Ids
                         : r->view() == RendererView::Ids      ? RendererView::EnvMaps
+                        : r->view() == RendererView::EnvMaps  ? RendererView::Mip
                                                               : RendererView::Shaded);
           if (k == SDLK_h) show_hud = !show_hud;
           if (k == SDLK_PAGEDOWN || k == SDLK_PAGEUP) {

@@ -615,11 +615,19 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
         *out = Take::Partial;
         return Error::Ok;
       }
+      const uint32_t reloads = stats->sync_reloads;
       if (Error e = restorage(t, wj, true, false, stats); e != Error::Ok) {
         if (e == Error::ContainerFull) *out = Take::Partial;  // the uploader's queue is full: next frame
         return e == Error::TexturePoolFull || e == Error::UploadBudgetExceeded || e == Error::ContainerFull
                    ? Error::Ok
                    : e;
+      }
+      // Without copy-image the kept levels were read again at once (fill_now): every read went,
+      // h's with it, and its staging may hold another level now [found by
+      // RunCli.WithoutCopyImageTheSynchronousReloadsAreCounted under ASan's asserts].
+      if (stats->sync_reloads != reloads) {
+        *out = Take::Reloaded;
+        return Error::Ok;
       }
     }
     s = &working(t);
@@ -761,6 +769,7 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
         if (event_count_ < before) continue;
       }
       if (took == Take::Partial) break;  // the budget, the slice or the uploader's queue is spent mid-level
+      if (took == Take::Reloaded) continue;  // (h was dropped with every read: nothing to take)
       if (took == Take::Stale) ++stats->reads_discarded;
       if (took == Take::Complete) progress = false;
     }

@@ -191,7 +191,9 @@ class TextureStreamer {
   struct Partial {
     uint32_t texture = kNone, format = 0, level = 0, rows = 0;
   };
-  enum class Take : uint8_t { Stale, Complete, Partial };
+  // Reloaded: the growth's new storage was filled by a synchronous reload (no copy-image), which
+  // dropped every read, the head given to take_head among them: it is neither taken nor used.
+  enum class Take : uint8_t { Stale, Complete, Partial, Reloaded };
   uint64_t storage_bytes(uint32_t t, uint32_t format, uint32_t base) const;
   // New storage (format, levels base..L), charged; 0 storage on error.
   Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out);
