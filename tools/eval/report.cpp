@@ -386,21 +386,20 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
         d.time, ls);
   }
   h << "<h2>Frame time</h2>\n";
+  // The managed variants, whose texture work and reads the plots below draw.
+  const std::initializer_list<const char*> managed = {"perceptual", "perceptual-rgba8", "screen-size",
+                                                      "visible-lru", "perceptual-steady"};
   h << line_plot(
       "Figure 13-C: wall time per frame (manager, streaming, draw, ID pass)", "ms", d.time,
       lines_for({"gold", "fits-all", "perceptual", "screen-size", "visible-lru"}, &VariantReport::frame_ms));
   h << line_plot(
       "The frame thread's texture work per frame (manager and the streaming it issues, not the "
       "draw; the allocator slice is 2 ms by default)",
-      "ms", d.time,
-      lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
-                &VariantReport::texture_main_ms));
+      "ms", d.time, lines_for(managed, &VariantReport::texture_main_ms));
   h << line_plot(
       "The same work by the frame thread's own CPU time (CLOCK_THREAD_CPUTIME_ID: without what other "
       "threads took the core for)",
-      "ms", d.time,
-      lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
-                &VariantReport::texture_main_cpu_ms));
+      "ms", d.time, lines_for(managed, &VariantReport::texture_main_cpu_ms));
   h << line_plot(
       "Pop: the share of the textures on screen shown below their wanted level, per frame (streaming "
       "behind the decision)",
@@ -411,9 +410,7 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
   h << line_plot(
       "The I/O workers' busy time per frame (reading, checking and decompressing levels, off the "
       "frame thread)",
-      "ms", d.time,
-      lines_for({"perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
-                &VariantReport::io_busy_ms));
+      "ms", d.time, lines_for(managed, &VariantReport::io_busy_ms));
   h << line_plot("Modelled transfer time per frame (uploaded bytes / bus)", "ms", d.time,
                  lines_for({"perceptual", "screen-size", "visible-lru"}, &VariantReport::transfer_ms));
   h << line_plot("Figure 17: frame-rate mode against steady mode (perceptual)", "ms", d.time,
