@@ -560,7 +560,8 @@ int scene_mode(Args a) {
              {"egl_platform", gl.info().egl_platform},
              {"width", a.rt.desc.width},
              {"height", a.rt.desc.height},
-             {"view", a.view}};
+             {"view", view_name(a.rt.desc.view)},  // what the frames show (--view)
+             {"contact_sheet", a.view == "contact"}};
   const GpuMemory* gpu = nullptr;
   const PackReader* pk = nullptr;
   EngineCore engine;  // the contact sheet's (a texture pack has no frame to run)

@@ -67,14 +67,6 @@ int sdl_fail(const std::string& what) {
   return 1;
 }
 
-const char* view_name(RendererView v) {
-  return v == RendererView::Accuracy  ? "accuracy"
-         : v == RendererView::Ids     ? "ids"
-         : v == RendererView::EnvMaps ? "envmaps"
-         : v == RendererView::Mip     ? "mip"
-                                      : "shaded";
-}
-
 double mib(uint64_t b) { return double(b) / 1048576.0; }
 
 // The HUD (docs/viewer.md): one bar per budget with its limit, use and peak, the frame's

@@ -56,6 +56,17 @@ const char* runtime_option_flag(uint32_t bit) {
   }
 }
 
+const char* view_name(RendererView v) {
+  switch (v) {
+    case RendererView::Accuracy: return "accuracy";
+    case RendererView::Ids: return "ids";
+    case RendererView::EnvMaps: return "envmaps";
+    case RendererView::Mip: return "mip";
+    case RendererView::Shaded: break;
+  }
+  return "shaded";
+}
+
 OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOptions* o, std::string* error,
                                  std::string* deprecation) {
   using L = EngineLimits;

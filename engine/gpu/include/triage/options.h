@@ -52,6 +52,8 @@ enum RuntimeOption : uint32_t {
 };
 // The flag of one RuntimeOption bit ("--pack", …; "" for anything else).
 const char* runtime_option_flag(uint32_t bit);
+// A view's name as --view spells it ("shaded", "accuracy", "ids", "envmaps", "mip").
+const char* view_name(RendererView view);
 
 struct RuntimeOptions {
   RuntimeOptions() {  // the programs' frame (RendererDesc's own default is 640 x 480)
