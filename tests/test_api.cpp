@@ -291,6 +291,15 @@ TEST_F(Api, TheRuntimeNamesBadInput) {
   d.id_map_scale = 4;
   d.width = 64;
   d.height = 48;
+  // The frame loop's options out of their ranges (the same as the command line's).
+  for (int k = 0; k < 3; ++k) {
+    gpu::RuntimeDesc bad = d;
+    if (k == 0) bad.prediction.fov_scale = 3.0f;
+    if (k == 1) bad.residency.coverage_history = kMaxCoverageHistory + 1;
+    if (k == 2) bad.criterion = 2;
+    gpu::Runtime r;
+    EXPECT_EQ(r.open(bad, &detail), Error::InvalidArgument) << k;
+  }
   gpu::Runtime rt;
   ASSERT_EQ(rt.open(d, &detail), Error::Ok) << detail;
   EXPECT_EQ(rt.reload_mesh(100, 0, &detail), Error::InvalidState)

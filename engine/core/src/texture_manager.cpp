@@ -651,12 +651,7 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
       r.cost = 0;
       for (uint32_t t = 0; t < nt; ++t) r.cost += approx_bytes(t, target[t]);
       break;
-    case TexturePolicy::VisibleLru:
-      visible_lru(current, target, budget);
-      r.cost = 0;
-      for (uint32_t t = 0; t < nt; ++t)
-        if (target[t] != kNotVisible) r.cost += approx_bytes(t, target[t]);
-      break;
+    case TexturePolicy::VisibleLru: r.cost = visible_lru(current, target, budget); break;
     case TexturePolicy::ScreenSize: {
       // One bias and one format for every texture, as an engine that ships one format per
       // platform and biases its mips to fit: the bias first (finest), then the next coarser
@@ -697,7 +692,7 @@ Error TextureManager::decide_within(const uint32_t* current, uint32_t* target, u
   return Error::Ok;
 }
 
-void TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget) {
+uint64_t TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget) {
   const uint32_t nt = texture_count_;
   uint64_t total = 0;
   for (uint32_t t = 0; t < nt; ++t) {
@@ -717,7 +712,7 @@ void TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint
     target[t] = want;
     total += approx_bytes(t, want);
   }
-  if (!current) return;
+  if (!current) return total;
   while (total > budget) {
     uint32_t victim = kNotVisible;
     for (uint32_t v = 0; v < nt; ++v)
@@ -729,6 +724,7 @@ void TextureManager::visible_lru(const uint32_t* current, uint32_t* target, uint
     total -= approx_bytes(victim, target[victim]) - approx_bytes(victim, tail);
     target[victim] = tail;
   }
+  return total;
 }
 
 float TextureManager::upload_priority(uint32_t t, uint32_t resident, uint32_t target) const {

@@ -37,6 +37,15 @@ void gpu_stats(const GpuMemory& g, RendererStats& s) {
   s.gpu_bytes_limit = g.limit();
 }
 
+// Every budget's limit, use and peak into the stats (create() and each draw()).
+void engine_stats(EngineCore& engine, RendererStats& s) {
+  s.texture_pool = budget_stats(engine.texture_pool());
+  s.upload_per_frame = budget_stats(engine.upload());
+  s.envmap_slots = budget_stats(engine.envmap_slots());
+  s.elements = budget_stats(engine.elements());
+  gpu_stats(engine.gpu(), s);
+}
+
 void set_detail(char* detail, size_t size, const std::string& text) {
   if (!detail || size == 0) return;
   std::snprintf(detail, size, "%s", text.c_str());
@@ -53,16 +62,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
                        size_t detail_size) {
   if (!out) return Error::InvalidArgument;
   out->reset();
-  if (!desc.pack_path || !*desc.pack_path || desc.width == 0 || desc.height == 0 || desc.width > 8192 ||
-      desc.height > 8192 || !(desc.target_ms >= 0) || desc.id_map_scale == 0 || desc.id_map_every == 0 ||
-      !(desc.predict_frames >= 0 && desc.predict_frames <= 30) ||
-      !(desc.guard_band >= 1 && desc.guard_band <= 2) || desc.coverage_history == 0 ||
-      desc.coverage_history > kMaxCoverageHistory || desc.criterion < -1 || desc.criterion > 1) {
-    set_detail(
-        detail, detail_size,
-        "a pack path, a frame size in 1..8192 and the frame loop's options in their ranges are needed");
-    return Error::InvalidArgument;
-  }
+  // (the description's ranges are the runtime's to check: Runtime::open, InvalidArgument)
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.desc = desc;
@@ -73,12 +73,7 @@ Error Renderer::create(const RendererDesc& desc, std::unique_ptr<Renderer>* out,
     set_detail(detail, detail_size, text);
     return e;
   }
-  EngineCore& engine = m.rt.engine();
-  m.stats.texture_pool = budget_stats(engine.texture_pool());
-  m.stats.upload_per_frame = budget_stats(engine.upload());
-  m.stats.envmap_slots = budget_stats(engine.envmap_slots());
-  m.stats.elements = budget_stats(engine.elements());
-  gpu_stats(engine.gpu(), m.stats);
+  engine_stats(m.rt.engine(), m.stats);
   // Load time: the first pose of the first path primes the texture manager and makes the
   // environment maps (a level's loading screen); a pack without paths primes from its framing.
   if (Error e = m.rt.prime(); e != Error::Ok) {
@@ -128,12 +123,7 @@ Error Renderer::draw() {
     ++s.decisions;
   }
   s.budget_violations += rf.over_pool ? 1 : 0;
-  EngineCore& engine = m.rt.engine();
-  s.texture_pool = budget_stats(engine.texture_pool());
-  s.upload_per_frame = budget_stats(engine.upload());
-  s.envmap_slots = budget_stats(engine.envmap_slots());
-  s.elements = budget_stats(engine.elements());
-  gpu_stats(engine.gpu(), s);
+  engine_stats(m.rt.engine(), s);
   return platform::gl_check_error("Renderer::draw", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 

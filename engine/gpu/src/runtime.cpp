@@ -71,9 +71,14 @@ Error Runtime::open(const RuntimeDesc& desc, std::string* detail) {
   auto say = [&](const std::string& what) {
     if (detail && detail->empty()) *detail = what;
   };
+  const ResidencyOptions& r = desc.residency;
   if (desc.pack_path.empty() || desc.width == 0 || desc.height == 0 || desc.width > 8192 ||
-      desc.height > 8192 || desc.id_map_scale == 0) {
-    say("a pack path, a frame size in 1..8192 and an ID-map scale of at least 1 are needed");
+      desc.height > 8192 || desc.id_map_scale == 0 || desc.criterion < -1 || desc.criterion > 1 ||
+      r.id_map_interval == 0 || r.coverage_history == 0 || r.coverage_history > kMaxCoverageHistory ||
+      !(desc.prediction.frames_ahead >= 0 && desc.prediction.frames_ahead <= 30) ||
+      !(desc.prediction.fov_scale >= 1 && desc.prediction.fov_scale <= 2) || !(r.envmap.target_ms >= 0)) {
+    say("a pack path, a frame size in 1..8192 and the frame loop's options in their ranges "
+        "(docs/api.md#command-line-options) are needed");
     return Error::InvalidArgument;
   }
   desc_ = resolve_runtime_desc(desc);

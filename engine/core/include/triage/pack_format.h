@@ -77,11 +77,11 @@ inline constexpr FormatInfo kFormats[kMaxFormats] = {
     {kFormatAstc6x6Srgb, "astc6x6", 6, 6, 16},
     {kFormatAstc8x8Srgb, "astc8x8", 8, 8, 16},
 };
-// nullptr for a code this engine does not know.
 // "rgba8,astc4x4,..." (names as FormatInfo::name, each once) -> a mask of codes (bit c = code
 // c). False with the reason in `why` for an empty list, an unknown name or a repeated one.
 bool parse_format_names(const std::string& list, uint32_t* mask, std::string* why);
 
+// nullptr for a code this engine does not know.
 constexpr const FormatInfo* format_info(uint32_t code) {
   return code >= 1 && code <= kMaxFormats ? &kFormats[code - 1] : nullptr;
 }

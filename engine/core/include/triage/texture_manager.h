@@ -231,8 +231,8 @@ class TextureManager {
  private:
   Error decide_within(const uint32_t* current, uint32_t* target, uint64_t budget, AllocationResult* result);
   // VisibleLru's target: the visible at their level, the rest as resident, then the least
-  // recently visible to their tails until `budget` holds it (decide()'s comment).
-  void visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget);
+  // recently visible to their tails until `budget` holds it (decide()'s comment); its bytes.
+  uint64_t visible_lru(const uint32_t* current, uint32_t* target, uint64_t budget);
   // Perceptual: action t's list of (format, level) approximations for the allocator.
   Error set_perceptual_action(uint32_t t, const uint32_t* current);
   // The extra actions into the allocator after the textures' (Perceptual).
@@ -297,7 +297,9 @@ class TextureManager {
   uint8_t* levels_ = nullptr;        // [textures]
   uint8_t* tail_ = nullptr;          // [textures]
   uint8_t* shown_ = nullptr;         // [textures]: the scene shows it (init's `used`)
-  uint64_t* lru_stamp_ = nullptr;    // [textures]: VisibleLru, the decision that last saw it
+  // [textures]: VisibleLru's recency, a counter advanced for each texture a decision sees (in
+  // texture order within a decision), the smallest evicted first.
+  uint64_t* lru_stamp_ = nullptr;
   uint64_t lru_clock_ = 0;
   uint8_t* formats_ = nullptr;  // [textures]: formats in the pack
   uint8_t* allowed_ = nullptr;  // [textures]: bit f = format index f allowed
