@@ -89,21 +89,26 @@ uint64_t gl_level_bytes(GLenum f, uint32_t w, uint32_t h) {
   return uint64_t((w + bw - 1) / bw) * ((h + bh - 1) / bh) * 16;
 }
 
-bool gl_has_astc_ldr() {
+// A test hook's switch: the variable set, not empty, not "0". Only in TRIAGE_TEST_HOOKS builds;
+// elsewhere false, and the variable's name is not in the library at all (tests/no_test_hooks.sh).
 #if TRIAGE_TEST_HOOKS
-  const char* no_astc = std::getenv("TRIAGE_GL_NO_ASTC");
-  const bool refuse = no_astc && no_astc[0] && std::strcmp(no_astc, "0") != 0;
+namespace {
+bool hook_set(const char* name) {
+  const char* v = std::getenv(name);
+  return v && v[0] && std::strcmp(v, "0") != 0;
+}
+}  // namespace
+#define TRIAGE_HOOK_SET(name) hook_set(name)
 #else
-  const bool refuse = false;
+#define TRIAGE_HOOK_SET(name) false
 #endif
-  return !refuse && gl_has_extension("GL_KHR_texture_compression_astc_ldr");
+
+bool gl_has_astc_ldr() {
+  return !TRIAGE_HOOK_SET("TRIAGE_GL_NO_ASTC") && gl_has_extension("GL_KHR_texture_compression_astc_ldr");
 }
 
 bool gl_has_copy_image() {
-#if TRIAGE_TEST_HOOKS
-  const char* no_copy = std::getenv("TRIAGE_GL_NO_COPY_IMAGE");
-  if (no_copy && no_copy[0] && std::strcmp(no_copy, "0") != 0) return false;
-#endif
+  if (TRIAGE_HOOK_SET("TRIAGE_GL_NO_COPY_IMAGE")) return false;
   GLint major = 0, minor = 0;
   glGetIntegerv(GL_MAJOR_VERSION, &major);
   glGetIntegerv(GL_MINOR_VERSION, &minor);

@@ -12,7 +12,7 @@ namespace triage::text {
 
 // A non-negative integer; false for anything else (sign, junk, overflow).
 inline bool parse_u64(const char* s, uint64_t* out) {
-  if (!s || !*s || *s == '-' || *s == '+') return false;
+  if (!s || *s < '0' || *s > '9') return false;  // (no sign, no leading space)
   char* end = nullptr;
   errno = 0;
   const unsigned long long v = std::strtoull(s, &end, 10);

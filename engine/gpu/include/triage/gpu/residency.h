@@ -45,8 +45,8 @@ struct ResidencyOptions {
   uint32_t frame_width = 0;
   uint32_t frame_height = 0;
   bool culling = true;
-  // The ID pass runs every this many frames (acquisition amortised): the engine's one default,
-  // which the Renderer, triage-run (--id-map-every) and the comparison take from here.
+  // The ID pass runs every this many frames (acquisition amortised; FrameLoopDefaults, which
+  // RendererDesc and so every program's --id-map-every take too).
   uint32_t id_map_interval = FrameLoopDefaults::kIdMapEvery;
   // Fixed work per frame instead of the clock: the manager's stages never stop for the
   // allocator slice and the environment maps ignore their frame-time target, so a run repeats
@@ -65,9 +65,9 @@ struct ResidencyOptions {
   bool finish_frames = false;
 };
 
-// What one frame of the manager did and cost. Every time is given twice: wall (_ms) and the
-// frame thread's own CPU time (_cpu_ms, CLOCK_THREAD_CPUTIME_ID), which leaves out what other
-// threads (llvmpipe's rasterizer, the upload thread) took the core for meanwhile.
+// What one frame of the manager did and cost. Each stage's time is given twice (the ID pass's
+// is wall only): wall (_ms) and the frame thread's own CPU time (_cpu_ms, CLOCK_THREAD_CPUTIME_ID), which
+// leaves out what other threads (llvmpipe's rasterizer, the upload thread) took the core for meanwhile.
 struct ResidencyFrame {
   double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
   double treat_cpu_ms = 0, estimate_cpu_ms = 0, allocator_cpu_ms = 0, stream_cpu_ms = 0;

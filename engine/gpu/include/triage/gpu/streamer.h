@@ -65,8 +65,9 @@ struct StreamStats {
   uint32_t first_io_error_texture = 0;
   uint32_t requests_cancelled = 0;  // planned reads no longer wanted
   uint32_t reads_discarded = 0;     // levels read that were stale when they arrived
-  // Shrinks a streaming frame did by a synchronous reload (no room for both storages, or a
-  // context without copy-image): the uploader drained, the kept levels read and uploaded at once.
+  // New storages a streaming frame filled by a synchronous reload (a shrink without room for
+  // both storages; a shrink or a growth on a context without copy-image): the uploader drained,
+  // the kept levels read and uploaded at once.
   uint32_t sync_reloads = 0;
 };
 
