@@ -161,9 +161,8 @@ int main(int argc, char** argv) {
     if (frame % long(fps) == 0) {  // once a second of path time
       const triage::RendererStats& s = renderer->stats();
       std::printf(
-          "t = %4.1f s, frame %llu: %.2f ms (texture work %.3f ms, CPU %.3f; allocator %.3f ms, max %.3f), Q "
-          "%.4g, "
-          "gap bound %.3g\n",
+          "t = %4.1f s, frame %llu: %.2f ms (texture work %.3f ms, CPU %.3f; allocator %.3f ms, "
+          "max %.3f), Q %.4g, gap bound %.3g\n",
           double(t), static_cast<unsigned long long>(s.frames), s.frame_ms, s.manager_ms, s.manager_cpu_ms,
           s.allocator_ms, s.allocator_ms_max, s.quality, s.gap_bound);
       print_budget(s.texture_pool, 1048576.0, "MiB");
@@ -176,9 +175,9 @@ int main(int argc, char** argv) {
   std::printf("done: %llu frames, %u decisions, %u budget violations\n",
               static_cast<unsigned long long>(s.frames), s.decisions, s.budget_violations);
   std::printf(
-      "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures came "
-      "into "
-      "view (the slowest %u frames); %.2f %% of on-screen texture-frames below their wanted level\n",
+      "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures "
+      "came into view (the slowest %u frames); %.2f %% of on-screen texture-frames below their "
+      "wanted level\n",
       double(desc.engine.allocator_slice_us ? desc.engine.allocator_slice_us
                                             : triage::EngineLimits::kDefaultAllocatorSliceUs) /
           1000.0,

@@ -464,10 +464,8 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   if (int rc = open_variants(o, fits_all, vs, &path)) return rc;
   Variant& gold = *vs[0];
   const PackReader& pk = gold.rt.pack();
-  const CameraKey* keys = pk.path_keys(uint32_t(path));
-  const uint32_t nkeys = pk.path_key_count(uint32_t(path));
-  const float walked =
-      o.duration > 0 ? std::min(o.duration, path_duration(keys, nkeys)) : path_duration(keys, nkeys);
+  const float length = path_duration(pk.path_keys(uint32_t(path)), pk.path_key_count(uint32_t(path)));
+  const float walked = o.duration > 0 ? std::min(o.duration, length) : length;
   const uint32_t nframes = uint32_t(std::floor(walked * o.fps)) + 1;
   const ParallelFor pf = platform::parallel_for();
 
@@ -529,7 +527,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
   for (uint32_t f = 0; f < nframes; ++f) {
     const float t = float(f) / o.fps;
     rep.time.push_back(double(t));
-    const CameraPose pose = evaluate_path(keys, nkeys, keys[0].t + t);
+    const CameraPose pose = gold.rt.path_pose(uint32_t(path), t);
     for (auto& vptr : vs) {
       Variant& v = *vptr;
       // The frame as the engine runs it: manager, streaming, draw, ID pass, all timed.

@@ -91,7 +91,7 @@ int run_mesh_compare(const MeshCompareOptions& o, const platform::GlInfo& gl,
   std::vector<uint8_t> rgba, heat;
   std::vector<float> de;
   auto render = [&](uint32_t v) -> Error {
-    const CameraPose pose = keys ? evaluate_path(keys, nkeys, keys[0].t + times[v]) : CameraPose{};
+    const CameraPose pose = keys ? rt.path_pose(uint32_t(path), times[v]) : CameraPose{};
     if (Error e = rt.frame(keys ? &pose : nullptr, gpu::ResidencyController::Draw{false, false}, nullptr);
         e != Error::Ok)
       return e;
