@@ -229,6 +229,14 @@ int ignored(const Args& a, uint32_t bits, const char* mode_name) {
   return 0;
 }
 
+// The headless context every mode renders in, its renderer printed; 0 or the exit status.
+int open_gl(platform::HeadlessGl& gl) {
+  std::string detail;
+  if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
+  eval::print_gl_info(gl.info());
+  return 0;
+}
+
 int mesh_compare_mode(const Args& a) {
   if (int rc = ignored(a, kOptTextureOptions | kOptNoCulling | kOptView,
                        "--mesh-compare (the mesh, not the textures)"))
@@ -242,9 +250,7 @@ int mesh_compare_mode(const Args& a) {
         "--mesh-compare renders each criterion at each count itself: no --compare, "
         "--policy, --gold, --drop-levels, --time, --elements, --criterion or --max-elements");
   platform::HeadlessGl gl;
-  std::string detail;
-  if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
-  eval::print_gl_info(gl.info());
+  if (int rc = open_gl(gl)) return rc;
   eval::MeshCompareOptions mo;
   mo.pack_path = a.pack();
   mo.path_name = a.rt.path;
@@ -273,9 +279,7 @@ int compare_mode(const Args& a) {
                             "--compare walks the pack's default mesh, culled: no --elements, "
                             "--max-elements or --no-culling");
   platform::HeadlessGl gl;
-  std::string detail;
-  if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
-  eval::print_gl_info(gl.info());
+  if (int rc = open_gl(gl)) return rc;
   eval::CompareOptions co;
   co.pack_path = a.pack();
   co.path_name = a.rt.path;
@@ -546,9 +550,8 @@ int scene_mode(Args a) {
   if (Error e = platform::make_directories(a.out_dir); e != Error::Ok)
     return cli::fail(kTool, a.out_dir, e, "cannot create the output directory");
   platform::HeadlessGl gl;
+  if (int rc = open_gl(gl)) return rc;
   std::string detail;
-  if (Error e = gl.create(&detail); e != Error::Ok) return cli::fail(kTool, "EGL", e, detail);
-  eval::print_gl_info(gl.info());
   const uint32_t format_mask = a.rt.desc.format_mask;
   Output out;
   nlohmann::json& summary = out.summary;
