@@ -277,7 +277,7 @@ int compare_mode(const Args& a) {
   if (a.rt.given & (kOptElements | kOptCriterion | kOptMaxElements | kOptNoCulling))
     return cli::usage_error(kTool,
                             "--compare walks the pack's default mesh, culled: no --elements, "
-                            "--max-elements or --no-culling");
+                            "--criterion, --max-elements or --no-culling");
   platform::HeadlessGl gl;
   if (int rc = open_gl(gl)) return rc;
   eval::CompareOptions co;
