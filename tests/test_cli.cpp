@@ -875,10 +875,11 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
 
 // A context without copy-image (GLES 3.0 and 3.1, the embedded devices this engine is for):
 // TRIAGE_GL_NO_COPY_IMAGE=1 makes this one say so (platform/gl.h), summary.json says it, the
-// budgets hold, and every shrink that had to reload its kept levels inside a frame is counted
-// (sync_reloads, frames_with_sync_reload). Today each one without copy-image is such a reload;
-// issue 36's bounded path is to bring the count to 0.
-TEST(RunCli, WithoutCopyImageTheSynchronousReloadsAreCounted) {
+// budgets hold, and the shipped loop (no --deterministic) streams every change of level through
+// the same bounded path: refills filled by the frames' budgeted uploads, and not one wait inside
+// a frame (frame_waits counts where the streaming would wait for the uploader or a read; each
+// shrink here was a synchronous reload before issue 36).
+TEST(RunCli, WithoutCopyImageNoFrameWaits) {
   TempDir d;
   ASSERT_EQ(run("triage-cook " + std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json -o " +
                 (d / "room.pack") + " --radiosity-eps 2e-3")
@@ -886,7 +887,7 @@ TEST(RunCli, WithoutCopyImageTheSynchronousReloadsAreCounted) {
             0);
   const std::string walk = "triage-run --pack " + (d / "room.pack") +
                            " --path walk --policy perceptual --texture-pool-mib 2 --width 192 --height 144 "
-                           "--fps 5 --deterministic --out ";
+                           "--fps 5 --out ";
   ASSERT_EQ(run(walk + (d / "with")).status, 0);
   RunResult off = run(walk + (d / "without"), "TRIAGE_GL_NO_COPY_IMAGE=1");
   ASSERT_EQ(off.status, 0) << off.output;
@@ -895,9 +896,12 @@ TEST(RunCli, WithoutCopyImageTheSynchronousReloadsAreCounted) {
   EXPECT_TRUE(with["copy_image"].get<bool>());
   EXPECT_FALSE(without["copy_image"].get<bool>());
   EXPECT_EQ(without["budget_violations"], 0);
-  EXPECT_GT(without["sync_reloads"].get<uint64_t>(), 0u) << "the room's shrinks reload without copy-image";
-  EXPECT_LE(without["frames_with_sync_reload"].get<uint64_t>(), without["sync_reloads"].get<uint64_t>());
-  EXPECT_LE(with["sync_reloads"].get<uint64_t>(), without["sync_reloads"].get<uint64_t>());
+  EXPECT_EQ(with["budget_violations"], 0);
+  EXPECT_GT(without["refills"].get<uint64_t>(), 0u) << "the room's changes of level refill without copy-image";
+  EXPECT_EQ(with["refills"].get<uint64_t>(), 0u) << "with copy-image they copy";
+  EXPECT_EQ(without["frame_waits"].get<uint64_t>(), 0u);
+  EXPECT_EQ(without["frames_that_waited"].get<uint64_t>(), 0u);
+  EXPECT_EQ(with["frame_waits"].get<uint64_t>(), 0u);
 }
 
 // A context without ASTC: a pack that also stores RGBA8 falls back to it (and says so in

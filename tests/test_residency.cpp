@@ -932,6 +932,128 @@ static void shrinks_in_a_full_pool_case(bool on_frame_thread) {
 TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrame) { shrinks_in_a_full_pool_case(false); }
 TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrinks_in_a_full_pool_case(true); }
 
+// A streaming frame never waits and never reloads at once [issue 36]. Without copy-image (GLES
+// 3.0 and 3.1) a change of level in the same format is a refill: new storage filled from the
+// pack by the frame's budgeted uploads while the old one is still sampled, swapped in once it is
+// as fine (a growth) or complete (a shrink). It was a synchronous reload: the uploader drained,
+// every read dropped, the kept levels read and uploaded inside the frame.
+namespace {
+struct CopyImageOff {  // the streamers initialised meanwhile see a context without copy-image
+  CopyImageOff() { setenv("TRIAGE_GL_NO_COPY_IMAGE", "1", 1); }
+  ~CopyImageOff() { unsetenv("TRIAGE_GL_NO_COPY_IMAGE"); }
+};
+// One shipped frame (no wait): its stats, each asserted free of waits.
+gpu::StreamStats shipped_frame(EngineCore& engine, gpu::TextureStreamer& st, const uint32_t* target,
+                               const uint32_t* order, uint32_t n) {
+  engine.begin_frame();
+  gpu::StreamStats fs;
+  EXPECT_EQ(st.stream(target, order, n, &fs, nullptr, /*wait=*/false), Error::Ok);
+  EXPECT_EQ(fs.frame_waits, 0u) << "a streaming frame waited";
+  st.end_frame();
+  engine.end_frame();
+  glFinish();  // (the GPU done with the frame, as a frame's draws give it time: uploads into a sampled
+               // storage wait for its fence, polled, never waited on)
+  return fs;
+}
+}  // namespace
+
+static void refill_case(bool on_frame_thread) {
+  EngineDesc d;
+  d.texture_pool_bytes = 1 << 20;
+  d.upload_bytes_per_frame = 8192;  // level 0 (64 KiB) over several frames
+  d.upload_on_frame_thread = on_frame_thread;
+  OneTextureStreamer r;
+  {
+    CopyImageOff off;
+    open_one_texture(r, 128, {pack::kFormatRgba8Srgb}, d, approx(0, 2));
+  }
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  EngineCore& engine = r.engine;
+  PackReader& pack = r.pack;
+  gpu::TextureStreamer& st = r.st;
+  ASSERT_FALSE(st.copy_image());
+  const uint32_t order = 0;
+  gpu::StreamStats sum;
+  auto walk_to = [&](uint32_t target, uint32_t coarsest, const char* what) {
+    for (uint32_t frame = 0; frame < 400 && (st.resident(0) != target || st.replacement(0)); ++frame) {
+      const gpu::StreamStats fs = shipped_frame(engine, st, &target, &order, 1);
+      sum.refills += fs.refills;
+      sum.copied_bytes += fs.copied_bytes;
+      EXPECT_LE(st.resident_first(0), coarsest) << what << ": the old storage is sampled meanwhile";
+      EXPECT_LE(fs.uploaded_bytes, d.upload_bytes_per_frame) << what;
+      EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).used(), d.texture_pool_bytes) << what;
+    }
+    gpu::StreamStats done;
+    st.finish_uploads(&done);
+    EXPECT_EQ(st.resident(0), target) << what;
+    EXPECT_EQ(st.storage_base(0), approx_level(target)) << what;
+    EXPECT_EQ(st.resident_bytes(), pack.subpyramid_bytes(0, 0, approx_level(target))) << what;
+    test::expect_gpu_account_is_gl(engine.gpu(), what);
+  };
+  walk_to(approx(0, 0), 2, "the growth");
+  EXPECT_EQ(sum.refills, 1u);
+  walk_to(approx(0, 3), 3, "the shrink");
+  EXPECT_EQ(sum.refills, 2u);
+  EXPECT_EQ(sum.copied_bytes, 0u) << "no GPU copy without copy-image";
+  // The refilled storage holds the pack's texels.
+  std::vector<uint8_t> texels(pack.level(0, 0, 3).raw_bytes);
+  ASSERT_EQ(pack.read_level(0, 0, 3, texels.data(), texels.size(), engine.persistent_arena()), Error::Ok);
+  EXPECT_EQ(worst_difference(fetch_level(st.texture(0), 0, pack.level(0, 0, 3).width, pack.level(0, 0, 3).height),
+                             texels),
+            0);
+  st.release();
+}
+
+TEST_F(Residency, WithoutCopyImageAChangeOfLevelRefillsWhileTheOldStorageIsSampled) { refill_case(false); }
+TEST_F(Residency, WithoutCopyImageAChangeOfLevelRefillsOnTheFrameThreadToo) { refill_case(true); }
+
+// A shrink whose storage the pool cannot hold beside the old one, with nothing under way to give
+// room back, goes coarser where that fits, and the growth back to the asked level streams in
+// after it: no frame waits, the pool holds, and the texture ends where it was asked to be. It
+// was a synchronous reload (the old storage freed first, the kept levels read again at once).
+static void no_room_case(bool copy_image) {
+  WoodPack wood;
+  make_wood_pack({1, 2}, &wood);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  MemorySource src(wood.bytes.data(), wood.bytes.size());
+  EngineDesc d;
+  d.texture_pool_bytes = 2 * wood.whole + wood.from2 / 2;  // both whole; not a level-2 chain beside them
+  d.upload_bytes_per_frame = 1 << 20;
+  EngineCore engine;
+  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
+  PackReader pack;
+  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
+  gpu::TextureStreamer st;
+  const uint8_t used[2] = {1, 1};
+  const uint32_t start[2] = {approx(0, 0), approx(0, 0)};
+  {
+    std::optional<CopyImageOff> off;
+    if (!copy_image) off.emplace();
+    ASSERT_EQ(st.init(engine, pack, used, start), Error::Ok);
+  }
+  ASSERT_EQ(st.copy_image(), copy_image);
+  const uint32_t target[2] = {approx(0, 2), approx(0, 0)}, order[2] = {0, 1};
+  gpu::StreamStats sum;
+  uint32_t coarsest = 0, frames = 0;
+  for (; frames < 400 && (st.resident(0) != target[0] || st.storage_base(0) != 2 || st.in_flight()); ++frames) {
+    const gpu::StreamStats fs = shipped_frame(engine, st, target, order, 1);
+    sum.tail_shrinks += fs.tail_shrinks;
+    coarsest = std::max(coarsest, st.resident_first(0));
+    EXPECT_EQ(st.resident(1), approx(0, 0)) << "the other texture is left as it is";
+  }
+  EXPECT_EQ(sum.tail_shrinks, 1u) << "one shrink went coarser, for room";
+  EXPECT_GT(coarsest, 2u) << "the texture showed coarser levels meanwhile";
+  EXPECT_EQ(st.resident(0), target[0]) << "and streamed back to the asked level (" << frames << " frames)";
+  EXPECT_EQ(st.storage_base(0), 2u);
+  EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).peak(), d.texture_pool_bytes);
+  EXPECT_EQ(st.resident_bytes(), wood.whole + wood.from2);
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the shrink without room");
+  st.release();
+}
+
+TEST_F(Residency, AShrinkWithoutRoomBesideItGoesCoarserThenGrowsBack) { no_room_case(true); }
+TEST_F(Residency, AShrinkWithoutRoomBesideItGoesCoarserThenGrowsBackWithoutCopyImage) { no_room_case(false); }
+
 // A change of format refines like a change of level: the replacement is sampled as soon as it
 // is as fine as the old storage, then its finer levels stream in one by one (it used to be
 // sampled only once its whole chain had arrived, the texture meanwhile at its old tail).

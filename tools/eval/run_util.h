@@ -140,9 +140,12 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
   j["upload_busy_ms_p99"] = percentile(ws.upload_busy_ms, 0.99);
   j["upload_busy_ms_total"] = up;
   j["io_errors"] = ws.io_errors;
-  // Synchronous reloads inside a frame (issue 36: none is the aim), and the frames they were in.
-  j["sync_reloads"] = ws.sync_reloads;
-  j["frames_with_sync_reload"] = ws.frames_with_sync_reload;
+  // Waits of the streaming inside a frame, for the uploader or a read (none by design), and the
+  // frames they were in; refills (no copy-image) and shrinks that went coarser for lack of room.
+  j["frame_waits"] = ws.frame_waits;
+  j["frames_that_waited"] = ws.frames_that_waited;
+  j["refills"] = ws.refills;
+  j["tail_shrinks"] = ws.tail_shrinks;
   j["io_requests_cancelled"] = ws.requests_cancelled;  // planned reads the plan dropped
   j["io_reads_discarded"] = ws.reads_discarded;        // reads stale on arrival
   if (ws.io_errors) {

@@ -23,8 +23,9 @@ struct WalkStats {
   uint32_t latency_max = 0;
   uint64_t visible_texture_frames = 0, below_wanted_texture_frames = 0;
   uint64_t requests_cancelled = 0, reads_discarded = 0;
-  uint64_t sync_reloads = 0;             // StreamStats::sync_reloads, summed
-  uint32_t frames_with_sync_reload = 0;  // frames with one or more
+  uint64_t frame_waits = 0;        // StreamStats::frame_waits, summed
+  uint32_t frames_that_waited = 0;  // frames with one or more
+  uint64_t refills = 0, tail_shrinks = 0;
   Error first_io_error = Error::Ok;
   uint32_t first_io_error_texture = 0;
   uint64_t upload_total = 0, read_total = 0, resident_peak = 0;
@@ -51,8 +52,10 @@ struct WalkStats {
     io_errors += rf.stream.io_errors;
     requests_cancelled += rf.stream.requests_cancelled;
     reads_discarded += rf.stream.reads_discarded;
-    sync_reloads += rf.stream.sync_reloads;
-    frames_with_sync_reload += rf.stream.sync_reloads ? 1 : 0;
+    frame_waits += rf.stream.frame_waits;
+    frames_that_waited += rf.stream.frame_waits ? 1 : 0;
+    refills += rf.stream.refills;
+    tail_shrinks += rf.stream.tail_shrinks;
     if (rf.decided) {
       allocator_ms.push_back(rf.allocator_ms);
       ++decisions;

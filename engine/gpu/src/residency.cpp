@@ -202,7 +202,7 @@ Error ResidencyController::apply_decision(bool at_once, ResidencyFrame* out) {
     if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
         approx_level(target_[t]) > st.resident_first(t))
       // Streaming (not at once): stream() shrinks them, once no submitted frame samples them.
-      if (at_once) (void)st.evict_to(t, approx_level(target_[t]), &out->stream, false);
+      if (at_once) (void)st.evict_to(t, approx_level(target_[t]), &out->stream);
   if (at_once && !streaming_paused_) {  // the whole change of state, most valuable first
     const uint32_t n = order_uploads();
     for (uint32_t k = 0; k < n; ++k) {

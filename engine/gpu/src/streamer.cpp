@@ -180,7 +180,7 @@ void TextureStreamer::sample_from_first(const Storage& s) {
 }
 
 void TextureStreamer::abandon_change(uint32_t t) {
-  if (!next_[t].gl || next_[t].format == cur_[t].format) return;
+  if (!filling(t)) return;
   forget_partial(t);
   retire_storage(next_[t]);
 }
@@ -202,6 +202,7 @@ void TextureStreamer::retire_storage(Storage& s) {
     ev.kind = Event::Free;
     ev.gl = s.gl;
     if (!push_event(ev)) {  // (no room for the event: wait here)
+      waited();
       exec_.wait(s.last_seq);
       free_storage(s);
     }
@@ -236,8 +237,9 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
     // Another format replaces the old as soon as it is as fine as what is sampled, and
     // refines from there like any storage (waiting for it to complete kept a texture coming
     // into view at its tail until its whole chain had arrived).
-    // (Not while fill_now() fills the replacement: it swaps once every level is in.)
-    if (s.format != cur_[t].format && (s.first == s.base || (early_swap && s.first <= cur_[t].first)))
+    // (Not while fill_now() fills the replacement: it swaps once every level is in.) A refill
+    // in the same format does the same.
+    if (filling(t) && (s.first == s.base || (early_swap && s.first <= cur_[t].first)))
       swap_in(t, stats);
   } else if (&s == &cur_[t]) {
     sync_state(t);
@@ -269,6 +271,7 @@ void TextureStreamer::apply_done(StreamStats* stats) {
 }
 
 void TextureStreamer::drain(StreamStats* stats) {
+  if (exec_.done() != exec_.issued()) waited();
   exec_.wait_all();
   apply_done(stats);
   TRIAGE_ASSERT(event_count_ == 0, "every event applies once its commands are done");
@@ -337,6 +340,8 @@ Error TextureStreamer::issue_rows(uint32_t t, Storage& s, const uint8_t* data, u
 Error TextureStreamer::fill_now(uint32_t t, Storage& s, uint32_t down_to, StreamStats* stats) {
   if (s.first <= std::max(down_to, s.base)) return Error::Ok;
   // The reads this needs go first: whatever was planned is dropped (stream() plans it again).
+  TRIAGE_ASSERT(!in_frame_, "a streaming frame never fills a storage at once");
+  waited();
   drain(stats);
   io_.cancel_from(0);
   plan_n_ = 0;
@@ -366,27 +371,22 @@ Error TextureStreamer::fill_now(uint32_t t, Storage& s, uint32_t down_to, Stream
   return Error::Ok;
 }
 
-Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, bool sync, StreamStats* stats) {
+Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool sync, StreamStats* stats) {
   Storage& c = cur_[t];
   TRIAGE_ASSERT(!next_[t].gl, "one replacement at a time");
   const uint32_t last = last_level(*pack_, t), format = c.format;
   const uint32_t keep = std::max(c.issued, base);  // levels that carry over (issued ones are done first)
   const uint64_t new_bytes = storage_bytes(t, format, base);
   const bool room = engine_->gpu().fits(GpuBudget::Textures, new_bytes);
-  // Without room for both (a shrink only: a growth waits for room), the old storage goes
-  // first and the kept levels are read again: uploads, so within the frame's upload budget
-  // when the caller streams; otherwise the shrink waits.
+  // Without room for both (a shrink only: a growth waits for room) or without copy-image, the
+  // old storage goes first and the kept levels are read again, now: never in a streaming
+  // frame, which refills (begin_refill) or shrinks coarser (shrink) instead.
   const bool reload = !room || !copy_image_;
+  TRIAGE_ASSERT(!reload || !in_frame_, "a streaming frame never reloads at once");
   if (!room && base <= c.base) return Error::TexturePoolFull;
-  Budget& upload = engine_->upload();
-  if (reload && budgeted && upload.remaining() < new_bytes) return Error::UploadBudgetExceeded;
-  // The reload waits for the uploader's queue (it runs in order): a streaming frame does it only
-  // when the queue is empty, so it never waits for the queue's other work.
-  if (reload && budgeted && exec_.done() != exec_.issued()) return Error::UploadBudgetExceeded;
   if (!reload && (exec_.free_slots() < last - keep + 2 || events_full())) return Error::ContainerFull;
   forget_partial(t);  // a level part-issued into the old storage does not carry over
   if (reload) {       // at once: wait for what the old storage is part of, free it, read the levels again
-    if (budgeted) ++stats->sync_reloads;  // (inside a streaming frame: issue 36's synchronous path)
     drain(stats);
     const uint32_t have = std::max(c.first, base);
     if (!room) free_storage(c);
@@ -396,9 +396,7 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, bool 
     if (e != Error::Ok) return e;
     free_storage(c);  // (no-op when freed above)
     c = n;
-    const uint64_t before = stats->uploaded_bytes;
     const Error fe = fill_now(t, c, have, stats);
-    if (budgeted && stats->uploaded_bytes > before) (void)upload.take(stats->uploaded_bytes - before);
     sync_state(t);
     return fe;
   }
@@ -432,29 +430,50 @@ Error TextureStreamer::restorage(uint32_t t, uint32_t base, bool budgeted, bool 
   return Error::Ok;
 }
 
-bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted) {
+Error TextureStreamer::begin_refill(uint32_t t, uint32_t base, StreamStats* stats) {
+  TRIAGE_ASSERT(!next_[t].gl, "one replacement at a time");
+  if (Error e = make_storage(t, cur_[t].format, base, &next_[t]); e != Error::Ok) return e;
+  next_[t].refill = true;
+  ++stats->refills;
+  return Error::Ok;
+}
+
+bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, bool coarser) {
   if (!used(t)) return true;
-  abandon_change(t);              // another format is no longer wanted
-  if (next_[t].gl) return false;  // a replacement in this format under way: after it
+  if (next_[t].gl) return false;  // a replacement under way: after it
   Storage& c = cur_[t];
-  first = std::min(first, last_level(*pack_, t));
+  const uint32_t last = last_level(*pack_, t);
+  first = std::min(first, last);
   if (first <= c.base) return true;  // nothing held finer than that
-  // Room that the uploader's finished copies give back is taken first: without it the old
-  // storage would be dropped and its kept levels read again.
-  if (event_count_ > 0 && !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, c.format, first)))
-    apply_done(stats);
-  const uint32_t freed = first > c.first ? first - c.first : 0;
-  if (restorage(t, first, budgeted, false, stats) != Error::Ok) return false;  // waits (or a read error)
-  stats->levels_freed += freed;
+  auto fits = [&](uint32_t j) { return engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, c.format, j)); };
+  // Room that the uploader's finished copies give back is taken first.
+  if (event_count_ > 0 && !fits(first)) apply_done(stats);
+  uint32_t to = first;
+  if (coarser)
+    while (to < last && !fits(to)) ++to;
+  if (!fits(to)) return false;  // waits for room
+  if (!copy_image_) {  // the kept levels read again into the new storage, the old one sampled meanwhile
+    if (begin_refill(t, to, stats) != Error::Ok) return false;
+  } else {
+    const uint32_t freed = to > c.first ? to - c.first : 0;  // (a refill counts them at its swap)
+    if (restorage(t, to, false, stats) != Error::Ok) return false;  // waits (the uploader's queue)
+    stats->levels_freed += freed;
+  }
+  if (to != first) ++stats->tail_shrinks;
   return true;
 }
 
-bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted) {
+bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats) {
   if (!used(t)) return true;
   drain(stats);
-  const bool ok = shrink(t, first, stats, budgeted);
-  drain(stats);
-  return ok;
+  abandon_change(t);  // another format (or a refill) is no longer wanted
+  Storage& c = cur_[t];
+  first = std::min(first, last_level(*pack_, t));
+  if (first <= c.base) return true;
+  const uint32_t freed = first > c.first ? first - c.first : 0;
+  if (restorage(t, first, true, stats) != Error::Ok) return false;
+  stats->levels_freed += freed;
+  return true;
 }
 
 Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) {
@@ -468,7 +487,7 @@ Error TextureStreamer::load_now(uint32_t t, uint32_t state, StreamStats* stats) 
     if (j > c.base) return evict_to(t, j, stats) ? Error::Ok : Error::TexturePoolFull;
     if (j < c.base) {
       if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, j))) return Error::TexturePoolFull;
-      if (Error e = restorage(t, j, false, true, stats); e != Error::Ok) return e;
+      if (Error e = restorage(t, j, true, stats); e != Error::Ok) return e;
     }
     const Error e = fill_now(t, c, j, stats);
     sync_state(t);
@@ -506,21 +525,22 @@ bool TextureStreamer::plan_span(uint32_t t, uint32_t want, Span* out) {
   uint64_t room = 0;                  // new storage its reads will need
   if (n.gl) {                         // a replacement under way
     if (n.format != f) return false;  // (another format: abandoned in stream())
-    if (n.format == c.format) {
+    if (!filling(t)) {
       j = std::max(j, n.base);  // finer than it holds: after its swap
-    } else if (n.base != j) {
-      return false;  // (abandoned in stream())
+    } else {
+      if (n.base < j) return false;  // (abandoned in stream())
+      j = n.base;                    // (a refill coarser than wanted: the rest after its swap)
     }
     if (j >= n.issued) return false;
     from = n.issued;
-  } else if (f == c.format) {
+  } else if (f == c.format && (copy_image_ || j >= c.base)) {
     if (j >= c.issued) return false;  // issued already (or a shrink: no reads)
     if (j < c.base) {                 // new storage from j: room for it beside what the plan's others take
       room = storage_bytes(t, f, j);
       if (!fits_soon(plan_room_ + room)) return false;  // waits
     }
     from = c.issued;
-  } else {
+  } else {  // another format, or finer in this one without copy-image: every level into new storage
     room = storage_bytes(t, f, j);
     if (!fits_soon(plan_room_ + room)) return false;  // waits
     from = last_level(*pack_, t) + 1;
@@ -596,10 +616,10 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   Storage& c = cur_[t];
   Storage& n = next_[t];
   Storage* s = nullptr;
-  if (n.gl && n.format != c.format) {  // a change of format under way
-    if (f != n.format || n.base != wj || l + 1 != n.issued) return Error::Ok;
+  if (filling(t)) {  // a change of format or a refill under way
+    if (f != n.format || l < n.base || l + 1 != n.issued) return Error::Ok;
     s = &n;
-  } else if (f == c.format) {
+  } else if (f == c.format && (copy_image_ || wj >= c.base)) {
     if (l + 1 != working(t).issued) return Error::Ok;  // issued already, or out of order
     if (l < working(t).base) {  // finer than the storage holds: new storage from wj, kept levels copied
       if (n.gl || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
@@ -615,24 +635,14 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
         *out = Take::Partial;
         return Error::Ok;
       }
-      const uint32_t reloads = stats->sync_reloads;
-      if (Error e = restorage(t, wj, true, false, stats); e != Error::Ok) {
+      if (Error e = restorage(t, wj, false, stats); e != Error::Ok) {
         if (e == Error::ContainerFull) *out = Take::Partial;  // the uploader's queue is full: next frame
-        return e == Error::TexturePoolFull || e == Error::UploadBudgetExceeded || e == Error::ContainerFull
-                   ? Error::Ok
-                   : e;
-      }
-      // Without copy-image the kept levels were read again at once (fill_now): every read went,
-      // h's with it, and its staging may hold another level now [found by
-      // RunCli.WithoutCopyImageTheSynchronousReloadsAreCounted under ASan's asserts].
-      if (stats->sync_reloads != reloads) {
-        *out = Take::Reloaded;
-        return Error::Ok;
+        return e == Error::TexturePoolFull || e == Error::ContainerFull ? Error::Ok : e;
       }
     }
     s = &working(t);
-  } else {  // another format: its storage is made when its coarsest level arrives
-    if (l != last_level(*pack_, t)) return Error::Ok;
+  } else {  // another format, or a refill: its storage is made when its coarsest level arrives
+    if (n.gl || l != last_level(*pack_, t)) return Error::Ok;  // (copies in this format under way: after them)
     if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
       if (event_count_ > 0) {  // (room to come, as above)
         *out = Take::Partial;
@@ -643,6 +653,10 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
     if (Error e = make_storage(t, f, wj, &n); e != Error::Ok) {
       if (e == Error::ContainerFull) *out = Take::Partial;
       return e == Error::GlError ? e : Error::Ok;  // no room: waits
+    }
+    if (f == c.format) {  // (no copy-image: the kept levels read again, the old storage sampled meanwhile)
+      n.refill = true;
+      ++stats->refills;
     }
     s = &n;
   }
@@ -674,20 +688,45 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   return Error::Ok;
 }
 
+void TextureStreamer::count_pending_free() {
+  pending_free_ = 0;
+  for (uint32_t i = 0; i < event_count_; ++i) {
+    const Event& ev = events_[(event_head_ + i) % kMaxEvents];
+    if (ev.kind == Event::Free) pending_free_ += engine_->gpu().bytes_of(GpuKind::Texture, ev.gl);
+    if (ev.kind == Event::Swap && cur_[ev.texture].gl)
+      pending_free_ += engine_->gpu().bytes_of(GpuKind::Texture, cur_[ev.texture].gl);
+  }
+}
+
 Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
                               const SliceContext* slice, bool wait) {
   if (!engine_ || !io_.running()) return Error::Ok;
   if (Error e = exec_.error(); e != Error::Ok) return e;
   wait_gpu_ = wait;
+  // Every wait of this frame counted (none is the design), and no reload at once (asserted).
+  in_frame_ = !wait;
+  frame_waits_ = 0;
+  const Error e = stream_frame(target, order, n, stats, slice, wait);
+  stats->frame_waits += frame_waits_;
+  in_frame_ = false;
+  return e;
+}
+
+Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* order, uint32_t n,
+                                    StreamStats* stats, const SliceContext* slice, bool wait) {
   settle(wait, stats);
-  // A change to another format that is no longer wanted gives its room back.
+  // A change to another format, or a refill, that is no longer wanted gives its room back (a
+  // refill coarser than wanted goes on: the rest comes after its swap).
   for (uint32_t t = 0; t < count_; ++t) {
+    if (!filling(t)) continue;
     const Storage& nx = next_[t];
-    if (!nx.gl || nx.format == cur_[t].format) continue;
     const uint32_t want = target[t];
-    if (want == TextureManager::kNotVisible || approx_format(want) != nx.format ||
-        std::min(approx_level(want), last_level(*pack_, t)) != nx.base)
+    if (want == TextureManager::kNotVisible || approx_format(want) != nx.format) {
       abandon_change(t);
+      continue;
+    }
+    const uint32_t wj = std::min(approx_level(want), last_level(*pack_, t));
+    if (nx.format != cur_[t].format ? wj != nx.base : wj > nx.base) abandon_change(t);
   }
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer
@@ -698,21 +737,31 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   // a pass both shrank something and left a shrink waiting [issue 20: on gallery-x10 at a
   // quarter, 19 of a new view's 52 shrinks to partial pyramids ran in the frame that asked for
   // them, and its growths waited for the room of the others].
-  for (uint32_t round = 0; round < kShrinkRounds; ++round) {
-    uint32_t shrunk = 0, waiting = 0;
+  // Where no shrink fits beside its old storage and nothing under way gives room back (no
+  // copy's or freed storage's bytes pending, no replacement filling), the pool would stay as it
+  // is: one more pass then shrinks coarser than asked where that fits (`coarser`), the texture
+  // showing its coarser levels until the growth back streams in. It was a synchronous reload
+  // inside the frame (the old storage freed first, the kept levels read and uploaded at once).
+  uint32_t waiting = 0;
+  auto shrink_pass = [&](bool coarser) {
+    uint32_t shrunk = 0;
+    waiting = 0;
     for (uint32_t t = 0; t < count_; ++t) {
       const uint32_t want = target[t];
       if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
       // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
       if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base && !next_[t].gl &&
           (cur_[t].made == frame_ || gpu_idle())) {
-        if (shrink(t, approx_level(want), stats, true))  // may wait for room or budget
+        if (shrink(t, approx_level(want), stats, coarser))  // may wait for room
           ++shrunk;
         else
           ++waiting;
       }
     }
-    if (!shrunk || !waiting) break;
+    return shrunk;
+  };
+  for (uint32_t round = 0; round < kShrinkRounds; ++round) {
+    if (!shrink_pass(false) || !waiting) break;
     exec_.kick();
     settle(wait, stats);
   }
@@ -721,12 +770,16 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
   // the copies run (they waited a frame for the room before).
   exec_.kick();
   settle(wait, stats);
-  pending_free_ = 0;
-  for (uint32_t i = 0; i < event_count_; ++i) {
-    const Event& ev = events_[(event_head_ + i) % kMaxEvents];
-    if (ev.kind == Event::Free) pending_free_ += engine_->gpu().bytes_of(GpuKind::Texture, ev.gl);
-    if (ev.kind == Event::Swap && cur_[ev.texture].gl)
-      pending_free_ += engine_->gpu().bytes_of(GpuKind::Texture, cur_[ev.texture].gl);
+  count_pending_free();
+  if (waiting && pending_free_ == 0) {
+    bool filling_any = false;
+    for (uint32_t t = 0; t < count_ && !filling_any; ++t) filling_any = next_[t].gl != 0;
+    if (!filling_any) {
+      shrink_pass(true);
+      exec_.kick();
+      settle(wait, stats);
+      count_pending_free();
+    }
   }
   // The plan: the level part-uploaded first, then the missing levels of the textures in `order`.
   plan_reads(target, order, n);
@@ -769,7 +822,6 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
         if (event_count_ < before) continue;
       }
       if (took == Take::Partial) break;  // the budget, the slice or the uploader's queue is spent mid-level
-      if (took == Take::Reloaded) continue;  // (h was dropped with every read: nothing to take)
       if (took == Take::Stale) ++stats->reads_discarded;
       if (took == Take::Complete) progress = false;
     }

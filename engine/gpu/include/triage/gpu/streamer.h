@@ -65,10 +65,16 @@ struct StreamStats {
   uint32_t first_io_error_texture = 0;
   uint32_t requests_cancelled = 0;  // planned reads no longer wanted
   uint32_t reads_discarded = 0;     // levels read that were stale when they arrived
-  // New storages a streaming frame filled by a synchronous reload (a shrink without room for
-  // both storages; a shrink or a growth on a context without copy-image): the uploader drained,
-  // the kept levels read and uploaded at once.
-  uint32_t sync_reloads = 0;
+  // Times a streaming frame (stream() without `wait`) waited: for the uploader to finish its
+  // queue or a command, or for a read. None is the design (issue 36): every path of a frame is
+  // bounded; this counts the waits where they would happen, so a path that adds one is seen.
+  uint32_t frame_waits = 0;
+  // New storages in the texture's own format filled from the pack while the old one is still
+  // sampled (a context without copy-image: the kept levels are read again, not copied).
+  uint32_t refills = 0;
+  // Shrinks that went coarser than asked because the pool could not hold the asked storage
+  // beside the old one: the texture shows its coarser levels until the growth back streams in.
+  uint32_t tail_shrinks = 0;
 };
 
 class TextureStreamer {
@@ -135,10 +141,10 @@ class TextureStreamer {
 
   // Coarser in the current format, now (waits for the copy; no upload when the GPU copies): new storage for
   // levels first..L, the old freed. Where the pool cannot hold both for the instant of the
-  // copy, the old is freed first and the kept levels are read again; `budgeted`: those
-  // uploads are taken from the frame's upload budget, and when it cannot hold them the
-  // shrink waits (false; stream() tries again).
-  bool evict_to(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted = false);
+  // copy, or the context has no copy-image, the old is freed first and the kept levels are
+  // read again, waiting for the reads (the classical and steady schemes; a streaming frame never
+  // does this: stream() refills or shrinks coarser instead). False when it cannot be done.
+  bool evict_to(uint32_t t, uint32_t first, StreamStats* stats);
   // Streams toward target[t] (approx() states wanted) for textures order[0..n) in that
   // order: plans the reads (the I/O workers' queue follows the plan; reads no longer wanted
   // are cancelled), then uploads what has arrived within the per-frame upload budget (every
@@ -175,6 +181,10 @@ class TextureStreamer {
     uint32_t id = 0;        // serial: which storage an issued command's completion is for
     uint64_t last_seq = 0;  // the uploader's last command that touches it
     uint64_t made = 0;      // the frame it was made in (frame_: no submitted draw samples it yet)
+    // A replacement (next_) in the sampled storage's format filled from the pack rather than by
+    // copies (no copy-image): like a change of format, it is sampled once it is as fine as the
+    // old storage, or complete.
+    bool refill = false;
   };
   // What the frame thread does when the uploader has run a command (FIFO, by seq).
   struct Event {
@@ -192,9 +202,7 @@ class TextureStreamer {
   struct Partial {
     uint32_t texture = kNone, format = 0, level = 0, rows = 0;
   };
-  // Reloaded: the growth's new storage was filled by a synchronous reload (no copy-image), which
-  // dropped every read, the head given to take_head among them: it is neither taken nor used.
-  enum class Take : uint8_t { Stale, Complete, Partial, Reloaded };
+  enum class Take : uint8_t { Stale, Complete, Partial };
   uint64_t storage_bytes(uint32_t t, uint32_t format, uint32_t base) const;
   // New storage (format, levels base..L), charged; 0 storage on error.
   Error make_storage(uint32_t t, uint32_t format, uint32_t base, Storage* out);
@@ -205,8 +213,15 @@ class TextureStreamer {
   // Frees s once the uploader is done with it (now, or by a Free event).
   void retire_storage(Storage& s);
   // t's sampled storage to be replaced by one from `base` in the same format (next_[t]), the
-  // kept levels copied; it is sampled from the Swap event on (at once with `sync`).
-  Error restorage(uint32_t t, uint32_t base, bool budgeted, bool sync, StreamStats* stats);
+  // kept levels copied; it is sampled from the Swap event on (at once with `sync`). Without room
+  // for both or without copy-image the kept levels are read again at once: outside a streaming
+  // frame only (load_now, evict_to).
+  Error restorage(uint32_t t, uint32_t base, bool sync, StreamStats* stats);
+  // A replacement for t in its own format from `base` (next_[t], refill), filled from the pack
+  // by the streaming while the old storage is sampled: a context without copy-image.
+  Error begin_refill(uint32_t t, uint32_t base, StreamStats* stats);
+  // t's replacement is filled from the pack (another format, or a refill), not by copies.
+  bool filling(uint32_t t) const { return next_[t].gl && (next_[t].format != cur_[t].format || next_[t].refill); }
   // Issues block rows *rows.. of level s.issued - 1 from `data`, as many as `limit` bytes, the
   // uploader's queue and (inline) the slice allow (at least one when `progress`); *done once
   // every row is issued (the level is complete when its Level event applies).
@@ -255,8 +270,11 @@ class TextureStreamer {
   // The arrived head applied to t's storage.
   Error take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice, bool progress,
                   Take* out, Event* ev, StreamStats* stats);
-  // A shrink toward `first`, issued (its Swap applies later); false when it must wait.
-  bool shrink(uint32_t t, uint32_t first, StreamStats* stats, bool budgeted);
+  // A streaming frame's shrink toward `first`, issued (a copy whose Swap applies later, or a
+  // refill); false when it must wait for room. `coarser`: where the pool cannot hold the asked
+  // storage beside the old one, the finest coarser one it holds (the texture shows those levels
+  // until the growth back streams in; StreamStats::tail_shrinks).
+  bool shrink(uint32_t t, uint32_t first, StreamStats* stats, bool coarser);
   void record_io_error(uint32_t t, Error e, StreamStats* stats);
 
   EngineCore* engine_ = nullptr;
@@ -283,8 +301,17 @@ class TextureStreamer {
     return bytes <= pool.remaining() + pending_free_;
   }
   uint64_t pending_free_ = 0;  // bytes the queued Swap and Free events give back (stream())
+  void count_pending_free();
+  // stream()'s work, inside the frame's wait accounting.
+  Error stream_frame(const uint32_t* target, const uint32_t* order, uint32_t n, StreamStats* stats,
+                     const SliceContext* slice, bool wait);
   uint64_t plan_room_ = 0;     // new storage the growths planned so far will make
   bool waiting_room_ = false;  // take_head's Partial: waiting for room those events give back
+  // Inside a streaming frame (stream() without `wait`): every wait there is counted
+  // (StreamStats::frame_waits), and the reload at once is a fault (debug assert).
+  bool in_frame_ = false;
+  uint32_t frame_waits_ = 0;
+  void waited() { frame_waits_ += in_frame_ ? 1 : 0; }
   bool wait_gpu_ = false;
   StreamIo io_;
   GlUploader exec_;
