@@ -897,7 +897,8 @@ TEST(RunCli, WithoutCopyImageNoFrameWaits) {
   EXPECT_FALSE(without["copy_image"].get<bool>());
   EXPECT_EQ(without["budget_violations"], 0);
   EXPECT_EQ(with["budget_violations"], 0);
-  EXPECT_GT(without["refills"].get<uint64_t>(), 0u) << "the room's changes of level refill without copy-image";
+  EXPECT_GT(without["refills"].get<uint64_t>(), 0u)
+      << "the room's changes of level refill without copy-image";
   EXPECT_EQ(with["refills"].get<uint64_t>(), 0u) << "with copy-image they copy";
   EXPECT_EQ(without["frame_waits"].get<uint64_t>(), 0u);
   EXPECT_EQ(without["frames_that_waited"].get<uint64_t>(), 0u);

@@ -566,13 +566,14 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
     io_ms += rf.io_busy_ms;
   }
   const uint64_t all = test::AllocCounter::stop();
-  const uint64_t cxx = test::AllocCounter::new_count();
+  const uint64_t cxx = test::AllocCounter::new_count(), own = test::AllocCounter::own_malloc_count();
   std::printf(
       "160 frames with the manager and the I/O workers: %llu C++ allocations (the driver's own: %llu), "
-      "%llu mallocs; %llu B uploaded, workers busy %.1f ms\n",
+      "%llu mallocs, %llu of them with no GL driver on the stack; %llu B uploaded, workers busy %.1f ms\n",
       static_cast<unsigned long long>(cxx),
       static_cast<unsigned long long>(test::AllocCounter::driver_new_count()),
-      static_cast<unsigned long long>(all), static_cast<unsigned long long>(uploaded), io_ms);
+      static_cast<unsigned long long>(all), static_cast<unsigned long long>(own),
+      static_cast<unsigned long long>(uploaded), io_ms);
   EXPECT_GT(decisions, 60u);
   // The maps are actions of the texture decision (joint): made while the boxes are in view and
   // refreshed every frame, given back once they are out of it and the textures want the room.
@@ -581,6 +582,10 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   EXPECT_GT(uploaded, 0u) << "the counted frames streamed";
   EXPECT_GT(io_ms, 0.0) << "the workers read during the counted frames";
   EXPECT_EQ(cxx, 0u);
+  // Nor a malloc on any of the loop's threads but inside the driver's own calls.
+  if (test::AllocCounter::counts_malloc()) {
+    EXPECT_EQ(own, 0u);
+  }
   // (test_texture_manager proves the treatment, estimate and decision make no allocation
   // of any kind, malloc included.)
 }
@@ -998,8 +1003,8 @@ static void refill_case(bool on_frame_thread) {
   // The refilled storage holds the pack's texels.
   std::vector<uint8_t> texels(pack.level(0, 0, 3).raw_bytes);
   ASSERT_EQ(pack.read_level(0, 0, 3, texels.data(), texels.size(), engine.persistent_arena()), Error::Ok);
-  EXPECT_EQ(worst_difference(fetch_level(st.texture(0), 0, pack.level(0, 0, 3).width, pack.level(0, 0, 3).height),
-                             texels),
+  EXPECT_EQ(worst_difference(
+                fetch_level(st.texture(0), 0, pack.level(0, 0, 3).width, pack.level(0, 0, 3).height), texels),
             0);
   st.release();
 }
@@ -1035,7 +1040,8 @@ static void no_room_case(bool copy_image) {
   const uint32_t target[2] = {approx(0, 2), approx(0, 0)}, order[2] = {0, 1};
   gpu::StreamStats sum;
   uint32_t coarsest = 0, frames = 0;
-  for (; frames < 400 && (st.resident(0) != target[0] || st.storage_base(0) != 2 || st.in_flight()); ++frames) {
+  for (; frames < 400 && (st.resident(0) != target[0] || st.storage_base(0) != 2 || st.in_flight());
+       ++frames) {
     const gpu::StreamStats fs = shipped_frame(engine, st, target, order, 1);
     sum.tail_shrinks += fs.tail_shrinks;
     coarsest = std::max(coarsest, st.resident_first(0));

@@ -147,6 +147,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   test::AllocCounter::stop();
   cxx_after_warmup = test::AllocCounter::new_count();
   const uint64_t driver_after_warmup = test::AllocCounter::driver_new_count();
+  const uint64_t own_mallocs = test::AllocCounter::own_malloc_count();
   rss_kib(&peak_20k, &rss_20k);
   end = settled();
   heap_at[samples++] = end.heap;
@@ -168,9 +169,9 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
               static_cast<unsigned long long>(w.engine.gpu().limit()));
   std::printf(
       "\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu (the GL driver's "
-      "own: %llu)\n",
+      "own: %llu); mallocs with no GL driver on the stack: %llu\n",
       kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup),
-      static_cast<unsigned long long>(driver_after_warmup));
+      static_cast<unsigned long long>(driver_after_warmup), static_cast<unsigned long long>(own_mallocs));
   std::printf(
       "peak RSS at frame %u: %ld KiB (RSS %ld KiB); after the driver's last shader compile (frame %u): "
       "%ld KiB; at frame %u: %ld KiB (RSS %ld KiB)\n",
@@ -184,6 +185,9 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       heap_max);
   EXPECT_EQ(violations, 0u);
   EXPECT_EQ(cxx_after_warmup, 0u);
+  if (test::AllocCounter::counts_malloc()) {
+    EXPECT_EQ(own_mallocs, 0u) << "the loop's threads malloc only inside the GL driver's calls";
+  }
   EXPECT_GT(decisions, kFrames / 2) << "an ID map treated and decided nearly every frame";
   EXPECT_GT(peak_1k, 0);
   // Flat, from the driver's last shader compile on (frame 1000 if none; the compiles are the

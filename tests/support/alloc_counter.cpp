@@ -29,11 +29,19 @@ namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<uint64_t> g_count{0};
 std::atomic<uint64_t> g_new_count{0};
-inline void note() {
-  if (g_counting.load(std::memory_order_relaxed)) g_count.fetch_add(1, std::memory_order_relaxed);
-}
+std::atomic<uint64_t> g_own_malloc_count{0};
 std::atomic<uint64_t> g_driver_new_count{0};
 thread_local bool t_in_note = false;
+bool from_driver();
+// A malloc-family call: counted, and counted as our own unless the GL driver is on its stack.
+inline void note() {
+  if (!g_counting.load(std::memory_order_relaxed)) return;
+  g_count.fetch_add(1, std::memory_order_relaxed);
+  if (t_in_note) return;  // (the classification's own calls)
+  t_in_note = true;
+  if (!from_driver()) g_own_malloc_count.fetch_add(1, std::memory_order_relaxed);
+  t_in_note = false;
+}
 // The GL driver's own C++ (llvmpipe compiles shader variants with LLVM when it first meets a
 // state): an operator new with libLLVM or a DRI/gallium driver on its call stack is the
 // driver's, counted apart. The stack is read with backtrace() (warmed up in start(), so that
@@ -45,7 +53,9 @@ bool from_driver() {
     Dl_info info;
     if (!dladdr(frames[i], &info) || !info.dli_fname) continue;
     const char* f = info.dli_fname;
-    if (std::strstr(f, "libLLVM") || std::strstr(f, "_dri.so") || std::strstr(f, "libgallium")) return true;
+    if (std::strstr(f, "libLLVM") || std::strstr(f, "_dri.so") || std::strstr(f, "libgallium") ||
+        std::strstr(f, "libEGL") || std::strstr(f, "libGLES") || std::strstr(f, "libglapi"))
+      return true;
   }
   return false;
 }
@@ -64,6 +74,7 @@ void AllocCounter::start() {
   g_count = 0;
   g_new_count = 0;
   g_driver_new_count = 0;
+  g_own_malloc_count = 0;
   g_counting = true;
 }
 uint64_t AllocCounter::stop() {
@@ -72,6 +83,7 @@ uint64_t AllocCounter::stop() {
 }
 uint64_t AllocCounter::new_count() { return g_new_count.load(); }
 uint64_t AllocCounter::driver_new_count() { return g_driver_new_count.load(); }
+uint64_t AllocCounter::own_malloc_count() { return g_own_malloc_count.load(); }
 bool AllocCounter::counts_malloc() {
 #if defined(TRIAGE_TEST_ASAN) || defined(TRIAGE_TEST_TSAN)
   return false;

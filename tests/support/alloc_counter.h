@@ -16,6 +16,10 @@ struct AllocCounter {
   // operator new calls made by the GL driver's own C++ (libLLVM, the DRI driver on the call
   // stack: llvmpipe compiling a shader variant it meets for the first time), not in new_count.
   static uint64_t driver_new_count();
+  // Malloc-family calls (operator new's among them) with no GL driver library (libLLVM, a
+  // DRI/gallium driver, libEGL, libGLES, libglapi) on the call stack: the engine's own, on any
+  // thread (the frame thread, the upload thread, the I/O workers). Only where counts_malloc().
+  static uint64_t own_malloc_count();
   static bool counts_malloc();  // false under ASan (operator new is still counted) and TSan
   static bool counts_new();     // false under TSan (its runtime owns operator new)
 };

@@ -23,7 +23,7 @@ struct WalkStats {
   uint32_t latency_max = 0;
   uint64_t visible_texture_frames = 0, below_wanted_texture_frames = 0;
   uint64_t requests_cancelled = 0, reads_discarded = 0;
-  uint64_t frame_waits = 0;        // StreamStats::frame_waits, summed
+  uint64_t frame_waits = 0;         // StreamStats::frame_waits, summed
   uint32_t frames_that_waited = 0;  // frames with one or more
   uint64_t refills = 0, tail_shrinks = 0;
   Error first_io_error = Error::Ok;

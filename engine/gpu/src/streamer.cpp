@@ -239,8 +239,7 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
     // into view at its tail until its whole chain had arrived).
     // (Not while fill_now() fills the replacement: it swaps once every level is in.) A refill
     // in the same format does the same.
-    if (filling(t) && (s.first == s.base || (early_swap && s.first <= cur_[t].first)))
-      swap_in(t, stats);
+    if (filling(t) && (s.first == s.base || (early_swap && s.first <= cur_[t].first))) swap_in(t, stats);
   } else if (&s == &cur_[t]) {
     sync_state(t);
   }
@@ -445,7 +444,9 @@ bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, boo
   const uint32_t last = last_level(*pack_, t);
   first = std::min(first, last);
   if (first <= c.base) return true;  // nothing held finer than that
-  auto fits = [&](uint32_t j) { return engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, c.format, j)); };
+  auto fits = [&](uint32_t j) {
+    return engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, c.format, j));
+  };
   // Room that the uploader's finished copies give back is taken first.
   if (event_count_ > 0 && !fits(first)) apply_done(stats);
   uint32_t to = first;
@@ -455,7 +456,7 @@ bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, boo
   if (!copy_image_) {  // the kept levels read again into the new storage, the old one sampled meanwhile
     if (begin_refill(t, to, stats) != Error::Ok) return false;
   } else {
-    const uint32_t freed = to > c.first ? to - c.first : 0;  // (a refill counts them at its swap)
+    const uint32_t freed = to > c.first ? to - c.first : 0;         // (a refill counts them at its swap)
     if (restorage(t, to, false, stats) != Error::Ok) return false;  // waits (the uploader's queue)
     stats->levels_freed += freed;
   }
@@ -642,7 +643,8 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
     }
     s = &working(t);
   } else {  // another format, or a refill: its storage is made when its coarsest level arrives
-    if (n.gl || l != last_level(*pack_, t)) return Error::Ok;  // (copies in this format under way: after them)
+    if (n.gl || l != last_level(*pack_, t))
+      return Error::Ok;  // (copies in this format under way: after them)
     if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
       if (event_count_ > 0) {  // (room to come, as above)
         *out = Take::Partial;

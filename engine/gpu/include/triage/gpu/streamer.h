@@ -6,10 +6,14 @@
 //
 // Changing the state makes new storage and frees the old:
 //   - finer or coarser in the same format: new storage for the new sub-pyramid, the kept
-//     levels copied GPU-side (glCopyImageSubData, GLES 3.2; re-read from the pack without
-//     it), the old storage deleted at once; new finer levels then stream in, coarsest first,
-//     each sampled once complete (GL_TEXTURE_BASE_LEVEL). For that instant both storages are
-//     held and charged: the transient the manager plans room for.
+//     levels copied GPU-side (glCopyImageSubData, GLES 3.2), the old storage deleted once the
+//     copies are done; new finer levels then stream in, coarsest first, each sampled once
+//     complete (GL_TEXTURE_BASE_LEVEL). For that instant both storages are held and charged:
+//     the transient the manager plans room for. Without copy-image (GLES 3.0, 3.1) the new
+//     storage is a refill: filled from the pack like a change of format (below), the old one
+//     sampled meanwhile. A shrink the pool cannot hold beside the old storage waits for room;
+//     where nothing under way gives room back, it goes to the finest coarser storage that fits
+//     and the growth back streams in later (StreamStats::tail_shrinks).
 //   - another format: a replacement storage in the new format fills from the pack, coarsest
 //     level first, while the old one is still sampled; once its finest complete level is as
 //     fine as the old one's it replaces the old and refines like any storage. Both are charged
@@ -23,7 +27,8 @@
 // a new storage replaces the old, a freed one is deleted) in the order it was issued. Without
 // an upload thread they run inline, bounded also by the time left in the caller's slice at the
 // measured cost per byte of each format. A level arrives over as many frames as it needs; no
-// frame waits for a read or an upload unless the caller asks (deterministic runs, load_now).
+// frame waits for a read or an upload unless the caller asks (deterministic runs, load_now,
+// evict_to), and every wait a streaming frame would make is counted (StreamStats::frame_waits).
 // Read errors come back as named errors counted in StreamStats; the texture keeps what is
 // resident. No heap use after init().
 #pragma once
@@ -221,7 +226,9 @@ class TextureStreamer {
   // by the streaming while the old storage is sampled: a context without copy-image.
   Error begin_refill(uint32_t t, uint32_t base, StreamStats* stats);
   // t's replacement is filled from the pack (another format, or a refill), not by copies.
-  bool filling(uint32_t t) const { return next_[t].gl && (next_[t].format != cur_[t].format || next_[t].refill); }
+  bool filling(uint32_t t) const {
+    return next_[t].gl && (next_[t].format != cur_[t].format || next_[t].refill);
+  }
   // Issues block rows *rows.. of level s.issued - 1 from `data`, as many as `limit` bytes, the
   // uploader's queue and (inline) the slice allow (at least one when `progress`); *done once
   // every row is issued (the level is complete when its Level event applies).
