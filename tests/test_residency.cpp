@@ -958,7 +958,16 @@ gpu::StreamStats shipped_frame(EngineCore& engine, gpu::TextureStreamer& st, con
   engine.end_frame();
   glFinish();  // (the GPU done with the frame, as a frame's draws give it time: uploads into a sampled
                // storage wait for its fence, polled, never waited on)
+  std::this_thread::sleep_for(std::chrono::milliseconds(1));  // (the workers' time, as a frame's draws give)
   return fs;
+}
+// Frames go on while `more` and less than 30 s have passed: the reads arrive when the I/O
+// workers get a core (the machine is shared), not by a frame count.
+template <class More>
+bool more_frames(uint32_t frame, More more) {
+  static std::chrono::steady_clock::time_point start;
+  if (frame == 0) start = std::chrono::steady_clock::now();
+  return more() && std::chrono::steady_clock::now() - start < std::chrono::seconds(30);
 }
 }  // namespace
 
@@ -980,7 +989,8 @@ static void refill_case(bool on_frame_thread) {
   const uint32_t order = 0;
   gpu::StreamStats sum;
   auto walk_to = [&](uint32_t target, uint32_t coarsest, const char* what) {
-    for (uint32_t frame = 0; frame < 400 && (st.resident(0) != target || st.replacement(0)); ++frame) {
+    for (uint32_t frame = 0;
+         more_frames(frame, [&] { return st.resident(0) != target || st.replacement(0); }); ++frame) {
       const gpu::StreamStats fs = shipped_frame(engine, st, &target, &order, 1);
       sum.refills += fs.refills;
       sum.copied_bytes += fs.copied_bytes;
@@ -1040,7 +1050,8 @@ static void no_room_case(bool copy_image) {
   const uint32_t target[2] = {approx(0, 2), approx(0, 0)}, order[2] = {0, 1};
   gpu::StreamStats sum;
   uint32_t coarsest = 0, frames = 0;
-  for (; frames < 400 && (st.resident(0) != target[0] || st.storage_base(0) != 2 || st.in_flight());
+  for (; more_frames(
+           frames, [&] { return st.resident(0) != target[0] || st.storage_base(0) != 2 || st.in_flight(); });
        ++frames) {
     const gpu::StreamStats fs = shipped_frame(engine, st, target, order, 1);
     sum.tail_shrinks += fs.tail_shrinks;
