@@ -72,6 +72,11 @@ target_compile_definitions(test_scene PRIVATE TRIAGE_SOURCE_DIR="${PROJECT_SOURC
 triage_test(test_culling test_culling.cpp)
 triage_test(test_allocator test_allocator.cpp)
 triage_test(test_texture_manager test_texture_manager.cpp)
+# The residency state machine: linked against the core alone (no GL, no context).
+add_executable(test_residency_machine test_residency_machine.cpp)
+target_link_libraries(test_residency_machine PRIVATE triage_core GTest::gtest_main)
+triage_warnings(test_residency_machine)
+gtest_discover_tests(test_residency_machine DISCOVERY_TIMEOUT 60 PROPERTIES LABELS test_residency_machine)
 triage_test(test_metrics test_metrics.cpp)
 triage_test(test_envmap test_envmap.cpp)
 triage_test(test_envmap_gl test_envmap_gl.cpp)

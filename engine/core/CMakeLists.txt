@@ -15,6 +15,7 @@ triage_module(NAME core DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/gpu_memory.cpp
   src/allocator.cpp
   src/texture_manager.cpp
+  src/residency_machine.cpp
   src/envmap.cpp
 )
 target_link_libraries(triage_core

@@ -7,6 +7,7 @@
 #include "triage/assert.h"
 #include "triage/gpu/gl_formats.h"
 #include "triage/platform/gl.h"
+#include "triage/residency_machine.h"
 #include "triage/texture_manager.h"
 
 namespace triage::gpu {
@@ -179,6 +180,26 @@ void TextureStreamer::sample_from_first(const Storage& s) {
   GL_CHECK(glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_BASE_LEVEL, GLint(s.first - s.base)));
 }
 
+TextureResidency TextureStreamer::record(uint32_t t) const {
+  auto rec = [](const Storage& s) {
+    StorageRecord r;
+    r.held = s.gl != 0;
+    r.refill = s.refill;
+    r.format = s.format;
+    r.base = s.base;
+    r.first = s.first;
+    r.issued = s.issued;
+    return r;
+  };
+  TextureResidency r;
+  r.cur = rec(cur_[t]);
+  r.next = rec(next_[t]);
+  r.last = last_level(*pack_, t);
+  r.copy_image = copy_image_;
+  r.read_failed = io_failed_[t] != 0;
+  return r;
+}
+
 void TextureStreamer::abandon_change(uint32_t t) {
   if (!filling(t)) return;
   forget_partial(t);
@@ -239,7 +260,7 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
     // into view at its tail until its whole chain had arrived).
     // (Not while fill_now() fills the replacement: it swaps once every level is in.) A refill
     // in the same format does the same.
-    if (filling(t) && (s.first == s.base || (early_swap && s.first <= cur_[t].first))) swap_in(t, stats);
+    if (residency_replacement_sampled(record(t), early_swap)) swap_in(t, stats);
   } else if (&s == &cur_[t]) {
     sync_state(t);
   }
@@ -517,36 +538,15 @@ void TextureStreamer::swap_in(uint32_t t, StreamStats* stats) {
 
 bool TextureStreamer::plan_span(uint32_t t, uint32_t want, Span* out) {
   if (!used(t) || io_failed_[t] || want == TextureManager::kNotVisible || want == state_[t]) return false;
-  const Storage& c = cur_[t];
-  const Storage& n = next_[t];
-  const uint32_t f = approx_format(want);
-  uint32_t j = std::min(approx_level(want), last_level(*pack_, t));
-  if (f >= pack_->texture(t).format_count) return false;
-  uint32_t from = 0;                  // the coarsest level not issued
-  uint64_t room = 0;                  // new storage its reads will need
-  if (n.gl) {                         // a replacement under way
-    if (n.format != f) return false;  // (another format: abandoned in stream())
-    if (!filling(t)) {
-      j = std::max(j, n.base);  // finer than it holds: after its swap
-    } else {
-      if (n.base < j) return false;  // (abandoned in stream())
-      j = n.base;                    // (a refill coarser than wanted: the rest after its swap)
-    }
-    if (j >= n.issued) return false;
-    from = n.issued;
-  } else if (f == c.format && (copy_image_ || j >= c.base)) {
-    if (j >= c.issued) return false;  // issued already (or a shrink: no reads)
-    if (j < c.base) {                 // new storage from j: room for it beside what the plan's others take
-      room = storage_bytes(t, f, j);
-      if (!fits_soon(plan_room_ + room)) return false;  // waits
-    }
-    from = c.issued;
-  } else {  // another format, or finer in this one without copy-image: every level into new storage
+  if (approx_format(want) >= pack_->texture(t).format_count) return false;
+  const ResidencyReads reads = residency_reads(record(t), want);
+  if (reads.into == ResidencyReads::None || reads.from <= reads.to) return false;
+  const uint32_t f = reads.format, from = reads.from, j = reads.to;
+  uint64_t room = 0;  // new storage its reads will need, beside what the plan's others take
+  if (reads.new_storage()) {
     room = storage_bytes(t, f, j);
     if (!fits_soon(plan_room_ + room)) return false;  // waits
-    from = last_level(*pack_, t) + 1;
   }
-  if (from <= j) return false;
   plan_room_ += room;
   *out = Span{t, f, from, j};
   return true;
@@ -612,18 +612,16 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   const uint32_t t = h.req.texture, f = h.req.format, l = h.req.level;
   const uint32_t want = target[t];
   if (!used(t) || want == TextureManager::kNotVisible || io_failed_[t]) return Error::Ok;
-  const uint32_t wf = approx_format(want), wj = std::min(approx_level(want), last_level(*pack_, t));
-  if (f != wf || l < wj) return Error::Ok;
   Storage& c = cur_[t];
   Storage& n = next_[t];
   Storage* s = nullptr;
-  if (filling(t)) {  // a change of format or a refill under way
-    if (f != n.format || l < n.base || l + 1 != n.issued) return Error::Ok;
-    s = &n;
-  } else if (f == c.format && (copy_image_ || wj >= c.base)) {
-    if (l + 1 != working(t).issued) return Error::Ok;  // issued already, or out of order
-    if (l < working(t).base) {  // finer than the storage holds: new storage from wj, kept levels copied
-      if (n.gl || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
+  const ResidencyTake take = residency_take(record(t), f, l, want);
+  switch (take.kind) {
+    case ResidencyTake::Stale: return Error::Ok;
+    case ResidencyTake::Replacement: s = &n; break;
+    case ResidencyTake::Grow:  // finer than the storage holds: new storage from the wanted level, kept levels
+                               // copied
+      if (n.gl || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, take.base))) {
         // A replacement under way, or room that storages being replaced or freed will give
         // back once the uploader is done: the read waits for it (not read again later).
         if (event_count_ > 0) {
@@ -636,31 +634,31 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
         *out = Take::Partial;
         return Error::Ok;
       }
-      if (Error e = restorage(t, wj, false, stats); e != Error::Ok) {
+      if (Error e = restorage(t, take.base, false, stats); e != Error::Ok) {
         if (e == Error::ContainerFull) *out = Take::Partial;  // the uploader's queue is full: next frame
         return e == Error::TexturePoolFull || e == Error::ContainerFull ? Error::Ok : e;
       }
-    }
-    s = &working(t);
-  } else {  // another format, or a refill: its storage is made when its coarsest level arrives
-    if (n.gl || l != last_level(*pack_, t))
-      return Error::Ok;  // (copies in this format under way: after them)
-    if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, wj))) {
-      if (event_count_ > 0) {  // (room to come, as above)
-        *out = Take::Partial;
-        waiting_room_ = true;
+      s = &working(t);
+      break;
+    case ResidencyTake::Working: s = &working(t); break;
+    case ResidencyTake::Replace:  // another format, or a refill: made now its coarsest level has arrived
+      if (!engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, take.base))) {
+        if (event_count_ > 0) {  // (room to come, as above)
+          *out = Take::Partial;
+          waiting_room_ = true;
+        }
+        return Error::Ok;
       }
-      return Error::Ok;
-    }
-    if (Error e = make_storage(t, f, wj, &n); e != Error::Ok) {
-      if (e == Error::ContainerFull) *out = Take::Partial;
-      return e == Error::GlError ? e : Error::Ok;  // no room: waits
-    }
-    if (f == c.format) {  // (no copy-image: the kept levels read again, the old storage sampled meanwhile)
-      n.refill = true;
-      ++stats->refills;
-    }
-    s = &n;
+      if (Error e = make_storage(t, f, take.base, &n); e != Error::Ok) {
+        if (e == Error::ContainerFull) *out = Take::Partial;
+        return e == Error::GlError ? e : Error::Ok;  // no room: waits
+      }
+      if (take.refill) {  // (no copy-image: the kept levels read again, the old storage sampled meanwhile)
+        n.refill = true;
+        ++stats->refills;
+      }
+      s = &n;
+      break;
   }
   if (s->made != frame_ && !gpu_idle()) {  // a submitted frame may still sample it: next frame
     *out = Take::Partial;
@@ -719,17 +717,8 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
   settle(wait, stats);
   // A change to another format, or a refill, that is no longer wanted gives its room back (a
   // refill coarser than wanted goes on: the rest comes after its swap).
-  for (uint32_t t = 0; t < count_; ++t) {
-    if (!filling(t)) continue;
-    const Storage& nx = next_[t];
-    const uint32_t want = target[t];
-    if (want == TextureManager::kNotVisible || approx_format(want) != nx.format) {
-      abandon_change(t);
-      continue;
-    }
-    const uint32_t wj = std::min(approx_level(want), last_level(*pack_, t));
-    if (nx.format != cur_[t].format ? wj != nx.base : wj > nx.base) abandon_change(t);
-  }
+  for (uint32_t t = 0; t < count_; ++t)
+    if (next_[t].gl && residency_abandons(record(t), target[t])) abandon_change(t);
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer
   // level whose fill was abandoned (the target moved back to the sampled state) has nothing to
@@ -749,12 +738,11 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
     uint32_t shrunk = 0;
     waiting = 0;
     for (uint32_t t = 0; t < count_; ++t) {
-      const uint32_t want = target[t];
-      if (!used(t) || want == TextureManager::kNotVisible || approx_format(want) != cur_[t].format) continue;
+      if (!used(t)) continue;
+      const uint32_t to = residency_shrinks_to(record(t), target[t]);
       // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
-      if (std::min(approx_level(want), last_level(*pack_, t)) > cur_[t].base && !next_[t].gl &&
-          (cur_[t].made == frame_ || gpu_idle())) {
-        if (shrink(t, approx_level(want), stats, coarser))  // may wait for room
+      if (to != kNoStep && (cur_[t].made == frame_ || gpu_idle())) {
+        if (shrink(t, to, stats, coarser))  // may wait for room
           ++shrunk;
         else
           ++waiting;

@@ -43,6 +43,7 @@
 #include "triage/gpu/gl_uploader.h"
 #include "triage/gpu/stream_io.h"
 #include "triage/pack_reader.h"
+#include "triage/residency_machine.h"
 #include "triage/scheduler.h"
 
 namespace triage::gpu {
@@ -225,10 +226,11 @@ class TextureStreamer {
   // A replacement for t in its own format from `base` (next_[t], refill), filled from the pack
   // by the streaming while the old storage is sampled: a context without copy-image.
   Error begin_refill(uint32_t t, uint32_t base, StreamStats* stats);
+  // t's storages as the residency state machine sees them (residency_machine.h): the steps
+  // it takes are decided there, carried out here.
+  TextureResidency record(uint32_t t) const;
   // t's replacement is filled from the pack (another format, or a refill), not by copies.
-  bool filling(uint32_t t) const {
-    return next_[t].gl && (next_[t].format != cur_[t].format || next_[t].refill);
-  }
+  bool filling(uint32_t t) const { return record(t).filling(); }
   // Issues block rows *rows.. of level s.issued - 1 from `data`, as many as `limit` bytes, the
   // uploader's queue and (inline) the slice allow (at least one when `progress`); *done once
   // every row is issued (the level is complete when its Level event applies).
