@@ -30,7 +30,9 @@
 // frame waits for a read or an upload unless the caller asks (deterministic runs, load_now,
 // evict_to), and every wait a streaming frame would make is counted (StreamStats::frame_waits).
 // Read errors come back as named errors counted in StreamStats; the texture keeps what is
-// resident. No heap use after init().
+// resident. No heap use after init(). Which step a texture takes next (abandon, shrink, read,
+// grow, replace) is decided by the core's residency state machine (residency_machine.h); this
+// is its GL backend: storages, copies, uploads, fences, the room and the reads.
 #pragma once
 
 #include <GLES3/gl3.h>
