@@ -338,6 +338,56 @@ TEST(Scheduler, UnitLongerThanSliceIsMeasuredAsOverrun) {
   EXPECT_EQ(s.stats().last_frame_ns, 5000u);
 }
 
+// One slice over a frame's several runs (issue 36: the residency controller runs its
+// pipeline, streaming and environment maps before the draws and the streaming again after them,
+// on one scheduler): each run steps only its phase's tasks, in what the frame's earlier runs
+// left; time spent between the runs (the draws) is not the tasks'; each task's time is reported.
+TEST(Scheduler, ThePhasesOfAFrameShareOneSlice) {
+  constexpr uint32_t kBefore = 1, kAfter = 2;
+  FakeClock fc;
+  TimeSliceScheduler s;
+  s.init(fc.clock(), 1000, /*ordered=*/true);
+  CountingTask pipeline(&fc, 1000, 100), stream(&fc, 1000, 100);
+  ASSERT_EQ(s.add(&pipeline, kBefore), Error::Ok);
+  ASSERT_EQ(s.add(&stream, kBefore | kAfter), Error::Ok);
+  s.begin_frame();
+  s.run(kBefore);  // the pipeline takes the whole slice: the stream waits
+  EXPECT_EQ(pipeline.steps, 1);
+  EXPECT_EQ(stream.steps, 0);
+  EXPECT_EQ(s.left_ns(), 0u);
+  fc.t += 50'000;  // the draws
+  s.run(kAfter);   // the first task of a run always steps once (one unit: no time left)
+  EXPECT_EQ(pipeline.steps, 1) << "not in this phase";
+  EXPECT_EQ(stream.steps, 1);
+  s.end_frame();
+  EXPECT_EQ(s.stats().last_frame_ns, 1100u) << "the draws are not the tasks' time";
+  EXPECT_EQ(s.task_ns(&pipeline), 1000u);
+  EXPECT_EQ(s.task_ns(&stream), 100u);
+  // A cheap first run leaves the rest of the slice to the run after the draws.
+  CountingTask cheap(&fc, 1000, 100);
+  TimeSliceScheduler t;
+  t.init(fc.clock(), 1000, true);
+  struct OneUnit : TimeSliceTask {
+    FakeClock* clock;
+    explicit OneUnit(FakeClock* c) : clock(c) {}
+    TaskStatus step(const SliceContext&) override {
+      clock->t += 300;
+      return TaskStatus::Continue;
+    }
+  } decide(&fc);
+  ASSERT_EQ(t.add(&decide, kBefore), Error::Ok);
+  ASSERT_EQ(t.add(&cheap, kAfter), Error::Ok);
+  t.begin_frame();
+  t.run(kBefore);
+  EXPECT_EQ(t.left_ns(), 700u);
+  fc.t += 50'000;
+  t.run(kAfter);
+  t.end_frame();
+  EXPECT_EQ(t.task_ns(&cheap), 700u) << "7 units of 100 in the 700 left";
+  EXPECT_EQ(t.stats().last_frame_ns, 1000u);
+  EXPECT_EQ(t.stats().overrun_frames, 0u);
+}
+
 TEST(Scheduler, RefusesSeventeenthTask) {
   FakeClock fc;
   TimeSliceScheduler s;

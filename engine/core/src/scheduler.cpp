@@ -2,31 +2,37 @@
 
 namespace triage {
 
-Error TimeSliceScheduler::add(TimeSliceTask* task) {
+Error TimeSliceScheduler::add(TimeSliceTask* task, uint32_t phases) {
   if (task == nullptr) return Error::InvalidArgument;
   if (count_ == kMaxTasks) return Error::SchedulerFull;
+  phases_[count_] = phases;
+  task_ns_[count_] = 0;
   tasks_[count_++] = task;
   return Error::Ok;
 }
 
-void TimeSliceScheduler::run_frame() {
+void TimeSliceScheduler::begin_frame() {
+  spent_ns_ = 0;
+  steps_ = 0;
+  for (uint32_t i = 0; i < count_; ++i) task_ns_[i] = 0;
+}
+
+void TimeSliceScheduler::run(uint32_t phase) {
   const uint64_t start = clock_.now_ns();
-  const uint64_t deadline = start + slice_ns_;
-  const SliceContext ctx(clock_, deadline);
-  uint32_t steps = 0;
+  const SliceContext ctx(clock_, start + left_ns());
   const uint32_t n = count_;
   if (next_ >= n || ordered_) next_ = 0;
-  // Each task steps at most once per frame; the first always does so that a frame
+  // Each task of the phase steps at most once per run; the first always does so that a run
   // makes progress, the others only while the slice lasts.
-  uint32_t visited = 0;
+  uint32_t steps = 0;
   uint32_t i = next_;
-  while (visited < n) {
+  for (uint32_t visited = 0; visited < n; ++visited, i = (i + 1) % n) {
+    if (!(phases_[i] & phase)) continue;
     if (steps > 0 && !ctx.has_time()) break;
-    TimeSliceTask* t = tasks_[i];
     ++steps;
-    ++visited;
-    if (t->step(ctx) == TaskStatus::Done) tasks_[i] = nullptr;
-    i = (i + 1) % n;
+    const uint64_t t0 = clock_.now_ns();
+    if (tasks_[i]->step(ctx) == TaskStatus::Done) tasks_[i] = nullptr;
+    task_ns_[i] += clock_.now_ns() - t0;
   }
   next_ = n ? i : 0;
   // Compact away finished tasks, keeping the rotation order.
@@ -34,18 +40,42 @@ void TimeSliceScheduler::run_frame() {
   uint32_t new_next = 0;
   for (uint32_t r = 0; r < n; ++r) {
     if (r == next_) new_next = w;
-    if (tasks_[r]) tasks_[w++] = tasks_[r];
+    if (tasks_[r]) {
+      tasks_[w] = tasks_[r];
+      phases_[w] = phases_[r];
+      task_ns_[w] = task_ns_[r];
+      ++w;
+    }
   }
   for (uint32_t r = w; r < n; ++r) tasks_[r] = nullptr;
   count_ = w;
   next_ = w ? new_next % w : 0;
+  spent_ns_ += clock_.now_ns() - start;
+  steps_ += steps;
+}
 
-  const uint64_t spent = clock_.now_ns() - start;
-  stats_.last_frame_ns = spent;
-  if (spent > stats_.max_frame_ns) stats_.max_frame_ns = spent;
-  if (spent > slice_ns_) ++stats_.overrun_frames;
-  stats_.steps_last_frame = steps;
+void TimeSliceScheduler::end_frame() {
+  stats_.last_frame_ns = spent_ns_;
+  if (spent_ns_ > stats_.max_frame_ns) stats_.max_frame_ns = spent_ns_;
+  if (spent_ns_ > slice_ns_) ++stats_.overrun_frames;
+  stats_.steps_last_frame = steps_;
   ++stats_.frames;
+  for (uint32_t i = 0; i < kMaxTasks; ++i) {
+    last_task_[i] = i < count_ ? tasks_[i] : nullptr;
+    last_task_ns_[i] = i < count_ ? task_ns_[i] : 0;
+  }
+}
+
+void TimeSliceScheduler::run_frame() {
+  begin_frame();
+  run();
+  end_frame();
+}
+
+uint64_t TimeSliceScheduler::task_ns(const TimeSliceTask* task) const {
+  for (uint32_t i = 0; i < kMaxTasks; ++i)
+    if (last_task_[i] == task) return last_task_ns_[i];
+  return 0;
 }
 
 }  // namespace triage

@@ -110,11 +110,12 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
                   true);
   pipeline_task_.c = this;
   stream_task_.c = this;
+  envmap_task_.c = this;
   level_gain_.m = &manager_;
   level_gain_.pack = &pack;
   if (options_.policy != TexturePolicy::Gold) {
-    if (Error e = scheduler_.add(&pipeline_task_); e != Error::Ok) return e;
-    if (Error e = scheduler_.add(&stream_task_); e != Error::Ok) return e;
+    if (Error e = scheduler_.add(&pipeline_task_, kBeforeDraw); e != Error::Ok) return e;
+    if (Error e = scheduler_.add(&stream_task_, kBeforeDraw | kAfterDraw); e != Error::Ok) return e;
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
   upload_busy_ns_ = scene.streamer().uploader().busy_ns();
@@ -123,6 +124,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
     if (options_.deterministic) eo.target_ms = 0;
     eo.joint = joint_;
     if (Error e = envmaps_.init(engine, pack, scene, eo, detail); e != Error::Ok) return e;
+    if (Error e = scheduler_.add(&envmap_task_, kEnvMaps); e != Error::Ok) return e;
   }
   return Error::Ok;
 }
@@ -295,16 +297,19 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
 Error ResidencyController::pump(ResidencyFrame* out) {
   // What the workers read during the draw, uploaded in what is left of the frame's slice.
   // Not in deterministic runs: what has arrived by now depends on the clock.
-  if (options_.deterministic || options_.policy == TexturePolicy::Gold || !scene_->streamer().in_flight())
+  // The frame's slice: what the run before the draws left of it.
+  if (options_.deterministic || options_.policy == TexturePolicy::Gold || !scene_->streamer().in_flight() ||
+      scheduler_.left_ns() == 0) {
+    scheduler_.end_frame();
     return Error::Ok;
-  const uint64_t slice = uint64_t(engine_->desc().allocator_slice_us) * 900;
-  const uint64_t spent = uint64_t(out->manager_ms * 1e6);
-  if (spent >= slice) return Error::Ok;
+  }
   const Stopwatch t0;
-  const SliceContext ctx(engine_->clock(), engine_->clock().now_ns() + (slice - spent));
   frame_out_ = out;
-  const Error e = stream_step(ctx);
+  task_error_ = Error::Ok;
+  scheduler_.run(kAfterDraw);
+  scheduler_.end_frame();
   frame_out_ = nullptr;
+  const Error e = task_error_;
   out->pump_ms = t0.ms();
   out->pump_cpu_ms = t0.cpu_ms();
   out->manager_ms += out->pump_ms;
@@ -355,17 +360,33 @@ TaskStatus ResidencyController::StreamTask::step(const SliceContext& ctx) {
   return TaskStatus::Continue;
 }
 
+TaskStatus ResidencyController::EnvMapTask::step(const SliceContext& ctx) {
+  const Stopwatch t0;
+  ResidencyFrame* out = c->frame_out_;
+  TextureManager* seen = c->options_.policy == TexturePolicy::Gold ? nullptr : &c->manager_;
+  (void)ctx;  // (bounded by the frame-time allowance, not the CPU slice: residency.h)
+  const Error e = c->envmaps_.update(seen, out->treated, c->last_frame_ms_, &out->env);
+  c->envmap_ms_ = t0.ms();
+  c->envmap_cpu_ms_ = t0.cpu_ms();
+  if (e != Error::Ok && c->task_error_ == Error::Ok) c->task_error_ = e;
+  return TaskStatus::Continue;
+}
+
 Error ResidencyController::update(ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   const Stopwatch start;
   frame_out_ = out;
   task_error_ = Error::Ok;
-  scheduler_.run_frame();
+  envmap_ms_ = envmap_cpu_ms_ = 0;
+  scheduler_.begin_frame();  // (ended by pump(), after the draws)
+  scheduler_.run(kBeforeDraw);
+  scheduler_.run(kEnvMaps);
   frame_out_ = nullptr;
   if (task_error_ != Error::Ok) return task_error_;
   track_latency(~0ull, out);
-  out->manager_ms = start.ms();
-  out->manager_cpu_ms = start.cpu_ms();
+  // The texture work: the run but the environment maps' step (EnvMapFrame::ms).
+  out->manager_ms = std::max(0.0, start.ms() - envmap_ms_);
+  out->manager_cpu_ms = std::max(0.0, start.cpu_ms() - envmap_cpu_ms_);
   const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
   out->over_slice = out->manager_ms > slice_ms;
   out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
@@ -415,10 +436,6 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   engine_->begin_frame();
   *out = ResidencyFrame{};
   if (Error e = update(out); e != Error::Ok) return e;
-  if (options_.envmaps) {
-    TextureManager* seen = options_.policy == TexturePolicy::Gold ? nullptr : &manager_;
-    if (Error e = envmaps_.update(seen, out->treated, last_frame_ms_, &out->env); e != Error::Ok) return e;
-  }
   target.bind();
   const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug);
   if (stats) *stats = st;

@@ -1,7 +1,9 @@
 // Time-slice scheduler: the per-frame work of the resource allocator (ID-map treatment,
-// metrics, allocation, uploads; paper §5.2.4, METHOD.md §2 "Amortise") is cut into
-// bounded steps that resume next frame. Each frame the scheduler gives its tasks at most
-// `slice_ns` between them and measures what they really took.
+// metrics, allocation, uploads, environment-map refresh; paper §5.2.4, METHOD.md §2
+// "Amortise") is cut into bounded steps that resume next frame. Each frame the scheduler gives
+// its tasks at most `slice_ns` between them — over one run, or several at points of the frame
+// (phases: before the draws, after them) that share the one slice — and measures what they
+// and each task really took.
 #pragma once
 
 #include <cstdint>
@@ -43,6 +45,9 @@ struct SchedulerStats {
   uint32_t steps_last_frame = 0;
 };
 
+// Phases of a frame a task runs in (a mask): every task is registered with its own.
+constexpr uint32_t kPhaseAll = ~0u;
+
 class TimeSliceScheduler {
  public:
   static constexpr uint32_t kMaxTasks = 16;
@@ -55,12 +60,23 @@ class TimeSliceScheduler {
     ordered_ = ordered;
   }
 
-  // Registers a task (owned by the caller) to run from the next frame on.
-  [[nodiscard]] Error add(TimeSliceTask* task);
-  // Runs the tasks for one frame, round robin from where the last frame stopped (ordered:
-  // from the first), until the slice is used or every task has stepped once. Finished
-  // tasks are dropped.
+  // Registers a task (owned by the caller) to run from the next frame on, in the phases of
+  // `phases` (a mask of the caller's phase bits).
+  [[nodiscard]] Error add(TimeSliceTask* task, uint32_t phases = kPhaseAll);
+  // One frame in several runs: begin_frame(), run(phase) at each point of the frame, then
+  // end_frame(). Each run steps the tasks of that phase, round robin from where the last run
+  // stopped (ordered: from the first), each at most once, until the slice — what the frame's
+  // runs so far have not spent of it — is used; the run's first task always steps (progress).
+  // Finished tasks are dropped.
+  void begin_frame();
+  void run(uint32_t phase = kPhaseAll);
+  void end_frame();
+  // begin_frame(); run(); end_frame().
   void run_frame();
+  // What this frame's runs have left of the slice.
+  uint64_t left_ns() const { return spent_ns_ < slice_ns_ ? slice_ns_ - spent_ns_ : 0; }
+  // The time task `task` took in the last frame's runs (0: not registered or did not step).
+  uint64_t task_ns(const TimeSliceTask* task) const;
 
   uint32_t active_tasks() const { return count_; }
   const SchedulerStats& stats() const { return stats_; }
@@ -71,6 +87,12 @@ class TimeSliceScheduler {
   uint64_t slice_ns_ = 0;
   bool ordered_ = false;
   TimeSliceTask* tasks_[kMaxTasks] = {};
+  uint32_t phases_[kMaxTasks] = {};
+  uint64_t task_ns_[kMaxTasks] = {};  // this frame's, by task slot
+  uint64_t last_task_ns_[kMaxTasks] = {};
+  const TimeSliceTask* last_task_[kMaxTasks] = {};
+  uint32_t steps_ = 0;
+  uint64_t spent_ns_ = 0;  // this frame's runs so far
   uint32_t count_ = 0;
   uint32_t next_ = 0;
   SchedulerStats stats_{};

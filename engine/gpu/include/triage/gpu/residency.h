@@ -154,15 +154,25 @@ class ResidencyController {
   const uint32_t* latency_histogram() const { return latency_hist_.data(); }
 
  private:
-  // The manager's pipeline and the streaming, the two tasks of the frame's time slice
-  // (triage/scheduler.h): each steps in bounded units while the slice has time, and resumes
-  // next frame where it stopped.
+  // The frame's one time slice (triage/scheduler.h, EngineDesc::allocator_slice_us): the
+  // manager's pipeline, the streaming and the environment maps' refresh are its tasks, each
+  // stepping in bounded units while the slice has time and resuming next frame where it
+  // stopped. Before the draws the pipeline and the streaming run, then the environment maps in
+  // a run of their own: their steps are GPU work (captures, filters), as many as the frame-time
+  // controller's allowance (EnvMapOptions::target_ms) gives, whatever the CPU slice holds; the
+  // scheduler counts their CPU time against the slice. After the draws (the pump) the streaming
+  // runs again in what the frame's runs left.
+  enum Phase : uint32_t { kBeforeDraw = 1u, kEnvMaps = 2u, kAfterDraw = 4u };
   enum class Stage : uint8_t { Idle, Treating, Estimating, Deciding };
   struct PipelineTask final : TimeSliceTask {
     ResidencyController* c = nullptr;
     TaskStatus step(const SliceContext& ctx) override;
   };
   struct StreamTask final : TimeSliceTask {
+    ResidencyController* c = nullptr;
+    TaskStatus step(const SliceContext& ctx) override;
+  };
+  struct EnvMapTask final : TimeSliceTask {
     ResidencyController* c = nullptr;
     TaskStatus step(const SliceContext& ctx) override;
   };
@@ -182,6 +192,8 @@ class ResidencyController {
   uint64_t treating_stamp_ = 0;
   PipelineTask pipeline_task_;
   StreamTask stream_task_;
+  EnvMapTask envmap_task_;
+  double envmap_ms_ = 0, envmap_cpu_ms_ = 0;  // this frame's env-map step (not texture work)
   TimeSliceScheduler scheduler_;
   ResidencyFrame* frame_out_ = nullptr;  // the frame update() fills, for the tasks
   Error task_error_ = Error::Ok;         // the first error a task met this frame
