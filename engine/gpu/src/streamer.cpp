@@ -64,7 +64,8 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   next_ = arena.allocate_array<Storage>(std::max(n, 1u));
   io_failed_ = arena.allocate_array<uint8_t>(std::max(n, 1u));
   spans_ = arena.allocate_array<Span>(std::max(n, 1u));
-  if (!state_ || !cur_ || !next_ || !io_failed_ || !spans_) return Error::ArenaFull;
+  changing_ = arena.allocate_array<uint32_t>(std::max(n, 1u));
+  if (!state_ || !cur_ || !next_ || !io_failed_ || !spans_ || !changing_) return Error::ArenaFull;
   uint64_t widest_row = 0;  // the unpack buffers hold a chunk of rows, at least the widest row
   bool any = false;
   for (uint32_t t = 0; t < n; ++t)
@@ -717,8 +718,16 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
   settle(wait, stats);
   // A change to another format, or a refill, that is no longer wanted gives its room back (a
   // refill coarser than wanted goes on: the rest comes after its swap).
-  for (uint32_t t = 0; t < count_; ++t)
+  // The frame's one scan of every texture: what is no longer wanted goes, and the textures whose
+  // storage may change before the plan (a replacement under way: its swap; a shrink wanted) are
+  // listed for the shrink passes. (No other texture's storage changes before the plan: a swap
+  // needs a replacement, a shrink a wanted one.)
+  changing_n_ = 0;
+  for (uint32_t t = 0; t < count_; ++t) {
+    if (!used(t)) continue;
     if (next_[t].gl && residency_abandons(record(t), target[t])) abandon_change(t);
+    if (next_[t].gl || residency_shrinks_to(record(t), target[t]) != kNoStep) changing_[changing_n_++] = t;
+  }
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer
   // level whose fill was abandoned (the target moved back to the sampled state) has nothing to
@@ -737,8 +746,8 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
   auto shrink_pass = [&](bool coarser) {
     uint32_t shrunk = 0;
     waiting = 0;
-    for (uint32_t t = 0; t < count_; ++t) {
-      if (!used(t)) continue;
+    for (uint32_t k = 0; k < changing_n_; ++k) {
+      const uint32_t t = changing_[k];
       const uint32_t to = residency_shrinks_to(record(t), target[t]);
       // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
       if (to != kNoStep && (cur_[t].made == frame_ || gpu_idle())) {
@@ -763,7 +772,7 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
   count_pending_free();
   if (waiting && pending_free_ == 0) {
     bool filling_any = false;
-    for (uint32_t t = 0; t < count_ && !filling_any; ++t) filling_any = next_[t].gl != 0;
+    for (uint32_t k = 0; k < changing_n_ && !filling_any; ++k) filling_any = next_[changing_[k]].gl != 0;
     if (!filling_any) {
       shrink_pass(true);
       exec_.kick();

@@ -277,6 +277,11 @@ class TextureStreamer {
   // plan_[0, plan_n_): the reads of this frame (stream()).
   void plan_reads(const uint32_t* target, const uint32_t* order, uint32_t n);
   Span* spans_ = nullptr;  // [textures]
+  // This frame's textures whose storage may change before the reads are planned: a replacement
+  // under way, or a shrink wanted (stream(): one scan of every texture, then the shrink passes
+  // over these alone).
+  uint32_t* changing_ = nullptr;  // [textures]
+  uint32_t changing_n_ = 0;
   const LevelValue* level_value_ = nullptr;
   // The arrived head applied to t's storage.
   Error take_head(const StreamIo::Head& h, const uint32_t* target, const SliceContext* slice, bool progress,
