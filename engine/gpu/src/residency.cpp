@@ -380,7 +380,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   envmap_ms_ = envmap_cpu_ms_ = 0;
   scheduler_.begin_frame();  // (ended by pump(), after the draws)
   scheduler_.run(kBeforeDraw);
-  scheduler_.run(kEnvMaps);
+  if (task_error_ == Error::Ok) scheduler_.run(kEnvMaps);
   frame_out_ = nullptr;
   if (task_error_ != Error::Ok) return task_error_;
   track_latency(~0ull, out);
