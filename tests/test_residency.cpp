@@ -92,6 +92,26 @@ platform::HeadlessGl* Residency::gl_ = nullptr;
 Error Residency::error_ = Error::Ok;
 std::string Residency::pack_path_;
 
+// The streamer's own cases: a GL context and packs made in memory, no scene (Residency cooks
+// one per test process: about 6 s each).
+class Streamer : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    gl_ = new platform::HeadlessGl();
+    std::string detail;
+    error_ = gl_->create(&detail);
+  }
+  static void TearDownTestSuite() {
+    delete gl_;
+    gl_ = nullptr;
+  }
+  void SetUp() override { ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context"; }
+  static platform::HeadlessGl* gl_;
+  static Error error_;
+};
+platform::HeadlessGl* Streamer::gl_ = nullptr;
+Error Streamer::error_ = Error::Ok;
+
 }  // namespace
 
 TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
@@ -756,14 +776,14 @@ static void streamer_formats_case(bool on_frame_thread) {
   EXPECT_TRUE(platform::gl_check_error("streamer formats", __FILE__, __LINE__));
 }
 
-TEST_F(Residency, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChange) {
+TEST_F(Streamer, StreamerHoldsImmutableSubPyramidsInEveryFormatAndCopiesOnChange) {
   if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   streamer_formats_case(false);
 }
 
 // The same with every storage creation, copy and upload inline on the frame thread.
-TEST_F(Residency, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
+TEST_F(Streamer, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
   if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   streamer_formats_case(true);
@@ -773,7 +793,7 @@ TEST_F(Residency, StreamerHoldsTheSameStorageWithItsGlWorkOnTheFrameThread) {
 // storage made with room for the finer levels is given back (found on gallery-x10, where four
 // such textures held 1 MiB of the pool that no decision counted, and the painting waited at its
 // tail for the room for 40 frames).
-TEST_F(Residency, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
+TEST_F(Streamer, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 2000;  // a few rows of level 1 per frame
@@ -883,8 +903,8 @@ static void growth_beside_shrink_case(bool on_frame_thread) {
   st.release();
 }
 
-TEST_F(Residency, AGrowthStreamsInTheFrameAShrinkMakesItsRoom) { growth_beside_shrink_case(false); }
-TEST_F(Residency, AGrowthStreamsInTheFrameAShrinkMakesItsRoomOnTheFrameThread) {
+TEST_F(Streamer, AGrowthStreamsInTheFrameAShrinkMakesItsRoom) { growth_beside_shrink_case(false); }
+TEST_F(Streamer, AGrowthStreamsInTheFrameAShrinkMakesItsRoomOnTheFrameThread) {
   growth_beside_shrink_case(true);
 }
 
@@ -934,8 +954,8 @@ static void shrinks_in_a_full_pool_case(bool on_frame_thread) {
   st.release();
 }
 
-TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrame) { shrinks_in_a_full_pool_case(false); }
-TEST_F(Residency, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrinks_in_a_full_pool_case(true); }
+TEST_F(Streamer, AFullPoolsShrinksAllHappenInOneFrame) { shrinks_in_a_full_pool_case(false); }
+TEST_F(Streamer, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrinks_in_a_full_pool_case(true); }
 
 // A streaming frame never waits and never reloads at once [issue 36]. Without copy-image (GLES
 // 3.0 and 3.1) a change of level in the same format is a refill: new storage filled from the
@@ -1019,8 +1039,8 @@ static void refill_case(bool on_frame_thread) {
   st.release();
 }
 
-TEST_F(Residency, WithoutCopyImageAChangeOfLevelRefillsWhileTheOldStorageIsSampled) { refill_case(false); }
-TEST_F(Residency, WithoutCopyImageAChangeOfLevelRefillsOnTheFrameThreadToo) { refill_case(true); }
+TEST_F(Streamer, WithoutCopyImageAChangeOfLevelRefillsWhileTheOldStorageIsSampled) { refill_case(false); }
+TEST_F(Streamer, WithoutCopyImageAChangeOfLevelRefillsOnTheFrameThreadToo) { refill_case(true); }
 
 // A shrink whose storage the pool cannot hold beside the old one, with nothing under way to give
 // room back, goes coarser where that fits, and the growth back to the asked level streams in
@@ -1068,13 +1088,13 @@ static void no_room_case(bool copy_image) {
   st.release();
 }
 
-TEST_F(Residency, AShrinkWithoutRoomBesideItGoesCoarserThenGrowsBack) { no_room_case(true); }
-TEST_F(Residency, AShrinkWithoutRoomBesideItGoesCoarserThenGrowsBackWithoutCopyImage) { no_room_case(false); }
+TEST_F(Streamer, AShrinkWithoutRoomBesideItGoesCoarserThenGrowsBack) { no_room_case(true); }
+TEST_F(Streamer, AShrinkWithoutRoomBesideItGoesCoarserThenGrowsBackWithoutCopyImage) { no_room_case(false); }
 
 // A change of format refines like a change of level: the replacement is sampled as soon as it
 // is as fine as the old storage, then its finer levels stream in one by one (it used to be
 // sampled only once its whole chain had arrived, the texture meanwhile at its old tail).
-TEST_F(Residency, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
+TEST_F(Streamer, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
   if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   EngineDesc d;
@@ -1120,7 +1140,7 @@ TEST_F(Residency, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
 // level uploaded a few rows a call, a GPU copy of it), on the upload thread's shared context
 // by default and inline when asked; either way this context then reads the copy texel for
 // texel, and only the upload thread's time is counted as its own.
-TEST_F(Residency, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
+TEST_F(Streamer, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
   EngineCore engine;
   ASSERT_EQ(engine.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
   constexpr uint32_t kTw = 128, kTh = 96;  // 48 KiB: several of the thread's calls
