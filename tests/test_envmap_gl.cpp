@@ -3,6 +3,8 @@
 // environment kept uniform, and a wider lobe giving a lower peak.
 #include <gtest/gtest.h>
 
+#include "support/gl_suite.h"
+
 #include <GLES3/gl3.h>
 
 #include <unistd.h>
@@ -26,25 +28,11 @@
 using namespace triage;
 
 namespace {
-class EnvMapGl : public ::testing::Test {
+class EnvMapGl : public test::GlSuite {
  protected:
-  static void SetUpTestSuite() {
-    gl_ = new platform::HeadlessGl();
-    std::string detail;
-    error_ = gl_->create(&detail);
-  }
-  static void TearDownTestSuite() {
-    delete gl_;
-    gl_ = nullptr;
-  }
-  void SetUp() override { ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context"; }
   // Relative precision of the cube format (half floats, or 8-bit sRGB).
   static float tolerance() { return gpu::cube_format() == GL_RGBA16F ? 4e-3f : 2.5e-2f; }
-  static platform::HeadlessGl* gl_;
-  static Error error_;
 };
-platform::HeadlessGl* EnvMapGl::gl_ = nullptr;
-Error EnvMapGl::error_ = Error::Ok;
 
 envmap::CubeMap gpu_filter(const envmap::CubeMap& in, float n, uint32_t out_size) {
   gpu::CubePrefilter pf;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "support/gl_fetch.h"
+#include "support/gl_suite.h"
 #include "support/test_images.h"
 #include "triage/pack_reader.h"
 #include "triage/platform/egl_context.h"
@@ -25,29 +26,7 @@ void main() {
 }
 )";
 
-class Gl : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    gl_ = new platform::HeadlessGl();
-    std::string detail;
-    error_ = gl_->create(&detail);
-    detail_ = detail;
-  }
-  static void TearDownTestSuite() {
-    delete gl_;
-    gl_ = nullptr;
-  }
-  void SetUp() override {
-    ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context: " << error_name(error_) << " " << detail_
-                                 << " (Mesa's libegl-mesa0 and libgl1-mesa-dri provide llvmpipe)";
-  }
-  static platform::HeadlessGl* gl_;
-  static Error error_;
-  static std::string detail_;
-};
-platform::HeadlessGl* Gl::gl_ = nullptr;
-Error Gl::error_ = Error::Ok;
-std::string Gl::detail_;
+class Gl : public test::GlSuite {};
 }  // namespace
 
 TEST_F(Gl, ReportsRendererStrings) {

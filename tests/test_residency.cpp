@@ -22,6 +22,7 @@
 #include "support/alloc_counter.h"
 #include "support/gl_fetch.h"
 #include "support/gl_memory.h"
+#include "support/gl_suite.h"
 #include "support/residency_world.h"
 #include "support/test_scene.h"
 #include "triage/content/astc.h"
@@ -48,20 +49,14 @@ namespace {
 using test::cooked_pack;
 constexpr uint32_t kW = 640, kH = 480;
 
-class Residency : public ::testing::Test {
+class Residency : public test::GlSuite {
  protected:
   static void SetUpTestSuite() {
-    gl_ = new platform::HeadlessGl();
-    std::string detail;
-    error_ = gl_->create(&detail);
+    GlSuite::SetUpTestSuite();
     pack_path_ = cooked_pack();
   }
-  static void TearDownTestSuite() {
-    delete gl_;
-    gl_ = nullptr;
-  }
   void SetUp() override {
-    ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context";
+    GlSuite::SetUp();
     ASSERT_FALSE(pack_path_.empty()) << "the test scene did not cook";
   }
   using World = test::ResidencyWorld;
@@ -84,33 +79,12 @@ class Residency : public ::testing::Test {
     std::memcpy(&l, px + 2, 4);
     return l;
   }
-  static platform::HeadlessGl* gl_;
-  static Error error_;
-  static std::string pack_path_;
+  static inline std::string pack_path_;
 };
-platform::HeadlessGl* Residency::gl_ = nullptr;
-Error Residency::error_ = Error::Ok;
-std::string Residency::pack_path_;
 
 // The streamer's own cases: a GL context and packs made in memory, no scene (Residency cooks
 // one per test process: about 6 s each).
-class Streamer : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    gl_ = new platform::HeadlessGl();
-    std::string detail;
-    error_ = gl_->create(&detail);
-  }
-  static void TearDownTestSuite() {
-    delete gl_;
-    gl_ = nullptr;
-  }
-  void SetUp() override { ASSERT_EQ(error_, Error::Ok) << "no headless GLES 3 context"; }
-  static platform::HeadlessGl* gl_;
-  static Error error_;
-};
-platform::HeadlessGl* Streamer::gl_ = nullptr;
-Error Streamer::error_ = Error::Ok;
+class Streamer : public test::GlSuite {};
 
 }  // namespace
 
