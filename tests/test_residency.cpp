@@ -633,15 +633,34 @@ namespace {
 // One wood-tile texture (size², in `formats`) cooked into a pack in memory, an engine over
 // `desc`, and a streamer holding the texture resident as `start`: the streamer tests' set-up.
 // Members in destruction order: the streamer goes before the pack and the engine it uses.
-struct OneTextureStreamer {
+// A streamer over a pack held in memory, with its engine and reader (destroyed in the reverse
+// order: the streamer first).
+struct PackStreamer {
   std::vector<uint8_t> bytes;
   EngineCore engine;
   std::optional<MemorySource> src;
   PackReader pack;
   gpu::TextureStreamer st;
 };
-void open_one_texture(OneTextureStreamer& r, uint32_t size, const std::vector<uint32_t>& formats,
-                      const EngineDesc& desc, uint32_t start) {
+struct CopyImageOff {  // the streamers initialised meanwhile see a context without copy-image
+  CopyImageOff() { setenv("TRIAGE_GL_NO_COPY_IMAGE", "1", 1); }
+  ~CopyImageOff() { unsetenv("TRIAGE_GL_NO_COPY_IMAGE"); }
+};
+// The engine made from `desc`, `bytes` opened as its pack, and the streamer started on it with
+// used[t] textures at start[t]; on a context without copy-image unless `copy_image`.
+void open_streamer(PackStreamer& r, std::vector<uint8_t> bytes, const EngineDesc& desc, const uint8_t* used,
+                   const uint32_t* start, bool copy_image = true) {
+  r.bytes = std::move(bytes);
+  ASSERT_EQ(r.engine.init(desc, platform::monotonic_clock()), Error::Ok);
+  r.src.emplace(r.bytes.data(), r.bytes.size());
+  ASSERT_EQ(r.pack.open(*r.src, r.engine.persistent_arena(), r.engine.desc()), Error::Ok);
+  std::optional<CopyImageOff> off;
+  if (!copy_image) off.emplace();
+  ASSERT_EQ(r.st.init(r.engine, r.pack, used, start), Error::Ok);
+  ASSERT_EQ(r.st.copy_image(), copy_image && platform::gl_has_copy_image());
+}
+void open_one_texture(PackStreamer& r, uint32_t size, const std::vector<uint32_t>& formats,
+                      const EngineDesc& desc, uint32_t start, bool copy_image = true) {
   content::TextureCookOptions co;
   co.formats = formats;
   content::CookedTexture ct;
@@ -650,12 +669,8 @@ void open_one_texture(OneTextureStreamer& r, uint32_t size, const std::vector<ui
       Error::Ok);
   content::PackBuilder b;
   ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
-  r.bytes = b.build();
-  ASSERT_EQ(r.engine.init(desc, platform::monotonic_clock()), Error::Ok);
-  r.src.emplace(r.bytes.data(), r.bytes.size());
-  ASSERT_EQ(r.pack.open(*r.src, r.engine.persistent_arena(), r.engine.desc()), Error::Ok);
   const uint8_t used = 1;
-  ASSERT_EQ(r.st.init(r.engine, r.pack, &used, &start), Error::Ok);
+  open_streamer(r, b.build(), desc, &used, &start, copy_image);
 }
 }  // namespace
 
@@ -669,7 +684,7 @@ static void streamer_formats_case(bool on_frame_thread) {
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 1000;  // a few block rows per frame
   d.upload_on_frame_thread = on_frame_thread;
-  OneTextureStreamer r;  // astc4x4, every level
+  PackStreamer r;  // astc4x4, every level
   open_one_texture(r, 100, {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb, pack::kFormatAstc8x8Srgb}, d,
                    approx(1, 0));
   if (::testing::Test::HasFatalFailure()) return;
@@ -771,7 +786,7 @@ TEST_F(Streamer, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 2000;  // a few rows of level 1 per frame
-  OneTextureStreamer r;
+  PackStreamer r;
   open_one_texture(r, 128, {pack::kFormatRgba8Srgb}, d, approx(0, 2));
   ASSERT_FALSE(HasFatalFailure());
   EngineCore& engine = r.engine;
@@ -842,7 +857,6 @@ static void growth_beside_shrink_case(bool on_frame_thread) {
   WoodPack wood;  // "leaving" (0) and "coming" (1)
   make_wood_pack({2, 2}, &wood);
   ASSERT_FALSE(::testing::Test::HasFatalFailure());
-  MemorySource src(wood.bytes.data(), wood.bytes.size());
   const uint64_t whole = wood.whole, from2 = wood.from2;
   EngineDesc d;
   // One whole chain and two from level 2, and a little: "coming" whole fits only once
@@ -850,14 +864,13 @@ static void growth_beside_shrink_case(bool on_frame_thread) {
   d.texture_pool_bytes = whole + 2 * from2 + 1024;
   d.upload_bytes_per_frame = 1 << 20;
   d.upload_on_frame_thread = on_frame_thread;
-  EngineCore engine;
-  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  PackReader pack;
-  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  gpu::TextureStreamer st;
   const uint8_t used[2] = {1, 1};
   const uint32_t start[2] = {approx(0, 0), approx(0, 2)};
-  ASSERT_EQ(st.init(engine, pack, used, start), Error::Ok);
+  PackStreamer r;
+  open_streamer(r, wood.bytes, d, used, start);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  EngineCore& engine = r.engine;
+  gpu::TextureStreamer& st = r.st;
   ASSERT_EQ(st.resident_bytes(), whole + from2);
   const uint32_t target[2] = {approx(0, 2), approx(0, 0)}, order[2] = {0, 1};
   engine.begin_frame();
@@ -891,18 +904,12 @@ static void shrinks_in_a_full_pool_case(bool on_frame_thread) {
   WoodPack wood;
   make_wood_pack({1, 2, 3, 4}, &wood);
   ASSERT_FALSE(::testing::Test::HasFatalFailure());
-  MemorySource src(wood.bytes.data(), wood.bytes.size());
   const uint64_t whole = wood.whole, from2 = wood.from2;
   EngineDesc d;
   // Every chain whole, and room for one chain from level 2 beside them (not for two).
   d.texture_pool_bytes = kTextures * whole + from2 + from2 / 2;
   d.upload_bytes_per_frame = 1 << 20;
   d.upload_on_frame_thread = on_frame_thread;
-  EngineCore engine;
-  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  PackReader pack;
-  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  gpu::TextureStreamer st;
   uint8_t used[kTextures];
   uint32_t start[kTextures], target[kTextures];
   for (uint32_t t = 0; t < kTextures; ++t) {
@@ -910,7 +917,11 @@ static void shrinks_in_a_full_pool_case(bool on_frame_thread) {
     start[t] = approx(0, 0);
     target[t] = approx(0, 2);
   }
-  ASSERT_EQ(st.init(engine, pack, used, start), Error::Ok);
+  PackStreamer r;
+  open_streamer(r, wood.bytes, d, used, start);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  EngineCore& engine = r.engine;
+  gpu::TextureStreamer& st = r.st;
   ASSERT_EQ(st.resident_bytes(), kTextures * whole);
   engine.begin_frame();
   gpu::StreamStats fs;
@@ -937,10 +948,6 @@ TEST_F(Streamer, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrinks
 // as fine (a growth) or complete (a shrink). It was a synchronous reload: the uploader drained,
 // every read dropped, the kept levels read and uploaded inside the frame.
 namespace {
-struct CopyImageOff {  // the streamers initialised meanwhile see a context without copy-image
-  CopyImageOff() { setenv("TRIAGE_GL_NO_COPY_IMAGE", "1", 1); }
-  ~CopyImageOff() { unsetenv("TRIAGE_GL_NO_COPY_IMAGE"); }
-};
 // One shipped frame (no wait): its stats, each asserted free of waits.
 gpu::StreamStats shipped_frame(EngineCore& engine, gpu::TextureStreamer& st, const uint32_t* target,
                                const uint32_t* order, uint32_t n) {
@@ -970,11 +977,8 @@ static void refill_case(bool on_frame_thread) {
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 8192;  // level 0 (64 KiB) over several frames
   d.upload_on_frame_thread = on_frame_thread;
-  OneTextureStreamer r;
-  {
-    CopyImageOff off;
-    open_one_texture(r, 128, {pack::kFormatRgba8Srgb}, d, approx(0, 2));
-  }
+  PackStreamer r;
+  open_one_texture(r, 128, {pack::kFormatRgba8Srgb}, d, approx(0, 2), /*copy_image=*/false);
   ASSERT_FALSE(::testing::Test::HasFatalFailure());
   EngineCore& engine = r.engine;
   PackReader& pack = r.pack;
@@ -1024,22 +1028,16 @@ static void no_room_case(bool copy_image) {
   WoodPack wood;
   make_wood_pack({1, 2}, &wood);
   ASSERT_FALSE(::testing::Test::HasFatalFailure());
-  MemorySource src(wood.bytes.data(), wood.bytes.size());
   EngineDesc d;
   d.texture_pool_bytes = 2 * wood.whole + wood.from2 / 2;  // both whole; not a level-2 chain beside them
   d.upload_bytes_per_frame = 1 << 20;
-  EngineCore engine;
-  ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
-  PackReader pack;
-  ASSERT_EQ(pack.open(src, engine.persistent_arena(), engine.desc()), Error::Ok);
-  gpu::TextureStreamer st;
   const uint8_t used[2] = {1, 1};
   const uint32_t start[2] = {approx(0, 0), approx(0, 0)};
-  {
-    std::optional<CopyImageOff> off;
-    if (!copy_image) off.emplace();
-    ASSERT_EQ(st.init(engine, pack, used, start), Error::Ok);
-  }
+  PackStreamer r;
+  open_streamer(r, wood.bytes, d, used, start, copy_image);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  EngineCore& engine = r.engine;
+  gpu::TextureStreamer& st = r.st;
   ASSERT_EQ(st.copy_image(), copy_image);
   const uint32_t target[2] = {approx(0, 2), approx(0, 0)}, order[2] = {0, 1};
   gpu::StreamStats sum;
@@ -1074,7 +1072,7 @@ TEST_F(Streamer, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
   EngineDesc d;
   d.texture_pool_bytes = 1 << 20;
   d.upload_bytes_per_frame = 4096;  // level 0 in ASTC 4x4 (64 KiB) takes 16 frames
-  OneTextureStreamer r;             // RGBA8 32x32 -> ASTC from 256
+  PackStreamer r;                   // RGBA8 32x32 -> ASTC from 256
   open_one_texture(r, 256, {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb}, d, approx(0, 5));
   ASSERT_FALSE(HasFatalFailure());
   EngineCore& engine = r.engine;
