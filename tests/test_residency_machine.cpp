@@ -158,6 +158,8 @@ TEST(ResidencyMachine, AReadOfAnotherFormatOrAnUnwantedLevelIsStale) {
   const TextureResidency r = held(kRgba, 0, 0);
   EXPECT_EQ(residency_take(r, kAstc, kLast, approx(kRgba, 0)).kind, ResidencyTake::Stale);
   EXPECT_EQ(residency_take(r, kRgba, 0, TextureManager::kNotVisible).kind, ResidencyTake::Stale);
+  EXPECT_EQ(residency_reads(held(kRgba, 2, 2), TextureManager::kNotVisible).into, ResidencyReads::None)
+      << "not wanted: nothing read";
   EXPECT_EQ(residency_take(r, kRgba, 0, approx(kRgba, 0)).kind, ResidencyTake::Stale) << "already issued";
 }
 

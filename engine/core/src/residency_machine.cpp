@@ -31,7 +31,7 @@ uint32_t residency_shrinks_to(const TextureResidency& r, uint32_t want) {
 
 ResidencyReads residency_reads(const TextureResidency& r, uint32_t want) {
   ResidencyReads out;
-  if (r.read_failed) return out;
+  if (r.read_failed || want == TextureManager::kNotVisible) return out;
   const uint32_t f = approx_format(want);
   uint32_t j = wanted_level(r, want);
   const StorageRecord& c = r.cur;

@@ -60,10 +60,6 @@ void TimeSliceScheduler::end_frame() {
   if (spent_ns_ > slice_ns_) ++stats_.overrun_frames;
   stats_.steps_last_frame = steps_;
   ++stats_.frames;
-  for (uint32_t i = 0; i < kMaxTasks; ++i) {
-    last_task_[i] = i < count_ ? tasks_[i] : nullptr;
-    last_task_ns_[i] = i < count_ ? task_ns_[i] : 0;
-  }
 }
 
 void TimeSliceScheduler::run_frame() {
@@ -73,8 +69,8 @@ void TimeSliceScheduler::run_frame() {
 }
 
 uint64_t TimeSliceScheduler::task_ns(const TimeSliceTask* task) const {
-  for (uint32_t i = 0; i < kMaxTasks; ++i)
-    if (last_task_[i] == task) return last_task_ns_[i];
+  for (uint32_t i = 0; i < count_; ++i)
+    if (tasks_[i] == task) return task_ns_[i];
   return 0;
 }
 

@@ -538,8 +538,9 @@ void TextureStreamer::swap_in(uint32_t t, StreamStats* stats) {
 }
 
 bool TextureStreamer::plan_span(uint32_t t, uint32_t want, Span* out) {
-  if (!used(t) || io_failed_[t] || want == TextureManager::kNotVisible || want == state_[t]) return false;
-  if (approx_format(want) >= pack_->texture(t).format_count) return false;
+  if (!used(t) || want == state_[t]) return false;
+  if (want != TextureManager::kNotVisible && approx_format(want) >= pack_->texture(t).format_count)
+    return false;
   const ResidencyReads reads = residency_reads(record(t), want);
   if (reads.into == ResidencyReads::None || reads.from <= reads.to) return false;
   const uint32_t f = reads.format, from = reads.from, j = reads.to;
@@ -612,7 +613,7 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   *out = Take::Stale;
   const uint32_t t = h.req.texture, f = h.req.format, l = h.req.level;
   const uint32_t want = target[t];
-  if (!used(t) || want == TextureManager::kNotVisible || io_failed_[t]) return Error::Ok;
+  if (!used(t)) return Error::Ok;
   Storage& c = cur_[t];
   Storage& n = next_[t];
   Storage* s = nullptr;
@@ -620,8 +621,7 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
   switch (take.kind) {
     case ResidencyTake::Stale: return Error::Ok;
     case ResidencyTake::Replacement: s = &n; break;
-    case ResidencyTake::Grow:  // finer than the storage holds: new storage from the wanted level, kept levels
-                               // copied
+    case ResidencyTake::Grow:  // new storage from the wanted level, the kept levels copied
       if (n.gl || !engine_->gpu().fits(GpuBudget::Textures, storage_bytes(t, f, take.base))) {
         // A replacement under way, or room that storages being replaced or freed will give
         // back once the uploader is done: the read waits for it (not read again later).
@@ -650,13 +650,11 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
         }
         return Error::Ok;
       }
-      if (Error e = make_storage(t, f, take.base, &n); e != Error::Ok) {
+      // (a refill: no copy-image, the kept levels read again, the old storage sampled meanwhile)
+      if (Error e = take.refill ? begin_refill(t, take.base, stats) : make_storage(t, f, take.base, &n);
+          e != Error::Ok) {
         if (e == Error::ContainerFull) *out = Take::Partial;
         return e == Error::GlError ? e : Error::Ok;  // no room: waits
-      }
-      if (take.refill) {  // (no copy-image: the kept levels read again, the old storage sampled meanwhile)
-        n.refill = true;
-        ++stats->refills;
       }
       s = &n;
       break;
@@ -716,17 +714,20 @@ Error TextureStreamer::stream(const uint32_t* target, const uint32_t* order, uin
 Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* order, uint32_t n,
                                     StreamStats* stats, const SliceContext* slice, bool wait) {
   settle(wait, stats);
-  // A change to another format, or a refill, that is no longer wanted gives its room back (a
-  // refill coarser than wanted goes on: the rest comes after its swap).
-  // The frame's one scan of every texture: what is no longer wanted goes, and the textures whose
-  // storage may change before the plan (a replacement under way: its swap; a shrink wanted) are
-  // listed for the shrink passes. (No other texture's storage changes before the plan: a swap
-  // needs a replacement, a shrink a wanted one.)
+  // The frame's one scan of every texture: a change of format or a refill no longer wanted gives
+  // its room back (residency_abandons), and the textures whose storage may change before the
+  // plan (a replacement under way: its swap; a shrink wanted) are listed for the shrink passes.
+  // (No other texture's storage changes before the plan: a swap needs a replacement, a shrink a
+  // wanted one.)
   changing_n_ = 0;
   for (uint32_t t = 0; t < count_; ++t) {
     if (!used(t)) continue;
-    if (next_[t].gl && residency_abandons(record(t), target[t])) abandon_change(t);
-    if (next_[t].gl || residency_shrinks_to(record(t), target[t]) != kNoStep) changing_[changing_n_++] = t;
+    TextureResidency r = record(t);
+    if (residency_abandons(r, target[t])) {
+      abandon_change(t);
+      r = record(t);
+    }
+    if (r.next.held || residency_shrinks_to(r, target[t]) != kNoStep) changing_[changing_n_++] = t;
   }
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer

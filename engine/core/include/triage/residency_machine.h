@@ -55,7 +55,7 @@ bool residency_abandons(const TextureResidency& r, uint32_t want);
 constexpr uint32_t kNoStep = 0xffffffffu;
 uint32_t residency_shrinks_to(const TextureResidency& r, uint32_t want);
 
-// The reads toward `want` (the caller has excluded unused, failed and unwanted textures):
+// The reads toward `want` (none for a failed texture or kNotVisible):
 // levels [to, from) coarsest first, into `into`. NewStorage means the first read needs new
 // storage from `to` in `format` (grow, or replace), whose room the caller finds.
 struct ResidencyReads {

@@ -75,7 +75,8 @@ class TimeSliceScheduler {
   void run_frame();
   // What this frame's runs have left of the slice.
   uint64_t left_ns() const { return spent_ns_ < slice_ns_ ? slice_ns_ - spent_ns_ : 0; }
-  // The time task `task` took in the last frame's runs (0: not registered or did not step).
+  // The time `task` took in this frame's runs so far (between end_frame() and the next
+  // begin_frame(): in the whole frame); 0 for a task not registered, finished, or not stepped.
   uint64_t task_ns(const TimeSliceTask* task) const;
 
   uint32_t active_tasks() const { return count_; }
@@ -89,8 +90,6 @@ class TimeSliceScheduler {
   TimeSliceTask* tasks_[kMaxTasks] = {};
   uint32_t phases_[kMaxTasks] = {};
   uint64_t task_ns_[kMaxTasks] = {};  // this frame's, by task slot
-  uint64_t last_task_ns_[kMaxTasks] = {};
-  const TimeSliceTask* last_task_[kMaxTasks] = {};
   uint32_t steps_ = 0;
   uint64_t spent_ns_ = 0;  // this frame's runs so far
   uint32_t count_ = 0;
