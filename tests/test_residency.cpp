@@ -1108,6 +1108,132 @@ TEST_F(Streamer, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
   st.release();
 }
 
+namespace {
+// Two 256² wood textures stored as RGBA8 and ASTC 4×4; the streamer started with them at `start`.
+void open_two_formats(PackStreamer& r, const EngineDesc& desc, const uint32_t start[2]) {
+  content::PackBuilder b;
+  content::TextureCookOptions co;
+  co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb};
+  for (uint32_t i = 0; i < 2; ++i) {
+    content::CookedTexture ct;
+    ASSERT_EQ(
+        content::cook_texture("wood" + std::to_string(i),
+                              content::make_texture(content::TextureKind::WoodTiles, 256, 3 + i), ct, co),
+        Error::Ok);
+    ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
+  }
+  const uint8_t used[2] = {1, 1};
+  open_streamer(r, b.build(), desc, used, start);
+}
+// A decision's estimate: texture t loses loss[t] per level dropped, whatever the format
+// (levels beyond the chain, last[t]: its coarsest, as the texture manager's quality).
+struct LinearLoss final : gpu::LevelValue {
+  float loss[2] = {};
+  uint32_t last[2] = {};
+  float quality(uint32_t t, uint32_t, uint32_t level) const override {
+    return -loss[t] * float(std::min(level, last[t]));
+  }
+};
+}  // namespace
+
+// The reads of a replacement (another format) show nothing until it is sampled: they are
+// worth what it shows then over the held storage, per byte of the reads to get there. A
+// texture at its RGBA8 tail changing to ASTC, which loses much per level, is sampled finer
+// before a texture that loses little finishes its next RGBA8 level (valued by its first read
+// alone, the replacement's coarsest level showed nothing and came after every other read).
+TEST_F(Streamer, AChangeOfFormatIsReadInTheOrderOfWhatItShows) {
+  if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+    GTEST_SKIP() << "this context cannot sample ASTC";
+  EngineDesc d;
+  d.texture_pool_bytes = 4 << 20;
+  d.upload_bytes_per_frame = 4096;  // RGBA8 level 1 of a 256² texture (64 KiB) takes 16 frames
+  PackStreamer r;
+  const uint32_t start[2] = {approx(0, 5), approx(0, 2)};
+  open_two_formats(r, d, start);
+  ASSERT_FALSE(HasFatalFailure());
+  EngineCore& engine = r.engine;
+  gpu::TextureStreamer& st = r.st;
+  LinearLoss value;
+  value.loss[0] = 1.0f;   // at its tail on screen, close
+  value.loss[1] = 1e-3f;  // far, seen at level 2
+  for (uint32_t t = 0; t < 2; ++t) value.last[t] = r.pack.texture(t).level_count - 1u;
+  st.set_level_value(&value);
+  const uint32_t target[2] = {approx(1, 0), approx(0, 0)}, order[2] = {0, 1};
+  uint32_t frames = 0, astc_at = 0, level1_at = 0;
+  for (; frames < 200 && (!astc_at || !level1_at); ++frames) {
+    engine.begin_frame();
+    gpu::StreamStats fs;
+    ASSERT_EQ(st.stream(target, order, 2, &fs, nullptr, /*wait=*/true), Error::Ok);
+    st.end_frame();
+    engine.end_frame();
+    if (!astc_at && st.resident_format(0) == 1 && st.resident_first(0) < 5) astc_at = frames + 1;
+    if (!level1_at && st.resident_first(1) <= 1) level1_at = frames + 1;
+  }
+  st.set_level_value(nullptr);
+  ASSERT_GT(astc_at, 0u);
+  ASSERT_GT(level1_at, 0u);
+  EXPECT_LT(astc_at, level1_at) << "the change of format was sampled finer in frame " << astc_at
+                                << ", the other texture's level 1 arrived in frame " << level1_at;
+  EXPECT_LE(astc_at, 4u);
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the reads");
+  st.release();
+}
+
+// A change to a format that holds fewer bytes gives its room back at once: the held storage
+// first shrinks by a GPU copy to its finest level no larger than the wanted one (shown there
+// until the replacement passes it), so a growth that needs the room starts in the same frame
+// rather than after the replacement's whole chain has arrived. Without copy-image there is no
+// such shrink (a refill would upload for nothing): the growth waits for the swap.
+TEST_F(Streamer, AChangeToASmallerFormatGivesItsRoomAtOnce) {
+  if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
+    GTEST_SKIP() << "this context cannot sample ASTC";
+  if (!platform::gl_has_copy_image()) GTEST_SKIP() << "this context has no copy-image";
+  EngineDesc probe_desc;
+  PackStreamer probe;
+  const uint32_t tails[2] = {approx(0, 5), approx(0, 5)};
+  open_two_formats(probe, probe_desc, tails);
+  ASSERT_FALSE(HasFatalFailure());
+  const uint64_t rgba_whole = probe.pack.subpyramid_bytes(0, 0, 0),
+                 rgba_from1 = probe.pack.subpyramid_bytes(0, 0, 1);
+  const uint64_t astc_whole = probe.pack.subpyramid_bytes(0, 1, 0),
+                 tail = probe.pack.subpyramid_bytes(1, 0, 5);
+  ASSERT_LE(rgba_from1, astc_whole) << "RGBA8 from level 1 is no larger than ASTC 4x4 whole";
+  probe.st.release();
+  EngineDesc d;
+  // Texture 0 whole in RGBA8, texture 1 at its tail, and the room for texture 1's RGBA8 level-1
+  // chain only once texture 0 gives back what it no longer needs.
+  d.texture_pool_bytes = rgba_whole + tail + astc_whole + rgba_from1 / 2;
+  d.upload_bytes_per_frame = 4096;
+  PackStreamer r;
+  const uint32_t start[2] = {approx(0, 0), approx(0, 5)};
+  open_two_formats(r, d, start);
+  ASSERT_FALSE(HasFatalFailure());
+  EngineCore& engine = r.engine;
+  gpu::TextureStreamer& st = r.st;
+  const uint32_t target[2] = {approx(1, 0), approx(0, 1)}, order[2] = {0, 1};
+  uint32_t frames = 0, grew_at = 0, shrank_at = 0;
+  for (; more_frames(frames, [&] { return st.resident(0) != target[0] || st.resident(1) != target[1]; });
+       ++frames) {
+    shipped_frame(engine, st, target, order, 2);
+    if (!shrank_at && st.resident(0) == approx(0, 1)) shrank_at = frames + 1;
+    if (!grew_at && st.resident_first(1) < 5) grew_at = frames + 1;
+    EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).used(), d.texture_pool_bytes);
+    if (st.resident_format(0) == 0) {
+      EXPECT_LE(st.resident_first(0), 1u) << "never coarser than the level it shrank to";
+    }
+  }
+  EXPECT_EQ(st.resident(0), target[0]);
+  EXPECT_EQ(st.resident(1), target[1]);
+  EXPECT_GT(shrank_at, 0u) << "texture 0 shrank in its format first";
+  EXPECT_LE(shrank_at, 2u) << "(its copy applied a frame later at most)";
+  EXPECT_GT(grew_at, 0u);
+  // The other texture's growth did not wait for texture 0's ASTC chain (87 KiB at 4 KiB a frame).
+  EXPECT_LT(grew_at, uint32_t(astc_whole / d.upload_bytes_per_frame) / 2)
+      << "texture 1 first grew in frame " << grew_at;
+  test::expect_gpu_account_is_gl(engine.gpu(), "after the change");
+  st.release();
+}
+
 // The GL uploader [issue 19]: commands issued on the frame thread run in order (a storage, a
 // level uploaded a few rows a call, a GPU copy of it), on the upload thread's shared context
 // by default and inline when asked; either way this context then reads the copy texel for

@@ -622,9 +622,12 @@ TEST(TextureManager, UnsampledLevelsOfAVisibleTextureGoAfterLevelsSampledLongerA
   }
 }
 
-// A texture no map sees is not moved to another format: its levels would be read and
-// uploaded again for nothing on screen (at scale, hundreds of such requests held the visible
-// textures' reads back), to save a few bytes of its tail.
+// A texture the latest map does not see is not moved to another format: its levels would be
+// read and uploaded again for nothing on screen (at scale, hundreds of such requests held the
+// visible textures' reads back), to save bytes that its coarser levels in the resident format
+// save by a GPU copy. The same with a coverage history that still counts it (a texture that has
+// just left the view: after a cut into another room, gallery-x10's old room was changed to ASTC
+// while the new room's levels waited, issue 34).
 TEST(TextureManager, AHiddenTextureKeepsTheFormatItIsResidentIn) {
   content::PackBuilder b;
   content::CookedTexture t;
@@ -645,32 +648,41 @@ TEST(TextureManager, AHiddenTextureKeepsTheFormatItIsResidentIn) {
   PackReader reader;
   ASSERT_EQ(reader.open(src, arena, resolve_desc(desc).value), Error::Ok);
   const DrawPair pairs[] = {{0, 0}, {1, 1}};
-  for (const bool recency : {true, false}) {
-    TextureManager m;
-    TextureManagerOptions o;
-    o.policy = TexturePolicy::Perceptual;
-    o.hidden_recency = recency;
-    // The brick whole and the tiles' RGBA8 levels 1.. (with room for a transient).
-    o.pool_bytes = reader.subpyramid_bytes(1, 0) + reader.subpyramid_bytes(0, 0, 1) + (4 << 10);
-    ASSERT_EQ(m.init(arena, reader, pairs, 2, 2, o), Error::Ok);
-    uint32_t held[2] = {approx(0, m.tail_level(0)), approx(0, m.tail_level(1))}, target[2];
-    AllocationResult r;
-    IdMap tiles(1000), brick(1000);
-    for (uint32_t i = 0; i < 300; ++i) tiles.set(i, 0, 0, 0.0f, 0.5f);
-    for (uint32_t i = 0; i < 400; ++i) brick.set(i, 1, 1, 0.0f, 0.5f);
-    ASSERT_EQ(m.treat(tiles.px.data(), tiles.count()), Error::Ok);
-    m.estimate_quality();
-    ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
-    ASSERT_EQ(target[0], approx(0, 0)) << "the tiles close: RGBA8, level 0";
-    std::copy(target, target + 2, held);
-    ASSERT_EQ(m.treat(brick.px.data(), brick.count()), Error::Ok);
-    m.estimate_quality();
-    ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
-    EXPECT_EQ(target[1], approx(0, 0)) << "the brick on screen whole";
-    EXPECT_EQ(approx_format(target[0]), 0u) << "the hidden tiles stay in RGBA8 (recency " << recency << ")";
-    EXPECT_GT(approx_level(target[0]), 0u) << "and give their levels";
-    EXPECT_LE(r.cost + r.reserved, o.pool_bytes);
-    arena.reset_memory(memory.data(), memory.size());
-    ASSERT_EQ(reader.open(src, arena, resolve_desc(desc).value), Error::Ok);
-  }
+  for (const uint32_t history : {1u, 4u})
+    for (const bool recency : {true, false}) {
+      TextureManager m;
+      TextureManagerOptions o;
+      o.policy = TexturePolicy::Perceptual;
+      o.hidden_recency = recency;
+      o.coverage_history = history;
+      // The brick whole and the tiles' RGBA8 levels 1.. (with room for a transient).
+      o.pool_bytes = reader.subpyramid_bytes(1, 0) + reader.subpyramid_bytes(0, 0, 1) + (4 << 10);
+      ASSERT_EQ(m.init(arena, reader, pairs, 2, 2, o), Error::Ok);
+      uint32_t held[2] = {approx(0, m.tail_level(0)), approx(0, m.tail_level(1))}, target[2];
+      AllocationResult r;
+      IdMap tiles(1000), brick(1000);
+      for (uint32_t i = 0; i < 300; ++i) tiles.set(i, 0, 0, 0.0f, 0.5f);
+      for (uint32_t i = 0; i < 400; ++i) brick.set(i, 1, 1, 0.0f, 0.5f);
+      ASSERT_EQ(m.treat(tiles.px.data(), tiles.count()), Error::Ok);
+      m.estimate_quality();
+      ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
+      ASSERT_EQ(target[0], approx(0, 0)) << "the tiles close: RGBA8, level 0";
+      std::copy(target, target + 2, held);
+      ASSERT_EQ(m.treat(brick.px.data(), brick.count()), Error::Ok);
+      EXPECT_EQ(m.view(0).latest_pixels, 0u);
+      EXPECT_EQ(m.view(0).pixels, history > 1 ? 300u : 0u) << "the history still counts the tiles";
+      m.estimate_quality();
+      ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
+      EXPECT_EQ(approx_format(target[0]), 0u) << "the tiles, out of the latest map, stay in RGBA8 (recency "
+                                              << recency << ", history " << history << ")";
+      if (history == 1) {
+        EXPECT_EQ(target[1], approx(0, 0)) << "the brick on screen whole";
+        EXPECT_GT(approx_level(target[0]), 0u) << "and the hidden tiles give their levels";
+      } else {  // the history weighs the tiles as if on screen: one of the two gives a level
+        EXPECT_GT(approx_level(target[0]) + approx_level(target[1]), 0u);
+      }
+      EXPECT_LE(r.cost + r.reserved, o.pool_bytes);
+      arena.reset_memory(memory.data(), memory.size());
+      ASSERT_EQ(reader.open(src, arena, resolve_desc(desc).value), Error::Ok);
+    }
 }

@@ -336,6 +336,8 @@ void TextureManager::treat_finish() {
     if (!pair_pixels_[p]) continue;
     TextureView& v = views_[pairs_[p].texture];
     v.pixels += pair_pixels_[p];
+    const uint32_t* seen = history_level_pixels_ + (latest * np + p) * kMaxLevels;
+    for (uint32_t m = 0; m < kMaxLevels; ++m) v.latest_pixels += seen[m];
     for (uint32_t m = 0; m < kMaxLevels; ++m) {
       v.level_pixels[m] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
       v.level_light[m] += pair_level_light_[size_t(p) * kMaxLevels + m];  // a sum until below
@@ -570,11 +572,13 @@ Error TextureManager::set_perceptual_action(uint32_t t, const uint32_t* current)
   // than that are never loaded, but while resident (in that format) they stay eligible:
   // the first to go when room is needed (with hidden_recency, the least recently sampled first).
   const uint32_t wanted = views_[t].pixels ? views_[t].finest : tail_[t];
-  // A hidden texture stays in the format it is resident in [ours]: another format's levels
-  // would be read and uploaded again for no pixel on screen (each one a request that the
-  // textures on screen wait behind), to save a few bytes of its tail.
+  // A texture the latest map did not see stays in the format it is resident in [ours]: another
+  // format's levels would be read and uploaded again for no pixel on screen (each one a request
+  // that the textures on screen wait behind), to save bytes its coarser levels in the resident
+  // format save by a GPU copy. That holds for one the coverage history still counts, too (a
+  // texture that has just left the view: after a cut, the whole previous room).
   const bool keep_format =
-      !views_[t].pixels && cur != kNotVisible && cur_f < formats_[t] && ((allowed_[t] >> cur_f) & 1u);
+      !views_[t].latest_pixels && cur != kNotVisible && cur_f < formats_[t] && ((allowed_[t] >> cur_f) & 1u);
   const uint32_t* all = by_cost_ + size_t(t) * kMaxApprox;
   uint32_t* list = choices_ + size_t(t) * kMaxApprox;
   uint32_t n = 0;

@@ -112,7 +112,6 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   stream_task_.c = this;
   envmap_task_.c = this;
   level_gain_.m = &manager_;
-  level_gain_.pack = &pack;
   if (options_.policy != TexturePolicy::Gold) {
     if (Error e = scheduler_.add(&pipeline_task_, kBeforeDraw); e != Error::Ok) return e;
     if (Error e = scheduler_.add(&stream_task_, kBeforeDraw | kAfterDraw); e != Error::Ok) return e;
@@ -341,11 +340,8 @@ Error ResidencyController::stream_step(const SliceContext& ctx) {
   return e;
 }
 
-float ResidencyController::LevelGain::per_byte(uint32_t t, uint32_t f, uint32_t l) const {
-  // Level l sampled instead of l + 1 (levels beyond the manager's chain: its coarsest).
-  const uint32_t last = m->level_count(t) - 1u;
-  const float gain = m->quality(t, f, std::min(l, last)) - m->quality(t, f, std::min(l + 1u, last));
-  return std::max(gain, 0.0f) / float(std::max<uint64_t>(pack->level(t, f, l).raw_bytes, 1));
+float ResidencyController::LevelGain::quality(uint32_t t, uint32_t f, uint32_t l) const {
+  return m->quality(t, f, std::min(l, m->level_count(t) - 1u));
 }
 
 TaskStatus ResidencyController::PipelineTask::step(const SliceContext& ctx) {

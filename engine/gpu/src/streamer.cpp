@@ -486,6 +486,23 @@ bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, boo
   return true;
 }
 
+uint32_t TextureStreamer::shrink_before_change(uint32_t t, uint32_t want) const {
+  const Storage& c = cur_[t];
+  if (!copy_image_ || !c.gl || next_[t].gl || io_failed_[t] || want == TextureManager::kNotVisible ||
+      approx_format(want) == c.format || approx_format(want) >= pack_->texture(t).format_count)
+    return kNoStep;
+  const uint32_t last = last_level(*pack_, t);
+  const uint64_t wanted = storage_bytes(t, approx_format(want), std::min(approx_level(want), last));
+  uint32_t k = c.base;
+  while (k < last && storage_bytes(t, c.format, k) > wanted) ++k;
+  return k > c.base && storage_bytes(t, c.format, k) <= wanted ? k : kNoStep;
+}
+
+uint32_t TextureStreamer::shrink_target(uint32_t t, uint32_t want) const {
+  const uint32_t to = residency_shrinks_to(record(t), want);
+  return to != kNoStep ? to : shrink_before_change(t, want);
+}
+
 bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats) {
   if (!used(t)) return true;
   drain(stats);
@@ -551,7 +568,30 @@ bool TextureStreamer::plan_span(uint32_t t, uint32_t want, Span* out) {
   }
   plan_room_ += room;
   *out = Span{t, f, from, j};
+  // Into a replacement (another format, or a refill): sampled once it is as fine as the held
+  // storage (growth: its first finer level shows), or complete; before, its reads show nothing.
+  const Storage& c = cur_[t];
+  if ((reads.into == ResidencyReads::Replacement || reads.into == ResidencyReads::Replace) && c.gl &&
+      level_value_) {
+    out->replacement = true;
+    out->shows = c.first > j ? c.first - 1 : j;
+    out->held = level_value_->quality(t, c.format, c.first);
+  }
   return true;
+}
+
+float TextureStreamer::span_value(const Span& sp) const {
+  const uint32_t t = sp.texture, f = sp.format, l = sp.next - 1;
+  if (!sp.replacement || l < sp.shows) {  // what it adds over the level below it
+    const float gain = level_value_->quality(t, f, l) - level_value_->quality(t, f, l + 1);
+    return std::max(gain, 0.0f) / float(std::max<uint64_t>(pack_->level(t, f, l).raw_bytes, 1));
+  }
+  // Levels l .. shows: what the replacement shows when sampled over the held storage, per
+  // byte of the reads left to get there.
+  uint64_t bytes = 0;
+  for (uint32_t m = sp.shows; m <= l; ++m) bytes += pack_->level(t, f, m).raw_bytes;
+  const float gain = level_value_->quality(t, f, sp.shows) - sp.held;
+  return std::max(gain, 0.0f) / float(std::max<uint64_t>(bytes, 1));
 }
 
 void TextureStreamer::plan_reads(const uint32_t* target, const uint32_t* order, uint32_t n) {
@@ -580,12 +620,10 @@ void TextureStreamer::plan_reads(const uint32_t* target, const uint32_t* order, 
     plan_[plan_n_++] = IoRequest{sp.texture, sp.format, l};
     sp.next = l;
     // (the value of its next level, asked once per level planned)
-    if (level_value_ && sp.next > sp.last)
-      sp.value = level_value_->per_byte(sp.texture, sp.format, sp.next - 1);
+    if (level_value_ && sp.next > sp.last) sp.value = span_value(sp);
   };
   if (level_value_)
-    for (uint32_t s = 0; s < spans; ++s)
-      spans_[s].value = level_value_->per_byte(spans_[s].texture, spans_[s].format, spans_[s].next - 1);
+    for (uint32_t s = 0; s < spans; ++s) spans_[s].value = span_value(spans_[s]);
   if (spans > 0 && spans_[0].texture == partial_.texture) take(spans_[0]);
   if (level_value_) {
     while (plan_n_ < StreamIo::kMaxRequests) {
@@ -727,7 +765,7 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
       abandon_change(t);
       r = record(t);
     }
-    if (r.next.held || residency_shrinks_to(r, target[t]) != kNoStep) changing_[changing_n_++] = t;
+    if (r.next.held || shrink_target(t, target[t]) != kNoStep) changing_[changing_n_++] = t;
   }
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer
@@ -749,7 +787,7 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
     waiting = 0;
     for (uint32_t k = 0; k < changing_n_; ++k) {
       const uint32_t t = changing_[k];
-      const uint32_t to = residency_shrinks_to(record(t), target[t]);
+      const uint32_t to = shrink_target(t, target[t]);
       // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
       if (to != kNoStep && (cur_[t].made == frame_ || gpu_idle())) {
         if (shrink(t, to, stats, coarser))  // may wait for room

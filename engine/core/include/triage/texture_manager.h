@@ -93,6 +93,7 @@ struct TextureView {
   uint32_t finest = 0;             // v_i (meaningful when pixels > 0)
   uint32_t level_pixels[16] = {};  // A_i,m
   float level_light[16] = {};      // Ī_i,m: mean illumination over those pixels (0 if none)
+  uint32_t latest_pixels = 0;      // of those, what the latest map itself saw (no history)
 };
 
 class TextureManager {

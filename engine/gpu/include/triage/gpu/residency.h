@@ -176,11 +176,10 @@ class ResidencyController {
     ResidencyController* c = nullptr;
     TaskStatus step(const SliceContext& ctx) override;
   };
-  // The Perceptual policy's order of the reads: a level's gain in quality per byte.
+  // The Perceptual policy's order of the reads: the estimate's quality (gain per byte).
   struct LevelGain final : LevelValue {
     const TextureManager* m = nullptr;
-    const PackReader* pack = nullptr;
-    float per_byte(uint32_t texture, uint32_t format, uint32_t level) const override;
+    float quality(uint32_t texture, uint32_t format, uint32_t level) const override;
   };
   LevelGain level_gain_;
   Error pipeline_step(const SliceContext& slice);

@@ -50,11 +50,15 @@
 
 namespace triage::gpu {
 
-// What reading a texture's level is worth per byte to whoever decides residency: stream()
-// plans the most valuable next level of any texture first [issue 20].
+// What a texture shows at each approximation, to whoever decides residency: stream() plans
+// the read worth most per byte of any texture first [issue 20]: a level's gain over the next
+// coarser one, and a replacement's levels, which show nothing until it is sampled, the gain
+// over the sampled storage per byte of the reads it takes to get there.
 class LevelValue {
  public:
-  virtual float per_byte(uint32_t texture, uint32_t format, uint32_t level) const = 0;
+  // Quality (<= 0, higher is better) with levels level..L of the format resident; levels
+  // beyond the chain: its coarsest.
+  virtual float quality(uint32_t texture, uint32_t format, uint32_t level) const = 0;
 
  protected:
   ~LevelValue() = default;
@@ -269,8 +273,15 @@ class TextureStreamer {
   // LevelValue, what its next level is worth per byte.
   struct Span {
     uint32_t texture = 0, format = 0, next = 0, last = 0;
+    // Into a replacement: the level at which it is first sampled (the first finer than the
+    // sampled storage, or its last when it never is finer), and the held storage's quality.
+    bool replacement = false;
+    uint32_t shows = 0;
+    float held = 0.0f;
     float value = 0.0f;
   };
+  // What the span's next read is worth per byte (LevelValue's comment).
+  float span_value(const Span& sp) const;
   // t's levels to read toward `want` (false: none, or it waits for room); its new storage
   // is counted in plan_room_.
   bool plan_span(uint32_t t, uint32_t want, Span* out);
@@ -291,6 +302,13 @@ class TextureStreamer {
   // storage beside the old one, the finest coarser one it holds (the texture shows those levels
   // until the growth back streams in; StreamStats::tail_shrinks).
   bool shrink(uint32_t t, uint32_t first, StreamStats* stats, bool coarser);
+  // Before a change to another format that holds fewer bytes (`want`), the base its held
+  // storage shrinks to first: the finest level of the held format no larger than the wanted
+  // storage (a GPU copy: the room at once, where the replacement gives it back only once it is
+  // sampled); kNoStep for none (no copy-image: a refill would upload for nothing).
+  uint32_t shrink_before_change(uint32_t t, uint32_t want) const;
+  // The base a streaming frame shrinks t to toward `want` (residency_shrinks_to, or the above).
+  uint32_t shrink_target(uint32_t t, uint32_t want) const;
   void record_io_error(uint32_t t, Error e, StreamStats* stats);
 
   EngineCore* engine_ = nullptr;
