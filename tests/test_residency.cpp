@@ -1214,7 +1214,11 @@ TEST_F(Streamer, AChangeToASmallerFormatGivesItsRoomAtOnce) {
   uint32_t frames = 0, grew_at = 0, shrank_at = 0;
   for (; more_frames(frames, [&] { return st.resident(0) != target[0] || st.resident(1) != target[1]; });
        ++frames) {
-    shipped_frame(engine, st, target, order, 2);
+    engine.begin_frame();  // (frames that wait for the uploader: the frame numbers do not hang on its speed)
+    gpu::StreamStats fs;
+    ASSERT_EQ(st.stream(target, order, 2, &fs, nullptr, /*wait=*/true), Error::Ok);
+    st.end_frame();
+    engine.end_frame();
     if (!shrank_at && st.resident(0) == approx(0, 1)) shrank_at = frames + 1;
     if (!grew_at && st.resident_first(1) < 5) grew_at = frames + 1;
     EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).used(), d.texture_pool_bytes);
