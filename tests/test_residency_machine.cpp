@@ -98,6 +98,28 @@ TEST(ResidencyMachine, ChangeFormatReplacesFromTheCoarsestLevelAndIsSampledOnceA
       << "no shrink while a replacement is under way";
 }
 
+// A change to a format whose storage is smaller first shrinks the held storage in its own
+// format to the finest base no larger than the wanted storage (the backend's `no_larger`, from
+// the pack's sizes): its room back at once, by a GPU copy. Not without copy-image (a refill
+// would upload for nothing), not for a failed texture, not while a replacement is under way.
+TEST(ResidencyMachine, AChangeToASmallerFormatShrinksTheHeldStorageFirst) {
+  TextureResidency r = held(kRgba, 0, 0);
+  EXPECT_EQ(residency_shrinks_to(r, approx(kAstc, 0), 1), 1u) << "RGBA8 from level 1, then ASTC";
+  EXPECT_EQ(residency_shrinks_to(r, approx(kAstc, 0)), kNoStep) << "no storage of its format that small";
+  EXPECT_EQ(residency_shrinks_to(held(kRgba, 1, 1), approx(kAstc, 0), 1), kNoStep)
+      << "held that small already";
+  EXPECT_EQ(residency_shrinks_to(r, approx(kRgba, 3), 1), 3u) << "the held format: its own target";
+  EXPECT_EQ(residency_shrinks_to(held(kRgba, 0, 0, /*copy_image=*/false), approx(kAstc, 0), 1), kNoStep);
+  r.read_failed = true;
+  EXPECT_EQ(residency_shrinks_to(r, approx(kAstc, 0), 1), kNoStep) << "its replacement never comes";
+  r.read_failed = false;
+  r.next = storage(kAstc, 0, kLast + 1);
+  EXPECT_EQ(residency_shrinks_to(r, approx(kAstc, 0), 1), kNoStep) << "a replacement under way";
+  // Shrunk, the change is a replace as any: sampled once as fine as level 1, then refined.
+  const TextureResidency shrunk = held(kRgba, 1, 1);
+  EXPECT_EQ(residency_reads(shrunk, approx(kAstc, 0)).into, ResidencyReads::Replace);
+}
+
 TEST(ResidencyMachine, ACancelledChangeIsAbandoned) {
   TextureResidency r = held(kRgba, 2, 2);
   r.next = storage(kAstc, 0, 5);

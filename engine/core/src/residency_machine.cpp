@@ -20,11 +20,13 @@ bool residency_abandons(const TextureResidency& r, uint32_t want) {
   return r.next.format != r.cur.format ? wj != r.next.base : wj > r.next.base;
 }
 
-uint32_t residency_shrinks_to(const TextureResidency& r, uint32_t want) {
+uint32_t residency_shrinks_to(const TextureResidency& r, uint32_t want, uint32_t no_larger) {
+  if (!r.cur.held || r.next.held || want == TextureManager::kNotVisible) return kNoStep;
+  if (approx_format(want) != r.cur.format) {  // before a change to a smaller format
+    if (!r.copy_image || r.read_failed || no_larger == kNoStep) return kNoStep;
+    return no_larger > r.cur.base ? no_larger : kNoStep;
+  }
   // (a failed texture still gives back what it holds beyond its target: a GPU copy, no read)
-  if (!r.cur.held || r.next.held || want == TextureManager::kNotVisible ||
-      approx_format(want) != r.cur.format)
-    return kNoStep;
   const uint32_t wj = wanted_level(r, want);
   return wj > r.cur.base ? wj : kNoStep;
 }

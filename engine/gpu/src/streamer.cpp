@@ -486,21 +486,16 @@ bool TextureStreamer::shrink(uint32_t t, uint32_t first, StreamStats* stats, boo
   return true;
 }
 
-uint32_t TextureStreamer::shrink_before_change(uint32_t t, uint32_t want) const {
+uint32_t TextureStreamer::no_larger_base(uint32_t t, uint32_t want) const {
   const Storage& c = cur_[t];
-  if (!copy_image_ || !c.gl || next_[t].gl || io_failed_[t] || want == TextureManager::kNotVisible ||
-      approx_format(want) == c.format || approx_format(want) >= pack_->texture(t).format_count)
+  if (!c.gl || want == TextureManager::kNotVisible || approx_format(want) == c.format ||
+      approx_format(want) >= pack_->texture(t).format_count)
     return kNoStep;
   const uint32_t last = last_level(*pack_, t);
   const uint64_t wanted = storage_bytes(t, approx_format(want), std::min(approx_level(want), last));
   uint32_t k = c.base;
   while (k < last && storage_bytes(t, c.format, k) > wanted) ++k;
-  return k > c.base && storage_bytes(t, c.format, k) <= wanted ? k : kNoStep;
-}
-
-uint32_t TextureStreamer::shrink_target(uint32_t t, uint32_t want) const {
-  const uint32_t to = residency_shrinks_to(record(t), want);
-  return to != kNoStep ? to : shrink_before_change(t, want);
+  return storage_bytes(t, c.format, k) <= wanted ? k : kNoStep;
 }
 
 bool TextureStreamer::evict_to(uint32_t t, uint32_t first, StreamStats* stats) {
@@ -765,7 +760,7 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
       abandon_change(t);
       r = record(t);
     }
-    if (r.next.held || shrink_target(t, target[t]) != kNoStep) changing_[changing_n_++] = t;
+    if (r.next.held || shrink_target(r, t, target[t]) != kNoStep) changing_[changing_n_++] = t;
   }
   // Coarser than its storage holds, in the same format: a shrink (a GPU copy, no reads when
   // there is room), for every texture, listed in `order` or not — storage made for a finer
@@ -787,7 +782,7 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
     waiting = 0;
     for (uint32_t k = 0; k < changing_n_; ++k) {
       const uint32_t t = changing_[k];
-      const uint32_t to = shrink_target(t, target[t]);
+      const uint32_t to = shrink_target(record(t), t, target[t]);
       // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
       if (to != kNoStep && (cur_[t].made == frame_ || gpu_idle())) {
         if (shrink(t, to, stats, coarser))  // may wait for room

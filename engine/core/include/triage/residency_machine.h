@@ -8,7 +8,8 @@
 // The steps, one name each:
 //   abandon  the replacement under way is no longer wanted: freed, its room given back.
 //   shrink   coarser in the held format: new storage from a coarser base, the kept levels
-//            copied on the GPU (copy-image) or refilled from the pack.
+//            copied on the GPU (copy-image) or refilled from the pack; also before a change to
+//            a format whose storage is smaller, by a GPU copy, so its room comes back at once.
 //   read     levels into storage that holds them: the sampled one, or the replacement.
 //   grow     finer in the held format by copies: new storage from a finer base, the kept
 //            levels copied, the finer ones read.
@@ -50,13 +51,18 @@ struct TextureResidency {
 // wanted (the rest streams after its swap).
 bool residency_abandons(const TextureResidency& r, uint32_t want);
 
-// The base to shrink to for `want` (a target coarser than the held storage, in its format, no
-// replacement under way), or kNoStep.
+// The base to shrink to for `want`, or kNoStep; no replacement under way. In the held format:
+// a target coarser than the held storage. Another format: `no_larger`, the finest base of the
+// held format whose storage is no larger than the wanted one (the caller's, from the pack's
+// sizes; kNoStep for none), when finer than it is held — the held storage shrinks by a GPU copy
+// before the replacement is made, its room back at once where the replacement gives it back
+// only once sampled. Not without copy-image (the shrink would be a refill, uploads for
+// nothing), nor for a texture whose reads failed (its replacement never comes).
 constexpr uint32_t kNoStep = 0xffffffffu;
-uint32_t residency_shrinks_to(const TextureResidency& r, uint32_t want);
+uint32_t residency_shrinks_to(const TextureResidency& r, uint32_t want, uint32_t no_larger = kNoStep);
 
 // The reads toward `want` (none for a failed texture or kNotVisible):
-// levels [to, from) coarsest first, into `into`. NewStorage means the first read needs new
+// levels [to, from) coarsest first, into `into`. new_storage(): the first read needs new
 // storage from `to` in `format` (grow, or replace), whose room the caller finds.
 struct ResidencyReads {
   enum Into : uint8_t { None, Working, Replacement, Grow, Replace } into = None;

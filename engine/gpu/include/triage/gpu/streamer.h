@@ -302,13 +302,14 @@ class TextureStreamer {
   // storage beside the old one, the finest coarser one it holds (the texture shows those levels
   // until the growth back streams in; StreamStats::tail_shrinks).
   bool shrink(uint32_t t, uint32_t first, StreamStats* stats, bool coarser);
-  // Before a change to another format that holds fewer bytes (`want`), the base its held
-  // storage shrinks to first: the finest level of the held format no larger than the wanted
-  // storage (a GPU copy: the room at once, where the replacement gives it back only once it is
-  // sampled); kNoStep for none (no copy-image: a refill would upload for nothing).
-  uint32_t shrink_before_change(uint32_t t, uint32_t want) const;
-  // The base a streaming frame shrinks t to toward `want` (residency_shrinks_to, or the above).
-  uint32_t shrink_target(uint32_t t, uint32_t want) const;
+  // For `want` in another format than t's held storage: the finest base of the held format
+  // whose storage is no larger than the wanted one (residency_shrinks_to's `no_larger`), or
+  // kNoStep (the same format, a format the pack lacks, or none that small).
+  uint32_t no_larger_base(uint32_t t, uint32_t want) const;
+  // The base a streaming frame shrinks t (record r) to toward `want` (residency_shrinks_to).
+  uint32_t shrink_target(const TextureResidency& r, uint32_t t, uint32_t want) const {
+    return residency_shrinks_to(r, want, no_larger_base(t, want));
+  }
   void record_io_error(uint32_t t, Error e, StreamStats* stats);
 
   EngineCore* engine_ = nullptr;
