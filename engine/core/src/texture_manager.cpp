@@ -336,9 +336,9 @@ void TextureManager::treat_finish() {
     if (!pair_pixels_[p]) continue;
     TextureView& v = views_[pairs_[p].texture];
     v.pixels += pair_pixels_[p];
-    const uint32_t* seen = history_level_pixels_ + (latest * np + p) * kMaxLevels;
-    for (uint32_t m = 0; m < kMaxLevels; ++m) v.latest_pixels += seen[m];
+    const uint32_t* seen = history_level_pixels_ + (latest * np + p) * kMaxLevels;  // the latest map's own
     for (uint32_t m = 0; m < kMaxLevels; ++m) {
+      v.latest_pixels += seen[m];
       v.level_pixels[m] += pair_level_pixels_[size_t(p) * kMaxLevels + m];
       v.level_light[m] += pair_level_light_[size_t(p) * kMaxLevels + m];  // a sum until below
     }
