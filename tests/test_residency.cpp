@@ -828,6 +828,16 @@ TEST_F(Streamer, StorageMadeForAnAbandonedFinerLevelIsGivenBack) {
 namespace {
 // 128² wood-tile textures in RGBA8, one per seed, cooked into a pack in memory; the bytes of a
 // whole chain and of one from level 2 (the same for each).
+// Calls f with `bytes` opened as a pack (its sizes, before an engine is made to fit them).
+template <class F>
+void pack_sizes(const std::vector<uint8_t>& bytes, F&& f) {
+  MemorySource src(bytes.data(), bytes.size());
+  EngineCore probe;
+  ASSERT_EQ(probe.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
+  PackReader sizes;
+  ASSERT_EQ(sizes.open(src, probe.persistent_arena(), probe.desc()), Error::Ok);
+  f(sizes);
+}
 struct WoodPack {
   std::vector<uint8_t> bytes;
   uint64_t whole = 0, from2 = 0;
@@ -843,13 +853,10 @@ void make_wood_pack(const std::vector<uint32_t>& seeds, WoodPack* out) {
     ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
   }
   out->bytes = b.build();
-  MemorySource src(out->bytes.data(), out->bytes.size());
-  EngineCore probe;
-  ASSERT_EQ(probe.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
-  PackReader sizes;
-  ASSERT_EQ(sizes.open(src, probe.persistent_arena(), probe.desc()), Error::Ok);
-  out->whole = sizes.subpyramid_bytes(0, 0);
-  out->from2 = sizes.subpyramid_bytes(0, 2);
+  pack_sizes(out->bytes, [&](const PackReader& sizes) {
+    out->whole = sizes.subpyramid_bytes(0, 0);
+    out->from2 = sizes.subpyramid_bytes(0, 2);
+  });
 }
 }  // namespace
 
@@ -949,6 +956,17 @@ TEST_F(Streamer, AFullPoolsShrinksAllHappenInOneFrameOnTheFrameThread) { shrinks
 // every read dropped, the kept levels read and uploaded inside the frame.
 namespace {
 // One shipped frame (no wait): its stats, each asserted free of waits.
+// One frame that waits for the reads and the uploader (a deterministic run's): what a frame
+// does does not hang on the workers' speed.
+Error waited_frame(EngineCore& engine, gpu::TextureStreamer& st, const uint32_t* target,
+                   const uint32_t* order, uint32_t n) {
+  engine.begin_frame();
+  gpu::StreamStats fs;
+  const Error e = st.stream(target, order, n, &fs, nullptr, /*wait=*/true);
+  st.end_frame();
+  engine.end_frame();
+  return e;
+}
 gpu::StreamStats shipped_frame(EngineCore& engine, gpu::TextureStreamer& st, const uint32_t* target,
                                const uint32_t* order, uint32_t n) {
   engine.begin_frame();
@@ -1109,8 +1127,12 @@ TEST_F(Streamer, AnotherFormatIsSampledOnceAsFineAsTheOldThenRefines) {
 }
 
 namespace {
-// Two 256² wood textures stored as RGBA8 and ASTC 4×4; the streamer started with them at `start`.
-void open_two_formats(PackStreamer& r, const EngineDesc& desc, const uint32_t start[2]) {
+// Two 256² wood textures stored as RGBA8 and ASTC 4×4, and the sizes of either.
+struct TwoFormatPack {
+  std::vector<uint8_t> bytes;
+  uint64_t rgba_whole = 0, rgba_from1 = 0, astc_whole = 0, tail = 0;  // tail: RGBA8 from level 5
+};
+void make_two_format_pack(TwoFormatPack* out) {
   content::PackBuilder b;
   content::TextureCookOptions co;
   co.formats = {pack::kFormatRgba8Srgb, pack::kFormatAstc4x4Srgb};
@@ -1122,8 +1144,13 @@ void open_two_formats(PackStreamer& r, const EngineDesc& desc, const uint32_t st
         Error::Ok);
     ASSERT_EQ(b.add_texture(std::move(ct)), Error::Ok);
   }
-  const uint8_t used[2] = {1, 1};
-  open_streamer(r, b.build(), desc, used, start);
+  out->bytes = b.build();
+  pack_sizes(out->bytes, [&](const PackReader& sizes) {
+    out->rgba_whole = sizes.subpyramid_bytes(0, 0, 0);
+    out->rgba_from1 = sizes.subpyramid_bytes(0, 0, 1);
+    out->astc_whole = sizes.subpyramid_bytes(0, 1, 0);
+    out->tail = sizes.subpyramid_bytes(0, 0, 5);
+  });
 }
 // A decision's estimate: texture t loses loss[t] per level dropped, whatever the format
 // (levels beyond the chain, last[t]: its coarsest, as the texture manager's quality).
@@ -1147,9 +1174,13 @@ TEST_F(Streamer, AChangeOfFormatIsReadInTheOrderOfWhatItShows) {
   EngineDesc d;
   d.texture_pool_bytes = 4 << 20;
   d.upload_bytes_per_frame = 4096;  // RGBA8 level 1 of a 256² texture (64 KiB) takes 16 frames
+  TwoFormatPack two;
+  make_two_format_pack(&two);
+  ASSERT_FALSE(HasFatalFailure());
   PackStreamer r;
+  const uint8_t used[2] = {1, 1};
   const uint32_t start[2] = {approx(0, 5), approx(0, 2)};
-  open_two_formats(r, d, start);
+  open_streamer(r, two.bytes, d, used, start);
   ASSERT_FALSE(HasFatalFailure());
   EngineCore& engine = r.engine;
   gpu::TextureStreamer& st = r.st;
@@ -1161,11 +1192,7 @@ TEST_F(Streamer, AChangeOfFormatIsReadInTheOrderOfWhatItShows) {
   const uint32_t target[2] = {approx(1, 0), approx(0, 0)}, order[2] = {0, 1};
   uint32_t frames = 0, astc_at = 0, level1_at = 0;
   for (; frames < 200 && (!astc_at || !level1_at); ++frames) {
-    engine.begin_frame();
-    gpu::StreamStats fs;
-    ASSERT_EQ(st.stream(target, order, 2, &fs, nullptr, /*wait=*/true), Error::Ok);
-    st.end_frame();
-    engine.end_frame();
+    ASSERT_EQ(waited_frame(engine, st, target, order, 2), Error::Ok);
     if (!astc_at && st.resident_format(0) == 1 && st.resident_first(0) < 5) astc_at = frames + 1;
     if (!level1_at && st.resident_first(1) <= 1) level1_at = frames + 1;
   }
@@ -1182,31 +1209,25 @@ TEST_F(Streamer, AChangeOfFormatIsReadInTheOrderOfWhatItShows) {
 // A change to a format that holds fewer bytes gives its room back at once: the held storage
 // first shrinks by a GPU copy to its finest level no larger than the wanted one (shown there
 // until the replacement passes it), so a growth that needs the room starts in the same frame
-// rather than after the replacement's whole chain has arrived. Without copy-image there is no
-// such shrink (a refill would upload for nothing): the growth waits for the swap.
+// rather than after the replacement's whole chain has arrived. (Without copy-image there is no
+// such shrink, a refill would upload for nothing: test_residency_machine.)
 TEST_F(Streamer, AChangeToASmallerFormatGivesItsRoomAtOnce) {
   if (!(gpu::texture_format_mask() >> pack::kFormatAstc4x4Srgb & 1u))
     GTEST_SKIP() << "this context cannot sample ASTC";
   if (!platform::gl_has_copy_image()) GTEST_SKIP() << "this context has no copy-image";
-  EngineDesc probe_desc;
-  PackStreamer probe;
-  const uint32_t tails[2] = {approx(0, 5), approx(0, 5)};
-  open_two_formats(probe, probe_desc, tails);
+  TwoFormatPack two;
+  make_two_format_pack(&two);
   ASSERT_FALSE(HasFatalFailure());
-  const uint64_t rgba_whole = probe.pack.subpyramid_bytes(0, 0, 0),
-                 rgba_from1 = probe.pack.subpyramid_bytes(0, 0, 1);
-  const uint64_t astc_whole = probe.pack.subpyramid_bytes(0, 1, 0),
-                 tail = probe.pack.subpyramid_bytes(1, 0, 5);
-  ASSERT_LE(rgba_from1, astc_whole) << "RGBA8 from level 1 is no larger than ASTC 4x4 whole";
-  probe.st.release();
+  ASSERT_LE(two.rgba_from1, two.astc_whole) << "RGBA8 from level 1 is no larger than ASTC 4x4 whole";
   EngineDesc d;
   // Texture 0 whole in RGBA8, texture 1 at its tail, and the room for texture 1's RGBA8 level-1
   // chain only once texture 0 gives back what it no longer needs.
-  d.texture_pool_bytes = rgba_whole + tail + astc_whole + rgba_from1 / 2;
+  d.texture_pool_bytes = two.rgba_whole + two.tail + two.astc_whole + two.rgba_from1 / 2;
   d.upload_bytes_per_frame = 4096;
   PackStreamer r;
+  const uint8_t used[2] = {1, 1};
   const uint32_t start[2] = {approx(0, 0), approx(0, 5)};
-  open_two_formats(r, d, start);
+  open_streamer(r, two.bytes, d, used, start);
   ASSERT_FALSE(HasFatalFailure());
   EngineCore& engine = r.engine;
   gpu::TextureStreamer& st = r.st;
@@ -1214,11 +1235,8 @@ TEST_F(Streamer, AChangeToASmallerFormatGivesItsRoomAtOnce) {
   uint32_t frames = 0, grew_at = 0, shrank_at = 0;
   for (; more_frames(frames, [&] { return st.resident(0) != target[0] || st.resident(1) != target[1]; });
        ++frames) {
-    engine.begin_frame();  // (frames that wait for the uploader: the frame numbers do not hang on its speed)
-    gpu::StreamStats fs;
-    ASSERT_EQ(st.stream(target, order, 2, &fs, nullptr, /*wait=*/true), Error::Ok);
-    st.end_frame();
-    engine.end_frame();
+    // (frames that wait: their numbers do not hang on the uploader's speed)
+    ASSERT_EQ(waited_frame(engine, st, target, order, 2), Error::Ok);
     if (!shrank_at && st.resident(0) == approx(0, 1)) shrank_at = frames + 1;
     if (!grew_at && st.resident_first(1) < 5) grew_at = frames + 1;
     EXPECT_LE(engine.gpu().pool(GpuBudget::Textures).used(), d.texture_pool_bytes);
@@ -1232,7 +1250,7 @@ TEST_F(Streamer, AChangeToASmallerFormatGivesItsRoomAtOnce) {
   EXPECT_LE(shrank_at, 2u) << "(its copy applied a frame later at most)";
   EXPECT_GT(grew_at, 0u);
   // The other texture's growth did not wait for texture 0's ASTC chain (87 KiB at 4 KiB a frame).
-  EXPECT_LT(grew_at, uint32_t(astc_whole / d.upload_bytes_per_frame) / 2)
+  EXPECT_LT(grew_at, uint32_t(two.astc_whole / d.upload_bytes_per_frame) / 2)
       << "texture 1 first grew in frame " << grew_at;
   test::expect_gpu_account_is_gl(engine.gpu(), "after the change");
   st.release();
