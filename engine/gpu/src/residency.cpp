@@ -362,8 +362,7 @@ TaskStatus ResidencyController::EnvMapTask::step(const SliceContext& ctx) {
   TextureManager* seen = c->options_.policy == TexturePolicy::Gold ? nullptr : &c->manager_;
   (void)ctx;  // (bounded by the frame-time allowance, not the CPU slice: residency.h)
   const Error e = c->envmaps_.update(seen, out->treated, c->last_frame_ms_, &out->env);
-  c->envmap_ms_ = t0.ms();
-  c->envmap_cpu_ms_ = t0.cpu_ms();
+  c->envmap_cpu_ms_ = t0.cpu_ms();  // (its wall time: the scheduler's task_ns)
   if (e != Error::Ok && c->task_error_ == Error::Ok) c->task_error_ = e;
   return TaskStatus::Continue;
 }
@@ -373,7 +372,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   const Stopwatch start;
   frame_out_ = out;
   task_error_ = Error::Ok;
-  envmap_ms_ = envmap_cpu_ms_ = 0;
+  envmap_cpu_ms_ = 0;
   scheduler_.begin_frame();  // (ended by pump(), after the draws)
   scheduler_.run(kBeforeDraw);
   if (task_error_ == Error::Ok) scheduler_.run(kEnvMaps);
@@ -381,7 +380,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   if (task_error_ != Error::Ok) return task_error_;
   track_latency(~0ull, out);
   // The texture work: the run but the environment maps' step (EnvMapFrame::ms).
-  out->manager_ms = std::max(0.0, start.ms() - envmap_ms_);
+  out->manager_ms = std::max(0.0, start.ms() - double(scheduler_.task_ns(&envmap_task_)) / 1e6);
   out->manager_cpu_ms = std::max(0.0, start.cpu_ms() - envmap_cpu_ms_);
   const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
   out->over_slice = out->manager_ms > slice_ms;
