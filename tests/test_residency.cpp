@@ -108,6 +108,42 @@ TEST_F(Residency, IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall) {
   }
 }
 
+// Each pass records the objects it drew (those inside its frustum), which the texture
+// manager's coverage history needs: every object the map shows is among them, and the wall
+// behind the camera is not.
+TEST_F(Residency, TheIdMapRecordsTheObjectsItsPassDrew) {
+  World w;
+  open(w, 1ull << 30, 0, true);
+  gpu::IdMapPass pass;
+  ASSERT_EQ(pass.init(kW / 4, kH / 4, kW), Error::Ok);
+  pass.set_object_count(w.scene.object_count());
+  const int32_t wall = texture(w, "wall");
+  ASSERT_GE(wall, 0);
+  uint32_t wall_object = ~0u;
+  for (const DrawPair& p : w.scene.pairs())
+    if (p.texture == uint32_t(wall)) wall_object = p.object;
+  ASSERT_LT(wall_object, w.scene.object_count());
+  for (const bool toward : {true, false}) {
+    const uint32_t* px = pass.render_now(w.scene, view(w, {0, 0, 3}, {0, 0, toward ? 0.0f : 20.0f}), true);
+    ASSERT_NE(px, nullptr);
+    const uint8_t* drawn = pass.mapped_drawn();
+    ASSERT_NE(drawn, nullptr);
+    uint32_t shown = 0, count = 0;
+    for (uint32_t i = 0; i < pass.width() * pass.height(); ++i) {
+      if (px[i * 4] == 0) continue;
+      ++shown;
+      EXPECT_EQ(drawn[px[i * 4] - 1], 1) << "object " << px[i * 4] - 1 << " is in the map";
+    }
+    for (uint32_t o = 0; o < w.scene.object_count(); ++o) count += drawn[o];
+    EXPECT_GT(shown, 0u);
+    EXPECT_EQ(drawn[wall_object], toward ? 1 : 0) << (toward ? "the wall ahead" : "the wall behind");
+    if (!toward) {
+      EXPECT_LT(count, w.scene.object_count()) << "looking away, some object is not drawn";
+    }
+    pass.release_pixels();
+  }
+}
+
 TEST_F(Residency, RecordedLevelIsTheLevelTheSamplerUsesAtFullResolution) {
   World w;
   open(w, 1ull << 30, 0, true);

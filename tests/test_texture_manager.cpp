@@ -622,6 +622,47 @@ TEST(TextureManager, UnsampledLevelsOfAVisibleTextureGoAfterLevelsSampledLongerA
   }
 }
 
+// The coverage history keeps what the jitter's quarter-pixel offsets miss inside the latest
+// map's frustum, not what has left it: a row of an object the latest ID pass did not draw counts
+// nothing. Without that, gallery-x10's room left behind kept its coverage for three maps and the
+// room ahead was compressed to make room for it (issue 34).
+TEST(TextureManager, TheHistoryCountsNoObjectTheLatestMapDidNotDraw) {
+  Pack p;
+  TextureManager m;
+  TextureManagerOptions o;
+  o.policy = TexturePolicy::Perceptual;
+  o.coverage_history = 4;
+  // The brick whole and the tiles from level 1 (and room for a transient): not both whole.
+  o.pool_bytes = p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 1) + (4 << 10);
+  ASSERT_LT(o.pool_bytes, p.reader.subpyramid_bytes(2, 0) + p.reader.subpyramid_bytes(0, 0));
+  ASSERT_EQ(m.init(p.arena, p.reader, kPairs, 4, 4, o), Error::Ok);
+  IdMap tiles(1000), brick(1000);
+  for (uint32_t i = 0; i < 300; ++i) tiles.set(i, 0, 0, 0.0f, 0.5f);
+  for (uint32_t i = 0; i < 400; ++i) brick.set(i, 2, 2, 0.0f, 0.5f);
+  for (const bool tiles_drawn : {true, false}) {
+    uint8_t drawn[4] = {1, 1, 1, 1};
+    drawn[0] = tiles_drawn ? 1 : 0;
+    ASSERT_EQ(m.treat(tiles.px.data(), tiles.count()), Error::Ok);
+    ASSERT_EQ(m.treat(brick.px.data(), brick.count(), drawn), Error::Ok);
+    EXPECT_EQ(m.view(0).latest_pixels, 0u);
+    EXPECT_EQ(m.view(0).pixels, tiles_drawn ? 300u : 0u)
+        << (tiles_drawn ? "inside the frustum, the history keeps the tiles" : "outside it, they are gone");
+    EXPECT_EQ(m.object_pixels(0), tiles_drawn ? 300u : 0u);
+    EXPECT_EQ(m.view(2).pixels, 400u);
+    uint32_t held[3] = {approx(0, 0), approx(0, m.tail_level(1)), approx(0, m.tail_level(2))}, target[3];
+    AllocationResult r;
+    m.estimate_quality();
+    ASSERT_EQ(m.decide(held, target, &r), Error::Ok);
+    EXPECT_LE(r.cost + r.reserved, o.pool_bytes);
+    if (!tiles_drawn) {
+      EXPECT_EQ(target[2], approx(0, 0)) << "the brick on screen whole";
+      EXPECT_GT(approx_level(target[0]), 0u) << "the tiles, out of view, give their levels";
+    } else {
+      EXPECT_GT(approx_level(target[0]) + approx_level(target[2]), 0u) << "weighed as on screen: one gives";
+    }
+  }
+}
+
 // A texture the latest map does not see is not moved to another format: its levels would be
 // read and uploaded again for nothing on screen (at scale, hundreds of such requests held the
 // visible textures' reads back), to save bytes that its coarser levels in the resident format

@@ -72,9 +72,11 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   history_level_light_ = arena.allocate_array<float>(history_ * np * kMaxLevels);
   history_object_pixels_ = arena.allocate_array<uint32_t>(history_ * no);
   history_object_light_ = arena.allocate_array<float>(history_ * no);
+  drawn_ = arena.allocate_array<uint8_t>(no);
   if (!object_light_ || !specular_light_ || !history_level_pixels_ || !history_level_light_ ||
-      !history_object_pixels_ || !history_object_light_)
+      !history_object_pixels_ || !history_object_light_ || !drawn_)
     return Error::ArenaFull;
+  std::memset(drawn_, 1, no);
   std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count, 1));
   std::memset(object_light_, 0, sizeof(float) * std::max<size_t>(object_count, 1));
   for (uint32_t o = 0; o < std::max(object_count, 1u); ++o) specular_light_[o] = 0.0f;
@@ -189,17 +191,21 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   return Error::Ok;
 }
 
-Error TextureManager::treat(const uint32_t* px, uint32_t count) {
-  if (Error e = treat_begin(px, count); e != Error::Ok) return e;
+Error TextureManager::treat(const uint32_t* px, uint32_t count, const uint8_t* drawn) {
+  if (Error e = treat_begin(px, count, drawn); e != Error::Ok) return e;
   Error status = Error::Ok;
   while (!treat_step(~0u, &status)) {
   }
   return status;
 }
 
-Error TextureManager::treat_begin(const uint32_t* px, uint32_t count) {
+Error TextureManager::treat_begin(const uint32_t* px, uint32_t count, const uint8_t* drawn) {
   if (!px && count) return Error::InvalidArgument;
   const size_t np = std::max<size_t>(pair_count_, 1), no = std::max<size_t>(object_count_, 1);
+  if (drawn)
+    std::memcpy(drawn_, drawn, object_count_);
+  else
+    std::memset(drawn_, 1, no);
   work_level_pixels_ = history_level_pixels_ + size_t(history_next_) * np * kMaxLevels;
   work_level_light_ = history_level_light_ + size_t(history_next_) * np * kMaxLevels;
   object_pixels_work_ = history_object_pixels_ + size_t(history_next_) * no;
@@ -298,15 +304,17 @@ void TextureManager::treat_finish() {
   history_next_ = (history_next_ + 1) % history_;
   // Per row (a draw pair's levels, an object): what the latest map saw where it saw any of
   // the row; where it saw none, per entry the largest count any map of the history saw, at
-  // the history's mean illumination.
+  // the history's mean illumination, if the latest map drew the row's object (the jitter hides
+  // surfaces inside its frustum, never one outside it); otherwise nothing.
   const size_t np = std::max<size_t>(pair_count_, 1), no = std::max<size_t>(object_count_, 1);
   const uint32_t latest = (history_next_ + history_ - 1) % history_;
   auto publish = [&](const uint32_t* counts, const float* lights, size_t stride, size_t row, uint32_t n,
-                     uint32_t* count_out, float* light_out) {
+                     uint32_t object, uint32_t* count_out, float* light_out) {
     const uint32_t* seen = counts + latest * stride + row;
-    const bool in_latest = std::any_of(seen, seen + n, [](uint32_t c) { return c != 0; });
+    const bool latest_only =
+        std::any_of(seen, seen + n, [](uint32_t c) { return c != 0; }) || !drawn_[object];
     for (size_t i = row; i < row + n; ++i) {
-      if (in_latest) {
+      if (latest_only) {
         count_out[i] = counts[latest * stride + i];
         light_out[i] = lights[latest * stride + i];
         continue;
@@ -323,11 +331,11 @@ void TextureManager::treat_finish() {
     }
   };
   for (uint32_t o = 0; o < object_count_; ++o)
-    publish(history_object_pixels_, history_object_light_, no, o, 1, object_pixels_, object_light_);
+    publish(history_object_pixels_, history_object_light_, no, o, 1, o, object_pixels_, object_light_);
   for (uint32_t p = 0; p < pair_count_; ++p) {
     const size_t row = size_t(p) * kMaxLevels;
-    publish(history_level_pixels_, history_level_light_, np * kMaxLevels, row, kMaxLevels, pair_level_pixels_,
-            pair_level_light_);
+    publish(history_level_pixels_, history_level_light_, np * kMaxLevels, row, kMaxLevels, pairs_[p].object,
+            pair_level_pixels_, pair_level_light_);
     pair_pixels_[p] = 0;
     for (uint32_t m = 0; m < kMaxLevels; ++m) pair_pixels_[p] += pair_level_pixels_[row + m];
   }

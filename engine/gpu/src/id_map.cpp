@@ -160,7 +160,11 @@ void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool c
   GL_CHECK(glUseProgram(program_));
   GL_CHECK(glUniformMatrix4fv(u_mvp_, 1, GL_FALSE, glm::value_ptr(vp)));
   GL_CHECK(glUniform1f(u_bias_, bias_));
+  const uint32_t slot = next_;
+  uint8_t* drawn = drawn_[slot].data();
+  std::fill(drawn_[slot].begin(), drawn_[slot].end(), uint8_t(0));
   scene.for_each_range(vp, culling, [&](uint32_t object, const SceneGpu::Range& r) {
+    if (object < drawn_[slot].size()) drawn[object] = 1;
     const bool textured = r.texture != pack::kNoIndex;
     GL_CHECK(glUniform1ui(u_object_, object));
     GL_CHECK(glUniform1ui(u_pair_, textured ? r.pair : 0u));
@@ -172,7 +176,6 @@ void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool c
     }
     GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
   });
-  const uint32_t slot = next_;
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[slot]));
   GL_CHECK(glReadPixels(0, 0, GLsizei(width_), GLsizei(height_), GL_RGBA_INTEGER, GL_UNSIGNED_INT, nullptr));
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
@@ -181,6 +184,10 @@ void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool c
   stamp_[slot] = stamp;
   next_ = 1 - next_;
   ++pending_;
+}
+
+void IdMapPass::set_object_count(uint32_t objects) {
+  for (std::vector<uint8_t>& d : drawn_) d.assign(objects, 1);
 }
 
 const uint32_t* IdMapPass::poll() {

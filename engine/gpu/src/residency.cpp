@@ -69,6 +69,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
     return e;
   }
   id_map_.set_jitter(options_.coverage_history > 1);
+  id_map_.set_object_count(scene.object_count());
   target_.assign(nt, 0);
   current_.assign(nt, 0);
   order_.assign(nt, 0);
@@ -235,7 +236,9 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
         const uint32_t* px = id_map_.poll();
         if (!px) return Error::Ok;
         treating_stamp_ = id_map_.mapped_stamp();
-        if (Error e = manager_.treat_begin(px, id_map_.width() * id_map_.height()); e != Error::Ok) return e;
+        if (Error e = manager_.treat_begin(px, id_map_.width() * id_map_.height(), id_map_.mapped_drawn());
+            e != Error::Ok)
+          return e;
         stage_ = Stage::Treating;
         break;
       }
@@ -408,7 +411,7 @@ Error ResidencyController::prime(const glm::mat4& vp) {
   for (uint32_t k = 0; k < maps; ++k) {
     const uint32_t* px = id_map_.render_now(*scene_, vp, options_.culling);
     if (!px) return Error::GlError;
-    const Error te = manager_.treat(px, id_map_.width() * id_map_.height());
+    const Error te = manager_.treat(px, id_map_.width() * id_map_.height(), id_map_.mapped_drawn());
     id_map_.release_pixels();
     if (te != Error::Ok) return te;
   }

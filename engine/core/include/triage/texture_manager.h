@@ -65,7 +65,9 @@ struct TextureManagerOptions {
   // per level, the largest count any map of the history saw, at their mean illumination.
   // With the ID pass jittered by a quarter pixel between maps (IdMapPass), a surface smaller
   // than one ID-map pixel that any of them sampled keeps its coverage, and what the latest
-  // map sees is never stale. 1: the latest map alone. At most kMaxCoverageHistory.
+  // map sees is never stale. An object the latest map did not draw (outside its frustum:
+  // treat's `drawn`) has none: the jitter cannot have hidden it. 1: the latest map alone. At
+  // most kMaxCoverageHistory.
   uint32_t coverage_history = 1;
   // Actions of other resources held in the same pool [ours, issue 20]: room for this many
   // (the environment maps of the glossy objects), ranked with the textures by the Perceptual
@@ -120,7 +122,10 @@ class TextureManager {
   // Treatment (METHOD.md §4): coverage per pair, per level, mean illumination per level,
   // per object coverage, per texture A_i, A_i,m and v_i. `pixels` words = 4 × count.
   // InvalidArgument: a pixel names a pair or object the scene does not have.
-  [[nodiscard]] Error treat(const uint32_t* pixels, uint32_t count);
+  // `drawn` (optional, [objects]): nonzero for each object the ID pass drew (inside the map's
+  // frustum); the coverage history counts no row of an object the latest map did not draw.
+  // nullptr: every object drawn.
+  [[nodiscard]] Error treat(const uint32_t* pixels, uint32_t count, const uint8_t* drawn = nullptr);
 
   // The same three stages in steps that resume (the controller's time-sliced pipeline,
   // METHOD.md §2 "Amortise"): begin, then step(units) until it returns true, units being
@@ -130,7 +135,7 @@ class TextureManager {
   // `pixels` must stay valid until the treatment completes. *status: the treatment's error
   // (InvalidArgument for a pixel naming a pair or object the scene does not have), the
   // decision's as decide() returns it.
-  [[nodiscard]] Error treat_begin(const uint32_t* pixels, uint32_t count);
+  [[nodiscard]] Error treat_begin(const uint32_t* pixels, uint32_t count, const uint8_t* drawn = nullptr);
   bool treat_step(uint32_t pixels, Error* status);
   void estimate_begin();
   bool estimate_step(uint32_t pairs);
@@ -269,6 +274,7 @@ class TextureManager {
   uint32_t* history_object_pixels_ = nullptr;
   float* history_object_light_ = nullptr;
   uint32_t history_ = 1, history_next_ = 0, history_filled_ = 0;
+  uint8_t* drawn_ = nullptr;               // [objects]: the objects the map under treatment drew
   uint32_t* work_level_pixels_ = nullptr;  // the slot being treated
   float* work_level_light_ = nullptr;
   uint32_t* object_pixels_work_ = nullptr;

@@ -14,6 +14,7 @@
 #include <GLES3/gl3.h>
 
 #include <cstdint>
+#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -65,6 +66,14 @@ class IdMapPass {
   void release_pixels();
   // The stamp the mapped pixels were rendered with (valid between poll() and release_pixels()).
   uint64_t mapped_stamp() const { return mapped_ < 2 ? stamp_[mapped_] : 0; }
+  // At init (it allocates): each pass records which of the scene's `objects` it drew (the
+  // objects inside its frustum), for TextureManager::treat's `drawn`.
+  void set_object_count(uint32_t objects);
+  // The mapped pass's drawn objects, one byte each (nullptr without set_object_count; valid
+  // between poll() and release_pixels()).
+  const uint8_t* mapped_drawn() const {
+    return mapped_ < 2 && !drawn_[mapped_].empty() ? drawn_[mapped_].data() : nullptr;
+  }
   // Renders and reads back synchronously (tests, debug views).
   const uint32_t* render_now(SceneGpu& scene, const glm::mat4& vp, bool culling);
   uint32_t frames_behind() const { return pending_; }
@@ -80,6 +89,7 @@ class IdMapPass {
   GpuMemory* gpu_ = nullptr;
   GLsync fence_[2] = {nullptr, nullptr};
   uint64_t stamp_[2] = {0, 0};
+  std::vector<uint8_t> drawn_[2];  // per read-back slot: the objects its pass drew
   uint32_t next_ = 0, pending_ = 0, mapped_ = 2;
   bool jitter_ = false;
   uint32_t passes_ = 0;
