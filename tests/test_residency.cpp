@@ -1366,6 +1366,63 @@ TEST_F(Streamer, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
   EXPECT_TRUE(platform::gl_check_error("uploader", __FILE__, __LINE__));
 }
 
+// An upload's client memory may be reused once the command has run (GlUploader::ran: the GL
+// call took the data), before the command is done: the streamer frees a read's staging then,
+// and the I/O workers read the next level into it. Overwritten as soon as ran() passes the
+// upload, the bytes the texture holds are still the ones issued.
+TEST_F(Streamer, AnUploadsMemoryIsFreeOnceItHasRun) {
+  EngineCore engine;
+  ASSERT_EQ(engine.init(EngineDesc{}, platform::monotonic_clock()), Error::Ok);
+  constexpr uint32_t kTw = 256, kTh = 256;
+  std::vector<uint8_t> texels(size_t(kTw) * kTh * 4), staging;
+  for (size_t i = 0; i < texels.size(); ++i) texels[i] = uint8_t(i * 31 + (i >> 10));
+  for (const bool threaded : {true, false}) {
+    gpu::GlUploader up;
+    std::string why;
+    ASSERT_EQ(up.init(threaded, kTw * 4, engine.gpu(), &why), Error::Ok);
+    GLuint tex = 0;
+    glGenTextures(1, &tex);
+    gpu::GlTransfer c;
+    c.op = gpu::GlTransfer::Op::Storage;
+    c.tex = tex;
+    c.levels = 1;
+    c.internal_format = gpu::texture_internal_format(pack::kFormatRgba8Srgb);
+    c.width = kTw;
+    c.height = kTh;
+    ASSERT_EQ(up.issue(c), Error::Ok);
+    staging = texels;
+    const uint32_t rows = threaded ? 64 : 1;  // (inline: a row per unpack buffer's worth)
+    uint64_t last = 0;
+    for (uint32_t y = 0; y < kTh; y += rows) {
+      gpu::GlTransfer u;
+      u.op = gpu::GlTransfer::Op::Upload;
+      u.tex = tex;
+      u.code = pack::kFormatRgba8Srgb;
+      u.internal_format = c.internal_format;
+      u.y = y;
+      u.width = kTw;
+      u.height = rows;
+      u.row_bytes = kTw * 4;
+      u.bytes = uint64_t(rows) * kTw * 4;
+      u.data = staging.data() + size_t(y) * kTw * 4;
+      ASSERT_EQ(up.issue(u, &last), Error::Ok);
+    }
+    up.kick();
+    const uint64_t give_up = platform::monotonic_ns() + 30'000'000'000ull;
+    while (up.ran() < last && platform::monotonic_ns() < give_up) {
+      EXPECT_LE(up.done(), up.ran());
+      std::this_thread::yield();
+    }
+    ASSERT_EQ(up.ran(), last) << (threaded ? "thread" : "inline");
+    std::fill(staging.begin(), staging.end(), uint8_t(0xA5));  // the staging reused at once
+    up.wait(last);
+    EXPECT_EQ(up.done(), last);
+    EXPECT_EQ(worst_difference(fetch_level(tex, 0, kTw, kTh), texels), 0) << (threaded ? "thread" : "inline");
+    up.shutdown();
+    glDeleteTextures(1, &tex);
+  }
+}
+
 // Deterministic streaming waits for each read it plans. A read needs staging that the reads
 // taken before it hold until their uploads are done: the streamer must let the uploader
 // finish them rather than wait on the worker, which waits on it. Found on gallery-x10 at a

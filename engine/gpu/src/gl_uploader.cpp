@@ -16,6 +16,9 @@ namespace {
 // that the frame thread sees levels done as they finish.
 constexpr uint32_t kBatchCommands = 16;
 constexpr uint64_t kBatchBytes = 512 * 1024;
+// With nothing to run, the thread waits for its oldest fence this long at a time before it
+// looks for new commands again (a new command waits at most this for the thread).
+constexpr uint64_t kFenceWaitNs = 1'000'000;
 // The upload thread's calls each carry at most this many bytes (at least a row). Measured with
 // whole levels a call: the frame thread's own texture calls stalled up to 5 ms while this thread
 // was inside one (Mesa serialises texture work across a share group; llvmpipe decodes ASTC
@@ -28,6 +31,7 @@ Error GlUploader::init(bool threaded, uint64_t unpack_bytes, GpuMemory& gpu, std
   gpu_ = &gpu;
   issued_ = woken_ = 0;
   done_.store(0, std::memory_order_relaxed);
+  ran_.store(0, std::memory_order_relaxed);
   busy_ns_.store(0, std::memory_order_relaxed);
   error_.store(0, std::memory_order_relaxed);
   for (double& c : ns_per_byte_) c = 50.0;  // a cautious first guess; measured from the first upload on
@@ -148,6 +152,7 @@ Error GlUploader::issue(const GlTransfer& c, uint64_t* seq) {
       double& m = ns_per_byte_[c.code < kCodes ? c.code : 0];
       m = 0.5 * m + 0.5 * std::max(ns, 0.01);
     }
+    ran_.store(issued_ + 1, std::memory_order_release);
     done_.store(++issued_, std::memory_order_release);
     if (seq) *seq = issued_;
     return ok ? Error::Ok : Error::GlError;
@@ -187,32 +192,66 @@ void GlUploader::work() {
   done_cv_.notify_all();
   if (!ok) return;
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  // A command counts done once the fence after its batch has signalled (complete for every
+  // context). The thread does not wait for that while it has commands to run: on llvmpipe a
+  // fence of this context signals only after the frame context's queued rendering, so one
+  // wait per batch held the uploads to about one batch a frame (gallery-x10 at an eighth, 5 fps:
+  // 0.6 MiB a frame of a 4 MiB budget, docs/results.md). The fences are polled in order; the
+  // thread blocks on the oldest only when it has nothing else to run or kMaxFences are out.
+  struct Pending {
+    GLsync fence;
+    uint64_t upto;
+  };
+  Pending pending[kMaxFences];
+  uint32_t pending_head = 0, pending_n = 0;
+  uint64_t ran = done_.load(std::memory_order_relaxed);  // commands run; done_ once fenced
   std::unique_lock<std::mutex> lk(mutex_);
   for (;;) {
-    work_cv_.wait(lk, [&] { return stop_ || issued_ > done_.load(std::memory_order_relaxed); });
-    const uint64_t done = done_.load(std::memory_order_relaxed);
-    if (issued_ == done) break;  // (stop_, and nothing left to run)
-    const uint64_t last = std::min(issued_, done + kBatchCommands);
+    if (pending_n == 0) {
+      work_cv_.wait(lk, [&] { return stop_ || issued_ > ran; });
+      if (issued_ == ran) break;  // (stop_, and nothing left to run)
+    }
+    const uint64_t avail = issued_;
     lk.unlock();
     const uint64_t t0 = platform::monotonic_ns();
-    uint64_t s = done + 1, bytes = 0;
-    for (; s <= last && bytes < kBatchBytes; ++s) {
-      const GlTransfer& c = ring_[(s - 1) % kMaxCommands];
-      if (!run(c)) error_.store(1, std::memory_order_release);
-      bytes += c.op == GlTransfer::Op::Upload ? c.bytes : 0;
+    if (avail > ran && pending_n < kMaxFences) {
+      const uint64_t last = std::min(avail, ran + kBatchCommands);
+      uint64_t s = ran + 1, bytes = 0;
+      for (; s <= last && bytes < kBatchBytes; ++s) {
+        const GlTransfer& c = ring_[(s - 1) % kMaxCommands];
+        if (!run(c)) error_.store(1, std::memory_order_release);
+        bytes += c.op == GlTransfer::Op::Upload ? c.bytes : 0;
+      }
+      glBindTexture(GL_TEXTURE_2D, 0);  // (a texture the frame thread deletes is not kept alive here)
+      ran = s - 1;
+      ran_.store(ran, std::memory_order_release);
+      if (GLsync f = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0)) {
+        glFlush();  // (the fence reaches the GPU: a poll can see it signal)
+        pending[(pending_head + pending_n++) % kMaxFences] = Pending{f, ran};
+      } else {
+        glFinish();
+        for (uint32_t k = 0; k < pending_n; ++k) glDeleteSync(pending[(pending_head + k) % kMaxFences].fence);
+        pending_n = 0;
+        done_.store(ran, std::memory_order_release);
+      }
     }
-    // Complete for every context before it counts as done.
-    if (GLsync f = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0)) {
-      glClientWaitSync(f, GL_SYNC_FLUSH_COMMANDS_BIT, 60'000'000'000ull);
-      glDeleteSync(f);
-    } else {
-      glFinish();
-    }
-    glBindTexture(GL_TEXTURE_2D, 0);  // (a texture the frame thread deletes is not kept alive here)
+    uint64_t now_done = 0;
+    const bool block = avail == ran || pending_n == kMaxFences;  // nothing else to run meanwhile
     busy_ns_.fetch_add(platform::monotonic_ns() - t0, std::memory_order_relaxed);
+    while (pending_n > 0) {
+      const Pending& p = pending[pending_head];
+      const GLenum st = glClientWaitSync(p.fence, 0, block ? kFenceWaitNs : 0);
+      if (st != GL_ALREADY_SIGNALED && st != GL_CONDITION_SATISFIED) break;
+      glDeleteSync(p.fence);
+      now_done = p.upto;
+      pending_head = (pending_head + 1) % kMaxFences;
+      --pending_n;
+    }
     lk.lock();
-    done_.store(s - 1, std::memory_order_release);
-    done_cv_.notify_all();
+    if (now_done) {
+      done_.store(now_done, std::memory_order_release);
+      done_cv_.notify_all();
+    }
   }
   lk.unlock();
   shared_.release_current();

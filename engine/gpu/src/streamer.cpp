@@ -22,6 +22,7 @@ void TextureStreamer::release() {
   exec_.shutdown();  // (runs what was issued first)
   for (; event_count_ > 0; --event_count_, event_head_ = (event_head_ + 1) % kMaxEvents)
     if (events_[event_head_].kind == Event::Free) delete_texture(events_[event_head_].gl);
+  events_unstaged_ = 0;
   for (uint32_t t = 0; t < count_; ++t) {
     if (cur_[t].gl) free_storage(cur_[t]);
     if (next_[t].gl) free_storage(next_[t]);
@@ -84,7 +85,7 @@ Error TextureStreamer::init(EngineCore& engine, PackReader& pack, const uint8_t*
   partial_ = Partial{};
   plan_n_ = 0;
   resident_bytes_ = 0;
-  event_head_ = event_count_ = 0;
+  event_head_ = event_count_ = events_unstaged_ = 0;
   copy_image_ = platform::gl_has_copy_image();
   for (uint32_t t = 0; t < n; ++t) {
     state_[t] = kNone;
@@ -268,11 +269,21 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
 }
 
 void TextureStreamer::apply_done(StreamStats* stats) {
+  // A read's staging is free once the uploads that read it have run (their calls copied it),
+  // before they are done: the I/O workers read ahead into it meanwhile.
+  const uint64_t ran = exec_.ran();
+  for (; events_unstaged_ < event_count_; ++events_unstaged_) {
+    Event& ev = events_[(event_head_ + events_unstaged_) % kMaxEvents];
+    if (ev.seq > ran) break;
+    if (ev.head) io_.retire_head();
+    ev.head = false;
+  }
   const uint64_t done = exec_.done();
   while (event_count_ > 0 && events_[event_head_].seq <= done) {
     const Event ev = events_[event_head_];
     event_head_ = (event_head_ + 1) % kMaxEvents;
     --event_count_;
+    if (events_unstaged_ > 0) --events_unstaged_;
     const uint32_t t = ev.texture;
     switch (ev.kind) {
       case Event::Retire: break;
@@ -664,10 +675,6 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
         }
         return Error::Ok;
       }
-      if (c.made != frame_ && !gpu_idle()) {  // the copy reads what a submitted frame samples
-        *out = Take::Partial;
-        return Error::Ok;
-      }
       if (Error e = restorage(t, take.base, false, stats); e != Error::Ok) {
         if (e == Error::ContainerFull) *out = Take::Partial;  // the uploader's queue is full: next frame
         return e == Error::TexturePoolFull || e == Error::ContainerFull ? Error::Ok : e;
@@ -692,7 +699,10 @@ Error TextureStreamer::take_head(const StreamIo::Head& h, const uint32_t* target
       s = &n;
       break;
   }
-  if (s->made != frame_ && !gpu_idle()) {  // a submitted frame may still sample it: next frame
+  // An upload into the storage a submitted frame may still sample waits for the GPU (next frame:
+  // on llvmpipe the call would wait for those draws inside GL). A replacement no frame has
+  // sampled yet (it is swapped in once filled) and new storage do not.
+  if (s == &c && s->made != frame_ && !gpu_idle()) {
     *out = Take::Partial;
     return Error::Ok;
   }
@@ -783,8 +793,9 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
     for (uint32_t k = 0; k < changing_n_; ++k) {
       const uint32_t t = changing_[k];
       const uint32_t to = shrink_target(record(t), t, target[t]);
-      // (the copy reads what a submitted frame may still sample: it waits until the GPU is done)
-      if (to != kNoStep && (cur_[t].made == frame_ || gpu_idle())) {
+      // (its copies only read the storage a submitted frame may still sample, and write new
+      // storage: nothing to wait for, GL orders writes, not reads)
+      if (to != kNoStep) {
         if (shrink(t, to, stats, coarser))  // may wait for room
           ++shrunk;
         else

@@ -50,6 +50,8 @@ struct GlTransfer {
 class GlUploader {
  public:
   static constexpr uint32_t kMaxCommands = 1024;
+  // Batches whose fence has not signalled yet, at most (the upload thread then waits).
+  static constexpr uint32_t kMaxFences = 64;
   ~GlUploader() { shutdown(); }
 
   // On the frame thread, its context current. `threaded`: try the upload thread (when it
@@ -69,11 +71,16 @@ class GlUploader {
   void kick();
   // Commands 1..done() are complete.
   uint64_t done() const { return done_.load(std::memory_order_acquire); }
+  // Commands 1..ran() have been run: their GL calls have returned, so the client memory an
+  // upload named is no longer read (GLES 3.0 §3.7.2: the data is taken when the call is made),
+  // though the other contexts may not see the result until done(). done() <= ran().
+  uint64_t ran() const { return ran_.load(std::memory_order_acquire); }
   // Blocks until command `seq` is complete (deterministic runs, loads that wait).
   void wait(uint64_t seq);
   void wait_all() { wait(issued_); }
   uint32_t free_slots() const { return kMaxCommands - uint32_t(issued_ - done()); }
-  // The upload thread's time in GL calls since init (0 inline: that time is the caller's).
+  // The upload thread's time running commands since init, its waits for fences left out (0
+  // inline: that time is the caller's).
   uint64_t busy_ns() const { return busy_ns_.load(std::memory_order_relaxed); }
   // A GL error the upload thread met (Ok until then); the commands after it still ran.
   Error error() const { return error_.load(std::memory_order_acquire) ? Error::GlError : Error::Ok; }
@@ -96,7 +103,7 @@ class GlUploader {
   bool running_ = false;
   GlTransfer ring_[kMaxCommands];
   uint64_t issued_ = 0, woken_ = 0;
-  std::atomic<uint64_t> done_{0};
+  std::atomic<uint64_t> done_{0}, ran_{0};
   std::atomic<uint64_t> busy_ns_{0};
   std::atomic<int> error_{0};
   bool stop_ = false, started_ = false, start_failed_ = false;

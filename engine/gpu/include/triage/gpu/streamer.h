@@ -175,8 +175,9 @@ class TextureStreamer {
   void set_level_value(const LevelValue* value) { level_value_ = value; }
   // End of a frame whose draws sampled the textures: its fence is kept, and until it has
   // signalled, uploads go only into storage no submitted frame samples (new storage, a
-  // replacement in another format), so the frame thread never waits for the GPU to finish reading a texture
-  // it would write (llvmpipe waits in the upload call; other drivers copy or stall).
+  // replacement not yet swapped in), so no upload waits for the GPU to finish reading a texture
+  // it would write (llvmpipe waits in the upload call; other drivers copy or stall). Copies
+  // from the sampled storage into new storage do not wait: both only read it.
   void end_frame();
   // Brings t to `state` now, ignoring the upload budget (the classical scheme, the steady
   // mode's atomic change, priming): waits for its reads. TexturePoolFull when the new
@@ -324,6 +325,9 @@ class TextureStreamer {
   uint32_t serial_ = 0;
   Event events_[kMaxEvents];
   uint32_t event_head_ = 0, event_count_ = 0;
+  // The first this many events (from the head) have had their read's staging retired: their
+  // commands have run (GlUploader::ran), though they may not be done.
+  uint32_t events_unstaged_ = 0;
   bool copy_image_ = false;
   uint64_t frame_ = 1;
   GLsync frame_fence_ = nullptr;  // the last submitted frame's, until it has signalled
