@@ -193,11 +193,11 @@ void GlUploader::work() {
   if (!ok) return;
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   // A command counts done once the fence after its batch has signalled (complete for every
-  // context). The thread does not wait for that while it has commands to run: on llvmpipe a
-  // fence of this context signals only after the frame context's queued rendering, so one
-  // wait per batch held the uploads to about one batch a frame (gallery-x10 at an eighth, 5 fps:
-  // 0.6 MiB a frame of a 4 MiB budget, docs/results.md). The fences are polled in order; the
-  // thread blocks on the oldest only when it has nothing else to run or kMaxFences are out.
+  // context). The thread does not wait for that while it has commands to run: waiting on each
+  // batch's fence, with llvmpipe's rasterizer threads busy on the frame, held the streaming to
+  // 0.6 MiB a frame of a 4 MiB budget (gallery-x10 at an eighth, 5 fps, docs/results.md "The
+  // upload thread's fences"). The fences are polled in order; the thread blocks on the oldest
+  // only when it has nothing else to run or kMaxFences are out.
   struct Pending {
     GLsync fence;
     uint64_t upto;
