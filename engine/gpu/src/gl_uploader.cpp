@@ -17,7 +17,9 @@ namespace {
 constexpr uint32_t kBatchCommands = 16;
 constexpr uint64_t kBatchBytes = 512 * 1024;
 // With nothing to run, the thread waits for its oldest fence this long at a time before it
-// looks for new commands again (a new command waits at most this for the thread).
+// looks for new commands again: a command issued meanwhile waits at most this for the thread.
+// Rule: well under a frame (33 ms at 30 fps) and under the frame's 2 ms texture slice, so that
+// what a frame issues starts within the frame; not measured against other values.
 constexpr uint64_t kFenceWaitNs = 1'000'000;
 // The upload thread's calls each carry at most this many bytes (at least a row). Measured with
 // whole levels a call: the frame thread's own texture calls stalled up to 5 ms while this thread
@@ -214,6 +216,7 @@ void GlUploader::work() {
     const uint64_t avail = issued_;
     lk.unlock();
     const uint64_t t0 = platform::monotonic_ns();
+    uint64_t now_done = 0;
     if (avail > ran && pending_n < kMaxFences) {
       const uint64_t last = std::min(avail, ran + kBatchCommands);
       uint64_t s = ran + 1, bytes = 0;
@@ -232,10 +235,9 @@ void GlUploader::work() {
         glFinish();
         for (uint32_t k = 0; k < pending_n; ++k) glDeleteSync(pending[(pending_head + k) % kMaxFences].fence);
         pending_n = 0;
-        done_.store(ran, std::memory_order_release);
+        now_done = ran;
       }
     }
-    uint64_t now_done = 0;
     const bool block = avail == ran || pending_n == kMaxFences;  // nothing else to run meanwhile
     busy_ns_.fetch_add(platform::monotonic_ns() - t0, std::memory_order_relaxed);
     while (pending_n > 0) {
