@@ -72,11 +72,9 @@ Error TextureManager::init(LinearArena& arena, const PackReader& pack, const Dra
   history_level_light_ = arena.allocate_array<float>(history_ * np * kMaxLevels);
   history_object_pixels_ = arena.allocate_array<uint32_t>(history_ * no);
   history_object_light_ = arena.allocate_array<float>(history_ * no);
-  drawn_ = arena.allocate_array<uint8_t>(no);
   if (!object_light_ || !specular_light_ || !history_level_pixels_ || !history_level_light_ ||
-      !history_object_pixels_ || !history_object_light_ || !drawn_)
+      !history_object_pixels_ || !history_object_light_)
     return Error::ArenaFull;
-  std::memset(drawn_, 1, no);
   std::memset(object_pixels_, 0, sizeof(uint32_t) * std::max<size_t>(object_count, 1));
   std::memset(object_light_, 0, sizeof(float) * std::max<size_t>(object_count, 1));
   for (uint32_t o = 0; o < std::max(object_count, 1u); ++o) specular_light_[o] = 0.0f;
@@ -202,10 +200,7 @@ Error TextureManager::treat(const uint32_t* px, uint32_t count, const uint8_t* d
 Error TextureManager::treat_begin(const uint32_t* px, uint32_t count, const uint8_t* drawn) {
   if (!px && count) return Error::InvalidArgument;
   const size_t np = std::max<size_t>(pair_count_, 1), no = std::max<size_t>(object_count_, 1);
-  if (drawn)
-    std::memcpy(drawn_, drawn, object_count_);
-  else
-    std::memset(drawn_, 1, no);
+  treat_drawn_ = drawn;
   work_level_pixels_ = history_level_pixels_ + size_t(history_next_) * np * kMaxLevels;
   work_level_light_ = history_level_light_ + size_t(history_next_) * np * kMaxLevels;
   object_pixels_work_ = history_object_pixels_ + size_t(history_next_) * no;
@@ -311,8 +306,8 @@ void TextureManager::treat_finish() {
   auto publish = [&](const uint32_t* counts, const float* lights, size_t stride, size_t row, uint32_t n,
                      uint32_t object, uint32_t* count_out, float* light_out) {
     const uint32_t* seen = counts + latest * stride + row;
-    const bool latest_only =
-        std::any_of(seen, seen + n, [](uint32_t c) { return c != 0; }) || !drawn_[object];
+    const bool latest_only = std::any_of(seen, seen + n, [](uint32_t c) { return c != 0; }) ||
+                             (treat_drawn_ && !treat_drawn_[object]);
     for (size_t i = row; i < row + n; ++i) {
       if (latest_only) {
         count_out[i] = counts[latest * stride + i];

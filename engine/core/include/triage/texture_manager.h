@@ -132,7 +132,7 @@ class TextureManager {
   // pixels (treatment), draw pairs (estimate) and textures (decision). What the rest of the
   // manager reads (views, object coverage, quality; the caller's target) changes only when a
   // stage completes, so a stage in progress leaves every published result as it was.
-  // `pixels` must stay valid until the treatment completes. *status: the treatment's error
+  // `pixels` (and `drawn`) must stay valid until the treatment completes. *status: the treatment's error
   // (InvalidArgument for a pixel naming a pair or object the scene does not have), the
   // decision's as decide() returns it.
   [[nodiscard]] Error treat_begin(const uint32_t* pixels, uint32_t count, const uint8_t* drawn = nullptr);
@@ -274,7 +274,7 @@ class TextureManager {
   uint32_t* history_object_pixels_ = nullptr;
   float* history_object_light_ = nullptr;
   uint32_t history_ = 1, history_next_ = 0, history_filled_ = 0;
-  uint8_t* drawn_ = nullptr;               // [objects]: the objects the map under treatment drew
+  const uint8_t* treat_drawn_ = nullptr;   // [objects]: what the map under treatment drew (or all)
   uint32_t* work_level_pixels_ = nullptr;  // the slot being treated
   float* work_level_light_ = nullptr;
   uint32_t* object_pixels_work_ = nullptr;
