@@ -270,20 +270,21 @@ void TextureStreamer::level_complete(uint32_t t, Storage& s, uint32_t level, Str
 
 void TextureStreamer::apply_done(StreamStats* stats) {
   // A read's staging is free once the uploads that read it have run (their calls copied it),
-  // before they are done: the I/O workers read ahead into it meanwhile.
-  const uint64_t ran = exec_.ran();
+  // before they are done: the I/O workers read ahead into it meanwhile. (done is read first:
+  // ran is then at least done, so every event applied below has had its staging retired.)
+  const uint64_t done = exec_.done(), ran = exec_.ran();
   for (; events_unstaged_ < event_count_; ++events_unstaged_) {
     Event& ev = events_[(event_head_ + events_unstaged_) % kMaxEvents];
     if (ev.seq > ran) break;
     if (ev.head) io_.retire_head();
     ev.head = false;
   }
-  const uint64_t done = exec_.done();
   while (event_count_ > 0 && events_[event_head_].seq <= done) {
     const Event ev = events_[event_head_];
+    TRIAGE_ASSERT(events_unstaged_ > 0 && !ev.head, "an event done has run: its staging is retired");
     event_head_ = (event_head_ + 1) % kMaxEvents;
     --event_count_;
-    if (events_unstaged_ > 0) --events_unstaged_;
+    --events_unstaged_;
     const uint32_t t = ev.texture;
     switch (ev.kind) {
       case Event::Retire: break;
@@ -298,7 +299,6 @@ void TextureStreamer::apply_done(StreamStats* stats) {
         break;
       case Event::Free: delete_texture(ev.gl); break;
     }
-    if (ev.head) io_.retire_head();
   }
 }
 
