@@ -1292,6 +1292,34 @@ TEST_F(Streamer, AChangeToASmallerFormatGivesItsRoomAtOnce) {
   st.release();
 }
 
+// The uploader's commands the two tests below issue: an RGBA8 storage of one level, and rows
+// [y, y + rows) of its level 0 from `data` (the level's first row).
+static gpu::GlTransfer storage_command(GLuint tex, uint32_t w, uint32_t h) {
+  gpu::GlTransfer c;
+  c.op = gpu::GlTransfer::Op::Storage;
+  c.tex = tex;
+  c.levels = 1;
+  c.internal_format = gpu::texture_internal_format(pack::kFormatRgba8Srgb);
+  c.width = w;
+  c.height = h;
+  return c;
+}
+static gpu::GlTransfer upload_command(GLuint tex, uint32_t w, uint32_t y, uint32_t rows,
+                                      const uint8_t* data) {
+  gpu::GlTransfer u;
+  u.op = gpu::GlTransfer::Op::Upload;
+  u.tex = tex;
+  u.code = pack::kFormatRgba8Srgb;
+  u.internal_format = gpu::texture_internal_format(pack::kFormatRgba8Srgb);
+  u.y = y;
+  u.width = w;
+  u.height = rows;
+  u.row_bytes = w * 4;
+  u.bytes = uint64_t(rows) * w * 4;
+  u.data = data + size_t(y) * w * 4;
+  return u;
+}
+
 // The GL uploader [issue 19]: commands issued on the frame thread run in order (a storage, a
 // level uploaded a few rows a call, a GPU copy of it), on the upload thread's shared context
 // by default and inline when asked; either way this context then reads the copy texel for
@@ -1312,33 +1340,11 @@ TEST_F(Streamer, UploaderRunsCommandsInOrderAndThisContextSeesTheirResult) {
     ASSERT_EQ(up.threaded(), threaded) << why;
     GLuint tex[2] = {};
     glGenTextures(2, tex);
-    const GLenum format = gpu::texture_internal_format(pack::kFormatRgba8Srgb);
-    for (GLuint t : tex) {
-      gpu::GlTransfer c;
-      c.op = gpu::GlTransfer::Op::Storage;
-      c.tex = t;
-      c.levels = 1;
-      c.internal_format = format;
-      c.width = kTw;
-      c.height = kTh;
-      ASSERT_EQ(up.issue(c), Error::Ok);
-    }
+    for (GLuint t : tex) ASSERT_EQ(up.issue(storage_command(t, kTw, kTh)), Error::Ok);
     // Inline, one command goes through one unpack buffer: the level in chunks of rows that fit it.
     const uint32_t rows = threaded ? kTh : 16;
-    for (uint32_t y = 0; y < kTh; y += rows) {
-      gpu::GlTransfer u;
-      u.op = gpu::GlTransfer::Op::Upload;
-      u.tex = tex[0];
-      u.code = pack::kFormatRgba8Srgb;
-      u.internal_format = format;
-      u.y = y;
-      u.width = kTw;
-      u.height = rows;
-      u.row_bytes = kTw * 4;
-      u.bytes = uint64_t(rows) * kTw * 4;
-      u.data = texels.data() + size_t(y) * kTw * 4;
-      ASSERT_EQ(up.issue(u), Error::Ok);
-    }
+    for (uint32_t y = 0; y < kTh; y += rows)
+      ASSERT_EQ(up.issue(upload_command(tex[0], kTw, y, rows, texels.data())), Error::Ok);
     gpu::GlTransfer cp;
     cp.op = gpu::GlTransfer::Op::Copy;
     cp.src = tex[0];
@@ -1382,31 +1388,12 @@ TEST_F(Streamer, AnUploadsMemoryIsFreeOnceItHasRun) {
     ASSERT_EQ(up.init(threaded, kTw * 4, engine.gpu(), &why), Error::Ok);
     GLuint tex = 0;
     glGenTextures(1, &tex);
-    gpu::GlTransfer c;
-    c.op = gpu::GlTransfer::Op::Storage;
-    c.tex = tex;
-    c.levels = 1;
-    c.internal_format = gpu::texture_internal_format(pack::kFormatRgba8Srgb);
-    c.width = kTw;
-    c.height = kTh;
-    ASSERT_EQ(up.issue(c), Error::Ok);
+    ASSERT_EQ(up.issue(storage_command(tex, kTw, kTh)), Error::Ok);
     staging = texels;
     const uint32_t rows = threaded ? 64 : 1;  // (inline: a row per unpack buffer's worth)
     uint64_t last = 0;
-    for (uint32_t y = 0; y < kTh; y += rows) {
-      gpu::GlTransfer u;
-      u.op = gpu::GlTransfer::Op::Upload;
-      u.tex = tex;
-      u.code = pack::kFormatRgba8Srgb;
-      u.internal_format = c.internal_format;
-      u.y = y;
-      u.width = kTw;
-      u.height = rows;
-      u.row_bytes = kTw * 4;
-      u.bytes = uint64_t(rows) * kTw * 4;
-      u.data = staging.data() + size_t(y) * kTw * 4;
-      ASSERT_EQ(up.issue(u, &last), Error::Ok);
-    }
+    for (uint32_t y = 0; y < kTh; y += rows)
+      ASSERT_EQ(up.issue(upload_command(tex, kTw, y, rows, staging.data()), &last), Error::Ok);
     up.kick();
     const uint64_t give_up = platform::monotonic_ns() + 30'000'000'000ull;
     while (up.ran() < last && platform::monotonic_ns() < give_up) {
