@@ -203,7 +203,8 @@ Error ResidencyController::apply_decision(bool at_once, ResidencyFrame* out) {
   for (uint32_t t = 0; t < nt; ++t)  // coarser targets in the same format free their levels now
     if (st.used(t) && approx_format(target_[t]) == st.resident_format(t) &&
         approx_level(target_[t]) > st.resident_first(t))
-      // Streaming (not at once): stream() shrinks them, once no submitted frame samples them.
+      // Streaming (not at once): stream()'s shrink passes shrink them (copies or, without copy-image,
+      // refills).
       if (at_once) (void)st.evict_to(t, approx_level(target_[t]), &out->stream);
   if (at_once && !streaming_paused_) {  // the whole change of state, most valuable first
     const uint32_t n = order_uploads();
