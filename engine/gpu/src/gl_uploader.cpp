@@ -12,9 +12,7 @@
 namespace triage::gpu {
 
 namespace {
-// A batch the upload thread runs before its fence: enough to amortise the fence, small enough
-// that the frame thread sees levels done as they finish.
-constexpr uint32_t kBatchCommands = 16;
+// A batch's uploads, at most (GlUploader::kBatchCommands: its commands).
 constexpr uint64_t kBatchBytes = 512 * 1024;
 // With nothing to run, the thread waits for its oldest fence this long at a time before it
 // looks for new commands again: a command issued meanwhile waits at most this for the thread.

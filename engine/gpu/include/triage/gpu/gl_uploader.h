@@ -50,8 +50,12 @@ struct GlTransfer {
 class GlUploader {
  public:
   static constexpr uint32_t kMaxCommands = 1024;
-  // Batches whose fence has not signalled yet, at most (the upload thread then waits).
-  static constexpr uint32_t kMaxFences = 64;
+  // A batch the upload thread runs before its fence, at most: enough to amortise the fence,
+  // small enough that the frame thread sees levels done as they finish (or 512 KiB uploaded).
+  static constexpr uint32_t kBatchCommands = 16;
+  // Batches whose fence has not signalled yet, at most (the upload thread then waits): as many
+  // as the ring holds in full batches.
+  static constexpr uint32_t kMaxFences = kMaxCommands / kBatchCommands;
   ~GlUploader() { shutdown(); }
 
   // On the frame thread, its context current. `threaded`: try the upload thread (when it
