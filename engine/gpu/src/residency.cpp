@@ -361,31 +361,35 @@ TaskStatus ResidencyController::StreamTask::step(const SliceContext& ctx) {
 }
 
 TaskStatus ResidencyController::EnvMapTask::step(const SliceContext& ctx) {
-  const Stopwatch t0;
   ResidencyFrame* out = c->frame_out_;
   TextureManager* seen = c->options_.policy == TexturePolicy::Gold ? nullptr : &c->manager_;
   (void)ctx;  // (bounded by the frame-time allowance, not the CPU slice: residency.h)
   const Error e = c->envmaps_.update(seen, out->treated, c->last_frame_ms_, &out->env);
-  c->envmap_cpu_ms_ = t0.cpu_ms();  // (its wall time: the scheduler's task_ns)
   if (e != Error::Ok && c->task_error_ == Error::Ok) c->task_error_ = e;
   return TaskStatus::Continue;
 }
 
 Error ResidencyController::update(ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
+  // The texture work: the run but the environment maps' step (EnvMapFrame::ms), each clock read
+  // around the texture work itself. Not the whole update less the env-map step: after a step of
+  // hundreds of milliseconds the two differences of long readings are off by more than the
+  // texture work takes (seen: 0.069 ms of CPU time in 0.019 ms of wall time after a 215 ms step;
+  // on the CI machine 0.90 ms in 0.15 ms).
   const Stopwatch start;
   frame_out_ = out;
   task_error_ = Error::Ok;
-  envmap_cpu_ms_ = 0;
   scheduler_.begin_frame();  // (ended by pump(), after the draws)
   scheduler_.run(kBeforeDraw);
+  out->manager_ms = start.ms();
+  out->manager_cpu_ms = start.cpu_ms();
   if (task_error_ == Error::Ok) scheduler_.run(kEnvMaps);
+  const Stopwatch tail;
   frame_out_ = nullptr;
   if (task_error_ != Error::Ok) return task_error_;
   track_latency(~0ull, out);
-  // The texture work: the run but the environment maps' step (EnvMapFrame::ms).
-  out->manager_ms = std::max(0.0, start.ms() - double(scheduler_.task_ns(&envmap_task_)) / 1e6);
-  out->manager_cpu_ms = std::max(0.0, start.cpu_ms() - envmap_cpu_ms_);
+  out->manager_ms += tail.ms();
+  out->manager_cpu_ms += tail.cpu_ms();
   const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
   out->over_slice = out->manager_ms > slice_ms;
   out->over_slice_cpu = out->manager_cpu_ms > slice_ms;

@@ -192,7 +192,6 @@ class ResidencyController {
   PipelineTask pipeline_task_;
   StreamTask stream_task_;
   EnvMapTask envmap_task_;
-  double envmap_cpu_ms_ = 0;  // this frame's env-map step's CPU time (not texture work)
   TimeSliceScheduler scheduler_;
   ResidencyFrame* frame_out_ = nullptr;  // the frame update() fills, for the tasks
   Error task_error_ = Error::Ok;         // the first error a task met this frame
