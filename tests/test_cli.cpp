@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -666,6 +667,30 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
     ASSERT_TRUE(fs::exists(d.path / "on" / "frames" / name)) << name;
     EXPECT_EQ(slurp(d.path / "on" / "frames" / name), slurp(d.path / "off" / "frames" / name)) << name;
   }
+}
+
+// --pace: frame f of a walk waits until f/F s after frame 0, as a game at F frames a second
+// waits for the display; 8 s of path at 2 frames a second cannot end sooner than 8 s.
+TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
+  TempDir d;
+  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
+  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  const std::string base =
+      "triage-run --pack " + (d / "room.pack") + " --path walk --fps 2 --width 96 --height 72";
+  const auto t0 = std::chrono::steady_clock::now();
+  RunResult paced = run(base + " --pace --out " + (d / "paced"));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(paced.status, 0) << paced.output;
+  EXPECT_GE(seconds, 8.0) << "frame 16 waits for 8 s of path";
+  const nlohmann::json j = nlohmann::json::parse(slurp(d.path / "paced" / "summary.json"));
+  EXPECT_EQ(j["paced"], true);
+  EXPECT_EQ(j["frames"], 17);
+  // The player's view measured in every walk: each frame's read-back matched.
+  EXPECT_EQ(j["view_frames_dropped"], 0);
+  EXPECT_GE(j["view_frames_observed"].get<int>(), 13);
+  RunResult plain = run(base + " --out " + (d / "plain"));
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  EXPECT_EQ(nlohmann::json::parse(slurp(d.path / "plain" / "summary.json"))["paced"], false);
 }
 
 TEST(RunCli, ResidentSubPyramidIsWhatThePoolPaysFor) {

@@ -108,6 +108,14 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
                           "visible_texture_frames",
                           "pop_texture_frames",
                           "pop_share",
+                          "view_latency_frames_p50",
+                          "view_latency_frames_p95",
+                          "view_latency_frames_p99",
+                          "view_latency_frames_max",
+                          "view_latency_samples",
+                          "view_frames_observed",
+                          "view_frames_dropped",
+                          "view_pop_share",
                           "io_errors",
                           "io_busy_ms_total"})
       EXPECT_TRUE(p.contains(k)) << k;
@@ -126,6 +134,14 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
         << p["policy"];
     EXPECT_GE(p["pop_share"].get<double>(), 0.0);
     EXPECT_LE(p["pop_share"].get<double>(), 1.0);
+    // The same from the player's view: every frame's read-back matched, the percentiles in order.
+    EXPECT_EQ(p["view_frames_dropped"], 0) << p["policy"];
+    EXPECT_GE(p["view_frames_observed"].get<uint32_t>() + 4, j["frames"].get<uint32_t>()) << p["policy"];
+    EXPECT_LE(p["view_latency_frames_p50"].get<double>(), p["view_latency_frames_p95"].get<double>());
+    EXPECT_LE(p["view_latency_frames_p95"].get<double>(), p["view_latency_frames_p99"].get<double>());
+    EXPECT_LE(p["view_latency_frames_p99"].get<double>(), p["view_latency_frames_max"].get<double>());
+    EXPECT_GE(p["view_pop_share"].get<double>(), 0.0);
+    EXPECT_LE(p["view_pop_share"].get<double>(), 1.0);
     // The managed policies see the room through their ID maps; gold has none (nothing to pop).
     if (p["policy"] != "gold") {
       EXPECT_GT(p["visible_texture_frames"].get<uint64_t>(), 0u) << p["policy"];

@@ -565,6 +565,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   o.pool_bytes = 4 << 20;
   o.frame_width = kW;
   o.frame_height = kH;
+  o.view_probe = true;  // the walkthrough's measuring pass too
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_GE(w.scene.streamer().io().workers(), 1u);
@@ -578,7 +579,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   };
   for (int f = 0; f < 80; ++f) frame(f);  // warm-up: every state met once
   ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
-  uint32_t maps = 0, decisions = 0, shown_changes = 0, shown_before = 0;
+  uint32_t maps = 0, decisions = 0, shown_changes = 0, shown_before = 0, observed = 0;
   uint64_t uploaded = 0;
   double io_ms = 0;
   // The manager keeps treating, estimating and deciding, the streamer planning, the workers
@@ -594,6 +595,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
     shown_before = rf.env.maps_shown;
     uploaded += rf.stream.uploaded_bytes;
     io_ms += rf.io_busy_ms;
+    observed += rf.view_observed;
   }
   const uint64_t all = test::AllocCounter::stop();
   const uint64_t cxx = test::AllocCounter::new_count(), own = test::AllocCounter::own_malloc_count();
@@ -611,6 +613,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   EXPECT_GE(shown_changes, 2u) << "cubes made and given back on demand within the counted frames";
   EXPECT_GT(uploaded, 0u) << "the counted frames streamed";
   EXPECT_GT(io_ms, 0.0) << "the workers read during the counted frames";
+  EXPECT_GE(observed, 150u) << "the view probe read back nearly every counted frame";
   EXPECT_EQ(cxx, 0u);
   // Nor a malloc on any of the loop's threads but inside the driver's own calls.
   if (test::AllocCounter::counts_malloc()) {
@@ -1471,6 +1474,64 @@ TEST_F(Residency, DeterministicStreamingThroughTheSmallestStagingRingNeverWaitsO
   cv.notify_all();
   watchdog.join();
   EXPECT_GT(uploaded, 2 * largest) << "more than the ring holds went through it";
+}
+
+// Latency from the player's view [ours, issue 36]: the view probe renders the frame's own
+// camera each frame and reads it back late; the wall, turned to after ten frames away from it,
+// is counted from the first frame that had it on screen until the first frame drawn with its
+// level, every frame observed once, none too late to be matched. The ID map here looks ahead:
+// it is turned to the wall three frames before the camera is, and the wall's levels stream in
+// meanwhile, so the player waits fewer frames than the map's count.
+TEST_F(Residency, TheViewProbeCountsFromTheFrameThePlayerFirstSawTheTexture) {
+  World w;
+  open(w, 64ull << 20, 1 << 20, false);
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
+  o.id_map_interval = 1;
+  o.pool_bytes = 64ull << 20;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  o.deterministic = true;
+  o.view_probe = true;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  const glm::mat4 away = view(w, {0, 0, 3}, {0, 0, 10}), wall = view(w, {0, 0, 3}, {0, -0.3f, 0});
+  uint32_t observed = 0, view_max = 0, map_max = 0;
+  uint64_t view_samples = 0, visible = 0, below = 0;
+  gpu::ResidencyFrame rf;
+  for (int f = 0; f < 60; ++f) {
+    // The player turns to the wall at frame 13, the ID map's camera at frame 10.
+    const glm::mat4 vp = f < 13 ? away : wall, pvp = f < 10 ? away : wall;
+    rf = gpu::ResidencyFrame{};
+    ASSERT_EQ(rc.run_frame(w.target, vp, pvp, gpu::ResidencyController::Draw{}, &rf), Error::Ok);
+    observed += rf.view_observed;
+    view_samples += rf.view_samples;
+    view_max = std::max(view_max, rf.view_latency_max);
+    map_max = std::max(map_max, rf.latency_max);
+    visible += rf.view_visible;
+    below += rf.view_below;
+  }
+  const ViewLatency* v = rc.view_latency();
+  ASSERT_NE(v, nullptr);
+  std::printf("the wall: %u frames from the map that first showed it, %u from the player's first view\n",
+              map_max, view_max);
+  EXPECT_GE(observed, 57u) << "every frame but the last ones, whose read-backs are still under way";
+  EXPECT_EQ(v->dropped(), 0u);
+  EXPECT_GT(view_samples, 0u) << "the wall came on screen and reached its level";
+  uint64_t counted = 0;
+  for (uint32_t k = 0; k < ViewLatency::kBins; ++k) counted += v->histogram()[k];
+  EXPECT_EQ(counted, view_samples) << "every sample in the histogram";
+  EXPECT_GE(map_max, 2u) << "the map's count: from the map that first showed the wall";
+  EXPECT_LT(view_max, map_max) << "the player saw the wall three frames after the map did";
+  EXPECT_GT(visible, 0u);
+  EXPECT_LE(below, visible);
+  EXPECT_EQ(rf.view_below, 0u) << "at the end the wall is drawn at its level";
+  EXPECT_EQ(v->waiting(), 0u);
+  // Without the option: no probe.
+  gpu::ResidencyController plain;
+  o.view_probe = false;
+  ASSERT_EQ(plain.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  EXPECT_EQ(plain.view_latency(), nullptr);
 }
 
 // Latency [ours, issue 19]: a texture that comes into view is counted from the frame whose ID

@@ -17,6 +17,7 @@ triage_module(NAME core DIR ${CMAKE_CURRENT_SOURCE_DIR} SOURCES
   src/texture_manager.cpp
   src/residency_machine.cpp
   src/envmap.cpp
+  src/view_latency.cpp
 )
 target_link_libraries(triage_core
   PUBLIC glm::glm

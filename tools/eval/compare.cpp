@@ -167,6 +167,7 @@ int open_variants(const CompareOptions& o, uint64_t fits_all, std::vector<std::u
     ro.envmap.policy = v->envmaps;
     ro.joint_envmaps = v->joint;
     ro.envmap.target_ms = all_maps ? 0.0 : o.frame.target_ms;  // the references refresh a map every frame
+    ro.view_probe = true;  // latency and pop from what the player had on screen, as the walkthrough
     if (Error e = v->rt.open(rd, &detail); e != Error::Ok)
       return fail(o.pack_path + " (" + v->name + ")", e, detail);
     if (Error e = platform::make_directories(o.out_dir + "/frames/" + v->name); e != Error::Ok)
@@ -359,11 +360,12 @@ nlohmann::json summarise_variants(const CompareOptions& o, std::vector<std::uniq
         {"frames_over_target", r.frames_over_target},
     });
     add_texture_timing(policies.back(), v.stats, double(v.rt.engine().desc().allocator_slice_us) / 1000.0,
-                       v.rt.residency().latency_histogram());
+                       v.rt.residency().latency_histogram(), v.rt.residency().view_latency());
     r.texture_main_ms = v.stats.manager_ms;
     r.texture_main_cpu_ms = v.stats.manager_cpu_ms;
     r.io_busy_ms = v.stats.io_busy_ms;
     r.pop_share = v.stats.pop_share;
+    r.view_pop_share = v.stats.view_pop_share;
     const nlohmann::json& pj = policies.back();
     r.texture_main_p99 = pj["texture_main_ms_p99"];
     r.texture_main_max = pj["texture_main_ms_max"];
@@ -377,6 +379,12 @@ nlohmann::json summarise_variants(const CompareOptions& o, std::vector<std::uniq
     r.latency_max = pj["latency_frames_max"];
     r.latency_samples = pj["latency_samples"];
     r.pop_share_total = pj["pop_share"];
+    r.view_latency_p50 = pj["view_latency_frames_p50"];
+    r.view_latency_p95 = pj["view_latency_frames_p95"];
+    r.view_latency_p99 = pj["view_latency_frames_p99"];
+    r.view_latency_max = pj["view_latency_frames_max"];
+    r.view_latency_samples = pj["view_latency_samples"];
+    r.view_pop_share_total = pj["view_pop_share"];
     r.io_busy_total = pj["io_busy_ms_total"];
     r.io_errors = pj["io_errors"];
     char line[256];
@@ -393,7 +401,8 @@ int write_frame_csvs(const CompareOptions& o, const ReportData& rep, uint32_t nf
   std::string detail;
   for (const VariantReport& r : rep.variants) {
     std::string csv =
-        "frame,time_s,frame_ms,texture_ms,texture_cpu_ms,pop_share,uploaded_bytes,transfer_ms_model,"
+        "frame,time_s,frame_ms,texture_ms,texture_cpu_ms,pop_share,view_pop_share,uploaded_bytes,transfer_ms_"
+        "model,"
         "resident_bytes,gpu_bytes,Q,deltaE_mean,"
         "deltaE_p95,jnd_pct,ssim,butteraugli_3norm,butteraugli_max\n";
     size_t judged = 0;  // Butteraugli's columns: empty on the frames it does not score
@@ -410,11 +419,11 @@ int write_frame_csvs(const CompareOptions& o, const ReportData& rep, uint32_t nf
         ++judged;
       }
       std::snprintf(line, sizeof line,
-                    "%u,%.4f,%.3f,%.4f,%.4f,%.5f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
+                    "%u,%.4f,%.3f,%.4f,%.4f,%.5f,%.5f,%.0f,%.4f,%.0f,%.0f,%.6g,%.4f,%.3f,%.3f,%.5f,%s\n", f,
                     rep.time[f], r.frame_ms[f], r.texture_main_ms[f], r.texture_main_cpu_ms[f],
-                    r.pop_share[f], r.uploaded[f], r.transfer_ms[f], r.resident[f], r.gpu_bytes[f], r.q[f],
-                    g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f], g ? 0.0 : r.frame_jnd_pct[f],
-                    g ? 1.0 : r.frame_ssim[f], ba);
+                    r.pop_share[f], r.view_pop_share[f], r.uploaded[f], r.transfer_ms[f], r.resident[f],
+                    r.gpu_bytes[f], r.q[f], g ? 0.0 : r.frame_de_mean[f], g ? 0.0 : r.frame_de_p95[f],
+                    g ? 0.0 : r.frame_jnd_pct[f], g ? 1.0 : r.frame_ssim[f], ba);
       csv += line;
     }
     const std::string file = o.out_dir + "/frames/" + r.name + ".csv";

@@ -324,10 +324,13 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
        "it issues, not the draw) against the allocator slice, by the thread's own CPU time and by wall time "
        "(which also counts other threads, a driver's rasterizer among them, taking the core); for every "
        "texture that comes into view, the frames until its wanted level is resident (every one counted); "
-       "the share of on-screen texture-frames shown below their wanted level (pop); the I/O workers' reading "
-       "and decompressing, off the frame thread.</p>\n<table><tr><th>policy</th><th>texture work ms p99 / "
-       "max, CPU</th><th>wall</th><th>frames over the slice, CPU / wall</th><th>latency frames p50 / p95 / "
-       "p99 / max (textures)</th><th>pop %</th><th>I/O busy ms</th><th>read errors</th></tr>\n";
+       "the share of on-screen texture-frames shown below their wanted level (pop); both counted from the ID "
+       "map that first showed a texture and from the player's view (the first frame that had it on screen: "
+       "the view probe); the I/O workers' reading and decompressing, off the frame thread.</p>\n<table><tr>"
+       "<th>policy</th><th>texture work ms p99 / max, CPU</th><th>wall</th><th>frames over the slice, CPU / "
+       "wall</th><th>latency frames p50 / p95 / p99 / max (textures), from the ID map</th><th>from the "
+       "player's view</th><th>pop %, ID map / player's view</th><th>I/O busy ms</th><th>read "
+       "errors</th></tr>\n";
   for (const VariantReport& v : d.variants) {
     if (v.name == "gold") continue;
     h << "<tr><td><span style=\"color:" << v.colour << "\">■</span> " << esc(v.label) << "</td><td>"
@@ -335,7 +338,10 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       << num(v.texture_main_p99, 2) << " / " << num(v.texture_main_max, 2) << "</td><td>"
       << v.frames_over_slice_cpu << " / " << v.frames_over_slice << "</td><td>" << num(v.latency_p50, 0)
       << " / " << num(v.latency_p95, 0) << " / " << num(v.latency_p99, 0) << " / " << num(v.latency_max, 0)
-      << " (" << v.latency_samples << ")</td><td>" << num(100.0 * v.pop_share_total, 2) << "</td><td>"
+      << " (" << v.latency_samples << ")</td><td>" << num(v.view_latency_p50, 0) << " / "
+      << num(v.view_latency_p95, 0) << " / " << num(v.view_latency_p99, 0) << " / "
+      << num(v.view_latency_max, 0) << " (" << v.view_latency_samples << ")</td><td>"
+      << num(100.0 * v.pop_share_total, 2) << " / " << num(100.0 * v.view_pop_share_total, 2) << "</td><td>"
       << num(v.io_busy_total, 1) << "</td><td>" << v.io_errors << "</td></tr>\n";
   }
   h << "</table>\n";
@@ -407,6 +413,13 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       lines_for(
           {"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
           &VariantReport::pop_share));
+  h << line_plot(
+      "Pop from the player's view: the share of the textures on the frame's own screen (the view probe) "
+      "drawn below their wanted level, per frame",
+      "share", d.time,
+      lines_for(
+          {"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
+          &VariantReport::view_pop_share));
   h << line_plot(
       "The I/O workers' busy time per frame (reading, checking and decompressing levels, off the "
       "frame thread)",

@@ -17,7 +17,8 @@ struct VariantReport {
   std::string formats;  // the texture formats it could use ("rgba8,astc4x4,...")
   // Per frame.
   std::vector<double> frame_ms, transfer_ms, uploaded, resident, gpu_bytes, q, frame_de_mean, frame_de_p95,
-      frame_jnd_pct, frame_ssim, texture_main_ms, texture_main_cpu_ms, io_busy_ms, pop_share;
+      frame_jnd_pct, frame_ssim, texture_main_ms, texture_main_cpu_ms, io_busy_ms, pop_share,
+      view_pop_share;  // pop from the player's view: of the frame observed then
   // Per judged frame (ReportData::judged): Butteraugli's 3-norm and max distance against gold.
   std::vector<double> frame_ba, frame_ba_max;
   // Summary.
@@ -40,6 +41,10 @@ struct VariantReport {
          io_busy_total = 0;
   uint32_t frames_over_slice = 0, frames_over_slice_cpu = 0, io_errors = 0;
   uint64_t latency_samples = 0;
+  // The same from the player's view (the view probe: summary.json's view_* fields).
+  double view_latency_p50 = 0, view_latency_p95 = 0, view_latency_p99 = 0, view_latency_max = 0,
+         view_pop_share_total = 0;
+  uint64_t view_latency_samples = 0;
   // Environment maps (scenes with glossy objects).
   std::string envmap_policy;
   std::vector<double> env_shown, env_steps;  // per frame: maps shown, refresh steps run

@@ -106,7 +106,7 @@ inline double histogram_percentile(const uint32_t* hist, uint32_t bins, double q
 // share shown below their wanted level (issue 36), the same fields in the walkthrough's and
 // each comparison variant's summary.
 inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double slice_ms,
-                               const uint32_t* latency_hist) {
+                               const uint32_t* latency_hist, const ViewLatency* view = nullptr) {
   auto max_of = [](const std::vector<double>& v) {
     return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
   };
@@ -129,6 +129,24 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
   j["pop_share"] = ws.visible_texture_frames
                        ? double(ws.below_wanted_texture_frames) / double(ws.visible_texture_frames)
                        : 0.0;
+  // The same from the frame's own view (the view probe: what the player had on screen), where
+  // the walk ran it: every sample counted (ViewLatency's histogram), those still waiting at the
+  // end, the read-backs that came too late to be matched.
+  if (view) {
+    constexpr uint32_t vb = ViewLatency::kBins;
+    j["view_latency_frames_p50"] = histogram_percentile(view->histogram(), vb, 0.5);
+    j["view_latency_frames_p95"] = histogram_percentile(view->histogram(), vb, 0.95);
+    j["view_latency_frames_p99"] = histogram_percentile(view->histogram(), vb, 0.99);
+    j["view_latency_frames_max"] = ws.view_latency_max;
+    j["view_latency_samples"] = ws.view_samples;
+    j["view_latency_waiting"] = view->waiting();
+    j["view_frames_observed"] = ws.view_observed;
+    j["view_frames_dropped"] = view->dropped();
+    j["view_visible_texture_frames"] = ws.view_visible;
+    j["view_pop_texture_frames"] = ws.view_below;
+    j["view_pop_share"] = ws.view_visible ? double(ws.view_below) / double(ws.view_visible) : 0.0;
+    j["view_probe_ms_p99"] = percentile(ws.view_probe_ms, 0.99);
+  }
   // The I/O workers: their busy time per frame (reading, checking, decompressing), and the
   // reads that failed (the run goes on with what is resident; triage-run then exits non-zero).
   j["io_busy_ms_p99"] = percentile(ws.io_busy_ms, 0.99);

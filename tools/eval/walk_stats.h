@@ -22,6 +22,10 @@ struct WalkStats {
   uint64_t latency_samples = 0;  // every texture that came into view and reached its level
   uint32_t latency_max = 0;
   uint64_t visible_texture_frames = 0, below_wanted_texture_frames = 0;
+  // The same from the frame's own view (gpu::ResidencyOptions::view_probe).
+  uint64_t view_samples = 0, view_visible = 0, view_below = 0, view_observed = 0;
+  uint32_t view_latency_max = 0;
+  std::vector<double> view_probe_ms, view_pop_share;  // per frame (pop: of the frame observed then)
   uint64_t requests_cancelled = 0, reads_discarded = 0;
   uint64_t frame_waits = 0;         // StreamStats::frame_waits, summed
   uint32_t frames_that_waited = 0;  // frames with one or more
@@ -34,7 +38,7 @@ struct WalkStats {
 
   void reserve(size_t frames) {
     for (std::vector<double>* v : {&frame_ms, &manager_ms, &manager_cpu_ms, &allocator_ms, &treat_ms,
-                                   &io_busy_ms, &upload_busy_ms, &pop_share})
+                                   &io_busy_ms, &upload_busy_ms, &pop_share, &view_probe_ms, &view_pop_share})
       v->reserve(frames);
   }
   void add(const gpu::ResidencyFrame& rf, double ms) {
@@ -67,6 +71,13 @@ struct WalkStats {
     latency_max = std::max(latency_max, rf.latency_max);
     visible_texture_frames += rf.visible_textures;
     below_wanted_texture_frames += rf.below_wanted;
+    view_samples += rf.view_samples;
+    view_latency_max = std::max(view_latency_max, rf.view_latency_max);
+    view_visible += rf.view_visible;
+    view_below += rf.view_below;
+    view_observed += rf.view_observed;
+    view_probe_ms.push_back(rf.view_probe_ms);
+    view_pop_share.push_back(rf.view_visible ? double(rf.view_below) / double(rf.view_visible) : 0.0);
     upload_total += rf.stream.uploaded_bytes;
     read_total += rf.stream.read_bytes;
     resident_peak = std::max(resident_peak, rf.resident_bytes);

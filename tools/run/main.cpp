@@ -2,10 +2,12 @@
 // into the engine's arenas and renders it: the radiosity mesh of a scene pack, or a contact
 // sheet of a texture pack. Walkthroughs over scenes build on it.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -35,7 +37,7 @@ constexpr const char* kTool = "triage-run";
 void print_help() {
   std::printf(
       "usage: triage-run --pack P --out DIR [--contact-sheet] [--edges] [--image NAME.png]\n"
-      "                  [--path NAME [--time T] [--frames] [--fps F] [--gold]]\n"
+      "                  [--path NAME [--time T] [--frames] [--fps F] [--pace] [--gold]]\n"
       "                  [--drop-levels K] (and the shared options below)\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
@@ -46,6 +48,9 @@ void print_help() {
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
       "                       DIR/frames/NNNNN.png; --time T renders the one frame at T instead\n"
+      "  --pace               (walk) frame f waits until f/F s after the first, as a game at F\n"
+      "                       frames a second waits for the display (without it frames follow at\n"
+      "                       once); the I/O and upload threads go on meanwhile\n"
       "  --gold               every level of every texture resident, no budget (the reference)\n"
       "  --policy P           who decides texture residency within --texture-pool-mib: gold\n"
       "                       (= --gold), perceptual (the paper; a walk's default), visible-lru\n"
@@ -95,6 +100,7 @@ struct Args {
   std::string out_dir, view, image;
   float path_time = -1.0f, fps = 30.0f;
   bool frames = false, gold = false, edges = false;
+  bool pace = false;  // --pace: each frame of a walk presented no earlier than its path time
   uint64_t drop_levels = 0;
   bool policy_given = false;
   bool compare = false;
@@ -165,6 +171,8 @@ int parse_args(int argc, char** argv, Args& a) {
     } else if (arg == "--fps") {
       if (!number(1, 240, &x)) return cli::usage_error(kTool, "--fps must be in 1..240");
       a.fps = float(x);
+    } else if (arg == "--pace") {
+      a.pace = true;
     } else if (arg == "--debug-view") {  // (deprecated: --view mip|ids, one release)
       const std::string v = value();
       if (v != "mip" && v != "ids") return cli::usage_error(kTool, "--debug-view must be mip or ids");
@@ -376,7 +384,8 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
       "env_steps,env_allowance,env_maps_completed,env_maps_shown,env_slots_used,env_ms,pump_ms,io_busy_"
       "ms,upload_busy_ms,io_errors,manager_cpu_ms,treat_cpu_ms,estimate_cpu_ms,allocator_cpu_ms,stream_cpu_"
       "ms,"
-      "pump_cpu_ms,latency_samples,visible_textures,below_wanted";
+      "pump_cpu_ms,latency_samples,visible_textures,below_wanted,view_samples,view_visible,view_below,view_"
+      "probe_ms";
   for (uint32_t t : shown) {
     std::string name = pack.texture(t).name;
     std::replace(name.begin(), name.end(), ',', '_');
@@ -389,8 +398,14 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   std::string detail;
   const CameraPose first = rt.path_pose(uint32_t(path), 0.0f);
   if (Error e = rt.prime(&first); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
+  const uint64_t walk_start = platform::monotonic_ns();
   for (uint32_t f = 0; f < nframes; ++f) {
     const float t = float(f) / fps;
+    if (a.pace) {  // the display's pace: frame f no earlier than f/F s after frame 0
+      const uint64_t due = walk_start + uint64_t(double(f) / double(fps) * 1e9);
+      if (const uint64_t now = platform::monotonic_ns(); due > now)
+        std::this_thread::sleep_for(std::chrono::nanoseconds(due - now));
+    }
     const uint64_t t0 = platform::monotonic_ns();
     gpu::ResidencyFrame rf;
     gpu::SceneStats st;
@@ -416,6 +431,9 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
     std::snprintf(line, sizeof line, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%u,%u,%u", rf.manager_cpu_ms,
                   rf.treat_cpu_ms, rf.estimate_cpu_ms, rf.allocator_cpu_ms, rf.stream_cpu_ms, rf.pump_cpu_ms,
                   rf.latency_samples, rf.visible_textures, rf.below_wanted);
+    csv += line;
+    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f", rf.view_samples, rf.view_visible, rf.view_below,
+                  rf.view_probe_ms);
     csv += line;
     for (uint32_t tex : shown) {
       csv += ',';
@@ -456,6 +474,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["deterministic"] = a.rt.desc.deterministic;
   const gpu::RuntimeDesc& ran = rt.desc();  // what the walk ran with, its defaults resolved
   s["finish_frames"] = ran.residency.finish_frames;
+  s["paced"] = a.pace;  // frames waited for their path time (--pace)
   s["io_workers"] = engine.desc().io_workers;
   s["upload_thread"] = scene.streamer().uploader().threaded();
   s["copy_image"] = scene.streamer().copy_image();
@@ -484,7 +503,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   s["manager_ms_p95"] = eval::percentile(ws.manager_ms, 0.95);
   s["gap_bound_max"] = ws.gap_max;
   eval::add_texture_timing(s, ws, double(engine.desc().allocator_slice_us) / 1000.0,
-                           residency.latency_histogram());
+                           residency.latency_histogram(), residency.view_latency());
   s["id_map"] = {residency.id_map().width(), residency.id_map().height()};
   s["predict_frames"] = ran.prediction.frames_ahead;
   s["guard_band"] = ran.prediction.fov_scale;
@@ -604,6 +623,8 @@ int scene_mode(Args a) {
     rd.residency.pool_bytes = nominal_pool;
     const bool walking = !path_name.empty() && !(a.path_time >= 0 && !managed);
     if (!walking) rd.residency.finish_frames = true;  // a still image is timed with its GPU work
+    // A walk measures what the player had on screen: latency and pop from the frame's own view.
+    if (walking) rd.residency.view_probe = true;
     if (Error e = rt.open(rd, &detail); e != Error::Ok) return cli::fail(kTool, pack_path, e, detail);
     gpu::SceneGpu& scene = rt.scene();
     summary["textures"] = rt.pack().texture_count();

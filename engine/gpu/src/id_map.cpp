@@ -77,6 +77,7 @@ void IdMapPass::release() {
   pbo_[0] = pbo_[1] = fbo_ = color_ = depth_ = program_ = 0;
   pending_ = next_ = passes_ = 0;
   mapped_ = 2;
+  unread_ = false;
 }
 
 Error IdMapPass::init(uint32_t width, uint32_t height, uint32_t full_width, GpuMemory* gpu, float fov_scale) {
@@ -142,8 +143,10 @@ glm::vec2 IdMapPass::next_jitter() const {
   return glm::vec2(o[0], o[1]);
 }
 
-void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool culling, uint64_t stamp) {
-  if (pending_ == 2) return;  // both read-backs still unconsumed: skip, never stall
+void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool culling, uint64_t stamp,
+                       bool read_back_now) {
+  if (pending_ == 2 || unread_)
+    return;  // both read-backs still unconsumed (or one not started): skip, never stall
   // The jitter moves the image, in clip space (NDC offset 2 · pixels / size).
   const glm::vec2 j = next_jitter();
   glm::mat4 shift(1.0f);
@@ -176,12 +179,21 @@ void IdMapPass::render(SceneGpu& scene, const glm::mat4& view_projection, bool c
     }
     GL_CHECK(glDrawArrays(GL_TRIANGLES, GLint(r.first), GLsizei(r.count)));
   });
+  stamp_[slot] = stamp;
+  unread_ = true;
+  if (read_back_now) read_back();
+}
+
+void IdMapPass::read_back() {
+  if (!unread_) return;
+  const uint32_t slot = next_;
+  GL_CHECK(glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_));
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[slot]));
   GL_CHECK(glReadPixels(0, 0, GLsizei(width_), GLsizei(height_), GL_RGBA_INTEGER, GL_UNSIGNED_INT, nullptr));
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, 0));
   fence_[slot] = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
   GL_CHECK(glFlush());  // the fence reaches the GPU: poll() never waits on one that was not sent
-  stamp_[slot] = stamp;
+  unread_ = false;
   next_ = 1 - next_;
   ++pending_;
 }
@@ -216,6 +228,7 @@ void IdMapPass::release_pixels() {
 }
 
 const uint32_t* IdMapPass::render_now(SceneGpu& scene, const glm::mat4& vp, bool culling) {
+  read_back();
   while (pending_ > 0) {  // drain what is in flight, oldest first
     GL_CHECK(glFinish());
     if (!poll()) return nullptr;

@@ -70,6 +70,19 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   }
   id_map_.set_jitter(options_.coverage_history > 1);
   id_map_.set_object_count(scene.object_count());
+  if (options_.view_probe) {
+    for (IdMapPass& p : view_passes_) {
+      if (Error e = p.init(std::max(1u, options_.id_map_width), std::max(1u, options_.id_map_height),
+                           options_.frame_width, &engine.gpu());
+          e != Error::Ok) {
+        if (detail) *detail = "the view probe's passes could not be set up";
+        return e;
+      }
+    }
+    if (Error e = view_.init(nt); e != Error::Ok) return e;
+    view_ok_.assign(nt, 0);
+    view_on_.assign(nt, 0);
+  }
   target_.assign(nt, 0);
   current_.assign(nt, 0);
   order_.assign(nt, 0);
@@ -442,7 +455,9 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   target.bind();
   const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug);
   if (stats) *stats = st;
-  render_id_map(pvp, out);
+  if (options_.view_probe) probe_view(vp, draw.culling, out);
+  const bool id_pass_ran = render_id_map(pvp, out);
+  if (options_.view_probe) read_view(id_pass_ran, out);
   target.bind();
   scene_->streamer().end_frame();
   if (options_.finish_frames)
@@ -485,12 +500,69 @@ void ResidencyController::track_latency(uint64_t map_frame, ResidencyFrame* out)
   }
 }
 
-void ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
-  if (options_.policy == TexturePolicy::Gold) return;
-  if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return;
+void ResidencyController::probe_view(const glm::mat4& vp, bool culling, ResidencyFrame* out) {
+  const uint64_t t0 = platform::monotonic_ns();
+  const uint64_t f = frame_ > 0 ? frame_ - 1 : 0;  // this frame (update() counted it)
+  const TextureStreamer& st = scene_->streamer();
+  const bool gold = options_.policy == TexturePolicy::Gold;
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t) {
+    const uint32_t want = gold ? 0u : target_[t];
+    view_ok_[t] =
+        st.used(t) && want != TextureManager::kNotVisible && st.resident_first(t) <= approx_level(want);
+  }
+  ViewLatency::Counts c;
+  view_.record(f, view_ok_.data(), &c);
+  out->view_samples += c.samples;
+  out->view_latency_max = std::max(out->view_latency_max, c.max);
+  for (IdMapPass& p : view_passes_) {
+    if (p.unread() || p.frames_behind() > 0) continue;
+    p.render(*scene_, vp, culling, f, false);
+    break;
+  }
+  out->view_probe_ms += ms_since(t0);
+}
+
+void ResidencyController::read_view(bool id_pass_ran, ResidencyFrame* out) {
+  const uint64_t t0 = platform::monotonic_ns();
+  bool free = false;
+  for (const IdMapPass& p : view_passes_) free = free || (!p.unread() && p.frames_behind() == 0);
+  if (id_pass_ran || !free)
+    for (IdMapPass& p : view_passes_) p.read_back();
+  // The read-backs that have arrived, oldest frame first (a later one waits for an earlier).
+  const std::vector<DrawPair>& pairs = scene_->pairs();
+  ViewLatency::Counts c;
+  for (;;) {
+    IdMapPass* oldest = nullptr;
+    for (IdMapPass& p : view_passes_)
+      if (p.frames_behind() > 0 && (!oldest || p.pending_stamp() < oldest->pending_stamp())) oldest = &p;
+    if (!oldest) break;
+    const uint32_t* px = oldest->poll();
+    if (!px) break;
+    std::fill(view_on_.begin(), view_on_.end(), uint8_t(0));
+    const uint32_t n = oldest->width() * oldest->height();
+    for (uint32_t i = 0; i < n; ++i) {
+      const uint32_t pair = px[4 * i + 1];
+      if (pair && pair <= pairs.size()) view_on_[pairs[pair - 1].texture] = 1;
+    }
+    const uint64_t shown = oldest->mapped_stamp();
+    oldest->release_pixels();
+    (void)view_.observe(shown, view_on_.data(), &c);
+  }
+  out->view_samples += c.samples;
+  out->view_latency_max = std::max(out->view_latency_max, c.max);
+  out->view_visible = c.visible;
+  out->view_below = c.below;
+  out->view_observed = c.observed;
+  out->view_probe_ms += ms_since(t0);
+}
+
+bool ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {
+  if (options_.policy == TexturePolicy::Gold) return false;
+  if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return false;
   const uint64_t t0 = platform::monotonic_ns();
   id_map_.render(*scene_, vp, options_.culling, frame_ > 0 ? frame_ - 1 : 0);
   out->id_pass_ms = ms_since(t0);
+  return true;
 }
 
 }  // namespace triage::gpu

@@ -58,14 +58,23 @@ class IdMapPass {
   glm::vec2 next_jitter() const;
   // Renders the scene from `view_projection` and starts the asynchronous read-back. Leaves
   // the ID map's frame buffer bound; the caller rebinds its own. `stamp` (the caller's frame
-  // number) comes back with the pixels: mapped_stamp().
-  void render(SceneGpu& scene, const glm::mat4& view_projection, bool culling, uint64_t stamp = 0);
+  // number) comes back with the pixels: mapped_stamp(). Skipped (nothing rendered) while both
+  // read-backs are unconsumed or a render waits for its read-back.
+  // With `read_back_now` false the read-back waits for read_back(): on llvmpipe glReadPixels
+  // first finishes every draw submitted, so a caller starts it where the frame waits anyway.
+  void render(SceneGpu& scene, const glm::mat4& view_projection, bool culling, uint64_t stamp = 0,
+              bool read_back_now = true);
+  // Starts the read-back of the last render (none: nothing). Leaves the read frame buffer bound.
+  void read_back();
+  bool unread() const { return unread_; }
   // The oldest pending read-back if its fence has signalled (never waits): pixels, 4 words
   // each, valid until release_pixels(). nullptr when nothing is ready.
   const uint32_t* poll();
   void release_pixels();
   // The stamp the mapped pixels were rendered with (valid between poll() and release_pixels()).
   uint64_t mapped_stamp() const { return mapped_ < 2 ? stamp_[mapped_] : 0; }
+  // The stamp of the oldest read-back under way, the next poll()'s (0 when none).
+  uint64_t pending_stamp() const { return pending_ ? stamp_[(next_ + 2 - pending_) % 2] : 0; }
   // At init (it allocates): each pass records which of the scene's `objects` it drew (the
   // objects inside its frustum), for TextureManager::treat's `drawn`.
   void set_object_count(uint32_t objects);
@@ -92,6 +101,7 @@ class IdMapPass {
   std::vector<uint8_t> drawn_[2];  // per read-back slot: the objects its pass drew
   uint32_t next_ = 0, pending_ = 0, mapped_ = 2;
   bool jitter_ = false;
+  bool unread_ = false;  // rendered, its read-back not started
   uint32_t passes_ = 0;
 };
 

@@ -20,6 +20,7 @@
 #include "triage/platform/gl.h"
 #include "triage/scheduler.h"
 #include "triage/texture_manager.h"
+#include "triage/view_latency.h"
 
 namespace triage::gpu {
 
@@ -63,6 +64,12 @@ struct ResidencyOptions {
   // time then shows it). Off, a frame only submits; the ID map's and the environment maps'
   // fences say when their read-backs are ready (docs/robustness.md).
   bool finish_frames = false;
+  // A measuring option [ours, issue 36]: each frame a second ID pass from the frame's own
+  // camera (no prediction, no guard band, no jitter; the ID map's density), read back
+  // asynchronously, tells which textures the player had on screen; ViewLatency counts the
+  // latency and pop from that view (ResidencyFrame::view_*, view_latency()). It costs that
+  // pass, its read-back and a scan of its pixels each frame (view_probe_ms). Off: neither.
+  bool view_probe = false;
 };
 
 // What one frame of the manager did and cost. Each stage's time is given twice (the ID pass's
@@ -99,6 +106,13 @@ struct ResidencyFrame {
   // Pop [ours]: the textures the latest ID map shows, and those of them resident coarser than
   // the level the policy wants (shown below it this frame: what a player sees sharpen later).
   uint32_t visible_textures = 0, below_wanted = 0;
+  // The same from the frame's own view (ResidencyOptions::view_probe): textures that reached
+  // their level this frame, counted from the frame that first had them on screen, and their
+  // largest; of the frames observed now (their read-backs arrive frames late; view_observed:
+  // how many, mostly 1), the textures on screen and those drawn below their wanted level. view_probe_ms: the
+  // probe's pass, read-back and bookkeeping (wall time, not part of manager_ms).
+  uint32_t view_samples = 0, view_latency_max = 0, view_visible = 0, view_below = 0, view_observed = 0;
+  double view_probe_ms = 0;
 };
 
 class ResidencyController {
@@ -116,7 +130,8 @@ class ResidencyController {
   [[nodiscard]] Error update(ResidencyFrame* out);
   // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID
   // map's frame buffer bound.
-  void render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
+  // True when the pass ran this frame (every options.id_map_interval frames).
+  bool render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
 
   // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
   // ranking and refresh steps (their allowance set from the previous run_frame's time), the
@@ -152,6 +167,9 @@ class ResidencyController {
   // counts the samples of k frames, the last bin those of kLatencyBins - 1 frames or more.
   static constexpr uint32_t kLatencyBins = 1024;
   const uint32_t* latency_histogram() const { return latency_hist_.data(); }
+  // The latency and pop from the frame's own view (ResidencyOptions::view_probe; nullptr
+  // without it).
+  const ViewLatency* view_latency() const { return options_.view_probe ? &view_ : nullptr; }
 
  private:
   // The frame's one time slice (triage/scheduler.h, EngineDesc::allocator_slice_us): the
@@ -232,6 +250,17 @@ class ResidencyController {
   std::vector<uint32_t> latency_hist_;  // [kLatencyBins]
   uint64_t frame_ = 0;
   void track_latency(uint64_t map_frame, ResidencyFrame* out);
+  // The view probe (options_.view_probe): after the draw, this frame's residency recorded
+  // and its pass rendered from `vp` into a free one of kViewPasses (none free: the frame is not
+  // observed), its read-back not started; after the ID pass — whose read-back has just made
+  // llvmpipe finish what was submitted — the read-backs of the passes rendered since, then
+  // (or when no pass would be free next frame) those that have arrived observed in frame order.
+  static constexpr uint32_t kViewPasses = 4;
+  IdMapPass view_passes_[kViewPasses];
+  ViewLatency view_;
+  std::vector<uint8_t> view_ok_, view_on_;  // [textures]
+  void probe_view(const glm::mat4& vp, bool culling, ResidencyFrame* out);
+  void read_view(bool id_pass_ran, ResidencyFrame* out);
 };
 
 }  // namespace triage::gpu
