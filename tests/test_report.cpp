@@ -104,6 +104,8 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
                           "latency_samples",
                           "texture_main_cpu_ms_p99",
                           "texture_main_cpu_ms_max",
+                          "texture_main_ms_total",
+                          "texture_main_cpu_ms_total",
                           "frames_over_slice_cpu",
                           "visible_texture_frames",
                           "pop_texture_frames",
@@ -127,8 +129,11 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_LE(p["frames_over_slice_cpu"].get<uint32_t>(), j["frames"].get<uint32_t>()) << p["policy"];
     EXPECT_LE(p["latency_frames_p95"].get<double>(), p["latency_frames_p99"].get<double>()) << p["policy"];
     EXPECT_LE(p["latency_frames_p99"].get<double>(), p["latency_frames_max"].get<double>()) << p["policy"];
-    // The thread's CPU time over the texture work is within its wall time (one thread).
-    EXPECT_LE(p["texture_main_cpu_ms_max"].get<double>(), p["texture_main_ms_max"].get<double>() + 0.05)
+    // The thread's CPU time over the texture work is within its wall time (one thread): over
+    // the walk, 0.05 ms a frame for the clocks read one after the other (frame by frame the
+    // thread's CPU clock strays here by tens of microseconds now and then: test_residency).
+    EXPECT_LE(p["texture_main_cpu_ms_total"].get<double>(),
+              p["texture_main_ms_total"].get<double>() + 0.05 * j["frames"].get<double>())
         << p["policy"];
     EXPECT_LE(p["pop_texture_frames"].get<uint64_t>(), p["visible_texture_frames"].get<uint64_t>())
         << p["policy"];

@@ -1552,7 +1552,7 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
   const uint32_t wall = uint32_t(texture(w, "wall"));
   uint64_t samples = 0, popped = 0;
   uint32_t wall_latency = 0;
-  double main_max = 0, cpu_max = 0;
+  double main_max = 0, cpu_max = 0, main_sum = 0, cpu_sum = 0;
   bool wall_seen_early = false;
   gpu::ResidencyFrame rf;
   for (int f = 0; f < 60; ++f) {
@@ -1566,9 +1566,14 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
     EXPECT_LE(rf.below_wanted, rf.visible_textures);
     main_max = std::max(main_max, rf.manager_ms);
     cpu_max = std::max(cpu_max, rf.manager_cpu_ms);
-    // The frame thread's CPU time over its texture work is part of that work's wall time.
-    EXPECT_LE(rf.manager_cpu_ms, rf.manager_ms + 0.05) << "frame " << f;
+    main_sum += rf.manager_ms;
+    cpu_sum += rf.manager_cpu_ms;
   }
+  // The frame thread's CPU time over its texture work is part of that work's wall time: over
+  // the walk, 0.05 ms a frame for the clocks read one after the other. Not frame by frame: on
+  // these virtual machines the thread's CPU clock strays from the wall clock by tens of
+  // microseconds now and then (an ASan run here: 0.230 ms of CPU time in 0.157 ms of wall).
+  EXPECT_LE(cpu_sum, main_sum + 0.05 * 60);
   ASSERT_FALSE(wall_seen_early) << "the wall is behind the camera at first";
   ASSERT_GT(samples, 0u) << "the wall came into view and reached its level";
   // Every sample is in the controller's histogram, and its largest is the frames' largest.

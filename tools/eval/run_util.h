@@ -114,6 +114,11 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
   j["texture_main_ms_max"] = max_of(ws.manager_ms);
   j["texture_main_cpu_ms_p99"] = percentile(ws.manager_cpu_ms, 0.99);  // the same, the thread's CPU time
   j["texture_main_cpu_ms_max"] = max_of(ws.manager_cpu_ms);
+  double main_total = 0, cpu_total = 0;  // over the walk: where the two clocks can be compared
+  for (double v : ws.manager_ms) main_total += v;
+  for (double v : ws.manager_cpu_ms) cpu_total += v;
+  j["texture_main_ms_total"] = main_total;
+  j["texture_main_cpu_ms_total"] = cpu_total;
   j["frames_over_slice"] = ws.frames_over_slice;
   j["frames_over_slice_cpu"] = ws.frames_over_slice_cpu;
   j["allocator_slice_ms"] = slice_ms;
