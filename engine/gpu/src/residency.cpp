@@ -70,7 +70,8 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   }
   id_map_.set_jitter(options_.coverage_history > 1);
   id_map_.set_object_count(scene.object_count());
-  if (options_.view_probe) {
+  probing_ = options_.view_probe && nt > 0;  // (a scene without textures: nothing to measure)
+  if (probing_) {
     for (IdMapPass& p : view_passes_) {
       if (Error e = p.init(std::max(1u, options_.id_map_width), std::max(1u, options_.id_map_height),
                            options_.frame_width, &engine.gpu());
@@ -455,9 +456,9 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   target.bind();
   const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug);
   if (stats) *stats = st;
-  if (options_.view_probe) probe_view(vp, draw.culling, out);
+  if (probing_) probe_view(vp, draw.culling, out);
   const bool id_pass_ran = render_id_map(pvp, out);
-  if (options_.view_probe) read_view(id_pass_ran, out);
+  if (probing_) read_view(id_pass_ran, out);
   target.bind();
   scene_->streamer().end_frame();
   if (options_.finish_frames)

@@ -168,8 +168,8 @@ class ResidencyController {
   static constexpr uint32_t kLatencyBins = 1024;
   const uint32_t* latency_histogram() const { return latency_hist_.data(); }
   // The latency and pop from the frame's own view (ResidencyOptions::view_probe; nullptr
-  // without it).
-  const ViewLatency* view_latency() const { return options_.view_probe ? &view_ : nullptr; }
+  // without it, or in a scene without textures).
+  const ViewLatency* view_latency() const { return probing_ ? &view_ : nullptr; }
 
  private:
   // The frame's one time slice (triage/scheduler.h, EngineDesc::allocator_slice_us): the
@@ -256,6 +256,7 @@ class ResidencyController {
   // llvmpipe finish what was submitted — the read-backs of the passes rendered since, then
   // (or when no pass would be free next frame) those that have arrived observed in frame order.
   static constexpr uint32_t kViewPasses = 4;
+  bool probing_ = false;  // options_.view_probe, in a scene with textures
   IdMapPass view_passes_[kViewPasses];
   ViewLatency view_;
   std::vector<uint8_t> view_ok_, view_on_;  // [textures]
