@@ -379,12 +379,13 @@ nlohmann::json summarise_variants(const CompareOptions& o, std::vector<std::uniq
     r.latency_max = pj["latency_frames_max"];
     r.latency_samples = pj["latency_samples"];
     r.pop_share_total = pj["pop_share"];
-    r.view_latency_p50 = pj["view_latency_frames_p50"];
-    r.view_latency_p95 = pj["view_latency_frames_p95"];
-    r.view_latency_p99 = pj["view_latency_frames_p99"];
-    r.view_latency_max = pj["view_latency_frames_max"];
-    r.view_latency_samples = pj["view_latency_samples"];
-    r.view_pop_share_total = pj["view_pop_share"];
+    // (absent without the view probe: a scene without textures)
+    r.view_latency_p50 = pj.value("view_latency_frames_p50", 0.0);
+    r.view_latency_p95 = pj.value("view_latency_frames_p95", 0.0);
+    r.view_latency_p99 = pj.value("view_latency_frames_p99", 0.0);
+    r.view_latency_max = pj.value("view_latency_frames_max", 0.0);
+    r.view_latency_samples = pj.value("view_latency_samples", uint64_t(0));
+    r.view_pop_share_total = pj.value("view_pop_share", 0.0);
     r.io_busy_total = pj["io_busy_ms_total"];
     r.io_errors = pj["io_errors"];
     char line[256];
