@@ -406,20 +406,17 @@ Error write_report(const ReportData& d, const std::string& dir, std::string* det
       "The same work by the frame thread's own CPU time (CLOCK_THREAD_CPUTIME_ID: without what other "
       "threads took the core for)",
       "ms", d.time, lines_for(managed, &VariantReport::texture_main_cpu_ms));
+  // The variants that stream (gold holds everything): their pop, from the ID map and the player's view.
+  const std::initializer_list<const char*> streaming = {"fits-all",    "perceptual",  "perceptual-rgba8",
+                                                        "screen-size", "visible-lru", "perceptual-steady"};
   h << line_plot(
       "Pop: the share of the textures on screen shown below their wanted level, per frame (streaming "
       "behind the decision)",
-      "share", d.time,
-      lines_for(
-          {"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
-          &VariantReport::pop_share));
+      "share", d.time, lines_for(streaming, &VariantReport::pop_share));
   h << line_plot(
       "Pop from the player's view: the share of the textures on the frame's own screen (the view probe) "
       "drawn below their wanted level, per frame",
-      "share", d.time,
-      lines_for(
-          {"fits-all", "perceptual", "perceptual-rgba8", "screen-size", "visible-lru", "perceptual-steady"},
-          &VariantReport::view_pop_share));
+      "share", d.time, lines_for(streaming, &VariantReport::view_pop_share));
   h << line_plot(
       "The I/O workers' busy time per frame (reading, checking and decompressing levels, off the "
       "frame thread)",
