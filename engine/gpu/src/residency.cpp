@@ -503,7 +503,7 @@ void ResidencyController::track_latency(uint64_t map_frame, ResidencyFrame* out)
 
 void ResidencyController::probe_view(const glm::mat4& vp, bool culling, ResidencyFrame* out) {
   const uint64_t t0 = platform::monotonic_ns();
-  const uint64_t f = frame_ > 0 ? frame_ - 1 : 0;  // this frame (update() counted it)
+  const uint64_t f = drawn_frame();
   const TextureStreamer& st = scene_->streamer();
   const bool gold = options_.policy == TexturePolicy::Gold;
   for (uint32_t t = 0; t < manager_.texture_count(); ++t) {
@@ -516,7 +516,7 @@ void ResidencyController::probe_view(const glm::mat4& vp, bool culling, Residenc
   out->view_samples += c.samples;
   out->view_latency_max = std::max(out->view_latency_max, c.max);
   for (IdMapPass& p : view_passes_) {
-    if (p.unread() || p.frames_behind() > 0) continue;
+    if (!p.idle()) continue;
     p.render(*scene_, vp, culling, f, false);
     break;
   }
@@ -526,7 +526,7 @@ void ResidencyController::probe_view(const glm::mat4& vp, bool culling, Residenc
 void ResidencyController::read_view(bool id_pass_ran, ResidencyFrame* out) {
   const uint64_t t0 = platform::monotonic_ns();
   bool free = false;
-  for (const IdMapPass& p : view_passes_) free = free || (!p.unread() && p.frames_behind() == 0);
+  for (const IdMapPass& p : view_passes_) free = free || p.idle();
   if (id_pass_ran || !free)
     for (IdMapPass& p : view_passes_) p.read_back();
   // The read-backs that have arrived, oldest frame first (a later one waits for an earlier).
@@ -561,7 +561,7 @@ bool ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out
   if (options_.policy == TexturePolicy::Gold) return false;
   if (id_frames_++ % std::max(1u, options_.id_map_interval) != 0) return false;
   const uint64_t t0 = platform::monotonic_ns();
-  id_map_.render(*scene_, vp, options_.culling, frame_ > 0 ? frame_ - 1 : 0);
+  id_map_.render(*scene_, vp, options_.culling, drawn_frame());
   out->id_pass_ms = ms_since(t0);
   return true;
 }

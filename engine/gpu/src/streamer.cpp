@@ -794,7 +794,7 @@ Error TextureStreamer::stream_frame(const uint32_t* target, const uint32_t* orde
       const uint32_t t = changing_[k];
       const uint32_t to = shrink_target(record(t), t, target[t]);
       // (its copies only read the storage a submitted frame may still sample, and write new
-      // storage: nothing to wait for, GL orders writes, not reads)
+      // storage that no frame samples: nothing to wait for)
       if (to != kNoStep) {
         if (shrink(t, to, stats, coarser))  // may wait for room
           ++shrunk;

@@ -4,8 +4,8 @@
 // GLES context in the frame context's share group (platform/shared_gl.h): what the driver
 // does inside those calls (llvmpipe decodes ASTC blocks, commits storage, copies texels: all
 // CPU) leaves the frame thread, which only issues commands and later sees them done. Each
-// batch the thread runs ends with a fence it waits on, so a command counted done() is
-// complete for every context (GLES 3.2 §5.3: the frame thread then binds the texture again
+// batch the thread runs ends with a fence, and a command counts done() once its batch's fence
+// has signalled, so it is complete for every context (GLES 3.2 §5.3: the frame thread then binds the texture again
 // before it samples it). Where no shared context can be made (not EGL), or the engine
 // description says upload_on_frame_thread, every command runs inline in issue(), on the
 // caller's context, uploads through pixel-unpack buffers; done() is then always issued().

@@ -67,6 +67,8 @@ class IdMapPass {
   // Starts the read-back of the last render (none: nothing). Leaves the read frame buffer bound.
   void read_back();
   bool unread() const { return unread_; }
+  // Nothing rendered and not read back, nothing under way: a render now is not skipped.
+  bool idle() const { return !unread_ && pending_ == 0; }
   // The oldest pending read-back if its fence has signalled (never waits): pixels, 4 words
   // each, valid until release_pixels(). nullptr when nothing is ready.
   const uint32_t* poll();

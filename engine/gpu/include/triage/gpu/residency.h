@@ -109,8 +109,8 @@ struct ResidencyFrame {
   // The same from the frame's own view (ResidencyOptions::view_probe): textures that reached
   // their level this frame, counted from the frame that first had them on screen, and their
   // largest; of the frames observed now (their read-backs arrive frames late; view_observed:
-  // how many, mostly 1), the textures on screen and those drawn below their wanted level. view_probe_ms: the
-  // probe's pass, read-back and bookkeeping (wall time, not part of manager_ms).
+  // how many, mostly 1), the textures on screen and those drawn below their wanted level.
+  // view_probe_ms: the probe's pass, read-back and bookkeeping (wall time, not in manager_ms).
   uint32_t view_samples = 0, view_latency_max = 0, view_visible = 0, view_below = 0, view_observed = 0;
   double view_probe_ms = 0;
 };
@@ -249,6 +249,8 @@ class ResidencyController {
   std::vector<uint8_t> decided_since_, shown_;
   std::vector<uint32_t> latency_hist_;  // [kLatencyBins]
   uint64_t frame_ = 0;
+  // The frame being drawn, after update() has counted it.
+  uint64_t drawn_frame() const { return frame_ > 0 ? frame_ - 1 : 0; }
   void track_latency(uint64_t map_frame, ResidencyFrame* out);
   // The view probe (options_.view_probe): after the draw, this frame's residency recorded
   // and its pass rendered from `vp` into a free one of kViewPasses (none free: the frame is not
