@@ -141,6 +141,7 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_LE(p["pop_share"].get<double>(), 1.0);
     // The same from the player's view: every frame's read-back matched, the percentiles in order.
     EXPECT_EQ(p["view_frames_dropped"], 0) << p["policy"];
+    // (the last frames' read-backs, at most one per probe pass, are still under way at the end)
     EXPECT_GE(p["view_frames_observed"].get<uint32_t>() + 4, j["frames"].get<uint32_t>()) << p["policy"];
     EXPECT_LE(p["view_latency_frames_p50"].get<double>(), p["view_latency_frames_p95"].get<double>());
     EXPECT_LE(p["view_latency_frames_p95"].get<double>(), p["view_latency_frames_p99"].get<double>());
