@@ -388,9 +388,13 @@ TEST(CookCli, AnUnwritableOutputStopsTheCommandBeforeAnyWork) {
     EXPECT_EQ(r.status, 1) << c.cmd << "\n" << r.output;
     EXPECT_NE(r.output.find("FileWriteFailed"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(c.flag + ": "), std::string::npos) << r.output;
-    // Nothing done first: no scene read, no texture cooked, no GL context made.
+    // Nothing done first: no scene read, no texture cooked, no GL context made. The paths are
+    // taken out first: mkdtemp's six random letters can end in "1", and "…1/afile" is no work.
+    std::string said = r.output;
+    for (size_t at; (at = said.find(d.path.string())) != std::string::npos;)
+      said.erase(at, d.path.string().size());
     for (const char* work : {"polygons in", "1/", "GL_RENDERER", "wrote"})
-      EXPECT_EQ(r.output.find(work), std::string::npos) << work << ": " << r.output;
+      EXPECT_EQ(said.find(work), std::string::npos) << work << ": " << r.output;
   }
   EXPECT_FALSE(fs::exists(d.path / "g.pack"));
   EXPECT_FALSE(fs::exists(d.path / "t.pack"));
