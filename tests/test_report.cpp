@@ -114,6 +114,7 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
                           "view_latency_frames_p95",
                           "view_latency_frames_p99",
                           "view_latency_frames_max",
+                          "view_latency_share_over_1",
                           "view_latency_samples",
                           "view_frames_observed",
                           "view_frames_dropped",
@@ -148,6 +149,10 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_LE(p["view_latency_frames_p99"].get<double>(), p["view_latency_frames_max"].get<double>());
     EXPECT_GE(p["view_pop_share"].get<double>(), 0.0);
     EXPECT_LE(p["view_pop_share"].get<double>(), 1.0);
+    // Some sample waited more than a frame exactly when the longest wait was more than one.
+    EXPECT_LE(p["view_latency_share_over_1"].get<double>(), 1.0);
+    EXPECT_EQ(p["view_latency_share_over_1"].get<double>() > 0.0, p["view_latency_frames_max"].get<double>() > 1.0)
+        << p["policy"];
     // The managed policies see the room through their ID maps; gold has none (nothing to pop).
     if (p["policy"] != "gold") {
       EXPECT_GT(p["visible_texture_frames"].get<uint64_t>(), 0u) << p["policy"];

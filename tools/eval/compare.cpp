@@ -664,7 +664,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"target_ms", o.frame.target_ms},
       {"gpu_bytes_peak", gpu_peak_all},
       {"deterministic", o.frame.deterministic},
-      {"predict_frames", o.frame.predict_frames},
+      {"predict_frames", gold.rt.desc().prediction.frames_ahead},
       {"guard_band", o.frame.guard_band},
       {"coverage_history", o.frame.coverage_history},
       {"hidden_recency", o.frame.hidden_recency},

@@ -143,6 +143,14 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
     j["view_latency_frames_p95"] = histogram_percentile(view->histogram(), vb, 0.95);
     j["view_latency_frames_p99"] = histogram_percentile(view->histogram(), vb, 0.99);
     j["view_latency_frames_max"] = ws.view_latency_max;
+    // Samples of more than one frame, of all: what a p95 of 1 frame bounds by about 5 % (the
+    // percentile's rank is rounded), finer than a percentile of whole frames.
+    uint64_t all = 0, over1 = 0;
+    for (uint32_t k = 0; k < vb; ++k) {
+      all += view->histogram()[k];
+      if (k > 1) over1 += view->histogram()[k];
+    }
+    j["view_latency_share_over_1"] = all ? double(over1) / double(all) : 0.0;
     j["view_latency_samples"] = ws.view_samples;
     j["view_latency_waiting"] = view->waiting();
     j["view_frames_observed"] = ws.view_observed;
