@@ -254,17 +254,6 @@ TEST_F(Api, TheRuntimeResolvesItsDefaultsOnce) {
   const gpu::RuntimeDesc g = gpu::resolve_runtime_desc(d);
   EXPECT_EQ(g.residency.id_map_width, 33u);
   EXPECT_EQ(g.residency.id_map_height, 37u);
-  // The ID map's camera leads by the loop's depth unless told (docs/texture-manager.md): the
-  // frames to the next ID pass, the pass's own frame, and in real time the uploads' frame.
-  EXPECT_EQ(r.prediction.frames_ahead, 3.0f) << "an ID pass every 2nd frame, in real time";
-  gpu::RuntimeDesc q = d;
-  q.residency.deterministic = true;
-  EXPECT_EQ(gpu::resolve_runtime_desc(q).prediction.frames_ahead, 2.0f) << "the reads done in-frame";
-  q.residency.deterministic = false;
-  q.residency.id_map_interval = 4;
-  EXPECT_EQ(gpu::resolve_runtime_desc(q).prediction.frames_ahead, 5.0f);
-  q.prediction.frames_ahead = 0.0f;  // given: kept
-  EXPECT_EQ(gpu::resolve_runtime_desc(q).prediction.frames_ahead, 0.0f);
   // The pool: the engine's texture pool unless the residency is given one.
   gpu::RuntimeDesc p;
   p.pack_path = pack_path_;

@@ -226,8 +226,7 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
 static_assert(EngineLimits::kMaxElements == 67108864 && EngineLimits::kDefaultMaxElements == 262144);
 static_assert(kMaxCoverageHistory == 8 && FrameLoopDefaults::kCoverageHistory == 4);
 static_assert(FrameLoopDefaults::kIdMapScale == 4 && FrameLoopDefaults::kIdMapEvery == 2);
-static_assert(FrameLoopDefaults::lead_frames(2, false) == 3.0f && FrameLoopDefaults::lead_frames(2, true) == 2.0f &&
-              FrameLoopDefaults::kGuardBand == 1.25f);
+static_assert(FrameLoopDefaults::kPredictFrames == 2.0f && FrameLoopDefaults::kGuardBand == 1.25f);
 
 const char* const kRuntimeOptionsHelp =
     "  shared with triage-run, triage-view and triage-game-loop (docs/api.md):\n"
@@ -251,9 +250,7 @@ const char* const kRuntimeOptionsHelp =
     "  --id-map-scale K         the ID map is 1/K of the frame each way, 1..16 (default 4)\n"
     "  --id-map-every N         the ID pass runs every N frames, 1..60 (default 2)\n"
     "  --predict-frames F       the ID map's camera is where the viewer will be F frames on,\n"
-    "                           from its last two poses, 0..30 (default: the loop's\n"
-    "                           depth, --id-map-every + 1, or --id-map-every with\n"
-    "                           --deterministic: 3 or 2; 0: where it is)\n"
+    "                           from its last two poses, 0..30 (default 2; 0: where it is)\n"
     "  --guard-band S           the ID map's field of view: tan(fov/2) S times the frame's,\n"
     "                           the map S times larger each way, levels biased by -log2 S,\n"
     "                           1..2 (default 1.25)\n"

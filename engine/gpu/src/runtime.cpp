@@ -64,8 +64,6 @@ RuntimeDesc resolve_runtime_desc(const RuntimeDesc& in) {
     if (!r.id_map_height) r.id_map_height = std::max(1u, d.height / d.id_map_scale);
   }
   r.id_map_fov_scale = d.prediction.fov_scale;
-  if (d.prediction.frames_ahead == FrameLoopDefaults::kPredictFromLoop)
-    d.prediction.frames_ahead = FrameLoopDefaults::lead_frames(r.id_map_interval, r.deterministic);
   return d;
 }
 
@@ -77,8 +75,7 @@ Error Runtime::open(const RuntimeDesc& desc, std::string* detail) {
   if (desc.pack_path.empty() || desc.width == 0 || desc.height == 0 || desc.width > 8192 ||
       desc.height > 8192 || desc.id_map_scale == 0 || desc.criterion < -1 || desc.criterion > 1 ||
       r.id_map_interval == 0 || r.coverage_history == 0 || r.coverage_history > kMaxCoverageHistory ||
-      !((desc.prediction.frames_ahead >= 0 && desc.prediction.frames_ahead <= 30) ||
-        desc.prediction.frames_ahead == FrameLoopDefaults::kPredictFromLoop) ||
+      !(desc.prediction.frames_ahead >= 0 && desc.prediction.frames_ahead <= 30) ||
       !(desc.prediction.fov_scale >= 1 && desc.prediction.fov_scale <= 2) || !(r.envmap.target_ms >= 0)) {
     say("a pack path, a frame size in 1..8192 and the frame loop's options in their ranges "
         "(docs/api.md#command-line-options) are needed");

@@ -68,24 +68,10 @@ struct EngineDesc {
 struct FrameLoopDefaults {
   static constexpr uint32_t kIdMapScale = 4;       // the ID map: 1/4 of the frame each way
   static constexpr uint32_t kIdMapEvery = 2;       // the ID pass every 2nd frame
-  // The ID map's camera is as many frames ahead as the loop's longest path from the frame a
-  // texture enters the predicted view to the first draw that can sample its level
-  // (docs/texture-manager.md): every - 1 frames until the next ID pass, the frame after it
-  // (read-back, decision, reads planned), and in real time one more (the reads' uploads are
-  // applied once their fences signal, before the next frame's draw); deterministic runs finish
-  // their reads and uploads inside the frame of the decision.
-  static constexpr float lead_frames(uint32_t id_map_every, bool deterministic) {
-    return float((id_map_every > 0 ? id_map_every - 1 : 0) + (deterministic ? 1 : 2));
-  }
-  static constexpr float kPredictFrames = float(kIdMapEvery + 1);  // lead_frames(kIdMapEvery, false)
-  // A prediction option left at this takes lead_frames of the loop it runs in
-  // (gpu::resolve_runtime_desc): --id-map-every and --deterministic move it.
-  static constexpr float kPredictFromLoop = -1.0f;
+  static constexpr float kPredictFrames = 2.0f;    // the ID map's camera 2 frames ahead
   static constexpr float kGuardBand = 1.25f;       // its field of view 1.25 x the frame's
   static constexpr uint32_t kCoverageHistory = 4;  // coverage kept over the last 4 maps
 };
-static_assert(FrameLoopDefaults::kPredictFrames ==
-              FrameLoopDefaults::lead_frames(FrameLoopDefaults::kIdMapEvery, false));
 
 // Defaults, and the limits above which a value is refused as absurd.
 struct EngineLimits {

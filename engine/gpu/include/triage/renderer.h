@@ -73,7 +73,7 @@ struct RendererDesc {
   // defaults are FrameLoopDefaults', the same in every program).
   uint32_t id_map_scale = FrameLoopDefaults::kIdMapScale;    // the ID map is 1/K of the frame each way
   uint32_t id_map_every = FrameLoopDefaults::kIdMapEvery;    // the ID pass every N frames
-  float predict_frames = FrameLoopDefaults::kPredictFromLoop;  // the ID map's camera F frames ahead
+  float predict_frames = FrameLoopDefaults::kPredictFrames;  // the ID map's camera F frames ahead
   float guard_band = FrameLoopDefaults::kGuardBand;          // the ID map's field of view over the frame's
   // Each texture's coverage the most of the last K ID maps, the pass jittered (1: the latest).
   uint32_t coverage_history = FrameLoopDefaults::kCoverageHistory;

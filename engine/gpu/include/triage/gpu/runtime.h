@@ -45,14 +45,7 @@ struct RuntimeDesc {
   // frame_width/height (the frame), id_map_width/height (the frame over id_map_scale),
   // pool_bytes (the engine's texture pool); id_map_fov_scale is always the prediction's.
   ResidencyOptions residency{};
-  // The ID map's camera: frames ahead (kPredictFromLoop: FrameLoopDefaults::lead_frames of
-  // residency.id_map_interval and residency.deterministic, filled by resolve_runtime_desc),
-  // guard band.
-  PredictionCamera::Options prediction = [] {
-    PredictionCamera::Options o;
-    o.frames_ahead = FrameLoopDefaults::kPredictFromLoop;
-    return o;
-  }();
+  PredictionCamera::Options prediction{};  // the ID map's camera: frames ahead, guard band
 };
 
 // The environment maps' policy of a choice under a texture policy (Auto: every glossy object

@@ -150,8 +150,8 @@ CameraPose framing_pose(const Aabb& bounds, float aspect, float fovy);
 glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& bounds, float aspect);
 // The TextureIDMap's prediction camera [ours, METHOD.md §4; docs/texture-manager.md]: where the
 // viewer will be `frames_ahead` frames from now, extrapolated from its last two poses (the
-// camera's velocity: the lead the loop's ID pass, read-back, decision and streaming need,
-// FrameLoopDefaults::lead_frames), seen with the vertical field of view widened so that tan(fov/2) is
+// camera's velocity: the ID map's read-back, the decision and the streaming take about that
+// many frames), seen with the vertical field of view widened so that tan(fov/2) is
 // `fov_scale` times the viewer's (a guard band: what turns into view next is in the ID map).
 // The wider angle makes every ID-map pixel cover fov_scale times more of the scene each way;
 // the ID pass subtracts exactly log2(fov_scale) from the level it records
@@ -160,7 +160,7 @@ glm::mat4 path_view_projection(const CameraPose& pose, const Aabb& bounds, float
 class PredictionCamera {
  public:
   struct Options {
-    float frames_ahead = FrameLoopDefaults::kPredictFrames;  // (a Runtime's: kPredictFromLoop)
+    float frames_ahead = FrameLoopDefaults::kPredictFrames;
     float fov_scale = FrameLoopDefaults::kGuardBand;
     float max_step = 0.05f;
   };
