@@ -560,10 +560,17 @@ TEST(CookCli, TheCacheGivesTheSamePackAndRebuildsOnlyWhatChanged) {
   EXPECT_FALSE(fs::exists(d.path / "bad.pack"));
 }
 
+namespace {
+// content/scenes/example-room.json cooked to d/room.pack (a coarse radiosity: fast).
+RunResult cook_example_room(const TempDir& d) {
+  return run("triage-cook " + std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json -o " +
+             (d / "room.pack") + " --radiosity-eps 2e-3");
+}
+}  // namespace
+
 TEST(CookCli, JsonSceneCooksWithItsPathAndRendersFromIt) {
   TempDir d;
-  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
-  RunResult r = run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3");
+  RunResult r = cook_example_room(d);
   ASSERT_EQ(r.status, 0) << r.output;
   RunResult info = run("triage-cook --info " + (d / "room.pack"));
   EXPECT_NE(info.output.find("path walk"), std::string::npos) << info.output;
@@ -635,8 +642,7 @@ TEST(RunCli, MeshCompareWritesEveryViewAndTheCookPicksByIt) {
 
 TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
   TempDir d;
-  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
-  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  ASSERT_EQ(cook_example_room(d).status, 0);
   // --gold: every level resident, so the frames depend on culling alone (a walk's default,
   // perceptual, streams at the clock's pace).
   const std::string base = "triage-run --pack " + (d / "room.pack") +
@@ -677,8 +683,7 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
 // waits for the display; 8 s of path at 2 frames a second cannot end sooner than 8 s.
 TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
   TempDir d;
-  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
-  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  ASSERT_EQ(cook_example_room(d).status, 0);
   const std::string base =
       "triage-run --pack " + (d / "room.pack") + " --path walk --fps 2 --width 96 --height 72";
   const auto t0 = std::chrono::steady_clock::now();
@@ -699,8 +704,7 @@ TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
 
 TEST(RunCli, ResidentSubPyramidIsWhatThePoolPaysFor) {
   TempDir d;
-  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
-  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  ASSERT_EQ(cook_example_room(d).status, 0);
   const std::string base =
       "triage-run --pack " + (d / "room.pack") + " --path walk --time 4 --width 128 --height 96";
   ASSERT_EQ(run(base + " --out " + (d / "gold") + " --gold").status, 0);
@@ -749,8 +753,7 @@ double json_number(const std::string& json, const std::string& key) {
 
 TEST(RunCli, PolicyWalkReportsTheManagerAndKeepsItsBudgets) {
   TempDir d;
-  const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
-  ASSERT_EQ(run("triage-cook " + scene + " -o " + (d / "room.pack") + " --radiosity-eps 2e-3").status, 0);
+  ASSERT_EQ(cook_example_room(d).status, 0);
   const std::string base =
       "triage-run --pack " + (d / "room.pack") +
       " --path walk --fps 6 --width 320 --height 240 --texture-pool-mib 1 --upload-mib-per-frame 1";
@@ -910,10 +913,7 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
 // shrink here was a synchronous reload before issue 36).
 TEST(RunCli, WithoutCopyImageNoFrameWaits) {
   TempDir d;
-  ASSERT_EQ(run("triage-cook " + std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json -o " +
-                (d / "room.pack") + " --radiosity-eps 2e-3")
-                .status,
-            0);
+  ASSERT_EQ(cook_example_room(d).status, 0);
   const std::string walk = "triage-run --pack " + (d / "room.pack") +
                            " --path walk --policy perceptual --texture-pool-mib 2 --width 192 --height 144 "
                            "--fps 5 --out ";
