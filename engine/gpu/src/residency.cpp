@@ -484,15 +484,13 @@ void ResidencyController::track_latency(uint64_t map_frame, ResidencyFrame* out)
     }
     return;
   }
-  const bool gold = options_.policy == TexturePolicy::Gold;
   for (uint32_t t = 0; t < nt; ++t) {
-    const uint32_t want = gold ? 0u : target_[t];
-    if (shown_[t] && want != TextureManager::kNotVisible) {  // on screen: shown below its level?
+    const bool ready = at_wanted_level(t);
+    if (shown_[t] && wanted_state(t) != TextureManager::kNotVisible) {  // on screen: below its level?
       ++out->visible_textures;
-      out->below_wanted += st.resident_first(t) > approx_level(want) ? 1 : 0;
+      out->below_wanted += ready ? 0 : 1;
     }
-    if (visible_since_[t] == ~0ull || !decided_since_[t]) continue;
-    if (want == TextureManager::kNotVisible || st.resident_first(t) > approx_level(want)) continue;
+    if (visible_since_[t] == ~0ull || !decided_since_[t] || !ready) continue;
     const uint32_t frames = uint32_t(std::min<uint64_t>(frame_ - std::min(frame_, visible_since_[t]), ~0u));
     ++latency_hist_[std::min(frames, kLatencyBins - 1u)];
     ++out->latency_samples;
@@ -501,16 +499,16 @@ void ResidencyController::track_latency(uint64_t map_frame, ResidencyFrame* out)
   }
 }
 
+bool ResidencyController::at_wanted_level(uint32_t t) const {
+  const uint32_t want = wanted_state(t);
+  return want != TextureManager::kNotVisible && scene_->streamer().resident_first(t) <= approx_level(want);
+}
+
 void ResidencyController::probe_view(const glm::mat4& vp, bool culling, ResidencyFrame* out) {
   const uint64_t t0 = platform::monotonic_ns();
   const uint64_t f = drawn_frame();
   const TextureStreamer& st = scene_->streamer();
-  const bool gold = options_.policy == TexturePolicy::Gold;
-  for (uint32_t t = 0; t < manager_.texture_count(); ++t) {
-    const uint32_t want = gold ? 0u : target_[t];
-    view_ok_[t] =
-        st.used(t) && want != TextureManager::kNotVisible && st.resident_first(t) <= approx_level(want);
-  }
+  for (uint32_t t = 0; t < manager_.texture_count(); ++t) view_ok_[t] = st.used(t) && at_wanted_level(t);
   ViewLatency::Counts c;
   view_.record(f, view_ok_.data(), &c);
   out->view_samples += c.samples;

@@ -252,6 +252,12 @@ class ResidencyController {
   // The frame being drawn, after update() has counted it.
   uint64_t drawn_frame() const { return frame_ > 0 ? frame_ - 1 : 0; }
   void track_latency(uint64_t map_frame, ResidencyFrame* out);
+  // The state the policy wants of texture t now (gold: every level), or kNotVisible; and
+  // whether that level is resident (false when none is wanted).
+  uint32_t wanted_state(uint32_t t) const {
+    return options_.policy == TexturePolicy::Gold ? 0u : target_[t];
+  }
+  bool at_wanted_level(uint32_t t) const;
   // The view probe (options_.view_probe): after the draw, this frame's residency recorded
   // and its pass rendered from `vp` into a free one of kViewPasses (none free: the frame is not
   // observed), its read-back not started; after the ID pass — whose read-back has just made
