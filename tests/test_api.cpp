@@ -153,7 +153,7 @@ TEST_F(Api, WalksAPathWithinEveryBudgetAndReportsThem) {
   EXPECT_EQ(s.envmap_slots.used, 1u) << "the one slot is in use";
   EXPECT_EQ(s.envmaps_shown, 1u);
   EXPECT_EQ(s.budget_violations, 0u);
-  EXPECT_GE(s.decisions, 40u) << "an ID map every second frame";
+  EXPECT_GE(s.decisions, 40u) << "an ID map every frame, a decision at least every second";
   EXPECT_GT(s.allocator_ms_max, 0.0);
   EXPECT_GT(s.frame_ms, 0.0);
   EXPECT_LE(s.quality, 0.0);

@@ -207,7 +207,7 @@ TEST_F(Builtin, GalleryWalkKeepsEveryBudgetUnderEachPolicy) {
     EXPECT_EQ(j["budget_violations"], 0) << policy;
     EXPECT_LE(j["resident_peak_bytes"].get<uint64_t>(), 64ull << 20) << policy;
     EXPECT_GE(j["decisions"].get<uint32_t>(), j["frames"].get<uint32_t>() / 2 - 1)
-        << policy;  // ID map every 2nd frame
+        << policy;  // an ID map every frame (a decision at least every 2nd)
     std::ifstream csv(out / "frames.csv");
     std::string header, line;
     std::getline(csv, header);

@@ -317,7 +317,8 @@ TEST_F(EnvMapGl, RefreshStepsAdaptToTheFrameTimeTarget) {
     ASSERT_EQ(env.update(nullptr, false, 19.0, &f), Error::Ok);
     EXPECT_EQ(f.allowance, held);
   }
-  // One slow frame among fast ones still counts (the ID pass makes every other frame dearer).
+  // One slow frame among fast ones still counts (with --id-map-every 2 the ID pass makes every
+  // other frame dearer).
   ASSERT_EQ(env.update(nullptr, false, 25.0, &f), Error::Ok);
   EXPECT_EQ(f.allowance, held / 2);
   ASSERT_EQ(env.update(nullptr, false, 5.0, &f), Error::Ok);

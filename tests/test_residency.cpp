@@ -494,7 +494,7 @@ TEST_F(Residency, TheGpuAccountIsWhatGlHoldsUnderEveryPolicy) {
     w.open(pack_path_, pool, 1 << 20, gold, 320, 240, 2);
     gpu::ResidencyController rc;
     gpu::ResidencyOptions o;
-    o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+    o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
     o.policy = c.policy;
     o.mode = c.mode;
     o.pool_bytes = pool;
@@ -532,7 +532,7 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   open(w, pool, 2 << 20, false);
   gpu::ResidencyController rc;
   gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
   o.pool_bytes = pool;
   o.frame_width = kW;
   o.frame_height = kH;
@@ -561,7 +561,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   open(w, 4 << 20, 256 << 10, false);
   gpu::ResidencyController rc;
   gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
   o.pool_bytes = 4 << 20;
   o.frame_width = kW;
   o.frame_height = kH;
@@ -1434,7 +1434,7 @@ TEST_F(Residency, DeterministicStreamingThroughTheSmallestStagingRingNeverWaitsO
   open(w, 64ull << 20, 256 << 10, false);  // levels arrive over several frames
   gpu::ResidencyController rc;
   gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
   o.pool_bytes = 64ull << 20;
   o.frame_width = kW;
   o.frame_height = kH;
@@ -1542,7 +1542,7 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
   open(w, 64ull << 20, 1 << 20, false);  // room for everything; 1 MiB of uploads a frame
   gpu::ResidencyController rc;
   gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
   o.pool_bytes = 64ull << 20;
   o.frame_width = kW;
   o.frame_height = kH;
@@ -1610,7 +1610,7 @@ TEST_F(Residency, JointEnvMapsAreCubesInThePoolCappedByTheSlots) {
     w.open(pack_path_, kPool, 256 << 10, false, kW, kH, c.slots);
     gpu::ResidencyController rc;
     gpu::ResidencyOptions o;
-    o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+    o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
     o.pool_bytes = kPool;
     o.frame_width = kW;
     o.frame_height = kH;

@@ -77,7 +77,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   w.open(pack, kPool, kUpload, false, kW, kH, 1);
   gpu::ResidencyController rc;
   gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
   o.policy = TexturePolicy::Perceptual;
   o.pool_bytes = kPool;
   o.frame_width = kW;

@@ -99,7 +99,7 @@ inline int check_budgets_over_random_cameras(const std::string& pack_path, uint3
     world.open(pack_path, pool, upload, false, w, h, slots);
     gpu::ResidencyController rc;
     gpu::ResidencyOptions o;
-    o.id_map_interval = 1;  // the ID pass every frame (the engine's default is 2)
+    o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
     o.policy = policy;
     o.mode = (trial / 3) % 2 ? ResidencyMode::Steady : ResidencyMode::FrameRate;
     o.pool_bytes = pool;

@@ -463,8 +463,8 @@ Error EnvMapController::update(TextureManager* manager, bool treated, double las
   // many once one is over (additive increase, multiplicative decrease).
   const float cap = float(options_.max_steps_per_frame);
   if (options_.target_ms > 0 && last_frame_ms > 0) {
-    // Frames alternate in cost (the ID pass runs every other frame): judge by the worse of
-    // the last two.
+    // Frames may alternate in cost (with --id-map-every 2 the ID pass runs every other frame):
+    // judge by the worse of the last two.
     const double worst = std::max(last_frame_ms, previous_frame_ms_);
     previous_frame_ms_ = last_frame_ms;
     if (worst > options_.target_ms)

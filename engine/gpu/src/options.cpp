@@ -225,7 +225,7 @@ OptionParse parse_runtime_option(int argc, char* const* argv, int* i, RuntimeOpt
 // The help's figures are these (a change to one is a change to the help).
 static_assert(EngineLimits::kMaxElements == 67108864 && EngineLimits::kDefaultMaxElements == 262144);
 static_assert(kMaxCoverageHistory == 8 && FrameLoopDefaults::kCoverageHistory == 4);
-static_assert(FrameLoopDefaults::kIdMapScale == 4 && FrameLoopDefaults::kIdMapEvery == 2);
+static_assert(FrameLoopDefaults::kIdMapScale == 4 && FrameLoopDefaults::kIdMapEvery == 1);
 static_assert(FrameLoopDefaults::kPredictFrames == 2.0f && FrameLoopDefaults::kGuardBand == 1.25f);
 
 const char* const kRuntimeOptionsHelp =
@@ -248,7 +248,7 @@ const char* const kRuntimeOptionsHelp =
     "                           objects largest on screen) or all (default: all under gold,\n"
     "                           perceptual under the other policies)\n"
     "  --id-map-scale K         the ID map is 1/K of the frame each way, 1..16 (default 4)\n"
-    "  --id-map-every N         the ID pass runs every N frames, 1..60 (default 2)\n"
+    "  --id-map-every N         the ID pass runs every N frames, 1..60 (default 1)\n"
     "  --predict-frames F       the ID map's camera is where the viewer will be F frames on,\n"
     "                           from its last two poses, 0..30 (default 2; 0: where it is)\n"
     "  --guard-band S           the ID map's field of view: tan(fov/2) S times the frame's,\n"

@@ -67,7 +67,12 @@ struct EngineDesc {
 // from here.
 struct FrameLoopDefaults {
   static constexpr uint32_t kIdMapScale = 4;       // the ID map: 1/4 of the frame each way
-  static constexpr uint32_t kIdMapEvery = 2;       // the ID pass every 2nd frame
+  // The ID pass every frame. Rule: a texture that enters the predicted view is sampled at its
+  // level by the frame the viewer's own view reaches it when the map's age (every N frames:
+  // N - 1) and the streaming's depth in real time (2 frames: the read-back and decision, then
+  // the uploads applied) add up to no more than the prediction's lead: (N - 1) + 2 <= 2.
+  // (docs/results.md, "The ID pass every frame".)
+  static constexpr uint32_t kIdMapEvery = 1;
   static constexpr float kPredictFrames = 2.0f;    // the ID map's camera 2 frames ahead
   static constexpr float kGuardBand = 1.25f;       // its field of view 1.25 x the frame's
   static constexpr uint32_t kCoverageHistory = 4;  // coverage kept over the last 4 maps
