@@ -208,19 +208,31 @@ TEST_F(Builtin, GalleryWalkKeepsEveryBudgetUnderEachPolicy) {
     EXPECT_LE(j["resident_peak_bytes"].get<uint64_t>(), 64ull << 20) << policy;
     EXPECT_GE(j["decisions"].get<uint32_t>(), j["frames"].get<uint32_t>() / 2 - 1)
         << policy;  // an ID map every frame (a decision at least every 2nd)
+    // The default: the ID pass in every frame (FrameLoopDefaults::kIdMapEvery).
+    EXPECT_EQ(j["id_map_every"], 1) << policy;
     std::ifstream csv(out / "frames.csv");
     std::string header, line;
     std::getline(csv, header);
-    size_t col = 0, c = 0;
-    for (size_t pos = 0, next; (next = header.find(',', pos)) != std::string::npos; pos = next + 1, ++c)
+    size_t col = 0, id_col = 0, c = 0;
+    for (size_t pos = 0, next; (next = header.find(',', pos)) != std::string::npos; pos = next + 1, ++c) {
       if (header.compare(pos, next - pos, "uploaded_bytes") == 0) col = c;
-    ASSERT_GT(col, 0u);
-    uint64_t max_upload = 0;
-    while (std::getline(csv, line)) {
-      size_t pos = 0;
-      for (size_t k = 0; k < col; ++k) pos = line.find(',', pos) + 1;
-      max_upload = std::max<uint64_t>(max_upload, std::stoull(line.substr(pos)));
+      if (header.compare(pos, next - pos, "id_pass_ms") == 0) id_col = c;
     }
+    ASSERT_GT(col, 0u);
+    ASSERT_GT(id_col, 0u);
+    auto field = [](const std::string& row, size_t k) {
+      size_t pos = 0;
+      for (size_t i = 0; i < k; ++i) pos = row.find(',', pos) + 1;
+      return row.substr(pos, row.find(',', pos) - pos);
+    };
+    uint64_t max_upload = 0;
+    uint32_t rows = 0, id_passes = 0;
+    while (std::getline(csv, line)) {
+      max_upload = std::max<uint64_t>(max_upload, std::stoull(field(line, col)));
+      id_passes += std::stod(field(line, id_col)) > 0.0 ? 1 : 0;
+      ++rows;
+    }
+    EXPECT_EQ(id_passes, rows) << policy << ": a frame without its ID pass";
     if (std::string(policy) != "visible-lru") {
       EXPECT_LE(max_upload, 2ull << 20) << policy;
     }
