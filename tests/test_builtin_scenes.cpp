@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <sstream>
 
 #include "support/residency_world.h"
+#include "support/tool_run.h"
 #include "triage/content/builtin_scenes.h"
 #include "triage/engine_desc.h"
 #include "triage/platform/egl_context.h"
@@ -210,31 +212,17 @@ TEST_F(Builtin, GalleryWalkKeepsEveryBudgetUnderEachPolicy) {
         << policy;  // an ID map every frame (a decision at least every 2nd)
     // The default: the ID pass in every frame (FrameLoopDefaults::kIdMapEvery).
     EXPECT_EQ(j["id_map_every"], 1) << policy;
-    std::ifstream csv(out / "frames.csv");
-    std::string header, line;
-    std::getline(csv, header);
-    size_t col = 0, id_col = 0, c = 0;
-    for (size_t pos = 0, next; (next = header.find(',', pos)) != std::string::npos; pos = next + 1, ++c) {
-      if (header.compare(pos, next - pos, "uploaded_bytes") == 0) col = c;
-      if (header.compare(pos, next - pos, "id_pass_ms") == 0) id_col = c;
-    }
-    ASSERT_GT(col, 0u);
-    ASSERT_GT(id_col, 0u);
-    auto field = [](const std::string& row, size_t k) {
-      size_t pos = 0;
-      for (size_t i = 0; i < k; ++i) pos = row.find(',', pos) + 1;
-      return row.substr(pos, row.find(',', pos) - pos);
-    };
-    uint64_t max_upload = 0;
-    uint32_t rows = 0, id_passes = 0;
-    while (std::getline(csv, line)) {
-      max_upload = std::max<uint64_t>(max_upload, std::stoull(field(line, col)));
-      id_passes += std::stod(field(line, id_col)) > 0.0 ? 1 : 0;
-      ++rows;
-    }
-    EXPECT_EQ(id_passes, rows) << policy << ": a frame without its ID pass";
+    const std::string csv = test::slurp(out / "frames.csv");
+    const std::vector<double> uploaded = test::csv_column(csv, "uploaded_bytes"),
+                              id_pass = test::csv_column(csv, "id_pass_ms");
+    ASSERT_FALSE(uploaded.empty());
+    ASSERT_EQ(id_pass.size(), uploaded.size());
+    const double max_upload = *std::max_element(uploaded.begin(), uploaded.end());
+    EXPECT_EQ(std::count_if(id_pass.begin(), id_pass.end(), [](double ms) { return ms > 0.0; }),
+              std::ptrdiff_t(id_pass.size()))
+        << policy << ": a frame without its ID pass";
     if (std::string(policy) != "visible-lru") {
-      EXPECT_LE(max_upload, 2ull << 20) << policy;
+      EXPECT_LE(max_upload, double(2ull << 20)) << policy;
     }
   }
 }

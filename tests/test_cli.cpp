@@ -21,6 +21,7 @@
 
 namespace fs = std::filesystem;
 
+using triage::test::csv_column;
 using triage::test::run;
 using triage::test::RunResult;
 using triage::test::slurp;
@@ -724,27 +725,6 @@ TEST(RunCli, ResidentSubPyramidIsWhatThePoolPaysFor) {
 }
 
 namespace {
-// Column `name` of a CSV, as numbers.
-std::vector<double> csv_column(const std::string& text, const std::string& name) {
-  std::istringstream in(text);
-  std::string line;
-  std::getline(in, line);
-  int col = -1, c = 0;
-  for (size_t pos = 0;; ++c) {
-    const size_t next = line.find(',', pos);
-    if (line.substr(pos, next - pos) == name) col = c;
-    if (next == std::string::npos) break;
-    pos = next + 1;
-  }
-  std::vector<double> out;
-  if (col < 0) return out;
-  while (std::getline(in, line)) {
-    size_t pos = 0;
-    for (int k = 0; k < col; ++k) pos = line.find(',', pos) + 1;
-    out.push_back(std::stod(line.substr(pos, line.find(',', pos) - pos)));
-  }
-  return out;
-}
 double json_number(const std::string& json, const std::string& key) {
   const size_t at = json.find("\"" + key + "\": ");
   return at == std::string::npos ? -1.0 : std::stod(json.substr(at + key.size() + 4));

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "support/temp_dir.h"
 
@@ -52,6 +53,29 @@ inline std::string slurp(const std::filesystem::path& p) {
   std::stringstream s;
   s << f.rdbuf();
   return s.str();
+}
+
+// Column `name` of a CSV (a header line, then rows), as numbers; empty when there is no such
+// column.
+inline std::vector<double> csv_column(const std::string& text, const std::string& name) {
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  int col = -1, c = 0;
+  for (size_t pos = 0;; ++c) {
+    const size_t next = line.find(',', pos);
+    if (line.substr(pos, next - pos) == name) col = c;
+    if (next == std::string::npos) break;
+    pos = next + 1;
+  }
+  std::vector<double> out;
+  if (col < 0) return out;
+  while (std::getline(in, line)) {
+    size_t pos = 0;
+    for (int k = 0; k < col; ++k) pos = line.find(',', pos) + 1;
+    out.push_back(std::stod(line.substr(pos, line.find(',', pos) - pos)));
+  }
+  return out;
 }
 
 }  // namespace triage::test
