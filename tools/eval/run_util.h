@@ -101,6 +101,16 @@ inline double histogram_percentile(const uint32_t* hist, uint32_t bins, double q
   return double(bins - 1);
 }
 
+// The share of a histogram's samples in bins above `k` (0 when it is empty).
+inline double histogram_share_above(const uint32_t* hist, uint32_t bins, uint32_t k) {
+  uint64_t n = 0, above = 0;
+  for (uint32_t b = 0; b < bins; ++b) {
+    n += hist[b];
+    above += b > k ? hist[b] : 0;
+  }
+  return n ? double(above) / double(n) : 0.0;
+}
+
 // The frame thread's texture work, by wall time and by its own CPU time, and the latency of
 // newly visible textures (issue 19, every sample counted: the controller's histogram) and the
 // share shown below their wanted level (issue 36), the same fields in the walkthrough's and
@@ -145,12 +155,7 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
     j["view_latency_frames_max"] = ws.view_latency_max;
     // Samples of more than one frame, of all: what a p95 of 1 frame bounds by about 5 % (the
     // percentile's rank is rounded), finer than a percentile of whole frames.
-    uint64_t all = 0, over1 = 0;
-    for (uint32_t k = 0; k < vb; ++k) {
-      all += view->histogram()[k];
-      if (k > 1) over1 += view->histogram()[k];
-    }
-    j["view_latency_share_over_1"] = all ? double(over1) / double(all) : 0.0;
+    j["view_latency_share_over_1"] = histogram_share_above(view->histogram(), vb, 1);
     j["view_latency_samples"] = ws.view_samples;
     j["view_latency_waiting"] = view->waiting();
     j["view_frames_observed"] = ws.view_observed;
