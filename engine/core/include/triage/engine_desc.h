@@ -70,7 +70,8 @@ struct FrameLoopDefaults {
   // The ID pass every frame. Rule: a texture that enters the predicted view is sampled at its
   // level by the frame the viewer's own view reaches it when the map's age (every N frames:
   // N - 1) and the streaming's depth in real time (2 frames: the read-back and decision, then
-  // the uploads applied) add up to no more than the prediction's lead: (N - 1) + 2 <= 2.
+  // the uploads applied, when the reads are in by the pump after the decision's draw) add up
+  // to no more than the prediction's lead: (N - 1) + 2 <= 2.
   // (docs/results.md, "The ID pass every frame".)
   static constexpr uint32_t kIdMapEvery = 1;
   static constexpr float kPredictFrames = 2.0f;    // the ID map's camera 2 frames ahead
