@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "support/temp_dir.h"
+#include "triage/engine_desc.h"
 
 namespace fs = std::filesystem;
 
@@ -72,6 +73,11 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
   ASSERT_EQ(j["policies"].size(), 9u);
   // The pack's formats, and what each policy could use: RGBA8 only for perceptual-rgba8.
   EXPECT_EQ(j["texture_formats"], nlohmann::json({"rgba8", "astc4x4", "astc6x6", "astc8x8"}));
+  // The frame loop's defaults, as they ran (FrameLoopDefaults).
+  EXPECT_EQ(j["id_map_every"], triage::FrameLoopDefaults::kIdMapEvery);
+  EXPECT_EQ(j["predict_frames"], triage::FrameLoopDefaults::kPredictFrames);
+  EXPECT_EQ(j["guard_band"], triage::FrameLoopDefaults::kGuardBand);
+  EXPECT_EQ(j["coverage_history"], triage::FrameLoopDefaults::kCoverageHistory);
   std::set<std::string> names;
   for (const auto& p : j["policies"]) {
     names.insert(p["policy"].get<std::string>());
