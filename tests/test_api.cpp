@@ -107,6 +107,9 @@ TEST_F(Api, MistakesAreNamedErrors) {
   EXPECT_EQ(Renderer::create(desc(), nullptr), Error::InvalidArgument);
 
   ASSERT_EQ(Renderer::create(desc(), &r), Error::Ok);
+  EXPECT_EQ(r->idle(0.001), Error::Ok) << "before the first frame: nothing to do";
+  EXPECT_EQ(r->idle(-1.0), Error::InvalidArgument);
+  EXPECT_EQ(r->idle(std::numeric_limits<double>::quiet_NaN()), Error::InvalidArgument);
   EXPECT_EQ(r->draw(), Error::InvalidState) << "no camera yet";
   CameraPose pose;
   pose.position = pose.look_at = glm::vec3(1.0f);
@@ -162,6 +165,34 @@ TEST_F(Api, WalksAPathWithinEveryBudgetAndReportsThem) {
   double sum = 0;
   for (size_t i = 0; i < px.size(); i += 4) sum += px[i] + px[i + 1] + px[i + 2];
   EXPECT_GT(sum / double(px.size() / 4), 60.0) << "a lit room, not a black frame";
+}
+
+// A game at 10 frames a second: after each draw, the rest of its 100 ms goes to idle(), where
+// the streaming goes on; its runs are the frame's texture work. (No environment maps: their
+// refresh may take a frame's whole slice, which leaves the wait nothing to run in.)
+TEST_F(Api, AGameAtASetRateStreamsInItsWait) {
+  std::unique_ptr<Renderer> r;
+  RendererDesc d = desc();
+  d.envmaps = false;
+  ASSERT_EQ(Renderer::create(d, &r), Error::Ok);
+  double idle_ms = 0;
+  uint32_t frames_with_runs = 0;
+  for (uint32_t f = 0; f < 40; ++f) {
+    CameraPose pose;
+    ASSERT_EQ(r->path_pose(0, float(f) / 10.0f, &pose), Error::Ok);
+    ASSERT_EQ(r->set_camera(pose), Error::Ok);
+    ASSERT_EQ(r->draw(), Error::Ok);
+    const double before = r->stats().manager_ms;
+    EXPECT_EQ(r->stats().idle_ms, 0.0) << "a new frame's wait has not begun";
+    ASSERT_EQ(r->idle(std::max(0.0, 0.1 - r->stats().frame_ms / 1000.0)), Error::Ok);
+    const RendererStats& s = r->stats();
+    EXPECT_NEAR(s.manager_ms, before + s.idle_ms, 1e-9);
+    idle_ms += s.idle_ms;
+    frames_with_runs += s.idle_ms > 0 ? 1 : 0;
+  }
+  EXPECT_GT(idle_ms, 0.0);
+  EXPECT_GE(frames_with_runs, 20u) << "the ID map of each frame treated in its wait, at the least";
+  EXPECT_EQ(r->stats().budget_violations, 0u);
 }
 
 TEST_F(Api, PolicyAndModeSwitchBetweenFramesAndNothingAllocatesAfterCreate) {

@@ -681,12 +681,15 @@ TEST(RunCli, WalkthroughWritesTimedFramesAndCullingDropsNothingVisible) {
 }
 
 // --pace: frame f of a walk waits until f/F s after frame 0, as a game at F frames a second
-// waits for the display; 8 s of path at 2 frames a second cannot end sooner than 8 s.
+// waits for the display; 8 s of path at 2 frames a second cannot end sooner than 8 s. The
+// streaming works in the wait (the ID map treated, reads uploaded): its time is the frames'.
+// (No environment maps: their refresh may take a frame's whole slice, which leaves the wait
+// nothing to run in.)
 TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
   TempDir d;
   ASSERT_EQ(cook_example_room(d).status, 0);
   const std::string base =
-      "triage-run --pack " + (d / "room.pack") + " --path walk --fps 2 --width 96 --height 72";
+      "triage-run --pack " + (d / "room.pack") + " --path walk --fps 2 --width 96 --height 72 --no-envmaps";
   const auto t0 = std::chrono::steady_clock::now();
   RunResult paced = run(base + " --pace --out " + (d / "paced"));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -698,9 +701,16 @@ TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
   // The player's view measured in every walk: each frame's read-back matched.
   EXPECT_EQ(j["view_frames_dropped"], 0);
   EXPECT_GE(j["view_frames_observed"].get<int>(), 13);
+  EXPECT_GT(j["idle_cpu_ms_total"].get<double>(), 0.0) << "the waits ran the streaming";
+  EXPECT_LE(j["idle_cpu_ms_total"].get<double>(), j["texture_main_cpu_ms_total"].get<double>());
+  const std::vector<double> idle = csv_column(slurp(d.path / "paced" / "frames.csv"), "idle_ms");
+  ASSERT_EQ(idle.size(), 17u);
+  EXPECT_EQ(idle.back(), 0.0) << "the last frame has no wait after it";
   RunResult plain = run(base + " --out " + (d / "plain"));
   ASSERT_EQ(plain.status, 0) << plain.output;
-  EXPECT_EQ(nlohmann::json::parse(slurp(d.path / "plain" / "summary.json"))["paced"], false);
+  const nlohmann::json p = nlohmann::json::parse(slurp(d.path / "plain" / "summary.json"));
+  EXPECT_EQ(p["paced"], false);
+  EXPECT_EQ(p["idle_ms_total"], 0.0) << "frames back to back: no wait";
 }
 
 TEST(RunCli, ResidentSubPyramidIsWhatThePoolPaysFor) {
@@ -883,6 +893,52 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
   EXPECT_EQ(bad.status, 1) << bad.output;
   EXPECT_NE(bad.output.find("--variants: no variant 'nope'"), std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(d.path / "bad" / "summary.json"));
+}
+
+// The game loop's --pace: 30 frames a second, no faster, the wait before each frame given to
+// Renderer::idle; 12 frames cannot take less than 11/30 s, and the waits did texture work.
+TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
+  TempDir d;
+  ASSERT_EQ(cook_example_room(d).status, 0);
+  const std::string loop = "triage-game-loop --headless --pack " + (d / "room.pack") +
+                           " --path walk --frames 12 --no-envmaps --texture-pool-mib 2";
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunResult paced = run(loop + " --pace");
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(paced.status, 0) << paced.output;
+  EXPECT_GE(seconds, 11.0 / 30.0);
+  const size_t at = paced.output.find("paced at 30 frames a second: ");
+  ASSERT_NE(at, std::string::npos) << paced.output;
+  EXPECT_GT(std::atof(paced.output.c_str() + at + 29), 0.0) << paced.output;
+  const RunResult plain = run(loop);
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  EXPECT_EQ(plain.output.find("paced at"), std::string::npos);
+}
+
+// --compare --pace: each variant runs as a game at --fps, its streaming going on in the wait for
+// the next frame (summary: "paced", each variant's idle time); without it, frames back to back.
+TEST(RunCli, APacedComparisonStreamsInEachVariantsWait) {
+  TempDir d;
+  write_wall_scene(d.path / "wall.json", 128, 1);
+  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
+  const std::string base = "triage-run --compare --pack " + (d / "wall.pack") +
+                           " --path look --width 80 --height 60 --fps 10 --duration 1 --variants perceptual";
+  for (const bool paced : {true, false}) {
+    const std::string out = d / (paced ? "paced" : "plain");
+    RunResult r = run(base + (paced ? " --pace" : "") + " --out " + out);
+    ASSERT_EQ(r.status, 0) << r.output;
+    const auto j = nlohmann::json::parse(slurp(fs::path(out) / "summary.json"));
+    EXPECT_EQ(j["paced"], paced);
+    const nlohmann::json* perceptual = nullptr;
+    for (const auto& p : j["policies"])
+      if (p["policy"] == "perceptual") perceptual = &p;
+    ASSERT_NE(perceptual, nullptr);
+    if (paced) {
+      EXPECT_GT((*perceptual)["idle_cpu_ms_total"].get<double>(), 0.0) << "its waits ran the streaming";
+    } else {
+      EXPECT_EQ((*perceptual)["idle_ms_total"], 0.0);
+    }
+  }
 }
 
 // A context without copy-image (GLES 3.0 and 3.1, the embedded devices this engine is for):

@@ -572,16 +572,21 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   // Near, far, and towards the glossy boxes in turn: levels come and go, so the workers read
   // and the frame uploads, and the boxes' maps are made when they come into view and given back
   // when they leave it.
+  // Every other frame the loop then waits 5 ms for its display (idle(): the streaming in it).
   auto frame = [&](int f) {
     const int v = (f / 20) % 3;
-    if (v == 2) return w.frame(rc, view(w, {0, -0.5f, 15.0f}, {0, -1.8f, 9.0f}));
-    return w.frame(rc, view(w, {0.3f, 0, v ? 1.5f : 6.0f}, {0, -0.5f, 0}));
+    gpu::ResidencyFrame rf = v == 2 ? w.frame(rc, view(w, {0, -0.5f, 15.0f}, {0, -1.8f, 9.0f}))
+                                    : w.frame(rc, view(w, {0.3f, 0, v ? 1.5f : 6.0f}, {0, -0.5f, 0}));
+    if (f % 2) {
+      EXPECT_EQ(rc.idle(platform::monotonic_ns() + 5000000ull, &rf), Error::Ok);
+    }
+    return rf;
   };
   for (int f = 0; f < 80; ++f) frame(f);  // warm-up: every state met once
   ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
   uint32_t maps = 0, decisions = 0, shown_changes = 0, shown_before = 0, observed = 0;
   uint64_t uploaded = 0;
-  double io_ms = 0;
+  double io_ms = 0, idle_ms = 0;
   // The manager keeps treating, estimating and deciding, the streamer planning, the workers
   // reading and the frame uploading. Triage's code makes no allocation; Mesa's llvmpipe
   // mallocs inside its own calls and compiles shader variants with LLVM (C++) the first time it
@@ -596,6 +601,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
     uploaded += rf.stream.uploaded_bytes;
     io_ms += rf.io_busy_ms;
     observed += rf.view_observed;
+    idle_ms += rf.idle_ms;
   }
   const uint64_t all = test::AllocCounter::stop();
   const uint64_t cxx = test::AllocCounter::new_count(), own = test::AllocCounter::own_malloc_count();
@@ -614,6 +620,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   EXPECT_GT(uploaded, 0u) << "the counted frames streamed";
   EXPECT_GT(io_ms, 0.0) << "the workers read during the counted frames";
   EXPECT_GE(observed, 150u) << "the view probe read back nearly every counted frame";
+  EXPECT_GT(idle_ms, 0.0) << "the waits between frames streamed";
   EXPECT_EQ(cxx, 0u);
   // Nor a malloc on any of the loop's threads but inside the driver's own calls.
   if (test::AllocCounter::counts_malloc()) {
@@ -1594,6 +1601,61 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
   EXPECT_LE(wall_latency, 20u) << "1 MiB a frame brings the wall's levels in within 20 frames";
   EXPECT_EQ(w.scene.streamer().resident_first(wall), approx_level(rc.target()[wall]));
   EXPECT_GT(main_max, 0.0);
+}
+
+// The loop's wait for its display [issue 36]: between frames, ResidencyController::idle treats the
+// ID map the frame rendered before its draw, decides, and uploads each read as it arrives, so a
+// texture the map of frame f shows is drawn at its level in frame f + 1. Without the wait the
+// decision is frame f + 1's, its reads are uploaded after that frame's draw, and frame f + 2 is
+// the first that can sample them.
+TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
+  for (const bool wait : {false, true}) {
+    SCOPED_TRACE(wait ? "with the wait" : "frames back to back");
+    World w;
+    w.slice_us = 200000;  // the mechanism, not this machine's speed: the whole pipeline in one slice
+    open(w, 64ull << 20, 64ull << 20, false);  // room and upload budget for everything
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o;
+    o.id_map_interval = 1;
+    o.pool_bytes = 64ull << 20;
+    o.frame_width = kW;
+    o.frame_height = kH;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    const uint32_t wall = uint32_t(texture(w, "wall"));
+    uint32_t latency = 0;
+    uint64_t samples = 0;
+    double idle_ms = 0, idle_cpu_ms = 0;
+    bool over_budget = false;
+    for (int f = 0; f < 16; ++f) {
+      // Ten frames looking away from the wall, then turned to it from 3 m.
+      gpu::ResidencyFrame rf = w.frame(rc, view(w, {0, 0, 3}, f < 10 ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
+      const double main_before = rf.manager_ms;
+      if (wait) {
+        ASSERT_EQ(rc.idle(platform::monotonic_ns() + 2000000000ull, &rf), Error::Ok);
+        if (f == 10) {
+          EXPECT_FALSE(w.scene.streamer().in_flight()) << "it returns once nothing is under way";
+        }
+        EXPECT_NEAR(rf.manager_ms, main_before + rf.idle_ms, 1e-9) << "its runs are the frame's texture work";
+      }
+      idle_ms += rf.idle_ms;
+      idle_cpu_ms += rf.idle_cpu_ms;
+      over_budget = over_budget || rf.over_pool;
+      samples += rf.latency_samples;
+      latency = std::max(latency, rf.latency_max);
+    }
+    ASSERT_GT(samples, 0u) << "the wall came into view and reached its level";
+    EXPECT_EQ(w.scene.streamer().resident_first(wall), approx_level(rc.target()[wall]));
+    EXPECT_FALSE(over_budget);
+    if (wait) {
+      EXPECT_EQ(latency, 1u) << "the map of frame 10 showed the wall; frame 11 draws it at its level";
+      EXPECT_GT(idle_ms, 0.0);
+      EXPECT_GT(idle_cpu_ms, 0.0);
+    } else {
+      EXPECT_GE(latency, 2u) << "decided in frame 11, uploaded after its draw";
+      EXPECT_EQ(idle_ms, 0.0);
+    }
+  }
 }
 
 // Issue 20's joint decision: the glossy boxes' maps are actions of the texture decision, their

@@ -6,16 +6,22 @@
 // --headless.
 //
 //   triage-game-loop --pack P [--path NAME] [the shared options: triage/options.h] [--frames N] [--headless]
+//                    [--pace]
+// --pace: the loop keeps to its 30 frames a second, each frame no earlier than frame/30 s after
+// the first, and gives the wait to Renderer::idle(), where the streaming goes on.
 // (PACK [PATH] as the first words and --pool-mib are the old spellings, kept one release.)
 #if TRIAGE_GAME_LOOP_WINDOW
 #include <SDL.h>
 #endif
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "triage/options.h"
 #include "triage/platform/egl_context.h"
@@ -40,7 +46,7 @@ int main(int argc, char** argv) {
   // The options every program that runs the engine shares: one spelling, range and default.
   triage::RuntimeOptions options;
   long max_frames = -1;
-  bool headless = false;
+  bool headless = false, pace = false;
   for (int i = 1; i < argc; ++i) {
     std::string why, note;
     const triage::OptionParse op = triage::parse_runtime_option(argc, argv, &i, &options, &why, &note);
@@ -52,10 +58,12 @@ int main(int argc, char** argv) {
     }
     if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
       std::printf(
-          "usage: triage-game-loop --pack P [--path NAME] [--frames N] [--headless]\n"
+          "usage: triage-game-loop --pack P [--path NAME] [--frames N] [--headless] [--pace]\n"
           "  walks the path (default: the pack's first) and prints every budget each second\n"
           "  --frames N   stop after N frames (default: the whole path)\n"
-          "  --headless   no window, even where there is a display\n%s",
+          "  --headless   no window, even where there is a display\n"
+          "  --pace       30 frames a second, no faster: the wait for each frame's time goes to the\n"
+          "               streaming (Renderer::idle)\n%s",
           triage::kRuntimeOptionsHelp);
       return 0;
     } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
@@ -67,6 +75,8 @@ int main(int argc, char** argv) {
       }
     } else if (!std::strcmp(argv[i], "--headless")) {
       headless = true;
+    } else if (!std::strcmp(argv[i], "--pace")) {
+      pace = true;
     } else if (argv[i][0] != '-' && (options.pack.empty() || options.path.empty())) {
       const bool pack = options.pack.empty();  // the first free of PACK, PATH
       (pack ? options.pack : options.path) = argv[i];
@@ -137,9 +147,18 @@ int main(int argc, char** argv) {
   const float fps = 30.0f, duration = renderer->path_duration(uint32_t(path));
   std::printf("walking '%s' (%.1f s) with policy %s\n", renderer->path_name(uint32_t(path)), double(duration),
               triage::policy_name(renderer->policy()));
+  const auto start = std::chrono::steady_clock::now();
+  double idle_ms = 0;  // the texture work in the waits (--pace)
   for (long frame = 0; max_frames < 0 || frame < max_frames; ++frame) {
     const float t = float(frame) / fps;
     if (t > duration) break;
+    if (pace && frame > 0) {  // the wait for this frame's time: the streaming's, then a sleep
+      const auto due = start + std::chrono::duration<double>(double(frame) / double(fps));
+      const double left = std::chrono::duration<double>(due - std::chrono::steady_clock::now()).count();
+      if (triage::Error e = renderer->idle(std::max(0.0, left)); e != triage::Error::Ok) return fail("idle", e);
+      idle_ms += renderer->stats().idle_ms;
+      std::this_thread::sleep_until(due);
+    }
     triage::CameraPose pose;
     if (triage::Error e = renderer->path_pose(uint32_t(path), t, &pose); e != triage::Error::Ok)
       return fail("path", e);
@@ -174,6 +193,7 @@ int main(int argc, char** argv) {
   const triage::RendererStats& s = renderer->stats();
   std::printf("done: %llu frames, %u decisions, %u budget violations\n",
               static_cast<unsigned long long>(s.frames), s.decisions, s.budget_violations);
+  if (pace) std::printf("paced at %.0f frames a second: %.3f ms of texture work in the waits\n", double(fps), idle_ms);
   std::printf(
       "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures "
       "came into view (the slowest %u frames); %.2f %% of on-screen texture-frames below their "

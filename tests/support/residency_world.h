@@ -28,6 +28,7 @@ struct ResidencyWorld {
   platform::RenderTarget target;
   uint32_t width = 0, height = 0;
   uint64_t staging_bytes = 0;  // EngineDesc::staging_bytes for open() (0: the default)
+  uint32_t slice_us = 0;       // EngineDesc::allocator_slice_us for open() (0: the default)
 
   // gold: every level resident at load; else the coarsest levels (the controller adds tails).
   void open(const std::string& path, uint64_t pool, uint64_t upload, bool gold, uint32_t w, uint32_t h,
@@ -37,6 +38,7 @@ struct ResidencyWorld {
     d.upload_bytes_per_frame = upload;
     d.envmap_slots = envmap_slots;
     d.staging_bytes = staging_bytes;
+    d.allocator_slice_us = slice_us;
     ASSERT_EQ(engine.init(d, platform::monotonic_clock()), Error::Ok);
     ASSERT_EQ(source.open(path), Error::Ok);
     ASSERT_EQ(pack.open(source, engine.persistent_arena(), engine.desc()), Error::Ok);

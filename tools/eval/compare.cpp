@@ -546,6 +546,10 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       if (Error e = v.rt.frame(&pose, ResidencyController::Draw{}, &rf); e != Error::Ok)
         return fail(v.name + ": texture manager", e);
       const double ms = double(platform::monotonic_ns() - t0) / 1e6;
+      if (o.pace && f + 1 < nframes) {  // the display's wait, the streaming going on in it
+        if (Error e = v.rt.idle(t0 + uint64_t(1e9 / double(o.fps)), &rf); e != Error::Ok)
+          return fail(v.name + ": texture manager", e);
+      }
       v.stats.add(rf, ms);
       VariantReport& r = v.report;
       r.uploaded.push_back(double(rf.stream.uploaded_bytes));
@@ -671,6 +675,7 @@ int run_compare(const CompareOptions& o, const platform::GlInfo& gl) {
       {"hidden_recency", gold.rt.desc().residency.hidden_recency},
       {"id_map_every", gold.rt.desc().residency.id_map_interval},
       {"finish_frames", o.frame.finish_frames},
+      {"paced", o.pace},
       {"upload_thread", vs[0]->rt.scene().streamer().uploader().threaded()},
       {"copy_image", vs[0]->rt.scene().streamer().copy_image()},
       {"butteraugli_every", judge_every},

@@ -42,6 +42,9 @@ struct CompareOptions {
   // Butteraugli scores every k-th frame of every variant against gold (frames 0, k, 2k, ...);
   // 0: kJudgeEvery.
   uint32_t judge_every = 0;
+  // Each variant run as a game at `fps`: after its frame, the wait until 1/fps after the
+  // frame began goes to its streaming (Runtime::idle). Off: the next frame follows at once.
+  bool pace = false;
 };
 
 // The default k: the smallest that keeps Butteraugli's time within a third of the rest of a

@@ -129,6 +129,8 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
   for (double v : ws.manager_cpu_ms) cpu_total += v;
   j["texture_main_ms_total"] = main_total;
   j["texture_main_cpu_ms_total"] = cpu_total;
+  j["idle_ms_total"] = ws.idle_ms_total;  // of the totals: the runs in the wait between frames (paced)
+  j["idle_cpu_ms_total"] = ws.idle_cpu_ms_total;
   j["frames_over_slice"] = ws.frames_over_slice;
   j["frames_over_slice_cpu"] = ws.frames_over_slice_cpu;
   j["allocator_slice_ms"] = slice_ms;

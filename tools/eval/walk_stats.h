@@ -26,6 +26,8 @@ struct WalkStats {
   uint64_t view_samples = 0, view_visible = 0, view_below = 0, view_observed = 0;
   uint32_t view_latency_max = 0;
   std::vector<double> view_probe_ms, view_pop_share;  // per frame (pop: of the frame observed then)
+  // Of manager_ms: the runs in the wait between frames (gpu::ResidencyController::idle), summed.
+  double idle_ms_total = 0, idle_cpu_ms_total = 0;
   uint64_t requests_cancelled = 0, reads_discarded = 0;
   uint64_t frame_waits = 0;         // StreamStats::frame_waits, summed
   uint32_t frames_that_waited = 0;  // frames with one or more
@@ -54,6 +56,8 @@ struct WalkStats {
       first_io_error_texture = rf.stream.first_io_error_texture;
     }
     io_errors += rf.stream.io_errors;
+    idle_ms_total += rf.idle_ms;
+    idle_cpu_ms_total += rf.idle_cpu_ms;
     requests_cancelled += rf.stream.requests_cancelled;
     reads_discarded += rf.stream.reads_discarded;
     frame_waits += rf.stream.frame_waits;

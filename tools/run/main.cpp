@@ -41,16 +41,17 @@ void print_help() {
       "                  [--drop-levels K] (and the shared options below)\n"
       "       triage-run --compare --pack P --path NAME --out DIR [--texture-pool-mib M] [--frames]\n"
       "                  [--bus-gb-per-s B] [--envmap-slots K] [--target-ms T] [--variants LIST]\n"
-      "                  [--judge-every K] (and --width/--height/--fps/--upload-mib-per-frame)\n"
+      "                  [--judge-every K] [--pace] (and --width/--height/--fps/--upload-mib-per-frame)\n"
       "       triage-run --mesh-compare N1,N2,... --pack P --out DIR [--path NAME] [--views K]\n"
       "                  [--pick-criterion] (and --width/--height)\n"
       "  renders the pack headless (EGL, no window); prints the GL renderer.\n"
       "  --path NAME          walk the camera path: F frames per second of path time (30), each\n"
       "                       timed; DIR/frames.csv and DIR/summary.json; --frames also writes\n"
       "                       DIR/frames/NNNNN.png; --time T renders the one frame at T instead\n"
-      "  --pace               (walk) frame f waits until f/F s after the first, as a game at F\n"
-      "                       frames a second waits for the display (without it frames follow at\n"
-      "                       once); the I/O and upload threads go on meanwhile\n"
+      "  --pace               (walk, --compare) frame f waits until f/F s after the first (a\n"
+      "                       comparison: each variant's frame 1/F s after its last began), as a\n"
+      "                       game at F frames a second waits for the display (without it frames\n"
+      "                       follow at once); the streaming takes the reads that arrive meanwhile\n"
       "  --gold               every level of every texture resident, no budget (the reference)\n"
       "  --policy P           who decides texture residency within --texture-pool-mib: gold\n"
       "                       (= --gold), perceptual (the paper; a walk's default), visible-lru\n"
@@ -301,6 +302,7 @@ int compare_mode(const Args& a) {
   co.all_frames = a.frames;
   co.variants = a.compare_variants;
   co.judge_every = a.judge_every;
+  co.pace = a.pace;
   co.bus_bytes_per_s = a.bus_gbps * 1e9;
   return eval::run_compare(co, gl.info());
 }
@@ -385,7 +387,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
       "ms,upload_busy_ms,io_errors,manager_cpu_ms,treat_cpu_ms,estimate_cpu_ms,allocator_cpu_ms,stream_cpu_"
       "ms,"
       "pump_cpu_ms,latency_samples,visible_textures,below_wanted,view_samples,view_visible,view_below,view_"
-      "probe_ms";
+      "probe_ms,idle_ms,idle_cpu_ms";
   for (uint32_t t : shown) {
     std::string name = pack.texture(t).name;
     std::replace(name.begin(), name.end(), ',', '_');
@@ -413,6 +415,10 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
     if (Error e = rt.frame(&pose, draw_of(a), &rf, &st); e != Error::Ok)
       return cli::fail(kTool, "texture manager", e);
     const double ms = double(platform::monotonic_ns() - t0) / 1e6;
+    if (a.pace && f + 1 < nframes) {  // the wait for the next frame's time: the streaming goes on in it
+      const uint64_t due = walk_start + uint64_t(double(f + 1) / double(fps) * 1e9);
+      if (Error e = rt.idle(due, &rf); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
+    }
     ws.add(rf, ms);
     if (managed) gpu::append_estimates(estimates, f, pack, scene, residency.envmaps());
     char line[512];
@@ -432,8 +438,8 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
                   rf.treat_cpu_ms, rf.estimate_cpu_ms, rf.allocator_cpu_ms, rf.stream_cpu_ms, rf.pump_cpu_ms,
                   rf.latency_samples, rf.visible_textures, rf.below_wanted);
     csv += line;
-    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f", rf.view_samples, rf.view_visible, rf.view_below,
-                  rf.view_probe_ms);
+    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f,%.4f,%.4f", rf.view_samples, rf.view_visible, rf.view_below,
+                  rf.view_probe_ms, rf.idle_ms, rf.idle_cpu_ms);
     csv += line;
     for (uint32_t tex : shown) {
       csv += ',';

@@ -202,6 +202,12 @@ void IdMapPass::set_object_count(uint32_t objects) {
   for (std::vector<uint8_t>& d : drawn_) d.assign(objects, 1);
 }
 
+bool IdMapPass::ready() const {
+  if (pending_ == 0 || mapped_ < 2) return false;
+  const GLenum status = glClientWaitSync(fence_[(next_ + 2 - pending_) % 2], 0, 0);
+  return status == GL_ALREADY_SIGNALED || status == GL_CONDITION_SATISFIED;
+}
+
 const uint32_t* IdMapPass::poll() {
   if (pending_ == 0 || mapped_ < 2) return nullptr;
   const uint32_t slot = (next_ + 2 - pending_) % 2;

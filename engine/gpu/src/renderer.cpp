@@ -22,6 +22,7 @@ struct Renderer::Impl {
   bool have_camera = false;
   RendererView view = RendererView::Shaded;
   RendererStats stats{};
+  gpu::ResidencyFrame last{};  // the last draw's, which idle() adds to
 };
 
 namespace {
@@ -102,11 +103,13 @@ Error Renderer::draw() {
   draw.culling = m.desc.culling;
   draw.debug = gpu::debug_view(m.view);
   if (Error e = m.rt.frame(&m.pose, draw, &rf); e != Error::Ok) return e;
+  m.last = rf;
   RendererStats& s = m.stats;
   ++s.frames;
   s.frame_ms = double(platform::monotonic_ns() - t0) / 1e6;
   s.manager_ms = rf.manager_ms;
   s.manager_cpu_ms = rf.manager_cpu_ms;
+  s.idle_ms = 0;
   s.frames_over_slice += rf.over_slice ? 1 : 0;
   s.frames_over_slice_cpu += rf.over_slice_cpu ? 1 : 0;
   s.latency_samples += rf.latency_samples;
@@ -125,6 +128,25 @@ Error Renderer::draw() {
   s.budget_violations += rf.over_pool ? 1 : 0;
   engine_stats(m.rt.engine(), s);
   return platform::gl_check_error("Renderer::draw", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
+}
+
+Error Renderer::idle(double seconds) {
+  Impl& m = *impl_;
+  if (!std::isfinite(seconds) || seconds < 0) return Error::InvalidArgument;
+  if (m.stats.frames == 0) return Error::Ok;
+  gpu::ResidencyFrame& rf = m.last;
+  const bool over = rf.over_slice, over_cpu = rf.over_slice_cpu;
+  const uint64_t uploaded = rf.stream.uploaded_bytes;
+  const uint64_t until = platform::monotonic_ns() + uint64_t(std::min(seconds, 3600.0) * 1e9);
+  if (Error e = m.rt.idle(until, &rf); e != Error::Ok) return e;
+  RendererStats& s = m.stats;  // the last frame's texture work, its wait's runs now in it
+  s.manager_ms = rf.manager_ms;
+  s.manager_cpu_ms = rf.manager_cpu_ms;
+  s.idle_ms = rf.idle_ms;
+  s.frames_over_slice += rf.over_slice && !over ? 1 : 0;
+  s.frames_over_slice_cpu += rf.over_slice_cpu && !over_cpu ? 1 : 0;
+  s.uploaded_bytes += rf.stream.uploaded_bytes - uploaded;
+  return platform::gl_check_error("Renderer::idle", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
 Error Renderer::read_pixels(uint8_t* rgba, size_t bytes) const {

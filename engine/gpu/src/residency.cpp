@@ -1,7 +1,9 @@
 #include "triage/gpu/residency.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <thread>
 
 #include "triage/platform/clock.h"
 #include "triage/platform/gl.h"
@@ -128,8 +130,11 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   envmap_task_.c = this;
   level_gain_.m = &manager_;
   if (options_.policy != TexturePolicy::Gold) {
-    if (Error e = scheduler_.add(&pipeline_task_, kBeforeDraw); e != Error::Ok) return e;
-    if (Error e = scheduler_.add(&stream_task_, kBeforeDraw | kAfterDraw); e != Error::Ok) return e;
+    // Both also run in idle(), the loop's wait for its display: the frame's ID pass is rendered
+    // before its draws, so its map can be treated and decided there, and its reads uploaded as
+    // they arrive.
+    if (Error e = scheduler_.add(&pipeline_task_, kBeforeDraw | kIdle); e != Error::Ok) return e;
+    if (Error e = scheduler_.add(&stream_task_, kBeforeDraw | kAfterDraw | kIdle); e != Error::Ok) return e;
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
   upload_busy_ns_ = scene.streamer().uploader().busy_ns();
@@ -339,6 +344,59 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   return e;
 }
 
+bool ResidencyController::has_work() const {
+  return scene_->streamer().in_flight() || stage_ != Stage::Idle || id_map_.frames_behind() > 0;
+}
+
+Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
+  if (options_.deterministic || options_.policy == TexturePolicy::Gold) return Error::Ok;
+  constexpr uint64_t kPollNs = 500000;  // how often the wait looks for a finished read
+  bool stalled = false;
+  uint64_t seen_ran = ~0ull, seen_done = ~0ull;  // (a first run: what the pump left)
+  for (;;) {
+    const uint64_t now = platform::monotonic_ns();
+    // (nothing left of the frame's slice: nothing it may do, the rest of the wait the loop's)
+    if (now >= until_ns || !has_work() || scheduler_.left_ns() == 0) return Error::Ok;
+    // A run when there is something to do: the ID map back or a decision under way (whatever
+    // is left of the upload budget: its reads are then planned and read during the wait); with
+    // upload budget left, a read finished (its upload issued now, done by the next frame) or the
+    // uploader further on since the last run (its staging is the workers' again; the room its
+    // copies free comes back once they are done).
+    const uint64_t ran = st.uploader().ran(), done = st.uploader().done();
+    const bool head = st.io().head_ready();
+    const bool pipeline = stage_ != Stage::Idle || id_map_.ready();
+    const bool streaming = (head && !stalled) || ran != seen_ran || done != seen_done;
+    if (!head) stalled = false;
+    if (pipeline || (streaming && engine_->upload().remaining() > 0)) {
+      seen_ran = ran;
+      seen_done = done;
+      const uint32_t taken = st.io().taken(), queued = st.io().count();
+      const Stage stage = stage_;
+      const Stopwatch t0;
+      frame_out_ = out;
+      task_error_ = Error::Ok;
+      scheduler_.run(kIdle);
+      frame_out_ = nullptr;
+      const double ms = t0.ms(), cpu = t0.cpu_ms();
+      out->idle_ms += ms;
+      out->idle_cpu_ms += cpu;
+      out->manager_ms += ms;
+      out->manager_cpu_ms += cpu;
+      const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+      out->over_slice = out->manager_ms > slice_ms;
+      out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+      out->resident_bytes = st.resident_bytes();
+      if (task_error_ != Error::Ok) return task_error_;
+      // Nothing taken and no stage moved (the head waits for room or for the budget): the
+      // wait goes on without runs until the next read arrives.
+      stalled = stage_ == stage && stage == Stage::Idle && st.io().taken() == taken && st.io().count() == queued;
+      continue;
+    }
+    std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(until_ns - now, kPollNs)));
+  }
+}
+
 Error ResidencyController::stream_step(const SliceContext& ctx) {
   if (options_.mode != ResidencyMode::FrameRate || streaming_paused_) return Error::Ok;
   ResidencyFrame* out = frame_out_;
@@ -453,11 +511,11 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   engine_->begin_frame();
   *out = ResidencyFrame{};
   if (Error e = update(out); e != Error::Ok) return e;
+  const bool id_pass_ran = render_id_map(pvp, out);
   target.bind();
   const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug);
   if (stats) *stats = st;
   if (probing_) probe_view(vp, draw.culling, out);
-  const bool id_pass_ran = render_id_map(pvp, out);
   if (probing_) read_view(id_pass_ran, out);
   target.bind();
   scene_->streamer().end_frame();

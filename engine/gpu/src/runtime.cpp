@@ -147,6 +147,11 @@ Error Runtime::frame(const CameraPose* pose, const ResidencyController::Draw& dr
   return rc_.run_frame(target_, vp, pvp, draw, out, stats);
 }
 
+Error Runtime::idle(uint64_t until_ns, ResidencyFrame* out) {
+  if (!desc_.controller) return Error::Ok;
+  return rc_.idle(until_ns, out);
+}
+
 Error Runtime::reload_mesh(uint32_t elements, int criterion, std::string* detail) {
   if (desc_.controller) return Error::InvalidState;
   desc_.elements = elements;

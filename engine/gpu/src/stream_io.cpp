@@ -191,6 +191,15 @@ bool StreamIo::head(Head* out, bool wait) {
   }
 }
 
+bool StreamIo::head_ready() const {
+  std::lock_guard<std::mutex> lk(mutex_);
+  for (uint32_t i = taken_; i < count_; ++i) {
+    const State st = entries_[(head_ + i) % kMaxRequests].state;
+    if (st != State::Cancelled) return st == State::Done;
+  }
+  return false;
+}
+
 void StreamIo::take_head() {
   std::lock_guard<std::mutex> lk(mutex_);
   TRIAGE_ASSERT(taken_ < count_ && entries_[(head_ + taken_) % kMaxRequests].state == State::Done,

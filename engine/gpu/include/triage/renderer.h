@@ -99,6 +99,7 @@ struct RendererStats {
   double frame_ms = 0;        // draw()'s wall time (manager, streaming, draw, ID pass, finish)
   double manager_ms = 0;      // the texture manager's share (wall time)
   double manager_cpu_ms = 0;  // the same, the frame thread's own CPU time (CLOCK_THREAD_CPUTIME_ID)
+  double idle_ms = 0;         // of manager_ms: idle()'s runs after the frame (wall time)
   double allocator_ms = 0;    // the last decision's allocator time
   double quality = 0;         // Q of the resident textures (0 = the gold standard's)
   double gap_bound = 0;       // how far the last decision may be from the optimum (METHOD.md §1)
@@ -133,6 +134,14 @@ class Renderer {
   // One frame from the camera: texture manager, streaming, environment maps, draw, ID pass.
   // InvalidState before set_camera.
   [[nodiscard]] Error draw();
+  // Between frames, while the loop waits for its display (a game at a set rate): for up to
+  // `seconds` the streaming takes each read as it arrives and issues its upload, so that the
+  // next draw() samples it, and the ID map the last frame rendered is treated and decided.
+  // Its runs share the last frame's time slice and count in its stats (manager_ms, idle_ms);
+  // it sleeps between them, and returns early once nothing is under way or the slice is spent
+  // (the rest of the wait is the caller's). Nothing before the first draw(), in deterministic
+  // runs, or for gold. InvalidArgument: negative or not finite.
+  [[nodiscard]] Error idle(double seconds);
   // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
   [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;
   // The last frame into the caller's framebuffer (GL name; 0: the window's default one),

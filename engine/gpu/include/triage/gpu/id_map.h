@@ -72,6 +72,8 @@ class IdMapPass {
   // The oldest pending read-back if its fence has signalled (never waits): pixels, 4 words
   // each, valid until release_pixels(). nullptr when nothing is ready.
   const uint32_t* poll();
+  // poll() would return pixels (the oldest read-back's fence has signalled; maps nothing).
+  bool ready() const;
   void release_pixels();
   // The stamp the mapped pixels were rendered with (valid between poll() and release_pixels()).
   uint64_t mapped_stamp() const { return mapped_ < 2 ? stamp_[mapped_] : 0; }

@@ -80,6 +80,7 @@ struct ResidencyFrame {
   double treat_cpu_ms = 0, estimate_cpu_ms = 0, allocator_cpu_ms = 0, stream_cpu_ms = 0;
   double manager_ms = 0, manager_cpu_ms = 0;  // update(): the four above and the bookkeeping around them
   double pump_ms = 0, pump_cpu_ms = 0;        // of manager_ms: the uploads after the draw (run_frame's pump)
+  double idle_ms = 0, idle_cpu_ms = 0;        // of manager_ms: idle()'s runs while the loop waits
   double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
   double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
@@ -146,6 +147,14 @@ class ResidencyController {
                                 const glm::mat4& prediction_view_projection, const Draw& draw,
                                 ResidencyFrame* out, SceneStats* stats = nullptr);
 
+  // Between frames, while the loop waits for its display (a game at a set rate): until
+  // `until_ns` (platform::monotonic_ns), the streaming takes each read as it arrives and issues
+  // its upload, so that it is applied by the next frame, and an ID map not back by the pump is
+  // treated and decided; each run in what the last frame's slice left (the time and CPU time of
+  // the runs count in `out`, that frame's). Returns once nothing is under way, or at
+  // `until_ns`; sleeps between runs. Nothing in deterministic runs or for gold.
+  [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
+
   // Between frames: the next decision follows the new policy or mode. Gold is chosen at init
   // (it has no ID map and no decisions): InvalidArgument to switch to or from it.
   [[nodiscard]] Error set_policy(TexturePolicy policy);
@@ -180,7 +189,7 @@ class ResidencyController {
   // controller's allowance (EnvMapOptions::target_ms) gives, whatever the CPU slice holds; the
   // scheduler counts their CPU time against the slice. After the draws (the pump) the streaming
   // runs again in what the frame's runs left.
-  enum Phase : uint32_t { kBeforeDraw = 1u, kEnvMaps = 2u, kAfterDraw = 4u };
+  enum Phase : uint32_t { kBeforeDraw = 1u, kEnvMaps = 2u, kAfterDraw = 4u, kIdle = 8u };
   enum class Stage : uint8_t { Idle, Treating, Estimating, Deciding };
   struct PipelineTask final : TimeSliceTask {
     ResidencyController* c = nullptr;
@@ -205,6 +214,8 @@ class ResidencyController {
   // left of the slice (part of manager_ms).
   Error pump(ResidencyFrame* out);
   Error stream_step(const SliceContext& ctx);
+  // Streaming under way, a decision's stages under way or an ID map's read-back pending.
+  bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
   uint64_t treating_stamp_ = 0;
   PipelineTask pipeline_task_;

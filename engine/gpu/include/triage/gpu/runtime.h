@@ -81,6 +81,9 @@ class Runtime {
   // controller, the scene drawn into the target.
   [[nodiscard]] Error frame(const CameraPose* pose, const ResidencyController::Draw& draw,
                             ResidencyFrame* out, SceneStats* stats = nullptr);
+  // Between frames, while the loop waits for its display: ResidencyController::idle (nothing
+  // without a controller). `out`: the last frame's.
+  [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
   // Without a controller only: the mesh at another count and order (InvalidState with one).
   [[nodiscard]] Error reload_mesh(uint32_t elements, int criterion, std::string* detail);
 

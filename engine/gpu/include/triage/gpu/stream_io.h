@@ -75,6 +75,8 @@ class StreamIo {
     Error error = Error::Ok;
   };
   bool head(Head* out, bool wait);
+  // head(), without waiting, would give a finished read (a look: nothing moves).
+  bool head_ready() const;
   // The caller keeps the head's bytes until it retires it (its uploads are still running):
   // head() moves on to the next request. Requests taken: the first taken() of the FIFO.
   void take_head();
