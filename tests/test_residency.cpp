@@ -1627,9 +1627,13 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
     uint64_t samples = 0;
     double idle_ms = 0, idle_cpu_ms = 0;
     bool over_budget = false;
-    for (int f = 0; f < 16; ++f) {
-      // Ten frames looking away from the wall, then turned to it from 3 m.
-      gpu::ResidencyFrame rf = w.frame(rc, view(w, {0, 0, 3}, f < 10 ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
+    // Ten frames looking away from the wall, then turned to it from 3 m, until the wall is at its
+    // level (back to back, the streaming's pace is the machine's: up to 60 frames).
+    for (int f = 0;
+         f < 60 && !(f > 11 && w.scene.streamer().resident_first(wall) <= approx_level(rc.target()[wall]));
+         ++f) {
+      gpu::ResidencyFrame rf =
+          w.frame(rc, view(w, {0, 0, 3}, f < 10 ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
       const double main_before = rf.manager_ms;
       if (wait) {
         ASSERT_EQ(rc.idle(platform::monotonic_ns() + 2000000000ull, &rf), Error::Ok);

@@ -155,7 +155,8 @@ int main(int argc, char** argv) {
     if (pace && frame > 0) {  // the wait for this frame's time: the streaming's, then a sleep
       const auto due = start + std::chrono::duration<double>(double(frame) / double(fps));
       const double left = std::chrono::duration<double>(due - std::chrono::steady_clock::now()).count();
-      if (triage::Error e = renderer->idle(std::max(0.0, left)); e != triage::Error::Ok) return fail("idle", e);
+      if (triage::Error e = renderer->idle(std::max(0.0, left)); e != triage::Error::Ok)
+        return fail("idle", e);
       idle_ms += renderer->stats().idle_ms;
       std::this_thread::sleep_until(due);
     }
@@ -193,7 +194,9 @@ int main(int argc, char** argv) {
   const triage::RendererStats& s = renderer->stats();
   std::printf("done: %llu frames, %u decisions, %u budget violations\n",
               static_cast<unsigned long long>(s.frames), s.decisions, s.budget_violations);
-  if (pace) std::printf("paced at %.0f frames a second: %.3f ms of texture work in the waits\n", double(fps), idle_ms);
+  if (pace)
+    std::printf("paced at %.0f frames a second: %.3f ms of texture work in the waits\n", double(fps),
+                idle_ms);
   std::printf(
       "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures "
       "came into view (the slowest %u frames); %.2f %% of on-screen texture-frames below their "

@@ -438,8 +438,8 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
                   rf.treat_cpu_ms, rf.estimate_cpu_ms, rf.allocator_cpu_ms, rf.stream_cpu_ms, rf.pump_cpu_ms,
                   rf.latency_samples, rf.visible_textures, rf.below_wanted);
     csv += line;
-    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f,%.4f,%.4f", rf.view_samples, rf.view_visible, rf.view_below,
-                  rf.view_probe_ms, rf.idle_ms, rf.idle_cpu_ms);
+    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f,%.4f,%.4f", rf.view_samples, rf.view_visible,
+                  rf.view_below, rf.view_probe_ms, rf.idle_ms, rf.idle_cpu_ms);
     csv += line;
     for (uint32_t tex : shown) {
       csv += ',';

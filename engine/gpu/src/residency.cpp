@@ -390,7 +390,8 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
       if (task_error_ != Error::Ok) return task_error_;
       // Nothing taken and no stage moved (the head waits for room or for the budget): the
       // wait goes on without runs until the next read arrives.
-      stalled = stage_ == stage && stage == Stage::Idle && st.io().taken() == taken && st.io().count() == queued;
+      stalled =
+          stage_ == stage && stage == Stage::Idle && st.io().taken() == taken && st.io().count() == queued;
       continue;
     }
     std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(until_ns - now, kPollNs)));
