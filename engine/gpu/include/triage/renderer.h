@@ -131,7 +131,7 @@ class Renderer {
 
   // The camera of the next draw (InvalidArgument: not finite, or position = look_at).
   [[nodiscard]] Error set_camera(const CameraPose& pose);
-  // One frame from the camera: texture manager, streaming, environment maps, draw, ID pass.
+  // One frame from the camera: texture manager, streaming, environment maps, ID pass, draw.
   // InvalidState before set_camera.
   [[nodiscard]] Error draw();
   // Between frames, while the loop waits for its display (a game at a set rate): for up to

@@ -129,16 +129,17 @@ class ResidencyController {
   [[nodiscard]] Error prime(const glm::mat4& prediction_view_projection);
   // Start of a frame, before drawing: consume a finished ID map, decide, stream.
   [[nodiscard]] Error update(ResidencyFrame* out);
-  // After drawing: the ID map pass from the prediction camera (not for gold). Leaves the ID
-  // map's frame buffer bound.
+  // After update(), before the frame's draw (its map is then back by the wait after the frame,
+  // idle()): the ID map pass from the prediction camera (not for gold). Leaves the ID map's
+  // frame buffer bound.
   // True when the pass ran this frame (every options.id_map_interval frames).
   bool render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
 
   // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
-  // ranking and refresh steps (their allowance set from the previous run_frame's time), the
-  // scene drawn into `target` from `view_projection`, the ID pass from
-  // `prediction_view_projection`, end_frame (and glFinish with options.finish_frames). The
-  // walkthrough, the comparison and the tests all run this.
+  // ranking and refresh steps (their allowance set from the previous run_frame's time), the ID
+  // pass from `prediction_view_projection`, the scene drawn into `target` from
+  // `view_projection`, the pump, end_frame (and glFinish with options.finish_frames, before the
+  // pump). The walkthrough, the comparison and the tests all run this.
   struct Draw {
     bool culling = true, edges = false;
     DebugView debug = DebugView::None;
@@ -188,7 +189,8 @@ class ResidencyController {
   // a run of their own: their steps are GPU work (captures, filters), as many as the frame-time
   // controller's allowance (EnvMapOptions::target_ms) gives, whatever the CPU slice holds; the
   // scheduler counts their CPU time against the slice. After the draws (the pump) the streaming
-  // runs again in what the frame's runs left.
+  // runs again in what the frame's runs left, and in the wait after the frame (idle()) the
+  // pipeline and the streaming, still in what is left.
   enum Phase : uint32_t { kBeforeDraw = 1u, kEnvMaps = 2u, kAfterDraw = 4u, kIdle = 8u };
   enum class Stage : uint8_t { Idle, Treating, Estimating, Deciding };
   struct PipelineTask final : TimeSliceTask {
@@ -210,7 +212,7 @@ class ResidencyController {
   };
   LevelGain level_gain_;
   Error pipeline_step(const SliceContext& slice);
-  // After the frame's draws and the ID pass: uploads of what arrived meanwhile, in what is
+  // After the frame's draw (the ID pass was before it): uploads of what arrived meanwhile, in what is
   // left of the slice (part of manager_ms).
   Error pump(ResidencyFrame* out);
   Error stream_step(const SliceContext& ctx);
