@@ -1662,6 +1662,38 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
   }
 }
 
+// The environment maps are ranked by the latest treated map, also when the wait after a frame
+// treated it (idle): glossy boxes that come into view get their maps in a paced loop.
+TEST_F(Residency, AMapTreatedInTheWaitRanksTheEnvironmentMaps) {
+  World w;
+  w.slice_us = 200000;  // the mechanism, not this machine's speed (as above)
+  constexpr uint64_t kPool = 64 << 20;
+  w.open(pack_path_, kPool, 64ull << 20, false, kW, kH, 2);
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o;
+  o.id_map_interval = 1;
+  o.pool_bytes = kPool;
+  o.frame_width = kW;
+  o.frame_height = kH;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
+  const glm::mat4 away = view(w, {0.3f, 0, 6.0f}, {0, -0.5f, 0}),
+                  boxes = view(w, {0, -0.5f, 15.0f}, {0, -1.8f, 9.0f});
+  ASSERT_EQ(rc.prime(away), Error::Ok);
+  uint32_t shown_before = 0, shown = 0, treated_in_wait = 0;
+  for (int f = 0; f < 30; ++f) {
+    gpu::ResidencyFrame rf = w.frame(rc, f < 5 ? away : boxes);
+    if (f < 5) shown_before = std::max(shown_before, rf.env.maps_shown);
+    shown = rf.env.maps_shown;
+    ASSERT_EQ(rc.idle(platform::monotonic_ns() + 2000000000ull, &rf), Error::Ok);
+    treated_in_wait += rf.treated ? 1 : 0;
+  }
+  EXPECT_EQ(shown_before, 0u) << "the boxes are behind the camera at first";
+  EXPECT_GT(treated_in_wait, 20u) << "the maps were treated in the waits";
+  EXPECT_EQ(shown, 2u) << "both boxes in view, two slots: both have their maps";
+}
+
 // Issue 20's joint decision: the glossy boxes' maps are actions of the texture decision, their
 // cubes made on demand in the texture pool (not preallocated in the envmaps budget), at most as
 // many as there are slots, the cap's loss in the gap bound; the split mode for comparison.

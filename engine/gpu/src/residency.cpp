@@ -275,6 +275,7 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
           return status;
         }
         out->treated = true;
+        unranked_map_ = true;
         have_stats_ = true;
         manager_.estimate_begin();
         stage_ = Stage::Estimating;
@@ -437,7 +438,9 @@ TaskStatus ResidencyController::EnvMapTask::step(const SliceContext& ctx) {
   ResidencyFrame* out = c->frame_out_;
   TextureManager* seen = c->options_.policy == TexturePolicy::Gold ? nullptr : &c->manager_;
   (void)ctx;  // (bounded by the frame-time allowance, not the CPU slice: residency.h)
-  const Error e = c->envmaps_.update(seen, out->treated, c->last_frame_ms_, &out->env);
+  // (a map treated in the wait after the last frame is this frame's to rank by)
+  const Error e = c->envmaps_.update(seen, c->unranked_map_, c->last_frame_ms_, &out->env);
+  c->unranked_map_ = false;
   if (e != Error::Ok && c->task_error_ == Error::Ok) c->task_error_ = e;
   return TaskStatus::Continue;
 }

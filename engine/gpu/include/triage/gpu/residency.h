@@ -149,11 +149,12 @@ class ResidencyController {
                                 ResidencyFrame* out, SceneStats* stats = nullptr);
 
   // Between frames, while the loop waits for its display (a game at a set rate): until
-  // `until_ns` (platform::monotonic_ns), the streaming takes each read as it arrives and issues
-  // its upload, so that it is applied by the next frame, and an ID map not back by the pump is
-  // treated and decided; each run in what the last frame's slice left (the time and CPU time of
-  // the runs count in `out`, that frame's). Returns once nothing is under way, or at
-  // `until_ns`; sleeps between runs. Nothing in deterministic runs or for gold.
+  // `until_ns` (platform::monotonic_ns), the ID map the frame rendered is treated and decided
+  // once it is back, and the streaming takes each read as it arrives and issues its upload, so
+  // that it is applied by the next frame; each run in what the last frame's slice left (the
+  // time and CPU time of the runs count in `out`, that frame's). Returns once nothing is under
+  // way, the slice is spent, or at `until_ns`; sleeps between runs. Nothing in deterministic
+  // runs or for gold.
   [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
 
   // Between frames: the next decision follows the new policy or mode. Gold is chosen at init
@@ -251,6 +252,7 @@ class ResidencyController {
   IdMapPass id_map_;
   Stage stage_ = Stage::Idle;
   bool have_stats_ = false;
+  bool unranked_map_ = false;  // a map treated since the environment maps' last step
   double gap_bound_ = 0;
   uint64_t id_frames_ = 0;
   // Sized once at init; the frame loop only indexes them.
