@@ -84,8 +84,9 @@ struct ResidencyFrame {
   double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
   double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
-  // first finishes the frame's rendering, so this includes the frame's own draw; the pass's
-  // real cost is the frame time against a run without it (gold).
+  // first finishes the rendering submitted before it (the pass comes before the frame's draw:
+  // the environment maps' steps, and what of the last frame was not done), so this includes
+  // that; the pass's real cost is the frame time against a run without it (gold).
   double id_pass_ms = 0;
   bool decided = false;  // a new decision this frame (the stages may have spanned frames)
   StreamStats stream;
