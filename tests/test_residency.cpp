@@ -1612,7 +1612,9 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
   for (const bool wait : {false, true}) {
     SCOPED_TRACE(wait ? "with the wait" : "frames back to back");
     World w;
-    w.slice_us = 200000;  // the mechanism, not this machine's speed: the whole pipeline in one slice
+    // The mechanism, not this machine's speed: the whole pipeline in one slice, and no
+    // environment maps, whose refresh may spend it (their ranking by the wait's map: below).
+    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;
     open(w, 64ull << 20, 64ull << 20, false);  // room and upload budget for everything
     gpu::ResidencyController rc;
     gpu::ResidencyOptions o;
@@ -1620,6 +1622,7 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
     o.pool_bytes = 64ull << 20;
     o.frame_width = kW;
     o.frame_height = kH;
+    o.envmaps = false;
     std::string detail;
     ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
     const uint32_t wall = uint32_t(texture(w, "wall"));
@@ -1666,7 +1669,7 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
 // treated it (idle): glossy boxes that come into view get their maps in a paced loop.
 TEST_F(Residency, AMapTreatedInTheWaitRanksTheEnvironmentMaps) {
   World w;
-  w.slice_us = 200000;  // the mechanism, not this machine's speed (as above)
+  w.slice_us = EngineLimits::kMaxAllocatorSliceUs;  // the mechanism, not this machine's speed (as above)
   constexpr uint64_t kPool = 64 << 20;
   w.open(pack_path_, kPool, 64ull << 20, false, kW, kH, 2);
   gpu::ResidencyController rc;
