@@ -326,23 +326,28 @@ Error ResidencyController::pump(ResidencyFrame* out) {
     scheduler_.end_frame();
     return Error::Ok;
   }
+  const Error e = run_after_draw(kAfterDraw, out, &out->pump_ms, &out->pump_cpu_ms);
+  scheduler_.end_frame();
+  return e;
+}
+
+Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms) {
   const Stopwatch t0;
   frame_out_ = out;
   task_error_ = Error::Ok;
-  scheduler_.run(kAfterDraw);
-  scheduler_.end_frame();
+  scheduler_.run(phase);
   frame_out_ = nullptr;
-  const Error e = task_error_;
-  out->pump_ms = t0.ms();
-  out->pump_cpu_ms = t0.cpu_ms();
-  out->manager_ms += out->pump_ms;
-  out->manager_cpu_ms += out->pump_cpu_ms;
+  const double wall = t0.ms(), cpu = t0.cpu_ms();
+  *ms += wall;
+  *cpu_ms += cpu;
+  out->manager_ms += wall;
+  out->manager_cpu_ms += cpu;
   const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
   out->over_slice = out->manager_ms > slice_ms;
   out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
   out->resident_bytes = scene_->streamer().resident_bytes();
   out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
-  return e;
+  return task_error_;
 }
 
 bool ResidencyController::has_work() const {
@@ -374,21 +379,7 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
       seen_done = done;
       const uint32_t taken = st.io().taken(), queued = st.io().count();
       const Stage stage = stage_;
-      const Stopwatch t0;
-      frame_out_ = out;
-      task_error_ = Error::Ok;
-      scheduler_.run(kIdle);
-      frame_out_ = nullptr;
-      const double ms = t0.ms(), cpu = t0.cpu_ms();
-      out->idle_ms += ms;
-      out->idle_cpu_ms += cpu;
-      out->manager_ms += ms;
-      out->manager_cpu_ms += cpu;
-      const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
-      out->over_slice = out->manager_ms > slice_ms;
-      out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
-      out->resident_bytes = st.resident_bytes();
-      if (task_error_ != Error::Ok) return task_error_;
+      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms); e != Error::Ok) return e;
       // Nothing taken and no stage moved (the head waits for room or for the budget): the
       // wait goes on without runs until the next read arrives.
       stalled =

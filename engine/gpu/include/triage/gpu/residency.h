@@ -218,6 +218,10 @@ class ResidencyController {
   // left of the slice (part of manager_ms).
   Error pump(ResidencyFrame* out);
   Error stream_step(const SliceContext& ctx);
+  // One run of `phase` after the frame's draw (the pump, the wait): its time and CPU time added
+  // to *ms and *cpu_ms and to the frame's texture work, the frame's slice and pool marks
+  // (over_slice, over_slice_cpu, resident_bytes, over_pool) made again; the tasks' first error.
+  Error run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms);
   // Streaming under way, a decision's stages under way or an ID map's read-back pending.
   bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
