@@ -794,13 +794,17 @@ void write_wall_scene(const fs::path& file, int size, int seconds) {
                       << seconds << R"(, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
     "radiosity": {"epsilon": 1e-2, "elements": 100}})";
 }
+// That scene, cooked to d/wall.pack.
+RunResult cook_wall_pack(const TempDir& d, int size, int seconds) {
+  write_wall_scene(d.path / "wall.json", size, seconds);
+  return run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack"));
+}
 }  // namespace
 
 TEST(RunCli, DebugViewsShowResidencyAgainstTheGoldStandard) {
   TempDir d;
   // A 1024² wall (5.6 MB of levels) seen from 2 m, under a lamp.
-  write_wall_scene(d.path / "wall.json", 1024, 2);
-  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
+  ASSERT_EQ(cook_wall_pack(d, 1024, 2).status, 0);
   const std::string base =
       "triage-run --pack " + (d / "wall.pack") + " --path look --time 1.5 --width 640 --height 480";
   ASSERT_EQ(run(base + " --gold --view mip --out " + (d / "gold")).status, 0);
@@ -870,8 +874,7 @@ TEST(RunCli, PolicyMistakesAreNamed) {
 // quick A/B runs; a name the run has not is refused before any frame.
 TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
   TempDir d;
-  write_wall_scene(d.path / "wall.json", 128, 1);
-  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
+  ASSERT_EQ(cook_wall_pack(d, 128, 1).status, 0);
   const std::string base = "triage-run --compare --pack " + (d / "wall.pack") +
                            " --path look --width 80 --height 60 --fps 10 --duration 0.5 --deterministic";
   RunResult two = run(base + " --variants visible-lru,perceptual-steady --no-recency --out " + (d / "two"));
@@ -919,8 +922,7 @@ TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
 // the next frame (summary: "paced", each variant's idle time); without it, frames back to back.
 TEST(RunCli, APacedComparisonStreamsInEachVariantsWait) {
   TempDir d;
-  write_wall_scene(d.path / "wall.json", 128, 1);
-  ASSERT_EQ(run("triage-cook " + (d / "wall.json") + " -o " + (d / "wall.pack")).status, 0);
+  ASSERT_EQ(cook_wall_pack(d, 128, 1).status, 0);
   const std::string base = "triage-run --compare --pack " + (d / "wall.pack") +
                            " --path look --width 80 --height 60 --fps 10 --duration 1 --variants perceptual";
   for (const bool paced : {true, false}) {

@@ -65,6 +65,16 @@ class Residency : public test::GlSuite {
   }
   static glm::mat4 view(const World& w, glm::vec3 eye, glm::vec3 at) { return w.view(eye, at); }
   static int32_t texture(const World& w, const char* name) { return w.pack.find_texture(name); }
+  // The controller's options of these tests: the ID pass every frame (the engine's default
+  // too), the pool, the frame's size.
+  static gpu::ResidencyOptions options(uint64_t pool) {
+    gpu::ResidencyOptions o;
+    o.id_map_interval = 1;
+    o.pool_bytes = pool;
+    o.frame_width = kW;
+    o.frame_height = kH;
+    return o;
+  }
   // The full-resolution ID map of `vp` (pass at kW x kH), copied out: the level the frame's
   // own sampler uses at every pixel.
   static std::vector<uint32_t> truth_of(World& w, gpu::IdMapPass& full, const glm::mat4& vp) {
@@ -531,11 +541,7 @@ TEST_F(Residency, WalkingUpToTheWallGivesItLevelZeroWhileOthersGiveWay) {
   const uint64_t pool = wall0 + (1 << 20);  // the wall's full chain and a little more
   open(w, pool, 2 << 20, false);
   gpu::ResidencyController rc;
-  gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
-  o.pool_bytes = pool;
-  o.frame_width = kW;
-  o.frame_height = kH;
+  gpu::ResidencyOptions o = options(pool);
   o.deterministic = true;  // the decisions' outcome, not the clock's (a sanitizer build is 10× slower)
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
@@ -560,11 +566,7 @@ TEST_F(Residency, SteadyFramesAllocateNothingWithTheManagerAndTheIoWorkersRunnin
   World w;
   open(w, 4 << 20, 256 << 10, false);
   gpu::ResidencyController rc;
-  gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
-  o.pool_bytes = 4 << 20;
-  o.frame_width = kW;
-  o.frame_height = kH;
+  gpu::ResidencyOptions o = options(4 << 20);
   o.view_probe = true;  // the walkthrough's measuring pass too
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
@@ -1440,11 +1442,7 @@ TEST_F(Residency, DeterministicStreamingThroughTheSmallestStagingRingNeverWaitsO
   w.staging_bytes = largest;
   open(w, 64ull << 20, 256 << 10, false);  // levels arrive over several frames
   gpu::ResidencyController rc;
-  gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
-  o.pool_bytes = 64ull << 20;
-  o.frame_width = kW;
-  o.frame_height = kH;
+  gpu::ResidencyOptions o = options(64ull << 20);
   o.deterministic = true;
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
@@ -1493,11 +1491,7 @@ TEST_F(Residency, TheViewProbeCountsFromTheFrameThePlayerFirstSawTheTexture) {
   World w;
   open(w, 64ull << 20, 1 << 20, false);
   gpu::ResidencyController rc;
-  gpu::ResidencyOptions o;
-  o.id_map_interval = 1;
-  o.pool_bytes = 64ull << 20;
-  o.frame_width = kW;
-  o.frame_height = kH;
+  gpu::ResidencyOptions o = options(64ull << 20);
   o.deterministic = true;
   o.view_probe = true;
   std::string detail;
@@ -1548,11 +1542,7 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
   World w;
   open(w, 64ull << 20, 1 << 20, false);  // room for everything; 1 MiB of uploads a frame
   gpu::ResidencyController rc;
-  gpu::ResidencyOptions o;
-  o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
-  o.pool_bytes = 64ull << 20;
-  o.frame_width = kW;
-  o.frame_height = kH;
+  gpu::ResidencyOptions o = options(64ull << 20);
   o.deterministic = true;
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
@@ -1617,11 +1607,7 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
     w.slice_us = EngineLimits::kMaxAllocatorSliceUs;
     open(w, 64ull << 20, 64ull << 20, false);  // room and upload budget for everything
     gpu::ResidencyController rc;
-    gpu::ResidencyOptions o;
-    o.id_map_interval = 1;
-    o.pool_bytes = 64ull << 20;
-    o.frame_width = kW;
-    o.frame_height = kH;
+    gpu::ResidencyOptions o = options(64ull << 20);
     o.envmaps = false;
     std::string detail;
     ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
@@ -1673,11 +1659,7 @@ TEST_F(Residency, AMapTreatedInTheWaitRanksTheEnvironmentMaps) {
   constexpr uint64_t kPool = 64 << 20;
   w.open(pack_path_, kPool, 64ull << 20, false, kW, kH, 2);
   gpu::ResidencyController rc;
-  gpu::ResidencyOptions o;
-  o.id_map_interval = 1;
-  o.pool_bytes = kPool;
-  o.frame_width = kW;
-  o.frame_height = kH;
+  gpu::ResidencyOptions o = options(kPool);
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
@@ -1710,11 +1692,7 @@ TEST_F(Residency, JointEnvMapsAreCubesInThePoolCappedByTheSlots) {
     constexpr uint64_t kPool = 64 << 20;  // every texture and both maps fit: both maps chosen
     w.open(pack_path_, kPool, 256 << 10, false, kW, kH, c.slots);
     gpu::ResidencyController rc;
-    gpu::ResidencyOptions o;
-    o.id_map_interval = 1;  // the ID pass every frame (the engine's default too)
-    o.pool_bytes = kPool;
-    o.frame_width = kW;
-    o.frame_height = kH;
+    gpu::ResidencyOptions o = options(kPool);
     o.joint_envmaps = c.joint;
     o.deterministic = true;
     std::string detail;
