@@ -135,7 +135,7 @@ class Renderer {
   // InvalidState before set_camera.
   [[nodiscard]] Error draw();
   // Between frames, while the loop waits for its display (a game at a set rate): for up to
-  // `seconds` the streaming takes each read as it arrives and issues its upload, so that the
+  // `seconds` (at most an hour) the streaming takes each read as it arrives and issues its upload, so that the
   // next draw() samples it, and the ID map the last frame rendered is treated and decided.
   // Its runs share the last frame's time slice and count in its stats (manager_ms, idle_ms);
   // it sleeps between them, and returns early once nothing is under way or the slice is spent
