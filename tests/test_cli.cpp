@@ -900,11 +900,13 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
 
 // The game loop's --pace: 30 frames a second, no faster, the wait before each frame given to
 // Renderer::idle; 12 frames cannot take less than 11/30 s, and the waits did texture work.
+// The image is small (160x120) so that a frame leaves a wait of its 33 ms even in a sanitizer
+// build beside other tests (at the default 1024x768 one took 34 ms there, and left none).
 TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
   TempDir d;
   ASSERT_EQ(cook_example_room(d).status, 0);
   const std::string loop = "triage-game-loop --headless --pack " + (d / "room.pack") +
-                           " --path walk --frames 12 --no-envmaps --texture-pool-mib 2";
+                           " --path walk --frames 12 --no-envmaps --texture-pool-mib 2 --width 160 --height 120";
   const auto t0 = std::chrono::steady_clock::now();
   const RunResult paced = run(loop + " --pace");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -913,6 +915,9 @@ TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
   const size_t at = paced.output.find("paced at 30 frames a second: ");
   ASSERT_NE(at, std::string::npos) << paced.output;
   EXPECT_GT(std::atof(paced.output.c_str() + at + 29), 0.0) << paced.output;
+  const size_t waits = paced.output.find(" ms of texture work in ", at);
+  ASSERT_NE(waits, std::string::npos) << paced.output;
+  EXPECT_GT(std::atof(paced.output.c_str() + waits + 23), 100.0) << "11 waits of a 33 ms frame: " << paced.output;
   const RunResult plain = run(loop);
   ASSERT_EQ(plain.status, 0) << plain.output;
   EXPECT_EQ(plain.output.find("paced at"), std::string::npos);

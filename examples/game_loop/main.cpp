@@ -148,13 +148,14 @@ int main(int argc, char** argv) {
   std::printf("walking '%s' (%.1f s) with policy %s\n", renderer->path_name(uint32_t(path)), double(duration),
               triage::policy_name(renderer->policy()));
   const auto start = std::chrono::steady_clock::now();
-  double idle_ms = 0;  // the texture work in the waits (--pace)
+  double idle_ms = 0, wait_ms = 0;  // the texture work in the waits, and the waits (--pace)
   for (long frame = 0; max_frames < 0 || frame < max_frames; ++frame) {
     const float t = float(frame) / fps;
     if (t > duration) break;
     if (pace && frame > 0) {  // the wait for this frame's time: the streaming's, then a sleep
       const auto due = start + std::chrono::duration<double>(double(frame) / double(fps));
       const double left = std::chrono::duration<double>(due - std::chrono::steady_clock::now()).count();
+      wait_ms += 1000.0 * std::max(0.0, left);
       if (triage::Error e = renderer->idle(std::max(0.0, left)); e != triage::Error::Ok)
         return fail("idle", e);
       idle_ms += renderer->stats().idle_ms;
@@ -195,8 +196,8 @@ int main(int argc, char** argv) {
   std::printf("done: %llu frames, %u decisions, %u budget violations\n",
               static_cast<unsigned long long>(s.frames), s.decisions, s.budget_violations);
   if (pace)
-    std::printf("paced at %.0f frames a second: %.3f ms of texture work in the waits\n", double(fps),
-                idle_ms);
+    std::printf("paced at %.0f frames a second: %.3f ms of texture work in %.1f ms of waits\n",
+                double(fps), idle_ms, wait_ms);
   std::printf(
       "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures "
       "came into view (the slowest %u frames); %.2f %% of on-screen texture-frames below their "
