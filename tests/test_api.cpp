@@ -186,7 +186,7 @@ TEST_F(Api, AGameAtASetRateStreamsInItsWait) {
     EXPECT_EQ(r->stats().idle_ms, 0.0) << "a new frame's wait has not begun";
     ASSERT_EQ(r->idle(std::max(0.0, 0.1 - r->stats().frame_ms / 1000.0)), Error::Ok);
     const RendererStats& s = r->stats();
-    EXPECT_NEAR(s.manager_ms, before + s.idle_ms, 1e-9);
+    EXPECT_EQ(s.manager_ms, before) << "the wait's runs are apart from the frame's slice";
     idle_ms += s.idle_ms;
     frames_with_runs += s.idle_ms > 0 ? 1 : 0;
   }

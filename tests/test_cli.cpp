@@ -702,10 +702,14 @@ TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
   EXPECT_EQ(j["view_frames_dropped"], 0);
   EXPECT_GE(j["view_frames_observed"].get<int>(), 13);
   EXPECT_GT(j["idle_cpu_ms_total"].get<double>(), 0.0) << "the waits ran the streaming";
-  EXPECT_LE(j["idle_cpu_ms_total"].get<double>(), j["texture_main_cpu_ms_total"].get<double>());
-  const std::vector<double> idle = csv_column(slurp(d.path / "paced" / "frames.csv"), "idle_ms");
+  // A wait whose runs ended past the next frame's time is counted (of 16 waits).
+  ASSERT_TRUE(j.contains("waits_late"));
+  EXPECT_LE(j["waits_late"].get<int>(), 16);
+  const std::string csv = slurp(d.path / "paced" / "frames.csv");
+  const std::vector<double> idle = csv_column(csv, "idle_ms");
   ASSERT_EQ(idle.size(), 17u);
   EXPECT_EQ(idle.back(), 0.0) << "the last frame has no wait after it";
+  EXPECT_EQ(csv_column(csv, "idle_late_ms").size(), 17u);
   RunResult plain = run(base + " --out " + (d / "plain"));
   ASSERT_EQ(plain.status, 0) << plain.output;
   const nlohmann::json p = nlohmann::json::parse(slurp(d.path / "plain" / "summary.json"));

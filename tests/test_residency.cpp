@@ -1598,13 +1598,22 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
 // texture the map of frame f shows is drawn at its level in frame f + 1. Without the wait the
 // decision is frame f + 1's, its reads are uploaded after that frame's draw, and frame f + 2 is
 // the first that can sample them.
+// The wait is the caller's time, not the frame's slice: with a slice of 1 us, which the frame's
+// first step spends, the wait still does the whole decision and its uploads.
 TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
-  for (const bool wait : {false, true}) {
-    SCOPED_TRACE(wait ? "with the wait" : "frames back to back");
+  struct Case {
+    bool wait;
+    uint32_t slice_us;
+  };
+  for (const Case c : {Case{false, EngineLimits::kMaxAllocatorSliceUs}, Case{true, EngineLimits::kMaxAllocatorSliceUs},
+                       Case{true, 1}}) {
+    const bool wait = c.wait;
+    SCOPED_TRACE(std::string(wait ? "with the wait" : "frames back to back") + ", a slice of " +
+                 std::to_string(c.slice_us) + " us");
     World w;
-    // The mechanism, not this machine's speed: the whole pipeline in one slice, and no
-    // environment maps, whose refresh may spend it (their ranking by the wait's map: below).
-    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;
+    // The mechanism, not this machine's speed: back to back, the whole pipeline in one slice;
+    // no environment maps, whose refresh may spend it (their ranking by the wait's map: below).
+    w.slice_us = c.slice_us;
     open(w, 64ull << 20, 64ull << 20, false);  // room and upload budget for everything
     gpu::ResidencyController rc;
     gpu::ResidencyOptions o = options(64ull << 20);
@@ -1629,7 +1638,7 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
         if (f == 10) {
           EXPECT_FALSE(w.scene.streamer().in_flight()) << "it returns once nothing is under way";
         }
-        EXPECT_NEAR(rf.manager_ms, main_before + rf.idle_ms, 1e-9) << "its runs are the frame's texture work";
+        EXPECT_EQ(rf.manager_ms, main_before) << "its runs are the caller's time, not the frame's slice";
       }
       idle_ms += rf.idle_ms;
       idle_cpu_ms += rf.idle_cpu_ms;

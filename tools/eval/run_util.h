@@ -129,8 +129,11 @@ inline void add_texture_timing(nlohmann::json& j, const WalkStats& ws, double sl
   for (double v : ws.manager_cpu_ms) cpu_total += v;
   j["texture_main_ms_total"] = main_total;
   j["texture_main_cpu_ms_total"] = cpu_total;
-  j["idle_ms_total"] = ws.idle_ms_total;  // of the totals: the runs in the wait between frames (paced)
+  // The runs in the wait between frames (paced), apart from the frames' texture work above.
+  j["idle_ms_total"] = ws.idle_ms_total;
   j["idle_cpu_ms_total"] = ws.idle_cpu_ms_total;
+  j["waits_late"] = ws.waits_late;  // waits whose runs ended past the next frame's time
+  j["idle_late_ms_max"] = ws.idle_late_ms_max;
   j["frames_over_slice"] = ws.frames_over_slice;
   j["frames_over_slice_cpu"] = ws.frames_over_slice_cpu;
   j["allocator_slice_ms"] = slice_ms;

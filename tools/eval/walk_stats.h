@@ -26,8 +26,10 @@ struct WalkStats {
   uint64_t view_samples = 0, view_visible = 0, view_below = 0, view_observed = 0;
   uint32_t view_latency_max = 0;
   std::vector<double> view_probe_ms, view_pop_share;  // per frame (pop: of the frame observed then)
-  // Of manager_ms: the runs in the wait between frames (gpu::ResidencyController::idle), summed.
-  double idle_ms_total = 0, idle_cpu_ms_total = 0;
+  // The runs in the wait between frames (gpu::ResidencyController::idle; not in manager_ms),
+  // summed; the waits whose runs ended past their time, and by how much at most.
+  double idle_ms_total = 0, idle_cpu_ms_total = 0, idle_late_ms_max = 0;
+  uint32_t waits_late = 0;
   uint64_t requests_cancelled = 0, reads_discarded = 0;
   uint64_t frame_waits = 0;         // StreamStats::frame_waits, summed
   uint32_t frames_that_waited = 0;  // frames with one or more
@@ -58,6 +60,8 @@ struct WalkStats {
     io_errors += rf.stream.io_errors;
     idle_ms_total += rf.idle_ms;
     idle_cpu_ms_total += rf.idle_cpu_ms;
+    idle_late_ms_max = std::max(idle_late_ms_max, rf.idle_late_ms);
+    waits_late += rf.idle_late_ms > 0 ? 1 : 0;
     requests_cancelled += rf.stream.requests_cancelled;
     reads_discarded += rf.stream.reads_discarded;
     frame_waits += rf.stream.frame_waits;

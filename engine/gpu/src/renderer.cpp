@@ -110,6 +110,7 @@ Error Renderer::draw() {
   s.manager_ms = rf.manager_ms;
   s.manager_cpu_ms = rf.manager_cpu_ms;
   s.idle_ms = 0;
+  s.idle_late_ms = 0;
   s.frames_over_slice += rf.over_slice ? 1 : 0;
   s.frames_over_slice_cpu += rf.over_slice_cpu ? 1 : 0;
   s.latency_samples += rf.latency_samples;
@@ -135,17 +136,17 @@ Error Renderer::idle(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return Error::InvalidArgument;
   if (m.stats.frames == 0) return Error::Ok;
   gpu::ResidencyFrame& rf = m.last;
-  const bool over = rf.over_slice, over_cpu = rf.over_slice_cpu;
   const uint64_t uploaded = rf.stream.uploaded_bytes;
+  const double late = rf.idle_late_ms;
+  const bool over_pool = rf.over_pool;
   const uint64_t until = platform::monotonic_ns() + uint64_t(std::min(seconds, 3600.0) * 1e9);
   if (Error e = m.rt.idle(until, &rf); e != Error::Ok) return e;
-  RendererStats& s = m.stats;  // the last frame's texture work, its wait's runs now in it
-  s.manager_ms = rf.manager_ms;
-  s.manager_cpu_ms = rf.manager_cpu_ms;
+  RendererStats& s = m.stats;  // the last frame's wait, its runs apart from its slice
   s.idle_ms = rf.idle_ms;
-  s.frames_over_slice += rf.over_slice && !over ? 1 : 0;
-  s.frames_over_slice_cpu += rf.over_slice_cpu && !over_cpu ? 1 : 0;
+  s.idle_late_ms = rf.idle_late_ms;
+  s.waits_late += rf.idle_late_ms > late ? 1 : 0;
   s.uploaded_bytes += rf.stream.uploaded_bytes - uploaded;
+  s.budget_violations += rf.over_pool && !over_pool ? 1 : 0;  // (a frame counted once)
   return platform::gl_check_error("Renderer::idle", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 

@@ -331,20 +331,26 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   return e;
 }
 
-Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms) {
+Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms,
+                                          uint64_t deadline_ns) {
   const Stopwatch t0;
   frame_out_ = out;
   task_error_ = Error::Ok;
-  scheduler_.run(phase);
+  if (deadline_ns)
+    scheduler_.run_until(phase, deadline_ns);
+  else
+    scheduler_.run(phase);
   frame_out_ = nullptr;
   const double wall = t0.ms(), cpu = t0.cpu_ms();
   *ms += wall;
   *cpu_ms += cpu;
-  out->manager_ms += wall;
-  out->manager_cpu_ms += cpu;
-  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
-  out->over_slice = out->manager_ms > slice_ms;
-  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+  if (!deadline_ns) {  // the frame's slice (the wait's runs have their own time, the caller's)
+    out->manager_ms += wall;
+    out->manager_cpu_ms += cpu;
+    const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+    out->over_slice = out->manager_ms > slice_ms;
+    out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+  }
   out->resident_bytes = scene_->streamer().resident_bytes();
   out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
   return task_error_;
@@ -357,13 +363,14 @@ bool ResidencyController::has_work() const {
 Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   if (options_.deterministic || options_.policy == TexturePolicy::Gold) return Error::Ok;
-  constexpr uint64_t kPollNs = 500000;  // how often the wait looks for a finished read
+  // How often the wait looks for a finished read, and how long before `until_ns` its runs stop
+  // (a unit begun before then may run on past it: idle_late_ms).
+  constexpr uint64_t kPollNs = 500000;
   bool stalled = false;
   uint64_t seen_ran = ~0ull, seen_done = ~0ull;  // (a first run: what the pump left)
   for (;;) {
     const uint64_t now = platform::monotonic_ns();
-    // (nothing left of the frame's slice: nothing it may do, the rest of the wait the loop's)
-    if (now >= until_ns || !has_work() || scheduler_.left_ns() == 0) return Error::Ok;
+    if (now >= until_ns || !has_work()) return Error::Ok;
     // A run when there is something to do: the ID map back or a decision under way (whatever
     // is left of the upload budget: its reads are then planned and read during the wait); with
     // upload budget left, a read finished (its upload issued now, done by the next frame) or the
@@ -379,7 +386,14 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
       seen_done = done;
       const uint32_t taken = st.io().taken(), queued = st.io().count();
       const Stage stage = stage_;
-      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms); e != Error::Ok) return e;
+      // The wait is the caller's time, not the frame's slice: the runs go on until a poll
+      // before `until_ns` (on the scheduler's clock).
+      const uint64_t stop = until_ns - std::min<uint64_t>(until_ns - now, kPollNs);
+      const uint64_t deadline = engine_->clock().now_ns() + (stop - now);
+      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms, deadline); e != Error::Ok)
+        return e;
+      const uint64_t end = platform::monotonic_ns();
+      if (end > until_ns) out->idle_late_ms = std::max(out->idle_late_ms, double(end - until_ns) / 1e6);
       // Nothing taken and no stage moved (the head waits for room or for the budget): the
       // wait goes on without runs until the next read arrives.
       stalled =

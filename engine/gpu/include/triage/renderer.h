@@ -99,7 +99,9 @@ struct RendererStats {
   double frame_ms = 0;        // draw()'s wall time (manager, streaming, draw, ID pass, finish)
   double manager_ms = 0;      // the texture manager's share (wall time)
   double manager_cpu_ms = 0;  // the same, the frame thread's own CPU time (CLOCK_THREAD_CPUTIME_ID)
-  double idle_ms = 0;         // of manager_ms: idle()'s runs after the frame (wall time)
+  double idle_ms = 0;         // idle()'s runs after the frame (wall time; not in manager_ms)
+  double idle_late_ms = 0;    // how far past the time given its last run ended (0: in time)
+  uint32_t waits_late = 0;    // idle() calls that ended past their time
   double allocator_ms = 0;    // the last decision's allocator time
   double quality = 0;         // Q of the resident textures (0 = the gold standard's)
   double gap_bound = 0;       // how far the last decision may be from the optimum (METHOD.md §1)
@@ -137,10 +139,11 @@ class Renderer {
   // Between frames, while the loop waits for its display (a game at a set rate): for up to
   // `seconds` (at most an hour) the streaming takes each read as it arrives and issues its upload, so that the
   // next draw() samples it, and the ID map the last frame rendered is treated and decided.
-  // Its runs share the last frame's time slice and count in its stats (manager_ms, idle_ms);
-  // it sleeps between them, and returns early once nothing is under way or the slice is spent
-  // (the rest of the wait is the caller's). Nothing before the first draw(), in deterministic
-  // runs, or for gold. InvalidArgument: negative or not finite.
+  // The time is the caller's, apart from the frame's slice: the runs stop 0.5 ms before it is up
+  // (one begun then may end past it: stats().idle_late_ms) and count in the last frame's
+  // idle_ms, not its manager_ms. It sleeps between them, and returns early once nothing is
+  // under way. Nothing before the first draw(), in deterministic runs, or for gold.
+  // InvalidArgument: negative or not finite.
   [[nodiscard]] Error idle(double seconds);
   // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
   [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;

@@ -80,7 +80,9 @@ struct ResidencyFrame {
   double treat_cpu_ms = 0, estimate_cpu_ms = 0, allocator_cpu_ms = 0, stream_cpu_ms = 0;
   double manager_ms = 0, manager_cpu_ms = 0;  // update(): the four above and the bookkeeping around them
   double pump_ms = 0, pump_cpu_ms = 0;        // of manager_ms: the uploads after the draw (run_frame's pump)
-  double idle_ms = 0, idle_cpu_ms = 0;        // of manager_ms: idle()'s runs while the loop waits
+  // idle()'s runs while the loop waits after the frame: the caller's time, not the frame's slice
+  // (not in manager_ms); how far past the time given its last run ended (0: in time).
+  double idle_ms = 0, idle_cpu_ms = 0, idle_late_ms = 0;
   double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
   double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
@@ -152,10 +154,11 @@ class ResidencyController {
   // Between frames, while the loop waits for its display (a game at a set rate): until
   // `until_ns` (platform::monotonic_ns), the ID map the frame rendered is treated and decided
   // once it is back, and the streaming takes each read as it arrives and issues its upload, so
-  // that it is applied by the next frame; each run in what the last frame's slice left (the
-  // time and CPU time of the runs count in `out`, that frame's). Returns once nothing is under
-  // way, the slice is spent, or at `until_ns`; sleeps between runs. Nothing in deterministic
-  // runs or for gold.
+  // that it is applied by the next frame. The wait is the caller's time, not the frame's slice:
+  // its runs go on until 0.5 ms before `until_ns` (a unit begun then may end past it:
+  // out->idle_late_ms), and their time is out->idle_ms / idle_cpu_ms, apart from the frame's
+  // manager_ms. Returns once nothing is under way, or at `until_ns`; sleeps between runs.
+  // Nothing in deterministic runs or for gold.
   [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
 
   // Between frames: the next decision follows the new policy or mode. Gold is chosen at init
@@ -221,7 +224,7 @@ class ResidencyController {
   // One run of `phase` after the frame's draw (the pump, the wait): its time and CPU time added
   // to *ms and *cpu_ms and to the frame's texture work, the frame's slice and pool marks
   // (over_slice, over_slice_cpu, resident_bytes, over_pool) made again; the tasks' first error.
-  Error run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms);
+  Error run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms, uint64_t deadline_ns = 0);
   // Streaming under way, a decision's stages under way or an ID map's read-back pending.
   bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
