@@ -332,11 +332,11 @@ Error ResidencyController::pump(ResidencyFrame* out) {
 }
 
 Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms,
-                                          uint64_t deadline_ns) {
+                                          bool wait, uint64_t deadline_ns) {
   const Stopwatch t0;
   frame_out_ = out;
   task_error_ = Error::Ok;
-  if (deadline_ns)
+  if (wait)
     scheduler_.run_until(phase, deadline_ns);
   else
     scheduler_.run(phase);
@@ -344,7 +344,7 @@ Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, d
   const double wall = t0.ms(), cpu = t0.cpu_ms();
   *ms += wall;
   *cpu_ms += cpu;
-  if (!deadline_ns) {  // the frame's slice (the wait's runs have their own time, the caller's)
+  if (!wait) {  // the frame's slice (the wait's runs have their own time, the caller's)
     out->manager_ms += wall;
     out->manager_cpu_ms += cpu;
     const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
@@ -364,13 +364,13 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
   TextureStreamer& st = scene_->streamer();
   if (options_.deterministic || options_.policy == TexturePolicy::Gold) return Error::Ok;
   // How often the wait looks for a finished read, and how long before `until_ns` its runs stop
-  // (a unit begun before then may run on past it: idle_late_ms).
+  // (a unit begun before then may run on past it: idle_late_ms); the last of it is the loop's.
   constexpr uint64_t kPollNs = 500000;
   bool stalled = false;
   uint64_t seen_ran = ~0ull, seen_done = ~0ull;  // (a first run: what the pump left)
   for (;;) {
     const uint64_t now = platform::monotonic_ns();
-    if (now >= until_ns || !has_work()) return Error::Ok;
+    if (now + kPollNs >= until_ns || !has_work()) return Error::Ok;
     // A run when there is something to do: the ID map back or a decision under way (whatever
     // is left of the upload budget: its reads are then planned and read during the wait); with
     // upload budget left, a read finished (its upload issued now, done by the next frame) or the
@@ -388,9 +388,8 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
       const Stage stage = stage_;
       // The wait is the caller's time, not the frame's slice: the runs go on until a poll
       // before `until_ns` (on the scheduler's clock).
-      const uint64_t stop = until_ns - std::min<uint64_t>(until_ns - now, kPollNs);
-      const uint64_t deadline = engine_->clock().now_ns() + (stop - now);
-      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms, deadline); e != Error::Ok)
+      const uint64_t deadline = engine_->clock().now_ns() + (until_ns - kPollNs - now);
+      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms, true, deadline); e != Error::Ok)
         return e;
       const uint64_t end = platform::monotonic_ns();
       if (end > until_ns) out->idle_late_ms = std::max(out->idle_late_ms, double(end - until_ns) / 1e6);
@@ -400,7 +399,7 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
           stage_ == stage && stage == Stage::Idle && st.io().taken() == taken && st.io().count() == queued;
       continue;
     }
-    std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(until_ns - now, kPollNs)));
+    std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(until_ns - kPollNs - now, kPollNs)));
   }
 }
 

@@ -140,7 +140,7 @@ class Renderer {
   // `seconds` (at most an hour) the streaming takes each read as it arrives and issues its upload, so that the
   // next draw() samples it, and the ID map the last frame rendered is treated and decided.
   // The time is the caller's, apart from the frame's slice: the runs stop 0.5 ms before it is up
-  // (one begun then may end past it: stats().idle_late_ms) and count in the last frame's
+  // (one begun before then may end past it: stats().idle_late_ms) and count in the last frame's
   // idle_ms, not its manager_ms. It sleeps between them, and returns early once nothing is
   // under way. Nothing before the first draw(), in deterministic runs, or for gold.
   // InvalidArgument: negative or not finite.

@@ -157,7 +157,8 @@ class ResidencyController {
   // that it is applied by the next frame. The wait is the caller's time, not the frame's slice:
   // its runs go on until 0.5 ms before `until_ns` (a unit begun then may end past it:
   // out->idle_late_ms), and their time is out->idle_ms / idle_cpu_ms, apart from the frame's
-  // manager_ms. Returns once nothing is under way, or at `until_ns`; sleeps between runs.
+  // manager_ms. Returns once nothing is under way, or 0.5 ms before `until_ns` (the rest is
+  // the loop's); sleeps between runs.
   // Nothing in deterministic runs or for gold.
   [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
 
@@ -221,10 +222,13 @@ class ResidencyController {
   // left of the slice (part of manager_ms).
   Error pump(ResidencyFrame* out);
   Error stream_step(const SliceContext& ctx);
-  // One run of `phase` after the frame's draw (the pump, the wait): its time and CPU time added
-  // to *ms and *cpu_ms and to the frame's texture work, the frame's slice and pool marks
-  // (over_slice, over_slice_cpu, resident_bytes, over_pool) made again; the tasks' first error.
-  Error run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms, uint64_t deadline_ns = 0);
+  // One run of `phase` after the frame's draw: the pump, in what the frame's slice left, or
+  // (`wait`) the wait, until `deadline_ns` on the scheduler's clock. Its time and CPU time are
+  // added to *ms and *cpu_ms, and, the pump's, to the frame's texture work, its slice marks
+  // (over_slice, over_slice_cpu) made again; the pool marks (resident_bytes, over_pool) made
+  // again after either; the tasks' first error.
+  Error run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms, bool wait = false,
+                       uint64_t deadline_ns = 0);
   // Streaming under way, a decision's stages under way or an ID map's read-back pending.
   bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
