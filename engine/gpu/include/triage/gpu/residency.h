@@ -1,7 +1,8 @@
 // The texture manager's per-frame pipeline on the GPU (METHOD.md §2, §4): the ID map pass
 // from the prediction camera with its asynchronous read-back, then, in stages that stop
-// once the engine's allocator slice is spent (treatment; quality estimate; decision), the
-// policy's residency decision, applied by the TextureStreamer within the upload budget.
+// once the engine's allocator slice is spent, or in the loop's wait between frames its time
+// (treatment; quality estimate; decision), the policy's residency decision, applied by the
+// TextureStreamer within the upload budget.
 // Every policy goes through this one class, so the comparison is fair: gold (no budget,
 // nothing to decide), visible-lru, screen-size and perceptual.
 #pragma once
