@@ -390,7 +390,7 @@ TEST(Scheduler, ThePhasesOfAFrameShareOneSlice) {
 
 // The loop's wait for its display (ResidencyController::idle): a run with its own deadline, the
 // caller's time, after the frame's slice is spent: its tasks step until that deadline, and its
-// time is kept apart (waited_ns), neither spent from the slice nor counted as an overrun.
+// time is neither spent from the slice nor counted as an overrun.
 TEST(Scheduler, ARunUntilADeadlineIsTheCallersTimeNotTheSlices) {
   constexpr uint32_t kFrame = 1, kWait = 2;
   FakeClock fc;
@@ -405,12 +405,10 @@ TEST(Scheduler, ARunUntilADeadlineIsTheCallersTimeNotTheSlices) {
   EXPECT_EQ(work.units, 990);
   s.run_until(kWait, fc.t + 5000);  // 5 us of wait: 50 units
   EXPECT_EQ(work.units, 940);
-  EXPECT_EQ(s.waited_ns(), 5000u);
   EXPECT_EQ(s.left_ns(), 0u) << "the slice is as the frame left it";
   EXPECT_EQ(s.stats().last_frame_ns, 1000u);
   EXPECT_EQ(s.stats().overrun_frames, 0u);
   s.begin_frame();
-  EXPECT_EQ(s.waited_ns(), 0u);
   EXPECT_EQ(s.left_ns(), 1000u);
 }
 

@@ -13,28 +13,21 @@ Error TimeSliceScheduler::add(TimeSliceTask* task, uint32_t phases) {
 
 void TimeSliceScheduler::begin_frame() {
   spent_ns_ = 0;
-  waited_ns_ = 0;
   steps_ = 0;
   for (uint32_t i = 0; i < count_; ++i) task_ns_[i] = 0;
 }
 
 void TimeSliceScheduler::run(uint32_t phase) {
   const uint64_t start = clock_.now_ns();
-  uint32_t steps = 0;
-  step_tasks(phase, SliceContext(clock_, start + left_ns()), &steps);
+  steps_ += step_tasks(phase, SliceContext(clock_, start + left_ns()));
   spent_ns_ += clock_.now_ns() - start;
-  steps_ += steps;
 }
 
 void TimeSliceScheduler::run_until(uint32_t phase, uint64_t deadline_ns) {
-  const uint64_t start = clock_.now_ns();
-  uint32_t steps = 0;
-  step_tasks(phase, SliceContext(clock_, deadline_ns), &steps);
-  waited_ns_ += clock_.now_ns() - start;
-  steps_ += steps;
+  step_tasks(phase, SliceContext(clock_, deadline_ns));  // (neither the slice's time nor its steps)
 }
 
-void TimeSliceScheduler::step_tasks(uint32_t phase, const SliceContext& ctx, uint32_t* steps_out) {
+uint32_t TimeSliceScheduler::step_tasks(uint32_t phase, const SliceContext& ctx) {
   const uint32_t n = count_;
   if (next_ >= n || ordered_) next_ = 0;
   // Each task of the phase steps at most once per run; the first always does so that a run
@@ -65,7 +58,7 @@ void TimeSliceScheduler::step_tasks(uint32_t phase, const SliceContext& ctx, uin
   for (uint32_t r = w; r < n; ++r) tasks_[r] = nullptr;
   count_ = w;
   next_ = w ? new_next % w : 0;
-  *steps_out = steps;
+  return steps;
 }
 
 void TimeSliceScheduler::end_frame() {

@@ -202,17 +202,21 @@ void IdMapPass::set_object_count(uint32_t objects) {
   for (std::vector<uint8_t>& d : drawn_) d.assign(objects, 1);
 }
 
-bool IdMapPass::ready() const {
+bool IdMapPass::oldest_signalled(uint32_t* slot) const {
   if (pending_ == 0 || mapped_ < 2) return false;
-  const GLenum status = glClientWaitSync(fence_[(next_ + 2 - pending_) % 2], 0, 0);
+  *slot = (next_ + 2 - pending_) % 2;
+  const GLenum status = glClientWaitSync(fence_[*slot], 0, 0);
   return status == GL_ALREADY_SIGNALED || status == GL_CONDITION_SATISFIED;
 }
 
+bool IdMapPass::ready() const {
+  uint32_t slot = 0;
+  return oldest_signalled(&slot);
+}
+
 const uint32_t* IdMapPass::poll() {
-  if (pending_ == 0 || mapped_ < 2) return nullptr;
-  const uint32_t slot = (next_ + 2 - pending_) % 2;
-  const GLenum status = glClientWaitSync(fence_[slot], 0, 0);
-  if (status != GL_ALREADY_SIGNALED && status != GL_CONDITION_SATISFIED) return nullptr;
+  uint32_t slot = 0;
+  if (!oldest_signalled(&slot)) return nullptr;
   GL_CHECK(glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo_[slot]));
   const void* p =
       glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, GLsizeiptr(size_t(width_) * height_ * 16), GL_MAP_READ_BIT);

@@ -177,7 +177,7 @@ bool StreamIo::head(Head* out, bool wait) {
     if (count_ != before) work_cv_.notify_all();  // staging freed
     // Cancelled requests after the taken ones are passed over once no worker writes them;
     // they are retired when they reach the front.
-    while (taken_ < count_ && entries_[(head_ + taken_) % kMaxRequests].state == State::Cancelled) ++taken_;
+    taken_ = first_live(taken_);
     if (taken_ >= count_) return false;
     const Entry& e = entries_[(head_ + taken_) % kMaxRequests];
     if (e.state == State::Done) {
@@ -191,13 +191,15 @@ bool StreamIo::head(Head* out, bool wait) {
   }
 }
 
+uint32_t StreamIo::first_live(uint32_t i) const {
+  while (i < count_ && entries_[(head_ + i) % kMaxRequests].state == State::Cancelled) ++i;
+  return i;
+}
+
 bool StreamIo::head_ready() const {
   std::lock_guard<std::mutex> lk(mutex_);
-  for (uint32_t i = taken_; i < count_; ++i) {
-    const State st = entries_[(head_ + i) % kMaxRequests].state;
-    if (st != State::Cancelled) return st == State::Done;
-  }
-  return false;
+  const uint32_t i = first_live(taken_);
+  return i < count_ && entries_[(head_ + i) % kMaxRequests].state == State::Done;
 }
 
 void StreamIo::take_head() {

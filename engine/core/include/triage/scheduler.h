@@ -71,15 +71,13 @@ class TimeSliceScheduler {
   void begin_frame();
   void run(uint32_t phase = kPhaseAll);
   // A run outside the frame's slice, with its own deadline (the loop's wait between frames,
-  // time the caller gave): its time is not spent from the slice, and is kept apart (waited_ns).
+  // time the caller gave): its time is not spent from the slice (the caller measures it).
   void run_until(uint32_t phase, uint64_t deadline_ns);
   void end_frame();
   // begin_frame(); run(); end_frame().
   void run_frame();
   // What this frame's runs have left of the slice.
   uint64_t left_ns() const { return spent_ns_ < slice_ns_ ? slice_ns_ - spent_ns_ : 0; }
-  // The time of the runs outside the slice (run_until) since begin_frame().
-  uint64_t waited_ns() const { return waited_ns_; }
   // The time `task` took in this frame's runs so far (between end_frame() and the next
   // begin_frame(): in the whole frame); 0 for a task not registered, finished, or not stepped.
   uint64_t task_ns(const TimeSliceTask* task) const;
@@ -97,8 +95,8 @@ class TimeSliceScheduler {
   uint64_t task_ns_[kMaxTasks] = {};  // this frame's, by task slot
   uint32_t steps_ = 0;
   uint64_t spent_ns_ = 0;  // this frame's runs so far
-  uint64_t waited_ns_ = 0;  // this frame's runs outside the slice
-  void step_tasks(uint32_t phase, const SliceContext& ctx, uint32_t* steps);
+  // Steps the tasks of `phase` until `ctx`'s deadline (the first always); the steps taken.
+  uint32_t step_tasks(uint32_t phase, const SliceContext& ctx);
   uint32_t count_ = 0;
   uint32_t next_ = 0;
   SchedulerStats stats_{};

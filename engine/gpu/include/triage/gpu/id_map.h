@@ -93,6 +93,8 @@ class IdMapPass {
   GLuint framebuffer() const { return fbo_; }
 
  private:
+  // The oldest pending read-back's slot, and whether its fence has signalled (none mapped now).
+  bool oldest_signalled(uint32_t* slot) const;
   uint32_t width_ = 0, height_ = 0;
   float bias_ = 0;
   GLuint fbo_ = 0, color_ = 0, depth_ = 0, program_ = 0;

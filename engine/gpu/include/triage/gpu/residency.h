@@ -156,7 +156,7 @@ class ResidencyController {
   // `until_ns` (platform::monotonic_ns), the ID map the frame rendered is treated and decided
   // once it is back, and the streaming takes each read as it arrives and issues its upload, so
   // that it is applied by the next frame. The wait is the caller's time, not the frame's slice:
-  // its runs go on until 0.5 ms before `until_ns` (a unit begun then may end past it:
+  // its runs go on until 0.5 ms before `until_ns` (a unit begun before then may end past it:
   // out->idle_late_ms), and their time is out->idle_ms / idle_cpu_ms, apart from the frame's
   // manager_ms. Returns once nothing is under way, or 0.5 ms before `until_ns` (the rest is
   // the loop's); sleeps between runs.
@@ -197,7 +197,7 @@ class ResidencyController {
   // controller's allowance (EnvMapOptions::target_ms) gives, whatever the CPU slice holds; the
   // scheduler counts their CPU time against the slice. After the draws (the pump) the streaming
   // runs again in what the frame's runs left, and in the wait after the frame (idle()) the
-  // pipeline and the streaming, still in what is left.
+  // pipeline and the streaming, in the wait's own time (TimeSliceScheduler::run_until).
   enum Phase : uint32_t { kBeforeDraw = 1u, kEnvMaps = 2u, kAfterDraw = 4u, kIdle = 8u };
   enum class Stage : uint8_t { Idle, Treating, Estimating, Deciding };
   struct PipelineTask final : TimeSliceTask {

@@ -106,6 +106,8 @@ class StreamIo {
   bool allocate(uint64_t bytes, uint64_t* offset, uint64_t* end);
   // Retires cancelled, finished entries at the head. Caller holds the lock.
   void drop_cancelled_head();
+  // The first request from FIFO position i on that is not cancelled (count_ when none); under mutex_.
+  uint32_t first_live(uint32_t i) const;
 
   const PackReader* pack_ = nullptr;
   std::unique_ptr<uint8_t[]> memory_;
