@@ -94,6 +94,7 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
   };
   const std::vector<Case> cases = {
       {"{not json", "(syntax): not valid JSON"},
+      {R"({"scene": 1e999})", "(syntax): not valid JSON: [json.exception.out_of_range.406] number overflow"},
       {"[1, 2]", "(top level): must be an object"},
       {R"({"objects": [] })", "materials: must be a non-empty object"},
       {"{\"materials\": " + kMat + "}", "objects: must be a non-empty array"},
@@ -102,6 +103,8 @@ TEST(SceneFormat, MalformedScenesEachGetTheirOwnError) {
       {scene(R"({"m": {"rd": 1.5}})", kQuad), "materials.m.rd: must be in"},
       {scene(R"({"m": {"rd": 0.8, "rs": 0.5}})", kQuad), "materials.m: rd + rs must not exceed 1"},
       {scene(kMat, kQuad, R"("textures": {"t": {"size": 64}})"), "textures.t: needs exactly one of"},
+      {scene(kMat, kQuad, R"("textures": {"t": {"procedural": "tiles", "seed": 18446744073709551615}})"),
+       "textures.t.seed: must be in 0..4294967295"},
       {scene(kMat, kQuad, R"("textures": {"t": {"procedural": "velvet"}})"),
        "textures.t.procedural: unknown kind 'velvet'"},
       {scene(kMat, R"([{"material": "m", "polygons": [{"p": [[0,0,0],[1,0,0],[1,1,0],[0,1,0],[0,2,0]]}]}])"),

@@ -72,7 +72,7 @@ bool optional_number(const json& obj, const char* key, const std::string& where,
 
 bool unsigned_int(const json& j, const std::string& field, uint64_t lo, uint64_t hi, uint64_t& out, Ctx& c) {
   if (!j.is_number_integer()) return c.fail(field, "must be an integer");
-  if (j.get<int64_t>() < 0) return c.fail(field, "must not be negative");
+  if (!j.is_number_unsigned() && j.get<int64_t>() < 0) return c.fail(field, "must not be negative");
   out = j.get<uint64_t>();
   if (out < lo || out > hi)
     return c.fail(field, "must be in " + std::to_string(lo) + ".." + std::to_string(hi));
@@ -472,7 +472,8 @@ Error parse_scene(const std::string& text, const std::string& file, SceneDoc& ou
   json root;
   try {
     root = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // parse_error for the syntax, out_of_range for a number past a double (1e999).
     c.fail("(syntax)", std::string("not valid JSON: ") + e.what());
     return bad();
   }
