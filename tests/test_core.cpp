@@ -489,6 +489,35 @@ TEST(EngineCore, InitSizesArenasAndBudgets) {
   EXPECT_EQ(e.upload().used(), 0u);
 }
 
+// The upload budget is per frame, and a frame's runs from the wait before its draw: after a frame
+// that spent its budget, the wait (start_upload_period) has the next frame's whole budget, and
+// that frame's begin_frame() keeps what the wait took. A frame with no wait before it starts
+// its own.
+TEST(EngineCore, TheWaitAfterADrawUploadsInTheNextFramesBudget) {
+  FakeClock fc;
+  EngineDesc d;
+  d.upload_bytes_per_frame = 1000;
+  EngineCore e;
+  ASSERT_EQ(e.init(d, fc.clock()), Error::Ok);
+  e.begin_frame();
+  ASSERT_EQ(e.upload().take(1000), Error::Ok);  // the frame spends its budget
+  EXPECT_EQ(e.upload().take(1), Error::UploadBudgetExceeded);
+  e.end_frame();
+  e.start_upload_period();  // the wait after its draw
+  EXPECT_EQ(e.upload().used(), 0u);
+  ASSERT_EQ(e.upload().take(600), Error::Ok);
+  e.start_upload_period();  // once per frame: a second call changes nothing
+  EXPECT_EQ(e.upload().used(), 600u);
+  e.begin_frame();  // the next frame: what the wait took is in its budget
+  EXPECT_EQ(e.upload().used(), 600u);
+  EXPECT_EQ(e.upload().take(401), Error::UploadBudgetExceeded) << "one budget for the wait and the frame";
+  EXPECT_EQ(e.upload().take(400), Error::Ok);
+  e.end_frame();
+  e.begin_frame();  // no wait before this one: its own budget
+  EXPECT_EQ(e.upload().used(), 0u);
+  EXPECT_EQ(e.upload().peak(), 1000u);
+}
+
 // The GPU memory account: each object in one budget, every take checked against it, the
 // total and its peak across all four, never above their sum.
 TEST(GpuMemory, ChargesEachObjectToItsBudgetAndRefusesWhatDoesNotFit) {

@@ -1605,8 +1605,8 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
     bool wait;
     uint32_t slice_us;
   };
-  for (const Case c : {Case{false, EngineLimits::kMaxAllocatorSliceUs}, Case{true, EngineLimits::kMaxAllocatorSliceUs},
-                       Case{true, 1}}) {
+  for (const Case c : {Case{false, EngineLimits::kMaxAllocatorSliceUs},
+                       Case{true, EngineLimits::kMaxAllocatorSliceUs}, Case{true, 1}}) {
     const bool wait = c.wait;
     SCOPED_TRACE(std::string(wait ? "with the wait" : "frames back to back") + ", a slice of " +
                  std::to_string(c.slice_us) + " us");
@@ -1658,6 +1658,44 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
       EXPECT_EQ(idle_ms, 0.0);
     }
   }
+}
+
+// The upload budget is the next frame's in the wait [issue 36]: a frame that spent its budget
+// leaves the wait after its draw the next frame's whole budget (EngineCore::start_upload_period),
+// so that what the wait's decision wants is uploaded before the frame that draws it, and every
+// frame's uploads (the wait before it and its own) stay within one budget. Walking up to the
+// wall at a few KiB a frame, the waits, which come first in each frame's budget, do most of the
+// uploading; when the wait had only what its frame left, they did none once the frames spent it.
+// (The frame is finished before each wait: an upload into storage a frame still samples waits
+// for the GPU, on llvmpipe until the next frame; with 20 ms waits a GPU would be done.)
+TEST_F(Residency, TheWaitUploadsInTheNextFramesBudget) {
+  World w;
+  w.slice_us = EngineLimits::kMaxAllocatorSliceUs;  // the mechanism, not this machine's speed
+  constexpr uint64_t kUpload = 16 << 10;            // the wall's finer levels over many frames
+  open(w, 64ull << 20, kUpload, false);
+  gpu::ResidencyController rc;
+  gpu::ResidencyOptions o = options(64ull << 20);
+  o.envmaps = false;
+  std::string detail;
+  ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+  ASSERT_EQ(rc.prime(view(w, {0, 0, 14}, {0, -0.3f, 0})), Error::Ok);  // from afar: coarse levels
+  uint64_t in_frames = 0, in_waits = 0;
+  uint32_t rows_over = 0, waits_uploading = 0;
+  for (int f = 0; f < 40; ++f) {
+    gpu::ResidencyFrame rf = w.frame(rc, view(w, {0, 0, 1.5f}, {0, -0.3f, 0}));  // up close
+    rows_over += rf.stream.uploaded_bytes > kUpload ? 1 : 0;
+    EXPECT_LE(w.engine.upload().used(), kUpload);
+    in_frames += rf.stream.uploaded_bytes;
+    glFinish();  // (above)
+    ASSERT_EQ(rc.idle(platform::monotonic_ns() + 20000000ull, &rf), Error::Ok);
+    EXPECT_EQ(w.engine.upload().used(), rf.idle_uploaded_bytes) << "the wait starts the next frame's budget";
+    in_waits += rf.idle_uploaded_bytes;
+    waits_uploading += rf.idle_uploaded_bytes > 0 ? 1 : 0;
+  }
+  EXPECT_EQ(rows_over, 0u) << "a frame's uploads, the wait's before it among them, within one budget";
+  ASSERT_GT(in_frames, 4 * kUpload) << "the walk streamed for several frames";
+  EXPECT_GT(waits_uploading, 4u);
+  EXPECT_GT(2 * in_waits, in_frames) << "the waits, first in each frame's budget, uploaded most of it";
 }
 
 // The environment maps are ranked by the latest treated map, also when the wait after a frame

@@ -45,7 +45,14 @@ void EngineCore::shutdown() {
 
 void EngineCore::begin_frame() {
   frame_.reset();
+  if (!upload_period_started_) upload_.reset_use();
+  upload_period_started_ = false;
+}
+
+void EngineCore::start_upload_period() {
+  if (upload_period_started_) return;
   upload_.reset_use();
+  upload_period_started_ = true;
 }
 
 void EngineCore::end_frame() { ++frame_index_; }

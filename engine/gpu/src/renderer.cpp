@@ -136,7 +136,6 @@ Error Renderer::idle(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return Error::InvalidArgument;
   if (m.stats.frames == 0) return Error::Ok;
   gpu::ResidencyFrame& rf = m.last;
-  const uint64_t uploaded = rf.stream.uploaded_bytes;
   const double late = rf.idle_late_ms;
   const bool over_pool = rf.over_pool;
   const uint64_t until = platform::monotonic_ns() + uint64_t(std::min(seconds, 3600.0) * 1e9);
@@ -145,7 +144,6 @@ Error Renderer::idle(double seconds) {
   s.idle_ms = rf.idle_ms;
   s.idle_late_ms = rf.idle_late_ms;
   s.waits_late += rf.idle_late_ms > late ? 1 : 0;
-  s.uploaded_bytes += rf.stream.uploaded_bytes - uploaded;
   s.budget_violations += rf.over_pool && !over_pool ? 1 : 0;  // (a frame counted once)
   return platform::gl_check_error("Renderer::idle", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }

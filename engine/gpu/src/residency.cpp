@@ -138,6 +138,7 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
   upload_busy_ns_ = scene.streamer().uploader().busy_ns();
+  waited_upload_ = 0;
   if (options_.envmaps) {
     EnvMapOptions eo = options_.envmap;
     if (options_.deterministic) eo.target_ms = 0;
@@ -361,8 +362,21 @@ bool ResidencyController::has_work() const {
 }
 
 Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
-  TextureStreamer& st = scene_->streamer();
   if (options_.deterministic || options_.policy == TexturePolicy::Gold) return Error::Ok;
+  // The frame's draw is done and its pump ran: the wait uploads for the next frame's draw, in
+  // the next frame's budget (which begin_frame() then keeps), and its bytes are counted there.
+  engine_->start_upload_period();
+  const uint64_t uploaded = out->stream.uploaded_bytes;
+  const Error e = wait_until(until_ns, out);
+  const uint64_t in_wait = out->stream.uploaded_bytes - uploaded;
+  out->stream.uploaded_bytes = uploaded;
+  out->idle_uploaded_bytes += in_wait;
+  waited_upload_ += in_wait;
+  return e;
+}
+
+Error ResidencyController::wait_until(uint64_t until_ns, ResidencyFrame* out) {
+  TextureStreamer& st = scene_->streamer();
   // How often the wait looks for a finished read, and how long before `until_ns` its runs stop
   // (a unit begun before then may run on past it: idle_late_ms); the last of it is the loop's.
   constexpr uint64_t kPollNs = 500000;
@@ -389,7 +403,8 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
       // The wait is the caller's time, not the frame's slice: the runs go on until a poll
       // before `until_ns` (on the scheduler's clock).
       const uint64_t deadline = engine_->clock().now_ns() + (until_ns - kPollNs - now);
-      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms, true, deadline); e != Error::Ok)
+      if (Error e = run_after_draw(kIdle, out, &out->idle_ms, &out->idle_cpu_ms, true, deadline);
+          e != Error::Ok)
         return e;
       const uint64_t end = platform::monotonic_ns();
       if (end > until_ns) out->idle_late_ms = std::max(out->idle_late_ms, double(end - until_ns) / 1e6);
@@ -399,7 +414,8 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
           stage_ == stage && stage == Stage::Idle && st.io().taken() == taken && st.io().count() == queued;
       continue;
     }
-    std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(until_ns - kPollNs - now, kPollNs)));
+    std::this_thread::sleep_for(
+        std::chrono::nanoseconds(std::min<uint64_t>(until_ns - kPollNs - now, kPollNs)));
   }
 }
 
@@ -518,6 +534,8 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   const uint64_t start = platform::monotonic_ns();
   engine_->begin_frame();
   *out = ResidencyFrame{};
+  out->stream.uploaded_bytes = waited_upload_;  // the wait before this frame, in its budget
+  waited_upload_ = 0;
   if (Error e = update(out); e != Error::Ok) return e;
   const bool id_pass_ran = render_id_map(pvp, out);
   target.bind();

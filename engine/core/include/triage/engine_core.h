@@ -28,8 +28,13 @@ class EngineCore {
   void shutdown();
   bool initialized() const { return block_ != nullptr; }
 
-  // Start of a frame: the frame arena is reset and the per-frame upload budget restarts.
+  // Start of a frame: the frame arena is reset, and the per-frame upload budget restarts unless
+  // the wait before the frame has already started it (start_upload_period).
   void begin_frame();
+  // The next frame's upload budget, started after this frame's draw: the loop's wait for its
+  // display streams in it (ResidencyController::idle), so that what the wait uploads is drawn by
+  // the next frame and counted in its budget; begin_frame() then keeps it. Once per frame.
+  void start_upload_period();
   // End of a frame: the frame index advances. (The frame's time-sliced work is the residency
   // controller's, on its one TimeSliceScheduler: docs/architecture.md#time-slicing.)
   void end_frame();
@@ -60,6 +65,7 @@ class EngineCore {
   Budget elements_;
   GpuMemory gpu_;
   uint64_t frame_index_ = 0;
+  bool upload_period_started_ = false;  // by the wait before the next frame
 };
 
 }  // namespace triage

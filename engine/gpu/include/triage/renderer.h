@@ -105,6 +105,7 @@ struct RendererStats {
   double allocator_ms = 0;    // the last decision's allocator time
   double quality = 0;         // Q of the resident textures (0 = the gold standard's)
   double gap_bound = 0;       // how far the last decision may be from the optimum (METHOD.md §1)
+  // The frame's upload budget's use: what the wait before it (idle()) and the frame uploaded.
   uint64_t uploaded_bytes = 0;
   uint32_t envmaps_shown = 0;
   // Since create().
@@ -137,13 +138,14 @@ class Renderer {
   // InvalidState before set_camera.
   [[nodiscard]] Error draw();
   // Between frames, while the loop waits for its display (a game at a set rate): for up to
-  // `seconds` (at most an hour) the streaming takes each read as it arrives and issues its upload, so that the
-  // next draw() samples it, and the ID map the last frame rendered is treated and decided.
-  // The time is the caller's, apart from the frame's slice: the runs stop 0.5 ms before it is up
-  // (one begun before then may end past it: stats().idle_late_ms) and count in the last frame's
-  // idle_ms, not its manager_ms. It sleeps between them, and returns early once nothing is
-  // under way. Nothing before the first draw(), in deterministic runs, or for gold.
-  // InvalidArgument: negative or not finite.
+  // `seconds` (at most an hour) the streaming takes each read as it arrives and issues its
+  // upload, so that the next draw() samples it, and the ID map the last frame rendered is
+  // treated and decided. The time is the caller's, apart from the frame's slice: the runs stop
+  // 0.5 ms before it is up (one begun before then may end past it: stats().idle_late_ms) and
+  // count in the last frame's idle_ms, not its manager_ms; it sleeps between runs and returns
+  // early once nothing is under way. Its uploads are the next frame's: in that frame's upload
+  // budget and its uploaded_bytes. Nothing before the first draw(), in deterministic runs, or
+  // for gold. InvalidArgument: negative or not finite.
   [[nodiscard]] Error idle(double seconds);
   // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
   [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;

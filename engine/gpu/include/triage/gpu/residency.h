@@ -84,6 +84,9 @@ struct ResidencyFrame {
   // idle()'s runs while the loop waits after the frame: the caller's time, not the frame's slice
   // (not in manager_ms); how far past the time given its last run ended (0: in time).
   double idle_ms = 0, idle_cpu_ms = 0, idle_late_ms = 0;
+  // What the wait uploaded: from the next frame's upload budget, in the next frame's
+  // stream.uploaded_bytes (not in this frame's).
+  uint64_t idle_uploaded_bytes = 0;
   double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
   double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
@@ -159,7 +162,9 @@ class ResidencyController {
   // its runs go on until 0.5 ms before `until_ns` (a unit begun before then may end past it:
   // out->idle_late_ms), and their time is out->idle_ms / idle_cpu_ms, apart from the frame's
   // manager_ms. Returns once nothing is under way, or 0.5 ms before `until_ns` (the rest is
-  // the loop's); sleeps between runs.
+  // the loop's); sleeps between runs. Its uploads are the next frame's: taken from the next
+  // frame's upload budget (EngineCore::start_upload_period) and counted in that frame's
+  // stream.uploaded_bytes, and here in out->idle_uploaded_bytes.
   // Nothing in deterministic runs or for gold.
   [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
 
@@ -242,9 +247,12 @@ class ResidencyController {
   Error task_error_ = Error::Ok;         // the first error a task met this frame
   uint64_t io_busy_ns_ = 0;              // the workers' busy time at the last frame
   uint64_t upload_busy_ns_ = 0;          // the upload thread's, likewise
+  uint64_t waited_upload_ = 0;           // the last wait's uploads, the next frame's (idle)
   // The policy's decision from the treated ID map; coarser targets evicted at once, finer
   // ones loaded at once when `at_once` (steady mode, priming), else left to streaming.
   Error decide_and_apply(bool at_once, ResidencyFrame* out);
+  // idle()'s runs and sleeps until `until_ns`.
+  Error wait_until(uint64_t until_ns, ResidencyFrame* out);
   // A decision's target applied: evictions now; with `at_once` the loads too.
   Error apply_decision(bool at_once, ResidencyFrame* out);
   // Textures below their target into order_, most valuable first; returns how many.
@@ -282,9 +290,7 @@ class ResidencyController {
   void track_latency(uint64_t map_frame, ResidencyFrame* out);
   // The state the policy wants of texture t now (gold: every level), or kNotVisible; and
   // whether that level is resident (false when none is wanted).
-  uint32_t wanted_state(uint32_t t) const {
-    return options_.policy == TexturePolicy::Gold ? 0u : target_[t];
-  }
+  uint32_t wanted_state(uint32_t t) const { return options_.policy == TexturePolicy::Gold ? 0u : target_[t]; }
   bool at_wanted_level(uint32_t t) const;
   // The view probe (options_.view_probe): after the draw, this frame's residency recorded
   // and its pass rendered from `vp` into a free one of kViewPasses (none free: the frame is not
