@@ -7,12 +7,14 @@
 #include <GLES3/gl3.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -35,7 +37,7 @@ constexpr const char* kTool = "triage-view";
 void print_help() {
   std::printf(
       "usage: triage-view --pack P [the shared options below] [--time T] [--play]\n"
-      "                   [--no-hud]\n"
+      "                   [--no-hud] [--pace]\n"
       "                   [--frames N --screenshot PATH] [--stats PATH] [--keys LIST]\n"
       "  opens the pack in a window (SDL2: X11, Wayland, or KMSDRM on a board without a desktop);\n"
       "  a triage-run walk can be watched with the same shared options\n"
@@ -45,6 +47,8 @@ void print_help() {
       "  --time T         at T seconds of the path; --play plays it from there\n"
       "  --frames N       draw N frames, write the last to --screenshot PATH (PNG, with the HUD), exit\n"
       "  --stats PATH     at exit, the last frame's budgets and timings as JSON (what the HUD shows)\n"
+      "  --pace           30 frames a second, no faster (no vsync): the wait until 1/30 s after the\n"
+      "                   frame began goes to the streaming (Renderer::idle), then a sleep\n"
       "  --keys LIST      scripted input, injected as SDL key events: F:KEY presses KEY at frame F,\n"
       "                   F:+KEY holds it down from F, F:-KEY lets it go (KEY as SDL names it: V, W,\n"
       "                   Space, Left, ...), e.g. 2:+W,12:-W,14:V\n"
@@ -179,7 +183,7 @@ struct Args {
   std::vector<ScriptedKey> keys;
   uint32_t width = 1024, height = 768, frames = 0;
   double time = -1;
-  bool play = false, hud = true;
+  bool play = false, hud = true, pace = false;
 };
 
 int parse(int argc, char** argv, Args& a) {
@@ -203,6 +207,8 @@ int parse(int argc, char** argv, Args& a) {
       a.play = true;
     } else if (s == "--no-hud") {
       a.hud = false;
+    } else if (s == "--pace") {
+      a.pace = true;
     } else if (s == "--frames") {
       if (!cli::parse_u64(value(), &n) || n == 0 || n > 1000000)
         return cli::usage_error(kTool, "--frames must be in 1..1000000");
@@ -311,7 +317,7 @@ int main(int argc, char** argv) {
     SDL_Quit();
     return sdl_fail("cannot make a GLES 3 context");
   }
-  SDL_GL_SetSwapInterval(a.frames ? 0 : 1);
+  SDL_GL_SetSwapInterval(a.frames || a.pace ? 0 : 1);  // (--pace keeps the rate itself)
   int code = 0;
   {
     const RendererDesc& desc = a.rt.renderer_desc();
@@ -342,6 +348,11 @@ int main(int argc, char** argv) {
       float speed = 0.15f * std::max(r->scene_size(), 1e-3f);  // units a second
       uint32_t frame = 0, shots = 0;
       uint64_t last = platform::monotonic_ns();
+      // --pace: each frame shown no earlier than 1/30 s after the previous one began (a frame
+      // late by more does not make the next ones short); the wait is the streaming's
+      // (Renderer::idle), then a sleep for what it leaves.
+      constexpr uint64_t kPacedPeriodNs = 1000000000ull / 30;
+      double idle_ms_total = 0, wait_ms_total = 0;
       std::vector<uint8_t> pixels;
       // Keys held down, from the events (the window's and --keys' alike).
       bool held[SDL_NUM_SCANCODES] = {};
@@ -490,6 +501,20 @@ int main(int argc, char** argv) {
           }
           std::printf("wrote %s (%dx%d, frame %u)\n", file.c_str(), dw, dh, frame);
         }
+        if (a.pace) {
+          const uint64_t due = now + kPacedPeriodNs;
+          const uint64_t w0 = platform::monotonic_ns();
+          if (due > w0) {
+            if (Error e = r->idle(double(due - w0) / 1e9); e != Error::Ok) {
+              code = cli::fail(kTool, "idle", e);
+              break;
+            }
+            idle_ms_total += r->stats().idle_ms;
+            const uint64_t w1 = platform::monotonic_ns();
+            if (due > w1) std::this_thread::sleep_for(std::chrono::nanoseconds(due - w1));
+            wait_ms_total += double(platform::monotonic_ns() - w0) / 1e6;
+          }
+        }
         SDL_GL_SwapWindow(window);
         if (last_frame) break;
       }
@@ -523,7 +548,11 @@ int main(int argc, char** argv) {
             {"visible_texture_frames", s.visible_texture_frames},
             {"pop_texture_frames", s.pop_texture_frames},
             {"gap_bound", s.gap_bound},
-            {"budget_violations", s.budget_violations}};
+            {"budget_violations", s.budget_violations},
+            {"paced", a.pace},
+            {"idle_ms_total", idle_ms_total},  // --pace: the texture work in the waits
+            {"wait_ms_total", wait_ms_total},  // and the waits
+            {"waits_late", s.waits_late}};
         const std::string text = j.dump(2) + "\n";
         std::string d;
         if (Error e = platform::write_file_atomic(a.stats, text.data(), text.size(), &d); e != Error::Ok)
