@@ -208,18 +208,20 @@ TEST_F(Viewer, TheGameLoopOpensAWindowWhereThereIsADisplayAndStaysHeadlessElsewh
   EXPECT_NE(headless.output.find("done: 31 frames"), std::string::npos) << headless.output;
 }
 
-// --pace: the viewer keeps to 30 frames a second and gives each frame's wait to Renderer::idle,
-// where the ID map is treated and the streaming goes on (as triage-game-loop --pace). A small
-// frame, so that even a sanitizer build leaves most of each 33 ms to the wait.
+// --pace: the viewer keeps to --fps frames a second and gives each frame's wait to
+// Renderer::idle, where the ID map is treated and the streaming goes on (as triage-game-loop
+// --pace). 5 frames a second and a small frame, so that even a sanitizer build, whose frames
+// here can take more than 33 ms, leaves most of each 200 ms to the wait.
 TEST_F(Viewer, APacedViewerStreamsInItsWaits) {
   const RunResult paced = viewer(
-      "--path walk --time 4 --frames 30 --no-hud --width 160 --height 120 --texture-pool-mib 1 --pace "
+      "--path walk --time 4 --frames 12 --fps 5 --no-hud --width 160 --height 120 --texture-pool-mib 1 "
+      "--pace "
       "--stats " +
       (*dir_ / "paced.json"));
   ASSERT_EQ(paced.status, 0) << paced.output;
   const nlohmann::json p = nlohmann::json::parse(slurp(dir_->path / "paced.json"));
   EXPECT_TRUE(p["paced"].get<bool>());
-  EXPECT_GT(p["wait_ms_total"].get<double>(), 100.0) << "29 waits of up to 33 ms";
+  EXPECT_GT(p["wait_ms_total"].get<double>(), 300.0) << "11 waits of up to 200 ms";
   EXPECT_GT(p["idle_ms_total"].get<double>(), 0.0) << "texture work in the waits";
   EXPECT_EQ(p["budget_violations"], 0);
   const RunResult plain = viewer(

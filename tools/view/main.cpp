@@ -37,7 +37,7 @@ constexpr const char* kTool = "triage-view";
 void print_help() {
   std::printf(
       "usage: triage-view --pack P [the shared options below] [--time T] [--play]\n"
-      "                   [--no-hud] [--pace]\n"
+      "                   [--no-hud] [--pace] [--fps F]\n"
       "                   [--frames N --screenshot PATH] [--stats PATH] [--keys LIST]\n"
       "  opens the pack in a window (SDL2: X11, Wayland, or KMSDRM on a board without a desktop);\n"
       "  a triage-run walk can be watched with the same shared options\n"
@@ -47,8 +47,10 @@ void print_help() {
       "  --time T         at T seconds of the path; --play plays it from there\n"
       "  --frames N       draw N frames, write the last to --screenshot PATH (PNG, with the HUD), exit\n"
       "  --stats PATH     at exit, the last frame's budgets and timings as JSON (what the HUD shows)\n"
-      "  --pace           30 frames a second, no faster (no vsync): the wait until 1/30 s after the\n"
+      "  --pace           F frames a second, no faster (no vsync): the wait until 1/F s after the\n"
       "                   frame began goes to the streaming (Renderer::idle), then a sleep\n"
+      "  --fps F          the rate of --pace and the path time a --frames frame advances, 1/F s\n"
+      "                   (1..240, default 30)\n"
       "  --keys LIST      scripted input, injected as SDL key events: F:KEY presses KEY at frame F,\n"
       "                   F:+KEY holds it down from F, F:-KEY lets it go (KEY as SDL names it: V, W,\n"
       "                   Space, Left, ...), e.g. 2:+W,12:-W,14:V\n"
@@ -183,6 +185,7 @@ struct Args {
   std::vector<ScriptedKey> keys;
   uint32_t width = 1024, height = 768, frames = 0;
   double time = -1;
+  double fps = 30;  // --fps: --pace's rate, and --frames' path time per frame
   bool play = false, hud = true, pace = false;
 };
 
@@ -209,6 +212,9 @@ int parse(int argc, char** argv, Args& a) {
       a.hud = false;
     } else if (s == "--pace") {
       a.pace = true;
+    } else if (s == "--fps") {
+      if (!cli::parse_number(value(), 1, 240, &a.fps))
+        return cli::usage_error(kTool, "--fps must be in 1..240");
     } else if (s == "--frames") {
       if (!cli::parse_u64(value(), &n) || n == 0 || n > 1000000)
         return cli::usage_error(kTool, "--frames must be in 1..1000000");
@@ -348,17 +354,17 @@ int main(int argc, char** argv) {
       float speed = 0.15f * std::max(r->scene_size(), 1e-3f);  // units a second
       uint32_t frame = 0, shots = 0;
       uint64_t last = platform::monotonic_ns();
-      // --pace: each frame shown no earlier than 1/30 s after the previous one began (a frame
+      // --pace: each frame shown no earlier than 1/F s after the previous one began (a frame
       // late by more does not make the next ones short); the wait is the streaming's
       // (Renderer::idle), then a sleep for what it leaves.
-      constexpr uint64_t kPacedPeriodNs = 1000000000ull / 30;
+      const uint64_t paced_period_ns = uint64_t(1e9 / a.fps);
       double idle_ms_total = 0, wait_ms_total = 0;
       std::vector<uint8_t> pixels;
       // Keys held down, from the events (the window's and --keys' alike).
       bool held[SDL_NUM_SCANCODES] = {};
       while (!quit) {
         const uint64_t now = platform::monotonic_ns();
-        const float dt = a.frames ? 1.0f / 30.0f : std::min(0.1f, float(double(now - last) / 1e9));
+        const float dt = a.frames ? float(1.0 / a.fps) : std::min(0.1f, float(double(now - last) / 1e9));
         last = now;
         for (const ScriptedKey& k : a.keys) {
           if (k.frame != frame) continue;
@@ -502,7 +508,7 @@ int main(int argc, char** argv) {
           std::printf("wrote %s (%dx%d, frame %u)\n", file.c_str(), dw, dh, frame);
         }
         if (a.pace) {
-          const uint64_t due = now + kPacedPeriodNs;
+          const uint64_t due = now + paced_period_ns;
           const uint64_t w0 = platform::monotonic_ns();
           if (due > w0) {
             if (Error e = r->idle(double(due - w0) / 1e9); e != Error::Ok) {
