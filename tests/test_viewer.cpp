@@ -221,7 +221,7 @@ TEST_F(Viewer, APacedViewerStreamsInItsWaits) {
   ASSERT_EQ(paced.status, 0) << paced.output;
   const nlohmann::json p = nlohmann::json::parse(slurp(dir_->path / "paced.json"));
   EXPECT_TRUE(p["paced"].get<bool>());
-  EXPECT_GT(p["wait_ms_total"].get<double>(), 300.0) << "11 waits of up to 200 ms";
+  EXPECT_GT(p["wait_ms_total"].get<double>(), 300.0) << "12 waits of up to 200 ms";
   EXPECT_GT(p["idle_ms_total"].get<double>(), 0.0) << "texture work in the waits";
   EXPECT_EQ(p["budget_violations"], 0);
   const RunResult plain = viewer(
