@@ -138,7 +138,6 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
   upload_busy_ns_ = scene.streamer().uploader().busy_ns();
-  waited_upload_ = 0;
   if (options_.envmaps) {
     EnvMapOptions eo = options_.envmap;
     if (options_.deterministic) eo.target_ms = 0;
@@ -371,7 +370,6 @@ Error ResidencyController::idle(uint64_t until_ns, ResidencyFrame* out) {
   const uint64_t in_wait = out->stream.uploaded_bytes - uploaded;
   out->stream.uploaded_bytes = uploaded;
   out->idle_uploaded_bytes += in_wait;
-  waited_upload_ += in_wait;
   return e;
 }
 
@@ -534,8 +532,9 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   const uint64_t start = platform::monotonic_ns();
   engine_->begin_frame();
   *out = ResidencyFrame{};
-  out->stream.uploaded_bytes = waited_upload_;  // the wait before this frame, in its budget
-  waited_upload_ = 0;
+  // The wait before this frame uploaded in its budget, which begin_frame() kept (the streamer
+  // is the budget's one taker): those bytes are this frame's.
+  out->stream.uploaded_bytes = engine_->upload().used();
   if (Error e = update(out); e != Error::Ok) return e;
   const bool id_pass_ran = render_id_map(pvp, out);
   target.bind();

@@ -247,7 +247,6 @@ class ResidencyController {
   Error task_error_ = Error::Ok;         // the first error a task met this frame
   uint64_t io_busy_ns_ = 0;              // the workers' busy time at the last frame
   uint64_t upload_busy_ns_ = 0;          // the upload thread's, likewise
-  uint64_t waited_upload_ = 0;           // the last wait's uploads, the next frame's (idle)
   // The policy's decision from the treated ID map; coarser targets evicted at once, finer
   // ones loaded at once when `at_once` (steady mode, priming), else left to streaming.
   Error decide_and_apply(bool at_once, ResidencyFrame* out);
