@@ -1625,10 +1625,16 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
     uint64_t samples = 0;
     double idle_ms = 0, idle_cpu_ms = 0;
     bool over_budget = false;
-    // Ten frames looking away from the wall, then turned to it from 3 m, until the wall is at its
-    // level (back to back, the streaming's pace is the machine's: up to 60 frames).
-    for (int f = 0;
-         f < 60 && !(f > 11 && w.scene.streamer().resident_first(wall) <= approx_level(rc.target()[wall]));
+    // Ten frames looking away from the wall, then turned to it from 3 m, until a latency sample
+    // came and the wall is at its level (back to back, the streaming's pace and the ID map's are
+    // the machine's: frames go on for up to 30 s, more_frames; on a loaded machine 60 frames
+    // were seen to go by without the wall's latency sample).
+    for (uint32_t f = 0;
+         more_frames(f,
+                     [&] {
+                       return !(f > 11 && samples > 0 &&
+                                w.scene.streamer().resident_first(wall) <= approx_level(rc.target()[wall]));
+                     });
          ++f) {
       gpu::ResidencyFrame rf =
           w.frame(rc, view(w, {0, 0, 3}, f < 10 ? glm::vec3{0, 0, 10} : glm::vec3{0, -0.3f, 0}));
