@@ -1,4 +1,4 @@
-// Soak (docs/robustness.md): 20 000 frames of random camera motion through the texture
+// Soak (docs/robustness.md): 20 000 frames (more while the GL driver still compiles) of random camera motion through the texture
 // manager's test scene at a tight texture budget, with its two glossy objects' environment
 // maps for one slot: no budget violation, no C++ heap allocation after warm-up, and memory
 // flat: the floor of the heap in use with the GL work finished, sampled every 1 000 frames,
@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -22,6 +23,7 @@
 #include "support/alloc_counter.h"
 #include "support/residency_world.h"
 #include "support/test_scene.h"
+#include "support/watchdog.h"
 #include "triage/platform/egl_context.h"
 
 using namespace triage;
@@ -97,15 +99,23 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   long peak_1k = 0, rss_1k = 0, peak_20k = 0, rss_20k = 0, peak_base = 0, rss_base = 0;
   long heap_max = 0;  // the heap in use after any frame, its GL work not waited for
   Settled base, end;
+  // At least kFrames; and the memory is judged over two windows of kWindow samples after the
+  // driver's last shader compile, so the run goes on until 2·kWindow samples have followed it
+  // (llvmpipe met a new state as late as frame 19 915 in one run of five), kMaxFrames at most.
+  constexpr uint32_t kFrames = 20000, kMaxFrames = 40000, kWarmup = 1000;
   // The settled heap every 1 000 frames from the warm-up on (no allocation: a fixed array).
   constexpr uint32_t kEvery = 1000, kWindow = 5;
-  long heap_at[20000 / kEvery + 2] = {};
+  long heap_at[kMaxFrames / kEvery + 2] = {};
   uint32_t samples = 0, first_sample = 0;
   uint64_t driver_seen = 0;
   uint32_t base_frame = 0;
-  constexpr uint32_t kFrames = 20000, kWarmup = 1000;
-  static_assert(kFrames / kEvery + 2 <= sizeof heap_at / sizeof heap_at[0]);
-  for (uint32_t f = 0; f < kFrames; ++f) {
+  // A frame that does not end within two minutes (it takes milliseconds): the stacks, then abort.
+  test::Watchdog watchdog("soak", 120);
+  const auto t_start = std::chrono::steady_clock::now();
+  uint32_t frames = 0;
+  for (uint32_t f = 0; f < kFrames || (f < kMaxFrames && f < base_frame + 2 * kWindow * kEvery); ++f) {
+    watchdog.tick(f);
+    frames = f + 1;
     if (f % 60 == 0) {
       eye_to = inside();
       at_to = inside();
@@ -142,7 +152,9 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
     violations += w.engine.gpu().peak() > w.engine.gpu().limit() ? 1 : 0;
     decisions += rf.decided ? 1 : 0;
     maps += rf.env.maps_completed;
-    if (f % 2000 == 0) std::fprintf(stderr, "\r[soak] frame %u/%u   ", f, kFrames);
+    if (f % 2000 == 0)
+      std::fprintf(stderr, "[soak] frame %u/%u after %.0f s\n", f, kFrames,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count());
   }
   test::AllocCounter::stop();
   cxx_after_warmup = test::AllocCounter::new_count();
@@ -170,25 +182,25 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   std::printf(
       "\nsoak: %u frames, %u decisions, %u maps made; C++ allocations after frame %u: %llu (the GL driver's "
       "own: %llu); mallocs with no GL driver on the stack: %llu\n",
-      kFrames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup),
+      frames, decisions, maps, kWarmup, static_cast<unsigned long long>(cxx_after_warmup),
       static_cast<unsigned long long>(driver_after_warmup), static_cast<unsigned long long>(own_mallocs));
   std::printf(
       "peak RSS at frame %u: %ld KiB (RSS %ld KiB); after the driver's last shader compile (frame %u): "
       "%ld KiB; at frame %u: %ld KiB (RSS %ld KiB)\n",
-      kWarmup, peak_1k, rss_1k, base_frame, peak_base, kFrames, peak_20k, rss_20k);
+      kWarmup, peak_1k, rss_1k, base_frame, peak_base, frames, peak_20k, rss_20k);
   std::printf(
       "with the GL work finished, at frame %u and at frame %u: heap in use %ld and %ld KiB, RSS %ld and %ld "
       "KiB; "
       "its floor over the first and the last %u samples (every %u frames): %ld and %ld KiB; the heap in use "
       "after a frame, not waited for, at most %ld KiB\n",
-      base_frame, kFrames, base.heap, end.heap, base.rss, end.rss, kWindow, kEvery, floor_first, floor_last,
+      base_frame, frames, base.heap, end.heap, base.rss, end.rss, kWindow, kEvery, floor_first, floor_last,
       heap_max);
   EXPECT_EQ(violations, 0u);
   EXPECT_EQ(cxx_after_warmup, 0u);
   if (test::AllocCounter::counts_malloc()) {
     EXPECT_EQ(own_mallocs, 0u) << "the loop's threads malloc only inside the GL driver's calls";
   }
-  EXPECT_GT(decisions, kFrames / 2) << "an ID map treated and decided nearly every frame";
+  EXPECT_GT(decisions, frames / 2) << "an ID map treated and decided nearly every frame";
   EXPECT_GT(peak_1k, 0);
   // Flat, from the driver's last shader compile on (frame 1000 if none; the compiles are the
   // driver's, counted above, apart): the settled heap's floor grows by less than 1 MiB between
@@ -199,6 +211,6 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   // the frames that bin the most); it stays within that transient over the settled heap.
   EXPECT_LT(floor_last - floor_first, 1024) << "KiB";
   EXPECT_LT(peak_20k - peak_base, std::max(4096L, heap_max - base.heap)) << "KiB";
-  EXPECT_LT(base_frame, kFrames - 2000)
-      << "the driver kept compiling to the end: too short a window to judge";
+  EXPECT_GE(frames - base_frame, 2 * kWindow * kEvery)
+      << "the driver compiled at frame " << base_frame << " of " << frames << ": too short a window to judge";
 }
