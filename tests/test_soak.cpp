@@ -1,10 +1,10 @@
-// Soak (docs/robustness.md): 20 000 frames (more while the GL driver still compiles) of random camera motion through the texture
-// manager's test scene at a tight texture budget, with its two glossy objects' environment
-// maps for one slot: no budget violation, no C++ heap allocation after warm-up, and memory
-// flat: the floor of the heap in use with the GL work finished, sampled every 1 000 frames,
-// the same over the last 5 000 frames as over the first after warm-up, and the peak RSS within
-// the GL driver's transient (printed). Labelled `soak` (release builds only: under the
-// sanitizers it would take an hour).
+// Soak (docs/robustness.md): 20 000 frames (more while the GL driver still compiles) of
+// random camera motion through the texture manager's test scene at a tight texture budget,
+// with its two glossy objects' environment maps for one slot: no budget violation, no C++ heap
+// allocation after warm-up, and memory flat: the floor of the heap in use with the GL work
+// finished, sampled every 1 000 frames, the same over the last 5 000 frames as over the first
+// after the driver's last shader compile, and the peak RSS within the GL driver's transient
+// (printed). Labelled `soak` (release builds only: under the sanitizers it would take an hour).
 #include <gtest/gtest.h>
 
 #include <GLES3/gl3.h>
