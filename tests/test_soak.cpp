@@ -69,6 +69,9 @@ Settled settled() {
 }  // namespace
 
 TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
+  // Two minutes without progress (the cook and the set-up take seconds, a frame milliseconds):
+  // every thread's stack, then abort. Ticks with the frame index, from the first frame on.
+  test::Watchdog watchdog("soak", 120);
   platform::HeadlessGl gl;
   ASSERT_EQ(gl.create(), Error::Ok) << "no headless GLES 3 context";
   const std::string pack = test::cooked_pack();
@@ -109,8 +112,6 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   uint32_t samples = 0, first_sample = 0;
   uint64_t driver_seen = 0;
   uint32_t base_frame = 0;
-  // A frame that does not end within two minutes (it takes milliseconds): the stacks, then abort.
-  test::Watchdog watchdog("soak", 120);
   const auto t_start = std::chrono::steady_clock::now();
   uint32_t frames = 0;
   for (uint32_t f = 0; f < kFrames || (f < kMaxFrames && f < base_frame + 2 * kWindow * kEvery); ++f) {

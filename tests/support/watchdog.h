@@ -67,8 +67,12 @@ class Watchdog {
       still = t == seen ? still + 1 : 0;
       seen = t;
       if (still < stall_s_) continue;
-      std::fprintf(stderr, "\n[%s] no progress for %d s after %llu: every thread's stack follows\n", what_,
-                   stall_s_, static_cast<unsigned long long>(at_.load(std::memory_order_relaxed)));
+      if (t == 0)
+        std::fprintf(stderr, "\n[%s] no progress for %d s from the start: every thread's stack follows\n",
+                     what_, stall_s_);
+      else
+        std::fprintf(stderr, "\n[%s] no progress for %d s after %llu: every thread's stack follows\n", what_,
+                     stall_s_, static_cast<unsigned long long>(at_.load(std::memory_order_relaxed)));
       std::fflush(stderr);
       dump_stacks();
       std::abort();
