@@ -1704,6 +1704,55 @@ TEST_F(Residency, TheWaitUploadsInTheNextFramesBudget) {
   EXPECT_GT(2 * in_waits, in_frames) << "the waits, first in each frame's budget, uploaded most of it";
 }
 
+// A frame draws what the upload thread finished after the frame's update, while its ID pass
+// rendered: frames back to back (no wait between them), the camera gliding between random
+// points at a 1 MiB pool (the scene has ~7 MiB of textures) and 256 KiB a frame, apply such
+// levels just before their draw (without that step they would wait for the next frame's
+// update). Deterministic runs apply nothing there: their update waited for every upload.
+TEST_F(Residency, AFrameDrawsTheLevelsFinishedWhileItsIdPassRendered) {
+  for (const bool deterministic : {false, true}) {
+    World w;
+    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;  // the mechanism, not this machine's speed
+    constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;
+    open(w, kPool, kUpload, false);
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o = options(kPool);
+    o.envmaps = false;
+    o.deterministic = deterministic;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    std::mt19937 rng(36);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    const Aabb box = w.scene.bounds();
+    auto inside = [&] { return box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng)); };
+    glm::vec3 eye = inside(), at = inside(), eye_to = eye, at_to = at;
+    ASSERT_EQ(rc.prime(view(w, eye, at)), Error::Ok);
+    uint32_t levels = 0, before_draw = 0, frames_with = 0;
+    constexpr int kFrames = 300;
+    for (int f = 0; f < kFrames; ++f) {
+      if (f % 30 == 0) {
+        eye_to = inside();
+        at_to = inside();
+      }
+      eye += 0.1f * (eye_to - eye);
+      at += 0.1f * (at_to - at);
+      if (glm::length(at - eye) < 1e-3f) at = eye + glm::vec3(0, 0, -1);
+      const gpu::ResidencyFrame rf = w.frame(rc, view(w, eye, at));
+      EXPECT_LE(rf.levels_before_draw, rf.stream.levels_completed);
+      levels += rf.stream.levels_completed;
+      before_draw += rf.levels_before_draw;
+      frames_with += rf.levels_before_draw > 0 ? 1 : 0;
+    }
+    std::printf("%s: %u levels completed, %u of them just before the draw, in %u frames of %d\n",
+                deterministic ? "deterministic" : "real time", levels, before_draw, frames_with, kFrames);
+    ASSERT_GT(levels, 20u) << "the walk streamed all along";
+    if (deterministic)
+      EXPECT_EQ(before_draw, 0u);
+    else
+      EXPECT_GT(frames_with, 0u) << "no frame drew a level that finished during its ID pass";
+  }
+}
+
 // The environment maps are ranked by the latest treated map, also when the wait after a frame
 // treated it (idle): glossy boxes that come into view get their maps in a paced loop.
 TEST_F(Residency, AMapTreatedInTheWaitRanksTheEnvironmentMaps) {

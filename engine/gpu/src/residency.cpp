@@ -537,6 +537,7 @@ Error ResidencyController::run_frame(platform::RenderTarget& target, const glm::
   out->stream.uploaded_bytes = engine_->upload().used();
   if (Error e = update(out); e != Error::Ok) return e;
   const bool id_pass_ran = render_id_map(pvp, out);
+  apply_before_draw(out);
   target.bind();
   const SceneStats st = scene_->draw(vp, draw.culling, draw.edges, draw.debug);
   if (stats) *stats = st;
@@ -636,6 +637,19 @@ void ResidencyController::read_view(bool id_pass_ran, ResidencyFrame* out) {
   out->view_below = c.below;
   out->view_observed = c.observed;
   out->view_probe_ms += ms_since(t0);
+}
+
+void ResidencyController::apply_before_draw(ResidencyFrame* out) {
+  if (options_.deterministic || options_.policy == TexturePolicy::Gold) return;
+  const Stopwatch w;
+  const uint32_t levels = out->stream.levels_completed;
+  scene_->streamer().apply_finished(&out->stream);
+  out->levels_before_draw = out->stream.levels_completed - levels;
+  out->manager_ms += w.ms();
+  out->manager_cpu_ms += w.cpu_ms();
+  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->over_slice = out->manager_ms > slice_ms;
+  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
 }
 
 bool ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {

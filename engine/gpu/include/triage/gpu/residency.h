@@ -87,6 +87,9 @@ struct ResidencyFrame {
   // What the wait uploaded: from the next frame's upload budget, in the next frame's
   // stream.uploaded_bytes (not in this frame's).
   uint64_t idle_uploaded_bytes = 0;
+  // Levels the upload thread finished after the update, while the ID pass rendered, applied
+  // just before the draw, which samples them (in stream.levels_completed too).
+  uint32_t levels_before_draw = 0;
   double io_busy_ms = 0;      // the I/O workers' reading and decompressing since the last frame (all of them)
   double upload_busy_ms = 0;  // the upload thread's GL work since the last frame (0 when it runs inline)
   // The ID pass's submission and read-back start. On llvmpipe glReadPixels into a buffer
@@ -141,6 +144,10 @@ class ResidencyController {
   // frame buffer bound.
   // True when the pass ran this frame (every options.id_map_interval frames).
   bool render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
+  // Just before the draw: what the upload thread finished since the update (while the ID pass
+  // rendered) applies, so this frame's draw samples it; its time is the texture work's
+  // (manager_ms). Nothing in deterministic runs (the update waited for every upload).
+  void apply_before_draw(ResidencyFrame* out);
 
   // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
   // ranking and refresh steps (their allowance set from the previous run_frame's time), the ID

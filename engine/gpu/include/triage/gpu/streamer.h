@@ -150,6 +150,9 @@ class TextureStreamer {
   // Waits for every upload issued and applies them (tests that read GL's state, a loading
   // screen). Read errors are counted in `stats`.
   void finish_uploads(StreamStats* stats);
+  // What the uploader has finished applies now, without waiting (levels complete, replacements
+  // swapped in, storages freed): before a draw, so that the draw samples it.
+  void apply_finished(StreamStats* stats) { apply_done(stats); }
 
   // Coarser in the current format, now (waits for the copy; no upload when the GPU copies): new storage for
   // levels first..L, the old freed. Where the pool cannot hold both for the instant of the
