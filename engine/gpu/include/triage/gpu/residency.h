@@ -144,16 +144,13 @@ class ResidencyController {
   // frame buffer bound.
   // True when the pass ran this frame (every options.id_map_interval frames).
   bool render_id_map(const glm::mat4& prediction_view_projection, ResidencyFrame* out);
-  // Just before the draw: what the upload thread finished since the update (while the ID pass
-  // rendered) applies, so this frame's draw samples it; its time is the texture work's
-  // (manager_ms). Nothing in deterministic runs (the update waited for every upload).
-  void apply_before_draw(ResidencyFrame* out);
 
   // One whole frame as the engine runs it: begin_frame, update(), the environment maps'
   // ranking and refresh steps (their allowance set from the previous run_frame's time), the ID
-  // pass from `prediction_view_projection`, the scene drawn into `target` from
-  // `view_projection`, the pump, end_frame (and glFinish with options.finish_frames, before the
-  // pump). The walkthrough, the comparison and the tests all run this.
+  // pass from `prediction_view_projection`, what the upload thread finished meanwhile applied,
+  // the scene drawn into `target` from `view_projection`, the view probe, the pump, end_frame
+  // (and glFinish with options.finish_frames, before the pump). The walkthrough, the comparison
+  // and the tests all run this.
   struct Draw {
     bool culling = true, edges = false;
     DebugView debug = DebugView::None;
@@ -310,6 +307,10 @@ class ResidencyController {
   std::vector<uint8_t> view_ok_, view_on_;  // [textures]
   void probe_view(const glm::mat4& vp, bool culling, ResidencyFrame* out);
   void read_view(bool id_pass_ran, ResidencyFrame* out);
+  // Just before the draw: what the upload thread finished since the update (while the ID pass
+  // rendered) applies, so this frame's draw samples it; its time is the texture work's
+  // (manager_ms). Nothing in deterministic runs or for gold (the update waited for every upload).
+  void apply_before_draw(ResidencyFrame* out);
 };
 
 }  // namespace triage::gpu
