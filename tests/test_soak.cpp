@@ -104,7 +104,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   Settled base, end;
   // At least kFrames; and the memory is judged over two windows of kWindow samples after the
   // driver's last shader compile, so the run goes on until 2·kWindow samples have followed it
-  // (llvmpipe met a new state as late as frame 19 915 in one run of five), kMaxFrames at most.
+  // (llvmpipe met a new state as late as frame 19 915 in one of four runs), kMaxFrames at most.
   constexpr uint32_t kFrames = 20000, kMaxFrames = 40000, kWarmup = 1000;
   // The settled heap every 1 000 frames from the warm-up on (no allocation: a fixed array).
   constexpr uint32_t kEvery = 1000, kWindow = 5;
