@@ -347,9 +347,7 @@ Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, d
   if (!wait) {  // the frame's slice (the wait's runs have their own time, the caller's)
     out->manager_ms += wall;
     out->manager_cpu_ms += cpu;
-    const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
-    out->over_slice = out->manager_ms > slice_ms;
-    out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+    mark_over_slice(out);
   }
   out->resident_bytes = scene_->streamer().resident_bytes();
   out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
@@ -484,9 +482,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   track_latency(~0ull, out);
   out->manager_ms += tail.ms();
   out->manager_cpu_ms += tail.cpu_ms();
-  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
-  out->over_slice = out->manager_ms > slice_ms;
-  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+  mark_over_slice(out);
   const uint64_t busy = st.io().busy_ns();
   out->io_busy_ms = double(busy - io_busy_ns_) / 1e6;
   io_busy_ns_ = busy;
@@ -639,17 +635,21 @@ void ResidencyController::read_view(bool id_pass_ran, ResidencyFrame* out) {
   out->view_probe_ms += ms_since(t0);
 }
 
+void ResidencyController::mark_over_slice(ResidencyFrame* out) const {
+  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
+  out->over_slice = out->manager_ms > slice_ms;
+  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+}
+
 void ResidencyController::apply_before_draw(ResidencyFrame* out) {
   if (options_.deterministic || options_.policy == TexturePolicy::Gold) return;
   const Stopwatch w;
   const uint32_t levels = out->stream.levels_completed;
-  scene_->streamer().apply_finished(&out->stream);
+  scene_->streamer().apply_done(&out->stream);
   out->levels_before_draw = out->stream.levels_completed - levels;
   out->manager_ms += w.ms();
   out->manager_cpu_ms += w.cpu_ms();
-  const double slice_ms = double(engine_->desc().allocator_slice_us) / 1000.0;
-  out->over_slice = out->manager_ms > slice_ms;
-  out->over_slice_cpu = out->manager_cpu_ms > slice_ms;
+  mark_over_slice(out);
 }
 
 bool ResidencyController::render_id_map(const glm::mat4& vp, ResidencyFrame* out) {

@@ -311,6 +311,8 @@ class ResidencyController {
   // rendered) applies, so this frame's draw samples it; its time is the texture work's
   // (manager_ms). Nothing in deterministic runs or for gold (the update waited for every upload).
   void apply_before_draw(ResidencyFrame* out);
+  // over_slice / over_slice_cpu from the frame's texture work so far (manager_ms, manager_cpu_ms).
+  void mark_over_slice(ResidencyFrame* out) const;
 };
 
 }  // namespace triage::gpu

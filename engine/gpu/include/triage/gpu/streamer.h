@@ -150,9 +150,10 @@ class TextureStreamer {
   // Waits for every upload issued and applies them (tests that read GL's state, a loading
   // screen). Read errors are counted in `stats`.
   void finish_uploads(StreamStats* stats);
-  // What the uploader has finished applies now, without waiting (levels complete, replacements
-  // swapped in, storages freed): before a draw, so that the draw samples it.
-  void apply_finished(StreamStats* stats) { apply_done(stats); }
+  // What the uploader has finished applies now, in order, without waiting (levels complete,
+  // replacements swapped in, storages freed): stream() does it, and the controller again just
+  // before the draw, so that the draw samples it.
+  void apply_done(StreamStats* stats);
 
   // Coarser in the current format, now (waits for the copy; no upload when the GPU copies): new storage for
   // levels first..L, the old freed. Where the pool cannot hold both for the instant of the
@@ -246,8 +247,7 @@ class TextureStreamer {
   // every row is issued (the level is complete when its Level event applies).
   Error issue_rows(uint32_t t, Storage& s, const uint8_t* data, uint32_t* rows, uint64_t limit,
                    const SliceContext* slice, bool progress, bool* done, StreamStats* stats);
-  // Events the uploader has run, applied in order; drain(): all of them, waiting.
-  void apply_done(StreamStats* stats);
+  // Every event applied, waiting for the uploader (apply_done() applies those it has run).
   void drain(StreamStats* stats);
   // What the uploader has done applies. `wait` (deterministic): drain() first, so that how far
   // the upload thread got never decides what applies, and every read taken so far retires, so
