@@ -1721,29 +1721,19 @@ TEST_F(Residency, AFrameDrawsTheLevelsFinishedWhileItsIdPassRendered) {
     o.deterministic = deterministic;
     std::string detail;
     ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
-    std::mt19937 rng(36);
-    std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    const Aabb box = w.scene.bounds();
-    auto inside = [&] { return box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng)); };
-    glm::vec3 eye = inside(), at = inside(), eye_to = eye, at_to = at;
-    ASSERT_EQ(rc.prime(view(w, eye, at)), Error::Ok);
+    test::RandomGlide glide(w.scene.bounds(), 36, 30, 0.1f);
+    ASSERT_EQ(rc.prime(view(w, glide.eye, glide.at)), Error::Ok);
     uint32_t levels = 0, before_draw = 0, frames_with = 0;
-    constexpr int kFrames = 300;
-    for (int f = 0; f < kFrames; ++f) {
-      if (f % 30 == 0) {
-        eye_to = inside();
-        at_to = inside();
-      }
-      eye += 0.1f * (eye_to - eye);
-      at += 0.1f * (at_to - at);
-      if (glm::length(at - eye) < 1e-3f) at = eye + glm::vec3(0, 0, -1);
-      const gpu::ResidencyFrame rf = w.frame(rc, view(w, eye, at));
+    constexpr uint32_t kFrames = 300;
+    for (uint32_t f = 0; f < kFrames; ++f) {
+      glide.step(f);
+      const gpu::ResidencyFrame rf = w.frame(rc, view(w, glide.eye, glide.at));
       EXPECT_LE(rf.levels_before_draw, rf.stream.levels_completed);
       levels += rf.stream.levels_completed;
       before_draw += rf.levels_before_draw;
       frames_with += rf.levels_before_draw > 0 ? 1 : 0;
     }
-    std::printf("%s: %u levels completed, %u of them just before the draw, in %u frames of %d\n",
+    std::printf("%s: %u levels completed, %u of them just before the draw, in %u frames of %u\n",
                 deterministic ? "deterministic" : "real time", levels, before_draw, frames_with, kFrames);
     ASSERT_GT(levels, 20u) << "the walk streamed all along";
     if (deterministic)

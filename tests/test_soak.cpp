@@ -91,12 +91,8 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   std::string detail;
   ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
   ASSERT_EQ(rc.envmaps().glossy_count(), 2u);
-  std::mt19937 rng(2026);
-  const Aabb box = w.scene.bounds();
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  auto inside = [&] { return box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng)); };
   // Smooth random motion: the eye and the target glide towards new random points.
-  glm::vec3 eye = inside(), at = inside(), eye_to = inside(), at_to = inside();
+  test::RandomGlide glide(w.scene.bounds(), 2026, 60, 0.05f);
   uint32_t violations = 0, decisions = 0, maps = 0;
   uint64_t cxx_after_warmup = 0;
   long peak_1k = 0, rss_1k = 0, peak_20k = 0, rss_20k = 0, peak_base = 0, rss_base = 0;
@@ -117,13 +113,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
   for (uint32_t f = 0; f < kFrames || (f < kMaxFrames && f < base_frame + 2 * kWindow * kEvery); ++f) {
     watchdog.tick(f);
     frames = f + 1;
-    if (f % 60 == 0) {
-      eye_to = inside();
-      at_to = inside();
-    }
-    eye += 0.05f * (eye_to - eye);
-    at += 0.05f * (at_to - at);
-    if (glm::length(at - eye) < 1e-3f) at = eye + glm::vec3(0, 0, -1);
+    glide.step(f);
     if (f == kWarmup) {
       rss_kib(&peak_1k, &rss_1k);
       peak_base = peak_1k;
@@ -131,7 +121,7 @@ TEST(Soak, TwentyThousandFramesOfRandomMotionAtATightBudget) {
       base = settled();
       test::AllocCounter::start();
     }
-    const gpu::ResidencyFrame rf = w.frame(rc, w.view(eye, at));
+    const gpu::ResidencyFrame rf = w.frame(rc, w.view(glide.eye, glide.at));
     if (f >= kWarmup) heap_max = std::max(heap_max, heap_kib());
     if (f >= kWarmup && f % kEvery == 0) heap_at[samples++] = settled().heap;
     // llvmpipe compiles a shader variant (LLVM, C++) when the random camera first meets a

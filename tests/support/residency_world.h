@@ -20,6 +20,38 @@
 
 namespace triage::test {
 
+// Smooth random motion inside `box`: every `every` frames the eye and the point it looks at get
+// new random targets, and each frame they move `rate` of the way there.
+struct RandomGlide {
+  RandomGlide(const Aabb& box, uint32_t seed, uint32_t every, float rate)
+      : box_(box), rng_(seed), every_(every), rate_(rate) {
+    eye = inside();
+    at = inside();
+    eye_to_ = inside();
+    at_to_ = inside();
+  }
+  // The pose of frame `frame` (frames in order from 0).
+  void step(uint32_t frame) {
+    if (frame % every_ == 0) {
+      eye_to_ = inside();
+      at_to_ = inside();
+    }
+    eye += rate_ * (eye_to_ - eye);
+    at += rate_ * (at_to_ - at);
+    if (glm::length(at - eye) < 1e-3f) at = eye + glm::vec3(0, 0, -1);
+  }
+  glm::vec3 eye, at;
+
+ private:
+  glm::vec3 inside() { return box_.lo + (box_.hi - box_.lo) * glm::vec3(u_(rng_), u_(rng_), u_(rng_)); }
+  Aabb box_;
+  std::mt19937 rng_;
+  std::uniform_real_distribution<float> u_{0.0f, 1.0f};
+  uint32_t every_;
+  float rate_;
+  glm::vec3 eye_to_, at_to_;
+};
+
 struct ResidencyWorld {
   EngineCore engine;
   platform::FileSource source;
