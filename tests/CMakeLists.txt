@@ -22,8 +22,25 @@ function(triage_test name)
   elseif(name STREQUAL "test_soak")
     set(label soak)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
+  if(DEFINED setup_case_${name})
+    # The suite's shared set-up (support/shared_run.h) runs first, in its own case, as a ctest
+    # fixture: the other cases start once it is done (ctest runs other programs' tests
+    # meanwhile) and read what it made, instead of waiting on its lock in a ctest slot. Its
+    # COST starts it among the first (a clean build has no cost data to order by).
+    set(setup ${setup_case_${name}})
+    add_test(NAME ${setup} COMMAND ${name} --gtest_filter=${setup})
+    set_tests_properties(${setup} PROPERTIES LABELS ${label} FIXTURES_SETUP ${name} COST 1000)
+    gtest_discover_tests(${name} TEST_FILTER -${setup} DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${label} FIXTURES_REQUIRED ${name})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
+  endif()
 endfunction()
+# The case that makes a suite's shared set-up, per program (triage_test above).
+set(setup_case_test_builtin_scenes Builtin.EveryBuiltInSceneCooks)
+set(setup_case_test_sponza Sponza.CooksWithRaysSunAndSkyAndShowsItsProgress)
+set(setup_case_test_report Report.SummaryHasAnObjectPerPolicyWithTheContractedFields)
+set(setup_case_test_residency Residency.IdMapLevelsMatchTheAnalyticLevelOfAFrontoParallelWall)
 
 triage_test(test_core test_core.cpp)
 triage_test(test_alloc test_alloc.cpp)

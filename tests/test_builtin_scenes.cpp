@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "support/residency_world.h"
+#include "support/shared_run.h"
 #include "support/tool_run.h"
 #include "triage/content/builtin_scenes.h"
 #include "triage/engine_desc.h"
@@ -117,9 +118,8 @@ TEST(Chess, PromisesOfTheScene) {
   EXPECT_LT(dist(orbit.back()), 0.6f * dist(orbit.front()));
 }
 
-// The built-in scenes, cooked on first use and kept beside the test binary for the cook
-// binary that made them (ctest runs each test in its own process; the gallery takes most
-// of a minute to cook). A pack is cooked to a temporary name and renamed into place.
+// The built-in scenes, cooked on first use and shared by the test processes for the cook
+// binary that made them (support/shared_run.h; the gallery takes most of a minute to cook).
 class Builtin : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -136,31 +136,33 @@ class Builtin : public ::testing::Test {
   }
   // "" when the scene cannot cook here (cornell without ../shared/content): skipped.
   static std::string pack(const std::string& name, bool optional = false) {
-    const fs::path cook = fs::path(TRIAGE_BIN_DIR) / "triage-cook";
-    const auto stamp = fs::last_write_time(cook).time_since_epoch().count();
-    const fs::path cache = fs::path(TRIAGE_BIN_DIR) / "builtin-packs";
-    fs::create_directories(cache);
-    const fs::path p = cache / (name + "-" + std::to_string(stamp) + ".pack");
-    if (fs::exists(p)) return p.string();
-    const fs::path tmp = dir_ / (name + ".pack");
-    std::string out;
-    const int rc = run_tool("triage-cook builtin:" + name + " -o " + tmp.string(), &out);
-    if (rc != 0 && optional && out.find("FileNotFound") != std::string::npos) {
-      std::printf("skipping %s: no ../shared/content (%s)\n", name.c_str(), out.c_str());
+    const test::SharedRun r = test::shared_run("builtin-" + name, name, [&](const fs::path& d) {
+      return test::run("triage-cook builtin:" + name + " -o " + (d / (name + ".pack")).string());
+    });
+    if (r.status != 0 && optional && r.output.find("FileNotFound") != std::string::npos) {
+      std::printf("skipping %s: no ../shared/content (%s)\n", name.c_str(), r.output.c_str());
       return "";
     }
-    EXPECT_EQ(rc, 0) << name << " did not cook: " << out;
-    if (rc != 0) return "";
-    for (const auto& e : fs::directory_iterator(cache))  // packs of earlier cook binaries
-      if (e.path().filename().string().rfind(name + "-", 0) == 0) fs::remove(e.path());
-    fs::rename(tmp, p);
-    return p.string();
+    EXPECT_EQ(r.status, 0) << name << " did not cook: " << r.output;
+    return r.status == 0 ? (r.dir / (name + ".pack")).string() : "";
   }
   static fs::path dir_;
   static platform::HeadlessGl* gl_;
 };
 fs::path Builtin::dir_;
 platform::HeadlessGl* Builtin::gl_ = nullptr;
+
+// The suite's set-up case (tests/CMakeLists.txt: ctest runs it before the others, which read
+// its packs).
+TEST_F(Builtin, EveryBuiltInSceneCooks) {
+  for (const char* name : {"gallery", "chess", "cornell"}) {
+    const bool optional = std::string(name) == "cornell";  // needs ../shared/content
+    const std::string p = pack(name, optional);
+    if (!optional) {
+      EXPECT_TRUE(fs::exists(p)) << name;
+    }
+  }
+}
 
 TEST_F(Builtin, EachCooksAndRenders) {
   for (const char* name : {"gallery", "chess", "cornell"}) {

@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "support/shared_run.h"
 #include "support/temp_dir.h"
 #include "triage/engine_desc.h"
 
@@ -41,26 +42,34 @@ class Report : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new triage::test::TempDir("triage-report");
-    const std::string bin = TRIAGE_BIN_DIR;
+    // The cook and the comparison, shared by the suite's processes (support/shared_run.h).
     const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
-    status_ = run(bin + "/triage-cook " + scene + " -o " + (dir_->path / "room.pack").string() +
-                      " --radiosity-eps 2e-3",
-                  &log_);
-    if (status_ == 0)
-      status_ =
-          run(bin + "/triage-run --compare --pack " + (dir_->path / "room.pack").string() +
-                  " --path walk --fps 4 --width 192 --height 144 --deterministic --judge-every 3 --out " +
-                  (dir_->path / "cmp").string(),
-              &log_);
+    const std::string cook = "triage-cook " + scene + " --radiosity-eps 2e-3",
+                      compare = "triage-run --compare --path walk --fps 4 --width 192 --height 144 "
+                                "--deterministic --judge-every 3";
+    const triage::test::SharedRun r =
+        triage::test::shared_run("report", cook + "|" + compare, [&](const fs::path& d) {
+          triage::test::RunResult c = triage::test::run(cook + " -o " + (d / "room.pack").string());
+          if (c.status != 0) return c;
+          triage::test::RunResult m = triage::test::run(compare + " --pack " + (d / "room.pack").string() +
+                                                        " --out " + (d / "cmp").string());
+          m.output = c.output + m.output;
+          return m;
+        });
+    status_ = r.status;
+    log_ = r.output;
+    cmp_ = r.dir / "cmp";
   }
   static void TearDownTestSuite() { delete dir_; }
   void SetUp() override { ASSERT_EQ(status_, 0) << log_; }
-  static fs::path out() { return dir_->path / "cmp"; }
-  static triage::test::TempDir* dir_;
+  static fs::path out() { return cmp_; }
+  static triage::test::TempDir* dir_;  // this process's own files
+  static fs::path cmp_;
   static int status_;
   static std::string log_;
 };
 triage::test::TempDir* Report::dir_ = nullptr;
+fs::path Report::cmp_;
 int Report::status_ = -1;
 std::string Report::log_;
 

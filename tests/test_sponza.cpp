@@ -9,12 +9,15 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "support/shared_run.h"
 #include "support/tool_run.h"
 
 namespace fs = std::filesystem;
 using triage::test::content_dir;
 using triage::test::run;
 using triage::test::RunResult;
+using triage::test::shared_run;
+using triage::test::SharedRun;
 using triage::test::slurp;
 using triage::test::TempDir;
 
@@ -27,18 +30,29 @@ class Sponza : public ::testing::Test {
   static void SetUpTestSuite() {
     if (!have_sponza()) return;
     dir_ = new TempDir();
+    // Shared by the suite's processes (support/shared_run.h): each case reads the same cook
+    // and the same comparison.
     const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/sponza.json";
-    cook_ =
-        run("triage-cook " + scene + " -o " + (*dir_ / "sponza.pack") +
-            " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " + content_dir().string());
+    const std::string cook = "triage-cook " + scene +
+                             " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " +
+                             content_dir().string();
+    const SharedRun c = shared_run("sponza", cook, [&](const fs::path& d) {
+      return run(cook + " -o " + (d / "sponza.pack").string());
+    });
+    cook_ = {c.status, c.output};
+    pack_ = (c.dir / "sponza.pack").string();
     if (cook_.status != 0) return;
     // No --path: the pack's default path. --deterministic: the quality asserted below is the
     // budget's, not the machine's speed's (the streaming's uploads are bounded by the clock
     // otherwise, and a sanitizer build is several times slower).
-    compare_ =
-        run("triage-run --compare --pack " + (*dir_ / "sponza.pack") +
-            " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 --deterministic --out " +
-            (*dir_ / "cmp"));
+    const std::string compare = "triage-run --compare --pack " + pack_ +
+                                " --duration 14 --fps 2 --width 320 --height 240 --pool-fraction 0.125 "
+                                "--deterministic";
+    const SharedRun m = shared_run("sponza-compare", compare, [&](const fs::path& d) {
+      return run(compare + " --out " + (d / "cmp").string());
+    });
+    compare_ = {m.status, m.output};
+    cmp_ = m.dir / "cmp";
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -48,11 +62,15 @@ class Sponza : public ::testing::Test {
     if (!have_sponza()) GTEST_SKIP() << "no Sponza content at " << content_dir() / "dabrovic-sponza";
     ASSERT_EQ(cook_.status, 0) << cook_.output;
   }
-  static TempDir* dir_;
+  static TempDir* dir_;  // this process's own runs
   static RunResult cook_, compare_;
+  static std::string pack_;
+  static fs::path cmp_;
 };
 TempDir* Sponza::dir_ = nullptr;
 RunResult Sponza::cook_, Sponza::compare_;
+std::string Sponza::pack_;
+fs::path Sponza::cmp_;
 
 TEST_F(Sponza, CooksWithRaysSunAndSkyAndShowsItsProgress) {
   const std::string& log = cook_.output;
@@ -61,7 +79,7 @@ TEST_F(Sponza, CooksWithRaysSunAndSkyAndShowsItsProgress) {
   EXPECT_NE(log.find("bump or normal maps: ignored"), std::string::npos) << log;
   EXPECT_NE(log.find("casting link rays: 100 %"), std::string::npos) << "progress while the rays are cast";
   EXPECT_NE(log.find("Monte Carlo"), std::string::npos) << log;
-  const RunResult info = run("triage-cook --info " + (*dir_ / "sponza.pack"));
+  const RunResult info = run("triage-cook --info " + pack_);
   ASSERT_EQ(info.status, 0) << info.output;
   EXPECT_NE(info.output.find("path atrium: 8 keys, 24.00 s"), std::string::npos) << info.output;
   // The textures that differ in case from the MTL's names were found.
@@ -71,10 +89,10 @@ TEST_F(Sponza, CooksWithRaysSunAndSkyAndShowsItsProgress) {
 
 TEST_F(Sponza, AtriumIsTheDefaultPath) {
   // Without --path the view is the default path's first pose: the same image as atrium's.
-  const RunResult plain = run("triage-run --pack " + (*dir_ / "sponza.pack") + " --out " + (*dir_ / "plain") +
+  const RunResult plain = run("triage-run --pack " + pack_ + " --out " + (*dir_ / "plain") +
                               " --width 128 --height 96");
   ASSERT_EQ(plain.status, 0) << plain.output;
-  const RunResult named = run("triage-run --pack " + (*dir_ / "sponza.pack") + " --out " + (*dir_ / "named") +
+  const RunResult named = run("triage-run --pack " + pack_ + " --out " + (*dir_ / "named") +
                               " --path atrium --time 0 --width 128 --height 96");
   ASSERT_EQ(named.status, 0) << named.output;
   const std::string a = slurp(dir_->path / "plain" / "mesh.png"),
@@ -82,13 +100,13 @@ TEST_F(Sponza, AtriumIsTheDefaultPath) {
   ASSERT_FALSE(a.empty());
   EXPECT_TRUE(a == b) << "the default view is not atrium's start";
   ASSERT_EQ(compare_.status, 0) << compare_.output;
-  const nlohmann::json j = nlohmann::json::parse(slurp(dir_->path / "cmp" / "summary.json"));
+  const nlohmann::json j = nlohmann::json::parse(slurp(cmp_ / "summary.json"));
   EXPECT_EQ(j["path"], "atrium") << "--compare without --path walks the default path";
 }
 
 TEST_F(Sponza, ComparisonKeepsEveryBudgetAndStaysCloseToGold) {
   ASSERT_EQ(compare_.status, 0) << compare_.output;
-  const nlohmann::json j = nlohmann::json::parse(slurp(dir_->path / "cmp" / "summary.json"));
+  const nlohmann::json j = nlohmann::json::parse(slurp(cmp_ / "summary.json"));
   EXPECT_EQ(j["frames"].get<int>(), 29)
       << "14 s (the arcade, up to the window's close-up) at 2 frames a second";
   const uint64_t pool = j["texture_pool_bytes"].get<uint64_t>();
@@ -112,5 +130,5 @@ TEST_F(Sponza, ComparisonKeepsEveryBudgetAndStaysCloseToGold) {
       EXPECT_GT(p["ssim_mean"].get<double>(), 0.99) << p.dump();
     }
   }
-  EXPECT_TRUE(fs::exists(dir_->path / "cmp" / "report.html"));
+  EXPECT_TRUE(fs::exists(cmp_ / "report.html"));
 }

@@ -1,12 +1,13 @@
-// The texture manager's GL test scene, cooked once per process (test_residency, test_soak).
+// The texture manager's GL test scene, cooked once per build of the tools and shared by the
+// processes of test_residency and test_soak (support/shared_run.h).
 #pragma once
 
-#include <unistd.h>
-
-#include <cstdlib>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
+
+#include "support/shared_run.h"
 
 namespace triage::test {
 
@@ -50,14 +51,14 @@ inline const char* kScene = R"({
 inline std::string cooked_pack() {
   static std::string path;
   if (!path.empty()) return path;
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("triage-residency-" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  std::ofstream(dir / "scene.json") << kScene;
-  const std::string cmd = std::string(TRIAGE_BIN_DIR) + "/triage-cook " + (dir / "scene.json").string() +
-                          " -o " + (dir / "scene.pack").string() + " > " + (dir / "cook.log").string() +
-                          " 2>&1";
-  if (std::system(cmd.c_str()) == 0) path = (dir / "scene.pack").string();
+  const SharedRun r = shared_run("residency-scene", kScene, [](const std::filesystem::path& dir) {
+    std::ofstream(dir / "scene.json") << kScene;
+    return run("triage-cook " + (dir / "scene.json").string() + " -o " + (dir / "scene.pack").string());
+  });
+  if (r.status == 0)
+    path = (r.dir / "scene.pack").string();
+  else
+    std::fprintf(stderr, "the test scene did not cook:\n%s\n", r.output.c_str());
   return path;
 }
 
