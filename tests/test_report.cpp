@@ -45,8 +45,9 @@ class Report : public ::testing::Test {
     // The cook and the comparison, shared by the suite's processes (support/shared_run.h).
     const std::string scene = std::string(TRIAGE_SOURCE_DIR) + "/content/scenes/example-room.json";
     const std::string cook = "triage-cook " + scene + " --radiosity-eps 2e-3",
-                      compare = "triage-run --compare --path walk --fps 4 --width 192 --height 144 "
-                                "--deterministic --judge-every 3";
+                      compare =
+                          "triage-run --compare --path walk --fps 4 --width 192 --height 144 "
+                          "--deterministic --judge-every 3";
     const triage::test::SharedRun r =
         triage::test::shared_run("report", cook + "|" + compare, [&](const fs::path& d) {
           triage::test::RunResult c = triage::test::run(cook + " -o " + (d / "room.pack").string());
@@ -166,7 +167,8 @@ TEST_F(Report, SummaryHasAnObjectPerPolicyWithTheContractedFields) {
     EXPECT_LE(p["view_pop_share"].get<double>(), 1.0);
     // Some sample waited more than a frame exactly when the longest wait was more than one.
     EXPECT_LE(p["view_latency_share_over_1"].get<double>(), 1.0);
-    EXPECT_EQ(p["view_latency_share_over_1"].get<double>() > 0.0, p["view_latency_frames_max"].get<double>() > 1.0)
+    EXPECT_EQ(p["view_latency_share_over_1"].get<double>() > 0.0,
+              p["view_latency_frames_max"].get<double>() > 1.0)
         << p["policy"];
     // The managed policies see the room through their ID maps; gold has none (nothing to pop).
     if (p["policy"] != "gold") {

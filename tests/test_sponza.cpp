@@ -36,9 +36,8 @@ class Sponza : public ::testing::Test {
     const std::string cook = "triage-cook " + scene +
                              " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " +
                              content_dir().string();
-    const SharedRun c = shared_run("sponza", cook, [&](const fs::path& d) {
-      return run(cook + " -o " + (d / "sponza.pack").string());
-    });
+    const SharedRun c = shared_run(
+        "sponza", cook, [&](const fs::path& d) { return run(cook + " -o " + (d / "sponza.pack").string()); });
     cook_ = {c.status, c.output};
     pack_ = (c.dir / "sponza.pack").string();
     if (cook_.status != 0) return;
@@ -89,8 +88,8 @@ TEST_F(Sponza, CooksWithRaysSunAndSkyAndShowsItsProgress) {
 
 TEST_F(Sponza, AtriumIsTheDefaultPath) {
   // Without --path the view is the default path's first pose: the same image as atrium's.
-  const RunResult plain = run("triage-run --pack " + pack_ + " --out " + (*dir_ / "plain") +
-                              " --width 128 --height 96");
+  const RunResult plain =
+      run("triage-run --pack " + pack_ + " --out " + (*dir_ / "plain") + " --width 128 --height 96");
   ASSERT_EQ(plain.status, 0) << plain.output;
   const RunResult named = run("triage-run --pack " + pack_ + " --out " + (*dir_ / "named") +
                               " --path atrium --time 0 --width 128 --height 96");
