@@ -710,6 +710,14 @@ TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
   ASSERT_EQ(idle.size(), 17u);
   EXPECT_EQ(idle.back(), 0.0) << "the last frame has no wait after it";
   EXPECT_EQ(csv_column(csv, "idle_late_ms").size(), 17u);
+  // Each frame's map is back in the wait after it (or the pump before): treated there, age 0.
+  const std::vector<double> age = csv_column(csv, "map_age");
+  ASSERT_EQ(age.size(), 17u);
+  const auto treated = std::count_if(age.begin(), age.end(), [](double a) { return a >= 0; }),
+             own = std::count(age.begin(), age.end(), 0.0);
+  EXPECT_GT(treated, 8) << "an ID pass every frame";
+  EXPECT_GT(2 * own, treated) << "most maps waited for the next frame's update";
+  EXPECT_GE(*std::min_element(age.begin(), age.end()), -1.0);
   RunResult plain = run(base + " --out " + (d / "plain"));
   ASSERT_EQ(plain.status, 0) << plain.output;
   const nlohmann::json p = nlohmann::json::parse(slurp(d.path / "plain" / "summary.json"));
@@ -909,8 +917,9 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
 TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
   TempDir d;
   ASSERT_EQ(cook_example_room(d).status, 0);
-  const std::string loop = "triage-game-loop --headless --pack " + (d / "room.pack") +
-                           " --path walk --frames 12 --no-envmaps --texture-pool-mib 2 --width 160 --height 120";
+  const std::string loop =
+      "triage-game-loop --headless --pack " + (d / "room.pack") +
+      " --path walk --frames 12 --no-envmaps --texture-pool-mib 2 --width 160 --height 120";
   const auto t0 = std::chrono::steady_clock::now();
   const RunResult paced = run(loop + " --pace");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -921,7 +930,8 @@ TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
   EXPECT_GT(std::atof(paced.output.c_str() + at + 29), 0.0) << paced.output;
   const size_t waits = paced.output.find(" ms of texture work in ", at);
   ASSERT_NE(waits, std::string::npos) << paced.output;
-  EXPECT_GT(std::atof(paced.output.c_str() + waits + 23), 100.0) << "11 waits of a 33 ms frame: " << paced.output;
+  EXPECT_GT(std::atof(paced.output.c_str() + waits + 23), 100.0)
+      << "11 waits of a 33 ms frame: " << paced.output;
   const RunResult plain = run(loop);
   ASSERT_EQ(plain.status, 0) << plain.output;
   EXPECT_EQ(plain.output.find("paced at"), std::string::npos);

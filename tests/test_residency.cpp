@@ -1743,6 +1743,45 @@ TEST_F(Residency, AFrameDrawsTheLevelsFinishedWhileItsIdPassRendered) {
   }
 }
 
+// A frame's ID map is treated in the frame that rendered it, after its draw, where its slice
+// has time left: frames back to back (no wait between them) then stream by each map from the
+// next frame's update on, one frame sooner than if the next update treated it. Deterministic
+// runs treat it in the next update (their frame does nothing after its draw).
+TEST_F(Residency, AFramesIdMapIsTreatedAfterItsDrawWhereTheSliceHasTimeLeft) {
+  for (const bool deterministic : {false, true}) {
+    World w;
+    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;  // the mechanism, not this machine's speed
+    constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;
+    open(w, kPool, kUpload, false);
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o = options(kPool);
+    o.envmaps = false;
+    o.deterministic = deterministic;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    test::RandomGlide glide(w.scene.bounds(), 37, 30, 0.1f);
+    ASSERT_EQ(rc.prime(view(w, glide.eye, glide.at)), Error::Ok);
+    uint32_t treated = 0, own_frame = 0, max_age = 0;
+    constexpr uint32_t kFrames = 120;
+    for (uint32_t f = 0; f < kFrames; ++f) {
+      glide.step(f);
+      const gpu::ResidencyFrame rf = w.frame(rc, view(w, glide.eye, glide.at));
+      if (!rf.treated) continue;
+      ++treated;
+      own_frame += rf.treated_map_age == 0 ? 1 : 0;
+      max_age = std::max(max_age, rf.treated_map_age);
+    }
+    std::printf("%s: %u maps treated, %u in the frame that rendered them, oldest %u frames\n",
+                deterministic ? "deterministic" : "real time", treated, own_frame, max_age);
+    ASSERT_GT(treated, kFrames / 2) << "an ID pass every frame, treated within the slice";
+    if (deterministic) {
+      EXPECT_EQ(own_frame, 0u);
+    } else {
+      EXPECT_GT(2 * own_frame, treated) << "most maps waited for the next frame's update";
+    }
+  }
+}
+
 // The environment maps are ranked by the latest treated map, also when the wait after a frame
 // treated it (idle): glossy boxes that come into view get their maps in a paced loop.
 TEST_F(Residency, AMapTreatedInTheWaitRanksTheEnvironmentMaps) {

@@ -387,7 +387,7 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
       "ms,upload_busy_ms,io_errors,manager_cpu_ms,treat_cpu_ms,estimate_cpu_ms,allocator_cpu_ms,stream_cpu_"
       "ms,"
       "pump_cpu_ms,latency_samples,visible_textures,below_wanted,view_samples,view_visible,view_below,view_"
-      "probe_ms,idle_ms,idle_cpu_ms,idle_late_ms";
+      "probe_ms,idle_ms,idle_cpu_ms,idle_late_ms,map_age";
   for (uint32_t t : shown) {
     std::string name = pack.texture(t).name;
     std::replace(name.begin(), name.end(), ',', '_');
@@ -438,8 +438,9 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
                   rf.treat_cpu_ms, rf.estimate_cpu_ms, rf.allocator_cpu_ms, rf.stream_cpu_ms, rf.pump_cpu_ms,
                   rf.latency_samples, rf.visible_textures, rf.below_wanted);
     csv += line;
-    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f,%.4f,%.4f,%.4f", rf.view_samples, rf.view_visible,
-                  rf.view_below, rf.view_probe_ms, rf.idle_ms, rf.idle_cpu_ms, rf.idle_late_ms);
+    std::snprintf(line, sizeof line, ",%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%d", rf.view_samples, rf.view_visible,
+                  rf.view_below, rf.view_probe_ms, rf.idle_ms, rf.idle_cpu_ms, rf.idle_late_ms,
+                  rf.treated ? int(rf.treated_map_age) : -1);
     csv += line;
     for (uint32_t tex : shown) {
       csv += ',';

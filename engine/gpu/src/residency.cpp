@@ -130,10 +130,10 @@ Error ResidencyController::init(EngineCore& engine, PackReader& pack, SceneGpu& 
   envmap_task_.c = this;
   level_gain_.m = &manager_;
   if (options_.policy != TexturePolicy::Gold) {
-    // Both also run in idle(), the loop's wait for its display: the frame's ID pass is rendered
-    // before its draws, so its map can be treated and decided there, and its reads uploaded as
-    // they arrive.
-    if (Error e = scheduler_.add(&pipeline_task_, kBeforeDraw | kIdle); e != Error::Ok) return e;
+    // Both also run after the draws (the pump) and in idle(), the loop's wait for its display:
+    // the frame's ID pass is rendered before its draws, so its map can be treated and decided
+    // there, and its reads uploaded as they arrive.
+    if (Error e = scheduler_.add(&pipeline_task_, kBeforeDraw | kAfterDraw | kIdle); e != Error::Ok) return e;
     if (Error e = scheduler_.add(&stream_task_, kBeforeDraw | kAfterDraw | kIdle); e != Error::Ok) return e;
   }
   io_busy_ns_ = scene.streamer().io().busy_ns();
@@ -275,6 +275,10 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
           return status;
         }
         out->treated = true;
+        {  // (in the update, frame_ still counts the frames before this one)
+          const uint64_t made = in_update_ ? frame_ : drawn_frame();  // the frame being made
+          out->treated_map_age = uint32_t(made - std::min(made, treating_stamp_));
+        }
         unranked_map_ = true;
         have_stats_ = true;
         manager_.estimate_begin();
@@ -318,10 +322,14 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
 }
 
 Error ResidencyController::pump(ResidencyFrame* out) {
-  // What the workers read during the draw, uploaded in what is left of the frame's slice.
-  // Not in deterministic runs: what has arrived by now depends on the clock.
+  // The frame's own ID map, treated and decided where its read-back is in (its reads then
+  // arrive before the next frame, whose update uploads them: a frame sooner than if that
+  // update treated it), and what the workers read during the draw uploaded, in what is left
+  // of the frame's slice. Not in deterministic runs: what has arrived by now depends on the
+  // clock.
   // The frame's slice: what the run before the draws left of it.
-  if (options_.deterministic || options_.policy == TexturePolicy::Gold || !scene_->streamer().in_flight() ||
+  if (options_.deterministic || options_.policy == TexturePolicy::Gold ||
+      !(scene_->streamer().in_flight() || stage_ != Stage::Idle || id_map_.ready()) ||
       scheduler_.left_ns() == 0) {
     scheduler_.end_frame();
     return Error::Ok;
@@ -472,7 +480,9 @@ Error ResidencyController::update(ResidencyFrame* out) {
   frame_out_ = out;
   task_error_ = Error::Ok;
   scheduler_.begin_frame();  // (ended by pump(), after the draws)
+  in_update_ = true;
   scheduler_.run(kBeforeDraw);
+  in_update_ = false;
   out->manager_ms = start.ms();
   out->manager_cpu_ms = start.cpu_ms();
   if (task_error_ == Error::Ok) scheduler_.run(kEnvMaps);

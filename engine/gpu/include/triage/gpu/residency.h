@@ -80,7 +80,7 @@ struct ResidencyFrame {
   double treat_ms = 0, estimate_ms = 0, allocator_ms = 0, stream_ms = 0;
   double treat_cpu_ms = 0, estimate_cpu_ms = 0, allocator_cpu_ms = 0, stream_cpu_ms = 0;
   double manager_ms = 0, manager_cpu_ms = 0;  // update(): the four above and the bookkeeping around them
-  double pump_ms = 0, pump_cpu_ms = 0;        // of manager_ms: the uploads after the draw (run_frame's pump)
+  double pump_ms = 0, pump_cpu_ms = 0;        // of manager_ms: the runs after the draw (run_frame's pump)
   // idle()'s runs while the loop waits after the frame: the caller's time, not the frame's slice
   // (not in manager_ms); how far past the time given its last run ended (0: in time).
   double idle_ms = 0, idle_cpu_ms = 0, idle_late_ms = 0;
@@ -104,7 +104,11 @@ struct ResidencyFrame {
   double gap_bound = 0;         // of the latest decision
   bool over_pool = false;       // resident bytes above the pool (a budget violation)
   bool treated = false;         // a new ID map was treated this frame
-  EnvMapFrame env;              // the environment maps' share of the frame
+  // With treated: frames from the one whose ID pass rendered the map to the one that finished
+  // treating it (0: its own, after its draw or in the wait after it, so that the next frame
+  // streams by it; 1: the next frame's update).
+  uint32_t treated_map_age = 0;
+  EnvMapFrame env;  // the environment maps' share of the frame
   // manager_ms is the frame thread's texture work (summary.json's texture_main_ms: treatment,
   // estimate, decision, the streaming it issues; not the draw). Over the allocator slice, the
   // frame counts as one over it, by wall time and by the thread's CPU time.
@@ -204,9 +208,10 @@ class ResidencyController {
   // stopped. Before the draws the pipeline and the streaming run, then the environment maps in
   // a run of their own: their steps are GPU work (captures, filters), as many as the frame-time
   // controller's allowance (EnvMapOptions::target_ms) gives, whatever the CPU slice holds; the
-  // scheduler counts their CPU time against the slice. After the draws (the pump) the streaming
-  // runs again in what the frame's runs left, and in the wait after the frame (idle()) the
-  // pipeline and the streaming, in the wait's own time (TimeSliceScheduler::run_until).
+  // scheduler counts their CPU time against the slice. After the draws (the pump) the pipeline
+  // (the frame's own ID map, where its read-back is in) and the streaming run again in what the
+  // frame's runs left, and in the wait after the frame (idle()) both again, in the wait's own
+  // time (TimeSliceScheduler::run_until).
   enum Phase : uint32_t { kBeforeDraw = 1u, kEnvMaps = 2u, kAfterDraw = 4u, kIdle = 8u };
   enum class Stage : uint8_t { Idle, Treating, Estimating, Deciding };
   struct PipelineTask final : TimeSliceTask {
@@ -228,8 +233,9 @@ class ResidencyController {
   };
   LevelGain level_gain_;
   Error pipeline_step(const SliceContext& slice);
-  // After the frame's draw (the ID pass was before it): uploads of what arrived meanwhile, in what is
-  // left of the slice (part of manager_ms).
+  // After the frame's draw (the ID pass was before it), in what is left of the slice (part of
+  // manager_ms): the frame's ID map treated and decided where it is back, and the uploads of
+  // what arrived meanwhile.
   Error pump(ResidencyFrame* out);
   Error stream_step(const SliceContext& ctx);
   // One run of `phase` after the frame's draw: the pump, in what the frame's slice left, or
@@ -243,6 +249,7 @@ class ResidencyController {
   bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
   uint64_t treating_stamp_ = 0;
+  bool in_update_ = false;  // update()'s run of the scheduler, before frame_ counts the frame
   PipelineTask pipeline_task_;
   StreamTask stream_task_;
   EnvMapTask envmap_task_;
