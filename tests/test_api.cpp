@@ -168,8 +168,11 @@ TEST_F(Api, WalksAPathWithinEveryBudgetAndReportsThem) {
 }
 
 // A game at 10 frames a second: after each draw, the rest of its 100 ms goes to idle(), where
-// the streaming goes on; its runs are the frame's texture work. (No environment maps: their
-// refresh may take a frame's whole slice, which leaves the wait nothing to run in.)
+// the streaming goes on, apart from the frame's slice. The frame's pump has treated its map
+// where the slice allowed, so the waits run only what it left: in this small room, a few.
+// (No environment maps: their refresh may take a frame's whole slice, which leaves the wait
+// nothing to run in.) RunCli.APacedGameLoopKeepsItsRateAndStreamsInTheWait streams more in its
+// waits, through this API, closing in on a wall.
 TEST_F(Api, AGameAtASetRateStreamsInItsWait) {
   std::unique_ptr<Renderer> r;
   RendererDesc d = desc();
@@ -191,7 +194,7 @@ TEST_F(Api, AGameAtASetRateStreamsInItsWait) {
     frames_with_runs += s.idle_ms > 0 ? 1 : 0;
   }
   EXPECT_GT(idle_ms, 0.0);
-  EXPECT_GE(frames_with_runs, 20u) << "the ID map of each frame treated in its wait, at the least";
+  EXPECT_GT(frames_with_runs, 0u) << "no wait ran the streaming";
   EXPECT_EQ(r->stats().budget_violations, 0u);
 }
 

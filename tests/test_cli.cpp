@@ -803,7 +803,9 @@ void write_wall_scene(const fs::path& file, int size, int seconds) {
       {"name": "wall", "material": "m", "polygons": [{"p": [[-2,-2,0],[2,-2,0],[2,2,0],[-2,2,0]], "uv": [[0,0],[1,0],[1,1],[0,1]]}]},
       {"name": "lamp", "material": "lamp", "polygons": [{"p": [[-0.5,1.9,1],[0.5,1.9,1],[0.5,1.9,2],[-0.5,1.9,2]]}]}],
     "paths": {"look": [{"t": 0, "position": [0, 0, 2], "look_at": [0, 0, 0]}, {"t": )"
-                      << seconds << R"(, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}]},
+                      << seconds << R"(, "position": [0, 0.1, 2], "look_at": [0, 0, 0]}],
+              "zoom": [{"t": 0, "position": [0, 0, 8], "look_at": [0, 0, 0]}, {"t": )"
+                      << seconds << R"(, "position": [0, 0, 0.5], "look_at": [0, 0, 0]}]},
     "radiosity": {"epsilon": 1e-2, "elements": 100}})";
 }
 // That scene, cooked to d/wall.pack.
@@ -911,27 +913,30 @@ TEST(RunCli, CompareRunsOnlyTheVariantsNamed) {
 }
 
 // The game loop's --pace: 30 frames a second, no faster, the wait before each frame given to
-// Renderer::idle; 12 frames cannot take less than 11/30 s, and the waits did texture work.
-// The image is small (160x120) so that a frame leaves a wait of its 33 ms even in a sanitizer
+// Renderer::idle; 30 frames cannot take less than 29/30 s, and the waits did texture work
+// (the camera closes in on a 1024² wall in a 2 MiB pool, 128 KiB a frame: finer levels are
+// wanted all along, and what the pump after a frame has not uploaded, its wait does). The image
+// is small (160x120) so that a frame leaves a wait of its 33 ms even in a sanitizer
 // build beside other tests (at the default 1024x768 one took 34 ms there, and left none).
 TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
   TempDir d;
-  ASSERT_EQ(cook_example_room(d).status, 0);
+  ASSERT_EQ(cook_wall_pack(d, 1024, 1).status, 0);
   const std::string loop =
-      "triage-game-loop --headless --pack " + (d / "room.pack") +
-      " --path walk --frames 12 --no-envmaps --texture-pool-mib 2 --width 160 --height 120";
+      "triage-game-loop --headless --pack " + (d / "wall.pack") +
+      " --path zoom --frames 30 --no-envmaps --texture-pool-mib 2 --upload-mib-per-frame 0.125 --width 160 "
+      "--height 120";
   const auto t0 = std::chrono::steady_clock::now();
   const RunResult paced = run(loop + " --pace");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(paced.status, 0) << paced.output;
-  EXPECT_GE(seconds, 11.0 / 30.0);
+  EXPECT_GE(seconds, 29.0 / 30.0);
   const size_t at = paced.output.find("paced at 30 frames a second: ");
   ASSERT_NE(at, std::string::npos) << paced.output;
   EXPECT_GT(std::atof(paced.output.c_str() + at + 29), 0.0) << paced.output;
   const size_t waits = paced.output.find(" ms of texture work in ", at);
   ASSERT_NE(waits, std::string::npos) << paced.output;
   EXPECT_GT(std::atof(paced.output.c_str() + waits + 23), 100.0)
-      << "11 waits of a 33 ms frame: " << paced.output;
+      << "29 waits of a 33 ms frame: " << paced.output;
   const RunResult plain = run(loop);
   ASSERT_EQ(plain.status, 0) << plain.output;
   EXPECT_EQ(plain.output.find("paced at"), std::string::npos);
@@ -939,11 +944,14 @@ TEST(RunCli, APacedGameLoopKeepsItsRateAndStreamsInTheWait) {
 
 // --compare --pace: each variant runs as a game at --fps, its streaming going on in the wait for
 // the next frame (summary: "paced", each variant's idle time); without it, frames back to back.
+// The camera closes in on a 1024² wall at 128 KiB a frame, so there is streaming left for the
+// waits after each frame's pump.
 TEST(RunCli, APacedComparisonStreamsInEachVariantsWait) {
   TempDir d;
-  ASSERT_EQ(cook_wall_pack(d, 128, 1).status, 0);
+  ASSERT_EQ(cook_wall_pack(d, 1024, 1).status, 0);
   const std::string base = "triage-run --compare --pack " + (d / "wall.pack") +
-                           " --path look --width 80 --height 60 --fps 10 --duration 1 --variants perceptual";
+                           " --path zoom --width 80 --height 60 --fps 10 --duration 1 --variants perceptual "
+                           "--upload-mib-per-frame 0.125";
   for (const bool paced : {true, false}) {
     const std::string out = d / (paced ? "paced" : "plain");
     RunResult r = run(base + (paced ? " --pace" : "") + " --out " + out);
