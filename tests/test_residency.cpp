@@ -1596,8 +1596,9 @@ TEST_F(Residency, ATextureComingIntoViewIsTimedUntilItsLevelIsResident) {
 // The loop's wait for its display [issue 36]: between frames, ResidencyController::idle treats the
 // ID map the frame rendered before its draw, decides, and uploads each read as it arrives, so a
 // texture the map of frame f shows is drawn at its level in frame f + 1. Without the wait the
-// decision is frame f + 1's, its reads are uploaded after that frame's draw, and frame f + 2 is
-// the first that can sample them.
+// map is decided after frame f's draw (the pump), its reads are read and uploaded from frame
+// f + 1's update on, and that frame samples them only where the upload thread finished them
+// while its ID pass rendered: never in frame f, at its level in f + 1 at the soonest.
 // The wait is the caller's time, not the frame's slice: with a slice of 1 us, which the frame's
 // first step spends, the wait still does the whole decision and its uploads.
 TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
@@ -1660,7 +1661,7 @@ TEST_F(Residency, TheWaitBetweenFramesStreamsWhatTheMapShowedForTheNextFrame) {
       EXPECT_GT(idle_ms, 0.0);
       EXPECT_GT(idle_cpu_ms, 0.0);
     } else {
-      EXPECT_GE(latency, 2u) << "decided in frame 11, uploaded after its draw";
+      EXPECT_GE(latency, 1u) << "decided after frame 10's draw: frame 11 at the soonest";
       EXPECT_EQ(idle_ms, 0.0);
     }
   }
