@@ -48,8 +48,8 @@ class Report : public ::testing::Test {
                       compare =
                           "triage-run --compare --path walk --fps 4 --width 192 --height 144 "
                           "--deterministic --judge-every 3";
-    const triage::test::SharedRun r =
-        triage::test::shared_run("report", cook + "|" + compare, [&](const fs::path& d) {
+    const triage::test::SharedRun r = triage::test::shared_run(
+        "report", cook + "|" + compare + "|" + triage::test::file_stamp(scene), [&](const fs::path& d) {
           triage::test::RunResult c = triage::test::run(cook + " -o " + (d / "room.pack").string());
           if (c.status != 0) return c;
           triage::test::RunResult m = triage::test::run(compare + " --pack " + (d / "room.pack").string() +

@@ -14,6 +14,7 @@
 
 namespace fs = std::filesystem;
 using triage::test::content_dir;
+using triage::test::file_stamp;
 using triage::test::run;
 using triage::test::RunResult;
 using triage::test::shared_run;
@@ -36,8 +37,9 @@ class Sponza : public ::testing::Test {
     const std::string cook = "triage-cook " + scene +
                              " --radiosity-eps 1e-4 --link-rays 128 --elements 12000 --content-dir " +
                              content_dir().string();
-    const SharedRun c = shared_run(
-        "sponza", cook, [&](const fs::path& d) { return run(cook + " -o " + (d / "sponza.pack").string()); });
+    const SharedRun c = shared_run("sponza", cook + "|" + file_stamp(scene), [&](const fs::path& d) {
+      return run(cook + " -o " + (d / "sponza.pack").string());
+    });
     cook_ = {c.status, c.output};
     pack_ = (c.dir / "sponza.pack").string();
     if (cook_.status != 0) return;

@@ -28,18 +28,24 @@ struct SharedRun {
 };
 
 // Runs `make(dir)` once for NAME and `key` (anything the result depends on beyond the tools:
-// the command lines, a scene's text). The key also holds the modification times of
-// triage-cook and triage-run in TRIAGE_BIN_DIR, so a rebuilt tool runs it again.
+// the command lines, a scene's text or its file's file_stamp()). The key also holds the
+// modification times of triage-cook and triage-run in TRIAGE_BIN_DIR, so a rebuilt tool runs
+// it again.
+// A file's modification time, for a key: an edited scene file is cooked again.
+inline std::string file_stamp(const std::filesystem::path& file) {
+  std::error_code ec;
+  const auto t = std::filesystem::last_write_time(file, ec);
+  return ec ? std::string("-") : std::to_string(t.time_since_epoch().count());
+}
+
 inline SharedRun shared_run(const std::string& name, const std::string& key,
                             const std::function<RunResult(const std::filesystem::path&)>& make) {
   namespace fs = std::filesystem;
   std::string stamp = key;
   for (const char* tool : {"triage-cook", "triage-run"}) {
-    std::error_code ec;
-    const auto t = fs::last_write_time(fs::path(TRIAGE_BIN_DIR) / tool, ec);
     // Appended piece by piece: g++ 12 warns (-Wrestrict, a false positive) on `"|" + std::string`.
     stamp.append("|").append(tool).append("=");
-    stamp.append(ec ? std::string("-") : std::to_string(t.time_since_epoch().count()));
+    stamp.append(file_stamp(fs::path(TRIAGE_BIN_DIR) / tool));
   }
   const fs::path root = fs::path(TRIAGE_BIN_DIR) / "shared-runs";
   fs::create_directories(root);
