@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <random>
@@ -84,6 +85,29 @@ class Residency : public test::GlSuite {
     full.release_pixels();
     return truth;
   }
+  // Frames back to back (no wait between them), the camera gliding between random points from
+  // `seed`, at a 1 MiB pool (the scene has ~7 MiB of textures) and 256 KiB a frame, without
+  // environment maps and at the largest slice (the mechanism, not this machine's speed): `each`
+  // sees every frame.
+  static void glide_back_to_back(bool deterministic, uint32_t seed, uint32_t frames,
+                                 const std::function<void(const gpu::ResidencyFrame&)>& each) {
+    World w;
+    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;
+    constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;
+    open(w, kPool, kUpload, false);
+    gpu::ResidencyController rc;
+    gpu::ResidencyOptions o = options(kPool);
+    o.envmaps = false;
+    o.deterministic = deterministic;
+    std::string detail;
+    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
+    test::RandomGlide glide(w.scene.bounds(), seed, 30, 0.1f);
+    ASSERT_EQ(rc.prime(view(w, glide.eye, glide.at)), Error::Ok);
+    for (uint32_t f = 0; f < frames; ++f) {
+      glide.step(f);
+      each(w.frame(rc, view(w, glide.eye, glide.at)));
+    }
+  }
   static float level_of(const uint32_t* px) {
     float l;
     std::memcpy(&l, px + 2, 4);
@@ -92,8 +116,8 @@ class Residency : public test::GlSuite {
   static inline std::string pack_path_;
 };
 
-// The streamer's own cases: a GL context and packs made in memory, no scene (Residency cooks
-// one per test process: about 6 s each).
+// The streamer's own cases: a GL context and packs made in memory, no scene (Residency's
+// cooked scene is shared by its processes: support/test_scene.h).
 class Streamer : public test::GlSuite {};
 
 }  // namespace
@@ -1712,28 +1736,15 @@ TEST_F(Residency, TheWaitUploadsInTheNextFramesBudget) {
 // update). Deterministic runs apply nothing there: their update waited for every upload.
 TEST_F(Residency, AFrameDrawsTheLevelsFinishedWhileItsIdPassRendered) {
   for (const bool deterministic : {false, true}) {
-    World w;
-    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;  // the mechanism, not this machine's speed
-    constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;
-    open(w, kPool, kUpload, false);
-    gpu::ResidencyController rc;
-    gpu::ResidencyOptions o = options(kPool);
-    o.envmaps = false;
-    o.deterministic = deterministic;
-    std::string detail;
-    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
-    test::RandomGlide glide(w.scene.bounds(), 36, 30, 0.1f);
-    ASSERT_EQ(rc.prime(view(w, glide.eye, glide.at)), Error::Ok);
     uint32_t levels = 0, before_draw = 0, frames_with = 0;
     constexpr uint32_t kFrames = 300;
-    for (uint32_t f = 0; f < kFrames; ++f) {
-      glide.step(f);
-      const gpu::ResidencyFrame rf = w.frame(rc, view(w, glide.eye, glide.at));
-      EXPECT_LE(rf.levels_before_draw, rf.stream.levels_completed);
-      levels += rf.stream.levels_completed;
-      before_draw += rf.levels_before_draw;
-      frames_with += rf.levels_before_draw > 0 ? 1 : 0;
-    }
+    ASSERT_NO_FATAL_FAILURE(
+        glide_back_to_back(deterministic, 36, kFrames, [&](const gpu::ResidencyFrame& rf) {
+          EXPECT_LE(rf.levels_before_draw, rf.stream.levels_completed);
+          levels += rf.stream.levels_completed;
+          before_draw += rf.levels_before_draw;
+          frames_with += rf.levels_before_draw > 0 ? 1 : 0;
+        }));
     std::printf("%s: %u levels completed, %u of them just before the draw, in %u frames of %u\n",
                 deterministic ? "deterministic" : "real time", levels, before_draw, frames_with, kFrames);
     ASSERT_GT(levels, 20u) << "the walk streamed all along";
@@ -1750,28 +1761,15 @@ TEST_F(Residency, AFrameDrawsTheLevelsFinishedWhileItsIdPassRendered) {
 // runs treat it in the next update (their frame does nothing after its draw).
 TEST_F(Residency, AFramesIdMapIsTreatedAfterItsDrawWhereTheSliceHasTimeLeft) {
   for (const bool deterministic : {false, true}) {
-    World w;
-    w.slice_us = EngineLimits::kMaxAllocatorSliceUs;  // the mechanism, not this machine's speed
-    constexpr uint64_t kPool = 1 << 20, kUpload = 256 << 10;
-    open(w, kPool, kUpload, false);
-    gpu::ResidencyController rc;
-    gpu::ResidencyOptions o = options(kPool);
-    o.envmaps = false;
-    o.deterministic = deterministic;
-    std::string detail;
-    ASSERT_EQ(rc.init(w.engine, w.pack, w.scene, o, &detail), Error::Ok) << detail;
-    test::RandomGlide glide(w.scene.bounds(), 37, 30, 0.1f);
-    ASSERT_EQ(rc.prime(view(w, glide.eye, glide.at)), Error::Ok);
     uint32_t treated = 0, own_frame = 0, max_age = 0;
     constexpr uint32_t kFrames = 120;
-    for (uint32_t f = 0; f < kFrames; ++f) {
-      glide.step(f);
-      const gpu::ResidencyFrame rf = w.frame(rc, view(w, glide.eye, glide.at));
-      if (!rf.treated) continue;
-      ++treated;
-      own_frame += rf.treated_map_age == 0 ? 1 : 0;
-      max_age = std::max(max_age, rf.treated_map_age);
-    }
+    ASSERT_NO_FATAL_FAILURE(
+        glide_back_to_back(deterministic, 37, kFrames, [&](const gpu::ResidencyFrame& rf) {
+          if (!rf.treated) return;
+          ++treated;
+          own_frame += rf.treated_map_age == 0 ? 1 : 0;
+          max_age = std::max(max_age, rf.treated_map_age);
+        }));
     std::printf("%s: %u maps treated, %u in the frame that rendered them, oldest %u frames\n",
                 deterministic ? "deterministic" : "real time", treated, own_frame, max_age);
     ASSERT_GT(treated, kFrames / 2) << "an ID pass every frame, treated within the slice";
