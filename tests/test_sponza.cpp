@@ -40,7 +40,7 @@ class Sponza : public ::testing::Test {
     const SharedRun c = shared_run("sponza", cook + "|" + file_stamp(scene), [&](const fs::path& d) {
       return run(cook + " -o " + (d / "sponza.pack").string());
     });
-    cook_ = {c.status, c.output};
+    cook_ = c;
     pack_ = (c.dir / "sponza.pack").string();
     if (cook_.status != 0) return;
     // No --path: the pack's default path. --deterministic: the quality asserted below is the
@@ -52,7 +52,7 @@ class Sponza : public ::testing::Test {
     const SharedRun m = shared_run("sponza-compare", compare, [&](const fs::path& d) {
       return run(compare + " --out " + (d / "cmp").string());
     });
-    compare_ = {m.status, m.output};
+    compare_ = m;
     cmp_ = m.dir / "cmp";
   }
   static void TearDownTestSuite() {

@@ -21,10 +21,10 @@
 
 namespace triage::test {
 
-struct SharedRun {
-  int status = -1;
-  std::string output;         // what the run printed (kept in DIR/output.txt)
-  std::filesystem::path dir;  // where its files are; removed again if it failed
+// The run's exit status and what it printed (kept in DIR/output.txt), and where its files are
+// (removed again if it failed).
+struct SharedRun : RunResult {
+  std::filesystem::path dir;
 };
 
 // Runs `make(dir)` once for NAME and `key` (anything the result depends on beyond the tools:
@@ -63,9 +63,7 @@ inline SharedRun shared_run(const std::string& name, const std::string& key,
   } else {
     fs::remove_all(r.dir);  // an earlier process stopped half-way
     fs::create_directories(r.dir);
-    const RunResult made = make(r.dir);
-    r.status = made.status;
-    r.output = made.output;
+    static_cast<RunResult&>(r) = make(r.dir);
     if (r.status == 0) {
       std::ofstream(r.dir / "output.txt", std::ios::binary) << r.output;
       std::ofstream(r.dir / "done") << stamp << "\n";
