@@ -7,6 +7,7 @@
 #include <random>
 #include <vector>
 
+#include "support/watchdog.h"
 #include "triage/allocator.h"
 
 using namespace triage;
@@ -212,4 +213,77 @@ TEST(Allocator, ImpossibleBudgetIsNamedAndLeavesEverythingAtItsCoarsest) {
   EXPECT_EQ(f.alloc.set_action(0, 0, 17, c, q), Error::InvalidArgument);
   uint32_t one = 0;
   EXPECT_EQ(f.alloc.decide(10, nullptr, &one, nullptr), Error::InvalidArgument);  // action 0 unset
+  const float nan_q[2] = {0, std::numeric_limits<float>::quiet_NaN()};
+  const float inf_q[2] = {0, -std::numeric_limits<float>::infinity()};
+  EXPECT_EQ(f.alloc.set_action(0, 0, 2, c, nan_q), Error::InvalidArgument);
+  EXPECT_EQ(f.alloc.set_action(0, 0, 2, c, inf_q), Error::InvalidArgument);
+}
+
+// Steps that lose at nearly the same rate: the points of a texture whose quality falls
+// almost in a line with its bytes. Rounded to float, the differences of such qualities put
+// the middle point above the chord while the exact ratios put it below; a hull that kept it on
+// the first reading and ordered its steps by the second had the later step first, and with the
+// budget between the two points' costs the decision took the step back and applied it again
+// without end (the soak hung in it on CI). A watchdog turns a hang into a failure with stacks.
+TEST(Allocator, DecidesWhereNeighbouringStepsLoseAtNearlyTheSameRate) {
+  test::Watchdog watchdog("allocator near-collinear", 30);
+  // One such action (found by a search of the old hull's arithmetic), every budget.
+  {
+    Instance in;
+    in.first = {0};
+    in.count = {3};
+    in.cost = {{36, 27, 13}};
+    in.quality = {{-3.66165805e-05f, -2.75354028f, -7.03676796f}};
+    Fixture f(1);
+    std::vector<uint32_t> choice;
+    AllocationResult r;
+    for (uint64_t b = 13; b <= 40; ++b) {
+      watchdog.tick(b);
+      ASSERT_EQ(f.decide(in, b, nullptr, choice, r), Error::Ok) << "budget " << b;
+      // The middle point is 5e-8 of its ratio from the chord: on the hull or off it by the
+      // rounding of the ratios, and what it would save within the certificate either way.
+      if (b >= 36 || b < 27) {
+        EXPECT_EQ(choice[0], b >= 36 ? 0u : 2u) << "budget " << b;
+      }
+      EXPECT_LE(r.cost, b);
+      EXPECT_LE(exact_optimum(in, b) - r.quality, r.gap_bound + 1e-6) << "budget " << b;
+    }
+  }
+  // Random actions of such points, against the exact optimum.
+  std::mt19937 rng(23);
+  Fixture f(6);
+  int trials = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    watchdog.tick(uint64_t(trial) + 100);
+    Instance in;
+    const uint32_t actions = std::uniform_int_distribution<uint32_t>(1, 6)(rng);
+    uint64_t lo = 0, hi = 0;
+    for (uint32_t k = 0; k < actions; ++k) {
+      const uint32_t n = std::uniform_int_distribution<uint32_t>(2, 6)(rng);
+      std::vector<uint64_t> c(n);
+      std::vector<float> q(n);
+      c[n - 1] = std::uniform_int_distribution<uint64_t>(1, 20)(rng);
+      for (int j = int(n) - 2; j >= 0; --j) c[size_t(j)] = c[size_t(j) + 1] + std::uniform_int_distribution<uint64_t>(1, 20)(rng);
+      const float slope = std::uniform_real_distribution<float>(0.01f, 100.0f)(rng);
+      q[0] = -std::uniform_real_distribution<float>(0.0f, 1e-3f)(rng);
+      for (uint32_t j = 1; j < n; ++j)  // the line, off it by a few float steps
+        q[j] = q[j - 1] - slope * float(c[j - 1] - c[j]) *
+                              (1.0f + float(std::uniform_int_distribution<int>(-2, 2)(rng)) * 6e-8f);
+      in.first.push_back(0);
+      in.count.push_back(n);
+      in.cost.push_back(c);
+      in.quality.push_back(q);
+      lo += c[n - 1];
+      hi += c[0];
+    }
+    const uint64_t budget = std::uniform_int_distribution<uint64_t>(lo, hi)(rng);
+    std::vector<uint32_t> choice;
+    AllocationResult r;
+    ASSERT_EQ(f.decide(in, budget, nullptr, choice, r), Error::Ok) << "trial " << trial;
+    ASSERT_LE(r.cost, budget);
+    const double opt = exact_optimum(in, budget);
+    ASSERT_LE(opt - r.quality, r.gap_bound + 1e-3 * std::max(1.0, -opt)) << "trial " << trial;
+    ++trials;
+  }
+  EXPECT_EQ(trials, 4000);
 }

@@ -1,6 +1,17 @@
 #include "triage/allocator.h"
 
+#include <cmath>
+
 namespace triage {
+
+namespace {
+// Quality lost per unit of cost saved from hull point a to the cheaper point b, as the greedy
+// orders it. The hull is built on the same float, so an action's steps are in its hull's
+// order. (A hull built on other arithmetic, its quality differences rounded to float, kept
+// points whose next step had the smaller ratio; the repair in decide() then took that step
+// back and applied it again without end: a budget between the two points' costs hung it.)
+float segment_ratio(float qa, float qb, uint64_t ca, uint64_t cb) { return (qa - qb) / float(ca - cb); }
+}  // namespace
 
 Error ResourceAllocator::init(LinearArena& arena, uint32_t max_actions, uint32_t max_approximations) {
   if (max_actions == 0 || max_approximations == 0 || max_approximations > kMaxApproximations)
@@ -12,7 +23,8 @@ Error ResourceAllocator::init(LinearArena& arena, uint32_t max_actions, uint32_t
   pos_ = arena.allocate_array<uint8_t>(max_actions);
   hull_c_ = arena.allocate_array<uint64_t>(points);
   hull_q_ = arena.allocate_array<float>(points);
-  if (!hull_j_ || !hull_n_ || !pos_ || !hull_c_ || !hull_q_) return Error::ArenaFull;
+  hull_r_ = arena.allocate_array<float>(points);
+  if (!hull_j_ || !hull_n_ || !pos_ || !hull_c_ || !hull_q_ || !hull_r_) return Error::ArenaFull;
   // Lazy deletion leaves stale entries; when a heap fills it is rebuilt from the actions.
   if (Error e = down_.init(arena, size_t(max_actions) * 3); e != Error::Ok) return e;
   if (Error e = up_.init(arena, size_t(max_actions) * 3); e != Error::Ok) return e;
@@ -35,17 +47,25 @@ Error ResourceAllocator::set_action(uint32_t k, uint32_t first, uint32_t count, 
   uint8_t* hj = hull_j_ + size_t(k) * stride_;
   uint64_t* hc = hull_c_ + size_t(k) * stride_;
   float* hq = hull_q_ + size_t(k) * stride_;
+  float* hr = hull_r_ + size_t(k) * stride_;  // hr[p]: the ratio of the step p -> p + 1
   uint32_t n = 0;
   for (uint32_t j = first; j < count; ++j) {
     const uint64_t c = cost[j];
     const float q = quality[j];
+    if (!std::isfinite(q)) {  // no order of steps with a NaN
+      hull_n_[k] = 0;
+      return Error::InvalidArgument;
+    }
     if (n > 0 && c >= hc[n - 1]) continue;  // not cheaper: dominated by a finer point
     while (n > 0 && q > hq[n - 1]) --n;     // cheaper and better: the finer point is dominated
-    // Upper concave hull: the loss per unit cost must grow along the hull.
-    // (ratios compared by cross-multiplication: both cost differences are positive)
-    while (n >= 2 && double(hq[n - 2] - hq[n - 1]) * double(hc[n - 1] - c) >=
-                         double(hq[n - 1] - q) * double(hc[n - 2] - hc[n - 1]))
+    // Upper concave hull: the loss per unit cost must grow strictly along the hull (the middle
+    // of points in a line, to float precision, goes: an action's steps never tie).
+    float r = n > 0 ? segment_ratio(hq[n - 1], q, hc[n - 1], c) : 0.0f;
+    while (n >= 2 && hr[n - 2] >= r) {
       --n;
+      r = segment_ratio(hq[n - 1], q, hc[n - 1], c);
+    }
+    if (n > 0) hr[n - 1] = r;
     hj[n] = uint8_t(j);
     hc[n] = c;
     hq[n] = q;
@@ -66,7 +86,7 @@ double ResourceAllocator::step_loss(uint32_t k, uint32_t p) const {
 }
 
 ResourceAllocator::Step ResourceAllocator::step(uint32_t k, uint32_t p) const {
-  return Step{float(step_loss(k, p) / double(step_cost(k, p))), k, p};
+  return Step{hull_r_[size_t(k) * stride_ + p], k, p};
 }
 
 // Lazy deletion leaves stale entries; a heap that fills is rebuilt with one entry per action.

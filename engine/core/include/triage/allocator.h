@@ -43,8 +43,9 @@ class ResourceAllocator {
   [[nodiscard]] Error begin(uint32_t action_count);
   // Action k: approximations first..count-1 are allowed (first: the best worth having, e.g.
   // the finest level visible; count - 1: the coarsest, always affordable). cost[j] and
-  // quality[j] are read for j in [first, count). A coarser approximation that costs no less
-  // than a finer one is dominated and never chosen.
+  // quality[j] are read for j in [first, count); a quality that is not finite is refused
+  // (InvalidArgument). A coarser approximation that costs no less than a finer one is
+  // dominated and never chosen.
   [[nodiscard]] Error set_action(uint32_t k, uint32_t first, uint32_t count, const uint64_t* cost,
                                  const float* quality);
   // Chooses one approximation per action, written to choice[k]. seed (optional): the
@@ -56,7 +57,7 @@ class ResourceAllocator {
 
   // One hull step of an action: from hull point pos to pos + 1.
   struct Step {
-    float ratio;  // quality lost per unit of cost saved
+    float ratio;  // quality lost per unit of cost saved (the float the hull was built on)
     uint32_t action;
     uint32_t pos;
   };
@@ -91,6 +92,7 @@ class ResourceAllocator {
   uint8_t* pos_ = nullptr;           // [capacity]: current hull point
   uint64_t* hull_c_ = nullptr;       // [capacity][kMax]
   float* hull_q_ = nullptr;          // [capacity][kMax]
+  float* hull_r_ = nullptr;          // [capacity][kMax]: ratio of the step from hull point p
   BinaryHeap<Step, MinRatio> down_;  // each action's next step (lazy: stale entries skipped)
   BinaryHeap<Step, MaxRatio> up_;    // each action's last applied step
 };
