@@ -329,7 +329,7 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   // clock.
   // The frame's slice: what the run before the draws left of it.
   if (options_.deterministic || options_.policy == TexturePolicy::Gold ||
-      !(scene_->streamer().in_flight() || stage_ != Stage::Idle || id_map_.ready()) ||
+      !(scene_->streamer().in_flight() || pipeline_ready()) ||
       scheduler_.left_ns() == 0) {
     scheduler_.end_frame();
     return Error::Ok;
@@ -361,6 +361,8 @@ Error ResidencyController::run_after_draw(uint32_t phase, ResidencyFrame* out, d
   out->over_pool = out->resident_bytes + envmaps_.pool_bytes() > init_pool_bytes_;
   return task_error_;
 }
+
+bool ResidencyController::pipeline_ready() const { return stage_ != Stage::Idle || id_map_.ready(); }
 
 bool ResidencyController::has_work() const {
   return scene_->streamer().in_flight() || stage_ != Stage::Idle || id_map_.frames_behind() > 0;
@@ -396,7 +398,7 @@ Error ResidencyController::wait_until(uint64_t until_ns, ResidencyFrame* out) {
     // copies free comes back once they are done).
     const uint64_t ran = st.uploader().ran(), done = st.uploader().done();
     const bool head = st.io().head_ready();
-    const bool pipeline = stage_ != Stage::Idle || id_map_.ready();
+    const bool pipeline = pipeline_ready();
     const bool streaming = (head && !stalled) || ran != seen_ran || done != seen_done;
     if (!head) stalled = false;
     if (pipeline || (streaming && engine_->upload().remaining() > 0)) {

@@ -245,7 +245,10 @@ class ResidencyController {
   // again after either; the tasks' first error.
   Error run_after_draw(uint32_t phase, ResidencyFrame* out, double* ms, double* cpu_ms, bool wait = false,
                        uint64_t deadline_ns = 0);
-  // Streaming under way, a decision's stages under way or an ID map's read-back pending.
+  // A decision's stages under way, or an ID map back to be treated: the pipeline has a step.
+  bool pipeline_ready() const;
+  // Streaming under way, a decision's stages under way or an ID map's read-back pending (no
+  // GL call: it is asked at every poll of the wait).
   bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
   uint64_t treating_stamp_ = 0;
