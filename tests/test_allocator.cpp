@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <vector>
@@ -42,6 +43,34 @@ Instance random_instance(std::mt19937& rng, uint32_t actions, uint32_t max_appro
     in.quality.push_back(q);
   }
   return in;
+}
+
+// Whether the hull of the allocator before stop 47 had an action's later step before its
+// earlier one: it compared products of float-rounded quality differences and ordered the steps
+// by the float of the exact ratio.
+bool old_hull_had_its_steps_out_of_order(const std::vector<uint64_t>& c, const std::vector<float>& q) {
+  std::vector<uint64_t> hc;
+  std::vector<float> hq;
+  for (size_t j = 0; j < c.size(); ++j) {
+    if (!hc.empty() && c[j] >= hc.back()) continue;
+    while (!hc.empty() && q[j] > hq.back()) {
+      hc.pop_back();
+      hq.pop_back();
+    }
+    while (hc.size() >= 2 && double(hq[hq.size() - 2] - hq.back()) * double(hc.back() - c[j]) >=
+                                 double(hq.back() - q[j]) * double(hc[hc.size() - 2] - hc.back())) {
+      hc.pop_back();
+      hq.pop_back();
+    }
+    hc.push_back(c[j]);
+    hq.push_back(q[j]);
+  }
+  auto ratio = [&](size_t p) {
+    return float((double(hq[p]) - double(hq[p + 1])) / double(hc[p] - hc[p + 1]));
+  };
+  for (size_t p = 0; p + 2 < hc.size(); ++p)
+    if (ratio(p + 1) < ratio(p)) return true;
+  return false;
 }
 
 // Exact optimum by dynamic programming over the budget (multiple-choice knapsack).
@@ -252,7 +281,7 @@ TEST(Allocator, DecidesWhereNeighbouringStepsLoseAtNearlyTheSameRate) {
   // Random actions of such points, against the exact optimum.
   std::mt19937 rng(23);
   Fixture f(6);
-  int trials = 0;
+  int out_of_order = 0;  // instances the old hull would have ordered wrongly
   for (int trial = 0; trial < 4000; ++trial) {
     watchdog.tick(uint64_t(trial) + 100);
     Instance in;
@@ -263,12 +292,14 @@ TEST(Allocator, DecidesWhereNeighbouringStepsLoseAtNearlyTheSameRate) {
       std::vector<uint64_t> c(n);
       std::vector<float> q(n);
       c[n - 1] = std::uniform_int_distribution<uint64_t>(1, 20)(rng);
-      for (int j = int(n) - 2; j >= 0; --j) c[size_t(j)] = c[size_t(j) + 1] + std::uniform_int_distribution<uint64_t>(1, 20)(rng);
+      for (int j = int(n) - 2; j >= 0; --j)
+        c[size_t(j)] = c[size_t(j) + 1] + std::uniform_int_distribution<uint64_t>(1, 20)(rng);
       const float slope = std::uniform_real_distribution<float>(0.01f, 100.0f)(rng);
       q[0] = -std::uniform_real_distribution<float>(0.0f, 1e-3f)(rng);
       for (uint32_t j = 1; j < n; ++j)  // the line, off it by a few float steps
         q[j] = q[j - 1] - slope * float(c[j - 1] - c[j]) *
                               (1.0f + float(std::uniform_int_distribution<int>(-2, 2)(rng)) * 6e-8f);
+      if (old_hull_had_its_steps_out_of_order(c, q)) ++out_of_order;
       in.first.push_back(0);
       in.count.push_back(n);
       in.cost.push_back(c);
@@ -283,7 +314,9 @@ TEST(Allocator, DecidesWhereNeighbouringStepsLoseAtNearlyTheSameRate) {
     ASSERT_LE(r.cost, budget);
     const double opt = exact_optimum(in, budget);
     ASSERT_LE(opt - r.quality, r.gap_bound + 1e-3 * std::max(1.0, -opt)) << "trial " << trial;
-    ++trials;
   }
-  EXPECT_EQ(trials, 4000);
+  // The instances hold the case: actions whose steps the old hull had out of order.
+  EXPECT_GT(out_of_order, 20);
+  std::printf("[near-collinear] %d of 4000 instances had an action the old hull ordered wrongly\n",
+              out_of_order);
 }

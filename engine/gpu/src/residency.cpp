@@ -329,8 +329,7 @@ Error ResidencyController::pump(ResidencyFrame* out) {
   // clock.
   // The frame's slice: what the run before the draws left of it.
   if (options_.deterministic || options_.policy == TexturePolicy::Gold ||
-      !(scene_->streamer().in_flight() || pipeline_ready()) ||
-      scheduler_.left_ns() == 0) {
+      !(scene_->streamer().in_flight() || pipeline_ready()) || scheduler_.left_ns() == 0) {
     scheduler_.end_frame();
     return Error::Ok;
   }
