@@ -278,7 +278,7 @@ TEST(Allocator, DecidesWhereNeighbouringStepsLoseAtNearlyTheSameRate) {
       EXPECT_LE(exact_optimum(in, b) - r.quality, r.gap_bound + 1e-6) << "budget " << b;
     }
   }
-  // Random actions of such points, against the exact optimum.
+  // Random actions of such points, against the exact optimum, from no seed and from a random one.
   std::mt19937 rng(23);
   Fixture f(6);
   int out_of_order = 0;  // instances the old hull would have ordered wrongly
@@ -314,6 +314,13 @@ TEST(Allocator, DecidesWhereNeighbouringStepsLoseAtNearlyTheSameRate) {
     ASSERT_LE(r.cost, budget);
     const double opt = exact_optimum(in, budget);
     ASSERT_LE(opt - r.quality, r.gap_bound + 1e-3 * std::max(1.0, -opt)) << "trial " << trial;
+    // The repair from any seed (where the loop was) reaches the same decision.
+    std::vector<uint32_t> seed(in.count.size()), again;
+    for (size_t k = 0; k < seed.size(); ++k)
+      seed[k] = std::uniform_int_distribution<uint32_t>(0, in.count[k] - 1)(rng);
+    AllocationResult rs;
+    ASSERT_EQ(f.decide(in, budget, seed.data(), again, rs), Error::Ok) << "trial " << trial;
+    ASSERT_EQ(again, choice) << "trial " << trial;
   }
   // The instances hold the case: actions whose steps the old hull had out of order.
   EXPECT_GT(out_of_order, 20);
