@@ -1,7 +1,9 @@
 // A long test that stops making progress, or crashes, made visible: when tick() has not been
 // called for `stall_seconds`, a thread prints what was last reached and every thread's stack
-// (gdb -p, where gdb is installed), then aborts; on SIGSEGV, SIGBUS or SIGFPE the stacks are
-// printed the same way before the signal takes its default course. So a run that stalls or
+// (gdb -p, where gdb is installed), the main thread's first: a CI log that keeps only the start
+// and the end of a long output once lost it among the others. Then it aborts. On SIGSEGV,
+// SIGBUS or SIGFPE the stacks are printed the same way before the signal takes its default
+// course. So a run that stalls or
 // crashes only on CI shows where, instead of ctest's bare timeout or "SEGFAULT". The thread is
 // created by the constructor and waits on a condition variable with a timeout: nothing is
 // allocated while it watches.
@@ -26,7 +28,8 @@ class Watchdog {
  public:
   Watchdog(const char* what, int stall_seconds) : what_(what), stall_s_(stall_seconds) {
     std::snprintf(cmd(), kCmdBytes,
-                  "command -v gdb >/dev/null && gdb -p %d -batch -ex 'thread apply all bt' 1>&2 "
+                  "command -v gdb >/dev/null && gdb -p %d -batch -ex 'thread 1' -ex bt "
+                  "-ex 'thread apply all bt' 1>&2 "
                   "|| echo 'gdb is not installed: no stacks' 1>&2",
                   static_cast<int>(::getpid()));
     struct sigaction sa = {};
