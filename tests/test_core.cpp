@@ -363,6 +363,28 @@ TEST(Scheduler, ThePhasesOfAFrameShareOneSlice) {
   EXPECT_EQ(s.stats().last_frame_ns, 1100u) << "the draws are not the tasks' time";
   EXPECT_EQ(s.task_ns(&pipeline), 1000u);
   EXPECT_EQ(s.task_ns(&stream), 100u);
+  // A task sees the phase it is stepped in (the residency pipeline dates a map by it); outside a
+  // run there is none.
+  struct PhaseSeen : TimeSliceTask {
+    const TimeSliceScheduler* s = nullptr;
+    uint32_t seen = 0;
+    TaskStatus step(const SliceContext&) override {
+      seen = s->running_phase();
+      return TaskStatus::Continue;
+    }
+  } seer;
+  TimeSliceScheduler p;
+  p.init(fc.clock(), 1000);
+  seer.s = &p;
+  ASSERT_EQ(p.add(&seer, kBefore | kAfter), Error::Ok);
+  p.begin_frame();
+  p.run(kBefore);
+  EXPECT_EQ(seer.seen, kBefore);
+  EXPECT_EQ(p.running_phase(), 0u);
+  p.run_until(kAfter, fc.t + 1000);
+  EXPECT_EQ(seer.seen, kAfter);
+  p.end_frame();
+  EXPECT_EQ(p.running_phase(), 0u);
   // A cheap first run leaves the rest of the slice to the run after the draws.
   CountingTask cheap(&fc, 1000, 100);
   TimeSliceScheduler t;

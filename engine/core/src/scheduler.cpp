@@ -34,6 +34,7 @@ uint32_t TimeSliceScheduler::step_tasks(uint32_t phase, const SliceContext& ctx)
   // makes progress, the others only while the slice lasts.
   uint32_t steps = 0;
   uint32_t i = next_;
+  running_phase_ = phase;
   for (uint32_t visited = 0; visited < n; ++visited, i = (i + 1) % n) {
     if (!(phases_[i] & phase)) continue;
     if (steps > 0 && !ctx.has_time()) break;
@@ -42,6 +43,7 @@ uint32_t TimeSliceScheduler::step_tasks(uint32_t phase, const SliceContext& ctx)
     if (tasks_[i]->step(ctx) == TaskStatus::Done) tasks_[i] = nullptr;
     task_ns_[i] += clock_.now_ns() - t0;
   }
+  running_phase_ = 0;
   next_ = n ? i : 0;
   // Compact away finished tasks, keeping the rotation order.
   uint32_t w = 0;

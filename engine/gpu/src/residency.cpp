@@ -276,7 +276,7 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
         }
         out->treated = true;
         {  // (in the update, frame_ still counts the frames before this one)
-          const uint64_t made = in_update_ ? frame_ : drawn_frame();  // the frame being made
+          const uint64_t made = scheduler_.running_phase() == kBeforeDraw ? frame_ : drawn_frame();
           out->treated_map_age = uint32_t(made - std::min(made, treating_stamp_));
         }
         unranked_map_ = true;
@@ -481,9 +481,7 @@ Error ResidencyController::update(ResidencyFrame* out) {
   frame_out_ = out;
   task_error_ = Error::Ok;
   scheduler_.begin_frame();  // (ended by pump(), after the draws)
-  in_update_ = true;
   scheduler_.run(kBeforeDraw);
-  in_update_ = false;
   out->manager_ms = start.ms();
   out->manager_cpu_ms = start.cpu_ms();
   if (task_error_ == Error::Ok) scheduler_.run(kEnvMaps);

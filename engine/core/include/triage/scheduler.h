@@ -82,6 +82,10 @@ class TimeSliceScheduler {
   // begin_frame(): in the whole frame); 0 for a task not registered, finished, or not stepped.
   uint64_t task_ns(const TimeSliceTask* task) const;
 
+  // The phase of the run stepping the tasks now (for a task that acts by where in the frame it
+  // runs); 0 outside a run.
+  uint32_t running_phase() const { return running_phase_; }
+
   uint32_t active_tasks() const { return count_; }
   const SchedulerStats& stats() const { return stats_; }
   uint64_t slice_ns() const { return slice_ns_; }
@@ -99,6 +103,7 @@ class TimeSliceScheduler {
   uint32_t step_tasks(uint32_t phase, const SliceContext& ctx);
   uint32_t count_ = 0;
   uint32_t next_ = 0;
+  uint32_t running_phase_ = 0;
   SchedulerStats stats_{};
 };
 

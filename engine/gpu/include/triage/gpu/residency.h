@@ -252,7 +252,6 @@ class ResidencyController {
   bool has_work() const;
   // The treated map's stamp, between the start of a treatment and its end.
   uint64_t treating_stamp_ = 0;
-  bool in_update_ = false;  // update()'s run of the scheduler, before frame_ counts the frame
   PipelineTask pipeline_task_;
   StreamTask stream_task_;
   EnvMapTask envmap_task_;
