@@ -27,10 +27,6 @@ struct SharedRun : RunResult {
   std::filesystem::path dir;
 };
 
-// Runs `make(dir)` once for NAME and `key` (anything the result depends on beyond the tools:
-// the command lines, a scene's text or its file's file_stamp()). The key also holds the
-// modification times of triage-cook and triage-run in TRIAGE_BIN_DIR, so a rebuilt tool runs
-// it again.
 // A file's modification time, for a key: an edited scene file is cooked again.
 inline std::string file_stamp(const std::filesystem::path& file) {
   std::error_code ec;
@@ -38,6 +34,10 @@ inline std::string file_stamp(const std::filesystem::path& file) {
   return ec ? std::string("-") : std::to_string(t.time_since_epoch().count());
 }
 
+// Runs `make(dir)` once for NAME and `key` (anything the result depends on beyond the tools:
+// the command lines, a scene's text or its file's file_stamp()). The key also holds the
+// modification times of triage-cook and triage-run in TRIAGE_BIN_DIR, so a rebuilt tool runs
+// it again.
 inline SharedRun shared_run(const std::string& name, const std::string& key,
                             const std::function<RunResult(const std::filesystem::path&)>& make) {
   namespace fs = std::filesystem;

@@ -3,10 +3,9 @@
 // (gdb -p, where gdb is installed), the main thread's first: a CI log that keeps only the start
 // and the end of a long output once lost it among the others. Then it aborts. On SIGSEGV,
 // SIGBUS or SIGFPE the stacks are printed the same way before the signal takes its default
-// course. So a run that stalls or
-// crashes only on CI shows where, instead of ctest's bare timeout or "SEGFAULT". The thread is
-// created by the constructor and waits on a condition variable with a timeout: nothing is
-// allocated while it watches.
+// course. So a run that stalls or crashes only on CI shows where, instead of ctest's bare
+// timeout or "SEGFAULT". The thread is created by the constructor and waits on a condition
+// variable with a timeout: nothing is allocated while it watches.
 #pragma once
 
 #include <signal.h>
