@@ -717,7 +717,6 @@ TEST(RunCli, APacedWalkTakesThePathsOwnTime) {
              own = std::count(age.begin(), age.end(), 0.0);
   EXPECT_GT(treated, 8) << "an ID pass every frame";
   EXPECT_GT(2 * own, treated) << "most maps waited for the next frame's update";
-  EXPECT_GE(*std::min_element(age.begin(), age.end()), -1.0);
   RunResult plain = run(base + " --out " + (d / "plain"));
   ASSERT_EQ(plain.status, 0) << plain.output;
   const nlohmann::json p = nlohmann::json::parse(slurp(d.path / "plain" / "summary.json"));

@@ -322,10 +322,10 @@ Error ResidencyController::pipeline_step(const SliceContext& slice) {
 }
 
 Error ResidencyController::pump(ResidencyFrame* out) {
-  // The frame's own ID map, treated and decided where its read-back is in (its reads then
-  // arrive before the next frame, whose update uploads them: a frame sooner than if that
-  // update treated it), and what the workers read during the draw uploaded, in what is left
-  // of the frame's slice. Not in deterministic runs: what has arrived by now depends on the
+  // The frame's own ID map, treated and decided where its read-back is in (its reads are then
+  // planned a frame sooner than if the next update treated it: those that arrive before that
+  // update are uploaded by it), and what the workers read during the draw uploaded, in what is
+  // left of the frame's slice. Not in deterministic runs: what has arrived by now depends on the
   // clock.
   // The frame's slice: what the run before the draws left of it.
   if (options_.deterministic || options_.policy == TexturePolicy::Gold ||
