@@ -13,6 +13,7 @@
 
 #include "support/alloc_counter.h"
 #include "triage/gpu/runtime.h"
+#include "triage/platform/clock.h"
 #include "triage/platform/egl_context.h"
 #include "triage/renderer.h"
 
@@ -196,6 +197,33 @@ TEST_F(Api, AGameAtASetRateStreamsInItsWait) {
   EXPECT_GT(idle_ms, 0.0);
   EXPECT_GT(frames_with_runs, 0u) << "no wait ran the streaming";
   EXPECT_EQ(r->stats().budget_violations, 0u);
+}
+
+// pace() is idle() and then the rest of the time asleep: it returns when the next frame is
+// due, where idle() returns once nothing is under way (a room at rest, after its first
+// frames).
+TEST_F(Api, APacedWaitEndsWhenTheNextFrameIsDue) {
+  std::unique_ptr<Renderer> r;
+  RendererDesc d = desc();
+  d.envmaps = false;
+  ASSERT_EQ(Renderer::create(d, &r), Error::Ok);
+  EXPECT_EQ(r->pace(-1.0), Error::InvalidArgument);
+  EXPECT_EQ(r->pace(std::nan("")), Error::InvalidArgument);
+  constexpr double kPeriod = 0.05;
+  uint32_t idle_short = 0;
+  for (uint32_t f = 0; f < 12; ++f) {
+    CameraPose pose;
+    ASSERT_EQ(r->path_pose(0, 0.0f, &pose), Error::Ok);
+    ASSERT_EQ(r->set_camera(pose), Error::Ok);
+    ASSERT_EQ(r->draw(), Error::Ok);
+    uint64_t t0 = platform::monotonic_ns();
+    ASSERT_EQ(r->idle(kPeriod), Error::Ok);
+    idle_short += double(platform::monotonic_ns() - t0) / 1e9 < kPeriod ? 1 : 0;
+    t0 = platform::monotonic_ns();
+    ASSERT_EQ(r->pace(kPeriod), Error::Ok);
+    EXPECT_GE(double(platform::monotonic_ns() - t0) / 1e9, kPeriod) << "frame " << f;
+  }
+  EXPECT_GT(idle_short, 0u) << "idle() never returned before its time: pace() was not told apart";
 }
 
 TEST_F(Api, PolicyAndModeSwitchBetweenFramesAndNothingAllocatesAfterCreate) {

@@ -21,7 +21,6 @@
 #include <cstring>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include "triage/options.h"
 #include "triage/platform/egl_context.h"
@@ -156,10 +155,9 @@ int main(int argc, char** argv) {
       const auto due = start + std::chrono::duration<double>(double(frame) / double(fps));
       const double left = std::chrono::duration<double>(due - std::chrono::steady_clock::now()).count();
       wait_ms += 1000.0 * std::max(0.0, left);
-      if (triage::Error e = renderer->idle(std::max(0.0, left)); e != triage::Error::Ok)
+      if (triage::Error e = renderer->pace(std::max(0.0, left)); e != triage::Error::Ok)
         return fail("idle", e);
       idle_ms += renderer->stats().idle_ms;
-      std::this_thread::sleep_until(due);
     }
     triage::CameraPose pose;
     if (triage::Error e = renderer->path_pose(uint32_t(path), t, &pose); e != triage::Error::Ok)
@@ -196,8 +194,8 @@ int main(int argc, char** argv) {
   std::printf("done: %llu frames, %u decisions, %u budget violations\n",
               static_cast<unsigned long long>(s.frames), s.decisions, s.budget_violations);
   if (pace)
-    std::printf("paced at %.0f frames a second: %.3f ms of texture work in %.1f ms of waits\n",
-                double(fps), idle_ms, wait_ms);
+    std::printf("paced at %.0f frames a second: %.3f ms of texture work in %.1f ms of waits\n", double(fps),
+                idle_ms, wait_ms);
   std::printf(
       "texture work over the %.1f ms slice: %u frames by thread CPU time, %u by wall; %llu textures "
       "came into view (the slowest %u frames); %.2f %% of on-screen texture-frames below their "

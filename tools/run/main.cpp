@@ -2,12 +2,10 @@
 // into the engine's arenas and renders it: the radiosity mesh of a scene pack, or a contact
 // sheet of a texture pack. Walkthroughs over scenes build on it.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -403,11 +401,6 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
   const uint64_t walk_start = platform::monotonic_ns();
   for (uint32_t f = 0; f < nframes; ++f) {
     const float t = float(f) / fps;
-    if (a.pace) {  // the display's pace: frame f no earlier than f/F s after frame 0
-      const uint64_t due = walk_start + uint64_t(double(f) / double(fps) * 1e9);
-      if (const uint64_t now = platform::monotonic_ns(); due > now)
-        std::this_thread::sleep_for(std::chrono::nanoseconds(due - now));
-    }
     const uint64_t t0 = platform::monotonic_ns();
     gpu::ResidencyFrame rf;
     gpu::SceneStats st;
@@ -415,9 +408,10 @@ int walk(const Args& a, gpu::Runtime& rt, int32_t path, bool managed, Output& ou
     if (Error e = rt.frame(&pose, draw_of(a), &rf, &st); e != Error::Ok)
       return cli::fail(kTool, "texture manager", e);
     const double ms = double(platform::monotonic_ns() - t0) / 1e6;
-    if (a.pace && f + 1 < nframes) {  // the wait for the next frame's time: the streaming goes on in it
+    if (a.pace && f + 1 < nframes) {  // the display's pace: frame f + 1 no earlier than (f + 1)/F s
+      // after frame 0, the streaming going on in the wait
       const uint64_t due = walk_start + uint64_t(double(f + 1) / double(fps) * 1e9);
-      if (Error e = rt.idle(due, &rf); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
+      if (Error e = rt.pace(due, &rf); e != Error::Ok) return cli::fail(kTool, "texture manager", e);
     }
     ws.add(rf, ms);
     if (managed) gpu::append_estimates(estimates, f, pack, scene, residency.envmaps());

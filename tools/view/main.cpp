@@ -7,14 +7,12 @@
 #include <GLES3/gl3.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -511,13 +509,11 @@ int main(int argc, char** argv) {
           const uint64_t due = now + paced_period_ns;
           const uint64_t w0 = platform::monotonic_ns();
           if (due > w0) {
-            if (Error e = r->idle(double(due - w0) / 1e9); e != Error::Ok) {
+            if (Error e = r->pace(double(due - w0) / 1e9); e != Error::Ok) {
               code = cli::fail(kTool, "idle", e);
               break;
             }
             idle_ms_total += r->stats().idle_ms;
-            const uint64_t w1 = platform::monotonic_ns();
-            if (due > w1) std::this_thread::sleep_for(std::chrono::nanoseconds(due - w1));
             wait_ms_total += double(platform::monotonic_ns() - w0) / 1e6;
           }
         }

@@ -131,15 +131,22 @@ Error Renderer::draw() {
   return platform::gl_check_error("Renderer::draw", __FILE__, __LINE__) ? Error::Ok : Error::GlError;
 }
 
-Error Renderer::idle(double seconds) {
+Error Renderer::idle(double seconds) { return wait(seconds, false); }
+
+Error Renderer::pace(double seconds) { return wait(seconds, true); }
+
+Error Renderer::wait(double seconds, bool sleep) {
   Impl& m = *impl_;
   if (!std::isfinite(seconds) || seconds < 0) return Error::InvalidArgument;
-  if (m.stats.frames == 0) return Error::Ok;
+  const uint64_t until = platform::monotonic_ns() + uint64_t(std::min(seconds, 3600.0) * 1e9);
+  if (m.stats.frames == 0) {
+    if (sleep) platform::sleep_until_ns(until);
+    return Error::Ok;
+  }
   gpu::ResidencyFrame& rf = m.last;
   const double late = rf.idle_late_ms;
   const bool over_pool = rf.over_pool;
-  const uint64_t until = platform::monotonic_ns() + uint64_t(std::min(seconds, 3600.0) * 1e9);
-  if (Error e = m.rt.idle(until, &rf); e != Error::Ok) return e;
+  if (Error e = sleep ? m.rt.pace(until, &rf) : m.rt.idle(until, &rf); e != Error::Ok) return e;
   RendererStats& s = m.stats;  // the last frame's wait, its runs apart from its slice
   s.idle_ms = rf.idle_ms;
   s.idle_late_ms = rf.idle_late_ms;

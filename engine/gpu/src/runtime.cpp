@@ -152,6 +152,12 @@ Error Runtime::idle(uint64_t until_ns, ResidencyFrame* out) {
   return rc_.idle(until_ns, out);
 }
 
+Error Runtime::pace(uint64_t due_ns, ResidencyFrame* out) {
+  if (Error e = idle(due_ns, out); e != Error::Ok) return e;
+  platform::sleep_until_ns(due_ns);
+  return Error::Ok;
+}
+
 Error Runtime::reload_mesh(uint32_t elements, int criterion, std::string* detail) {
   if (desc_.controller) return Error::InvalidState;
   desc_.elements = elements;

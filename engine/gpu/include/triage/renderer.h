@@ -147,6 +147,10 @@ class Renderer {
   // budget and its uploaded_bytes. Nothing before the first draw(), in deterministic runs, or
   // for gold. InvalidArgument: negative or not finite.
   [[nodiscard]] Error idle(double seconds);
+  // The display's wait of a game at a set rate: idle(seconds), then a sleep for what it leaves;
+  // returns `seconds` after the call (the time of the frame's next draw()). InvalidArgument as
+  // idle().
+  [[nodiscard]] Error pace(double seconds);
   // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
   [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;
   // The last frame into the caller's framebuffer (GL name; 0: the window's default one),
@@ -195,6 +199,7 @@ class Renderer {
 
  private:
   explicit Renderer(std::unique_ptr<Impl> impl);
+  Error wait(double seconds, bool sleep);  // idle() (sleep false) and pace()
   std::unique_ptr<Impl> impl_;
 };
 

@@ -84,6 +84,9 @@ class Runtime {
   // Between frames, while the loop waits for its display: ResidencyController::idle (nothing
   // without a controller). `out`: the last frame's.
   [[nodiscard]] Error idle(uint64_t until_ns, ResidencyFrame* out);
+  // The display's wait of a loop at a set rate: idle() until `due_ns` (platform::monotonic_ns),
+  // then a sleep for what it leaves; returns at `due_ns` (at once when that has passed).
+  [[nodiscard]] Error pace(uint64_t due_ns, ResidencyFrame* out);
   // Without a controller only: the mesh at another count and order (InvalidState with one).
   [[nodiscard]] Error reload_mesh(uint32_t elements, int criterion, std::string* detail);
 
