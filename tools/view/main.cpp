@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -117,7 +118,7 @@ void draw_hud(gpu::Hud& hud, const Renderer& r, uint32_t w, uint32_t h, const st
       {"render targets", &s.render_target_bytes, grey, true},
       {"buffers", &s.buffer_bytes, grey, true},
   };
-  const float n = float(sizeof rows / sizeof rows[0]);
+  const float n = float(std::size(rows));
   hud.rect(L::kX - 6, L::kY - 6, L::kLabelW + L::kBarW + 200, (n + 6) * L::kRow + 8, panel);
   float y = L::kY;
   char line[256];
