@@ -444,7 +444,7 @@ void spatial_pairs(const std::vector<ImageF>& levels, const std::vector<float>& 
     for (uint32_t j = j0; j < n; ++j) {
       const uint32_t wj = levels[j].width, hj = levels[j].height;
       expand_add(Plane{shown[j].data(), wj, hj}, tw.shown.data(), wm, hm, nullptr, ws.tx, ws.ty, true);
-      if (chroma > 0) {  // the opponent channels, magnified as the sampler does (linear values)
+      if (shown_opp && chroma > 0) {  // the opponent channels, magnified as the sampler does (linear values)
         tw.shown_o1.resize(nm);
         tw.shown_o2.resize(nm);
         expand_add(Plane{(*shown_opp)[j].data(), wj, hj}, tw.shown_o1.data(), wm, hm, nullptr, ws.tx, ws.ty,

@@ -85,6 +85,7 @@ Error cook_texture(const std::string& name, const ImageF& level0, CookedTexture&
   ZSTD_freeCCtx(cctx);
   if (status != Error::Ok) return status;
   std::vector<const std::vector<ImageF>*> approximations;
+  approximations.reserve(decoded.size());
   for (const std::vector<ImageF>& d : decoded) approximations.push_back(&d);
   std::vector<ApproximationTable> tables;
   t.table = compute_spatial_table(stored, options.params, elevation_maps, approximations, &tables);

@@ -1,6 +1,7 @@
 #include "triage/gpu/hud.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -48,7 +49,7 @@ struct EasyVertex {
 };
 constexpr size_t kScratchQuads = 4096;  // one text() call: about 400 characters
 
-uint8_t to8(float v) { return uint8_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); }
+uint8_t to8(float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); }
 
 }  // namespace
 
