@@ -87,12 +87,15 @@ class ResourceAllocator {
   bool top_up(Step* s);
 
   uint32_t capacity_ = 0, count_ = 0, stride_ = 16;
-  uint8_t* hull_j_ = nullptr;        // [capacity][kMax]: approximation index of hull point p
-  uint8_t* hull_n_ = nullptr;        // [capacity]: hull points
-  uint8_t* pos_ = nullptr;           // [capacity]: current hull point
-  uint64_t* hull_c_ = nullptr;       // [capacity][kMax]
-  float* hull_q_ = nullptr;          // [capacity][kMax]
-  float* hull_r_ = nullptr;          // [capacity][kMax]: ratio of the step from hull point p
+  uint8_t* hull_j_ = nullptr;   // [capacity][kMax]: approximation index of hull point p
+  uint8_t* hull_n_ = nullptr;   // [capacity]: hull points
+  uint8_t* pos_ = nullptr;      // [capacity]: current hull point
+  uint64_t* hull_c_ = nullptr;  // [capacity][kMax]
+  float* hull_q_ = nullptr;     // [capacity][kMax]
+  // [capacity][kMax]: segment_ratio of the step from hull point p. Derivable from hull_c_ and
+  // hull_q_; kept because step() runs for every heap push: recomputed there it was 2-6 %
+  // slower (1 000 x 11 from the gold standard 95-96 us against 93 us; the target is 0.1 ms).
+  float* hull_r_ = nullptr;
   BinaryHeap<Step, MinRatio> down_;  // each action's next step (lazy: stale entries skipped)
   BinaryHeap<Step, MaxRatio> up_;    // each action's last applied step
 };
