@@ -148,8 +148,8 @@ class Renderer {
   // for gold. InvalidArgument: negative or not finite.
   [[nodiscard]] Error idle(double seconds);
   // The display's wait of a game at a set rate: idle(seconds), then a sleep for what it leaves;
-  // returns `seconds` after the call (the time of the frame's next draw()). InvalidArgument as
-  // idle().
+  // returns `seconds` (at most an hour, as idle()) after the call: the time of the loop's next
+  // draw(). InvalidArgument as idle().
   [[nodiscard]] Error pace(double seconds);
   // The last frame, RGBA8 top row first (`bytes` >= width·height·4, else InvalidArgument).
   [[nodiscard]] Error read_pixels(uint8_t* rgba, size_t bytes) const;
